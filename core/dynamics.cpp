@@ -1,0 +1,149 @@
+#include "core/dynamics.h"
+
+#include <Eigen/LU>
+
+namespace capture {
+namespace {
+
+/// Motion subspace of revolute joint i at world point p.
+inline Motion joint_axis(const Vector2d& p) { return Motion(1.0, p.y(), -p.x()); }
+
+/// Spatial force cross product v x* f (planar).
+inline Force cross_force(const Motion& v, const Force& f) {
+  return Force(v[1] * f[2] - v[2] * f[1], -v[0] * f[2], v[0] * f[1]);
+}
+
+/// Base motion subspace: columns for vx, vy, omega of the base CoM at c0.
+inline Matrix3d base_axes(const Vector2d& c0) {
+  Matrix3d S;
+  S << 0.0, 0.0, 1.0,  //
+      1.0, 0.0, c0.y(),  //
+      0.0, 1.0, -c0.x();
+  return S;
+}
+
+/// d/dt of joint i's motion subspace times qd: [0, pdot_y, -pdot_x] qd, with
+/// pdot the velocity of the joint point (moving with body i-1).
+inline Motion joint_axis_rate(const Motion& V_parent, const Vector2d& p, double qd) {
+  const Vector2d pdot = Vector2d(V_parent[1], V_parent[2]) + V_parent[0] * perp(p);
+  return Motion(0.0, pdot.y(), -pdot.x()) * qd;
+}
+
+/// Spatial accelerations and body wrenches of a Newton-Euler pass with
+/// generalized acceleration vel_dot (zero for the bias). Writes A, F (F[i] is
+/// the wrench transmitted into body i, that is, of bodies i..n) and the
+/// generalized forces.
+template <class VelDot>
+void newton_euler(const Workspace& ws, const VecX& vel, const VelDot& vel_dot,
+                  std::array<Motion, kMaxLinks + 1>& A, std::array<Force, kMaxLinks + 1>& F,
+                  VecX& gen) {
+  const int n = ws.n;
+  const Vector2d& c0 = ws.com_world[0];
+  const Matrix3d S_b = base_axes(c0);
+  const double w0 = vel[2];
+  A[0] = S_b * vel_dot.template head<3>() + Motion(0.0, w0 * vel[1], -w0 * vel[0]);
+  for (int i = 1; i <= n; ++i) {
+    const Vector2d& p = ws.joint_world[i];
+    A[i] = A[i - 1] + joint_axis(p) * vel_dot[kBaseDof + i - 1] +
+           joint_axis_rate(ws.V[i - 1], p, vel[kBaseDof + i - 1]);
+  }
+  for (int i = n; i >= 0; --i) {
+    const Force h = ws.I_world[i] * ws.V[i];
+    F[i] = ws.I_world[i] * A[i] + cross_force(ws.V[i], h);
+    if (i < n) F[i] += F[i + 1];
+  }
+  for (int i = 1; i <= n; ++i) gen[kBaseDof + i - 1] = joint_axis(ws.joint_world[i]).dot(F[i]);
+  gen.head<3>() = S_b.transpose() * F[0];
+}
+
+/// Recovers vel from the spatial velocities, so the bias pass needs no argument.
+inline void vel_from_workspace(const Workspace& ws, VecX& vel) {
+  const Vector2d& c0 = ws.com_world[0];
+  const double w0 = ws.V[0][0];
+  vel[0] = ws.V[0][1] - w0 * c0.y();
+  vel[1] = ws.V[0][2] + w0 * c0.x();
+  vel[2] = w0;
+  for (int i = 1; i <= ws.n; ++i) vel[kBaseDof + i - 1] = ws.V[i][0] - ws.V[i - 1][0];
+}
+
+}  // namespace
+
+Matrix3d spatial_inertia(double m, const Vector2d& c, double I_c) {
+  Matrix3d I;
+  I << I_c + m * c.squaredNorm(), -m * c.y(), m * c.x(),  //
+      -m * c.y(), m, 0.0,                                 //
+      m * c.x(), 0.0, m;
+  return I;
+}
+
+void compute_dynamics(const Model& model, Workspace& ws) {
+  const int n = ws.n;
+  ws.I_world[0] = spatial_inertia(model.base_mass, ws.com_world[0], model.base_inertia);
+  for (int i = 1; i <= n; ++i) {
+    const LinkParams& L = model.links[i - 1];
+    ws.I_world[i] = spatial_inertia(L.mass, ws.com_world[i], L.inertia);
+  }
+  // CRBA: composite inertias from the tip, then H_ij = S_i^T Ic_max(i,j) S_j.
+  ws.Ic_world[n] = ws.I_world[n];
+  for (int i = n - 1; i >= 0; --i) ws.Ic_world[i] = ws.I_world[i] + ws.Ic_world[i + 1];
+  const Matrix3d S_b = base_axes(ws.com_world[0]);
+  ws.H.topLeftCorner<3, 3>() = S_b.transpose() * ws.Ic_world[0] * S_b;
+  for (int j = 1; j <= n; ++j) {
+    const Force Fj = ws.Ic_world[j] * joint_axis(ws.joint_world[j]);
+    const int cj = kBaseDof + j - 1;
+    ws.H.block<3, 1>(0, cj) = S_b.transpose() * Fj;
+    ws.H.block<1, 3>(cj, 0) = ws.H.block<3, 1>(0, cj).transpose();
+    for (int i = 1; i <= j; ++i) {
+      const double hij = joint_axis(ws.joint_world[i]).dot(Fj);
+      ws.H(kBaseDof + i - 1, cj) = hij;
+      ws.H(cj, kBaseDof + i - 1) = hij;
+    }
+  }
+  // RNEA at vel_dot = 0 for the bias forces.
+  vel_from_workspace(ws, ws.scratch);
+  newton_euler(ws, ws.scratch, VecX::Zero(ws.nv), ws.A_bias, ws.F_bias, ws.c);
+  ws.H_llt.compute(ws.H);
+  ws.H_bb_inv = ws.H.topLeftCorner<3, 3>().inverse();
+}
+
+const VecX& forward_dynamics(const Model&, Workspace& ws, const VecX& tau) {
+  ws.tau_full.head<3>().setZero();
+  ws.tau_full.tail(ws.n) = tau;
+  ws.tau_full -= ws.c;
+  ws.vel_dot = ws.H_llt.solve(ws.tau_full);
+  return ws.vel_dot;
+}
+
+void inverse_dynamics_free_floating(const Model&, Workspace& ws, const VecX& qdd, Vector3d& a_base,
+                                    VecX& tau) {
+  const int n = ws.n;
+  a_base.noalias() = -ws.H_bb_inv * (ws.H.topRightCorner(kBaseDof, n) * qdd + ws.c.head<3>());
+  tau.noalias() = ws.H.bottomLeftCorner(n, kBaseDof) * a_base;
+  tau.noalias() += ws.H.bottomRightCorner(n, n) * qdd;
+  tau += ws.c.tail(n);
+}
+
+void rnea(const Model&, Workspace& ws, const VecX& vel_dot, VecX& gen_force, Force& joint1_wrench_world) {
+  std::array<Motion, kMaxLinks + 1> A;
+  std::array<Force, kMaxLinks + 1> F;
+  VecX vel(ws.nv);
+  vel_from_workspace(ws, vel);
+  gen_force.resize(ws.nv);
+  newton_euler(ws, vel, vel_dot, A, F, gen_force);
+  joint1_wrench_world = ws.n >= 1 ? F[1] : Force::Zero();
+}
+
+Vector3d base_reaction(const Model& model, const VecX& vel_dot) {
+  return Vector3d(model.base_inertia * vel_dot[2], model.base_mass * vel_dot[0],
+                  model.base_mass * vel_dot[1]);
+}
+
+Momentum momentum(const Workspace& ws) {
+  Force h = Force::Zero();
+  for (int i = 0; i <= ws.n; ++i) h += ws.I_world[i] * ws.V[i];
+  return {h[0], Vector2d(h[1], h[2])};
+}
+
+double kinetic_energy(const Workspace& ws, const VecX& vel) { return 0.5 * vel.dot(ws.H * vel); }
+
+}  // namespace capture

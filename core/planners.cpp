@@ -1,0 +1,147 @@
+#include "core/planners.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+
+namespace capture {
+namespace {
+constexpr double kPi = std::numbers::pi;
+
+template <class... Args>
+PlanOutcome fail(PlanError e, const char* fmt, Args... args) {
+  PlanOutcome o;
+  o.error = e;
+  std::snprintf(o.reason.data(), o.reason.size(), fmt, args...);
+  return o;
+}
+
+double compute_min_length_ratio() {
+  // sdot / v = f(tau) + (3/4)(kappa - 1/2) sin^3(pi tau), f = tau - sin(2 pi tau)/(2 pi)
+  // (because sin x - sin 3x / 3 = (4/3) sin^3 x). sdot >= 0 for all tau iff
+  // kappa >= max_tau [1/2 - f / ((3/4) sin^3)].
+  auto need = [](double tau) {
+    const double f = tau - std::sin(2 * kPi * tau) / (2 * kPi);
+    const double s3 = std::pow(std::sin(kPi * tau), 3);
+    return 0.5 - f / (0.75 * s3);
+  };
+  double best = -kInf, best_tau = 0.0;
+  for (int i = 1; i < 4000; ++i) {
+    const double tau = i / 4000.0;
+    const double v = need(tau);
+    if (v > best) best = v, best_tau = tau;
+  }
+  double a = std::max(best_tau - 1.0 / 4000, 1e-9), b = std::min(best_tau + 1.0 / 4000, 1.0 - 1e-9);
+  for (int i = 0; i < 200; ++i) {  // golden-section refinement
+    const double m1 = a + (b - a) * 0.381966, m2 = a + (b - a) * 0.618034;
+    if (need(m1) < need(m2)) a = m1; else b = m2;
+  }
+  return need(0.5 * (a + b)) + 1e-12;
+}
+}  // namespace
+
+Vector2d TargetMotion::direction() const { return {std::cos(heading), std::sin(heading)}; }
+Vector2d TargetMotion::position(double t) const { return position0_world + speed * t * direction(); }
+Vector2d TargetMotion::velocity() const { return speed * direction(); }
+
+VirtualWorkspace virtual_workspace(const Model& model) {
+  VirtualWorkspace vw;
+  const double M = model.total_mass();
+  double cumulative = model.base_mass;
+  vw.w0_base = model.mount_base * (cumulative / M);
+  double sum = 0.0, longest = 0.0;
+  for (const LinkParams& L : model.links) {
+    cumulative += L.mass;
+    const double w = std::abs(L.length * cumulative / M - L.com * L.mass / M);
+    sum += w;
+    longest = std::max(longest, w);
+  }
+  vw.r_max = sum;
+  vw.r_min = std::max(0.0, 2.0 * longest - sum);
+  return vw;
+}
+
+double min_length_ratio() {
+  static const double kappa = compute_min_length_ratio();
+  return kappa;
+}
+
+PlanOutcome plan_half_circle(const TargetMotion& target, const Vector2d& x0, double t0, const VirtualWorkspace& vw,
+                             const Vector2d& com_world, const Vector2d& com_velocity, double theta_b,
+                             HalfCirclePlan& plan) {
+  if (!(target.speed > 0.0)) return fail(PlanError::kNoSpeed, "the half circle needs a moving target (speed > 0)");
+  const Vector2d u = target.direction();
+  const Vector2d p_t0 = target.position(t0);
+  const double along = (x0 - p_t0).dot(u);  // [m] target travel to the capture point
+  const double t_capture = t0 + along / target.speed;
+  if (along <= 0.0)
+    return fail(PlanError::kTargetPassed,
+                "the target has already passed the capture point (it was there %.6g s before the start)",
+                -along / target.speed);
+  plan.start_world = x0;
+  plan.capture_world = p_t0 + along * u;
+  const Vector2d diam = x0 - plan.capture_world;
+  const double D = diam.norm();
+  if (D < 1e-9) return fail(PlanError::kOnTargetLine, "the end-effector starts on the target line: the half circle degenerates");
+  plan.radius = 0.5 * D;
+  plan.center_world = 0.5 * (x0 + plan.capture_world);
+  plan.w = diam / D;
+  plan.u = u;
+  plan.speed = target.speed;
+  plan.t_capture = t_capture;
+
+  // Reachability in the free-floating workspace, checked along the whole path.
+  const double ct = std::cos(theta_b), st = std::sin(theta_b);
+  const Vector2d w0(ct * vw.w0_base.x() - st * vw.w0_base.y(), st * vw.w0_base.x() + ct * vw.w0_base.y());
+  for (int k = 0; k <= 64; ++k) {
+    const double sig = kPi * k / 64.0;
+    const Vector2d p = plan.center_world + plan.radius * (std::cos(sig) * plan.w - std::sin(sig) * plan.u);
+    const double t = t0 + (t_capture - t0) * k / 64.0;
+    const double r = (p - (com_world + com_velocity * (t - t0) + w0)).norm();
+    if (r >= vw.r_max || r <= vw.r_min)
+      return fail(PlanError::kUnreachable,
+                  "the half circle leaves the free-floating workspace (point %d/64 at %.4g m from its centre; reach %.4g..%.4g m)",
+                  k, r, vw.r_min, vw.r_max);
+  }
+
+  // Duration and the start delay that keeps sdot >= 0.
+  double T = t_capture - t0;
+  const double kappa = kPi * plan.radius / (target.speed * T);
+  const double kmin = min_length_ratio();
+  plan.delay = 0.0;
+  if (kappa < kmin) {
+    const double T_new = kPi * plan.radius / (target.speed * kmin);
+    plan.delay = T - T_new;
+    T = T_new;
+  }
+  plan.t_start = t0 + plan.delay;
+  plan.A = target.speed / T;
+  plan.B = 9.0 * kPi * kPi * (kPi * plan.radius - target.speed * T / 2.0) / (16.0 * T * T);
+  return {};
+}
+
+void profile(const HalfCirclePlan& plan, double tau, double& s, double& sd, double& sdd) {
+  const double T = plan.t_capture - plan.t_start;
+  const double w = kPi / T;
+  sdd = plan.A * (1.0 - std::cos(2 * w * tau)) + plan.B * (std::cos(w * tau) - std::cos(3 * w * tau));
+  sd = plan.A * (tau - std::sin(2 * w * tau) / (2 * w)) + plan.B * (std::sin(w * tau) - std::sin(3 * w * tau) / 3.0) / w;
+  s = plan.A * (tau * tau / 2.0 + (std::cos(2 * w * tau) - 1.0) / (4 * w * w)) +
+      plan.B * ((1.0 - std::cos(w * tau)) - (1.0 - std::cos(3 * w * tau)) / 9.0) / (w * w);
+}
+
+PathSample evaluate(const HalfCirclePlan& plan, double t) {
+  PathSample p;
+  const double tau = std::clamp(t - plan.t_start, 0.0, plan.t_capture - plan.t_start);
+  profile(plan, tau, p.s, p.sd, p.sdd);
+  const double sig = p.s / plan.radius;
+  const double c = std::cos(sig), s = std::sin(sig);
+  const Vector2d tangent = -s * plan.w - c * plan.u;   // d(point)/d(sig), unit
+  const Vector2d normal = -c * plan.w + s * plan.u;    // toward the centre
+  p.x = plan.center_world + plan.radius * (c * plan.w - s * plan.u);
+  p.v = p.sd * tangent;
+  p.a = p.sdd * tangent + (p.sd * p.sd / plan.radius) * normal;
+  return p;
+}
+
+}  // namespace capture

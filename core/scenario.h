@@ -1,0 +1,57 @@
+// The core's plain description of one capture scenario (SI units). Built from
+// the capture.v1.Scenario message by scenario/convert.h; the core never sees
+// protobuf.
+#pragma once
+
+#include <string>
+
+#include "core/model.h"
+#include "core/planners.h"
+#include "core/solvers.h"
+
+namespace capture {
+
+enum class CaptureMethod { kParametric, kFreeShape };
+
+struct CaptureOptions {
+  CaptureMethod method = CaptureMethod::kFreeShape;
+  double kp = 7.7;                    ///< [1/s^2] free-shape position gain
+  double kd = 5.0;                    ///< [1/s]   free-shape velocity gain
+  double position_tolerance = 1e-3;   ///< [m]
+  double velocity_tolerance = 1e-3;   ///< [m/s]
+  double hold = 1.0;                  ///< [s] tracking after capture, then the run ends
+  double path_kp = 25.0;              ///< [1/s^2] parametric: feedback around the planned path
+  double path_kd = 10.0;              ///< [1/s]
+};
+
+struct SimOptions {
+  double dt = 1e-3;              ///< [s] RK4 step
+  double duration = 20.0;        ///< [s]
+  double control_rate = 0.0;     ///< [Hz] 0: continuous (controller inside every RK4 stage)
+  double output_rate = 100.0;    ///< [Hz] trajectory rows
+  double realtime_factor = 0.0;  ///< 0: as fast as possible; 1: simulated time = wall time
+};
+
+struct InitialState {
+  Vector3d base_pose = Vector3d::Zero();      ///< [m, m, rad] (x, y, theta) of the base CoM
+  Vector3d base_velocity = Vector3d::Zero();  ///< [m/s, m/s, rad/s]
+  VecX q;                                     ///< [rad] dim n
+  VecX qd;                                    ///< [rad/s] dim n
+};
+
+struct Scenario {
+  std::string name;
+  Model model;
+  InitialState initial;
+  TargetMotion target;
+  CaptureOptions capture;
+  SolverOptions solver;
+  SimOptions sim;
+};
+
+/// The paper's case: reference robot, q = [pi/2, -pi/2, -pi/2], target at
+/// heading_deg (45 or 0) passing 0.3 m from the end-effector, reaching the
+/// capture point 6 s after the start at 0.1 m/s.
+Scenario paper_case(double heading_deg, CaptureMethod method, SolverKind solver);
+
+}  // namespace capture

@@ -1,0 +1,110 @@
+// The run loop: RK4 integration of the forward dynamics of the commanded
+// joint torques, with the capture controller either inside every RK4 stage
+// (continuous, the default) or sampled and held (digital, control_rate > 0).
+//
+// Per evaluation of the right-hand side:
+//   forward_kinematics -> compute_dynamics -> generalized_jacobian
+//   -> controller (half circle / free-shape) -> solve_ik -> qdd_cmd
+//   -> inverse_dynamics_free_floating -> tau -> forward_dynamics(tau) -> vel_dot
+// The reaction on the base is taken from vel_dot (what is integrated), never
+// from the controller's own prediction.
+//
+// ODE state y (dim 2 nv + 1): [pos (nv); vel (nv); s], s the arc length of
+// the actual end-effector path [m].
+#pragma once
+
+#include <cstdint>
+
+#include "core/scenario.h"
+#include "core/summary.h"
+
+namespace capture {
+
+enum class Phase { kApproach, kHold };
+const char* to_string(Phase p);
+
+/// One trajectory row: the state at t and the accelerations, torques and
+/// reactions that the dynamics give at that state under the applied torques.
+struct Sample {
+  double t = 0.0;                                   ///< [s]
+  Vector3d base_pose = Vector3d::Zero();            ///< [m, m, rad] base CoM, world
+  Vector3d base_velocity = Vector3d::Zero();        ///< [m/s, m/s, rad/s]
+  Vector3d base_acceleration = Vector3d::Zero();    ///< [m/s^2, m/s^2, rad/s^2] classical, world
+  VecX q, dq, ddq, tau;                             ///< [rad], [rad/s], [rad/s^2], [N m], dim n
+  Vector2d ee_position = Vector2d::Zero();          ///< [m] world
+  Vector2d ee_velocity = Vector2d::Zero();          ///< [m/s] world
+  Vector2d target_position = Vector2d::Zero();      ///< [m] world
+  Vector2d target_velocity = Vector2d::Zero();      ///< [m/s] world
+  Vector3d reaction = Vector3d::Zero();             ///< [N m, N, N] T about base CoM; F in world
+  double s = 0.0, ds = 0.0, dds = 0.0;              ///< [m], [m/s], [m/s^2] actual ee path
+  double err_pos = 0.0, err_vel = 0.0;              ///< [m], [m/s] |e|, |e_dot|
+  Phase phase = Phase::kApproach;
+};
+
+/// Where a run reports. The core knows no transport: CSV files, DDS and
+/// gRPC streams are sinks given to the loop.
+class SimulationSink {
+ public:
+  virtual ~SimulationSink() = default;
+  virtual void on_sample(const Sample&) {}
+  virtual void on_event(const Event&) {}
+  /// Called before each step at simulated time t [s]. Return false to cancel
+  /// (pacing and cancellation live here).
+  virtual bool on_step(double /*t*/) { return true; }
+};
+
+class Simulator {
+ public:
+  /// Takes a validated scenario. Plans the manoeuvre; a plan that cannot be
+  /// carried out ends the run FAILED before its first step.
+  explicit Simulator(Scenario scenario);
+
+  /// Advances one step (or finishes the run). Returns false once it has ended.
+  /// Allocates nothing.
+  bool step(SimulationSink& sink);
+  /// Steps until the run ends.
+  const Summary& run(SimulationSink& sink);
+
+  const Summary& summary() const { return summary_; }
+  const Scenario& scenario() const { return sc_; }
+  const HalfCirclePlan& plan() const { return plan_; }
+  double time() const { return static_cast<double>(step_) * sc_.sim.dt; }
+  std::int64_t total_steps() const { return total_steps_; }
+  bool finished() const { return summary_.outcome != Outcome::kRunning; }
+
+ private:
+  struct Stage {
+    VecX qdd_cmd, tau, vel_dot;
+    Vector3d reaction = Vector3d::Zero();
+    SolverReport report;
+    SolveStatus status = SolveStatus::kOk;
+  };
+  bool rhs(double t, const VecS& y, VecS& ydot, Stage& st, bool control);
+  Vector2d controller(double t) const;
+  void record_event(EventKind kind, double t, double value, const char* detail = "");
+  void flush_events(SimulationSink& sink);
+  void fail(double t, const char* reason);
+  void finish(Outcome o, double t);
+  void fill_sample(double t, const Stage& st);
+  void update_flags(double t, const SolverReport& r);
+
+  Scenario sc_;
+  Workspace ws_;
+  int n_ = 0, nv_ = 0;
+  std::int64_t step_ = 0, total_steps_ = 0, out_stride_ = 1, ctrl_stride_ = 0, hold_steps_ = 0;
+  std::int64_t capture_step_ = -1;
+  double h_ctrl_ = 0.0;  ///< [s] control period (dt when continuous)
+  VecS y_, k1_, k2_, k3_, k4_, ytmp_;
+  VecX pos_, vel_, lo_, hi_, tau_hold_;
+  Stage row_, stage_;
+  Sample sample_;
+  HalfCirclePlan plan_;
+  bool parametric_ = false;
+  double theta0_ = 0.0, L0_ = 0.0, sum_T2_ = 0.0;
+  Vector2d p0_ = Vector2d::Zero();
+  SolverReport flags_;
+  std::size_t events_sent_ = 0;
+  Summary summary_;
+};
+
+}  // namespace capture

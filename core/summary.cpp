@@ -1,0 +1,35 @@
+#include "core/summary.h"
+
+namespace capture {
+
+const char* to_string(EventKind k) {
+  switch (k) {
+    case EventKind::kPlanned: return "planned";
+    case EventKind::kStartDelayed: return "start_delayed";
+    case EventKind::kRedundancyDeficit: return "redundancy_deficit";
+    case EventKind::kTaskSingularityEnter: return "task_singularity_enter";
+    case EventKind::kTaskSingularityLeave: return "task_singularity_leave";
+    case EventKind::kReactionSingularityEnter: return "reaction_singularity_enter";
+    case EventKind::kReactionSingularityLeave: return "reaction_singularity_leave";
+    case EventKind::kBoundsActive: return "bounds_active";
+    case EventKind::kBoundsInactive: return "bounds_inactive";
+    case EventKind::kReactionRaised: return "reaction_raised";
+    case EventKind::kReactionRestored: return "reaction_restored";
+    case EventKind::kCaptured: return "captured";
+    case EventKind::kFailed: return "failed";
+    case EventKind::kCancelled: return "cancelled";
+  }
+  return "?";
+}
+
+const char* to_string(Outcome o) {
+  switch (o) {
+    case Outcome::kRunning: return "RUNNING";
+    case Outcome::kCompleted: return "COMPLETED";
+    case Outcome::kFailed: return "FAILED";
+    case Outcome::kCancelled: return "CANCELLED";
+  }
+  return "?";
+}
+
+}  // namespace capture

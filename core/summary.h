@@ -1,0 +1,66 @@
+// Run metrics and events, accumulated in place while the run advances.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "core/types.h"
+
+namespace capture {
+
+enum class EventKind {
+  kPlanned,                  ///< parametric plan made (value: capture time [s])
+  kStartDelayed,             ///< parametric start delayed so sdot >= 0 (value: delay [s])
+  kRedundancyDeficit,        ///< WEIGHTED: fewer redundant DOF than weighted reaction rows
+  kTaskSingularityEnter,     ///< J* pseudoinverse damped (value: sigma_min [m])
+  kTaskSingularityLeave,
+  kReactionSingularityEnter, ///< (R P)+ damped: reaction allowed to rise (value: sigma)
+  kReactionSingularityLeave,
+  kBoundsActive,             ///< LSEI bounds changed the LSE solution
+  kBoundsInactive,
+  kReactionRaised,           ///< LSEI: bounds forbid T = 0 (value: |T| [N m])
+  kReactionRestored,
+  kCaptured,                 ///< value: capture time [s]
+  kFailed,                   ///< the run ends FAILED (detail: reason)
+  kCancelled,
+};
+
+const char* to_string(EventKind k);
+
+struct Event {
+  double t = 0.0;     ///< [s]
+  EventKind kind = EventKind::kPlanned;
+  double value = 0.0;
+  std::array<char, 200> detail{};  ///< NUL-terminated
+};
+
+enum class Outcome { kRunning, kCompleted, kFailed, kCancelled };
+const char* to_string(Outcome o);
+
+struct Summary {
+  Outcome outcome = Outcome::kRunning;
+  std::array<char, 200> failure{};  ///< reason when outcome == kFailed
+  bool captured = false;
+  double capture_time = 0.0;              ///< [s]
+  double capture_position_error = 0.0;    ///< [m] |e| at capture
+  double capture_velocity_error = 0.0;    ///< [m/s] |e_dot| at capture
+  double max_abs_reaction_torque = 0.0;   ///< [N m] over every integrator stage
+  double rms_reaction_torque = 0.0;       ///< [N m] over every integrator stage
+  double max_abs_reaction_force = 0.0;    ///< [N] |F| over every integrator stage
+  double base_attitude_drift = 0.0;       ///< [rad] max |theta - theta0|
+  VecX max_abs_dq;                        ///< [rad/s] per joint
+  VecX max_abs_ddq;                       ///< [rad/s^2] per joint
+  double ee_path_length = 0.0;            ///< [m]
+  double linear_momentum_drift = 0.0;     ///< [kg m/s] max |p - p0|
+  double angular_momentum_drift = 0.0;    ///< [kg m^2/s] max |L - L0|, about the world origin
+  std::int64_t steps = 0;
+  double final_time = 0.0;                ///< [s]
+  std::int64_t stages = 0;                ///< right-hand-side evaluations
+  std::vector<Event> events;              ///< reserved up front; see kMaxEvents
+  std::int64_t events_dropped = 0;
+};
+
+inline constexpr std::size_t kMaxEvents = 256;
+
+}  // namespace capture

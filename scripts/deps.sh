@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# One dependency script for every entry point (README commands, .ci/run, deploy/Dockerfile).
+# Installs the Debian 12 packages the build, tests and benchmarks need, only if missing.
+# Usage: scripts/deps.sh [build|test]   (default: test, which is a superset of build)
+set -euo pipefail
+profile="${1:-test}"
+
+build_pkgs=(build-essential cmake ninja-build pkg-config git
+  libeigen3-dev libprotobuf-dev protobuf-compiler libcli11-dev)
+test_pkgs=(libgtest-dev libgmock-dev libbenchmark-dev libmujoco-dev libqhull-dev)
+
+pkgs=("${build_pkgs[@]}")
+if [ "$profile" = "test" ]; then pkgs+=("${test_pkgs[@]}"); fi
+
+missing=()
+for p in "${pkgs[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ "${#missing[@]}" -eq 0 ]; then
+  echo "deps.sh: all ${#pkgs[@]} packages present"
+  exit 0
+fi
+echo "deps.sh: installing ${missing[*]}"
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
