@@ -1,0 +1,188 @@
+// Validation of capture.v1.Scenario: every field, path-named errors.
+#include <cmath>
+#include <sstream>
+
+#include "scenario/scenario_io.h"
+
+namespace capture::io {
+namespace {
+
+std::string num(double v) {
+  std::string s;
+  append_double(s, v);
+  return s;
+}
+
+class Checker {
+ public:
+  std::vector<FieldError> errors;
+  void add(const std::string& field, const std::string& rule) { errors.push_back({field, rule}); }
+  bool finite(const std::string& f, double v) {
+    if (std::isfinite(v)) return true;
+    add(f, "must be a finite number, got " + num(v));
+    return false;
+  }
+  void positive(const std::string& f, double v) {
+    if (finite(f, v) && !(v > 0)) add(f, "must be > 0, got " + num(v));
+  }
+  void non_negative(const std::string& f, double v) {
+    if (finite(f, v) && !(v >= 0)) add(f, "must be >= 0, got " + num(v));
+  }
+  void range(const std::string& f, double v, double lo, double hi, const char* unit) {
+    if (finite(f, v) && !(v >= lo && v <= hi))
+      add(f, "must be within [" + num(lo) + ", " + num(hi) + "] " + unit + ", got " + num(v));
+  }
+};
+
+/// True if period (1/rate) is a whole multiple of dt, within rounding.
+bool whole_multiple(double rate, double dt) {
+  const double k = 1.0 / (rate * dt);
+  return k >= 1.0 - 1e-9 && std::abs(k - std::round(k)) <= 1e-6 * k;
+}
+
+}  // namespace
+
+std::vector<FieldError> validate(const v1::Scenario& s) {
+  Checker c;
+  if (s.name().size() > Limits::kMaxNameLength)
+    c.add("name", "must be at most " + std::to_string(Limits::kMaxNameLength) + " characters");
+
+  // robot
+  if (!s.has_robot()) c.add("robot", "is required");
+  const auto& base = s.robot().base();
+  c.positive("robot.base.mass", base.mass());
+  c.positive("robot.base.inertia", base.inertia());
+  c.finite("robot.base.mount.x", base.mount().x());
+  c.finite("robot.base.mount.y", base.mount().y());
+  const int n = s.robot().links_size();
+  if (n < 1 || n > Limits::kMaxLinks)
+    c.add("robot.links", "must hold 1 to " + std::to_string(Limits::kMaxLinks) + " links, got " + std::to_string(n));
+  for (int i = 0; i < n; ++i) {
+    const auto& L = s.robot().links(i);
+    const std::string p = "robot.links[" + std::to_string(i) + "]";
+    c.positive(p + ".length", L.length());
+    c.positive(p + ".mass", L.mass());
+    c.finite(p + ".com", L.com());
+    c.positive(p + ".inertia", L.inertia());
+    if (L.has_limits()) {
+      const auto& lim = L.limits();
+      const std::string lp = p + ".limits";
+      if (lim.has_q_min()) c.finite(lp + ".q_min", lim.q_min());
+      if (lim.has_q_max()) c.finite(lp + ".q_max", lim.q_max());
+      if (lim.has_qd_max()) c.positive(lp + ".qd_max", lim.qd_max());
+      if (lim.has_qdd_min()) c.finite(lp + ".qdd_min", lim.qdd_min());
+      if (lim.has_qdd_max()) c.finite(lp + ".qdd_max", lim.qdd_max());
+      if (lim.has_q_min() && lim.has_q_max() && !(lim.q_min() < lim.q_max()))
+        c.add(lp, "q_min must be < q_max, got " + num(lim.q_min()) + " >= " + num(lim.q_max()));
+      if (lim.has_qdd_min() && lim.has_qdd_max() && !(lim.qdd_min() < lim.qdd_max()))
+        c.add(lp, "qdd_min must be < qdd_max, got " + num(lim.qdd_min()) + " >= " + num(lim.qdd_max()));
+      if (lim.has_qdd_min() && std::isfinite(lim.qdd_min()) && lim.qdd_min() > 0)
+        c.add(lp + ".qdd_min", "must be <= 0 (a joint must be able to stop), got " + num(lim.qdd_min()));
+      if (lim.has_qdd_max() && std::isfinite(lim.qdd_max()) && lim.qdd_max() < 0)
+        c.add(lp + ".qdd_max", "must be >= 0 (a joint must be able to stop), got " + num(lim.qdd_max()));
+    }
+  }
+
+  // initial state
+  const auto& in = s.initial_state();
+  c.finite("initial_state.base.x", in.base().x());
+  c.finite("initial_state.base.y", in.base().y());
+  c.finite("initial_state.base.theta", in.base().theta());
+  c.finite("initial_state.base_velocity.vx", in.base_velocity().vx());
+  c.finite("initial_state.base_velocity.vy", in.base_velocity().vy());
+  c.finite("initial_state.base_velocity.omega", in.base_velocity().omega());
+  if (in.q_size() != n)
+    c.add("initial_state.q", "must hold one angle per link (" + std::to_string(n) + "), got " + std::to_string(in.q_size()));
+  for (int i = 0; i < in.q_size(); ++i) {
+    const std::string p = "initial_state.q[" + std::to_string(i) + "]";
+    if (c.finite(p, in.q(i)) && i < n && s.robot().links(i).has_limits()) {
+      const auto& lim = s.robot().links(i).limits();
+      if ((lim.has_q_min() && in.q(i) < lim.q_min()) || (lim.has_q_max() && in.q(i) > lim.q_max()))
+        c.add(p, "must lie within robot.links[" + std::to_string(i) + "].limits [q_min, q_max]");
+    }
+  }
+  if (in.qd_size() != 0 && in.qd_size() != n)
+    c.add("initial_state.qd", "must be empty (at rest) or hold one rate per link (" + std::to_string(n) + "), got " +
+                                  std::to_string(in.qd_size()));
+  for (int i = 0; i < in.qd_size(); ++i) c.finite("initial_state.qd[" + std::to_string(i) + "]", in.qd(i));
+
+  // target
+  if (!s.has_target()) c.add("target", "is required");
+  c.finite("target.position.x", s.target().position().x());
+  c.finite("target.position.y", s.target().position().y());
+  c.finite("target.heading", s.target().heading());
+  c.range("target.speed", s.target().speed(), 0.0, 100.0, "m/s");
+
+  // capture
+  const auto& cap = s.capture();
+  if (cap.method() == v1::Capture::METHOD_UNSPECIFIED) c.add("capture.method", "is required: PARAMETRIC or FREE_SHAPE");
+  if (cap.method() == v1::Capture::PARAMETRIC && std::isfinite(s.target().speed()) && s.target().speed() <= 0)
+    c.add("target.speed", "must be > 0 for the PARAMETRIC method (the half circle ends at the target's speed)");
+  if (cap.has_kp()) c.positive("capture.kp", cap.kp());
+  if (cap.has_kd()) c.positive("capture.kd", cap.kd());
+  if (cap.has_position_tolerance()) c.positive("capture.position_tolerance", cap.position_tolerance());
+  if (cap.has_velocity_tolerance()) c.positive("capture.velocity_tolerance", cap.velocity_tolerance());
+  if (cap.has_hold()) c.non_negative("capture.hold", cap.hold());
+  if (cap.has_path_kp()) c.non_negative("capture.path_kp", cap.path_kp());
+  if (cap.has_path_kd()) c.non_negative("capture.path_kd", cap.path_kd());
+
+  // solver
+  const auto& sol = s.solver();
+  if (sol.kind() == v1::Solver::KIND_UNSPECIFIED) {
+    c.add("solver.kind", "is required: LS, LSE, LSEI or WEIGHTED");
+  } else if (n >= 1 && n <= Limits::kMaxLinks) {
+    const SolverKind k = static_cast<SolverKind>(sol.kind() - 1);
+    if (n < min_links(k))
+      c.add("solver.kind", std::string(to_string(k)) + " needs at least " + std::to_string(min_links(k)) +
+                               " links (2-D position task" + (k == SolverKind::kLS ? "" : " plus one redundant DOF against the base torque") +
+                               "), the robot has " + std::to_string(n));
+  }
+  if (sol.has_torque_weight()) c.non_negative("solver.torque_weight", sol.torque_weight());
+  if (sol.has_force_weight()) c.non_negative("solver.force_weight", sol.force_weight());
+  if (sol.kind() == v1::Solver::WEIGHTED && sol.has_torque_weight() && sol.has_force_weight() &&
+      sol.torque_weight() == 0 && sol.force_weight() == 0)
+    c.add("solver", "WEIGHTED needs a non-zero torque_weight or force_weight");
+  if (sol.has_task_sigma_threshold()) c.positive("solver.task_sigma_threshold", sol.task_sigma_threshold());
+  if (sol.has_task_damping()) c.positive("solver.task_damping", sol.task_damping());
+  if (sol.has_reaction_sigma_threshold()) c.positive("solver.reaction_sigma_threshold", sol.reaction_sigma_threshold());
+  if (sol.has_reaction_damping()) c.positive("solver.reaction_damping", sol.reaction_damping());
+
+  // sim
+  const auto& sim = s.sim();
+  const double dt = sim.has_dt() ? sim.dt() : SimOptions{}.dt;
+  bool dt_ok = true;
+  if (sim.has_dt()) {
+    const std::size_t before = c.errors.size();
+    c.range("sim.dt", sim.dt(), Limits::kMinDt, Limits::kMaxDt, "s");
+    if (!(sim.dt() > 0) && std::isfinite(sim.dt()) && c.errors.size() > before)
+      c.errors.back().rule = "must be > 0 (and within [" + num(Limits::kMinDt) + ", " + num(Limits::kMaxDt) + "] s), got " + num(sim.dt());
+    dt_ok = c.errors.size() == before;
+  }
+  const std::size_t before_duration = c.errors.size();
+  c.positive("sim.duration", sim.duration());
+  if (c.errors.size() == before_duration) {
+    if (sim.duration() > Limits::kMaxDuration)
+      c.add("sim.duration", "must be at most " + num(Limits::kMaxDuration) + " s, got " + num(sim.duration()));
+    else if (dt_ok && sim.duration() / dt > Limits::kMaxSteps)
+      c.add("sim.duration", "duration / dt = " + num(std::ceil(sim.duration() / dt)) + " steps exceeds the limit of " +
+                                num(Limits::kMaxSteps));
+  }
+  if (sim.has_control_rate() && c.finite("sim.control_rate", sim.control_rate())) {
+    if (sim.control_rate() < 0) c.add("sim.control_rate", "must be >= 0 (0: continuous), got " + num(sim.control_rate()));
+    else if (sim.control_rate() > 0 && dt_ok && !whole_multiple(sim.control_rate(), dt))
+      c.add("sim.control_rate", "the control period 1/control_rate must be a whole multiple of sim.dt (" + num(dt) + " s)");
+  }
+  if (sim.has_output_rate()) {
+    const std::size_t before = c.errors.size();
+    c.positive("sim.output_rate", sim.output_rate());
+    if (c.errors.size() == before && dt_ok && !whole_multiple(sim.output_rate(), dt))
+      c.add("sim.output_rate", "the output period 1/output_rate must be a whole multiple of sim.dt (" + num(dt) + " s)");
+    else if (c.errors.size() == before && std::isfinite(sim.duration()) &&
+             sim.duration() * sim.output_rate() > Limits::kMaxOutputRows)
+      c.add("sim.output_rate", "duration * output_rate exceeds the limit of " + num(Limits::kMaxOutputRows) + " rows");
+  }
+  if (sim.has_realtime_factor()) c.range("sim.realtime_factor", sim.realtime_factor(), 0.0, Limits::kMaxRealtimeFactor, "");
+  return c.errors;
+}
+
+}  // namespace capture::io
