@@ -18,13 +18,13 @@ PlanOutcome fail(PlanError e, const char* fmt, Args... args) {
 }
 
 double compute_min_length_ratio() {
-  // sdot / v = f(tau) + (3/4)(kappa - 1/2) sin^3(pi tau), f = tau - sin(2 pi tau)/(2 pi)
+  // sdot / v = f(tau) + (3 pi/4)(kappa - 1/2) sin^3(pi tau), f = tau - sin(2 pi tau)/(2 pi)
   // (because sin x - sin 3x / 3 = (4/3) sin^3 x). sdot >= 0 for all tau iff
-  // kappa >= max_tau [1/2 - f / ((3/4) sin^3)].
+  // kappa >= max_tau [1/2 - f / ((3 pi/4) sin^3)].
   auto need = [](double tau) {
     const double f = tau - std::sin(2 * kPi * tau) / (2 * kPi);
     const double s3 = std::pow(std::sin(kPi * tau), 3);
-    return 0.5 - f / (0.75 * s3);
+    return 0.5 - f / (0.75 * kPi * s3);
   };
   double best = -kInf, best_tau = 0.0;
   for (int i = 1; i < 4000; ++i) {

@@ -230,7 +230,12 @@ bool Simulator::step(SimulationSink& sink) {
     flush_events(sink);
     return false;
   }
-  if (control_now) update_flags(t, row_.report);
+  if (control_now) {
+    update_flags(t, row_.report);
+    summary_.min_task_sigma = std::min(summary_.min_task_sigma, row_.report.task_sigma);
+    if (sc_.solver.kind != SolverKind::kLS)
+      summary_.min_reaction_sigma = std::min(summary_.min_reaction_sigma, row_.report.reaction_sigma_relative);
+  }
 
   fill_sample(t, row_);
   const Momentum mom = momentum(ws_);

@@ -25,7 +25,8 @@ double task_pinv(const Mat2X& J, const SolverOptions& opt, Eigen::Matrix<double,
   const double s_min = std::sqrt(std::max(es.eigenvalues()[0], 0.0));
   const double l2 = damping_sq(s_min, opt.task_sigma_threshold, opt.task_damping);
   damped = l2 > 0.0;
-  Jp.noalias() = J.transpose() * (JJt + l2 * Matrix2d::Identity()).inverse();
+  const Matrix2d inv = (JJt + l2 * Matrix2d::Identity()).inverse();
+  Jp.noalias() = J.transpose() * inv;
   return s_min;
 }
 
@@ -49,6 +50,7 @@ void reactionless(const Mat2X& J, const PinvT& Jp, const MatRX& R, const VecR& r
     const double s = G.norm();
     const double l2 = damping_sq(s, eps, lmax);
     rep.reaction_sigma = s;
+    rep.reaction_sigma_relative = s / scale;
     rep.reaction_damped = l2 > 0.0;
     qdd.noalias() -= G.transpose() * (resid[0] / (s * s + l2));
     return;
@@ -70,6 +72,7 @@ void reactionless(const Mat2X& J, const PinvT& Jp, const MatRX& R, const VecR& r
     if (l2 > 0.0) rep.reaction_damped = true;
     if (s * s + l2 > 0.0) g[k] = 1.0 / (s * s + l2);
   }
+  rep.reaction_sigma_relative = rep.reaction_sigma / scale;
   Eigen::Matrix3d Vt = es.eigenvectors();
   Vector3d res3 = Vector3d::Zero();
   res3.head(m) = resid;

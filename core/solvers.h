@@ -26,11 +26,11 @@ struct SolverOptions {
   double force_weight = 1.0;   ///< WEIGHTED: weight of Fx and Fy [1/N]
   /// Smallest singular value of J* [m] (per rad of joint motion) below which
   /// J*+ is damped, and the damping at a singular J*.
-  double task_sigma_threshold = 1e-3;
-  double task_damping = 1e-2;
+  double task_sigma_threshold = 0.02;
+  double task_damping = 0.02;
   /// Same for R P = R (I - J*+ J*), relative to |R| (Frobenius).
-  double reaction_sigma_threshold = 1e-3;
-  double reaction_damping = 1e-2;
+  double reaction_sigma_threshold = 0.1;
+  double reaction_damping = 0.1;
 };
 
 /// Least number of links a solver needs for the 2-D position task.
@@ -43,6 +43,7 @@ struct SolverReport {
   bool reaction_raised = false;   ///< LSEI: bounds forbid T = 0; T is the closest feasible
   double task_sigma = 0.0;        ///< smallest singular value of J* [m]
   double reaction_sigma = 0.0;    ///< smallest structural singular value of R P
+  double reaction_sigma_relative = 0.0;  ///< reaction_sigma / |R|
   int infeasible_joint = -1;      ///< LSEI: joint whose bounds cross (lo > hi), else -1
 };
 

@@ -54,6 +54,8 @@ struct Summary {
   double ee_path_length = 0.0;            ///< [m]
   double linear_momentum_drift = 0.0;     ///< [kg m/s] max |p - p0|
   double angular_momentum_drift = 0.0;    ///< [kg m^2/s] max |L - L0|, about the world origin
+  double min_task_sigma = kInf;           ///< [m] smallest singular value of J* met
+  double min_reaction_sigma = kInf;       ///< smallest structural sigma of R P met, relative to |R|
   std::int64_t steps = 0;
   double final_time = 0.0;                ///< [s]
   std::int64_t stages = 0;                ///< right-hand-side evaluations

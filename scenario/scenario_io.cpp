@@ -195,6 +195,8 @@ v1::RunSummary to_proto(const Summary& s, const Scenario& sc) {
   p.set_ee_path_length(s.ee_path_length);
   p.set_linear_momentum_drift(s.linear_momentum_drift);
   p.set_angular_momentum_drift(s.angular_momentum_drift);
+  p.set_min_task_sigma(std::isfinite(s.min_task_sigma) ? s.min_task_sigma : 0.0);
+  p.set_min_reaction_sigma(std::isfinite(s.min_reaction_sigma) ? s.min_reaction_sigma : 0.0);
   p.set_steps(s.steps);
   p.set_final_time(s.final_time);
   for (const Event& e : s.events) {

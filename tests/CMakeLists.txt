@@ -1,1 +1,33 @@
+find_package(GTest REQUIRED)
+find_package(mujoco REQUIRED)
+include(GoogleTest)
 
+# One test binary per algorithm area; CTest labels select what fits:
+#   unit         fast, pure core
+#   integration  whole runs, files, the CLI
+#   slow         longer runs (still seconds)
+function(capture_test name labels)
+  add_executable(${name} ${name}.cpp)
+  target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE CAPTURE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  gtest_discover_tests(${name} PROPERTIES LABELS "${labels}" DISCOVERY_TIMEOUT 60)
+endfunction()
+
+capture_test(test_dynamics "unit" capture_core)
+capture_test(test_kinematics "unit" capture_core)
+capture_test(test_solvers "unit" capture_core)
+capture_test(test_planners "unit" capture_core)
+capture_test(test_mujoco "unit;peer" capture_core mujoco::mujoco)
+capture_test(test_no_alloc "unit" capture_core)
+capture_test(test_validation "unit" capture_scenario)
+capture_test(test_paper_cases "integration;slow" capture_scenario)
+
+# The CLI as a user runs it.
+set(SIM $<TARGET_FILE:capture-sim>)
+set(SC ${PROJECT_SOURCE_DIR}/scenarios)
+add_test(NAME cli.validate_ok COMMAND ${SIM} validate ${SC}/paper_t1_45deg_parametric_lse.json)
+add_test(NAME cli.validate_bad COMMAND ${CMAKE_COMMAND} -DSIM=${SIM} -DSRC=${PROJECT_SOURCE_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_bad
+  -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_validate_bad.cmake)
+add_test(NAME cli.run_and_compare COMMAND ${CMAKE_COMMAND} -DSIM=${SIM} -DSRC=${PROJECT_SOURCE_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_run
+  -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_run.cmake)
+set_tests_properties(cli.validate_ok cli.validate_bad cli.run_and_compare PROPERTIES LABELS "integration")

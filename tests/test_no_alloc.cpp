@@ -1,0 +1,64 @@
+// The step loop performs no heap allocation, for every solver and both
+// control modes. Global operator new is replaced to count.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+#include "core/simulator.h"
+
+namespace {
+std::atomic<long> g_allocs{0};
+std::atomic<bool> g_counting{false};
+}  // namespace
+
+void* operator new(std::size_t n) {
+  if (g_counting.load(std::memory_order_relaxed)) g_allocs.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace capture {
+namespace {
+
+long allocations_over_steps(Scenario sc, int steps) {
+  Simulator sim(std::move(sc));
+  SimulationSink sink;
+  for (int i = 0; i < 10; ++i) sim.step(sink);  // past start-up
+  g_allocs = 0;
+  g_counting = true;
+  for (int i = 0; i < steps && sim.step(sink); ++i) {
+  }
+  g_counting = false;
+  return g_allocs.load();
+}
+
+TEST(NoAllocation, StepLoopAllocatesNothing) {
+  for (auto method : {CaptureMethod::kParametric, CaptureMethod::kFreeShape})
+    for (auto kind : {SolverKind::kLS, SolverKind::kLSE, SolverKind::kLSEI, SolverKind::kWeighted}) {
+      Scenario sc = paper_case(45, method, kind);
+      EXPECT_EQ(allocations_over_steps(sc, 2000), 0) << to_string(kind);
+    }
+}
+
+TEST(NoAllocation, ActiveBoundsAndDigitalControlAllocateNothing) {
+  Scenario sc = paper_case(0, CaptureMethod::kFreeShape, SolverKind::kLSEI);
+  for (auto& L : sc.model.links) L.limits.qdd_max = 0.05, L.limits.qdd_min = -0.05;
+  EXPECT_EQ(allocations_over_steps(sc, 500), 0);
+  Scenario dig = paper_case(0, CaptureMethod::kParametric, SolverKind::kLSE);
+  dig.sim.control_rate = 100;
+  EXPECT_EQ(allocations_over_steps(dig, 500), 0);
+  // The counter is live: an allocation in the window is seen.
+  g_allocs = 0;
+  g_counting = true;
+  auto* p = new std::vector<int>(100);
+  g_counting = false;
+  delete p;
+  EXPECT_GT(g_allocs.load(), 0);
+}
+
+}  // namespace
+}  // namespace capture

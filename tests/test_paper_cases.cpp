@@ -1,0 +1,167 @@
+// The paper's four cases (and their LS twins), from the shipped scenario
+// files through the same path capture-sim takes.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <map>
+
+#include "scenario/scenario_io.h"
+
+namespace capture {
+namespace {
+
+Scenario load(const std::string& name) {
+  std::string text, err;
+  EXPECT_TRUE(io::read_file(std::string(CAPTURE_SOURCE_DIR) + "/scenarios/" + name + ".json", text, err)) << err;
+  v1::Scenario msg;
+  io::FieldError fe;
+  EXPECT_TRUE(io::parse_scenario_json(text, msg, fe)) << fe.to_string();
+  EXPECT_TRUE(io::validate(msg).empty());
+  return io::to_core(msg);
+}
+
+/// Collects the CSV text and the events of a run.
+struct TextSink : SimulationSink {
+  std::string csv;
+  std::vector<Event> events;
+  void on_sample(const Sample& s) override {
+    io::append_csv_row(line, s);
+    csv += line + "\n";
+    line.clear();
+  }
+  void on_event(const Event& e) override { events.push_back(e); }
+  std::string line;
+};
+
+const std::map<std::string, Summary>& results() {
+  static const auto* r = [] {
+    auto* m = new std::map<std::string, Summary>;
+    for (const char* t : {"t1_45deg", "t2_0deg"})
+      for (const char* meth : {"parametric", "free_shape"})
+        for (const char* s : {"lse", "ls"}) {
+          const std::string name = std::string("paper_") + t + "_" + meth + "_" + s;
+          Simulator sim(load(name));
+          SimulationSink sink;
+          (*m)[name] = sim.run(sink);
+        }
+    return m;
+  }();
+  return *r;
+}
+
+TEST(PaperCases, AllFourAreCapturedWithinToleranceWithoutReaction) {
+  for (const char* t : {"t1_45deg", "t2_0deg"})
+    for (const char* meth : {"parametric", "free_shape"}) {
+      const std::string name = std::string("paper_") + t + "_" + meth + "_lse";
+      const Summary& s = results().at(name);
+      SCOPED_TRACE(name);
+      EXPECT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
+      ASSERT_TRUE(s.captured);
+      EXPECT_LE(s.capture_position_error, 1e-3);
+      EXPECT_LE(s.capture_velocity_error, 1e-3);
+      EXPECT_LT(s.max_abs_reaction_torque, 1e-6);
+      EXPECT_LT(s.base_attitude_drift, 1e-6);
+      // The run ends after the hold.
+      EXPECT_NEAR(s.final_time, s.capture_time + 1.0, 1e-9);
+      // Free-floating invariants hold along the controlled motion too.
+      EXPECT_LT(s.linear_momentum_drift, 1e-9);
+      EXPECT_LT(s.angular_momentum_drift, 1e-9);
+    }
+}
+
+TEST(PaperCases, LeastSquaresShowsClearReactionAndAttitudeDrift) {
+  for (const char* t : {"t1_45deg", "t2_0deg"})
+    for (const char* meth : {"parametric", "free_shape"}) {
+      const std::string name = std::string("paper_") + t + "_" + meth + "_ls";
+      const Summary& s = results().at(name);
+      SCOPED_TRACE(name);
+      EXPECT_TRUE(s.captured);
+      EXPECT_GT(s.max_abs_reaction_torque, 0.1);
+      EXPECT_GT(s.base_attitude_drift, 0.01);
+    }
+}
+
+TEST(PaperCases, FreeShapeCapturesEarlierThanParametric) {
+  for (const char* t : {"t1_45deg", "t2_0deg"}) {
+    const std::string base = std::string("paper_") + t + "_";
+    EXPECT_LT(results().at(base + "free_shape_lse").capture_time, results().at(base + "parametric_lse").capture_time);
+  }
+}
+
+TEST(PaperCases, ParametricCapturesWhenTheTargetReachesTheCapturePoint) {
+  for (const char* t : {"t1_45deg", "t2_0deg"}) {
+    const Summary& s = results().at(std::string("paper_") + t + "_parametric_lse");
+    EXPECT_NEAR(s.capture_time, 6.0, 0.05);
+  }
+}
+
+TEST(PaperCases, SameScenarioGivesTheSameBits) {
+  Scenario sc = load("paper_t1_45deg_free_shape_lse");
+  TextSink a, b;
+  Simulator(sc).run(a);
+  Simulator(sc).run(b);
+  EXPECT_GT(a.csv.size(), 10000u);
+  EXPECT_EQ(a.csv, b.csv);
+}
+
+TEST(PaperCases, CsvNumbersRoundTrip) {
+  Scenario sc = load("paper_t2_0deg_parametric_lse");
+  sc.sim.duration = 1.0;
+  TextSink a;
+  Simulator(sc).run(a);
+  std::size_t pos = 0, fields = 0;
+  while (pos < a.csv.size()) {
+    std::size_t end = a.csv.find_first_of(",\n", pos);
+    const std::string tok = a.csv.substr(pos, end - pos);
+    const double v = std::strtod(tok.c_str(), nullptr);
+    std::string again;
+    io::append_double(again, v);
+    ASSERT_EQ(again, tok);
+    pos = end + 1;
+    ++fields;
+  }
+  EXPECT_GT(fields, 1000u);
+}
+
+/// Digital control: torque held over the control period. The reaction is
+/// null only at the sampling instants; attitude drift is first order in the
+/// period, so it halves when the period halves.
+TEST(PaperCases, DigitalControlDriftHalvesWithThePeriod) {
+  double drift[3];
+  int k = 0;
+  for (double rate : {50.0, 100.0, 200.0}) {
+    Scenario sc = load("paper_t1_45deg_parametric_lse");
+    sc.sim.control_rate = rate;
+    SimulationSink sink;
+    const Summary s = Simulator(sc).run(sink);
+    EXPECT_TRUE(s.captured);
+    EXPECT_GT(s.max_abs_reaction_torque, 1e-6);  // not hidden between samples
+    drift[k++] = s.base_attitude_drift;
+  }
+  EXPECT_NEAR(drift[0] / drift[1], 2.0, 0.3) << drift[0] << " " << drift[1];
+  EXPECT_NEAR(drift[1] / drift[2], 2.0, 0.3) << drift[1] << " " << drift[2];
+}
+
+/// The target line 0.3 m below-right of the end-effector at 45 degrees,
+/// with free-shape, drives the reference robot into a singularity. The
+/// policy: events, no NaN, and either completion or FAILED with a reason.
+TEST(PaperCases, SingularApproachFollowsThePolicy) {
+  Scenario sc = load("paper_t1_45deg_free_shape_lse");
+  // The 45-degree line mirrored to the other side of the end-effector.
+  sc.target.position0_world = Vector2d(1.25, 0.0) + 0.3 * Vector2d(std::sqrt(0.5), -std::sqrt(0.5)) -
+                              0.6 * Vector2d(std::sqrt(0.5), std::sqrt(0.5));
+  TextSink sink;
+  Simulator sim(sc);
+  const Summary& s = sim.run(sink);
+  EXPECT_NE(s.outcome, Outcome::kRunning);
+  if (s.outcome == Outcome::kFailed) EXPECT_GT(std::strlen(s.failure.data()), 10u);
+  EXPECT_EQ(sink.csv.find("nan"), std::string::npos);
+  EXPECT_EQ(sink.csv.find("inf"), std::string::npos);
+  bool singular_event = false;
+  for (const Event& e : s.events)
+    singular_event |= e.kind == EventKind::kReactionSingularityEnter || e.kind == EventKind::kTaskSingularityEnter;
+  EXPECT_TRUE(singular_event);
+}
+
+}  // namespace
+}  // namespace capture

@@ -1,0 +1,120 @@
+// The half-circle plan and its cosine-combination profile.
+#include <gtest/gtest.h>
+
+#include <numbers>
+
+#include "core/dynamics.h"
+#include "core/kinematics.h"
+#include "core/planners.h"
+
+namespace capture {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+HalfCirclePlan make_plan(const TargetMotion& tg, const Vector2d& x0, PlanOutcome* out = nullptr) {
+  HalfCirclePlan plan;
+  const PlanOutcome o = plan_half_circle(tg, x0, 0.0, virtual_workspace(reference_robot()), Vector2d(0.1, 0.0),
+                                         Vector2d::Zero(), 0.0, plan);
+  if (out) *out = o;
+  return plan;
+}
+
+TargetMotion paper_target(double heading_deg, double speed = 0.1) {
+  TargetMotion t;
+  t.heading = heading_deg * kPi / 180;
+  t.speed = speed;
+  t.position0_world = heading_deg == 0 ? Vector2d(0.65, 0.3) : Vector2d(0.613604, -0.212132);
+  return t;
+}
+
+TEST(HalfCircle, GeometryOfThePaperCase) {
+  for (double hd : {45.0, 0.0}) {
+    PlanOutcome o;
+    const HalfCirclePlan p = make_plan(paper_target(hd), Vector2d(1.25, 0.0), &o);
+    ASSERT_EQ(o.error, PlanError::kNone) << o.reason.data();
+    EXPECT_NEAR(p.t_capture, 6.0, 1e-5);
+    EXPECT_NEAR(p.radius, 0.15, 1e-6);
+    EXPECT_DOUBLE_EQ(p.delay, 0.0);
+    // Capture point on the target line, reached by the target at t_capture.
+    EXPECT_LT((p.capture_world - paper_target(hd).position(p.t_capture)).norm(), 1e-12);
+    const PathSample s0 = evaluate(p, 0.0), sT = evaluate(p, p.t_capture);
+    EXPECT_LT((s0.x - Vector2d(1.25, 0.0)).norm(), 1e-12);
+    EXPECT_LT(s0.v.norm(), 1e-15);
+    EXPECT_LT((sT.x - p.capture_world).norm(), 1e-9);
+    // Tangent to the target line with the target's velocity.
+    EXPECT_LT((sT.v - paper_target(hd).velocity()).norm(), 1e-9);
+    EXPECT_NEAR(sT.s, kPi * p.radius, 1e-9);
+    EXPECT_NEAR(sT.sdd, 0.0, 1e-12);
+  }
+}
+
+TEST(HalfCircle, ProfileDerivativesAreConsistent) {
+  const HalfCirclePlan p = make_plan(paper_target(45), Vector2d(1.25, 0.0));
+  const double h = 1e-5;
+  for (double t = 0.1; t < 5.9; t += 0.37) {
+    const PathSample a = evaluate(p, t - h), b = evaluate(p, t), c = evaluate(p, t + h);
+    EXPECT_NEAR((c.s - a.s) / (2 * h), b.sd, 1e-8);
+    EXPECT_NEAR((c.sd - a.sd) / (2 * h), b.sdd, 1e-8);
+    EXPECT_LT(((c.x - a.x) / (2 * h) - b.v).norm(), 1e-8);
+    EXPECT_LT(((c.v - a.v) / (2 * h) - b.a).norm(), 1e-7);
+    EXPECT_GE(b.sd, 0.0);
+  }
+}
+
+TEST(HalfCircle, LateTargetDelaysTheStartJustEnoughToKeepSdotNonNegative) {
+  TargetMotion tg = paper_target(0);
+  tg.position0_world = {-3.0, 0.3};  // far up the line: pi R is short for the travel time, the plain profile would back up
+  PlanOutcome o;
+  const HalfCirclePlan p = make_plan(tg, Vector2d(1.25, 0.0), &o);
+  ASSERT_EQ(o.error, PlanError::kNone);
+  EXPECT_GT(p.delay, 0.0);
+  double min_sd = kInf;
+  for (double t = p.t_start; t <= p.t_capture; t += 1e-3) min_sd = std::min(min_sd, evaluate(p, t).sd);
+  EXPECT_GE(min_sd, -1e-12);
+  EXPECT_LT(min_sd, 1e-3 * tg.speed);  // the least delay: sdot touches zero
+  // One percent less delay and sdot goes negative.
+  HalfCirclePlan q = p;
+  q.t_start -= 0.01 * p.delay;
+  const double T = q.t_capture - q.t_start;
+  q.A = tg.speed / T;
+  q.B = 9 * kPi * kPi * (kPi * q.radius - tg.speed * T / 2) / (16 * T * T);
+  double min_q = kInf;
+  for (double t = q.t_start; t <= q.t_capture; t += 1e-3) min_q = std::min(min_q, evaluate(q, t).sd);
+  EXPECT_LT(min_q, 0.0);
+}
+
+TEST(HalfCircle, InfeasiblePlansSayWhy) {
+  PlanOutcome o;
+  TargetMotion passed = paper_target(0);
+  passed.heading = kPi;  // moving away
+  make_plan(passed, Vector2d(1.25, 0.0), &o);
+  EXPECT_EQ(o.error, PlanError::kTargetPassed);
+  EXPECT_NE(std::string(o.reason.data()).find("already passed"), std::string::npos);
+
+  TargetMotion far = paper_target(0);
+  far.position0_world = {-5.0, 4.0};
+  make_plan(far, Vector2d(1.25, 0.0), &o);
+  EXPECT_EQ(o.error, PlanError::kUnreachable);
+  EXPECT_NE(std::string(o.reason.data()).find("workspace"), std::string::npos);
+
+  TargetMotion on_line = paper_target(0);
+  on_line.position0_world = {0.0, 0.0};
+  make_plan(on_line, Vector2d(1.25, 0.0), &o);
+  EXPECT_EQ(o.error, PlanError::kOnTargetLine);
+}
+
+TEST(VirtualWorkspace, ReachMatchesTheStretchedArmAboutTheSystemCom) {
+  // Stretched arm: q = 0 in a line. The distance from the CoM-anchored
+  // virtual base to the end-effector equals r_max.
+  const Model m = reference_robot();
+  Workspace ws = make_workspace(m);
+  VecX pos = VecX::Zero(6), vel = VecX::Zero(6);
+  forward_kinematics(m, ws, pos, vel);
+  const VirtualWorkspace vw = virtual_workspace(m);
+  const Vector2d anchor = system_com(m, ws) + vw.w0_base;
+  EXPECT_NEAR((ws.r_ee_world - anchor).norm(), vw.r_max, 1e-12);
+}
+
+}  // namespace
+}  // namespace capture
