@@ -1,6 +1,7 @@
 #include "core/dynamics.h"
 
 #include <Eigen/LU>
+#include <cmath>
 
 namespace capture {
 namespace {
@@ -66,6 +67,40 @@ inline void vel_from_workspace(const Workspace& ws, VecX& vel) {
   for (int i = 1; i <= ws.n; ++i) vel[kBaseDof + i - 1] = ws.V[i][0] - ws.V[i - 1][0];
 }
 
+/// H = L L^T in plain loops: at nv <= 15 this beats Eigen's dynamic-size LLT
+/// (no block expressions). A non-positive pivot gives NaN, which the run
+/// loop reports as a non-finite state.
+void cholesky(const MatX& H, MatX& L, VecX& inv_diag) {
+  const int nv = static_cast<int>(H.rows());
+  for (int j = 0; j < nv; ++j) {
+    double d = H(j, j);
+    for (int k = 0; k < j; ++k) d -= L(j, k) * L(j, k);
+    const double ljj = std::sqrt(d);
+    L(j, j) = ljj;
+    inv_diag[j] = 1.0 / ljj;
+    for (int i = j + 1; i < nv; ++i) {
+      double s = H(i, j);
+      for (int k = 0; k < j; ++k) s -= L(i, k) * L(j, k);
+      L(i, j) = s * inv_diag[j];
+    }
+  }
+}
+
+/// Solves L L^T x = b in place.
+void cholesky_solve(const MatX& L, const VecX& inv_diag, VecX& x) {
+  const int nv = static_cast<int>(L.rows());
+  for (int i = 0; i < nv; ++i) {
+    double s = x[i];
+    for (int k = 0; k < i; ++k) s -= L(i, k) * x[k];
+    x[i] = s * inv_diag[i];
+  }
+  for (int i = nv - 1; i >= 0; --i) {
+    double s = x[i];
+    for (int k = i + 1; k < nv; ++k) s -= L(k, i) * x[k];
+    x[i] = s * inv_diag[i];
+  }
+}
+
 }  // namespace
 
 Matrix3d spatial_inertia(double m, const Vector2d& c, double I_c) {
@@ -102,15 +137,15 @@ void compute_dynamics(const Model& model, Workspace& ws) {
   // RNEA at vel_dot = 0 for the bias forces.
   vel_from_workspace(ws, ws.scratch);
   newton_euler(ws, ws.scratch, VecX::Zero(ws.nv), ws.A_bias, ws.F_bias, ws.c);
-  ws.H_llt.compute(ws.H);
+  cholesky(ws.H, ws.H_chol, ws.H_chol_inv_diag);
   ws.H_bb_inv = ws.H.topLeftCorner<3, 3>().inverse();
 }
 
 const VecX& forward_dynamics(const Model&, Workspace& ws, const VecX& tau) {
   ws.tau_full.head<3>().setZero();
   ws.tau_full.tail(ws.n) = tau;
-  ws.tau_full -= ws.c;
-  ws.vel_dot = ws.H_llt.solve(ws.tau_full);
+  ws.vel_dot = ws.tau_full - ws.c;
+  cholesky_solve(ws.H_chol, ws.H_chol_inv_diag, ws.vel_dot);
   return ws.vel_dot;
 }
 

@@ -23,6 +23,7 @@ Simulator::Simulator(Scenario scenario) : sc_(std::move(scenario)) {
   h_ctrl_ = ctrl_stride_ > 0 ? static_cast<double>(ctrl_stride_) * dt : dt;
   hold_steps_ = std::llround(sc_.capture.hold / dt);
   parametric_ = sc_.capture.method == CaptureMethod::kParametric;
+  target_velocity_ = sc_.target.velocity();
 
   const int ns = 2 * nv_ + 1;
   for (VecS* v : {&y_, &k1_, &k2_, &k3_, &k4_, &ytmp_}) v->setZero(ns);
@@ -123,7 +124,7 @@ Vector2d Simulator::controller(double t) const {
     return ref.a + sc_.capture.path_kp * (ref.x - x) + sc_.capture.path_kd * (ref.v - v);
   }
   // Free-shape law (paper Eq. 8 with the target's acceleration, zero here).
-  return -sc_.capture.kp * (x - sc_.target.position(t)) - sc_.capture.kd * (v - sc_.target.velocity());
+  return -sc_.capture.kp * (x - target_position(t)) - sc_.capture.kd * (v - target_velocity_);
 }
 
 bool Simulator::rhs(double t, const VecS& y, VecS& ydot, Stage& st, bool control) {
@@ -187,8 +188,8 @@ void Simulator::fill_sample(double t, const Stage& st) {
   s.tau = st.tau;
   s.ee_position = ws_.r_ee_world;
   s.ee_velocity = ws_.v_ee_world;
-  s.target_position = sc_.target.position(t);
-  s.target_velocity = sc_.target.velocity();
+  s.target_position = target_position(t);
+  s.target_velocity = target_velocity_;
   s.reaction = st.reaction;
   s.s = y_[2 * nv_];
   s.ds = ws_.v_ee_world.norm();

@@ -102,6 +102,8 @@ class Simulator {
   bool parametric_ = false;
   double theta0_ = 0.0, L0_ = 0.0, sum_T2_ = 0.0;
   Vector2d p0_ = Vector2d::Zero();
+  Vector2d target_velocity_ = Vector2d::Zero();  ///< [m/s] constant, cached (no trig per stage)
+  Vector2d target_position(double t) const { return sc_.target.position0_world + t * target_velocity_; }
   SolverReport flags_;
   std::size_t events_sent_ = 0;
   Summary summary_;

@@ -20,9 +20,9 @@ double task_pinv(const Mat2X& J, const SolverOptions& opt, Eigen::Matrix<double,
                  bool& damped) {
   // J J^T is 2 x 2: its eigenvalues in closed form give sigma_min exactly.
   const Matrix2d JJt = J * J.transpose();
-  Eigen::SelfAdjointEigenSolver<Matrix2d> es;
-  es.computeDirect(JJt);
-  const double s_min = std::sqrt(std::max(es.eigenvalues()[0], 0.0));
+  const double half_tr = 0.5 * (JJt(0, 0) + JJt(1, 1)), half_diff = 0.5 * (JJt(0, 0) - JJt(1, 1));
+  const double lambda_min = half_tr - std::sqrt(half_diff * half_diff + JJt(0, 1) * JJt(0, 1));
+  const double s_min = std::sqrt(std::max(lambda_min, 0.0));
   const double l2 = damping_sq(s_min, opt.task_sigma_threshold, opt.task_damping);
   damped = l2 > 0.0;
   const Matrix2d inv = (JJt + l2 * Matrix2d::Identity()).inverse();
@@ -37,10 +37,11 @@ using PinvT = Eigen::Matrix<double, Eigen::Dynamic, 2, 0, kMaxDof, 2>;
 /// qdd holds the particular solution q0 = J+ d on entry, the minimiser on exit.
 void reactionless(const Mat2X& J, const PinvT& Jp, const MatRX& R, const VecR& r, const SolverOptions& opt,
                   int n, VecX& qdd, SolverReport& rep) {
-  MatX P = -Jp * J;
-  P.diagonal().array() += 1.0;
   const int m = static_cast<int>(R.rows());
-  MatRX G = R * P;                       // m x n
+  // G = R P with P = I - J+ J, formed without the n x n projector.
+  const Eigen::Matrix<double, Eigen::Dynamic, 2, 0, kMaxReactionRows + 2, 2> RJp = R * Jp;
+  MatRX G = R;
+  G.noalias() -= RJp * J;                // m x n
   const double scale = std::max(R.norm(), 1e-300);
   const double eps = opt.reaction_sigma_threshold * scale;
   const double lmax = opt.reaction_damping * scale;

@@ -10,7 +10,8 @@ Workspace make_workspace(const Model& model) {
   ws.J_ee.setZero(2, nv);
   ws.H.setZero(nv, nv);
   ws.c.setZero(nv);
-  ws.H_llt = Eigen::LLT<MatX>(nv);
+  ws.H_chol.setZero(nv, nv);
+  ws.H_chol_inv_diag.setZero(nv);
   ws.X_base.setZero(3, n);
   ws.J_star.setZero(2, n);
   ws.R_map.setZero(3, n);

@@ -36,7 +36,8 @@ struct Workspace {
   std::array<Force, kMaxLinks + 1> F_bias{};        ///< wrench transmitted into body i at vel_dot = 0
   MatX H;              ///< nv x nv generalized inertia
   VecX c;              ///< nv bias forces (Coriolis, centrifugal)
-  Eigen::LLT<MatX> H_llt;
+  MatX H_chol;         ///< nv x nv lower Cholesky factor of H (H = L L^T)
+  VecX H_chol_inv_diag; ///< nv, 1 / L(i, i)
   Matrix3d H_bb_inv = Matrix3d::Identity();
 
   // ---- computed by generalized_jacobian ---------------------------------

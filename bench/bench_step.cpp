@@ -1,0 +1,65 @@
+// One full simulation step of the reference robot in the default continuous
+// mode (controller + inverse dynamics + forward dynamics at each of the four
+// RK4 stages), through Simulator::step itself, beside MuJoCo's mj_step with
+// RK4 on the same model.
+//
+//   build/bench/bench_step --benchmark_repetitions=15 \
+//     --benchmark_enable_random_interleaving=true --benchmark_report_aggregates_only=true
+#include <benchmark/benchmark.h>
+
+#include <memory>
+
+#include "core/simulator.h"
+#include "tests/mujoco_util.h"
+
+namespace {
+using namespace capture;
+
+/// Steps the paper case; when a run ends (capture + hold), a fresh one starts
+/// with the timer paused, so only steps are timed.
+void run_steps(benchmark::State& state, CaptureMethod method, SolverKind kind) {
+  const Scenario sc = paper_case(45, method, kind);
+  auto sim = std::make_unique<Simulator>(sc);
+  SimulationSink sink;  // no output: the step itself
+  std::int64_t steps = 0, stages = 0;
+  for (auto _ : state) {
+    const std::int64_t before = sim->summary().stages;
+    if (!sim->step(sink)) {  // the final step only observes: restart
+      state.PauseTiming();
+      sim = std::make_unique<Simulator>(sc);
+      state.ResumeTiming();
+      continue;
+    }
+    stages += sim->summary().stages - before;
+    ++steps;
+  }
+  state.counters["stages_per_step"] = static_cast<double>(stages) / static_cast<double>(steps);
+  state.SetItemsProcessed(steps);
+}
+
+void BM_CaptureStep_FreeShape_LSE(benchmark::State& s) { run_steps(s, CaptureMethod::kFreeShape, SolverKind::kLSE); }
+void BM_CaptureStep_Parametric_LSE(benchmark::State& s) { run_steps(s, CaptureMethod::kParametric, SolverKind::kLSE); }
+void BM_CaptureStep_FreeShape_LSEI(benchmark::State& s) { run_steps(s, CaptureMethod::kFreeShape, SolverKind::kLSEI); }
+
+void BM_MujocoStep_RK4(benchmark::State& state) {
+  const Model m = reference_robot();
+  mjModel* mm = test::load_mujoco(m, 1e-3);
+  mjData* d = mj_makeData(mm);
+  d->qpos[3] = 1.5707963267948966;
+  d->qpos[4] = -1.5707963267948966;
+  d->qpos[5] = -1.5707963267948966;
+  for (int i = 0; i < 3; ++i) d->qfrc_applied[3 + i] = 0.1 * (i + 1);
+  for (auto _ : state) mj_step(mm, d);
+  state.SetItemsProcessed(state.iterations());
+  mj_deleteData(d);
+  mj_deleteModel(mm);
+}
+
+BENCHMARK(BM_CaptureStep_FreeShape_LSE);
+BENCHMARK(BM_CaptureStep_Parametric_LSE);
+BENCHMARK(BM_CaptureStep_FreeShape_LSEI);
+BENCHMARK(BM_MujocoStep_RK4);
+
+}  // namespace
+
+BENCHMARK_MAIN();
