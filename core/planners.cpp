@@ -124,10 +124,13 @@ PlanOutcome plan_half_circle(const TargetMotion& target, const Vector2d& x0, dou
 void profile(const HalfCirclePlan& plan, double tau, double& s, double& sd, double& sdd) {
   const double T = plan.t_capture - plan.t_start;
   const double w = kPi / T;
-  sdd = plan.A * (1.0 - std::cos(2 * w * tau)) + plan.B * (std::cos(w * tau) - std::cos(3 * w * tau));
-  sd = plan.A * (tau - std::sin(2 * w * tau) / (2 * w)) + plan.B * (std::sin(w * tau) - std::sin(3 * w * tau) / 3.0) / w;
-  s = plan.A * (tau * tau / 2.0 + (std::cos(2 * w * tau) - 1.0) / (4 * w * w)) +
-      plan.B * ((1.0 - std::cos(w * tau)) - (1.0 - std::cos(3 * w * tau)) / 9.0) / (w * w);
+  // One sincos; the double and triple angles by identity (the hot path).
+  const double c1 = std::cos(w * tau), s1 = std::sin(w * tau);
+  const double c2 = 2 * c1 * c1 - 1, s2 = 2 * s1 * c1;
+  const double c3 = c1 * (4 * c1 * c1 - 3), s3 = s1 * (3 - 4 * s1 * s1);
+  sdd = plan.A * (1.0 - c2) + plan.B * (c1 - c3);
+  sd = plan.A * (tau - s2 / (2 * w)) + plan.B * (s1 - s3 / 3.0) / w;
+  s = plan.A * (tau * tau / 2.0 + (c2 - 1.0) / (4 * w * w)) + plan.B * ((1.0 - c1) - (1.0 - c3) / 9.0) / (w * w);
 }
 
 PathSample evaluate(const HalfCirclePlan& plan, double t) {

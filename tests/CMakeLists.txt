@@ -2,25 +2,27 @@ find_package(GTest REQUIRED)
 find_package(mujoco REQUIRED)
 include(GoogleTest)
 
-# One test binary per algorithm area; CTest labels select what fits:
+# One test binary per algorithm area; one CTest label each selects what fits
+# (ctest -L 'unit|integration'):
 #   unit         fast, pure core
+#   peer         compared against a peer engine (MuJoCo)
 #   integration  whole runs, files, the CLI
-#   slow         longer runs (still seconds)
-function(capture_test name labels)
+#   slow         long campaigns (kept bounded)
+function(capture_test name label)
   add_executable(${name} ${name}.cpp)
   target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE CAPTURE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  gtest_discover_tests(${name} PROPERTIES LABELS "${labels}" DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
 endfunction()
 
 capture_test(test_dynamics "unit" capture_core)
 capture_test(test_kinematics "unit" capture_core)
 capture_test(test_solvers "unit" capture_core)
 capture_test(test_planners "unit" capture_core)
-capture_test(test_mujoco "unit;peer" capture_core mujoco::mujoco)
+capture_test(test_mujoco "peer" capture_core mujoco::mujoco)
 capture_test(test_no_alloc "unit" capture_core)
 capture_test(test_validation "unit" capture_scenario)
-capture_test(test_paper_cases "integration;slow" capture_scenario)
+capture_test(test_paper_cases "integration" capture_scenario)
 
 # The CLI as a user runs it.
 set(SIM $<TARGET_FILE:capture-sim>)
