@@ -8,7 +8,7 @@
 
 #include "core/dynamics.h"
 #include "core/kinematics.h"
-#include "tests/test_util.h"
+#include "tests/dynamics_util.h"
 
 namespace capture {
 namespace {
@@ -18,12 +18,8 @@ class DynamicsTest : public ::testing::TestWithParam<int> {};
 TEST_P(DynamicsTest, InertiaIsSymmetricPositiveDefinite) {
   std::mt19937 rng(100 + GetParam());
   for (int trial = 0; trial < 20; ++trial) {
-    const Model m = test::random_model(GetParam(), rng);
-    Workspace ws = make_workspace(m);
-    VecX pos, vel;
-    test::random_state(m, rng, pos, vel);
-    forward_kinematics(m, ws, pos, vel);
-    compute_dynamics(m, ws);
+    const test::RandomCase rc = test::random_case(GetParam(), rng);
+    const Workspace& ws = rc.ws;
     EXPECT_LT((ws.H - ws.H.transpose()).norm(), 1e-12 * ws.H.norm());
     Eigen::SelfAdjointEigenSolver<MatX> es(ws.H);
     EXPECT_GT(es.eigenvalues().minCoeff(), 0.0);
@@ -34,12 +30,9 @@ TEST_P(DynamicsTest, ForwardDynamicsInvertsFreeFloatingInverseDynamics) {
   std::mt19937 rng(200 + GetParam());
   std::uniform_real_distribution<double> U(-2.0, 2.0);
   for (int trial = 0; trial < 20; ++trial) {
-    const Model m = test::random_model(GetParam(), rng);
-    Workspace ws = make_workspace(m);
-    VecX pos, vel;
-    test::random_state(m, rng, pos, vel);
-    forward_kinematics(m, ws, pos, vel);
-    compute_dynamics(m, ws);
+    test::RandomCase rc = test::random_case(GetParam(), rng);
+    const Model& m = rc.m;
+    Workspace& ws = rc.ws;
     VecX qdd(m.n());
     for (int i = 0; i < m.n(); ++i) qdd[i] = U(rng);
     Vector3d a_base;
@@ -55,12 +48,9 @@ TEST_P(DynamicsTest, CrbaAndBiasAgreeWithNewtonEuler) {
   std::mt19937 rng(300 + GetParam());
   std::uniform_real_distribution<double> U(-2.0, 2.0);
   for (int trial = 0; trial < 20; ++trial) {
-    const Model m = test::random_model(GetParam(), rng);
-    Workspace ws = make_workspace(m);
-    VecX pos, vel;
-    test::random_state(m, rng, pos, vel);
-    forward_kinematics(m, ws, pos, vel);
-    compute_dynamics(m, ws);
+    test::RandomCase rc = test::random_case(GetParam(), rng);
+    const Model& m = rc.m;
+    Workspace& ws = rc.ws;
     VecX vd(m.nv());
     for (int i = 0; i < m.nv(); ++i) vd[i] = U(rng);
     VecX gen;
@@ -75,12 +65,9 @@ TEST_P(DynamicsTest, BaseReactionEqualsWrenchTransmittedByJointOne) {
   std::mt19937 rng(400 + GetParam());
   std::uniform_real_distribution<double> U(-5.0, 5.0);
   for (int trial = 0; trial < 20; ++trial) {
-    const Model m = test::random_model(GetParam(), rng);
-    Workspace ws = make_workspace(m);
-    VecX pos, vel;
-    test::random_state(m, rng, pos, vel);
-    forward_kinematics(m, ws, pos, vel);
-    compute_dynamics(m, ws);
+    test::RandomCase rc = test::random_case(GetParam(), rng);
+    const Model& m = rc.m;
+    Workspace& ws = rc.ws;
     VecX tau(m.n());
     for (int i = 0; i < m.n(); ++i) tau[i] = U(rng);
     const VecX vd = forward_dynamics(m, ws, tau);
@@ -106,14 +93,7 @@ struct Drift {
 };
 Drift free_motion_drift(const Model& m, const VecX& pos0, const VecX& vel0, double dt, double T) {
   Workspace ws = make_workspace(m);
-  const int nv = m.nv();
-  VecX tau = VecX::Zero(m.n());
-  auto f = [&](const VecX& p, const VecX& v, VecX& dp, VecX& dv) {
-    forward_kinematics(m, ws, p, v);
-    compute_dynamics(m, ws);
-    dp = v;
-    dv = forward_dynamics(m, ws, tau);
-  };
+  const VecX tau = VecX::Zero(m.n());
   auto invariants = [&](const VecX& p, const VecX& v) {
     forward_kinematics(m, ws, p, v);
     compute_dynamics(m, ws);
@@ -123,15 +103,9 @@ Drift free_motion_drift(const Model& m, const VecX& pos0, const VecX& vel0, doub
   VecX p = pos0, v = vel0;
   const Eigen::Vector4d I0 = invariants(p, v);
   Drift d;
-  VecX k1p(nv), k1v(nv), k2p(nv), k2v(nv), k3p(nv), k3v(nv), k4p(nv), k4v(nv);
   const int steps = static_cast<int>(std::llround(T / dt));
   for (int s = 0; s < steps; ++s) {
-    f(p, v, k1p, k1v);
-    f(p + 0.5 * dt * k1p, v + 0.5 * dt * k1v, k2p, k2v);
-    f(p + 0.5 * dt * k2p, v + 0.5 * dt * k2v, k3p, k3v);
-    f(p + dt * k3p, v + dt * k3v, k4p, k4v);
-    p += dt / 6 * (k1p + 2 * k2p + 2 * k3p + k4p);
-    v += dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v);
+    test::rk4_step(m, ws, tau, dt, p, v);
     const Eigen::Vector4d I = invariants(p, v);
     d.energy = std::max(d.energy, std::abs(I[0] - I0[0]));
     d.angular = std::max(d.angular, std::abs(I[1] - I0[1]));

@@ -4,7 +4,7 @@
 
 #include "core/dynamics.h"
 #include "core/kinematics.h"
-#include "tests/test_util.h"
+#include "tests/dynamics_util.h"
 
 namespace capture {
 namespace {
@@ -43,7 +43,6 @@ TEST_P(KinematicsTest, GeneralizedJacobianAndBiasMatchFiniteDifferencesAlongMoti
   std::uniform_real_distribution<double> U(-3.0, 3.0);
   const Model m = test::random_model(n, rng);
   Workspace ws = make_workspace(m);
-  const int nv = m.nv();
   VecX pos, vel;
   test::random_state(m, rng, pos, vel);
   // Start with zero total momentum: base velocity from the joint rates.
@@ -59,13 +58,7 @@ TEST_P(KinematicsTest, GeneralizedJacobianAndBiasMatchFiniteDifferencesAlongMoti
   const double h = dt * stride;
   std::vector<Vector2d> x;
   std::vector<VecX> states_p, states_v;
-  VecX p = pos, v = vel, dp, dv, k1p, k1v, k2p, k2v, k3p, k3v, k4p, k4v;
-  auto f = [&](const VecX& pp, const VecX& vv, VecX& op, VecX& ov) {
-    forward_kinematics(m, ws, pp, vv);
-    compute_dynamics(m, ws);
-    op = vv;
-    ov = forward_dynamics(m, ws, tau);
-  };
+  VecX p = pos, v = vel;
   for (int s = 0; s <= 3000; ++s) {
     if (s % stride == 0) {
       forward_kinematics(m, ws, p, v);
@@ -73,12 +66,7 @@ TEST_P(KinematicsTest, GeneralizedJacobianAndBiasMatchFiniteDifferencesAlongMoti
       states_p.push_back(p);
       states_v.push_back(v);
     }
-    f(p, v, k1p, k1v);
-    f(p + 0.5 * dt * k1p, v + 0.5 * dt * k1v, k2p, k2v);
-    f(p + 0.5 * dt * k2p, v + 0.5 * dt * k2v, k3p, k3v);
-    f(p + dt * k3p, v + dt * k3v, k4p, k4v);
-    p += dt / 6 * (k1p + 2 * k2p + 2 * k3p + k4p);
-    v += dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v);
+    test::rk4_step(m, ws, tau, dt, p, v);
   }
   for (std::size_t k = 10; k + 1 < x.size(); k += 37) {
     forward_kinematics(m, ws, states_p[k], states_v[k]);
