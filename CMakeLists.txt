@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(capture VERSION 0.1.0 LANGUAGES CXX)
+project(capture VERSION 0.1.0 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -11,6 +11,7 @@ endif()
 
 option(CAPTURE_BUILD_TESTS "Build the tests (needs GoogleTest, MuJoCo)" ON)
 option(CAPTURE_BUILD_BENCH "Build the benchmarks (needs Google Benchmark, MuJoCo)" ON)
+option(CAPTURE_BUILD_SERVICE "Build capture-server and capturectl (needs gRPC, Cyclone DDS, SQLite, spdlog)" ON)
 option(CAPTURE_SANITIZE "Build with -fsanitize=address,undefined" OFF)
 
 # Same bits on every x86-64 machine: no FMA contraction, no -march=native.
@@ -22,10 +23,18 @@ endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(Protobuf REQUIRED)
+if(CAPTURE_BUILD_SERVICE)
+  find_package(gRPC CONFIG REQUIRED)
+  find_package(CycloneDDS REQUIRED)
+endif()
 
 add_subdirectory(core)
 add_subdirectory(proto)
 add_subdirectory(scenario)
+if(CAPTURE_BUILD_SERVICE)
+  add_subdirectory(dds)
+  add_subdirectory(server)
+endif()
 add_subdirectory(client)
 
 if(CAPTURE_BUILD_TESTS)

@@ -9,7 +9,14 @@
 
 namespace capture {
 
-const char* to_string(Phase p) { return p == Phase::kApproach ? "APPROACH" : "HOLD"; }
+const char* to_string(Phase p) {
+  switch (p) {
+    case Phase::kApproach: return "APPROACH";
+    case Phase::kHold: return "HOLD";
+    case Phase::kCaptured: return "CAPTURED";
+  }
+  return "?";
+}
 
 Simulator::Simulator(Scenario scenario) : sc_(std::move(scenario)) {
   const Model& m = sc_.model;
@@ -254,7 +261,10 @@ bool Simulator::step(SimulationSink& sink) {
     capture_step_ = step_;
     record_event(EventKind::kCaptured, t, t, "end-effector within tolerance of the target");
   }
-  const bool last = step_ >= total_steps_ || (capture_step_ >= 0 && step_ >= capture_step_ + hold_steps_);
+  const bool held = capture_step_ >= 0 && step_ >= capture_step_ + hold_steps_;
+  const bool last = step_ >= total_steps_ || held;
+  if (held) sample_.phase = Phase::kCaptured;
+  sink.on_state(sample_);
   if (step_ % out_stride_ == 0 || last) sink.on_sample(sample_);
   if (last) {
     finish(Outcome::kCompleted, t);

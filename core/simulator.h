@@ -13,6 +13,7 @@
 // the actual end-effector path [m].
 #pragma once
 
+#include <array>
 #include <cstdint>
 
 #include "core/scenario.h"
@@ -20,7 +21,11 @@
 
 namespace capture {
 
-enum class Phase { kApproach, kHold };
+enum class Phase {
+  kApproach,  ///< before capture
+  kHold,      ///< captured, tracking the target for the hold time
+  kCaptured,  ///< the final sample of a run that captured and held
+};
 const char* to_string(Phase p);
 
 /// One trajectory row: the state at t and the accelerations, torques and
@@ -41,12 +46,24 @@ struct Sample {
   Phase phase = Phase::kApproach;
 };
 
+/// The field names of Sample, in order. The DDS type capture::v1::RunState
+/// (proto/capture/v1/run_state.idl) and the protobuf capture.v1.StateSample
+/// mirror them; tests/test_schema_mirror.cpp checks that all three agree.
+inline constexpr std::array<const char*, 19> kSampleFields = {
+    "t", "base_pose", "base_velocity", "base_acceleration", "q", "dq", "ddq", "tau", "ee_position", "ee_velocity",
+    "target_position", "target_velocity", "reaction", "s", "ds", "dds", "err_pos", "err_vel", "phase"};
+/// The field names of Event (core/summary.h), mirrored the same way.
+inline constexpr std::array<const char*, 4> kEventFields = {"t", "kind", "value", "detail"};
+
 /// Where a run reports. The core knows no transport: CSV files, DDS and
 /// gRPC streams are sinks given to the loop.
 class SimulationSink {
  public:
   virtual ~SimulationSink() = default;
+  /// Trajectory rows, at sim.output_rate (and the final state).
   virtual void on_sample(const Sample&) {}
+  /// The state at every step (live streams decimate it themselves).
+  virtual void on_state(const Sample&) {}
   virtual void on_event(const Event&) {}
   /// Called before each step at simulated time t [s]. Return false to cancel
   /// (pacing and cancellation live here).

@@ -166,16 +166,20 @@ void CsvSink::on_sample(const Sample& s) {
 
 void CsvSink::on_event(const Event& e) { events_.push_back(e); }
 
-void CsvSink::set_realtime_factor(double factor) { factor_ = factor; }
+void CsvSink::set_realtime_factor(double factor) { pacer_ = Pacer(factor); }
 
 bool CsvSink::on_step(double t) {
-  if (factor_ <= 0.0) return true;
+  pacer_.wait_until(t);
+  return true;
+}
+
+void Pacer::wait_until(double t) {
+  if (factor_ <= 0.0) return;
   using clock = std::chrono::steady_clock;
   const double now = std::chrono::duration<double>(clock::now().time_since_epoch()).count();
   if (wall_start_ < 0) wall_start_ = now - t / factor_;
   const double due = wall_start_ + t / factor_;
   if (due > now) std::this_thread::sleep_for(std::chrono::duration<double>(due - now));
-  return true;
 }
 
 v1::RunSummary to_proto(const Summary& s, const Scenario& sc) {

@@ -51,6 +51,19 @@ void append_double(std::string& out, double v);
 /// The trajectory.csv header for n joints.
 std::string csv_header(int n);
 
+/// Paces a run: simulated time advances at `factor` times the wall clock
+/// (0: unpaced). Call wait_until(t) before simulating time t.
+class Pacer {
+ public:
+  explicit Pacer(double factor = 0.0) : factor_(factor) {}
+  void wait_until(double t_sim);
+  double factor() const { return factor_; }
+
+ private:
+  double factor_;
+  double wall_start_ = -1.0;
+};
+
 /// Writes trajectory rows to a FILE as they come (the CLI's sink).
 class CsvSink : public SimulationSink {
  public:
@@ -66,8 +79,7 @@ class CsvSink : public SimulationSink {
   std::FILE* f_;
   std::string line_;
   std::vector<Event> events_;
-  double factor_ = 0.0;
-  double wall_start_ = -1.0;
+  Pacer pacer_;
 };
 
 /// Appends one CSV row (no newline) for a sample.

@@ -6,8 +6,11 @@ set -euo pipefail
 profile="${1:-test}"
 
 build_pkgs=(build-essential cmake ninja-build pkg-config git
-  libeigen3-dev libprotobuf-dev protobuf-compiler libcli11-dev)
-test_pkgs=(libgtest-dev libgmock-dev libbenchmark-dev libmujoco-dev libqhull-dev)
+  libeigen3-dev libprotobuf-dev protobuf-compiler libcli11-dev
+  libgrpc++-dev protobuf-compiler-grpc grpc-proto cyclonedds-dev cyclonedds-tools
+  libspdlog-dev libsqlite3-dev)
+test_pkgs=(libgtest-dev libgmock-dev libbenchmark-dev libmujoco-dev libqhull-dev
+  python3-grpcio python3-grpc-tools)
 
 pkgs=("${build_pkgs[@]}")
 if [ "$profile" = "test" ]; then pkgs+=("${test_pkgs[@]}"); fi

@@ -134,7 +134,7 @@ TEST(PaperCases, DigitalControlDriftHalvesWithThePeriod) {
     sc.sim.control_rate = rate;
     SimulationSink sink;
     const Summary s = Simulator(sc).run(sink);
-    EXPECT_TRUE(s.captured);
+    EXPECT_TRUE(s.captured) << to_string(s.outcome) << ": " << s.failure.data();
     EXPECT_GT(s.max_abs_reaction_torque, 1e-6);  // not hidden between samples
     drift[k++] = s.base_attitude_drift;
   }

@@ -1,0 +1,400 @@
+// capturectl: a thin client of capture-server.
+//
+//   capturectl [--server HOST:PORT] submit FILE [--watch [--grpc]] [--request-id K]
+//   capturectl validate FILE | status ID | list [--state S] | cancel ID | wait ID
+//   capturectl watch ID [--grpc]      live lines over DDS (or the WatchRun stream)
+//   capturectl fetch ID --out DIR     trajectory.csv + summary.json, as capture-sim writes them
+//   capturectl health                 grpc.health.v1 check (exit 0 when SERVING)
+//
+// Exit status: 0 ok (wait/watch: the run is DONE); 1 error or invalid input;
+// 2 the run FAILED; 3 it was CANCELLED; 4 the server is unreachable / not serving.
+#include <CLI/CLI.hpp>
+#include <grpcpp/grpcpp.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <thread>
+
+#include "capture/v1/service.grpc.pb.h"
+#include "dds/live.h"
+#include "grpc/health/v1/health.grpc.pb.h"
+#include "scenario/scenario_io.h"
+
+using namespace capture;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Options {
+  std::string server = "127.0.0.1:50051";
+  double timeout = 10.0;  ///< [s] deadline of unary calls
+  int dds_domain = 0;
+  std::string dds_config;
+};
+
+std::string run_name(const std::string& id) { return id.rfind("runs/", 0) == 0 ? id : "runs/" + id; }
+
+const char* state_name(v1::Run::State s) { return v1::Run::State_Name(s).c_str(); }
+
+int exit_for(v1::Run::State s) {
+  return s == v1::Run::DONE ? 0 : s == v1::Run::FAILED ? 2 : s == v1::Run::CANCELLED ? 3 : 1;
+}
+
+bool terminal(v1::Run::State s) { return s == v1::Run::DONE || s == v1::Run::FAILED || s == v1::Run::CANCELLED; }
+
+class Client {
+ public:
+  explicit Client(const Options& o) : o_(o) {
+    grpc::ChannelArguments args;
+    args.SetMaxReceiveMessageSize(4 << 20);
+    args.SetInt(GRPC_ARG_KEEPALIVE_TIME_MS, 20000);
+    args.SetInt(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, 10000);
+    channel_ = grpc::CreateCustomChannel(o.server, grpc::InsecureChannelCredentials(), args);
+    stub_ = v1::CaptureService::NewStub(channel_);
+  }
+  std::unique_ptr<grpc::ClientContext> ctx(double timeout = -1) const {
+    auto c = std::make_unique<grpc::ClientContext>();
+    const double t = timeout < 0 ? o_.timeout : timeout;
+    if (t > 0) c->set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(static_cast<long>(t * 1000)));
+    return c;
+  }
+  v1::CaptureService::Stub& stub() { return *stub_; }
+  std::shared_ptr<grpc::Channel> channel() { return channel_; }
+  const Options& options() const { return o_; }
+
+ private:
+  Options o_;
+  std::shared_ptr<grpc::Channel> channel_;
+  std::unique_ptr<v1::CaptureService::Stub> stub_;
+};
+
+int fail(const grpc::Status& st) {
+  std::cerr << "capturectl: " << (st.error_code() == grpc::StatusCode::UNAVAILABLE ? "UNAVAILABLE" : "error") << " ("
+            << st.error_code() << "): " << st.error_message() << "\n";
+  return st.error_code() == grpc::StatusCode::UNAVAILABLE || st.error_code() == grpc::StatusCode::DEADLINE_EXCEEDED ? 4 : 1;
+}
+
+bool load_scenario(const std::string& file, v1::Scenario& sc) {
+  std::string text, err;
+  if (!io::read_file(file, text, err)) {
+    std::cerr << "capturectl: " << err << "\n";
+    return false;
+  }
+  io::FieldError fe;
+  if (!io::parse_scenario_json(text, sc, fe)) {
+    std::cerr << file << ": invalid scenario JSON: " << fe.to_string() << "\n";
+    return false;
+  }
+  return true;
+}
+
+void print_run(const v1::Run& r) {
+  std::printf("%s %s progress=%.1f%% sim_time=%.3f s attempts=%d %s", r.name().c_str(), state_name(r.state()),
+              100 * r.progress(), r.sim_time(), r.attempts(), r.scenario_name().c_str());
+  if (r.has_summary() && r.state() == v1::Run::DONE)
+    std::printf(" captured=%s t_capture=%.4g max|T|=%.3g", r.summary().captured() ? "yes" : "no", r.summary().capture_time(),
+                r.summary().max_abs_reaction_torque());
+  if (!r.failure_reason().empty()) std::printf(" reason: %s", r.failure_reason().c_str());
+  std::printf("\n");
+}
+
+void print_sample_line(double t, const char* phase, double err_pos, double err_vel, double torque) {
+  std::printf("t=%8.3f s  %-8s  err_pos=%.4e m  err_vel=%.4e m/s  reaction_torque=%+.3e N m\n", t, phase, err_pos, err_vel,
+              torque);
+  std::fflush(stdout);
+}
+
+int cmd_wait(Client& c, const std::string& id, double timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout > 0 ? timeout : 1e9);
+  for (;;) {
+    v1::GetRunRequest req;
+    req.set_name(run_name(id));
+    v1::Run r;
+    auto ctx = c.ctx();
+    const grpc::Status st = c.stub().GetRun(ctx.get(), req, &r);
+    if (!st.ok()) return fail(st);
+    if (terminal(r.state())) {
+      print_run(r);
+      return exit_for(r.state());
+    }
+    if (std::chrono::steady_clock::now() > deadline) {
+      std::cerr << "capturectl: timed out waiting for " << r.name() << " (" << state_name(r.state()) << ")\n";
+      return 1;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+}
+
+int watch_grpc(Client& c, const std::string& id) {
+  v1::WatchRunRequest req;
+  req.set_name(run_name(id));
+  grpc::ClientContext ctx;  // no deadline: a watch lasts as long as the run
+  auto reader = c.stub().WatchRun(&ctx, req);
+  v1::WatchRunResponse msg;
+  v1::Run::State last = v1::Run::STATE_UNSPECIFIED;
+  while (reader->Read(&msg)) {
+    if (msg.has_sample()) {
+      const auto& s = msg.sample();
+      print_sample_line(s.t(), v1::StateSample::Phase_Name(s.phase()).c_str(), s.err_pos(), s.err_vel(),
+                        s.reaction_size() ? s.reaction(0) : 0.0);
+    } else {
+      const auto& u = msg.update();
+      last = u.state();
+      std::printf("event %s: %s t=%.3f s%s%s\n", state_name(u.state()), u.event().kind().c_str(), u.event().t(),
+                  u.failure().empty() ? "" : " reason: ", u.failure().c_str());
+      std::fflush(stdout);
+    }
+  }
+  const grpc::Status st = reader->Finish();
+  if (!st.ok()) return fail(st);
+  return exit_for(last);
+}
+
+const char* phase_name(capture_v1_Phase p) {
+  switch (p) {
+    case capture_v1_APPROACH: return "APPROACH";
+    case capture_v1_HOLD: return "HOLD";
+    case capture_v1_CAPTURED: return "CAPTURED";
+    default: return "?";
+  }
+}
+
+v1::Run::State from_dds(capture_v1_RunStateKind k) { return static_cast<v1::Run::State>(static_cast<int>(k)); }
+
+int watch_dds(Client& c, const std::string& id_or_name) {
+  const std::string name = run_name(id_or_name);
+  const std::string id = name.substr(5);
+  // The run must exist; if it has already ended, say so from the server.
+  v1::GetRunRequest greq;
+  greq.set_name(name);
+  v1::Run run;
+  auto ctx = c.ctx();
+  grpc::Status st = c.stub().GetRun(ctx.get(), greq, &run);
+  if (!st.ok()) return fail(st);
+  std::string err, cfg;
+  if (!c.options().dds_config.empty() && (cfg = dds::read_config(c.options().dds_config, err)).empty()) {
+    std::cerr << "capturectl: " << err << "\n";
+    return 1;
+  }
+  auto p = dds::Participant::create(c.options().dds_domain, cfg, err);
+  if (!p) {
+    std::cerr << "capturectl: DDS: " << err << "\n";
+    return 1;
+  }
+  const dds_entity_t states = p->make_state_reader({}, 256);
+  const dds_entity_t events = p->make_event_reader();
+  constexpr int kMax = 64;
+  void* buf[kMax];
+  dds_sample_info_t info[kMax];
+  auto last_seen = std::chrono::steady_clock::now();
+  for (;;) {
+    bool got = false;
+    for (auto& b : buf) b = nullptr;
+    int n = dds_take(states, buf, info, kMax, kMax);
+    for (int i = 0; i < n; ++i) {
+      if (!info[i].valid_data) continue;
+      const auto* s = static_cast<const capture_v1_RunState*>(buf[i]);
+      if (id != s->run_id) continue;
+      got = true;
+      print_sample_line(s->t, phase_name(s->phase), s->err_pos, s->err_vel, s->reaction[0]);
+    }
+    if (n > 0) dds_return_loan(states, buf, n);
+    for (auto& b : buf) b = nullptr;
+    n = dds_take(events, buf, info, kMax, kMax);
+    int rc = -1;
+    for (int i = 0; i < n; ++i) {
+      if (!info[i].valid_data) continue;
+      const auto* e = static_cast<const capture_v1_RunEvent*>(buf[i]);
+      if (id != e->run_id) continue;
+      got = true;
+      const v1::Run::State s = from_dds(e->state);
+      std::printf("event %s: %s t=%.3f s%s%s\n", state_name(s), e->kind, e->t, e->failure[0] ? " reason: " : "", e->failure);
+      std::fflush(stdout);
+      if (terminal(s)) rc = exit_for(s);
+    }
+    if (n > 0) dds_return_loan(events, buf, n);
+    if (rc >= 0) return rc;
+    if (got) last_seen = std::chrono::steady_clock::now();
+    if (std::chrono::steady_clock::now() - last_seen > std::chrono::seconds(5)) {
+      // Nothing heard for a while: ask the server where the run stands.
+      auto c2 = c.ctx();
+      st = c.stub().GetRun(c2.get(), greq, &run);
+      if (!st.ok()) return fail(st);
+      if (terminal(run.state())) {
+        print_run(run);
+        return exit_for(run.state());
+      }
+      last_seen = std::chrono::steady_clock::now();
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+}
+
+int cmd_fetch(Client& c, const std::string& id, const std::string& out) {
+  v1::GetRunResultRequest req;
+  req.set_name(run_name(id));
+  auto ctx = c.ctx(600);
+  auto reader = c.stub().GetRunResult(ctx.get(), req);
+  std::error_code ec;
+  fs::create_directories(out, ec);
+  if (ec) {
+    std::cerr << "capturectl: cannot create " << out << ": " << ec.message() << "\n";
+    return 1;
+  }
+  const fs::path csv = fs::path(out) / "trajectory.csv";
+  std::ofstream f(csv, std::ios::binary);
+  v1::GetRunResultResponse msg;
+  v1::RunSummary summary;
+  bool have_summary = false;
+  while (reader->Read(&msg)) {
+    if (msg.has_summary()) {
+      summary = msg.summary();
+      have_summary = true;
+    } else {
+      f.write(msg.csv().data(), static_cast<std::streamsize>(msg.csv().size()));
+    }
+  }
+  const grpc::Status st = reader->Finish();
+  if (!st.ok()) {
+    f.close();
+    fs::remove(csv, ec);
+    return fail(st);
+  }
+  f.close();
+  if (!f || !have_summary) {
+    std::cerr << "capturectl: incomplete result for " << run_name(id) << "\n";
+    return 1;
+  }
+  std::ofstream(fs::path(out) / "summary.json", std::ios::binary) << io::summary_json(summary);
+  std::printf("%s: wrote %s and summary.json\n", run_name(id).c_str(), csv.c_str());
+  return 0;
+}
+
+int cmd_health(Client& c) {
+  auto stub = grpc::health::v1::Health::NewStub(c.channel());
+  grpc::health::v1::HealthCheckRequest req;
+  grpc::health::v1::HealthCheckResponse resp;
+  auto ctx = c.ctx(3);
+  const grpc::Status st = stub->Check(ctx.get(), req, &resp);
+  if (!st.ok()) return fail(st);
+  const bool serving = resp.status() == grpc::health::v1::HealthCheckResponse::SERVING;
+  std::printf("%s\n", grpc::health::v1::HealthCheckResponse::ServingStatus_Name(resp.status()).c_str());
+  return serving ? 0 : 4;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"capturectl: drive and observe capture-server runs"};
+  Options o;
+  if (const char* env = std::getenv("CAPTURE_SERVER")) o.server = env;
+  app.add_option("--server", o.server, "capture-server address (env CAPTURE_SERVER)")->capture_default_str();
+  app.add_option("--timeout", o.timeout, "[s] deadline of each call")->capture_default_str();
+  app.add_option("--dds-domain", o.dds_domain, "DDS domain of the server")->check(CLI::Range(0, 230))->capture_default_str();
+  app.add_option("--dds-config", o.dds_config, "Cyclone DDS XML config (default: loopback only)");
+  app.require_subcommand(1);
+
+  std::string file, id, out, request_id, state_filter;
+  bool watch = false, use_grpc = false;
+  double wait_timeout = 0, rtf = -1;
+  auto* submit = app.add_subcommand("submit", "submit a scenario file; prints the run name");
+  submit->add_option("file", file)->required();
+  submit->add_option("--request-id", request_id, "idempotency key");
+  submit->add_option("--realtime-factor", rtf, "override sim.realtime_factor (1: wall clock)");
+  submit->add_flag("--watch", watch, "watch the run until it ends");
+  submit->add_flag("--grpc", use_grpc, "with --watch: use the WatchRun stream instead of DDS");
+  auto* validate = app.add_subcommand("validate", "ask the server to validate a scenario file");
+  validate->add_option("file", file)->required();
+  auto* status = app.add_subcommand("status", "state and progress of a run");
+  status->add_option("id", id)->required();
+  auto* list = app.add_subcommand("list", "runs, newest first");
+  list->add_option("--state", state_filter, "QUEUED, RUNNING, DONE, FAILED or CANCELLED");
+  auto* cancel = app.add_subcommand("cancel", "cancel a queued or running run");
+  cancel->add_option("id", id)->required();
+  auto* wait = app.add_subcommand("wait", "wait until a run ends");
+  wait->add_option("id", id)->required();
+  wait->add_option("--max-wait", wait_timeout, "[s] give up after this long (0: never)");
+  auto* watchc = app.add_subcommand("watch", "live lines of a run: time, phase, capture error, reaction torque");
+  watchc->add_option("id", id)->required();
+  watchc->add_flag("--grpc", use_grpc, "use the WatchRun stream instead of DDS");
+  auto* fetch = app.add_subcommand("fetch", "write trajectory.csv and summary.json of a finished run");
+  fetch->add_option("id", id)->required();
+  fetch->add_option("--out", out)->required();
+  auto* health = app.add_subcommand("health", "grpc.health.v1 check");
+  CLI11_PARSE(app, argc, argv);
+
+  Client c(o);
+  if (*submit) {
+    v1::SubmitScenarioRequest req;
+    if (!load_scenario(file, *req.mutable_scenario())) return 1;
+    if (rtf >= 0) req.mutable_scenario()->mutable_sim()->set_realtime_factor(rtf);
+    req.set_request_id(request_id);
+    v1::Run r;
+    auto ctx = c.ctx();
+    const grpc::Status st = c.stub().SubmitScenario(ctx.get(), req, &r);
+    if (!st.ok()) return fail(st);
+    std::printf("%s\n", r.name().c_str());
+    std::fflush(stdout);
+    if (!watch) return 0;
+    return use_grpc ? watch_grpc(c, r.name()) : watch_dds(c, r.name());
+  }
+  if (*validate) {
+    v1::ValidateScenarioRequest req;
+    if (!load_scenario(file, *req.mutable_scenario())) return 1;
+    v1::ValidateScenarioResponse resp;
+    auto ctx = c.ctx();
+    const grpc::Status st = c.stub().ValidateScenario(ctx.get(), req, &resp);
+    if (!st.ok()) return fail(st);
+    for (const auto& v : resp.violations()) std::fprintf(stderr, "%s: %s: %s\n", file.c_str(), v.field().c_str(), v.description().c_str());
+    if (resp.valid()) std::printf("%s: valid\n", file.c_str());
+    return resp.valid() ? 0 : 1;
+  }
+  if (*status) {
+    v1::GetRunRequest req;
+    req.set_name(run_name(id));
+    v1::Run r;
+    auto ctx = c.ctx();
+    const grpc::Status st = c.stub().GetRun(ctx.get(), req, &r);
+    if (!st.ok()) return fail(st);
+    print_run(r);
+    return 0;
+  }
+  if (*list) {
+    v1::ListRunsRequest req;
+    if (!state_filter.empty()) {
+      v1::Run::State s;
+      if (!v1::Run::State_Parse(state_filter, &s)) {
+        std::cerr << "capturectl: --state: unknown state " << state_filter << "\n";
+        return 1;
+      }
+      req.set_state(s);
+    }
+    do {
+      v1::ListRunsResponse resp;
+      auto ctx = c.ctx();
+      const grpc::Status st = c.stub().ListRuns(ctx.get(), req, &resp);
+      if (!st.ok()) return fail(st);
+      for (const auto& r : resp.runs()) print_run(r);
+      req.set_page_token(resp.next_page_token());
+    } while (!req.page_token().empty());
+    return 0;
+  }
+  if (*cancel) {
+    v1::CancelRunRequest req;
+    req.set_name(run_name(id));
+    v1::Run r;
+    auto ctx = c.ctx();
+    const grpc::Status st = c.stub().CancelRun(ctx.get(), req, &r);
+    if (!st.ok()) return fail(st);
+    print_run(r);
+    return 0;
+  }
+  if (*wait) return cmd_wait(c, id, wait_timeout);
+  if (*watchc) return use_grpc ? watch_grpc(c, id) : watch_dds(c, id);
+  if (*fetch) return cmd_fetch(c, id, out);
+  if (*health) return cmd_health(c);
+  return 1;
+}

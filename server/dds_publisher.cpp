@@ -1,0 +1,72 @@
+#include <mutex>
+
+#include "dds/live.h"
+#include "server/publisher.h"
+
+namespace capture::server {
+namespace {
+
+capture_v1_RunStateKind to_dds(v1::Run::State s) {
+  switch (s) {
+    case v1::Run::QUEUED: return capture_v1_QUEUED;
+    case v1::Run::RUNNING: return capture_v1_RUNNING;
+    case v1::Run::DONE: return capture_v1_DONE;
+    case v1::Run::FAILED: return capture_v1_FAILED;
+    case v1::Run::CANCELLED: return capture_v1_CANCELLED;
+    default: return capture_v1_STATE_UNSPECIFIED;
+  }
+}
+
+class DdsPublisher : public LivePublisher {
+ public:
+  explicit DdsPublisher(std::unique_ptr<dds::Participant> p, bool reliable) : p_(std::move(p)) {
+    dds::QosOptions q;
+    q.state_reliable = reliable;
+    state_writer_ = p_->make_state_writer(q);
+    event_writer_ = p_->make_event_writer();
+  }
+  bool ok() const { return state_writer_ > 0 && event_writer_ > 0; }
+
+  void publish_state(const std::string& run_id, const Sample& s) override {
+    capture_v1_RunState m{};
+    dds::to_dds(run_id, s, m);
+    dds_write(state_writer_, &m);  // best effort: a slow reader never blocks the run
+  }
+
+  void publish_update(const v1::RunUpdate& u) override {
+    capture_v1_RunEvent m{};
+    dds::copy_bounded(m.run_id, u.run_id());
+    m.state = to_dds(u.state());
+    m.t = u.event().t();
+    dds::copy_bounded(m.kind, u.event().kind());
+    m.value = u.event().value();
+    dds::copy_bounded(m.detail, u.event().detail());
+    m.captured = u.captured();
+    m.capture_time = u.capture_time();
+    m.max_abs_reaction_torque = u.max_abs_reaction_torque();
+    m.base_attitude_drift = u.base_attitude_drift();
+    dds::copy_bounded(m.failure, u.failure());
+    std::lock_guard lk(mu_);
+    dds_write(event_writer_, &m);
+  }
+
+ private:
+  std::unique_ptr<dds::Participant> p_;
+  dds_entity_t state_writer_ = 0, event_writer_ = 0;
+  std::mutex mu_;
+};
+
+}  // namespace
+
+std::unique_ptr<LivePublisher> make_dds_publisher(const DdsOptions& opt, std::string& error) {
+  auto p = dds::Participant::create(opt.domain, opt.config_xml, error);
+  if (!p) return nullptr;
+  auto pub = std::make_unique<DdsPublisher>(std::move(p), opt.state_reliable);
+  if (!pub->ok()) {
+    error = "cannot create DDS writers";
+    return nullptr;
+  }
+  return pub;
+}
+
+}  // namespace capture::server

@@ -1,0 +1,24 @@
+// Structured logging through spdlog: text or JSON lines, with the run id on
+// every line that concerns a run.
+#pragma once
+
+#include <spdlog/spdlog.h>
+
+#include <string>
+#include <string_view>
+
+namespace capture::server {
+
+enum class LogFormat { kText, kJson };
+
+/// Configures the default logger (stderr). level: trace|debug|info|warn|error.
+bool setup_logging(const std::string& level, LogFormat format, std::string& error);
+
+/// One line. run_id may be empty for server-wide lines.
+void log(spdlog::level::level_enum lvl, std::string_view run_id, std::string_view msg);
+
+inline void info(std::string_view run_id, std::string_view msg) { log(spdlog::level::info, run_id, msg); }
+inline void warn(std::string_view run_id, std::string_view msg) { log(spdlog::level::warn, run_id, msg); }
+inline void error(std::string_view run_id, std::string_view msg) { log(spdlog::level::err, run_id, msg); }
+
+}  // namespace capture::server

@@ -1,0 +1,142 @@
+// capture-server: hosts capture runs behind capture.v1.CaptureService (gRPC),
+// stores them in SQLite, streams them live over Cyclone DDS.
+//
+// Shutdown on SIGTERM/SIGINT: (1) health reports NOT_SERVING, (2) new
+// submissions get UNAVAILABLE and the listener stops, (3) runs in flight
+// finish or are checkpointed back to QUEUED after --drain-timeout,
+// (4) DDS and the store close.
+#include <CLI/CLI.hpp>
+#include <grpcpp/ext/proto_server_reflection_plugin.h>
+#include <grpcpp/health_check_service_interface.h>
+
+#include <csignal>
+#include <fstream>
+#include <thread>
+
+#include "dds/live.h"
+#include "server/log.h"
+#include "server/service.h"
+
+using namespace capture;
+using namespace capture::server;
+
+int main(int argc, char** argv) {
+  CLI::App app{"capture-server: reactionless capture simulations as a service"};
+  std::string listen = "127.0.0.1:50051", data_dir = "capture-data", dds_config, log_level = "info", log_format = "text",
+              port_file, sync = "normal";
+  int workers = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  int max_queue = 64, dds_domain = 0;
+  double dds_rate = 50.0, drain_timeout = 10.0;
+  bool dds_reliable = false;
+  app.add_option("--listen", listen, "gRPC address (host:port; port 0 picks one)")->capture_default_str();
+  app.add_option("--data-dir", data_dir, "SQLite store folder")->capture_default_str();
+  app.add_option("--workers", workers, "simulation threads (default: one per core)")->check(CLI::Range(1, 256))->capture_default_str();
+  app.add_option("--max-queue", max_queue, "queued runs before RESOURCE_EXHAUSTED")->check(CLI::Range(1, 1000000))->capture_default_str();
+  app.add_option("--dds-domain", dds_domain, "DDS domain id; -1 turns live streaming off")->check(CLI::Range(-1, 230))->capture_default_str();
+  app.add_option("--dds-config", dds_config, "Cyclone DDS XML config file (default: loopback only, multicast off)");
+  app.add_option("--dds-rate", dds_rate, "[Hz] RunState samples per run; 0: every step")->check(CLI::Range(0.0, 1e6))->capture_default_str();
+  app.add_flag("--dds-reliable", dds_reliable, "RunState reliable instead of best-effort");
+  app.add_option("--log-level", log_level, "trace|debug|info|warn|error")->capture_default_str();
+  app.add_option("--log-format", log_format, "text|json")->check(CLI::IsMember({"text", "json"}))->capture_default_str();
+  app.add_option("--port-file", port_file, "write the bound host:port here once serving");
+  app.add_option("--sync", sync, "SQLite synchronous: normal (crash-safe) | full (power-loss-safe)")
+      ->check(CLI::IsMember({"normal", "full"}))->capture_default_str();
+  app.add_option("--drain-timeout", drain_timeout, "[s] on shutdown, wait this long for runs in flight")
+      ->check(CLI::Range(0.0, 3600.0))->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+
+  std::string err;
+  if (!setup_logging(log_level, log_format == "json" ? LogFormat::kJson : LogFormat::kText, err)) {
+    std::fprintf(stderr, "capture-server: %s\n", err.c_str());
+    return 2;
+  }
+  // Signals go to a dedicated thread (sigwait), never interrupting a worker.
+  sigset_t sigs;
+  sigemptyset(&sigs);
+  sigaddset(&sigs, SIGTERM);
+  sigaddset(&sigs, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &sigs, nullptr);
+  std::signal(SIGPIPE, SIG_IGN);
+
+  auto store = Store::open(data_dir, sync == "full" ? Store::Sync::kFull : Store::Sync::kNormal, err);
+  if (!store) {
+    error("", err);
+    return 1;
+  }
+  std::unique_ptr<LivePublisher> pub;
+  if (dds_domain >= 0) {
+    DdsOptions o;
+    o.domain = dds_domain;
+    o.state_reliable = dds_reliable;
+    if (!dds_config.empty()) {
+      o.config_xml = dds::read_config(dds_config, err);
+      if (o.config_xml.empty()) {
+        error("", "--dds-config: " + err);
+        return 1;
+      }
+    }
+    pub = make_dds_publisher(o, err);
+    if (!pub) {
+      error("", "DDS: " + err);
+      return 1;
+    }
+    info("", "DDS domain " + std::to_string(dds_domain) + (dds_config.empty() ? " (loopback config)" : " (" + dds_config + ")") +
+                 ", RunState at " + std::to_string(dds_rate) + " Hz");
+  } else {
+    pub = std::make_unique<NullPublisher>();
+    info("", "DDS off (--dds-domain -1)");
+  }
+
+  ManagerOptions mo;
+  mo.workers = workers;
+  mo.max_queue = max_queue;
+  mo.publish_rate = dds_rate;
+  mo.drain_timeout = drain_timeout;
+  RunManager manager(*store, *pub, mo);
+  CaptureServiceImpl service(manager);
+
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  grpc::ServerBuilder builder;
+  int port = 0;
+  builder.AddListeningPort(listen, grpc::InsecureServerCredentials(), &port);
+  builder.RegisterService(&service);
+  builder.SetMaxReceiveMessageSize(4 << 20);
+  builder.SetMaxSendMessageSize(4 << 20);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, 20000);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, 10000);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
+  builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 5000);
+  std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
+  if (!server || port == 0) {
+    error("", "cannot listen on " + listen);
+    return 1;
+  }
+  manager.start();
+  auto* health = server->GetHealthCheckService();
+  health->SetServingStatus(true);
+  health->SetServingStatus("capture.v1.CaptureService", true);
+  const std::string host = listen.substr(0, listen.rfind(':'));
+  const std::string bound = host + ":" + std::to_string(port);
+  if (!port_file.empty()) {
+    const std::string tmp = port_file + ".tmp";
+    std::ofstream(tmp) << bound << "\n";
+    std::rename(tmp.c_str(), port_file.c_str());
+  }
+  info("", "serving capture.v1.CaptureService on " + bound + ", data dir " + data_dir + ", " + std::to_string(workers) +
+               " workers, SQLite WAL synchronous=" + sync);
+
+  int sig = 0;
+  sigwait(&sigs, &sig);
+  info("", std::string("received ") + (sig == SIGTERM ? "SIGTERM" : "SIGINT") + ": draining");
+  health->SetServingStatus(false);                                       // 1. not serving
+  health->SetServingStatus("capture.v1.CaptureService", false);
+  std::thread drain([&] { manager.drain(); });                         // 3. finish or checkpoint
+  server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(static_cast<int>(drain_timeout) + 2));  // 2.
+  drain.join();
+  server->Wait();
+  pub.reset();                                                           // 4. DDS, then the store
+  store.reset();
+  info("", "stopped");
+  return 0;
+}

@@ -1,0 +1,602 @@
+#include "server/run_manager.h"
+
+#include <google/protobuf/util/time_util.h>
+
+#include <cmath>
+#include <random>
+
+#include "scenario/scenario_io.h"
+#include "server/log.h"
+
+namespace capture::server {
+
+using google::protobuf::util::TimeUtil;
+
+std::int64_t now_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+bool parse_run_name(const std::string& name, std::string& id) {
+  static const std::string prefix = "runs/";
+  if (name.compare(0, prefix.size(), prefix) != 0 || name.size() == prefix.size() || name.size() > 64) return false;
+  id = name.substr(prefix.size());
+  for (char c : id)
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-') return false;
+  return true;
+}
+
+namespace {
+
+v1::Run::State state_proto(RunStateCode s) { return static_cast<v1::Run::State>(static_cast<int>(s)); }
+
+grpc::Status bad_name(const std::string& name) {
+  return {grpc::StatusCode::INVALID_ARGUMENT, "name: must be \"runs/{id}\", got \"" + name.substr(0, 80) + "\""};
+}
+
+void to_proto(const std::string& run_id, const Sample& s, v1::StateSample& o) {
+  o.set_run_id(run_id);
+  o.set_t(s.t);
+  auto put = [](auto* field, const auto& v) {
+    field->Clear();
+    for (int i = 0; i < v.size(); ++i) field->Add(v[i]);
+  };
+  put(o.mutable_base_pose(), s.base_pose);
+  put(o.mutable_base_velocity(), s.base_velocity);
+  put(o.mutable_base_acceleration(), s.base_acceleration);
+  put(o.mutable_q(), s.q);
+  put(o.mutable_dq(), s.dq);
+  put(o.mutable_ddq(), s.ddq);
+  put(o.mutable_tau(), s.tau);
+  put(o.mutable_ee_position(), s.ee_position);
+  put(o.mutable_ee_velocity(), s.ee_velocity);
+  put(o.mutable_target_position(), s.target_position);
+  put(o.mutable_target_velocity(), s.target_velocity);
+  put(o.mutable_reaction(), s.reaction);
+  o.set_s(s.s);
+  o.set_ds(s.ds);
+  o.set_dds(s.dds);
+  o.set_err_pos(s.err_pos);
+  o.set_err_vel(s.err_vel);
+  o.set_phase(static_cast<v1::StateSample::Phase>(static_cast<int>(s.phase) + 1));
+}
+
+/// The update that describes a stored run as it stands.
+v1::RunUpdate update_of(const RunRecord& r) {
+  v1::RunUpdate u;
+  u.set_run_id(r.id);
+  u.set_state(state_proto(r.state));
+  u.set_failure(r.failure);
+  v1::RunSummary s;
+  if (!r.summary.empty() && s.ParseFromString(r.summary)) {
+    u.set_captured(s.captured());
+    u.set_capture_time(s.capture_time());
+    u.set_max_abs_reaction_torque(s.max_abs_reaction_torque());
+    u.set_base_attitude_drift(s.base_attitude_drift());
+    u.mutable_event()->set_t(s.final_time());
+  }
+  std::string kind = to_string(r.state);
+  for (char& c : kind) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  u.mutable_event()->set_kind(kind);
+  return u;
+}
+
+int stride_for(double rate, double dt) {
+  if (rate <= 0) return 1;
+  return std::max(1, static_cast<int>(std::lround(1.0 / (rate * dt))));
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- Watcher
+
+bool Watcher::pop(v1::WatchRunResponse& out, std::chrono::milliseconds timeout) {
+  std::unique_lock lk(mu_);
+  if (!cv_.wait_for(lk, timeout, [&] { return !q_.empty(); })) return false;
+  out = std::move(q_.front());
+  q_.pop_front();
+  return true;
+}
+
+void Watcher::push_sample(const v1::StateSample& s, long step) {
+  if (step % stride_ != 0) return;
+  std::lock_guard lk(mu_);
+  if (q_.size() >= kMaxQueued) {
+    ++dropped_;
+    return;
+  }
+  *q_.emplace_back().mutable_sample() = s;
+  cv_.notify_one();
+}
+
+void Watcher::push_update(const v1::RunUpdate& u) {
+  std::lock_guard lk(mu_);
+  *q_.emplace_back().mutable_update() = u;
+  cv_.notify_one();
+}
+
+// ---------------------------------------------------------------- Active run
+
+struct RunManager::Active {
+  std::string id;
+  double duration = 0.0;
+  double dt = 1e-3;
+  std::atomic<bool> cancel{false};     ///< user cancel
+  std::atomic<bool> interrupt{false};  ///< shutdown checkpoint
+  std::atomic<bool> running{false};
+  std::atomic<double> sim_time{0.0};
+  std::mutex mu;
+  std::vector<std::pair<std::shared_ptr<Watcher>, double>> watchers;  ///< with their max rate
+  v1::RunUpdate last;
+
+  void broadcast(const v1::RunUpdate& u) {
+    std::lock_guard lk(mu);
+    last = u;
+    for (auto& [w, rate] : watchers) w->push_update(u);
+  }
+};
+
+namespace {
+
+/// The run loop's sink inside the server: CSV chunks to the store, decimated
+/// samples to DDS and watchers, events as updates.
+class RunSink : public SimulationSink {
+ public:
+  RunSink(RunManager::Active& a, Store& store, LivePublisher& pub, const Scenario& sc, double publish_rate, int chunk_rows)
+      : a_(a), store_(store), pub_(pub), pacer_(sc.sim.realtime_factor), chunk_rows_(chunk_rows),
+        pub_stride_(stride_for(publish_rate, sc.sim.dt)) {
+    buf_ = io::csv_header(sc.model.n()) + "\n";
+    update_.set_run_id(a.id);
+    update_.set_state(v1::Run::RUNNING);
+  }
+
+  bool on_step(double t) override {
+    a_.sim_time.store(t, std::memory_order_relaxed);
+    if (a_.cancel.load() || a_.interrupt.load()) return false;
+    pacer_.wait_until(t);
+    return !(a_.cancel.load() || a_.interrupt.load());
+  }
+
+  void on_state(const Sample& s) override {
+    last_ = &s;
+    published_last_ = false;
+    if (step_ % pub_stride_ == 0) {
+      pub_.publish_state(a_.id, s);
+      published_last_ = true;
+    }
+    {
+      std::lock_guard lk(a_.mu);
+      if (!a_.watchers.empty()) {
+        to_proto(a_.id, s, proto_);
+        for (auto& [w, rate] : a_.watchers) w->push_sample(proto_, step_);
+      }
+    }
+    ++step_;
+  }
+
+  void on_sample(const Sample& s) override {
+    line_.clear();
+    io::append_csv_row(line_, s);
+    buf_ += line_;
+    buf_ += '\n';
+    if (++rows_ == chunk_rows_) flush_chunk();
+  }
+
+  void on_event(const Event& e) override {
+    if (e.kind == EventKind::kCaptured) {
+      update_.set_captured(true);
+      update_.set_capture_time(e.t);
+    }
+    auto* ev = update_.mutable_event();
+    ev->set_t(e.t);
+    ev->set_kind(to_string(e.kind));
+    ev->set_value(e.value);
+    ev->set_detail(e.detail.data());
+    if (e.kind == EventKind::kFailed || e.kind == EventKind::kCancelled) return;  // the final update says it
+    pub_.publish_update(update_);
+    a_.broadcast(update_);
+  }
+
+  /// The final sample, if decimation skipped it.
+  void publish_last() {
+    if (last_ && !published_last_) pub_.publish_state(a_.id, *last_);
+  }
+  void flush_chunk() {
+    if (!store_.append_chunk(a_.id, chunk_index_, buf_)) warn(a_.id, "cannot store trajectory chunk: " + store_.last_error());
+    ++chunk_index_;
+    buf_.clear();
+    rows_ = 0;
+  }
+  int chunk_index() const { return chunk_index_; }
+  const std::string& pending() const { return buf_; }
+  v1::RunUpdate& update() { return update_; }
+
+ private:
+  RunManager::Active& a_;
+  Store& store_;
+  LivePublisher& pub_;
+  io::Pacer pacer_;
+  int chunk_rows_;
+  int pub_stride_;
+  long step_ = 0;
+  int rows_ = 0, chunk_index_ = 0;
+  std::string buf_, line_;
+  v1::StateSample proto_;
+  v1::RunUpdate update_;
+  const Sample* last_ = nullptr;
+  bool published_last_ = false;
+};
+
+}  // namespace
+
+// ---------------------------------------------------------------- RunManager
+
+RunManager::RunManager(Store& store, LivePublisher& pub, ManagerOptions opt)
+    : store_(store), pub_(pub), opt_(opt), id_state_(std::random_device{}() ^ (static_cast<std::uint64_t>(now_ns()) << 1)) {}
+
+RunManager::~RunManager() { drain(); }
+
+std::string RunManager::new_id() {
+  std::lock_guard lk(id_mu_);
+  // splitmix64: unique, unguessable enough for names (not a secret).
+  std::uint64_t z = (id_state_ += 0x9e3779b97f4a7c15ULL);
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  z ^= z >> 31;
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(z));
+  return buf;
+}
+
+void RunManager::start() {
+  const auto unfinished = store_.unfinished();
+  for (const RunRecord& r : unfinished) {
+    v1::Scenario sc;
+    sc.ParseFromString(r.scenario);
+    if (!store_.requeue(r.id)) {
+      error(r.id, "cannot re-queue after restart: " + store_.last_error());
+      continue;
+    }
+    auto a = std::make_shared<Active>();
+    a->id = r.id;
+    a->duration = sc.sim().duration();
+    a->dt = sc.sim().has_dt() ? sc.sim().dt() : 1e-3;
+    std::lock_guard lk(mu_);
+    active_[r.id] = a;
+    queue_.push_back(r.id);
+    info(r.id, std::string("recovered after restart: was ") + to_string(r.state) + ", queued again from the start");
+  }
+  // Transient-local data dies with its writer: republish where each run stands.
+  for (const RunRecord& r : store_.list(0, 0, 1000)) {
+    RunRecord cur = r;
+    if (!is_terminal(cur.state)) cur.state = RunStateCode::kQueued;
+    pub_.publish_update(update_of(cur));
+  }
+  std::lock_guard lk(mu_);
+  for (int i = 0; i < std::max(1, opt_.workers); ++i) workers_.emplace_back([this] { worker_loop(); });
+  info("", "workers started: " + std::to_string(workers_.size()) + ", max queue " + std::to_string(opt_.max_queue) +
+               ", recovered " + std::to_string(unfinished.size()) + " runs");
+}
+
+void RunManager::drain() {
+  if (draining_.exchange(true) && workers_.empty()) return;
+  std::vector<std::shared_ptr<Active>> running;
+  {
+    std::lock_guard lk(mu_);
+    stop_ = true;
+    for (auto& [id, a] : active_)
+      if (a->running) running.push_back(a);
+  }
+  cv_.notify_all();
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(opt_.drain_timeout);
+  for (auto& a : running) {
+    while (a->running && std::chrono::steady_clock::now() < deadline)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    if (a->running) {
+      a->interrupt = true;
+      info(a->id, "drain timeout: checkpointing (queued again, runs from the start on restart)");
+    }
+  }
+  for (auto& t : workers_)
+    if (t.joinable()) t.join();
+  workers_.clear();
+}
+
+void RunManager::worker_loop() {
+  for (;;) {
+    std::shared_ptr<Active> a;
+    {
+      std::unique_lock lk(mu_);
+      cv_.wait(lk, [&] { return stop_ || !queue_.empty(); });
+      if (stop_) return;
+      const std::string id = queue_.front();
+      queue_.pop_front();
+      auto it = active_.find(id);
+      if (it == active_.end()) continue;  // cancelled while queued
+      a = it->second;
+      a->running = true;
+    }
+    execute(a);
+    {
+      std::lock_guard lk(mu_);
+      a->running = false;
+      active_.erase(a->id);
+    }
+  }
+}
+
+void RunManager::execute(const std::shared_ptr<Active>& a) {
+  auto rec = store_.get(a->id);
+  if (!rec || rec->state != RunStateCode::kQueued) return;
+  v1::Scenario msg;
+  if (!msg.ParseFromString(rec->scenario)) {
+    store_.finish(a->id, RunStateCode::kFailed, now_ns(), "", "stored scenario is unreadable", 0.0, 0, "");
+    return;
+  }
+  const int attempts = rec->attempts + 1;
+  if (!store_.mark_running(a->id, now_ns(), attempts)) {
+    error(a->id, "cannot mark running: " + store_.last_error());
+    return;
+  }
+  const Scenario sc = io::to_core(msg);
+  info(a->id, "RUNNING (attempt " + std::to_string(attempts) + ", " + sc.name + ", realtime factor " +
+                  std::to_string(sc.sim.realtime_factor) + ")");
+  RunSink sink(*a, store_, pub_, sc, opt_.publish_rate, opt_.chunk_rows);
+  {
+    v1::RunUpdate u = sink.update();
+    u.mutable_event()->set_kind("running");
+    pub_.publish_update(u);
+    a->broadcast(u);
+  }
+  Simulator sim(sc);
+  const Summary& s = sim.run(sink);
+  sink.publish_last();
+
+  if (a->interrupt && !a->cancel) {
+    store_.requeue(a->id);  // checkpoint: deterministic, so a re-run gives the same result
+    info(a->id, "checkpointed at t = " + std::to_string(s.final_time) + " s: QUEUED for the next start");
+    return;
+  }
+  RunStateCode state = RunStateCode::kDone;
+  if (s.outcome == Outcome::kFailed) state = RunStateCode::kFailed;
+  if (s.outcome == Outcome::kCancelled) state = RunStateCode::kCancelled;
+  const v1::RunSummary ps = io::to_proto(s, sc);
+  std::string summary_bytes;
+  ps.SerializeToString(&summary_bytes);
+  if (!store_.finish(a->id, state, now_ns(), summary_bytes, s.failure.data(), s.final_time, sink.chunk_index(),
+                     sink.pending()))
+    error(a->id, "cannot store the result: " + store_.last_error());
+  v1::RunUpdate u = sink.update();
+  u.set_state(state_proto(state));
+  u.set_failure(s.failure.data());
+  u.set_max_abs_reaction_torque(s.max_abs_reaction_torque);
+  u.set_base_attitude_drift(s.base_attitude_drift);
+  auto* ev = u.mutable_event();
+  ev->set_t(s.final_time);
+  ev->set_kind(state == RunStateCode::kDone ? "done" : state == RunStateCode::kFailed ? "failed" : "cancelled");
+  ev->set_value(0.0);
+  ev->set_detail(s.failure.data());
+  pub_.publish_update(u);
+  a->broadcast(u);
+  info(a->id, std::string(to_string(state)) + " at t = " + std::to_string(s.final_time) + " s, captured=" +
+                  (s.captured ? "yes" : "no") + (state == RunStateCode::kFailed ? std::string(": ") + s.failure.data() : ""));
+}
+
+grpc::Status RunManager::validate(const v1::Scenario& sc, v1::ValidateScenarioResponse* out) {
+  const auto errors = io::validate(sc);
+  out->set_valid(errors.empty());
+  for (const auto& e : errors) {
+    auto* v = out->add_violations();
+    v->set_field(e.field);
+    v->set_description(e.rule);
+  }
+  return grpc::Status::OK;
+}
+
+grpc::Status RunManager::submit(const v1::Scenario& sc, const std::string& request_id, v1::Run* out) {
+  if (draining_) return {grpc::StatusCode::UNAVAILABLE, "the server is draining; retry on another instance or later"};
+  if (request_id.size() > 128) return {grpc::StatusCode::INVALID_ARGUMENT, "request_id: must be at most 128 characters"};
+  const auto errors = io::validate(sc);
+  if (!errors.empty()) {
+    std::string msg = "scenario is invalid: ";
+    for (std::size_t i = 0; i < errors.size(); ++i) msg += (i ? "; " : "") + ("scenario." + errors[i].to_string());
+    return {grpc::StatusCode::INVALID_ARGUMENT, msg};
+  }
+  std::string bytes;
+  sc.SerializeToString(&bytes);
+  auto same_request = [&](const RunRecord& r, v1::Run* o) -> grpc::Status {
+    if (r.scenario != bytes)
+      return {grpc::StatusCode::ALREADY_EXISTS, "request_id \"" + request_id + "\" was already used with a different scenario (" +
+                                                    "runs/" + r.id + ")"};
+    *o = to_proto(r);
+    return grpc::Status::OK;
+  };
+  if (!request_id.empty())
+    if (auto r = store_.find_by_request_id(request_id)) return same_request(*r, out);
+
+  RunRecord r;
+  {
+  std::unique_lock lk(mu_);
+  if (stop_) return {grpc::StatusCode::UNAVAILABLE, "the server is draining"};
+  if (static_cast<int>(queue_.size()) >= opt_.max_queue)
+    return {grpc::StatusCode::RESOURCE_EXHAUSTED,
+            "the run queue is full (" + std::to_string(opt_.max_queue) + " queued); retry later"};
+  r.id = new_id();
+  r.request_id = request_id;
+  r.state = RunStateCode::kQueued;
+  r.scenario = bytes;
+  r.scenario_name = sc.name();
+  r.create_time_ns = now_ns();
+  std::string err;
+  if (!store_.insert(r, err)) {
+    lk.unlock();
+    if (!request_id.empty())
+      if (auto existing = store_.find_by_request_id(request_id)) return same_request(*existing, out);
+    return {grpc::StatusCode::UNAVAILABLE, "cannot store the run: " + err};
+  }
+  auto a = std::make_shared<Active>();
+  a->id = r.id;
+  a->duration = sc.sim().duration();
+  a->dt = sc.sim().has_dt() ? sc.sim().dt() : 1e-3;
+  active_[r.id] = a;
+  queue_.push_back(r.id);
+  cv_.notify_one();
+  }
+  *out = to_proto(r);
+  info(r.id, "QUEUED (" + sc.name() + (request_id.empty() ? "" : ", request_id " + request_id) + ")");
+  v1::RunUpdate u = update_of(r);
+  pub_.publish_update(u);
+  return grpc::Status::OK;
+}
+
+v1::Run RunManager::to_proto(const RunRecord& r) const {
+  v1::Run o;
+  o.set_name("runs/" + r.id);
+  o.set_state(state_proto(r.state));
+  o.set_request_id(r.request_id);
+  o.set_scenario_name(r.scenario_name);
+  if (r.create_time_ns) *o.mutable_create_time() = TimeUtil::NanosecondsToTimestamp(r.create_time_ns);
+  if (r.start_time_ns) *o.mutable_start_time() = TimeUtil::NanosecondsToTimestamp(r.start_time_ns);
+  if (r.end_time_ns) *o.mutable_end_time() = TimeUtil::NanosecondsToTimestamp(r.end_time_ns);
+  o.set_failure_reason(r.failure);
+  o.set_attempts(r.attempts);
+  double duration = 0.0;
+  double sim_time = r.sim_time;
+  {
+    std::lock_guard lk(const_cast<std::mutex&>(mu_));
+    auto it = active_.find(r.id);
+    if (it != active_.end()) {
+      duration = it->second->duration;
+      if (r.state == RunStateCode::kRunning) sim_time = it->second->sim_time.load();
+    }
+  }
+  if (duration <= 0) {
+    v1::Scenario sc;
+    if (sc.ParseFromString(r.scenario)) duration = sc.sim().duration();
+  }
+  o.set_sim_time(sim_time);
+  o.set_progress(r.state == RunStateCode::kDone ? 1.0 : duration > 0 ? std::min(1.0, sim_time / duration) : 0.0);
+  if (!r.summary.empty()) o.mutable_summary()->ParseFromString(r.summary);
+  return o;
+}
+
+grpc::Status RunManager::get(const std::string& name, v1::Run* out) {
+  std::string id;
+  if (!parse_run_name(name, id)) return bad_name(name);
+  auto r = store_.get(id);
+  if (!r) return {grpc::StatusCode::NOT_FOUND, name + " does not exist"};
+  *out = to_proto(*r);
+  return grpc::Status::OK;
+}
+
+grpc::Status RunManager::list(const v1::ListRunsRequest& req, v1::ListRunsResponse* out) {
+  if (req.page_size() < 0) return {grpc::StatusCode::INVALID_ARGUMENT, "page_size: must be >= 0"};
+  if (req.page_size() > 1000) return {grpc::StatusCode::INVALID_ARGUMENT, "page_size: must be at most 1000"};
+  if (!v1::Run::State_IsValid(req.state())) return {grpc::StatusCode::INVALID_ARGUMENT, "state: unknown value"};
+  const int size = req.page_size() == 0 ? 50 : req.page_size();
+  std::int64_t before = 0;
+  if (!req.page_token().empty()) {
+    char* end = nullptr;
+    before = std::strtoll(req.page_token().c_str(), &end, 10);
+    if (!end || *end != '\0' || before <= 0) return {grpc::StatusCode::INVALID_ARGUMENT, "page_token: not a token from ListRuns"};
+  }
+  auto rows = store_.list(req.state(), before, size + 1);
+  const bool more = static_cast<int>(rows.size()) > size;
+  if (more) rows.resize(size);
+  for (const auto& r : rows) *out->add_runs() = to_proto(r);
+  if (more) out->set_next_page_token(std::to_string(rows.back().seq));
+  return grpc::Status::OK;
+}
+
+grpc::Status RunManager::cancel(const std::string& name, v1::Run* out) {
+  std::string id;
+  if (!parse_run_name(name, id)) return bad_name(name);
+  auto r = store_.get(id);
+  if (!r) return {grpc::StatusCode::NOT_FOUND, name + " does not exist"};
+  if (is_terminal(r->state))
+    return {grpc::StatusCode::FAILED_PRECONDITION, name + " has already ended (" + to_string(r->state) + ")"};
+  std::shared_ptr<Active> a;
+  bool was_queued = false;
+  {
+    std::lock_guard lk(mu_);
+    auto it = active_.find(id);
+    if (it != active_.end()) {
+      a = it->second;
+      a->cancel = true;
+      if (!a->running) {
+        was_queued = true;
+        active_.erase(it);
+        queue_.erase(std::remove(queue_.begin(), queue_.end(), id), queue_.end());
+      }
+    }
+  }
+  if (was_queued && store_.cancel_queued(id, now_ns())) {
+    info(id, "CANCELLED while queued");
+    auto rr = store_.get(id);
+    v1::RunUpdate u = update_of(*rr);
+    pub_.publish_update(u);
+    a->broadcast(u);
+  } else if (a) {
+    // Running: the loop stops within one step; wait briefly so the answer is final.
+    for (int i = 0; i < 500 && a->running; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    info(id, "cancel requested while running");
+  }
+  return get(name, out);
+}
+
+grpc::Status RunManager::watch(const std::string& name, double max_rate, std::shared_ptr<Watcher>& w,
+                               std::optional<v1::RunUpdate>& final_update) {
+  std::string id;
+  if (!parse_run_name(name, id)) return bad_name(name);
+  if (!(max_rate >= 0) || !std::isfinite(max_rate))
+    return {grpc::StatusCode::INVALID_ARGUMENT, "max_rate: must be a finite number >= 0"};
+  const double rate = max_rate == 0 ? 50.0 : max_rate;
+  {
+    std::lock_guard lk(mu_);
+    auto it = active_.find(id);
+    if (it != active_.end()) {
+      auto& a = it->second;
+      w = std::make_shared<Watcher>(stride_for(rate, a->dt));
+      std::lock_guard alk(a->mu);
+      a->watchers.emplace_back(w, rate);
+      if (a->last.run_id().empty()) {
+        v1::RunUpdate u;
+        u.set_run_id(id);
+        u.set_state(a->running ? v1::Run::RUNNING : v1::Run::QUEUED);
+        u.mutable_event()->set_kind(a->running ? "running" : "queued");
+        w->push_update(u);
+      } else {
+        w->push_update(a->last);
+      }
+      return grpc::Status::OK;
+    }
+  }
+  auto r = store_.get(id);
+  if (!r) return {grpc::StatusCode::NOT_FOUND, name + " does not exist"};
+  final_update = update_of(*r);
+  return grpc::Status::OK;
+}
+
+void RunManager::unwatch(const std::string& name, const std::shared_ptr<Watcher>& w) {
+  std::string id;
+  if (!parse_run_name(name, id)) return;
+  std::lock_guard lk(mu_);
+  auto it = active_.find(id);
+  if (it == active_.end()) return;
+  std::lock_guard alk(it->second->mu);
+  auto& ws = it->second->watchers;
+  ws.erase(std::remove_if(ws.begin(), ws.end(), [&](const auto& p) { return p.first == w; }), ws.end());
+}
+
+grpc::Status RunManager::finished_record(const std::string& name, RunRecord& rec) {
+  std::string id;
+  if (!parse_run_name(name, id)) return bad_name(name);
+  auto r = store_.get(id);
+  if (!r) return {grpc::StatusCode::NOT_FOUND, name + " does not exist"};
+  if (!is_terminal(r->state))
+    return {grpc::StatusCode::FAILED_PRECONDITION,
+            name + " is " + to_string(r->state) + ": results are available once it has ended"};
+  rec = *r;
+  return grpc::Status::OK;
+}
+
+}  // namespace capture::server

@@ -1,0 +1,107 @@
+// Runs: a bounded queue feeding a worker pool, each run's live fan-out
+// (DDS publisher, WatchRun subscribers), the durable store, and crash
+// recovery. One simulation loop (core::Simulator) serves every run.
+#pragma once
+
+#include <grpcpp/grpcpp.h>
+
+#include <atomic>
+#include <condition_variable>
+#include <deque>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "capture/v1/service.pb.h"
+#include "server/publisher.h"
+#include "server/store.h"
+
+namespace capture::server {
+
+struct ManagerOptions {
+  int workers = 1;               ///< simulation threads
+  int max_queue = 64;            ///< queued (not yet running) runs
+  double publish_rate = 50.0;    ///< [Hz] DDS state samples per run; 0: every step
+  double drain_timeout = 10.0;   ///< [s] on shutdown, wait this long for runs in flight
+  int chunk_rows = 1000;         ///< trajectory rows per stored chunk
+};
+
+/// One WatchRun subscriber: a bounded queue the run loop pushes to and never
+/// waits on (samples are dropped when it is full; updates are not).
+class Watcher {
+ public:
+  explicit Watcher(int stride) : stride_(stride) {}
+  /// Waits up to `timeout` for a message. False on timeout.
+  bool pop(v1::WatchRunResponse& out, std::chrono::milliseconds timeout);
+  void push_sample(const v1::StateSample& s, long step);
+  void push_update(const v1::RunUpdate& u);
+  long dropped() const { return dropped_; }
+
+ private:
+  static constexpr std::size_t kMaxQueued = 4096;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::deque<v1::WatchRunResponse> q_;
+  int stride_;
+  long dropped_ = 0;
+};
+
+class RunManager {
+ public:
+  RunManager(Store& store, LivePublisher& pub, ManagerOptions opt);
+  ~RunManager();
+
+  /// Recovers unfinished runs (re-queued from the start), republishes every
+  /// stored run's latest update (for late DDS joiners), starts the workers.
+  void start();
+  /// Stops taking calls that create work; lets runs in flight finish for up
+  /// to drain_timeout, then checkpoints the rest (back to QUEUED, to be run
+  /// again on restart). Joins the workers.
+  void drain();
+  bool draining() const { return draining_.load(); }
+
+  grpc::Status submit(const v1::Scenario& sc, const std::string& request_id, v1::Run* out);
+  grpc::Status validate(const v1::Scenario& sc, v1::ValidateScenarioResponse* out);
+  grpc::Status get(const std::string& name, v1::Run* out);
+  grpc::Status list(const v1::ListRunsRequest& req, v1::ListRunsResponse* out);
+  grpc::Status cancel(const std::string& name, v1::Run* out);
+  /// Subscribes to a run. If it has ended, `final_update` is set and no
+  /// watcher is returned.
+  grpc::Status watch(const std::string& name, double max_rate, std::shared_ptr<Watcher>& w,
+                     std::optional<v1::RunUpdate>& final_update);
+  /// Removes a subscriber (its stream ended or its client left).
+  void unwatch(const std::string& name, const std::shared_ptr<Watcher>& w);
+  /// The stored run, for GetRunResult.
+  grpc::Status finished_record(const std::string& name, RunRecord& rec);
+  Store& store() { return store_; }
+
+  struct Active;  // a queued or running run, in memory
+
+ private:
+  void worker_loop();
+  void execute(const std::shared_ptr<Active>& a);
+  v1::Run to_proto(const RunRecord& r) const;
+  std::string new_id();
+
+  Store& store_;
+  LivePublisher& pub_;
+  ManagerOptions opt_;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::deque<std::string> queue_;
+  std::map<std::string, std::shared_ptr<Active>> active_;
+  std::vector<std::thread> workers_;
+  bool stop_ = false;
+  std::atomic<bool> draining_{false};
+  std::mutex id_mu_;
+  std::uint64_t id_state_;
+};
+
+/// "runs/{id}" -> id; false if malformed.
+bool parse_run_name(const std::string& name, std::string& id);
+std::int64_t now_ns();
+
+}  // namespace capture::server

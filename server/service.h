@@ -1,0 +1,28 @@
+// The gRPC face of the run manager: capture.v1.CaptureService.
+#pragma once
+
+#include "capture/v1/service.grpc.pb.h"
+#include "server/run_manager.h"
+
+namespace capture::server {
+
+class CaptureServiceImpl final : public v1::CaptureService::Service {
+ public:
+  explicit CaptureServiceImpl(RunManager& m) : m_(m) {}
+
+  grpc::Status SubmitScenario(grpc::ServerContext*, const v1::SubmitScenarioRequest*, v1::Run*) override;
+  grpc::Status ValidateScenario(grpc::ServerContext*, const v1::ValidateScenarioRequest*,
+                                v1::ValidateScenarioResponse*) override;
+  grpc::Status GetRun(grpc::ServerContext*, const v1::GetRunRequest*, v1::Run*) override;
+  grpc::Status ListRuns(grpc::ServerContext*, const v1::ListRunsRequest*, v1::ListRunsResponse*) override;
+  grpc::Status CancelRun(grpc::ServerContext*, const v1::CancelRunRequest*, v1::Run*) override;
+  grpc::Status WatchRun(grpc::ServerContext*, const v1::WatchRunRequest*,
+                        grpc::ServerWriter<v1::WatchRunResponse>*) override;
+  grpc::Status GetRunResult(grpc::ServerContext*, const v1::GetRunResultRequest*,
+                            grpc::ServerWriter<v1::GetRunResultResponse>*) override;
+
+ private:
+  RunManager& m_;
+};
+
+}  // namespace capture::server

@@ -1,0 +1,83 @@
+// The durable run store: SQLite in WAL mode in the data dir.
+//
+// Durability: journal_mode=WAL with synchronous=NORMAL by default. A commit
+// is in the WAL file before it returns, so a crashed process (kill -9) loses
+// nothing acknowledged; on power loss the last transactions before the crash
+// may roll back (the WAL is fsynced at checkpoints only). `--sync full`
+// fsyncs every commit and survives power loss, at a cost per submit
+// (docs/service.md).
+#pragma once
+
+#include <sqlite3.h>
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace capture::server {
+
+enum class RunStateCode : int { kQueued = 1, kRunning = 2, kDone = 3, kFailed = 4, kCancelled = 5 };
+
+struct RunRecord {
+  std::string id;
+  std::int64_t seq = 0;            ///< submission order
+  std::string request_id;
+  RunStateCode state = RunStateCode::kQueued;
+  std::string scenario;            ///< serialized capture.v1.Scenario
+  std::string scenario_name;
+  std::int64_t create_time_ns = 0, start_time_ns = 0, end_time_ns = 0;  ///< Unix epoch
+  std::string failure;
+  std::string summary;             ///< serialized capture.v1.RunSummary ("" until the end)
+  int attempts = 0;
+  double sim_time = 0.0;           ///< [s] at the end
+};
+
+class Store {
+ public:
+  enum class Sync { kNormal, kFull };
+  /// Opens (creating) data_dir/capture.db. nullptr with `error` on failure.
+  static std::unique_ptr<Store> open(const std::string& data_dir, Sync sync, std::string& error);
+  ~Store();
+
+  /// Inserts a new run, durably (committed when this returns true).
+  bool insert(RunRecord& r, std::string& error);
+  std::optional<RunRecord> get(const std::string& id);
+  std::optional<RunRecord> find_by_request_id(const std::string& request_id);
+  /// Newest first, seq < before_seq (0: from the newest), optional state filter (0: all).
+  std::vector<RunRecord> list(int state, std::int64_t before_seq, int limit);
+  /// QUEUED and RUNNING runs, oldest first (crash recovery).
+  std::vector<RunRecord> unfinished();
+
+  bool mark_running(const std::string& id, std::int64_t start_ns, int attempts);
+  /// Back to QUEUED with its partial trajectory removed (checkpoint for re-run).
+  bool requeue(const std::string& id);
+  bool append_chunk(const std::string& id, int index, const std::string& csv);
+  /// Final state, summary and the last chunk, in one transaction.
+  bool finish(const std::string& id, RunStateCode state, std::int64_t end_ns, const std::string& summary,
+              const std::string& failure, double sim_time, int last_index, const std::string& last_chunk);
+  /// Cancels a run that has not started; false if it is not QUEUED.
+  bool cancel_queued(const std::string& id, std::int64_t end_ns);
+  /// Calls `f` with each trajectory chunk in order; false if the run has none.
+  bool read_chunks(const std::string& id, const std::function<bool(const std::string&)>& f);
+  /// PRAGMA integrity_check == "ok".
+  bool integrity_check(std::string& detail);
+
+  const std::string& last_error() const { return last_error_; }
+
+ private:
+  Store() = default;
+  bool exec(const char* sql);
+  RunRecord row(sqlite3_stmt* st);
+  sqlite3* db_ = nullptr;
+  std::mutex mu_;
+  std::string last_error_;
+};
+
+const char* to_string(RunStateCode s);
+bool is_terminal(RunStateCode s);
+
+}  // namespace capture::server
