@@ -33,3 +33,15 @@ add_test(NAME cli.validate_bad COMMAND ${CMAKE_COMMAND} -DSIM=${SIM} -DSRC=${PRO
 add_test(NAME cli.run_and_compare COMMAND ${CMAKE_COMMAND} -DSIM=${SIM} -DSRC=${PROJECT_SOURCE_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_run
   -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_run.cmake)
 set_tests_properties(cli.validate_ok cli.validate_bad cli.run_and_compare PROPERTIES LABELS "integration")
+
+if(CAPTURE_BUILD_SERVICE)
+  capture_test(test_schema_mirror "unit" capture_server_lib)
+  capture_test(test_service "integration" capture_server_lib capture_health_proto)
+  target_compile_definitions(test_service PRIVATE CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>")
+  add_dependencies(test_service capture-server)
+  # A client in another language: Debian's python3-grpcio with stubs generated from our proto.
+  add_test(NAME python_client COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python_client.py
+    --server-bin $<TARGET_FILE:capture-server> --proto-dir ${PROJECT_SOURCE_DIR}/proto
+    --scenario ${PROJECT_SOURCE_DIR}/scenarios/paper_t1_45deg_free_shape_lse.json --work ${CMAKE_CURRENT_BINARY_DIR}/python_client)
+  set_tests_properties(python_client PROPERTIES LABELS integration TIMEOUT 120)
+endif()

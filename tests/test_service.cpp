@@ -1,0 +1,357 @@
+// capture-server as users meet it: the real binary on loopback, driven over
+// gRPC and observed over DDS.
+#include <gtest/gtest.h>
+
+#include "dds/live.h"
+#include "grpc/health/v1/health.grpc.pb.h"
+#include "scenario/scenario_io.h"
+#include "tests/server_process.h"
+
+namespace capture {
+namespace {
+
+using test::deadline_ctx;
+
+v1::Scenario paper(const std::string& name, double realtime_factor = 0.0, double duration = 0.0) {
+  std::string text, err;
+  EXPECT_TRUE(io::read_file(std::string(CAPTURE_SOURCE_DIR) + "/scenarios/" + name + ".json", text, err)) << err;
+  v1::Scenario sc;
+  io::FieldError fe;
+  EXPECT_TRUE(io::parse_scenario_json(text, sc, fe)) << fe.to_string();
+  sc.mutable_sim()->set_realtime_factor(realtime_factor);
+  if (duration > 0) sc.mutable_sim()->set_duration(duration);
+  return sc;
+}
+
+/// What capture-sim writes for the same scenario, in process.
+std::pair<std::string, std::string> local_result(const v1::Scenario& msg) {
+  const Scenario sc = io::to_core(msg);
+  char* buf = nullptr;
+  std::size_t len = 0;
+  std::FILE* f = open_memstream(&buf, &len);
+  Simulator sim(sc);
+  io::CsvSink sink(f, sc.model.n());
+  const Summary& s = sim.run(sink);
+  std::fclose(f);
+  std::string csv(buf, len);
+  std::free(buf);
+  return {csv, io::summary_json(io::to_proto(s, sc))};
+}
+
+v1::Run submit(test::ServerProcess& srv, const v1::Scenario& sc, const std::string& request_id = "",
+               grpc::Status* status = nullptr) {
+  v1::SubmitScenarioRequest req;
+  *req.mutable_scenario() = sc;
+  req.set_request_id(request_id);
+  v1::Run run;
+  auto ctx = deadline_ctx();
+  const grpc::Status st = srv.stub().SubmitScenario(ctx.get(), req, &run);
+  if (status) *status = st;
+  else EXPECT_TRUE(st.ok()) << st.error_message();
+  return run;
+}
+
+v1::Run get(test::ServerProcess& srv, const std::string& name) {
+  v1::GetRunRequest req;
+  req.set_name(name);
+  v1::Run run;
+  auto ctx = deadline_ctx();
+  EXPECT_TRUE(srv.stub().GetRun(ctx.get(), req, &run).ok());
+  return run;
+}
+
+bool terminal(v1::Run::State s) { return s == v1::Run::DONE || s == v1::Run::FAILED || s == v1::Run::CANCELLED; }
+
+v1::Run wait_end(test::ServerProcess& srv, const std::string& name, double seconds = 60) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  v1::Run r;
+  do {
+    r = get(srv, name);
+    if (terminal(r.state())) return r;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  } while (std::chrono::steady_clock::now() < until);
+  ADD_FAILURE() << name << " did not end within " << seconds << " s";
+  return r;
+}
+
+std::pair<std::string, std::string> fetch(test::ServerProcess& srv, const std::string& name) {
+  v1::GetRunResultRequest req;
+  req.set_name(name);
+  auto ctx = deadline_ctx(30);
+  auto reader = srv.stub().GetRunResult(ctx.get(), req);
+  v1::GetRunResultResponse msg;
+  std::string csv, summary;
+  while (reader->Read(&msg)) {
+    if (msg.has_summary()) summary = io::summary_json(msg.summary());
+    else csv += msg.csv();
+  }
+  EXPECT_TRUE(reader->Finish().ok());
+  return {csv, summary};
+}
+
+TEST(Service, FullCycleSubmitWatchOverDdsWaitFetch) {
+  test::ServerProcess srv(test::temp_dir("cycle"), 41);
+  ASSERT_TRUE(srv.start());
+  // The DDS reader exists before the run starts.
+  std::string err;
+  auto p = dds::Participant::create(srv.domain(), "", err);
+  ASSERT_TRUE(p) << err;
+  const dds_entity_t states = p->make_state_reader({}, 1024);
+  const dds_entity_t events = p->make_event_reader();
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // discovery
+
+  const v1::Scenario sc = paper("paper_t2_0deg_free_shape_lse", 4.0);
+  const v1::Run run = submit(srv, sc);
+  ASSERT_EQ(run.state(), v1::Run::QUEUED);
+  const std::string id = run.name().substr(5);
+
+  std::vector<double> times;
+  bool final_event = false;
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  void* buf[64];
+  dds_sample_info_t info[64];
+  while (!final_event && std::chrono::steady_clock::now() < until) {
+    for (auto& b : buf) b = nullptr;
+    int n = dds_take(states, buf, info, 64, 64);
+    for (int i = 0; i < n; ++i) {
+      const auto* s = static_cast<const capture_v1_RunState*>(buf[i]);
+      if (info[i].valid_data && id == s->run_id) times.push_back(s->t);
+    }
+    if (n > 0) dds_return_loan(states, buf, n);
+    for (auto& b : buf) b = nullptr;
+    n = dds_take(events, buf, info, 64, 64);
+    for (int i = 0; i < n; ++i) {
+      const auto* e = static_cast<const capture_v1_RunEvent*>(buf[i]);
+      if (info[i].valid_data && id == e->run_id && e->state == capture_v1_DONE) {
+        final_event = true;
+        EXPECT_TRUE(e->captured);
+        EXPECT_LT(e->max_abs_reaction_torque, 1e-6);
+      }
+    }
+    if (n > 0) dds_return_loan(events, buf, n);
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  EXPECT_TRUE(final_event);
+  ASSERT_GT(times.size(), 50u);  // 3.49 s at 50 Hz: ~175 samples
+  for (std::size_t i = 1; i < times.size(); ++i) ASSERT_LT(times[i - 1], times[i]) << "samples out of order at " << i;
+
+  const v1::Run done = wait_end(srv, run.name());
+  EXPECT_EQ(done.state(), v1::Run::DONE);
+  EXPECT_TRUE(done.summary().captured());
+  EXPECT_DOUBLE_EQ(done.progress(), 1.0);
+  const auto [csv, summary] = fetch(srv, run.name());
+  const auto [local_csv, local_summary] = local_result(sc);
+  EXPECT_EQ(csv, local_csv);  // byte-identical to capture-sim
+  EXPECT_EQ(summary, local_summary);
+}
+
+TEST(Service, SubmitIsIdempotentWithARequestId) {
+  test::ServerProcess srv(test::temp_dir("idem"), 42);
+  ASSERT_TRUE(srv.start());
+  const v1::Scenario sc = paper("paper_t1_45deg_parametric_lse");
+  const v1::Run a = submit(srv, sc, "retry-key-1");
+  const v1::Run b = submit(srv, sc, "retry-key-1");
+  EXPECT_EQ(a.name(), b.name());
+  v1::ListRunsRequest lr;
+  v1::ListRunsResponse resp;
+  auto ctx = deadline_ctx();
+  ASSERT_TRUE(srv.stub().ListRuns(ctx.get(), lr, &resp).ok());
+  EXPECT_EQ(resp.runs_size(), 1);
+  grpc::Status st;
+  v1::Scenario other = sc;
+  other.mutable_target()->set_speed(0.2);
+  submit(srv, other, "retry-key-1", &st);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::ALREADY_EXISTS);
+  EXPECT_NE(st.error_message().find("different scenario"), std::string::npos);
+}
+
+TEST(Service, CancelRunningThenCancelFinishedIsAPreconditionFailure) {
+  test::ServerProcess srv(test::temp_dir("cancel"), 43);
+  ASSERT_TRUE(srv.start());
+  const v1::Run run = submit(srv, paper("paper_t1_45deg_parametric_lse", 1.0));  // paced: ~7 s
+  for (int i = 0; i < 200 && get(srv, run.name()).state() != v1::Run::RUNNING; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  v1::CancelRunRequest req;
+  req.set_name(run.name());
+  v1::Run out;
+  const auto t0 = std::chrono::steady_clock::now();
+  auto ctx = deadline_ctx();
+  ASSERT_TRUE(srv.stub().CancelRun(ctx.get(), req, &out).ok());
+  const v1::Run ended = wait_end(srv, run.name(), 5);
+  EXPECT_EQ(ended.state(), v1::Run::CANCELLED);
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(2));  // prompt
+  EXPECT_GT(ended.sim_time(), 0.0);
+  EXPECT_LT(ended.sim_time(), 3.0);
+  auto ctx2 = deadline_ctx();
+  const grpc::Status st = srv.stub().CancelRun(ctx2.get(), req, &out);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+}
+
+TEST(Service, FullQueueIsResourceExhausted) {
+  test::ServerProcess srv(test::temp_dir("queue"), 44, {"--workers", "1", "--max-queue", "2"});
+  ASSERT_TRUE(srv.start());
+  const v1::Scenario slow = paper("paper_t1_45deg_parametric_lse", 1.0);
+  const v1::Run first = submit(srv, slow);
+  for (int i = 0; i < 200 && get(srv, first.name()).state() != v1::Run::RUNNING; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  submit(srv, slow);
+  submit(srv, slow);
+  grpc::Status st;
+  submit(srv, slow, "", &st);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_NE(st.error_message().find("queue is full"), std::string::npos);
+}
+
+TEST(Service, BadInputNamesTheFieldAndUnknownRunsAreNotFound) {
+  test::ServerProcess srv(test::temp_dir("bad"), 45);
+  ASSERT_TRUE(srv.start());
+  v1::Scenario sc = paper("paper_t1_45deg_parametric_lse");
+  sc.mutable_robot()->mutable_links(1)->set_mass(-2);
+  sc.mutable_sim()->set_dt(0);
+  grpc::Status st;
+  submit(srv, sc, "", &st);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(st.error_message().find("robot.links[1].mass: must be > 0"), std::string::npos) << st.error_message();
+  EXPECT_NE(st.error_message().find("sim.dt"), std::string::npos) << st.error_message();
+
+  v1::ValidateScenarioRequest vr;
+  *vr.mutable_scenario() = sc;
+  v1::ValidateScenarioResponse vresp;
+  auto c1 = deadline_ctx();
+  ASSERT_TRUE(srv.stub().ValidateScenario(c1.get(), vr, &vresp).ok());
+  EXPECT_FALSE(vresp.valid());
+  EXPECT_EQ(vresp.violations_size(), 2);
+
+  v1::GetRunRequest gr;
+  gr.set_name("runs/doesnotexist");
+  v1::Run r;
+  auto c2 = deadline_ctx();
+  EXPECT_EQ(srv.stub().GetRun(c2.get(), gr, &r).error_code(), grpc::StatusCode::NOT_FOUND);
+  gr.set_name("nonsense");
+  auto c3 = deadline_ctx();
+  EXPECT_EQ(srv.stub().GetRun(c3.get(), gr, &r).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  // Over the message size limit.
+  v1::SubmitScenarioRequest big;
+  *big.mutable_scenario() = paper("paper_t1_45deg_parametric_lse");
+  big.mutable_scenario()->set_name(std::string(5 << 20, 'x'));
+  auto c4 = deadline_ctx();
+  EXPECT_EQ(srv.stub().SubmitScenario(c4.get(), big, &r).error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+}
+
+TEST(Service, HealthAnswersServing) {
+  test::ServerProcess srv(test::temp_dir("health"), 46);
+  ASSERT_TRUE(srv.start());
+  auto stub = grpc::health::v1::Health::NewStub(srv.channel());
+  for (const char* service : {"", "capture.v1.CaptureService"}) {
+    grpc::health::v1::HealthCheckRequest req;
+    req.set_service(service);
+    grpc::health::v1::HealthCheckResponse resp;
+    auto ctx = deadline_ctx();
+    ASSERT_TRUE(stub->Check(ctx.get(), req, &resp).ok());
+    EXPECT_EQ(resp.status(), grpc::health::v1::HealthCheckResponse::SERVING);
+  }
+}
+
+TEST(Service, RestartAfterKill9CompletesEveryAcknowledgedRunWithTheSameResults) {
+  const std::string dir = test::temp_dir("restart");
+  std::vector<std::pair<std::string, v1::Scenario>> runs;
+  {
+    test::ServerProcess srv(dir, 47, {"--workers", "1"});
+    ASSERT_TRUE(srv.start());
+    // Paced so that one is running and the others are queued at the kill.
+    for (const char* name : {"paper_t1_45deg_free_shape_lse", "paper_t2_0deg_parametric_lse", "paper_t2_0deg_free_shape_ls"}) {
+      const v1::Scenario sc = paper(name, 8.0);
+      runs.emplace_back(submit(srv, sc).name(), sc);
+    }
+    for (int i = 0; i < 300 && get(srv, runs[0].first).state() != v1::Run::RUNNING; ++i)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    std::this_thread::sleep_for(std::chrono::milliseconds(150));
+    ASSERT_EQ(get(srv, runs[0].first).state(), v1::Run::RUNNING);
+    srv.stop(SIGKILL);
+  }
+  test::ServerProcess again(dir, 47, {"--workers", "2"});
+  ASSERT_TRUE(again.start());
+  for (const auto& [name, sc] : runs) {
+    const v1::Run r = wait_end(again, name);
+    EXPECT_EQ(r.state(), v1::Run::DONE) << name;
+    const auto [csv, summary] = fetch(again, name);
+    const auto [local_csv, local_summary] = local_result(sc);
+    EXPECT_EQ(csv, local_csv) << name;
+    EXPECT_EQ(summary, local_summary) << name;
+  }
+  EXPECT_GE(get(again, runs[0].first).attempts(), 2);  // it was running at the kill
+  v1::ListRunsRequest lr;
+  v1::ListRunsResponse resp;
+  auto ctx = deadline_ctx();
+  ASSERT_TRUE(again.stub().ListRuns(ctx.get(), lr, &resp).ok());
+  EXPECT_EQ(resp.runs_size(), 3);  // none duplicated
+}
+
+TEST(Service, LateJoiningDdsReaderSeesTheFinalEvent) {
+  const std::string dir = test::temp_dir("late");
+  test::ServerProcess srv(dir, 48);
+  ASSERT_TRUE(srv.start());
+  const v1::Run run = submit(srv, paper("paper_t1_45deg_free_shape_lse"));
+  ASSERT_EQ(wait_end(srv, run.name()).state(), v1::Run::DONE);
+  auto final_event_seen = [&](int domain) {
+    std::string err;
+    auto p = dds::Participant::create(domain, "", err);
+    EXPECT_TRUE(p) << err;
+    const dds_entity_t events = p->make_event_reader();
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+    void* buf[16];
+    dds_sample_info_t info[16];
+    while (std::chrono::steady_clock::now() < until) {
+      for (auto& b : buf) b = nullptr;
+      const int n = dds_take(events, buf, info, 16, 16);
+      bool seen = false;
+      for (int i = 0; i < n; ++i) {
+        const auto* e = static_cast<const capture_v1_RunEvent*>(buf[i]);
+        seen |= info[i].valid_data && run.name().substr(5) == e->run_id && e->state == capture_v1_DONE && e->captured;
+      }
+      if (n > 0) dds_return_loan(events, buf, n);
+      if (seen) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return false;
+  };
+  EXPECT_TRUE(final_event_seen(48));
+  // Transient-local data dies with its writer: a restarted server republishes.
+  srv.stop(SIGTERM);
+  ASSERT_TRUE(srv.start());
+  EXPECT_TRUE(final_event_seen(48));
+}
+
+TEST(Service, WatchRunStreamsSamplesAndEndsWithTheFinalUpdate) {
+  test::ServerProcess srv(test::temp_dir("watch"), 49);
+  ASSERT_TRUE(srv.start());
+  const v1::Run run = submit(srv, paper("paper_t1_45deg_free_shape_lse", 8.0));
+  v1::WatchRunRequest req;
+  req.set_name(run.name());
+  req.set_max_rate(20);
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
+  auto reader = srv.stub().WatchRun(&ctx, req);
+  v1::WatchRunResponse msg;
+  int samples = 0;
+  double last_t = -1;
+  v1::Run::State last_state = v1::Run::STATE_UNSPECIFIED;
+  while (reader->Read(&msg)) {
+    if (msg.has_sample()) {
+      ++samples;
+      EXPECT_GT(msg.sample().t(), last_t);
+      last_t = msg.sample().t();
+      EXPECT_EQ(msg.sample().q_size(), 3);
+    } else {
+      last_state = msg.update().state();
+    }
+  }
+  EXPECT_TRUE(reader->Finish().ok());
+  EXPECT_EQ(last_state, v1::Run::DONE);
+  EXPECT_GT(samples, 40);   // 3.49 s at 20 Hz ~ 70
+  EXPECT_LT(samples, 100);  // decimated, not every step
+}
+
+}  // namespace
+}  // namespace capture
