@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# The main job: start capture-server on loopback, submit the paper's four
+# cases, watch one live over DDS at real time, fetch every result into
+# results/, and print the comparison table. Installs what is missing
+# (Debian 12, as root or with sudo), builds, runs, stops the server.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/deps.sh build
+cmake --preset app >/dev/null
+cmake --build --preset app --target capture-server capturectl capture-sim
+bin=build/app
+out="${RESULTS_DIR:-results}"
+data="$out/server-data"
+rm -rf "$data"  # a fresh store each demo, so the watched run is live
+domain="${CAPTURE_DDS_DOMAIN:-0}"
+mkdir -p "$out"
+rm -f "$out/server.port"
+export CYCLONEDDS_URI="file://$PWD/deploy/cyclonedds-loopback.xml"
+
+"$bin/server/capture-server" --listen 127.0.0.1:0 --port-file "$out/server.port" --data-dir "$data" \
+  --dds-domain "$domain" --dds-config deploy/cyclonedds-loopback.xml --log-level warn &
+server_pid=$!
+trap 'kill -TERM $server_pid 2>/dev/null; wait $server_pid 2>/dev/null || true' EXIT
+for _ in $(seq 500); do [ -s "$out/server.port" ] && break; sleep 0.02; done
+addr=$(cat "$out/server.port")
+ctl=("$bin/client/capturectl" --server "$addr" --dds-domain "$domain" --dds-config deploy/cyclonedds-loopback.xml)
+"${ctl[@]}" health
+echo "capture-server on $addr (pid $server_pid), data in $data"
+
+cases=(paper_t1_45deg_parametric_lse paper_t2_0deg_parametric_lse paper_t2_0deg_free_shape_lse)
+declare -A run
+for c in "${cases[@]}"; do
+  run[$c]=$("${ctl[@]}" submit "scenarios/$c.json" --request-id "demo-$c")
+  echo "submitted $c as ${run[$c]}"
+done
+watched=paper_t1_45deg_free_shape_lse
+echo
+echo "== watching $watched live over DDS, at real time =="
+run[$watched]=$("${ctl[@]}" submit "scenarios/$watched.json" --realtime-factor 1 --request-id "demo-$watched-rt")
+"${ctl[@]}" watch "${run[$watched]}" | awk 'NR % 10 == 1 || /event/'
+echo
+dirs=()
+for c in "${cases[@]}" "$watched"; do
+  "${ctl[@]}" wait "${run[$c]}" >/dev/null
+  "${ctl[@]}" fetch "${run[$c]}" --out "$out/$c"
+  dirs+=("$out/$c")
+done
+echo
+"$bin/client/capture-sim" compare "${dirs[@]}" | tee "$out/compare.txt"
+echo
+echo "results in $out/ (trajectory.csv and summary.json per case, fetched from the server; compare.txt)"
