@@ -3,6 +3,8 @@
 //   capture-sim run SCENARIO.json --out DIR [--realtime-factor X]
 //   capture-sim validate SCENARIO.json
 //   capture-sim compare DIR...
+//   capture-sim sweep SWEEP.json --out DIR [--index K] [--jobs N]
+//   capture-sim sweep-merge DIR
 //
 // Exit status: 0 ok; 1 bad input (validation errors name the field and the
 // rule); 2 the run ended FAILED (reason in summary.json and on stderr).
@@ -14,6 +16,12 @@
 #include <iostream>
 
 #include "scenario/scenario_io.h"
+#include "scenario/sweep.h"
+
+#include <google/protobuf/util/json_util.h>
+#include <atomic>
+#include <mutex>
+#include <thread>
 
 namespace fs = std::filesystem;
 using namespace capture;
@@ -43,9 +51,9 @@ bool write_file(const fs::path& p, const std::string& s) {
   return std::fclose(f) == 0 && ok;
 }
 
-int cmd_run(const std::string& file, const std::string& out, double rtf) {
-  v1::Scenario msg;
-  if (!load(file, msg)) return 1;
+/// Runs one scenario into `out` (trajectory.csv, summary.json, timing.json).
+/// Returns 0, 1 (I/O error) or 2 (the run FAILED); fills `summary`.
+int run_to_dir(const v1::Scenario& msg, const std::string& out, double rtf, v1::RunSummary& summary, bool quiet) {
   Scenario sc = io::to_core(msg);
   if (rtf >= 0) sc.sim.realtime_factor = rtf;
   std::error_code ec;
@@ -72,24 +80,154 @@ int cmd_run(const std::string& file, const std::string& out, double rtf) {
     std::cerr << "capture-sim: error writing " << csv << "\n";
     return 1;
   }
-  const v1::RunSummary ps = io::to_proto(s, sc);
+  summary = io::to_proto(s, sc);
   std::string timing = "{\n  \"wall_seconds\": ";
   io::append_double(timing, wall);
   timing += ",\n  \"simulated_seconds\": ";
   io::append_double(timing, s.final_time);
   timing += ",\n  \"stages\": " + std::to_string(s.stages) + "\n}\n";
-  if (!write_file(fs::path(out) / "summary.json", io::summary_json(ps)) || !write_file(fs::path(out) / "timing.json", timing)) {
+  if (!write_file(fs::path(out) / "summary.json", io::summary_json(summary)) || !write_file(fs::path(out) / "timing.json", timing)) {
     std::cerr << "capture-sim: cannot write the summary in " << out << "\n";
     return 1;
   }
-  std::printf("%s: %s, %s/%s, captured=%s t_capture=%.4g s, max|T|=%.3g N m, attitude drift=%.3g rad\n", file.c_str(),
-              ps.outcome().c_str(), ps.method().c_str(), ps.solver().c_str(), s.captured ? "yes" : "no", s.capture_time,
-              s.max_abs_reaction_torque, s.base_attitude_drift);
+  if (!quiet)
+    std::printf("%s: %s, %s/%s, captured=%s t_capture=%.4g s, max|T|=%.3g N m, attitude drift=%.3g rad\n", msg.name().c_str(),
+                summary.outcome().c_str(), summary.method().c_str(), summary.solver().c_str(), s.captured ? "yes" : "no",
+                s.capture_time, s.max_abs_reaction_torque, s.base_attitude_drift);
   if (s.outcome == Outcome::kFailed) {
-    std::cerr << file << ": run FAILED: " << s.failure.data() << "\n";
+    if (!quiet) std::cerr << msg.name() << ": run FAILED: " << s.failure.data() << "\n";
     return 2;
   }
   return 0;
+}
+
+int cmd_run(const std::string& file, const std::string& out, double rtf) {
+  v1::Scenario msg;
+  if (!load(file, msg)) return 1;
+  if (msg.name().empty()) msg.set_name(file);
+  v1::RunSummary summary;
+  return run_to_dir(msg, out, rtf, summary, false);
+}
+
+// ------------------------------------------------------------------ sweeps
+
+std::string point_dir(const std::string& out, long k) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%06ld", k);
+  return (fs::path(out) / "points" / b).string();
+}
+
+bool load_sweep(const std::string& file, v1::Sweep& sw) {
+  std::string text, err;
+  if (!io::read_file(file, text, err)) {
+    std::cerr << "capture-sim: " << err << "\n";
+    return false;
+  }
+  google::protobuf::util::JsonParseOptions opt;
+  const auto st = google::protobuf::util::JsonStringToMessage(text, &sw, opt);
+  if (!st.ok()) {
+    std::cerr << file << ": invalid sweep JSON: " << st.message() << "\n";
+    return false;
+  }
+  return true;
+}
+
+std::string to_json(const google::protobuf::Message& m) {
+  google::protobuf::util::JsonPrintOptions o;
+  o.add_whitespace = true;
+  o.preserve_proto_field_names = true;
+  std::string s;
+  (void)google::protobuf::util::MessageToJsonString(m, &s, o);
+  return s;
+}
+
+/// Runs point k into its folder (with point.json: the index and values).
+v1::RunSummary run_point(const v1::Sweep& sw, long k, const std::string& out) {
+  v1::Scenario sc;
+  std::string err;
+  v1::RunSummary s;
+  const std::string dir = point_dir(out, k);
+  fs::create_directories(dir);
+  const auto values = io::sweep_point(sw, k);
+  std::string pj = "{\"index\": " + std::to_string(k) + ", \"values\": [";
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    if (i) pj += ", ";
+    io::append_double(pj, values[i]);
+  }
+  write_file(fs::path(dir) / "point.json", pj + "]}\n");
+  if (!io::point_scenario(sw, k, sc, err)) {
+    s.set_outcome("INVALID");
+    s.set_failure(err);
+  } else if (const auto errors = io::validate(sc); !errors.empty()) {
+    s.set_outcome("INVALID");
+    std::string m;
+    for (const auto& e : errors) m += (m.empty() ? "" : "; ") + e.to_string();
+    s.set_failure(m);
+  } else {
+    write_file(fs::path(dir) / "scenario.json", to_json(sc));
+    if (run_to_dir(sc, dir, 0.0, s, true) == 1) s.set_outcome("IO_ERROR");
+    return s;
+  }
+  write_file(fs::path(dir) / "summary.json", io::summary_json(s));
+  return s;
+}
+
+int merge(const v1::Sweep& sw, const std::string& out) {
+  const long n = io::sweep_size(sw);
+  std::string csv = io::sweep_csv_header(sw) + "\n";
+  long missing = 0;
+  for (long k = 0; k < n; ++k) {
+    std::string text, err;
+    v1::RunSummary s;
+    if (!io::read_file((fs::path(point_dir(out, k)) / "summary.json").string(), text, err) ||
+        !io::parse_summary_json(text, s, err)) {
+      s.set_outcome("MISSING");
+      ++missing;
+    }
+    csv += io::sweep_csv_row(k, io::sweep_point(sw, k), s) + "\n";
+  }
+  if (!write_file(fs::path(out) / "sweep.csv", csv)) {
+    std::cerr << "capture-sim: cannot write " << out << "/sweep.csv\n";
+    return 1;
+  }
+  std::printf("%s/sweep.csv: %ld points, %ld missing\n", out.c_str(), n, missing);
+  return missing ? 1 : 0;
+}
+
+int cmd_sweep(const std::string& file, const std::string& out, long index, int jobs) {
+  v1::Sweep sw;
+  if (!load_sweep(file, sw)) return 1;
+  const auto errors = io::prepare_sweep(sw, fs::path(file).parent_path().string());
+  for (const auto& e : errors) std::cerr << file << ": " << e.to_string() << "\n";
+  if (!errors.empty()) return 1;
+  const long n = io::sweep_size(sw);
+  if (index >= n) {
+    std::cerr << "capture-sim: --index " << index << " is out of range: the sweep has " << n << " points (0.." << n - 1 << ")\n";
+    return 1;
+  }
+  fs::create_directories(out);
+  // The expanded sweep (base inlined, seed, parameters) goes with the results.
+  const fs::path recorded = fs::path(out) / "sweep.json";
+  if (index < 0 || !fs::exists(recorded)) write_file(recorded, to_json(sw));
+  if (index >= 0) {
+    const v1::RunSummary s = run_point(sw, index, out);
+    std::printf("point %ld: %s captured=%s\n", index, s.outcome().c_str(), s.captured() ? "yes" : "no");
+    return s.outcome() == "IO_ERROR" ? 1 : 0;
+  }
+  std::atomic<long> next{0};
+  std::vector<std::thread> pool;
+  for (int j = 0; j < std::max(1, jobs); ++j)
+    pool.emplace_back([&] {
+      for (long k; (k = next++) < n;) run_point(sw, k, out);
+    });
+  for (auto& t : pool) t.join();
+  return merge(sw, out);
+}
+
+int cmd_sweep_merge(const std::string& out) {
+  v1::Sweep sw;
+  if (!load_sweep((fs::path(out) / "sweep.json").string(), sw)) return 1;
+  return merge(sw, out);
 }
 
 int cmd_compare(const std::vector<std::string>& dirs) {
@@ -128,8 +266,19 @@ int main(int argc, char** argv) {
   std::vector<std::string> dirs;
   auto* cmp = app.add_subcommand("compare", "side-by-side table of result folders");
   cmp->add_option("dirs", dirs)->required();
+  long index = -1;
+  int jobs = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  auto* sweep = app.add_subcommand("sweep", "run a parameter sweep: one folder per point and sweep.csv");
+  sweep->add_option("sweep", file, "sweep JSON (capture.v1.Sweep)")->required();
+  sweep->add_option("--out", out, "result folder")->required();
+  sweep->add_option("--index", index, "run only point K (a Kubernetes Indexed Job completion)")->check(CLI::NonNegativeNumber);
+  sweep->add_option("--jobs", jobs, "points run in parallel")->check(CLI::Range(1, 1024));
+  auto* smerge = app.add_subcommand("sweep-merge", "gather the points of a sweep folder into sweep.csv");
+  smerge->add_option("dir", out)->required();
   CLI11_PARSE(app, argc, argv);
   if (*run) return cmd_run(file, out, rtf);
+  if (*sweep) return cmd_sweep(file, out, index, jobs);
+  if (*smerge) return cmd_sweep_merge(out);
   if (*val) {
     v1::Scenario sc;
     if (!load(file, sc)) return 1;

@@ -1,6 +1,6 @@
 # proto/: the one definition of every message. Generated here (protobuf_generate
 # must run from this folder so generated headers are named capture/v1/...).
-add_library(capture_proto STATIC capture/v1/scenario.proto)
+add_library(capture_proto STATIC capture/v1/scenario.proto capture/v1/sweep.proto)
 protobuf_generate(TARGET capture_proto LANGUAGE cpp)
 target_include_directories(capture_proto PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
 target_link_libraries(capture_proto PUBLIC protobuf::libprotobuf)

@@ -38,6 +38,9 @@ int main(int argc, char** argv) {
   app.add_flag("--dds-reliable", dds_reliable, "RunState reliable instead of best-effort");
   app.add_option("--log-level", log_level, "trace|debug|info|warn|error")->capture_default_str();
   app.add_option("--log-format", log_format, "text|json")->check(CLI::IsMember({"text", "json"}))->capture_default_str();
+  std::string health_listen;
+  app.add_option("--health-listen", health_listen,
+                 "a second, plaintext listener serving grpc.health.v1 only (Kubernetes probes)");
   app.add_option("--port-file", port_file, "write the bound host:port here once serving");
   app.add_option("--sync", sync, "SQLite synchronous: normal (crash-safe) | full (power-loss-safe)")
       ->check(CLI::IsMember({"normal", "full"}))->capture_default_str();
@@ -96,6 +99,20 @@ int main(int argc, char** argv) {
   CaptureServiceImpl service(manager);
 
   grpc::EnableDefaultHealthCheckService(true);
+  // The probe port: its own server with gRPC's default health service and nothing else (built
+  // before the reflection plugin is registered, so it does not serve reflection).
+  std::unique_ptr<grpc::Server> probe;
+  if (!health_listen.empty()) {
+    grpc::ServerBuilder pb;
+    int probe_port = 0;
+    pb.AddListeningPort(health_listen, grpc::InsecureServerCredentials(), &probe_port);
+    probe = pb.BuildAndStart();
+    if (!probe || probe_port == 0) {
+      error("", "cannot listen on --health-listen " + health_listen);
+      return 1;
+    }
+    info("", "health probes on " + health_listen.substr(0, health_listen.rfind(':')) + ":" + std::to_string(probe_port));
+  }
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
   int port = 0;
@@ -113,9 +130,14 @@ int main(int argc, char** argv) {
     return 1;
   }
   manager.start();
-  auto* health = server->GetHealthCheckService();
-  health->SetServingStatus(true);
-  health->SetServingStatus("capture.v1.CaptureService", true);
+  auto set_serving = [&](bool serving) {
+    for (grpc::Server* s : {server.get(), probe.get()}) {
+      if (!s) continue;
+      s->GetHealthCheckService()->SetServingStatus(serving);
+      s->GetHealthCheckService()->SetServingStatus("capture.v1.CaptureService", serving);
+    }
+  };
+  set_serving(true);
   const std::string host = listen.substr(0, listen.rfind(':'));
   const std::string bound = host + ":" + std::to_string(port);
   if (!port_file.empty()) {
@@ -129,12 +151,12 @@ int main(int argc, char** argv) {
   int sig = 0;
   sigwait(&sigs, &sig);
   info("", std::string("received ") + (sig == SIGTERM ? "SIGTERM" : "SIGINT") + ": draining");
-  health->SetServingStatus(false);                                       // 1. not serving
-  health->SetServingStatus("capture.v1.CaptureService", false);
+  set_serving(false);                                                    // 1. not serving
   std::thread drain([&] { manager.drain(); });                         // 3. finish or checkpoint
   server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(static_cast<int>(drain_timeout) + 2));  // 2.
   drain.join();
   server->Wait();
+  if (probe) probe->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(1));
   pub.reset();                                                           // 4. DDS, then the store
   store.reset();
   info("", "stopped");

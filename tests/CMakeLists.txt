@@ -23,6 +23,7 @@ capture_test(test_mujoco "peer" capture_core mujoco::mujoco)
 capture_test(test_no_alloc "unit" capture_core)
 capture_test(test_validation "unit" capture_scenario)
 capture_test(test_paper_cases "integration" capture_scenario)
+capture_test(test_sweep "unit" capture_scenario)
 
 # The CLI as a user runs it.
 set(SIM $<TARGET_FILE:capture-sim>)
@@ -32,7 +33,11 @@ add_test(NAME cli.validate_bad COMMAND ${CMAKE_COMMAND} -DSIM=${SIM} -DSRC=${PRO
   -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_validate_bad.cmake)
 add_test(NAME cli.run_and_compare COMMAND ${CMAKE_COMMAND} -DSIM=${SIM} -DSRC=${PROJECT_SOURCE_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_run
   -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_run.cmake)
-set_tests_properties(cli.validate_ok cli.validate_bad cli.run_and_compare PROPERTIES LABELS "integration")
+add_test(NAME cli.sweep_index_and_merge COMMAND ${CMAKE_COMMAND} -DSIM=${SIM} -DSRC=${PROJECT_SOURCE_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_sweep
+  -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_sweep.cmake)
+set_tests_properties(cli.validate_ok cli.validate_bad cli.run_and_compare cli.sweep_index_and_merge PROPERTIES LABELS "integration")
+add_test(NAME deploy.manifests COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_manifests.py ${PROJECT_SOURCE_DIR})
+set_tests_properties(deploy.manifests PROPERTIES LABELS "unit")
 
 if(CAPTURE_BUILD_SERVICE)
   capture_test(test_schema_mirror "unit" capture_server_lib)

@@ -1,6 +1,9 @@
 // capture-server as users meet it: the real binary on loopback, driven over
 // gRPC and observed over DDS.
+#include <arpa/inet.h>
 #include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 
 #include "dds/live.h"
 #include "grpc/health/v1/health.grpc.pb.h"
@@ -251,6 +254,37 @@ TEST(Service, HealthAnswersServing) {
     ASSERT_TRUE(stub->Check(ctx.get(), req, &resp).ok());
     EXPECT_EQ(resp.status(), grpc::health::v1::HealthCheckResponse::SERVING);
   }
+}
+
+/// A free loopback TCP port (bound then released).
+int free_port() {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
+  socklen_t len = sizeof a;
+  getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+  close(fd);
+  return ntohs(a.sin_port);
+}
+
+TEST(Service, ProbePortServesHealthOnly) {
+  const std::string probe = "127.0.0.1:" + std::to_string(free_port());
+  test::ServerProcess srv(test::temp_dir("probe"), 50, {"--health-listen", probe});
+  ASSERT_TRUE(srv.start());
+  auto ch = grpc::CreateChannel(probe, grpc::InsecureChannelCredentials());
+  auto health = grpc::health::v1::Health::NewStub(ch);
+  grpc::health::v1::HealthCheckRequest req;
+  grpc::health::v1::HealthCheckResponse resp;
+  auto c1 = deadline_ctx();
+  ASSERT_TRUE(health->Check(c1.get(), req, &resp).ok());
+  EXPECT_EQ(resp.status(), grpc::health::v1::HealthCheckResponse::SERVING);
+  auto api = v1::CaptureService::NewStub(ch);
+  v1::ListRunsRequest lr;
+  v1::ListRunsResponse lresp;
+  auto c2 = deadline_ctx();
+  EXPECT_EQ(api->ListRuns(c2.get(), lr, &lresp).error_code(), grpc::StatusCode::UNIMPLEMENTED);
 }
 
 TEST(Service, RestartAfterKill9CompletesEveryAcknowledgedRunWithTheSameResults) {
