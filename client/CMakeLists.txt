@@ -1,9 +1,11 @@
+add_library(capture_plot STATIC plot.cpp)
+target_link_libraries(capture_plot PUBLIC capture_scenario)
 add_executable(capture-sim capture_sim.cpp)
-target_link_libraries(capture-sim PRIVATE capture_scenario)
+target_link_libraries(capture-sim PRIVATE capture_scenario capture_plot)
 install(TARGETS capture-sim)
 
 if(CAPTURE_BUILD_SERVICE)
   add_executable(capturectl capturectl.cpp)
-  target_link_libraries(capturectl PRIVATE capture_scenario capture_grpc capture_health_proto capture_dds)
+  target_link_libraries(capturectl PRIVATE capture_scenario capture_plot capture_grpc capture_health_proto capture_dds)
   install(TARGETS capturectl)
 endif()

@@ -17,6 +17,7 @@
 
 #include "scenario/scenario_io.h"
 #include "scenario/sweep.h"
+#include "plot.h"
 
 #include <google/protobuf/util/json_util.h>
 #include <atomic>
@@ -86,7 +87,8 @@ int run_to_dir(const v1::Scenario& msg, const std::string& out, double rtf, v1::
   timing += ",\n  \"simulated_seconds\": ";
   io::append_double(timing, s.final_time);
   timing += ",\n  \"stages\": " + std::to_string(s.stages) + "\n}\n";
-  if (!write_file(fs::path(out) / "summary.json", io::summary_json(summary)) || !write_file(fs::path(out) / "timing.json", timing)) {
+  if (!write_file(fs::path(out) / "summary.json", io::summary_json(summary)) || !write_file(fs::path(out) / "timing.json", timing) ||
+      !write_file(fs::path(out) / "scenario.json", io::message_json(msg))) {
     std::cerr << "capture-sim: cannot write the summary in " << out << "\n";
     return 1;
   }
@@ -132,15 +134,6 @@ bool load_sweep(const std::string& file, v1::Sweep& sw) {
   return true;
 }
 
-std::string to_json(const google::protobuf::Message& m) {
-  google::protobuf::util::JsonPrintOptions o;
-  o.add_whitespace = true;
-  o.preserve_proto_field_names = true;
-  std::string s;
-  (void)google::protobuf::util::MessageToJsonString(m, &s, o);
-  return s;
-}
-
 /// Runs point k into its folder (with point.json: the index and values).
 v1::RunSummary run_point(const v1::Sweep& sw, long k, const std::string& out) {
   v1::Scenario sc;
@@ -164,7 +157,6 @@ v1::RunSummary run_point(const v1::Sweep& sw, long k, const std::string& out) {
     for (const auto& e : errors) m += (m.empty() ? "" : "; ") + e.to_string();
     s.set_failure(m);
   } else {
-    write_file(fs::path(dir) / "scenario.json", to_json(sc));
     if (run_to_dir(sc, dir, 0.0, s, true) == 1) s.set_outcome("IO_ERROR");
     return s;
   }
@@ -208,7 +200,7 @@ int cmd_sweep(const std::string& file, const std::string& out, long index, int j
   fs::create_directories(out);
   // The expanded sweep (base inlined, seed, parameters) goes with the results.
   const fs::path recorded = fs::path(out) / "sweep.json";
-  if (index < 0 || !fs::exists(recorded)) write_file(recorded, to_json(sw));
+  if (index < 0 || !fs::exists(recorded)) write_file(recorded, io::message_json(sw));
   if (index >= 0) {
     const v1::RunSummary s = run_point(sw, index, out);
     std::printf("point %ld: %s captured=%s\n", index, s.outcome().c_str(), s.captured() ? "yes" : "no");
@@ -222,6 +214,32 @@ int cmd_sweep(const std::string& file, const std::string& out, long index, int j
     });
   for (auto& t : pool) t.join();
   return merge(sw, out);
+}
+
+int cmd_plot(const std::vector<std::string>& dirs, const std::string& out) {
+  std::vector<plot::RunFiles> runs(dirs.size());
+  std::string err;
+  for (std::size_t i = 0; i < dirs.size(); ++i)
+    if (!plot::load_run(dirs[i], runs[i], err)) {
+      std::cerr << "capture-sim: " << err << "\n";
+      return 1;
+    }
+  for (const auto& r : runs) {
+    const std::string d = dirs.size() == 1 ? out : (fs::path(out) / r.label).string();
+    if (!plot::render_run(r, d, err)) {
+      std::cerr << "capture-sim: " << err << "\n";
+      return 1;
+    }
+    std::printf("%s: strobe, abscissa, joints, capture_error (.png, .svg) in %s\n", r.label.c_str(), d.c_str());
+  }
+  if (runs.size() > 1) {
+    if (!plot::render_comparison(runs, out, err)) {
+      std::cerr << "capture-sim: " << err << "\n";
+      return 1;
+    }
+    std::printf("comparison: %s/compare.png, compare.svg\n", out.c_str());
+  }
+  return 0;
 }
 
 int cmd_sweep_merge(const std::string& out) {
@@ -275,7 +293,12 @@ int main(int argc, char** argv) {
   sweep->add_option("--jobs", jobs, "points run in parallel")->check(CLI::Range(1, 1024));
   auto* smerge = app.add_subcommand("sweep-merge", "gather the points of a sweep folder into sweep.csv");
   smerge->add_option("dir", out)->required();
+  auto* plotc = app.add_subcommand("plot", "the paper's figures of result folders (and a comparison of several)");
+  std::vector<std::string> plot_dirs;
+  plotc->add_option("dirs", plot_dirs, "result folders (trajectory.csv, summary.json, scenario.json)")->required();
+  plotc->add_option("--out", out, "figure folder")->required();
   CLI11_PARSE(app, argc, argv);
+  if (*plotc) return cmd_plot(plot_dirs, out);
   if (*run) return cmd_run(file, out, rtf);
   if (*sweep) return cmd_sweep(file, out, index, jobs);
   if (*smerge) return cmd_sweep_merge(out);

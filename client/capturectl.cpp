@@ -21,6 +21,7 @@
 #include "capture/v1/service.grpc.pb.h"
 #include "dds/live.h"
 #include "grpc/health/v1/health.grpc.pb.h"
+#include "plot.h"
 #include "scenario/scenario_io.h"
 
 using namespace capture;
@@ -269,6 +270,13 @@ int cmd_fetch(Client& c, const std::string& id, const std::string& out) {
     return 1;
   }
   std::ofstream(fs::path(out) / "summary.json", std::ios::binary) << io::summary_json(summary);
+  // The scenario as submitted (for plots and re-runs), as capture-sim writes it.
+  v1::GetRunRequest greq;
+  greq.set_name(run_name(id));
+  v1::Run run;
+  auto gctx = c.ctx();
+  if (c.stub().GetRun(gctx.get(), greq, &run).ok())
+    std::ofstream(fs::path(out) / "scenario.json", std::ios::binary) << io::message_json(run.scenario());
   std::printf("%s: wrote %s and summary.json\n", run_name(id).c_str(), csv.c_str());
   return 0;
 }
@@ -324,6 +332,9 @@ int main(int argc, char** argv) {
   fetch->add_option("id", id)->required();
   fetch->add_option("--out", out)->required();
   auto* health = app.add_subcommand("health", "grpc.health.v1 check");
+  auto* plotc = app.add_subcommand("plot", "fetch a finished run and render the paper's figures");
+  plotc->add_option("id", id)->required();
+  plotc->add_option("--out", out, "folder: the run's files, and figures/ with PNG and SVG")->required();
   CLI11_PARSE(app, argc, argv);
 
   Client c(o);
@@ -396,5 +407,16 @@ int main(int argc, char** argv) {
   if (*watchc) return use_grpc ? watch_grpc(c, id) : watch_dds(c, id);
   if (*fetch) return cmd_fetch(c, id, out);
   if (*health) return cmd_health(c);
+  if (*plotc) {
+    if (const int rc = cmd_fetch(c, id, out); rc != 0) return rc;
+    plot::RunFiles run;
+    std::string err;
+    if (!plot::load_run(out, run, err) || !plot::render_run(run, (fs::path(out) / "figures").string(), err)) {
+      std::cerr << "capturectl: " << err << "\n";
+      return 1;
+    }
+    std::printf("figures in %s/figures (strobe, abscissa, joints, capture_error; .png and .svg)\n", out.c_str());
+    return 0;
+  }
   return 1;
 }

@@ -226,6 +226,15 @@ std::string summary_json(const v1::RunSummary& s) {
   return out;
 }
 
+std::string message_json(const google::protobuf::Message& m) {
+  google::protobuf::util::JsonPrintOptions o;
+  o.add_whitespace = true;
+  o.preserve_proto_field_names = true;
+  std::string s;
+  (void)google::protobuf::util::MessageToJsonString(m, &s, o);
+  return s;
+}
+
 bool parse_summary_json(const std::string& json, v1::RunSummary& out, std::string& error) {
   google::protobuf::util::JsonParseOptions opt;
   opt.ignore_unknown_fields = true;

@@ -88,6 +88,8 @@ void append_csv_row(std::string& line, const Sample& s);
 v1::RunSummary to_proto(const Summary& s, const Scenario& sc);
 /// Deterministic JSON (snake_case names, every field printed).
 std::string summary_json(const v1::RunSummary& s);
+/// Canonical JSON of any message (snake_case names, indented): scenario.json, sweep.json.
+std::string message_json(const google::protobuf::Message& m);
 bool parse_summary_json(const std::string& json, v1::RunSummary& out, std::string& error);
 
 }  // namespace capture::io

@@ -48,4 +48,11 @@ done
 echo
 "$bin/client/capture-sim" compare "${dirs[@]}" | tee "$out/compare.txt"
 echo
-echo "results in $out/ (trajectory.csv and summary.json per case, fetched from the server; compare.txt)"
+# The paper's figures of each case, and the two methods overlaid per target line.
+"$bin/client/capture-sim" plot "${dirs[@]}" --out "$out/figures"
+for t in t1_45deg t2_0deg; do
+  "$bin/client/capture-sim" plot "$out/paper_${t}_parametric_lse" "$out/paper_${t}_free_shape_lse" --out "$out/figures/compare_$t" >/dev/null
+done
+echo
+echo "results in $out/: trajectory.csv, summary.json, scenario.json per case (fetched from the server), compare.txt,"
+echo "and figures/ (strobe, abscissa, joints, capture_error per case; compare_* overlays), PNG and SVG"

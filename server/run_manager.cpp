@@ -485,6 +485,7 @@ grpc::Status RunManager::get(const std::string& name, v1::Run* out) {
   auto r = store_.get(id);
   if (!r) return {grpc::StatusCode::NOT_FOUND, name + " does not exist"};
   *out = to_proto(*r);
+  out->mutable_scenario()->ParseFromString(r->scenario);
   return grpc::Status::OK;
 }
 

@@ -36,6 +36,9 @@ add_test(NAME cli.run_and_compare COMMAND ${CMAKE_COMMAND} -DSIM=${SIM} -DSRC=${
 add_test(NAME cli.sweep_index_and_merge COMMAND ${CMAKE_COMMAND} -DSIM=${SIM} -DSRC=${PROJECT_SOURCE_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_sweep
   -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_sweep.cmake)
 set_tests_properties(cli.validate_ok cli.validate_bad cli.run_and_compare cli.sweep_index_and_merge PROPERTIES LABELS "integration")
+add_test(NAME cli.plot COMMAND ${CMAKE_COMMAND} -DSIM=${SIM} -DSRC=${PROJECT_SOURCE_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_plot
+  -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_plot.cmake)
+set_tests_properties(cli.plot PROPERTIES LABELS "integration")
 add_test(NAME deploy.manifests COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_manifests.py ${PROJECT_SOURCE_DIR})
 set_tests_properties(deploy.manifests PROPERTIES LABELS "unit")
 

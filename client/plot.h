@@ -1,0 +1,33 @@
+// The paper's figures from a run's files, rendered by gnuplot (Debian's
+// gnuplot-nox, driven as a subprocess): PNG and SVG.
+#pragma once
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "capture/v1/scenario.pb.h"
+
+namespace capture::plot {
+
+/// One run's files: trajectory.csv, summary.json, scenario.json (for the arm geometry).
+struct RunFiles {
+  std::string label;
+  std::vector<std::string> columns;
+  std::vector<std::vector<double>> rows;
+  v1::Scenario scenario;
+  v1::RunSummary summary;
+  int col(const std::string& name) const;  ///< -1 if absent
+};
+
+/// Reads a result folder. False with `error` naming the file.
+bool load_run(const std::string& dir, RunFiles& out, std::string& error);
+
+/// strobe (arm + target + reaction torque), abscissa (s, ds, dds), joints (q, dq, ddq),
+/// capture_error: .png and .svg each, in out_dir.
+bool render_run(const RunFiles& run, const std::string& out_dir, std::string& error);
+
+/// compare.png/.svg: reaction torque, capture error, arc length and base attitude, overlaid.
+bool render_comparison(const std::vector<RunFiles>& runs, const std::string& out_dir, std::string& error);
+
+}  // namespace capture::plot
