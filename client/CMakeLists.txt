@@ -9,3 +9,16 @@ if(CAPTURE_BUILD_SERVICE)
   target_link_libraries(capturectl PRIVATE capture_scenario capture_plot capture_grpc capture_health_proto capture_dds)
   install(TARGETS capturectl)
 endif()
+
+if(CAPTURE_BUILD_SERVICE)
+  # The dashboard's page is embedded at build time from client/dashboard/.
+  file(READ ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/index.html INDEX_HTML)
+  file(READ ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/app.js APP_JS)
+  configure_file(dashboard/assets.h.in ${CMAKE_CURRENT_BINARY_DIR}/dashboard_assets.h @ONLY)
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS dashboard/index.html dashboard/app.js)
+  add_executable(capture-dashboard dashboard/main.cpp)
+  target_include_directories(capture-dashboard PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
+  find_library(CPP_HTTPLIB cpp-httplib REQUIRED)  # Debian builds cpp-httplib as a shared library
+  target_link_libraries(capture-dashboard PRIVATE capture_scenario capture_grpc capture_dds ${CPP_HTTPLIB})
+  install(TARGETS capture-dashboard)
+endif()

@@ -10,7 +10,7 @@ build_pkgs=(build-essential cmake ninja-build pkg-config git
   libgrpc++-dev protobuf-compiler-grpc grpc-proto cyclonedds-dev cyclonedds-tools
   libspdlog-dev libsqlite3-dev gnuplot-nox libcpp-httplib-dev)
 test_pkgs=(libgtest-dev libgmock-dev libbenchmark-dev libmujoco-dev libqhull-dev libgl-dev libglx-dev libopengl-dev
-  python3-grpcio python3-protobuf python3-yaml)
+  python3-grpcio python3-protobuf python3-yaml chromium python3-websocket)
 
 pkgs=("${build_pkgs[@]}")
 if [ "$profile" = "test" ]; then pkgs+=("${test_pkgs[@]}"); fi

@@ -52,4 +52,10 @@ if(CAPTURE_BUILD_SERVICE)
     --server-bin $<TARGET_FILE:capture-server> --proto-dir ${PROJECT_SOURCE_DIR}/proto
     --scenario ${PROJECT_SOURCE_DIR}/scenarios/paper_t1_45deg_free_shape_lse.json --work ${CMAKE_CURRENT_BINARY_DIR}/python_client)
   set_tests_properties(python_client PROPERTIES LABELS integration TIMEOUT 120)
+  # The dashboard in a real browser (Debian's headless Chromium over the DevTools protocol).
+  add_test(NAME dashboard_browser COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_dashboard_browser.py
+    --server-bin $<TARGET_FILE:capture-server> --dashboard-bin $<TARGET_FILE:capture-dashboard>
+    --ctl-bin $<TARGET_FILE:capturectl> --scenario ${PROJECT_SOURCE_DIR}/scenarios/paper_t1_45deg_free_shape_lse.json
+    --work ${CMAKE_CURRENT_BINARY_DIR}/dashboard_browser)
+  set_tests_properties(dashboard_browser PROPERTIES LABELS browser TIMEOUT 180)
 endif()
