@@ -113,9 +113,14 @@ bool render(const fs::path& out_dir, const std::string& name, const std::string&
   return run_gnuplot(script, error);
 }
 
+/// A gnuplot double-quoted string whose text shows literally in enhanced mode.
 std::string quote(const std::string& s) {
   std::string o = "\"";
-  for (char c : s) o += (c == '"' || c == '\\') ? '_' : c;
+  for (char c : s) {
+    if (c == '"' || c == '\\') o += '\'';
+    else if (c == '_' || c == '^' || c == '{' || c == '}' || c == '@' || c == '&' || c == '~') o += std::string("\\\\") + c;
+    else o += c;
+  }
   return o + "\"";
 }
 
