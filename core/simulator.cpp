@@ -119,7 +119,7 @@ void Simulator::finish(Outcome o, double t) {
   summary_.outcome = o;
   summary_.final_time = t;
   summary_.steps = step_;
-  summary_.ee_path_length = y_[2 * nv_];
+  if (std::isfinite(y_[2 * nv_])) summary_.ee_path_length = y_[2 * nv_];  // else: the last finite value
   summary_.rms_reaction_torque = summary_.stages > 0 ? std::sqrt(sum_T2_ / static_cast<double>(summary_.stages)) : 0.0;
 }
 
@@ -161,6 +161,7 @@ bool Simulator::rhs(double t, const VecS& y, VecS& ydot, Stage& st, bool control
   st.reaction = base_reaction(m, st.vel_dot);
   ++summary_.stages;
   const double T = st.reaction[0];
+  if (!st.reaction.allFinite()) return true;  // the step fails on its state; the figures stay finite
   summary_.max_abs_reaction_torque = std::max(summary_.max_abs_reaction_torque, std::abs(T));
   sum_T2_ += T * T;
   summary_.max_abs_reaction_force = std::max(summary_.max_abs_reaction_force, st.reaction.tail<2>().norm());
@@ -246,6 +247,7 @@ bool Simulator::step(SimulationSink& sink) {
   }
 
   fill_sample(t, row_);
+  summary_.ee_path_length = y_[2 * nv_];
   const Momentum mom = momentum(ws_);
   summary_.base_attitude_drift = std::max(summary_.base_attitude_drift, std::abs(y_[2] - theta0_));
   summary_.linear_momentum_drift = std::max(summary_.linear_momentum_drift, (mom.linear - p0_).norm());

@@ -26,7 +26,7 @@ int main(int argc, char** argv) {
               port_file, sync = "normal";
   int workers = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   int max_queue = 64, dds_domain = 0;
-  double dds_rate = 50.0, drain_timeout = 10.0;
+  double dds_rate = 50.0, drain_timeout = 10.0, max_run_seconds = 3600.0;
   bool dds_reliable = false;
   app.add_option("--listen", listen, "gRPC address (host:port; port 0 picks one)")->capture_default_str();
   app.add_option("--data-dir", data_dir, "SQLite store folder")->capture_default_str();
@@ -46,6 +46,8 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"normal", "full"}))->capture_default_str();
   app.add_option("--drain-timeout", drain_timeout, "[s] on shutdown, wait this long for runs in flight")
       ->check(CLI::Range(0.0, 3600.0))->capture_default_str();
+  app.add_option("--max-run-seconds", max_run_seconds, "[s] wall-clock budget of one run (0: none); past it, FAILED")
+      ->check(CLI::Range(0.0, 1e7))->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
   std::string err;
@@ -95,6 +97,7 @@ int main(int argc, char** argv) {
   mo.max_queue = max_queue;
   mo.publish_rate = dds_rate;
   mo.drain_timeout = drain_timeout;
+  mo.max_run_seconds = max_run_seconds;
   RunManager manager(*store, *pub, mo);
   CaptureServiceImpl service(manager);
 

@@ -141,9 +141,10 @@ namespace {
 /// samples to DDS and watchers, events as updates.
 class RunSink : public SimulationSink {
  public:
-  RunSink(RunManager::Active& a, Store& store, LivePublisher& pub, const Scenario& sc, double publish_rate, int chunk_rows)
+  RunSink(RunManager::Active& a, Store& store, LivePublisher& pub, const Scenario& sc, double publish_rate, int chunk_rows,
+          double budget_s)
       : a_(a), store_(store), pub_(pub), pacer_(sc.sim.realtime_factor), chunk_rows_(chunk_rows),
-        pub_stride_(stride_for(publish_rate, sc.sim.dt)) {
+        pub_stride_(stride_for(publish_rate, sc.sim.dt)), budget_s_(budget_s), start_(std::chrono::steady_clock::now()) {
     buf_ = io::csv_header(sc.model.n()) + "\n";
     update_.set_run_id(a.id);
     update_.set_state(v1::Run::RUNNING);
@@ -152,6 +153,11 @@ class RunSink : public SimulationSink {
   bool on_step(double t) override {
     a_.sim_time.store(t, std::memory_order_relaxed);
     if (a_.cancel.load() || a_.interrupt.load()) return false;
+    if (budget_s_ > 0 && (++budget_check_ & 255) == 0 &&
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count() > budget_s_) {
+      over_budget_ = true;
+      return false;
+    }
     pacer_.wait_until(t);
     return !(a_.cancel.load() || a_.interrupt.load());
   }
@@ -207,6 +213,7 @@ class RunSink : public SimulationSink {
     rows_ = 0;
   }
   int chunk_index() const { return chunk_index_; }
+  bool over_budget() const { return over_budget_; }
   const std::string& pending() const { return buf_; }
   v1::RunUpdate& update() { return update_; }
 
@@ -224,6 +231,10 @@ class RunSink : public SimulationSink {
   v1::RunUpdate update_;
   const Sample* last_ = nullptr;
   bool published_last_ = false;
+  double budget_s_;
+  std::chrono::steady_clock::time_point start_;
+  long budget_check_ = 0;
+  bool over_budget_ = false;
 };
 
 }  // namespace
@@ -340,7 +351,7 @@ void RunManager::execute(const std::shared_ptr<Active>& a) {
   const Scenario sc = io::to_core(msg);
   info(a->id, "RUNNING (attempt " + std::to_string(attempts) + ", " + sc.name + ", realtime factor " +
                   std::to_string(sc.sim.realtime_factor) + ")");
-  RunSink sink(*a, store_, pub_, sc, opt_.publish_rate, opt_.chunk_rows);
+  RunSink sink(*a, store_, pub_, sc, opt_.publish_rate, opt_.chunk_rows, opt_.max_run_seconds);
   {
     v1::RunUpdate u = sink.update();
     u.mutable_event()->set_kind("running");
@@ -359,26 +370,34 @@ void RunManager::execute(const std::shared_ptr<Active>& a) {
   RunStateCode state = RunStateCode::kDone;
   if (s.outcome == Outcome::kFailed) state = RunStateCode::kFailed;
   if (s.outcome == Outcome::kCancelled) state = RunStateCode::kCancelled;
-  const v1::RunSummary ps = io::to_proto(s, sc);
+  v1::RunSummary ps = io::to_proto(s, sc);
+  std::string failure = s.failure.data();
+  if (sink.over_budget()) {
+    state = RunStateCode::kFailed;
+    failure = "the wall-clock budget of " + std::to_string(opt_.max_run_seconds) + " s per run was exceeded at t = " +
+              std::to_string(s.final_time) + " s (--max-run-seconds)";
+    ps.set_outcome("FAILED");
+    ps.set_failure(failure);
+  }
   std::string summary_bytes;
   ps.SerializeToString(&summary_bytes);
-  if (!store_.finish(a->id, state, now_ns(), summary_bytes, s.failure.data(), s.final_time, sink.chunk_index(),
+  if (!store_.finish(a->id, state, now_ns(), summary_bytes, failure, s.final_time, sink.chunk_index(),
                      sink.pending()))
     error(a->id, "cannot store the result: " + store_.last_error());
   v1::RunUpdate u = sink.update();
   u.set_state(state_proto(state));
-  u.set_failure(s.failure.data());
+  u.set_failure(failure);
   u.set_max_abs_reaction_torque(s.max_abs_reaction_torque);
   u.set_base_attitude_drift(s.base_attitude_drift);
   auto* ev = u.mutable_event();
   ev->set_t(s.final_time);
   ev->set_kind(state == RunStateCode::kDone ? "done" : state == RunStateCode::kFailed ? "failed" : "cancelled");
   ev->set_value(0.0);
-  ev->set_detail(s.failure.data());
+  ev->set_detail(failure);
   pub_.publish_update(u);
   a->broadcast(u);
   info(a->id, std::string(to_string(state)) + " at t = " + std::to_string(s.final_time) + " s, captured=" +
-                  (s.captured ? "yes" : "no") + (state == RunStateCode::kFailed ? std::string(": ") + s.failure.data() : ""));
+                  (s.captured ? "yes" : "no") + (state == RunStateCode::kFailed ? ": " + failure : ""));
 }
 
 grpc::Status RunManager::validate(const v1::Scenario& sc, v1::ValidateScenarioResponse* out) {

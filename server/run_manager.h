@@ -27,6 +27,7 @@ struct ManagerOptions {
   double publish_rate = 50.0;    ///< [Hz] DDS state samples per run; 0: every step
   double drain_timeout = 10.0;   ///< [s] on shutdown, wait this long for runs in flight
   int chunk_rows = 1000;         ///< trajectory rows per stored chunk
+  double max_run_seconds = 3600; ///< [s] wall-clock budget of one run; past it the run ends FAILED
 };
 
 /// One WatchRun subscriber: a bounded queue the run loop pushes to and never

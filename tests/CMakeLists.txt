@@ -24,6 +24,7 @@ capture_test(test_no_alloc "unit" capture_core)
 capture_test(test_validation "unit" capture_scenario)
 capture_test(test_paper_cases "integration" capture_scenario)
 capture_test(test_sweep "unit" capture_scenario)
+capture_test(test_hostile "unit" capture_scenario)
 
 # The CLI as a user runs it.
 set(SIM $<TARGET_FILE:capture-sim>)

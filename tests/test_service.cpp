@@ -242,6 +242,19 @@ TEST(Service, BadInputNamesTheFieldAndUnknownRunsAreNotFound) {
   EXPECT_EQ(srv.stub().SubmitScenario(c4.get(), big, &r).error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
 }
 
+TEST(Service, RunawayRunsStopAtTheWallClockBudget) {
+  test::ServerProcess srv(test::temp_dir("budget"), 51, {"--max-run-seconds", "0.5"});
+  ASSERT_TRUE(srv.start());
+  const v1::Run run = submit(srv, paper("paper_t1_45deg_parametric_lse", 1.0));  // paced: 7 s of wall time
+  const v1::Run r = wait_end(srv, run.name(), 10);
+  EXPECT_EQ(r.state(), v1::Run::FAILED);
+  EXPECT_NE(r.failure_reason().find("wall-clock budget"), std::string::npos) << r.failure_reason();
+  EXPECT_LT(r.sim_time(), 2.0);
+  // The server goes on serving.
+  const v1::Run next = submit(srv, paper("paper_t1_45deg_free_shape_lse"));
+  EXPECT_EQ(wait_end(srv, next.name()).state(), v1::Run::DONE);
+}
+
 TEST(Service, HealthAnswersServing) {
   test::ServerProcess srv(test::temp_dir("health"), 46);
   ASSERT_TRUE(srv.start());
