@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # One dependency script for every entry point (README commands, .ci/run, deploy/Dockerfile).
 # Installs the Debian 12 packages the build, tests and benchmarks need, only if missing.
-# Usage: scripts/deps.sh [build|test]   (default: test, which is a superset of build)
+# Usage: scripts/deps.sh [build|test|fuzz]   (default: test, a superset of the others)
 set -euo pipefail
 profile="${1:-test}"
 
@@ -12,8 +12,13 @@ build_pkgs=(build-essential cmake ninja-build pkg-config git
 test_pkgs=(libgtest-dev libgmock-dev libbenchmark-dev libmujoco-dev libqhull-dev libgl-dev libglx-dev libopengl-dev
   python3-grpcio python3-protobuf python3-yaml chromium python3-websocket)
 
+fuzz_pkgs=(clang libclang-rt-14-dev)
+
 pkgs=("${build_pkgs[@]}")
-if [ "$profile" = "test" ]; then pkgs+=("${test_pkgs[@]}"); fi
+case "$profile" in
+  test) pkgs+=("${test_pkgs[@]}" "${fuzz_pkgs[@]}") ;;
+  fuzz) pkgs+=("${fuzz_pkgs[@]}") ;;
+esac
 
 missing=()
 for p in "${pkgs[@]}"; do

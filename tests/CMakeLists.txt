@@ -48,6 +48,9 @@ if(CAPTURE_BUILD_SERVICE)
   capture_test(test_service "integration" capture_server_lib capture_health_proto)
   target_compile_definitions(test_service PRIVATE CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>")
   add_dependencies(test_service capture-server)
+  capture_test(test_faults "fault" capture_server_lib)
+  target_compile_definitions(test_faults PRIVATE CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>")
+  add_dependencies(test_faults capture-server)
   # A client in another language: Debian's python3-grpcio with stubs generated from our proto.
   add_test(NAME python_client COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python_client.py
     --server-bin $<TARGET_FILE:capture-server> --proto-dir ${PROJECT_SOURCE_DIR}/proto
