@@ -123,6 +123,7 @@ struct RunManager::Active {
   std::atomic<bool> cancel{false};     ///< user cancel
   std::atomic<bool> interrupt{false};  ///< shutdown checkpoint
   std::atomic<bool> running{false};
+  bool retry = false;  ///< its result could not be stored: queued again
   std::atomic<double> sim_time{0.0};
   std::mutex mu;
   std::vector<std::pair<std::shared_ptr<Watcher>, double>> watchers;  ///< with their max rate
@@ -330,13 +331,20 @@ void RunManager::worker_loop() {
     {
       std::lock_guard lk(mu_);
       a->running = false;
-      active_.erase(a->id);
+      if (a->retry && !stop_) {
+        a->retry = false;
+        queue_.push_back(a->id);
+        cv_.notify_one();
+      } else {
+        active_.erase(a->id);
+      }
     }
   }
 }
 
 void RunManager::execute(const std::shared_ptr<Active>& a) {
   auto rec = store_.get(a->id);
+  if (rec && rec->state == RunStateCode::kRunning) store_.requeue(a->id), rec = store_.get(a->id);  // a failed store retry
   if (!rec || rec->state != RunStateCode::kQueued) return;
   v1::Scenario msg;
   if (!msg.ParseFromString(rec->scenario)) {
@@ -382,8 +390,15 @@ void RunManager::execute(const std::shared_ptr<Active>& a) {
   std::string summary_bytes;
   ps.SerializeToString(&summary_bytes);
   if (!store_.finish(a->id, state, now_ns(), summary_bytes, failure, s.final_time, sink.chunk_index(),
-                     sink.pending()))
-    error(a->id, "cannot store the result: " + store_.last_error());
+                     sink.pending())) {
+    // Accepted work is never dropped: run it again once the store can take the result
+    // (deterministic, so the result is the same). The worker backs off meanwhile.
+    error(a->id, "cannot store the result (" + store_.last_error() + "): queued again, retrying in 1 s");
+    store_.requeue(a->id);
+    a->retry = true;
+    std::this_thread::sleep_for(std::chrono::seconds(1));
+    return;
+  }
   v1::RunUpdate u = sink.update();
   u.set_state(state_proto(state));
   u.set_failure(failure);
@@ -450,6 +465,12 @@ grpc::Status RunManager::submit(const v1::Scenario& sc, const std::string& reque
     lk.unlock();
     if (!request_id.empty())
       if (auto existing = store_.find_by_request_id(request_id)) return same_request(*existing, out);
+    // Nothing was stored; the server goes on serving reads and recovers when the disk does.
+    const int code = store_.last_code();
+    if (code == SQLITE_FULL)
+      return {grpc::StatusCode::RESOURCE_EXHAUSTED, "the data dir is full: the run was not stored (" + err + ")"};
+    if (code == SQLITE_READONLY || code == SQLITE_IOERR || code == SQLITE_CANTOPEN)
+      return {grpc::StatusCode::UNAVAILABLE, "the data dir cannot be written: the run was not stored (" + err + ")"};
     return {grpc::StatusCode::UNAVAILABLE, "cannot store the run: " + err};
   }
   auto a = std::make_shared<Active>();

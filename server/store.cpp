@@ -1,5 +1,7 @@
 #include "server/store.h"
 
+#include <sys/statvfs.h>
+
 #include <filesystem>
 
 namespace capture::server {
@@ -91,6 +93,7 @@ std::unique_ptr<Store> Store::open(const std::string& data_dir, Sync sync, std::
     return nullptr;
   }
   std::unique_ptr<Store> s(new Store);
+  s->dir_ = data_dir;
   const std::string path = (std::filesystem::path(data_dir) / "capture.db").string();
   if (sqlite3_open_v2(path.c_str(), &s->db_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX,
                       nullptr) != SQLITE_OK) {
@@ -141,6 +144,15 @@ RunRecord Store::row(sqlite3_stmt* st) {
 
 bool Store::insert(RunRecord& r, std::string& error) {
   std::lock_guard lk(mu_);
+  // SQLite keeps writing through its open descriptors after the data dir is
+  // remounted read-only: ask the file system, so new work is refused at once.
+  struct statvfs fs {};
+  if (statvfs(dir_.c_str(), &fs) == 0 && (fs.f_flag & ST_RDONLY)) {
+    error = "the data dir " + dir_ + " is mounted read-only";
+    last_error_ = error;
+    last_code_ = SQLITE_READONLY;
+    return false;
+  }
   Stmt st(db_, "INSERT INTO runs (id, request_id, state, scenario, scenario_name, create_time_ns) VALUES (?,?,?,?,?,?)");
   st.text(1, r.id).blob(4, r.scenario).text(5, r.scenario_name).i64(6, r.create_time_ns);
   if (r.request_id.empty()) sqlite3_bind_null(st.s, 2);
@@ -149,6 +161,7 @@ bool Store::insert(RunRecord& r, std::string& error) {
   if (!st.done()) {
     error = sqlite3_errmsg(db_);
     last_error_ = error;
+    last_code_ = sqlite3_errcode(db_) & 0xff;
     return false;
   }
   r.seq = sqlite3_last_insert_rowid(db_);

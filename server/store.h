@@ -67,6 +67,8 @@ class Store {
   bool integrity_check(std::string& detail);
 
   const std::string& last_error() const { return last_error_; }
+  /// SQLite's primary result code of the last failure (SQLITE_FULL, SQLITE_READONLY, ...).
+  int last_code() const { return last_code_; }
 
  private:
   Store() = default;
@@ -75,6 +77,8 @@ class Store {
   sqlite3* db_ = nullptr;
   std::mutex mu_;
   std::string last_error_;
+  int last_code_ = 0;
+  std::string dir_;
 };
 
 const char* to_string(RunStateCode s);

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 
+#include <filesystem>
 #include <fstream>
 #include <random>
 #include <set>
@@ -133,6 +134,106 @@ TEST(Faults, CrashCampaignLosesAndDuplicatesNothing) {
     again.stop(SIGTERM);
     EXPECT_EQ(integrity(dir + "/capture.db"), "ok");
   }
+}
+
+/// Runs a shell command (mount), returning its exit status.
+int sh(const std::string& cmd) { return std::system(cmd.c_str()); }
+
+grpc::Status submit_once(test::ServerProcess& srv, const v1::Scenario& sc, v1::Run* out) {
+  v1::SubmitScenarioRequest req;
+  *req.mutable_scenario() = sc;
+  auto ctx = deadline_ctx(5);
+  return srv.stub().SubmitScenario(ctx.get(), req, out);
+}
+
+/// A full disk: a small tmpfs as the data dir. Submissions fail with a clear
+/// status, reads go on, and the server recovers when space returns.
+TEST(Faults, FullDiskFailsSubmitsClearlyAndRecovers) {
+  if (geteuid() != 0) GTEST_SKIP() << "needs root to mount a tmpfs";
+  const std::string dir = test::temp_dir("full");
+  ASSERT_EQ(sh("mount -t tmpfs -o size=3m tmpfs " + dir), 0);
+  struct Unmount {
+    std::string d;
+    ~Unmount() { std::system(("umount -l " + d).c_str()); }
+  } unmount{dir};
+  test::ServerProcess srv(dir + "/data", -1, {"--workers", "1"});
+  ASSERT_TRUE(srv.start());
+  v1::Scenario sc = short_paced();
+  sc.mutable_sim()->set_realtime_factor(0);
+  sc.mutable_sim()->set_duration(20);
+  sc.mutable_sim()->set_output_rate(1000);  // ~4 MB of trajectory per run: the disk fills
+  v1::Run first;
+  ASSERT_TRUE(submit_once(srv, sc, &first).ok());
+  grpc::Status st;
+  v1::Run r;
+  int accepted = 1;
+  for (int i = 0; i < 50 && (st = submit_once(srv, sc, &r)).ok(); ++i, ++accepted)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ASSERT_FALSE(st.ok()) << "the disk never filled";
+  EXPECT_TRUE(st.error_code() == grpc::StatusCode::RESOURCE_EXHAUSTED || st.error_code() == grpc::StatusCode::UNAVAILABLE)
+      << st.error_code() << " " << st.error_message();
+  EXPECT_NE(st.error_message().find("not stored"), std::string::npos) << st.error_message();
+  // Reads go on.
+  v1::GetRunRequest g;
+  g.set_name(first.name());
+  auto c1 = deadline_ctx();
+  ASSERT_TRUE(srv.stub().GetRun(c1.get(), g, &r).ok());
+  // Space returns: submissions work again, and every accepted run completes.
+  ASSERT_EQ(sh("mount -o remount,size=256m " + dir), 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  sc.mutable_sim()->set_output_rate(10);
+  v1::Run after;
+  EXPECT_TRUE(submit_once(srv, sc, &after).ok());
+  v1::ListRunsRequest lr;
+  lr.set_page_size(1000);
+  for (int w = 0; w < 600; ++w) {
+    v1::ListRunsResponse resp;
+    auto ctx = deadline_ctx();
+    ASSERT_TRUE(srv.stub().ListRuns(ctx.get(), lr, &resp).ok());
+    int done = 0;
+    for (const auto& run : resp.runs()) done += run.state() == v1::Run::DONE;
+    if (done == resp.runs_size()) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  v1::ListRunsResponse resp;
+  auto ctx = deadline_ctx();
+  ASSERT_TRUE(srv.stub().ListRuns(ctx.get(), lr, &resp).ok());
+  EXPECT_EQ(resp.runs_size(), accepted + 1);
+  for (const auto& run : resp.runs()) EXPECT_EQ(run.state(), v1::Run::DONE) << run.name() << " " << run.failure_reason();
+  srv.stop(SIGTERM);
+}
+
+/// A read-only data dir (a read-only bind mount): the same promises.
+TEST(Faults, ReadOnlyDataDirFailsSubmitsClearlyAndRecovers) {
+  if (geteuid() != 0) GTEST_SKIP() << "needs root for a bind mount";
+  const std::string dir = test::temp_dir("ro");
+  std::filesystem::create_directories(dir + "/data");
+  test::ServerProcess srv(dir + "/data", -1, {"--workers", "1"});
+  ASSERT_TRUE(srv.start());
+  v1::Scenario sc = short_paced();
+  sc.mutable_sim()->set_realtime_factor(0);
+  v1::Run first;
+  ASSERT_TRUE(submit_once(srv, sc, &first).ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  ASSERT_EQ(sh("mount --bind " + dir + "/data " + dir + "/data && mount -o remount,ro,bind " + dir + "/data"), 0);
+  struct Unmount {
+    std::string d;
+    ~Unmount() { std::system(("umount -l " + d + " 2>/dev/null").c_str()); }
+  } unmount{dir + "/data"};
+  v1::Run r;
+  const grpc::Status st = submit_once(srv, sc, &r);
+  EXPECT_FALSE(st.ok());
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::UNAVAILABLE) << st.error_message();
+  EXPECT_NE(st.error_message().find("not stored"), std::string::npos) << st.error_message();
+  v1::GetRunRequest g;
+  g.set_name(first.name());
+  auto c1 = deadline_ctx();
+  EXPECT_TRUE(srv.stub().GetRun(c1.get(), g, &r).ok());
+  ASSERT_EQ(sh("umount " + dir + "/data"), 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  v1::Run after;
+  EXPECT_TRUE(submit_once(srv, sc, &after).ok());
+  srv.stop(SIGTERM);
 }
 
 long rss_kb(pid_t pid) {
