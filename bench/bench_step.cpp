@@ -41,6 +41,42 @@ void BM_CaptureStep_FreeShape_LSE(benchmark::State& s) { run_steps(s, CaptureMet
 void BM_CaptureStep_Parametric_LSE(benchmark::State& s) { run_steps(s, CaptureMethod::kParametric, SolverKind::kLSE); }
 void BM_CaptureStep_FreeShape_LSEI(benchmark::State& s) { run_steps(s, CaptureMethod::kFreeShape, SolverKind::kLSEI); }
 
+/// A chain of n links of total length 3 m (the reference robot's), folded
+/// so it starts away from singularities, chasing the 45-degree target.
+Scenario chain(int n) {
+  Scenario sc = paper_case(45, CaptureMethod::kFreeShape, SolverKind::kLSE);
+  sc.model.links.clear();
+  for (int i = 0; i < n; ++i) {
+    const double L = 3.0 / n, m = 30.0 / n;
+    sc.model.links.push_back(LinkParams{L, m, L / 2, m * L * L / 12, {}});
+  }
+  sc.initial.q = VecX::Constant(n, -1.2 * 3.14159 / n);
+  sc.initial.q[0] = 1.5707963;
+  sc.initial.qd = VecX::Zero(n);
+  return sc;
+}
+
+/// Simulated seconds per wall second of one unpaced run against n.
+void BM_ScaleWithLinks(benchmark::State& state) {
+  const Scenario sc = chain(static_cast<int>(state.range(0)));
+  auto sim = std::make_unique<Simulator>(sc);
+  SimulationSink sink;
+  std::int64_t steps = 0;
+  for (auto _ : state) {
+    if (!sim->step(sink)) {
+      state.PauseTiming();
+      sim = std::make_unique<Simulator>(sc);
+      state.ResumeTiming();
+      continue;
+    }
+    ++steps;
+  }
+  state.counters["sim_s_per_wall_s"] =
+      benchmark::Counter(static_cast<double>(steps) * sc.sim.dt, benchmark::Counter::kIsRate);
+  state.counters["n"] = static_cast<double>(state.range(0));
+}
+BENCHMARK(BM_ScaleWithLinks)->Arg(3)->Arg(6)->Arg(12);
+
 void BM_MujocoStep_RK4(benchmark::State& state) {
   const Model m = reference_robot();
   mjModel* mm = test::load_mujoco(m, 1e-3);

@@ -2,6 +2,10 @@
 
 #include <google/protobuf/util/time_util.h>
 
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include <cmath>
 #include <random>
 
@@ -314,6 +318,9 @@ void RunManager::drain() {
 }
 
 void RunManager::worker_loop() {
+  // Simulations are batch work: below the API threads, so that submissions
+  // stay fast while every core simulates (docs/benchmarks.md, load).
+  setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), opt_.worker_nice);
   for (;;) {
     std::shared_ptr<Active> a;
     {

@@ -28,6 +28,7 @@ struct ManagerOptions {
   double drain_timeout = 10.0;   ///< [s] on shutdown, wait this long for runs in flight
   int chunk_rows = 1000;         ///< trajectory rows per stored chunk
   double max_run_seconds = 3600; ///< [s] wall-clock budget of one run; past it the run ends FAILED
+  int worker_nice = 10;          ///< nice value of the simulation threads (API threads stay at 0)
 };
 
 /// One WatchRun subscriber: a bounded queue the run loop pushes to and never

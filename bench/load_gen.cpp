@@ -1,0 +1,151 @@
+// Load generator: N concurrent clients submit real scenarios (the paper's
+// cases, short), watch some over the WatchRun stream, and fetch the results,
+// for a bounded time, against a running capture-server.
+//
+//   capture-load --server HOST:PORT --clients 16 --seconds 20 [--duration 2] [--watch-every 8]
+//
+// Reports submit latency p50/p99, completed runs/s, simulated seconds per
+// wall second, and any errors beyond the expected RESOURCE_EXHAUSTED.
+#include <CLI/CLI.hpp>
+#include <grpcpp/grpcpp.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <map>
+#include <mutex>
+#include <thread>
+
+#include "capture/v1/service.grpc.pb.h"
+#include "scenario/scenario_io.h"
+
+using namespace capture;
+using clk = std::chrono::steady_clock;
+
+int main(int argc, char** argv) {
+  CLI::App app{"capture-load: a bounded load on capture-server"};
+  std::string server = "127.0.0.1:50051", scenarios_dir = "scenarios";
+  int clients = 16, watch_every = 8;
+  double seconds = 20, duration = 2.0;
+  app.add_option("--server", server);
+  app.add_option("--clients", clients)->check(CLI::Range(1, 256));
+  app.add_option("--seconds", seconds, "[s] how long the load lasts")->check(CLI::Range(1.0, 600.0));
+  app.add_option("--duration", duration, "[s] simulated duration of each run")->check(CLI::Range(0.01, 20.0));
+  app.add_option("--watch-every", watch_every, "one submission in K is watched to its end over WatchRun");
+  app.add_option("--scenarios", scenarios_dir);
+  CLI11_PARSE(app, argc, argv);
+
+  std::vector<v1::Scenario> cases;
+  for (const char* n : {"paper_t1_45deg_parametric_lse", "paper_t1_45deg_free_shape_lse", "paper_t2_0deg_parametric_lse",
+                        "paper_t2_0deg_free_shape_lse"}) {
+    std::string text, err;
+    io::FieldError fe;
+    v1::Scenario sc;
+    if (!io::read_file(scenarios_dir + "/" + n + ".json", text, err) || !io::parse_scenario_json(text, sc, fe)) {
+      std::fprintf(stderr, "capture-load: cannot read %s/%s.json\n", scenarios_dir.c_str(), n);
+      return 1;
+    }
+    sc.mutable_sim()->set_duration(duration);
+    sc.mutable_sim()->set_realtime_factor(0);
+    cases.push_back(sc);
+  }
+  auto channel = grpc::CreateChannel(server, grpc::InsecureChannelCredentials());
+  if (!channel->WaitForConnected(std::chrono::system_clock::now() + std::chrono::seconds(5))) {
+    std::fprintf(stderr, "capture-load: cannot reach %s\n", server.c_str());
+    return 1;
+  }
+  std::mutex mu;
+  std::vector<double> submit_ms;
+  std::map<std::string, long> errors;
+  std::atomic<long> exhausted{0}, submitted{0}, fetched{0}, watched{0};
+  std::vector<std::string> names;
+  const auto t0 = clk::now();
+  const auto until = t0 + std::chrono::duration<double>(seconds);
+  std::vector<std::thread> threads;
+  for (int c = 0; c < clients; ++c)
+    threads.emplace_back([&, c] {
+      auto stub = v1::CaptureService::NewStub(channel);  // one HTTP/2 connection, many streams
+      long k = 0;
+      std::vector<std::string> mine;
+      while (clk::now() < until) {
+        v1::SubmitScenarioRequest req;
+        *req.mutable_scenario() = cases[(c + k) % cases.size()];
+        v1::Run run;
+        grpc::ClientContext ctx;
+        ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+        const auto s0 = clk::now();
+        const grpc::Status st = stub->SubmitScenario(&ctx, req, &run);
+        const double ms = std::chrono::duration<double, std::milli>(clk::now() - s0).count();
+        ++k;
+        if (st.ok()) {
+          ++submitted;
+          mine.push_back(run.name());
+          std::lock_guard lk(mu);
+          submit_ms.push_back(ms);
+        } else if (st.error_code() == grpc::StatusCode::RESOURCE_EXHAUSTED) {
+          ++exhausted;
+          std::this_thread::sleep_for(std::chrono::milliseconds(20));  // back off: the queue is full
+          continue;
+        } else {
+          std::lock_guard lk(mu);
+          ++errors[std::to_string(st.error_code()) + " " + st.error_message()];
+          continue;
+        }
+        if (watch_every > 0 && k % watch_every == 0) {
+          grpc::ClientContext wctx;
+          wctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
+          v1::WatchRunRequest w;
+          w.set_name(run.name());
+          auto reader = stub->WatchRun(&wctx, w);
+          v1::WatchRunResponse m;
+          while (reader->Read(&m)) {
+          }
+          if (reader->Finish().ok()) ++watched;
+        }
+      }
+      std::lock_guard lk(mu);
+      names.insert(names.end(), mine.begin(), mine.end());
+    });
+  for (auto& t : threads) t.join();
+  const double load_wall = std::chrono::duration<double>(clk::now() - t0).count();
+  // Completed runs and simulated time: every acknowledged run is waited for and fetched.
+  auto stub = v1::CaptureService::NewStub(channel);
+  long done = 0;
+  double sim_seconds = 0;
+  for (const auto& n : names) {
+    v1::Run r;
+    for (;;) {
+      grpc::ClientContext ctx;
+      v1::GetRunRequest g;
+      g.set_name(n);
+      if (!stub->GetRun(&ctx, g, &r).ok()) break;
+      if (r.state() == v1::Run::DONE || r.state() == v1::Run::FAILED || r.state() == v1::Run::CANCELLED) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    if (r.state() == v1::Run::DONE) ++done, sim_seconds += r.sim_time();
+    grpc::ClientContext fctx;
+    v1::GetRunResultRequest gr;
+    gr.set_name(n);
+    auto reader = stub->GetRunResult(&fctx, gr);
+    v1::GetRunResultResponse m;
+    while (reader->Read(&m)) {
+    }
+    if (reader->Finish().ok()) ++fetched;
+  }
+  const double total_wall = std::chrono::duration<double>(clk::now() - t0).count();
+  std::sort(submit_ms.begin(), submit_ms.end());
+  auto pct = [&](double p) { return submit_ms.empty() ? 0.0 : submit_ms[std::min(submit_ms.size() - 1, std::size_t(p * submit_ms.size()))]; };
+  std::printf("clients=%d load=%.1fs submitted=%ld exhausted(expected)=%ld watched=%ld fetched=%ld\n", clients, load_wall,
+              submitted.load(), exhausted.load(), watched.load(), fetched.load());
+  std::printf("submit latency: p50=%.3f ms p99=%.3f ms max=%.3f ms\n", pct(0.50), pct(0.99), submit_ms.empty() ? 0 : submit_ms.back());
+  std::printf("completed: %ld runs in %.1f s = %.1f runs/s; simulated %.1f s = %.1f sim-s per wall-s\n", done, total_wall,
+              done / total_wall, sim_seconds, sim_seconds / total_wall);
+  long other = 0;
+  for (const auto& [e, n] : errors) {
+    std::printf("error x%ld: %s\n", n, e.c_str());
+    other += n;
+  }
+  std::printf("errors beyond RESOURCE_EXHAUSTED: %ld\n", other);
+  return other == 0 ? 0 : 1;
+}
