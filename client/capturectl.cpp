@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <iostream>
 #include <thread>
 
@@ -30,6 +31,7 @@ namespace fs = std::filesystem;
 namespace {
 
 struct Options {
+  std::string token, tls_ca, tls_cert, tls_key;
   std::string server = "127.0.0.1:50051";
   double timeout = 10.0;  ///< [s] deadline of unary calls
   int dds_domain = 0;
@@ -53,13 +55,30 @@ class Client {
     args.SetMaxReceiveMessageSize(4 << 20);
     args.SetInt(GRPC_ARG_KEEPALIVE_TIME_MS, 20000);
     args.SetInt(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, 10000);
-    channel_ = grpc::CreateCustomChannel(o.server, grpc::InsecureChannelCredentials(), args);
+    std::shared_ptr<grpc::ChannelCredentials> creds = grpc::InsecureChannelCredentials();
+    if (!o.tls_ca.empty()) {
+      auto pem = [](const std::string& p) {
+        std::ifstream f(p);
+        std::stringstream ss;
+        ss << f.rdbuf();
+        return ss.str();
+      };
+      grpc::SslCredentialsOptions so;
+      so.pem_root_certs = pem(o.tls_ca);
+      if (!o.tls_cert.empty()) {
+        so.pem_cert_chain = pem(o.tls_cert);
+        so.pem_private_key = pem(o.tls_key);
+      }
+      creds = grpc::SslCredentials(so);
+    }
+    channel_ = grpc::CreateCustomChannel(o.server, creds, args);
     stub_ = v1::CaptureService::NewStub(channel_);
   }
   std::unique_ptr<grpc::ClientContext> ctx(double timeout = -1) const {
     auto c = std::make_unique<grpc::ClientContext>();
     const double t = timeout < 0 ? o_.timeout : timeout;
     if (t > 0) c->set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(static_cast<long>(t * 1000)));
+    if (!o_.token.empty()) c->AddMetadata("authorization", "Bearer " + o_.token);
     return c;
   }
   v1::CaptureService::Stub& stub() { return *stub_; }
@@ -132,8 +151,8 @@ int cmd_wait(Client& c, const std::string& id, double timeout) {
 int watch_grpc(Client& c, const std::string& id) {
   v1::WatchRunRequest req;
   req.set_name(run_name(id));
-  grpc::ClientContext ctx;  // no deadline: a watch lasts as long as the run
-  auto reader = c.stub().WatchRun(&ctx, req);
+  auto ctx = c.ctx(0);  // no deadline: a watch lasts as long as the run
+  auto reader = c.stub().WatchRun(ctx.get(), req);
   v1::WatchRunResponse msg;
   v1::Run::State last = v1::Run::STATE_UNSPECIFIED;
   while (reader->Read(&msg)) {
@@ -301,6 +320,11 @@ int main(int argc, char** argv) {
   if (const char* env = std::getenv("CAPTURE_SERVER")) o.server = env;
   app.add_option("--server", o.server, "capture-server address (env CAPTURE_SERVER)")->capture_default_str();
   app.add_option("--timeout", o.timeout, "[s] deadline of each call")->capture_default_str();
+  if (const char* env = std::getenv("CAPTURE_TOKEN")) o.token = env;
+  app.add_option("--token", o.token, "bearer token (env CAPTURE_TOKEN)");
+  app.add_option("--tls-ca", o.tls_ca, "CA certificate (PEM): connect over TLS");
+  app.add_option("--tls-cert", o.tls_cert, "client certificate (PEM), for mTLS");
+  app.add_option("--tls-key", o.tls_key, "client key (PEM), for mTLS");
   app.add_option("--dds-domain", o.dds_domain, "DDS domain of the server")->check(CLI::Range(0, 230))->capture_default_str();
   app.add_option("--dds-config", o.dds_config, "Cyclone DDS XML config (default: loopback only)");
   app.require_subcommand(1);

@@ -10,7 +10,7 @@ build_pkgs=(build-essential cmake ninja-build pkg-config git
   libgrpc++-dev protobuf-compiler-grpc grpc-proto cyclonedds-dev cyclonedds-tools
   libspdlog-dev libsqlite3-dev gnuplot-nox libcpp-httplib-dev)
 test_pkgs=(libgtest-dev libgmock-dev libbenchmark-dev libmujoco-dev libqhull-dev libgl-dev libglx-dev libopengl-dev
-  python3-grpcio python3-protobuf python3-yaml chromium python3-websocket)
+  python3-grpcio python3-protobuf python3-yaml chromium python3-websocket openssl)
 
 fuzz_pkgs=(clang libclang-rt-14-dev)
 

@@ -1,7 +1,7 @@
 # server/: capture-server (gRPC service, run queue + workers, SQLite store, DDS publisher).
 find_package(SQLite3 REQUIRED)
 find_package(spdlog REQUIRED)
-add_library(capture_server_lib STATIC store.cpp run_manager.cpp service.cpp dds_publisher.cpp log.cpp)
+add_library(capture_server_lib STATIC store.cpp run_manager.cpp service.cpp dds_publisher.cpp log.cpp auth.cpp)
 target_link_libraries(capture_server_lib PUBLIC capture_scenario capture_grpc capture_dds SQLite::SQLite3 spdlog::spdlog)
 add_executable(capture-server main.cpp)
 target_link_libraries(capture-server PRIVATE capture_server_lib gRPC::grpc++_reflection)

@@ -11,6 +11,7 @@
 
 #include <csignal>
 #include <fstream>
+#include <sstream>
 #include <thread>
 
 #include "dds/live.h"
@@ -46,11 +47,68 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"normal", "full"}))->capture_default_str();
   app.add_option("--drain-timeout", drain_timeout, "[s] on shutdown, wait this long for runs in flight")
       ->check(CLI::Range(0.0, 3600.0))->capture_default_str();
+  std::string tls_cert, tls_key, tls_client_ca, tokens_file;
+  bool insecure = false;
+  app.add_option("--tls-cert", tls_cert, "server certificate (PEM): serve gRPC over TLS");
+  app.add_option("--tls-key", tls_key, "server private key (PEM)");
+  app.add_option("--tls-client-ca", tls_client_ca, "CA (PEM) for client certificates: require and verify them (mTLS)");
+  app.add_option("--tokens", tokens_file, "bearer tokens file (`TOKEN ROLE NAME` per line; roles viewer, operator, admin)");
+  app.add_flag("--insecure", insecure, "allow plaintext gRPC on a non-loopback address");
   app.add_option("--max-run-seconds", max_run_seconds, "[s] wall-clock budget of one run (0: none); past it, FAILED")
       ->check(CLI::Range(0.0, 1e7))->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
   std::string err;
+  auto read_pem = [&](const std::string& path, std::string& out) {
+    std::ifstream f(path);
+    std::stringstream ss;
+    ss << f.rdbuf();
+    out = ss.str();
+    return f.good() || !out.empty();
+  };
+  std::shared_ptr<grpc::ServerCredentials> creds = grpc::InsecureServerCredentials();
+  if (tls_cert.empty() != tls_key.empty()) {
+    std::fprintf(stderr, "capture-server: --tls-cert and --tls-key go together\n");
+    return 2;
+  }
+  if (!tls_cert.empty()) {
+    grpc::SslServerCredentialsOptions o;
+    grpc::SslServerCredentialsOptions::PemKeyCertPair pair;
+    if (!read_pem(tls_key, pair.private_key) || !read_pem(tls_cert, pair.cert_chain)) {
+      std::fprintf(stderr, "capture-server: cannot read --tls-cert/--tls-key\n");
+      return 2;
+    }
+    o.pem_key_cert_pairs.push_back(pair);
+    if (!tls_client_ca.empty()) {
+      if (!read_pem(tls_client_ca, o.pem_root_certs)) {
+        std::fprintf(stderr, "capture-server: cannot read --tls-client-ca %s\n", tls_client_ca.c_str());
+        return 2;
+      }
+      o.client_certificate_request = GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY;
+    }
+    creds = grpc::SslServerCredentials(o);
+  } else if (!tls_client_ca.empty()) {
+    std::fprintf(stderr, "capture-server: --tls-client-ca needs --tls-cert and --tls-key\n");
+    return 2;
+  }
+  const std::string listen_host = listen.substr(0, listen.rfind(':'));
+  const bool loopback = listen_host == "127.0.0.1" || listen_host == "localhost" || listen_host == "[::1]" ||
+                        listen_host == "::1" || listen_host.rfind("127.", 0) == 0;
+  if (!loopback && tls_cert.empty() && !insecure) {
+    std::fprintf(stderr,
+                 "capture-server: refusing plaintext gRPC on non-loopback address %s: give --tls-cert/--tls-key, "
+                 "or --insecure to accept the risk\n",
+                 listen.c_str());
+    return 2;
+  }
+  std::unique_ptr<Auth> auth = std::make_unique<Auth>();
+  if (!tokens_file.empty()) {
+    auth = Auth::load(tokens_file, err);
+    if (!auth) {
+      std::fprintf(stderr, "capture-server: %s\n", err.c_str());
+      return 2;
+    }
+  }
   if (!setup_logging(log_level, log_format == "json" ? LogFormat::kJson : LogFormat::kText, err)) {
     std::fprintf(stderr, "capture-server: %s\n", err.c_str());
     return 2;
@@ -99,7 +157,7 @@ int main(int argc, char** argv) {
   mo.drain_timeout = drain_timeout;
   mo.max_run_seconds = max_run_seconds;
   RunManager manager(*store, *pub, mo);
-  CaptureServiceImpl service(manager);
+  CaptureServiceImpl service(manager, *auth);
 
   grpc::EnableDefaultHealthCheckService(true);
   // The probe port: its own server with gRPC's default health service and nothing else (built
@@ -119,7 +177,7 @@ int main(int argc, char** argv) {
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
   int port = 0;
-  builder.AddListeningPort(listen, grpc::InsecureServerCredentials(), &port);
+  builder.AddListeningPort(listen, creds, &port);
   builder.RegisterService(&service);
   builder.SetMaxReceiveMessageSize(4 << 20);
   builder.SetMaxSendMessageSize(4 << 20);
@@ -148,6 +206,8 @@ int main(int argc, char** argv) {
     std::ofstream(tmp) << bound << "\n";
     std::rename(tmp.c_str(), port_file.c_str());
   }
+  info("", std::string(tls_cert.empty() ? "plaintext" : tls_client_ca.empty() ? "TLS" : "mTLS") + ", " +
+               (auth->enabled() ? "bearer tokens required" : "no tokens (single-user)"));
   info("", "serving capture.v1.CaptureService on " + bound + ", data dir " + data_dir + ", " + std::to_string(workers) +
                " workers, SQLite WAL synchronous=" + sync);
 

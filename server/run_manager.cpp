@@ -433,7 +433,17 @@ grpc::Status RunManager::validate(const v1::Scenario& sc, v1::ValidateScenarioRe
   return grpc::Status::OK;
 }
 
-grpc::Status RunManager::submit(const v1::Scenario& sc, const std::string& request_id, v1::Run* out) {
+grpc::Status RunManager::owner(const std::string& name, std::string& owner) {
+  std::string id;
+  if (!parse_run_name(name, id)) return bad_name(name);
+  auto r = store_.get(id);
+  if (!r) return {grpc::StatusCode::NOT_FOUND, name + " does not exist"};
+  owner = r->owner;
+  return grpc::Status::OK;
+}
+
+grpc::Status RunManager::submit(const v1::Scenario& sc, const std::string& request_id, const std::string& owner,
+                                v1::Run* out) {
   if (draining_) return {grpc::StatusCode::UNAVAILABLE, "the server is draining; retry on another instance or later"};
   if (request_id.size() > 128) return {grpc::StatusCode::INVALID_ARGUMENT, "request_id: must be at most 128 characters"};
   const auto errors = io::validate(sc);
@@ -467,6 +477,7 @@ grpc::Status RunManager::submit(const v1::Scenario& sc, const std::string& reque
   r.scenario = bytes;
   r.scenario_name = sc.name();
   r.create_time_ns = now_ns();
+  r.owner = owner;
   std::string err;
   if (!store_.insert(r, err)) {
     lk.unlock();

@@ -65,7 +65,9 @@ class RunManager {
   void drain();
   bool draining() const { return draining_.load(); }
 
-  grpc::Status submit(const v1::Scenario& sc, const std::string& request_id, v1::Run* out);
+  grpc::Status submit(const v1::Scenario& sc, const std::string& request_id, const std::string& owner, v1::Run* out);
+  /// The token name that submitted a run (NOT_FOUND if none).
+  grpc::Status owner(const std::string& name, std::string& owner);
   grpc::Status validate(const v1::Scenario& sc, v1::ValidateScenarioResponse* out);
   grpc::Status get(const std::string& name, v1::Run* out);
   grpc::Status list(const v1::ListRunsRequest& req, v1::ListRunsResponse* out);

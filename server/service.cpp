@@ -3,32 +3,54 @@
 namespace capture::server {
 namespace {
 bool terminal(v1::Run::State s) { return s == v1::Run::DONE || s == v1::Run::FAILED || s == v1::Run::CANCELLED; }
+#define CAPTURE_ALLOW(ctx, role, action)                                \
+  Identity who;                                                         \
+  if (grpc::Status st_ = allow(ctx, role, action, who); !st_.ok()) return st_
+
 }  // namespace
 
-grpc::Status CaptureServiceImpl::SubmitScenario(grpc::ServerContext*, const v1::SubmitScenarioRequest* req, v1::Run* out) {
-  if (!req->has_scenario()) return {grpc::StatusCode::INVALID_ARGUMENT, "scenario: is required"};
-  return m_.submit(req->scenario(), req->request_id(), out);
+grpc::Status CaptureServiceImpl::allow(grpc::ServerContext* ctx, Role min, const char* action, Identity& who) const {
+  if (grpc::Status st = auth_.authenticate(ctx, who); !st.ok()) return st;
+  return require(who, min, action);
 }
 
-grpc::Status CaptureServiceImpl::ValidateScenario(grpc::ServerContext*, const v1::ValidateScenarioRequest* req,
+grpc::Status CaptureServiceImpl::SubmitScenario(grpc::ServerContext* ctx, const v1::SubmitScenarioRequest* req, v1::Run* out) {
+  CAPTURE_ALLOW(ctx, Role::kOperator, "SubmitScenario");
+  if (!req->has_scenario()) return {grpc::StatusCode::INVALID_ARGUMENT, "scenario: is required"};
+  return m_.submit(req->scenario(), req->request_id(), who.name, out);
+}
+
+grpc::Status CaptureServiceImpl::ValidateScenario(grpc::ServerContext* ctx, const v1::ValidateScenarioRequest* req,
                                                   v1::ValidateScenarioResponse* out) {
+  CAPTURE_ALLOW(ctx, Role::kViewer, "ValidateScenario");
   return m_.validate(req->scenario(), out);
 }
 
-grpc::Status CaptureServiceImpl::GetRun(grpc::ServerContext*, const v1::GetRunRequest* req, v1::Run* out) {
+grpc::Status CaptureServiceImpl::GetRun(grpc::ServerContext* ctx, const v1::GetRunRequest* req, v1::Run* out) {
+  CAPTURE_ALLOW(ctx, Role::kViewer, "GetRun");
   return m_.get(req->name(), out);
 }
 
-grpc::Status CaptureServiceImpl::ListRuns(grpc::ServerContext*, const v1::ListRunsRequest* req, v1::ListRunsResponse* out) {
+grpc::Status CaptureServiceImpl::ListRuns(grpc::ServerContext* ctx, const v1::ListRunsRequest* req, v1::ListRunsResponse* out) {
+  CAPTURE_ALLOW(ctx, Role::kViewer, "ListRuns");
   return m_.list(*req, out);
 }
 
-grpc::Status CaptureServiceImpl::CancelRun(grpc::ServerContext*, const v1::CancelRunRequest* req, v1::Run* out) {
+grpc::Status CaptureServiceImpl::CancelRun(grpc::ServerContext* ctx, const v1::CancelRunRequest* req, v1::Run* out) {
+  CAPTURE_ALLOW(ctx, Role::kOperator, "CancelRun");
+  if (who.role != Role::kAdmin) {
+    std::string owner;
+    if (grpc::Status st = m_.owner(req->name(), owner); !st.ok()) return st;
+    if (owner != who.name)
+      return {grpc::StatusCode::PERMISSION_DENIED,
+              "CancelRun of another's run needs the admin role; " + req->name() + " belongs to " + owner};
+  }
   return m_.cancel(req->name(), out);
 }
 
 grpc::Status CaptureServiceImpl::WatchRun(grpc::ServerContext* ctx, const v1::WatchRunRequest* req,
                                           grpc::ServerWriter<v1::WatchRunResponse>* writer) {
+  CAPTURE_ALLOW(ctx, Role::kViewer, "WatchRun");
   std::shared_ptr<Watcher> w;
   std::optional<v1::RunUpdate> final_update;
   grpc::Status st = m_.watch(req->name(), req->max_rate(), w, final_update);
@@ -59,6 +81,7 @@ grpc::Status CaptureServiceImpl::WatchRun(grpc::ServerContext* ctx, const v1::Wa
 
 grpc::Status CaptureServiceImpl::GetRunResult(grpc::ServerContext* ctx, const v1::GetRunResultRequest* req,
                                               grpc::ServerWriter<v1::GetRunResultResponse>* writer) {
+  CAPTURE_ALLOW(ctx, Role::kViewer, "GetRunResult");
   RunRecord rec;
   grpc::Status st = m_.finished_record(req->name(), rec);
   if (!st.ok()) return st;

@@ -2,13 +2,14 @@
 #pragma once
 
 #include "capture/v1/service.grpc.pb.h"
+#include "server/auth.h"
 #include "server/run_manager.h"
 
 namespace capture::server {
 
 class CaptureServiceImpl final : public v1::CaptureService::Service {
  public:
-  explicit CaptureServiceImpl(RunManager& m) : m_(m) {}
+  CaptureServiceImpl(RunManager& m, const Auth& auth) : m_(m), auth_(auth) {}
 
   grpc::Status SubmitScenario(grpc::ServerContext*, const v1::SubmitScenarioRequest*, v1::Run*) override;
   grpc::Status ValidateScenario(grpc::ServerContext*, const v1::ValidateScenarioRequest*,
@@ -22,7 +23,10 @@ class CaptureServiceImpl final : public v1::CaptureService::Service {
                             grpc::ServerWriter<v1::GetRunResultResponse>*) override;
 
  private:
+  /// Authenticates the caller and checks the role an action needs.
+  grpc::Status allow(grpc::ServerContext* ctx, Role min, const char* action, Identity& who) const;
   RunManager& m_;
+  const Auth& auth_;
 };
 
 }  // namespace capture::server

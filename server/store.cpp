@@ -21,7 +21,8 @@ CREATE TABLE IF NOT EXISTS runs (
   failure TEXT NOT NULL DEFAULT '',
   summary BLOB NOT NULL DEFAULT x'',
   attempts INTEGER NOT NULL DEFAULT 0,
-  sim_time REAL NOT NULL DEFAULT 0
+  sim_time REAL NOT NULL DEFAULT 0,
+  owner TEXT NOT NULL DEFAULT ''
 );
 CREATE UNIQUE INDEX IF NOT EXISTS runs_request_id ON runs(request_id) WHERE request_id IS NOT NULL AND request_id != '';
 CREATE INDEX IF NOT EXISTS runs_state ON runs(state, seq);
@@ -35,7 +36,7 @@ CREATE TABLE IF NOT EXISTS chunks (
 
 constexpr const char* kColumns =
     "id, seq, request_id, state, scenario, scenario_name, create_time_ns, start_time_ns, end_time_ns, failure, summary, "
-    "attempts, sim_time";
+    "attempts, sim_time, owner";
 
 /// A prepared statement that finalizes itself.
 struct Stmt {
@@ -107,6 +108,16 @@ std::unique_ptr<Store> Store::open(const std::string& data_dir, Sync sync, std::
     error = "cannot initialise " + path + ": " + s->last_error_;
     return nullptr;
   }
+  // Stores made before runs had owners get the column (schema migration).
+  bool has_owner = false;
+  {
+    Stmt ti(s->db_, "PRAGMA table_info(runs)");
+    while (ti.step() == SQLITE_ROW) has_owner |= col_text(ti.s, 1) == "owner";
+  }
+  if (!has_owner && !s->exec("ALTER TABLE runs ADD COLUMN owner TEXT NOT NULL DEFAULT ''")) {
+    error = "cannot initialise " + path + ": " + s->last_error_;
+    return nullptr;
+  }
   return s;
 }
 
@@ -139,6 +150,7 @@ RunRecord Store::row(sqlite3_stmt* st) {
   r.summary = col_text(st, 10);
   r.attempts = sqlite3_column_int(st, 11);
   r.sim_time = sqlite3_column_double(st, 12);
+  r.owner = col_text(st, 13);
   return r;
 }
 
@@ -153,8 +165,8 @@ bool Store::insert(RunRecord& r, std::string& error) {
     last_code_ = SQLITE_READONLY;
     return false;
   }
-  Stmt st(db_, "INSERT INTO runs (id, request_id, state, scenario, scenario_name, create_time_ns) VALUES (?,?,?,?,?,?)");
-  st.text(1, r.id).blob(4, r.scenario).text(5, r.scenario_name).i64(6, r.create_time_ns);
+  Stmt st(db_, "INSERT INTO runs (id, request_id, state, scenario, scenario_name, create_time_ns, owner) VALUES (?,?,?,?,?,?,?)");
+  st.text(1, r.id).blob(4, r.scenario).text(5, r.scenario_name).i64(6, r.create_time_ns).text(7, r.owner);
   if (r.request_id.empty()) sqlite3_bind_null(st.s, 2);
   else st.text(2, r.request_id);
   sqlite3_bind_int(st.s, 3, static_cast<int>(r.state));

@@ -34,6 +34,7 @@ struct RunRecord {
   std::string summary;             ///< serialized capture.v1.RunSummary ("" until the end)
   int attempts = 0;
   double sim_time = 0.0;           ///< [s] at the end
+  std::string owner;               ///< the token name that submitted it ("local" without tokens)
 };
 
 class Store {

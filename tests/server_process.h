@@ -4,6 +4,7 @@
 #pragma once
 
 #include <grpcpp/grpcpp.h>
+#include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -29,8 +30,9 @@ class ServerProcess {
       : data_dir_(std::move(data_dir)), domain_(dds_domain), extra_(std::move(extra)) {}
   ~ServerProcess() { stop(SIGKILL); }
 
-  /// Starts and waits until it serves. Returns false on timeout.
-  bool start() {
+  /// Starts and waits until it serves (plaintext: connects; TLS: the port file only).
+  /// Returns false on timeout.
+  bool start(bool plaintext = true) {
     const std::string port_file = data_dir_ + "/port";
     std::filesystem::create_directories(data_dir_);
     std::filesystem::remove(port_file);
@@ -47,6 +49,7 @@ class ServerProcess {
       if (f >> address_) {
         channel_ = grpc::CreateChannel(address_, grpc::InsecureChannelCredentials());
         stub_ = v1::CaptureService::NewStub(channel_);
+        if (!plaintext) return true;
         return channel_->WaitForConnected(std::chrono::system_clock::now() + std::chrono::seconds(5));
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
