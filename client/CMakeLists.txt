@@ -19,6 +19,6 @@ if(CAPTURE_BUILD_SERVICE)
   add_executable(capture-dashboard dashboard/main.cpp)
   target_include_directories(capture-dashboard PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
   find_library(CPP_HTTPLIB cpp-httplib REQUIRED)  # Debian builds cpp-httplib as a shared library
-  target_link_libraries(capture-dashboard PRIVATE capture_scenario capture_grpc capture_dds ${CPP_HTTPLIB})
+  target_link_libraries(capture-dashboard PRIVATE capture_scenario capture_grpc capture_dds capture_auth ${CPP_HTTPLIB})
   install(TARGETS capture-dashboard)
 endif()

@@ -76,13 +76,18 @@ grpc::Status Auth::authenticate(const grpc::ServerContext* ctx, Identity& who) c
   static const std::string kBearer = "Bearer ";
   if (value.compare(0, kBearer.size(), kBearer) != 0)
     return {grpc::StatusCode::UNAUTHENTICATED, "authorization must be `Bearer TOKEN`"};
-  const std::string token = value.substr(kBearer.size());
-  for (const auto& [t, id] : tokens_)
+  if (check(value.substr(kBearer.size()), who)) return grpc::Status::OK;
+  return {grpc::StatusCode::UNAUTHENTICATED, "unknown token"};
+}
+
+bool Auth::check(const std::string& token, Identity& who) const {
+  bool found = false;
+  for (const auto& [t, id] : tokens_)  // every entry compared: no early exit to time
     if (same(t, token)) {
       who = id;
-      return grpc::Status::OK;
+      found = true;
     }
-  return {grpc::StatusCode::UNAUTHENTICATED, "unknown token"};
+  return found;
 }
 
 grpc::Status require(const Identity& who, Role min, const std::string& action) {

@@ -35,6 +35,8 @@ class Auth {
   bool enabled() const { return !tokens_.empty(); }
   /// Who is calling, from `authorization: Bearer TOKEN`.
   grpc::Status authenticate(const grpc::ServerContext* ctx, Identity& who) const;
+  /// The identity of a bare token (the dashboard's HTTP requests). False if unknown.
+  bool check(const std::string& token, Identity& who) const;
 
  private:
   std::map<std::string, Identity> tokens_;

@@ -8,6 +8,9 @@
 #include "scenario/scenario_io.h"
 #include "tests/server_process.h"
 
+// Last: httplib pulls in <resolv.h>, whose macros collide with Eigen names.
+#include <httplib.h>
+
 namespace capture {
 namespace {
 
@@ -171,6 +174,49 @@ TEST(Security, RefusesPlaintextBeyondLoopbackUnlessInsecure) {
   EXPECT_TRUE(WIFEXITED(status));
   EXPECT_EQ(WEXITSTATUS(status), 2);
   EXPECT_NE(pem(err_file).find("refusing plaintext gRPC on non-loopback address"), std::string::npos) << pem(err_file);
+}
+
+TEST(Security, DashboardNeedsAViewerTokenWhenTokensAreGiven) {
+  const std::string dir = test::temp_dir("dash");
+  const std::string tokens = write_tokens(dir);
+  std::vector<std::string> args = {CAPTURE_DASHBOARD_BIN, "--listen", "127.0.0.1:0", "--port-file", dir + "/port",
+                                   "--dds-domain", "99", "--server", "", "--tokens", tokens};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid;
+  ASSERT_EQ(posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), environ), 0);
+  std::string addr;
+  for (int i = 0; i < 500 && addr.empty(); ++i) {
+    std::ifstream(dir + "/port") >> addr;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_FALSE(addr.empty());
+  httplib::Client http("http://" + addr);
+  auto no = http.Get("/api/runs");
+  ASSERT_TRUE(no);
+  EXPECT_EQ(no->status, 401);
+  auto bad = http.Get("/api/runs?token=not-a-token-at-all");
+  ASSERT_TRUE(bad);
+  EXPECT_EQ(bad->status, 401);
+  auto ok = http.Get(std::string("/api/runs?token=") + kViewer);
+  ASSERT_TRUE(ok);
+  EXPECT_EQ(ok->status, 200);
+  httplib::Headers h = {{"Authorization", std::string("Bearer ") + kViewer}};
+  auto page = http.Get("/", h);
+  ASSERT_TRUE(page);
+  EXPECT_EQ(page->status, 200);
+  kill(pid, SIGTERM);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  // Beyond loopback without tokens: refused.
+  std::vector<std::string> open_args = {CAPTURE_DASHBOARD_BIN, "--listen", "0.0.0.0:0", "--dds-domain", "99", "--server", ""};
+  std::vector<char*> oargv;
+  for (auto& a : open_args) oargv.push_back(a.data());
+  oargv.push_back(nullptr);
+  ASSERT_EQ(posix_spawn(&pid, oargv[0], nullptr, nullptr, oargv.data(), environ), 0);
+  waitpid(pid, &status, 0);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2);
 }
 
 }  // namespace

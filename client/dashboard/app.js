@@ -2,7 +2,11 @@
 // Server-Sent Events from capture-dashboard, which reads the DDS topics.
 "use strict";
 const runs = new Map();          // id -> {state, scenario, captured, ...}
-let selected = new URLSearchParams(location.search).get("run");
+const params = new URLSearchParams(location.search);
+let selected = params.get("run");
+// With a token (non-loopback dashboards), every request carries it.
+const token = params.get("token");
+const withToken = url => token ? url + (url.includes("?") ? "&" : "?") + "token=" + encodeURIComponent(token) : url;
 let geometry = null;             // {mount:[x,y], lengths:[...]} of the selected run
 const torque = [], error = [], eePath = [];
 let lastSample = null;
@@ -28,11 +32,11 @@ async function select(id) {
   torque.length = 0; error.length = 0; eePath.length = 0; lastSample = null; geometry = null;
   el("torque").dataset.points = "0"; el("error").dataset.points = "0"; el("arm").dataset.frames = "0";
   el("summary-text").textContent = "the run has not ended"; el("summary-text").dataset.final = "false";
-  history.replaceState(null, "", "?run=" + id);
+  history.replaceState(null, "", "?run=" + id + (token ? "&token=" + encodeURIComponent(token) : ""));
   renderRuns();
   el("title").textContent = "runs/" + id;
   try {
-    const r = await (await fetch("/api/runs/" + id)).json();
+    const r = await (await fetch(withToken("/api/runs/" + id))).json();
     geometry = r.geometry || null;
     (r.history || []).forEach(p => { torque.push([p[0], p[1]]); error.push([p[0], p[2]]); eePath.push([p[3], p[4]]); });
     if (r.last) onSample(r.last);
@@ -60,7 +64,7 @@ let fetchingGeometry = false;
 async function ensureGeometry(id) {
   if (geometry || fetchingGeometry) return;
   fetchingGeometry = true;
-  try { const r = await (await fetch("/api/runs/" + id)).json(); if (id === selected) geometry = r.geometry || null; }
+  try { const r = await (await fetch(withToken("/api/runs/" + id))).json(); if (id === selected) geometry = r.geometry || null; }
   catch (e) { } finally { fetchingGeometry = false; }
 }
 
@@ -135,7 +139,7 @@ function draw() {
 }
 
 function connect() {
-  const es = new EventSource("/events");
+  const es = new EventSource(withToken("/events"));
   es.onopen = () => { el("conn").textContent = "(connected)"; };
   es.onerror = () => { el("conn").textContent = "(reconnecting...)"; };
   es.addEventListener("run", e => onUpdate(JSON.parse(e.data)));
@@ -143,7 +147,7 @@ function connect() {
 }
 
 (async () => {
-  try { (await (await fetch("/api/runs")).json()).forEach(r => runs.set(r.id, r)); } catch (e) { }
+  try { (await (await fetch(withToken("/api/runs"))).json()).forEach(r => runs.set(r.id, r)); } catch (e) { }
   renderRuns();
   if (selected) await select(selected);
   connect();

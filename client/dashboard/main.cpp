@@ -21,6 +21,7 @@
 #include "dashboard_assets.h"
 #include "dds/live.h"
 #include "scenario/scenario_io.h"
+#include "server/auth.h"
 
 // Last: httplib pulls in <resolv.h>, whose macros collide with Eigen names.
 #include <httplib.h>
@@ -105,7 +106,7 @@ class Hub {
 
 class Dashboard {
  public:
-  Dashboard(std::string server) : server_(std::move(server)) {
+  Dashboard(std::string server, std::string token) : server_(std::move(server)), token_(std::move(token)) {
     if (!server_.empty())
       stub_ = v1::CaptureService::NewStub(grpc::CreateChannel(server_, grpc::InsecureChannelCredentials()));
   }
@@ -206,6 +207,7 @@ class Dashboard {
   void fetch_geometry(const std::string& id, std::string& geometry, std::string& scenario) {
     grpc::ClientContext ctx;
     ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(2));
+    if (!token_.empty()) ctx.AddMetadata("authorization", "Bearer " + token_);
     v1::GetRunRequest req;
     req.set_name("runs/" + id);
     v1::Run run;
@@ -217,7 +219,7 @@ class Dashboard {
     scenario = run.scenario_name();
   }
 
-  std::string server_;
+  std::string server_, token_;
   std::unique_ptr<v1::CaptureService::Stub> stub_;
   std::mutex mu_;
   std::map<std::string, RunView> runs_;
@@ -237,7 +239,26 @@ int main(int argc, char** argv) {
   app.add_option("--dds-config", dds_config, "Cyclone DDS XML config (default: loopback only)");
   app.add_option("--server", server, "capture-server, for run geometry and names ('' to skip)")->capture_default_str();
   app.add_option("--port-file", port_file, "write the bound host:port here once serving");
+  std::string tokens_file, token;
+  app.add_option("--tokens", tokens_file, "tokens file (as capture-server's): pages need a viewer token or better");
+  app.add_option("--server-token", token, "bearer token for GetRun on capture-server (env CAPTURE_TOKEN)");
   CLI11_PARSE(app, argc, argv);
+  if (token.empty())
+    if (const char* env = std::getenv("CAPTURE_TOKEN")) token = env;
+  std::unique_ptr<server::Auth> auth = std::make_unique<server::Auth>();
+  {
+    std::string e;
+    if (!tokens_file.empty() && !(auth = server::Auth::load(tokens_file, e))) {
+      std::fprintf(stderr, "capture-dashboard: %s\n", e.c_str());
+      return 1;
+    }
+  }
+  const std::string lhost = listen.substr(0, listen.rfind(':'));
+  const bool loopback = lhost == "127.0.0.1" || lhost == "localhost" || lhost == "::1" || lhost.rfind("127.", 0) == 0;
+  if (!loopback && !auth->enabled()) {
+    std::fprintf(stderr, "capture-dashboard: %s is not loopback: give --tokens (viewer role or better)\n", listen.c_str());
+    return 2;
+  }
 
   std::string err, cfg;
   if (!dds_config.empty() && (cfg = dds::read_config(dds_config, err)).empty()) {
@@ -249,7 +270,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "capture-dashboard: DDS: %s\n", err.c_str());
     return 1;
   }
-  Dashboard dash(server);
+  Dashboard dash(server, token);
   const dds_entity_t states = p->make_state_reader({}, 64);
   const dds_entity_t events = p->make_event_reader();
   std::thread dds_thread([&] {
@@ -271,6 +292,19 @@ int main(int argc, char** argv) {
   });
 
   httplib::Server http;
+  // With tokens, every request needs one of at least the viewer role:
+  // `Authorization: Bearer TOKEN`, or `?token=TOKEN` (EventSource cannot set headers).
+  http.set_pre_routing_handler([&](const httplib::Request& req, httplib::Response& res) {
+    if (!auth->enabled() || req.path == "/healthz") return httplib::Server::HandlerResponse::Unhandled;
+    std::string t = req.get_param_value("token");
+    const std::string h = req.get_header_value("Authorization");
+    if (t.empty() && h.rfind("Bearer ", 0) == 0) t = h.substr(7);
+    server::Identity who;
+    if (auth->check(t, who)) return httplib::Server::HandlerResponse::Unhandled;  // every role may view
+    res.status = 401;
+    res.set_content("a viewer token is required: ?token=... or Authorization: Bearer ...\n", "text/plain");
+    return httplib::Server::HandlerResponse::Handled;
+  });
   http.Get("/", [](const httplib::Request&, httplib::Response& res) { res.set_content(dashboard::kIndexHtml, "text/html"); });
   http.Get("/app.js", [](const httplib::Request&, httplib::Response& res) {
     res.set_content(dashboard::kAppJs, "application/javascript");
