@@ -149,7 +149,8 @@ class RunSink : public SimulationSink {
   RunSink(RunManager::Active& a, Store& store, LivePublisher& pub, const Scenario& sc, double publish_rate, int chunk_rows,
           double budget_s)
       : a_(a), store_(store), pub_(pub), pacer_(sc.sim.realtime_factor), chunk_rows_(chunk_rows),
-        pub_stride_(stride_for(publish_rate, sc.sim.dt)), budget_s_(budget_s), start_(std::chrono::steady_clock::now()) {
+        pub_stride_(stride_for(publish_rate, sc.sim.dt)), budget_s_(budget_s), start_(std::chrono::steady_clock::now()),
+        paced_(sc.sim.realtime_factor > 0), publish_rate_(publish_rate) {
     buf_ = io::csv_header(sc.model.n()) + "\n";
     update_.set_run_id(a.id);
     update_.set_state(v1::Run::RUNNING);
@@ -170,7 +171,7 @@ class RunSink : public SimulationSink {
   void on_state(const Sample& s) override {
     last_ = &s;
     published_last_ = false;
-    if (step_ % pub_stride_ == 0) {
+    if (step_ % pub_stride_ == 0 && wall_due()) {
       pub_.publish_state(a_.id, s);
       published_last_ = true;
     }
@@ -207,6 +208,18 @@ class RunSink : public SimulationSink {
     a_.broadcast(update_);
   }
 
+  /// Unpaced runs race ahead of the wall clock (hundreds of simulated seconds
+  /// per second): their stream is capped at the publish rate in wall time
+  /// too, since no reader can use more. Paced runs publish on simulated time.
+  bool wall_due() {
+    if (paced_ || publish_rate_ <= 0) return true;
+    const auto now = std::chrono::steady_clock::now();
+    if (now < next_wall_pub_) return false;
+    next_wall_pub_ = now + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                               std::chrono::duration<double>(1.0 / publish_rate_));
+    return true;
+  }
+
   /// The final sample, if decimation skipped it.
   void publish_last() {
     if (last_ && !published_last_) pub_.publish_state(a_.id, *last_);
@@ -240,6 +253,9 @@ class RunSink : public SimulationSink {
   std::chrono::steady_clock::time_point start_;
   long budget_check_ = 0;
   bool over_budget_ = false;
+  bool paced_;
+  double publish_rate_;
+  std::chrono::steady_clock::time_point next_wall_pub_{};
 };
 
 }  // namespace

@@ -118,11 +118,38 @@ std::unique_ptr<Store> Store::open(const std::string& data_dir, Sync sync, std::
     error = "cannot initialise " + path + ": " + s->last_error_;
     return nullptr;
   }
+  // Reads on their own connection (WAL: readers never wait for the writer),
+  // and WAL checkpoints off the commit path, in a background thread, so a
+  // submission never pays for one.
+  if (sqlite3_open_v2(path.c_str(), &s->rdb_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_FULLMUTEX, nullptr) != SQLITE_OK) {
+    error = "cannot open a read connection to " + path;
+    return nullptr;
+  }
+  sqlite3_busy_timeout(s->rdb_, 5000);
+  sqlite3_exec(s->rdb_, "PRAGMA query_only=ON", nullptr, nullptr, nullptr);
+  s->exec("PRAGMA wal_autocheckpoint=0");
+  s->checkpointer_ = std::thread([st = s.get()] {
+    std::unique_lock lk(st->cp_mu_);
+    while (!st->cp_cv_.wait_for(lk, std::chrono::milliseconds(500), [st] { return st->stop_; })) {
+      std::lock_guard wl(st->mu_);  // brief: PASSIVE copies what it can without blocking readers
+      sqlite3_wal_checkpoint_v2(st->db_, nullptr, SQLITE_CHECKPOINT_PASSIVE, nullptr, nullptr);
+    }
+  });
   return s;
 }
 
 Store::~Store() {
-  if (db_) sqlite3_close(db_);
+  {
+    std::lock_guard lk(cp_mu_);
+    stop_ = true;
+  }
+  cp_cv_.notify_all();
+  if (checkpointer_.joinable()) checkpointer_.join();
+  if (rdb_) sqlite3_close(rdb_);
+  if (db_) {
+    sqlite3_wal_checkpoint_v2(db_, nullptr, SQLITE_CHECKPOINT_TRUNCATE, nullptr, nullptr);
+    sqlite3_close(db_);
+  }
 }
 
 bool Store::exec(const char* sql) {
@@ -181,24 +208,24 @@ bool Store::insert(RunRecord& r, std::string& error) {
 }
 
 std::optional<RunRecord> Store::get(const std::string& id) {
-  std::lock_guard lk(mu_);
-  Stmt st(db_, std::string("SELECT ") + kColumns + " FROM runs WHERE id = ?");
+  std::lock_guard lk(rmu_);
+  Stmt st(rdb_, std::string("SELECT ") + kColumns + " FROM runs WHERE id = ?");
   st.text(1, id);
   if (st.step() != SQLITE_ROW) return std::nullopt;
   return row(st.s);
 }
 
 std::optional<RunRecord> Store::find_by_request_id(const std::string& request_id) {
-  std::lock_guard lk(mu_);
-  Stmt st(db_, std::string("SELECT ") + kColumns + " FROM runs WHERE request_id = ?");
+  std::lock_guard lk(rmu_);
+  Stmt st(rdb_, std::string("SELECT ") + kColumns + " FROM runs WHERE request_id = ?");
   st.text(1, request_id);
   if (st.step() != SQLITE_ROW) return std::nullopt;
   return row(st.s);
 }
 
 std::vector<RunRecord> Store::list(int state, std::int64_t before_seq, int limit) {
-  std::lock_guard lk(mu_);
-  Stmt st(db_, std::string("SELECT ") + kColumns +
+  std::lock_guard lk(rmu_);
+  Stmt st(rdb_, std::string("SELECT ") + kColumns +
                    " FROM runs WHERE (?1 = 0 OR state = ?1) AND (?2 = 0 OR seq < ?2) ORDER BY seq DESC LIMIT ?3");
   st.i64(1, state).i64(2, before_seq).i64(3, limit);
   std::vector<RunRecord> out;
@@ -207,8 +234,8 @@ std::vector<RunRecord> Store::list(int state, std::int64_t before_seq, int limit
 }
 
 std::vector<RunRecord> Store::unfinished() {
-  std::lock_guard lk(mu_);
-  Stmt st(db_, std::string("SELECT ") + kColumns + " FROM runs WHERE state IN (1, 2) ORDER BY seq ASC");
+  std::lock_guard lk(rmu_);
+  Stmt st(rdb_, std::string("SELECT ") + kColumns + " FROM runs WHERE state IN (1, 2) ORDER BY seq ASC");
   std::vector<RunRecord> out;
   while (st.step() == SQLITE_ROW) out.push_back(row(st.s));
   return out;
@@ -274,8 +301,8 @@ bool Store::read_chunks(const std::string& id, const std::function<bool(const st
   for (int idx = 0;; ++idx) {
     std::string chunk;
     {
-      std::lock_guard lk(mu_);
-      Stmt st(db_, "SELECT csv FROM chunks WHERE run_id = ? AND idx = ?");
+      std::lock_guard lk(rmu_);
+      Stmt st(rdb_, "SELECT csv FROM chunks WHERE run_id = ? AND idx = ?");
       st.text(1, id).i64(2, idx);
       if (st.step() != SQLITE_ROW) return idx > 0;
       chunk = col_text(st.s, 0);

@@ -13,7 +13,9 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <condition_variable>
 #include <mutex>
+#include <thread>
 #include <optional>
 #include <string>
 #include <vector>
@@ -75,8 +77,13 @@ class Store {
   Store() = default;
   bool exec(const char* sql);
   RunRecord row(sqlite3_stmt* st);
-  sqlite3* db_ = nullptr;
-  std::mutex mu_;
+  sqlite3* db_ = nullptr;   ///< the writer
+  sqlite3* rdb_ = nullptr;  ///< reads (WAL: never blocked by the writer)
+  std::mutex mu_, rmu_;
+  std::thread checkpointer_;
+  std::mutex cp_mu_;
+  std::condition_variable cp_cv_;
+  bool stop_ = false;
   std::string last_error_;
   int last_code_ = 0;
   std::string dir_;
