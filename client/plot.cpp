@@ -126,23 +126,28 @@ std::string quote(const std::string& s) {
 
 }  // namespace
 
+/// The run's rows as gnuplot reads them (a copy beside the figures).
+fs::path write_data(const RunFiles& run, const fs::path& dir) {
+  const fs::path csv = dir / (run.label + ".csv");
+  std::ofstream f(csv);
+  for (std::size_t i = 0; i < run.columns.size(); ++i) f << (i ? "," : "") << run.columns[i];
+  f << "\n";
+  std::string line;
+  for (const auto& r : run.rows) {
+    line.clear();
+    for (std::size_t i = 0; i < r.size(); ++i) {
+      if (i) line += ',';
+      io::append_double(line, r[i]);
+    }
+    f << line << "\n";
+  }
+  return csv;
+}
+
 bool render_run(const RunFiles& run, const std::string& out, std::string& error) {
   const fs::path dir(out);
   fs::create_directories(dir);
-  const fs::path csv = dir / (run.label + ".csv");
-  {
-    std::ofstream f(csv);
-    for (std::size_t i = 0; i < run.columns.size(); ++i) f << (i ? "," : "") << run.columns[i];
-    f << "\n";
-    for (const auto& r : run.rows) {
-      std::string line;
-      for (std::size_t i = 0; i < r.size(); ++i) {
-        if (i) line += ',';
-        io::append_double(line, r[i]);
-      }
-      f << line << "\n";
-    }
-  }
+  const fs::path csv = write_data(run, dir);
   const int n = run.scenario.robot().links_size();
   auto c = [&](const std::string& name) { return std::to_string(run.col(name) + 1); };
   const std::string title = run.label + " (" + run.summary.method() + ", " + run.summary.solver() + ")";
@@ -222,21 +227,7 @@ bool render_comparison(const std::vector<RunFiles>& runs, const std::string& out
   const fs::path dir(out);
   fs::create_directories(dir);
   std::vector<std::string> files;
-  for (const auto& r : runs) {
-    const fs::path csv = dir / (r.label + ".csv");
-    std::ofstream f(csv);
-    for (std::size_t i = 0; i < r.columns.size(); ++i) f << (i ? "," : "") << r.columns[i];
-    f << "\n";
-    for (const auto& row : r.rows) {
-      std::string line;
-      for (std::size_t i = 0; i < row.size(); ++i) {
-        if (i) line += ',';
-        io::append_double(line, row[i]);
-      }
-      f << line << "\n";
-    }
-    files.push_back(csv.string());
-  }
+  for (const auto& r : runs) files.push_back(write_data(r, dir).string());
   std::ostringstream b;
   b << "set multiplot layout 2,2 title 'Comparison'\nset xlabel 't [s]'\nset key bottom right font ',8'\n";
   struct Panel { const char* col; const char* ylabel; bool log; };

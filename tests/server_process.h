@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "capture/v1/service.grpc.pb.h"
+#include "scenario/scenario_io.h"
 
 extern char** environ;
 
@@ -87,6 +88,21 @@ inline std::unique_ptr<grpc::ClientContext> deadline_ctx(double seconds = 10) {
   auto c = std::make_unique<grpc::ClientContext>();
   c->set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(static_cast<long>(seconds * 1000)));
   return c;
+}
+
+/// What capture-sim writes for the same scenario, in process: trajectory.csv and summary.json.
+inline std::pair<std::string, std::string> local_result(const v1::Scenario& msg) {
+  const Scenario sc = io::to_core(msg);
+  char* buf = nullptr;
+  std::size_t len = 0;
+  std::FILE* f = open_memstream(&buf, &len);
+  Simulator sim(sc);
+  io::CsvSink sink(f, sc.model.n());
+  const Summary& s = sim.run(sink);
+  std::fclose(f);
+  std::string csv(buf, len);
+  std::free(buf);
+  return {csv, io::summary_json(io::to_proto(s, sc))};
 }
 
 /// A fresh temporary folder for one test.

@@ -27,19 +27,7 @@ v1::Scenario short_paced() {
   return sc;
 }
 
-std::string local_csv(const v1::Scenario& msg) {
-  const Scenario sc = io::to_core(msg);
-  char* buf = nullptr;
-  std::size_t len = 0;
-  std::FILE* f = open_memstream(&buf, &len);
-  Simulator sim(sc);
-  io::CsvSink sink(f, sc.model.n());
-  sim.run(sink);
-  std::fclose(f);
-  std::string s(buf, len);
-  std::free(buf);
-  return s;
-}
+std::string local_csv(const v1::Scenario& msg) { return test::local_result(msg).first; }
 
 std::string integrity(const std::string& db_path) {
   sqlite3* db = nullptr;

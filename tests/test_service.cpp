@@ -26,20 +26,7 @@ v1::Scenario paper(const std::string& name, double realtime_factor = 0.0, double
   return sc;
 }
 
-/// What capture-sim writes for the same scenario, in process.
-std::pair<std::string, std::string> local_result(const v1::Scenario& msg) {
-  const Scenario sc = io::to_core(msg);
-  char* buf = nullptr;
-  std::size_t len = 0;
-  std::FILE* f = open_memstream(&buf, &len);
-  Simulator sim(sc);
-  io::CsvSink sink(f, sc.model.n());
-  const Summary& s = sim.run(sink);
-  std::fclose(f);
-  std::string csv(buf, len);
-  std::free(buf);
-  return {csv, io::summary_json(io::to_proto(s, sc))};
-}
+using test::local_result;
 
 v1::Run submit(test::ServerProcess& srv, const v1::Scenario& sc, const std::string& request_id = "",
                grpc::Status* status = nullptr) {
