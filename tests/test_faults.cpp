@@ -243,7 +243,7 @@ TEST(Faults, ClientsThatVanishMidStreamFreeTheirResources) {
   auto c0 = deadline_ctx();
   ASSERT_TRUE(srv.stub().SubmitScenario(c0.get(), req, &done).ok());
   v1::Scenario slow = short_paced();
-  slow.mutable_sim()->set_duration(60);
+  slow.mutable_sim()->set_duration(3000);
   slow.mutable_sim()->set_realtime_factor(1);  // running throughout
   *req.mutable_scenario() = slow;
   v1::Run running;
@@ -279,7 +279,13 @@ TEST(Faults, ClientsThatVanishMidStreamFreeTheirResources) {
   RecordProperty("rss_before_kb", before);
   RecordProperty("rss_after_kb", after);
   std::printf("server RSS over 1000 disconnects: %ld kB -> %ld kB\n", before, after);
+#if defined(__SANITIZE_ADDRESS__)
+  // ASan keeps freed memory in quarantine (256 MB by default): RSS says nothing
+  // here; LeakSanitizer checks the server's allocations at its exit instead.
+  (void)before;
+#else
   EXPECT_LT(after - before, 8 * 1024) << "memory grew by " << (after - before) << " kB over 1000 disconnects";
+#endif
   // Still serving, and the watched run still going.
   v1::GetRunRequest g;
   g.set_name(running.name());

@@ -237,8 +237,8 @@ TEST(Service, RunawayRunsStopAtTheWallClockBudget) {
   EXPECT_EQ(r.state(), v1::Run::FAILED);
   EXPECT_NE(r.failure_reason().find("wall-clock budget"), std::string::npos) << r.failure_reason();
   EXPECT_LT(r.sim_time(), 2.0);
-  // The server goes on serving.
-  const v1::Run next = submit(srv, paper("paper_t1_45deg_free_shape_lse"));
+  // The server goes on serving (a short run, well within the budget even under ASan).
+  const v1::Run next = submit(srv, paper("paper_t1_45deg_free_shape_lse", 0.0, 0.05));
   EXPECT_EQ(wait_end(srv, next.name()).state(), v1::Run::DONE);
 }
 
