@@ -118,38 +118,19 @@ std::unique_ptr<Store> Store::open(const std::string& data_dir, Sync sync, std::
     error = "cannot initialise " + path + ": " + s->last_error_;
     return nullptr;
   }
-  // Reads on their own connection (WAL: readers never wait for the writer),
-  // and WAL checkpoints off the commit path, in a background thread, so a
-  // submission never pays for one.
+  // Reads on their own connection (WAL: readers never wait for the writer).
   if (sqlite3_open_v2(path.c_str(), &s->rdb_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_FULLMUTEX, nullptr) != SQLITE_OK) {
     error = "cannot open a read connection to " + path;
     return nullptr;
   }
   sqlite3_busy_timeout(s->rdb_, 5000);
   sqlite3_exec(s->rdb_, "PRAGMA query_only=ON", nullptr, nullptr, nullptr);
-  s->exec("PRAGMA wal_autocheckpoint=0");
-  s->checkpointer_ = std::thread([st = s.get()] {
-    std::unique_lock lk(st->cp_mu_);
-    while (!st->cp_cv_.wait_for(lk, std::chrono::milliseconds(500), [st] { return st->stop_; })) {
-      std::lock_guard wl(st->mu_);  // brief: PASSIVE copies what it can without blocking readers
-      sqlite3_wal_checkpoint_v2(st->db_, nullptr, SQLITE_CHECKPOINT_PASSIVE, nullptr, nullptr);
-    }
-  });
   return s;
 }
 
 Store::~Store() {
-  {
-    std::lock_guard lk(cp_mu_);
-    stop_ = true;
-  }
-  cp_cv_.notify_all();
-  if (checkpointer_.joinable()) checkpointer_.join();
   if (rdb_) sqlite3_close(rdb_);
-  if (db_) {
-    sqlite3_wal_checkpoint_v2(db_, nullptr, SQLITE_CHECKPOINT_TRUNCATE, nullptr, nullptr);
-    sqlite3_close(db_);
-  }
+  if (db_) sqlite3_close(db_);
 }
 
 bool Store::exec(const char* sql) {

@@ -13,9 +13,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
-#include <condition_variable>
 #include <mutex>
-#include <thread>
 #include <optional>
 #include <string>
 #include <vector>
@@ -80,10 +78,6 @@ class Store {
   sqlite3* db_ = nullptr;   ///< the writer
   sqlite3* rdb_ = nullptr;  ///< reads (WAL: never blocked by the writer)
   std::mutex mu_, rmu_;
-  std::thread checkpointer_;
-  std::mutex cp_mu_;
-  std::condition_variable cp_cv_;
-  bool stop_ = false;
   std::string last_error_;
   int last_code_ = 0;
   std::string dir_;
