@@ -27,7 +27,8 @@ ctl=("$bin/client/capturectl" --server "$addr" --dds-domain "$domain" --dds-conf
 "${ctl[@]}" health
 echo "capture-server on $addr (pid $server_pid), data in $data"
 
-cases=(paper_t1_45deg_parametric_lse paper_t2_0deg_parametric_lse paper_t2_0deg_free_shape_lse)
+cases=(paper_t1_45deg_parametric_lse paper_t2_0deg_parametric_lse paper_t2_0deg_free_shape_lse
+       paper_t1_45deg_parametric_ls paper_t1_45deg_free_shape_ls paper_t2_0deg_parametric_ls paper_t2_0deg_free_shape_ls)
 declare -A run
 for c in "${cases[@]}"; do
   run[$c]=$("${ctl[@]}" submit "scenarios/$c.json" --request-id "demo-$c")
@@ -52,7 +53,11 @@ echo
 "$bin/client/capture-sim" plot "${dirs[@]}" --out "$out/figures"
 for t in t1_45deg t2_0deg; do
   "$bin/client/capture-sim" plot "$out/paper_${t}_parametric_lse" "$out/paper_${t}_free_shape_lse" --out "$out/figures/compare_$t" >/dev/null
+  for m in parametric free_shape; do  # reactionless against the least-squares reference
+    "$bin/client/capture-sim" plot "$out/paper_${t}_${m}_lse" "$out/paper_${t}_${m}_ls" --out "$out/figures/lse_vs_ls_${t}_${m}" >/dev/null
+  done
 done
 echo
 echo "results in $out/: trajectory.csv, summary.json, scenario.json per case (fetched from the server), compare.txt,"
-echo "and figures/ (strobe, abscissa, joints, capture_error per case; compare_* overlays), PNG and SVG"
+echo "and figures/ (strobe, abscissa, joints, capture_error per case; compare_* parametric vs free-shape;"
+echo "lse_vs_ls_* the reactionless runs against the LS reference), PNG and SVG"

@@ -65,7 +65,8 @@ if(CAPTURE_BUILD_SERVICE)
     --server-bin $<TARGET_FILE:capture-server> --dashboard-bin $<TARGET_FILE:capture-dashboard>
     --ctl-bin $<TARGET_FILE:capturectl> --scenario ${PROJECT_SOURCE_DIR}/scenarios/paper_t1_45deg_free_shape_lse.json
     --work ${CMAKE_CURRENT_BINARY_DIR}/dashboard_browser)
-  set_tests_properties(dashboard_browser PROPERTIES LABELS browser TIMEOUT 180)
+  set_tests_properties(dashboard_browser PROPERTIES LABELS browser TIMEOUT 180
+    ATTACHED_FILES ${CMAKE_CURRENT_BINARY_DIR}/dashboard_browser/dashboard.png)
   add_test(NAME dds_security COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_dds_security.py
     --server-bin $<TARGET_FILE:capture-server> --ctl-bin $<TARGET_FILE:capturectl> --source ${PROJECT_SOURCE_DIR}
     --scenario ${PROJECT_SOURCE_DIR}/scenarios/paper_t1_45deg_free_shape_lse.json --work ${CMAKE_CURRENT_BINARY_DIR}/dds_security)

@@ -3,13 +3,13 @@
 gRPC probes on the plaintext health port, non-root, a drain-length grace
 period; an Indexed Job driving capture-sim sweep --index; a compose file
 health-checked through capturectl. Parsed with Debian's python3-yaml."""
-import glob, os, sys
+import glob, os, shutil, subprocess, sys
 import yaml
 
 root = sys.argv[1]
 docs = []
 for f in sorted(glob.glob(os.path.join(root, "deploy/k8s/*.yaml"))):
-    docs += [d for d in yaml.safe_load_all(open(f)) if d]
+    docs += [d for d in yaml.safe_load_all(open(f)) if d and d.get("kind") != "Kustomization"]
 kinds = {(d["kind"], d["metadata"]["name"]) for d in docs if "metadata" in d}
 for need in [("Deployment", "capture-server"), ("Service", "capture-server"), ("ConfigMap", "capture-dds"),
              ("Job", "capture-sweep"), ("PersistentVolumeClaim", "capture-data")]:
@@ -52,4 +52,20 @@ for stage in ("AS build", "AS test", "AS runtime"):
     assert stage in df, stage
 assert "scripts/deps.sh" in df and "USER capture" in df and 'ENTRYPOINT ["/usr/local/bin/capture-server"]' in df
 assert '-LE "container|browser|fault"' in df
+api = {"Deployment": "apps/v1", "Service": "v1", "ConfigMap": "v1", "PersistentVolumeClaim": "v1", "Job": "batch/v1",
+       "Namespace": "v1"}
+for d in docs:
+    assert d["apiVersion"] == api[d["kind"]], (d["kind"], d["apiVersion"])
+# The kustomization as kubectl renders it (kubectl 1.32 on the machine image; no cluster is needed).
+kubectl = shutil.which("kubectl")
+if kubectl:
+    out = subprocess.run([kubectl, "kustomize", os.path.join(root, "deploy/k8s")], check=True, capture_output=True, text=True).stdout
+    rendered = [d for d in yaml.safe_load_all(out) if d]
+    assert all(d["metadata"].get("namespace") == "capture" for d in rendered if d["kind"] != "Namespace")
+    rdep = next(d for d in rendered if d["kind"] == "Deployment")
+    assert rdep["spec"]["template"]["spec"]["containers"][0]["image"] == "capture:dev"
+    assert any(d["kind"] == "ConfigMap" and d["metadata"]["name"] == "capture-sweep" for d in rendered)
+    print(f"kubectl kustomize rendered {len(rendered)} objects")
+else:
+    print("kubectl absent: checked the raw manifests only")
 print(f"manifests ok: {len(docs)} Kubernetes objects, compose, Dockerfile")
