@@ -225,13 +225,17 @@ class RunSink : public SimulationSink {
     if (last_ && !published_last_) pub_.publish_state(a_.id, *last_);
   }
   void flush_chunk() {
-    if (!store_.append_chunk(a_.id, chunk_index_, buf_)) warn(a_.id, "cannot store trajectory chunk: " + store_.last_error());
+    if (!store_.append_chunk(a_.id, chunk_index_, buf_)) {
+      warn(a_.id, "cannot store trajectory chunk: " + store_.last_error());
+      chunk_failed_ = true;  // the result would have a hole: the run is stored again later
+    }
     ++chunk_index_;
     buf_.clear();
     rows_ = 0;
   }
   int chunk_index() const { return chunk_index_; }
   bool over_budget() const { return over_budget_; }
+  bool chunk_failed() const { return chunk_failed_; }
   const std::string& pending() const { return buf_; }
   v1::RunUpdate& update() { return update_; }
 
@@ -253,6 +257,7 @@ class RunSink : public SimulationSink {
   std::chrono::steady_clock::time_point start_;
   long budget_check_ = 0;
   bool over_budget_ = false;
+  bool chunk_failed_ = false;
   bool paced_;
   double publish_rate_;
   std::chrono::steady_clock::time_point next_wall_pub_{};
@@ -310,7 +315,9 @@ void RunManager::start() {
 }
 
 void RunManager::drain() {
-  if (draining_.exchange(true) && workers_.empty()) return;
+  std::lock_guard dl(drain_mu_);
+  draining_ = true;
+  if (workers_.empty()) return;
   std::vector<std::shared_ptr<Active>> running;
   {
     std::lock_guard lk(mu_);
@@ -372,11 +379,18 @@ void RunManager::execute(const std::shared_ptr<Active>& a) {
   v1::Scenario msg;
   if (!msg.ParseFromString(rec->scenario)) {
     store_.finish(a->id, RunStateCode::kFailed, now_ns(), "", "stored scenario is unreadable", 0.0, 0, "");
+    if (auto r = store_.get(a->id)) {
+      const v1::RunUpdate u = update_of(*r);
+      pub_.publish_update(u);
+      a->broadcast(u);
+    }
     return;
   }
   const int attempts = rec->attempts + 1;
   if (!store_.mark_running(a->id, now_ns(), attempts)) {
-    error(a->id, "cannot mark running: " + store_.last_error());
+    error(a->id, "cannot mark running (" + store_.last_error() + "): queued again, retrying in 1 s");
+    a->retry = true;
+    std::this_thread::sleep_for(std::chrono::seconds(1));
     return;
   }
   const Scenario sc = io::to_core(msg);
@@ -412,8 +426,8 @@ void RunManager::execute(const std::shared_ptr<Active>& a) {
   }
   std::string summary_bytes;
   ps.SerializeToString(&summary_bytes);
-  if (!store_.finish(a->id, state, now_ns(), summary_bytes, failure, s.final_time, sink.chunk_index(),
-                     sink.pending())) {
+  if (sink.chunk_failed() || !store_.finish(a->id, state, now_ns(), summary_bytes, failure, s.final_time,
+                                            sink.chunk_index(), sink.pending())) {
     // Accepted work is never dropped: run it again once the store can take the result
     // (deterministic, so the result is the same). The worker backs off meanwhile.
     error(a->id, "cannot store the result (" + store_.last_error() + "): queued again, retrying in 1 s");
@@ -604,12 +618,22 @@ grpc::Status RunManager::cancel(const std::string& name, v1::Run* out) {
       }
     }
   }
-  if (was_queued && store_.cancel_queued(id, now_ns())) {
+  if (was_queued && !store_.cancel_queued(id, now_ns())) {
+    // Not stored as cancelled: keep the run where it was, and say so.
+    std::lock_guard lk(mu_);
+    a->cancel = false;
+    active_[id] = a;
+    queue_.push_front(id);
+    cv_.notify_one();
+    return {grpc::StatusCode::UNAVAILABLE, name + ": the cancellation could not be stored (" + store_.last_error() + ")"};
+  }
+  if (was_queued) {
     info(id, "CANCELLED while queued");
-    auto rr = store_.get(id);
-    v1::RunUpdate u = update_of(*rr);
-    pub_.publish_update(u);
-    a->broadcast(u);
+    if (auto rr = store_.get(id)) {
+      const v1::RunUpdate u = update_of(*rr);
+      pub_.publish_update(u);
+      a->broadcast(u);
+    }
   } else if (a) {
     // Running: the loop stops within one step; wait briefly so the answer is final.
     for (int i = 0; i < 500 && a->running; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(2));

@@ -100,6 +100,7 @@ class RunManager {
   std::vector<std::thread> workers_;
   bool stop_ = false;
   std::atomic<bool> draining_{false};
+  std::mutex drain_mu_;  ///< one drain at a time (signal thread, destructor)
   std::mutex id_mu_;
   std::uint64_t id_state_;
 };

@@ -133,6 +133,18 @@ Store::~Store() {
   if (db_) sqlite3_close(db_);
 }
 
+bool Store::end_transaction(bool ok) {
+  // COMMIT can fail too (a full disk shows there in WAL mode): never leave the
+  // writer inside a transaction, or later "committed" inserts would not be.
+  if (ok && exec("COMMIT")) return true;
+  if (!sqlite3_get_autocommit(db_)) {
+    const std::string why = last_error_;
+    exec("ROLLBACK");
+    last_error_ = why;
+  }
+  return false;
+}
+
 bool Store::exec(const char* sql) {
   char* err = nullptr;
   if (sqlite3_exec(db_, sql, nullptr, nullptr, &err) != SQLITE_OK) {
@@ -226,7 +238,9 @@ bool Store::mark_running(const std::string& id, std::int64_t start_ns, int attem
   std::lock_guard lk(mu_);
   Stmt st(db_, "UPDATE runs SET state = 2, start_time_ns = ?, attempts = ? WHERE id = ? AND state = 1");
   st.i64(1, start_ns).i64(2, attempts).text(3, id);
-  return st.done() && sqlite3_changes(db_) == 1;
+  if (st.done() && sqlite3_changes(db_) == 1) return true;
+  last_error_ = sqlite3_errmsg(db_);
+  return false;
 }
 
 bool Store::requeue(const std::string& id) {
@@ -237,7 +251,8 @@ bool Store::requeue(const std::string& id) {
   Stmt up(db_, "UPDATE runs SET state = 1 WHERE id = ? AND state IN (1, 2)");
   up.text(1, id);
   const bool ok = del.done() && up.done();
-  return exec(ok ? "COMMIT" : "ROLLBACK") && ok;
+  if (!ok) last_error_ = sqlite3_errmsg(db_);
+  return end_transaction(ok);
 }
 
 bool Store::append_chunk(const std::string& id, int index, const std::string& csv) {
@@ -267,7 +282,7 @@ bool Store::finish(const std::string& id, RunStateCode state, std::int64_t end_n
     ok = st.done();
   }
   if (!ok) last_error_ = sqlite3_errmsg(db_);
-  return exec(ok ? "COMMIT" : "ROLLBACK") && ok;
+  return end_transaction(ok);
 }
 
 bool Store::cancel_queued(const std::string& id, std::int64_t end_ns) {

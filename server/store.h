@@ -67,13 +67,20 @@ class Store {
   /// PRAGMA integrity_check == "ok".
   bool integrity_check(std::string& detail);
 
-  const std::string& last_error() const { return last_error_; }
+  std::string last_error() {
+    std::lock_guard lk(mu_);
+    return last_error_;
+  }
   /// SQLite's primary result code of the last failure (SQLITE_FULL, SQLITE_READONLY, ...).
-  int last_code() const { return last_code_; }
+  int last_code() {
+    std::lock_guard lk(mu_);
+    return last_code_;
+  }
 
  private:
   Store() = default;
   bool exec(const char* sql);
+  bool end_transaction(bool ok);
   RunRecord row(sqlite3_stmt* st);
   sqlite3* db_ = nullptr;   ///< the writer
   sqlite3* rdb_ = nullptr;  ///< reads (WAL: never blocked by the writer)

@@ -357,6 +357,40 @@ TEST(Service, LateJoiningDdsReaderSeesTheFinalEvent) {
   EXPECT_TRUE(final_event_seen(48));
 }
 
+TEST(Service, DdsReadersThatComeAndGoNeverSlowOrStopTheRun) {
+  test::ServerProcess srv(test::temp_dir("readers"), 53, {"--dds-reliable"});
+  ASSERT_TRUE(srv.start());
+  const v1::Run run = submit(srv, paper("paper_t1_45deg_parametric_lse", 2.0));  // 6.985 s simulated, ~3.5 s wall
+  std::atomic<bool> stop{false};
+  std::thread churn([&] {
+    // Participants with readers appear and vanish; some read, some never do.
+    for (int i = 0; !stop; ++i) {
+      std::string err;
+      auto p = dds::Participant::create(srv.domain(), "", err);
+      if (!p) continue;
+      dds::QosOptions q;
+      q.state_reliable = i % 2 == 0;
+      const dds_entity_t r = p->make_state_reader(q, 4);
+      p->make_event_reader();
+      std::this_thread::sleep_for(std::chrono::milliseconds(50 + 37 * (i % 5)));
+      if (i % 3 == 0) {
+        void* buf[4] = {};
+        dds_sample_info_t info[4];
+        const int n = dds_take(r, buf, info, 4, 4);
+        if (n > 0) dds_return_loan(r, buf, n);
+      }
+    }
+  });
+  const v1::Run done = wait_end(srv, run.name(), 30);
+  stop = true;
+  churn.join();
+  ASSERT_EQ(done.state(), v1::Run::DONE);
+  const double wall = (done.end_time().seconds() - done.start_time().seconds()) +
+                      (done.end_time().nanos() - done.start_time().nanos()) * 1e-9;
+  EXPECT_LT(wall, 6.985 / 2.0 * 1.25) << "the run took " << wall << " s of wall time at realtime factor 2";
+  EXPECT_GT(wall, 6.985 / 2.0 * 0.95);
+}
+
 TEST(Service, WatchRunStreamsSamplesAndEndsWithTheFinalUpdate) {
   test::ServerProcess srv(test::temp_dir("watch"), 49);
   ASSERT_TRUE(srv.start());
