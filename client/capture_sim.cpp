@@ -30,14 +30,9 @@ using namespace capture;
 namespace {
 
 bool load(const std::string& path, v1::Scenario& sc) {
-  std::string text, err;
-  if (!io::read_file(path, text, err)) {
+  std::string err;
+  if (!io::load_scenario_file(path, sc, err)) {
     std::cerr << "capture-sim: " << err << "\n";
-    return false;
-  }
-  io::FieldError fe;
-  if (!io::parse_scenario_json(text, sc, fe)) {
-    std::cerr << path << ": invalid scenario JSON: " << fe.to_string() << "\n";
     return false;
   }
   const auto errors = io::validate(sc);

@@ -98,17 +98,10 @@ int fail(const grpc::Status& st) {
 }
 
 bool load_scenario(const std::string& file, v1::Scenario& sc) {
-  std::string text, err;
-  if (!io::read_file(file, text, err)) {
-    std::cerr << "capturectl: " << err << "\n";
-    return false;
-  }
-  io::FieldError fe;
-  if (!io::parse_scenario_json(text, sc, fe)) {
-    std::cerr << file << ": invalid scenario JSON: " << fe.to_string() << "\n";
-    return false;
-  }
-  return true;
+  std::string err;
+  if (io::load_scenario_file(file, sc, err)) return true;
+  std::cerr << "capturectl: " << err << "\n";
+  return false;
 }
 
 void print_run(const v1::Run& r) {

@@ -96,6 +96,15 @@ Scenario to_core(const v1::Scenario& s) {
   return c;
 }
 
+bool load_scenario_file(const std::string& path, v1::Scenario& out, std::string& error) {
+  std::string text;
+  if (!read_file(path, text, error)) return false;
+  FieldError fe;
+  if (parse_scenario_json(text, out, fe)) return true;
+  error = path + ": invalid scenario JSON: " + fe.to_string();
+  return false;
+}
+
 bool read_file(const std::string& path, std::string& out, std::string& error) {
   std::ifstream f(path, std::ios::binary);
   if (!f) {

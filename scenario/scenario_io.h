@@ -42,6 +42,10 @@ std::vector<FieldError> validate(const v1::Scenario& s);
 /// Converts a validated scenario, applying the documented defaults.
 Scenario to_core(const v1::Scenario& s);
 
+/// Reads and parses a scenario file (no validation). False with a message
+/// naming the file and, for bad JSON, the field.
+bool load_scenario_file(const std::string& path, v1::Scenario& out, std::string& error);
+
 /// Reads a file; false with the OS error in `error`.
 bool read_file(const std::string& path, std::string& out, std::string& error);
 
