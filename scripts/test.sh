@@ -17,6 +17,8 @@ ctest --preset dev "$@"
 echo "== the suite under ASan + UBSan"
 cmake --preset asan >/dev/null
 cmake --build --preset asan
-ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 ctest --preset asan "$@"
+# c-ares (gRPC's DNS resolver) leaks a few bytes at exit when it resolves "localhost": suppressed, ours are not.
+ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 LSAN_OPTIONS=suppressions=$PWD/tests/lsan.supp \
+  UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 ctest --preset asan "$@"
 echo "== fuzzing, ${CAPTURE_FUZZ_SECONDS:-30} s per target"
 scripts/fuzz.sh "${CAPTURE_FUZZ_SECONDS:-30}"

@@ -244,6 +244,7 @@ TEST(Faults, ClientsThatVanishMidStreamFreeTheirResources) {
   ASSERT_TRUE(srv.stub().SubmitScenario(c0.get(), req, &done).ok());
   v1::Scenario slow = short_paced();
   slow.mutable_sim()->set_duration(3000);
+  slow.mutable_capture()->set_hold(3000);  // captured at 2.5 s, then it keeps tracking: running throughout
   slow.mutable_sim()->set_realtime_factor(1);  // running throughout
   *req.mutable_scenario() = slow;
   v1::Run running;
