@@ -138,9 +138,17 @@ function draw() {
   }
 }
 
+// Catch up with what happened while the stream was not connected (page load,
+// reconnects): the latest update of the selected run, from the dashboard's state.
+async function refresh() {
+  if (!selected || el("summary-text").dataset.final === "true") return;
+  try { const r = await (await fetch(withToken("/api/runs/" + selected))).json(); if (r.update) onUpdate(r.update); }
+  catch (e) { }
+}
+
 function connect() {
   const es = new EventSource(withToken("/events"));
-  es.onopen = () => { el("conn").textContent = "(connected)"; };
+  es.onopen = () => { el("conn").textContent = "(connected)"; refresh(); };
   es.onerror = () => { el("conn").textContent = "(reconnecting...)"; };
   es.addEventListener("run", e => onUpdate(JSON.parse(e.data)));
   es.addEventListener("state", e => onSample(JSON.parse(e.data)));
@@ -152,4 +160,5 @@ function connect() {
   if (selected) await select(selected);
   connect();
   setInterval(draw, 100);
+  setInterval(refresh, 2000);
 })();
