@@ -6,6 +6,10 @@
 //
 // Reports submit latency p50/p99, completed runs/s, simulated seconds per
 // wall second, and any errors beyond the expected RESOURCE_EXHAUSTED.
+// Beside submit it times a reference call under the same load: GetRun on a
+// stored run, every 5 ms from a thread of its own. GetRun touches no write
+// path, so its tail is the floor this machine sets for any RPC at that
+// moment (CPU shared with the workers and the load generator itself).
 #include <CLI/CLI.hpp>
 #include <grpcpp/grpcpp.h>
 
@@ -62,6 +66,29 @@ int main(int argc, char** argv) {
   std::vector<std::string> names;
   const auto t0 = clk::now();
   const auto until = t0 + std::chrono::duration<double>(seconds);
+  std::vector<double> probe_ms;
+  std::atomic<bool> probing{true};
+  std::thread probe([&] {
+    auto stub = v1::CaptureService::NewStub(channel);
+    std::string name;
+    while (probing && name.empty()) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      std::lock_guard lk(mu);
+      if (!names.empty()) name = names.front();
+    }
+    while (probing) {
+      v1::GetRunRequest g;
+      g.set_name(name);
+      v1::Run r;
+      grpc::ClientContext ctx;
+      ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+      const auto s0 = clk::now();
+      const grpc::Status st = stub->GetRun(&ctx, g, &r);
+      const double ms = std::chrono::duration<double, std::milli>(clk::now() - s0).count();
+      if (st.ok()) probe_ms.push_back(ms);
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+  });
   std::vector<std::thread> threads;
   for (int c = 0; c < clients; ++c)
     threads.emplace_back([&, c] {
@@ -83,6 +110,7 @@ int main(int argc, char** argv) {
           mine.push_back(run.name());
           std::lock_guard lk(mu);
           submit_ms.push_back(ms);
+          if (names.empty()) names.push_back(run.name());  // the probe's run
         } else if (st.error_code() == grpc::StatusCode::RESOURCE_EXHAUSTED) {
           ++exhausted;
           std::this_thread::sleep_for(std::chrono::milliseconds(20));  // back off: the queue is full
@@ -108,11 +136,14 @@ int main(int argc, char** argv) {
       names.insert(names.end(), mine.begin(), mine.end());
     });
   for (auto& t : threads) t.join();
+  probing = false;
+  probe.join();
   const double load_wall = std::chrono::duration<double>(clk::now() - t0).count();
   // Completed runs and simulated time: every acknowledged run is waited for and fetched.
   auto stub = v1::CaptureService::NewStub(channel);
   long done = 0;
   double sim_seconds = 0;
+  if (!names.empty()) names.erase(names.begin());  // the probe's run is in the list twice
   for (const auto& n : names) {
     v1::Run r;
     for (;;) {
@@ -135,10 +166,16 @@ int main(int argc, char** argv) {
   }
   const double total_wall = std::chrono::duration<double>(clk::now() - t0).count();
   std::sort(submit_ms.begin(), submit_ms.end());
-  auto pct = [&](double p) { return submit_ms.empty() ? 0.0 : submit_ms[std::min(submit_ms.size() - 1, std::size_t(p * submit_ms.size()))]; };
+  std::sort(probe_ms.begin(), probe_ms.end());
+  auto pct_of = [](const std::vector<double>& v, double p) {
+    return v.empty() ? 0.0 : v[std::min(v.size() - 1, std::size_t(p * v.size()))];
+  };
+  auto pct = [&](double p) { return pct_of(submit_ms, p); };
   std::printf("clients=%d load=%.1fs submitted=%ld exhausted(expected)=%ld watched=%ld fetched=%ld\n", clients, load_wall,
               submitted.load(), exhausted.load(), watched.load(), fetched.load());
   std::printf("submit latency: p50=%.3f ms p99=%.3f ms max=%.3f ms\n", pct(0.50), pct(0.99), submit_ms.empty() ? 0 : submit_ms.back());
+  std::printf("reference GetRun under the same load (%zu calls): p50=%.3f ms p99=%.3f ms max=%.3f ms\n", probe_ms.size(),
+              pct_of(probe_ms, 0.50), pct_of(probe_ms, 0.99), probe_ms.empty() ? 0 : probe_ms.back());
   std::printf("completed: %ld runs in %.1f s = %.1f runs/s; simulated %.1f s = %.1f sim-s per wall-s\n", done, total_wall,
               done / total_wall, sim_seconds, sim_seconds / total_wall);
   long other = 0;

@@ -496,11 +496,15 @@ grpc::Status RunManager::submit(const v1::Scenario& sc, const std::string& reque
 
   RunRecord r;
   {
-  std::unique_lock lk(mu_);
-  if (stop_) return {grpc::StatusCode::UNAVAILABLE, "the server is draining"};
-  if (static_cast<int>(queue_.size()) >= opt_.max_queue)
-    return {grpc::StatusCode::RESOURCE_EXHAUSTED,
-            "the run queue is full (" + std::to_string(opt_.max_queue) + " queued); retry later"};
+    std::lock_guard lk(mu_);
+    if (stop_) return {grpc::StatusCode::UNAVAILABLE, "the server is draining"};
+    // Stores in flight hold a queue place, so the bound holds without
+    // holding the lock across the commit.
+    if (static_cast<int>(queue_.size()) + inserting_ >= opt_.max_queue)
+      return {grpc::StatusCode::RESOURCE_EXHAUSTED,
+              "the run queue is full (" + std::to_string(opt_.max_queue) + " queued); retry later"};
+    ++inserting_;
+  }
   r.id = new_id();
   r.request_id = request_id;
   r.state = RunStateCode::kQueued;
@@ -509,25 +513,32 @@ grpc::Status RunManager::submit(const v1::Scenario& sc, const std::string& reque
   r.create_time_ns = now_ns();
   r.owner = owner;
   std::string err;
-  if (!store_.insert(r, err)) {
-    lk.unlock();
+  int code = 0;
+  const bool stored = store_.insert(r, err, code);  // group commit with concurrent submissions
+  {
+    std::lock_guard lk(mu_);
+    --inserting_;
+    if (stored) {
+      // Queued even if a drain began meanwhile: it is stored QUEUED, so the
+      // next start runs it if these workers do not.
+      auto a = std::make_shared<Active>();
+      a->id = r.id;
+      a->duration = sc.sim().duration();
+      a->dt = sc.sim().has_dt() ? sc.sim().dt() : 1e-3;
+      active_[r.id] = a;
+      queue_.push_back(r.id);
+      cv_.notify_one();
+    }
+  }
+  if (!stored) {
     if (!request_id.empty())
       if (auto existing = store_.find_by_request_id(request_id)) return same_request(*existing, out);
     // Nothing was stored; the server goes on serving reads and recovers when the disk does.
-    const int code = store_.last_code();
     if (code == SQLITE_FULL)
       return {grpc::StatusCode::RESOURCE_EXHAUSTED, "the data dir is full: the run was not stored (" + err + ")"};
     if (code == SQLITE_READONLY || code == SQLITE_IOERR || code == SQLITE_CANTOPEN)
       return {grpc::StatusCode::UNAVAILABLE, "the data dir cannot be written: the run was not stored (" + err + ")"};
     return {grpc::StatusCode::UNAVAILABLE, "cannot store the run: " + err};
-  }
-  auto a = std::make_shared<Active>();
-  a->id = r.id;
-  a->duration = sc.sim().duration();
-  a->dt = sc.sim().has_dt() ? sc.sim().dt() : 1e-3;
-  active_[r.id] = a;
-  queue_.push_back(r.id);
-  cv_.notify_one();
   }
   *out = to_proto(r);
   info(r.id, "QUEUED (" + sc.name() + (request_id.empty() ? "" : ", request_id " + request_id) + ")");

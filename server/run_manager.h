@@ -96,6 +96,7 @@ class RunManager {
   std::mutex mu_;
   std::condition_variable cv_;
   std::deque<std::string> queue_;
+  int inserting_ = 0;  ///< submissions being stored (they hold a queue place)
   std::map<std::string, std::shared_ptr<Active>> active_;
   std::vector<std::thread> workers_;
   bool stop_ = false;

@@ -2,10 +2,14 @@
 
 #include <sys/statvfs.h>
 
+#include <chrono>
 #include <filesystem>
 
 namespace capture::server {
 namespace {
+
+/// WAL size [pages] past which the checkpointer is woken (SQLite's own default).
+constexpr int kCheckpointPages = 1000;
 
 constexpr const char* kSchema = R"(
 CREATE TABLE IF NOT EXISTS runs (
@@ -26,6 +30,11 @@ CREATE TABLE IF NOT EXISTS runs (
 );
 CREATE UNIQUE INDEX IF NOT EXISTS runs_request_id ON runs(request_id) WHERE request_id IS NOT NULL AND request_id != '';
 CREATE INDEX IF NOT EXISTS runs_state ON runs(state, seq);
+)";
+
+/// Trajectories live in a file of their own (trajectories.db): their large
+/// writes then never hold the runs file's write lock, which submissions need.
+constexpr const char* kTrajectorySchema = R"(
 CREATE TABLE IF NOT EXISTS chunks (
   run_id TEXT NOT NULL,
   idx INTEGER NOT NULL,
@@ -63,6 +72,16 @@ struct Stmt {
   bool done() { return s && step() == SQLITE_DONE; }
 };
 
+bool exec_on(sqlite3* db, const char* sql, std::string& error) {
+  char* err = nullptr;
+  if (sqlite3_exec(db, sql, nullptr, nullptr, &err) != SQLITE_OK) {
+    error = err ? err : "sqlite error";
+    sqlite3_free(err);
+    return false;
+  }
+  return true;
+}
+
 std::string col_text(sqlite3_stmt* st, int i) {
   const void* p = sqlite3_column_blob(st, i);
   const int n = sqlite3_column_bytes(st, i);
@@ -96,41 +115,104 @@ std::unique_ptr<Store> Store::open(const std::string& data_dir, Sync sync, std::
   std::unique_ptr<Store> s(new Store);
   s->dir_ = data_dir;
   const std::string path = (std::filesystem::path(data_dir) / "capture.db").string();
-  if (sqlite3_open_v2(path.c_str(), &s->db_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX,
-                      nullptr) != SQLITE_OK) {
-    error = "cannot open " + path + ": " + (s->db_ ? sqlite3_errmsg(s->db_) : "out of memory");
-    return nullptr;
-  }
-  sqlite3_busy_timeout(s->db_, 5000);
+  const std::string tpath = (std::filesystem::path(data_dir) / "trajectories.db").string();
   const std::string pragmas = std::string("PRAGMA journal_mode=WAL; PRAGMA synchronous=") +
-                              (sync == Sync::kFull ? "FULL" : "NORMAL") + "; PRAGMA foreign_keys=ON;";
-  if (!s->exec(pragmas.c_str()) || !s->exec(kSchema)) {
-    error = "cannot initialise " + path + ": " + s->last_error_;
-    return nullptr;
-  }
+                              (sync == Sync::kFull ? "FULL" : "NORMAL") + ";";
+  auto open_conn = [&](const std::string& file, sqlite3*& db, bool create, const char* role) {
+    const int flags = SQLITE_OPEN_READWRITE | SQLITE_OPEN_FULLMUTEX | (create ? SQLITE_OPEN_CREATE : 0);
+    if (sqlite3_open_v2(file.c_str(), &db, flags, nullptr) != SQLITE_OK) {
+      error = std::string("cannot open ") + role + " connection to " + file + ": " +
+              (db ? sqlite3_errmsg(db) : "out of memory");
+      return false;
+    }
+    sqlite3_busy_timeout(db, 5000);
+    return true;
+  };
+  auto init = [&](sqlite3* db, const std::string& file, const std::string& sql) {
+    if (exec_on(db, sql.c_str(), s->last_error_)) return true;
+    error = "cannot initialise " + file + ": " + s->last_error_;
+    return false;
+  };
+  if (!open_conn(path, s->db_, true, "a write") || !init(s->db_, path, pragmas + kSchema)) return nullptr;
   // Stores made before runs had owners get the column (schema migration).
-  bool has_owner = false;
+  bool has_owner = false, old_chunks = false;
   {
     Stmt ti(s->db_, "PRAGMA table_info(runs)");
     while (ti.step() == SQLITE_ROW) has_owner |= col_text(ti.s, 1) == "owner";
+    Stmt tc(s->db_, "SELECT 1 FROM sqlite_master WHERE type = 'table' AND name = 'chunks'");
+    old_chunks = tc.step() == SQLITE_ROW;
   }
-  if (!has_owner && !s->exec("ALTER TABLE runs ADD COLUMN owner TEXT NOT NULL DEFAULT ''")) {
-    error = "cannot initialise " + path + ": " + s->last_error_;
-    return nullptr;
+  if (!has_owner && !init(s->db_, path, "ALTER TABLE runs ADD COLUMN owner TEXT NOT NULL DEFAULT ''")) return nullptr;
+  if (!open_conn(tpath, s->tdb_, true, "a write") || !init(s->tdb_, tpath, pragmas + kTrajectorySchema)) return nullptr;
+  // Stores made before the split keep their trajectories in capture.db: copy
+  // them over, then drop the old table. Two commits, each safe to repeat.
+  if (old_chunks) {
+    std::string quoted;
+    for (char c : tpath) quoted += c == '\'' ? std::string("''") : std::string(1, c);
+    if (!init(s->db_, path, "ATTACH DATABASE '" + quoted + "' AS traj; "
+                            "INSERT OR REPLACE INTO traj.chunks SELECT run_id, idx, csv FROM main.chunks; "
+                            "DETACH DATABASE traj; DROP TABLE main.chunks;"))
+      return nullptr;
   }
-  // Reads on their own connection (WAL: readers never wait for the writer).
-  if (sqlite3_open_v2(path.c_str(), &s->rdb_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_FULLMUTEX, nullptr) != SQLITE_OK) {
-    error = "cannot open a read connection to " + path;
-    return nullptr;
-  }
-  sqlite3_busy_timeout(s->rdb_, 5000);
+  // Reads on their own connections (WAL: readers never wait for the writer).
+  if (!open_conn(path, s->rdb_, false, "a read") || !open_conn(tpath, s->trdb_, false, "a read")) return nullptr;
   sqlite3_exec(s->rdb_, "PRAGMA query_only=ON", nullptr, nullptr, nullptr);
+  sqlite3_exec(s->trdb_, "PRAGMA query_only=ON", nullptr, nullptr, nullptr);
+  // Checkpoints leave the commit path: the hooks replace SQLite's automatic
+  // checkpoint (which would run, with its fsyncs, inside some commit) by a
+  // wake-up of a thread that checkpoints both files on its own connection.
+  if (!open_conn(path, s->cdb_, false, "a checkpoint")) return nullptr;
+  {
+    std::string quoted;
+    for (char c : tpath) quoted += c == '\'' ? std::string("''") : std::string(1, c);
+    if (!init(s->cdb_, path, "ATTACH DATABASE '" + quoted + "' AS traj")) return nullptr;
+  }
+  sqlite3_wal_hook(s->db_, &Store::on_wal_commit, s.get());
+  sqlite3_wal_hook(s->tdb_, &Store::on_wal_commit, s.get());
+  s->checkpointer_ = std::thread([p = s.get()] { p->checkpoint_loop(); });
   return s;
 }
 
 Store::~Store() {
-  if (rdb_) sqlite3_close(rdb_);
-  if (db_) sqlite3_close(db_);
+  if (checkpointer_.joinable()) {
+    {
+      std::lock_guard lk(cmu_);
+      cstop_ = true;
+    }
+    ccv_.notify_one();
+    checkpointer_.join();
+  }
+  // The last connection to each file checkpoints it and removes its WAL.
+  for (sqlite3* c : {cdb_, trdb_, rdb_, tdb_, db_})
+    if (c) sqlite3_close(c);
+}
+
+int Store::on_wal_commit(void* self, sqlite3*, const char*, int pages) {
+  auto* s = static_cast<Store*>(self);
+  if (pages >= kCheckpointPages) {
+    {
+      std::lock_guard lk(s->cmu_);
+      s->wal_pages_ = pages;
+    }
+    s->ccv_.notify_one();
+  }
+  return SQLITE_OK;
+}
+
+void Store::checkpoint_loop() {
+  std::unique_lock lk(cmu_);
+  for (;;) {
+    // Woken by a large WAL, or once a second so a quiet store's WAL is folded in too.
+    ccv_.wait_for(lk, std::chrono::seconds(1), [&] { return cstop_ || wal_pages_ > 0; });
+    if (cstop_) return;
+    wal_pages_ = 0;
+    lk.unlock();
+    // PASSIVE: copies what it can without waiting for (or blocking) the writer or readers.
+    int log = 0, done = 0;
+    if (sqlite3_wal_checkpoint_v2(cdb_, nullptr, SQLITE_CHECKPOINT_PASSIVE, &log, &done) == SQLITE_OK && log > 0)
+      ++checkpoints_;
+    lk.lock();
+  }
 }
 
 bool Store::end_transaction(bool ok) {
@@ -145,15 +227,7 @@ bool Store::end_transaction(bool ok) {
   return false;
 }
 
-bool Store::exec(const char* sql) {
-  char* err = nullptr;
-  if (sqlite3_exec(db_, sql, nullptr, nullptr, &err) != SQLITE_OK) {
-    last_error_ = err ? err : "sqlite error";
-    sqlite3_free(err);
-    return false;
-  }
-  return true;
-}
+bool Store::exec(const char* sql) { return exec_on(db_, sql, last_error_); }
 
 RunRecord Store::row(sqlite3_stmt* st) {
   RunRecord r;
@@ -174,30 +248,91 @@ RunRecord Store::row(sqlite3_stmt* st) {
   return r;
 }
 
-bool Store::insert(RunRecord& r, std::string& error) {
-  std::lock_guard lk(mu_);
+struct Store::PendingInsert {
+  RunRecord* r = nullptr;
+  std::string error;
+  int code = 0;
+  bool ok = false;
+  bool done = false;
+};
+
+bool Store::insert(RunRecord& r, std::string& error, int& code) {
   // SQLite keeps writing through its open descriptors after the data dir is
   // remounted read-only: ask the file system, so new work is refused at once.
   struct statvfs fs {};
   if (statvfs(dir_.c_str(), &fs) == 0 && (fs.f_flag & ST_RDONLY)) {
     error = "the data dir " + dir_ + " is mounted read-only";
+    code = SQLITE_READONLY;
+    std::lock_guard lk(mu_);
     last_error_ = error;
-    last_code_ = SQLITE_READONLY;
     return false;
   }
-  Stmt st(db_, "INSERT INTO runs (id, request_id, state, scenario, scenario_name, create_time_ns, owner) VALUES (?,?,?,?,?,?,?)");
-  st.text(1, r.id).blob(4, r.scenario).text(5, r.scenario_name).i64(6, r.create_time_ns).text(7, r.owner);
-  if (r.request_id.empty()) sqlite3_bind_null(st.s, 2);
-  else st.text(2, r.request_id);
-  sqlite3_bind_int(st.s, 3, static_cast<int>(r.state));
-  if (!st.done()) {
-    error = sqlite3_errmsg(db_);
-    last_error_ = error;
-    last_code_ = sqlite3_errcode(db_) & 0xff;
-    return false;
+  PendingInsert p;
+  p.r = &r;
+  std::unique_lock q(gmu_);
+  pending_.push_back(&p);
+  // Leader/follower: whoever finds no commit in progress takes the whole
+  // queue (its own insert included) into one transaction; the others wait
+  // and are done when it is. An idle store commits at once, alone.
+  while (!p.done) {
+    if (committing_) {
+      gcv_.wait(q);
+      continue;
+    }
+    committing_ = true;
+    std::vector<PendingInsert*> batch;
+    batch.swap(pending_);
+    q.unlock();
+    commit_batch(batch);
+    q.lock();
+    for (PendingInsert* b : batch) b->done = true;
+    committing_ = false;
+    gcv_.notify_all();
   }
-  r.seq = sqlite3_last_insert_rowid(db_);
-  return true;
+  error = p.error;
+  code = p.code;
+  return p.ok;
+}
+
+void Store::commit_batch(const std::vector<PendingInsert*>& batch) {
+  std::lock_guard lk(mu_);
+  auto fail = [&](PendingInsert* p, const std::string& why, int code) {
+    p->ok = false;
+    p->error = why;
+    p->code = code;
+    last_error_ = why;
+  };
+  const bool many = batch.size() > 1;
+  if (many && !exec("BEGIN IMMEDIATE")) {
+    const int code = sqlite3_extended_errcode(db_) & 0xff;
+    for (PendingInsert* p : batch) fail(p, last_error_, code);
+    return;
+  }
+  for (PendingInsert* p : batch) {
+    // A savepoint per insert: one bad row (a duplicate request_id) fails
+    // alone, the rest of the batch still commits.
+    if (many) exec("SAVEPOINT one");
+    RunRecord& r = *p->r;
+    Stmt st(db_, "INSERT INTO runs (id, request_id, state, scenario, scenario_name, create_time_ns, owner) VALUES (?,?,?,?,?,?,?)");
+    st.text(1, r.id).blob(4, r.scenario).text(5, r.scenario_name).i64(6, r.create_time_ns).text(7, r.owner);
+    if (r.request_id.empty()) sqlite3_bind_null(st.s, 2);
+    else st.text(2, r.request_id);
+    sqlite3_bind_int(st.s, 3, static_cast<int>(r.state));
+    if (st.done()) {
+      p->ok = true;
+      r.seq = sqlite3_last_insert_rowid(db_);
+      if (many) exec("RELEASE one");
+    } else {
+      fail(p, sqlite3_errmsg(db_), sqlite3_errcode(db_) & 0xff);
+      if (many) exec("ROLLBACK TO one"), exec("RELEASE one");
+    }
+  }
+  if (many && !end_transaction(true)) {
+    const int code = sqlite3_extended_errcode(db_) & 0xff;
+    const std::string why = last_error_;
+    for (PendingInsert* p : batch)
+      if (p->ok) fail(p, why, code);
+  }
 }
 
 std::optional<RunRecord> Store::get(const std::string& id) {
@@ -244,45 +379,47 @@ bool Store::mark_running(const std::string& id, std::int64_t start_ns, int attem
 }
 
 bool Store::requeue(const std::string& id) {
+  // The partial trajectory goes first: a crash in between leaves the run
+  // RUNNING, and recovery re-queues it again.
+  {
+    std::lock_guard tk(tmu_);
+    Stmt del(tdb_, "DELETE FROM chunks WHERE run_id = ?");
+    del.text(1, id);
+    if (!del.done()) {
+      set_error(sqlite3_errmsg(tdb_));
+      return false;
+    }
+  }
   std::lock_guard lk(mu_);
-  if (!exec("BEGIN IMMEDIATE")) return false;
-  Stmt del(db_, "DELETE FROM chunks WHERE run_id = ?");
-  del.text(1, id);
   Stmt up(db_, "UPDATE runs SET state = 1 WHERE id = ? AND state IN (1, 2)");
   up.text(1, id);
-  const bool ok = del.done() && up.done();
-  if (!ok) last_error_ = sqlite3_errmsg(db_);
-  return end_transaction(ok);
+  if (up.done()) return true;
+  last_error_ = sqlite3_errmsg(db_);
+  return false;
 }
 
 bool Store::append_chunk(const std::string& id, int index, const std::string& csv) {
-  std::lock_guard lk(mu_);
-  Stmt st(db_, "INSERT OR REPLACE INTO chunks (run_id, idx, csv) VALUES (?,?,?)");
+  std::lock_guard tk(tmu_);
+  Stmt st(tdb_, "INSERT OR REPLACE INTO chunks (run_id, idx, csv) VALUES (?,?,?)");
   st.text(1, id).i64(2, index).blob(3, csv);
-  if (!st.done()) {
-    last_error_ = sqlite3_errmsg(db_);
-    return false;
-  }
-  return true;
+  if (st.done()) return true;
+  const std::string why = sqlite3_errmsg(tdb_);
+  set_error(why);
+  return false;
 }
 
 bool Store::finish(const std::string& id, RunStateCode state, std::int64_t end_ns, const std::string& summary,
                    const std::string& failure, double sim_time, int last_index, const std::string& last_chunk) {
+  // The last chunk is committed before the final state, so a run that reads
+  // as ended always has its whole trajectory; a crash in between leaves it
+  // RUNNING (re-run on restart, deterministic).
+  if (!last_chunk.empty() && !append_chunk(id, last_index, last_chunk)) return false;
   std::lock_guard lk(mu_);
-  if (!exec("BEGIN IMMEDIATE")) return false;
-  bool ok = true;
-  if (!last_chunk.empty()) {
-    Stmt c(db_, "INSERT OR REPLACE INTO chunks (run_id, idx, csv) VALUES (?,?,?)");
-    c.text(1, id).i64(2, last_index).blob(3, last_chunk);
-    ok = c.done();
-  }
-  if (ok) {
-    Stmt st(db_, "UPDATE runs SET state = ?, end_time_ns = ?, summary = ?, failure = ?, sim_time = ? WHERE id = ?");
-    st.i64(1, static_cast<int>(state)).i64(2, end_ns).blob(3, summary).text(4, failure).real(5, sim_time).text(6, id);
-    ok = st.done();
-  }
-  if (!ok) last_error_ = sqlite3_errmsg(db_);
-  return end_transaction(ok);
+  Stmt st(db_, "UPDATE runs SET state = ?, end_time_ns = ?, summary = ?, failure = ?, sim_time = ? WHERE id = ?");
+  st.i64(1, static_cast<int>(state)).i64(2, end_ns).blob(3, summary).text(4, failure).real(5, sim_time).text(6, id);
+  if (st.done()) return true;
+  last_error_ = sqlite3_errmsg(db_);
+  return false;
 }
 
 bool Store::cancel_queued(const std::string& id, std::int64_t end_ns) {
@@ -297,8 +434,8 @@ bool Store::read_chunks(const std::string& id, const std::function<bool(const st
   for (int idx = 0;; ++idx) {
     std::string chunk;
     {
-      std::lock_guard lk(rmu_);
-      Stmt st(rdb_, "SELECT csv FROM chunks WHERE run_id = ? AND idx = ?");
+      std::lock_guard lk(trmu_);
+      Stmt st(trdb_, "SELECT csv FROM chunks WHERE run_id = ? AND idx = ?");
       st.text(1, id).i64(2, idx);
       if (st.step() != SQLITE_ROW) return idx > 0;
       chunk = col_text(st.s, 0);
@@ -308,11 +445,21 @@ bool Store::read_chunks(const std::string& id, const std::function<bool(const st
 }
 
 bool Store::integrity_check(std::string& detail) {
-  std::lock_guard lk(mu_);
-  Stmt st(db_, "PRAGMA integrity_check");
   detail.clear();
-  while (st.step() == SQLITE_ROW) detail += col_text(st.s, 0);
+  for (auto [db, m] : {std::pair{db_, &mu_}, std::pair{tdb_, &tmu_}}) {
+    std::lock_guard lk(*m);
+    Stmt st(db, "PRAGMA integrity_check");
+    std::string d;
+    while (st.step() == SQLITE_ROW) d += col_text(st.s, 0);
+    if (d != "ok") detail += (detail.empty() ? "" : "; ") + std::string(sqlite3_db_filename(db, "main")) + ": " + d;
+  }
+  if (detail.empty()) detail = "ok";
   return detail == "ok";
+}
+
+void Store::set_error(const std::string& why) {
+  std::lock_guard lk(mu_);
+  last_error_ = why;
 }
 
 }  // namespace capture::server

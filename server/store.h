@@ -1,21 +1,33 @@
 // The durable run store: SQLite in WAL mode in the data dir.
 //
+// Two SQLite files in the data dir: capture.db (the runs) and
+// trajectories.db (their trajectory chunks), so a trajectory's large writes
+// never hold the write lock a submission needs.
+//
 // Durability: journal_mode=WAL with synchronous=NORMAL by default. A commit
 // is in the WAL file before it returns, so a crashed process (kill -9) loses
 // nothing acknowledged; on power loss the last transactions before the crash
 // may roll back (the WAL is fsynced at checkpoints only). `--sync full`
 // fsyncs every commit and survives power loss, at a cost per submit
 // (docs/service.md).
+//
+// Latency: submissions are group-committed (concurrent inserts share one
+// transaction, so one WAL append and, with --sync full, one fsync), and WAL
+// checkpoints run on a thread and connection of their own (PASSIVE: they
+// never block a writer), so no commit waits for a checkpoint's fsync.
 #pragma once
 
 #include <sqlite3.h>
 
+#include <atomic>
+#include <condition_variable>
 #include <cstdint>
 #include <functional>
 #include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace capture::server {
@@ -44,8 +56,11 @@ class Store {
   static std::unique_ptr<Store> open(const std::string& data_dir, Sync sync, std::string& error);
   ~Store();
 
-  /// Inserts a new run, durably (committed when this returns true).
-  bool insert(RunRecord& r, std::string& error);
+  /// Inserts a new run, durably (committed when this returns true). Callers
+  /// on several threads are committed together (group commit). On failure,
+  /// `error` says why and `code` is SQLite's primary result code
+  /// (SQLITE_FULL, SQLITE_READONLY, SQLITE_CONSTRAINT, ...).
+  bool insert(RunRecord& r, std::string& error, int& code);
   std::optional<RunRecord> get(const std::string& id);
   std::optional<RunRecord> find_by_request_id(const std::string& request_id);
   /// Newest first, seq < before_seq (0: from the newest), optional state filter (0: all).
@@ -71,23 +86,44 @@ class Store {
     std::lock_guard lk(mu_);
     return last_error_;
   }
-  /// SQLite's primary result code of the last failure (SQLITE_FULL, SQLITE_READONLY, ...).
-  int last_code() {
-    std::lock_guard lk(mu_);
-    return last_code_;
-  }
+  /// Checkpoints completed by the background checkpointer (for tests).
+  long checkpoints() const { return checkpoints_.load(); }
 
  private:
+  struct PendingInsert;
   Store() = default;
   bool exec(const char* sql);
   bool end_transaction(bool ok);
   RunRecord row(sqlite3_stmt* st);
-  sqlite3* db_ = nullptr;   ///< the writer
-  sqlite3* rdb_ = nullptr;  ///< reads (WAL: never blocked by the writer)
-  std::mutex mu_, rmu_;
+  void commit_batch(const std::vector<PendingInsert*>& batch);
+  void checkpoint_loop();
+  static int on_wal_commit(void* self, sqlite3* db, const char* name, int pages);
+
+  void set_error(const std::string& why);
+
+  // capture.db holds the runs, trajectories.db their trajectory chunks.
+  sqlite3* db_ = nullptr;    ///< runs: the writer (mu_)
+  sqlite3* rdb_ = nullptr;   ///< runs: reads (rmu_; WAL: never blocked by the writer)
+  sqlite3* tdb_ = nullptr;   ///< trajectories: the writer (tmu_)
+  sqlite3* trdb_ = nullptr;  ///< trajectories: reads (trmu_)
+  sqlite3* cdb_ = nullptr;   ///< the checkpointer's (both files attached)
+  std::mutex mu_, rmu_, tmu_, trmu_;
   std::string last_error_;
-  int last_code_ = 0;
   std::string dir_;
+
+  // Group commit: the first waiting inserter commits everyone queued behind it.
+  std::mutex gmu_;
+  std::condition_variable gcv_;
+  std::vector<PendingInsert*> pending_;
+  bool committing_ = false;
+
+  // Background checkpoints, woken by the WAL hook.
+  std::mutex cmu_;
+  std::condition_variable ccv_;
+  bool cstop_ = false;
+  int wal_pages_ = 0;
+  std::atomic<long> checkpoints_{0};
+  std::thread checkpointer_;
 };
 
 const char* to_string(RunStateCode s);
