@@ -19,6 +19,7 @@
 #include <cstdio>
 #include <map>
 #include <mutex>
+#include <random>
 #include <thread>
 
 #include "capture/v1/service.grpc.pb.h"
@@ -94,6 +95,11 @@ int main(int argc, char** argv) {
     threads.emplace_back([&, c] {
       auto stub = v1::CaptureService::NewStub(channel);  // one HTTP/2 connection, many streams
       long k = 0;
+      // A well-behaved client backs off on RESOURCE_EXHAUSTED: exponentially
+      // from 20 ms to 320 ms with +-50% jitter (seeded: the same every run),
+      // reset by a success. The queue drains in ~0.5 s, so it stays non-empty.
+      std::mt19937 rng(static_cast<unsigned>(c) + 1u);
+      double backoff_ms = 20.0;
       std::vector<std::string> mine;
       while (clk::now() < until) {
         v1::SubmitScenarioRequest req;
@@ -106,6 +112,7 @@ int main(int argc, char** argv) {
         const double ms = std::chrono::duration<double, std::milli>(clk::now() - s0).count();
         ++k;
         if (st.ok()) {
+          backoff_ms = 20.0;
           ++submitted;
           mine.push_back(run.name());
           std::lock_guard lk(mu);
@@ -113,7 +120,9 @@ int main(int argc, char** argv) {
           if (names.empty()) names.push_back(run.name());  // the probe's run
         } else if (st.error_code() == grpc::StatusCode::RESOURCE_EXHAUSTED) {
           ++exhausted;
-          std::this_thread::sleep_for(std::chrono::milliseconds(20));  // back off: the queue is full
+          const double jitter = std::uniform_real_distribution<double>(0.5, 1.5)(rng);
+          std::this_thread::sleep_for(std::chrono::duration<double, std::milli>(backoff_ms * jitter));
+          backoff_ms = std::min(320.0, backoff_ms * 2.0);
           continue;
         } else {
           std::lock_guard lk(mu);

@@ -5,6 +5,7 @@
 // submissions get UNAVAILABLE and the listener stops, (3) runs in flight
 // finish or are checkpointed back to QUEUED after --drain-timeout,
 // (4) DDS and the store close.
+#include <malloc.h>
 #include <CLI/CLI.hpp>
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
@@ -22,6 +23,13 @@ using namespace capture;
 using namespace capture::server;
 
 int main(int argc, char** argv) {
+  // Trajectory chunks are buffers of a few hundred KiB, one per run in
+  // flight. glibc would map and unmap each (and trim its per-thread heaps),
+  // and every unmap of a multi-threaded process interrupts the other cores
+  // to flush their TLBs: measured as kernel time in the workers and as
+  // latency in the API threads. Keep such buffers on the heap, reused.
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
   CLI::App app{"capture-server: reactionless capture simulations as a service"};
   std::string listen = "127.0.0.1:50051", data_dir = "capture-data", dds_config, log_level = "info", log_format = "text",
               port_file, sync = "normal";
@@ -32,6 +40,10 @@ int main(int argc, char** argv) {
   app.add_option("--listen", listen, "gRPC address (host:port; port 0 picks one)")->capture_default_str();
   app.add_option("--data-dir", data_dir, "SQLite store folder")->capture_default_str();
   app.add_option("--workers", workers, "simulation threads (default: one per core)")->check(CLI::Range(1, 256))->capture_default_str();
+  int rpc_threads = 32;
+  app.add_option("--rpc-threads", rpc_threads, "gRPC threads kept for concurrent calls (more are started when needed)")
+      ->check(CLI::Range(2, 1024))
+      ->capture_default_str();
   app.add_option("--max-queue", max_queue, "queued runs before RESOURCE_EXHAUSTED")->check(CLI::Range(1, 1000000))->capture_default_str();
   app.add_option("--dds-domain", dds_domain, "DDS domain id; -1 turns live streaming off")->check(CLI::Range(-1, 230))->capture_default_str();
   app.add_option("--dds-config", dds_config, "Cyclone DDS XML config file (default: loopback only, multicast off)");
@@ -185,6 +197,12 @@ int main(int argc, char** argv) {
   builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, 10000);
   builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
   builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 5000);
+  // The sync server's thread pool: by default (1..2 pollers) it starts a thread
+  // for nearly every concurrent call and ends it after, and a new thread waits
+  // a scheduler slice for its first run (measured ~4.5 ms beside busy
+  // simulation workers). Keep enough threads for the concurrent calls instead.
+  builder.SetSyncServerOption(grpc::ServerBuilder::SyncServerOption::MIN_POLLERS, 2);
+  builder.SetSyncServerOption(grpc::ServerBuilder::SyncServerOption::MAX_POLLERS, rpc_threads);
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
   if (!server || port == 0) {
     error("", "cannot listen on " + listen);

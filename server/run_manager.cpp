@@ -2,6 +2,7 @@
 
 #include <google/protobuf/util/time_util.h>
 
+#include <pthread.h>
 #include <sys/resource.h>
 #include <sys/syscall.h>
 #include <unistd.h>
@@ -309,7 +310,10 @@ void RunManager::start() {
     pub_.publish_update(update_of(cur));
   }
   std::lock_guard lk(mu_);
-  for (int i = 0; i < std::max(1, opt_.workers); ++i) workers_.emplace_back([this] { worker_loop(); });
+  for (int i = 0; i < std::max(1, opt_.workers); ++i) workers_.emplace_back([this] {
+      pthread_setname_np(pthread_self(), "sim-worker");
+      worker_loop();
+    });
   info("", "workers started: " + std::to_string(workers_.size()) + ", max queue " + std::to_string(opt_.max_queue) +
                ", recovered " + std::to_string(unfinished.size()) + " runs");
 }
@@ -338,6 +342,13 @@ void RunManager::drain() {
   for (auto& t : workers_)
     if (t.joinable()) t.join();
   workers_.clear();
+  if (submit_latency_.count() > 0) {
+    char line[200];
+    std::snprintf(line, sizeof line, "submissions stored: %llu, time inside the server p50 %.3f ms, p99 %.3f ms, max %.3f ms",
+                  static_cast<unsigned long long>(submit_latency_.count()), submit_latency_.quantile(0.5) * 1e3,
+                  submit_latency_.quantile(0.99) * 1e3, submit_latency_.max() * 1e3);
+    info("", line);
+  }
 }
 
 void RunManager::worker_loop() {
@@ -474,6 +485,7 @@ grpc::Status RunManager::owner(const std::string& name, std::string& owner) {
 
 grpc::Status RunManager::submit(const v1::Scenario& sc, const std::string& request_id, const std::string& owner,
                                 v1::Run* out) {
+  const auto t_enter = std::chrono::steady_clock::now();
   if (draining_) return {grpc::StatusCode::UNAVAILABLE, "the server is draining; retry on another instance or later"};
   if (request_id.size() > 128) return {grpc::StatusCode::INVALID_ARGUMENT, "request_id: must be at most 128 characters"};
   const auto errors = io::validate(sc);
@@ -544,6 +556,7 @@ grpc::Status RunManager::submit(const v1::Scenario& sc, const std::string& reque
   info(r.id, "QUEUED (" + sc.name() + (request_id.empty() ? "" : ", request_id " + request_id) + ")");
   v1::RunUpdate u = update_of(r);
   pub_.publish_update(u);
+  submit_latency_.record(std::chrono::duration<double>(std::chrono::steady_clock::now() - t_enter).count());
   return grpc::Status::OK;
 }
 

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "capture/v1/service.pb.h"
+#include "server/latency.h"
 #include "server/publisher.h"
 #include "server/store.h"
 
@@ -81,6 +82,7 @@ class RunManager {
   /// The stored run, for GetRunResult.
   grpc::Status finished_record(const std::string& name, RunRecord& rec);
   Store& store() { return store_; }
+  const LatencyHistogram& submit_latency() const { return submit_latency_; }
 
   struct Active;  // a queued or running run, in memory
 
@@ -104,6 +106,7 @@ class RunManager {
   std::mutex drain_mu_;  ///< one drain at a time (signal thread, destructor)
   std::mutex id_mu_;
   std::uint64_t id_state_;
+  LatencyHistogram submit_latency_;  ///< accepted submissions, entry to reply; logged at drain
 };
 
 /// "runs/{id}" -> id; false if malformed.

@@ -1,15 +1,23 @@
 #include "server/store.h"
 
+#include <pthread.h>
 #include <sys/statvfs.h>
 
 #include <chrono>
 #include <filesystem>
+#include <utility>
 
 namespace capture::server {
 namespace {
 
-/// WAL size [pages] past which the checkpointer is woken (SQLite's own default).
-constexpr int kCheckpointPages = 1000;
+/// WAL sizes [pages of 4 KiB] past which the checkpointer folds a file's WAL
+/// back. The first commit after a checkpoint restarts the WAL and fsyncs its
+/// header, inside that commit: capture.db is checkpointed seldom (every 64
+/// MiB, ~16 s at 100 submissions/s), so few submissions pay it;
+/// trajectories.db, written in large chunks by the workers only, at
+/// SQLite's default.
+constexpr int kRunsCheckpointPages = 16384;
+constexpr int kTrajectoryCheckpointPages = 1000;
 
 constexpr const char* kSchema = R"(
 CREATE TABLE IF NOT EXISTS runs (
@@ -133,6 +141,8 @@ std::unique_ptr<Store> Store::open(const std::string& data_dir, Sync sync, std::
     error = "cannot initialise " + file + ": " + s->last_error_;
     return false;
   };
+  std::string quoted;  // tpath as an SQL string literal's body
+  for (char c : tpath) quoted += c == '\'' ? std::string("''") : std::string(1, c);
   if (!open_conn(path, s->db_, true, "a write") || !init(s->db_, path, pragmas + kSchema)) return nullptr;
   // Stores made before runs had owners get the column (schema migration).
   bool has_owner = false, old_chunks = false;
@@ -147,8 +157,6 @@ std::unique_ptr<Store> Store::open(const std::string& data_dir, Sync sync, std::
   // Stores made before the split keep their trajectories in capture.db: copy
   // them over, then drop the old table. Two commits, each safe to repeat.
   if (old_chunks) {
-    std::string quoted;
-    for (char c : tpath) quoted += c == '\'' ? std::string("''") : std::string(1, c);
     if (!init(s->db_, path, "ATTACH DATABASE '" + quoted + "' AS traj; "
                             "INSERT OR REPLACE INTO traj.chunks SELECT run_id, idx, csv FROM main.chunks; "
                             "DETACH DATABASE traj; DROP TABLE main.chunks;"))
@@ -162,18 +170,29 @@ std::unique_ptr<Store> Store::open(const std::string& data_dir, Sync sync, std::
   // checkpoint (which would run, with its fsyncs, inside some commit) by a
   // wake-up of a thread that checkpoints both files on its own connection.
   if (!open_conn(path, s->cdb_, false, "a checkpoint")) return nullptr;
-  {
-    std::string quoted;
-    for (char c : tpath) quoted += c == '\'' ? std::string("''") : std::string(1, c);
-    if (!init(s->cdb_, path, "ATTACH DATABASE '" + quoted + "' AS traj")) return nullptr;
-  }
+  if (!init(s->cdb_, path, "ATTACH DATABASE '" + quoted + "' AS traj")) return nullptr;
   sqlite3_wal_hook(s->db_, &Store::on_wal_commit, s.get());
   sqlite3_wal_hook(s->tdb_, &Store::on_wal_commit, s.get());
-  s->checkpointer_ = std::thread([p = s.get()] { p->checkpoint_loop(); });
+  s->checkpointer_ = std::thread([p = s.get()] {
+    pthread_setname_np(pthread_self(), "store-checkpt");
+    p->checkpoint_loop();
+  });
+  s->writer_ = std::thread([p = s.get()] {
+    pthread_setname_np(pthread_self(), "store-writer");
+    p->writer_loop();
+  });
   return s;
 }
 
 Store::~Store() {
+  if (writer_.joinable()) {
+    {
+      std::lock_guard lk(wmu_);
+      wstop_ = true;  // what is queued is still written
+    }
+    wcv_.notify_all();
+    writer_.join();
+  }
   if (checkpointer_.joinable()) {
     {
       std::lock_guard lk(cmu_);
@@ -187,12 +206,13 @@ Store::~Store() {
     if (c) sqlite3_close(c);
 }
 
-int Store::on_wal_commit(void* self, sqlite3*, const char*, int pages) {
+int Store::on_wal_commit(void* self, sqlite3* db, const char*, int pages) {
   auto* s = static_cast<Store*>(self);
-  if (pages >= kCheckpointPages) {
+  const bool runs = db == s->db_;
+  if (pages >= (runs ? kRunsCheckpointPages : kTrajectoryCheckpointPages)) {
     {
       std::lock_guard lk(s->cmu_);
-      s->wal_pages_ = pages;
+      (runs ? s->runs_due_ : s->traj_due_) = true;
     }
     s->ccv_.notify_one();
   }
@@ -202,32 +222,20 @@ int Store::on_wal_commit(void* self, sqlite3*, const char*, int pages) {
 void Store::checkpoint_loop() {
   std::unique_lock lk(cmu_);
   for (;;) {
-    // Woken by a large WAL, or once a second so a quiet store's WAL is folded in too.
-    ccv_.wait_for(lk, std::chrono::seconds(1), [&] { return cstop_ || wal_pages_ > 0; });
+    // Woken by a large WAL (the hook); closing the store folds in the rest.
+    ccv_.wait(lk, [&] { return cstop_ || runs_due_ || traj_due_; });
     if (cstop_) return;
-    wal_pages_ = 0;
+    const bool runs = std::exchange(runs_due_, false), traj = std::exchange(traj_due_, false);
     lk.unlock();
     // PASSIVE: copies what it can without waiting for (or blocking) the writer or readers.
-    int log = 0, done = 0;
-    if (sqlite3_wal_checkpoint_v2(cdb_, nullptr, SQLITE_CHECKPOINT_PASSIVE, &log, &done) == SQLITE_OK && log > 0)
-      ++checkpoints_;
+    for (auto [due, name] : {std::pair{runs, "main"}, std::pair{traj, "traj"}}) {
+      int log = 0, done = 0;
+      if (due && sqlite3_wal_checkpoint_v2(cdb_, name, SQLITE_CHECKPOINT_PASSIVE, &log, &done) == SQLITE_OK)
+        ++checkpoints_;
+    }
     lk.lock();
   }
 }
-
-bool Store::end_transaction(bool ok) {
-  // COMMIT can fail too (a full disk shows there in WAL mode): never leave the
-  // writer inside a transaction, or later "committed" inserts would not be.
-  if (ok && exec("COMMIT")) return true;
-  if (!sqlite3_get_autocommit(db_)) {
-    const std::string why = last_error_;
-    exec("ROLLBACK");
-    last_error_ = why;
-  }
-  return false;
-}
-
-bool Store::exec(const char* sql) { return exec_on(db_, sql, last_error_); }
 
 RunRecord Store::row(sqlite3_stmt* st) {
   RunRecord r;
@@ -248,13 +256,101 @@ RunRecord Store::row(sqlite3_stmt* st) {
   return r;
 }
 
-struct Store::PendingInsert {
-  RunRecord* r = nullptr;
+struct Store::Write {
+  std::function<bool(sqlite3*)> op;  ///< one statement's work; false: it failed (sqlite3_errmsg says why)
   std::string error;
   int code = 0;
   bool ok = false;
   bool done = false;
 };
+
+bool Store::write(std::function<bool(sqlite3*)> op, Lead lead, std::string* error, int* code) {
+  Write w;
+  w.op = std::move(op);
+  std::unique_lock q(wmu_);
+  if (wstop_) {
+    w.error = "the store is closed";
+  } else {
+    pending_.push_back(&w);
+    // Leader/follower: an API thread that finds no commit in progress commits
+    // the whole queue itself (no thread hop); one that finds one waits for it
+    // and is usually carried in the next batch. Simulation workers hand
+    // their writes to the writer thread, so a preempted low-priority worker
+    // never holds a batch that submissions wait on.
+    while (!w.done) {
+      if (lead == Lead::kInline && !committing_) {
+        lead_batch(q);
+      } else {
+        if (!committing_) wcv_.notify_one();
+        done_cv_.wait(q);
+      }
+    }
+  }
+  if (error) *error = w.error;
+  if (code) *code = w.code;
+  return w.ok;
+}
+
+void Store::lead_batch(std::unique_lock<std::mutex>& q) {
+  committing_ = true;
+  std::vector<Write*> batch;
+  batch.swap(pending_);
+  q.unlock();
+  commit_batch(batch);
+  q.lock();
+  for (Write* w : batch) w->done = true;
+  committing_ = false;
+  done_cv_.notify_all();
+  if (!pending_.empty()) wcv_.notify_one();  // what came meanwhile, if no waiter leads it
+}
+
+void Store::writer_loop() {
+  std::unique_lock q(wmu_);
+  for (;;) {
+    wcv_.wait(q, [&] { return (wstop_ || !pending_.empty()) && !committing_; });
+    if (pending_.empty()) return;  // stopped, nothing left
+    lead_batch(q);
+  }
+}
+
+void Store::commit_batch(const std::vector<Write*>& batch) {
+  auto fail = [&](Write* w, const std::string& why, int code) {
+    w->ok = false;
+    w->error = why;
+    w->code = code;
+    set_error(why);
+  };
+  std::string err;
+  // One write: autocommit. Several: one transaction, a savepoint each, so a
+  // bad one (a duplicate request_id) fails alone and the rest commit.
+  const bool many = batch.size() > 1;
+  if (many && !exec_on(db_, "BEGIN IMMEDIATE", err)) {
+    const int code = sqlite3_extended_errcode(db_) & 0xff;
+    for (Write* w : batch) fail(w, err, code);
+    return;
+  }
+  for (Write* w : batch) {
+    if (many) exec_on(db_, "SAVEPOINT one", err);
+    if (w->op(db_)) {
+      w->ok = true;
+      if (many) exec_on(db_, "RELEASE one", err);
+    } else {
+      fail(w, sqlite3_errmsg(db_), sqlite3_errcode(db_) & 0xff);
+      if (many) exec_on(db_, "ROLLBACK TO one", err), exec_on(db_, "RELEASE one", err);
+    }
+  }
+  if (!many) return;
+  // COMMIT can fail too (a full disk shows there in WAL mode): never leave the
+  // writer inside a transaction, or later "committed" writes would not be.
+  if (exec_on(db_, "COMMIT", err)) return;
+  const int code = sqlite3_extended_errcode(db_) & 0xff;
+  if (!sqlite3_get_autocommit(db_)) {
+    std::string ignored;
+    exec_on(db_, "ROLLBACK", ignored);
+  }
+  for (Write* w : batch)
+    if (w->ok) fail(w, err, code);
+}
 
 bool Store::insert(RunRecord& r, std::string& error, int& code) {
   // SQLite keeps writing through its open descriptors after the data dir is
@@ -263,76 +359,21 @@ bool Store::insert(RunRecord& r, std::string& error, int& code) {
   if (statvfs(dir_.c_str(), &fs) == 0 && (fs.f_flag & ST_RDONLY)) {
     error = "the data dir " + dir_ + " is mounted read-only";
     code = SQLITE_READONLY;
-    std::lock_guard lk(mu_);
-    last_error_ = error;
+    set_error(error);
     return false;
   }
-  PendingInsert p;
-  p.r = &r;
-  std::unique_lock q(gmu_);
-  pending_.push_back(&p);
-  // Leader/follower: whoever finds no commit in progress takes the whole
-  // queue (its own insert included) into one transaction; the others wait
-  // and are done when it is. An idle store commits at once, alone.
-  while (!p.done) {
-    if (committing_) {
-      gcv_.wait(q);
-      continue;
-    }
-    committing_ = true;
-    std::vector<PendingInsert*> batch;
-    batch.swap(pending_);
-    q.unlock();
-    commit_batch(batch);
-    q.lock();
-    for (PendingInsert* b : batch) b->done = true;
-    committing_ = false;
-    gcv_.notify_all();
-  }
-  error = p.error;
-  code = p.code;
-  return p.ok;
-}
-
-void Store::commit_batch(const std::vector<PendingInsert*>& batch) {
-  std::lock_guard lk(mu_);
-  auto fail = [&](PendingInsert* p, const std::string& why, int code) {
-    p->ok = false;
-    p->error = why;
-    p->code = code;
-    last_error_ = why;
-  };
-  const bool many = batch.size() > 1;
-  if (many && !exec("BEGIN IMMEDIATE")) {
-    const int code = sqlite3_extended_errcode(db_) & 0xff;
-    for (PendingInsert* p : batch) fail(p, last_error_, code);
-    return;
-  }
-  for (PendingInsert* p : batch) {
-    // A savepoint per insert: one bad row (a duplicate request_id) fails
-    // alone, the rest of the batch still commits.
-    if (many) exec("SAVEPOINT one");
-    RunRecord& r = *p->r;
-    Stmt st(db_, "INSERT INTO runs (id, request_id, state, scenario, scenario_name, create_time_ns, owner) VALUES (?,?,?,?,?,?,?)");
-    st.text(1, r.id).blob(4, r.scenario).text(5, r.scenario_name).i64(6, r.create_time_ns).text(7, r.owner);
-    if (r.request_id.empty()) sqlite3_bind_null(st.s, 2);
-    else st.text(2, r.request_id);
-    sqlite3_bind_int(st.s, 3, static_cast<int>(r.state));
-    if (st.done()) {
-      p->ok = true;
-      r.seq = sqlite3_last_insert_rowid(db_);
-      if (many) exec("RELEASE one");
-    } else {
-      fail(p, sqlite3_errmsg(db_), sqlite3_errcode(db_) & 0xff);
-      if (many) exec("ROLLBACK TO one"), exec("RELEASE one");
-    }
-  }
-  if (many && !end_transaction(true)) {
-    const int code = sqlite3_extended_errcode(db_) & 0xff;
-    const std::string why = last_error_;
-    for (PendingInsert* p : batch)
-      if (p->ok) fail(p, why, code);
-  }
+  return write(
+      [&r](sqlite3* db) {
+        Stmt st(db, "INSERT INTO runs (id, request_id, state, scenario, scenario_name, create_time_ns, owner) VALUES (?,?,?,?,?,?,?)");
+        st.text(1, r.id).blob(4, r.scenario).text(5, r.scenario_name).i64(6, r.create_time_ns).text(7, r.owner);
+        if (r.request_id.empty()) sqlite3_bind_null(st.s, 2);
+        else st.text(2, r.request_id);
+        sqlite3_bind_int(st.s, 3, static_cast<int>(r.state));
+        if (!st.done()) return false;
+        r.seq = sqlite3_last_insert_rowid(db);
+        return true;
+      },
+      Lead::kInline, &error, &code);
 }
 
 std::optional<RunRecord> Store::get(const std::string& id) {
@@ -370,12 +411,11 @@ std::vector<RunRecord> Store::unfinished() {
 }
 
 bool Store::mark_running(const std::string& id, std::int64_t start_ns, int attempts) {
-  std::lock_guard lk(mu_);
-  Stmt st(db_, "UPDATE runs SET state = 2, start_time_ns = ?, attempts = ? WHERE id = ? AND state = 1");
-  st.i64(1, start_ns).i64(2, attempts).text(3, id);
-  if (st.done() && sqlite3_changes(db_) == 1) return true;
-  last_error_ = sqlite3_errmsg(db_);
-  return false;
+  return write([&](sqlite3* db) {
+    Stmt st(db, "UPDATE runs SET state = 2, start_time_ns = ?, attempts = ? WHERE id = ? AND state = 1");
+    st.i64(1, start_ns).i64(2, attempts).text(3, id);
+    return st.done() && sqlite3_changes(db) == 1;
+  }, Lead::kWriterThread);
 }
 
 bool Store::requeue(const std::string& id) {
@@ -390,18 +430,19 @@ bool Store::requeue(const std::string& id) {
       return false;
     }
   }
-  std::lock_guard lk(mu_);
-  Stmt up(db_, "UPDATE runs SET state = 1 WHERE id = ? AND state IN (1, 2)");
-  up.text(1, id);
-  if (up.done()) return true;
-  last_error_ = sqlite3_errmsg(db_);
-  return false;
+  return write([&](sqlite3* db) {
+    Stmt up(db, "UPDATE runs SET state = 1 WHERE id = ? AND state IN (1, 2)");
+    up.text(1, id);
+    return up.done();
+  }, Lead::kWriterThread);
 }
 
 bool Store::append_chunk(const std::string& id, int index, const std::string& csv) {
   std::lock_guard tk(tmu_);
   Stmt st(tdb_, "INSERT OR REPLACE INTO chunks (run_id, idx, csv) VALUES (?,?,?)");
-  st.text(1, id).i64(2, index).blob(3, csv);
+  st.text(1, id).i64(2, index);
+  // SQLITE_STATIC: `csv` outlives the statement, so the chunk is not copied first.
+  sqlite3_bind_blob(st.s, 3, csv.data(), static_cast<int>(csv.size()), SQLITE_STATIC);
   if (st.done()) return true;
   const std::string why = sqlite3_errmsg(tdb_);
   set_error(why);
@@ -414,19 +455,19 @@ bool Store::finish(const std::string& id, RunStateCode state, std::int64_t end_n
   // as ended always has its whole trajectory; a crash in between leaves it
   // RUNNING (re-run on restart, deterministic).
   if (!last_chunk.empty() && !append_chunk(id, last_index, last_chunk)) return false;
-  std::lock_guard lk(mu_);
-  Stmt st(db_, "UPDATE runs SET state = ?, end_time_ns = ?, summary = ?, failure = ?, sim_time = ? WHERE id = ?");
-  st.i64(1, static_cast<int>(state)).i64(2, end_ns).blob(3, summary).text(4, failure).real(5, sim_time).text(6, id);
-  if (st.done()) return true;
-  last_error_ = sqlite3_errmsg(db_);
-  return false;
+  return write([&](sqlite3* db) {
+    Stmt st(db, "UPDATE runs SET state = ?, end_time_ns = ?, summary = ?, failure = ?, sim_time = ? WHERE id = ?");
+    st.i64(1, static_cast<int>(state)).i64(2, end_ns).blob(3, summary).text(4, failure).real(5, sim_time).text(6, id);
+    return st.done();
+  }, Lead::kWriterThread);
 }
 
 bool Store::cancel_queued(const std::string& id, std::int64_t end_ns) {
-  std::lock_guard lk(mu_);
-  Stmt st(db_, "UPDATE runs SET state = 5, end_time_ns = ? WHERE id = ? AND state = 1");
-  st.i64(1, end_ns).text(2, id);
-  return st.done() && sqlite3_changes(db_) == 1;
+  return write([&](sqlite3* db) {
+    Stmt st(db, "UPDATE runs SET state = 5, end_time_ns = ? WHERE id = ? AND state = 1");
+    st.i64(1, end_ns).text(2, id);
+    return st.done() && sqlite3_changes(db) == 1;
+  }, Lead::kInline);
 }
 
 bool Store::read_chunks(const std::string& id, const std::function<bool(const std::string&)>& f) {
@@ -446,7 +487,8 @@ bool Store::read_chunks(const std::string& id, const std::function<bool(const st
 
 bool Store::integrity_check(std::string& detail) {
   detail.clear();
-  for (auto [db, m] : {std::pair{db_, &mu_}, std::pair{tdb_, &tmu_}}) {
+  // On the read connections: the writers go on meanwhile.
+  for (auto [db, m] : {std::pair{rdb_, &rmu_}, std::pair{trdb_, &trmu_}}) {
     std::lock_guard lk(*m);
     Stmt st(db, "PRAGMA integrity_check");
     std::string d;
@@ -458,7 +500,7 @@ bool Store::integrity_check(std::string& detail) {
 }
 
 void Store::set_error(const std::string& why) {
-  std::lock_guard lk(mu_);
+  std::lock_guard lk(emu_);
   last_error_ = why;
 }
 

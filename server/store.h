@@ -11,10 +11,12 @@
 // fsyncs every commit and survives power loss, at a cost per submit
 // (docs/service.md).
 //
-// Latency: submissions are group-committed (concurrent inserts share one
-// transaction, so one WAL append and, with --sync full, one fsync), and WAL
-// checkpoints run on a thread and connection of their own (PASSIVE: they
-// never block a writer), so no commit waits for a checkpoint's fsync.
+// Latency: writes to capture.db are group-committed: concurrent submissions
+// share one transaction, one WAL append and, with --sync full, one fsync.
+// An API thread that finds no commit in progress commits the queue itself;
+// the simulation workers' writes go through a writer thread at the API
+// threads' priority, so a preempted low-priority worker never holds a batch. WAL checkpoints run on a thread and connection of their own
+// (PASSIVE: they never block a writer), so no commit waits for their fsyncs.
 #pragma once
 
 #include <sqlite3.h>
@@ -83,45 +85,52 @@ class Store {
   bool integrity_check(std::string& detail);
 
   std::string last_error() {
-    std::lock_guard lk(mu_);
+    std::lock_guard lk(emu_);
     return last_error_;
   }
   /// Checkpoints completed by the background checkpointer (for tests).
   long checkpoints() const { return checkpoints_.load(); }
 
  private:
-  struct PendingInsert;
+  struct Write;
   Store() = default;
-  bool exec(const char* sql);
-  bool end_transaction(bool ok);
   RunRecord row(sqlite3_stmt* st);
-  void commit_batch(const std::vector<PendingInsert*>& batch);
+  /// Who may commit a batch: the calling (API) thread itself, or only the writer thread.
+  enum class Lead { kInline, kWriterThread };
+  /// Runs `op` in a group commit; true once committed.
+  bool write(std::function<bool(sqlite3*)> op, Lead lead, std::string* error = nullptr, int* code = nullptr);
+  /// Commits everything queued (wmu_ held on entry and on return).
+  void lead_batch(std::unique_lock<std::mutex>& q);
+  void writer_loop();
+  void commit_batch(const std::vector<Write*>& batch);
   void checkpoint_loop();
   static int on_wal_commit(void* self, sqlite3* db, const char* name, int pages);
 
   void set_error(const std::string& why);
 
   // capture.db holds the runs, trajectories.db their trajectory chunks.
-  sqlite3* db_ = nullptr;    ///< runs: the writer (mu_)
+  sqlite3* db_ = nullptr;    ///< runs: the writer (its thread's alone)
   sqlite3* rdb_ = nullptr;   ///< runs: reads (rmu_; WAL: never blocked by the writer)
   sqlite3* tdb_ = nullptr;   ///< trajectories: the writer (tmu_)
   sqlite3* trdb_ = nullptr;  ///< trajectories: reads (trmu_)
   sqlite3* cdb_ = nullptr;   ///< the checkpointer's (both files attached)
-  std::mutex mu_, rmu_, tmu_, trmu_;
-  std::string last_error_;
+  std::mutex rmu_, tmu_, trmu_, emu_;
+  std::string last_error_;  ///< emu_
   std::string dir_;
 
-  // Group commit: the first waiting inserter commits everyone queued behind it.
-  std::mutex gmu_;
-  std::condition_variable gcv_;
-  std::vector<PendingInsert*> pending_;
-  bool committing_ = false;
+  // The writer thread and its queue (group commit).
+  std::mutex wmu_;
+  std::condition_variable wcv_, done_cv_;
+  std::vector<Write*> pending_;
+  bool committing_ = false;  ///< a batch is being committed (by an API thread or the writer)
+  bool wstop_ = false;
+  std::thread writer_;
 
   // Background checkpoints, woken by the WAL hook.
   std::mutex cmu_;
   std::condition_variable ccv_;
   bool cstop_ = false;
-  int wal_pages_ = 0;
+  bool runs_due_ = false, traj_due_ = false;  ///< a file's WAL is past its checkpoint size
   std::atomic<long> checkpoints_{0};
   std::thread checkpointer_;
 };

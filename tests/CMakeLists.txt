@@ -45,6 +45,7 @@ set_tests_properties(deploy.manifests PROPERTIES LABELS "unit")
 
 if(CAPTURE_BUILD_SERVICE)
   capture_test(test_schema_mirror "unit" capture_server_lib)
+  capture_test(test_store "unit" capture_server_lib)
   capture_test(test_service "integration" capture_server_lib capture_health_proto)
   target_compile_definitions(test_service PRIVATE CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>")
   add_dependencies(test_service capture-server)

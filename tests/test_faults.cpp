@@ -121,6 +121,7 @@ TEST(Faults, CrashCampaignLosesAndDuplicatesNothing) {
     }
     again.stop(SIGTERM);
     EXPECT_EQ(integrity(dir + "/capture.db"), "ok");
+    EXPECT_EQ(integrity(dir + "/trajectories.db"), "ok");
   }
 }
 
