@@ -5,7 +5,7 @@ target_link_libraries(bench_step PRIVATE capture_core mujoco::mujoco benchmark::
 
 if(CAPTURE_BUILD_SERVICE)
   add_executable(capture-load load_gen.cpp)
-  target_link_libraries(capture-load PRIVATE capture_scenario capture_grpc)
+  target_link_libraries(capture-load PRIVATE capture_scenario capture_grpc capture_dds)
 endif()
 if(CAPTURE_BUILD_SERVICE)
   add_executable(capture-stream-bench stream_bench.cpp)

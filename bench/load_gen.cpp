@@ -23,6 +23,7 @@
 #include <thread>
 
 #include "capture/v1/service.grpc.pb.h"
+#include "dds/live.h"
 #include "scenario/scenario_io.h"
 
 using namespace capture;
@@ -39,6 +40,9 @@ int main(int argc, char** argv) {
   app.add_option("--duration", duration, "[s] simulated duration of each run")->check(CLI::Range(0.01, 20.0));
   app.add_option("--watch-every", watch_every, "one submission in K is watched to its end over WatchRun");
   app.add_option("--scenarios", scenarios_dir);
+  int dds_domain = -1;
+  app.add_option("--dds-reader", dds_domain,
+                 "DDS domain: also read every RunState sample the server publishes, as a dashboard would (-1: none)");
   CLI11_PARSE(app, argc, argv);
 
   std::vector<v1::Scenario> cases;
@@ -67,6 +71,35 @@ int main(int argc, char** argv) {
   std::vector<std::string> names;
   const auto t0 = clk::now();
   const auto until = t0 + std::chrono::duration<double>(seconds);
+  // A live reader, so publishing costs what it costs with a dashboard watching.
+  std::unique_ptr<dds::Participant> participant;
+  std::atomic<long> dds_samples{0};
+  std::atomic<bool> reading{true};
+  std::thread dds_thread;
+  if (dds_domain >= 0) {
+    std::string err;
+    participant = dds::Participant::create(dds_domain, "", err);
+    if (!participant) {
+      std::fprintf(stderr, "capture-load: DDS: %s\n", err.c_str());
+      return 1;
+    }
+    const dds_entity_t reader = participant->make_state_reader(dds::QosOptions{}, 1000);
+    dds_thread = std::thread([&, reader] {
+      void* buf[256];
+      dds_sample_info_t info[256];
+      while (reading) {
+        for (auto& b : buf) b = nullptr;
+        const int n = dds_take(reader, buf, info, 256, 256);
+        if (n > 0) {
+          for (int i = 0; i < n; ++i) dds_samples += info[i].valid_data ? 1 : 0;
+          dds_return_loan(reader, buf, n);
+        } else {
+          std::this_thread::sleep_for(std::chrono::milliseconds(2));
+        }
+      }
+    });
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));  // discovery
+  }
   std::vector<double> probe_ms;
   std::atomic<bool> probing{true};
   std::thread probe([&] {
@@ -174,6 +207,8 @@ int main(int argc, char** argv) {
     if (reader->Finish().ok()) ++fetched;
   }
   const double total_wall = std::chrono::duration<double>(clk::now() - t0).count();
+  reading = false;
+  if (dds_thread.joinable()) dds_thread.join();
   std::sort(submit_ms.begin(), submit_ms.end());
   std::sort(probe_ms.begin(), probe_ms.end());
   auto pct_of = [](const std::vector<double>& v, double p) {
@@ -192,6 +227,7 @@ int main(int argc, char** argv) {
     std::printf("error x%ld: %s\n", n, e.c_str());
     other += n;
   }
+  if (dds_domain >= 0) std::printf("DDS RunState samples read: %ld\n", dds_samples.load());
   std::printf("errors beyond RESOURCE_EXHAUSTED: %ld\n", other);
   return other == 0 ? 0 : 1;
 }

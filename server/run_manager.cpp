@@ -342,6 +342,14 @@ void RunManager::drain() {
   for (auto& t : workers_)
     if (t.joinable()) t.join();
   workers_.clear();
+  if (loop_totals_.runs > 0) {
+    char line[200];
+    std::snprintf(line, sizeof line,
+                  "runs ended: %ld, simulated %.1f s in %.2f s of loop CPU (%.1f sim-s per CPU-s) and %.2f s of loop wall time",
+                  loop_totals_.runs, loop_totals_.sim_s, loop_totals_.cpu_s, loop_totals_.sim_s / std::max(1e-9, loop_totals_.cpu_s),
+                  loop_totals_.wall_s);
+    info("", line);
+  }
   if (submit_latency_.count() > 0) {
     char line[200];
     std::snprintf(line, sizeof line, "submissions stored: %llu, time inside the server p50 %.3f ms, p99 %.3f ms, max %.3f ms",
@@ -415,8 +423,16 @@ void RunManager::execute(const std::shared_ptr<Active>& a) {
     a->broadcast(u);
   }
   Simulator sim(sc);
+  // The loop's own CPU time: what publishing (or anything else in the sink)
+  // costs a simulation, undisturbed by what else shares the cores.
+  timespec cpu0{}, cpu1{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &cpu0);
+  const auto wall0 = std::chrono::steady_clock::now();
   const Summary& s = sim.run(sink);
   sink.publish_last();
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &cpu1);
+  const double loop_cpu_s = static_cast<double>(cpu1.tv_sec - cpu0.tv_sec) + 1e-9 * static_cast<double>(cpu1.tv_nsec - cpu0.tv_nsec);
+  const double loop_wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
 
   if (a->interrupt && !a->cancel) {
     store_.requeue(a->id);  // checkpoint: deterministic, so a re-run gives the same result
@@ -459,8 +475,17 @@ void RunManager::execute(const std::shared_ptr<Active>& a) {
   ev->set_detail(failure);
   pub_.publish_update(u);
   a->broadcast(u);
+  {
+    std::lock_guard lk(mu_);
+    loop_totals_.sim_s += s.final_time;
+    loop_totals_.cpu_s += loop_cpu_s;
+    loop_totals_.wall_s += loop_wall_s;
+    ++loop_totals_.runs;
+  }
+  char took[96];
+  std::snprintf(took, sizeof took, " (loop %.1f ms wall, %.1f ms CPU)", loop_wall_s * 1e3, loop_cpu_s * 1e3);
   info(a->id, std::string(to_string(state)) + " at t = " + std::to_string(s.final_time) + " s, captured=" +
-                  (s.captured ? "yes" : "no") + (state == RunStateCode::kFailed ? ": " + failure : ""));
+                  (s.captured ? "yes" : "no") + took + (state == RunStateCode::kFailed ? ": " + failure : ""));
 }
 
 grpc::Status RunManager::validate(const v1::Scenario& sc, v1::ValidateScenarioResponse* out) {

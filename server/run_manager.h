@@ -107,6 +107,10 @@ class RunManager {
   std::mutex id_mu_;
   std::uint64_t id_state_;
   LatencyHistogram submit_latency_;  ///< accepted submissions, entry to reply; logged at drain
+  struct LoopTotals {
+    double sim_s = 0, cpu_s = 0, wall_s = 0;  ///< [s] simulated, loop thread CPU, loop wall
+    long runs = 0;
+  } loop_totals_;  ///< runs that ended (mu_); logged at drain
 };
 
 /// "runs/{id}" -> id; false if malformed.
