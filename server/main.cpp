@@ -29,7 +29,7 @@ int main(int argc, char** argv) {
   // to flush their TLBs: measured as kernel time in the workers and as
   // latency in the API threads. Keep such buffers on the heap, reused.
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
-  mallopt(M_TRIM_THRESHOLD, 256 << 20);
+  mallopt(M_TRIM_THRESHOLD, 16 << 20);  // free heap tops past 16 MiB still go back to the system
   CLI::App app{"capture-server: reactionless capture simulations as a service"};
   std::string listen = "127.0.0.1:50051", data_dir = "capture-data", dds_config, log_level = "info", log_format = "text",
               port_file, sync = "normal";
