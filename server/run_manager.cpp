@@ -653,16 +653,18 @@ grpc::Status RunManager::cancel(const std::string& name, v1::Run* out) {
   if (is_terminal(r->state))
     return {grpc::StatusCode::FAILED_PRECONDITION, name + " has already ended (" + to_string(r->state) + ")"};
   std::shared_ptr<Active> a;
-  bool was_queued = false;
+  bool was_queued = false, already = false;
   {
     std::lock_guard lk(mu_);
     auto it = active_.find(id);
     if (it != active_.end()) {
       a = it->second;
-      a->cancel = true;
-      if (!a->running) {
+      already = a->cancel.exchange(true);
+      if (!a->running && !already) {
+        // Out of the queue at once, but still in active_ until its final
+        // update is out: a WatchRun arriving meanwhile subscribes and gets
+        // that update, instead of reading a store that still says QUEUED.
         was_queued = true;
-        active_.erase(it);
         queue_.erase(std::remove(queue_.begin(), queue_.end(), id), queue_.end());
       }
     }
@@ -671,7 +673,6 @@ grpc::Status RunManager::cancel(const std::string& name, v1::Run* out) {
     // Not stored as cancelled: keep the run where it was, and say so.
     std::lock_guard lk(mu_);
     a->cancel = false;
-    active_[id] = a;
     queue_.push_front(id);
     cv_.notify_one();
     return {grpc::StatusCode::UNAVAILABLE, name + ": the cancellation could not be stored (" + store_.last_error() + ")"};
@@ -683,10 +684,18 @@ grpc::Status RunManager::cancel(const std::string& name, v1::Run* out) {
       pub_.publish_update(u);
       a->broadcast(u);
     }
+    std::lock_guard lk(mu_);
+    active_.erase(id);
   } else if (a) {
-    // Running: the loop stops within one step; wait briefly so the answer is final.
-    for (int i = 0; i < 500 && a->running; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(2));
-    info(id, "cancel requested while running");
+    // Running (or being cancelled by another call): the loop stops within
+    // one step; wait briefly so the answer is final.
+    auto ended = [&] {
+      const auto rr = store_.get(id);
+      return !rr || is_terminal(rr->state);
+    };
+    for (int i = 0; i < 500 && (a->running || (already && !ended())); ++i)
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    info(id, already ? "cancel requested again" : "cancel requested while running");
   }
   return get(name, out);
 }

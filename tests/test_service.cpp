@@ -421,5 +421,53 @@ TEST(Service, WatchRunStreamsSamplesAndEndsWithTheFinalUpdate) {
   EXPECT_LT(samples, 100);  // decimated, not every step
 }
 
+TEST(Service, WatchingAQueuedRunWhileItIsCancelledEndsWithTheCancellation) {
+  // One worker, held by a long paced run: every other submission stays
+  // queued. Each round submits one, then races a WatchRun against a
+  // CancelRun (and a second CancelRun); every watch must end with the
+  // final CANCELLED update, never with a stale QUEUED one.
+  test::ServerProcess srv(test::temp_dir("watchcancel"), 54, {"--workers", "1"});
+  ASSERT_TRUE(srv.start());
+  const v1::Run blocker = submit(srv, paper("paper_t1_45deg_parametric_lse", 1.0));
+  constexpr int kRounds = 30;
+  for (int round = 0; round < kRounds; ++round) {
+    const v1::Run run = submit(srv, paper("paper_t2_0deg_free_shape_lse"));
+    v1::Run::State last = v1::Run::STATE_UNSPECIFIED;
+    grpc::Status watch_status;
+    std::thread watcher([&] {
+      if (round % 3 == 1) std::this_thread::sleep_for(std::chrono::microseconds(200 * (round % 7)));
+      v1::WatchRunRequest req;
+      req.set_name(run.name());
+      grpc::ClientContext ctx;
+      ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+      auto reader = srv.stub().WatchRun(&ctx, req);
+      v1::WatchRunResponse msg;
+      while (reader->Read(&msg))
+        if (msg.has_update()) last = msg.update().state();
+      watch_status = reader->Finish();
+    });
+    auto cancel = [&] {
+      v1::CancelRunRequest req;
+      req.set_name(run.name());
+      v1::Run out;
+      auto ctx = deadline_ctx();
+      return srv.stub().CancelRun(ctx.get(), req, &out);
+    };
+    if (round % 3 == 2) std::this_thread::sleep_for(std::chrono::microseconds(150 * (round % 5)));
+    grpc::Status second;
+    std::thread again([&] { second = cancel(); });
+    const grpc::Status first = cancel();
+    again.join();
+    watcher.join();
+    EXPECT_TRUE(first.ok() || first.error_code() == grpc::StatusCode::FAILED_PRECONDITION) << first.error_message();
+    EXPECT_TRUE(second.ok() || second.error_code() == grpc::StatusCode::FAILED_PRECONDITION) << second.error_message();
+    EXPECT_TRUE(first.ok() || second.ok()) << "round " << round;
+    EXPECT_TRUE(watch_status.ok()) << round << ": " << watch_status.error_message();
+    EXPECT_EQ(last, v1::Run::CANCELLED) << "round " << round;
+    EXPECT_EQ(get(srv, run.name()).state(), v1::Run::CANCELLED) << "round " << round;
+  }
+  EXPECT_EQ(get(srv, blocker.name()).state(), v1::Run::RUNNING);  // the worker was busy throughout
+}
+
 }  // namespace
 }  // namespace capture
