@@ -17,6 +17,7 @@ class LatencyHistogram {
   static constexpr double kGrowth = 1.25;  ///< ratio of consecutive bucket edges
 
   void record(double seconds) {
+    if (!(seconds >= 0.0)) seconds = 0.0;  // NaN or negative: a clock fault, counted at zero
     const double us = seconds * 1e6;
     int b = us <= kFirstUs ? 0 : static_cast<int>(std::ceil(std::log(us / kFirstUs) / std::log(kGrowth)));
     if (b >= kBuckets) b = kBuckets - 1;

@@ -28,8 +28,9 @@ int main(int argc, char** argv) {
   // and every unmap of a multi-threaded process interrupts the other cores
   // to flush their TLBs: measured as kernel time in the workers and as
   // latency in the API threads. Keep such buffers on the heap, reused.
-  mallopt(M_MMAP_THRESHOLD, 32 << 20);
-  mallopt(M_TRIM_THRESHOLD, 16 << 20);  // free heap tops past 16 MiB still go back to the system
+  // 32 MiB is glibc's largest mmap threshold on 64-bit; free heap tops past
+  // 16 MiB still go back to the system. (A refusal is harmless: a bit slower.)
+  const bool heap_tuned = mallopt(M_MMAP_THRESHOLD, 32 << 20) == 1 && mallopt(M_TRIM_THRESHOLD, 16 << 20) == 1;
   CLI::App app{"capture-server: reactionless capture simulations as a service"};
   std::string listen = "127.0.0.1:50051", data_dir = "capture-data", dds_config, log_level = "info", log_format = "text",
               port_file, sync = "normal";
@@ -125,6 +126,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "capture-server: %s\n", err.c_str());
     return 2;
   }
+  if (!heap_tuned) warn("", "glibc refused the heap thresholds (mallopt): trajectory buffers will be mapped per run");
   // Signals go to a dedicated thread (sigwait), never interrupting a worker.
   sigset_t sigs;
   sigemptyset(&sigs);

@@ -187,11 +187,14 @@ class RunSink : public SimulationSink {
   }
 
   void on_sample(const Sample& s) override {
+    // A full chunk is stored when the next row comes, so the chunk left for
+    // Store::finish is never empty (finish fsyncs it with those before it).
+    if (rows_ == chunk_rows_) flush_chunk();
     line_.clear();
     io::append_csv_row(line_, s);
     buf_ += line_;
     buf_ += '\n';
-    if (++rows_ == chunk_rows_) flush_chunk();
+    ++rows_;
   }
 
   void on_event(const Event& e) override {
@@ -652,49 +655,65 @@ grpc::Status RunManager::cancel(const std::string& name, v1::Run* out) {
   if (!r) return {grpc::StatusCode::NOT_FOUND, name + " does not exist"};
   if (is_terminal(r->state))
     return {grpc::StatusCode::FAILED_PRECONDITION, name + " has already ended (" + to_string(r->state) + ")"};
+  auto ended = [&] {
+    const auto rr = store_.get(id);
+    return !rr || is_terminal(rr->state);
+  };
   std::shared_ptr<Active> a;
   bool was_queued = false, already = false;
-  {
-    std::lock_guard lk(mu_);
-    auto it = active_.find(id);
-    if (it != active_.end()) {
-      a = it->second;
-      already = a->cancel.exchange(true);
-      if (!a->running && !already) {
-        // Out of the queue at once, but still in active_ until its final
-        // update is out: a WatchRun arriving meanwhile subscribes and gets
-        // that update, instead of reading a store that still says QUEUED.
-        was_queued = true;
-        queue_.erase(std::remove(queue_.begin(), queue_.end(), id), queue_.end());
+  // A run is stored QUEUED a moment before it is queued in memory (submit);
+  // one that is in neither place has just ended.
+  for (int i = 0; i < 100; ++i) {
+    {
+      std::lock_guard lk(mu_);
+      auto it = active_.find(id);
+      if (it != active_.end()) {
+        a = it->second;
+        already = a->cancel.exchange(true);
+        if (!a->running && !already) {
+          // Out of the queue at once, but still in active_ until its final
+          // update is out: a WatchRun arriving meanwhile subscribes and gets
+          // that update, instead of reading a store that still says QUEUED.
+          was_queued = true;
+          queue_.erase(std::remove(queue_.begin(), queue_.end(), id), queue_.end());
+        }
+        break;
       }
     }
+    if (ended()) return {grpc::StatusCode::FAILED_PRECONDITION, name + " has already ended"};
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
+  if (!a) return {grpc::StatusCode::UNAVAILABLE, name + ": the run is not in the queue yet; retry"};
   if (was_queued && !store_.cancel_queued(id, now_ns())) {
     // Not stored as cancelled: keep the run where it was, and say so.
+    const std::string why = store_.last_error();
     std::lock_guard lk(mu_);
     a->cancel = false;
     queue_.push_front(id);
     cv_.notify_one();
-    return {grpc::StatusCode::UNAVAILABLE, name + ": the cancellation could not be stored (" + store_.last_error() + ")"};
+    return {grpc::StatusCode::UNAVAILABLE, name + ": the cancellation could not be stored (" + why + ")"};
   }
   if (was_queued) {
     info(id, "CANCELLED while queued");
+    v1::RunUpdate u;
     if (auto rr = store_.get(id)) {
-      const v1::RunUpdate u = update_of(*rr);
-      pub_.publish_update(u);
-      a->broadcast(u);
+      u = update_of(*rr);
+    } else {  // stored, but not readable back: the update says what was stored
+      u.set_run_id(id);
+      u.set_state(v1::Run::CANCELLED);
+      u.mutable_event()->set_kind("cancelled");
     }
+    pub_.publish_update(u);
+    a->broadcast(u);
     std::lock_guard lk(mu_);
     active_.erase(id);
-  } else if (a) {
-    // Running (or being cancelled by another call): the loop stops within
-    // one step; wait briefly so the answer is final.
-    auto ended = [&] {
-      const auto rr = store_.get(id);
-      return !rr || is_terminal(rr->state);
-    };
+  } else {
+    // Running, or being cancelled by another call: the loop stops within one
+    // step, the other call stores it; wait briefly so the answer is final.
     for (int i = 0; i < 500 && (a->running || (already && !ended())); ++i)
       std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    if (already && !a->running && !ended())
+      return {grpc::StatusCode::UNAVAILABLE, name + ": a concurrent cancellation did not complete; retry"};
     info(id, already ? "cancel requested again" : "cancel requested while running");
   }
   return get(name, out);

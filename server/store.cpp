@@ -122,6 +122,7 @@ std::unique_ptr<Store> Store::open(const std::string& data_dir, Sync sync, std::
   }
   std::unique_ptr<Store> s(new Store);
   s->dir_ = data_dir;
+  s->sync_ = sync;
   const std::string path = (std::filesystem::path(data_dir) / "capture.db").string();
   const std::string tpath = (std::filesystem::path(data_dir) / "trajectories.db").string();
   const std::string pragmas = std::string("PRAGMA journal_mode=WAL; PRAGMA synchronous=") +
@@ -230,7 +231,7 @@ void Store::checkpoint_loop() {
     // PASSIVE: copies what it can without waiting for (or blocking) the writer or readers.
     for (auto [due, name] : {std::pair{runs, "main"}, std::pair{traj, "traj"}}) {
       int log = 0, done = 0;
-      if (due && sqlite3_wal_checkpoint_v2(cdb_, name, SQLITE_CHECKPOINT_PASSIVE, &log, &done) == SQLITE_OK)
+      if (due && sqlite3_wal_checkpoint_v2(cdb_, name, SQLITE_CHECKPOINT_PASSIVE, &log, &done) == SQLITE_OK && done > 0)
         ++checkpoints_;
     }
     lk.lock();
@@ -270,6 +271,7 @@ bool Store::write(std::function<bool(sqlite3*)> op, Lead lead, std::string* erro
   std::unique_lock q(wmu_);
   if (wstop_) {
     w.error = "the store is closed";
+    w.code = SQLITE_MISUSE;
   } else {
     pending_.push_back(&w);
     // Leader/follower: an API thread that finds no commit in progress commits
@@ -301,7 +303,9 @@ void Store::lead_batch(std::unique_lock<std::mutex>& q) {
   for (Write* w : batch) w->done = true;
   committing_ = false;
   done_cv_.notify_all();
-  if (!pending_.empty()) wcv_.notify_one();  // what came meanwhile, if no waiter leads it
+  // What came meanwhile, if no waiter leads it; and a closing store's writer
+  // thread, which waits for this batch before it ends.
+  if (!pending_.empty() || wstop_) wcv_.notify_one();
 }
 
 void Store::writer_loop() {
@@ -314,32 +318,60 @@ void Store::writer_loop() {
 }
 
 void Store::commit_batch(const std::vector<Write*>& batch) {
+  max_batch_ = std::max(max_batch_.load(), static_cast<long>(batch.size()));
+  if (commit_delay_.count() > 0) std::this_thread::sleep_for(commit_delay_);
   auto fail = [&](Write* w, const std::string& why, int code) {
     w->ok = false;
     w->error = why;
     w->code = code;
     set_error(why);
   };
+  // Why the last statement failed. A statement that matched no row (an
+  // UPDATE guarded by the run's state) fails without an SQLite error.
+  auto why_failed = [&]() -> std::pair<std::string, int> {
+    const int code = sqlite3_errcode(db_) & 0xff;
+    if (code == SQLITE_OK || code == SQLITE_DONE || code == SQLITE_ROW)
+      return {"the run is not in the state this change needs", SQLITE_CONSTRAINT};
+    return {sqlite3_errmsg(db_), code};
+  };
   std::string err;
   // One write: autocommit. Several: one transaction, a savepoint each, so a
   // bad one (a duplicate request_id) fails alone and the rest commit.
   const bool many = batch.size() > 1;
-  if (many && !exec_on(db_, "BEGIN IMMEDIATE", err)) {
+  if (!many) {
+    if (batch[0]->op(db_)) batch[0]->ok = true;
+    else {
+      auto [why, code] = why_failed();
+      fail(batch[0], why, code);
+    }
+    return;
+  }
+  if (!exec_on(db_, "BEGIN IMMEDIATE", err)) {
     const int code = sqlite3_extended_errcode(db_) & 0xff;
     for (Write* w : batch) fail(w, err, code);
     return;
   }
-  for (Write* w : batch) {
-    if (many) exec_on(db_, "SAVEPOINT one", err);
+  for (std::size_t i = 0; i < batch.size(); ++i) {
+    Write* w = batch[i];
+    exec_on(db_, "SAVEPOINT one", err);
     if (w->op(db_)) {
       w->ok = true;
-      if (many) exec_on(db_, "RELEASE one", err);
-    } else {
-      fail(w, sqlite3_errmsg(db_), sqlite3_errcode(db_) & 0xff);
-      if (many) exec_on(db_, "ROLLBACK TO one", err), exec_on(db_, "RELEASE one", err);
+      exec_on(db_, "RELEASE one", err);
+      continue;
     }
+    auto [why, code] = why_failed();
+    fail(w, why, code);
+    // SQLITE_FULL, IOERR, NOMEM or BUSY inside a statement may roll back the
+    // whole transaction, not only the statement: then nothing of this batch
+    // is stored, and every write in it is told so.
+    if (sqlite3_get_autocommit(db_)) {
+      for (Write* o : batch)
+        if (o != w) fail(o, "rolled back with the rest of its batch: " + why, code);
+      return;
+    }
+    exec_on(db_, "ROLLBACK TO one", err);
+    exec_on(db_, "RELEASE one", err);
   }
-  if (!many) return;
   // COMMIT can fail too (a full disk shows there in WAL mode): never leave the
   // writer inside a transaction, or later "committed" writes would not be.
   if (exec_on(db_, "COMMIT", err)) return;
@@ -419,42 +451,50 @@ bool Store::mark_running(const std::string& id, std::int64_t start_ns, int attem
 }
 
 bool Store::requeue(const std::string& id) {
-  // The partial trajectory goes first: a crash in between leaves the run
-  // RUNNING, and recovery re-queues it again.
-  {
-    std::lock_guard tk(tmu_);
-    Stmt del(tdb_, "DELETE FROM chunks WHERE run_id = ?");
-    del.text(1, id);
-    if (!del.done()) {
-      set_error(sqlite3_errmsg(tdb_));
-      return false;
-    }
-  }
-  return write([&](sqlite3* db) {
-    Stmt up(db, "UPDATE runs SET state = 1 WHERE id = ? AND state IN (1, 2)");
-    up.text(1, id);
-    return up.done();
-  }, Lead::kWriterThread);
+  // The state first, and only for a run that has not ended (an ended run
+  // keeps its trajectory). A crash before the chunks are gone leaves it
+  // QUEUED with a partial trajectory, which recovery re-queues (and clears)
+  // again; re-runs overwrite chunks by index in any case.
+  if (!write([&](sqlite3* db) {
+        Stmt up(db, "UPDATE runs SET state = 1 WHERE id = ? AND state IN (1, 2)");
+        up.text(1, id);
+        return up.done() && sqlite3_changes(db) == 1;
+      }, Lead::kWriterThread))
+    return false;
+  std::lock_guard tk(tmu_);
+  Stmt del(tdb_, "DELETE FROM chunks WHERE run_id = ?");
+  del.text(1, id);
+  if (del.done()) return true;
+  set_error(sqlite3_errmsg(tdb_));
+  return false;
 }
 
-bool Store::append_chunk(const std::string& id, int index, const std::string& csv) {
+bool Store::append_chunk(const std::string& id, int index, const std::string& csv, bool durable) {
   std::lock_guard tk(tmu_);
+  // Under --sync normal the trajectory's WAL is fsynced at checkpoints only;
+  // a run's last chunk is fsynced at once (with every chunk before it, in
+  // the same WAL), because the final state that follows in capture.db must
+  // never survive a power loss that its trajectory does not.
+  const bool bump = durable && sync_ == Sync::kNormal;
+  std::string ignored;
+  if (bump) exec_on(tdb_, "PRAGMA synchronous=FULL", ignored);
   Stmt st(tdb_, "INSERT OR REPLACE INTO chunks (run_id, idx, csv) VALUES (?,?,?)");
   st.text(1, id).i64(2, index);
   // SQLITE_STATIC: `csv` outlives the statement, so the chunk is not copied first.
   sqlite3_bind_blob(st.s, 3, csv.data(), static_cast<int>(csv.size()), SQLITE_STATIC);
-  if (st.done()) return true;
-  const std::string why = sqlite3_errmsg(tdb_);
-  set_error(why);
-  return false;
+  const bool ok = st.done();
+  const std::string why = ok ? "" : sqlite3_errmsg(tdb_);
+  if (bump) exec_on(tdb_, "PRAGMA synchronous=NORMAL", ignored);
+  if (!ok) set_error(why);
+  return ok;
 }
 
 bool Store::finish(const std::string& id, RunStateCode state, std::int64_t end_ns, const std::string& summary,
                    const std::string& failure, double sim_time, int last_index, const std::string& last_chunk) {
-  // The last chunk is committed before the final state, so a run that reads
-  // as ended always has its whole trajectory; a crash in between leaves it
-  // RUNNING (re-run on restart, deterministic).
-  if (!last_chunk.empty() && !append_chunk(id, last_index, last_chunk)) return false;
+  // The last chunk is committed (and fsynced) before the final state, so a
+  // run that reads as ended always has its whole trajectory; a crash in
+  // between leaves it RUNNING (re-run on restart, deterministic).
+  if (!last_chunk.empty() && !append_chunk(id, last_index, last_chunk, /*durable=*/true)) return false;
   return write([&](sqlite3* db) {
     Stmt st(db, "UPDATE runs SET state = ?, end_time_ns = ?, summary = ?, failure = ?, sim_time = ? WHERE id = ?");
     st.i64(1, static_cast<int>(state)).i64(2, end_ns).blob(3, summary).text(4, failure).real(5, sim_time).text(6, id);

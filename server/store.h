@@ -22,6 +22,7 @@
 #include <sqlite3.h>
 
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <functional>
@@ -71,9 +72,11 @@ class Store {
   std::vector<RunRecord> unfinished();
 
   bool mark_running(const std::string& id, std::int64_t start_ns, int attempts);
-  /// Back to QUEUED with its partial trajectory removed (checkpoint for re-run).
+  /// Back to QUEUED with its partial trajectory removed (checkpoint for re-run);
+  /// false, and nothing changed, for a run that has ended.
   bool requeue(const std::string& id);
-  bool append_chunk(const std::string& id, int index, const std::string& csv);
+  /// `durable`: fsync it now even under Sync::kNormal (a run's last chunk).
+  bool append_chunk(const std::string& id, int index, const std::string& csv, bool durable = false);
   /// Final state, summary and the last chunk, in one transaction.
   bool finish(const std::string& id, RunStateCode state, std::int64_t end_ns, const std::string& summary,
               const std::string& failure, double sim_time, int last_index, const std::string& last_chunk);
@@ -88,8 +91,13 @@ class Store {
     std::lock_guard lk(emu_);
     return last_error_;
   }
-  /// Checkpoints completed by the background checkpointer (for tests).
+  /// Checkpoints that copied frames back (background checkpointer; for tests).
   long checkpoints() const { return checkpoints_.load(); }
+  /// The largest batch committed so far (group commit; for tests).
+  long max_batch() const { return max_batch_.load(); }
+  /// Test hook: every batch waits this long before it commits, so that
+  /// concurrent writers pile up behind it.
+  void set_commit_delay_for_test(std::chrono::microseconds d) { commit_delay_ = d; }
 
  private:
   struct Write;
@@ -117,12 +125,15 @@ class Store {
   std::mutex rmu_, tmu_, trmu_, emu_;
   std::string last_error_;  ///< emu_
   std::string dir_;
+  Sync sync_ = Sync::kNormal;
 
   // The writer thread and its queue (group commit).
   std::mutex wmu_;
   std::condition_variable wcv_, done_cv_;
   std::vector<Write*> pending_;
   bool committing_ = false;  ///< a batch is being committed (by an API thread or the writer)
+  std::atomic<long> max_batch_{0};
+  std::chrono::microseconds commit_delay_{0};
   bool wstop_ = false;
   std::thread writer_;
 

@@ -73,6 +73,7 @@ TEST(Store, ConcurrentInsertsAreAllCommittedOnceWithDistinctSequenceNumbers) {
     std::string err;
     auto s = Store::open(dir, Store::Sync::kNormal, err);
     ASSERT_TRUE(s) << err;
+    s->set_commit_delay_for_test(std::chrono::milliseconds(2));  // writers pile up behind each batch
     std::vector<std::thread> ts;
     std::atomic<int> failures{0};
     for (int t = 0; t < kThreads; ++t)
@@ -87,6 +88,7 @@ TEST(Store, ConcurrentInsertsAreAllCommittedOnceWithDistinctSequenceNumbers) {
       });
     for (auto& t : ts) t.join();
     EXPECT_EQ(failures.load(), 0);
+    EXPECT_GT(s->max_batch(), 1);  // the group-commit path ran, not only single autocommits
   }
   std::set<std::int64_t> distinct(seqs.begin(), seqs.end());
   EXPECT_EQ(distinct.size(), seqs.size());
@@ -108,6 +110,7 @@ TEST(Store, ADuplicateRequestIdFailsAloneInsideABatch) {
   ASSERT_TRUE(s) << err;
   // Many threads race; pairs share a request id, so one of each pair must fail
   // with a constraint error while every other insert (batched with it) commits.
+  s->set_commit_delay_for_test(std::chrono::milliseconds(20));  // the rest queue behind the first batch
   constexpr int kPairs = 24;
   std::atomic<int> ok{0}, constraint{0}, other{0};
   std::vector<std::thread> ts;
@@ -121,6 +124,7 @@ TEST(Store, ADuplicateRequestIdFailsAloneInsideABatch) {
       else ++other;
     });
   for (auto& t : ts) t.join();
+  EXPECT_GT(s->max_batch(), 2);  // duplicates met inside one transaction, in savepoints
   EXPECT_EQ(ok.load(), kPairs);
   EXPECT_EQ(constraint.load(), kPairs);
   EXPECT_EQ(other.load(), 0);
@@ -168,6 +172,10 @@ TEST(Store, TrajectoriesLiveInTheirOwnFileAndSurviveReopening) {
   ASSERT_TRUE(s->requeue("t2"));
   EXPECT_EQ(s->get("t2")->state, RunStateCode::kQueued);
   EXPECT_FALSE(s->read_chunks("t2", [](const std::string&) { return true; }));
+  // An ended run is not re-queued, and keeps its trajectory.
+  EXPECT_FALSE(s->requeue("t1"));
+  EXPECT_EQ(s->get("t1")->state, RunStateCode::kDone);
+  EXPECT_EQ(trajectory_of(*s, "t1"), expected);
   std::string detail;
   EXPECT_TRUE(s->integrity_check(detail)) << detail;
   s.reset();
@@ -238,6 +246,10 @@ TEST(Store, LargeTrajectoryWritesAreCheckpointedInTheBackground) {
   });
   EXPECT_EQ(chunks, 40);
   EXPECT_EQ(bytes, 40 * chunk.size());
+  // The frames went back into trajectories.db itself (the file grew past a
+  // checkpoint's worth), not into capture.db.
+  EXPECT_GT(fs::file_size(fs::path(dir) / "trajectories.db"), 1000u * 4096u);
+  EXPECT_LT(fs::file_size(fs::path(dir) / "capture.db"), 1000u * 4096u);
   s.reset();
   fs::remove_all(dir);
 }
