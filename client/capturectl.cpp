@@ -114,6 +114,20 @@ void print_run(const v1::Run& r) {
   std::printf("\n");
 }
 
+/// A call that names one run and answers with it (GetRun, CancelRun): prints the run.
+template <class Request>
+int print_run_call(Client& c, const std::string& id,
+                   grpc::Status (v1::CaptureService::Stub::*call)(grpc::ClientContext*, const Request&, v1::Run*)) {
+  Request req;
+  req.set_name(run_name(id));
+  v1::Run r;
+  auto ctx = c.ctx();
+  const grpc::Status st = (c.stub().*call)(ctx.get(), req, &r);
+  if (!st.ok()) return fail(st);
+  print_run(r);
+  return 0;
+}
+
 void print_sample_line(double t, const char* phase, double err_pos, double err_vel, double torque) {
   std::printf("t=%8.3f s  %-8s  err_pos=%.4e m  err_vel=%.4e m/s  reaction_torque=%+.3e N m\n", t, phase, err_pos, err_vel,
               torque);
@@ -380,16 +394,7 @@ int main(int argc, char** argv) {
     if (resp.valid()) std::printf("%s: valid\n", file.c_str());
     return resp.valid() ? 0 : 1;
   }
-  if (*status) {
-    v1::GetRunRequest req;
-    req.set_name(run_name(id));
-    v1::Run r;
-    auto ctx = c.ctx();
-    const grpc::Status st = c.stub().GetRun(ctx.get(), req, &r);
-    if (!st.ok()) return fail(st);
-    print_run(r);
-    return 0;
-  }
+  if (*status) return print_run_call<v1::GetRunRequest>(c, id, &v1::CaptureService::Stub::GetRun);
   if (*list) {
     v1::ListRunsRequest req;
     if (!state_filter.empty()) {
@@ -410,16 +415,7 @@ int main(int argc, char** argv) {
     } while (!req.page_token().empty());
     return 0;
   }
-  if (*cancel) {
-    v1::CancelRunRequest req;
-    req.set_name(run_name(id));
-    v1::Run r;
-    auto ctx = c.ctx();
-    const grpc::Status st = c.stub().CancelRun(ctx.get(), req, &r);
-    if (!st.ok()) return fail(st);
-    print_run(r);
-    return 0;
-  }
+  if (*cancel) return print_run_call<v1::CancelRunRequest>(c, id, &v1::CaptureService::Stub::CancelRun);
   if (*wait) return cmd_wait(c, id, wait_timeout);
   if (*watchc) return use_grpc ? watch_grpc(c, id) : watch_dds(c, id);
   if (*fetch) return cmd_fetch(c, id, out);

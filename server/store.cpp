@@ -408,20 +408,18 @@ bool Store::insert(RunRecord& r, std::string& error, int& code) {
       Lead::kInline, &error, &code);
 }
 
-std::optional<RunRecord> Store::get(const std::string& id) {
+std::optional<RunRecord> Store::get_where(const char* unique_column, const std::string& value) {
   std::lock_guard lk(rmu_);
-  Stmt st(rdb_, std::string("SELECT ") + kColumns + " FROM runs WHERE id = ?");
-  st.text(1, id);
+  Stmt st(rdb_, std::string("SELECT ") + kColumns + " FROM runs WHERE " + unique_column + " = ?");
+  st.text(1, value);
   if (st.step() != SQLITE_ROW) return std::nullopt;
   return row(st.s);
 }
 
+std::optional<RunRecord> Store::get(const std::string& id) { return get_where("id", id); }
+
 std::optional<RunRecord> Store::find_by_request_id(const std::string& request_id) {
-  std::lock_guard lk(rmu_);
-  Stmt st(rdb_, std::string("SELECT ") + kColumns + " FROM runs WHERE request_id = ?");
-  st.text(1, request_id);
-  if (st.step() != SQLITE_ROW) return std::nullopt;
-  return row(st.s);
+  return get_where("request_id", request_id);
 }
 
 std::vector<RunRecord> Store::list(int state, std::int64_t before_seq, int limit) {

@@ -103,6 +103,8 @@ class Store {
   struct Write;
   Store() = default;
   RunRecord row(sqlite3_stmt* st);
+  /// The run whose `unique_column` (a constant: "id", "request_id") equals `value`.
+  std::optional<RunRecord> get_where(const char* unique_column, const std::string& value);
   /// Who may commit a batch: the calling (API) thread itself, or only the writer thread.
   enum class Lead { kInline, kWriterThread };
   /// Runs `op` in a group commit; true once committed.
