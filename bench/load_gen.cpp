@@ -69,6 +69,7 @@ int main(int argc, char** argv) {
   std::map<std::string, long> errors;
   std::atomic<long> exhausted{0}, submitted{0}, fetched{0}, watched{0};
   std::vector<std::string> names;
+  std::string probe_run;  ///< the first run stored: the reference GetRun reads it
   const auto t0 = clk::now();
   const auto until = t0 + std::chrono::duration<double>(seconds);
   // A live reader, so publishing costs what it costs with a dashboard watching.
@@ -108,7 +109,7 @@ int main(int argc, char** argv) {
     while (probing && name.empty()) {
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
       std::lock_guard lk(mu);
-      if (!names.empty()) name = names.front();
+      name = probe_run;
     }
     while (probing) {
       v1::GetRunRequest g;
@@ -150,7 +151,7 @@ int main(int argc, char** argv) {
           mine.push_back(run.name());
           std::lock_guard lk(mu);
           submit_ms.push_back(ms);
-          if (names.empty()) names.push_back(run.name());  // the probe's run
+          if (probe_run.empty()) probe_run = run.name();
         } else if (st.error_code() == grpc::StatusCode::RESOURCE_EXHAUSTED) {
           ++exhausted;
           const double jitter = std::uniform_real_distribution<double>(0.5, 1.5)(rng);
@@ -185,7 +186,6 @@ int main(int argc, char** argv) {
   auto stub = v1::CaptureService::NewStub(channel);
   long done = 0;
   double sim_seconds = 0;
-  if (!names.empty()) names.erase(names.begin());  // the probe's run is in the list twice
   for (const auto& n : names) {
     v1::Run r;
     for (;;) {

@@ -15,8 +15,9 @@
 // share one transaction, one WAL append and, with --sync full, one fsync.
 // An API thread that finds no commit in progress commits the queue itself;
 // the simulation workers' writes go through a writer thread at the API
-// threads' priority, so a preempted low-priority worker never holds a batch. WAL checkpoints run on a thread and connection of their own
-// (PASSIVE: they never block a writer), so no commit waits for their fsyncs.
+// threads' priority, so a preempted low-priority worker never holds a batch.
+// WAL checkpoints run on a thread and connection of their own (PASSIVE: they
+// never block a writer), so no commit waits for their fsyncs.
 #pragma once
 
 #include <sqlite3.h>
@@ -77,7 +78,8 @@ class Store {
   bool requeue(const std::string& id);
   /// `durable`: fsync it now even under Sync::kNormal (a run's last chunk).
   bool append_chunk(const std::string& id, int index, const std::string& csv, bool durable = false);
-  /// Final state, summary and the last chunk, in one transaction.
+  /// The last chunk (committed and fsynced first, in trajectories.db), then
+  /// the final state and summary: an ended run always has its whole trajectory.
   bool finish(const std::string& id, RunStateCode state, std::int64_t end_ns, const std::string& summary,
               const std::string& failure, double sim_time, int last_index, const std::string& last_chunk);
   /// Cancels a run that has not started; false if it is not QUEUED.
