@@ -1,11 +1,8 @@
 # server/: capture-server (gRPC service, run queue + workers, SQLite store, DDS publisher).
 find_package(SQLite3 REQUIRED)
 find_package(spdlog REQUIRED)
-add_library(capture_auth STATIC auth.cpp)
-target_include_directories(capture_auth PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(capture_auth PUBLIC gRPC::grpc++)
 add_library(capture_server_lib STATIC store.cpp run_manager.cpp service.cpp dds_publisher.cpp log.cpp)
-target_link_libraries(capture_server_lib PUBLIC capture_scenario capture_grpc capture_dds capture_auth SQLite::SQLite3 spdlog::spdlog)
+target_link_libraries(capture_server_lib PUBLIC capture_scenario capture_grpc capture_dds capture_auth_grpc capture_net SQLite::SQLite3 spdlog::spdlog)
 add_executable(capture-server main.cpp)
 target_link_libraries(capture-server PRIVATE capture_server_lib gRPC::grpc++_reflection)
 install(TARGETS capture-server)

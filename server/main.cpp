@@ -16,6 +16,7 @@
 #include <thread>
 
 #include "dds/live.h"
+#include "net/address.h"
 #include "server/log.h"
 #include "server/service.h"
 
@@ -104,10 +105,13 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "capture-server: --tls-client-ca needs --tls-cert and --tls-key\n");
     return 2;
   }
-  const std::string listen_host = listen.substr(0, listen.rfind(':'));
-  const bool loopback = listen_host == "127.0.0.1" || listen_host == "localhost" || listen_host == "[::1]" ||
-                        listen_host == "::1" || listen_host.rfind("127.", 0) == 0;
-  if (!loopback && tls_cert.empty() && !insecure) {
+  net::Address listen_addr, health_addr;
+  if (!net::parse_address(listen, "--listen", listen_addr, err) ||
+      (!health_listen.empty() && !net::parse_address(health_listen, "--health-listen", health_addr, err))) {
+    std::fprintf(stderr, "capture-server: %s\n", err.c_str());
+    return 2;
+  }
+  if (!listen_addr.loopback && tls_cert.empty() && !insecure) {
     std::fprintf(stderr,
                  "capture-server: refusing plaintext gRPC on non-loopback address %s: give --tls-cert/--tls-key, "
                  "or --insecure to accept the risk\n",
@@ -180,18 +184,18 @@ int main(int argc, char** argv) {
   if (!health_listen.empty()) {
     grpc::ServerBuilder pb;
     int probe_port = 0;
-    pb.AddListeningPort(health_listen, grpc::InsecureServerCredentials(), &probe_port);
+    pb.AddListeningPort(health_addr.str(), grpc::InsecureServerCredentials(), &probe_port);
     probe = pb.BuildAndStart();
     if (!probe || probe_port == 0) {
       error("", "cannot listen on --health-listen " + health_listen);
       return 1;
     }
-    info("", "health probes on " + health_listen.substr(0, health_listen.rfind(':')) + ":" + std::to_string(probe_port));
+    info("", "health probes on " + health_addr.str(probe_port));
   }
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
   int port = 0;
-  builder.AddListeningPort(listen, creds, &port);
+  builder.AddListeningPort(listen_addr.str(), creds, &port);
   builder.RegisterService(&service);
   builder.SetMaxReceiveMessageSize(4 << 20);
   builder.SetMaxSendMessageSize(4 << 20);
@@ -219,8 +223,7 @@ int main(int argc, char** argv) {
     }
   };
   set_serving(true);
-  const std::string host = listen.substr(0, listen.rfind(':'));
-  const std::string bound = host + ":" + std::to_string(port);
+  const std::string bound = listen_addr.str(port);
   if (!port_file.empty()) {
     const std::string tmp = port_file + ".tmp";
     std::ofstream(tmp) << bound << "\n";

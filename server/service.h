@@ -2,7 +2,7 @@
 #pragma once
 
 #include "capture/v1/service.grpc.pb.h"
-#include "server/auth.h"
+#include "auth/grpc_auth.h"
 #include "server/run_manager.h"
 
 namespace capture::server {

@@ -1,12 +1,19 @@
 // capture dashboard: plain JS, no external assets. Data arrive as
 // Server-Sent Events from capture-dashboard, which reads the DDS topics.
+// Every string from the stream or the API is text, never markup: the DOM is
+// built with createElement and textContent, never innerHTML (and the
+// dashboard's Content-Security-Policy forbids inline script).
 "use strict";
 const runs = new Map();          // id -> {state, scenario, captured, ...}
 const params = new URLSearchParams(location.search);
 let selected = params.get("run");
-// With a token (non-loopback dashboards), every request carries it.
-const token = params.get("token");
-const withToken = url => token ? url + (url.includes("?") ? "&" : "?") + "token=" + encodeURIComponent(token) : url;
+// With tokens, the page was opened as /?token=...: the dashboard answered with an
+// HttpOnly cookie that every later request (app.js, /api, /events) carries.
+// The token leaves the address bar (history, screenshots).
+if (params.has("token")) {
+  params.delete("token");
+  history.replaceState(null, "", "?" + params.toString());
+}
 let geometry = null;             // {mount:[x,y], lengths:[...]} of the selected run
 const torque = [], error = [], eePath = [];
 let lastSample = null;
@@ -15,13 +22,18 @@ function el(id) { return document.getElementById(id); }
 
 function renderRuns() {
   const body = el("runs");
-  body.innerHTML = "";
+  body.replaceChildren();
   [...runs.values()].sort((a, b) => (b.seq || 0) - (a.seq || 0)).forEach(r => {
     const tr = document.createElement("tr");
     tr.className = "run" + (r.id === selected ? " selected" : "");
     tr.dataset.id = r.id;
-    tr.innerHTML = `<td>${r.id.slice(0, 8)}</td><td>${r.scenario || ""}</td>` +
-      `<td class="state-${r.state}">${r.state}</td><td>${r.captured ? "yes" : ""}</td>`;
+    for (const [text, cls] of [[String(r.id).slice(0, 8)], [r.scenario || ""], [r.state, "state-" + r.state],
+                               [r.captured ? "yes" : ""]]) {
+      const td = document.createElement("td");
+      td.textContent = text;
+      if (cls) td.className = cls;
+      tr.appendChild(td);
+    }
     tr.onclick = () => select(r.id);
     body.appendChild(tr);
   });
@@ -32,11 +44,11 @@ async function select(id) {
   torque.length = 0; error.length = 0; eePath.length = 0; lastSample = null; geometry = null;
   el("torque").dataset.points = "0"; el("error").dataset.points = "0"; el("arm").dataset.frames = "0";
   el("summary-text").textContent = "the run has not ended"; el("summary-text").dataset.final = "false";
-  history.replaceState(null, "", "?run=" + id + (token ? "&token=" + encodeURIComponent(token) : ""));
+  history.replaceState(null, "", "?run=" + encodeURIComponent(id));
   renderRuns();
   el("title").textContent = "runs/" + id;
   try {
-    const r = await (await fetch(withToken("/api/runs/" + id))).json();
+    const r = await (await fetch("/api/runs/" + encodeURIComponent(id))).json();
     geometry = r.geometry || null;
     (r.history || []).forEach(p => { torque.push([p[0], p[1]]); error.push([p[0], p[2]]); eePath.push([p[3], p[4]]); });
     if (r.last) onSample(r.last);
@@ -64,7 +76,7 @@ let fetchingGeometry = false;
 async function ensureGeometry(id) {
   if (geometry || fetchingGeometry) return;
   fetchingGeometry = true;
-  try { const r = await (await fetch(withToken("/api/runs/" + id))).json(); if (id === selected) geometry = r.geometry || null; }
+  try { const r = await (await fetch("/api/runs/" + encodeURIComponent(id))).json(); if (id === selected) geometry = r.geometry || null; }
   catch (e) { } finally { fetchingGeometry = false; }
 }
 
@@ -142,12 +154,12 @@ function draw() {
 // reconnects): the latest update of the selected run, from the dashboard's state.
 async function refresh() {
   if (!selected || el("summary-text").dataset.final === "true") return;
-  try { const r = await (await fetch(withToken("/api/runs/" + selected))).json(); if (r.update) onUpdate(r.update); }
+  try { const r = await (await fetch("/api/runs/" + encodeURIComponent(selected))).json(); if (r.update) onUpdate(r.update); }
   catch (e) { }
 }
 
 function connect() {
-  const es = new EventSource(withToken("/events"));
+  const es = new EventSource("/events");
   es.onopen = () => { el("conn").textContent = "(connected)"; refresh(); };
   es.onerror = () => { el("conn").textContent = "(reconnecting...)"; };
   es.addEventListener("run", e => onUpdate(JSON.parse(e.data)));
@@ -155,7 +167,7 @@ function connect() {
 }
 
 (async () => {
-  try { (await (await fetch(withToken("/api/runs"))).json()).forEach(r => runs.set(r.id, r)); } catch (e) { }
+  try { (await (await fetch("/api/runs")).json()).forEach(r => runs.set(r.id, r)); } catch (e) { }
   renderRuns();
   if (selected) await select(selected);
   connect();

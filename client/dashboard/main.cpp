@@ -15,37 +15,27 @@
 #include <map>
 #include <mutex>
 #include <fstream>
+#include <optional>
+#include <set>
 #include <thread>
 
+#include "auth/tokens.h"
 #include "capture/v1/service.grpc.pb.h"
+#include "client/dashboard/view_json.h"
 #include "dashboard_assets.h"
 #include "dds/live.h"
+#include "net/address.h"
 #include "scenario/scenario_io.h"
-#include "server/auth.h"
 
 // Last: httplib pulls in <resolv.h>, whose macros collide with Eigen names.
-#include <httplib.h>
+#include "client/dashboard/http_guard.h"
 
 using namespace capture;
+using namespace capture::dashboard;
 
 namespace {
 
-std::string esc(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    if (c == '"' || c == '\\') o += '\\', o += c;
-    else if (static_cast<unsigned char>(c) < 0x20) o += ' ';
-    else o += c;
-  }
-  return o;
-}
-
-std::string num(double v) {
-  if (!std::isfinite(v)) return "null";
-  std::string s;
-  io::append_double(s, v);
-  return s;
-}
+using Clock = std::chrono::steady_clock;
 
 const char* state_name(capture_v1_RunStateKind k) {
   switch (k) {
@@ -62,16 +52,29 @@ const char* phase_name(capture_v1_Phase p) {
   return p == capture_v1_APPROACH ? "APPROACH" : p == capture_v1_HOLD ? "HOLD" : p == capture_v1_CAPTURED ? "CAPTURED" : "-";
 }
 
+/// What the dashboard keeps of a run, bounded (kMaxRuns runs, kHistory points each).
+constexpr std::size_t kMaxRuns = 256;
+constexpr std::size_t kHistory = 3000;
+/// Lookups of runs the dashboard has not seen (GET /api/runs/<id>): a GetRun
+/// each, at most kLookupBurst at once and kLookupsPerSecond on average; a
+/// NOT_FOUND is remembered for kNegativeTtl (kNegativeMax ids) and never stored.
+constexpr double kLookupsPerSecond = 10;
+constexpr double kLookupBurst = 20;
+constexpr std::size_t kNegativeMax = 1024;
+constexpr auto kNegativeTtl = std::chrono::seconds(30);
+/// A known run without geometry (GetRun failed) is retried at most this often.
+constexpr auto kGeometryRetry = std::chrono::seconds(2);
+
 struct RunView {
-  std::string id, scenario, state = "UNKNOWN", failure, geometry, update_json, last_json;
-  bool captured = false;
-  double capture_time = 0, max_torque = 0, drift = 0;
-  long seq = 0;
-  std::deque<std::array<double, 5>> history;  ///< t, reaction torque, err_pos, ee_x, ee_y
+  RunSummary sum;
+  std::string geometry, update_json, last_json;
+  bool ended = false;
+  std::deque<HistoryPoint> history;
   double last_push_t = -1e9;
+  Clock::time_point geometry_tried{};
 };
 
-/// Server-Sent Events fan-out with a bounded queue per page.
+/// Server-Sent Events fan-out with a bounded queue per page and a bounded number of pages.
 class Hub {
  public:
   struct Client {
@@ -79,9 +82,12 @@ class Hub {
     std::condition_variable cv;
     std::deque<std::string> q;
   };
+  explicit Hub(std::size_t max_clients) : max_(max_clients) {}
+  /// nullptr when max_clients pages are already subscribed.
   std::shared_ptr<Client> join() {
-    auto c = std::make_shared<Client>();
     std::lock_guard lk(mu_);
+    if (clients_.size() >= max_) return nullptr;
+    auto c = std::make_shared<Client>();
     clients_.push_back(c);
     return c;
   }
@@ -100,13 +106,21 @@ class Hub {
   }
 
  private:
+  std::size_t max_;
   std::mutex mu_;
   std::vector<std::shared_ptr<Client>> clients_;
 };
 
+/// An HTTP answer: status and JSON body.
+struct Answer {
+  int status = 200;
+  std::string body;
+};
+
 class Dashboard {
  public:
-  Dashboard(std::string server, std::string token) : server_(std::move(server)), token_(std::move(token)) {
+  Dashboard(std::string server, std::string token, std::size_t max_streams)
+      : hub(max_streams), server_(std::move(server)), token_(std::move(token)) {
     if (!server_.empty())
       stub_ = v1::CaptureService::NewStub(grpc::CreateChannel(server_, grpc::InsecureChannelCredentials()));
   }
@@ -118,15 +132,19 @@ class Dashboard {
       std::lock_guard lk(mu_);
       RunView& r = view(s.run_id);
       r.history.push_back({s.t, s.reaction[0], s.err_pos, s.ee_position[0], s.ee_position[1]});
-      if (r.history.size() > 3000) r.history.pop_front();
-      std::string q = "[";
-      for (uint32_t i = 0; i < s.q._length; ++i) q += (i ? "," : "") + num(s.q._buffer[i]);
-      q += "]";
-      r.last_json = "{\"id\":\"" + esc(s.run_id) + "\",\"t\":" + num(s.t) + ",\"phase\":\"" + phase_name(s.phase) +
-                    "\",\"base\":[" + num(s.base_pose[0]) + "," + num(s.base_pose[1]) + "," + num(s.base_pose[2]) +
-                    "],\"q\":" + q + ",\"ee\":[" + num(s.ee_position[0]) + "," + num(s.ee_position[1]) + "],\"target\":[" +
-                    num(s.target_position[0]) + "," + num(s.target_position[1]) + "],\"reaction_torque\":" +
-                    num(s.reaction[0]) + ",\"err_pos\":" + num(s.err_pos) + ",\"err_vel\":" + num(s.err_vel) + "}";
+      if (r.history.size() > kHistory) r.history.pop_front();
+      dashboard::Sample m;
+      m.id = s.run_id;
+      m.phase = phase_name(s.phase);
+      m.t_s = s.t;
+      m.base = {s.base_pose[0], s.base_pose[1], s.base_pose[2]};
+      m.q_rad.assign(s.q._buffer, s.q._buffer + s.q._length);
+      m.ee_m = {s.ee_position[0], s.ee_position[1]};
+      m.target_m = {s.target_position[0], s.target_position[1]};
+      m.reaction_torque_Nm = s.reaction[0];
+      m.err_pos_m = s.err_pos;
+      m.err_vel_mps = s.err_vel;
+      r.last_json = sample_json(m);
       json = r.last_json;
       if (s.t - r.last_push_t < 0.04 && s.phase != capture_v1_CAPTURED) return;  // pages get <= 25 Hz per run
       r.last_push_t = s.t;
@@ -139,13 +157,14 @@ class Dashboard {
     {
       std::lock_guard lk(mu_);
       RunView& r = view(e.run_id);
-      r.state = state_name(e.state);
-      r.captured = e.captured;
-      r.capture_time = e.capture_time;
-      r.max_torque = e.max_abs_reaction_torque;
-      r.drift = e.base_attitude_drift;
-      r.failure = e.failure;
-      r.update_json = update_json(r, e.kind);
+      r.sum.state = state_name(e.state);
+      r.ended = e.state == capture_v1_DONE || e.state == capture_v1_FAILED || e.state == capture_v1_CANCELLED;
+      r.sum.captured = e.captured;
+      r.sum.capture_time_s = e.capture_time;
+      r.sum.max_abs_reaction_torque_Nm = e.max_abs_reaction_torque;
+      r.sum.base_attitude_drift_rad = e.base_attitude_drift;
+      r.sum.failure = e.failure;
+      r.update_json = update_json(r.sum, e.kind);
       json = r.update_json;
     }
     hub.send("run", json);
@@ -156,67 +175,112 @@ class Dashboard {
     std::string o = "[";
     bool first = true;
     for (auto& [id, r] : runs_) {
-      o += (first ? "" : ",") + (r.update_json.empty() ? update_json(r, "") : r.update_json);
+      o += (first ? "" : ",") + (r.update_json.empty() ? update_json(r.sum, "") : r.update_json);
       first = false;
     }
     return o + "]";
   }
 
+  std::size_t table_size() {
+    std::lock_guard lk(mu_);
+    return runs_.size();
+  }
+
   /// One run: its latest update, its last sample, the history and the arm geometry.
-  std::string run_json(const std::string& id) {
-    std::string geometry, scenario;
+  /// A run this dashboard has not seen enters the table only if the server knows it.
+  Answer run_json(const std::string& id) {
+    bool known, fetch = false;
     {
       std::lock_guard lk(mu_);
       auto it = runs_.find(id);
-      if (it != runs_.end()) geometry = it->second.geometry;
+      known = it != runs_.end();
+      if (known) {
+        RunView& r = it->second;
+        fetch = r.geometry.empty() && stub_ && Clock::now() - r.geometry_tried > kGeometryRetry && take_lookup();
+        if (fetch) r.geometry_tried = Clock::now();
+      } else {
+        if (!stub_) return {404, "{\"error\":\"unknown run\"}"};
+        if (negative(id)) return {404, "{\"error\":\"unknown run\"}"};
+        if (!take_lookup()) return {429, "{\"error\":\"too many lookups of unknown runs; retry later\"}"};
+        fetch = true;
+      }
     }
-    if (geometry.empty() && stub_) fetch_geometry(id, geometry, scenario);
+    std::string geometry, scenario;
+    grpc::StatusCode code = grpc::StatusCode::OK;
+    if (fetch) code = fetch_geometry(id, geometry, scenario);
     std::lock_guard lk(mu_);
+    if (runs_.find(id) == runs_.end()) {
+      if (code == grpc::StatusCode::NOT_FOUND) {
+        remember_negative(id);
+        return {404, "{\"error\":\"unknown run\"}"};
+      }
+      if (code != grpc::StatusCode::OK) return {502, "{\"error\":\"capture-server did not answer\"}"};
+    }
     RunView& r = view(id);
     if (!geometry.empty()) r.geometry = geometry;
-    if (!scenario.empty() && r.scenario != scenario) {
-      r.scenario = scenario;
-      if (!r.update_json.empty()) r.update_json = update_json(r, "");
+    if (!scenario.empty() && r.sum.scenario != scenario) {
+      r.sum.scenario = scenario;
+      if (!r.update_json.empty()) r.update_json = update_json(r.sum, "");
     }
-    std::string h = "[";
-    for (std::size_t i = 0; i < r.history.size(); ++i) {
-      const auto& p = r.history[i];
-      h += (i ? ",[" : "[") + num(p[0]) + "," + num(p[1]) + "," + num(p[2]) + "," + num(p[3]) + "," + num(p[4]) + "]";
-    }
-    h += "]";
-    return "{\"id\":\"" + esc(id) + "\",\"geometry\":" + (r.geometry.empty() ? "null" : r.geometry) + ",\"update\":" +
-           (r.update_json.empty() ? "null" : r.update_json) + ",\"last\":" + (r.last_json.empty() ? "null" : r.last_json) +
-           ",\"history\":" + h + "}";
+    return {200, dashboard::run_json(id, r.geometry, r.update_json, r.last_json, r.history)};
   }
 
  private:
+  /// The run's entry, created if new; past kMaxRuns the oldest ended run goes (else the oldest).
   RunView& view(const std::string& id) {
     auto [it, inserted] = runs_.try_emplace(id);
     if (inserted) {
-      it->second.id = id;
-      it->second.seq = ++seq_;
+      it->second.sum.id = id;
+      it->second.sum.seq = ++seq_;
+      if (runs_.size() > kMaxRuns) evict_one(id);
     }
     return it->second;
   }
-  std::string update_json(const RunView& r, const std::string& kind) {
-    return "{\"id\":\"" + esc(r.id) + "\",\"seq\":" + std::to_string(r.seq) + ",\"scenario\":\"" + esc(r.scenario) +
-           "\",\"state\":\"" + r.state + "\",\"kind\":\"" + esc(kind) + "\",\"captured\":" + (r.captured ? "true" : "false") +
-           ",\"capture_time\":" + num(r.capture_time) + ",\"max_abs_reaction_torque\":" + num(r.max_torque) +
-           ",\"base_attitude_drift\":" + num(r.drift) + ",\"failure\":\"" + esc(r.failure) + "\"}";
+  void evict_one(const std::string& keep) {
+    auto victim = runs_.end();
+    for (auto i = runs_.begin(); i != runs_.end(); ++i) {
+      if (i->first == keep) continue;
+      const bool better = victim == runs_.end() || (i->second.ended && !victim->second.ended) ||
+                          (i->second.ended == victim->second.ended && i->second.sum.seq < victim->second.sum.seq);
+      if (better) victim = i;
+    }
+    if (victim != runs_.end()) runs_.erase(victim);
   }
-  void fetch_geometry(const std::string& id, std::string& geometry, std::string& scenario) {
+  /// Token bucket for GetRun calls made on behalf of pages.
+  bool take_lookup() {
+    const auto now = Clock::now();
+    bucket_ = std::min(kLookupBurst, bucket_ + kLookupsPerSecond * std::chrono::duration<double>(now - bucket_at_).count());
+    bucket_at_ = now;
+    if (bucket_ < 1) return false;
+    bucket_ -= 1;
+    return true;
+  }
+  bool negative(const std::string& id) {
+    auto it = negative_.find(id);
+    return it != negative_.end() && Clock::now() - it->second < kNegativeTtl;
+  }
+  void remember_negative(const std::string& id) {
+    if (negative_.insert_or_assign(id, Clock::now()).second) negative_order_.push_back(id);
+    while (negative_order_.size() > kNegativeMax) {
+      negative_.erase(negative_order_.front());
+      negative_order_.pop_front();
+    }
+  }
+  grpc::StatusCode fetch_geometry(const std::string& id, std::string& geometry, std::string& scenario) {
     grpc::ClientContext ctx;
     ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(2));
     if (!token_.empty()) ctx.AddMetadata("authorization", "Bearer " + token_);
     v1::GetRunRequest req;
     req.set_name("runs/" + id);
     v1::Run run;
-    if (!stub_->GetRun(&ctx, req, &run).ok()) return;
+    const grpc::Status st = stub_->GetRun(&ctx, req, &run);
+    if (!st.ok()) return st.error_code();
     const auto& rb = run.scenario().robot();
-    geometry = "{\"mount\":[" + num(rb.base().mount().x()) + "," + num(rb.base().mount().y()) + "],\"lengths\":[";
-    for (int i = 0; i < rb.links_size(); ++i) geometry += (i ? "," : "") + num(rb.links(i).length());
-    geometry += "]}";
+    std::vector<double> lengths;
+    for (int i = 0; i < rb.links_size(); ++i) lengths.push_back(rb.links(i).length());
+    geometry = geometry_json(rb.base().mount().x(), rb.base().mount().y(), lengths);
     scenario = run.scenario_name();
+    return grpc::StatusCode::OK;
   }
 
   std::string server_, token_;
@@ -224,7 +288,57 @@ class Dashboard {
   std::mutex mu_;
   std::map<std::string, RunView> runs_;
   long seq_ = 0;
+  double bucket_ = kLookupBurst;
+  Clock::time_point bucket_at_ = Clock::now();
+  std::map<std::string, Clock::time_point> negative_;
+  std::deque<std::string> negative_order_;
 };
+
+constexpr const char* kTokenCookie = "capture_token";
+
+/// Percent-encoding for a cookie value (tokens are any non-space text).
+std::string cookie_encode(const std::string& s) {
+  static const char* hex = "0123456789ABCDEF";
+  std::string o;
+  for (unsigned char c : s) {
+    if (std::isalnum(c) || c == '-' || c == '_' || c == '.' || c == '~') o += static_cast<char>(c);
+    else o += '%', o += hex[c >> 4], o += hex[c & 15];
+  }
+  return o;
+}
+
+/// The value of cookie `name` in a Cookie header, percent-decoded ("" if absent).
+std::string cookie_value(const std::string& header, const std::string& name) {
+  std::size_t pos = 0;
+  while (pos < header.size()) {
+    std::size_t end = header.find(';', pos);
+    if (end == std::string::npos) end = header.size();
+    std::string part = header.substr(pos, end - pos);
+    pos = end + 1;
+    const auto b = part.find_first_not_of(' ');
+    if (b == std::string::npos) continue;
+    part = part.substr(b);
+    if (part.compare(0, name.size() + 1, name + "=") != 0) continue;
+    const std::string v = part.substr(name.size() + 1);
+    std::string o;
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      if (v[i] == '%' && i + 2 < v.size() && std::isxdigit(static_cast<unsigned char>(v[i + 1])) &&
+          std::isxdigit(static_cast<unsigned char>(v[i + 2]))) {
+        o += static_cast<char>(std::stoi(v.substr(i + 1, 2), nullptr, 16));
+        i += 2;
+      } else {
+        o += v[i];
+      }
+    }
+    return o;
+  }
+  return "";
+}
+
+std::string lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
 
 std::atomic<bool> g_stop{false};
 
@@ -234,7 +348,8 @@ int main(int argc, char** argv) {
   CLI::App app{"capture-dashboard: a live web view of capture runs, fed by DDS"};
   std::string listen = "127.0.0.1:8080", dds_config, server = "127.0.0.1:50051", port_file;
   int domain = 0;
-  app.add_option("--listen", listen, "HTTP address (loopback by default)")->capture_default_str();
+  app.add_option("--listen", listen, "HTTP address, host:port or [v6]:port (loopback by default; port 0 picks one)")
+      ->capture_default_str();
   app.add_option("--dds-domain", domain, "DDS domain of the server")->check(CLI::Range(0, 230))->capture_default_str();
   app.add_option("--dds-config", dds_config, "Cyclone DDS XML config (default: loopback only)");
   app.add_option("--server", server, "capture-server, for run geometry and names ('' to skip)")->capture_default_str();
@@ -242,25 +357,41 @@ int main(int argc, char** argv) {
   std::string tokens_file, token;
   app.add_option("--tokens", tokens_file, "tokens file (as capture-server's): pages need a viewer token or better");
   app.add_option("--server-token", token, "bearer token for GetRun on capture-server (env CAPTURE_TOKEN)");
+  HttpLimits limits;
+  std::size_t max_streams = 32;
+  app.add_option("--max-connections", limits.connections, "HTTP connections served at once; past it 503")
+      ->check(CLI::Range(4, 4096))->capture_default_str();
+  app.add_option("--max-streams", max_streams, "live pages (/events) at once; past it 503 (at most half the connections)")
+      ->check(CLI::Range(1, 2048))->capture_default_str();
+  double head_timeout_s = 5;
+  app.add_option("--head-timeout", head_timeout_s, "[s] a request's line and headers must arrive within this")
+      ->check(CLI::Range(0.1, 60.0))->capture_default_str();
   CLI11_PARSE(app, argc, argv);
+  limits.head_timeout = std::chrono::milliseconds(static_cast<long>(head_timeout_s * 1000));
+  if (max_streams > limits.connections / 2) {
+    std::fprintf(stderr, "capture-dashboard: --max-streams %zu must be at most half of --max-connections %zu "
+                 "(the rest serve the page, the API and /healthz)\n", max_streams, limits.connections);
+    return 2;
+  }
   if (token.empty())
     if (const char* env = std::getenv("CAPTURE_TOKEN")) token = env;
-  std::unique_ptr<server::Auth> auth = std::make_unique<server::Auth>();
-  {
-    std::string e;
-    if (!tokens_file.empty() && !(auth = server::Auth::load(tokens_file, e))) {
-      std::fprintf(stderr, "capture-dashboard: %s\n", e.c_str());
-      return 1;
-    }
+  net::Address addr;
+  std::string err;
+  if (!net::parse_address(listen, "--listen", addr, err)) {
+    std::fprintf(stderr, "capture-dashboard: %s\n", err.c_str());
+    return 2;
   }
-  const std::string lhost = listen.substr(0, listen.rfind(':'));
-  const bool loopback = lhost == "127.0.0.1" || lhost == "localhost" || lhost == "::1" || lhost.rfind("127.", 0) == 0;
-  if (!loopback && !auth->enabled()) {
+  std::unique_ptr<auth::Tokens> tokens = std::make_unique<auth::Tokens>();
+  if (!tokens_file.empty() && !(tokens = auth::Tokens::load(tokens_file, err))) {
+    std::fprintf(stderr, "capture-dashboard: %s\n", err.c_str());
+    return 1;
+  }
+  if (!addr.loopback && !tokens->enabled()) {
     std::fprintf(stderr, "capture-dashboard: %s is not loopback: give --tokens (viewer role or better)\n", listen.c_str());
     return 2;
   }
 
-  std::string err, cfg;
+  std::string cfg;
   if (!dds_config.empty() && (cfg = dds::read_config(dds_config, err)).empty()) {
     std::fprintf(stderr, "capture-dashboard: %s\n", err.c_str());
     return 1;
@@ -270,7 +401,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "capture-dashboard: DDS: %s\n", err.c_str());
     return 1;
   }
-  Dashboard dash(server, token);
+  Dashboard dash(server, token, max_streams);
   const dds_entity_t states = p->make_state_reader({}, 64);
   const dds_entity_t events = p->make_event_reader();
   std::thread dds_thread([&] {
@@ -291,18 +422,43 @@ int main(int argc, char** argv) {
     }
   });
 
-  httplib::Server http;
-  // With tokens, every request needs one of at least the viewer role:
-  // `Authorization: Bearer TOKEN`, or `?token=TOKEN` (EventSource cannot set headers).
+  GuardedServer http(limits);
+  // Every answer: no inline script, no plugins, no framing, no type sniffing, no referrer
+  // (a ?token= must not leak). Strings from runs are text on the page (app.js uses textContent).
+  http.set_security_headers({{"Content-Security-Policy",
+                              "default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; img-src 'self'; "
+                              "object-src 'none'; base-uri 'none'; frame-ancestors 'none'; form-action 'none'"},
+                             {"X-Content-Type-Options", "nosniff"},
+                             {"X-Frame-Options", "DENY"},
+                             {"Referrer-Policy", "no-referrer"},
+                             {"Cache-Control", "no-store"}});
+  // The Host header must name this dashboard (DNS rebinding: another site's name resolving
+  // to this address gets 421). A wildcard listen address cannot know its names: there
+  // tokens are required, and the token cookie is never sent to another site's name.
+  std::set<std::string> hosts;
+  // With tokens, every request but /healthz needs one of at least the viewer role:
+  // `Authorization: Bearer TOKEN`, the cookie set from `?token=TOKEN`, or `?token=TOKEN`.
   http.set_pre_routing_handler([&](const httplib::Request& req, httplib::Response& res) {
-    if (!auth->enabled() || req.path == "/healthz") return httplib::Server::HandlerResponse::Unhandled;
-    std::string t = req.get_param_value("token");
+    if (req.path == "/healthz") return httplib::Server::HandlerResponse::Unhandled;
+    if (!hosts.empty() && !hosts.count(lower(req.get_header_value("Host")))) {
+      res.status = 421;
+      res.set_content("this dashboard is not served under that Host name\n", "text/plain");
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    if (!tokens->enabled()) return httplib::Server::HandlerResponse::Unhandled;
+    auth::Identity who;
+    const std::string query = req.get_param_value("token");
+    if (!query.empty() && tokens->check(query, who)) {  // every role may view
+      res.set_header("Set-Cookie", std::string(kTokenCookie) + "=" + cookie_encode(query) +
+                                       "; HttpOnly; SameSite=Strict; Path=/");
+      return httplib::Server::HandlerResponse::Unhandled;
+    }
     const std::string h = req.get_header_value("Authorization");
-    if (t.empty() && h.rfind("Bearer ", 0) == 0) t = h.substr(7);
-    server::Identity who;
-    if (auth->check(t, who)) return httplib::Server::HandlerResponse::Unhandled;  // every role may view
+    if (h.rfind("Bearer ", 0) == 0 && tokens->check(h.substr(7), who)) return httplib::Server::HandlerResponse::Unhandled;
+    const std::string c = cookie_value(req.get_header_value("Cookie"), kTokenCookie);
+    if (!c.empty() && tokens->check(c, who)) return httplib::Server::HandlerResponse::Unhandled;
     res.status = 401;
-    res.set_content("a viewer token is required: ?token=... or Authorization: Bearer ...\n", "text/plain");
+    res.set_content("a viewer token is required: ?token=... (sets a cookie) or Authorization: Bearer ...\n", "text/plain");
     return httplib::Server::HandlerResponse::Handled;
   });
   http.Get("/", [](const httplib::Request&, httplib::Response& res) { res.set_content(dashboard::kIndexHtml, "text/html"); });
@@ -311,12 +467,19 @@ int main(int argc, char** argv) {
   });
   http.Get("/api/runs", [&](const httplib::Request&, httplib::Response& res) { res.set_content(dash.runs_json(), "application/json"); });
   http.Get(R"(/api/runs/([0-9a-f]{1,64}))", [&](const httplib::Request& req, httplib::Response& res) {
-    res.set_content(dash.run_json(req.matches[1]), "application/json");
+    Answer a = dash.run_json(req.matches[1]);
+    res.status = a.status;
+    res.set_content(a.body, "application/json");
   });
   http.Get("/healthz", [](const httplib::Request&, httplib::Response& res) { res.set_content("ok\n", "text/plain"); });
   http.Get("/events", [&](const httplib::Request&, httplib::Response& res) {
     auto client = dash.hub.join();
-    res.set_header("Cache-Control", "no-cache");
+    if (!client) {
+      res.status = 503;
+      res.set_header("Retry-After", "5");
+      res.set_content("too many live pages (--max-streams)\n", "text/plain");
+      return;
+    }
     res.set_chunked_content_provider(
         "text/event-stream",
         [client](std::size_t, httplib::DataSink& sink) {
@@ -334,25 +497,31 @@ int main(int argc, char** argv) {
         },
         [&dash, client](bool) { dash.hub.leave(client); });
   });
-  const auto colon = listen.rfind(':');
-  const std::string host = listen.substr(0, colon);
-  int port = std::atoi(listen.c_str() + colon + 1);
-  if (port == 0) port = http.bind_to_any_port(host);
-  else if (!http.bind_to_port(host, port)) port = -1;
+  int port = addr.port;
+  if (port == 0) port = http.bind_to_any_port(addr.host);
+  else if (!http.bind_to_port(addr.host, port)) port = -1;
   if (port <= 0) {
     std::fprintf(stderr, "capture-dashboard: cannot listen on %s\n", listen.c_str());
     g_stop = true;
     dds_thread.join();
     return 1;
   }
+  if (!addr.wildcard) {
+    hosts.insert(lower(addr.str(port)));
+    if (addr.loopback)
+      for (const char* h : {"localhost", "127.0.0.1", "[::1]"}) hosts.insert(std::string(h) + ":" + std::to_string(port));
+  }
+  const std::string bound = addr.str(port);
   if (!port_file.empty()) {
-    std::ofstream(port_file + ".tmp") << host << ":" << port << "\n";
+    std::ofstream(port_file + ".tmp") << bound << "\n";
     std::rename((port_file + ".tmp").c_str(), port_file.c_str());
   }
-  std::fprintf(stderr, "capture-dashboard: http://%s:%d/ (DDS domain %d)\n", host.c_str(), port, domain);
+  std::fprintf(stderr, "capture-dashboard: http://%s/ (DDS domain %d; %zu connections, %zu live pages)\n", bound.c_str(),
+               domain, limits.connections, max_streams);
   static httplib::Server* g_http = &http;
   std::signal(SIGTERM, [](int) { g_stop = true; g_http->stop(); });
   std::signal(SIGINT, [](int) { g_stop = true; g_http->stop(); });
+  std::signal(SIGPIPE, SIG_IGN);
   http.listen_after_bind();
   g_stop = true;
   dds_thread.join();

@@ -1,0 +1,52 @@
+// The JSON capture-dashboard sends to pages (/api and /events), built from
+// plain values so that it has no DDS, HTTP or gRPC dependency (the fuzz preset
+// builds it: fuzz/fuzz_dashboard_json.cpp).
+//
+// Every string is escaped for JSON and for embedding in HTML: '<', '>', '&',
+// U+2028 and U+2029 as \uXXXX, control characters as \u00XX, and a byte that
+// is not well-formed UTF-8 as U+FFFD. Non-finite numbers are null.
+#pragma once
+
+#include <array>
+#include <deque>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace capture::dashboard {
+
+/// `s` as a quoted JSON string (see above).
+std::string json_string(std::string_view s);
+/// Shortest round-trip decimal, or null if not finite.
+std::string json_number(double v);
+
+/// A run as the run list shows it (RunEvent, and GetRun for the scenario name).
+struct RunSummary {
+  std::string id, scenario, state = "UNKNOWN", failure;
+  bool captured = false;
+  double capture_time_s = 0, max_abs_reaction_torque_Nm = 0, base_attitude_drift_rad = 0;
+  long seq = 0;  ///< order of first sight in this dashboard
+};
+std::string update_json(const RunSummary& r, std::string_view kind);
+
+/// One RunState sample.
+struct Sample {
+  std::string id, phase;
+  double t_s = 0;
+  std::array<double, 3> base{};  ///< x [m], y [m], theta [rad]
+  std::vector<double> q_rad;
+  std::array<double, 2> ee_m{}, target_m{};
+  double reaction_torque_Nm = 0, err_pos_m = 0, err_vel_mps = 0;
+};
+std::string sample_json(const Sample& s);
+
+/// The arm: base mount point [m] and link lengths [m].
+std::string geometry_json(double mount_x_m, double mount_y_m, const std::vector<double>& lengths_m);
+
+/// One history point: t, reaction torque, err_pos, ee_x, ee_y.
+using HistoryPoint = std::array<double, 5>;
+/// /api/runs/<id>: geometry, update and last are JSON texts from the functions above, or empty for null.
+std::string run_json(std::string_view id, const std::string& geometry, const std::string& update, const std::string& last,
+                     const std::deque<HistoryPoint>& history);
+
+}  // namespace capture::dashboard
