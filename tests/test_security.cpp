@@ -2,7 +2,11 @@
 // serve plaintext beyond loopback.
 #include <gtest/gtest.h>
 
+#include <netdb.h>
+#include <sys/socket.h>
+
 #include <fstream>
+#include <random>
 #include <sstream>
 
 #include "scenario/scenario_io.h"
@@ -217,6 +221,268 @@ TEST(Security, DashboardNeedsAViewerTokenWhenTokensAreGiven) {
   ASSERT_EQ(posix_spawn(&pid, oargv[0], nullptr, nullptr, oargv.data(), environ), 0);
   waitpid(pid, &status, 0);
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2);
+}
+
+/// A capture-dashboard process on loopback (DDS domain 99, nothing published there).
+class DashboardProcess {
+ public:
+  explicit DashboardProcess(const std::string& dir, std::vector<std::string> extra, std::string listen = "127.0.0.1:0")
+      : dir_(dir) {
+    std::vector<std::string> args = {CAPTURE_DASHBOARD_BIN, "--listen", listen, "--port-file", dir + "/port",
+                                     "--dds-domain", "99"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    std::filesystem::remove(dir + "/port");
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    posix_spawn_file_actions_addopen(&fa, 2, (dir + "/stderr").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (posix_spawn(&pid_, argv[0], &fa, nullptr, argv.data(), environ) != 0) pid_ = -1;
+    posix_spawn_file_actions_destroy(&fa);
+    for (int i = 0; i < 500 && pid_ > 0 && addr_.empty(); ++i) {
+      std::ifstream(dir + "/port") >> addr_;
+      if (addr_.empty() && waitpid(pid_, &status_, WNOHANG) == pid_) pid_ = -1;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  }
+  ~DashboardProcess() { stop(); }
+  /// Waits for the exit; its status.
+  int stop() {
+    if (pid_ > 0) {
+      kill(pid_, SIGTERM);
+      waitpid(pid_, &status_, 0);
+      pid_ = -1;
+    }
+    return status_;
+  }
+  /// The exit code of a dashboard that refused to start (-1 if it is running).
+  int exit_code() {
+    if (pid_ > 0) return -1;
+    return WIFEXITED(status_) ? WEXITSTATUS(status_) : -1;
+  }
+  const std::string& address() const { return addr_; }
+  std::string host() const { return addr_.substr(0, addr_.rfind(':')); }
+  int port() const { return std::atoi(addr_.c_str() + addr_.rfind(':') + 1); }
+  std::string stderr_text() const { return pem(dir_ + "/stderr"); }
+
+ private:
+  std::string dir_, addr_;
+  pid_t pid_ = -1;
+  int status_ = 0;
+};
+
+/// A raw TCP connection to the dashboard (reads time out after 10 s: the test stays bounded).
+int raw_connect(const DashboardProcess& d) {
+  std::string host = d.host();
+  if (host.front() == '[') host = host.substr(1, host.size() - 2);
+  addrinfo* ai = nullptr;
+  if (getaddrinfo(host.c_str(), std::to_string(d.port()).c_str(), nullptr, &ai) != 0) return -1;
+  const int s = socket(ai->ai_family, SOCK_STREAM, 0);
+  const bool ok = connect(s, ai->ai_addr, ai->ai_addrlen) == 0;
+  freeaddrinfo(ai);
+  if (!ok) {
+    close(s);
+    return -1;
+  }
+  timeval tv{10, 0};
+  setsockopt(s, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  return s;
+}
+
+void send_all(int s, const std::string& text) {
+  for (std::size_t off = 0; off < text.size();) {
+    const ssize_t n = send(s, text.data() + off, text.size() - off, MSG_NOSIGNAL);
+    if (n <= 0) return;  // the dashboard may close early: the answer tells
+    off += static_cast<std::size_t>(n);
+  }
+}
+
+/// Reads until the response head is complete (`head_only`) or the peer closes; "" + "TIMEOUT" if neither in 10 s.
+std::string read_response(int s, bool head_only, bool* closed = nullptr) {
+  std::string got;
+  char buf[4096];
+  if (closed) *closed = false;
+  for (;;) {
+    if (head_only && got.find("\r\n\r\n") != std::string::npos) return got;
+    const ssize_t n = recv(s, buf, sizeof buf, 0);
+    if (n == 0 || (n < 0 && errno == ECONNRESET)) {
+      if (closed) *closed = true;
+      return got;
+    }
+    if (n < 0) return got + "TIMEOUT";
+    got.append(buf, static_cast<std::size_t>(n));
+  }
+}
+
+int status_of(const std::string& response) {
+  return response.rfind("HTTP/1.1 ", 0) == 0 ? std::atoi(response.c_str() + 9) : -1;
+}
+
+/// One GET on a fresh connection: the response head (or all of it, `whole`).
+std::string get_response(const DashboardProcess& d, const std::string& path, const std::string& extra_headers = "",
+                         bool whole = false, const std::string& host = "") {
+  const int s = raw_connect(d);
+  send_all(s, "GET " + path + " HTTP/1.1\r\nHost: " + (host.empty() ? d.address() : host) + "\r\n" + extra_headers + "\r\n");
+  const std::string r = read_response(s, !whole);
+  close(s);
+  return r;
+}
+
+/// Its status (-1: no answer).
+int get_status(const DashboardProcess& d, const std::string& path, const std::string& extra_headers = "",
+               const std::string& host = "") {
+  return status_of(get_response(d, path, extra_headers, false, host));
+}
+
+/// The value of header `name` in a response head ("" if absent).
+std::string header_value(const std::string& head, const std::string& name) {
+  const auto at = head.find("\r\n" + name + ": ");
+  if (at == std::string::npos) return "";
+  const auto from = at + 4 + name.size();
+  return head.substr(from, head.find("\r\n", from) - from);
+}
+
+/// Idle, slow and huge requests and too many live pages cannot take the dashboard:
+/// eight idle /events or eight slow-header clients made /healthz time out, and 164 MB
+/// of header lines were accepted.
+TEST(Security, DashboardBoundsConnectionsHeadsAndLivePages) {
+  const std::string dir = test::temp_dir("dash_bounds");
+  DashboardProcess d(dir, {"--server", "", "--max-connections", "16", "--max-streams", "8", "--head-timeout", "2"});
+  ASSERT_FALSE(d.address().empty()) << d.stderr_text();
+  const std::string get_events = "GET /events HTTP/1.1\r\nHost: " + d.address() + "\r\n\r\n";
+  std::vector<int> pages;
+  for (int i = 0; i < 8; ++i) {
+    pages.push_back(raw_connect(d));
+    send_all(pages.back(), get_events);
+    EXPECT_EQ(status_of(read_response(pages.back(), true)), 200) << "page " << i;
+  }
+  EXPECT_EQ(get_status(d, "/events"), 503);  // past --max-streams
+  std::vector<int> slow;
+  for (int i = 0; i < 4; ++i) {
+    slow.push_back(raw_connect(d));
+    send_all(slow.back(), "GET /healthz HTTP/1.1\r\nHost: " + d.address() + "\r\nX-Slow: a");
+  }
+  EXPECT_EQ(get_status(d, "/healthz"), 200);  // live pages and slow clients leave threads for the rest
+  // A huge head: 431 and closed, after at most 16 KiB read.
+  {
+    const int s = raw_connect(d);
+    std::string head = "GET /api/runs HTTP/1.1\r\nHost: " + d.address() + "\r\n";
+    for (int i = 0; i < 600; ++i) head += "X-Pad-" + std::to_string(i) + ": " + std::string(100, 'p') + "\r\n";
+    send_all(s, head + "\r\n");
+    bool closed = false;
+    const std::string r = read_response(s, false, &closed);
+    EXPECT_EQ(status_of(r), 431) << r.substr(0, 200);
+    EXPECT_TRUE(closed);
+    close(s);
+  }
+  // Slow heads are cut at --head-timeout (400, closed), however slowly they trickle.
+  for (int s : slow) {
+    bool closed = false;
+    const std::string r = read_response(s, false, &closed);
+    EXPECT_EQ(status_of(r), 400) << r.substr(0, 200);
+    EXPECT_TRUE(closed) << r.substr(0, 200);
+    close(s);
+  }
+  // Every connection thread busy (8 live pages + 8 idle connections): the next one gets 503 at once,
+  // never a queue; once the idle ones are cut, /healthz answers again.
+  std::vector<int> idle;
+  for (int i = 0; i < 8; ++i) idle.push_back(raw_connect(d));
+  EXPECT_EQ(get_status(d, "/healthz"), 503);
+  for (int s : idle) {
+    bool closed = false;
+    read_response(s, false, &closed);
+    EXPECT_TRUE(closed);
+    close(s);
+  }
+  EXPECT_EQ(get_status(d, "/healthz"), 200);
+  for (int s : pages) close(s);
+}
+
+/// The Host header must name the dashboard (DNS rebinding); `?token=` sets an HttpOnly,
+/// SameSite=Strict cookie that the page's own requests carry (app.js answered 401 before);
+/// every answer carries the Content-Security-Policy; only runs the server knows enter the table.
+TEST(Security, DashboardHostCookieCspAndRunTable) {
+  const std::string dir = test::temp_dir("dash_host");
+  test::ServerProcess srv(dir + "/data", -1);
+  ASSERT_TRUE(srv.start());
+  DashboardProcess d(dir, {"--server", srv.address(), "--tokens", write_tokens(dir)});
+  ASSERT_FALSE(d.address().empty()) << d.stderr_text();
+  const std::string bearer = std::string("Authorization: Bearer ") + kViewer + "\r\n";
+  // Host.
+  {
+    const int s = raw_connect(d);
+    send_all(s, "GET /api/runs HTTP/1.1\r\nHost: rebound.example:" + std::to_string(d.port()) + "\r\n" + bearer + "\r\n");
+    EXPECT_EQ(status_of(read_response(s, true)), 421);
+    close(s);
+  }
+  EXPECT_EQ(get_status(d, "/api/runs", bearer, "localhost:" + std::to_string(d.port())), 200);
+  // Cookie.
+  const std::string page = get_response(d, std::string("/?token=") + kViewer);
+  EXPECT_EQ(status_of(page), 200);
+  const std::string cookie = header_value(page, "Set-Cookie");
+  EXPECT_NE(cookie.find(std::string("capture_token=") + kViewer), std::string::npos) << cookie;
+  EXPECT_NE(cookie.find("HttpOnly"), std::string::npos) << cookie;
+  EXPECT_NE(cookie.find("SameSite=Strict"), std::string::npos) << cookie;
+  EXPECT_NE(cookie.find("Path=/"), std::string::npos) << cookie;
+  EXPECT_NE(header_value(page, "Content-Security-Policy").find("script-src 'self'"), std::string::npos) << page;
+  EXPECT_EQ(header_value(page, "X-Content-Type-Options"), "nosniff");
+  const std::string js = get_response(d, "/app.js");
+  EXPECT_EQ(status_of(js), 401);
+  EXPECT_NE(header_value(js, "Content-Security-Policy").find("object-src 'none'"), std::string::npos) << js;
+  const std::string with_cookie = "Cookie: other=1; " + cookie.substr(0, cookie.find(';')) + "\r\n";
+  EXPECT_EQ(get_status(d, "/app.js", with_cookie), 200);
+  EXPECT_EQ(get_status(d, "/events?x=1", "Cookie: capture_token=not-a-token-at-all\r\n"), 401);
+  // The run table: a run the server knows enters it; made-up ids never do (20,000 used to make 20,002 entries).
+  v1::Run run;
+  ASSERT_EQ(submit_as(srv, nullptr, &run), grpc::StatusCode::OK);
+  const std::string id = run.name().substr(5);
+  EXPECT_EQ(get_status(d, "/api/runs/" + id, bearer), 200);
+  std::mt19937 rng(12);
+  int found = 0;
+  for (int i = 0; i < 40; ++i) {
+    char hex[17];
+    std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(rng()) << 32 | rng());
+    const int st = get_status(d, std::string("/api/runs/") + hex, bearer);
+    found += st == 200;
+    EXPECT_TRUE(st == 404 || st == 429) << st;
+  }
+  EXPECT_EQ(found, 0);
+  const std::string list = get_response(d, "/api/runs", bearer, /*whole=*/true);
+  const std::string body = list.substr(list.find("\r\n\r\n"));
+  EXPECT_EQ(std::count(body.begin(), body.end(), '{'), 1) << body;
+  EXPECT_NE(body.find(id), std::string::npos) << body;
+}
+
+/// One address parser for every listen flag: `--listen 127.0.0.1` bound port 443 on the
+/// server and 127 on the dashboard; the dashboard refused `[::1]:0` as not loopback.
+TEST(Security, ListenAddressesNeedAPortAndIpv6LoopbackIsLoopback) {
+  const std::string dir = test::temp_dir("listen");
+  for (const char* flag : {"--listen", "--health-listen"}) {
+    std::vector<std::string> args = {CAPTURE_SERVER_BIN, "--data-dir", dir + "/data", "--dds-domain", "-1", flag, "127.0.0.1"};
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    const std::string err_file = dir + "/server_stderr";
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    posix_spawn_file_actions_addopen(&fa, 2, err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    pid_t pid;
+    ASSERT_EQ(posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ), 0);
+    posix_spawn_file_actions_destroy(&fa);
+    int status = 0;
+    waitpid(pid, &status, 0);
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2) << flag;
+    EXPECT_NE(pem(err_file).find(std::string(flag) + " '127.0.0.1': expected host:port"), std::string::npos) << pem(err_file);
+  }
+  DashboardProcess no_port(dir, {"--server", ""}, "127.0.0.1");
+  EXPECT_EQ(no_port.exit_code(), 2);
+  EXPECT_NE(no_port.stderr_text().find("--listen '127.0.0.1': expected host:port"), std::string::npos)
+      << no_port.stderr_text();
+  DashboardProcess v6(dir, {"--server", ""}, "[::1]:0");
+  ASSERT_FALSE(v6.address().empty()) << v6.stderr_text();
+  EXPECT_EQ(v6.address().rfind("[::1]:", 0), 0u) << v6.address();
+  EXPECT_EQ(get_status(v6, "/api/runs"), 200);
 }
 
 }  // namespace

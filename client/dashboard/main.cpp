@@ -482,14 +482,16 @@ int main(int argc, char** argv) {
     }
     res.set_chunked_content_provider(
         "text/event-stream",
-        [client](std::size_t, httplib::DataSink& sink) {
+        [client, last_write = Clock::now()](std::size_t, httplib::DataSink& sink) mutable {
           std::deque<std::string> batch;
-          {
+          {  // short waits: a stopping dashboard ends its streams within a second
             std::unique_lock lk(client->mu);
-            client->cv.wait_for(lk, std::chrono::seconds(5), [&] { return !client->q.empty() || g_stop; });
+            client->cv.wait_for(lk, std::chrono::seconds(1), [&] { return !client->q.empty() || g_stop; });
             batch.swap(client->q);
           }
           if (g_stop) return false;
+          if (batch.empty() && Clock::now() - last_write < std::chrono::seconds(5)) return true;
+          last_write = Clock::now();
           if (batch.empty()) batch.push_back(": keepalive\n\n");
           for (const auto& m : batch)
             if (!sink.write(m.data(), m.size())) return false;
