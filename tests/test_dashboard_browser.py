@@ -4,7 +4,11 @@ loopback, a submitted run, and Debian's headless Chromium driven over the
 DevTools protocol (python3-websocket). Checks that the run appears, the
 charts receive points, the arm is drawn and the final state is shown; saves
 a screenshot. Then the dashboard survives its own restart and a server
-restart: late joiners see where the run stands."""
+restart: late joiners see where the run stands.
+
+The dashboard runs with --tokens and the page is opened once as /?token=...:
+everything after (app.js, /api, /events) works from the HttpOnly cookie alone.
+The run's scenario name is hostile markup: it must show as text and run nothing."""
 import argparse, base64, json, os, shutil, signal, subprocess, sys, tempfile, time, urllib.request
 import websocket
 
@@ -16,6 +20,10 @@ a = ap.parse_args()
 shutil.rmtree(a.work, ignore_errors=True)
 os.makedirs(a.work)
 procs = []
+TOKEN = "viewer-token-0123456789"
+with open(f"{a.work}/tokens", "w") as f:
+    f.write(f"{TOKEN} viewer vera\n")
+HOSTILE = '<img src=x onerror="window.__pwned=1"><script>window.__pwned=2</script>&lt;b&gt;'
 
 
 def wait_file(path, timeout=10):
@@ -41,8 +49,9 @@ def stop(p):
     procs.remove(p)
 
 
-def get_json(url):
-    return json.loads(urllib.request.urlopen(url, timeout=5).read())
+def get_json(url, token=None):
+    req = urllib.request.Request(url, headers={"Authorization": f"Bearer {token}"} if token else {})
+    return json.loads(urllib.request.urlopen(req, timeout=5).read())
 
 
 def start_server():
@@ -52,14 +61,18 @@ def start_server():
 
 def start_dashboard(server_addr, listen="127.0.0.1:0"):
     return start([a.dashboard_bin, "--listen", listen, "--dds-domain", str(a.domain), "--server", server_addr,
-                  "--port-file", f"{a.work}/dash.port"], f"{a.work}/dash.port")
+                  "--port-file", f"{a.work}/dash.port", "--tokens", f"{a.work}/tokens"], f"{a.work}/dash.port")
 
 
 try:
     server, addr = start_server()
     dash, dash_addr = start_dashboard(addr)
     time.sleep(0.5)  # DDS discovery between server and dashboard
-    run = subprocess.run([a.ctl_bin, "--server", addr, "submit", a.scenario, "--realtime-factor", "2"],
+    scenario = json.load(open(a.scenario))
+    scenario["name"] = HOSTILE
+    hostile_file = f"{a.work}/hostile.json"
+    json.dump(scenario, open(hostile_file, "w"))
+    run = subprocess.run([a.ctl_bin, "--server", addr, "submit", hostile_file, "--realtime-factor", "2"],
                          check=True, capture_output=True, text=True).stdout.strip()
     run_id = run.split("/")[1]
 
@@ -67,7 +80,7 @@ try:
     chrome = subprocess.Popen(["/usr/bin/chromium", "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
                                "--disable-background-networking", "--disable-component-update", "--disable-sync",
                                "--disable-quic", f"--user-data-dir={profile}", "--remote-debugging-port=0",
-                               "--window-size=1400,1000", f"http://{dash_addr}/?run={run_id}"],
+                               "--window-size=1400,1000", f"http://{dash_addr}/?run={run_id}&token={TOKEN}"],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     procs.append(chrome)
     port = wait_file(f"{profile}/DevToolsActivePort", 30).splitlines()[0]
@@ -95,6 +108,15 @@ try:
         seen["final"] = js("document.getElementById('summary-text').dataset.final === 'true'") or False
         time.sleep(0.2)
     time.sleep(0.5)
+    # The hostile name is text in the run list; no element came from it, no script ran.
+    shown = js(f"(document.querySelector('tr.run[data-id=\"{run_id}\"]') || {{cells: []}}).cells[1]?.textContent")
+    pwned = js("typeof window.__pwned")
+    images = js("document.querySelectorAll('img, #runs script').length")
+    address = js("location.search")
+    print("hostile name shown as:", repr(shown), "window.__pwned:", pwned, "img/script elements:", images, "address:", address)
+    assert shown == HOSTILE, f"the scenario name is not shown as text: {shown!r}"
+    assert pwned == "undefined" and images == 0, "markup from a scenario name became part of the page"
+    assert TOKEN not in address, "the token stayed in the address bar"
     shot = cdp("Page.captureScreenshot", format="png")
     open(f"{a.work}/dashboard.png", "wb").write(base64.b64decode(shot["data"]))
     state = js("document.getElementById('summary-text').dataset.state")
@@ -115,7 +137,7 @@ try:
     end = time.time() + 15
     runs = []
     while time.time() < end:
-        runs = get_json(f"http://{dash_addr}/api/runs")
+        runs = get_json(f"http://{dash_addr}/api/runs", TOKEN)
         if any(r["id"] == run_id and r["state"] == "DONE" for r in runs):
             break
         time.sleep(0.2)
@@ -124,7 +146,7 @@ try:
     stop(server)
     server, addr = start_server()
     time.sleep(1.0)
-    runs = get_json(f"http://{dash_addr}/api/runs")
+    runs = get_json(f"http://{dash_addr}/api/runs", TOKEN)
     assert any(r["id"] == run_id and r["state"] == "DONE" for r in runs), f"after a server restart: {runs}"
     print(f"dashboard ok: screenshot {a.work}/dashboard.png")
 finally:
