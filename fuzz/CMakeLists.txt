@@ -5,3 +5,8 @@ foreach(t fuzz_scenario_json fuzz_simulate)
   target_compile_options(${t} PRIVATE -fsanitize=fuzzer)
   target_link_options(${t} PRIVATE -fsanitize=fuzzer)
 endforeach()
+# The dashboard's JSON (client/dashboard/view_json.cpp has no DDS, HTTP or gRPC dependency).
+add_executable(fuzz_dashboard_json fuzz_dashboard_json.cpp ${PROJECT_SOURCE_DIR}/client/dashboard/view_json.cpp)
+target_link_libraries(fuzz_dashboard_json PRIVATE capture_scenario)
+target_compile_options(fuzz_dashboard_json PRIVATE -fsanitize=fuzzer)
+target_link_options(fuzz_dashboard_json PRIVATE -fsanitize=fuzzer)

@@ -395,7 +395,12 @@ TEST(Security, DashboardBoundsConnectionsHeadsAndLivePages) {
     EXPECT_TRUE(closed);
     close(s);
   }
-  EXPECT_EQ(get_status(d, "/healthz"), 200);
+  int healthz = 0;  // their threads are free once each has seen its peer close
+  for (int i = 0; i < 200 && healthz != 200; ++i) {
+    healthz = get_status(d, "/healthz");
+    if (healthz != 200) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_EQ(healthz, 200);
   for (int s : pages) close(s);
 }
 

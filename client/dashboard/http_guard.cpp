@@ -195,6 +195,13 @@ void GuardedServer::set_security_headers(httplib::Headers h) {
   set_default_headers(std::move(h));
 }
 
+int GuardedServer::bind(const std::string& host, int port) {
+  if (port == 0) port = bind_to_any_port(host);
+  else if (!bind_to_port(host, port)) port = -1;
+  if (port > 0 && ::listen(svr_sock_, SOMAXCONN) != 0) port = -1;
+  return port;
+}
+
 bool GuardedServer::process_and_close_socket(socket_t sock) {
   if (t_reject) {
     counters_.rejected_busy++;

@@ -38,6 +38,9 @@ class GuardedServer : public httplib::Server {
   const HttpCounters& counters() const { return counters_; }
   /// Headers on every answer, including the 503s given off the pool.
   void set_security_headers(httplib::Headers h);
+  /// Binds (port 0: any) with a listen backlog of SOMAXCONN (httplib's is 5: a burst of
+  /// connections past it waits a SYN retransmission, ~1 s). The bound port, or -1.
+  int bind(const std::string& host, int port);
 
  private:
   bool process_and_close_socket(socket_t sock) override;

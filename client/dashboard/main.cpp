@@ -499,9 +499,7 @@ int main(int argc, char** argv) {
         },
         [&dash, client](bool) { dash.hub.leave(client); });
   });
-  int port = addr.port;
-  if (port == 0) port = http.bind_to_any_port(addr.host);
-  else if (!http.bind_to_port(addr.host, port)) port = -1;
+  const int port = http.bind(addr.host, addr.port);
   if (port <= 0) {
     std::fprintf(stderr, "capture-dashboard: cannot listen on %s\n", listen.c_str());
     g_stop = true;
