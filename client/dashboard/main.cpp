@@ -2,9 +2,16 @@
 // serves a live web page on loopback (cpp-httplib, Server-Sent Events).
 //
 //   capture-dashboard [--listen 127.0.0.1:8080] [--dds-domain 0] [--dds-config F] [--server 127.0.0.1:50051]
+//                     [--tokens F] [--max-connections 64] [--max-streams 32] [--head-timeout 5]
 //
 // Late joiners (a new page, a restarted dashboard, a restarted server) see
 // where each run stands: RunEvent is transient-local, keep-last 1 per run.
+//
+// Hardening: every string from a run is text (view_json.h escapes it, app.js
+// never uses innerHTML, a Content-Security-Policy forbids inline script);
+// connections, request heads and live pages are bounded (http_guard.h); the
+// Host header must name the listen address; the run table is bounded and holds
+// only runs that came over DDS or that capture-server knows.
 #include <CLI/CLI.hpp>
 #include <grpcpp/grpcpp.h>
 
