@@ -22,6 +22,7 @@
 #include <google/protobuf/util/json_util.h>
 #include <atomic>
 #include <mutex>
+#include <set>
 #include <thread>
 
 namespace fs = std::filesystem;
@@ -219,8 +220,14 @@ int cmd_plot(const std::vector<std::string>& dirs, const std::string& out) {
       std::cerr << "capture-sim: " << err << "\n";
       return 1;
     }
-  for (const auto& r : runs) {
-    const std::string d = dirs.size() == 1 ? out : (fs::path(out) / r.label).string();
+  std::set<std::string> used;
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    const auto& r = runs[i];
+    // One subfolder per run, named after its folder unless that would leave --out or clash.
+    const std::string base = r.label.empty() || r.label == "." || r.label == ".." ? "run" : r.label;
+    std::string sub = base;
+    for (int k = 2; !used.insert(sub).second; ++k) sub = base + "_" + std::to_string(k);
+    const std::string d = dirs.size() == 1 ? out : (fs::path(out) / sub).string();
     if (!plot::render_run(r, d, err)) {
       std::cerr << "capture-sim: " << err << "\n";
       return 1;

@@ -1,15 +1,18 @@
 #include "plot.h"
 
+#include <fcntl.h>
 #include <spawn.h>
 #include <sys/wait.h>
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 
 #include "core/kinematics.h"
+#include "plot_script.h"
 #include "scenario/scenario_io.h"
 
 extern char** environ;
@@ -24,8 +27,10 @@ int RunFiles::col(const std::string& name) const {
 }
 
 bool load_run(const std::string& dir, RunFiles& out, std::string& error) {
-  out.label = fs::path(dir).filename().string();
-  if (out.label.empty()) out.label = fs::path(dir).parent_path().filename().string();
+  std::error_code ec;
+  fs::path abs = fs::absolute(dir, ec).lexically_normal();  // "runs/x/", "runs/x/.." name their folder
+  if (abs.filename().empty()) abs = abs.parent_path();
+  out.label = abs.filename().string();
   std::string text;
   const std::string csv = (fs::path(dir) / "trajectory.csv").string();
   if (!io::read_file(csv, text, error)) return false;
@@ -75,60 +80,57 @@ bool load_run(const std::string& dir, RunFiles& out, std::string& error) {
 
 namespace {
 
-bool run_gnuplot(const fs::path& script, std::string& error) {
+/// Runs `gnuplot NAME.gp` with `dir` as its working folder (the scripts name every file relative to it).
+bool run_gnuplot(const fs::path& dir, const std::string& script, std::string& error) {
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addchdir_np(&fa, dir.c_str());
+  posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
   pid_t pid;
-  std::string s = script.string();
+  std::string s = script;
   char arg0[] = "gnuplot";
   char* argv[] = {arg0, s.data(), nullptr};
-  if (posix_spawnp(&pid, "gnuplot", nullptr, nullptr, argv, environ) != 0) {
-    error = "gnuplot not found (Debian package gnuplot-nox)";
+  const int rc = posix_spawnp(&pid, "gnuplot", &fa, nullptr, argv, environ);
+  posix_spawn_file_actions_destroy(&fa);
+  if (rc != 0) {
+    error = "cannot run gnuplot in " + dir.string() + ": " + std::strerror(rc) + " (Debian package gnuplot-nox)";
     return false;
   }
   int status = 0;
   waitpid(pid, &status, 0);
   if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-    error = "gnuplot failed on " + s;
+    error = "gnuplot failed on " + (dir / s).string();
     return false;
   }
   return true;
 }
 
-/// Writes the script twice, once per terminal, and runs it.
-bool render(const fs::path& out_dir, const std::string& name, const std::string& size, const std::string& body,
-            std::string& error) {
-  const fs::path script = out_dir / (name + ".gp");
-  std::ofstream f(script);
-  for (const char* term : {"pngcairo", "svg"}) {
-    const bool png = std::string(term) == "pngcairo";
-    f << "set terminal " << term << " size " << size << (png ? " enhanced font 'DejaVu Sans,10'" : " enhanced font 'DejaVu Sans,10' background '#ffffff'")
-      << "\nset output '" << (out_dir / (name + (png ? ".png" : ".svg"))).string() << "'\n"
-      << "set datafile separator ','\nset grid\nset key top right\n"
-      << body << "\nunset multiplot\nset output\nreset\n";
-  }
+/// Writes dir/NAME.gp and runs it there.
+bool render(const fs::path& dir, const Script& script, std::string& error) {
+  const fs::path file = dir / (script.name + ".gp");
+  std::ofstream f(file);
+  f << script.text;
   f.close();
   if (!f) {
-    error = "cannot write " + script.string();
+    error = "cannot write " + file.string();
     return false;
   }
-  return run_gnuplot(script, error);
+  return run_gnuplot(dir, script.name + ".gp", error);
 }
 
-/// A gnuplot double-quoted string whose text shows literally in enhanced mode.
-std::string quote(const std::string& s) {
-  std::string o = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') o += '\'';
-    else if (c == '_' || c == '^' || c == '{' || c == '}' || c == '@' || c == '&' || c == '~') o += std::string("\\\\") + c;
-    else o += c;
-  }
-  return o + "\"";
+ScriptRun script_run(const RunFiles& run) {
+  ScriptRun s;
+  s.label = run.label;
+  s.method = run.summary.method();
+  s.solver = run.summary.solver();
+  s.columns = run.columns;
+  s.links = run.scenario.robot().links_size();
+  s.capture_time = run.summary.captured() ? run.summary.capture_time() : -1;
+  return s;
 }
 
-}  // namespace
-
-/// The run's rows as gnuplot reads them (a copy beside the figures).
-fs::path write_data(const RunFiles& run, const fs::path& dir) {
-  const fs::path csv = dir / (run.label + ".csv");
+/// The run's rows as gnuplot reads them (a copy beside the figures), under a fixed name.
+bool write_data(const RunFiles& run, const fs::path& csv, std::string& error) {
   std::ofstream f(csv);
   for (std::size_t i = 0; i < run.columns.size(); ++i) f << (i ? "," : "") << run.columns[i];
   f << "\n";
@@ -141,22 +143,31 @@ fs::path write_data(const RunFiles& run, const fs::path& dir) {
     }
     f << line << "\n";
   }
-  return csv;
+  f.close();
+  if (!f) error = "cannot write " + csv.string();
+  return static_cast<bool>(f);
 }
+
+bool make_dir(const fs::path& dir, std::string& error) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) error = "cannot create " + dir.string() + ": " + ec.message();
+  return !ec;
+}
+
+}  // namespace
 
 bool render_run(const RunFiles& run, const std::string& out, std::string& error) {
   const fs::path dir(out);
-  fs::create_directories(dir);
-  const fs::path csv = write_data(run, dir);
+  std::vector<Script> scripts;
+  if (!run_scripts(script_run(run), scripts, error)) return false;  // first: a bad label writes nothing
+  if (!make_dir(dir, error) || !write_data(run, dir / kRunData, error)) return false;
   const int n = run.scenario.robot().links_size();
-  auto c = [&](const std::string& name) { return std::to_string(run.col(name) + 1); };
-  const std::string title = run.label + " (" + run.summary.method() + ", " + run.summary.solver() + ")";
-  const double t_cap = run.summary.captured() ? run.summary.capture_time() : -1;
 
   // Stroboscopic view: the arm at regular instants, from the core's own kinematics.
   const Scenario sc = io::to_core(run.scenario);
   Workspace ws = make_workspace(sc.model);
-  const fs::path arm = dir / (run.label + "_arm.dat");
+  const fs::path arm = dir / kArmData;
   {
     std::ofstream f(arm);
     const int frames = 12;
@@ -181,65 +192,20 @@ bool render_run(const RunFiles& run, const std::string& out, std::string& error)
       f << r[run.col("target_x")] << "," << r[run.col("target_y")] << "\n\n\n";
     }
   }
-  std::ostringstream strobe;
-  strobe << "set multiplot title " << quote("Stroboscopic view and reaction torque: " + title) << "\n"
-         << "set origin 0,0.3\nset size 1,0.68\nset size ratio -1\nset xlabel 'x [m]'\nset ylabel 'y [m]'\n"
-         << "plot for [k=0:11] '" << arm.string() << "' index 3*k using 1:2 with linespoints lc rgb '#1f77b4' pt 7 ps 0.5 notitle, \\\n"
-         << "  for [k=0:11] '" << arm.string() << "' index 3*k+1 using 1:2 with lines lc rgb '#7f7f7f' notitle, \\\n"
-         << "  '" << csv.string() << "' using " << c("target_x") << ":" << c("target_y") << " every ::1 with lines lc rgb '#d62728' dt 2 title 'target path', \\\n"
-         << "  for [k=0:11] '" << arm.string() << "' index 3*k+2 using 1:2 with points pt 9 ps 1.2 lc rgb '#d62728' notitle, \\\n"
-         << "  '" << csv.string() << "' using " << c("ee_x") << ":" << c("ee_y") << " every ::1 with lines lc rgb '#2ca02c' title 'end-effector path', \\\n"
-         << "  1/0 with linespoints lc rgb '#1f77b4' pt 7 title 'arm (12 instants)'\n"
-         << "set size noratio\nset origin 0,0\nset size 1,0.3\nset xlabel 't [s]'\nset ylabel 'T [N m]'\n"
-         << "plot '" << csv.string() << "' using 1:" << c("reaction_torque") << " every ::1 with lines lw 1.5 title 'reaction torque on the base'\n";
-  if (!render(dir, "strobe", "900,1000", strobe.str(), error)) return false;
-
-  std::ostringstream abscissa;
-  abscissa << "set multiplot layout 3,1 title " << quote("Curvilinear abscissa of the end-effector path: " + title) << "\n"
-           << "set xlabel 't [s]'\nset ylabel 's [m]'\nplot '" << csv.string() << "' using 1:" << c("s") << " every ::1 with lines lw 1.5 title 's'\n"
-           << "set ylabel 'ds/dt [m/s]'\nplot '" << csv.string() << "' using 1:" << c("ds") << " every ::1 with lines lw 1.5 title 'ds/dt'\n"
-           << "set ylabel 'd^2s/dt^2 [m/s^2]'\nplot '" << csv.string() << "' using 1:" << c("dds") << " every ::1 with lines lw 1.5 title 'd^2s/dt^2'\n";
-  if (!render(dir, "abscissa", "900,900", abscissa.str(), error)) return false;
-
-  std::ostringstream joints;
-  joints << "set multiplot layout 3,1 title " << quote("Joints: " + title) << "\nset xlabel 't [s]'\n";
-  const char* what[3][3] = {{"q", "q [rad]", "q"}, {"dq", "dq/dt [rad/s]", "dq"}, {"ddq", "d^2q/dt^2 [rad/s^2]", "ddq"}};
-  for (auto& w : what) {
-    joints << "set ylabel '" << w[1] << "'\nplot ";
-    for (int i = 1; i <= n; ++i)
-      joints << (i > 1 ? ", " : "") << "'" << csv.string() << "' using 1:" << c(w[0] + std::to_string(i))
-             << " every ::1 with lines lw 1.5 title '" << w[2] << i << "'";
-    joints << "\n";
-  }
-  if (!render(dir, "joints", "900,900", joints.str(), error)) return false;
-
-  std::ostringstream err;
-  err << "set multiplot layout 2,1 title " << quote("Capture error: " + title) << "\nset xlabel 't [s]'\nset logscale y\n";
-  if (t_cap >= 0) err << "set arrow 1 from " << t_cap << ", graph 0 to " << t_cap << ", graph 1 nohead dt 2 lc rgb '#d62728'\n"
-                      << "set label 1 'capture' at " << t_cap << ", graph 0.9 offset 0.5,0 tc rgb '#d62728'\n";
-  err << "set ylabel '|e| [m]'\nplot '" << csv.string() << "' using 1:(column(" << c("err_pos") << ")+1e-12) every ::1 with lines lw 1.5 title 'position error'\n"
-      << "set ylabel '|de/dt| [m/s]'\nplot '" << csv.string() << "' using 1:(column(" << c("err_vel") << ")+1e-12) every ::1 with lines lw 1.5 title 'velocity error'\n";
-  if (!render(dir, "capture_error", "900,700", err.str(), error)) return false;
+  for (const Script& sc : scripts)
+    if (!render(dir, sc, error)) return false;
   return true;
 }
 
 bool render_comparison(const std::vector<RunFiles>& runs, const std::string& out, std::string& error) {
   const fs::path dir(out);
-  fs::create_directories(dir);
-  std::vector<std::string> files;
-  for (const auto& r : runs) files.push_back(write_data(r, dir).string());
-  std::ostringstream b;
-  b << "set multiplot layout 2,2 title 'Comparison'\nset xlabel 't [s]'\nset key bottom right font ',8'\n";
-  struct Panel { const char* col; const char* ylabel; bool log; };
-  for (const Panel p : {Panel{"reaction_torque", "reaction torque [N m]", false}, Panel{"err_pos", "|e| [m]", true},
-                        Panel{"s", "s [m]", false}, Panel{"base_theta", "base attitude [rad]", false}}) {
-    b << (p.log ? "set logscale y\n" : "unset logscale y\n") << "set ylabel '" << p.ylabel << "'\nplot ";
-    for (std::size_t i = 0; i < runs.size(); ++i)
-      b << (i ? ", " : "") << "'" << files[i] << "' using 1:" << (p.log ? "(column(" : "") << runs[i].col(p.col) + 1
-        << (p.log ? ")+1e-12)" : "") << " every ::1 with lines lw 1.5 title " << quote(runs[i].label);
-    b << "\n";
-  }
-  return render(dir, "compare", "1200,900", b.str(), error);
+  std::vector<ScriptRun> srs;
+  for (const auto& r : runs) srs.push_back(script_run(r));
+  Script script;
+  if (!comparison_script(srs, script, error) || !make_dir(dir, error)) return false;
+  for (std::size_t i = 0; i < runs.size(); ++i)
+    if (!write_data(runs[i], dir / comparison_data(i), error)) return false;
+  return render(dir, script, error);
 }
 
 }  // namespace capture::plot

@@ -24,10 +24,12 @@ struct RunFiles {
 bool load_run(const std::string& dir, RunFiles& out, std::string& error);
 
 /// strobe (arm + target + reaction torque), abscissa (s, ds, dds), joints (q, dq, ddq),
-/// capture_error: .png and .svg each, in out_dir.
+/// capture_error: .png and .svg each, in out_dir, with the .gp scripts (plot_script.h) and their
+/// data files (data.csv, arm.dat). False with `error` naming a bad label field or missing column.
 bool render_run(const RunFiles& run, const std::string& out_dir, std::string& error);
 
-/// compare.png/.svg: reaction torque, capture error, arc length and base attitude, overlaid.
+/// compare.png/.svg: reaction torque, capture error, arc length and base attitude, overlaid
+/// (run i read from data_<i>.csv in out_dir).
 bool render_comparison(const std::vector<RunFiles>& runs, const std::string& out_dir, std::string& error);
 
 }  // namespace capture::plot

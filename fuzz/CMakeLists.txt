@@ -5,3 +5,8 @@ foreach(t fuzz_scenario_json fuzz_simulate)
   target_compile_options(${t} PRIVATE -fsanitize=fuzzer)
   target_link_options(${t} PRIVATE -fsanitize=fuzzer)
 endforeach()
+# The gnuplot script generator: a pure function of client/, built here without the clients.
+add_executable(fuzz_plot_script fuzz_plot_script.cpp ${PROJECT_SOURCE_DIR}/client/plot_script.cpp)
+target_include_directories(fuzz_plot_script PRIVATE ${PROJECT_SOURCE_DIR}/client)
+target_compile_options(fuzz_plot_script PRIVATE -fsanitize=fuzzer)
+target_link_options(fuzz_plot_script PRIVATE -fsanitize=fuzzer)

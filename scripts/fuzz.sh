@@ -8,10 +8,16 @@ secs="${1:-30}"
 scripts/deps.sh fuzz
 cmake --preset fuzz >/dev/null
 cmake --build --preset fuzz
-for t in fuzz_scenario_json fuzz_simulate; do
-  work=$(mktemp -d /tmp/capture-fuzz-$t.XXXXXX)
-  echo "== $t for ${secs}s"
-  build/fuzz/fuzz/$t -max_total_time="$secs" -timeout=10 -rss_limit_mb=2048 -max_len=8192 -print_final_stats=1 \
-    "$work" fuzz/corpus/scenario 2>&1 | grep -E "^#|stat::|ERROR|SUMMARY|Done" | tail -6
+fuzz_target() {  # NAME CORPUS SECONDS
+  local work
+  work=$(mktemp -d /tmp/capture-fuzz-$1.XXXXXX)
+  echo "== $1 for ${3}s"
+  build/fuzz/fuzz/$1 -max_total_time="$3" -timeout=10 -rss_limit_mb=2048 -max_len=8192 -print_final_stats=1 \
+    "$work" "$2" 2>&1 | grep -E "^#|stat::|ERROR|SUMMARY|Done" | tail -6
   rm -rf "$work"
+}
+for t in fuzz_scenario_json fuzz_simulate; do
+  fuzz_target $t fuzz/corpus/scenario "$secs"
 done
+# The plot script generator: labels only, a fast target; 20 s (at most SECONDS).
+fuzz_target fuzz_plot_script fuzz/corpus/plot $(( secs < 20 ? secs : 20 ))

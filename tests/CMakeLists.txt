@@ -40,6 +40,9 @@ set_tests_properties(cli.validate_ok cli.validate_bad cli.run_and_compare cli.sw
 add_test(NAME cli.plot COMMAND ${CMAKE_COMMAND} -DSIM=${SIM} -DSRC=${PROJECT_SOURCE_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_plot
   -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_plot.cmake)
 set_tests_properties(cli.plot PROPERTIES LABELS "integration")
+capture_test(test_plot_hostile "integration" capture_scenario)
+target_compile_definitions(test_plot_hostile PRIVATE CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>")
+add_dependencies(test_plot_hostile capture-sim)
 add_test(NAME deploy.manifests COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_manifests.py ${PROJECT_SOURCE_DIR})
 set_tests_properties(deploy.manifests PROPERTIES LABELS "unit")
 

@@ -1,0 +1,151 @@
+// capture-sim plot (the real binary) on result folders whose every plotted or
+// labelled field is hostile: summary.method, summary.solver, the scenario's
+// name, the folder names and the --out path hold backquoted commands, quotes,
+// '<', '|', '@', backslashes. No command may run (no PWNED file anywhere), and
+// plotting either succeeds with the text shown literally or, for control
+// characters, fails with an error naming the field.
+#include <gtest/gtest.h>
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "scenario/scenario_io.h"
+
+extern char** environ;
+
+namespace fs = std::filesystem;
+using namespace capture;
+
+namespace {
+
+// Each would create a file named PWNED... if gnuplot ran it as a command.
+const std::string kMethod = "m`touch PWNED_m1` $(touch PWNED_m2) it's \"q\" @a \\ {x}_^&~ ;! touch PWNED_m3";
+const std::string kSolver = "s'; system(\"touch PWNED_s1\"); '` touch PWNED_s2`";
+const std::string kName = "scenario `touch PWNED_n` '\"";
+const std::string kFolderA = "<touch PWNED_fa";
+const std::string kFolderB = "|touch PWNED_fb '`touch PWNED_fc`\"";
+const std::string kOut = "out '`touch PWNED_o`\" <x |y";
+
+std::string slurp(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+/// Runs `args` with working folder `cwd`; stderr into `err`. The exit status (-1: not run).
+int run(const std::vector<std::string>& args, const fs::path& cwd, std::string& err) {
+  const fs::path err_file = cwd / "stderr.txt";
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addchdir_np(&fa, cwd.c_str());
+  posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addopen(&fa, 2, err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  std::vector<std::string> a = args;
+  std::vector<char*> argv;
+  for (auto& s : a) argv.push_back(s.data());
+  argv.push_back(nullptr);
+  pid_t pid;
+  const int rc = posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  if (rc != 0) return -1;
+  int status = 0;
+  waitpid(pid, &status, 0);
+  err = slurp(err_file);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+/// Every file under `root` that a hostile `touch PWNED_x` would have made.
+std::vector<std::string> pwned(const fs::path& root) {
+  std::vector<std::string> found;
+  for (const auto& e : fs::recursive_directory_iterator(root))
+    if (e.path().filename().string().rfind("PWNED", 0) == 0) found.push_back(e.path().string());
+  return found;
+}
+
+class PlotHostile : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    work_ = new fs::path(fs::temp_directory_path() / ("capture_test_plot_hostile_" + std::to_string(getpid())));
+    fs::remove_all(*work_);
+    fs::create_directories(*work_);
+    std::string err;
+    ASSERT_EQ(run({CAPTURE_SIM_BIN, "run", CAPTURE_SOURCE_DIR "/scenarios/paper_t2_0deg_parametric_lse.json", "--out", "base"},
+                  *work_, err),
+              0)
+        << err;
+  }
+  static void TearDownTestSuite() {
+    fs::remove_all(*work_);
+    delete work_;
+  }
+
+  /// A copy of the base result folder, its summary and scenario edited.
+  static fs::path folder(const std::string& name, const std::string& method, const std::string& solver,
+                         const std::string& scenario_name) {
+    const fs::path dir = *work_ / name;
+    fs::remove_all(dir);
+    fs::copy(*work_ / "base", dir, fs::copy_options::recursive);
+    v1::RunSummary s;
+    std::string err;
+    EXPECT_TRUE(io::parse_summary_json(slurp(dir / "summary.json"), s, err)) << err;
+    s.set_method(method);
+    s.set_solver(solver);
+    std::ofstream(dir / "summary.json") << io::summary_json(s);
+    v1::Scenario sc;
+    io::FieldError fe;
+    EXPECT_TRUE(io::parse_scenario_json(slurp(dir / "scenario.json"), sc, fe)) << fe.to_string();
+    sc.set_name(scenario_name);
+    std::ofstream(dir / "scenario.json") << io::message_json(sc);
+    return dir;
+  }
+
+  static fs::path* work_;
+};
+fs::path* PlotHostile::work_ = nullptr;
+
+TEST_F(PlotHostile, EveryLabelShowsLiterallyAndRunsNothing) {
+  folder(kFolderA, kMethod, kSolver, kName);
+  folder(kFolderB, kSolver, kMethod, kName);
+  std::string err;
+  const int rc = run({CAPTURE_SIM_BIN, "plot", kFolderA, kFolderB, "--out", kOut}, *work_, err);
+  EXPECT_TRUE(pwned(*work_).empty()) << pwned(*work_)[0];
+  ASSERT_EQ(rc, 0) << err;
+  // One subfolder per run, named after its folder, and the comparison.
+  for (const std::string& f : {kOut + "/" + kFolderA + "/strobe.png", kOut + "/" + kFolderB + "/capture_error.svg",
+                               kOut + "/compare.png", kOut + "/compare.svg"})
+    EXPECT_GT(fs::file_size(*work_ / f), 1000u) << f;
+  // The titles show the text as written (SVG escapes only its own specials).
+  const std::string strobe = slurp(*work_ / kOut / kFolderA / "strobe.svg");
+  EXPECT_NE(strobe.find("m`touch PWNED_m1` $(touch PWNED_m2) it"), std::string::npos);
+  EXPECT_NE(strobe.find("@a \\ {x}_^&amp;~ ;! touch PWNED_m3"), std::string::npos);
+  EXPECT_NE(strobe.find("` touch PWNED_s2`"), std::string::npos);
+  EXPECT_NE(strobe.find("&lt;touch PWNED_fa"), std::string::npos);
+  const std::string compare = slurp(*work_ / kOut / "compare.svg");
+  EXPECT_NE(compare.find("|touch PWNED_fb"), std::string::npos);
+  // No path reaches the scripts: gnuplot ran in the figure folder on fixed names.
+  const std::string gp = slurp(*work_ / kOut / "compare.gp");
+  EXPECT_EQ(gp.find(work_->string()), std::string::npos);
+  EXPECT_NE(gp.find("'data_0.csv'"), std::string::npos);
+}
+
+TEST_F(PlotHostile, ControlCharactersAreRefusedNamingTheField) {
+  struct Case { std::string folder, method, solver, field; };
+  for (const Case& c : {Case{"ctl_method", "x\nset output '|touch PWNED_c1'", "lse", "summary.method"},
+                        Case{"ctl_solver", "free_shape", "lse\r!touch PWNED_c2", "summary.solver"},
+                        Case{"ctl_folder\nsystem('touch PWNED_c3')", "free_shape", "lse", "result folder name"}}) {
+    folder(c.folder, c.method, c.solver, kName);
+    std::string err;
+    const int rc = run({CAPTURE_SIM_BIN, "plot", c.folder, "--out", "fig_" + c.field}, *work_, err);
+    EXPECT_EQ(rc, 1) << c.field;
+    EXPECT_NE(err.find(c.field), std::string::npos) << err;
+    EXPECT_NE(err.find("control character"), std::string::npos) << err;
+    EXPECT_TRUE(pwned(*work_).empty()) << pwned(*work_)[0];
+  }
+}
+
+}  // namespace
