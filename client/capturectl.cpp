@@ -3,7 +3,8 @@
 //   capturectl [--server HOST:PORT] submit FILE [--watch [--grpc]] [--request-id K]
 //   capturectl validate FILE | status ID | list [--state S] | cancel ID | wait ID
 //   capturectl watch ID [--grpc]      live lines over DDS (or the WatchRun stream)
-//   capturectl fetch ID --out DIR     trajectory.csv + summary.json, as capture-sim writes them
+//   capturectl fetch ID --out DIR     trajectory.csv + summary.json, as capture-sim writes them (all or
+//                                     none: a failed fetch changes nothing; no symbolic link is followed)
 //   capturectl health                 grpc.health.v1 check (exit 0 when SERVING)
 //
 // Exit status: 0 ok (wait/watch: the run is DONE); 1 error or invalid input;
@@ -11,7 +12,13 @@
 #include <CLI/CLI.hpp>
 #include <grpcpp/grpcpp.h>
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <chrono>
+#include <cstring>
+#include <random>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -260,51 +267,151 @@ int watch_dds(Client& c, const std::string& id_or_name) {
   }
 }
 
-int cmd_fetch(Client& c, const std::string& id, const std::string& out) {
-  v1::GetRunResultRequest req;
-  req.set_name(run_name(id));
-  auto ctx = c.ctx(600);
-  auto reader = c.stub().GetRunResult(ctx.get(), req);
-  std::error_code ec;
-  fs::create_directories(out, ec);
-  if (ec) {
-    std::cerr << "capturectl: cannot create " << out << ": " << ec.message() << "\n";
-    return 1;
+/// A file written beside its final name in an open folder and renamed over it
+/// only on commit(): a failed fetch leaves what was there untouched. Neither the
+/// temporary file (O_EXCL) nor the rename follows a symbolic link.
+class TempFile {
+ public:
+  TempFile(int dir_fd, std::string name) : dir_(dir_fd), name_(std::move(name)) {}
+  TempFile(const TempFile&) = delete;
+  TempFile& operator=(const TempFile&) = delete;
+  ~TempFile() {
+    if (fd_ >= 0) ::close(fd_);
+    if (!tmp_.empty()) ::unlinkat(dir_, tmp_.c_str(), 0);
   }
-  const fs::path csv = fs::path(out) / "trajectory.csv";
-  std::ofstream f(csv, std::ios::binary);
-  v1::GetRunResultResponse msg;
-  v1::RunSummary summary;
-  bool have_summary = false;
-  while (reader->Read(&msg)) {
-    if (msg.has_summary()) {
-      summary = msg.summary();
-      have_summary = true;
-    } else {
-      f.write(msg.csv().data(), static_cast<std::streamsize>(msg.csv().size()));
+  bool open(std::string& error) {
+    for (int attempt = 0; attempt < 100 && fd_ < 0; ++attempt) {
+      tmp_ = "." + name_ + "." + std::to_string(::getpid()) + "." + std::to_string(std::random_device{}()) + ".tmp";
+      fd_ = ::openat(dir_, tmp_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+      if (fd_ < 0 && errno != EEXIST) break;
+    }
+    if (fd_ >= 0) return true;
+    error = "cannot create a temporary file for " + name_ + ": " + std::strerror(errno);
+    tmp_.clear();
+    return false;
+  }
+  bool write(const std::string& bytes) {
+    for (std::size_t done = 0; done < bytes.size();) {
+      const ssize_t n = ::write(fd_, bytes.data() + done, bytes.size() - done);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) return false;
+      done += static_cast<std::size_t>(n);
+    }
+    return true;
+  }
+  /// Flushes and closes; false with `error` if the bytes did not reach the disk.
+  bool close(std::string& error) {
+    const bool ok = ::fsync(fd_) == 0;
+    const bool closed = ::close(fd_) == 0;
+    fd_ = -1;
+    if (!ok || !closed) error = "cannot write " + name_ + ": " + std::strerror(errno);
+    return ok && closed;
+  }
+  /// Renames the closed file over `name` (a symbolic link there is replaced, not followed).
+  bool commit(std::string& error) {
+    if (::renameat(dir_, tmp_.c_str(), dir_, name_.c_str()) != 0) {
+      error = "cannot replace " + name_ + ": " + std::strerror(errno);
+      return false;
+    }
+    tmp_.clear();
+    return true;
+  }
+
+ private:
+  int dir_;
+  std::string name_, tmp_;
+  int fd_ = -1;
+};
+
+/// The result folder, opened without following a symbolic link; created (and
+/// `created` set) if absent. -1 with `error`.
+int open_result_dir(const std::string& out, bool& created, std::string& error) {
+  created = false;
+  std::error_code ec;
+  if (!fs::exists(fs::symlink_status(out, ec))) {
+    created = fs::create_directories(out, ec);
+    if (ec) {
+      error = "cannot create " + out + ": " + ec.message();
+      return -1;
     }
   }
-  const grpc::Status st = reader->Finish();
-  if (!st.ok()) {
-    f.close();
-    fs::remove(csv, ec);
-    return fail(st);
-  }
-  f.close();
-  if (!f || !have_summary) {
-    std::cerr << "capturectl: incomplete result for " << run_name(id) << "\n";
-    return 1;
-  }
-  std::ofstream(fs::path(out) / "summary.json", std::ios::binary) << io::summary_json(summary);
-  // The scenario as submitted (for plots and re-runs), as capture-sim writes it.
+  const int fd = ::open(out.c_str(), O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
+  if (fd < 0)
+    error = errno == ELOOP || errno == ENOTDIR ? "--out " + out + " is not a folder (a symbolic link is not followed)"
+                                               : "cannot open " + out + ": " + std::strerror(errno);
+  return fd;
+}
+
+/// trajectory.csv, summary.json and scenario.json of a finished run, all or none:
+/// each goes to a temporary file in the folder, renamed over the old one once the
+/// whole result has arrived. Nothing is created or changed on failure.
+int cmd_fetch(Client& c, const std::string& id, const std::string& out) {
+  // The run first (an unknown run fails here, before anything is touched).
   v1::GetRunRequest greq;
   greq.set_name(run_name(id));
   v1::Run run;
   auto gctx = c.ctx();
-  if (c.stub().GetRun(gctx.get(), greq, &run).ok())
-    std::ofstream(fs::path(out) / "scenario.json", std::ios::binary) << io::message_json(run.scenario());
-  std::printf("%s: wrote %s and summary.json\n", run_name(id).c_str(), csv.c_str());
-  return 0;
+  if (const grpc::Status st = c.stub().GetRun(gctx.get(), greq, &run); !st.ok()) return fail(st);
+  v1::GetRunResultRequest req;
+  req.set_name(run_name(id));
+  auto ctx = c.ctx(600);
+  auto reader = c.stub().GetRunResult(ctx.get(), req);
+  v1::GetRunResultResponse msg;
+  if (!reader->Read(&msg)) {  // an unfinished run: refused before any file exists
+    const grpc::Status st = reader->Finish();
+    if (!st.ok()) return fail(st);
+    std::cerr << "capturectl: empty result for " << run_name(id) << ": nothing written\n";
+    return 1;
+  }
+
+  std::string err;
+  bool created = false;
+  const int dir = open_result_dir(out, created, err);
+  if (dir < 0) {
+    ctx->TryCancel();
+    reader->Finish();
+    std::cerr << "capturectl: " << err << "\n";
+    return 1;
+  }
+  int rc = 1;
+  {
+    TempFile csv(dir, "trajectory.csv"), summary_file(dir, "summary.json"), scenario_file(dir, "scenario.json");
+    v1::RunSummary summary;
+    bool have_summary = false, written = csv.open(err);
+    do {
+      if (msg.has_summary()) {
+        summary = msg.summary();
+        have_summary = true;
+      } else if (written && !csv.write(msg.csv())) {
+        written = false;
+        err = std::string("cannot write trajectory.csv: ") + std::strerror(errno);
+      }
+    } while (written && reader->Read(&msg));
+    if (!written) ctx->TryCancel();
+    const grpc::Status st = reader->Finish();
+    if (!written) {
+      std::cerr << "capturectl: " << out << ": " << err << "\n";
+    } else if (!st.ok()) {
+      rc = fail(st);
+    } else if (!have_summary) {
+      std::cerr << "capturectl: incomplete result for " << run_name(id) << " (no summary): nothing written\n";
+    } else if (!csv.close(err) || !summary_file.open(err) || !summary_file.write(io::summary_json(summary)) ||
+               !summary_file.close(err) || !scenario_file.open(err) ||
+               !scenario_file.write(io::message_json(run.scenario())) || !scenario_file.close(err) ||
+               !scenario_file.commit(err) || !summary_file.commit(err) || !csv.commit(err)) {
+      std::cerr << "capturectl: " << out << ": " << (err.empty() ? std::strerror(errno) : err) << "\n";
+    } else {
+      rc = 0;
+    }
+  }
+  ::close(dir);
+  if (rc != 0 && created) {
+    std::error_code ec;
+    fs::remove(out, ec);  // only if still empty
+  } else if (rc == 0) {
+    std::printf("%s: wrote %s and summary.json\n", run_name(id).c_str(), (fs::path(out) / "trajectory.csv").c_str());
+  }
+  return rc;
 }
 
 int cmd_health(Client& c) {
@@ -359,7 +466,7 @@ int main(int argc, char** argv) {
   auto* watchc = app.add_subcommand("watch", "live lines of a run: time, phase, capture error, reaction torque");
   watchc->add_option("id", id)->required();
   watchc->add_flag("--grpc", use_grpc, "use the WatchRun stream instead of DDS");
-  auto* fetch = app.add_subcommand("fetch", "write trajectory.csv and summary.json of a finished run");
+  auto* fetch = app.add_subcommand("fetch", "write trajectory.csv, summary.json and scenario.json of a finished run (all or none)");
   fetch->add_option("id", id)->required();
   fetch->add_option("--out", out)->required();
   auto* health = app.add_subcommand("health", "grpc.health.v1 check");

@@ -9,10 +9,13 @@
 #include <CLI/CLI.hpp>
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
+#include <grpcpp/impl/server_builder_option.h>
+#include <grpcpp/support/server_interceptor.h>
 
 #include <csignal>
 #include <fstream>
 #include <sstream>
+#include <string_view>
 #include <thread>
 
 #include "dds/live.h"
@@ -21,6 +24,77 @@
 
 using namespace capture;
 using namespace capture::server;
+
+namespace {
+
+/// Stands in for the builder plugins on the probe server: registers nothing, but
+/// says it has synchronous methods, so that the server polls the queues gRPC's
+/// default health service (added at start) is served from.
+class HealthOnlyPlugin : public grpc::ServerBuilderPlugin {
+ public:
+  std::string name() override { return "capture_health_only"; }
+  void InitServer(grpc::ServerInitializer*) override {}
+  void Finish(grpc::ServerInitializer*) override {}
+  void ChangeArguments(const std::string&, void*) override {}
+  bool has_sync_methods() const override { return true; }
+};
+
+/// Replaces every builder plugin (reflection above all) of one ServerBuilder.
+/// Linking grpc++_reflection registers its plugin for every ServerBuilder of the
+/// process at static initialisation: the probe server served reflection too.
+class HealthOnly : public grpc::ServerBuilderOption {
+ public:
+  void UpdateArguments(grpc::ChannelArguments*) override {}
+  void UpdatePlugins(std::vector<std::unique_ptr<grpc::ServerBuilderPlugin>>* plugins) override {
+    plugins->clear();
+    plugins->push_back(std::make_unique<HealthOnlyPlugin>());
+  }
+};
+
+/// Reflection (grpc.reflection.*) with tokens on: any valid token. A server
+/// interceptor cannot refuse a call outright, so for a caller without one every
+/// request is emptied before the reflection service sees it (it answers nothing
+/// but an error) and the call ends UNAUTHENTICATED.
+class ReflectionAuth : public grpc::experimental::Interceptor {
+ public:
+  ReflectionAuth(grpc::experimental::ServerRpcInfo* info, const Auth& auth) : info_(info), auth_(auth) {}
+  void Intercept(grpc::experimental::InterceptorBatchMethods* m) override {
+    using H = grpc::experimental::InterceptionHookPoints;
+    if (m->QueryInterceptionHookPoint(H::POST_RECV_INITIAL_METADATA)) {
+      const auto* ctx = dynamic_cast<const grpc::ServerContext*>(info_->server_context());
+      Identity who;
+      denied_ = ctx ? auth_.authenticate(ctx, who) : grpc::Status(grpc::StatusCode::UNAUTHENTICATED, "no call context");
+      if (!denied_.ok()) warn("", "reflection refused: " + denied_.error_message());
+    }
+    if (!denied_.ok()) {
+      if (m->QueryInterceptionHookPoint(H::POST_RECV_MESSAGE) && m->GetRecvMessage())
+        static_cast<google::protobuf::Message*>(m->GetRecvMessage())->Clear();
+      if (m->QueryInterceptionHookPoint(H::PRE_SEND_STATUS))
+        m->ModifySendStatus({denied_.error_code(), "reflection needs a bearer token: " + denied_.error_message()});
+    }
+    m->Proceed();
+  }
+
+ private:
+  grpc::experimental::ServerRpcInfo* info_;
+  const Auth& auth_;
+  grpc::Status denied_;
+};
+
+class ReflectionAuthFactory : public grpc::experimental::ServerInterceptorFactoryInterface {
+ public:
+  explicit ReflectionAuthFactory(const Auth& auth) : auth_(auth) {}
+  grpc::experimental::Interceptor* CreateServerInterceptor(grpc::experimental::ServerRpcInfo* info) override {
+    const char* method = info->method();
+    if (!method || std::string_view(method).rfind("/grpc.reflection.", 0) != 0) return nullptr;
+    return new ReflectionAuth(info, auth_);
+  }
+
+ private:
+  const Auth& auth_;
+};
+
+}  // namespace
 
 int main(int argc, char** argv) {
   // Trajectory chunks are buffers of a few hundred KiB, one per run in
@@ -174,11 +248,12 @@ int main(int argc, char** argv) {
   CaptureServiceImpl service(manager, *auth);
 
   grpc::EnableDefaultHealthCheckService(true);
-  // The probe port: its own server with gRPC's default health service and nothing else (built
-  // before the reflection plugin is registered, so it does not serve reflection).
+  // The probe port: its own server with gRPC's default health service and nothing else (no
+  // builder plugins: the reflection plugin is registered process-wide when linked).
   std::unique_ptr<grpc::Server> probe;
   if (!health_listen.empty()) {
     grpc::ServerBuilder pb;
+    pb.SetOption(std::make_unique<HealthOnly>());
     int probe_port = 0;
     pb.AddListeningPort(health_listen, grpc::InsecureServerCredentials(), &probe_port);
     probe = pb.BuildAndStart();
@@ -193,6 +268,11 @@ int main(int argc, char** argv) {
   int port = 0;
   builder.AddListeningPort(listen, creds, &port);
   builder.RegisterService(&service);
+  if (auth->enabled()) {
+    std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
+    interceptors.push_back(std::make_unique<ReflectionAuthFactory>(*auth));
+    builder.experimental().SetInterceptorCreators(std::move(interceptors));
+  }
   builder.SetMaxReceiveMessageSize(4 << 20);
   builder.SetMaxSendMessageSize(4 << 20);
   builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, 20000);

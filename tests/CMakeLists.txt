@@ -56,6 +56,10 @@ if(CAPTURE_BUILD_SERVICE)
   target_compile_definitions(test_security PRIVATE CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>"
                                                    CAPTURE_DASHBOARD_BIN="$<TARGET_FILE:capture-dashboard>")
   add_dependencies(test_security capture-server capture-dashboard)
+  capture_test(test_hardening_client "integration" capture_server_lib capture_health_proto)
+  target_compile_definitions(test_hardening_client PRIVATE CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>"
+                                                            CAPTURECTL_BIN="$<TARGET_FILE:capturectl>")
+  add_dependencies(test_hardening_client capture-server capturectl)
   capture_test(test_faults "fault" capture_server_lib)
   target_compile_definitions(test_faults PRIVATE CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>")
   add_dependencies(test_faults capture-server)

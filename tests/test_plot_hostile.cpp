@@ -5,17 +5,12 @@
 // plotting either succeeds with the text shown literally or, for control
 // characters, fails with an error naming the field.
 #include <gtest/gtest.h>
-#include <fcntl.h>
-#include <spawn.h>
-#include <sys/wait.h>
 
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 
+#include "run_binary.h"
 #include "scenario/scenario_io.h"
-
-extern char** environ;
 
 namespace fs = std::filesystem;
 using namespace capture;
@@ -30,41 +25,15 @@ const std::string kFolderA = "<touch PWNED_fa";
 const std::string kFolderB = "|touch PWNED_fb '`touch PWNED_fc`\"";
 const std::string kOut = "out '`touch PWNED_o`\" <x |y";
 
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
+using test::pwned;
+using test::slurp;
 
-/// Runs `args` with working folder `cwd`; stderr into `err`. The exit status (-1: not run).
-int run(const std::vector<std::string>& args, const fs::path& cwd, std::string& err) {
-  const fs::path err_file = cwd / "stderr.txt";
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addchdir_np(&fa, cwd.c_str());
-  posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
-  posix_spawn_file_actions_addopen(&fa, 2, err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  std::vector<std::string> a = args;
-  std::vector<char*> argv;
-  for (auto& s : a) argv.push_back(s.data());
-  argv.push_back(nullptr);
-  pid_t pid;
-  const int rc = posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&fa);
-  if (rc != 0) return -1;
-  int status = 0;
-  waitpid(pid, &status, 0);
-  err = slurp(err_file);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
-
-/// Every file under `root` that a hostile `touch PWNED_x` would have made.
-std::vector<std::string> pwned(const fs::path& root) {
-  std::vector<std::string> found;
-  for (const auto& e : fs::recursive_directory_iterator(root))
-    if (e.path().filename().string().rfind("PWNED", 0) == 0) found.push_back(e.path().string());
-  return found;
+/// capture-sim with `args`, in `cwd`: the exit status, stderr in `err`.
+int run(std::vector<std::string> args, const fs::path& cwd, std::string& err) {
+  args.insert(args.begin(), CAPTURE_SIM_BIN);
+  const test::Ran r = test::run_binary(args, cwd);
+  err = r.err;
+  return r.rc;
 }
 
 class PlotHostile : public ::testing::Test {
@@ -74,7 +43,7 @@ class PlotHostile : public ::testing::Test {
     fs::remove_all(*work_);
     fs::create_directories(*work_);
     std::string err;
-    ASSERT_EQ(run({CAPTURE_SIM_BIN, "run", CAPTURE_SOURCE_DIR "/scenarios/paper_t2_0deg_parametric_lse.json", "--out", "base"},
+    ASSERT_EQ(run({"run", CAPTURE_SOURCE_DIR "/scenarios/paper_t2_0deg_parametric_lse.json", "--out", "base"},
                   *work_, err),
               0)
         << err;
@@ -112,7 +81,7 @@ TEST_F(PlotHostile, EveryLabelShowsLiterallyAndRunsNothing) {
   folder(kFolderA, kMethod, kSolver, kName);
   folder(kFolderB, kSolver, kMethod, kName);
   std::string err;
-  const int rc = run({CAPTURE_SIM_BIN, "plot", kFolderA, kFolderB, "--out", kOut}, *work_, err);
+  const int rc = run({"plot", kFolderA, kFolderB, "--out", kOut}, *work_, err);
   EXPECT_TRUE(pwned(*work_).empty()) << pwned(*work_)[0];
   ASSERT_EQ(rc, 0) << err;
   // One subfolder per run, named after its folder, and the comparison.
@@ -140,7 +109,7 @@ TEST_F(PlotHostile, ControlCharactersAreRefusedNamingTheField) {
                         Case{"ctl_folder\nsystem('touch PWNED_c3')", "free_shape", "lse", "result folder name"}}) {
     folder(c.folder, c.method, c.solver, kName);
     std::string err;
-    const int rc = run({CAPTURE_SIM_BIN, "plot", c.folder, "--out", "fig_" + c.field}, *work_, err);
+    const int rc = run({"plot", c.folder, "--out", "fig_" + c.field}, *work_, err);
     EXPECT_EQ(rc, 1) << c.field;
     EXPECT_NE(err.find(c.field), std::string::npos) << err;
     EXPECT_NE(err.find("control character"), std::string::npos) << err;
