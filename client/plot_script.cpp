@@ -72,6 +72,8 @@ bool run_title(const ScriptRun& run, const std::string& prefix, std::string& out
 
 bool run_scripts(const ScriptRun& run, std::vector<Script>& out, std::string& error) {
   out.clear();
+  std::string title;
+  if (!run_title(run, "", title, error)) return false;  // the labels first: the errors below quote them
   std::vector<std::string> cols = required_columns(run.links), idx(cols.size());
   for (std::size_t i = 0; i < cols.size(); ++i)
     if (!column(run, cols[i], idx[i], error)) return false;
@@ -81,7 +83,6 @@ bool run_scripts(const ScriptRun& run, std::vector<Script>& out, std::string& er
     return std::string("0");  // unreachable: every name used below is required
   };
   const std::string csv = std::string("'") + kRunData + "'", arm = std::string("'") + kArmData + "'";
-  std::string title;
 
   if (!run_title(run, "Stroboscopic view and reaction torque: ", title, error)) return false;
   std::ostringstream strobe;
