@@ -10,3 +10,8 @@ add_executable(fuzz_dashboard_json fuzz_dashboard_json.cpp ${PROJECT_SOURCE_DIR}
 target_link_libraries(fuzz_dashboard_json PRIVATE capture_scenario)
 target_compile_options(fuzz_dashboard_json PRIVATE -fsanitize=fuzzer)
 target_link_options(fuzz_dashboard_json PRIVATE -fsanitize=fuzzer)
+# The gnuplot script generator: a pure function of client/, built here without the clients.
+add_executable(fuzz_plot_script fuzz_plot_script.cpp ${PROJECT_SOURCE_DIR}/client/plot_script.cpp)
+target_include_directories(fuzz_plot_script PRIVATE ${PROJECT_SOURCE_DIR}/client)
+target_compile_options(fuzz_plot_script PRIVATE -fsanitize=fuzzer)
+target_link_options(fuzz_plot_script PRIVATE -fsanitize=fuzzer)
