@@ -32,11 +32,11 @@ namespace {
 bool load(const std::string& path, v1::Scenario& sc) {
   std::string err;
   if (!io::load_scenario_file(path, sc, err)) {
-    std::cerr << "capture-sim: " << err << "\n";
+    std::cerr << "capture-sim: " << io::escape_control(err) << "\n";
     return false;
   }
   const auto errors = io::validate(sc);
-  for (const auto& e : errors) std::cerr << path << ": " << e.to_string() << "\n";
+  for (const auto& e : errors) std::cerr << path << ": " << io::escape_control(e.to_string()) << "\n";
   return errors.empty();
 }
 
@@ -120,10 +120,9 @@ bool load_sweep(const std::string& file, v1::Sweep& sw) {
     std::cerr << "capture-sim: " << err << "\n";
     return false;
   }
-  google::protobuf::util::JsonParseOptions opt;
-  const auto st = google::protobuf::util::JsonStringToMessage(text, &sw, opt);
-  if (!st.ok()) {
-    std::cerr << file << ": invalid sweep JSON: " << st.message() << "\n";
+  io::FieldError fe;
+  if (!io::parse_json_strict(text, sw, fe)) {
+    std::cerr << file << ": invalid sweep JSON: " << io::escape_control(fe.to_string()) << "\n";
     return false;
   }
   return true;

@@ -93,24 +93,27 @@ class Client {
 
 int fail(const grpc::Status& st) {
   std::cerr << "capturectl: " << (st.error_code() == grpc::StatusCode::UNAVAILABLE ? "UNAVAILABLE" : "error") << " ("
-            << st.error_code() << "): " << st.error_message() << "\n";
+            << st.error_code() << "): " << io::escape_control(st.error_message()) << "\n";
   return st.error_code() == grpc::StatusCode::UNAVAILABLE || st.error_code() == grpc::StatusCode::DEADLINE_EXCEEDED ? 4 : 1;
 }
 
 bool load_scenario(const std::string& file, v1::Scenario& sc) {
   std::string err;
   if (io::load_scenario_file(file, sc, err)) return true;
-  std::cerr << "capturectl: " << err << "\n";
+  std::cerr << "capturectl: " << io::escape_control(err) << "\n";
   return false;
 }
 
+// Text from the server (names, reasons, messages) is printed escaped: no
+// control character of it reaches the terminal.
 void print_run(const v1::Run& r) {
-  std::printf("%s %s progress=%.1f%% sim_time=%.3f s attempts=%d %s", r.name().c_str(), state_name(r.state()),
-              100 * r.progress(), r.sim_time(), r.attempts(), r.scenario_name().c_str());
+  std::printf("%s %s progress=%.1f%% sim_time=%.3f s attempts=%d %s", io::escape_control(r.name()).c_str(),
+              state_name(r.state()), 100 * r.progress(), r.sim_time(), r.attempts(),
+              io::escape_control(r.scenario_name()).c_str());
   if (r.has_summary() && r.state() == v1::Run::DONE)
     std::printf(" captured=%s t_capture=%.4g max|T|=%.3g", r.summary().captured() ? "yes" : "no", r.summary().capture_time(),
                 r.summary().max_abs_reaction_torque());
-  if (!r.failure_reason().empty()) std::printf(" reason: %s", r.failure_reason().c_str());
+  if (!r.failure_reason().empty()) std::printf(" reason: %s", io::escape_control(r.failure_reason()).c_str());
   std::printf("\n");
 }
 
@@ -170,8 +173,8 @@ int watch_grpc(Client& c, const std::string& id) {
     } else {
       const auto& u = msg.update();
       last = u.state();
-      std::printf("event %s: %s t=%.3f s%s%s\n", state_name(u.state()), u.event().kind().c_str(), u.event().t(),
-                  u.failure().empty() ? "" : " reason: ", u.failure().c_str());
+      std::printf("event %s: %s t=%.3f s%s%s\n", state_name(u.state()), io::escape_control(u.event().kind()).c_str(),
+                  u.event().t(), u.failure().empty() ? "" : " reason: ", io::escape_control(u.failure()).c_str());
       std::fflush(stdout);
     }
   }
@@ -238,7 +241,8 @@ int watch_dds(Client& c, const std::string& id_or_name) {
       if (id != e->run_id) continue;
       got = true;
       const v1::Run::State s = from_dds(e->state);
-      std::printf("event %s: %s t=%.3f s%s%s\n", state_name(s), e->kind, e->t, e->failure[0] ? " reason: " : "", e->failure);
+      std::printf("event %s: %s t=%.3f s%s%s\n", state_name(s), io::escape_control(e->kind).c_str(), e->t,
+                  e->failure[0] ? " reason: " : "", io::escape_control(e->failure).c_str());
       std::fflush(stdout);
       if (terminal(s)) rc = exit_for(s);
     }
@@ -378,7 +382,7 @@ int main(int argc, char** argv) {
     auto ctx = c.ctx();
     const grpc::Status st = c.stub().SubmitScenario(ctx.get(), req, &r);
     if (!st.ok()) return fail(st);
-    std::printf("%s\n", r.name().c_str());
+    std::printf("%s\n", io::escape_control(r.name()).c_str());
     std::fflush(stdout);
     if (!watch) return 0;
     return use_grpc ? watch_grpc(c, r.name()) : watch_dds(c, r.name());
@@ -390,7 +394,9 @@ int main(int argc, char** argv) {
     auto ctx = c.ctx();
     const grpc::Status st = c.stub().ValidateScenario(ctx.get(), req, &resp);
     if (!st.ok()) return fail(st);
-    for (const auto& v : resp.violations()) std::fprintf(stderr, "%s: %s: %s\n", file.c_str(), v.field().c_str(), v.description().c_str());
+    for (const auto& v : resp.violations())
+      std::fprintf(stderr, "%s: %s: %s\n", file.c_str(), io::escape_control(v.field()).c_str(),
+                   io::escape_control(v.description()).c_str());
     if (resp.valid()) std::printf("%s: valid\n", file.c_str());
     return resp.valid() ? 0 : 1;
   }

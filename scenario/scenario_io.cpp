@@ -2,6 +2,11 @@
 
 #include <google/protobuf/util/json_util.h>
 
+#include <algorithm>
+#include <cctype>
+#include <cstdint>
+#include <string_view>
+
 #include <charconv>
 #include <chrono>
 #include <cerrno>
@@ -13,11 +18,207 @@
 
 namespace capture::io {
 
-bool parse_scenario_json(const std::string& json, v1::Scenario& out, FieldError& error) {
+namespace {
+
+std::string join(const std::string& path, const std::string& name) { return path.empty() ? name : path + "." + name; }
+
+/// A structural pass over JSON text before protobuf's parser, which flattens
+/// nested arrays ("q": [[1], [[2]]] reads as [1, 2]) and keeps the last of
+/// duplicated keys. It finds the first duplicated key or nested array, with
+/// its field path; malformed JSON passes, for protobuf's parser to name.
+class JsonShape {
+ public:
+  explicit JsonShape(std::string_view s) : s_(s) {}
+  bool check(FieldError& e) {
+    value("", 0, false);
+    if (!bad_) return true;
+    e = error_;
+    return false;
+  }
+
+ private:
+  static constexpr int kMaxDepth = 64;
+  void fail(const std::string& field, const std::string& rule) {
+    if (!stop_) error_ = {field.empty() ? "(json)" : field, rule};
+    bad_ = stop_ = true;
+  }
+  void ws() {
+    while (i_ < s_.size() && (s_[i_] == ' ' || s_[i_] == '\t' || s_[i_] == '\n' || s_[i_] == '\r')) ++i_;
+  }
+  bool eat(char c) {
+    ws();
+    if (i_ < s_.size() && s_[i_] == c) {
+      ++i_;
+      return true;
+    }
+    return false;
+  }
+  /// A string at i_ (the opening quote), unescaped (\uXXXX as UTF-8 code units; enough to compare keys).
+  bool string(std::string& out) {
+    if (i_ >= s_.size() || s_[i_] != '"') return false;
+    for (++i_; i_ < s_.size(); ++i_) {
+      const char c = s_[i_];
+      if (c == '"') {
+        ++i_;
+        return true;
+      }
+      if (c != '\\') {
+        out += c;
+        continue;
+      }
+      if (++i_ >= s_.size()) return false;
+      const char e = s_[i_];
+      if (e == 'u') {
+        if (i_ + 4 >= s_.size()) return false;
+        unsigned v = 0;
+        for (int k = 1; k <= 4; ++k) {
+          const char h = s_[i_ + k];
+          v = v * 16 + (std::isdigit(static_cast<unsigned char>(h)) ? h - '0' : (std::tolower(static_cast<unsigned char>(h)) - 'a' + 10));
+        }
+        i_ += 4;
+        if (v < 0x80) {
+          out += static_cast<char>(v);
+        } else if (v < 0x800) {
+          out += static_cast<char>(0xc0 | (v >> 6));
+          out += static_cast<char>(0x80 | (v & 0x3f));
+        } else {
+          out += static_cast<char>(0xe0 | (v >> 12));
+          out += static_cast<char>(0x80 | ((v >> 6) & 0x3f));
+          out += static_cast<char>(0x80 | (v & 0x3f));
+        }
+      } else {
+        const char* from = "\"\\/bfnrt";
+        const char* to = "\"\\/\b\f\n\r\t";
+        const char* at = std::strchr(from, e);
+        out += at && e ? to[at - from] : e;
+      }
+    }
+    return false;
+  }
+  /// protobuf accepts a field's JSON name (outputRate) and its proto name (output_rate): one key.
+  static std::string field_key(const std::string& k) {
+    std::string o;
+    for (char c : k) {
+      if (std::isupper(static_cast<unsigned char>(c))) {
+        o += '_';
+        o += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+      } else {
+        o += c;
+      }
+    }
+    return o;
+  }
+  void value(const std::string& path, int depth, bool in_array) {
+    if (stop_) return;
+    if (depth > kMaxDepth) return fail(path, "nested deeper than " + std::to_string(kMaxDepth) + " levels");
+    ws();
+    if (i_ >= s_.size()) return malformed();
+    const char c = s_[i_];
+    if (c == '{') {
+      ++i_;
+      std::vector<std::string> keys;
+      if (eat('}')) return;
+      do {
+        ws();
+        std::string key;
+        if (!string(key) || !eat(':')) return malformed();
+        const std::string norm = field_key(key);
+        const std::string p = join(path, key);
+        if (std::find(keys.begin(), keys.end(), norm) != keys.end())
+          return fail(p, "duplicated key (a field may be given once per object)");
+        keys.push_back(norm);
+        value(p, depth + 1, false);
+        if (stop_) return;
+      } while (eat(','));
+      if (!eat('}')) return malformed();
+    } else if (c == '[') {
+      if (in_array) return fail(path, "nested arrays are not allowed (a list holds numbers or objects, not lists)");
+      ++i_;
+      if (eat(']')) return;
+      int k = 0;
+      do {
+        value(path + "[" + std::to_string(k++) + "]", depth + 1, true);
+        if (stop_) return;
+      } while (eat(','));
+      if (!eat(']')) return malformed();
+    } else if (c == '"') {
+      std::string ignored;
+      if (!string(ignored)) return malformed();
+    } else {
+      const std::size_t from = i_;
+      while (i_ < s_.size() && (std::isalnum(static_cast<unsigned char>(s_[i_])) || std::strchr("+-.", s_[i_]))) ++i_;
+      if (i_ == from) return malformed();
+    }
+  }
+  void malformed() { stop_ = true; }  // protobuf's parser says what and where
+
+  std::string_view s_;
+  std::size_t i_ = 0;
+  bool bad_ = false, stop_ = false;
+  FieldError error_;
+};
+
+/// Length of the well-formed UTF-8 sequence at s[i] (1 to 4), or 0 if it is not one.
+std::size_t utf8_length(std::string_view s, std::size_t i, std::uint32_t& cp) {
+  const auto b = [&](std::size_t k) { return static_cast<unsigned char>(s[i + k]); };
+  const unsigned char c = b(0);
+  if (c < 0x80) return cp = c, 1;
+  const std::size_t n = c >= 0xf0 && c <= 0xf4 ? 4 : c >= 0xe0 ? 3 : c >= 0xc2 && c < 0xe0 ? 2 : 0;
+  if (n == 0 || n == 3 && c >= 0xf0 || i + n > s.size()) return 0;
+  cp = c & (0x7f >> n);
+  for (std::size_t k = 1; k < n; ++k) {
+    if ((b(k) & 0xc0) != 0x80) return 0;
+    cp = (cp << 6) | (b(k) & 0x3f);
+  }
+  const std::uint32_t min[] = {0, 0, 0x80, 0x800, 0x10000};
+  if (cp < min[n] || cp > 0x10ffff || (cp >= 0xd800 && cp <= 0xdfff)) return 0;
+  return n;
+}
+
+
+}  // namespace
+
+std::string escape_control(std::string_view s, bool json) {
+  std::string o;
+  o.reserve(s.size() + 8);
+  char b[16];
+  for (std::size_t i = 0; i < s.size();) {
+    std::uint32_t cp = 0;
+    const std::size_t n = utf8_length(s, i, cp);
+    if (n == 0) {  // not UTF-8: the byte, in hex (JSON text must be UTF-8)
+      std::snprintf(b, sizeof b, json ? "\\ufffd" : "\\x%02x", static_cast<unsigned char>(s[i]));
+      o += b;
+      ++i;
+      continue;
+    }
+    switch (cp) {
+      case '\n': o += "\\n"; break;
+      case '\r': o += "\\r"; break;
+      case '\t': o += "\\t"; break;
+      case '\\': o += "\\\\"; break;
+      case '"':
+        o += json ? "\\\"" : "\"";
+        break;
+      default:
+        // C0, DEL and C1 controls (ESC starts a terminal sequence, 0x9b is CSI).
+        if (cp < 0x20 || (cp >= 0x7f && cp <= 0x9f)) {
+          std::snprintf(b, sizeof b, json ? "\\u%04x" : cp < 0x80 ? "\\x%02x" : "\\u%04x", static_cast<unsigned>(cp));
+          o += b;
+        } else {
+          o.append(s.substr(i, n));
+        }
+    }
+    i += n;
+  }
+  return o;
+}
+
+bool parse_json_strict(const std::string& json, google::protobuf::Message& out, FieldError& error) {
+  out.Clear();
+  if (!JsonShape(json).check(error)) return false;
   google::protobuf::util::JsonParseOptions opt;
   opt.ignore_unknown_fields = false;
   opt.case_insensitive_enum_parsing = false;
-  out.Clear();
   const auto st = google::protobuf::util::JsonStringToMessage(json, &out, opt);
   if (st.ok()) return true;
   // protobuf names the offending field in its message ("capture.method: invalid value ...").
@@ -30,6 +231,59 @@ bool parse_scenario_json(const std::string& json, v1::Scenario& out, FieldError&
     error.rule = msg.substr(colon + 2);
   }
   return false;
+}
+
+bool parse_scenario_json(const std::string& json, v1::Scenario& out, FieldError& error) {
+  return parse_json_strict(json, out, error);
+}
+
+void check_wire(const google::protobuf::Message& m, std::vector<FieldError>& out, const std::string& prefix,
+                const google::protobuf::FieldDescriptor* skip) {
+  using google::protobuf::FieldDescriptor;
+  if (out.size() >= Limits::kMaxErrors) return;
+  const auto* refl = m.GetReflection();
+  const auto& unknown = refl->GetUnknownFields(m);
+  std::vector<int> seen;  // each unknown number once (a padded message repeats one)
+  for (int i = 0; i < unknown.field_count() && out.size() < Limits::kMaxErrors; ++i) {
+    const int number = unknown.field(i).number();
+    if (std::find(seen.begin(), seen.end(), number) != seen.end()) continue;
+    seen.push_back(number);
+    out.push_back({join(prefix, std::to_string(number)),
+                   "unknown field (number " + std::to_string(number) + ") of " + m.GetDescriptor()->full_name()});
+  }
+  std::vector<const FieldDescriptor*> fields;
+  refl->ListFields(m, &fields);
+  for (const FieldDescriptor* f : fields) {
+    if (f == skip) continue;
+    const std::string p = join(prefix, f->name());
+    const int n = f->is_repeated() ? refl->FieldSize(m, f) : 1;
+    for (int i = 0; i < n && out.size() < Limits::kMaxErrors; ++i) {
+      const std::string pi = f->is_repeated() ? p + "[" + std::to_string(i) + "]" : p;
+      if (f->cpp_type() == FieldDescriptor::CPPTYPE_ENUM) {
+        const int v = f->is_repeated() ? refl->GetRepeatedEnumValue(m, f, i) : refl->GetEnumValue(m, f);
+        if (!f->enum_type()->FindValueByNumber(v))
+          out.push_back({pi, "unknown value " + std::to_string(v) + " (not a value of " + f->enum_type()->full_name() + ")"});
+      } else if (f->cpp_type() == FieldDescriptor::CPPTYPE_MESSAGE) {
+        check_wire(f->is_repeated() ? refl->GetRepeatedMessage(m, f, i) : refl->GetMessage(m, f), out, pi);
+      }
+    }
+  }
+}
+
+double default_output_rate(double dt) {
+  const double k = 0.01 / dt;
+  return std::abs(k - std::round(k)) <= 1e-6 * k && k >= 1 ? 100.0 : 1.0 / dt;
+}
+
+double estimated_run_bytes(const v1::Scenario& s) {
+  const auto& sim = s.sim();
+  const double dt = sim.has_dt() ? sim.dt() : SimOptions{}.dt;
+  const double rate = sim.has_output_rate() ? sim.output_rate() : default_output_rate(dt);
+  const double stride = std::max(1.0, std::round(1.0 / (rate * dt)));  // core/simulator.cpp: one row per stride steps
+  const double rows = std::floor(std::ceil(sim.duration() / dt) / stride) + 2;  // the first and the last
+  const int n = s.robot().links_size();
+  const double columns = 26.0 + 4.0 * n;  // csv_header(n)
+  return static_cast<double>(csv_header(n).size() + 1) + rows * columns * Limits::kCsvValueBytes;
 }
 
 Scenario to_core(const v1::Scenario& s) {
@@ -85,13 +339,7 @@ Scenario to_core(const v1::Scenario& s) {
   if (sim.has_dt()) c.sim.dt = sim.dt();
   c.sim.duration = sim.duration();
   if (sim.has_control_rate()) c.sim.control_rate = sim.control_rate();
-  if (sim.has_output_rate()) {
-    c.sim.output_rate = sim.output_rate();
-  } else {
-    // Default 100 Hz, or every step when 10 ms is not a whole number of steps.
-    const double k = 0.01 / c.sim.dt;
-    c.sim.output_rate = std::abs(k - std::round(k)) <= 1e-6 * k && k >= 1 ? 100.0 : 1.0 / c.sim.dt;
-  }
+  c.sim.output_rate = sim.has_output_rate() ? sim.output_rate() : default_output_rate(c.sim.dt);
   if (sim.has_realtime_factor()) c.sim.realtime_factor = sim.realtime_factor();
   return c;
 }

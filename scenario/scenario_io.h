@@ -6,6 +6,7 @@
 
 #include <cstdio>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "capture/v1/scenario.pb.h"
@@ -30,14 +31,46 @@ struct Limits {
   static constexpr double kMaxOutputRows = 1e6;     ///< duration * output_rate
   static constexpr double kMaxRealtimeFactor = 1e3;
   static constexpr std::size_t kMaxNameLength = 128;
+  /// Stored bytes of one run's trajectory, as estimated by estimated_run_bytes.
+  static constexpr double kMaxRunBytes = 256.0 * 1024 * 1024;
+  /// A CSV value's widest form: shortest round-trip double ("-2.2250738585072014e-308") and its separator.
+  static constexpr int kCsvValueBytes = 25;
+  /// Serialized scenario: a valid one is ~2 KB; the cap keeps every stored run
+  /// readable through GetRun (4 MiB message limit) whatever fields are added later.
+  static constexpr std::size_t kMaxScenarioBytes = 64 * 1024;
+  /// Errors reported per scenario; the rest are counted in one last entry.
+  static constexpr std::size_t kMaxErrors = 100;
 };
 
-/// Parses the canonical proto3 JSON of a capture.v1.Scenario. Unknown fields
-/// and unknown enum values are errors. Returns false and fills `error`.
+/// Parses the canonical proto3 JSON of a capture.v1.Scenario. Unknown fields,
+/// unknown enum names, duplicated keys and nested arrays are errors (unknown
+/// enum numbers are validate's). Returns false and fills `error`.
 bool parse_scenario_json(const std::string& json, v1::Scenario& out, FieldError& error);
 
-/// Every problem found (empty when valid).
+/// The same strict JSON parse, for any message (sweep files).
+bool parse_json_strict(const std::string& json, google::protobuf::Message& out, FieldError& error);
+
+/// Wire-level checks of any message, recursively: no unknown fields (a binary
+/// message keeps them, and they would be stored and echoed) and every enum a
+/// known value (proto3 keeps unknown numbers). Field paths start with
+/// `prefix`; an unknown field is named by its number ("robot.999"). `skip`, a
+/// field of `m` itself, is not walked.
+void check_wire(const google::protobuf::Message& m, std::vector<FieldError>& out, const std::string& prefix = "",
+                const google::protobuf::FieldDescriptor* skip = nullptr);
+
+/// Every problem found (empty when valid), at most Limits::kMaxErrors of them
+/// plus one that counts the rest.
 std::vector<FieldError> validate(const v1::Scenario& s);
+
+/// sim.output_rate when absent: 100 Hz, or every step when 10 ms is not a whole number of steps.
+double default_output_rate(double dt);
+
+/// An upper bound of the bytes a run's trajectory.csv takes (as stored by the
+/// server, or written by capture-sim): rows from sim.duration, sim.dt and the
+/// output rate (one row per output period, the first and the last), columns
+/// from the link count, Limits::kCsvValueBytes per value. For a scenario
+/// whose sim fields are valid.
+double estimated_run_bytes(const v1::Scenario& s);
 
 /// Converts a validated scenario, applying the documented defaults.
 Scenario to_core(const v1::Scenario& s);
@@ -45,6 +78,13 @@ Scenario to_core(const v1::Scenario& s);
 /// Reads and parses a scenario file (no validation). False with a message
 /// naming the file and, for bad JSON, the field.
 bool load_scenario_file(const std::string& path, v1::Scenario& out, std::string& error);
+
+/// `s` made safe to print on a terminal or in a log line: control characters
+/// (C0, DEL, C1: ESC starts a terminal sequence, U+009B is CSI) and
+/// backslashes escaped (\n, \t, \\, \x1b, \u009b), bytes that are not UTF-8
+/// as \xNN. `json`: the body of a JSON string instead (quotes escaped too,
+/// \u00NN, U+FFFD for bytes that are not UTF-8).
+std::string escape_control(std::string_view s, bool json = false);
 
 /// Reads a file; false with the OS error in `error`.
 bool read_file(const std::string& path, std::string& out, std::string& error);

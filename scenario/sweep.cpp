@@ -92,6 +92,7 @@ std::vector<FieldError> prepare_sweep(v1::Sweep& sweep, const std::string& sweep
     e.push_back({"base", "is required (or base_file)"});
   }
   for (const auto& ve : validate(sweep.base())) e.push_back({"base." + ve.field, ve.rule});
+  check_wire(sweep, e, "", v1::Sweep::descriptor()->FindFieldByName("base"));  // design: a known value
   if (sweep.design() == v1::Sweep::DESIGN_UNSPECIFIED) e.push_back({"design", "is required: GRID or RANDOM"});
   if (sweep.parameters_size() == 0) e.push_back({"parameters", "must list at least one parameter"});
   double points = sweep.design() == v1::Sweep::RANDOM ? sweep.samples() : 1.0;

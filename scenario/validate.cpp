@@ -44,6 +44,11 @@ bool whole_multiple(double rate, double dt) {
 
 std::vector<FieldError> validate(const v1::Scenario& s) {
   Checker c;
+  // Unknown fields and enum numbers first: binary requests and JSON numbers carry them past the parser.
+  check_wire(s, c.errors);
+  if (const std::size_t bytes = s.ByteSizeLong(); bytes > Limits::kMaxScenarioBytes)
+    c.add("(scenario)", "serialized size " + std::to_string(bytes) + " bytes exceeds the limit of " +
+                            std::to_string(Limits::kMaxScenarioBytes));
   if (s.name().size() > Limits::kMaxNameLength)
     c.add("name", "must be at most " + std::to_string(Limits::kMaxNameLength) + " characters");
 
@@ -130,7 +135,7 @@ std::vector<FieldError> validate(const v1::Scenario& s) {
   const auto& sol = s.solver();
   if (sol.kind() == v1::Solver::KIND_UNSPECIFIED) {
     c.add("solver.kind", "is required: LS, LSE, LSEI or WEIGHTED");
-  } else if (n >= 1 && n <= Limits::kMaxLinks) {
+  } else if (n >= 1 && n <= Limits::kMaxLinks && v1::Solver::Kind_IsValid(sol.kind())) {
     const SolverKind k = static_cast<SolverKind>(sol.kind() - 1);
     if (n < min_links(k))
       c.add("solver.kind", std::string(to_string(k)) + " needs at least " + std::to_string(min_links(k)) +
@@ -148,6 +153,7 @@ std::vector<FieldError> validate(const v1::Scenario& s) {
   if (sol.has_reaction_damping()) c.positive("solver.reaction_damping", sol.reaction_damping());
 
   // sim
+  const std::size_t before_sim = c.errors.size();
   const auto& sim = s.sim();
   const double dt = sim.has_dt() ? sim.dt() : SimOptions{}.dt;
   bool dt_ok = true;
@@ -182,6 +188,22 @@ std::vector<FieldError> validate(const v1::Scenario& s) {
       c.add("sim.output_rate", "duration * output_rate exceeds the limit of " + num(Limits::kMaxOutputRows) + " rows");
   }
   if (sim.has_realtime_factor()) c.range("sim.realtime_factor", sim.realtime_factor(), 0.0, Limits::kMaxRealtimeFactor, "");
+  // Stored bytes: checked once the fields they come from are valid.
+  const bool sim_ok = c.errors.size() == before_sim;
+  if (sim_ok && n >= 1 && n <= Limits::kMaxLinks) {
+    if (const double bytes = estimated_run_bytes(s); bytes > Limits::kMaxRunBytes)
+      c.add("sim.output_rate", "the trajectory would take up to " + num(std::ceil(bytes / (1024 * 1024))) +
+                                   " MiB (sim.duration / output period rows, " + std::to_string(26 + 4 * n) +
+                                   " columns for " + std::to_string(n) + " links, " +
+                                   std::to_string(Limits::kCsvValueBytes) + " bytes per value), over the limit of " +
+                                   num(Limits::kMaxRunBytes / (1024 * 1024)) +
+                                   " MiB per run: lower sim.duration or sim.output_rate");
+  }
+  if (c.errors.size() > Limits::kMaxErrors) {
+    const std::size_t more = c.errors.size() - Limits::kMaxErrors;
+    c.errors.resize(Limits::kMaxErrors);
+    c.add("(scenario)", std::to_string(more) + " more errors not shown");
+  }
   return c.errors;
 }
 

@@ -2,32 +2,17 @@
 
 #include <spdlog/sinks/stdout_sinks.h>
 
+#include "scenario/scenario_io.h"
+
 namespace capture::server {
 namespace {
 LogFormat g_format = LogFormat::kText;
 
-std::string json_escape(std::string_view s) {
-  std::string o;
-  o.reserve(s.size() + 8);
-  for (char c : s) {
-    switch (c) {
-      case '"': o += "\\\""; break;
-      case '\\': o += "\\\\"; break;
-      case '\n': o += "\\n"; break;
-      case '\t': o += "\\t"; break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          char b[8];
-          std::snprintf(b, sizeof b, "\\u%04x", c);
-          o += b;
-        } else {
-          o += c;
-        }
-    }
-  }
-  return o;
-}
 }  // namespace
+
+std::string escape_log_value(std::string_view s, LogFormat format) {
+  return io::escape_control(s, format == LogFormat::kJson);
+}
 
 bool setup_logging(const std::string& level, LogFormat format, std::string& error) {
   const auto lvl = spdlog::level::from_str(level);
@@ -48,14 +33,17 @@ bool setup_logging(const std::string& level, LogFormat format, std::string& erro
 }
 
 void log(spdlog::level::level_enum lvl, std::string_view run_id, std::string_view msg) {
+  // Every value escaped: a client's string (request_id, scenario name, token
+  // name) can neither end the line nor drive the terminal that shows it.
+  const std::string m = escape_log_value(msg, g_format);
   if (g_format == LogFormat::kJson) {
     if (run_id.empty())
-      spdlog::log(lvl, R"("msg":"{}")", json_escape(msg));
+      spdlog::log(lvl, R"("msg":"{}")", m);
     else
-      spdlog::log(lvl, R"("run_id":"{}","msg":"{}")", json_escape(run_id), json_escape(msg));
+      spdlog::log(lvl, R"("run_id":"{}","msg":"{}")", escape_log_value(run_id, g_format), m);
   } else {
-    if (run_id.empty()) spdlog::log(lvl, "{}", msg);
-    else spdlog::log(lvl, "run={} {}", run_id, msg);
+    if (run_id.empty()) spdlog::log(lvl, "{}", m);
+    else spdlog::log(lvl, "run={} {}", escape_log_value(run_id, g_format), m);
   }
 }
 

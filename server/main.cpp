@@ -16,6 +16,7 @@
 #include <thread>
 
 #include "dds/live.h"
+#include "scenario/scenario_io.h"
 #include "server/log.h"
 #include "server/service.h"
 
@@ -69,6 +70,14 @@ int main(int argc, char** argv) {
   app.add_flag("--insecure", insecure, "allow plaintext gRPC on a non-loopback address");
   app.add_option("--max-run-seconds", max_run_seconds, "[s] wall-clock budget of one run (0: none); past it, FAILED")
       ->check(CLI::Range(0.0, 1e7))->capture_default_str();
+  double max_run_mib = io::Limits::kMaxRunBytes / (1024 * 1024), min_free_mib = 64;
+  app.add_option("--max-run-mib", max_run_mib,
+                 "[MiB] stored trajectory of one run (estimated from the scenario); at most the validation cap")
+      ->check(CLI::Range(1.0, io::Limits::kMaxRunBytes / (1024 * 1024)))->capture_default_str();
+  app.add_option("--min-free-mib", min_free_mib,
+                 "[MiB] disk budget: submissions are refused unless the data dir's free space covers their estimate, "
+                 "the queued and running runs' and this margin")
+      ->check(CLI::Range(0.0, 1e12))->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
   std::string err;
@@ -170,6 +179,8 @@ int main(int argc, char** argv) {
   mo.publish_rate = dds_rate;
   mo.drain_timeout = drain_timeout;
   mo.max_run_seconds = max_run_seconds;
+  mo.max_run_bytes = max_run_mib * 1024 * 1024;
+  mo.min_free_bytes = min_free_mib * 1024 * 1024;
   RunManager manager(*store, *pub, mo);
   CaptureServiceImpl service(manager, *auth);
 

@@ -32,6 +32,15 @@ bool parse_run_name(const std::string& name, std::string& id) {
 
 namespace {
 
+/// Replies stay under the 4 MiB message limit (main.cpp), with room for gRPC's framing.
+constexpr std::size_t kMaxReplyBytes = (4u << 20) - (64u << 10);
+
+std::string mib(double bytes) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.1f", bytes / (1024.0 * 1024.0));
+  return b;
+}
+
 v1::Run::State state_proto(RunStateCode s) { return static_cast<v1::Run::State>(static_cast<int>(s)); }
 
 grpc::Status bad_name(const std::string& name) {
@@ -128,6 +137,7 @@ struct RunManager::Active {
   std::atomic<bool> cancel{false};     ///< user cancel
   std::atomic<bool> interrupt{false};  ///< shutdown checkpoint
   std::atomic<bool> running{false};
+  double est_bytes = 0.0;  ///< io::estimated_run_bytes: what it may still store (the disk budget)
   bool retry = false;  ///< its result could not be stored: queued again
   std::atomic<double> sim_time{0.0};
   std::mutex mu;
@@ -301,6 +311,7 @@ void RunManager::start() {
     a->id = r.id;
     a->duration = sc.sim().duration();
     a->dt = sc.sim().has_dt() ? sc.sim().dt() : 1e-3;
+    a->est_bytes = io::estimated_run_bytes(sc);
     std::lock_guard lk(mu_);
     active_[r.id] = a;
     queue_.push_back(r.id);
@@ -319,6 +330,11 @@ void RunManager::start() {
     });
   info("", "workers started: " + std::to_string(workers_.size()) + ", max queue " + std::to_string(opt_.max_queue) +
                ", recovered " + std::to_string(unfinished.size()) + " runs");
+  const double free_bytes = store_.free_bytes();
+  info("", "disk budget: data dir " + (free_bytes >= 0 ? mib(free_bytes) + " MiB free" : std::string("free space unknown")) +
+               "; a run may store up to " + mib(opt_.max_run_bytes) + " MiB (--max-run-mib); submissions are refused " +
+               "unless the free space covers their estimate, the queued and running runs' and " +
+               mib(opt_.min_free_bytes) + " MiB (--min-free-mib)");
 }
 
 void RunManager::drain() {
@@ -522,6 +538,12 @@ grpc::Status RunManager::submit(const v1::Scenario& sc, const std::string& reque
     for (std::size_t i = 0; i < errors.size(); ++i) msg += (i ? "; " : "") + ("scenario." + errors[i].to_string());
     return {grpc::StatusCode::INVALID_ARGUMENT, msg};
   }
+  const double est_bytes = io::estimated_run_bytes(sc);
+  if (est_bytes > opt_.max_run_bytes)
+    return {grpc::StatusCode::INVALID_ARGUMENT,
+            "scenario is invalid: scenario.sim.output_rate: the trajectory would take up to " + mib(est_bytes) +
+                " MiB, over this server's limit of " + mib(opt_.max_run_bytes) +
+                " MiB per run (--max-run-mib): lower sim.duration or sim.output_rate"};
   std::string bytes;
   sc.SerializeToString(&bytes);
   auto same_request = [&](const RunRecord& r, v1::Run* o) -> grpc::Status {
@@ -531,13 +553,22 @@ grpc::Status RunManager::submit(const v1::Scenario& sc, const std::string& reque
     *o = to_proto(r);
     return grpc::Status::OK;
   };
+  // Idempotency keys are the submitter's own: (owner, request_id).
   if (!request_id.empty())
-    if (auto r = store_.find_by_request_id(request_id)) return same_request(*r, out);
+    if (auto r = store_.find_by_request_id(owner, request_id)) return same_request(*r, out);
 
+  const double free_bytes = store_.free_bytes();
   RunRecord r;
   {
     std::lock_guard lk(mu_);
     if (stop_) return {grpc::StatusCode::UNAVAILABLE, "the server is draining"};
+    double reserved = 0.0;  // what the runs queued and running may still write
+    for (const auto& [id, act] : active_) reserved += act->est_bytes;
+    if (free_bytes >= 0 && free_bytes < est_bytes + reserved + opt_.min_free_bytes)
+      return {grpc::StatusCode::RESOURCE_EXHAUSTED,
+              "the data dir has " + mib(free_bytes) + " MiB free: this run may store up to " + mib(est_bytes) +
+                  " MiB, the runs queued and running " + mib(reserved) + " MiB, and " + mib(opt_.min_free_bytes) +
+                  " MiB are kept free (--min-free-mib); retry later"};
     // Stores in flight hold a queue place, so the bound holds without
     // holding the lock across the commit.
     if (static_cast<int>(queue_.size()) + inserting_ >= opt_.max_queue)
@@ -565,6 +596,7 @@ grpc::Status RunManager::submit(const v1::Scenario& sc, const std::string& reque
       a->id = r.id;
       a->duration = sc.sim().duration();
       a->dt = sc.sim().has_dt() ? sc.sim().dt() : 1e-3;
+      a->est_bytes = est_bytes;
       active_[r.id] = a;
       queue_.push_back(r.id);
       cv_.notify_one();
@@ -572,7 +604,7 @@ grpc::Status RunManager::submit(const v1::Scenario& sc, const std::string& reque
   }
   if (!stored) {
     if (!request_id.empty())
-      if (auto existing = store_.find_by_request_id(request_id)) return same_request(*existing, out);
+      if (auto existing = store_.find_by_request_id(owner, request_id)) return same_request(*existing, out);
     // Nothing was stored; the server goes on serving reads and recovers when the disk does.
     if (code == SQLITE_FULL)
       return {grpc::StatusCode::RESOURCE_EXHAUSTED, "the data dir is full: the run was not stored (" + err + ")"};
@@ -625,7 +657,17 @@ grpc::Status RunManager::get(const std::string& name, v1::Run* out) {
   auto r = store_.get(id);
   if (!r) return {grpc::StatusCode::NOT_FOUND, name + " does not exist"};
   *out = to_proto(*r);
-  out->mutable_scenario()->ParseFromString(r->scenario);
+  // Runs stored before unknown fields were rejected may carry them (padding up
+  // to the request limit): the scenario is answered as this server reads it,
+  // and left out, with a note, if the reply would still be over the limit.
+  auto* sc = out->mutable_scenario();
+  sc->ParseFromString(r->scenario);
+  sc->DiscardUnknownFields();
+  if (out->ByteSizeLong() > kMaxReplyBytes) {
+    out->clear_scenario();
+    warn(r->id, "GetRun: the stored scenario (" + std::to_string(r->scenario.size()) +
+                    " bytes) is left out of the reply (over the 4 MiB message limit)");
+  }
   return grpc::Status::OK;
 }
 

@@ -30,6 +30,13 @@ struct ManagerOptions {
   int chunk_rows = 1000;         ///< trajectory rows per stored chunk
   double max_run_seconds = 3600; ///< [s] wall-clock budget of one run; past it the run ends FAILED
   int worker_nice = 10;          ///< nice value of the simulation threads (API threads stay at 0)
+  /// [bytes] stored trajectory of one run, as io::estimated_run_bytes bounds it;
+  /// at most the validation cap (io::Limits::kMaxRunBytes).
+  double max_run_bytes = 256.0 * 1024 * 1024;
+  /// [bytes] disk budget: a submission is refused (RESOURCE_EXHAUSTED) unless the
+  /// data dir's free space covers its estimate, those of the runs queued and
+  /// running, and this margin (SQLite's WAL and the runs table).
+  double min_free_bytes = 64.0 * 1024 * 1024;
 };
 
 /// One WatchRun subscriber: a bounded queue the run loop pushes to and never

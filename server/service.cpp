@@ -1,7 +1,20 @@
 #include "server/service.h"
 
+#include "scenario/scenario_io.h"
+
 namespace capture::server {
 namespace {
+/// Unknown fields (a binary request keeps them) and unknown enum numbers
+/// anywhere in a request: INVALID_ARGUMENT naming each by its path.
+/// `skip`: the scenario, which validation checks and reports with the rest.
+grpc::Status check_request(const google::protobuf::Message& req, const char* skip = nullptr) {
+  std::vector<io::FieldError> errors;
+  io::check_wire(req, errors, "", skip ? req.GetDescriptor()->FindFieldByName(skip) : nullptr);
+  if (errors.empty()) return grpc::Status::OK;
+  std::string msg = "invalid request: ";
+  for (std::size_t i = 0; i < errors.size(); ++i) msg += (i ? "; " : "") + errors[i].to_string();
+  return {grpc::StatusCode::INVALID_ARGUMENT, msg};
+}
 bool terminal(v1::Run::State s) { return s == v1::Run::DONE || s == v1::Run::FAILED || s == v1::Run::CANCELLED; }
 #define CAPTURE_ALLOW(ctx, role, action)                                \
   Identity who;                                                         \
@@ -16,6 +29,7 @@ grpc::Status CaptureServiceImpl::allow(grpc::ServerContext* ctx, Role min, const
 
 grpc::Status CaptureServiceImpl::SubmitScenario(grpc::ServerContext* ctx, const v1::SubmitScenarioRequest* req, v1::Run* out) {
   CAPTURE_ALLOW(ctx, Role::kOperator, "SubmitScenario");
+  if (grpc::Status st_ = check_request(*req, "scenario"); !st_.ok()) return st_;
   if (!req->has_scenario()) return {grpc::StatusCode::INVALID_ARGUMENT, "scenario: is required"};
   return m_.submit(req->scenario(), req->request_id(), who.name, out);
 }
@@ -23,21 +37,25 @@ grpc::Status CaptureServiceImpl::SubmitScenario(grpc::ServerContext* ctx, const 
 grpc::Status CaptureServiceImpl::ValidateScenario(grpc::ServerContext* ctx, const v1::ValidateScenarioRequest* req,
                                                   v1::ValidateScenarioResponse* out) {
   CAPTURE_ALLOW(ctx, Role::kViewer, "ValidateScenario");
+  if (grpc::Status st_ = check_request(*req, "scenario"); !st_.ok()) return st_;
   return m_.validate(req->scenario(), out);
 }
 
 grpc::Status CaptureServiceImpl::GetRun(grpc::ServerContext* ctx, const v1::GetRunRequest* req, v1::Run* out) {
   CAPTURE_ALLOW(ctx, Role::kViewer, "GetRun");
+  if (grpc::Status st_ = check_request(*req); !st_.ok()) return st_;
   return m_.get(req->name(), out);
 }
 
 grpc::Status CaptureServiceImpl::ListRuns(grpc::ServerContext* ctx, const v1::ListRunsRequest* req, v1::ListRunsResponse* out) {
   CAPTURE_ALLOW(ctx, Role::kViewer, "ListRuns");
+  if (grpc::Status st_ = check_request(*req); !st_.ok()) return st_;
   return m_.list(*req, out);
 }
 
 grpc::Status CaptureServiceImpl::CancelRun(grpc::ServerContext* ctx, const v1::CancelRunRequest* req, v1::Run* out) {
   CAPTURE_ALLOW(ctx, Role::kOperator, "CancelRun");
+  if (grpc::Status st_ = check_request(*req); !st_.ok()) return st_;
   if (who.role != Role::kAdmin) {
     std::string owner;
     if (grpc::Status st = m_.owner(req->name(), owner); !st.ok()) return st;
@@ -51,6 +69,7 @@ grpc::Status CaptureServiceImpl::CancelRun(grpc::ServerContext* ctx, const v1::C
 grpc::Status CaptureServiceImpl::WatchRun(grpc::ServerContext* ctx, const v1::WatchRunRequest* req,
                                           grpc::ServerWriter<v1::WatchRunResponse>* writer) {
   CAPTURE_ALLOW(ctx, Role::kViewer, "WatchRun");
+  if (grpc::Status st_ = check_request(*req); !st_.ok()) return st_;
   std::shared_ptr<Watcher> w;
   std::optional<v1::RunUpdate> final_update;
   grpc::Status st = m_.watch(req->name(), req->max_rate(), w, final_update);
@@ -82,6 +101,7 @@ grpc::Status CaptureServiceImpl::WatchRun(grpc::ServerContext* ctx, const v1::Wa
 grpc::Status CaptureServiceImpl::GetRunResult(grpc::ServerContext* ctx, const v1::GetRunResultRequest* req,
                                               grpc::ServerWriter<v1::GetRunResultResponse>* writer) {
   CAPTURE_ALLOW(ctx, Role::kViewer, "GetRunResult");
+  if (grpc::Status st_ = check_request(*req); !st_.ok()) return st_;
   RunRecord rec;
   grpc::Status st = m_.finished_record(req->name(), rec);
   if (!st.ok()) return st;

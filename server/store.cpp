@@ -36,8 +36,18 @@ CREATE TABLE IF NOT EXISTS runs (
   sim_time REAL NOT NULL DEFAULT 0,
   owner TEXT NOT NULL DEFAULT ''
 );
-CREATE UNIQUE INDEX IF NOT EXISTS runs_request_id ON runs(request_id) WHERE request_id IS NOT NULL AND request_id != '';
 CREATE INDEX IF NOT EXISTS runs_state ON runs(state, seq);
+)";
+
+/// Idempotency keys are per owner. Stores made before held one key space
+/// (index runs_request_id): its keys are unique per owner too, so the new
+/// index always builds; one transaction, safe to repeat.
+constexpr const char* kRequestIdIndex = R"(
+BEGIN;
+DROP INDEX IF EXISTS runs_request_id;
+CREATE UNIQUE INDEX IF NOT EXISTS runs_owner_request_id ON runs(owner, request_id)
+  WHERE request_id IS NOT NULL AND request_id != '';
+COMMIT;
 )";
 
 /// Trajectories live in a file of their own (trajectories.db): their large
@@ -154,6 +164,7 @@ std::unique_ptr<Store> Store::open(const std::string& data_dir, Sync sync, std::
     old_chunks = tc.step() == SQLITE_ROW;
   }
   if (!has_owner && !init(s->db_, path, "ALTER TABLE runs ADD COLUMN owner TEXT NOT NULL DEFAULT ''")) return nullptr;
+  if (!init(s->db_, path, kRequestIdIndex)) return nullptr;
   if (!open_conn(tpath, s->tdb_, true, "a write") || !init(s->tdb_, tpath, pragmas + kTrajectorySchema)) return nullptr;
   // Stores made before the split keep their trajectories in capture.db: copy
   // them over, then drop the old table. Two commits, each safe to repeat.
@@ -408,18 +419,24 @@ bool Store::insert(RunRecord& r, std::string& error, int& code) {
       Lead::kInline, &error, &code);
 }
 
-std::optional<RunRecord> Store::get_where(const char* unique_column, const std::string& value) {
+std::optional<RunRecord> Store::get_where(const char* unique_key, const std::vector<std::string>& values) {
   std::lock_guard lk(rmu_);
-  Stmt st(rdb_, std::string("SELECT ") + kColumns + " FROM runs WHERE " + unique_column + " = ?");
-  st.text(1, value);
+  Stmt st(rdb_, std::string("SELECT ") + kColumns + " FROM runs WHERE " + unique_key);
+  for (std::size_t i = 0; i < values.size(); ++i) st.text(static_cast<int>(i) + 1, values[i]);
   if (st.step() != SQLITE_ROW) return std::nullopt;
   return row(st.s);
 }
 
-std::optional<RunRecord> Store::get(const std::string& id) { return get_where("id", id); }
+std::optional<RunRecord> Store::get(const std::string& id) { return get_where("id = ?", {id}); }
 
-std::optional<RunRecord> Store::find_by_request_id(const std::string& request_id) {
-  return get_where("request_id", request_id);
+std::optional<RunRecord> Store::find_by_request_id(const std::string& owner, const std::string& request_id) {
+  return get_where("owner = ? AND request_id = ?", {owner, request_id});
+}
+
+double Store::free_bytes() const {
+  struct statvfs fs {};
+  if (statvfs(dir_.c_str(), &fs) != 0) return -1.0;
+  return static_cast<double>(fs.f_bavail) * static_cast<double>(fs.f_frsize);
 }
 
 std::vector<RunRecord> Store::list(int state, std::int64_t before_seq, int limit) {

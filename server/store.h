@@ -66,7 +66,10 @@ class Store {
   /// (SQLITE_FULL, SQLITE_READONLY, SQLITE_CONSTRAINT, ...).
   bool insert(RunRecord& r, std::string& error, int& code);
   std::optional<RunRecord> get(const std::string& id);
-  std::optional<RunRecord> find_by_request_id(const std::string& request_id);
+  /// The run `owner` submitted with `request_id` (idempotency keys are per owner).
+  std::optional<RunRecord> find_by_request_id(const std::string& owner, const std::string& request_id);
+  /// Bytes free for this process in the data dir's file system; -1 if unknown.
+  double free_bytes() const;
   /// Newest first, seq < before_seq (0: from the newest), optional state filter (0: all).
   std::vector<RunRecord> list(int state, std::int64_t before_seq, int limit);
   /// QUEUED and RUNNING runs, oldest first (crash recovery).
@@ -105,8 +108,9 @@ class Store {
   struct Write;
   Store() = default;
   RunRecord row(sqlite3_stmt* st);
-  /// The run whose `unique_column` (a constant: "id", "request_id") equals `value`.
-  std::optional<RunRecord> get_where(const char* unique_column, const std::string& value);
+  /// The run whose `unique_key` (constant SQL with ? placeholders: "id = ?",
+  /// "owner = ? AND request_id = ?") matches `values`.
+  std::optional<RunRecord> get_where(const char* unique_key, const std::vector<std::string>& values);
   /// Who may commit a batch: the calling (API) thread itself, or only the writer thread.
   enum class Lead { kInline, kWriterThread };
   /// Runs `op` in a group commit; true once committed.

@@ -25,6 +25,7 @@ capture_test(test_validation "unit" capture_scenario)
 capture_test(test_paper_cases "integration" capture_scenario)
 capture_test(test_sweep "unit" capture_scenario)
 capture_test(test_hostile "unit" capture_scenario)
+capture_test(test_input_hardening "unit" capture_scenario)
 
 # The CLI as a user runs it.
 set(SIM $<TARGET_FILE:capture-sim>)
@@ -53,6 +54,9 @@ if(CAPTURE_BUILD_SERVICE)
   target_compile_definitions(test_security PRIVATE CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>"
                                                    CAPTURE_DASHBOARD_BIN="$<TARGET_FILE:capture-dashboard>")
   add_dependencies(test_security capture-server capture-dashboard)
+  capture_test(test_input_hardening_server "integration" capture_server_lib)
+  target_compile_definitions(test_input_hardening_server PRIVATE CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>")
+  add_dependencies(test_input_hardening_server capture-server)
   capture_test(test_faults "fault" capture_server_lib)
   target_compile_definitions(test_faults PRIVATE CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>")
   add_dependencies(test_faults capture-server)

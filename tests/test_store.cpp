@@ -128,7 +128,7 @@ TEST(Store, ADuplicateRequestIdFailsAloneInsideABatch) {
   EXPECT_EQ(ok.load(), kPairs);
   EXPECT_EQ(constraint.load(), kPairs);
   EXPECT_EQ(other.load(), 0);
-  for (int p = 0; p < kPairs; ++p) EXPECT_TRUE(s->find_by_request_id("req-" + std::to_string(p))) << p;
+  for (int p = 0; p < kPairs; ++p) EXPECT_TRUE(s->find_by_request_id("local", "req-" + std::to_string(p))) << p;
   s.reset();
   fs::remove_all(dir);
 }

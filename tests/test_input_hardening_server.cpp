@@ -1,0 +1,304 @@
+// Input hardening on the server (issue 12, items 8, 9, 10, 12, 13): binary
+// requests, idempotency keys per owner, log lines, the disk budget.
+#include <gtest/gtest.h>
+#include <google/protobuf/struct.pb.h>
+#include <google/protobuf/util/json_util.h>
+#include <spdlog/sinks/ostream_sink.h>
+
+#include <sstream>
+
+#include "server/log.h"
+#include "server/store.h"
+#include "tests/server_process.h"
+
+namespace capture {
+namespace {
+
+/// A message's unknown fields, to add some as a binary client would send them.
+google::protobuf::UnknownFieldSet* unknown(google::protobuf::Message& m) { return m.GetReflection()->MutableUnknownFields(&m); }
+
+
+using C = grpc::StatusCode;
+const char* kOtto = "otto-token-0123456789abc";
+const char* kOlga = "olga-token-0123456789abc";
+
+v1::Scenario paper() {
+  std::string text, err;
+  EXPECT_TRUE(io::read_file(std::string(CAPTURE_SOURCE_DIR) + "/scenarios/paper_t1_45deg_parametric_lse.json", text, err));
+  v1::Scenario sc;
+  io::FieldError fe;
+  EXPECT_TRUE(io::parse_scenario_json(text, sc, fe));
+  sc.mutable_sim()->set_duration(0.5);
+  return sc;
+}
+
+std::unique_ptr<grpc::ClientContext> as(const char* token) {
+  auto c = test::deadline_ctx();
+  if (token) c->AddMetadata("authorization", std::string("Bearer ") + token);
+  return c;
+}
+
+grpc::Status submit(test::ServerProcess& s, const char* token, const v1::SubmitScenarioRequest& req, v1::Run* run) {
+  auto ctx = as(token);
+  return s.stub().SubmitScenario(ctx.get(), req, run);
+}
+
+v1::SubmitScenarioRequest request(const v1::Scenario& sc, const std::string& request_id = "") {
+  v1::SubmitScenarioRequest r;
+  *r.mutable_scenario() = sc;
+  r.set_request_id(request_id);
+  return r;
+}
+
+// ---------------------------------------------------------------- items 8, 9 over gRPC
+
+TEST(InputHardeningServer, BinaryRequestsWithUnknownFieldsOrEnumValuesAreRejected) {
+  const std::string dir = test::temp_dir("hard_wire");
+  test::ServerProcess srv(dir + "/data", -1);
+  ASSERT_TRUE(srv.start());
+  const v1::Scenario ok = paper();
+  // Unknown field on the request itself, padded as the attack did.
+  {
+    auto req = request(ok);
+    unknown(req)->AddLengthDelimited(999, std::string(1 << 20, 'x'));
+    v1::Run run;
+    const auto st = submit(srv, nullptr, req, &run);
+    EXPECT_EQ(st.error_code(), C::INVALID_ARGUMENT);
+    EXPECT_NE(st.error_message().find("999: unknown field (number 999) of capture.v1.SubmitScenarioRequest"),
+              std::string::npos)
+        << st.error_message();
+  }
+  // Unknown field inside the scenario: Submit rejects, Validate reports it.
+  {
+    v1::Scenario sc = ok;
+    unknown(*sc.mutable_robot()->mutable_base())->AddVarint(31, 7);
+    v1::Run run;
+    const auto st = submit(srv, nullptr, request(sc), &run);
+    EXPECT_EQ(st.error_code(), C::INVALID_ARGUMENT);
+    EXPECT_NE(st.error_message().find("scenario.robot.base.31: unknown field"), std::string::npos) << st.error_message();
+    v1::ValidateScenarioRequest vr;
+    *vr.mutable_scenario() = sc;
+    v1::ValidateScenarioResponse resp;
+    auto ctx = test::deadline_ctx();
+    ASSERT_TRUE(srv.stub().ValidateScenario(ctx.get(), vr, &resp).ok());
+    EXPECT_FALSE(resp.valid());
+    ASSERT_GE(resp.violations_size(), 1);
+    EXPECT_EQ(resp.violations(0).field(), "robot.base.31");
+  }
+  // Unknown enum numbers: FREE_SHAPE and LS ran today.
+  for (int which = 0; which < 2; ++which) {
+    v1::Scenario sc = ok;
+    if (which == 0) sc.mutable_capture()->set_method(static_cast<v1::Capture::Method>(99));
+    else sc.mutable_solver()->set_kind(static_cast<v1::Solver::Kind>(-5));
+    v1::Run run;
+    const auto st = submit(srv, nullptr, request(sc), &run);
+    EXPECT_EQ(st.error_code(), C::INVALID_ARGUMENT) << which;
+    EXPECT_NE(st.error_message().find(which == 0 ? "scenario.capture.method: unknown value 99"
+                                                 : "scenario.solver.kind: unknown value -5"),
+              std::string::npos)
+        << st.error_message();
+  }
+  // The other requests too.
+  {
+    v1::GetRunRequest g;
+    g.set_name("runs/0123456789abcdef");
+    unknown(g)->AddFixed32(5, 1);
+    v1::Run run;
+    auto ctx = test::deadline_ctx();
+    const auto st = srv.stub().GetRun(ctx.get(), g, &run);
+    EXPECT_EQ(st.error_code(), C::INVALID_ARGUMENT) << st.error_message();
+    EXPECT_NE(st.error_message().find("5: unknown field"), std::string::npos) << st.error_message();
+    v1::ListRunsRequest l;
+    l.set_state(static_cast<v1::Run::State>(42));
+    v1::ListRunsResponse lr;
+    auto ctx2 = test::deadline_ctx();
+    const auto ls = srv.stub().ListRuns(ctx2.get(), l, &lr);
+    EXPECT_EQ(ls.error_code(), C::INVALID_ARGUMENT);
+    EXPECT_NE(ls.error_message().find("state: unknown value 42"), std::string::npos) << ls.error_message();
+  }
+  // Nothing of the above was stored.
+  v1::ListRunsResponse lr;
+  auto ctx = test::deadline_ctx();
+  ASSERT_TRUE(srv.stub().ListRuns(ctx.get(), v1::ListRunsRequest{}, &lr).ok());
+  EXPECT_EQ(lr.runs_size(), 0);
+}
+
+TEST(InputHardeningServer, AnOversizeRunStoredByAnOldServerStaysReadable) {
+  const std::string dir = test::temp_dir("hard_oversize");
+  const v1::Scenario ok = paper();
+  {
+    // What an old server stored from a request padded with field 999.
+    std::string err;
+    auto store = server::Store::open(dir + "/data", server::Store::Sync::kNormal, err);
+    ASSERT_TRUE(store) << err;
+    v1::Scenario padded = ok;
+    // (Just under 4 MiB on the way in; the Run around it went over on the way out.)
+    unknown(padded)->AddLengthDelimited(999, std::string((4 << 20) - 16, 'x'));
+    server::RunRecord r;
+    r.id = "00000000000000aa";
+    r.scenario = padded.SerializeAsString();
+    r.scenario_name = ok.name();
+    r.create_time_ns = 1;
+    r.owner = "local";
+    int code = 0;
+    ASSERT_TRUE(store->insert(r, err, code)) << err;
+    ASSERT_TRUE(store->cancel_queued(r.id, 2));
+  }
+  test::ServerProcess srv(dir + "/data", -1);
+  ASSERT_TRUE(srv.start());
+  v1::GetRunRequest g;
+  g.set_name("runs/00000000000000aa");
+  v1::Run run;
+  auto ctx = test::deadline_ctx();
+  const auto st = srv.stub().GetRun(ctx.get(), g, &run);
+  ASSERT_TRUE(st.ok()) << st.error_code() << " " << st.error_message();
+  EXPECT_EQ(run.state(), v1::Run::CANCELLED);
+  EXPECT_TRUE(run.scenario().SerializeAsString() == ok.SerializeAsString())  // as this server reads it
+      << run.scenario().ByteSizeLong() << " bytes, not " << ok.ByteSizeLong();
+}
+
+// ---------------------------------------------------------------- item 10: request_id per owner
+
+TEST(InputHardeningServer, RequestIdsAreScopedByOwner) {
+  const std::string dir = test::temp_dir("hard_reqid");
+  const std::string tokens = dir + "/tokens";
+  std::filesystem::create_directories(dir);
+  std::ofstream(tokens) << kOtto << " operator otto\n" << kOlga << " operator olga\n";
+  test::ServerProcess srv(dir + "/data", -1, {"--tokens", tokens});
+  ASSERT_TRUE(srv.start());
+  const v1::Scenario a = paper();
+  v1::Scenario b = a;
+  b.set_name("olga's own");
+
+  v1::Run otto_run, again, olga_run, olga_claimed;
+  ASSERT_TRUE(submit(srv, kOtto, request(a, "shared-id"), &otto_run).ok());
+  ASSERT_TRUE(submit(srv, kOtto, request(a, "shared-id"), &again).ok());  // a retry: the same run
+  EXPECT_EQ(again.name(), otto_run.name());
+  // Olga resubmits Otto's scenario with Otto's id: her own new run, not his.
+  const auto st = submit(srv, kOlga, request(a, "shared-id"), &olga_run);
+  ASSERT_TRUE(st.ok()) << st.error_message();
+  EXPECT_NE(olga_run.name(), otto_run.name());
+  // Otto claims an id first: Olga's next submission with it is hers, not ALREADY_EXISTS.
+  ASSERT_TRUE(submit(srv, kOtto, request(a, "claimed-id"), &again).ok());
+  const auto st2 = submit(srv, kOlga, request(b, "claimed-id"), &olga_claimed);
+  ASSERT_TRUE(st2.ok()) << st2.error_code() << " " << st2.error_message();
+  EXPECT_EQ(olga_claimed.scenario_name(), "olga's own");
+  // Within one owner the key still guards: another scenario is ALREADY_EXISTS.
+  v1::Run r;
+  EXPECT_EQ(submit(srv, kOtto, request(b, "shared-id"), &r).error_code(), C::ALREADY_EXISTS);
+}
+
+TEST(InputHardeningServer, StoresWithTheOldGlobalRequestIdIndexAreMigrated) {
+  const std::string dir = test::temp_dir("hard_migrate");
+  {
+    // The schema before: one key space for every owner.
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open((dir + "/capture.db").c_str(), &db), SQLITE_OK);
+    const char* old_schema = R"(
+      CREATE TABLE runs (seq INTEGER PRIMARY KEY AUTOINCREMENT, id TEXT NOT NULL UNIQUE, request_id TEXT,
+        state INTEGER NOT NULL, scenario BLOB NOT NULL, scenario_name TEXT NOT NULL DEFAULT '',
+        create_time_ns INTEGER NOT NULL, start_time_ns INTEGER NOT NULL DEFAULT 0,
+        end_time_ns INTEGER NOT NULL DEFAULT 0, failure TEXT NOT NULL DEFAULT '',
+        summary BLOB NOT NULL DEFAULT x'', attempts INTEGER NOT NULL DEFAULT 0, sim_time REAL NOT NULL DEFAULT 0,
+        owner TEXT NOT NULL DEFAULT '');
+      CREATE UNIQUE INDEX runs_request_id ON runs(request_id) WHERE request_id IS NOT NULL AND request_id != '';
+      INSERT INTO runs (id, request_id, state, scenario, create_time_ns, owner) VALUES ('old1', 'r1', 5, x'', 1, 'otto');)";
+    char* msg = nullptr;
+    ASSERT_EQ(sqlite3_exec(db, old_schema, nullptr, nullptr, &msg), SQLITE_OK) << (msg ? msg : "");
+    sqlite3_close(db);
+  }
+  for (int open = 0; open < 2; ++open) {  // the migration is safe to repeat
+    std::string err;
+    auto s = server::Store::open(dir, server::Store::Sync::kNormal, err);
+    ASSERT_TRUE(s) << err;
+    ASSERT_TRUE(s->find_by_request_id("otto", "r1"));
+    EXPECT_EQ(s->find_by_request_id("otto", "r1")->id, "old1");
+    if (open > 0) {  // reopened: both owners' runs, each under its own key
+      ASSERT_TRUE(s->find_by_request_id("olga", "r1"));
+      EXPECT_EQ(s->find_by_request_id("olga", "r1")->id, "new1");
+      continue;
+    }
+    EXPECT_FALSE(s->find_by_request_id("olga", "r1"));
+    server::RunRecord r;
+    r.id = "new1";
+    r.request_id = "r1";
+    r.scenario = "x";
+    r.create_time_ns = 2;
+    r.owner = "olga";
+    int code = 0;
+    ASSERT_TRUE(s->insert(r, err, code)) << err;  // failed with a constraint error on the old index
+    r.id = "new2";
+    r.owner = "otto";
+    EXPECT_FALSE(s->insert(r, err, code));
+    EXPECT_EQ(code, SQLITE_CONSTRAINT);
+  }
+}
+
+// ---------------------------------------------------------------- item 13: disk budget
+
+TEST(InputHardeningServer, TheDiskBudgetAndThePerRunCapRefuseSubmissions) {
+  const std::string dir = test::temp_dir("hard_disk");
+  // No file system has an exabyte free: every submission is over the budget.
+  test::ServerProcess srv(dir + "/data", -1, {"--max-run-mib", "1", "--min-free-mib", "1e12"});
+  ASSERT_TRUE(srv.start());
+  v1::Scenario big = paper();
+  big.mutable_sim()->set_duration(20);
+  big.mutable_sim()->set_output_rate(1000);  // ~20,000 rows x 38 columns: over 1 MiB
+  v1::Run run;
+  const auto st = submit(srv, nullptr, request(big), &run);
+  EXPECT_EQ(st.error_code(), C::INVALID_ARGUMENT);
+  EXPECT_NE(st.error_message().find("--max-run-mib"), std::string::npos) << st.error_message();
+  const auto st2 = submit(srv, nullptr, request(paper()), &run);
+  EXPECT_EQ(st2.error_code(), C::RESOURCE_EXHAUSTED);
+  EXPECT_NE(st2.error_message().find("MiB free"), std::string::npos) << st2.error_message();
+}
+
+// ---------------------------------------------------------------- item 12: log lines
+
+/// One line logged through server::log in `format`, as the server's logger writes it.
+std::string logged(server::LogFormat format, std::string_view run_id, std::string_view msg) {
+  std::string err;
+  spdlog::drop("capture");
+  EXPECT_TRUE(server::setup_logging("info", format, err)) << err;
+  std::ostringstream out;
+  auto& sinks = spdlog::default_logger()->sinks();
+  sinks.clear();
+  sinks.push_back(std::make_shared<spdlog::sinks::ostream_sink_mt>(out));
+  // setup_logging's patterns (a new sink needs them again).
+  spdlog::set_pattern(format == server::LogFormat::kJson ? R"({"time":"%Y-%m-%dT%H:%M:%S.%fZ","level":"%l",%v})"
+                                                         : "%Y-%m-%dT%H:%M:%S.%e %l %v");
+  server::info(run_id, msg);
+  spdlog::default_logger()->flush();
+  return out.str();
+}
+
+TEST(InputHardeningServer, LogLinesCannotBeForged) {
+  const std::string forged =
+      "QUEUED (x, request_id a\n2026-01-01T00:00:00.000 info run=ffff DONE\r\x1b[2J\x1b]0;title\x07\t\x7f\xc2\x9b"
+      "\xff\xfe end\\n";
+  for (auto format : {server::LogFormat::kText, server::LogFormat::kJson}) {
+    const std::string line = logged(format, "run\nid", forged);
+    // One line, ending in its newline; no control byte, no C1 control, no invalid UTF-8.
+    ASSERT_FALSE(line.empty());
+    EXPECT_EQ(line.find('\n'), line.size() - 1) << line;
+    for (std::size_t i = 0; i + 1 < line.size(); ++i) {
+      const unsigned char c = static_cast<unsigned char>(line[i]);
+      EXPECT_TRUE(c >= 0x20 && c != 0x7f && c != 0xff && c != 0xfe) << "byte " << int(c) << " at " << i << ": " << line;
+      if (c == 0xc2) EXPECT_FALSE(static_cast<unsigned char>(line[i + 1]) == 0x9b) << line;
+    }
+    if (format == server::LogFormat::kJson) {
+      google::protobuf::Struct parsed;  // valid JSON, and it says what was logged
+      ASSERT_TRUE(google::protobuf::util::JsonStringToMessage(line, &parsed).ok()) << line;
+      EXPECT_EQ(parsed.fields().at("run_id").string_value(), "run\nid");
+      EXPECT_NE(parsed.fields().at("msg").string_value().find("request_id a\n2026"), std::string::npos);
+    } else {
+      EXPECT_NE(line.find("run=run\\nid"), std::string::npos) << line;
+      EXPECT_NE(line.find("request_id a\\n2026"), std::string::npos) << line;
+      EXPECT_NE(line.find("\\x1b[2J"), std::string::npos) << line;
+      EXPECT_NE(line.find("end\\\\n"), std::string::npos) << line;  // a literal backslash-n stays apart
+    }
+  }
+}
+
+}  // namespace
+}  // namespace capture
