@@ -76,8 +76,8 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1.0, io::Limits::kMaxRunBytes / (1024 * 1024)))->capture_default_str();
   app.add_option("--min-free-mib", min_free_mib,
                  "[MiB] disk budget: submissions are refused unless the data dir's free space covers their estimate, "
-                 "the queued and running runs' and this margin")
-      ->check(CLI::Range(0.0, 1e12))->capture_default_str();
+                 "the queued and running runs' and this margin; -1: no check")
+      ->check(CLI::Range(-1.0, 1e12))->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
   std::string err;
@@ -180,7 +180,7 @@ int main(int argc, char** argv) {
   mo.drain_timeout = drain_timeout;
   mo.max_run_seconds = max_run_seconds;
   mo.max_run_bytes = max_run_mib * 1024 * 1024;
-  mo.min_free_bytes = min_free_mib * 1024 * 1024;
+  mo.min_free_bytes = min_free_mib < 0 ? -1.0 : min_free_mib * 1024 * 1024;
   RunManager manager(*store, *pub, mo);
   CaptureServiceImpl service(manager, *auth);
 

@@ -332,9 +332,10 @@ void RunManager::start() {
                ", recovered " + std::to_string(unfinished.size()) + " runs");
   const double free_bytes = store_.free_bytes();
   info("", "disk budget: data dir " + (free_bytes >= 0 ? mib(free_bytes) + " MiB free" : std::string("free space unknown")) +
-               "; a run may store up to " + mib(opt_.max_run_bytes) + " MiB (--max-run-mib); submissions are refused " +
-               "unless the free space covers their estimate, the queued and running runs' and " +
-               mib(opt_.min_free_bytes) + " MiB (--min-free-mib)");
+               "; a run may store up to " + mib(opt_.max_run_bytes) + " MiB (--max-run-mib); " +
+               (opt_.min_free_bytes < 0 ? std::string("no free-space check (--min-free-mib -1)")
+                                        : "submissions are refused unless the free space covers their estimate, the queued "
+                                          "and running runs' and " + mib(opt_.min_free_bytes) + " MiB (--min-free-mib)"));
 }
 
 void RunManager::drain() {
@@ -564,11 +565,11 @@ grpc::Status RunManager::submit(const v1::Scenario& sc, const std::string& reque
     if (stop_) return {grpc::StatusCode::UNAVAILABLE, "the server is draining"};
     double reserved = 0.0;  // what the runs queued and running may still write
     for (const auto& [id, act] : active_) reserved += act->est_bytes;
-    if (free_bytes >= 0 && free_bytes < est_bytes + reserved + opt_.min_free_bytes)
+    if (opt_.min_free_bytes >= 0 && free_bytes >= 0 && free_bytes < est_bytes + reserved + opt_.min_free_bytes)
       return {grpc::StatusCode::RESOURCE_EXHAUSTED,
               "the data dir has " + mib(free_bytes) + " MiB free: this run may store up to " + mib(est_bytes) +
                   " MiB, the runs queued and running " + mib(reserved) + " MiB, and " + mib(opt_.min_free_bytes) +
-                  " MiB are kept free (--min-free-mib); retry later"};
+                  " MiB are kept free (--min-free-mib): the run was not stored; retry later"};
     // Stores in flight hold a queue place, so the bound holds without
     // holding the lock across the commit.
     if (static_cast<int>(queue_.size()) + inserting_ >= opt_.max_queue)
@@ -682,11 +683,18 @@ grpc::Status RunManager::list(const v1::ListRunsRequest& req, v1::ListRunsRespon
     before = std::strtoll(req.page_token().c_str(), &end, 10);
     if (!end || *end != '\0' || before <= 0) return {grpc::StatusCode::INVALID_ARGUMENT, "page_token: not a token from ListRuns"};
   }
-  auto rows = store_.list(req.state(), before, size + 1);
-  const bool more = static_cast<int>(rows.size()) > size;
-  if (more) rows.resize(size);
-  for (const auto& r : rows) *out->add_runs() = to_proto(r);
-  if (more) out->set_next_page_token(std::to_string(rows.back().seq));
+  const auto rows = store_.list(req.state(), before, size + 1);
+  // A page ends early rather than go over the message limit (a summary holds
+  // up to 256 events): every page stays readable.
+  std::size_t taken = 0, bytes = 0;
+  for (; taken < rows.size() && static_cast<int>(taken) < size; ++taken) {
+    v1::Run run = to_proto(rows[taken]);
+    const std::size_t b = run.ByteSizeLong() + 8;  // with its tag and length
+    if (taken > 0 && bytes + b > kMaxReplyBytes) break;
+    bytes += b;
+    *out->add_runs() = std::move(run);
+  }
+  if (taken < rows.size()) out->set_next_page_token(std::to_string(rows[taken - 1].seq));
   return grpc::Status::OK;
 }
 

@@ -35,7 +35,7 @@ struct ManagerOptions {
   double max_run_bytes = 256.0 * 1024 * 1024;
   /// [bytes] disk budget: a submission is refused (RESOURCE_EXHAUSTED) unless the
   /// data dir's free space covers its estimate, those of the runs queued and
-  /// running, and this margin (SQLite's WAL and the runs table).
+  /// running, and this margin (SQLite's WAL and the runs table). < 0: no check.
   double min_free_bytes = 64.0 * 1024 * 1024;
 };
 

@@ -145,14 +145,16 @@ TEST(Faults, FullDiskFailsSubmitsClearlyAndRecovers) {
     std::string d;
     ~Unmount() { std::system(("umount -l " + d).c_str()); }
   } unmount{dir};
-  test::ServerProcess srv(dir + "/data", -1, {"--workers", "1"});
+  // The disk budget would refuse every run here: off, so that SQLite meets the full disk.
+  test::ServerProcess srv(dir + "/data", -1, {"--workers", "1", "--min-free-mib", "-1"});
   ASSERT_TRUE(srv.start());
   v1::Scenario sc = short_paced();
   sc.mutable_sim()->set_realtime_factor(0);
   sc.mutable_sim()->set_duration(20);
   sc.mutable_sim()->set_output_rate(1000);  // ~4 MB of trajectory per run: the disk fills
   v1::Run first;
-  ASSERT_TRUE(submit_once(srv, sc, &first).ok());
+  const grpc::Status st0 = submit_once(srv, sc, &first);
+  ASSERT_TRUE(st0.ok()) << st0.error_code() << " " << st0.error_message();
   grpc::Status st;
   v1::Run r;
   int accepted = 1;

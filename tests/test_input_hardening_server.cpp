@@ -143,6 +143,24 @@ TEST(InputHardeningServer, AnOversizeRunStoredByAnOldServerStaysReadable) {
     int code = 0;
     ASSERT_TRUE(store->insert(r, err, code)) << err;
     ASSERT_TRUE(store->cancel_queued(r.id, 2));
+    // And runs whose summaries are at their largest (256 events): 120 of them
+    // make more than 4 MiB, a ListRuns page of 1000 that could never be read.
+    v1::RunSummary sum;
+    for (int e = 0; e < 256; ++e) {
+      auto* ev = sum.add_events();
+      ev->set_kind("reaction_singularity_enter");
+      ev->set_detail(std::string(120, 'd'));
+    }
+    const std::string summary = sum.SerializeAsString();
+    for (int i = 0; i < 120; ++i) {
+      server::RunRecord d;
+      d.id = "1000000000000" + std::to_string(100 + i);
+      d.scenario = ok.SerializeAsString();
+      d.create_time_ns = 3 + i;
+      d.owner = "local";
+      ASSERT_TRUE(store->insert(d, err, code)) << err;
+      ASSERT_TRUE(store->finish(d.id, server::RunStateCode::kDone, 4 + i, summary, "", 0.5, 0, "t\n"));
+    }
   }
   test::ServerProcess srv(dir + "/data", -1);
   ASSERT_TRUE(srv.start());
@@ -151,10 +169,24 @@ TEST(InputHardeningServer, AnOversizeRunStoredByAnOldServerStaysReadable) {
   v1::Run run;
   auto ctx = test::deadline_ctx();
   const auto st = srv.stub().GetRun(ctx.get(), g, &run);
-  ASSERT_TRUE(st.ok()) << st.error_code() << " " << st.error_message();
+  EXPECT_TRUE(st.ok()) << st.error_code() << " " << st.error_message();
   EXPECT_EQ(run.state(), v1::Run::CANCELLED);
   EXPECT_TRUE(run.scenario().SerializeAsString() == ok.SerializeAsString())  // as this server reads it
       << run.scenario().ByteSizeLong() << " bytes, not " << ok.ByteSizeLong();
+  // Every run listed, in pages under the limit.
+  v1::ListRunsRequest lr;
+  lr.set_page_size(1000);
+  std::size_t listed = 0;
+  for (int page = 0; page < 10; ++page) {
+    v1::ListRunsResponse resp;
+    auto c = test::deadline_ctx();
+    const auto ls = srv.stub().ListRuns(c.get(), lr, &resp);
+    ASSERT_TRUE(ls.ok()) << ls.error_code() << " " << ls.error_message();
+    listed += resp.runs_size();
+    if (resp.next_page_token().empty()) break;
+    lr.set_page_token(resp.next_page_token());
+  }
+  EXPECT_EQ(listed, 121u);
 }
 
 // ---------------------------------------------------------------- item 10: request_id per owner
