@@ -660,7 +660,8 @@ grpc::Status RunManager::get(const std::string& name, v1::Run* out) {
   *out = to_proto(*r);
   // Runs stored before unknown fields were rejected may carry them (padding up
   // to the request limit): the scenario is answered as this server reads it,
-  // and left out, with a note, if the reply would still be over the limit.
+  // without them; if the reply would still be over the limit (a corrupt row),
+  // the scenario is left out and the server log says so.
   auto* sc = out->mutable_scenario();
   sc->ParseFromString(r->scenario);
   sc->DiscardUnknownFields();
