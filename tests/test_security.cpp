@@ -476,8 +476,16 @@ TEST(Security, ListenAddressesNeedAPortAndIpv6LoopbackIsLoopback) {
     ASSERT_EQ(posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ), 0);
     posix_spawn_file_actions_destroy(&fa);
     int status = 0;
-    waitpid(pid, &status, 0);
-    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2) << flag;
+    bool exited = false;  // before, it started (on port 443): bounded wait, then killed
+    for (int i = 0; i < 500 && !exited; ++i) {
+      exited = waitpid(pid, &status, WNOHANG) == pid;
+      if (!exited) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    if (!exited) {
+      kill(pid, SIGKILL);
+      waitpid(pid, &status, 0);
+    }
+    EXPECT_TRUE(exited && WIFEXITED(status) && WEXITSTATUS(status) == 2) << flag;
     EXPECT_NE(pem(err_file).find(std::string(flag) + " '127.0.0.1': expected host:port"), std::string::npos) << pem(err_file);
   }
   DashboardProcess no_port(dir, {"--server", ""}, "127.0.0.1");
