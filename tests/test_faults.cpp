@@ -249,6 +249,7 @@ TEST(Faults, ClientsThatVanishMidStreamFreeTheirResources) {
   slow.mutable_sim()->set_duration(3000);
   slow.mutable_capture()->set_hold(3000);  // captured at 2.5 s, then it keeps tracking: running throughout
   slow.mutable_sim()->set_realtime_factor(1);  // running throughout
+  slow.mutable_sim()->set_output_rate(10);     // under the per-run trajectory cap (3000 s at 100 Hz is over it)
   *req.mutable_scenario() = slow;
   v1::Run running;
   auto c1 = deadline_ctx();
