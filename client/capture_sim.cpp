@@ -11,6 +11,7 @@
 #include <CLI/CLI.hpp>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -101,6 +102,13 @@ int run_to_dir(const v1::Scenario& msg, const std::string& out, double rtf, v1::
 int cmd_run(const std::string& file, const std::string& out, double rtf) {
   v1::Scenario msg;
   if (!load(file, msg)) return 1;
+  if (!std::isnan(rtf)) {  // given: the override obeys the scenario's rule (sim.realtime_factor)
+    v1::Scenario paced = msg;
+    paced.mutable_sim()->set_realtime_factor(rtf);
+    const auto errors = io::validate(paced);
+    for (const auto& e : errors) std::cerr << "--realtime-factor: " << e.to_string() << "\n";
+    if (!errors.empty()) return 1;
+  }
   if (msg.name().empty()) msg.set_name(file);
   v1::RunSummary summary;
   return run_to_dir(msg, out, rtf, summary, false);
@@ -269,11 +277,11 @@ int main(int argc, char** argv) {
   CLI::App app{"capture-sim: free-floating reactionless capture simulator"};
   app.require_subcommand(1);
   std::string file, out;
-  double rtf = -1;
+  double rtf = std::nan("");  // not given
   auto* run = app.add_subcommand("run", "run a scenario, write trajectory.csv, summary.json, timing.json");
   run->add_option("scenario", file, "scenario JSON (capture.v1.Scenario)")->required();
   run->add_option("--out", out, "result folder")->required();
-  run->add_option("--realtime-factor", rtf, "override sim.realtime_factor (0: unpaced, 1: wall clock)");
+  run->add_option("--realtime-factor", rtf, "override sim.realtime_factor (0: unpaced, else [0.01, 1000]; 1: wall clock)");
   auto* val = app.add_subcommand("validate", "report every problem of a scenario");
   val->add_option("scenario", file)->required();
   std::vector<std::string> dirs;

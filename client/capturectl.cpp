@@ -12,6 +12,7 @@
 #include <grpcpp/grpcpp.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -338,11 +339,11 @@ int main(int argc, char** argv) {
 
   std::string file, id, out, request_id, state_filter;
   bool watch = false, use_grpc = false;
-  double wait_timeout = 0, rtf = -1;
+  double wait_timeout = 0, rtf = std::nan("");  // rtf: not given
   auto* submit = app.add_subcommand("submit", "submit a scenario file; prints the run name");
   submit->add_option("file", file)->required();
   submit->add_option("--request-id", request_id, "idempotency key");
-  submit->add_option("--realtime-factor", rtf, "override sim.realtime_factor (1: wall clock)");
+  submit->add_option("--realtime-factor", rtf, "override sim.realtime_factor (0: unpaced, else [0.01, 1000]; 1: wall clock; the server validates it)");
   submit->add_flag("--watch", watch, "watch the run until it ends");
   submit->add_flag("--grpc", use_grpc, "with --watch: use the WatchRun stream instead of DDS");
   auto* validate = app.add_subcommand("validate", "ask the server to validate a scenario file");
@@ -372,7 +373,7 @@ int main(int argc, char** argv) {
   if (*submit) {
     v1::SubmitScenarioRequest req;
     if (!load_scenario(file, *req.mutable_scenario())) return 1;
-    if (rtf >= 0) req.mutable_scenario()->mutable_sim()->set_realtime_factor(rtf);
+    if (!std::isnan(rtf)) req.mutable_scenario()->mutable_sim()->set_realtime_factor(rtf);
     req.set_request_id(request_id);
     v1::Run r;
     auto ctx = c.ctx();

@@ -182,13 +182,17 @@ bool CsvSink::on_step(double t) {
   return true;
 }
 
-void Pacer::wait_until(double t) {
-  if (factor_ <= 0.0) return;
+std::chrono::steady_clock::time_point Pacer::due(double t) {
   using clock = std::chrono::steady_clock;
+  if (factor_ <= 0.0) return clock::time_point::min();
   const double now = std::chrono::duration<double>(clock::now().time_since_epoch()).count();
   if (wall_start_ < 0) wall_start_ = now - t / factor_;
-  const double due = wall_start_ + t / factor_;
-  if (due > now) std::this_thread::sleep_for(std::chrono::duration<double>(due - now));
+  return clock::time_point(std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(wall_start_ + t / factor_)));
+}
+
+void Pacer::wait_until(double t) {
+  if (factor_ <= 0.0) return;
+  std::this_thread::sleep_until(due(t));
 }
 
 v1::RunSummary to_proto(const Summary& s, const Scenario& sc) {

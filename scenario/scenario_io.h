@@ -4,6 +4,7 @@
 // summary.json) that capture-sim writes and the server will serve.
 #pragma once
 
+#include <chrono>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -28,6 +29,7 @@ struct Limits {
   static constexpr double kMaxDuration = 3600.0;    ///< [s]
   static constexpr double kMaxSteps = 1e7;          ///< duration / dt
   static constexpr double kMaxOutputRows = 1e6;     ///< duration * output_rate
+  static constexpr double kMinRealtimeFactor = 0.01;  ///< slowest pacing (0 = unpaced is allowed too)
   static constexpr double kMaxRealtimeFactor = 1e3;
   static constexpr std::size_t kMaxNameLength = 128;
 };
@@ -56,11 +58,15 @@ void append_double(std::string& out, double v);
 std::string csv_header(int n);
 
 /// Paces a run: simulated time advances at `factor` times the wall clock
-/// (0: unpaced). Call wait_until(t) before simulating time t.
+/// (0: unpaced). Call wait_until(t) before simulating time t, or, to wait
+/// interruptibly (the server: cancel, drain, budget), wait yourself until due(t).
 class Pacer {
  public:
   explicit Pacer(double factor = 0.0) : factor_(factor) {}
   void wait_until(double t_sim);
+  /// The steady-clock instant at which simulated time t_sim is due (the
+  /// first call starts the clock); time_point::min() when unpaced.
+  std::chrono::steady_clock::time_point due(double t_sim);
   double factor() const { return factor_; }
 
  private:

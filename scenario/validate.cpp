@@ -181,7 +181,12 @@ std::vector<FieldError> validate(const v1::Scenario& s) {
              sim.duration() * sim.output_rate() > Limits::kMaxOutputRows)
       c.add("sim.output_rate", "duration * output_rate exceeds the limit of " + num(Limits::kMaxOutputRows) + " rows");
   }
-  if (sim.has_realtime_factor()) c.range("sim.realtime_factor", sim.realtime_factor(), 0.0, Limits::kMaxRealtimeFactor, "");
+  // Pacing: 0 (unpaced) or [kMinRealtimeFactor, kMaxRealtimeFactor]. Slower
+  // factors would make one step's wait last hours (1e-9: years).
+  if (sim.has_realtime_factor() && c.finite("sim.realtime_factor", sim.realtime_factor()) && sim.realtime_factor() != 0.0 &&
+      !(sim.realtime_factor() >= Limits::kMinRealtimeFactor && sim.realtime_factor() <= Limits::kMaxRealtimeFactor))
+    c.add("sim.realtime_factor", "must be 0 (as fast as possible) or within [" + num(Limits::kMinRealtimeFactor) + ", " +
+                                     num(Limits::kMaxRealtimeFactor) + "] (1: wall clock), got " + num(sim.realtime_factor()));
   return c.errors;
 }
 

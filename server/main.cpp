@@ -67,6 +67,17 @@ int main(int argc, char** argv) {
   app.add_option("--tls-client-ca", tls_client_ca, "CA (PEM) for client certificates: require and verify them (mTLS)");
   app.add_option("--tokens", tokens_file, "bearer tokens file (`TOKEN ROLE NAME` per line; roles viewer, operator, admin)");
   app.add_flag("--insecure", insecure, "allow plaintext gRPC on a non-loopback address");
+  StreamLimits limits;
+  app.add_option("--max-streams", limits.max_streams,
+                 "WatchRun + GetRunResult streams open at once on the server; past it RESOURCE_EXHAUSTED")
+      ->check(CLI::Range(1, 100000))->capture_default_str();
+  app.add_option("--max-streams-per-token", limits.max_streams_per_token,
+                 "the same, per token identity (without --tokens every caller is one identity, \"local\")")
+      ->check(CLI::Range(1, 100000))->capture_default_str();
+  std::size_t watch_buffer_bytes = ManagerOptions{}.watch_buffer_bytes;
+  app.add_option("--watch-buffer-bytes", watch_buffer_bytes,
+                 "[B] queued per WatchRun stream; a slower reader loses samples (counted), the run never waits")
+      ->check(CLI::Range(std::size_t{4096}, std::size_t{64} << 20))->capture_default_str();
   app.add_option("--max-run-seconds", max_run_seconds, "[s] wall-clock budget of one run (0: none); past it, FAILED")
       ->check(CLI::Range(0.0, 1e7))->capture_default_str();
   CLI11_PARSE(app, argc, argv);
@@ -170,8 +181,9 @@ int main(int argc, char** argv) {
   mo.publish_rate = dds_rate;
   mo.drain_timeout = drain_timeout;
   mo.max_run_seconds = max_run_seconds;
+  mo.watch_buffer_bytes = watch_buffer_bytes;
   RunManager manager(*store, *pub, mo);
-  CaptureServiceImpl service(manager, *auth);
+  CaptureServiceImpl service(manager, *auth, limits);
 
   grpc::EnableDefaultHealthCheckService(true);
   // The probe port: its own server with gRPC's default health service and nothing else (built

@@ -95,27 +95,57 @@ int stride_for(double rate, double dt) {
 // ---------------------------------------------------------------- Watcher
 
 bool Watcher::pop(v1::WatchRunResponse& out, std::chrono::milliseconds timeout) {
-  std::unique_lock lk(mu_);
-  if (!cv_.wait_for(lk, timeout, [&] { return !q_.empty(); })) return false;
-  out = std::move(q_.front());
-  q_.pop_front();
+  Entry e;
+  {
+    std::unique_lock lk(mu_);
+    if (!cv_.wait_for(lk, timeout, [&] { return !q_.empty(); })) return false;
+    e = std::move(q_.front());
+    q_.pop_front();
+    bytes_ -= e.bytes;
+  }
+  // The copy into the message is made outside the lock: the run loop never waits for it.
+  if (e.sample) *out.mutable_sample() = *e.sample;
+  else *out.mutable_update() = *e.update;
   return true;
 }
 
-void Watcher::push_sample(const v1::StateSample& s, long step) {
-  if (step % stride_ != 0) return;
-  std::lock_guard lk(mu_);
-  if (q_.size() >= kMaxQueued) {
-    ++dropped_;
+void Watcher::push_sample(const std::shared_ptr<const v1::StateSample>& s, std::size_t bytes, long step) {
+  if (!wants(step)) return;
+  std::unique_lock lk(mu_, std::try_to_lock);
+  if (!lk.owns_lock() || q_.size() >= kMaxQueued || bytes_ + bytes > max_bytes_) {
+    dropped_samples_.fetch_add(1, std::memory_order_relaxed);
     return;
   }
-  *q_.emplace_back().mutable_sample() = s;
+  q_.push_back({s, nullptr, bytes});
+  bytes_ += bytes;
+  lk.unlock();
   cv_.notify_one();
 }
 
+void Watcher::shed_for_update() {
+  // The oldest samples first, then the oldest updates; the newest entry stays.
+  for (bool samples : {true, false}) {
+    for (auto it = q_.begin(); (q_.size() > kMaxQueued || bytes_ > max_bytes_) && it != q_.end() && std::next(it) != q_.end();) {
+      if ((it->sample != nullptr) != samples) {
+        ++it;
+        continue;
+      }
+      bytes_ -= it->bytes;
+      (samples ? dropped_samples_ : dropped_updates_).fetch_add(1, std::memory_order_relaxed);
+      it = q_.erase(it);
+    }
+  }
+}
+
 void Watcher::push_update(const v1::RunUpdate& u) {
-  std::lock_guard lk(mu_);
-  *q_.emplace_back().mutable_update() = u;
+  auto p = std::make_shared<const v1::RunUpdate>(u);
+  const std::size_t bytes = p->ByteSizeLong() + sizeof(Entry);
+  {
+    std::lock_guard lk(mu_);
+    q_.push_back({nullptr, std::move(p), bytes});
+    bytes_ += bytes;
+    shed_for_update();
+  }
   cv_.notify_one();
 }
 
@@ -130,8 +160,16 @@ struct RunManager::Active {
   std::atomic<bool> running{false};
   bool retry = false;  ///< its result could not be stored: queued again
   std::atomic<double> sim_time{0.0};
+  /// Pacing waits sleep on this: cancel and drain wake them at once.
+  std::mutex wake_mu;
+  std::condition_variable wake_cv;
+  void wake() {
+    std::lock_guard lk(wake_mu);
+    wake_cv.notify_all();
+  }
   std::mutex mu;
   std::vector<std::pair<std::shared_ptr<Watcher>, double>> watchers;  ///< with their max rate
+  std::atomic<long> watchers_version{0};  ///< bumped (under mu) whenever `watchers` changes
   v1::RunUpdate last;
 
   void broadcast(const v1::RunUpdate& u) {
@@ -150,7 +188,9 @@ class RunSink : public SimulationSink {
   RunSink(RunManager::Active& a, Store& store, LivePublisher& pub, const Scenario& sc, double publish_rate, int chunk_rows,
           double budget_s)
       : a_(a), store_(store), pub_(pub), pacer_(sc.sim.realtime_factor), chunk_rows_(chunk_rows),
-        pub_stride_(stride_for(publish_rate, sc.sim.dt)), budget_s_(budget_s), start_(std::chrono::steady_clock::now()),
+        pub_stride_(stride_for(publish_rate, sc.sim.dt)), budget_s_(budget_s),
+        budget_end_(std::chrono::steady_clock::now() +
+                    std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(budget_s))),
         paced_(sc.sim.realtime_factor > 0), publish_rate_(publish_rate) {
     buf_ = io::csv_header(sc.model.n()) + "\n";
     update_.set_run_id(a.id);
@@ -159,15 +199,28 @@ class RunSink : public SimulationSink {
 
   bool on_step(double t) override {
     a_.sim_time.store(t, std::memory_order_relaxed);
-    if (a_.cancel.load() || a_.interrupt.load()) return false;
-    if (budget_s_ > 0 && (++budget_check_ & 255) == 0 &&
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count() > budget_s_) {
+    if (stopped()) return false;
+    if (budget_s_ > 0 && (++budget_check_ & 255) == 0 && std::chrono::steady_clock::now() >= budget_end_) {
       over_budget_ = true;
       return false;
     }
-    pacer_.wait_until(t);
-    return !(a_.cancel.load() || a_.interrupt.load());
+    if (!paced_) return true;
+    // The pacing wait is interruptible: cancel and drain wake it (Active::wake),
+    // and the wall-clock budget, which counts the time spent waiting, ends it.
+    const auto due = pacer_.due(t);
+    std::unique_lock lk(a_.wake_mu);
+    for (;;) {
+      if (stopped()) return false;
+      const auto now = std::chrono::steady_clock::now();
+      if (budget_s_ > 0 && now >= budget_end_) {
+        over_budget_ = true;
+        return false;
+      }
+      if (now >= due) return true;
+      a_.wake_cv.wait_until(lk, budget_s_ > 0 ? std::min(due, budget_end_) : due);
+    }
   }
+  bool stopped() const { return a_.cancel.load() || a_.interrupt.load(); }
 
   void on_state(const Sample& s) override {
     last_ = &s;
@@ -176,13 +229,7 @@ class RunSink : public SimulationSink {
       pub_.publish_state(a_.id, s);
       published_last_ = true;
     }
-    {
-      std::lock_guard lk(a_.mu);
-      if (!a_.watchers.empty()) {
-        to_proto(a_.id, s, proto_);
-        for (auto& [w, rate] : a_.watchers) w->push_sample(proto_, step_);
-      }
-    }
+    fan_out(s);
     ++step_;
   }
 
@@ -210,6 +257,27 @@ class RunSink : public SimulationSink {
     if (e.kind == EventKind::kFailed || e.kind == EventKind::kCancelled) return;  // the final update says it
     pub_.publish_update(update_);
     a_.broadcast(update_);
+  }
+
+  /// Samples to the WatchRun subscribers, never waiting on any: the loop
+  /// keeps its own copy of the subscriber list (refreshed when it changed and
+  /// nobody holds it), and each subscriber's queue is only tried (try_lock).
+  void fan_out(const Sample& s) {
+    if (const long v = a_.watchers_version.load(); v != watchers_seen_) {
+      std::unique_lock lk(a_.mu, std::try_to_lock);
+      if (lk.owns_lock()) {
+        watchers_.clear();
+        for (auto& [w, rate] : a_.watchers) watchers_.push_back(w);
+        watchers_seen_ = a_.watchers_version.load();
+      }
+    }
+    bool wanted = false;
+    for (auto& w : watchers_) wanted = wanted || w->wants(step_);
+    if (!wanted) return;
+    auto p = std::make_shared<v1::StateSample>();  // one copy, shared by every queue
+    to_proto(a_.id, s, *p);
+    const std::size_t bytes = p->ByteSizeLong() + sizeof(v1::StateSample);
+    for (auto& w : watchers_) w->push_sample(p, bytes, step_);
   }
 
   /// Unpaced runs race ahead of the wall clock (hundreds of simulated seconds
@@ -253,12 +321,13 @@ class RunSink : public SimulationSink {
   long step_ = 0;
   int rows_ = 0, chunk_index_ = 0;
   std::string buf_, line_;
-  v1::StateSample proto_;
+  std::vector<std::shared_ptr<Watcher>> watchers_;  ///< the loop's copy of Active::watchers
+  long watchers_seen_ = -1;                          ///< the version it was copied at
   v1::RunUpdate update_;
   const Sample* last_ = nullptr;
   bool published_last_ = false;
   double budget_s_;
-  std::chrono::steady_clock::time_point start_;
+  std::chrono::steady_clock::time_point budget_end_;
   long budget_check_ = 0;
   bool over_budget_ = false;
   bool chunk_failed_ = false;
@@ -339,6 +408,7 @@ void RunManager::drain() {
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     if (a->running) {
       a->interrupt = true;
+      a->wake();  // out of a pacing wait at once
       info(a->id, "drain timeout: checkpointing (queued again, runs from the start on restart)");
     }
   }
@@ -399,8 +469,14 @@ void RunManager::execute(const std::shared_ptr<Active>& a) {
   if (rec && rec->state == RunStateCode::kRunning) store_.requeue(a->id), rec = store_.get(a->id);  // a failed store retry
   if (!rec || rec->state != RunStateCode::kQueued) return;
   v1::Scenario msg;
-  if (!msg.ParseFromString(rec->scenario)) {
-    store_.finish(a->id, RunStateCode::kFailed, now_ns(), "", "stored scenario is unreadable", 0.0, 0, "");
+  std::string unfit;
+  if (!msg.ParseFromString(rec->scenario)) unfit = "stored scenario is unreadable";
+  // Stored by an older server under looser rules (e.g. realtime_factor 1e-9): today's rules decide.
+  else if (const auto errors = io::validate(msg); !errors.empty())
+    unfit = "stored scenario is invalid under this server's rules: scenario." + errors.front().to_string();
+  if (!unfit.empty()) {
+    error(a->id, unfit + ": FAILED");
+    store_.finish(a->id, RunStateCode::kFailed, now_ns(), "", unfit, 0.0, 0, "");
     if (auto r = store_.get(a->id)) {
       const v1::RunUpdate u = update_of(*r);
       pub_.publish_update(u);
@@ -670,6 +746,7 @@ grpc::Status RunManager::cancel(const std::string& name, v1::Run* out) {
       if (it != active_.end()) {
         a = it->second;
         already = a->cancel.exchange(true);
+        a->wake();  // a running loop stops within its current step, pacing wait included
         if (!a->running && !already) {
           // Out of the queue at once, but still in active_ until its final
           // update is out: a WatchRun arriving meanwhile subscribes and gets
@@ -731,9 +808,10 @@ grpc::Status RunManager::watch(const std::string& name, double max_rate, std::sh
     auto it = active_.find(id);
     if (it != active_.end()) {
       auto& a = it->second;
-      w = std::make_shared<Watcher>(stride_for(rate, a->dt));
+      w = std::make_shared<Watcher>(stride_for(rate, a->dt), opt_.watch_buffer_bytes);
       std::lock_guard alk(a->mu);
       a->watchers.emplace_back(w, rate);
+      ++a->watchers_version;
       if (a->last.run_id().empty()) {
         v1::RunUpdate u;
         u.set_run_id(id);
@@ -761,6 +839,7 @@ void RunManager::unwatch(const std::string& name, const std::shared_ptr<Watcher>
   std::lock_guard alk(it->second->mu);
   auto& ws = it->second->watchers;
   ws.erase(std::remove_if(ws.begin(), ws.end(), [&](const auto& p) { return p.first == w; }), ws.end());
+  ++it->second->watchers_version;
 }
 
 grpc::Status RunManager::finished_record(const std::string& name, RunRecord& rec) {

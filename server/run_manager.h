@@ -30,26 +30,43 @@ struct ManagerOptions {
   int chunk_rows = 1000;         ///< trajectory rows per stored chunk
   double max_run_seconds = 3600; ///< [s] wall-clock budget of one run; past it the run ends FAILED
   int worker_nice = 10;          ///< nice value of the simulation threads (API threads stay at 0)
+  std::size_t watch_buffer_bytes = 256 << 10;  ///< [B] queued per WatchRun stream; past it samples are shed
 };
 
-/// One WatchRun subscriber: a bounded queue the run loop pushes to and never
-/// waits on (samples are dropped when it is full; updates are not).
+/// One WatchRun subscriber: a queue bounded in bytes that the run loop hands
+/// samples to and never waits on. A sample is shed (and counted) when the
+/// queue is at its bound or its reader is taking a message that instant
+/// (try_lock); updates are always queued, shedding the oldest samples (then
+/// the oldest updates, never the last one) to stay within the bound. The
+/// reader's side holds the lock only to move one entry out: never across a
+/// gRPC Write.
 class Watcher {
  public:
-  explicit Watcher(int stride) : stride_(stride) {}
+  Watcher(int stride, std::size_t max_bytes) : stride_(stride), max_bytes_(max_bytes) {}
   /// Waits up to `timeout` for a message. False on timeout.
   bool pop(v1::WatchRunResponse& out, std::chrono::milliseconds timeout);
-  void push_sample(const v1::StateSample& s, long step);
+  /// `bytes`: the sample's encoded size. Never blocks.
+  void push_sample(const std::shared_ptr<const v1::StateSample>& s, std::size_t bytes, long step);
   void push_update(const v1::RunUpdate& u);
-  long dropped() const { return dropped_; }
+  bool wants(long step) const { return step % stride_ == 0; }
+  long dropped_samples() const { return dropped_samples_.load(); }
+  long dropped_updates() const { return dropped_updates_.load(); }
+  static constexpr std::size_t kMaxQueued = 4096;  ///< entries, whatever their size
 
  private:
-  static constexpr std::size_t kMaxQueued = 4096;
+  struct Entry {
+    std::shared_ptr<const v1::StateSample> sample;  ///< shared by every watcher of the run
+    std::shared_ptr<const v1::RunUpdate> update;
+    std::size_t bytes = 0;
+  };
+  void shed_for_update();  ///< mu_ held
   std::mutex mu_;
   std::condition_variable cv_;
-  std::deque<v1::WatchRunResponse> q_;
+  std::deque<Entry> q_;
+  std::size_t bytes_ = 0;  ///< queued (mu_)
   int stride_;
-  long dropped_ = 0;
+  std::size_t max_bytes_;
+  std::atomic<long> dropped_samples_{0}, dropped_updates_{0};
 };
 
 class RunManager {

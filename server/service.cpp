@@ -1,5 +1,7 @@
 #include "server/service.h"
 
+#include "server/log.h"
+
 namespace capture::server {
 namespace {
 bool terminal(v1::Run::State s) { return s == v1::Run::DONE || s == v1::Run::FAILED || s == v1::Run::CANCELLED; }
@@ -48,9 +50,20 @@ grpc::Status CaptureServiceImpl::CancelRun(grpc::ServerContext* ctx, const v1::C
   return m_.cancel(req->name(), out);
 }
 
+v1::StreamStats CaptureServiceImpl::stats(long dropped_samples, long dropped_updates) const {
+  v1::StreamStats s;
+  s.set_dropped_samples(dropped_samples);
+  s.set_dropped_updates(dropped_updates);
+  s.set_streams_open(streams_.open());
+  s.set_streams_rejected(streams_.rejected());
+  return s;
+}
+
 grpc::Status CaptureServiceImpl::WatchRun(grpc::ServerContext* ctx, const v1::WatchRunRequest* req,
                                           grpc::ServerWriter<v1::WatchRunResponse>* writer) {
   CAPTURE_ALLOW(ctx, Role::kViewer, "WatchRun");
+  StreamLimiter::Slot slot;
+  if (grpc::Status st = streams_.acquire(who.name, slot); !st.ok()) return st;
   std::shared_ptr<Watcher> w;
   std::optional<v1::RunUpdate> final_update;
   grpc::Status st = m_.watch(req->name(), req->max_rate(), w, final_update);
@@ -58,23 +71,34 @@ grpc::Status CaptureServiceImpl::WatchRun(grpc::ServerContext* ctx, const v1::Wa
   if (final_update) {
     v1::WatchRunResponse r;
     *r.mutable_update() = *final_update;
+    *r.mutable_stats() = stats(0, 0);
     writer->Write(r);
     return grpc::Status::OK;
   }
   v1::WatchRunResponse msg;
+  auto shed = [&] {
+    if (w->dropped_samples() + w->dropped_updates() > 0)
+      info(req->name().substr(5), "WatchRun of " + who.name + " ended, slow reader: shed " +
+                                                           std::to_string(w->dropped_samples()) + " samples, " +
+                                                           std::to_string(w->dropped_updates()) + " updates");
+  };
   for (;;) {
     if (ctx->IsCancelled()) break;  // client left or deadline passed
     if (!w->pop(msg, std::chrono::milliseconds(200))) {
       if (m_.draining()) break;
       continue;
     }
+    const bool last = msg.has_update() && terminal(msg.update().state());
+    if (last) *msg.mutable_stats() = stats(w->dropped_samples(), w->dropped_updates());
     if (!writer->Write(msg)) break;
-    if (msg.has_update() && terminal(msg.update().state())) {
+    if (last) {
       m_.unwatch(req->name(), w);
+      shed();
       return grpc::Status::OK;
     }
   }
   m_.unwatch(req->name(), w);
+  shed();
   if (ctx->IsCancelled()) return {grpc::StatusCode::CANCELLED, "watch cancelled"};
   return {grpc::StatusCode::UNAVAILABLE, "the server is draining; watch again after it restarts"};
 }
@@ -82,19 +106,33 @@ grpc::Status CaptureServiceImpl::WatchRun(grpc::ServerContext* ctx, const v1::Wa
 grpc::Status CaptureServiceImpl::GetRunResult(grpc::ServerContext* ctx, const v1::GetRunResultRequest* req,
                                               grpc::ServerWriter<v1::GetRunResultResponse>* writer) {
   CAPTURE_ALLOW(ctx, Role::kViewer, "GetRunResult");
+  StreamLimiter::Slot slot;
+  if (grpc::Status st = streams_.acquire(who.name, slot); !st.ok()) return st;
   RunRecord rec;
   grpc::Status st = m_.finished_record(req->name(), rec);
   if (!st.ok()) return st;
   v1::GetRunResultResponse msg;
   bool ok = true;
+  // Pieces of whole rows, at most 64 KiB: a reader that stalls pins one stored
+  // chunk and one piece (gRPC's Write blocks once its flow-control window is
+  // full), and no store lock is held across a Write.
+  constexpr std::size_t kPieceBytes = 64 << 10;
   m_.store().read_chunks(rec.id, [&](const std::string& csv) {
-    if (ctx->IsCancelled()) return ok = false;
-    msg.set_csv(csv);
-    return ok = writer->Write(msg);
+    for (std::size_t off = 0; off < csv.size();) {
+      if (ctx->IsCancelled()) return ok = false;
+      std::size_t end = std::min(csv.size(), off + kPieceBytes);
+      if (end < csv.size())
+        if (const std::size_t nl = csv.rfind('\n', end - 1); nl != std::string::npos && nl >= off) end = nl + 1;
+      msg.set_csv(csv.data() + off, end - off);
+      if (!(ok = writer->Write(msg))) return false;
+      off = end;
+    }
+    return true;
   });
   if (!ok) return {grpc::StatusCode::CANCELLED, "result stream cancelled"};
   msg.Clear();
   if (!rec.summary.empty()) msg.mutable_summary()->ParseFromString(rec.summary);
+  *msg.mutable_stats() = stats(0, 0);
   writer->Write(msg);
   return grpc::Status::OK;
 }

@@ -4,12 +4,13 @@
 #include "capture/v1/service.grpc.pb.h"
 #include "server/auth.h"
 #include "server/run_manager.h"
+#include "server/stream_limits.h"
 
 namespace capture::server {
 
 class CaptureServiceImpl final : public v1::CaptureService::Service {
  public:
-  CaptureServiceImpl(RunManager& m, const Auth& auth) : m_(m), auth_(auth) {}
+  CaptureServiceImpl(RunManager& m, const Auth& auth, StreamLimits limits = {}) : m_(m), auth_(auth), streams_(limits) {}
 
   grpc::Status SubmitScenario(grpc::ServerContext*, const v1::SubmitScenarioRequest*, v1::Run*) override;
   grpc::Status ValidateScenario(grpc::ServerContext*, const v1::ValidateScenarioRequest*,
@@ -25,8 +26,11 @@ class CaptureServiceImpl final : public v1::CaptureService::Service {
  private:
   /// Authenticates the caller and checks the role an action needs.
   grpc::Status allow(grpc::ServerContext* ctx, Role min, const char* action, Identity& who) const;
+  /// The stream counters for a stream's last message.
+  v1::StreamStats stats(long dropped_samples, long dropped_updates) const;
   RunManager& m_;
   const Auth& auth_;
+  StreamLimiter streams_;  ///< WatchRun + GetRunResult
 };
 
 }  // namespace capture::server

@@ -56,6 +56,11 @@ if(CAPTURE_BUILD_SERVICE)
   capture_test(test_faults "fault" capture_server_lib)
   target_compile_definitions(test_faults PRIVATE CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>")
   add_dependencies(test_faults capture-server)
+  # Issue 12, items 3 and 4: interruptible pacing, stream caps, non-blocking fan-out.
+  capture_test(test_streams "integration" capture_server_lib)
+  target_compile_definitions(test_streams PRIVATE CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>"
+                                                  CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>")
+  add_dependencies(test_streams capture-server capture-sim)
   # A client in another language: Debian's python3-grpcio with stubs generated from our proto.
   add_test(NAME python_client COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python_client.py
     --server-bin $<TARGET_FILE:capture-server> --proto-dir ${PROJECT_SOURCE_DIR}/proto

@@ -1,0 +1,314 @@
+// Issue 12, items 3 and 4: pacing that cannot jam a worker, and streams that
+// cannot exhaust the server. The real capture-server on loopback; bounded in
+// count and time (bounds on waiting are generous; assertions are on states,
+// exit statuses, counters and caps).
+#include <gtest/gtest.h>
+#include <sqlite3.h>
+
+#include <fstream>
+
+#include "scenario/scenario_io.h"
+#include "tests/server_process.h"
+
+namespace capture {
+namespace {
+
+using test::deadline_ctx;
+
+v1::Scenario paper(double realtime_factor) {
+  std::string text, err;
+  EXPECT_TRUE(io::read_file(std::string(CAPTURE_SOURCE_DIR) + "/scenarios/paper_t1_45deg_free_shape_lse.json", text, err));
+  v1::Scenario sc;
+  io::FieldError fe;
+  EXPECT_TRUE(io::parse_scenario_json(text, sc, fe)) << fe.to_string();
+  sc.mutable_sim()->set_realtime_factor(realtime_factor);
+  return sc;
+}
+
+/// The slowest pacing the rules allow, with the longest step: one step's
+/// pacing wait is dt / factor = 0.05 / 0.01 = 5 s of wall time. Code that
+/// checks cancel, drain or the budget only between steps answers after
+/// that wait; the bounds below are shorter than one such step.
+v1::Scenario slowest() {
+  v1::Scenario sc = paper(io::Limits::kMinRealtimeFactor);
+  sc.mutable_sim()->set_dt(io::Limits::kMaxDt);
+  sc.mutable_sim()->set_output_rate(1.0 / io::Limits::kMaxDt);
+  sc.mutable_sim()->set_duration(60);
+  sc.mutable_capture()->set_hold(100);
+  return sc;
+}
+
+grpc::Status submit(test::ServerProcess& srv, const v1::Scenario& sc, v1::Run& run, const char* token = nullptr) {
+  v1::SubmitScenarioRequest req;
+  *req.mutable_scenario() = sc;
+  auto ctx = deadline_ctx();
+  if (token) ctx->AddMetadata("authorization", std::string("Bearer ") + token);
+  return srv.stub().SubmitScenario(ctx.get(), req, &run);
+}
+
+v1::Run get(test::ServerProcess& srv, const std::string& name, const char* token) {
+  v1::GetRunRequest req;
+  req.set_name(name);
+  v1::Run run;
+  auto ctx = deadline_ctx();
+  if (token) ctx->AddMetadata("authorization", std::string("Bearer ") + token);
+  EXPECT_TRUE(srv.stub().GetRun(ctx.get(), req, &run).ok());
+  return run;
+}
+
+bool terminal(v1::Run::State s) { return s == v1::Run::DONE || s == v1::Run::FAILED || s == v1::Run::CANCELLED; }
+
+/// Polls until `pred(run)` or `seconds` pass; the last run seen.
+template <class Pred>
+v1::Run wait_for(test::ServerProcess& srv, const std::string& name, double seconds, Pred pred, const char* token = nullptr) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  v1::Run r;
+  do {
+    r = get(srv, name, token);
+    if (pred(r)) return r;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  } while (std::chrono::steady_clock::now() < until);
+  return r;
+}
+
+/// Inside its first pacing wait: past t = 0 (the first step is due at once).
+v1::Run wait_pacing(test::ServerProcess& srv, const std::string& name) {
+  return wait_for(srv, name, 30, [](const v1::Run& r) { return r.sim_time() > 0 || terminal(r.state()); });
+}
+
+int stored_state(const std::string& data_dir, const std::string& id) {
+  sqlite3* db = nullptr;
+  sqlite3_open_v2((data_dir + "/capture.db").c_str(), &db, SQLITE_OPEN_READONLY, nullptr);
+  sqlite3_stmt* st = nullptr;
+  sqlite3_prepare_v2(db, "SELECT state FROM runs WHERE id = ?", -1, &st, nullptr);
+  sqlite3_bind_text(st, 1, id.c_str(), -1, SQLITE_TRANSIENT);
+  const int state = sqlite3_step(st) == SQLITE_ROW ? sqlite3_column_int(st, 0) : -1;
+  sqlite3_finalize(st);
+  sqlite3_close(db);
+  return state;
+}
+
+/// Runs a program to its end; its exit status and what it wrote to stderr.
+int run_program(std::vector<std::string> args, std::string& err_text, const std::string& dir) {
+  const std::string err_file = dir + "/stderr";
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 2, err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = -1;
+  int status = -1;
+  if (posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ) == 0) waitpid(pid, &status, 0);
+  posix_spawn_file_actions_destroy(&fa);
+  std::ifstream f(err_file);
+  err_text.assign(std::istreambuf_iterator<char>(f), {});
+  return status;
+}
+
+// ------------------------------------------------------------------ item 3
+
+TEST(Pacing, RealtimeFactorIsBoundedByAValidationRule) {
+  auto errors_for = [](double f) {
+    v1::Scenario sc = paper(f);
+    return io::validate(sc);
+  };
+  for (double ok : {0.0, io::Limits::kMinRealtimeFactor, 1.0, io::Limits::kMaxRealtimeFactor})
+    EXPECT_TRUE(errors_for(ok).empty()) << ok;
+  for (double bad : {1e-9, 0.005, -1.0, 1001.0}) {
+    const auto errors = errors_for(bad);
+    ASSERT_EQ(errors.size(), 1u) << bad;
+    EXPECT_EQ(errors[0].field, "sim.realtime_factor");
+    EXPECT_NE(errors[0].rule.find("[0.01, 1000]"), std::string::npos) << errors[0].rule;
+  }
+
+  // The server: the reproducer's factor is INVALID_ARGUMENT, naming the field.
+  const std::string dir = test::temp_dir("pacing_rule");
+  test::ServerProcess srv(dir + "/data", -1);
+  ASSERT_TRUE(srv.start());
+  v1::Run run;
+  const grpc::Status st = submit(srv, paper(1e-9), run);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(st.error_message().find("sim.realtime_factor"), std::string::npos) << st.error_message();
+
+  // capture-sim --realtime-factor obeys the same rule (exit 1, nothing run).
+  std::string err;
+  const int status = run_program({CAPTURE_SIM_BIN, "run", std::string(CAPTURE_SOURCE_DIR) + "/scenarios/paper_t1_45deg_free_shape_lse.json",
+                                  "--out", dir + "/out", "--realtime-factor", "1e-9"},
+                                 err, dir);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 1);
+  EXPECT_NE(err.find("sim.realtime_factor"), std::string::npos) << err;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/out/trajectory.csv"));
+}
+
+TEST(Pacing, CancelAndDrainEndTheSlowestPacingWait) {
+  const std::string dir = test::temp_dir("pacing_stop");
+  test::ServerProcess srv(dir, -1, {"--workers", "2", "--drain-timeout", "0.2"});
+  ASSERT_TRUE(srv.start());
+  v1::Run a, b;
+  ASSERT_TRUE(submit(srv, slowest(), a).ok());
+  ASSERT_TRUE(submit(srv, slowest(), b).ok());
+  ASSERT_EQ(wait_pacing(srv, a.name()).state(), v1::Run::RUNNING);
+  ASSERT_EQ(wait_pacing(srv, b.name()).state(), v1::Run::RUNNING);
+
+  // Cancel answers with the run ended (the server waits up to 1 s for the
+  // loop; one step's pacing wait is 5 s).
+  v1::CancelRunRequest creq;
+  creq.set_name(a.name());
+  v1::Run cancelled;
+  auto ctx = deadline_ctx();
+  ASSERT_TRUE(srv.stub().CancelRun(ctx.get(), creq, &cancelled).ok());
+  EXPECT_EQ(cancelled.state(), v1::Run::CANCELLED);
+
+  // SIGTERM with --drain-timeout 0.2: the process exits (well before the
+  // 5 s step would end) and the run is checkpointed back to QUEUED.
+  const pid_t pid = srv.pid();
+  kill(pid, SIGTERM);
+  int status = 0;
+  bool exited = false;
+  for (int i = 0; i < 400 && !exited; ++i) {  // 4 s
+    exited = waitpid(pid, &status, WNOHANG) == pid;
+    if (!exited) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  if (!exited) {
+    srv.stop(SIGKILL);
+    FAIL() << "capture-server still alive 4 s after SIGTERM with --drain-timeout 0.2";
+  }
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status;
+  EXPECT_EQ(stored_state(dir, b.name().substr(5)), 1) << "QUEUED";
+  EXPECT_EQ(stored_state(dir, a.name().substr(5)), 5) << "CANCELLED";
+  srv.stop(SIGKILL);  // already gone: only forgets the pid
+}
+
+TEST(Pacing, TheBudgetCountsPacingWaitsAndRunsBehindGoOn) {
+  test::ServerProcess srv(test::temp_dir("pacing_budget"), -1, {"--workers", "1", "--max-run-seconds", "1"});
+  ASSERT_TRUE(srv.start());
+  v1::Run slow, behind;
+  ASSERT_TRUE(submit(srv, slowest(), slow).ok());
+  v1::Scenario quick = paper(0.0);
+  quick.mutable_sim()->set_duration(0.5);
+  ASSERT_TRUE(submit(srv, quick, behind).ok());
+  // Checked between steps every 256 steps, the 1 s budget would end this run
+  // after 256 steps of 5 s: it must end within one step.
+  const v1::Run r = wait_for(srv, slow.name(), 20, [](const v1::Run& r) { return terminal(r.state()); });
+  EXPECT_EQ(r.state(), v1::Run::FAILED);
+  EXPECT_NE(r.failure_reason().find("--max-run-seconds"), std::string::npos) << r.failure_reason();
+  // The run queued behind it (one worker) gets the worker.
+  EXPECT_EQ(wait_for(srv, behind.name(), 20, [](const v1::Run& r) { return terminal(r.state()); }).state(), v1::Run::DONE);
+}
+
+// ------------------------------------------------------------------ item 4
+
+const char* kVera = "vera-viewer-token-0123456789";
+const char* kWalt = "walt-viewer-token-0123456789";
+const char* kOtto = "otto-operator-token-0123456789";
+
+std::string write_tokens(const std::string& dir) {
+  const std::string path = dir + "/tokens";
+  std::ofstream(path) << kVera << " viewer vera\n" << kWalt << " viewer walt\n" << kOtto << " operator otto\n";
+  return path;
+}
+
+/// A WatchRun stream and its context; it reads nothing until asked.
+struct Stream {
+  grpc::ClientContext ctx;
+  std::unique_ptr<grpc::ClientReader<v1::WatchRunResponse>> reader;
+  Stream(test::ServerProcess& srv, const char* token, const std::string& name) {
+    ctx.AddMetadata("authorization", std::string("Bearer ") + token);
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
+    v1::WatchRunRequest req;
+    req.set_name(name);
+    req.set_max_rate(1000);  // every step
+    reader = srv.stub().WatchRun(&ctx, req);
+    // Returns once the server has written its first message (the stream
+    // holds a slot) or has refused the stream.
+    reader->WaitForInitialMetadata();
+  }
+  /// Reads to the end: the last message and the status.
+  grpc::Status drain(v1::WatchRunResponse& last) {
+    v1::WatchRunResponse m;
+    while (reader->Read(&m)) last = m;
+    return reader->Finish();
+  }
+};
+
+TEST(Streams, CapsPerTokenAndServerAndStalledReadersNeverSlowTheRun) {
+  const std::string dir = test::temp_dir("streams");
+  test::ServerProcess srv(dir + "/data", -1,
+                          {"--tokens", write_tokens(dir), "--workers", "1", "--max-streams", "5", "--max-streams-per-token",
+                           "3", "--watch-buffer-bytes", "16384"});
+  ASSERT_TRUE(srv.start());
+  v1::Scenario sc = paper(2.0);
+  sc.mutable_sim()->set_duration(6);  // 3 s of wall time
+  sc.mutable_capture()->set_hold(100);
+  v1::Run run;
+  ASSERT_TRUE(submit(srv, sc, run, kOtto).ok());
+
+  // Vera: three streams that never read, then a fourth past her cap.
+  std::vector<std::unique_ptr<Stream>> stalled;
+  for (int i = 0; i < 3; ++i) stalled.push_back(std::make_unique<Stream>(srv, kVera, run.name()));
+  {
+    Stream extra(srv, kVera, run.name());
+    v1::WatchRunResponse m;
+    const grpc::Status st = extra.drain(m);
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+    EXPECT_NE(st.error_message().find("--max-streams-per-token 3"), std::string::npos) << st.error_message();
+  }
+  // Walt, another token, still opens his own: a normal reader. Otto stalls
+  // one more (5 open), and the sixth is past the server's cap.
+  Stream reader(srv, kWalt, run.name());
+  stalled.push_back(std::make_unique<Stream>(srv, kOtto, run.name()));
+  {
+    Stream extra(srv, kOtto, run.name());
+    v1::WatchRunResponse m;
+    const grpc::Status st = extra.drain(m);
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+    EXPECT_NE(st.error_message().find("--max-streams 5"), std::string::npos) << st.error_message();
+  }
+
+  // The paced run completes while four readers stall, and the reader gets the final update.
+  v1::WatchRunResponse last;
+  ASSERT_TRUE(reader.drain(last).ok());
+  ASSERT_TRUE(last.has_update());
+  EXPECT_EQ(last.update().state(), v1::Run::DONE);
+  EXPECT_EQ(wait_for(srv, run.name(), 30, [](const v1::Run& r) { return terminal(r.state()); }, kWalt).state(), v1::Run::DONE);
+
+  // The stalled streams shed samples (their queues are bounded) but kept the
+  // final update. One leaves without reading; the others read at last.
+  stalled[0]->ctx.TryCancel();
+  stalled[0]->reader->Finish();
+  for (std::size_t i = 1; i < stalled.size(); ++i) {
+    v1::WatchRunResponse end;
+    ASSERT_TRUE(stalled[i]->drain(end).ok()) << i;
+    ASSERT_TRUE(end.has_update()) << i;
+    EXPECT_EQ(end.update().state(), v1::Run::DONE) << i;
+    EXPECT_GT(end.stats().dropped_samples(), 0) << i;
+    EXPECT_EQ(end.stats().dropped_updates(), 0) << i;
+  }
+  stalled.clear();
+
+  // Every slot is back: a watch of the ended run sees itself alone open, and
+  // the two refusals counted.
+  for (int i = 0; i < 100; ++i) {
+    Stream again(srv, kVera, run.name());
+    v1::WatchRunResponse end;
+    ASSERT_TRUE(again.drain(end).ok());
+    EXPECT_EQ(end.stats().streams_rejected(), 2);
+    if (end.stats().streams_open() == 1 || i == 99) {
+      EXPECT_EQ(end.stats().streams_open(), 1);
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));  // a cancelled handler still unwinding
+  }
+  // And Vera can hold her three again.
+  std::vector<std::unique_ptr<Stream>> again;
+  for (int i = 0; i < 3; ++i) again.push_back(std::make_unique<Stream>(srv, kVera, run.name()));
+  for (auto& s : again) {
+    v1::WatchRunResponse end;
+    EXPECT_TRUE(s->drain(end).ok());
+  }
+}
+
+}  // namespace
+}  // namespace capture
