@@ -5,6 +5,7 @@
 #
 #   scripts/bench-service.sh load [REPS]      submit latency under load, --sync normal and full
 #   scripts/bench-service.sh publish [REPS]   what DDS publishing costs an unpaced simulation
+#   scripts/bench-service.sh stalled          a paced run's progress under N WatchRun readers that never read
 set -euo pipefail
 cd "$(dirname "$0")/.."
 B=build/dev
@@ -62,5 +63,21 @@ case "$MODE" in
       done
     done
     ;;
-  *) echo "usage: $0 load|publish [REPS]" >&2; exit 2 ;;
+  stalled)
+    # One run at real time (10 s), N stalled streams at 1000 samples/s each.
+    # Up to 64 from one identity (caps raised to 64 per token); 1000 against
+    # the default caps (64 per server, 16 per token). Server RSS and threads
+    # sampled mid-run.
+    [ -x $B/bench/capture-stall-bench ] || { echo "build capture-stall-bench first" >&2; exit 1; }
+    for n in 0 16 64 1000; do
+      caps=(--max-streams-per-token 64)
+      [ "$n" = 1000 ] && caps=()
+      start_server "stall-$n" --workers 2 --dds-domain -1 "${caps[@]}"
+      ( sleep 6; echo "server mid-run: $(grep -E '^(VmRSS|Threads)' /proc/$SERVER_PID/status | tr -s ' \t' ' ' | paste -sd,)" ) &
+      $B/bench/capture-stall-bench --server "$(cat "$WORK/stall-$n/port")" --stalled "$n" --duration 10
+      wait
+      stop_server
+    done
+    ;;
+  *) echo "usage: $0 load|publish|stalled [REPS]" >&2; exit 2 ;;
 esac

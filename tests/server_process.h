@@ -68,6 +68,21 @@ class ServerProcess {
     return status;
   }
 
+  /// Waits up to `seconds` for the process to exit by itself (after a signal
+  /// sent elsewhere); true with its wait status, false if it is still alive.
+  bool wait_exit(double seconds, int& status) {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+    while (pid_ > 0) {
+      if (waitpid(pid_, &status, WNOHANG) == pid_) {
+        pid_ = -1;
+        return true;
+      }
+      if (std::chrono::steady_clock::now() >= until) return false;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return false;
+  }
+
   v1::CaptureService::Stub& stub() { return *stub_; }
   std::shared_ptr<grpc::Channel> channel() { return channel_; }
   const std::string& address() const { return address_; }

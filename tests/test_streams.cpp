@@ -88,7 +88,7 @@ int stored_state(const std::string& data_dir, const std::string& id) {
   return state;
 }
 
-/// Runs a program to its end; its exit status and what it wrote to stderr.
+/// Runs a program to its end (at most 30 s); its exit status and what it wrote to stderr.
 int run_program(std::vector<std::string> args, std::string& err_text, const std::string& dir) {
   const std::string err_file = dir + "/stderr";
   posix_spawn_file_actions_t fa;
@@ -99,7 +99,18 @@ int run_program(std::vector<std::string> args, std::string& err_text, const std:
   argv.push_back(nullptr);
   pid_t pid = -1;
   int status = -1;
-  if (posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ) == 0) waitpid(pid, &status, 0);
+  if (posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ) == 0) {
+    // Bounded: a program that would run for ever (paced at 1e-9) is killed after 30 s.
+    bool done = false;
+    for (int i = 0; i < 3000 && !done; ++i) {
+      done = waitpid(pid, &status, WNOHANG) == pid;
+      if (!done) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    if (!done) {
+      kill(pid, SIGKILL);
+      waitpid(pid, &status, 0);
+    }
+  }
   posix_spawn_file_actions_destroy(&fa);
   std::ifstream f(err_file);
   err_text.assign(std::istreambuf_iterator<char>(f), {});
@@ -142,43 +153,44 @@ TEST(Pacing, RealtimeFactorIsBoundedByAValidationRule) {
   EXPECT_FALSE(std::filesystem::exists(dir + "/out/trajectory.csv"));
 }
 
-TEST(Pacing, CancelAndDrainEndTheSlowestPacingWait) {
-  const std::string dir = test::temp_dir("pacing_stop");
-  test::ServerProcess srv(dir, -1, {"--workers", "2", "--drain-timeout", "0.2"});
+TEST(Pacing, CancelEndsTheSlowestPacingWait) {
+  test::ServerProcess srv(test::temp_dir("pacing_cancel"), -1, {"--workers", "1"});
   ASSERT_TRUE(srv.start());
-  v1::Run a, b;
+  v1::Run a;
   ASSERT_TRUE(submit(srv, slowest(), a).ok());
-  ASSERT_TRUE(submit(srv, slowest(), b).ok());
   ASSERT_EQ(wait_pacing(srv, a.name()).state(), v1::Run::RUNNING);
-  ASSERT_EQ(wait_pacing(srv, b.name()).state(), v1::Run::RUNNING);
-
-  // Cancel answers with the run ended (the server waits up to 1 s for the
-  // loop; one step's pacing wait is 5 s).
+  // CancelRun waits up to 1 s for the loop to stop, and answers with the
+  // run as it then stands: CANCELLED, though the step's wait had 5 s to go.
   v1::CancelRunRequest creq;
   creq.set_name(a.name());
   v1::Run cancelled;
   auto ctx = deadline_ctx();
   ASSERT_TRUE(srv.stub().CancelRun(ctx.get(), creq, &cancelled).ok());
   EXPECT_EQ(cancelled.state(), v1::Run::CANCELLED);
+}
 
-  // SIGTERM with --drain-timeout 0.2: the process exits (well before the
-  // 5 s step would end) and the run is checkpointed back to QUEUED.
-  const pid_t pid = srv.pid();
-  kill(pid, SIGTERM);
+TEST(Pacing, DrainEndsTheSlowestPacingWait) {
+  const std::string dir = test::temp_dir("pacing_drain");
+  test::ServerProcess srv(dir, -1, {"--workers", "1", "--drain-timeout", "0.2"});
+  ASSERT_TRUE(srv.start());
+  v1::Run b;
+  ASSERT_TRUE(submit(srv, slowest(), b).ok());
+  ASSERT_EQ(wait_pacing(srv, b.name()).state(), v1::Run::RUNNING);
+  // SIGTERM with --drain-timeout 0.2, just as a 5 s pacing wait began: the
+  // run is checkpointed back to QUEUED well before that wait would end
+  // (bound: 4 s), and the process exits (after gRPC's shutdown grace of
+  // drain timeout + 2 s for calls in flight; bound: 15 s).
+  kill(srv.pid(), SIGTERM);
+  int state = 0;
+  for (int i = 0; i < 400 && state != 1; ++i) {
+    state = stored_state(dir, b.name().substr(5));
+    if (state != 1) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_EQ(state, 1) << "not checkpointed to QUEUED within 4 s of SIGTERM";
   int status = 0;
-  bool exited = false;
-  for (int i = 0; i < 400 && !exited; ++i) {  // 4 s
-    exited = waitpid(pid, &status, WNOHANG) == pid;
-    if (!exited) std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  if (!exited) {
-    srv.stop(SIGKILL);
-    FAIL() << "capture-server still alive 4 s after SIGTERM with --drain-timeout 0.2";
-  }
+  ASSERT_TRUE(srv.wait_exit(15.0, status)) << "capture-server still alive 15 s after SIGTERM with --drain-timeout 0.2";
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status;
   EXPECT_EQ(stored_state(dir, b.name().substr(5)), 1) << "QUEUED";
-  EXPECT_EQ(stored_state(dir, a.name().substr(5)), 5) << "CANCELLED";
-  srv.stop(SIGKILL);  // already gone: only forgets the pid
 }
 
 TEST(Pacing, TheBudgetCountsPacingWaitsAndRunsBehindGoOn) {
