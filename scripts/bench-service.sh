@@ -74,8 +74,9 @@ case "$MODE" in
       [ "$n" = 1000 ] && caps=()
       start_server "stall-$n" --workers 2 --dds-domain -1 "${caps[@]}"
       ( sleep 6; echo "server mid-run: $(grep -E '^(VmRSS|Threads)' /proc/$SERVER_PID/status | tr -s ' \t' ' ' | paste -sd,)" ) &
+      sampler=$!
       $B/bench/capture-stall-bench --server "$(cat "$WORK/stall-$n/port")" --stalled "$n" --duration 10
-      wait
+      wait "$sampler"
       stop_server
     done
     ;;
