@@ -226,13 +226,13 @@ std::string write_tokens(const std::string& dir) {
 struct Stream {
   grpc::ClientContext ctx;
   std::unique_ptr<grpc::ClientReader<v1::WatchRunResponse>> reader;
-  Stream(test::ServerProcess& srv, const char* token, const std::string& name) {
+  Stream(v1::CaptureService::Stub& stub, const char* token, const std::string& name) {
     ctx.AddMetadata("authorization", std::string("Bearer ") + token);
     ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
     v1::WatchRunRequest req;
     req.set_name(name);
     req.set_max_rate(1000);  // every step
-    reader = srv.stub().WatchRun(&ctx, req);
+    reader = stub.WatchRun(&ctx, req);
     // Returns once the server has written its first message (the stream
     // holds a slot) or has refused the stream.
     reader->WaitForInitialMetadata();
@@ -256,12 +256,21 @@ TEST(Streams, CapsPerTokenAndServerAndStalledReadersNeverSlowTheRun) {
   sc.mutable_capture()->set_hold(100);
   v1::Run run;
   ASSERT_TRUE(submit(srv, sc, run, kOtto).ok());
+  // The readers that stall have a connection of their own with a small, fixed
+  // flow-control window (no BDP probing): their transport stops taking data
+  // soon, as a stalled client's would, instead of buffering megabytes for them.
+  grpc::ChannelArguments args;
+  args.SetInt(GRPC_ARG_HTTP2_BDP_PROBE, 0);
+  args.SetInt(GRPC_ARG_HTTP2_STREAM_LOOKAHEAD_BYTES, 8192);
+  args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
+  auto stalling = v1::CaptureService::NewStub(grpc::CreateCustomChannel(srv.address(), grpc::InsecureChannelCredentials(), args));
+  auto& normal = srv.stub();
 
   // Vera: three streams that never read, then a fourth past her cap.
   std::vector<std::unique_ptr<Stream>> stalled;
-  for (int i = 0; i < 3; ++i) stalled.push_back(std::make_unique<Stream>(srv, kVera, run.name()));
+  for (int i = 0; i < 3; ++i) stalled.push_back(std::make_unique<Stream>(*stalling, kVera, run.name()));
   {
-    Stream extra(srv, kVera, run.name());
+    Stream extra(normal, kVera, run.name());
     v1::WatchRunResponse m;
     const grpc::Status st = extra.drain(m);
     EXPECT_EQ(st.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
@@ -269,10 +278,10 @@ TEST(Streams, CapsPerTokenAndServerAndStalledReadersNeverSlowTheRun) {
   }
   // Walt, another token, still opens his own: a normal reader. Otto stalls
   // one more (5 open), and the sixth is past the server's cap.
-  Stream reader(srv, kWalt, run.name());
-  stalled.push_back(std::make_unique<Stream>(srv, kOtto, run.name()));
+  Stream reader(normal, kWalt, run.name());
+  stalled.push_back(std::make_unique<Stream>(*stalling, kOtto, run.name()));
   {
-    Stream extra(srv, kOtto, run.name());
+    Stream extra(normal, kOtto, run.name());
     v1::WatchRunResponse m;
     const grpc::Status st = extra.drain(m);
     EXPECT_EQ(st.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
@@ -295,6 +304,7 @@ TEST(Streams, CapsPerTokenAndServerAndStalledReadersNeverSlowTheRun) {
     ASSERT_TRUE(stalled[i]->drain(end).ok()) << i;
     ASSERT_TRUE(end.has_update()) << i;
     EXPECT_EQ(end.update().state(), v1::Run::DONE) << i;
+    std::printf("stalled stream %zu shed %ld samples\n", i, static_cast<long>(end.stats().dropped_samples()));
     EXPECT_GT(end.stats().dropped_samples(), 0) << i;
     EXPECT_EQ(end.stats().dropped_updates(), 0) << i;
   }
@@ -303,7 +313,7 @@ TEST(Streams, CapsPerTokenAndServerAndStalledReadersNeverSlowTheRun) {
   // Every slot is back: a watch of the ended run sees itself alone open, and
   // the two refusals counted.
   for (int i = 0; i < 100; ++i) {
-    Stream again(srv, kVera, run.name());
+    Stream again(normal, kVera, run.name());
     v1::WatchRunResponse end;
     ASSERT_TRUE(again.drain(end).ok());
     EXPECT_EQ(end.stats().streams_rejected(), 2);
@@ -315,7 +325,7 @@ TEST(Streams, CapsPerTokenAndServerAndStalledReadersNeverSlowTheRun) {
   }
   // And Vera can hold her three again.
   std::vector<std::unique_ptr<Stream>> again;
-  for (int i = 0; i < 3; ++i) again.push_back(std::make_unique<Stream>(srv, kVera, run.name()));
+  for (int i = 0; i < 3; ++i) again.push_back(std::make_unique<Stream>(*stalling, kVera, run.name()));
   for (auto& s : again) {
     v1::WatchRunResponse end;
     EXPECT_TRUE(s->drain(end).ok());
