@@ -105,9 +105,29 @@ bool run_gnuplot(const fs::path& dir, const std::string& script, std::string& er
   return true;
 }
 
-/// Writes dir/NAME.gp and runs it there.
+/// A file the plotter writes in the figure folder: a symbolic link there (a copied result
+/// folder may hold one) is removed, never written through; anything else that is not a
+/// regular file is an error.
+bool replaceable(const fs::path& file, std::string& error) {
+  std::error_code ec;
+  const fs::file_status st = fs::symlink_status(file, ec);
+  if (st.type() == fs::file_type::symlink) {
+    if (!fs::remove(file, ec)) {
+      error = "cannot remove the link " + file.string() + ": " + ec.message();
+      return false;
+    }
+    return true;
+  }
+  if (st.type() == fs::file_type::not_found || st.type() == fs::file_type::regular) return true;
+  error = file.string() + " is in the way (not a regular file): the plotter writes there";
+  return false;
+}
+
+/// Writes dir/NAME.gp and runs it there (it writes NAME.png and NAME.svg).
 bool render(const fs::path& dir, const Script& script, std::string& error) {
   const fs::path file = dir / (script.name + ".gp");
+  for (const char* ext : {".gp", ".png", ".svg"})
+    if (!replaceable(dir / (script.name + ext), error)) return false;
   std::ofstream f(file);
   f << script.text;
   f.close();
@@ -131,6 +151,7 @@ ScriptRun script_run(const RunFiles& run) {
 
 /// The run's rows as gnuplot reads them (a copy beside the figures), under a fixed name.
 bool write_data(const RunFiles& run, const fs::path& csv, std::string& error) {
+  if (!replaceable(csv, error)) return false;
   std::ofstream f(csv);
   for (std::size_t i = 0; i < run.columns.size(); ++i) f << (i ? "," : "") << run.columns[i];
   f << "\n";
@@ -168,6 +189,7 @@ bool render_run(const RunFiles& run, const std::string& out, std::string& error)
   const Scenario sc = io::to_core(run.scenario);
   Workspace ws = make_workspace(sc.model);
   const fs::path arm = dir / kArmData;
+  if (!replaceable(arm, error)) return false;
   {
     std::ofstream f(arm);
     const int frames = 12;

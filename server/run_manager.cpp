@@ -284,6 +284,12 @@ class RunSink : public SimulationSink {
     bool wanted = false;
     for (auto& w : watchers_) wanted = wanted || w->wants(step_);
     if (!wanted) return;
+    // However high a reader's max_rate, an unpaced (or fast-paced) run builds at most
+    // kMaxWatchWallRate samples per wall second: a viewer cannot add work to every step.
+    const auto now = std::chrono::steady_clock::now();
+    if (now < next_fan_out_) return;
+    next_fan_out_ = now + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                              std::chrono::duration<double>(1.0 / kMaxWatchWallRate));
     auto p = std::make_shared<v1::StateSample>();  // one copy, shared by every queue
     to_proto(a_.id, s, *p);
     const std::size_t bytes = p->ByteSizeLong() + sizeof(v1::StateSample);
@@ -344,6 +350,8 @@ class RunSink : public SimulationSink {
   bool paced_;
   double publish_rate_;
   std::chrono::steady_clock::time_point next_wall_pub_{};
+  static constexpr double kMaxWatchWallRate = 2000.0;  ///< [Hz] WatchRun samples built per wall second, per run
+  std::chrono::steady_clock::time_point next_fan_out_{};
 };
 
 }  // namespace

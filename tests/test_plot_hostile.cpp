@@ -117,4 +117,27 @@ TEST_F(PlotHostile, ControlCharactersAreRefusedNamingTheField) {
   }
 }
 
+/// A result folder copied from elsewhere may hold links where the plotter writes: they are
+/// replaced, never written through (before, each file's target was truncated and overwritten).
+TEST_F(PlotHostile, LinksWhereThePlotterWritesAreReplacedNotFollowed) {
+  folder("linked", "free_shape", "lse", "linked");
+  const fs::path out = *work_ / "linked_out";
+  fs::remove_all(out);
+  fs::create_directories(out);
+  std::vector<fs::path> victims;
+  for (const char* name : {"data.csv", "arm.dat", "strobe.gp", "strobe.png", "capture_error.svg"}) {
+    const fs::path victim = *work_ / (std::string("victim_") + name);
+    std::ofstream(victim) << "precious";
+    fs::create_symlink(victim, out / name);
+    victims.push_back(victim);
+  }
+  std::string err;
+  ASSERT_EQ(run({"plot", "linked", "--out", out.string()}, *work_, err), 0) << err;
+  for (const fs::path& v : victims) EXPECT_EQ(slurp(v), "precious") << v;
+  for (const char* name : {"data.csv", "arm.dat", "strobe.gp", "strobe.png", "capture_error.svg"}) {
+    EXPECT_TRUE(fs::is_regular_file(fs::symlink_status(out / name))) << name;
+    EXPECT_GT(fs::file_size(out / name), 100u) << name;
+  }
+}
+
 }  // namespace

@@ -426,7 +426,11 @@ TEST(Security, DashboardHostCookieCspAndRunTable) {
   const std::string page = get_response(d, std::string("/?token=") + kViewer);
   EXPECT_EQ(status_of(page), 200);
   const std::string cookie = header_value(page, "Set-Cookie");
-  EXPECT_NE(cookie.find(std::string("capture_token=") + kViewer), std::string::npos) << cookie;
+  // The cookie names a session of this dashboard, never the bearer token (cookies are not
+  // separated by port: another local service would receive it, and the token works on the server).
+  EXPECT_EQ(cookie.rfind("capture_session=", 0), 0u) << cookie;
+  EXPECT_EQ(cookie.find(kViewer), std::string::npos) << cookie;
+  EXPECT_EQ(cookie.find(';'), std::string("capture_session=").size() + 64) << cookie;
   EXPECT_NE(cookie.find("HttpOnly"), std::string::npos) << cookie;
   EXPECT_NE(cookie.find("SameSite=Strict"), std::string::npos) << cookie;
   EXPECT_NE(cookie.find("Path=/"), std::string::npos) << cookie;
@@ -437,7 +441,8 @@ TEST(Security, DashboardHostCookieCspAndRunTable) {
   EXPECT_NE(header_value(js, "Content-Security-Policy").find("object-src 'none'"), std::string::npos) << js;
   const std::string with_cookie = "Cookie: other=1; " + cookie.substr(0, cookie.find(';')) + "\r\n";
   EXPECT_EQ(get_status(d, "/app.js", with_cookie), 200);
-  EXPECT_EQ(get_status(d, "/events?x=1", "Cookie: capture_token=not-a-token-at-all\r\n"), 401);
+  EXPECT_EQ(get_status(d, "/events?x=1", "Cookie: capture_session=not-a-session-at-all\r\n"), 401);
+  EXPECT_EQ(get_status(d, "/events?x=1", std::string("Cookie: capture_session=") + kViewer + "\r\n"), 401);  // a token is no session
   // The run table: a run the server knows enters it; made-up ids never do (20,000 used to make 20,002 entries).
   v1::Run run;
   ASSERT_EQ(submit_as(srv, nullptr, &run), grpc::StatusCode::OK);
@@ -496,6 +501,18 @@ TEST(Security, ListenAddressesNeedAPortAndIpv6LoopbackIsLoopback) {
   ASSERT_FALSE(v6.address().empty()) << v6.stderr_text();
   EXPECT_EQ(v6.address().rfind("[::1]:", 0), 0u) << v6.address();
   EXPECT_EQ(get_status(v6, "/api/runs"), 200);
+}
+
+/// The dashboard's GetRun channel is plaintext: it refuses to send its bearer token beyond
+/// loopback (it exits before opening any connection).
+TEST(Security, DashboardSendsItsServerTokenOnlyToLoopback) {
+  const std::string dir = test::temp_dir("server_token");
+  DashboardProcess remote(dir, {"--server", "192.0.2.1:50051", "--server-token", kViewer}, "127.0.0.1:0");
+  EXPECT_EQ(remote.exit_code(), 2);
+  EXPECT_NE(remote.stderr_text().find("--server-token (or CAPTURE_TOKEN) needs a loopback --server"), std::string::npos)
+      << remote.stderr_text();
+  DashboardProcess local(dir, {"--server", "127.0.0.1:1", "--server-token", kViewer}, "127.0.0.1:0");
+  EXPECT_FALSE(local.address().empty()) << local.stderr_text();
 }
 
 }  // namespace

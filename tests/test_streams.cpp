@@ -332,5 +332,43 @@ TEST(Streams, CapsPerTokenAndServerAndStalledReadersNeverSlowTheRun) {
   }
 }
 
+/// However high a reader's max_rate, an unpaced run does not build a sample for it on every
+/// step: the fan-out is capped in wall time (before, max_rate 1e6 made the loop build and
+/// offer one on each of the run's 20,000 steps).
+TEST(Streams, AReaderCannotMakeAnUnpacedRunBuildASampleEveryStep) {
+  const std::string dir = test::temp_dir("fanout_cap");
+  test::ServerProcess srv(dir + "/data", -1, {"--workers", "1"});
+  ASSERT_TRUE(srv.start());
+  // One worker, busy with a short paced run, so the unpaced run is still queued when watched.
+  v1::Scenario blocker = paper(1.0);
+  blocker.mutable_sim()->set_duration(0.5);
+  v1::Run first, run;
+  ASSERT_TRUE(submit(srv, blocker, first).ok());
+  v1::Scenario fast = paper(0.0);
+  fast.mutable_sim()->set_duration(20);  // 20,000 steps of 1 ms
+  fast.mutable_capture()->set_hold(100);
+  ASSERT_TRUE(submit(srv, fast, run).ok());
+  const long steps = std::lround(fast.sim().duration() / fast.sim().dt());
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(120));
+  v1::WatchRunRequest req;
+  req.set_name(run.name());
+  req.set_max_rate(1e6);
+  auto reader = srv.stub().WatchRun(&ctx, req);
+  v1::WatchRunResponse m;
+  long samples = 0, dropped = -1;
+  v1::Run::State last = v1::Run::STATE_UNSPECIFIED;
+  while (reader->Read(&m)) {
+    if (m.has_sample()) ++samples;
+    if (m.has_update()) last = m.update().state();
+    if (m.has_stats()) dropped = m.stats().dropped_samples();
+  }
+  ASSERT_TRUE(reader->Finish().ok());
+  EXPECT_EQ(last, v1::Run::DONE);
+  ASSERT_GE(dropped, 0) << "the final message carries the stream's counters";
+  EXPECT_GT(samples, 0);
+  EXPECT_LT(samples + dropped, steps / 4) << samples << " delivered and " << dropped << " shed of " << steps << " steps";
+}
+
 }  // namespace
 }  // namespace capture

@@ -17,6 +17,8 @@
 
 #include <atomic>
 #include <condition_variable>
+#include <cstring>
+#include <random>
 #include <csignal>
 #include <deque>
 #include <map>
@@ -301,20 +303,51 @@ class Dashboard {
   std::deque<std::string> negative_order_;
 };
 
-constexpr const char* kTokenCookie = "capture_token";
+constexpr const char* kSessionCookie = "capture_session";
 
-/// Percent-encoding for a cookie value (tokens are any non-space text).
-std::string cookie_encode(const std::string& s) {
-  static const char* hex = "0123456789ABCDEF";
-  std::string o;
-  for (unsigned char c : s) {
-    if (std::isalnum(c) || c == '-' || c == '_' || c == '.' || c == '~') o += static_cast<char>(c);
-    else o += '%', o += hex[c >> 4], o += hex[c & 15];
+/// Browser sessions: `?token=` once gives a random session id, and the cookie carries only
+/// that id, never the bearer token. Cookies are not separated by port, so a cookie holding
+/// the token would reach any other local service on 127.0.0.1 the browser visits, and the
+/// token also works on capture-server. The id means something to this process only.
+class Sessions {
+ public:
+  static constexpr std::size_t kMax = 1024;  ///< sessions kept; past it the oldest is forgotten
+  static constexpr std::chrono::hours kLifetime{12};
+
+  std::string open(const auth::Identity& who) {
+    unsigned char raw[32];
+    std::random_device rd;  // /dev/urandom on glibc
+    for (std::size_t i = 0; i < sizeof raw; i += 4) {
+      const unsigned v = rd();
+      std::memcpy(raw + i, &v, 4);
+    }
+    static const char* hex = "0123456789abcdef";
+    std::string id;
+    for (unsigned char c : raw) id += hex[c >> 4], id += hex[c & 15];
+    std::lock_guard lk(mu_);
+    if (order_.size() >= kMax) {
+      by_id_.erase(order_.front());
+      order_.pop_front();
+    }
+    by_id_[id] = {who, std::chrono::steady_clock::now() + kLifetime};
+    order_.push_back(id);
+    return id;
   }
-  return o;
-}
+  bool check(const std::string& id, auth::Identity& who) {
+    std::lock_guard lk(mu_);
+    const auto it = by_id_.find(id);
+    if (it == by_id_.end() || std::chrono::steady_clock::now() > it->second.second) return false;
+    who = it->second.first;
+    return true;
+  }
 
-/// The value of cookie `name` in a Cookie header, percent-decoded ("" if absent).
+ private:
+  std::mutex mu_;
+  std::map<std::string, std::pair<auth::Identity, std::chrono::steady_clock::time_point>> by_id_;
+  std::deque<std::string> order_;
+};
+
+/// The value of cookie `name` in a Cookie header ("" if absent).
 std::string cookie_value(const std::string& header, const std::string& name) {
   std::size_t pos = 0;
   while (pos < header.size()) {
@@ -325,19 +358,7 @@ std::string cookie_value(const std::string& header, const std::string& name) {
     const auto b = part.find_first_not_of(' ');
     if (b == std::string::npos) continue;
     part = part.substr(b);
-    if (part.compare(0, name.size() + 1, name + "=") != 0) continue;
-    const std::string v = part.substr(name.size() + 1);
-    std::string o;
-    for (std::size_t i = 0; i < v.size(); ++i) {
-      if (v[i] == '%' && i + 2 < v.size() && std::isxdigit(static_cast<unsigned char>(v[i + 1])) &&
-          std::isxdigit(static_cast<unsigned char>(v[i + 2]))) {
-        o += static_cast<char>(std::stoi(v.substr(i + 1, 2), nullptr, 16));
-        i += 2;
-      } else {
-        o += v[i];
-      }
-    }
-    return o;
+    if (part.compare(0, name.size() + 1, name + "=") == 0) return part.substr(name.size() + 1);
   }
   return "";
 }
@@ -398,6 +419,19 @@ int main(int argc, char** argv) {
     return 2;
   }
 
+  // Its GetRun channel has no TLS: a bearer token may only travel to a server on loopback.
+  if (!token.empty() && !server.empty()) {
+    net::Address sa;
+    std::string why;
+    if (!net::parse_address(server, "--server", sa, why) || !sa.loopback) {
+      std::fprintf(stderr,
+                   "capture-dashboard: --server-token (or CAPTURE_TOKEN) needs a loopback --server host:port: the "
+                   "dashboard's GetRun channel is plaintext and would send the token over the network (got '%s')\n",
+                   server.c_str());
+      return 2;
+    }
+  }
+
   std::string cfg;
   if (!dds_config.empty() && (cfg = dds::read_config(dds_config, err)).empty()) {
     std::fprintf(stderr, "capture-dashboard: %s\n", err.c_str());
@@ -443,6 +477,7 @@ int main(int argc, char** argv) {
   // to this address gets 421). A wildcard listen address cannot know its names: there
   // tokens are required, and the token cookie is never sent to another site's name.
   std::set<std::string> hosts;
+  Sessions sessions;
   // With tokens, every request but /healthz needs one of at least the viewer role:
   // `Authorization: Bearer TOKEN`, the cookie set from `?token=TOKEN`, or `?token=TOKEN`.
   http.set_pre_routing_handler([&](const httplib::Request& req, httplib::Response& res) {
@@ -456,14 +491,14 @@ int main(int argc, char** argv) {
     auth::Identity who;
     const std::string query = req.get_param_value("token");
     if (!query.empty() && tokens->check(query, who)) {  // every role may view
-      res.set_header("Set-Cookie", std::string(kTokenCookie) + "=" + cookie_encode(query) +
+      res.set_header("Set-Cookie", std::string(kSessionCookie) + "=" + sessions.open(who) +
                                        "; HttpOnly; SameSite=Strict; Path=/");
       return httplib::Server::HandlerResponse::Unhandled;
     }
     const std::string h = req.get_header_value("Authorization");
     if (h.rfind("Bearer ", 0) == 0 && tokens->check(h.substr(7), who)) return httplib::Server::HandlerResponse::Unhandled;
-    const std::string c = cookie_value(req.get_header_value("Cookie"), kTokenCookie);
-    if (!c.empty() && tokens->check(c, who)) return httplib::Server::HandlerResponse::Unhandled;
+    const std::string c = cookie_value(req.get_header_value("Cookie"), kSessionCookie);
+    if (!c.empty() && sessions.check(c, who)) return httplib::Server::HandlerResponse::Unhandled;
     res.status = 401;
     res.set_content("a viewer token is required: ?token=... (sets a cookie) or Authorization: Bearer ...\n", "text/plain");
     return httplib::Server::HandlerResponse::Handled;
