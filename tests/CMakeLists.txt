@@ -25,6 +25,7 @@ capture_test(test_validation "unit" capture_scenario)
 capture_test(test_paper_cases "integration" capture_scenario)
 capture_test(test_sweep "unit" capture_scenario)
 capture_test(test_hostile "unit" capture_scenario)
+capture_test(test_api_docs "unit")
 capture_test(test_input_hardening "unit" capture_scenario)
 
 # The CLI as a user runs it.
