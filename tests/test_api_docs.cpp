@@ -69,7 +69,9 @@ TEST(ApiDocs, AReusedRequestIdIsDocumentedAsAlreadyExists) {
   ASSERT_TRUE(docs.count("ALREADY_EXISTS"));
   EXPECT_NE(docs.at("ALREADY_EXISTS").find("request_id"), std::string::npos);
   for (const auto& [c, text] : docs) {
-    if (c != "ALREADY_EXISTS") EXPECT_EQ(text.find("request_id"), std::string::npos) << c << ": " << text;
+    if (c != "ALREADY_EXISTS") {
+      EXPECT_EQ(text.find("request_id"), std::string::npos) << c << ": " << text;
+    }
   }
   // The server returns exactly that code for it.
   const std::string rm = slurp(fs::path(CAPTURE_SOURCE_DIR) / "server/run_manager.cpp");
