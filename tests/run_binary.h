@@ -7,10 +7,13 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
+#include <csignal>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 extern char** environ;
@@ -19,6 +22,7 @@ namespace capture::test {
 
 struct Ran {
   int rc = -1;  ///< exit status; -1: not run or killed
+  bool killed = false;  ///< still running after the time bound: killed (SIGKILL)
   std::string out, err;
 };
 
@@ -31,7 +35,9 @@ inline std::string slurp(const std::filesystem::path& p) {
 
 /// `args` (args[0]: the binary's path) with working folder `cwd`; stdout and
 /// stderr go through files beside `cwd` (not into it: tests list its files).
-inline Ran run_binary(const std::vector<std::string>& args, const std::filesystem::path& cwd) {
+/// With `max_seconds` > 0 a program still running after that long is killed
+/// (the test stays bounded and fails instead of hanging).
+inline Ran run_binary(const std::vector<std::string>& args, const std::filesystem::path& cwd, double max_seconds = 0) {
   const std::filesystem::path base = cwd.parent_path() / (".run_binary_" + std::to_string(getpid()));
   const std::string out_file = base.string() + ".out", err_file = base.string() + ".err";
   posix_spawn_file_actions_t fa;
@@ -50,7 +56,17 @@ inline Ran run_binary(const std::vector<std::string>& args, const std::filesyste
   posix_spawn_file_actions_destroy(&fa);
   if (rc != 0) return r;
   int status = 0;
-  waitpid(pid, &status, 0);
+  if (max_seconds > 0) {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(max_seconds);
+    bool done = false;
+    while (!(done = waitpid(pid, &status, WNOHANG) == pid) && std::chrono::steady_clock::now() < until)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    if (!done) {
+      kill(pid, SIGKILL);
+      r.killed = true;
+    }
+  }
+  if (max_seconds <= 0 || r.killed) waitpid(pid, &status, 0);
   r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   r.out = slurp(out_file);
   r.err = slurp(err_file);

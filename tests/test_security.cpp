@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "scenario/scenario_io.h"
+#include "tests/run_binary.h"
 #include "tests/server_process.h"
 
 // Last: httplib pulls in <resolv.h>, whose macros collide with Eigen names.
@@ -469,29 +470,12 @@ TEST(Security, DashboardHostCookieCspAndRunTable) {
 TEST(Security, ListenAddressesNeedAPortAndIpv6LoopbackIsLoopback) {
   const std::string dir = test::temp_dir("listen");
   for (const char* flag : {"--listen", "--health-listen"}) {
-    std::vector<std::string> args = {CAPTURE_SERVER_BIN, "--data-dir", dir + "/data", "--dds-domain", "-1", flag, "127.0.0.1"};
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    const std::string err_file = dir + "/server_stderr";
-    posix_spawn_file_actions_t fa;
-    posix_spawn_file_actions_init(&fa);
-    posix_spawn_file_actions_addopen(&fa, 2, err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    pid_t pid;
-    ASSERT_EQ(posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ), 0);
-    posix_spawn_file_actions_destroy(&fa);
-    int status = 0;
-    bool exited = false;  // before, it started (on port 443): bounded wait, then killed
-    for (int i = 0; i < 500 && !exited; ++i) {
-      exited = waitpid(pid, &status, WNOHANG) == pid;
-      if (!exited) std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    }
-    if (!exited) {
-      kill(pid, SIGKILL);
-      waitpid(pid, &status, 0);
-    }
-    EXPECT_TRUE(exited && WIFEXITED(status) && WEXITSTATUS(status) == 2) << flag;
-    EXPECT_NE(pem(err_file).find(std::string(flag) + " '127.0.0.1': expected host:port"), std::string::npos) << pem(err_file);
+    // Before, it started (on port 443): bounded wait, then killed.
+    const test::Ran r =
+        test::run_binary({CAPTURE_SERVER_BIN, "--data-dir", dir + "/data", "--dds-domain", "-1", flag, "127.0.0.1"}, dir, 5);
+    EXPECT_FALSE(r.killed) << flag;
+    EXPECT_EQ(r.rc, 2) << flag;
+    EXPECT_NE(r.err.find(std::string(flag) + " '127.0.0.1': expected host:port"), std::string::npos) << r.err;
   }
   DashboardProcess no_port(dir, {"--server", ""}, "127.0.0.1");
   EXPECT_EQ(no_port.exit_code(), 2);

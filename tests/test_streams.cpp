@@ -8,6 +8,7 @@
 #include <fstream>
 
 #include "scenario/scenario_io.h"
+#include "tests/run_binary.h"
 #include "tests/server_process.h"
 
 namespace capture {
@@ -88,35 +89,6 @@ int stored_state(const std::string& data_dir, const std::string& id) {
   return state;
 }
 
-/// Runs a program to its end (at most 30 s); its exit status and what it wrote to stderr.
-int run_program(std::vector<std::string> args, std::string& err_text, const std::string& dir) {
-  const std::string err_file = dir + "/stderr";
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, 2, err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  pid_t pid = -1;
-  int status = -1;
-  if (posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ) == 0) {
-    // Bounded: a program that would run for ever (paced at 1e-9) is killed after 30 s.
-    bool done = false;
-    for (int i = 0; i < 3000 && !done; ++i) {
-      done = waitpid(pid, &status, WNOHANG) == pid;
-      if (!done) std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    }
-    if (!done) {
-      kill(pid, SIGKILL);
-      waitpid(pid, &status, 0);
-    }
-  }
-  posix_spawn_file_actions_destroy(&fa);
-  std::ifstream f(err_file);
-  err_text.assign(std::istreambuf_iterator<char>(f), {});
-  return status;
-}
-
 // ------------------------------------------------------------------ item 3
 
 TEST(Pacing, RealtimeFactorIsBoundedByAValidationRule) {
@@ -143,13 +115,13 @@ TEST(Pacing, RealtimeFactorIsBoundedByAValidationRule) {
   EXPECT_NE(st.error_message().find("sim.realtime_factor"), std::string::npos) << st.error_message();
 
   // capture-sim --realtime-factor obeys the same rule (exit 1, nothing run).
-  std::string err;
-  const int status = run_program({CAPTURE_SIM_BIN, "run", std::string(CAPTURE_SOURCE_DIR) + "/scenarios/paper_t1_45deg_free_shape_lse.json",
-                                  "--out", dir + "/out", "--realtime-factor", "1e-9"},
-                                 err, dir);
-  ASSERT_TRUE(WIFEXITED(status));
-  EXPECT_EQ(WEXITSTATUS(status), 1);
-  EXPECT_NE(err.find("sim.realtime_factor"), std::string::npos) << err;
+  // Bounded: a program that would run for ever (paced at 1e-9) is killed after 30 s.
+  const test::Ran r = test::run_binary({CAPTURE_SIM_BIN, "run", std::string(CAPTURE_SOURCE_DIR) + "/scenarios/paper_t1_45deg_free_shape_lse.json",
+                                        "--out", dir + "/out", "--realtime-factor", "1e-9"},
+                                       dir, 30);
+  ASSERT_FALSE(r.killed) << "capture-sim still pacing after 30 s";
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("sim.realtime_factor"), std::string::npos) << r.err;
   EXPECT_FALSE(std::filesystem::exists(dir + "/out/trajectory.csv"));
 }
 
