@@ -67,58 +67,89 @@ double min_length_ratio() {
   return kappa;
 }
 
-PlanOutcome plan_half_circle(const TargetMotion& target, const Vector2d& x0, double t0, const VirtualWorkspace& vw,
-                             const Vector2d& com_world, const Vector2d& com_velocity, double theta_b,
-                             HalfCirclePlan& plan) {
+PlanOutcome plan_capture_arc(const TargetMotion& target, const Vector2d& x0, double t0, const VirtualWorkspace& vw,
+                             const Vector2d& com_world, const Vector2d& com_velocity, const BaseAnglePrediction& base,
+                             double later_travel, HalfCirclePlan& plan) {
   if (!(target.speed > 0.0)) return fail(PlanError::kNoSpeed, "the half circle needs a moving target (speed > 0)");
   const Vector2d u = target.direction();
   const Vector2d p_t0 = target.position(t0);
-  const double along = (x0 - p_t0).dot(u);  // [m] target travel to the capture point
-  const double t_capture = t0 + along / target.speed;
+  const double along = (x0 - p_t0).dot(u);  // [m] target travel to the nearest point
+  const double later = std::max(0.0, later_travel);
+  const double t_capture = t0 + (along + later) / target.speed;
   if (along <= 0.0)
     return fail(PlanError::kTargetPassed,
                 "the target has already passed the capture point (it was there %.6g s before the start)",
                 -along / target.speed);
   plan.start_world = x0;
-  plan.capture_world = p_t0 + along * u;
-  const Vector2d diam = x0 - plan.capture_world;
+  plan.capture_world = p_t0 + (along + later) * u;
+  const Vector2d diam = x0 - (p_t0 + along * u);  // from the nearest point of the line to x0
   const double D = diam.norm();
   if (D < 1e-9) return fail(PlanError::kOnTargetLine, "the end-effector starts on the target line: the half circle degenerates");
-  plan.radius = 0.5 * D;
-  plan.center_world = 0.5 * (x0 + plan.capture_world);
-  plan.w = diam / D;
   plan.u = u;
   plan.speed = target.speed;
   plan.t_capture = t_capture;
-
-  // Reachability in the free-floating workspace, checked along the whole path.
-  const double ct = std::cos(theta_b), st = std::sin(theta_b);
-  const Vector2d w0(ct * vw.w0_base.x() - st * vw.w0_base.y(), st * vw.w0_base.x() + ct * vw.w0_base.y());
-  for (int k = 0; k <= 64; ++k) {
-    const double sig = kPi * k / 64.0;
-    const Vector2d p = plan.center_world + plan.radius * (std::cos(sig) * plan.w - std::sin(sig) * plan.u);
-    const double t = t0 + (t_capture - t0) * k / 64.0;
-    const double r = (p - (com_world + com_velocity * (t - t0) + w0)).norm();
-    if (r >= vw.r_max || r <= vw.r_min)
-      return fail(PlanError::kUnreachable,
-                  "the half circle leaves the free-floating workspace (point %d/64 at %.4g m from its centre; reach %.4g..%.4g m)",
-                  k, r, vw.r_min, vw.r_max);
+  plan.later_travel = later;
+  if (later == 0.0) {  // the paper's half circle, exactly as planned before the generalization
+    plan.radius = 0.5 * D;
+    plan.center_world = 0.5 * (x0 + plan.capture_world);
+    plan.w = diam / D;
+    plan.e2 = u;
+    plan.angle = kPi;
+    plan.length = kPi * plan.radius;
+  } else {
+    // Centre on the normal n through p_c at rho = |d|^2 / (2 n.d), n.d = D.
+    const Vector2d n = diam / D;
+    const Vector2d d = x0 - plan.capture_world;
+    plan.radius = d.squaredNorm() / (2.0 * D);
+    plan.center_world = plan.capture_world + plan.radius * n;
+    plan.w = (x0 - plan.center_world) / plan.radius;
+    // Sense of rotation: at p_c the radius direction is -n and the velocity u.
+    const double sense = -(n.x() * u.y() - n.y() * u.x());  // cross(-n, u) = +-1
+    const Vector2d start_tangent = sense * Vector2d(-plan.w.y(), plan.w.x());
+    plan.e2 = -start_tangent;
+    plan.angle = 2.0 * std::atan2(D, later);
+    plan.length = plan.radius * plan.angle;
   }
 
-  // Duration and the start delay that keeps sdot >= 0.
+  // Duration and the start delay that keeps sdot >= 0 (kappa = L / (v T)).
   double T = t_capture - t0;
-  const double kappa = kPi * plan.radius / (target.speed * T);
+  const double kappa = plan.length / (target.speed * T);
   const double kmin = min_length_ratio();
   plan.delay = 0.0;
   if (kappa < kmin) {
-    const double T_new = kPi * plan.radius / (target.speed * kmin);
+    const double T_new = plan.length / (target.speed * kmin);
     plan.delay = T - T_new;
     T = T_new;
   }
   plan.t_start = t0 + plan.delay;
   plan.A = target.speed / T;
-  plan.B = 9.0 * kPi * kPi * (kPi * plan.radius - target.speed * T / 2.0) / (16.0 * T * T);
+  plan.B = 9.0 * kPi * kPi * (plan.length - target.speed * T / 2.0) / (16.0 * T * T);
+
+  // Reachability in the free-floating workspace, at 65 instants of the planned
+  // motion: the system CoM moves at com_velocity, the base virtual link w0
+  // turns with the predicted base angle.
+  for (int k = 0; k <= 64; ++k) {
+    const double t = t0 + (t_capture - t0) * k / 64.0;
+    const Vector2d p = evaluate(plan, t).x;
+    const double th = base.at(t), ct = std::cos(th), st = std::sin(th);
+    const Vector2d w0(ct * vw.w0_base.x() - st * vw.w0_base.y(), st * vw.w0_base.x() + ct * vw.w0_base.y());
+    const double r = (p - (com_world + com_velocity * (t - t0) + w0)).norm();
+    if (r >= vw.r_max || r <= vw.r_min)
+      return fail(PlanError::kUnreachable,
+                  "the capture arc leaves the free-floating workspace at t = %.4g s (base angle %.4g rad): %.4g m from "
+                  "its centre, reach %.4g..%.4g m",
+                  t, th, r, vw.r_min, vw.r_max);
+  }
   return {};
+}
+
+PlanOutcome plan_half_circle(const TargetMotion& target, const Vector2d& x0, double t0, const VirtualWorkspace& vw,
+                             const Vector2d& com_world, const Vector2d& com_velocity, double theta_b,
+                             HalfCirclePlan& plan) {
+  BaseAnglePrediction base;
+  base.theta0 = theta_b;
+  base.t0 = t0;
+  return plan_capture_arc(target, x0, t0, vw, com_world, com_velocity, base, 0.0, plan);
 }
 
 void profile(const HalfCirclePlan& plan, double tau, double& s, double& sd, double& sdd) {
@@ -139,9 +170,9 @@ PathSample evaluate(const HalfCirclePlan& plan, double t) {
   profile(plan, tau, p.s, p.sd, p.sdd);
   const double sig = p.s / plan.radius;
   const double c = std::cos(sig), s = std::sin(sig);
-  const Vector2d tangent = -s * plan.w - c * plan.u;   // d(point)/d(sig), unit
-  const Vector2d normal = -c * plan.w + s * plan.u;    // toward the centre
-  p.x = plan.center_world + plan.radius * (c * plan.w - s * plan.u);
+  const Vector2d tangent = -s * plan.w - c * plan.e2;   // d(point)/d(sig), unit
+  const Vector2d normal = -c * plan.w + s * plan.e2;    // toward the centre
+  p.x = plan.center_world + plan.radius * (c * plan.w - s * plan.e2);
   p.v = p.sd * tangent;
   p.a = p.sdd * tangent + (p.sd * p.sd / plan.radius) * normal;
   return p;

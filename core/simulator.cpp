@@ -18,7 +18,10 @@ const char* to_string(Phase p) {
   return "?";
 }
 
-Simulator::Simulator(Scenario scenario) : sc_(std::move(scenario)) {
+Simulator::Simulator(Scenario scenario) : Simulator(std::move(scenario), nullptr) {}
+
+Simulator::Simulator(Scenario scenario, const HalfCirclePlan* dry_plan)
+    : sc_(std::move(scenario)), dry_run_(dry_plan != nullptr) {
   const Model& m = sc_.model;
   n_ = m.n();
   nv_ = m.nv();
@@ -79,17 +82,133 @@ Simulator::Simulator(Scenario scenario) : sc_(std::move(scenario)) {
       record_event(EventKind::kRedundancyDeficit, 0.0, n_ - 2, buf);
     }
   }
+  if (parametric_ && dry_plan) {
+    plan_ = *dry_plan;
+    return;
+  }
   if (parametric_) {
     const Vector2d com = system_com(m, ws_);
-    const PlanOutcome po = plan_half_circle(sc_.target, ws_.r_ee_world, 0.0, virtual_workspace(m), com,
-                                            mom.linear / m.total_mass(), theta0_, plan_);
+    const VirtualWorkspace vw = virtual_workspace(m);
+    BaseAnglePrediction base;  // issue 13 item 7: the base turns at its initial rate (T = 0 keeps it)
+    base.theta0 = theta0_;
+    base.omega0 = in.base_velocity[2];
+    const PlanOutcome po =
+        plan_capture_arc(sc_.target, ws_.r_ee_world, 0.0, vw, com, mom.linear / m.total_mass(), base, 0.0, plan_);
     if (po.error != PlanError::kNone) {
       fail(0.0, po.reason.data());
       return;
     }
     record_event(EventKind::kPlanned, 0.0, plan_.t_capture, "half circle planned; value = capture time [s]");
+    if (!fit_plan_to_bounds(vw, com, mom.linear / m.total_mass(), base)) return;
     if (plan_.delay > 0.0) record_event(EventKind::kStartDelayed, 0.0, plan_.delay, "start delayed so that sdot >= 0");
   }
+}
+
+namespace {
+// The fit search (issue 13 item 5), see fit_plan_to_bounds.
+constexpr double kFitGridStep = 0.25;  // [s] between candidate capture times (target travel speed * 0.25 s)
+constexpr int kFitMaxCandidates = 120;  // grid candidates at most (30 s of target travel)
+constexpr int kFitRefinements = 5;      // bisections after the grid: 0.25 s / 2^5 = 7.8 ms resolution
+
+bool has_limits(const Model& m) {
+  for (const LinkParams& L : m.links) {
+    const JointLimits& j = L.limits;
+    for (double v : {j.qdd_min, j.qdd_max, j.qd_max, j.q_min, j.q_max})
+      if (std::isfinite(v)) return true;
+  }
+  return false;
+}
+}  // namespace
+
+/// A plan fits when its dry run, on the nominal model with the scenario's
+/// solver and controller, reaches the capture instant t_capture with no
+/// failure and no integrator stage in which LSEI reports that the bounds
+/// forbid T = 0 (reaction_raised): T = 0 is feasible throughout. The real run
+/// is the same computation (same model, same bits), so no tolerance on the
+/// bounds is needed. With lse_figures, the dry run uses LSE instead (no
+/// bounds) and returns its summary: the joint accelerations the plan needs.
+bool Simulator::plan_fits(const HalfCirclePlan& p, Summary* lse_figures) const {
+  Scenario sc = sc_;
+  sc.sim.duration = p.t_capture;
+  sc.capture.hold = p.t_capture + 1.0;  // an early capture does not end the dry run
+  if (lse_figures) sc.solver.kind = SolverKind::kLSE;
+  Simulator dry(std::move(sc), &p);
+  SimulationSink none;
+  dry.run(none);
+  if (lse_figures) *lse_figures = dry.summary_;
+  return dry.summary_.outcome == Outcome::kCompleted && dry.raised_stages_ == 0;
+}
+
+/// The search: only LSEI with a finite limit is checked (other solvers have
+/// no bounds; nothing changes for them). If the nearest-point plan does not
+/// fit, capture points later on the target line are tried on a grid of
+/// kFitGridStep of target travel time, each reachability-checked then
+/// dry-run, up to kFitMaxCandidates and while t_capture <= sim.duration; the
+/// first that fits is refined by kFitRefinements bisections against the grid
+/// point before it (the earliest fitting point within 7.8 ms if fitting is
+/// monotone there). None fits: the run fails at t = 0 with the joint the
+/// nearest-point plan overdrives most (its LSE acceleration and bound).
+bool Simulator::fit_plan_to_bounds(const VirtualWorkspace& vw, const Vector2d& com, const Vector2d& com_velocity,
+                                   const BaseAnglePrediction& base) {
+  if (sc_.solver.kind != SolverKind::kLSEI || !has_limits(sc_.model) || plan_fits(plan_)) return true;
+  const HalfCirclePlan old = plan_;
+  const double step_m = kFitGridStep * sc_.target.speed;
+  HalfCirclePlan cand;
+  auto fits = [&](double later) {
+    return plan_capture_arc(sc_.target, old.start_world, 0.0, vw, com, com_velocity, base, later, cand).error ==
+               PlanError::kNone &&
+           cand.t_capture <= sc_.sim.duration && plan_fits(cand);
+  };
+  int tried = 1;
+  double lo = 0.0, hi = -1.0;  // [m] later travel: the last that fails, the first that fits
+  for (int k = 1; k <= kFitMaxCandidates && old.t_capture + k * kFitGridStep <= sc_.sim.duration; ++k, ++tried) {
+    if (fits(k * step_m)) {
+      hi = k * step_m;
+      plan_ = cand;
+      break;
+    }
+    lo = k * step_m;
+  }
+  char buf[200];
+  if (hi < 0.0) {
+    Summary need;
+    plan_fits(old, &need);
+    int worst = -1;
+    double ratio = 1.0, bound = 0.0;
+    for (int i = 0; i < n_; ++i) {
+      const JointLimits& L = sc_.model.links[i].limits;
+      const double b = std::min(-L.qdd_min, L.qdd_max);
+      if (std::isfinite(b) && b > 0.0 && need.max_abs_ddq[i] / b > ratio) worst = i, ratio = need.max_abs_ddq[i] / b, bound = b;
+    }
+    if (worst >= 0)
+      std::snprintf(buf, sizeof buf,
+                    "no capture point up to t = %.4g s fits the LSEI bounds (%d plans dry-run); the nearest-point plan "
+                    "needs |qdd| %.3g rad/s^2 at joint %d, bound %.3g",
+                    lo > 0.0 ? old.t_capture + lo / sc_.target.speed : old.t_capture, tried, need.max_abs_ddq[worst],
+                    worst + 1, bound);
+    else
+      std::snprintf(buf, sizeof buf,
+                    "no capture point up to t = %.4g s fits the LSEI limits (%d plans dry-run): the joint velocity or "
+                    "position limits forbid T = 0",
+                    lo > 0.0 ? old.t_capture + lo / sc_.target.speed : old.t_capture, tried);
+    fail(0.0, buf);
+    return false;
+  }
+  for (int i = 0; i < kFitRefinements; ++i, ++tried) {
+    const double mid = 0.5 * (lo + hi);
+    if (fits(mid)) {
+      hi = mid;
+      plan_ = cand;
+    } else {
+      lo = mid;
+    }
+  }
+  std::snprintf(buf, sizeof buf,
+                "capture point moved later so that the plan fits the LSEI bounds: t_capture %.6g -> %.6g s "
+                "(target travel +%.4g m, %d plans dry-run); value = capture time [s]",
+                old.t_capture, plan_.t_capture, plan_.later_travel, tried);
+  record_event(EventKind::kPlanMoved, 0.0, plan_.t_capture, buf);
+  return true;
 }
 
 void Simulator::record_event(EventKind kind, double t, double value, const char* detail) {
@@ -146,6 +265,7 @@ bool Simulator::rhs(double t, const VecS& y, VecS& ydot, Stage& st, bool control
     if (sc_.solver.kind == SolverKind::kLSEI)
       acceleration_bounds(m, pos_.tail(n_), vel_.tail(n_), h_ctrl_, lo_, hi_);
     st.status = solve_ik(sc_.solver, ws_, xdd, lo_, hi_, st.qdd_cmd, st.report);
+    if (st.report.reaction_raised) ++raised_stages_;
     if (st.status != SolveStatus::kOk) return false;
     Vector3d a_base;
     inverse_dynamics_free_floating(m, ws_, st.qdd_cmd, a_base, st.tau);
@@ -293,6 +413,10 @@ bool Simulator::step(SimulationSink& sink) {
   }
   y_ += (dt / 6.0) * (k1_ + 2.0 * k2_ + 2.0 * k3_ + k4_);
   ++step_;
+  if (dry_run_ && raised_stages_ > 0) {  // issue 13 item 5: the dry run has its answer
+    finish(Outcome::kFailed, t + dt);
+    return false;
+  }
   if (!y_.allFinite()) {
     fail(t + dt, "the state became non-finite");
     flush_events(sink);

@@ -74,6 +74,10 @@ class Simulator {
  public:
   /// Takes a validated scenario. Plans the manoeuvre; a plan that cannot be
   /// carried out ends the run FAILED before its first step.
+  /// Parametric LSEI (issue 13 item 5): the plan is dry-run on the nominal
+  /// model before the first step and, where it does not fit the bounds,
+  /// moved to the earliest later capture point that fits (event plan_moved);
+  /// where none fits, the run ends FAILED before its first step.
   explicit Simulator(Scenario scenario);
 
   /// Advances one step (or finishes the run). Returns false once it has ended.
@@ -96,6 +100,14 @@ class Simulator {
     SolverReport report;
     SolveStatus status = SolveStatus::kOk;
   };
+  /// Dry run (issue 13 item 5): the same machinery flying a given plan,
+  /// without the fit search, stopping at the first raised-reaction stage.
+  Simulator(Scenario scenario, const HalfCirclePlan* dry_plan);
+  /// Whether `p` fits: see fit_plan_to_bounds in simulator.cpp.
+  bool plan_fits(const HalfCirclePlan& p, Summary* lse_figures = nullptr) const;
+  /// Moves plan_ later until it fits the LSEI bounds; false (run FAILED) if no point does.
+  bool fit_plan_to_bounds(const VirtualWorkspace& vw, const Vector2d& com, const Vector2d& com_velocity,
+                          const BaseAnglePrediction& base);
   bool rhs(double t, const VecS& y, VecS& ydot, Stage& st, bool control);
   Vector2d controller(double t) const;
   void record_event(EventKind kind, double t, double value, const char* detail = "");
@@ -123,6 +135,8 @@ class Simulator {
   Vector2d target_position(double t) const { return sc_.target.position0_world + t * target_velocity_; }
   SolverReport flags_;
   std::size_t events_sent_ = 0;
+  bool dry_run_ = false;             ///< issue 13 item 5: a plan's dry run (no search, stops when raised)
+  std::int64_t raised_stages_ = 0;   ///< stages in which LSEI reported that the bounds forbid T = 0
   Summary summary_;
 };
 

@@ -24,6 +24,7 @@ enum class EventKind {
   kCaptured,                 ///< value: capture time [s]
   kFailed,                   ///< the run ends FAILED (detail: reason)
   kCancelled,
+  kPlanMoved,                ///< issue 13 item 5: parametric capture point moved later to fit the LSEI bounds (value: new capture time [s])
 };
 
 const char* to_string(EventKind k);
