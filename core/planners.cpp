@@ -130,15 +130,36 @@ PlanOutcome plan_capture_arc(const TargetMotion& target, const Vector2d& x0, dou
   // turns with the predicted base angle.
   for (int k = 0; k <= 64; ++k) {
     const double t = t0 + (t_capture - t0) * k / 64.0;
-    const Vector2d p = evaluate(plan, t).x;
-    const double th = base.at(t), ct = std::cos(th), st = std::sin(th);
-    const Vector2d w0(ct * vw.w0_base.x() - st * vw.w0_base.y(), st * vw.w0_base.x() + ct * vw.w0_base.y());
-    const double r = (p - (com_world + com_velocity * (t - t0) + w0)).norm();
-    if (r >= vw.r_max || r <= vw.r_min)
+    const Vector2d q = evaluate(plan, t).x - (com_world + com_velocity * (t - t0));  // from the system CoM
+    auto dist = [&](double th) {  // [m] from the annulus centre C + R(th) w0_base
+      const double ct = std::cos(th), st = std::sin(th);
+      const Vector2d w0(ct * vw.w0_base.x() - st * vw.w0_base.y(), st * vw.w0_base.x() + ct * vw.w0_base.y());
+      return (q - w0).norm();
+    };
+    const double th_lo = base.envelope ? base.theta0 - std::abs(base.omega0) * (t - base.t0) : base.at(t);
+    const double th_hi = base.envelope ? base.theta0 + std::abs(base.omega0) * (t - base.t0) : th_lo;
+    double r_near = dist(th_lo), r_far = r_near, th_near = th_lo, th_far = th_lo;
+    auto take = [&](double th) {
+      const double r = dist(th);
+      if (r < r_near) r_near = r, th_near = th;
+      if (r > r_far) r_far = r, th_far = th;
+    };
+    if (th_hi > th_lo) {
+      take(th_hi);
+      // Inside the interval, the extremes are where R(th) w0_base is along +-q.
+      const double along_q = std::atan2(q.y(), q.x()) - std::atan2(vw.w0_base.y(), vw.w0_base.x());
+      for (double th0 : {along_q, along_q + kPi}) {
+        const double th = th0 + 2 * kPi * std::ceil((th_lo - th0) / (2 * kPi));
+        if (th <= th_hi) take(th);
+      }
+    }
+    if (r_far >= vw.r_max || r_near <= vw.r_min) {
+      const bool out = r_far >= vw.r_max;
       return fail(PlanError::kUnreachable,
                   "the capture arc leaves the free-floating workspace at t = %.4g s (base angle %.4g rad): %.4g m from "
                   "its centre, reach %.4g..%.4g m",
-                  t, th, r, vw.r_min, vw.r_max);
+                  t, out ? th_far : th_near, out ? r_far : r_near, vw.r_min, vw.r_max);
+    }
   }
   return {};
 }

@@ -70,12 +70,18 @@ struct PlanOutcome {
 /// (the planar base's angular rate then stays constant). A law that changes
 /// the base rate (attitude recovery) sets `predict` to its own prediction: the
 /// check is only as good as the prediction it is given (it is not
-/// conservative against a different base motion).
+/// conservative against a different base motion). With `envelope`, every
+/// base angle within theta0 +- |omega0| (t - t0) must reach instead: that
+/// holds any base motion whose rate stays within |omega0|, e.g. an
+/// attitude-recovery law theta'' = -k_w theta' - k_th (theta - theta0) without
+/// saturation (its energy theta'^2/2 + k_th (theta - theta0)^2/2 does not
+/// grow, so |theta'| <= |omega0|), whose angle is not the constant-rate one.
 struct BaseAnglePrediction {
   double theta0 = 0.0;  ///< [rad] base angle at t0
   double omega0 = 0.0;  ///< [rad/s] base angular rate at t0
   double t0 = 0.0;      ///< [s]
-  std::function<double(double)> predict;  ///< optional override: theta_b [rad] at t [s]
+  bool envelope = false;  ///< check the whole interval theta0 +- |omega0| (t - t0), not one angle
+  std::function<double(double)> predict;  ///< optional override: theta_b [rad] at t [s] (ignored with envelope)
   double at(double t) const { return predict ? predict(t) : theta0 + omega0 * (t - t0); }
 };
 

@@ -106,9 +106,9 @@ Simulator::Simulator(Scenario scenario, const HalfCirclePlan* dry_plan)
 
 namespace {
 // The fit search (issue 13 item 5), see fit_plan_to_bounds.
-constexpr double kFitGridStep = 0.25;  // [s] between candidate capture times (target travel speed * 0.25 s)
-constexpr int kFitMaxCandidates = 120;  // grid candidates at most (30 s of target travel)
-constexpr int kFitRefinements = 5;      // bisections after the grid: 0.25 s / 2^5 = 7.8 ms resolution
+constexpr double kFitGridStep = 0.5;  // [s] between candidate capture times (target travel speed * 0.5 s)
+constexpr int kFitMaxCandidates = 60;  // grid candidates at most (30 s of target travel)
+constexpr int kFitRefinements = 6;     // bisections after the grid: 0.5 s / 2^6 = 7.8 ms resolution
 
 bool has_limits(const Model& m) {
   for (const LinkParams& L : m.links) {

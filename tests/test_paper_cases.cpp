@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <map>
+#include <numbers>
 
 #include "scenario/scenario_io.h"
 
@@ -161,6 +162,92 @@ TEST(PaperCases, SingularApproachFollowsThePolicy) {
   for (const Event& e : s.events)
     singular_event |= e.kind == EventKind::kReactionSingularityEnter || e.kind == EventKind::kTaskSingularityEnter;
   EXPECT_TRUE(singular_event);
+}
+
+// Issue 13 item 5: plans that respect the LSEI bounds.
+Scenario bounded_0deg(double qdd_bound) {
+  Scenario sc = load("paper_t2_0deg_parametric_lse");
+  sc.solver.kind = SolverKind::kLSEI;
+  for (LinkParams& L : sc.model.links) L.limits.qdd_min = -qdd_bound, L.limits.qdd_max = qdd_bound;
+  return sc;
+}
+
+const Event* find_event(const Summary& s, EventKind k) {
+  for (const Event& e : s.events)
+    if (e.kind == k) return &e;
+  return nullptr;
+}
+
+/// Without the fit, this plan raises the reaction to 0.73 N m (0.0075 rad of
+/// drift) and fails at 2.8 s: no acceleration within the bounds meets the task.
+TEST(PlanFit, TightBoundsMoveTheCapturePointLaterAndKeepTheRunReactionless) {
+  const Scenario sc = bounded_0deg(0.15);
+  SimulationSink sink;
+  Simulator sim(sc);
+  const Summary& s = sim.run(sink);
+  EXPECT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
+  ASSERT_TRUE(s.captured);
+  EXPECT_LT(s.max_abs_reaction_torque, 1e-6);
+  EXPECT_LT(s.base_attitude_drift, 1e-6);
+  const Event* moved = find_event(s, EventKind::kPlanMoved);
+  ASSERT_NE(moved, nullptr);
+  EXPECT_EQ(moved->t, 0.0);
+  EXPECT_GT(moved->value, 6.0 + 0.1);
+  EXPECT_EQ(moved->value, sim.plan().t_capture);
+  EXPECT_GT(sim.plan().later_travel, 0.0);
+  EXPECT_NEAR(s.capture_time, moved->value, 0.05);
+  EXPECT_EQ(find_event(s, EventKind::kReactionRaised), nullptr);
+  for (int i = 0; i < 3; ++i) EXPECT_LE(s.max_abs_ddq[i], 0.15 + 1e-12) << "joint " << i + 1;
+  // The capture point is on the target line, reached by the target at the new capture time.
+  EXPECT_LT((sim.plan().capture_world - sc.target.position(sim.plan().t_capture)).norm(), 1e-12);
+}
+
+TEST(PlanFit, BoundsNoCapturePointFitsFailBeforeTheFirstStepWithTheFigure) {
+  Scenario sc = bounded_0deg(0.01);
+  sc.sim.duration = 8.0;  // bounds the search: capture points up to t = 8 s
+  Simulator sim(sc);
+  EXPECT_TRUE(sim.finished());
+  const Summary& s = sim.summary();
+  EXPECT_EQ(s.outcome, Outcome::kFailed);
+  EXPECT_EQ(s.steps, 0);
+  const std::string why = s.failure.data();
+  EXPECT_NE(why.find("fits the LSEI bounds"), std::string::npos) << why;
+  EXPECT_NE(why.find("bound 0.01"), std::string::npos) << why;
+  EXPECT_NE(why.find("at joint"), std::string::npos) << why;
+}
+
+TEST(PlanFit, PlansThatFitAndOtherSolversAreUnchanged) {
+  // The paper case keeps its capture time; LSEI with bounds that never bind
+  // runs the dry run, keeps the plan and gives the LSE bits.
+  const Summary& lse = results().at("paper_t2_0deg_parametric_lse");
+  EXPECT_NEAR(lse.capture_time, 5.985, 1e-9);
+  EXPECT_EQ(find_event(lse, EventKind::kPlanMoved), nullptr);
+  Scenario sc = bounded_0deg(10.0);
+  sc.sim.duration = 7.0;
+  TextSink a, b;
+  const Summary sa = Simulator(sc).run(a);
+  sc.solver.kind = SolverKind::kLSE;
+  Simulator(sc).run(b);
+  EXPECT_EQ(find_event(sa, EventKind::kPlanMoved), nullptr);
+  EXPECT_EQ(a.csv, b.csv);
+}
+
+// Issue 13 item 7: a base turning at -0.4 rad/s carries the workspace's base
+// virtual link with it. The same plan is reachable with the base at rest;
+// before, the check held the base angle and the run went non-finite at 1.2 s.
+TEST(PlanReach, ARotatingBaseIsRefusedBeforeTheFirstStep) {
+  Scenario sc = load("paper_t2_0deg_parametric_lse");
+  sc.target.heading = std::numbers::pi;
+  sc.target.position0_world = Vector2d(1.85, 2.1);
+  Simulator at_rest(sc);
+  EXPECT_FALSE(at_rest.finished()) << at_rest.summary().failure.data();
+  sc.initial.base_velocity[2] = -0.4;
+  Simulator turning(sc);
+  ASSERT_TRUE(turning.finished());
+  EXPECT_EQ(turning.summary().steps, 0);
+  const std::string why = turning.summary().failure.data();
+  EXPECT_NE(why.find("free-floating workspace"), std::string::npos) << why;
+  EXPECT_NE(why.find("base angle"), std::string::npos) << why;
 }
 
 }  // namespace
