@@ -99,12 +99,15 @@ TEST(Hostile, BoundsThatMakeLseiInfeasibleEndTheRunFailedWithTheReason) {
 }
 
 TEST(Hostile, LseiWithActiveBoundsKeepsThemAndSaysSo) {
-  // With LSE the parametric path needs up to 0.185 rad/s^2 at joint 3: a bound of 0.18 is active.
+  // With LSE the parametric path needs up to 0.185 rad/s^2 at joint 3: a bound of 0.18 would be
+  // active and raise the reaction (0.51 N m, 0.107 rad of drift before issue 13 item 5). The plan's
+  // dry run sees it and moves the capture point later (6 -> 6.031 s), where T = 0 fits the bounds.
   Scenario sc = paper_case(45, CaptureMethod::kParametric, SolverKind::kLSEI);
   for (auto& L : sc.model.links) L.limits.qdd_min = -0.18, L.limits.qdd_max = 0.18;
   const Outcome o = run(sc);
   expect_policy(o, "active bounds");
-  EXPECT_TRUE(has_event(o.summary, EventKind::kBoundsActive));
+  EXPECT_TRUE(has_event(o.summary, EventKind::kPlanMoved));
+  EXPECT_LT(o.summary.max_abs_reaction_torque, 1e-6);
   EXPECT_EQ(o.summary.outcome, capture::Outcome::kCompleted) << o.summary.failure.data();
   EXPECT_TRUE(o.summary.captured);
   for (int i = 0; i < 3; ++i) EXPECT_LE(o.summary.max_abs_ddq[i], 0.18 + 1e-6);
