@@ -125,10 +125,10 @@ bool has_limits(const Model& m) {
 /// solver and controller, reaches the capture instant t_capture (or the end
 /// of the run if earlier) with no failure and no integrator stage in which
 /// LSEI reports that the bounds forbid T = 0 (reaction_raised): T = 0 is
-/// feasible throughout. The real run
-/// is the same computation (same model, same bits), so no tolerance on the
-/// bounds is needed. With lse_figures, the dry run uses LSE instead (no
-/// bounds) and returns its summary: the joint accelerations the plan needs.
+/// feasible throughout. The real run is the same computation (same model,
+/// same bits), so no tolerance on the bounds is needed. With lse_figures, the
+/// dry run uses LSE instead (no bounds) and returns its summary: the joint
+/// accelerations the plan needs.
 bool Simulator::plan_fits(const HalfCirclePlan& p, Summary* lse_figures) const {
   Scenario sc = sc_;
   sc.sim.duration = std::min(p.t_capture, sc_.sim.duration);
