@@ -232,16 +232,20 @@ TEST(PlanFit, PlansThatFitAndOtherSolversAreUnchanged) {
   EXPECT_EQ(a.csv, b.csv);
 }
 
-// Issue 13 item 7: a base turning at -0.4 rad/s carries the workspace's base
-// virtual link with it. The same plan is reachable with the base at rest;
-// before, the check held the base angle and the run went non-finite at 1.2 s.
+// Issue 13 item 7: a base turning at 1 rad/s carries the workspace's base
+// virtual link with it. With the base at rest the same plan is reachable and
+// captures reactionless; before, the check held the base angle, accepted the
+// turning case and the run went non-finite at 1.6 s.
 TEST(PlanReach, ARotatingBaseIsRefusedBeforeTheFirstStep) {
   Scenario sc = load("paper_t2_0deg_parametric_lse");
   sc.target.heading = std::numbers::pi;
-  sc.target.position0_world = Vector2d(1.85, 2.1);
+  sc.target.position0_world = Vector2d(1.85, 1.75);
+  SimulationSink sink;
   Simulator at_rest(sc);
-  EXPECT_FALSE(at_rest.finished()) << at_rest.summary().failure.data();
-  sc.initial.base_velocity[2] = -0.4;
+  const Summary& r = at_rest.run(sink);
+  EXPECT_TRUE(r.captured) << r.failure.data();
+  EXPECT_LT(r.max_abs_reaction_torque, 1e-6);
+  sc.initial.base_velocity[2] = 1.0;
   Simulator turning(sc);
   ASSERT_TRUE(turning.finished());
   EXPECT_EQ(turning.summary().steps, 0);
