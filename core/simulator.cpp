@@ -120,6 +120,10 @@ void Simulator::finish(Outcome o, double t) {
   summary_.final_time = t;
   summary_.steps = step_;
   if (std::isfinite(y_[2 * nv_])) summary_.ee_path_length = y_[2 * nv_];  // else: the last finite value
+  if (std::isfinite(y_[nv_ + 2]) && std::isfinite(y_[2])) {
+    summary_.final_base_rate = y_[nv_ + 2];
+    summary_.final_attitude_error = y_[2] - theta0_;
+  }
   summary_.rms_reaction_torque = summary_.stages > 0 ? std::sqrt(sum_T2_ / static_cast<double>(summary_.stages)) : 0.0;
 }
 
@@ -145,7 +149,11 @@ bool Simulator::rhs(double t, const VecS& y, VecS& ydot, Stage& st, bool control
     const Vector2d xdd = controller(t);
     if (sc_.solver.kind == SolverKind::kLSEI)
       acceleration_bounds(m, pos_.tail(n_), vel_.tail(n_), h_ctrl_, lo_, hi_);
-    st.status = solve_ik(sc_.solver, ws_, xdd, lo_, hi_, st.qdd_cmd, st.report);
+    st.T_des = 0.0;
+    st.recovery_saturated = false;
+    if (sc_.solver.recovery.enabled)  // at every control evaluation: the sample when digital
+      st.T_des = recovery_torque(sc_.solver.recovery, m.base_inertia, vel_[2], pos_[2] - theta0_, st.recovery_saturated);
+    st.status = solve_ik(sc_.solver, ws_, xdd, lo_, hi_, st.qdd_cmd, st.report, st.T_des);
     if (st.status != SolveStatus::kOk) return false;
     Vector3d a_base;
     inverse_dynamics_free_floating(m, ws_, st.qdd_cmd, a_base, st.tau);
@@ -182,6 +190,27 @@ void Simulator::update_flags(double t, const SolverReport& r) {
        "LSEI acceleration bounds active");
   edge(r.reaction_raised, flags_.reaction_raised, EventKind::kReactionRaised, EventKind::kReactionRestored,
        std::abs(row_.reaction[0]), "LSEI: bounds forbid zero reaction; value = |T| [N m]");
+}
+
+/// Attitude recovery events at a control instant (row_ holds its stage 1):
+/// recovery_limited while the achieved reaction misses T_des by more than
+/// kRecoveryTolerance, recovery_saturated while |T_des| is clipped.
+void Simulator::update_recovery(double t) {
+  constexpr double kRecoveryTolerance = 1e-6;  // [N m], plus the same relative to |T_des|
+  const double miss = std::abs(row_.reaction[0] - row_.T_des);
+  const bool limited = miss > kRecoveryTolerance * (1.0 + std::abs(row_.T_des));
+  if (limited != recovery_limited_)
+    record_event(limited ? EventKind::kRecoveryLimitedEnter : EventKind::kRecoveryLimitedLeave, t, miss,
+                 limited ? "attitude recovery: reaction differs from T_des (damped singularity or bounds), task kept; "
+                           "value = |T - T_des| [N m]"
+                         : "");
+  recovery_limited_ = limited;
+  if (row_.recovery_saturated != recovery_saturated_)
+    record_event(row_.recovery_saturated ? EventKind::kRecoverySaturatedEnter : EventKind::kRecoverySaturatedLeave, t,
+                 sc_.solver.recovery.max_torque,
+                 row_.recovery_saturated ? "attitude recovery: |T_des| clipped; value = max_torque [N m]" : "");
+  recovery_saturated_ = row_.recovery_saturated;
+  summary_.max_recovery_torque = std::max(summary_.max_recovery_torque, std::abs(row_.T_des));
 }
 
 void Simulator::fill_sample(double t, const Stage& st) {
@@ -241,6 +270,7 @@ bool Simulator::step(SimulationSink& sink) {
   }
   if (control_now) {
     update_flags(t, row_.report);
+    if (sc_.solver.recovery.enabled) update_recovery(t);
     summary_.min_task_sigma = std::min(summary_.min_task_sigma, row_.report.task_sigma);
     if (sc_.solver.kind != SolverKind::kLS)
       summary_.min_reaction_sigma = std::min(summary_.min_reaction_sigma, row_.report.reaction_sigma_relative);
@@ -254,6 +284,9 @@ bool Simulator::step(SimulationSink& sink) {
   summary_.angular_momentum_drift = std::max(summary_.angular_momentum_drift, std::abs(mom.angular_world - L0_));
   summary_.max_abs_dq = summary_.max_abs_dq.cwiseMax(sample_.dq.cwiseAbs());
   summary_.max_abs_ddq = summary_.max_abs_ddq.cwiseMax(sample_.ddq.cwiseAbs());
+  const double abs_qd_sum = sample_.dq.lpNorm<1>();  // joint_travel: trapezoid over the steps
+  if (step_ > 0) summary_.joint_travel += 0.5 * dt * (abs_qd_sum_prev_ + abs_qd_sum);
+  abs_qd_sum_prev_ = abs_qd_sum;
   if (!summary_.captured && sample_.err_pos <= sc_.capture.position_tolerance &&
       sample_.err_vel <= sc_.capture.velocity_tolerance) {
     summary_.captured = true;

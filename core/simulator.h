@@ -95,6 +95,8 @@ class Simulator {
     Vector3d reaction = Vector3d::Zero();
     SolverReport report;
     SolveStatus status = SolveStatus::kOk;
+    double T_des = 0.0;               ///< [N m] attitude recovery target given to the solver (0: off)
+    bool recovery_saturated = false;  ///< |T_des| clipped at solver.recovery.max_torque
   };
   bool rhs(double t, const VecS& y, VecS& ydot, Stage& st, bool control);
   Vector2d controller(double t) const;
@@ -104,6 +106,7 @@ class Simulator {
   void finish(Outcome o, double t);
   void fill_sample(double t, const Stage& st);
   void update_flags(double t, const SolverReport& r);
+  void update_recovery(double t);
 
   Scenario sc_;
   Workspace ws_;
@@ -122,6 +125,8 @@ class Simulator {
   Vector2d target_velocity_ = Vector2d::Zero();  ///< [m/s] constant, cached (no trig per stage)
   Vector2d target_position(double t) const { return sc_.target.position0_world + t * target_velocity_; }
   SolverReport flags_;
+  bool recovery_limited_ = false, recovery_saturated_ = false;  ///< event edges (issue 13 item 6)
+  double abs_qd_sum_prev_ = 0.0;  ///< [rad/s] sum_i |qd_i| at the previous step (joint_travel)
   std::size_t events_sent_ = 0;
   Summary summary_;
 };

@@ -91,11 +91,14 @@ void least_squares(const SolverOptions& opt, const Workspace& ws, const Vector2d
   qdd.noalias() = Jp * d;
 }
 
-void lse(const SolverOptions& opt, const Workspace& ws, const Vector2d& d, VecX& qdd, SolverReport& rep) {
+/// min |T - T_des|^2 s.t. the task: the closed form with r replaced by r - T_des
+/// (r - 0.0 == r bit for bit, so T_des = 0 is the reactionless LSE).
+void lse(const SolverOptions& opt, const Workspace& ws, const Vector2d& d, double T_des, VecX& qdd, SolverReport& rep) {
   PinvT Jp;
   least_squares(opt, ws, d, Jp, qdd, rep);
   const MatRX R = ws.R_map.topRows(1);
-  const VecR r = ws.r_bias.head(1);
+  VecR r = ws.r_bias.head(1);
+  r[0] -= T_des;
   reactionless(ws.J_star, Jp, R, r, opt, ws.n, qdd, rep);
 }
 
@@ -120,6 +123,12 @@ const char* to_string(SolverKind k) {
 }
 
 int min_links(SolverKind k) { return k == SolverKind::kLS ? 2 : 3; }
+
+double recovery_torque(const AttitudeRecovery& rec, double I_b, double omega_b, double theta_err, bool& saturated) {
+  const double T = -I_b * (rec.k_omega * omega_b + rec.k_theta * theta_err);
+  saturated = std::abs(T) > rec.max_torque;
+  return saturated ? std::copysign(rec.max_torque, T) : T;
+}
 
 bool min_norm_in_box(const MatRX& A, const VecR& b, const VecX& lo, const VecX& hi, VecX& x) {
   const int m = static_cast<int>(A.rows()), n = static_cast<int>(A.cols());
@@ -182,7 +191,7 @@ void acceleration_bounds(const Model& model, const VecX& q, const VecX& qd, doub
 }
 
 SolveStatus solve_ik(const SolverOptions& opt, const Workspace& ws, const Vector2d& xdd_des, const VecX& qdd_lo,
-                     const VecX& qdd_hi, VecX& qdd, SolverReport& rep) {
+                     const VecX& qdd_hi, VecX& qdd, SolverReport& rep, double T_des) {
   rep = SolverReport{};
   const int n = ws.n;
   const Vector2d d = xdd_des - ws.b_star;
@@ -194,14 +203,16 @@ SolveStatus solve_ik(const SolverOptions& opt, const Workspace& ws, const Vector
       return SolveStatus::kOk;
     }
     case SolverKind::kLSE:
-      lse(opt, ws, d, qdd, rep);
+      lse(opt, ws, d, T_des, qdd, rep);
       return SolveStatus::kOk;
     case SolverKind::kWeighted: {
       PinvT Jp;
       least_squares(opt, ws, d, Jp, qdd, rep);
       const Vector3d w(opt.torque_weight, opt.force_weight, opt.force_weight);
       MatRX R = w.asDiagonal() * ws.R_map;
-      VecR r = w.cwiseProduct(ws.r_bias);
+      VecR r = ws.r_bias;
+      r[0] -= T_des;  // torque row target T_des, force rows 0
+      r = w.cwiseProduct(r);
       reactionless(ws.J_star, Jp, R, r, opt, n, qdd, rep);
       return SolveStatus::kOk;
     }
@@ -211,22 +222,22 @@ SolveStatus solve_ik(const SolverOptions& opt, const Workspace& ws, const Vector
           rep.infeasible_joint = i;
           return SolveStatus::kBoundsInconsistent;
         }
-      lse(opt, ws, d, qdd, rep);
+      lse(opt, ws, d, T_des, qdd, rep);
       if (within(qdd, qdd_lo, qdd_hi)) return SolveStatus::kOk;  // bounds inactive: exactly LSE
       rep.bounds_active = true;
       MatRX A(3, n);
       A.topRows<2>() = ws.J_star;
       A.row(2) = ws.R_map.row(0);
       VecR b(3);
-      b << d, -ws.r_bias[0];
-      if (min_norm_in_box(A, b, qdd_lo, qdd_hi, qdd)) return SolveStatus::kOk;  // T = 0 within bounds
-      // T = 0 is out of reach: find the feasible torque closest to zero.
+      b << d, (T_des == 0.0 ? -ws.r_bias[0] : T_des - ws.r_bias[0]);  // (T_des = 0: today's bits, signed zeros too)
+      if (min_norm_in_box(A, b, qdd_lo, qdd_hi, qdd)) return SolveStatus::kOk;  // T = T_des within bounds
+      // T = T_des is out of reach: find the feasible torque closest to it.
       MatRX Aj = ws.J_star;
       VecR bj = d;
       VecX x_feas(n);
       if (!min_norm_in_box(Aj, bj, qdd_lo, qdd_hi, x_feas)) return SolveStatus::kTaskInfeasible;
       rep.reaction_raised = true;
-      double t_in = 0.0;                                        // infeasible torque
+      double t_in = T_des;                                      // infeasible torque
       double t_out = ws.R_map.row(0).dot(x_feas) + ws.r_bias[0];  // feasible torque
       qdd = x_feas;
       for (int it = 0; it < 60 && std::abs(t_out - t_in) > 1e-13 * (1.0 + std::abs(t_out)); ++it) {

@@ -20,6 +20,23 @@ enum class SolverKind { kLS, kLSE, kLSEI, kWeighted };
 
 const char* to_string(SolverKind k);
 
+/// Attitude recovery: the solver drives the reaction torque to
+///   T_d = -I_b (k_omega omega_b + k_theta (theta_b - theta_ref)),  |T_d| <= max_torque,
+/// instead of zero, so that the base attitude obeys the critically damped
+/// theta'' + k_omega theta' + k_theta theta = 0 while the task stays exact.
+/// Defaults: w = 2 rad/s, k_theta = w^2, k_omega = 2 w (docs/solvers.md).
+struct AttitudeRecovery {
+  bool enabled = false;
+  double k_omega = 4.0;     ///< [1/s]
+  double k_theta = 4.0;     ///< [1/s^2]
+  double max_torque = 1.0;  ///< [N m] saturation of |T_d|
+};
+
+/// The desired reaction torque [N m] of the recovery law for base inertia
+/// I_b [kg m^2], base rate omega_b [rad/s] and attitude error theta_err =
+/// theta_b - theta_ref [rad]; saturated at max_torque (saturated reports it).
+double recovery_torque(const AttitudeRecovery& rec, double I_b, double omega_b, double theta_err, bool& saturated);
+
 struct SolverOptions {
   SolverKind kind = SolverKind::kLSE;
   double torque_weight = 1.0;  ///< WEIGHTED: weight of T [1/(N m)]
@@ -31,6 +48,8 @@ struct SolverOptions {
   /// Same for R P = R (I - J*+ J*), relative to |R| (Frobenius).
   double reaction_sigma_threshold = 0.1;
   double reaction_damping = 0.1;
+  /// Attitude recovery (issue 13 item 6, docs/solvers.md): off unless enabled.
+  AttitudeRecovery recovery;
 };
 
 /// Least number of links a solver needs for the 2-D position task.
@@ -40,7 +59,7 @@ struct SolverReport {
   bool task_damped = false;       ///< J*+ damped (kinematic singularity)
   bool reaction_damped = false;   ///< (R P)+ damped (algorithmic singularity)
   bool bounds_active = false;     ///< LSEI: a bound changed the LSE solution
-  bool reaction_raised = false;   ///< LSEI: bounds forbid T = 0; T is the closest feasible
+  bool reaction_raised = false;   ///< LSEI: bounds forbid T = T_des (0 by default); T is the closest feasible
   double task_sigma = 0.0;        ///< smallest singular value of J* [m]
   double reaction_sigma = 0.0;    ///< smallest structural singular value of R P
   double reaction_sigma_relative = 0.0;  ///< reaction_sigma / |R|
@@ -56,8 +75,13 @@ enum class SolveStatus {
 /// Solves for qdd (dim n). Requires generalized_jacobian(model, ws).
 /// xdd_des: desired end-effector acceleration [m/s^2], world.
 /// qdd_lo, qdd_hi: LSEI bounds (dim n), ignored by the other solvers.
+/// T_des: desired reaction torque [N m] (attitude recovery), 0 = reactionless
+/// (bit for bit the T_des-free solution). LSE: min |T - T_des|^2 s.t. the
+/// task; LSEI: the same within the bounds (else the feasible T closest to
+/// T_des); WEIGHTED: torque row target T_des, force rows 0; LS: ignored.
 SolveStatus solve_ik(const SolverOptions& opt, const Workspace& ws, const Vector2d& xdd_des,
-                     const VecX& qdd_lo, const VecX& qdd_hi, VecX& qdd, SolverReport& report);
+                     const VecX& qdd_lo, const VecX& qdd_hi, VecX& qdd, SolverReport& report,
+                     double T_des = 0.0);
 
 /// Acceleration bounds for the next step of length h [s] from the joint
 /// limits: qdd within [qdd_min, qdd_max], qd + h qdd within +-qd_max,

@@ -18,6 +18,10 @@ const char* to_string(EventKind k) {
     case EventKind::kCaptured: return "captured";
     case EventKind::kFailed: return "failed";
     case EventKind::kCancelled: return "cancelled";
+    case EventKind::kRecoveryLimitedEnter: return "recovery_limited_enter";
+    case EventKind::kRecoveryLimitedLeave: return "recovery_limited_leave";
+    case EventKind::kRecoverySaturatedEnter: return "recovery_saturated_enter";
+    case EventKind::kRecoverySaturatedLeave: return "recovery_saturated_leave";
   }
   return "?";
 }

@@ -24,6 +24,10 @@ enum class EventKind {
   kCaptured,                 ///< value: capture time [s]
   kFailed,                   ///< the run ends FAILED (detail: reason)
   kCancelled,
+  kRecoveryLimitedEnter,     ///< attitude recovery: |T - T_des| above tolerance (value: |T - T_des| [N m])
+  kRecoveryLimitedLeave,
+  kRecoverySaturatedEnter,   ///< attitude recovery: |T_des| clipped (value: max_torque [N m])
+  kRecoverySaturatedLeave,
 };
 
 const char* to_string(EventKind k);
@@ -61,6 +65,11 @@ struct Summary {
   std::int64_t stages = 0;                ///< right-hand-side evaluations
   std::vector<Event> events;              ///< reserved up front; see kMaxEvents
   std::int64_t events_dropped = 0;
+  // Issue 13 item 6 (attitude recovery); reported for every run.
+  double final_base_rate = 0.0;       ///< [rad/s] omega_b at the final state
+  double final_attitude_error = 0.0;  ///< [rad] theta_b - theta0 at the final state
+  double joint_travel = 0.0;          ///< [rad] sum_i integral |qd_i| dt (trapezoid over the steps)
+  double max_recovery_torque = 0.0;   ///< [N m] max |T_des| at the control instants (0: recovery off)
 };
 
 inline constexpr std::size_t kMaxEvents = 256;

@@ -334,6 +334,13 @@ Scenario to_core(const v1::Scenario& s) {
   if (sol.has_task_damping()) c.solver.task_damping = sol.task_damping();
   if (sol.has_reaction_sigma_threshold()) c.solver.reaction_sigma_threshold = sol.reaction_sigma_threshold();
   if (sol.has_reaction_damping()) c.solver.reaction_damping = sol.reaction_damping();
+  if (sol.has_attitude_recovery()) {
+    const auto& rec = sol.attitude_recovery();
+    c.solver.recovery.enabled = true;
+    if (rec.has_k_omega()) c.solver.recovery.k_omega = rec.k_omega();
+    if (rec.has_k_theta()) c.solver.recovery.k_theta = rec.k_theta();
+    if (rec.has_max_torque()) c.solver.recovery.max_torque = rec.max_torque();
+  }
 
   const auto& sim = s.sim();
   if (sim.has_dt()) c.sim.dt = sim.dt();
@@ -472,6 +479,10 @@ v1::RunSummary to_proto(const Summary& s, const Scenario& sc) {
     pe->set_detail(e.detail.data());
   }
   p.set_events_dropped(s.events_dropped);
+  p.set_final_base_rate(s.final_base_rate);
+  p.set_final_attitude_error(s.final_attitude_error);
+  p.set_joint_travel(s.joint_travel);
+  p.set_max_recovery_torque(s.max_recovery_torque);
   p.set_solver(to_string(sc.solver.kind));
   p.set_method(sc.capture.method == CaptureMethod::kParametric ? "PARAMETRIC" : "FREE_SHAPE");
   return p;

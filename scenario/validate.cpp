@@ -151,6 +151,15 @@ std::vector<FieldError> validate(const v1::Scenario& s) {
   if (sol.has_task_damping()) c.positive("solver.task_damping", sol.task_damping());
   if (sol.has_reaction_sigma_threshold()) c.positive("solver.reaction_sigma_threshold", sol.reaction_sigma_threshold());
   if (sol.has_reaction_damping()) c.positive("solver.reaction_damping", sol.reaction_damping());
+  if (sol.has_attitude_recovery()) {
+    const auto& rec = sol.attitude_recovery();
+    if (sol.kind() == v1::Solver::LS)
+      c.add("solver.attitude_recovery", "not applicable to LS (it has no null-space term to steer the reaction): "
+                                        "use LSE, LSEI or WEIGHTED");
+    if (rec.has_k_omega()) c.positive("solver.attitude_recovery.k_omega", rec.k_omega());
+    if (rec.has_k_theta()) c.non_negative("solver.attitude_recovery.k_theta", rec.k_theta());
+    if (rec.has_max_torque()) c.positive("solver.attitude_recovery.max_torque", rec.max_torque());
+  }
 
   // sim
   const std::size_t before_sim = c.errors.size();

@@ -51,6 +51,14 @@ TEST(NoAllocation, ActiveBoundsAndDigitalControlAllocateNothing) {
   Scenario dig = paper_case(0, CaptureMethod::kParametric, SolverKind::kLSE);
   dig.sim.control_rate = 100;
   EXPECT_EQ(allocations_over_steps(dig, 500), 0);
+  // Attitude recovery (issue 13 item 6), LSE from a spinning base and LSEI with raised torque.
+  for (auto kind : {SolverKind::kLSE, SolverKind::kLSEI}) {
+    Scenario rec = paper_case(45, CaptureMethod::kFreeShape, kind);
+    rec.solver.recovery.enabled = true;
+    rec.initial.base_velocity[2] = 0.05;
+    for (auto& L : rec.model.links) L.limits.qdd_max = 2.5, L.limits.qdd_min = -2.5;
+    EXPECT_EQ(allocations_over_steps(rec, 500), 0) << to_string(kind);
+  }
   // The counter is live: an allocation in the window is seen.
   g_allocs = 0;
   g_counting = true;

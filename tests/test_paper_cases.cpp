@@ -163,5 +163,104 @@ TEST(PaperCases, SingularApproachFollowsThePolicy) {
   EXPECT_TRUE(singular_event);
 }
 
+// ------------------------------------------------------------ issue 13 item 6: attitude recovery
+
+/// Summary plus the base rate at every row (T = 0 must keep it constant).
+struct RateSink : SimulationSink {
+  double max_rate_change = 0.0, rate0 = kInf;
+  void on_sample(const Sample& s) override {
+    if (!std::isfinite(rate0)) rate0 = s.base_velocity[2];
+    max_rate_change = std::max(max_rate_change, std::abs(s.base_velocity[2] - rate0));
+  }
+};
+
+bool has_event(const Summary& s, EventKind k) {
+  for (const Event& e : s.events)
+    if (e.kind == k) return true;
+  return false;
+}
+
+/// Free-shape LSE from a base spinning at 0.05 rad/s. Without recovery T = 0
+/// keeps omega_b at 0.05 rad/s all along (the invariant); with it the base
+/// stops (|omega_b| < 1e-3 rad/s at the end) while the task is unchanged
+/// (same capture time: the task stays exact) and momentum is conserved: the
+/// arm takes the base's angular momentum, so it travels further.
+TEST(PaperCases, AttitudeRecoveryStopsAnInitialBaseSpin) {
+  Scenario sc = load("recovery_t1_45deg_free_shape_lse_spin");
+  ASSERT_TRUE(sc.solver.recovery.enabled);
+  ASSERT_EQ(sc.initial.base_velocity[2], 0.05);
+  Scenario off = sc;
+  off.solver.recovery.enabled = false;
+  RateSink a, b;
+  const Summary on_s = Simulator(sc).run(a);
+  const Summary off_s = Simulator(off).run(b);
+  for (const Summary* s : {&on_s, &off_s}) {
+    EXPECT_EQ(s->outcome, Outcome::kCompleted) << s->failure.data();
+    EXPECT_TRUE(s->captured);
+    EXPECT_LT(s->linear_momentum_drift, 1e-9);
+    EXPECT_LT(s->angular_momentum_drift, 1e-9);
+  }
+  EXPECT_NEAR(off_s.final_base_rate, 0.05, 1e-9);
+  EXPECT_LT(b.max_rate_change, 1e-9);
+  EXPECT_EQ(off_s.max_recovery_torque, 0.0);
+  EXPECT_GT(off_s.final_attitude_error, 0.1);  // 0.05 rad/s for ~3.5 s
+  EXPECT_LT(std::abs(on_s.final_base_rate), 1e-3);
+  EXPECT_LT(std::abs(on_s.final_attitude_error), 1e-3);
+  EXPECT_NEAR(on_s.capture_time, off_s.capture_time, 1e-9);
+  // T_d starts at -I_b k_omega omega_0 (unsaturated at 1 N m) and is met.
+  EXPECT_NEAR(on_s.max_recovery_torque, sc.model.base_inertia * sc.solver.recovery.k_omega * 0.05, 1e-9);
+  EXPECT_NEAR(on_s.max_abs_reaction_torque, on_s.max_recovery_torque, 1e-6);
+  EXPECT_FALSE(has_event(on_s, EventKind::kRecoveryLimitedEnter));
+  EXPECT_FALSE(has_event(on_s, EventKind::kRecoverySaturatedEnter));
+  EXPECT_GT(on_s.joint_travel, off_s.joint_travel + 0.1);
+  // Digital control (T_d computed at the sample, torque held): same result.
+  Scenario dig = sc;
+  dig.sim.control_rate = 100.0;
+  SimulationSink sink;
+  const Summary d = Simulator(dig).run(sink);
+  EXPECT_TRUE(d.captured);
+  EXPECT_LT(std::abs(d.final_base_rate), 1e-3);
+  EXPECT_LT(d.angular_momentum_drift, 1e-9);
+  // A low limit saturates T_d (events) and still stops the base, later.
+  Scenario sat = sc;
+  sat.solver.recovery.max_torque = 0.3;
+  const Summary st = Simulator(sat).run(sink);
+  EXPECT_TRUE(has_event(st, EventKind::kRecoverySaturatedEnter));
+  EXPECT_TRUE(has_event(st, EventKind::kRecoverySaturatedLeave));
+  EXPECT_NEAR(st.max_abs_reaction_torque, 0.3, 1e-6);
+  EXPECT_LT(std::abs(st.final_base_rate), 1e-3);
+  EXPECT_GT(std::abs(st.final_base_rate), std::abs(on_s.final_base_rate));
+}
+
+/// Free-shape LSEI, +-2.5 rad/s^2 on every joint: the start step needs more
+/// than the bounds allow at T = 0, so the reaction is raised for ~12 ms
+/// (reaction_raised). Without recovery the base keeps the rate it got
+/// (T = 0 afterwards); with recovery the same interval is a recovery_limited
+/// one and the base stops afterwards.
+TEST(PaperCases, AttitudeRecoveryRemovesTheSpinOfARaisedTorqueInterval) {
+  Scenario sc = load("recovery_t1_45deg_free_shape_lsei_bounds");
+  ASSERT_TRUE(sc.solver.recovery.enabled);
+  Scenario off = sc;
+  off.solver.recovery.enabled = false;
+  SimulationSink sink;
+  const Summary on_s = Simulator(sc).run(sink);
+  const Summary off_s = Simulator(off).run(sink);
+  for (const Summary* s : {&on_s, &off_s}) {
+    EXPECT_EQ(s->outcome, Outcome::kCompleted) << s->failure.data();
+    EXPECT_TRUE(s->captured);
+    EXPECT_TRUE(has_event(*s, EventKind::kReactionRaised));
+    EXPECT_TRUE(has_event(*s, EventKind::kReactionRestored));
+    EXPECT_GT(s->max_abs_reaction_torque, 1.0);
+    EXPECT_LT(s->linear_momentum_drift, 1e-9);
+    EXPECT_LT(s->angular_momentum_drift, 1e-9);
+  }
+  EXPECT_GT(std::abs(off_s.final_base_rate), 1e-3);
+  EXPECT_GT(std::abs(off_s.final_attitude_error), 1e-2);
+  EXPECT_LT(std::abs(on_s.final_base_rate), 1e-4);
+  EXPECT_LT(std::abs(on_s.final_attitude_error), 1e-4);
+  EXPECT_TRUE(has_event(on_s, EventKind::kRecoveryLimitedEnter));
+  EXPECT_TRUE(has_event(on_s, EventKind::kRecoveryLimitedLeave));
+}
+
 }  // namespace
 }  // namespace capture

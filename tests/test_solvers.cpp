@@ -125,36 +125,53 @@ TEST_P(SolverTest, LseiHoldsBoundsAndEqualsLseWhereTheyAreInactive) {
   EXPECT_GT(active, 10);
 }
 
+/// n = 3: the task solutions form the line q0 + z N (N spans the null space
+/// of J*); with random box bounds lo, hi, the feasible z are [zlo, zhi].
+struct TaskLine {
+  Eigen::Vector3d q0, N;
+  VecX lo, hi;
+  double zlo = -kInf, zhi = kInf;
+  bool feasible = true;
+};
+
+TaskLine task_line_in_box(const Fixture& f, std::mt19937& rng) {
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  TaskLine L;
+  const Eigen::JacobiSVD<Eigen::Matrix<double, 2, 3>> svd(f.ws.J_star, Eigen::ComputeFullV);
+  L.N = svd.matrixV().col(2);
+  const Matrix2d JJt = f.ws.J_star * f.ws.J_star.transpose();
+  L.q0 = f.ws.J_star.transpose() * (JJt.inverse() * (f.xdd - f.ws.b_star));
+  L.lo.resize(3);
+  L.hi.resize(3);
+  for (int i = 0; i < 3; ++i) {
+    L.hi[i] = 0.2 + 3 * U(rng);
+    L.lo[i] = -(0.2 + 3 * U(rng));
+  }
+  for (int i = 0; i < 3; ++i) {
+    if (std::abs(L.N[i]) < 1e-12) {
+      L.feasible &= L.q0[i] >= L.lo[i] && L.q0[i] <= L.hi[i];
+      continue;
+    }
+    double a = (L.lo[i] - L.q0[i]) / L.N[i], b = (L.hi[i] - L.q0[i]) / L.N[i];
+    if (a > b) std::swap(a, b);
+    L.zlo = std::max(L.zlo, a);
+    L.zhi = std::min(L.zhi, b);
+  }
+  return L;
+}
+
 /// n = 3 has a one-dimensional null space: the LSEI optimum can be computed
 /// exactly by hand, as a clamp on a line.
 TEST(Solver, LseiMatchesTheExactOneDimensionalSolution) {
   std::mt19937 rng(5);
-  std::uniform_real_distribution<double> U(0.0, 1.0);
   int compared = 0, raised = 0;
   for (int trial = 0; trial < 200; ++trial) {
     Fixture f = random_case(3, rng);
-    const Eigen::JacobiSVD<Eigen::Matrix<double, 2, 3>> svd(f.ws.J_star, Eigen::ComputeFullV);
-    const Eigen::Vector3d N = svd.matrixV().col(2);
-    const Matrix2d JJt = f.ws.J_star * f.ws.J_star.transpose();
-    const Eigen::Vector3d q0 = f.ws.J_star.transpose() * (JJt.inverse() * (f.xdd - f.ws.b_star));
-    VecX lo(3), hi(3);
-    for (int i = 0; i < 3; ++i) {
-      hi[i] = 0.2 + 3 * U(rng);
-      lo[i] = -(0.2 + 3 * U(rng));
-    }
-    // Feasible z interval of q0 + z N.
-    double zlo = -kInf, zhi = kInf;
-    bool feasible = true;
-    for (int i = 0; i < 3; ++i) {
-      if (std::abs(N[i]) < 1e-12) {
-        feasible &= q0[i] >= lo[i] && q0[i] <= hi[i];
-        continue;
-      }
-      double a = (lo[i] - q0[i]) / N[i], b = (hi[i] - q0[i]) / N[i];
-      if (a > b) std::swap(a, b);
-      zlo = std::max(zlo, a);
-      zhi = std::min(zhi, b);
-    }
+    const TaskLine L = task_line_in_box(f, rng);
+    const Eigen::Vector3d &N = L.N, &q0 = L.q0;
+    const VecX &lo = L.lo, &hi = L.hi;
+    const double zlo = L.zlo, zhi = L.zhi;
+    const bool feasible = L.feasible;
     VecX qdd;
     SolverReport rep;
     SolverOptions opt;
@@ -268,6 +285,97 @@ TEST(Solver, MinNormInBoxDetectsAnEmptySet) {
   ASSERT_TRUE(min_norm_in_box(A, b, lo, hi, x));
   EXPECT_NEAR(x[0], 0.5, 1e-12);
   EXPECT_NEAR(x[1], 1.0, 1e-12);
+}
+
+/// Attitude recovery (issue 13 item 6): with a desired reaction T_des, LSE
+/// meets T = R qdd + r = T_des and the task exactly while R P has rank; the
+/// solution is the reactionless one moved along G^T = (R P)^T by
+/// T_des / |G|^2 (independent closed form), and the dynamics give that torque.
+TEST_P(SolverTest, LseMeetsADesiredReactionAndTheTask) {
+  const int n = GetParam();
+  std::mt19937 rng(101 + n);
+  std::uniform_real_distribution<double> U(-2.0, 2.0);
+  for (int trial = 0; trial < 30; ++trial) {
+    Fixture f = random_case(n, rng);
+    const double T_des = U(rng);
+    VecX q0, qdd, lo, hi;
+    SolverReport rep;
+    SolverOptions opt;
+    ASSERT_EQ(solve_ik(opt, f.ws, f.xdd, lo, hi, q0, rep), SolveStatus::kOk);
+    ASSERT_EQ(solve_ik(opt, f.ws, f.xdd, lo, hi, qdd, rep, T_des), SolveStatus::kOk);
+    const double T = f.ws.R_map.row(0).dot(qdd) + f.ws.r_bias[0];
+    EXPECT_NEAR(T, T_des, 1e-9 * (1 + std::abs(T_des)));
+    EXPECT_NEAR(physical_torque(f, qdd), T_des, 1e-9 * (1 + std::abs(T_des)));
+    EXPECT_LT((f.ws.J_star * qdd + f.ws.b_star - f.xdd).norm(), 1e-9);
+    const Matrix2d JJt = f.ws.J_star * f.ws.J_star.transpose();
+    const MatRX P = MatRX::Identity(n, n) - f.ws.J_star.transpose() * JJt.inverse() * f.ws.J_star;
+    const VecX G = P * f.ws.R_map.row(0).transpose();
+    const VecX expect = q0 + G * (T_des / G.squaredNorm());
+    EXPECT_LT((qdd - expect).norm(), 1e-9 * (1 + expect.norm()));
+    // WEIGHTED: torque row target T_des, force rows 0; with force weight 0 it is LSE.
+    opt.kind = SolverKind::kWeighted;
+    opt.force_weight = 0.0;
+    VecX qw;
+    solve_ik(opt, f.ws, f.xdd, lo, hi, qw, rep, T_des);
+    EXPECT_LT((qw - qdd).norm(), 1e-9 * (1 + qdd.norm()));
+    if (n >= 5) {  // enough redundancy to meet [T_des, 0, 0] exactly
+      opt.force_weight = 0.3;
+      solve_ik(opt, f.ws, f.xdd, lo, hi, qw, rep, T_des);
+      if (!rep.reaction_damped) {
+        const Vector3d R = f.ws.R_map * qw + f.ws.r_bias;
+        EXPECT_LT((R - Vector3d(T_des, 0.0, 0.0)).norm(), 1e-8) << R.transpose();
+      }
+    }
+  }
+}
+
+/// LSEI with T_des, n = 3: the feasible reactions on the task line q0 + z N
+/// within the box form the interval T([zlo, zhi]); the solver must return the
+/// one closest to T_des (T_des itself when feasible), computed here by hand.
+TEST(Solver, LseiReturnsTheFeasibleReactionClosestToTheDesiredOne) {
+  std::mt19937 rng(55);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  int inside = 0, clipped = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    Fixture f = random_case(3, rng);
+    const TaskLine L = task_line_in_box(f, rng);
+    if (!L.feasible || L.zlo > L.zhi) continue;
+    const double a = f.ws.R_map.row(0).dot(L.N), b = f.ws.R_map.row(0).dot(L.q0) + f.ws.r_bias[0];
+    const double T_lo = std::min(a * L.zlo + b, a * L.zhi + b), T_hi = std::max(a * L.zlo + b, a * L.zhi + b);
+    const double T_des = T_lo + (T_hi - T_lo) * (3.0 * U(rng) - 1.0);  // a third inside, two thirds outside
+    VecX qdd;
+    SolverReport rep;
+    SolverOptions opt;
+    opt.kind = SolverKind::kLSEI;
+    ASSERT_EQ(solve_ik(opt, f.ws, f.xdd, L.lo, L.hi, qdd, rep, T_des), SolveStatus::kOk);
+    const double T_expect = std::clamp(T_des, T_lo, T_hi);
+    const double T = f.ws.R_map.row(0).dot(qdd) + f.ws.r_bias[0];
+    EXPECT_NEAR(T, T_expect, 1e-7 * (1 + std::abs(T_expect)));
+    const Eigen::Vector3d expect = L.q0 + ((T_expect - b) / a) * L.N;
+    EXPECT_LT((qdd - expect).norm(), 1e-7 * (1 + expect.norm()));
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_GE(qdd[i], L.lo[i] - 1e-9);
+      EXPECT_LE(qdd[i], L.hi[i] + 1e-9);
+    }
+    EXPECT_LT((f.ws.J_star * qdd + f.ws.b_star - f.xdd).norm(), 1e-8);
+    EXPECT_EQ(rep.reaction_raised, T_des < T_lo || T_des > T_hi);
+    (T_des < T_lo || T_des > T_hi ? clipped : inside)++;
+  }
+  EXPECT_GT(inside, 20);
+  EXPECT_GT(clipped, 40);
+}
+
+TEST(Solver, RecoveryTorqueIsTheDampedLawSaturatedAtTheLimit) {
+  AttitudeRecovery rec;  // defaults: k_omega = 4 1/s, k_theta = 4 1/s^2, max 1 N m
+  bool sat = true;
+  EXPECT_DOUBLE_EQ(recovery_torque(rec, 4.0, 0.05, 0.01, sat), -4.0 * (4.0 * 0.05 + 4.0 * 0.01));
+  EXPECT_FALSE(sat);
+  EXPECT_DOUBLE_EQ(recovery_torque(rec, 4.0, -0.5, 0.0, sat), 1.0);
+  EXPECT_TRUE(sat);
+  EXPECT_DOUBLE_EQ(recovery_torque(rec, 4.0, 0.5, 0.0, sat), -1.0);
+  EXPECT_TRUE(sat);
+  EXPECT_EQ(recovery_torque(rec, 4.0, 0.0, 0.0, sat), 0.0);
+  EXPECT_FALSE(sat);
 }
 
 INSTANTIATE_TEST_SUITE_P(LinkCounts, SolverTest, ::testing::Values(3, 4, 6, 12));

@@ -156,5 +156,31 @@ TEST(Validation, DefaultsApplyOnlyWhenAbsent) {
   EXPECT_DOUBLE_EQ(c.capture.hold, 0.0);  // explicit zero stays zero
 }
 
+TEST(Validation, AttitudeRecoveryFieldsAndSolver) {
+  v1::Scenario s = paper();
+  s.mutable_solver()->mutable_attitude_recovery();  // present with defaults: valid for LSE
+  EXPECT_EQ(errors_of(s), "");
+  EXPECT_TRUE(io::to_core(s).solver.recovery.enabled);
+  EXPECT_FALSE(io::to_core(paper()).solver.recovery.enabled);  // absent: off
+  s.mutable_solver()->set_kind(v1::Solver::LS);
+  EXPECT_TRUE(rejects(s, "solver.attitude_recovery", "not applicable to LS"));
+  s = paper();
+  auto* rec = s.mutable_solver()->mutable_attitude_recovery();
+  rec->set_k_omega(0.0);
+  rec->set_k_theta(-1.0);
+  rec->set_max_torque(0.0);
+  EXPECT_TRUE(rejects(s, "solver.attitude_recovery.k_omega", "must be > 0"));
+  EXPECT_TRUE(rejects(s, "solver.attitude_recovery.k_theta", "must be >= 0"));
+  EXPECT_TRUE(rejects(s, "solver.attitude_recovery.max_torque", "must be > 0"));
+  rec->set_k_omega(2.0);
+  rec->set_k_theta(1.0);
+  rec->set_max_torque(0.5);
+  EXPECT_EQ(errors_of(s), "");
+  const Scenario c = io::to_core(s);
+  EXPECT_EQ(c.solver.recovery.k_omega, 2.0);
+  EXPECT_EQ(c.solver.recovery.k_theta, 1.0);
+  EXPECT_EQ(c.solver.recovery.max_torque, 0.5);
+}
+
 }  // namespace
 }  // namespace capture
