@@ -156,6 +156,8 @@ std::vector<FieldError> validate(const v1::Scenario& s) {
     if (sol.kind() == v1::Solver::LS)
       c.add("solver.attitude_recovery", "not applicable to LS (it has no null-space term to steer the reaction): "
                                         "use LSE, LSEI or WEIGHTED");
+    if (sol.kind() == v1::Solver::WEIGHTED && sol.has_torque_weight() && sol.torque_weight() == 0)
+      c.add("solver.attitude_recovery", "needs a non-zero solver.torque_weight with WEIGHTED (the torque row carries T_d)");
     if (rec.has_k_omega()) c.positive("solver.attitude_recovery.k_omega", rec.k_omega());
     if (rec.has_k_theta()) c.non_negative("solver.attitude_recovery.k_theta", rec.k_theta());
     if (rec.has_max_torque()) c.positive("solver.attitude_recovery.max_torque", rec.max_torque());

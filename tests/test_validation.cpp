@@ -164,6 +164,9 @@ TEST(Validation, AttitudeRecoveryFieldsAndSolver) {
   EXPECT_FALSE(io::to_core(paper()).solver.recovery.enabled);  // absent: off
   s.mutable_solver()->set_kind(v1::Solver::LS);
   EXPECT_TRUE(rejects(s, "solver.attitude_recovery", "not applicable to LS"));
+  s.mutable_solver()->set_kind(v1::Solver::WEIGHTED);
+  s.mutable_solver()->set_torque_weight(0.0);
+  EXPECT_TRUE(rejects(s, "solver.attitude_recovery", "non-zero solver.torque_weight"));
   s = paper();
   auto* rec = s.mutable_solver()->mutable_attitude_recovery();
   rec->set_k_omega(0.0);
