@@ -166,10 +166,15 @@ TEST(PaperCases, SingularApproachFollowsThePolicy) {
 // ------------------------------------------------------------ issue 13 item 6: attitude recovery
 
 /// Summary plus the base rate at every row (T = 0 must keep it constant).
+/// Also the joint travel by the trapezoid over the rows (10 ms), independent
+/// of the simulator's per-step sum.
 struct RateSink : SimulationSink {
-  double max_rate_change = 0.0, rate0 = kInf;
+  double max_rate_change = 0.0, rate0 = kInf, travel = 0.0, t_prev = 0.0, abs_dq_prev = 0.0;
   void on_sample(const Sample& s) override {
     if (!std::isfinite(rate0)) rate0 = s.base_velocity[2];
+    else travel += 0.5 * (s.t - t_prev) * (abs_dq_prev + s.dq.lpNorm<1>());
+    t_prev = s.t;
+    abs_dq_prev = s.dq.lpNorm<1>();
     max_rate_change = std::max(max_rate_change, std::abs(s.base_velocity[2] - rate0));
   }
 };
@@ -213,6 +218,8 @@ TEST(PaperCases, AttitudeRecoveryStopsAnInitialBaseSpin) {
   EXPECT_FALSE(has_event(on_s, EventKind::kRecoveryLimitedEnter));
   EXPECT_FALSE(has_event(on_s, EventKind::kRecoverySaturatedEnter));
   EXPECT_GT(on_s.joint_travel, off_s.joint_travel + 0.1);
+  EXPECT_NEAR(on_s.joint_travel, a.travel, 1e-3 * a.travel);
+  EXPECT_NEAR(off_s.joint_travel, b.travel, 1e-3 * b.travel);
   // Digital control (T_d computed at the sample, torque held): same result.
   Scenario dig = sc;
   dig.sim.control_rate = 100.0;
