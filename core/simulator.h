@@ -99,6 +99,8 @@ class Simulator {
     Vector3d reaction = Vector3d::Zero();
     SolverReport report;
     SolveStatus status = SolveStatus::kOk;
+    double T_des = 0.0;               ///< [N m] attitude recovery target given to the solver (0: off)
+    bool recovery_saturated = false;  ///< |T_des| clipped at solver.recovery.max_torque
   };
   /// Dry run (issue 13 item 5): the same machinery flying a given plan,
   /// without the fit search, stopping at the first raised-reaction stage.
@@ -116,6 +118,7 @@ class Simulator {
   void finish(Outcome o, double t);
   void fill_sample(double t, const Stage& st);
   void update_flags(double t, const SolverReport& r);
+  void update_recovery(double t);
 
   Scenario sc_;
   Workspace ws_;
@@ -134,6 +137,8 @@ class Simulator {
   Vector2d target_velocity_ = Vector2d::Zero();  ///< [m/s] constant, cached (no trig per stage)
   Vector2d target_position(double t) const { return sc_.target.position0_world + t * target_velocity_; }
   SolverReport flags_;
+  bool recovery_limited_ = false, recovery_saturated_ = false;  ///< event edges (issue 13 item 6)
+  double abs_qd_sum_prev_ = 0.0;  ///< [rad/s] sum_i |qd_i| at the previous step (joint_travel)
   std::size_t events_sent_ = 0;
   bool dry_run_ = false;             ///< issue 13 item 5: a plan's dry run (no search, stops when raised)
   std::int64_t raised_stages_ = 0;   ///< stages in which LSEI reported that the bounds forbid T = 0
