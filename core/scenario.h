@@ -22,6 +22,16 @@ struct CaptureOptions {
   double hold = 1.0;                  ///< [s] tracking after capture, then the run ends
   double path_kp = 25.0;              ///< [1/s^2] parametric: feedback around the planned path
   double path_kd = 10.0;              ///< [1/s]
+  /// [s] FREE_SHAPE start blend (issue 13 item 3), 0: off. For t < start_blend
+  /// the PD tracks a reference that moves from the end-effector's start x0 to
+  /// the target by a quintic smoothstep sigma(t / start_blend), with its
+  /// acceleration fed forward; from start_blend on, the plain law.
+  double start_blend = 0.0;
+  /// [m/s^2] FREE_SHAPE bound on |xdd_cmd| (issue 13 item 4), 0: off. Larger
+  /// commands are scaled down keeping their direction; when set, a target that
+  /// cannot enter the free-floating workspace before the run ends fails the
+  /// run "unreachable" (docs/solvers.md).
+  double max_ee_acceleration = 0.0;
 };
 
 struct SimOptions {

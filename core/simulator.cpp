@@ -1,5 +1,6 @@
 #include "core/simulator.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -58,6 +59,7 @@ Simulator::Simulator(Scenario scenario) : sc_(std::move(scenario)) {
   compute_dynamics(m, ws_);
   const Momentum mom = momentum(ws_);
   theta0_ = in.base_pose[2];
+  r_ee0_world_ = ws_.r_ee_world;
   p0_ = mom.linear;
   L0_ = mom.angular_world;
 
@@ -130,6 +132,21 @@ Vector2d Simulator::controller(double t) const {
     const PathSample ref = evaluate(plan_, t);
     return ref.a + sc_.capture.path_kp * (ref.x - x) + sc_.capture.path_kd * (ref.v - v);
   }
+  const double Tb = sc_.capture.start_blend;
+  if (Tb > 0.0 && t < Tb) {
+    // Start blend (issue 13 item 3): the PD tracks r(t) = x0 + sigma(u) (p_T(t) - x0), u = t / Tb, with the
+    // quintic smoothstep sigma = 10u^3 - 15u^4 + 6u^5 (sigma' = sigma'' = 0 at u = 0 and 1) and r_ddot fed
+    // forward. At rest at t = 0 the command is 0; at u = 1 r = p_T, r_dot = v_T, r_ddot = 0: the plain law.
+    const double u = t / Tb;
+    const double sig = u * u * u * (10.0 + u * (-15.0 + 6.0 * u));
+    const double dsig = 30.0 * u * u * (1.0 - u) * (1.0 - u) / Tb;
+    const double ddsig = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / (Tb * Tb);
+    const Vector2d D = target_position(t) - r_ee0_world_;
+    const Vector2d r = r_ee0_world_ + sig * D;
+    const Vector2d r_dot = dsig * D + sig * target_velocity_;
+    const Vector2d r_ddot = ddsig * D + 2.0 * dsig * target_velocity_;
+    return r_ddot - sc_.capture.kp * (x - r) - sc_.capture.kd * (v - r_dot);
+  }
   // Free-shape law (paper Eq. 8 with the target's acceleration, zero here).
   return -sc_.capture.kp * (x - target_position(t)) - sc_.capture.kd * (v - target_velocity_);
 }
@@ -142,7 +159,13 @@ bool Simulator::rhs(double t, const VecS& y, VecS& ydot, Stage& st, bool control
   compute_dynamics(m, ws_);
   if (control) {
     generalized_jacobian(m, ws_);
-    const Vector2d xdd = controller(t);
+    Vector2d xdd = controller(t);
+    if (sc_.capture.max_ee_acceleration > 0.0 && !parametric_) {
+      // Issue 13 item 4: a norm bound, the direction kept (a command within the bound passes bit for bit).
+      st.xdd_asked = xdd.norm();
+      st.ee_limited = st.xdd_asked > sc_.capture.max_ee_acceleration;
+      if (st.ee_limited) xdd *= sc_.capture.max_ee_acceleration / st.xdd_asked;
+    }
     if (sc_.solver.kind == SolverKind::kLSEI)
       acceleration_bounds(m, pos_.tail(n_), vel_.tail(n_), h_ctrl_, lo_, hi_);
     st.status = solve_ik(sc_.solver, ws_, xdd, lo_, hi_, st.qdd_cmd, st.report);
@@ -182,6 +205,57 @@ void Simulator::update_flags(double t, const SolverReport& r) {
        "LSEI acceleration bounds active");
   edge(r.reaction_raised, flags_.reaction_raised, EventKind::kReactionRaised, EventKind::kReactionRestored,
        std::abs(row_.reaction[0]), "LSEI: bounds forbid zero reaction; value = |T| [N m]");
+}
+
+// Issue 13 item 4: with the target's constant velocity and the CoM's (zero external force), the distance d(t')
+// from the workspace centre C + R(theta_b) w0_base to the target is convex in t'; the target can enter the
+// annulus [r_min, r_max] during [t, duration] iff min d <= r_max and max d >= r_min over that interval
+// (intermediate values). theta_b is taken as the current base angle (reactionless: constant).
+namespace {
+/// Issue 13 item 4: the end-effector is "at the edge" of the annulus within this fraction of r_max.
+constexpr double kUnreachableMargin = 0.02;
+}  // namespace
+
+bool Simulator::target_unreachable(double t, char* reason, std::size_t size) const {
+  const Model& m = sc_.model;
+  const VirtualWorkspace vw = virtual_workspace(m);
+  const double ct = std::cos(y_[2]), st = std::sin(y_[2]);
+  const Vector2d w0(ct * vw.w0_base.x() - st * vw.w0_base.y(), st * vw.w0_base.x() + ct * vw.w0_base.y());
+  const Vector2d rel = target_position(t) - (system_com(m, ws_) + w0);  // [m] target from the centre
+  const Vector2d rel_v = target_velocity_ - p0_ / m.total_mass();        // [m/s]
+  const double horizon = std::max(0.0, sc_.sim.duration - t);           // [s]
+  const double vv = rel_v.squaredNorm();
+  const double t_min = vv > 0.0 ? std::clamp(-rel.dot(rel_v) / vv, 0.0, horizon) : 0.0;
+  const double d_now = rel.norm(), d_min = (rel + t_min * rel_v).norm(), d_end = (rel + horizon * rel_v).norm();
+  const double d_max = std::max(d_now, d_end);
+  if (d_min > vw.r_max) {
+    std::snprintf(reason, size,
+                  "unreachable: the target stays outside the free-floating workspace until the run ends (distance "
+                  "%.4g m now, at least %.4g m; reach %.4g..%.4g m)",
+                  d_now, d_min, vw.r_min, vw.r_max);
+    return true;
+  }
+  // The target is outside the annulus now and the end-effector has reached its edge (within the margin, or J*
+  // damped): the PD would stretch the arm into the singularity at speed.
+  const double d_ee = (ws_.r_ee_world - (system_com(m, ws_) + w0)).norm();
+  const double margin = kUnreachableMargin * vw.r_max;
+  const bool outside = d_now > vw.r_max || d_now < vw.r_min;
+  const bool at_edge = d_ee >= vw.r_max - margin || (vw.r_min > 0.0 && d_ee <= vw.r_min + margin) || flags_.task_damped;
+  if (outside && at_edge) {
+    std::snprintf(reason, size,
+                  "unreachable: the target is outside the free-floating workspace (distance %.4g m; reach %.4g..%.4g m) "
+                  "and the end-effector is at its edge (%.4g m)",
+                  d_now, vw.r_min, vw.r_max, d_ee);
+    return true;
+  }
+  if (d_max < vw.r_min) {
+    std::snprintf(reason, size,
+                  "unreachable: the target stays inside the free-floating workspace's inner hole until the run ends "
+                  "(distance %.4g m now, at most %.4g m; reach %.4g..%.4g m)",
+                  d_now, d_max, vw.r_min, vw.r_max);
+    return true;
+  }
+  return false;
 }
 
 void Simulator::fill_sample(double t, const Stage& st) {
@@ -244,6 +318,17 @@ bool Simulator::step(SimulationSink& sink) {
     summary_.min_task_sigma = std::min(summary_.min_task_sigma, row_.report.task_sigma);
     if (sc_.solver.kind != SolverKind::kLS)
       summary_.min_reaction_sigma = std::min(summary_.min_reaction_sigma, row_.report.reaction_sigma_relative);
+    if (row_.ee_limited != ee_limited_)
+      record_event(row_.ee_limited ? EventKind::kEeAccelerationLimited : EventKind::kEeAccelerationUnlimited, t,
+                   row_.xdd_asked, row_.ee_limited ? "|xdd_cmd| scaled to capture.max_ee_acceleration; value = |xdd| asked [m/s^2]" : "");
+    ee_limited_ = row_.ee_limited;
+    char why[200];
+    if (sc_.capture.max_ee_acceleration > 0.0 && !parametric_ && !summary_.captured &&
+        target_unreachable(t, why, sizeof why)) {
+      fail(t, why);
+      flush_events(sink);
+      return false;
+    }
   }
 
   fill_sample(t, row_);

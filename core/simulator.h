@@ -95,6 +95,8 @@ class Simulator {
     Vector3d reaction = Vector3d::Zero();
     SolverReport report;
     SolveStatus status = SolveStatus::kOk;
+    bool ee_limited = false;  ///< issue 13 item 4: |xdd_cmd| was scaled down to the bound
+    double xdd_asked = 0.0;   ///< [m/s^2] |xdd_cmd| before the bound
   };
   bool rhs(double t, const VecS& y, VecS& ydot, Stage& st, bool control);
   Vector2d controller(double t) const;
@@ -104,6 +106,7 @@ class Simulator {
   void finish(Outcome o, double t);
   void fill_sample(double t, const Stage& st);
   void update_flags(double t, const SolverReport& r);
+  bool target_unreachable(double t, char* reason, std::size_t size) const;
 
   Scenario sc_;
   Workspace ws_;
@@ -122,6 +125,8 @@ class Simulator {
   Vector2d target_velocity_ = Vector2d::Zero();  ///< [m/s] constant, cached (no trig per stage)
   Vector2d target_position(double t) const { return sc_.target.position0_world + t * target_velocity_; }
   SolverReport flags_;
+  Vector2d r_ee0_world_ = Vector2d::Zero();  ///< [m] end-effector at t = 0 (start blend, issue 13 item 3)
+  bool ee_limited_ = false;                  ///< the last control step's bound state (issue 13 item 4)
   std::size_t events_sent_ = 0;
   Summary summary_;
 };

@@ -18,6 +18,8 @@ const char* to_string(EventKind k) {
     case EventKind::kCaptured: return "captured";
     case EventKind::kFailed: return "failed";
     case EventKind::kCancelled: return "cancelled";
+    case EventKind::kEeAccelerationLimited: return "ee_acceleration_limited";
+    case EventKind::kEeAccelerationUnlimited: return "ee_acceleration_unlimited";
   }
   return "?";
 }

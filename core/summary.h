@@ -24,6 +24,8 @@ enum class EventKind {
   kCaptured,                 ///< value: capture time [s]
   kFailed,                   ///< the run ends FAILED (detail: reason)
   kCancelled,
+  kEeAccelerationLimited,    ///< issue 13 item 4: |xdd_cmd| scaled to capture.max_ee_acceleration (value: |xdd| asked [m/s^2])
+  kEeAccelerationUnlimited,
 };
 
 const char* to_string(EventKind k);

@@ -325,6 +325,8 @@ Scenario to_core(const v1::Scenario& s) {
   if (cap.has_hold()) c.capture.hold = cap.hold();
   if (cap.has_path_kp()) c.capture.path_kp = cap.path_kp();
   if (cap.has_path_kd()) c.capture.path_kd = cap.path_kd();
+  if (cap.has_start_blend()) c.capture.start_blend = cap.start_blend();
+  if (cap.has_max_ee_acceleration()) c.capture.max_ee_acceleration = cap.max_ee_acceleration();
 
   const auto& sol = s.solver();
   c.solver.kind = static_cast<SolverKind>(std::max(0, sol.kind() - 1));

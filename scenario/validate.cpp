@@ -130,6 +130,20 @@ std::vector<FieldError> validate(const v1::Scenario& s) {
   if (cap.has_hold()) c.non_negative("capture.hold", cap.hold());
   if (cap.has_path_kp()) c.non_negative("capture.path_kp", cap.path_kp());
   if (cap.has_path_kd()) c.non_negative("capture.path_kd", cap.path_kd());
+  // Issue 13 items 3 and 4: >= 0, and a non-zero value only for FREE_SHAPE. True if the value passed.
+  auto free_shape_option = [&](const std::string& f, double v, const char* why) {
+    const std::size_t before = c.errors.size();
+    c.non_negative(f, v);
+    if (c.errors.size() == before && v > 0 && cap.method() == v1::Capture::PARAMETRIC)
+      c.add(f, std::string("applies to FREE_SHAPE only (") + why + "), got " + num(v));
+    return c.errors.size() == before;
+  };
+  if (cap.has_start_blend() &&
+      free_shape_option("capture.start_blend", cap.start_blend(), "the PARAMETRIC profile already starts at sdd = 0") &&
+      std::isfinite(s.sim().duration()) && cap.start_blend() > s.sim().duration())
+    c.add("capture.start_blend", "must be <= sim.duration (" + num(s.sim().duration()) + " s), got " + num(cap.start_blend()));
+  if (cap.has_max_ee_acceleration())
+    free_shape_option("capture.max_ee_acceleration", cap.max_ee_acceleration(), "the PARAMETRIC planner checks the reach");
 
   // solver
   const auto& sol = s.solver();

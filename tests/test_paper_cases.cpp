@@ -163,5 +163,151 @@ TEST(PaperCases, SingularApproachFollowsThePolicy) {
   EXPECT_TRUE(singular_event);
 }
 
+// Issue 13 items 3 and 4: every state, and the end-effector acceleration by finite differences of the
+// integrated end-effector velocity (independent of the controller's own numbers).
+struct StateSink : SimulationSink {
+  std::vector<Sample> states;
+  std::string csv, line;
+  void on_state(const Sample& s) override { states.push_back(s); }
+  void on_sample(const Sample& s) override {
+    io::append_csv_row(line, s);
+    csv += line + "\n";
+    line.clear();
+  }
+  /// [m/s^2] |v_ee(k+1) - v_ee(k)| / dt.
+  std::vector<double> ee_acceleration(double dt) const {
+    std::vector<double> a;
+    for (std::size_t k = 0; k + 1 < states.size(); ++k)
+      a.push_back((states[k + 1].ee_velocity - states[k].ee_velocity).norm() / dt);
+    return a;
+  }
+};
+
+/// [m/s^2] the plain free-shape command at t = 0, at rest: |-kp (x0 - p_T0) + kd v_T|.
+double plain_command_at_start(const Scenario& sc, const Sample& s0) {
+  return (-sc.capture.kp * (s0.ee_position - s0.target_position) + sc.capture.kd * s0.target_velocity).norm();
+}
+
+/// Runs sc and expects FAILED with a reason containing phrase.
+void expect_failure(const Scenario& sc, const std::string& phrase) {
+  Simulator sim(sc);
+  SimulationSink none;
+  const Summary& s = sim.run(none);
+  EXPECT_EQ(s.outcome, Outcome::kFailed);
+  EXPECT_NE(std::string(s.failure.data()).find(phrase), std::string::npos) << s.failure.data();
+}
+
+TEST(StartBlend, BoundedLseiCapturesWithTheBlendAndFailsAtTheFirstStepWithout) {
+  const Scenario sc = load("blend_t2_0deg_free_shape_lsei_1radps2");
+  ASSERT_EQ(sc.capture.start_blend, 2.5);
+  for (const LinkParams& L : sc.model.links) ASSERT_EQ(L.limits.qdd_max, 1.0);
+  Simulator sim(sc);
+  StateSink sink;
+  const Summary& s = sim.run(sink);
+  EXPECT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
+  ASSERT_TRUE(s.captured);
+  EXPECT_LT(s.capture_time, 3.0);  // the plain law (unbounded) captures at 2.49 s
+  EXPECT_LT(s.max_abs_reaction_torque, 1e-6);
+  for (const Sample& x : sink.states)
+    for (int i = 0; i < x.ddq.size(); ++i) ASSERT_LE(std::abs(x.ddq[i]), 1.0 + 1e-9) << "t = " << x.t << " joint " << i;
+  const std::vector<double> a = sink.ee_acceleration(sc.sim.dt);
+  ASSERT_GT(a.size(), 100u);
+  // Starts at ~0 (the plain law: 4.7 m/s^2 on this case) and never jumps.
+  const double step = plain_command_at_start(sc, sink.states.front());
+  EXPECT_GT(step, 4.0);
+  EXPECT_LT(a.front(), 1e-3 * step);
+  double jump = 0.0;
+  for (std::size_t k = 0; k + 1 < a.size(); ++k) jump = std::max(jump, std::abs(a[k + 1] - a[k]));
+  EXPECT_LT(jump, 0.01);
+
+  Scenario off = sc;
+  off.capture.start_blend = 0.0;
+  expect_failure(off, "meets the task at t = 0 s");
+}
+
+TEST(StartBlend, WithoutItTheFirstStepIsThePlainCommand) {
+  // The step the blend removes, checked against the closed form (unbounded LSE: the task is exact).
+  Scenario sc = load("paper_t2_0deg_free_shape_lse");
+  sc.sim.duration = 0.01;
+  Simulator sim(sc);
+  StateSink sink;
+  sim.run(sink);
+  const std::vector<double> a = sink.ee_acceleration(sc.sim.dt);
+  ASSERT_FALSE(a.empty());
+  EXPECT_NEAR(a.front(), plain_command_at_start(sc, sink.states.front()), 0.01 * a.front());
+}
+
+TEST(EeAccelerationBound, FarLineEndsUnreachableInsteadOfNonFinite) {
+  Scenario sc = load("unreachable_far_line_free_shape_lse");
+  ASSERT_EQ(sc.capture.max_ee_acceleration, 2.0);
+  sc.sim.duration = 2.0;
+  {
+    Simulator sim(sc);
+    StateSink sink;
+    const Summary& s = sim.run(sink);
+    EXPECT_EQ(s.outcome, Outcome::kFailed);
+    const std::string why = s.failure.data();
+    EXPECT_EQ(why.rfind("unreachable: the target stays outside", 0), 0u) << why;
+    EXPECT_NE(why.find("reach 0..2.654 m"), std::string::npos) << why;
+    EXPECT_EQ(sink.csv.find("nan"), std::string::npos);
+  }
+  // Today (no bound, no detection) the arm is driven into the singularity: a non-finite state.
+  sc.capture.max_ee_acceleration = 0.0;
+  expect_failure(sc, "non-finite");
+}
+
+TEST(EeAccelerationBound, ApproachingFarTargetStopsAtTheWorkspaceEdge) {
+  // The target comes from 4 m away: reachable later, but the PD stretches the arm to the edge first.
+  Scenario sc = load("paper_t2_0deg_free_shape_lse");
+  sc.target.position0_world = {-4.0, 1.0};
+  sc.target.speed = 0.2;
+  sc.sim.duration = 40.0;
+  sc.capture.max_ee_acceleration = 1.0;
+  {
+    Simulator sim(sc);
+    StateSink sink;
+    const Summary& s = sim.run(sink);
+    EXPECT_EQ(s.outcome, Outcome::kFailed);
+    const std::string why = s.failure.data();
+    EXPECT_EQ(why.rfind("unreachable: the target is outside", 0), 0u) << why;
+    EXPECT_NE(why.find("at its edge"), std::string::npos) << why;
+    for (const Sample& x : sink.states) ASSERT_TRUE(x.q.allFinite() && x.ee_position.allFinite()) << x.t;
+    EXPECT_GT(s.final_time, 1.0);
+  }
+  sc.capture.max_ee_acceleration = 0.0;
+  expect_failure(sc, "non-finite");
+}
+
+TEST(EeAccelerationBound, ActiveBoundScalesTheCommandAndInactiveIsBitIdentical) {
+  const Scenario sc = load("paper_t2_0deg_free_shape_lse");
+  Simulator plain(sc);
+  StateSink a;
+  const Summary sa = plain.run(a);
+  Scenario loose = sc;
+  loose.capture.max_ee_acceleration = 10.0;  // above the 4.7 m/s^2 peak
+  Simulator sim_loose(loose);
+  StateSink b;
+  const Summary sb = sim_loose.run(b);
+  EXPECT_EQ(a.csv, b.csv);
+  EXPECT_EQ(sa.events.size(), sb.events.size());
+  EXPECT_EQ(sa.capture_time, sb.capture_time);
+  EXPECT_EQ(sa.max_abs_reaction_torque, sb.max_abs_reaction_torque);
+
+  Scenario tight = sc;
+  tight.capture.max_ee_acceleration = 2.0;
+  Simulator sim_tight(tight);
+  StateSink c;
+  const Summary& s = sim_tight.run(c);
+  EXPECT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
+  EXPECT_TRUE(s.captured);
+  double peak = 0.0;
+  for (double x : c.ee_acceleration(tight.sim.dt)) peak = std::max(peak, x);
+  EXPECT_LE(peak, 2.0 + 1e-6);
+  EXPECT_GT(peak, 1.99);
+  ASSERT_FALSE(s.events.empty());
+  EXPECT_EQ(s.events.front().kind, EventKind::kEeAccelerationLimited);
+  EXPECT_NEAR(s.events.front().value, plain_command_at_start(sc, c.states.front()), 1e-9);
+}
+
 }  // namespace
 }  // namespace capture

@@ -156,5 +156,26 @@ TEST(Validation, DefaultsApplyOnlyWhenAbsent) {
   EXPECT_DOUBLE_EQ(c.capture.hold, 0.0);  // explicit zero stays zero
 }
 
+// Issue 13 items 3 and 4: free-shape only, >= 0, start_blend within the run.
+TEST(Validation, StartBlendAndEeAccelerationBound) {
+  v1::Scenario s = paper();  // PARAMETRIC
+  s.mutable_capture()->set_start_blend(1.0);
+  EXPECT_TRUE(rejects(s, "capture.start_blend", "applies to FREE_SHAPE only"));
+  s.mutable_capture()->set_max_ee_acceleration(2.0);
+  EXPECT_TRUE(rejects(s, "capture.max_ee_acceleration", "applies to FREE_SHAPE only"));
+  s.mutable_capture()->set_method(v1::Capture::FREE_SHAPE);
+  EXPECT_EQ(errors_of(s), "");
+  s.mutable_capture()->set_start_blend(-0.5);
+  EXPECT_TRUE(rejects(s, "capture.start_blend", "must be >= 0"));
+  s.mutable_capture()->set_start_blend(s.sim().duration() + 1.0);
+  EXPECT_TRUE(rejects(s, "capture.start_blend", "must be <= sim.duration"));
+  s.mutable_capture()->set_max_ee_acceleration(-1.0);
+  EXPECT_TRUE(rejects(s, "capture.max_ee_acceleration", "must be >= 0"));
+  s = paper();  // 0 is "off" and valid for either method
+  s.mutable_capture()->set_start_blend(0.0);
+  s.mutable_capture()->set_max_ee_acceleration(0.0);
+  EXPECT_EQ(errors_of(s), "");
+}
+
 }  // namespace
 }  // namespace capture
