@@ -235,17 +235,18 @@ bool Simulator::target_unreachable(double t, char* reason, std::size_t size) con
                   d_now, d_min, vw.r_min, vw.r_max);
     return true;
   }
-  // The target is outside the annulus now and the end-effector has reached its edge (within the margin, or J*
-  // damped): the PD would stretch the arm into the singularity at speed.
+  // The target is outside the annulus now and the arm has met a limit chasing it: the end-effector at the
+  // annulus' edge (within the margin), J* damped, or (R P) damped. The PD would drive it on into the singularity.
   const double d_ee = (ws_.r_ee_world - (system_com(m, ws_) + w0)).norm();
   const double margin = kUnreachableMargin * vw.r_max;
-  const bool outside = d_now > vw.r_max || d_now < vw.r_min;
-  const bool at_edge = d_ee >= vw.r_max - margin || (vw.r_min > 0.0 && d_ee <= vw.r_min + margin) || flags_.task_damped;
-  if (outside && at_edge) {
+  const char* limit = d_ee >= vw.r_max - margin || (vw.r_min > 0.0 && d_ee <= vw.r_min + margin) ? "at the workspace edge"
+                      : flags_.task_damped                                                      ? "J* singular"
+                      : flags_.reaction_damped ? "at an algorithmic singularity" : nullptr;
+  if ((d_now > vw.r_max || d_now < vw.r_min) && limit) {
     std::snprintf(reason, size,
                   "unreachable: the target is outside the free-floating workspace (distance %.4g m; reach %.4g..%.4g m) "
-                  "and the end-effector is at its edge (%.4g m)",
-                  d_now, vw.r_min, vw.r_max, d_ee);
+                  "and the arm is %s chasing it (end-effector %.4g m from the centre)",
+                  d_now, vw.r_min, vw.r_max, limit, d_ee);
     return true;
   }
   if (d_max < vw.r_min) {

@@ -48,6 +48,11 @@ TEST(NoAllocation, ActiveBoundsAndDigitalControlAllocateNothing) {
   Scenario sc = paper_case(0, CaptureMethod::kFreeShape, SolverKind::kLSEI);
   for (auto& L : sc.model.links) L.limits.qdd_max = 0.05, L.limits.qdd_min = -0.05;
   EXPECT_EQ(allocations_over_steps(sc, 500), 0);
+  // Issue 13 items 3-4: the start blend, the active acceleration bound and the reach check.
+  Scenario blend = paper_case(0, CaptureMethod::kFreeShape, SolverKind::kLSE);
+  blend.capture.start_blend = 2.5;
+  blend.capture.max_ee_acceleration = 0.5;
+  EXPECT_EQ(allocations_over_steps(blend, 500), 0);
   Scenario dig = paper_case(0, CaptureMethod::kParametric, SolverKind::kLSE);
   dig.sim.control_rate = 100;
   EXPECT_EQ(allocations_over_steps(dig, 500), 0);

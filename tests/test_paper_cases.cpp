@@ -256,26 +256,35 @@ TEST(EeAccelerationBound, FarLineEndsUnreachableInsteadOfNonFinite) {
   expect_failure(sc, "non-finite");
 }
 
-TEST(EeAccelerationBound, ApproachingFarTargetStopsAtTheWorkspaceEdge) {
-  // The target comes from 4 m away: reachable later, but the PD stretches the arm to the edge first.
-  Scenario sc = load("paper_t2_0deg_free_shape_lse");
-  sc.target.position0_world = {-4.0, 1.0};
-  sc.target.speed = 0.2;
-  sc.sim.duration = 40.0;
-  sc.capture.max_ee_acceleration = 1.0;
-  {
-    Simulator sim(sc);
-    StateSink sink;
-    const Summary& s = sim.run(sink);
-    EXPECT_EQ(s.outcome, Outcome::kFailed);
-    const std::string why = s.failure.data();
-    EXPECT_EQ(why.rfind("unreachable: the target is outside", 0), 0u) << why;
-    EXPECT_NE(why.find("at its edge"), std::string::npos) << why;
-    for (const Sample& x : sink.states) ASSERT_TRUE(x.q.allFinite() && x.ee_position.allFinite()) << x.t;
-    EXPECT_GT(s.final_time, 1.0);
+TEST(EeAccelerationBound, ApproachingFarTargetStopsAtTheFirstLimit) {
+  // The target comes from 4 m away: reachable later, but the PD stretches the arm first. LSE meets an
+  // algorithmic singularity (without the check: |T| ~ 1e5 N m, 5.7 rad of attitude, then non-finite at
+  // 0.76 s); LS reaches the workspace edge (without the check: J* singular, non-finite at 0.87 s).
+  for (const char* name : {"paper_t2_0deg_free_shape_lse", "paper_t2_0deg_free_shape_ls"}) {
+    SCOPED_TRACE(name);
+    Scenario sc = load(name);
+    sc.target.position0_world = {-4.0, 1.0};
+    sc.target.speed = 0.2;
+    sc.sim.duration = 40.0;
+    sc.capture.max_ee_acceleration = 1.0;
+    const bool ls = sc.solver.kind == SolverKind::kLS;
+    {
+      Simulator sim(sc);
+      StateSink sink;
+      const Summary& s = sim.run(sink);
+      EXPECT_EQ(s.outcome, Outcome::kFailed);
+      const std::string why = s.failure.data();
+      EXPECT_EQ(why.rfind("unreachable: the target is outside", 0), 0u) << why;
+      EXPECT_NE(why.find(ls ? "at the workspace edge chasing it" : "at an algorithmic singularity chasing it"),
+                std::string::npos)
+          << why;
+      for (const Sample& x : sink.states) ASSERT_TRUE(x.q.allFinite() && x.dq.allFinite()) << x.t;
+      EXPECT_GT(s.final_time, 1.0);
+      if (!ls) EXPECT_LT(s.base_attitude_drift, 1e-6);  // it ends as the singularity is entered, before the spin
+    }
+    sc.capture.max_ee_acceleration = 0.0;
+    expect_failure(sc, "non-finite");
   }
-  sc.capture.max_ee_acceleration = 0.0;
-  expect_failure(sc, "non-finite");
 }
 
 TEST(EeAccelerationBound, ActiveBoundScalesTheCommandAndInactiveIsBitIdentical) {
