@@ -101,6 +101,8 @@ class Simulator {
     SolveStatus status = SolveStatus::kOk;
     double T_des = 0.0;               ///< [N m] attitude recovery target given to the solver (0: off)
     bool recovery_saturated = false;  ///< |T_des| clipped at solver.recovery.max_torque
+    bool ee_limited = false;  ///< issue 13 item 4: |xdd_cmd| was scaled down to the bound
+    double xdd_asked = 0.0;   ///< [m/s^2] |xdd_cmd| before the bound
   };
   /// Dry run (issue 13 item 5): the same machinery flying a given plan,
   /// without the fit search, stopping at the first raised-reaction stage.
@@ -119,6 +121,7 @@ class Simulator {
   void fill_sample(double t, const Stage& st);
   void update_flags(double t, const SolverReport& r);
   void update_recovery(double t);
+  bool target_unreachable(double t, char* reason, std::size_t size) const;
 
   Scenario sc_;
   Workspace ws_;
@@ -139,6 +142,8 @@ class Simulator {
   SolverReport flags_;
   bool recovery_limited_ = false, recovery_saturated_ = false;  ///< event edges (issue 13 item 6)
   double abs_qd_sum_prev_ = 0.0;  ///< [rad/s] sum_i |qd_i| at the previous step (joint_travel)
+  Vector2d r_ee0_world_ = Vector2d::Zero();  ///< [m] end-effector at t = 0 (start blend, issue 13 item 3)
+  bool ee_limited_ = false;                  ///< the last control step's bound state (issue 13 item 4)
   std::size_t events_sent_ = 0;
   bool dry_run_ = false;             ///< issue 13 item 5: a plan's dry run (no search, stops when raised)
   std::int64_t raised_stages_ = 0;   ///< stages in which LSEI reported that the bounds forbid T = 0

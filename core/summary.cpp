@@ -23,6 +23,8 @@ const char* to_string(EventKind k) {
     case EventKind::kRecoveryLimitedLeave: return "recovery_limited_leave";
     case EventKind::kRecoverySaturatedEnter: return "recovery_saturated_enter";
     case EventKind::kRecoverySaturatedLeave: return "recovery_saturated_leave";
+    case EventKind::kEeAccelerationLimited: return "ee_acceleration_limited";
+    case EventKind::kEeAccelerationUnlimited: return "ee_acceleration_unlimited";
   }
   return "?";
 }

@@ -29,6 +29,8 @@ enum class EventKind {
   kRecoveryLimitedLeave,
   kRecoverySaturatedEnter,   ///< attitude recovery: |T_des| clipped (value: max_torque [N m])
   kRecoverySaturatedLeave,
+  kEeAccelerationLimited,    ///< issue 13 item 4: |xdd_cmd| scaled to capture.max_ee_acceleration (value: |xdd| asked [m/s^2])
+  kEeAccelerationUnlimited,
 };
 
 const char* to_string(EventKind k);
