@@ -314,6 +314,13 @@ int main(int argc, char** argv) {
   if (*val) {
     v1::Scenario sc;
     if (!load(file, sc)) return 1;
+    // The plan checks (parametric reachability, the LSEI plan search) run before the first step: a scenario
+    // whose run would end FAILED there is not valid either.
+    const Simulator sim(io::to_core(sc));
+    if (sim.finished()) {
+      std::cerr << file << ": plan: " << io::escape_control(sim.summary().failure.data()) << "\n";
+      return 1;
+    }
     std::printf("%s: valid\n", file.c_str());
     return 0;
   }

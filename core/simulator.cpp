@@ -133,9 +133,15 @@ bool has_limits(const Model& m) {
 /// same bits), so no tolerance on the bounds is needed. With lse_figures, the
 /// dry run uses LSE instead (no bounds) and returns its summary: the joint
 /// accelerations the plan needs.
-bool Simulator::plan_fits(const HalfCirclePlan& p, Summary* lse_figures) const {
+bool Simulator::plan_fits(const HalfCirclePlan& p, Summary* lse_figures) {
   Scenario sc = sc_;
   sc.sim.duration = std::min(p.t_capture, sc_.sim.duration);
+  const std::int64_t steps = std::llround(sc.sim.duration / sc.sim.dt) + 1;
+  if (!lse_figures && dry_steps_ + steps > sc_.sim.plan_search_max_steps) {
+    dry_steps_ = sc_.sim.plan_search_max_steps + 1;  // exhausted: fit_plan_to_bounds says so
+    return false;
+  }
+  dry_steps_ += steps;
   sc.capture.hold = p.t_capture + 1.0;  // an early capture does not end the dry run
   if (lse_figures) sc.solver.kind = SolverKind::kLSE;
   Simulator dry(std::move(sc), &p);
@@ -167,7 +173,9 @@ bool Simulator::fit_plan_to_bounds(const VirtualWorkspace& vw, const Vector2d& c
   };
   int tried = 1;
   double lo = 0.0, hi = -1.0;  // [m] later travel: the last that fails, the first that fits
-  for (int k = 1; k <= kFitMaxCandidates && old.t_capture + k * kFitGridStep <= sc_.sim.duration; ++k, ++tried) {
+  for (int k = 1; k <= kFitMaxCandidates && old.t_capture + k * kFitGridStep <= sc_.sim.duration &&
+                  dry_steps_ <= sc_.sim.plan_search_max_steps;
+       ++k, ++tried) {
     if (fits(k * step_m)) {
       hi = k * step_m;
       plan_ = cand;
@@ -176,6 +184,15 @@ bool Simulator::fit_plan_to_bounds(const VirtualWorkspace& vw, const Vector2d& c
     lo = k * step_m;
   }
   char buf[200];
+  if (hi < 0.0 && dry_steps_ > sc_.sim.plan_search_max_steps) {
+    std::snprintf(buf, sizeof buf,
+                  "the plan search stopped at its budget of %lld dry-run steps (%d plans dry-run, up to t = %.4g s) "
+                  "before a capture point fit the LSEI bounds",
+                  static_cast<long long>(sc_.sim.plan_search_max_steps), tried - 1,
+                  lo > 0.0 ? old.t_capture + lo / sc_.target.speed : old.t_capture);
+    fail(0.0, buf);
+    return false;
+  }
   if (hi < 0.0) {
     Summary need;
     plan_fits(old, &need);

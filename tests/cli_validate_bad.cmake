@@ -18,3 +18,17 @@ execute_process(COMMAND ${SIM} validate ${WORK}/missing.json RESULT_VARIABLE rc 
 if(NOT rc EQUAL 1 OR NOT err MATCHES "No such file")
   message(FATAL_ERROR "missing file: rc=${rc} ${err}")
 endif()
+# A plan that cannot be carried out (issue 13 item 5: no capture point fits these LSEI bounds) is refused
+# by validate too, with the run's reason, before anything runs.
+file(READ ${SRC}/scenarios/bounded_t2_0deg_parametric_lsei.json J)
+string(REPLACE "0.15" "0.01" J "${J}")
+string(REPLACE "\"duration\": 20" "\"duration\": 8" J "${J}")
+file(WRITE ${WORK}/noplan.json "${J}")
+execute_process(COMMAND ${SIM} validate ${WORK}/noplan.json RESULT_VARIABLE rc ERROR_VARIABLE err)
+if(NOT rc EQUAL 1 OR NOT err MATCHES "plan: no capture point up to t = [0-9.]+ s fits the LSEI bounds")
+  message(FATAL_ERROR "plan check: rc=${rc} ${err}")
+endif()
+execute_process(COMMAND ${SIM} validate ${SRC}/scenarios/bounded_t2_0deg_parametric_lsei.json RESULT_VARIABLE rc)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "the fitting bounded plan should validate, got ${rc}")
+endif()

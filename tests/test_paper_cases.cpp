@@ -216,6 +216,19 @@ TEST(PlanFit, BoundsNoCapturePointFitsFailBeforeTheFirstStepWithTheFigure) {
   EXPECT_NE(why.find("at joint"), std::string::npos) << why;
 }
 
+/// The search runs before the first step, out of reach of cancellation and the
+/// server's run budget: its dry runs together stop at sim.plan_search_max_steps.
+TEST(PlanFit, TheSearchStopsAtItsStepBudgetAndSaysSo) {
+  Scenario sc = bounded_0deg(0.15);
+  sc.sim.plan_search_max_steps = 20000;  // the nearest-point plan (6001 steps) and two candidates
+  Simulator sim(sc);
+  ASSERT_TRUE(sim.finished());
+  EXPECT_EQ(sim.summary().outcome, Outcome::kFailed);
+  EXPECT_EQ(sim.summary().steps, 0);
+  const std::string why = sim.summary().failure.data();
+  EXPECT_NE(why.find("budget of 20000 dry-run steps"), std::string::npos) << why;
+}
+
 TEST(PlanFit, PlansThatFitAndOtherSolversAreUnchanged) {
   // The paper case keeps its capture time; LSEI with bounds that never bind
   // runs the dry run, keeps the plan and gives the LSE bits.
