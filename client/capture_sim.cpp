@@ -31,6 +31,18 @@ using namespace capture;
 
 namespace {
 
+/// "held", "lost@<t>" (the capture left the hold band at t [s]) or "-"
+/// (not captured, or the run ended before the hold time).
+std::string hold_status(const v1::RunSummary& s) {
+  if (s.held()) return "held";
+  if (s.captured() && s.capture_lost_time() > 0) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "lost@%.4g", s.capture_lost_time());
+    return buf;
+  }
+  return "-";
+}
+
 bool load(const std::string& path, v1::Scenario& sc) {
   std::string err;
   if (!io::load_scenario_file(path, sc, err)) {
@@ -90,9 +102,10 @@ int run_to_dir(const v1::Scenario& msg, const std::string& out, double rtf, v1::
     return 1;
   }
   if (!quiet)
-    std::printf("%s: %s, %s/%s, captured=%s t_capture=%.4g s, max|T|=%.3g N m, attitude drift=%.3g rad\n", msg.name().c_str(),
-                summary.outcome().c_str(), summary.method().c_str(), summary.solver().c_str(), s.captured ? "yes" : "no",
-                s.capture_time, s.max_abs_reaction_torque, s.base_attitude_drift);
+    std::printf("%s: %s, %s/%s, captured=%s t_capture=%.4g s, held=%s, max|T|=%.3g N m, attitude drift=%.3g rad\n",
+                msg.name().c_str(), summary.outcome().c_str(), summary.method().c_str(), summary.solver().c_str(),
+                s.captured ? "yes" : "no", s.capture_time, hold_status(summary).c_str(), s.max_abs_reaction_torque,
+                s.base_attitude_drift);
   if (s.outcome == Outcome::kFailed) {
     if (!quiet) std::cerr << msg.name() << ": run FAILED: " << s.failure.data() << "\n";
     return 2;
@@ -258,8 +271,8 @@ int cmd_sweep_merge(const std::string& out) {
 }
 
 int cmd_compare(const std::vector<std::string>& dirs) {
-  std::printf("%-34s %-10s %-10s %-5s %8s %11s %11s %11s %11s %9s\n", "run", "method", "solver", "capt", "t_cap[s]",
-              "e_pos[m]", "e_vel[m/s]", "max|T|[Nm]", "drift[rad]", "path[m]");
+  std::printf("%-34s %-10s %-10s %-5s %8s %-12s %11s %11s %11s %11s %9s\n", "run", "method", "solver", "capt", "t_cap[s]",
+              "hold", "e_pos[m]", "e_vel[m/s]", "max|T|[Nm]", "drift[rad]", "path[m]");
   int rc = 0;
   for (const auto& d : dirs) {
     std::string text, err;
@@ -269,8 +282,8 @@ int cmd_compare(const std::vector<std::string>& dirs) {
       rc = 1;
       continue;
     }
-    std::printf("%-34s %-10s %-10s %-5s %8.3f %11.3g %11.3g %11.3g %11.3g %9.3f%s\n", fs::path(d).filename().c_str(),
-                s.method().c_str(), s.solver().c_str(), s.captured() ? "yes" : "no", s.capture_time(),
+    std::printf("%-34s %-10s %-10s %-5s %8.3f %-12s %11.3g %11.3g %11.3g %11.3g %9.3f%s\n", fs::path(d).filename().c_str(),
+                s.method().c_str(), s.solver().c_str(), s.captured() ? "yes" : "no", s.capture_time(), hold_status(s).c_str(),
                 s.capture_position_error(), s.capture_velocity_error(), s.max_abs_reaction_torque(),
                 s.base_attitude_drift(), s.ee_path_length(), s.outcome() == "COMPLETED" ? "" : ("  " + s.outcome()).c_str());
   }

@@ -22,6 +22,11 @@ struct CaptureOptions {
   double hold = 1.0;                  ///< [s] tracking after capture, then the run ends
   double path_kp = 25.0;              ///< [1/s^2] parametric: feedback around the planned path
   double path_kd = 10.0;              ///< [1/s]
+  /// Hold band (issue 13 item 1): during the hold, the first state whose |e|
+  /// or |e_dot| exceeds its band records capture_lost (the run still ends
+  /// after the hold time, captured but not held). 0: twice the tolerance.
+  double hold_position_band = 0.0;    ///< [m]
+  double hold_velocity_band = 0.0;    ///< [m/s]
 };
 
 struct SimOptions {

@@ -30,6 +30,10 @@ Simulator::Simulator(Scenario scenario) : sc_(std::move(scenario)) {
   h_ctrl_ = ctrl_stride_ > 0 ? static_cast<double>(ctrl_stride_) * dt : dt;
   hold_steps_ = std::llround(sc_.capture.hold / dt);
   parametric_ = sc_.capture.method == CaptureMethod::kParametric;
+  hold_band_pos_ = sc_.capture.hold_position_band > 0.0 ? sc_.capture.hold_position_band
+                                                         : 2.0 * sc_.capture.position_tolerance;
+  hold_band_vel_ = sc_.capture.hold_velocity_band > 0.0 ? sc_.capture.hold_velocity_band
+                                                         : 2.0 * sc_.capture.velocity_tolerance;
   target_velocity_ = sc_.target.velocity();
 
   const int ns = 2 * nv_ + 1;
@@ -163,6 +167,7 @@ bool Simulator::rhs(double t, const VecS& y, VecS& ydot, Stage& st, bool control
   const double T = st.reaction[0];
   if (!st.reaction.allFinite()) return true;  // the step fails on its state; the figures stay finite
   summary_.max_abs_reaction_torque = std::max(summary_.max_abs_reaction_torque, std::abs(T));
+  row_peak_T_ = std::max(row_peak_T_, std::abs(T));
   sum_T2_ += T * T;
   summary_.max_abs_reaction_force = std::max(summary_.max_abs_reaction_force, st.reaction.tail<2>().norm());
   return true;
@@ -202,7 +207,7 @@ void Simulator::fill_sample(double t, const Stage& st) {
   s.s = y_[2 * nv_];
   s.ds = ws_.v_ee_world.norm();
   const Vector2d a_ee = ws_.J_ee * st.vel_dot + ws_.Jdot_v;
-  s.dds = s.ds > 0.0 ? ws_.v_ee_world.dot(a_ee) / s.ds : 0.0;
+  s.dds = s.ds > kDsRest ? ws_.v_ee_world.dot(a_ee) / s.ds : a_ee.norm();
   s.err_pos = (s.ee_position - s.target_position).norm();
   s.err_vel = (s.ee_velocity - s.target_velocity).norm();
   s.phase = summary_.captured ? Phase::kHold : Phase::kApproach;
@@ -263,11 +268,32 @@ bool Simulator::step(SimulationSink& sink) {
     capture_step_ = step_;
     record_event(EventKind::kCaptured, t, t, "end-effector within tolerance of the target");
   }
-  const bool held = capture_step_ >= 0 && step_ >= capture_step_ + hold_steps_;
+  if (capture_step_ >= 0) {  // the hold, from the capture state on: checked against the band at every step
+    summary_.hold_max_position_error = std::max(summary_.hold_max_position_error, sample_.err_pos);
+    summary_.hold_max_velocity_error = std::max(summary_.hold_max_velocity_error, sample_.err_vel);
+    const bool pos_out = sample_.err_pos > hold_band_pos_;
+    if (!capture_lost_ && (pos_out || sample_.err_vel > hold_band_vel_)) {
+      capture_lost_ = true;
+      summary_.capture_lost_time = t;
+      summary_.capture_lost_position_error = sample_.err_pos;
+      summary_.capture_lost_velocity_error = sample_.err_vel;
+      char buf[200];
+      std::snprintf(buf, sizeof buf, "capture lost: %s = %.4g %s left the hold band %.4g %s at t = %.6g s",
+                    pos_out ? "|e|" : "|e_dot|", pos_out ? sample_.err_pos : sample_.err_vel, pos_out ? "m" : "m/s",
+                    pos_out ? hold_band_pos_ : hold_band_vel_, pos_out ? "m" : "m/s", t);
+      record_event(EventKind::kCaptureLost, t, pos_out ? sample_.err_pos : sample_.err_vel, buf);
+    }
+  }
+  const bool held = capture_step_ >= 0 && step_ >= capture_step_ + hold_steps_;  // the hold time has elapsed
   const bool last = step_ >= total_steps_ || held;
-  if (held) sample_.phase = Phase::kCaptured;
+  if (held) summary_.held = !capture_lost_;
+  if (held && !capture_lost_) sample_.phase = Phase::kCaptured;
+  sample_.reaction_torque_peak = row_peak_T_;
   sink.on_state(sample_);
-  if (step_ % out_stride_ == 0 || last) sink.on_sample(sample_);
+  if (step_ % out_stride_ == 0 || last) {
+    sink.on_sample(sample_);
+    row_peak_T_ = 0.0;
+  }
   if (last) {
     finish(Outcome::kCompleted, t);
     flush_events(sink);

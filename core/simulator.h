@@ -41,17 +41,32 @@ struct Sample {
   Vector2d target_position = Vector2d::Zero();      ///< [m] world
   Vector2d target_velocity = Vector2d::Zero();      ///< [m/s] world
   Vector3d reaction = Vector3d::Zero();             ///< [N m, N, N] T about base CoM; F in world
-  double s = 0.0, ds = 0.0, dds = 0.0;              ///< [m], [m/s], [m/s^2] actual ee path
+  /// [m], [m/s], [m/s^2] actual ee path; dds = d|v_ee|/dt, and at rest
+  /// (ds <= kDsRest) its one-sided limit |a_ee| (issue 13 item 2).
+  double s = 0.0, ds = 0.0, dds = 0.0;
   double err_pos = 0.0, err_vel = 0.0;              ///< [m], [m/s] |e|, |e_dot|
   Phase phase = Phase::kApproach;
+  /// [N m] issue 13 item 8: the largest |T| over every integrator stage
+  /// (right-hand-side evaluation) since the previous trajectory row, this
+  /// state's own stage included: >= |reaction[0]|; at the first row, |T(0)|.
+  /// A live on_state sample carries the running value since the previous
+  /// row (so the state at a row instant equals the row).
+  double reaction_torque_peak = 0.0;
 };
+
+/// [m/s] below this end-effector speed a row counts as at rest: dds is then
+/// |a_ee|, the limit of d|v_ee|/dt as the arm leaves rest (v ~ a_ee t), not
+/// the projection on a direction that is round-off (the first step from
+/// rest of the paper cases already moves at ~5e-3 m/s).
+inline constexpr double kDsRest = 1e-9;
 
 /// The field names of Sample, in order. The DDS type capture::v1::RunState
 /// (proto/capture/v1/run_state.idl) and the protobuf capture.v1.StateSample
 /// mirror them; tests/test_schema_mirror.cpp checks that all three agree.
-inline constexpr std::array<const char*, 19> kSampleFields = {
+inline constexpr std::array<const char*, 20> kSampleFields = {
     "t", "base_pose", "base_velocity", "base_acceleration", "q", "dq", "ddq", "tau", "ee_position", "ee_velocity",
-    "target_position", "target_velocity", "reaction", "s", "ds", "dds", "err_pos", "err_vel", "phase"};
+    "target_position", "target_velocity", "reaction", "s", "ds", "dds", "err_pos", "err_vel", "phase",
+    "reaction_torque_peak"};
 /// The field names of Event (core/summary.h), mirrored the same way.
 inline constexpr std::array<const char*, 4> kEventFields = {"t", "kind", "value", "detail"};
 
@@ -124,6 +139,10 @@ class Simulator {
   SolverReport flags_;
   std::size_t events_sent_ = 0;
   Summary summary_;
+  // Issue 13 items 1 and 8.
+  double hold_band_pos_ = 0.0, hold_band_vel_ = 0.0;  ///< [m], [m/s] resolved hold band
+  bool capture_lost_ = false;
+  double row_peak_T_ = 0.0;  ///< [N m] max |T| over the stages since the previous row
 };
 
 }  // namespace capture

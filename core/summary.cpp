@@ -18,6 +18,7 @@ const char* to_string(EventKind k) {
     case EventKind::kCaptured: return "captured";
     case EventKind::kFailed: return "failed";
     case EventKind::kCancelled: return "cancelled";
+    case EventKind::kCaptureLost: return "capture_lost";
   }
   return "?";
 }

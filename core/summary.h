@@ -24,6 +24,7 @@ enum class EventKind {
   kCaptured,                 ///< value: capture time [s]
   kFailed,                   ///< the run ends FAILED (detail: reason)
   kCancelled,
+  kCaptureLost,              ///< issue 13 item 1: |e| or |e_dot| left the hold band (value: that error [m] or [m/s])
 };
 
 const char* to_string(EventKind k);
@@ -61,6 +62,13 @@ struct Summary {
   std::int64_t stages = 0;                ///< right-hand-side evaluations
   std::vector<Event> events;              ///< reserved up front; see kMaxEvents
   std::int64_t events_dropped = 0;
+  // Issue 13 item 1: the hold after capture, checked against the hold band.
+  bool held = false;                          ///< captured and the whole hold stayed within the band
+  double capture_lost_time = 0.0;             ///< [s] > 0 iff the capture was lost (capture_lost event)
+  double capture_lost_position_error = 0.0;   ///< [m] |e| at that time
+  double capture_lost_velocity_error = 0.0;   ///< [m/s] |e_dot| at that time
+  double hold_max_position_error = 0.0;       ///< [m] max |e| from capture to the run's end
+  double hold_max_velocity_error = 0.0;       ///< [m/s] max |e_dot| from capture to the run's end
 };
 
 inline constexpr std::size_t kMaxEvents = 256;

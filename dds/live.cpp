@@ -122,6 +122,7 @@ void to_dds(const std::string& run_id, const Sample& s, capture_v1_RunState& o) 
   o.err_pos = s.err_pos;
   o.err_vel = s.err_vel;
   o.phase = s.phase == Phase::kApproach ? capture_v1_APPROACH : s.phase == Phase::kHold ? capture_v1_HOLD : capture_v1_CAPTURED;
+  o.reaction_torque_peak = s.reaction_torque_peak;
 }
 
 }  // namespace capture::dds

@@ -178,6 +178,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   s.reaction_torque_Nm = in.ConsumeFloatingPoint<double>();
   s.err_pos_m = in.ConsumeFloatingPoint<double>();
   s.err_vel_mps = in.ConsumeFloatingPoint<double>();
+  s.reaction_torque_peak_Nm = in.ConsumeFloatingPoint<double>();
   std::vector<double> lengths(in.ConsumeIntegralInRange<int>(0, 16));
   for (double& v : lengths) v = in.ConsumeFloatingPoint<double>();
   std::deque<HistoryPoint> history(in.ConsumeIntegralInRange<int>(0, 8));

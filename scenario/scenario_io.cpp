@@ -282,7 +282,7 @@ double estimated_run_bytes(const v1::Scenario& s) {
   const double stride = std::max(1.0, std::round(1.0 / (rate * dt)));  // core/simulator.cpp: one row per stride steps
   const double rows = std::floor(std::ceil(sim.duration() / dt) / stride) + 2;  // the first and the last
   const int n = s.robot().links_size();
-  const double columns = 26.0 + 4.0 * n;  // csv_header(n)
+  const double columns = 27.0 + 4.0 * n;  // csv_header(n)
   return static_cast<double>(csv_header(n).size() + 1) + rows * columns * Limits::kCsvValueBytes;
 }
 
@@ -323,6 +323,8 @@ Scenario to_core(const v1::Scenario& s) {
   if (cap.has_position_tolerance()) c.capture.position_tolerance = cap.position_tolerance();
   if (cap.has_velocity_tolerance()) c.capture.velocity_tolerance = cap.velocity_tolerance();
   if (cap.has_hold()) c.capture.hold = cap.hold();
+  if (cap.has_hold_position_band()) c.capture.hold_position_band = cap.hold_position_band();  // else 0: 2 x tolerance
+  if (cap.has_hold_velocity_band()) c.capture.hold_velocity_band = cap.hold_velocity_band();
   if (cap.has_path_kp()) c.capture.path_kp = cap.path_kp();
   if (cap.has_path_kd()) c.capture.path_kd = cap.path_kd();
 
@@ -377,6 +379,7 @@ std::string csv_header(int n) {
   for (const char* p : {"q", "dq", "ddq", "tau"})
     for (int i = 1; i <= n; ++i) h += "," + std::string(p) + std::to_string(i);
   h += ",ee_x,ee_y,ee_vx,ee_vy,target_x,target_y,target_vx,target_vy,reaction_torque,reaction_fx,reaction_fy,s,ds,dds,err_pos,err_vel";
+  h += ",reaction_torque_peak";  // issue 13: new columns at the end (readers select by name)
   return h;
 }
 
@@ -406,6 +409,7 @@ void append_csv_row(std::string& line, const Sample& s) {
   put(s.dds);
   put(s.err_pos);
   put(s.err_vel);
+  put(s.reaction_torque_peak);
 }
 
 CsvSink::CsvSink(std::FILE* f, int n) : f_(f) {
@@ -474,6 +478,12 @@ v1::RunSummary to_proto(const Summary& s, const Scenario& sc) {
   p.set_events_dropped(s.events_dropped);
   p.set_solver(to_string(sc.solver.kind));
   p.set_method(sc.capture.method == CaptureMethod::kParametric ? "PARAMETRIC" : "FREE_SHAPE");
+  p.set_held(s.held);
+  p.set_capture_lost_time(s.capture_lost_time);
+  p.set_capture_lost_position_error(s.capture_lost_position_error);
+  p.set_capture_lost_velocity_error(s.capture_lost_velocity_error);
+  p.set_hold_max_position_error(s.hold_max_position_error);
+  p.set_hold_max_velocity_error(s.hold_max_velocity_error);
   return p;
 }
 

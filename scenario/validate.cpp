@@ -130,6 +130,18 @@ std::vector<FieldError> validate(const v1::Scenario& s) {
   if (cap.has_hold()) c.non_negative("capture.hold", cap.hold());
   if (cap.has_path_kp()) c.non_negative("capture.path_kp", cap.path_kp());
   if (cap.has_path_kd()) c.non_negative("capture.path_kd", cap.path_kd());
+  // Hold band: > 0 and no tighter than the tolerance that captured (else the
+  // capture state itself would count as lost). Default: twice the tolerance.
+  auto band = [&](const char* f, bool has, double v, const char* tol_f, double tol, const char* unit) {
+    if (!has || !c.finite(f, v)) return;
+    if (!(v > 0)) c.add(f, "must be > 0, got " + num(v));
+    else if (std::isfinite(tol) && tol > 0 && v < tol)
+      c.add(f, std::string("must be >= ") + tol_f + " (" + num(tol) + " " + unit + "), got " + num(v));
+  };
+  band("capture.hold_position_band", cap.has_hold_position_band(), cap.hold_position_band(), "capture.position_tolerance",
+       cap.has_position_tolerance() ? cap.position_tolerance() : CaptureOptions{}.position_tolerance, "m");
+  band("capture.hold_velocity_band", cap.has_hold_velocity_band(), cap.hold_velocity_band(), "capture.velocity_tolerance",
+       cap.has_velocity_tolerance() ? cap.velocity_tolerance() : CaptureOptions{}.velocity_tolerance, "m/s");
 
   // solver
   const auto& sol = s.solver();
@@ -198,7 +210,7 @@ std::vector<FieldError> validate(const v1::Scenario& s) {
   if (sim_ok && n >= 1 && n <= Limits::kMaxLinks) {
     if (const double bytes = estimated_run_bytes(s); bytes > Limits::kMaxRunBytes)
       c.add("sim.output_rate", "the trajectory would take up to " + num(std::ceil(bytes / (1024 * 1024))) +
-                                   " MiB (sim.duration / output period rows, " + std::to_string(26 + 4 * n) +
+                                   " MiB (sim.duration / output period rows, " + std::to_string(27 + 4 * n) +
                                    " columns for " + std::to_string(n) + " links, " +
                                    std::to_string(Limits::kCsvValueBytes) + " bytes per value), over the limit of " +
                                    num(Limits::kMaxRunBytes / (1024 * 1024)) +

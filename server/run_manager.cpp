@@ -72,6 +72,7 @@ void to_proto(const std::string& run_id, const Sample& s, v1::StateSample& o) {
   o.set_err_pos(s.err_pos);
   o.set_err_vel(s.err_vel);
   o.set_phase(static_cast<v1::StateSample::Phase>(static_cast<int>(s.phase) + 1));
+  o.set_reaction_torque_peak(s.reaction_torque_peak);
 }
 
 /// The update that describes a stored run as it stands.
@@ -589,7 +590,9 @@ void RunManager::execute(const std::shared_ptr<Active>& a) {
   char took[96];
   std::snprintf(took, sizeof took, " (loop %.1f ms wall, %.1f ms CPU)", loop_wall_s * 1e3, loop_cpu_s * 1e3);
   info(a->id, std::string(to_string(state)) + " at t = " + std::to_string(s.final_time) + " s, captured=" +
-                  (s.captured ? "yes" : "no") + took + (state == RunStateCode::kFailed ? ": " + failure : ""));
+                  (s.captured ? "yes" : "no") +
+                  (s.held ? " held" : s.capture_lost_time > 0 ? " lost at t = " + std::to_string(s.capture_lost_time) + " s" : "") +
+                  took + (state == RunStateCode::kFailed ? ": " + failure : ""));
 }
 
 grpc::Status RunManager::validate(const v1::Scenario& sc, v1::ValidateScenarioResponse* out) {

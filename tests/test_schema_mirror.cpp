@@ -65,8 +65,8 @@ TEST(SchemaMirror, EventProtoAndIdlCarryTheCoreFields) {
 }
 
 TEST(SchemaMirror, TheParserSeesEveryMember) {
-  // Guard against a parser that finds nothing: RunState has 20 members.
-  EXPECT_EQ(idl_fields("RunState").size(), 20u);
+  // Guard against a parser that finds nothing: RunState has 21 members.
+  EXPECT_EQ(idl_fields("RunState").size(), 21u);
 }
 
 }  // namespace

@@ -156,5 +156,27 @@ TEST(Validation, DefaultsApplyOnlyWhenAbsent) {
   EXPECT_DOUBLE_EQ(c.capture.hold, 0.0);  // explicit zero stays zero
 }
 
+/// Issue 13 item 1: the hold band is > 0 and no tighter than its tolerance.
+TEST(Validation, HoldBandIsPositiveAndNoTighterThanTheTolerance) {
+  v1::Scenario s = paper();
+  s.mutable_capture()->set_hold_position_band(5e-4);  // tolerance 1e-3
+  EXPECT_TRUE(rejects(s, "capture.hold_position_band", "must be >= capture.position_tolerance"));
+  s = paper();
+  s.mutable_capture()->set_hold_velocity_band(0.0);
+  EXPECT_TRUE(rejects(s, "capture.hold_velocity_band", "must be > 0"));
+  s = paper();
+  s.mutable_capture()->clear_velocity_tolerance();  // the default 1e-3 applies
+  s.mutable_capture()->set_hold_velocity_band(9e-4);
+  EXPECT_TRUE(rejects(s, "capture.hold_velocity_band", "must be >= capture.velocity_tolerance"));
+  s = paper();
+  s.mutable_capture()->set_hold_position_band(1e-3);  // equal to the tolerance: allowed
+  s.mutable_capture()->set_hold_velocity_band(0.01);
+  EXPECT_EQ(errors_of(s), "");
+  const Scenario c = io::to_core(s);
+  EXPECT_EQ(c.capture.hold_position_band, 1e-3);
+  EXPECT_EQ(c.capture.hold_velocity_band, 0.01);
+  EXPECT_EQ(io::to_core(paper()).capture.hold_position_band, 0.0);  // absent: 0, twice the tolerance in the core
+}
+
 }  // namespace
 }  // namespace capture

@@ -153,6 +153,7 @@ class Dashboard {
       m.reaction_torque_Nm = s.reaction[0];
       m.err_pos_m = s.err_pos;
       m.err_vel_mps = s.err_vel;
+      m.reaction_torque_peak_Nm = s.reaction_torque_peak;
       r.last_json = sample_json(m);
       json = r.last_json;
       if (s.t - r.last_push_t < 0.04 && s.phase != capture_v1_CAPTURED) return;  // pages get <= 25 Hz per run

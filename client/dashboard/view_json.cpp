@@ -93,7 +93,8 @@ std::string sample_json(const Sample& s) {
   return "{\"id\":" + json_string(s.id) + ",\"t\":" + json_number(s.t_s) + ",\"phase\":" + json_string(s.phase) +
          ",\"base\":" + json_array(s.base) + ",\"q\":" + json_array(s.q_rad) + ",\"ee\":" + json_array(s.ee_m) +
          ",\"target\":" + json_array(s.target_m) + ",\"reaction_torque\":" + json_number(s.reaction_torque_Nm) +
-         ",\"err_pos\":" + json_number(s.err_pos_m) + ",\"err_vel\":" + json_number(s.err_vel_mps) + "}";
+         ",\"err_pos\":" + json_number(s.err_pos_m) + ",\"err_vel\":" + json_number(s.err_vel_mps) +
+         ",\"reaction_torque_peak\":" + json_number(s.reaction_torque_peak_Nm) + "}";
 }
 
 std::string geometry_json(double mount_x_m, double mount_y_m, const std::vector<double>& lengths_m) {

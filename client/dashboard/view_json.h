@@ -37,6 +37,7 @@ struct Sample {
   std::vector<double> q_rad;
   std::array<double, 2> ee_m{}, target_m{};
   double reaction_torque_Nm = 0, err_pos_m = 0, err_vel_mps = 0;
+  double reaction_torque_peak_Nm = 0;  ///< max |T| over the stages since the previous row
 };
 std::string sample_json(const Sample& s);
 
