@@ -119,8 +119,9 @@ void print_run(const v1::Run& r) {
               state_name(r.state()), 100 * r.progress(), r.sim_time(), r.attempts(),
               io::escape_control(r.scenario_name()).c_str());
   if (r.has_summary() && r.state() == v1::Run::DONE)
-    std::printf(" captured=%s t_capture=%.4g max|T|=%.3g", r.summary().captured() ? "yes" : "no", r.summary().capture_time(),
-                r.summary().max_abs_reaction_torque());
+    std::printf(" captured=%s t_capture=%.4g max|T|=%.3g%s", r.summary().captured() ? "yes" : "no", r.summary().capture_time(),
+                r.summary().max_abs_reaction_torque(),
+                r.summary().held() ? " held" : r.summary().capture_lost_time() > 0 ? " capture_lost" : "");
   if (!r.failure_reason().empty()) std::printf(" reason: %s", io::escape_control(r.failure_reason()).c_str());
   std::printf("\n");
 }

@@ -95,7 +95,14 @@ bool run_scripts(const ScriptRun& run, std::vector<Script>& out, std::string& er
          << "  " << csv << " using " << c("ee_x") << ":" << c("ee_y") << " every ::1 with lines lc rgb '#2ca02c' title 'end-effector path', \\\n"
          << "  1/0 with linespoints lc rgb '#1f77b4' pt 7 title 'arm (12 instants)'\n"
          << "set size noratio\nset origin 0,0\nset size 1,0.3\nset xlabel 't [s]'\nset ylabel 'T [N m]'\n"
-         << "plot " << csv << " using 1:" << c("reaction_torque") << " every ::1 with lines lw 1.5 title 'reaction torque on the base'\n";
+         << "plot " << csv << " using 1:" << c("reaction_torque") << " every ::1 with lines lw 1.5 title 'reaction torque on the base'";
+  // Optional (results written before issue 13 lack it): max |T| over the
+  // integrator stages since the previous row, the reaction between samples.
+  std::string peak, no_peak;
+  if (column(run, "reaction_torque_peak", peak, no_peak))
+    strobe << ", \\\n  " << csv << " using 1:" << peak
+           << " every ::1 with lines lw 1 dt 2 lc rgb '#ff7f0e' title 'peak |T| since the previous row'";
+  strobe << "\n";
   out.push_back(both_terminals("strobe", "900,1000", strobe.str()));
 
   if (!run_title(run, "Curvilinear abscissa of the end-effector path: ", title, error)) return false;
@@ -146,7 +153,15 @@ bool comparison_script(const std::vector<ScriptRun>& runs, Script& out, std::str
       std::string col;
       if (!column(runs[i], p.col, col, error)) return false;
       b << (i ? ", " : "") << "'" << comparison_data(i) << "' using 1:" << (p.log ? "(column(" + col + ")+1e-12)" : col)
-        << " every ::1 with lines lw 1.5 title " << keys[i] << " noenhanced";
+        << " every ::1 with lines lw 1.5 lc " << i + 1 << " title " << keys[i] << " noenhanced";
+    }
+    // The torque panel: each run's between-row peak |T| (when its CSV has it), dashed in the run's colour.
+    for (std::size_t i = 0; p.col == std::string("reaction_torque") && i < runs.size(); ++i) {
+      std::string col, none, key;
+      if (!column(runs[i], "reaction_torque_peak", col, none)) continue;
+      if (!gp_literal("result folder name", runs[i].label + " peak |T|", key, error)) return false;
+      b << ", '" << comparison_data(i) << "' using 1:" << col << " every ::1 with lines lw 1 dt 2 lc " << i + 1
+        << " title " << key << " noenhanced";
     }
     b << "\n";
   }
