@@ -24,7 +24,7 @@ namespace capture {
 enum class Phase {
   kApproach,  ///< before capture
   kHold,      ///< captured, tracking the target for the hold time
-  kCaptured,  ///< the final sample of a run that captured and held
+  kCaptured,  ///< the final sample of a run that captured and held (a lost hold ends in kHold)
 };
 const char* to_string(Phase p);
 

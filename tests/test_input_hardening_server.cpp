@@ -275,7 +275,7 @@ TEST(InputHardeningServer, TheDiskBudgetAndThePerRunCapRefuseSubmissions) {
   ASSERT_TRUE(srv.start());
   v1::Scenario big = paper();
   big.mutable_sim()->set_duration(20);
-  big.mutable_sim()->set_output_rate(1000);  // ~20,000 rows x 38 columns: over 1 MiB
+  big.mutable_sim()->set_output_rate(1000);  // ~20,000 rows x 39 columns: over 1 MiB
   v1::Run run;
   const auto st = submit(srv, nullptr, request(big), &run);
   EXPECT_EQ(st.error_code(), C::INVALID_ARGUMENT);
