@@ -237,6 +237,15 @@ TEST(PaperCases, SingularApproachLosesTheCapture) {
   ASSERT_FALSE(sink.rows.empty());
   EXPECT_EQ(sink.rows.back().phase, Phase::kHold);
   EXPECT_GT(sink.rows.back().err_pos, band_pos);
+  // A band wide enough for what the hold met: held, the same run otherwise.
+  sc.capture.hold_position_band = 1.01 * s.hold_max_position_error;
+  sc.capture.hold_velocity_band = 1.01 * s.hold_max_velocity_error;
+  outputs13::KeepSink wide_sink;
+  const Summary wide = Simulator(sc).run(wide_sink);
+  EXPECT_TRUE(wide.held);
+  EXPECT_EQ(outputs13::find_event(wide, EventKind::kCaptureLost), nullptr);
+  EXPECT_EQ(wide.hold_max_position_error, s.hold_max_position_error);
+  EXPECT_EQ(wide_sink.rows.back().phase, Phase::kCaptured);
 }
 
 /// Item 2: at rest (ds = 0), dds is the one-sided limit d|v|/dt -> |a_ee|,
