@@ -162,6 +162,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   r.failure = in.ConsumeRandomLengthString(256);
   const std::string kind = in.ConsumeRandomLengthString(64);
   r.captured = in.ConsumeBool();
+  r.held = in.ConsumeBool();
+  r.capture_lost_time_s = in.ConsumeFloatingPoint<double>();
   r.capture_time_s = in.ConsumeFloatingPoint<double>();
   r.max_abs_reaction_torque_Nm = in.ConsumeFloatingPoint<double>();
   r.base_attitude_drift_rad = in.ConsumeFloatingPoint<double>();

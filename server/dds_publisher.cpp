@@ -46,6 +46,8 @@ class DdsPublisher : public LivePublisher {
     m.max_abs_reaction_torque = u.max_abs_reaction_torque();
     m.base_attitude_drift = u.base_attitude_drift();
     dds::copy_bounded(m.failure, u.failure());
+    m.held = u.held();
+    m.capture_lost_time = u.capture_lost_time();
     std::lock_guard lk(mu_);
     dds_write(event_writer_, &m);
   }

@@ -87,6 +87,8 @@ v1::RunUpdate update_of(const RunRecord& r) {
     u.set_capture_time(s.capture_time());
     u.set_max_abs_reaction_torque(s.max_abs_reaction_torque());
     u.set_base_attitude_drift(s.base_attitude_drift());
+    u.set_held(s.held());
+    u.set_capture_lost_time(s.capture_lost_time());
     u.mutable_event()->set_t(s.final_time());
   }
   std::string kind = to_string(r.state);
@@ -260,6 +262,7 @@ class RunSink : public SimulationSink {
       update_.set_captured(true);
       update_.set_capture_time(e.t);
     }
+    if (e.kind == EventKind::kCaptureLost) update_.set_capture_lost_time(e.t);
     auto* ev = update_.mutable_event();
     ev->set_t(e.t);
     ev->set_kind(to_string(e.kind));

@@ -39,5 +39,16 @@ TEST(DashboardJson, EveryStringFieldIsEscaped) {
   EXPECT_NE(all.find("\"history\":[[1,2,3,4,5]]"), std::string::npos) << all;
 }
 
+TEST(DashboardJson, UpdateSaysHeldOrLost) {  // issue 13 item 1
+  RunSummary r;
+  r.captured = true;
+  r.capture_lost_time_s = 3.251;
+  const std::string u = update_json(r, "done");
+  EXPECT_NE(u.find("\"held\":false,\"capture_lost_time\":3.251"), std::string::npos) << u;
+  r.held = true;
+  r.capture_lost_time_s = 0;
+  EXPECT_NE(update_json(r, "done").find("\"held\":true"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace capture::dashboard

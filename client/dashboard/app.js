@@ -28,7 +28,7 @@ function renderRuns() {
     tr.className = "run" + (r.id === selected ? " selected" : "");
     tr.dataset.id = r.id;
     for (const [text, cls] of [[String(r.id).slice(0, 8)], [r.scenario || ""], [r.state, "state-" + r.state],
-                               [r.captured ? "yes" : ""]]) {
+                               [r.captured ? (r.capture_lost_time > 0 ? "lost" : r.held ? "held" : "yes") : ""]]) {
       const td = document.createElement("td");
       td.textContent = text;
       if (cls) td.className = cls;
@@ -65,6 +65,7 @@ function onUpdate(u) {
   if (u.id === selected && ["DONE", "FAILED", "CANCELLED"].includes(u.state)) {
     el("summary-text").textContent =
       `state: ${u.state}\ncaptured: ${u.captured}\ncapture time: ${u.capture_time} s\n` +
+      (u.captured ? (u.capture_lost_time > 0 ? `held: false (capture lost at ${u.capture_lost_time} s)\n` : `held: ${u.held}\n`) : "") +
       `max |reaction torque|: ${u.max_abs_reaction_torque} N m\nbase attitude drift: ${u.base_attitude_drift} rad\n` +
       (u.failure ? `failure: ${u.failure}\n` : "");
     el("summary-text").dataset.final = "true";

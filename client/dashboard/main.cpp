@@ -174,6 +174,8 @@ class Dashboard {
       r.sum.max_abs_reaction_torque_Nm = e.max_abs_reaction_torque;
       r.sum.base_attitude_drift_rad = e.base_attitude_drift;
       r.sum.failure = e.failure;
+      r.sum.held = e.held;
+      r.sum.capture_lost_time_s = e.capture_lost_time;
       r.update_json = update_json(r.sum, e.kind);
       json = r.update_json;
     }

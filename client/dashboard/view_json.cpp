@@ -77,7 +77,8 @@ std::string update_json(const RunSummary& r, std::string_view kind) {
          ",\"state\":" + json_string(r.state) + ",\"kind\":" + json_string(kind) +
          ",\"captured\":" + (r.captured ? "true" : "false") + ",\"capture_time\":" + json_number(r.capture_time_s) +
          ",\"max_abs_reaction_torque\":" + json_number(r.max_abs_reaction_torque_Nm) +
-         ",\"base_attitude_drift\":" + json_number(r.base_attitude_drift_rad) + ",\"failure\":" + json_string(r.failure) + "}";
+         ",\"base_attitude_drift\":" + json_number(r.base_attitude_drift_rad) + ",\"failure\":" + json_string(r.failure) +
+         ",\"held\":" + (r.held ? "true" : "false") + ",\"capture_lost_time\":" + json_number(r.capture_lost_time_s) + "}";
 }
 
 namespace {

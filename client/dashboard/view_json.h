@@ -25,6 +25,8 @@ struct RunSummary {
   std::string id, scenario, state = "UNKNOWN", failure;
   bool captured = false;
   double capture_time_s = 0, max_abs_reaction_torque_Nm = 0, base_attitude_drift_rad = 0;
+  bool held = false;              ///< final update: held within the hold band
+  double capture_lost_time_s = 0; ///< > 0 once the capture was lost
   long seq = 0;  ///< order of first sight in this dashboard
 };
 std::string update_json(const RunSummary& r, std::string_view kind);
