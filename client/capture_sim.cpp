@@ -102,7 +102,7 @@ int run_to_dir(const v1::Scenario& msg, const std::string& out, double rtf, v1::
     return 1;
   }
   if (!quiet)
-    std::printf("%s: %s, %s/%s, captured=%s t_capture=%.4g s, held=%s, max|T|=%.3g N m, attitude drift=%.3g rad\n",
+    std::printf("%s: %s, %s/%s, captured=%s t_capture=%.4g s, hold=%s, max|T|=%.3g N m, attitude drift=%.3g rad\n",
                 msg.name().c_str(), summary.outcome().c_str(), summary.method().c_str(), summary.solver().c_str(),
                 s.captured ? "yes" : "no", s.capture_time, hold_status(summary).c_str(), s.max_abs_reaction_torque,
                 s.base_attitude_drift);
