@@ -33,6 +33,11 @@ struct CaptureOptions {
   /// cannot enter the free-floating workspace before the run ends fails the
   /// run "unreachable" (docs/solvers.md).
   double max_ee_acceleration = 0.0;
+  /// Hold band (issue 13 item 1): during the hold, the first state whose |e|
+  /// or |e_dot| exceeds its band records capture_lost (the run still ends
+  /// after the hold time, captured but not held). 0: twice the tolerance.
+  double hold_position_band = 0.0;    ///< [m]
+  double hold_velocity_band = 0.0;    ///< [m/s]
 };
 
 struct SimOptions {

@@ -25,6 +25,7 @@ const char* to_string(EventKind k) {
     case EventKind::kRecoverySaturatedLeave: return "recovery_saturated_leave";
     case EventKind::kEeAccelerationLimited: return "ee_acceleration_limited";
     case EventKind::kEeAccelerationUnlimited: return "ee_acceleration_unlimited";
+    case EventKind::kCaptureLost: return "capture_lost";
   }
   return "?";
 }

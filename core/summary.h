@@ -31,6 +31,7 @@ enum class EventKind {
   kRecoverySaturatedLeave,
   kEeAccelerationLimited,    ///< issue 13 item 4: |xdd_cmd| scaled to capture.max_ee_acceleration (value: |xdd| asked [m/s^2])
   kEeAccelerationUnlimited,
+  kCaptureLost,              ///< issue 13 item 1: |e| or |e_dot| left the hold band (value: that error [m] or [m/s])
 };
 
 const char* to_string(EventKind k);
@@ -73,6 +74,13 @@ struct Summary {
   double final_attitude_error = 0.0;  ///< [rad] theta_b - theta0 at the final state
   double joint_travel = 0.0;          ///< [rad] sum_i integral |qd_i| dt (trapezoid over the steps)
   double max_recovery_torque = 0.0;   ///< [N m] max |T_des| at the control instants (0: recovery off)
+  // Issue 13 item 1: the hold after capture, checked against the hold band.
+  bool held = false;                          ///< captured and the whole hold stayed within the band
+  double capture_lost_time = 0.0;             ///< [s] > 0 iff the capture was lost (capture_lost event)
+  double capture_lost_position_error = 0.0;   ///< [m] |e| at that time
+  double capture_lost_velocity_error = 0.0;   ///< [m/s] |e_dot| at that time
+  double hold_max_position_error = 0.0;       ///< [m] max |e| from capture to the run's end
+  double hold_max_velocity_error = 0.0;       ///< [m/s] max |e_dot| from capture to the run's end
 };
 
 inline constexpr std::size_t kMaxEvents = 256;

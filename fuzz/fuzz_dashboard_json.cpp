@@ -162,6 +162,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   r.failure = in.ConsumeRandomLengthString(256);
   const std::string kind = in.ConsumeRandomLengthString(64);
   r.captured = in.ConsumeBool();
+  r.held = in.ConsumeBool();
+  r.capture_lost_time_s = in.ConsumeFloatingPoint<double>();
   r.capture_time_s = in.ConsumeFloatingPoint<double>();
   r.max_abs_reaction_torque_Nm = in.ConsumeFloatingPoint<double>();
   r.base_attitude_drift_rad = in.ConsumeFloatingPoint<double>();
@@ -178,6 +180,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   s.reaction_torque_Nm = in.ConsumeFloatingPoint<double>();
   s.err_pos_m = in.ConsumeFloatingPoint<double>();
   s.err_vel_mps = in.ConsumeFloatingPoint<double>();
+  s.reaction_torque_peak_Nm = in.ConsumeFloatingPoint<double>();
   std::vector<double> lengths(in.ConsumeIntegralInRange<int>(0, 16));
   for (double& v : lengths) v = in.ConsumeFloatingPoint<double>();
   std::deque<HistoryPoint> history(in.ConsumeIntegralInRange<int>(0, 8));
