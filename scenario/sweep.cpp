@@ -166,6 +166,7 @@ std::string sweep_csv_header(const v1::Sweep& sweep) {
   std::string h = "index";
   for (const auto& p : sweep.parameters()) h += "," + p.field();
   h += ",outcome,captured,capture_time,max_abs_reaction_torque,max_abs_ddq,base_attitude_drift,failure";
+  h += ",held,final_base_rate";  // issue 13: new columns at the end (readers select by name)
   return h;
 }
 
@@ -188,6 +189,8 @@ std::string sweep_csv_row(long k, const std::vector<double>& values, const v1::R
   std::string failure = s.failure();
   std::replace(failure.begin(), failure.end(), '"', '\'');
   r += ",\"" + failure + "\"";
+  r += s.held() ? ",true," : ",false,";
+  append_double(r, s.final_base_rate());
   return r;
 }
 
