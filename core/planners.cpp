@@ -125,11 +125,14 @@ PlanOutcome plan_capture_arc(const TargetMotion& target, const Vector2d& x0, dou
   plan.A = target.speed / T;
   plan.B = 9.0 * kPi * kPi * (plan.length - target.speed * T / 2.0) / (16.0 * T * T);
 
-  // Reachability in the free-floating workspace, at 65 instants of the planned
-  // motion: the system CoM moves at com_velocity, the base virtual link w0
-  // turns with the predicted base angle.
-  for (int k = 0; k <= 64; ++k) {
-    const double t = t0 + (t_capture - t0) * k / 64.0;
+  // Reachability in the free-floating workspace, at 65 instants of the motion
+  // (t_start .. t_capture) and 16 of a start delay (the reference waits at x0
+  // while the CoM drifts and the base turns): the system CoM moves at
+  // com_velocity, the base virtual link w0 turns with the predicted base angle.
+  const int delay_samples = plan.delay > 0.0 ? 16 : 0;
+  for (int k = 0; k <= delay_samples + 64; ++k) {
+    const double t = k < delay_samples ? t0 + plan.delay * k / delay_samples
+                                       : plan.t_start + (t_capture - plan.t_start) * (k - delay_samples) / 64.0;
     const Vector2d q = evaluate(plan, t).x - (com_world + com_velocity * (t - t0));  // from the system CoM
     auto dist = [&](double th) {  // [m] from the annulus centre C + R(th) w0_base
       const double ct = std::cos(th), st = std::sin(th);

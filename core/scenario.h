@@ -3,7 +3,6 @@
 // protobuf.
 #pragma once
 
-#include <cstdint>
 #include <string>
 
 #include "core/model.h"
@@ -46,11 +45,12 @@ struct SimOptions {
   double control_rate = 0.0;     ///< [Hz] 0: continuous (controller inside every RK4 stage)
   double output_rate = 100.0;    ///< [Hz] trajectory rows
   double realtime_factor = 0.0;  ///< 0: as fast as possible; 1: simulated time = wall time
-  /// Steps of all dry runs of one parametric LSEI plan search together (issue 13 item 5). The search runs
-  /// before the first step, where cancellation and the server's run budget cannot reach it, so it is
-  /// bounded here: 2e6 steps, ~5 s of CPU on the reference robot (the 0-degree case at +-0.15 rad/s^2
-  /// takes 13 dry runs, ~1e5 steps). Not a scenario field.
-  std::int64_t plan_search_max_steps = 2'000'000;
+  /// Work of all dry runs of one parametric LSEI plan search together (issue 13 item 5), in steps of
+  /// the 3-link reference robot (a step of an n-link arm counts ((3 + n) / 6)^2, its cost ratio). The
+  /// search runs before the first step, where cancellation and the server's run budget cannot reach
+  /// it, so it is bounded here: ~5 s of CPU whatever the arm (the 0-degree case at +-0.15 rad/s^2 takes
+  /// 13 dry runs, ~1e5). Not a scenario field.
+  double plan_search_budget = 2e6;
 };
 
 struct InitialState {

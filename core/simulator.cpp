@@ -98,7 +98,7 @@ Simulator::Simulator(Scenario scenario, const HalfCirclePlan* dry_plan)
     BaseAnglePrediction base;  // issue 13 item 7: the base turns at its initial rate (T = 0 keeps it)
     base.theta0 = theta0_;
     base.omega0 = in.base_velocity[2];
-    // Attitude recovery drives the rate down from omega0 (|omega| <= |omega0| while unsaturated):
+    // Attitude recovery drives the rate down from omega0 (|omega| <= |omega0| while T = T_d is met and unsaturated):
     // every angle within theta0 +- |omega0| t must be reachable.
     base.envelope = sc_.solver.recovery.enabled;
     const PlanOutcome po =
@@ -129,30 +129,36 @@ bool has_limits(const Model& m) {
 }
 }  // namespace
 
+/// Work of one dry-run step of a model with nv generalized coordinates, in
+/// steps of the 3-link reference robot (nv = 6): a step costs about nv^2
+/// (3 us at n = 3, 20 us at n = 12 here).
+double step_work(int nv) {
+  const double r = nv / 6.0;
+  return r * r;
+}
+
 /// A plan fits when its dry run, on the nominal model with the scenario's
 /// solver and controller, reaches the capture instant t_capture (or the end
 /// of the run if earlier) with no failure and no integrator stage in which
-/// LSEI reports that the bounds forbid T = 0 (reaction_raised): T = 0 is
-/// feasible throughout. The real run is the same computation (same model,
-/// same bits), so no tolerance on the bounds is needed. With lse_figures, the
-/// dry run uses LSE instead (no bounds) and returns its summary: the joint
-/// accelerations the plan needs.
-bool Simulator::plan_fits(const HalfCirclePlan& p, Summary* lse_figures) {
+/// LSEI reports that the bounds forbid T = T_des (reaction_raised; T_des = 0
+/// without attitude recovery). The real run is the same computation (same
+/// model, same bits), so no tolerance on the bounds is needed. With
+/// lse_figures, the dry run uses LSE instead (no bounds) and returns its
+/// summary: the joint accelerations the plan needs. A dry run whose work
+/// would take the search past sim.plan_search_budget is not started.
+Simulator::Fit Simulator::plan_fits(const HalfCirclePlan& p, Summary* lse_figures) {
   Scenario sc = sc_;
   sc.sim.duration = std::min(p.t_capture, sc_.sim.duration);
-  const std::int64_t steps = std::llround(sc.sim.duration / sc.sim.dt) + 1;
-  if (!lse_figures && dry_steps_ + steps > sc_.sim.plan_search_max_steps) {
-    dry_steps_ = sc_.sim.plan_search_max_steps + 1;  // exhausted: fit_plan_to_bounds says so
-    return false;
-  }
-  dry_steps_ += steps;
+  const double work = static_cast<double>(std::llround(sc.sim.duration / sc.sim.dt) + 1) * step_work(nv_);
+  if (dry_work_ + work > sc_.sim.plan_search_budget) return Fit::kOverBudget;
+  dry_work_ += work;
   sc.capture.hold = p.t_capture + 1.0;  // an early capture does not end the dry run
   if (lse_figures) sc.solver.kind = SolverKind::kLSE;
   Simulator dry(std::move(sc), &p);
   SimulationSink none;
   dry.run(none);
   if (lse_figures) *lse_figures = dry.summary_;
-  return dry.summary_.outcome == Outcome::kCompleted && dry.raised_stages_ == 0;
+  return dry.summary_.outcome == Outcome::kCompleted && dry.raised_stages_ == 0 ? Fit::kFits : Fit::kDoesNot;
 }
 
 /// The search: only LSEI with a finite limit is checked (other solvers have
@@ -163,67 +169,90 @@ bool Simulator::plan_fits(const HalfCirclePlan& p, Summary* lse_figures) {
 /// first that fits is refined by kFitRefinements bisections against the grid
 /// point before it (the earliest fitting point within 7.8 ms if fitting is
 /// monotone there). None fits: the run fails at t = 0 with the joint the
-/// nearest-point plan overdrives most (its LSE acceleration and bound).
+/// nearest-point plan overdrives most (its LSE acceleration and bound). The
+/// dry runs together stay within sim.plan_search_budget: a nearest-point
+/// plan too long to check within it runs unchecked (event plan_unchecked),
+/// as every plan did before the check existed; a search that runs out of it
+/// fails the run at t = 0 saying so.
 bool Simulator::fit_plan_to_bounds(const VirtualWorkspace& vw, const Vector2d& com, const Vector2d& com_velocity,
                                    const BaseAnglePrediction& base) {
-  if (sc_.solver.kind != SolverKind::kLSEI || !has_limits(sc_.model) || plan_fits(plan_)) return true;
+  if (sc_.solver.kind != SolverKind::kLSEI || !has_limits(sc_.model)) return true;
+  char buf[200];
+  const Fit nominal = plan_fits(plan_);
+  if (nominal == Fit::kFits) return true;
+  if (nominal == Fit::kOverBudget) {
+    std::snprintf(buf, sizeof buf,
+                  "plan not checked against the LSEI bounds: its dry run alone exceeds the plan search budget "
+                  "(%.3g reference steps); value = the budget",
+                  sc_.sim.plan_search_budget);
+    record_event(EventKind::kPlanUnchecked, 0.0, sc_.sim.plan_search_budget, buf);
+    return true;
+  }
   const HalfCirclePlan old = plan_;
   const double step_m = kFitGridStep * sc_.target.speed;
   HalfCirclePlan cand;
   auto fits = [&](double later) {
-    return plan_capture_arc(sc_.target, old.start_world, 0.0, vw, com, com_velocity, base, later, cand).error ==
-               PlanError::kNone &&
-           cand.t_capture <= sc_.sim.duration && plan_fits(cand);
+    if (plan_capture_arc(sc_.target, old.start_world, 0.0, vw, com, com_velocity, base, later, cand).error !=
+            PlanError::kNone ||
+        cand.t_capture > sc_.sim.duration)
+      return Fit::kDoesNot;
+    return plan_fits(cand);
   };
-  int tried = 1;
+  int tried = 1;  // dry runs, the nearest-point plan's included
+  bool exhausted = false;
   double lo = 0.0, hi = -1.0;  // [m] later travel: the last that fails, the first that fits
-  for (int k = 1; k <= kFitMaxCandidates && old.t_capture + k * kFitGridStep <= sc_.sim.duration &&
-                  dry_steps_ <= sc_.sim.plan_search_max_steps;
-       ++k, ++tried) {
-    if (fits(k * step_m)) {
+  for (int k = 1; k <= kFitMaxCandidates && old.t_capture + k * kFitGridStep <= sc_.sim.duration; ++k) {
+    const Fit f = fits(k * step_m);
+    if (f == Fit::kOverBudget) {
+      exhausted = true;
+      break;
+    }
+    ++tried;
+    if (f == Fit::kFits) {
       hi = k * step_m;
       plan_ = cand;
       break;
     }
     lo = k * step_m;
   }
-  char buf[200];
-  if (hi < 0.0 && dry_steps_ > sc_.sim.plan_search_max_steps) {
+  const double t_last = lo > 0.0 ? old.t_capture + lo / sc_.target.speed : old.t_capture;
+  if (hi < 0.0 && exhausted) {
     std::snprintf(buf, sizeof buf,
-                  "the plan search stopped at its budget of %lld dry-run steps (%d plans dry-run, up to t = %.4g s) "
-                  "before a capture point fit the LSEI bounds",
-                  static_cast<long long>(sc_.sim.plan_search_max_steps), tried - 1,
-                  lo > 0.0 ? old.t_capture + lo / sc_.target.speed : old.t_capture);
+                  "the plan search stopped at its budget of %.3g reference steps (%d plans dry-run, none fits up to "
+                  "t = %.4g s)",
+                  sc_.sim.plan_search_budget, tried, t_last);
     fail(0.0, buf);
     return false;
   }
   if (hi < 0.0) {
     Summary need;
-    plan_fits(old, &need);
     int worst = -1;
     double ratio = 1.0, bound = 0.0;
-    for (int i = 0; i < n_; ++i) {
-      const JointLimits& L = sc_.model.links[i].limits;
-      const double b = std::min(-L.qdd_min, L.qdd_max);
-      if (std::isfinite(b) && b > 0.0 && need.max_abs_ddq[i] / b > ratio) worst = i, ratio = need.max_abs_ddq[i] / b, bound = b;
-    }
+    if (plan_fits(old, &need) != Fit::kOverBudget)
+      for (int i = 0; i < n_; ++i) {
+        const JointLimits& L = sc_.model.links[i].limits;
+        const double b = std::min(-L.qdd_min, L.qdd_max);
+        if (std::isfinite(b) && b > 0.0 && need.max_abs_ddq[i] / b > ratio) worst = i, ratio = need.max_abs_ddq[i] / b, bound = b;
+      }
     if (worst >= 0)
       std::snprintf(buf, sizeof buf,
                     "no capture point up to t = %.4g s fits the LSEI bounds (%d plans dry-run); the nearest-point plan "
                     "needs |qdd| %.3g rad/s^2 at joint %d, bound %.3g",
-                    lo > 0.0 ? old.t_capture + lo / sc_.target.speed : old.t_capture, tried, need.max_abs_ddq[worst],
-                    worst + 1, bound);
+                    t_last, tried, need.max_abs_ddq[worst], worst + 1, bound);
     else
       std::snprintf(buf, sizeof buf,
                     "no capture point up to t = %.4g s fits the LSEI limits (%d plans dry-run): the joint velocity or "
-                    "position limits forbid T = 0",
-                    lo > 0.0 ? old.t_capture + lo / sc_.target.speed : old.t_capture, tried);
+                    "position limits forbid the reactionless motion",
+                    t_last, tried);
     fail(0.0, buf);
     return false;
   }
-  for (int i = 0; i < kFitRefinements; ++i, ++tried) {
+  for (int i = 0; i < kFitRefinements; ++i) {
     const double mid = 0.5 * (lo + hi);
-    if (fits(mid)) {
+    const Fit f = fits(mid);
+    if (f == Fit::kOverBudget) break;  // keep the fitting point found so far
+    ++tried;
+    if (f == Fit::kFits) {
       hi = mid;
       plan_ = cand;
     } else {
@@ -382,10 +411,12 @@ void Simulator::update_recovery(double t) {
   summary_.max_recovery_torque = std::max(summary_.max_recovery_torque, std::abs(row_.T_des));
 }
 
-// Issue 13 item 4: with the target's constant velocity and the CoM's (zero external force), the distance d(t')
-// from the workspace centre C + R(theta_b) w0_base to the target is convex in t'; the target can enter the
-// annulus [r_min, r_max] during [t, duration] iff min d <= r_max and max d >= r_min over that interval
-// (intermediate values). theta_b is taken as the current base angle (reactionless: constant).
+// Issue 13 item 4. The workspace is the annulus [r_min, r_max] about C + R(theta_b) w0_base (C the system
+// CoM). The base angle is not held (T = 0 keeps its rate, LS and recovery change it), so the rules about
+// the future hold for every base angle: the centre stays within |w0_base| of C, so the target is out of
+// reach for all of them while its distance d_C from C exceeds r_max + |w0_base| (or stays below
+// r_min - |w0_base|). C and the target move at constant velocities, so d_C(t') is convex in t': its
+// minimum over [t, duration] is a closed form and its maximum is at an end.
 namespace {
 /// Issue 13 item 4: the end-effector is "at the edge" of the annulus within this fraction of r_max.
 constexpr double kUnreachableMargin = 0.02;
@@ -394,25 +425,38 @@ constexpr double kUnreachableMargin = 0.02;
 bool Simulator::target_unreachable(double t, char* reason, std::size_t size) const {
   const Model& m = sc_.model;
   const VirtualWorkspace vw = virtual_workspace(m);
-  const double ct = std::cos(y_[2]), st = std::sin(y_[2]);
-  const Vector2d w0(ct * vw.w0_base.x() - st * vw.w0_base.y(), st * vw.w0_base.x() + ct * vw.w0_base.y());
-  const Vector2d rel = target_position(t) - (system_com(m, ws_) + w0);  // [m] target from the centre
-  const Vector2d rel_v = target_velocity_ - p0_ / m.total_mass();        // [m/s]
-  const double horizon = std::max(0.0, sc_.sim.duration - t);           // [s]
+  const Vector2d com = system_com(m, ws_);
+  const double w0_len = vw.w0_base.norm();                       // [m]
+  const Vector2d rel_c = target_position(t) - com;                // [m] target from the CoM
+  const Vector2d rel_v = target_velocity_ - p0_ / m.total_mass();  // [m/s]
+  const double horizon = std::max(0.0, sc_.sim.duration - t);     // [s]
   const double vv = rel_v.squaredNorm();
-  const double t_min = vv > 0.0 ? std::clamp(-rel.dot(rel_v) / vv, 0.0, horizon) : 0.0;
-  const double d_now = rel.norm(), d_min = (rel + t_min * rel_v).norm(), d_end = (rel + horizon * rel_v).norm();
-  const double d_max = std::max(d_now, d_end);
-  if (d_min > vw.r_max) {
+  const double t_min = vv > 0.0 ? std::clamp(-rel_c.dot(rel_v) / vv, 0.0, horizon) : 0.0;
+  const double dc_now = rel_c.norm(), dc_min = (rel_c + t_min * rel_v).norm();
+  const double dc_max = std::max(dc_now, (rel_c + horizon * rel_v).norm());
+  if (dc_min > vw.r_max + w0_len) {
     std::snprintf(reason, size,
-                  "unreachable: the target stays outside the free-floating workspace until the run ends (distance "
-                  "%.4g m now, at least %.4g m; reach %.4g..%.4g m)",
-                  d_now, d_min, vw.r_min, vw.r_max);
+                  "unreachable: the target stays outside the free-floating workspace until the run ends (%.4g m from "
+                  "the system CoM now, at least %.4g m; reach %.4g m + base offset %.4g m)",
+                  dc_now, dc_min, vw.r_max, w0_len);
     return true;
   }
+  if (dc_max < vw.r_min - w0_len) {
+    std::snprintf(reason, size,
+                  "unreachable: the target stays inside the free-floating workspace's inner hole until the run ends "
+                  "(%.4g m from the system CoM, at most %.4g m; inner reach %.4g m - base offset %.4g m)",
+                  dc_now, dc_max, vw.r_min, w0_len);
+    return true;
+  }
+  // Now, at the current base angle.
+  const double ct = std::cos(y_[2]), st = std::sin(y_[2]);
+  const Vector2d w0(ct * vw.w0_base.x() - st * vw.w0_base.y(), st * vw.w0_base.x() + ct * vw.w0_base.y());
+  const double d_now = (target_position(t) - (com + w0)).norm();
   // The target is outside the annulus now and the arm has met a limit chasing it: the end-effector at the
-  // annulus' edge (within the margin), J* damped, or (R P) damped. The PD would drive it on into the singularity.
-  const double d_ee = (ws_.r_ee_world - (system_com(m, ws_) + w0)).norm();
+  // annulus' edge (within the margin), J* damped, or (R P) damped. The PD would drive it on into the
+  // singularity. Pessimistic, not conservative: a target that would come into reach later is refused too,
+  // because the free-shape law cannot wait for it (the parametric method can).
+  const double d_ee = (ws_.r_ee_world - (com + w0)).norm();
   const double margin = kUnreachableMargin * vw.r_max;
   const char* limit = d_ee >= vw.r_max - margin || (vw.r_min > 0.0 && d_ee <= vw.r_min + margin) ? "at the workspace edge"
                       : flags_.task_damped                                                      ? "J* singular"
@@ -422,13 +466,6 @@ bool Simulator::target_unreachable(double t, char* reason, std::size_t size) con
                   "unreachable: the target is outside the free-floating workspace (distance %.4g m; reach %.4g..%.4g m) "
                   "and the arm is %s chasing it (end-effector %.4g m from the centre)",
                   d_now, vw.r_min, vw.r_max, limit, d_ee);
-    return true;
-  }
-  if (d_max < vw.r_min) {
-    std::snprintf(reason, size,
-                  "unreachable: the target stays inside the free-floating workspace's inner hole until the run ends "
-                  "(distance %.4g m now, at most %.4g m; reach %.4g..%.4g m)",
-                  d_now, d_max, vw.r_min, vw.r_max);
     return true;
   }
   return false;

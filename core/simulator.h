@@ -122,9 +122,10 @@ class Simulator {
   /// Dry run (issue 13 item 5): the same machinery flying a given plan,
   /// without the fit search, stopping at the first raised-reaction stage.
   Simulator(Scenario scenario, const HalfCirclePlan* dry_plan);
-  /// Whether `p` fits: see fit_plan_to_bounds in simulator.cpp.
-  /// Counts its steps in dry_steps_; a dry run that would exceed sim.plan_search_max_steps is not run (false).
-  bool plan_fits(const HalfCirclePlan& p, Summary* lse_figures = nullptr);
+  enum class Fit { kFits, kDoesNot, kOverBudget };
+  /// Whether `p` fits: see fit_plan_to_bounds in simulator.cpp. Adds its
+  /// work to dry_work_; a dry run that would pass sim.plan_search_budget is not run.
+  Fit plan_fits(const HalfCirclePlan& p, Summary* lse_figures = nullptr);
   /// Moves plan_ later until it fits the LSEI bounds; false (run FAILED) if no point does.
   bool fit_plan_to_bounds(const VirtualWorkspace& vw, const Vector2d& com, const Vector2d& com_velocity,
                           const BaseAnglePrediction& base);
@@ -162,7 +163,7 @@ class Simulator {
   bool ee_limited_ = false;                  ///< the last control step's bound state (issue 13 item 4)
   std::size_t events_sent_ = 0;
   bool dry_run_ = false;             ///< issue 13 item 5: a plan's dry run (no search, stops when raised)
-  std::int64_t dry_steps_ = 0;       ///< issue 13 item 5: steps taken by the fit search's dry runs so far
+  double dry_work_ = 0.0;            ///< issue 13 item 5: the fit search's dry-run work so far [reference steps]
   std::int64_t raised_stages_ = 0;   ///< stages in which LSEI reported that the bounds forbid T = 0
   Summary summary_;
   // Issue 13 items 1 and 8.

@@ -22,8 +22,9 @@ const char* to_string(SolverKind k);
 
 /// Attitude recovery: the solver drives the reaction torque to
 ///   T_d = -I_b (k_omega omega_b + k_theta (theta_b - theta_ref)),  |T_d| <= max_torque,
-/// instead of zero, so that the base attitude obeys the critically damped
-/// theta'' + k_omega theta' + k_theta theta = 0 while the task stays exact.
+/// instead of zero, so that the base attitude obeys
+/// theta'' + k_omega theta' + k_theta theta = 0 while the task stays exact
+/// (critically damped when k_omega^2 = 4 k_theta, as the defaults are).
 /// Defaults: w = 2 rad/s, k_theta = w^2, k_omega = 2 w (docs/solvers.md).
 struct AttitudeRecovery {
   bool enabled = false;

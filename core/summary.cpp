@@ -26,6 +26,7 @@ const char* to_string(EventKind k) {
     case EventKind::kEeAccelerationLimited: return "ee_acceleration_limited";
     case EventKind::kEeAccelerationUnlimited: return "ee_acceleration_unlimited";
     case EventKind::kCaptureLost: return "capture_lost";
+    case EventKind::kPlanUnchecked: return "plan_unchecked";
   }
   return "?";
 }

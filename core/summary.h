@@ -32,6 +32,7 @@ enum class EventKind {
   kEeAccelerationLimited,    ///< issue 13 item 4: |xdd_cmd| scaled to capture.max_ee_acceleration (value: |xdd| asked [m/s^2])
   kEeAccelerationUnlimited,
   kCaptureLost,              ///< issue 13 item 1: |e| or |e_dot| left the hold band (value: that error [m] or [m/s])
+  kPlanUnchecked,            ///< issue 13 item 5: the LSEI plan's dry run alone exceeds the search budget; run unchecked (value: budget)
 };
 
 const char* to_string(EventKind k);

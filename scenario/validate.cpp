@@ -139,9 +139,13 @@ std::vector<FieldError> validate(const v1::Scenario& s) {
     return c.errors.size() == before;
   };
   if (cap.has_start_blend() &&
-      free_shape_option("capture.start_blend", cap.start_blend(), "the PARAMETRIC profile already starts at sdd = 0") &&
-      std::isfinite(s.sim().duration()) && cap.start_blend() > s.sim().duration())
-    c.add("capture.start_blend", "must be <= sim.duration (" + num(s.sim().duration()) + " s), got " + num(cap.start_blend()));
+      free_shape_option("capture.start_blend", cap.start_blend(), "the PARAMETRIC profile already starts at sdd = 0")) {
+    const double blend_dt = s.sim().has_dt() ? s.sim().dt() : SimOptions{}.dt;
+    if (std::isfinite(s.sim().duration()) && cap.start_blend() > s.sim().duration())
+      c.add("capture.start_blend", "must be <= sim.duration (" + num(s.sim().duration()) + " s), got " + num(cap.start_blend()));
+    else if (cap.start_blend() > 0 && std::isfinite(blend_dt) && cap.start_blend() < blend_dt)
+      c.add("capture.start_blend", "must be 0 (off) or >= sim.dt (" + num(blend_dt) + " s), got " + num(cap.start_blend()));
+  }
   if (cap.has_max_ee_acceleration())
     free_shape_option("capture.max_ee_acceleration", cap.max_ee_acceleration(), "the PARAMETRIC planner checks the reach");
   // Hold band: > 0 and no tighter than the tolerance that captured (else the

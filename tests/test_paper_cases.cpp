@@ -218,16 +218,33 @@ TEST(PlanFit, BoundsNoCapturePointFitsFailBeforeTheFirstStepWithTheFigure) {
 }
 
 /// The search runs before the first step, out of reach of cancellation and the
-/// server's run budget: its dry runs together stop at sim.plan_search_max_steps.
-TEST(PlanFit, TheSearchStopsAtItsStepBudgetAndSaysSo) {
+/// server's run budget: its dry runs together stay within sim.plan_search_budget.
+TEST(PlanFit, TheSearchStopsAtItsBudgetAndSaysSo) {
   Scenario sc = bounded_0deg(0.15);
-  sc.sim.plan_search_max_steps = 20000;  // the nearest-point plan (6001 steps) and two candidates
+  sc.sim.plan_search_budget = 20000;  // the nearest-point plan (6001 steps) and two candidates, not a third
   Simulator sim(sc);
   ASSERT_TRUE(sim.finished());
   EXPECT_EQ(sim.summary().outcome, Outcome::kFailed);
   EXPECT_EQ(sim.summary().steps, 0);
   const std::string why = sim.summary().failure.data();
-  EXPECT_NE(why.find("budget of 20000 dry-run steps"), std::string::npos) << why;
+  EXPECT_NE(why.find("budget of 2e+04 reference steps (3 plans dry-run"), std::string::npos) << why;
+}
+
+/// A nearest-point plan whose dry run alone is over the budget is not refused:
+/// it runs unchecked, as before the check existed, and says so.
+TEST(PlanFit, APlanTooLongToCheckRunsUncheckedAndSaysSo) {
+  Scenario sc = bounded_0deg(0.15);
+  sc.sim.plan_search_budget = 5000;  // < 6001 steps of the nearest-point plan
+  Simulator sim(sc);
+  ASSERT_FALSE(sim.finished());
+  SimulationSink none;
+  const Summary& s = sim.run(none);
+  const Event* unchecked = find_event(s, EventKind::kPlanUnchecked);
+  ASSERT_NE(unchecked, nullptr);
+  EXPECT_EQ(unchecked->t, 0.0);
+  EXPECT_EQ(find_event(s, EventKind::kPlanMoved), nullptr);
+  EXPECT_NE(find_event(s, EventKind::kReactionRaised), nullptr);  // the unfitted plan overdrives the joints
+  EXPECT_GT(s.steps, 1000);
 }
 
 TEST(PlanFit, PlansThatFitAndOtherSolversAreUnchanged) {
@@ -284,12 +301,6 @@ struct RateSink : SimulationSink {
   }
 };
 
-bool has_event(const Summary& s, EventKind k) {
-  for (const Event& e : s.events)
-    if (e.kind == k) return true;
-  return false;
-}
-
 /// Free-shape LSE from a base spinning at 0.05 rad/s. Without recovery T = 0
 /// keeps omega_b at 0.05 rad/s all along (the invariant); with it the base
 /// stops (|omega_b| < 1e-3 rad/s at the end) while the task is unchanged
@@ -320,8 +331,8 @@ TEST(PaperCases, AttitudeRecoveryStopsAnInitialBaseSpin) {
   // T_d starts at -I_b k_omega omega_0 (unsaturated at 1 N m) and is met.
   EXPECT_NEAR(on_s.max_recovery_torque, sc.model.base_inertia * sc.solver.recovery.k_omega * 0.05, 1e-9);
   EXPECT_NEAR(on_s.max_abs_reaction_torque, on_s.max_recovery_torque, 1e-6);
-  EXPECT_FALSE(has_event(on_s, EventKind::kRecoveryLimitedEnter));
-  EXPECT_FALSE(has_event(on_s, EventKind::kRecoverySaturatedEnter));
+  EXPECT_FALSE((find_event(on_s, EventKind::kRecoveryLimitedEnter) != nullptr));
+  EXPECT_FALSE((find_event(on_s, EventKind::kRecoverySaturatedEnter) != nullptr));
   EXPECT_GT(on_s.joint_travel, off_s.joint_travel + 0.1);
   EXPECT_NEAR(on_s.joint_travel, a.travel, 1e-3 * a.travel);
   EXPECT_NEAR(off_s.joint_travel, b.travel, 1e-3 * b.travel);
@@ -337,8 +348,8 @@ TEST(PaperCases, AttitudeRecoveryStopsAnInitialBaseSpin) {
   Scenario sat = sc;
   sat.solver.recovery.max_torque = 0.3;
   const Summary st = Simulator(sat).run(sink);
-  EXPECT_TRUE(has_event(st, EventKind::kRecoverySaturatedEnter));
-  EXPECT_TRUE(has_event(st, EventKind::kRecoverySaturatedLeave));
+  EXPECT_TRUE((find_event(st, EventKind::kRecoverySaturatedEnter) != nullptr));
+  EXPECT_TRUE((find_event(st, EventKind::kRecoverySaturatedLeave) != nullptr));
   EXPECT_NEAR(st.max_abs_reaction_torque, 0.3, 1e-6);
   EXPECT_LT(std::abs(st.final_base_rate), 1e-3);
   EXPECT_GT(std::abs(st.final_base_rate), std::abs(on_s.final_base_rate));
@@ -360,8 +371,8 @@ TEST(PaperCases, AttitudeRecoveryRemovesTheSpinOfARaisedTorqueInterval) {
   for (const Summary* s : {&on_s, &off_s}) {
     EXPECT_EQ(s->outcome, Outcome::kCompleted) << s->failure.data();
     EXPECT_TRUE(s->captured);
-    EXPECT_TRUE(has_event(*s, EventKind::kReactionRaised));
-    EXPECT_TRUE(has_event(*s, EventKind::kReactionRestored));
+    EXPECT_TRUE((find_event(*s, EventKind::kReactionRaised) != nullptr));
+    EXPECT_TRUE((find_event(*s, EventKind::kReactionRestored) != nullptr));
     EXPECT_GT(s->max_abs_reaction_torque, 1.0);
     EXPECT_LT(s->linear_momentum_drift, 1e-9);
     EXPECT_LT(s->angular_momentum_drift, 1e-9);
@@ -370,17 +381,19 @@ TEST(PaperCases, AttitudeRecoveryRemovesTheSpinOfARaisedTorqueInterval) {
   EXPECT_GT(std::abs(off_s.final_attitude_error), 1e-2);
   EXPECT_LT(std::abs(on_s.final_base_rate), 1e-4);
   EXPECT_LT(std::abs(on_s.final_attitude_error), 1e-4);
-  EXPECT_TRUE(has_event(on_s, EventKind::kRecoveryLimitedEnter));
-  EXPECT_TRUE(has_event(on_s, EventKind::kRecoveryLimitedLeave));
+  EXPECT_TRUE((find_event(on_s, EventKind::kRecoveryLimitedEnter) != nullptr));
+  EXPECT_TRUE((find_event(on_s, EventKind::kRecoveryLimitedLeave) != nullptr));
 }
 
-// Issue 13 items 3 and 4: every state, and the end-effector acceleration by finite differences of the
-// integrated end-effector velocity (independent of the controller's own numbers).
+// Issue 13: every live state (on_state: every step), every row (on_sample) and the CSV text, and the
+// end-effector acceleration by finite differences of the integrated end-effector velocity (independent
+// of the controller's own numbers).
 struct StateSink : SimulationSink {
-  std::vector<Sample> states;
+  std::vector<Sample> states, rows;
   std::string csv, line;
   void on_state(const Sample& s) override { states.push_back(s); }
   void on_sample(const Sample& s) override {
+    rows.push_back(s);
     io::append_csv_row(line, s);
     csv += line + "\n";
     line.clear();
@@ -459,7 +472,7 @@ TEST(EeAccelerationBound, FarLineEndsUnreachableInsteadOfNonFinite) {
     EXPECT_EQ(s.outcome, Outcome::kFailed);
     const std::string why = s.failure.data();
     EXPECT_EQ(why.rfind("unreachable: the target stays outside", 0), 0u) << why;
-    EXPECT_NE(why.find("reach 0..2.654 m"), std::string::npos) << why;
+    EXPECT_NE(why.find("reach 2.654 m + base offset 0.1923 m"), std::string::npos) << why;
     EXPECT_EQ(sink.csv.find("nan"), std::string::npos);
   }
   // Today (no bound, no detection) the arm is driven into the singularity: a non-finite state.
@@ -530,13 +543,6 @@ TEST(EeAccelerationBound, ActiveBoundScalesTheCommandAndInactiveIsBitIdentical) 
 }
 
 // ---- issue 13, items 1, 2 and 8 (capture lost, dds at rest, reaction_torque_peak) ----
-/// Keeps every live state (on_state: every step) and every row (on_sample).
-struct KeepSink : SimulationSink {
-  std::vector<Sample> states, rows;
-  void on_state(const Sample& s) override { states.push_back(s); }
-  void on_sample(const Sample& s) override { rows.push_back(s); }
-};
-
 
 /// Item 1: the paper's four cases hold within the default band (twice the
 /// tolerances) for the whole hold: held, no capture_lost, hold errors inside.
@@ -564,7 +570,7 @@ TEST(PaperCases, SingularApproachLosesTheCapture) {
   Scenario sc = load("paper_t1_45deg_free_shape_lse");
   sc.target.position0_world = Vector2d(1.25, 0.0) + 0.3 * Vector2d(std::sqrt(0.5), -std::sqrt(0.5)) -
                               0.6 * Vector2d(std::sqrt(0.5), std::sqrt(0.5));
-  KeepSink sink;
+  StateSink sink;
   const Summary s = Simulator(sc).run(sink);
   const double band_pos = 2.0 * sc.capture.position_tolerance, band_vel = 2.0 * sc.capture.velocity_tolerance;
   EXPECT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
@@ -596,7 +602,7 @@ TEST(PaperCases, SingularApproachLosesTheCapture) {
   // A band wide enough for what the hold met: held, the same run otherwise.
   sc.capture.hold_position_band = 1.01 * s.hold_max_position_error;
   sc.capture.hold_velocity_band = 1.01 * s.hold_max_velocity_error;
-  KeepSink wide_sink;
+  StateSink wide_sink;
   const Summary wide = Simulator(sc).run(wide_sink);
   EXPECT_TRUE(wide.held);
   EXPECT_EQ(find_event(wide, EventKind::kCaptureLost), nullptr);
@@ -612,7 +618,7 @@ TEST(PaperCases, DdsAtRestIsTheEndEffectorAccelerationNorm) {
     SCOPED_TRACE(name);
     Scenario sc = load(name);
     sc.sim.duration = 0.01;
-    KeepSink sink;
+    StateSink sink;
     Simulator(sc).run(sink);
     ASSERT_GE(sink.states.size(), 3u);
     const Sample& r0 = sink.rows.front();
@@ -634,7 +640,7 @@ TEST(PaperCases, ReactionTorquePeakShowsTheBetweenSampleReaction) {
   sc.sim.control_rate = 50.0;
   sc.sim.output_rate = 50.0;  // every row on a sampling instant (but the last)
   sc.sim.duration = 3.0;
-  KeepSink sink;
+  StateSink sink;
   const Summary s = Simulator(sc).run(sink);
   ASSERT_NE(s.outcome, Outcome::kFailed) << s.failure.data();
   ASSERT_GT(sink.rows.size(), 100u);
@@ -666,7 +672,7 @@ TEST(PaperCases, ReactionTorquePeakShowsTheBetweenSampleReaction) {
 TEST(PaperCases, ReactionTorquePeakBoundsTheRowReaction) {
   Scenario sc = load("paper_t2_0deg_free_shape_ls");
   sc.sim.duration = 2.0;
-  KeepSink sink;
+  StateSink sink;
   const Summary s = Simulator(sc).run(sink);
   double max_peak = 0;
   for (const Sample& r : sink.rows) {

@@ -200,6 +200,10 @@ TEST(Validation, StartBlendAndEeAccelerationBound) {
   EXPECT_TRUE(rejects(s, "capture.start_blend", "must be <= sim.duration"));
   s.mutable_capture()->set_max_ee_acceleration(-1.0);
   EXPECT_TRUE(rejects(s, "capture.max_ee_acceleration", "must be >= 0"));
+  s = paper();  // shorter than a step: 1/Tb^2 would underflow to 0 and the blend give NaN
+  s.mutable_capture()->set_method(v1::Capture::FREE_SHAPE);
+  s.mutable_capture()->set_start_blend(1e-200);
+  EXPECT_TRUE(rejects(s, "capture.start_blend", "must be 0 (off) or >= sim.dt"));
   s = paper();  // 0 is "off" and valid for either method
   s.mutable_capture()->set_start_blend(0.0);
   s.mutable_capture()->set_max_ee_acceleration(0.0);
