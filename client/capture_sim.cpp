@@ -271,8 +271,9 @@ int cmd_sweep_merge(const std::string& out) {
 }
 
 int cmd_compare(const std::vector<std::string>& dirs) {
-  std::printf("%-34s %-10s %-10s %-5s %8s %-12s %11s %11s %11s %11s %9s\n", "run", "method", "solver", "capt", "t_cap[s]",
-              "hold", "e_pos[m]", "e_vel[m/s]", "max|T|[Nm]", "drift[rad]", "path[m]");
+  std::printf("%-34s %-10s %-10s %-5s %8s %-12s %11s %11s %11s %11s %9s %11s %11s\n", "run", "method", "solver", "capt",
+              "t_cap[s]", "hold", "e_pos[m]", "e_vel[m/s]", "max|T|[Nm]", "drift[rad]", "path[m]", "w_end[r/s]",
+              "travel[rad]");
   int rc = 0;
   for (const auto& d : dirs) {
     std::string text, err;
@@ -282,10 +283,11 @@ int cmd_compare(const std::vector<std::string>& dirs) {
       rc = 1;
       continue;
     }
-    std::printf("%-34s %-10s %-10s %-5s %8.3f %-12s %11.3g %11.3g %11.3g %11.3g %9.3f%s\n", fs::path(d).filename().c_str(),
-                s.method().c_str(), s.solver().c_str(), s.captured() ? "yes" : "no", s.capture_time(), hold_status(s).c_str(),
-                s.capture_position_error(), s.capture_velocity_error(), s.max_abs_reaction_torque(),
-                s.base_attitude_drift(), s.ee_path_length(), s.outcome() == "COMPLETED" ? "" : ("  " + s.outcome()).c_str());
+    std::printf("%-34s %-10s %-10s %-5s %8.3f %-12s %11.3g %11.3g %11.3g %11.3g %9.3f %11.3g %11.4f%s\n",
+                fs::path(d).filename().c_str(), s.method().c_str(), s.solver().c_str(), s.captured() ? "yes" : "no",
+                s.capture_time(), hold_status(s).c_str(), s.capture_position_error(), s.capture_velocity_error(),
+                s.max_abs_reaction_torque(), s.base_attitude_drift(), s.ee_path_length(), s.final_base_rate(),
+                s.joint_travel(), s.outcome() == "COMPLETED" ? "" : ("  " + s.outcome()).c_str());
   }
   return rc;
 }
