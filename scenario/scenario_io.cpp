@@ -164,7 +164,7 @@ std::size_t utf8_length(std::string_view s, std::size_t i, std::uint32_t& cp) {
   const unsigned char c = b(0);
   if (c < 0x80) return cp = c, 1;
   const std::size_t n = c >= 0xf0 && c <= 0xf4 ? 4 : c >= 0xe0 ? 3 : c >= 0xc2 && c < 0xe0 ? 2 : 0;
-  if (n == 0 || n == 3 && c >= 0xf0 || i + n > s.size()) return 0;
+  if (n == 0 || (n == 3 && c >= 0xf0) || i + n > s.size()) return 0;
   cp = c & (0x7f >> n);
   for (std::size_t k = 1; k < n; ++k) {
     if ((b(k) & 0xc0) != 0x80) return 0;

@@ -82,7 +82,9 @@ TEST(Faults, CrashCampaignLosesAndDuplicatesNothing) {
       v1::Run run;
       auto ctx = deadline_ctx(5);
       ASSERT_TRUE(again.stub().SubmitScenario(ctx.get(), req, &run).ok());
-      if (acked.count(req.request_id())) ASSERT_EQ(run.name(), acked[req.request_id()]) << "acknowledged run lost";
+      if (acked.count(req.request_id())) {
+        ASSERT_EQ(run.name(), acked[req.request_id()]) << "acknowledged run lost";
+      }
       acked[req.request_id()] = run.name();
     }
     std::set<std::string> names;

@@ -37,7 +37,9 @@ void expect_policy(const Outcome& o, const char* what) {
   EXPECT_NE(o.summary.outcome, capture::Outcome::kRunning);
   EXPECT_EQ(o.csv.find("nan"), std::string::npos);
   EXPECT_EQ(o.csv.find("inf"), std::string::npos);
-  if (o.summary.outcome == capture::Outcome::kFailed) EXPECT_GT(std::strlen(o.summary.failure.data()), 10u);
+  if (o.summary.outcome == capture::Outcome::kFailed) {
+    EXPECT_GT(std::strlen(o.summary.failure.data()), 10u);
+  }
   for (double v : {o.summary.max_abs_reaction_torque, o.summary.base_attitude_drift, o.summary.ee_path_length})
     EXPECT_TRUE(std::isfinite(v)) << v << " " << o.summary.failure.data();
 }

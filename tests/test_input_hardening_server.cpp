@@ -316,7 +316,9 @@ TEST(InputHardeningServer, LogLinesCannotBeForged) {
     for (std::size_t i = 0; i + 1 < line.size(); ++i) {
       const unsigned char c = static_cast<unsigned char>(line[i]);
       EXPECT_TRUE(c >= 0x20 && c != 0x7f && c != 0xff && c != 0xfe) << "byte " << int(c) << " at " << i << ": " << line;
-      if (c == 0xc2) EXPECT_FALSE(static_cast<unsigned char>(line[i + 1]) == 0x9b) << line;
+      if (c == 0xc2) {
+        EXPECT_FALSE(static_cast<unsigned char>(line[i + 1]) == 0x9b) << line;
+      }
     }
     if (format == server::LogFormat::kJson) {
       google::protobuf::Struct parsed;  // valid JSON, and it says what was logged

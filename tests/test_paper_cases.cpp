@@ -156,7 +156,9 @@ TEST(PaperCases, SingularApproachFollowsThePolicy) {
   Simulator sim(sc);
   const Summary& s = sim.run(sink);
   EXPECT_NE(s.outcome, Outcome::kRunning);
-  if (s.outcome == Outcome::kFailed) EXPECT_GT(std::strlen(s.failure.data()), 10u);
+  if (s.outcome == Outcome::kFailed) {
+    EXPECT_GT(std::strlen(s.failure.data()), 10u);
+  }
   EXPECT_EQ(sink.csv.find("nan"), std::string::npos);
   EXPECT_EQ(sink.csv.find("inf"), std::string::npos);
   bool singular_event = false;
@@ -504,7 +506,9 @@ TEST(EeAccelerationBound, ApproachingFarTargetStopsAtTheFirstLimit) {
           << why;
       for (const Sample& x : sink.states) ASSERT_TRUE(x.q.allFinite() && x.dq.allFinite()) << x.t;
       EXPECT_GT(s.final_time, 1.0);
-      if (!ls) EXPECT_LT(s.base_attitude_drift, 1e-6);  // it ends as the singularity is entered, before the spin
+      if (!ls) {  // it ends as the singularity is entered, before the spin
+        EXPECT_LT(s.base_attitude_drift, 1e-6);
+      }
     }
     sc.capture.max_ee_acceleration = 0.0;
     expect_failure(sc, "non-finite");
