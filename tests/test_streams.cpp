@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 
+#include <chrono>
 #include <fstream>
 
 #include "scenario/scenario_io.h"
@@ -326,6 +327,7 @@ TEST(Streams, AReaderCannotMakeAnUnpacedRunBuildASampleEveryStep) {
   v1::WatchRunRequest req;
   req.set_name(run.name());
   req.set_max_rate(1e6);
+  const auto watch_start = std::chrono::steady_clock::now();
   auto reader = srv.stub().WatchRun(&ctx, req);
   v1::WatchRunResponse m;
   long samples = 0, dropped = -1;
@@ -336,10 +338,15 @@ TEST(Streams, AReaderCannotMakeAnUnpacedRunBuildASampleEveryStep) {
     if (m.has_stats()) dropped = m.stats().dropped_samples();
   }
   ASSERT_TRUE(reader->Finish().ok());
+  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - watch_start).count();
   EXPECT_EQ(last, v1::Run::DONE);
   ASSERT_GE(dropped, 0) << "the final message carries the stream's counters";
   EXPECT_GT(samples, 0);
-  EXPECT_LT(samples + dropped, steps / 4) << samples << " delivered and " << dropped << " shed of " << steps << " steps";
+  // The samples built for the stream are capped per wall second (2000 Hz per run), however fast the run
+  // steps: the bound scales with the time the run took here (slow under ASan), plus a 0.5 s slack for
+  // the window edges. Without the cap every step builds one (20,000 in ~1-3 s).
+  EXPECT_LE(samples + dropped, 2000.0 * (wall_s + 0.5))
+      << samples << " delivered and " << dropped << " shed of " << steps << " steps in " << wall_s << " s";
 }
 
 }  // namespace
