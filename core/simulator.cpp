@@ -62,6 +62,7 @@ Simulator::Simulator(Scenario scenario, const HalfCirclePlan* dry_plan)
 
   pos_ = y_.head(nv_);
   vel_ = y_.segment(nv_, nv_);
+  vw_ = virtual_workspace(m);
   forward_kinematics(m, ws_, pos_, vel_);
   compute_dynamics(m, ws_);
   const Momentum mom = momentum(ws_);
@@ -94,7 +95,7 @@ Simulator::Simulator(Scenario scenario, const HalfCirclePlan* dry_plan)
   }
   if (parametric_) {
     const Vector2d com = system_com(m, ws_);
-    const VirtualWorkspace vw = virtual_workspace(m);
+    const VirtualWorkspace& vw = vw_;
     BaseAnglePrediction base;  // issue 13 item 7: the base turns at its initial rate (T = 0 keeps it)
     base.theta0 = theta0_;
     base.omega0 = in.base_velocity[2];
@@ -424,7 +425,7 @@ constexpr double kUnreachableMargin = 0.02;
 
 bool Simulator::target_unreachable(double t, char* reason, std::size_t size) const {
   const Model& m = sc_.model;
-  const VirtualWorkspace vw = virtual_workspace(m);
+  const VirtualWorkspace& vw = vw_;
   const Vector2d com = system_com(m, ws_);
   const double w0_len = vw.w0_base.norm();                       // [m]
   const Vector2d rel_c = target_position(t) - com;                // [m] target from the CoM

@@ -151,6 +151,7 @@ class Simulator {
   Stage row_, stage_;
   Sample sample_;
   HalfCirclePlan plan_;
+  VirtualWorkspace vw_;  ///< free-floating workspace of the model (constant): the planner and the reach check
   bool parametric_ = false;
   double theta0_ = 0.0, L0_ = 0.0, sum_T2_ = 0.0;
   Vector2d p0_ = Vector2d::Zero();
