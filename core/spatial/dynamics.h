@@ -1,0 +1,87 @@
+// Spatial free-floating dynamics (Featherstone's spatial vector algebra):
+// composite-rigid-body H(q), recursive Newton-Euler c(q, v), forward and
+// free-floating inverse dynamics, momentum, energy and the reaction wrench
+// the arm puts on the base. One generic algorithm for any tree of up to
+// kMaxJoints moving joints. Coordinates: core/spatial/model.h.
+//
+// Free functions on a constant model and a mutable workspace; after the
+// workspace is built, none of them allocates.
+#pragma once
+
+#include <array>
+
+#include "core/spatial/model.h"
+
+namespace capture::spatial {
+
+/// Mutable scratch of the algorithms, sized for a model once.
+struct SpatialWorkspace {
+  explicit SpatialWorkspace(const SpatialModel& m);
+  // forward_kinematics: body frames in the world.
+  std::vector<Placement> X_world;   ///< body i frame -> world (size n + 1)
+  // velocities (after forward_kinematics with v): spatial velocity per body, world frame.
+  std::vector<Vector6d> v_body;     ///< [omega; v at world origin] (Plücker, world)
+  // results
+  MatV H;                           ///< nv x nv joint-space inertia
+  VecV c;                           ///< nv bias (Coriolis, centrifugal, gyroscopic)
+  VecV vdot;                        ///< nv accelerations from forward_dynamics
+  VecV tau;                         ///< n joint forces from inverse_dynamics_free_floating
+  // internal scratch (algorithms may add members; none resized in the step loop)
+  std::vector<Matrix6d> Ic;         ///< composite inertias, world
+  std::vector<Vector6d> a_body, f_body, S;  ///< per body, world Plücker
+  Eigen::LLT<MatV> llt;
+  VecV rhs;
+};
+
+/// Body placements X_world (and, with v, the body velocities v_body).
+void forward_kinematics(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws);
+void forward_kinematics(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWorkspace& ws);
+/// ws.H = H(q) (composite-rigid-body algorithm).
+void mass_matrix(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws);
+/// ws.c = c(q, v) (recursive Newton-Euler with vdot = 0).
+void bias_forces(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWorkspace& ws);
+/// ws.vdot solving H vdot + c = [0; 0; tau] (no force on the base). tau: n.
+void forward_dynamics(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& tau, SpatialWorkspace& ws);
+/// Free-floating inverse dynamics: given joint accelerations qdd (n), the base
+/// acceleration that keeps the base wrench zero and the joint forces that
+/// produce them: fills ws.vdot (nv) and ws.tau (n).
+void inverse_dynamics_free_floating(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& qdd,
+                                    SpatialWorkspace& ws);
+
+struct Momentum {
+  Vector3d linear = Vector3d::Zero();   ///< [kg m/s] world
+  Vector3d angular = Vector3d::Zero();  ///< [kg m^2/s] about the world origin, world
+};
+Momentum momentum(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWorkspace& ws);
+/// [J]
+double kinetic_energy(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWorkspace& ws);
+/// [m] centre of mass of the whole system, world.
+Vector3d system_com(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws);
+
+/// The wrench the arm puts on the base, from the accelerations integrated:
+/// force F = m_b a_com [N] and moment T = I_W alpha + omega x I_W omega [N m]
+/// about the base's centre of mass, both world frame.
+struct Wrench {
+  Vector3d force = Vector3d::Zero();
+  Vector3d moment = Vector3d::Zero();
+};
+Wrench base_reaction(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& vdot);
+
+/// A point rigidly attached to a frame: position, velocity (and, with vdot,
+/// classical acceleration), world. Needs forward_kinematics(m, q, v, ws).
+struct PointState {
+  Vector3d position = Vector3d::Zero();      ///< [m]
+  Vector3d velocity = Vector3d::Zero();      ///< [m/s]
+  Vector3d acceleration = Vector3d::Zero();  ///< [m/s^2] (frame_point_acceleration only)
+};
+PointState frame_point(const SpatialModel& m, const SpatialWorkspace& ws, int frame, const Vector3d& offset_frame);
+
+/// q_out = q (+) h v: base position + h v_base, quaternion by the exponential
+/// map of h omega_world (left multiplication, stays unit to round-off), joints
+/// + h qd. Renormalises the quaternion and keeps w >= 0 only if the caller
+/// asks (sign continuity is the simulator's).
+void integrate_config(const SpatialModel& m, const VecQ& q, const VecV& v, double h, VecQ& q_out);
+/// dq/dt for RK4 on the 7 + n configuration: quaternion rate 1/2 (0, omega_world) (x) quat.
+void config_rate(const SpatialModel& m, const VecQ& q, const VecV& v, VecQ& qdot);
+
+}  // namespace capture::spatial
