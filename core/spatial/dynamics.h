@@ -8,6 +8,7 @@
 // workspace is built, none of them allocates.
 #pragma once
 
+#include <Eigen/Cholesky>
 #include <array>
 
 #include "core/spatial/model.h"
@@ -29,6 +30,12 @@ struct SpatialWorkspace {
   // internal scratch (algorithms may add members; none resized in the step loop)
   std::vector<Matrix6d> Ic;         ///< composite inertias, world
   std::vector<Vector6d> a_body, f_body, S;  ///< per body, world Plücker
+  // a_body: spatial acceleration (world Plücker, as v_body) of the last rnea /
+  // bias_forces pass; f_body: the wrench joint i transmits from the parent
+  // into body i (world, about the world origin; f_body[0]: into the base from
+  // outside, zero when the dynamics hold); S: joint i's motion axis, world.
+  std::vector<Matrix6d> I_world;    ///< body spatial inertia, world, about the world origin
+  Matrix6d S_base;                  ///< base columns: spatial base velocity = S_base v.head<6>()
   Eigen::LLT<MatV> llt;
   VecV rhs;
 };
@@ -40,6 +47,10 @@ void forward_kinematics(const SpatialModel& m, const VecQ& q, const VecV& v, Spa
 void mass_matrix(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws);
 /// ws.c = c(q, v) (recursive Newton-Euler with vdot = 0).
 void bias_forces(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWorkspace& ws);
+/// Full recursive Newton-Euler: gen = H(q) vdot + c(q, v) (nv), independently
+/// of the CRBA. Leaves ws.a_body (body accelerations) and ws.f_body (joint
+/// wrenches) for that vdot.
+void rnea(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& vdot, SpatialWorkspace& ws, VecV& gen);
 /// ws.vdot solving H vdot + c = [0; 0; tau] (no force on the base). tau: n.
 void forward_dynamics(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& tau, SpatialWorkspace& ws);
 /// Free-floating inverse dynamics: given joint accelerations qdd (n), the base
@@ -75,6 +86,11 @@ struct PointState {
   Vector3d acceleration = Vector3d::Zero();  ///< [m/s^2] (frame_point_acceleration only)
 };
 PointState frame_point(const SpatialModel& m, const SpatialWorkspace& ws, int frame, const Vector3d& offset_frame);
+/// frame_point plus the classical acceleration of the point for the
+/// accelerations vdot (runs forward_kinematics(m, q, v) and the acceleration
+/// pass itself; overwrites ws.a_body and ws.f_body).
+PointState frame_point_acceleration(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& vdot,
+                                    SpatialWorkspace& ws, int frame, const Vector3d& offset_frame);
 
 /// q_out = q (+) h v: base position + h v_base, quaternion by the exponential
 /// map of h omega_world (left multiplication, stays unit to round-off), joints

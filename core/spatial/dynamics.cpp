@@ -1,0 +1,309 @@
+// Spatial free-floating dynamics in world-frame Plücker coordinates: every
+// motion vector is [omega; v_O] with v_O the velocity of the body point at
+// the world origin, every force vector [moment about the world origin; force].
+// In world coordinates the joint motion axes S_i move with the bodies, so
+// d/dt S_i = v_i x S_i, and no coordinate transforms are needed between
+// bodies: CRBA sums the inertias, RNEA the wrenches, directly.
+#include "core/spatial/dynamics.h"
+
+#include <cmath>
+
+namespace capture::spatial {
+namespace {
+
+Matrix3d skew(const Vector3d& a) {
+  Matrix3d S;
+  S << 0, -a.z(), a.y(), a.z(), 0, -a.x(), -a.y(), a.x(), 0;
+  return S;
+}
+
+/// Motion cross product v x m.
+Vector6d cross_motion(const Vector6d& v, const Vector6d& mv) {
+  Vector6d r;
+  r.head<3>() = v.head<3>().cross(mv.head<3>());
+  r.tail<3>() = v.head<3>().cross(mv.tail<3>()) + v.tail<3>().cross(mv.head<3>());
+  return r;
+}
+
+/// Force cross product v x* f.
+Vector6d cross_force(const Vector6d& v, const Vector6d& f) {
+  Vector6d r;
+  r.head<3>() = v.head<3>().cross(f.head<3>()) + v.tail<3>().cross(f.tail<3>());
+  r.tail<3>() = v.head<3>().cross(f.tail<3>());
+  return r;
+}
+
+/// Spatial inertia about the world origin of mass m [kg] with its CoM at c
+/// [m] world and rotational inertia Ic [kg m^2] about the CoM, world axes.
+Matrix6d spatial_inertia(double m, const Vector3d& c, const Matrix3d& Ic) {
+  const Matrix3d C = skew(c);
+  Matrix6d I;
+  I.topLeftCorner<3, 3>() = Ic + m * C * C.transpose();
+  I.topRightCorner<3, 3>() = m * C;
+  I.bottomLeftCorner<3, 3>() = m * C.transpose();
+  I.bottomRightCorner<3, 3>() = m * Matrix3d::Identity();
+  return I;
+}
+
+Quaterniond base_quat(const VecQ& q) { return Quaterniond(q[3], q[4], q[5], q[6]).normalized(); }
+
+/// The joint's own motion: child frame in the joint frame at position qi.
+Placement joint_motion(const SpatialModel& m, int i, double qi) {
+  Placement X;
+  if (m.joint_type[i] == JointType::kRevolute)
+    X.R = Eigen::AngleAxisd(qi, m.axis[i]).toRotationMatrix();
+  else
+    X.p = m.axis[i] * qi;
+  return X;
+}
+
+/// Placements, inertias and axes (position pass).
+void position_pass(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws) {
+  Placement& X0 = ws.X_world[0];
+  X0.R = base_quat(q).toRotationMatrix();
+  X0.p = q.head<3>();
+  ws.S_base.setZero();
+  ws.S_base.block<3, 3>(3, 0).setIdentity();  // v_origin moves the origin point
+  ws.S_base.block<3, 3>(0, 3).setIdentity();  // omega
+  ws.S_base.block<3, 3>(3, 3) = skew(X0.p);   // v_O = v_origin + p_b x omega
+  for (int i = 0; i <= m.n; ++i) {
+    if (i > 0) {
+      const Placement& P = ws.X_world[m.parent[i]];
+      const Placement& T = m.X_tree[i];
+      const Placement J = joint_motion(m, i, q[7 + i - 1]);
+      // world <- parent <- joint frame <- child
+      const Matrix3d R_joint = P.R * T.R;
+      const Vector3d p_joint = P.R * T.p + P.p;
+      Placement& X = ws.X_world[i];
+      X.R = R_joint * J.R;
+      X.p = R_joint * J.p + p_joint;
+      const Vector3d a = X.R * m.axis[i];  // the axis is fixed in both the joint and the child frame
+      Vector6d& S = ws.S[i];
+      if (m.joint_type[i] == JointType::kRevolute) {
+        S.head<3>() = a;
+        S.tail<3>() = X.p.cross(a);  // rotation about the line through X.p
+      } else {
+        S.head<3>().setZero();
+        S.tail<3>() = a;
+      }
+    }
+    const BodyInertia& B = m.inertia[i];
+    const Placement& X = ws.X_world[i];
+    ws.I_world[i] = spatial_inertia(B.mass, X.R * B.com + X.p, X.R * B.I_com * X.R.transpose());
+  }
+}
+
+/// Body velocities (velocity pass). Requires position_pass.
+void velocity_pass(const SpatialModel& m, const VecV& v, SpatialWorkspace& ws) {
+  ws.v_body[0] = ws.S_base * v.head<6>();
+  for (int i = 1; i <= m.n; ++i) ws.v_body[i] = ws.v_body[m.parent[i]] + ws.S[i] * v[kBaseDof + i - 1];
+}
+
+/// Accelerations and wrenches for vdot (or vdot = 0 when null) into gen.
+/// Requires the position and velocity passes.
+void newton_euler(const SpatialModel& m, const VecV& v, const VecV* vdot, SpatialWorkspace& ws, VecV& gen) {
+  // d/dt (S_base v_b) = S_base vdot_b + [0; v_origin x omega] (p_b moves at v_origin).
+  const Vector3d v_origin = v.head<3>();
+  const Vector3d omega = v.segment<3>(3);
+  Vector6d& a0 = ws.a_body[0];
+  a0.setZero();
+  a0.tail<3>() = v_origin.cross(omega);
+  if (vdot) a0 += ws.S_base * vdot->head<6>();
+  for (int i = 1; i <= m.n; ++i) {
+    const double qd = v[kBaseDof + i - 1];
+    Vector6d& a = ws.a_body[i];
+    a = ws.a_body[m.parent[i]] + cross_motion(ws.v_body[i], ws.S[i] * qd);
+    if (vdot) a += ws.S[i] * (*vdot)[kBaseDof + i - 1];
+  }
+  for (int i = 0; i <= m.n; ++i) {
+    const Vector6d h = ws.I_world[i] * ws.v_body[i];
+    ws.f_body[i] = ws.I_world[i] * ws.a_body[i] + cross_force(ws.v_body[i], h);
+  }
+  for (int i = m.n; i >= 1; --i) {
+    gen[kBaseDof + i - 1] = ws.S[i].dot(ws.f_body[i]);
+    ws.f_body[m.parent[i]] += ws.f_body[i];
+  }
+  gen.head<6>() = ws.S_base.transpose() * ws.f_body[0];
+}
+
+void crba(const SpatialModel& m, SpatialWorkspace& ws) {
+  for (int i = 0; i <= m.n; ++i) ws.Ic[i] = ws.I_world[i];
+  for (int i = m.n; i >= 1; --i) ws.Ic[m.parent[i]] += ws.Ic[i];
+  MatV& H = ws.H;
+  H.setZero();  // joints on different branches do not couple
+  for (int i = 1; i <= m.n; ++i) {
+    const int ci = kBaseDof + i - 1;
+    const Vector6d F = ws.Ic[i] * ws.S[i];
+    H(ci, ci) = ws.S[i].dot(F);
+    for (int j = m.parent[i]; j >= 1; j = m.parent[j]) {
+      const int cj = kBaseDof + j - 1;
+      H(ci, cj) = H(cj, ci) = ws.S[j].dot(F);
+    }
+    const Vector6d Hb = ws.S_base.transpose() * F;
+    H.block<6, 1>(0, ci) = Hb;
+    H.block<1, 6>(ci, 0) = Hb.transpose();
+  }
+  H.topLeftCorner<6, 6>() = ws.S_base.transpose() * ws.Ic[0] * ws.S_base;
+}
+
+}  // namespace
+
+SpatialWorkspace::SpatialWorkspace(const SpatialModel& m)
+    : X_world(m.n + 1),
+      v_body(m.n + 1, Vector6d::Zero()),
+      H(MatV::Zero(m.nv(), m.nv())),
+      c(VecV::Zero(m.nv())),
+      vdot(VecV::Zero(m.nv())),
+      tau(VecV::Zero(m.n)),
+      Ic(m.n + 1, Matrix6d::Zero()),
+      a_body(m.n + 1, Vector6d::Zero()),
+      f_body(m.n + 1, Vector6d::Zero()),
+      S(m.n + 1, Vector6d::Zero()),
+      I_world(m.n + 1, Matrix6d::Zero()),
+      S_base(Matrix6d::Zero()),
+      llt(m.nv()),
+      rhs(VecV::Zero(m.nv())) {}
+
+void forward_kinematics(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws) { position_pass(m, q, ws); }
+
+void forward_kinematics(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWorkspace& ws) {
+  position_pass(m, q, ws);
+  velocity_pass(m, v, ws);
+}
+
+void mass_matrix(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws) {
+  position_pass(m, q, ws);
+  crba(m, ws);
+}
+
+void bias_forces(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWorkspace& ws) {
+  forward_kinematics(m, q, v, ws);
+  newton_euler(m, v, nullptr, ws, ws.c);
+}
+
+void rnea(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& vdot, SpatialWorkspace& ws, VecV& gen) {
+  forward_kinematics(m, q, v, ws);
+  newton_euler(m, v, &vdot, ws, gen);
+}
+
+void forward_dynamics(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& tau, SpatialWorkspace& ws) {
+  forward_kinematics(m, q, v, ws);
+  crba(m, ws);
+  newton_euler(m, v, nullptr, ws, ws.c);
+  ws.rhs = -ws.c;
+  ws.rhs.tail(m.n) += tau;
+  ws.llt.compute(ws.H);
+  ws.vdot = ws.rhs;
+  ws.llt.solveInPlace(ws.vdot);
+}
+
+void inverse_dynamics_free_floating(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& qdd,
+                                    SpatialWorkspace& ws) {
+  forward_kinematics(m, q, v, ws);
+  crba(m, ws);
+  newton_euler(m, v, nullptr, ws, ws.c);
+  const int n = m.n;
+  // Base rows, unactuated: H_bb a_b + H_bm qdd + c_b = 0.
+  const Vector6d rhs_b = -(ws.H.topRightCorner(6, n) * qdd + ws.c.head<6>());
+  const Eigen::LLT<Matrix6d> Hbb(ws.H.topLeftCorner<6, 6>());
+  ws.vdot.head<6>() = Hbb.solve(rhs_b);
+  ws.vdot.tail(n) = qdd;
+  ws.tau = ws.H.bottomLeftCorner(n, 6) * ws.vdot.head<6>() + ws.H.bottomRightCorner(n, n) * qdd + ws.c.tail(n);
+}
+
+Momentum momentum(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWorkspace& ws) {
+  forward_kinematics(m, q, v, ws);
+  Vector6d h = Vector6d::Zero();
+  for (int i = 0; i <= m.n; ++i) h += ws.I_world[i] * ws.v_body[i];
+  Momentum M;
+  M.angular = h.head<3>();
+  M.linear = h.tail<3>();
+  return M;
+}
+
+double kinetic_energy(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWorkspace& ws) {
+  forward_kinematics(m, q, v, ws);
+  double T = 0.0;
+  for (int i = 0; i <= m.n; ++i) T += 0.5 * ws.v_body[i].dot(ws.I_world[i] * ws.v_body[i]);
+  return T;
+}
+
+Vector3d system_com(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws) {
+  position_pass(m, q, ws);
+  Vector3d s = Vector3d::Zero();
+  double M = 0.0;
+  for (int i = 0; i <= m.n; ++i) {
+    const BodyInertia& B = m.inertia[i];
+    s += B.mass * (ws.X_world[i].R * B.com + ws.X_world[i].p);
+    M += B.mass;
+  }
+  return M > 0.0 ? Vector3d(s / M) : Vector3d(ws.X_world[0].p);
+}
+
+Wrench base_reaction(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& vdot) {
+  const BodyInertia& B = m.inertia[0];
+  const Matrix3d R = base_quat(q).toRotationMatrix();
+  const Vector3d r = R * B.com;  // [m] origin to CoM, world
+  const Vector3d omega = v.segment<3>(3);
+  const Vector3d alpha = vdot.segment<3>(3);
+  const Vector3d a_com = vdot.head<3>() + alpha.cross(r) + omega.cross(omega.cross(r));
+  const Matrix3d I_W = R * B.I_com * R.transpose();
+  Wrench w;
+  w.force = B.mass * a_com;
+  w.moment = I_W * alpha + omega.cross(I_W * omega);
+  return w;
+}
+
+PointState frame_point(const SpatialModel& m, const SpatialWorkspace& ws, int frame, const Vector3d& offset_frame) {
+  const Frame& F = m.frames[frame];
+  const Placement& X = ws.X_world[F.body];
+  const Vector6d& V = ws.v_body[F.body];
+  PointState s;
+  s.position = X.R * (F.X_body.R * offset_frame + F.X_body.p) + X.p;
+  s.velocity = V.tail<3>() + V.head<3>().cross(s.position);
+  return s;
+}
+
+PointState frame_point_acceleration(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& vdot,
+                                    SpatialWorkspace& ws, int frame, const Vector3d& offset_frame) {
+  forward_kinematics(m, q, v, ws);
+  newton_euler(m, v, &vdot, ws, ws.rhs);
+  PointState s = frame_point(m, ws, frame, offset_frame);
+  const Vector6d& A = ws.a_body[m.frames[frame].body];
+  const Vector3d omega = ws.v_body[m.frames[frame].body].head<3>();
+  // classical = spatial (at the point) + omega x velocity of the point
+  s.acceleration = A.tail<3>() + A.head<3>().cross(s.position) + omega.cross(s.velocity);
+  return s;
+}
+
+void integrate_config(const SpatialModel& m, const VecQ& q, const VecV& v, double h, VecQ& q_out) {
+  q_out.resize(m.nq());
+  q_out.head<3>() = q.head<3>() + h * v.head<3>();
+  const Vector3d phi = h * v.segment<3>(3);  // [rad] rotation vector, world
+  const double th = phi.norm();
+  // exp(phi) = (cos th/2, sin(th/2)/th phi), sin(x/2)/x by its series near 0
+  const double s = th < 1e-4 ? 0.5 - th * th / 48.0 : std::sin(0.5 * th) / th;
+  const Quaterniond dq(std::cos(0.5 * th), s * phi.x(), s * phi.y(), s * phi.z());
+  const Quaterniond q0(q[3], q[4], q[5], q[6]);
+  const Quaterniond q1 = (dq * q0).normalized();
+  q_out[3] = q1.w();
+  q_out[4] = q1.x();
+  q_out[5] = q1.y();
+  q_out[6] = q1.z();
+  q_out.tail(m.n) = q.tail(m.n) + h * v.tail(m.n);
+}
+
+void config_rate(const SpatialModel& m, const VecQ& q, const VecV& v, VecQ& qdot) {
+  qdot.resize(m.nq());
+  qdot.head<3>() = v.head<3>();
+  const Quaterniond w(0.0, v[3], v[4], v[5]);
+  const Quaterniond q0(q[3], q[4], q[5], q[6]);
+  const Quaterniond r = w * q0;
+  qdot[3] = 0.5 * r.w();
+  qdot[4] = 0.5 * r.x();
+  qdot[5] = 0.5 * r.y();
+  qdot[6] = 0.5 * r.z();
+  qdot.tail(m.n) = v.tail(m.n);
+}
+
+}  // namespace capture::spatial
