@@ -3,10 +3,13 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cmath>
 #include <cstdlib>
 #include <new>
 
 #include "core/simulator.h"
+#include "core/spatial/dynamics.h"
+#include "tests/spatial_tree_util.h"
 
 namespace {
 std::atomic<long> g_allocs{0};
@@ -20,6 +23,15 @@ void* operator new(std::size_t n) {
 }
 void operator delete(void* p) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+// Over-aligned types (Eigen fixed-size blocks with wide vector units) come here.
+void* operator new(std::size_t n, std::align_val_t al) {
+  if (g_counting.load(std::memory_order_relaxed)) g_allocs.fetch_add(1, std::memory_order_relaxed);
+  const std::size_t a = static_cast<std::size_t>(al);
+  if (void* p = std::aligned_alloc(a, (n + a - 1) / a * a)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
 
 namespace capture {
 namespace {
@@ -71,6 +83,45 @@ TEST(NoAllocation, ActiveBoundsAndDigitalControlAllocateNothing) {
   g_counting = false;
   delete p;
   EXPECT_GT(g_allocs.load(), 0);
+}
+
+// Issue 14: the spatial dynamics of a 20-joint tree, every function the
+// spatial step loop calls, after the workspace is built.
+TEST(NoAllocation, SpatialDynamicsAllocateNothing) {
+  using namespace capture::spatial;
+  std::mt19937 rng(14);
+  test::TreeOptions o;
+  o.n = 20;
+  const SpatialModel m = test::random_tree(o, rng);
+  SpatialWorkspace ws(m);
+  const test::State s = test::random_state(m, rng);
+  VecV tau = VecV::Constant(m.n, 0.5), qdd = VecV::Constant(m.n, 0.2), gen(m.nv()), vd(m.nv());
+  VecQ q_next(m.nq()), q_rate(m.nq());
+  const int ee = static_cast<int>(m.frames.size()) - 1;
+  double sink = 0;
+  g_allocs = 0;
+  g_counting = true;
+  for (int k = 0; k < 100; ++k) {
+    forward_kinematics(m, s.q, ws);
+    forward_kinematics(m, s.q, s.v, ws);
+    mass_matrix(m, s.q, ws);
+    bias_forces(m, s.q, s.v, ws);
+    forward_dynamics(m, s.q, s.v, tau, ws);
+    vd = ws.vdot;
+    inverse_dynamics_free_floating(m, s.q, s.v, qdd, ws);
+    rnea(m, s.q, s.v, vd, ws, gen);
+    const Wrench w = base_reaction(m, s.q, s.v, vd);
+    const Momentum M = momentum(m, s.q, s.v, ws);
+    sink += w.force.x() + M.angular.y() + kinetic_energy(m, s.q, s.v, ws) + system_com(m, s.q, ws).z();
+    forward_kinematics(m, s.q, s.v, ws);
+    sink += frame_point(m, ws, ee, Vector3d(0.1, 0, 0)).velocity.x();
+    sink += frame_point_acceleration(m, s.q, s.v, vd, ws, ee, Vector3d::Zero()).acceleration.y();
+    integrate_config(m, s.q, s.v, 1e-3, q_next);
+    config_rate(m, s.q, s.v, q_rate);
+  }
+  g_counting = false;
+  EXPECT_EQ(g_allocs.load(), 0);
+  EXPECT_TRUE(std::isfinite(sink + q_next.sum() + q_rate.sum() + gen.sum()));
 }
 
 }  // namespace
