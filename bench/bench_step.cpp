@@ -10,6 +10,8 @@
 #include <memory>
 
 #include "core/simulator.h"
+#include "core/spatial/dynamics.h"
+#include "tests/spatial_tree_util.h"
 #include "tests/mujoco_util.h"
 
 namespace {
@@ -90,6 +92,26 @@ void BM_MujocoStep_RK4(benchmark::State& state) {
   mj_deleteData(d);
   mj_deleteModel(mm);
 }
+
+/// Spatial forward dynamics (CRBA + RNEA + Cholesky) of a random n-joint tree
+/// (tests/spatial_tree_util.h), one call per iteration.
+void BM_SpatialForwardDynamics(benchmark::State& state) {
+  namespace sp = capture::spatial;
+  std::mt19937 rng(7);
+  sp::test::TreeOptions o;
+  o.n = static_cast<int>(state.range(0));
+  const sp::SpatialModel m = sp::test::random_tree(o, rng);
+  sp::SpatialWorkspace ws(m);
+  const sp::test::State s = sp::test::random_state(m, rng);
+  const sp::VecV tau = sp::VecV::Constant(m.n, 0.5);
+  for (auto _ : state) {
+    sp::forward_dynamics(m, s.q, s.v, tau, ws);
+    benchmark::DoNotOptimize(ws.vdot.data());
+  }
+  state.SetItemsProcessed(state.iterations());
+  state.counters["n"] = static_cast<double>(o.n);
+}
+BENCHMARK(BM_SpatialForwardDynamics)->Arg(7)->Arg(20);
 
 BENCHMARK(BM_CaptureStep_FreeShape_LSE);
 BENCHMARK(BM_CaptureStep_Parametric_LSE);
