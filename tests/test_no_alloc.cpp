@@ -97,6 +97,7 @@ TEST(NoAllocation, SpatialDynamicsAllocateNothing) {
   const test::State s = test::random_state(m, rng);
   VecV tau = VecV::Constant(m.n, 0.5), qdd = VecV::Constant(m.n, 0.2), gen(m.nv()), vd(m.nv());
   VecQ q_next(m.nq()), q_rate(m.nq());
+  Mat6V J(6, m.nv());
   const int ee = static_cast<int>(m.frames.size()) - 1;
   double sink = 0;
   g_allocs = 0;
@@ -115,13 +116,14 @@ TEST(NoAllocation, SpatialDynamicsAllocateNothing) {
     sink += w.force.x() + M.angular.y() + kinetic_energy(m, s.q, s.v, ws) + system_com(m, s.q, ws).z();
     forward_kinematics(m, s.q, s.v, ws);
     sink += frame_point(m, ws, ee, Vector3d(0.1, 0, 0)).velocity.x();
+    frame_jacobian(m, ws, ee, Vector3d(0.1, 0, 0), J);
     sink += frame_point_acceleration(m, s.q, s.v, vd, ws, ee, Vector3d::Zero()).acceleration.y();
     integrate_config(m, s.q, s.v, 1e-3, q_next);
     config_rate(m, s.q, s.v, q_rate);
   }
   g_counting = false;
   EXPECT_EQ(g_allocs.load(), 0);
-  EXPECT_TRUE(std::isfinite(sink + q_next.sum() + q_rate.sum() + gen.sum()));
+  EXPECT_TRUE(std::isfinite(sink + q_next.sum() + q_rate.sum() + gen.sum() + J.sum()));
 }
 
 }  // namespace

@@ -272,6 +272,14 @@ TEST_P(SpatialDynamics, FramePointKinematics) {
       const PointState Q = frame_point(m, ws, f, off);
       EXPECT_EQ(Q.position, P.position);
       EXPECT_EQ(Q.velocity, P.velocity);
+      // the Jacobian maps v to [omega; point velocity], and J a + bias to the acceleration
+      Mat6V J;
+      frame_jacobian(m, ws, f, off, J);
+      const Vector6d Jv = J * s.v;
+      EXPECT_LT((Jv.tail<3>() - xd).norm(), 1e-12 * (1 + xd.norm()));
+      EXPECT_LT((Jv.head<3>() - K[F.body].omega).norm(), 1e-12 * (1 + Jv.norm()));
+      const Vector3d bias = frame_point_acceleration(m, s.q, s.v, VecV::Zero(m.nv()), ws, f, off).acceleration;
+      EXPECT_LT(((J * a).tail<3>() + bias - xdd).norm(), 1e-6 * (1 + xdd.norm()));
     }
     EXPECT_EQ(m.find_frame("link1_tip"), 3);
     EXPECT_EQ(m.find_frame("nope"), -1);
@@ -439,6 +447,22 @@ TEST(SpatialPlanar, MatchesThePlanarCoreOnTheReferenceRobot) {
     EXPECT_NEAR(w.force.x(), pr[1], 1e-12 * rs);
     EXPECT_NEAR(w.force.y(), pr[2], 1e-12 * rs);
   }
+}
+
+// A massless body on a moving joint makes H singular: forward dynamics says
+// so (llt.info) and returns NaN rather than finite garbage.
+TEST(SpatialModelErrors, SingularInertiaIsReported) {
+  std::mt19937 rng(120);
+  SpatialModel m = test::random_tree(opts(3), rng);
+  m.inertia[3] = BodyInertia{};
+  bool leaf = true;
+  for (int i = 1; i <= m.n; ++i) leaf = leaf && m.parent[i] != 3;
+  ASSERT_TRUE(leaf);
+  SpatialWorkspace ws(m);
+  const State s = test::random_state(m, rng);
+  forward_dynamics(m, s.q, s.v, VecV::Constant(m.n, 1.0), ws);
+  EXPECT_NE(ws.llt.info(), Eigen::Success);
+  EXPECT_TRUE(ws.vdot.array().isNaN().all());
 }
 
 // (i) The configuration update: unit quaternion to round-off over 1e5 steps,

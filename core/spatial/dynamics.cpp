@@ -7,6 +7,7 @@
 #include "core/spatial/dynamics.h"
 
 #include <cmath>
+#include <limits>
 
 namespace capture::spatial {
 namespace {
@@ -194,6 +195,10 @@ void forward_dynamics(const SpatialModel& m, const VecQ& q, const VecV& v, const
   ws.rhs.tail(m.n) += tau;
   ws.llt.compute(ws.H);
   ws.vdot = ws.rhs;
+  if (ws.llt.info() != Eigen::Success) {
+    ws.vdot.setConstant(std::numeric_limits<double>::quiet_NaN());
+    return;
+  }
   ws.llt.solveInPlace(ws.vdot);
 }
 
@@ -262,6 +267,23 @@ PointState frame_point(const SpatialModel& m, const SpatialWorkspace& ws, int fr
   s.position = X.R * (F.X_body.R * offset_frame + F.X_body.p) + X.p;
   s.velocity = V.tail<3>() + V.head<3>().cross(s.position);
   return s;
+}
+
+void frame_jacobian(const SpatialModel& m, const SpatialWorkspace& ws, int frame, const Vector3d& offset_frame,
+                    Mat6V& J) {
+  const Frame& F = m.frames[frame];
+  const Placement& X = ws.X_world[F.body];
+  const Vector3d x = X.R * (F.X_body.R * offset_frame + F.X_body.p) + X.p;
+  // a spatial column [s_w; s_O] moves the point at x with s_O + s_w x x
+  auto point_column = [&](const Vector6d& s) {
+    Vector6d c;
+    c.head<3>() = s.head<3>();
+    c.tail<3>() = s.tail<3>() + s.head<3>().cross(x);
+    return c;
+  };
+  J.setZero(6, m.nv());
+  for (int k = 0; k < 6; ++k) J.col(k) = point_column(ws.S_base.col(k));
+  for (int i = F.body; i >= 1; i = m.parent[i]) J.col(kBaseDof + i - 1) = point_column(ws.S[i]);
 }
 
 PointState frame_point_acceleration(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& vdot,

@@ -52,6 +52,8 @@ void bias_forces(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWor
 /// wrenches) for that vdot.
 void rnea(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& vdot, SpatialWorkspace& ws, VecV& gen);
 /// ws.vdot solving H vdot + c = [0; 0; tau] (no force on the base). tau: n.
+/// If H is not positive definite (a massless body on a moving joint, a model
+/// error), ws.llt.info() != Eigen::Success and ws.vdot is NaN.
 void forward_dynamics(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& tau, SpatialWorkspace& ws);
 /// Free-floating inverse dynamics: given joint accelerations qdd (n), the base
 /// acceleration that keeps the base wrench zero and the joint forces that
@@ -86,6 +88,11 @@ struct PointState {
   Vector3d acceleration = Vector3d::Zero();  ///< [m/s^2] (frame_point_acceleration only)
 };
 PointState frame_point(const SpatialModel& m, const SpatialWorkspace& ws, int frame, const Vector3d& offset_frame);
+/// Jacobian of a frame point (6 x nv): [omega_body; velocity of the point] =
+/// J v, world. Needs forward_kinematics(m, q, ws) (positions only). Its bias,
+/// dJ/dt v, is frame_point_acceleration at vdot = 0.
+void frame_jacobian(const SpatialModel& m, const SpatialWorkspace& ws, int frame, const Vector3d& offset_frame,
+                    Mat6V& J);
 /// frame_point plus the classical acceleration of the point for the
 /// accelerations vdot (runs forward_kinematics(m, q, v) and the acceleration
 /// pass itself; overwrites ws.a_body and ws.f_body).
