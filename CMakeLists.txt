@@ -31,6 +31,7 @@ if(CAPTURE_BUILD_SERVICE)
 endif()
 
 add_subdirectory(core)
+add_subdirectory(urdf)
 add_subdirectory(proto)
 add_subdirectory(scenario)
 add_subdirectory(net)

@@ -1,0 +1,562 @@
+// URDF text -> SpatialModel (rules: docs/spatial.md, "URDF conventions").
+//
+// Pipeline:
+//  1. size and NUL checks (the text is handed to C string parsers);
+//  2. a strict XML pre-scan bounding the element nesting depth: Debian's
+//     urdfdom 3.0.1 parses with TinyXML 1, which recurses once per nesting
+//     level with no limit of its own (a 1 MiB "<a><a><a>..." would overflow
+//     the stack). The scan accepts a strict subset of XML, on which TinyXML
+//     tokenises exactly as the scan does, so the depth it measures is
+//     TinyXML's recursion depth;
+//  3. TinyXML parse of our own, for the document order of the joints
+//     (urdfdom keeps joints in a std::map, so a link's child_joints come in
+//     the alphabetical order of the joint names, not the document's);
+//  4. urdf::parseURDF with console_bridge's messages captured;
+//  5. our own checks and the tree walk (iterative: a 1 MiB chain has ~10^4
+//     links), fixed joints merged exactly.
+#include "urdf/urdf_loader.h"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <console_bridge/console.h>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string_view>
+#include <tinyxml.h>
+#include <urdf_parser/urdf_parser.h>
+
+namespace capture::urdf_io {
+
+namespace {
+
+using spatial::BodyInertia;
+using spatial::Matrix3d;
+using spatial::Placement;
+using spatial::Vector3d;
+
+/// Deepest element nesting accepted (a URDF needs 4; Gazebo extensions ~8).
+constexpr int kMaxXmlDepth = 100;
+/// Errors listed at most (then one "more errors" line).
+constexpr std::size_t kMaxErrors = 100;
+/// Relative tolerance of the inertia checks: positive definite means
+/// lambda_min > kPdTol * lambda_max; the triangle inequality is
+/// lambda_1 + lambda_2 >= lambda_3 * (1 - kTriangleTol), so that an exact
+/// boundary case (a flat plate, lambda_1 + lambda_2 = lambda_3) survives the
+/// round-off of the eigen-decomposition. A thin rod (lambda_1 = 0) is not
+/// positive definite and is rejected.
+constexpr double kPdTol = 1e-12;
+constexpr double kTriangleTol = 1e-9;
+/// A joint axis shorter than this is "zero".
+constexpr double kMinAxisNorm = 1e-12;
+
+class Errors {
+ public:
+  explicit Errors(std::vector<UrdfError>& out) : out_(out) {}
+  void add(std::string element, std::string rule) {
+    if (out_.size() < kMaxErrors) {
+      out_.push_back({std::move(element), std::move(rule)});
+    } else if (out_.size() == kMaxErrors) {
+      out_.push_back({"robot", "more errors not listed (at most " + std::to_string(kMaxErrors) + ")"});
+    }
+  }
+  bool any() const { return !out_.empty(); }
+
+ private:
+  std::vector<UrdfError>& out_;
+};
+
+std::string link_el(const std::string& name) { return "link '" + name + "'"; }
+std::string joint_el(const std::string& name) { return "joint '" + name + "'"; }
+
+// ---------------------------------------------------------------------------
+// 2. Strict XML pre-scan.
+
+bool is_ws(char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r'; }
+bool is_name_start(char c) { return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_'; }
+bool is_name_char(char c) {
+  return is_name_start(c) || (c >= '0' && c <= '9') || c == '-' || c == '.' || c == ':';
+}
+
+/// Returns "" if `s` is in the accepted subset and nests at most kMaxXmlDepth
+/// elements, else why not. The subset: elements with ASCII names and quoted
+/// attributes, text, comments, CDATA, the XML declaration and processing
+/// instructions; no DOCTYPE, no unquoted attribute, no '<' that does not
+/// start one of those. Where TinyXML reads such a document differently from
+/// this scan, it does so by failing (and stopping), never by recursing deeper.
+std::string prescan_xml(std::string_view s) {
+  const std::size_t n = s.size();
+  std::size_t i = 0;
+  if (s.substr(0, 3) == "\xEF\xBB\xBF") i = 3;  // UTF-8 byte order mark
+  std::vector<std::string_view> open;            // names of the open elements
+  auto at = [&](std::size_t k) -> char { return k < n ? s[k] : '\0'; };
+  auto where = [](std::size_t k) { return " (byte " + std::to_string(k) + ")"; };
+  auto skip_ws = [&](std::size_t k) {
+    while (k < n && is_ws(s[k])) ++k;
+    return k;
+  };
+  // Reads Name ws* '=' ws* quoted value from k; returns the index after it or npos.
+  auto read_attribute = [&](std::size_t k) -> std::size_t {
+    if (!is_name_start(at(k))) return std::string_view::npos;
+    while (is_name_char(at(k))) ++k;
+    k = skip_ws(k);
+    if (at(k) != '=') return std::string_view::npos;
+    k = skip_ws(k + 1);
+    const char q = at(k);
+    if (q != '"' && q != '\'') return std::string_view::npos;
+    const std::size_t close = s.find(q, k + 1);
+    return close == std::string_view::npos ? close : close + 1;
+  };
+  while (i < n) {
+    if (s[i] != '<') {  // text (TinyXML reads text up to the next '<')
+      ++i;
+      continue;
+    }
+    const std::string_view rest = s.substr(i);
+    if (rest.starts_with("<!--")) {
+      const std::size_t e = s.find("-->", i + 4);
+      if (e == std::string_view::npos) return "unterminated comment" + where(i);
+      i = e + 3;
+    } else if (rest.starts_with("<![CDATA[")) {
+      const std::size_t e = s.find("]]>", i + 9);
+      if (e == std::string_view::npos) return "unterminated CDATA section" + where(i);
+      i = e + 3;
+    } else if (rest.starts_with("<!")) {
+      return "DOCTYPE and other '<!' declarations are not supported" + where(i);
+    } else if (rest.starts_with("<?")) {
+      // TinyXML: "<?xml" (any case) is a declaration whose version, encoding
+      // and standalone values are read as quoted attributes; any other "<?"
+      // ends at the first '>'. Accepted here: "<?" ... "?>" with no '>' nor
+      // '&' inside, and, for "<?xml", attributes of the form name="value".
+      const std::size_t e = s.find('>', i + 2);
+      if (e == std::string_view::npos || s[e - 1] != '?' || e < i + 3) {
+        return "processing instruction not closed by '?>'" + where(i);
+      }
+      const std::string_view body = s.substr(i + 2, e - 1 - (i + 2));
+      if (body.find('&') != std::string_view::npos) return "'&' in a processing instruction" + where(i);
+      std::string head(body.substr(0, std::min<std::size_t>(3, body.size())));
+      std::transform(head.begin(), head.end(), head.begin(), [](unsigned char c) { return std::tolower(c); });
+      if (head == "xml") {
+        std::size_t k = i + 5;
+        while (is_name_char(at(k))) ++k;  // "<?xml-stylesheet" is a declaration to TinyXML too
+        for (;;) {
+          const std::size_t k0 = k;
+          k = skip_ws(k);
+          if (k == e - 1) break;
+          if (k == k0) return "malformed XML declaration" + where(i);
+          k = read_attribute(k);
+          if (k == std::string_view::npos || k > e - 1) return "malformed XML declaration" + where(i);
+        }
+      } else if (body.find_first_of("\"'") != std::string_view::npos) {
+        return "quotes in a processing instruction" + where(i);
+      }
+      i = e + 1;
+    } else if (rest.starts_with("</")) {
+      std::size_t k = i + 2;
+      const std::size_t name0 = k;
+      while (is_name_char(at(k))) ++k;
+      const std::string_view name = s.substr(name0, k - name0);
+      k = skip_ws(k);
+      if (open.empty() || name != open.back() || at(k) != '>') {
+        return "end tag '</" + std::string(name.substr(0, 64)) + ">' does not close the open element" + where(i);
+      }
+      open.pop_back();
+      i = k + 1;
+    } else if (is_name_start(at(i + 1))) {
+      std::size_t k = i + 1;
+      while (is_name_char(at(k))) ++k;
+      const std::string_view name = s.substr(i + 1, k - i - 1);
+      if (static_cast<unsigned char>(at(k)) >= 0x80) return "non-ASCII element name" + where(i);
+      for (;;) {
+        k = skip_ws(k);
+        if (at(k) == '/') {
+          if (at(k + 1) != '>') return "'/' not followed by '>' in a tag" + where(k);
+          i = k + 2;
+          break;
+        }
+        if (at(k) == '>') {
+          open.push_back(name);
+          if (static_cast<int>(open.size()) > kMaxXmlDepth) {
+            return "elements nested deeper than " + std::to_string(kMaxXmlDepth) + where(i);
+          }
+          i = k + 1;
+          break;
+        }
+        k = read_attribute(k);
+        if (k == std::string_view::npos) {
+          return "malformed attribute (attribute values must be quoted) in element '" +
+                 std::string(name.substr(0, 64)) + "'" + where(i);
+        }
+      }
+    } else {
+      return "'<' that does not start a tag" + where(i);
+    }
+  }
+  if (!open.empty()) return "element '" + std::string(open.back().substr(0, 64)) + "' is not closed";
+  return "";
+}
+
+// ---------------------------------------------------------------------------
+// 4. urdfdom with console_bridge captured.
+
+/// console_bridge's output handler is process-global: one parse at a time.
+std::mutex g_console_mutex;
+
+class CaptureHandler final : public console_bridge::OutputHandler {
+ public:
+  void log(const std::string& text, console_bridge::LogLevel level, const char*, int) override {
+    // Errors only: urdfdom's warnings are about visual materials (not used
+    // here), its debug and info lines are chatter.
+    if (level >= console_bridge::CONSOLE_BRIDGE_LOG_ERROR && messages.size() < kMaxErrors) messages.push_back(text);
+  }
+  std::vector<std::string> messages;
+};
+
+class HandlerScope {
+ public:
+  explicit HandlerScope(CaptureHandler* h) : lock_(g_console_mutex) { console_bridge::useOutputHandler(h); }
+  ~HandlerScope() { console_bridge::restorePreviousOutputHandler(); }
+  HandlerScope(const HandlerScope&) = delete;
+  HandlerScope& operator=(const HandlerScope&) = delete;
+
+ private:
+  std::lock_guard<std::mutex> lock_;
+};
+
+/// urdfdom's messages for a broken tree, made explicit.
+std::string explain(const std::string& msg) {
+  if (msg.find("Two root links found") != std::string::npos) {
+    return msg + " (several links are no joint's child: a URDF robot is one tree with one root link, the free base)";
+  }
+  if (msg.find("No root link found") != std::string::npos) {
+    return msg + " (every link is some joint's child: the joints form a closed loop)";
+  }
+  return msg;
+}
+
+// ---------------------------------------------------------------------------
+// 5. Geometry and inertia.
+
+Placement compose(const Placement& a, const Placement& b) {
+  Placement c;
+  c.R = a.R * b.R;
+  c.p = a.R * b.p + a.p;
+  return c;
+}
+
+Placement placement_of(const urdf::Pose& pose) {
+  Placement x;
+  const urdf::Rotation& r = pose.rotation;
+  x.R = Eigen::Quaterniond(r.w, r.x, r.y, r.z).normalized().toRotationMatrix();
+  x.p = Vector3d(pose.position.x, pose.position.y, pose.position.z);
+  return x;
+}
+
+bool finite(const Placement& x) { return x.R.allFinite() && x.p.allFinite(); }
+
+/// "" if I (symmetric, kg m^2) is positive definite and its principal moments
+/// obey the triangle inequality, else the rule broken.
+std::string inertia_problem(const Matrix3d& I) {
+  if (!I.allFinite()) return "inertia has non-finite entries";
+  const Eigen::SelfAdjointEigenSolver<Matrix3d> es(I, Eigen::EigenvaluesOnly);
+  const Vector3d l = es.eigenvalues();  // ascending
+  if (!(l(0) > kPdTol * std::abs(l(2))) || !(l(2) > 0.0)) {
+    return "inertia not positive definite (principal moments " + std::to_string(l(0)) + ", " +
+           std::to_string(l(1)) + ", " + std::to_string(l(2)) + " kg m^2)";
+  }
+  if (!(l(0) + l(1) >= l(2) * (1.0 - kTriangleTol))) {
+    return "principal moments break the triangle inequality (" + std::to_string(l(0)) + " + " +
+           std::to_string(l(1)) + " < " + std::to_string(l(2)) + " kg m^2)";
+  }
+  return "";
+}
+
+/// A link's inertia expressed in its body's frame (one term of a merge).
+struct InertiaTerm {
+  double mass = 0.0;
+  Vector3d com = Vector3d::Zero();
+  Matrix3d I_com = Matrix3d::Zero();
+};
+
+/// Exact composite of rigidly joined parts: mass sum, mass-weighted centre of
+/// mass, each part's inertia moved to the common centre by the parallel-axis
+/// theorem I + m (|d|^2 E - d d^T), d = c_part - c.
+BodyInertia combine(const std::vector<InertiaTerm>& terms) {
+  BodyInertia b;
+  Vector3d first = Vector3d::Zero();
+  for (const InertiaTerm& t : terms) {
+    b.mass += t.mass;
+    first += t.mass * t.com;
+  }
+  if (!(b.mass > 0.0)) return b;
+  b.com = first / b.mass;
+  for (const InertiaTerm& t : terms) {
+    const Vector3d d = t.com - b.com;
+    b.I_com += t.I_com + t.mass * (d.squaredNorm() * Matrix3d::Identity() - d * d.transpose());
+  }
+  b.I_com = 0.5 * (b.I_com + b.I_com.transpose());
+  return b;
+}
+
+/// Document order of the robot's <joint> children, by name (TinyXML, as urdfdom reads them).
+std::map<std::string, int> joint_document_order(const std::string& text) {
+  std::map<std::string, int> order;
+  TiXmlDocument doc;
+  doc.Parse(text.c_str());
+  if (doc.Error()) return order;
+  const TiXmlElement* robot = doc.FirstChildElement("robot");
+  if (robot == nullptr) return order;
+  int k = 0;
+  for (const TiXmlElement* j = robot->FirstChildElement("joint"); j != nullptr; j = j->NextSiblingElement("joint")) {
+    const char* name = j->Attribute("name");
+    if (name != nullptr) order.emplace(name, k);
+    ++k;
+  }
+  return order;
+}
+
+bool is_moving(int type) {
+  return type == urdf::Joint::REVOLUTE || type == urdf::Joint::CONTINUOUS || type == urdf::Joint::PRISMATIC;
+}
+
+/// Checks one joint on its own (type, mimic, dynamics, axis, limits).
+void check_joint(const urdf::Joint& j, Errors& err) {
+  const std::string el = joint_el(j.name);
+  switch (j.type) {
+    case urdf::Joint::FLOATING:
+      err.add(el, "type 'floating' is not supported (the root link is the only free body)");
+      break;
+    case urdf::Joint::PLANAR:
+      err.add(el, "type 'planar' is not supported (revolute, continuous, prismatic or fixed)");
+      break;
+    case urdf::Joint::UNKNOWN:
+      err.add(el, "unknown joint type");
+      break;
+    default:
+      break;
+  }
+  if (j.mimic) err.add(el, "<mimic> is not supported (every moving joint is an independent degree of freedom)");
+  if (j.dynamics && (j.dynamics->damping != 0.0 || j.dynamics->friction != 0.0)) {
+    err.add(el, "<dynamics> with non-zero damping or friction is not supported (the model has no joint losses)");
+  }
+  if (!finite(placement_of(j.parent_to_joint_origin_transform))) err.add(el, "origin has non-finite numbers");
+  if (!is_moving(j.type)) return;
+  const Vector3d a(j.axis.x, j.axis.y, j.axis.z);
+  if (!a.allFinite()) {
+    err.add(el, "axis has non-finite numbers");
+  } else if (!(a.norm() >= kMinAxisNorm)) {
+    err.add(el, "axis is zero (a moving joint needs a direction)");
+  }
+  if (j.limits) {
+    const urdf::JointLimits& l = *j.limits;
+    if (!std::isfinite(l.lower) || !std::isfinite(l.upper) || !std::isfinite(l.velocity) || !std::isfinite(l.effort)) {
+      err.add(el, "limit has non-finite numbers");
+    }
+    if (j.type != urdf::Joint::CONTINUOUS && l.lower > l.upper) err.add(el, "limit lower > upper");
+    if (l.velocity < 0.0) err.add(el, "limit velocity < 0");
+    if (l.effort < 0.0) err.add(el, "limit effort < 0");
+  }
+}
+
+/// Checks one link's own <inertial>; returns its term in the link's frame.
+bool link_term(const urdf::Link& link, InertiaTerm& t, Errors& err) {
+  t = InertiaTerm{};
+  if (!link.inertial) return true;
+  const urdf::Inertial& in = *link.inertial;
+  const std::string el = link_el(link.name);
+  const Placement o = placement_of(in.origin);
+  Matrix3d I;
+  I << in.ixx, in.ixy, in.ixz, in.ixy, in.iyy, in.iyz, in.ixz, in.iyz, in.izz;
+  if (!std::isfinite(in.mass) || !I.allFinite() || !finite(o)) {
+    err.add(el, "inertial has non-finite numbers");
+    return false;
+  }
+  if (in.mass < 0.0) {
+    err.add(el, "mass < 0");
+    return false;
+  }
+  if (in.mass == 0.0) {
+    if (!I.isZero(0.0)) {
+      err.add(el, "mass 0 with a non-zero inertia");
+      return false;
+    }
+    return true;
+  }
+  const std::string problem = inertia_problem(I);
+  if (!problem.empty()) {
+    err.add(el, problem);
+    return false;
+  }
+  t.mass = in.mass;
+  t.com = o.p;
+  t.I_com = o.R * I * o.R.transpose();
+  return true;
+}
+
+}  // namespace
+
+bool load_urdf(const std::string& urdf_text, spatial::SpatialModel& out, std::vector<UrdfError>& errors) {
+  errors.clear();
+  out = spatial::SpatialModel{};
+  Errors err(errors);
+  try {
+    // 1. Size and NUL.
+    if (urdf_text.size() > kMaxUrdfBytes) {
+      err.add("robot", "URDF text of " + std::to_string(urdf_text.size()) + " bytes, more than the " +
+                           std::to_string(kMaxUrdfBytes) + " accepted");
+      return false;
+    }
+    if (urdf_text.find('\0') != std::string::npos) {
+      err.add("robot", "URDF text contains a NUL byte");
+      return false;
+    }
+    // 2. Nesting depth (stack safety of TinyXML).
+    if (const std::string why = prescan_xml(urdf_text); !why.empty()) {
+      err.add("robot", "XML not accepted: " + why);
+      return false;
+    }
+    // 3 + 4. Parse.
+    const std::map<std::string, int> doc_order = joint_document_order(urdf_text);
+    urdf::ModelInterfaceSharedPtr model;
+    CaptureHandler handler;
+    {
+      HandlerScope scope(&handler);
+      try {
+        model = urdf::parseURDF(urdf_text);
+      } catch (const std::exception& e) {
+        handler.messages.push_back(std::string("urdfdom threw: ") + e.what());
+      }
+    }
+    for (const std::string& m : handler.messages) err.add("robot", explain(m));
+    if (!model && !err.any()) err.add("robot", "urdfdom could not parse the document");
+    if (err.any()) return false;
+    out.name = model->getName();
+
+    // 5. Joints on their own; at most one parent joint per link.
+    std::map<std::string, std::vector<std::string>> parents_of;  // child link -> joints
+    for (const auto& [name, joint] : model->joints_) {
+      check_joint(*joint, err);
+      parents_of[joint->child_link_name].push_back(name);
+    }
+    for (const auto& [child, joints] : parents_of) {
+      if (joints.size() > 1) {
+        std::string list;
+        for (const std::string& j : joints) list += (list.empty() ? "'" : ", '") + j + "'";
+        err.add(link_el(child), "child of several joints (" + list + "): a closed loop, a URDF robot is a tree");
+      }
+    }
+    if (err.any()) return false;
+
+    // Pre-order depth-first walk from the root, children in document order.
+    const urdf::LinkConstSharedPtr root = model->getRoot();
+    auto doc_index = [&](const urdf::JointSharedPtr& j) {
+      const auto it = doc_order.find(j->name);
+      return it == doc_order.end() ? -1 : it->second;
+    };
+    struct Visit {
+      const urdf::Link* link;
+      const urdf::Joint* joint;  // the link's parent joint (nullptr for the root)
+      int body;                  // the parent joint's body (its own if fixed)
+      Placement X;               // the joint frame (the link's frame at q = 0) in that body's frame
+    };
+    std::vector<std::vector<InertiaTerm>> terms(1);
+    std::map<const urdf::Link*, bool> seen;
+    std::vector<Visit> stack{{root.get(), nullptr, 0, Placement{}}};
+    out.parent.push_back(-1);
+    out.body_names.push_back(root->name);
+    out.joint_names.emplace_back();
+    out.joint_type.push_back(spatial::JointType::kRevolute);
+    out.X_tree.emplace_back();
+    out.axis.push_back(Vector3d::Zero());
+    out.limits.emplace_back();
+    while (!stack.empty()) {
+      Visit v = stack.back();
+      stack.pop_back();
+      if (seen[v.link]) continue;  // a guard: the parent check above excludes revisits
+      seen[v.link] = true;
+      if (v.joint != nullptr && is_moving(v.joint->type)) {
+        const urdf::Joint& j = *v.joint;
+        const int i = ++out.n;
+        out.parent.push_back(v.body);
+        out.body_names.push_back(v.link->name);
+        out.joint_names.push_back(j.name);
+        out.joint_type.push_back(j.type == urdf::Joint::PRISMATIC ? spatial::JointType::kPrismatic
+                                                                  : spatial::JointType::kRevolute);
+        out.X_tree.push_back(v.X);
+        const Vector3d a(j.axis.x, j.axis.y, j.axis.z);
+        out.axis.push_back(a.norm() >= kMinAxisNorm ? Vector3d(a / a.norm()) : Vector3d::Zero());
+        spatial::SpatialJointLimits lim;
+        if (j.limits) {
+          if (j.type != urdf::Joint::CONTINUOUS) {
+            lim.lower = j.limits->lower;
+            lim.upper = j.limits->upper;
+          }
+          lim.velocity = j.limits->velocity;
+          lim.effort = j.limits->effort;
+        }
+        out.limits.push_back(lim);
+        terms.emplace_back();
+        v.body = i;
+        v.X = Placement{};
+      }
+      out.frames.push_back({v.link->name, v.body, v.X});
+      InertiaTerm t;
+      if (link_term(*v.link, t, err) && t.mass > 0.0) {
+        t.com = v.X.R * t.com + v.X.p;
+        t.I_com = v.X.R * t.I_com * v.X.R.transpose();
+        terms[v.body].push_back(t);
+      }
+      std::vector<urdf::JointSharedPtr> children = v.link->child_joints;
+      std::stable_sort(children.begin(), children.end(), [&](const urdf::JointSharedPtr& a, const urdf::JointSharedPtr& b) {
+        return doc_index(a) < doc_index(b);
+      });
+      // Pushed in reverse: the first child and its whole subtree are visited
+      // before the second child (recursive pre-order).
+      for (auto it = children.rbegin(); it != children.rend(); ++it) {
+        const urdf::Joint& j = **it;
+        urdf::LinkSharedPtr child;
+        model->getLink(j.child_link_name, child);
+        if (!child) continue;  // urdfdom's initTree guarantees it
+        const Placement X_joint = compose(v.X, placement_of(j.parent_to_joint_origin_transform));
+        if (!finite(X_joint)) err.add(joint_el(j.name), "origin, composed with the fixed joints above it, is not finite");
+        stack.push_back({child.get(), &j, v.body, X_joint});
+      }
+    }
+    for (const auto& [name, link] : model->links_) {
+      if (!seen[link.get()]) {
+        err.add(link_el(name), "not connected to the root link '" + root->name + "' (a closed loop of joints?)");
+      }
+    }
+    if (out.n > spatial::kMaxJoints) {
+      err.add("robot", std::to_string(out.n) + " moving joints, more than the " + std::to_string(spatial::kMaxJoints) +
+                           " supported");
+    }
+    // Bodies: the merged inertia of each, checked after merging.
+    out.inertia.resize(static_cast<std::size_t>(out.n) + 1);
+    for (int i = 0; i <= out.n; ++i) {
+      const std::string el = link_el(out.body_names[i]);
+      const std::string what = i == 0 ? "the free base (root link)" : "a moving body";
+      const BodyInertia b = combine(terms[i]);
+      if (!(b.mass > 0.0)) {
+        err.add(el, what + " needs mass > 0 (no <inertial> with mass > 0 on it nor on the links fixed to it)");
+        continue;
+      }
+      if (!std::isfinite(b.mass) || !b.com.allFinite() || !b.I_com.allFinite()) {
+        err.add(el, what + ": merged inertia is not finite");
+        continue;
+      }
+      if (const std::string problem = inertia_problem(b.I_com); !problem.empty()) {
+        err.add(el, what + " after merging its fixed links: " + problem);
+        continue;
+      }
+      out.inertia[i] = b;
+    }
+    return !err.any();
+  } catch (const std::exception& e) {
+    err.add("robot", std::string("internal error while loading: ") + e.what());
+    return false;
+  }
+}
+
+}  // namespace capture::urdf_io
