@@ -15,3 +15,8 @@ add_executable(fuzz_plot_script fuzz_plot_script.cpp ${PROJECT_SOURCE_DIR}/clien
 target_include_directories(fuzz_plot_script PRIVATE ${PROJECT_SOURCE_DIR}/client)
 target_compile_options(fuzz_plot_script PRIVATE -fsanitize=fuzzer)
 target_link_options(fuzz_plot_script PRIVATE -fsanitize=fuzzer)
+# The URDF loader (urdfdom, TinyXML 1, console_bridge are not instrumented; our pre-scan and checks are).
+add_executable(fuzz_urdf fuzz_urdf.cpp)
+target_link_libraries(fuzz_urdf PRIVATE capture_urdf)
+target_compile_options(fuzz_urdf PRIVATE -fsanitize=fuzzer)
+target_link_options(fuzz_urdf PRIVATE -fsanitize=fuzzer)

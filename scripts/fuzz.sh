@@ -8,11 +8,11 @@ secs="${1:-30}"
 scripts/deps.sh fuzz
 cmake --preset fuzz >/dev/null
 cmake --build --preset fuzz
-fuzz_target() {  # NAME CORPUS SECONDS
+fuzz_target() {  # NAME CORPUS SECONDS [MAX_LEN [EXTRA FLAGS]]
   local work
   work=$(mktemp -d /tmp/capture-fuzz-$1.XXXXXX)
   echo "== $1 for ${3}s"
-  build/fuzz/fuzz/$1 -max_total_time="$3" -timeout=10 -rss_limit_mb=2048 -max_len=8192 -print_final_stats=1 \
+  build/fuzz/fuzz/$1 -max_total_time="$3" -timeout=10 -rss_limit_mb=2048 -max_len="${4:-8192}" -print_final_stats=1 ${5:-} \
     "$work" "$2" 2>&1 | grep -E "^#|stat::|ERROR|SUMMARY|Done" | tail -6
   rm -rf "$work"
 }
@@ -23,3 +23,5 @@ done
 fuzz_target fuzz_dashboard_json fuzz/corpus/dashboard $(( secs < 20 ? secs : 20 ))
 # The plot script generator: labels only, a fast target; 20 s (at most SECONDS).
 fuzz_target fuzz_plot_script fuzz/corpus/plot $(( secs < 20 ? secs : 20 ))
+# The URDF loader: the shipped robots as seeds (up to 13 KB), URDF tokens as a dictionary.
+fuzz_target fuzz_urdf fuzz/corpus/urdf "$secs" 16384 -dict=fuzz/urdf.dict

@@ -262,7 +262,10 @@ TEST(UrdfLoader, RandomTreesLoadWithTheRequestedJointCount) {
     const SpatialModel m = loaded(text);
     EXPECT_EQ(m.n, n) << "seed " << seed;
     for (int i = 1; i <= m.n; ++i) EXPECT_LT(m.parent[i], i);
-    for (const auto& b : m.inertia) EXPECT_GT(b.mass, 0.0);
+    for (const auto& b : m.inertia) {
+      EXPECT_GT(b.mass, 0.0);
+      EXPECT_EQ(b.I_com, Matrix3d(b.I_com.transpose()));  // exactly symmetric (rotated inertias merged)
+    }
   }
 }
 

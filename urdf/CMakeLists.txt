@@ -3,3 +3,7 @@ find_package(urdfdom REQUIRED)
 add_library(capture_urdf STATIC urdf_loader.cpp)
 target_link_libraries(capture_urdf PUBLIC capture_core PRIVATE urdfdom::urdfdom_model)
 set_target_properties(capture_urdf PROPERTIES POSITION_INDEPENDENT_CODE ON)
+if(CAPTURE_FUZZ)
+  # Coverage feedback for libFuzzer from the loader itself (fuzz/fuzz_urdf).
+  target_compile_options(capture_urdf PRIVATE -fsanitize=fuzzer-no-link)
+endif()

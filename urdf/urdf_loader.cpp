@@ -295,7 +295,7 @@ BodyInertia combine(const std::vector<InertiaTerm>& terms) {
     const Vector3d d = t.com - b.com;
     b.I_com += t.I_com + t.mass * (d.squaredNorm() * Matrix3d::Identity() - d * d.transpose());
   }
-  b.I_com = 0.5 * (b.I_com + b.I_com.transpose());
+  b.I_com = (0.5 * (b.I_com + b.I_com.transpose())).eval();  // eval: no aliasing with the transpose
   return b;
 }
 
