@@ -370,13 +370,23 @@ TEST(UrdfLoader, RejectsLoopsAndSeveralRoots) {
                                        joint("jr", "revolute", "b", "r") + joint("close_l", "fixed", "l", "tip", "") +
                                        joint("close_r", "fixed", "r", "tip", ""))),
                         "link 'tip'", "several joints"));
-  // A loop disconnected from the root.
-  EXPECT_TRUE(has_error(rejected(robot(link("b") + link("p") + link("q") + joint("pq", "revolute", "p", "q") +
-                                       joint("qp", "revolute", "q", "p"))),
-                        "link 'p'", "not connected"));
-  // Every link a child (no root): urdfdom's message, explained.
+  // A loop disconnected from the root (checked before urdfdom, which would leak the cycle's links).
+  const std::vector<UrdfError> off = rejected(robot(link("b") + link("p") + link("q") + link("s") +
+                                                    joint("pq", "revolute", "p", "q") + joint("qs", "revolute", "q", "s") +
+                                                    joint("sp", "revolute", "s", "p")));
+  EXPECT_EQ(off.size(), 1u) << all(off);  // one error per loop
+  EXPECT_TRUE(has_error(off, "link 'p'", "closed loop") || has_error(off, "link 'q'", "closed loop") ||
+              has_error(off, "link 's'", "closed loop"))
+      << all(off);
+  // Every link a child (no root), and a joint from a link to itself.
   EXPECT_TRUE(has_error(rejected(robot(link("p") + link("q") + joint("pq", "revolute", "p", "q") + joint("qp", "revolute", "q", "p"))),
-                        "robot", "closed loop"));
+                        "link 'p'", "closed loop"));
+  EXPECT_TRUE(has_error(rejected(robot(link("b") + link("p") + joint("pp", "revolute", "p", "p"))), "link 'p'", "closed loop"));
+  // A chain and a branch are not loops.
+  EXPECT_EQ(loaded(robot(link("b") + link("c") + link("d") + link("e") + joint("bc", "revolute", "b", "c") +
+                         joint("cd", "revolute", "c", "d") + joint("be", "revolute", "b", "e")))
+                .n,
+            3);
   EXPECT_TRUE(has_error(rejected(robot(link("b") + link("c") + link("lonely"))), "robot", "one root link"));
 }
 

@@ -299,21 +299,68 @@ BodyInertia combine(const std::vector<InertiaTerm>& terms) {
   return b;
 }
 
-/// Document order of the robot's <joint> children, by name (TinyXML, as urdfdom reads them).
-std::map<std::string, int> joint_document_order(const std::string& text) {
-  std::map<std::string, int> order;
+/// The robot's <joint> children as the document has them (TinyXML, as urdfdom reads them).
+struct DocJoint {
+  std::string name, parent, child;
+};
+std::vector<DocJoint> document_joints(const std::string& text) {
+  std::vector<DocJoint> joints;
   TiXmlDocument doc;
   doc.Parse(text.c_str());
-  if (doc.Error()) return order;
+  if (doc.Error()) return joints;
   const TiXmlElement* robot = doc.FirstChildElement("robot");
-  if (robot == nullptr) return order;
-  int k = 0;
+  if (robot == nullptr) return joints;
+  auto link_of = [](const TiXmlElement* j, const char* tag) {
+    const TiXmlElement* e = j->FirstChildElement(tag);
+    const char* l = e != nullptr ? e->Attribute("link") : nullptr;
+    return std::string(l != nullptr ? l : "");
+  };
   for (const TiXmlElement* j = robot->FirstChildElement("joint"); j != nullptr; j = j->NextSiblingElement("joint")) {
     const char* name = j->Attribute("name");
-    if (name != nullptr) order.emplace(name, k);
-    ++k;
+    joints.push_back({name != nullptr ? name : "", link_of(j, "parent"), link_of(j, "child")});
   }
-  return order;
+  return joints;
+}
+
+/// A tree has at most one parent joint per link and no cycle. Checked before
+/// urdfdom builds its tree: on a cycle urdfdom's links own each other through
+/// shared_ptr child lists and are never freed.
+void check_tree_shape(const std::vector<DocJoint>& joints, Errors& err) {
+  std::map<std::string, std::vector<std::string>> parents_of;  // child link -> joints naming it
+  std::map<std::string, std::string> parent_link;               // child link -> parent link
+  for (const DocJoint& j : joints) {
+    if (j.child.empty()) continue;  // urdfdom reports it
+    parents_of[j.child].push_back(j.name);
+    parent_link[j.child] = j.parent;
+  }
+  for (const auto& [child, names] : parents_of) {
+    if (names.size() > 1) {
+      std::string list;
+      for (const std::string& n : names) list += (list.empty() ? "'" : ", '") + n + "'";
+      err.add(link_el(child), "child of several joints (" + list + "): a closed loop, a URDF robot is a tree");
+    }
+  }
+  if (err.any()) return;
+  // One parent each: walk up from every link; a walk that meets itself is a cycle.
+  std::map<std::string, int> state;  // 0 unseen, 1 on the current walk, 2 done
+  for (const auto& [start, unused] : parent_link) {
+    std::vector<std::string> walk;
+    std::string l = start;
+    for (;;) {
+      int& st = state[l];
+      if (st == 1) {  // back on this walk: l is on a cycle
+        err.add(link_el(l), "on a closed loop of joints (every link of it is another's child): a URDF robot is a tree");
+        break;
+      }
+      if (st == 2) break;
+      st = 1;
+      walk.push_back(l);
+      const auto it = parent_link.find(l);
+      if (it == parent_link.end()) break;  // a root
+      l = it->second;
+    }
+    for (const std::string& w : walk) state[w] = 2;
+  }
 }
 
 bool is_moving(int type) {
@@ -417,7 +464,11 @@ bool load_urdf(const std::string& urdf_text, spatial::SpatialModel& out, std::ve
       return false;
     }
     // 3 + 4. Parse.
-    const std::map<std::string, int> doc_order = joint_document_order(urdf_text);
+    const std::vector<DocJoint> doc_joints = document_joints(urdf_text);
+    std::map<std::string, int> doc_order;
+    for (std::size_t k = 0; k < doc_joints.size(); ++k) doc_order.emplace(doc_joints[k].name, static_cast<int>(k));
+    check_tree_shape(doc_joints, err);
+    if (err.any()) return false;
     urdf::ModelInterfaceSharedPtr model;
     CaptureHandler handler;
     {
@@ -433,19 +484,8 @@ bool load_urdf(const std::string& urdf_text, spatial::SpatialModel& out, std::ve
     if (err.any()) return false;
     out.name = model->getName();
 
-    // 5. Joints on their own; at most one parent joint per link.
-    std::map<std::string, std::vector<std::string>> parents_of;  // child link -> joints
-    for (const auto& [name, joint] : model->joints_) {
-      check_joint(*joint, err);
-      parents_of[joint->child_link_name].push_back(name);
-    }
-    for (const auto& [child, joints] : parents_of) {
-      if (joints.size() > 1) {
-        std::string list;
-        for (const std::string& j : joints) list += (list.empty() ? "'" : ", '") + j + "'";
-        err.add(link_el(child), "child of several joints (" + list + "): a closed loop, a URDF robot is a tree");
-      }
-    }
+    // 5. Joints on their own.
+    for (const auto& [name, joint] : model->joints_) check_joint(*joint, err);
     if (err.any()) return false;
 
     // Pre-order depth-first walk from the root, children in document order.
