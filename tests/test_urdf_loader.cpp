@@ -98,7 +98,9 @@ TEST(UrdfLoader, PaperPlanarEqualsReferenceRobot) {
     EXPECT_EQ(m.limits[i].upper, spatial::kInf);
     EXPECT_EQ(m.limits[i].velocity, spatial::kInf);
     EXPECT_TRUE(m.X_tree[i].R.isIdentity(0.0));
-    if (i > 1) EXPECT_EQ(m.X_tree[i].p, Vector3d(ref.links[i - 2].length, 0, 0));
+    if (i > 1) {
+      EXPECT_EQ(m.X_tree[i].p, Vector3d(ref.links[i - 2].length, 0, 0));
+    }
   }
   // The end-effector: the last link's length along its x axis.
   const int ee = m.find_frame("end_effector");
