@@ -404,6 +404,7 @@ TEST(UrdfLoader, CollectsAllErrorsUpToACap) {
             joint("j2", "revolute", "b", "d", lim + "<mimic joint=\"j1\"/>") + joint("j3", "floating", "b", "e", "")));
   EXPECT_TRUE(has_error(e, "joint 'j2'", "mimic")) << all(e);
   EXPECT_TRUE(has_error(e, "joint 'j3'", "floating")) << all(e);
+  EXPECT_TRUE(has_error(e, "link 'c'", "mass > 0")) << all(e);
   // many errors: capped at 100 and a last line saying so
   std::string body = link("b");
   for (int k = 0; k < 150; ++k) {
@@ -469,6 +470,10 @@ TEST(UrdfLoader, DeepNestingIsRefusedWithoutRecursion) {
     close = "</gazebo_x>" + close;
   }
   loaded(robot("<link name=\"b\">" + std::string(kBoxInertial) + deep + close + "</link>"));
+  // Many attributes on one element (TinyXML's duplicate check is quadratic): refused at 65.
+  std::string attrs;
+  for (int k = 0; k < 20000; ++k) attrs += " a" + std::to_string(k) + "=\"\"";
+  EXPECT_TRUE(has_error(rejected("<robot name=\"t\"" + attrs + "><link name=\"b\"/></robot>"), "robot", "more than 64 attributes"));
   // Malformed inputs the pre-scan refuses: unquoted attribute, DOCTYPE, stray '<', mismatched end tag.
   EXPECT_TRUE(has_error(rejected("<robot name=t></robot>"), "robot", "quoted"));
   EXPECT_TRUE(has_error(rejected("<!DOCTYPE robot><robot name=\"t\"/>"), "robot", "DOCTYPE"));

@@ -38,6 +38,11 @@ using spatial::Vector3d;
 
 /// Deepest element nesting accepted (a URDF needs 4; Gazebo extensions ~8).
 constexpr int kMaxXmlDepth = 100;
+/// Most attributes on one element (a URDF element has at most 6). TinyXML
+/// checks each new attribute against the element's earlier ones, a linear
+/// search: 20000 attributes on one element take 12 s, a 1 MiB document of
+/// them would take minutes.
+constexpr int kMaxXmlAttributes = 64;
 /// Errors listed at most (then one "more errors" line).
 constexpr std::size_t kMaxErrors = 100;
 /// Relative tolerance of the inertia checks: positive definite means
@@ -140,11 +145,11 @@ std::string prescan_xml(std::string_view s) {
       if (head == "xml") {
         std::size_t k = i + 5;
         while (is_name_char(at(k))) ++k;  // "<?xml-stylesheet" is a declaration to TinyXML too
-        for (;;) {
+        for (int attributes = 0;; ++attributes) {
           const std::size_t k0 = k;
           k = skip_ws(k);
           if (k == e - 1) break;
-          if (k == k0) return "malformed XML declaration" + where(i);
+          if (k == k0 || attributes >= kMaxXmlAttributes) return "malformed XML declaration" + where(i);
           k = read_attribute(k);
           if (k == std::string_view::npos || k > e - 1) return "malformed XML declaration" + where(i);
         }
@@ -168,6 +173,7 @@ std::string prescan_xml(std::string_view s) {
       while (is_name_char(at(k))) ++k;
       const std::string_view name = s.substr(i + 1, k - i - 1);
       if (static_cast<unsigned char>(at(k)) >= 0x80) return "non-ASCII element name" + where(i);
+      int attributes = 0;
       for (;;) {
         k = skip_ws(k);
         if (at(k) == '/') {
@@ -182,6 +188,10 @@ std::string prescan_xml(std::string_view s) {
           }
           i = k + 1;
           break;
+        }
+        if (++attributes > kMaxXmlAttributes) {
+          return "more than " + std::to_string(kMaxXmlAttributes) + " attributes on element '" +
+                 std::string(name.substr(0, 64)) + "'" + where(i);
         }
         k = read_attribute(k);
         if (k == std::string_view::npos) {
@@ -484,9 +494,9 @@ bool load_urdf(const std::string& urdf_text, spatial::SpatialModel& out, std::ve
     if (err.any()) return false;
     out.name = model->getName();
 
-    // 5. Joints on their own.
+    // 5. Joints on their own (then on: the walk needs none of them valid, so
+    // the links' errors are collected too).
     for (const auto& [name, joint] : model->joints_) check_joint(*joint, err);
-    if (err.any()) return false;
 
     // Pre-order depth-first walk from the root, children in document order.
     const urdf::LinkConstSharedPtr root = model->getRoot();
