@@ -1,0 +1,423 @@
+// The spatial free-floating dynamics (core/spatial/dynamics.h) agree with
+// MuJoCo 2.2.2 loading the same URDF text (tests/mujoco_spatial_util.h):
+// body masses and inertias, H(q), c(q, v), the forward-dynamics
+// accelerations, the wrench the arm puts on the base, total mass, centre of
+// mass and momentum; on the shipped robots (robots/*.urdf) and on random
+// trees (tests/spatial_random.h), to 1e-9 relative.
+//
+// Coordinates. MuJoCo's free joint: qvel[0:3] = world velocity of the root
+// body's origin (ours too), qvel[3:6] = angular velocity in the BODY frame
+// (ours: world, omega_w = R omega_b); joints matched by name. So
+// v_mj = T v with T = blockdiag(I3, R^T, P) (P: our joint order -> MuJoCo
+// dofs), and from the power tau_mj . v_mj = tau . v:
+//   H = T^T H_mj T,  c = T^T c_mj   (the T-dot v term is -R^T [omega_w]x omega_w = 0),
+//   vdot = T^-1 qacc.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "core/spatial/dynamics.h"
+#include "tests/mujoco_spatial_util.h"
+#include "urdf/urdf_loader.h"
+
+#if __has_include("tests/spatial_random.h")
+#include "tests/spatial_random.h"
+#define CAPTURE_HAVE_RANDOM_TREE 1
+#endif
+
+namespace capture {
+namespace {
+
+using spatial::SpatialModel;
+using spatial::SpatialWorkspace;
+using spatial::VecQ;
+using spatial::VecV;
+using Eigen::Matrix3d;
+using Eigen::MatrixXd;
+using Eigen::Vector3d;
+using Eigen::VectorXd;
+
+constexpr double kTol = 1e-9;  // relative, in norm
+
+/// ||a - b|| / max(||b||, floor).
+template <class A, class B>
+double rel(const A& a, const B& b, double floor) {
+  return (a - b).norm() / std::max(b.norm(), floor);
+}
+
+/// Worst relative error seen per quantity, over the whole run (printed at exit).
+std::map<std::string, double>& worst() {
+  static std::map<std::string, double> w;
+  return w;
+}
+void note(const std::string& what, double e) {
+  double& w = worst()[what];
+  w = std::max(w, e);
+}
+struct PrintWorst : ::testing::Environment {
+  void TearDown() override {
+    for (const auto& [k, v] : worst()) std::printf("[worst relative error] %-28s %.3e\n", k.c_str(), v);
+  }
+};
+const auto* const kPrintWorst = ::testing::AddGlobalTestEnvironment(new PrintWorst);
+
+std::string read_text(const std::filesystem::path& p) { return test::mjs_detail::read_file(p); }
+
+std::vector<std::filesystem::path> shipped_robots() {
+  std::vector<std::filesystem::path> out;
+  const std::filesystem::path dir = std::filesystem::path(CAPTURE_SOURCE_DIR) / "robots";
+  if (std::filesystem::is_directory(dir))
+    for (const auto& e : std::filesystem::directory_iterator(dir))
+      if (e.path().extension() == ".urdf") out.push_back(e.path());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+/// Our model and MuJoCo's, loaded from the same URDF text, with the index map.
+struct Peer {
+  SpatialModel sm;
+  mjModel* m = nullptr;
+  mjData* d = nullptr;
+  int root = -1;                 ///< MuJoCo body of our base
+  std::vector<int> qadr, dadr;   ///< per our joint i (index i, 1..n): MuJoCo qpos / dof address
+  std::vector<int> base_group;   ///< MuJoCo bodies rigidly fixed to the base (root + jointless descendants)
+
+  explicit Peer(const std::string& urdf, bool principal_axes = true) {
+    std::vector<urdf_io::UrdfError> errors;
+    if (!urdf_io::load_urdf(urdf, sm, errors)) {
+      std::string all;
+      for (const auto& e : errors) all += e.to_string() + "; ";
+      throw std::runtime_error("load_urdf: " + all);
+    }
+    m = test::load_mujoco_free_base(urdf, principal_axes);
+    d = mj_makeData(m);
+    root = mj_name2id(m, mjOBJ_BODY, sm.body_names[0].c_str());
+    qadr.assign(sm.n + 1, -1);
+    dadr.assign(sm.n + 1, -1);
+    for (int i = 1; i <= sm.n; ++i) {
+      const int j = mj_name2id(m, mjOBJ_JOINT, sm.joint_names[i].c_str());
+      if (j < 0) throw std::runtime_error("MuJoCo has no joint " + sm.joint_names[i]);
+      const int want = sm.joint_type[i] == spatial::JointType::kRevolute ? mjJNT_HINGE : mjJNT_SLIDE;
+      if (m->jnt_type[j] != want) throw std::runtime_error("joint type differs: " + sm.joint_names[i]);
+      qadr[i] = m->jnt_qposadr[j];
+      dadr[i] = m->jnt_dofadr[j];
+    }
+    for (int b = 1; b < m->nbody; ++b)
+      if (b == root || (m->body_jntnum[b] == 0 && std::find(base_group.begin(), base_group.end(),
+                                                            m->body_parentid[b]) != base_group.end()))
+        base_group.push_back(b);
+  }
+  Peer(const Peer&) = delete;
+  Peer& operator=(const Peer&) = delete;
+  ~Peer() {
+    mj_deleteData(d);
+    mj_deleteModel(m);
+  }
+
+  Matrix3d R_base(const VecQ& q) const { return Eigen::Quaterniond(q[3], q[4], q[5], q[6]).toRotationMatrix(); }
+
+  /// T with v_mj = T v.
+  MatrixXd T(const VecQ& q) const {
+    MatrixXd t = MatrixXd::Zero(m->nv, sm.nv());
+    t.block<3, 3>(0, 0).setIdentity();
+    t.block<3, 3>(3, 3) = R_base(q).transpose();
+    for (int i = 1; i <= sm.n; ++i) t(dadr[i], 5 + i) = 1.0;
+    return t;
+  }
+
+  void set_state(const VecQ& q, const VecV& v, const VecV& tau) {
+    mj_resetData(m, d);
+    for (int k = 0; k < 7; ++k) d->qpos[k] = q[k];
+    const VectorXd vmj = T(q) * VectorXd(v);
+    for (int k = 0; k < m->nv; ++k) d->qvel[k] = vmj[k];
+    for (int i = 1; i <= sm.n; ++i) {
+      d->qpos[qadr[i]] = q[6 + i];
+      d->qfrc_applied[dadr[i]] = tau[i - 1];
+    }
+    mj_forward(m, d);
+  }
+};
+
+struct State {
+  VecQ q;
+  VecV v, tau;
+};
+
+State random_state(const SpatialModel& sm, std::mt19937& rng) {
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  std::normal_distribution<double> N(0.0, 1.0);
+  State s;
+  s.q.resize(sm.nq());
+  s.v.resize(sm.nv());
+  s.tau.resize(sm.n);
+  for (int k = 0; k < 3; ++k) s.q[k] = 2.0 * U(rng);
+  Eigen::Vector4d quat(N(rng), N(rng), N(rng), N(rng));
+  quat.normalize();
+  s.q.segment<4>(3) = quat;
+  for (int i = 1; i <= sm.n; ++i) {
+    const auto& L = sm.limits[i];
+    const double lo = std::isfinite(L.lower) ? L.lower : -M_PI, hi = std::isfinite(L.upper) ? L.upper : M_PI;
+    s.q[6 + i] = lo + (hi - lo) * 0.5 * (U(rng) + 1.0);
+  }
+  for (int k = 0; k < 6; ++k) s.v[k] = U(rng);
+  for (int i = 1; i <= sm.n; ++i) {
+    s.v[5 + i] = 2.0 * U(rng);
+    s.tau[i - 1] = 5.0 * U(rng);
+  }
+  return s;
+}
+
+/// Mass, centre of mass (frame of body `b0`) and inertia about it of the
+/// MuJoCo bodies `group` (b0 first, each one's parent earlier in the list).
+spatial::BodyInertia mujoco_composite(const mjModel* m, const std::vector<int>& group) {
+  std::map<int, std::pair<Matrix3d, Vector3d>> X;  // body -> (R, p) in b0's frame
+  auto quat = [](const mjtNum* w) { return Eigen::Quaterniond(w[0], w[1], w[2], w[3]).toRotationMatrix(); };
+  auto vec = [](const mjtNum* w) { return Vector3d(w[0], w[1], w[2]); };
+  double mass = 0;
+  Vector3d mc = Vector3d::Zero();
+  Matrix3d I_origin = Matrix3d::Zero();
+  for (int b : group) {
+    if (b == group.front()) {
+      X[b] = {Matrix3d::Identity(), Vector3d::Zero()};
+    } else {
+      const auto& [Rp, pp] = X.at(m->body_parentid[b]);
+      X[b] = {Rp * quat(m->body_quat + 4 * b), pp + Rp * vec(m->body_pos + 3 * b)};
+    }
+    const auto& [R, p] = X[b];
+    const double mb = m->body_mass[b];
+    const Vector3d c = p + R * vec(m->body_ipos + 3 * b);
+    const Matrix3d Ri = R * quat(m->body_iquat + 4 * b);
+    const Matrix3d Ic = Ri * vec(m->body_inertia + 3 * b).asDiagonal() * Ri.transpose();
+    mass += mb;
+    mc += mb * c;
+    I_origin += Ic + mb * (c.squaredNorm() * Matrix3d::Identity() - c * c.transpose());
+  }
+  spatial::BodyInertia out;
+  out.mass = mass;
+  out.com = mass > 0 ? Vector3d(mc / mass) : Vector3d::Zero();
+  out.I_com = I_origin - mass * (out.com.squaredNorm() * Matrix3d::Identity() - out.com * out.com.transpose());
+  return out;
+}
+
+/// Every comparison at one state; returns false (with gtest failures) if any is off.
+void compare_at(Peer& p, const State& s, const std::string& where) {
+  const SpatialModel& sm = p.sm;
+  const int nv = sm.nv();
+  SpatialWorkspace ws(sm);
+  p.set_state(s.q, s.v, s.tau);
+  const MatrixXd T = p.T(s.q);
+
+  // H
+  std::vector<mjtNum> dense(static_cast<std::size_t>(p.m->nv) * p.m->nv);
+  mj_fullM(p.m, dense.data(), p.d->qM);
+  const MatrixXd Hmj = Eigen::Map<const Eigen::Matrix<double, -1, -1, Eigen::RowMajor>>(dense.data(), p.m->nv, p.m->nv);
+  const MatrixXd H_peer = T.transpose() * Hmj * T;
+  spatial::mass_matrix(sm, s.q, ws);
+  const MatrixXd H = ws.H;
+  const double eH = rel(H, H_peer, 0.0);
+  note("H", eH);
+  EXPECT_LE(eH, kTol) << where << "\nours\n" << H << "\nmujoco\n" << H_peer;
+
+  // c
+  const VectorXd c_peer = T.transpose() * Eigen::Map<const VectorXd>(p.d->qfrc_bias, p.m->nv);
+  spatial::bias_forces(sm, s.q, s.v, ws);
+  const VectorXd c = ws.c;
+  // floor: the size of a bias force at this speed, ||H|| ||v||^2
+  const double c_floor = 1e-6 * H_peer.norm() * s.v.squaredNorm();
+  const double ec = rel(c, c_peer, c_floor);
+  note("c", ec);
+  EXPECT_LE(ec, kTol) << where << "\nours   " << c.transpose() << "\nmujoco " << c_peer.transpose();
+
+  // forward dynamics
+  VectorXd vdot_peer(nv);
+  const Eigen::Map<const VectorXd> qacc(p.d->qacc, p.m->nv);
+  vdot_peer.head<3>() = qacc.head<3>();
+  vdot_peer.segment<3>(3) = p.R_base(s.q) * qacc.segment<3>(3);
+  for (int i = 1; i <= sm.n; ++i) vdot_peer[5 + i] = qacc[p.dadr[i]];
+  spatial::forward_dynamics(sm, s.q, s.v, s.tau, ws);
+  const VectorXd vdot = ws.vdot;
+  const double ea = rel(vdot, vdot_peer, 1e-12);
+  note("vdot (forward dynamics)", ea);
+  EXPECT_LE(ea, kTol) << where << "\nours   " << vdot.transpose() << "\nmujoco " << vdot_peer.transpose();
+
+  // the arm's wrench on the base, from our own forward-dynamics accelerations
+  mj_rnePostConstraint(p.m, p.d);
+  Vector3d tau_p = Vector3d::Zero(), f = Vector3d::Zero();
+  double mb = 0;
+  Vector3d mbc = Vector3d::Zero();
+  for (int b = 1; b < p.m->nbody; ++b) {
+    const bool in_group = std::find(p.base_group.begin(), p.base_group.end(), b) != p.base_group.end();
+    if (in_group) {
+      mb += p.m->body_mass[b];
+      mbc += p.m->body_mass[b] * Eigen::Map<const Vector3d>(p.d->xipos + 3 * b);
+    } else if (std::find(p.base_group.begin(), p.base_group.end(), p.m->body_parentid[b]) != p.base_group.end()) {
+      tau_p -= Eigen::Map<const Vector3d>(p.d->cfrc_int + 6 * b);
+      f -= Eigen::Map<const Vector3d>(p.d->cfrc_int + 6 * b + 3);
+    }
+  }
+  const Vector3d base_com = mbc / mb;
+  const Vector3d pt = Eigen::Map<const Vector3d>(p.d->subtree_com + 3 * p.m->body_rootid[p.root]);
+  const Vector3d tau_c = tau_p + (pt - base_com).cross(f);
+  const spatial::Wrench w = spatial::base_reaction(sm, s.q, s.v, ws.vdot);
+  Eigen::Matrix<double, 6, 1> W, W_peer;
+  W << w.force, w.moment;
+  W_peer << f, tau_c;
+  const double eW = rel(W, W_peer, 1e-12 * mb);
+  note("base reaction wrench", eW);
+  EXPECT_LE(eW, kTol) << where << "\nours   " << W.transpose() << "\nmujoco " << W_peer.transpose();
+
+  // mass, centre of mass, momentum
+  mj_subtreeVel(p.m, p.d);
+  const int r = p.m->body_rootid[p.root];
+  const double M_peer = p.m->body_subtreemass[r];
+  const double eM = std::abs(sm.total_mass() - M_peer) / M_peer;
+  note("total mass", eM);
+  EXPECT_LE(eM, 1e-12) << where;
+  const Vector3d com_peer = Eigen::Map<const Vector3d>(p.d->subtree_com + 3 * r);
+  const Vector3d com = spatial::system_com(sm, s.q, ws);
+  const double ecom = rel(com, com_peer, 1.0);  // [m] floor: 1 m
+  note("system COM", ecom);
+  EXPECT_LE(ecom, kTol) << where << "\nours " << com.transpose() << "\nmujoco " << com_peer.transpose();
+  const Vector3d P_peer = M_peer * Eigen::Map<const Vector3d>(p.d->subtree_linvel + 3 * r);
+  const Vector3d L_peer = Eigen::Map<const Vector3d>(p.d->subtree_angmom + 3 * r) + com_peer.cross(P_peer);
+  const spatial::Momentum mom = spatial::momentum(sm, s.q, s.v, ws);
+  Eigen::Matrix<double, 6, 1> h, h_peer;
+  h << mom.linear, mom.angular;
+  h_peer << P_peer, L_peer;
+  const double eh = rel(h, h_peer, 1e-12);
+  note("momentum", eh);
+  EXPECT_LE(eh, kTol) << where << "\nours   " << h.transpose() << "\nmujoco " << h_peer.transpose();
+}
+
+/// MuJoCo's masses and inertias (each of our bodies = a MuJoCo body with its
+/// jointless descendants) equal ours.
+void compare_inertias(const Peer& p, const std::string& where, double tol) {
+  for (int k = 0; k <= p.sm.n; ++k) {
+    const int b0 = mj_name2id(p.m, mjOBJ_BODY, p.sm.body_names[k].c_str());
+    ASSERT_GE(b0, 1) << where << ": MuJoCo has no body " << p.sm.body_names[k];
+    std::vector<int> group{b0};
+    for (int b = b0 + 1; b < p.m->nbody; ++b)
+      if (p.m->body_jntnum[b] == 0 && std::find(group.begin(), group.end(), p.m->body_parentid[b]) != group.end())
+        group.push_back(b);
+    const spatial::BodyInertia mj = mujoco_composite(p.m, group);
+    const spatial::BodyInertia& ours = p.sm.inertia[k];
+    const double em = std::abs(ours.mass - mj.mass) / mj.mass;
+    const double ec = rel(ours.com, mj.com, 1.0);  // [m] floor 1 m
+    const double eI = rel(ours.I_com, mj.I_com, 0.0);
+    note(tol > kTol ? "body inertia (raw import)" : "body mass / com / inertia", std::max({em, ec, eI}));
+    EXPECT_LE(em, tol) << where << " body " << p.sm.body_names[k];
+    EXPECT_LE(ec, tol) << where << " body " << p.sm.body_names[k];
+    EXPECT_LE(eI, tol) << where << " body " << p.sm.body_names[k] << "\nours\n"
+                       << ours.I_com << "\nmujoco\n"
+                       << mj.I_com;
+  }
+}
+
+TEST(SpatialMujoco, ShippedRobotsAreFound) {
+  EXPECT_EQ(shipped_robots().size(), 4u) << "robots/*.urdf";
+}
+
+TEST(SpatialMujoco, ShippedRobotsMassesAndInertias) {
+  for (const auto& path : shipped_robots()) {
+    Peer p(read_text(path));
+    EXPECT_EQ(p.m->nv, p.sm.nv()) << path;
+    compare_inertias(p, path.filename().string(), 1e-12);
+  }
+}
+
+TEST(SpatialMujoco, ShippedRobotsAgreeAtRandomStates) {
+  for (const auto& path : shipped_robots()) {
+    Peer p(read_text(path));
+    std::mt19937 rng(14);
+    for (int trial = 0; trial < 8; ++trial)
+      compare_at(p, random_state(p.sm, rng), path.filename().string() + " state " + std::to_string(trial));
+  }
+}
+
+/// The finding behind the principal-axes rewrite: fed the URDF inertias as
+/// written, MuJoCo's mju_eig3 keeps them only to ~1e-6. Bounded here so a
+/// MuJoCo upgrade that fixes it is noticed (the rewrite could then go).
+TEST(SpatialMujoco, RawImportPrecisionOfMujocoInertias) {
+  for (const auto& path : shipped_robots()) {
+    Peer p(read_text(path), /*principal_axes=*/false);
+    compare_inertias(p, path.filename().string() + " (raw)", 1e-5);
+  }
+}
+
+/// A robot written here, so the MuJoCo side is exercised even without the
+/// shipped files: fixed links with and without mass, a massless frame link
+/// with a collision geom, full inertias with rpy, revolute, continuous and
+/// prismatic joints, two branches.
+const char* const kInlineRobot = R"(<?xml version="1.0"?>
+<robot name="inline_two_arms">
+  <link name="hub">
+    <inertial><origin xyz="0.01 -0.02 0.03" rpy="0.1 -0.2 0.3"/><mass value="120.5"/>
+      <inertia ixx="20.1" iyy="25.3" izz="18.7" ixy="0.4" ixz="-0.3" iyz="0.2"/></inertial>
+    <collision><geometry><box size="1 1 1"/></geometry></collision>
+  </link>
+  <link name="deck"><inertial><origin xyz="0.1 0 0"/><mass value="5.25"/>
+      <inertia ixx="0.3" iyy="0.2" izz="0.25" ixy="0.01" ixz="0" iyz="0.02"/></inertial></link>
+  <link name="camera_frame"><collision><geometry><sphere radius="0.05"/></geometry></collision></link>
+  <link name="a1"><inertial><origin xyz="0 0 0.2" rpy="0.3 0.2 0.1"/><mass value="3.1"/>
+      <inertia ixx="0.05" iyy="0.06" izz="0.02" ixy="0.001" ixz="0.002" iyz="-0.003"/></inertial></link>
+  <link name="a2"><inertial><origin xyz="0.25 0 0"/><mass value="2.2"/>
+      <inertia ixx="0.01" iyy="0.04" izz="0.04" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="a2_tool"><inertial><origin xyz="0 0 0.05"/><mass value="0.4"/>
+      <inertia ixx="0.001" iyy="0.001" izz="0.0005" ixy="0.0001" ixz="0" iyz="0"/></inertial></link>
+  <link name="b1"><inertial><origin xyz="0 0.1 0"/><mass value="1.7"/>
+      <inertia ixx="0.02" iyy="0.01" izz="0.02" ixy="0.002" ixz="0" iyz="0"/></inertial></link>
+  <link name="b2"><inertial><origin xyz="0 0 0.1" rpy="1.2 0.4 -0.7"/><mass value="0.9"/>
+      <inertia ixx="0.004" iyy="0.005" izz="0.003" ixy="0" ixz="0.0002" iyz="0"/></inertial></link>
+  <joint name="deck_fix" type="fixed"><parent link="hub"/><child link="deck"/>
+    <origin xyz="0.5 0 0.2" rpy="0 0 0.4"/></joint>
+  <joint name="camera_fix" type="fixed"><parent link="hub"/><child link="camera_frame"/>
+    <origin xyz="-0.5 0 0.5" rpy="0 0.3 0"/></joint>
+  <joint name="shoulder" type="revolute"><parent link="deck"/><child link="a1"/>
+    <origin xyz="0.2 0.1 0.3" rpy="0.2 0.1 -0.3"/><axis xyz="0 0 1"/>
+    <limit lower="-2" upper="2" effort="50" velocity="1"/></joint>
+  <joint name="elbow" type="continuous"><parent link="a1"/><child link="a2"/>
+    <origin xyz="0 0 0.4"/><axis xyz="0 1 1"/></joint>
+  <joint name="tool_fix" type="fixed"><parent link="a2"/><child link="a2_tool"/>
+    <origin xyz="0.5 0 0" rpy="0.1 0.2 0.3"/></joint>
+  <joint name="slide" type="prismatic"><parent link="hub"/><child link="b1"/>
+    <origin xyz="0 -0.6 0" rpy="-0.4 0 0"/><axis xyz="0 1 0"/>
+    <limit lower="-0.2" upper="0.3" effort="100" velocity="0.5"/></joint>
+  <joint name="wrist" type="revolute"><parent link="b1"/><child link="b2"/>
+    <origin xyz="0 0.2 0" rpy="0 0 0.5"/><axis xyz="1 0.2 -0.3"/>
+    <limit lower="-1" upper="1.5" effort="10" velocity="2"/></joint>
+</robot>
+)";
+
+TEST(SpatialMujoco, InlineRobotAgrees) {
+  Peer p(kInlineRobot);
+  EXPECT_EQ(p.sm.n, 4);
+  EXPECT_EQ(p.m->nv, 10);
+  compare_inertias(p, "inline", 1e-12);
+  std::mt19937 rng(7);
+  for (int trial = 0; trial < 10; ++trial) compare_at(p, random_state(p.sm, rng), "inline state " + std::to_string(trial));
+}
+
+#ifdef CAPTURE_HAVE_RANDOM_TREE
+TEST(SpatialMujoco, RandomTreesAgree) {
+  for (int seed = 1; seed <= 30; ++seed) {
+    const int n = 1 + (seed - 1) % 20;
+    const std::string urdf = test::random_tree_urdf(static_cast<unsigned>(seed), n, 1000.0);
+    Peer p(urdf);
+    ASSERT_EQ(p.sm.n, n) << "seed " << seed;
+    compare_inertias(p, "random tree seed " + std::to_string(seed), 1e-12);
+    std::mt19937 rng(100 + seed);
+    for (int trial = 0; trial < 4; ++trial)
+      compare_at(p, random_state(p.sm, rng), "random tree seed " + std::to_string(seed) + " n " + std::to_string(n) +
+                                                 " state " + std::to_string(trial));
+  }
+}
+#endif
+
+}  // namespace
+}  // namespace capture
