@@ -127,8 +127,8 @@ inline std::string urdf_principal_inertia(const std::string& urdf) {
         }
         const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(I);
         const Eigen::Matrix3d R0 = rpy_to_R(rpy);
-        Eigen::Matrix3d best_Q;
-        Eigen::Vector3d best_l;
+        Eigen::Matrix3d best_Q = es.eigenvectors();
+        Eigen::Vector3d best_l = es.eigenvalues();
         double best = 2.0;
         const int perms[6][3] = {{0, 1, 2}, {0, 2, 1}, {1, 0, 2}, {1, 2, 0}, {2, 0, 1}, {2, 1, 0}};
         for (const auto& p : perms)

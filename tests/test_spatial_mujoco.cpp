@@ -15,6 +15,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cstdio>
 #include <filesystem>
 #include <map>
@@ -59,6 +60,17 @@ std::map<std::string, double>& worst() {
 void note(const std::string& what, double e) {
   double& w = worst()[what];
   w = std::max(w, e);
+}
+/// The worst errors so far, as properties of the running test (in the XML report).
+void record_worst() {
+  for (const auto& [k, v] : worst()) {
+    std::string key = "worst_rel_" + k;
+    for (char& ch : key)
+      if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
+    char val[32];
+    std::snprintf(val, sizeof val, "%.3e", v);
+    ::testing::Test::RecordProperty(key, val);
+  }
 }
 struct PrintWorst : ::testing::Environment {
   void TearDown() override {
@@ -205,8 +217,40 @@ spatial::BodyInertia mujoco_composite(const mjModel* m, const std::vector<int>& 
   return out;
 }
 
-/// Every comparison at one state; returns false (with gtest failures) if any is off.
-void compare_at(Peer& p, const State& s, const std::string& where) {
+/// [m] world centre of mass of the base group, from MuJoCo's xipos.
+Vector3d mujoco_base_com(const Peer& p) {
+  double mb = 0;
+  Vector3d mbc = Vector3d::Zero();
+  for (int b : p.base_group) {
+    mb += p.m->body_mass[b];
+    mbc += p.m->body_mass[b] * Eigen::Map<const Vector3d>(p.d->xipos + 3 * b);
+  }
+  return mbc / mb;
+}
+
+using Wrench6 = Eigen::Matrix<double, 6, 1>;  ///< [force (N); moment about the base COM (N m)], world
+
+/// MuJoCo's wrench of the arm on the base after mj_forward: minus the sum of
+/// cfrc_int ([torque; force], world, moment about the root's subtree_com p)
+/// over the jointed children of the base group, the moment moved to the
+/// base's centre of mass c: tau_c = tau_p + (p - c) x f.
+Wrench6 mujoco_base_reaction(const Peer& p) {
+  mj_rnePostConstraint(p.m, p.d);
+  auto in_group = [&](int b) { return std::find(p.base_group.begin(), p.base_group.end(), b) != p.base_group.end(); };
+  Vector3d tau_p = Vector3d::Zero(), f = Vector3d::Zero();
+  for (int b = 1; b < p.m->nbody; ++b)
+    if (!in_group(b) && in_group(p.m->body_parentid[b])) {
+      tau_p -= Eigen::Map<const Vector3d>(p.d->cfrc_int + 6 * b);
+      f -= Eigen::Map<const Vector3d>(p.d->cfrc_int + 6 * b + 3);
+    }
+  const Vector3d pt = Eigen::Map<const Vector3d>(p.d->subtree_com + 3 * p.m->body_rootid[p.root]);
+  Wrench6 W;
+  W << f, tau_p + (pt - mujoco_base_com(p)).cross(f);
+  return W;
+}
+
+/// H, c, forward dynamics and the base reaction at one state (gtest failures if off).
+void compare_at(Peer& p, const State& s, const std::string& where, double tol = kTol, const std::string& tag = "") {
   const SpatialModel& sm = p.sm;
   const int nv = sm.nv();
   SpatialWorkspace ws(sm);
@@ -221,8 +265,8 @@ void compare_at(Peer& p, const State& s, const std::string& where) {
   spatial::mass_matrix(sm, s.q, ws);
   const MatrixXd H = ws.H;
   const double eH = rel(H, H_peer, 0.0);
-  note("H", eH);
-  EXPECT_LE(eH, kTol) << where << "\nours\n" << H << "\nmujoco\n" << H_peer;
+  note("H" + tag, eH);
+  EXPECT_LE(eH, tol) << where << "\nours\n" << H << "\nmujoco\n" << H_peer;
 
   // c
   const VectorXd c_peer = T.transpose() * Eigen::Map<const VectorXd>(p.d->qfrc_bias, p.m->nv);
@@ -231,8 +275,8 @@ void compare_at(Peer& p, const State& s, const std::string& where) {
   // floor: the size of a bias force at this speed, ||H|| ||v||^2
   const double c_floor = 1e-6 * H_peer.norm() * s.v.squaredNorm();
   const double ec = rel(c, c_peer, c_floor);
-  note("c", ec);
-  EXPECT_LE(ec, kTol) << where << "\nours   " << c.transpose() << "\nmujoco " << c_peer.transpose();
+  note("c" + tag, ec);
+  EXPECT_LE(ec, tol) << where << "\nours   " << c.transpose() << "\nmujoco " << c_peer.transpose();
 
   // forward dynamics
   VectorXd vdot_peer(nv);
@@ -243,36 +287,25 @@ void compare_at(Peer& p, const State& s, const std::string& where) {
   spatial::forward_dynamics(sm, s.q, s.v, s.tau, ws);
   const VectorXd vdot = ws.vdot;
   const double ea = rel(vdot, vdot_peer, 1e-12);
-  note("vdot (forward dynamics)", ea);
-  EXPECT_LE(ea, kTol) << where << "\nours   " << vdot.transpose() << "\nmujoco " << vdot_peer.transpose();
+  note("vdot (forward dynamics)" + tag, ea);
+  EXPECT_LE(ea, tol) << where << "\nours   " << vdot.transpose() << "\nmujoco " << vdot_peer.transpose();
 
   // the arm's wrench on the base, from our own forward-dynamics accelerations
-  mj_rnePostConstraint(p.m, p.d);
-  Vector3d tau_p = Vector3d::Zero(), f = Vector3d::Zero();
-  double mb = 0;
-  Vector3d mbc = Vector3d::Zero();
-  for (int b = 1; b < p.m->nbody; ++b) {
-    const bool in_group = std::find(p.base_group.begin(), p.base_group.end(), b) != p.base_group.end();
-    if (in_group) {
-      mb += p.m->body_mass[b];
-      mbc += p.m->body_mass[b] * Eigen::Map<const Vector3d>(p.d->xipos + 3 * b);
-    } else if (std::find(p.base_group.begin(), p.base_group.end(), p.m->body_parentid[b]) != p.base_group.end()) {
-      tau_p -= Eigen::Map<const Vector3d>(p.d->cfrc_int + 6 * b);
-      f -= Eigen::Map<const Vector3d>(p.d->cfrc_int + 6 * b + 3);
-    }
-  }
-  const Vector3d base_com = mbc / mb;
-  const Vector3d pt = Eigen::Map<const Vector3d>(p.d->subtree_com + 3 * p.m->body_rootid[p.root]);
-  const Vector3d tau_c = tau_p + (pt - base_com).cross(f);
+  const Wrench6 W_peer = mujoco_base_reaction(p);
   const spatial::Wrench w = spatial::base_reaction(sm, s.q, s.v, ws.vdot);
-  Eigen::Matrix<double, 6, 1> W, W_peer;
+  Wrench6 W;
   W << w.force, w.moment;
-  W_peer << f, tau_c;
-  const double eW = rel(W, W_peer, 1e-12 * mb);
-  note("base reaction wrench", eW);
-  EXPECT_LE(eW, kTol) << where << "\nours   " << W.transpose() << "\nmujoco " << W_peer.transpose();
+  const double eW = rel(W, W_peer, 1e-12 * p.sm.inertia[0].mass);
+  note("base reaction wrench" + tag, eW);
+  EXPECT_LE(eW, tol) << where << "\nours   " << W.transpose() << "\nmujoco " << W_peer.transpose();
 
-  // mass, centre of mass, momentum
+}
+
+/// Total mass, centre of mass, momentum and kinetic energy of the whole system at one state.
+void compare_totals(Peer& p, const State& s, const std::string& where) {
+  const SpatialModel& sm = p.sm;
+  SpatialWorkspace ws(sm);
+  p.set_state(s.q, s.v, s.tau);
   mj_subtreeVel(p.m, p.d);
   const int r = p.m->body_rootid[p.root];
   const double M_peer = p.m->body_subtreemass[r];
@@ -293,6 +326,12 @@ void compare_at(Peer& p, const State& s, const std::string& where) {
   const double eh = rel(h, h_peer, 1e-12);
   note("momentum", eh);
   EXPECT_LE(eh, kTol) << where << "\nours   " << h.transpose() << "\nmujoco " << h_peer.transpose();
+  std::vector<mjtNum> Mv(static_cast<std::size_t>(p.m->nv));
+  mj_mulM(p.m, p.d, Mv.data(), p.d->qvel);
+  const double T_peer = 0.5 * mju_dot(p.d->qvel, Mv.data(), p.m->nv);  // [J] 1/2 qvel' M qvel
+  const double eT = std::abs(spatial::kinetic_energy(sm, s.q, s.v, ws) - T_peer) / std::max(T_peer, 1e-12);
+  note("kinetic energy", eT);
+  EXPECT_LE(eT, kTol) << where;
 }
 
 /// MuJoCo's masses and inertias (each of our bodies = a MuJoCo body with its
@@ -329,25 +368,27 @@ TEST(SpatialMujoco, ShippedRobotsMassesAndInertias) {
     EXPECT_EQ(p.m->nv, p.sm.nv()) << path;
     compare_inertias(p, path.filename().string(), 1e-12);
   }
+  record_worst();
 }
 
-TEST(SpatialMujoco, ShippedRobotsAgreeAtRandomStates) {
+TEST(SpatialMujoco, ShippedRobotsDynamicsAtRandomStates) {
   for (const auto& path : shipped_robots()) {
     Peer p(read_text(path));
     std::mt19937 rng(14);
     for (int trial = 0; trial < 8; ++trial)
       compare_at(p, random_state(p.sm, rng), path.filename().string() + " state " + std::to_string(trial));
   }
+  record_worst();
 }
 
-/// The finding behind the principal-axes rewrite: fed the URDF inertias as
-/// written, MuJoCo's mju_eig3 keeps them only to ~1e-6. Bounded here so a
-/// MuJoCo upgrade that fixes it is noticed (the rewrite could then go).
-TEST(SpatialMujoco, RawImportPrecisionOfMujocoInertias) {
+TEST(SpatialMujoco, ShippedRobotsMassComAndMomentum) {
   for (const auto& path : shipped_robots()) {
-    Peer p(read_text(path), /*principal_axes=*/false);
-    compare_inertias(p, path.filename().string() + " (raw)", 1e-5);
+    Peer p(read_text(path));
+    std::mt19937 rng(41);
+    for (int trial = 0; trial < 8; ++trial)
+      compare_totals(p, random_state(p.sm, rng), path.filename().string() + " state " + std::to_string(trial));
   }
+  record_worst();
 }
 
 /// A robot written here, so the MuJoCo side is exercised even without the
@@ -400,7 +441,89 @@ TEST(SpatialMujoco, InlineRobotAgrees) {
   EXPECT_EQ(p.m->nv, 10);
   compare_inertias(p, "inline", 1e-12);
   std::mt19937 rng(7);
-  for (int trial = 0; trial < 10; ++trial) compare_at(p, random_state(p.sm, rng), "inline state " + std::to_string(trial));
+  for (int trial = 0; trial < 10; ++trial) {
+    const State s = random_state(p.sm, rng);
+    compare_at(p, s, "inline state " + std::to_string(trial));
+    compare_totals(p, s, "inline state " + std::to_string(trial));
+  }
+  record_worst();
+}
+
+/// The finding behind the principal-axes rewrite: fed the URDF inertias as
+/// written (off-diagonal terms), MuJoCo's mju_eig3 keeps them only to ~1e-6
+/// relative, and H with them. Bounded loosely and recorded ("(raw import)"
+/// in the worst-error lines); the inline robot has full inertias.
+TEST(SpatialMujoco, RawImportPrecisionOfMujocoInertias) {
+  std::vector<std::pair<std::string, std::string>> robots{{"inline", kInlineRobot}};
+  for (const auto& path : shipped_robots()) robots.emplace_back(path.filename().string(), read_text(path));
+  for (const auto& [name, text] : robots) {
+    Peer p(text, /*principal_axes=*/false);
+    compare_inertias(p, name + " (raw)", 1e-5);
+    std::mt19937 rng(9);
+    for (int trial = 0; trial < 4; ++trial) compare_at(p, random_state(p.sm, rng), name + " (raw)", 1e-5, " (raw import)");
+  }
+  record_worst();
+}
+
+/// The harness itself: MuJoCo's reaction from cfrc_int equals the base's own
+/// Newton-Euler equation with MuJoCo's accelerations (qacc), F = m_b a_com,
+/// T = I_W alpha + omega x I_W omega. MuJoCo only; checks the cfrc_int
+/// reading (frames, moment point, sign) used against base_reaction.
+TEST(SpatialMujoco, MujocoReactionIsTheBaseNewtonEuler) {
+  Peer p(kInlineRobot);
+  std::mt19937 rng(5);
+  const spatial::BodyInertia base = mujoco_composite(p.m, p.base_group);
+  for (int trial = 0; trial < 10; ++trial) {
+    const State s = random_state(p.sm, rng);
+    p.set_state(s.q, s.v, s.tau);
+    const Matrix3d R = p.R_base(s.q);
+    const Vector3d r = R * base.com;  // [m] base origin -> base COM, world
+    const Vector3d omega = R * Eigen::Map<const Vector3d>(p.d->qvel + 3);
+    const Vector3d alpha = R * Eigen::Map<const Vector3d>(p.d->qacc + 3);
+    const Vector3d a_com = Eigen::Map<const Vector3d>(p.d->qacc) + alpha.cross(r) + omega.cross(omega.cross(r));
+    const Matrix3d I_W = R * base.I_com * R.transpose();
+    Wrench6 W_ne;
+    W_ne << base.mass * a_com, I_W * alpha + omega.cross(I_W * omega);
+    EXPECT_LE((mujoco_base_com(p) - (s.q.head<3>() + r)).norm(), 1e-13);
+    const Wrench6 W = mujoco_base_reaction(p);
+    const double e = rel(W, W_ne, 1e-12);
+    note("mujoco reaction vs base NE", e);
+    EXPECT_LE(e, 1e-11) << "cfrc_int " << W.transpose() << "\nNewton-Euler " << W_ne.transpose();
+  }
+}
+
+/// The T-dot v term of the coordinate map vanishes: along the motion
+/// (MuJoCo's own mj_integratePos), T(q(t)) v changes by O(h^2) only.
+TEST(SpatialMujoco, CoordinateMapHasNoTdotTerm) {
+  Peer p(kInlineRobot);
+  std::mt19937 rng(3);
+  for (int trial = 0; trial < 5; ++trial) {
+    State s = random_state(p.sm, rng);
+    s.v.segment<3>(3) *= 3.0;  // a fast spin
+    p.set_state(s.q, s.v, s.tau);
+    const VectorXd vmj = p.T(s.q) * VectorXd(s.v);
+    auto Tv_at = [&](double h) {
+      std::vector<mjtNum> qpos(p.d->qpos, p.d->qpos + p.m->nq);
+      mj_integratePos(p.m, qpos.data(), vmj.data(), h);
+      VecQ qh = s.q;
+      for (int k = 3; k < 7; ++k) qh[k] = qpos[k];
+      return VectorXd(p.T(qh) * VectorXd(s.v));
+    };
+    const double h = 1e-4;
+    const VectorXd Tdot_v = (Tv_at(h) - Tv_at(-h)) / (2 * h);
+    const double scale = s.v.segment<3>(3).squaredNorm();  // [rad^2/s^2] size of omega x omega terms
+    EXPECT_LE(Tdot_v.norm(), 1e-8 * scale) << Tdot_v.transpose();
+    // while T itself does change: d/dt T = O(||omega||) on other vectors
+    const VectorXd w = VectorXd::Ones(p.sm.nv());
+    auto Tw_at = [&](double hh) {
+      std::vector<mjtNum> qpos(p.d->qpos, p.d->qpos + p.m->nq);
+      mj_integratePos(p.m, qpos.data(), vmj.data(), hh);
+      VecQ qh = s.q;
+      for (int k = 3; k < 7; ++k) qh[k] = qpos[k];
+      return VectorXd(p.T(qh) * w);
+    };
+    EXPECT_GT(((Tw_at(h) - Tw_at(-h)) / (2 * h)).norm(), 1e-3);
+  }
 }
 
 #ifdef CAPTURE_HAVE_RANDOM_TREE
@@ -410,12 +533,16 @@ TEST(SpatialMujoco, RandomTreesAgree) {
     const std::string urdf = test::random_tree_urdf(static_cast<unsigned>(seed), n, 1000.0);
     Peer p(urdf);
     ASSERT_EQ(p.sm.n, n) << "seed " << seed;
-    compare_inertias(p, "random tree seed " + std::to_string(seed), 1e-12);
+    const std::string name = "random tree seed " + std::to_string(seed) + " n " + std::to_string(n);
+    compare_inertias(p, name, 1e-12);
     std::mt19937 rng(100 + seed);
-    for (int trial = 0; trial < 4; ++trial)
-      compare_at(p, random_state(p.sm, rng), "random tree seed " + std::to_string(seed) + " n " + std::to_string(n) +
-                                                 " state " + std::to_string(trial));
+    for (int trial = 0; trial < 4; ++trial) {
+      const State s = random_state(p.sm, rng);
+      compare_at(p, s, name + " state " + std::to_string(trial));
+      compare_totals(p, s, name + " state " + std::to_string(trial));
+    }
   }
+  record_worst();
 }
 #endif
 
