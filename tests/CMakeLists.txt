@@ -95,3 +95,5 @@ if(CAPTURE_BUILD_SERVICE)
 endif()
 capture_test(test_spatial_dynamics "unit" capture_core)
 capture_test(test_urdf_loader "unit" capture_urdf)
+# Issue 14: the spatial dynamics against MuJoCo 2.2.2 loading the same URDF text.
+capture_test(test_spatial_mujoco "peer" capture_urdf mujoco::mujoco)

@@ -57,13 +57,23 @@ std::map<std::string, double>& worst() {
   static std::map<std::string, double> w;
   return w;
 }
-void note(const std::string& what, double e) {
-  double& w = worst()[what];
-  w = std::max(w, e);
+/// The same, in the running test (record_worst prints, records and clears it).
+std::map<std::string, double>& worst_in_test() {
+  static std::map<std::string, double> w;
+  return w;
 }
-/// The worst errors so far, as properties of the running test (in the XML report).
+void note(const std::string& what, double e) {
+  for (auto* map : {&worst(), &worst_in_test()}) {
+    double& w = (*map)[what];
+    w = std::max(w, e);
+  }
+}
+/// The worst errors of the running test, as its properties (in the XML
+/// report) and log lines.
 void record_worst() {
-  for (const auto& [k, v] : worst()) {
+  const std::string test = ::testing::UnitTest::GetInstance()->current_test_info()->name();
+  for (const auto& [k, v] : worst_in_test()) {
+    std::printf("[%s] worst relative error %-28s %.3e\n", test.c_str(), k.c_str(), v);
     std::string key = "worst_rel_" + k;
     for (char& ch : key)
       if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
@@ -71,6 +81,7 @@ void record_worst() {
     std::snprintf(val, sizeof val, "%.3e", v);
     ::testing::Test::RecordProperty(key, val);
   }
+  worst_in_test().clear();
 }
 struct PrintWorst : ::testing::Environment {
   void TearDown() override {
@@ -456,6 +467,10 @@ TEST(SpatialMujoco, InlineRobotAgrees) {
 TEST(SpatialMujoco, RawImportPrecisionOfMujocoInertias) {
   std::vector<std::pair<std::string, std::string>> robots{{"inline", kInlineRobot}};
   for (const auto& path : shipped_robots()) robots.emplace_back(path.filename().string(), read_text(path));
+#ifdef CAPTURE_HAVE_RANDOM_TREE
+  for (std::uint32_t seed = 1; seed <= 10; ++seed)
+    robots.emplace_back("random tree seed " + std::to_string(seed), test::random_tree_urdf(seed, 2 * seed, 1000.0));
+#endif
   for (const auto& [name, text] : robots) {
     Peer p(text, /*principal_axes=*/false);
     compare_inertias(p, name + " (raw)", 1e-5);
@@ -490,6 +505,7 @@ TEST(SpatialMujoco, MujocoReactionIsTheBaseNewtonEuler) {
     note("mujoco reaction vs base NE", e);
     EXPECT_LE(e, 1e-11) << "cfrc_int " << W.transpose() << "\nNewton-Euler " << W_ne.transpose();
   }
+  record_worst();
 }
 
 /// The T-dot v term of the coordinate map vanishes: along the motion
@@ -530,13 +546,13 @@ TEST(SpatialMujoco, CoordinateMapHasNoTdotTerm) {
 TEST(SpatialMujoco, RandomTreesAgree) {
   for (int seed = 1; seed <= 30; ++seed) {
     const int n = 1 + (seed - 1) % 20;
-    const std::string urdf = test::random_tree_urdf(static_cast<unsigned>(seed), n, 1000.0);
+    const std::string urdf = test::random_tree_urdf(static_cast<std::uint32_t>(seed), n, 1000.0);
     Peer p(urdf);
     ASSERT_EQ(p.sm.n, n) << "seed " << seed;
     const std::string name = "random tree seed " + std::to_string(seed) + " n " + std::to_string(n);
     compare_inertias(p, name, 1e-12);
     std::mt19937 rng(100 + seed);
-    for (int trial = 0; trial < 4; ++trial) {
+    for (int trial = 0; trial < 8; ++trial) {
       const State s = random_state(p.sm, rng);
       compare_at(p, s, name + " state " + std::to_string(trial));
       compare_totals(p, s, name + " state " + std::to_string(trial));
