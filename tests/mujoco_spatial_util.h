@@ -30,11 +30,11 @@
 
 #include <Eigen/Dense>
 #include <atomic>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <regex>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -52,12 +52,39 @@ inline std::string fmt17(double x) {
   return b;
 }
 
-/// Attribute value of `name` in a tag's attribute text, or "".
-inline std::string attr(const std::string& attrs, const std::string& name) {
-  const std::regex re("\\b" + name + "\\s*=\\s*(\"([^\"]*)\"|'([^']*)')");
-  std::smatch mt;
-  if (!std::regex_search(attrs, mt, re)) return "";
-  return mt[2].matched ? mt[2].str() : mt[3].str();
+/// Start of the next tag <name ...> at or after `from` (the name followed by
+/// a space, '/' or '>': <inertia is not <inertial), or npos.
+inline std::size_t find_tag(const std::string& s, const std::string& name, std::size_t from) {
+  const std::string open = "<" + name;
+  for (auto at = s.find(open, from); at != std::string::npos; at = s.find(open, at + 1)) {
+    const std::size_t k = at + open.size();
+    if (k < s.size() && (std::isspace(static_cast<unsigned char>(s[k])) || s[k] == '/' || s[k] == '>')) return at;
+  }
+  return std::string::npos;
+}
+
+/// The text of the tag starting at `at` ("<name ... >"), or "" if at is npos.
+inline std::string tag_at(const std::string& s, std::size_t at) {
+  if (at == std::string::npos) return "";
+  const auto end = s.find('>', at);
+  return end == std::string::npos ? "" : s.substr(at, end + 1 - at);
+}
+
+/// Attribute value of `name` in a tag's text (name="..." or name='...'), or "".
+inline std::string attr(const std::string& tag, const std::string& name) {
+  auto space = [&](std::size_t k) { return k < tag.size() && std::isspace(static_cast<unsigned char>(tag[k])); };
+  for (auto at = tag.find(name); at != std::string::npos; at = tag.find(name, at + 1)) {
+    if (at == 0 || !space(at - 1)) continue;
+    std::size_t k = at + name.size();
+    while (space(k)) ++k;
+    if (k >= tag.size() || tag[k] != '=') continue;
+    ++k;
+    while (space(k)) ++k;
+    if (k >= tag.size() || (tag[k] != '"' && tag[k] != '\'')) continue;
+    const auto end = tag.find(tag[k], k + 1);
+    return end == std::string::npos ? "" : tag.substr(k + 1, end - k - 1);
+  }
+  return "";
 }
 
 inline Eigen::Vector3d vec3(const std::string& s) {
@@ -100,60 +127,57 @@ inline std::filesystem::path temp_path(const char* ext) {
 /// inertia tensor, now diagonal in a rotated inertial frame (printed with 17
 /// digits). Of the 24 proper orderings of the eigenvectors, the one farthest
 /// from the rpy singularity (pitch = +-90 deg) is used.
+inline std::string principal_inertial_block(const std::string& block) {
+  using namespace mjs_detail;
+  const std::string inertia = tag_at(block, find_tag(block, "inertia", 0));
+  const std::string mass = tag_at(block, find_tag(block, "mass", 0));
+  if (inertia.empty() || mass.empty()) return block;
+  const double ixy = num(attr(inertia, "ixy")), ixz = num(attr(inertia, "ixz")), iyz = num(attr(inertia, "iyz"));
+  if (ixy == 0.0 && ixz == 0.0 && iyz == 0.0) return block;
+  Eigen::Matrix3d I;
+  I << num(attr(inertia, "ixx")), ixy, ixz, ixy, num(attr(inertia, "iyy")), iyz, ixz, iyz, num(attr(inertia, "izz"));
+  const std::string origin = tag_at(block, find_tag(block, "origin", 0));
+  const Eigen::Vector3d xyz = vec3(attr(origin, "xyz")), rpy = vec3(attr(origin, "rpy"));
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(I);
+  const Eigen::Matrix3d R0 = rpy_to_R(rpy);
+  Eigen::Matrix3d best_Q = es.eigenvectors();
+  Eigen::Vector3d best_l = es.eigenvalues();
+  double best = 2.0;
+  const int perms[6][3] = {{0, 1, 2}, {0, 2, 1}, {1, 0, 2}, {1, 2, 0}, {2, 0, 1}, {2, 1, 0}};
+  for (const auto& p : perms)
+    for (int s = 0; s < 8; ++s) {
+      Eigen::Matrix3d Q;
+      Eigen::Vector3d l;
+      for (int k = 0; k < 3; ++k) {
+        Q.col(k) = es.eigenvectors().col(p[k]) * (((s >> k) & 1) ? -1.0 : 1.0);
+        l[k] = es.eigenvalues()[p[k]];
+      }
+      if (Q.determinant() < 0) continue;
+      const double sing = std::abs((R0 * Q)(2, 0));
+      if (sing < best) best = sing, best_Q = Q, best_l = l;
+    }
+  const Eigen::Vector3d rpy_new = R_to_rpy(R0 * best_Q);
+  return "<inertial><origin xyz=\"" + fmt17(xyz[0]) + " " + fmt17(xyz[1]) + " " + fmt17(xyz[2]) + "\" rpy=\"" +
+         fmt17(rpy_new[0]) + " " + fmt17(rpy_new[1]) + " " + fmt17(rpy_new[2]) + "\"/>" + mass + "<inertia ixx=\"" +
+         fmt17(best_l[0]) + "\" iyy=\"" + fmt17(best_l[1]) + "\" izz=\"" + fmt17(best_l[2]) +
+         "\" ixy=\"0\" ixz=\"0\" iyz=\"0\"/></inertial>";
+}
+
+/// urdf with every <inertial> block put through principal_inertial_block.
 inline std::string urdf_principal_inertia(const std::string& urdf) {
   using namespace mjs_detail;
-  static const std::regex block_re("<inertial\\b[^>]*>([\\s\\S]*?)</inertial>");
-  static const std::regex origin_re("<origin\\b([^>]*)>");
-  static const std::regex mass_re("<mass\\b[^>]*>");
-  static const std::regex inertia_re("<inertia\\b([^>]*)>");
   std::string out;
-  auto begin = urdf.cbegin();
-  std::smatch mt;
-  while (std::regex_search(begin, urdf.cend(), mt, block_re)) {
-    out.append(begin, mt[0].first);
-    const std::string body = mt[1].str();
-    std::smatch mi, mo, mm;
-    std::string replacement = mt[0].str();
-    if (std::regex_search(body, mi, inertia_re) && std::regex_search(body, mm, mass_re)) {
-      const std::string a = mi[1].str();
-      const double ixy = num(attr(a, "ixy")), ixz = num(attr(a, "ixz")), iyz = num(attr(a, "iyz"));
-      if (ixy != 0.0 || ixz != 0.0 || iyz != 0.0) {
-        Eigen::Matrix3d I;
-        I << num(attr(a, "ixx")), ixy, ixz, ixy, num(attr(a, "iyy")), iyz, ixz, iyz, num(attr(a, "izz"));
-        Eigen::Vector3d xyz = Eigen::Vector3d::Zero(), rpy = Eigen::Vector3d::Zero();
-        if (std::regex_search(body, mo, origin_re)) {
-          xyz = vec3(attr(mo[1].str(), "xyz"));
-          rpy = vec3(attr(mo[1].str(), "rpy"));
-        }
-        const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(I);
-        const Eigen::Matrix3d R0 = rpy_to_R(rpy);
-        Eigen::Matrix3d best_Q = es.eigenvectors();
-        Eigen::Vector3d best_l = es.eigenvalues();
-        double best = 2.0;
-        const int perms[6][3] = {{0, 1, 2}, {0, 2, 1}, {1, 0, 2}, {1, 2, 0}, {2, 0, 1}, {2, 1, 0}};
-        for (const auto& p : perms)
-          for (int s = 0; s < 8; ++s) {
-            Eigen::Matrix3d Q;
-            Eigen::Vector3d l;
-            for (int k = 0; k < 3; ++k) {
-              Q.col(k) = es.eigenvectors().col(p[k]) * (((s >> k) & 1) ? -1.0 : 1.0);
-              l[k] = es.eigenvalues()[p[k]];
-            }
-            if (Q.determinant() < 0) continue;
-            const double sing = std::abs((R0 * Q)(2, 0));
-            if (sing < best) best = sing, best_Q = Q, best_l = l;
-          }
-        const Eigen::Vector3d rpy_new = R_to_rpy(R0 * best_Q);
-        replacement = "<inertial><origin xyz=\"" + fmt17(xyz[0]) + " " + fmt17(xyz[1]) + " " + fmt17(xyz[2]) +
-                      "\" rpy=\"" + fmt17(rpy_new[0]) + " " + fmt17(rpy_new[1]) + " " + fmt17(rpy_new[2]) + "\"/>" +
-                      mm[0].str() + "<inertia ixx=\"" + fmt17(best_l[0]) + "\" iyy=\"" + fmt17(best_l[1]) +
-                      "\" izz=\"" + fmt17(best_l[2]) + "\" ixy=\"0\" ixz=\"0\" iyz=\"0\"/></inertial>";
-      }
-    }
-    out += replacement;
-    begin = mt[0].second;
+  std::size_t pos = 0;
+  for (;;) {
+    const auto a = find_tag(urdf, "inertial", pos);
+    const auto close = a == std::string::npos ? a : urdf.find("</inertial>", a);
+    if (close == std::string::npos) break;
+    const auto b = close + std::string("</inertial>").size();
+    out.append(urdf, pos, a - pos);
+    out += principal_inertial_block(urdf.substr(a, b - a));
+    pos = b;
   }
-  out.append(begin, urdf.cend());
+  out.append(urdf, pos, std::string::npos);
   return out;
 }
 
@@ -164,11 +188,10 @@ inline mjModel* load_mujoco_free_base(const std::string& urdf, bool principal_ax
   using namespace mjs_detail;
   std::string text = principal_axes ? urdf_principal_inertia(urdf) : urdf;
   // The <mujoco> element, first child of <robot>.
-  const std::regex robot_re("<robot\\b[^>]*>");
-  std::smatch mt;
-  if (!std::regex_search(text, mt, robot_re)) throw std::runtime_error("mujoco: no <robot> element");
-  const auto at = static_cast<std::size_t>(mt.position(0) + mt.length(0));
-  text.insert(at,
+  const auto robot = find_tag(text, "robot", 0);
+  const auto robot_end = robot == std::string::npos ? robot : text.find('>', robot);
+  if (robot_end == std::string::npos) throw std::runtime_error("mujoco: no <robot> element");
+  text.insert(robot_end + 1,
               "<mujoco><compiler fusestatic=\"false\" discardvisual=\"true\" balanceinertia=\"false\" "
               "inertiafromgeom=\"false\" strippath=\"true\"/></mujoco>");
   const auto urdf_path = temp_path(".urdf"), xml_path = temp_path(".xml");

@@ -382,25 +382,22 @@ TEST(SpatialMujoco, ShippedRobotsMassesAndInertias) {
   record_worst();
 }
 
-TEST(SpatialMujoco, ShippedRobotsDynamicsAtRandomStates) {
+/// `check` at 8 random states of each shipped robot.
+void at_shipped_states(std::uint32_t seed, void (*check)(Peer&, const State&, const std::string&)) {
   for (const auto& path : shipped_robots()) {
     Peer p(read_text(path));
-    std::mt19937 rng(14);
+    std::mt19937 rng(seed);
     for (int trial = 0; trial < 8; ++trial)
-      compare_at(p, random_state(p.sm, rng), path.filename().string() + " state " + std::to_string(trial));
+      check(p, random_state(p.sm, rng), path.filename().string() + " state " + std::to_string(trial));
   }
   record_worst();
 }
 
-TEST(SpatialMujoco, ShippedRobotsMassComAndMomentum) {
-  for (const auto& path : shipped_robots()) {
-    Peer p(read_text(path));
-    std::mt19937 rng(41);
-    for (int trial = 0; trial < 8; ++trial)
-      compare_totals(p, random_state(p.sm, rng), path.filename().string() + " state " + std::to_string(trial));
-  }
-  record_worst();
+TEST(SpatialMujoco, ShippedRobotsDynamicsAtRandomStates) {
+  at_shipped_states(14, [](Peer& p, const State& s, const std::string& where) { compare_at(p, s, where); });
 }
+
+TEST(SpatialMujoco, ShippedRobotsMassComAndMomentum) { at_shipped_states(41, compare_totals); }
 
 /// A robot written here, so the MuJoCo side is exercised even without the
 /// shipped files: fixed links with and without mass, a massless frame link
@@ -518,27 +515,22 @@ TEST(SpatialMujoco, CoordinateMapHasNoTdotTerm) {
     s.v.segment<3>(3) *= 3.0;  // a fast spin
     p.set_state(s.q, s.v, s.tau);
     const VectorXd vmj = p.T(s.q) * VectorXd(s.v);
-    auto Tv_at = [&](double h) {
+    // T(q(t)) w, q(t) moved by MuJoCo along v for a time t
+    auto T_along = [&](double t, const VectorXd& w) {
       std::vector<mjtNum> qpos(p.d->qpos, p.d->qpos + p.m->nq);
-      mj_integratePos(p.m, qpos.data(), vmj.data(), h);
-      VecQ qh = s.q;
-      for (int k = 3; k < 7; ++k) qh[k] = qpos[k];
-      return VectorXd(p.T(qh) * VectorXd(s.v));
+      mj_integratePos(p.m, qpos.data(), vmj.data(), t);
+      VecQ qt = s.q;
+      for (int k = 3; k < 7; ++k) qt[k] = qpos[k];
+      return VectorXd(p.T(qt) * w);
     };
     const double h = 1e-4;
-    const VectorXd Tdot_v = (Tv_at(h) - Tv_at(-h)) / (2 * h);
+    const VectorXd v = s.v;
+    const VectorXd Tdot_v = (T_along(h, v) - T_along(-h, v)) / (2 * h);
     const double scale = s.v.segment<3>(3).squaredNorm();  // [rad^2/s^2] size of omega x omega terms
     EXPECT_LE(Tdot_v.norm(), 1e-8 * scale) << Tdot_v.transpose();
     // while T itself does change: d/dt T = O(||omega||) on other vectors
     const VectorXd w = VectorXd::Ones(p.sm.nv());
-    auto Tw_at = [&](double hh) {
-      std::vector<mjtNum> qpos(p.d->qpos, p.d->qpos + p.m->nq);
-      mj_integratePos(p.m, qpos.data(), vmj.data(), hh);
-      VecQ qh = s.q;
-      for (int k = 3; k < 7; ++k) qh[k] = qpos[k];
-      return VectorXd(p.T(qh) * w);
-    };
-    EXPECT_GT(((Tw_at(h) - Tw_at(-h)) / (2 * h)).norm(), 1e-3);
+    EXPECT_GT(((T_along(h, w) - T_along(-h, w)) / (2 * h)).norm(), 1e-3);
   }
 }
 
