@@ -535,9 +535,11 @@ TEST(SpatialMujoco, CoordinateMapHasNoTdotTerm) {
 }
 
 #ifdef CAPTURE_HAVE_RANDOM_TREE
-TEST(SpatialMujoco, RandomTreesAgree) {
-  for (int seed = 1; seed <= 30; ++seed) {
-    const int n = 1 + (seed - 1) % 20;
+/// `seeds` random trees with n moving joints each (n = n_of(seed)), each
+/// compared at 8 random states.
+void random_trees_agree(int first_seed, int last_seed, int (*n_of)(int)) {
+  for (int seed = first_seed; seed <= last_seed; ++seed) {
+    const int n = n_of(seed);
     const std::string urdf = test::random_tree_urdf(static_cast<std::uint32_t>(seed), n, 1000.0);
     Peer p(urdf);
     ASSERT_EQ(p.sm.n, n) << "seed " << seed;
@@ -551,6 +553,16 @@ TEST(SpatialMujoco, RandomTreesAgree) {
     }
   }
   record_worst();
+}
+
+/// 30 trees, 1..20 moving joints, masses 1..1000 kg.
+TEST(SpatialMujoco, RandomTreesAgree) {
+  random_trees_agree(1, 30, [](int seed) { return 1 + (seed - 1) % 20; });
+}
+
+/// The largest trees the model allows (kMaxJoints moving joints) and one between.
+TEST(SpatialMujoco, LargestRandomTreesAgree) {
+  random_trees_agree(31, 34, [](int seed) { return seed % 2 ? 40 : spatial::kMaxJoints; });
 }
 #endif
 
