@@ -5,3 +5,4 @@ add_library(capture_core STATIC
 target_include_directories(capture_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(capture_core PUBLIC Eigen3::Eigen)
 set_target_properties(capture_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_sources(capture_core PRIVATE spatial/simulator.cpp)  # issue 14: spatial run loop (integration)

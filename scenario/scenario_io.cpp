@@ -281,6 +281,10 @@ double estimated_run_bytes(const v1::Scenario& s) {
   const double rate = sim.has_output_rate() ? sim.output_rate() : default_output_rate(dt);
   const double stride = std::max(1.0, std::round(1.0 / (rate * dt)));  // core/simulator.cpp: one row per stride steps
   const double rows = std::floor(std::ceil(sim.duration() / dt) / stride) + 2;  // the first and the last
+  if (is_spatial(s)) {  // validated: q holds one entry per moving joint
+    const int n = s.initial_state().q_size();
+    return static_cast<double>(spatial_csv_header(n).size() + 1) + rows * spatial_columns(n) * Limits::kCsvValueBytes;
+  }
   const int n = s.robot().links_size();
   const double columns = 27.0 + 4.0 * n;  // csv_header(n)
   return static_cast<double>(csv_header(n).size() + 1) + rows * columns * Limits::kCsvValueBytes;
@@ -497,6 +501,7 @@ v1::RunSummary to_proto(const Summary& s, const Scenario& sc) {
   p.set_capture_lost_velocity_error(s.capture_lost_velocity_error);
   p.set_hold_max_position_error(s.hold_max_position_error);
   p.set_hold_max_velocity_error(s.hold_max_velocity_error);
+  p.set_trajectory_format("planar/1");
   return p;
 }
 

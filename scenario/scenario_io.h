@@ -12,6 +12,7 @@
 
 #include "capture/v1/scenario.pb.h"
 #include "core/simulator.h"
+#include "core/spatial/simulator.h"
 
 namespace capture::io {
 
@@ -141,5 +142,54 @@ std::string summary_json(const v1::RunSummary& s);
 /// Canonical JSON of any message (snake_case names, indented): scenario.json, sweep.json.
 std::string message_json(const google::protobuf::Message& m);
 bool parse_summary_json(const std::string& json, v1::RunSummary& out, std::string& error);
+
+// ------------------------------------------------------------ spatial robots (issue 14)
+
+/// A URDF robot (robot.urdf or robot.urdf_file set), as opposed to the planar one.
+bool is_spatial(const v1::Scenario& s);
+
+/// Where robot.urdf_file is looked up after the scenario file's folder, in
+/// this order: `flag` if non-empty (capture-sim --robots), env CAPTURE_ROBOTS,
+/// the source tree's robots/ (compiled in), /usr/share/capture/robots.
+std::string robots_dir(const std::string& flag = "");
+
+/// Replaces robot.urdf_file by the file's text in robot.urdf (nothing to do
+/// without urdf_file). The path must be relative with no ".." component; it
+/// is looked up in `scenario_dir`, then in `library_dir` (if non-empty); the
+/// file found, symlinks resolved, must stay inside the folder it was found
+/// in, be a regular file and hold at most urdf_io::kMaxUrdfBytes. False with
+/// an error naming robot.urdf_file and the rule.
+bool resolve_urdf_file(v1::Scenario& s, const std::string& scenario_dir, const std::string& library_dir, FieldError& error);
+
+/// Columns of a spatial row (43 + 4 n).
+inline constexpr int spatial_columns(int n) { return 43 + 4 * n; }
+
+/// The spatial trajectory.csv header for n moving joints (trajectory_format "spatial/1").
+std::string spatial_csv_header(int n);
+void append_spatial_csv_row(std::string& line, const spatial::SpatialSample& s);
+
+/// Converts a validated URDF scenario (robot.urdf inline) for the core.
+spatial::SpatialScenario to_spatial(const v1::Scenario& s);
+
+v1::RunSummary to_proto(const spatial::SpatialSummary& s, const spatial::SpatialScenario& sc);
+
+/// Writes spatial rows to a FILE (the CLI's sink).
+class SpatialCsvSink : public spatial::SpatialSink {
+ public:
+  SpatialCsvSink(std::FILE* f, int n);
+  void on_sample(const spatial::SpatialSample& s) override;
+  void on_event(const Event& e) override { events_.push_back(e); }
+  bool on_step(double t) override {
+    pacer_.wait_until(t);
+    return true;
+  }
+  void set_realtime_factor(double factor) { pacer_ = Pacer(factor); }
+
+ private:
+  std::FILE* f_;
+  std::string line_;
+  std::vector<Event> events_;
+  Pacer pacer_;
+};
 
 }  // namespace capture::io

@@ -3,6 +3,7 @@
 #include <sstream>
 
 #include "scenario/scenario_io.h"
+#include "urdf/urdf_loader.h"
 
 namespace capture::io {
 namespace {
@@ -40,26 +41,139 @@ bool whole_multiple(double rate, double dt) {
   return k >= 1.0 - 1e-9 && std::abs(k - std::round(k)) <= 1e-6 * k;
 }
 
+
+void vec3(Checker& c, const std::string& f, const v1::Vec3& v) {
+  c.finite(f + ".x", v.x());
+  c.finite(f + ".y", v.y());
+  c.finite(f + ".z", v.z());
+}
+
+/// Absent (all 0): the identity. Else unit within 1e-6 (then normalised by to_spatial).
+void quaternion(Checker& c, const std::string& f, const v1::Quaternion& q) {
+  const bool ok = c.finite(f + ".w", q.w()) & c.finite(f + ".x", q.x()) & c.finite(f + ".y", q.y()) &
+                  c.finite(f + ".z", q.z());
+  if (!ok) return;
+  const double norm = std::sqrt(q.w() * q.w() + q.x() * q.x() + q.y() * q.y() + q.z() * q.z());
+  if (norm != 0.0 && std::abs(norm - 1.0) > 1e-6)
+    c.add(f, "must be a unit quaternion (w, x, y, z) within 1e-6, got |q| = " + num(norm));
+}
+
+/// The fields of a URDF robot's scenario that a planar one must not carry.
+void planar_only_fields(const v1::Scenario& s, Checker& c) {
+  if (s.robot().has_end_effector()) c.add("robot.end_effector", "applies to URDF robots only (robot.urdf)");
+  const auto& in = s.initial_state();
+  for (const auto& [has, f] : {std::pair{in.has_base_position(), "initial_state.base_position"},
+                               {in.has_base_orientation(), "initial_state.base_orientation"},
+                               {in.has_base_linear_velocity(), "initial_state.base_linear_velocity"},
+                               {in.has_base_angular_velocity(), "initial_state.base_angular_velocity"}})
+    if (has) c.add(f, "applies to URDF robots only (a planar robot uses initial_state.base and base_velocity)");
+  if (s.has_open_loop()) c.add("open_loop", "applies to capture.method OPEN_LOOP of a URDF robot only");
+  if (s.capture().method() == v1::Capture::OPEN_LOOP) c.add("capture.method", "OPEN_LOOP runs a URDF robot (robot.urdf)");
+}
+
+/// Robot, initial state, method, target, solver and open_loop of a URDF robot. n: its moving joints.
+void validate_spatial(const v1::Scenario& s, Checker& c, int& n, bool& model_ok) {
+  const auto& robot = s.robot();
+  spatial::SpatialModel model;
+  if (robot.kind_case() == v1::Robot::kUrdfFile) {
+    c.add("robot.urdf_file", "a path is resolved by the client; send the URDF text in robot.urdf");
+  } else if (robot.urdf().size() > urdf_io::kMaxUrdfBytes) {
+    c.add("robot.urdf", "URDF text of " + std::to_string(robot.urdf().size()) + " bytes exceeds the limit of " +
+                            std::to_string(urdf_io::kMaxUrdfBytes) + " (1 MiB)");
+  } else {
+    std::vector<urdf_io::UrdfError> errors;
+    model_ok = urdf_io::load_urdf(robot.urdf(), model, errors);
+    for (const auto& e : errors) c.add("robot.urdf", e.to_string());
+    if (!model_ok && errors.empty()) c.add("robot.urdf", "not a valid URDF robot");
+    if (model_ok) n = model.n;
+  }
+  if (robot.links_size() > 0) c.add("robot.links", "must be empty with a URDF robot (the URDF describes the links)");
+  const auto& ee = robot.end_effector();
+  if (ee.link().empty()) {
+    c.add("robot.end_effector.link", "is required for a URDF robot (it defines the ee_* columns)");
+  } else if (model_ok && model.find_frame(ee.link()) < 0) {
+    std::string links;
+    for (std::size_t i = 0; i < model.frames.size() && i < 8; ++i) links += (i ? ", '" : "'") + model.frames[i].name + "'";
+    if (model.frames.size() > 8) links += ", ... (" + std::to_string(model.frames.size()) + " links)";
+    c.add("robot.end_effector.link", "unknown link '" + ee.link() + "'; the URDF's links: " + links);
+  }
+  vec3(c, "robot.end_effector.offset.position", ee.offset().position());
+  quaternion(c, "robot.end_effector.offset.orientation", ee.offset().orientation());
+
+  const auto& in = s.initial_state();
+  if (in.has_base()) c.add("initial_state.base", "planar only: a URDF robot uses initial_state.base_position and base_orientation");
+  if (in.has_base_velocity())
+    c.add("initial_state.base_velocity",
+          "planar only: a URDF robot uses initial_state.base_linear_velocity and base_angular_velocity");
+  vec3(c, "initial_state.base_position", in.base_position());
+  quaternion(c, "initial_state.base_orientation", in.base_orientation());
+  vec3(c, "initial_state.base_linear_velocity", in.base_linear_velocity());
+  vec3(c, "initial_state.base_angular_velocity", in.base_angular_velocity());
+  if (model_ok && in.q_size() != n)
+    c.add("initial_state.q", "must hold one position per moving joint in CSV order (" + std::to_string(n) + "), got " +
+                                 std::to_string(in.q_size()));
+  for (int i = 0; i < in.q_size(); ++i) c.finite("initial_state.q[" + std::to_string(i) + "]", in.q(i));
+  if (model_ok && in.qd_size() != 0 && in.qd_size() != n)
+    c.add("initial_state.qd", "must be empty (at rest) or hold one rate per moving joint (" + std::to_string(n) +
+                                  "), got " + std::to_string(in.qd_size()));
+  for (int i = 0; i < in.qd_size(); ++i) c.finite("initial_state.qd[" + std::to_string(i) + "]", in.qd(i));
+
+  const auto& cap = s.capture();
+  if (cap.method() == v1::Capture::METHOD_UNSPECIFIED)
+    c.add("capture.method", "is required: OPEN_LOOP for a URDF robot");
+  else if (cap.method() != v1::Capture::OPEN_LOOP)
+    c.add("capture.method", "a URDF robot runs OPEN_LOOP only until the spatial solvers land (issue 15), got " +
+                                v1::Capture::Method_Name(cap.method()));
+  v1::Capture rest = cap;
+  rest.clear_method();
+  if (rest.ByteSizeLong() > 0) c.add("capture", "only capture.method applies to OPEN_LOOP (no capture law runs)");
+  if (s.has_target()) c.add("target", "is not used by OPEN_LOOP: must be absent");
+  if (s.has_solver()) c.add("solver", "is not used by OPEN_LOOP: must be absent");
+  if (cap.method() == v1::Capture::OPEN_LOOP && !s.has_open_loop())
+    c.add("open_loop", "is required with capture.method OPEN_LOOP (one torque per moving joint)");
+  const auto& ol = s.open_loop();
+  if (s.has_open_loop() && model_ok && ol.joints_size() != n)
+    c.add("open_loop.joints", "must hold one entry per moving joint in CSV order (" + std::to_string(n) + "), got " +
+                                  std::to_string(ol.joints_size()));
+  for (int i = 0; i < ol.joints_size(); ++i) {
+    const std::string p = "open_loop.joints[" + std::to_string(i) + "]";
+    const auto& j = ol.joints(i);
+    c.finite(p + ".offset", j.offset());
+    c.finite(p + ".amplitude", j.amplitude());
+    c.non_negative(p + ".frequency", j.frequency());
+    c.finite(p + ".phase", j.phase());
+  }
+}
+
 }  // namespace
 
 std::vector<FieldError> validate(const v1::Scenario& s) {
   Checker c;
   // Unknown fields and enum numbers first: binary requests and JSON numbers carry them past the parser.
   check_wire(s, c.errors);
-  if (const std::size_t bytes = s.ByteSizeLong(); bytes > Limits::kMaxScenarioBytes)
-    c.add("(scenario)", "serialized size " + std::to_string(bytes) + " bytes exceeds the limit of " +
-                            std::to_string(Limits::kMaxScenarioBytes));
+  // The URDF text has its own limit (urdf_io::kMaxUrdfBytes); the rest of the scenario keeps this one.
+  const std::size_t urdf_bytes = s.robot().kind_case() == v1::Robot::kUrdf ? s.robot().urdf().size() : 0;
+  if (const std::size_t bytes = s.ByteSizeLong() - urdf_bytes; bytes > Limits::kMaxScenarioBytes)
+    c.add("(scenario)", "serialized size " + std::to_string(bytes) + " bytes" + (urdf_bytes ? " (without robot.urdf)" : "") +
+                            " exceeds the limit of " + std::to_string(Limits::kMaxScenarioBytes));
   if (s.name().size() > Limits::kMaxNameLength)
     c.add("name", "must be at most " + std::to_string(Limits::kMaxNameLength) + " characters");
 
   // robot
   if (!s.has_robot()) c.add("robot", "is required");
+  const bool spatial = is_spatial(s);
+  int n = 0;
+  bool model_ok = false;  // spatial: the URDF loaded
+  if (spatial) {
+    validate_spatial(s, c, n, model_ok);
+  } else {
   const auto& base = s.robot().base();
   c.positive("robot.base.mass", base.mass());
   c.positive("robot.base.inertia", base.inertia());
   c.finite("robot.base.mount.x", base.mount().x());
   c.finite("robot.base.mount.y", base.mount().y());
-  const int n = s.robot().links_size();
+  planar_only_fields(s, c);
+  n = s.robot().links_size();
   if (n < 1 || n > Limits::kMaxLinks)
     c.add("robot.links", "must hold 1 to " + std::to_string(Limits::kMaxLinks) + " links, got " + std::to_string(n));
   for (int i = 0; i < n; ++i) {
@@ -193,6 +307,8 @@ std::vector<FieldError> validate(const v1::Scenario& s) {
     if (rec.has_max_torque()) c.positive("solver.attitude_recovery.max_torque", rec.max_torque());
   }
 
+  }  // planar
+
   // sim
   const std::size_t before_sim = c.errors.size();
   const auto& sim = s.sim();
@@ -214,7 +330,9 @@ std::vector<FieldError> validate(const v1::Scenario& s) {
       c.add("sim.duration", "duration / dt = " + num(std::ceil(sim.duration() / dt)) + " steps exceeds the limit of " +
                                 num(Limits::kMaxSteps));
   }
-  if (sim.has_control_rate() && c.finite("sim.control_rate", sim.control_rate())) {
+  if (spatial && sim.has_control_rate() && sim.control_rate() != 0.0)
+    c.add("sim.control_rate", "no controller runs in OPEN_LOOP: must be absent or 0");
+  else if (sim.has_control_rate() && c.finite("sim.control_rate", sim.control_rate())) {
     if (sim.control_rate() < 0) c.add("sim.control_rate", "must be >= 0 (0: continuous), got " + num(sim.control_rate()));
     else if (sim.control_rate() > 0 && dt_ok && !whole_multiple(sim.control_rate(), dt))
       c.add("sim.control_rate", "the control period 1/control_rate must be a whole multiple of sim.dt (" + num(dt) + " s)");
@@ -236,11 +354,13 @@ std::vector<FieldError> validate(const v1::Scenario& s) {
                                      num(Limits::kMaxRealtimeFactor) + "] (1: wall clock), got " + num(sim.realtime_factor()));
   // Stored bytes: checked once the fields they come from are valid.
   const bool sim_ok = c.errors.size() == before_sim;
-  if (sim_ok && n >= 1 && n <= Limits::kMaxLinks) {
+  const bool shape_ok = spatial ? model_ok && s.initial_state().q_size() == n : n >= 1 && n <= Limits::kMaxLinks;
+  if (sim_ok && shape_ok) {
     if (const double bytes = estimated_run_bytes(s); bytes > Limits::kMaxRunBytes)
       c.add("sim.output_rate", "the trajectory would take up to " + num(std::ceil(bytes / (1024 * 1024))) +
-                                   " MiB (sim.duration / output period rows, " + std::to_string(27 + 4 * n) +
-                                   " columns for " + std::to_string(n) + " links, " +
+                                   " MiB (sim.duration / output period rows, " +
+                                   std::to_string(spatial ? spatial_columns(n) : 27 + 4 * n) + " columns for " +
+                                   std::to_string(n) + (spatial ? " joints, " : " links, ") +
                                    std::to_string(Limits::kCsvValueBytes) + " bytes per value), over the limit of " +
                                    num(Limits::kMaxRunBytes / (1024 * 1024)) +
                                    " MiB per run: lower sim.duration or sim.output_rate");

@@ -1,0 +1,115 @@
+// The spatial run loop (issue 14): RK4 on the state [q (7 + n); v (6 + n); s]
+// of a free-floating URDF robot under open-loop joint torques
+// tau(t) = offset + amplitude sin(2 pi f t + phase), evaluated at every
+// stage time. After every step the base quaternion is renormalised (and its
+// sign kept continuous with the previous step). s is the arc length of the
+// end-effector path [m].
+//
+// Rows follow the planar engine's rules (core/simulator.cpp): a row at every
+// output period (sim.output_rate) and the final state; each row is the state
+// at t with the accelerations, torques and reaction the dynamics give at that
+// state. step() allocates nothing.
+#pragma once
+
+#include <cstdint>
+
+#include "core/simulator.h"
+#include "core/spatial/dynamics.h"
+#include "core/spatial/scenario.h"
+
+namespace capture::spatial {
+
+/// One row of the spatial trajectory.csv (column contract: README
+/// "Spatial robots"). World frame throughout.
+struct SpatialSample {
+  double t = 0.0;                                  ///< [s]
+  Vector3d base_position = Vector3d::Zero();       ///< [m] root frame origin
+  Eigen::Vector4d base_quat{1.0, 0.0, 0.0, 0.0};   ///< (w, x, y, z) base -> world
+  Vector3d base_velocity = Vector3d::Zero();       ///< [m/s] root frame origin
+  Vector3d base_omega = Vector3d::Zero();          ///< [rad/s]
+  Vector3d base_acceleration = Vector3d::Zero();   ///< [m/s^2] classical, root frame origin
+  Vector3d base_alpha = Vector3d::Zero();          ///< [rad/s^2]
+  VecV q, dq, ddq, tau;                            ///< n each: [rad|m], [/s], [/s^2], [N m|N]
+  Vector3d ee_position = Vector3d::Zero();         ///< [m]
+  Vector3d ee_velocity = Vector3d::Zero();         ///< [m/s]
+  Vector3d ee_acceleration = Vector3d::Zero();     ///< [m/s^2] classical (not a column; gives dds)
+  Vector3d target_position = Vector3d::Zero();     ///< [m] 0 for OPEN_LOOP
+  Vector3d target_velocity = Vector3d::Zero();     ///< [m/s] 0 for OPEN_LOOP
+  Vector3d reaction_force = Vector3d::Zero();      ///< [N] on the base from the arm
+  Vector3d reaction_moment = Vector3d::Zero();     ///< [N m] about the base's centre of mass
+  double s = 0.0, ds = 0.0, dds = 0.0;             ///< [m], [m/s], [m/s^2] (dds: d|v_ee|/dt; |a_ee| at rest)
+  double err_pos = 0.0, err_vel = 0.0;             ///< [m], [m/s] 0 for OPEN_LOOP
+};
+
+class SpatialSink {
+ public:
+  virtual ~SpatialSink() = default;
+  virtual void on_sample(const SpatialSample&) {}
+  virtual void on_event(const Event&) {}
+  /// Before each step at simulated time t [s]; false cancels.
+  virtual bool on_step(double /*t*/) { return true; }
+};
+
+struct SpatialSummary {
+  Outcome outcome = Outcome::kRunning;
+  std::array<char, 200> failure{};
+  double max_abs_reaction_torque = 0.0;  ///< [N m] max |T| over every integrator stage
+  double rms_reaction_torque = 0.0;      ///< [N m] RMS of |T| over every integrator stage
+  double max_abs_reaction_force = 0.0;   ///< [N] max |F| over every integrator stage
+  double base_attitude_drift = 0.0;      ///< [rad] max rotation angle from the initial base orientation
+  double final_attitude_error = 0.0;     ///< [rad] that angle at the final state
+  double final_base_rate = 0.0;          ///< [rad/s] |omega_base| at the final state
+  VecV max_abs_dq, max_abs_ddq;          ///< per joint
+  double ee_path_length = 0.0;           ///< [m]
+  double linear_momentum_drift = 0.0;    ///< [kg m/s] max |p - p0| over the steps
+  double angular_momentum_drift = 0.0;   ///< [kg m^2/s] max |L - L0| (world origin)
+  double joint_travel = 0.0;             ///< [rad|m] sum_i integral |qd_i| dt (trapezoid)
+  std::int64_t steps = 0;
+  std::int64_t stages = 0;
+  double final_time = 0.0;               ///< [s]
+  std::vector<Event> events;             ///< reserved up front (kMaxEvents)
+  std::int64_t events_dropped = 0;
+};
+
+/// Rotation angle [rad] between two unit quaternions (w, x, y, z): 2 atan2(|vec(a^-1 b)|, |w|).
+double rotation_angle(const Eigen::Vector4d& a, const Eigen::Vector4d& b);
+
+class SpatialSimulator {
+ public:
+  explicit SpatialSimulator(SpatialScenario scenario);
+  /// One step (or the end of the run); false once ended. Allocates nothing.
+  bool step(SpatialSink& sink);
+  const SpatialSummary& run(SpatialSink& sink);
+  const SpatialSummary& summary() const { return summary_; }
+  const SpatialScenario& scenario() const { return sc_; }
+  bool finished() const { return summary_.outcome != Outcome::kRunning; }
+  double time() const { return static_cast<double>(step_) * sc_.sim.dt; }
+
+ private:
+  /// Derivatives at (t, q, v): qdot, vdot; tau into tau_; reaction figures accumulated.
+  void rhs(double t, const VecQ& q, const VecV& v, VecQ& qdot, VecV& vdot, double& sdot);
+  void fill_sample(double t);
+  void record_event(EventKind kind, double t, double value, const char* detail);
+  void flush_events(SpatialSink& sink);
+  void finish(Outcome o, double t);
+  void fail(double t, const char* reason);
+  /// End-effector position, velocity and classical acceleration at (q, v, vdot), own recursion on ws_.X_world.
+  void ee_state(const VecV& v, const VecV& vdot, Vector3d& p, Vector3d& vel, Vector3d& acc);
+
+  SpatialScenario sc_;
+  SpatialWorkspace ws_;
+  int n_ = 0;
+  std::int64_t step_ = 0, total_steps_ = 0, out_stride_ = 1;
+  VecQ q_, qk_[4], qtmp_;
+  VecV v_, vk_[4], vtmp_, tau_;
+  double s_ = 0.0, sk_[4]{};
+  std::vector<Vector6d> vb_, ab_;  ///< per body: spatial velocity / acceleration, world Plücker [omega; v at origin]
+  Eigen::Vector4d quat0_{1, 0, 0, 0};
+  Momentum mom0_;
+  double sum_T2_ = 0.0, abs_qd_sum_prev_ = 0.0;
+  std::size_t events_sent_ = 0;
+  SpatialSample sample_;
+  SpatialSummary summary_;
+};
+
+}  // namespace capture::spatial

@@ -1,0 +1,243 @@
+// Spatial (URDF) scenarios: urdf_file resolution, conversion for the core,
+// the spatial trajectory.csv and summary (issue 14). Validation is in
+// validate.cpp.
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <system_error>
+
+#include "scenario/scenario_io.h"
+#include "urdf/urdf_loader.h"
+
+namespace capture::io {
+namespace fs = std::filesystem;
+
+bool is_spatial(const v1::Scenario& s) {
+  return s.robot().kind_case() == v1::Robot::kUrdf || s.robot().kind_case() == v1::Robot::kUrdfFile;
+}
+
+std::string robots_dir(const std::string& flag) {
+  if (!flag.empty()) return flag;
+  if (const char* env = std::getenv("CAPTURE_ROBOTS"); env && *env) return env;
+#ifdef CAPTURE_ROBOTS_DIR
+  std::error_code ec;
+  if (fs::is_directory(CAPTURE_ROBOTS_DIR, ec)) return CAPTURE_ROBOTS_DIR;
+#endif
+  return "/usr/share/capture/robots";
+}
+
+namespace {
+
+/// Looks `rel` up in `root`. 0: found (text filled); 1: absent; 2: present but breaks a rule (error filled).
+int try_root(const fs::path& root, const fs::path& rel, std::string& text, std::string& why) {
+  std::error_code ec;
+  const fs::path candidate = root / rel;
+  if (!fs::exists(fs::symlink_status(candidate, ec))) return 1;
+  const fs::path real_root = fs::canonical(root, ec);
+  if (ec) return 1;
+  const fs::path real = fs::canonical(candidate, ec);
+  if (ec) {
+    why = "'" + candidate.string() + "' cannot be resolved: " + ec.message();
+    return 2;
+  }
+  // Inside the root after resolving symlinks: the relative path from the root has no "..".
+  const fs::path inside = real.lexically_relative(real_root);
+  if (inside.empty() || *inside.begin() == "..") {
+    why = "'" + candidate.string() + "' resolves to '" + real.string() + "', outside the folder '" + real_root.string() +
+          "' (links out of it are not followed)";
+    return 2;
+  }
+  if (!fs::is_regular_file(real, ec)) {
+    why = "'" + candidate.string() + "' is not a regular file";
+    return 2;
+  }
+  const auto size = fs::file_size(real, ec);
+  if (ec || size > urdf_io::kMaxUrdfBytes) {
+    why = "'" + candidate.string() + "' holds " + std::to_string(size) + " bytes, over the limit of " +
+          std::to_string(urdf_io::kMaxUrdfBytes) + " (1 MiB)";
+    return 2;
+  }
+  std::string err;
+  if (!read_file(real.string(), text, err)) {
+    why = err;
+    return 2;
+  }
+  if (text.size() > urdf_io::kMaxUrdfBytes) {  // the file grew meanwhile
+    why = "'" + candidate.string() + "' is over the limit of 1 MiB";
+    return 2;
+  }
+  return 0;
+}
+
+}  // namespace
+
+bool resolve_urdf_file(v1::Scenario& s, const std::string& scenario_dir, const std::string& library_dir, FieldError& error) {
+  if (s.robot().kind_case() != v1::Robot::kUrdfFile) return true;
+  const std::string name = s.robot().urdf_file();
+  error.field = "robot.urdf_file";
+  const fs::path rel(name);
+  if (name.empty()) {
+    error.rule = "must name a .urdf file";
+    return false;
+  }
+  if (name.find('\0') != std::string::npos) {
+    error.rule = "must not contain a NUL byte";
+    return false;
+  }
+  if (rel.is_absolute() || rel.has_root_name() || rel.has_root_directory()) {
+    error.rule = "must be a relative path (the scenario's folder or the robot library), got the absolute path '" + name + "'";
+    return false;
+  }
+  for (const auto& part : rel)
+    if (part == "..") {
+      error.rule = "must not contain a '..' component, got '" + name + "'";
+      return false;
+    }
+  std::string text, why;
+  std::vector<std::string> tried;
+  for (const std::string& root : {scenario_dir.empty() ? std::string(".") : scenario_dir, library_dir}) {
+    if (root.empty()) continue;
+    tried.push_back(root);
+    const int r = try_root(root, rel, text, why);
+    if (r == 2) {
+      error.rule = why;
+      return false;
+    }
+    if (r == 0) {
+      s.mutable_robot()->set_urdf(std::move(text));  // replaces urdf_file (oneof)
+      return true;
+    }
+  }
+  error.rule = "'" + name + "' not found in";
+  for (std::size_t i = 0; i < tried.size(); ++i) error.rule += (i ? ", '" : " '") + tried[i] + "'";
+  error.rule += " (the scenario's folder, then the robot library: --robots, CAPTURE_ROBOTS)";
+  return false;
+}
+
+spatial::SpatialScenario to_spatial(const v1::Scenario& s) {
+  spatial::SpatialScenario c;
+  c.name = s.name();
+  std::vector<urdf_io::UrdfError> errors;
+  urdf_io::load_urdf(s.robot().urdf(), c.model, errors);
+  const int n = c.model.n;
+  const auto& in = s.initial_state();
+  c.q0.setZero(c.model.nq());
+  c.v0.setZero(c.model.nv());
+  c.q0.head<3>() << in.base_position().x(), in.base_position().y(), in.base_position().z();
+  Eigen::Vector4d quat(in.base_orientation().w(), in.base_orientation().x(), in.base_orientation().y(),
+                       in.base_orientation().z());
+  if (quat.squaredNorm() == 0.0) quat << 1, 0, 0, 0;  // absent: identity
+  c.q0.segment<4>(3) = quat.normalized();              // validated within 1e-6 of unit
+  for (int i = 0; i < n && i < in.q_size(); ++i) c.q0[7 + i] = in.q(i);
+  c.v0.head<3>() << in.base_linear_velocity().x(), in.base_linear_velocity().y(), in.base_linear_velocity().z();
+  c.v0.segment<3>(3) << in.base_angular_velocity().x(), in.base_angular_velocity().y(), in.base_angular_velocity().z();
+  for (int i = 0; i < n && i < in.qd_size(); ++i) c.v0[6 + i] = in.qd(i);
+  const auto& ee = s.robot().end_effector();
+  c.ee_frame = std::max(0, c.model.find_frame(ee.link()));
+  c.ee_offset << ee.offset().position().x(), ee.offset().position().y(), ee.offset().position().z();
+  const auto& o = ee.offset().orientation();
+  Eigen::Quaterniond eq(o.w(), o.x(), o.y(), o.z());
+  if (eq.coeffs().squaredNorm() == 0.0) eq = Eigen::Quaterniond::Identity();
+  c.ee_rotation = eq.normalized().toRotationMatrix();
+  c.torques.resize(n);
+  for (int i = 0; i < n && i < s.open_loop().joints_size(); ++i) {
+    const auto& j = s.open_loop().joints(i);
+    c.torques[i] = {j.offset(), j.amplitude(), j.frequency(), j.phase()};
+  }
+  const auto& sim = s.sim();
+  if (sim.has_dt()) c.sim.dt = sim.dt();
+  c.sim.duration = sim.duration();
+  c.sim.output_rate = sim.has_output_rate() ? sim.output_rate() : default_output_rate(c.sim.dt);
+  if (sim.has_realtime_factor()) c.sim.realtime_factor = sim.realtime_factor();
+  return c;
+}
+
+std::string spatial_csv_header(int n) {
+  std::string h =
+      "t,base_x,base_y,base_z,base_qw,base_qx,base_qy,base_qz,base_vx,base_vy,base_vz,base_wx,base_wy,base_wz,"
+      "base_ax,base_ay,base_az,base_alphax,base_alphay,base_alphaz";
+  for (const char* p : {"q", "dq", "ddq", "tau"})
+    for (int i = 1; i <= n; ++i) h += "," + std::string(p) + std::to_string(i);
+  h += ",ee_x,ee_y,ee_z,ee_vx,ee_vy,ee_vz,target_x,target_y,target_z,target_vx,target_vy,target_vz,"
+       "reaction_fx,reaction_fy,reaction_fz,reaction_tx,reaction_ty,reaction_tz,s,ds,dds,err_pos,err_vel";
+  return h;
+}
+
+void append_spatial_csv_row(std::string& line, const spatial::SpatialSample& s) {
+  auto put = [&](double v) {
+    if (!line.empty()) line.push_back(',');
+    append_double(line, v);
+  };
+  auto put_vec = [&](const auto& v) {
+    for (int i = 0; i < v.size(); ++i) put(v[i]);
+  };
+  put(s.t);
+  put_vec(s.base_position);
+  put_vec(s.base_quat);
+  put_vec(s.base_velocity);
+  put_vec(s.base_omega);
+  put_vec(s.base_acceleration);
+  put_vec(s.base_alpha);
+  put_vec(s.q);
+  put_vec(s.dq);
+  put_vec(s.ddq);
+  put_vec(s.tau);
+  put_vec(s.ee_position);
+  put_vec(s.ee_velocity);
+  put_vec(s.target_position);
+  put_vec(s.target_velocity);
+  put_vec(s.reaction_force);
+  put_vec(s.reaction_moment);
+  put(s.s);
+  put(s.ds);
+  put(s.dds);
+  put(s.err_pos);
+  put(s.err_vel);
+}
+
+SpatialCsvSink::SpatialCsvSink(std::FILE* f, int n) : f_(f) {
+  const std::string h = spatial_csv_header(n) + "\n";
+  std::fwrite(h.data(), 1, h.size(), f_);
+  line_.reserve(8192);
+}
+
+void SpatialCsvSink::on_sample(const spatial::SpatialSample& s) {
+  line_.clear();
+  append_spatial_csv_row(line_, s);
+  line_.push_back('\n');
+  std::fwrite(line_.data(), 1, line_.size(), f_);
+}
+
+v1::RunSummary to_proto(const spatial::SpatialSummary& s, const spatial::SpatialScenario& sc) {
+  v1::RunSummary p;
+  p.set_outcome(to_string(s.outcome));
+  p.set_failure(s.failure.data());
+  p.set_max_abs_reaction_torque(s.max_abs_reaction_torque);
+  p.set_rms_reaction_torque(s.rms_reaction_torque);
+  p.set_max_abs_reaction_force(s.max_abs_reaction_force);
+  p.set_base_attitude_drift(s.base_attitude_drift);
+  for (int i = 0; i < s.max_abs_dq.size(); ++i) p.add_max_abs_dq(s.max_abs_dq[i]);
+  for (int i = 0; i < s.max_abs_ddq.size(); ++i) p.add_max_abs_ddq(s.max_abs_ddq[i]);
+  p.set_ee_path_length(s.ee_path_length);
+  p.set_linear_momentum_drift(s.linear_momentum_drift);
+  p.set_angular_momentum_drift(s.angular_momentum_drift);
+  p.set_steps(s.steps);
+  p.set_final_time(s.final_time);
+  for (const Event& e : s.events) {
+    auto* pe = p.add_events();
+    pe->set_t(e.t);
+    pe->set_kind(to_string(e.kind));
+    pe->set_value(e.value);
+    pe->set_detail(e.detail.data());
+  }
+  p.set_events_dropped(s.events_dropped);
+  p.set_final_base_rate(s.final_base_rate);
+  p.set_final_attitude_error(s.final_attitude_error);
+  p.set_joint_travel(s.joint_travel);
+  p.set_method("OPEN_LOOP");
+  for (int i = 1; i <= sc.model.n; ++i) p.add_joint_names(sc.model.joint_names[i]);
+  p.set_trajectory_format("spatial/1");
+  return p;
+}
+
+}  // namespace capture::io
