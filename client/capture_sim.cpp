@@ -1,7 +1,7 @@
 // capture-sim: run, validate and compare capture scenarios from files.
 //
-//   capture-sim run SCENARIO.json --out DIR [--realtime-factor X]
-//   capture-sim validate SCENARIO.json
+//   capture-sim run SCENARIO.json --out DIR [--realtime-factor X] [--robots DIR]
+//   capture-sim validate SCENARIO.json [--robots DIR]
 //   capture-sim compare DIR...
 //   capture-sim sweep SWEEP.json --out DIR [--index K] [--jobs N]
 //   capture-sim sweep-merge DIR
@@ -43,10 +43,17 @@ std::string hold_status(const v1::RunSummary& s) {
   return "-";
 }
 
+/// --robots: the robot library searched for robot.urdf_file after the scenario's folder.
+std::string g_robots;
+
 bool load(const std::string& path, v1::Scenario& sc) {
   std::string err;
   if (!io::load_scenario_file(path, sc, err)) {
     std::cerr << "capture-sim: " << io::escape_control(err) << "\n";
+    return false;
+  }
+  if (io::FieldError fe; !io::resolve_urdf_file(sc, fs::path(path).parent_path().string(), io::robots_dir(g_robots), fe)) {
+    std::cerr << path << ": " << io::escape_control(fe.to_string()) << "\n";
     return false;
   }
   const auto errors = io::validate(sc);
@@ -61,23 +68,78 @@ bool write_file(const fs::path& p, const std::string& s) {
   return std::fclose(f) == 0 && ok;
 }
 
-/// Runs one scenario into `out` (trajectory.csv, summary.json, timing.json).
-/// Returns 0, 1 (I/O error) or 2 (the run FAILED); fills `summary`.
-int run_to_dir(const v1::Scenario& msg, const std::string& out, double rtf, v1::RunSummary& summary, bool quiet) {
-  Scenario sc = io::to_core(msg);
-  if (rtf >= 0) sc.sim.realtime_factor = rtf;
+/// trajectory.csv in `out` (created), buffered; null with a message on failure.
+std::FILE* open_csv(const std::string& out, fs::path& csv) {
   std::error_code ec;
   fs::create_directories(out, ec);
   if (ec) {
     std::cerr << "capture-sim: cannot create " << out << ": " << ec.message() << "\n";
-    return 1;
+    return nullptr;
   }
-  const fs::path csv = fs::path(out) / "trajectory.csv";
+  csv = fs::path(out) / "trajectory.csv";
   std::FILE* f = std::fopen(csv.c_str(), "wb");
-  if (!f) {
-    std::cerr << "capture-sim: cannot write " << csv << "\n";
+  if (!f) std::cerr << "capture-sim: cannot write " << csv << "\n";
+  return f;
+}
+
+/// summary.json, timing.json and scenario.json next to trajectory.csv.
+bool write_results(const std::string& out, const v1::Scenario& msg, const v1::RunSummary& summary, double wall,
+                   double simulated, std::int64_t stages) {
+  std::string timing = "{\n  \"wall_seconds\": ";
+  io::append_double(timing, wall);
+  timing += ",\n  \"simulated_seconds\": ";
+  io::append_double(timing, simulated);
+  timing += ",\n  \"stages\": " + std::to_string(stages) + "\n}\n";
+  if (!write_file(fs::path(out) / "summary.json", io::summary_json(summary)) || !write_file(fs::path(out) / "timing.json", timing) ||
+      !write_file(fs::path(out) / "scenario.json", io::message_json(msg))) {
+    std::cerr << "capture-sim: cannot write the summary in " << out << "\n";
+    return false;
+  }
+  return true;
+}
+
+/// A URDF robot's open-loop run (issue 14): spatial trajectory.csv ("spatial/1").
+int run_spatial_to_dir(const v1::Scenario& msg, const std::string& out, double rtf, v1::RunSummary& summary, bool quiet) {
+  spatial::SpatialScenario sc = io::to_spatial(msg);
+  if (rtf >= 0) sc.sim.realtime_factor = rtf;
+  fs::path csv;
+  std::FILE* f = open_csv(out, csv);
+  if (!f) return 1;
+  std::vector<char> buf(1 << 20);
+  std::setvbuf(f, buf.data(), _IOFBF, buf.size());
+  const auto wall0 = std::chrono::steady_clock::now();
+  spatial::SpatialSimulator sim(std::move(sc));
+  io::SpatialCsvSink sink(f, sim.scenario().model.n);
+  sink.set_realtime_factor(sim.scenario().sim.realtime_factor);
+  const spatial::SpatialSummary& s = sim.run(sink);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  if (std::fclose(f) != 0) {
+    std::cerr << "capture-sim: error writing " << csv << "\n";
     return 1;
   }
+  summary = io::to_proto(s, sim.scenario());
+  if (!write_results(out, msg, summary, wall, s.final_time, s.stages)) return 1;
+  if (!quiet)
+    std::printf("%s: %s, OPEN_LOOP, %d joints, max|T|=%.3g N m, max|F|=%.3g N, attitude drift=%.3g rad, "
+                "momentum drift=%.3g kg m/s, %.3g kg m^2/s\n",
+                msg.name().c_str(), summary.outcome().c_str(), sim.scenario().model.n, s.max_abs_reaction_torque,
+                s.max_abs_reaction_force, s.base_attitude_drift, s.linear_momentum_drift, s.angular_momentum_drift);
+  if (s.outcome == Outcome::kFailed) {
+    if (!quiet) std::cerr << msg.name() << ": run FAILED: " << s.failure.data() << "\n";
+    return 2;
+  }
+  return 0;
+}
+
+/// Runs one scenario into `out` (trajectory.csv, summary.json, timing.json).
+/// Returns 0, 1 (I/O error) or 2 (the run FAILED); fills `summary`.
+int run_to_dir(const v1::Scenario& msg, const std::string& out, double rtf, v1::RunSummary& summary, bool quiet) {
+  if (io::is_spatial(msg)) return run_spatial_to_dir(msg, out, rtf, summary, quiet);
+  Scenario sc = io::to_core(msg);
+  if (rtf >= 0) sc.sim.realtime_factor = rtf;
+  fs::path csv;
+  std::FILE* f = open_csv(out, csv);
+  if (!f) return 1;
   std::vector<char> buf(1 << 20);
   std::setvbuf(f, buf.data(), _IOFBF, buf.size());
   const auto wall0 = std::chrono::steady_clock::now();
@@ -91,16 +153,7 @@ int run_to_dir(const v1::Scenario& msg, const std::string& out, double rtf, v1::
     return 1;
   }
   summary = io::to_proto(s, sc);
-  std::string timing = "{\n  \"wall_seconds\": ";
-  io::append_double(timing, wall);
-  timing += ",\n  \"simulated_seconds\": ";
-  io::append_double(timing, s.final_time);
-  timing += ",\n  \"stages\": " + std::to_string(s.stages) + "\n}\n";
-  if (!write_file(fs::path(out) / "summary.json", io::summary_json(summary)) || !write_file(fs::path(out) / "timing.json", timing) ||
-      !write_file(fs::path(out) / "scenario.json", io::message_json(msg))) {
-    std::cerr << "capture-sim: cannot write the summary in " << out << "\n";
-    return 1;
-  }
+  if (!write_results(out, msg, summary, wall, s.final_time, s.stages)) return 1;
   if (!quiet)
     std::printf("%s: %s, %s/%s, captured=%s t_capture=%.4g s, hold=%s, max|T|=%.3g N m, attitude drift=%.3g rad\n",
                 msg.name().c_str(), summary.outcome().c_str(), summary.method().c_str(), summary.solver().c_str(),
@@ -205,7 +258,7 @@ int merge(const v1::Sweep& sw, const std::string& out) {
 int cmd_sweep(const std::string& file, const std::string& out, long index, int jobs) {
   v1::Sweep sw;
   if (!load_sweep(file, sw)) return 1;
-  const auto errors = io::prepare_sweep(sw, fs::path(file).parent_path().string());
+  const auto errors = io::prepare_sweep(sw, fs::path(file).parent_path().string(), io::robots_dir(g_robots));
   for (const auto& e : errors) std::cerr << file << ": " << e.to_string() << "\n";
   if (!errors.empty()) return 1;
   const long n = io::sweep_size(sw);
@@ -303,8 +356,12 @@ int main(int argc, char** argv) {
   run->add_option("scenario", file, "scenario JSON (capture.v1.Scenario)")->required();
   run->add_option("--out", out, "result folder")->required();
   run->add_option("--realtime-factor", rtf, "override sim.realtime_factor (0: unpaced, else [0.01, 1000]; 1: wall clock)");
+  const char* robots_help = "robot library searched for robot.urdf_file after the scenario's folder "
+                            "(default: $CAPTURE_ROBOTS, else the shipped robots/)";
+  run->add_option("--robots", g_robots, robots_help);
   auto* val = app.add_subcommand("validate", "report every problem of a scenario");
   val->add_option("scenario", file)->required();
+  val->add_option("--robots", g_robots, robots_help);
   std::vector<std::string> dirs;
   auto* cmp = app.add_subcommand("compare", "side-by-side table of result folders");
   cmp->add_option("dirs", dirs)->required();
@@ -315,6 +372,7 @@ int main(int argc, char** argv) {
   sweep->add_option("--out", out, "result folder")->required();
   sweep->add_option("--index", index, "run only point K (a Kubernetes Indexed Job completion)")->check(CLI::NonNegativeNumber);
   sweep->add_option("--jobs", jobs, "points run in parallel")->check(CLI::Range(1, 1024));
+  sweep->add_option("--robots", g_robots, robots_help);
   auto* smerge = app.add_subcommand("sweep-merge", "gather the points of a sweep folder into sweep.csv");
   smerge->add_option("dir", out)->required();
   auto* plotc = app.add_subcommand("plot", "the paper's figures of result folders (and a comparison of several)");
@@ -329,6 +387,10 @@ int main(int argc, char** argv) {
   if (*val) {
     v1::Scenario sc;
     if (!load(file, sc)) return 1;
+    if (io::is_spatial(sc)) {  // open loop: no plan to check
+      std::printf("%s: valid\n", file.c_str());
+      return 0;
+    }
     // The plan checks (parametric reachability, the LSEI plan search) run before the first step: a scenario
     // whose run would end FAILED there is not valid either.
     const Simulator sim(io::to_core(sc));

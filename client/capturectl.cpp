@@ -105,11 +105,20 @@ int fail(const grpc::Status& st) {
   return st.error_code() == grpc::StatusCode::UNAVAILABLE || st.error_code() == grpc::StatusCode::DEADLINE_EXCEEDED ? 4 : 1;
 }
 
+/// Reads a scenario file; robot.urdf_file is inlined (the scenario's folder,
+/// then the robot library: $CAPTURE_ROBOTS or the shipped robots/), since the
+/// server takes URDF text only.
 bool load_scenario(const std::string& file, v1::Scenario& sc) {
   std::string err;
-  if (io::load_scenario_file(file, sc, err)) return true;
-  std::cerr << "capturectl: " << io::escape_control(err) << "\n";
-  return false;
+  if (!io::load_scenario_file(file, sc, err)) {
+    std::cerr << "capturectl: " << io::escape_control(err) << "\n";
+    return false;
+  }
+  if (io::FieldError fe; !io::resolve_urdf_file(sc, std::filesystem::path(file).parent_path().string(), io::robots_dir(), fe)) {
+    std::cerr << "capturectl: " << file << ": " << io::escape_control(fe.to_string()) << "\n";
+    return false;
+  }
+  return true;
 }
 
 // Text from the server (names, reasons, messages) is printed escaped: no

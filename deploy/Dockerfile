@@ -20,7 +20,8 @@ RUN ctest --preset dev -LE "container|browser|fault" && touch /tests-passed
 FROM docker.io/library/debian:bookworm-slim AS runtime
 ENV DEBIAN_FRONTEND=noninteractive
 RUN apt-get update -qq && apt-get install -y -qq --no-install-recommends \
-      libgrpc++1.51 libprotobuf32 libddsc0debian libspdlog1.10 libsqlite3-0 ca-certificates \
+      libgrpc++1.51 libprotobuf32 libddsc0debian libspdlog1.10 libsqlite3-0 liburdfdom-model3.0 libconsole-bridge1.0 \
+      ca-certificates \
     && rm -rf /var/lib/apt/lists/* \
     && useradd --system --uid 10001 --home-dir /var/lib/capture --create-home capture
 # The test stage must have passed for this image to build.
@@ -28,6 +29,8 @@ COPY --from=test /tests-passed /usr/share/capture/tests-passed
 COPY --from=build /src/build/dev/server/capture-server /src/build/dev/client/capturectl /src/build/dev/client/capture-sim /usr/local/bin/
 COPY deploy/cyclonedds-loopback.xml /etc/capture/cyclonedds.xml
 COPY scenarios /usr/share/capture/scenarios
+# robot.urdf_file falls back to this robot library (README "Spatial robots").
+COPY robots /usr/share/capture/robots
 USER capture
 WORKDIR /var/lib/capture
 VOLUME ["/var/lib/capture"]

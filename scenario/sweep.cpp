@@ -78,9 +78,11 @@ bool set_field(v1::Scenario& sc, const std::string& path, double value, std::str
   return false;
 }
 
-std::vector<FieldError> prepare_sweep(v1::Sweep& sweep, const std::string& sweep_dir) {
+std::vector<FieldError> prepare_sweep(v1::Sweep& sweep, const std::string& sweep_dir, const std::string& robots_library) {
   std::vector<FieldError> e;
+  std::string base_dir = sweep_dir;  // robot.urdf_file: relative to the file that holds it
   if (!sweep.base_file().empty()) {
+    base_dir = (std::filesystem::path(sweep_dir) / sweep.base_file()).parent_path().string();
     if (sweep.has_base()) e.push_back({"base_file", "give either base or base_file, not both"});
     std::string text, err;
     const auto path = (std::filesystem::path(sweep_dir) / sweep.base_file()).string();
@@ -91,6 +93,8 @@ std::vector<FieldError> prepare_sweep(v1::Sweep& sweep, const std::string& sweep
   } else if (!sweep.has_base()) {
     e.push_back({"base", "is required (or base_file)"});
   }
+  if (FieldError fe; e.empty() && !resolve_urdf_file(*sweep.mutable_base(), base_dir, robots_library, fe))
+    e.push_back({"base." + fe.field, fe.rule});
   for (const auto& ve : validate(sweep.base())) e.push_back({"base." + ve.field, ve.rule});
   check_wire(sweep, e, "", v1::Sweep::descriptor()->FindFieldByName("base"));  // design: a known value
   if (sweep.design() == v1::Sweep::DESIGN_UNSPECIFIED) e.push_back({"design", "is required: GRID or RANDOM"});

@@ -13,8 +13,11 @@ namespace capture::io {
 inline constexpr long kMaxSweepPoints = 100000;
 
 /// Checks the sweep (design, parameters, field paths, count limits) and
-/// loads base_file relative to `sweep_dir`. Fills `base`. Every problem named.
-std::vector<FieldError> prepare_sweep(v1::Sweep& sweep, const std::string& sweep_dir);
+/// loads base_file relative to `sweep_dir`. Fills `base`. A base with
+/// robot.urdf_file gets its URDF inlined (resolve_urdf_file: the base's folder,
+/// then `robots_library`). Every problem named.
+std::vector<FieldError> prepare_sweep(v1::Sweep& sweep, const std::string& sweep_dir,
+                                      const std::string& robots_library = robots_dir());
 
 /// Number of points of a prepared sweep.
 long sweep_size(const v1::Sweep& sweep);

@@ -629,6 +629,10 @@ grpc::Status RunManager::submit(const v1::Scenario& sc, const std::string& reque
     for (std::size_t i = 0; i < errors.size(); ++i) msg += (i ? "; " : "") + ("scenario." + errors[i].to_string());
     return {grpc::StatusCode::INVALID_ARGUMENT, msg};
   }
+  // Issue 14: URDF scenarios validate here but run only in capture-sim until issue 17.
+  if (io::is_spatial(sc))
+    return {grpc::StatusCode::FAILED_PRECONDITION,
+            "scenario.robot.urdf: spatial runs are served from issue 17 on; run them with capture-sim"};
   const double est_bytes = io::estimated_run_bytes(sc);
   if (est_bytes > opt_.max_run_bytes)
     return {grpc::StatusCode::INVALID_ARGUMENT,
