@@ -93,3 +93,13 @@ if(CAPTURE_BUILD_SERVICE)
     --scenario ${PROJECT_SOURCE_DIR}/scenarios/paper_t1_45deg_free_shape_lse.json --work ${CMAKE_CURRENT_BINARY_DIR}/dds_security)
   set_tests_properties(dds_security PROPERTIES LABELS integration TIMEOUT 120)
 endif()
+
+# Issue 14: spatial open-loop runs end to end and the validation of URDF scenarios.
+capture_test(test_spatial_run "integration" capture_scenario)
+target_compile_definitions(test_spatial_run PRIVATE CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>")
+add_dependencies(test_spatial_run capture-sim)
+if(CAPTURE_BUILD_SERVICE)
+  capture_test(test_spatial_service "integration" capture_server_lib)
+  target_compile_definitions(test_spatial_service PRIVATE CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>")
+  add_dependencies(test_spatial_service capture-server)
+endif()

@@ -1,0 +1,519 @@
+// Spatial open-loop runs (issue 14) end to end: each shipped robot's
+// scenario through the library (and one through the capture-sim binary).
+// The CSV keeps the contract; its rows, read back, conserve linear and
+// angular momentum (computed here from the rows with our own body-velocity
+// recursion, not with core/spatial's momentum()); the reaction force column
+// equals the base mass times the finite difference of the base COM velocity
+// of the rows; the quaternion stays unit; runs are deterministic; the planar
+// robot stays in its plane; step() allocates nothing. Then the validation
+// rules of URDF scenarios (urdf_file confinement, URDF errors by element,
+// lengths, methods, the end-effector link).
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <new>
+#include <sstream>
+
+#include "run_binary.h"
+#include "scenario/scenario_io.h"
+
+namespace {
+std::atomic<long> g_allocs{0};
+std::atomic<bool> g_counting{false};
+}  // namespace
+
+void* operator new(std::size_t n) {
+  if (g_counting.load(std::memory_order_relaxed)) g_allocs.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace fs = std::filesystem;
+using namespace capture;
+using spatial::Vector3d;
+
+namespace {
+
+const std::string kScenarios = std::string(CAPTURE_SOURCE_DIR) + "/scenarios/";
+const std::vector<std::string> kCases = {"open_loop_paper_planar", "open_loop_servicer_7dof",
+                                         "open_loop_dual_arm_servicer", "open_loop_arm6_on_base"};
+
+/// The issue's column contract, written out here (not taken from the code under test).
+std::string contract_header(int n) {
+  std::string h = "t, base_x,base_y,base_z, base_qw,base_qx,base_qy,base_qz, base_vx,base_vy,base_vz, "
+                  "base_wx,base_wy,base_wz, base_ax,base_ay,base_az, base_alphax,base_alphay,base_alphaz";
+  for (const char* p : {"q", "dq", "ddq", "tau"})
+    for (int i = 1; i <= n; ++i) h += std::string(", ") + p + std::to_string(i);
+  h += ", ee_x,ee_y,ee_z, ee_vx,ee_vy,ee_vz, target_x,target_y,target_z, target_vx,target_vy,target_vz, "
+       "reaction_fx,reaction_fy,reaction_fz, reaction_tx,reaction_ty,reaction_tz, s,ds,dds, err_pos,err_vel";
+  std::string out;
+  for (char c : h)
+    if (c != ' ') out += c;
+  return out;
+}
+
+v1::Scenario load_case(const std::string& name) {
+  v1::Scenario msg;
+  std::string err;
+  EXPECT_TRUE(io::load_scenario_file(kScenarios + name + ".json", msg, err)) << err;
+  io::FieldError fe;
+  EXPECT_TRUE(io::resolve_urdf_file(msg, kScenarios, io::robots_dir(), fe)) << fe.to_string();
+  for (const auto& e : io::validate(msg)) ADD_FAILURE() << name << ": " << e.to_string();
+  return msg;
+}
+
+struct StringSink : spatial::SpatialSink {
+  std::string text;
+  explicit StringSink(int n) { text = io::spatial_csv_header(n) + "\n"; }
+  void on_sample(const spatial::SpatialSample& s) override {
+    std::string line;
+    io::append_spatial_csv_row(line, s);
+    text += line + "\n";
+  }
+};
+
+struct Run {
+  spatial::SpatialScenario sc;
+  spatial::SpatialSummary summary;
+  std::string csv;
+};
+
+Run run_case(const v1::Scenario& msg) {
+  Run r;
+  r.sc = io::to_spatial(msg);
+  spatial::SpatialSimulator sim(r.sc);
+  StringSink sink(r.sc.model.n);
+  r.summary = sim.run(sink);
+  r.csv = sink.text;
+  return r;
+}
+
+struct Table {
+  std::vector<std::string> names;
+  std::map<std::string, int> col;
+  std::vector<std::vector<double>> rows;
+  double at(std::size_t r, const std::string& c) const { return rows[r][col.at(c)]; }
+  Vector3d vec(std::size_t r, const std::string& a, const std::string& b, const std::string& c) const {
+    return {at(r, a), at(r, b), at(r, c)};
+  }
+};
+
+Table parse_csv(const std::string& text, std::string& header) {
+  Table t;
+  std::istringstream in(text);
+  std::getline(in, header);
+  std::istringstream hs(header);
+  for (std::string name; std::getline(hs, name, ',');) {
+    t.col[name] = static_cast<int>(t.names.size());
+    t.names.push_back(name);
+  }
+  for (std::string line; std::getline(in, line);) {
+    std::vector<double> row;
+    std::istringstream ls(line);
+    for (std::string v; std::getline(ls, v, ',');) {
+      char* end = nullptr;
+      row.push_back(std::strtod(v.c_str(), &end));
+      EXPECT_TRUE(end && *end == '\0' && !v.empty()) << "not a number: '" << v << "'";
+    }
+    EXPECT_EQ(row.size(), t.names.size());
+    t.rows.push_back(row);
+  }
+  return t;
+}
+
+/// Linear and angular momentum (about the world origin) of the state of row r,
+/// from the body placements and our own velocity recursion.
+void row_momentum(const spatial::SpatialModel& m, const Table& t, std::size_t r, Vector3d& p, Vector3d& L,
+                  double& scale) {
+  const int n = m.n;
+  spatial::VecQ q(m.nq());
+  spatial::VecV v(m.nv());
+  q.head<3>() = t.vec(r, "base_x", "base_y", "base_z");
+  q.segment<4>(3) << t.at(r, "base_qw"), t.at(r, "base_qx"), t.at(r, "base_qy"), t.at(r, "base_qz");
+  v.head<3>() = t.vec(r, "base_vx", "base_vy", "base_vz");
+  v.segment<3>(3) = t.vec(r, "base_wx", "base_wy", "base_wz");
+  for (int i = 1; i <= n; ++i) {
+    q[6 + i] = t.at(r, "q" + std::to_string(i));
+    v[5 + i] = t.at(r, "dq" + std::to_string(i));
+  }
+  spatial::SpatialWorkspace ws(m);
+  spatial::forward_kinematics(m, q, ws);
+  std::vector<Vector3d> w(n + 1), vo(n + 1);  // angular velocity; velocity of the body point at the world origin
+  w[0] = v.segment<3>(3);
+  vo[0] = v.head<3>() - w[0].cross(q.head<3>());
+  p.setZero();
+  L.setZero();
+  scale = 0.0;
+  for (int i = 0; i <= n; ++i) {
+    const auto& X = ws.X_world[i];
+    if (i > 0) {
+      const Vector3d a = X.R * m.axis[i];
+      const double qd = v[5 + i];
+      w[i] = w[m.parent[i]];
+      vo[i] = vo[m.parent[i]];
+      if (m.joint_type[i] == spatial::JointType::kRevolute) {
+        w[i] += a * qd;
+        vo[i] += X.p.cross(a) * qd;
+      } else {
+        vo[i] += a * qd;
+      }
+    }
+    const auto& I = m.inertia[i];
+    const Vector3d c = X.R * I.com + X.p;
+    const Vector3d vc = vo[i] + w[i].cross(c);
+    p += I.mass * vc;
+    L += c.cross(I.mass * vc) + X.R * I.I_com * X.R.transpose() * w[i];
+    scale += I.mass * vc.norm() * (1.0 + c.norm()) + (I.I_com * X.R.transpose() * w[i]).norm();
+  }
+}
+
+class SpatialRun : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(SpatialRun, CsvContractConservationAndDeterminism) {
+  const v1::Scenario msg = load_case(GetParam());
+  const Run r = run_case(msg);
+  const auto& m = r.sc.model;
+  const int n = m.n;
+  ASSERT_GT(n, 0);
+  EXPECT_EQ(r.summary.outcome, Outcome::kCompleted) << r.summary.failure.data();
+  std::string header;
+  const Table t = parse_csv(r.csv, header);
+  EXPECT_EQ(header, contract_header(n));
+  // One row per output period and the final state.
+  const double duration = msg.sim().duration(), rate = msg.sim().output_rate();
+  ASSERT_EQ(t.rows.size(), static_cast<std::size_t>(std::llround(duration * rate)) + 1);
+  EXPECT_DOUBLE_EQ(t.rows.back()[0], duration);
+
+  // Unit quaternion, open-loop zeros, torques as the profile says.
+  for (std::size_t k = 0; k < t.rows.size(); ++k) {
+    const double qn = std::sqrt(std::pow(t.at(k, "base_qw"), 2) + std::pow(t.at(k, "base_qx"), 2) +
+                                std::pow(t.at(k, "base_qy"), 2) + std::pow(t.at(k, "base_qz"), 2));
+    EXPECT_NEAR(qn, 1.0, 1e-12) << "row " << k;
+    for (const char* c : {"target_x", "target_y", "target_z", "target_vx", "target_vy", "target_vz", "err_pos", "err_vel"})
+      EXPECT_EQ(t.at(k, c), 0.0);
+    for (int j = 0; j < n; ++j) {
+      const auto& jt = msg.open_loop().joints(j);
+      const double tau = jt.offset() + jt.amplitude() * std::sin(2 * M_PI * jt.frequency() * t.at(k, "t") + jt.phase());
+      EXPECT_NEAR(t.at(k, "tau" + std::to_string(j + 1)), tau, 1e-12 * (1 + std::abs(tau)));
+    }
+  }
+
+  // Momentum from the rows: conserved (no external force) to RK4 order.
+  Vector3d p0, L0;
+  double scale0 = 0.0, max_dp = 0.0, max_dL = 0.0, scale = 0.0;
+  row_momentum(m, t, 0, p0, L0, scale0);
+  for (std::size_t k = 0; k < t.rows.size(); ++k) {
+    Vector3d p, L;
+    double s = 0.0;
+    row_momentum(m, t, k, p, L, s);
+    scale = std::max(scale, s);
+    max_dp = std::max(max_dp, (p - p0).norm());
+    max_dL = std::max(max_dL, (L - L0).norm());
+  }
+  ASSERT_GT(scale, 0.0);
+  EXPECT_LT(max_dp, 1e-9 * scale) << "linear momentum drift from the rows";
+  EXPECT_LT(max_dL, 1e-9 * scale) << "angular momentum drift from the rows";
+  EXPECT_LT(r.summary.linear_momentum_drift, 1e-9 * scale);
+  EXPECT_LT(r.summary.angular_momentum_drift, 1e-9 * scale);
+  // And the drift the summary reports is the one the rows show (at most: it is over every step).
+  EXPECT_GE(r.summary.linear_momentum_drift + 1e-12 * scale, max_dp);
+
+  // Reaction force = base mass x acceleration of the base COM, by central differences of the rows' COM velocity.
+  const double mb = m.inertia[0].mass;
+  const Vector3d cb = m.inertia[0].com;
+  auto com_velocity = [&](std::size_t k) {
+    const Eigen::Quaterniond qb(t.at(k, "base_qw"), t.at(k, "base_qx"), t.at(k, "base_qy"), t.at(k, "base_qz"));
+    return Vector3d(t.vec(k, "base_vx", "base_vy", "base_vz") + t.vec(k, "base_wx", "base_wy", "base_wz").cross(qb * cb));
+  };
+  double max_err = 0.0, max_F = 0.0;
+  for (std::size_t k = 1; k + 1 < t.rows.size(); ++k) {
+    const double h = t.at(k + 1, "t") - t.at(k - 1, "t");
+    const Vector3d F_fd = mb * (com_velocity(k + 1) - com_velocity(k - 1)) / h;
+    const Vector3d F = t.vec(k, "reaction_fx", "reaction_fy", "reaction_fz");
+    max_err = std::max(max_err, (F - F_fd).norm());
+    max_F = std::max(max_F, F.norm());
+  }
+  ASSERT_GT(max_F, 0.0);
+  EXPECT_LT(max_err, 2e-3 * max_F) << "reaction force vs m_b d/dt v_com (central differences, h = 0.02 s)";
+  EXPECT_NEAR(r.summary.max_abs_reaction_force, max_F, 0.05 * max_F);  // over every stage >= over the rows
+  EXPECT_GE(r.summary.max_abs_reaction_force, max_F * (1 - 1e-12));
+
+  // Base acceleration columns = finite differences of the base velocity columns.
+  double acc_err = 0.0, acc_max = 0.0;
+  for (std::size_t k = 1; k + 1 < t.rows.size(); ++k) {
+    const double h = t.at(k + 1, "t") - t.at(k - 1, "t");
+    const Vector3d a_fd = (t.vec(k + 1, "base_vx", "base_vy", "base_vz") - t.vec(k - 1, "base_vx", "base_vy", "base_vz")) / h;
+    const Vector3d a = t.vec(k, "base_ax", "base_ay", "base_az");
+    acc_err = std::max(acc_err, (a - a_fd).norm());
+    acc_max = std::max(acc_max, a.norm());
+  }
+  EXPECT_LT(acc_err, 2e-3 * acc_max);
+
+  // Path length s = integral of ds; ds = |v_ee|.
+  for (std::size_t k = 0; k < t.rows.size(); ++k)
+    EXPECT_NEAR(t.at(k, "ds"), t.vec(k, "ee_vx", "ee_vy", "ee_vz").norm(), 1e-12);
+  double s_trap = 0.0;
+  for (std::size_t k = 1; k < t.rows.size(); ++k)
+    s_trap += 0.5 * (t.at(k, "t") - t.at(k - 1, "t")) * (t.at(k, "ds") + t.at(k - 1, "ds"));
+  EXPECT_NEAR(t.rows.back()[t.col.at("s")], s_trap, 1e-3 * s_trap + 1e-12);
+
+  // Determinism: the same scenario again, the same bytes.
+  EXPECT_EQ(run_case(msg).csv, r.csv);
+
+  // Summary: names in column order, format.
+  const v1::RunSummary ps = io::to_proto(r.summary, r.sc);
+  EXPECT_EQ(ps.trajectory_format(), "spatial/1");
+  ASSERT_EQ(ps.joint_names_size(), n);
+  for (int i = 0; i < n; ++i) EXPECT_EQ(ps.joint_names(i), m.joint_names[i + 1]);
+  EXPECT_EQ(ps.method(), "OPEN_LOOP");
+  EXPECT_GT(ps.base_attitude_drift(), 0.0);
+  EXPECT_GE(ps.base_attitude_drift(), ps.final_attitude_error());
+}
+
+INSTANTIATE_TEST_SUITE_P(ShippedRobots, SpatialRun, ::testing::ValuesIn(kCases));
+
+TEST(SpatialRunPlanar, PaperRobotStaysInItsPlane) {
+  const Run r = run_case(load_case("open_loop_paper_planar"));
+  std::string header;
+  const Table t = parse_csv(r.csv, header);
+  double moved = 0.0;
+  for (std::size_t k = 0; k < t.rows.size(); ++k) {
+    for (const char* c : {"base_z", "base_qx", "base_qy", "base_vz", "base_wx", "base_wy", "base_az", "base_alphax",
+                          "base_alphay", "ee_z", "ee_vz", "reaction_fz", "reaction_tx", "reaction_ty"})
+      EXPECT_LE(std::abs(t.at(k, c)), 1e-12) << c << " row " << k;
+    moved = std::max(moved, std::abs(t.at(k, "base_qz")));
+  }
+  EXPECT_GT(moved, 1e-4);  // it did turn, about z
+}
+
+TEST(SpatialRunNoAlloc, StepAllocatesNothing) {
+  for (const auto& name : kCases) {
+    spatial::SpatialSimulator sim(io::to_spatial(load_case(name)));
+    spatial::SpatialSink sink;
+    for (int i = 0; i < 5; ++i) sim.step(sink);
+    g_allocs = 0;
+    g_counting = true;
+    for (int i = 0; i < 300 && sim.step(sink); ++i) {
+    }
+    g_counting = false;
+    EXPECT_EQ(g_allocs.load(), 0) << name;
+  }
+}
+
+TEST(SpatialRunCli, CaptureSimWritesTheSameFiles) {
+  const fs::path work = fs::temp_directory_path() / ("capture_test_spatial_run_" + std::to_string(getpid()));
+  fs::remove_all(work);
+  fs::create_directories(work);
+  const test::Ran ran = test::run_binary({CAPTURE_SIM_BIN, "run", kScenarios + "open_loop_servicer_7dof.json", "--out", "out"}, work, 120);
+  ASSERT_EQ(ran.rc, 0) << ran.err;
+  const Run r = run_case(load_case("open_loop_servicer_7dof"));
+  EXPECT_EQ(test::slurp(work / "out" / "trajectory.csv"), r.csv);
+  v1::RunSummary s;
+  std::string err;
+  ASSERT_TRUE(io::parse_summary_json(test::slurp(work / "out" / "summary.json"), s, err)) << err;
+  EXPECT_EQ(s.trajectory_format(), "spatial/1");
+  EXPECT_EQ(s.joint_names_size(), 7);
+  EXPECT_EQ(s.outcome(), "COMPLETED");
+  const test::Ran val = test::run_binary({CAPTURE_SIM_BIN, "validate", kScenarios + "open_loop_servicer_7dof.json"}, work, 60);
+  EXPECT_EQ(val.rc, 0) << val.err;
+  fs::remove_all(work);
+}
+
+// ------------------------------------------------------------------ validation
+
+std::string servicer_urdf() {
+  std::string text, err;
+  EXPECT_TRUE(io::read_file(io::robots_dir() + "/servicer_7dof.urdf", text, err)) << err;
+  return text;
+}
+
+/// The errors of `sc`, one "field: rule" per line.
+std::string errors_of(const v1::Scenario& sc) {
+  std::string all;
+  for (const auto& e : io::validate(sc)) all += e.to_string() + "\n";
+  return all;
+}
+
+bool has_error(const v1::Scenario& sc, const std::string& field, const std::string& part) {
+  for (const auto& e : io::validate(sc))
+    if (e.field == field && e.rule.find(part) != std::string::npos) return true;
+  return false;
+}
+
+v1::Scenario servicer_inline() {
+  v1::Scenario sc = load_case("open_loop_servicer_7dof");
+  EXPECT_EQ(sc.robot().kind_case(), v1::Robot::kUrdf);
+  return sc;
+}
+
+class UrdfFile : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("capture_test_urdf_file_" + std::to_string(getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_ / "scn");
+    fs::create_directories(dir_ / "outside");
+    std::ofstream(dir_ / "outside" / "robot.urdf") << servicer_urdf();
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  /// resolve_urdf_file on a scenario naming `file`, from the folder scn/ (library: none).
+  bool resolve(const std::string& file, io::FieldError& fe, const std::string& library = "") {
+    v1::Scenario sc = servicer_inline();
+    sc.mutable_robot()->set_urdf_file(file);
+    return io::resolve_urdf_file(sc, (dir_ / "scn").string(), library, fe);
+  }
+  fs::path dir_;
+};
+
+TEST_F(UrdfFile, RulesAreEnforcedAndNamed) {
+  io::FieldError fe;
+  EXPECT_FALSE(resolve("../outside/robot.urdf", fe));
+  EXPECT_EQ(fe.field, "robot.urdf_file");
+  EXPECT_NE(fe.rule.find("'..'"), std::string::npos) << fe.rule;
+  EXPECT_FALSE(resolve((dir_ / "outside" / "robot.urdf").string(), fe));
+  EXPECT_EQ(fe.field, "robot.urdf_file");
+  EXPECT_NE(fe.rule.find("absolute"), std::string::npos) << fe.rule;
+  EXPECT_FALSE(resolve("missing.urdf", fe));
+  EXPECT_NE(fe.rule.find("not found"), std::string::npos) << fe.rule;
+  // A symlink out of the folder.
+  fs::create_symlink(dir_ / "outside" / "robot.urdf", dir_ / "scn" / "link.urdf");
+  EXPECT_FALSE(resolve("link.urdf", fe));
+  EXPECT_NE(fe.rule.find("outside the folder"), std::string::npos) << fe.rule;
+  // A symlinked folder out of it, too.
+  fs::create_directory_symlink(dir_ / "outside", dir_ / "scn" / "sub");
+  EXPECT_FALSE(resolve("sub/robot.urdf", fe));
+  EXPECT_NE(fe.rule.find("outside the folder"), std::string::npos) << fe.rule;
+  // Over 1 MiB.
+  std::ofstream(dir_ / "scn" / "big.urdf") << std::string(1024 * 1024 + 1, ' ');
+  EXPECT_FALSE(resolve("big.urdf", fe));
+  EXPECT_NE(fe.rule.find("1 MiB"), std::string::npos) << fe.rule;
+  // Not a regular file.
+  fs::create_directories(dir_ / "scn" / "folder.urdf");
+  EXPECT_FALSE(resolve("folder.urdf", fe));
+  EXPECT_NE(fe.rule.find("regular file"), std::string::npos) << fe.rule;
+  // A good one in the folder, and one in a library; the folder comes first.
+  fs::copy_file(dir_ / "outside" / "robot.urdf", dir_ / "scn" / "robot.urdf");
+  EXPECT_TRUE(resolve("robot.urdf", fe)) << fe.to_string();
+  EXPECT_TRUE(resolve("servicer_7dof.urdf", fe, io::robots_dir())) << fe.to_string();
+  v1::Scenario sc = servicer_inline();
+  sc.mutable_robot()->set_urdf_file("robot.urdf");
+  ASSERT_TRUE(io::resolve_urdf_file(sc, (dir_ / "scn").string(), io::robots_dir(), fe));
+  EXPECT_EQ(sc.robot().kind_case(), v1::Robot::kUrdf);
+  EXPECT_EQ(sc.robot().urdf(), servicer_urdf());
+  EXPECT_TRUE(io::validate(sc).empty()) << errors_of(sc);
+  // The server side never reads paths.
+  sc.mutable_robot()->set_urdf_file("robot.urdf");
+  EXPECT_TRUE(has_error(sc, "robot.urdf_file", "resolved by the client")) << errors_of(sc);
+}
+
+TEST(SpatialValidation, UrdfErrorsNameTheElement) {
+  v1::Scenario sc = servicer_inline();
+  std::string urdf = sc.robot().urdf();
+  // A zero axis on the elbow.
+  const auto at = urdf.find("<joint name=\"elbow_pitch\"");
+  ASSERT_NE(at, std::string::npos);
+  const auto axis = urdf.find("<axis xyz=\"", at);
+  const auto close = urdf.find("\"", axis + 11);
+  urdf.replace(axis + 11, close - (axis + 11), "0 0 0");
+  sc.mutable_robot()->set_urdf(urdf);
+  EXPECT_TRUE(has_error(sc, "robot.urdf", "elbow_pitch")) << errors_of(sc);
+  // Not XML at all: an error on robot.urdf, no crash.
+  sc.mutable_robot()->set_urdf("<robot");
+  EXPECT_FALSE(io::validate(sc).empty());
+  // Over 1 MiB.
+  sc.mutable_robot()->set_urdf(std::string(1024 * 1024 + 10, ' '));
+  EXPECT_TRUE(has_error(sc, "robot.urdf", "1 MiB")) << errors_of(sc);
+}
+
+TEST(SpatialValidation, LengthsMethodsAndLinks) {
+  v1::Scenario sc = servicer_inline();
+  sc.mutable_initial_state()->add_q(0.0);
+  EXPECT_TRUE(has_error(sc, "initial_state.q", "(7), got 8")) << errors_of(sc);
+  sc = servicer_inline();
+  sc.mutable_initial_state()->add_qd(0.0);
+  EXPECT_TRUE(has_error(sc, "initial_state.qd", "(7), got 1")) << errors_of(sc);
+  sc = servicer_inline();
+  sc.mutable_open_loop()->mutable_joints()->RemoveLast();
+  EXPECT_TRUE(has_error(sc, "open_loop.joints", "(7), got 6")) << errors_of(sc);
+  sc = servicer_inline();
+  sc.mutable_open_loop()->mutable_joints(2)->set_frequency(-1.0);
+  EXPECT_TRUE(has_error(sc, "open_loop.joints[2].frequency", ">= 0")) << errors_of(sc);
+  sc = servicer_inline();
+  sc.mutable_robot()->mutable_end_effector()->set_link("no_such_link");
+  EXPECT_TRUE(has_error(sc, "robot.end_effector.link", "unknown link 'no_such_link'")) << errors_of(sc);
+  EXPECT_TRUE(has_error(sc, "robot.end_effector.link", "'base'")) << errors_of(sc);  // lists valid links
+  sc = servicer_inline();
+  sc.mutable_robot()->clear_end_effector();
+  EXPECT_TRUE(has_error(sc, "robot.end_effector.link", "is required")) << errors_of(sc);
+  sc = servicer_inline();
+  sc.mutable_capture()->set_method(v1::Capture::FREE_SHAPE);
+  EXPECT_TRUE(has_error(sc, "capture.method", "OPEN_LOOP only")) << errors_of(sc);
+  sc = servicer_inline();
+  sc.mutable_target()->set_speed(0.1);
+  EXPECT_TRUE(has_error(sc, "target", "not used by OPEN_LOOP")) << errors_of(sc);
+  sc = servicer_inline();
+  sc.mutable_solver()->set_kind(v1::Solver::LSE);
+  EXPECT_TRUE(has_error(sc, "solver", "not used by OPEN_LOOP")) << errors_of(sc);
+  sc = servicer_inline();
+  sc.mutable_initial_state()->mutable_base()->set_x(1.0);
+  EXPECT_TRUE(has_error(sc, "initial_state.base", "planar only")) << errors_of(sc);
+  sc = servicer_inline();
+  sc.mutable_initial_state()->mutable_base_orientation()->set_w(1.01);
+  EXPECT_TRUE(has_error(sc, "initial_state.base_orientation", "unit quaternion")) << errors_of(sc);
+  sc = servicer_inline();
+  sc.mutable_initial_state()->mutable_base_orientation()->set_w(1.0 + 5e-7);  // round-off: normalised
+  EXPECT_TRUE(io::validate(sc).empty()) << errors_of(sc);
+  EXPECT_DOUBLE_EQ(io::to_spatial(sc).q0.segment<4>(3).norm(), 1.0);
+  sc = servicer_inline();
+  sc.mutable_robot()->add_links()->set_mass(1.0);
+  EXPECT_TRUE(has_error(sc, "robot.links", "must be empty")) << errors_of(sc);
+  // Several sections at once: all reported.
+  sc = servicer_inline();
+  sc.mutable_initial_state()->add_q(0.0);
+  sc.mutable_open_loop()->mutable_joints()->RemoveLast();
+  sc.mutable_robot()->mutable_end_effector()->set_link("nope");
+  EXPECT_EQ(io::validate(sc).size(), 3u) << errors_of(sc);
+}
+
+TEST(SpatialValidation, PlanarScenariosRejectSpatialFields) {
+  std::string text, err;
+  ASSERT_TRUE(io::read_file(kScenarios + "paper_t1_45deg_parametric_lse.json", text, err));
+  v1::Scenario sc;
+  io::FieldError fe;
+  ASSERT_TRUE(io::parse_scenario_json(text, sc, fe));
+  ASSERT_TRUE(io::validate(sc).empty());
+  v1::Scenario bad = sc;
+  bad.mutable_capture()->set_method(v1::Capture::OPEN_LOOP);
+  EXPECT_TRUE(has_error(bad, "capture.method", "OPEN_LOOP runs a URDF robot")) << errors_of(bad);
+  bad = sc;
+  bad.mutable_open_loop()->add_joints();
+  EXPECT_TRUE(has_error(bad, "open_loop", "URDF robot only")) << errors_of(bad);
+  bad = sc;
+  bad.mutable_initial_state()->mutable_base_position()->set_z(1.0);
+  EXPECT_TRUE(has_error(bad, "initial_state.base_position", "URDF robots only")) << errors_of(bad);
+  bad = sc;
+  bad.mutable_robot()->mutable_end_effector()->set_link("x");
+  EXPECT_TRUE(has_error(bad, "robot.end_effector", "URDF robots only")) << errors_of(bad);
+  // The planar summary says its format.
+  EXPECT_EQ(io::to_proto(Summary{}, io::to_core(sc)).trajectory_format(), "planar/1");
+}
+
+TEST(SpatialValidation, ScenarioSizeLimitExcludesTheUrdf) {
+  v1::Scenario sc = servicer_inline();
+  // ~900 KiB of URDF (a comment): valid, though the scenario's own limit is 64 KiB.
+  std::string urdf = sc.robot().urdf();
+  urdf.insert(urdf.find("<robot"), "<!--" + std::string(900 * 1024, 'x') + "-->\n");
+  sc.mutable_robot()->set_urdf(urdf);
+  EXPECT_TRUE(io::validate(sc).empty()) << errors_of(sc).substr(0, 500);
+  // Estimated bytes count the spatial columns: 43 + 4 n values a row.
+  const double rows = 3.0 * 100 + 2;
+  EXPECT_NEAR(io::estimated_run_bytes(sc), io::spatial_csv_header(7).size() + 1 + rows * (43 + 28) * io::Limits::kCsvValueBytes, 1.0);
+}
+
+}  // namespace
