@@ -93,6 +93,7 @@ if(CAPTURE_BUILD_SERVICE)
     --scenario ${PROJECT_SOURCE_DIR}/scenarios/paper_t1_45deg_free_shape_lse.json --work ${CMAKE_CURRENT_BINARY_DIR}/dds_security)
   set_tests_properties(dds_security PROPERTIES LABELS integration TIMEOUT 120)
 endif()
+capture_test(test_urdf_loader "unit" capture_urdf)
 capture_test(test_spatial_dynamics "unit" capture_core)
 
 # Issue 14: spatial open-loop runs end to end and the validation of URDF scenarios.
