@@ -78,14 +78,14 @@ struct StringSink : spatial::SpatialSink {
   }
 };
 
-struct Run {
+struct RunResult {
   spatial::SpatialScenario sc;
   spatial::SpatialSummary summary;
   std::string csv;
 };
 
-Run run_case(const v1::Scenario& msg) {
-  Run r;
+RunResult run_case(const v1::Scenario& msg) {
+  RunResult r;
   r.sc = io::to_spatial(msg);
   spatial::SpatialSimulator sim(r.sc);
   StringSink sink(r.sc.model.n);
@@ -177,7 +177,7 @@ class SpatialRun : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(SpatialRun, CsvContractConservationAndDeterminism) {
   const v1::Scenario msg = load_case(GetParam());
-  const Run r = run_case(msg);
+  const RunResult r = run_case(msg);
   const auto& m = r.sc.model;
   const int n = m.n;
   ASSERT_GT(n, 0);
@@ -279,7 +279,7 @@ TEST_P(SpatialRun, CsvContractConservationAndDeterminism) {
 INSTANTIATE_TEST_SUITE_P(ShippedRobots, SpatialRun, ::testing::ValuesIn(kCases));
 
 TEST(SpatialRunPlanar, PaperRobotStaysInItsPlane) {
-  const Run r = run_case(load_case("open_loop_paper_planar"));
+  const RunResult r = run_case(load_case("open_loop_paper_planar"));
   std::string header;
   const Table t = parse_csv(r.csv, header);
   double moved = 0.0;
@@ -312,7 +312,7 @@ TEST(SpatialRunCli, CaptureSimWritesTheSameFiles) {
   fs::create_directories(work);
   const test::Ran ran = test::run_binary({CAPTURE_SIM_BIN, "run", kScenarios + "open_loop_servicer_7dof.json", "--out", "out"}, work, 120);
   ASSERT_EQ(ran.rc, 0) << ran.err;
-  const Run r = run_case(load_case("open_loop_servicer_7dof"));
+  const RunResult r = run_case(load_case("open_loop_servicer_7dof"));
   EXPECT_EQ(test::slurp(work / "out" / "trajectory.csv"), r.csv);
   v1::RunSummary s;
   std::string err;
