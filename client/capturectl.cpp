@@ -107,14 +107,15 @@ int fail(const grpc::Status& st) {
 
 /// Reads a scenario file; robot.urdf_file is inlined (the scenario's folder,
 /// then the robot library: $CAPTURE_ROBOTS or the shipped robots/), since the
-/// server takes URDF text only.
+/// server takes URDF text only. --robots: the library (empty: the default).
+std::string g_robots;
 bool load_scenario(const std::string& file, v1::Scenario& sc) {
   std::string err;
   if (!io::load_scenario_file(file, sc, err)) {
     std::cerr << "capturectl: " << io::escape_control(err) << "\n";
     return false;
   }
-  if (io::FieldError fe; !io::resolve_urdf_file(sc, std::filesystem::path(file).parent_path().string(), io::robots_dir(), fe)) {
+  if (io::FieldError fe; !io::resolve_urdf_file(sc, std::filesystem::path(file).parent_path().string(), io::robots_dir(g_robots), fe)) {
     std::cerr << "capturectl: " << file << ": " << io::escape_control(fe.to_string()) << "\n";
     return false;
   }
@@ -469,6 +470,9 @@ int main(int argc, char** argv) {
   submit->add_flag("--grpc", use_grpc, "with --watch: use the WatchRun stream instead of DDS");
   auto* validate = app.add_subcommand("validate", "ask the server to validate a scenario file");
   validate->add_option("file", file)->required();
+  for (auto* sub : {submit, validate})
+    sub->add_option("--robots", g_robots, "robot library searched for robot.urdf_file after the scenario's folder "
+                                          "(default: $CAPTURE_ROBOTS, else the shipped robots/)");
   auto* status = app.add_subcommand("status", "state and progress of a run");
   status->add_option("id", id)->required();
   auto* list = app.add_subcommand("list", "runs, newest first");
