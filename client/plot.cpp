@@ -68,6 +68,10 @@ bool load_run(const std::string& dir, RunFiles& out, std::string& error) {
     error = sj + ": " + error;
     return false;
   }
+  if (out.summary.trajectory_format() == "spatial/1") {  // issue 14: the paper's figures are planar
+    error = dir + ": a spatial run (trajectory_format spatial/1); capture-sim plot draws planar runs only";
+    return false;
+  }
   const std::string scj = (fs::path(dir) / "scenario.json").string();
   io::FieldError fe;
   if (!io::read_file(scj, text, error)) return false;
