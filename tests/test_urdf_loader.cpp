@@ -98,7 +98,9 @@ TEST(UrdfLoader, PaperPlanarEqualsReferenceRobot) {
     EXPECT_EQ(m.limits[i].upper, spatial::kInf);
     EXPECT_EQ(m.limits[i].velocity, spatial::kInf);
     EXPECT_TRUE(m.X_tree[i].R.isIdentity(0.0));
-    if (i > 1) EXPECT_EQ(m.X_tree[i].p, Vector3d(ref.links[i - 2].length, 0, 0));
+    if (i > 1) {
+      EXPECT_EQ(m.X_tree[i].p, Vector3d(ref.links[i - 2].length, 0, 0));
+    }
   }
   // The end-effector: the last link's length along its x axis.
   const int ee = m.find_frame("end_effector");
@@ -262,7 +264,10 @@ TEST(UrdfLoader, RandomTreesLoadWithTheRequestedJointCount) {
     const SpatialModel m = loaded(text);
     EXPECT_EQ(m.n, n) << "seed " << seed;
     for (int i = 1; i <= m.n; ++i) EXPECT_LT(m.parent[i], i);
-    for (const auto& b : m.inertia) EXPECT_GT(b.mass, 0.0);
+    for (const auto& b : m.inertia) {
+      EXPECT_GT(b.mass, 0.0);
+      EXPECT_EQ(b.I_com, Matrix3d(b.I_com.transpose()));  // exactly symmetric (rotated inertias merged)
+    }
   }
 }
 
@@ -367,13 +372,23 @@ TEST(UrdfLoader, RejectsLoopsAndSeveralRoots) {
                                        joint("jr", "revolute", "b", "r") + joint("close_l", "fixed", "l", "tip", "") +
                                        joint("close_r", "fixed", "r", "tip", ""))),
                         "link 'tip'", "several joints"));
-  // A loop disconnected from the root.
-  EXPECT_TRUE(has_error(rejected(robot(link("b") + link("p") + link("q") + joint("pq", "revolute", "p", "q") +
-                                       joint("qp", "revolute", "q", "p"))),
-                        "link 'p'", "not connected"));
-  // Every link a child (no root): urdfdom's message, explained.
+  // A loop disconnected from the root (checked before urdfdom, which would leak the cycle's links).
+  const std::vector<UrdfError> off = rejected(robot(link("b") + link("p") + link("q") + link("s") +
+                                                    joint("pq", "revolute", "p", "q") + joint("qs", "revolute", "q", "s") +
+                                                    joint("sp", "revolute", "s", "p")));
+  EXPECT_EQ(off.size(), 1u) << all(off);  // one error per loop
+  EXPECT_TRUE(has_error(off, "link 'p'", "closed loop") || has_error(off, "link 'q'", "closed loop") ||
+              has_error(off, "link 's'", "closed loop"))
+      << all(off);
+  // Every link a child (no root), and a joint from a link to itself.
   EXPECT_TRUE(has_error(rejected(robot(link("p") + link("q") + joint("pq", "revolute", "p", "q") + joint("qp", "revolute", "q", "p"))),
-                        "robot", "closed loop"));
+                        "link 'p'", "closed loop"));
+  EXPECT_TRUE(has_error(rejected(robot(link("b") + link("p") + joint("pp", "revolute", "p", "p"))), "link 'p'", "closed loop"));
+  // A chain and a branch are not loops.
+  EXPECT_EQ(loaded(robot(link("b") + link("c") + link("d") + link("e") + joint("bc", "revolute", "b", "c") +
+                         joint("cd", "revolute", "c", "d") + joint("be", "revolute", "b", "e")))
+                .n,
+            3);
   EXPECT_TRUE(has_error(rejected(robot(link("b") + link("c") + link("lonely"))), "robot", "one root link"));
 }
 
