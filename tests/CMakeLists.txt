@@ -97,3 +97,13 @@ capture_test(test_spatial_dynamics "unit" capture_core)
 capture_test(test_urdf_loader "unit" capture_urdf)
 # Issue 14: the spatial dynamics against MuJoCo 2.2.2 loading the same URDF text.
 capture_test(test_spatial_mujoco "peer" capture_urdf mujoco::mujoco)
+
+# Issue 14: spatial open-loop runs end to end and the validation of URDF scenarios.
+capture_test(test_spatial_run "integration" capture_scenario)
+target_compile_definitions(test_spatial_run PRIVATE CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>")
+add_dependencies(test_spatial_run capture-sim)
+if(CAPTURE_BUILD_SERVICE)
+  capture_test(test_spatial_service "integration" capture_server_lib)
+  target_compile_definitions(test_spatial_service PRIVATE CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>")
+  add_dependencies(test_spatial_service capture-server)
+endif()
