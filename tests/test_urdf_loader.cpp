@@ -392,6 +392,19 @@ TEST(UrdfLoader, RejectsLoopsAndSeveralRoots) {
   EXPECT_TRUE(has_error(rejected(robot(link("b") + link("c") + link("lonely"))), "robot", "one root link"));
 }
 
+// One fault, one error: a link whose <inertial> is rejected (negative mass, a
+// broken inertia) is not reported a second time as a massless moving body.
+TEST(UrdfLoader, OneErrorPerBadInertial) {
+  const std::vector<UrdfError> e = rejected(robot(
+      link("b") +
+      link("neg", "<inertial><mass value=\"-2\"/><inertia ixx=\"1\" ixy=\"0\" ixz=\"0\" iyy=\"1\" iyz=\"0\" izz=\"1\"/></inertial>") +
+      link("flat", "<inertial><mass value=\"2\"/><inertia ixx=\"1\" ixy=\"0\" ixz=\"0\" iyy=\"1\" iyz=\"0\" izz=\"5\"/></inertial>") +
+      joint("j1", "revolute", "b", "neg") + joint("j2", "revolute", "neg", "flat")));
+  ASSERT_EQ(e.size(), 2u) << all(e);
+  EXPECT_TRUE(has_error(e, "link 'neg'", "mass < 0")) << all(e);
+  EXPECT_TRUE(has_error(e, "link 'flat'", "triangle inequality")) << all(e);
+}
+
 TEST(UrdfLoader, RejectsMoreThanMaxJoints) {
   EXPECT_TRUE(has_error(rejected(test::random_tree_urdf(7, spatial::kMaxJoints + 1)), "robot", "more than the 64"));
   EXPECT_EQ(loaded(test::random_tree_urdf(7, spatial::kMaxJoints)).n, spatial::kMaxJoints);

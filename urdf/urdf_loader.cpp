@@ -511,6 +511,7 @@ bool load_urdf(const std::string& urdf_text, spatial::SpatialModel& out, std::ve
       Placement X;               // the joint frame (the link's frame at q = 0) in that body's frame
     };
     std::vector<std::vector<InertiaTerm>> terms(1);
+    std::vector<char> bad_inertial(1, 0);  // a link of the body has an <inertial> already reported
     std::map<const urdf::Link*, bool> seen;
     std::vector<Visit> stack{{root.get(), nullptr, 0, Placement{}}};
     out.parent.push_back(-1);
@@ -547,12 +548,15 @@ bool load_urdf(const std::string& urdf_text, spatial::SpatialModel& out, std::ve
         }
         out.limits.push_back(lim);
         terms.emplace_back();
+        bad_inertial.push_back(0);
         v.body = i;
         v.X = Placement{};
       }
       out.frames.push_back({v.link->name, v.body, v.X});
       InertiaTerm t;
-      if (link_term(*v.link, t, err) && t.mass > 0.0) {
+      const bool term_ok = link_term(*v.link, t, err);
+      if (!term_ok) bad_inertial[static_cast<std::size_t>(v.body)] = 1;
+      if (term_ok && t.mass > 0.0) {
         t.com = v.X.R * t.com + v.X.p;
         t.I_com = v.X.R * t.I_com * v.X.R.transpose();
         terms[v.body].push_back(t);
@@ -587,6 +591,9 @@ bool load_urdf(const std::string& urdf_text, spatial::SpatialModel& out, std::ve
     for (int i = 0; i <= out.n; ++i) {
       const std::string el = link_el(out.body_names[i]);
       const std::string what = i == 0 ? "the free base (root link)" : "a moving body";
+      // A body whose <inertial> was already reported is not judged again on
+      // what is left of it (one error per fault).
+      if (bad_inertial[static_cast<std::size_t>(i)]) continue;
       const BodyInertia b = combine(terms[i]);
       if (!(b.mass > 0.0)) {
         err.add(el, what + " needs mass > 0 (no <inertial> with mass > 0 on it nor on the links fixed to it)");
