@@ -1,7 +1,8 @@
 find_package(benchmark REQUIRED)
 find_package(mujoco REQUIRED)
 add_executable(bench_step bench_step.cpp)
-target_link_libraries(bench_step PRIVATE capture_core mujoco::mujoco benchmark::benchmark)
+target_link_libraries(bench_step PRIVATE capture_core capture_urdf mujoco::mujoco benchmark::benchmark)
+target_compile_definitions(bench_step PRIVATE CAPTURE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 if(CAPTURE_BUILD_SERVICE)
   add_executable(capture-load load_gen.cpp)

@@ -13,6 +13,8 @@
 #include "core/spatial/dynamics.h"
 #include "tests/spatial_tree_util.h"
 #include "tests/mujoco_util.h"
+#include "tests/mujoco_spatial_util.h"
+#include "urdf/urdf_loader.h"
 
 namespace {
 using namespace capture;
@@ -112,6 +114,57 @@ void BM_SpatialForwardDynamics(benchmark::State& state) {
   state.counters["n"] = static_cast<double>(o.n);
 }
 BENCHMARK(BM_SpatialForwardDynamics)->Arg(7)->Arg(20);
+
+/// A shipped robot, loaded by us and by MuJoCo from the same URDF text
+/// (robots/, tests/mujoco_spatial_util.h): our forward dynamics (kinematics,
+/// CRBA, RNEA, Cholesky) against mj_forward with contacts and limits off (the
+/// same work: kinematics, composite inertia, factorisation, bias, solve).
+std::string shipped_urdf(int which) {
+  static const char* kNames[] = {"servicer_7dof.urdf", "dual_arm_servicer.urdf"};
+  return capture::test::mjs_detail::read_file(std::string(CAPTURE_SOURCE_DIR) + "/robots/" + kNames[which]);
+}
+void BM_SpatialForwardDynamics_Shipped(benchmark::State& state) {
+  namespace sp = capture::spatial;
+  sp::SpatialModel m;
+  std::vector<capture::urdf_io::UrdfError> errors;
+  if (!capture::urdf_io::load_urdf(shipped_urdf(static_cast<int>(state.range(0))), m, errors)) {
+    state.SkipWithError("robot did not load");
+    return;
+  }
+  sp::SpatialWorkspace ws(m);
+  std::mt19937 rng(7);
+  const sp::test::State s = sp::test::random_state(m, rng);
+  const sp::VecV tau = sp::VecV::Constant(m.n, 0.5);
+  for (auto _ : state) {
+    sp::forward_dynamics(m, s.q, s.v, tau, ws);
+    benchmark::DoNotOptimize(ws.vdot.data());
+  }
+  state.SetItemsProcessed(state.iterations());
+  state.counters["n"] = static_cast<double>(m.n);
+}
+void BM_MujocoForward_Shipped(benchmark::State& state) {
+  mjModel* mm = capture::test::load_mujoco_free_base(shipped_urdf(static_cast<int>(state.range(0))));
+  if (mm == nullptr) {
+    state.SkipWithError("MuJoCo did not load the robot");
+    return;
+  }
+  mjData* d = mj_makeData(mm);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-0.5, 0.5);
+  for (int i = 7; i < mm->nq; ++i) d->qpos[i] = u(rng);
+  for (int i = 0; i < mm->nv; ++i) d->qvel[i] = u(rng);
+  for (int i = 6; i < mm->nv; ++i) d->qfrc_applied[i] = 0.5;
+  for (auto _ : state) {
+    mj_forward(mm, d);
+    benchmark::DoNotOptimize(d->qacc);
+  }
+  state.SetItemsProcessed(state.iterations());
+  state.counters["n"] = static_cast<double>(mm->nv - 6);
+  mj_deleteData(d);
+  mj_deleteModel(mm);
+}
+BENCHMARK(BM_SpatialForwardDynamics_Shipped)->Arg(0)->Arg(1);
+BENCHMARK(BM_MujocoForward_Shipped)->Arg(0)->Arg(1);
 
 BENCHMARK(BM_CaptureStep_FreeShape_LSE);
 BENCHMARK(BM_CaptureStep_Parametric_LSE);
