@@ -175,8 +175,17 @@ std::size_t utf8_length(std::string_view s, std::size_t i, std::uint32_t& cp) {
   return n;
 }
 
-
 }  // namespace
+
+std::size_t invalid_utf8_at(std::string_view s) {
+  std::uint32_t cp = 0;
+  for (std::size_t i = 0; i < s.size();) {
+    const std::size_t n = utf8_length(s, i, cp);
+    if (n == 0) return i;
+    i += n;
+  }
+  return std::string_view::npos;
+}
 
 std::string escape_control(std::string_view s, bool json) {
   std::string o;

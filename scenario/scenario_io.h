@@ -89,6 +89,10 @@ bool load_scenario_file(const std::string& path, v1::Scenario& out, std::string&
 /// \u00NN, U+FFFD for bytes that are not UTF-8).
 std::string escape_control(std::string_view s, bool json = false);
 
+/// The offset of the first byte of `s` that does not start a well-formed UTF-8
+/// sequence (overlong forms, surrogates and code points past U+10FFFF count as
+/// malformed), or std::string_view::npos when all of `s` is UTF-8.
+std::size_t invalid_utf8_at(std::string_view s);
 /// Reads a file; false with the OS error in `error`.
 bool read_file(const std::string& path, std::string& out, std::string& error);
 

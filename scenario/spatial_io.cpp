@@ -66,6 +66,14 @@ int try_root(const fs::path& root, const fs::path& rel, std::string& text, std::
     why = "'" + candidate.string() + "' is over the limit of 1 MiB";
     return 2;
   }
+  // robot.urdf is a protobuf string: UTF-8 only (XML's own default). Another
+  // encoding would be rewritten on the way into scenario.json or refused by
+  // the server's parser, so the recorded scenario would not be what ran.
+  if (const std::size_t at = invalid_utf8_at(text); at != std::string_view::npos) {
+    why = "'" + candidate.string() + "' is not UTF-8 text (byte " + std::to_string(at) +
+          " starts no UTF-8 sequence; save the file as UTF-8)";
+    return 2;
+  }
   return 0;
 }
 

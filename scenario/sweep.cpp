@@ -47,6 +47,16 @@ bool set_field(v1::Scenario& sc, const std::string& path, double value, std::str
       error = path + ": '" + m[1].str() + (indexed ? "' is not a list" : "' is a list: give an index, e.g. [0]");
       return false;
     }
+    // A member of a oneof that holds another member (robot.base.mass on a URDF
+    // robot): setting it would switch the oneof and drop what the base holds.
+    if (const pb::OneofDescriptor* o = f->containing_oneof()) {
+      const pb::FieldDescriptor* held = r->GetOneofFieldDescriptor(*msg, o);
+      if (held != nullptr && held != f) {
+        error = path + ": '" + m[1].str() + "' is not set in the base scenario, whose '" + o->name() + "' is '" +
+                held->name() + "' (a sweep changes values, not the kind of robot)";
+        return false;
+      }
+    }
     const int idx = indexed ? std::stoi(m[3].str()) : 0;
     if (indexed && idx >= r->FieldSize(*msg, f)) {
       error = path + ": index " + std::to_string(idx) + " is out of range (" + std::to_string(r->FieldSize(*msg, f)) +

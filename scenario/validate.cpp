@@ -80,6 +80,8 @@ void validate_spatial(const v1::Scenario& s, Checker& c, int& n, bool& model_ok)
   } else if (robot.urdf().size() > urdf_io::kMaxUrdfBytes) {
     c.add("robot.urdf", "URDF text of " + std::to_string(robot.urdf().size()) + " bytes exceeds the limit of " +
                             std::to_string(urdf_io::kMaxUrdfBytes) + " (1 MiB)");
+  } else if (const std::size_t at = invalid_utf8_at(robot.urdf()); at != std::string_view::npos) {
+    c.add("robot.urdf", "not UTF-8 text (byte " + std::to_string(at) + " starts no UTF-8 sequence)");
   } else {
     std::vector<urdf_io::UrdfError> errors;
     model_ok = urdf_io::load_urdf(robot.urdf(), model, errors);

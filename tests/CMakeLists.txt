@@ -107,3 +107,5 @@ if(CAPTURE_BUILD_SERVICE)
   target_compile_definitions(test_spatial_service PRIVATE CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>")
   add_dependencies(test_spatial_service capture-server)
 endif()
+# Issue 14 review: URDF text encoding, sweeps over oneof robots.
+capture_test(test_spatial_inputs "unit" capture_scenario)

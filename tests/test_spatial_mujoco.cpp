@@ -27,10 +27,7 @@
 #include "tests/mujoco_spatial_util.h"
 #include "urdf/urdf_loader.h"
 
-#if __has_include("tests/spatial_random.h")
 #include "tests/spatial_random.h"
-#define CAPTURE_HAVE_RANDOM_TREE 1
-#endif
 
 namespace capture {
 namespace {
@@ -464,10 +461,8 @@ TEST(SpatialMujoco, InlineRobotAgrees) {
 TEST(SpatialMujoco, RawImportPrecisionOfMujocoInertias) {
   std::vector<std::pair<std::string, std::string>> robots{{"inline", kInlineRobot}};
   for (const auto& path : shipped_robots()) robots.emplace_back(path.filename().string(), read_text(path));
-#ifdef CAPTURE_HAVE_RANDOM_TREE
   for (std::uint32_t seed = 1; seed <= 10; ++seed)
     robots.emplace_back("random tree seed " + std::to_string(seed), test::random_tree_urdf(seed, 2 * seed, 1000.0));
-#endif
   for (const auto& [name, text] : robots) {
     Peer p(text, /*principal_axes=*/false);
     compare_inertias(p, name + " (raw)", 1e-5);
@@ -534,7 +529,6 @@ TEST(SpatialMujoco, CoordinateMapHasNoTdotTerm) {
   }
 }
 
-#ifdef CAPTURE_HAVE_RANDOM_TREE
 /// `seeds` random trees with n moving joints each (n = n_of(seed)), each
 /// compared at 8 random states.
 void random_trees_agree(int first_seed, int last_seed, int (*n_of)(int)) {
@@ -564,7 +558,6 @@ TEST(SpatialMujoco, RandomTreesAgree) {
 TEST(SpatialMujoco, LargestRandomTreesAgree) {
   random_trees_agree(31, 34, [](int seed) { return seed % 2 ? 40 : spatial::kMaxJoints; });
 }
-#endif
 
 }  // namespace
 }  // namespace capture

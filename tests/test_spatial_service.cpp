@@ -6,6 +6,9 @@
 // untouched.
 #include <gtest/gtest.h>
 
+#include <chrono>
+#include <thread>
+
 #include "scenario/scenario_io.h"
 #include "tests/server_process.h"
 
@@ -48,6 +51,12 @@ TEST(SpatialService, ValidateAndSubmitUrdfScenarios) {
   test::ServerProcess srv(test::temp_dir("spatial_service"), -1);
   ASSERT_TRUE(srv.start());
   const v1::Scenario good = scenario_file("open_loop_servicer_7dof.json");
+  // A planar run accepted first: none of the rejections below may lose it.
+  v1::Scenario planar = scenario_file("paper_t1_45deg_parametric_lse.json");
+  planar.mutable_sim()->set_duration(0.2);
+  v1::Run accepted;
+  ASSERT_TRUE(submit(srv, planar, accepted).ok());
+  EXPECT_EQ(accepted.scenario_name(), planar.name());
   v1::ValidateScenarioResponse resp;
   ASSERT_TRUE(validate(srv, good, resp).ok());
   EXPECT_TRUE(resp.valid()) << resp.DebugString();
@@ -97,15 +106,25 @@ TEST(SpatialService, ValidateAndSubmitUrdfScenarios) {
   st = submit(srv, good, run);
   EXPECT_EQ(st.error_code(), C::FAILED_PRECONDITION);
   EXPECT_NE(st.error_message().find("issue 17"), std::string::npos) << st.error_message();
+
+  // Only the planar run is stored, and it still completes; planar runs as before.
   v1::ListRunsRequest lr;
   v1::ListRunsResponse runs;
   auto ctx = test::deadline_ctx();
   ASSERT_TRUE(srv.stub().ListRuns(ctx.get(), lr, &runs).ok());
-  EXPECT_EQ(runs.runs_size(), 0);
-
-  // Planar runs as before.
-  v1::Scenario planar = scenario_file("paper_t1_45deg_parametric_lse.json");
-  planar.mutable_sim()->set_duration(0.2);
+  ASSERT_EQ(runs.runs_size(), 1);
+  EXPECT_EQ(runs.runs(0).name(), accepted.name());
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  v1::Run done;
+  do {
+    v1::GetRunRequest gr;
+    gr.set_name(accepted.name());
+    auto c = test::deadline_ctx();
+    ASSERT_TRUE(srv.stub().GetRun(c.get(), gr, &done).ok());
+    if (done.state() == v1::Run::DONE || done.state() == v1::Run::FAILED || done.state() == v1::Run::CANCELLED) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  } while (std::chrono::steady_clock::now() < until);
+  EXPECT_EQ(done.state(), v1::Run::DONE) << done.DebugString();
   ASSERT_TRUE(submit(srv, planar, run).ok());
   EXPECT_EQ(run.scenario_name(), planar.name());
 }

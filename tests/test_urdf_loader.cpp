@@ -494,20 +494,27 @@ TEST(UrdfLoader, DeepNestingIsRefusedWithoutRecursion) {
   EXPECT_TRUE(has_error(rejected("<robot name=\"t\"><link name=\"b\"></robot></link>"), "robot", "does not close"));
 }
 
-TEST(UrdfLoader, LongFixedChainIsIterative) {
-  // 6000 links welded in a chain (about 0.9 MB): no recursion in the walk or the merge.
-  std::string body = link("l0");
-  for (int k = 1; k < 6000; ++k) {
-    body += "<link name=\"l" + std::to_string(k) + "\"/><joint name=\"f" + std::to_string(k) +
-            "\" type=\"fixed\"><parent link=\"l" + std::to_string(k - 1) + "\"/><child link=\"l" + std::to_string(k) +
-            "\"/><origin xyz=\"0 0 0.001\"/></joint>";
-  }
-  const std::string text = robot(body);
-  ASSERT_LT(text.size(), urdf_io::kMaxUrdfBytes);
-  const SpatialModel m = loaded(text);
+TEST(UrdfLoader, LongFixedChainIsBoundedAndIterative) {
+  // A chain of welded links: accepted up to kMaxUrdfJoints joints (no
+  // recursion in our walk or merge; urdfdom's own recursion is bounded by
+  // the cap), refused beyond it before urdfdom sees it.
+  auto chain = [](std::size_t joints) {
+    std::string body = link("l0");
+    for (std::size_t k = 1; k <= joints; ++k) {
+      body += "<link name=\"l" + std::to_string(k) + "\"/><joint name=\"f" + std::to_string(k) +
+              "\" type=\"fixed\"><parent link=\"l" + std::to_string(k - 1) + "\"/><child link=\"l" + std::to_string(k) +
+              "\"/><origin xyz=\"0 0 0.001\"/></joint>";
+    }
+    return robot(body);
+  };
+  const SpatialModel m = loaded(chain(urdf_io::kMaxUrdfJoints));
   EXPECT_EQ(m.n, 0);
-  EXPECT_EQ(m.frames.size(), 6000u);
-  EXPECT_NEAR(m.frames[m.find_frame("l5999")].X_body.p.z(), 5.999, 1e-9);
+  EXPECT_EQ(m.frames.size(), urdf_io::kMaxUrdfJoints + 1);
+  const std::string last = "l" + std::to_string(urdf_io::kMaxUrdfJoints);
+  EXPECT_NEAR(m.frames[m.find_frame(last)].X_body.p.z(), 0.001 * urdf_io::kMaxUrdfJoints, 1e-9);
+  const std::string text = chain(6000);  // about 0.9 MB, under the byte limit
+  ASSERT_LT(text.size(), urdf_io::kMaxUrdfBytes);
+  EXPECT_TRUE(has_error(rejected(text), "robot", "6000 joints (fixed ones included), more than the 1024"));
 }
 
 }  // namespace

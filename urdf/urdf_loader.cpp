@@ -477,6 +477,14 @@ bool load_urdf(const std::string& urdf_text, spatial::SpatialModel& out, std::ve
     const std::vector<DocJoint> doc_joints = document_joints(urdf_text);
     std::map<std::string, int> doc_order;
     for (std::size_t k = 0; k < doc_joints.size(); ++k) doc_order.emplace(doc_joints[k].name, static_cast<int>(k));
+    // urdfdom builds its tree recursively, one level per link of the longest
+    // chain: the joint count (fixed ones included) bounds that depth, so
+    // its stack use, on any thread.
+    if (doc_joints.size() > kMaxUrdfJoints) {
+      err.add("robot", std::to_string(doc_joints.size()) + " joints (fixed ones included), more than the " +
+                           std::to_string(kMaxUrdfJoints) + " accepted");
+      return false;
+    }
     check_tree_shape(doc_joints, err);
     if (err.any()) return false;
     urdf::ModelInterfaceSharedPtr model;

@@ -12,6 +12,10 @@ namespace capture::urdf_io {
 
 /// [bytes] URDF text larger than this is rejected before parsing.
 inline constexpr std::size_t kMaxUrdfBytes = 1024 * 1024;
+/// Joints of a document, fixed ones included (at most spatial::kMaxJoints of
+/// them moving). urdfdom recurses once per link along a chain; this bounds its
+/// stack depth (a 1 MiB chain of ~10^4 fixed links needs ~15,600 frames).
+inline constexpr std::size_t kMaxUrdfJoints = 1024;
 
 struct UrdfError {
   std::string element;  ///< e.g. "link 'arm_3'", "joint 'wrist'", "robot"
