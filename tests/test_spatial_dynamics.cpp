@@ -149,8 +149,9 @@ TEST_P(SpatialDynamics, InverseDynamicsInvertsForwardDynamics) {
 }
 
 // (g) Body by body: the net wrench RNEA puts on each body (its joint wrench
-// minus its children's) equals the finite-difference rate of the body's
-// momentum along a path of the given acceleration; the generalized force
+// minus its children's, about the base origin p_b at this instant) equals the
+// finite-difference rate of the body's momentum (about the world origin,
+// moved to the fixed point p_b) along a path of the given acceleration; the generalized force
 // does the work: gen . v = dT/dt; and it equals H vdot + c.
 TEST_P(SpatialDynamics, NewtonEulerBodyByBody) {
   std::mt19937 rng(40 + GetParam());
@@ -167,8 +168,10 @@ TEST_P(SpatialDynamics, NewtonEulerBodyByBody) {
     const State sp = path(m, s, a, h), sm = path(m, s, a, -h);
     const auto Kp = test::classical_kinematics(m, sp.q, sp.v);
     const auto Km = test::classical_kinematics(m, sm.q, sm.v);
+    const Vector3d p_b = s.q.head<3>();
     for (int i = 0; i <= m.n; ++i) {
-      const Vector6d rate = (test::body_momentum(m, Kp[i], i) - test::body_momentum(m, Km[i], i)) / (2 * h);
+      Vector6d rate = (test::body_momentum(m, Kp[i], i) - test::body_momentum(m, Km[i], i)) / (2 * h);
+      rate.head<3>() -= p_b.cross(rate.tail<3>());
       EXPECT_LT((rate - net[i]).norm(), 1e-6 * (1 + rate.norm())) << "body " << i;
     }
     const double Tdot = (total_energy(m, sp) - total_energy(m, sm)) / (2 * h);
@@ -235,7 +238,7 @@ TEST_P(SpatialDynamics, BaseReactionIsTheBaseMomentumRate) {
     Vector6d f = Vector6d::Zero();
     for (int i = 1; i <= m.n; ++i)
       if (m.parent[i] == 0) f -= ws.f_body[i];
-    const Vector3d c_b = ws.X_world[0].R * m.inertia[0].com + ws.X_world[0].p;
+    const Vector3d c_b = ws.X_world[0].R * m.inertia[0].com;  // from p_b, about which f_body's moments are
     EXPECT_LT((f.tail<3>() - w.force).norm(), 1e-9 * scale);
     EXPECT_LT((f.head<3>() - c_b.cross(f.tail<3>()) - w.moment).norm(), 1e-9 * scale);
   }
@@ -283,6 +286,69 @@ TEST_P(SpatialDynamics, FramePointKinematics) {
     }
     EXPECT_EQ(m.find_frame("link1_tip"), 3);
     EXPECT_EQ(m.find_frame("nope"), -1);
+  }
+}
+
+// Free-floating dynamics do not depend on where the robot is: translating the
+// base by an orbit-sized d changes no inertia, bias, acceleration, joint
+// force, reaction, energy, linear momentum or frame velocity/acceleration
+// beyond round-off of the quantities themselves (the algebra works about the
+// base origin); positions shift by d and the angular momentum about the world
+// origin by d x P.
+TEST_P(SpatialDynamics, TranslationInvariance) {
+  std::mt19937 rng(80 + GetParam());
+  const Vector3d d(7e6, -3e6, 2e6);  // [m]
+  auto rel = [](const auto& a, const auto& b) { return (a - b).norm() / (1e-300 + b.norm()); };
+  for (int trial = 0; trial < 5; ++trial) {
+    const SpatialModel m = test::random_tree(opts(GetParam()), rng);
+    SpatialWorkspace w0(m), w1(m);
+    const State s0 = test::random_state(m, rng);
+    State s1 = s0;
+    s1.q.head<3>() += d;
+    const VecV tau = random_vec(m.n, rng, 3.0);
+    const VecV a = random_vec(m.nv(), rng, 2.0);
+    const double tol = 1e-12;
+    forward_dynamics(m, s0.q, s0.v, tau, w0);
+    forward_dynamics(m, s1.q, s1.v, tau, w1);
+    EXPECT_LT(rel(w1.H, w0.H), tol);
+    EXPECT_LT(rel(w1.c, w0.c), tol);
+    EXPECT_LT(rel(w1.vdot, w0.vdot), 1e-11);  // through the Cholesky solve (cond(H))
+    const VecV vd = w0.vdot;
+    const Wrench r0 = base_reaction(m, s0.q, s0.v, vd), r1 = base_reaction(m, s1.q, s1.v, vd);
+    EXPECT_LT(rel(r1.force, r0.force), tol);
+    EXPECT_LT(rel(r1.moment, r0.moment), tol);
+    const VecV qdd = vd.tail(m.n);
+    inverse_dynamics_free_floating(m, s0.q, s0.v, qdd, w0);
+    inverse_dynamics_free_floating(m, s1.q, s1.v, qdd, w1);
+    EXPECT_LT(rel(w1.tau, w0.tau), tol);
+    EXPECT_LT(rel(w1.vdot, w0.vdot), tol);
+    VecV g0(m.nv()), g1(m.nv());
+    rnea(m, s0.q, s0.v, a, w0, g0);
+    rnea(m, s1.q, s1.v, a, w1, g1);
+    EXPECT_LT(rel(g1, g0), tol);
+    const double T0 = kinetic_energy(m, s0.q, s0.v, w0), T1 = kinetic_energy(m, s1.q, s1.v, w1);
+    EXPECT_LT(std::abs(T1 - T0), tol * T0);
+    const Momentum M0 = momentum(m, s0.q, s0.v, w0), M1 = momentum(m, s1.q, s1.v, w1);
+    EXPECT_LT(rel(M1.linear, M0.linear), tol);
+    const Vector3d dL = M1.angular - M0.angular - d.cross(M0.linear);
+    EXPECT_LT(dL.norm(), tol * d.norm() * M0.linear.norm());
+    // world positions shift by d, to the spacing of doubles at |d| (~1e-9 m here)
+    const double ulp_d = 4e-16 * d.norm();
+    EXPECT_LT((system_com(m, s1.q, w1) - d - system_com(m, s0.q, w0)).norm(), ulp_d);
+    const Vector3d off(0.1, -0.2, 0.3);
+    for (int f = 0; f < static_cast<int>(m.frames.size()); ++f) {
+      const PointState P0 = frame_point_acceleration(m, s0.q, s0.v, a, w0, f, off);
+      const PointState P1 = frame_point_acceleration(m, s1.q, s1.v, a, w1, f, off);
+      EXPECT_LT((P1.position - d - P0.position).norm(), ulp_d);
+      EXPECT_LT(rel(P1.velocity, P0.velocity), tol);
+      EXPECT_LT(rel(P1.acceleration, P0.acceleration), tol);
+      forward_kinematics(m, s0.q, w0);
+      forward_kinematics(m, s1.q, w1);
+      Mat6V J0, J1;
+      frame_jacobian(m, w0, f, off, J0);
+      frame_jacobian(m, w1, f, off, J1);
+      EXPECT_LT(rel(J1, J0), tol);
+    }
   }
 }
 

@@ -1,6 +1,12 @@
-// Spatial free-floating dynamics in world-frame Plücker coordinates: every
-// motion vector is [omega; v_O] with v_O the velocity of the body point at
-// the world origin, every force vector [moment about the world origin; force].
+// Spatial free-floating dynamics in world-axis Plücker coordinates about the
+// current base origin p_b (a fixed point of space that coincides with the base
+// frame's origin at the instant of evaluation): every motion vector is
+// [omega; v_B] with v_B the velocity of the body point at p_b, every force
+// vector [moment about p_b; force]. Positions inside the algebra are measured
+// from p_b (p - p_b), so nothing depends on where the robot is in the world
+// (no m c c^T terms of size |p_b|^2 cancelling); only the outputs that are
+// world positions (X_world, frame_point positions, system_com) and the angular
+// momentum about the world origin add p_b back.
 // In world coordinates the joint motion axes S_i move with the bodies, so
 // d/dt S_i = v_i x S_i, and no coordinate transforms are needed between
 // bodies: CRBA sums the inertias, RNEA the wrenches, directly.
@@ -34,8 +40,8 @@ Vector6d cross_force(const Vector6d& v, const Vector6d& f) {
   return r;
 }
 
-/// Spatial inertia about the world origin of mass m [kg] with its CoM at c
-/// [m] world and rotational inertia Ic [kg m^2] about the CoM, world axes.
+/// Spatial inertia about the base origin p_b of mass m [kg] with its CoM at c
+/// [m] from p_b and rotational inertia Ic [kg m^2] about the CoM, world axes.
 Matrix6d spatial_inertia(double m, const Vector3d& c, const Matrix3d& Ic) {
   const Matrix3d C = skew(c);
   Matrix6d I;
@@ -63,34 +69,36 @@ void position_pass(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws) {
   Placement& X0 = ws.X_world[0];
   X0.R = base_quat(q).toRotationMatrix();
   X0.p = q.head<3>();
+  ws.p_rel[0].setZero();
+  // About p_b the base origin's velocity is v_B itself: [omega; v_origin].
   ws.S_base.setZero();
-  ws.S_base.block<3, 3>(3, 0).setIdentity();  // v_origin moves the origin point
+  ws.S_base.block<3, 3>(3, 0).setIdentity();  // v_origin
   ws.S_base.block<3, 3>(0, 3).setIdentity();  // omega
-  ws.S_base.block<3, 3>(3, 3) = skew(X0.p);   // v_O = v_origin + p_b x omega
   for (int i = 0; i <= m.n; ++i) {
     if (i > 0) {
-      const Placement& P = ws.X_world[m.parent[i]];
+      const int pa = m.parent[i];
+      const Matrix3d& R_parent = ws.X_world[pa].R;
       const Placement& T = m.X_tree[i];
       const Placement J = joint_motion(m, i, q[7 + i - 1]);
-      // world <- parent <- joint frame <- child
-      const Matrix3d R_joint = P.R * T.R;
-      const Vector3d p_joint = P.R * T.p + P.p;
+      // world <- parent <- joint frame <- child, positions from p_b
+      const Matrix3d R_joint = R_parent * T.R;
       Placement& X = ws.X_world[i];
       X.R = R_joint * J.R;
-      X.p = R_joint * J.p + p_joint;
+      ws.p_rel[i] = R_joint * J.p + R_parent * T.p + ws.p_rel[pa];
+      X.p = ws.p_rel[i] + X0.p;
       const Vector3d a = X.R * m.axis[i];  // the axis is fixed in both the joint and the child frame
       Vector6d& S = ws.S[i];
       if (m.joint_type[i] == JointType::kRevolute) {
         S.head<3>() = a;
-        S.tail<3>() = X.p.cross(a);  // rotation about the line through X.p
+        S.tail<3>() = ws.p_rel[i].cross(a);  // rotation about the line through the child origin
       } else {
         S.head<3>().setZero();
         S.tail<3>() = a;
       }
     }
     const BodyInertia& B = m.inertia[i];
-    const Placement& X = ws.X_world[i];
-    ws.I_world[i] = spatial_inertia(B.mass, X.R * B.com + X.p, X.R * B.I_com * X.R.transpose());
+    const Matrix3d& R = ws.X_world[i].R;
+    ws.I_world[i] = spatial_inertia(B.mass, R * B.com + ws.p_rel[i], R * B.I_com * R.transpose());
   }
 }
 
@@ -103,7 +111,8 @@ void velocity_pass(const SpatialModel& m, const VecV& v, SpatialWorkspace& ws) {
 /// Accelerations and wrenches for vdot (or vdot = 0 when null) into gen.
 /// Requires the position and velocity passes.
 void newton_euler(const SpatialModel& m, const VecV& v, const VecV* vdot, SpatialWorkspace& ws, VecV& gen) {
-  // d/dt (S_base v_b) = S_base vdot_b + [0; v_origin x omega] (p_b moves at v_origin).
+  // About the fixed point B = p_b(t0): v_B = v_origin + (p_b - B) x omega, so
+  // d/dt at t0 = vdot_origin + v_origin x omega (p_b moves at v_origin).
   const Vector3d v_origin = v.head<3>();
   const Vector3d omega = v.segment<3>(3);
   Vector6d& a0 = ws.a_body[0];
@@ -151,6 +160,7 @@ void crba(const SpatialModel& m, SpatialWorkspace& ws) {
 
 SpatialWorkspace::SpatialWorkspace(const SpatialModel& m)
     : X_world(m.n + 1),
+      p_rel(m.n + 1, Vector3d::Zero()),
       v_body(m.n + 1, Vector6d::Zero()),
       H(MatV::Zero(m.nv(), m.nv())),
       c(VecV::Zero(m.nv())),
@@ -221,8 +231,10 @@ Momentum momentum(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWo
   Vector6d h = Vector6d::Zero();
   for (int i = 0; i <= m.n; ++i) h += ws.I_world[i] * ws.v_body[i];
   Momentum M;
-  M.angular = h.head<3>();
   M.linear = h.tail<3>();
+  // h.head is about p_b; about the world origin add p_b x P (the one term in
+  // which a large p_b legitimately enters).
+  M.angular = h.head<3>() + ws.X_world[0].p.cross(M.linear);
   return M;
 }
 
@@ -239,10 +251,10 @@ Vector3d system_com(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws) 
   double M = 0.0;
   for (int i = 0; i <= m.n; ++i) {
     const BodyInertia& B = m.inertia[i];
-    s += B.mass * (ws.X_world[i].R * B.com + ws.X_world[i].p);
+    s += B.mass * (ws.X_world[i].R * B.com + ws.p_rel[i]);  // from p_b
     M += B.mass;
   }
-  return M > 0.0 ? Vector3d(s / M) : Vector3d(ws.X_world[0].p);
+  return M > 0.0 ? Vector3d(s / M + ws.X_world[0].p) : Vector3d(ws.X_world[0].p);
 }
 
 Wrench base_reaction(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& vdot) {
@@ -259,22 +271,28 @@ Wrench base_reaction(const SpatialModel& m, const VecQ& q, const VecV& v, const 
   return w;
 }
 
-PointState frame_point(const SpatialModel& m, const SpatialWorkspace& ws, int frame, const Vector3d& offset_frame) {
+namespace {
+/// [m] the frame point from the base origin p_b, world axes.
+Vector3d point_from_base(const SpatialModel& m, const SpatialWorkspace& ws, int frame, const Vector3d& offset_frame) {
   const Frame& F = m.frames[frame];
-  const Placement& X = ws.X_world[F.body];
-  const Vector6d& V = ws.v_body[F.body];
+  return ws.X_world[F.body].R * (F.X_body.R * offset_frame + F.X_body.p) + ws.p_rel[F.body];
+}
+}  // namespace
+
+PointState frame_point(const SpatialModel& m, const SpatialWorkspace& ws, int frame, const Vector3d& offset_frame) {
+  const Vector6d& V = ws.v_body[m.frames[frame].body];
+  const Vector3d r = point_from_base(m, ws, frame, offset_frame);
   PointState s;
-  s.position = X.R * (F.X_body.R * offset_frame + F.X_body.p) + X.p;
-  s.velocity = V.tail<3>() + V.head<3>().cross(s.position);
+  s.position = r + ws.X_world[0].p;
+  s.velocity = V.tail<3>() + V.head<3>().cross(r);
   return s;
 }
 
 void frame_jacobian(const SpatialModel& m, const SpatialWorkspace& ws, int frame, const Vector3d& offset_frame,
                     Mat6V& J) {
   const Frame& F = m.frames[frame];
-  const Placement& X = ws.X_world[F.body];
-  const Vector3d x = X.R * (F.X_body.R * offset_frame + F.X_body.p) + X.p;
-  // a spatial column [s_w; s_O] moves the point at x with s_O + s_w x x
+  const Vector3d x = point_from_base(m, ws, frame, offset_frame);
+  // a spatial column [s_w; s_B] moves the point at p_b + x with s_B + s_w x x
   auto point_column = [&](const Vector6d& s) {
     Vector6d c;
     c.head<3>() = s.head<3>();
@@ -291,10 +309,11 @@ PointState frame_point_acceleration(const SpatialModel& m, const VecQ& q, const 
   forward_kinematics(m, q, v, ws);
   newton_euler(m, v, &vdot, ws, ws.rhs);
   PointState s = frame_point(m, ws, frame, offset_frame);
+  const Vector3d r = point_from_base(m, ws, frame, offset_frame);
   const Vector6d& A = ws.a_body[m.frames[frame].body];
   const Vector3d omega = ws.v_body[m.frames[frame].body].head<3>();
   // classical = spatial (at the point) + omega x velocity of the point
-  s.acceleration = A.tail<3>() + A.head<3>().cross(s.position) + omega.cross(s.velocity);
+  s.acceleration = A.tail<3>() + A.head<3>().cross(r) + omega.cross(s.velocity);
   return s;
 }
 

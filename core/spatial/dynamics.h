@@ -19,9 +19,15 @@ namespace capture::spatial {
 struct SpatialWorkspace {
   explicit SpatialWorkspace(const SpatialModel& m);
   // forward_kinematics: body frames in the world.
-  std::vector<Placement> X_world;   ///< body i frame -> world (size n + 1)
-  // velocities (after forward_kinematics with v): spatial velocity per body, world frame.
-  std::vector<Vector6d> v_body;     ///< [omega; v at world origin] (Plücker, world)
+  std::vector<Placement> X_world;   ///< body i frame -> world (size n + 1), absolute world positions
+  /// [m] body i frame origin from the base origin p_b = X_world[0].p, world
+  /// axes (X_world[i].p - p_b, accumulated without forming the difference).
+  std::vector<Vector3d> p_rel;
+  // The spatial quantities below are Plücker coordinates with world axes about
+  // the base origin p_b at the instant of evaluation (a fixed point of space),
+  // never about the world origin: nothing in them depends on a translation.
+  // velocities (after forward_kinematics with v): spatial velocity per body.
+  std::vector<Vector6d> v_body;     ///< [omega; velocity of the body point at p_b]
   // results
   MatV H;                           ///< nv x nv joint-space inertia
   VecV c;                           ///< nv bias (Coriolis, centrifugal, gyroscopic)
@@ -32,10 +38,10 @@ struct SpatialWorkspace {
   std::vector<Vector6d> a_body, f_body, S;  ///< per body, world Plücker
   // a_body: spatial acceleration (world Plücker, as v_body) of the last rnea /
   // bias_forces pass; f_body: the wrench joint i transmits from the parent
-  // into body i (world, about the world origin; f_body[0]: into the base from
-  // outside, zero when the dynamics hold); S: joint i's motion axis, world.
-  std::vector<Matrix6d> I_world;    ///< body spatial inertia, world, about the world origin
-  Matrix6d S_base;                  ///< base columns: spatial base velocity = S_base v.head<6>()
+  // into body i ([moment about p_b; force], world axes; f_body[0]: into the
+  // base from outside, zero when the dynamics hold); S: joint i's motion axis.
+  std::vector<Matrix6d> I_world;    ///< body spatial inertia, world axes, about p_b
+  Matrix6d S_base;                  ///< base columns: spatial base velocity = S_base v.head<6>() ([0 I; I 0])
   Eigen::LLT<MatV> llt;
   VecV rhs;
 };
@@ -63,7 +69,7 @@ void inverse_dynamics_free_floating(const SpatialModel& m, const VecQ& q, const 
 
 struct Momentum {
   Vector3d linear = Vector3d::Zero();   ///< [kg m/s] world
-  Vector3d angular = Vector3d::Zero();  ///< [kg m^2/s] about the world origin, world
+  Vector3d angular = Vector3d::Zero();  ///< [kg m^2/s] about the world origin, world (about p_b + p_b x linear)
 };
 Momentum momentum(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWorkspace& ws);
 /// [J]
