@@ -113,7 +113,8 @@ TEST(NoAllocation, SpatialDynamicsAllocateNothing) {
     rnea(m, s.q, s.v, vd, ws, gen);
     const Wrench w = base_reaction(m, s.q, s.v, vd);
     const Momentum M = momentum(m, s.q, s.v, ws);
-    sink += w.force.x() + M.angular.y() + kinetic_energy(m, s.q, s.v, ws) + system_com(m, s.q, ws).z();
+    sink += w.force.x() + M.angular.y() + kinetic_energy(m, s.q, s.v, ws) + system_com(m, s.q, ws).z() +
+            momentum_about_com(m, s.q, s.v, ws).angular.x();
     forward_kinematics(m, s.q, s.v, ws);
     sink += frame_point(m, ws, ee, Vector3d(0.1, 0, 0)).velocity.x();
     frame_jacobian(m, ws, ee, Vector3d(0.1, 0, 0), J);

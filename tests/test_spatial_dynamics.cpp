@@ -332,6 +332,12 @@ TEST_P(SpatialDynamics, TranslationInvariance) {
     EXPECT_LT(rel(M1.linear, M0.linear), tol);
     const Vector3d dL = M1.angular - M0.angular - d.cross(M0.linear);
     EXPECT_LT(dL.norm(), tol * d.norm() * M0.linear.norm());
+    // about the system CoM: L_world - c x P (at the origin), and unchanged by d
+    const Momentum C0 = momentum_about_com(m, s0.q, s0.v, w0), C1 = momentum_about_com(m, s1.q, s1.v, w1);
+    const Vector3d c0 = system_com(m, s0.q, w0);
+    EXPECT_LT(rel(C0.angular, Vector3d(M0.angular - c0.cross(M0.linear))), tol);
+    EXPECT_EQ(C0.linear, M0.linear);
+    EXPECT_LT(rel(C1.angular, C0.angular), tol);
     // world positions shift by d, to the spacing of doubles at |d| (~1e-9 m here)
     const double ulp_d = 4e-16 * d.norm();
     EXPECT_LT((system_com(m, s1.q, w1) - d - system_com(m, s0.q, w0)).norm(), ulp_d);

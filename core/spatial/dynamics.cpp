@@ -226,15 +226,44 @@ void inverse_dynamics_free_floating(const SpatialModel& m, const VecQ& q, const 
   ws.tau = ws.H.bottomLeftCorner(n, 6) * ws.vdot.head<6>() + ws.H.bottomRightCorner(n, n) * qdd + ws.c.tail(n);
 }
 
-Momentum momentum(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWorkspace& ws) {
-  forward_kinematics(m, q, v, ws);
+namespace {
+/// [kg m/s, kg m^2/s] [angular about p_b; linear]. Requires the velocity pass.
+Vector6d momentum_about_base(const SpatialModel& m, const SpatialWorkspace& ws) {
   Vector6d h = Vector6d::Zero();
   for (int i = 0; i <= m.n; ++i) h += ws.I_world[i] * ws.v_body[i];
+  return h;
+}
+
+/// [m] system centre of mass from p_b, world axes. Requires the position pass.
+Vector3d com_from_base(const SpatialModel& m, const SpatialWorkspace& ws) {
+  Vector3d s = Vector3d::Zero();
+  double M = 0.0;
+  for (int i = 0; i <= m.n; ++i) {
+    const BodyInertia& B = m.inertia[i];
+    s += B.mass * (ws.X_world[i].R * B.com + ws.p_rel[i]);
+    M += B.mass;
+  }
+  return M > 0.0 ? Vector3d(s / M) : Vector3d::Zero();
+}
+}  // namespace
+
+Momentum momentum(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWorkspace& ws) {
+  forward_kinematics(m, q, v, ws);
+  const Vector6d h = momentum_about_base(m, ws);
   Momentum M;
   M.linear = h.tail<3>();
   // h.head is about p_b; about the world origin add p_b x P (the one term in
   // which a large p_b legitimately enters).
   M.angular = h.head<3>() + ws.X_world[0].p.cross(M.linear);
+  return M;
+}
+
+Momentum momentum_about_com(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWorkspace& ws) {
+  forward_kinematics(m, q, v, ws);
+  const Vector6d h = momentum_about_base(m, ws);
+  Momentum M;
+  M.linear = h.tail<3>();
+  M.angular = h.head<3>() - com_from_base(m, ws).cross(M.linear);
   return M;
 }
 
@@ -247,14 +276,7 @@ double kinetic_energy(const SpatialModel& m, const VecQ& q, const VecV& v, Spati
 
 Vector3d system_com(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws) {
   position_pass(m, q, ws);
-  Vector3d s = Vector3d::Zero();
-  double M = 0.0;
-  for (int i = 0; i <= m.n; ++i) {
-    const BodyInertia& B = m.inertia[i];
-    s += B.mass * (ws.X_world[i].R * B.com + ws.p_rel[i]);  // from p_b
-    M += B.mass;
-  }
-  return M > 0.0 ? Vector3d(s / M + ws.X_world[0].p) : Vector3d(ws.X_world[0].p);
+  return com_from_base(m, ws) + ws.X_world[0].p;
 }
 
 Wrench base_reaction(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& vdot) {

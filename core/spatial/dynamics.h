@@ -72,6 +72,11 @@ struct Momentum {
   Vector3d angular = Vector3d::Zero();  ///< [kg m^2/s] about the world origin, world (about p_b + p_b x linear)
 };
 Momentum momentum(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWorkspace& ws);
+/// The same linear momentum, angular momentum about the system centre of mass
+/// [kg m^2/s] (world axes): conserved in free flight like momentum().angular,
+/// but free of the p_b x P term, so its round-off does not grow with the
+/// distance from the world origin (the one to watch for drift in orbit).
+Momentum momentum_about_com(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWorkspace& ws);
 /// [J]
 double kinetic_energy(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWorkspace& ws);
 /// [m] centre of mass of the whole system, world.
