@@ -9,14 +9,6 @@ namespace {
 
 constexpr double kTwoPi = 6.283185307179586;
 
-/// Motion cross product [w; v] x [a; b] = [w x a; v x a + w x b] (Plücker, same frame).
-Vector6d crossm(const Vector6d& m, const Vector6d& x) {
-  Vector6d r;
-  r.head<3>() = m.head<3>().cross(x.head<3>());
-  r.tail<3>() = m.tail<3>().cross(x.head<3>()) + m.head<3>().cross(x.tail<3>());
-  return r;
-}
-
 Quaterniond as_quat(const Eigen::Vector4d& q) { return Quaterniond(q[0], q[1], q[2], q[3]); }
 
 }  // namespace
@@ -41,8 +33,6 @@ SpatialSimulator::SpatialSimulator(SpatialScenario scenario) : sc_(std::move(sce
   qtmp_.setZero(m.nq());
   vtmp_.setZero(m.nv());
   tau_.setZero(n_);
-  vb_.assign(n_ + 1, Vector6d::Zero());
-  ab_.assign(n_ + 1, Vector6d::Zero());
   for (VecV* x : {&sample_.q, &sample_.dq, &sample_.ddq, &sample_.tau}) x->setZero(n_);
   summary_.max_abs_dq.setZero(n_);
   summary_.max_abs_ddq.setZero(n_);
@@ -51,52 +41,22 @@ SpatialSimulator::SpatialSimulator(SpatialScenario scenario) : sc_(std::move(sce
   mom0_ = momentum(m, q_, v_, ws_);
 }
 
-void SpatialSimulator::ee_state(const VecV& v, const VecV& vdot, Vector3d& p, Vector3d& vel, Vector3d& acc) {
-  const SpatialModel& m = sc_.model;
-  // Base: spatial velocity [omega; v_O] with v_O the velocity of the body point at the world origin.
-  const Vector3d pb = ws_.X_world[0].p;
-  const Vector3d w0 = v.segment<3>(3), vp = v.head<3>(), al = vdot.segment<3>(3), ap = vdot.head<3>();
-  vb_[0] << w0, vp - w0.cross(pb);
-  ab_[0] << al, ap - al.cross(pb) - w0.cross(vp);
-  for (int i = 1; i <= n_; ++i) {
-    const Placement& X = ws_.X_world[i];
-    const Vector3d a = X.R * m.axis[i];
-    Vector6d S;
-    if (m.joint_type[i] == JointType::kRevolute) S << a, X.p.cross(a);
-    else S << Vector3d::Zero(), a;
-    const double qd = v[5 + i], qdd = vdot[5 + i];
-    vb_[i] = vb_[m.parent[i]] + S * qd;
-    ab_[i] = ab_[m.parent[i]] + S * qdd + crossm(vb_[i], S) * qd;
-  }
-  const Frame& f = m.frames[sc_.ee_frame];
-  const Placement& Xb = ws_.X_world[f.body];
-  p = Xb.R * (f.X_body.R * sc_.ee_offset + f.X_body.p) + Xb.p;
-  const Vector6d& V = vb_[f.body];
-  const Vector6d& A = ab_[f.body];
-  vel = V.tail<3>() + V.head<3>().cross(p);
-  acc = A.tail<3>() + A.head<3>().cross(p) + V.head<3>().cross(vel);
-}
-
 void SpatialSimulator::rhs(double t, const VecQ& q, const VecV& v, VecQ& qdot, VecV& vdot, double& sdot) {
   const SpatialModel& m = sc_.model;
   for (int j = 0; j < n_; ++j) tau_[j] = sc_.torques[j].at(t);
-  forward_dynamics(m, q, v, tau_, ws_);
+  forward_dynamics(m, q, v, tau_, ws_);  // leaves ws_.X_world and ws_.v_body at (q, v)
   vdot = ws_.vdot;
   config_rate(m, q, v, qdot);
-  forward_kinematics(m, q, ws_);
-  Vector3d p, vel, acc;
-  ee_state(v, vdot, p, vel, acc);
-  sdot = vel.norm();
-  const Wrench w = base_reaction(m, q, v, vdot);
-  const double T = w.moment.norm();
+  sdot = frame_point(m, ws_, sc_.ee_frame, sc_.ee_offset).velocity.norm();
+  reaction_ = base_reaction(m, q, v, vdot);
+  const double T = reaction_.moment.norm();
   summary_.max_abs_reaction_torque = std::max(summary_.max_abs_reaction_torque, T);
-  summary_.max_abs_reaction_force = std::max(summary_.max_abs_reaction_force, w.force.norm());
+  summary_.max_abs_reaction_force = std::max(summary_.max_abs_reaction_force, reaction_.force.norm());
   sum_T2_ += T * T;
   ++summary_.stages;
 }
 
 void SpatialSimulator::fill_sample(double t) {
-  const SpatialModel& m = sc_.model;
   SpatialSample& s = sample_;
   const VecV& vd = vk_[0];
   s.t = t;
@@ -109,13 +69,19 @@ void SpatialSimulator::fill_sample(double t) {
   s.q = q_.tail(n_);
   s.dq = v_.tail(n_);
   s.ddq = vd.tail(n_);
-  for (int j = 0; j < n_; ++j) s.tau[j] = sc_.torques[j].at(t);
-  forward_kinematics(m, q_, ws_);
-  ee_state(v_, vd, s.ee_position, s.ee_velocity, s.ee_acceleration);
-  const Wrench w = base_reaction(m, q_, v_, vd);
-  s.reaction_force = w.force;
-  s.reaction_moment = w.moment;
+  s.tau = tau_;  // stage 1 evaluated the profile at t
+  s.reaction_force = reaction_.force;  // stage 1's reaction, at (q, v, vdot) of the row
+  s.reaction_moment = reaction_.moment;
   s.s = s_;
+}
+
+void SpatialSimulator::fill_sample_end_effector() {
+  SpatialSample& s = sample_;
+  // Runs the kinematics at (q_, v_) again and the acceleration pass (its contract); rows only.
+  const PointState ee = frame_point_acceleration(sc_.model, q_, v_, vk_[0], ws_, sc_.ee_frame, sc_.ee_offset);
+  s.ee_position = ee.position;
+  s.ee_velocity = ee.velocity;
+  s.ee_acceleration = ee.acceleration;
   s.ds = s.ee_velocity.norm();
   s.dds = s.ds > kDsRest ? s.ee_velocity.dot(s.ee_acceleration) / s.ds : s.ee_acceleration.norm();
 }
@@ -186,7 +152,10 @@ bool SpatialSimulator::step(SpatialSink& sink) {
   if (step_ > 0) summary_.joint_travel += 0.5 * dt * (abs_qd_sum_prev_ + abs_qd_sum);
   abs_qd_sum_prev_ = abs_qd_sum;
   const bool last = step_ >= total_steps_;
-  if (step_ % out_stride_ == 0 || last) sink.on_sample(sample_);
+  if (step_ % out_stride_ == 0 || last) {
+    fill_sample_end_effector();
+    sink.on_sample(sample_);
+  }
   if (last) {
     finish(Outcome::kCompleted, t);
     flush_events(sink);
@@ -212,7 +181,12 @@ bool SpatialSimulator::step(SpatialSink& sink) {
     return false;
   }
   q_.segment<4>(3) /= qn;
-  if (q_.segment<4>(3).dot(quat_prev) < 0.0) q_.segment<4>(3) = -q_.segment<4>(3);  // sign continuous in time
+  // Sign continuity in time (q and -q are the same attitude): RK4 moves the
+  // quaternion by P(h Omega / 2) quat_prev, P the 4th-order Taylor polynomial
+  // of exp, whose scalar part 1 - x^2/2 + x^4/24 (x = |omega| dt / 2) is
+  // negative for |omega| dt in about (3.2, 6.2) rad: only a step far too
+  // coarse for the spin flips the sign, and this undoes it.
+  if (q_.segment<4>(3).dot(quat_prev) < 0.0) q_.segment<4>(3) = -q_.segment<4>(3);
   flush_events(sink);
   return true;
 }

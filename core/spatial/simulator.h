@@ -86,15 +86,17 @@ class SpatialSimulator {
   double time() const { return static_cast<double>(step_) * sc_.sim.dt; }
 
  private:
-  /// Derivatives at (t, q, v): qdot, vdot; tau into tau_; reaction figures accumulated.
+  /// Derivatives at (t, q, v): qdot, vdot, sdot = |v_ee|; tau into tau_, the reaction into reaction_; reaction
+  /// figures accumulated.
   void rhs(double t, const VecQ& q, const VecV& v, VecQ& qdot, VecV& vdot, double& sdot);
+  /// The row's columns except the end effector's, from stage 1 (rhs at (t, q_, v_)), at every step.
   void fill_sample(double t);
   void record_event(EventKind kind, double t, double value, const char* detail);
   void flush_events(SpatialSink& sink);
   void finish(Outcome o, double t);
   void fail(double t, const char* reason);
-  /// End-effector position, velocity and classical acceleration at (q, v, vdot), own recursion on ws_.X_world.
-  void ee_state(const VecV& v, const VecV& vdot, Vector3d& p, Vector3d& vel, Vector3d& acc);
+  /// The row's end-effector columns (position, velocity, ds, dds) at (q_, v_, vk_[0]); only for written rows.
+  void fill_sample_end_effector();
 
   SpatialScenario sc_;
   SpatialWorkspace ws_;
@@ -103,7 +105,7 @@ class SpatialSimulator {
   VecQ q_, qk_[4], qtmp_;
   VecV v_, vk_[4], vtmp_, tau_;
   double s_ = 0.0, sk_[4]{};
-  std::vector<Vector6d> vb_, ab_;  ///< per body: spatial velocity / acceleration, world Plücker [omega; v at origin]
+  Wrench reaction_;  ///< of the last rhs call (stage 1's is the row's)
   Eigen::Vector4d quat0_{1, 0, 0, 0};
   Momentum mom0_;
   double sum_T2_ = 0.0, abs_qd_sum_prev_ = 0.0;
