@@ -8,6 +8,7 @@
 //
 // Exit status: 0 ok; 1 bad input (validation errors name the field and the
 // rule); 2 the run ended FAILED (reason in summary.json and on stderr).
+#include <algorithm>
 #include <CLI/CLI.hpp>
 
 #include <chrono>
@@ -324,9 +325,10 @@ int cmd_sweep_merge(const std::string& out) {
 }
 
 int cmd_compare(const std::vector<std::string>& dirs) {
-  std::printf("%-34s %-10s %-10s %-5s %8s %-12s %11s %11s %11s %11s %9s %11s %11s\n", "run", "method", "solver", "capt",
-              "t_cap[s]", "hold", "e_pos[m]", "e_vel[m/s]", "max|T|[Nm]", "drift[rad]", "path[m]", "w_end[r/s]",
-              "travel[rad]");
+  // final_base_rate is the signed omega [rad/s] of a planar run but |omega| of
+  // a spatial one ("spatial/1"): two columns, the second only when a spatial
+  // run is listed (a planar-only table is unchanged).
+  std::vector<std::pair<std::string, v1::RunSummary>> runs;
   int rc = 0;
   for (const auto& d : dirs) {
     std::string text, err;
@@ -336,11 +338,26 @@ int cmd_compare(const std::vector<std::string>& dirs) {
       rc = 1;
       continue;
     }
-    std::printf("%-34s %-10s %-10s %-5s %8.3f %-12s %11.3g %11.3g %11.3g %11.3g %9.3f %11.3g %11.4f%s\n",
-                fs::path(d).filename().c_str(), s.method().c_str(), s.solver().c_str(), s.captured() ? "yes" : "no",
-                s.capture_time(), hold_status(s).c_str(), s.capture_position_error(), s.capture_velocity_error(),
-                s.max_abs_reaction_torque(), s.base_attitude_drift(), s.ee_path_length(), s.final_base_rate(),
-                s.joint_travel(), s.outcome() == "COMPLETED" ? "" : ("  " + s.outcome()).c_str());
+    runs.emplace_back(d, std::move(s));
+  }
+  const auto spatial = [](const v1::RunSummary& s) { return s.trajectory_format() == "spatial/1"; };
+  const bool any_spatial = std::any_of(runs.begin(), runs.end(), [&](const auto& r) { return spatial(r.second); });
+  std::printf("%-34s %-10s %-10s %-5s %8s %-12s %11s %11s %11s %11s %9s %11s", "run", "method", "solver", "capt",
+              "t_cap[s]", "hold", "e_pos[m]", "e_vel[m/s]", "max|T|[Nm]", "drift[rad]", "path[m]", "w_end[r/s]");
+  if (any_spatial) std::printf(" %13s", "|w|_end[r/s]");
+  std::printf(" %11s\n", "travel[rad]");
+  for (const auto& [d, s] : runs) {
+    std::printf("%-34s %-10s %-10s %-5s %8.3f %-12s %11.3g %11.3g %11.3g %11.3g %9.3f ", fs::path(d).filename().c_str(),
+                s.method().c_str(), s.solver().c_str(), s.captured() ? "yes" : "no", s.capture_time(),
+                hold_status(s).c_str(), s.capture_position_error(), s.capture_velocity_error(),
+                s.max_abs_reaction_torque(), s.base_attitude_drift(), s.ee_path_length());
+    if (!spatial(s)) std::printf("%11.3g", s.final_base_rate());
+    else std::printf("%11s", "-");
+    if (any_spatial) {
+      if (spatial(s)) std::printf(" %13.3g", s.final_base_rate());
+      else std::printf(" %13s", "-");
+    }
+    std::printf(" %11.4f%s\n", s.joint_travel(), s.outcome() == "COMPLETED" ? "" : ("  " + s.outcome()).c_str());
   }
   return rc;
 }

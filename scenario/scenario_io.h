@@ -169,6 +169,8 @@ std::string spatial_csv_header(int n);
 void append_spatial_csv_row(std::string& line, const spatial::SpatialSample& s);
 
 /// Converts a validated URDF scenario (robot.urdf inline) for the core.
+/// Throws std::invalid_argument naming the field (robot.urdf,
+/// robot.end_effector.link) if the scenario is not valid: validate first.
 spatial::SpatialScenario to_spatial(const v1::Scenario& s);
 
 v1::RunSummary to_proto(const spatial::SpatialSummary& s, const spatial::SpatialScenario& sc);

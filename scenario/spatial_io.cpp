@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <stdexcept>
 #include <system_error>
 
 #include "scenario/scenario_io.h"
@@ -117,8 +118,14 @@ bool resolve_urdf_file(v1::Scenario& s, const std::string& scenario_dir, const s
 spatial::SpatialScenario to_spatial(const v1::Scenario& s) {
   spatial::SpatialScenario c;
   c.name = s.name();
+  if (s.robot().kind_case() != v1::Robot::kUrdf)
+    throw std::invalid_argument("to_spatial: robot.urdf: no URDF text (resolve robot.urdf_file and validate first)");
   std::vector<urdf_io::UrdfError> errors;
-  urdf_io::load_urdf(s.robot().urdf(), c.model, errors);
+  if (!urdf_io::load_urdf(s.robot().urdf(), c.model, errors)) {
+    std::string why = "to_spatial: robot.urdf: the URDF does not load (validate first)";
+    if (!errors.empty()) why += ": " + errors.front().element + ": " + errors.front().rule;
+    throw std::invalid_argument(why);
+  }
   const int n = c.model.n;
   const auto& in = s.initial_state();
   c.q0.setZero(c.model.nq());
@@ -133,7 +140,9 @@ spatial::SpatialScenario to_spatial(const v1::Scenario& s) {
   c.v0.segment<3>(3) << in.base_angular_velocity().x(), in.base_angular_velocity().y(), in.base_angular_velocity().z();
   for (int i = 0; i < n && i < in.qd_size(); ++i) c.v0[6 + i] = in.qd(i);
   const auto& ee = s.robot().end_effector();
-  c.ee_frame = std::max(0, c.model.find_frame(ee.link()));
+  c.ee_frame = c.model.find_frame(ee.link());
+  if (c.ee_frame < 0)
+    throw std::invalid_argument("to_spatial: robot.end_effector.link: '" + ee.link() + "' is not a link of the URDF (validate first)");
   c.ee_offset << ee.offset().position().x(), ee.offset().position().y(), ee.offset().position().z();
   const auto& o = ee.offset().orientation();
   Eigen::Quaterniond eq(o.w(), o.x(), o.y(), o.z());

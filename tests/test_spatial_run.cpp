@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -146,7 +147,7 @@ Table parse_csv(const std::string& text, std::string& header) {
 /// Linear and angular momentum (about the world origin) of the state of row r,
 /// from the body placements and our own velocity recursion.
 void row_momentum(const spatial::SpatialModel& m, const Table& t, std::size_t r, Vector3d& p, Vector3d& L,
-                  double& scale) {
+                  double& scale, double* energy = nullptr) {
   const int n = m.n;
   spatial::VecQ q(m.nq());
   spatial::VecV v(m.nv());
@@ -166,6 +167,7 @@ void row_momentum(const spatial::SpatialModel& m, const Table& t, std::size_t r,
   p.setZero();
   L.setZero();
   scale = 0.0;
+  if (energy) *energy = 0.0;  // kinetic [J]: sum 1/2 m |v_c|^2 + 1/2 w . I_W w
   for (int i = 0; i <= n; ++i) {
     const auto& X = ws.X_world[i];
     if (i > 0) {
@@ -186,6 +188,7 @@ void row_momentum(const spatial::SpatialModel& m, const Table& t, std::size_t r,
     p += I.mass * vc;
     L += c.cross(I.mass * vc) + X.R * I.I_com * X.R.transpose() * w[i];
     scale += I.mass * vc.norm() * (1.0 + c.norm()) + (I.I_com * X.R.transpose() * w[i]).norm();
+    if (energy) *energy += 0.5 * I.mass * vc.squaredNorm() + 0.5 * w[i].dot(X.R * I.I_com * X.R.transpose() * w[i]);
   }
 }
 
@@ -306,6 +309,112 @@ TEST(SpatialRunPlanar, PaperRobotStaysInItsPlane) {
     moved = std::max(moved, std::abs(t.at(k, "base_qz")));
   }
   EXPECT_GT(moved, 1e-4);  // it did turn, about z
+}
+
+/// Drifts of one run with every step a row: max over the rows of |p - p0|,
+/// |L - L0| (own recursion on the rows) and of the energy balance
+/// |E - E0 - W|, W = integral of tau . dq (Simpson on the rows, at even rows).
+struct Drifts {
+  double dp = 0.0, dL = 0.0, dE = 0.0, scale = 0.0, work = 0.0;
+  double summary_dp = 0.0, summary_dL = 0.0;
+};
+
+Drifts run_drifts(spatial::SpatialScenario sc, double dt) {
+  sc.sim.dt = dt;
+  sc.sim.output_rate = 1.0 / dt;
+  spatial::SpatialSimulator sim(sc);
+  StringSink sink(sc.model.n);
+  const spatial::SpatialSummary& sum = sim.run(sink);
+  EXPECT_EQ(sum.outcome, Outcome::kCompleted) << sum.failure.data();
+  std::string header;
+  const Table t = parse_csv(sink.text, header);
+  const std::size_t rows = t.rows.size();
+  EXPECT_EQ(rows, static_cast<std::size_t>(std::llround(sc.sim.duration / dt)) + 1);
+  EXPECT_EQ(rows % 2, 1u) << "Simpson needs an even number of intervals";
+  const int n = sc.model.n;
+  auto power = [&](std::size_t k) {  // tau . dq [W]
+    double P = 0.0;
+    for (int j = 1; j <= n; ++j) P += t.at(k, "tau" + std::to_string(j)) * t.at(k, "dq" + std::to_string(j));
+    return P;
+  };
+  Drifts d;
+  Vector3d p0, L0;
+  double E0 = 0.0, s0 = 0.0, W = 0.0;
+  row_momentum(sc.model, t, 0, p0, L0, s0, &E0);
+  for (std::size_t k = 0; k < rows; ++k) {
+    Vector3d p, L;
+    double s = 0.0, E = 0.0;
+    row_momentum(sc.model, t, k, p, L, s, &E);
+    d.scale = std::max({d.scale, s, E});
+    d.dp = std::max(d.dp, (p - p0).norm());
+    d.dL = std::max(d.dL, (L - L0).norm());
+    if (k >= 2 && k % 2 == 0) {
+      W += dt / 3.0 * (power(k - 2) + 4.0 * power(k - 1) + power(k));
+      d.dE = std::max(d.dE, std::abs(E - E0 - W));
+      d.work = std::max(d.work, std::abs(W));
+    }
+  }
+  d.summary_dp = sum.linear_momentum_drift;
+  d.summary_dL = sum.angular_momentum_drift;
+  return d;
+}
+
+// "Momentum is conserved to RK4 order in open-loop runs": the run loop itself
+// (SpatialSimulator), at a step where truncation beats round-off, halving dt
+// divides the momentum drift and the energy-balance error by about 2^4.
+TEST(SpatialRunOrder, MomentumAndEnergyBalanceDriftAtFourthOrder) {
+  spatial::SpatialScenario sc = io::to_spatial(load_case("open_loop_arm6_on_base"));
+  // Vigorous: larger and faster torques than the shipped scenario, and a spinning base.
+  for (auto& tq : sc.torques) {
+    tq.amplitude *= 3.0;
+    tq.frequency *= 2.0;
+  }
+  sc.v0.segment<3>(3) << 0.2, -0.1, 0.3;
+  sc.sim.duration = 2.0;
+  const Drifts a = run_drifts(sc, 0.02), b = run_drifts(sc, 0.01);
+  ASSERT_GT(a.work, 1.0) << "the torques must do real work";
+  const double eps = 1e-16 * a.scale;
+  // truncation, not round-off, at both steps
+  for (double e : {b.dp, b.dL, b.dE}) EXPECT_GT(e, 1e3 * eps);
+  const std::pair<const char*, double> ratios[] = {
+      {"linear momentum", a.dp / b.dp},           {"angular momentum", a.dL / b.dL},
+      {"energy balance E - E0 - W", a.dE / b.dE}, {"summary linear momentum drift", a.summary_dp / b.summary_dp},
+      {"summary angular momentum drift", a.summary_dL / b.summary_dL}};
+  for (const auto& [what, r] : ratios) {
+    std::printf("drift ratio dt 0.02 / 0.01, %s: %.2f\n", what, r);
+    EXPECT_GT(r, 10.0) << what;
+    EXPECT_LT(r, 22.0) << what;
+  }
+  // And the balance holds: the error is small next to the work done.
+  EXPECT_LT(b.dE, 1e-4 * b.work);
+}
+
+// The base quaternion's sign is continuous in time: over a run that turns the
+// base by more than pi, consecutive rows' quaternions stay close (no jump
+// q -> -q) and w goes negative (no w >= 0 canonicalisation).
+TEST(SpatialRunQuaternion, SignContinuousOverAFastSpin) {
+  spatial::SpatialScenario sc = io::to_spatial(load_case("open_loop_servicer_7dof"));
+  sc.q0.segment<4>(3) << 1, 0, 0, 0;
+  sc.v0.segment<3>(3) << 0.4, -0.3, 2.5;  // [rad/s]: about 7.6 rad in 3 s
+  sc.sim.duration = 3.0;
+  sc.sim.output_rate = 100;
+  spatial::SpatialSimulator sim(sc);
+  StringSink sink(sc.model.n);
+  ASSERT_EQ(sim.run(sink).outcome, Outcome::kCompleted);
+  std::string header;
+  const Table t = parse_csv(sink.text, header);
+  auto quat = [&](std::size_t k) {
+    return Eigen::Vector4d(t.at(k, "base_qw"), t.at(k, "base_qx"), t.at(k, "base_qy"), t.at(k, "base_qz"));
+  };
+  double min_w = 1.0, min_dot = 1.0;
+  for (std::size_t k = 1; k < t.rows.size(); ++k) {
+    min_dot = std::min(min_dot, quat(k).dot(quat(k - 1)));
+    min_w = std::min(min_w, quat(k)[0]);
+    // 0.01 s between rows at |omega| < ~5 rad/s: the quaternion moves by < ~0.03
+    EXPECT_LT((quat(k) - quat(k - 1)).norm(), 0.05) << "row " << k;
+  }
+  EXPECT_GT(min_dot, 0.99);
+  EXPECT_LT(min_w, -0.5) << "the base turned by more than pi and w followed continuously";
 }
 
 TEST(SpatialRunNoAlloc, StepAllocatesNothing) {

@@ -101,8 +101,7 @@ PointState frame_point_acceleration(const SpatialModel& m, const VecQ& q, const 
 
 /// q_out = q (+) h v: base position + h v_base, quaternion by the exponential
 /// map of h omega_world (left multiplication, stays unit to round-off), joints
-/// + h qd. Renormalises the quaternion and keeps w >= 0 only if the caller
-/// asks (sign continuity is the simulator's).
+/// + h qd. Renormalises the quaternion; never flips its sign (sign continuity is the simulator's).
 void integrate_config(const SpatialModel& m, const VecQ& q, const VecV& v, double h, VecQ& q_out);
 /// dq/dt for RK4 on the 7 + n configuration: quaternion rate 1/2 (0, omega_world) (x) quat.
 void config_rate(const SpatialModel& m, const VecQ& q, const VecV& v, VecQ& qdot);
