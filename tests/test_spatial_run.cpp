@@ -5,7 +5,11 @@
 // recursion, not with core/spatial's momentum()); the reaction force column
 // equals the base mass times the finite difference of the base COM velocity
 // of the rows; the quaternion stays unit; runs are deterministic; the planar
-// robot stays in its plane; step() allocates nothing. Then the validation
+// robot stays in its plane; step() allocates nothing; halving a coarse dt
+// divides the momentum drift and the energy-balance error (E - E0 - work of
+// the torques) by about 16 (RK4); the base quaternion's sign is continuous
+// (a spin past pi, a step too coarse for the spin); to_spatial throws on an
+// invalid scenario. Then the validation
 // rules of URDF scenarios (urdf_file confinement, URDF errors by element,
 // lengths, methods, the end-effector link).
 #include <gtest/gtest.h>
@@ -18,9 +22,11 @@
 #include <map>
 #include <new>
 #include <sstream>
+#include <stdexcept>
 
 #include "run_binary.h"
 #include "scenario/scenario_io.h"
+#include "urdf/urdf_loader.h"
 
 namespace {
 std::atomic<long> g_allocs{0};
@@ -115,6 +121,7 @@ struct Table {
   std::vector<std::string> names;
   std::map<std::string, int> col;
   std::vector<std::vector<double>> rows;
+  spatial::SpatialSummary summary;  ///< of the run (run_table)
   double at(std::size_t r, const std::string& c) const { return rows[r][col.at(c)]; }
   Vector3d vec(std::size_t r, const std::string& a, const std::string& b, const std::string& c) const {
     return {at(r, a), at(r, b), at(r, c)};
@@ -311,6 +318,22 @@ TEST(SpatialRunPlanar, PaperRobotStaysInItsPlane) {
   EXPECT_GT(moved, 1e-4);  // it did turn, about z
 }
 
+/// Runs sc through SpatialSimulator (completion required) and parses its CSV.
+Table run_table(const spatial::SpatialScenario& sc) {
+  spatial::SpatialSimulator sim(sc);
+  StringSink sink(sc.model.n);
+  const spatial::SpatialSummary& sum = sim.run(sink);
+  EXPECT_EQ(sum.outcome, Outcome::kCompleted) << sum.failure.data();
+  std::string header;
+  Table t = parse_csv(sink.text, header);
+  t.summary = sum;
+  return t;
+}
+
+Eigen::Vector4d row_quat(const Table& t, std::size_t k) {
+  return {t.at(k, "base_qw"), t.at(k, "base_qx"), t.at(k, "base_qy"), t.at(k, "base_qz")};
+}
+
 /// Drifts of one run with every step a row: max over the rows of |p - p0|,
 /// |L - L0| (own recursion on the rows) and of the energy balance
 /// |E - E0 - W|, W = integral of tau . dq (Simpson on the rows, at even rows).
@@ -322,12 +345,8 @@ struct Drifts {
 Drifts run_drifts(spatial::SpatialScenario sc, double dt) {
   sc.sim.dt = dt;
   sc.sim.output_rate = 1.0 / dt;
-  spatial::SpatialSimulator sim(sc);
-  StringSink sink(sc.model.n);
-  const spatial::SpatialSummary& sum = sim.run(sink);
-  EXPECT_EQ(sum.outcome, Outcome::kCompleted) << sum.failure.data();
-  std::string header;
-  const Table t = parse_csv(sink.text, header);
+  const Table t = run_table(sc);
+  const spatial::SpatialSummary& sum = t.summary;
   const std::size_t rows = t.rows.size();
   EXPECT_EQ(rows, static_cast<std::size_t>(std::llround(sc.sim.duration / dt)) + 1);
   EXPECT_EQ(rows % 2, 1u) << "Simpson needs an even number of intervals";
@@ -398,14 +417,9 @@ TEST(SpatialRunQuaternion, SignContinuousOverAFastSpin) {
   sc.v0.segment<3>(3) << 0.4, -0.3, 2.5;  // [rad/s]: about 7.6 rad in 3 s
   sc.sim.duration = 3.0;
   sc.sim.output_rate = 100;
-  spatial::SpatialSimulator sim(sc);
-  StringSink sink(sc.model.n);
-  ASSERT_EQ(sim.run(sink).outcome, Outcome::kCompleted);
-  std::string header;
-  const Table t = parse_csv(sink.text, header);
-  auto quat = [&](std::size_t k) {
-    return Eigen::Vector4d(t.at(k, "base_qw"), t.at(k, "base_qx"), t.at(k, "base_qy"), t.at(k, "base_qz"));
-  };
+  const Table t = run_table(sc);
+  ASSERT_EQ(t.summary.outcome, Outcome::kCompleted);
+  auto quat = [&](std::size_t k) { return row_quat(t, k); };
   double min_w = 1.0, min_dot = 1.0;
   for (std::size_t k = 1; k < t.rows.size(); ++k) {
     min_dot = std::min(min_dot, quat(k).dot(quat(k - 1)));
@@ -415,6 +429,58 @@ TEST(SpatialRunQuaternion, SignContinuousOverAFastSpin) {
   }
   EXPECT_GT(min_dot, 0.99);
   EXPECT_LT(min_w, -0.5) << "the base turned by more than pi and w followed continuously";
+}
+
+// The sign fix-up is live, not dead code: RK4's quaternion update has a
+// negative scalar part for |omega| dt in about (3.2, 6.2) rad (1 - x^2/2 +
+// x^4/24, x = |omega| dt / 2), so at |omega| dt = 4 rad an unfixed step would
+// jump to the far hemisphere. Rows stay in the near one.
+TEST(SpatialRunQuaternion, SignFixedOnAStepTooCoarseForTheSpin) {
+  // A lone rigid body (no joints: an arm would not survive such a step), spinning about a principal axis.
+  spatial::SpatialScenario sc;
+  std::vector<urdf_io::UrdfError> errors;
+  ASSERT_TRUE(urdf_io::load_urdf("<robot name='b'><link name='b'><inertial><mass value='10'/>"
+                                 "<inertia ixx='1' ixy='0' ixz='0' iyy='2' iyz='0' izz='3'/></inertial></link></robot>",
+                                 sc.model, errors));
+  ASSERT_EQ(sc.model.n, 0);
+  sc.q0.setZero(sc.model.nq());
+  sc.q0[3] = 1.0;
+  sc.v0.setZero(sc.model.nv());
+  sc.v0.segment<3>(3) << 0.0, 0.0, 400.0;  // [rad/s]
+  sc.sim.dt = 0.01;                        // |omega| dt = 4 rad
+  sc.sim.duration = 0.03;
+  sc.sim.output_rate = 100;
+  const Table t = run_table(sc);
+  ASSERT_EQ(t.summary.outcome, Outcome::kCompleted);
+  ASSERT_EQ(t.rows.size(), 4u);
+  for (std::size_t k = 1; k < t.rows.size(); ++k) {
+    const Eigen::Vector4d a = row_quat(t, k - 1), b = row_quat(t, k);
+    EXPECT_GT(a.dot(b), 0.0) << "row " << k;
+    EXPECT_GT(spatial::rotation_angle(a, b), 0.5) << "row " << k << ": the step did turn the base a lot";
+  }
+}
+
+TEST(SpatialConversion, ToSpatialThrowsOnAnInvalidScenario) {
+  const v1::Scenario good = load_case("open_loop_servicer_7dof");
+  EXPECT_NO_THROW((void)io::to_spatial(good));
+  auto message = [](const v1::Scenario& sc) -> std::string {
+    try {
+      (void)io::to_spatial(sc);
+    } catch (const std::invalid_argument& e) {
+      return e.what();
+    }
+    return "(no throw)";
+  };
+  v1::Scenario bad_link = good;
+  bad_link.mutable_robot()->mutable_end_effector()->set_link("no_such_link");
+  EXPECT_NE(message(bad_link).find("robot.end_effector.link"), std::string::npos) << message(bad_link);
+  EXPECT_NE(message(bad_link).find("no_such_link"), std::string::npos);
+  v1::Scenario bad_urdf = good;
+  bad_urdf.mutable_robot()->set_urdf("<robot name='x'><link name='a'/>");
+  EXPECT_NE(message(bad_urdf).find("robot.urdf"), std::string::npos) << message(bad_urdf);
+  v1::Scenario by_file = good;
+  by_file.mutable_robot()->set_urdf_file("servicer_7dof.urdf");  // not resolved
+  EXPECT_NE(message(by_file).find("robot.urdf"), std::string::npos) << message(by_file);
 }
 
 TEST(SpatialRunNoAlloc, StepAllocatesNothing) {
