@@ -10,6 +10,7 @@
 #include <fstream>
 
 #include "scenario/scenario_io.h"
+#include "core/spatial/simulator.h"
 #include "scenario/sweep.h"
 
 namespace capture {
@@ -89,6 +90,48 @@ TEST(SweepOneof, PlanarFieldOnUrdfRobotIsRefusedByName) {
   planar.mutable_robot()->mutable_base()->set_mass(100.0);
   EXPECT_TRUE(io::set_field(planar, "robot.base.mass", 120.0, error)) << error;
   EXPECT_EQ(planar.robot().base().mass(), 120.0);
+}
+
+
+/// The joint trajectory of a run, every row.
+struct Recorder : spatial::SpatialSink {
+  std::vector<spatial::VecV> q, tau;
+  std::vector<Eigen::Vector3d> reaction_moment;
+  void on_sample(const spatial::SpatialSample& s) override {
+    q.push_back(s.q);
+    tau.push_back(s.tau);
+    reaction_moment.push_back(s.reaction_moment);
+  }
+};
+
+// Free-floating dynamics do not depend on where the base is: the same run
+// with the base 7,000 km from the world origin (an orbit radius) moves the
+// arm identically, and the angular momentum drift stays at round-off (the
+// review found 8 % errors and a FAILED run there before the algebra was
+// written about the base origin).
+TEST(FarFromTheOrigin, SameMotionAndMomentumDrift) {
+  const v1::Scenario near = servicer_case();
+  v1::Scenario far = near;
+  far.mutable_initial_state()->mutable_base_position()->set_x(7e6);
+  far.mutable_initial_state()->mutable_base_position()->set_y(-3e6);
+  ASSERT_TRUE(io::validate(far).empty());
+  Recorder a, b;
+  spatial::SpatialSimulator sa(io::to_spatial(near)), sb(io::to_spatial(far));
+  const spatial::SpatialSummary ra = sa.run(a), rb = sb.run(b);
+  ASSERT_EQ(ra.outcome, Outcome::kCompleted);
+  ASSERT_EQ(rb.outcome, Outcome::kCompleted);
+  ASSERT_EQ(a.q.size(), b.q.size());
+  double dq = 0.0, qmax = 0.0, dT = 0.0, Tmax = 0.0;
+  for (std::size_t k = 0; k < a.q.size(); ++k) {
+    dq = std::max(dq, (a.q[k] - b.q[k]).cwiseAbs().maxCoeff());
+    qmax = std::max(qmax, a.q[k].cwiseAbs().maxCoeff());
+    dT = std::max(dT, (a.reaction_moment[k] - b.reaction_moment[k]).norm());
+    Tmax = std::max(Tmax, a.reaction_moment[k].norm());
+  }
+  EXPECT_LE(dq, 1e-12 * qmax);
+  EXPECT_LE(dT, 1e-9 * Tmax);
+  EXPECT_LT(rb.angular_momentum_drift, 1e-9) << "near the origin: " << ra.angular_momentum_drift;
+  EXPECT_LT(rb.linear_momentum_drift, 1e-9);
 }
 
 }  // namespace

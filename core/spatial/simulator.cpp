@@ -38,7 +38,7 @@ SpatialSimulator::SpatialSimulator(SpatialScenario scenario) : sc_(std::move(sce
   summary_.max_abs_ddq.setZero(n_);
   summary_.events.reserve(kMaxEvents);
   quat0_ = q_.segment<4>(3);
-  mom0_ = momentum(m, q_, v_, ws_);
+  mom0_ = momentum_about_com(m, q_, v_, ws_);  // L about the system CoM: no p_b x P lever far from the origin
 }
 
 void SpatialSimulator::rhs(double t, const VecQ& q, const VecV& v, VecQ& qdot, VecV& vdot, double& sdot) {
@@ -141,7 +141,7 @@ bool SpatialSimulator::step(SpatialSink& sink) {
     return false;
   }
   fill_sample(t);
-  const Momentum mom = momentum(m, q_, v_, ws_);
+  const Momentum mom = momentum_about_com(m, q_, v_, ws_);
   summary_.linear_momentum_drift = std::max(summary_.linear_momentum_drift, (mom.linear - mom0_.linear).norm());
   summary_.angular_momentum_drift = std::max(summary_.angular_momentum_drift, (mom.angular - mom0_.angular).norm());
   summary_.base_attitude_drift = std::max(summary_.base_attitude_drift, rotation_angle(quat0_, sample_.base_quat));

@@ -62,7 +62,7 @@ struct SpatialSummary {
   VecV max_abs_dq, max_abs_ddq;          ///< per joint
   double ee_path_length = 0.0;           ///< [m]
   double linear_momentum_drift = 0.0;    ///< [kg m/s] max |p - p0| over the steps
-  double angular_momentum_drift = 0.0;   ///< [kg m^2/s] max |L - L0| (world origin)
+  double angular_momentum_drift = 0.0;   ///< [kg m^2/s] max |L - L0|, L about the system centre of mass (conserved as about any fixed point, without the p x P lever that round-off meets far from the origin)
   double joint_travel = 0.0;             ///< [rad|m] sum_i integral |qd_i| dt (trapezoid)
   std::int64_t steps = 0;
   std::int64_t stages = 0;
