@@ -9,7 +9,7 @@
 
 #include <memory>
 
-#include "core/simulator.h"
+#include "core/planar/simulator.h"
 #include "core/spatial/dynamics.h"
 #include "tests/spatial_tree_util.h"
 #include "tests/mujoco_util.h"

@@ -11,7 +11,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "core/kinematics.h"
+#include "core/planar/kinematics.h"
 #include "plot_script.h"
 #include "scenario/scenario_io.h"
 

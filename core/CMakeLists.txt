@@ -1,8 +1,13 @@
 # core: physics and control only. Eigen, nothing else.
+#   core/planar/   the planar engine (the paper's model): dynamics, kinematics, its run loop
+#   core/spatial/  the spatial engine (URDF trees): dynamics, kinematics, its run loop
+#   core/          what both engines share: the IK solvers, the capture laws and
+#                  planners, events and summaries, the fixed-capacity types
 add_library(capture_core STATIC
-  model.cpp workspace.cpp kinematics.cpp dynamics.cpp solvers.cpp planners.cpp
+  planar/model.cpp planar/workspace.cpp planar/kinematics.cpp planar/dynamics.cpp
+  planar/scenario.cpp planar/simulator.cpp
   spatial/model.cpp spatial/dynamics.cpp spatial/simulator.cpp
-  scenario.cpp summary.cpp simulator.cpp)
+  solvers.cpp planners.cpp summary.cpp)
 target_include_directories(capture_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(capture_core PUBLIC Eigen3::Eigen)
 set_target_properties(capture_core PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -4,7 +4,7 @@
 #include <array>
 #include <functional>
 
-#include "core/workspace.h"
+#include "core/planar/workspace.h"
 
 namespace capture {
 

@@ -12,7 +12,7 @@
 // (Nakamura-Hanafusa). The solver reports when damping is active.
 #pragma once
 
-#include "core/workspace.h"
+#include "core/planar/workspace.h"
 
 namespace capture {
 

@@ -9,7 +9,7 @@
 #include <memory>
 #include <string>
 
-#include "core/simulator.h"
+#include "core/planar/simulator.h"
 #include "run_state.h"
 
 namespace capture::dds {

@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!--
-  paper_planar: the paper's planar robot (core/model.h reference_robot(), the
+  paper_planar: the paper's planar robot (core/planar/model.h reference_robot(), the
   SPART toolkit's planar example) as a spatial URDF. Motion stays in the x-y
   plane: z-axis revolute joints, all centres of mass on the x axis.
   Base: 100 kg, Izz = 4.1667 kg m^2 (the paper's figure). The out-of-plane

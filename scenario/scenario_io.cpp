@@ -288,7 +288,7 @@ double estimated_run_bytes(const v1::Scenario& s) {
   const auto& sim = s.sim();
   const double dt = sim.has_dt() ? sim.dt() : SimOptions{}.dt;
   const double rate = sim.has_output_rate() ? sim.output_rate() : default_output_rate(dt);
-  const double stride = std::max(1.0, std::round(1.0 / (rate * dt)));  // core/simulator.cpp: one row per stride steps
+  const double stride = std::max(1.0, std::round(1.0 / (rate * dt)));  // core/planar/simulator.cpp: one row per stride steps
   const double rows = std::floor(std::ceil(sim.duration() / dt) / stride) + 2;  // the first and the last
   if (is_spatial(s)) {  // validated: q holds one entry per moving joint
     const int n = s.initial_state().q_size();

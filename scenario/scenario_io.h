@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "capture/v1/scenario.pb.h"
-#include "core/simulator.h"
+#include "core/planar/simulator.h"
 #include "core/spatial/simulator.h"
 
 namespace capture::io {

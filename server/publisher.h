@@ -7,7 +7,7 @@
 #include <string>
 
 #include "capture/v1/service.pb.h"
-#include "core/simulator.h"
+#include "core/planar/simulator.h"
 
 namespace capture::server {
 

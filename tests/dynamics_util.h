@@ -2,8 +2,8 @@
 // state with kinematics and dynamics computed, and an open-loop RK4 step.
 #pragma once
 
-#include "core/dynamics.h"
-#include "core/kinematics.h"
+#include "core/planar/dynamics.h"
+#include "core/planar/kinematics.h"
 #include "tests/test_util.h"
 
 namespace capture::test {

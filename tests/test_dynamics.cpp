@@ -6,8 +6,8 @@
 
 #include <Eigen/Eigenvalues>
 
-#include "core/dynamics.h"
-#include "core/kinematics.h"
+#include "core/planar/dynamics.h"
+#include "core/planar/kinematics.h"
 #include "tests/dynamics_util.h"
 
 namespace capture {

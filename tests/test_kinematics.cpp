@@ -2,8 +2,8 @@
 // along free-floating motion.
 #include <gtest/gtest.h>
 
-#include "core/dynamics.h"
-#include "core/kinematics.h"
+#include "core/planar/dynamics.h"
+#include "core/planar/kinematics.h"
 #include "tests/dynamics_util.h"
 
 namespace capture {

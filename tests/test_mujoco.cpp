@@ -2,8 +2,8 @@
 // random states, for n = 1, 3, 7 and 12.
 #include <gtest/gtest.h>
 
-#include "core/dynamics.h"
-#include "core/kinematics.h"
+#include "core/planar/dynamics.h"
+#include "core/planar/kinematics.h"
 #include "tests/mujoco_util.h"
 
 namespace capture {

@@ -7,7 +7,7 @@
 #include <cstdlib>
 #include <new>
 
-#include "core/simulator.h"
+#include "core/planar/simulator.h"
 #include "core/spatial/dynamics.h"
 #include "tests/spatial_tree_util.h"
 

@@ -3,8 +3,8 @@
 
 #include <numbers>
 
-#include "core/dynamics.h"
-#include "core/kinematics.h"
+#include "core/planar/dynamics.h"
+#include "core/planar/kinematics.h"
 #include "core/planners.h"
 
 namespace capture {

@@ -1,4 +1,4 @@
-// One definition of a sample: the core's field list (core/simulator.h), the
+// One definition of a sample: the core's field list (core/planar/simulator.h), the
 // protobuf messages and the DDS IDL all carry the same fields.
 #include <gtest/gtest.h>
 
@@ -8,7 +8,7 @@
 #include <sstream>
 
 #include "capture/v1/service.pb.h"
-#include "core/simulator.h"
+#include "core/planar/simulator.h"
 
 namespace capture {
 namespace {

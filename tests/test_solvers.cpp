@@ -4,8 +4,8 @@
 #include <Eigen/LU>
 #include <Eigen/SVD>
 
-#include "core/dynamics.h"
-#include "core/kinematics.h"
+#include "core/planar/dynamics.h"
+#include "core/planar/kinematics.h"
 #include "core/solvers.h"
 #include "tests/test_util.h"
 

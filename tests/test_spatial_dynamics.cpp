@@ -8,9 +8,9 @@
 #include <Eigen/Eigenvalues>
 #include <cmath>
 
-#include "core/dynamics.h"
-#include "core/kinematics.h"
-#include "core/model.h"
+#include "core/planar/dynamics.h"
+#include "core/planar/kinematics.h"
+#include "core/planar/model.h"
 #include "tests/spatial_tree_util.h"
 
 namespace capture::spatial {
@@ -445,7 +445,7 @@ TEST(SpatialConservation, JointTorquesDoTheWork) {
   }
 }
 
-/// The paper's planar robot (core/model.h reference_robot) as a spatial tree
+/// The paper's planar robot (core/planar/model.h reference_robot) as a spatial tree
 /// of z-axis revolute joints. The out-of-plane inertias are arbitrary: planar
 /// motion does not excite them.
 SpatialModel planar_reference_as_spatial(const capture::Model& pm) {

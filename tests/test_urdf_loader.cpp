@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "core/model.h"
+#include "core/planar/model.h"
 #include "tests/spatial_random.h"
 #include "urdf/urdf_loader.h"
 

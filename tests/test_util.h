@@ -6,7 +6,7 @@
 #include <random>
 #include <string>
 
-#include "core/model.h"
+#include "core/planar/model.h"
 
 namespace capture::test {
 

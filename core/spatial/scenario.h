@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "core/scenario.h"
+#include "core/planar/scenario.h"
 #include "core/spatial/model.h"
 
 namespace capture::spatial {

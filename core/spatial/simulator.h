@@ -5,7 +5,7 @@
 // sign kept continuous with the previous step). s is the arc length of the
 // end-effector path [m].
 //
-// Rows follow the planar engine's rules (core/simulator.cpp): a row at every
+// Rows follow the planar engine's rules (core/planar/simulator.cpp): a row at every
 // output period (sim.output_rate) and the final state; each row is the state
 // at t with the accelerations, torques and reaction the dynamics give at that
 // state. step() allocates nothing.
@@ -13,7 +13,7 @@
 
 #include <cstdint>
 
-#include "core/simulator.h"
+#include "core/planar/simulator.h"
 #include "core/spatial/dynamics.h"
 #include "core/spatial/scenario.h"
 

@@ -1,4 +1,4 @@
-#include "core/scenario.h"
+#include "core/planar/scenario.h"
 
 #include <cmath>
 #include <numbers>

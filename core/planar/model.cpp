@@ -1,4 +1,4 @@
-#include "core/model.h"
+#include "core/planar/model.h"
 
 namespace capture {
 

@@ -1,4 +1,4 @@
-#include "core/dynamics.h"
+#include "core/planar/dynamics.h"
 
 #include <Eigen/LU>
 #include <cmath>

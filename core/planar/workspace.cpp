@@ -1,4 +1,4 @@
-#include "core/workspace.h"
+#include "core/planar/workspace.h"
 
 namespace capture {
 

@@ -16,7 +16,7 @@
 #include <array>
 #include <cstdint>
 
-#include "core/scenario.h"
+#include "core/planar/scenario.h"
 #include "core/summary.h"
 
 namespace capture {

@@ -3,7 +3,7 @@
 // Newton-Euler in planar spatial algebra (world-frame Plücker coordinates).
 #pragma once
 
-#include "core/workspace.h"
+#include "core/planar/workspace.h"
 
 namespace capture {
 

@@ -1,7 +1,7 @@
 // Forward kinematics, the end-effector Jacobian and the Generalized Jacobian.
 #pragma once
 
-#include "core/workspace.h"
+#include "core/planar/workspace.h"
 
 namespace capture {
 

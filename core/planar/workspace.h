@@ -10,7 +10,7 @@
 
 #include <array>
 
-#include "core/model.h"
+#include "core/planar/model.h"
 
 namespace capture {
 

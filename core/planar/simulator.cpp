@@ -1,12 +1,12 @@
-#include "core/simulator.h"
+#include "core/planar/simulator.h"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 
-#include "core/dynamics.h"
-#include "core/kinematics.h"
+#include "core/planar/dynamics.h"
+#include "core/planar/kinematics.h"
 
 namespace capture {
 

@@ -1,4 +1,4 @@
-#include "core/kinematics.h"
+#include "core/planar/kinematics.h"
 
 #include <cmath>
 

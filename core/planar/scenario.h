@@ -5,7 +5,7 @@
 
 #include <string>
 
-#include "core/model.h"
+#include "core/planar/model.h"
 #include "core/planners.h"
 #include "core/solvers.h"
 
