@@ -12,6 +12,7 @@
 #pragma once
 
 #include <cstdint>
+#include <string>
 
 #include "core/planar/simulator.h"
 #include "core/spatial/dynamics.h"
@@ -69,6 +70,18 @@ struct SpatialSummary {
   double final_time = 0.0;               ///< [s]
   std::vector<Event> events;             ///< reserved up front (kMaxEvents)
   std::int64_t events_dropped = 0;
+  // Closed-loop runs (issue 15), as the planar Summary (core/summary.h); 0 / false for OPEN_LOOP.
+  std::string solver;                     ///< "LS", "LSE", "LSEI", "WEIGHTED"; "" for OPEN_LOOP
+  bool captured = false;
+  double capture_time = 0.0;              ///< [s]
+  double capture_position_error = 0.0;    ///< [m] |e| at capture
+  double capture_velocity_error = 0.0;    ///< [m/s] |e_dot| at capture
+  bool held = false;                      ///< captured and the whole hold stayed within the band
+  double capture_lost_time = 0.0;         ///< [s] > 0 iff the capture was lost
+  double hold_max_position_error = 0.0;   ///< [m] max |e| from capture to the run's end
+  double hold_max_velocity_error = 0.0;   ///< [m/s]
+  double min_task_sigma = kInf;           ///< [m] smallest singular value of the row-scaled J* met
+  double min_reaction_sigma = kInf;       ///< smallest structural sigma of R P met, relative to |R|
 };
 
 /// Rotation angle [rad] between two unit quaternions (w, x, y, z): 2 atan2(|vec(a^-1 b)|, |w|).

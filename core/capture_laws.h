@@ -1,0 +1,57 @@
+// The capture laws, written once over the task space (issue 15): both
+// engines' run loops take their end-effector acceleration command from here.
+// Vec is any fixed-size Eigen vector (Vector2d for the planar engine and
+// POSITION_XY, Vector3d for POSITION, and the rotation rows of POSE).
+// The formulas are the planar engine's (issue 13), unchanged bit for bit.
+#pragma once
+
+#include <Eigen/Core>
+
+namespace capture {
+
+/// Free-shape law (paper Eq. 8, the target's acceleration zero):
+///   xdd = -kp (x - x_T) - kd (v - v_T)   [1/s^2] kp, [1/s] kd.
+template <class Vec>
+Vec free_shape_command(double kp, double kd, const Vec& x, const Vec& v, const Vec& x_target, const Vec& v_target) {
+  return -kp * (x - x_target) - kd * (v - v_target);
+}
+
+/// The start blend (issue 13 item 3): for t < Tb the PD tracks
+///   r(t) = x0 + sigma(u) (x_T(t) - x0),  u = t / Tb,
+/// sigma = 10u^3 - 15u^4 + 6u^5 (sigma' = sigma'' = 0 at u = 0 and 1), with
+/// r_ddot fed forward. At rest at t = 0 the command is 0; at u = 1 the plain law.
+/// x_target is the target at t, v_target its (constant) velocity.
+template <class Vec>
+Vec start_blend_command(double kp, double kd, double t, double Tb, const Vec& x0, const Vec& x, const Vec& v,
+                        const Vec& x_target, const Vec& v_target) {
+  const double u = t / Tb;
+  const double sig = u * u * u * (10.0 + u * (-15.0 + 6.0 * u));
+  const double dsig = 30.0 * u * u * (1.0 - u) * (1.0 - u) / Tb;
+  const double ddsig = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / (Tb * Tb);
+  const Vec D = x_target - x0;
+  const Vec r = x0 + sig * D;
+  const Vec r_dot = dsig * D + sig * v_target;
+  const Vec r_ddot = ddsig * D + 2.0 * dsig * v_target;
+  return r_ddot - kp * (x - r) - kd * (v - r_dot);
+}
+
+/// Path tracking around a planned reference (x_r, v_r, a_r):
+///   xdd = a_r + path_kp (x_r - x) + path_kd (v_r - v).
+template <class Vec>
+Vec path_command(double path_kp, double path_kd, const Vec& x, const Vec& v, const Vec& x_ref, const Vec& v_ref,
+                 const Vec& a_ref) {
+  return a_ref + path_kp * (x_ref - x) + path_kd * (v_ref - v);
+}
+
+/// Issue 13 item 4: scales xdd down to |xdd| = max_norm (> 0) when larger,
+/// keeping its direction (a command within the bound passes bit for bit).
+/// asked: |xdd| before. Returns whether it scaled.
+template <class Vec>
+bool limit_norm(Vec& xdd, double max_norm, double& asked) {
+  asked = xdd.norm();
+  const bool limited = asked > max_norm;
+  if (limited) xdd *= max_norm / asked;
+  return limited;
+}
+
+}  // namespace capture
