@@ -1,5 +1,6 @@
 #include "core/solvers.h"
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <algorithm>
@@ -8,6 +9,22 @@
 namespace capture {
 namespace {
 
+constexpr double kInfinity = std::numeric_limits<double>::infinity();
+
+/// n x k: the (damped) task pseudoinverse J*+.
+using PinvMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxIkJoints, kMaxTaskRows>;
+/// k x k (task) and m x m (reaction rows, stacked LSEI constraints) square matrices.
+using TaskSq = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxTaskRows, kMaxTaskRows>;
+using RowSq = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxIkRows, kMaxIkRows>;
+/// m x k: reaction rows times J*+.
+using RowByTask = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxIkRows, kMaxTaskRows>;
+/// 2 x n: the planar-sized task Jacobian (k = 2 keeps its closed form).
+using Task2 = Eigen::Matrix<double, 2, Eigen::Dynamic, 0, 2, kMaxIkJoints>;
+/// Rows the iterative eigen-solver handles (reaction rows of WEIGHTED: r + f <= 6).
+constexpr int kMaxEigRows = kMaxMomentRows + kMaxForceRows;
+using EigSq = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxEigRows, kMaxEigRows>;
+using EigVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxEigRows, 1>;
+
 /// Damping lambda^2 for singular value s with threshold eps and maximum lambda.
 inline double damping_sq(double s, double eps, double lambda_max) {
   if (s >= eps) return 0.0;
@@ -15,94 +32,148 @@ inline double damping_sq(double s, double eps, double lambda_max) {
   return (1.0 - r * r) * lambda_max * lambda_max;
 }
 
-/// Damped pseudoinverse of the 2 x n Jacobian J: Jp (n x 2). Returns sigma_min.
-double task_pinv(const Mat2X& J, const SolverOptions& opt, Eigen::Matrix<double, Eigen::Dynamic, 2, 0, kMaxDof, 2>& Jp,
-                 bool& damped) {
-  // J J^T is 2 x 2: its eigenvalues in closed form give sigma_min exactly.
-  const Matrix2d JJt = J * J.transpose();
-  const double half_tr = 0.5 * (JJt(0, 0) + JJt(1, 1)), half_diff = 0.5 * (JJt(0, 0) - JJt(1, 1));
-  const double lambda_min = half_tr - std::sqrt(half_diff * half_diff + JJt(0, 1) * JJt(0, 1));
-  const double s_min = std::sqrt(std::max(lambda_min, 0.0));
+/// True when p.task_row_scale is given and not all ones.
+bool row_scaled(const IkProblem& p) {
+  if (p.task_row_scale.size() != p.k()) return false;
+  for (int i = 0; i < p.k(); ++i)
+    if (p.task_row_scale[i] != 1.0) return true;
+  return false;
+}
+
+/// Damped pseudoinverse Jp (n x k) of the k x n task Jacobian: with S =
+/// diag(task_row_scale), Jp = (S J)^T ((S J)(S J)^T + l2 I)^-1 S, l2 from the
+/// smallest singular value of S J. Returns that singular value.
+double task_pinv(const IkProblem& p, const SolverOptions& opt, PinvMat& Jp, bool& damped) {
+  const int k = p.k(), n = p.n;
+  const bool scaled = row_scaled(p);
+  if (k == 2) {
+    // (S J)(S J)^T is 2 x 2: its eigenvalues in closed form give sigma_min exactly.
+    Task2 J2 = p.J;
+    if (scaled) J2 = p.task_row_scale.head<2>().asDiagonal() * J2;
+    const Eigen::Matrix2d JJt = J2 * J2.transpose();
+    const double half_tr = 0.5 * (JJt(0, 0) + JJt(1, 1)), half_diff = 0.5 * (JJt(0, 0) - JJt(1, 1));
+    const double lambda_min = half_tr - std::sqrt(half_diff * half_diff + JJt(0, 1) * JJt(0, 1));
+    const double s_min = std::sqrt(std::max(lambda_min, 0.0));
+    const double l2 = damping_sq(s_min, opt.task_sigma_threshold, opt.task_damping);
+    damped = l2 > 0.0;
+    const Eigen::Matrix2d inv = (JJt + l2 * Eigen::Matrix2d::Identity()).inverse();
+    Jp.resize(n, 2);
+    Jp.noalias() = J2.transpose() * inv;
+    if (scaled) Jp = Jp * p.task_row_scale.head<2>().asDiagonal();
+    return s_min;
+  }
+  // General k: the eigenpairs of the k x k (S J)(S J)^T.
+  IkMat SJ = p.J;
+  if (scaled) SJ = p.task_row_scale.asDiagonal() * SJ;
+  TaskSq M(k, k);
+  M.noalias() = SJ * SJ.transpose();
+  Eigen::SelfAdjointEigenSolver<TaskSq> es(M);  // eigenvalues ascending
+  const double s_min = k > 0 ? std::sqrt(std::max(es.eigenvalues()[0], 0.0)) : kInfinity;
   const double l2 = damping_sq(s_min, opt.task_sigma_threshold, opt.task_damping);
   damped = l2 > 0.0;
-  const Matrix2d inv = (JJt + l2 * Matrix2d::Identity()).inverse();
-  Jp.noalias() = J.transpose() * inv;
+  Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxTaskRows, 1> g(k);
+  for (int i = 0; i < k; ++i) {
+    const double d = std::max(es.eigenvalues()[i], 0.0) + l2;
+    g[i] = d > 0.0 ? 1.0 / d : 0.0;
+  }
+  TaskSq inv(k, k);
+  inv.noalias() = es.eigenvectors() * g.asDiagonal() * es.eigenvectors().transpose();
+  Jp.resize(n, k);
+  Jp.noalias() = SJ.transpose() * inv;
+  if (scaled) Jp = Jp * p.task_row_scale.asDiagonal();
   return s_min;
 }
 
-/// x minimising |R x + r|^2 over x = q0 + null-space motion, min-norm: the
-/// LSE closed form (Eq. 6) generalized to m reaction rows.
-using PinvT = Eigen::Matrix<double, Eigen::Dynamic, 2, 0, kMaxDof, 2>;
-
-/// qdd holds the particular solution q0 = J+ d on entry, the minimiser on exit.
-void reactionless(const Mat2X& J, const PinvT& Jp, const MatRX& R, const VecR& r, const SolverOptions& opt,
-                  int n, VecX& qdd, SolverReport& rep) {
-  const int m = static_cast<int>(R.rows());
-  // G = R P with P = I - J+ J, formed without the n x n projector.
-  const Eigen::Matrix<double, Eigen::Dynamic, 2, 0, kMaxReactionRows + 2, 2> RJp = R * Jp;
-  MatRX G = R;
-  G.noalias() -= RJp * J;                // m x n
+/// qdd holds the particular solution q0 = J+ d on entry; on exit the x
+/// minimising |R x + r|^2 over x = q0 + null-space motion, min-norm: the LSE
+/// closed form (Eq. 6) generalised to m reaction rows. G = R P with
+/// P = I - J+ J, formed without the n x n projector.
+void reactionless(const IkMat& J, const PinvMat& Jp, const IkMat& R, const IkRowVec& r, const SolverOptions& opt,
+                  int n, IkVec& qdd, SolverReport& rep) {
+  const int m = static_cast<int>(R.rows()), k = static_cast<int>(J.rows());
+  const RowByTask RJp = R * Jp;
+  IkMat G = R;
+  G.noalias() -= RJp * J;  // m x n
   const double scale = std::max(R.norm(), 1e-300);
   const double eps = opt.reaction_sigma_threshold * scale;
   const double lmax = opt.reaction_damping * scale;
-  const VecR resid = R * qdd + r;        // reaction of the particular solution
-  const int structural = std::min(m, n - 2);
+  const IkRowVec resid = R * qdd + r;  // reaction of the particular solution
+  const int structural = std::min(m, n - k);
+  if (m == 0) return;
   if (m == 1) {
     const double s = G.norm();
     const double l2 = damping_sq(s, eps, lmax);
     rep.reaction_sigma = s;
     rep.reaction_sigma_relative = s / scale;
     rep.reaction_damped = l2 > 0.0;
-    qdd.noalias() -= G.transpose() * (resid[0] / (s * s + l2));
+    if (s * s + l2 > 0.0) qdd.noalias() -= G.transpose() * (resid[0] / (s * s + l2));
     return;
   }
-  // General m: G+ = G^T V diag(g) V^T over the eigenpairs of G G^T.
-  MatRX GGt = G * G.transpose();
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
-  Eigen::Matrix3d GGt3 = Eigen::Matrix3d::Zero();
-  GGt3.topLeftCorner(m, m) = GGt;
-  es.computeDirect(GGt3);
-  Vector3d g = Vector3d::Zero();
-  rep.reaction_sigma = kInf;
-  for (int k = 0; k < 3; ++k) {
-    const int rank_from_top = 2 - k;  // 0 = largest eigenvalue
-    if (k < 3 - m || rank_from_top >= structural) continue;  // padding or beyond the structural rank
-    const double s = std::sqrt(std::max(es.eigenvalues()[k], 0.0));
+  // General m: G+ = G^T V diag(g) V^T over the eigenpairs of G G^T, the
+  // eigenvalues beyond the structural rank min(m, n - k) dropped.
+  RowSq GGt(m, m);
+  GGt.noalias() = G * G.transpose();
+  rep.reaction_sigma = kInfinity;
+  auto weigh = [&](int i, double lambda, int rank_from_top, double& gi) {
+    gi = 0.0;
+    if (rank_from_top >= structural) return;  // beyond the structural rank
+    const double s = std::sqrt(std::max(lambda, 0.0));
     const double l2 = damping_sq(s, eps, lmax);
     rep.reaction_sigma = std::min(rep.reaction_sigma, s);
     if (l2 > 0.0) rep.reaction_damped = true;
-    if (s * s + l2 > 0.0) g[k] = 1.0 / (s * s + l2);
+    if (s * s + l2 > 0.0) gi = 1.0 / (s * s + l2);
+    (void)i;
+  };
+  if (m <= 3) {
+    // Padded 3 x 3, closed form (the planar WEIGHTED rows).
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+    Eigen::Matrix3d GGt3 = Eigen::Matrix3d::Zero();
+    GGt3.topLeftCorner(m, m) = GGt;
+    es.computeDirect(GGt3);
+    Eigen::Vector3d g = Eigen::Vector3d::Zero();
+    for (int i = 0; i < 3; ++i) {
+      if (i < 3 - m) continue;  // padding
+      weigh(i, es.eigenvalues()[i], 2 - i, g[i]);
+    }
+    rep.reaction_sigma_relative = rep.reaction_sigma / scale;
+    const Eigen::Matrix3d Vt = es.eigenvectors();
+    Eigen::Vector3d res3 = Eigen::Vector3d::Zero();
+    res3.head(m) = resid;
+    const Eigen::Vector3d w = Vt * g.cwiseProduct(Vt.transpose() * res3);
+    qdd.noalias() -= G.transpose() * w.head(m);
+    return;
   }
+  // 4..6 rows: iterative (QL) eigen-solver.
+  const EigSq GGt6 = GGt;
+  Eigen::SelfAdjointEigenSolver<EigSq> es(GGt6);
+  EigVec g(m);
+  for (int i = 0; i < m; ++i) weigh(i, es.eigenvalues()[i], m - 1 - i, g[i]);
   rep.reaction_sigma_relative = rep.reaction_sigma / scale;
-  Eigen::Matrix3d Vt = es.eigenvectors();
-  Vector3d res3 = Vector3d::Zero();
-  res3.head(m) = resid;
-  const Vector3d w = Vt * g.cwiseProduct(Vt.transpose() * res3);
-  qdd.noalias() -= G.transpose() * w.head(m);
+  const EigVec w = es.eigenvectors() * g.cwiseProduct(es.eigenvectors().transpose() * resid);
+  qdd.noalias() -= G.transpose() * w;
 }
 
 /// LS particular solution qdd = J+ d; returns J+ for the null-space step.
-void least_squares(const SolverOptions& opt, const Workspace& ws, const Vector2d& d, PinvT& Jp, VecX& qdd,
+void least_squares(const SolverOptions& opt, const IkProblem& p, const IkRowVec& d, PinvMat& Jp, IkVec& qdd,
                    SolverReport& rep) {
-  Jp.resize(ws.n, 2);
   bool damped = false;
-  rep.task_sigma = task_pinv(ws.J_star, opt, Jp, damped);
+  rep.task_sigma = task_pinv(p, opt, Jp, damped);
   rep.task_damped = damped;
   qdd.noalias() = Jp * d;
 }
 
 /// min |T - T_des|^2 s.t. the task: the closed form with r replaced by r - T_des
 /// (r - 0.0 == r bit for bit, so T_des = 0 is the reactionless LSE).
-void lse(const SolverOptions& opt, const Workspace& ws, const Vector2d& d, double T_des, VecX& qdd, SolverReport& rep) {
-  PinvT Jp;
-  least_squares(opt, ws, d, Jp, qdd, rep);
-  const MatRX R = ws.R_map.topRows(1);
-  VecR r = ws.r_bias.head(1);
-  r[0] -= T_des;
-  reactionless(ws.J_star, Jp, R, r, opt, ws.n, qdd, rep);
+void lse(const SolverOptions& opt, const IkProblem& p, const IkRowVec& d, const IkRowVec* T_des, IkVec& qdd,
+         SolverReport& rep) {
+  PinvMat Jp;
+  least_squares(opt, p, d, Jp, qdd, rep);
+  IkRowVec r = p.r_moment;
+  if (T_des != nullptr) r -= *T_des;
+  reactionless(p.J, Jp, p.R_moment, r, opt, p.n, qdd, rep);
 }
 
-inline bool within(const VecX& x, const VecX& lo, const VecX& hi) {
+inline bool within(const IkVec& x, const IkVec& lo, const IkVec& hi) {
   for (int i = 0; i < x.size(); ++i) {
     const double tol = 1e-12 * (1.0 + std::abs(x[i]));
     if (x[i] < lo[i] - tol || x[i] > hi[i] + tol) return false;
@@ -122,7 +193,15 @@ const char* to_string(SolverKind k) {
   return "?";
 }
 
-int min_links(SolverKind k) { return k == SolverKind::kLS ? 2 : 3; }
+int min_joints(SolverKind kind, int k, int r) {
+  switch (kind) {
+    case SolverKind::kLS: return k;
+    case SolverKind::kLSE:
+    case SolverKind::kLSEI: return k + r;
+    case SolverKind::kWeighted: return k + 1;
+  }
+  return k + r;
+}
 
 double recovery_torque(const AttitudeRecovery& rec, double I_b, double omega_b, double theta_err, bool& saturated) {
   const double T = -I_b * (rec.k_omega * omega_b + rec.k_theta * theta_err);
@@ -130,17 +209,16 @@ double recovery_torque(const AttitudeRecovery& rec, double I_b, double omega_b, 
   return saturated ? std::copysign(rec.max_torque, T) : T;
 }
 
-bool min_norm_in_box(const MatRX& A, const VecR& b, const VecX& lo, const VecX& hi, VecX& x) {
+bool min_norm_in_box(const IkMat& A, const IkRowVec& b, const IkVec& lo, const IkVec& hi, IkVec& x) {
   const int m = static_cast<int>(A.rows()), n = static_cast<int>(A.cols());
-  using MatR = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxReactionRows + 2, kMaxReactionRows + 2>;
-  MatR AAt = A * A.transpose();
+  RowSq AAt = A * A.transpose();
   const double reg = 1e-14 * std::max(AAt.trace(), 1e-300);
-  MatR Hreg = AAt;
+  RowSq Hreg = AAt;
   Hreg.diagonal().array() += reg;
-  VecR y = Hreg.ldlt().solve(b);
-  VecX u(n);
+  IkRowVec y = Hreg.ldlt().solve(b);
+  IkVec u(n);
   x.resize(n);
-  auto phi = [&](const VecR& yy) {
+  auto phi = [&](const IkRowVec& yy) {
     u.noalias() = A.transpose() * yy;
     x = u.cwiseMax(lo).cwiseMin(hi);
     return b.dot(yy) + 0.5 * x.squaredNorm() - u.dot(x);
@@ -148,17 +226,17 @@ bool min_norm_in_box(const MatRX& A, const VecR& b, const VecX& lo, const VecX& 
   const double scale = 1.0 + b.lpNorm<Eigen::Infinity>();
   double f = phi(y);
   for (int it = 0; it < 200; ++it) {
-    const VecR g = b - A * x;  // dual gradient
+    const IkRowVec g = b - A * x;  // dual gradient
     if (g.lpNorm<Eigen::Infinity>() <= 1e-12 * scale * (1.0 + A.lpNorm<Eigen::Infinity>() * x.lpNorm<Eigen::Infinity>()))
       return true;
-    MatR Hf = MatR::Zero(m, m);
+    RowSq Hf = RowSq::Zero(m, m);
     for (int i = 0; i < n; ++i)
       if (u[i] > lo[i] && u[i] < hi[i]) Hf.noalias() += A.col(i) * A.col(i).transpose();
     Hf.diagonal().array() += reg;
-    const VecR dy = Hf.ldlt().solve(g);
+    const IkRowVec dy = Hf.ldlt().solve(g);
     const double slope = g.dot(dy);
     double t = 1.0;
-    VecR y_try = y + dy;
+    IkRowVec y_try = y + dy;
     double f_try = phi(y_try);
     while (f_try < f + 1e-4 * t * slope && t > 1e-20) {
       t *= 0.5;
@@ -172,48 +250,49 @@ bool min_norm_in_box(const MatRX& A, const VecR& b, const VecX& lo, const VecX& 
   return false;
 }
 
-void acceleration_bounds(const Model& model, const VecX& q, const VecX& qd, double h, VecX& lo, VecX& hi) {
-  const int n = model.n();
-  lo.resize(n);
-  hi.resize(n);
-  for (int i = 0; i < n; ++i) {
-    const JointLimits& L = model.links[i].limits;
-    double l = L.qdd_min, u = L.qdd_max;
-    if (std::isfinite(L.qd_max)) {
-      u = std::min(u, (L.qd_max - qd[i]) / h);
-      l = std::max(l, (-L.qd_max - qd[i]) / h);
-    }
-    if (std::isfinite(L.q_max)) u = std::min(u, 2.0 * (L.q_max - q[i] - h * qd[i]) / (h * h));
-    if (std::isfinite(L.q_min)) l = std::max(l, 2.0 * (L.q_min - q[i] - h * qd[i]) / (h * h));
-    lo[i] = l;
-    hi[i] = u;
+void acceleration_bounds(const JointLimits& L, double q, double qd, double h, double& lo, double& hi) {
+  double l = L.qdd_min, u = L.qdd_max;
+  if (std::isfinite(L.qd_max)) {
+    u = std::min(u, (L.qd_max - qd) / h);
+    l = std::max(l, (-L.qd_max - qd) / h);
   }
+  if (std::isfinite(L.q_max)) u = std::min(u, 2.0 * (L.q_max - q - h * qd) / (h * h));
+  if (std::isfinite(L.q_min)) l = std::max(l, 2.0 * (L.q_min - q - h * qd) / (h * h));
+  lo = l;
+  hi = u;
 }
 
-SolveStatus solve_ik(const SolverOptions& opt, const Workspace& ws, const Vector2d& xdd_des, const VecX& qdd_lo,
-                     const VecX& qdd_hi, VecX& qdd, SolverReport& rep, double T_des) {
+SolveStatus solve_ik(const SolverOptions& opt, const IkProblem& p, const IkRowVec& xdd_des, const IkVec& qdd_lo,
+                     const IkVec& qdd_hi, IkVec& qdd, SolverReport& rep, const IkRowVec* T_des) {
   rep = SolverReport{};
-  const int n = ws.n;
-  const Vector2d d = xdd_des - ws.b_star;
+  const int n = p.n, k = p.k(), r = p.r();
+  const IkRowVec d = xdd_des - p.b;
   qdd.resize(n);
   switch (opt.kind) {
     case SolverKind::kLS: {
-      PinvT Jp;
-      least_squares(opt, ws, d, Jp, qdd, rep);
+      PinvMat Jp;
+      least_squares(opt, p, d, Jp, qdd, rep);
       return SolveStatus::kOk;
     }
     case SolverKind::kLSE:
-      lse(opt, ws, d, T_des, qdd, rep);
+      lse(opt, p, d, T_des, qdd, rep);
       return SolveStatus::kOk;
     case SolverKind::kWeighted: {
-      PinvT Jp;
-      least_squares(opt, ws, d, Jp, qdd, rep);
-      const Vector3d w(opt.torque_weight, opt.force_weight, opt.force_weight);
-      MatRX R = w.asDiagonal() * ws.R_map;
-      VecR r = ws.r_bias;
-      r[0] -= T_des;  // torque row target T_des, force rows 0
-      r = w.cwiseProduct(r);
-      reactionless(ws.J_star, Jp, R, r, opt, n, qdd, rep);
+      PinvMat Jp;
+      least_squares(opt, p, d, Jp, qdd, rep);
+      // Rows [w_T R_moment; w_F R_force], bias w (r - [T_des; 0]): the moment
+      // rows target T_des, the force rows 0.
+      const int f = static_cast<int>(p.R_force.rows());
+      IkMat R(r + f, n);
+      IkRowVec rb(r + f);
+      R.topRows(r) = opt.torque_weight * p.R_moment;
+      R.bottomRows(f) = opt.force_weight * p.R_force;
+      rb.head(r) = p.r_moment;
+      if (T_des != nullptr) rb.head(r) -= *T_des;
+      rb.tail(f) = p.r_force;
+      rb.head(r) *= opt.torque_weight;
+      rb.tail(f) *= opt.force_weight;
+      reactionless(p.J, Jp, R, rb, opt, n, qdd, rep);
       return SolveStatus::kOk;
     }
     case SolverKind::kLSEI: {
@@ -222,28 +301,36 @@ SolveStatus solve_ik(const SolverOptions& opt, const Workspace& ws, const Vector
           rep.infeasible_joint = i;
           return SolveStatus::kBoundsInconsistent;
         }
-      lse(opt, ws, d, T_des, qdd, rep);
+      lse(opt, p, d, T_des, qdd, rep);
       if (within(qdd, qdd_lo, qdd_hi)) return SolveStatus::kOk;  // bounds inactive: exactly LSE
       rep.bounds_active = true;
-      MatRX A(3, n);
-      A.topRows<2>() = ws.J_star;
-      A.row(2) = ws.R_map.row(0);
-      VecR b(3);
-      b << d, (T_des == 0.0 ? -ws.r_bias[0] : T_des - ws.r_bias[0]);  // (T_des = 0: today's bits, signed zeros too)
+      IkMat A(k + r, n);
+      A.topRows(k) = p.J;
+      A.bottomRows(r) = p.R_moment;
+      IkRowVec b(k + r);
+      b.head(k) = d;
+      for (int i = 0; i < r; ++i) {
+        const double Ti = T_des != nullptr ? (*T_des)[i] : 0.0;
+        b[k + i] = Ti == 0.0 ? -p.r_moment[i] : Ti - p.r_moment[i];  // (T_des = 0: the T_des-free bits, signed zeros too)
+      }
       if (min_norm_in_box(A, b, qdd_lo, qdd_hi, qdd)) return SolveStatus::kOk;  // T = T_des within bounds
-      // T = T_des is out of reach: find the feasible torque closest to it.
-      MatRX Aj = ws.J_star;
-      VecR bj = d;
-      VecX x_feas(n);
-      if (!min_norm_in_box(Aj, bj, qdd_lo, qdd_hi, x_feas)) return SolveStatus::kTaskInfeasible;
+      // T = T_des is out of reach: bisect along the segment from T_des to the
+      // moment of the task-only box solution (feasible) for the feasible T
+      // closest to T_des on it (the closest of all for r = 1).
+      const IkMat& Aj = p.J;
+      IkVec x_feas(n);
+      if (!min_norm_in_box(Aj, d, qdd_lo, qdd_hi, x_feas)) return SolveStatus::kTaskInfeasible;
       rep.reaction_raised = true;
-      double t_in = T_des;                                      // infeasible torque
-      double t_out = ws.R_map.row(0).dot(x_feas) + ws.r_bias[0];  // feasible torque
+      IkRowVec t_in(r);  // infeasible moment
+      for (int i = 0; i < r; ++i) t_in[i] = T_des != nullptr ? (*T_des)[i] : 0.0;
+      IkRowVec t_out = p.R_moment * x_feas + p.r_moment;  // feasible moment
       qdd = x_feas;
-      for (int it = 0; it < 60 && std::abs(t_out - t_in) > 1e-13 * (1.0 + std::abs(t_out)); ++it) {
-        const double mid = 0.5 * (t_in + t_out);
-        b[2] = mid - ws.r_bias[0];
-        VecX x_mid(n);
+      IkVec x_mid(n);
+      for (int it = 0;
+           it < 60 && (t_out - t_in).lpNorm<Eigen::Infinity>() > 1e-13 * (1.0 + t_out.lpNorm<Eigen::Infinity>());
+           ++it) {
+        const IkRowVec mid = 0.5 * (t_in + t_out);
+        b.tail(r) = mid - p.r_moment;
         if (min_norm_in_box(A, b, qdd_lo, qdd_hi, x_mid)) {
           t_out = mid;
           qdd = x_mid;

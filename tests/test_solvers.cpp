@@ -6,6 +6,7 @@
 
 #include "core/planar/dynamics.h"
 #include "core/planar/kinematics.h"
+#include "core/planar/ik.h"
 #include "core/solvers.h"
 #include "tests/test_util.h"
 
@@ -269,11 +270,11 @@ TEST(Solver, AccelerationBoundsFromLimits) {
 }
 
 TEST(Solver, MinNormInBoxDetectsAnEmptySet) {
-  MatRX A(1, 2);
+  IkMat A(1, 2);
   A << 1.0, 1.0;
-  VecR b(1);
+  IkRowVec b(1);
   b << 5.0;
-  VecX lo(2), hi(2), x;
+  IkVec lo(2), hi(2), x;
   lo << -1.0, -1.0;
   hi << 1.0, 1.0;
   EXPECT_FALSE(min_norm_in_box(A, b, lo, hi, x));

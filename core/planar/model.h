@@ -12,18 +12,10 @@
 #include <string>
 #include <vector>
 
+#include "core/solvers.h"  // JointLimits
 #include "core/types.h"
 
 namespace capture {
-
-/// Joint limits of one joint; infinite where not given.
-struct JointLimits {
-  double q_min = -kInf;    ///< [rad]
-  double q_max = kInf;     ///< [rad]
-  double qd_max = kInf;    ///< [rad/s], symmetric bound on |qd|
-  double qdd_min = -kInf;  ///< [rad/s^2]
-  double qdd_max = kInf;   ///< [rad/s^2]
-};
 
 struct LinkParams {
   double length = 1.0;   ///< [m] joint i to joint i+1 (or end-effector)

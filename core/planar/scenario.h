@@ -7,7 +7,7 @@
 
 #include "core/planar/model.h"
 #include "core/planners.h"
-#include "core/solvers.h"
+#include "core/planar/ik.h"  // the solvers and their planar glue (min_links)
 
 namespace capture {
 

@@ -6,6 +6,7 @@
 #include <cstring>
 
 #include "core/planar/dynamics.h"
+#include "core/planar/ik.h"
 #include "core/planar/kinematics.h"
 
 namespace capture {

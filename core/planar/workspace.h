@@ -52,6 +52,9 @@ struct Workspace {
   VecX tau_full;       ///< nv
   VecX vel_dot;        ///< nv
   VecX scratch;        ///< nv
+  /// The IkProblem the planar solve_ik fills at each call (core/planar/ik.h):
+  /// scratch, kept here so that no 20 kB problem sits on the stack per stage.
+  mutable IkProblem ik;
 };
 
 /// Sizes a workspace for `model`. The only allocation-free guarantee is after this.
