@@ -114,7 +114,7 @@ void reactionless(const IkMat& J, const PinvMat& Jp, const IkMat& R, const IkRow
   RowSq GGt(m, m);
   GGt.noalias() = G * G.transpose();
   rep.reaction_sigma = kInfinity;
-  auto weigh = [&](int i, double lambda, int rank_from_top, double& gi) {
+  auto weigh = [&](double lambda, int rank_from_top, double& gi) {
     gi = 0.0;
     if (rank_from_top >= structural) return;  // beyond the structural rank
     const double s = std::sqrt(std::max(lambda, 0.0));
@@ -122,7 +122,6 @@ void reactionless(const IkMat& J, const PinvMat& Jp, const IkMat& R, const IkRow
     rep.reaction_sigma = std::min(rep.reaction_sigma, s);
     if (l2 > 0.0) rep.reaction_damped = true;
     if (s * s + l2 > 0.0) gi = 1.0 / (s * s + l2);
-    (void)i;
   };
   if (m <= 3) {
     // Padded 3 x 3, closed form (the planar WEIGHTED rows).
@@ -133,7 +132,7 @@ void reactionless(const IkMat& J, const PinvMat& Jp, const IkMat& R, const IkRow
     Eigen::Vector3d g = Eigen::Vector3d::Zero();
     for (int i = 0; i < 3; ++i) {
       if (i < 3 - m) continue;  // padding
-      weigh(i, es.eigenvalues()[i], 2 - i, g[i]);
+      weigh(es.eigenvalues()[i], 2 - i, g[i]);
     }
     rep.reaction_sigma_relative = rep.reaction_sigma / scale;
     const Eigen::Matrix3d Vt = es.eigenvectors();
@@ -147,7 +146,7 @@ void reactionless(const IkMat& J, const PinvMat& Jp, const IkMat& R, const IkRow
   const EigSq GGt6 = GGt;
   Eigen::SelfAdjointEigenSolver<EigSq> es(GGt6);
   EigVec g(m);
-  for (int i = 0; i < m; ++i) weigh(i, es.eigenvalues()[i], m - 1 - i, g[i]);
+  for (int i = 0; i < m; ++i) weigh(es.eigenvalues()[i], m - 1 - i, g[i]);
   rep.reaction_sigma_relative = rep.reaction_sigma / scale;
   const EigVec w = es.eigenvectors() * g.cwiseProduct(es.eigenvectors().transpose() * resid);
   qdd.noalias() -= G.transpose() * w;
@@ -211,8 +210,11 @@ double recovery_torque(const AttitudeRecovery& rec, double I_b, double omega_b, 
 
 bool min_norm_in_box(const IkMat& A, const IkRowVec& b, const IkVec& lo, const IkVec& hi, IkVec& x) {
   const int m = static_cast<int>(A.rows()), n = static_cast<int>(A.cols());
-  RowSq AAt = A * A.transpose();
-  const double reg = 1e-14 * std::max(AAt.trace(), 1e-300);
+  RowSq AAt(m, m);
+  AAt.noalias() = A * A.transpose();
+  double trace = 0.0;
+  for (int i = 0; i < m; ++i) trace += AAt(i, i);
+  const double reg = 1e-14 * std::max(trace, 1e-300);
   RowSq Hreg = AAt;
   Hreg.diagonal().array() += reg;
   IkRowVec y = Hreg.ldlt().solve(b);

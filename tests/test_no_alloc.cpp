@@ -85,6 +85,53 @@ TEST(NoAllocation, ActiveBoundsAndDigitalControlAllocateNothing) {
   EXPECT_GT(g_allocs.load(), 0);
 }
 
+// Issue 15: the shared solvers at their largest spatial size (k = 6 task
+// rows, r = 3 moment rows, f = 3 force rows, n = 64 joints), every solver and
+// the LSEI paths (bounds inactive, active, the reaction raised).
+TEST(NoAllocation, SharedSolversAtSixTaskRowsThreeMomentRowsAnd64JointsAllocateNothing) {
+  const int k = 6, r = 3, f = 3, n = 64;
+  std::mt19937 rng(15);
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  IkProblem p;
+  p.n = n;
+  p.J.resize(k, n);
+  p.R_moment.resize(r, n);
+  p.R_force.resize(f, n);
+  for (int j = 0; j < n; ++j) {
+    for (int i = 0; i < k; ++i) p.J(i, j) = U(rng);
+    for (int i = 0; i < r; ++i) p.R_moment(i, j) = 5.0 * U(rng);
+    for (int i = 0; i < f; ++i) p.R_force(i, j) = 20.0 * U(rng);
+  }
+  p.b = IkRowVec::Constant(k, 0.1);
+  p.r_moment = IkRowVec::Constant(r, 0.5);
+  p.r_force = IkRowVec::Constant(f, 2.0);
+  p.task_row_scale = IkRowVec::Ones(k);
+  p.task_row_scale.tail(3).setConstant(2.0);
+  const IkRowVec xdd = IkRowVec::Constant(k, 0.3);
+  const IkRowVec T_zero = IkRowVec::Zero(r), T_far = IkRowVec::Constant(r, 1e4);
+  const IkVec wide_lo = IkVec::Constant(n, -1e6), wide_hi = IkVec::Constant(n, 1e6);
+  const IkVec tight_lo = IkVec::Constant(n, -0.02), tight_hi = IkVec::Constant(n, 0.02);
+  IkVec qdd(n);
+  SolverReport rep;
+  bool active = false, raised = false;
+  g_allocs = 0;
+  g_counting = true;
+  for (auto kind : {SolverKind::kLS, SolverKind::kLSE, SolverKind::kLSEI, SolverKind::kWeighted}) {
+    SolverOptions opt;
+    opt.kind = kind;
+    solve_ik(opt, p, xdd, wide_lo, wide_hi, qdd, rep);
+    solve_ik(opt, p, xdd, wide_lo, wide_hi, qdd, rep, &T_zero);
+    solve_ik(opt, p, xdd, tight_lo, tight_hi, qdd, rep);
+    active = active || rep.bounds_active;
+    solve_ik(opt, p, xdd, tight_lo, tight_hi, qdd, rep, &T_far);
+    raised = raised || rep.reaction_raised;
+  }
+  g_counting = false;
+  EXPECT_EQ(g_allocs.load(), 0);
+  EXPECT_TRUE(active);  // the paths were taken
+  EXPECT_TRUE(raised);
+}
+
 // Issue 14: the spatial dynamics of a 20-joint tree, every function the
 // spatial step loop calls, after the workspace is built.
 TEST(NoAllocation, SpatialDynamicsAllocateNothing) {

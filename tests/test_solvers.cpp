@@ -2,7 +2,9 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/LU>
+#include <Eigen/QR>
 #include <Eigen/SVD>
+#include <vector>
 
 #include "core/planar/dynamics.h"
 #include "core/planar/kinematics.h"
@@ -380,6 +382,426 @@ TEST(Solver, RecoveryTorqueIsTheDampedLawSaturatedAtTheLimit) {
 }
 
 INSTANTIATE_TEST_SUITE_P(LinkCounts, SolverTest, ::testing::Values(3, 4, 6, 12));
+
+// ---- The shared solvers at general k, r, f (issue 15) ----------------------
+// Random problems on IkProblem directly, checked against independent dense
+// computations (Eigen's CompleteOrthogonalDecomposition and JacobiSVD on
+// heap matrices), not against numbers the solver printed.
+
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+
+MatrixXd dense(const IkMat& A) { return MatrixXd(A); }
+VectorXd dense(const IkRowVec& v) { return VectorXd(v); }
+VectorXd dense(const IkVec& v) { return VectorXd(v); }
+
+/// Orthonormal basis (n x (n - rank)) of the null space of A, from a full SVD.
+MatrixXd null_basis(const MatrixXd& A) {
+  Eigen::JacobiSVD<MatrixXd> svd(A, Eigen::ComputeFullV);
+  const int rank = static_cast<int>(std::min(A.rows(), A.cols()));
+  return svd.matrixV().rightCols(A.cols() - rank);
+}
+
+double sigma_min(const MatrixXd& A) {
+  if (A.size() == 0) return 0.0;
+  return Eigen::JacobiSVD<MatrixXd>(A).singularValues().tail(1)[0];
+}
+
+/// Minimum-norm least-squares solution of A x = b.
+VectorXd min_norm_solve(const MatrixXd& A, const VectorXd& b) {
+  return Eigen::CompleteOrthogonalDecomposition<MatrixXd>(A).solve(b);
+}
+
+struct General {
+  IkProblem p;
+  IkRowVec xdd;
+};
+
+/// A random problem: J (k x n) well conditioned (sigma_min >= 0.2, 10x the
+/// default threshold) and, when n >= k + r, R_moment restricted to the null
+/// space of J far from the reaction threshold (sigma_min(R N) >= 0.25 |R|).
+General general_problem(int k, int r, int f, int n, std::mt19937& rng, bool conditioned = true) {
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  auto fill = [&](IkMat& M, int rows, double s) {
+    M.resize(rows, n);
+    for (int i = 0; i < rows; ++i)
+      for (int j = 0; j < n; ++j) M(i, j) = s * U(rng);
+  };
+  auto fillv = [&](IkRowVec& v, int rows, double s) {
+    v.resize(rows);
+    for (int i = 0; i < rows; ++i) v[i] = s * U(rng);
+  };
+  for (int attempt = 0;; ++attempt) {
+    General g;
+    g.p.n = n;
+    fill(g.p.J, k, 1.0);
+    fill(g.p.R_moment, r, 5.0);   // [N m per rad/s^2]
+    fill(g.p.R_force, f, 20.0);   // [N per rad/s^2]
+    fillv(g.p.b, k, 0.3);
+    fillv(g.p.r_moment, r, 2.0);
+    fillv(g.p.r_force, f, 10.0);
+    fillv(g.xdd, k, 1.0);
+    if (!conditioned || attempt > 2000) return g;
+    const MatrixXd J = dense(g.p.J);
+    if (sigma_min(J) < 0.2) continue;
+    if (n >= k + r) {
+      const MatrixXd RN = dense(g.p.R_moment) * null_basis(J);
+      if (sigma_min(RN) < 0.25 * g.p.R_moment.norm()) continue;
+    }
+    return g;
+  }
+}
+
+/// The n of a sweep: k + r .. 20, and 64.
+std::vector<int> joint_counts(int from) {
+  std::vector<int> ns;
+  for (int n = from; n <= 20; ++n) ns.push_back(n);
+  ns.push_back(64);
+  return ns;
+}
+
+IkVec unbounded(int n, double sign) { return IkVec::Constant(n, sign * kInf); }
+
+TEST(SharedSolver, LseIsReactionlessAndTheMinimumNormSolutionAtGeneralKAndR) {
+  std::mt19937 rng(1501);
+  int cases = 0;
+  for (int k : {2, 3, 6})
+    for (int r : {1, 3})
+      for (int n : joint_counts(k + r)) {
+        const General g = general_problem(k, r, 0, n, rng);
+        const IkProblem& p = g.p;
+        SolverOptions opt;
+        IkVec qdd;
+        SolverReport rep;
+        ASSERT_EQ(solve_ik(opt, p, g.xdd, unbounded(n, -1), unbounded(n, 1), qdd, rep), SolveStatus::kOk);
+        SCOPED_TRACE(testing::Message() << "k=" << k << " r=" << r << " n=" << n);
+        EXPECT_FALSE(rep.task_damped);
+        EXPECT_FALSE(rep.reaction_damped);
+        const MatrixXd J = dense(p.J), R = dense(p.R_moment);
+        const VectorXd q = dense(qdd), d = dense(g.xdd) - dense(p.b);
+        const double q_norm = q.norm();
+        // Reactionless and exact on the task, relative to the problem's scale.
+        const VectorXd T = R * q + dense(p.r_moment);
+        EXPECT_LE(T.norm(), 1e-10 * (R.norm() * q_norm + p.r_moment.norm()));
+        EXPECT_LE((J * q - d).norm(), 1e-10 * (J.norm() * q_norm + d.norm()));
+        // The minimum-norm solution of the stacked system [J; R] qdd = [d; -r].
+        MatrixXd A(k + r, n);
+        A << J, R;
+        VectorXd rhs(k + r);
+        rhs << d, -dense(p.r_moment);
+        const VectorXd q_ref = min_norm_solve(A, rhs);
+        EXPECT_LE((q - q_ref).norm(), 1e-10 * q_ref.norm());
+        // The reported singular values, independently: sigma_min(J) and sigma_min(R N).
+        EXPECT_NEAR(rep.task_sigma, sigma_min(J), 1e-10 * sigma_min(J));
+        const double s_rn = sigma_min(R * null_basis(J));
+        EXPECT_NEAR(rep.reaction_sigma, s_rn, 1e-10 * R.norm());
+        EXPECT_NEAR(rep.reaction_sigma_relative, s_rn / R.norm(), 1e-10);
+        // A desired moment: T = T_des exactly, still on the task.
+        IkRowVec T_des(r);
+        for (int i = 0; i < r; ++i) T_des[i] = 0.5 * (i + 1) * (n % 2 ? 1.0 : -1.0);
+        IkVec qt;
+        solve_ik(opt, p, g.xdd, unbounded(n, -1), unbounded(n, 1), qt, rep, &T_des);
+        const VectorXd Tt = R * dense(qt) + dense(p.r_moment);
+        EXPECT_LE((Tt - dense(T_des)).norm(), 1e-10 * (R.norm() * dense(qt).norm() + p.r_moment.norm()));
+        EXPECT_LE((J * dense(qt) - d).norm(), 1e-10 * (J.norm() * dense(qt).norm() + d.norm()));
+        ++cases;
+      }
+  EXPECT_EQ(cases, 19 + 17 + 18 + 16 + 15 + 13);  // every (k, r, n) visited: n = k + r .. 20, and 64
+}
+
+TEST(SharedSolver, LsIsTheMinimumNormTaskSolution) {
+  std::mt19937 rng(1502);
+  for (int k : {2, 3, 6})
+    for (int n : {k, k + 1, 12, 64}) {
+      const General g = general_problem(k, 1, 0, n, rng);
+      SolverOptions opt;
+      opt.kind = SolverKind::kLS;
+      IkVec qdd;
+      SolverReport rep;
+      solve_ik(opt, g.p, g.xdd, unbounded(n, -1), unbounded(n, 1), qdd, rep);
+      const VectorXd q_ref = min_norm_solve(dense(g.p.J), dense(g.xdd) - dense(g.p.b));
+      EXPECT_LE((dense(qdd) - q_ref).norm(), 1e-11 * q_ref.norm()) << "k=" << k << " n=" << n;
+    }
+}
+
+TEST(SharedSolver, LseiEqualsLseBitForBitWhenTheBoundsAreInactive) {
+  std::mt19937 rng(1503);
+  for (int k : {2, 3, 6})
+    for (int r : {1, 3})
+      for (int n : joint_counts(k + r)) {
+        const General g = general_problem(k, r, 0, n, rng);
+        SolverOptions opt;
+        IkVec q_lse, q_lsei;
+        SolverReport rep;
+        solve_ik(opt, g.p, g.xdd, unbounded(n, -1), unbounded(n, 1), q_lse, rep);
+        const double big = 2.0 * q_lse.lpNorm<Eigen::Infinity>() + 1.0;
+        opt.kind = SolverKind::kLSEI;
+        ASSERT_EQ(solve_ik(opt, g.p, g.xdd, IkVec::Constant(n, -big), IkVec::Constant(n, big), q_lsei, rep),
+                  SolveStatus::kOk);
+        EXPECT_FALSE(rep.bounds_active);
+        for (int i = 0; i < n; ++i) ASSERT_EQ(q_lsei[i], q_lse[i]) << "k=" << k << " r=" << r << " n=" << n;
+      }
+}
+
+/// KKT conditions of min 1/2 |x|^2 s.t. A x = b, lo <= x <= hi at x:
+/// primal feasibility, a multiplier y with x_i = (A^T y)_i on the free
+/// joints (the projected gradient vanishes), and at a bound the unconstrained
+/// value (A^T y)_i beyond it (non-negative bound multipliers, complementarity).
+void expect_kkt(const MatrixXd& A, const VectorXd& b, const VectorXd& lo, const VectorXd& hi, const VectorXd& x) {
+  const int n = static_cast<int>(x.size());
+  const double xs = 1.0 + x.lpNorm<Eigen::Infinity>();
+  EXPECT_LE((A * x - b).lpNorm<Eigen::Infinity>(), 1e-9 * (1.0 + b.lpNorm<Eigen::Infinity>() + A.norm() * xs));
+  std::vector<int> free, at_hi, at_lo;
+  const double tol = 1e-9 * xs;
+  for (int i = 0; i < n; ++i) {
+    EXPECT_GE(x[i], lo[i] - 1e-12 * xs);
+    EXPECT_LE(x[i], hi[i] + 1e-12 * xs);
+    if (x[i] >= hi[i] - tol) at_hi.push_back(i);
+    else if (x[i] <= lo[i] + tol) at_lo.push_back(i);
+    else free.push_back(i);
+  }
+  ASSERT_GE(static_cast<int>(free.size()), static_cast<int>(A.rows()));
+  MatrixXd AtF(free.size(), A.rows());
+  VectorXd xF(free.size());
+  for (size_t j = 0; j < free.size(); ++j) {
+    AtF.row(j) = A.col(free[j]).transpose();
+    xF[j] = x[free[j]];
+  }
+  const VectorXd y = min_norm_solve(AtF, xF);
+  EXPECT_LE((AtF * y - xF).norm(), 1e-9 * xs);  // projected gradient x - A^T y = 0 on the free joints
+  const VectorXd u = A.transpose() * y;
+  for (int i : at_hi) EXPECT_GE(u[i] - x[i], -1e-8 * xs) << "joint " << i << " at its upper bound";
+  for (int i : at_lo) EXPECT_LE(u[i] - x[i], 1e-8 * xs) << "joint " << i << " at its lower bound";
+}
+
+TEST(SharedSolver, LseiSatisfiesTheKktConditionsWhenBoundsAreActive) {
+  std::mt19937 rng(1504);
+  int checked = 0, raised = 0;
+  for (int k : {2, 3, 6})
+    for (int r : {1, 3})
+      for (int n : joint_counts(k + r + 4)) {
+        const General g = general_problem(k, r, 0, n, rng);
+        SolverOptions opt;
+        IkVec q_lse, qdd;
+        SolverReport rep;
+        solve_ik(opt, g.p, g.xdd, unbounded(n, -1), unbounded(n, 1), q_lse, rep);
+        // Cut the largest LSE component and every fourth joint to 70 %.
+        IkVec lo = unbounded(n, -1), hi = unbounded(n, 1);
+        int imax = 0;
+        q_lse.cwiseAbs().maxCoeff(&imax);
+        for (int i = 0; i < n; ++i)
+          if (i == imax || i % 4 == 1) (q_lse[i] > 0 ? hi[i] : lo[i]) = 0.7 * q_lse[i];
+        opt.kind = SolverKind::kLSEI;
+        ASSERT_EQ(solve_ik(opt, g.p, g.xdd, lo, hi, qdd, rep), SolveStatus::kOk);
+        EXPECT_TRUE(rep.bounds_active);
+        if (rep.reaction_raised) {
+          ++raised;
+          continue;
+        }
+        SCOPED_TRACE(testing::Message() << "k=" << k << " r=" << r << " n=" << n);
+        MatrixXd A(k + r, n);
+        A << dense(g.p.J), dense(g.p.R_moment);
+        VectorXd b(k + r);
+        b << dense(g.xdd) - dense(g.p.b), -dense(g.p.r_moment);
+        expect_kkt(A, b, dense(lo), dense(hi), dense(qdd));
+        ++checked;
+      }
+  EXPECT_GT(checked, 3 * raised);
+  EXPECT_GT(checked, 40);
+}
+
+TEST(SharedSolver, LseiRaisedReactionStaysOnTheTaskWithinTheBounds) {
+  std::mt19937 rng(1505);
+  for (int k : {2, 3, 6})
+    for (int r : {1, 3}) {
+      const int n = k + r + 6;
+      const General g = general_problem(k, r, 0, n, rng);
+      SolverOptions opt;
+      opt.kind = SolverKind::kLSEI;
+      IkVec qdd;
+      SolverReport rep;
+      IkRowVec T_des = IkRowVec::Constant(r, 1e4);  // far out of reach of the bounds
+      IkVec lo = IkVec::Constant(n, -3.0), hi = IkVec::Constant(n, 3.0);
+      ASSERT_EQ(solve_ik(opt, g.p, g.xdd, lo, hi, qdd, rep, &T_des), SolveStatus::kOk);
+      EXPECT_TRUE(rep.reaction_raised);
+      const VectorXd q = dense(qdd);
+      // On the task to min_norm_in_box's convergence criterion (its b holds T_des - r: 1e4 N m).
+      MatrixXd A(k + r, n);
+      A << dense(g.p.J), dense(g.p.R_moment);
+      const double tol = 1e-12 * (1.0 + 1e4) * (1.0 + A.lpNorm<Eigen::Infinity>() * q.lpNorm<Eigen::Infinity>());
+      EXPECT_LE((dense(g.p.J) * q - dense(g.xdd) + dense(g.p.b)).lpNorm<Eigen::Infinity>(), tol);
+      EXPECT_LE(q.maxCoeff(), 3.0 + 1e-12);
+      EXPECT_GE(q.minCoeff(), -3.0 - 1e-12);
+      // The moment lies on the segment from T_des to the task-only box solution's moment.
+      const VectorXd T = dense(g.p.R_moment) * q + dense(g.p.r_moment);
+      if (r > 1) {
+        IkVec x_task;
+        ASSERT_TRUE(min_norm_in_box(g.p.J, g.xdd - g.p.b, lo, hi, x_task));
+        const VectorXd T_feas = dense(g.p.R_moment) * dense(x_task) + dense(g.p.r_moment);
+        const VectorXd seg = T_feas - dense(T_des), off = T - dense(T_des);
+        const double t = off.dot(seg) / seg.squaredNorm();
+        EXPECT_LE((off - t * seg).norm(), 1e-9 * seg.norm());
+        EXPECT_GT(t, 0.0);
+        EXPECT_LE(t, 1.0 + 1e-12);
+      }
+    }
+}
+
+TEST(SharedSolver, WeightedEqualsTheWeightedLeastSquaresWithTheTaskAsEquality) {
+  std::mt19937 rng(1506);
+  int checked = 0, skipped = 0;
+  for (int k : {2, 3, 6})
+    for (int r : {1, 3})
+      for (int f : {0, 2, 3})
+        for (int n : joint_counts(k + 1)) {
+          const General g = general_problem(k, r, f, n, rng);
+          SolverOptions opt;
+          opt.kind = SolverKind::kWeighted;
+          opt.torque_weight = 1.7;
+          opt.force_weight = 0.3;
+          IkRowVec T_des(r);
+          for (int i = 0; i < r; ++i) T_des[i] = 0.4 - 0.3 * i;
+          IkVec qdd;
+          SolverReport rep;
+          solve_ik(opt, g.p, g.xdd, unbounded(n, -1), unbounded(n, 1), qdd, rep, &T_des);
+          if (rep.reaction_damped) {  // the threshold, not the algorithm: compare undamped solves only
+            ++skipped;
+            continue;
+          }
+          // Independent: qdd = x0 + N z, x0 the min-norm task solution, z the
+          // min-norm minimiser of |W (R (x0 + N z) + r - [T_des; 0])|.
+          MatrixXd W_R(r + f, n);
+          W_R << opt.torque_weight * dense(g.p.R_moment), opt.force_weight * dense(g.p.R_force);
+          VectorXd W_r(r + f);
+          W_r << opt.torque_weight * (dense(g.p.r_moment) - dense(T_des)), opt.force_weight * dense(g.p.r_force);
+          const MatrixXd J = dense(g.p.J), N = null_basis(J);
+          const VectorXd x0 = min_norm_solve(J, dense(g.xdd) - dense(g.p.b));
+          const VectorXd z = min_norm_solve(W_R * N, -(W_R * x0 + W_r));
+          const VectorXd q_ref = x0 + N * z;
+          EXPECT_LE((dense(qdd) - q_ref).norm(), 1e-9 * q_ref.norm())
+              << "k=" << k << " r=" << r << " f=" << f << " n=" << n;
+          ++checked;
+        }
+  EXPECT_GT(checked, 4 * skipped);
+}
+
+TEST(SharedSolver, UndampedSolutionDoesNotDependOnTheTaskRowScale) {
+  std::mt19937 rng(1507);
+  std::uniform_real_distribution<double> S(0.5, 3.0);
+  for (int k : {2, 3, 6})
+    for (auto kind : {SolverKind::kLS, SolverKind::kLSE, SolverKind::kWeighted})
+      for (int n : {k + 3, 15, 64}) {
+        const General g = general_problem(k, 3, 3, n, rng);
+        IkProblem scaled = g.p;
+        scaled.task_row_scale.resize(k);
+        for (int i = 0; i < k; ++i) scaled.task_row_scale[i] = S(rng);
+        SolverOptions opt;
+        opt.kind = kind;
+        IkVec q1, q2;
+        SolverReport r1, r2;
+        solve_ik(opt, g.p, g.xdd, unbounded(n, -1), unbounded(n, 1), q1, r1);
+        solve_ik(opt, scaled, g.xdd, unbounded(n, -1), unbounded(n, 1), q2, r2);
+        ASSERT_FALSE(r1.task_damped || r2.task_damped);
+        EXPECT_LE((q1 - q2).norm(), 1e-12 * q1.norm()) << to_string(kind) << " k=" << k << " n=" << n;
+        // The reported sigma is that of diag(scale) J.
+        const MatrixXd SJ = dense(scaled.task_row_scale).asDiagonal() * dense(g.p.J);
+        EXPECT_NEAR(r2.task_sigma, sigma_min(SJ), 1e-10 * sigma_min(SJ));
+      }
+}
+
+TEST(SharedSolver, TaskDampingEngagesNearASingularJacobianAndTheLengthScaleMovesTheThreshold) {
+  std::mt19937 rng(1508);
+  for (int k : {2, 3, 6}) {
+    General g = general_problem(k, 1, 0, 12, rng);
+    // Near-parallel rows: sigma_min ~ 1e-5 m.
+    std::uniform_real_distribution<double> U(-1.0, 1.0);
+    for (int j = 0; j < 12; ++j) g.p.J(k - 1, j) = g.p.J(0, j) + 1e-5 * U(rng);
+    SolverOptions opt;
+    IkVec qdd;
+    SolverReport rep;
+    solve_ik(opt, g.p, g.xdd, unbounded(12, -1), unbounded(12, 1), qdd, rep);
+    EXPECT_TRUE(rep.task_damped) << "k=" << k;
+    EXPECT_NEAR(rep.task_sigma, sigma_min(dense(g.p.J)), 1e-8);
+    EXPECT_LT(rep.task_sigma, opt.task_sigma_threshold);
+    EXPECT_TRUE(qdd.allFinite());
+    EXPECT_LT(qdd.norm(), 1e4 * (g.xdd - g.p.b).norm());  // damped: bounded
+  }
+  // POSE-like rows: rotation rows [rad per rad] of size 0.005 are below the
+  // 0.02 m threshold; with a length scale of 10 m they count as 0.05 m.
+  General g = general_problem(6, 3, 0, 12, rng);
+  g.p.J.bottomRows(3) *= 0.005 / sigma_min(MatrixXd(g.p.J.bottomRows(3)));
+  SolverOptions opt;
+  IkVec qdd;
+  SolverReport rep;
+  solve_ik(opt, g.p, g.xdd, unbounded(12, -1), unbounded(12, 1), qdd, rep);
+  EXPECT_TRUE(rep.task_damped);
+  IkProblem scaled = g.p;
+  scaled.task_row_scale = IkRowVec::Ones(6);
+  scaled.task_row_scale.tail(3).setConstant(10.0);
+  solve_ik(opt, scaled, g.xdd, unbounded(12, -1), unbounded(12, 1), qdd, rep);
+  EXPECT_FALSE(rep.task_damped);
+  EXPECT_NEAR(rep.task_sigma, sigma_min(dense(scaled.task_row_scale).asDiagonal() * dense(g.p.J)), 1e-10);
+  EXPECT_GT(rep.task_sigma, opt.task_sigma_threshold);
+}
+
+TEST(SharedSolver, TooFewJointsDoNotCrashAndReportTheReaction) {
+  std::mt19937 rng(1509);
+  for (int k : {2, 3, 6})
+    for (int r : {1, 3})
+      for (int n = 1; n < k + r; ++n)
+        for (auto kind : {SolverKind::kLSE, SolverKind::kLSEI, SolverKind::kWeighted}) {
+          const General g = general_problem(k, r, 3, n, rng, false);
+          SolverOptions opt;
+          opt.kind = kind;
+          IkVec qdd;
+          SolverReport rep;
+          ASSERT_EQ(solve_ik(opt, g.p, g.xdd, unbounded(n, -1), unbounded(n, 1), qdd, rep), SolveStatus::kOk);
+          ASSERT_TRUE(qdd.allFinite()) << "k=" << k << " r=" << r << " n=" << n;
+          const VectorXd T = dense(g.p.R_moment) * dense(qdd) + dense(g.p.r_moment);
+          const double T_scale = g.p.R_moment.norm() * qdd.norm() + g.p.r_moment.norm();
+          EXPECT_TRUE(rep.reaction_damped || T.norm() > 1e-6 * T_scale)
+              << to_string(kind) << " k=" << k << " r=" << r << " n=" << n;
+        }
+}
+
+TEST(SharedSolver, MinJointsRule) {
+  EXPECT_EQ(min_joints(SolverKind::kLS, 6, 3), 6);
+  EXPECT_EQ(min_joints(SolverKind::kLSE, 6, 3), 9);
+  EXPECT_EQ(min_joints(SolverKind::kLSEI, 3, 1), 4);
+  EXPECT_EQ(min_joints(SolverKind::kWeighted, 6, 3), 7);
+  for (auto kind : {SolverKind::kLS, SolverKind::kLSE, SolverKind::kLSEI, SolverKind::kWeighted})
+    EXPECT_EQ(min_links(kind), min_joints(kind, 2, 1));
+  EXPECT_EQ(min_links(SolverKind::kLS), 2);
+  EXPECT_EQ(min_links(SolverKind::kLSE), 3);
+}
+
+/// The planar glue: the IkProblem of a planar workspace is its generalized
+/// Jacobian and reaction map, and the planar call equals the shared call.
+TEST(SharedSolver, PlanarProblemIsTheWorkspaceMapsAndThePlanarCallTheSharedOne) {
+  std::mt19937 rng(1510);
+  Fixture f = random_case(5, rng);
+  IkProblem p;
+  planar_ik_problem(f.ws, p);
+  EXPECT_EQ(p.n, 5);
+  EXPECT_EQ(dense(p.J), MatrixXd(f.ws.J_star));
+  EXPECT_EQ(dense(p.R_moment), MatrixXd(f.ws.R_map.topRows(1)));
+  EXPECT_EQ(dense(p.R_force), MatrixXd(f.ws.R_map.bottomRows(2)));
+  EXPECT_EQ(p.r_moment[0], f.ws.r_bias[0]);
+  EXPECT_EQ(p.r_force, f.ws.r_bias.tail<2>());
+  EXPECT_EQ(p.b, f.ws.b_star);
+  for (auto kind : {SolverKind::kLS, SolverKind::kLSE, SolverKind::kLSEI, SolverKind::kWeighted}) {
+    SolverOptions opt;
+    opt.kind = kind;
+    VecX lo = VecX::Constant(5, -0.2), hi = VecX::Constant(5, 0.2), q_planar;
+    SolverReport rep;
+    solve_ik(opt, f.ws, f.xdd, lo, hi, q_planar, rep, 0.3);
+    IkVec q_shared;
+    IkRowVec T(1);
+    T << 0.3;
+    solve_ik(opt, p, IkRowVec(f.xdd), IkVec(lo), IkVec(hi), q_shared, rep, &T);
+    EXPECT_EQ(dense(q_shared), VectorXd(q_planar)) << to_string(kind);
+  }
+}
 
 }  // namespace
 }  // namespace capture
