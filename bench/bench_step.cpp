@@ -171,6 +171,59 @@ BENCHMARK(BM_CaptureStep_Parametric_LSE);
 BENCHMARK(BM_CaptureStep_FreeShape_LSEI);
 BENCHMARK(BM_MujocoStep_RK4);
 
+/// One shared solve_ik (core/solvers.h) on a random problem of k task rows,
+/// r moment rows, f force rows and n joints: the solver's cost at the
+/// spatial sizes (k = 2, r = 1, n = 3 is the planar size). range: kind
+/// (0 LS, 1 LSE, 2 LSEI with bounds active, 3 WEIGHTED), k, r, f, n.
+void BM_SolveIk(benchmark::State& state) {
+  const auto kind = static_cast<SolverKind>(state.range(0));
+  const int k = static_cast<int>(state.range(1)), r = static_cast<int>(state.range(2)),
+            f = static_cast<int>(state.range(3)), n = static_cast<int>(state.range(4));
+  std::mt19937 rng(15);
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  IkProblem p;
+  p.n = n;
+  p.J.resize(k, n);
+  p.R_moment.resize(r, n);
+  p.R_force.resize(f, n);
+  for (int j = 0; j < n; ++j) {
+    for (int i = 0; i < k; ++i) p.J(i, j) = U(rng);
+    for (int i = 0; i < r; ++i) p.R_moment(i, j) = 5.0 * U(rng);
+    for (int i = 0; i < f; ++i) p.R_force(i, j) = 20.0 * U(rng);
+  }
+  p.b = IkRowVec::Constant(k, 0.1);
+  p.r_moment = IkRowVec::Constant(r, 0.5);
+  p.r_force = IkRowVec::Constant(f, 2.0);
+  const IkRowVec xdd = IkRowVec::Constant(k, 0.3);
+  SolverOptions opt;
+  opt.kind = kind;
+  IkVec lo = IkVec::Constant(n, -1e9), hi = IkVec::Constant(n, 1e9), qdd;
+  SolverReport rep;
+  if (kind == SolverKind::kLSEI) {  // cut every third joint to 70 % of its LSE value: bounds active
+    opt.kind = SolverKind::kLSE;
+    solve_ik(opt, p, xdd, lo, hi, qdd, rep);
+    for (int i = 0; i < n; i += 3) (qdd[i] > 0 ? hi[i] : lo[i]) = 0.7 * qdd[i];
+    opt.kind = kind;
+  }
+  for (auto _ : state) {
+    solve_ik(opt, p, xdd, lo, hi, qdd, rep);
+    benchmark::DoNotOptimize(qdd.data());
+  }
+  state.counters["bounds_active"] = rep.bounds_active;
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_SolveIk)
+    ->ArgNames({"kind", "k", "r", "f", "n"})
+    ->Args({1, 2, 1, 0, 3})
+    ->Args({1, 3, 3, 0, 7})
+    ->Args({1, 6, 3, 0, 9})
+    ->Args({1, 6, 3, 0, 20})
+    ->Args({1, 6, 3, 0, 64})
+    ->Args({0, 6, 3, 0, 20})
+    ->Args({2, 6, 3, 0, 20})
+    ->Args({3, 2, 1, 2, 3})
+    ->Args({3, 6, 3, 3, 20});
+
 }  // namespace
 
 BENCHMARK_MAIN();

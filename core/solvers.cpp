@@ -67,17 +67,33 @@ double task_pinv(const IkProblem& p, const SolverOptions& opt, PinvMat& Jp, bool
   if (scaled) SJ = p.task_row_scale.asDiagonal() * SJ;
   TaskSq M(k, k);
   M.noalias() = SJ * SJ.transpose();
-  Eigen::SelfAdjointEigenSolver<TaskSq> es(M);  // eigenvalues ascending
-  const double s_min = k > 0 ? std::sqrt(std::max(es.eigenvalues()[0], 0.0)) : kInfinity;
+  Eigen::SelfAdjointEigenSolver<TaskSq> es;
+  double lambda_min = kInfinity;
+  if (k == 3) {
+    // 3 x 3: the closed-form eigenvalues (as for the reaction rows; absolute
+    // error ~1e-16 of the largest, enough for a threshold and a report).
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es3;
+    es3.computeDirect(Eigen::Matrix3d(M), Eigen::EigenvaluesOnly);
+    lambda_min = es3.eigenvalues()[0];
+  } else if (k > 0) {
+    es.compute(M, Eigen::EigenvaluesOnly);  // ascending
+    lambda_min = es.eigenvalues()[0];
+  }
+  const double s_min = std::sqrt(std::max(lambda_min, 0.0));
   const double l2 = damping_sq(s_min, opt.task_sigma_threshold, opt.task_damping);
   damped = l2 > 0.0;
-  Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxTaskRows, 1> g(k);
-  for (int i = 0; i < k; ++i) {
-    const double d = std::max(es.eigenvalues()[i], 0.0) + l2;
-    g[i] = d > 0.0 ? 1.0 / d : 0.0;
-  }
   TaskSq inv(k, k);
-  inv.noalias() = es.eigenvectors() * g.asDiagonal() * es.eigenvectors().transpose();
+  if (l2 > 0.0 || s_min > 0.0) {
+    // M + l2 I is positive definite: one LDLT (a third of the eigenvector pass).
+    M.diagonal().array() += l2;
+    inv = M.ldlt().solve(TaskSq::Identity(k, k));
+  } else {
+    // Singular and undamped (task_damping = 0): the pseudoinverse over the non-zero eigenvalues.
+    es.compute(M);
+    Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxTaskRows, 1> g(k);
+    for (int i = 0; i < k; ++i) g[i] = es.eigenvalues()[i] > 0.0 ? 1.0 / es.eigenvalues()[i] : 0.0;
+    inv.noalias() = es.eigenvectors() * g.asDiagonal() * es.eigenvectors().transpose();
+  }
   Jp.resize(n, k);
   Jp.noalias() = SJ.transpose() * inv;
   if (scaled) Jp = Jp * p.task_row_scale.asDiagonal();
