@@ -1,6 +1,7 @@
 // Spatial (URDF) scenarios: urdf_file resolution, conversion for the core,
 // the spatial trajectory.csv and summary (issue 14). Validation is in
 // validate.cpp.
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -161,6 +162,56 @@ spatial::SpatialScenario to_spatial(const v1::Scenario& s) {
     const auto& j = s.open_loop().joints(i);
     c.torques[i] = {j.offset(), j.amplitude(), j.frequency(), j.phase()};
   }
+  // Closed loop (issue 15): method, task, reaction axes, target, capture, solver, limits.
+  const auto& cap = s.capture();
+  c.method = cap.method() == v1::Capture::FREE_SHAPE   ? spatial::SpatialMethod::kFreeShape
+             : cap.method() == v1::Capture::PARAMETRIC ? spatial::SpatialMethod::kParametric
+                                                       : spatial::SpatialMethod::kOpenLoop;
+  c.task = cap.task() == v1::Capture::TASK_UNSPECIFIED ? spatial::TaskKind::kPosition
+                                                       : static_cast<spatial::TaskKind>(cap.task() - 1);
+  const auto& t = s.target();
+  c.target.position0_world << t.position().x(), t.position().y(), t.position().z();
+  c.target.velocity_world << t.velocity().x(), t.velocity().y(), t.velocity().z();
+  c.capture.method = cap.method() == v1::Capture::PARAMETRIC ? CaptureMethod::kParametric : CaptureMethod::kFreeShape;
+  if (cap.has_kp()) c.capture.kp = cap.kp();
+  if (cap.has_kd()) c.capture.kd = cap.kd();
+  if (cap.has_position_tolerance()) c.capture.position_tolerance = cap.position_tolerance();
+  if (cap.has_velocity_tolerance()) c.capture.velocity_tolerance = cap.velocity_tolerance();
+  if (cap.has_hold()) c.capture.hold = cap.hold();
+  if (cap.has_hold_position_band()) c.capture.hold_position_band = cap.hold_position_band();  // else 0: 2 x tolerance
+  if (cap.has_hold_velocity_band()) c.capture.hold_velocity_band = cap.hold_velocity_band();
+  if (cap.has_path_kp()) c.capture.path_kp = cap.path_kp();
+  if (cap.has_path_kd()) c.capture.path_kd = cap.path_kd();
+  if (cap.has_start_blend()) c.capture.start_blend = cap.start_blend();
+  if (cap.has_max_ee_acceleration()) c.capture.max_ee_acceleration = cap.max_ee_acceleration();
+  const auto& sol = s.solver();
+  c.reaction_axes = sol.reaction_axes() == v1::Solver::REACTION_AXES_UNSPECIFIED
+                        ? spatial::ReactionAxes::kXYZ
+                        : static_cast<spatial::ReactionAxes>(sol.reaction_axes() - 1);
+  c.solver.kind = static_cast<SolverKind>(std::max(0, sol.kind() - 1));
+  if (sol.has_torque_weight()) c.solver.torque_weight = sol.torque_weight();
+  if (sol.has_force_weight()) c.solver.force_weight = sol.force_weight();
+  if (sol.has_task_sigma_threshold()) c.solver.task_sigma_threshold = sol.task_sigma_threshold();
+  if (sol.has_task_damping()) c.solver.task_damping = sol.task_damping();
+  if (sol.has_reaction_sigma_threshold()) c.solver.reaction_sigma_threshold = sol.reaction_sigma_threshold();
+  if (sol.has_reaction_damping()) c.solver.reaction_damping = sol.reaction_damping();
+  if (sol.has_length_scale()) c.solver.length_scale = sol.length_scale();
+  // Per moving joint: the URDF's lower/upper (continuous joints: none) and
+  // velocity (a URDF velocity of 0, urdfdom's value when the attribute is
+  // missing, counts as no bound), with solver.joint_bounds' accelerations.
+  c.limits.assign(n, JointLimits{});
+  for (int i = 0; i < n; ++i) {
+    const auto& u = c.model.limits[i + 1];
+    c.limits[i].q_min = u.lower;
+    c.limits[i].q_max = u.upper;
+    if (u.velocity > 0) c.limits[i].qd_max = u.velocity;
+  }
+  for (const auto& b : sol.joint_bounds())
+    for (int i = 0; i < n; ++i)
+      if (c.model.joint_names[i + 1] == b.joint()) {
+        if (b.has_qdd_min()) c.limits[i].qdd_min = b.qdd_min();
+        if (b.has_qdd_max()) c.limits[i].qdd_max = b.qdd_max();
+      }
   const auto& sim = s.sim();
   if (sim.has_dt()) c.sim.dt = sim.dt();
   c.sim.duration = sim.duration();
@@ -251,7 +302,29 @@ v1::RunSummary to_proto(const spatial::SpatialSummary& s, const spatial::Spatial
   p.set_final_base_rate(s.final_base_rate);
   p.set_final_attitude_error(s.final_attitude_error);
   p.set_joint_travel(s.joint_travel);
-  p.set_method("OPEN_LOOP");
+  switch (sc.method) {
+    case spatial::SpatialMethod::kOpenLoop:
+      p.set_method("OPEN_LOOP");
+      break;
+    case spatial::SpatialMethod::kFreeShape:
+    case spatial::SpatialMethod::kParametric:
+      p.set_method(sc.method == spatial::SpatialMethod::kFreeShape ? "FREE_SHAPE" : "PARAMETRIC");
+      p.set_solver(s.solver.empty() ? to_string(sc.solver.kind) : s.solver);
+      p.set_task(spatial::to_string(sc.task));
+      p.set_reaction_axes(spatial::to_string(sc.reaction_axes));
+      p.set_captured(s.captured);
+      p.set_capture_time(s.capture_time);
+      p.set_capture_position_error(s.capture_position_error);
+      p.set_capture_velocity_error(s.capture_velocity_error);
+      p.set_held(s.held);
+      p.set_capture_lost_time(s.capture_lost_time);
+      p.set_hold_max_position_error(s.hold_max_position_error);
+      p.set_hold_max_velocity_error(s.hold_max_velocity_error);
+      // Never met (a run that ended before its first solve): 0, as JSON has no infinity.
+      p.set_min_task_sigma(std::isfinite(s.min_task_sigma) ? s.min_task_sigma : 0.0);
+      p.set_min_reaction_sigma(std::isfinite(s.min_reaction_sigma) ? s.min_reaction_sigma : 0.0);
+      break;
+  }
   for (int i = 1; i <= sc.model.n; ++i) p.add_joint_names(sc.model.joint_names[i]);
   p.set_trajectory_format("spatial/1");
   return p;

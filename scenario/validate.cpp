@@ -3,6 +3,8 @@
 #include <sstream>
 
 #include "scenario/scenario_io.h"
+#include "core/planar/ik.h"
+#include "core/spatial/jacobian.h"
 #include "urdf/urdf_loader.h"
 
 namespace capture::io {
@@ -58,6 +60,63 @@ void quaternion(Checker& c, const std::string& f, const v1::Quaternion& q) {
     c.add(f, "must be a unit quaternion (w, x, y, z) within 1e-6, got |q| = " + num(norm));
 }
 
+/// The capture gains, tolerances, hold, start blend, |xdd| bound and hold
+/// bands: the same rules for both engines.
+void capture_options(const v1::Scenario& s, Checker& c) {
+  const auto& cap = s.capture();
+  if (cap.has_kp()) c.positive("capture.kp", cap.kp());
+  if (cap.has_kd()) c.positive("capture.kd", cap.kd());
+  if (cap.has_position_tolerance()) c.positive("capture.position_tolerance", cap.position_tolerance());
+  if (cap.has_velocity_tolerance()) c.positive("capture.velocity_tolerance", cap.velocity_tolerance());
+  if (cap.has_hold()) c.non_negative("capture.hold", cap.hold());
+  if (cap.has_path_kp()) c.non_negative("capture.path_kp", cap.path_kp());
+  if (cap.has_path_kd()) c.non_negative("capture.path_kd", cap.path_kd());
+  // Issue 13 items 3 and 4: >= 0, and a non-zero value only for FREE_SHAPE. True if the value passed.
+  auto free_shape_option = [&](const std::string& f, double v, const char* why) {
+    const std::size_t before = c.errors.size();
+    c.non_negative(f, v);
+    if (c.errors.size() == before && v > 0 && cap.method() == v1::Capture::PARAMETRIC)
+      c.add(f, std::string("applies to FREE_SHAPE only (") + why + "), got " + num(v));
+    return c.errors.size() == before;
+  };
+  if (cap.has_start_blend() &&
+      free_shape_option("capture.start_blend", cap.start_blend(), "the PARAMETRIC profile already starts at sdd = 0")) {
+    const double blend_dt = s.sim().has_dt() ? s.sim().dt() : SimOptions{}.dt;
+    if (std::isfinite(s.sim().duration()) && cap.start_blend() > s.sim().duration())
+      c.add("capture.start_blend", "must be <= sim.duration (" + num(s.sim().duration()) + " s), got " + num(cap.start_blend()));
+    else if (cap.start_blend() > 0 && std::isfinite(blend_dt) && cap.start_blend() < blend_dt)
+      c.add("capture.start_blend", "must be 0 (off) or >= sim.dt (" + num(blend_dt) + " s), got " + num(cap.start_blend()));
+  }
+  if (cap.has_max_ee_acceleration())
+    free_shape_option("capture.max_ee_acceleration", cap.max_ee_acceleration(), "the PARAMETRIC planner checks the reach");
+  // Hold band: > 0 and no tighter than the tolerance that captured (else the
+  // capture state itself would count as lost). Default: twice the tolerance.
+  auto band = [&](const char* f, bool has, double v, const char* tol_f, double tol, const char* unit) {
+    if (!has || !c.finite(f, v)) return;
+    if (!(v > 0)) c.add(f, "must be > 0, got " + num(v));
+    else if (std::isfinite(tol) && tol > 0 && v < tol)
+      c.add(f, std::string("must be >= ") + tol_f + " (" + num(tol) + " " + unit + "), got " + num(v));
+  };
+  band("capture.hold_position_band", cap.has_hold_position_band(), cap.hold_position_band(), "capture.position_tolerance",
+       cap.has_position_tolerance() ? cap.position_tolerance() : CaptureOptions{}.position_tolerance, "m");
+  band("capture.hold_velocity_band", cap.has_hold_velocity_band(), cap.hold_velocity_band(), "capture.velocity_tolerance",
+       cap.has_velocity_tolerance() ? cap.velocity_tolerance() : CaptureOptions{}.velocity_tolerance, "m/s");
+}
+
+/// The solver's weights and damping thresholds: the same rules for both engines.
+void solver_options(const v1::Scenario& s, Checker& c) {
+  const auto& sol = s.solver();
+  if (sol.has_torque_weight()) c.non_negative("solver.torque_weight", sol.torque_weight());
+  if (sol.has_force_weight()) c.non_negative("solver.force_weight", sol.force_weight());
+  if (sol.kind() == v1::Solver::WEIGHTED && sol.has_torque_weight() && sol.has_force_weight() &&
+      sol.torque_weight() == 0 && sol.force_weight() == 0)
+    c.add("solver", "WEIGHTED needs a non-zero torque_weight or force_weight");
+  if (sol.has_task_sigma_threshold()) c.positive("solver.task_sigma_threshold", sol.task_sigma_threshold());
+  if (sol.has_task_damping()) c.positive("solver.task_damping", sol.task_damping());
+  if (sol.has_reaction_sigma_threshold()) c.positive("solver.reaction_sigma_threshold", sol.reaction_sigma_threshold());
+  if (sol.has_reaction_damping()) c.positive("solver.reaction_damping", sol.reaction_damping());
+}
+
 /// The fields of a URDF robot's scenario that a planar one must not carry.
 void planar_only_fields(const v1::Scenario& s, Checker& c) {
   if (s.robot().has_end_effector()) c.add("robot.end_effector", "applies to URDF robots only (robot.urdf)");
@@ -69,6 +128,138 @@ void planar_only_fields(const v1::Scenario& s, Checker& c) {
     if (has) c.add(f, "applies to URDF robots only (a planar robot uses initial_state.base and base_velocity)");
   if (s.has_open_loop()) c.add("open_loop", "applies to capture.method OPEN_LOOP of a URDF robot only");
   if (s.capture().method() == v1::Capture::OPEN_LOOP) c.add("capture.method", "OPEN_LOOP runs a URDF robot (robot.urdf)");
+  // Issue 15: the spatial fields of the target, capture and solver.
+  const auto& t = s.target();
+  if (std::isfinite(t.position().z()) && t.position().z() != 0.0)
+    c.add("target.position.z", "must be 0 for a planar robot (it moves in the x-y plane), got " + num(t.position().z()));
+  else
+    c.finite("target.position.z", t.position().z());
+  if (t.has_velocity())
+    c.add("target.velocity", "applies to URDF robots only (a planar robot's target uses target.heading and target.speed)");
+  if (s.capture().task() != v1::Capture::TASK_UNSPECIFIED)
+    c.add("capture.task", "applies to URDF robots only (a planar robot's task is the 2-D end-effector position)");
+  const auto& sol = s.solver();
+  if (sol.reaction_axes() != v1::Solver::REACTION_AXES_UNSPECIFIED)
+    c.add("solver.reaction_axes", "applies to URDF robots only (a planar robot's reaction is the z moment)");
+  if (sol.has_length_scale())
+    c.add("solver.length_scale", "applies to URDF robots only (it scales the rotation rows of a POSE task)");
+  if (sol.joint_bounds_size() > 0)
+    c.add("solver.joint_bounds", "applies to URDF robots only (a planar robot uses robot.links[i].limits)");
+}
+
+std::string method_name(v1::Capture::Method m) {
+  return v1::Capture::Method_IsValid(m) ? v1::Capture::Method_Name(m) : std::to_string(static_cast<int>(m));
+}
+
+/// The closed-loop fields of a URDF robot (FREE_SHAPE, PARAMETRIC; issue 15):
+/// target, capture, solver. n: moving joints (model_ok: the URDF loaded).
+void validate_spatial_closed_loop(const v1::Scenario& s, Checker& c, const spatial::SpatialModel& model, int n,
+                                  bool model_ok) {
+  const auto& cap = s.capture();
+  if (s.has_open_loop()) c.add("open_loop", "applies to capture.method OPEN_LOOP only, got " + method_name(cap.method()));
+
+  // target
+  const auto& t = s.target();
+  if (!s.has_target()) c.add("target", "is required with capture.method " + method_name(cap.method()));
+  vec3(c, "target.position", t.position());
+  vec3(c, "target.velocity", t.velocity());
+  if (t.heading() != 0.0)
+    c.add("target.heading", "is planar only: must be 0 for a URDF robot (use target.velocity), got " + num(t.heading()));
+  if (t.speed() != 0.0)
+    c.add("target.speed", "is planar only: must be 0 for a URDF robot (use target.velocity), got " + num(t.speed()));
+  const Vector3d vel(t.velocity().x(), t.velocity().y(), t.velocity().z());
+  if (vel.allFinite() && vel.norm() > 100.0)
+    c.add("target.velocity", "|velocity| must be at most 100 m/s, got " + num(vel.norm()));
+
+  // capture
+  const bool task_known = v1::Capture::Task_IsValid(cap.task());
+  const v1::Capture::Task task_msg = cap.task() == v1::Capture::TASK_UNSPECIFIED ? v1::Capture::POSITION : cap.task();
+  const spatial::TaskKind task = task_known ? static_cast<spatial::TaskKind>(task_msg - 1) : spatial::TaskKind::kPosition;
+  if (cap.method() == v1::Capture::PARAMETRIC) {
+    if (task_known && task_msg != v1::Capture::POSITION_XY)
+      c.add("capture.task", "PARAMETRIC plans a half circle in the x-y plane: needs capture.task POSITION_XY, got " +
+                                v1::Capture::Task_Name(task_msg) + (cap.task() == 0 ? " (the default)" : ""));
+    if (vel.allFinite() && std::hypot(vel.x(), vel.y()) <= 0.0)
+      c.add("target.velocity", "must have a non-zero x-y component for the PARAMETRIC method (the half circle ends "
+                               "at the target's velocity)");
+  }
+  capture_options(s, c);
+
+  // solver
+  const auto& sol = s.solver();
+  const bool axes_known = v1::Solver::ReactionAxes_IsValid(sol.reaction_axes());
+  const v1::Solver::ReactionAxes axes_msg =
+      sol.reaction_axes() == v1::Solver::REACTION_AXES_UNSPECIFIED ? v1::Solver::XYZ : sol.reaction_axes();
+  const spatial::ReactionAxes axes = axes_known ? static_cast<spatial::ReactionAxes>(axes_msg - 1) : spatial::ReactionAxes::kXYZ;
+  if (sol.kind() == v1::Solver::KIND_UNSPECIFIED) {
+    c.add("solver.kind", "is required: LS, LSE, LSEI or WEIGHTED");
+  } else if (model_ok && task_known && axes_known && v1::Solver::Kind_IsValid(sol.kind())) {
+    const SolverKind kind = static_cast<SolverKind>(sol.kind() - 1);
+    const int k = spatial::task_rows(task), r = spatial::reaction_rows(axes), need = min_joints(kind, k, r);
+    if (n < need) {
+      const std::string ks = std::to_string(k), rs = std::to_string(r), needs = std::to_string(need);
+      std::string rule = std::string(to_string(kind)) + " needs at least ";
+      switch (kind) {
+        case SolverKind::kLS:
+          rule += "k = " + ks + " moving joints for capture.task " + v1::Capture::Task_Name(task_msg);
+          break;
+        case SolverKind::kWeighted:
+          rule += "k + 1 = " + ks + " + 1 = " + needs + " moving joints for capture.task " +
+                  v1::Capture::Task_Name(task_msg) + " (one redundant joint to minimise the reaction)";
+          break;
+        default:
+          rule += "k + r = " + ks + " + " + rs + " = " + needs + " moving joints for capture.task " +
+                  v1::Capture::Task_Name(task_msg) + " with solver.reaction_axes " + v1::Solver::ReactionAxes_Name(axes_msg) +
+                  " (exact reactionless motion)";
+      }
+      c.add("solver.kind", rule + "; the robot has " + std::to_string(n));
+    }
+  }
+  solver_options(s, c);
+  if (sol.has_length_scale()) c.positive("solver.length_scale", sol.length_scale());
+  if (sol.has_attitude_recovery())
+    c.add("solver.attitude_recovery", "planar engine only for now: must be absent with a URDF robot");
+  std::vector<std::string> seen;
+  for (int i = 0; i < sol.joint_bounds_size(); ++i) {
+    const auto& b = sol.joint_bounds(i);
+    const std::string p = "solver.joint_bounds[" + std::to_string(i) + "]";
+    if (b.joint().empty()) {
+      c.add(p + ".joint", "must name a moving joint of the URDF");
+    } else if (model_ok) {
+      bool moving = false;
+      for (int j = 1; j <= n; ++j) moving = moving || model.joint_names[j] == b.joint();
+      if (!moving) {
+        std::string names;
+        for (int j = 1; j <= n && j <= 8; ++j) names += (j > 1 ? ", '" : "'") + model.joint_names[j] + "'";
+        if (n > 8) names += ", ... (" + std::to_string(n) + " joints)";
+        c.add(p + ".joint", "'" + b.joint() + "' is not a moving joint of the URDF; its moving joints: " + names);
+      }
+    }
+    if (!b.joint().empty()) {
+      for (const auto& name : seen)
+        if (name == b.joint()) c.add(p + ".joint", "'" + b.joint() + "' is listed twice (one entry per joint)");
+      seen.push_back(b.joint());
+    }
+    const bool lo_ok = !b.has_qdd_min() || c.finite(p + ".qdd_min", b.qdd_min());
+    const bool hi_ok = !b.has_qdd_max() || c.finite(p + ".qdd_max", b.qdd_max());
+    if (lo_ok && hi_ok && b.has_qdd_min() && b.has_qdd_max() && !(b.qdd_min() <= b.qdd_max()))
+      c.add(p, "qdd_min must be <= qdd_max, got " + num(b.qdd_min()) + " > " + num(b.qdd_max()));
+    if (lo_ok && b.has_qdd_min() && b.qdd_min() > 0)
+      c.add(p + ".qdd_min", "must be <= 0 (a joint must be able to stop), got " + num(b.qdd_min()));
+    if (hi_ok && b.has_qdd_max() && b.qdd_max() < 0)
+      c.add(p + ".qdd_max", "must be >= 0 (a joint must be able to stop), got " + num(b.qdd_max()));
+  }
+  // LSEI keeps q within the URDF's lower/upper: the start must be inside.
+  if (model_ok && sol.kind() == v1::Solver::LSEI) {
+    const auto& in = s.initial_state();
+    for (int i = 0; i < n && i < in.q_size(); ++i) {
+      const auto& lim = model.limits[i + 1];
+      if (std::isfinite(in.q(i)) && (in.q(i) < lim.lower || in.q(i) > lim.upper))
+        c.add("initial_state.q[" + std::to_string(i) + "]",
+              "must lie within the URDF limits of joint '" + model.joint_names[i + 1] + "' [" + num(lim.lower) + ", " +
+                  num(lim.upper) + "] for LSEI, got " + num(in.q(i)));
+    }
+  }
 }
 
 /// Robot, initial state, method, target, solver and open_loop of a URDF robot. n: its moving joints.
@@ -121,11 +312,14 @@ void validate_spatial(const v1::Scenario& s, Checker& c, int& n, bool& model_ok)
   for (int i = 0; i < in.qd_size(); ++i) c.finite("initial_state.qd[" + std::to_string(i) + "]", in.qd(i));
 
   const auto& cap = s.capture();
-  if (cap.method() == v1::Capture::METHOD_UNSPECIFIED)
-    c.add("capture.method", "is required: OPEN_LOOP for a URDF robot");
-  else if (cap.method() != v1::Capture::OPEN_LOOP)
-    c.add("capture.method", "a URDF robot runs OPEN_LOOP only until the spatial solvers land (issue 15), got " +
-                                v1::Capture::Method_Name(cap.method()));
+  if (cap.method() == v1::Capture::METHOD_UNSPECIFIED) {
+    c.add("capture.method", "is required: OPEN_LOOP, FREE_SHAPE or PARAMETRIC for a URDF robot");
+    return;
+  }
+  if (cap.method() != v1::Capture::OPEN_LOOP) {
+    if (v1::Capture::Method_IsValid(cap.method())) validate_spatial_closed_loop(s, c, model, n, model_ok);
+    return;
+  }
   v1::Capture rest = cap;
   rest.clear_method();
   if (rest.ByteSizeLong() > 0) c.add("capture", "only capture.method applies to OPEN_LOOP (no capture law runs)");
@@ -239,43 +433,7 @@ std::vector<FieldError> validate(const v1::Scenario& s) {
   if (cap.method() == v1::Capture::METHOD_UNSPECIFIED) c.add("capture.method", "is required: PARAMETRIC or FREE_SHAPE");
   if (cap.method() == v1::Capture::PARAMETRIC && std::isfinite(s.target().speed()) && s.target().speed() <= 0)
     c.add("target.speed", "must be > 0 for the PARAMETRIC method (the half circle ends at the target's speed)");
-  if (cap.has_kp()) c.positive("capture.kp", cap.kp());
-  if (cap.has_kd()) c.positive("capture.kd", cap.kd());
-  if (cap.has_position_tolerance()) c.positive("capture.position_tolerance", cap.position_tolerance());
-  if (cap.has_velocity_tolerance()) c.positive("capture.velocity_tolerance", cap.velocity_tolerance());
-  if (cap.has_hold()) c.non_negative("capture.hold", cap.hold());
-  if (cap.has_path_kp()) c.non_negative("capture.path_kp", cap.path_kp());
-  if (cap.has_path_kd()) c.non_negative("capture.path_kd", cap.path_kd());
-  // Issue 13 items 3 and 4: >= 0, and a non-zero value only for FREE_SHAPE. True if the value passed.
-  auto free_shape_option = [&](const std::string& f, double v, const char* why) {
-    const std::size_t before = c.errors.size();
-    c.non_negative(f, v);
-    if (c.errors.size() == before && v > 0 && cap.method() == v1::Capture::PARAMETRIC)
-      c.add(f, std::string("applies to FREE_SHAPE only (") + why + "), got " + num(v));
-    return c.errors.size() == before;
-  };
-  if (cap.has_start_blend() &&
-      free_shape_option("capture.start_blend", cap.start_blend(), "the PARAMETRIC profile already starts at sdd = 0")) {
-    const double blend_dt = s.sim().has_dt() ? s.sim().dt() : SimOptions{}.dt;
-    if (std::isfinite(s.sim().duration()) && cap.start_blend() > s.sim().duration())
-      c.add("capture.start_blend", "must be <= sim.duration (" + num(s.sim().duration()) + " s), got " + num(cap.start_blend()));
-    else if (cap.start_blend() > 0 && std::isfinite(blend_dt) && cap.start_blend() < blend_dt)
-      c.add("capture.start_blend", "must be 0 (off) or >= sim.dt (" + num(blend_dt) + " s), got " + num(cap.start_blend()));
-  }
-  if (cap.has_max_ee_acceleration())
-    free_shape_option("capture.max_ee_acceleration", cap.max_ee_acceleration(), "the PARAMETRIC planner checks the reach");
-  // Hold band: > 0 and no tighter than the tolerance that captured (else the
-  // capture state itself would count as lost). Default: twice the tolerance.
-  auto band = [&](const char* f, bool has, double v, const char* tol_f, double tol, const char* unit) {
-    if (!has || !c.finite(f, v)) return;
-    if (!(v > 0)) c.add(f, "must be > 0, got " + num(v));
-    else if (std::isfinite(tol) && tol > 0 && v < tol)
-      c.add(f, std::string("must be >= ") + tol_f + " (" + num(tol) + " " + unit + "), got " + num(v));
-  };
-  band("capture.hold_position_band", cap.has_hold_position_band(), cap.hold_position_band(), "capture.position_tolerance",
-       cap.has_position_tolerance() ? cap.position_tolerance() : CaptureOptions{}.position_tolerance, "m");
-  band("capture.hold_velocity_band", cap.has_hold_velocity_band(), cap.hold_velocity_band(), "capture.velocity_tolerance",
-       cap.has_velocity_tolerance() ? cap.velocity_tolerance() : CaptureOptions{}.velocity_tolerance, "m/s");
+  capture_options(s, c);
 
   // solver
   const auto& sol = s.solver();
@@ -288,15 +446,7 @@ std::vector<FieldError> validate(const v1::Scenario& s) {
                                " links (2-D position task" + (k == SolverKind::kLS ? "" : " plus one redundant DOF against the base torque") +
                                "), the robot has " + std::to_string(n));
   }
-  if (sol.has_torque_weight()) c.non_negative("solver.torque_weight", sol.torque_weight());
-  if (sol.has_force_weight()) c.non_negative("solver.force_weight", sol.force_weight());
-  if (sol.kind() == v1::Solver::WEIGHTED && sol.has_torque_weight() && sol.has_force_weight() &&
-      sol.torque_weight() == 0 && sol.force_weight() == 0)
-    c.add("solver", "WEIGHTED needs a non-zero torque_weight or force_weight");
-  if (sol.has_task_sigma_threshold()) c.positive("solver.task_sigma_threshold", sol.task_sigma_threshold());
-  if (sol.has_task_damping()) c.positive("solver.task_damping", sol.task_damping());
-  if (sol.has_reaction_sigma_threshold()) c.positive("solver.reaction_sigma_threshold", sol.reaction_sigma_threshold());
-  if (sol.has_reaction_damping()) c.positive("solver.reaction_damping", sol.reaction_damping());
+  solver_options(s, c);
   if (sol.has_attitude_recovery()) {
     const auto& rec = sol.attitude_recovery();
     if (sol.kind() == v1::Solver::LS)
@@ -333,7 +483,9 @@ std::vector<FieldError> validate(const v1::Scenario& s) {
                                 num(Limits::kMaxSteps));
   }
   if (spatial && sim.has_control_rate() && sim.control_rate() != 0.0)
-    c.add("sim.control_rate", "no controller runs in OPEN_LOOP: must be absent or 0");
+    c.add("sim.control_rate", s.capture().method() == v1::Capture::OPEN_LOOP
+                                  ? "no controller runs in OPEN_LOOP: must be absent or 0"
+                                  : "a URDF robot's controller runs inside every RK4 stage (continuous): must be absent or 0");
   else if (sim.has_control_rate() && c.finite("sim.control_rate", sim.control_rate())) {
     if (sim.control_rate() < 0) c.add("sim.control_rate", "must be >= 0 (0: continuous), got " + num(sim.control_rate()));
     else if (sim.control_rate() > 0 && dt_ok && !whole_multiple(sim.control_rate(), dt))
