@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <cstring>
 
+#include "core/capture_laws.h"
 #include "core/planar/dynamics.h"
 #include "core/planar/kinematics.h"
 
@@ -306,27 +307,17 @@ void Simulator::finish(Outcome o, double t) {
 Vector2d Simulator::controller(double t) const {
   const Vector2d& x = ws_.r_ee_world;
   const Vector2d& v = ws_.v_ee_world;
+  const CaptureOptions& c = sc_.capture;
   if (parametric_ && t < plan_.t_capture) {
     const PathSample ref = evaluate(plan_, t);
-    return ref.a + sc_.capture.path_kp * (ref.x - x) + sc_.capture.path_kd * (ref.v - v);
+    return path_command(c.path_kp, c.path_kd, x, v, ref.x, ref.v, ref.a);
   }
-  const double Tb = sc_.capture.start_blend;
-  if (Tb > 0.0 && t < Tb) {
-    // Start blend (issue 13 item 3): the PD tracks r(t) = x0 + sigma(u) (p_T(t) - x0), u = t / Tb, with the
-    // quintic smoothstep sigma = 10u^3 - 15u^4 + 6u^5 (sigma' = sigma'' = 0 at u = 0 and 1) and r_ddot fed
-    // forward. At rest at t = 0 the command is 0; at u = 1 r = p_T, r_dot = v_T, r_ddot = 0: the plain law.
-    const double u = t / Tb;
-    const double sig = u * u * u * (10.0 + u * (-15.0 + 6.0 * u));
-    const double dsig = 30.0 * u * u * (1.0 - u) * (1.0 - u) / Tb;
-    const double ddsig = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / (Tb * Tb);
-    const Vector2d D = target_position(t) - r_ee0_world_;
-    const Vector2d r = r_ee0_world_ + sig * D;
-    const Vector2d r_dot = dsig * D + sig * target_velocity_;
-    const Vector2d r_ddot = ddsig * D + 2.0 * dsig * target_velocity_;
-    return r_ddot - sc_.capture.kp * (x - r) - sc_.capture.kd * (v - r_dot);
-  }
+  const double Tb = c.start_blend;
+  // Start blend (issue 13 item 3): the PD tracks x0 + sigma(t / Tb) (p_T(t) - x0), see core/capture_laws.h.
+  if (Tb > 0.0 && t < Tb)
+    return start_blend_command<Vector2d>(c.kp, c.kd, t, Tb, r_ee0_world_, x, v, target_position(t), target_velocity_);
   // Free-shape law (paper Eq. 8 with the target's acceleration, zero here).
-  return -sc_.capture.kp * (x - target_position(t)) - sc_.capture.kd * (v - target_velocity_);
+  return free_shape_command<Vector2d>(c.kp, c.kd, x, v, target_position(t), target_velocity_);
 }
 
 bool Simulator::rhs(double t, const VecS& y, VecS& ydot, Stage& st, bool control) {
@@ -338,12 +329,8 @@ bool Simulator::rhs(double t, const VecS& y, VecS& ydot, Stage& st, bool control
   if (control) {
     generalized_jacobian(m, ws_);
     Vector2d xdd = controller(t);
-    if (sc_.capture.max_ee_acceleration > 0.0 && !parametric_) {
-      // Issue 13 item 4: a norm bound, the direction kept (a command within the bound passes bit for bit).
-      st.xdd_asked = xdd.norm();
-      st.ee_limited = st.xdd_asked > sc_.capture.max_ee_acceleration;
-      if (st.ee_limited) xdd *= sc_.capture.max_ee_acceleration / st.xdd_asked;
-    }
+    if (sc_.capture.max_ee_acceleration > 0.0 && !parametric_)  // issue 13 item 4: a norm bound, direction kept
+      st.ee_limited = limit_norm(xdd, sc_.capture.max_ee_acceleration, st.xdd_asked);
     if (sc_.solver.kind == SolverKind::kLSEI)
       acceleration_bounds(m, pos_.tail(n_), vel_.tail(n_), h_ctrl_, lo_, hi_);
     st.T_des = 0.0;

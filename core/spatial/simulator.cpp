@@ -1,13 +1,18 @@
-// Spatial open-loop run loop: see simulator.h.
+// Spatial run loop, open loop (issue 14) and closed loop (issue 15): see simulator.h.
 #include "core/spatial/simulator.h"
 
 #include <cmath>
 #include <cstdio>
 
+#include "core/capture_laws.h"
+#include "core/spatial/reach.h"
+
 namespace capture::spatial {
 namespace {
 
 constexpr double kTwoPi = 6.283185307179586;
+/// [-] PARAMETRIC: |qx|, |qy| of the initial base quaternion above this is not a rotation about z.
+constexpr double kPlanarBaseTolerance = 1e-9;
 
 Quaterniond as_quat(const Eigen::Vector4d& q) { return Quaterniond(q[0], q[1], q[2], q[3]); }
 
@@ -32,28 +37,177 @@ SpatialSimulator::SpatialSimulator(SpatialScenario scenario) : sc_(std::move(sce
   for (auto& x : vk_) x.setZero(m.nv());
   qtmp_.setZero(m.nq());
   vtmp_.setZero(m.nv());
-  tau_.setZero(n_);
+  for (Stage* s : {&row_, &stage_}) s->tau.setZero(n_);
   for (VecV* x : {&sample_.q, &sample_.dq, &sample_.ddq, &sample_.tau}) x->setZero(n_);
   summary_.max_abs_dq.setZero(n_);
   summary_.max_abs_ddq.setZero(n_);
   summary_.events.reserve(kMaxEvents);
   quat0_ = q_.segment<4>(3);
   mom0_ = momentum_about_com(m, q_, v_, ws_);  // L about the system CoM: no p_b x P lever far from the origin
+  if (sc_.method != SpatialMethod::kOpenLoop) init_closed_loop();
 }
 
-void SpatialSimulator::rhs(double t, const VecQ& q, const VecV& v, VecQ& qdot, VecV& vdot, double& sdot) {
+void SpatialSimulator::init_closed_loop() {
   const SpatialModel& m = sc_.model;
-  for (int j = 0; j < n_; ++j) tau_[j] = sc_.torques[j].at(t);
-  forward_dynamics(m, q, v, tau_, ws_);  // leaves ws_.X_world and ws_.v_body at (q, v)
+  const double dt = sc_.sim.dt;
+  closed_loop_ = true;
+  parametric_ = sc_.method == SpatialMethod::kParametric;
+  summary_.solver = to_string(sc_.solver.kind);
+  ctrl_stride_ = sc_.sim.control_rate > 0 ? std::max<std::int64_t>(1, std::llround(1.0 / (sc_.sim.control_rate * dt))) : 0;
+  h_ctrl_ = ctrl_stride_ > 0 ? static_cast<double>(ctrl_stride_) * dt : dt;
+  hold_steps_ = std::llround(sc_.capture.hold / dt);
+  hold_band_pos_ = sc_.capture.hold_position_band > 0.0 ? sc_.capture.hold_position_band
+                                                         : 2.0 * sc_.capture.position_tolerance;
+  hold_band_vel_ = sc_.capture.hold_velocity_band > 0.0 ? sc_.capture.hold_velocity_band
+                                                         : 2.0 * sc_.capture.velocity_tolerance;
+  eef_.frame = sc_.ee_frame;
+  eef_.offset = sc_.ee_offset;
+  eef_.rotation = sc_.ee_rotation;
+  const int k = task_rows(sc_.task), r = reaction_rows(sc_.reaction_axes);
+  xdd_.setZero(k);
+  for (IkVec* x : {&qdd_cmd_, &lo_, &hi_}) x->setZero(n_);
+  // Without LSEI the bounds are never read; infinite ones keep a stray read harmless.
+  lo_.setConstant(-kInf);
+  hi_.setConstant(kInf);
+  qdd_v_.setZero(n_);
+  tau_hold_.setZero(n_);
+  // The end-effector at t = 0 (start blend, POSE goal, the plan's start); ws_.H, c at (q0, v0) too.
+  generalized_jacobian(m, q_, v_, eef_, sc_.task, sc_.reaction_axes, sc_.solver.length_scale, ws_, problem_, ee_);
+  r_ee0_ = ee_.position;
+  q_goal_ = ee_.orientation;
+
+  char buf[200];
+  if (n_ < min_joints(sc_.solver.kind, k, r)) {
+    std::snprintf(buf, sizeof buf, "solver %s needs at least %d joints for the %s task and %s reaction; the model has %d",
+                  to_string(sc_.solver.kind), min_joints(sc_.solver.kind, k, r), to_string(sc_.task),
+                  to_string(sc_.reaction_axes), n_);
+    fail(0.0, buf);
+    return;
+  }
+  if (sc_.solver.kind == SolverKind::kLSEI && static_cast<int>(sc_.limits.size()) != n_) {
+    std::snprintf(buf, sizeof buf, "LSEI needs limits for every moving joint: %d given, the model has %d",
+                  static_cast<int>(sc_.limits.size()), n_);
+    fail(0.0, buf);
+    return;
+  }
+  if (sc_.solver.kind == SolverKind::kWeighted) {
+    const int rows = (sc_.solver.torque_weight != 0.0 ? r : 0) + (sc_.solver.force_weight != 0.0 ? 3 : 0);
+    if (n_ - k < rows) {
+      std::snprintf(buf, sizeof buf,
+                    "%d redundant DOF against %d weighted reaction components: the reaction is minimised, not zeroed",
+                    n_ - k, rows);
+      record_event(EventKind::kRedundancyDeficit, 0.0, n_ - k, buf);
+    }
+  }
+  if (!parametric_) return;
+
+  // PARAMETRIC: the planar half circle on the xy projections.
+  if (sc_.task != TaskKind::kPositionXY) {
+    std::snprintf(buf, sizeof buf, "PARAMETRIC needs task POSITION_XY (the half circle is planar); the task is %s",
+                  to_string(sc_.task));
+    fail(0.0, buf);
+    return;
+  }
+  VirtualWorkspace vw;
+  std::array<char, 200> why{};
+  if (!planar_virtual_workspace(m, eef_, vw, why)) {
+    fail(0.0, why.data());
+    return;
+  }
+  const Eigen::Vector4d& qb = quat0_;  // (w, x, y, z)
+  if (std::abs(qb[1]) > kPlanarBaseTolerance || std::abs(qb[2]) > kPlanarBaseTolerance) {
+    fail(0.0, "PARAMETRIC needs a planar serial chain (all joint axes along z): the base's initial orientation is "
+              "not a rotation about the world z axis");
+    return;
+  }
+  const Vector3d vT = sc_.target.velocity_world;
+  TargetMotion target;
+  target.position0_world = sc_.target.position0_world.head<2>();
+  target.speed = vT.head<2>().norm();
+  target.heading = std::atan2(vT.y(), vT.x());
+  const Vector3d com = system_com(m, q_, ws_);
+  BaseAnglePrediction base;  // T_z = 0 keeps the base's rate about z
+  base.theta0 = 2.0 * std::atan2(qb[3], qb[0]);
+  base.omega0 = v_[5];
+  const PlanOutcome po = plan_capture_arc(target, r_ee0_.head<2>(), 0.0, vw, com.head<2>(),
+                                          mom0_.linear.head<2>() / m.total_mass(), base, 0.0, plan_);
+  if (po.error != PlanError::kNone) {
+    fail(0.0, po.reason.data());
+    return;
+  }
+  record_event(EventKind::kPlanned, 0.0, plan_.t_capture, "half circle planned; value = capture time [s]");
+  if (plan_.delay > 0.0) record_event(EventKind::kStartDelayed, 0.0, plan_.delay, "start delayed so that sdot >= 0");
+}
+
+void SpatialSimulator::controller(double t, Stage& st) {
+  const CaptureOptions& c = sc_.capture;
+  const double Tb = c.start_blend;
+  const Vector3d xT = sc_.target.position(t), vT = sc_.target.velocity_world;
+  st.ee_limited = false;
+  st.xdd_asked = 0.0;
+  if (sc_.task == TaskKind::kPositionXY) {
+    const Vector2d x = ee_.position.head<2>(), v = ee_.velocity.head<2>();
+    Vector2d xdd;
+    if (parametric_ && t < plan_.t_capture) {
+      const PathSample ref = evaluate(plan_, t);
+      xdd = path_command(c.path_kp, c.path_kd, x, v, ref.x, ref.v, ref.a);
+    } else if (Tb > 0.0 && t < Tb) {
+      xdd = start_blend_command<Vector2d>(c.kp, c.kd, t, Tb, r_ee0_.head<2>(), x, v, xT.head<2>(), vT.head<2>());
+    } else {
+      xdd = free_shape_command<Vector2d>(c.kp, c.kd, x, v, xT.head<2>(), vT.head<2>());
+    }
+    if (c.max_ee_acceleration > 0.0 && !parametric_) st.ee_limited = limit_norm(xdd, c.max_ee_acceleration, st.xdd_asked);
+    xdd_ = xdd;
+    return;
+  }
+  const Vector3d& x = ee_.position;
+  const Vector3d& v = ee_.velocity;
+  Vector3d xdd = Tb > 0.0 && t < Tb ? start_blend_command<Vector3d>(c.kp, c.kd, t, Tb, r_ee0_, x, v, xT, vT)
+                                    : free_shape_command<Vector3d>(c.kp, c.kd, x, v, xT, vT);
+  if (c.max_ee_acceleration > 0.0) st.ee_limited = limit_norm(xdd, c.max_ee_acceleration, st.xdd_asked);
+  xdd_.head<3>() = xdd;
+  if (sc_.task == TaskKind::kPose) {
+    // Rotation rows: the free-shape law on the orientation, goal at rest (omega_goal = 0).
+    const Vector3d e_R = orientation_error(ee_.orientation, q_goal_);
+    xdd_.tail<3>() = free_shape_command<Vector3d>(c.kp, c.kd, e_R, ee_.omega, Vector3d::Zero(), Vector3d::Zero());
+  }
+}
+
+bool SpatialSimulator::rhs(double t, const VecQ& q, const VecV& v, VecQ& qdot, VecV& vdot, double& sdot, Stage& st,
+                           bool control) {
+  const SpatialModel& m = sc_.model;
+  if (!closed_loop_) {
+    for (int j = 0; j < n_; ++j) st.tau[j] = sc_.torques[j].at(t);
+  } else if (control) {
+    generalized_jacobian(m, q, v, eef_, sc_.task, sc_.reaction_axes, sc_.solver.length_scale, ws_, problem_, ee_);
+    controller(t, st);
+    if (sc_.solver.kind == SolverKind::kLSEI)
+      for (int j = 0; j < n_; ++j) acceleration_bounds(sc_.limits[j], q[7 + j], v[6 + j], h_ctrl_, lo_[j], hi_[j]);
+    st.status = solve_ik(sc_.solver, problem_, xdd_, lo_, hi_, qdd_cmd_, st.report);
+    if (st.status != SolveStatus::kOk) return false;
+    qdd_v_ = qdd_cmd_;
+    inverse_dynamics_free_floating(m, q, v, qdd_v_, ws_);
+    st.tau = ws_.tau;
+    tau_hold_ = st.tau;
+  } else {
+    st.tau = tau_hold_;
+    st.report = flags_;
+  }
+  forward_dynamics(m, q, v, st.tau, ws_);  // leaves ws_.X_world and ws_.v_body at (q, v)
   vdot = ws_.vdot;
   config_rate(m, q, v, qdot);
-  sdot = frame_point(m, ws_, sc_.ee_frame, sc_.ee_offset).velocity.norm();
-  reaction_ = base_reaction(m, q, v, vdot);
-  const double T = reaction_.moment.norm();
-  summary_.max_abs_reaction_torque = std::max(summary_.max_abs_reaction_torque, T);
-  summary_.max_abs_reaction_force = std::max(summary_.max_abs_reaction_force, reaction_.force.norm());
-  sum_T2_ += T * T;
+  const PointState ee = frame_point(m, ws_, sc_.ee_frame, sc_.ee_offset);
+  st.ee_position = ee.position;
+  st.ee_velocity = ee.velocity;
+  sdot = ee.velocity.norm();
+  st.reaction = base_reaction(m, q, v, vdot);
   ++summary_.stages;
+  if (!st.reaction.moment.allFinite() || !st.reaction.force.allFinite()) return true;  // the step fails on its state
+  const double T = st.reaction.moment.norm();
+  summary_.max_abs_reaction_torque = std::max(summary_.max_abs_reaction_torque, T);
+  summary_.max_abs_reaction_force = std::max(summary_.max_abs_reaction_force, st.reaction.force.norm());
+  sum_T2_ += T * T;
+  return true;
 }
 
 void SpatialSimulator::fill_sample(double t) {
@@ -69,10 +223,18 @@ void SpatialSimulator::fill_sample(double t) {
   s.q = q_.tail(n_);
   s.dq = v_.tail(n_);
   s.ddq = vd.tail(n_);
-  s.tau = tau_;  // stage 1 evaluated the profile at t
-  s.reaction_force = reaction_.force;  // stage 1's reaction, at (q, v, vdot) of the row
-  s.reaction_moment = reaction_.moment;
+  s.tau = row_.tau;  // stage 1's torques, at the row's state
+  s.reaction_force = row_.reaction.force;  // stage 1's reaction, at (q, v, vdot) of the row
+  s.reaction_moment = row_.reaction.moment;
   s.s = s_;
+  if (closed_loop_) {
+    s.target_position = sc_.target.position(t);
+    s.target_velocity = sc_.target.velocity_world;
+    const Vector3d e = row_.ee_position - s.target_position, ed = row_.ee_velocity - s.target_velocity;
+    const bool xy = sc_.task == TaskKind::kPositionXY;  // the planar engine's errors are 2-D
+    s.err_pos = xy ? e.head<2>().norm() : e.norm();
+    s.err_vel = xy ? ed.head<2>().norm() : ed.norm();
+  }
 }
 
 void SpatialSimulator::fill_sample_end_effector() {
@@ -121,6 +283,55 @@ void SpatialSimulator::fail(double t, const char* reason) {
   finish(Outcome::kFailed, t);
 }
 
+void SpatialSimulator::update_flags(double t, const SolverReport& r) {
+  auto edge = [&](bool now, bool& was, EventKind on, EventKind off, double value, const char* what) {
+    if (now != was) record_event(now ? on : off, t, value, now ? what : "");
+    was = now;
+  };
+  edge(r.task_damped, flags_.task_damped, EventKind::kTaskSingularityEnter, EventKind::kTaskSingularityLeave,
+       r.task_sigma, "J* near singular: pseudoinverse damped, task tracking degrades; value = sigma_min [m]");
+  edge(r.reaction_damped, flags_.reaction_damped, EventKind::kReactionSingularityEnter,
+       EventKind::kReactionSingularityLeave, r.reaction_sigma,
+       "algorithmic singularity: task kept, reaction allowed to rise; value = sigma of R P");
+  edge(r.bounds_active, flags_.bounds_active, EventKind::kBoundsActive, EventKind::kBoundsInactive, 0.0,
+       "LSEI acceleration bounds active");
+  edge(r.reaction_raised, flags_.reaction_raised, EventKind::kReactionRaised, EventKind::kReactionRestored,
+       row_.reaction.moment.norm(), "LSEI: bounds forbid zero reaction; value = |T| [N m]");
+  flags_ = r;
+}
+
+bool SpatialSimulator::update_capture(double t) {
+  const SpatialSample& s = sample_;
+  const CaptureOptions& c = sc_.capture;
+  if (!summary_.captured && s.err_pos <= c.position_tolerance && s.err_vel <= c.velocity_tolerance) {
+    summary_.captured = true;
+    summary_.capture_time = t;
+    summary_.capture_position_error = s.err_pos;
+    summary_.capture_velocity_error = s.err_vel;
+    capture_step_ = step_;
+    record_event(EventKind::kCaptured, t, t, "end-effector within tolerance of the target");
+  }
+  if (capture_step_ >= 0) {  // the hold, from the capture state on: checked against the band at every step
+    summary_.hold_max_position_error = std::max(summary_.hold_max_position_error, s.err_pos);
+    summary_.hold_max_velocity_error = std::max(summary_.hold_max_velocity_error, s.err_vel);
+    const bool pos_out = s.err_pos > hold_band_pos_;
+    if (!capture_lost_ && (pos_out || s.err_vel > hold_band_vel_)) {
+      capture_lost_ = true;
+      summary_.capture_lost_time = t;
+      summary_.capture_lost_position_error = s.err_pos;
+      summary_.capture_lost_velocity_error = s.err_vel;
+      char buf[200];
+      std::snprintf(buf, sizeof buf, "capture lost: %s = %.4g %s left the hold band %.4g %s at t = %.6g s",
+                    pos_out ? "|e|" : "|e_dot|", pos_out ? s.err_pos : s.err_vel, pos_out ? "m" : "m/s",
+                    pos_out ? hold_band_pos_ : hold_band_vel_, pos_out ? "m" : "m/s", t);
+      record_event(EventKind::kCaptureLost, t, pos_out ? s.err_pos : s.err_vel, buf);
+    }
+  }
+  const bool held = capture_step_ >= 0 && step_ >= capture_step_ + hold_steps_;  // the hold time has elapsed
+  if (held) summary_.held = !capture_lost_;
+  return held;
+}
+
 bool SpatialSimulator::step(SpatialSink& sink) {
   flush_events(sink);
   if (finished()) return false;
@@ -133,12 +344,36 @@ bool SpatialSimulator::step(SpatialSink& sink) {
     flush_events(sink);
     return false;
   }
+  const bool continuous = ctrl_stride_ == 0;
+  const bool control_now = continuous || step_ % ctrl_stride_ == 0;
   // Stage 1 at the state (t, q, v): also the row.
-  rhs(t, q_, v_, qk_[0], vk_[0], sk_[0]);
-  if (!vk_[0].allFinite()) {
-    fail(t, "the dynamics produced a non-finite acceleration");
+  if (!rhs(t, q_, v_, qk_[0], vk_[0], sk_[0], row_, control_now)) {
+    char buf[200];
+    if (row_.status == SolveStatus::kBoundsInconsistent)
+      std::snprintf(buf, sizeof buf, "LSEI: the acceleration bounds of joint %d cross (qdd_lo > qdd_hi) at t = %.6g s",
+                    row_.report.infeasible_joint + 1, t);
+    else
+      std::snprintf(buf, sizeof buf, "LSEI: no joint acceleration within the bounds meets the task at t = %.6g s", t);
+    fail(t, buf);
     flush_events(sink);
     return false;
+  }
+  if (!vk_[0].allFinite() || !row_.tau.allFinite()) {
+    fail(t, closed_loop_ ? "the controller produced a non-finite joint acceleration or torque"
+                         : "the dynamics produced a non-finite acceleration");
+    flush_events(sink);
+    return false;
+  }
+  if (closed_loop_ && control_now) {
+    update_flags(t, row_.report);
+    summary_.min_task_sigma = std::min(summary_.min_task_sigma, row_.report.task_sigma);
+    if (sc_.solver.kind != SolverKind::kLS)
+      summary_.min_reaction_sigma = std::min(summary_.min_reaction_sigma, row_.report.reaction_sigma_relative);
+    if (row_.ee_limited != ee_limited_)
+      record_event(row_.ee_limited ? EventKind::kEeAccelerationLimited : EventKind::kEeAccelerationUnlimited, t,
+                   row_.xdd_asked,
+                   row_.ee_limited ? "|xdd_cmd| scaled to capture.max_ee_acceleration; value = |xdd| asked [m/s^2]" : "");
+    ee_limited_ = row_.ee_limited;
   }
   fill_sample(t);
   const Momentum mom = momentum_about_com(m, q_, v_, ws_);
@@ -151,7 +386,8 @@ bool SpatialSimulator::step(SpatialSink& sink) {
   const double abs_qd_sum = sample_.dq.lpNorm<1>();
   if (step_ > 0) summary_.joint_travel += 0.5 * dt * (abs_qd_sum_prev_ + abs_qd_sum);
   abs_qd_sum_prev_ = abs_qd_sum;
-  const bool last = step_ >= total_steps_;
+  const bool held = closed_loop_ && update_capture(t);
+  const bool last = step_ >= total_steps_ || held;
   if (step_ % out_stride_ == 0 || last) {
     fill_sample_end_effector();
     sink.on_sample(sample_);
@@ -167,7 +403,11 @@ bool SpatialSimulator::step(SpatialSink& sink) {
   for (int k = 1; k < 4; ++k) {
     qtmp_ = q_ + hs[k - 1] * qk_[k - 1];
     vtmp_ = v_ + hs[k - 1] * vk_[k - 1];
-    rhs(t + hs[k - 1], qtmp_, vtmp_, qk_[k], vk_[k], sk_[k]);
+    if (!rhs(t + hs[k - 1], qtmp_, vtmp_, qk_[k], vk_[k], sk_[k], stage_, continuous)) {
+      fail(t, "LSEI: no joint acceleration within the bounds meets the task inside an integrator stage");
+      flush_events(sink);
+      return false;
+    }
   }
   const Eigen::Vector4d quat_prev = q_.segment<4>(3);
   q_ += (dt / 6.0) * (qk_[0] + 2.0 * qk_[1] + 2.0 * qk_[2] + qk_[3]);

@@ -5,6 +5,32 @@
 // sign kept continuous with the previous step). s is the arc length of the
 // end-effector path [m].
 //
+// Closed loop (issue 15, FREE_SHAPE and PARAMETRIC), as the planar loop
+// (core/planar/simulator.h), per evaluation of the right-hand side:
+//   generalized_jacobian (core/spatial/jacobian.h) -> task command from the
+//   shared laws (core/capture_laws.h) -> LSEI bounds (acceleration_bounds,
+//   h = control period) -> solve_ik (core/solvers.h) -> qdd_cmd
+//   -> inverse_dynamics_free_floating -> tau -> forward_dynamics(tau) -> vdot.
+// The reaction is base_reaction of the integrated vdot, never the solver's
+// prediction. The controller runs inside every RK4 stage (sim.control_rate
+// = 0) or is sampled at the control rate and its torques held.
+// Task commands: POSITION / POSITION_XY the free-shape law on the
+// end-effector point (3 or 2 rows, with capture.start_blend and
+// capture.max_ee_acceleration as the planar loop); POSE the point rows and
+// the rotation rows -kp e_R - kd omega_ee, e_R = orientation_error(q_ee,
+// q_goal) with q_goal the end-effector's orientation at t = 0 (issue 16
+// brings the target's grasp frame); the acceleration bound scales the point
+// rows only. PARAMETRIC (POSITION_XY only): the planar half circle
+// (core/planners.h) on the xy projections, the base angle its yaw
+// 2 atan2(qz, qw), the workspace from core/spatial/reach.h; a robot that is
+// not a planar serial chain about z fails at construction.
+// Capture, hold band, capture_lost and the events are the planar loop's; the
+// position and velocity errors are over the point (x, y only for
+// POSITION_XY, as the planar engine's). Not carried from the planar loop
+// (the scenario layer rejects them for URDF robots): attitude recovery, the
+// LSEI plan fit search (plan_moved), the unreachable check of
+// max_ee_acceleration.
+//
 // Rows follow the planar engine's rules (core/planar/simulator.cpp): a row at every
 // output period (sim.output_rate) and the final state; each row is the state
 // at t with the accelerations, torques and reaction the dynamics give at that
@@ -15,6 +41,7 @@
 #include <string>
 
 #include "core/planar/simulator.h"
+#include "core/planners.h"
 #include "core/spatial/dynamics.h"
 #include "core/spatial/scenario.h"
 
@@ -82,6 +109,8 @@ struct SpatialSummary {
   double hold_max_velocity_error = 0.0;   ///< [m/s]
   double min_task_sigma = kInf;           ///< [m] smallest singular value of the row-scaled J* met
   double min_reaction_sigma = kInf;       ///< smallest structural sigma of R P met, relative to |R|
+  double capture_lost_position_error = 0.0;  ///< [m] |e| when the capture was lost
+  double capture_lost_velocity_error = 0.0;  ///< [m/s] |e_dot| then
 };
 
 /// Rotation angle [rad] between two unit quaternions (w, x, y, z): 2 atan2(|vec(a^-1 b)|, |w|).
@@ -95,13 +124,30 @@ class SpatialSimulator {
   const SpatialSummary& run(SpatialSink& sink);
   const SpatialSummary& summary() const { return summary_; }
   const SpatialScenario& scenario() const { return sc_; }
+  /// PARAMETRIC: the planned half circle (xy, world).
+  const HalfCirclePlan& plan() const { return plan_; }
   bool finished() const { return summary_.outcome != Outcome::kRunning; }
   double time() const { return static_cast<double>(step_) * sc_.sim.dt; }
 
  private:
-  /// Derivatives at (t, q, v): qdot, vdot, sdot = |v_ee|; tau into tau_, the reaction into reaction_; reaction
-  /// figures accumulated.
-  void rhs(double t, const VecQ& q, const VecV& v, VecQ& qdot, VecV& vdot, double& sdot);
+  /// What one right-hand-side evaluation leaves (stage 1's is the row's).
+  struct Stage {
+    VecV tau;                               ///< n [N m|N] applied
+    Wrench reaction;                        ///< from the integrated vdot
+    Vector3d ee_position = Vector3d::Zero();  ///< [m] at the stage's (q, v)
+    Vector3d ee_velocity = Vector3d::Zero();  ///< [m/s]
+    SolverReport report;
+    SolveStatus status = SolveStatus::kOk;
+    bool ee_limited = false;  ///< |xdd| of the point rows scaled to capture.max_ee_acceleration
+    double xdd_asked = 0.0;   ///< [m/s^2] |xdd| of the point rows before the bound
+  };
+  void init_closed_loop();
+  /// Derivatives at (t, q, v): qdot, vdot, sdot = |v_ee|; tau, reaction and end effector into st; reaction
+  /// figures accumulated. control: run the controller (closed loop), else hold its last torques. False when
+  /// the solver failed (st.status).
+  bool rhs(double t, const VecQ& q, const VecV& v, VecQ& qdot, VecV& vdot, double& sdot, Stage& st, bool control);
+  /// The task command xdd_ (k rows) at t from ee_ (the generalized_jacobian state); the bound into st.
+  void controller(double t, Stage& st);
   /// The row's columns except the end effector's, from stage 1 (rhs at (t, q_, v_)), at every step.
   void fill_sample(double t);
   void record_event(EventKind kind, double t, double value, const char* detail);
@@ -110,21 +156,40 @@ class SpatialSimulator {
   void fail(double t, const char* reason);
   /// The row's end-effector columns (position, velocity, ds, dds) at (q_, v_, vk_[0]); only for written rows.
   void fill_sample_end_effector();
+  void update_flags(double t, const SolverReport& r);
+  /// Capture, the hold band and the hold's end at the row's state; true when the hold time has elapsed.
+  bool update_capture(double t);
 
   SpatialScenario sc_;
   SpatialWorkspace ws_;
   int n_ = 0;
   std::int64_t step_ = 0, total_steps_ = 0, out_stride_ = 1;
   VecQ q_, qk_[4], qtmp_;
-  VecV v_, vk_[4], vtmp_, tau_;
+  VecV v_, vk_[4], vtmp_;
   double s_ = 0.0, sk_[4]{};
-  Wrench reaction_;  ///< of the last rhs call (stage 1's is the row's)
+  Stage row_, stage_;
   Eigen::Vector4d quat0_{1, 0, 0, 0};
   Momentum mom0_;
   double sum_T2_ = 0.0, abs_qd_sum_prev_ = 0.0;
   std::size_t events_sent_ = 0;
   SpatialSample sample_;
   SpatialSummary summary_;
+  // Closed loop (issue 15).
+  bool closed_loop_ = false, parametric_ = false;
+  std::int64_t ctrl_stride_ = 0, hold_steps_ = 0, capture_step_ = -1;
+  double h_ctrl_ = 0.0;                        ///< [s] control period (dt when continuous)
+  EndEffectorFrame eef_;
+  EndEffectorState ee_;                        ///< of the last generalized_jacobian call
+  IkProblem problem_;
+  IkRowVec xdd_;                               ///< k task command
+  IkVec qdd_cmd_, lo_, hi_;                    ///< n
+  VecV qdd_v_, tau_hold_;                      ///< n
+  SolverReport flags_;                         ///< the last control instant's report (event edges)
+  Vector3d r_ee0_ = Vector3d::Zero();          ///< [m] end-effector at t = 0 (start blend)
+  Quaterniond q_goal_ = Quaterniond::Identity();  ///< POSE: the end-effector's orientation at t = 0
+  HalfCirclePlan plan_;
+  bool ee_limited_ = false, capture_lost_ = false;
+  double hold_band_pos_ = 0.0, hold_band_vel_ = 0.0;  ///< [m], [m/s] resolved hold band
 };
 
 }  // namespace capture::spatial
