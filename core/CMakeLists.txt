@@ -6,7 +6,7 @@
 add_library(capture_core STATIC
   planar/model.cpp planar/workspace.cpp planar/kinematics.cpp planar/dynamics.cpp
   planar/scenario.cpp planar/simulator.cpp
-  spatial/model.cpp spatial/dynamics.cpp spatial/simulator.cpp
+  spatial/model.cpp spatial/dynamics.cpp spatial/jacobian.cpp spatial/simulator.cpp
   solvers.cpp planners.cpp summary.cpp)
 target_include_directories(capture_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(capture_core PUBLIC Eigen3::Eigen)

@@ -173,7 +173,10 @@ SpatialWorkspace::SpatialWorkspace(const SpatialModel& m)
       I_world(m.n + 1, Matrix6d::Zero()),
       S_base(Matrix6d::Zero()),
       llt(m.nv()),
-      rhs(VecV::Zero(m.nv())) {}
+      rhs(VecV::Zero(m.nv())),
+      jac_frame(Mat6V::Zero(6, m.nv())),
+      jac_base(Mat6V::Zero(6, m.n)),
+      jac_star(Mat6V::Zero(6, m.n)) {}
 
 void forward_kinematics(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws) { position_pass(m, q, ws); }
 
@@ -189,6 +192,12 @@ void mass_matrix(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws) {
 
 void bias_forces(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWorkspace& ws) {
   forward_kinematics(m, q, v, ws);
+  newton_euler(m, v, nullptr, ws, ws.c);
+}
+
+void mass_matrix_and_bias(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWorkspace& ws) {
+  forward_kinematics(m, q, v, ws);
+  crba(m, ws);
   newton_euler(m, v, nullptr, ws, ws.c);
 }
 

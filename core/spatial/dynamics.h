@@ -44,6 +44,10 @@ struct SpatialWorkspace {
   Matrix6d S_base;                  ///< base columns: spatial base velocity = S_base v.head<6>() ([0 I; I 0])
   Eigen::LLT<MatV> llt;
   VecV rhs;
+  // generalized_jacobian (core/spatial/jacobian.h) scratch
+  Mat6V jac_frame;   ///< 6 x nv frame Jacobian of the end-effector point
+  Mat6V jac_base;    ///< 6 x n: H_bb^-1 H_bm
+  Mat6V jac_star;    ///< 6 x n: [angular; point] rows of J* before the task selects them
 };
 
 /// Body placements X_world (and, with v, the body velocities v_body).
@@ -53,6 +57,10 @@ void forward_kinematics(const SpatialModel& m, const VecQ& q, const VecV& v, Spa
 void mass_matrix(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws);
 /// ws.c = c(q, v) (recursive Newton-Euler with vdot = 0).
 void bias_forces(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWorkspace& ws);
+/// forward_kinematics(m, q, v), mass_matrix and bias_forces with one position
+/// pass: ws.H = H(q), ws.c = c(q, v), and ws.a_body the body accelerations at
+/// vdot = 0 (the bias accelerations, dJ/dt v of each body, world Plücker).
+void mass_matrix_and_bias(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWorkspace& ws);
 /// Full recursive Newton-Euler: gen = H(q) vdot + c(q, v) (nv), independently
 /// of the CRBA. Leaves ws.a_body (body accelerations) and ws.f_body (joint
 /// wrenches) for that vdot.
