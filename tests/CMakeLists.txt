@@ -109,3 +109,7 @@ if(CAPTURE_BUILD_SERVICE)
 endif()
 # Issue 14 review: URDF text encoding, sweeps over oneof robots.
 capture_test(test_spatial_inputs "unit" capture_scenario)
+# Issue 15: the spatial closed loop; the paper's planar cases through the spatial engine reproduce the planar one.
+capture_test(test_spatial_capture "unit" capture_urdf)
+# Issue 15: test_no_alloc's spatial closed-loop case loads the shipped URDF robots.
+target_link_libraries(test_no_alloc PRIVATE capture_urdf)

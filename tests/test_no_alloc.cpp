@@ -5,10 +5,14 @@
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
+#include <fstream>
+#include <sstream>
 #include <new>
 
 #include "core/planar/simulator.h"
 #include "core/spatial/dynamics.h"
+#include "core/spatial/simulator.h"
+#include "urdf/urdf_loader.h"
 #include "tests/spatial_tree_util.h"
 
 namespace {
@@ -125,6 +129,86 @@ TEST(NoAllocation, SpatialDynamicsAllocateNothing) {
   g_counting = false;
   EXPECT_EQ(g_allocs.load(), 0);
   EXPECT_TRUE(std::isfinite(sink + q_next.sum() + q_rate.sum() + gen.sum() + J.sum()));
+}
+
+
+// Issue 15: the spatial closed loop, every solver, both methods, digital control, the start blend with the
+// acceleration bound, LSEI with active bounds, a POSE task.
+spatial::SpatialModel load_robot(const std::string& file) {
+  std::ifstream in(std::string(CAPTURE_SOURCE_DIR) + "/robots/" + file);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  spatial::SpatialModel m;
+  std::vector<urdf_io::UrdfError> errors;
+  EXPECT_TRUE(urdf_io::load_urdf(ss.str(), m, errors)) << file;
+  return m;
+}
+
+long spatial_allocations_over_steps(spatial::SpatialScenario sc, int steps) {
+  spatial::SpatialSimulator sim(std::move(sc));
+  EXPECT_FALSE(sim.finished()) << sim.summary().failure.data();
+  spatial::SpatialSink sink;
+  for (int i = 0; i < 10; ++i) sim.step(sink);  // past start-up
+  g_allocs = 0;
+  g_counting = true;
+  for (int i = 0; i < steps && sim.step(sink); ++i) {
+  }
+  g_counting = false;
+  EXPECT_FALSE(sim.summary().outcome == Outcome::kFailed) << sim.summary().failure.data();
+  return g_allocs.load();
+}
+
+TEST(NoAllocation, SpatialClosedLoopAllocatesNothing) {
+  using namespace capture::spatial;
+  SpatialScenario base;
+  base.model = load_robot("servicer_7dof.urdf");
+  const int n = base.model.n;
+  base.q0.setZero(7 + n);
+  base.q0[3] = 1.0;
+  base.q0.tail(n) << 0.0, 0.5, 0.0, -1.0, 0.0, 0.5, 0.0;
+  base.v0.setZero(6 + n);
+  base.ee_frame = base.model.find_frame("gripper_tip");
+  SpatialWorkspace ws(base.model);
+  forward_kinematics(base.model, base.q0, base.v0, ws);
+  base.target.position0_world = frame_point(base.model, ws, base.ee_frame, Vector3d::Zero()).position +
+                                Vector3d(0.1, -0.05, 0.08);
+  base.target.velocity_world = Vector3d(0.01, 0.005, -0.005);
+  base.method = SpatialMethod::kFreeShape;
+  base.limits.assign(n, JointLimits{});
+  for (auto kind : {SolverKind::kLS, SolverKind::kLSE, SolverKind::kLSEI, SolverKind::kWeighted}) {
+    SpatialScenario sc = base;
+    sc.solver.kind = kind;
+    EXPECT_EQ(spatial_allocations_over_steps(sc, 500), 0) << to_string(kind);
+  }
+  SpatialScenario bounded = base;
+  bounded.solver.kind = SolverKind::kLSEI;
+  for (auto& L : bounded.limits) L.qdd_max = 0.05, L.qdd_min = -0.05;
+  EXPECT_EQ(spatial_allocations_over_steps(bounded, 300), 0);
+  SpatialScenario blend = base;
+  blend.capture.start_blend = 2.5;
+  blend.capture.max_ee_acceleration = 0.05;
+  blend.sim.control_rate = 100;
+  EXPECT_EQ(spatial_allocations_over_steps(blend, 300), 0);
+  SpatialScenario pose = base;
+  pose.task = TaskKind::kPose;
+  pose.reaction_axes = ReactionAxes::kZ;
+  EXPECT_EQ(spatial_allocations_over_steps(pose, 300), 0);
+  // PARAMETRIC on the paper's planar robot.
+  Scenario p = paper_case(45, CaptureMethod::kParametric, SolverKind::kLSE);
+  SpatialScenario par;
+  par.model = load_robot("paper_planar.urdf");
+  par.q0.setZero(10);
+  par.q0[3] = 1.0;
+  par.q0.tail(3) = p.initial.q;
+  par.v0.setZero(9);
+  par.ee_frame = par.model.find_frame("end_effector");
+  par.method = SpatialMethod::kParametric;
+  par.task = TaskKind::kPositionXY;
+  par.reaction_axes = ReactionAxes::kZ;
+  par.target.position0_world << p.target.position0_world, 0.0;
+  par.target.velocity_world << p.target.velocity(), 0.0;
+  par.limits.assign(3, JointLimits{});
+  EXPECT_EQ(spatial_allocations_over_steps(par, 500), 0);
 }
 
 }  // namespace

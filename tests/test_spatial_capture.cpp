@@ -1,0 +1,372 @@
+// Issue 15: the spatial closed loop. The paper's planar cases (headings 45
+// and 0 degrees, PARAMETRIC and FREE_SHAPE, LSE and LS) run through the
+// spatial engine on robots/paper_planar.urdf (task POSITION_XY, reaction Z)
+// reproduce the planar engine's rows column by column to 1e-9 relative, and
+// stay in their plane to 1e-12; a 3-D FREE_SHAPE capture on servicer_7dof
+// (POSITION, reaction XYZ) with LSE keeps the base still (|T| from the
+// integrated dynamics, recomputed here from the rows as I_W alpha + omega x
+// I_W omega) while LS turns it; PARAMETRIC refuses a robot that is not a
+// planar chain; the spatial virtual workspace of paper_planar is the planar
+// one.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <numbers>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "core/planar/simulator.h"
+#include "core/spatial/reach.h"
+#include "core/spatial/simulator.h"
+#include "urdf/urdf_loader.h"
+
+namespace capture {
+namespace {
+
+using spatial::SpatialModel;
+using spatial::SpatialSample;
+using spatial::SpatialScenario;
+using spatial::Vector3d;
+
+SpatialModel load_robot(const std::string& file) {
+  std::ifstream in(std::string(CAPTURE_SOURCE_DIR) + "/robots/" + file);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  SpatialModel m;
+  std::vector<urdf_io::UrdfError> errors;
+  const bool ok = urdf_io::load_urdf(ss.str(), m, errors);
+  EXPECT_TRUE(ok) << file << ": " << (errors.empty() ? "" : errors[0].to_string());
+  return m;
+}
+
+struct PlanarRows : SimulationSink {
+  std::vector<Sample> rows;
+  void on_sample(const Sample& s) override { rows.push_back(s); }
+};
+struct SpatialRows : spatial::SpatialSink {
+  std::vector<SpatialSample> rows;
+  std::vector<Event> events;
+  void on_sample(const SpatialSample& s) override { rows.push_back(s); }
+  void on_event(const Event& e) override { events.push_back(e); }
+};
+
+/// The planar scenario as a spatial one on paper_planar.urdf: the base (its origin is its CoM) at
+/// (x, y, 0) turned by theta about z, the same joints, the target in the plane z = 0.
+SpatialScenario to_spatial_twin(const Scenario& p, const SpatialModel& model) {
+  SpatialScenario s;
+  s.name = p.name + "_spatial";
+  s.model = model;
+  const int n = model.n;
+  const double th = p.initial.base_pose[2];
+  s.q0.setZero(7 + n);
+  s.q0 << p.initial.base_pose[0], p.initial.base_pose[1], 0.0, std::cos(th / 2), 0.0, 0.0, std::sin(th / 2),
+      p.initial.q;
+  s.v0.setZero(6 + n);
+  s.v0[0] = p.initial.base_velocity[0];
+  s.v0[1] = p.initial.base_velocity[1];
+  s.v0[5] = p.initial.base_velocity[2];
+  if (p.initial.qd.size() == n) s.v0.tail(n) = p.initial.qd;
+  s.ee_frame = model.find_frame("end_effector");
+  s.method = p.capture.method == CaptureMethod::kParametric ? spatial::SpatialMethod::kParametric
+                                                             : spatial::SpatialMethod::kFreeShape;
+  s.task = spatial::TaskKind::kPositionXY;
+  s.reaction_axes = spatial::ReactionAxes::kZ;
+  s.target.position0_world << p.target.position0_world, 0.0;
+  s.target.velocity_world << p.target.velocity(), 0.0;
+  s.capture = p.capture;
+  s.solver = p.solver;
+  s.limits.assign(n, JointLimits{});  // the planar model has none
+  s.sim = p.sim;
+  return s;
+}
+
+/// Columns of a row in the planar engine's terms, and the out-of-plane values of a spatial row.
+std::vector<double> planar_columns(const Sample& s) {
+  std::vector<double> c = {s.t, s.base_pose[0], s.base_pose[1], s.base_pose[2], s.base_velocity[0],
+                           s.base_velocity[1], s.base_velocity[2], s.base_acceleration[0], s.base_acceleration[1],
+                           s.base_acceleration[2]};
+  for (const VecX* v : {&s.q, &s.dq, &s.ddq, &s.tau})
+    for (int i = 0; i < v->size(); ++i) c.push_back((*v)[i]);
+  for (double x : {s.ee_position.x(), s.ee_position.y(), s.ee_velocity.x(), s.ee_velocity.y(), s.target_position.x(),
+                   s.target_position.y(), s.target_velocity.x(), s.target_velocity.y(), s.reaction[0], s.reaction[1],
+                   s.reaction[2], s.s, s.ds, s.dds, s.err_pos, s.err_vel})
+    c.push_back(x);
+  return c;
+}
+std::vector<double> spatial_columns(const SpatialSample& s, double theta) {
+  std::vector<double> c = {s.t, s.base_position.x(), s.base_position.y(), theta, s.base_velocity.x(),
+                           s.base_velocity.y(), s.base_omega.z(), s.base_acceleration.x(), s.base_acceleration.y(),
+                           s.base_alpha.z()};
+  for (const spatial::VecV* v : {&s.q, &s.dq, &s.ddq, &s.tau})
+    for (int i = 0; i < v->size(); ++i) c.push_back((*v)[i]);
+  for (double x : {s.ee_position.x(), s.ee_position.y(), s.ee_velocity.x(), s.ee_velocity.y(), s.target_position.x(),
+                   s.target_position.y(), s.target_velocity.x(), s.target_velocity.y(), s.reaction_moment.z(),
+                   s.reaction_force.x(), s.reaction_force.y(), s.s, s.ds, s.dds, s.err_pos, s.err_vel})
+    c.push_back(x);
+  return c;
+}
+std::vector<std::string> column_names(int n) {
+  std::vector<std::string> c = {"t", "base_x", "base_y", "base_theta", "base_vx", "base_vy", "base_omega",
+                                "base_ax", "base_ay", "base_alpha"};
+  for (const char* p : {"q", "dq", "ddq", "tau"})
+    for (int i = 1; i <= n; ++i) c.push_back(p + std::to_string(i));
+  for (const char* x : {"ee_x", "ee_y", "ee_vx", "ee_vy", "target_x", "target_y", "target_vx", "target_vy",
+                        "reaction_torque", "reaction_fx", "reaction_fy", "s", "ds", "dds", "err_pos", "err_vel"})
+    c.push_back(x);
+  return c;
+}
+double out_of_plane(const SpatialSample& s) {
+  double m = 0.0;
+  for (double x : {s.base_position.z(), s.base_quat[1], s.base_quat[2], s.base_velocity.z(), s.base_omega.x(),
+                   s.base_omega.y(), s.base_acceleration.z(), s.base_alpha.x(), s.base_alpha.y(),
+                   s.reaction_moment.x(), s.reaction_moment.y(), s.reaction_force.z(), s.ee_position.z(),
+                   s.ee_velocity.z()})
+    m = std::max(m, std::abs(x));
+  return m;
+}
+
+TEST(SpatialCapture, PaperPlanarBaseOriginIsItsCentreOfMass) {
+  const SpatialModel m = load_robot("paper_planar.urdf");
+  ASSERT_EQ(m.n, 3);
+  EXPECT_EQ(m.inertia[0].com.norm(), 0.0);  // the planar base pose is the base CoM: the same point
+  EXPECT_GE(m.find_frame("end_effector"), 0);
+}
+
+TEST(SpatialCapture, PlanarVirtualWorkspaceOfPaperPlanarIsThePlanarOne) {
+  const SpatialModel m = load_robot("paper_planar.urdf");
+  spatial::EndEffectorFrame ee;
+  ee.frame = m.find_frame("end_effector");
+  VirtualWorkspace vw;
+  std::array<char, 200> why{};
+  ASSERT_TRUE(spatial::planar_virtual_workspace(m, ee, vw, why)) << why.data();
+  const VirtualWorkspace ref = virtual_workspace(reference_robot());
+  EXPECT_NEAR(vw.r_max, ref.r_max, 1e-12);
+  EXPECT_NEAR(vw.r_min, ref.r_min, 1e-12);
+  EXPECT_NEAR((vw.w0_base - ref.w0_base).norm(), 0.0, 1e-12);
+  // By hand (M = 130 kg): w0 = 0.25 * 100/130; w_i = (1 * cum_i - 0.5 * 10) / 130, cum = 110, 120, 130.
+  EXPECT_NEAR(vw.r_max, (105.0 + 115.0 + 125.0) / 130.0, 1e-12);
+  EXPECT_NEAR(vw.w0_base.x(), 25.0 / 130.0, 1e-12);
+}
+
+struct CaseResult {
+  double worst_rel = 0.0;
+  std::string worst_column;
+  double worst_out_of_plane = 0.0;
+};
+
+CaseResult compare_case(double heading, CaptureMethod method, SolverKind kind, const SpatialModel& model) {
+  CaseResult r;
+  const Scenario p = paper_case(heading, method, kind);
+  PlanarRows pr;
+  Simulator psim(p);
+  const Summary ps = psim.run(pr);
+  SpatialRows sr;
+  spatial::SpatialSimulator ssim(to_spatial_twin(p, model));
+  const spatial::SpatialSummary ss = ssim.run(sr);
+  const std::string label = std::to_string(static_cast<int>(heading)) + " deg " +
+                            (method == CaptureMethod::kParametric ? "PARAMETRIC " : "FREE_SHAPE ") + to_string(kind);
+  EXPECT_EQ(ps.outcome, Outcome::kCompleted) << label << ": " << ps.failure.data();
+  EXPECT_EQ(ss.outcome, ps.outcome) << label << ": " << ss.failure.data();
+  EXPECT_EQ(ss.solver, to_string(kind));
+  EXPECT_EQ(ss.captured, ps.captured) << label;
+  EXPECT_EQ(ss.capture_time, ps.capture_time) << label;  // the same step: time = step dt in both
+  EXPECT_EQ(ss.held, ps.held) << label;
+  EXPECT_EQ(ss.steps, ps.steps) << label;
+  EXPECT_NEAR(ss.min_task_sigma, ps.min_task_sigma, 1e-9 * std::max(1.0, ps.min_task_sigma)) << label;
+  // The same events (kinds, times) in the same order.
+  EXPECT_EQ(ss.events.size(), ps.events.size()) << label;
+  for (std::size_t i = 0; i < std::min(ss.events.size(), ps.events.size()); ++i) {
+    EXPECT_EQ(ss.events[i].kind, ps.events[i].kind) << label << " event " << i;
+    EXPECT_EQ(ss.events[i].t, ps.events[i].t) << label << " event " << i;
+  }
+  EXPECT_EQ(sr.rows.size(), pr.rows.size()) << label;
+  if (sr.rows.size() != pr.rows.size() || pr.rows.empty()) return r;
+  const int n = model.n;
+  const std::vector<std::string> names = column_names(n);
+  std::vector<double> max_planar(names.size(), 0.0), max_diff(names.size(), 0.0);
+  double theta_prev = 0.0;
+  for (std::size_t k = 0; k < pr.rows.size(); ++k) {
+    const SpatialSample& s = sr.rows[k];
+    double theta = 2.0 * std::atan2(s.base_quat[3], s.base_quat[0]);  // z-rotation base: yaw, unwrapped
+    if (k > 0) theta += 2 * std::numbers::pi * std::round((theta_prev - theta) / (2 * std::numbers::pi));
+    theta_prev = theta;
+    const std::vector<double> a = planar_columns(pr.rows[k]), b = spatial_columns(s, theta);
+    for (std::size_t c = 0; c < names.size(); ++c) {
+      max_planar[c] = std::max(max_planar[c], std::abs(a[c]));
+      max_diff[c] = std::max(max_diff[c], std::abs(b[c] - a[c]));
+    }
+    r.worst_out_of_plane = std::max(r.worst_out_of_plane, out_of_plane(s));
+  }
+  for (std::size_t c = 0; c < names.size(); ++c) {
+    const double rel = max_diff[c] / std::max(1.0, max_planar[c]);
+    EXPECT_LE(rel, 1e-9) << label << " column " << names[c] << ": max |spatial - planar| " << max_diff[c];
+    if (rel >= r.worst_rel) r.worst_rel = rel, r.worst_column = names[c];
+  }
+  EXPECT_LT(r.worst_out_of_plane, 1e-12) << label;
+  std::printf("[ reproduce ] %-26s rows %5zu  capture %s t = %.3f s  worst rel %.3e (%s)  out of plane %.3e\n",
+              label.c_str(), pr.rows.size(), ps.captured ? "yes" : "no ", ps.capture_time, r.worst_rel,
+              r.worst_column.c_str(), r.worst_out_of_plane);
+  return r;
+}
+
+TEST(SpatialCapture, PaperCasesThroughTheSpatialEngineReproduceThePlanarEngine) {
+  const SpatialModel model = load_robot("paper_planar.urdf");
+  ASSERT_EQ(model.n, 3);
+  for (double heading : {45.0, 0.0})
+    for (CaptureMethod method : {CaptureMethod::kParametric, CaptureMethod::kFreeShape})
+      for (SolverKind kind : {SolverKind::kLSE, SolverKind::kLS}) compare_case(heading, method, kind, model);
+}
+
+// Digital control (sampled and held at 100 Hz) and the start blend with the acceleration bound: the same rules
+// in both engines.
+TEST(SpatialCapture, DigitalControlAndStartBlendReproduceThePlanarEngine) {
+  const SpatialModel model = load_robot("paper_planar.urdf");
+  Scenario dig = paper_case(45, CaptureMethod::kParametric, SolverKind::kLSE);
+  dig.sim.control_rate = 100;
+  Scenario blend = paper_case(0, CaptureMethod::kFreeShape, SolverKind::kLSE);
+  blend.capture.start_blend = 2.5;
+  blend.capture.max_ee_acceleration = 0.05;
+  for (const Scenario& p : {dig, blend}) {
+    PlanarRows pr;
+    Simulator psim(p);
+    const Summary ps = psim.run(pr);
+    SpatialRows sr;
+    spatial::SpatialSimulator ssim(to_spatial_twin(p, model));
+    const spatial::SpatialSummary ss = ssim.run(sr);
+    ASSERT_EQ(sr.rows.size(), pr.rows.size());
+    EXPECT_EQ(ss.captured, ps.captured);
+    EXPECT_EQ(ss.capture_time, ps.capture_time);
+    ASSERT_EQ(ss.events.size(), ps.events.size());
+    for (std::size_t i = 0; i < ss.events.size(); ++i) EXPECT_EQ(ss.events[i].kind, ps.events[i].kind) << i;
+    const std::vector<std::string> names = column_names(model.n);
+    double worst = 0.0;
+    std::vector<double> max_planar(names.size(), 0.0), max_diff(names.size(), 0.0);
+    for (std::size_t k = 0; k < pr.rows.size(); ++k) {
+      const SpatialSample& s = sr.rows[k];
+      const std::vector<double> a = planar_columns(pr.rows[k]),
+                                b = spatial_columns(s, 2.0 * std::atan2(s.base_quat[3], s.base_quat[0]));
+      for (std::size_t c = 0; c < names.size(); ++c) {
+        max_planar[c] = std::max(max_planar[c], std::abs(a[c]));
+        max_diff[c] = std::max(max_diff[c], std::abs(b[c] - a[c]));
+      }
+    }
+    for (std::size_t c = 0; c < names.size(); ++c) {
+      const double rel = max_diff[c] / std::max(1.0, max_planar[c]);
+      EXPECT_LE(rel, 1e-9) << p.name << " column " << names[c];
+      worst = std::max(worst, rel);
+    }
+    std::printf("[ reproduce ] %s: worst rel %.3e\n", p.sim.control_rate > 0 ? "digital 100 Hz" : "start blend + bound",
+                worst);
+  }
+}
+
+/// servicer_7dof at its open-loop scenario's joints, the target drifting near the end-effector.
+SpatialScenario servicer_capture(SolverKind kind) {
+  SpatialScenario s;
+  s.name = "servicer_capture";
+  s.model = load_robot("servicer_7dof.urdf");
+  const int n = s.model.n;
+  s.q0.setZero(7 + n);
+  s.q0[3] = 1.0;
+  s.q0.tail(n) << 0.0, 0.5, 0.0, -1.0, 0.0, 0.5, 0.0;
+  s.v0.setZero(6 + n);
+  s.ee_frame = s.model.find_frame("gripper_tip");
+  spatial::SpatialWorkspace ws(s.model);
+  spatial::forward_kinematics(s.model, s.q0, s.v0, ws);
+  const Vector3d ee0 = spatial::frame_point(s.model, ws, s.ee_frame, Vector3d::Zero()).position;
+  s.method = spatial::SpatialMethod::kFreeShape;
+  s.task = spatial::TaskKind::kPosition;
+  s.reaction_axes = spatial::ReactionAxes::kXYZ;
+  s.target.position0_world = ee0 + Vector3d(0.10, -0.05, 0.08);
+  s.target.velocity_world = Vector3d(0.01, 0.005, -0.005);
+  s.solver.kind = kind;
+  s.limits.assign(n, JointLimits{});
+  s.sim.duration = 15.0;
+  return s;
+}
+
+/// max over rows of |T_row - (I_W alpha + omega x I_W omega)|, I_W the base's inertia about its CoM in world
+/// axes from the row's quaternion (an independent evaluation of the reaction from the integrated base motion).
+double reaction_recomputed_error(const SpatialModel& m, const std::vector<SpatialSample>& rows, double& max_T) {
+  double worst = 0.0;
+  max_T = 0.0;
+  for (const SpatialSample& s : rows) {
+    const Eigen::Matrix3d R = Eigen::Quaterniond(s.base_quat[0], s.base_quat[1], s.base_quat[2], s.base_quat[3])
+                                  .normalized()
+                                  .toRotationMatrix();
+    const Eigen::Matrix3d I = R * m.inertia[0].I_com * R.transpose();
+    const Vector3d T = I * s.base_alpha + s.base_omega.cross(I * s.base_omega);
+    worst = std::max(worst, (T - s.reaction_moment).norm());
+    max_T = std::max(max_T, s.reaction_moment.norm());
+  }
+  return worst;
+}
+
+TEST(SpatialCapture, ServicerLseCapturesWithoutTurningTheBase) {
+  const SpatialScenario sc = servicer_capture(SolverKind::kLSE);
+  SpatialRows rows;
+  spatial::SpatialSimulator sim(sc);
+  const spatial::SpatialSummary& s = sim.run(rows);
+  ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
+  EXPECT_TRUE(s.captured);
+  EXPECT_TRUE(s.held);
+  EXPECT_LE(s.capture_position_error, sc.capture.position_tolerance);
+  // The last row: the hold has ended with the end-effector on the target.
+  EXPECT_LE(rows.rows.back().err_pos, 2 * sc.capture.position_tolerance);
+  EXPECT_NEAR(rows.rows.back().err_pos,
+              (rows.rows.back().ee_position - sc.target.position(rows.rows.back().t)).norm(), 1e-12);
+  // Reactionless: the moment on the base from the integrated accelerations is round-off, the base does not turn.
+  double max_T_rows = 0.0;
+  const double recomputed = reaction_recomputed_error(sc.model, rows.rows, max_T_rows);
+  EXPECT_LE(recomputed, 1e-9);
+  EXPECT_LE(s.max_abs_reaction_torque, 1e-8);  // [N m] over every integrator stage
+  EXPECT_LE(max_T_rows, 1e-8);
+  EXPECT_LE(s.base_attitude_drift, 1e-9);  // [rad]
+  EXPECT_LE(s.final_base_rate, 1e-9);      // [rad/s]
+  for (const Event& e : s.events) EXPECT_NE(e.kind, EventKind::kReactionSingularityEnter) << e.detail.data();
+  std::printf("[ servicer LSE ] capture t = %.3f s  max|T| = %.3e N m  base angle %.3e rad  |T - I a - w x I w| %.3e\n",
+              s.capture_time, s.max_abs_reaction_torque, s.base_attitude_drift, recomputed);
+}
+
+TEST(SpatialCapture, ServicerLsCapturesAndTurnsTheBase) {
+  const SpatialScenario sc = servicer_capture(SolverKind::kLS);
+  SpatialRows rows;
+  spatial::SpatialSimulator sim(sc);
+  const spatial::SpatialSummary& s = sim.run(rows);
+  ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
+  EXPECT_TRUE(s.captured);
+  double max_T_rows = 0.0;
+  EXPECT_LE(reaction_recomputed_error(sc.model, rows.rows, max_T_rows), 1e-9 * std::max(1.0, max_T_rows));
+  EXPECT_GT(s.max_abs_reaction_torque, 1.0);  // [N m]
+  EXPECT_GT(s.base_attitude_drift, 1e-3);     // [rad]
+  std::printf("[ servicer LS ] capture t = %.3f s  max|T| = %.3e N m  base angle %.3e rad\n", s.capture_time,
+              s.max_abs_reaction_torque, s.base_attitude_drift);
+}
+
+TEST(SpatialCapture, ParametricRefusesARobotThatIsNotAPlanarChain) {
+  SpatialScenario sc = servicer_capture(SolverKind::kLSE);
+  sc.method = spatial::SpatialMethod::kParametric;
+  sc.task = spatial::TaskKind::kPositionXY;
+  sc.reaction_axes = spatial::ReactionAxes::kZ;
+  spatial::SpatialSimulator sim(sc);
+  EXPECT_EQ(sim.summary().outcome, Outcome::kFailed);
+  EXPECT_NE(std::string(sim.summary().failure.data()).find("PARAMETRIC needs a planar serial chain (all joint axes along z)"),
+            std::string::npos)
+      << sim.summary().failure.data();
+  EXPECT_EQ(sim.summary().steps, 0);
+}
+
+TEST(SpatialCapture, TooFewJointsFailsAtConstruction) {
+  SpatialScenario sc = servicer_capture(SolverKind::kLSE);
+  sc.task = spatial::TaskKind::kPose;  // k = 6, r = 3: LSE needs 9 joints, the servicer has 7
+  spatial::SpatialSimulator sim(sc);
+  EXPECT_EQ(sim.summary().outcome, Outcome::kFailed);
+  EXPECT_NE(std::string(sim.summary().failure.data()).find("needs at least 9 joints"), std::string::npos)
+      << sim.summary().failure.data();
+}
+
+}  // namespace
+}  // namespace capture
