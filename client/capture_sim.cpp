@@ -99,7 +99,8 @@ bool write_results(const std::string& out, const v1::Scenario& msg, const v1::Ru
   return true;
 }
 
-/// A URDF robot's open-loop run (issue 14): spatial trajectory.csv ("spatial/1").
+/// A URDF robot's run: open loop (issue 14) or closed loop (FREE_SHAPE,
+/// PARAMETRIC; issue 15); spatial trajectory.csv ("spatial/1").
 int run_spatial_to_dir(const v1::Scenario& msg, const std::string& out, double rtf, v1::RunSummary& summary, bool quiet) {
   spatial::SpatialScenario sc = io::to_spatial(msg);
   if (rtf >= 0) sc.sim.realtime_factor = rtf;
@@ -120,11 +121,18 @@ int run_spatial_to_dir(const v1::Scenario& msg, const std::string& out, double r
   }
   summary = io::to_proto(s, sim.scenario());
   if (!write_results(out, msg, summary, wall, s.final_time, s.stages)) return 1;
-  if (!quiet)
+  if (!quiet && sim.scenario().method == spatial::SpatialMethod::kOpenLoop)
     std::printf("%s: %s, OPEN_LOOP, %d joints, max|T|=%.3g N m, max|F|=%.3g N, attitude drift=%.3g rad, "
                 "momentum drift=%.3g kg m/s, %.3g kg m^2/s\n",
                 msg.name().c_str(), summary.outcome().c_str(), sim.scenario().model.n, s.max_abs_reaction_torque,
                 s.max_abs_reaction_force, s.base_attitude_drift, s.linear_momentum_drift, s.angular_momentum_drift);
+  else if (!quiet)
+    std::printf("%s: %s, %s/%s, task %s, reaction %s, %d joints, captured=%s t_capture=%.4g s, hold=%s, "
+                "max|T|=%.3g N m, max|F|=%.3g N, attitude drift=%.3g rad\n",
+                msg.name().c_str(), summary.outcome().c_str(), summary.method().c_str(), summary.solver().c_str(),
+                summary.task().c_str(), summary.reaction_axes().c_str(), sim.scenario().model.n,
+                s.captured ? "yes" : "no", s.capture_time, hold_status(summary).c_str(), s.max_abs_reaction_torque,
+                s.max_abs_reaction_force, s.base_attitude_drift);
   if (s.outcome == Outcome::kFailed) {
     if (!quiet) std::cerr << msg.name() << ": run FAILED: " << s.failure.data() << "\n";
     return 2;
@@ -404,7 +412,15 @@ int main(int argc, char** argv) {
   if (*val) {
     v1::Scenario sc;
     if (!load(file, sc)) return 1;
-    if (io::is_spatial(sc)) {  // open loop: no plan to check
+    if (io::is_spatial(sc)) {
+      // Closed loop: the checks the run makes before its first step (the PARAMETRIC plan, a planar chain).
+      if (sc.capture().method() != v1::Capture::OPEN_LOOP) {
+        const spatial::SpatialSimulator sim(io::to_spatial(sc));
+        if (sim.finished()) {
+          std::cerr << file << ": plan: " << io::escape_control(sim.summary().failure.data()) << "\n";
+          return 1;
+        }
+      }
       std::printf("%s: valid\n", file.c_str());
       return 0;
     }

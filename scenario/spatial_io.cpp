@@ -217,6 +217,7 @@ spatial::SpatialScenario to_spatial(const v1::Scenario& s) {
   c.sim.duration = sim.duration();
   c.sim.output_rate = sim.has_output_rate() ? sim.output_rate() : default_output_rate(c.sim.dt);
   if (sim.has_realtime_factor()) c.sim.realtime_factor = sim.realtime_factor();
+  if (sim.has_control_rate()) c.sim.control_rate = sim.control_rate();  // closed loop; OPEN_LOOP: validated 0
   return c;
 }
 
@@ -318,6 +319,8 @@ v1::RunSummary to_proto(const spatial::SpatialSummary& s, const spatial::Spatial
       p.set_capture_velocity_error(s.capture_velocity_error);
       p.set_held(s.held);
       p.set_capture_lost_time(s.capture_lost_time);
+      p.set_capture_lost_position_error(s.capture_lost_position_error);
+      p.set_capture_lost_velocity_error(s.capture_lost_velocity_error);
       p.set_hold_max_position_error(s.hold_max_position_error);
       p.set_hold_max_velocity_error(s.hold_max_velocity_error);
       // Never met (a run that ended before its first solve): 0, as JSON has no infinity.

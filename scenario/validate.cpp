@@ -482,10 +482,8 @@ std::vector<FieldError> validate(const v1::Scenario& s) {
       c.add("sim.duration", "duration / dt = " + num(std::ceil(sim.duration() / dt)) + " steps exceeds the limit of " +
                                 num(Limits::kMaxSteps));
   }
-  if (spatial && sim.has_control_rate() && sim.control_rate() != 0.0)
-    c.add("sim.control_rate", s.capture().method() == v1::Capture::OPEN_LOOP
-                                  ? "no controller runs in OPEN_LOOP: must be absent or 0"
-                                  : "a URDF robot's controller runs inside every RK4 stage (continuous): must be absent or 0");
+  if (spatial && s.capture().method() == v1::Capture::OPEN_LOOP && sim.has_control_rate() && sim.control_rate() != 0.0)
+    c.add("sim.control_rate", "no controller runs in OPEN_LOOP: must be absent or 0");
   else if (sim.has_control_rate() && c.finite("sim.control_rate", sim.control_rate())) {
     if (sim.control_rate() < 0) c.add("sim.control_rate", "must be >= 0 (0: continuous), got " + num(sim.control_rate()));
     else if (sim.control_rate() > 0 && dt_ok && !whole_multiple(sim.control_rate(), dt))

@@ -113,3 +113,6 @@ capture_test(test_spatial_inputs "unit" capture_scenario)
 capture_test(test_spatial_capture "unit" capture_urdf)
 # Issue 15: test_no_alloc's spatial closed-loop case loads the shipped URDF robots.
 target_link_libraries(test_no_alloc PRIVATE capture_urdf)
+# Issue 15: the reproduction at the file level: scenarios/paper_*.json against their spatial twins
+# (scenarios/spatial/, robots/paper_planar.urdf), trajectory.csv column by column; the shipped 3-D capture.
+capture_test(test_spatial_paper "integration" capture_scenario)

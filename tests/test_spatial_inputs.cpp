@@ -8,6 +8,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <limits>
 
 #include "scenario/scenario_io.h"
 #include "core/spatial/simulator.h"
@@ -132,6 +133,290 @@ TEST(FarFromTheOrigin, SameMotionAndMomentumDrift) {
   EXPECT_LE(dT, 1e-9 * Tmax);
   EXPECT_LT(rb.angular_momentum_drift, 1e-9) << "near the origin: " << ra.angular_momentum_drift;
   EXPECT_LT(rb.linear_momentum_drift, 1e-9);
+}
+
+
+// ------------------------------------------------------------------ issue 15: closed-loop fields
+
+/// A shipped closed-loop file, urdf_file inlined.
+v1::Scenario closed_loop_case(const std::string& file) {
+  const std::string dir = std::string(CAPTURE_SOURCE_DIR) + "/scenarios/spatial/";
+  v1::Scenario sc;
+  std::string err;
+  EXPECT_TRUE(io::load_scenario_file(dir + file, sc, err)) << err;
+  io::FieldError fe;
+  EXPECT_TRUE(io::resolve_urdf_file(sc, dir, io::robots_dir(), fe)) << fe.to_string();
+  for (const auto& e : io::validate(sc)) ADD_FAILURE() << file << ": " << e.to_string();
+  return sc;
+}
+v1::Scenario paper_urdf() { return closed_loop_case("paper_t1_45deg_free_shape_lse.json"); }
+v1::Scenario servicer_closed() { return closed_loop_case("servicer_7dof_free_shape_lse_position.json"); }
+
+v1::Scenario planar_case() {
+  v1::Scenario sc;
+  std::string err;
+  EXPECT_TRUE(io::load_scenario_file(std::string(CAPTURE_SOURCE_DIR) + "/scenarios/paper_t1_45deg_free_shape_lse.json", sc, err))
+      << err;
+  EXPECT_TRUE(io::validate(sc).empty());
+  return sc;
+}
+
+std::string all_errors(const v1::Scenario& sc) {
+  std::string m;
+  for (const auto& e : io::validate(sc)) m += e.to_string() + "\n";
+  return m;
+}
+
+TEST(TargetVec3, WireAndJsonCompatibleWithTheVec2ItWas) {
+  v1::Vec2 old;
+  old.set_x(0.613604);
+  old.set_y(-0.212132);
+  v1::Vec3 now;
+  ASSERT_TRUE(now.ParseFromString(old.SerializeAsString()));
+  EXPECT_EQ(now.x(), old.x());
+  EXPECT_EQ(now.y(), old.y());
+  EXPECT_EQ(now.z(), 0.0);
+  // A planar file's {"x", "y"} parses and still validates (every shipped planar file: test_validation).
+  const v1::Scenario p = planar_case();
+  EXPECT_EQ(p.target().position().x(), 0.613604);
+  EXPECT_EQ(p.target().position().z(), 0.0);
+}
+
+TEST(PlanarRobot, RefusesTheSpatialFieldsByName) {
+  v1::Scenario sc = planar_case();
+  sc.mutable_target()->mutable_position()->set_z(0.1);
+  EXPECT_TRUE(has_error(sc, "target.position.z", "must be 0 for a planar robot")) << all_errors(sc);
+  sc = planar_case();
+  sc.mutable_target()->mutable_velocity()->set_x(0.1);
+  EXPECT_TRUE(has_error(sc, "target.velocity", "URDF robots only")) << all_errors(sc);
+  sc = planar_case();
+  sc.mutable_capture()->set_task(v1::Capture::POSITION_XY);
+  EXPECT_TRUE(has_error(sc, "capture.task", "URDF robots only")) << all_errors(sc);
+  sc = planar_case();
+  sc.mutable_solver()->set_reaction_axes(v1::Solver::Z);
+  EXPECT_TRUE(has_error(sc, "solver.reaction_axes", "URDF robots only")) << all_errors(sc);
+  sc = planar_case();
+  sc.mutable_solver()->set_length_scale(1.0);
+  EXPECT_TRUE(has_error(sc, "solver.length_scale", "URDF robots only")) << all_errors(sc);
+  sc = planar_case();
+  sc.mutable_solver()->add_joint_bounds()->set_joint("joint_1");
+  EXPECT_TRUE(has_error(sc, "solver.joint_bounds", "robot.links[i].limits")) << all_errors(sc);
+}
+
+TEST(UrdfTarget, HeadingAndSpeedArePlanarOnly) {
+  v1::Scenario sc = paper_urdf();
+  sc.mutable_target()->set_heading(0.5);
+  EXPECT_TRUE(has_error(sc, "target.heading", "use target.velocity")) << all_errors(sc);
+  sc = paper_urdf();
+  sc.mutable_target()->set_speed(0.1);
+  EXPECT_TRUE(has_error(sc, "target.speed", "use target.velocity")) << all_errors(sc);
+  sc = paper_urdf();
+  sc.mutable_target()->mutable_velocity()->set_z(std::nan(""));
+  EXPECT_TRUE(has_error(sc, "target.velocity.z", "finite")) << all_errors(sc);
+  sc = paper_urdf();
+  sc.mutable_target()->mutable_velocity()->set_x(150.0);
+  EXPECT_TRUE(has_error(sc, "target.velocity", "at most 100 m/s")) << all_errors(sc);
+  sc = paper_urdf();
+  sc.mutable_target()->mutable_position()->set_z(std::numeric_limits<double>::infinity());
+  EXPECT_TRUE(has_error(sc, "target.position.z", "finite")) << all_errors(sc);
+  sc = paper_urdf();
+  sc.clear_target();
+  EXPECT_TRUE(has_error(sc, "target", "is required with capture.method FREE_SHAPE")) << all_errors(sc);
+}
+
+TEST(UrdfMethod, ParametricNeedsPositionXyAndAMovingTarget) {
+  v1::Scenario sc = closed_loop_case("paper_t1_45deg_parametric_lse.json");
+  sc.mutable_capture()->clear_task();  // default POSITION
+  sc.mutable_solver()->set_kind(v1::Solver::LS);
+  EXPECT_TRUE(has_error(sc, "capture.task", "needs capture.task POSITION_XY, got POSITION (the default)")) << all_errors(sc);
+  sc = closed_loop_case("paper_t1_45deg_parametric_lse.json");
+  sc.mutable_capture()->set_task(v1::Capture::POSE);
+  EXPECT_TRUE(has_error(sc, "capture.task", "got POSE")) << all_errors(sc);
+  sc = closed_loop_case("paper_t1_45deg_parametric_lse.json");
+  sc.mutable_target()->mutable_velocity()->set_x(0.0);
+  sc.mutable_target()->mutable_velocity()->set_y(0.0);
+  sc.mutable_target()->mutable_velocity()->set_z(0.1);
+  EXPECT_TRUE(has_error(sc, "target.velocity", "non-zero x-y component for the PARAMETRIC")) << all_errors(sc);
+  // FREE_SHAPE takes any task.
+  sc = paper_urdf();
+  sc.mutable_capture()->set_task(v1::Capture::POSITION);
+  sc.mutable_solver()->set_kind(v1::Solver::LS);
+  EXPECT_TRUE(io::validate(sc).empty()) << all_errors(sc);
+  // Unspecified method, and open_loop with a closed-loop method.
+  sc = paper_urdf();
+  sc.mutable_capture()->clear_method();
+  EXPECT_TRUE(has_error(sc, "capture.method", "OPEN_LOOP, FREE_SHAPE or PARAMETRIC")) << all_errors(sc);
+  sc = paper_urdf();
+  sc.mutable_open_loop()->add_joints();
+  EXPECT_TRUE(has_error(sc, "open_loop", "applies to capture.method OPEN_LOOP only, got FREE_SHAPE")) << all_errors(sc);
+  // OPEN_LOOP keeps its rules: a task is a capture field it does not use.
+  sc = servicer_case();
+  sc.mutable_capture()->set_task(v1::Capture::POSE);
+  EXPECT_TRUE(has_error(sc, "capture", "only capture.method applies to OPEN_LOOP")) << all_errors(sc);
+  // A closed-loop URDF run may sample its controller; OPEN_LOOP has none.
+  sc = paper_urdf();
+  sc.mutable_sim()->set_control_rate(100.0);
+  EXPECT_TRUE(io::validate(sc).empty()) << all_errors(sc);
+  sc = servicer_case();
+  sc.mutable_sim()->set_control_rate(100.0);
+  EXPECT_TRUE(has_error(sc, "sim.control_rate", "OPEN_LOOP")) << all_errors(sc);
+}
+
+// n >= k + r (LSE, LSEI), n >= k (LS), n >= k + 1 (WEIGHTED): the counts in
+// the message are checked against the task and axes tables written here.
+TEST(JointCount, TheRuleNamesTheCounts) {
+  struct Case {
+    bool servicer;  // n = 7, else paper_planar n = 3
+    v1::Capture::Task task;
+    v1::Solver::ReactionAxes axes;
+    v1::Solver::Kind kind;
+    const char* message;  // empty: valid
+  };
+  const Case cases[] = {
+      {true, v1::Capture::POSE, v1::Solver::XYZ, v1::Solver::LSE,
+       "LSE needs at least k + r = 6 + 3 = 9 moving joints for capture.task POSE with solver.reaction_axes XYZ "
+       "(exact reactionless motion); the robot has 7"},
+      {true, v1::Capture::POSE, v1::Solver::REACTION_AXES_UNSPECIFIED, v1::Solver::LSEI,
+       "LSEI needs at least k + r = 6 + 3 = 9 moving joints for capture.task POSE with solver.reaction_axes XYZ "
+       "(exact reactionless motion); the robot has 7"},
+      {true, v1::Capture::POSE, v1::Solver::Z, v1::Solver::LSE, ""},       // 6 + 1 = 7
+      {true, v1::Capture::POSE, v1::Solver::XYZ, v1::Solver::LS, ""},      // 6
+      {true, v1::Capture::POSE, v1::Solver::XYZ, v1::Solver::WEIGHTED, ""},  // 6 + 1
+      {true, v1::Capture::POSITION, v1::Solver::XYZ, v1::Solver::LSE, ""},   // 3 + 3
+      {false, v1::Capture::POSITION, v1::Solver::XYZ, v1::Solver::LSE,
+       "LSE needs at least k + r = 3 + 3 = 6 moving joints for capture.task POSITION with solver.reaction_axes XYZ "
+       "(exact reactionless motion); the robot has 3"},
+      {false, v1::Capture::POSITION_XY, v1::Solver::XYZ, v1::Solver::LSE,
+       "LSE needs at least k + r = 2 + 3 = 5 moving joints for capture.task POSITION_XY with solver.reaction_axes XYZ "
+       "(exact reactionless motion); the robot has 3"},
+      {false, v1::Capture::TASK_UNSPECIFIED, v1::Solver::Z, v1::Solver::LSE,
+       "LSE needs at least k + r = 3 + 1 = 4 moving joints for capture.task POSITION with solver.reaction_axes Z "
+       "(exact reactionless motion); the robot has 3"},
+      {false, v1::Capture::POSITION_XY, v1::Solver::Z, v1::Solver::LSE, ""},  // the paper: 2 + 1 = 3
+      {false, v1::Capture::POSITION, v1::Solver::Z, v1::Solver::LS, ""},      // 3
+      {false, v1::Capture::POSE, v1::Solver::Z, v1::Solver::LS,
+       "LS needs at least k = 6 moving joints for capture.task POSE; the robot has 3"},
+      {false, v1::Capture::POSITION, v1::Solver::Z, v1::Solver::WEIGHTED,
+       "WEIGHTED needs at least k + 1 = 3 + 1 = 4 moving joints for capture.task POSITION (one redundant joint to "
+       "minimise the reaction); the robot has 3"},
+      {false, v1::Capture::POSITION_XY, v1::Solver::XYZ, v1::Solver::WEIGHTED, ""},  // 2 + 1
+  };
+  for (const Case& c : cases) {
+    v1::Scenario sc = c.servicer ? servicer_closed() : paper_urdf();
+    sc.mutable_capture()->set_task(c.task);
+    sc.mutable_solver()->set_reaction_axes(c.axes);
+    sc.mutable_solver()->set_kind(c.kind);
+    const std::string msg = c.message;
+    SCOPED_TRACE(msg);
+    if (msg.empty()) {
+      EXPECT_TRUE(io::validate(sc).empty()) << all_errors(sc);
+    } else {
+      const auto errors = io::validate(sc);
+      ASSERT_EQ(errors.size(), 1u) << all_errors(sc);
+      EXPECT_EQ(errors[0].field, "solver.kind");
+      EXPECT_EQ(errors[0].rule, msg);
+    }
+  }
+}
+
+TEST(UrdfSolver, LengthScaleRecoveryAndJointBounds) {
+  v1::Scenario sc = servicer_closed();
+  sc.mutable_solver()->set_length_scale(0.0);
+  EXPECT_TRUE(has_error(sc, "solver.length_scale", "must be > 0")) << all_errors(sc);
+  sc = servicer_closed();
+  sc.mutable_solver()->mutable_attitude_recovery();
+  EXPECT_TRUE(has_error(sc, "solver.attitude_recovery", "planar engine only for now")) << all_errors(sc);
+
+  auto with_bound = [](v1::Scenario sc, const std::string& joint, double lo, double hi) {
+    auto* b = sc.mutable_solver()->add_joint_bounds();
+    b->set_joint(joint);
+    b->set_qdd_min(lo);
+    b->set_qdd_max(hi);
+    return sc;
+  };
+  EXPECT_TRUE(io::validate(with_bound(servicer_closed(), "elbow_pitch", -0.5, 0.5)).empty());
+  sc = with_bound(servicer_closed(), "elbow", -0.5, 0.5);
+  EXPECT_TRUE(has_error(sc, "solver.joint_bounds[0].joint", "'elbow' is not a moving joint of the URDF; its moving joints: "
+                                                            "'shoulder_yaw'"))
+      << all_errors(sc);
+  sc = with_bound(servicer_closed(), "gripper_mount", -0.5, 0.5);  // a fixed joint
+  EXPECT_TRUE(has_error(sc, "solver.joint_bounds[0].joint", "not a moving joint")) << all_errors(sc);
+  sc = with_bound(servicer_closed(), "", -0.5, 0.5);
+  EXPECT_TRUE(has_error(sc, "solver.joint_bounds[0].joint", "must name a moving joint")) << all_errors(sc);
+  sc = with_bound(with_bound(servicer_closed(), "wrist_roll", -0.5, 0.5), "wrist_roll", -1.0, 1.0);
+  EXPECT_TRUE(has_error(sc, "solver.joint_bounds[1].joint", "'wrist_roll' is listed twice")) << all_errors(sc);
+  sc = with_bound(servicer_closed(), "wrist_roll", 0.5, -0.5);
+  EXPECT_TRUE(has_error(sc, "solver.joint_bounds[0]", "qdd_min must be <= qdd_max")) << all_errors(sc);
+  sc = with_bound(servicer_closed(), "wrist_roll", 0.1, 0.5);
+  EXPECT_TRUE(has_error(sc, "solver.joint_bounds[0].qdd_min", "must be <= 0")) << all_errors(sc);
+  sc = with_bound(servicer_closed(), "wrist_roll", -0.5, -0.1);
+  EXPECT_TRUE(has_error(sc, "solver.joint_bounds[0].qdd_max", "must be >= 0")) << all_errors(sc);
+  sc = with_bound(servicer_closed(), "wrist_roll", -std::numeric_limits<double>::infinity(), 0.5);
+  EXPECT_TRUE(has_error(sc, "solver.joint_bounds[0].qdd_min", "finite")) << all_errors(sc);
+  // LSEI starts within the URDF's lower/upper.
+  sc = servicer_closed();
+  sc.mutable_solver()->set_kind(v1::Solver::LSEI);
+  EXPECT_TRUE(io::validate(sc).empty()) << all_errors(sc);
+  sc.mutable_initial_state()->set_q(3, -3.0);  // elbow_pitch: [-2.618, 2.618]
+  EXPECT_TRUE(has_error(sc, "initial_state.q[3]", "within the URDF limits of joint 'elbow_pitch'")) << all_errors(sc);
+  // LSEI on a robot whose joints have no limits at all: allowed, bounds inactive.
+  sc = paper_urdf();
+  sc.mutable_solver()->set_kind(v1::Solver::LSEI);
+  EXPECT_TRUE(io::validate(sc).empty()) << all_errors(sc);
+}
+
+TEST(ToSpatial, ClosedLoopFieldsAndDefaults) {
+  v1::Scenario msg = servicer_closed();
+  msg.mutable_capture()->clear_task();
+  msg.mutable_solver()->clear_reaction_axes();
+  auto* b = msg.mutable_solver()->add_joint_bounds();
+  b->set_joint("elbow_pitch");
+  b->set_qdd_min(-0.25);
+  b->set_qdd_max(0.5);
+  msg.mutable_solver()->set_length_scale(0.4);
+  ASSERT_TRUE(io::validate(msg).empty()) << all_errors(msg);
+  const spatial::SpatialScenario sc = io::to_spatial(msg);
+  EXPECT_EQ(sc.method, spatial::SpatialMethod::kFreeShape);
+  EXPECT_EQ(sc.task, spatial::TaskKind::kPosition);           // default
+  EXPECT_EQ(sc.reaction_axes, spatial::ReactionAxes::kXYZ);  // default
+  EXPECT_EQ(sc.solver.kind, SolverKind::kLSE);
+  EXPECT_EQ(sc.solver.length_scale, 0.4);
+  EXPECT_EQ(sc.target.position0_world.x(), msg.target().position().x());
+  EXPECT_EQ(sc.target.position0_world.z(), msg.target().position().z());
+  EXPECT_EQ(sc.target.velocity_world.z(), msg.target().velocity().z());
+  ASSERT_EQ(sc.limits.size(), 7u);
+  // The URDF text: elbow_pitch (joint 4) lower="-2.618" upper="2.618" velocity="0.2".
+  EXPECT_EQ(sc.limits[3].q_min, -2.618);
+  EXPECT_EQ(sc.limits[3].q_max, 2.618);
+  EXPECT_EQ(sc.limits[3].qd_max, 0.2);
+  EXPECT_EQ(sc.limits[3].qdd_min, -0.25);
+  EXPECT_EQ(sc.limits[3].qdd_max, 0.5);
+  EXPECT_EQ(sc.limits[0].qdd_max, std::numeric_limits<double>::infinity());  // not listed: unbounded
+  // paper_planar: continuous joints, no limits.
+  const spatial::SpatialScenario pp = io::to_spatial(paper_urdf());
+  EXPECT_EQ(pp.task, spatial::TaskKind::kPositionXY);
+  EXPECT_EQ(pp.reaction_axes, spatial::ReactionAxes::kZ);
+  for (const auto& l : pp.limits) {
+    EXPECT_EQ(l.q_min, -std::numeric_limits<double>::infinity());
+    EXPECT_EQ(l.qd_max, std::numeric_limits<double>::infinity());
+  }
+  // The summary names the task and the axes.
+  spatial::SpatialSummary s;
+  s.outcome = Outcome::kCompleted;
+  s.solver = "LSE";
+  s.captured = true;
+  s.capture_time = 4.5;
+  const v1::RunSummary p = io::to_proto(s, sc);
+  EXPECT_EQ(p.method(), "FREE_SHAPE");
+  EXPECT_EQ(p.solver(), "LSE");
+  EXPECT_EQ(p.task(), "POSITION");
+  EXPECT_EQ(p.reaction_axes(), "XYZ");
+  EXPECT_TRUE(p.captured());
+  EXPECT_EQ(p.capture_time(), 4.5);
+  EXPECT_EQ(p.min_task_sigma(), 0.0);  // never met (infinite): 0 in JSON
+  const v1::RunSummary o = io::to_proto(s, io::to_spatial(servicer_case()));
+  EXPECT_EQ(o.method(), "OPEN_LOOP");
+  EXPECT_EQ(o.task(), "");
 }
 
 }  // namespace

@@ -1,0 +1,285 @@
+// Issue 15's proof at the file level: the paper's planar scenario files
+// (scenarios/paper_*.json) and their spatial twins (scenarios/spatial/, the
+// same robot as robots/paper_planar.urdf, task POSITION_XY, reaction axes Z)
+// run through the path capture-sim takes (load_scenario_file,
+// resolve_urdf_file, validate, to_core / to_spatial, the simulators, the CSV
+// sinks), and their trajectory.csv files agree column by column, by name:
+// the same rows, the same capture step, every in-plane column within 1e-9
+// relative (of max(1, max_t |planar column|)), every out-of-plane column
+// below 1e-12. Two engines written apart (2-D closed forms against the
+// spatial tree algebra, the planar IK glue against the spatial Generalized
+// Jacobian) meet only in the files.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "core/spatial/simulator.h"
+#include "scenario/scenario_io.h"
+
+namespace capture {
+namespace {
+
+const std::string kScenarios = std::string(CAPTURE_SOURCE_DIR) + "/scenarios/";
+
+/// A trajectory.csv read back: columns by name.
+struct Table {
+  std::vector<std::string> names;
+  std::map<std::string, std::vector<double>> col;
+  std::size_t rows = 0;
+  const std::vector<double>& at(const std::string& name) const {
+    static const std::vector<double> none;
+    const auto it = col.find(name);
+    EXPECT_NE(it, col.end()) << "no column " << name;
+    return it == col.end() ? none : it->second;
+  }
+};
+
+Table parse_csv(const std::string& text) {
+  Table t;
+  std::istringstream in(text);
+  std::string line;
+  std::getline(in, line);
+  {
+    std::istringstream h(line);
+    for (std::string name; std::getline(h, name, ',');) t.names.push_back(name);
+  }
+  while (std::getline(in, line)) {
+    std::istringstream r(line);
+    std::size_t i = 0;
+    for (std::string cell; std::getline(r, cell, ','); ++i) {
+      EXPECT_LT(i, t.names.size()) << "row " << t.rows << " has too many cells";
+      if (i < t.names.size()) t.col[t.names[i]].push_back(std::stod(cell));
+    }
+    EXPECT_EQ(i, t.names.size()) << "row " << t.rows;
+    ++t.rows;
+  }
+  return t;
+}
+
+/// A FILE* into memory (the sinks write to a FILE, as capture-sim's do).
+struct MemFile {
+  char* buf = nullptr;
+  std::size_t size = 0;
+  std::FILE* f = open_memstream(&buf, &size);
+  std::string close() {
+    std::fclose(f);
+    std::string s(buf, size);
+    std::free(buf);
+    return s;
+  }
+};
+
+v1::Scenario load(const std::string& path) {
+  v1::Scenario sc;
+  std::string err;
+  EXPECT_TRUE(io::load_scenario_file(path, sc, err)) << err;
+  io::FieldError fe;
+  EXPECT_TRUE(io::resolve_urdf_file(sc, path.substr(0, path.rfind('/')), io::robots_dir(), fe)) << fe.to_string();
+  for (const auto& e : io::validate(sc)) ADD_FAILURE() << path << ": " << e.to_string();
+  return sc;
+}
+
+struct Run {
+  Table csv;
+  v1::RunSummary summary;
+};
+
+Run run_planar(const std::string& path) {
+  const v1::Scenario msg = load(path);
+  const Scenario sc = io::to_core(msg);
+  MemFile m;
+  Simulator sim(sc);
+  io::CsvSink sink(m.f, sc.model.n());
+  const Summary& s = sim.run(sink);
+  Run r;
+  r.summary = io::to_proto(s, sc);
+  r.csv = parse_csv(m.close());
+  return r;
+}
+
+Run run_spatial(const std::string& path) {
+  const v1::Scenario msg = load(path);
+  MemFile m;
+  spatial::SpatialSimulator sim(io::to_spatial(msg));
+  io::SpatialCsvSink sink(m.f, sim.scenario().model.n);
+  const spatial::SpatialSummary& s = sim.run(sink);
+  Run r;
+  r.summary = io::to_proto(s, sim.scenario());
+  r.csv = parse_csv(m.close());
+  return r;
+}
+
+/// 2 atan2(qz, qw), unwrapped along the rows (the yaw of a rotation about z).
+std::vector<double> yaw_unwrapped(const Table& t) {
+  const auto& qw = t.at("base_qw");
+  const auto& qz = t.at("base_qz");
+  std::vector<double> out(qw.size());
+  for (std::size_t i = 0; i < qw.size(); ++i) {
+    double a = 2.0 * std::atan2(qz[i], qw[i]);
+    if (i > 0) a += 2.0 * M_PI * std::round((out[i - 1] - a) / (2.0 * M_PI));
+    out[i] = a;
+  }
+  return out;
+}
+
+class SpatialPaper : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(SpatialPaper, TrajectoryCsvReproducesThePlanarFile) {
+  const std::string name = GetParam();
+  const Run planar = run_planar(kScenarios + name + ".json");
+  const Run spatial = run_spatial(kScenarios + "spatial/" + name + ".json");
+  ASSERT_EQ(planar.summary.outcome(), "COMPLETED") << planar.summary.failure();
+  ASSERT_EQ(spatial.summary.outcome(), "COMPLETED") << spatial.summary.failure();
+  EXPECT_EQ(spatial.summary.trajectory_format(), "spatial/1");
+  EXPECT_EQ(spatial.summary.method(), planar.summary.method());
+  EXPECT_EQ(spatial.summary.solver(), planar.summary.solver());
+  EXPECT_EQ(spatial.summary.task(), "POSITION_XY");
+  EXPECT_EQ(spatial.summary.reaction_axes(), "Z");
+
+  // The same rows and the same capture step.
+  ASSERT_GT(planar.csv.rows, 100u);
+  ASSERT_EQ(spatial.csv.rows, planar.csv.rows);
+  ASSERT_TRUE(planar.summary.captured());
+  EXPECT_TRUE(spatial.summary.captured());
+  const double dt = 1e-3;  // the files' sim.dt
+  EXPECT_LT(std::abs(spatial.summary.capture_time() - planar.summary.capture_time()), 0.5 * dt)
+      << "planar " << planar.summary.capture_time() << " s, spatial " << spatial.summary.capture_time() << " s";
+  EXPECT_EQ(spatial.summary.held(), planar.summary.held());
+
+  // In-plane columns: by name, or by the mapping of the planar quantities.
+  const std::map<std::string, std::string> renamed = {
+      {"base_omega", "base_wz"}, {"base_alpha", "base_alphaz"}, {"reaction_torque", "reaction_tz"}};
+  const std::vector<double> theta = yaw_unwrapped(spatial.csv);
+  double worst = 0.0;
+  std::string worst_col;
+  int compared = 0;
+  for (const std::string& pc : planar.csv.names) {
+    if (pc == "reaction_torque_peak") continue;  // planar only: the peak |T| over a step's stages
+    const std::vector<double>* sp = nullptr;
+    if (pc == "base_theta") sp = &theta;
+    else if (renamed.count(pc)) sp = &spatial.csv.at(renamed.at(pc));
+    else sp = &spatial.csv.at(pc);
+    const std::vector<double>& pl = planar.csv.at(pc);
+    ASSERT_EQ(sp->size(), pl.size()) << pc;
+    double diff = 0.0, scale = 1.0;
+    for (std::size_t i = 0; i < pl.size(); ++i) {
+      diff = std::max(diff, std::abs((*sp)[i] - pl[i]));
+      scale = std::max(scale, std::abs(pl[i]));
+    }
+    EXPECT_LE(diff, 1e-9 * scale) << name << ": column " << pc << " max |spatial - planar| = " << diff
+                                  << " (scale " << scale << ")";
+    if (diff / scale > worst) {
+      worst = diff / scale;
+      worst_col = pc;
+    }
+    ++compared;
+  }
+  EXPECT_GE(compared, 40);  // 9 base + 4 x 3 joint + 16 end-effector / target / reaction / path / error columns
+  // Out of the plane: nothing moves.
+  double worst_out = 0.0;
+  std::string worst_out_col;
+  for (const char* c : {"base_z", "base_qx", "base_qy", "base_vz", "base_wx", "base_wy", "reaction_tx", "reaction_ty",
+                        "reaction_fz", "base_az", "base_alphax", "base_alphay", "ee_z", "ee_vz"}) {
+    double m = 0.0;
+    for (double v : spatial.csv.at(c)) m = std::max(m, std::abs(v));
+    EXPECT_LT(m, 1e-12) << name << ": out-of-plane column " << c;
+    if (m >= worst_out) {
+      worst_out = m;
+      worst_out_col = c;
+    }
+  }
+  std::printf("[ spatial ] %-32s %zu rows, capture at %.3f s; worst relative column difference %.3g (%s); "
+              "worst out-of-plane %.3g (%s)\n",
+              name.c_str(), planar.csv.rows, planar.summary.capture_time(), worst, worst_col.c_str(), worst_out,
+              worst_out_col.c_str());
+}
+
+INSTANTIATE_TEST_SUITE_P(PaperCases, SpatialPaper,
+                         ::testing::Values("paper_t1_45deg_parametric_lse", "paper_t1_45deg_free_shape_lse",
+                                           "paper_t2_0deg_parametric_lse", "paper_t2_0deg_free_shape_lse",
+                                           "paper_t1_45deg_parametric_ls", "paper_t1_45deg_free_shape_ls",
+                                           "paper_t2_0deg_parametric_ls", "paper_t2_0deg_free_shape_ls"),
+                         [](const auto& info) { return std::string(info.param); });
+
+// The twins are the planar files in the spatial vocabulary: base pose,
+// joint angles, target line, gains and solver carried over field by field
+// (a stale twin would reproduce another case).
+TEST(SpatialPaperFiles, TwinsCarryThePlanarFields) {
+  for (const char* name : {"paper_t1_45deg_parametric_lse", "paper_t1_45deg_free_shape_lse", "paper_t2_0deg_parametric_lse",
+                           "paper_t2_0deg_free_shape_lse", "paper_t1_45deg_parametric_ls", "paper_t1_45deg_free_shape_ls",
+                           "paper_t2_0deg_parametric_ls", "paper_t2_0deg_free_shape_ls"}) {
+    SCOPED_TRACE(name);
+    const v1::Scenario p = load(kScenarios + name + ".json");
+    const v1::Scenario s = load(kScenarios + "spatial/" + name + ".json");
+    const Scenario pc = io::to_core(p);
+    const spatial::SpatialScenario sc = io::to_spatial(s);
+    EXPECT_EQ(sc.q0[0], pc.initial.base_pose[0]);
+    EXPECT_EQ(sc.q0[1], pc.initial.base_pose[1]);
+    EXPECT_EQ(sc.q0[2], 0.0);
+    EXPECT_NEAR(2.0 * std::atan2(sc.q0[6], sc.q0[3]), pc.initial.base_pose[2], 1e-15);
+    ASSERT_EQ(sc.model.n, pc.model.n());
+    for (int i = 0; i < sc.model.n; ++i) EXPECT_EQ(sc.q0[7 + i], pc.initial.q[i]);
+    EXPECT_EQ(sc.target.position0_world.head<2>(), pc.target.position0_world);
+    EXPECT_EQ(sc.target.position0_world.z(), 0.0);
+    EXPECT_EQ(sc.target.velocity_world.head<2>(), pc.target.velocity());  // speed (cos h, sin h), bit for bit
+    EXPECT_EQ(sc.target.velocity_world.z(), 0.0);
+    EXPECT_EQ(sc.method == spatial::SpatialMethod::kParametric, pc.capture.method == CaptureMethod::kParametric);
+    EXPECT_EQ(sc.task, spatial::TaskKind::kPositionXY);
+    EXPECT_EQ(sc.reaction_axes, spatial::ReactionAxes::kZ);
+    EXPECT_EQ(sc.solver.kind, pc.solver.kind);
+    EXPECT_EQ(sc.capture.kp, pc.capture.kp);
+    EXPECT_EQ(sc.capture.kd, pc.capture.kd);
+    EXPECT_EQ(sc.capture.position_tolerance, pc.capture.position_tolerance);
+    EXPECT_EQ(sc.capture.velocity_tolerance, pc.capture.velocity_tolerance);
+    EXPECT_EQ(sc.capture.hold, pc.capture.hold);
+    EXPECT_EQ(sc.sim.dt, pc.sim.dt);
+    EXPECT_EQ(sc.sim.duration, pc.sim.duration);
+    EXPECT_EQ(sc.sim.output_rate, pc.sim.output_rate);
+  }
+}
+
+// The shipped 3-D capture: the servicer's gripper catches a slowly drifting
+// target with LSE on the whole reaction moment (k = 3, r = 3, n = 7): the
+// capture happens, and the base's rotation stays orders below a run that
+// ignores the reaction (LS on the same file).
+TEST(SpatialPaperFiles, ServicerCapturesInThreeDimensions) {
+  const std::string path = kScenarios + "spatial/servicer_7dof_free_shape_lse_position.json";
+  const Run lse = run_spatial(path);
+  ASSERT_EQ(lse.summary.outcome(), "COMPLETED") << lse.summary.failure();
+  EXPECT_TRUE(lse.summary.captured());
+  EXPECT_TRUE(lse.summary.held());
+  EXPECT_EQ(lse.summary.task(), "POSITION");
+  EXPECT_EQ(lse.summary.reaction_axes(), "XYZ");
+  EXPECT_LE(lse.summary.capture_position_error(), 1e-3);
+  // The end-effector met the target in 3-D at the capture row.
+  const auto& t = lse.csv.at("t");
+  double e_min = 1e9;
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    const double dx = lse.csv.at("ee_x")[i] - lse.csv.at("target_x")[i];
+    const double dy = lse.csv.at("ee_y")[i] - lse.csv.at("target_y")[i];
+    const double dz = lse.csv.at("ee_z")[i] - lse.csv.at("target_z")[i];
+    e_min = std::min(e_min, std::sqrt(dx * dx + dy * dy + dz * dz));
+  }
+  EXPECT_LE(e_min, 2e-3);
+  v1::Scenario ls_msg = load(path);
+  ls_msg.mutable_solver()->set_kind(v1::Solver::LS);
+  MemFile m;
+  spatial::SpatialSimulator ls_sim(io::to_spatial(ls_msg));
+  io::SpatialCsvSink sink(m.f, 7);
+  const spatial::SpatialSummary& ls = ls_sim.run(sink);
+  (void)m.close();
+  ASSERT_EQ(ls.outcome, Outcome::kCompleted);
+  std::printf("[ spatial ] servicer 3-D capture at %.3f s: max|T| LSE %.3g N m vs LS %.3g N m; attitude drift LSE %.3g "
+              "rad vs LS %.3g rad\n",
+              lse.summary.capture_time(), lse.summary.max_abs_reaction_torque(), ls.max_abs_reaction_torque,
+              lse.summary.base_attitude_drift(), ls.base_attitude_drift);
+  EXPECT_LT(lse.summary.base_attitude_drift(), 0.1 * ls.base_attitude_drift);
+}
+
+}  // namespace
+}  // namespace capture
