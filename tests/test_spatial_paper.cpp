@@ -84,31 +84,31 @@ v1::Scenario load(const std::string& path) {
   return sc;
 }
 
-struct Run {
+struct RunResult {
   Table csv;
   v1::RunSummary summary;
 };
 
-Run run_planar(const std::string& path) {
+RunResult run_planar(const std::string& path) {
   const v1::Scenario msg = load(path);
   const Scenario sc = io::to_core(msg);
   MemFile m;
   Simulator sim(sc);
   io::CsvSink sink(m.f, sc.model.n());
   const Summary& s = sim.run(sink);
-  Run r;
+  RunResult r;
   r.summary = io::to_proto(s, sc);
   r.csv = parse_csv(m.close());
   return r;
 }
 
-Run run_spatial(const std::string& path) {
+RunResult run_spatial(const std::string& path) {
   const v1::Scenario msg = load(path);
   MemFile m;
   spatial::SpatialSimulator sim(io::to_spatial(msg));
   io::SpatialCsvSink sink(m.f, sim.scenario().model.n);
   const spatial::SpatialSummary& s = sim.run(sink);
-  Run r;
+  RunResult r;
   r.summary = io::to_proto(s, sim.scenario());
   r.csv = parse_csv(m.close());
   return r;
@@ -131,8 +131,8 @@ class SpatialPaper : public ::testing::TestWithParam<const char*> {};
 
 TEST_P(SpatialPaper, TrajectoryCsvReproducesThePlanarFile) {
   const std::string name = GetParam();
-  const Run planar = run_planar(kScenarios + name + ".json");
-  const Run spatial = run_spatial(kScenarios + "spatial/" + name + ".json");
+  const RunResult planar = run_planar(kScenarios + name + ".json");
+  const RunResult spatial = run_spatial(kScenarios + "spatial/" + name + ".json");
   ASSERT_EQ(planar.summary.outcome(), "COMPLETED") << planar.summary.failure();
   ASSERT_EQ(spatial.summary.outcome(), "COMPLETED") << spatial.summary.failure();
   EXPECT_EQ(spatial.summary.trajectory_format(), "spatial/1");
@@ -249,7 +249,7 @@ TEST(SpatialPaperFiles, TwinsCarryThePlanarFields) {
 // ignores the reaction (LS on the same file).
 TEST(SpatialPaperFiles, ServicerCapturesInThreeDimensions) {
   const std::string path = kScenarios + "spatial/servicer_7dof_free_shape_lse_position.json";
-  const Run lse = run_spatial(path);
+  const RunResult lse = run_spatial(path);
   ASSERT_EQ(lse.summary.outcome(), "COMPLETED") << lse.summary.failure();
   EXPECT_TRUE(lse.summary.captured());
   EXPECT_TRUE(lse.summary.held());
