@@ -94,6 +94,8 @@ if(CAPTURE_BUILD_SERVICE)
   set_tests_properties(dds_security PROPERTIES LABELS integration TIMEOUT 120)
 endif()
 capture_test(test_spatial_dynamics "unit" capture_core)
+# Issue 15: the spatial Generalized Jacobian, reaction rows and orientation error (shipped robots: URDF).
+capture_test(test_spatial_jacobian "unit" capture_urdf)
 capture_test(test_urdf_loader "unit" capture_urdf)
 # Issue 14: the spatial dynamics against MuJoCo 2.2.2 loading the same URDF text.
 capture_test(test_spatial_mujoco "peer" capture_urdf mujoco::mujoco)
