@@ -11,6 +11,7 @@
 
 #include "core/planar/simulator.h"
 #include "core/spatial/dynamics.h"
+#include "core/spatial/jacobian.h"
 #include "tests/spatial_tree_util.h"
 #include "tests/mujoco_util.h"
 #include "tests/mujoco_spatial_util.h"
@@ -165,6 +166,33 @@ void BM_MujocoForward_Shipped(benchmark::State& state) {
 }
 BENCHMARK(BM_SpatialForwardDynamics_Shipped)->Arg(0)->Arg(1);
 BENCHMARK(BM_MujocoForward_Shipped)->Arg(0)->Arg(1);
+
+/// The spatial Generalized Jacobian (core/spatial/jacobian.h: kinematics,
+/// CRBA, bias, base elimination, J*, b, reaction rows) of a shipped robot,
+/// POSE task and XYZ reaction (the largest k and r), one call per iteration.
+void BM_GeneralizedJacobian_Shipped(benchmark::State& state) {
+  namespace sp = capture::spatial;
+  sp::SpatialModel m;
+  std::vector<capture::urdf_io::UrdfError> errors;
+  if (!capture::urdf_io::load_urdf(shipped_urdf(static_cast<int>(state.range(0))), m, errors)) {
+    state.SkipWithError("robot did not load");
+    return;
+  }
+  sp::SpatialWorkspace ws(m);
+  std::mt19937 rng(7);
+  const sp::test::State s = sp::test::random_state(m, rng);
+  sp::EndEffectorFrame ee_frame;
+  ee_frame.frame = m.find_frame(state.range(0) == 0 ? "gripper_tip" : "left_tool_tip");
+  capture::IkProblem p;
+  sp::EndEffectorState ee;
+  for (auto _ : state) {
+    sp::generalized_jacobian(m, s.q, s.v, ee_frame, sp::TaskKind::kPose, sp::ReactionAxes::kXYZ, 1.0, ws, p, ee);
+    benchmark::DoNotOptimize(p.J.data());
+  }
+  state.SetItemsProcessed(state.iterations());
+  state.counters["n"] = static_cast<double>(m.n);
+}
+BENCHMARK(BM_GeneralizedJacobian_Shipped)->Arg(0)->Arg(1);
 
 BENCHMARK(BM_CaptureStep_FreeShape_LSE);
 BENCHMARK(BM_CaptureStep_Parametric_LSE);

@@ -9,6 +9,7 @@
 
 #include "core/planar/simulator.h"
 #include "core/spatial/dynamics.h"
+#include "core/spatial/jacobian.h"
 #include "tests/spatial_tree_util.h"
 
 namespace {
@@ -125,6 +126,40 @@ TEST(NoAllocation, SpatialDynamicsAllocateNothing) {
   g_counting = false;
   EXPECT_EQ(g_allocs.load(), 0);
   EXPECT_TRUE(std::isfinite(sink + q_next.sum() + q_rate.sum() + gen.sum() + J.sum()));
+}
+
+// Issue 15: the spatial Generalized Jacobian for every task and reaction
+// choice, and the orientation error, on a 20-joint and a 64-joint tree
+// (IkMat's full width), after the workspace is built.
+TEST(NoAllocation, SpatialGeneralizedJacobianAllocatesNothing) {
+  using namespace capture::spatial;
+  for (int n : {20, 64}) {
+    std::mt19937 rng(15 + n);
+    test::TreeOptions o;
+    o.n = n;
+    const SpatialModel m = test::random_tree(o, rng);
+    SpatialWorkspace ws(m);
+    const test::State s = test::random_state(m, rng);
+    EndEffectorFrame ee_frame;
+    ee_frame.frame = static_cast<int>(m.frames.size()) - 1;
+    ee_frame.offset = Vector3d(0.1, 0.0, 0.05);
+    IkProblem p;
+    EndEffectorState ee;
+    const Quaterniond goal(0.5, 0.5, -0.5, 0.5);
+    double sink = 0;
+    g_allocs = 0;
+    g_counting = true;
+    for (int k = 0; k < 20; ++k)
+      for (TaskKind t : {TaskKind::kPosition, TaskKind::kPose, TaskKind::kPositionXY})
+        for (ReactionAxes a : {ReactionAxes::kXYZ, ReactionAxes::kZ}) {
+          generalized_jacobian(m, s.q, s.v, ee_frame, t, a, 1.5, ws, p, ee);
+          sink += p.J(0, 0) + p.b[0] + p.R_moment(0, n - 1) + p.r_force[2] + ee.position.x() +
+                  orientation_error(ee.orientation, goal).norm();
+        }
+    g_counting = false;
+    EXPECT_EQ(g_allocs.load(), 0) << "n = " << n;
+    EXPECT_TRUE(std::isfinite(sink));
+  }
 }
 
 }  // namespace

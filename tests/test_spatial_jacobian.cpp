@@ -303,6 +303,71 @@ TEST(GeneralizedJacobian, ReactionMatchesBaseReaction) {
   }
 }
 
+// (5) LSE through the shared solver (core/solvers.h) wherever n >= k + r:
+// the reaction moment of the integrated motion (inverse dynamics for the
+// solver's qdd, forward dynamics of those torques, base_reaction) vanishes on
+// the selected axes, and the end-effector meets xdd_des.
+TEST(GeneralizedJacobian, LseIsReactionlessAndMeetsTheTask) {
+  struct Setup {
+    std::string label;
+    TaskKind task;
+    ReactionAxes axes;
+  };
+  const Setup setups[] = {
+      {"servicer_7dof", TaskKind::kPosition, ReactionAxes::kXYZ},            // 3 + 3 <= 7
+      {"servicer_7dof", TaskKind::kPosition, ReactionAxes::kZ},              // 3 + 1 <= 7
+      {"dual_arm_servicer_left", TaskKind::kPose, ReactionAxes::kXYZ},       // 6 + 3 <= 14
+      {"dual_arm_servicer_right", TaskKind::kPose, ReactionAxes::kXYZ},
+      {"paper_planar", TaskKind::kPositionXY, ReactionAxes::kZ},             // 2 + 1 <= 3
+      {"arm6_on_base", TaskKind::kPosition, ReactionAxes::kXYZ},             // 3 + 3 <= 6
+      {"random_tree_7", TaskKind::kPosition, ReactionAxes::kXYZ},            // 3 + 3 <= 7
+      {"random_tree_12", TaskKind::kPose, ReactionAxes::kXYZ},               // 6 + 3 <= 12
+      {"random_tree_20", TaskKind::kPose, ReactionAxes::kXYZ},
+      {"random_tree_urdf_3", TaskKind::kPose, ReactionAxes::kXYZ},           // 6 + 3 <= 10
+      {"random_tree_urdf_4", TaskKind::kPositionXY, ReactionAxes::kXYZ},     // 2 + 3 <= 10
+  };
+  std::mt19937 rng(19);
+  for (const Setup& su : setups) {
+    const Case* cp = nullptr;
+    for (const Case& c : all_cases())
+      if (c.label == su.label) cp = &c;
+    ASSERT_NE(cp, nullptr) << su.label;
+    const Case& c = *cp;
+    SCOPED_TRACE(su.label + " " + to_string(su.task) + " " + to_string(su.axes));
+    ASSERT_GE(c.m.n, min_joints(SolverKind::kLSE, task_rows(su.task), reaction_rows(su.axes)));
+    SpatialWorkspace ws(c.m), ws2(c.m);
+    SolverOptions opt;
+    opt.kind = SolverKind::kLSE;
+    const IkVec lo = IkVec::Constant(c.m.n, -kInf), hi = IkVec::Constant(c.m.n, kInf);
+    int solved = 0;
+    const int trials = 10;
+    for (int trial = 0; trial < trials; ++trial) {
+      const State s = test::random_state(c.m, rng);
+      IkProblem p;
+      EndEffectorState ee;
+      generalized_jacobian(c.m, s.q, s.v, c.ee, su.task, su.axes, 1.0, ws, p, ee);
+      std::uniform_real_distribution<double> U(-1.0, 1.0);
+      IkRowVec xdd_des(p.k());
+      for (int i = 0; i < p.k(); ++i) xdd_des[i] = U(rng);
+      IkVec qdd;
+      SolverReport rep;
+      ASSERT_EQ(solve_ik(opt, p, xdd_des, lo, hi, qdd, rep), SolveStatus::kOk);
+      ASSERT_EQ(qdd.size(), c.m.n);
+      if (rep.task_damped || rep.reaction_damped) continue;  // the rank condition fails here
+      ++solved;
+      const VecV vdot = integrated_vdot(c.m, s, VecV(qdd), ws2);
+      const Wrench W = base_reaction(c.m, s.q, s.v, vdot);
+      const double T = su.axes == ReactionAxes::kXYZ ? W.moment.norm() : std::abs(W.moment.z());
+      EXPECT_LE(T, 1e-10) << "trial " << trial << " |qdd| " << qdd.norm();
+      // the task, from the model and from the integrated accelerations
+      const double scale = 1 + p.J.norm() * qdd.norm() + p.b.norm();
+      EXPECT_LT((p.J * qdd + p.b - xdd_des).norm(), 1e-10 * scale);
+      EXPECT_LT((task_of(su.task, ee_acceleration(c, s, vdot, ws2)) - xdd_des).norm(), 1e-10 * scale);
+    }
+    EXPECT_GE(solved, trials / 2) << "too many damped solves";
+  }
+}
+
 // (4) orientation_error = 2 Log(q_ee q_goal^-1), world frame, shortest way.
 TEST(OrientationError, ClosedFormRotations) {
   std::mt19937 rng(18);
