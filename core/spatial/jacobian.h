@@ -56,7 +56,9 @@ struct EndEffectorState {
 /// task_row_scale (1 for position rows, length_scale [m] for rotation rows).
 /// Also ee (the end-effector state). Runs forward_kinematics, mass_matrix and
 /// bias_forces itself (so ws.H and ws.c are those at (q, v) afterwards).
-/// Allocates nothing.
+/// Allocates nothing. Precondition: ee_frame.frame indexes m.frames (the
+/// scenario validation checks it). A base whose H_bb is not positive
+/// definite (a model error) fills p with NaN.
 void generalized_jacobian(const SpatialModel& m, const VecQ& q, const VecV& v, const EndEffectorFrame& ee_frame,
                           TaskKind task, ReactionAxes axes, double length_scale, SpatialWorkspace& ws, IkProblem& p,
                           EndEffectorState& ee);
