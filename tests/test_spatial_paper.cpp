@@ -179,7 +179,7 @@ TEST_P(SpatialPaper, TrajectoryCsvReproducesThePlanarFile) {
     }
     ++compared;
   }
-  EXPECT_GE(compared, 40);  // 9 base + 4 x 3 joint + 16 end-effector / target / reaction / path / error columns
+  EXPECT_EQ(compared, 1 + 9 + 4 * 3 + 16);  // t, 9 base, 4 x 3 joint, 16 end-effector / target / reaction / path / error
   // Out of the plane: nothing moves.
   double worst_out = 0.0;
   std::string worst_out_col;
@@ -188,7 +188,7 @@ TEST_P(SpatialPaper, TrajectoryCsvReproducesThePlanarFile) {
     double m = 0.0;
     for (double v : spatial.csv.at(c)) m = std::max(m, std::abs(v));
     EXPECT_LT(m, 1e-12) << name << ": out-of-plane column " << c;
-    if (m >= worst_out) {
+    if (m > worst_out || worst_out_col.empty()) {
       worst_out = m;
       worst_out_col = c;
     }
@@ -245,8 +245,9 @@ TEST(SpatialPaperFiles, TwinsCarryThePlanarFields) {
 
 // The shipped 3-D capture: the servicer's gripper catches a slowly drifting
 // target with LSE on the whole reaction moment (k = 3, r = 3, n = 7): the
-// capture happens, and the base's rotation stays orders below a run that
-// ignores the reaction (LS on the same file).
+// capture happens and holds, and the reaction moment and the base's rotation
+// stay at round-off, nine orders below a run that ignores the reaction (LS
+// on the same file).
 TEST(SpatialPaperFiles, ServicerCapturesInThreeDimensions) {
   const std::string path = kScenarios + "spatial/servicer_7dof_free_shape_lse_position.json";
   const RunResult lse = run_spatial(path);
@@ -278,7 +279,12 @@ TEST(SpatialPaperFiles, ServicerCapturesInThreeDimensions) {
               "rad vs LS %.3g rad\n",
               lse.summary.capture_time(), lse.summary.max_abs_reaction_torque(), ls.max_abs_reaction_torque,
               lse.summary.base_attitude_drift(), ls.base_attitude_drift);
-  EXPECT_LT(lse.summary.base_attitude_drift(), 0.1 * ls.base_attitude_drift);
+  // LSE keeps the whole reaction moment at round-off (the configuration stays above the file's
+  // reaction_sigma_threshold, so the solution is never damped); LS turns the base.
+  EXPECT_EQ(lse.summary.min_reaction_sigma() > 0.03, true) << lse.summary.min_reaction_sigma();
+  EXPECT_LT(lse.summary.max_abs_reaction_torque(), 1e-9 * ls.max_abs_reaction_torque);
+  EXPECT_LT(lse.summary.base_attitude_drift(), 1e-9 * ls.base_attitude_drift);
+  EXPECT_GT(ls.base_attitude_drift, 0.01);
 }
 
 }  // namespace

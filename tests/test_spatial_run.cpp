@@ -644,7 +644,10 @@ TEST(SpatialValidation, LengthsMethodsAndLinks) {
   EXPECT_TRUE(has_error(sc, "robot.end_effector.link", "is required")) << errors_of(sc);
   sc = servicer_inline();
   sc.mutable_capture()->set_method(v1::Capture::FREE_SHAPE);
-  EXPECT_TRUE(has_error(sc, "capture.method", "OPEN_LOOP only")) << errors_of(sc);
+  // Issue 15: a closed-loop method on this open-loop file: open_loop refused, target and solver required.
+  EXPECT_TRUE(has_error(sc, "open_loop", "OPEN_LOOP only")) << errors_of(sc);
+  EXPECT_TRUE(has_error(sc, "target", "is required")) << errors_of(sc);
+  EXPECT_TRUE(has_error(sc, "solver.kind", "is required")) << errors_of(sc);
   sc = servicer_inline();
   sc.mutable_target()->set_speed(0.1);
   EXPECT_TRUE(has_error(sc, "target", "not used by OPEN_LOOP")) << errors_of(sc);
