@@ -118,3 +118,5 @@ target_link_libraries(test_no_alloc PRIVATE capture_urdf)
 # Issue 15: the reproduction at the file level: scenarios/paper_*.json against their spatial twins
 # (scenarios/spatial/, robots/paper_planar.urdf), trajectory.csv column by column; the shipped 3-D capture.
 capture_test(test_spatial_paper "integration" capture_scenario)
+target_compile_definitions(test_spatial_paper PRIVATE CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>")
+add_dependencies(test_spatial_paper capture-sim)

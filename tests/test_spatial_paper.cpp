@@ -18,7 +18,12 @@
 #include <string>
 #include <vector>
 
+#include <unistd.h>
+
+#include <filesystem>
+
 #include "core/spatial/simulator.h"
+#include "run_binary.h"
 #include "scenario/scenario_io.h"
 
 namespace capture {
@@ -285,6 +290,56 @@ TEST(SpatialPaperFiles, ServicerCapturesInThreeDimensions) {
   EXPECT_LT(lse.summary.max_abs_reaction_torque(), 1e-9 * ls.max_abs_reaction_torque);
   EXPECT_LT(lse.summary.base_attitude_drift(), 1e-9 * ls.base_attitude_drift);
   EXPECT_GT(ls.base_attitude_drift, 0.01);
+}
+
+
+// capture-sim itself: `run` of a spatial twin writes the trajectory.csv the
+// in-process path above compares (byte for byte), and a summary.json with the
+// closed-loop fields; `validate` accepts every shipped closed-loop file.
+TEST(SpatialPaperFiles, CaptureSimWritesTheSameFiles) {
+  namespace fs = std::filesystem;
+  const fs::path work = fs::temp_directory_path() / ("capture_test_spatial_paper_" + std::to_string(getpid()));
+  fs::remove_all(work);
+  fs::create_directories(work);
+  const std::string file = kScenarios + "spatial/paper_t1_45deg_free_shape_lse.json";
+  const test::Ran ran = test::run_binary({CAPTURE_SIM_BIN, "run", file, "--out", "out"}, work, 120);
+  ASSERT_EQ(ran.rc, 0) << ran.err;
+  EXPECT_NE(ran.out.find("task POSITION_XY, reaction Z"), std::string::npos) << ran.out;
+  const v1::Scenario msg = load(file);
+  MemFile m;
+  spatial::SpatialSimulator sim(io::to_spatial(msg));
+  io::SpatialCsvSink sink(m.f, sim.scenario().model.n);
+  sim.run(sink);
+  EXPECT_EQ(test::slurp(work / "out" / "trajectory.csv"), m.close());
+  v1::RunSummary summary;
+  std::string err;
+  ASSERT_TRUE(io::parse_summary_json(test::slurp(work / "out" / "summary.json"), summary, err)) << err;
+  EXPECT_EQ(summary.method(), "FREE_SHAPE");
+  EXPECT_EQ(summary.solver(), "LSE");
+  EXPECT_EQ(summary.task(), "POSITION_XY");
+  EXPECT_EQ(summary.reaction_axes(), "Z");
+  EXPECT_TRUE(summary.captured());
+  EXPECT_TRUE(summary.held());
+  EXPECT_GT(summary.min_task_sigma(), 0.0);
+  EXPECT_GT(summary.min_reaction_sigma(), 0.0);
+  EXPECT_EQ(summary.capture_time(), sim.summary().capture_time);
+  bool captured_event = false;
+  for (const auto& e : summary.events()) captured_event = captured_event || e.kind() == "captured";
+  EXPECT_TRUE(captured_event);
+  for (const auto& entry : fs::directory_iterator(kScenarios + "spatial")) {
+    const test::Ran val = test::run_binary({CAPTURE_SIM_BIN, "validate", entry.path().string()}, work, 60);
+    EXPECT_EQ(val.rc, 0) << entry.path() << ": " << val.err;
+  }
+  // The PARAMETRIC plan is checked by validate too: a twin whose target line is out of reach fails there.
+  v1::Scenario far = load(kScenarios + "spatial/paper_t2_0deg_parametric_lse.json");
+  far.mutable_target()->mutable_position()->set_y(40.0);
+  ASSERT_TRUE(io::validate(far).empty());
+  const std::string far_file = (work / "far.json").string();
+  std::ofstream(far_file) << io::message_json(far);
+  const test::Ran bad = test::run_binary({CAPTURE_SIM_BIN, "validate", far_file}, work, 60);
+  EXPECT_EQ(bad.rc, 1) << bad.out;
+  EXPECT_NE(bad.err.find("plan: "), std::string::npos) << bad.err;
+  fs::remove_all(work);
 }
 
 }  // namespace
