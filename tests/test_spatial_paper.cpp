@@ -198,10 +198,12 @@ TEST_P(SpatialPaper, TrajectoryCsvReproducesThePlanarFile) {
       worst_out_col = c;
     }
   }
-  std::printf("[ spatial ] %-32s %zu rows, capture at %.3f s; worst relative column difference %.3g (%s); "
-              "worst out-of-plane %.3g (%s)\n",
-              name.c_str(), planar.csv.rows, planar.summary.capture_time(), worst, worst_col.c_str(), worst_out,
-              worst_out_col.c_str());
+  const std::string out_of_plane = worst_out == 0.0 ? std::string("every out-of-plane column exactly 0")
+                                                     : "worst out-of-plane " + std::to_string(worst_out) + " (" +
+                                                           worst_out_col + ")";
+  std::printf("[ spatial ] %-32s %zu rows, capture at %.3f s; worst relative column difference %.3g (%s); %s\n",
+              name.c_str(), planar.csv.rows, planar.summary.capture_time(), worst, worst_col.c_str(),
+              out_of_plane.c_str());
 }
 
 INSTANTIATE_TEST_SUITE_P(PaperCases, SpatialPaper,
