@@ -132,7 +132,6 @@ TEST(NoAllocation, SpatialDynamicsAllocateNothing) {
   EXPECT_TRUE(std::isfinite(sink + q_next.sum() + q_rate.sum() + gen.sum() + J.sum()));
 }
 
-
 // Issue 15: the spatial closed loop, every solver, both methods, digital control, the start blend with the
 // acceleration bound, LSEI with active bounds, a POSE task.
 spatial::SpatialModel load_robot(const std::string& file) {
@@ -181,9 +180,10 @@ TEST(NoAllocation, SpatialClosedLoopAllocatesNothing) {
     sc.solver.kind = kind;
     EXPECT_EQ(spatial_allocations_over_steps(sc, 500), 0) << to_string(kind);
   }
-  SpatialScenario bounded = base;
+  SpatialScenario bounded = base;  // LSEI with bounds that become active (the command grows with the blend)
   bounded.solver.kind = SolverKind::kLSEI;
-  for (auto& L : bounded.limits) L.qdd_max = 0.05, L.qdd_min = -0.05;
+  bounded.capture.start_blend = 2.0;
+  for (auto& L : bounded.limits) L.qdd_max = 0.2, L.qdd_min = -0.2;
   EXPECT_EQ(spatial_allocations_over_steps(bounded, 300), 0);
   SpatialScenario blend = base;
   blend.capture.start_blend = 2.5;
@@ -210,6 +210,8 @@ TEST(NoAllocation, SpatialClosedLoopAllocatesNothing) {
   par.target.velocity_world << p.target.velocity(), 0.0;
   par.limits.assign(3, JointLimits{});
   EXPECT_EQ(spatial_allocations_over_steps(par, 500), 0);
+}
+
 // Issue 15: the spatial Generalized Jacobian for every task and reaction
 // choice, and the orientation error, on a 20-joint and a 64-joint tree
 // (IkMat's full width), after the workspace is built.

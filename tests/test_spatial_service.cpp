@@ -107,6 +107,19 @@ TEST(SpatialService, ValidateAndSubmitUrdfScenarios) {
   EXPECT_EQ(st.error_code(), C::FAILED_PRECONDITION);
   EXPECT_NE(st.error_message().find("issue 17"), std::string::npos) << st.error_message();
 
+  // Issue 15: a closed-loop URDF scenario validates (its new fields too), and is not served yet either.
+  const v1::Scenario closed = scenario_file("spatial/servicer_7dof_free_shape_lse_position.json");
+  resp.Clear();
+  ASSERT_TRUE(validate(srv, closed, resp).ok());
+  EXPECT_TRUE(resp.valid()) << resp.DebugString();
+  v1::Scenario pose = closed;
+  pose.mutable_capture()->set_task(v1::Capture::POSE);
+  resp.Clear();
+  ASSERT_TRUE(validate(srv, pose, resp).ok());
+  EXPECT_TRUE(names(resp, "solver.kind", "k + r = 6 + 3 = 9 moving joints")) << resp.DebugString();
+  st = submit(srv, closed, run);
+  EXPECT_EQ(st.error_code(), C::FAILED_PRECONDITION);
+
   // Only the planar run is stored, and it still completes; planar runs as before.
   v1::ListRunsRequest lr;
   v1::ListRunsResponse runs;
