@@ -67,17 +67,33 @@ double task_pinv(const IkProblem& p, const SolverOptions& opt, PinvMat& Jp, bool
   if (scaled) SJ = p.task_row_scale.asDiagonal() * SJ;
   TaskSq M(k, k);
   M.noalias() = SJ * SJ.transpose();
-  Eigen::SelfAdjointEigenSolver<TaskSq> es(M);  // eigenvalues ascending
-  const double s_min = k > 0 ? std::sqrt(std::max(es.eigenvalues()[0], 0.0)) : kInfinity;
+  Eigen::SelfAdjointEigenSolver<TaskSq> es;
+  double lambda_min = kInfinity;
+  if (k == 3) {
+    // 3 x 3: the closed-form eigenvalues (as for the reaction rows; absolute
+    // error ~1e-16 of the largest, enough for a threshold and a report).
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es3;
+    es3.computeDirect(Eigen::Matrix3d(M), Eigen::EigenvaluesOnly);
+    lambda_min = es3.eigenvalues()[0];
+  } else if (k > 0) {
+    es.compute(M, Eigen::EigenvaluesOnly);  // ascending
+    lambda_min = es.eigenvalues()[0];
+  }
+  const double s_min = std::sqrt(std::max(lambda_min, 0.0));
   const double l2 = damping_sq(s_min, opt.task_sigma_threshold, opt.task_damping);
   damped = l2 > 0.0;
-  Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxTaskRows, 1> g(k);
-  for (int i = 0; i < k; ++i) {
-    const double d = std::max(es.eigenvalues()[i], 0.0) + l2;
-    g[i] = d > 0.0 ? 1.0 / d : 0.0;
-  }
   TaskSq inv(k, k);
-  inv.noalias() = es.eigenvectors() * g.asDiagonal() * es.eigenvectors().transpose();
+  if (l2 > 0.0 || s_min > 0.0) {
+    // M + l2 I is positive definite: one LDLT (a third of the eigenvector pass).
+    M.diagonal().array() += l2;
+    inv = M.ldlt().solve(TaskSq::Identity(k, k));
+  } else {
+    // Singular and undamped (task_damping = 0): the pseudoinverse over the non-zero eigenvalues.
+    es.compute(M);
+    Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxTaskRows, 1> g(k);
+    for (int i = 0; i < k; ++i) g[i] = es.eigenvalues()[i] > 0.0 ? 1.0 / es.eigenvalues()[i] : 0.0;
+    inv.noalias() = es.eigenvectors() * g.asDiagonal() * es.eigenvectors().transpose();
+  }
   Jp.resize(n, k);
   Jp.noalias() = SJ.transpose() * inv;
   if (scaled) Jp = Jp * p.task_row_scale.asDiagonal();
@@ -114,7 +130,7 @@ void reactionless(const IkMat& J, const PinvMat& Jp, const IkMat& R, const IkRow
   RowSq GGt(m, m);
   GGt.noalias() = G * G.transpose();
   rep.reaction_sigma = kInfinity;
-  auto weigh = [&](int i, double lambda, int rank_from_top, double& gi) {
+  auto weigh = [&](double lambda, int rank_from_top, double& gi) {
     gi = 0.0;
     if (rank_from_top >= structural) return;  // beyond the structural rank
     const double s = std::sqrt(std::max(lambda, 0.0));
@@ -122,7 +138,6 @@ void reactionless(const IkMat& J, const PinvMat& Jp, const IkMat& R, const IkRow
     rep.reaction_sigma = std::min(rep.reaction_sigma, s);
     if (l2 > 0.0) rep.reaction_damped = true;
     if (s * s + l2 > 0.0) gi = 1.0 / (s * s + l2);
-    (void)i;
   };
   if (m <= 3) {
     // Padded 3 x 3, closed form (the planar WEIGHTED rows).
@@ -133,7 +148,7 @@ void reactionless(const IkMat& J, const PinvMat& Jp, const IkMat& R, const IkRow
     Eigen::Vector3d g = Eigen::Vector3d::Zero();
     for (int i = 0; i < 3; ++i) {
       if (i < 3 - m) continue;  // padding
-      weigh(i, es.eigenvalues()[i], 2 - i, g[i]);
+      weigh(es.eigenvalues()[i], 2 - i, g[i]);
     }
     rep.reaction_sigma_relative = rep.reaction_sigma / scale;
     const Eigen::Matrix3d Vt = es.eigenvectors();
@@ -147,7 +162,7 @@ void reactionless(const IkMat& J, const PinvMat& Jp, const IkMat& R, const IkRow
   const EigSq GGt6 = GGt;
   Eigen::SelfAdjointEigenSolver<EigSq> es(GGt6);
   EigVec g(m);
-  for (int i = 0; i < m; ++i) weigh(i, es.eigenvalues()[i], m - 1 - i, g[i]);
+  for (int i = 0; i < m; ++i) weigh(es.eigenvalues()[i], m - 1 - i, g[i]);
   rep.reaction_sigma_relative = rep.reaction_sigma / scale;
   const EigVec w = es.eigenvectors() * g.cwiseProduct(es.eigenvectors().transpose() * resid);
   qdd.noalias() -= G.transpose() * w;
@@ -211,8 +226,11 @@ double recovery_torque(const AttitudeRecovery& rec, double I_b, double omega_b, 
 
 bool min_norm_in_box(const IkMat& A, const IkRowVec& b, const IkVec& lo, const IkVec& hi, IkVec& x) {
   const int m = static_cast<int>(A.rows()), n = static_cast<int>(A.cols());
-  RowSq AAt = A * A.transpose();
-  const double reg = 1e-14 * std::max(AAt.trace(), 1e-300);
+  RowSq AAt(m, m);
+  AAt.noalias() = A * A.transpose();
+  double trace = 0.0;
+  for (int i = 0; i < m; ++i) trace += AAt(i, i);
+  const double reg = 1e-14 * std::max(trace, 1e-300);
   RowSq Hreg = AAt;
   Hreg.diagonal().array() += reg;
   IkRowVec y = Hreg.ldlt().solve(b);
