@@ -180,9 +180,10 @@ TEST(NoAllocation, SpatialClosedLoopAllocatesNothing) {
     sc.solver.kind = kind;
     EXPECT_EQ(spatial_allocations_over_steps(sc, 500), 0) << to_string(kind);
   }
-  SpatialScenario bounded = base;
+  SpatialScenario bounded = base;  // LSEI with bounds that become active (the command grows with the blend)
   bounded.solver.kind = SolverKind::kLSEI;
-  for (auto& L : bounded.limits) L.qdd_max = 0.05, L.qdd_min = -0.05;
+  bounded.capture.start_blend = 2.0;
+  for (auto& L : bounded.limits) L.qdd_max = 0.2, L.qdd_min = -0.2;
   EXPECT_EQ(spatial_allocations_over_steps(bounded, 300), 0);
   SpatialScenario blend = base;
   blend.capture.start_blend = 2.5;

@@ -220,27 +220,47 @@ TEST(SpatialCapture, PaperCasesThroughTheSpatialEngineReproduceThePlanarEngine) 
       for (SolverKind kind : {SolverKind::kLSE, SolverKind::kLS}) compare_case(heading, method, kind, model);
 }
 
-// Digital control (sampled and held at 100 Hz) and the start blend with the acceleration bound: the same rules
-// in both engines.
-TEST(SpatialCapture, DigitalControlAndStartBlendReproduceThePlanarEngine) {
+// Digital control (sampled and held at 100 Hz), the start blend with the acceleration bound, LSEI with active
+// acceleration bounds and WEIGHTED (its force rows: Fx, Fy planar; Fx, Fy, Fz = 0 spatial): the same rules in
+// both engines.
+TEST(SpatialCapture, DigitalBlendLseiAndWeightedReproduceThePlanarEngine) {
   const SpatialModel model = load_robot("paper_planar.urdf");
   Scenario dig = paper_case(45, CaptureMethod::kParametric, SolverKind::kLSE);
   dig.sim.control_rate = 100;
   Scenario blend = paper_case(0, CaptureMethod::kFreeShape, SolverKind::kLSE);
   blend.capture.start_blend = 2.5;
-  blend.capture.max_ee_acceleration = 0.05;
-  for (const Scenario& p : {dig, blend}) {
+  blend.capture.max_ee_acceleration = 0.3;  // active (limited from the start), and the planar reach check stays quiet
+  // LSEI: the bounds become active, forbid T = 0 (reaction_raised) and then the task: the run fails inside an
+  // integrator stage, in both engines at the same step with the same reason.
+  Scenario lsei = paper_case(45, CaptureMethod::kFreeShape, SolverKind::kLSEI);
+  lsei.capture.start_blend = 2.0;
+  for (auto& L : lsei.model.links) L.limits.qdd_max = 0.6, L.limits.qdd_min = -0.6;
+  Scenario weighted = paper_case(0, CaptureMethod::kFreeShape, SolverKind::kWeighted);
+  const char* labels[] = {"digital 100 Hz", "start blend + bound", "LSEI +-0.6 rad/s^2", "WEIGHTED"};
+  int idx = 0;
+  for (const Scenario& p : {dig, blend, lsei, weighted}) {
+    const char* label = labels[idx++];
     PlanarRows pr;
     Simulator psim(p);
     const Summary ps = psim.run(pr);
     SpatialRows sr;
-    spatial::SpatialSimulator ssim(to_spatial_twin(p, model));
+    SpatialScenario twin = to_spatial_twin(p, model);
+    for (int i = 0; i < model.n; ++i) twin.limits[i] = p.model.links[i].limits;
+    spatial::SpatialSimulator ssim(twin);
     const spatial::SpatialSummary ss = ssim.run(sr);
-    ASSERT_EQ(sr.rows.size(), pr.rows.size());
-    EXPECT_EQ(ss.captured, ps.captured);
-    EXPECT_EQ(ss.capture_time, ps.capture_time);
-    ASSERT_EQ(ss.events.size(), ps.events.size());
-    for (std::size_t i = 0; i < ss.events.size(); ++i) EXPECT_EQ(ss.events[i].kind, ps.events[i].kind) << i;
+    EXPECT_EQ(ps.outcome, p.solver.kind == SolverKind::kLSEI ? Outcome::kFailed : Outcome::kCompleted)
+        << label << ": " << ps.failure.data();
+    EXPECT_EQ(ss.outcome, ps.outcome) << label << ": " << ss.failure.data();
+    EXPECT_STREQ(ss.failure.data(), ps.failure.data()) << label;
+    EXPECT_EQ(ss.final_time, ps.final_time) << label;
+    ASSERT_EQ(sr.rows.size(), pr.rows.size()) << label;
+    EXPECT_EQ(ss.captured, ps.captured) << label;
+    EXPECT_EQ(ss.capture_time, ps.capture_time) << label;
+    ASSERT_EQ(ss.events.size(), ps.events.size()) << label;
+    for (std::size_t i = 0; i < ss.events.size(); ++i) {
+      EXPECT_EQ(ss.events[i].kind, ps.events[i].kind) << label << " event " << i;
+      EXPECT_EQ(ss.events[i].t, ps.events[i].t) << label << " event " << i;
+    }
     const std::vector<std::string> names = column_names(model.n);
     double worst = 0.0;
     std::vector<double> max_planar(names.size(), 0.0), max_diff(names.size(), 0.0);
@@ -255,11 +275,12 @@ TEST(SpatialCapture, DigitalControlAndStartBlendReproduceThePlanarEngine) {
     }
     for (std::size_t c = 0; c < names.size(); ++c) {
       const double rel = max_diff[c] / std::max(1.0, max_planar[c]);
-      EXPECT_LE(rel, 1e-9) << p.name << " column " << names[c];
+      EXPECT_LE(rel, 1e-9) << label << " column " << names[c];
       worst = std::max(worst, rel);
     }
-    std::printf("[ reproduce ] %s: worst rel %.3e\n", p.sim.control_rate > 0 ? "digital 100 Hz" : "start blend + bound",
-                worst);
+    std::printf("[ reproduce ] %-26s rows %5zu  capture %s t = %.3f s  worst rel %.3e  events %zu%s%s\n", label,
+                pr.rows.size(), ps.captured ? "yes" : "no ", ps.capture_time, worst, ps.events.size(),
+                ps.outcome == Outcome::kFailed ? "  failed: " : "", ps.failure.data());
   }
 }
 
@@ -283,6 +304,9 @@ SpatialScenario servicer_capture(SolverKind kind) {
   s.target.position0_world = ee0 + Vector3d(0.10, -0.05, 0.08);
   s.target.velocity_world = Vector3d(0.01, 0.005, -0.005);
   s.solver.kind = kind;
+  // R P of this arm at this pose has a structural sigma of about 0.03-0.05 of |R|: the default threshold
+  // (0.1, the planar robot's) would damp (R P)+ from the first step and let the reaction rise (4 N m).
+  s.solver.reaction_sigma_threshold = 0.01;
   s.limits.assign(n, JointLimits{});
   s.sim.duration = 15.0;
   return s;
