@@ -6,6 +6,7 @@
 add_library(capture_core STATIC
   planar/model.cpp planar/workspace.cpp planar/kinematics.cpp planar/dynamics.cpp
   planar/scenario.cpp planar/simulator.cpp
+  planar/ik.cpp
   spatial/model.cpp spatial/dynamics.cpp spatial/jacobian.cpp spatial/simulator.cpp
   spatial/reach.cpp
   solvers.cpp planners.cpp summary.cpp)

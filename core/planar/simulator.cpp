@@ -7,6 +7,7 @@
 
 #include "core/capture_laws.h"
 #include "core/planar/dynamics.h"
+#include "core/planar/ik.h"
 #include "core/planar/kinematics.h"
 
 namespace capture {
