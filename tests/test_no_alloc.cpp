@@ -210,6 +210,8 @@ TEST(NoAllocation, SpatialClosedLoopAllocatesNothing) {
   par.target.velocity_world << p.target.velocity(), 0.0;
   par.limits.assign(3, JointLimits{});
   EXPECT_EQ(spatial_allocations_over_steps(par, 500), 0);
+}
+
 // Issue 15: the spatial Generalized Jacobian for every task and reaction
 // choice, and the orientation error, on a 20-joint and a 64-joint tree
 // (IkMat's full width), after the workspace is built.
