@@ -370,6 +370,38 @@ TEST(SpatialCapture, ServicerLsCapturesAndTurnsTheBase) {
               s.max_abs_reaction_torque, s.base_attitude_drift);
 }
 
+// POSE (k = 6) with the reaction about z (r = 1) on the 7-joint servicer: the point captures the target while
+// the rotation rows hold the end-effector's initial orientation (q_goal), and T_z stays round-off.
+TEST(SpatialCapture, ServicerPoseHoldsTheOrientationAndZeroesTz) {
+  SpatialScenario sc = servicer_capture(SolverKind::kLSE);
+  sc.task = spatial::TaskKind::kPose;
+  sc.reaction_axes = spatial::ReactionAxes::kZ;
+  SpatialRows rows;
+  spatial::SpatialSimulator sim(sc);
+  const spatial::SpatialSummary& s = sim.run(rows);
+  ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
+  EXPECT_TRUE(s.captured);
+  // The end-effector orientation from the model's kinematics at each row's state, against t = 0.
+  spatial::SpatialWorkspace ws(sc.model);
+  auto orientation = [&](const SpatialSample& r) {
+    spatial::VecQ q(7 + sc.model.n);
+    q << r.base_position, r.base_quat, r.q;
+    spatial::forward_kinematics(sc.model, q, ws);
+    const spatial::Frame& f = sc.model.frames[sc.ee_frame];
+    return Eigen::Quaterniond(ws.X_world[f.body].R * f.X_body.R);
+  };
+  const Eigen::Quaterniond q0 = orientation(rows.rows.front());
+  double worst_angle = 0.0, worst_Tz = 0.0;
+  for (const SpatialSample& r : rows.rows) {
+    worst_angle = std::max(worst_angle, q0.angularDistance(orientation(r)));
+    worst_Tz = std::max(worst_Tz, std::abs(r.reaction_moment.z()));
+  }
+  EXPECT_LE(worst_angle, 1e-6);  // [rad] the rotation rows' PD starts at rest on its goal
+  EXPECT_LE(worst_Tz, 1e-8);     // [N m]
+  std::printf("[ servicer POSE+Z LSE ] capture t = %.3f s  max angle from q_goal %.3e rad  max |T_z| %.3e N m  "
+              "max |T| %.3e N m\n", s.capture_time, worst_angle, worst_Tz, s.max_abs_reaction_torque);
+}
+
 TEST(SpatialCapture, ParametricRefusesARobotThatIsNotAPlanarChain) {
   SpatialScenario sc = servicer_capture(SolverKind::kLSE);
   sc.method = spatial::SpatialMethod::kParametric;
