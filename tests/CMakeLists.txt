@@ -94,6 +94,8 @@ if(CAPTURE_BUILD_SERVICE)
   set_tests_properties(dds_security PROPERTIES LABELS integration TIMEOUT 120)
 endif()
 capture_test(test_spatial_dynamics "unit" capture_core)
+# Issue 15: the spatial Generalized Jacobian, reaction rows and orientation error (shipped robots: URDF).
+capture_test(test_spatial_jacobian "unit" capture_urdf)
 capture_test(test_urdf_loader "unit" capture_urdf)
 # Issue 14: the spatial dynamics against MuJoCo 2.2.2 loading the same URDF text.
 capture_test(test_spatial_mujoco "peer" capture_urdf mujoco::mujoco)
@@ -109,3 +111,12 @@ if(CAPTURE_BUILD_SERVICE)
 endif()
 # Issue 14 review: URDF text encoding, sweeps over oneof robots.
 capture_test(test_spatial_inputs "unit" capture_scenario)
+# Issue 15: the spatial closed loop; the paper's planar cases through the spatial engine reproduce the planar one.
+capture_test(test_spatial_capture "unit" capture_urdf)
+# Issue 15: test_no_alloc's spatial closed-loop case loads the shipped URDF robots.
+target_link_libraries(test_no_alloc PRIVATE capture_urdf)
+# Issue 15: the reproduction at the file level: scenarios/paper_*.json against their spatial twins
+# (scenarios/spatial/, robots/paper_planar.urdf), trajectory.csv column by column; the shipped 3-D capture.
+capture_test(test_spatial_paper "integration" capture_scenario)
+target_compile_definitions(test_spatial_paper PRIVATE CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>")
+add_dependencies(test_spatial_paper capture-sim)

@@ -5,10 +5,15 @@
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
+#include <fstream>
+#include <sstream>
 #include <new>
 
 #include "core/planar/simulator.h"
 #include "core/spatial/dynamics.h"
+#include "core/spatial/simulator.h"
+#include "urdf/urdf_loader.h"
+#include "core/spatial/jacobian.h"
 #include "tests/spatial_tree_util.h"
 
 namespace {
@@ -85,6 +90,53 @@ TEST(NoAllocation, ActiveBoundsAndDigitalControlAllocateNothing) {
   EXPECT_GT(g_allocs.load(), 0);
 }
 
+// Issue 15: the shared solvers at their largest spatial size (k = 6 task
+// rows, r = 3 moment rows, f = 3 force rows, n = 64 joints), every solver and
+// the LSEI paths (bounds inactive, active, the reaction raised).
+TEST(NoAllocation, SharedSolversAtSixTaskRowsThreeMomentRowsAnd64JointsAllocateNothing) {
+  const int k = 6, r = 3, f = 3, n = 64;
+  std::mt19937 rng(15);
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  IkProblem p;
+  p.n = n;
+  p.J.resize(k, n);
+  p.R_moment.resize(r, n);
+  p.R_force.resize(f, n);
+  for (int j = 0; j < n; ++j) {
+    for (int i = 0; i < k; ++i) p.J(i, j) = U(rng);
+    for (int i = 0; i < r; ++i) p.R_moment(i, j) = 5.0 * U(rng);
+    for (int i = 0; i < f; ++i) p.R_force(i, j) = 20.0 * U(rng);
+  }
+  p.b = IkRowVec::Constant(k, 0.1);
+  p.r_moment = IkRowVec::Constant(r, 0.5);
+  p.r_force = IkRowVec::Constant(f, 2.0);
+  p.task_row_scale = IkRowVec::Ones(k);
+  p.task_row_scale.tail(3).setConstant(2.0);
+  const IkRowVec xdd = IkRowVec::Constant(k, 0.3);
+  const IkRowVec T_zero = IkRowVec::Zero(r), T_far = IkRowVec::Constant(r, 1e4);
+  const IkVec wide_lo = IkVec::Constant(n, -1e6), wide_hi = IkVec::Constant(n, 1e6);
+  const IkVec tight_lo = IkVec::Constant(n, -0.02), tight_hi = IkVec::Constant(n, 0.02);
+  IkVec qdd(n);
+  SolverReport rep;
+  bool active = false, raised = false;
+  g_allocs = 0;
+  g_counting = true;
+  for (auto kind : {SolverKind::kLS, SolverKind::kLSE, SolverKind::kLSEI, SolverKind::kWeighted}) {
+    SolverOptions opt;
+    opt.kind = kind;
+    solve_ik(opt, p, xdd, wide_lo, wide_hi, qdd, rep);
+    solve_ik(opt, p, xdd, wide_lo, wide_hi, qdd, rep, &T_zero);
+    solve_ik(opt, p, xdd, tight_lo, tight_hi, qdd, rep);
+    active = active || rep.bounds_active;
+    solve_ik(opt, p, xdd, tight_lo, tight_hi, qdd, rep, &T_far);
+    raised = raised || rep.reaction_raised;
+  }
+  g_counting = false;
+  EXPECT_EQ(g_allocs.load(), 0);
+  EXPECT_TRUE(active);  // the paths were taken
+  EXPECT_TRUE(raised);
+}
+
 // Issue 14: the spatial dynamics of a 20-joint tree, every function the
 // spatial step loop calls, after the workspace is built.
 TEST(NoAllocation, SpatialDynamicsAllocateNothing) {
@@ -125,6 +177,120 @@ TEST(NoAllocation, SpatialDynamicsAllocateNothing) {
   g_counting = false;
   EXPECT_EQ(g_allocs.load(), 0);
   EXPECT_TRUE(std::isfinite(sink + q_next.sum() + q_rate.sum() + gen.sum() + J.sum()));
+}
+
+// Issue 15: the spatial closed loop, every solver, both methods, digital control, the start blend with the
+// acceleration bound, LSEI with active bounds, a POSE task.
+spatial::SpatialModel load_robot(const std::string& file) {
+  std::ifstream in(std::string(CAPTURE_SOURCE_DIR) + "/robots/" + file);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  spatial::SpatialModel m;
+  std::vector<urdf_io::UrdfError> errors;
+  EXPECT_TRUE(urdf_io::load_urdf(ss.str(), m, errors)) << file;
+  return m;
+}
+
+long spatial_allocations_over_steps(spatial::SpatialScenario sc, int steps) {
+  spatial::SpatialSimulator sim(std::move(sc));
+  EXPECT_FALSE(sim.finished()) << sim.summary().failure.data();
+  spatial::SpatialSink sink;
+  for (int i = 0; i < 10; ++i) sim.step(sink);  // past start-up
+  g_allocs = 0;
+  g_counting = true;
+  for (int i = 0; i < steps && sim.step(sink); ++i) {
+  }
+  g_counting = false;
+  EXPECT_FALSE(sim.summary().outcome == Outcome::kFailed) << sim.summary().failure.data();
+  return g_allocs.load();
+}
+
+TEST(NoAllocation, SpatialClosedLoopAllocatesNothing) {
+  using namespace capture::spatial;
+  SpatialScenario base;
+  base.model = load_robot("servicer_7dof.urdf");
+  const int n = base.model.n;
+  base.q0.setZero(7 + n);
+  base.q0[3] = 1.0;
+  base.q0.tail(n) << 0.0, 0.5, 0.0, -1.0, 0.0, 0.5, 0.0;
+  base.v0.setZero(6 + n);
+  base.ee_frame = base.model.find_frame("gripper_tip");
+  SpatialWorkspace ws(base.model);
+  forward_kinematics(base.model, base.q0, base.v0, ws);
+  base.target.position0_world = frame_point(base.model, ws, base.ee_frame, Vector3d::Zero()).position +
+                                Vector3d(0.1, -0.05, 0.08);
+  base.target.velocity_world = Vector3d(0.01, 0.005, -0.005);
+  base.method = SpatialMethod::kFreeShape;
+  base.limits.assign(n, JointLimits{});
+  for (auto kind : {SolverKind::kLS, SolverKind::kLSE, SolverKind::kLSEI, SolverKind::kWeighted}) {
+    SpatialScenario sc = base;
+    sc.solver.kind = kind;
+    EXPECT_EQ(spatial_allocations_over_steps(sc, 500), 0) << to_string(kind);
+  }
+  SpatialScenario bounded = base;  // LSEI with bounds that become active (the command grows with the blend)
+  bounded.solver.kind = SolverKind::kLSEI;
+  bounded.capture.start_blend = 2.0;
+  for (auto& L : bounded.limits) L.qdd_max = 0.2, L.qdd_min = -0.2;
+  EXPECT_EQ(spatial_allocations_over_steps(bounded, 300), 0);
+  SpatialScenario blend = base;
+  blend.capture.start_blend = 2.5;
+  blend.capture.max_ee_acceleration = 0.05;
+  blend.sim.control_rate = 100;
+  EXPECT_EQ(spatial_allocations_over_steps(blend, 300), 0);
+  SpatialScenario pose = base;
+  pose.task = TaskKind::kPose;
+  pose.reaction_axes = ReactionAxes::kZ;
+  EXPECT_EQ(spatial_allocations_over_steps(pose, 300), 0);
+  // PARAMETRIC on the paper's planar robot.
+  Scenario p = paper_case(45, CaptureMethod::kParametric, SolverKind::kLSE);
+  SpatialScenario par;
+  par.model = load_robot("paper_planar.urdf");
+  par.q0.setZero(10);
+  par.q0[3] = 1.0;
+  par.q0.tail(3) = p.initial.q;
+  par.v0.setZero(9);
+  par.ee_frame = par.model.find_frame("end_effector");
+  par.method = SpatialMethod::kParametric;
+  par.task = TaskKind::kPositionXY;
+  par.reaction_axes = ReactionAxes::kZ;
+  par.target.position0_world << p.target.position0_world, 0.0;
+  par.target.velocity_world << p.target.velocity(), 0.0;
+  par.limits.assign(3, JointLimits{});
+  EXPECT_EQ(spatial_allocations_over_steps(par, 500), 0);
+}
+
+// Issue 15: the spatial Generalized Jacobian for every task and reaction
+// choice, and the orientation error, on a 20-joint and a 64-joint tree
+// (IkMat's full width), after the workspace is built.
+TEST(NoAllocation, SpatialGeneralizedJacobianAllocatesNothing) {
+  using namespace capture::spatial;
+  for (int n : {20, 64}) {
+    std::mt19937 rng(15 + n);
+    test::TreeOptions o;
+    o.n = n;
+    const SpatialModel m = test::random_tree(o, rng);
+    SpatialWorkspace ws(m);
+    const test::State s = test::random_state(m, rng);
+    EndEffectorFrame ee_frame;
+    ee_frame.frame = static_cast<int>(m.frames.size()) - 1;
+    ee_frame.offset = Vector3d(0.1, 0.0, 0.05);
+    IkProblem p;
+    EndEffectorState ee;
+    const Quaterniond goal(0.5, 0.5, -0.5, 0.5);
+    double sink = 0;
+    g_allocs = 0;
+    g_counting = true;
+    for (int k = 0; k < 20; ++k)
+      for (TaskKind t : {TaskKind::kPosition, TaskKind::kPose, TaskKind::kPositionXY})
+        for (ReactionAxes a : {ReactionAxes::kXYZ, ReactionAxes::kZ}) {
+          generalized_jacobian(m, s.q, s.v, ee_frame, t, a, 1.5, ws, p, ee);
+          sink += p.J(0, 0) + p.b[0] + p.R_moment(0, n - 1) + p.r_force[2] + ee.position.x() +
+                  orientation_error(ee.orientation, goal).norm();
+        }
+    g_counting = false;
+    EXPECT_EQ(g_allocs.load(), 0) << "n = " << n;
+    EXPECT_TRUE(std::isfinite(sink));
+  }
 }
 
 }  // namespace
