@@ -299,6 +299,36 @@ double estimated_run_bytes(const v1::Scenario& s) {
   return static_cast<double>(csv_header(n).size() + 1) + rows * columns * Limits::kCsvValueBytes;
 }
 
+CaptureOptions to_capture_options(const v1::Capture& cap) {
+  CaptureOptions o;
+  o.method = cap.method() == v1::Capture::PARAMETRIC ? CaptureMethod::kParametric : CaptureMethod::kFreeShape;
+  if (cap.has_kp()) o.kp = cap.kp();
+  if (cap.has_kd()) o.kd = cap.kd();
+  if (cap.has_position_tolerance()) o.position_tolerance = cap.position_tolerance();
+  if (cap.has_velocity_tolerance()) o.velocity_tolerance = cap.velocity_tolerance();
+  if (cap.has_hold()) o.hold = cap.hold();
+  if (cap.has_hold_position_band()) o.hold_position_band = cap.hold_position_band();  // else 0: 2 x tolerance
+  if (cap.has_hold_velocity_band()) o.hold_velocity_band = cap.hold_velocity_band();
+  if (cap.has_path_kp()) o.path_kp = cap.path_kp();
+  if (cap.has_path_kd()) o.path_kd = cap.path_kd();
+  if (cap.has_start_blend()) o.start_blend = cap.start_blend();
+  if (cap.has_max_ee_acceleration()) o.max_ee_acceleration = cap.max_ee_acceleration();
+  return o;
+}
+
+SolverOptions to_solver_options(const v1::Solver& sol) {
+  SolverOptions o;
+  o.kind = static_cast<SolverKind>(std::max(0, sol.kind() - 1));
+  if (sol.has_torque_weight()) o.torque_weight = sol.torque_weight();
+  if (sol.has_force_weight()) o.force_weight = sol.force_weight();
+  if (sol.has_task_sigma_threshold()) o.task_sigma_threshold = sol.task_sigma_threshold();
+  if (sol.has_task_damping()) o.task_damping = sol.task_damping();
+  if (sol.has_reaction_sigma_threshold()) o.reaction_sigma_threshold = sol.reaction_sigma_threshold();
+  if (sol.has_reaction_damping()) o.reaction_damping = sol.reaction_damping();
+  if (sol.has_length_scale()) o.length_scale = sol.length_scale();  // URDF robots (validated absent for planar ones)
+  return o;
+}
+
 Scenario to_core(const v1::Scenario& s) {
   Scenario c;
   c.name = s.name();
@@ -329,28 +359,9 @@ Scenario to_core(const v1::Scenario& s) {
   c.target.heading = s.target().heading();
   c.target.speed = s.target().speed();
 
-  const auto& cap = s.capture();
-  c.capture.method = cap.method() == v1::Capture::PARAMETRIC ? CaptureMethod::kParametric : CaptureMethod::kFreeShape;
-  if (cap.has_kp()) c.capture.kp = cap.kp();
-  if (cap.has_kd()) c.capture.kd = cap.kd();
-  if (cap.has_position_tolerance()) c.capture.position_tolerance = cap.position_tolerance();
-  if (cap.has_velocity_tolerance()) c.capture.velocity_tolerance = cap.velocity_tolerance();
-  if (cap.has_hold()) c.capture.hold = cap.hold();
-  if (cap.has_hold_position_band()) c.capture.hold_position_band = cap.hold_position_band();  // else 0: 2 x tolerance
-  if (cap.has_hold_velocity_band()) c.capture.hold_velocity_band = cap.hold_velocity_band();
-  if (cap.has_path_kp()) c.capture.path_kp = cap.path_kp();
-  if (cap.has_path_kd()) c.capture.path_kd = cap.path_kd();
-  if (cap.has_start_blend()) c.capture.start_blend = cap.start_blend();
-  if (cap.has_max_ee_acceleration()) c.capture.max_ee_acceleration = cap.max_ee_acceleration();
-
+  c.capture = to_capture_options(s.capture());
   const auto& sol = s.solver();
-  c.solver.kind = static_cast<SolverKind>(std::max(0, sol.kind() - 1));
-  if (sol.has_torque_weight()) c.solver.torque_weight = sol.torque_weight();
-  if (sol.has_force_weight()) c.solver.force_weight = sol.force_weight();
-  if (sol.has_task_sigma_threshold()) c.solver.task_sigma_threshold = sol.task_sigma_threshold();
-  if (sol.has_task_damping()) c.solver.task_damping = sol.task_damping();
-  if (sol.has_reaction_sigma_threshold()) c.solver.reaction_sigma_threshold = sol.reaction_sigma_threshold();
-  if (sol.has_reaction_damping()) c.solver.reaction_damping = sol.reaction_damping();
+  c.solver = to_solver_options(sol);
   if (sol.has_attitude_recovery()) {
     const auto& rec = sol.attitude_recovery();
     c.solver.recovery.enabled = true;

@@ -77,6 +77,11 @@ double estimated_run_bytes(const v1::Scenario& s);
 
 /// Converts a validated scenario, applying the documented defaults.
 Scenario to_core(const v1::Scenario& s);
+/// capture.* with the documented defaults, for both engines (to_core, to_spatial).
+CaptureOptions to_capture_options(const v1::Capture& cap);
+/// solver.* with the documented defaults, for both engines; attitude_recovery
+/// is to_core's (planar only), length_scale is read here (URDF robots only).
+SolverOptions to_solver_options(const v1::Solver& sol);
 
 /// Reads and parses a scenario file (no validation). False with a message
 /// naming the file and, for bad JSON, the field.

@@ -172,30 +172,12 @@ spatial::SpatialScenario to_spatial(const v1::Scenario& s) {
   const auto& t = s.target();
   c.target.position0_world << t.position().x(), t.position().y(), t.position().z();
   c.target.velocity_world << t.velocity().x(), t.velocity().y(), t.velocity().z();
-  c.capture.method = cap.method() == v1::Capture::PARAMETRIC ? CaptureMethod::kParametric : CaptureMethod::kFreeShape;
-  if (cap.has_kp()) c.capture.kp = cap.kp();
-  if (cap.has_kd()) c.capture.kd = cap.kd();
-  if (cap.has_position_tolerance()) c.capture.position_tolerance = cap.position_tolerance();
-  if (cap.has_velocity_tolerance()) c.capture.velocity_tolerance = cap.velocity_tolerance();
-  if (cap.has_hold()) c.capture.hold = cap.hold();
-  if (cap.has_hold_position_band()) c.capture.hold_position_band = cap.hold_position_band();  // else 0: 2 x tolerance
-  if (cap.has_hold_velocity_band()) c.capture.hold_velocity_band = cap.hold_velocity_band();
-  if (cap.has_path_kp()) c.capture.path_kp = cap.path_kp();
-  if (cap.has_path_kd()) c.capture.path_kd = cap.path_kd();
-  if (cap.has_start_blend()) c.capture.start_blend = cap.start_blend();
-  if (cap.has_max_ee_acceleration()) c.capture.max_ee_acceleration = cap.max_ee_acceleration();
+  c.capture = to_capture_options(cap);
   const auto& sol = s.solver();
   c.reaction_axes = sol.reaction_axes() == v1::Solver::REACTION_AXES_UNSPECIFIED
                         ? spatial::ReactionAxes::kXYZ
                         : static_cast<spatial::ReactionAxes>(sol.reaction_axes() - 1);
-  c.solver.kind = static_cast<SolverKind>(std::max(0, sol.kind() - 1));
-  if (sol.has_torque_weight()) c.solver.torque_weight = sol.torque_weight();
-  if (sol.has_force_weight()) c.solver.force_weight = sol.force_weight();
-  if (sol.has_task_sigma_threshold()) c.solver.task_sigma_threshold = sol.task_sigma_threshold();
-  if (sol.has_task_damping()) c.solver.task_damping = sol.task_damping();
-  if (sol.has_reaction_sigma_threshold()) c.solver.reaction_sigma_threshold = sol.reaction_sigma_threshold();
-  if (sol.has_reaction_damping()) c.solver.reaction_damping = sol.reaction_damping();
-  if (sol.has_length_scale()) c.solver.length_scale = sol.length_scale();
+  c.solver = to_solver_options(sol);
   // Per moving joint: the URDF's lower/upper (continuous joints: none) and
   // velocity (a URDF velocity of 0, urdfdom's value when the attribute is
   // missing, counts as no bound), with solver.joint_bounds' accelerations.
