@@ -284,6 +284,10 @@ TEST(SpatialCapture, DigitalBlendLseiAndWeightedReproduceThePlanarEngine) {
   }
 }
 
+/// [rad/s^2] LSEI test: binds from t = 0 for about 0.15 s (below 1 the task is infeasible at t = 0, from
+/// about 2.5 the bounds never bind).
+constexpr double kServicerQddBound = 1.0;
+
 /// servicer_7dof at its open-loop scenario's joints, the target drifting near the end-effector.
 SpatialScenario servicer_capture(SolverKind kind) {
   SpatialScenario s;
@@ -304,8 +308,11 @@ SpatialScenario servicer_capture(SolverKind kind) {
   s.target.position0_world = ee0 + Vector3d(0.10, -0.05, 0.08);
   s.target.velocity_world = Vector3d(0.01, 0.005, -0.005);
   s.solver.kind = kind;
-  // R P of this arm at this pose has a structural sigma of about 0.03-0.05 of |R|: the default threshold
-  // (0.1, the planar robot's) would damp (R P)+ from the first step and let the reaction rise (4 N m).
+  // Measured min sigma(R P) / |R| (SpatialSummary.min_reaction_sigma) on the servicer runs, reaction XYZ:
+  // 0.041 from this pose (LSE and LSEI), 0.068 from the pose of the shipped
+  // scenarios/spatial/servicer_7dof_free_shape_lse_position.json; so 0.04-0.07 (reaction Z only, POSE + Z:
+  // 0.56-0.70). SolverOptions' default threshold (0.1, the planar robot's) would damp (R P)+ from the first
+  // step and let the reaction rise (4 N m); 0.01 is also the scenario layer's URDF default.
   s.solver.reaction_sigma_threshold = 0.01;
   s.limits.assign(n, JointLimits{});
   s.sim.duration = 15.0;
@@ -351,8 +358,9 @@ TEST(SpatialCapture, ServicerLseCapturesWithoutTurningTheBase) {
   EXPECT_LE(s.base_attitude_drift, 1e-9);  // [rad]
   EXPECT_LE(s.final_base_rate, 1e-9);      // [rad/s]
   for (const Event& e : s.events) EXPECT_NE(e.kind, EventKind::kReactionSingularityEnter) << e.detail.data();
-  std::printf("[ servicer LSE ] capture t = %.3f s  max|T| = %.3e N m  base angle %.3e rad  |T - I a - w x I w| %.3e\n",
-              s.capture_time, s.max_abs_reaction_torque, s.base_attitude_drift, recomputed);
+  std::printf("[ servicer LSE ] capture t = %.3f s  max|T| = %.3e N m  base angle %.3e rad  |T - I a - w x I w| %.3e"
+              "  min sigma(RP)/|R| %.4f\n",
+              s.capture_time, s.max_abs_reaction_torque, s.base_attitude_drift, recomputed, s.min_reaction_sigma);
 }
 
 TEST(SpatialCapture, ServicerLsCapturesAndTurnsTheBase) {
@@ -399,7 +407,159 @@ TEST(SpatialCapture, ServicerPoseHoldsTheOrientationAndZeroesTz) {
   EXPECT_LE(worst_angle, 1e-6);  // [rad] the rotation rows' PD starts at rest on its goal
   EXPECT_LE(worst_Tz, 1e-8);     // [N m]
   std::printf("[ servicer POSE+Z LSE ] capture t = %.3f s  max angle from q_goal %.3e rad  max |T_z| %.3e N m  "
-              "max |T| %.3e N m\n", s.capture_time, worst_angle, worst_Tz, s.max_abs_reaction_torque);
+              "max |T| %.3e N m  min sigma(RP)/|R| %.4f\n", s.capture_time, worst_angle, worst_Tz,
+              s.max_abs_reaction_torque, s.min_reaction_sigma);
+}
+
+/// The end-effector orientation (frame -> world) at the configuration q, from the model's kinematics.
+Eigen::Quaterniond ee_orientation(const SpatialScenario& sc, const spatial::VecQ& q) {
+  spatial::SpatialWorkspace ws(sc.model);
+  spatial::forward_kinematics(sc.model, q, ws);
+  const spatial::Frame& f = sc.model.frames[sc.ee_frame];
+  return Eigen::Quaterniond(ws.X_world[f.body].R * f.X_body.R);
+}
+
+// POSE with a goal orientation 0.1 rad from the start (at rest): the rotation rows' PD
+// omega_dot = -kp e_R - kd omega, e_R = 2 Log(q_ee q_goal^-1) (world), must drive e_R along the linear law
+// e'' + kd e' + kp e = 0 from e(0) = e0, e'(0) = 0: with e and omega parallel (omega starts at 0 and
+// omega_dot is along e) d e_R/dt = J_l^-1(e_R) omega = omega exactly, so e_R(t) = e0 g(t),
+// g = exp(-zeta t) (cos(w t) + zeta / w sin(w t)), zeta = kd / 2 = 2.5 /s, w = sqrt(kp - zeta^2) = 1.204 rad/s.
+// e_R is measured here from the rows' joints by the model's kinematics and Eigen's AngleAxis (not
+// orientation_error). A flipped sign (+kp e_R, or e_R = Log(q_goal q_ee^-1) with the same law) gives
+// e'' + kd e' - kp e = 0 with the root (-kd + sqrt(kd^2 + 4 kp)) / 2 = +1.2 /s: |e_R| grows from the start and
+// both the match to g and the decay below 1e-3 |e0| fail; a body-frame error against the world omega turns
+// e_R off the axis e0 (the orthogonal part is asserted ~0).
+TEST(SpatialCapture, ServicerPoseGoalOrientationDecaysAsThePdLawPredicts) {
+  SpatialScenario sc = servicer_capture(SolverKind::kLSE);
+  sc.task = spatial::TaskKind::kPose;
+  sc.reaction_axes = spatial::ReactionAxes::kZ;
+  sc.capture.hold = 4.0;  // [s] the run outlasts the orientation's settling (|g| < 1e-3 from t = 3.1 s)
+  const Eigen::Quaterniond q_ee0 = ee_orientation(sc, sc.q0);
+  const Eigen::Vector3d axis = Eigen::Vector3d(0.3, -0.5, 0.8).normalized();
+  const double angle0 = 0.1;  // [rad]
+  sc.ee_goal_orientation_set = true;
+  sc.ee_goal_orientation = Eigen::Quaterniond(Eigen::AngleAxisd(angle0, axis)) * q_ee0;
+  const Eigen::Vector3d e0 = -angle0 * axis;  // 2 Log(q_ee0 q_goal^-1) = 2 Log(AngleAxis(-0.1, axis))
+  SpatialRows rows;
+  spatial::SpatialSimulator sim(sc);
+  const spatial::SpatialSummary& s = sim.run(rows);
+  ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
+  EXPECT_TRUE(s.captured);
+  const double kp = sc.capture.kp, kd = sc.capture.kd, zeta = 0.5 * kd, w = std::sqrt(kp - zeta * zeta);
+  const double envelope_gain = std::sqrt(1.0 + zeta * zeta / (w * w));  // |g(t)| <= this exp(-zeta t)
+  double worst_dev = 0.0, worst_off_axis = 0.0, worst_over_envelope = -1.0, last_ratio = 1.0, start = 0.0;
+  bool settled_seen = false;
+  for (const SpatialSample& r : rows.rows) {
+    spatial::VecQ q(7 + sc.model.n);
+    q << r.base_position, r.base_quat, r.q;
+    Eigen::Quaterniond d = ee_orientation(sc, q) * sc.ee_goal_orientation.conjugate();
+    if (d.w() < 0.0) d.coeffs() = -d.coeffs();  // the shortest way
+    const Eigen::AngleAxisd aa(d);
+    const Eigen::Vector3d e = aa.angle() * aa.axis();
+    if (r.t == 0.0) start = e.norm();
+    const double g = std::exp(-zeta * r.t) * (std::cos(w * r.t) + zeta / w * std::sin(w * r.t));
+    worst_dev = std::max(worst_dev, (e - g * e0).norm());
+    worst_off_axis = std::max(worst_off_axis, (e - e.dot(axis) * axis).norm());
+    worst_over_envelope = std::max(worst_over_envelope, e.norm() - angle0 * envelope_gain * std::exp(-zeta * r.t));
+    if (r.t >= 3.5) {
+      settled_seen = true;
+      EXPECT_LE(e.norm(), 1e-3 * start) << "t = " << r.t;
+    }
+    last_ratio = e.norm() / angle0;
+  }
+  EXPECT_NEAR(start, angle0, 1e-12);     // the run starts 0.1 rad from its goal
+  EXPECT_TRUE(settled_seen) << "the run ended before the settling time";
+  EXPECT_LE(worst_dev, 1e-6 * angle0);   // [rad] e_R(t) = e0 g(t)
+  EXPECT_LE(worst_off_axis, 1e-6 * angle0);
+  EXPECT_LE(worst_over_envelope, 1e-9);  // within the decaying envelope
+  std::printf("[ servicer POSE goal 0.1 rad ] capture t = %.3f s  end t = %.3f s  max |e_R - e0 g| %.3e rad  "
+              "off axis %.3e rad  |e_R(end)|/|e0| %.3e  min sigma(RP)/|R| %.4f\n",
+              s.capture_time, rows.rows.back().t, worst_dev, worst_off_axis, last_ratio, s.min_reaction_sigma);
+}
+
+// LSEI on the 7-joint servicer (POSITION, XYZ) with joint acceleration bounds that bind during the approach:
+// the run captures, the bounds_active event appears, every row's ddq (from the integrated dynamics) stays
+// within the bounds, and while the bounds still allow T = 0 (no reaction_raised in force) the reaction from the
+// integrated accelerations stays round-off (and where it is in force the reaction is real).
+TEST(SpatialCapture, ServicerLseiCapturesWithActiveAccelerationBounds) {
+  SpatialScenario sc = servicer_capture(SolverKind::kLSEI);
+  const double qdd_bound = kServicerQddBound;  // [rad/s^2] every joint
+  for (JointLimits& L : sc.limits) L.qdd_min = -qdd_bound, L.qdd_max = qdd_bound;
+  SpatialRows rows;
+  spatial::SpatialSimulator sim(sc);
+  const spatial::SpatialSummary& s = sim.run(rows);
+  ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
+  EXPECT_TRUE(s.captured);
+  EXPECT_TRUE(s.held);
+  bool bounds_active_seen = false;
+  int raised_events = 0;
+  for (const Event& e : s.events) {
+    bounds_active_seen |= e.kind == EventKind::kBoundsActive;
+    raised_events += e.kind == EventKind::kReactionRaised;
+  }
+  EXPECT_TRUE(bounds_active_seen);
+  // Whether reaction_raised is in force at t: the last raised / restored edge at or before t (events are stamped
+  // at the step's time, rows are steps).
+  auto in_force = [&](double t, EventKind on, EventKind off) {
+    bool active = false;
+    for (const Event& e : s.events) {
+      if (e.t > t) break;
+      if (e.kind == on) active = true;
+      if (e.kind == off) active = false;
+    }
+    return active;
+  };
+  auto raised_at = [&](double t) { return in_force(t, EventKind::kReactionRaised, EventKind::kReactionRestored); };
+  double worst_excess = 0.0, max_T_free = 0.0, max_T_raised = 0.0, max_ddq = 0.0;
+  int free_rows = 0, bound_free_rows = 0;  // rows without reaction_raised; of them, with the bounds active
+  for (const SpatialSample& r : rows.rows) {
+    worst_excess = std::max(worst_excess, r.ddq.cwiseAbs().maxCoeff() - qdd_bound);
+    max_ddq = std::max(max_ddq, r.ddq.cwiseAbs().maxCoeff());
+    const double T = r.reaction_moment.norm();
+    if (raised_at(r.t)) {
+      max_T_raised = std::max(max_T_raised, T);
+    } else {
+      max_T_free = std::max(max_T_free, T);
+      ++free_rows;
+      bound_free_rows += in_force(r.t, EventKind::kBoundsActive, EventKind::kBoundsInactive);
+    }
+  }
+  EXPECT_LE(worst_excess, 1e-9);  // [rad/s^2] within the bounds
+  EXPECT_GT(max_ddq, 0.999 * qdd_bound);  // and they bind
+  EXPECT_GT(free_rows, 0);
+  // With one redundant joint (n - k - r = 7 - 3 - 3) a binding bound leaves no freedom for T = 0: the raised
+  // reaction is real, and the rows where the bounds bind without it (bound_free_rows) are few.
+  EXPECT_GE(raised_events, 1);
+  EXPECT_GT(max_T_raised, 1.0);  // [N m]
+  EXPECT_LE(max_T_free, 1e-8);    // [N m]
+  double max_T_rows = 0.0;
+  EXPECT_LE(reaction_recomputed_error(sc.model, rows.rows, max_T_rows), 1e-9 * std::max(1.0, max_T_rows));
+  std::printf("[ servicer LSEI +-%.2f rad/s^2 ] capture t = %.3f s  max |ddq| %.4f  rows %zu (%d free of "
+              "reaction_raised, %d of them bounded, %d raised edges)  max |T| free %.3e raised %.3e N m  min sigma(RP)/|R| %.4f\n",
+              qdd_bound, s.capture_time, max_ddq, rows.rows.size(), free_rows, bound_free_rows, raised_events, max_T_free,
+              max_T_raised, s.min_reaction_sigma);
+}
+
+// A joint whose acceleration bounds cross names its URDF joint: at the row's state (stage 1) and inside an
+// RK4 stage (stages 2-4). shoulder_pitch (joint 2) moves at 1 rad/s toward its upper limit with |qdd| <= 1:
+// at a gap of 0 the position bound asks qdd <= -2 qd / h = -2000 at t = 0; at a gap a hair over h qd the
+// row's upper bound is ~0 (feasible) and stage 2, half a step on, asks qdd <= -qd / h - qdd_1 ~ -1000.
+TEST(SpatialCapture, CrossingBoundsNameTheUrdfJointInEveryStage) {
+  for (double gap : {0.0, 1.000001e-3}) {
+    SpatialScenario sc = servicer_capture(SolverKind::kLSEI);
+    const int j = 1;  // shoulder_pitch
+    sc.v0[6 + j] = 1.0;  // [rad/s]
+    sc.limits[j].qdd_min = -1.0, sc.limits[j].qdd_max = 1.0;  // the other joints unbounded
+    sc.limits[j].q_max = sc.q0[7 + j] + gap;
+    spatial::SpatialSimulator sim(sc);
+    SpatialRows rows;
+    const spatial::SpatialSummary& s = sim.run(rows);
+    ASSERT_EQ(s.outcome, Outcome::kFailed) << "gap " << gap;
+    const std::string why = s.failure.data();
+    EXPECT_NE(why.find("bounds of joint 'shoulder_pitch' cross"), std::string::npos) << why;
+    EXPECT_EQ(why.find("inside an integrator stage") != std::string::npos, gap > 0.0) << why;
+    EXPECT_EQ(s.final_time, 0.0) << why;
+  }
 }
 
 TEST(SpatialCapture, ParametricRefusesARobotThatIsNotAPlanarChain) {

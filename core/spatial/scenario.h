@@ -52,6 +52,11 @@ struct SpatialScenario {
   TaskKind task = TaskKind::kPosition;
   ReactionAxes reaction_axes = ReactionAxes::kXYZ;
   SpatialTarget target;
+  /// POSE: the end-effector orientation goal (end-effector frame -> world, unit), used when
+  /// ee_goal_orientation_set; otherwise the goal is the end-effector's orientation at t = 0.
+  /// Interim (tests; issue 16 replaces it by the target's grasp frame).
+  bool ee_goal_orientation_set = false;
+  Quaterniond ee_goal_orientation = Quaterniond::Identity();
   CaptureOptions capture;        ///< gains, tolerances, hold, start blend, |xdd| bound (method ignored)
   SolverOptions solver;          ///< kind, weights, thresholds, length_scale (recovery: planar only)
   /// n, per moving joint: the URDF lower/upper/velocity limits with the

@@ -74,7 +74,7 @@ void SpatialSimulator::init_closed_loop() {
   // The end-effector at t = 0 (start blend, POSE goal, the plan's start); ws_.H, c at (q0, v0) too.
   generalized_jacobian(m, q_, v_, eef_, sc_.task, sc_.reaction_axes, sc_.solver.length_scale, ws_, problem_, ee_);
   r_ee0_ = ee_.position;
-  q_goal_ = ee_.orientation;
+  q_goal_ = sc_.ee_goal_orientation_set ? sc_.ee_goal_orientation.normalized() : ee_.orientation;
 
   char buf[200];
   if (n_ < min_joints(sc_.solver.kind, k, r)) {
@@ -283,6 +283,23 @@ void SpatialSimulator::fail(double t, const char* reason) {
   finish(Outcome::kFailed, t);
 }
 
+void SpatialSimulator::fail_solve(double t, const Stage& st, bool inside_stage) {
+  char buf[200];
+  if (st.status == SolveStatus::kBoundsInconsistent) {
+    const int j = st.report.infeasible_joint;  // 0-based moving joint; its URDF name is joint_names[j + 1]
+    const bool named = j >= 0 && j + 1 < static_cast<int>(sc_.model.joint_names.size()) &&
+                       !sc_.model.joint_names[j + 1].empty();
+    std::snprintf(buf, sizeof buf, "LSEI: the acceleration bounds of joint '%s' cross (qdd_lo > qdd_hi) %s t = %.6g s",
+                  named ? sc_.model.joint_names[j + 1].c_str() : "?",
+                  inside_stage ? "inside an integrator stage of the step at" : "at", t);
+  } else if (inside_stage) {  // the planar engine's reason, word for word (the twin tests compare it)
+    std::snprintf(buf, sizeof buf, "LSEI: no joint acceleration within the bounds meets the task inside an integrator stage");
+  } else {
+    std::snprintf(buf, sizeof buf, "LSEI: no joint acceleration within the bounds meets the task at t = %.6g s", t);
+  }
+  fail(t, buf);
+}
+
 void SpatialSimulator::update_flags(double t, const SolverReport& r) {
   auto edge = [&](bool now, bool& was, EventKind on, EventKind off, double value, const char* what) {
     if (now != was) record_event(now ? on : off, t, value, now ? what : "");
@@ -348,13 +365,7 @@ bool SpatialSimulator::step(SpatialSink& sink) {
   const bool control_now = continuous || step_ % ctrl_stride_ == 0;
   // Stage 1 at the state (t, q, v): also the row.
   if (!rhs(t, q_, v_, qk_[0], vk_[0], sk_[0], row_, control_now)) {
-    char buf[200];
-    if (row_.status == SolveStatus::kBoundsInconsistent)
-      std::snprintf(buf, sizeof buf, "LSEI: the acceleration bounds of joint %d cross (qdd_lo > qdd_hi) at t = %.6g s",
-                    row_.report.infeasible_joint + 1, t);
-    else
-      std::snprintf(buf, sizeof buf, "LSEI: no joint acceleration within the bounds meets the task at t = %.6g s", t);
-    fail(t, buf);
+    fail_solve(t, row_, false);
     flush_events(sink);
     return false;
   }
@@ -404,7 +415,7 @@ bool SpatialSimulator::step(SpatialSink& sink) {
     qtmp_ = q_ + hs[k - 1] * qk_[k - 1];
     vtmp_ = v_ + hs[k - 1] * vk_[k - 1];
     if (!rhs(t + hs[k - 1], qtmp_, vtmp_, qk_[k], vk_[k], sk_[k], stage_, continuous)) {
-      fail(t, "LSEI: no joint acceleration within the bounds meets the task inside an integrator stage");
+      fail_solve(t, stage_, true);
       flush_events(sink);
       return false;
     }

@@ -18,18 +18,21 @@
 // end-effector point (3 or 2 rows, with capture.start_blend and
 // capture.max_ee_acceleration as the planar loop); POSE the point rows and
 // the rotation rows -kp e_R - kd omega_ee, e_R = orientation_error(q_ee,
-// q_goal) with q_goal the end-effector's orientation at t = 0 (issue 16
-// brings the target's grasp frame); the acceleration bound scales the point
-// rows only. PARAMETRIC (POSITION_XY only): the planar half circle
+// q_goal) with q_goal the end-effector's orientation at t = 0, or
+// SpatialScenario::ee_goal_orientation when set (issue 16 brings the
+// target's grasp frame); the acceleration bound scales the point rows only. PARAMETRIC (POSITION_XY only): the planar half circle
 // (core/planners.h) on the xy projections, the base angle its yaw
 // 2 atan2(qz, qw), the workspace from core/spatial/reach.h; a robot that is
 // not a planar serial chain about z fails at construction.
 // Capture, hold band, capture_lost and the events are the planar loop's; the
 // position and velocity errors are over the point (x, y only for
-// POSITION_XY, as the planar engine's). Not carried from the planar loop
-// (the scenario layer rejects them for URDF robots): attitude recovery, the
-// LSEI plan fit search (plan_moved), the unreachable check of
-// max_ee_acceleration.
+// POSITION_XY, as the planar engine's). Not carried from the planar loop:
+// attitude recovery and the LSEI plan-fit search (plan_moved), which the
+// scenario layer rejects for URDF robots (solver.attitude_recovery; PARAMETRIC
+// with LSEI: "the plan-fit search is planar only for now"). Allowed for URDF
+// robots: capture.max_ee_acceleration, whose bound on |xdd| applies as above;
+// only the planar engine's early 'unreachable' failure (the bound too low to
+// reach the target) is not carried.
 //
 // Rows follow the planar engine's rules (core/planar/simulator.cpp): a row at every
 // output period (sim.output_rate) and the final state; each row is the state
@@ -154,6 +157,9 @@ class SpatialSimulator {
   void flush_events(SpatialSink& sink);
   void finish(Outcome o, double t);
   void fail(double t, const char* reason);
+  /// The solver's failure (st.status) at the step starting at t: crossing bounds name the URDF joint;
+  /// inside_stage: in RK4 stages 2-4.
+  void fail_solve(double t, const Stage& st, bool inside_stage);
   /// The row's end-effector columns (position, velocity, ds, dds) at (q_, v_, vk_[0]); only for written rows.
   void fill_sample_end_effector();
   void update_flags(double t, const SolverReport& r);
