@@ -43,7 +43,17 @@ struct Limits {
   static constexpr std::size_t kMaxScenarioBytes = 64 * 1024;
   /// Errors reported per scenario; the rest are counted in one last entry.
   static constexpr std::size_t kMaxErrors = 100;
+  /// [m] solver.length_scale (URDF robots, task POSE): a rotation of 1 rad counts as this many metres.
+  static constexpr double kMinLengthScale = 1e-3;
+  static constexpr double kMaxLengthScale = 1e3;
 };
+
+/// [-] solver.reaction_sigma_threshold when absent, URDF robots (planar robots:
+/// SolverOptions{}.reaction_sigma_threshold = 0.1). The threshold is relative to
+/// the Frobenius norm of R; with r = 3 moment rows a well-conditioned 7-joint arm
+/// (robots/servicer_7dof.urdf) sits at sigma(R P) / |R| ~ 0.03-0.07, so 0.1 would
+/// damp it from t = 0 and let the reaction moment grow (~10 N m).
+constexpr double kSpatialReactionSigmaThreshold = 0.01;
 
 /// Parses the canonical proto3 JSON of a capture.v1.Scenario. Unknown fields,
 /// unknown enum names, duplicated keys and nested arrays are errors (unknown

@@ -178,6 +178,7 @@ spatial::SpatialScenario to_spatial(const v1::Scenario& s) {
                         ? spatial::ReactionAxes::kXYZ
                         : static_cast<spatial::ReactionAxes>(sol.reaction_axes() - 1);
   c.solver = to_solver_options(sol);
+  if (!sol.has_reaction_sigma_threshold()) c.solver.reaction_sigma_threshold = kSpatialReactionSigmaThreshold;
   // Per moving joint: the URDF's lower/upper (continuous joints: none) and
   // velocity (a URDF velocity of 0, urdfdom's value when the attribute is
   // missing, counts as no bound), with solver.joint_bounds' accelerations.
@@ -294,7 +295,7 @@ v1::RunSummary to_proto(const spatial::SpatialSummary& s, const spatial::Spatial
       p.set_method(sc.method == spatial::SpatialMethod::kFreeShape ? "FREE_SHAPE" : "PARAMETRIC");
       p.set_solver(s.solver.empty() ? to_string(sc.solver.kind) : s.solver);
       p.set_task(spatial::to_string(sc.task));
-      p.set_reaction_axes(spatial::to_string(sc.reaction_axes));
+      if (sc.solver.kind != SolverKind::kLS) p.set_reaction_axes(spatial::to_string(sc.reaction_axes));  // LS: unused
       p.set_captured(s.captured);
       p.set_capture_time(s.capture_time);
       p.set_capture_position_error(s.capture_position_error);

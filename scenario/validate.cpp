@@ -5,10 +5,15 @@
 #include "scenario/scenario_io.h"
 #include "core/planar/ik.h"
 #include "core/spatial/jacobian.h"
+#include "core/spatial/reach.h"
 #include "urdf/urdf_loader.h"
 
 namespace capture::io {
 namespace {
+
+/// [-] PARAMETRIC: |qx|, |qy| of the (normalised) initial base quaternion above this is not a rotation about z
+/// (the simulator's kPlanarBaseTolerance, core/spatial/simulator.cpp).
+constexpr double kPlanarBaseTolerance = 1e-9;
 
 std::string num(double v) {
   std::string s;
@@ -184,9 +189,31 @@ void validate_spatial_closed_loop(const v1::Scenario& s, Checker& c, const spati
                                "at the target's velocity)");
   }
   capture_options(s, c);
+  const auto& sol = s.solver();
+  if (cap.method() == v1::Capture::PARAMETRIC) {
+    // The simulator's own checks (core/spatial/simulator.cpp): a serial chain turning about z, a base turned about z.
+    const int frame = model_ok ? model.find_frame(s.robot().end_effector().link()) : -1;
+    if (frame >= 0) {
+      spatial::EndEffectorFrame eef;
+      eef.frame = frame;
+      const auto& op = s.robot().end_effector().offset().position();
+      eef.offset = Vector3d(op.x(), op.y(), op.z());
+      VirtualWorkspace vw;
+      std::array<char, 200> why{};
+      if (!spatial::planar_virtual_workspace(model, eef, vw, why)) c.add("capture.method", why.data());
+    }
+    const auto& qb = s.initial_state().base_orientation();
+    const double qn = std::sqrt(qb.w() * qb.w() + qb.x() * qb.x() + qb.y() * qb.y() + qb.z() * qb.z());
+    if (std::isfinite(qn) && qn > 0 &&
+        (std::abs(qb.x() / qn) > kPlanarBaseTolerance || std::abs(qb.y() / qn) > kPlanarBaseTolerance))
+      c.add("capture.method", "PARAMETRIC needs a planar serial chain (all joint axes along z): "
+                              "initial_state.base_orientation must be a rotation about the world z axis "
+                              "(|qx|, |qy| <= 1e-9), got qx = " + num(qb.x() / qn) + ", qy = " + num(qb.y() / qn));
+    if (sol.kind() == v1::Solver::LSEI)
+      c.add("capture.method", "PARAMETRIC with solver.kind LSEI needs the plan-fit search, which is planar only for now");
+  }
 
   // solver
-  const auto& sol = s.solver();
   const bool axes_known = v1::Solver::ReactionAxes_IsValid(sol.reaction_axes());
   const v1::Solver::ReactionAxes axes_msg =
       sol.reaction_axes() == v1::Solver::REACTION_AXES_UNSPECIFIED ? v1::Solver::XYZ : sol.reaction_axes();
@@ -216,7 +243,20 @@ void validate_spatial_closed_loop(const v1::Scenario& s, Checker& c, const spati
     }
   }
   solver_options(s, c);
-  if (sol.has_length_scale()) c.positive("solver.length_scale", sol.length_scale());
+  if (sol.has_length_scale()) {
+    c.range("solver.length_scale", sol.length_scale(), Limits::kMinLengthScale, Limits::kMaxLengthScale, "m");
+    if (task_known && task_msg != v1::Capture::POSE)
+      c.add("solver.length_scale", "applies to capture.task POSE only (it scales the rotation rows), the task is " +
+                                       v1::Capture::Task_Name(task_msg));
+  }
+  if (sol.reaction_axes() != v1::Solver::REACTION_AXES_UNSPECIFIED && sol.kind() == v1::Solver::LS)
+    c.add("solver.reaction_axes", "LS does not use the reaction (it is the plain pseudoinverse of the task): must be "
+                                  "unspecified, got " + (axes_known ? v1::Solver::ReactionAxes_Name(axes_msg)
+                                                                    : std::to_string(static_cast<int>(sol.reaction_axes()))));
+  if (sol.joint_bounds_size() > 0 && sol.kind() != v1::Solver::LSEI && sol.kind() != v1::Solver::KIND_UNSPECIFIED)
+    c.add("solver.joint_bounds", "applies to LSEI only (the other solvers take no joint bounds), solver.kind is " +
+                                     (v1::Solver::Kind_IsValid(sol.kind()) ? v1::Solver::Kind_Name(sol.kind())
+                                                                           : std::to_string(static_cast<int>(sol.kind()))));
   if (sol.has_attitude_recovery())
     c.add("solver.attitude_recovery", "planar engine only for now: must be absent with a URDF robot");
   std::vector<std::string> seen;
@@ -251,6 +291,12 @@ void validate_spatial_closed_loop(const v1::Scenario& s, Checker& c, const spati
   }
   // LSEI keeps q within the URDF's lower/upper: the start must be inside.
   if (model_ok && sol.kind() == v1::Solver::LSEI) {
+    // urdfdom reads a missing lower / upper as 0: a <limit> without them would lock the joint at 0.
+    for (int i = 1; i <= n; ++i)
+      if (model.limits[i].lower == 0.0 && model.limits[i].upper == 0.0)
+        c.add("robot.urdf", "joint '" + model.joint_names[i] +
+                                "': the URDF limit gives lower = upper = 0 (missing lower/upper?), which locks it under "
+                                "LSEI; give lower/upper or use a continuous joint");
     const auto& in = s.initial_state();
     for (int i = 0; i < n && i < in.q_size(); ++i) {
       const auto& lim = model.limits[i + 1];

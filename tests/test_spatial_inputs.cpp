@@ -8,6 +8,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <cmath>
 #include <limits>
 
 #include "scenario/scenario_io.h"
@@ -241,6 +242,7 @@ TEST(UrdfMethod, ParametricNeedsPositionXyAndAMovingTarget) {
   sc = paper_urdf();
   sc.mutable_capture()->set_task(v1::Capture::POSITION);
   sc.mutable_solver()->set_kind(v1::Solver::LS);
+  sc.mutable_solver()->clear_reaction_axes();  // LS does not use them
   EXPECT_TRUE(io::validate(sc).empty()) << all_errors(sc);
   // Unspecified method, and open_loop with a closed-loop method.
   sc = paper_urdf();
@@ -280,7 +282,7 @@ TEST(JointCount, TheRuleNamesTheCounts) {
        "LSEI needs at least k + r = 6 + 3 = 9 moving joints for capture.task POSE with solver.reaction_axes XYZ "
        "(exact reactionless motion); the robot has 7"},
       {true, v1::Capture::POSE, v1::Solver::Z, v1::Solver::LSE, ""},       // 6 + 1 = 7
-      {true, v1::Capture::POSE, v1::Solver::XYZ, v1::Solver::LS, ""},      // 6
+      {true, v1::Capture::POSE, v1::Solver::REACTION_AXES_UNSPECIFIED, v1::Solver::LS, ""},  // 6
       {true, v1::Capture::POSE, v1::Solver::XYZ, v1::Solver::WEIGHTED, ""},  // 6 + 1
       {true, v1::Capture::POSITION, v1::Solver::XYZ, v1::Solver::LSE, ""},   // 3 + 3
       {false, v1::Capture::POSITION, v1::Solver::XYZ, v1::Solver::LSE,
@@ -293,8 +295,8 @@ TEST(JointCount, TheRuleNamesTheCounts) {
        "LSE needs at least k + r = 3 + 1 = 4 moving joints for capture.task POSITION with solver.reaction_axes Z "
        "(exact reactionless motion); the robot has 3"},
       {false, v1::Capture::POSITION_XY, v1::Solver::Z, v1::Solver::LSE, ""},  // the paper: 2 + 1 = 3
-      {false, v1::Capture::POSITION, v1::Solver::Z, v1::Solver::LS, ""},      // 3
-      {false, v1::Capture::POSE, v1::Solver::Z, v1::Solver::LS,
+      {false, v1::Capture::POSITION, v1::Solver::REACTION_AXES_UNSPECIFIED, v1::Solver::LS, ""},  // 3
+      {false, v1::Capture::POSE, v1::Solver::REACTION_AXES_UNSPECIFIED, v1::Solver::LS,
        "LS needs at least k = 6 moving joints for capture.task POSE; the robot has 3"},
       {false, v1::Capture::POSITION, v1::Solver::Z, v1::Solver::WEIGHTED,
        "WEIGHTED needs at least k + 1 = 3 + 1 = 4 moving joints for capture.task POSITION (one redundant joint to "
@@ -321,13 +323,16 @@ TEST(JointCount, TheRuleNamesTheCounts) {
 
 TEST(UrdfSolver, LengthScaleRecoveryAndJointBounds) {
   v1::Scenario sc = servicer_closed();
+  sc.mutable_capture()->set_task(v1::Capture::POSE);
+  sc.mutable_solver()->set_reaction_axes(v1::Solver::Z);
   sc.mutable_solver()->set_length_scale(0.0);
-  EXPECT_TRUE(has_error(sc, "solver.length_scale", "must be > 0")) << all_errors(sc);
+  EXPECT_TRUE(has_error(sc, "solver.length_scale", "must be within [0.001, 1000] m, got 0")) << all_errors(sc);
   sc = servicer_closed();
   sc.mutable_solver()->mutable_attitude_recovery();
   EXPECT_TRUE(has_error(sc, "solver.attitude_recovery", "planar engine only for now")) << all_errors(sc);
 
   auto with_bound = [](v1::Scenario sc, const std::string& joint, double lo, double hi) {
+    sc.mutable_solver()->set_kind(v1::Solver::LSEI);  // the only solver that takes them
     auto* b = sc.mutable_solver()->add_joint_bounds();
     b->set_joint(joint);
     b->set_qdd_min(lo);
@@ -369,18 +374,24 @@ TEST(ToSpatial, ClosedLoopFieldsAndDefaults) {
   v1::Scenario msg = servicer_closed();
   msg.mutable_capture()->clear_task();
   msg.mutable_solver()->clear_reaction_axes();
+  msg.mutable_solver()->set_kind(v1::Solver::LSEI);
   auto* b = msg.mutable_solver()->add_joint_bounds();
   b->set_joint("elbow_pitch");
   b->set_qdd_min(-0.25);
   b->set_qdd_max(0.5);
-  msg.mutable_solver()->set_length_scale(0.4);
   ASSERT_TRUE(io::validate(msg).empty()) << all_errors(msg);
   const spatial::SpatialScenario sc = io::to_spatial(msg);
   EXPECT_EQ(sc.method, spatial::SpatialMethod::kFreeShape);
   EXPECT_EQ(sc.task, spatial::TaskKind::kPosition);           // default
   EXPECT_EQ(sc.reaction_axes, spatial::ReactionAxes::kXYZ);  // default
-  EXPECT_EQ(sc.solver.kind, SolverKind::kLSE);
-  EXPECT_EQ(sc.solver.length_scale, 0.4);
+  EXPECT_EQ(sc.solver.kind, SolverKind::kLSEI);
+  EXPECT_EQ(sc.solver.length_scale, 1.0);  // default
+  v1::Scenario pose = servicer_closed();
+  pose.mutable_capture()->set_task(v1::Capture::POSE);
+  pose.mutable_solver()->set_reaction_axes(v1::Solver::Z);
+  pose.mutable_solver()->set_length_scale(0.4);
+  ASSERT_TRUE(io::validate(pose).empty()) << all_errors(pose);
+  EXPECT_EQ(io::to_spatial(pose).solver.length_scale, 0.4);
   EXPECT_EQ(sc.target.position0_world.x(), msg.target().position().x());
   EXPECT_EQ(sc.target.position0_world.z(), msg.target().position().z());
   EXPECT_EQ(sc.target.velocity_world.z(), msg.target().velocity().z());
@@ -411,12 +422,186 @@ TEST(ToSpatial, ClosedLoopFieldsAndDefaults) {
   EXPECT_EQ(p.solver(), "LSE");
   EXPECT_EQ(p.task(), "POSITION");
   EXPECT_EQ(p.reaction_axes(), "XYZ");
+  spatial::SpatialScenario ls = sc;
+  ls.solver.kind = SolverKind::kLS;
+  EXPECT_EQ(io::to_proto(s, ls).reaction_axes(), "");  // LS does not use the reaction
   EXPECT_TRUE(p.captured());
   EXPECT_EQ(p.capture_time(), 4.5);
   EXPECT_EQ(p.min_task_sigma(), 0.0);  // never met (infinite): 0 in JSON
   const v1::RunSummary o = io::to_proto(s, io::to_spatial(servicer_case()));
   EXPECT_EQ(o.method(), "OPEN_LOOP");
   EXPECT_EQ(o.task(), "");
+}
+
+// ------------------------------------------------------------------ issue 15 review: what validate let through
+
+/// The failure text of a run the simulator refuses at t = 0 (empty if it runs).
+std::string simulator_refusal(const v1::Scenario& msg) {
+  v1::Scenario short_run = msg;
+  short_run.mutable_sim()->set_duration(0.01);
+  spatial::SpatialSimulator sim(io::to_spatial(short_run));
+  Recorder rec;
+  const spatial::SpatialSummary r = sim.run(rec);
+  return r.outcome == Outcome::kFailed ? std::string(r.failure.data()) : std::string();
+}
+
+/// The servicer's closed-loop file turned into a PARAMETRIC case that passes every other rule.
+v1::Scenario servicer_parametric() {
+  v1::Scenario sc = servicer_closed();
+  sc.mutable_capture()->set_method(v1::Capture::PARAMETRIC);
+  sc.mutable_capture()->set_task(v1::Capture::POSITION_XY);
+  return sc;
+}
+
+// Item 1: PARAMETRIC's planar-chain checks are validate's, with the
+// simulator's words: the servicer's first joint turns about z, its second
+// (shoulder_pitch, axis "0 1 0" in the URDF text) does not.
+TEST(ReviewParametric, NonPlanarChainIsRefusedByValidateAsByTheSimulator) {
+  const v1::Scenario sc = servicer_parametric();
+  const auto errors = io::validate(sc);
+  ASSERT_EQ(errors.size(), 1u) << all_errors(sc);
+  EXPECT_EQ(errors[0].field, "capture.method");
+  EXPECT_NE(errors[0].rule.find("all joint axes along z"), std::string::npos) << errors[0].rule;
+  EXPECT_NE(errors[0].rule.find("an axis not along the base z axis at joint shoulder_pitch"), std::string::npos)
+      << errors[0].rule;
+  EXPECT_EQ(simulator_refusal(sc), errors[0].rule);  // the same check, the same words
+}
+
+// Item 1: the base must start turned about z only (|qx|, |qy| <= 1e-9).
+TEST(ReviewParametric, TiltedBaseIsRefusedByValidateAsByTheSimulator) {
+  v1::Scenario sc = closed_loop_case("paper_t1_45deg_parametric_lse.json");
+  auto* q = sc.mutable_initial_state()->mutable_base_orientation();
+  q->set_w(std::cos(0.05));
+  q->set_x(std::sin(0.05));  // 0.1 rad about x
+  const auto errors = io::validate(sc);
+  ASSERT_EQ(errors.size(), 1u) << all_errors(sc);
+  EXPECT_EQ(errors[0].field, "capture.method");
+  EXPECT_NE(errors[0].rule.find("initial_state.base_orientation must be a rotation about the world z axis"),
+            std::string::npos) << errors[0].rule;
+  EXPECT_NE(simulator_refusal(sc).find("not a rotation about the world z axis"), std::string::npos);
+  // Just inside the tolerance, and a turn about z: valid, and the simulator runs.
+  q->set_w(1.0);
+  q->set_x(0.5e-9);
+  EXPECT_TRUE(io::validate(sc).empty()) << all_errors(sc);
+  q->set_w(std::cos(0.3));
+  q->set_x(0.0);
+  q->set_z(std::sin(0.3));
+  EXPECT_TRUE(io::validate(sc).empty()) << all_errors(sc);
+  EXPECT_EQ(simulator_refusal(sc), "");
+  // FREE_SHAPE takes a tilted base and a non-planar chain.
+  v1::Scenario free_shape = servicer_closed();
+  free_shape.mutable_initial_state()->mutable_base_orientation()->set_w(std::cos(0.05));
+  free_shape.mutable_initial_state()->mutable_base_orientation()->set_x(std::sin(0.05));
+  EXPECT_TRUE(io::validate(free_shape).empty()) << all_errors(free_shape);
+}
+
+// Item 2: the spatial loop has no plan-fit search, so PARAMETRIC + LSEI is
+// refused; FREE_SHAPE + LSEI and FREE_SHAPE + max_ee_acceleration stay.
+TEST(ReviewParametric, LseiNeedsThePlanarPlanFit) {
+  v1::Scenario sc = closed_loop_case("paper_t1_45deg_parametric_lse.json");
+  sc.mutable_solver()->set_kind(v1::Solver::LSEI);
+  const auto errors = io::validate(sc);
+  ASSERT_EQ(errors.size(), 1u) << all_errors(sc);
+  EXPECT_EQ(errors[0].to_string(),
+            "capture.method: PARAMETRIC with solver.kind LSEI needs the plan-fit search, which is planar only for now");
+  sc = paper_urdf();
+  sc.mutable_solver()->set_kind(v1::Solver::LSEI);
+  sc.mutable_capture()->set_max_ee_acceleration(0.05);
+  EXPECT_TRUE(io::validate(sc).empty()) << all_errors(sc);
+  // The planar engine keeps PARAMETRIC + LSEI (its planner moves the plan to fit the bounds).
+  v1::Scenario planar;
+  std::string err;
+  ASSERT_TRUE(io::load_scenario_file(std::string(CAPTURE_SOURCE_DIR) + "/scenarios/paper_t1_45deg_parametric_lse.json",
+                                     planar, err)) << err;
+  planar.mutable_solver()->set_kind(v1::Solver::LSEI);
+  EXPECT_TRUE(io::validate(planar).empty()) << all_errors(planar);
+}
+
+// Item 3: fields a solver or task would silently ignore are refused by name.
+TEST(ReviewIgnoredFields, JointBoundsLengthScaleReactionAxes) {
+  for (const auto kind : {v1::Solver::LS, v1::Solver::LSE, v1::Solver::WEIGHTED}) {
+    v1::Scenario sc = servicer_closed();
+    sc.mutable_solver()->set_kind(kind);
+    sc.mutable_solver()->clear_reaction_axes();
+    sc.mutable_solver()->add_joint_bounds()->set_joint("elbow_pitch");
+    SCOPED_TRACE(v1::Solver::Kind_Name(kind));
+    EXPECT_TRUE(has_error(sc, "solver.joint_bounds", "applies to LSEI only")) << all_errors(sc);
+    EXPECT_EQ(io::validate(sc).size(), 1u) << all_errors(sc);
+  }
+  for (const auto task : {v1::Capture::TASK_UNSPECIFIED, v1::Capture::POSITION, v1::Capture::POSITION_XY}) {
+    v1::Scenario sc = servicer_closed();
+    sc.mutable_capture()->set_task(task);
+    sc.mutable_solver()->set_length_scale(0.5);
+    SCOPED_TRACE(v1::Capture::Task_Name(task));
+    EXPECT_TRUE(has_error(sc, "solver.length_scale", "applies to capture.task POSE only")) << all_errors(sc);
+    EXPECT_EQ(io::validate(sc).size(), 1u) << all_errors(sc);
+  }
+  for (const auto axes : {v1::Solver::XYZ, v1::Solver::Z}) {
+    v1::Scenario sc = servicer_closed();
+    sc.mutable_solver()->set_kind(v1::Solver::LS);
+    sc.mutable_solver()->set_reaction_axes(axes);
+    EXPECT_TRUE(has_error(sc, "solver.reaction_axes", "LS does not use the reaction")) << all_errors(sc);
+    EXPECT_EQ(io::validate(sc).size(), 1u) << all_errors(sc);
+    sc.mutable_solver()->set_kind(v1::Solver::WEIGHTED);  // WEIGHTED minimises it: the axes apply
+    EXPECT_TRUE(io::validate(sc).empty()) << all_errors(sc);
+  }
+}
+
+// Item 4: urdfdom reads a <limit> without lower / upper as 0 / 0, which LSEI
+// would take as a locked joint.
+TEST(ReviewUrdfLimits, MissingLowerUpperLocksTheJointUnderLsei) {
+  v1::Scenario sc = servicer_closed();
+  std::string urdf = sc.robot().urdf();
+  const std::string limit = R"(<limit lower="-2.618" upper="2.618" velocity="0.3" effort="50"/>)";  // wrist_pitch
+  const std::size_t at = urdf.find(limit);
+  ASSERT_NE(at, std::string::npos);
+  ASSERT_EQ(urdf.find(limit, at + 1), std::string::npos);  // only wrist_pitch's
+  urdf.replace(at, limit.size(), R"(<limit velocity="0.3" effort="50"/>)");
+  sc.mutable_robot()->set_urdf(urdf);
+  sc.mutable_initial_state()->set_q(5, 0.0);  // inside [0, 0]: only the locked joint is left to report
+  ASSERT_EQ(io::to_spatial(sc).limits[5].q_min, 0.0);  // the loader's reading: lower = upper = 0
+  ASSERT_EQ(io::to_spatial(sc).limits[5].q_max, 0.0);
+  EXPECT_TRUE(io::validate(sc).empty()) << all_errors(sc);  // LSE: limits unused
+  sc.mutable_solver()->set_kind(v1::Solver::LSEI);
+  const auto errors = io::validate(sc);
+  ASSERT_EQ(errors.size(), 1u) << all_errors(sc);
+  EXPECT_EQ(errors[0].to_string(),
+            "robot.urdf: joint 'wrist_pitch': the URDF limit gives lower = upper = 0 (missing lower/upper?), which "
+            "locks it under LSEI; give lower/upper or use a continuous joint");
+}
+
+// Item 5: solver.length_scale within [1e-3, 1e3] m.
+TEST(ReviewLengthScale, Range) {
+  for (const double v : {1e-3, 0.4, 1.0, 1e3}) {
+    v1::Scenario sc = servicer_closed();
+    sc.mutable_capture()->set_task(v1::Capture::POSE);
+    sc.mutable_solver()->set_reaction_axes(v1::Solver::Z);
+    sc.mutable_solver()->set_length_scale(v);
+    EXPECT_TRUE(io::validate(sc).empty()) << v << ": " << all_errors(sc);
+  }
+  for (const double v : {-1.0, 0.0, 0.99e-3, 1.01e3, std::numeric_limits<double>::infinity()}) {
+    v1::Scenario sc = servicer_closed();
+    sc.mutable_capture()->set_task(v1::Capture::POSE);
+    sc.mutable_solver()->set_reaction_axes(v1::Solver::Z);
+    sc.mutable_solver()->set_length_scale(v);
+    EXPECT_TRUE(has_error(sc, "solver.length_scale", std::isfinite(v) ? "must be within [0.001, 1000] m" : "finite"))
+        << v << ": " << all_errors(sc);
+  }
+}
+
+// Item 6: a URDF robot's reaction threshold defaults to 0.01, a planar
+// robot's stays 0.1; a value in the file wins for both.
+TEST(ReviewReactionThreshold, UrdfDefaultIsOneHundredth) {
+  v1::Scenario sc = servicer_closed();
+  sc.mutable_solver()->clear_reaction_sigma_threshold();
+  EXPECT_EQ(io::to_spatial(sc).solver.reaction_sigma_threshold, 0.01);
+  EXPECT_EQ(io::kSpatialReactionSigmaThreshold, 0.01);
+  sc.mutable_solver()->set_reaction_sigma_threshold(0.2);
+  EXPECT_EQ(io::to_spatial(sc).solver.reaction_sigma_threshold, 0.2);
+  v1::Scenario p = planar_case();
+  p.mutable_solver()->clear_reaction_sigma_threshold();
+  EXPECT_EQ(io::to_core(p).solver.reaction_sigma_threshold, 0.1);
+  EXPECT_EQ(io::to_core(p).solver.reaction_sigma_threshold, SolverOptions{}.reaction_sigma_threshold);
 }
 
 }  // namespace

@@ -144,7 +144,8 @@ TEST_P(SpatialPaper, TrajectoryCsvReproducesThePlanarFile) {
   EXPECT_EQ(spatial.summary.method(), planar.summary.method());
   EXPECT_EQ(spatial.summary.solver(), planar.summary.solver());
   EXPECT_EQ(spatial.summary.task(), "POSITION_XY");
-  EXPECT_EQ(spatial.summary.reaction_axes(), "Z");
+  // LS does not use the reaction: no axes in its file, none in its summary.
+  EXPECT_EQ(spatial.summary.reaction_axes(), spatial.summary.solver() == "LS" ? "" : "Z");
 
   // The same rows and the same capture step.
   ASSERT_GT(planar.csv.rows, 100u);
@@ -237,8 +238,11 @@ TEST(SpatialPaperFiles, TwinsCarryThePlanarFields) {
     EXPECT_EQ(sc.target.velocity_world.z(), 0.0);
     EXPECT_EQ(sc.method == spatial::SpatialMethod::kParametric, pc.capture.method == CaptureMethod::kParametric);
     EXPECT_EQ(sc.task, spatial::TaskKind::kPositionXY);
-    EXPECT_EQ(sc.reaction_axes, spatial::ReactionAxes::kZ);
+    if (pc.solver.kind != SolverKind::kLS) EXPECT_EQ(sc.reaction_axes, spatial::ReactionAxes::kZ);
     EXPECT_EQ(sc.solver.kind, pc.solver.kind);
+    // The planar default (0.1), stated in the file: a URDF robot's default is kSpatialReactionSigmaThreshold.
+    if (pc.solver.kind != SolverKind::kLS)
+      EXPECT_EQ(sc.solver.reaction_sigma_threshold, pc.solver.reaction_sigma_threshold);
     EXPECT_EQ(sc.capture.kp, pc.capture.kp);
     EXPECT_EQ(sc.capture.kd, pc.capture.kd);
     EXPECT_EQ(sc.capture.position_tolerance, pc.capture.position_tolerance);
@@ -276,6 +280,8 @@ TEST(SpatialPaperFiles, ServicerCapturesInThreeDimensions) {
   EXPECT_LE(e_min, 2e-3);
   v1::Scenario ls_msg = load(path);
   ls_msg.mutable_solver()->set_kind(v1::Solver::LS);
+  ls_msg.mutable_solver()->clear_reaction_axes();  // LS does not use the reaction
+  for (const auto& e : io::validate(ls_msg)) ADD_FAILURE() << e.to_string();
   MemFile m;
   spatial::SpatialSimulator ls_sim(io::to_spatial(ls_msg));
   io::SpatialCsvSink sink(m.f, 7);
@@ -286,12 +292,26 @@ TEST(SpatialPaperFiles, ServicerCapturesInThreeDimensions) {
               "rad vs LS %.3g rad\n",
               lse.summary.capture_time(), lse.summary.max_abs_reaction_torque(), ls.max_abs_reaction_torque,
               lse.summary.base_attitude_drift(), ls.base_attitude_drift);
-  // LSE keeps the whole reaction moment at round-off (the configuration stays above the file's
-  // reaction_sigma_threshold, so the solution is never damped); LS turns the base.
-  EXPECT_EQ(lse.summary.min_reaction_sigma() > 0.03, true) << lse.summary.min_reaction_sigma();
+  // LSE keeps the whole reaction moment at round-off (the configuration stays above a URDF
+  // robot's default reaction_sigma_threshold, so the solution is never damped); LS turns the base.
+  EXPECT_FALSE(load(path).solver().has_reaction_sigma_threshold());  // the file uses the default
+  EXPECT_GT(lse.summary.min_reaction_sigma(), io::kSpatialReactionSigmaThreshold) << lse.summary.min_reaction_sigma();
   EXPECT_LT(lse.summary.max_abs_reaction_torque(), 1e-9 * ls.max_abs_reaction_torque);
   EXPECT_LT(lse.summary.base_attitude_drift(), 1e-9 * ls.base_attitude_drift);
   EXPECT_GT(ls.base_attitude_drift, 0.01);
+  // The planar default 0.1 lies above this arm's relative sigma, so it damps from t = 0 and the
+  // reaction moment grows: why a URDF robot's default is kSpatialReactionSigmaThreshold.
+  v1::Scenario damped_msg = load(path);
+  damped_msg.mutable_solver()->set_reaction_sigma_threshold(SolverOptions{}.reaction_sigma_threshold);
+  MemFile md;
+  spatial::SpatialSimulator damped_sim(io::to_spatial(damped_msg));
+  io::SpatialCsvSink damped_sink(md.f, 7);
+  const spatial::SpatialSummary& damped = damped_sim.run(damped_sink);
+  (void)md.close();
+  std::printf("[ spatial ] servicer with reaction_sigma_threshold 0.1: max|T| %.3g N m, attitude drift %.3g rad\n",
+              damped.max_abs_reaction_torque, damped.base_attitude_drift);
+  EXPECT_LT(lse.summary.min_reaction_sigma(), SolverOptions{}.reaction_sigma_threshold);
+  EXPECT_GT(damped.max_abs_reaction_torque, 1e6 * lse.summary.max_abs_reaction_torque());
 }
 
 
