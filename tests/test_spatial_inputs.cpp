@@ -456,7 +456,7 @@ v1::Scenario servicer_parametric() {
 // Item 1: PARAMETRIC's planar-chain checks are validate's, with the
 // simulator's words: the servicer's first joint turns about z, its second
 // (shoulder_pitch, axis "0 1 0" in the URDF text) does not.
-TEST(ReviewParametric, NonPlanarChainIsRefusedByValidateAsByTheSimulator) {
+TEST(SpatialReviewParametric, NonPlanarChainIsRefusedByValidateAsByTheSimulator) {
   const v1::Scenario sc = servicer_parametric();
   const auto errors = io::validate(sc);
   ASSERT_EQ(errors.size(), 1u) << all_errors(sc);
@@ -468,7 +468,7 @@ TEST(ReviewParametric, NonPlanarChainIsRefusedByValidateAsByTheSimulator) {
 }
 
 // Item 1: the base must start turned about z only (|qx|, |qy| <= 1e-9).
-TEST(ReviewParametric, TiltedBaseIsRefusedByValidateAsByTheSimulator) {
+TEST(SpatialReviewParametric, TiltedBaseIsRefusedByValidateAsByTheSimulator) {
   v1::Scenario sc = closed_loop_case("paper_t1_45deg_parametric_lse.json");
   auto* q = sc.mutable_initial_state()->mutable_base_orientation();
   q->set_w(std::cos(0.05));
@@ -497,7 +497,7 @@ TEST(ReviewParametric, TiltedBaseIsRefusedByValidateAsByTheSimulator) {
 
 // Item 2: the spatial loop has no plan-fit search, so PARAMETRIC + LSEI is
 // refused; FREE_SHAPE + LSEI and FREE_SHAPE + max_ee_acceleration stay.
-TEST(ReviewParametric, LseiNeedsThePlanarPlanFit) {
+TEST(SpatialReviewParametric, LseiNeedsThePlanarPlanFit) {
   v1::Scenario sc = closed_loop_case("paper_t1_45deg_parametric_lse.json");
   sc.mutable_solver()->set_kind(v1::Solver::LSEI);
   const auto errors = io::validate(sc);
@@ -518,7 +518,7 @@ TEST(ReviewParametric, LseiNeedsThePlanarPlanFit) {
 }
 
 // Item 3: fields a solver or task would silently ignore are refused by name.
-TEST(ReviewIgnoredFields, JointBoundsLengthScaleReactionAxes) {
+TEST(SpatialReviewIgnoredFields, JointBoundsLengthScaleReactionAxes) {
   for (const auto kind : {v1::Solver::LS, v1::Solver::LSE, v1::Solver::WEIGHTED}) {
     v1::Scenario sc = servicer_closed();
     sc.mutable_solver()->set_kind(kind);
@@ -549,7 +549,7 @@ TEST(ReviewIgnoredFields, JointBoundsLengthScaleReactionAxes) {
 
 // Item 4: urdfdom reads a <limit> without lower / upper as 0 / 0, which LSEI
 // would take as a locked joint.
-TEST(ReviewUrdfLimits, MissingLowerUpperLocksTheJointUnderLsei) {
+TEST(SpatialReviewUrdfLimits, MissingLowerUpperLocksTheJointUnderLsei) {
   v1::Scenario sc = servicer_closed();
   std::string urdf = sc.robot().urdf();
   const std::string limit = R"(<limit lower="-2.618" upper="2.618" velocity="0.3" effort="50"/>)";  // wrist_pitch
@@ -571,7 +571,7 @@ TEST(ReviewUrdfLimits, MissingLowerUpperLocksTheJointUnderLsei) {
 }
 
 // Item 5: solver.length_scale within [1e-3, 1e3] m.
-TEST(ReviewLengthScale, Range) {
+TEST(SpatialReviewLengthScale, Range) {
   for (const double v : {1e-3, 0.4, 1.0, 1e3}) {
     v1::Scenario sc = servicer_closed();
     sc.mutable_capture()->set_task(v1::Capture::POSE);
@@ -591,7 +591,7 @@ TEST(ReviewLengthScale, Range) {
 
 // Item 6: a URDF robot's reaction threshold defaults to 0.01, a planar
 // robot's stays 0.1; a value in the file wins for both.
-TEST(ReviewReactionThreshold, UrdfDefaultIsOneHundredth) {
+TEST(SpatialReviewReactionThreshold, UrdfDefaultIsOneHundredth) {
   v1::Scenario sc = servicer_closed();
   sc.mutable_solver()->clear_reaction_sigma_threshold();
   EXPECT_EQ(io::to_spatial(sc).solver.reaction_sigma_threshold, 0.01);
