@@ -3,6 +3,8 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
+#include <Eigen/QR>
+#include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
 
@@ -100,23 +102,63 @@ double task_pinv(const IkProblem& p, const SolverOptions& opt, PinvMat& Jp, bool
   return s_min;
 }
 
+/// Damped minimum-norm step y = -A+ b over the SVD of A^T (c x m, m <= 6
+/// reaction rows): the conditioning of A enters once (the eigenpairs of A A^T
+/// squared it). Singular values beyond `structural` (from the top) are dropped,
+/// the others damped by damping_sq with eps, lmax; the smallest kept one goes
+/// to rep.reaction_sigma. y has c rows.
+using AtMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxIkJoints, kMaxEigRows>;
+void damped_min_norm_step(const AtMat& At, const IkRowVec& b, int structural, double eps, double lmax, double scale,
+                          IkVec& y, SolverReport& rep) {
+  const int m = static_cast<int>(At.cols());
+  Eigen::JacobiSVD<AtMat, Eigen::HouseholderQRPreconditioner> svd;  // QR of the tall At, then m x m Jacobi
+  svd.compute(At, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  // At = U S V^T, A = V S U^T, A+ b = U S+ V^T b (singular values descending).
+  const auto& sv = svd.singularValues();
+  const int ns = static_cast<int>(sv.size());
+  EigVec c = svd.matrixV().transpose() * b;  // ns rows
+  rep.reaction_sigma = kInfinity;
+  for (int i = 0; i < ns; ++i) {
+    if (i >= structural) {
+      c[i] = 0.0;  // beyond the structural rank
+      continue;
+    }
+    const double s = sv[i];
+    const double l2 = damping_sq(s, eps, lmax);
+    rep.reaction_sigma = std::min(rep.reaction_sigma, s);
+    if (l2 > 0.0) rep.reaction_damped = true;
+    c[i] = s * s + l2 > 0.0 ? -c[i] * s / (s * s + l2) : 0.0;
+  }
+  rep.reaction_sigma_relative = rep.reaction_sigma / scale;
+  y.noalias() = svd.matrixU() * c;
+}
+
 /// qdd holds the particular solution q0 = J+ d on entry; on exit the x
 /// minimising |R x + r|^2 over x = q0 + null-space motion, min-norm: the LSE
-/// closed form (Eq. 6) generalised to m reaction rows. G = R P with
-/// P = I - J+ J, formed without the n x n projector.
-void reactionless(const IkMat& J, const PinvMat& Jp, const IkMat& R, const IkRowVec& r, const SolverOptions& opt,
-                  int n, IkVec& qdd, SolverReport& rep) {
+/// closed form (Eq. 6) generalised to m reaction rows.
+/// m = 1: G = R P with P = I - J+ J (formed without the n x n projector),
+/// x = q0 - G^T (R q0 + r) / (|G|^2 + l2).
+/// m >= 2 with J undamped: N = orthonormal basis of null(J) from a Householder
+/// QR of J^T (J^T = Q [T; 0], N = the last n - k columns of Q, never formed),
+/// z = damped min-norm solution of (R N) z = -(R q0 + r) by an SVD of
+/// (R N)^T = (Q^T R^T) rows k.., x = q0 + N z. R N has the singular values of
+/// R P (P = N N^T) and at most min(m, n - k) of them (the structural rank);
+/// its small singular directions lie in null(J) to round-off, so |T| ~
+/// 1e-16 |R| / sigma(R P) relative, not its square.
+/// m >= 2 with J damped (P is then not a projector): the SVD of G^T, G = R P.
+void reactionless(const IkMat& J, const PinvMat& Jp, bool task_damped, const IkMat& R, const IkRowVec& r,
+                  const SolverOptions& opt, int n, IkVec& qdd, SolverReport& rep) {
   const int m = static_cast<int>(R.rows()), k = static_cast<int>(J.rows());
-  const RowByTask RJp = R * Jp;
-  IkMat G = R;
-  G.noalias() -= RJp * J;  // m x n
+  if (m == 0) return;
   const double scale = std::max(R.norm(), 1e-300);
   const double eps = opt.reaction_sigma_threshold * scale;
   const double lmax = opt.reaction_damping * scale;
-  const IkRowVec resid = R * qdd + r;  // reaction of the particular solution
   const int structural = std::min(m, n - k);
-  if (m == 0) return;
   if (m == 1) {
+    const RowByTask RJp = R * Jp;
+    IkMat G = R;
+    G.noalias() -= RJp * J;  // 1 x n
+    const IkRowVec resid = R * qdd + r;  // reaction of the particular solution
     const double s = G.norm();
     const double l2 = damping_sq(s, eps, lmax);
     rep.reaction_sigma = s;
@@ -125,47 +167,28 @@ void reactionless(const IkMat& J, const PinvMat& Jp, const IkMat& R, const IkRow
     if (s * s + l2 > 0.0) qdd.noalias() -= G.transpose() * (resid[0] / (s * s + l2));
     return;
   }
-  // General m: G+ = G^T V diag(g) V^T over the eigenpairs of G G^T, the
-  // eigenvalues beyond the structural rank min(m, n - k) dropped.
-  RowSq GGt(m, m);
-  GGt.noalias() = G * G.transpose();
-  rep.reaction_sigma = kInfinity;
-  auto weigh = [&](double lambda, int rank_from_top, double& gi) {
-    gi = 0.0;
-    if (rank_from_top >= structural) return;  // beyond the structural rank
-    const double s = std::sqrt(std::max(lambda, 0.0));
-    const double l2 = damping_sq(s, eps, lmax);
-    rep.reaction_sigma = std::min(rep.reaction_sigma, s);
-    if (l2 > 0.0) rep.reaction_damped = true;
-    if (s * s + l2 > 0.0) gi = 1.0 / (s * s + l2);
-  };
-  if (m <= 3) {
-    // Padded 3 x 3, closed form (the planar WEIGHTED rows).
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
-    Eigen::Matrix3d GGt3 = Eigen::Matrix3d::Zero();
-    GGt3.topLeftCorner(m, m) = GGt;
-    es.computeDirect(GGt3);
-    Eigen::Vector3d g = Eigen::Vector3d::Zero();
-    for (int i = 0; i < 3; ++i) {
-      if (i < 3 - m) continue;  // padding
-      weigh(es.eigenvalues()[i], 2 - i, g[i]);
-    }
-    rep.reaction_sigma_relative = rep.reaction_sigma / scale;
-    const Eigen::Matrix3d Vt = es.eigenvectors();
-    Eigen::Vector3d res3 = Eigen::Vector3d::Zero();
-    res3.head(m) = resid;
-    const Eigen::Vector3d w = Vt * g.cwiseProduct(Vt.transpose() * res3);
-    qdd.noalias() -= G.transpose() * w.head(m);
+  const IkRowVec resid = R * qdd + r;
+  if (!task_damped && k > 0 && n > k) {
+    using JtMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxIkJoints, kMaxTaskRows>;
+    const JtMat Jt = J.transpose();
+    Eigen::HouseholderQR<JtMat> qr(Jt);
+    AtMat QtRt = R.transpose();  // n x m
+    QtRt.applyOnTheLeft(qr.householderQ().adjoint());
+    const AtMat RNt = QtRt.bottomRows(n - k);  // (R N)^T, (n - k) x m
+    IkVec z;
+    damped_min_norm_step(RNt, resid, structural, eps, lmax, scale, z, rep);
+    IkVec dx = IkVec::Zero(n);
+    dx.tail(n - k) = z;
+    dx.applyOnTheLeft(qr.householderQ());  // N z
+    qdd += dx;
     return;
   }
-  // 4..6 rows: iterative (QL) eigen-solver.
-  const EigSq GGt6 = GGt;
-  Eigen::SelfAdjointEigenSolver<EigSq> es(GGt6);
-  EigVec g(m);
-  for (int i = 0; i < m; ++i) weigh(es.eigenvalues()[i], m - 1 - i, g[i]);
-  rep.reaction_sigma_relative = rep.reaction_sigma / scale;
-  const EigVec w = es.eigenvectors() * g.cwiseProduct(es.eigenvectors().transpose() * resid);
-  qdd.noalias() -= G.transpose() * w;
+  const RowByTask RJp = R * Jp;
+  AtMat Gt = R.transpose();
+  Gt.noalias() -= J.transpose() * RJp.transpose();  // (R P)^T, n x m
+  IkVec dx;
+  damped_min_norm_step(Gt, resid, structural, eps, lmax, scale, dx, rep);
+  qdd += dx;
 }
 
 /// LS particular solution qdd = J+ d; returns J+ for the null-space step.
@@ -185,7 +208,7 @@ void lse(const SolverOptions& opt, const IkProblem& p, const IkRowVec& d, const 
   least_squares(opt, p, d, Jp, qdd, rep);
   IkRowVec r = p.r_moment;
   if (T_des != nullptr) r -= *T_des;
-  reactionless(p.J, Jp, p.R_moment, r, opt, p.n, qdd, rep);
+  reactionless(p.J, Jp, rep.task_damped || !(rep.task_sigma > 0.0), p.R_moment, r, opt, p.n, qdd, rep);
 }
 
 inline bool within(const IkVec& x, const IkVec& lo, const IkVec& hi) {
@@ -300,17 +323,24 @@ SolveStatus solve_ik(const SolverOptions& opt, const IkProblem& p, const IkRowVe
       least_squares(opt, p, d, Jp, qdd, rep);
       // Rows [w_T R_moment; w_F R_force], bias w (r - [T_des; 0]): the moment
       // rows target T_des, the force rows 0.
-      const int f = static_cast<int>(p.R_force.rows());
-      IkMat R(r + f, n);
-      IkRowVec rb(r + f);
-      R.topRows(r) = opt.torque_weight * p.R_moment;
-      R.bottomRows(f) = opt.force_weight * p.R_force;
-      rb.head(r) = p.r_moment;
-      if (T_des != nullptr) rb.head(r) -= *T_des;
-      rb.tail(f) = p.r_force;
-      rb.head(r) *= opt.torque_weight;
-      rb.tail(f) *= opt.force_weight;
-      reactionless(p.J, Jp, R, rb, opt, n, qdd, rep);
+      // Only blocks with a non-zero weight are stacked (zero rows would add
+      // zero singular values inside the structural rank: a false singularity).
+      const int r_on = opt.torque_weight != 0.0 ? r : 0;
+      const int f_on = opt.force_weight != 0.0 ? static_cast<int>(p.R_force.rows()) : 0;
+      IkMat R(r_on + f_on, n);
+      IkRowVec rb(r_on + f_on);
+      if (r_on > 0) {
+        R.topRows(r_on) = opt.torque_weight * p.R_moment;
+        rb.head(r_on) = p.r_moment;
+        if (T_des != nullptr) rb.head(r_on) -= *T_des;
+        rb.head(r_on) *= opt.torque_weight;
+      }
+      if (f_on > 0) {
+        R.bottomRows(f_on) = opt.force_weight * p.R_force;
+        rb.tail(f_on) = p.r_force;
+        rb.tail(f_on) *= opt.force_weight;
+      }
+      reactionless(p.J, Jp, rep.task_damped || !(rep.task_sigma > 0.0), R, rb, opt, n, qdd, rep);
       return SolveStatus::kOk;
     }
     case SolverKind::kLSEI: {

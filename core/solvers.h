@@ -19,6 +19,12 @@
 // scale [m]), so that sigma is in metres for every row; the undamped solution
 // does not depend on the scale.
 //
+// Reaction step: one row by the closed form on G = R (I - J*+ J*); two or
+// more rows by an SVD of R N, N an orthonormal basis of null(J*) from a QR of
+// J*^T (an SVD of G when J* is damped), so the conditioning of R P enters the
+// residual reaction once. WEIGHTED stacks only the blocks with a non-zero
+// weight (both zero: LS).
+//
 // Free functions; nothing allocates (fixed-capacity Eigen storage).
 #pragma once
 

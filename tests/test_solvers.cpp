@@ -4,6 +4,8 @@
 #include <Eigen/LU>
 #include <Eigen/QR>
 #include <Eigen/SVD>
+#include <cstdio>
+#include <cstdlib>
 #include <vector>
 
 #include "core/planar/dynamics.h"
@@ -507,6 +509,100 @@ TEST(SharedSolver, LseIsReactionlessAndTheMinimumNormSolutionAtGeneralKAndR) {
         ++cases;
       }
   EXPECT_EQ(cases, 19 + 17 + 18 + 16 + 15 + 13);  // every (k, r, n) visited: n = k + r .. 20, and 64
+}
+
+// Ill conditioned but full rank: sigma(R P) / |R| ~ 1e-6 (arm6_on_base has
+// 1e-5..1e-3). R = U diag(s) V^T N^T + C J with N an orthonormal basis of
+// null(J), so R N = U diag(s) V^T exactly and the row-space part C J is large
+// (|C J| ~ 5 |R N|): the reaction the particular solution leaves is large and
+// must cancel to round-off of the problem scale, the conditioning entering
+// once (the eigenpairs of (R P)(R P)^T gave |T| ~ 1e-16 (|R| / sigma)^2 relative).
+TEST(SharedSolver, LseIsReactionlessWhenRPIsIllConditionedButFullRank) {
+  std::mt19937 rng(1515);
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  double worst = 0.0;
+  for (int k : {2, 3, 6})
+    for (int r : {2, 3})
+      for (int n : {k + r, k + r + 1, k + r + 5, 40}) {
+        const General g0 = general_problem(k, r, 0, n, rng);
+        const MatrixXd J = dense(g0.p.J), N = null_basis(J);
+        const MatrixXd Uo = Eigen::HouseholderQR<MatrixXd>(MatrixXd::NullaryExpr(r, r, [&] { return U(rng); }))
+                                .householderQ();
+        const MatrixXd Vo = Eigen::HouseholderQR<MatrixXd>(MatrixXd::NullaryExpr(n - k, r, [&] { return U(rng); }))
+                                .householderQ() * MatrixXd::Identity(n - k, r);
+        VectorXd sv = VectorXd::LinSpaced(r, 1.0, 0.3);
+        sv[r - 1] = 1e-6 * 5.0;  // relative to |R| ~ 5: sigma / |R| ~ 1e-6 (measured below)
+        const MatrixXd C = MatrixXd::NullaryExpr(r, k, [&] { return 3.0 * U(rng); });
+        const MatrixXd Rd = Uo * sv.asDiagonal() * Vo.transpose() * N.transpose() + C * J;
+        IkProblem p = g0.p;
+        p.R_moment = Rd;
+        SCOPED_TRACE(testing::Message() << "k=" << k << " r=" << r << " n=" << n);
+        const double rel = sigma_min(Rd * N) / Rd.norm();
+        ASSERT_GT(rel, 1e-7);
+        ASSERT_LT(rel, 1e-5);
+        SolverOptions opt;
+        opt.reaction_sigma_threshold = 1e-8;  // the rank holds: no damping
+        opt.reaction_damping = 1e-8;
+        IkVec qdd;
+        SolverReport rep;
+        ASSERT_EQ(solve_ik(opt, p, g0.xdd, unbounded(n, -1), unbounded(n, 1), qdd, rep), SolveStatus::kOk);
+        EXPECT_FALSE(rep.task_damped);
+        EXPECT_FALSE(rep.reaction_damped);
+        EXPECT_NEAR(rep.reaction_sigma_relative, rel, 1e-6 * rel);
+        const VectorXd q = dense(qdd), d = dense(g0.xdd) - dense(p.b);
+        const double T_scale = Rd.norm() * q.norm() + p.r_moment.norm();
+        const double T = (Rd * q + dense(p.r_moment)).norm();
+        EXPECT_LE(T, 1e-12 * T_scale);
+        EXPECT_LE((J * q - d).norm(), 1e-12 * (J.norm() * q.norm() + d.norm()));
+        // the minimiser is the minimum-norm one: no component in null(J) outside the
+        // one (R N) z = -(R q0 + r) needs, i.e. q lies in range(J^T) + range(N (R N)^T)
+        const MatrixXd RN = Rd * N;
+        const VectorXd zq = N.transpose() * q;
+        const VectorXd z_ref = min_norm_solve(RN, -(Rd * (q - N * zq) + dense(p.r_moment)));
+        EXPECT_LE((zq - z_ref).norm(), 1e-8 * z_ref.norm());
+        worst = std::max(worst, T / T_scale);
+      }
+  if (std::getenv("SOLVER_VERBOSE")) std::printf("ill-conditioned LSE: max |T| / (|R||qdd| + |r|) = %.3g\n", worst);
+}
+
+// WEIGHTED with a zero weight stacks only the blocks with a non-zero weight:
+// no false singularity from zero rows, and the result is LSE (force weight 0)
+// or LSE on the force rows (torque weight 0).
+TEST(SharedSolver, WeightedWithAZeroWeightReportsNoFalseSingularity) {
+  std::mt19937 rng(1516);
+  for (int n : {9, 12, 20}) {
+    const General g = general_problem(3, 3, 3, n, rng);
+    SolverOptions opt;
+    opt.kind = SolverKind::kWeighted;
+    opt.torque_weight = 1.0;
+    opt.force_weight = 0.0;
+    IkVec qw, ql;
+    SolverReport rw, rl;
+    solve_ik(opt, g.p, g.xdd, unbounded(n, -1), unbounded(n, 1), qw, rw);
+    EXPECT_FALSE(rw.reaction_damped) << n;
+    EXPECT_GT(rw.reaction_sigma, 0.0) << n;
+    SolverOptions lse = opt;
+    lse.kind = SolverKind::kLSE;
+    solve_ik(lse, g.p, g.xdd, unbounded(n, -1), unbounded(n, 1), ql, rl);
+    EXPECT_LE((dense(qw) - dense(ql)).norm(), 1e-12 * dense(ql).norm()) << n;
+    EXPECT_NEAR(rw.reaction_sigma, rl.reaction_sigma, 1e-12 * g.p.R_moment.norm()) << n;
+    // torque weight 0: the force rows alone, F = 0 on the task
+    opt.torque_weight = 0.0;
+    opt.force_weight = 1.0;
+    solve_ik(opt, g.p, g.xdd, unbounded(n, -1), unbounded(n, 1), qw, rw);
+    EXPECT_FALSE(rw.reaction_damped) << n;
+    const VectorXd F = dense(g.p.R_force) * dense(qw) + dense(g.p.r_force);
+    EXPECT_LE(F.norm(), 1e-10 * (g.p.R_force.norm() * dense(qw).norm() + g.p.r_force.norm())) << n;
+    // both zero: LS
+    opt.force_weight = 0.0;
+    IkVec qls;
+    SolverOptions ls = opt;
+    ls.kind = SolverKind::kLS;
+    solve_ik(opt, g.p, g.xdd, unbounded(n, -1), unbounded(n, 1), qw, rw);
+    solve_ik(ls, g.p, g.xdd, unbounded(n, -1), unbounded(n, 1), qls, rl);
+    EXPECT_EQ(dense(qw), dense(qls)) << n;
+    EXPECT_FALSE(rw.reaction_damped) << n;
+  }
 }
 
 TEST(SharedSolver, LsIsTheMinimumNormTaskSolution) {

@@ -323,7 +323,8 @@ TEST(GeneralizedJacobian, LseIsReactionlessAndMeetsTheTask) {
       {"dual_arm_servicer_right", TaskKind::kPose, ReactionAxes::kXYZ},
       {"paper_planar", TaskKind::kPositionXY, ReactionAxes::kZ},             // 2 + 1 <= 3
       // arm6_on_base POSITION + XYZ (3 + 3 = 6) keeps its rank but is ill
-      // conditioned on every draw (sigma(R P) / |R| ~ 1e-5..1e-3): Z only.
+      // conditioned on every draw (sigma(R P) / |R| ~ 1.5e-6..1e-3).
+      {"arm6_on_base", TaskKind::kPosition, ReactionAxes::kXYZ},             // 3 + 3 <= 6
       {"arm6_on_base", TaskKind::kPosition, ReactionAxes::kZ},               // 3 + 1 <= 6
       {"random_tree_7", TaskKind::kPosition, ReactionAxes::kXYZ},            // 3 + 3 <= 7
       {"random_tree_12", TaskKind::kPose, ReactionAxes::kXYZ},               // 6 + 3 <= 12
@@ -341,30 +342,31 @@ TEST(GeneralizedJacobian, LseIsReactionlessAndMeetsTheTask) {
     SCOPED_TRACE(su.label + " " + to_string(su.task) + " " + to_string(su.axes));
     ASSERT_GE(c.m.n, min_joints(SolverKind::kLSE, task_rows(su.task), reaction_rows(su.axes)));
     SpatialWorkspace ws(c.m), ws2(c.m);
-    // The exact solution wherever the rank holds, read as: J* and R P are
-    // well conditioned, their smallest singular values at least 1e-3 m and
-    // 1e-3 |R| (the solver damps below and reports it; those draws are
-    // skipped). The defaults, 0.02 m and 0.1 |R|, would skip much of this
-    // sample: arm6_on_base has n = k + r exactly and sigma(R P) / |R| ~
-    // 1e-5..1e-3, the servicer ~2e-3..0.9. Below 1e-3 the solved |T| grows
-    // with the conditioning (arm6_on_base at 1e-5: ~1e-7 N m), and near
-    // 1e-8 |R| a lost rank is no longer told from round-off.
+    // The exact solution wherever the rank holds (issue 15), read as: J* well
+    // conditioned (sigma >= 1e-3 m) and sigma(R P) / |R| >= 1e-8 (below that a
+    // lost rank is no longer told from round-off); the solver damps below and
+    // reports it, those draws are skipped. arm6_on_base has n = k + r exactly
+    // and sigma(R P) / |R| ~ 1.5e-6..1e-3, the servicer ~8e-4..0.9. The
+    // reaction step solves (R N) z = -(R q0 + r) on an orthonormal basis N of
+    // null(J) by an SVD, so the conditioning enters |T| once (~1e-16 |R| /
+    // sigma relative; the eigenpairs of (R P)(R P)^T gave ~1e-7 N m here).
     SolverOptions opt;
     opt.kind = SolverKind::kLSE;
     opt.task_sigma_threshold = 1e-3;
     opt.task_damping = 1e-3;
-    opt.reaction_sigma_threshold = 1e-3;
-    opt.reaction_damping = 1e-3;
+    opt.reaction_sigma_threshold = 1e-8;
+    opt.reaction_damping = 1e-8;
     const IkVec lo = IkVec::Constant(c.m.n, -kInf), hi = IkVec::Constant(c.m.n, kInf);
     int solved = 0;
     const int trials = 10;
-    double worst_abs = 0, worst_rel = 0;
-    // |T| is bounded relative to the size of the terms that cancel in it,
-    // T_scale = |R| |qdd| + |r| (2e-12: the solver's normal equations give
-    // up to ~1e-12), in two regimes: a capture-like state (base and joint
-    // rates up to 0.1 rad/s, the shipped arms' limits are 0.2-0.3; xdd_des up
-    // to 0.1), where also |T| <= 1e-10 N m absolutely when T_scale <= 100 N m,
-    // and a violent one (rates up to 1 rad/s on every axis, xdd_des up to 1).
+    double worst_abs = 0, worst_rel = 0, worst_abs_fast = 0, min_sigma_rel = kInf;
+    // |T| <= 1e-10 N m absolutely on every draw, in two regimes: a
+    // capture-like state (base and joint rates up to 0.1 rad/s, the shipped
+    // arms' limits are 0.2-0.3; xdd_des up to 0.1) and a violent one (rates up
+    // to 1 rad/s on every axis, xdd_des up to 1); and relative to the size of
+    // the terms that cancel in it, T_scale = |R| |qdd| + |r|, to 2e-12 (the
+    // one-row closed form kept for Z, bit-identical to the planar engine,
+    // gives up to ~7e-13; the SVD step for XYZ ~1e-15).
     for (const double vscale : {0.1, 1.0})
       for (int trial = 0; trial < trials; ++trial) {
         const State s = test::random_state(c.m, rng, vscale);
@@ -384,21 +386,21 @@ TEST(GeneralizedJacobian, LseIsReactionlessAndMeetsTheTask) {
         const Wrench W = base_reaction(c.m, s.q, s.v, vdot);
         const double T = su.axes == ReactionAxes::kXYZ ? W.moment.norm() : std::abs(W.moment.z());
         const double T_scale = p.R_moment.norm() * qdd.norm() + p.r_moment.norm();
-        if (vscale < 0.5 && T_scale <= 100.0) {
-          EXPECT_LE(T, 1e-10) << "trial " << trial << " |qdd| " << qdd.norm();
-          worst_abs = std::max(worst_abs, T);
-        }
+        EXPECT_LE(T, 1e-10) << "trial " << trial << " |qdd| " << qdd.norm();
+        if (vscale < 0.5) worst_abs = std::max(worst_abs, T);
         EXPECT_LE(T, 2e-12 * T_scale) << "trial " << trial << " |qdd| " << qdd.norm();
         worst_rel = std::max(worst_rel, T / T_scale);
+        if (vscale > 0.5) worst_abs_fast = std::max(worst_abs_fast, T);
+        min_sigma_rel = std::min(min_sigma_rel, rep.reaction_sigma_relative);
         // the task, from the model and from the integrated accelerations
         const double scale = p.J.norm() * qdd.norm() + p.b.norm() + xdd_des.norm();
         EXPECT_LT((p.J * qdd + p.b - xdd_des).norm(), 1e-12 * scale);
         EXPECT_LT((task_of(su.task, ee_acceleration(c, s, vdot, ws2)) - xdd_des).norm(), 1e-10 * scale);
       }
     if (std::getenv("JAC_VERBOSE"))
-      std::printf("%-24s %-11s %-3s n=%2d undamped %2d/%d  max|T| (slow, T_scale <= 100) %.2g N m  max|T|/(|R||qdd|+|r|) %.2g\n",
+      std::printf("%-24s %-11s %-3s n=%2d undamped %2d/%d  max|T| (slow) %.2g N m  max|T|/(|R||qdd|+|r|) %.2g  max|T| (fast) %.2g N m  min sigma(RP)/|R| %.2g\n",
                   su.label.c_str(), to_string(su.task), to_string(su.axes), c.m.n, solved, 2 * trials, worst_abs,
-                  worst_rel);
+                  worst_rel, worst_abs_fast, min_sigma_rel);
     EXPECT_GE(solved, trials) << "too many damped solves (rank lost)";
   }
 }
