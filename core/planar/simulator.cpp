@@ -34,12 +34,8 @@ Simulator::Simulator(Scenario scenario, const HalfCirclePlan* dry_plan)
   out_stride_ = sc_.sim.output_rate > 0 ? std::max<std::int64_t>(1, std::llround(1.0 / (sc_.sim.output_rate * dt))) : 1;
   ctrl_stride_ = sc_.sim.control_rate > 0 ? std::max<std::int64_t>(1, std::llround(1.0 / (sc_.sim.control_rate * dt))) : 0;
   h_ctrl_ = ctrl_stride_ > 0 ? static_cast<double>(ctrl_stride_) * dt : dt;
-  hold_steps_ = std::llround(sc_.capture.hold / dt);
+  capture_.init(sc_.capture, dt);
   parametric_ = sc_.capture.method == CaptureMethod::kParametric;
-  hold_band_pos_ = sc_.capture.hold_position_band > 0.0 ? sc_.capture.hold_position_band
-                                                         : 2.0 * sc_.capture.position_tolerance;
-  hold_band_vel_ = sc_.capture.hold_velocity_band > 0.0 ? sc_.capture.hold_velocity_band
-                                                         : 2.0 * sc_.capture.velocity_tolerance;
   target_velocity_ = sc_.target.velocity();
 
   const int ns = 2 * nv_ + 1;
@@ -545,35 +541,10 @@ bool Simulator::step(SimulationSink& sink) {
   const double abs_qd_sum = sample_.dq.lpNorm<1>();  // joint_travel: trapezoid over the steps
   if (step_ > 0) summary_.joint_travel += 0.5 * dt * (abs_qd_sum_prev_ + abs_qd_sum);
   abs_qd_sum_prev_ = abs_qd_sum;
-  if (!summary_.captured && sample_.err_pos <= sc_.capture.position_tolerance &&
-      sample_.err_vel <= sc_.capture.velocity_tolerance) {
-    summary_.captured = true;
-    summary_.capture_time = t;
-    summary_.capture_position_error = sample_.err_pos;
-    summary_.capture_velocity_error = sample_.err_vel;
-    capture_step_ = step_;
-    record_event(EventKind::kCaptured, t, t, "end-effector within tolerance of the target");
-  }
-  if (capture_step_ >= 0) {  // the hold, from the capture state on: checked against the band at every step
-    summary_.hold_max_position_error = std::max(summary_.hold_max_position_error, sample_.err_pos);
-    summary_.hold_max_velocity_error = std::max(summary_.hold_max_velocity_error, sample_.err_vel);
-    const bool pos_out = sample_.err_pos > hold_band_pos_;
-    if (!capture_lost_ && (pos_out || sample_.err_vel > hold_band_vel_)) {
-      capture_lost_ = true;
-      summary_.capture_lost_time = t;
-      summary_.capture_lost_position_error = sample_.err_pos;
-      summary_.capture_lost_velocity_error = sample_.err_vel;
-      char buf[200];
-      std::snprintf(buf, sizeof buf, "capture lost: %s = %.4g %s left the hold band %.4g %s at t = %.6g s",
-                    pos_out ? "|e|" : "|e_dot|", pos_out ? sample_.err_pos : sample_.err_vel, pos_out ? "m" : "m/s",
-                    pos_out ? hold_band_pos_ : hold_band_vel_, pos_out ? "m" : "m/s", t);
-      record_event(EventKind::kCaptureLost, t, pos_out ? sample_.err_pos : sample_.err_vel, buf);
-    }
-  }
-  const bool held = capture_step_ >= 0 && step_ >= capture_step_ + hold_steps_;  // the hold time has elapsed
+  const bool held = capture_.update(step_, t, sample_.err_pos, sample_.err_vel, summary_,
+                                     [&](EventKind k, double te, double v, const char* d) { record_event(k, te, v, d); });
   const bool last = step_ >= total_steps_ || held;
-  if (held) summary_.held = !capture_lost_;
-  if (held && !capture_lost_) sample_.phase = Phase::kCaptured;
+  if (held && !capture_.lost()) sample_.phase = Phase::kCaptured;
   sample_.reaction_torque_peak = row_peak_T_;
   sink.on_state(sample_);
   if (step_ % out_stride_ == 0 || last) {

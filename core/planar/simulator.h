@@ -16,6 +16,7 @@
 #include <array>
 #include <cstdint>
 
+#include "core/capture_monitor.h"
 #include "core/planar/scenario.h"
 #include "core/summary.h"
 
@@ -143,8 +144,7 @@ class Simulator {
   Scenario sc_;
   Workspace ws_;
   int n_ = 0, nv_ = 0;
-  std::int64_t step_ = 0, total_steps_ = 0, out_stride_ = 1, ctrl_stride_ = 0, hold_steps_ = 0;
-  std::int64_t capture_step_ = -1;
+  std::int64_t step_ = 0, total_steps_ = 0, out_stride_ = 1, ctrl_stride_ = 0;
   double h_ctrl_ = 0.0;  ///< [s] control period (dt when continuous)
   VecS y_, k1_, k2_, k3_, k4_, ytmp_;
   VecX pos_, vel_, lo_, hi_, tau_hold_;
@@ -168,8 +168,7 @@ class Simulator {
   std::int64_t raised_stages_ = 0;   ///< stages in which LSEI reported that the bounds forbid T = 0
   Summary summary_;
   // Issue 13 items 1 and 8.
-  double hold_band_pos_ = 0.0, hold_band_vel_ = 0.0;  ///< [m], [m/s] resolved hold band
-  bool capture_lost_ = false;
+  CaptureMonitor capture_;  ///< capture, hold band and hold time (shared with the spatial loop)
   double row_peak_T_ = 0.0;  ///< [N m] max |T| over the stages since the previous row
 };
 

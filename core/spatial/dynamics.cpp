@@ -16,13 +16,14 @@
 #include <limits>
 
 namespace capture::spatial {
-namespace {
 
 Matrix3d skew(const Vector3d& a) {
   Matrix3d S;
   S << 0, -a.z(), a.y(), a.z(), 0, -a.x(), -a.y(), a.x(), 0;
   return S;
 }
+
+namespace {
 
 /// Motion cross product v x m.
 Vector6d cross_motion(const Vector6d& v, const Vector6d& mv) {

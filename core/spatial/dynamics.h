@@ -50,6 +50,9 @@ struct SpatialWorkspace {
   Mat6V jac_star;    ///< 6 x n: [angular; point] rows of J* before the task selects them
 };
 
+/// [a]x: the cross-product matrix, skew(a) b = a x b.
+Matrix3d skew(const Vector3d& a);
+
 /// Body placements X_world (and, with v, the body velocities v_body).
 void forward_kinematics(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws);
 void forward_kinematics(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWorkspace& ws);

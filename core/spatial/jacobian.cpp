@@ -15,12 +15,6 @@
 namespace capture::spatial {
 namespace {
 
-Matrix3d skew(const Vector3d& a) {
-  Matrix3d S;
-  S << 0, -a.z(), a.y(), a.z(), 0, -a.x(), -a.y(), a.x(), 0;
-  return S;
-}
-
 /// Rows of the 6-row [angular; point] stack that each task keeps, in order.
 constexpr int kPositionRows[] = {3, 4, 5};
 constexpr int kPoseRows[] = {3, 4, 5, 0, 1, 2};

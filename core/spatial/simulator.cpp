@@ -55,11 +55,7 @@ void SpatialSimulator::init_closed_loop() {
   summary_.solver = to_string(sc_.solver.kind);
   ctrl_stride_ = sc_.sim.control_rate > 0 ? std::max<std::int64_t>(1, std::llround(1.0 / (sc_.sim.control_rate * dt))) : 0;
   h_ctrl_ = ctrl_stride_ > 0 ? static_cast<double>(ctrl_stride_) * dt : dt;
-  hold_steps_ = std::llround(sc_.capture.hold / dt);
-  hold_band_pos_ = sc_.capture.hold_position_band > 0.0 ? sc_.capture.hold_position_band
-                                                         : 2.0 * sc_.capture.position_tolerance;
-  hold_band_vel_ = sc_.capture.hold_velocity_band > 0.0 ? sc_.capture.hold_velocity_band
-                                                         : 2.0 * sc_.capture.velocity_tolerance;
+  capture_.init(sc_.capture, dt);
   eef_.frame = sc_.ee_frame;
   eef_.offset = sc_.ee_offset;
   eef_.rotation = sc_.ee_rotation;
@@ -318,35 +314,8 @@ void SpatialSimulator::update_flags(double t, const SolverReport& r) {
 }
 
 bool SpatialSimulator::update_capture(double t) {
-  const SpatialSample& s = sample_;
-  const CaptureOptions& c = sc_.capture;
-  if (!summary_.captured && s.err_pos <= c.position_tolerance && s.err_vel <= c.velocity_tolerance) {
-    summary_.captured = true;
-    summary_.capture_time = t;
-    summary_.capture_position_error = s.err_pos;
-    summary_.capture_velocity_error = s.err_vel;
-    capture_step_ = step_;
-    record_event(EventKind::kCaptured, t, t, "end-effector within tolerance of the target");
-  }
-  if (capture_step_ >= 0) {  // the hold, from the capture state on: checked against the band at every step
-    summary_.hold_max_position_error = std::max(summary_.hold_max_position_error, s.err_pos);
-    summary_.hold_max_velocity_error = std::max(summary_.hold_max_velocity_error, s.err_vel);
-    const bool pos_out = s.err_pos > hold_band_pos_;
-    if (!capture_lost_ && (pos_out || s.err_vel > hold_band_vel_)) {
-      capture_lost_ = true;
-      summary_.capture_lost_time = t;
-      summary_.capture_lost_position_error = s.err_pos;
-      summary_.capture_lost_velocity_error = s.err_vel;
-      char buf[200];
-      std::snprintf(buf, sizeof buf, "capture lost: %s = %.4g %s left the hold band %.4g %s at t = %.6g s",
-                    pos_out ? "|e|" : "|e_dot|", pos_out ? s.err_pos : s.err_vel, pos_out ? "m" : "m/s",
-                    pos_out ? hold_band_pos_ : hold_band_vel_, pos_out ? "m" : "m/s", t);
-      record_event(EventKind::kCaptureLost, t, pos_out ? s.err_pos : s.err_vel, buf);
-    }
-  }
-  const bool held = capture_step_ >= 0 && step_ >= capture_step_ + hold_steps_;  // the hold time has elapsed
-  if (held) summary_.held = !capture_lost_;
-  return held;
+  return capture_.update(step_, t, sample_.err_pos, sample_.err_vel, summary_,
+                         [&](EventKind k, double te, double v, const char* d) { record_event(k, te, v, d); });
 }
 
 bool SpatialSimulator::step(SpatialSink& sink) {

@@ -43,6 +43,7 @@
 #include <cstdint>
 #include <string>
 
+#include "core/capture_monitor.h"
 #include "core/planar/simulator.h"
 #include "core/planners.h"
 #include "core/spatial/dynamics.h"
@@ -182,7 +183,7 @@ class SpatialSimulator {
   SpatialSummary summary_;
   // Closed loop (issue 15).
   bool closed_loop_ = false, parametric_ = false;
-  std::int64_t ctrl_stride_ = 0, hold_steps_ = 0, capture_step_ = -1;
+  std::int64_t ctrl_stride_ = 0;
   double h_ctrl_ = 0.0;                        ///< [s] control period (dt when continuous)
   EndEffectorFrame eef_;
   EndEffectorState ee_;                        ///< of the last generalized_jacobian call
@@ -194,8 +195,8 @@ class SpatialSimulator {
   Vector3d r_ee0_ = Vector3d::Zero();          ///< [m] end-effector at t = 0 (start blend)
   Quaterniond q_goal_ = Quaterniond::Identity();  ///< POSE: the end-effector's orientation at t = 0
   HalfCirclePlan plan_;
-  bool ee_limited_ = false, capture_lost_ = false;
-  double hold_band_pos_ = 0.0, hold_band_vel_ = 0.0;  ///< [m], [m/s] resolved hold band
+  bool ee_limited_ = false;
+  CaptureMonitor capture_;  ///< capture, hold band and hold time (shared with the planar loop)
 };
 
 }  // namespace capture::spatial
