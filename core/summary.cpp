@@ -1,5 +1,7 @@
 #include "core/summary.h"
 
+#include <cstdio>
+
 namespace capture {
 
 const char* to_string(EventKind k) {
@@ -39,6 +41,20 @@ const char* to_string(Outcome o) {
     case Outcome::kCancelled: return "CANCELLED";
   }
   return "?";
+}
+
+void append_event(std::vector<Event>& events, std::int64_t& dropped, EventKind kind, double t, double value,
+                  const char* detail) {
+  if (events.size() >= kMaxEvents) {
+    ++dropped;
+    return;
+  }
+  Event e;
+  e.t = t;
+  e.kind = kind;
+  e.value = value;
+  std::snprintf(e.detail.data(), e.detail.size(), "%s", detail);
+  events.push_back(e);
 }
 
 }  // namespace capture

@@ -86,4 +86,10 @@ struct Summary {
 
 inline constexpr std::size_t kMaxEvents = 256;
 
+/// Appends an event to `events` (reserved to kMaxEvents up front, so no
+/// allocation), or counts it in `dropped` once kMaxEvents are held. detail is
+/// truncated to the Event's buffer. Both run loops record through this.
+void append_event(std::vector<Event>& events, std::int64_t& dropped, EventKind kind, double t, double value,
+                  const char* detail);
+
 }  // namespace capture

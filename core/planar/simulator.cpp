@@ -267,16 +267,7 @@ bool Simulator::fit_plan_to_bounds(const VirtualWorkspace& vw, const Vector2d& c
 }
 
 void Simulator::record_event(EventKind kind, double t, double value, const char* detail) {
-  if (summary_.events.size() >= kMaxEvents) {
-    ++summary_.events_dropped;
-    return;
-  }
-  Event e;
-  e.t = t;
-  e.kind = kind;
-  e.value = value;
-  std::snprintf(e.detail.data(), e.detail.size(), "%s", detail);
-  summary_.events.push_back(e);
+  append_event(summary_.events, summary_.events_dropped, kind, t, value, detail);
 }
 
 void Simulator::flush_events(SimulationSink& sink) {

@@ -245,16 +245,7 @@ void SpatialSimulator::fill_sample_end_effector() {
 }
 
 void SpatialSimulator::record_event(EventKind kind, double t, double value, const char* detail) {
-  if (summary_.events.size() >= kMaxEvents) {
-    ++summary_.events_dropped;
-    return;
-  }
-  Event e;
-  e.t = t;
-  e.kind = kind;
-  e.value = value;
-  std::snprintf(e.detail.data(), e.detail.size(), "%s", detail);
-  summary_.events.push_back(e);
+  append_event(summary_.events, summary_.events_dropped, kind, t, value, detail);
 }
 
 void SpatialSimulator::flush_events(SpatialSink& sink) {
