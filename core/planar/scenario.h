@@ -37,6 +37,14 @@ struct CaptureOptions {
   /// after the hold time, captured but not held). 0: twice the tolerance.
   double hold_position_band = 0.0;    ///< [m]
   double hold_velocity_band = 0.0;    ///< [m/s]
+  // Issue 16, URDF robots with a POSE task: the rotation rows of the laws and
+  // the orientation part of capture (the planar engine never reads these).
+  double kp_rot = 7.7;                   ///< [1/s^2] free-shape orientation gain (rows -kp_rot e_R - kd_rot (w_ee - w_grasp))
+  double kd_rot = 5.0;                   ///< [1/s]
+  double orientation_tolerance = 1e-3;   ///< [rad] |e_R| at capture
+  double angular_velocity_tolerance = 1e-3;  ///< [rad/s] |w_ee - w_grasp| at capture
+  double hold_orientation_band = 0.0;    ///< [rad] 0: twice orientation_tolerance
+  double hold_angular_velocity_band = 0.0;  ///< [rad/s] 0: twice angular_velocity_tolerance
 };
 
 struct SimOptions {

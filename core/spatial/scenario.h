@@ -11,6 +11,7 @@
 #include "core/solvers.h"
 #include "core/spatial/jacobian.h"
 #include "core/spatial/model.h"
+#include "core/spatial/target.h"
 
 namespace capture::spatial {
 
@@ -23,19 +24,12 @@ struct JointTorqueProfile {
   double at(double t) const;
 };
 
-/// A target on a straight line at constant velocity (issue 15; issue 16 adds
-/// its orientation, tumbling and the grasp point).
-struct SpatialTarget {
-  Vector3d position0_world = Vector3d::Zero();  ///< [m] at t = 0
-  Vector3d velocity_world = Vector3d::Zero();   ///< [m/s] constant
-  Vector3d position(double t) const { return position0_world + t * velocity_world; }
-};
-
 /// How a spatial run drives its joints.
 enum class SpatialMethod {
   kOpenLoop,    ///< the torque profiles of `torques`, no target, no solver (issue 14)
   kFreeShape,   ///< the shared free-shape law (core/capture_laws.h) through the shared solvers
-  kParametric,  ///< the shared half-circle plan (core/planners.h), POSITION_XY only (the plane z = const)
+  kParametric,  ///< the half circle: POSITION_XY the planar plan (core/planners.h) in z = const; POSITION, POSE
+                ///< the 3D plan (core/spatial/plan3d.h); a tumbling target is refused
 };
 
 struct SpatialScenario {
@@ -51,13 +45,8 @@ struct SpatialScenario {
   SpatialMethod method = SpatialMethod::kOpenLoop;
   TaskKind task = TaskKind::kPosition;
   ReactionAxes reaction_axes = ReactionAxes::kXYZ;
-  SpatialTarget target;
-  /// POSE: the end-effector orientation goal (end-effector frame -> world, unit), used when
-  /// ee_goal_orientation_set; otherwise the goal is the end-effector's orientation at t = 0.
-  /// Interim (tests; issue 16 replaces it by the target's grasp frame).
-  bool ee_goal_orientation_set = false;
-  Quaterniond ee_goal_orientation = Quaterniond::Identity();
-  CaptureOptions capture;        ///< gains, tolerances, hold, start blend, |xdd| bound (method ignored)
+  SpatialTarget target;          ///< closed loop: the grasp frame is the task's goal (POSE: its orientation too)
+  CaptureOptions capture;        ///< gains (kp_rot, kd_rot: POSE), tolerances, hold, start blend, |xdd| bound (method ignored)
   SolverOptions solver;          ///< kind, weights, thresholds, length_scale (recovery: planar only)
   /// n, per moving joint: the URDF lower/upper/velocity limits with the
   /// scenario's acceleration bounds (solver.joint_bounds, by joint name). LSEI uses them.

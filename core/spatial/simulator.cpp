@@ -70,7 +70,7 @@ void SpatialSimulator::init_closed_loop() {
   // The end-effector at t = 0 (start blend, POSE goal, the plan's start); ws_.H, c at (q0, v0) too.
   generalized_jacobian(m, q_, v_, eef_, sc_.task, sc_.reaction_axes, sc_.solver.length_scale, ws_, problem_, ee_);
   r_ee0_ = ee_.position;
-  q_goal_ = sc_.ee_goal_orientation_set ? sc_.ee_goal_orientation.normalized() : ee_.orientation;
+  q_goal_ = sc_.target.grasp(0.0).orientation;  // issue 16: the grasp frame (interim: held at its t = 0 value)
 
   char buf[200];
   if (n_ < min_joints(sc_.solver.kind, k, r)) {

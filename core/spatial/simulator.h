@@ -71,6 +71,13 @@ struct SpatialSample {
   Vector3d reaction_moment = Vector3d::Zero();     ///< [N m] about the base's centre of mass
   double s = 0.0, ds = 0.0, dds = 0.0;             ///< [m], [m/s], [m/s^2] (dds: d|v_ee|/dt; |a_ee| at rest)
   double err_pos = 0.0, err_vel = 0.0;             ///< [m], [m/s] 0 for OPEN_LOOP
+  // POSE runs (issue 16): the columns appended at the end of the row. Quaternions
+  // (w, x, y, z), unit, sign continuous from row to row; world frame.
+  Eigen::Vector4d ee_quat{1.0, 0.0, 0.0, 0.0};     ///< end-effector frame -> world
+  Vector3d ee_omega = Vector3d::Zero();            ///< [rad/s]
+  Eigen::Vector4d target_quat{1.0, 0.0, 0.0, 0.0}; ///< grasp frame -> world
+  Vector3d target_omega = Vector3d::Zero();        ///< [rad/s]
+  double err_rot = 0.0, err_wrot = 0.0;            ///< [rad] |e_R|, [rad/s] |w_ee - w_grasp| (true state)
 };
 
 class SpatialSink {
@@ -115,6 +122,11 @@ struct SpatialSummary {
   double min_reaction_sigma = kInf;       ///< smallest structural sigma of R P met, relative to |R|
   double capture_lost_position_error = 0.0;  ///< [m] |e| when the capture was lost
   double capture_lost_velocity_error = 0.0;  ///< [m/s] |e_dot| then
+  // POSE runs (issue 16); 0 otherwise.
+  double capture_orientation_error = 0.0;       ///< [rad] |e_R| at capture
+  double capture_angular_velocity_error = 0.0;  ///< [rad/s] |w_ee - w_grasp| at capture
+  double hold_max_orientation_error = 0.0;      ///< [rad] from capture to the run's end
+  double hold_max_angular_velocity_error = 0.0; ///< [rad/s]
 };
 
 /// Rotation angle [rad] between two unit quaternions (w, x, y, z): 2 atan2(|vec(a^-1 b)|, |w|).

@@ -1,0 +1,95 @@
+// The parametric capture method in 3D (issue 16): the planar half circle
+// (core/planners.h) laid in the plane spanned by the target line and the
+// end-effector's start, with the planar method's profile, delay and
+// reachability test, and for POSE tasks the orientation carried from the
+// end-effector's start to the grasp orientation by slerp on the same
+// normalised abscissa s / s_T.
+//
+// The plane. u = v_T / |v_T| (the target line's direction), d = x0 - c0
+// (x0 the end-effector's start, c0 the grasp point at t0), n = unit(d - (d.u) u)
+// (toward the start's side of the line). Plane coordinates (a, b) of a world
+// point p are a = (p - c0).u, b = (p - c0).n; the target moves along b = 0 at
+// |v_T|, the start is at (d.u, |d - (d.u) u|). plan_capture_arc (core/planners.h)
+// plans in those coordinates with heading 0; world points map back as
+// c0 + a u + b n. A start on the target line (b below 1e-9 m) is an error.
+//
+// Reachability. The free-floating workspace of a tree of revolute joints with
+// the base's attitude fixed (reactionless), by the virtual-manipulator
+// construction carried to 3D: with no external force the system centre of
+// mass C moves at constant velocity, and
+//   r_ee - C = R_0 w_0 + sum_b R_b w_b,
+// one body-fixed vector w_b per moving body b (the mass-weighted sums of its
+// joint-to-child and centre-of-mass vectors, README "Spatial robots"). The
+// end-effector is therefore within the spherical shell about C + R_0 w_0 of
+// radii r_max = sum_b |w_b| and r_min = max(0, 2 max_b |w_b| - r_max): a
+// necessary condition (in the planar case, all axes parallel, it is also
+// sufficient). The plan is refused when any of 65 instants of the planned
+// motion lies outside it.
+#pragma once
+
+#include <array>
+
+#include "core/planners.h"
+#include "core/spatial/jacobian.h"
+#include "core/spatial/target.h"
+
+namespace capture::spatial {
+
+/// The free-floating workspace shell of the end-effector point (see above).
+struct ReachShell {
+  Vector3d w0_base = Vector3d::Zero();  ///< [m] base virtual link, base frame
+  double r_min = 0.0;                   ///< [m]
+  double r_max = 0.0;                   ///< [m]
+};
+
+/// The shell of ee on m. False (shell untouched) when the model has a
+/// prismatic joint (its vectors change length) or the end-effector frame is
+/// out of range, with the reason in `why`.
+bool free_floating_shell(const SpatialModel& m, const EndEffectorFrame& ee, ReachShell& shell,
+                         std::array<char, 200>& why);
+
+/// A planned 3D capture: the planar arc in plane coordinates and its plane.
+struct CapturePlan3 {
+  HalfCirclePlan arc;                          ///< in plane coordinates (a, b), heading 0
+  Vector3d origin_world = Vector3d::Zero();    ///< [m] c0: the grasp point at t0
+  Vector3d u = Vector3d::Zero();               ///< unit, world: the target's direction of travel
+  Vector3d n = Vector3d::Zero();               ///< unit, world: normal to u in the plane, toward the start
+  // POSE: the orientation reference q(lambda) = exp(lambda angle axis) q_start, lambda = s / s_T.
+  bool orient = false;
+  Quaterniond q_start = Quaterniond::Identity();  ///< end-effector at t0 (frame -> world)
+  Quaterniond q_goal = Quaterniond::Identity();   ///< the grasp orientation (constant: the target does not tumble)
+  Vector3d axis_world = Vector3d::UnitZ();        ///< unit: q_goal q_start^-1 = exp(angle axis)
+  double angle = 0.0;                             ///< [rad] in [0, pi]
+};
+
+/// The reference at t, world: the point (x, v, a) on the arc and, when
+/// plan.orient, the orientation q, angular velocity omega = angle axis
+/// lambda', angular acceleration alpha = angle axis lambda''. Before the
+/// motion starts it holds the start; after t_capture it is the grasp point's
+/// straight-line motion and the goal orientation at rest.
+struct PathSample3 {
+  Vector3d x = Vector3d::Zero(), v = Vector3d::Zero(), a = Vector3d::Zero();  ///< [m], [m/s], [m/s^2]
+  Quaterniond q = Quaterniond::Identity();
+  Vector3d omega = Vector3d::Zero(), alpha = Vector3d::Zero();  ///< [rad/s], [rad/s^2]
+  double s = 0.0, sd = 0.0, sdd = 0.0;  ///< [m], [m/s], [m/s^2] abscissa
+};
+
+/// Plans from the end-effector's start (x0, q0_ee at t0) to the grasp point of
+/// a non-tumbling target (precondition: !target.tumbling(); the scenario
+/// layer refuses PARAMETRIC for a tumbling target, naming capture.method).
+/// pose: plan the orientation too. base_orientation: the base's attitude at t0
+/// (held constant by the reactionless motion); base_rate_world: the base's
+/// angular velocity at t0, when non-zero the shell's centre may turn, so the
+/// check uses the ball about C of radius |w0| + r_max (and r_min = 0).
+/// com_world, com_velocity: system centre of mass and its constant velocity.
+/// Errors as plan_capture_arc (kTargetPassed, kOnTargetLine, kUnreachable,
+/// kNoSpeed), with the reason.
+PlanOutcome plan_capture_3d(const SpatialTarget& target, const Vector3d& x0, const Quaterniond& q0_ee, bool pose,
+                            double t0, const ReachShell& shell, const Quaterniond& base_orientation,
+                            const Vector3d& base_rate_world, const Vector3d& com_world, const Vector3d& com_velocity,
+                            CapturePlan3& plan);
+
+/// The reference at t (see PathSample3). Allocates nothing.
+PathSample3 evaluate(const CapturePlan3& plan, const SpatialTarget& target, double t);
+
+}  // namespace capture::spatial
