@@ -111,7 +111,7 @@ int run_spatial_to_dir(const v1::Scenario& msg, const std::string& out, double r
   std::setvbuf(f, buf.data(), _IOFBF, buf.size());
   const auto wall0 = std::chrono::steady_clock::now();
   spatial::SpatialSimulator sim(std::move(sc));
-  io::SpatialCsvSink sink(f, sim.scenario().model.n);
+  io::SpatialCsvSink sink(f, sim.scenario());  // POSE runs: the POSE columns too (issue 16)
   sink.set_realtime_factor(sim.scenario().sim.realtime_factor);
   const spatial::SpatialSummary& s = sim.run(sink);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();

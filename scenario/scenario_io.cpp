@@ -292,7 +292,9 @@ double estimated_run_bytes(const v1::Scenario& s) {
   const double rows = std::floor(std::ceil(sim.duration() / dt) / stride) + 2;  // the first and the last
   if (is_spatial(s)) {  // validated: q holds one entry per moving joint
     const int n = s.initial_state().q_size();
-    return static_cast<double>(spatial_csv_header(n).size() + 1) + rows * spatial_columns(n) * Limits::kCsvValueBytes;
+    const bool pose = spatial_pose_columns(s);
+    return static_cast<double>(spatial_csv_header(n, pose).size() + 1) +
+           rows * spatial_columns(n, pose) * Limits::kCsvValueBytes;
   }
   const int n = s.robot().links_size();
   const double columns = 27.0 + 4.0 * n;  // csv_header(n)
@@ -313,6 +315,13 @@ CaptureOptions to_capture_options(const v1::Capture& cap) {
   if (cap.has_path_kd()) o.path_kd = cap.path_kd();
   if (cap.has_start_blend()) o.start_blend = cap.start_blend();
   if (cap.has_max_ee_acceleration()) o.max_ee_acceleration = cap.max_ee_acceleration();
+  // POSE of a URDF robot (validated absent otherwise; the planar engine never reads them).
+  if (cap.has_kp_rot()) o.kp_rot = cap.kp_rot();
+  if (cap.has_kd_rot()) o.kd_rot = cap.kd_rot();
+  if (cap.has_orientation_tolerance()) o.orientation_tolerance = cap.orientation_tolerance();
+  if (cap.has_angular_velocity_tolerance()) o.angular_velocity_tolerance = cap.angular_velocity_tolerance();
+  if (cap.has_hold_orientation_band()) o.hold_orientation_band = cap.hold_orientation_band();  // else 0: 2 x tolerance
+  if (cap.has_hold_angular_velocity_band()) o.hold_angular_velocity_band = cap.hold_angular_velocity_band();
   return o;
 }
 

@@ -180,12 +180,20 @@ std::string robots_dir(const std::string& flag = "");
 /// an error naming robot.urdf_file and the rule.
 bool resolve_urdf_file(v1::Scenario& s, const std::string& scenario_dir, const std::string& library_dir, FieldError& error);
 
-/// Columns of a spatial row (43 + 4 n).
-inline constexpr int spatial_columns(int n) { return 43 + 4 * n; }
+/// The POSE columns appended to a spatial row (issue 16): ee_qw..qz, ee_wx..wz,
+/// target_qw..qz, target_wx..wz, err_rot, err_wrot.
+inline constexpr int kSpatialPoseColumns = 16;
+/// Columns of a spatial row (43 + 4 n, and kSpatialPoseColumns more for a POSE run).
+inline constexpr int spatial_columns(int n, bool pose = false) { return 43 + 4 * n + (pose ? kSpatialPoseColumns : 0); }
+/// True when the scenario's trajectory.csv carries the POSE columns: a URDF
+/// robot's closed loop (FREE_SHAPE, PARAMETRIC) with capture.task POSE.
+bool spatial_pose_columns(const v1::Scenario& s);
 
-/// The spatial trajectory.csv header for n moving joints (trajectory_format "spatial/1").
-std::string spatial_csv_header(int n);
-void append_spatial_csv_row(std::string& line, const spatial::SpatialSample& s);
+/// The spatial trajectory.csv header for n moving joints (trajectory_format
+/// "spatial/1"); pose: with the POSE columns at the end.
+std::string spatial_csv_header(int n, bool pose = false);
+/// One row (no newline); pose: the POSE columns too (the header's choice).
+void append_spatial_csv_row(std::string& line, const spatial::SpatialSample& s, bool pose = false);
 
 /// Converts a validated URDF scenario (robot.urdf inline) for the core.
 /// Throws std::invalid_argument naming the field (robot.urdf,
@@ -194,10 +202,13 @@ spatial::SpatialScenario to_spatial(const v1::Scenario& s);
 
 v1::RunSummary to_proto(const spatial::SpatialSummary& s, const spatial::SpatialScenario& sc);
 
-/// Writes spatial rows to a FILE (the CLI's sink).
+/// Writes spatial rows to a FILE (the CLI's sink); pose: the POSE columns
+/// (SpatialScenario: task kPose with a closed-loop method, spatial_pose_columns).
 class SpatialCsvSink : public spatial::SpatialSink {
  public:
-  SpatialCsvSink(std::FILE* f, int n);
+  SpatialCsvSink(std::FILE* f, int n, bool pose = false);
+  /// The sink for a scenario's run: n and pose from it.
+  SpatialCsvSink(std::FILE* f, const spatial::SpatialScenario& sc);
   void on_sample(const spatial::SpatialSample& s) override;
   void on_event(const Event& e) override { events_.push_back(e); }
   bool on_step(double t) override {
@@ -208,6 +219,7 @@ class SpatialCsvSink : public spatial::SpatialSink {
 
  private:
   std::FILE* f_;
+  bool pose_ = false;
   std::string line_;
   std::vector<Event> events_;
   Pacer pacer_;

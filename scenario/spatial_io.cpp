@@ -124,6 +124,25 @@ bool resolve_urdf_file(v1::Scenario& s, const std::string& scenario_dir, const s
   return false;
 }
 
+namespace {
+
+/// A validated quaternion field: absent (all 0) is the identity, else normalised (unit within 1e-6).
+Eigen::Quaterniond unit_quaternion(const v1::Quaternion& q) {
+  Eigen::Quaterniond e(q.w(), q.x(), q.y(), q.z());
+  if (e.coeffs().squaredNorm() == 0.0) return Eigen::Quaterniond::Identity();
+  return e.normalized();
+}
+
+bool pose_run(const spatial::SpatialScenario& sc) {
+  return sc.method != spatial::SpatialMethod::kOpenLoop && sc.task == spatial::TaskKind::kPose;
+}
+
+}  // namespace
+
+bool spatial_pose_columns(const v1::Scenario& s) {
+  return is_spatial(s) && s.capture().method() != v1::Capture::OPEN_LOOP && s.capture().task() == v1::Capture::POSE;
+}
+
 spatial::SpatialScenario to_spatial(const v1::Scenario& s) {
   spatial::SpatialScenario c;
   c.name = s.name();
@@ -172,6 +191,11 @@ spatial::SpatialScenario to_spatial(const v1::Scenario& s) {
   const auto& t = s.target();
   c.target.position0_world << t.position().x(), t.position().y(), t.position().z();
   c.target.velocity_world << t.velocity().x(), t.velocity().y(), t.velocity().z();
+  // Issue 16: the body's orientation and spin, the grasp frame in its body (absent quaternions: identity).
+  c.target.orientation0 = unit_quaternion(t.orientation());
+  c.target.omega_world << t.angular_velocity().x(), t.angular_velocity().y(), t.angular_velocity().z();
+  c.target.grasp_position_body << t.grasp().position().x(), t.grasp().position().y(), t.grasp().position().z();
+  c.target.grasp_orientation_body = unit_quaternion(t.grasp().orientation());
   c.capture = to_capture_options(cap);
   const auto& sol = s.solver();
   c.reaction_axes = sol.reaction_axes() == v1::Solver::REACTION_AXES_UNSPECIFIED
@@ -204,7 +228,7 @@ spatial::SpatialScenario to_spatial(const v1::Scenario& s) {
   return c;
 }
 
-std::string spatial_csv_header(int n) {
+std::string spatial_csv_header(int n, bool pose) {
   std::string h =
       "t,base_x,base_y,base_z,base_qw,base_qx,base_qy,base_qz,base_vx,base_vy,base_vz,base_wx,base_wy,base_wz,"
       "base_ax,base_ay,base_az,base_alphax,base_alphay,base_alphaz";
@@ -212,10 +236,13 @@ std::string spatial_csv_header(int n) {
     for (int i = 1; i <= n; ++i) h += "," + std::string(p) + std::to_string(i);
   h += ",ee_x,ee_y,ee_z,ee_vx,ee_vy,ee_vz,target_x,target_y,target_z,target_vx,target_vy,target_vz,"
        "reaction_fx,reaction_fy,reaction_fz,reaction_tx,reaction_ty,reaction_tz,s,ds,dds,err_pos,err_vel";
+  if (pose)  // issue 16: appended, so that the columns before keep their places
+    h += ",ee_qw,ee_qx,ee_qy,ee_qz,ee_wx,ee_wy,ee_wz,target_qw,target_qx,target_qy,target_qz,target_wx,target_wy,"
+         "target_wz,err_rot,err_wrot";
   return h;
 }
 
-void append_spatial_csv_row(std::string& line, const spatial::SpatialSample& s) {
+void append_spatial_csv_row(std::string& line, const spatial::SpatialSample& s, bool pose) {
   auto put = [&](double v) {
     if (!line.empty()) line.push_back(',');
     append_double(line, v);
@@ -245,17 +272,27 @@ void append_spatial_csv_row(std::string& line, const spatial::SpatialSample& s) 
   put(s.dds);
   put(s.err_pos);
   put(s.err_vel);
+  if (!pose) return;
+  put_vec(s.ee_quat);
+  put_vec(s.ee_omega);
+  put_vec(s.target_quat);
+  put_vec(s.target_omega);
+  put(s.err_rot);
+  put(s.err_wrot);
 }
 
-SpatialCsvSink::SpatialCsvSink(std::FILE* f, int n) : f_(f) {
-  const std::string h = spatial_csv_header(n) + "\n";
+SpatialCsvSink::SpatialCsvSink(std::FILE* f, int n, bool pose) : f_(f), pose_(pose) {
+  const std::string h = spatial_csv_header(n, pose) + "\n";
   std::fwrite(h.data(), 1, h.size(), f_);
   line_.reserve(8192);
 }
 
+SpatialCsvSink::SpatialCsvSink(std::FILE* f, const spatial::SpatialScenario& sc)
+    : SpatialCsvSink(f, sc.model.n, pose_run(sc)) {}
+
 void SpatialCsvSink::on_sample(const spatial::SpatialSample& s) {
   line_.clear();
-  append_spatial_csv_row(line_, s);
+  append_spatial_csv_row(line_, s, pose_);
   line_.push_back('\n');
   std::fwrite(line_.data(), 1, line_.size(), f_);
 }
@@ -309,6 +346,12 @@ v1::RunSummary to_proto(const spatial::SpatialSummary& s, const spatial::Spatial
       // Never met (a run that ended before its first solve): 0, as JSON has no infinity.
       p.set_min_task_sigma(std::isfinite(s.min_task_sigma) ? s.min_task_sigma : 0.0);
       p.set_min_reaction_sigma(std::isfinite(s.min_reaction_sigma) ? s.min_reaction_sigma : 0.0);
+      if (sc.task == spatial::TaskKind::kPose) {  // issue 16; else 0
+        p.set_capture_orientation_error(s.capture_orientation_error);
+        p.set_capture_angular_velocity_error(s.capture_angular_velocity_error);
+        p.set_hold_max_orientation_error(s.hold_max_orientation_error);
+        p.set_hold_max_angular_velocity_error(s.hold_max_angular_velocity_error);
+      }
       break;
   }
   for (int i = 1; i <= sc.model.n; ++i) p.add_joint_names(sc.model.joint_names[i]);

@@ -5,6 +5,7 @@
 #include "scenario/scenario_io.h"
 #include "core/planar/ik.h"
 #include "core/spatial/jacobian.h"
+#include "core/spatial/plan3d.h"
 #include "core/spatial/reach.h"
 #include "urdf/urdf_loader.h"
 
@@ -14,6 +15,15 @@ namespace {
 /// [-] PARAMETRIC: |qx|, |qy| of the (normalised) initial base quaternion above this is not a rotation about z
 /// (the simulator's kPlanarBaseTolerance, core/spatial/simulator.cpp).
 constexpr double kPlanarBaseTolerance = 1e-9;
+/// [rad/s] cap on |target.angular_velocity| (README "Spatial robots"): below the
+/// natural frequency sqrt(kp_rot) = 2.8 rad/s of the default rotation gains, so
+/// the capture law can follow the grasp frame; tumbling debris and failed
+/// satellites turn at a few degrees per second (0.05 rad/s), far under it.
+constexpr double kMaxTargetAngularVelocity = 1.0;
+/// [m] cap on |target.grasp.position|: with |omega| <= 1 rad/s the grasp
+/// point's speed from the spin, |omega x R r_g|, stays within the 100 m/s that
+/// target.velocity allows.
+constexpr double kMaxGraspOffset = 100.0;
 
 std::string num(double v) {
   std::string s;
@@ -106,6 +116,33 @@ void capture_options(const v1::Scenario& s, Checker& c) {
        cap.has_position_tolerance() ? cap.position_tolerance() : CaptureOptions{}.position_tolerance, "m");
   band("capture.hold_velocity_band", cap.has_hold_velocity_band(), cap.hold_velocity_band(), "capture.velocity_tolerance",
        cap.has_velocity_tolerance() ? cap.velocity_tolerance() : CaptureOptions{}.velocity_tolerance, "m/s");
+  // Issue 16: the orientation part (POSE tasks of URDF robots; whether the
+  // field applies is checked by the caller: rotation_fields).
+  if (cap.has_kp_rot()) c.positive("capture.kp_rot", cap.kp_rot());
+  if (cap.has_kd_rot()) c.positive("capture.kd_rot", cap.kd_rot());
+  if (cap.has_orientation_tolerance()) c.positive("capture.orientation_tolerance", cap.orientation_tolerance());
+  if (cap.has_angular_velocity_tolerance())
+    c.positive("capture.angular_velocity_tolerance", cap.angular_velocity_tolerance());
+  band("capture.hold_orientation_band", cap.has_hold_orientation_band(), cap.hold_orientation_band(),
+       "capture.orientation_tolerance",
+       cap.has_orientation_tolerance() ? cap.orientation_tolerance() : CaptureOptions{}.orientation_tolerance, "rad");
+  band("capture.hold_angular_velocity_band", cap.has_hold_angular_velocity_band(), cap.hold_angular_velocity_band(),
+       "capture.angular_velocity_tolerance",
+       cap.has_angular_velocity_tolerance() ? cap.angular_velocity_tolerance() : CaptureOptions{}.angular_velocity_tolerance,
+       "rad/s");
+}
+
+/// The capture.* fields of the orientation part (issue 16), each present one as (field name, set).
+std::vector<const char*> rotation_fields(const v1::Capture& cap) {
+  std::vector<const char*> out;
+  for (const auto& [has, f] : {std::pair{cap.has_kp_rot(), "capture.kp_rot"},
+                               {cap.has_kd_rot(), "capture.kd_rot"},
+                               {cap.has_orientation_tolerance(), "capture.orientation_tolerance"},
+                               {cap.has_angular_velocity_tolerance(), "capture.angular_velocity_tolerance"},
+                               {cap.has_hold_orientation_band(), "capture.hold_orientation_band"},
+                               {cap.has_hold_angular_velocity_band(), "capture.hold_angular_velocity_band"}})
+    if (has) out.push_back(f);
+  return out;
 }
 
 /// The solver's weights and damping thresholds: the same rules for both engines.
@@ -141,6 +178,13 @@ void planar_only_fields(const v1::Scenario& s, Checker& c) {
     c.finite("target.position.z", t.position().z());
   if (t.has_velocity())
     c.add("target.velocity", "applies to URDF robots only (a planar robot's target uses target.heading and target.speed)");
+  // Issue 16: the target as a rigid body, and the orientation part of capture.
+  for (const auto& [has, f] : {std::pair{t.has_orientation(), "target.orientation"},
+                               {t.has_angular_velocity(), "target.angular_velocity"},
+                               {t.has_grasp(), "target.grasp"}})
+    if (has) c.add(f, "applies to URDF robots only (a planar robot's target is a point on a straight line)");
+  for (const char* f : rotation_fields(s.capture()))
+    c.add(f, "applies to URDF robots only (capture.task POSE; a planar robot's task is the 2-D end-effector position)");
   if (s.capture().task() != v1::Capture::TASK_UNSPECIFIED)
     c.add("capture.task", "applies to URDF robots only (a planar robot's task is the 2-D end-effector position)");
   const auto& sol = s.solver();
@@ -175,33 +219,74 @@ void validate_spatial_closed_loop(const v1::Scenario& s, Checker& c, const spati
   const Vector3d vel(t.velocity().x(), t.velocity().y(), t.velocity().z());
   if (vel.allFinite() && vel.norm() > 100.0)
     c.add("target.velocity", "|velocity| must be at most 100 m/s, got " + num(vel.norm()));
+  // Issue 16: the body's orientation and spin, the grasp frame.
+  quaternion(c, "target.orientation", t.orientation());
+  vec3(c, "target.angular_velocity", t.angular_velocity());
+  const Vector3d omega(t.angular_velocity().x(), t.angular_velocity().y(), t.angular_velocity().z());
+  if (omega.allFinite() && omega.norm() > kMaxTargetAngularVelocity)
+    c.add("target.angular_velocity", "|angular_velocity| must be at most " + num(kMaxTargetAngularVelocity) +
+                                         " rad/s (README \"Spatial robots\": the capture law's bandwidth), got " +
+                                         num(omega.norm()));
+  const bool tumbling = omega.allFinite() && omega.squaredNorm() > 0.0;
+  vec3(c, "target.grasp.position", t.grasp().position());
+  const Vector3d r_g(t.grasp().position().x(), t.grasp().position().y(), t.grasp().position().z());
+  if (r_g.allFinite() && r_g.norm() > kMaxGraspOffset)
+    c.add("target.grasp.position", "|position| must be at most " + num(kMaxGraspOffset) + " m (from the target's body "
+                                   "origin), got " + num(r_g.norm()));
+  quaternion(c, "target.grasp.orientation", t.grasp().orientation());
 
   // capture
   const bool task_known = v1::Capture::Task_IsValid(cap.task());
   const v1::Capture::Task task_msg = cap.task() == v1::Capture::TASK_UNSPECIFIED ? v1::Capture::POSITION : cap.task();
   const spatial::TaskKind task = task_known ? static_cast<spatial::TaskKind>(task_msg - 1) : spatial::TaskKind::kPosition;
+  const bool planar_plan = task_known && task_msg == v1::Capture::POSITION_XY;
   if (cap.method() == v1::Capture::PARAMETRIC) {
-    if (task_known && task_msg != v1::Capture::POSITION_XY)
-      c.add("capture.task", "PARAMETRIC plans a half circle in the x-y plane: needs capture.task POSITION_XY, got " +
-                                v1::Capture::Task_Name(task_msg) + (cap.task() == 0 ? " (the default)" : ""));
-    if (vel.allFinite() && std::hypot(vel.x(), vel.y()) <= 0.0)
+    if (planar_plan && vel.allFinite() && std::hypot(vel.x(), vel.y()) <= 0.0)
       c.add("target.velocity", "must have a non-zero x-y component for the PARAMETRIC method (the half circle ends "
                                "at the target's velocity)");
+    else if (!planar_plan && vel.allFinite() && vel.norm() <= 0.0)
+      c.add("target.velocity", "must be non-zero for the PARAMETRIC method (the half circle ends at the target's "
+                               "velocity)");
+    if (tumbling)
+      c.add("capture.method", "PARAMETRIC plans for a target on a straight line without rotation: "
+                              "target.angular_velocity must be 0 (use FREE_SHAPE for a tumbling target), got |omega| = " +
+                                  num(omega.norm()) + " rad/s");
+  }
+  if (task_known && task_msg != v1::Capture::POSE) {
+    for (const char* f : rotation_fields(cap))
+      c.add(f, "applies to capture.task POSE only (the orientation part of capture), the task is " +
+                   v1::Capture::Task_Name(task_msg) + (cap.task() == 0 ? " (the default)" : ""));
+    if (t.grasp().has_orientation())
+      c.add("target.grasp.orientation", "applies to capture.task POSE only (capture.task " +
+                                            v1::Capture::Task_Name(task_msg) + (cap.task() == 0 ? ", the default," : "") +
+                                            " follows the grasp point and would ignore it)");
   }
   capture_options(s, c);
   const auto& sol = s.solver();
-  if (cap.method() == v1::Capture::PARAMETRIC) {
-    // The simulator's own checks (core/spatial/simulator.cpp): a serial chain turning about z, a base turned about z.
+  if (cap.method() == v1::Capture::PARAMETRIC && task_known) {
+    // The simulator's own checks (core/spatial/simulator.cpp). POSITION_XY: a
+    // serial chain turning about z, a base turned about z (the planar plan).
+    // POSITION, POSE: the 3D plan's reach shell, a tree of revolute joints
+    // (core/spatial/plan3d.h).
     const int frame = model_ok ? model.find_frame(s.robot().end_effector().link()) : -1;
     if (frame >= 0) {
       spatial::EndEffectorFrame eef;
       eef.frame = frame;
       const auto& op = s.robot().end_effector().offset().position();
       eef.offset = Vector3d(op.x(), op.y(), op.z());
-      VirtualWorkspace vw;
       std::array<char, 200> why{};
-      if (!spatial::planar_virtual_workspace(model, eef, vw, why)) c.add("capture.method", why.data());
+      if (planar_plan) {
+        VirtualWorkspace vw;
+        if (!spatial::planar_virtual_workspace(model, eef, vw, why)) c.add("capture.method", why.data());
+      } else {
+        spatial::ReachShell shell;
+        if (!spatial::free_floating_shell(model, eef, shell, why))
+          c.add("capture.method", std::string("PARAMETRIC (capture.task ") + v1::Capture::Task_Name(task_msg) +
+                                      ") needs the 3D plan's reach shell: " + why.data());
+      }
     }
+  }
+  if (cap.method() == v1::Capture::PARAMETRIC && planar_plan) {
     const auto& qb = s.initial_state().base_orientation();
     const double qn = std::sqrt(qb.w() * qb.w() + qb.x() * qb.x() + qb.y() * qb.y() + qb.z() * qb.z());
     if (std::isfinite(qn) && qn > 0 &&
@@ -209,9 +294,9 @@ void validate_spatial_closed_loop(const v1::Scenario& s, Checker& c, const spati
       c.add("capture.method", "PARAMETRIC needs a planar serial chain (all joint axes along z): "
                               "initial_state.base_orientation must be a rotation about the world z axis "
                               "(|qx|, |qy| <= 1e-9), got qx = " + num(qb.x() / qn) + ", qy = " + num(qb.y() / qn));
-    if (sol.kind() == v1::Solver::LSEI)
-      c.add("capture.method", "PARAMETRIC with solver.kind LSEI needs the plan-fit search, which is planar only for now");
   }
+  if (cap.method() == v1::Capture::PARAMETRIC && sol.kind() == v1::Solver::LSEI)
+    c.add("capture.method", "PARAMETRIC with solver.kind LSEI needs the plan-fit search, which is planar only for now");
 
   // solver
   const bool axes_known = v1::Solver::ReactionAxes_IsValid(sol.reaction_axes());
@@ -239,7 +324,10 @@ void validate_spatial_closed_loop(const v1::Scenario& s, Checker& c, const spati
                   v1::Capture::Task_Name(task_msg) + " with solver.reaction_axes " + v1::Solver::ReactionAxes_Name(axes_msg) +
                   " (exact reactionless motion)";
       }
-      c.add("solver.kind", rule + "; the robot has " + std::to_string(n));
+      const std::string need_expr = kind == SolverKind::kLS         ? ks
+                                    : kind == SolverKind::kWeighted ? ks + " + 1"
+                                                                    : ks + " + " + rs;
+      c.add("solver.kind", rule + "; the robot has " + std::to_string(n) + " (" + std::to_string(n) + " < " + need_expr + ")");
     }
   }
   solver_options(s, c);
