@@ -35,6 +35,41 @@ Vec start_blend_command(double kp, double kd, double t, double Tb, const Vec& x0
   return r_ddot - kp * (x - r) - kd * (v - r_dot);
 }
 
+/// Free-shape law with the target's acceleration fed forward (issue 16: the
+/// grasp point of a tumbling target, whose acceleration is centripetal):
+///   xdd = a_T - kp (x - x_T) - kd (v - v_T).
+/// The rotation rows of POSE use it with x = e_R, x_T = 0, v = omega_ee,
+/// v_T = omega_grasp, a_T = alpha_grasp. With a_T = 0 the value equals
+/// free_shape_command's (callers with a non-accelerating target keep that one).
+template <class Vec>
+Vec free_shape_command(double kp, double kd, const Vec& x, const Vec& v, const Vec& x_target, const Vec& v_target,
+                       const Vec& a_target) {
+  return a_target - kp * (x - x_target) - kd * (v - v_target);
+}
+
+/// The start blend toward an accelerating target (issue 16). With
+/// D(t) = x_T(t) - x0 (so D' = v_T(t), D'' = a_T(t)) the reference
+///   r   = x0 + sigma D
+///   r'  = sigma' D + sigma v_T
+///   r'' = sigma'' D + 2 sigma' v_T + sigma a_T
+/// (product rule twice; sigma' = dsigma/dt = (dsigma/du) / Tb). The PD tracks
+/// r with r'' fed forward: xdd = r'' - kp (x - r) - kd (v - r'). At u = 1
+/// (sigma = 1, sigma' = sigma'' = 0) it is the feed-forward free-shape law;
+/// with a_T = 0 the value equals the constant-velocity start_blend_command's.
+template <class Vec>
+Vec start_blend_command(double kp, double kd, double t, double Tb, const Vec& x0, const Vec& x, const Vec& v,
+                        const Vec& x_target, const Vec& v_target, const Vec& a_target) {
+  const double u = t / Tb;
+  const double sig = u * u * u * (10.0 + u * (-15.0 + 6.0 * u));
+  const double dsig = 30.0 * u * u * (1.0 - u) * (1.0 - u) / Tb;
+  const double ddsig = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / (Tb * Tb);
+  const Vec D = x_target - x0;
+  const Vec r = x0 + sig * D;
+  const Vec r_dot = dsig * D + sig * v_target;
+  const Vec r_ddot = ddsig * D + 2.0 * dsig * v_target + sig * a_target;
+  return r_ddot - kp * (x - r) - kd * (v - r_dot);
+}
+
 /// Path tracking around a planned reference (x_r, v_r, a_r):
 ///   xdd = a_r + path_kp (x_r - x) + path_kd (v_r - v).
 template <class Vec>

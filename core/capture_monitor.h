@@ -2,7 +2,8 @@
 // loops (issue 15): capture is the first state with |e| and |e_dot| within
 // tolerance; from then on every state is checked against the hold band, the
 // first one outside records capture_lost; the run ends once the hold time has
-// elapsed (captured, and held unless lost).
+// elapsed (captured, and held unless lost). POSE runs (issue 16) add the
+// orientation error and its rate to both rules.
 #pragma once
 
 #include <algorithm>
@@ -17,12 +18,17 @@ namespace capture {
 
 class CaptureMonitor {
  public:
-  /// Resolves the hold band (0: twice the tolerance) and the hold length in steps of dt [s].
+  /// Resolves the hold bands (0: twice the tolerance) and the hold length in steps of dt [s].
   void init(const CaptureOptions& c, double dt) {
     pos_tol_ = c.position_tolerance;
     vel_tol_ = c.velocity_tolerance;
     band_pos_ = c.hold_position_band > 0.0 ? c.hold_position_band : 2.0 * c.position_tolerance;
     band_vel_ = c.hold_velocity_band > 0.0 ? c.hold_velocity_band : 2.0 * c.velocity_tolerance;
+    rot_tol_ = c.orientation_tolerance;
+    wrot_tol_ = c.angular_velocity_tolerance;
+    band_rot_ = c.hold_orientation_band > 0.0 ? c.hold_orientation_band : 2.0 * c.orientation_tolerance;
+    band_wrot_ =
+        c.hold_angular_velocity_band > 0.0 ? c.hold_angular_velocity_band : 2.0 * c.angular_velocity_tolerance;
     hold_steps_ = std::llround(c.hold / dt);
   }
 
@@ -33,28 +39,70 @@ class CaptureMonitor {
   /// Allocates nothing.
   template <class S, class Record>
   bool update(std::int64_t step, double t, double err_pos, double err_vel, S& summary, Record&& record) {
-    if (!summary.captured && err_pos <= pos_tol_ && err_vel <= vel_tol_) {
+    const double err[4] = {err_pos, err_vel, 0.0, 0.0};
+    return update_impl<false>(step, t, err, summary, record);
+  }
+
+  /// POSE (issue 16): also the orientation error err_rot = |e_R| [rad] and the
+  /// angular velocity error err_wrot = |w_ee - w_grasp| [rad/s]. Capture needs
+  /// all four within tolerance; the hold checks all four against their bands
+  /// (the first outside records capture_lost, naming it). Also fills S's
+  /// capture_orientation_error, capture_angular_velocity_error,
+  /// hold_max_orientation_error, hold_max_angular_velocity_error.
+  template <class S, class Record>
+  bool update(std::int64_t step, double t, double err_pos, double err_vel, double err_rot, double err_wrot,
+              S& summary, Record&& record) {
+    const double err[4] = {err_pos, err_vel, err_rot, err_wrot};
+    return update_impl<true>(step, t, err, summary, record);
+  }
+
+  bool lost() const { return lost_; }
+  std::int64_t capture_step() const { return capture_step_; }
+
+ private:
+  /// err = {|e|, |e_dot|, |e_R|, |w_ee - w_grasp|}; kRot: the last two count (and fill their summary fields).
+  /// With kRot false the behaviour, events and strings are issue 13's, unchanged.
+  template <bool kRot, class S, class Record>
+  bool update_impl(std::int64_t step, double t, const double (&err)[4], S& summary, Record& record) {
+    const double tol[4] = {pos_tol_, vel_tol_, rot_tol_, wrot_tol_};
+    const double band[4] = {band_pos_, band_vel_, band_rot_, band_wrot_};
+    constexpr int kErrors = kRot ? 4 : 2;
+    bool within = true;
+    for (int i = 0; i < kErrors; ++i) within = within && err[i] <= tol[i];
+    if (!summary.captured && within) {
       summary.captured = true;
       summary.capture_time = t;
-      summary.capture_position_error = err_pos;
-      summary.capture_velocity_error = err_vel;
+      summary.capture_position_error = err[0];
+      summary.capture_velocity_error = err[1];
+      if constexpr (kRot) {
+        summary.capture_orientation_error = err[2];
+        summary.capture_angular_velocity_error = err[3];
+      }
       capture_step_ = step;
-      record(EventKind::kCaptured, t, t, "end-effector within tolerance of the target");
+      record(EventKind::kCaptured, t, t,
+             kRot ? "end-effector frame within tolerance of the grasp frame" : "end-effector within tolerance of the target");
     }
     if (capture_step_ >= 0) {  // the hold, from the capture state on: checked against the band at every step
-      summary.hold_max_position_error = std::max(summary.hold_max_position_error, err_pos);
-      summary.hold_max_velocity_error = std::max(summary.hold_max_velocity_error, err_vel);
-      const bool pos_out = err_pos > band_pos_;
-      if (!lost_ && (pos_out || err_vel > band_vel_)) {
+      summary.hold_max_position_error = std::max(summary.hold_max_position_error, err[0]);
+      summary.hold_max_velocity_error = std::max(summary.hold_max_velocity_error, err[1]);
+      if constexpr (kRot) {
+        summary.hold_max_orientation_error = std::max(summary.hold_max_orientation_error, err[2]);
+        summary.hold_max_angular_velocity_error = std::max(summary.hold_max_angular_velocity_error, err[3]);
+      }
+      int out = -1;  // the first error outside its band
+      for (int i = 0; i < kErrors && out < 0; ++i)
+        if (err[i] > band[i]) out = i;
+      if (!lost_ && out >= 0) {
+        static constexpr const char* kName[4] = {"|e|", "|e_dot|", "|e_R|", "|w_ee - w_grasp|"};
+        static constexpr const char* kUnit[4] = {"m", "m/s", "rad", "rad/s"};
         lost_ = true;
         summary.capture_lost_time = t;
-        summary.capture_lost_position_error = err_pos;
-        summary.capture_lost_velocity_error = err_vel;
+        summary.capture_lost_position_error = err[0];
+        summary.capture_lost_velocity_error = err[1];
         char buf[200];
         std::snprintf(buf, sizeof buf, "capture lost: %s = %.4g %s left the hold band %.4g %s at t = %.6g s",
-                      pos_out ? "|e|" : "|e_dot|", pos_out ? err_pos : err_vel, pos_out ? "m" : "m/s",
-                      pos_out ? band_pos_ : band_vel_, pos_out ? "m" : "m/s", t);
-        record(EventKind::kCaptureLost, t, pos_out ? err_pos : err_vel, buf);
+                      kName[out], err[out], kUnit[out], band[out], kUnit[out], t);
+        record(EventKind::kCaptureLost, t, err[out], buf);
       }
     }
     const bool held = capture_step_ >= 0 && step >= capture_step_ + hold_steps_;  // the hold time has elapsed
@@ -62,12 +110,10 @@ class CaptureMonitor {
     return held;
   }
 
-  bool lost() const { return lost_; }
-  std::int64_t capture_step() const { return capture_step_; }
-
- private:
   double pos_tol_ = 0.0, vel_tol_ = 0.0;    ///< [m], [m/s] capture tolerance
   double band_pos_ = 0.0, band_vel_ = 0.0;  ///< [m], [m/s] resolved hold band
+  double rot_tol_ = 0.0, wrot_tol_ = 0.0;   ///< [rad], [rad/s] POSE capture tolerance
+  double band_rot_ = 0.0, band_wrot_ = 0.0; ///< [rad], [rad/s] POSE resolved hold band
   std::int64_t hold_steps_ = 0, capture_step_ = -1;
   bool lost_ = false;
 };

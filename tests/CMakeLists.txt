@@ -120,3 +120,5 @@ target_link_libraries(test_no_alloc PRIVATE capture_urdf)
 capture_test(test_spatial_paper "integration" capture_scenario)
 target_compile_definitions(test_spatial_paper PRIVATE CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>")
 add_dependencies(test_spatial_paper capture-sim)
+# Issue 16: the 3D target's closed-form motion against finite differences and an independent integration.
+capture_test(test_spatial_target "unit" capture_core)

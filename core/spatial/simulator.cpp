@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include "core/capture_laws.h"
+#include "core/spatial/plan3d.h"
 #include "core/spatial/reach.h"
 
 namespace capture::spatial {
@@ -15,6 +16,13 @@ constexpr double kTwoPi = 6.283185307179586;
 constexpr double kPlanarBaseTolerance = 1e-9;
 
 Quaterniond as_quat(const Eigen::Vector4d& q) { return Quaterniond(q[0], q[1], q[2], q[3]); }
+
+/// (w, x, y, z) of q, its sign flipped when that makes the dot with prev negative (q and -q: one rotation).
+Eigen::Vector4d continuous_wxyz(const Quaterniond& q, const Eigen::Vector4d& prev) {
+  Eigen::Vector4d c(q.w(), q.x(), q.y(), q.z());
+  if (c.dot(prev) < 0.0) c = -c;
+  return c;
+}
 
 }  // namespace
 
@@ -70,7 +78,6 @@ void SpatialSimulator::init_closed_loop() {
   // The end-effector at t = 0 (start blend, POSE goal, the plan's start); ws_.H, c at (q0, v0) too.
   generalized_jacobian(m, q_, v_, eef_, sc_.task, sc_.reaction_axes, sc_.solver.length_scale, ws_, problem_, ee_);
   r_ee0_ = ee_.position;
-  q_goal_ = sc_.target.grasp(0.0).orientation;  // issue 16: the grasp frame (interim: held at its t = 0 value)
 
   char buf[200];
   if (n_ < min_joints(sc_.solver.kind, k, r)) {
@@ -97,13 +104,19 @@ void SpatialSimulator::init_closed_loop() {
   }
   if (!parametric_) return;
 
-  // PARAMETRIC: the planar half circle on the xy projections.
-  if (sc_.task != TaskKind::kPositionXY) {
-    std::snprintf(buf, sizeof buf, "PARAMETRIC needs task POSITION_XY (the half circle is planar); the task is %s",
-                  to_string(sc_.task));
+  if (sc_.target.tumbling()) {  // the scenario layer refuses it first, naming capture.method
+    std::snprintf(buf, sizeof buf,
+                  "capture.method PARAMETRIC needs a target that does not tumble (its plan assumes a straight-line "
+                  "target without rotation); target.angular_velocity has |omega| = %.4g rad/s: use FREE_SHAPE",
+                  sc_.target.omega_world.norm());
     fail(0.0, buf);
     return;
   }
+  if (sc_.task != TaskKind::kPositionXY) {
+    init_parametric_3d();
+    return;
+  }
+  // PARAMETRIC, POSITION_XY: the planar half circle on the xy projections.
   VirtualWorkspace vw;
   std::array<char, 200> why{};
   if (!planar_virtual_workspace(m, eef_, vw, why)) {
@@ -135,22 +148,52 @@ void SpatialSimulator::init_closed_loop() {
   if (plan_.delay > 0.0) record_event(EventKind::kStartDelayed, 0.0, plan_.delay, "start delayed so that sdot >= 0");
 }
 
+void SpatialSimulator::init_parametric_3d() {
+  // PARAMETRIC, POSITION or POSE (issue 16): the half circle in the plane of the target line and the
+  // end-effector's start (core/spatial/plan3d.h), checked against the free-floating reach shell.
+  const SpatialModel& m = sc_.model;
+  parametric3_ = true;
+  ReachShell shell;
+  std::array<char, 200> why{};
+  if (!free_floating_shell(m, eef_, shell, why)) {
+    fail(0.0, why.data());
+    return;
+  }
+  const Vector3d com = system_com(m, q_, ws_);
+  const PlanOutcome po = plan_capture_3d(sc_.target, r_ee0_, ee_.orientation, sc_.task == TaskKind::kPose, 0.0, shell,
+                                         as_quat(quat0_), v_.segment<3>(3), com, mom0_.linear / m.total_mass(), plan3_);
+  if (po.error != PlanError::kNone) {
+    fail(0.0, po.reason.data());
+    return;
+  }
+  record_event(EventKind::kPlanned, 0.0, plan3_.arc.t_capture, "half circle planned; value = capture time [s]");
+  if (plan3_.arc.delay > 0.0)
+    record_event(EventKind::kStartDelayed, 0.0, plan3_.arc.delay, "start delayed so that sdot >= 0");
+}
+
 void SpatialSimulator::controller(double t, Stage& st) {
   const CaptureOptions& c = sc_.capture;
   const double Tb = c.start_blend;
-  const Vector3d xT = sc_.target.position(t), vT = sc_.target.velocity_world;
+  // The goal: the grasp frame at t (closed form, core/spatial/target.h). A target that does not tumble moves
+  // its grasp point on a straight line (acceleration exactly 0): it keeps issue 15's constant-velocity laws,
+  // so those runs (the POSITION_XY paper twins among them) are unchanged bit for bit.
+  const GraspState g = sc_.target.grasp(t);
+  const bool ff = sc_.target.tumbling();  // feed the grasp point's (centripetal) acceleration forward
   st.ee_limited = false;
   st.xdd_asked = 0.0;
   if (sc_.task == TaskKind::kPositionXY) {
     const Vector2d x = ee_.position.head<2>(), v = ee_.velocity.head<2>();
+    const Vector2d xT = g.position.head<2>(), vT = g.velocity.head<2>(), aT = g.acceleration.head<2>();
     Vector2d xdd;
     if (parametric_ && t < plan_.t_capture) {
       const PathSample ref = evaluate(plan_, t);
       xdd = path_command(c.path_kp, c.path_kd, x, v, ref.x, ref.v, ref.a);
     } else if (Tb > 0.0 && t < Tb) {
-      xdd = start_blend_command<Vector2d>(c.kp, c.kd, t, Tb, r_ee0_.head<2>(), x, v, xT.head<2>(), vT.head<2>());
+      xdd = ff ? start_blend_command<Vector2d>(c.kp, c.kd, t, Tb, r_ee0_.head<2>(), x, v, xT, vT, aT)
+               : start_blend_command<Vector2d>(c.kp, c.kd, t, Tb, r_ee0_.head<2>(), x, v, xT, vT);
     } else {
-      xdd = free_shape_command<Vector2d>(c.kp, c.kd, x, v, xT.head<2>(), vT.head<2>());
+      xdd = ff ? free_shape_command<Vector2d>(c.kp, c.kd, x, v, xT, vT, aT)
+               : free_shape_command<Vector2d>(c.kp, c.kd, x, v, xT, vT);
     }
     if (c.max_ee_acceleration > 0.0 && !parametric_) st.ee_limited = limit_norm(xdd, c.max_ee_acceleration, st.xdd_asked);
     xdd_ = xdd;
@@ -158,14 +201,33 @@ void SpatialSimulator::controller(double t, Stage& st) {
   }
   const Vector3d& x = ee_.position;
   const Vector3d& v = ee_.velocity;
-  Vector3d xdd = Tb > 0.0 && t < Tb ? start_blend_command<Vector3d>(c.kp, c.kd, t, Tb, r_ee0_, x, v, xT, vT)
-                                    : free_shape_command<Vector3d>(c.kp, c.kd, x, v, xT, vT);
-  if (c.max_ee_acceleration > 0.0) st.ee_limited = limit_norm(xdd, c.max_ee_acceleration, st.xdd_asked);
+  const bool pose = sc_.task == TaskKind::kPose;
+  Vector3d xdd;
+  if (parametric3_ && t < plan3_.arc.t_capture) {
+    // Track the planned reference; rotation rows with the free-shape rows' signs:
+    //   alpha = alpha_ref - path_kp e_R(q_ee, q_ref) - path_kd (w_ee - w_ref).
+    const PathSample3 ref = evaluate(plan3_, sc_.target, t);
+    xdd = path_command(c.path_kp, c.path_kd, x, v, ref.x, ref.v, ref.a);
+    xdd_.head<3>() = xdd;
+    if (pose)
+      xdd_.tail<3>() = free_shape_command<Vector3d>(c.path_kp, c.path_kd, orientation_error(ee_.orientation, ref.q),
+                                                    ee_.omega, Vector3d::Zero(), ref.omega, ref.alpha);
+    return;
+  }
+  if (Tb > 0.0 && t < Tb) {
+    xdd = ff ? start_blend_command<Vector3d>(c.kp, c.kd, t, Tb, r_ee0_, x, v, g.position, g.velocity, g.acceleration)
+             : start_blend_command<Vector3d>(c.kp, c.kd, t, Tb, r_ee0_, x, v, g.position, g.velocity);
+  } else {
+    xdd = ff ? free_shape_command<Vector3d>(c.kp, c.kd, x, v, g.position, g.velocity, g.acceleration)
+             : free_shape_command<Vector3d>(c.kp, c.kd, x, v, g.position, g.velocity);
+  }
+  if (c.max_ee_acceleration > 0.0 && !parametric3_) st.ee_limited = limit_norm(xdd, c.max_ee_acceleration, st.xdd_asked);
   xdd_.head<3>() = xdd;
-  if (sc_.task == TaskKind::kPose) {
-    // Rotation rows: the free-shape law on the orientation, goal at rest (omega_goal = 0).
-    const Vector3d e_R = orientation_error(ee_.orientation, q_goal_);
-    xdd_.tail<3>() = free_shape_command<Vector3d>(c.kp, c.kd, e_R, ee_.omega, Vector3d::Zero(), Vector3d::Zero());
+  if (pose) {
+    // Rotation rows: the free-shape law on the orientation toward the grasp frame (angular acceleration 0):
+    //   alpha = -kp_rot e_R - kd_rot (w_ee - w_grasp),  e_R = 2 Log(q_ee q_grasp^-1), world.
+    const Vector3d e_R = orientation_error(ee_.orientation, g.orientation);
+    xdd_.tail<3>() = free_shape_command<Vector3d>(c.kp_rot, c.kd_rot, e_R, ee_.omega, Vector3d::Zero(), g.omega);
   }
 }
 
@@ -195,6 +257,11 @@ bool SpatialSimulator::rhs(double t, const VecQ& q, const VecV& v, VecQ& qdot, V
   const PointState ee = frame_point(m, ws_, sc_.ee_frame, sc_.ee_offset);
   st.ee_position = ee.position;
   st.ee_velocity = ee.velocity;
+  if (sc_.task == TaskKind::kPose) {  // the end-effector frame at (q, v), as generalized_jacobian's EndEffectorState
+    const Frame& F = m.frames[sc_.ee_frame];
+    st.ee_orientation = Quaterniond(ws_.X_world[F.body].R * F.X_body.R * sc_.ee_rotation).normalized();
+    st.ee_omega = ws_.v_body[F.body].head<3>();
+  }
   sdot = ee.velocity.norm();
   st.reaction = base_reaction(m, q, v, vdot);
   ++summary_.stages;
@@ -223,13 +290,24 @@ void SpatialSimulator::fill_sample(double t) {
   s.reaction_force = row_.reaction.force;  // stage 1's reaction, at (q, v, vdot) of the row
   s.reaction_moment = row_.reaction.moment;
   s.s = s_;
-  if (closed_loop_) {
-    s.target_position = sc_.target.position(t);
-    s.target_velocity = sc_.target.velocity_world;
+  if (closed_loop_) {  // the errors on the true state (stage 1's kinematics at (q, v)) against the grasp frame
+    const GraspState g = sc_.target.grasp(t);
+    s.target_position = g.position;
+    s.target_velocity = g.velocity;
     const Vector3d e = row_.ee_position - s.target_position, ed = row_.ee_velocity - s.target_velocity;
     const bool xy = sc_.task == TaskKind::kPositionXY;  // the planar engine's errors are 2-D
     s.err_pos = xy ? e.head<2>().norm() : e.norm();
     s.err_vel = xy ? ed.head<2>().norm() : ed.norm();
+    if (sc_.task == TaskKind::kPose) {
+      // Sign continuous from step to step (every step fills the sample; the first row takes w >= 0).
+      const bool first = step_ == 0;
+      s.ee_quat = continuous_wxyz(row_.ee_orientation, first ? Eigen::Vector4d(1, 0, 0, 0) : s.ee_quat);
+      s.target_quat = continuous_wxyz(g.orientation, first ? Eigen::Vector4d(1, 0, 0, 0) : s.target_quat);
+      s.ee_omega = row_.ee_omega;
+      s.target_omega = g.omega;
+      s.err_rot = orientation_error(row_.ee_orientation, g.orientation).norm();
+      s.err_wrot = (row_.ee_omega - g.omega).norm();
+    }
   }
 }
 
@@ -305,8 +383,11 @@ void SpatialSimulator::update_flags(double t, const SolverReport& r) {
 }
 
 bool SpatialSimulator::update_capture(double t) {
-  return capture_.update(step_, t, sample_.err_pos, sample_.err_vel, summary_,
-                         [&](EventKind k, double te, double v, const char* d) { record_event(k, te, v, d); });
+  auto record = [&](EventKind k, double te, double v, const char* d) { record_event(k, te, v, d); };
+  if (sc_.task == TaskKind::kPose)
+    return capture_.update(step_, t, sample_.err_pos, sample_.err_vel, sample_.err_rot, sample_.err_wrot, summary_,
+                           record);
+  return capture_.update(step_, t, sample_.err_pos, sample_.err_vel, summary_, record);
 }
 
 bool SpatialSimulator::step(SpatialSink& sink) {

@@ -14,19 +14,38 @@
 // The reaction is base_reaction of the integrated vdot, never the solver's
 // prediction. The controller runs inside every RK4 stage (sim.control_rate
 // = 0) or is sampled at the control rate and its torques held.
-// Task commands: POSITION / POSITION_XY the free-shape law on the
-// end-effector point (3 or 2 rows, with capture.start_blend and
-// capture.max_ee_acceleration as the planar loop); POSE the point rows and
-// the rotation rows -kp e_R - kd omega_ee, e_R = orientation_error(q_ee,
-// q_goal) with q_goal the end-effector's orientation at t = 0, or
-// SpatialScenario::ee_goal_orientation when set (issue 16 brings the
-// target's grasp frame); the acceleration bound scales the point rows only. PARAMETRIC (POSITION_XY only): the planar half circle
-// (core/planners.h) on the xy projections, the base angle its yaw
-// 2 atan2(qz, qw), the workspace from core/spatial/reach.h; a robot that is
-// not a planar serial chain about z fails at construction.
+// Task commands (issue 16: the goal is the target's grasp frame,
+// core/spatial/target.h, g = target.grasp(t) in closed form):
+//   point rows (POSITION: 3, POSITION_XY: x, y; POSE: the first 3)
+//     xdd = a_g - kp (x_ee - p_g) - kd (v_ee - v_g),
+//   a_g the grasp point's acceleration (centripetal for a tumbling target; a
+//   target that does not tumble has a_g = 0 and keeps issue 15's
+//   constant-velocity calls, bit for bit). capture.start_blend: for t < Tb
+//   the PD tracks r = x0 + sigma (p_g(t) - x0) with r' = sigma' D + sigma v_g,
+//   r'' = sigma'' D + 2 sigma' v_g + sigma a_g, D = p_g(t) - x0 (derivation in
+//   core/capture_laws.h). capture.max_ee_acceleration scales the point rows only.
+//   POSE rotation rows
+//     alpha = alpha_g (= 0) - kp_rot e_R - kd_rot (omega_ee - omega_g),
+//   e_R = orientation_error(q_ee, q_g(t)) (core/spatial/jacobian.h), q_g the
+//   grasp frame's orientation, gains capture.kp_rot, kd_rot.
+// PARAMETRIC, POSITION_XY: the planar half circle (core/planners.h) on the xy
+// projections, the base angle its yaw 2 atan2(qz, qw), the workspace from
+// core/spatial/reach.h; a robot that is not a planar serial chain about z
+// fails at construction. PARAMETRIC, POSITION or POSE: the 3D plan
+// (core/spatial/plan3d.h: plan_capture_3d against free_floating_shell); for
+// t < t_capture the rows track evaluate(plan, target, t) (x, v, a; POSE: q,
+// omega, alpha) with path_kp, path_kd,
+//   xdd = a_ref + path_kp (x_ref - x) + path_kd (v_ref - v),
+//   alpha = alpha_ref - path_kp e_R(q_ee, q_ref) - path_kd (omega_ee - omega_ref),
+// then the free-shape rows above (|xdd| bound off, as the planar loop's
+// PARAMETRIC). A tumbling target with PARAMETRIC fails at construction
+// naming capture.method.
 // Capture, hold band, capture_lost and the events are the planar loop's; the
-// position and velocity errors are over the point (x, y only for
-// POSITION_XY, as the planar engine's). Not carried from the planar loop:
+// position and velocity errors are those of the point against the grasp point
+// on the true state (x, y only for POSITION_XY, as the planar engine's); POSE
+// also needs |e_R| <= orientation_tolerance and |omega_ee - omega_g| <=
+// angular_velocity_tolerance, with their hold bands (CaptureMonitor's POSE
+// overload). Not carried from the planar loop:
 // attitude recovery and the LSEI plan-fit search (plan_moved), which the
 // scenario layer rejects for URDF robots (solver.attitude_recovery; PARAMETRIC
 // with LSEI: "the plan-fit search is planar only for now"). Allowed for URDF
@@ -47,6 +66,7 @@
 #include "core/planar/simulator.h"
 #include "core/planners.h"
 #include "core/spatial/dynamics.h"
+#include "core/spatial/plan3d.h"
 #include "core/spatial/scenario.h"
 
 namespace capture::spatial {
@@ -140,8 +160,10 @@ class SpatialSimulator {
   const SpatialSummary& run(SpatialSink& sink);
   const SpatialSummary& summary() const { return summary_; }
   const SpatialScenario& scenario() const { return sc_; }
-  /// PARAMETRIC: the planned half circle (xy, world).
+  /// PARAMETRIC, POSITION_XY: the planned half circle (xy, world).
   const HalfCirclePlan& plan() const { return plan_; }
+  /// PARAMETRIC, POSITION or POSE: the 3D plan.
+  const CapturePlan3& plan3() const { return plan3_; }
   bool finished() const { return summary_.outcome != Outcome::kRunning; }
   double time() const { return static_cast<double>(step_) * sc_.sim.dt; }
 
@@ -152,12 +174,16 @@ class SpatialSimulator {
     Wrench reaction;                        ///< from the integrated vdot
     Vector3d ee_position = Vector3d::Zero();  ///< [m] at the stage's (q, v)
     Vector3d ee_velocity = Vector3d::Zero();  ///< [m/s]
+    Quaterniond ee_orientation = Quaterniond::Identity();  ///< POSE: end-effector frame -> world at (q, v)
+    Vector3d ee_omega = Vector3d::Zero();     ///< [rad/s] POSE: its angular velocity, world
     SolverReport report;
     SolveStatus status = SolveStatus::kOk;
     bool ee_limited = false;  ///< |xdd| of the point rows scaled to capture.max_ee_acceleration
     double xdd_asked = 0.0;   ///< [m/s^2] |xdd| of the point rows before the bound
   };
   void init_closed_loop();
+  /// PARAMETRIC with task POSITION or POSE: the 3D plan (fails the run when it cannot be planned).
+  void init_parametric_3d();
   /// Derivatives at (t, q, v): qdot, vdot, sdot = |v_ee|; tau, reaction and end effector into st; reaction
   /// figures accumulated. control: run the controller (closed loop), else hold its last torques. False when
   /// the solver failed (st.status).
@@ -205,8 +231,9 @@ class SpatialSimulator {
   VecV qdd_v_, tau_hold_;                      ///< n
   SolverReport flags_;                         ///< the last control instant's report (event edges)
   Vector3d r_ee0_ = Vector3d::Zero();          ///< [m] end-effector at t = 0 (start blend)
-  Quaterniond q_goal_ = Quaterniond::Identity();  ///< POSE: the end-effector's orientation at t = 0
-  HalfCirclePlan plan_;
+  HalfCirclePlan plan_;                        ///< PARAMETRIC, POSITION_XY
+  bool parametric3_ = false;                   ///< PARAMETRIC, POSITION or POSE
+  CapturePlan3 plan3_;
   bool ee_limited_ = false;
   CaptureMonitor capture_;  ///< capture, hold band and hold time (shared with the planar loop)
 };
