@@ -225,14 +225,19 @@ TEST(UrdfTarget, HeadingAndSpeedArePlanarOnly) {
   EXPECT_TRUE(has_error(sc, "target", "is required with capture.method FREE_SHAPE")) << all_errors(sc);
 }
 
-TEST(UrdfMethod, ParametricNeedsPositionXyAndAMovingTarget) {
+TEST(UrdfMethod, ParametricNeedsAMovingTarget) {
+  // Issue 16: PARAMETRIC takes POSITION (the default) and POSE too, by the 3D plan.
   v1::Scenario sc = closed_loop_case("paper_t1_45deg_parametric_lse.json");
   sc.mutable_capture()->clear_task();  // default POSITION
   sc.mutable_solver()->set_kind(v1::Solver::LS);
-  EXPECT_TRUE(has_error(sc, "capture.task", "needs capture.task POSITION_XY, got POSITION (the default)")) << all_errors(sc);
+  sc.mutable_solver()->clear_reaction_axes();
+  EXPECT_TRUE(io::validate(sc).empty()) << all_errors(sc);
+  sc.mutable_target()->clear_velocity();
+  EXPECT_TRUE(has_error(sc, "target.velocity", "must be non-zero for the PARAMETRIC method")) << all_errors(sc);
   sc = closed_loop_case("paper_t1_45deg_parametric_lse.json");
-  sc.mutable_capture()->set_task(v1::Capture::POSE);
-  EXPECT_TRUE(has_error(sc, "capture.task", "got POSE")) << all_errors(sc);
+  sc.mutable_capture()->set_task(v1::Capture::POSE);  // 3 joints: LSE needs 6 + 1 with reaction Z
+  EXPECT_TRUE(has_error(sc, "solver.kind", "the robot has 3 (3 < 6 + 1)")) << all_errors(sc);
+  EXPECT_EQ(io::validate(sc).size(), 1u) << all_errors(sc);
   sc = closed_loop_case("paper_t1_45deg_parametric_lse.json");
   sc.mutable_target()->mutable_velocity()->set_x(0.0);
   sc.mutable_target()->mutable_velocity()->set_y(0.0);
@@ -277,30 +282,30 @@ TEST(JointCount, TheRuleNamesTheCounts) {
   const Case cases[] = {
       {true, v1::Capture::POSE, v1::Solver::XYZ, v1::Solver::LSE,
        "LSE needs at least k + r = 6 + 3 = 9 moving joints for capture.task POSE with solver.reaction_axes XYZ "
-       "(exact reactionless motion); the robot has 7"},
+       "(exact reactionless motion); the robot has 7 (7 < 6 + 3)"},
       {true, v1::Capture::POSE, v1::Solver::REACTION_AXES_UNSPECIFIED, v1::Solver::LSEI,
        "LSEI needs at least k + r = 6 + 3 = 9 moving joints for capture.task POSE with solver.reaction_axes XYZ "
-       "(exact reactionless motion); the robot has 7"},
+       "(exact reactionless motion); the robot has 7 (7 < 6 + 3)"},
       {true, v1::Capture::POSE, v1::Solver::Z, v1::Solver::LSE, ""},       // 6 + 1 = 7
       {true, v1::Capture::POSE, v1::Solver::REACTION_AXES_UNSPECIFIED, v1::Solver::LS, ""},  // 6
       {true, v1::Capture::POSE, v1::Solver::XYZ, v1::Solver::WEIGHTED, ""},  // 6 + 1
       {true, v1::Capture::POSITION, v1::Solver::XYZ, v1::Solver::LSE, ""},   // 3 + 3
       {false, v1::Capture::POSITION, v1::Solver::XYZ, v1::Solver::LSE,
        "LSE needs at least k + r = 3 + 3 = 6 moving joints for capture.task POSITION with solver.reaction_axes XYZ "
-       "(exact reactionless motion); the robot has 3"},
+       "(exact reactionless motion); the robot has 3 (3 < 3 + 3)"},
       {false, v1::Capture::POSITION_XY, v1::Solver::XYZ, v1::Solver::LSE,
        "LSE needs at least k + r = 2 + 3 = 5 moving joints for capture.task POSITION_XY with solver.reaction_axes XYZ "
-       "(exact reactionless motion); the robot has 3"},
+       "(exact reactionless motion); the robot has 3 (3 < 2 + 3)"},
       {false, v1::Capture::TASK_UNSPECIFIED, v1::Solver::Z, v1::Solver::LSE,
        "LSE needs at least k + r = 3 + 1 = 4 moving joints for capture.task POSITION with solver.reaction_axes Z "
-       "(exact reactionless motion); the robot has 3"},
+       "(exact reactionless motion); the robot has 3 (3 < 3 + 1)"},
       {false, v1::Capture::POSITION_XY, v1::Solver::Z, v1::Solver::LSE, ""},  // the paper: 2 + 1 = 3
       {false, v1::Capture::POSITION, v1::Solver::REACTION_AXES_UNSPECIFIED, v1::Solver::LS, ""},  // 3
       {false, v1::Capture::POSE, v1::Solver::REACTION_AXES_UNSPECIFIED, v1::Solver::LS,
-       "LS needs at least k = 6 moving joints for capture.task POSE; the robot has 3"},
+       "LS needs at least k = 6 moving joints for capture.task POSE; the robot has 3 (3 < 6)"},
       {false, v1::Capture::POSITION, v1::Solver::Z, v1::Solver::WEIGHTED,
        "WEIGHTED needs at least k + 1 = 3 + 1 = 4 moving joints for capture.task POSITION (one redundant joint to "
-       "minimise the reaction); the robot has 3"},
+       "minimise the reaction); the robot has 3 (3 < 3 + 1)"},
       {false, v1::Capture::POSITION_XY, v1::Solver::XYZ, v1::Solver::WEIGHTED, ""},  // 2 + 1
   };
   for (const Case& c : cases) {
@@ -602,6 +607,346 @@ TEST(SpatialReviewReactionThreshold, UrdfDefaultIsOneHundredth) {
   p.mutable_solver()->clear_reaction_sigma_threshold();
   EXPECT_EQ(io::to_core(p).solver.reaction_sigma_threshold, 0.1);
   EXPECT_EQ(io::to_core(p).solver.reaction_sigma_threshold, SolverOptions{}.reaction_sigma_threshold);
+}
+
+// ------------------------------------------------------------------ issue 16: the target in 3D, POSE capture
+
+using Eigen::Vector3d;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+void set_quat(v1::Quaternion* q, double w, double x, double y, double z) {
+  q->set_w(w);
+  q->set_x(x);
+  q->set_y(y);
+  q->set_z(z);
+}
+void set_vec(v1::Vec3* v, double x, double y, double z) {
+  v->set_x(x);
+  v->set_y(y);
+  v->set_z(z);
+}
+
+/// The servicer's closed-loop file as a tumbling-target POSE case that uses
+/// every issue-16 field (7 joints: LSE with reaction Z, 7 >= 6 + 1).
+v1::Scenario servicer_pose_tumbling() {
+  v1::Scenario sc = servicer_closed();
+  sc.mutable_capture()->set_task(v1::Capture::POSE);
+  sc.mutable_solver()->set_reaction_axes(v1::Solver::Z);
+  auto* t = sc.mutable_target();
+  set_quat(t->mutable_orientation(), std::cos(0.2), 0.0, std::sin(0.2), 0.0);  // 0.4 rad about y
+  set_vec(t->mutable_angular_velocity(), 0.03, -0.02, 0.05);
+  set_vec(t->mutable_grasp()->mutable_position(), 0.1, -0.05, 0.2);
+  set_quat(t->mutable_grasp()->mutable_orientation(), std::cos(0.3), 0.0, 0.0, std::sin(0.3));  // 0.6 rad about z
+  auto* cap = sc.mutable_capture();
+  cap->set_kp_rot(9.0);
+  cap->set_kd_rot(6.0);
+  cap->set_orientation_tolerance(2e-3);
+  cap->set_angular_velocity_tolerance(3e-3);
+  cap->set_hold_orientation_band(5e-3);
+  cap->set_hold_angular_velocity_band(7e-3);
+  return sc;
+}
+
+/// The single error of sc (fails the test if there is not exactly one).
+io::FieldError only_error(const v1::Scenario& sc) {
+  const auto errors = io::validate(sc);
+  EXPECT_EQ(errors.size(), 1u) << all_errors(sc);
+  return errors.empty() ? io::FieldError{} : errors[0];
+}
+
+// Nothing accepted is lost: every new field reaches the core as written (the
+// quaternions normalised), and the summary carries the POSE errors.
+TEST(Issue16Inputs, TheGoodScenarioPassesAndEveryFieldReachesTheCore) {
+  const v1::Scenario msg = servicer_pose_tumbling();
+  ASSERT_TRUE(io::validate(msg).empty()) << all_errors(msg);
+  const spatial::SpatialScenario sc = io::to_spatial(msg);
+  EXPECT_NEAR(sc.target.orientation0.w(), std::cos(0.2), 1e-15);
+  EXPECT_NEAR(sc.target.orientation0.y(), std::sin(0.2), 1e-15);
+  EXPECT_EQ(sc.target.orientation0.x(), 0.0);
+  EXPECT_EQ(sc.target.omega_world, Vector3d(0.03, -0.02, 0.05));
+  EXPECT_TRUE(sc.target.tumbling());
+  EXPECT_EQ(sc.target.grasp_position_body, Vector3d(0.1, -0.05, 0.2));
+  EXPECT_NEAR(sc.target.grasp_orientation_body.z(), std::sin(0.3), 1e-15);
+  EXPECT_NEAR(sc.target.grasp_orientation_body.w(), std::cos(0.3), 1e-15);
+  EXPECT_EQ(sc.capture.kp_rot, 9.0);
+  EXPECT_EQ(sc.capture.kd_rot, 6.0);
+  EXPECT_EQ(sc.capture.orientation_tolerance, 2e-3);
+  EXPECT_EQ(sc.capture.angular_velocity_tolerance, 3e-3);
+  EXPECT_EQ(sc.capture.hold_orientation_band, 5e-3);
+  EXPECT_EQ(sc.capture.hold_angular_velocity_band, 7e-3);
+  // The grasp frame the core derives: R0 R_g at t = 0, written out here.
+  const Eigen::Quaterniond expect = Eigen::Quaterniond(Eigen::AngleAxisd(0.4, Vector3d::UnitY())) *
+                                    Eigen::Quaterniond(Eigen::AngleAxisd(0.6, Vector3d::UnitZ()));
+  EXPECT_LT(sc.target.grasp(0.0).orientation.angularDistance(expect), 1e-12);
+  // Absent: the documented defaults, identity quaternions, no spin, the body origin.
+  v1::Scenario bare = servicer_closed();
+  bare.mutable_capture()->set_task(v1::Capture::POSE);
+  bare.mutable_solver()->set_reaction_axes(v1::Solver::Z);
+  ASSERT_TRUE(io::validate(bare).empty()) << all_errors(bare);
+  const spatial::SpatialScenario d = io::to_spatial(bare);
+  EXPECT_EQ(d.capture.kp_rot, 7.7);
+  EXPECT_EQ(d.capture.kd_rot, 5.0);
+  EXPECT_EQ(d.capture.orientation_tolerance, 1e-3);
+  EXPECT_EQ(d.capture.angular_velocity_tolerance, 1e-3);
+  EXPECT_EQ(d.capture.hold_orientation_band, 0.0);  // 0: twice the tolerance
+  EXPECT_EQ(d.capture.hold_angular_velocity_band, 0.0);
+  EXPECT_EQ(d.target.orientation0.coeffs(), Eigen::Quaterniond::Identity().coeffs());
+  EXPECT_EQ(d.target.grasp_orientation_body.coeffs(), Eigen::Quaterniond::Identity().coeffs());
+  EXPECT_FALSE(d.target.tumbling());
+  EXPECT_EQ(d.target.grasp_position_body, Vector3d::Zero());
+  // An all-zero quaternion is absent (the identity), as initial_state.base_orientation.
+  v1::Scenario zero = msg;
+  set_quat(zero.mutable_target()->mutable_orientation(), 0, 0, 0, 0);
+  set_quat(zero.mutable_target()->mutable_grasp()->mutable_orientation(), 0, 0, 0, 0);
+  ASSERT_TRUE(io::validate(zero).empty()) << all_errors(zero);
+  EXPECT_EQ(io::to_spatial(zero).target.orientation0.coeffs(), Eigen::Quaterniond::Identity().coeffs());
+  EXPECT_EQ(io::to_spatial(zero).target.grasp_orientation_body.coeffs(), Eigen::Quaterniond::Identity().coeffs());
+  // Within 1e-6 of unit: accepted and normalised.
+  v1::Scenario near_unit = msg;
+  set_quat(near_unit.mutable_target()->mutable_orientation(), 1.0 + 5e-7, 0, 0, 0);
+  ASSERT_TRUE(io::validate(near_unit).empty()) << all_errors(near_unit);
+  EXPECT_EQ(io::to_spatial(near_unit).target.orientation0.w(), 1.0);
+  // The summary: the four POSE errors for a POSE run, 0 (absent) for another task.
+  spatial::SpatialSummary s;
+  s.outcome = Outcome::kCompleted;
+  s.captured = true;
+  s.capture_orientation_error = 4e-4;
+  s.capture_angular_velocity_error = 5e-4;
+  s.hold_max_orientation_error = 6e-4;
+  s.hold_max_angular_velocity_error = 7e-4;
+  const v1::RunSummary p = io::to_proto(s, sc);
+  EXPECT_EQ(p.capture_orientation_error(), 4e-4);
+  EXPECT_EQ(p.capture_angular_velocity_error(), 5e-4);
+  EXPECT_EQ(p.hold_max_orientation_error(), 6e-4);
+  EXPECT_EQ(p.hold_max_angular_velocity_error(), 7e-4);
+  EXPECT_NE(io::summary_json(p).find("\"capture_orientation_error\": 0.0004"), std::string::npos) << io::summary_json(p);
+  EXPECT_EQ(io::to_proto(s, io::to_spatial(servicer_closed())).capture_orientation_error(), 0.0);
+}
+
+TEST(Issue16Inputs, QuaternionsAreUnitAndFinite) {
+  for (const char* which : {"target.orientation", "target.grasp.orientation"}) {
+    SCOPED_TRACE(which);
+    auto field = [&](v1::Scenario& sc) {
+      return std::string(which) == "target.orientation" ? sc.mutable_target()->mutable_orientation()
+                                                        : sc.mutable_target()->mutable_grasp()->mutable_orientation();
+    };
+    v1::Scenario sc = servicer_pose_tumbling();
+    set_quat(field(sc), 1.0, 0.0, 0.0, 0.1);  // |q| = 1.005
+    io::FieldError e = only_error(sc);
+    EXPECT_EQ(e.field, which);
+    EXPECT_NE(e.rule.find("must be a unit quaternion (w, x, y, z) within 1e-6, got |q| = 1.00498"), std::string::npos)
+        << e.rule;
+    sc = servicer_pose_tumbling();
+    set_quat(field(sc), 1.0 + 2e-6, 0.0, 0.0, 0.0);
+    EXPECT_EQ(only_error(sc).field, which);
+    sc = servicer_pose_tumbling();
+    set_quat(field(sc), 1.0, kNaN, 0.0, 0.0);
+    e = only_error(sc);
+    EXPECT_EQ(e.field, std::string(which) + ".x");
+    EXPECT_NE(e.rule.find("must be a finite number"), std::string::npos) << e.rule;
+  }
+}
+
+TEST(Issue16Inputs, AngularVelocityAndGraspOffsetAreFiniteAndCapped) {
+  v1::Scenario sc = servicer_pose_tumbling();
+  set_vec(sc.mutable_target()->mutable_angular_velocity(), 0.0, kInf, 0.0);
+  io::FieldError e = only_error(sc);
+  EXPECT_EQ(e.field, "target.angular_velocity.y");
+  EXPECT_NE(e.rule.find("finite"), std::string::npos) << e.rule;
+  // |omega| <= 1 rad/s: 0.6^2 + 0.8^2 = 1 passes, a little more does not.
+  sc = servicer_pose_tumbling();
+  set_vec(sc.mutable_target()->mutable_angular_velocity(), 0.6, 0.0, 0.8);
+  EXPECT_TRUE(io::validate(sc).empty()) << all_errors(sc);
+  set_vec(sc.mutable_target()->mutable_angular_velocity(), 0.6, 0.0, 0.81);
+  e = only_error(sc);
+  EXPECT_EQ(e.field, "target.angular_velocity");
+  EXPECT_NE(e.rule.find("|angular_velocity| must be at most 1 rad/s"), std::string::npos) << e.rule;
+  // |r_g| <= 100 m.
+  sc = servicer_pose_tumbling();
+  set_vec(sc.mutable_target()->mutable_grasp()->mutable_position(), kNaN, 0.0, 0.0);
+  e = only_error(sc);
+  EXPECT_EQ(e.field, "target.grasp.position.x");
+  EXPECT_NE(e.rule.find("finite"), std::string::npos) << e.rule;
+  set_vec(sc.mutable_target()->mutable_grasp()->mutable_position(), 60.0, 0.0, 80.0);
+  EXPECT_TRUE(io::validate(sc).empty()) << all_errors(sc);
+  set_vec(sc.mutable_target()->mutable_grasp()->mutable_position(), 60.0, 0.0, 80.5);
+  e = only_error(sc);
+  EXPECT_EQ(e.field, "target.grasp.position");
+  EXPECT_NE(e.rule.find("|position| must be at most 100 m"), std::string::npos) << e.rule;
+}
+
+TEST(Issue16Inputs, PlanarRobotsRefuseTheRigidBodyTargetAndTheRotationFields) {
+  struct Case {
+    const char* field;
+    void (*set)(v1::Scenario&);
+  };
+  const Case cases[] = {
+      {"target.orientation", [](v1::Scenario& s) { s.mutable_target()->mutable_orientation()->set_w(1.0); }},
+      {"target.angular_velocity", [](v1::Scenario& s) { s.mutable_target()->mutable_angular_velocity()->set_z(0.1); }},
+      {"target.grasp", [](v1::Scenario& s) { s.mutable_target()->mutable_grasp()->mutable_position()->set_x(0.1); }},
+      {"capture.kp_rot", [](v1::Scenario& s) { s.mutable_capture()->set_kp_rot(7.7); }},
+      {"capture.kd_rot", [](v1::Scenario& s) { s.mutable_capture()->set_kd_rot(5.0); }},
+      {"capture.orientation_tolerance", [](v1::Scenario& s) { s.mutable_capture()->set_orientation_tolerance(1e-3); }},
+      {"capture.angular_velocity_tolerance",
+       [](v1::Scenario& s) { s.mutable_capture()->set_angular_velocity_tolerance(1e-3); }},
+      {"capture.hold_orientation_band", [](v1::Scenario& s) { s.mutable_capture()->set_hold_orientation_band(2e-3); }},
+      {"capture.hold_angular_velocity_band",
+       [](v1::Scenario& s) { s.mutable_capture()->set_hold_angular_velocity_band(2e-3); }},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.field);
+    v1::Scenario sc = planar_case();
+    ASSERT_TRUE(io::validate(sc).empty()) << all_errors(sc);
+    c.set(sc);
+    const io::FieldError e = only_error(sc);
+    EXPECT_EQ(e.field, c.field);
+    EXPECT_NE(e.rule.find("applies to URDF robots only"), std::string::npos) << e.rule;
+  }
+}
+
+TEST(Issue16Inputs, RotationFieldsAndGraspOrientationAreForPoseOnly) {
+  for (const auto task : {v1::Capture::TASK_UNSPECIFIED, v1::Capture::POSITION, v1::Capture::POSITION_XY}) {
+    SCOPED_TRACE(v1::Capture::Task_Name(task));
+    v1::Scenario sc = servicer_pose_tumbling();
+    sc.mutable_capture()->set_task(task);
+    sc.mutable_solver()->set_reaction_axes(v1::Solver::XYZ);  // 7 >= 3 + 3
+    const auto errors = io::validate(sc);
+    EXPECT_EQ(errors.size(), 7u) << all_errors(sc);  // six capture fields and the grasp frame
+    for (const char* f : {"capture.kp_rot", "capture.kd_rot", "capture.orientation_tolerance",
+                          "capture.angular_velocity_tolerance", "capture.hold_orientation_band",
+                          "capture.hold_angular_velocity_band"})
+      EXPECT_TRUE(has_error(sc, f, "applies to capture.task POSE only")) << f << ": " << all_errors(sc);
+    EXPECT_TRUE(has_error(sc, "target.grasp.orientation", "applies to capture.task POSE only")) << all_errors(sc);
+    // The rest of the rigid body (orientation, spin, grasp point) moves the grasp point: kept for any task.
+    sc.mutable_capture()->clear_kp_rot();
+    sc.mutable_capture()->clear_kd_rot();
+    sc.mutable_capture()->clear_orientation_tolerance();
+    sc.mutable_capture()->clear_angular_velocity_tolerance();
+    sc.mutable_capture()->clear_hold_orientation_band();
+    sc.mutable_capture()->clear_hold_angular_velocity_band();
+    sc.mutable_target()->mutable_grasp()->clear_orientation();
+    EXPECT_TRUE(io::validate(sc).empty()) << all_errors(sc);
+  }
+}
+
+TEST(Issue16Inputs, RotationGainsTolerancesAndBands) {
+  struct Case {
+    const char* field;
+    void (*set)(v1::Capture&, double);
+  };
+  const Case positive[] = {
+      {"capture.kp_rot", [](v1::Capture& c, double v) { c.set_kp_rot(v); }},
+      {"capture.kd_rot", [](v1::Capture& c, double v) { c.set_kd_rot(v); }},
+      {"capture.orientation_tolerance", [](v1::Capture& c, double v) { c.set_orientation_tolerance(v); }},
+      {"capture.angular_velocity_tolerance", [](v1::Capture& c, double v) { c.set_angular_velocity_tolerance(v); }},
+      {"capture.hold_orientation_band", [](v1::Capture& c, double v) { c.set_hold_orientation_band(v); }},
+      {"capture.hold_angular_velocity_band", [](v1::Capture& c, double v) { c.set_hold_angular_velocity_band(v); }},
+  };
+  for (const Case& c : positive) {
+    SCOPED_TRACE(c.field);
+    for (const double v : {0.0, -1.0}) {
+      v1::Scenario sc = servicer_pose_tumbling();
+      c.set(*sc.mutable_capture(), v);
+      EXPECT_TRUE(has_error(sc, c.field, "must be > 0, got " + std::string(v == 0 ? "0" : "-1"))) << all_errors(sc);
+    }
+    v1::Scenario sc = servicer_pose_tumbling();
+    c.set(*sc.mutable_capture(), kInf);
+    EXPECT_TRUE(has_error(sc, c.field, "must be a finite number")) << all_errors(sc);
+  }
+  // A band no tighter than its tolerance (given or default).
+  v1::Scenario sc = servicer_pose_tumbling();
+  sc.mutable_capture()->set_hold_orientation_band(1.5e-3);  // < 2e-3
+  io::FieldError e = only_error(sc);
+  EXPECT_EQ(e.to_string(), "capture.hold_orientation_band: must be >= capture.orientation_tolerance (0.002 rad), got 0.0015");
+  sc = servicer_pose_tumbling();
+  sc.mutable_capture()->clear_angular_velocity_tolerance();  // default 1e-3
+  sc.mutable_capture()->set_hold_angular_velocity_band(0.5e-3);
+  e = only_error(sc);
+  EXPECT_EQ(e.to_string(),
+            "capture.hold_angular_velocity_band: must be >= capture.angular_velocity_tolerance (0.001 rad/s), got 5e-04");
+  sc.mutable_capture()->set_hold_angular_velocity_band(1e-3);  // equal: allowed
+  EXPECT_TRUE(io::validate(sc).empty()) << all_errors(sc);
+}
+
+/// The servicer as a PARAMETRIC case (3D plan) with the given task.
+v1::Scenario servicer_parametric_3d(v1::Capture::Task task) {
+  v1::Scenario sc = servicer_closed();
+  sc.mutable_capture()->set_method(v1::Capture::PARAMETRIC);
+  sc.mutable_capture()->set_task(task);
+  if (task == v1::Capture::POSE) sc.mutable_solver()->set_reaction_axes(v1::Solver::Z);
+  return sc;
+}
+
+TEST(Issue16Inputs, ParametricIn3dForARevoluteTreeAndATargetThatDoesNotTumble) {
+  for (const auto task : {v1::Capture::POSITION, v1::Capture::POSE}) {
+    SCOPED_TRACE(v1::Capture::Task_Name(task));
+    v1::Scenario sc = servicer_parametric_3d(task);
+    EXPECT_TRUE(io::validate(sc).empty()) << all_errors(sc);
+    // A grasp point off the body origin and a turned body: still a straight line, allowed.
+    set_vec(sc.mutable_target()->mutable_grasp()->mutable_position(), 0.05, 0.0, 0.0);
+    set_quat(sc.mutable_target()->mutable_orientation(), std::cos(0.1), std::sin(0.1), 0.0, 0.0);
+    EXPECT_TRUE(io::validate(sc).empty()) << all_errors(sc);
+    // Tumbling: refused, naming capture.method.
+    sc.mutable_target()->mutable_angular_velocity()->set_z(0.02);
+    io::FieldError e = only_error(sc);
+    EXPECT_EQ(e.field, "capture.method");
+    EXPECT_NE(e.rule.find("PARAMETRIC plans for a target on a straight line without rotation: "
+                          "target.angular_velocity must be 0"),
+              std::string::npos) << e.rule;
+    sc.mutable_capture()->set_method(v1::Capture::FREE_SHAPE);  // the free-shape law takes it
+    EXPECT_TRUE(io::validate(sc).empty()) << all_errors(sc);
+    // A target at rest: nothing to be tangent to.
+    sc = servicer_parametric_3d(task);
+    sc.mutable_target()->clear_velocity();
+    e = only_error(sc);
+    EXPECT_EQ(e.field, "target.velocity");
+    EXPECT_NE(e.rule.find("must be non-zero for the PARAMETRIC method"), std::string::npos) << e.rule;
+    // LSEI: the plan-fit search is planar only.
+    sc = servicer_parametric_3d(task);
+    sc.mutable_solver()->set_kind(v1::Solver::LSEI);
+    e = only_error(sc);
+    EXPECT_EQ(e.to_string(),
+              "capture.method: PARAMETRIC with solver.kind LSEI needs the plan-fit search, which is planar only for now");
+  }
+  // A prismatic joint: the reach shell's vectors change length; refused with the shell's reason.
+  v1::Scenario sc = servicer_parametric_3d(v1::Capture::POSITION);
+  std::string urdf = sc.robot().urdf();
+  const std::string joint = R"(<joint name="wrist_roll" type="revolute">)";
+  const std::size_t at = urdf.find(joint);
+  ASSERT_NE(at, std::string::npos);
+  urdf.replace(at, joint.size(), R"(<joint name="wrist_roll" type="prismatic">)");
+  sc.mutable_robot()->set_urdf(urdf);
+  sc.mutable_initial_state()->set_q(4, 0.0);
+  const io::FieldError e = only_error(sc);
+  EXPECT_EQ(e.field, "capture.method");
+  EXPECT_NE(e.rule.find("PARAMETRIC (capture.task POSITION) needs the 3D plan's reach shell"), std::string::npos) << e.rule;
+  EXPECT_NE(e.rule.find("wrist_roll"), std::string::npos) << e.rule;
+  // What the validator says is what the simulator refuses at t = 0.
+  EXPECT_NE(simulator_refusal(sc), "");
+  // FREE_SHAPE takes the prismatic joint.
+  sc.mutable_capture()->set_method(v1::Capture::FREE_SHAPE);
+  EXPECT_TRUE(io::validate(sc).empty()) << all_errors(sc);
+  // POSITION_XY keeps the planar plan's rules (the servicer is not a planar chain about z).
+  EXPECT_TRUE(has_error(servicer_parametric(), "capture.method", "all joint axes along z"));
+}
+
+// The non-redundant case of the issue: the shipped file, the 6-joint arm with a POSE task and LSE.
+TEST(Issue16Inputs, SixJointArmWithAPoseTaskIsNotRedundant) {
+  const std::string dir = std::string(CAPTURE_SOURCE_DIR) + "/scenarios/invalid/";
+  v1::Scenario sc;
+  std::string err;
+  ASSERT_TRUE(io::load_scenario_file(dir + "arm6_on_base_pose_lse.json", sc, err)) << err;
+  io::FieldError fe;
+  ASSERT_TRUE(io::resolve_urdf_file(sc, dir, io::robots_dir(), fe)) << fe.to_string();
+  const io::FieldError e = only_error(sc);
+  EXPECT_EQ(e.to_string(),
+            "solver.kind: LSE needs at least k + r = 6 + 3 = 9 moving joints for capture.task POSE with "
+            "solver.reaction_axes XYZ (exact reactionless motion); the robot has 6 (6 < 6 + 3)");
+  // LS (no reaction rows) takes it: 6 >= 6.
+  sc.mutable_solver()->set_kind(v1::Solver::LS);
+  sc.mutable_solver()->clear_reaction_axes();
+  EXPECT_TRUE(io::validate(sc).empty()) << all_errors(sc);
 }
 
 }  // namespace
