@@ -710,4 +710,147 @@ TEST(SpatialValidation, ScenarioSizeLimitExcludesTheUrdf) {
   EXPECT_NEAR(io::estimated_run_bytes(sc), io::spatial_csv_header(7).size() + 1 + rows * (43 + 28) * io::Limits::kCsvValueBytes, 1.0);
 }
 
+// ------------------------------------------------------------------ issue 16: the POSE columns
+
+/// The issue's POSE columns, written out here: appended at the end of a POSE run's row.
+const char* const kPoseColumns =
+    ",ee_qw,ee_qx,ee_qy,ee_qz,ee_wx,ee_wy,ee_wz,target_qw,target_qx,target_qy,target_qz,target_wx,target_wy,"
+    "target_wz,err_rot,err_wrot";
+
+Eigen::Quaterniond quat_cols(const Table& t, std::size_t r, const std::string& p) {
+  return Eigen::Quaterniond(t.at(r, p + "qw"), t.at(r, p + "qx"), t.at(r, p + "qy"), t.at(r, p + "qz"));
+}
+
+/// The shipped servicer capture as a POSE run (reaction Z: 7 >= 6 + 1) of a tumbling target with a grasp
+/// frame off its body, a row at every step.
+v1::Scenario servicer_pose_tumbling_run() {
+  v1::Scenario msg;
+  std::string err;
+  EXPECT_TRUE(io::load_scenario_file(kScenarios + "spatial/servicer_7dof_free_shape_lse_position.json", msg, err)) << err;
+  io::FieldError fe;
+  EXPECT_TRUE(io::resolve_urdf_file(msg, kScenarios + "spatial/", io::robots_dir(), fe)) << fe.to_string();
+  msg.set_name("servicer_pose_tumbling");
+  msg.mutable_capture()->set_task(v1::Capture::POSE);
+  msg.mutable_solver()->set_reaction_axes(v1::Solver::Z);
+  auto* t = msg.mutable_target();
+  auto* q = t->mutable_orientation();  // 0.04 rad about x
+  q->set_w(std::cos(0.02));
+  q->set_x(std::sin(0.02));
+  t->mutable_angular_velocity()->set_x(0.01);
+  t->mutable_angular_velocity()->set_y(-0.02);
+  t->mutable_angular_velocity()->set_z(0.05);
+  t->mutable_grasp()->mutable_position()->set_z(-0.03);
+  auto* g = t->mutable_grasp()->mutable_orientation();  // 0.03 rad about y
+  g->set_w(std::cos(0.015));
+  g->set_y(std::sin(0.015));
+  msg.mutable_sim()->set_duration(4.0);
+  msg.mutable_sim()->set_output_rate(1000.0);  // every step: the capture step is a row
+  for (const auto& e : io::validate(msg)) ADD_FAILURE() << e.to_string();
+  return msg;
+}
+
+// The POSE run's trajectory.csv through capture-sim: the header is the
+// contract's with the POSE columns appended, every row has 43 + 4 n + 16
+// values; the target columns are the closed form of the grasp frame computed
+// here (exp([omega] t) R0 R_g, c0 + v t + R(t) r_g); err_rot and err_wrot are
+// the angle and rate difference of the columns; the end-effector rate column
+// is the finite difference of its quaternion column (world frame); the
+// capture row is the first with all four errors within their tolerances, and
+// its errors are the summary's. A non-POSE run keeps its columns.
+TEST(SpatialRunPose, CsvColumnsAgreeWithTheClosedFormAndTheSummary) {
+  const fs::path work = fs::temp_directory_path() / ("capture_test_spatial_pose_" + std::to_string(getpid()));
+  fs::remove_all(work);
+  fs::create_directories(work);
+  const v1::Scenario msg = servicer_pose_tumbling_run();
+  std::ofstream(work / "pose.json") << io::message_json(msg);
+  const test::Ran ran = test::run_binary({CAPTURE_SIM_BIN, "run", "pose.json", "--out", "out"}, work, 120);
+  ASSERT_EQ(ran.rc, 0) << ran.err;
+  std::string header;
+  const Table t = parse_csv(test::slurp(work / "out" / "trajectory.csv"), header);
+  EXPECT_EQ(header, contract_header(7) + kPoseColumns);
+  ASSERT_EQ(t.names.size(), 43u + 28u + 16u);
+  EXPECT_EQ(static_cast<int>(t.names.size()), io::spatial_columns(7, true));
+  v1::RunSummary s;
+  std::string err;
+  ASSERT_TRUE(io::parse_summary_json(test::slurp(work / "out" / "summary.json"), s, err)) << err;
+  ASSERT_EQ(s.outcome(), "COMPLETED") << s.failure();
+  EXPECT_EQ(s.task(), "POSE");
+  ASSERT_TRUE(s.captured());
+  ASSERT_GT(t.rows.size(), 3000u);
+
+  // The closed form of the grasp frame, from the scenario's numbers.
+  const Vector3d c0(msg.target().position().x(), msg.target().position().y(), msg.target().position().z());
+  const Vector3d v(msg.target().velocity().x(), msg.target().velocity().y(), msg.target().velocity().z());
+  const Vector3d w(0.01, -0.02, 0.05), r_g(0.0, 0.0, -0.03);
+  const Eigen::Quaterniond R0(Eigen::AngleAxisd(0.04, Vector3d::UnitX())), Rg(Eigen::AngleAxisd(0.03, Vector3d::UnitY()));
+  const double tol_rot = 1e-3, tol_wrot = 1e-3, tol_pos = 1e-3, tol_vel = 1e-3;  // the documented defaults
+  double worst_target_q = 0.0, worst_target_p = 0.0, worst_err_rot = 0.0, worst_err_wrot = 0.0, worst_fd = 0.0;
+  double hold_rot = 0.0, hold_wrot = 0.0;
+  std::size_t capture_row = t.rows.size();
+  for (std::size_t r = 0; r < t.rows.size(); ++r) {
+    const double time = t.at(r, "t");
+    const Eigen::Quaterniond qe = quat_cols(t, r, "ee_"), qt = quat_cols(t, r, "target_");
+    EXPECT_NEAR(qe.norm(), 1.0, 1e-12);
+    EXPECT_NEAR(qt.norm(), 1.0, 1e-12);
+    if (r > 0) {  // continuous sign
+      EXPECT_GT(qe.coeffs().dot(quat_cols(t, r - 1, "ee_").coeffs()), 0.0) << time;
+      EXPECT_GT(qt.coeffs().dot(quat_cols(t, r - 1, "target_").coeffs()), 0.0) << time;
+    }
+    const Eigen::Quaterniond R = Eigen::Quaterniond(Eigen::AngleAxisd(w.norm() * time, w.normalized())) * R0;
+    worst_target_q = std::max(worst_target_q, qt.angularDistance(R * Rg));
+    worst_target_p = std::max(worst_target_p, (t.vec(r, "target_x", "target_y", "target_z") - (c0 + v * time + R * r_g)).norm());
+    EXPECT_EQ(t.vec(r, "target_wx", "target_wy", "target_wz"), w);
+    // err_rot: the rotation angle between the two quaternion columns (Eigen's, not the code's).
+    worst_err_rot = std::max(worst_err_rot, std::abs(t.at(r, "err_rot") - qe.angularDistance(qt)));
+    const Vector3d we = t.vec(r, "ee_wx", "ee_wy", "ee_wz");
+    worst_err_wrot = std::max(worst_err_wrot, std::abs(t.at(r, "err_wrot") - (we - w).norm()));
+    if (r > 0 && r + 1 < t.rows.size()) {  // omega_world = 2 vec(q' q^-1), q' by central difference
+      const double h = t.at(r + 1, "t") - t.at(r - 1, "t");
+      Eigen::Quaterniond dq;
+      dq.coeffs() = (quat_cols(t, r + 1, "ee_").coeffs() - quat_cols(t, r - 1, "ee_").coeffs()) / h;
+      worst_fd = std::max(worst_fd, (2.0 * (dq * qe.conjugate()).vec() - we).norm());
+    }
+    const bool within = t.at(r, "err_pos") <= tol_pos && t.at(r, "err_vel") <= tol_vel && t.at(r, "err_rot") <= tol_rot &&
+                        t.at(r, "err_wrot") <= tol_wrot;
+    if (capture_row == t.rows.size() && within) capture_row = r;
+    if (capture_row < t.rows.size()) {
+      hold_rot = std::max(hold_rot, t.at(r, "err_rot"));
+      hold_wrot = std::max(hold_wrot, t.at(r, "err_wrot"));
+    }
+  }
+  EXPECT_LE(worst_target_q, 1e-12);   // [rad]
+  EXPECT_LE(worst_target_p, 1e-12);   // [m]
+  EXPECT_LE(worst_err_rot, 1e-12);    // [rad]
+  EXPECT_LE(worst_err_wrot, 1e-15);   // [rad/s]
+  EXPECT_LE(worst_fd, 1e-5);          // [rad/s] O(h^2) of the central difference
+  // The capture: the first row within all four tolerances, the summary's time and errors.
+  ASSERT_LT(capture_row, t.rows.size());
+  EXPECT_GT(t.at(0, "err_rot"), tol_rot);  // the run starts off the grasp orientation
+  EXPECT_DOUBLE_EQ(t.at(capture_row, "t"), s.capture_time());
+  EXPECT_EQ(t.at(capture_row, "err_rot"), s.capture_orientation_error());
+  EXPECT_EQ(t.at(capture_row, "err_wrot"), s.capture_angular_velocity_error());
+  EXPECT_LE(s.capture_orientation_error(), tol_rot);
+  EXPECT_LE(s.capture_angular_velocity_error(), tol_wrot);
+  EXPECT_EQ(s.hold_max_orientation_error(), hold_rot);  // a row at every step: the same maximum
+  EXPECT_EQ(s.hold_max_angular_velocity_error(), hold_wrot);
+  std::printf("[ POSE csv ] capture t = %.3f s  err_rot %.3e rad  err_wrot %.3e rad/s  hold max %.3e rad %.3e rad/s\n",
+              s.capture_time(), s.capture_orientation_error(), s.capture_angular_velocity_error(), hold_rot, hold_wrot);
+
+  // The same run as POSITION: no POSE columns, the orientation errors absent from the summary.
+  v1::Scenario position = msg;
+  position.mutable_capture()->set_task(v1::Capture::POSITION);
+  position.mutable_solver()->set_reaction_axes(v1::Solver::XYZ);
+  position.mutable_target()->mutable_grasp()->clear_orientation();
+  position.mutable_sim()->set_duration(0.1);
+  std::ofstream(work / "position.json") << io::message_json(position);
+  ASSERT_EQ(test::run_binary({CAPTURE_SIM_BIN, "run", "position.json", "--out", "pos"}, work, 120).rc, 0);
+  const Table tp = parse_csv(test::slurp(work / "pos" / "trajectory.csv"), header);
+  EXPECT_EQ(header, contract_header(7));
+  // Estimated bytes count the POSE columns: 43 + 4 n + 16 values a row for POSE.
+  const double rows = 4.0 * 1000 + 2;
+  EXPECT_NEAR(io::estimated_run_bytes(msg),
+              io::spatial_csv_header(7, true).size() + 1 + rows * (43 + 28 + 16) * io::Limits::kCsvValueBytes, 1.0);
+  fs::remove_all(work);
+}
+
 }  // namespace
