@@ -120,3 +120,5 @@ target_link_libraries(test_no_alloc PRIVATE capture_urdf)
 capture_test(test_spatial_paper "integration" capture_scenario)
 target_compile_definitions(test_spatial_paper PRIVATE CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>")
 add_dependencies(test_spatial_paper capture-sim)
+# Issue 16: the 3D parametric plan and the free-floating reach shell (shipped robots: URDF).
+capture_test(test_spatial_plan3d "unit" capture_urdf)

@@ -18,13 +18,37 @@
 // construction carried to 3D: with no external force the system centre of
 // mass C moves at constant velocity, and
 //   r_ee - C = R_0 w_0 + sum_b R_b w_b,
-// one body-fixed vector w_b per moving body b (the mass-weighted sums of its
-// joint-to-child and centre-of-mass vectors, README "Spatial robots"). The
-// end-effector is therefore within the spherical shell about C + R_0 w_0 of
-// radii r_max = sum_b |w_b| and r_min = max(0, 2 max_b |w_b| - r_max): a
-// necessary condition (in the planar case, all axes parallel, it is also
-// sufficient). The plan is refused when any of 65 instants of the planned
-// motion lies outside it.
+// one body-fixed vector w_b per moving body b (R_b: body b's frame -> world).
+//
+// Derivation (a tree). Body k's frame origin o_k is its joint's origin (a
+// revolute joint turns about a line through it, so the origin is fixed in the
+// parent), R_k its orientation, m_k its mass, a_k its centre of mass in its
+// frame, M the total mass. For the joint j of child body j with parent
+// p(j), t_j = X_tree[j].p is the joint's origin in body p(j)'s frame, so
+//   o_j = o_{p(j)} + R_{p(j)} t_j,   o_k = o_0 + sum_{j in chain(k)} R_{p(j)} t_j,
+// chain(k) the joints from the base to body k. The end-effector point is
+// r_ee = o_e + R_e l_e (e its body, l_e the point in e's frame) and body k's
+// centre of mass g_k = o_k + R_k a_k; C = sum_k m_k g_k / M. In
+//   r_ee - C = r_ee - sum_k (m_k / M) g_k
+// o_0 cancels (sum m_k / M = 1) and t_j appears once in r_ee if j is on the
+// end-effector's chain and in g_k for every body k of the subtree below j,
+// of mass S_j = sum_{k: j in chain(k)} m_k:
+//   r_ee - C = sum_j R_{p(j)} t_j ([j in chain(e)] - S_j / M)
+//            + R_e l_e - sum_k R_k a_k m_k / M.
+// Collecting the terms fixed in body b:
+//   w_b = sum_{j child of b} t_j ([j in chain(e)] - S_j / M) - a_b m_b / M + [b = e] l_e.
+// A joint on the chain gets 1 - S_j / M (the mass above it over M), one off the
+// chain - S_j / M (its subtree's mass pulls C away), every centre of mass
+// - m_b / M. For a serial chain (S_{i+1} = M - cum_i, cum_i = m_0 + ... + m_i)
+// it is reach.h's w_i = l_i cum_i / M - a_i m_i / M, w_0 = (mount - c_0) m_0 / M.
+//
+// Since |R_b w_b| = |w_b|, the end-effector is within the spherical shell about
+// C + R_0 w_0 of radii r_max = sum_{b >= 1} |w_b| and r_min = max(0, 2 max_b |w_b| -
+// r_max) (triangle inequalities): a necessary condition (for a planar chain,
+// all axes along z and every w_b normal to z, also sufficient, and then
+// exactly reach.h's planar_virtual_workspace). The plan is
+// refused when any of 65 instants of the planned motion (t_start .. t_capture)
+// or 16 of a start delay (the reference holds x0 while C drifts) lies outside.
 #pragma once
 
 #include <array>
@@ -40,6 +64,9 @@ struct ReachShell {
   Vector3d w0_base = Vector3d::Zero();  ///< [m] base virtual link, base frame
   double r_min = 0.0;                   ///< [m]
   double r_max = 0.0;                   ///< [m]
+  /// [m] w_b, body b's frame, b = 0..n (w_body[0] = w0_base): r_ee - C = sum_b R_b w_b.
+  std::array<Vector3d, kMaxBodies> w_body{};
+  int bodies = 0;                       ///< n + 1 (entries of w_body in use)
 };
 
 /// The shell of ee on m. False (shell untouched) when the model has a
