@@ -74,8 +74,8 @@ TEST(Plan3d, TangencySpeedPlaneAndDerivatives) {
   const Vector3d x0(0.9, 0.3, 1.0);
   const Quaterniond q0(Eigen::AngleAxisd(-1.1, Vector3d(0.3, 0.2, 1).normalized()));
   CapturePlan3 plan;
-  const PlanOutcome po = plan_capture_3d(T, x0, q0, true, t0, huge_shell(), Quaterniond::Identity(),
-                                         Vector3d::Zero(), Vector3d::Zero(), Vector3d::Zero(), plan);
+  const PlanOutcome po = plan_capture_3d(T, x0, q0, true, t0, huge_shell(), Quaterniond::Identity(), Vector3d::Zero(),
+                                         Vector3d::Zero(), Vector3d::Zero(), plan);
   ASSERT_EQ(po.error, PlanError::kNone) << po.reason.data();
   const double tc = plan.arc.t_capture, ts = plan.arc.t_start;
   ASSERT_GT(tc, ts);
@@ -87,6 +87,9 @@ TEST(Plan3d, TangencySpeedPlaneAndDerivatives) {
   EXPECT_LT((at_c.x - g.position).norm(), 1e-9);
   EXPECT_LT((at_c.v - g.velocity).norm(), 1e-9);
   EXPECT_LT(rotvec(at_c.q, g.orientation).norm(), 1e-9);
+  // The shortest way: the angle is the distance of the two rotations, 2 acos |<q_goal, q_start>|.
+  EXPECT_NEAR(plan.angle, 2.0 * std::acos(std::min(1.0, std::abs(g.orientation.dot(q0)))), 1e-9);
+  EXPECT_LE(plan.angle, M_PI);
   // Start: x0 at rest, q0.
   for (double t : {t0 - 0.2, t0, ts}) {
     const PathSample3 p = evaluate(plan, T, t);
@@ -131,8 +134,9 @@ TEST(Plan3d, TangencySpeedPlaneAndDerivatives) {
 
 TEST(Plan3d, PlanarEmbeddingIsThePlanarArc) {
   const double z = 0.7;
-  // Two starts: one with a start delay (short arc for the time), one without.
-  for (const Vector2d& x0 : {Vector2d(1.5, 0.2), Vector2d(2.0, 1.4)}) {
+  // Two starts: one with a start delay (a short arc for the time), one without.
+  int delayed = 0;
+  for (const Vector2d& x0 : {Vector2d(1.5, 0.2), Vector2d(0.0, 0.6)}) {
     TargetMotion line;
     line.position0_world = Vector2d(0.3, -0.4);
     line.heading = 0.6;
@@ -157,6 +161,7 @@ TEST(Plan3d, PlanarEmbeddingIsThePlanarArc) {
     EXPECT_NEAR(plan.arc.length, flat.length, 1e-12);
     EXPECT_NEAR(plan.arc.t_capture, flat.t_capture, 1e-12);
     EXPECT_NEAR(plan.arc.t_start, flat.t_start, 1e-12);
+    delayed += flat.delay > 0.0 ? 1 : 0;
     for (int k = 0; k <= 50; ++k) {
       const double t = t0 + (flat.t_capture - t0) * k / 50.0;
       const PathSample a = evaluate(flat, t);
@@ -167,6 +172,7 @@ TEST(Plan3d, PlanarEmbeddingIsThePlanarArc) {
       EXPECT_LT(std::abs(b.v.z()) + std::abs(b.a.z()), 1e-14);
     }
   }
+  EXPECT_EQ(delayed, 1);
 }
 
 /// r_ee - C by the dynamics (frame_point, system_com) at configuration q.
@@ -298,8 +304,8 @@ struct ServicerStart {
     EXPECT_TRUE(free_floating_shell(m, ee, shell, why)) << why.data();
   }
   PlanOutcome plan(const SpatialTarget& T, CapturePlan3& p) const {
-    return plan_capture_3d(T, x0, Quaterniond::Identity(), false, 0.0, shell, Quaterniond::Identity(),
-                           Vector3d::Zero(), com, Vector3d::Zero(), p);
+    return plan_capture_3d(T, x0, Quaterniond::Identity(), false, 0.0, shell, Quaterniond::Identity(), Vector3d::Zero(),
+                           com, Vector3d::Zero(), p);
   }
 };
 
@@ -313,9 +319,51 @@ TEST(Plan3d, UnreachableTargetLine) {
   const PlanOutcome po = s.plan(T, p);
   EXPECT_EQ(po.error, PlanError::kUnreachable);
   const std::string why = po.reason.data();
-  EXPECT_NE(why.find("reach shell"), std::string::npos) << why;
+  EXPECT_NE(why.find("leaves the reach shell"), std::string::npos) << why;
   EXPECT_NE(why.find("beyond"), std::string::npos) << why;
   EXPECT_EQ(p.angle, -1.0);
+}
+
+TEST(Plan3d, DegenerateInputs) {
+  SpatialTarget T;
+  T.position0_world = Vector3d(1.0, 2.0, 3.0);
+  CapturePlan3 p;
+  auto plan = [&](const Vector3d& x0) {
+    return plan_capture_3d(T, x0, Quaterniond::Identity(), false, 0.0, huge_shell(), Quaterniond::Identity(),
+                           Vector3d::Zero(), Vector3d::Zero(), Vector3d::Zero(), p);
+  };
+  EXPECT_EQ(plan(Vector3d(2.0, 2.0, 3.0)).error, PlanError::kNoSpeed);
+  T.velocity_world = Vector3d(0.0, 0.0, 0.1);
+  EXPECT_EQ(plan(Vector3d(1.0, 2.0, 4.0)).error, PlanError::kOnTargetLine);  // on the line, ahead
+  EXPECT_EQ(plan(Vector3d(1.0, 2.5, 2.0)).error, PlanError::kTargetPassed);  // behind the target
+  EXPECT_EQ(plan(Vector3d(1.0, 2.5, 4.0)).error, PlanError::kNone);
+}
+
+TEST(Plan3d, InnerRadiusAndTurningBase) {
+  // A shell about C + R_0 w0 = (1, 0, 0) with a hole of 0.5 m; the arc from (1, 0.3, 0) to the x axis passes
+  // within 0.3 m of (1, 0, 0): refused with the base's attitude fixed, accepted in the ball of radius
+  // |w0| + r_max about C (r_min = 0) when the base turns.
+  ReachShell shell;
+  shell.w0_base = Vector3d(1.0, 0.0, 0.0);
+  shell.r_min = 0.5;
+  shell.r_max = 3.0;
+  SpatialTarget T;
+  T.position0_world = Vector3d(0.8, 0.0, 0.0);
+  T.velocity_world = Vector3d(0.05, 0.0, 0.0);
+  const Vector3d x0(1.0, 0.3, 0.0);
+  CapturePlan3 p;
+  PlanOutcome po = plan_capture_3d(T, x0, Quaterniond::Identity(), false, 0.0, shell, Quaterniond::Identity(),
+                                   Vector3d::Zero(), Vector3d::Zero(), Vector3d::Zero(), p);
+  EXPECT_EQ(po.error, PlanError::kUnreachable);
+  EXPECT_NE(std::string(po.reason.data()).find("inside"), std::string::npos) << po.reason.data();
+  po = plan_capture_3d(T, x0, Quaterniond::Identity(), false, 0.0, shell, Quaterniond::Identity(),
+                       Vector3d(0.0, 0.0, 0.01), Vector3d::Zero(), Vector3d::Zero(), p);
+  EXPECT_EQ(po.error, PlanError::kNone) << po.reason.data();
+  // The base attitude turns the hole away: R_0 = 180 deg about z puts the centre at (-1, 0, 0).
+  po = plan_capture_3d(T, x0, Quaterniond::Identity(), false, 0.0, shell,
+                       Quaterniond(Eigen::AngleAxisd(M_PI, Vector3d::UnitZ())), Vector3d::Zero(), Vector3d::Zero(),
+                       Vector3d::Zero(), p);
+  EXPECT_EQ(po.error, PlanError::kNone) << po.reason.data();
 }
 
 TEST(Plan3d, ServicerScenarioPlans) {
@@ -332,10 +380,11 @@ TEST(Plan3d, ServicerScenarioPlans) {
   ASSERT_EQ(po.error, PlanError::kNone) << po.reason.data();
   EXPECT_GT(p.arc.t_capture, 1.0);
   EXPECT_LT(p.arc.t_capture, 8.0);
-  std::printf("servicer: x0 = (%.6f, %.6f, %.6f), target.position = (%.6f, %.6f, %.6f), t_capture = %.4f s, "
-              "delay %.4f s, shell %.4f..%.4f m\n",
-              s.x0.x(), s.x0.y(), s.x0.z(), T.position0_world.x(), T.position0_world.y(), T.position0_world.z(),
-              p.arc.t_capture, p.arc.delay, s.shell.r_min, s.shell.r_max);
+  std::printf(
+      "servicer: x0 = (%.6f, %.6f, %.6f), target.position = (%.6f, %.6f, %.6f), t_capture = %.4f s, "
+      "delay %.4f s, shell %.4f..%.4f m\n",
+      s.x0.x(), s.x0.y(), s.x0.z(), T.position0_world.x(), T.position0_world.y(), T.position0_world.z(),
+      p.arc.t_capture, p.arc.delay, s.shell.r_min, s.shell.r_max);
 }
 
 }  // namespace

@@ -11,11 +11,11 @@ namespace {
 /// A start closer to the target line than this [m] is on it (as plan_capture_arc).
 constexpr double kOnLine = 1e-9;
 
-template <class... Args>
-PlanOutcome fail(PlanError e, const char* fmt, Args... args) {
+/// The outcome e with a fixed reason (formatted reasons are written into .reason at the call).
+PlanOutcome refused(PlanError e, const char* reason) {
   PlanOutcome o;
   o.error = e;
-  std::snprintf(o.reason.data(), o.reason.size(), fmt, args...);
+  std::snprintf(o.reason.data(), o.reason.size(), "%s", reason);
   return o;
 }
 
@@ -71,7 +71,7 @@ PlanOutcome plan_capture_3d(const SpatialTarget& target, const Vector3d& x0, con
                             CapturePlan3& plan) {
   const double speed = target.velocity_world.norm();
   if (!(speed > 0.0))
-    return fail(PlanError::kNoSpeed, "the half circle needs a moving target (target.velocity non-zero)");
+    return refused(PlanError::kNoSpeed, "the half circle needs a moving target (target.velocity non-zero)");
   const GraspState g0 = target.grasp(t0);
   const Vector3d u = target.velocity_world / speed;
   const Vector3d d = x0 - g0.position;
@@ -79,7 +79,7 @@ PlanOutcome plan_capture_3d(const SpatialTarget& target, const Vector3d& x0, con
   const Vector3d normal_part = d - along * u;
   const double D = normal_part.norm();
   if (D < kOnLine)
-    return fail(PlanError::kOnTargetLine, "the end-effector starts on the target line: the half circle degenerates");
+    return refused(PlanError::kOnTargetLine, "the end-effector starts on the target line: the half circle degenerates");
   CapturePlan3 p;
   p.origin_world = g0.position;
   p.u = u;
@@ -95,8 +95,8 @@ PlanOutcome plan_capture_3d(const SpatialTarget& target, const Vector3d& x0, con
   unlimited.r_max = kInf;
   BaseAnglePrediction no_turn;
   no_turn.t0 = t0;
-  const PlanOutcome po = plan_capture_arc(line, Vector2d(along, D), t0, unlimited, Vector2d::Zero(),
-                                          Vector2d::Zero(), no_turn, 0.0, p.arc);
+  const PlanOutcome po = plan_capture_arc(line, Vector2d(along, D), t0, unlimited, Vector2d::Zero(), Vector2d::Zero(),
+                                          no_turn, 0.0, p.arc);
   if (po.error != PlanError::kNone) return po;
 
   // POSE: the shortest rotation from the start to the grasp orientation.
@@ -124,10 +124,12 @@ PlanOutcome plan_capture_3d(const SpatialTarget& target, const Vector3d& x0, con
     const double r = (x - centre).norm();
     if (r >= r_max || r <= r_min) {
       const bool out = r >= r_max;
-      return fail(PlanError::kUnreachable,
-                  "the capture arc leaves the free-floating reach shell at t = %.4g s, point (%.4g, %.4g, %.4g) m: "
-                  "%.4g m from its centre, %.4g m %s its reach %.4g..%.4g m",
-                  t, x.x(), x.y(), x.z(), r, out ? r - r_max : r_min - r, out ? "beyond" : "inside", r_min, r_max);
+      PlanOutcome o = refused(PlanError::kUnreachable, "");
+      std::snprintf(o.reason.data(), o.reason.size(),
+                    "the capture arc leaves the reach shell at t = %.4g s, (%.4g, %.4g, %.4g) m: %.4g m from its "
+                    "centre, %.4g m %s its reach %.4g..%.4g m",
+                    t, x.x(), x.y(), x.z(), r, out ? r - r_max : r_min - r, out ? "beyond" : "inside", r_min, r_max);
+      return o;
     }
   }
   plan = p;

@@ -66,7 +66,7 @@ struct ReachShell {
   double r_max = 0.0;                   ///< [m]
   /// [m] w_b, body b's frame, b = 0..n (w_body[0] = w0_base): r_ee - C = sum_b R_b w_b.
   std::array<Vector3d, kMaxBodies> w_body{};
-  int bodies = 0;                       ///< n + 1 (entries of w_body in use)
+  int bodies = 0;  ///< n + 1 (entries of w_body in use)
 };
 
 /// The shell of ee on m. False (shell untouched) when the model has a
@@ -77,10 +77,10 @@ bool free_floating_shell(const SpatialModel& m, const EndEffectorFrame& ee, Reac
 
 /// A planned 3D capture: the planar arc in plane coordinates and its plane.
 struct CapturePlan3 {
-  HalfCirclePlan arc;                          ///< in plane coordinates (a, b), heading 0
-  Vector3d origin_world = Vector3d::Zero();    ///< [m] c0: the grasp point at t0
-  Vector3d u = Vector3d::Zero();               ///< unit, world: the target's direction of travel
-  Vector3d n = Vector3d::Zero();               ///< unit, world: normal to u in the plane, toward the start
+  HalfCirclePlan arc;                        ///< in plane coordinates (a, b), heading 0
+  Vector3d origin_world = Vector3d::Zero();  ///< [m] c0: the grasp point at t0
+  Vector3d u = Vector3d::Zero();             ///< unit, world: the target's direction of travel
+  Vector3d n = Vector3d::Zero();             ///< unit, world: normal to u in the plane, toward the start
   // POSE: the orientation reference q(lambda) = exp(lambda angle axis) q_start, lambda = s / s_T.
   bool orient = false;
   Quaterniond q_start = Quaterniond::Identity();  ///< end-effector at t0 (frame -> world)
@@ -98,7 +98,7 @@ struct PathSample3 {
   Vector3d x = Vector3d::Zero(), v = Vector3d::Zero(), a = Vector3d::Zero();  ///< [m], [m/s], [m/s^2]
   Quaterniond q = Quaterniond::Identity();
   Vector3d omega = Vector3d::Zero(), alpha = Vector3d::Zero();  ///< [rad/s], [rad/s^2]
-  double s = 0.0, sd = 0.0, sdd = 0.0;  ///< [m], [m/s], [m/s^2] abscissa
+  double s = 0.0, sd = 0.0, sdd = 0.0;                          ///< [m], [m/s], [m/s^2] abscissa
 };
 
 /// Plans from the end-effector's start (x0, q0_ee at t0) to the grasp point of
