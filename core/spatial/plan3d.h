@@ -93,7 +93,11 @@ struct CapturePlan3 {
 /// plan.orient, the orientation q, angular velocity omega = angle axis
 /// lambda', angular acceleration alpha = angle axis lambda''. Before the
 /// motion starts it holds the start; after t_capture it is the grasp point's
-/// straight-line motion and the goal orientation at rest.
+/// straight-line motion (s = L + |v_T| (t - t_capture), sd = |v_T|) and the
+/// goal orientation at rest. Without plan.orient, q = q_start, omega = alpha = 0.
+/// Note: at t_capture omega = angle axis |v_T| / L, not zero: the slerp on
+/// s / L arrives with the abscissa's speed, and the reference then steps to
+/// the goal at rest (the target does not turn).
 struct PathSample3 {
   Vector3d x = Vector3d::Zero(), v = Vector3d::Zero(), a = Vector3d::Zero();  ///< [m], [m/s], [m/s^2]
   Quaterniond q = Quaterniond::Identity();
@@ -109,8 +113,12 @@ struct PathSample3 {
 /// angular velocity at t0, when non-zero the shell's centre may turn, so the
 /// check uses the ball about C of radius |w0| + r_max (and r_min = 0).
 /// com_world, com_velocity: system centre of mass and its constant velocity.
+/// POSE: q_goal = target.grasp(t_capture).orientation, the angle and axis of
+/// q_goal q_start^-1 the shortest way (angle in [0, pi]).
 /// Errors as plan_capture_arc (kTargetPassed, kOnTargetLine, kUnreachable,
-/// kNoSpeed), with the reason.
+/// kNoSpeed), with the reason (kUnreachable: the instant, the point, its
+/// distance from the shell's centre and by how much it is out). plan is
+/// written only on success.
 PlanOutcome plan_capture_3d(const SpatialTarget& target, const Vector3d& x0, const Quaterniond& q0_ee, bool pose,
                             double t0, const ReachShell& shell, const Quaterniond& base_orientation,
                             const Vector3d& base_rate_world, const Vector3d& com_world, const Vector3d& com_velocity,
