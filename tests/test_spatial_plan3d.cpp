@@ -9,8 +9,11 @@
 //   and on random revolute trees; the planar robot against reach.h.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
+#include <new>
 #include <random>
 #include <sstream>
 #include <string>
@@ -21,6 +24,21 @@
 #include "core/spatial/reach.h"
 #include "tests/spatial_tree_util.h"
 #include "urdf/urdf_loader.h"
+
+// Global operator new counts, for the allocation check of evaluate and plan_capture_3d.
+namespace {
+std::atomic<long> g_allocations{0};
+}  // namespace
+void* operator new(std::size_t n) {
+  ++g_allocations;
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t n) { return operator new(n); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 
 namespace capture::spatial {
 namespace {
@@ -130,6 +148,17 @@ TEST(Plan3d, TangencySpeedPlaneAndDerivatives) {
   EXPECT_LT((after.v - T.velocity_world).norm(), 1e-12);
   EXPECT_LT(rotvec(after.q, g.orientation).norm(), 1e-12);
   EXPECT_EQ(after.omega.norm(), 0.0);
+
+  // Neither the plan nor the reference allocates.
+  CapturePlan3 again;
+  const long before = g_allocations.load();
+  double sum = 0.0;
+  for (int k = 0; k <= 200; ++k) sum += evaluate(plan, T, t0 + (tc + 1.0 - t0) * k / 200.0).x.sum();
+  const PlanOutcome po2 = plan_capture_3d(T, x0, q0, true, t0, huge_shell(), Quaterniond::Identity(), Vector3d::Zero(),
+                                          Vector3d::Zero(), Vector3d::Zero(), again);
+  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_EQ(po2.error, PlanError::kNone);
+  EXPECT_TRUE(std::isfinite(sum));
 }
 
 TEST(Plan3d, PlanarEmbeddingIsThePlanarArc) {
