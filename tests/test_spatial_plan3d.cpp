@@ -142,6 +142,16 @@ TEST(Plan3d, TangencySpeedPlaneAndDerivatives) {
     EXPECT_LT((p.alpha - (pp.omega - pm.omega) / (2 * h)).norm(), 1e-8) << t;
     EXPECT_NEAR(p.q.norm(), 1.0, 1e-14);
   }
+  // At capture the orientation reference arrives at rest (lambda = 1 - (1 - s/L)^3): omega and alpha
+  // vanish, matching the goal's state, and they are continuous into the hold (central difference there).
+  const PathSample3 at_end = evaluate(plan, T, tc);
+  EXPECT_LT(at_end.omega.norm(), 1e-12);
+  EXPECT_LT(at_end.alpha.norm(), 1e-9);
+  {
+    const PathSample3 pm = evaluate(plan, T, tc - 1e-4);
+    EXPECT_LT(pm.omega.norm(), 1e-6);  // O(h^2) near the end
+    EXPECT_GT(evaluate(plan, T, 0.5 * (ts + tc)).omega.norm(), 1e-3);  // it does turn in between
+  }
   // After capture: the grasp point's motion, the goal at rest.
   const PathSample3 after = evaluate(plan, T, tc + 1.5);
   EXPECT_LT((after.x - T.grasp(tc + 1.5).position).norm(), 1e-12);

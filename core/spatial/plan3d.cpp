@@ -160,11 +160,16 @@ PathSample3 evaluate(const CapturePlan3& plan, const SpatialTarget& target, doub
     out.q = plan.q_start;
     return out;
   }
-  // lambda = s / L: q = exp(lambda angle axis) q_start, omega = angle axis lambda', alpha = angle axis lambda''.
+  // lambda = 1 - (1 - u)^3, u = s / L (plan3d.h): q = exp(lambda angle axis) q_start,
+  // omega = angle axis lambda', alpha = angle axis lambda''.
   const double inv_L = 1.0 / arc.length;
-  out.q = Quaterniond(Eigen::AngleAxisd(ps.s * inv_L * plan.angle, plan.axis_world)) * plan.q_start;
-  out.omega = (plan.angle * ps.sd * inv_L) * plan.axis_world;
-  out.alpha = (plan.angle * ps.sdd * inv_L) * plan.axis_world;
+  const double u = ps.s * inv_L, du = ps.sd * inv_L, ddu = ps.sdd * inv_L, w = 1.0 - u;
+  const double lambda = 1.0 - w * w * w;
+  const double dlambda = 3.0 * w * w * du;
+  const double ddlambda = 3.0 * w * w * ddu - 6.0 * w * du * du;
+  out.q = Quaterniond(Eigen::AngleAxisd(lambda * plan.angle, plan.axis_world)) * plan.q_start;
+  out.omega = (plan.angle * dlambda) * plan.axis_world;
+  out.alpha = (plan.angle * ddlambda) * plan.axis_world;
   return out;
 }
 

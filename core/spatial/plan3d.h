@@ -81,7 +81,7 @@ struct CapturePlan3 {
   Vector3d origin_world = Vector3d::Zero();  ///< [m] c0: the grasp point at t0
   Vector3d u = Vector3d::Zero();             ///< unit, world: the target's direction of travel
   Vector3d n = Vector3d::Zero();             ///< unit, world: normal to u in the plane, toward the start
-  // POSE: the orientation reference q(lambda) = exp(lambda angle axis) q_start, lambda = s / s_T.
+  // POSE: the orientation reference q(lambda) = exp(lambda angle axis) q_start, lambda = 1 - (1 - s / s_T)^3.
   bool orient = false;
   Quaterniond q_start = Quaterniond::Identity();  ///< end-effector at t0 (frame -> world)
   Quaterniond q_goal = Quaterniond::Identity();   ///< the grasp orientation (constant: the target does not tumble)
@@ -95,9 +95,14 @@ struct CapturePlan3 {
 /// motion starts it holds the start; after t_capture it is the grasp point's
 /// straight-line motion (s = L + |v_T| (t - t_capture), sd = |v_T|) and the
 /// goal orientation at rest. Without plan.orient, q = q_start, omega = alpha = 0.
-/// Note: at t_capture omega = angle axis |v_T| / L, not zero: the slerp on
-/// s / L arrives with the abscissa's speed, and the reference then steps to
-/// the goal at rest (the target does not turn).
+/// lambda = 1 - (1 - u)^3 of the normalised abscissa u = s / s_T (s_T = L,
+/// the arc length): lambda(0) = 0, lambda(1) = 1, and dlambda/du = 0 and
+/// d2lambda/du2 = 0 at u = 1, so the reference arrives at the grasp
+/// orientation with omega = 0 and alpha = 0, the goal's own state (the
+/// target does not turn). With lambda = u (a plain slerp on s / s_T) it
+/// would arrive at angle |v_T| / L [rad/s], ~0.1 rad/s for 1 rad over 0.3 m
+/// at 0.037 m/s, a hundred times the 1 mrad/s capture tolerance, and then step.
+/// At u = 0, dlambda/du = 3 but sd = 0, so omega starts at 0 too.
 struct PathSample3 {
   Vector3d x = Vector3d::Zero(), v = Vector3d::Zero(), a = Vector3d::Zero();  ///< [m], [m/s], [m/s^2]
   Quaterniond q = Quaterniond::Identity();
