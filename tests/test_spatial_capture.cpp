@@ -378,12 +378,22 @@ TEST(SpatialCapture, ServicerLsCapturesAndTurnsTheBase) {
               s.max_abs_reaction_torque, s.base_attitude_drift);
 }
 
+/// The end-effector orientation (frame -> world) at the configuration q, from the model's kinematics.
+Eigen::Quaterniond ee_orientation(const SpatialScenario& sc, const spatial::VecQ& q) {
+  spatial::SpatialWorkspace ws(sc.model);
+  spatial::forward_kinematics(sc.model, q, ws);
+  const spatial::Frame& f = sc.model.frames[sc.ee_frame];
+  return Eigen::Quaterniond(ws.X_world[f.body].R * f.X_body.R);
+}
+
 // POSE (k = 6) with the reaction about z (r = 1) on the 7-joint servicer: the point captures the target while
-// the rotation rows hold the end-effector's initial orientation (q_goal), and T_z stays round-off.
+// the rotation rows hold the end-effector's initial orientation (the grasp frame: the target's orientation is
+// set to it, the grasp point is its body origin), and T_z stays round-off.
 TEST(SpatialCapture, ServicerPoseHoldsTheOrientationAndZeroesTz) {
   SpatialScenario sc = servicer_capture(SolverKind::kLSE);
   sc.task = spatial::TaskKind::kPose;
   sc.reaction_axes = spatial::ReactionAxes::kZ;
+  sc.target.orientation0 = ee_orientation(sc, sc.q0);  // grasp frame = body frame (grasp orientation identity)
   SpatialRows rows;
   spatial::SpatialSimulator sim(sc);
   const spatial::SpatialSummary& s = sim.run(rows);
@@ -405,54 +415,51 @@ TEST(SpatialCapture, ServicerPoseHoldsTheOrientationAndZeroesTz) {
     worst_Tz = std::max(worst_Tz, std::abs(r.reaction_moment.z()));
   }
   EXPECT_LE(worst_angle, 1e-6);  // [rad] the rotation rows' PD starts at rest on its goal
+  EXPECT_LE(s.capture_orientation_error, sc.capture.orientation_tolerance);
+  EXPECT_LE(s.hold_max_orientation_error, 1e-6);
   EXPECT_LE(worst_Tz, 1e-8);     // [N m]
   std::printf("[ servicer POSE+Z LSE ] capture t = %.3f s  max angle from q_goal %.3e rad  max |T_z| %.3e N m  "
               "max |T| %.3e N m  min sigma(RP)/|R| %.4f\n", s.capture_time, worst_angle, worst_Tz,
               s.max_abs_reaction_torque, s.min_reaction_sigma);
 }
 
-/// The end-effector orientation (frame -> world) at the configuration q, from the model's kinematics.
-Eigen::Quaterniond ee_orientation(const SpatialScenario& sc, const spatial::VecQ& q) {
-  spatial::SpatialWorkspace ws(sc.model);
-  spatial::forward_kinematics(sc.model, q, ws);
-  const spatial::Frame& f = sc.model.frames[sc.ee_frame];
-  return Eigen::Quaterniond(ws.X_world[f.body].R * f.X_body.R);
-}
-
-// POSE with a goal orientation 0.1 rad from the start (at rest): the rotation rows' PD
-// omega_dot = -kp e_R - kd omega, e_R = 2 Log(q_ee q_goal^-1) (world), must drive e_R along the linear law
+// POSE with a goal orientation 0.1 rad from the start (at rest; the grasp frame of a target that does not
+// tumble: the body turned 0.1 rad from the end-effector's start, the grasp frame tilted in the body by R_g):
+// the rotation rows' PD omega_dot = -kp_rot e_R - kd_rot omega, e_R = 2 Log(q_ee q_goal^-1) (world), must drive e_R along the linear law
 // e'' + kd e' + kp e = 0 from e(0) = e0, e'(0) = 0: with e and omega parallel (omega starts at 0 and
 // omega_dot is along e) d e_R/dt = J_l^-1(e_R) omega = omega exactly, so e_R(t) = e0 g(t),
-// g = exp(-zeta t) (cos(w t) + zeta / w sin(w t)), zeta = kd / 2 = 2.5 /s, w = sqrt(kp - zeta^2) = 1.204 rad/s.
+// g = exp(-zeta t) (cos(w t) + zeta / w sin(w t)), zeta = kd_rot / 2 = 2.7 /s, w = sqrt(kp_rot - zeta^2) = 1.1 rad/s.
 // e_R is measured here from the rows' joints by the model's kinematics and Eigen's AngleAxis (not
 // orientation_error). A flipped sign (+kp e_R, or e_R = Log(q_goal q_ee^-1) with the same law) gives
-// e'' + kd e' - kp e = 0 with the root (-kd + sqrt(kd^2 + 4 kp)) / 2 = +1.2 /s: |e_R| grows from the start and
+// e'' + kd e' - kp e = 0 with the root (-kd + sqrt(kd^2 + 4 kp)) / 2 = +1.3 /s: |e_R| grows from the start and
 // both the match to g and the decay below 1e-3 |e0| fail; a body-frame error against the world omega turns
 // e_R off the axis e0 (the orthogonal part is asserted ~0).
 TEST(SpatialCapture, ServicerPoseGoalOrientationDecaysAsThePdLawPredicts) {
   SpatialScenario sc = servicer_capture(SolverKind::kLSE);
   sc.task = spatial::TaskKind::kPose;
   sc.reaction_axes = spatial::ReactionAxes::kZ;
-  sc.capture.hold = 4.0;  // [s] the run outlasts the orientation's settling (|g| < 1e-3 from t = 3.1 s)
+  sc.capture.hold = 4.0;  // [s] the run outlasts the orientation's settling (|g| < 1e-3 from t = 2.9 s)
   const Eigen::Quaterniond q_ee0 = ee_orientation(sc, sc.q0);
   const Eigen::Vector3d axis = Eigen::Vector3d(0.3, -0.5, 0.8).normalized();
   const double angle0 = 0.1;  // [rad]
-  sc.ee_goal_orientation_set = true;
-  sc.ee_goal_orientation = Eigen::Quaterniond(Eigen::AngleAxisd(angle0, axis)) * q_ee0;
+  const Eigen::Quaterniond q_goal = Eigen::Quaterniond(Eigen::AngleAxisd(angle0, axis)) * q_ee0;
+  sc.target.grasp_orientation_body = Eigen::Quaterniond(Eigen::AngleAxisd(0.4, Vector3d(0.6, 0.0, 0.8)));
+  sc.target.orientation0 = q_goal * sc.target.grasp_orientation_body.conjugate();  // R0 R_g = q_goal
   const Eigen::Vector3d e0 = -angle0 * axis;  // 2 Log(q_ee0 q_goal^-1) = 2 Log(AngleAxis(-0.1, axis))
+  sc.capture.kp_rot = 8.5, sc.capture.kd_rot = 5.4;  // not the point rows' gains: the rotation rows read these
   SpatialRows rows;
   spatial::SpatialSimulator sim(sc);
   const spatial::SpatialSummary& s = sim.run(rows);
   ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
   EXPECT_TRUE(s.captured);
-  const double kp = sc.capture.kp, kd = sc.capture.kd, zeta = 0.5 * kd, w = std::sqrt(kp - zeta * zeta);
+  const double kp = sc.capture.kp_rot, kd = sc.capture.kd_rot, zeta = 0.5 * kd, w = std::sqrt(kp - zeta * zeta);
   const double envelope_gain = std::sqrt(1.0 + zeta * zeta / (w * w));  // |g(t)| <= this exp(-zeta t)
   double worst_dev = 0.0, worst_off_axis = 0.0, worst_over_envelope = -1.0, last_ratio = 1.0, start = 0.0;
   bool settled_seen = false;
   for (const SpatialSample& r : rows.rows) {
     spatial::VecQ q(7 + sc.model.n);
     q << r.base_position, r.base_quat, r.q;
-    Eigen::Quaterniond d = ee_orientation(sc, q) * sc.ee_goal_orientation.conjugate();
+    Eigen::Quaterniond d = ee_orientation(sc, q) * q_goal.conjugate();
     if (d.w() < 0.0) d.coeffs() = -d.coeffs();  // the shortest way
     const Eigen::AngleAxisd aa(d);
     const Eigen::Vector3d e = aa.angle() * aa.axis();
@@ -582,6 +589,219 @@ TEST(SpatialCapture, TooFewJointsFailsAtConstruction) {
   EXPECT_EQ(sim.summary().outcome, Outcome::kFailed);
   EXPECT_NE(std::string(sim.summary().failure.data()).find("needs at least 9 joints"), std::string::npos)
       << sim.summary().failure.data();
+}
+
+
+// ---------------------------------------------------------------------------------------------------------------
+// Issue 16: the grasp frame of a moving, tumbling target.
+
+/// The end-effector frame's state at a row's (q, v), from forward_kinematics and the frame's placement (not the
+/// run loop's generalized_jacobian / rhs path).
+struct FrameState {
+  Vector3d position, velocity, omega;
+  Eigen::Quaterniond orientation;
+};
+FrameState frame_state(const SpatialScenario& sc, const SpatialSample& r) {
+  const int n = sc.model.n;
+  spatial::VecQ q(7 + n);
+  q << r.base_position, r.base_quat, r.q;
+  spatial::VecV v(6 + n);
+  v << r.base_velocity, r.base_omega, r.dq;
+  spatial::SpatialWorkspace ws(sc.model);
+  spatial::forward_kinematics(sc.model, q, v, ws);
+  const spatial::Frame& f = sc.model.frames[sc.ee_frame];
+  const spatial::PointState p = spatial::frame_point(sc.model, ws, sc.ee_frame, sc.ee_offset);
+  return {p.position, p.velocity, ws.v_body[f.body].head<3>(),
+          Eigen::Quaterniond(ws.X_world[f.body].R * f.X_body.R * sc.ee_rotation).normalized()};
+}
+/// [rad] the angle between two orientations by Eigen's AngleAxis (not orientation_error).
+double angle_between(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b) {
+  return Eigen::AngleAxisd(a * b.conjugate()).angle() > std::numbers::pi
+             ? 2 * std::numbers::pi - Eigen::AngleAxisd(a * b.conjugate()).angle()
+             : Eigen::AngleAxisd(a * b.conjugate()).angle();
+}
+struct FrameErrors {
+  double pos, vel, rot, wrot;
+};
+FrameErrors frame_errors(const SpatialScenario& sc, const SpatialSample& r) {
+  const FrameState f = frame_state(sc, r);
+  const spatial::GraspState g = sc.target.grasp(r.t);
+  return {(f.position - g.position).norm(), (f.velocity - g.velocity).norm(), angle_between(f.orientation, g.orientation),
+          (f.omega - g.omega).norm()};
+}
+
+/// The dual-arm servicer (14 joints) at its open-loop scenario's joints, the left tip on a POSE task; the target
+/// tumbles at 0.07 rad/s about a tilted axis and drifts; its grasp point is 0.25 m from the body origin, at t = 0
+/// 0.11 m from the tip, its grasp frame 0.15 rad from the tip's frame.
+SpatialScenario dual_arm_tumbling(SolverKind kind) {
+  SpatialScenario s;
+  s.name = "dual_arm_tumbling";
+  s.model = load_robot("dual_arm_servicer.urdf");
+  const int n = s.model.n;
+  s.q0.setZero(7 + n);
+  s.q0[3] = 1.0;
+  s.q0.tail(n) << 0.0, 0.5, 0.0, -1.0, 0.0, 0.5, 0.0, 0.0, -0.5, 0.0, 1.0, 0.0, -0.5, 0.0;
+  s.v0.setZero(6 + n);
+  s.ee_frame = s.model.find_frame("left_tool_tip");
+  s.method = spatial::SpatialMethod::kFreeShape;
+  s.task = spatial::TaskKind::kPose;
+  s.reaction_axes = spatial::ReactionAxes::kXYZ;
+  spatial::SpatialWorkspace ws(s.model);
+  spatial::forward_kinematics(s.model, s.q0, s.v0, ws);
+  const Vector3d ee0 = spatial::frame_point(s.model, ws, s.ee_frame, Vector3d::Zero()).position;
+  const Eigen::Quaterniond q_ee0 = ee_orientation(s, s.q0);
+  const Vector3d p_g0 = ee0 + Vector3d(0.08, -0.05, 0.06);  // [m] grasp point at t = 0
+  const Eigen::Quaterniond q_g0 = Eigen::Quaterniond(Eigen::AngleAxisd(0.15, Vector3d(0.3, 0.8, -0.5).normalized())) * q_ee0;
+  const Vector3d r_g0 = 0.25 * Vector3d(0.4, 0.7, -0.2).normalized();  // [m] body origin -> grasp point, world, t = 0
+  s.target.orientation0 = Eigen::Quaterniond(Eigen::AngleAxisd(0.6, Vector3d(1.0, 0.3, -0.2).normalized()));
+  s.target.position0_world = p_g0 - r_g0;
+  s.target.velocity_world = Vector3d(0.005, -0.003, 0.002);
+  s.target.omega_world = 0.07 * Vector3d(0.3, -0.5, 0.8).normalized();
+  s.target.grasp_position_body = s.target.orientation0.conjugate() * r_g0;
+  s.target.grasp_orientation_body = s.target.orientation0.conjugate() * q_g0;
+  s.solver.kind = kind;
+  s.solver.reaction_sigma_threshold = 0.01;  // the scenario layer's URDF default
+  s.limits.assign(n, JointLimits{});
+  s.sim.dt = 1e-3;
+  s.sim.duration = 8.0;
+  s.sim.output_rate = 0;  // a row at every step: the capture row is one
+  return s;
+}
+
+// (a) Tumbling target, dual-arm servicer, POSE free-shape LSE, reaction XYZ (14 >= 6 + 3): captured within the
+// four tolerances (checked here from the rows' states by frame kinematics against target.grasp), held, the
+// reaction at round-off, the base still, the right arm's joints in the redundancy; the rows' POSE columns.
+TEST(SpatialCapture, DualArmLseCapturesATumblingTargetWithoutReaction) {
+  const SpatialScenario sc = dual_arm_tumbling(SolverKind::kLSE);
+  SpatialRows rows;
+  spatial::SpatialSimulator sim(sc);
+  const spatial::SpatialSummary& s = sim.run(rows);
+  ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
+  ASSERT_TRUE(s.captured);
+  EXPECT_TRUE(s.held);
+  const CaptureOptions& c = sc.capture;
+  // (b) The capture row, independently: all four errors within tolerance; the row before, some not.
+  std::size_t ic = 0;
+  while (ic < rows.rows.size() && rows.rows[ic].t < s.capture_time) ++ic;
+  ASSERT_LT(ic, rows.rows.size());
+  ASSERT_GT(ic, 0u);
+  EXPECT_EQ(rows.rows[ic].t, s.capture_time);
+  const FrameErrors ec = frame_errors(sc, rows.rows[ic]), eb = frame_errors(sc, rows.rows[ic - 1]);
+  EXPECT_LE(ec.pos, c.position_tolerance);
+  EXPECT_LE(ec.vel, c.velocity_tolerance);
+  EXPECT_LE(ec.rot, c.orientation_tolerance);
+  EXPECT_LE(ec.wrot, c.angular_velocity_tolerance);
+  EXPECT_TRUE(eb.pos > c.position_tolerance || eb.vel > c.velocity_tolerance || eb.rot > c.orientation_tolerance ||
+              eb.wrot > c.angular_velocity_tolerance);
+  EXPECT_NEAR(s.capture_orientation_error, ec.rot, 1e-12);
+  EXPECT_NEAR(s.capture_angular_velocity_error, ec.wrot, 1e-12);
+  // The hold: every row from capture on within the bands (twice the tolerances), the last one too.
+  double hold_rot = 0.0, hold_wrot = 0.0, worst_col = 0.0, min_quat_dot = 1.0;
+  for (std::size_t i = 0; i < rows.rows.size(); ++i) {
+    const SpatialSample& r = rows.rows[i];
+    const FrameErrors e = frame_errors(sc, r);
+    if (i >= ic) {
+      EXPECT_LE(e.pos, 2 * c.position_tolerance) << "t = " << r.t;
+      EXPECT_LE(e.rot, 2 * c.orientation_tolerance) << "t = " << r.t;
+      hold_rot = std::max(hold_rot, e.rot);
+      hold_wrot = std::max(hold_wrot, e.wrot);
+    }
+    // The row's columns against the independent values.
+    const spatial::GraspState g = sc.target.grasp(r.t);
+    const FrameState f = frame_state(sc, r);
+    const Eigen::Quaterniond qe(r.ee_quat[0], r.ee_quat[1], r.ee_quat[2], r.ee_quat[3]);
+    const Eigen::Quaterniond qt(r.target_quat[0], r.target_quat[1], r.target_quat[2], r.target_quat[3]);
+    for (double d : {(r.target_position - g.position).norm(), (r.target_velocity - g.velocity).norm(),
+                     (r.target_omega - g.omega).norm(), (r.ee_omega - f.omega).norm(), angle_between(qe, f.orientation),
+                     angle_between(qt, g.orientation), std::abs(r.err_pos - e.pos), std::abs(r.err_vel - e.vel),
+                     std::abs(r.err_rot - e.rot), std::abs(r.err_wrot - e.wrot), std::abs(r.ee_quat.norm() - 1),
+                     std::abs(r.target_quat.norm() - 1)})
+      worst_col = std::max(worst_col, d);
+    if (i > 0) {
+      min_quat_dot = std::min(min_quat_dot, r.ee_quat.dot(rows.rows[i - 1].ee_quat));
+      min_quat_dot = std::min(min_quat_dot, r.target_quat.dot(rows.rows[i - 1].target_quat));
+    }
+  }
+  EXPECT_LE(worst_col, 1e-12);
+  EXPECT_GT(min_quat_dot, 0.99);  // the sign is continuous (a flip would give ~ -1)
+  EXPECT_NEAR(s.hold_max_orientation_error, hold_rot, 1e-12);
+  EXPECT_NEAR(s.hold_max_angular_velocity_error, hold_wrot, 1e-12);
+  // The grasp point moved on its tumbling path (not a straight line): the capture is of a rotating frame.
+  const spatial::GraspState g_end = sc.target.grasp(rows.rows.back().t);
+  EXPECT_GT((g_end.velocity - sc.target.velocity_world).norm(), 0.01);  // [m/s] omega x R r_g
+  // Reactionless.
+  double max_T_rows = 0.0;
+  EXPECT_LE(reaction_recomputed_error(sc.model, rows.rows, max_T_rows), 1e-9);
+  EXPECT_LE(s.max_abs_reaction_torque, 1e-9);  // [N m] every integrator stage
+  EXPECT_LE(s.base_attitude_drift, 1e-9);      // [rad]
+  // The right arm, with no task of its own, moves: its joints are in the redundancy.
+  const double right_dq = s.max_abs_dq.tail(7).maxCoeff();
+  EXPECT_GT(right_dq, 1e-3);  // [rad/s]
+  std::printf("[ dual-arm tumbling POSE LSE ] capture t = %.3f s  errors at capture %.2e m %.2e m/s %.2e rad "
+              "%.2e rad/s  max|T| = %.3e N m  base angle %.3e rad  right arm max|dq| %.3e rad/s  min sigma(RP)/|R| "
+              "%.4f\n",
+              s.capture_time, ec.pos, ec.vel, ec.rot, ec.wrot, s.max_abs_reaction_torque, s.base_attitude_drift,
+              right_dq, s.min_reaction_sigma);
+}
+
+// (a) Its LS twin: the task is met (captured) but the reaction is not zeroed.
+TEST(SpatialCapture, DualArmLsCapturesATumblingTargetAndTurnsTheBase) {
+  const SpatialScenario sc = dual_arm_tumbling(SolverKind::kLS);
+  SpatialRows rows;
+  spatial::SpatialSimulator sim(sc);
+  const spatial::SpatialSummary& s = sim.run(rows);
+  ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
+  EXPECT_TRUE(s.captured);
+  const FrameErrors e = frame_errors(sc, rows.rows.back());
+  EXPECT_LE(e.pos, 2 * sc.capture.position_tolerance);
+  EXPECT_LE(e.rot, 2 * sc.capture.orientation_tolerance);
+  double max_T_rows = 0.0;
+  EXPECT_LE(reaction_recomputed_error(sc.model, rows.rows, max_T_rows), 1e-9 * std::max(1.0, max_T_rows));
+  EXPECT_GT(s.max_abs_reaction_torque, 1e-3);  // [N m]
+  EXPECT_GT(s.base_attitude_drift, 1e-6);      // [rad]
+  std::printf("[ dual-arm tumbling POSE LS ] capture t = %.3f s  max|T| = %.3e N m  base angle %.3e rad\n",
+              s.capture_time, s.max_abs_reaction_torque, s.base_attitude_drift);
+}
+
+// (c) servicer_7dof, free-shape LSE, POSITION: the drifting target's grasp point 0.22 m from its body origin,
+// the body turned (not tumbling): the tip captures the grasp point c0 + v t + R0 r_g (not the body origin).
+TEST(SpatialCapture, ServicerLseCapturesAnOffsetGraspPoint) {
+  SpatialScenario sc = servicer_capture(SolverKind::kLSE);
+  const Vector3d p_g0 = sc.target.position0_world;  // the grasp point where the plain test's target was
+  sc.target.orientation0 = Eigen::Quaterniond(Eigen::AngleAxisd(0.9, Vector3d(0.2, -0.6, 0.77).normalized()));
+  sc.target.grasp_position_body = Vector3d(0.12, -0.15, 0.1);  // |r_g| = 0.22 m
+  sc.target.grasp_orientation_body = Eigen::Quaterniond(Eigen::AngleAxisd(0.5, Vector3d::UnitX()));  // unused (POSITION)
+  sc.target.position0_world = p_g0 - sc.target.orientation0 * sc.target.grasp_position_body;
+  sc.sim.duration = 8.0;
+  SpatialRows rows;
+  spatial::SpatialSimulator sim(sc);
+  const spatial::SpatialSummary& s = sim.run(rows);
+  ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
+  EXPECT_TRUE(s.captured);
+  EXPECT_TRUE(s.held);
+  const SpatialSample& last = rows.rows.back();
+  const FrameState f = frame_state(sc, last);
+  const Eigen::Matrix3d R0 = sc.target.orientation0.toRotationMatrix();
+  const Vector3d grasp = sc.target.position0_world + last.t * sc.target.velocity_world + R0 * sc.target.grasp_position_body;
+  EXPECT_LE((f.position - grasp).norm(), 2 * sc.capture.position_tolerance);
+  EXPECT_LE((f.velocity - sc.target.velocity_world).norm(), 2 * sc.capture.velocity_tolerance);
+  EXPECT_GT((f.position - sc.target.position(last.t)).norm(), 0.2);  // not the body origin
+  EXPECT_LE(s.max_abs_reaction_torque, 1e-8);  // [N m]
+  EXPECT_LE(s.base_attitude_drift, 1e-9);      // [rad]
+  std::printf("[ servicer LSE offset grasp ] capture t = %.3f s  final |e| %.2e m  max|T| = %.3e N m  base angle "
+              "%.3e rad\n", s.capture_time, (f.position - grasp).norm(), s.max_abs_reaction_torque, s.base_attitude_drift);
+}
+
+// A tumbling target with PARAMETRIC fails at construction, naming capture.method.
+TEST(SpatialCapture, ParametricRefusesATumblingTarget) {
+  SpatialScenario sc = dual_arm_tumbling(SolverKind::kLSE);
+  sc.method = spatial::SpatialMethod::kParametric;
+  spatial::SpatialSimulator sim(sc);
+  EXPECT_EQ(sim.summary().outcome, Outcome::kFailed);
+  EXPECT_NE(std::string(sim.summary().failure.data()).find("capture.method PARAMETRIC needs a target that does not tumble"),
+            std::string::npos)
+      << sim.summary().failure.data();
+  EXPECT_EQ(sim.summary().steps, 0);
 }
 
 }  // namespace
