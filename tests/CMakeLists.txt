@@ -122,3 +122,5 @@ target_compile_definitions(test_spatial_paper PRIVATE CAPTURE_SIM_BIN="$<TARGET_
 add_dependencies(test_spatial_paper capture-sim)
 # Issue 16: the 3D target's closed-form motion against finite differences and an independent integration.
 capture_test(test_spatial_target "unit" capture_core)
+# Issue 16: the 3D parametric plan and the free-floating reach shell (shipped robots: URDF).
+capture_test(test_spatial_plan3d "unit" capture_urdf)
