@@ -278,6 +278,53 @@ TEST(NoAllocation, SpatialClosedLoopAllocatesNothing) {
   EXPECT_EQ(spatial_allocations_over_steps(par, 500), 0);
 }
 
+// Issue 16: a POSE run on a tumbling target (dual-arm servicer, the feed-forward laws, the POSE capture and
+// sample columns, the start blend) and a 3D PARAMETRIC run (servicer_7dof, POSITION) allocate nothing per step.
+TEST(NoAllocation, SpatialTumblingPoseAndParametric3dAllocateNothing) {
+  using namespace capture::spatial;
+  SpatialScenario pose;
+  pose.model = load_robot("dual_arm_servicer.urdf");
+  const int n = pose.model.n;
+  pose.q0.setZero(7 + n);
+  pose.q0[3] = 1.0;
+  pose.q0.tail(n) << 0.0, 0.5, 0.0, -1.0, 0.0, 0.5, 0.0, 0.0, -0.5, 0.0, 1.0, 0.0, -0.5, 0.0;
+  pose.v0.setZero(6 + n);
+  pose.ee_frame = pose.model.find_frame("left_tool_tip");
+  SpatialWorkspace ws(pose.model);
+  forward_kinematics(pose.model, pose.q0, pose.v0, ws);
+  pose.target.position0_world = frame_point(pose.model, ws, pose.ee_frame, Vector3d::Zero()).position;
+  pose.target.velocity_world = Vector3d(0.005, -0.003, 0.002);
+  pose.target.omega_world = Vector3d(0.03, -0.05, 0.06);
+  pose.target.grasp_position_body = Vector3d(0.1, 0.2, -0.1);
+  pose.target.orientation0 = Quaterniond(Eigen::AngleAxisd(0.6, Vector3d(1.0, 0.3, -0.2).normalized()));
+  pose.method = SpatialMethod::kFreeShape;
+  pose.task = TaskKind::kPose;
+  pose.reaction_axes = ReactionAxes::kXYZ;
+  pose.solver.kind = SolverKind::kLSE;
+  pose.solver.reaction_sigma_threshold = 0.01;
+  pose.limits.assign(n, JointLimits{});
+  pose.sim.output_rate = 0;
+  EXPECT_EQ(spatial_allocations_over_steps(pose, 300), 0);
+  pose.capture.start_blend = 1.0;
+  EXPECT_EQ(spatial_allocations_over_steps(pose, 300), 0);
+  SpatialScenario par;
+  par.model = load_robot("servicer_7dof.urdf");
+  const int n7 = par.model.n;
+  par.q0.setZero(7 + n7);
+  par.q0[3] = 1.0;
+  par.q0.tail(n7) << 0.0, 1.0, 0.0, -1.8, 0.0, 0.8, 0.0;
+  par.v0.setZero(6 + n7);
+  par.ee_frame = par.model.find_frame("gripper_tip");
+  par.method = SpatialMethod::kParametric;
+  par.task = TaskKind::kPosition;
+  par.target.position0_world = Vector3d(0.714, 0.1, 2.472);
+  par.target.velocity_world = Vector3d(-0.01, 0.005, 0.004);
+  par.solver.kind = SolverKind::kLSE;
+  par.solver.reaction_sigma_threshold = 0.01;
+  par.limits.assign(n7, JointLimits{});
+  EXPECT_EQ(spatial_allocations_over_steps(par, 500), 0);
+}
+
 // Issue 15: the spatial Generalized Jacobian for every task and reaction
 // choice, and the orientation error, on a 20-joint and a 64-joint tree
 // (IkMat's full width), after the workspace is built.

@@ -672,13 +672,21 @@ SpatialScenario dual_arm_tumbling(SolverKind kind) {
 // four tolerances (checked here from the rows' states by frame kinematics against target.grasp), held, the
 // reaction at round-off, the base still, the right arm's joints in the redundancy; the rows' POSE columns.
 TEST(SpatialCapture, DualArmLseCapturesATumblingTargetWithoutReaction) {
-  const SpatialScenario sc = dual_arm_tumbling(SolverKind::kLSE);
+  SpatialScenario sc = dual_arm_tumbling(SolverKind::kLSE);
+  sc.capture.hold = 4.0;  // [s] long enough for the transient to die (exp(-2.5 t), t ~ 6 s)
   SpatialRows rows;
   spatial::SpatialSimulator sim(sc);
   const spatial::SpatialSummary& s = sim.run(rows);
   ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
   ASSERT_TRUE(s.captured);
   EXPECT_TRUE(s.held);
+  // The grasp point's centripetal acceleration is fed forward: the tracking error decays to round-off instead of
+  // settling at the PD's steady-state lag |a_g| / kp (1.6e-4 m here), or twice that with the sign flipped.
+  const FrameErrors e_end = frame_errors(sc, rows.rows.back());
+  const double lag = sc.target.grasp(rows.rows.back().t).acceleration.norm() / sc.capture.kp;  // [m]
+  EXPECT_GT(lag, 1e-4);
+  EXPECT_LE(e_end.pos, 0.01 * lag);
+  EXPECT_LE(e_end.rot, 1e-6);  // [rad] the rotation rows track omega_grasp (alpha_grasp = 0: no lag)
   const CaptureOptions& c = sc.capture;
   // (b) The capture row, independently: all four errors within tolerance; the row before, some not.
   std::size_t ic = 0;
@@ -737,6 +745,8 @@ TEST(SpatialCapture, DualArmLseCapturesATumblingTargetWithoutReaction) {
   // The right arm, with no task of its own, moves: its joints are in the redundancy.
   const double right_dq = s.max_abs_dq.tail(7).maxCoeff();
   EXPECT_GT(right_dq, 1e-3);  // [rad/s]
+  std::printf("[ dual-arm tumbling POSE LSE ] final |e| %.2e m (PD lag without feed-forward %.2e m) |e_R| %.2e rad\n",
+              e_end.pos, lag, e_end.rot);
   std::printf("[ dual-arm tumbling POSE LSE ] capture t = %.3f s  errors at capture %.2e m %.2e m/s %.2e rad "
               "%.2e rad/s  max|T| = %.3e N m  base angle %.3e rad  right arm max|dq| %.3e rad/s  min sigma(RP)/|R| "
               "%.4f\n",
@@ -802,6 +812,101 @@ TEST(SpatialCapture, ParametricRefusesATumblingTarget) {
             std::string::npos)
       << sim.summary().failure.data();
   EXPECT_EQ(sim.summary().steps, 0);
+}
+
+
+// PARAMETRIC in 3D (plan3d.h): the servicer's tip on the half circle in the plane of the target line and the
+// start, POSITION, reaction XYZ. Before t_capture the tip tracks the plan (checked against evaluate()), at
+// t_capture it meets the grasp point with its velocity (captured at once, within tolerance); LSE keeps the base
+// still, the LS twin turns it.
+SpatialScenario servicer_parametric(SolverKind kind) {
+  SpatialScenario s = servicer_capture(kind);
+  s.name = "servicer_parametric";
+  s.method = spatial::SpatialMethod::kParametric;
+  s.q0.tail(7) << 0.0, 1.0, 0.0, -1.8, 0.0, 0.8, 0.0;  // scenarios/spatial/servicer_7dof_free_shape_lse_position.json
+  s.target.position0_world = Vector3d(0.714, 0.1, 2.472);
+  s.target.velocity_world = Vector3d(-0.01, 0.005, 0.004);
+  s.sim.duration = 20.0;
+  return s;
+}
+
+TEST(SpatialCapture, ServicerParametric3dLseTracksThePlanWithoutReaction) {
+  const SpatialScenario sc = servicer_parametric(SolverKind::kLSE);
+  SpatialRows rows;
+  spatial::SpatialSimulator sim(sc);
+  const spatial::SpatialSummary& s = sim.run(rows);
+  ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
+  const spatial::CapturePlan3& plan = sim.plan3();
+  EXPECT_TRUE(s.captured);
+  EXPECT_TRUE(s.held);
+  // The plan meets the grasp point with its velocity at t_capture; the errors enter the tolerances a little
+  // before (the profile's relative speed falls to 0 there).
+  EXPECT_LE(s.capture_time, plan.arc.t_capture);
+  EXPECT_GT(s.capture_time, plan.arc.t_capture - 1.0);
+  double worst_track = 0.0, at_capture_pos = kInf, at_capture_vel = kInf;
+  for (const SpatialSample& r : rows.rows) {
+    if (r.t > plan.arc.t_capture) {
+      const FrameState f = frame_state(sc, r);  // the first row after t_capture (rows every 0.01 s)
+      at_capture_pos = (f.position - sc.target.grasp(r.t).position).norm();
+      at_capture_vel = (f.velocity - sc.target.grasp(r.t).velocity).norm();
+      break;
+    }
+    const FrameState f = frame_state(sc, r);
+    worst_track = std::max(worst_track, (f.position - spatial::evaluate(plan, sc.target, r.t).x).norm());
+  }
+  EXPECT_LE(at_capture_pos, 1e-6);  // [m]
+  EXPECT_LE(at_capture_vel, 1e-5);  // [m/s]
+  EXPECT_LE(worst_track, 1e-6);  // [m] the tip on the plan
+  EXPECT_LE(s.max_abs_reaction_torque, 1e-9);  // [N m]
+  EXPECT_LE(s.base_attitude_drift, 1e-9);      // [rad]
+  std::printf("[ servicer PARAMETRIC 3D LSE ] t_capture (plan) %.3f s  captured t = %.3f s  max |x - x_ref| %.2e m  "
+              "just after t_capture |e| %.2e m |e_dot| %.2e m/s  max|T| %.3e N m  base angle %.3e rad\n",
+              plan.arc.t_capture, s.capture_time, worst_track, at_capture_pos, at_capture_vel, s.max_abs_reaction_torque, s.base_attitude_drift);
+}
+
+TEST(SpatialCapture, ServicerParametric3dLsTurnsTheBase) {
+  const SpatialScenario sc = servicer_parametric(SolverKind::kLS);
+  SpatialRows rows;
+  spatial::SpatialSimulator sim(sc);
+  const spatial::SpatialSummary& s = sim.run(rows);
+  ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
+  EXPECT_TRUE(s.captured);
+  EXPECT_GT(s.max_abs_reaction_torque, 1e-3);  // [N m]
+  std::printf("[ servicer PARAMETRIC 3D LS ] captured t = %.3f s  max|T| %.3e N m  base angle %.3e rad\n",
+              s.capture_time, s.max_abs_reaction_torque, s.base_attitude_drift);
+}
+
+// PARAMETRIC POSE on the dual-arm servicer (a drifting target that does not tumble): the orientation follows the
+// plan's slerp and ends on the grasp frame (checked independently at the capture row).
+TEST(SpatialCapture, DualArmParametricPoseReachesTheGraspFrame) {
+  SpatialScenario sc = dual_arm_tumbling(SolverKind::kLSE);
+  sc.method = spatial::SpatialMethod::kParametric;
+  sc.target.omega_world.setZero();
+  sc.target.velocity_world = Vector3d(-0.01, 0.006, 0.004);
+  sc.target.position0_world += Vector3d(0.05, 0.0, 0.0);
+  sc.sim.duration = 20.0;
+  SpatialRows rows;
+  spatial::SpatialSimulator sim(sc);
+  const spatial::SpatialSummary& s = sim.run(rows);
+  ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
+  ASSERT_TRUE(s.captured);
+  const spatial::CapturePlan3& plan = sim.plan3();
+  std::size_t ic = 0;
+  while (ic < rows.rows.size() && rows.rows[ic].t < s.capture_time) ++ic;
+  ASSERT_LT(ic, rows.rows.size());
+  const FrameErrors ec = frame_errors(sc, rows.rows[ic]);
+  EXPECT_LE(ec.rot, sc.capture.orientation_tolerance);
+  EXPECT_LE(ec.wrot, sc.capture.angular_velocity_tolerance);
+  double worst_rot = 0.0;
+  for (const SpatialSample& r : rows.rows) {
+    if (r.t > plan.arc.t_capture) break;
+    worst_rot = std::max(worst_rot, angle_between(frame_state(sc, r).orientation, spatial::evaluate(plan, sc.target, r.t).q));
+  }
+  EXPECT_LE(worst_rot, 1e-6);  // [rad] on the slerp
+  EXPECT_LE(s.max_abs_reaction_torque, 1e-9);
+  std::printf("[ dual-arm PARAMETRIC POSE LSE ] t_capture (plan) %.3f s  captured t = %.3f s  |e_R| at capture %.2e rad"
+              "  max |angle to q_ref| %.2e rad  max|T| %.3e N m\n",
+              plan.arc.t_capture, s.capture_time, ec.rot, worst_rot, s.max_abs_reaction_torque);
 }
 
 }  // namespace
