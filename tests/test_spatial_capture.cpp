@@ -601,13 +601,12 @@ struct FrameState {
   Vector3d position, velocity, omega;
   Eigen::Quaterniond orientation;
 };
-FrameState frame_state(const SpatialScenario& sc, const SpatialSample& r) {
+FrameState frame_state(const SpatialScenario& sc, const SpatialSample& r, spatial::SpatialWorkspace& ws) {
   const int n = sc.model.n;
   spatial::VecQ q(7 + n);
   q << r.base_position, r.base_quat, r.q;
   spatial::VecV v(6 + n);
   v << r.base_velocity, r.base_omega, r.dq;
-  spatial::SpatialWorkspace ws(sc.model);
   spatial::forward_kinematics(sc.model, q, v, ws);
   const spatial::Frame& f = sc.model.frames[sc.ee_frame];
   const spatial::PointState p = spatial::frame_point(sc.model, ws, sc.ee_frame, sc.ee_offset);
@@ -623,8 +622,8 @@ double angle_between(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b) {
 struct FrameErrors {
   double pos, vel, rot, wrot;
 };
-FrameErrors frame_errors(const SpatialScenario& sc, const SpatialSample& r) {
-  const FrameState f = frame_state(sc, r);
+FrameErrors frame_errors(const SpatialScenario& sc, const SpatialSample& r, spatial::SpatialWorkspace& ws) {
+  const FrameState f = frame_state(sc, r, ws);
   const spatial::GraspState g = sc.target.grasp(r.t);
   return {(f.position - g.position).norm(), (f.velocity - g.velocity).norm(), angle_between(f.orientation, g.orientation),
           (f.omega - g.omega).norm()};
@@ -677,12 +676,13 @@ TEST(SpatialCapture, DualArmLseCapturesATumblingTargetWithoutReaction) {
   SpatialRows rows;
   spatial::SpatialSimulator sim(sc);
   const spatial::SpatialSummary& s = sim.run(rows);
+  spatial::SpatialWorkspace ws(sc.model);  // the independent kinematics below
   ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
   ASSERT_TRUE(s.captured);
   EXPECT_TRUE(s.held);
   // The grasp point's centripetal acceleration is fed forward: the tracking error decays to round-off instead of
   // settling at the PD's steady-state lag |a_g| / kp (1.6e-4 m here), or twice that with the sign flipped.
-  const FrameErrors e_end = frame_errors(sc, rows.rows.back());
+  const FrameErrors e_end = frame_errors(sc, rows.rows.back(), ws);
   const double lag = sc.target.grasp(rows.rows.back().t).acceleration.norm() / sc.capture.kp;  // [m]
   EXPECT_GT(lag, 1e-4);
   EXPECT_LE(e_end.pos, 0.01 * lag);
@@ -694,7 +694,7 @@ TEST(SpatialCapture, DualArmLseCapturesATumblingTargetWithoutReaction) {
   ASSERT_LT(ic, rows.rows.size());
   ASSERT_GT(ic, 0u);
   EXPECT_EQ(rows.rows[ic].t, s.capture_time);
-  const FrameErrors ec = frame_errors(sc, rows.rows[ic]), eb = frame_errors(sc, rows.rows[ic - 1]);
+  const FrameErrors ec = frame_errors(sc, rows.rows[ic], ws), eb = frame_errors(sc, rows.rows[ic - 1], ws);
   EXPECT_LE(ec.pos, c.position_tolerance);
   EXPECT_LE(ec.vel, c.velocity_tolerance);
   EXPECT_LE(ec.rot, c.orientation_tolerance);
@@ -707,7 +707,7 @@ TEST(SpatialCapture, DualArmLseCapturesATumblingTargetWithoutReaction) {
   double hold_rot = 0.0, hold_wrot = 0.0, worst_col = 0.0, min_quat_dot = 1.0;
   for (std::size_t i = 0; i < rows.rows.size(); ++i) {
     const SpatialSample& r = rows.rows[i];
-    const FrameErrors e = frame_errors(sc, r);
+    const FrameErrors e = frame_errors(sc, r, ws);
     if (i >= ic) {
       EXPECT_LE(e.pos, 2 * c.position_tolerance) << "t = " << r.t;
       EXPECT_LE(e.rot, 2 * c.orientation_tolerance) << "t = " << r.t;
@@ -716,7 +716,7 @@ TEST(SpatialCapture, DualArmLseCapturesATumblingTargetWithoutReaction) {
     }
     // The row's columns against the independent values.
     const spatial::GraspState g = sc.target.grasp(r.t);
-    const FrameState f = frame_state(sc, r);
+    const FrameState f = frame_state(sc, r, ws);
     const Eigen::Quaterniond qe(r.ee_quat[0], r.ee_quat[1], r.ee_quat[2], r.ee_quat[3]);
     const Eigen::Quaterniond qt(r.target_quat[0], r.target_quat[1], r.target_quat[2], r.target_quat[3]);
     for (double d : {(r.target_position - g.position).norm(), (r.target_velocity - g.velocity).norm(),
@@ -760,9 +760,10 @@ TEST(SpatialCapture, DualArmLsCapturesATumblingTargetAndTurnsTheBase) {
   SpatialRows rows;
   spatial::SpatialSimulator sim(sc);
   const spatial::SpatialSummary& s = sim.run(rows);
+  spatial::SpatialWorkspace ws(sc.model);  // the independent kinematics below
   ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
   EXPECT_TRUE(s.captured);
-  const FrameErrors e = frame_errors(sc, rows.rows.back());
+  const FrameErrors e = frame_errors(sc, rows.rows.back(), ws);
   EXPECT_LE(e.pos, 2 * sc.capture.position_tolerance);
   EXPECT_LE(e.rot, 2 * sc.capture.orientation_tolerance);
   double max_T_rows = 0.0;
@@ -786,11 +787,12 @@ TEST(SpatialCapture, ServicerLseCapturesAnOffsetGraspPoint) {
   SpatialRows rows;
   spatial::SpatialSimulator sim(sc);
   const spatial::SpatialSummary& s = sim.run(rows);
+  spatial::SpatialWorkspace ws(sc.model);  // the independent kinematics below
   ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
   EXPECT_TRUE(s.captured);
   EXPECT_TRUE(s.held);
   const SpatialSample& last = rows.rows.back();
-  const FrameState f = frame_state(sc, last);
+  const FrameState f = frame_state(sc, last, ws);
   const Eigen::Matrix3d R0 = sc.target.orientation0.toRotationMatrix();
   const Vector3d grasp = sc.target.position0_world + last.t * sc.target.velocity_world + R0 * sc.target.grasp_position_body;
   EXPECT_LE((f.position - grasp).norm(), 2 * sc.capture.position_tolerance);
@@ -835,6 +837,7 @@ TEST(SpatialCapture, ServicerParametric3dLseTracksThePlanWithoutReaction) {
   SpatialRows rows;
   spatial::SpatialSimulator sim(sc);
   const spatial::SpatialSummary& s = sim.run(rows);
+  spatial::SpatialWorkspace ws(sc.model);  // the independent kinematics below
   ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
   const spatial::CapturePlan3& plan = sim.plan3();
   EXPECT_TRUE(s.captured);
@@ -846,12 +849,12 @@ TEST(SpatialCapture, ServicerParametric3dLseTracksThePlanWithoutReaction) {
   double worst_track = 0.0, at_capture_pos = kInf, at_capture_vel = kInf;
   for (const SpatialSample& r : rows.rows) {
     if (r.t > plan.arc.t_capture) {
-      const FrameState f = frame_state(sc, r);  // the first row after t_capture (rows every 0.01 s)
+      const FrameState f = frame_state(sc, r, ws);  // the first row after t_capture (rows every 0.01 s)
       at_capture_pos = (f.position - sc.target.grasp(r.t).position).norm();
       at_capture_vel = (f.velocity - sc.target.grasp(r.t).velocity).norm();
       break;
     }
-    const FrameState f = frame_state(sc, r);
+    const FrameState f = frame_state(sc, r, ws);
     worst_track = std::max(worst_track, (f.position - spatial::evaluate(plan, sc.target, r.t).x).norm());
   }
   EXPECT_LE(at_capture_pos, 1e-6);  // [m]
@@ -869,6 +872,7 @@ TEST(SpatialCapture, ServicerParametric3dLsTurnsTheBase) {
   SpatialRows rows;
   spatial::SpatialSimulator sim(sc);
   const spatial::SpatialSummary& s = sim.run(rows);
+  spatial::SpatialWorkspace ws(sc.model);  // the independent kinematics below
   ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
   EXPECT_TRUE(s.captured);
   EXPECT_GT(s.max_abs_reaction_torque, 1e-3);  // [N m]
@@ -888,19 +892,20 @@ TEST(SpatialCapture, DualArmParametricPoseReachesTheGraspFrame) {
   SpatialRows rows;
   spatial::SpatialSimulator sim(sc);
   const spatial::SpatialSummary& s = sim.run(rows);
+  spatial::SpatialWorkspace ws(sc.model);  // the independent kinematics below
   ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
   ASSERT_TRUE(s.captured);
   const spatial::CapturePlan3& plan = sim.plan3();
   std::size_t ic = 0;
   while (ic < rows.rows.size() && rows.rows[ic].t < s.capture_time) ++ic;
   ASSERT_LT(ic, rows.rows.size());
-  const FrameErrors ec = frame_errors(sc, rows.rows[ic]);
+  const FrameErrors ec = frame_errors(sc, rows.rows[ic], ws);
   EXPECT_LE(ec.rot, sc.capture.orientation_tolerance);
   EXPECT_LE(ec.wrot, sc.capture.angular_velocity_tolerance);
   double worst_rot = 0.0;
   for (const SpatialSample& r : rows.rows) {
     if (r.t > plan.arc.t_capture) break;
-    worst_rot = std::max(worst_rot, angle_between(frame_state(sc, r).orientation, spatial::evaluate(plan, sc.target, r.t).q));
+    worst_rot = std::max(worst_rot, angle_between(frame_state(sc, r, ws).orientation, spatial::evaluate(plan, sc.target, r.t).q));
   }
   EXPECT_LE(worst_rot, 1e-6);  // [rad] on the slerp
   EXPECT_LE(s.max_abs_reaction_torque, 1e-9);

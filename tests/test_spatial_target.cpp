@@ -8,6 +8,7 @@
 
 #include <cmath>
 
+#include "core/capture_laws.h"
 #include "core/spatial/target.h"
 
 namespace capture::spatial {
@@ -109,6 +110,37 @@ TEST(SpatialTarget, NoSpinNoOffsetIsTheStraightLineBitForBit) {
     }
     EXPECT_LE((g.orientation.coeffs() - T.orientation0.coeffs()).norm(), 4e-16);  // R0 R_g, R_g = identity (renormalised: an ulp)
   }
+}
+
+
+// The start blend toward the accelerating grasp point (core/capture_laws.h): on the reference itself
+// (x = r(t), v = r'(t)) the command is r''(t). r is built here from its definition r = x0 + sigma(t/Tb) (p_g(t) - x0)
+// and differentiated by central differences; the constant-velocity overload (a_T dropped) misses sigma a_T.
+TEST(SpatialTarget, StartBlendFeedsTheReferenceAccelerationForward) {
+  const SpatialTarget T = tumbling_target();
+  const Vector3d x0(1.0, -0.1, 1.9);
+  const double Tb = 2.0, kp = 7.7, kd = 5.0, h = 1e-4;
+  auto r = [&](double t) {
+    const double u = t / Tb, sig = u * u * u * (10 - 15 * u + 6 * u * u);
+    return Vector3d(x0 + sig * (T.grasp(t).position - x0));
+  };
+  for (double t : {0.3, 1.0, 1.7}) {
+    const Vector3d rd = (r(t + h) - r(t - h)) / (2 * h), rdd = (r(t + h) - 2 * r(t) + r(t - h)) / (h * h);
+    const spatial::GraspState g = T.grasp(t);
+    const Vector3d cmd = start_blend_command<Vector3d>(kp, kd, t, Tb, x0, r(t), rd, g.position, g.velocity, g.acceleration);
+    EXPECT_LE((cmd - rdd).norm(), 2e-6) << "t = " << t;  // second difference round-off ~ 1e-16 / h^2
+    const Vector3d cv = start_blend_command<Vector3d>(kp, kd, t, Tb, x0, r(t), rd, g.position, g.velocity);
+    const double u = t / Tb, sig = u * u * u * (10 - 15 * u + 6 * u * u);
+    EXPECT_NEAR((cv - rdd).norm(), sig * g.acceleration.norm(), 2e-6) << "t = " << t;
+    EXPECT_GT(sig * g.acceleration.norm(), 1e-5);  // the missing term is well above the tolerance
+  }
+  // From u = 1 on: the feed-forward free-shape law.
+  const spatial::GraspState g = T.grasp(Tb);
+  const Vector3d x(1.1, 0.0, 2.0), v(0.01, 0.02, -0.03);
+  EXPECT_LE((start_blend_command<Vector3d>(kp, kd, Tb, Tb, x0, x, v, g.position, g.velocity, g.acceleration) -
+             free_shape_command<Vector3d>(kp, kd, x, v, g.position, g.velocity, g.acceleration))
+                .norm(),
+            1e-14);
 }
 
 }  // namespace
