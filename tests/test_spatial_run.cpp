@@ -853,4 +853,71 @@ TEST(SpatialRunPose, CsvColumnsAgreeWithTheClosedFormAndTheSummary) {
   fs::remove_all(work);
 }
 
+// The shipped tumbling-target capture through capture-sim, as the README's
+// table runs it: the dual-arm servicer (14 joints), POSE, free-shape LSE with
+// reaction XYZ (14 >= 6 + 3) captures and holds with the reaction at
+// round-off; the LS twin captures at the same time but turns the base. The
+// base's rotation is measured here from the rows' quaternion columns
+// (Eigen's angle, not the summary's), the reaction from the rows' moment
+// columns. The non-redundant arm6 POSE LSE file is refused by validate with
+// the counts.
+TEST(SpatialRunShipped, TumblingTargetDualArmPoseLseIsReactionlessAndItsLsTwinIsNot) {
+  const fs::path work = fs::temp_directory_path() / ("capture_test_spatial_tumbling_" + std::to_string(getpid()));
+  fs::remove_all(work);
+  fs::create_directories(work);
+  struct Result {
+    v1::RunSummary summary;
+    double max_base_angle = 0.0, max_T_rows = 0.0, last_err_rot = 0.0, last_err_pos = 0.0;
+  };
+  auto run = [&](const std::string& name) {
+    Result r;
+    const test::Ran ran =
+        test::run_binary({CAPTURE_SIM_BIN, "run", kScenarios + "spatial/" + name + ".json", "--out", name}, work, 120);
+    EXPECT_EQ(ran.rc, 0) << ran.err;
+    std::string err, header;
+    EXPECT_TRUE(io::parse_summary_json(test::slurp(work / name / "summary.json"), r.summary, err)) << err;
+    const Table t = parse_csv(test::slurp(work / name / "trajectory.csv"), header);
+    EXPECT_EQ(header, contract_header(14) + kPoseColumns);
+    const Eigen::Quaterniond q0 = quat_cols(t, 0, "base_");
+    for (std::size_t k = 0; k < t.rows.size(); ++k) {
+      r.max_base_angle = std::max(r.max_base_angle, q0.angularDistance(quat_cols(t, k, "base_")));
+      r.max_T_rows = std::max(r.max_T_rows, t.vec(k, "reaction_tx", "reaction_ty", "reaction_tz").norm());
+    }
+    r.last_err_rot = t.at(t.rows.size() - 1, "err_rot");
+    r.last_err_pos = t.at(t.rows.size() - 1, "err_pos");
+    return r;
+  };
+  const Result lse = run("dual_arm_servicer_tumbling_free_shape_lse_pose");
+  const Result ls = run("dual_arm_servicer_tumbling_free_shape_ls_pose");
+  for (const Result* r : {&lse, &ls}) {
+    const v1::RunSummary& s = r->summary;
+    SCOPED_TRACE(s.solver());
+    EXPECT_EQ(s.outcome(), "COMPLETED") << s.failure();
+    EXPECT_EQ(s.task(), "POSE");
+    EXPECT_TRUE(s.captured());
+    EXPECT_TRUE(s.held());
+    EXPECT_LE(s.capture_orientation_error(), 1e-3);  // [rad] the default tolerance
+    EXPECT_LE(s.capture_angular_velocity_error(), 1e-3);
+    EXPECT_LE(r->last_err_rot, 2e-3);  // [rad] still within the hold band at the end
+    EXPECT_LE(r->last_err_pos, 2e-3);  // [m]
+  }
+  EXPECT_LT(lse.summary.max_abs_reaction_torque(), 1e-9);  // [N m] every stage
+  EXPECT_LT(lse.summary.base_attitude_drift(), 1e-9);      // [rad]
+  EXPECT_LT(lse.max_T_rows, 1e-9);
+  EXPECT_LT(lse.max_base_angle, 1e-9);
+  EXPECT_GT(ls.summary.max_abs_reaction_torque(), 1.0);  // [N m]
+  EXPECT_GT(ls.max_base_angle, 1e-3);                    // [rad]
+  std::printf("[ dual-arm tumbling POSE ] LSE: t %.3f s max|T| %.2e N m base angle %.2e rad; LS: t %.3f s max|T| %.3g N m "
+              "base angle %.3g rad\n", lse.summary.capture_time(), lse.summary.max_abs_reaction_torque(),
+              lse.max_base_angle, ls.summary.capture_time(), ls.summary.max_abs_reaction_torque(), ls.max_base_angle);
+  // 6 < 6 + 3: the 6-joint arm has no redundancy left for the reaction.
+  const test::Ran bad =
+      test::run_binary({CAPTURE_SIM_BIN, "validate", kScenarios + "invalid/arm6_on_base_pose_lse.json"}, work, 60);
+  EXPECT_EQ(bad.rc, 1);
+  EXPECT_NE(bad.err.find("solver.kind: LSE needs at least k + r = 6 + 3 = 9 moving joints for capture.task POSE"),
+            std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("the robot has 6 (6 < 6 + 3)"), std::string::npos) << bad.err;
+  fs::remove_all(work);
+}
+
 }  // namespace
