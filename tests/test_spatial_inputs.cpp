@@ -20,16 +20,19 @@ namespace {
 
 namespace fs = std::filesystem;
 
-v1::Scenario servicer_case() {
-  const std::string dir = std::string(CAPTURE_SOURCE_DIR) + "/scenarios/";
+/// The shipped file scenarios/<folder><file>, urdf_file inlined (not validated).
+v1::Scenario shipped_file(const std::string& folder, const std::string& file) {
+  const std::string dir = std::string(CAPTURE_SOURCE_DIR) + "/scenarios/" + folder;
   v1::Scenario sc;
   std::string err;
-  EXPECT_TRUE(io::load_scenario_file(dir + "open_loop_servicer_7dof.json", sc, err)) << err;
+  EXPECT_TRUE(io::load_scenario_file(dir + file, sc, err)) << err;
   io::FieldError fe;
   EXPECT_TRUE(io::resolve_urdf_file(sc, dir, io::robots_dir(), fe)) << fe.to_string();
   EXPECT_EQ(sc.robot().kind_case(), v1::Robot::kUrdf);
   return sc;
 }
+
+v1::Scenario servicer_case() { return shipped_file("", "open_loop_servicer_7dof.json"); }
 
 bool has_error(const v1::Scenario& sc, const std::string& field, const std::string& part) {
   for (const auto& e : io::validate(sc))
@@ -141,12 +144,7 @@ TEST(FarFromTheOrigin, SameMotionAndMomentumDrift) {
 
 /// A shipped closed-loop file, urdf_file inlined.
 v1::Scenario closed_loop_case(const std::string& file) {
-  const std::string dir = std::string(CAPTURE_SOURCE_DIR) + "/scenarios/spatial/";
-  v1::Scenario sc;
-  std::string err;
-  EXPECT_TRUE(io::load_scenario_file(dir + file, sc, err)) << err;
-  io::FieldError fe;
-  EXPECT_TRUE(io::resolve_urdf_file(sc, dir, io::robots_dir(), fe)) << fe.to_string();
+  v1::Scenario sc = shipped_file("spatial/", file);
   for (const auto& e : io::validate(sc)) ADD_FAILURE() << file << ": " << e.to_string();
   return sc;
 }
@@ -933,12 +931,7 @@ TEST(Issue16Inputs, ParametricIn3dForARevoluteTreeAndATargetThatDoesNotTumble) {
 
 // The non-redundant case of the issue: the shipped file, the 6-joint arm with a POSE task and LSE.
 TEST(Issue16Inputs, SixJointArmWithAPoseTaskIsNotRedundant) {
-  const std::string dir = std::string(CAPTURE_SOURCE_DIR) + "/scenarios/invalid/";
-  v1::Scenario sc;
-  std::string err;
-  ASSERT_TRUE(io::load_scenario_file(dir + "arm6_on_base_pose_lse.json", sc, err)) << err;
-  io::FieldError fe;
-  ASSERT_TRUE(io::resolve_urdf_file(sc, dir, io::robots_dir(), fe)) << fe.to_string();
+  v1::Scenario sc = shipped_file("invalid/", "arm6_on_base_pose_lse.json");
   const io::FieldError e = only_error(sc);
   EXPECT_EQ(e.to_string(),
             "solver.kind: LSE needs at least k + r = 6 + 3 = 9 moving joints for capture.task POSE with "
