@@ -172,10 +172,7 @@ spatial::SpatialScenario to_spatial(const v1::Scenario& s) {
   if (c.ee_frame < 0)
     throw std::invalid_argument("to_spatial: robot.end_effector.link: '" + ee.link() + "' is not a link of the URDF (validate first)");
   c.ee_offset << ee.offset().position().x(), ee.offset().position().y(), ee.offset().position().z();
-  const auto& o = ee.offset().orientation();
-  Eigen::Quaterniond eq(o.w(), o.x(), o.y(), o.z());
-  if (eq.coeffs().squaredNorm() == 0.0) eq = Eigen::Quaterniond::Identity();
-  c.ee_rotation = eq.normalized().toRotationMatrix();
+  c.ee_rotation = unit_quaternion(ee.offset().orientation()).toRotationMatrix();
   c.torques.resize(n);
   for (int i = 0; i < n && i < s.open_loop().joints_size(); ++i) {
     const auto& j = s.open_loop().joints(i);

@@ -132,7 +132,7 @@ void capture_options(const v1::Scenario& s, Checker& c) {
        "rad/s");
 }
 
-/// The capture.* fields of the orientation part (issue 16), each present one as (field name, set).
+/// The names of the capture.* fields of the orientation part (issue 16) that are set.
 std::vector<const char*> rotation_fields(const v1::Capture& cap) {
   std::vector<const char*> out;
   for (const auto& [has, f] : {std::pair{cap.has_kp_rot(), "capture.kp_rot"},
