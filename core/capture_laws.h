@@ -21,13 +21,20 @@ Vec free_shape_command(double kp, double kd, const Vec& x, const Vec& v, const V
 /// sigma = 10u^3 - 15u^4 + 6u^5 (sigma' = sigma'' = 0 at u = 0 and 1), with
 /// r_ddot fed forward. At rest at t = 0 the command is 0; at u = 1 the plain law.
 /// x_target is the target at t, v_target its (constant) velocity.
+/// sigma(u), d sigma / dt [1/s], d^2 sigma / dt^2 [1/s^2] of the start blend at u = t / Tb.
+struct BlendProfile {
+  double sig, dsig, ddsig;
+};
+inline BlendProfile blend_profile(double t, double Tb) {
+  const double u = t / Tb;
+  return {u * u * u * (10.0 + u * (-15.0 + 6.0 * u)), 30.0 * u * u * (1.0 - u) * (1.0 - u) / Tb,
+          60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / (Tb * Tb)};
+}
+
 template <class Vec>
 Vec start_blend_command(double kp, double kd, double t, double Tb, const Vec& x0, const Vec& x, const Vec& v,
                         const Vec& x_target, const Vec& v_target) {
-  const double u = t / Tb;
-  const double sig = u * u * u * (10.0 + u * (-15.0 + 6.0 * u));
-  const double dsig = 30.0 * u * u * (1.0 - u) * (1.0 - u) / Tb;
-  const double ddsig = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / (Tb * Tb);
+  const auto [sig, dsig, ddsig] = blend_profile(t, Tb);
   const Vec D = x_target - x0;
   const Vec r = x0 + sig * D;
   const Vec r_dot = dsig * D + sig * v_target;
@@ -59,10 +66,7 @@ Vec free_shape_command(double kp, double kd, const Vec& x, const Vec& v, const V
 template <class Vec>
 Vec start_blend_command(double kp, double kd, double t, double Tb, const Vec& x0, const Vec& x, const Vec& v,
                         const Vec& x_target, const Vec& v_target, const Vec& a_target) {
-  const double u = t / Tb;
-  const double sig = u * u * u * (10.0 + u * (-15.0 + 6.0 * u));
-  const double dsig = 30.0 * u * u * (1.0 - u) * (1.0 - u) / Tb;
-  const double ddsig = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / (Tb * Tb);
+  const auto [sig, dsig, ddsig] = blend_profile(t, Tb);
   const Vec D = x_target - x0;
   const Vec r = x0 + sig * D;
   const Vec r_dot = dsig * D + sig * v_target;

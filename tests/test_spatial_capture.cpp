@@ -595,6 +595,22 @@ TEST(SpatialCapture, TooFewJointsFailsAtConstruction) {
 // ---------------------------------------------------------------------------------------------------------------
 // Issue 16: the grasp frame of a moving, tumbling target.
 
+/// The index of the first row at or after t (rows.size() when none).
+std::size_t first_row_at(const std::vector<SpatialSample>& rows, double t) {
+  std::size_t i = 0;
+  while (i < rows.size() && rows[i].t < t) ++i;
+  return i;
+}
+
+/// A whole run, its rows and a workspace for the independent kinematics of the checks.
+struct Ran {
+  explicit Ran(const SpatialScenario& sc) : sim(sc), ws(sc.model) { sim.run(rows); }
+  SpatialRows rows;
+  spatial::SpatialSimulator sim;
+  spatial::SpatialWorkspace ws;
+};
+
+
 /// The end-effector frame's state at a row's (q, v), from forward_kinematics and the frame's placement (not the
 /// run loop's generalized_jacobian / rhs path).
 struct FrameState {
@@ -673,10 +689,10 @@ SpatialScenario dual_arm_tumbling(SolverKind kind) {
 TEST(SpatialCapture, DualArmLseCapturesATumblingTargetWithoutReaction) {
   SpatialScenario sc = dual_arm_tumbling(SolverKind::kLSE);
   sc.capture.hold = 4.0;  // [s] long enough for the transient to die (exp(-2.5 t), t ~ 6 s)
-  SpatialRows rows;
-  spatial::SpatialSimulator sim(sc);
-  const spatial::SpatialSummary& s = sim.run(rows);
-  spatial::SpatialWorkspace ws(sc.model);  // the independent kinematics below
+  Ran run(sc);
+  const spatial::SpatialSummary& s = run.sim.summary();
+  const auto& rows = run.rows;
+  spatial::SpatialWorkspace& ws = run.ws;
   ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
   ASSERT_TRUE(s.captured);
   EXPECT_TRUE(s.held);
@@ -689,8 +705,7 @@ TEST(SpatialCapture, DualArmLseCapturesATumblingTargetWithoutReaction) {
   EXPECT_LE(e_end.rot, 1e-6);  // [rad] the rotation rows track omega_grasp (alpha_grasp = 0: no lag)
   const CaptureOptions& c = sc.capture;
   // (b) The capture row, independently: all four errors within tolerance; the row before, some not.
-  std::size_t ic = 0;
-  while (ic < rows.rows.size() && rows.rows[ic].t < s.capture_time) ++ic;
+  const std::size_t ic = first_row_at(rows.rows, s.capture_time);
   ASSERT_LT(ic, rows.rows.size());
   ASSERT_GT(ic, 0u);
   EXPECT_EQ(rows.rows[ic].t, s.capture_time);
@@ -757,10 +772,10 @@ TEST(SpatialCapture, DualArmLseCapturesATumblingTargetWithoutReaction) {
 // (a) Its LS twin: the task is met (captured) but the reaction is not zeroed.
 TEST(SpatialCapture, DualArmLsCapturesATumblingTargetAndTurnsTheBase) {
   const SpatialScenario sc = dual_arm_tumbling(SolverKind::kLS);
-  SpatialRows rows;
-  spatial::SpatialSimulator sim(sc);
-  const spatial::SpatialSummary& s = sim.run(rows);
-  spatial::SpatialWorkspace ws(sc.model);  // the independent kinematics below
+  Ran run(sc);
+  const spatial::SpatialSummary& s = run.sim.summary();
+  const auto& rows = run.rows;
+  spatial::SpatialWorkspace& ws = run.ws;
   ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
   EXPECT_TRUE(s.captured);
   const FrameErrors e = frame_errors(sc, rows.rows.back(), ws);
@@ -784,10 +799,10 @@ TEST(SpatialCapture, ServicerLseCapturesAnOffsetGraspPoint) {
   sc.target.grasp_orientation_body = Eigen::Quaterniond(Eigen::AngleAxisd(0.5, Vector3d::UnitX()));  // unused (POSITION)
   sc.target.position0_world = p_g0 - sc.target.orientation0 * sc.target.grasp_position_body;
   sc.sim.duration = 8.0;
-  SpatialRows rows;
-  spatial::SpatialSimulator sim(sc);
-  const spatial::SpatialSummary& s = sim.run(rows);
-  spatial::SpatialWorkspace ws(sc.model);  // the independent kinematics below
+  Ran run(sc);
+  const spatial::SpatialSummary& s = run.sim.summary();
+  const auto& rows = run.rows;
+  spatial::SpatialWorkspace& ws = run.ws;
   ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
   EXPECT_TRUE(s.captured);
   EXPECT_TRUE(s.held);
@@ -834,12 +849,12 @@ SpatialScenario servicer_parametric(SolverKind kind) {
 
 TEST(SpatialCapture, ServicerParametric3dLseTracksThePlanWithoutReaction) {
   const SpatialScenario sc = servicer_parametric(SolverKind::kLSE);
-  SpatialRows rows;
-  spatial::SpatialSimulator sim(sc);
-  const spatial::SpatialSummary& s = sim.run(rows);
-  spatial::SpatialWorkspace ws(sc.model);  // the independent kinematics below
+  Ran run(sc);
+  const spatial::SpatialSummary& s = run.sim.summary();
+  const auto& rows = run.rows;
+  spatial::SpatialWorkspace& ws = run.ws;
   ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
-  const spatial::CapturePlan3& plan = sim.plan3();
+  const spatial::CapturePlan3& plan = run.sim.plan3();
   EXPECT_TRUE(s.captured);
   EXPECT_TRUE(s.held);
   // The plan meets the grasp point with its velocity at t_capture; the errors enter the tolerances a little
@@ -869,10 +884,8 @@ TEST(SpatialCapture, ServicerParametric3dLseTracksThePlanWithoutReaction) {
 
 TEST(SpatialCapture, ServicerParametric3dLsTurnsTheBase) {
   const SpatialScenario sc = servicer_parametric(SolverKind::kLS);
-  SpatialRows rows;
-  spatial::SpatialSimulator sim(sc);
-  const spatial::SpatialSummary& s = sim.run(rows);
-  spatial::SpatialWorkspace ws(sc.model);  // the independent kinematics below
+  Ran run(sc);
+  const spatial::SpatialSummary& s = run.sim.summary();
   ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
   EXPECT_TRUE(s.captured);
   EXPECT_GT(s.max_abs_reaction_torque, 1e-3);  // [N m]
@@ -889,15 +902,14 @@ TEST(SpatialCapture, DualArmParametricPoseReachesTheGraspFrame) {
   sc.target.velocity_world = Vector3d(-0.01, 0.006, 0.004);
   sc.target.position0_world += Vector3d(0.05, 0.0, 0.0);
   sc.sim.duration = 20.0;
-  SpatialRows rows;
-  spatial::SpatialSimulator sim(sc);
-  const spatial::SpatialSummary& s = sim.run(rows);
-  spatial::SpatialWorkspace ws(sc.model);  // the independent kinematics below
+  Ran run(sc);
+  const spatial::SpatialSummary& s = run.sim.summary();
+  const auto& rows = run.rows;
+  spatial::SpatialWorkspace& ws = run.ws;
   ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
   ASSERT_TRUE(s.captured);
-  const spatial::CapturePlan3& plan = sim.plan3();
-  std::size_t ic = 0;
-  while (ic < rows.rows.size() && rows.rows[ic].t < s.capture_time) ++ic;
+  const spatial::CapturePlan3& plan = run.sim.plan3();
+  const std::size_t ic = first_row_at(rows.rows, s.capture_time);
   ASSERT_LT(ic, rows.rows.size());
   const FrameErrors ec = frame_errors(sc, rows.rows[ic], ws);
   EXPECT_LE(ec.rot, sc.capture.orientation_tolerance);
