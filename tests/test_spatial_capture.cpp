@@ -902,6 +902,7 @@ TEST(SpatialCapture, DualArmParametricPoseReachesTheGraspFrame) {
   sc.target.velocity_world = Vector3d(-0.01, 0.006, 0.004);
   sc.target.position0_world += Vector3d(0.05, 0.0, 0.0);
   sc.sim.duration = 20.0;
+  sc.sim.dt = 2e-3;  // [s] a 10 s run of 14 joints: half the steps
   Ran run(sc);
   const spatial::SpatialSummary& s = run.sim.summary();
   const auto& rows = run.rows;
@@ -921,9 +922,12 @@ TEST(SpatialCapture, DualArmParametricPoseReachesTheGraspFrame) {
   }
   EXPECT_LE(worst_rot, 1e-6);  // [rad] on the slerp
   EXPECT_LE(s.max_abs_reaction_torque, 1e-9);
+  // The slerp's rate at the end of the arc (lambda' = sdot / s_T > 0 there: the reference's angular velocity
+  // steps to the grasp frame's 0 at t_capture, and the free-shape rows take that step up after it).
+  const double w_ref_end = spatial::evaluate(plan, sc.target, plan.arc.t_capture - 1e-9).omega.norm();
   std::printf("[ dual-arm PARAMETRIC POSE LSE ] t_capture (plan) %.3f s  captured t = %.3f s  |e_R| at capture %.2e rad"
-              "  max |angle to q_ref| %.2e rad  max|T| %.3e N m\n",
-              plan.arc.t_capture, s.capture_time, ec.rot, worst_rot, s.max_abs_reaction_torque);
+              "  max |angle to q_ref| %.2e rad  |w_ref(t_capture-)| %.2e rad/s  max|T| %.3e N m\n",
+              plan.arc.t_capture, s.capture_time, ec.rot, worst_rot, w_ref_end, s.max_abs_reaction_torque);
 }
 
 }  // namespace
