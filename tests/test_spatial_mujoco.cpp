@@ -367,7 +367,7 @@ void compare_inertias(const Peer& p, const std::string& where, double tol) {
 }
 
 TEST(SpatialMujoco, ShippedRobotsAreFound) {
-  EXPECT_EQ(shipped_robots().size(), 4u) << "robots/*.urdf";
+  EXPECT_EQ(shipped_robots().size(), 5u) << "robots/*.urdf";
 }
 
 TEST(SpatialMujoco, ShippedRobotsMassesAndInertias) {

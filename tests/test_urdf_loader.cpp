@@ -123,6 +123,7 @@ TEST(UrdfLoader, ShippedRobotsLoad) {
       {"servicer_7dof.urdf", 7, 10, 500.0 + 79.0 + 8.0},
       {"dual_arm_servicer.urdf", 14, 20, 800.0 + 2 * (79.0 + 8.0) + 40.0},
       {"arm6_on_base.urdf", 6, 10, 300.0 + 32.0 + 2.0 + 0.5},
+      {"four_arm_servicer.urdf", 28, 39, 1200.0 + 4 * (79.0 + 8.0) + 2 * 40.0},
   };
   for (const Shipped& r : robots) {
     SCOPED_TRACE(r.file);
