@@ -13,6 +13,7 @@
 #include "core/spatial/dynamics.h"
 
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 namespace capture::spatial {
@@ -157,6 +158,87 @@ void crba(const SpatialModel& m, SpatialWorkspace& ws) {
   H.topLeftCorner<6, 6>() = ws.S_base.transpose() * ws.Ic[0] * ws.S_base;
 }
 
+// Reuse of the passes (SpatialWorkspace::Memo): each ensure_* runs its pass
+// only if the workspace does not already hold it for these inputs, bit for bit.
+template <class Vec>
+bool same_bits(const Vec& a, const Vec& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), sizeof(double) * static_cast<std::size_t>(a.size())) == 0;
+}
+
+void ensure_position(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws) {
+  SpatialWorkspace::Memo& M = ws.memo;
+  if (M.position && M.model == &m && same_bits(M.q, q)) return;
+  M.clear();
+  position_pass(m, q, ws);
+  M.model = &m;
+  M.q = q;
+  M.position = true;
+}
+
+void ensure_velocity(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWorkspace& ws) {
+  ensure_position(m, q, ws);
+  SpatialWorkspace::Memo& M = ws.memo;
+  if (M.velocity && same_bits(M.v, v)) return;
+  M.velocity = M.bias = false;
+  velocity_pass(m, v, ws);
+  M.v = v;
+  M.velocity = true;
+}
+
+void ensure_mass(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws) {
+  ensure_position(m, q, ws);
+  SpatialWorkspace::Memo& M = ws.memo;
+  if (M.mass) return;
+  M.hbb = false;
+  crba(m, ws);
+  M.mass = true;
+}
+
+/// H, c and the bias accelerations at (q, v).
+void ensure_dynamics(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWorkspace& ws) {
+  ensure_velocity(m, q, v, ws);
+  ensure_mass(m, q, ws);
+  if (ws.memo.bias) return;
+  newton_euler(m, v, nullptr, ws, ws.c);
+  ws.memo.bias = true;
+}
+
+/// H = L^T L in place in the tree's sparsity (Featherstone, RBDA 6.5: no
+/// fill-in when every dof's parent precedes it); false if H is not positive
+/// definite. Only the entries (k, i), i an ancestor dof of k or k, are read.
+bool factor_ltl(const SpatialWorkspace& ws, int nv, MatV& L) {
+  const std::vector<int>& lam = ws.dof_parent;
+  for (int k = 0; k < nv; ++k)
+    for (int i = k; i >= 0; i = lam[i]) L(k, i) = ws.H(k, i);
+  for (int k = nv - 1; k >= 0; --k) {
+    const double d = L(k, k);
+    if (!(d > 0.0) || !std::isfinite(d)) return false;
+    const double a = std::sqrt(d);
+    L(k, k) = a;
+    for (int i = lam[k]; i >= 0; i = lam[i]) L(k, i) /= a;
+    for (int i = lam[k]; i >= 0; i = lam[i]) {
+      const double lki = L(k, i);
+      for (int j = i; j >= 0; j = lam[j]) L(i, j) -= lki * L(k, j);
+    }
+  }
+  return true;
+}
+
+/// x = H^-1 x with H = L^T L (factor_ltl).
+void solve_ltl(const SpatialWorkspace& ws, int nv, const MatV& L, VecV& x) {
+  const std::vector<int>& lam = ws.dof_parent;
+  for (int i = nv - 1; i >= 0; --i) {  // L^T y = x
+    x[i] /= L(i, i);
+    const double xi = x[i];
+    for (int j = lam[i]; j >= 0; j = lam[j]) x[j] -= L(i, j) * xi;
+  }
+  for (int i = 0; i < nv; ++i) {  // L x = y
+    double xi = x[i];
+    for (int j = lam[i]; j >= 0; j = lam[j]) xi -= L(i, j) * x[j];
+    x[i] = xi / L(i, i);
+  }
+}
+
 }  // namespace
 
 SpatialWorkspace::SpatialWorkspace(const SpatialModel& m)
@@ -173,48 +255,56 @@ SpatialWorkspace::SpatialWorkspace(const SpatialModel& m)
       S(m.n + 1, Vector6d::Zero()),
       I_world(m.n + 1, Matrix6d::Zero()),
       S_base(Matrix6d::Zero()),
-      llt(m.nv()),
+      llt(MatV::Identity(m.nv(), m.nv())),  // info() Success until a factorisation fails
       rhs(VecV::Zero(m.nv())),
       jac_frame(Mat6V::Zero(6, m.nv())),
       jac_base(Mat6V::Zero(6, m.n)),
-      jac_star(Mat6V::Zero(6, m.n)) {}
+      jac_star(Mat6V::Zero(6, m.n)),
+      L(MatV::Zero(m.nv(), m.nv())),
+      dof_parent(m.nv(), -1) {
+  memo.q = VecQ::Zero(m.nq());
+  memo.v = VecV::Zero(m.nv());
+  for (int k = 1; k < kBaseDof; ++k) dof_parent[k] = k - 1;  // the base's six dofs: a chain
+  for (int i = 1; i <= m.n; ++i) dof_parent[kBaseDof + i - 1] = m.parent[i] == 0 ? kBaseDof - 1 : kBaseDof + m.parent[i] - 1;
+}
 
-void forward_kinematics(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws) { position_pass(m, q, ws); }
+void forward_kinematics(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws) { ensure_position(m, q, ws); }
 
 void forward_kinematics(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWorkspace& ws) {
-  position_pass(m, q, ws);
-  velocity_pass(m, v, ws);
+  ensure_velocity(m, q, v, ws);
 }
 
-void mass_matrix(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws) {
-  position_pass(m, q, ws);
-  crba(m, ws);
-}
+void mass_matrix(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws) { ensure_mass(m, q, ws); }
 
 void bias_forces(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWorkspace& ws) {
-  forward_kinematics(m, q, v, ws);
+  ensure_velocity(m, q, v, ws);
+  if (ws.memo.bias) return;
   newton_euler(m, v, nullptr, ws, ws.c);
+  ws.memo.bias = true;
 }
 
 void mass_matrix_and_bias(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWorkspace& ws) {
-  forward_kinematics(m, q, v, ws);
-  crba(m, ws);
-  newton_euler(m, v, nullptr, ws, ws.c);
+  ensure_dynamics(m, q, v, ws);
 }
 
 void rnea(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& vdot, SpatialWorkspace& ws, VecV& gen) {
-  forward_kinematics(m, q, v, ws);
+  ensure_velocity(m, q, v, ws);
+  ws.memo.bias = false;  // a_body, f_body (and c, if gen is ws.c) now for vdot
   newton_euler(m, v, &vdot, ws, gen);
 }
 
 void forward_dynamics(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& tau, SpatialWorkspace& ws) {
-  forward_kinematics(m, q, v, ws);
-  crba(m, ws);
-  newton_euler(m, v, nullptr, ws, ws.c);
+  ensure_dynamics(m, q, v, ws);
   ws.rhs = -ws.c;
   ws.rhs.tail(m.n) += tau;
-  ws.llt.compute(ws.H);
   ws.vdot = ws.rhs;
+  if (factor_ltl(ws, m.nv(), ws.L)) {
+    if (ws.llt.info() != Eigen::Success) ws.llt.compute(MatV::Identity(m.nv(), m.nv()));  // report this success
+    solve_ltl(ws, m.nv(), ws.L, ws.vdot);
+    return;
+  }
+  // Not positive definite in the tree's factorisation: let Eigen's dense one judge and report.
+  ws.llt.compute(ws.H);
   if (ws.llt.info() != Eigen::Success) {
     ws.vdot.setConstant(std::numeric_limits<double>::quiet_NaN());
     return;
@@ -224,14 +314,15 @@ void forward_dynamics(const SpatialModel& m, const VecQ& q, const VecV& v, const
 
 void inverse_dynamics_free_floating(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& qdd,
                                     SpatialWorkspace& ws) {
-  forward_kinematics(m, q, v, ws);
-  crba(m, ws);
-  newton_euler(m, v, nullptr, ws, ws.c);
+  ensure_dynamics(m, q, v, ws);
   const int n = m.n;
   // Base rows, unactuated: H_bb a_b + H_bm qdd + c_b = 0.
   const Vector6d rhs_b = -(ws.H.topRightCorner(6, n) * qdd + ws.c.head<6>());
-  const Eigen::LLT<Matrix6d> Hbb(ws.H.topLeftCorner<6, 6>());
-  ws.vdot.head<6>() = Hbb.solve(rhs_b);
+  if (!ws.memo.hbb) {
+    ws.llt_bb.compute(ws.H.topLeftCorner<6, 6>());
+    ws.memo.hbb = true;
+  }
+  ws.vdot.head<6>() = ws.llt_bb.solve(rhs_b);
   ws.vdot.tail(n) = qdd;
   ws.tau = ws.H.bottomLeftCorner(n, 6) * ws.vdot.head<6>() + ws.H.bottomRightCorner(n, n) * qdd + ws.c.tail(n);
 }
@@ -258,7 +349,7 @@ Vector3d com_from_base(const SpatialModel& m, const SpatialWorkspace& ws) {
 }  // namespace
 
 Momentum momentum(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWorkspace& ws) {
-  forward_kinematics(m, q, v, ws);
+  ensure_velocity(m, q, v, ws);
   const Vector6d h = momentum_about_base(m, ws);
   Momentum M;
   M.linear = h.tail<3>();
@@ -285,7 +376,7 @@ double kinetic_energy(const SpatialModel& m, const VecQ& q, const VecV& v, Spati
 }
 
 Vector3d system_com(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws) {
-  position_pass(m, q, ws);
+  ensure_position(m, q, ws);
   return com_from_base(m, ws) + ws.X_world[0].p;
 }
 
@@ -338,7 +429,8 @@ void frame_jacobian(const SpatialModel& m, const SpatialWorkspace& ws, int frame
 
 PointState frame_point_acceleration(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& vdot,
                                     SpatialWorkspace& ws, int frame, const Vector3d& offset_frame) {
-  forward_kinematics(m, q, v, ws);
+  ensure_velocity(m, q, v, ws);
+  ws.memo.bias = false;  // a_body, f_body now for vdot
   newton_euler(m, v, &vdot, ws, ws.rhs);
   PointState s = frame_point(m, ws, frame, offset_frame);
   const Vector3d r = point_from_base(m, ws, frame, offset_frame);

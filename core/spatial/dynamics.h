@@ -48,6 +48,29 @@ struct SpatialWorkspace {
   Mat6V jac_frame;   ///< 6 x nv frame Jacobian of the end-effector point
   Mat6V jac_base;    ///< 6 x n: H_bb^-1 H_bm
   Mat6V jac_star;    ///< 6 x n: [angular; point] rows of J* before the task selects them
+  /// Reuse (issue 16): which results above still hold for the inputs in
+  /// `memo`. A closed-loop stage calls generalized_jacobian,
+  /// inverse_dynamics_free_floating and forward_dynamics at the same (q, v):
+  /// the position, velocity, CRBA and bias passes run once and the later
+  /// calls reuse them (bitwise the same numbers: the passes are deterministic).
+  /// The key is the model's address and q, v compared bit for bit; every
+  /// function that overwrites a part clears its flag. A caller that changes
+  /// the model in place, or writes into these members, calls memo.clear().
+  struct Memo {
+    const SpatialModel* model = nullptr;
+    VecQ q;               ///< key of `position` and `mass`
+    VecV v;               ///< key of `velocity` and `bias`
+    bool position = false;  ///< X_world, p_rel, S, S_base, I_world at q
+    bool velocity = false;  ///< v_body at (q, v)
+    bool mass = false;      ///< H (and Ic) at q
+    bool bias = false;      ///< c, a_body and f_body at (q, v) with vdot = 0
+    bool hbb = false;       ///< llt_bb factors H's base block at q
+    void clear() { position = velocity = mass = bias = hbb = false; }
+  } memo;
+  Eigen::LLT<Matrix6d> llt_bb;  ///< Cholesky factor of H_bb (generalized_jacobian, inverse_dynamics_free_floating)
+  /// Forward dynamics' factor of H, in place in the tree's sparsity (no fill-in), and its dof tree.
+  MatV L;
+  std::vector<int> dof_parent;  ///< per dof (nv): the previous base dof, or the parent body's joint dof; -1
 };
 
 /// [a]x: the cross-product matrix, skew(a) b = a x b.
