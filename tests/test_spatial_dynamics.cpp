@@ -580,5 +580,85 @@ TEST(SpatialConfig, IntegrateConfigIsTheExponentialMap) {
   EXPECT_LT((vee((Rp - Rm) / (2 * eps) * R0.transpose()) - w).norm(), 1e-8);
 }
 
+// Issue 16: the workspace's reuse of its passes (SpatialWorkspace::Memo) never
+// serves a stale result. One workspace runs a random sequence of calls over a
+// few states (repeated states, so the reuse is exercised, and calls that
+// overwrite the bias accelerations in between); each result must equal, bit
+// for bit, the same call on a fresh workspace (which reuses nothing). Forward
+// dynamics (the tree L^T L factorisation) also against Eigen's dense LLT.
+TEST(SpatialWorkspaceReuse, ResultsEqualAFreshWorkspaceBitForBit) {
+  std::mt19937 rng(16);
+  const SpatialModel m = test::random_tree(opts(9), rng);
+  const SpatialModel m2 = test::random_tree(opts(9), rng);  // same size, another model: never mixed up
+  std::vector<State> states;
+  for (int k = 0; k < 3; ++k) states.push_back(test::random_state(m, rng));
+  State vonly = states[0];  // same q, another v
+  vonly.v = test::random_state(m, rng).v;
+  states.push_back(vonly);
+  const VecV tau = VecV::Constant(m.n, 0.7), qdd = VecV::Constant(m.n, -0.3), vdot = VecV::Constant(m.nv(), 0.2);
+  SpatialWorkspace ws(m);
+  std::uniform_int_distribution<int> pick_state(0, static_cast<int>(states.size()) - 1), pick_call(0, 6);
+  auto same = [](const auto& a, const auto& b) { return a.size() == b.size() && (a.array() == b.array()).all(); };
+  for (int trial = 0; trial < 400; ++trial) {
+    const State& s = states[pick_state(rng)];
+    const int call = pick_call(rng);
+    const bool other_model = call == 6;
+    const SpatialModel& mm = other_model ? m2 : m;
+    SpatialWorkspace fresh(mm);
+    SCOPED_TRACE("trial " + std::to_string(trial) + " call " + std::to_string(call));
+    switch (call) {
+      case 0:
+        forward_dynamics(mm, s.q, s.v, tau, ws);
+        forward_dynamics(mm, s.q, s.v, tau, fresh);
+        ASSERT_TRUE(same(ws.vdot, fresh.vdot));
+        {
+          const Eigen::LLT<MatV> dense(fresh.H);
+          VecV rhs = -fresh.c;
+          rhs.tail(mm.n) += tau;
+          const VecV ref = dense.solve(rhs);
+          EXPECT_LE((fresh.vdot - ref).norm(), 1e-12 * ref.norm());
+        }
+        break;
+      case 1:
+        inverse_dynamics_free_floating(mm, s.q, s.v, qdd, ws);
+        inverse_dynamics_free_floating(mm, s.q, s.v, qdd, fresh);
+        ASSERT_TRUE(same(ws.vdot, fresh.vdot));
+        ASSERT_TRUE(same(ws.tau, fresh.tau));
+        break;
+      case 2: {
+        VecV g1(mm.nv()), g2(mm.nv());
+        rnea(mm, s.q, s.v, vdot, ws, g1);
+        rnea(mm, s.q, s.v, vdot, fresh, g2);
+        ASSERT_TRUE(same(g1, g2));
+        break;
+      }
+      case 3:
+        mass_matrix_and_bias(mm, s.q, s.v, ws);
+        mass_matrix_and_bias(mm, s.q, s.v, fresh);
+        ASSERT_TRUE(same(ws.H, fresh.H));
+        ASSERT_TRUE(same(ws.c, fresh.c));
+        for (int i = 0; i <= mm.n; ++i) ASSERT_TRUE(same(ws.a_body[i], fresh.a_body[i])) << "body " << i;
+        break;
+      case 4: {
+        const PointState a = frame_point_acceleration(mm, s.q, s.v, vdot, ws, mm.n, Vector3d(0.1, 0, 0));
+        const PointState b = frame_point_acceleration(mm, s.q, s.v, vdot, fresh, mm.n, Vector3d(0.1, 0, 0));
+        ASSERT_TRUE(same(a.acceleration, b.acceleration));
+        break;
+      }
+      case 5: {
+        const Momentum a = momentum_about_com(mm, s.q, s.v, ws), b = momentum_about_com(mm, s.q, s.v, fresh);
+        ASSERT_TRUE(same(a.angular, b.angular));
+        ASSERT_TRUE(same(system_com(mm, s.q, ws), system_com(mm, s.q, fresh)));
+        break;
+      }
+      case 6:  // the other model at the same state vectors
+        forward_dynamics(mm, s.q, s.v, tau, ws);
+        forward_dynamics(mm, s.q, s.v, tau, fresh);
+        ASSERT_TRUE(same(ws.vdot, fresh.vdot));
+        break;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace capture::spatial

@@ -203,11 +203,23 @@ void ensure_dynamics(const SpatialModel& m, const VecQ& q, const VecV& v, Spatia
   ws.memo.bias = true;
 }
 
+/// The dof tree of H: the base's six dofs a chain (dof k's parent k - 1), a
+/// joint's dof the child of its parent body's joint dof (the last base dof for
+/// a child of the base); -1 for dof 0. Every parent precedes its child.
+struct DofTree {
+  const std::vector<int>& parent;  // SpatialModel::parent
+  int operator[](int k) const {
+    if (k < kBaseDof) return k - 1;
+    const int p = parent[k - kBaseDof + 1];
+    return p == 0 ? kBaseDof - 1 : kBaseDof + p - 1;
+  }
+};
+
 /// H = L^T L in place in the tree's sparsity (Featherstone, RBDA 6.5: no
 /// fill-in when every dof's parent precedes it); false if H is not positive
 /// definite. Only the entries (k, i), i an ancestor dof of k or k, are read.
-bool factor_ltl(const SpatialWorkspace& ws, int nv, MatV& L) {
-  const std::vector<int>& lam = ws.dof_parent;
+bool factor_ltl(const SpatialModel& m, const SpatialWorkspace& ws, int nv, MatV& L) {
+  const DofTree lam{m.parent};
   for (int k = 0; k < nv; ++k)
     for (int i = k; i >= 0; i = lam[i]) L(k, i) = ws.H(k, i);
   for (int k = nv - 1; k >= 0; --k) {
@@ -225,8 +237,8 @@ bool factor_ltl(const SpatialWorkspace& ws, int nv, MatV& L) {
 }
 
 /// x = H^-1 x with H = L^T L (factor_ltl).
-void solve_ltl(const SpatialWorkspace& ws, int nv, const MatV& L, VecV& x) {
-  const std::vector<int>& lam = ws.dof_parent;
+void solve_ltl(const SpatialModel& m, int nv, const MatV& L, VecV& x) {
+  const DofTree lam{m.parent};
   for (int i = nv - 1; i >= 0; --i) {  // L^T y = x
     x[i] /= L(i, i);
     const double xi = x[i];
@@ -260,12 +272,9 @@ SpatialWorkspace::SpatialWorkspace(const SpatialModel& m)
       jac_frame(Mat6V::Zero(6, m.nv())),
       jac_base(Mat6V::Zero(6, m.n)),
       jac_star(Mat6V::Zero(6, m.n)),
-      L(MatV::Zero(m.nv(), m.nv())),
-      dof_parent(m.nv(), -1) {
+      L(MatV::Zero(m.nv(), m.nv())) {
   memo.q = VecQ::Zero(m.nq());
   memo.v = VecV::Zero(m.nv());
-  for (int k = 1; k < kBaseDof; ++k) dof_parent[k] = k - 1;  // the base's six dofs: a chain
-  for (int i = 1; i <= m.n; ++i) dof_parent[kBaseDof + i - 1] = m.parent[i] == 0 ? kBaseDof - 1 : kBaseDof + m.parent[i] - 1;
 }
 
 void forward_kinematics(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws) { ensure_position(m, q, ws); }
@@ -298,9 +307,9 @@ void forward_dynamics(const SpatialModel& m, const VecQ& q, const VecV& v, const
   ws.rhs = -ws.c;
   ws.rhs.tail(m.n) += tau;
   ws.vdot = ws.rhs;
-  if (factor_ltl(ws, m.nv(), ws.L)) {
+  if (factor_ltl(m, ws, m.nv(), ws.L)) {
     if (ws.llt.info() != Eigen::Success) ws.llt.compute(MatV::Identity(m.nv(), m.nv()));  // report this success
-    solve_ltl(ws, m.nv(), ws.L, ws.vdot);
+    solve_ltl(m, m.nv(), ws.L, ws.vdot);
     return;
   }
   // Not positive definite in the tree's factorisation: let Eigen's dense one judge and report.

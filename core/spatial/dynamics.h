@@ -68,9 +68,8 @@ struct SpatialWorkspace {
     void clear() { position = velocity = mass = bias = hbb = false; }
   } memo;
   Eigen::LLT<Matrix6d> llt_bb;  ///< Cholesky factor of H_bb (generalized_jacobian, inverse_dynamics_free_floating)
-  /// Forward dynamics' factor of H, in place in the tree's sparsity (no fill-in), and its dof tree.
+  /// Forward dynamics' factor H = L^T L, lower triangle in the tree's sparsity (no fill-in).
   MatV L;
-  std::vector<int> dof_parent;  ///< per dof (nv): the previous base dof, or the parent body's joint dof; -1
 };
 
 /// [a]x: the cross-product matrix, skew(a) b = a x b.
@@ -92,8 +91,10 @@ void mass_matrix_and_bias(const SpatialModel& m, const VecQ& q, const VecV& v, S
 /// wrenches) for that vdot.
 void rnea(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& vdot, SpatialWorkspace& ws, VecV& gen);
 /// ws.vdot solving H vdot + c = [0; 0; tau] (no force on the base). tau: n.
-/// If H is not positive definite (a massless body on a moving joint, a model
-/// error), ws.llt.info() != Eigen::Success and ws.vdot is NaN.
+/// H is factored in the tree's sparsity (ws.L, H = L^T L); only if that
+/// fails does Eigen's dense ws.llt judge. If H is not positive definite (a
+/// massless body on a moving joint, a model error), ws.llt.info() !=
+/// Eigen::Success and ws.vdot is NaN.
 void forward_dynamics(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& tau, SpatialWorkspace& ws);
 /// Free-floating inverse dynamics: given joint accelerations qdd (n), the base
 /// acceleration that keeps the base wrench zero and the joint forces that
