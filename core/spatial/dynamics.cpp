@@ -67,7 +67,7 @@ Placement joint_motion(const SpatialModel& m, int i, double qi) {
 }
 
 /// Placements, inertias and axes (position pass).
-void position_pass(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws) {
+[[gnu::flatten]] void position_pass(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws) {
   Placement& X0 = ws.X_world[0];
   X0.R = base_quat(q).toRotationMatrix();
   X0.p = q.head<3>();
@@ -105,14 +105,14 @@ void position_pass(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws) {
 }
 
 /// Body velocities (velocity pass). Requires position_pass.
-void velocity_pass(const SpatialModel& m, const VecV& v, SpatialWorkspace& ws) {
+[[gnu::flatten]] void velocity_pass(const SpatialModel& m, const VecV& v, SpatialWorkspace& ws) {
   ws.v_body[0] = ws.S_base * v.head<6>();
   for (int i = 1; i <= m.n; ++i) ws.v_body[i] = ws.v_body[m.parent[i]] + ws.S[i] * v[kBaseDof + i - 1];
 }
 
 /// Accelerations and wrenches for vdot (or vdot = 0 when null) into gen.
 /// Requires the position and velocity passes.
-void newton_euler(const SpatialModel& m, const VecV& v, const VecV* vdot, SpatialWorkspace& ws, VecV& gen) {
+[[gnu::flatten]] void newton_euler(const SpatialModel& m, const VecV& v, const VecV* vdot, SpatialWorkspace& ws, VecV& gen) {
   // About the fixed point B = p_b(t0): v_B = v_origin + (p_b - B) x omega, so
   // d/dt at t0 = vdot_origin + v_origin x omega (p_b moves at v_origin).
   const Vector3d v_origin = v.head<3>();
@@ -138,7 +138,7 @@ void newton_euler(const SpatialModel& m, const VecV& v, const VecV* vdot, Spatia
   gen.head<6>() = ws.S_base.transpose() * ws.f_body[0];
 }
 
-void crba(const SpatialModel& m, SpatialWorkspace& ws) {
+[[gnu::flatten]] void crba(const SpatialModel& m, SpatialWorkspace& ws) {
   for (int i = 0; i <= m.n; ++i) ws.Ic[i] = ws.I_world[i];
   for (int i = m.n; i >= 1; --i) ws.Ic[m.parent[i]] += ws.Ic[i];
   MatV& H = ws.H;
@@ -203,51 +203,63 @@ void ensure_dynamics(const SpatialModel& m, const VecQ& q, const VecV& v, Spatia
   ws.memo.bias = true;
 }
 
-/// The dof tree of H: the base's six dofs a chain (dof k's parent k - 1), a
-/// joint's dof the child of its parent body's joint dof (the last base dof for
-/// a child of the base); -1 for dof 0. Every parent precedes its child.
-struct DofTree {
-  const std::vector<int>& parent;  // SpatialModel::parent
-  int operator[](int k) const {
-    if (k < kBaseDof) return k - 1;
-    const int p = parent[k - kBaseDof + 1];
-    return p == 0 ? kBaseDof - 1 : kBaseDof + p - 1;
-  }
-};
+/// The dof tree of H: lam[k] (nv) is dof k's parent, -1 for dof 0 (the base's
+/// six dofs a chain, a joint's dof the child of its parent body's joint dof or
+/// of the last base dof); parents precede children. run[k] is where the chain
+/// through k starts: lam[t] = t - 1 for every t in (run[k], k], so the
+/// ancestors of k are the index ranges [run[k], k], then [run[e], e] from
+/// e = lam[run[k]], and so on (one range for a serial arm: the loops below
+/// walk them as plain index ranges).
+void dof_tree(const SpatialModel& m, int* lam, int* run) {
+  const int nv = m.nv();
+  for (int k = 0; k < kBaseDof; ++k) lam[k] = k - 1;
+  for (int i = 1; i <= m.n; ++i) lam[kBaseDof + i - 1] = m.parent[i] == 0 ? kBaseDof - 1 : kBaseDof + m.parent[i] - 1;
+  for (int k = 0; k < nv; ++k) run[k] = k > 0 && lam[k] == k - 1 ? run[k - 1] : k;
+}
 
-/// H = L^T L in place in the tree's sparsity (Featherstone, RBDA 6.5: no
-/// fill-in when every dof's parent precedes it); false if H is not positive
-/// definite. Only the entries (k, i), i an ancestor dof of k or k, are read.
-bool factor_ltl(const SpatialModel& m, const SpatialWorkspace& ws, int nv, MatV& L) {
-  const DofTree lam{m.parent};
+/// H = L^T L in the tree's sparsity (Featherstone, RBDA 6.5: no fill-in when
+/// every dof's parent precedes it), stored transposed: U = L^T in the upper
+/// triangle, so that a dof's ancestors run down one column. False if H is not
+/// positive definite. Only the entries (i, k) of H with i an ancestor dof of
+/// k, or k, are read.
+bool factor_ltl(const MatV& H, int nv, const int* lam, const int* run, MatV& U) {
   for (int k = 0; k < nv; ++k)
-    for (int i = k; i >= 0; i = lam[i]) L(k, i) = ws.H(k, i);
+    for (int e = k; e >= 0; e = lam[run[e]])
+      for (int i = run[e]; i <= e; ++i) U(i, k) = H(i, k);
   for (int k = nv - 1; k >= 0; --k) {
-    const double d = L(k, k);
+    const double d = U(k, k);
     if (!(d > 0.0) || !std::isfinite(d)) return false;
     const double a = std::sqrt(d);
-    L(k, k) = a;
-    for (int i = lam[k]; i >= 0; i = lam[i]) L(k, i) /= a;
-    for (int i = lam[k]; i >= 0; i = lam[i]) {
-      const double lki = L(k, i);
-      for (int j = i; j >= 0; j = lam[j]) L(i, j) -= lki * L(k, j);
-    }
+    U(k, k) = a;
+    double* Uk = &U(0, k);
+    for (int e = lam[k]; e >= 0; e = lam[run[e]])
+      for (int i = run[e]; i <= e; ++i) Uk[i] /= a;
+    for (int e = lam[k]; e >= 0; e = lam[run[e]])
+      for (int i = e; i >= run[e]; --i) {
+        const double lki = Uk[i];
+        double* Ui = &U(0, i);
+        for (int f = i; f >= 0; f = lam[run[f]])  // i and its ancestors
+          for (int j = run[f]; j <= f; ++j) Ui[j] -= lki * Uk[j];
+      }
   }
   return true;
 }
 
-/// x = H^-1 x with H = L^T L (factor_ltl).
-void solve_ltl(const SpatialModel& m, int nv, const MatV& L, VecV& x) {
-  const DofTree lam{m.parent};
+/// x = H^-1 x with H = L^T L, U = L^T (factor_ltl).
+void solve_ltl(const MatV& U, int nv, const int* lam, const int* run, VecV& x) {
   for (int i = nv - 1; i >= 0; --i) {  // L^T y = x
-    x[i] /= L(i, i);
+    x[i] /= U(i, i);
     const double xi = x[i];
-    for (int j = lam[i]; j >= 0; j = lam[j]) x[j] -= L(i, j) * xi;
+    const double* Ui = &U(0, i);
+    for (int e = lam[i]; e >= 0; e = lam[run[e]])
+      for (int j = e; j >= run[e]; --j) x[j] -= Ui[j] * xi;
   }
   for (int i = 0; i < nv; ++i) {  // L x = y
     double xi = x[i];
-    for (int j = lam[i]; j >= 0; j = lam[j]) xi -= L(i, j) * x[j];
-    x[i] = xi / L(i, i);
+    const double* Ui = &U(0, i);
+    for (int e = lam[i]; e >= 0; e = lam[run[e]])
+      for (int j = e; j >= run[e]; --j) xi -= Ui[j] * x[j];
+    x[i] = xi / U(i, i);
   }
 }
 
@@ -302,14 +314,16 @@ void rnea(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& vdot,
   newton_euler(m, v, &vdot, ws, gen);
 }
 
-void forward_dynamics(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& tau, SpatialWorkspace& ws) {
+[[gnu::flatten]] void forward_dynamics(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& tau, SpatialWorkspace& ws) {
   ensure_dynamics(m, q, v, ws);
   ws.rhs = -ws.c;
   ws.rhs.tail(m.n) += tau;
   ws.vdot = ws.rhs;
-  if (factor_ltl(m, ws, m.nv(), ws.L)) {
+  int lam[kMaxNv], run[kMaxNv];
+  dof_tree(m, lam, run);
+  if (factor_ltl(ws.H, m.nv(), lam, run, ws.L)) {
     if (ws.llt.info() != Eigen::Success) ws.llt.compute(MatV::Identity(m.nv(), m.nv()));  // report this success
-    solve_ltl(m, m.nv(), ws.L, ws.vdot);
+    solve_ltl(ws.L, m.nv(), lam, run, ws.vdot);
     return;
   }
   // Not positive definite in the tree's factorisation: let Eigen's dense one judge and report.
@@ -321,7 +335,7 @@ void forward_dynamics(const SpatialModel& m, const VecQ& q, const VecV& v, const
   ws.llt.solveInPlace(ws.vdot);
 }
 
-void inverse_dynamics_free_floating(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& qdd,
+[[gnu::flatten]] void inverse_dynamics_free_floating(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& qdd,
                                     SpatialWorkspace& ws) {
   ensure_dynamics(m, q, v, ws);
   const int n = m.n;

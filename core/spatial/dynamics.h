@@ -68,7 +68,7 @@ struct SpatialWorkspace {
     void clear() { position = velocity = mass = bias = hbb = false; }
   } memo;
   Eigen::LLT<Matrix6d> llt_bb;  ///< Cholesky factor of H_bb (generalized_jacobian, inverse_dynamics_free_floating)
-  /// Forward dynamics' factor H = L^T L, lower triangle in the tree's sparsity (no fill-in).
+  /// Forward dynamics' factor H = L^T L, stored as L^T (upper triangle) in the tree's sparsity (no fill-in).
   MatV L;
 };
 
@@ -91,7 +91,7 @@ void mass_matrix_and_bias(const SpatialModel& m, const VecQ& q, const VecV& v, S
 /// wrenches) for that vdot.
 void rnea(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& vdot, SpatialWorkspace& ws, VecV& gen);
 /// ws.vdot solving H vdot + c = [0; 0; tau] (no force on the base). tau: n.
-/// H is factored in the tree's sparsity (ws.L, H = L^T L); only if that
+/// H is factored in the tree's sparsity (H = L^T L, ws.L holds L^T); only if that
 /// fails does Eigen's dense ws.llt judge. If H is not positive definite (a
 /// massless body on a moving joint, a model error), ws.llt.info() !=
 /// Eigen::Success and ws.vdot is NaN.
