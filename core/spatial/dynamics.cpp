@@ -220,12 +220,12 @@ void dof_tree(const SpatialModel& m, int* lam, int* run) {
 /// H = L^T L in the tree's sparsity (Featherstone, RBDA 6.5: no fill-in when
 /// every dof's parent precedes it), stored transposed: U = L^T in the upper
 /// triangle, so that a dof's ancestors run down one column. False if H is not
-/// positive definite. Only the entries (i, k) of H with i an ancestor dof of
+/// positive definite. Only the entries (k, i) of H with i an ancestor dof of
 /// k, or k, are read.
 bool factor_ltl(const MatV& H, int nv, const int* lam, const int* run, MatV& U) {
   for (int k = 0; k < nv; ++k)
     for (int e = k; e >= 0; e = lam[run[e]])
-      for (int i = run[e]; i <= e; ++i) U(i, k) = H(i, k);
+      for (int i = run[e]; i <= e; ++i) U(i, k) = H(k, i);  // the lower triangle (H_bb is symmetric only to round-off)
   for (int k = nv - 1; k >= 0; --k) {
     const double d = U(k, k);
     if (!(d > 0.0) || !std::isfinite(d)) return false;
