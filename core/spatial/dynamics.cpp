@@ -13,6 +13,7 @@
 #include "core/spatial/dynamics.h"
 
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 namespace capture::spatial {
@@ -66,7 +67,7 @@ Placement joint_motion(const SpatialModel& m, int i, double qi) {
 }
 
 /// Placements, inertias and axes (position pass).
-void position_pass(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws) {
+[[gnu::flatten]] void position_pass(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws) {
   Placement& X0 = ws.X_world[0];
   X0.R = base_quat(q).toRotationMatrix();
   X0.p = q.head<3>();
@@ -104,14 +105,14 @@ void position_pass(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws) {
 }
 
 /// Body velocities (velocity pass). Requires position_pass.
-void velocity_pass(const SpatialModel& m, const VecV& v, SpatialWorkspace& ws) {
+[[gnu::flatten]] void velocity_pass(const SpatialModel& m, const VecV& v, SpatialWorkspace& ws) {
   ws.v_body[0] = ws.S_base * v.head<6>();
   for (int i = 1; i <= m.n; ++i) ws.v_body[i] = ws.v_body[m.parent[i]] + ws.S[i] * v[kBaseDof + i - 1];
 }
 
 /// Accelerations and wrenches for vdot (or vdot = 0 when null) into gen.
 /// Requires the position and velocity passes.
-void newton_euler(const SpatialModel& m, const VecV& v, const VecV* vdot, SpatialWorkspace& ws, VecV& gen) {
+[[gnu::flatten]] void newton_euler(const SpatialModel& m, const VecV& v, const VecV* vdot, SpatialWorkspace& ws, VecV& gen) {
   // About the fixed point B = p_b(t0): v_B = v_origin + (p_b - B) x omega, so
   // d/dt at t0 = vdot_origin + v_origin x omega (p_b moves at v_origin).
   const Vector3d v_origin = v.head<3>();
@@ -137,7 +138,7 @@ void newton_euler(const SpatialModel& m, const VecV& v, const VecV* vdot, Spatia
   gen.head<6>() = ws.S_base.transpose() * ws.f_body[0];
 }
 
-void crba(const SpatialModel& m, SpatialWorkspace& ws) {
+[[gnu::flatten]] void crba(const SpatialModel& m, SpatialWorkspace& ws) {
   for (int i = 0; i <= m.n; ++i) ws.Ic[i] = ws.I_world[i];
   for (int i = m.n; i >= 1; --i) ws.Ic[m.parent[i]] += ws.Ic[i];
   MatV& H = ws.H;
@@ -157,6 +158,111 @@ void crba(const SpatialModel& m, SpatialWorkspace& ws) {
   H.topLeftCorner<6, 6>() = ws.S_base.transpose() * ws.Ic[0] * ws.S_base;
 }
 
+// Reuse of the passes (SpatialWorkspace::Memo): each ensure_* runs its pass
+// only if the workspace does not already hold it for these inputs, bit for bit.
+template <class Vec>
+bool same_bits(const Vec& a, const Vec& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), sizeof(double) * static_cast<std::size_t>(a.size())) == 0;
+}
+
+void ensure_position(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws) {
+  SpatialWorkspace::Memo& M = ws.memo;
+  if (M.position && M.model == &m && same_bits(M.q, q)) return;
+  M.clear();
+  position_pass(m, q, ws);
+  M.model = &m;
+  M.q = q;
+  M.position = true;
+}
+
+void ensure_velocity(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWorkspace& ws) {
+  ensure_position(m, q, ws);
+  SpatialWorkspace::Memo& M = ws.memo;
+  if (M.velocity && same_bits(M.v, v)) return;
+  M.velocity = M.bias = false;
+  velocity_pass(m, v, ws);
+  M.v = v;
+  M.velocity = true;
+}
+
+void ensure_mass(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws) {
+  ensure_position(m, q, ws);
+  SpatialWorkspace::Memo& M = ws.memo;
+  if (M.mass) return;
+  M.hbb = false;
+  crba(m, ws);
+  M.mass = true;
+}
+
+/// H, c and the bias accelerations at (q, v).
+void ensure_dynamics(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWorkspace& ws) {
+  ensure_velocity(m, q, v, ws);
+  ensure_mass(m, q, ws);
+  if (ws.memo.bias) return;
+  newton_euler(m, v, nullptr, ws, ws.c);
+  ws.memo.bias = true;
+}
+
+/// The dof tree of H: lam[k] (nv) is dof k's parent, -1 for dof 0 (the base's
+/// six dofs a chain, a joint's dof the child of its parent body's joint dof or
+/// of the last base dof); parents precede children. run[k] is where the chain
+/// through k starts: lam[t] = t - 1 for every t in (run[k], k], so the
+/// ancestors of k are the index ranges [run[k], k], then [run[e], e] from
+/// e = lam[run[k]], and so on (one range for a serial arm: the loops below
+/// walk them as plain index ranges).
+void dof_tree(const SpatialModel& m, int* lam, int* run) {
+  const int nv = m.nv();
+  for (int k = 0; k < kBaseDof; ++k) lam[k] = k - 1;
+  for (int i = 1; i <= m.n; ++i) lam[kBaseDof + i - 1] = m.parent[i] == 0 ? kBaseDof - 1 : kBaseDof + m.parent[i] - 1;
+  for (int k = 0; k < nv; ++k) run[k] = k > 0 && lam[k] == k - 1 ? run[k - 1] : k;
+}
+
+/// H = L^T L in the tree's sparsity (Featherstone, RBDA 6.5: no fill-in when
+/// every dof's parent precedes it), stored transposed: U = L^T in the upper
+/// triangle, so that a dof's ancestors run down one column. False if H is not
+/// positive definite. Only the entries (k, i) of H with i an ancestor dof of
+/// k, or k, are read.
+bool factor_ltl(const MatV& H, int nv, const int* lam, const int* run, MatV& U) {
+  for (int k = 0; k < nv; ++k)
+    for (int e = k; e >= 0; e = lam[run[e]])
+      for (int i = run[e]; i <= e; ++i) U(i, k) = H(k, i);  // the lower triangle (H_bb is symmetric only to round-off)
+  for (int k = nv - 1; k >= 0; --k) {
+    const double d = U(k, k);
+    if (!(d > 0.0) || !std::isfinite(d)) return false;
+    const double a = std::sqrt(d);
+    U(k, k) = a;
+    double* Uk = &U(0, k);
+    for (int e = lam[k]; e >= 0; e = lam[run[e]])
+      for (int i = run[e]; i <= e; ++i) Uk[i] /= a;
+    for (int e = lam[k]; e >= 0; e = lam[run[e]])
+      for (int i = e; i >= run[e]; --i) {
+        const double lki = Uk[i];
+        double* Ui = &U(0, i);
+        for (int f = i; f >= 0; f = lam[run[f]])  // i and its ancestors
+          for (int j = run[f]; j <= f; ++j) Ui[j] -= lki * Uk[j];
+      }
+  }
+  return true;
+}
+
+/// x = H^-1 x with H = L^T L, U = L^T (factor_ltl).
+void solve_ltl(const MatV& U, int nv, const int* lam, const int* run, VecV& x) {
+  for (int i = nv - 1; i >= 0; --i) {  // L^T y = x
+    x[i] /= U(i, i);
+    const double xi = x[i];
+    const double* Ui = &U(0, i);
+    for (int e = lam[i]; e >= 0; e = lam[run[e]])
+      for (int j = e; j >= run[e]; --j) x[j] -= Ui[j] * xi;
+  }
+  for (int i = 0; i < nv; ++i) {  // L x = y
+    double xi = x[i];
+    const double* Ui = &U(0, i);
+    for (int e = lam[i]; e >= 0; e = lam[run[e]])
+      for (int j = e; j >= run[e]; --j) xi -= Ui[j] * x[j];
+    x[i] = xi / U(i, i);
+  }
+}
+
 }  // namespace
 
 SpatialWorkspace::SpatialWorkspace(const SpatialModel& m)
@@ -173,48 +279,55 @@ SpatialWorkspace::SpatialWorkspace(const SpatialModel& m)
       S(m.n + 1, Vector6d::Zero()),
       I_world(m.n + 1, Matrix6d::Zero()),
       S_base(Matrix6d::Zero()),
-      llt(m.nv()),
+      llt(MatV::Identity(m.nv(), m.nv())),  // info() Success until a factorisation fails
       rhs(VecV::Zero(m.nv())),
       jac_frame(Mat6V::Zero(6, m.nv())),
       jac_base(Mat6V::Zero(6, m.n)),
-      jac_star(Mat6V::Zero(6, m.n)) {}
+      jac_star(Mat6V::Zero(6, m.n)),
+      L(MatV::Zero(m.nv(), m.nv())) {
+  memo.q = VecQ::Zero(m.nq());
+  memo.v = VecV::Zero(m.nv());
+}
 
-void forward_kinematics(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws) { position_pass(m, q, ws); }
+void forward_kinematics(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws) { ensure_position(m, q, ws); }
 
 void forward_kinematics(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWorkspace& ws) {
-  position_pass(m, q, ws);
-  velocity_pass(m, v, ws);
+  ensure_velocity(m, q, v, ws);
 }
 
-void mass_matrix(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws) {
-  position_pass(m, q, ws);
-  crba(m, ws);
-}
+void mass_matrix(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws) { ensure_mass(m, q, ws); }
 
 void bias_forces(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWorkspace& ws) {
-  forward_kinematics(m, q, v, ws);
+  ensure_velocity(m, q, v, ws);
+  if (ws.memo.bias) return;
   newton_euler(m, v, nullptr, ws, ws.c);
+  ws.memo.bias = true;
 }
 
 void mass_matrix_and_bias(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWorkspace& ws) {
-  forward_kinematics(m, q, v, ws);
-  crba(m, ws);
-  newton_euler(m, v, nullptr, ws, ws.c);
+  ensure_dynamics(m, q, v, ws);
 }
 
 void rnea(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& vdot, SpatialWorkspace& ws, VecV& gen) {
-  forward_kinematics(m, q, v, ws);
+  ensure_velocity(m, q, v, ws);
+  ws.memo.bias = false;  // a_body, f_body (and c, if gen is ws.c) now for vdot
   newton_euler(m, v, &vdot, ws, gen);
 }
 
-void forward_dynamics(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& tau, SpatialWorkspace& ws) {
-  forward_kinematics(m, q, v, ws);
-  crba(m, ws);
-  newton_euler(m, v, nullptr, ws, ws.c);
+[[gnu::flatten]] void forward_dynamics(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& tau, SpatialWorkspace& ws) {
+  ensure_dynamics(m, q, v, ws);
   ws.rhs = -ws.c;
   ws.rhs.tail(m.n) += tau;
-  ws.llt.compute(ws.H);
   ws.vdot = ws.rhs;
+  int lam[kMaxNv], run[kMaxNv];
+  dof_tree(m, lam, run);
+  if (factor_ltl(ws.H, m.nv(), lam, run, ws.L)) {
+    if (ws.llt.info() != Eigen::Success) ws.llt.compute(MatV::Identity(m.nv(), m.nv()));  // report this success
+    solve_ltl(ws.L, m.nv(), lam, run, ws.vdot);
+    return;
+  }
+  // Not positive definite in the tree's factorisation: let Eigen's dense one judge and report.
+  ws.llt.compute(ws.H);
   if (ws.llt.info() != Eigen::Success) {
     ws.vdot.setConstant(std::numeric_limits<double>::quiet_NaN());
     return;
@@ -222,16 +335,17 @@ void forward_dynamics(const SpatialModel& m, const VecQ& q, const VecV& v, const
   ws.llt.solveInPlace(ws.vdot);
 }
 
-void inverse_dynamics_free_floating(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& qdd,
+[[gnu::flatten]] void inverse_dynamics_free_floating(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& qdd,
                                     SpatialWorkspace& ws) {
-  forward_kinematics(m, q, v, ws);
-  crba(m, ws);
-  newton_euler(m, v, nullptr, ws, ws.c);
+  ensure_dynamics(m, q, v, ws);
   const int n = m.n;
   // Base rows, unactuated: H_bb a_b + H_bm qdd + c_b = 0.
   const Vector6d rhs_b = -(ws.H.topRightCorner(6, n) * qdd + ws.c.head<6>());
-  const Eigen::LLT<Matrix6d> Hbb(ws.H.topLeftCorner<6, 6>());
-  ws.vdot.head<6>() = Hbb.solve(rhs_b);
+  if (!ws.memo.hbb) {
+    ws.llt_bb.compute(ws.H.topLeftCorner<6, 6>());
+    ws.memo.hbb = true;
+  }
+  ws.vdot.head<6>() = ws.llt_bb.solve(rhs_b);
   ws.vdot.tail(n) = qdd;
   ws.tau = ws.H.bottomLeftCorner(n, 6) * ws.vdot.head<6>() + ws.H.bottomRightCorner(n, n) * qdd + ws.c.tail(n);
 }
@@ -258,7 +372,7 @@ Vector3d com_from_base(const SpatialModel& m, const SpatialWorkspace& ws) {
 }  // namespace
 
 Momentum momentum(const SpatialModel& m, const VecQ& q, const VecV& v, SpatialWorkspace& ws) {
-  forward_kinematics(m, q, v, ws);
+  ensure_velocity(m, q, v, ws);
   const Vector6d h = momentum_about_base(m, ws);
   Momentum M;
   M.linear = h.tail<3>();
@@ -285,7 +399,7 @@ double kinetic_energy(const SpatialModel& m, const VecQ& q, const VecV& v, Spati
 }
 
 Vector3d system_com(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws) {
-  position_pass(m, q, ws);
+  ensure_position(m, q, ws);
   return com_from_base(m, ws) + ws.X_world[0].p;
 }
 
@@ -338,7 +452,8 @@ void frame_jacobian(const SpatialModel& m, const SpatialWorkspace& ws, int frame
 
 PointState frame_point_acceleration(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& vdot,
                                     SpatialWorkspace& ws, int frame, const Vector3d& offset_frame) {
-  forward_kinematics(m, q, v, ws);
+  ensure_velocity(m, q, v, ws);
+  ws.memo.bias = false;  // a_body, f_body now for vdot
   newton_euler(m, v, &vdot, ws, ws.rhs);
   PointState s = frame_point(m, ws, frame, offset_frame);
   const Vector3d r = point_from_base(m, ws, frame, offset_frame);

@@ -48,6 +48,28 @@ struct SpatialWorkspace {
   Mat6V jac_frame;   ///< 6 x nv frame Jacobian of the end-effector point
   Mat6V jac_base;    ///< 6 x n: H_bb^-1 H_bm
   Mat6V jac_star;    ///< 6 x n: [angular; point] rows of J* before the task selects them
+  /// Reuse (issue 16): which results above still hold for the inputs in
+  /// `memo`. A closed-loop stage calls generalized_jacobian,
+  /// inverse_dynamics_free_floating and forward_dynamics at the same (q, v):
+  /// the position, velocity, CRBA and bias passes run once and the later
+  /// calls reuse them (bitwise the same numbers: the passes are deterministic).
+  /// The key is the model's address and q, v compared bit for bit; every
+  /// function that overwrites a part clears its flag. A caller that changes
+  /// the model in place, or writes into these members, calls memo.clear().
+  struct Memo {
+    const SpatialModel* model = nullptr;
+    VecQ q;               ///< key of `position` and `mass`
+    VecV v;               ///< key of `velocity` and `bias`
+    bool position = false;  ///< X_world, p_rel, S, S_base, I_world at q
+    bool velocity = false;  ///< v_body at (q, v)
+    bool mass = false;      ///< H (and Ic) at q
+    bool bias = false;      ///< c, a_body and f_body at (q, v) with vdot = 0
+    bool hbb = false;       ///< llt_bb factors H's base block at q
+    void clear() { position = velocity = mass = bias = hbb = false; }
+  } memo;
+  Eigen::LLT<Matrix6d> llt_bb;  ///< Cholesky factor of H_bb (generalized_jacobian, inverse_dynamics_free_floating)
+  /// Forward dynamics' factor H = L^T L, stored as L^T (upper triangle) in the tree's sparsity (no fill-in).
+  MatV L;
 };
 
 /// [a]x: the cross-product matrix, skew(a) b = a x b.
@@ -69,8 +91,10 @@ void mass_matrix_and_bias(const SpatialModel& m, const VecQ& q, const VecV& v, S
 /// wrenches) for that vdot.
 void rnea(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& vdot, SpatialWorkspace& ws, VecV& gen);
 /// ws.vdot solving H vdot + c = [0; 0; tau] (no force on the base). tau: n.
-/// If H is not positive definite (a massless body on a moving joint, a model
-/// error), ws.llt.info() != Eigen::Success and ws.vdot is NaN.
+/// H is factored in the tree's sparsity (H = L^T L, ws.L holds L^T); only if that
+/// fails does Eigen's dense ws.llt judge. If H is not positive definite (a
+/// massless body on a moving joint, a model error), ws.llt.info() !=
+/// Eigen::Success and ws.vdot is NaN.
 void forward_dynamics(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& tau, SpatialWorkspace& ws);
 /// Free-floating inverse dynamics: given joint accelerations qdd (n), the base
 /// acceleration that keeps the base wrench zero and the joint forces that
