@@ -33,6 +33,9 @@ class DdsPublisher : public LivePublisher {
     dds_write(state_writer_, &m);  // best effort: a slow reader never blocks the run
   }
 
+  // Issue 17: stub until lane h17-dds writes the spatial RunState.
+  void publish_spatial_state(const std::string&, const spatial::SpatialSample&, Phase, double, const LinkFrames&) override {}
+
   void publish_update(const v1::RunUpdate& u) override {
     capture_v1_RunEvent m{};
     dds::copy_bounded(m.run_id, u.run_id());

@@ -3,19 +3,45 @@
 // --dds-domain -1.
 #pragma once
 
+#include <array>
+#include <cstdint>
 #include <memory>
 #include <string>
 
 #include "capture/v1/service.pb.h"
 #include "core/planar/simulator.h"
+#include "core/spatial/simulator.h"
 
 namespace capture::server {
+
+/// Issue 17: the world pose of every body of a spatial robot at one sample,
+/// for drawing. Body 0 is the base (the URDF root link), body i >= 1 the
+/// child link of moving joint i - 1 in model order (spatial::SpatialModel:
+/// body_names, parent). The run manager computes them (forward_kinematics
+/// on the sample's state [base_position; base_quat; q], its own
+/// SpatialWorkspace) only for the samples it publishes. Fixed capacity:
+/// nothing is allocated per sample.
+struct LinkFrames {
+  static constexpr int kMax = spatial::kMaxBodies;  ///< 65: the base and up to 64 moving joints
+  int count = 0;                                     ///< bodies filled: 1 + n
+  std::array<std::array<double, 3>, kMax> position{};  ///< [m] body frame origin, world
+  std::array<std::array<double, 4>, kMax> quat{};      ///< (w, x, y, z) unit, body frame -> world
+  std::array<std::int16_t, kMax> parent{};             ///< parent body index; -1 for the base
+};
 
 class LivePublisher {
  public:
   virtual ~LivePublisher() = default;
   /// A state sample (called already decimated to the publish rate).
   virtual void publish_state(const std::string& run_id, const Sample& s) = 0;
+  /// Issue 17: a spatial run's state sample (decimated to the publish rate, as
+  /// publish_state). `s`: the row-shaped sample (core/spatial/simulator.h,
+  /// world frame, SI units); `phase`: as the planar Sample's; `reaction_torque_peak`
+  /// [N m]: the largest |T| (reaction moment about the base CoM) over the
+  /// integrator stages since the previous published sample, this state's
+  /// included (>= |s.reaction_moment|); `frames`: the bodies' world poses.
+  virtual void publish_spatial_state(const std::string& run_id, const spatial::SpatialSample& s, Phase phase,
+                                     double reaction_torque_peak, const LinkFrames& frames) = 0;
   /// A lifecycle update (reliable, latest kept per run for late joiners).
   virtual void publish_update(const v1::RunUpdate& u) = 0;
 };
@@ -23,6 +49,7 @@ class LivePublisher {
 class NullPublisher : public LivePublisher {
  public:
   void publish_state(const std::string&, const Sample&) override {}
+  void publish_spatial_state(const std::string&, const spatial::SpatialSample&, Phase, double, const LinkFrames&) override {}
   void publish_update(const v1::RunUpdate&) override {}
 };
 
