@@ -128,6 +128,7 @@ void print_run(const v1::Run& r) {
   std::printf("%s %s progress=%.1f%% sim_time=%.3f s attempts=%d %s", io::escape_control(r.name()).c_str(),
               state_name(r.state()), 100 * r.progress(), r.sim_time(), r.attempts(),
               io::escape_control(r.scenario_name()).c_str());
+  if (r.robot_kind() == "urdf") std::printf(" robot=urdf joints=%d", r.joint_count());  // issue 17: a spatial run
   if (r.has_summary() && r.state() == v1::Run::DONE)
     std::printf(" captured=%s t_capture=%.4g max|T|=%.3g%s", r.summary().captured() ? "yes" : "no", r.summary().capture_time(),
                 r.summary().max_abs_reaction_torque(),
@@ -185,7 +186,16 @@ int watch_grpc(Client& c, const std::string& id) {
   v1::WatchRunResponse msg;
   v1::Run::State last = v1::Run::STATE_UNSPECIFIED;
   while (reader->Read(&msg)) {
-    if (msg.has_sample()) {
+    if (msg.has_sample() && msg.sample().has_spatial()) {  // issue 17: a spatial run's sample, |T| of the 3-vector
+      const auto& s = msg.sample();
+      const auto& m = s.spatial().reaction_moment();
+      double t2 = 0.0;
+      for (double v : m) t2 += v * v;
+      std::printf("t=%8.3f s  %-8s  err_pos=%.4e m  err_vel=%.4e m/s  |reaction_moment|=%.3e N m  err_rot=%.3e rad\n", s.t(),
+                  v1::StateSample::Phase_Name(s.phase()).c_str(), s.err_pos(), s.err_vel(), std::sqrt(t2),
+                  s.spatial().err_rot());
+      std::fflush(stdout);
+    } else if (msg.has_sample()) {
       const auto& s = msg.sample();
       print_sample_line(s.t(), v1::StateSample::Phase_Name(s.phase()).c_str(), s.err_pos(), s.err_vel(),
                         s.reaction_size() ? s.reaction(0) : 0.0);

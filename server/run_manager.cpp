@@ -10,6 +10,10 @@
 #include <cmath>
 #include <random>
 
+#include <optional>
+#include <tuple>
+
+#include "core/spatial/dynamics.h"
 #include "scenario/scenario_io.h"
 #include "server/log.h"
 
@@ -97,6 +101,22 @@ v1::RunUpdate update_of(const RunRecord& r) {
   return u;
 }
 
+/// [s] the simulated time between the samples a run's loop hands its sink:
+/// planar, every step (dt); spatial, every trajectory row (the output period,
+/// core/spatial/simulator.cpp's stride).
+double sample_period(const v1::Scenario& sc) {
+  const double dt = sc.sim().has_dt() ? sc.sim().dt() : 1e-3;
+  if (!io::is_spatial(sc)) return dt;
+  const double rate = sc.sim().has_output_rate() ? sc.sim().output_rate() : io::default_output_rate(dt);
+  return dt * (rate > 0 ? std::max(1.0, std::round(1.0 / (rate * dt))) : 1.0);
+}
+
+/// Issue 17: the robot of a validated scenario: ("planar", links) or ("urdf", moving joints).
+std::pair<std::string, int> robot_of(const v1::Scenario& sc) {
+  if (io::is_spatial(sc)) return {"urdf", sc.initial_state().q_size()};
+  return {"planar", sc.robot().links_size()};
+}
+
 int stride_for(double rate, double dt) {
   if (rate <= 0) return 1;
   return std::max(1, static_cast<int>(std::lround(1.0 / (rate * dt))));
@@ -166,7 +186,7 @@ void Watcher::push_update(const v1::RunUpdate& u) {
 struct RunManager::Active {
   std::string id;
   double duration = 0.0;
-  double dt = 1e-3;
+  double dt = 1e-3;  ///< [s] between the samples its loop hands over (sample_period: spatial, the output period)
   std::atomic<bool> cancel{false};     ///< user cancel
   std::atomic<bool> interrupt{false};  ///< shutdown checkpoint
   std::atomic<bool> running{false};
@@ -194,18 +214,24 @@ struct RunManager::Active {
 
 namespace {
 
-/// The run loop's sink inside the server: CSV chunks to the store, decimated
-/// samples to DDS and watchers, events as updates.
-class RunSink : public SimulationSink {
+/// What both run loops' sinks inside the server share: pacing, cancellation
+/// and the wall-clock budget (on_step), CSV chunks to the store, events as
+/// updates, and the WatchRun fan-out's pacing. Base: SimulationSink (planar)
+/// or spatial::SpatialSink.
+template <class Base>
+class RunSinkCommon : public Base {
  public:
-  RunSink(RunManager::Active& a, Store& store, LivePublisher& pub, const Scenario& sc, double publish_rate, int chunk_rows,
-          double budget_s)
-      : a_(a), store_(store), pub_(pub), pacer_(sc.sim.realtime_factor), chunk_rows_(chunk_rows),
-        pub_stride_(stride_for(publish_rate, sc.sim.dt)), budget_s_(budget_s),
+  /// sample_dt [s]: the simulated time between the samples the loop hands
+  /// over (planar: every step, dt; spatial: every row, the output period).
+  RunSinkCommon(RunManager::Active& a, Store& store, LivePublisher& pub, double realtime_factor, double sample_dt,
+                std::string header, double publish_rate, int chunk_rows, double budget_s)
+      : a_(a), store_(store), pub_(pub), pacer_(realtime_factor), chunk_rows_(chunk_rows),
+        pub_stride_(stride_for(publish_rate, sample_dt)), budget_s_(budget_s),
         budget_end_(std::chrono::steady_clock::now() +
                     std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(budget_s))),
-        paced_(sc.sim.realtime_factor > 0), publish_rate_(publish_rate) {
-    buf_ = io::csv_header(sc.model.n()) + "\n";
+        paced_(realtime_factor > 0), publish_rate_(publish_rate) {
+    buf_ = std::move(header) + "\n";
+    line_.reserve(8192);
     update_.set_run_id(a.id);
     update_.set_state(v1::Run::RUNNING);
   }
@@ -235,28 +261,6 @@ class RunSink : public SimulationSink {
   }
   bool stopped() const { return a_.cancel.load() || a_.interrupt.load(); }
 
-  void on_state(const Sample& s) override {
-    last_ = &s;
-    published_last_ = false;
-    if (step_ % pub_stride_ == 0 && wall_due()) {
-      pub_.publish_state(a_.id, s);
-      published_last_ = true;
-    }
-    fan_out(s);
-    ++step_;
-  }
-
-  void on_sample(const Sample& s) override {
-    // A full chunk is stored when the next row comes, so the chunk left for
-    // Store::finish is never empty (finish fsyncs it with those before it).
-    if (rows_ == chunk_rows_) flush_chunk();
-    line_.clear();
-    io::append_csv_row(line_, s);
-    buf_ += line_;
-    buf_ += '\n';
-    ++rows_;
-  }
-
   void on_event(const Event& e) override {
     if (e.kind == EventKind::kCaptured) {
       update_.set_captured(true);
@@ -273,10 +277,21 @@ class RunSink : public SimulationSink {
     a_.broadcast(update_);
   }
 
-  /// Samples to the WatchRun subscribers, never waiting on any: the loop
-  /// keeps its own copy of the subscriber list (refreshed when it changed and
-  /// nobody holds it), and each subscriber's queue is only tried (try_lock).
-  void fan_out(const Sample& s) {
+  /// line_ (one CSV row, no newline) into the stored trajectory.
+  void store_line() {
+    // A full chunk is stored when the next row comes, so the chunk left for
+    // Store::finish is never empty (finish fsyncs it with those before it).
+    if (rows_ == chunk_rows_) flush_chunk();
+    buf_ += line_;
+    buf_ += '\n';
+    ++rows_;
+  }
+
+  /// The WatchRun subscribers that want sample number `step`, and whether a
+  /// sample is due now, never waiting on any: the loop keeps its own copy of
+  /// the subscriber list (refreshed when it changed and nobody holds it), and
+  /// each subscriber's queue is only tried (try_lock).
+  bool fan_out_due() {
     if (const long v = a_.watchers_version.load(); v != watchers_seen_) {
       std::unique_lock lk(a_.mu, std::try_to_lock);
       if (lk.owns_lock()) {
@@ -287,15 +302,16 @@ class RunSink : public SimulationSink {
     }
     bool wanted = false;
     for (auto& w : watchers_) wanted = wanted || w->wants(step_);
-    if (!wanted) return;
+    if (!wanted) return false;
     // However high a reader's max_rate, an unpaced (or fast-paced) run builds at most
     // kMaxWatchWallRate samples per wall second: a viewer cannot add work to every step.
     const auto now = std::chrono::steady_clock::now();
-    if (now < next_fan_out_) return;
+    if (now < next_fan_out_) return false;
     next_fan_out_ = now + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                               std::chrono::duration<double>(1.0 / kMaxWatchWallRate));
-    auto p = std::make_shared<v1::StateSample>();  // one copy, shared by every queue
-    to_proto(a_.id, s, *p);
+    return true;
+  }
+  void fan_out(const std::shared_ptr<v1::StateSample>& p) {
     const std::size_t bytes = p->ByteSizeLong() + sizeof(v1::StateSample);
     for (auto& w : watchers_) w->push_sample(p, bytes, step_);
   }
@@ -312,10 +328,6 @@ class RunSink : public SimulationSink {
     return true;
   }
 
-  /// The final sample, if decimation skipped it.
-  void publish_last() {
-    if (last_ && !published_last_) pub_.publish_state(a_.id, *last_);
-  }
   void flush_chunk() {
     if (!store_.append_chunk(a_.id, chunk_index_, buf_)) {
       warn(a_.id, "cannot store trajectory chunk: " + store_.last_error());
@@ -331,20 +343,19 @@ class RunSink : public SimulationSink {
   const std::string& pending() const { return buf_; }
   v1::RunUpdate& update() { return update_; }
 
- private:
+ protected:
   RunManager::Active& a_;
   Store& store_;
   LivePublisher& pub_;
   io::Pacer pacer_;
   int chunk_rows_;
   int pub_stride_;
-  long step_ = 0;
+  long step_ = 0;  ///< samples handed over so far (planar: steps; spatial: rows)
   int rows_ = 0, chunk_index_ = 0;
   std::string buf_, line_;
   std::vector<std::shared_ptr<Watcher>> watchers_;  ///< the loop's copy of Active::watchers
   long watchers_seen_ = -1;                          ///< the version it was copied at
   v1::RunUpdate update_;
-  const Sample* last_ = nullptr;
   bool published_last_ = false;
   double budget_s_;
   std::chrono::steady_clock::time_point budget_end_;
@@ -356,6 +367,178 @@ class RunSink : public SimulationSink {
   std::chrono::steady_clock::time_point next_wall_pub_{};
   static constexpr double kMaxWatchWallRate = 2000.0;  ///< [Hz] WatchRun samples built per wall second, per run
   std::chrono::steady_clock::time_point next_fan_out_{};
+};
+
+/// The planar run loop's sink: CSV chunks to the store, decimated samples
+/// (of every step's state) to DDS and watchers, events as updates.
+class RunSink : public RunSinkCommon<SimulationSink> {
+ public:
+  RunSink(RunManager::Active& a, Store& store, LivePublisher& pub, const Scenario& sc, double publish_rate, int chunk_rows,
+          double budget_s)
+      : RunSinkCommon(a, store, pub, sc.sim.realtime_factor, sc.sim.dt, io::csv_header(sc.model.n()), publish_rate,
+                      chunk_rows, budget_s) {}
+
+  void on_state(const Sample& s) override {
+    last_ = &s;
+    published_last_ = false;
+    if (step_ % pub_stride_ == 0 && wall_due()) {
+      pub_.publish_state(a_.id, s);
+      published_last_ = true;
+    }
+    if (fan_out_due()) {
+      auto p = std::make_shared<v1::StateSample>();  // one copy, shared by every queue
+      to_proto(a_.id, s, *p);
+      fan_out(p);
+    }
+    ++step_;
+  }
+
+  void on_sample(const Sample& s) override {
+    line_.clear();
+    io::append_csv_row(line_, s);
+    store_line();
+  }
+
+  /// The final sample, if decimation skipped it.
+  void publish_last() {
+    if (last_ && !published_last_) pub_.publish_state(a_.id, *last_);
+  }
+
+ private:
+  const Sample* last_ = nullptr;
+};
+
+/// (w, x, y, z) of a rotation matrix, w >= 0.
+std::array<double, 4> quat_of(const Matrix3d& R) {
+  Eigen::Quaterniond q(R);
+  q.normalize();
+  const double sgn = q.w() < 0 ? -1.0 : 1.0;
+  return {sgn * q.w(), sgn * q.x(), sgn * q.y(), sgn * q.z()};
+}
+
+/// The spatial run loop's sink (issue 17): the rows of the spatial
+/// trajectory.csv (io::append_spatial_csv_row, the writer capture-sim's
+/// SpatialCsvSink uses) to the store; live samples are rows (the spatial
+/// engine hands over no per-step state), decimated to the publish rate, with
+/// the bodies' world poses. A row goes out live when the next one arrives (or
+/// the run ends), so the final one carries the final phase (CAPTURED after a
+/// hold). Allocates nothing per row but the WatchRun copy, as the planar sink.
+class SpatialRunSink : public RunSinkCommon<spatial::SpatialSink> {
+ public:
+  SpatialRunSink(RunManager::Active& a, Store& store, LivePublisher& pub, const spatial::SpatialScenario& sc,
+                 bool pose, double sample_dt, double publish_rate, int chunk_rows, double budget_s)
+      : RunSinkCommon(a, store, pub, sc.sim.realtime_factor, sample_dt, io::spatial_csv_header(sc.model.n, pose),
+                      publish_rate, chunk_rows, budget_s),
+        model_(sc.model), ws_(sc.model), pose_(pose) {
+    q_.resize(model_.nq());
+    frames_.count = std::min<int>(LinkFrames::kMax, model_.n + 1);
+    for (int i = 0; i < frames_.count; ++i) frames_.parent[i] = static_cast<std::int16_t>(model_.parent[i]);
+  }
+  /// The simulator whose summary tells the phase (captured) at each row.
+  void set_simulator(const spatial::SpatialSimulator* sim) { sim_ = sim; }
+
+  void on_sample(const spatial::SpatialSample& s) override {
+    line_.clear();
+    io::append_spatial_csv_row(line_, s, pose_);
+    store_line();
+    if (have_pending_) emit(false);
+    pending_ = s;  // fixed-capacity vectors: no allocation
+    pending_phase_ = sim_ && sim_->summary().captured ? Phase::kHold : Phase::kApproach;
+    have_pending_ = true;
+  }
+
+  /// The final row, always published (its phase from the run's summary).
+  void publish_last(const spatial::SpatialSummary& s) {
+    if (!have_pending_) return;
+    if (s.held) pending_phase_ = Phase::kCaptured;
+    emit(true);
+    have_pending_ = false;
+  }
+
+ private:
+  void emit(bool final_row) {
+    peak_ = std::max(peak_, pending_.reaction_moment.norm());
+    if (final_row || (step_ % pub_stride_ == 0 && wall_due())) {
+      frames();
+      pub_.publish_spatial_state(a_.id, pending_, pending_phase_, peak_, frames_);
+      peak_ = 0.0;
+    }
+    if (fan_out_due()) {
+      auto p = std::make_shared<v1::StateSample>();  // one copy, shared by every queue
+      to_proto(a_.id, pending_, pending_phase_, *p);
+      fan_out(p);
+    }
+    ++step_;
+  }
+
+  /// forward_kinematics at the pending row's configuration [p; quat; q].
+  void frames() {
+    q_.head<3>() = pending_.base_position;
+    q_.segment<4>(3) = pending_.base_quat;
+    q_.tail(model_.n) = pending_.q;
+    spatial::forward_kinematics(model_, q_, ws_);
+    for (int i = 0; i < frames_.count; ++i) {
+      const auto& X = ws_.X_world[static_cast<std::size_t>(i)];
+      frames_.position[i] = {X.p.x(), X.p.y(), X.p.z()};
+      frames_.quat[i] = quat_of(X.R);
+    }
+  }
+
+  void to_proto(const std::string& run_id, const spatial::SpatialSample& s, Phase phase, v1::StateSample& o) {
+    o.set_run_id(run_id);
+    o.set_t(s.t);
+    auto put = [](auto* field, const auto& v) {
+      field->Clear();
+      for (int i = 0; i < v.size(); ++i) field->Add(v[i]);
+    };
+    put(o.mutable_q(), s.q);
+    put(o.mutable_dq(), s.dq);
+    put(o.mutable_ddq(), s.ddq);
+    put(o.mutable_tau(), s.tau);
+    o.set_s(s.s);
+    o.set_ds(s.ds);
+    o.set_dds(s.dds);
+    o.set_err_pos(s.err_pos);
+    o.set_err_vel(s.err_vel);
+    o.set_phase(static_cast<v1::StateSample::Phase>(static_cast<int>(phase) + 1));
+    o.set_reaction_torque_peak(s.reaction_moment.norm());
+    auto* x = o.mutable_spatial();
+    put(x->mutable_base_position(), s.base_position);
+    put(x->mutable_base_quat(), s.base_quat);
+    put(x->mutable_base_velocity(), s.base_velocity);
+    put(x->mutable_base_omega(), s.base_omega);
+    put(x->mutable_base_acceleration(), s.base_acceleration);
+    put(x->mutable_base_alpha(), s.base_alpha);
+    put(x->mutable_ee_position(), s.ee_position);
+    put(x->mutable_ee_velocity(), s.ee_velocity);
+    put(x->mutable_target_position(), s.target_position);
+    put(x->mutable_target_velocity(), s.target_velocity);
+    put(x->mutable_reaction_force(), s.reaction_force);
+    put(x->mutable_reaction_moment(), s.reaction_moment);
+    put(x->mutable_ee_quat(), s.ee_quat);
+    put(x->mutable_ee_omega(), s.ee_omega);
+    put(x->mutable_target_quat(), s.target_quat);
+    put(x->mutable_target_omega(), s.target_omega);
+    x->set_err_rot(s.err_rot);
+    x->set_err_wrot(s.err_wrot);
+    frames();
+    for (int i = 0; i < frames_.count; ++i) {
+      for (double v : frames_.position[i]) x->add_link_position(v);
+      for (double v : frames_.quat[i]) x->add_link_quat(v);
+      x->add_link_parent(frames_.parent[i]);
+    }
+  }
+
+  const spatial::SpatialModel& model_;
+  spatial::SpatialWorkspace ws_;
+  bool pose_;
+  const spatial::SpatialSimulator* sim_ = nullptr;
+  spatial::VecQ q_;
+  LinkFrames frames_;
+  spatial::SpatialSample pending_;
+  Phase pending_phase_ = Phase::kApproach;
+  bool have_pending_ = false;
+  double peak_ = 0.0;  ///< [N m] max |T| over the rows since the last published one
 };
 
 }  // namespace
@@ -391,7 +574,7 @@ void RunManager::start() {
     auto a = std::make_shared<Active>();
     a->id = r.id;
     a->duration = sc.sim().duration();
-    a->dt = sc.sim().has_dt() ? sc.sim().dt() : 1e-3;
+    a->dt = sample_period(sc);
     a->est_bytes = io::estimated_run_bytes(sc);
     std::lock_guard lk(mu_);
     active_[r.id] = a;
@@ -520,82 +703,123 @@ void RunManager::execute(const std::shared_ptr<Active>& a) {
     std::this_thread::sleep_for(std::chrono::seconds(1));
     return;
   }
-  const Scenario sc = io::to_core(msg);
-  info(a->id, "RUNNING (attempt " + std::to_string(attempts) + ", " + sc.name + ", realtime factor " +
-                  std::to_string(sc.sim.realtime_factor) + ")");
-  RunSink sink(*a, store_, pub_, sc, opt_.publish_rate, opt_.chunk_rows, opt_.max_run_seconds);
-  {
+  // The loop's own CPU time: what publishing (or anything else in the sink)
+  // costs a simulation, undisturbed by what else shares the cores.
+  timespec cpu0{}, cpu1{};
+  std::chrono::steady_clock::time_point wall0;
+  auto announce = [&](auto& sink, const std::string& what, double rtf) {
+    info(a->id, "RUNNING (attempt " + std::to_string(attempts) + ", " + what + ", realtime factor " + std::to_string(rtf) + ")");
     v1::RunUpdate u = sink.update();
     u.mutable_event()->set_kind("running");
     pub_.publish_update(u);
     a->broadcast(u);
+  };
+  auto start_clock = [&] {
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &cpu0);
+    wall0 = std::chrono::steady_clock::now();
+  };
+  // The run's end, whichever engine ran it (Summary and SpatialSummary share these figures).
+  auto conclude = [&](auto& sink, const auto& s, v1::RunSummary ps) {
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &cpu1);
+    const double loop_cpu_s =
+        static_cast<double>(cpu1.tv_sec - cpu0.tv_sec) + 1e-9 * static_cast<double>(cpu1.tv_nsec - cpu0.tv_nsec);
+    const double loop_wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    if (a->interrupt && !a->cancel) {
+      store_.requeue(a->id);  // checkpoint: deterministic, so a re-run gives the same result
+      info(a->id, "checkpointed at t = " + std::to_string(s.final_time) + " s: QUEUED for the next start");
+      return;
+    }
+    RunStateCode state = RunStateCode::kDone;
+    if (s.outcome == Outcome::kFailed) state = RunStateCode::kFailed;
+    if (s.outcome == Outcome::kCancelled) state = RunStateCode::kCancelled;
+    std::string failure = s.failure.data();
+    if (sink.over_budget()) {
+      state = RunStateCode::kFailed;
+      failure = "the wall-clock budget of " + std::to_string(opt_.max_run_seconds) + " s per run was exceeded at t = " +
+                std::to_string(s.final_time) + " s (--max-run-seconds)";
+      ps.set_outcome("FAILED");
+      ps.set_failure(failure);
+    }
+    std::string summary_bytes;
+    ps.SerializeToString(&summary_bytes);
+    if (sink.chunk_failed() || !store_.finish(a->id, state, now_ns(), summary_bytes, failure, s.final_time,
+                                              sink.chunk_index(), sink.pending())) {
+      // Accepted work is never dropped: run it again once the store can take the result
+      // (deterministic, so the result is the same). The worker backs off meanwhile.
+      error(a->id, "cannot store the result (" + store_.last_error() + "): queued again, retrying in 1 s");
+      store_.requeue(a->id);
+      a->retry = true;
+      std::this_thread::sleep_for(std::chrono::seconds(1));
+      return;
+    }
+    v1::RunUpdate u = sink.update();
+    u.set_state(state_proto(state));
+    u.set_failure(failure);
+    u.set_max_abs_reaction_torque(s.max_abs_reaction_torque);
+    u.set_base_attitude_drift(s.base_attitude_drift);
+    auto* ev = u.mutable_event();
+    ev->set_t(s.final_time);
+    ev->set_kind(state == RunStateCode::kDone ? "done" : state == RunStateCode::kFailed ? "failed" : "cancelled");
+    ev->set_value(0.0);
+    ev->set_detail(failure);
+    pub_.publish_update(u);
+    a->broadcast(u);
+    {
+      std::lock_guard lk(mu_);
+      loop_totals_.sim_s += s.final_time;
+      loop_totals_.cpu_s += loop_cpu_s;
+      loop_totals_.wall_s += loop_wall_s;
+      ++loop_totals_.runs;
+    }
+    char took[96];
+    std::snprintf(took, sizeof took, " (loop %.1f ms wall, %.1f ms CPU)", loop_wall_s * 1e3, loop_cpu_s * 1e3);
+    info(a->id, std::string(to_string(state)) + " at t = " + std::to_string(s.final_time) + " s, captured=" +
+                    (s.captured ? "yes" : "no") +
+                    (s.held ? " held" : s.capture_lost_time > 0 ? " lost at t = " + std::to_string(s.capture_lost_time) + " s" : "") +
+                    took + (state == RunStateCode::kFailed ? ": " + failure : ""));
+  };
+
+  if (io::is_spatial(msg)) {
+    // Issue 17: a URDF robot, as capture-sim runs it (io::to_spatial, SpatialSimulator,
+    // the spatial CSV writer and io::to_proto of its summary).
+    std::optional<spatial::SpatialSimulator> sim;
+    std::string why;
+    try {
+      sim.emplace(io::to_spatial(msg));
+    } catch (const std::exception& e) {
+      why = e.what();
+    }
+    if (!sim) {
+      why = "cannot start the spatial run: " + why;
+      error(a->id, why + ": FAILED");
+      store_.finish(a->id, RunStateCode::kFailed, now_ns(), "", why, 0.0, 0, "");
+      if (auto r = store_.get(a->id)) {
+        const v1::RunUpdate u = update_of(*r);
+        pub_.publish_update(u);
+        a->broadcast(u);
+      }
+      return;
+    }
+    const spatial::SpatialScenario& sc = sim->scenario();
+    SpatialRunSink sink(*a, store_, pub_, sc, io::spatial_pose_columns(msg), sample_period(msg), opt_.publish_rate,
+                        opt_.chunk_rows, opt_.max_run_seconds);
+    sink.set_simulator(&*sim);
+    announce(sink, sc.name + ", URDF robot " + sc.model.name + ", " + std::to_string(sc.model.n) + " joints",
+             sc.sim.realtime_factor);
+    start_clock();
+    const spatial::SpatialSummary& s = sim->run(sink);
+    sink.publish_last(s);
+    conclude(sink, s, io::to_proto(s, sc));
+    return;
   }
+  const Scenario sc = io::to_core(msg);
+  RunSink sink(*a, store_, pub_, sc, opt_.publish_rate, opt_.chunk_rows, opt_.max_run_seconds);
+  announce(sink, sc.name, sc.sim.realtime_factor);
   Simulator sim(sc);
-  // The loop's own CPU time: what publishing (or anything else in the sink)
-  // costs a simulation, undisturbed by what else shares the cores.
-  timespec cpu0{}, cpu1{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &cpu0);
-  const auto wall0 = std::chrono::steady_clock::now();
+  start_clock();
   const Summary& s = sim.run(sink);
   sink.publish_last();
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &cpu1);
-  const double loop_cpu_s = static_cast<double>(cpu1.tv_sec - cpu0.tv_sec) + 1e-9 * static_cast<double>(cpu1.tv_nsec - cpu0.tv_nsec);
-  const double loop_wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-
-  if (a->interrupt && !a->cancel) {
-    store_.requeue(a->id);  // checkpoint: deterministic, so a re-run gives the same result
-    info(a->id, "checkpointed at t = " + std::to_string(s.final_time) + " s: QUEUED for the next start");
-    return;
-  }
-  RunStateCode state = RunStateCode::kDone;
-  if (s.outcome == Outcome::kFailed) state = RunStateCode::kFailed;
-  if (s.outcome == Outcome::kCancelled) state = RunStateCode::kCancelled;
-  v1::RunSummary ps = io::to_proto(s, sc);
-  std::string failure = s.failure.data();
-  if (sink.over_budget()) {
-    state = RunStateCode::kFailed;
-    failure = "the wall-clock budget of " + std::to_string(opt_.max_run_seconds) + " s per run was exceeded at t = " +
-              std::to_string(s.final_time) + " s (--max-run-seconds)";
-    ps.set_outcome("FAILED");
-    ps.set_failure(failure);
-  }
-  std::string summary_bytes;
-  ps.SerializeToString(&summary_bytes);
-  if (sink.chunk_failed() || !store_.finish(a->id, state, now_ns(), summary_bytes, failure, s.final_time,
-                                            sink.chunk_index(), sink.pending())) {
-    // Accepted work is never dropped: run it again once the store can take the result
-    // (deterministic, so the result is the same). The worker backs off meanwhile.
-    error(a->id, "cannot store the result (" + store_.last_error() + "): queued again, retrying in 1 s");
-    store_.requeue(a->id);
-    a->retry = true;
-    std::this_thread::sleep_for(std::chrono::seconds(1));
-    return;
-  }
-  v1::RunUpdate u = sink.update();
-  u.set_state(state_proto(state));
-  u.set_failure(failure);
-  u.set_max_abs_reaction_torque(s.max_abs_reaction_torque);
-  u.set_base_attitude_drift(s.base_attitude_drift);
-  auto* ev = u.mutable_event();
-  ev->set_t(s.final_time);
-  ev->set_kind(state == RunStateCode::kDone ? "done" : state == RunStateCode::kFailed ? "failed" : "cancelled");
-  ev->set_value(0.0);
-  ev->set_detail(failure);
-  pub_.publish_update(u);
-  a->broadcast(u);
-  {
-    std::lock_guard lk(mu_);
-    loop_totals_.sim_s += s.final_time;
-    loop_totals_.cpu_s += loop_cpu_s;
-    loop_totals_.wall_s += loop_wall_s;
-    ++loop_totals_.runs;
-  }
-  char took[96];
-  std::snprintf(took, sizeof took, " (loop %.1f ms wall, %.1f ms CPU)", loop_wall_s * 1e3, loop_cpu_s * 1e3);
-  info(a->id, std::string(to_string(state)) + " at t = " + std::to_string(s.final_time) + " s, captured=" +
-                  (s.captured ? "yes" : "no") +
-                  (s.held ? " held" : s.capture_lost_time > 0 ? " lost at t = " + std::to_string(s.capture_lost_time) + " s" : "") +
-                  took + (state == RunStateCode::kFailed ? ": " + failure : ""));
+  conclude(sink, s, io::to_proto(s, sc));
 }
 
 grpc::Status RunManager::validate(const v1::Scenario& sc, v1::ValidateScenarioResponse* out) {
@@ -629,10 +853,6 @@ grpc::Status RunManager::submit(const v1::Scenario& sc, const std::string& reque
     for (std::size_t i = 0; i < errors.size(); ++i) msg += (i ? "; " : "") + ("scenario." + errors[i].to_string());
     return {grpc::StatusCode::INVALID_ARGUMENT, msg};
   }
-  // Issue 14: URDF scenarios validate here but run only in capture-sim until issue 17.
-  if (io::is_spatial(sc))
-    return {grpc::StatusCode::FAILED_PRECONDITION,
-            "scenario.robot.urdf: spatial runs are served from issue 17 on; run them with capture-sim"};
   const double est_bytes = io::estimated_run_bytes(sc);
   if (est_bytes > opt_.max_run_bytes)
     return {grpc::StatusCode::INVALID_ARGUMENT,
@@ -678,6 +898,7 @@ grpc::Status RunManager::submit(const v1::Scenario& sc, const std::string& reque
   r.scenario_name = sc.name();
   r.create_time_ns = now_ns();
   r.owner = owner;
+  std::tie(r.robot_kind, r.joint_count) = robot_of(sc);
   std::string err;
   int code = 0;
   const bool stored = store_.insert(r, err, code);  // group commit with concurrent submissions
@@ -690,7 +911,7 @@ grpc::Status RunManager::submit(const v1::Scenario& sc, const std::string& reque
       auto a = std::make_shared<Active>();
       a->id = r.id;
       a->duration = sc.sim().duration();
-      a->dt = sc.sim().has_dt() ? sc.sim().dt() : 1e-3;
+      a->dt = sample_period(sc);
       a->est_bytes = est_bytes;
       active_[r.id] = a;
       queue_.push_back(r.id);
@@ -726,6 +947,8 @@ v1::Run RunManager::to_proto(const RunRecord& r) const {
   if (r.end_time_ns) *o.mutable_end_time() = TimeUtil::NanosecondsToTimestamp(r.end_time_ns);
   o.set_failure_reason(r.failure);
   o.set_attempts(r.attempts);
+  o.set_robot_kind(r.robot_kind.empty() ? "planar" : r.robot_kind);
+  o.set_joint_count(r.joint_count);
   double duration = 0.0;
   double sim_time = r.sim_time;
   {

@@ -34,7 +34,9 @@ CREATE TABLE IF NOT EXISTS runs (
   summary BLOB NOT NULL DEFAULT x'',
   attempts INTEGER NOT NULL DEFAULT 0,
   sim_time REAL NOT NULL DEFAULT 0,
-  owner TEXT NOT NULL DEFAULT ''
+  owner TEXT NOT NULL DEFAULT '',
+  robot_kind TEXT NOT NULL DEFAULT 'planar',
+  joint_count INTEGER NOT NULL DEFAULT 0
 );
 CREATE INDEX IF NOT EXISTS runs_state ON runs(state, seq);
 )";
@@ -63,7 +65,7 @@ CREATE TABLE IF NOT EXISTS chunks (
 
 constexpr const char* kColumns =
     "id, seq, request_id, state, scenario, scenario_name, create_time_ns, start_time_ns, end_time_ns, failure, summary, "
-    "attempts, sim_time, owner";
+    "attempts, sim_time, owner, robot_kind, joint_count";
 
 /// A prepared statement that finalizes itself.
 struct Stmt {
@@ -156,14 +158,22 @@ std::unique_ptr<Store> Store::open(const std::string& data_dir, Sync sync, std::
   for (char c : tpath) quoted += c == '\'' ? std::string("''") : std::string(1, c);
   if (!open_conn(path, s->db_, true, "a write") || !init(s->db_, path, pragmas + kSchema)) return nullptr;
   // Stores made before runs had owners get the column (schema migration).
-  bool has_owner = false, old_chunks = false;
+  bool has_owner = false, has_robot = false, old_chunks = false;
   {
     Stmt ti(s->db_, "PRAGMA table_info(runs)");
-    while (ti.step() == SQLITE_ROW) has_owner |= col_text(ti.s, 1) == "owner";
+    while (ti.step() == SQLITE_ROW) {
+      has_owner |= col_text(ti.s, 1) == "owner";
+      has_robot |= col_text(ti.s, 1) == "robot_kind";
+    }
     Stmt tc(s->db_, "SELECT 1 FROM sqlite_master WHERE type = 'table' AND name = 'chunks'");
     old_chunks = tc.step() == SQLITE_ROW;
   }
   if (!has_owner && !init(s->db_, path, "ALTER TABLE runs ADD COLUMN owner TEXT NOT NULL DEFAULT ''")) return nullptr;
+  // Issue 17: the robot of each run (stores made before held planar runs only).
+  if (!has_robot && !init(s->db_, path,
+                          "BEGIN; ALTER TABLE runs ADD COLUMN robot_kind TEXT NOT NULL DEFAULT 'planar'; "
+                          "ALTER TABLE runs ADD COLUMN joint_count INTEGER NOT NULL DEFAULT 0; COMMIT;"))
+    return nullptr;
   if (!init(s->db_, path, kRequestIdIndex)) return nullptr;
   if (!open_conn(tpath, s->tdb_, true, "a write") || !init(s->tdb_, tpath, pragmas + kTrajectorySchema)) return nullptr;
   // Stores made before the split keep their trajectories in capture.db: copy
@@ -265,6 +275,8 @@ RunRecord Store::row(sqlite3_stmt* st) {
   r.attempts = sqlite3_column_int(st, 11);
   r.sim_time = sqlite3_column_double(st, 12);
   r.owner = col_text(st, 13);
+  r.robot_kind = col_text(st, 14);
+  r.joint_count = sqlite3_column_int(st, 15);
   return r;
 }
 
@@ -407,8 +419,11 @@ bool Store::insert(RunRecord& r, std::string& error, int& code) {
   }
   return write(
       [&r](sqlite3* db) {
-        Stmt st(db, "INSERT INTO runs (id, request_id, state, scenario, scenario_name, create_time_ns, owner) VALUES (?,?,?,?,?,?,?)");
+        Stmt st(db, "INSERT INTO runs (id, request_id, state, scenario, scenario_name, create_time_ns, owner, robot_kind, "
+                    "joint_count) VALUES (?,?,?,?,?,?,?,?,?)");
         st.text(1, r.id).blob(4, r.scenario).text(5, r.scenario_name).i64(6, r.create_time_ns).text(7, r.owner);
+        st.text(8, r.robot_kind);
+        sqlite3_bind_int(st.s, 9, r.joint_count);
         if (r.request_id.empty()) sqlite3_bind_null(st.s, 2);
         else st.text(2, r.request_id);
         sqlite3_bind_int(st.s, 3, static_cast<int>(r.state));

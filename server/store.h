@@ -51,6 +51,8 @@ struct RunRecord {
   int attempts = 0;
   double sim_time = 0.0;           ///< [s] at the end
   std::string owner;               ///< the token name that submitted it ("local" without tokens)
+  std::string robot_kind = "planar";  ///< issue 17: "planar" or "urdf" (a spatial run); stores before: "planar"
+  int joint_count = 0;             ///< issue 17: moving joints n (0 in stores made before issue 17)
 };
 
 class Store {
