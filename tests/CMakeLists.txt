@@ -108,6 +108,10 @@ if(CAPTURE_BUILD_SERVICE)
   capture_test(test_spatial_service "integration" capture_server_lib)
   target_compile_definitions(test_spatial_service PRIVATE CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>")
   add_dependencies(test_spatial_service capture-server)
+  # Issue 17: a spatial run end to end, fetched with capturectl against capture-sim run.
+  target_compile_definitions(test_spatial_service PRIVATE CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>"
+                                                          CAPTURECTL_BIN="$<TARGET_FILE:capturectl>")
+  add_dependencies(test_spatial_service capture-sim capturectl)
 endif()
 # Issue 14 review: URDF text encoding, sweeps over oneof robots.
 capture_test(test_spatial_inputs "unit" capture_scenario)
