@@ -34,12 +34,15 @@ class LivePublisher {
   virtual ~LivePublisher() = default;
   /// A state sample (called already decimated to the publish rate).
   virtual void publish_state(const std::string& run_id, const Sample& s) = 0;
-  /// Issue 17: a spatial run's state sample (decimated to the publish rate, as
-  /// publish_state). `s`: the row-shaped sample (core/spatial/simulator.h,
-  /// world frame, SI units); `phase`: as the planar Sample's; `reaction_torque_peak`
-  /// [N m]: the largest |T| (reaction moment about the base CoM) over the
-  /// integrator stages since the previous published sample, this state's
+  /// Issue 17: a spatial run's state sample: one of its trajectory rows (the
+  /// spatial engine hands over rows, at sim.output_rate, not every step),
+  /// decimated to the publish rate as publish_state; the final row always.
+  /// `s`: the row (core/spatial/simulator.h, world frame, SI units); `phase`:
+  /// as the planar Sample's (CAPTURED on the final row after a hold);
+  /// `reaction_torque_peak` [N m]: the largest |T| (|reaction_moment|, about
+  /// the base CoM) over the rows since the previous published one, this row
   /// included (>= |s.reaction_moment|); `frames`: the bodies' world poses.
+  /// Called on the run's worker thread; must not block.
   virtual void publish_spatial_state(const std::string& run_id, const spatial::SpatialSample& s, Phase phase,
                                      double reaction_torque_peak, const LinkFrames& frames) = 0;
   /// A lifecycle update (reliable, latest kept per run for late joiners).

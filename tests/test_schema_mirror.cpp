@@ -17,6 +17,8 @@ std::vector<std::string> proto_fields(const google::protobuf::Descriptor* d, boo
   std::vector<std::string> out;
   for (int i = 0; i < d->field_count(); ++i) {
     const auto* f = d->field(i);
+    // Issue 17: a spatial run's 3-D block (StateSample.spatial) is not one of the planar sample's fields.
+    if (f->message_type() && f->message_type()->name() == "SpatialState") continue;
     if (flatten_messages && f->message_type()) {
       for (const auto& sub : proto_fields(f->message_type(), false)) out.push_back(sub);
     } else {
