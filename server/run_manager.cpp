@@ -51,30 +51,39 @@ grpc::Status bad_name(const std::string& name) {
   return {grpc::StatusCode::INVALID_ARGUMENT, "name: must be \"runs/{id}\", got \"" + name.substr(0, 80) + "\""};
 }
 
-void to_proto(const std::string& run_id, const Sample& s, v1::StateSample& o) {
+/// A vector (Eigen) into a repeated double field.
+template <class Field, class Vec>
+void put(Field* field, const Vec& v) {
+  field->Clear();
+  for (int i = 0; i < v.size(); ++i) field->Add(v[i]);
+}
+
+/// The fields a planar Sample and a SpatialSample share (joints, path, errors).
+template <class S>
+void put_common(const std::string& run_id, const S& s, v1::StateSample& o) {
   o.set_run_id(run_id);
   o.set_t(s.t);
-  auto put = [](auto* field, const auto& v) {
-    field->Clear();
-    for (int i = 0; i < v.size(); ++i) field->Add(v[i]);
-  };
-  put(o.mutable_base_pose(), s.base_pose);
-  put(o.mutable_base_velocity(), s.base_velocity);
-  put(o.mutable_base_acceleration(), s.base_acceleration);
   put(o.mutable_q(), s.q);
   put(o.mutable_dq(), s.dq);
   put(o.mutable_ddq(), s.ddq);
   put(o.mutable_tau(), s.tau);
-  put(o.mutable_ee_position(), s.ee_position);
-  put(o.mutable_ee_velocity(), s.ee_velocity);
-  put(o.mutable_target_position(), s.target_position);
-  put(o.mutable_target_velocity(), s.target_velocity);
-  put(o.mutable_reaction(), s.reaction);
   o.set_s(s.s);
   o.set_ds(s.ds);
   o.set_dds(s.dds);
   o.set_err_pos(s.err_pos);
   o.set_err_vel(s.err_vel);
+}
+
+void to_proto(const std::string& run_id, const Sample& s, v1::StateSample& o) {
+  put_common(run_id, s, o);
+  put(o.mutable_base_pose(), s.base_pose);
+  put(o.mutable_base_velocity(), s.base_velocity);
+  put(o.mutable_base_acceleration(), s.base_acceleration);
+  put(o.mutable_ee_position(), s.ee_position);
+  put(o.mutable_ee_velocity(), s.ee_velocity);
+  put(o.mutable_target_position(), s.target_position);
+  put(o.mutable_target_velocity(), s.target_velocity);
+  put(o.mutable_reaction(), s.reaction);
   o.set_phase(static_cast<v1::StateSample::Phase>(static_cast<int>(s.phase) + 1));
   o.set_reaction_torque_peak(s.reaction_torque_peak);
 }
@@ -485,21 +494,7 @@ class SpatialRunSink : public RunSinkCommon<spatial::SpatialSink> {
   }
 
   void to_proto(const std::string& run_id, const spatial::SpatialSample& s, Phase phase, v1::StateSample& o) {
-    o.set_run_id(run_id);
-    o.set_t(s.t);
-    auto put = [](auto* field, const auto& v) {
-      field->Clear();
-      for (int i = 0; i < v.size(); ++i) field->Add(v[i]);
-    };
-    put(o.mutable_q(), s.q);
-    put(o.mutable_dq(), s.dq);
-    put(o.mutable_ddq(), s.ddq);
-    put(o.mutable_tau(), s.tau);
-    o.set_s(s.s);
-    o.set_ds(s.ds);
-    o.set_dds(s.dds);
-    o.set_err_pos(s.err_pos);
-    o.set_err_vel(s.err_vel);
+    put_common(run_id, s, o);
     o.set_phase(static_cast<v1::StateSample::Phase>(static_cast<int>(phase) + 1));
     o.set_reaction_torque_peak(s.reaction_moment.norm());
     auto* x = o.mutable_spatial();
