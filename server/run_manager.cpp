@@ -681,16 +681,17 @@ void RunManager::execute(const std::shared_ptr<Active>& a) {
   // Stored by an older server under looser rules (e.g. realtime_factor 1e-9): today's rules decide.
   else if (const auto errors = io::validate(msg); !errors.empty())
     unfit = "stored scenario is invalid under this server's rules: scenario." + errors.front().to_string();
-  if (!unfit.empty()) {
-    error(a->id, unfit + ": FAILED");
-    store_.finish(a->id, RunStateCode::kFailed, now_ns(), "", unfit, 0.0, 0, "");
+  // A run that cannot start ends FAILED with the reason, stored and published.
+  auto fail_unstarted = [&](const std::string& why) {
+    error(a->id, why + ": FAILED");
+    store_.finish(a->id, RunStateCode::kFailed, now_ns(), "", why, 0.0, 0, "");
     if (auto r = store_.get(a->id)) {
       const v1::RunUpdate u = update_of(*r);
       pub_.publish_update(u);
       a->broadcast(u);
     }
-    return;
-  }
+  };
+  if (!unfit.empty()) return fail_unstarted(unfit);
   const int attempts = rec->attempts + 1;
   if (!store_.mark_running(a->id, now_ns(), attempts)) {
     error(a->id, "cannot mark running (" + store_.last_error() + "): queued again, retrying in 1 s");
@@ -784,17 +785,7 @@ void RunManager::execute(const std::shared_ptr<Active>& a) {
     } catch (const std::exception& e) {
       why = e.what();
     }
-    if (!sim) {
-      why = "cannot start the spatial run: " + why;
-      error(a->id, why + ": FAILED");
-      store_.finish(a->id, RunStateCode::kFailed, now_ns(), "", why, 0.0, 0, "");
-      if (auto r = store_.get(a->id)) {
-        const v1::RunUpdate u = update_of(*r);
-        pub_.publish_update(u);
-        a->broadcast(u);
-      }
-      return;
-    }
+    if (!sim) return fail_unstarted("cannot start the spatial run: " + why);
     const spatial::SpatialScenario& sc = sim->scenario();
     SpatialRunSink sink(*a, store_, pub_, sc, io::spatial_pose_columns(msg), sample_period(msg), opt_.publish_rate,
                         opt_.chunk_rows, opt_.max_run_seconds);
