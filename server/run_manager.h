@@ -1,6 +1,7 @@
 // Runs: a bounded queue feeding a worker pool, each run's live fan-out
 // (DDS publisher, WatchRun subscribers), the durable store, and crash
-// recovery. One simulation loop (core::Simulator) serves every run.
+// recovery. A planar run is run by core::Simulator, a URDF (spatial) one by
+// spatial::SpatialSimulator (issue 17), behind the same queue, limits and store.
 #pragma once
 
 #include <grpcpp/grpcpp.h>
