@@ -12,6 +12,8 @@
 #include <sstream>
 
 #include "core/planar/kinematics.h"
+#include "core/spatial/dynamics.h"
+#include "core/spatial/scenario.h"
 #include "plot_script.h"
 #include "scenario/scenario_io.h"
 
@@ -68,15 +70,16 @@ bool load_run(const std::string& dir, RunFiles& out, std::string& error) {
     error = sj + ": " + error;
     return false;
   }
-  if (out.summary.trajectory_format() == "spatial/1") {  // issue 14: the paper's figures are planar
-    error = dir + ": a spatial run (trajectory_format spatial/1); capture-sim plot draws planar runs only";
-    return false;
-  }
   const std::string scj = (fs::path(dir) / "scenario.json").string();
   io::FieldError fe;
   if (!io::read_file(scj, text, error)) return false;
   if (!io::parse_scenario_json(text, out.scenario, fe)) {
     error = scj + ": " + fe.to_string();
+    return false;
+  }
+  if (out.spatial() != io::is_spatial(out.scenario)) {
+    error = dir + ": summary.json says trajectory_format '" + out.summary.trajectory_format() + "' but scenario.json holds " +
+            (out.spatial() ? "a planar robot" : "a URDF robot");
     return false;
   }
   return true;
@@ -142,13 +145,27 @@ bool render(const fs::path& dir, const Script& script, std::string& error) {
   return run_gnuplot(dir, script.name + ".gp", error);
 }
 
+/// The number of moving joints of a spatial trajectory.csv header: q1..qn.
+int header_joints(const RunFiles& run) {
+  int n = 0;
+  while (run.col("q" + std::to_string(n + 1)) >= 0) ++n;
+  return n;
+}
+
 ScriptRun script_run(const RunFiles& run) {
   ScriptRun s;
+  if (run.spatial()) {
+    s.spatial = true;
+    s.links = header_joints(run);
+    s.pose = run.col("err_rot") >= 0 && run.col("err_wrot") >= 0;
+    s.has_target = run.scenario.capture().method() != v1::Capture::OPEN_LOOP;
+    s.joint_names.assign(run.summary.joint_names().begin(), run.summary.joint_names().end());
+  }
   s.label = run.label;
   s.method = run.summary.method();
   s.solver = run.summary.solver();
   s.columns = run.columns;
-  s.links = run.scenario.robot().links_size();
+  if (!s.spatial) s.links = run.scenario.robot().links_size();
   s.capture_time = run.summary.captured() ? run.summary.capture_time() : -1;
   return s;
 }
@@ -180,10 +197,126 @@ bool make_dir(const fs::path& dir, std::string& error) {
   return !ec;
 }
 
+
+/// A spatial run with the plotter's columns appended (plot_script.h): the base attitude error
+/// against the first row's attitude and |T|. The figures and the comparison read this copy.
+RunFiles with_derived_columns(const RunFiles& run) {
+  RunFiles d = run;
+  d.columns.push_back(kAttitudeErrorColumn);
+  d.columns.push_back(kMomentNormColumn);
+  const int qw = run.col("base_qw"), tx = run.col("reaction_tx");
+  if (qw < 0 || tx < 0) return d;  // run_scripts names the missing column
+  const auto quat = [&](const std::vector<double>& r) { return Eigen::Quaterniond(r[qw], r[qw + 1], r[qw + 2], r[qw + 3]); };
+  const Eigen::Quaterniond q0inv = quat(run.rows[0]).conjugate();
+  for (auto& r : d.rows) {
+    const Eigen::Quaterniond e = q0inv * quat(r);  // unit within round-off (the CSV's quaternion is normalised)
+    r.push_back(2.0 * std::atan2(e.vec().norm(), std::abs(e.w())));
+    r.push_back(Eigen::Vector3d(r[tx], r[tx + 1], r[tx + 2]).norm());
+  }
+  return d;
+}
+
+/// Box half extents [m] of the uniform box with the base's mass and principal moments
+/// (the diagonal of I_com, body axes); at least 5 cm each.
+Eigen::Vector3d base_half_extents(const spatial::BodyInertia& b) {
+  const Eigen::Vector3d I = b.I_com.diagonal();
+  Eigen::Vector3d h;
+  for (int a = 0; a < 3; ++a) {
+    const double sq = b.mass > 0 ? 6.0 * (I.sum() - 2.0 * I[a]) / b.mass : 0.0;  // (2h)^2 = 6 (I_b + I_c - I_a) / m
+    h[a] = std::max(0.05, 0.5 * std::sqrt(std::max(0.0, sq)));
+  }
+  return h;
+}
+
+/// One arm.dat row: a segment from a to b, x0,y0,z0,x1,y1,z1 [m], world.
+void put_segment(std::ostream& f, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  std::string line;
+  for (int i = 0; i < 6; ++i) {
+    if (i) line += ',';
+    io::append_double(line, i < 3 ? a[i] : b[i - 3]);
+  }
+  f << line << "\n";
+}
+
+/// arm.dat of a spatial run (layout: plot_script.h kSpatialArmIndexes), from the URDF of
+/// scenario.json through the core's forward kinematics at each strobe row's q.
+bool write_spatial_arm(const RunFiles& run, const fs::path& arm, std::string& error) {
+  spatial::SpatialScenario sc;
+  try {
+    sc = io::to_spatial(run.scenario);
+  } catch (const std::exception& e) {
+    error = run.label + "/scenario.json: " + e.what();
+    return false;
+  }
+  const spatial::SpatialModel& m = sc.model;
+  const int n = m.n;
+  if (header_joints(run) != n) {
+    error = run.label + "/trajectory.csv: " + std::to_string(header_joints(run)) + " joint columns q1.., the URDF of scenario.json " +
+            std::to_string(n) + " moving joints";
+    return false;
+  }
+  const int cp = run.col("base_x"), cq = run.col("base_qw"), cj = run.col("q1"), ct = run.col("t");
+  if (cp < 0 || cq < 0 || ct < 0 || (n > 0 && cj < 0)) {
+    error = run.label + "/trajectory.csv: no column base_x, base_qw or q1";
+    return false;
+  }
+  if (!replaceable(arm, error)) return false;
+  spatial::SpatialWorkspace ws(m);
+  const spatial::Frame& ee = m.frames[static_cast<std::size_t>(sc.ee_frame)];
+  const Eigen::Vector3d half = base_half_extents(m.inertia[0]);
+  std::ofstream f(arm);
+  for (int k = 0; k < kStrobeFrames; ++k) {
+    const auto& r = run.rows[(run.rows.size() - 1) * static_cast<std::size_t>(k) / (kStrobeFrames - 1)];
+    spatial::VecQ q(m.nq());
+    for (int i = 0; i < 3; ++i) q[i] = r[cp + i];
+    Eigen::Vector4d quat(r[cq], r[cq + 1], r[cq + 2], r[cq + 3]);
+    q.segment<4>(3) = quat / quat.norm();
+    for (int i = 0; i < n; ++i) q[7 + i] = r[cj + i];
+    spatial::forward_kinematics(m, q, ws);
+    const auto world = [&](int body, const Eigen::Vector3d& p) { return Eigen::Vector3d(ws.X_world[body].R * p + ws.X_world[body].p); };
+    f << "# t = " << r[ct] << " s: arm segments\n";
+    for (int i = 1; i <= n; ++i) put_segment(f, ws.X_world[m.parent[i]].p, ws.X_world[i].p);
+    const Eigen::Vector3d ee_point = world(ee.body, ee.X_body.R * sc.ee_offset + ee.X_body.p);
+    put_segment(f, ws.X_world[ee.body].p, ee_point);
+    f << "\n\n# base box edges\n";
+    const Eigen::Vector3d c = m.inertia[0].com;
+    for (int a = 0; a < 3; ++a)  // the 12 edges: 4 along each body axis a
+      for (int s1 : {-1, 1})
+        for (int s2 : {-1, 1}) {
+          Eigen::Vector3d lo, hi;
+          const int b = (a + 1) % 3, cc = (a + 2) % 3;
+          lo[a] = -half[a];
+          hi[a] = half[a];
+          lo[b] = hi[b] = s1 * half[b];
+          lo[cc] = hi[cc] = s2 * half[cc];
+          put_segment(f, world(0, c + lo), world(0, c + hi));
+        }
+    f << "\n\n# end-effector point\n";
+    put_segment(f, ee_point, ee_point);
+    f << "\n\n# target origin -> grasp point\n";
+    put_segment(f, sc.target.position(r[ct]), sc.target.grasp(r[ct]).position);
+    f << "\n\n";
+  }
+  f.close();
+  if (!f) error = "cannot write " + arm.string();
+  return static_cast<bool>(f);
+}
+
+bool render_spatial_run(const RunFiles& run0, const fs::path& dir, std::string& error) {
+  const RunFiles run = with_derived_columns(run0);
+  std::vector<Script> scripts;
+  if (!run_scripts(script_run(run), scripts, error)) return false;  // first: a bad label writes nothing
+  if (!make_dir(dir, error) || !write_data(run, dir / kRunData, error) || !write_spatial_arm(run, dir / kArmData, error)) return false;
+  for (const Script& sc : scripts)
+    if (!render(dir, sc, error)) return false;
+  return true;
+}
+
 }  // namespace
 
 bool render_run(const RunFiles& run, const std::string& out, std::string& error) {
   const fs::path dir(out);
+  if (run.spatial()) return render_spatial_run(run, dir, error);
   std::vector<Script> scripts;
   if (!run_scripts(script_run(run), scripts, error)) return false;  // first: a bad label writes nothing
   if (!make_dir(dir, error) || !write_data(run, dir / kRunData, error)) return false;
@@ -226,11 +359,13 @@ bool render_run(const RunFiles& run, const std::string& out, std::string& error)
 bool render_comparison(const std::vector<RunFiles>& runs, const std::string& out, std::string& error) {
   const fs::path dir(out);
   std::vector<ScriptRun> srs;
-  for (const auto& r : runs) srs.push_back(script_run(r));
+  std::vector<RunFiles> data;  // spatial runs: with the derived columns
+  for (const auto& r : runs) data.push_back(r.spatial() ? with_derived_columns(r) : r);
+  for (const auto& r : data) srs.push_back(script_run(r));
   Script script;
   if (!comparison_script(srs, script, error) || !make_dir(dir, error)) return false;
-  for (std::size_t i = 0; i < runs.size(); ++i)
-    if (!write_data(runs[i], dir / comparison_data(i), error)) return false;
+  for (std::size_t i = 0; i < data.size(); ++i)
+    if (!write_data(data[i], dir / comparison_data(i), error)) return false;
   return render(dir, script, error);
 }
 

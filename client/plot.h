@@ -18,6 +18,8 @@ struct RunFiles {
   v1::Scenario scenario;
   v1::RunSummary summary;
   int col(const std::string& name) const;  ///< -1 if absent
+  /// summary.json trajectory_format "spatial/1": a URDF robot (scenario.json holds its text).
+  bool spatial() const { return summary.trajectory_format() == "spatial/1"; }
 };
 
 /// Reads a result folder. False with `error` naming the file.
@@ -26,10 +28,15 @@ bool load_run(const std::string& dir, RunFiles& out, std::string& error);
 /// strobe (arm + target + reaction torque), abscissa (s, ds, dds), joints (q, dq, ddq),
 /// capture_error: .png and .svg each, in out_dir, with the .gp scripts (plot_script.h) and their
 /// data files (data.csv, arm.dat). False with `error` naming a bad label field or missing column.
+/// A spatial run: the strobe in 3D (oblique view, xy, xz, yz projections) with the arm from the
+/// URDF of scenario.json (forward kinematics at each strobe row's q), the reaction moment
+/// Tx, Ty, Tz, |T| and the base attitude error beneath; capture_error adds err_rot, err_wrot
+/// for POSE runs.
 bool render_run(const RunFiles& run, const std::string& out_dir, std::string& error);
 
 /// compare.png/.svg: reaction torque, capture error, arc length and base attitude, overlaid
-/// (run i read from data_<i>.csv in out_dir).
+/// (run i read from data_<i>.csv in out_dir). Spatial runs: |T| and the base attitude error
+/// angle; planar and spatial runs together are an error.
 bool render_comparison(const std::vector<RunFiles>& runs, const std::string& out_dir, std::string& error);
 
 }  // namespace capture::plot

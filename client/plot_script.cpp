@@ -34,6 +34,20 @@ std::vector<std::string> required_columns(int links) {
   return c;
 }
 
+std::vector<std::string> spatial_required_columns(int joints, bool pose) {
+  std::vector<std::string> c = {"t", "base_x", "base_y", "base_z", "base_qw", "base_qx", "base_qy", "base_qz",
+                                "ee_x", "ee_y", "ee_z", "target_x", "target_y", "target_z",
+                                "reaction_tx", "reaction_ty", "reaction_tz", "s", "ds", "dds", "err_pos", "err_vel",
+                                kAttitudeErrorColumn, kMomentNormColumn};
+  if (pose) {
+    c.push_back("err_rot");
+    c.push_back("err_wrot");
+  }
+  for (const char* p : {"q", "dq", "ddq"})
+    for (int i = 1; i <= joints; ++i) c.push_back(p + std::to_string(i));
+  return c;
+}
+
 namespace {
 
 /// The 1-based gnuplot column of `name`; false with `error` if the header lacks it.
@@ -68,10 +82,145 @@ bool run_title(const ScriptRun& run, const std::string& prefix, std::string& out
   return gp_literal("title", prefix + run.label + " (" + run.method + ", " + run.solver + ")", out, error);
 }
 
+
+/// Capture instant marked on the current panels (arrow + label), if captured.
+void capture_marker(const ScriptRun& run, std::ostringstream& f) {
+  if (std::isfinite(run.capture_time) && run.capture_time >= 0)
+    f << "set arrow 1 from " << run.capture_time << ", graph 0 to " << run.capture_time << ", graph 1 nohead dt 2 lc rgb '#d62728'\n"
+      << "set label 1 'capture' at " << run.capture_time << ", graph 0.9 offset 0.5,0 tc rgb '#d62728'\n";
+}
+
+bool spatial_scripts(const ScriptRun& run, std::vector<Script>& out, std::string& error) {
+  std::string title;
+  if (!run_title(run, "", title, error)) return false;
+  std::vector<std::string> cols = spatial_required_columns(run.links, run.pose), idx(cols.size());
+  for (std::size_t i = 0; i < cols.size(); ++i)
+    if (!column(run, cols[i], idx[i], error)) return false;
+  auto c = [&](const std::string& name) {
+    for (std::size_t i = 0; i < cols.size(); ++i)
+      if (cols[i] == name) return idx[i];
+    return std::string("0");  // unreachable: every name used below is required
+  };
+  auto joint_key = [&](const std::string& prefix, int i, std::string& key) {  // 'dq3 elbow_pitch'
+    const std::string name = static_cast<std::size_t>(i) <= run.joint_names.size() ? " " + run.joint_names[i - 1] : "";
+    return gp_literal("summary.joint_names", prefix + std::to_string(i) + name, key, error);
+  };
+  const std::string csv = std::string("'") + kRunData + "'", arm = std::string("'") + kArmData + "'";
+  const int last = kStrobeFrames - 1;
+  const std::string K = std::to_string(kSpatialArmIndexes);
+
+  auto series = [&](const std::string& a, const std::string& b, const std::string& e) {
+    return c(a) + ":" + c(b) + (e.empty() ? "" : ":" + c(e));
+  };
+  struct View { const char* name; int ax[3]; std::string ee, tg; const char* xl; const char* yl; };
+  const View views[] = {
+      {"oblique", {1, 2, 3}, series("ee_x", "ee_y", "ee_z"), series("target_x", "target_y", "target_z"), "x [m]", "y [m]"},
+      {"xy", {1, 2, 0}, series("ee_x", "ee_y", ""), series("target_x", "target_y", ""), "x [m]", "y [m]"},
+      {"xz", {1, 3, 0}, series("ee_x", "ee_z", ""), series("target_x", "target_z", ""), "x [m]", "z [m]"},
+      {"yz", {2, 3, 0}, series("ee_y", "ee_z", ""), series("target_y", "target_z", ""), "y [m]", "z [m]"}};
+  // origin x, y and size w, h of each view in the 1200 x 1500 canvas
+  const double place[4][4] = {{0.0, 0.62, 0.5, 0.34}, {0.5, 0.62, 0.5, 0.34}, {0.0, 0.30, 0.5, 0.32}, {0.5, 0.30, 0.5, 0.32}};
+
+  if (!run_title(run, "Stroboscopic view and reaction moment: ", title, error)) return false;
+  std::ostringstream strobe;
+  strobe << "set multiplot title " << title << " noenhanced\nset key top left font ',8'\n";
+  for (int v = 0; v < 4; ++v) {
+    const View& w = views[v];
+    const bool oblique = v == 0;
+    const int dims = oblique ? 3 : 2;
+    // arm.dat columns of this view: the segments' starts, their vectors (end - start), their ends.
+    std::string from, vec, to;
+    for (int d = 0; d < dims; ++d) {
+      const std::string a0 = std::to_string(w.ax[d]), a1 = std::to_string(w.ax[d] + 3);
+      from += (d ? ":" : "") + a0;
+      to += (d ? ":" : "") + a1;
+      vec += ":(column(" + a1 + ")-column(" + a0 + "))";
+    }
+    auto key = [&](const char* text) {  // the legend once, in the oblique view
+      return oblique ? std::string("title '") + text + "'" : std::string("notitle");
+    };
+    strobe << "set origin " << place[v][0] << "," << place[v][1] << "\nset size " << place[v][2] << "," << place[v][3] << "\n"
+           << "set title '" << (oblique ? "oblique view" : std::string(w.name) + " projection") << "'\n"
+           << "set xlabel '" << w.xl << "'\nset ylabel '" << w.yl << "'\n";
+    if (oblique)
+      strobe << "set zlabel 'z [m]' rotate parallel\nset view 62,30\nset view equal xyz\nset xyplane 0\n";
+    else
+      strobe << "set size ratio -1\n";
+    const char* cmd = oblique ? "splot" : "plot";
+    strobe << cmd << " for [k=0:" << last << "] " << arm << " index " << K << "*k using " << from << vec
+           << " with vectors nohead lc rgb '#1f77b4' lw 1.5 notitle, \\\n"
+           << "  for [k=0:" << last << "] " << arm << " index " << K << "*k using " << to
+           << " with points lc rgb '#1f77b4' pt 7 ps 0.4 notitle, \\\n"
+           << "  for [k=0:" << last << "] " << arm << " index " << K << "*k+1 using " << from << vec
+           << " with vectors nohead lc rgb '#7f7f7f' notitle, \\\n"
+           << "  " << csv << " using " << w.ee << " every ::1 with lines lc rgb '#2ca02c' lw 1.5 " << key("end-effector path") << ", \\\n"
+           << "  for [k=0:" << last << "] " << arm << " index " << K << "*k+2 using " << from
+           << " with points pt 6 ps 1.0 lc rgb '#2ca02c' notitle";
+    if (run.has_target)
+      strobe << ", \\\n  " << csv << " using " << w.tg << " every ::1 with lines lc rgb '#d62728' dt 2 " << key("grasp point path")
+             << ", \\\n  for [k=0:" << last << "] " << arm << " index " << K << "*k+3 using " << from << vec
+             << " with vectors nohead lc rgb '#d62728' notitle, \\\n"
+             << "  for [k=0:" << last << "] " << arm << " index " << K << "*k+3 using " << to
+             << " with points lc rgb '#d62728' pt 9 ps 0.8 notitle";
+    if (oblique)
+      strobe << ", \\\n  1/0 with linespoints lc rgb '#1f77b4' pt 7 title 'arm (" << kStrobeFrames << " instants)'"
+             << ", \\\n  1/0 with lines lc rgb '#7f7f7f' title 'base'"
+             << (run.has_target ? ", \\\n  1/0 with linespoints lc rgb '#d62728' pt 9 title 'target origin to grasp point'" : "");
+    strobe << "\n" << (oblique ? "unset zlabel\n" : "set size noratio\n");
+  }
+  strobe << "unset title\nset key top right font ',8'\nset origin 0,0.14\nset size 1,0.16\nset xlabel 't [s]'\nset ylabel 'T [N m]'\n"
+         << "plot " << csv << " using 1:" << c("reaction_tx") << " every ::1 with lines lw 1.2 title 'T_x', "
+         << csv << " using 1:" << c("reaction_ty") << " every ::1 with lines lw 1.2 title 'T_y', "
+         << csv << " using 1:" << c("reaction_tz") << " every ::1 with lines lw 1.2 title 'T_z', "
+         << csv << " using 1:" << c(kMomentNormColumn) << " every ::1 with lines lw 2 lc rgb '#000000' title '|T|'\n"
+         << "set origin 0,0\nset size 1,0.14\nset ylabel 'attitude error [rad]'\n"
+         << "plot " << csv << " using 1:" << c(kAttitudeErrorColumn)
+         << " every ::1 with lines lw 1.5 lc rgb '#9467bd' title 'base attitude error from the initial attitude'\n";
+  out.push_back(both_terminals("strobe", "1200,1500", strobe.str()));
+
+  if (!run_title(run, "Curvilinear abscissa of the end-effector path: ", title, error)) return false;
+  std::ostringstream abscissa;
+  abscissa << "set multiplot layout 3,1 title " << title << " noenhanced\n"
+           << "set xlabel 't [s]'\nset ylabel 's [m]'\nplot " << csv << " using 1:" << c("s") << " every ::1 with lines lw 1.5 title 's'\n"
+           << "set ylabel 'ds/dt [m/s]'\nplot " << csv << " using 1:" << c("ds") << " every ::1 with lines lw 1.5 title 'ds/dt'\n"
+           << "set ylabel 'd^2s/dt^2 [m/s^2]'\nplot " << csv << " using 1:" << c("dds") << " every ::1 with lines lw 1.5 title 'd^2s/dt^2'\n";
+  out.push_back(both_terminals("abscissa", "900,900", abscissa.str()));
+
+  if (!run_title(run, "Joints: ", title, error)) return false;
+  std::ostringstream joints;
+  joints << "set multiplot layout 3,1 title " << title << " noenhanced\nset xlabel 't [s]'\nset key outside right font ',8'\n";
+  const char* what[3][2] = {{"q", "q [rad]"}, {"dq", "dq/dt [rad/s]"}, {"ddq", "d^2q/dt^2 [rad/s^2]"}};
+  for (auto& w : what) {
+    joints << "set ylabel '" << w[1] << "'\nplot ";
+    for (int i = 1; i <= run.links; ++i) {
+      std::string key;
+      if (!joint_key(w[0], i, key)) return false;
+      joints << (i > 1 ? ", " : "") << csv << " using 1:" << c(w[0] + std::to_string(i)) << " every ::1 with lines lw 1.5 title "
+             << key << " noenhanced";
+    }
+    joints << "\n";
+  }
+  out.push_back(both_terminals("joints", "1000,900", joints.str()));
+
+  if (!run_title(run, "Capture error: ", title, error)) return false;
+  std::ostringstream err;
+  err << "set multiplot layout " << (run.pose ? 4 : 2) << ",1 title " << title << " noenhanced\nset xlabel 't [s]'\nset logscale y\n";
+  capture_marker(run, err);
+  err << "set ylabel '|e| [m]'\nplot " << csv << " using 1:(column(" << c("err_pos") << ")+1e-12) every ::1 with lines lw 1.5 title 'position error'\n"
+      << "set ylabel '|de/dt| [m/s]'\nplot " << csv << " using 1:(column(" << c("err_vel") << ")+1e-12) every ::1 with lines lw 1.5 title 'velocity error'\n";
+  if (run.pose)
+    err << "set ylabel '|e_R| [rad]'\nplot " << csv << " using 1:(column(" << c("err_rot") << ")+1e-12) every ::1 with lines lw 1.5 title 'orientation error'\n"
+        << "set ylabel '|w_{ee} - w_{grasp}| [rad/s]'\nplot " << csv << " using 1:(column(" << c("err_wrot")
+        << ")+1e-12) every ::1 with lines lw 1.5 title 'angular velocity error'\n";
+  out.push_back(both_terminals("capture_error", run.pose ? "900,1100" : "900,700", err.str()));
+  return true;
+}
+
 }  // namespace
 
 bool run_scripts(const ScriptRun& run, std::vector<Script>& out, std::string& error) {
   out.clear();
+  if (run.spatial) return spatial_scripts(run, out, error);
   std::string title;
   if (!run_title(run, "", title, error)) return false;  // the labels first: the errors below quote them
   std::vector<std::string> cols = required_columns(run.links), idx(cols.size());
@@ -140,14 +289,24 @@ bool run_scripts(const ScriptRun& run, std::vector<Script>& out, std::string& er
 
 bool comparison_script(const std::vector<ScriptRun>& runs, Script& out, std::string& error) {
   struct Panel { const char* col; const char* ylabel; bool log; };
-  const Panel panels[] = {{"reaction_torque", "reaction torque [N m]", false}, {"err_pos", "|e| [m]", true},
+  const Panel planar[] = {{"reaction_torque", "reaction torque [N m]", false}, {"err_pos", "|e| [m]", true},
                           {"s", "s [m]", false}, {"base_theta", "base attitude [rad]", false}};
+  const Panel spatial[] = {{kMomentNormColumn, "reaction moment |T| [N m]", false}, {"err_pos", "|e| [m]", true},
+                           {"s", "s [m]", false}, {kAttitudeErrorColumn, "base attitude error [rad]", false}};
+  const bool is_spatial = !runs.empty() && runs[0].spatial;
+  for (const auto& r : runs)
+    if (r.spatial != is_spatial) {
+      error = "compare: " + runs[0].label + " and " + r.label + " are not both planar or both spatial runs";
+      return false;
+    }
+  const Panel* panels = is_spatial ? spatial : planar;
   std::vector<std::string> keys(runs.size());
   for (std::size_t i = 0; i < runs.size(); ++i)
     if (!gp_literal("result folder name", runs[i].label, keys[i], error)) return false;
   std::ostringstream b;
-  b << "set multiplot layout 2,2 title 'Comparison'\nset xlabel 't [s]'\nset key bottom right font ',8'\n";
-  for (const Panel& p : panels) {
+  b << "set multiplot layout 2,2 title '" << (is_spatial ? "Comparison (spatial runs)" : "Comparison") << "'\nset xlabel 't [s]'\nset key bottom right font ',8'\n";
+  for (int pi = 0; pi < 4; ++pi) {
+    const Panel& p = panels[pi];
     b << (p.log ? "set logscale y\n" : "unset logscale y\n") << "set ylabel '" << p.ylabel << "'\nplot ";
     for (std::size_t i = 0; i < runs.size(); ++i) {
       std::string col;

@@ -19,6 +19,19 @@ namespace capture::plot {
 
 inline constexpr const char* kRunData = "data.csv";  ///< one run's rows, in its figure folder
 inline constexpr const char* kArmData = "arm.dat";   ///< the stroboscopic arm frames
+/// Arm instants drawn in a stroboscopic view (planar and spatial).
+inline constexpr int kStrobeFrames = 12;
+/// Spatial runs: data.csv is trajectory.csv plus these columns, computed by the plotter
+/// (plot.cpp) from the run's rows and scenario:
+inline constexpr const char* kAttitudeErrorColumn = "base_attitude_error";  ///< [rad] 2 atan2(|vec(q0^-1 q)|, |w|)
+inline constexpr const char* kMomentNormColumn = "reaction_t_norm";         ///< [N m] |T|
+/// Spatial arm.dat: per instant k four gnuplot indexes of segments, one a row
+/// x0,y0,z0,x1,y1,z1 [m], world (drawn `with vectors nohead`: a tree needs no path order).
+/// 4k: the arm (per body: parent joint frame -> the body's joint frame; then the end-effector
+/// body's frame -> the end-effector point), 4k+1: the 12 base box edges (the box of the base's
+/// mass and principal moments), 4k+2: the end-effector point from forward kinematics (a
+/// segment of zero length), 4k+3: target body origin -> grasp point.
+inline constexpr int kSpatialArmIndexes = 4;
 /// The comparison's copy of run i's rows: data_<i>.csv.
 std::string comparison_data(std::size_t i);
 
@@ -36,6 +49,11 @@ struct ScriptRun {
   std::vector<std::string> columns;  ///< trajectory.csv header
   int links = 0;
   double capture_time = -1;          ///< [s]; < 0 (or not finite): not captured
+  // Spatial runs (summary.trajectory_format "spatial/1"): links is the number of moving joints.
+  bool spatial = false;
+  bool pose = false;                      ///< POSE task: err_rot, err_wrot
+  bool has_target = true;                 ///< false for OPEN_LOOP (target columns are 0)
+  std::vector<std::string> joint_names;   ///< summary.joint_names (labels; may be empty)
 };
 
 struct Script {
@@ -43,11 +61,17 @@ struct Script {
   std::string text;  ///< the whole script, both terminals
 };
 
+/// The spatial trajectory.csv columns the figures read (n moving joints), the plotter's
+/// derived columns included.
+std::vector<std::string> spatial_required_columns(int joints, bool pose);
+
 /// strobe, abscissa, joints, capture_error: they read kRunData and kArmData.
+/// A spatial run (run.spatial): the strobe is a 3D oblique view with the xy, xz and yz
+/// projections, the reaction moment Tx, Ty, Tz, |T| and the base attitude error beneath.
 /// False with `error` naming the field (control character) or the missing column.
 bool run_scripts(const ScriptRun& run, std::vector<Script>& out, std::string& error);
 
-/// compare: reads comparison_data(i) for run i.
+/// compare: reads comparison_data(i) for run i. All planar or all spatial (else an error).
 bool comparison_script(const std::vector<ScriptRun>& runs, Script& out, std::string& error);
 
 }  // namespace capture::plot

@@ -124,3 +124,8 @@ add_dependencies(test_spatial_paper capture-sim)
 capture_test(test_spatial_target "unit" capture_core)
 # Issue 16: the 3D parametric plan and the free-floating reach shell (shipped robots: URDF).
 capture_test(test_spatial_plan3d "unit" capture_urdf)
+
+# Issue 17: capture-sim plot of spatial runs (servicer_7dof LSE and LS, run and plotted once).
+capture_test(test_plot_spatial "integration" capture_scenario)
+target_compile_definitions(test_plot_spatial PRIVATE CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>")
+add_dependencies(test_plot_spatial capture-sim)

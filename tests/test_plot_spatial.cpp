@@ -1,0 +1,270 @@
+// capture-sim plot of spatial runs (the real binaries): the servicer_7dof
+// free-shape capture with LSE and with LS, run by capture-sim run, then plotted
+// together. Checks the files and what they hold against independent sources:
+// the strobe's end-effector points (forward kinematics of the URDF in
+// scenario.json, done by the plotter) against the trajectory's ee columns (the
+// simulator's), the grasp points against the target columns, the attitude
+// error column against summary.json, and the SVGs' panels, labels and series.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <filesystem>
+#include <sstream>
+
+#include "run_binary.h"
+#include "scenario/scenario_io.h"
+
+namespace fs = std::filesystem;
+using namespace capture;
+
+namespace {
+
+const char* kLse = "servicer_7dof_free_shape_lse_position";
+const char* kLs = "servicer_7dof_free_shape_ls_position";
+constexpr int kFrames = 12;  // strobe instants (plot_script.h kStrobeFrames)
+constexpr int kJoints = 7;
+
+struct Csv {
+  std::vector<std::string> cols;
+  std::vector<std::vector<double>> rows;
+  int col(const std::string& n) const {
+    const auto it = std::find(cols.begin(), cols.end(), n);
+    return it == cols.end() ? -1 : static_cast<int>(it - cols.begin());
+  }
+};
+
+Csv read_csv(const fs::path& p) {
+  Csv c;
+  std::istringstream in(test::slurp(p));
+  std::string line;
+  std::getline(in, line);
+  std::stringstream hs(line);
+  for (std::string s; std::getline(hs, s, ',');) c.cols.push_back(s);
+  while (std::getline(in, line)) {
+    std::vector<double> r;
+    std::stringstream ls(line);
+    for (std::string s; std::getline(ls, s, ',');) r.push_back(std::stod(s));
+    c.rows.push_back(r);
+  }
+  return c;
+}
+
+/// arm.dat as gnuplot reads it: indexes (separated by two blank lines) of blocks (one blank
+/// line) of x,y,z points; '#' lines are comments.
+using Block = std::vector<std::array<double, 3>>;
+std::vector<std::vector<Block>> read_indexes(const fs::path& p) {
+  std::vector<std::vector<Block>> idx(1, std::vector<Block>(1));
+  std::istringstream in(test::slurp(p));
+  int blanks = 0;
+  for (std::string line; std::getline(in, line);) {
+    if (!line.empty() && line[0] == '#') continue;
+    if (line.empty()) {
+      ++blanks;
+      continue;
+    }
+    if (blanks >= 2) idx.emplace_back(1);
+    else if (blanks == 1) idx.back().emplace_back();
+    blanks = 0;
+    std::array<double, 3> v{};
+    std::stringstream ls(line);
+    std::string s;
+    for (double& x : v) {
+      std::getline(ls, s, ',');
+      x = std::stod(s);
+    }
+    idx.back().back().push_back(v);
+  }
+  return idx;
+}
+
+std::size_t count(const std::string& text, const std::string& what) {
+  std::size_t n = 0;
+  for (std::size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + what.size())) ++n;
+  return n;
+}
+
+fs::path g_work;
+fs::path work() { return g_work; }
+
+void EveryFigureIsAPngAndAnSvg() {
+  std::vector<fs::path> figs = {work() / "fig" / "compare"};
+  for (const char* c : {kLse, kLs})
+    for (const char* f : {"strobe", "abscissa", "joints", "capture_error"}) figs.push_back(work() / "fig" / c / f);
+  for (const auto& f : figs) {
+    const std::string png = test::slurp(f.string() + ".png");
+    ASSERT_GT(png.size(), 20000u) << f;
+    EXPECT_EQ(png.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8)) << f;
+    const std::string svg = test::slurp(f.string() + ".svg");
+    EXPECT_NE(svg.find("<svg"), std::string::npos) << f;
+    EXPECT_NE(svg.find("</svg>"), std::string::npos) << f;
+  }
+}
+
+void StrobeHasFourViewsTheMomentAndTheAttitudeWithUnits() {
+  const std::string svg = test::slurp(work() / "fig" / kLse / "strobe.svg");
+  for (const char* want : {"Stroboscopic view and reaction moment", "oblique view", "xy projection", "xz projection", "yz projection",
+                           "x [m]", "y [m]", "z [m]", "T [N m]", "|T|", "attitude error [rad]", "t [s]", "end-effector path",
+                           "grasp point path", "arm (12 instants)", "base"})
+    EXPECT_NE(svg.find(want), std::string::npos) << "strobe.svg lacks '" << want << "'";
+  // Each of the 4 views draws one series per strobe instant for the arm, and the base, the
+  // end-effector point and the target's lever: 4 x 12 x 4 plot groups, plus the paths, the
+  // legend's keys and the 4 moment series and the attitude beneath.
+  const std::size_t arm_groups = 4 * kFrames * 4;
+  const std::size_t paths_and_keys = 4 * (2 + 3), lower = 4 + 1;
+  EXPECT_EQ(count(svg, "<g id=\"gnuplot_plot_"), arm_groups + paths_and_keys + lower);
+}
+
+void StrobeEndEffectorPointsAreTheTrajectorysEeColumns() {
+  // The plotter's forward kinematics of the URDF (scenario.json) at each strobe row's q against
+  // the simulator's end-effector columns, and its grasp points against the target columns.
+  for (const char* c : {kLse, kLs}) {
+    const Csv tr = read_csv(work() / c / "trajectory.csv");
+    const auto idx = read_indexes(work() / "fig" / c / "arm.dat");
+    ASSERT_EQ(idx.size(), static_cast<std::size_t>(4 * kFrames)) << c;
+    const int ee = tr.col("ee_x"), tg = tr.col("target_x");
+    ASSERT_GE(ee, 0);
+    ASSERT_GE(tg, 0);
+    double worst_ee = 0, worst_grasp = 0, reach = 0;
+    for (int k = 0; k < kFrames; ++k) {
+      const auto& row = tr.rows[(tr.rows.size() - 1) * k / (kFrames - 1)];
+      const auto& arm = idx[4 * k];
+      ASSERT_EQ(arm.size(), static_cast<std::size_t>(kJoints + 1)) << "one segment per body and one to the end-effector";
+      const auto& point = idx[4 * k + 2];
+      ASSERT_EQ(point.size(), 1u);
+      ASSERT_EQ(point[0].size(), 1u);
+      ASSERT_EQ(idx[4 * k + 1].size(), 12u) << "a box has 12 edges";
+      for (int a = 0; a < 3; ++a) {
+        worst_ee = std::max(worst_ee, std::abs(point[0][0][a] - row[ee + a]));
+        worst_ee = std::max(worst_ee, std::abs(arm.back().back()[a] - row[ee + a]));  // the arm ends at the point
+        worst_grasp = std::max(worst_grasp, std::abs(idx[4 * k + 3][0][1][a] - row[tg + a]));
+      }
+      reach = std::max(reach, std::hypot(arm.back().back()[0] - arm.front().front()[0], arm.back().back()[1] - arm.front().front()[1],
+                                         arm.back().back()[2] - arm.front().front()[2]));
+    }
+    EXPECT_LT(worst_ee, 1e-9) << c << " [m]";
+    EXPECT_LT(worst_grasp, 1e-9) << c << " [m]";
+    EXPECT_GT(reach, 0.5) << c << ": the arm is drawn, not a point";
+  }
+}
+
+void AttitudeErrorColumnMatchesTheSummary() {
+  for (const char* c : {kLse, kLs}) {
+    const Csv d = read_csv(work() / "fig" / c / "data.csv");
+    v1::RunSummary s;
+    std::string text = test::slurp(work() / c / "summary.json"), err;
+    ASSERT_TRUE(io::parse_summary_json(text, s, err)) << err;
+    const int a = d.col("base_attitude_error"), tn = d.col("reaction_t_norm"), tx = d.col("reaction_tx");
+    ASSERT_GE(a, 0);
+    ASSERT_GE(tn, 0);
+    EXPECT_NEAR(d.rows.back()[a], s.final_attitude_error(), 1e-12) << c;
+    double peak_att = 0, peak_t = 0;
+    for (const auto& r : d.rows) {
+      peak_att = std::max(peak_att, r[a]);
+      peak_t = std::max(peak_t, r[tn]);
+      EXPECT_NEAR(r[tn], std::sqrt(r[tx] * r[tx] + r[tx + 1] * r[tx + 1] + r[tx + 2] * r[tx + 2]), 1e-12);
+    }
+    EXPECT_LE(peak_att, s.base_attitude_drift() * (1 + 1e-12) + 1e-15) << c << ": rows are a subset of the stages";
+    EXPECT_LE(peak_t, s.peak_reaction_torque() * (1 + 1e-12) + 1e-15) << c;
+  }
+}
+
+void JointsAndErrorsAreLabelled() {
+  const std::string joints = test::slurp(work() / "fig" / kLse / "joints.svg");
+  v1::RunSummary s;
+  std::string err;
+  ASSERT_TRUE(io::parse_summary_json(test::slurp(work() / kLse / "summary.json"), s, err)) << err;
+  ASSERT_EQ(s.joint_names_size(), kJoints);
+  for (const std::string want : {"q [rad]", "dq/dt [rad/s]", "t [s]", "Joints: "})
+    EXPECT_NE(joints.find(want), std::string::npos) << want;
+  for (int i = 0; i < kJoints; ++i) {
+    const std::string key = "q" + std::to_string(i + 1) + " " + s.joint_names(i);
+    EXPECT_NE(joints.find(key), std::string::npos) << key;
+  }
+  const std::string e = test::slurp(work() / "fig" / kLse / "capture_error.svg");
+  for (const char* want : {"Capture error", "|e| [m]", "[m/s]", "position error", "velocity error"})
+    EXPECT_NE(e.find(want), std::string::npos) << want;
+  if (s.captured()) EXPECT_NE(e.find("capture<"), std::string::npos);
+  const std::string a = test::slurp(work() / "fig" / kLse / "abscissa.svg");
+  for (const char* want : {"s [m]", "ds/dt [m/s]"}) EXPECT_NE(a.find(want), std::string::npos) << want;
+}
+
+void CompareOverlaysLseAndLs() {
+  const std::string svg = test::slurp(work() / "fig" / "compare.svg");
+  for (const char* want : {"Comparison (spatial runs)", "reaction moment |T| [N m]", "base attitude error [rad]", "|e| [m]", "s [m]"})
+    EXPECT_NE(svg.find(want), std::string::npos) << want;
+  EXPECT_EQ(count(svg, std::string(">") + kLse + "<"), 4u) << "one series per panel";
+  EXPECT_EQ(count(svg, std::string(">") + kLs + "<"), 4u);
+  // What the figure is for: LSE keeps the reaction moment and the base attitude at round-off,
+  // LS does not (the data it draws).
+  const Csv lse = read_csv(work() / "fig" / "data_0.csv"), ls = read_csv(work() / "fig" / "data_1.csv");
+  auto peak = [](const Csv& c, const char* n) {
+    double m = 0;
+    for (const auto& r : c.rows) m = std::max(m, r[c.col(n)]);
+    return m;
+  };
+  EXPECT_LT(peak(lse, "reaction_t_norm"), 1e-6 * peak(ls, "reaction_t_norm"));
+  EXPECT_LT(peak(lse, "base_attitude_error"), 1e-6 * peak(ls, "base_attitude_error"));
+}
+
+void PlanarAndSpatialTogetherIsAClearError() {
+  const fs::path planar = work() / "planar";
+  auto r = test::run_binary({CAPTURE_SIM_BIN, "run", std::string(CAPTURE_SOURCE_DIR) + "/scenarios/paper_t2_0deg_free_shape_lse.json",
+                             "--out", planar.string()},
+                            work(), 120);
+  ASSERT_EQ(r.rc, 0) << r.err;
+  r = test::run_binary({CAPTURE_SIM_BIN, "plot", planar.string(), (work() / kLse).string(), "--out", (work() / "mixed").string()},
+                       work(), 120);
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("not both planar or both spatial"), std::string::npos) << r.err;
+}
+
+}  // namespace
+
+// One test (ctest runs each gtest test in its own process): the two runs and the plot once,
+// then every check, each under its own name.
+TEST(PlotSpatial, ServicerLseAndLsRunPlottedAndChecked) {
+  g_work = fs::temp_directory_path() / ("capture_plot_spatial_" + std::to_string(::getpid()));
+  fs::remove_all(g_work);
+  fs::create_directories(g_work);
+  for (const char* c : {kLse, kLs}) {
+    const auto r = test::run_binary({CAPTURE_SIM_BIN, "run", std::string(CAPTURE_SOURCE_DIR) + "/scenarios/spatial/" + c + ".json",
+                                     "--out", (work() / c).string()},
+                                    work(), 120);
+    ASSERT_EQ(r.rc, 0) << c << ": " << r.err;
+  }
+  const auto r = test::run_binary({CAPTURE_SIM_BIN, "plot", (work() / kLse).string(), (work() / kLs).string(), "--out",
+                                   (work() / "fig").string()},
+                                  work(), 120);
+  ASSERT_EQ(r.rc, 0) << r.err;
+  {
+    SCOPED_TRACE("EveryFigureIsAPngAndAnSvg");
+    EveryFigureIsAPngAndAnSvg();
+  }
+  {
+    SCOPED_TRACE("StrobeHasFourViewsTheMomentAndTheAttitudeWithUnits");
+    StrobeHasFourViewsTheMomentAndTheAttitudeWithUnits();
+  }
+  {
+    SCOPED_TRACE("StrobeEndEffectorPointsAreTheTrajectorysEeColumns");
+    StrobeEndEffectorPointsAreTheTrajectorysEeColumns();
+  }
+  {
+    SCOPED_TRACE("AttitudeErrorColumnMatchesTheSummary");
+    AttitudeErrorColumnMatchesTheSummary();
+  }
+  {
+    SCOPED_TRACE("JointsAndErrorsAreLabelled");
+    JointsAndErrorsAreLabelled();
+  }
+  {
+    SCOPED_TRACE("CompareOverlaysLseAndLs");
+    CompareOverlaysLseAndLs();
+  }
+  {
+    SCOPED_TRACE("PlanarAndSpatialTogetherIsAClearError");
+    PlanarAndSpatialTogetherIsAClearError();
+  }
+  if (!HasFailure()) fs::remove_all(g_work);
+}
