@@ -51,11 +51,11 @@ Csv read_csv(const fs::path& p) {
   return c;
 }
 
-/// arm.dat as gnuplot reads it: indexes (separated by two blank lines) of blocks (one blank
-/// line) of x,y,z points; '#' lines are comments.
-using Block = std::vector<std::array<double, 3>>;
-std::vector<std::vector<Block>> read_indexes(const fs::path& p) {
-  std::vector<std::vector<Block>> idx(1, std::vector<Block>(1));
+/// arm.dat as gnuplot reads it: indexes (separated by two blank lines) of segment rows
+/// x0,y0,z0,x1,y1,z1; '#' lines are comments.
+using Segment = std::array<double, 6>;
+std::vector<std::vector<Segment>> read_indexes(const fs::path& p) {
+  std::vector<std::vector<Segment>> idx(1);
   std::istringstream in(test::slurp(p));
   int blanks = 0;
   for (std::string line; std::getline(in, line);) {
@@ -64,17 +64,16 @@ std::vector<std::vector<Block>> read_indexes(const fs::path& p) {
       ++blanks;
       continue;
     }
-    if (blanks >= 2) idx.emplace_back(1);
-    else if (blanks == 1) idx.back().emplace_back();
+    if (blanks >= 2) idx.emplace_back();
     blanks = 0;
-    std::array<double, 3> v{};
+    Segment v{};
     std::stringstream ls(line);
     std::string s;
     for (double& x : v) {
       std::getline(ls, s, ',');
       x = std::stod(s);
     }
-    idx.back().back().push_back(v);
+    idx.back().push_back(v);
   }
   return idx;
 }
@@ -108,12 +107,12 @@ void StrobeHasFourViewsTheMomentAndTheAttitudeWithUnits() {
                            "x [m]", "y [m]", "z [m]", "T [N m]", "|T|", "attitude error [rad]", "t [s]", "end-effector path",
                            "grasp point path", "arm (12 instants)", "base"})
     EXPECT_NE(svg.find(want), std::string::npos) << "strobe.svg lacks '" << want << "'";
-  // Each of the 4 views draws one series per strobe instant for the arm, and the base, the
-  // end-effector point and the target's lever: 4 x 12 x 4 plot groups, plus the paths, the
-  // legend's keys and the 4 moment series and the attitude beneath.
-  const std::size_t arm_groups = 4 * kFrames * 4;
-  const std::size_t paths_and_keys = 4 * (2 + 3), lower = 4 + 1;
-  EXPECT_EQ(count(svg, "<g id=\"gnuplot_plot_"), arm_groups + paths_and_keys + lower);
+  // Each of the 4 views draws 6 series per strobe instant (the arm's segments and joints, the
+  // base box, the end-effector point, the target's lever and grasp point) and 2 paths (the
+  // end-effector's, the grasp point's); the oblique view 3 legend keys; beneath, Tx, Ty, Tz,
+  // |T| and the attitude error. gnuplot's SVG has one group per series.
+  const std::size_t views = 4 * (6 * kFrames + 2) + 3, lower = 4 + 1;
+  EXPECT_EQ(count(svg, "<g id=\"gnuplot_plot_"), views + lower);
 }
 
 void StrobeEndEffectorPointsAreTheTrajectorysEeColumns() {
@@ -131,17 +130,18 @@ void StrobeEndEffectorPointsAreTheTrajectorysEeColumns() {
       const auto& row = tr.rows[(tr.rows.size() - 1) * k / (kFrames - 1)];
       const auto& arm = idx[4 * k];
       ASSERT_EQ(arm.size(), static_cast<std::size_t>(kJoints + 1)) << "one segment per body and one to the end-effector";
-      const auto& point = idx[4 * k + 2];
-      ASSERT_EQ(point.size(), 1u);
-      ASSERT_EQ(point[0].size(), 1u);
+      for (std::size_t i = 1; i < arm.size(); ++i)  // a serial arm: each segment starts where the previous ends
+        for (int a = 0; a < 3; ++a) EXPECT_EQ(arm[i][a], arm[i - 1][3 + a]);
       ASSERT_EQ(idx[4 * k + 1].size(), 12u) << "a box has 12 edges";
+      ASSERT_EQ(idx[4 * k + 2].size(), 1u);
+      ASSERT_EQ(idx[4 * k + 3].size(), 1u);
+      const Segment& point = idx[4 * k + 2][0];
       for (int a = 0; a < 3; ++a) {
-        worst_ee = std::max(worst_ee, std::abs(point[0][0][a] - row[ee + a]));
-        worst_ee = std::max(worst_ee, std::abs(arm.back().back()[a] - row[ee + a]));  // the arm ends at the point
-        worst_grasp = std::max(worst_grasp, std::abs(idx[4 * k + 3][0][1][a] - row[tg + a]));
+        worst_ee = std::max(worst_ee, std::abs(point[a] - row[ee + a]));
+        worst_ee = std::max(worst_ee, std::abs(arm.back()[3 + a] - row[ee + a]));  // the arm ends at the point
+        worst_grasp = std::max(worst_grasp, std::abs(idx[4 * k + 3][0][3 + a] - row[tg + a]));
       }
-      reach = std::max(reach, std::hypot(arm.back().back()[0] - arm.front().front()[0], arm.back().back()[1] - arm.front().front()[1],
-                                         arm.back().back()[2] - arm.front().front()[2]));
+      reach = std::max(reach, std::hypot(arm.back()[3] - arm.front()[0], arm.back()[4] - arm.front()[1], arm.back()[5] - arm.front()[2]));
     }
     EXPECT_LT(worst_ee, 1e-9) << c << " [m]";
     EXPECT_LT(worst_grasp, 1e-9) << c << " [m]";
@@ -166,7 +166,7 @@ void AttitudeErrorColumnMatchesTheSummary() {
       EXPECT_NEAR(r[tn], std::sqrt(r[tx] * r[tx] + r[tx + 1] * r[tx + 1] + r[tx + 2] * r[tx + 2]), 1e-12);
     }
     EXPECT_LE(peak_att, s.base_attitude_drift() * (1 + 1e-12) + 1e-15) << c << ": rows are a subset of the stages";
-    EXPECT_LE(peak_t, s.peak_reaction_torque() * (1 + 1e-12) + 1e-15) << c;
+    EXPECT_LE(peak_t, s.max_abs_reaction_torque() * (1 + 1e-12) + 1e-15) << c;
   }
 }
 
@@ -194,8 +194,8 @@ void CompareOverlaysLseAndLs() {
   const std::string svg = test::slurp(work() / "fig" / "compare.svg");
   for (const char* want : {"Comparison (spatial runs)", "reaction moment |T| [N m]", "base attitude error [rad]", "|e| [m]", "s [m]"})
     EXPECT_NE(svg.find(want), std::string::npos) << want;
-  EXPECT_EQ(count(svg, std::string(">") + kLse + "<"), 4u) << "one series per panel";
-  EXPECT_EQ(count(svg, std::string(">") + kLs + "<"), 4u);
+  EXPECT_EQ(count(svg, std::string("<text>") + kLse + "</text>"), 4u) << "one keyed series per panel";
+  EXPECT_EQ(count(svg, std::string("<text>") + kLs + "</text>"), 4u);
   // What the figure is for: LSE keeps the reaction moment and the base attitude at round-off,
   // LS does not (the data it draws).
   const Csv lse = read_csv(work() / "fig" / "data_0.csv"), ls = read_csv(work() / "fig" / "data_1.csv");
