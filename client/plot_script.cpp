@@ -119,11 +119,13 @@ bool spatial_scripts(const ScriptRun& run, std::vector<Script>& out, std::string
       {"xz", {1, 3, 0}, series("ee_x", "ee_z", ""), series("target_x", "target_z", ""), "x [m]", "z [m]"},
       {"yz", {2, 3, 0}, series("ee_y", "ee_z", ""), series("target_y", "target_z", ""), "y [m]", "z [m]"}};
   // origin x, y and size w, h of each view in the 1200 x 1500 canvas
-  const double place[4][4] = {{0.0, 0.62, 0.5, 0.34}, {0.5, 0.62, 0.5, 0.34}, {0.0, 0.30, 0.5, 0.32}, {0.5, 0.30, 0.5, 0.32}};
+  const double place[4][4] = {{0.0, 0.64, 0.5, 0.33}, {0.5, 0.64, 0.5, 0.33}, {0.0, 0.30, 0.5, 0.32}, {0.5, 0.30, 0.5, 0.32}};
 
   if (!run_title(run, "Stroboscopic view and reaction moment: ", title, error)) return false;
   std::ostringstream strobe;
-  strobe << "set multiplot title " << title << " noenhanced\nset key top left font ',8'\n";
+  // offsets: the base box's edges off the border (autoscale puts the extreme ones on it)
+  strobe << "set multiplot title " << title << " noenhanced\nset key top right font ',8'\nset tics font ',8'\n"
+         << "set offsets graph 0.05, graph 0.05, graph 0.05, graph 0.05\n";
   for (int v = 0; v < 4; ++v) {
     const View& w = views[v];
     const bool oblique = v == 0;
@@ -168,7 +170,7 @@ bool spatial_scripts(const ScriptRun& run, std::vector<Script>& out, std::string
              << (run.has_target ? ", \\\n  1/0 with linespoints lc rgb '#d62728' pt 9 title 'target origin to grasp point'" : "");
     strobe << "\n" << (oblique ? "unset zlabel\n" : "set size noratio\n");
   }
-  strobe << "unset title\nset key top right font ',8'\nset origin 0,0.14\nset size 1,0.16\nset xlabel 't [s]'\nset ylabel 'T [N m]'\n"
+  strobe << "unset title\nset offsets 0, 0, 0, 0\nset tics font ',10'\nset key top right font ',8'\nset origin 0,0.14\nset size 1,0.16\nset xlabel 't [s]'\nset ylabel 'T [N m]'\n"
          << "plot " << csv << " using 1:" << c("reaction_tx") << " every ::1 with lines lw 1.2 title 'T_x', "
          << csv << " using 1:" << c("reaction_ty") << " every ::1 with lines lw 1.2 title 'T_y', "
          << csv << " using 1:" << c("reaction_tz") << " every ::1 with lines lw 1.2 title 'T_z', "
@@ -204,7 +206,8 @@ bool spatial_scripts(const ScriptRun& run, std::vector<Script>& out, std::string
 
   if (!run_title(run, "Capture error: ", title, error)) return false;
   std::ostringstream err;
-  err << "set multiplot layout " << (run.pose ? 4 : 2) << ",1 title " << title << " noenhanced\nset xlabel 't [s]'\nset logscale y\n";
+  err << "set multiplot layout " << (run.pose ? 4 : 2) << ",1 title " << title
+      << " noenhanced\nset xlabel 't [s]'\nset logscale y\nset format y '10^{%L}'\n";
   capture_marker(run, err);
   err << "set ylabel '|e| [m]'\nplot " << csv << " using 1:(column(" << c("err_pos") << ")+1e-12) every ::1 with lines lw 1.5 title 'position error'\n"
       << "set ylabel '|de/dt| [m/s]'\nplot " << csv << " using 1:(column(" << c("err_vel") << ")+1e-12) every ::1 with lines lw 1.5 title 'velocity error'\n";

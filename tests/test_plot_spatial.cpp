@@ -220,6 +220,31 @@ void PlanarAndSpatialTogetherIsAClearError() {
   EXPECT_NE(r.err.find("not both planar or both spatial"), std::string::npos) << r.err;
 }
 
+void TreeRobotWithPoseTask() {
+  // The dual-arm servicer (a tree of 14 joints), tumbling target, POSE: one segment per body
+  // (each from its parent's joint frame) and one to the end-effector; the POSE error panels.
+  const char* c = "dual_arm_servicer_tumbling_free_shape_lse_pose";
+  auto r = test::run_binary({CAPTURE_SIM_BIN, "run", std::string(CAPTURE_SOURCE_DIR) + "/scenarios/spatial/" + c + ".json", "--out",
+                             (work() / c).string()},
+                            work(), 120);
+  ASSERT_EQ(r.rc, 0) << r.err;
+  r = test::run_binary({CAPTURE_SIM_BIN, "plot", (work() / c).string(), "--out", (work() / "pose").string()}, work(), 120);
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const Csv tr = read_csv(work() / c / "trajectory.csv");
+  const auto idx = read_indexes(work() / "pose" / "arm.dat");
+  ASSERT_EQ(idx.size(), static_cast<std::size_t>(4 * kFrames));
+  const int ee = tr.col("ee_x");
+  double worst = 0;
+  for (int k = 0; k < kFrames; ++k) {
+    ASSERT_EQ(idx[4 * k].size(), 15u);
+    const auto& row = tr.rows[(tr.rows.size() - 1) * k / (kFrames - 1)];
+    for (int a = 0; a < 3; ++a) worst = std::max(worst, std::abs(idx[4 * k + 2][0][a] - row[ee + a]));
+  }
+  EXPECT_LT(worst, 1e-9) << "[m]";
+  const std::string e = test::slurp(work() / "pose" / "capture_error.svg");
+  for (const char* want : {"orientation error", "angular velocity error", "[rad/s]", "|e"}) EXPECT_NE(e.find(want), std::string::npos) << want;
+}
+
 }  // namespace
 
 // One test (ctest runs each gtest test in its own process): the two runs and the plot once,
@@ -265,6 +290,10 @@ TEST(PlotSpatial, ServicerLseAndLsRunPlottedAndChecked) {
   {
     SCOPED_TRACE("PlanarAndSpatialTogetherIsAClearError");
     PlanarAndSpatialTogetherIsAClearError();
+  }
+  {
+    SCOPED_TRACE("TreeRobotWithPoseTask");
+    TreeRobotWithPoseTask();
   }
   if (!HasFailure()) fs::remove_all(g_work);
 }
