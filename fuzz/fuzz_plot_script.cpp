@@ -65,9 +65,13 @@ std::string substitute(const std::string& neutral, const std::vector<ScriptRun>&
       out += neutral[i++];
       continue;
     }
-    const std::string tag = neutral.substr(i + 2, end - i - 2);  // e.g. L0, M1
-    const ScriptRun& r = data.at(std::stoul(tag.substr(1)));
-    out += tag[0] == 'L' ? r.label : tag[0] == 'M' ? r.method : r.solver;
+    const std::string tag = neutral.substr(i + 2, end - i - 2);  // e.g. L0, M1, J0.3 (run 0's joint 3)
+    std::size_t at = 0;
+    const ScriptRun& r = data.at(std::stoul(tag.substr(1), &at));
+    out += tag[0] == 'L'   ? r.label
+           : tag[0] == 'M' ? r.method
+           : tag[0] == 'J' ? r.joint_names.at(std::stoul(tag.substr(2 + at)))
+                           : r.solver;
     i = end + 2;
   }
   return out;
@@ -88,6 +92,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* bytes, std::size_t siz
   const int links = in.ConsumeIntegralInRange(1, 12);
   const std::size_t n = in.ConsumeIntegralInRange<std::size_t>(1, 4);
   const double t_capture = in.ConsumeBool() ? in.ConsumeFloatingPoint<double>() : -1;
+  const bool spatial = in.ConsumeBool(), pose = in.ConsumeBool();  // issue 17: the spatial scripts
   std::vector<ScriptRun> runs(n), neutral(n);
   bool labels_ok = true;
   for (std::size_t i = 0; i < n; ++i) {
@@ -97,9 +102,16 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* bytes, std::size_t siz
     r.solver = in.ConsumeRandomLengthString(40);
     r.links = links;
     r.capture_time = t_capture;
-    r.columns = capture::plot::required_columns(links);
+    r.columns = spatial ? capture::plot::spatial_required_columns(links, pose) : capture::plot::required_columns(links);
+    r.spatial = spatial;
+    r.pose = pose;
+    r.has_target = in.ConsumeBool();
+    if (spatial)
+      for (int j = 0; j < links; ++j) r.joint_names.push_back(in.ConsumeRandomLengthString(20));
     labels_ok = labels_ok && !has_control(r.label);
     neutral[i] = r;
+    for (std::size_t j = 0; j < r.joint_names.size(); ++j)
+      neutral[i].joint_names[j] = "<<J" + std::to_string(i) + "." + std::to_string(j) + ">>";
     neutral[i].label = "<<L" + std::to_string(i) + ">>";
     neutral[i].method = "<<M" + std::to_string(i) + ">>";
     neutral[i].solver = "<<S" + std::to_string(i) + ">>";
@@ -112,11 +124,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* bytes, std::size_t siz
 
   // One run's figures: refused exactly when one of its three fields holds a control character.
   const ScriptRun& r0 = runs[0];
-  const bool run_ok = !has_control(r0.label) && !has_control(r0.method) && !has_control(r0.solver);
+  bool run_ok = !has_control(r0.label) && !has_control(r0.method) && !has_control(r0.solver);
+  for (const auto& j : r0.joint_names) run_ok = run_ok && !has_control(j);
   error.clear();
   if (capture::plot::run_scripts(r0, scripts, error) != run_ok) __builtin_trap();
   if (!run_ok && error.find("result folder name") == std::string::npos && error.find("summary.method") == std::string::npos &&
-      error.find("summary.solver") == std::string::npos)
+      error.find("summary.solver") == std::string::npos && error.find("summary.joint_names") == std::string::npos)
     __builtin_trap();
   if (run_ok) {
     if (scripts.size() != nscripts.size()) __builtin_trap();
