@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <sstream>
 
 namespace capture::plot {
@@ -61,6 +62,24 @@ bool column(const ScriptRun& run, const std::string& name, std::string& out, std
   return false;
 }
 
+/// The 1-based gnuplot columns of the names a figure set requires.
+struct Columns {
+  std::vector<std::string> names, index;
+  /// False with `error` naming the first name the header lacks.
+  bool resolve(const ScriptRun& run, std::vector<std::string> required, std::string& error) {
+    names = std::move(required);
+    index.assign(names.size(), "");
+    for (std::size_t i = 0; i < names.size(); ++i)
+      if (!column(run, names[i], index[i], error)) return false;
+    return true;
+  }
+  std::string operator()(const std::string& name) const {
+    for (std::size_t i = 0; i < names.size(); ++i)
+      if (names[i] == name) return index[i];
+    return "0";  // unreachable: every name used is required
+  }
+};
+
 /// The whole script: `body` once per terminal, each writing name.png / name.svg in the working folder.
 Script both_terminals(const std::string& name, const std::string& size, const std::string& body) {
   std::ostringstream f;
@@ -83,6 +102,56 @@ bool run_title(const ScriptRun& run, const std::string& prefix, std::string& out
 }
 
 
+/// The abscissa figure (planar and spatial): s, ds/dt, d^2s/dt^2 from columns s, ds, dds of csv.
+Script abscissa_script(const std::string& title, const std::string& csv, const std::string& s, const std::string& ds,
+                       const std::string& dds) {
+  std::ostringstream abscissa;
+  abscissa << "set multiplot layout 3,1 title " << title << " noenhanced\n"
+           << "set xlabel 't [s]'\nset ylabel 's [m]'\nplot " << csv << " using 1:" << s << " every ::1 with lines lw 1.5 title 's'\n"
+           << "set ylabel 'ds/dt [m/s]'\nplot " << csv << " using 1:" << ds << " every ::1 with lines lw 1.5 title 'ds/dt'\n"
+           << "set ylabel 'd^2s/dt^2 [m/s^2]'\nplot " << csv << " using 1:" << dds << " every ::1 with lines lw 1.5 title 'd^2s/dt^2'\n";
+  return both_terminals("abscissa", "900,900", abscissa.str());
+}
+
+/// The joints figure: q, dq/dt, d^2q/dt^2 of joints 1..run.links, column index by name from
+/// `c`. Spatial runs: keys 'q3 elbow_pitch' (summary.joint_names), outside the plots.
+bool joints_script(const ScriptRun& run, const std::string& title, const std::string& csv,
+                   const std::function<std::string(const std::string&)>& c, Script& out, std::string& error) {
+  std::ostringstream joints;
+  joints << "set multiplot layout 3,1 title " << title << " noenhanced\nset xlabel 't [s]'\n"
+         << (run.spatial ? "set key outside right font ',8'\n" : "");
+  const char* what[3][2] = {{"q", "q [rad]"}, {"dq", "dq/dt [rad/s]"}, {"ddq", "d^2q/dt^2 [rad/s^2]"}};
+  for (auto& w : what) {
+    joints << "set ylabel '" << w[1] << "'\nplot ";
+    for (int i = 1; i <= run.links; ++i) {
+      const std::string series = w[0] + std::to_string(i);
+      std::string key = "'" + series + "'";
+      if (run.spatial) {
+        const auto at = static_cast<std::size_t>(i - 1);
+        if (!gp_literal("summary.joint_names", series + (at < run.joint_names.size() ? " " + run.joint_names[at] : ""), key, error))
+          return false;
+        key += " noenhanced";
+      }
+      joints << (i > 1 ? ", " : "") << csv << " using 1:" << c(series) << " every ::1 with lines lw 1.5 title " << key;
+    }
+    joints << "\n";
+  }
+  out = both_terminals("joints", run.spatial ? "1000,900" : "900,900", joints.str());
+  return true;
+}
+
+/// Appends the abscissa and joints figures (planar and spatial), each with its title.
+bool abscissa_and_joints(const ScriptRun& run, const std::string& csv, const std::function<std::string(const std::string&)>& c,
+                         std::vector<Script>& out, std::string& error) {
+  std::string title;
+  if (!run_title(run, "Curvilinear abscissa of the end-effector path: ", title, error)) return false;
+  out.push_back(abscissa_script(title, csv, c("s"), c("ds"), c("dds")));
+  Script joints;
+  if (!run_title(run, "Joints: ", title, error) || !joints_script(run, title, csv, c, joints, error)) return false;
+  out.push_back(joints);
+  return true;
+}
+
 /// Capture instant marked on the current panels (arrow + label), if captured.
 void capture_marker(const ScriptRun& run, std::ostringstream& f) {
   if (std::isfinite(run.capture_time) && run.capture_time >= 0)
@@ -93,18 +162,9 @@ void capture_marker(const ScriptRun& run, std::ostringstream& f) {
 bool spatial_scripts(const ScriptRun& run, std::vector<Script>& out, std::string& error) {
   std::string title;
   if (!run_title(run, "", title, error)) return false;
-  std::vector<std::string> cols = spatial_required_columns(run.links, run.pose), idx(cols.size());
-  for (std::size_t i = 0; i < cols.size(); ++i)
-    if (!column(run, cols[i], idx[i], error)) return false;
-  auto c = [&](const std::string& name) {
-    for (std::size_t i = 0; i < cols.size(); ++i)
-      if (cols[i] == name) return idx[i];
-    return std::string("0");  // unreachable: every name used below is required
-  };
-  auto joint_key = [&](const std::string& prefix, int i, std::string& key) {  // 'dq3 elbow_pitch'
-    const std::string name = static_cast<std::size_t>(i) <= run.joint_names.size() ? " " + run.joint_names[i - 1] : "";
-    return gp_literal("summary.joint_names", prefix + std::to_string(i) + name, key, error);
-  };
+  Columns c;
+  if (!c.resolve(run, spatial_required_columns(run.links, run.pose), error)) return false;
+
   const std::string csv = std::string("'") + kRunData + "'", arm = std::string("'") + kArmData + "'";
   const int last = kStrobeFrames - 1;
   const std::string K = std::to_string(kSpatialArmIndexes);
@@ -180,31 +240,7 @@ bool spatial_scripts(const ScriptRun& run, std::vector<Script>& out, std::string
          << " every ::1 with lines lw 1.5 lc rgb '#9467bd' title 'base attitude error from the initial attitude'\n";
   out.push_back(both_terminals("strobe", "1200,1500", strobe.str()));
 
-  if (!run_title(run, "Curvilinear abscissa of the end-effector path: ", title, error)) return false;
-  std::ostringstream abscissa;
-  abscissa << "set multiplot layout 3,1 title " << title << " noenhanced\n"
-           << "set xlabel 't [s]'\nset ylabel 's [m]'\nplot " << csv << " using 1:" << c("s") << " every ::1 with lines lw 1.5 title 's'\n"
-           << "set ylabel 'ds/dt [m/s]'\nplot " << csv << " using 1:" << c("ds") << " every ::1 with lines lw 1.5 title 'ds/dt'\n"
-           << "set ylabel 'd^2s/dt^2 [m/s^2]'\nplot " << csv << " using 1:" << c("dds") << " every ::1 with lines lw 1.5 title 'd^2s/dt^2'\n";
-  out.push_back(both_terminals("abscissa", "900,900", abscissa.str()));
-
-  if (!run_title(run, "Joints: ", title, error)) return false;
-  std::ostringstream joints;
-  joints << "set multiplot layout 3,1 title " << title << " noenhanced\nset xlabel 't [s]'\nset key outside right font ',8'\n";
-  const char* what[3][2] = {{"q", "q [rad]"}, {"dq", "dq/dt [rad/s]"}, {"ddq", "d^2q/dt^2 [rad/s^2]"}};
-  for (auto& w : what) {
-    joints << "set ylabel '" << w[1] << "'\nplot ";
-    for (int i = 1; i <= run.links; ++i) {
-      std::string key;
-      if (!joint_key(w[0], i, key)) return false;
-      joints << (i > 1 ? ", " : "") << csv << " using 1:" << c(w[0] + std::to_string(i)) << " every ::1 with lines lw 1.5 title "
-             << key << " noenhanced";
-    }
-    joints << "\n";
-  }
-  out.push_back(both_terminals("joints", "1000,900", joints.str()));
-
-  if (!run_title(run, "Capture error: ", title, error)) return false;
+  if (!abscissa_and_joints(run, csv, c, out, error) || !run_title(run, "Capture error: ", title, error)) return false;
   std::ostringstream err;
   err << "set multiplot layout " << (run.pose ? 4 : 2) << ",1 title " << title
       << " noenhanced\nset xlabel 't [s]'\nset logscale y\nset format y '10^{%L}'\n";
@@ -226,14 +262,8 @@ bool run_scripts(const ScriptRun& run, std::vector<Script>& out, std::string& er
   if (run.spatial) return spatial_scripts(run, out, error);
   std::string title;
   if (!run_title(run, "", title, error)) return false;  // the labels first: the errors below quote them
-  std::vector<std::string> cols = required_columns(run.links), idx(cols.size());
-  for (std::size_t i = 0; i < cols.size(); ++i)
-    if (!column(run, cols[i], idx[i], error)) return false;
-  auto c = [&](const std::string& name) {
-    for (std::size_t i = 0; i < cols.size(); ++i)
-      if (cols[i] == name) return idx[i];
-    return std::string("0");  // unreachable: every name used below is required
-  };
+  Columns c;
+  if (!c.resolve(run, required_columns(run.links), error)) return false;
   const std::string csv = std::string("'") + kRunData + "'", arm = std::string("'") + kArmData + "'";
 
   if (!run_title(run, "Stroboscopic view and reaction torque: ", title, error)) return false;
@@ -257,33 +287,10 @@ bool run_scripts(const ScriptRun& run, std::vector<Script>& out, std::string& er
   strobe << "\n";
   out.push_back(both_terminals("strobe", "900,1000", strobe.str()));
 
-  if (!run_title(run, "Curvilinear abscissa of the end-effector path: ", title, error)) return false;
-  std::ostringstream abscissa;
-  abscissa << "set multiplot layout 3,1 title " << title << " noenhanced\n"
-           << "set xlabel 't [s]'\nset ylabel 's [m]'\nplot " << csv << " using 1:" << c("s") << " every ::1 with lines lw 1.5 title 's'\n"
-           << "set ylabel 'ds/dt [m/s]'\nplot " << csv << " using 1:" << c("ds") << " every ::1 with lines lw 1.5 title 'ds/dt'\n"
-           << "set ylabel 'd^2s/dt^2 [m/s^2]'\nplot " << csv << " using 1:" << c("dds") << " every ::1 with lines lw 1.5 title 'd^2s/dt^2'\n";
-  out.push_back(both_terminals("abscissa", "900,900", abscissa.str()));
-
-  if (!run_title(run, "Joints: ", title, error)) return false;
-  std::ostringstream joints;
-  joints << "set multiplot layout 3,1 title " << title << " noenhanced\nset xlabel 't [s]'\n";
-  const char* what[3][2] = {{"q", "q [rad]"}, {"dq", "dq/dt [rad/s]"}, {"ddq", "d^2q/dt^2 [rad/s^2]"}};
-  for (auto& w : what) {
-    joints << "set ylabel '" << w[1] << "'\nplot ";
-    for (int i = 1; i <= run.links; ++i)
-      joints << (i > 1 ? ", " : "") << csv << " using 1:" << c(w[0] + std::to_string(i)) << " every ::1 with lines lw 1.5 title '"
-             << w[0] << i << "'";
-    joints << "\n";
-  }
-  out.push_back(both_terminals("joints", "900,900", joints.str()));
-
-  if (!run_title(run, "Capture error: ", title, error)) return false;
+  if (!abscissa_and_joints(run, csv, c, out, error) || !run_title(run, "Capture error: ", title, error)) return false;
   std::ostringstream err;
   err << "set multiplot layout 2,1 title " << title << " noenhanced\nset xlabel 't [s]'\nset logscale y\n";
-  if (std::isfinite(run.capture_time) && run.capture_time >= 0)
-    err << "set arrow 1 from " << run.capture_time << ", graph 0 to " << run.capture_time << ", graph 1 nohead dt 2 lc rgb '#d62728'\n"
-        << "set label 1 'capture' at " << run.capture_time << ", graph 0.9 offset 0.5,0 tc rgb '#d62728'\n";
+  capture_marker(run, err);
   err << "set ylabel '|e| [m]'\nplot " << csv << " using 1:(column(" << c("err_pos") << ")+1e-12) every ::1 with lines lw 1.5 title 'position error'\n"
       << "set ylabel '|de/dt| [m/s]'\nplot " << csv << " using 1:(column(" << c("err_vel") << ")+1e-12) every ::1 with lines lw 1.5 title 'velocity error'\n";
   out.push_back(both_terminals("capture_error", "900,700", err.str()));
