@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The main job: start capture-server on loopback, submit the paper's four
-# cases, watch one live over DDS at real time, fetch every result into
+# cases and a spatial case with its LS twin (issue 17), watch one live over DDS at real time, fetch every result into
 # results/, and print the comparison table. Installs what is missing
 # (Debian 12, as root or with sudo), builds, runs, stops the server.
 set -euo pipefail
@@ -46,11 +46,27 @@ for c in "${cases[@]}" "$watched"; do
   "${ctl[@]}" fetch "${run[$c]}" --out "$out/$c"
   dirs+=("$out/$c")
 done
+# Issue 17: a spatial case (the 7-DOF servicer from its URDF, 3-D reactionless capture) and its LS
+# twin: the twin queued, the LSE case watched live, both fetched; in the table and figures below.
 echo
-"$bin/client/capture-sim" compare "${dirs[@]}" | tee "$out/compare.txt"
+sp=servicer_7dof_free_shape_lse_position
+sp_ls=servicer_7dof_free_shape_ls_position
+run[$sp_ls]=$("${ctl[@]}" submit "scenarios/spatial/$sp_ls.json" --request-id "demo-$sp_ls")
+echo "submitted $sp_ls as ${run[$sp_ls]}"
+echo "== watching $sp live over DDS, at real time =="
+run[$sp]=$("${ctl[@]}" submit "scenarios/spatial/$sp.json" --realtime-factor 1 --request-id "demo-$sp-rt")
+"${ctl[@]}" watch "${run[$sp]}" | awk 'NR % 10 == 1 || /event/'
+for c in "$sp" "$sp_ls"; do
+  "${ctl[@]}" wait "${run[$c]}" >/dev/null
+  "${ctl[@]}" fetch "${run[$c]}" --out "$out/$c"
+done
+echo
+"$bin/client/capture-sim" compare "${dirs[@]}" "$out/$sp" "$out/$sp_ls" | tee "$out/compare.txt"
 echo
 # The paper's figures of each case, and the two methods overlaid per target line.
 "$bin/client/capture-sim" plot "${dirs[@]}" --out "$out/figures"
+# The spatial pair: 3-D strobes, reaction moment and attitude of each, and LSE against LS.
+"$bin/client/capture-sim" plot "$out/$sp" "$out/$sp_ls" --out "$out/figures/lse_vs_ls_$sp" >/dev/null
 for t in t1_45deg t2_0deg; do
   "$bin/client/capture-sim" plot "$out/paper_${t}_parametric_lse" "$out/paper_${t}_free_shape_lse" --out "$out/figures/compare_$t" >/dev/null
   for m in parametric free_shape; do  # reactionless against the least-squares reference
@@ -60,4 +76,5 @@ done
 echo
 echo "results in $out/: trajectory.csv, summary.json, scenario.json per case (fetched from the server), compare.txt,"
 echo "and figures/ (strobe, abscissa, joints, capture_error per case; compare_* parametric vs free-shape;"
-echo "lse_vs_ls_* the reactionless runs against the LS reference), PNG and SVG"
+echo "lse_vs_ls_* the reactionless runs against the LS reference; lse_vs_ls_$sp the spatial pair's 3-D"
+echo "strobes, reaction moment and attitude), PNG and SVG"
