@@ -1,5 +1,7 @@
 #include "dds/live.h"
 
+#include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <sstream>
 
@@ -45,7 +47,8 @@ std::unique_ptr<Participant> Participant::create(int domain_id, const std::strin
   }
   p->state_topic_ = dds_create_topic(p->participant_, &capture_v1_RunState_desc, kStateTopic, nullptr, nullptr);
   p->event_topic_ = dds_create_topic(p->participant_, &capture_v1_RunEvent_desc, kEventTopic, nullptr, nullptr);
-  if (p->state_topic_ < 0 || p->event_topic_ < 0) {
+  p->frames_topic_ = dds_create_topic(p->participant_, &capture_v1_RunFrames_desc, kFramesTopic, nullptr, nullptr);
+  if (p->state_topic_ < 0 || p->event_topic_ < 0 || p->frames_topic_ < 0) {
     error = "dds_create_topic failed";
     return nullptr;
   }
@@ -92,6 +95,17 @@ dds_entity_t Participant::make_event_reader() const {
   return with_qos(event_qos(), dds_create_reader, participant_, event_topic_);
 }
 
+dds_entity_t Participant::make_frames_writer(const QosOptions& q) const {
+  return with_qos(state_qos(q, q.state_depth), dds_create_writer, participant_, frames_topic_);
+}
+dds_entity_t Participant::make_frames_reader(const QosOptions& q, int depth) const {
+  return with_qos(state_qos(q, depth), dds_create_reader, participant_, frames_topic_);
+}
+
+capture_v1_Phase to_dds(Phase p) {
+  return p == Phase::kApproach ? capture_v1_APPROACH : p == Phase::kHold ? capture_v1_HOLD : capture_v1_CAPTURED;
+}
+
 void to_dds(const std::string& run_id, const Sample& s, capture_v1_RunState& o) {
   copy_bounded(o.run_id, run_id);
   o.t = s.t;
@@ -121,8 +135,116 @@ void to_dds(const std::string& run_id, const Sample& s, capture_v1_RunState& o) 
   o.dds = s.dds;
   o.err_pos = s.err_pos;
   o.err_vel = s.err_vel;
-  o.phase = s.phase == Phase::kApproach ? capture_v1_APPROACH : s.phase == Phase::kHold ? capture_v1_HOLD : capture_v1_CAPTURED;
+  o.phase = to_dds(s.phase);
   o.reaction_torque_peak = s.reaction_torque_peak;
+}
+
+double yaw_of(const Eigen::Vector4d& q) {
+  const double w = q[0], x = q[1], y = q[2], z = q[3];
+  return std::atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z));
+}
+
+void to_dds(const std::string& run_id, const spatial::SpatialSample& s, Phase phase, double reaction_moment_peak,
+            capture_v1_RunState& o) {
+  copy_bounded(o.run_id, run_id);
+  o.t = s.t;
+  // v1.0 members: the projection onto the world xy plane (run_state.idl).
+  o.base_pose[0] = s.base_position.x();
+  o.base_pose[1] = s.base_position.y();
+  o.base_pose[2] = yaw_of(s.base_quat);
+  o.base_velocity[0] = s.base_velocity.x();
+  o.base_velocity[1] = s.base_velocity.y();
+  o.base_velocity[2] = s.base_omega.z();
+  o.base_acceleration[0] = s.base_acceleration.x();
+  o.base_acceleration[1] = s.base_acceleration.y();
+  o.base_acceleration[2] = s.base_alpha.z();
+  auto none = [](dds_sequence_double& d) {
+    d._maximum = d._length = 0;
+    d._buffer = nullptr;
+    d._release = false;
+  };
+  none(o.q);
+  none(o.dq);
+  none(o.ddq);
+  none(o.tau);
+  for (int i = 0; i < 2; ++i) {
+    o.ee_position[i] = s.ee_position[i];
+    o.ee_velocity[i] = s.ee_velocity[i];
+    o.target_position[i] = s.target_position[i];
+    o.target_velocity[i] = s.target_velocity[i];
+  }
+  o.reaction[0] = s.reaction_moment.z();
+  o.reaction[1] = s.reaction_force.x();
+  o.reaction[2] = s.reaction_force.y();
+  o.s = s.s;
+  o.ds = s.ds;
+  o.dds = s.dds;
+  o.err_pos = s.err_pos;
+  o.err_vel = s.err_vel;
+  o.phase = to_dds(phase);
+  o.reaction_torque_peak = reaction_moment_peak;
+  // v1.1 members.
+  o.spatial = true;
+  for (int i = 0; i < 3; ++i) {
+    o.base_position[i] = s.base_position[i];
+    o.base_linear_velocity[i] = s.base_velocity[i];
+    o.base_angular_velocity[i] = s.base_omega[i];
+    o.ee_position_spatial[i] = s.ee_position[i];
+    o.ee_velocity_spatial[i] = s.ee_velocity[i];
+    o.grasp_position[i] = s.target_position[i];
+    o.grasp_velocity[i] = s.target_velocity[i];
+    o.reaction_force[i] = s.reaction_force[i];
+    o.reaction_moment[i] = s.reaction_moment[i];
+  }
+  for (int i = 0; i < 4; ++i) o.base_quat[i] = s.base_quat[i];
+  auto seq = [](dds_sequence_double& d, const spatial::VecV& v) {
+    const auto n = static_cast<uint32_t>(v.size() < capture_v1_MAX_JOINTS ? v.size() : capture_v1_MAX_JOINTS);
+    d._maximum = d._length = n;
+    d._buffer = n > 0 ? const_cast<double*>(v.data()) : nullptr;
+    d._release = false;
+  };
+  seq(o.q_spatial, s.q);
+  seq(o.dq_spatial, s.dq);
+  seq(o.ddq_spatial, s.ddq);
+  seq(o.tau_spatial, s.tau);
+  o.err_rot = s.err_rot;
+  o.err_wrot = s.err_wrot;
+}
+
+void to_dds_frames(const std::string& run_id, double t, const spatial::SpatialModel& m,
+                   const std::vector<spatial::Placement>& X_world, FramesBuffer& buf, capture_v1_RunFrames& o) {
+  copy_bounded(o.run_id, run_id);
+  o.t = t;
+  const std::size_t nb = std::min({static_cast<std::size_t>(m.n) + 1, X_world.size(), buf.bodies.size()});
+  for (std::size_t i = 0; i < nb; ++i) {
+    const spatial::Placement& X = X_world[i];
+    Eigen::Quaterniond qt(X.R);
+    qt.normalize();
+    if (qt.w() < 0) qt.coeffs() = -qt.coeffs();  // one sign: w >= 0
+    capture_v1_BodyPose& b = buf.bodies[i];
+    for (int k = 0; k < 3; ++k) b.position[k] = X.p[k];
+    b.quat[0] = qt.w();
+    b.quat[1] = qt.x();
+    b.quat[2] = qt.y();
+    b.quat[3] = qt.z();
+    buf.parent[i] = static_cast<int16_t>(i < m.parent.size() ? m.parent[i] : -1);
+  }
+  o.bodies._maximum = o.bodies._length = static_cast<uint32_t>(nb);
+  o.bodies._buffer = buf.bodies.data();
+  o.bodies._release = false;
+  o.parent._maximum = o.parent._length = static_cast<uint32_t>(nb);
+  o.parent._buffer = buf.parent.data();
+  o.parent._release = false;
+}
+
+void to_dds_frames(const std::string& run_id, const spatial::SpatialSample& s, const spatial::SpatialModel& m,
+                   spatial::SpatialWorkspace& ws, FramesBuffer& buf, capture_v1_RunFrames& out) {
+  spatial::VecQ q(m.nq());
+  q.segment<3>(0) = s.base_position;
+  q.segment<4>(3) = s.base_quat;
+  q.tail(m.n) = s.q.head(m.n);
+  spatial::forward_kinematics(m, q, ws);
+  to_dds_frames(run_id, s.t, m, ws.X_world, buf, out);
 }
 
 }  // namespace capture::dds

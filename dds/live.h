@@ -1,21 +1,30 @@
 // The live stream of runs over Cyclone DDS (C API): domain set-up bound to
 // loopback by default, the two topics and their QoS, and conversions from
-// the core's Sample. Shared by capture-server (writers) and capturectl /
+// the core's Sample and SpatialSample. Shared by capture-server (writers) and capturectl /
 // tests (readers). The core never includes this.
 #pragma once
 
 #include <dds/dds.h>
 
+#include <array>
+#include <cstdint>
 #include <memory>
 #include <string>
 
 #include "core/planar/simulator.h"
+#include "core/spatial/dynamics.h"
+#include "core/spatial/simulator.h"
 #include "run_state.h"
 
 namespace capture::dds {
 
 inline constexpr const char* kStateTopic = "capture_v1_RunState";
 inline constexpr const char* kEventTopic = "capture_v1_RunEvent";
+/// Spatial runs' body frames for drawing (proto/capture/v1/run_state.idl says why a topic of its own).
+inline constexpr const char* kFramesTopic = "capture_v1_RunFrames";
+
+static_assert(capture_v1_MAX_JOINTS == spatial::kMaxJoints, "RunState's joint bound is core's URDF cap");
+static_assert(capture_v1_MAX_BODIES == spatial::kMaxBodies, "RunFrames' body bound is core's URDF cap");
 
 /// Loopback only, multicast off, unicast discovery on 127.0.0.1 (the same
 /// document as deploy/cyclonedds-loopback.xml).
@@ -41,20 +50,57 @@ class Participant {
   dds_entity_t participant() const { return participant_; }
   dds_entity_t state_topic() const { return state_topic_; }
   dds_entity_t event_topic() const { return event_topic_; }
+  dds_entity_t frames_topic() const { return frames_topic_; }
 
   dds_entity_t make_state_writer(const QosOptions& q) const;
   dds_entity_t make_event_writer() const;
   dds_entity_t make_state_reader(const QosOptions& q, int depth = 64) const;
   dds_entity_t make_event_reader() const;
+  /// RunFrames: the QoS of RunState (q), as its frames go with its samples.
+  dds_entity_t make_frames_writer(const QosOptions& q) const;
+  dds_entity_t make_frames_reader(const QosOptions& q, int depth = 16) const;
 
  private:
   Participant() = default;
-  dds_entity_t domain_ = 0, participant_ = 0, state_topic_ = 0, event_topic_ = 0;
+  dds_entity_t domain_ = 0, participant_ = 0, state_topic_ = 0, event_topic_ = 0, frames_topic_ = 0;
 };
 
 /// Fills a RunState from a core Sample. Sequences point into `s`: keep it
 /// alive until the write returns.
 void to_dds(const std::string& run_id, const Sample& s, capture_v1_RunState& out);
+
+/// Fills a RunState from a spatial sample (the IDL's rules: the v1.1 members
+/// in 3-D, the v1.0 members the xy projection, q/dq/ddq/tau empty).
+/// phase: the run's (SpatialSample has none: approach until the captured
+/// event, hold after, captured for the final sample of a held capture).
+/// reaction_moment_peak [N m]: max |reaction moment| since the previous
+/// published sample (reaction_torque_peak). Sequences point into `s`: keep it
+/// alive until the write returns. Allocates nothing.
+void to_dds(const std::string& run_id, const spatial::SpatialSample& s, Phase phase, double reaction_moment_peak,
+            capture_v1_RunState& out);
+
+capture_v1_Phase to_dds(Phase p);
+
+/// ZYX yaw [rad] in (-pi, pi] of a unit quaternion (w, x, y, z).
+double yaw_of(const Eigen::Vector4d& quat);
+
+/// Storage the RunFrames sequences point into (inline, one per publisher or sink).
+struct FramesBuffer {
+  std::array<capture_v1_BodyPose, spatial::kMaxBodies> bodies{};
+  std::array<int16_t, spatial::kMaxBodies> parent{};
+};
+
+/// Fills a RunFrames from body placements X_world (m.n + 1 of them, body i
+/// frame -> world, as forward_kinematics leaves them). Points into `buf`.
+/// Allocates nothing.
+void to_dds_frames(const std::string& run_id, double t, const spatial::SpatialModel& m,
+                   const std::vector<spatial::Placement>& X_world, FramesBuffer& buf, capture_v1_RunFrames& out);
+
+/// The body frames at a spatial sample's configuration: forward_kinematics of
+/// (base_position, base_quat, q) into `ws` (a workspace built for `m`), then
+/// to_dds_frames. Allocates nothing.
+void to_dds_frames(const std::string& run_id, const spatial::SpatialSample& s, const spatial::SpatialModel& m,
+                   spatial::SpatialWorkspace& ws, FramesBuffer& buf, capture_v1_RunFrames& out);
 
 /// Copies a bounded string into a fixed char array (truncating, NUL-terminated).
 template <std::size_t N>
