@@ -1,6 +1,5 @@
 #include "dds/live.h"
 
-#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -209,42 +208,6 @@ void to_dds(const std::string& run_id, const spatial::SpatialSample& s, Phase ph
   seq(o.tau_spatial, s.tau);
   o.err_rot = s.err_rot;
   o.err_wrot = s.err_wrot;
-}
-
-void to_dds_frames(const std::string& run_id, double t, const spatial::SpatialModel& m,
-                   const std::vector<spatial::Placement>& X_world, FramesBuffer& buf, capture_v1_RunFrames& o) {
-  copy_bounded(o.run_id, run_id);
-  o.t = t;
-  const std::size_t nb = std::min({static_cast<std::size_t>(m.n) + 1, X_world.size(), buf.bodies.size()});
-  for (std::size_t i = 0; i < nb; ++i) {
-    const spatial::Placement& X = X_world[i];
-    Eigen::Quaterniond qt(X.R);
-    qt.normalize();
-    if (qt.w() < 0) qt.coeffs() = -qt.coeffs();  // one sign: w >= 0
-    capture_v1_BodyPose& b = buf.bodies[i];
-    for (int k = 0; k < 3; ++k) b.position[k] = X.p[k];
-    b.quat[0] = qt.w();
-    b.quat[1] = qt.x();
-    b.quat[2] = qt.y();
-    b.quat[3] = qt.z();
-    buf.parent[i] = static_cast<int16_t>(i < m.parent.size() ? m.parent[i] : -1);
-  }
-  o.bodies._maximum = o.bodies._length = static_cast<uint32_t>(nb);
-  o.bodies._buffer = buf.bodies.data();
-  o.bodies._release = false;
-  o.parent._maximum = o.parent._length = static_cast<uint32_t>(nb);
-  o.parent._buffer = buf.parent.data();
-  o.parent._release = false;
-}
-
-void to_dds_frames(const std::string& run_id, const spatial::SpatialSample& s, const spatial::SpatialModel& m,
-                   spatial::SpatialWorkspace& ws, FramesBuffer& buf, capture_v1_RunFrames& out) {
-  spatial::VecQ q(m.nq());
-  q.segment<3>(0) = s.base_position;
-  q.segment<4>(3) = s.base_quat;
-  q.tail(m.n) = s.q.head(m.n);
-  spatial::forward_kinematics(m, q, ws);
-  to_dds_frames(run_id, s.t, m, ws.X_world, buf, out);
 }
 
 }  // namespace capture::dds

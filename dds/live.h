@@ -6,13 +6,10 @@
 
 #include <dds/dds.h>
 
-#include <array>
-#include <cstdint>
 #include <memory>
 #include <string>
 
 #include "core/planar/simulator.h"
-#include "core/spatial/dynamics.h"
 #include "core/spatial/simulator.h"
 #include "run_state.h"
 
@@ -73,34 +70,17 @@ void to_dds(const std::string& run_id, const Sample& s, capture_v1_RunState& out
 /// in 3-D, the v1.0 members the xy projection, q/dq/ddq/tau empty).
 /// phase: the run's (SpatialSample has none: approach until the captured
 /// event, hold after, captured for the final sample of a held capture).
-/// reaction_moment_peak [N m]: max |reaction moment| since the previous
-/// published sample (reaction_torque_peak). Sequences point into `s`: keep it
+/// reaction_moment_peak [N m]: max |reaction moment| (3-D norm) over the
+/// integrator stages since the previous published sample (reaction_torque_peak). Sequences point into `s`: keep it
 /// alive until the write returns. Allocates nothing.
 void to_dds(const std::string& run_id, const spatial::SpatialSample& s, Phase phase, double reaction_moment_peak,
             capture_v1_RunState& out);
 
+/// The DDS enum of a core phase.
 capture_v1_Phase to_dds(Phase p);
 
 /// ZYX yaw [rad] in (-pi, pi] of a unit quaternion (w, x, y, z).
 double yaw_of(const Eigen::Vector4d& quat);
-
-/// Storage the RunFrames sequences point into (inline, one per publisher or sink).
-struct FramesBuffer {
-  std::array<capture_v1_BodyPose, spatial::kMaxBodies> bodies{};
-  std::array<int16_t, spatial::kMaxBodies> parent{};
-};
-
-/// Fills a RunFrames from body placements X_world (m.n + 1 of them, body i
-/// frame -> world, as forward_kinematics leaves them). Points into `buf`.
-/// Allocates nothing.
-void to_dds_frames(const std::string& run_id, double t, const spatial::SpatialModel& m,
-                   const std::vector<spatial::Placement>& X_world, FramesBuffer& buf, capture_v1_RunFrames& out);
-
-/// The body frames at a spatial sample's configuration: forward_kinematics of
-/// (base_position, base_quat, q) into `ws` (a workspace built for `m`), then
-/// to_dds_frames. Allocates nothing.
-void to_dds_frames(const std::string& run_id, const spatial::SpatialSample& s, const spatial::SpatialModel& m,
-                   spatial::SpatialWorkspace& ws, FramesBuffer& buf, capture_v1_RunFrames& out);
 
 /// Copies a bounded string into a fixed char array (truncating, NUL-terminated).
 template <std::size_t N>

@@ -1,3 +1,5 @@
+#include <array>
+#include <cstdint>
 #include <mutex>
 
 #include "dds/live.h"
@@ -23,9 +25,10 @@ class DdsPublisher : public LivePublisher {
     dds::QosOptions q;
     q.state_reliable = reliable;
     state_writer_ = p_->make_state_writer(q);
+    frames_writer_ = p_->make_frames_writer(q);
     event_writer_ = p_->make_event_writer();
   }
-  bool ok() const { return state_writer_ > 0 && event_writer_ > 0; }
+  bool ok() const { return state_writer_ > 0 && frames_writer_ > 0 && event_writer_ > 0; }
 
   void publish_state(const std::string& run_id, const Sample& s) override {
     capture_v1_RunState m{};
@@ -33,8 +36,33 @@ class DdsPublisher : public LivePublisher {
     dds_write(state_writer_, &m);  // best effort: a slow reader never blocks the run
   }
 
-  // Issue 17: stub until lane h17-dds writes the spatial RunState.
-  void publish_spatial_state(const std::string&, const spatial::SpatialSample&, Phase, double, const LinkFrames&) override {}
+  /// Issue 17: the RunState (v1.1 members; run_state.idl) then the RunFrames
+  /// of the same (run_id, t), on the same QoS. Nothing is allocated: the
+  /// messages and the frames' storage (3.8 KiB) are on the stack, the joint
+  /// sequences point into `s`.
+  void publish_spatial_state(const std::string& run_id, const spatial::SpatialSample& s, Phase phase,
+                             double reaction_torque_peak, const LinkFrames& frames) override {
+    capture_v1_RunState m{};
+    dds::to_dds(run_id, s, phase, reaction_torque_peak, m);
+    dds_write(state_writer_, &m);
+
+    std::array<capture_v1_BodyPose, LinkFrames::kMax> bodies;
+    const int n = frames.count < 0 ? 0 : frames.count > LinkFrames::kMax ? LinkFrames::kMax : frames.count;
+    for (int i = 0; i < n; ++i) {
+      for (int k = 0; k < 3; ++k) bodies[i].position[k] = frames.position[i][k];
+      for (int k = 0; k < 4; ++k) bodies[i].quat[k] = frames.quat[i][k];
+    }
+    capture_v1_RunFrames f{};
+    dds::copy_bounded(f.run_id, run_id);
+    f.t = s.t;
+    f.bodies._maximum = f.bodies._length = static_cast<uint32_t>(n);
+    f.bodies._buffer = n > 0 ? bodies.data() : nullptr;
+    f.bodies._release = false;
+    f.parent._maximum = f.parent._length = static_cast<uint32_t>(n);
+    f.parent._buffer = n > 0 ? const_cast<std::int16_t*>(frames.parent.data()) : nullptr;
+    f.parent._release = false;
+    dds_write(frames_writer_, &f);
+  }
 
   void publish_update(const v1::RunUpdate& u) override {
     capture_v1_RunEvent m{};
@@ -57,7 +85,7 @@ class DdsPublisher : public LivePublisher {
 
  private:
   std::unique_ptr<dds::Participant> p_;
-  dds_entity_t state_writer_ = 0, event_writer_ = 0;
+  dds_entity_t state_writer_ = 0, frames_writer_ = 0, event_writer_ = 0;
   std::mutex mu_;
 };
 

@@ -124,3 +124,14 @@ add_dependencies(test_spatial_paper capture-sim)
 capture_test(test_spatial_target "unit" capture_core)
 # Issue 16: the 3D parametric plan and the free-floating reach shell (shipped robots: URDF).
 capture_test(test_spatial_plan3d "unit" capture_urdf)
+# Issue 17: the live stream's type evolution. dds_legacy_reader is built on the
+# v1.0 IDL only (tests/legacy/run_state_v1_0.idl, idlc into this peer alone);
+# test_dds_evolution publishes through the server's DDS publisher (new IDL).
+if(CAPTURE_BUILD_SERVICE)
+  idlc_generate(TARGET capture_dds_legacy_types FILES legacy/run_state_v1_0.idl)
+  add_executable(dds_legacy_reader legacy/legacy_reader.cpp)
+  target_link_libraries(dds_legacy_reader PRIVATE capture_dds_legacy_types CycloneDDS::ddsc)
+  capture_test(test_dds_evolution "integration" capture_server_lib)
+  target_compile_definitions(test_dds_evolution PRIVATE LEGACY_READER_BIN="$<TARGET_FILE:dds_legacy_reader>")
+  add_dependencies(test_dds_evolution dds_legacy_reader)
+endif()

@@ -1,0 +1,395 @@
+// Issue 17: the live stream's type evolution (proto/capture/v1/run_state.idl,
+// "Evolution rule"). The server's DDS publisher (capture_server_lib, built on
+// the new IDL) writes; readers are
+//   - dds_legacy_reader (tests/legacy/legacy_reader.cpp), a separate process
+//     built on the v1.0 IDL only (tests/legacy/run_state_v1_0.idl): it still
+//     reads planar samples field for field, and spatial samples as their xy
+//     projection with no joints;
+//   - a reader in this process on the new IDL: a spatial sample's v1.1 members
+//     and its RunFrames arrive intact, and a v1.0 writer's sample reads as
+//     planar (spatial false, the appended members empty).
+// Expected values come from the sample the test builds, never from to_dds.
+// Loopback only (dds/live.cpp default_config, deploy/cyclonedds-loopback.xml);
+// every wait is bounded.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <map>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "dds/live.h"
+#include "run_binary.h"
+#include "server/publisher.h"
+
+namespace capture {
+namespace {
+
+constexpr int kDomain = 197;  // not used by the other DDS tests (41..90)
+const std::string kConfig = std::string(CAPTURE_SOURCE_DIR) + "/deploy/cyclonedds-loopback.xml";
+
+using Fields = std::map<std::string, std::vector<double>>;
+
+/// One line of dds_legacy_reader: "run_id=X key=a,b,c ...".
+std::map<std::string, Fields> parse(const std::string& out) {
+  std::map<std::string, Fields> by_run;
+  std::istringstream lines(out);
+  std::string line;
+  while (std::getline(lines, line)) {
+    std::istringstream words(line);
+    std::string w, run;
+    Fields f;
+    while (words >> w) {
+      const auto eq = w.find('=');
+      if (eq == std::string::npos) continue;
+      const std::string key = w.substr(0, eq), val = w.substr(eq + 1);
+      if (key == "run_id") {
+        run = val;
+        continue;
+      }
+      std::vector<double>& v = f[key];
+      std::istringstream vs(val);
+      std::string item;
+      while (std::getline(vs, item, ',')) v.push_back(std::strtod(item.c_str(), nullptr));
+    }
+    if (!run.empty()) by_run[run] = f;
+  }
+  return by_run;
+}
+
+/// A planar sample with a distinct value in every field.
+Sample planar_sample() {
+  Sample s;
+  s.t = 2.125;
+  s.q.resize(3);
+  s.dq.resize(3);
+  s.ddq.resize(3);
+  s.tau.resize(3);
+  for (int i = 0; i < 3; ++i) {
+    s.base_pose[i] = 0.11 + i;
+    s.base_velocity[i] = -0.21 - i;
+    s.base_acceleration[i] = 0.31 + i;
+    s.reaction[i] = -0.41 * (i + 1);
+    s.q[i] = 0.5 + 0.1 * i;
+    s.dq[i] = -0.6 - 0.1 * i;
+    s.ddq[i] = 0.7 + 0.1 * i;
+    s.tau[i] = -0.8 - 0.1 * i;
+  }
+  s.ee_position = {1.01, 1.02};
+  s.ee_velocity = {-1.03, 1.04};
+  s.target_position = {1.05, -1.06};
+  s.target_velocity = {1.07, 1.08};
+  s.s = 0.333;
+  s.ds = 0.444;
+  s.dds = -0.555;
+  s.err_pos = 0.0123;
+  s.err_vel = 0.0456;
+  s.phase = Phase::kHold;
+  s.reaction_torque_peak = 0.987;
+  return s;
+}
+
+constexpr double kYaw = 0.7, kPitch = -0.3, kRoll = 0.2;  // [rad] the spatial sample's base attitude (ZYX)
+
+/// A spatial sample of a 64-joint robot (core's cap, beyond the v1.0 bound of 12).
+spatial::SpatialSample spatial_sample() {
+  spatial::SpatialSample s;
+  s.t = 3.75;
+  s.base_position = {0.1, -0.2, 0.3};
+  const Eigen::Quaterniond qb = Eigen::AngleAxisd(kYaw, Eigen::Vector3d::UnitZ()) *
+                                Eigen::AngleAxisd(kPitch, Eigen::Vector3d::UnitY()) *
+                                Eigen::AngleAxisd(kRoll, Eigen::Vector3d::UnitX());
+  s.base_quat = {qb.w(), qb.x(), qb.y(), qb.z()};
+  s.base_velocity = {0.01, 0.02, -0.03};
+  s.base_omega = {-0.04, 0.05, 0.06};
+  s.base_acceleration = {0.07, -0.08, 0.09};
+  s.base_alpha = {0.10, 0.11, -0.12};
+  const int n = spatial::kMaxJoints;
+  s.q.resize(n);
+  s.dq.resize(n);
+  s.ddq.resize(n);
+  s.tau.resize(n);
+  for (int i = 0; i < n; ++i) {
+    s.q[i] = 0.01 * i;
+    s.dq[i] = -0.02 * i;
+    s.ddq[i] = 0.03 * i + 1;
+    s.tau[i] = -0.04 * i - 1;
+  }
+  s.ee_position = {1.1, 1.2, 1.3};
+  s.ee_velocity = {-1.4, 1.5, 1.6};
+  s.target_position = {2.1, 2.2, -2.3};
+  s.target_velocity = {2.4, -2.5, 2.6};
+  s.reaction_force = {3.1, -3.2, 3.3};
+  s.reaction_moment = {-4.1, 4.2, 4.3};
+  s.s = 0.25;
+  s.ds = 0.5;
+  s.dds = -0.75;
+  s.err_pos = 0.031;
+  s.err_vel = 0.042;
+  s.err_rot = 0.053;
+  s.err_wrot = 0.064;
+  return s;
+}
+
+constexpr double kPeak = 6.5;  // [N m] the reaction_torque_peak passed with the spatial sample
+
+/// A chain of 65 bodies (the base and 64 joints).
+server::LinkFrames chain_frames() {
+  server::LinkFrames f;
+  f.count = server::LinkFrames::kMax;
+  for (int i = 0; i < f.count; ++i) {
+    f.position[i] = {0.1 * i, -0.05 * i, 0.02 * i + 1};
+    const Eigen::Quaterniond q(Eigen::AngleAxisd(0.03 * i, Eigen::Vector3d(1, 2, 3).normalized()));
+    f.quat[i] = {q.w(), q.x(), q.y(), q.z()};
+    f.parent[i] = static_cast<std::int16_t>(i - 1);
+  }
+  return f;
+}
+
+std::unique_ptr<server::LivePublisher> publisher() {
+  server::DdsOptions o;  // as capture-server: best-effort RunState, the loopback default config
+  o.domain = kDomain;
+  std::string err;
+  auto p = server::make_dds_publisher(o, err);
+  EXPECT_TRUE(p) << err;
+  return p;
+}
+
+void expect_seq(const std::vector<double>& got, const std::vector<double>& want, const char* name) {
+  ASSERT_EQ(got.size(), want.size()) << name;
+  for (std::size_t i = 0; i < want.size(); ++i) EXPECT_EQ(got[i], want[i]) << name << "[" << i << "]";
+}
+
+TEST(DdsEvolution, LegacyReaderReadsPlanarFieldsIntactAndSpatialAsProjection) {
+  auto pub = publisher();
+  ASSERT_TRUE(pub);
+  const Sample ps = planar_sample();
+  const spatial::SpatialSample ss = spatial_sample();
+  const server::LinkFrames frames = chain_frames();
+
+  const auto work = std::filesystem::temp_directory_path() / ("dds_evolution_" + std::to_string(getpid()));
+  std::filesystem::create_directories(work);
+  std::atomic<bool> done{false};
+  test::Ran ran;
+  std::thread reader([&] {
+    ran = test::run_binary({LEGACY_READER_BIN, "read", std::to_string(kDomain), kConfig, "20", "evo-planar", "evo-spatial"},
+                           work, 30);
+    done = true;
+  });
+  // Discovery takes a moment and RunState is best-effort: publish until the old reader has both.
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (!done && std::chrono::steady_clock::now() < until) {
+    pub->publish_state("evo-planar", ps);
+    pub->publish_spatial_state("evo-spatial", ss, Phase::kApproach, kPeak, frames);
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  reader.join();
+  std::filesystem::remove_all(work);
+  ASSERT_EQ(ran.rc, 0) << "the v1.0 reader did not receive both runs: " << ran.err;
+  const auto got = parse(ran.out);
+  ASSERT_EQ(got.count("evo-planar"), 1u) << ran.out;
+  ASSERT_EQ(got.count("evo-spatial"), 1u) << ran.out;
+
+  // Planar: every v1.0 field as published.
+  const Fields& p = got.at("evo-planar");
+  expect_seq(p.at("t"), {ps.t}, "t");
+  expect_seq(p.at("base_pose"), {ps.base_pose[0], ps.base_pose[1], ps.base_pose[2]}, "base_pose");
+  expect_seq(p.at("base_velocity"), {ps.base_velocity[0], ps.base_velocity[1], ps.base_velocity[2]}, "base_velocity");
+  expect_seq(p.at("base_acceleration"), {ps.base_acceleration[0], ps.base_acceleration[1], ps.base_acceleration[2]},
+             "base_acceleration");
+  expect_seq(p.at("q"), {ps.q[0], ps.q[1], ps.q[2]}, "q");
+  expect_seq(p.at("dq"), {ps.dq[0], ps.dq[1], ps.dq[2]}, "dq");
+  expect_seq(p.at("ddq"), {ps.ddq[0], ps.ddq[1], ps.ddq[2]}, "ddq");
+  expect_seq(p.at("tau"), {ps.tau[0], ps.tau[1], ps.tau[2]}, "tau");
+  expect_seq(p.at("ee_position"), {ps.ee_position[0], ps.ee_position[1]}, "ee_position");
+  expect_seq(p.at("ee_velocity"), {ps.ee_velocity[0], ps.ee_velocity[1]}, "ee_velocity");
+  expect_seq(p.at("target_position"), {ps.target_position[0], ps.target_position[1]}, "target_position");
+  expect_seq(p.at("target_velocity"), {ps.target_velocity[0], ps.target_velocity[1]}, "target_velocity");
+  expect_seq(p.at("reaction"), {ps.reaction[0], ps.reaction[1], ps.reaction[2]}, "reaction");
+  expect_seq(p.at("s"), {ps.s}, "s");
+  expect_seq(p.at("ds"), {ps.ds}, "ds");
+  expect_seq(p.at("dds"), {ps.dds}, "dds");
+  expect_seq(p.at("err_pos"), {ps.err_pos}, "err_pos");
+  expect_seq(p.at("err_vel"), {ps.err_vel}, "err_vel");
+  expect_seq(p.at("phase"), {2.0}, "phase");  // v1.0 enum: PHASE_UNSPECIFIED, APPROACH, HOLD, CAPTURED
+  expect_seq(p.at("reaction_torque_peak"), {ps.reaction_torque_peak}, "reaction_torque_peak");
+
+  // Spatial, as the IDL says the v1.0 members hold it: the xy projection, no joints.
+  const Fields& s = got.at("evo-spatial");
+  expect_seq(s.at("t"), {ss.t}, "t");
+  ASSERT_EQ(s.at("base_pose").size(), 3u);
+  EXPECT_EQ(s.at("base_pose")[0], ss.base_position.x());
+  EXPECT_EQ(s.at("base_pose")[1], ss.base_position.y());
+  EXPECT_NEAR(s.at("base_pose")[2], kYaw, 1e-12);  // the ZYX yaw the quaternion was built from
+  expect_seq(s.at("base_velocity"), {ss.base_velocity.x(), ss.base_velocity.y(), ss.base_omega.z()}, "base_velocity");
+  expect_seq(s.at("base_acceleration"), {ss.base_acceleration.x(), ss.base_acceleration.y(), ss.base_alpha.z()},
+             "base_acceleration");
+  for (const char* k : {"q", "dq", "ddq", "tau"}) EXPECT_TRUE(s.at(k).empty()) << k;
+  expect_seq(s.at("ee_position"), {ss.ee_position.x(), ss.ee_position.y()}, "ee_position");
+  expect_seq(s.at("ee_velocity"), {ss.ee_velocity.x(), ss.ee_velocity.y()}, "ee_velocity");
+  expect_seq(s.at("target_position"), {ss.target_position.x(), ss.target_position.y()}, "target_position");
+  expect_seq(s.at("target_velocity"), {ss.target_velocity.x(), ss.target_velocity.y()}, "target_velocity");
+  expect_seq(s.at("reaction"), {ss.reaction_moment.z(), ss.reaction_force.x(), ss.reaction_force.y()}, "reaction");
+  expect_seq(s.at("err_pos"), {ss.err_pos}, "err_pos");
+  expect_seq(s.at("err_vel"), {ss.err_vel}, "err_vel");
+  expect_seq(s.at("phase"), {1.0}, "phase");  // APPROACH
+  expect_seq(s.at("reaction_torque_peak"), {kPeak}, "reaction_torque_peak");
+}
+
+/// A reader in this process on the new IDL, on the domain the publisher opened.
+struct NewReader {
+  explicit NewReader(bool reliable) {
+    pp = dds_create_participant(kDomain, nullptr, nullptr);
+    state_topic = dds_create_topic(pp, &capture_v1_RunState_desc, dds::kStateTopic, nullptr, nullptr);
+    frames_topic = dds_create_topic(pp, &capture_v1_RunFrames_desc, dds::kFramesTopic, nullptr, nullptr);
+    dds_qos_t* qos = dds_create_qos();
+    if (reliable) dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, DDS_SECS(1));
+    else dds_qset_reliability(qos, DDS_RELIABILITY_BEST_EFFORT, 0);
+    dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, 4);
+    states = dds_create_reader(pp, state_topic, qos, nullptr);
+    frames = dds_create_reader(pp, frames_topic, qos, nullptr);
+    dds_delete_qos(qos);
+  }
+  ~NewReader() { dds_delete(pp); }
+  bool ok() const { return pp > 0 && states > 0 && frames > 0; }
+  /// Calls f(sample) for each valid sample of `run_id` on reader r; true if any.
+  template <class T, class F>
+  bool take(dds_entity_t r, const char* run_id, F&& f) {
+    void* buf[8] = {};
+    dds_sample_info_t info[8];
+    const int n = dds_take(r, buf, info, 8, 8);
+    bool any = false;
+    for (int i = 0; i < n; ++i) {
+      const auto* s = static_cast<const T*>(buf[i]);
+      if (info[i].valid_data && std::string(s->run_id) == run_id) {
+        f(*s);
+        any = true;
+      }
+    }
+    if (n > 0) dds_return_loan(r, buf, n);
+    return any;
+  }
+  dds_entity_t pp = 0, state_topic = 0, frames_topic = 0, states = 0, frames = 0;
+};
+
+void expect_arr(const double* got, std::initializer_list<double> want, const char* name) {
+  int i = 0;
+  for (double w : want) {
+    EXPECT_EQ(got[i], w) << name << "[" << i << "]";
+    ++i;
+  }
+}
+
+TEST(DdsEvolution, NewReaderReceivesTheSpatialMembersAndTheBodyFrames) {
+  auto pub = publisher();
+  ASSERT_TRUE(pub);
+  NewReader r(false);
+  ASSERT_TRUE(r.ok());
+  const spatial::SpatialSample ss = spatial_sample();
+  const server::LinkFrames lf = chain_frames();
+  bool got_state = false, got_frames = false;
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (!(got_state && got_frames) && std::chrono::steady_clock::now() < until) {
+    pub->publish_spatial_state("evo-new", ss, Phase::kCaptured, kPeak, lf);
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    got_state |= r.take<capture_v1_RunState>(r.states, "evo-new", [&](const capture_v1_RunState& m) {
+      EXPECT_TRUE(m.spatial);
+      EXPECT_EQ(m.t, ss.t);
+      expect_arr(m.base_position, {0.1, -0.2, 0.3}, "base_position");
+      expect_arr(m.base_quat, {ss.base_quat[0], ss.base_quat[1], ss.base_quat[2], ss.base_quat[3]}, "base_quat");
+      expect_arr(m.base_linear_velocity, {0.01, 0.02, -0.03}, "base_linear_velocity");
+      expect_arr(m.base_angular_velocity, {-0.04, 0.05, 0.06}, "base_angular_velocity");
+      const dds_sequence_double* seqs[] = {&m.q_spatial, &m.dq_spatial, &m.ddq_spatial, &m.tau_spatial};
+      for (int k = 0; k < 4; ++k) {
+        ASSERT_EQ(seqs[k]->_length, static_cast<uint32_t>(spatial::kMaxJoints)) << "joint sequence " << k;
+        for (int i = 0; i < spatial::kMaxJoints; ++i) {
+          const double want = k == 0 ? 0.01 * i : k == 1 ? -0.02 * i : k == 2 ? 0.03 * i + 1 : -0.04 * i - 1;
+          EXPECT_EQ(seqs[k]->_buffer[i], want) << "joint sequence " << k << " [" << i << "]";
+        }
+      }
+      EXPECT_EQ(m.q._length + m.dq._length + m.ddq._length + m.tau._length, 0u);  // v1.0 joints empty for spatial runs
+      expect_arr(m.ee_position_spatial, {1.1, 1.2, 1.3}, "ee_position_spatial");
+      expect_arr(m.ee_velocity_spatial, {-1.4, 1.5, 1.6}, "ee_velocity_spatial");
+      expect_arr(m.grasp_position, {2.1, 2.2, -2.3}, "grasp_position");
+      expect_arr(m.grasp_velocity, {2.4, -2.5, 2.6}, "grasp_velocity");
+      expect_arr(m.reaction_force, {3.1, -3.2, 3.3}, "reaction_force");
+      expect_arr(m.reaction_moment, {-4.1, 4.2, 4.3}, "reaction_moment");
+      EXPECT_EQ(m.err_pos, 0.031);
+      EXPECT_EQ(m.err_vel, 0.042);
+      EXPECT_EQ(m.err_rot, 0.053);
+      EXPECT_EQ(m.err_wrot, 0.064);
+      EXPECT_EQ(m.phase, capture_v1_CAPTURED);
+      EXPECT_EQ(m.reaction_torque_peak, kPeak);
+      EXPECT_EQ(m.s, 0.25);
+      EXPECT_EQ(m.ds, 0.5);
+      EXPECT_EQ(m.dds, -0.75);
+    });
+    got_frames |= r.take<capture_v1_RunFrames>(r.frames, "evo-new", [&](const capture_v1_RunFrames& f) {
+      EXPECT_EQ(f.t, ss.t);
+      ASSERT_EQ(f.bodies._length, static_cast<uint32_t>(spatial::kMaxBodies));
+      ASSERT_EQ(f.parent._length, static_cast<uint32_t>(spatial::kMaxBodies));
+      for (int i = 0; i < spatial::kMaxBodies; ++i) {
+        const capture_v1_BodyPose& b = f.bodies._buffer[i];
+        expect_arr(b.position, {0.1 * i, -0.05 * i, 0.02 * i + 1}, "position");
+        const Eigen::Quaterniond q(Eigen::AngleAxisd(0.03 * i, Eigen::Vector3d(1, 2, 3).normalized()));
+        expect_arr(b.quat, {q.w(), q.x(), q.y(), q.z()}, "quat");
+        EXPECT_EQ(f.parent._buffer[i], i - 1) << "parent of body " << i;
+      }
+    });
+  }
+  EXPECT_TRUE(got_state) << "no spatial RunState within 20 s";
+  EXPECT_TRUE(got_frames) << "no RunFrames within 20 s";
+}
+
+TEST(DdsEvolution, NewReaderReadsALegacyWritersSampleAsPlanar) {
+  std::string err;
+  auto p = dds::Participant::create(kDomain, "", err);  // opens the domain (loopback default) for NewReader
+  ASSERT_TRUE(p) << err;
+  NewReader r(true);
+  ASSERT_TRUE(r.ok());
+  const auto work = std::filesystem::temp_directory_path() / ("dds_evolution_w_" + std::to_string(getpid()));
+  std::filesystem::create_directories(work);
+  std::atomic<bool> done{false};
+  test::Ran ran;
+  std::thread writer([&] {
+    ran = test::run_binary({LEGACY_READER_BIN, "write", std::to_string(kDomain), kConfig, "20", "evo-legacy-writer"}, work, 30);
+    done = true;
+  });
+  bool got = false;
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (!got && !done && std::chrono::steady_clock::now() < until) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    got = r.take<capture_v1_RunState>(r.states, "evo-legacy-writer", [&](const capture_v1_RunState& m) {
+      // The v1.0 members as tests/legacy/legacy_reader.cpp wrote them ...
+      EXPECT_EQ(m.t, 1.5);
+      expect_arr(m.base_pose, {0.1, 1.1, 2.1}, "base_pose");
+      expect_arr(m.reaction, {0.4, 1.4, 2.4}, "reaction");
+      ASSERT_EQ(m.q._length, 2u);
+      EXPECT_EQ(m.q._buffer[1], -0.5);
+      ASSERT_EQ(m.tau._length, 2u);
+      EXPECT_EQ(m.tau._buffer[0], 3.25);
+      expect_arr(m.target_velocity, {0.8, 1.8}, "target_velocity");
+      EXPECT_EQ(m.phase, capture_v1_HOLD);
+      EXPECT_EQ(m.reaction_torque_peak, 1.6);
+      // ... and the appended ones absent: a planar run.
+      EXPECT_FALSE(m.spatial);
+      EXPECT_EQ(m.q_spatial._length + m.dq_spatial._length + m.ddq_spatial._length + m.tau_spatial._length, 0u);
+      expect_arr(m.base_quat, {0, 0, 0, 0}, "base_quat");
+      expect_arr(m.reaction_moment, {0, 0, 0}, "reaction_moment");
+      EXPECT_EQ(m.err_wrot, 0.0);
+    });
+  }
+  writer.join();
+  std::filesystem::remove_all(work);
+  EXPECT_TRUE(got) << "no sample from the v1.0 writer; its rc " << ran.rc << ": " << ran.err;
+  EXPECT_EQ(ran.rc, 0) << ran.err;
+}
+
+}  // namespace
+}  // namespace capture
