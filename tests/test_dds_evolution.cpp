@@ -18,7 +18,9 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <map>
+#include <regex>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -389,6 +391,53 @@ TEST(DdsEvolution, NewReaderReadsALegacyWritersSampleAsPlanar) {
   std::filesystem::remove_all(work);
   EXPECT_TRUE(got) << "no sample from the v1.0 writer; its rc " << ran.rc << ": " << ran.err;
   EXPECT_EQ(ran.rc, 0) << ran.err;
+}
+
+std::string read_text(const std::string& path) {
+  std::ifstream f(path);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+/// The member declarations of `struct name { ... };` (comments dropped,
+/// whitespace collapsed), in order; `annotation` gets what precedes "struct".
+std::vector<std::string> declarations(const std::string& idl_path, const std::string& name, std::string& annotation) {
+  std::string idl = std::regex_replace(read_text(idl_path), std::regex("//[^\n]*"), "");
+  const auto start = idl.find("struct " + name + " {");
+  if (start == std::string::npos) return {};
+  const auto line = idl.rfind(';', start);  // the previous declaration's end
+  const auto brace = idl.rfind('}', start);
+  const auto from = std::max(line == std::string::npos ? 0 : line, brace == std::string::npos ? 0 : brace) + 1;
+  annotation = std::regex_replace(idl.substr(from, start - from), std::regex("\\s+"), " ");
+  const auto open = idl.find('{', start), end = idl.find("};", start);
+  std::vector<std::string> out;
+  std::istringstream body(idl.substr(open + 1, end - open - 1));
+  std::string d;
+  while (std::getline(body, d, ';')) {
+    d = std::regex_replace(d, std::regex("\\s+"), " ");
+    d = std::regex_replace(d, std::regex("^ | $"), "");
+    if (!d.empty()) out.push_back(d);
+  }
+  return out;
+}
+
+TEST(DdsEvolution, TheNewIdlAppendsToTheLegacyTypesOnly) {
+  const std::string now = std::string(CAPTURE_SOURCE_DIR) + "/proto/capture/v1/run_state.idl";
+  const std::string v1_0 = std::string(CAPTURE_SOURCE_DIR) + "/tests/legacy/run_state_v1_0.idl";
+  for (const char* type : {"RunState", "RunEvent"}) {
+    std::string ann_now, ann_old;
+    const auto cur = declarations(now, type, ann_now), old = declarations(v1_0, type, ann_old);
+    ASSERT_GE(old.size(), 13u) << type;  // RunEvent has 13 members, RunState 21: the parser found them
+    ASSERT_GE(cur.size(), old.size()) << type << ": members were removed";
+    for (std::size_t i = 0; i < old.size(); ++i) EXPECT_EQ(cur[i], old[i]) << type << " member " << i << " changed";
+    EXPECT_NE(ann_now.find("@appendable"), std::string::npos) << type << " is no longer @appendable";
+  }
+  std::string ann;
+  EXPECT_EQ(declarations(now, "RunState", ann).size(), 21u + 17u);
+  EXPECT_NE(ann.find("@appendable"), std::string::npos);
+  declarations(now, "RunFrames", ann);
+  EXPECT_NE(ann.find("@appendable"), std::string::npos);
 }
 
 }  // namespace

@@ -51,7 +51,12 @@ std::vector<std::string> core_sample_fields() {
 
 TEST(SchemaMirror, StateSampleProtoAndIdlCarryTheCoreFields) {
   EXPECT_EQ(proto_fields(v1::StateSample::descriptor(), false), core_sample_fields());
-  EXPECT_EQ(idl_fields("RunState"), core_sample_fields());
+  // Issue 17: the IDL's v1.0 members mirror the planar core sample; the spatial
+  // members appended after them (run_state.idl, evolution rule) do not.
+  const auto idl = idl_fields("RunState");
+  const auto core = core_sample_fields();
+  ASSERT_GE(idl.size(), core.size());
+  EXPECT_EQ(std::vector<std::string>(idl.begin(), idl.begin() + static_cast<std::ptrdiff_t>(core.size())), core);
 }
 
 TEST(SchemaMirror, EventProtoAndIdlCarryTheCoreFields) {
@@ -65,8 +70,8 @@ TEST(SchemaMirror, EventProtoAndIdlCarryTheCoreFields) {
 }
 
 TEST(SchemaMirror, TheParserSeesEveryMember) {
-  // Guard against a parser that finds nothing: RunState has 21 members.
-  EXPECT_EQ(idl_fields("RunState").size(), 21u);
+  // Guard against a parser that finds nothing: RunState has 21 members, and 17 appended in issue 17.
+  EXPECT_EQ(idl_fields("RunState").size(), 21u + 17u);
 }
 
 }  // namespace
