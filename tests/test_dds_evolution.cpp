@@ -26,6 +26,8 @@
 #include <thread>
 #include <vector>
 
+#include <dds/ddsi/ddsi_serdata.h>
+
 #include "dds/live.h"
 #include "run_binary.h"
 #include "server/publisher.h"
@@ -391,6 +393,51 @@ TEST(DdsEvolution, NewReaderReadsALegacyWritersSampleAsPlanar) {
   std::filesystem::remove_all(work);
   EXPECT_TRUE(got) << "no sample from the v1.0 writer; its rc " << ran.rc << ": " << ran.err;
   EXPECT_EQ(ran.rc, 0) << ran.err;
+}
+
+/// Serialized size [bytes] (XCDR2, with its 4-byte encapsulation header) of
+/// the first sample reader r gets, taken as CDR; 0 if none within 20 s.
+template <class Publish>
+uint32_t wire_size(dds_entity_t r, Publish&& publish) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (std::chrono::steady_clock::now() < until) {
+    publish();
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    struct ddsi_serdata* sd = nullptr;
+    dds_sample_info_t info;
+    if (dds_takecdr(r, &sd, 1, &info, 0) == 1) {
+      const uint32_t n = info.valid_data ? ddsi_serdata_size(sd) : 0;
+      ddsi_serdata_unref(sd);
+      if (n > 0) return n;
+    }
+  }
+  return 0;
+}
+
+TEST(DdsEvolution, WireSizes) {
+  auto pub = publisher();
+  ASSERT_TRUE(pub);
+  NewReader r(false);
+  ASSERT_TRUE(r.ok());
+  const Sample ps = planar_sample();
+  const spatial::SpatialSample ss = spatial_sample();
+  const server::LinkFrames lf = chain_frames();
+  const uint32_t planar = wire_size(r.states, [&] { pub->publish_state("evo-size-p", ps); });
+  const uint32_t spatial64 = wire_size(r.states, [&] { pub->publish_spatial_state("evo-size-s", ss, Phase::kApproach, kPeak, lf); });
+  dds_take(r.frames, nullptr, nullptr, 0, 0);
+  const uint32_t frames65 = wire_size(r.frames, [&] { pub->publish_spatial_state("evo-size-s", ss, Phase::kApproach, kPeak, lf); });
+  std::printf("wire sizes [bytes]: planar RunState (3 joints) %u, spatial RunState (64 joints) %u, RunFrames (65 bodies) %u\n",
+              planar, spatial64, frames65);
+  RecordProperty("planar_runstate_bytes", static_cast<int>(planar));
+  RecordProperty("spatial_runstate_bytes", static_cast<int>(spatial64));
+  RecordProperty("frames_bytes", static_cast<int>(frames65));
+  // Independent sums: 65 poses of 7 doubles and 65 int16 parents, plus the key, t and the headers.
+  EXPECT_GT(frames65, 65u * 7u * 8u + 65u * 2u);
+  EXPECT_LT(frames65, 65u * 7u * 8u + 65u * 2u + 128u);
+  // Every sample carries every member (appendable: the v1.1 ones as zeros in a planar sample), and
+  // XCDR2 aligns doubles to 4: the two differ by their joint values only (planar: 4 x 3 in q.., spatial:
+  // 4 x 64 in q_spatial..) and the keys are as long.
+  EXPECT_EQ(spatial64 + 4u * 3u * 8u, planar + 4u * 64u * 8u);
 }
 
 std::string read_text(const std::string& path) {
