@@ -11,6 +11,7 @@
 // Expected values come from the sample the test builds, never from to_dds.
 // Loopback only (dds/live.cpp default_config, deploy/cyclonedds-loopback.xml);
 // every wait is bounded.
+#include <dds/ddsi/ddsi_serdata.h>
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -25,8 +26,6 @@
 #include <string>
 #include <thread>
 #include <vector>
-
-#include <dds/ddsi/ddsi_serdata.h>
 
 #include "dds/live.h"
 #include "run_binary.h"
@@ -182,8 +181,8 @@ TEST(DdsEvolution, LegacyReaderReadsPlanarFieldsIntactAndSpatialAsProjection) {
   std::atomic<bool> done{false};
   test::Ran ran;
   std::thread reader([&] {
-    ran = test::run_binary({LEGACY_READER_BIN, "read", std::to_string(kDomain), kConfig, "20", "evo-planar", "evo-spatial"},
-                           work, 30);
+    ran = test::run_binary(
+        {LEGACY_READER_BIN, "read", std::to_string(kDomain), kConfig, "20", "evo-planar", "evo-spatial"}, work, 30);
     done = true;
   });
   // Discovery takes a moment and RunState is best-effort: publish until the old reader has both.
@@ -253,8 +252,10 @@ struct NewReader {
     state_topic = dds_create_topic(pp, &capture_v1_RunState_desc, dds::kStateTopic, nullptr, nullptr);
     frames_topic = dds_create_topic(pp, &capture_v1_RunFrames_desc, dds::kFramesTopic, nullptr, nullptr);
     dds_qos_t* qos = dds_create_qos();
-    if (reliable) dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, DDS_SECS(1));
-    else dds_qset_reliability(qos, DDS_RELIABILITY_BEST_EFFORT, 0);
+    if (reliable)
+      dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, DDS_SECS(1));
+    else
+      dds_qset_reliability(qos, DDS_RELIABILITY_BEST_EFFORT, 0);
     dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, 4);
     states = dds_create_reader(pp, state_topic, qos, nullptr);
     frames = dds_create_reader(pp, frames_topic, qos, nullptr);
@@ -362,7 +363,8 @@ TEST(DdsEvolution, NewReaderReadsALegacyWritersSampleAsPlanar) {
   std::atomic<bool> done{false};
   test::Ran ran;
   std::thread writer([&] {
-    ran = test::run_binary({LEGACY_READER_BIN, "write", std::to_string(kDomain), kConfig, "20", "evo-legacy-writer"}, work, 30);
+    ran = test::run_binary({LEGACY_READER_BIN, "write", std::to_string(kDomain), kConfig, "20", "evo-legacy-writer"},
+                           work, 30);
     done = true;
   });
   bool got = false;
@@ -423,11 +425,14 @@ TEST(DdsEvolution, WireSizes) {
   const spatial::SpatialSample ss = spatial_sample();
   const server::LinkFrames lf = chain_frames();
   const uint32_t planar = wire_size(r.states, [&] { pub->publish_state("evo-size-p", ps); });
-  const uint32_t spatial64 = wire_size(r.states, [&] { pub->publish_spatial_state("evo-size-s", ss, Phase::kApproach, kPeak, lf); });
+  const uint32_t spatial64 =
+      wire_size(r.states, [&] { pub->publish_spatial_state("evo-size-s", ss, Phase::kApproach, kPeak, lf); });
   dds_take(r.frames, nullptr, nullptr, 0, 0);
-  const uint32_t frames65 = wire_size(r.frames, [&] { pub->publish_spatial_state("evo-size-s", ss, Phase::kApproach, kPeak, lf); });
-  std::printf("wire sizes [bytes]: planar RunState (3 joints) %u, spatial RunState (64 joints) %u, RunFrames (65 bodies) %u\n",
-              planar, spatial64, frames65);
+  const uint32_t frames65 =
+      wire_size(r.frames, [&] { pub->publish_spatial_state("evo-size-s", ss, Phase::kApproach, kPeak, lf); });
+  std::printf(
+      "wire sizes [bytes]: planar RunState (3 joints) %u, spatial RunState (64 joints) %u, RunFrames (65 bodies) %u\n",
+      planar, spatial64, frames65);
   RecordProperty("planar_runstate_bytes", static_cast<int>(planar));
   RecordProperty("spatial_runstate_bytes", static_cast<int>(spatial64));
   RecordProperty("frames_bytes", static_cast<int>(frames65));

@@ -69,8 +69,8 @@ int main(int argc, char** argv) {
   std::stringstream cfg;
   cfg << f.rdbuf();
   const double timeout_s = std::atof(argv[4]);
-  const auto until = std::chrono::steady_clock::now() +
-                     std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(timeout_s));
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                                            std::chrono::duration<double>(timeout_s));
 
   const dds_entity_t dom = dds_create_domain(static_cast<dds_domainid_t>(domain), cfg.str().c_str());
   if (dom < 0) {
