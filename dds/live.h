@@ -70,8 +70,9 @@ void to_dds(const std::string& run_id, const Sample& s, capture_v1_RunState& out
 /// in 3-D, the v1.0 members the xy projection, q/dq/ddq/tau empty).
 /// phase: the run's (SpatialSample has none: approach until the captured
 /// event, hold after, captured for the final sample of a held capture).
-/// reaction_moment_peak [N m]: max |reaction moment| (3-D norm) over the
-/// integrator stages since the previous published sample (reaction_torque_peak). Sequences point into `s`: keep it
+/// reaction_moment_peak [N m]: max |reaction moment| (3-D norm) since the
+/// previous published sample, as the caller measured it (reaction_torque_peak;
+/// server/publisher.h: over the trajectory rows). Sequences point into `s`: keep it
 /// alive until the write returns. Allocates nothing.
 void to_dds(const std::string& run_id, const spatial::SpatialSample& s, Phase phase, double reaction_moment_peak,
             capture_v1_RunState& out);

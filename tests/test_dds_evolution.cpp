@@ -22,14 +22,18 @@
 #include <fstream>
 #include <map>
 #include <regex>
+#include <set>
 #include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "dds/live.h"
-#include "run_binary.h"
+#include "tests/run_binary.h"
+#include "scenario/scenario_io.h"
 #include "server/publisher.h"
+#include "tests/server_process.h"
+#include "urdf/urdf_loader.h"
 
 namespace capture {
 namespace {
@@ -490,6 +494,229 @@ TEST(DdsEvolution, TheNewIdlAppendsToTheLegacyTypesOnly) {
   EXPECT_NE(ann.find("@appendable"), std::string::npos);
   declarations(now, "RunFrames", ann);
   EXPECT_NE(ann.find("@appendable"), std::string::npos);
+}
+
+/// The CSV's rows by their t column (the text of t as written), each as its numbers; header into `header`.
+std::map<std::string, std::vector<double>> rows_by_t(const std::string& csv, std::vector<std::string>& header) {
+  std::map<std::string, std::vector<double>> rows;
+  std::istringstream in(csv);
+  std::string line;
+  std::getline(in, line);
+  header.clear();
+  for (std::istringstream h(line); std::getline(h, line, ',');) header.push_back(line);
+  while (std::getline(in, line)) {
+    std::vector<double> v;
+    std::string cell, t;
+    for (std::istringstream r(line); std::getline(r, cell, ',');) {
+      if (t.empty()) t = cell;
+      v.push_back(std::stod(cell));
+    }
+    rows[t] = v;
+  }
+  return rows;
+}
+
+int column(const std::vector<std::string>& header, const std::string& name) {
+  for (std::size_t i = 0; i < header.size(); ++i)
+    if (header[i] == name) return static_cast<int>(i);
+  ADD_FAILURE() << "no column " << name;
+  return 0;
+}
+
+// Issue 17: a spatial run end to end through capture-server over DDS: every
+// RunState sample is one of the stored trajectory rows (GetRunResult, which
+// test_spatial_service shows byte-identical to capture-sim run) with the
+// spatial members set and the v1.0 members its xy projection, and every
+// RunFrames sample goes with a RunState of the same t and has the URDF's
+// tree and rigid links.
+TEST(DdsSpatialRun, ServerStreamsTheSpatialStateAndTheFrames) {
+  constexpr int kServerDomain = 198;
+  const std::string dir = std::string(CAPTURE_SOURCE_DIR) + "/scenarios/";
+  v1::Scenario sc;
+  std::string err;
+  ASSERT_TRUE(io::load_scenario_file(dir + "spatial/servicer_7dof_free_shape_lse_position.json", sc, err)) << err;
+  io::FieldError fe;
+  ASSERT_TRUE(io::resolve_urdf_file(sc, dir, io::robots_dir(), fe)) << fe.to_string();
+  sc.mutable_sim()->set_realtime_factor(4.0);  // ~3.4 s simulated in ~0.85 s: live, at the 50 Hz publish rate
+  spatial::SpatialModel model;
+  std::vector<urdf_io::UrdfError> uerr;
+  ASSERT_TRUE(urdf_io::load_urdf(sc.robot().urdf(), model, uerr));
+  ASSERT_EQ(model.n, 7);
+
+  test::ServerProcess srv(test::temp_dir("dds_spatial"), kServerDomain);
+  ASSERT_TRUE(srv.start());
+  auto p = dds::Participant::create(kServerDomain, "", err);
+  ASSERT_TRUE(p) << err;
+  const dds_entity_t states = p->make_state_reader({}, 1024);
+  const dds_entity_t frames = p->make_frames_reader({}, 1024);
+  const dds_entity_t events = p->make_event_reader();
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // discovery
+
+  v1::SubmitScenarioRequest req;
+  *req.mutable_scenario() = sc;
+  v1::Run run;
+  auto ctx = test::deadline_ctx();
+  ASSERT_TRUE(srv.stub().SubmitScenario(ctx.get(), req, &run).ok());
+  const std::string id = run.name().substr(5);
+
+  struct State {
+    double t;
+    std::vector<double> base_pose, base_position, base_quat, reaction, reaction_moment, reaction_force, ee, grasp, q;
+    std::uint32_t legacy_joints;
+    bool spatial;
+    double err_pos, peak;
+    int phase;
+  };
+  struct Frames {
+    double t;
+    std::vector<double> position, quat;
+    std::vector<int> parent;
+  };
+  std::vector<State> got;
+  std::vector<Frames> got_frames;
+  bool done = false;
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  void* buf[64];
+  dds_sample_info_t info[64];
+  while (!done && std::chrono::steady_clock::now() < until) {
+    std::fill(std::begin(buf), std::end(buf), nullptr);
+    int n = dds_take(states, buf, info, 64, 64);
+    for (int i = 0; i < n; ++i) {
+      const auto* m = static_cast<const capture_v1_RunState*>(buf[i]);
+      if (!info[i].valid_data || id != m->run_id) continue;
+      State x;
+      x.t = m->t;
+      x.base_pose.assign(m->base_pose, m->base_pose + 3);
+      x.base_position.assign(m->base_position, m->base_position + 3);
+      x.base_quat.assign(m->base_quat, m->base_quat + 4);
+      x.reaction.assign(m->reaction, m->reaction + 3);
+      x.reaction_moment.assign(m->reaction_moment, m->reaction_moment + 3);
+      x.reaction_force.assign(m->reaction_force, m->reaction_force + 3);
+      x.ee.assign(m->ee_position_spatial, m->ee_position_spatial + 3);
+      x.grasp.assign(m->grasp_position, m->grasp_position + 3);
+      x.q.assign(m->q_spatial._buffer, m->q_spatial._buffer + m->q_spatial._length);
+      x.legacy_joints = m->q._length + m->dq._length + m->ddq._length + m->tau._length;
+      x.spatial = m->spatial;
+      x.err_pos = m->err_pos;
+      x.peak = m->reaction_torque_peak;
+      x.phase = static_cast<int>(m->phase);
+      got.push_back(std::move(x));
+    }
+    if (n > 0) dds_return_loan(states, buf, n);
+    std::fill(std::begin(buf), std::end(buf), nullptr);
+    n = dds_take(frames, buf, info, 64, 64);
+    for (int i = 0; i < n; ++i) {
+      const auto* f = static_cast<const capture_v1_RunFrames*>(buf[i]);
+      if (!info[i].valid_data || id != f->run_id) continue;
+      Frames x;
+      x.t = f->t;
+      for (uint32_t b = 0; b < f->bodies._length; ++b) {
+        x.position.insert(x.position.end(), f->bodies._buffer[b].position, f->bodies._buffer[b].position + 3);
+        x.quat.insert(x.quat.end(), f->bodies._buffer[b].quat, f->bodies._buffer[b].quat + 4);
+      }
+      x.parent.assign(f->parent._buffer, f->parent._buffer + f->parent._length);
+      got_frames.push_back(std::move(x));
+    }
+    if (n > 0) dds_return_loan(frames, buf, n);
+    std::fill(std::begin(buf), std::end(buf), nullptr);
+    n = dds_take(events, buf, info, 64, 64);
+    for (int i = 0; i < n; ++i) {
+      const auto* e = static_cast<const capture_v1_RunEvent*>(buf[i]);
+      if (info[i].valid_data && id == e->run_id && e->state == capture_v1_DONE) done = true;
+    }
+    if (n > 0) dds_return_loan(events, buf, n);
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  ASSERT_TRUE(done) << "no DONE event within 60 s";
+  // Late samples written just before the DONE event.
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+
+  // The stored trajectory.
+  v1::GetRunResultRequest rr;
+  rr.set_name(run.name());
+  auto rctx = test::deadline_ctx(30);
+  auto reader = srv.stub().GetRunResult(rctx.get(), rr);
+  std::string csv;
+  v1::RunSummary summary;
+  for (v1::GetRunResultResponse msg; reader->Read(&msg);) {
+    if (msg.has_summary()) summary = msg.summary();
+    else csv += msg.csv();
+  }
+  ASSERT_TRUE(reader->Finish().ok());
+  ASSERT_TRUE(summary.captured());
+  std::vector<std::string> header;
+  const auto rows = rows_by_t(csv, header);
+  const int c_base = column(header, "base_x"), c_quat = column(header, "base_qw"), c_q = column(header, "q1"),
+            c_f = column(header, "reaction_fx"), c_t = column(header, "reaction_tx"), c_ee = column(header, "ee_x"),
+            c_g = column(header, "target_x"), c_err = column(header, "err_pos");
+
+  std::printf("run %s: %zu RunState and %zu RunFrames samples over DDS, %zu stored rows\n", id.c_str(), got.size(),
+              got_frames.size(), rows.size());
+  ASSERT_GT(got.size(), 20u);  // ~0.85 s at 50 Hz: ~40, best-effort on loopback
+  std::set<double> state_times;
+  double prev_t = -1.0;
+  for (const State& x : got) {
+    SCOPED_TRACE("t = " + std::to_string(x.t));
+    EXPECT_GT(x.t, prev_t);
+    prev_t = x.t;
+    state_times.insert(x.t);
+    std::string key;
+    io::append_double(key, x.t);
+    const auto it = rows.find(key);
+    ASSERT_NE(it, rows.end()) << "no stored row at t = " << key;
+    const std::vector<double>& row = it->second;
+    EXPECT_TRUE(x.spatial);
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_EQ(x.base_position[k], row[c_base + k]);
+      EXPECT_EQ(x.reaction_force[k], row[c_f + k]);
+      EXPECT_EQ(x.reaction_moment[k], row[c_t + k]);
+      EXPECT_EQ(x.ee[k], row[c_ee + k]);
+      EXPECT_EQ(x.grasp[k], row[c_g + k]);
+    }
+    for (int k = 0; k < 4; ++k) EXPECT_EQ(x.base_quat[k], row[c_quat + k]);
+    ASSERT_EQ(x.q.size(), 7u);
+    for (int k = 0; k < 7; ++k) EXPECT_EQ(x.q[k], row[c_q + k]);
+    EXPECT_EQ(x.err_pos, row[c_err]);
+    EXPECT_GE(x.peak, std::hypot(row[c_t], row[c_t + 1], row[c_t + 2]) - 1e-15);
+    // v1.0 members: the xy projection (yaw from the rotation matrix), no joints.
+    const Eigen::Quaterniond qb(row[c_quat], row[c_quat + 1], row[c_quat + 2], row[c_quat + 3]);
+    const Eigen::Matrix3d R = qb.normalized().toRotationMatrix();
+    EXPECT_EQ(x.base_pose[0], row[c_base]);
+    EXPECT_EQ(x.base_pose[1], row[c_base + 1]);
+    EXPECT_NEAR(x.base_pose[2], std::atan2(R(1, 0), R(0, 0)), 1e-12);
+    EXPECT_EQ(x.reaction[0], row[c_t + 2]);
+    EXPECT_EQ(x.reaction[1], row[c_f]);
+    EXPECT_EQ(x.reaction[2], row[c_f + 1]);
+    EXPECT_EQ(x.legacy_joints, 0u);
+    if (x.t < summary.capture_time()) {
+      EXPECT_EQ(x.phase, capture_v1_APPROACH);
+    }
+  }
+  EXPECT_NE(got.back().phase, capture_v1_APPROACH);
+  EXPECT_EQ(got.back().t, summary.final_time());  // the final row is always published
+
+  ASSERT_GT(got_frames.size(), 20u);
+  for (const Frames& f : got_frames) {
+    SCOPED_TRACE("frames t = " + std::to_string(f.t));
+    EXPECT_EQ(state_times.count(f.t), 1u) << "frames without a RunState of the same t";
+    ASSERT_EQ(f.parent.size(), 8u);
+    ASSERT_EQ(f.position.size(), 3u * 8u);
+    EXPECT_EQ(f.parent[0], -1);
+    std::string key;
+    io::append_double(key, f.t);
+    const auto it = rows.find(key);
+    ASSERT_NE(it, rows.end());
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(f.position[k], it->second[c_base + k], 1e-12);  // body 0: the base
+    for (int i = 1; i <= 7; ++i) {
+      const int par = f.parent[i];
+      ASSERT_EQ(par, model.parent[static_cast<std::size_t>(i)]);
+      double d2 = 0.0, qn = 0.0;
+      for (int k = 0; k < 3; ++k) d2 += std::pow(f.position[3 * i + k] - f.position[3 * par + k], 2);
+      for (int k = 0; k < 4; ++k) qn += std::pow(f.quat[4 * i + k], 2);
+      EXPECT_NEAR(std::sqrt(d2), model.X_tree[static_cast<std::size_t>(i)].p.norm(), 1e-9) << "body " << i;
+      EXPECT_NEAR(qn, 1.0, 1e-12);
+    }
+  }
 }
 
 }  // namespace
