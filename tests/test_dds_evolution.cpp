@@ -29,9 +29,10 @@
 #include <vector>
 
 #include "dds/live.h"
-#include "tests/run_binary.h"
 #include "scenario/scenario_io.h"
 #include "server/publisher.h"
+#include "tests/csv_rows.h"
+#include "tests/run_binary.h"
 #include "tests/server_process.h"
 #include "urdf/urdf_loader.h"
 
@@ -496,33 +497,6 @@ TEST(DdsEvolution, TheNewIdlAppendsToTheLegacyTypesOnly) {
   EXPECT_NE(ann.find("@appendable"), std::string::npos);
 }
 
-/// The CSV's rows by their t column (the text of t as written), each as its numbers; header into `header`.
-std::map<std::string, std::vector<double>> rows_by_t(const std::string& csv, std::vector<std::string>& header) {
-  std::map<std::string, std::vector<double>> rows;
-  std::istringstream in(csv);
-  std::string line;
-  std::getline(in, line);
-  header.clear();
-  for (std::istringstream h(line); std::getline(h, line, ',');) header.push_back(line);
-  while (std::getline(in, line)) {
-    std::vector<double> v;
-    std::string cell, t;
-    for (std::istringstream r(line); std::getline(r, cell, ',');) {
-      if (t.empty()) t = cell;
-      v.push_back(std::stod(cell));
-    }
-    rows[t] = v;
-  }
-  return rows;
-}
-
-int column(const std::vector<std::string>& header, const std::string& name) {
-  for (std::size_t i = 0; i < header.size(); ++i)
-    if (header[i] == name) return static_cast<int>(i);
-  ADD_FAILURE() << "no column " << name;
-  return 0;
-}
-
 // Issue 17: a spatial run end to end through capture-server over DDS: every
 // RunState sample is one of the stored trajectory rows (GetRunResult, which
 // test_spatial_service shows byte-identical to capture-sim run) with the
@@ -639,16 +613,19 @@ TEST(DdsSpatialRun, ServerStreamsTheSpatialStateAndTheFrames) {
   std::string csv;
   v1::RunSummary summary;
   for (v1::GetRunResultResponse msg; reader->Read(&msg);) {
-    if (msg.has_summary()) summary = msg.summary();
-    else csv += msg.csv();
+    if (msg.has_summary())
+      summary = msg.summary();
+    else
+      csv += msg.csv();
   }
   ASSERT_TRUE(reader->Finish().ok());
   ASSERT_TRUE(summary.captured());
   std::vector<std::string> header;
-  const auto rows = rows_by_t(csv, header);
-  const int c_base = column(header, "base_x"), c_quat = column(header, "base_qw"), c_q = column(header, "q1"),
-            c_f = column(header, "reaction_fx"), c_t = column(header, "reaction_tx"), c_ee = column(header, "ee_x"),
-            c_g = column(header, "target_x"), c_err = column(header, "err_pos");
+  const auto rows = test::rows_by_t(csv, header);
+  const int c_base = test::column(header, "base_x"), c_quat = test::column(header, "base_qw"),
+            c_q = test::column(header, "q1"), c_f = test::column(header, "reaction_fx"),
+            c_t = test::column(header, "reaction_tx"), c_ee = test::column(header, "ee_x"),
+            c_g = test::column(header, "target_x"), c_err = test::column(header, "err_pos");
 
   std::printf("run %s: %zu RunState and %zu RunFrames samples over DDS, %zu stored rows\n", id.c_str(), got.size(),
               got_frames.size(), rows.size());

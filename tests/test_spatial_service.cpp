@@ -18,6 +18,7 @@
 #include <thread>
 
 #include "scenario/scenario_io.h"
+#include "tests/csv_rows.h"
 #include "tests/run_binary.h"
 #include "tests/server_process.h"
 #include "urdf/urdf_loader.h"
@@ -187,32 +188,8 @@ TEST(SpatialService, ValidateAndSubmitUrdfScenarios) {
 }
 
 
-/// The CSV's rows by their t column (the text of t as written), each as its numbers.
-std::map<std::string, std::vector<double>> rows_by_t(const std::string& csv, std::vector<std::string>& header) {
-  std::map<std::string, std::vector<double>> rows;
-  std::istringstream in(csv);
-  std::string line;
-  std::getline(in, line);
-  header.clear();
-  for (std::istringstream h(line); std::getline(h, line, ',');) header.push_back(line);
-  while (std::getline(in, line)) {
-    std::vector<double> v;
-    std::string cell, t;
-    for (std::istringstream r(line); std::getline(r, cell, ',');) {
-      if (t.empty()) t = cell;
-      v.push_back(std::stod(cell));
-    }
-    rows[t] = v;
-  }
-  return rows;
-}
-
-int column(const std::vector<std::string>& header, const std::string& name) {
-  for (std::size_t i = 0; i < header.size(); ++i)
-    if (header[i] == name) return static_cast<int>(i);
-  ADD_FAILURE() << "no column " << name;
-  return 0;
-}
+using test::column;     // tests/csv_rows.h (shared with test_dds_evolution)
+using test::rows_by_t;
 
 TEST(SpatialService, RunEndToEndWatchAndFetchByteIdenticalToCaptureSim) {
   namespace fs = std::filesystem;
