@@ -157,6 +157,13 @@ void print_sample_line(double t, const char* phase, double err_pos, double err_v
   std::fflush(stdout);
 }
 
+/// A spatial run's line: |reaction moment| (3-D) and the POSE orientation error.
+void print_spatial_line(double t, const char* phase, double err_pos, double err_vel, const double* moment, double err_rot) {
+  std::printf("t=%8.3f s  %-8s  err_pos=%.4e m  err_vel=%.4e m/s  |reaction_moment|=%.3e N m  err_rot=%.3e rad\n", t, phase,
+              err_pos, err_vel, std::sqrt(moment[0] * moment[0] + moment[1] * moment[1] + moment[2] * moment[2]), err_rot);
+  std::fflush(stdout);
+}
+
 int cmd_wait(Client& c, const std::string& id, double timeout) {
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout > 0 ? timeout : 1e9);
   for (;;) {
@@ -189,12 +196,9 @@ int watch_grpc(Client& c, const std::string& id) {
     if (msg.has_sample() && msg.sample().has_spatial()) {  // issue 17: a spatial run's sample, |T| of the 3-vector
       const auto& s = msg.sample();
       const auto& m = s.spatial().reaction_moment();
-      double t2 = 0.0;
-      for (double v : m) t2 += v * v;
-      std::printf("t=%8.3f s  %-8s  err_pos=%.4e m  err_vel=%.4e m/s  |reaction_moment|=%.3e N m  err_rot=%.3e rad\n", s.t(),
-                  v1::StateSample::Phase_Name(s.phase()).c_str(), s.err_pos(), s.err_vel(), std::sqrt(t2),
-                  s.spatial().err_rot());
-      std::fflush(stdout);
+      const double moment[3] = {m.size() > 0 ? m[0] : 0.0, m.size() > 1 ? m[1] : 0.0, m.size() > 2 ? m[2] : 0.0};
+      print_spatial_line(s.t(), v1::StateSample::Phase_Name(s.phase()).c_str(), s.err_pos(), s.err_vel(), moment,
+                         s.spatial().err_rot());
     } else if (msg.has_sample()) {
       const auto& s = msg.sample();
       print_sample_line(s.t(), v1::StateSample::Phase_Name(s.phase()).c_str(), s.err_pos(), s.err_vel(),
@@ -258,7 +262,8 @@ int watch_dds(Client& c, const std::string& id_or_name) {
       const auto* s = static_cast<const capture_v1_RunState*>(buf[i]);
       if (id != s->run_id) continue;
       got = true;
-      print_sample_line(s->t, phase_name(s->phase), s->err_pos, s->err_vel, s->reaction[0]);
+      if (s->spatial) print_spatial_line(s->t, phase_name(s->phase), s->err_pos, s->err_vel, s->reaction_moment, s->err_rot);
+      else print_sample_line(s->t, phase_name(s->phase), s->err_pos, s->err_vel, s->reaction[0]);
     }
     if (n > 0) dds_return_loan(states, buf, n);
     for (auto& b : buf) b = nullptr;
