@@ -14,8 +14,19 @@ if(CAPTURE_BUILD_SERVICE)
   # The dashboard's page is embedded at build time from client/dashboard/.
   file(READ ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/index.html INDEX_HTML)
   file(READ ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/app.js APP_JS)
+  # three.js for the 3D view, from Debian's libjs-three (r111, scripts/deps.sh): embedded, never fetched.
+  set(CAPTURE_THREE_JS_DIR /usr/share/javascript/three CACHE PATH "libjs-three's folder (build/three.min.js)")
+  set(THREE_MIN_JS ${CAPTURE_THREE_JS_DIR}/build/three.min.js)
+  set(THREE_ORBIT_JS ${CAPTURE_THREE_JS_DIR}/examples/js/controls/OrbitControls.js)
+  if(NOT EXISTS ${THREE_MIN_JS} OR NOT EXISTS ${THREE_ORBIT_JS})
+    message(FATAL_ERROR "capture-dashboard needs three.js: ${THREE_MIN_JS} and ${THREE_ORBIT_JS} "
+                        "(apt-get install libjs-three, or scripts/deps.sh; or set CAPTURE_THREE_JS_DIR)")
+  endif()
+  file(READ ${THREE_MIN_JS} THREE_JS)
+  file(READ ${THREE_ORBIT_JS} ORBIT_JS)
   configure_file(dashboard/assets.h.in ${CMAKE_CURRENT_BINARY_DIR}/dashboard_assets.h @ONLY)
-  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS dashboard/index.html dashboard/app.js)
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS dashboard/index.html dashboard/app.js
+               ${THREE_MIN_JS} ${THREE_ORBIT_JS})
   add_library(capture_dashboard_json STATIC dashboard/view_json.cpp)
   target_link_libraries(capture_dashboard_json PUBLIC capture_scenario)
   add_executable(capture-dashboard dashboard/main.cpp dashboard/http_guard.cpp)

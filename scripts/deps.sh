@@ -8,7 +8,8 @@ profile="${1:-test}"
 build_pkgs=(build-essential cmake ninja-build pkg-config git
   libeigen3-dev libprotobuf-dev protobuf-compiler libcli11-dev
   libgrpc++-dev protobuf-compiler-grpc grpc-proto cyclonedds-dev cyclonedds-tools
-  libspdlog-dev libsqlite3-dev gnuplot-nox libcpp-httplib-dev liburdfdom-dev)
+  libspdlog-dev libsqlite3-dev gnuplot-nox libcpp-httplib-dev liburdfdom-dev
+  libjs-three)  # the dashboard's 3D view (three.js r111, embedded in capture-dashboard)
 test_pkgs=(libgtest-dev libgmock-dev libbenchmark-dev libmujoco-dev libqhull-dev libgl-dev libglx-dev libopengl-dev
   python3-grpcio python3-protobuf python3-yaml chromium python3-websocket openssl)
 

@@ -35,6 +35,7 @@
 #include "dds/live.h"
 #include "net/address.h"
 #include "scenario/scenario_io.h"
+#include "urdf/urdf_loader.h"
 
 // Last: httplib pulls in <resolv.h>, whose macros collide with Eigen names.
 #include "client/dashboard/http_guard.h"
@@ -74,9 +75,15 @@ constexpr auto kNegativeTtl = std::chrono::seconds(30);
 /// A known run without geometry (GetRun failed) is retried at most this often.
 constexpr auto kGeometryRetry = std::chrono::seconds(2);
 
+/// Trajectories kept for pages (/api/runs/<id>/trajectory), most recent first.
+constexpr std::size_t kTrajectoryCache = 4;
+/// The biggest trajectory.csv fetched from capture-server for a page.
+constexpr std::size_t kMaxTrajectoryBytes = 256u << 20;
+
 struct RunView {
   RunSummary sum;
   std::string geometry, update_json, last_json;
+  std::string urdf;  ///< spatial runs: the robot, for the link frames of a trajectory
   bool ended = false;
   std::deque<HistoryPoint> history;
   double last_push_t = -1e9;
@@ -193,6 +200,141 @@ class Dashboard {
     return o + "]";
   }
 
+  /// Runs heard over DDS carry no scenario name: fill it from GetRun (at most
+  /// kNamesPerRound per call, each run retried no more than every kGeometryRetry),
+  /// and tell the pages. Called from its own thread, never from the DDS one.
+  void fill_names() {
+    constexpr std::size_t kNamesPerRound = 8;
+    if (!stub_) return;
+    std::vector<std::string> ids;
+    {
+      std::lock_guard lk(mu_);
+      for (auto& [id, r] : runs_)
+        if (r.sum.scenario.empty() && Clock::now() - r.geometry_tried > kGeometryRetry && ids.size() < kNamesPerRound) {
+          r.geometry_tried = Clock::now();
+          ids.push_back(id);
+        }
+    }
+    for (const auto& id : ids) {
+      std::string geometry, scenario;
+      if (fetch_geometry(id, geometry, scenario) != grpc::StatusCode::OK) continue;
+      std::string json;
+      {
+        std::lock_guard lk(mu_);
+        auto it = runs_.find(id);
+        if (it == runs_.end()) continue;
+        RunView& r = it->second;
+        if (!geometry.empty()) r.geometry = geometry;
+        r.sum.scenario = scenario;
+        r.update_json = update_json(r.sum, "");
+        json = r.update_json;
+      }
+      hub.send("run", json);
+    }
+  }
+
+  /// A finished run whole: its trajectory.csv from GetRunResult, thinned and with
+  /// the link frames of a spatial run (forward kinematics of its URDF), cached.
+  Answer trajectory(const std::string& id) {
+    std::string urdf;
+    {
+      std::lock_guard lk(mu_);
+      auto it = runs_.find(id);
+      if (it == runs_.end()) return {404, "{\"error\":\"unknown run\"}"};
+      for (const auto& [cid, json] : traj_cache_)
+        if (cid == id) return {200, json};
+      if (!it->second.ended) return {409, "{\"error\":\"the run has not ended\"}"};
+      if (!stub_) return {404, "{\"error\":\"no capture-server (--server) to fetch the trajectory from\"}"};
+      if (!take_lookup()) return {429, "{\"error\":\"too many lookups; retry later\"}"};
+      urdf = it->second.urdf;
+    }
+    if (urdf.empty()) {  // a spatial run's robot (a planar run has none)
+      std::string geometry, scenario;
+      fetch_geometry(id, geometry, scenario, &urdf);
+    }
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
+    if (!token_.empty()) ctx.AddMetadata("authorization", "Bearer " + token_);
+    v1::GetRunResultRequest req;
+    req.set_name("runs/" + id);
+    auto reader = stub_->GetRunResult(&ctx, req);
+    std::string csv;
+    v1::GetRunResultResponse msg;
+    bool too_big = false;
+    while (reader->Read(&msg)) {
+      if (msg.has_csv()) {
+        if (csv.size() + msg.csv().size() > kMaxTrajectoryBytes) {
+          too_big = true;
+          ctx.TryCancel();
+          break;
+        }
+        csv += msg.csv();
+      }
+    }
+    const grpc::Status st = reader->Finish();
+    if (too_big) return {502, "{\"error\":\"the trajectory is over 256 MiB\"}"};
+    if (st.error_code() == grpc::StatusCode::NOT_FOUND) return {404, "{\"error\":\"capture-server has no result for the run\"}"};
+    if (!st.ok()) return {502, "{\"error\":" + json_string("GetRunResult: " + st.error_message()) + "}"};
+    return {200, store_trajectory(id, csv, urdf)};
+  }
+
+  /// --replay: a finished run from capture-sim's output folder, served as if capture-server had it.
+  bool add_replay(const std::string& dir, std::string& error) {
+    v1::Scenario sc;
+    std::string csv, sum_text;
+    v1::RunSummary summary;
+    if (!io::load_scenario_file(dir + "/scenario.json", sc, error)) return false;
+    if (!io::read_file(dir + "/trajectory.csv", csv, error)) return false;
+    if (!io::read_file(dir + "/summary.json", sum_text, error) || !io::parse_summary_json(sum_text, summary, error))
+      return false;
+    std::string id = "0";
+    {  // a stable id from the folder name: hex of its bytes (the API takes [0-9a-f]{1,64})
+      static const char* hex = "0123456789abcdef";
+      std::string name = dir.substr(dir.find_last_of('/') + 1);
+      id.clear();
+      for (unsigned char c : name.substr(0, 32)) id += hex[c >> 4], id += hex[c & 15];
+      if (id.empty()) id = "0";
+    }
+    std::string geometry, urdf;
+    if (io::is_spatial(sc)) {
+      urdf = sc.robot().urdf();
+      spatial::SpatialModel m;
+      std::vector<urdf_io::UrdfError> errs;
+      if (!urdf_io::load_urdf(urdf, m, errs)) {
+        error = dir + "/scenario.json: robot.urdf: " + (errs.empty() ? "not loadable" : errs[0].to_string());
+        return false;
+      }
+      geometry = spatial_geometry_json(m);
+    } else {
+      geometry = planar_geometry(sc);
+    }
+    std::string json;
+    {
+      std::lock_guard lk(mu_);
+      RunView& r = view(id);
+      r.sum.scenario = sc.name();
+      r.sum.state = "DONE";
+      r.ended = true;
+      r.sum.captured = summary.captured();
+      r.sum.capture_time_s = summary.capture_time();
+      r.sum.max_abs_reaction_torque_Nm = summary.max_abs_reaction_torque();
+      r.sum.base_attitude_drift_rad = summary.base_attitude_drift();
+      r.sum.failure = summary.failure();
+      r.sum.held = summary.held();
+      r.sum.capture_lost_time_s = summary.capture_lost_time();
+      r.geometry = geometry;
+      r.urdf = urdf;
+      r.update_json = update_json(r.sum, "replay");
+    }
+    json = store_trajectory(id, csv, urdf);
+    if (json.rfind("{\"error\"", 0) == 0) {
+      error = dir + "/trajectory.csv: " + json;
+      return false;
+    }
+    replay_ids_.insert(id);
+    return true;
+  }
+
   std::size_t table_size() {
     std::lock_guard lk(mu_);
     return runs_.size();
@@ -278,7 +420,42 @@ class Dashboard {
       negative_order_.pop_front();
     }
   }
-  grpc::StatusCode fetch_geometry(const std::string& id, std::string& geometry, std::string& scenario) {
+  static std::string planar_geometry(const v1::Scenario& sc) {
+    const auto& rb = sc.robot();
+    std::vector<double> lengths;
+    for (int i = 0; i < rb.links_size(); ++i) lengths.push_back(rb.links(i).length());
+    return geometry_json(rb.base().mount().x(), rb.base().mount().y(), lengths);
+  }
+
+  /// The trajectory JSON (or an error JSON), kept in the cache unless it is an error.
+  std::string store_trajectory(const std::string& id, const std::string& csv, const std::string& urdf) {
+    std::unique_ptr<spatial::SpatialModel> model;
+    if (!urdf.empty()) {
+      model = std::make_unique<spatial::SpatialModel>();
+      std::vector<urdf_io::UrdfError> errs;
+      if (!urdf_io::load_urdf(urdf, *model, errs)) model.reset();  // drawn without link frames
+    }
+    std::string error;
+    std::string json = trajectory_json(id, csv, model.get(), error);
+    if (json.empty()) return "{\"error\":" + json_string(error) + "}";
+    std::lock_guard lk(mu_);
+    for (auto it = traj_cache_.begin(); it != traj_cache_.end(); ++it)
+      if (it->first == id) {
+        traj_cache_.erase(it);
+        break;
+      }
+    traj_cache_.emplace_front(id, json);
+    // Replayed runs stay; past kTrajectoryCache the oldest fetched one goes.
+    std::size_t fetched = 0;
+    for (auto it = traj_cache_.begin(); it != traj_cache_.end();) {
+      if (!replay_ids_.count(it->first) && ++fetched > kTrajectoryCache) it = traj_cache_.erase(it);
+      else ++it;
+    }
+    return json;
+  }
+
+  grpc::StatusCode fetch_geometry(const std::string& id, std::string& geometry, std::string& scenario,
+                                  std::string* urdf = nullptr) {
     grpc::ClientContext ctx;
     ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(2));
     if (!token_.empty()) ctx.AddMetadata("authorization", "Bearer " + token_);
@@ -287,11 +464,18 @@ class Dashboard {
     v1::Run run;
     const grpc::Status st = stub_->GetRun(&ctx, req, &run);
     if (!st.ok()) return st.error_code();
-    const auto& rb = run.scenario().robot();
-    std::vector<double> lengths;
-    for (int i = 0; i < rb.links_size(); ++i) lengths.push_back(rb.links(i).length());
-    geometry = geometry_json(rb.base().mount().x(), rb.base().mount().y(), lengths);
     scenario = run.scenario_name();
+    if (io::is_spatial(run.scenario())) {
+      spatial::SpatialModel m;
+      std::vector<urdf_io::UrdfError> errs;
+      if (!urdf_io::load_urdf(run.scenario().robot().urdf(), m, errs)) return grpc::StatusCode::OK;  // name only
+      geometry = spatial_geometry_json(m);
+      if (urdf) *urdf = run.scenario().robot().urdf();
+      std::lock_guard lk(mu_);
+      if (auto it = runs_.find(id); it != runs_.end()) it->second.urdf = run.scenario().robot().urdf();
+    } else {
+      geometry = planar_geometry(run.scenario());
+    }
     return grpc::StatusCode::OK;
   }
 
@@ -304,6 +488,8 @@ class Dashboard {
   Clock::time_point bucket_at_ = Clock::now();
   std::map<std::string, Clock::time_point> negative_;
   std::deque<std::string> negative_order_;
+  std::deque<std::pair<std::string, std::string>> traj_cache_;  ///< (id, trajectory JSON)
+  std::set<std::string> replay_ids_;                           ///< --replay runs (set before serving)
 };
 
 constexpr const char* kSessionCookie = "capture_session";
@@ -397,6 +583,9 @@ int main(int argc, char** argv) {
   double head_timeout_s = 5;
   app.add_option("--head-timeout", head_timeout_s, "[s] a request's line and headers must arrive within this")
       ->check(CLI::Range(0.1, 60.0))->capture_default_str();
+  std::vector<std::string> replay;
+  app.add_option("--replay", replay, "capture-sim output folder(s) (scenario.json, trajectory.csv, summary.json) "
+                 "shown as finished runs, without capture-server");
   CLI11_PARSE(app, argc, argv);
   limits.head_timeout = std::chrono::milliseconds(static_cast<long>(head_timeout_s * 1000));
   if (max_streams > limits.connections / 2) {
@@ -446,6 +635,11 @@ int main(int argc, char** argv) {
     return 1;
   }
   Dashboard dash(server, token, max_streams);
+  for (const auto& dir : replay)
+    if (!dash.add_replay(dir, err)) {
+      std::fprintf(stderr, "capture-dashboard: --replay %s\n", err.c_str());
+      return 1;
+    }
   const dds_entity_t states = p->make_state_reader({}, 64);
   const dds_entity_t events = p->make_event_reader();
   std::thread dds_thread([&] {
@@ -463,6 +657,13 @@ int main(int argc, char** argv) {
         if (info[i].valid_data) dash.on_state(*static_cast<const capture_v1_RunState*>(buf[i]));
       if (n > 0) dds_return_loan(states, buf, n);
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+  });
+
+  std::thread names_thread([&] {
+    while (!g_stop) {
+      dash.fill_names();
+      for (int i = 0; i < 10 && !g_stop; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
   });
 
@@ -510,11 +711,25 @@ int main(int argc, char** argv) {
   http.Get("/app.js", [](const httplib::Request&, httplib::Response& res) {
     res.set_content(dashboard::kAppJs, "application/javascript");
   });
+  // Big answers go uncompressed: cpp-httplib compresses only the exact types "application/javascript"
+  // and "application/json", and brotli on 850 kB of three.js costs seconds of CPU per page (measured
+  // 3.7 s on a loaded 2-core machine); with a charset parameter the bytes go as they are.
+  http.Get("/three.min.js", [](const httplib::Request&, httplib::Response& res) {
+    res.set_content(dashboard::kThreeJs, "application/javascript; charset=utf-8");
+  });
+  http.Get("/OrbitControls.js", [](const httplib::Request&, httplib::Response& res) {
+    res.set_content(dashboard::kOrbitControlsJs, "application/javascript");
+  });
   http.Get("/api/runs", [&](const httplib::Request&, httplib::Response& res) { res.set_content(dash.runs_json(), "application/json"); });
   http.Get(R"(/api/runs/([0-9a-f]{1,64}))", [&](const httplib::Request& req, httplib::Response& res) {
     Answer a = dash.run_json(req.matches[1]);
     res.status = a.status;
     res.set_content(a.body, "application/json");
+  });
+  http.Get(R"(/api/runs/([0-9a-f]{1,64})/trajectory)", [&](const httplib::Request& req, httplib::Response& res) {
+    Answer a = dash.trajectory(req.matches[1]);
+    res.status = a.status;
+    res.set_content(a.body, "application/json; charset=utf-8");  // uncompressed, see /three.min.js
   });
   http.Get("/healthz", [](const httplib::Request&, httplib::Response& res) { res.set_content("ok\n", "text/plain"); });
   http.Get("/events", [&](const httplib::Request&, httplib::Response& res) {
@@ -549,6 +764,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "capture-dashboard: cannot listen on %s\n", listen.c_str());
     g_stop = true;
     dds_thread.join();
+    names_thread.join();
     return 1;
   }
   if (!addr.wildcard) {
@@ -570,5 +786,6 @@ int main(int argc, char** argv) {
   http.listen_after_bind();
   g_stop = true;
   dds_thread.join();
+  names_thread.join();
   return 0;
 }

@@ -13,6 +13,10 @@
 #include <string_view>
 #include <vector>
 
+namespace capture::spatial {
+struct SpatialModel;
+}
+
 namespace capture::dashboard {
 
 /// `s` as a quoted JSON string (see above).
@@ -51,5 +55,24 @@ using HistoryPoint = std::array<double, 5>;
 /// /api/runs/<id>: geometry, update and last are JSON texts from the functions above, or empty for null.
 std::string run_json(std::string_view id, const std::string& geometry, const std::string& update, const std::string& last,
                      const std::deque<HistoryPoint>& history);
+
+/// A spatial robot for drawing: {"spatial":true,"parent":[-1,0,..],"names":[..],
+/// "base_box":{"size":[lx,ly,lz] [m],"center":[x,y,z] [m] base frame,"quat":[w,x,y,z] base frame}}.
+/// The base box is the uniform box with the base's mass and principal moments
+/// (I_xx = m (l_y^2 + l_z^2) / 12 ...), on its principal axes about its centre of mass.
+std::string spatial_geometry_json(const spatial::SpatialModel& m);
+
+/// Rows a trajectory is thinned to for a page (evenly strided, the first and last kept).
+inline constexpr std::size_t kTrajectoryRows = 1200;
+
+/// /api/runs/<id>/trajectory from a trajectory.csv (capture-sim's, or
+/// GetRunResult's chunks concatenated): {"id","kind":"planar"|"spatial",
+/// "rows_total":N,"columns":[names],"rows":[[..]..]} with at most max_rows rows
+/// and only the columns a page draws (t, base pose, q, ee, target, reaction, s, errors);
+/// for a spatial run with its model, "frames": per row, the world placement
+/// of every body 0..n as [x,y,z,qw,qx,qy,qz]* (forward kinematics of the row's
+/// base pose and q). "" and `error` set if the CSV is malformed (the rule named).
+std::string trajectory_json(std::string_view id, std::string_view csv, const spatial::SpatialModel* model,
+                            std::string& error, std::size_t max_rows = kTrajectoryRows);
 
 }  // namespace capture::dashboard
