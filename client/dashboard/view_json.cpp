@@ -217,7 +217,20 @@ std::string trajectory_json(std::string_view id, std::string_view csv, const spa
                       static_cast<std::size_t>(col_q1 + model->n) <= header.size() && header.size() > 7 &&
                       header[7] == "base_qz";  // [t, base_x..z, base_qw..qz, ..., q1..qn]: FK's q
   const std::size_t rows = lines.size() - 1;
-  const std::size_t stride = max_rows < 2 || rows <= max_rows ? 1 : (rows + max_rows - 2) / (max_rows - 1);
+  // Rows kept: round(k (rows - 1) / (max_rows - 1)), k = 0 .. max_rows - 1 (all if there are fewer).
+  const bool thin = max_rows >= 2 && rows > max_rows;
+  std::size_t k = 0;
+  const auto kept = [&](std::size_t r0) {  // r0: 0-based data row, called in increasing order
+    if (!thin) return true;
+    const auto at = [&](std::size_t kk) {
+      return static_cast<std::size_t>(std::llround(static_cast<double>(kk) * (rows - 1) / (max_rows - 1)));
+    };
+    if (k < max_rows && at(k) == r0) {
+      ++k;
+      return true;
+    }
+    return false;
+  };
   std::string o = "{\"id\":" + json_string(id) + ",\"kind\":\"" + (spatial ? "spatial" : "planar") +
                   "\",\"rows_total\":" + std::to_string(rows) + ",\"columns\":[";
   for (std::size_t k = 0; k < keep.size(); ++k) o += (k ? "," : "") + json_string(header[keep[k]]);
@@ -232,7 +245,7 @@ std::string trajectory_json(std::string_view id, std::string_view csv, const spa
   std::vector<double> vals(header.size());
   bool first = true;
   for (std::size_t r = 1; r <= rows; ++r) {
-    if ((r - 1) % stride != 0 && r != rows) continue;
+    if (!kept(r - 1)) continue;
     const std::vector<std::string_view> f = split(lines[r]);
     if (f.size() != header.size()) {
       error = "trajectory: row " + std::to_string(r) + " has " + std::to_string(f.size()) + " fields, the header " +
