@@ -85,6 +85,7 @@ if(CAPTURE_BUILD_SERVICE)
   add_test(NAME dashboard_browser COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_dashboard_browser.py
     --server-bin $<TARGET_FILE:capture-server> --dashboard-bin $<TARGET_FILE:capture-dashboard>
     --ctl-bin $<TARGET_FILE:capturectl> --scenario ${PROJECT_SOURCE_DIR}/scenarios/paper_t1_45deg_free_shape_lse.json
+    --sim-bin $<TARGET_FILE:capture-sim> --spatial-scenario ${PROJECT_SOURCE_DIR}/scenarios/spatial/servicer_7dof_free_shape_lse_position.json
     --work ${CMAKE_CURRENT_BINARY_DIR}/dashboard_browser)
   set_tests_properties(dashboard_browser PROPERTIES LABELS browser TIMEOUT 180
     ATTACHED_FILES ${CMAKE_CURRENT_BINARY_DIR}/dashboard_browser/dashboard.png)

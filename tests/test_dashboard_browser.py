@@ -3,8 +3,17 @@
 loopback, a submitted run, and Debian's headless Chromium driven over the
 DevTools protocol (python3-websocket). Checks that the run appears, the
 charts receive points, the arm is drawn and the final state is shown; saves
-a screenshot. Then the dashboard survives its own restart and a server
-restart: late joiners see where the run stands.
+a screenshot. Once the run is DONE the page shows it whole (its trajectory
+from GetRunResult, the time slider), and a page opened afterwards without
+?run= shows the newest run, drawn. Then the dashboard survives its own restart
+and a server restart: late joiners see where the run stands.
+
+A spatial run (capture-sim's output, served by the dashboard's --replay) is
+drawn in 3D: the WebGL canvas is read back and the pixels where the camera
+projects the links must be the links' colour, not the background; the
+slider moves the arm; the screenshot of that page is dashboard.png.
+The layout fits 1400 x 860: the charts are above the fold and the runs table
+is not cut off.
 
 The dashboard runs with --tokens and the page is opened once as /?token=...:
 everything after (app.js, /api, /events) works from the HttpOnly cookie alone.
@@ -13,7 +22,7 @@ import argparse, base64, json, os, shutil, signal, subprocess, sys, tempfile, ti
 import websocket
 
 ap = argparse.ArgumentParser()
-for a in ("--server-bin", "--dashboard-bin", "--ctl-bin", "--scenario", "--work"):
+for a in ("--server-bin", "--dashboard-bin", "--ctl-bin", "--scenario", "--work", "--sim-bin", "--spatial-scenario"):
     ap.add_argument(a, required=True)
 ap.add_argument("--domain", type=int, default=61)
 a = ap.parse_args()
@@ -59,9 +68,18 @@ def start_server():
                   f"{a.work}/server.port", "--dds-domain", str(a.domain), "--log-level", "warn"], f"{a.work}/server.port")
 
 
-def start_dashboard(server_addr, listen="127.0.0.1:0"):
+def start_dashboard(server_addr, listen="127.0.0.1:0", extra=()):
     return start([a.dashboard_bin, "--listen", listen, "--dds-domain", str(a.domain), "--server", server_addr,
-                  "--port-file", f"{a.work}/dash.port", "--tokens", f"{a.work}/tokens"], f"{a.work}/dash.port")
+                  "--port-file", f"{a.work}/dash.port", "--tokens", f"{a.work}/tokens", *extra], f"{a.work}/dash.port")
+
+
+def poll(fn, timeout, step=0.2):
+    end = time.time() + timeout
+    v = fn()
+    while not v and time.time() < end:
+        time.sleep(step)
+        v = fn()
+    return v
 
 
 try:
@@ -72,15 +90,13 @@ try:
     scenario["name"] = HOSTILE
     hostile_file = f"{a.work}/hostile.json"
     json.dump(scenario, open(hostile_file, "w"))
-    run = subprocess.run([a.ctl_bin, "--server", addr, "submit", hostile_file, "--realtime-factor", "2"],
-                         check=True, capture_output=True, text=True).stdout.strip()
-    run_id = run.split("/")[1]
-
     profile = tempfile.mkdtemp(dir=a.work)
-    chrome = subprocess.Popen(["/usr/bin/chromium", "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
+    # WebGL for the 3D view: SwiftShader (software), as PLATFORM.md says; --disable-gpu would leave none.
+    chrome = subprocess.Popen(["/usr/bin/chromium", "--headless", "--no-sandbox", "--no-first-run",
+                               "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
                                "--disable-background-networking", "--disable-component-update", "--disable-sync",
                                "--disable-quic", f"--user-data-dir={profile}", "--remote-debugging-port=0",
-                               "--window-size=1400,1000", f"http://{dash_addr}/?run={run_id}&token={TOKEN}"],
+                               "--window-size=1400,860", f"http://{dash_addr}/?token={TOKEN}"],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     procs.append(chrome)
     port = wait_file(f"{profile}/DevToolsActivePort", 30).splitlines()[0]
@@ -96,8 +112,19 @@ try:
             if r.get("id") == msg_id[0]:
                 return r.get("result", {})
 
-    def js(expr):
-        return cdp("Runtime.evaluate", expression=expr, returnByValue=True).get("result", {}).get("value")
+    def js(expr, wait=False):
+        return cdp("Runtime.evaluate", expression=expr, returnByValue=True, awaitPromise=wait).get("result", {}).get("value")
+
+    # The page as a 1400 x 860 screen shows it.
+    cdp("Emulation.setDeviceMetricsOverride", width=1400, height=860, deviceScaleFactor=1, mobile=False)
+    # The page is open (and connected) before the run starts: with no ?run= it follows the new run,
+    # and the live phase is not lost to a slow browser start.
+    assert poll(lambda: js("document.getElementById('conn').textContent") == "(connected)", 30), "the page never connected"
+    run = subprocess.run([a.ctl_bin, "--server", addr, "submit", hostile_file, "--realtime-factor", "2"],
+                         check=True, capture_output=True, text=True).stdout.strip()
+    run_id = run.split("/")[1]
+    followed = poll(lambda: js("location.search") == f"?run={run_id}", 10, 0.05)
+    assert followed, f"the page did not follow the new run: {js('location.search')}"
 
     seen = {"row": False, "points": 0, "frames": 0, "final": False}
     end = time.time() + 60
@@ -117,8 +144,6 @@ try:
     assert shown == HOSTILE, f"the scenario name is not shown as text: {shown!r}"
     assert pwned == "undefined" and images == 0, "markup from a scenario name became part of the page"
     assert TOKEN not in address, "the token stayed in the address bar"
-    shot = cdp("Page.captureScreenshot", format="png")
-    open(f"{a.work}/dashboard.png", "wb").write(base64.b64decode(shot["data"]))
     state = js("document.getElementById('summary-text').dataset.state")
     error_points = js("Number(document.getElementById('error').dataset.points)")
     print("browser saw:", seen, "state", state, "error points", error_points, "status", js("document.getElementById('conn').textContent"))
@@ -126,6 +151,35 @@ try:
     assert seen["points"] > 20 and error_points > 20, "the charts received no points"
     assert seen["frames"] > 0, "the arm was never drawn"
     assert seen["final"] and state == "DONE", f"final state not shown ({state})"
+    # DONE: the run whole, from GetRunResult: every row of the trajectory charted (more than the live
+    # samples the page saw), and a slider over them.
+    rows = get_json(f"http://{dash_addr}/api/runs/{run_id}/trajectory", TOKEN)
+    whole = poll(lambda: js("Number(document.getElementById('torque').dataset.points)") == len(rows["rows"]), 15)
+    slider_max = js("Number(document.getElementById('slider').max)")
+    print("whole run:", len(rows["rows"]), "rows of", rows["rows_total"], "slider max", slider_max,
+          "mode", js("document.getElementById('mode').textContent"))
+    assert whole and slider_max == len(rows["rows"]) - 1, "the finished run was not loaded whole"
+    # Layout at 1400 x 860: the charts above the fold, the runs table not cut at the right.
+    layout = js("JSON.stringify({error: document.getElementById('error').getBoundingClientRect().bottom,"
+                " torque: document.getElementById('torque').getBoundingClientRect().right,"
+                " table: document.querySelector('table').scrollWidth - document.querySelector('table').parentElement.clientWidth,"
+                " width: innerWidth, height: innerHeight})")
+    layout = json.loads(layout)
+    print("layout:", layout)
+    assert layout["error"] <= 860 and layout["torque"] <= 1400, f"a chart is off the 1400 x 860 screen: {layout}"
+    assert layout["table"] <= 0, f"the runs table is cut off: {layout}"
+    # Log axis: decades (1e-3 ...), never 1e-0.2. The labels are drawn, so check the tick rule on the page.
+    ticks = js("(() => { const t = niceTicks(0, 5, 6); return JSON.stringify(t); })()")
+    assert json.loads(ticks) == [0, 1, 2, 3, 4, 5], ticks
+    shot = cdp("Page.captureScreenshot", format="png")
+    open(f"{a.work}/dashboard_planar.png", "wb").write(base64.b64decode(shot["data"]))
+
+    # A page opened after the run ended, without ?run=: the newest run, drawn (not an empty canvas).
+    cdp("Page.navigate", url=f"http://{dash_addr}/")
+    drawn = poll(lambda: js("Number(document.getElementById('arm').dataset.frames)") or 0, 15)
+    where = js("location.search")
+    print("opened without ?run=:", where, "arm frames", drawn)
+    assert where == f"?run={run_id}" and drawn > 0, "the newest finished run was not shown on a fresh page"
     ws.close()
     chrome.terminate()
     chrome.wait(timeout=20)
@@ -148,7 +202,76 @@ try:
     time.sleep(1.0)
     runs = get_json(f"http://{dash_addr}/api/runs", TOKEN)
     assert any(r["id"] == run_id and r["state"] == "DONE" for r in runs), f"after a server restart: {runs}"
-    print(f"dashboard ok: screenshot {a.work}/dashboard.png")
+
+    # A spatial run in 3D: capture-sim's output shown by the dashboard (--replay).
+    spatial_dir = f"{a.work}/spatial"
+    subprocess.run([a.sim_bin, "run", a.spatial_scenario, "--out", spatial_dir], check=True, capture_output=True)
+    stop(dash)
+    dash, dash_addr = start_dashboard(addr, extra=("--replay", spatial_dir))
+    sid = "".join(f"{c:02x}" for c in b"spatial")
+    traj = get_json(f"http://{dash_addr}/api/runs/{sid}/trajectory", TOKEN)
+    assert traj["kind"] == "spatial" and len(traj["frames"]) == len(traj["rows"]), "no link frames for the spatial run"
+    profile = tempfile.mkdtemp(dir=a.work)
+    chrome = subprocess.Popen(["/usr/bin/chromium", "--headless", "--no-sandbox", "--no-first-run",
+                               "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+                               "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                               "--disable-quic", f"--user-data-dir={profile}", "--remote-debugging-port=0",
+                               "--window-size=1400,860", f"http://{dash_addr}/?run={sid}&token={TOKEN}"],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    procs.append(chrome)
+    port = wait_file(f"{profile}/DevToolsActivePort", 30).splitlines()[0]
+    page = next(t for t in get_json(f"http://127.0.0.1:{port}/json") if t["type"] == "page")
+    ws = websocket.create_connection(page["webSocketDebuggerUrl"], timeout=10)
+    cdp("Emulation.setDeviceMetricsOverride", width=1400, height=860, deviceScaleFactor=1, mobile=False)
+    frames3d = poll(lambda: js("Number(document.getElementById('arm3d').dataset.frames)") or 0, 30)
+    webgl = js("!!document.getElementById('arm3d').getContext('webgl') || !!document.getElementById('arm3d').getContext('webgl2')")
+    visible = js("getComputedStyle(document.getElementById('arm3d')).display !== 'none' && "
+                 "getComputedStyle(document.getElementById('arm')).display === 'none'")
+    print("spatial page: 3D frames", frames3d, "webgl", webgl, "3D view shown", visible, js("document.getElementById('conn').textContent"))
+    assert frames3d > 0 and visible, "the spatial run was not drawn in 3D"
+    # Pixels, not the DOM: read the WebGL canvas back, project each link's midpoint with the page's
+    # camera, and count how many of them land on link-coloured (blue) pixels, not the background.
+    PIXELS = """(() => {
+      const c = document.getElementById('arm3d'), w = c.width, h = c.height, o = document.createElement('canvas');
+      o.width = w; o.height = h; const g = o.getContext('2d'); g.drawImage(c, 0, 0);
+      const d = g.getImageData(0, 0, w, h).data, bg = [0xf4, 0xf6, 0xfa];
+      let other = 0;
+      for (let i = 0; i < d.length; i += 4) if (Math.abs(d[i] - bg[0]) + Math.abs(d[i + 1] - bg[1]) + Math.abs(d[i + 2] - bg[2]) > 30) other++;
+      const hits = [], P = three.links.filter(m => m.visible).map(m => m.position.clone().project(three.camera));
+      for (const p of P) {
+        const x = Math.round((p.x + 1) / 2 * w), y = Math.round((1 - p.y) / 2 * h);
+        let blue = false, drawn = false;  // the capsule or its 2-pixel neighbourhood (antialiasing)
+        for (let dy = -2; dy <= 2; dy++) for (let dx = -2; dx <= 2; dx++) {
+          const i = 4 * ((y + dy) * w + x + dx), r = d[i], gg = d[i + 1], b = d[i + 2];
+          if (b > r + 25 && b > 60) blue = true;  // the links' blue, lit or shaded
+          if (Math.abs(r - bg[0]) + Math.abs(gg - bg[1]) + Math.abs(b - bg[2]) > 30) drawn = true;
+        }
+        hits.push([blue, drawn, [x, y], Array.from(d.slice(4 * (y * w + x), 4 * (y * w + x) + 3))]);
+      }
+      return JSON.stringify({other: other / (w * h), links: hits.length, blue: hits.filter(x => x[0]).length,
+                             drawn: hits.filter(x => x[1]).length, at: hits.map(x => x.slice(2)),
+                             sum: Array.from(d).reduce((s, v, i) => s + v * ((i % 97) + 1), 0)});
+    })()"""
+    px = json.loads(js(PIXELS))
+    print("3D canvas read back:", px)
+    assert px["other"] > 0.02, f"the 3D canvas is (almost) all background: {px}"
+    # Every link midpoint is drawn on; in blue all but the first (from the base's origin, inside the
+    # grey box) and the last (at capture, inside the translucent red target).
+    assert px["links"] >= 7 and px["drawn"] == px["links"] and px["blue"] >= px["links"] - 2, \
+        f"the links are not where the camera puts them: {px}"
+    shot = cdp("Page.captureScreenshot", format="png")
+    open(f"{a.work}/dashboard.png", "wb").write(base64.b64decode(shot["data"]))
+    # The slider replays the arm: at t = 0 the picture differs from the end.
+    js("(() => { const s = document.getElementById('slider'); s.value = '0'; s.dispatchEvent(new Event('input')); })()")
+    px0 = json.loads(js(PIXELS))
+    t0 = js("document.getElementById('time').textContent")
+    print("slider at 0:", t0, px0)
+    assert t0 == "0.000" and px0["sum"] != px["sum"] and px0["drawn"] == px0["links"], "the slider did not move the arm"
+    ws.close()
+    chrome.terminate()
+    chrome.wait(timeout=20)
+    procs.remove(chrome)
+    print(f"dashboard ok: screenshots {a.work}/dashboard.png (3D), {a.work}/dashboard_planar.png")
 finally:
     for p in reversed(procs):
         p.send_signal(signal.SIGTERM)
