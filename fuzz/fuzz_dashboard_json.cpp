@@ -181,6 +181,13 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   s.err_pos_m = in.ConsumeFloatingPoint<double>();
   s.err_vel_mps = in.ConsumeFloatingPoint<double>();
   s.reaction_torque_peak_Nm = in.ConsumeFloatingPoint<double>();
+  s.spatial = in.ConsumeBool();
+  for (double& v : s.reaction_moment_Nm) v = in.ConsumeFloatingPoint<double>();
+  for (double& v : s.grasp_m) v = in.ConsumeFloatingPoint<double>();
+  s.frames.resize(in.ConsumeIntegralInRange<int>(0, 21));
+  for (double& v : s.frames) v = in.ConsumeFloatingPoint<double>();
+  s.parent.resize(in.ConsumeIntegralInRange<int>(0, 3));
+  for (int& v : s.parent) v = in.ConsumeIntegral<int>();
   std::vector<double> lengths(in.ConsumeIntegralInRange<int>(0, 16));
   for (double& v : lengths) v = in.ConsumeFloatingPoint<double>();
   std::deque<HistoryPoint> history(in.ConsumeIntegralInRange<int>(0, 8));
@@ -204,5 +211,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   check(g);
   check(run_json(rest, g, u, smp, history));
   check(run_json(rest, "", "", "", history));
+  // The remaining bytes as a trajectory.csv: strict JSON or a named error, never a crash.
+  std::string error;
+  const std::string traj = trajectory_json(r.id, rest, nullptr, error, 16);
+  if (traj.empty() == error.empty()) __builtin_trap();
+  if (!traj.empty()) check(traj);
   return 0;
 }

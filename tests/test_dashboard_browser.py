@@ -203,7 +203,8 @@ try:
     runs = get_json(f"http://{dash_addr}/api/runs", TOKEN)
     assert any(r["id"] == run_id and r["state"] == "DONE" for r in runs), f"after a server restart: {runs}"
 
-    # A spatial run in 3D: capture-sim's output shown by the dashboard (--replay).
+    # A spatial run in 3D. First capture-sim's output shown by the dashboard alone (--replay): its
+    # trajectory has the link frames of every row.
     spatial_dir = f"{a.work}/spatial"
     subprocess.run([a.sim_bin, "run", a.spatial_scenario, "--out", spatial_dir], check=True, capture_output=True)
     stop(dash)
@@ -211,24 +212,49 @@ try:
     sid = "".join(f"{c:02x}" for c in b"spatial")
     traj = get_json(f"http://{dash_addr}/api/runs/{sid}/trajectory", TOKEN)
     assert traj["kind"] == "spatial" and len(traj["frames"]) == len(traj["rows"]), "no link frames for the spatial run"
+    # Then the same scenario through capture-server, watched live by a page opened before it starts.
+    time.sleep(0.5)  # DDS discovery between server and the restarted dashboard
     profile = tempfile.mkdtemp(dir=a.work)
     chrome = subprocess.Popen(["/usr/bin/chromium", "--headless", "--no-sandbox", "--no-first-run",
                                "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
                                "--disable-background-networking", "--disable-component-update", "--disable-sync",
                                "--disable-quic", f"--user-data-dir={profile}", "--remote-debugging-port=0",
-                               "--window-size=1400,860", f"http://{dash_addr}/?run={sid}&token={TOKEN}"],
+                               "--window-size=1400,860", f"http://{dash_addr}/?token={TOKEN}"],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     procs.append(chrome)
     port = wait_file(f"{profile}/DevToolsActivePort", 30).splitlines()[0]
     page = next(t for t in get_json(f"http://127.0.0.1:{port}/json") if t["type"] == "page")
     ws = websocket.create_connection(page["webSocketDebuggerUrl"], timeout=10)
     cdp("Emulation.setDeviceMetricsOverride", width=1400, height=860, deviceScaleFactor=1, mobile=False)
-    frames3d = poll(lambda: js("Number(document.getElementById('arm3d').dataset.frames)") or 0, 30)
+    assert poll(lambda: js("document.getElementById('conn').textContent") == "(connected)", 30), "the page never connected"
+    run = subprocess.run([a.ctl_bin, "--server", addr, "submit", a.spatial_scenario, "--realtime-factor", "1"],
+                         check=True, capture_output=True, text=True).stdout.strip()
+    spatial_id = run.split("/")[1]
+    assert poll(lambda: js("location.search") == f"?run={spatial_id}", 10, 0.05), "the page did not follow the spatial run"
+    live = {"points": 0, "moment": 0, "frames": 0}
+    end = time.time() + 60
+    while time.time() < end:
+        st = js(f"(runs.get('{spatial_id}') || {{}}).state")
+        if st in ("DONE", "FAILED", "CANCELLED"):
+            break
+        if st == "RUNNING" and js("!traj"):  # live only: before the finished run is loaded whole
+            live["points"] = max(live["points"], js("Number(document.getElementById('torque').dataset.points)") or 0)
+            live["moment"] = max(live["moment"], js("moment[0].length") or 0)
+            live["frames"] = max(live["frames"], js("Number(document.getElementById('arm3d').dataset.frames)") or 0)
+        time.sleep(0.2)
+    print("spatial run live:", live, "state", st)
+    assert st == "DONE", f"the spatial run did not finish ({st})"
+    assert live["points"] > 20 and live["moment"] > 20, f"the spatial charts did not fill while the run was live: {live}"
+    assert live["frames"] > 0, f"the spatial arm was not drawn live: {live}"
+    # DONE: loaded whole from GetRunResult, link frames from its URDF.
+    assert poll(lambda: js("!!traj && !!traj.frames"), 20), "the finished spatial run was not loaded with its frames"
+    frames3d = js("Number(document.getElementById('arm3d').dataset.frames)")
     webgl = js("!!document.getElementById('arm3d').getContext('webgl') || !!document.getElementById('arm3d').getContext('webgl2')")
     visible = js("getComputedStyle(document.getElementById('arm3d')).display !== 'none' && "
                  "getComputedStyle(document.getElementById('arm')).display === 'none'")
     print("spatial page: 3D frames", frames3d, "webgl", webgl, "3D view shown", visible, js("document.getElementById('conn').textContent"))
     assert frames3d > 0 and visible, "the spatial run was not drawn in 3D"
+    assert js("traj.rows.length") == len(traj["rows"]), "the served run and capture-sim's differ in rows"
     # Pixels, not the DOM: read the WebGL canvas back, project each link's midpoint with the page's
     # camera, and count how many of them land on link-coloured (blue) pixels, not the background.
     PIXELS = """(() => {

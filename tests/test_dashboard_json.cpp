@@ -40,9 +40,9 @@ TEST(DashboardJson, EveryStringFieldIsEscaped) {
   const std::string j = sample_json(s);
   EXPECT_EQ(j.find('<'), std::string::npos) << j;
   EXPECT_NE(j.find("\"t\":null"), std::string::npos) << j;
-  const std::string all = run_json(r.id, geometry_json(1, 2, {0.5}), u, j, {{1, 2, 3, 4, 5}});
+  const std::string all = run_json(r.id, geometry_json(1, 2, {0.5}), u, j, {{1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12}});
   EXPECT_EQ(all.find('<'), std::string::npos) << all;
-  EXPECT_NE(all.find("\"history\":[[1,2,3,4,5]]"), std::string::npos) << all;
+  EXPECT_NE(all.find("\"history\":[[1,2,3,4,5,6,7,8,9,10,11,12]]"), std::string::npos) << all;
 }
 
 TEST(DashboardJson, UpdateSaysHeldOrLost) {  // issue 13 item 1

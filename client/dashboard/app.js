@@ -70,7 +70,16 @@ async function select(id) {
     const r = await (await fetch("/api/runs/" + encodeURIComponent(id))).json();
     if (id !== selected) return;
     geometry = r.geometry || null;
-    (r.history || []).forEach(p => { torque.push([p[0], p[1]]); error.push([p[0], p[2]]); eePath.push([p[3], p[4]]); });
+    // History points: [t, T or |M|, |e|, ee x, y, z, M x, y, z, target x, y, z] (view_json.h HistoryPoint).
+    const sp = !!(r.last && r.last.spatial);
+    (r.history || []).forEach(p => {
+      torque.push([p[0], p[1]]); error.push([p[0], p[2]]);
+      if (sp) {
+        for (let k = 0; k < 3; k++) moment[k].push([p[0], p[6 + k]]);
+        moment[3].push([p[0], p[1]]);
+        eePath.push([p[3], p[4], p[5]]); targetPath.push([p[9], p[10], p[11]]);
+      } else { eePath.push([p[3], p[4]]); targetPath.push([p[9], p[10]]); }
+    });
     if (r.last) onSample(r.last);
     if (r.update) onUpdate(r.update);
   } catch (e) { /* the stream fills in */ }
@@ -391,7 +400,10 @@ function placeCapsule(m, a, b) {
 
 function drawArm3d() {
   const s = shownState(), T = initThree();
-  if (!T || !s || !s.frames || !geometry || !geometry.parent) return;
+  if (!T || !s || !s.frames) return;
+  // The robot from GetRun's URDF (base box from its inertia); live frames alone give the tree, not the box.
+  if (!(geometry && geometry.parent) && s.parent) geometry = {spatial: true, parent: s.parent};
+  if (!geometry || !geometry.parent || s.frames.length < 7 * geometry.parent.length) return;
   const f = s.frames, nb = geometry.parent.length, P = i => [f[7 * i], f[7 * i + 1], f[7 * i + 2]];
   const pa = paths();
   if (T.built !== geometry || !fitted) {

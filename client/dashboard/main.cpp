@@ -84,6 +84,9 @@ struct RunView {
   RunSummary sum;
   std::string geometry, update_json, last_json;
   std::string urdf;  ///< spatial runs: the robot, for the link frames of a trajectory
+  std::vector<double> frames;  ///< the latest RunFrames: per body [x, y, z, qw, qx, qy, qz], world
+  std::vector<int> parent;
+  double frames_t = 0;
   bool ended = false;
   std::deque<HistoryPoint> history;
   double last_push_t = -1e9;
@@ -147,7 +150,15 @@ class Dashboard {
     {
       std::lock_guard lk(mu_);
       RunView& r = view(s.run_id);
-      r.history.push_back({s.t, s.reaction[0], s.err_pos, s.ee_position[0], s.ee_position[1]});
+      if (s.spatial) {
+        const double* m = s.reaction_moment;
+        r.history.push_back({s.t, std::sqrt(m[0] * m[0] + m[1] * m[1] + m[2] * m[2]), s.err_pos,
+                             s.ee_position_spatial[0], s.ee_position_spatial[1], s.ee_position_spatial[2], m[0], m[1], m[2],
+                             s.grasp_position[0], s.grasp_position[1], s.grasp_position[2]});
+      } else {
+        r.history.push_back({s.t, s.reaction[0], s.err_pos, s.ee_position[0], s.ee_position[1], 0, 0, 0, 0,
+                             s.target_position[0], s.target_position[1], 0});
+      }
       if (r.history.size() > kHistory) r.history.pop_front();
       dashboard::Sample m;
       m.id = s.run_id;
@@ -161,12 +172,42 @@ class Dashboard {
       m.err_pos_m = s.err_pos;
       m.err_vel_mps = s.err_vel;
       m.reaction_torque_peak_Nm = s.reaction_torque_peak;
+      if (s.spatial) {
+        m.spatial = true;
+        m.q_rad.assign(s.q_spatial._buffer, s.q_spatial._buffer + s.q_spatial._length);
+        for (int k = 0; k < 3; ++k) {
+          m.ee3_m[k] = s.ee_position_spatial[k];
+          m.grasp_m[k] = s.grasp_position[k];
+          m.reaction_moment_Nm[k] = s.reaction_moment[k];
+          m.reaction_force_N[k] = s.reaction_force[k];
+          m.base_position_m[k] = s.base_position[k];
+        }
+        for (int k = 0; k < 4; ++k) m.base_quat[k] = s.base_quat[k];
+        m.err_rot_rad = s.err_rot;
+        m.frames = r.frames;
+        m.parent = r.parent;
+        m.frames_t_s = r.frames_t;
+      }
       r.last_json = sample_json(m);
       json = r.last_json;
       if (s.t - r.last_push_t < 0.04 && s.phase != capture_v1_CAPTURED) return;  // pages get <= 25 Hz per run
       r.last_push_t = s.t;
     }
     hub.send("state", json);
+  }
+
+  /// RunFrames: kept per run and sent with the run's next sample (they come at the same rate).
+  void on_frames(const capture_v1_RunFrames& f) {
+    std::lock_guard lk(mu_);
+    RunView& r = view(f.run_id);
+    r.frames.resize(7 * static_cast<std::size_t>(f.bodies._length));
+    for (std::uint32_t b = 0; b < f.bodies._length; ++b) {
+      const auto& p = f.bodies._buffer[b];
+      for (int k = 0; k < 3; ++k) r.frames[7 * b + k] = p.position[k];
+      for (int k = 0; k < 4; ++k) r.frames[7 * b + 3 + k] = p.quat[k];
+    }
+    r.parent.assign(f.parent._buffer, f.parent._buffer + f.parent._length);
+    r.frames_t = f.t;
   }
 
   void on_event(const capture_v1_RunEvent& e) {
@@ -642,6 +683,7 @@ int main(int argc, char** argv) {
     }
   const dds_entity_t states = p->make_state_reader({}, 64);
   const dds_entity_t events = p->make_event_reader();
+  const dds_entity_t frames = p->make_frames_reader({}, 16);
   std::thread dds_thread([&] {
     void* buf[64];
     dds_sample_info_t info[64];
@@ -651,6 +693,11 @@ int main(int argc, char** argv) {
       for (int i = 0; i < n; ++i)
         if (info[i].valid_data) dash.on_event(*static_cast<const capture_v1_RunEvent*>(buf[i]));
       if (n > 0) dds_return_loan(events, buf, n);
+      for (auto& b : buf) b = nullptr;  // frames before states: a sample goes with the frames of its instant
+      n = dds_take(frames, buf, info, 64, 64);
+      for (int i = 0; i < n; ++i)
+        if (info[i].valid_data) dash.on_frames(*static_cast<const capture_v1_RunFrames*>(buf[i]));
+      if (n > 0) dds_return_loan(frames, buf, n);
       for (auto& b : buf) b = nullptr;
       n = dds_take(states, buf, info, 64, 64);
       for (int i = 0; i < n; ++i)

@@ -95,11 +95,24 @@ std::string json_array(const V& v) {
 }  // namespace
 
 std::string sample_json(const Sample& s) {
-  return "{\"id\":" + json_string(s.id) + ",\"t\":" + json_number(s.t_s) + ",\"phase\":" + json_string(s.phase) +
-         ",\"base\":" + json_array(s.base) + ",\"q\":" + json_array(s.q_rad) + ",\"ee\":" + json_array(s.ee_m) +
-         ",\"target\":" + json_array(s.target_m) + ",\"reaction_torque\":" + json_number(s.reaction_torque_Nm) +
-         ",\"err_pos\":" + json_number(s.err_pos_m) + ",\"err_vel\":" + json_number(s.err_vel_mps) +
-         ",\"reaction_torque_peak\":" + json_number(s.reaction_torque_peak_Nm) + "}";
+  std::string o = "{\"id\":" + json_string(s.id) + ",\"t\":" + json_number(s.t_s) + ",\"phase\":" + json_string(s.phase) +
+                  ",\"base\":" + json_array(s.base) + ",\"q\":" + json_array(s.q_rad) + ",\"ee\":" +
+                  (s.spatial ? json_array(s.ee3_m) : json_array(s.ee_m)) +
+                  ",\"target\":" + (s.spatial ? json_array(s.grasp_m) : json_array(s.target_m)) +
+                  ",\"reaction_torque\":" + json_number(s.reaction_torque_Nm) + ",\"err_pos\":" + json_number(s.err_pos_m) +
+                  ",\"err_vel\":" + json_number(s.err_vel_mps) +
+                  ",\"reaction_torque_peak\":" + json_number(s.reaction_torque_peak_Nm);
+  if (s.spatial) {
+    o += ",\"spatial\":true,\"reaction_moment\":" + json_array(s.reaction_moment_Nm) +
+         ",\"reaction_force\":" + json_array(s.reaction_force_N) + ",\"base_position\":" + json_array(s.base_position_m) +
+         ",\"base_quat\":" + json_array(s.base_quat) + ",\"err_rot\":" + json_number(s.err_rot_rad);
+    if (!s.frames.empty()) {
+      o += ",\"frames\":" + json_array(s.frames) + ",\"frames_t\":" + json_number(s.frames_t_s) + ",\"parent\":[";
+      for (std::size_t i = 0; i < s.parent.size(); ++i) o += (i ? "," : "") + std::to_string(s.parent[i]);
+      o += "]";
+    }
+  }
+  return o + "}";
 }
 
 std::string geometry_json(double mount_x_m, double mount_y_m, const std::vector<double>& lengths_m) {

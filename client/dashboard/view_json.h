@@ -44,14 +44,25 @@ struct Sample {
   std::array<double, 2> ee_m{}, target_m{};
   double reaction_torque_Nm = 0, err_pos_m = 0, err_vel_mps = 0;
   double reaction_torque_peak_Nm = 0;  ///< max |T| over the stages since the previous row
+  // Spatial runs (RunState v1.1): then "spatial":true, and ee/target are 3-vectors.
+  bool spatial = false;
+  std::array<double, 3> ee3_m{}, grasp_m{}, reaction_moment_Nm{}, reaction_force_N{};
+  std::array<double, 3> base_position_m{};
+  std::array<double, 4> base_quat{1, 0, 0, 0};  ///< (w, x, y, z) base frame -> world
+  double err_rot_rad = 0;
+  /// The latest link frames (RunFrames): per body [x, y, z, qw, qx, qy, qz] [m, -], world; and parents.
+  std::vector<double> frames;
+  std::vector<int> parent;
+  double frames_t_s = 0;  ///< [s] the instant of `frames`
 };
 std::string sample_json(const Sample& s);
 
 /// The arm: base mount point [m] and link lengths [m].
 std::string geometry_json(double mount_x_m, double mount_y_m, const std::vector<double>& lengths_m);
 
-/// One history point: t, reaction torque, err_pos, ee_x, ee_y.
-using HistoryPoint = std::array<double, 5>;
+/// One history point: t [s], reaction torque (planar) or |reaction moment| (spatial) [N m], err_pos [m],
+/// ee x, y, z [m], reaction moment x, y, z [N m] (spatial; 0 planar), target (grasp point) x, y, z [m].
+using HistoryPoint = std::array<double, 12>;
 /// /api/runs/<id>: geometry, update and last are JSON texts from the functions above, or empty for null.
 std::string run_json(std::string_view id, const std::string& geometry, const std::string& update, const std::string& last,
                      const std::deque<HistoryPoint>& history);
