@@ -196,6 +196,9 @@ try:
             break
         time.sleep(0.2)
     assert any(r["id"] == run_id and r["state"] == "DONE" for r in runs), f"after its restart: {runs}"
+    # No page asked for it, yet the run heard over DDS gets its scenario name (GetRun in the background).
+    named = poll(lambda: any(r["id"] == run_id and r["scenario"] == HOSTILE for r in get_json(f"http://{dash_addr}/api/runs", TOKEN)), 10)
+    assert named, f"the scenario column stays empty for a run only heard over DDS: {get_json(f'http://{dash_addr}/api/runs', TOKEN)}"
     # The server restarts: the dashboard keeps serving and hears the republished state.
     stop(server)
     server, addr = start_server()
