@@ -73,6 +73,21 @@ def start_dashboard(server_addr, listen="127.0.0.1:0", extra=()):
                   "--port-file", f"{a.work}/dash.port", "--tokens", f"{a.work}/tokens", *extra], f"{a.work}/dash.port")
 
 
+def open_browser(url):
+    """Headless Chromium on `url` and a DevTools websocket to its page. WebGL for the 3D view comes
+    from SwiftShader (software), as PLATFORM.md says; --disable-gpu would leave none."""
+    profile = tempfile.mkdtemp(dir=a.work)
+    chrome = subprocess.Popen(["/usr/bin/chromium", "--headless", "--no-sandbox", "--no-first-run",
+                               "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+                               "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                               "--disable-quic", f"--user-data-dir={profile}", "--remote-debugging-port=0",
+                               "--window-size=1400,860", url], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    procs.append(chrome)
+    port = wait_file(f"{profile}/DevToolsActivePort", 30).splitlines()[0]
+    page = next(t for t in get_json(f"http://127.0.0.1:{port}/json") if t["type"] == "page")
+    return chrome, websocket.create_connection(page["webSocketDebuggerUrl"], timeout=10)
+
+
 def poll(fn, timeout, step=0.2):
     end = time.time() + timeout
     v = fn()
@@ -90,18 +105,7 @@ try:
     scenario["name"] = HOSTILE
     hostile_file = f"{a.work}/hostile.json"
     json.dump(scenario, open(hostile_file, "w"))
-    profile = tempfile.mkdtemp(dir=a.work)
-    # WebGL for the 3D view: SwiftShader (software), as PLATFORM.md says; --disable-gpu would leave none.
-    chrome = subprocess.Popen(["/usr/bin/chromium", "--headless", "--no-sandbox", "--no-first-run",
-                               "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-                               "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                               "--disable-quic", f"--user-data-dir={profile}", "--remote-debugging-port=0",
-                               "--window-size=1400,860", f"http://{dash_addr}/?token={TOKEN}"],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    procs.append(chrome)
-    port = wait_file(f"{profile}/DevToolsActivePort", 30).splitlines()[0]
-    page = next(t for t in get_json(f"http://127.0.0.1:{port}/json") if t["type"] == "page")
-    ws = websocket.create_connection(page["webSocketDebuggerUrl"], timeout=10)
+    chrome, ws = open_browser(f"http://{dash_addr}/?token={TOKEN}")
     msg_id = [0]
 
     def cdp(method, **params):
@@ -216,18 +220,10 @@ try:
     traj = get_json(f"http://{dash_addr}/api/runs/{sid}/trajectory", TOKEN)
     assert traj["kind"] == "spatial" and len(traj["frames"]) == len(traj["rows"]), "no link frames for the spatial run"
     # Then the same scenario through capture-server, watched live by a page opened before it starts.
-    time.sleep(0.5)  # DDS discovery between server and the restarted dashboard
-    profile = tempfile.mkdtemp(dir=a.work)
-    chrome = subprocess.Popen(["/usr/bin/chromium", "--headless", "--no-sandbox", "--no-first-run",
-                               "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-                               "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                               "--disable-quic", f"--user-data-dir={profile}", "--remote-debugging-port=0",
-                               "--window-size=1400,860", f"http://{dash_addr}/?token={TOKEN}"],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    procs.append(chrome)
-    port = wait_file(f"{profile}/DevToolsActivePort", 30).splitlines()[0]
-    page = next(t for t in get_json(f"http://127.0.0.1:{port}/json") if t["type"] == "page")
-    ws = websocket.create_connection(page["webSocketDebuggerUrl"], timeout=10)
+    # The restarted dashboard hears the server once the planar run's transient-local RunEvent arrives.
+    heard = poll(lambda: any(r["id"] == run_id and r["state"] == "DONE" for r in get_json(f"http://{dash_addr}/api/runs", TOKEN)), 20)
+    assert heard, "the restarted dashboard never heard capture-server over DDS"
+    chrome, ws = open_browser(f"http://{dash_addr}/?token={TOKEN}")
     cdp("Emulation.setDeviceMetricsOverride", width=1400, height=860, deviceScaleFactor=1, mobile=False)
     assert poll(lambda: js("document.getElementById('conn').textContent") == "(connected)", 30), "the page never connected"
     run = subprocess.run([a.ctl_bin, "--server", addr, "submit", a.spatial_scenario, "--realtime-factor", "1"],
@@ -246,6 +242,8 @@ try:
             live["frames"] = max(live["frames"], js("Number(document.getElementById('arm3d').dataset.frames)") or 0)
         time.sleep(0.2)
     print("spatial run live:", live, "state", st)
+    if st != "DONE":
+        print("capturectl status:", subprocess.run([a.ctl_bin, "--server", addr, "status", run], capture_output=True, text=True).stdout)
     assert st == "DONE", f"the spatial run did not finish ({st})"
     assert live["points"] > 20 and live["moment"] > 20, f"the spatial charts did not fill while the run was live: {live}"
     assert live["frames"] > 0, f"the spatial arm was not drawn live: {live}"

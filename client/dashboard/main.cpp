@@ -15,7 +15,9 @@
 #include <CLI/CLI.hpp>
 #include <grpcpp/grpcpp.h>
 
+#include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <condition_variable>
 #include <cstring>
 #include <random>
@@ -91,6 +93,7 @@ struct RunView {
   std::deque<HistoryPoint> history;
   double last_push_t = -1e9;
   Clock::time_point geometry_tried{};
+  Clock::time_point name_tried{};  ///< fill_names' last GetRun
 };
 
 /// Server-Sent Events fan-out with a bounded queue per page and a bounded number of pages.
@@ -175,14 +178,13 @@ class Dashboard {
       if (s.spatial) {
         m.spatial = true;
         m.q_rad.assign(s.q_spatial._buffer, s.q_spatial._buffer + s.q_spatial._length);
-        for (int k = 0; k < 3; ++k) {
-          m.ee3_m[k] = s.ee_position_spatial[k];
-          m.grasp_m[k] = s.grasp_position[k];
-          m.reaction_moment_Nm[k] = s.reaction_moment[k];
-          m.reaction_force_N[k] = s.reaction_force[k];
-          m.base_position_m[k] = s.base_position[k];
-        }
-        for (int k = 0; k < 4; ++k) m.base_quat[k] = s.base_quat[k];
+        const auto from = [](auto& dst, const double* src) { std::copy(src, src + dst.size(), dst.begin()); };
+        from(m.ee3_m, s.ee_position_spatial);
+        from(m.grasp_m, s.grasp_position);
+        from(m.reaction_moment_Nm, s.reaction_moment);
+        from(m.reaction_force_N, s.reaction_force);
+        from(m.base_position_m, s.base_position);
+        from(m.base_quat, s.base_quat);
         m.err_rot_rad = s.err_rot;
         m.frames = r.frames;
         m.parent = r.parent;
@@ -251,8 +253,8 @@ class Dashboard {
     {
       std::lock_guard lk(mu_);
       for (auto& [id, r] : runs_)
-        if (r.sum.scenario.empty() && Clock::now() - r.geometry_tried > kGeometryRetry && ids.size() < kNamesPerRound) {
-          r.geometry_tried = Clock::now();
+        if (r.sum.scenario.empty() && Clock::now() - r.name_tried > kGeometryRetry && ids.size() < kNamesPerRound) {
+          r.name_tried = Clock::now();  // its own clock: a page's lookup (run_json) is never held back by it
           ids.push_back(id);
         }
     }
