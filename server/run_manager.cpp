@@ -753,6 +753,11 @@ void RunManager::execute(const std::shared_ptr<Active>& a) {
     u.set_failure(failure);
     u.set_max_abs_reaction_torque(s.max_abs_reaction_torque);
     u.set_base_attitude_drift(s.base_attitude_drift);
+    // The final update says what the stored summary says (update_of of the stored run gives the same).
+    u.set_captured(ps.captured());
+    u.set_capture_time(ps.capture_time());
+    u.set_held(ps.held());
+    u.set_capture_lost_time(ps.capture_lost_time());
     auto* ev = u.mutable_event();
     ev->set_t(s.final_time);
     ev->set_kind(state == RunStateCode::kDone ? "done" : state == RunStateCode::kFailed ? "failed" : "cancelled");

@@ -229,6 +229,9 @@ TEST(SpatialService, RunEndToEndWatchAndFetchByteIdenticalToCaptureSim) {
   ASSERT_TRUE(reader->Finish().ok());
   EXPECT_EQ(last.state(), v1::Run::DONE);
   EXPECT_TRUE(last.captured());
+  // The live final update carries the hold's outcome as the stored summary does (it said held = false).
+  EXPECT_TRUE(last.held());
+  EXPECT_GT(last.capture_time(), 0.0);
   ASSERT_GT(samples.size(), 20u);  // ~340 rows over ~0.85 s, shed only if the reader lags
 
   // capturectl fetch: the real client, into a folder of its own.
