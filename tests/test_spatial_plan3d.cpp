@@ -25,40 +25,7 @@
 #include "tests/spatial_tree_util.h"
 #include "urdf/urdf_loader.h"
 
-// Global operator new counts, for the allocation check of evaluate and plan_capture_3d.
-namespace {
-std::atomic<long> g_allocations{0};
-}  // namespace
-void* operator new(std::size_t n) {
-  ++g_allocations;
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) { return operator new(n); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-// The aligned and nothrow forms too (the URDF loader's std::stable_sort takes the nothrow one): left to
-// ASan, they would come from its allocator and be freed by ours (alloc-dealloc-mismatch, seen in CI).
-void* operator new(std::size_t n, std::align_val_t al) {
-  ++g_allocations;
-  const std::size_t a = static_cast<std::size_t>(al);
-  if (void* p = std::aligned_alloc(a, (n + a - 1) / a * a)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
-  ++g_allocations;
-  return std::malloc(n ? n : 1);
-}
-void* operator new[](std::size_t n, const std::nothrow_t&) noexcept {
-  ++g_allocations;
-  return std::malloc(n ? n : 1);
-}
-void operator delete(void* p, const std::nothrow_t&) noexcept { std::free(p); }
-void operator delete[](void* p, const std::nothrow_t&) noexcept { std::free(p); }
+#include "counting_new.h"  // the allocation check of evaluate and plan_capture_3d
 
 namespace capture::spatial {
 namespace {
@@ -181,12 +148,14 @@ TEST(Plan3d, TangencySpeedPlaneAndDerivatives) {
 
   // Neither the plan nor the reference allocates.
   CapturePlan3 again;
-  const long before = g_allocations.load();
+  g_allocs = 0;
+  g_counting = true;
   double sum = 0.0;
   for (int k = 0; k <= 200; ++k) sum += evaluate(plan, T, t0 + (tc + 1.0 - t0) * k / 200.0).x.sum();
   const PlanOutcome po2 = plan_capture_3d(T, x0, q0, true, t0, huge_shell(), Quaterniond::Identity(), Vector3d::Zero(),
                                           Vector3d::Zero(), Vector3d::Zero(), again);
-  EXPECT_EQ(g_allocations.load() - before, 0);
+  g_counting = false;
+  EXPECT_EQ(g_allocs.load(), 0);
   EXPECT_EQ(po2.error, PlanError::kNone);
   EXPECT_TRUE(std::isfinite(sum));
 }
