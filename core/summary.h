@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "core/types.h"
+#include "core/uncertainty/options.h"
 
 namespace capture {
 
@@ -33,6 +34,8 @@ enum class EventKind {
   kEeAccelerationUnlimited,
   kCaptureLost,              ///< issue 13 item 1: |e| or |e_dot| left the hold band (value: that error [m] or [m/s])
   kPlanUnchecked,            ///< issue 13 item 5: the LSEI plan's dry run alone exceeds the search budget; run unchecked (value: budget)
+  kTorqueSaturatedEnter,     ///< issue 18: a joint's commanded torque passed its limit (value: commanded [N m]; detail names the joint)
+  kTorqueSaturatedLeave,     ///< issue 18: that joint is back within its limit
 };
 
 const char* to_string(EventKind k);
@@ -82,6 +85,7 @@ struct Summary {
   double capture_lost_velocity_error = 0.0;   ///< [m/s] |e_dot| at that time
   double hold_max_position_error = 0.0;       ///< [m] max |e| from capture to the run's end
   double hold_max_velocity_error = 0.0;       ///< [m/s] max |e_dot| from capture to the run's end
+  UncertaintyFigures uncertainty;             ///< issue 18 (plant, sensing, actuators)
 };
 
 inline constexpr std::size_t kMaxEvents = 256;

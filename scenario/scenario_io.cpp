@@ -1,4 +1,5 @@
 #include "scenario/scenario_io.h"
+#include "scenario/uncertainty_io.h"
 
 #include <google/protobuf/util/json_util.h>
 
@@ -385,6 +386,10 @@ Scenario to_core(const v1::Scenario& s) {
   if (sim.has_control_rate()) c.sim.control_rate = sim.control_rate();
   c.sim.output_rate = sim.has_output_rate() ? sim.output_rate() : default_output_rate(c.sim.dt);
   if (sim.has_realtime_factor()) c.sim.realtime_factor = sim.realtime_factor();
+  // Issue 18 (scenario/uncertainty_io.h).
+  c.plant_differs = to_plant(s, c.model, c.plant);
+  c.sensing = to_sensing(s);
+  c.actuators = to_actuators(s, nullptr, c.model.n());
   return c;
 }
 
@@ -489,6 +494,20 @@ void Pacer::wait_until(double t) {
   std::this_thread::sleep_until(due(t));
 }
 
+void fill_uncertainty(const UncertaintyFigures& u, v1::RunSummary& p) {
+  p.set_plant_differs(u.plant_differs);
+  p.set_predicted_max_abs_reaction_torque(u.predicted_max_abs_reaction_torque);
+  p.set_measurements(u.measurements);
+  p.set_estimation_position_error_at_capture(u.estimation_position_error_at_capture);
+  p.set_estimation_velocity_error_at_capture(u.estimation_velocity_error_at_capture);
+  p.set_estimation_orientation_error_at_capture(u.estimation_orientation_error_at_capture);
+  p.set_max_estimation_position_error(u.max_estimation_position_error);
+  p.set_max_estimation_velocity_error(u.max_estimation_velocity_error);
+  p.set_max_estimation_orientation_error(u.max_estimation_orientation_error);
+  p.set_time_saturated(u.time_saturated);
+  p.set_saturation_events(u.saturation_events);
+}
+
 v1::RunSummary to_proto(const Summary& s, const Scenario& sc) {
   v1::RunSummary p;
   p.set_outcome(to_string(s.outcome));
@@ -531,6 +550,7 @@ v1::RunSummary to_proto(const Summary& s, const Scenario& sc) {
   p.set_hold_max_position_error(s.hold_max_position_error);
   p.set_hold_max_velocity_error(s.hold_max_velocity_error);
   p.set_trajectory_format("planar/1");
+  fill_uncertainty(s.uncertainty, p);
   return p;
 }
 

@@ -156,6 +156,8 @@ class CsvSink : public SimulationSink {
 void append_csv_row(std::string& line, const Sample& s);
 
 v1::RunSummary to_proto(const Summary& s, const Scenario& sc);
+/// Issue 18: the RunSummary fields 48-58 from either engine's figures.
+void fill_uncertainty(const UncertaintyFigures& u, v1::RunSummary& p);
 /// Deterministic JSON (snake_case names, every field printed).
 std::string summary_json(const v1::RunSummary& s);
 /// Canonical JSON of any message (snake_case names, indented): scenario.json, sweep.json.

@@ -9,6 +9,7 @@
 #include <system_error>
 
 #include "scenario/scenario_io.h"
+#include "scenario/uncertainty_io.h"
 #include "urdf/urdf_loader.h"
 
 namespace capture::io {
@@ -222,6 +223,10 @@ spatial::SpatialScenario to_spatial(const v1::Scenario& s) {
   c.sim.output_rate = sim.has_output_rate() ? sim.output_rate() : default_output_rate(c.sim.dt);
   if (sim.has_realtime_factor()) c.sim.realtime_factor = sim.realtime_factor();
   if (sim.has_control_rate()) c.sim.control_rate = sim.control_rate();  // closed loop; OPEN_LOOP: validated 0
+  // Issue 18 (scenario/uncertainty_io.h).
+  c.plant_differs = to_plant(s, c.model, c.plant);
+  c.sensing = to_sensing(s);
+  c.actuators = to_actuators(s, &c.model, n);
   return c;
 }
 
@@ -353,6 +358,8 @@ v1::RunSummary to_proto(const spatial::SpatialSummary& s, const spatial::Spatial
   }
   for (int i = 1; i <= sc.model.n; ++i) p.add_joint_names(sc.model.joint_names[i]);
   p.set_trajectory_format("spatial/1");
+  p.set_max_recovery_torque(s.max_recovery_torque);
+  fill_uncertainty(s.uncertainty, p);
   return p;
 }
 

@@ -3,6 +3,7 @@
 #include <sstream>
 
 #include "scenario/scenario_io.h"
+#include "scenario/uncertainty_io.h"
 #include "core/planar/ik.h"
 #include "core/spatial/jacobian.h"
 #include "core/spatial/plan3d.h"
@@ -397,9 +398,8 @@ void validate_spatial_closed_loop(const v1::Scenario& s, Checker& c, const spati
 }
 
 /// Robot, initial state, method, target, solver and open_loop of a URDF robot. n: its moving joints.
-void validate_spatial(const v1::Scenario& s, Checker& c, int& n, bool& model_ok) {
+void validate_spatial(const v1::Scenario& s, Checker& c, int& n, bool& model_ok, spatial::SpatialModel& model) {
   const auto& robot = s.robot();
-  spatial::SpatialModel model;
   if (robot.kind_case() == v1::Robot::kUrdfFile) {
     c.add("robot.urdf_file", "a path is resolved by the client; send the URDF text in robot.urdf");
   } else if (robot.urdf().size() > urdf_io::kMaxUrdfBytes) {
@@ -494,8 +494,9 @@ std::vector<FieldError> validate(const v1::Scenario& s) {
   const bool spatial = is_spatial(s);
   int n = 0;
   bool model_ok = false;  // spatial: the URDF loaded
+  spatial::SpatialModel spatial_model;
   if (spatial) {
-    validate_spatial(s, c, n, model_ok);
+    validate_spatial(s, c, n, model_ok, spatial_model);
   } else {
   const auto& base = s.robot().base();
   c.positive("robot.base.mass", base.mass());
@@ -651,6 +652,11 @@ std::vector<FieldError> validate(const v1::Scenario& s) {
                                    num(Limits::kMaxRunBytes / (1024 * 1024)) +
                                    " MiB per run: lower sim.duration or sim.output_rate");
   }
+  // Issue 18: plant, sensing, actuators (scenario/uncertainty_io.h).
+  const RobotView robot{spatial, n, spatial && model_ok ? &spatial_model : nullptr};
+  validate_plant(s, robot, c.errors);
+  validate_sensing(s, robot, c.errors);
+  validate_actuators(s, robot, c.errors);
   if (c.errors.size() > Limits::kMaxErrors) {
     const std::size_t more = c.errors.size() - Limits::kMaxErrors;
     c.errors.resize(Limits::kMaxErrors);

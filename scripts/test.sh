@@ -17,8 +17,9 @@ ctest --preset dev "$@"
 echo "== the suite under ASan + UBSan"
 cmake --preset asan >/dev/null
 cmake --build --preset asan
+# Label nosan: the Release stage only (the browser, Python and a few whole-campaign tests; tests/heavy.h).
 # c-ares (gRPC's DNS resolver) leaks a few bytes at exit when it resolves "localhost": suppressed, ours are not.
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 LSAN_OPTIONS=suppressions=$PWD/tests/lsan.supp \
-  UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 ctest --preset asan "$@"
+  UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 ctest --preset asan -LE nosan "$@"
 echo "== fuzzing, ${CAPTURE_FUZZ_SECONDS:-30} s per target"
 scripts/fuzz.sh "${CAPTURE_FUZZ_SECONDS:-30}"

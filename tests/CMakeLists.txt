@@ -8,6 +8,8 @@ include(GoogleTest)
 #   peer         compared against a peer engine (MuJoCo)
 #   integration  whole runs, files, the CLI
 #   slow         long campaigns (kept bounded)
+#   nosan        (with another label) Release stage only: scripts/test.sh's ASan + UBSan stage skips it
+#                (tests/heavy.h: CAPTURE_RELEASE_STAGE_ONLY() does the same for single GoogleTest cases)
 function(capture_test name label)
   add_executable(${name} ${name}.cpp)
   target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest_main)
@@ -38,7 +40,9 @@ add_test(NAME cli.run_and_compare COMMAND ${CMAKE_COMMAND} -DSIM=${SIM} -DSRC=${
   -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_run.cmake)
 add_test(NAME cli.sweep_index_and_merge COMMAND ${CMAKE_COMMAND} -DSIM=${SIM} -DSRC=${PROJECT_SOURCE_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_sweep
   -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_sweep.cmake)
-set_tests_properties(cli.validate_ok cli.validate_bad cli.run_and_compare cli.sweep_index_and_merge PROPERTIES LABELS "integration")
+set_tests_properties(cli.validate_ok cli.validate_bad cli.run_and_compare PROPERTIES LABELS "integration")
+# "nosan": run in the Release stage only (scripts/test.sh; tests/heavy.h says why, per test).
+set_tests_properties(cli.sweep_index_and_merge PROPERTIES LABELS "integration;nosan")
 add_test(NAME cli.plot COMMAND ${CMAKE_COMMAND} -DSIM=${SIM} -DSRC=${PROJECT_SOURCE_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_plot
   -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_plot.cmake)
 set_tests_properties(cli.plot PROPERTIES LABELS "integration")
@@ -87,7 +91,7 @@ if(CAPTURE_BUILD_SERVICE)
     --ctl-bin $<TARGET_FILE:capturectl> --scenario ${PROJECT_SOURCE_DIR}/scenarios/paper_t1_45deg_free_shape_lse.json
     --sim-bin $<TARGET_FILE:capture-sim> --spatial-scenario ${PROJECT_SOURCE_DIR}/scenarios/spatial/servicer_7dof_free_shape_lse_position.json
     --work ${CMAKE_CURRENT_BINARY_DIR}/dashboard_browser)
-  set_tests_properties(dashboard_browser PROPERTIES LABELS browser TIMEOUT 180
+  set_tests_properties(dashboard_browser PROPERTIES LABELS "browser;nosan" TIMEOUT 180
     ATTACHED_FILES ${CMAKE_CURRENT_BINARY_DIR}/dashboard_browser/dashboard.png)
   add_test(NAME dds_security COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_dds_security.py
     --server-bin $<TARGET_FILE:capture-server> --ctl-bin $<TARGET_FILE:capturectl> --source ${PROJECT_SOURCE_DIR}

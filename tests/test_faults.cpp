@@ -10,6 +10,7 @@
 
 #include "scenario/scenario_io.h"
 #include "tests/server_process.h"
+#include "tests/heavy.h"
 
 namespace capture {
 namespace {
@@ -44,6 +45,7 @@ std::string integrity(const std::string& db_path) {
 bool terminal(v1::Run::State s) { return s == v1::Run::DONE || s == v1::Run::FAILED || s == v1::Run::CANCELLED; }
 
 TEST(Faults, CrashCampaignLosesAndDuplicatesNothing) {
+  CAPTURE_RELEASE_STAGE_ONLY();
   const v1::Scenario sc = short_paced();
   const std::string expected = local_csv(sc);
   std::mt19937 rng(20261213);

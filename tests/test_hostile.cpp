@@ -7,6 +7,7 @@
 #include <numbers>
 
 #include "scenario/scenario_io.h"
+#include "tests/heavy.h"
 
 namespace capture {
 namespace {
@@ -116,6 +117,7 @@ TEST(Hostile, LseiWithActiveBoundsKeepsThemAndSaysSo) {
 }
 
 TEST(Hostile, PositionLimitReachedEndsFailedNamingTheJoint) {
+  CAPTURE_RELEASE_STAGE_ONLY();
   Scenario sc = paper_case(45, CaptureMethod::kFreeShape, SolverKind::kLSEI);
   sc.model.links[0].limits.q_max = std::numbers::pi / 2 + 0.01;  // joint 1 must rotate past this
   sc.model.links[0].limits.q_min = std::numbers::pi / 2 - 0.01;

@@ -8,6 +8,7 @@
 #include <numbers>
 
 #include "scenario/scenario_io.h"
+#include "tests/heavy.h"
 
 namespace capture {
 namespace {
@@ -235,6 +236,7 @@ TEST(PlanFit, TheSearchStopsAtItsBudgetAndSaysSo) {
 /// A nearest-point plan whose dry run alone is over the budget is not refused:
 /// it runs unchecked, as before the check existed, and says so.
 TEST(PlanFit, APlanTooLongToCheckRunsUncheckedAndSaysSo) {
+  CAPTURE_RELEASE_STAGE_ONLY();
   Scenario sc = bounded_0deg(0.15);
   sc.sim.plan_search_budget = 5000;  // < 6001 steps of the nearest-point plan
   Simulator sim(sc);

@@ -22,6 +22,7 @@
 #include "core/spatial/reach.h"
 #include "core/spatial/simulator.h"
 #include "urdf/urdf_loader.h"
+#include "tests/heavy.h"
 
 namespace capture {
 namespace {
@@ -489,6 +490,7 @@ TEST(SpatialCapture, ServicerPoseGoalOrientationDecaysAsThePdLawPredicts) {
 // within the bounds, and while the bounds still allow T = 0 (no reaction_raised in force) the reaction from the
 // integrated accelerations stays round-off (and where it is in force the reaction is real).
 TEST(SpatialCapture, ServicerLseiCapturesWithActiveAccelerationBounds) {
+  CAPTURE_RELEASE_STAGE_ONLY();
   SpatialScenario sc = servicer_capture(SolverKind::kLSEI);
   const double qdd_bound = kServicerQddBound;  // [rad/s^2] every joint
   for (JointLimits& L : sc.limits) L.qdd_min = -qdd_bound, L.qdd_max = qdd_bound;

@@ -8,6 +8,7 @@
 #include "core/planar/model.h"
 #include "core/planners.h"
 #include "core/planar/ik.h"  // the solvers and their planar glue (min_links)
+#include "core/uncertainty/options.h"
 
 namespace capture {
 
@@ -76,6 +77,13 @@ struct Scenario {
   CaptureOptions capture;
   SolverOptions solver;
   SimOptions sim;
+  // Issue 18 (core/uncertainty/options.h). `model` is what the controller
+  // plans and solves on; `plant` what RK4 integrates (== model unless
+  // plant_differs).
+  Model plant;
+  bool plant_differs = false;
+  SensingOptions sensing;
+  ActuatorLimits actuators;
 };
 
 /// The paper's case: reference robot, q = [pi/2, -pi/2, -pi/2], target at

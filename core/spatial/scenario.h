@@ -52,6 +52,13 @@ struct SpatialScenario {
   /// scenario's acceleration bounds (solver.joint_bounds, by joint name). LSEI uses them.
   std::vector<JointLimits> limits;
   SimOptions sim;                ///< dt, duration, output_rate, realtime_factor (control_rate unused)
+  // Issue 18 (core/uncertainty/options.h). `model` is what the controller
+  // plans and solves on; `plant` what RK4 integrates (== model unless
+  // plant_differs; same tree, names and joints, other inertias).
+  SpatialModel plant;
+  bool plant_differs = false;
+  SensingOptions sensing;
+  ActuatorLimits actuators;
 };
 
 }  // namespace capture::spatial

@@ -147,6 +147,9 @@ struct SpatialSummary {
   double capture_angular_velocity_error = 0.0;  ///< [rad/s] |w_ee - w_grasp| at capture
   double hold_max_orientation_error = 0.0;      ///< [rad] from capture to the run's end
   double hold_max_angular_velocity_error = 0.0; ///< [rad/s]
+  // Issue 18.
+  double max_recovery_torque = 0.0;             ///< [N m] max |T_d| at the control instants (0: recovery off)
+  UncertaintyFigures uncertainty;               ///< plant, sensing, actuators
 };
 
 /// Rotation angle [rad] between two unit quaternions (w, x, y, z): 2 atan2(|vec(a^-1 b)|, |w|).
