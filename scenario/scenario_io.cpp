@@ -336,6 +336,13 @@ SolverOptions to_solver_options(const v1::Solver& sol) {
   if (sol.has_reaction_sigma_threshold()) o.reaction_sigma_threshold = sol.reaction_sigma_threshold();
   if (sol.has_reaction_damping()) o.reaction_damping = sol.reaction_damping();
   if (sol.has_length_scale()) o.length_scale = sol.length_scale();  // URDF robots (validated absent for planar ones)
+  if (sol.has_attitude_recovery()) {  // both engines (issue 18 item 4: URDF robots too)
+    const auto& rec = sol.attitude_recovery();
+    o.recovery.enabled = true;
+    if (rec.has_k_omega()) o.recovery.k_omega = rec.k_omega();
+    if (rec.has_k_theta()) o.recovery.k_theta = rec.k_theta();
+    if (rec.has_max_torque()) o.recovery.max_torque = rec.max_torque();
+  }
   return o;
 }
 
@@ -372,13 +379,6 @@ Scenario to_core(const v1::Scenario& s) {
   c.capture = to_capture_options(s.capture());
   const auto& sol = s.solver();
   c.solver = to_solver_options(sol);
-  if (sol.has_attitude_recovery()) {
-    const auto& rec = sol.attitude_recovery();
-    c.solver.recovery.enabled = true;
-    if (rec.has_k_omega()) c.solver.recovery.k_omega = rec.k_omega();
-    if (rec.has_k_theta()) c.solver.recovery.k_theta = rec.k_theta();
-    if (rec.has_max_torque()) c.solver.recovery.max_torque = rec.max_torque();
-  }
 
   const auto& sim = s.sim();
   if (sim.has_dt()) c.sim.dt = sim.dt();

@@ -160,6 +160,21 @@ void solver_options(const v1::Scenario& s, Checker& c) {
   if (sol.has_reaction_damping()) c.positive("solver.reaction_damping", sol.reaction_damping());
 }
 
+/// solver.attitude_recovery, both engines (docs/solvers.md, docs/uncertainty.md "Attitude recovery in 3D").
+void attitude_recovery_rules(const v1::Scenario& s, Checker& c) {
+  const auto& sol = s.solver();
+  if (!sol.has_attitude_recovery()) return;
+  const auto& rec = sol.attitude_recovery();
+  if (sol.kind() == v1::Solver::LS)
+    c.add("solver.attitude_recovery", "not applicable to LS (it has no null-space term to steer the reaction): "
+                                      "use LSE, LSEI or WEIGHTED");
+  if (sol.kind() == v1::Solver::WEIGHTED && sol.has_torque_weight() && sol.torque_weight() == 0)
+    c.add("solver.attitude_recovery", "needs a non-zero solver.torque_weight with WEIGHTED (the torque row carries T_d)");
+  if (rec.has_k_omega()) c.positive("solver.attitude_recovery.k_omega", rec.k_omega());
+  if (rec.has_k_theta()) c.non_negative("solver.attitude_recovery.k_theta", rec.k_theta());
+  if (rec.has_max_torque()) c.positive("solver.attitude_recovery.max_torque", rec.max_torque());
+}
+
 /// The fields of a URDF robot's scenario that a planar one must not carry.
 void planar_only_fields(const v1::Scenario& s, Checker& c) {
   if (s.robot().has_end_effector()) c.add("robot.end_effector", "applies to URDF robots only (robot.urdf)");
@@ -346,8 +361,13 @@ void validate_spatial_closed_loop(const v1::Scenario& s, Checker& c, const spati
     c.add("solver.joint_bounds", "applies to LSEI only (the other solvers take no joint bounds), solver.kind is " +
                                      (v1::Solver::Kind_IsValid(sol.kind()) ? v1::Solver::Kind_Name(sol.kind())
                                                                            : std::to_string(static_cast<int>(sol.kind()))));
-  if (sol.has_attitude_recovery())
-    c.add("solver.attitude_recovery", "planar engine only for now: must be absent with a URDF robot");
+  attitude_recovery_rules(s, c);  // issue 18 item 4: the 3-D law
+  if (sol.has_attitude_recovery() && axes_known && axes_msg == v1::Solver::Z)
+    c.add("solver.reaction_axes", "must be XYZ (or unspecified) with solver.attitude_recovery: the 3-D law steers all "
+                                  "three moment components of the reaction, got Z");
+  if (sol.has_attitude_recovery() && s.capture().method() == v1::Capture::PARAMETRIC)
+    c.add("solver.attitude_recovery", "with a URDF robot needs capture.method FREE_SHAPE (the parametric plans predict "
+                                      "the base at its initial rate, not the recovering one), got PARAMETRIC");
   std::vector<std::string> seen;
   for (int i = 0; i < sol.joint_bounds_size(); ++i) {
     const auto& b = sol.joint_bounds(i);
@@ -582,17 +602,7 @@ std::vector<FieldError> validate(const v1::Scenario& s) {
                                "), the robot has " + std::to_string(n));
   }
   solver_options(s, c);
-  if (sol.has_attitude_recovery()) {
-    const auto& rec = sol.attitude_recovery();
-    if (sol.kind() == v1::Solver::LS)
-      c.add("solver.attitude_recovery", "not applicable to LS (it has no null-space term to steer the reaction): "
-                                        "use LSE, LSEI or WEIGHTED");
-    if (sol.kind() == v1::Solver::WEIGHTED && sol.has_torque_weight() && sol.torque_weight() == 0)
-      c.add("solver.attitude_recovery", "needs a non-zero solver.torque_weight with WEIGHTED (the torque row carries T_d)");
-    if (rec.has_k_omega()) c.positive("solver.attitude_recovery.k_omega", rec.k_omega());
-    if (rec.has_k_theta()) c.non_negative("solver.attitude_recovery.k_theta", rec.k_theta());
-    if (rec.has_max_torque()) c.positive("solver.attitude_recovery.max_torque", rec.max_torque());
-  }
+  attitude_recovery_rules(s, c);
 
   }  // planar
 

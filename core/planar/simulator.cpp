@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <string>
+#include <vector>
 
 #include "core/capture_laws.h"
 #include "core/planar/dynamics.h"
@@ -51,6 +53,11 @@ Simulator::Simulator(Scenario scenario, const HalfCirclePlan* dry_plan)
   summary_.events.reserve(kMaxEvents);
   summary_.max_abs_dq.setZero(n_);
   summary_.max_abs_ddq.setZero(n_);
+  if (sc_.actuators.enabled) {  // issue 18 item 3
+    std::vector<std::string> names;
+    for (int i = 0; i < n_; ++i) names.push_back("joint_" + std::to_string(i + 1));
+    sat_.init(sc_.actuators, std::move(names));
+  }
 
   const InitialState& in = sc_.initial;
   y_.head<3>() = in.base_pose;
@@ -330,6 +337,7 @@ bool Simulator::rhs(double t, const VecS& y, VecS& ydot, Stage& st, bool control
     if (st.status != SolveStatus::kOk) return false;
     Vector3d a_base;
     inverse_dynamics_free_floating(m, ws_, st.qdd_cmd, a_base, st.tau);
+    if (sat_.enabled()) sat_.apply(st.tau, &st == &row_);  // issue 18 item 3: the plant's torque limits
     tau_hold_ = st.tau;
   } else {
     st.tau = tau_hold_;
@@ -521,6 +529,8 @@ bool Simulator::step(SimulationSink& sink) {
     }
   }
 
+  if (sat_.enabled())
+    sat_.update(t, dt, summary_.uncertainty, [&](EventKind k, double te, double v, const char* d) { record_event(k, te, v, d); });
   fill_sample(t, row_);
   summary_.ee_path_length = y_[2 * nv_];
   const Momentum mom = momentum(ws_);

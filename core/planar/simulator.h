@@ -19,6 +19,7 @@
 #include "core/capture_monitor.h"
 #include "core/planar/scenario.h"
 #include "core/summary.h"
+#include "core/uncertainty/actuators.h"
 
 namespace capture {
 
@@ -170,6 +171,7 @@ class Simulator {
   // Issue 13 items 1 and 8.
   CaptureMonitor capture_;  ///< capture, hold band and hold time (shared with the spatial loop)
   double row_peak_T_ = 0.0;  ///< [N m] max |T| over the stages since the previous row
+  TorqueSaturation sat_;     ///< issue 18 item 3: joint torque limits (off unless actuators is present)
 };
 
 }  // namespace capture

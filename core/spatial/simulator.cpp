@@ -7,6 +7,7 @@
 #include "core/capture_laws.h"
 #include "core/spatial/plan3d.h"
 #include "core/spatial/reach.h"
+#include "core/uncertainty/recovery3d.h"
 
 namespace capture::spatial {
 namespace {
@@ -52,6 +53,8 @@ SpatialSimulator::SpatialSimulator(SpatialScenario scenario) : sc_(std::move(sce
   summary_.events.reserve(kMaxEvents);
   quat0_ = q_.segment<4>(3);
   mom0_ = momentum_about_com(m, q_, v_, ws_);  // L about the system CoM: no p_b x P lever far from the origin
+  if (sc_.actuators.enabled)  // issue 18 item 3: the URDF joint names (joint_names[0] is unused)
+    sat_.init(sc_.actuators, std::vector<std::string>(m.joint_names.begin() + 1, m.joint_names.begin() + 1 + n_));
   if (sc_.method != SpatialMethod::kOpenLoop) init_closed_loop();
 }
 
@@ -75,6 +78,12 @@ void SpatialSimulator::init_closed_loop() {
   hi_.setConstant(kInf);
   qdd_v_.setZero(n_);
   tau_hold_.setZero(n_);
+  recovery_ = sc_.solver.recovery.enabled;  // issue 18 item 4 (the scenario layer needs reaction_axes XYZ)
+  if (recovery_) T_des_.setZero(r);
+  if (recovery_ && r != 3) {  // the scenario layer refuses it first, naming solver.reaction_axes
+    fail(0.0, "solver.attitude_recovery needs solver.reaction_axes XYZ (T_d has three moment components)");
+    return;
+  }
   // The end-effector at t = 0 (start blend, POSE goal, the plan's start); ws_.H, c at (q0, v0) too.
   generalized_jacobian(m, q_, v_, eef_, sc_.task, sc_.reaction_axes, sc_.solver.length_scale, ws_, problem_, ee_);
   r_ee0_ = ee_.position;
@@ -236,16 +245,19 @@ bool SpatialSimulator::rhs(double t, const VecQ& q, const VecV& v, VecQ& qdot, V
   const SpatialModel& m = sc_.model;
   if (!closed_loop_) {
     for (int j = 0; j < n_; ++j) st.tau[j] = sc_.torques[j].at(t);
+    if (sat_.enabled()) sat_.apply(st.tau, &st == &row_);  // issue 18 item 3
   } else if (control) {
     generalized_jacobian(m, q, v, eef_, sc_.task, sc_.reaction_axes, sc_.solver.length_scale, ws_, problem_, ee_);
     controller(t, st);
     if (sc_.solver.kind == SolverKind::kLSEI)
       for (int j = 0; j < n_; ++j) acceleration_bounds(sc_.limits[j], q[7 + j], v[6 + j], h_ctrl_, lo_[j], hi_[j]);
-    st.status = solve_ik(sc_.solver, problem_, xdd_, lo_, hi_, qdd_cmd_, st.report);
+    if (recovery_) recovery_target(q, v, st);  // at every control evaluation: the sample when digital
+    st.status = solve_ik(sc_.solver, problem_, xdd_, lo_, hi_, qdd_cmd_, st.report, recovery_ ? &T_des_ : nullptr);
     if (st.status != SolveStatus::kOk) return false;
     qdd_v_ = qdd_cmd_;
     inverse_dynamics_free_floating(m, q, v, qdd_v_, ws_);
     st.tau = ws_.tau;
+    if (sat_.enabled()) sat_.apply(st.tau, &st == &row_);  // issue 18 item 3: the plant's torque limits
     tau_hold_ = st.tau;
   } else {
     st.tau = tau_hold_;
@@ -382,6 +394,36 @@ void SpatialSimulator::update_flags(double t, const SolverReport& r) {
   flags_ = r;
 }
 
+void SpatialSimulator::recovery_target(const VecQ& q, const VecV& v, Stage& st) {
+  const Quaterniond qb = as_quat(q.segment<4>(3)).normalized();  // RK4 stages carry an unnormalised quaternion
+  const Matrix3d R = qb.toRotationMatrix();
+  const Matrix3d I_W = R * sc_.model.inertia[0].I_com * R.transpose();  // the controller's (nominal) base
+  const Vector3d omega = v.segment<3>(3);
+  const Vector3d dtheta = attitude_error_world(qb, as_quat(quat0_));
+  st.T_des = recovery_torque_3d(sc_.solver.recovery, I_W, omega, dtheta, st.recovery_saturated);
+  T_des_ = st.T_des;
+}
+
+/// As the planar engine's Simulator::update_recovery (row_ holds the control instant's stage 1): recovery_limited
+/// while |T - T_des| > 1e-6 (1 + |T_des|) N m, recovery_saturated while |T_des| is clipped.
+void SpatialSimulator::update_recovery(double t) {
+  constexpr double kRecoveryTolerance = 1e-6;  // [N m], plus the same relative to |T_des|
+  const double miss = (row_.reaction.moment - row_.T_des).norm();
+  const bool limited = miss > kRecoveryTolerance * (1.0 + row_.T_des.norm());
+  if (limited != recovery_limited_)
+    record_event(limited ? EventKind::kRecoveryLimitedEnter : EventKind::kRecoveryLimitedLeave, t, miss,
+                 limited ? "attitude recovery: reaction differs from T_des (damped singularity or bounds), task kept; "
+                           "value = |T - T_des| [N m]"
+                         : "");
+  recovery_limited_ = limited;
+  if (row_.recovery_saturated != recovery_saturated_)
+    record_event(row_.recovery_saturated ? EventKind::kRecoverySaturatedEnter : EventKind::kRecoverySaturatedLeave, t,
+                 sc_.solver.recovery.max_torque,
+                 row_.recovery_saturated ? "attitude recovery: |T_des| clipped; value = max_torque [N m]" : "");
+  recovery_saturated_ = row_.recovery_saturated;
+  summary_.max_recovery_torque = std::max(summary_.max_recovery_torque, row_.T_des.norm());
+}
+
 bool SpatialSimulator::update_capture(double t) {
   auto record = [&](EventKind k, double te, double v, const char* d) { record_event(k, te, v, d); };
   if (sc_.task == TaskKind::kPose)
@@ -418,6 +460,7 @@ bool SpatialSimulator::step(SpatialSink& sink) {
   }
   if (closed_loop_ && control_now) {
     update_flags(t, row_.report);
+    if (recovery_) update_recovery(t);
     summary_.min_task_sigma = std::min(summary_.min_task_sigma, row_.report.task_sigma);
     if (sc_.solver.kind != SolverKind::kLS)
       summary_.min_reaction_sigma = std::min(summary_.min_reaction_sigma, row_.report.reaction_sigma_relative);
@@ -427,6 +470,8 @@ bool SpatialSimulator::step(SpatialSink& sink) {
                    row_.ee_limited ? "|xdd_cmd| scaled to capture.max_ee_acceleration; value = |xdd| asked [m/s^2]" : "");
     ee_limited_ = row_.ee_limited;
   }
+  if (sat_.enabled())
+    sat_.update(t, dt, summary_.uncertainty, [&](EventKind k, double te, double v, const char* d) { record_event(k, te, v, d); });
   fill_sample(t);
   const Momentum mom = momentum_about_com(m, q_, v_, ws_);
   summary_.linear_momentum_drift = std::max(summary_.linear_momentum_drift, (mom.linear - mom0_.linear).norm());

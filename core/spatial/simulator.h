@@ -45,9 +45,13 @@
 // on the true state (x, y only for POSITION_XY, as the planar engine's); POSE
 // also needs |e_R| <= orientation_tolerance and |omega_ee - omega_g| <=
 // angular_velocity_tolerance, with their hold bands (CaptureMonitor's POSE
-// overload). Not carried from the planar loop:
-// attitude recovery and the LSEI plan-fit search (plan_moved), which the
-// scenario layer rejects for URDF robots (solver.attitude_recovery; PARAMETRIC
+// overload). Attitude recovery (issue 18 item 4, FREE_SHAPE with reaction
+// axes XYZ): solve_ik gets T_des = T_d of core/uncertainty/recovery3d.h at
+// every control evaluation, with the planar loop's recovery_limited /
+// recovery_saturated events. Joint torque limits (issue 18 item 3,
+// core/uncertainty/actuators.h) clamp the torque before forward_dynamics, in
+// open loop too. Not carried from the planar loop: the LSEI plan-fit search
+// (plan_moved), which the scenario layer rejects for URDF robots (PARAMETRIC
 // with LSEI: "the plan-fit search is planar only for now"). Allowed for URDF
 // robots: capture.max_ee_acceleration, whose bound on |xdd| applies as above;
 // only the planar engine's early 'unreachable' failure (the bound too low to
@@ -68,6 +72,7 @@
 #include "core/spatial/dynamics.h"
 #include "core/spatial/plan3d.h"
 #include "core/spatial/scenario.h"
+#include "core/uncertainty/actuators.h"
 
 namespace capture::spatial {
 
@@ -183,6 +188,8 @@ class SpatialSimulator {
     SolveStatus status = SolveStatus::kOk;
     bool ee_limited = false;  ///< |xdd| of the point rows scaled to capture.max_ee_acceleration
     double xdd_asked = 0.0;   ///< [m/s^2] |xdd| of the point rows before the bound
+    Vector3d T_des = Vector3d::Zero();  ///< [N m] issue 18 item 4: attitude recovery target (0: off)
+    bool recovery_saturated = false;    ///< |T_des| clipped at solver.recovery.max_torque
   };
   void init_closed_loop();
   /// PARAMETRIC with task POSITION or POSE: the 3D plan (fails the run when it cannot be planned).
@@ -207,6 +214,10 @@ class SpatialSimulator {
   void update_flags(double t, const SolverReport& r);
   /// Capture, the hold band and the hold's end at the row's state; true when the hold time has elapsed.
   bool update_capture(double t);
+  /// Issue 18 item 4: T_d (core/uncertainty/recovery3d.h) at (q, v) into st.T_des and T_des_.
+  void recovery_target(const VecQ& q, const VecV& v, Stage& st);
+  /// Issue 18 item 4: the planar engine's recovery_limited / recovery_saturated events at a control instant.
+  void update_recovery(double t);
 
   SpatialScenario sc_;
   SpatialWorkspace ws_;
@@ -239,6 +250,11 @@ class SpatialSimulator {
   CapturePlan3 plan3_;
   bool ee_limited_ = false;
   CaptureMonitor capture_;  ///< capture, hold band and hold time (shared with the planar loop)
+  // Issue 18.
+  TorqueSaturation sat_;                       ///< item 3: joint torque limits (off unless actuators is present)
+  bool recovery_ = false;                      ///< item 4: attitude recovery on (closed loop)
+  IkRowVec T_des_;                             ///< item 4: r = 3 moment rows given to solve_ik
+  bool recovery_limited_ = false, recovery_saturated_ = false;  ///< event edges
 };
 
 }  // namespace capture::spatial
