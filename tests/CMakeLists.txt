@@ -151,3 +151,6 @@ if(CAPTURE_BUILD_SERVICE)
                                                          CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>")
   add_dependencies(test_dds_evolution dds_legacy_reader capture-server)
 endif()
+# Issue 18 items 3-4 (lane h18-act): joint torque limits, 3-D attitude recovery.
+capture_test(test_actuators "integration" capture_scenario)
+capture_test(test_recovery3d "integration" capture_scenario)

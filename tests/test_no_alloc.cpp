@@ -320,5 +320,68 @@ TEST(NoAllocation, SpatialGeneralizedJacobianAllocatesNothing) {
   }
 }
 
+// Issue 18 items 3-4: joint torque saturation (both engines, continuous and digital, with events during the
+// counted steps) and the 3-D attitude recovery allocate nothing per step.
+TEST(NoAllocation, TorqueSaturationAndRecovery3dAllocateNothing) {
+  Scenario sc = paper_case(45, CaptureMethod::kFreeShape, SolverKind::kLSE);
+  std::vector<double> peak(sc.model.n(), 0.0);
+  {
+    struct Peak : SimulationSink {
+      std::vector<double>* p;
+      void on_state(const Sample& x) override {
+        for (int i = 0; i < x.tau.size(); ++i) (*p)[i] = std::max((*p)[i], std::abs(x.tau[i]));
+      }
+    } pk;
+    pk.p = &peak;
+    Simulator probe(sc);
+    for (int i = 0; i < 2010 && probe.step(pk); ++i) {
+    }
+  }
+  sc.actuators.enabled = true;
+  sc.actuators.max_torque.assign(sc.model.n(), std::numeric_limits<double>::infinity());
+  sc.actuators.max_torque[1] = 0.5 * peak[1];
+  for (double rate : {0.0, 100.0}) {
+    Scenario s = sc;
+    s.sim.control_rate = rate;
+    Simulator sim(s);
+    SimulationSink sink;
+    for (int i = 0; i < 10; ++i) sim.step(sink);
+    g_allocs = 0;
+    g_counting = true;
+    for (int i = 0; i < 2000 && sim.step(sink); ++i) {
+    }
+    g_counting = false;
+    EXPECT_EQ(g_allocs.load(), 0) << rate;
+    EXPECT_GT(sim.summary().uncertainty.saturation_events, 0) << rate;
+  }
+  using namespace capture::spatial;
+  SpatialScenario base;
+  base.model = load_robot("servicer_7dof.urdf");
+  const int n = base.model.n;
+  base.q0.setZero(7 + n);
+  base.q0[3] = 1.0;
+  base.q0.tail(n) << 0.0, 0.5, 0.0, -1.0, 0.0, 0.5, 0.0;
+  base.v0.setZero(6 + n);
+  base.v0.segment<3>(3) << 0.003, 0.0, 0.004;
+  base.ee_frame = base.model.find_frame("gripper_tip");
+  SpatialWorkspace ws(base.model);
+  forward_kinematics(base.model, base.q0, base.v0, ws);
+  base.target.position0_world = frame_point(base.model, ws, base.ee_frame, Vector3d::Zero()).position +
+                                Vector3d(0.1, -0.05, 0.08);
+  base.target.velocity_world = Vector3d(0.01, 0.005, -0.005);
+  base.method = SpatialMethod::kFreeShape;
+  base.limits.assign(n, JointLimits{});
+  base.solver.recovery.enabled = true;
+  base.solver.recovery.max_torque = 1.0;  // clipped at first: recovery_saturated events too
+  base.actuators.enabled = true;
+  base.actuators.max_torque.assign(n, 200.0);
+  base.actuators.max_torque[3] = 2.0;
+  for (double rate : {0.0, 100.0}) {
+    SpatialScenario s = base;
+    s.sim.control_rate = rate;
+    EXPECT_EQ(spatial_allocations_over_steps(s, 500), 0) << rate;
+  }
+}
+
 }  // namespace
 }  // namespace capture
