@@ -121,9 +121,10 @@ TEST(Recovery3d, BaseRateDecaysAsTheClosedFormAndTheRunCaptures) {
   std::printf("[recovery3d] omega0 %.3g rad/s: worst |omega - closed form| %.3g rad/s, worst |dtheta - closed form| %.3g "
               "rad; final rate %.3g rad/s; capture %.4g s\n",
               omega0.norm(), worst_rate, worst_angle, r.final_base_rate, r.capture_time);
-  // Angles stay below omega0 / (w e) = 9e-4 rad: the linearisation's error is of order theta^2 ~ 1e-6 relative.
-  EXPECT_LT(worst_rate, 1e-4 * omega0.norm()) << worst_rate;
-  EXPECT_LT(worst_angle, 1e-4 * omega0.norm() / w) << worst_angle;
+  // The initial rate sets the axis and dtheta stays parallel to omega: a rotation about one fixed axis, for
+  // which 2 Log is exactly the angle and the ODE holds exactly; what is left is RK4's error.
+  EXPECT_LT(worst_rate, 1e-9 * omega0.norm()) << worst_rate;
+  EXPECT_LT(worst_angle, 1e-9 * omega0.norm() / w) << worst_angle;
   // The joint travel that stopping the base costs: more than without recovery.
   v1::Scenario off = s;
   off.mutable_solver()->clear_attitude_recovery();

@@ -331,8 +331,10 @@ TEST(UrdfSolver, LengthScaleRecoveryAndJointBounds) {
   sc.mutable_solver()->set_length_scale(0.0);
   EXPECT_TRUE(has_error(sc, "solver.length_scale", "must be within [0.001, 1000] m, got 0")) << all_errors(sc);
   sc = servicer_closed();
-  sc.mutable_solver()->mutable_attitude_recovery();
-  EXPECT_TRUE(has_error(sc, "solver.attitude_recovery", "planar engine only for now")) << all_errors(sc);
+  sc.mutable_solver()->mutable_attitude_recovery();  // issue 18 item 4: URDF robots too, with reaction axes XYZ
+  EXPECT_TRUE(io::validate(sc).empty()) << all_errors(sc);
+  sc.mutable_solver()->set_reaction_axes(v1::Solver::Z);
+  EXPECT_TRUE(has_error(sc, "solver.reaction_axes", "with solver.attitude_recovery")) << all_errors(sc);
 
   auto with_bound = [](v1::Scenario sc, const std::string& joint, double lo, double hi) {
     sc.mutable_solver()->set_kind(v1::Solver::LSEI);  // the only solver that takes them
