@@ -68,6 +68,17 @@ Simulator::Simulator(Scenario scenario, const HalfCirclePlan* dry_plan)
   r_ee0_world_ = ws_.r_ee_world;
   p0_ = mom.linear;
   L0_ = mom.angular_world;
+  p0_plant_ = p0_;
+  L0_plant_ = L0_;
+  summary_.uncertainty.plant_differs = sc_.plant_differs;
+  if (sc_.plant_differs) {  // issue 18: the plant's own workspace and initial momentum
+    pws_ = make_workspace(sc_.plant);
+    forward_kinematics(sc_.plant, pws_, pos_, vel_);
+    compute_dynamics(sc_.plant, pws_);
+    const Momentum mp = momentum(pws_);
+    p0_plant_ = mp.linear;
+    L0_plant_ = mp.angular_world;
+  }
 
   if (n_ < min_links(sc_.solver.kind)) {
     char buf[160];
@@ -153,6 +164,7 @@ Simulator::Fit Simulator::plan_fits(const HalfCirclePlan& p, Summary* lse_figure
   dry_work_ += work;
   sc.capture.hold = p.t_capture + 1.0;  // an early capture does not end the dry run
   if (lse_figures) sc.solver.kind = SolverKind::kLSE;
+  sc.plant_differs = false;  // issue 18: the plan is the controller's, dry-run on its nominal model
   Simulator dry(std::move(sc), &p);
   SimulationSink none;
   dry.run(none);
@@ -335,11 +347,21 @@ bool Simulator::rhs(double t, const VecS& y, VecS& ydot, Stage& st, bool control
     st.tau = tau_hold_;
     st.report = flags_;
   }
-  st.vel_dot = forward_dynamics(m, ws_, st.tau);
+  if (sc_.plant_differs) {  // issue 18: what the controller's model predicts, then the plant integrated
+    const double T_pred = base_reaction(m, forward_dynamics(m, ws_, st.tau))[0];
+    double& peak = summary_.uncertainty.predicted_max_abs_reaction_torque;
+    if (std::isfinite(T_pred)) peak = std::max(peak, std::abs(T_pred));
+    forward_kinematics(sc_.plant, pws_, pos_, vel_);
+    compute_dynamics(sc_.plant, pws_);
+    st.vel_dot = forward_dynamics(sc_.plant, pws_, st.tau);
+    st.reaction = base_reaction(sc_.plant, st.vel_dot);
+  } else {
+    st.vel_dot = forward_dynamics(m, ws_, st.tau);
+    st.reaction = base_reaction(m, st.vel_dot);
+  }
   ydot.head(nv_) = vel_;
   ydot.segment(nv_, nv_) = st.vel_dot;
   ydot[2 * nv_] = ws_.v_ee_world.norm();
-  st.reaction = base_reaction(m, st.vel_dot);
   ++summary_.stages;
   const double T = st.reaction[0];
   if (!st.reaction.allFinite()) return true;  // the step fails on its state; the figures stay finite
@@ -523,10 +545,10 @@ bool Simulator::step(SimulationSink& sink) {
 
   fill_sample(t, row_);
   summary_.ee_path_length = y_[2 * nv_];
-  const Momentum mom = momentum(ws_);
+  const Momentum mom = momentum(sc_.plant_differs ? pws_ : ws_);  // issue 18: the plant's
   summary_.base_attitude_drift = std::max(summary_.base_attitude_drift, std::abs(y_[2] - theta0_));
-  summary_.linear_momentum_drift = std::max(summary_.linear_momentum_drift, (mom.linear - p0_).norm());
-  summary_.angular_momentum_drift = std::max(summary_.angular_momentum_drift, std::abs(mom.angular_world - L0_));
+  summary_.linear_momentum_drift = std::max(summary_.linear_momentum_drift, (mom.linear - p0_plant_).norm());
+  summary_.angular_momentum_drift = std::max(summary_.angular_momentum_drift, std::abs(mom.angular_world - L0_plant_));
   summary_.max_abs_dq = summary_.max_abs_dq.cwiseMax(sample_.dq.cwiseAbs());
   summary_.max_abs_ddq = summary_.max_abs_ddq.cwiseMax(sample_.ddq.cwiseAbs());
   const double abs_qd_sum = sample_.dq.lpNorm<1>();  // joint_travel: trapezoid over the steps

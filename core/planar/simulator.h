@@ -143,6 +143,11 @@ class Simulator {
 
   Scenario sc_;
   Workspace ws_;
+  // Issue 18 (plant_differs): the plant's workspace, RK4 integrates sc_.plant on it
+  // (forward dynamics, reaction, momentum); ws_ stays the controller's (sc_.model).
+  Workspace pws_;
+  Vector2d p0_plant_ = Vector2d::Zero();  ///< [kg m/s] the plant's initial momentum (drift figures)
+  double L0_plant_ = 0.0;                 ///< [kg m^2/s]
   int n_ = 0, nv_ = 0;
   std::int64_t step_ = 0, total_steps_ = 0, out_stride_ = 1, ctrl_stride_ = 0;
   double h_ctrl_ = 0.0;  ///< [s] control period (dt when continuous)

@@ -52,6 +52,12 @@ SpatialSimulator::SpatialSimulator(SpatialScenario scenario) : sc_(std::move(sce
   summary_.events.reserve(kMaxEvents);
   quat0_ = q_.segment<4>(3);
   mom0_ = momentum_about_com(m, q_, v_, ws_);  // L about the system CoM: no p_b x P lever far from the origin
+  mom0_plant_ = mom0_;
+  summary_.uncertainty.plant_differs = sc_.plant_differs;
+  if (sc_.plant_differs) {  // issue 18: the plant's own workspace and initial momentum
+    pws_.emplace(sc_.plant);
+    mom0_plant_ = momentum_about_com(sc_.plant, q_, v_, *pws_);
+  }
   if (sc_.method != SpatialMethod::kOpenLoop) init_closed_loop();
 }
 
@@ -251,19 +257,27 @@ bool SpatialSimulator::rhs(double t, const VecQ& q, const VecV& v, VecQ& qdot, V
     st.tau = tau_hold_;
     st.report = flags_;
   }
-  forward_dynamics(m, q, v, st.tau, ws_);  // leaves ws_.X_world and ws_.v_body at (q, v)
-  vdot = ws_.vdot;
+  if (pws_) {  // issue 18: what the controller's model predicts for the torques, then the plant
+    forward_dynamics(m, q, v, st.tau, ws_);
+    const double T_pred = base_reaction(m, q, v, ws_.vdot).moment.norm();
+    double& peak = summary_.uncertainty.predicted_max_abs_reaction_torque;
+    if (std::isfinite(T_pred)) peak = std::max(peak, T_pred);
+  }
+  const SpatialModel& mp = pws_ ? sc_.plant : m;  // the plant (kinematics: the same tree as the model's)
+  SpatialWorkspace& wp = pws_ ? *pws_ : ws_;
+  forward_dynamics(mp, q, v, st.tau, wp);  // leaves wp.X_world and wp.v_body at (q, v)
+  vdot = wp.vdot;
   config_rate(m, q, v, qdot);
-  const PointState ee = frame_point(m, ws_, sc_.ee_frame, sc_.ee_offset);
+  const PointState ee = frame_point(m, wp, sc_.ee_frame, sc_.ee_offset);
   st.ee_position = ee.position;
   st.ee_velocity = ee.velocity;
   if (sc_.task == TaskKind::kPose) {  // the end-effector frame at (q, v), as generalized_jacobian's EndEffectorState
     const Frame& F = m.frames[sc_.ee_frame];
-    st.ee_orientation = Quaterniond(ws_.X_world[F.body].R * F.X_body.R * sc_.ee_rotation).normalized();
-    st.ee_omega = ws_.v_body[F.body].head<3>();
+    st.ee_orientation = Quaterniond(wp.X_world[F.body].R * F.X_body.R * sc_.ee_rotation).normalized();
+    st.ee_omega = wp.v_body[F.body].head<3>();
   }
   sdot = ee.velocity.norm();
-  st.reaction = base_reaction(m, q, v, vdot);
+  st.reaction = base_reaction(mp, q, v, vdot);
   ++summary_.stages;
   if (!st.reaction.moment.allFinite() || !st.reaction.force.allFinite()) return true;  // the step fails on its state
   const double T = st.reaction.moment.norm();
@@ -428,9 +442,9 @@ bool SpatialSimulator::step(SpatialSink& sink) {
     ee_limited_ = row_.ee_limited;
   }
   fill_sample(t);
-  const Momentum mom = momentum_about_com(m, q_, v_, ws_);
-  summary_.linear_momentum_drift = std::max(summary_.linear_momentum_drift, (mom.linear - mom0_.linear).norm());
-  summary_.angular_momentum_drift = std::max(summary_.angular_momentum_drift, (mom.angular - mom0_.angular).norm());
+  const Momentum mom = pws_ ? momentum_about_com(sc_.plant, q_, v_, *pws_) : momentum_about_com(m, q_, v_, ws_);
+  summary_.linear_momentum_drift = std::max(summary_.linear_momentum_drift, (mom.linear - mom0_plant_.linear).norm());
+  summary_.angular_momentum_drift = std::max(summary_.angular_momentum_drift, (mom.angular - mom0_plant_.angular).norm());
   summary_.base_attitude_drift = std::max(summary_.base_attitude_drift, rotation_angle(quat0_, sample_.base_quat));
   summary_.max_abs_dq = summary_.max_abs_dq.cwiseMax(sample_.dq.cwiseAbs());
   summary_.max_abs_ddq = summary_.max_abs_ddq.cwiseMax(sample_.ddq.cwiseAbs());

@@ -60,6 +60,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 
 #include "core/capture_monitor.h"
@@ -210,6 +211,10 @@ class SpatialSimulator {
 
   SpatialScenario sc_;
   SpatialWorkspace ws_;
+  // Issue 18 (plant_differs): the plant's workspace; forward dynamics, the reaction and the momentum use
+  // sc_.plant on it, the controller stays on sc_.model and ws_. Empty without a plant.
+  std::optional<SpatialWorkspace> pws_;
+  Momentum mom0_plant_;  ///< the plant's initial momentum (drift figures)
   int n_ = 0;
   std::int64_t step_ = 0, total_steps_ = 0, out_stride_ = 1;
   VecQ q_, qk_[4], qtmp_;
