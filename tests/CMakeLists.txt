@@ -151,3 +151,9 @@ if(CAPTURE_BUILD_SERVICE)
                                                          CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>")
   add_dependencies(test_dds_evolution dds_legacy_reader capture-server)
 endif()
+
+# Issue 18 (lane h18-plant): the plant is not the model. Zero deviations give the old bits, a perturbed
+# plant's reaction (LSE) grows linearly with the error, its momentum is conserved, validation names each rule;
+# MuJoCo given the plant's parameters agrees with the engines' accelerations and reaction.
+capture_test(test_plant "unit" capture_scenario)
+capture_test(test_plant_mujoco "peer" capture_scenario mujoco::mujoco)

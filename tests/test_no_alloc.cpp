@@ -320,5 +320,40 @@ TEST(NoAllocation, SpatialGeneralizedJacobianAllocatesNothing) {
   }
 }
 
+// Issue 18: a plant that differs from the model (second workspace, nominal prediction, plant momentum),
+// planar (continuous and digital) and spatial, allocates nothing per step.
+TEST(NoAllocation, PlantDiffersAllocatesNothing) {
+  for (double rate : {0.0, 100.0}) {
+    Scenario sc = paper_case(45, CaptureMethod::kFreeShape, SolverKind::kLSE);
+    sc.plant = sc.model;
+    sc.plant.base_inertia *= 1.05;
+    sc.plant.links[1].mass *= 1.04;
+    sc.plant.links[2].com += 0.01;
+    sc.plant_differs = true;
+    sc.sim.control_rate = rate;
+    EXPECT_EQ(allocations_over_steps(sc, 1000), 0) << "control_rate " << rate;
+  }
+  using namespace capture::spatial;
+  SpatialScenario sp;
+  sp.model = load_robot("servicer_7dof.urdf");
+  const int n = sp.model.n;
+  sp.q0.setZero(7 + n);
+  sp.q0[3] = 1.0;
+  sp.q0.tail(n) << 0.0, 0.5, 0.0, -1.0, 0.0, 0.5, 0.0;
+  sp.v0.setZero(6 + n);
+  sp.ee_frame = sp.model.find_frame("gripper_tip");
+  sp.target.position0_world = Vector3d(0.7, 0.1, 2.4);
+  sp.target.velocity_world = Vector3d(0.01, 0.005, -0.005);
+  sp.method = SpatialMethod::kFreeShape;
+  sp.solver.kind = SolverKind::kLSE;
+  sp.limits.assign(n, JointLimits{});
+  sp.plant = sp.model;
+  sp.plant.inertia[0].I_com *= 1.05;
+  sp.plant.inertia[3].mass *= 1.04;
+  sp.plant.inertia[3].com.x() += 0.01;
+  sp.plant_differs = true;
+  EXPECT_EQ(spatial_allocations_over_steps(sp, 500), 0);
+}
+
 }  // namespace
 }  // namespace capture
