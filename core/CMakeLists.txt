@@ -13,3 +13,5 @@ add_library(capture_core STATIC
 target_include_directories(capture_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(capture_core PUBLIC Eigen3::Eigen)
 set_target_properties(capture_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# Issue 18, lane h18-est: random numbers, the target filters and the sensed target.
+target_sources(capture_core PRIVATE uncertainty/rng.cpp uncertainty/filter.cpp uncertainty/sensor.cpp)
