@@ -39,6 +39,8 @@ Simulator::Simulator(Scenario scenario, const HalfCirclePlan* dry_plan)
   capture_.init(sc_.capture, dt);
   parametric_ = sc_.capture.method == CaptureMethod::kParametric;
   target_velocity_ = sc_.target.velocity();
+  sensing_ = sc_.sensing.enabled && !dry_run_;  // a dry run flies a given plan: its target is not read
+  if (sensing_) sensor_.init(sc_.sensing, sc_.target, dt);
 
   const int ns = 2 * nv_ + 1;
   for (VecS* v : {&y_, &k1_, &k2_, &k3_, &k4_, &ytmp_}) v->setZero(ns);
@@ -108,7 +110,7 @@ Simulator::Simulator(Scenario scenario, const HalfCirclePlan* dry_plan)
     // every angle within theta0 +- |omega0| t must be reachable.
     base.envelope = sc_.solver.recovery.enabled;
     const PlanOutcome po =
-        plan_capture_arc(sc_.target, ws_.r_ee_world, 0.0, vw, com, mom.linear / m.total_mass(), base, 0.0, plan_);
+        plan_capture_arc(plan_target(), ws_.r_ee_world, 0.0, vw, com, mom.linear / m.total_mass(), base, 0.0, plan_);
     if (po.error != PlanError::kNone) {
       fail(0.0, po.reason.data());
       return;
@@ -195,10 +197,10 @@ bool Simulator::fit_plan_to_bounds(const VirtualWorkspace& vw, const Vector2d& c
     return true;
   }
   const HalfCirclePlan old = plan_;
-  const double step_m = kFitGridStep * sc_.target.speed;
+  const double step_m = kFitGridStep * plan_target().speed;
   HalfCirclePlan cand;
   auto fits = [&](double later) {
-    if (plan_capture_arc(sc_.target, old.start_world, 0.0, vw, com, com_velocity, base, later, cand).error !=
+    if (plan_capture_arc(plan_target(), old.start_world, 0.0, vw, com, com_velocity, base, later, cand).error !=
             PlanError::kNone ||
         cand.t_capture > sc_.sim.duration)
       return Fit::kDoesNot;
@@ -221,7 +223,7 @@ bool Simulator::fit_plan_to_bounds(const VirtualWorkspace& vw, const Vector2d& c
     }
     lo = k * step_m;
   }
-  const double t_last = lo > 0.0 ? old.t_capture + lo / sc_.target.speed : old.t_capture;
+  const double t_last = lo > 0.0 ? old.t_capture + lo / plan_target().speed : old.t_capture;
   if (hi < 0.0 && exhausted) {
     std::snprintf(buf, sizeof buf,
                   "the plan search stopped at its budget of %.3g reference steps (%d plans dry-run, none fits up to "
@@ -308,11 +310,13 @@ Vector2d Simulator::controller(double t) const {
     return path_command(c.path_kp, c.path_kd, x, v, ref.x, ref.v, ref.a);
   }
   const double Tb = c.start_blend;
+  // Issue 18: with sensing, the target is the filter's prediction to t (the true target otherwise).
+  const Vector2d pT = sensing_ ? sensor_.position(t) : target_position(t);
+  const Vector2d vT = sensing_ ? sensor_.velocity() : target_velocity_;
   // Start blend (issue 13 item 3): the PD tracks x0 + sigma(t / Tb) (p_T(t) - x0), see core/capture_laws.h.
-  if (Tb > 0.0 && t < Tb)
-    return start_blend_command<Vector2d>(c.kp, c.kd, t, Tb, r_ee0_world_, x, v, target_position(t), target_velocity_);
+  if (Tb > 0.0 && t < Tb) return start_blend_command<Vector2d>(c.kp, c.kd, t, Tb, r_ee0_world_, x, v, pT, vT);
   // Free-shape law (paper Eq. 8 with the target's acceleration, zero here).
-  return free_shape_command<Vector2d>(c.kp, c.kd, x, v, target_position(t), target_velocity_);
+  return free_shape_command<Vector2d>(c.kp, c.kd, x, v, pT, vT);
 }
 
 bool Simulator::rhs(double t, const VecS& y, VecS& ydot, Stage& st, bool control) {
@@ -411,8 +415,11 @@ bool Simulator::target_unreachable(double t, char* reason, std::size_t size) con
   const VirtualWorkspace& vw = vw_;
   const Vector2d com = system_com(m, ws_);
   const double w0_len = vw.w0_base.norm();                       // [m]
-  const Vector2d rel_c = target_position(t) - com;                // [m] target from the CoM
-  const Vector2d rel_v = target_velocity_ - p0_ / m.total_mass();  // [m/s]
+  // Issue 18: a controller decision, so on the estimate when sensing.
+  const Vector2d pT = sensing_ ? sensor_.position(t) : target_position(t);
+  const Vector2d vT = sensing_ ? sensor_.velocity() : target_velocity_;
+  const Vector2d rel_c = pT - com;                // [m] target from the CoM
+  const Vector2d rel_v = vT - p0_ / m.total_mass();  // [m/s]
   const double horizon = std::max(0.0, sc_.sim.duration - t);     // [s]
   const double vv = rel_v.squaredNorm();
   const double t_min = vv > 0.0 ? std::clamp(-rel_c.dot(rel_v) / vv, 0.0, horizon) : 0.0;
@@ -435,7 +442,7 @@ bool Simulator::target_unreachable(double t, char* reason, std::size_t size) con
   // Now, at the current base angle.
   const double ct = std::cos(y_[2]), st = std::sin(y_[2]);
   const Vector2d w0(ct * vw.w0_base.x() - st * vw.w0_base.y(), st * vw.w0_base.x() + ct * vw.w0_base.y());
-  const double d_now = (target_position(t) - (com + w0)).norm();
+  const double d_now = (pT - (com + w0)).norm();
   // The target is outside the annulus now and the arm has met a limit chasing it: the end-effector at the
   // annulus' edge (within the margin), J* damped, or (R P) damped. The PD would drive it on into the
   // singularity. Pessimistic, not conservative: a target that would come into reach later is refused too,
@@ -492,6 +499,7 @@ bool Simulator::step(SimulationSink& sink) {
   }
   const bool continuous = ctrl_stride_ == 0;
   const bool control_now = continuous || step_ % ctrl_stride_ == 0;
+  if (sensing_) sensor_.at_step(t);  // issue 18: the measurements that have arrived by t
 
   // Stage 1 at the state y(t): also the row and the observations at t.
   if (!rhs(t, y_, k1_, row_, control_now)) {
@@ -542,8 +550,10 @@ bool Simulator::step(SimulationSink& sink) {
   const double abs_qd_sum = sample_.dq.lpNorm<1>();  // joint_travel: trapezoid over the steps
   if (step_ > 0) summary_.joint_travel += 0.5 * dt * (abs_qd_sum_prev_ + abs_qd_sum);
   abs_qd_sum_prev_ = abs_qd_sum;
+  const bool was_captured = summary_.captured;
   const bool held = capture_.update(step_, t, sample_.err_pos, sample_.err_vel, summary_,
                                      [&](EventKind k, double te, double v, const char* d) { record_event(k, te, v, d); });
+  if (sensing_) sensor_.record(t, summary_.captured && !was_captured, summary_.uncertainty);  // issue 18
   const bool last = step_ >= total_steps_ || held;
   if (held && !capture_.lost()) sample_.phase = Phase::kCaptured;
   sample_.reaction_torque_peak = row_peak_T_;

@@ -20,6 +20,7 @@
 #include "core/planar/scenario.h"
 #include "core/summary.h"
 #include "core/uncertainty/actuators.h"
+#include "core/uncertainty/sensor.h"
 
 namespace capture {
 
@@ -172,6 +173,11 @@ class Simulator {
   CaptureMonitor capture_;  ///< capture, hold band and hold time (shared with the spatial loop)
   double row_peak_T_ = 0.0;  ///< [N m] max |T| over the stages since the previous row
   TorqueSaturation sat_;     ///< issue 18 item 3: joint torque limits (off unless actuators is present)
+  // Issue 18 item 2 (core/uncertainty/sensor.h): the controller's target is the filter's prediction.
+  bool sensing_ = false;      ///< sensing.enabled (never in a plan's dry run)
+  PlanarTargetSensor sensor_;
+  /// The target the parametric plan is made from: the prior's mean when sensing, else the true target.
+  const TargetMotion& plan_target() const { return sensing_ ? sensor_.prior_target() : sc_.target; }
 };
 
 }  // namespace capture

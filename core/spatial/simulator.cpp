@@ -67,6 +67,8 @@ void SpatialSimulator::init_closed_loop() {
   ctrl_stride_ = sc_.sim.control_rate > 0 ? std::max<std::int64_t>(1, std::llround(1.0 / (sc_.sim.control_rate * dt))) : 0;
   h_ctrl_ = ctrl_stride_ > 0 ? static_cast<double>(ctrl_stride_) * dt : dt;
   capture_.init(sc_.capture, dt);
+  sensing_ = sc_.sensing.enabled;  // issue 18 item 2
+  if (sensing_) sensor_.init(sc_.sensing, sc_.target, dt);
   eef_.frame = sc_.ee_frame;
   eef_.offset = sc_.ee_offset;
   eef_.rotation = sc_.ee_rotation;
@@ -138,9 +140,9 @@ void SpatialSimulator::init_closed_loop() {
               "not a rotation about the world z axis");
     return;
   }
-  const Vector3d vT = sc_.target.velocity_world;
+  const Vector3d vT = plan_target().velocity_world;
   TargetMotion target;
-  target.position0_world = sc_.target.position0_world.head<2>();
+  target.position0_world = plan_target().position0_world.head<2>();
   target.speed = vT.head<2>().norm();
   target.heading = std::atan2(vT.y(), vT.x());
   const Vector3d com = system_com(m, q_, ws_);
@@ -169,7 +171,7 @@ void SpatialSimulator::init_parametric_3d() {
     return;
   }
   const Vector3d com = system_com(m, q_, ws_);
-  const PlanOutcome po = plan_capture_3d(sc_.target, r_ee0_, ee_.orientation, sc_.task == TaskKind::kPose, 0.0, shell,
+  const PlanOutcome po = plan_capture_3d(plan_target(), r_ee0_, ee_.orientation, sc_.task == TaskKind::kPose, 0.0, shell,
                                          as_quat(quat0_), v_.segment<3>(3), com, mom0_.linear / m.total_mass(), plan3_);
   if (po.error != PlanError::kNone) {
     fail(0.0, po.reason.data());
@@ -186,8 +188,9 @@ void SpatialSimulator::controller(double t, Stage& st) {
   // The goal: the grasp frame at t (closed form, core/spatial/target.h). A target that does not tumble moves
   // its grasp point on a straight line (acceleration exactly 0): it keeps issue 15's constant-velocity laws,
   // so those runs (the POSITION_XY paper twins among them) are unchanged bit for bit.
-  const GraspState g = sc_.target.grasp(t);
-  const bool ff = sc_.target.tumbling();  // feed the grasp point's (centripetal) acceleration forward
+  // Issue 18: with sensing, the filter's prediction to t (and its own centripetal acceleration).
+  const GraspState g = sensing_ ? sensor_.grasp(t) : sc_.target.grasp(t);
+  const bool ff = sensing_ ? sensor_.tumbling() : sc_.target.tumbling();  // feed the grasp point's (centripetal) acceleration forward
   st.ee_limited = false;
   st.xdd_asked = 0.0;
   if (sc_.task == TaskKind::kPositionXY) {
@@ -215,7 +218,7 @@ void SpatialSimulator::controller(double t, Stage& st) {
   if (parametric3_ && t < plan3_.arc.t_capture) {
     // Track the planned reference; rotation rows with the free-shape rows' signs:
     //   alpha = alpha_ref - path_kp e_R(q_ee, q_ref) - path_kd (w_ee - w_ref).
-    const PathSample3 ref = evaluate(plan3_, sc_.target, t);
+    const PathSample3 ref = evaluate(plan3_, plan_target(), t);
     xdd = path_command(c.path_kp, c.path_kd, x, v, ref.x, ref.v, ref.a);
     xdd_.head<3>() = xdd;
     if (pose)
@@ -446,6 +449,7 @@ bool SpatialSimulator::step(SpatialSink& sink) {
   }
   const bool continuous = ctrl_stride_ == 0;
   const bool control_now = continuous || step_ % ctrl_stride_ == 0;
+  if (sensing_) sensor_.at_step(t);  // issue 18: the measurements that have arrived by t
   // Stage 1 at the state (t, q, v): also the row.
   if (!rhs(t, q_, v_, qk_[0], vk_[0], sk_[0], row_, control_now)) {
     fail_solve(t, row_, false);
@@ -483,7 +487,9 @@ bool SpatialSimulator::step(SpatialSink& sink) {
   const double abs_qd_sum = sample_.dq.lpNorm<1>();
   if (step_ > 0) summary_.joint_travel += 0.5 * dt * (abs_qd_sum_prev_ + abs_qd_sum);
   abs_qd_sum_prev_ = abs_qd_sum;
+  const bool was_captured = summary_.captured;
   const bool held = closed_loop_ && update_capture(t);
+  if (sensing_) sensor_.record(t, summary_.captured && !was_captured, summary_.uncertainty);  // issue 18
   const bool last = step_ >= total_steps_ || held;
   if (step_ % out_stride_ == 0 || last) {
     fill_sample_end_effector();

@@ -73,6 +73,7 @@
 #include "core/spatial/plan3d.h"
 #include "core/spatial/scenario.h"
 #include "core/uncertainty/actuators.h"
+#include "core/uncertainty/sensor.h"
 
 namespace capture::spatial {
 
@@ -255,6 +256,11 @@ class SpatialSimulator {
   bool recovery_ = false;                      ///< item 4: attitude recovery on (closed loop)
   IkRowVec T_des_;                             ///< item 4: r = 3 moment rows given to solve_ik
   bool recovery_limited_ = false, recovery_saturated_ = false;  ///< event edges
+  // Item 2 (core/uncertainty/sensor.h): the controller's grasp frame is the filter's prediction.
+  bool sensing_ = false;                       ///< sensing.enabled (closed loop)
+  SpatialTargetSensor sensor_;
+  /// The target the parametric plan is made from: the prior's mean when sensing, else the true target.
+  const SpatialTarget& plan_target() const { return sensing_ ? sensor_.plan_target() : sc_.target; }
 };
 
 }  // namespace capture::spatial

@@ -88,6 +88,8 @@ void SpatialTargetSensor::init(const SensingOptions& o, const spatial::SpatialTa
     prior_.omega_world.setZero();
     prior_.grasp_position_body.setZero();
   }
+  plan_ = prior_;
+  plan_.omega_world.setZero();
   estimate_ = prior_;
   t_est_ = 0.0;
   noise_.reseed(derive_seed(o.seed, 1));

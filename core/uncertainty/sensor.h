@@ -81,8 +81,11 @@ class SpatialTargetSensor {
   spatial::GraspState grasp(double t) const { return estimate_.grasp(t - t_est_); }
   /// Whether the estimate turns (feed its centripetal acceleration forward).
   bool tumbling() const { return estimate_.tumbling(); }
-  /// The prior mean as a target: what the parametric plan is made from.
+  /// The prior mean as a target.
   const spatial::SpatialTarget& prior_target() const { return prior_; }
+  /// What the parametric plan is made from: the prior mean without rotation (PARAMETRIC is for targets that do
+  /// not tumble; the RIGID_BODY prior's omega is a draw about 0).
+  const spatial::SpatialTarget& plan_target() const { return plan_; }
   void record(double t, bool at_capture, UncertaintyFigures& f) const;
   bool rigid_body() const { return o_.filter == FilterKind::kRigidBody; }
   const RigidBodyFilter& rigid_filter() const { return rb_; }
@@ -91,7 +94,7 @@ class SpatialTargetSensor {
  private:
   void refresh();  ///< estimate_ from the filter's state at its time
   SensingOptions o_;
-  spatial::SpatialTarget truth_, prior_, estimate_;  ///< estimate_: the filter's state, anchored at t_est_
+  spatial::SpatialTarget truth_, prior_, plan_, estimate_;  ///< estimate_: the filter's state, anchored at t_est_
   double t_est_ = 0.0;
   MeasurementSchedule schedule_;
   Rng noise_;
