@@ -7,6 +7,7 @@
 #include "core/capture_laws.h"
 #include "core/spatial/plan3d.h"
 #include "core/spatial/reach.h"
+#include "core/uncertainty/recovery3d.h"
 
 namespace capture::spatial {
 namespace {
@@ -56,8 +57,11 @@ SpatialSimulator::SpatialSimulator(SpatialScenario scenario) : sc_(std::move(sce
   summary_.uncertainty.plant_differs = sc_.plant_differs;
   if (sc_.plant_differs) {  // issue 18: the plant's own workspace and initial momentum
     pws_.emplace(sc_.plant);
+    tau_cmd_.setZero(n_);
     mom0_plant_ = momentum_about_com(sc_.plant, q_, v_, *pws_);
   }
+  if (sc_.actuators.enabled)  // issue 18 item 3: the URDF joint names (joint_names[0] is unused)
+    sat_.init(sc_.actuators, std::vector<std::string>(m.joint_names.begin() + 1, m.joint_names.begin() + 1 + n_));
   if (sc_.method != SpatialMethod::kOpenLoop) init_closed_loop();
 }
 
@@ -70,6 +74,8 @@ void SpatialSimulator::init_closed_loop() {
   ctrl_stride_ = sc_.sim.control_rate > 0 ? std::max<std::int64_t>(1, std::llround(1.0 / (sc_.sim.control_rate * dt))) : 0;
   h_ctrl_ = ctrl_stride_ > 0 ? static_cast<double>(ctrl_stride_) * dt : dt;
   capture_.init(sc_.capture, dt);
+  sensing_ = sc_.sensing.enabled;  // issue 18 item 2
+  if (sensing_) sensor_.init(sc_.sensing, sc_.target, dt);
   eef_.frame = sc_.ee_frame;
   eef_.offset = sc_.ee_offset;
   eef_.rotation = sc_.ee_rotation;
@@ -81,6 +87,12 @@ void SpatialSimulator::init_closed_loop() {
   hi_.setConstant(kInf);
   qdd_v_.setZero(n_);
   tau_hold_.setZero(n_);
+  recovery_ = sc_.solver.recovery.enabled;  // issue 18 item 4 (the scenario layer needs reaction_axes XYZ)
+  if (recovery_) T_des_.setZero(r);
+  if (recovery_ && r != 3) {  // the scenario layer refuses it first, naming solver.reaction_axes
+    fail(0.0, "solver.attitude_recovery needs solver.reaction_axes XYZ (T_d has three moment components)");
+    return;
+  }
   // The end-effector at t = 0 (start blend, POSE goal, the plan's start); ws_.H, c at (q0, v0) too.
   generalized_jacobian(m, q_, v_, eef_, sc_.task, sc_.reaction_axes, sc_.solver.length_scale, ws_, problem_, ee_);
   r_ee0_ = ee_.position;
@@ -135,9 +147,9 @@ void SpatialSimulator::init_closed_loop() {
               "not a rotation about the world z axis");
     return;
   }
-  const Vector3d vT = sc_.target.velocity_world;
+  const Vector3d vT = plan_target().velocity_world;
   TargetMotion target;
-  target.position0_world = sc_.target.position0_world.head<2>();
+  target.position0_world = plan_target().position0_world.head<2>();
   target.speed = vT.head<2>().norm();
   target.heading = std::atan2(vT.y(), vT.x());
   const Vector3d com = system_com(m, q_, ws_);
@@ -166,7 +178,7 @@ void SpatialSimulator::init_parametric_3d() {
     return;
   }
   const Vector3d com = system_com(m, q_, ws_);
-  const PlanOutcome po = plan_capture_3d(sc_.target, r_ee0_, ee_.orientation, sc_.task == TaskKind::kPose, 0.0, shell,
+  const PlanOutcome po = plan_capture_3d(plan_target(), r_ee0_, ee_.orientation, sc_.task == TaskKind::kPose, 0.0, shell,
                                          as_quat(quat0_), v_.segment<3>(3), com, mom0_.linear / m.total_mass(), plan3_);
   if (po.error != PlanError::kNone) {
     fail(0.0, po.reason.data());
@@ -183,8 +195,9 @@ void SpatialSimulator::controller(double t, Stage& st) {
   // The goal: the grasp frame at t (closed form, core/spatial/target.h). A target that does not tumble moves
   // its grasp point on a straight line (acceleration exactly 0): it keeps issue 15's constant-velocity laws,
   // so those runs (the POSITION_XY paper twins among them) are unchanged bit for bit.
-  const GraspState g = sc_.target.grasp(t);
-  const bool ff = sc_.target.tumbling();  // feed the grasp point's (centripetal) acceleration forward
+  // Issue 18: with sensing, the filter's prediction to t (and its own centripetal acceleration).
+  const GraspState g = sensing_ ? sensor_.grasp(t) : sc_.target.grasp(t);
+  const bool ff = sensing_ ? sensor_.tumbling() : sc_.target.tumbling();  // feed the grasp point's (centripetal) acceleration forward
   st.ee_limited = false;
   st.xdd_asked = 0.0;
   if (sc_.task == TaskKind::kPositionXY) {
@@ -212,7 +225,7 @@ void SpatialSimulator::controller(double t, Stage& st) {
   if (parametric3_ && t < plan3_.arc.t_capture) {
     // Track the planned reference; rotation rows with the free-shape rows' signs:
     //   alpha = alpha_ref - path_kp e_R(q_ee, q_ref) - path_kd (w_ee - w_ref).
-    const PathSample3 ref = evaluate(plan3_, sc_.target, t);
+    const PathSample3 ref = evaluate(plan3_, plan_target(), t);
     xdd = path_command(c.path_kp, c.path_kd, x, v, ref.x, ref.v, ref.a);
     xdd_.head<3>() = xdd;
     if (pose)
@@ -242,23 +255,30 @@ bool SpatialSimulator::rhs(double t, const VecQ& q, const VecV& v, VecQ& qdot, V
   const SpatialModel& m = sc_.model;
   if (!closed_loop_) {
     for (int j = 0; j < n_; ++j) st.tau[j] = sc_.torques[j].at(t);
+    if (sat_.enabled()) sat_.apply(st.tau, &st == &row_);  // issue 18 item 3
   } else if (control) {
     generalized_jacobian(m, q, v, eef_, sc_.task, sc_.reaction_axes, sc_.solver.length_scale, ws_, problem_, ee_);
     controller(t, st);
     if (sc_.solver.kind == SolverKind::kLSEI)
       for (int j = 0; j < n_; ++j) acceleration_bounds(sc_.limits[j], q[7 + j], v[6 + j], h_ctrl_, lo_[j], hi_[j]);
-    st.status = solve_ik(sc_.solver, problem_, xdd_, lo_, hi_, qdd_cmd_, st.report);
+    if (recovery_) recovery_target(q, v, st);  // at every control evaluation: the sample when digital
+    st.status = solve_ik(sc_.solver, problem_, xdd_, lo_, hi_, qdd_cmd_, st.report, recovery_ ? &T_des_ : nullptr);
     if (st.status != SolveStatus::kOk) return false;
     qdd_v_ = qdd_cmd_;
     inverse_dynamics_free_floating(m, q, v, qdd_v_, ws_);
     st.tau = ws_.tau;
+    if (sat_.enabled()) sat_.apply(st.tau, &st == &row_);  // issue 18 item 3: the plant's torque limits
     tau_hold_ = st.tau;
   } else {
     st.tau = tau_hold_;
     st.report = flags_;
   }
-  if (pws_) {  // issue 18: what the controller's model predicts for the torques, then the plant
-    forward_dynamics(m, q, v, st.tau, ws_);
+  if (pws_) {  // issue 18: what the controller's model predicts for its command (before saturation), then the plant
+    if (!closed_loop_)
+      for (int j = 0; j < n_; ++j) tau_cmd_[j] = sc_.torques[j].at(t);
+    else if (control)
+      tau_cmd_ = ws_.tau;  // inverse dynamics' torques (saturation acts on st.tau); held when digital
+    forward_dynamics(m, q, v, tau_cmd_, ws_);
     const double T_pred = base_reaction(m, q, v, ws_.vdot).moment.norm();
     double& peak = summary_.uncertainty.predicted_max_abs_reaction_torque;
     if (std::isfinite(T_pred)) peak = std::max(peak, T_pred);
@@ -396,6 +416,36 @@ void SpatialSimulator::update_flags(double t, const SolverReport& r) {
   flags_ = r;
 }
 
+void SpatialSimulator::recovery_target(const VecQ& q, const VecV& v, Stage& st) {
+  const Quaterniond qb = as_quat(q.segment<4>(3)).normalized();  // RK4 stages carry an unnormalised quaternion
+  const Matrix3d R = qb.toRotationMatrix();
+  const Matrix3d I_W = R * sc_.model.inertia[0].I_com * R.transpose();  // the controller's (nominal) base
+  const Vector3d omega = v.segment<3>(3);
+  const Vector3d dtheta = attitude_error_world(qb, as_quat(quat0_));
+  st.T_des = recovery_torque_3d(sc_.solver.recovery, I_W, omega, dtheta, st.recovery_saturated);
+  T_des_ = st.T_des;
+}
+
+/// As the planar engine's Simulator::update_recovery (row_ holds the control instant's stage 1): recovery_limited
+/// while |T - T_des| > 1e-6 (1 + |T_des|) N m, recovery_saturated while |T_des| is clipped.
+void SpatialSimulator::update_recovery(double t) {
+  constexpr double kRecoveryTolerance = 1e-6;  // [N m], plus the same relative to |T_des|
+  const double miss = (row_.reaction.moment - row_.T_des).norm();
+  const bool limited = miss > kRecoveryTolerance * (1.0 + row_.T_des.norm());
+  if (limited != recovery_limited_)
+    record_event(limited ? EventKind::kRecoveryLimitedEnter : EventKind::kRecoveryLimitedLeave, t, miss,
+                 limited ? "attitude recovery: reaction differs from T_des (damped singularity or bounds), task kept; "
+                           "value = |T - T_des| [N m]"
+                         : "");
+  recovery_limited_ = limited;
+  if (row_.recovery_saturated != recovery_saturated_)
+    record_event(row_.recovery_saturated ? EventKind::kRecoverySaturatedEnter : EventKind::kRecoverySaturatedLeave, t,
+                 sc_.solver.recovery.max_torque,
+                 row_.recovery_saturated ? "attitude recovery: |T_des| clipped; value = max_torque [N m]" : "");
+  recovery_saturated_ = row_.recovery_saturated;
+  summary_.max_recovery_torque = std::max(summary_.max_recovery_torque, row_.T_des.norm());
+}
+
 bool SpatialSimulator::update_capture(double t) {
   auto record = [&](EventKind k, double te, double v, const char* d) { record_event(k, te, v, d); };
   if (sc_.task == TaskKind::kPose)
@@ -418,6 +468,7 @@ bool SpatialSimulator::step(SpatialSink& sink) {
   }
   const bool continuous = ctrl_stride_ == 0;
   const bool control_now = continuous || step_ % ctrl_stride_ == 0;
+  if (sensing_) sensor_.at_step(t);  // issue 18: the measurements that have arrived by t
   // Stage 1 at the state (t, q, v): also the row.
   if (!rhs(t, q_, v_, qk_[0], vk_[0], sk_[0], row_, control_now)) {
     fail_solve(t, row_, false);
@@ -432,6 +483,7 @@ bool SpatialSimulator::step(SpatialSink& sink) {
   }
   if (closed_loop_ && control_now) {
     update_flags(t, row_.report);
+    if (recovery_) update_recovery(t);
     summary_.min_task_sigma = std::min(summary_.min_task_sigma, row_.report.task_sigma);
     if (sc_.solver.kind != SolverKind::kLS)
       summary_.min_reaction_sigma = std::min(summary_.min_reaction_sigma, row_.report.reaction_sigma_relative);
@@ -441,6 +493,8 @@ bool SpatialSimulator::step(SpatialSink& sink) {
                    row_.ee_limited ? "|xdd_cmd| scaled to capture.max_ee_acceleration; value = |xdd| asked [m/s^2]" : "");
     ee_limited_ = row_.ee_limited;
   }
+  if (sat_.enabled())
+    sat_.update(t, dt, summary_.uncertainty, [&](EventKind k, double te, double v, const char* d) { record_event(k, te, v, d); });
   fill_sample(t);
   const Momentum mom = pws_ ? momentum_about_com(sc_.plant, q_, v_, *pws_) : momentum_about_com(m, q_, v_, ws_);
   summary_.linear_momentum_drift = std::max(summary_.linear_momentum_drift, (mom.linear - mom0_plant_.linear).norm());
@@ -452,7 +506,9 @@ bool SpatialSimulator::step(SpatialSink& sink) {
   const double abs_qd_sum = sample_.dq.lpNorm<1>();
   if (step_ > 0) summary_.joint_travel += 0.5 * dt * (abs_qd_sum_prev_ + abs_qd_sum);
   abs_qd_sum_prev_ = abs_qd_sum;
+  const bool was_captured = summary_.captured;
   const bool held = closed_loop_ && update_capture(t);
+  if (sensing_) sensor_.record(t, summary_.captured && !was_captured, summary_.uncertainty);  // issue 18
   const bool last = step_ >= total_steps_ || held;
   if (step_ % out_stride_ == 0 || last) {
     fill_sample_end_effector();

@@ -45,9 +45,13 @@
 // on the true state (x, y only for POSITION_XY, as the planar engine's); POSE
 // also needs |e_R| <= orientation_tolerance and |omega_ee - omega_g| <=
 // angular_velocity_tolerance, with their hold bands (CaptureMonitor's POSE
-// overload). Not carried from the planar loop:
-// attitude recovery and the LSEI plan-fit search (plan_moved), which the
-// scenario layer rejects for URDF robots (solver.attitude_recovery; PARAMETRIC
+// overload). Attitude recovery (issue 18 item 4, FREE_SHAPE with reaction
+// axes XYZ): solve_ik gets T_des = T_d of core/uncertainty/recovery3d.h at
+// every control evaluation, with the planar loop's recovery_limited /
+// recovery_saturated events. Joint torque limits (issue 18 item 3,
+// core/uncertainty/actuators.h) clamp the torque before forward_dynamics, in
+// open loop too. Not carried from the planar loop: the LSEI plan-fit search
+// (plan_moved), which the scenario layer rejects for URDF robots (PARAMETRIC
 // with LSEI: "the plan-fit search is planar only for now"). Allowed for URDF
 // robots: capture.max_ee_acceleration, whose bound on |xdd| applies as above;
 // only the planar engine's early 'unreachable' failure (the bound too low to
@@ -69,6 +73,8 @@
 #include "core/spatial/dynamics.h"
 #include "core/spatial/plan3d.h"
 #include "core/spatial/scenario.h"
+#include "core/uncertainty/actuators.h"
+#include "core/uncertainty/sensor.h"
 
 namespace capture::spatial {
 
@@ -184,6 +190,8 @@ class SpatialSimulator {
     SolveStatus status = SolveStatus::kOk;
     bool ee_limited = false;  ///< |xdd| of the point rows scaled to capture.max_ee_acceleration
     double xdd_asked = 0.0;   ///< [m/s^2] |xdd| of the point rows before the bound
+    Vector3d T_des = Vector3d::Zero();  ///< [N m] issue 18 item 4: attitude recovery target (0: off)
+    bool recovery_saturated = false;    ///< |T_des| clipped at solver.recovery.max_torque
   };
   void init_closed_loop();
   /// PARAMETRIC with task POSITION or POSE: the 3D plan (fails the run when it cannot be planned).
@@ -208,6 +216,10 @@ class SpatialSimulator {
   void update_flags(double t, const SolverReport& r);
   /// Capture, the hold band and the hold's end at the row's state; true when the hold time has elapsed.
   bool update_capture(double t);
+  /// Issue 18 item 4: T_d (core/uncertainty/recovery3d.h) at (q, v) into st.T_des and T_des_.
+  void recovery_target(const VecQ& q, const VecV& v, Stage& st);
+  /// Issue 18 item 4: the planar engine's recovery_limited / recovery_saturated events at a control instant.
+  void update_recovery(double t);
 
   SpatialScenario sc_;
   SpatialWorkspace ws_;
@@ -215,6 +227,7 @@ class SpatialSimulator {
   // sc_.plant on it, the controller stays on sc_.model and ws_. Empty without a plant.
   std::optional<SpatialWorkspace> pws_;
   Momentum mom0_plant_;  ///< the plant's initial momentum (drift figures)
+  VecV tau_cmd_;         ///< [N m|N] the controller's last command before saturation (the prediction's)
   int n_ = 0;
   std::int64_t step_ = 0, total_steps_ = 0, out_stride_ = 1;
   VecQ q_, qk_[4], qtmp_;
@@ -244,6 +257,16 @@ class SpatialSimulator {
   CapturePlan3 plan3_;
   bool ee_limited_ = false;
   CaptureMonitor capture_;  ///< capture, hold band and hold time (shared with the planar loop)
+  // Issue 18.
+  TorqueSaturation sat_;                       ///< item 3: joint torque limits (off unless actuators is present)
+  bool recovery_ = false;                      ///< item 4: attitude recovery on (closed loop)
+  IkRowVec T_des_;                             ///< item 4: r = 3 moment rows given to solve_ik
+  bool recovery_limited_ = false, recovery_saturated_ = false;  ///< event edges
+  // Item 2 (core/uncertainty/sensor.h): the controller's grasp frame is the filter's prediction.
+  bool sensing_ = false;                       ///< sensing.enabled (closed loop)
+  SpatialTargetSensor sensor_;
+  /// The target the parametric plan is made from: the prior's mean when sensing, else the true target.
+  const SpatialTarget& plan_target() const { return sensing_ ? sensor_.plan_target() : sc_.target; }
 };
 
 }  // namespace capture::spatial
