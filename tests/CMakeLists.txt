@@ -151,3 +151,6 @@ if(CAPTURE_BUILD_SERVICE)
                                                          CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>")
   add_dependencies(test_dds_evolution dds_legacy_reader capture-server)
 endif()
+# Issue 18 item 2 (lane h18-est): random numbers, the target filters (NEES consistency), sensing in closed loop.
+capture_test(test_estimation "unit" capture_core)
+capture_test(test_estimation_loop "integration" capture_scenario)
