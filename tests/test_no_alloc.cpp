@@ -320,5 +320,50 @@ TEST(NoAllocation, SpatialGeneralizedJacobianAllocatesNothing) {
   }
 }
 
+// Issue 18 item 2: the sensor, the filters and the controller's prediction at every step (measurements at
+// 20 Hz with latency; the planar CV filter in both methods, the spatial CV and RIGID_BODY filters).
+TEST(NoAllocation, SensingAndTheKalmanFiltersAllocateNothing) {
+  SensingOptions o;
+  o.enabled = true;
+  o.rate = 20.0;
+  o.latency = 0.05;
+  o.position_noise = 1e-3;
+  o.process_noise = 1e-6;
+  for (auto method : {CaptureMethod::kParametric, CaptureMethod::kFreeShape}) {
+    Scenario sc = paper_case(45, method, SolverKind::kLSE);
+    sc.sensing = o;
+    EXPECT_EQ(allocations_over_steps(sc, 1000), 0);
+  }
+  using namespace capture::spatial;
+  SpatialScenario pose;
+  pose.model = load_robot("dual_arm_servicer.urdf");
+  const int n = pose.model.n;
+  pose.q0.setZero(7 + n);
+  pose.q0[3] = 1.0;
+  pose.q0.tail(n) << 0.0, 0.5, 0.0, -1.0, 0.0, 0.5, 0.0, 0.0, -0.5, 0.0, 1.0, 0.0, -0.5, 0.0;
+  pose.v0.setZero(6 + n);
+  pose.ee_frame = pose.model.find_frame("left_tool_tip");
+  SpatialWorkspace ws(pose.model);
+  forward_kinematics(pose.model, pose.q0, pose.v0, ws);
+  pose.target.position0_world = frame_point(pose.model, ws, pose.ee_frame, Vector3d::Zero()).position;
+  pose.target.velocity_world = Vector3d(0.005, -0.003, 0.002);
+  pose.target.omega_world = Vector3d(0.03, -0.05, 0.06);
+  pose.target.grasp_position_body = Vector3d(0.1, 0.2, -0.1);
+  pose.method = SpatialMethod::kFreeShape;
+  pose.task = TaskKind::kPose;
+  pose.solver.kind = SolverKind::kLSE;
+  pose.solver.reaction_sigma_threshold = 0.01;
+  pose.limits.assign(n, JointLimits{});
+  pose.sim.output_rate = 0;
+  pose.sensing = o;
+  pose.sensing.filter = FilterKind::kRigidBody;
+  pose.sensing.orientation_noise = 1e-3;
+  EXPECT_EQ(spatial_allocations_over_steps(pose, 300), 0);
+  pose.task = TaskKind::kPosition;
+  pose.target.omega_world.setZero();
+  pose.sensing.filter = FilterKind::kConstantVelocity;
+  EXPECT_EQ(spatial_allocations_over_steps(pose, 300), 0);
+}
+
 }  // namespace
 }  // namespace capture
