@@ -154,3 +154,9 @@ endif()
 # Issue 18 item 2 (lane h18-est): random numbers, the target filters (NEES consistency), sensing in closed loop.
 capture_test(test_estimation "unit" capture_core)
 capture_test(test_estimation_loop "integration" capture_scenario)
+
+# Issue 18 (lane h18-plant): the plant is not the model. Zero deviations give the old bits, a perturbed
+# plant's reaction (LSE) grows linearly with the error, its momentum is conserved, validation names each rule;
+# MuJoCo given the plant's parameters agrees with the engines' accelerations and reaction.
+capture_test(test_plant "unit" capture_scenario)
+capture_test(test_plant_mujoco "peer" capture_scenario mujoco::mujoco)
