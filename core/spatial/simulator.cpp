@@ -53,6 +53,8 @@ SpatialSimulator::SpatialSimulator(SpatialScenario scenario) : sc_(std::move(sce
   summary_.events.reserve(kMaxEvents);
   quat0_ = q_.segment<4>(3);
   mom0_ = momentum_about_com(m, q_, v_, ws_);  // L about the system CoM: no p_b x P lever far from the origin
+  if (sc_.actuators.enabled)  // issue 18 item 3: the URDF joint names (joint_names[0] is unused)
+    sat_.init(sc_.actuators, std::vector<std::string>(m.joint_names.begin() + 1, m.joint_names.begin() + 1 + n_));
   mom0_plant_ = mom0_;
   summary_.uncertainty.plant_differs = sc_.plant_differs;
   if (sc_.plant_differs) {  // issue 18: the plant's own workspace and initial momentum
@@ -60,8 +62,6 @@ SpatialSimulator::SpatialSimulator(SpatialScenario scenario) : sc_(std::move(sce
     tau_cmd_.setZero(n_);
     mom0_plant_ = momentum_about_com(sc_.plant, q_, v_, *pws_);
   }
-  if (sc_.actuators.enabled)  // issue 18 item 3: the URDF joint names (joint_names[0] is unused)
-    sat_.init(sc_.actuators, std::vector<std::string>(m.joint_names.begin() + 1, m.joint_names.begin() + 1 + n_));
   if (sc_.method != SpatialMethod::kOpenLoop) init_closed_loop();
 }
 
