@@ -20,6 +20,7 @@
 #include "core/planar/scenario.h"
 #include "core/summary.h"
 #include "core/uncertainty/actuators.h"
+#include "core/uncertainty/sensor.h"
 
 namespace capture {
 
@@ -144,6 +145,12 @@ class Simulator {
 
   Scenario sc_;
   Workspace ws_;
+  // Issue 18 (plant_differs): the plant's workspace, RK4 integrates sc_.plant on it
+  // (forward dynamics, reaction, momentum); ws_ stays the controller's (sc_.model).
+  Workspace pws_;
+  Vector2d p0_plant_ = Vector2d::Zero();  ///< [kg m/s] the plant's initial momentum (drift figures)
+  double L0_plant_ = 0.0;                 ///< [kg m^2/s]
+  VecX tau_cmd_;                          ///< [N m] the controller's last command before saturation (held when digital)
   int n_ = 0, nv_ = 0;
   std::int64_t step_ = 0, total_steps_ = 0, out_stride_ = 1, ctrl_stride_ = 0;
   double h_ctrl_ = 0.0;  ///< [s] control period (dt when continuous)
@@ -172,6 +179,11 @@ class Simulator {
   CaptureMonitor capture_;  ///< capture, hold band and hold time (shared with the spatial loop)
   double row_peak_T_ = 0.0;  ///< [N m] max |T| over the stages since the previous row
   TorqueSaturation sat_;     ///< issue 18 item 3: joint torque limits (off unless actuators is present)
+  // Issue 18 item 2 (core/uncertainty/sensor.h): the controller's target is the filter's prediction.
+  bool sensing_ = false;      ///< sensing.enabled (never in a plan's dry run)
+  PlanarTargetSensor sensor_;
+  /// The target the parametric plan is made from: the prior's mean when sensing, else the true target.
+  const TargetMotion& plan_target() const { return sensing_ ? sensor_.prior_target() : sc_.target; }
 };
 
 }  // namespace capture

@@ -55,6 +55,13 @@ SpatialSimulator::SpatialSimulator(SpatialScenario scenario) : sc_(std::move(sce
   mom0_ = momentum_about_com(m, q_, v_, ws_);  // L about the system CoM: no p_b x P lever far from the origin
   if (sc_.actuators.enabled)  // issue 18 item 3: the URDF joint names (joint_names[0] is unused)
     sat_.init(sc_.actuators, std::vector<std::string>(m.joint_names.begin() + 1, m.joint_names.begin() + 1 + n_));
+  mom0_plant_ = mom0_;
+  summary_.uncertainty.plant_differs = sc_.plant_differs;
+  if (sc_.plant_differs) {  // issue 18: the plant's own workspace and initial momentum
+    pws_.emplace(sc_.plant);
+    tau_cmd_.setZero(n_);
+    mom0_plant_ = momentum_about_com(sc_.plant, q_, v_, *pws_);
+  }
   if (sc_.method != SpatialMethod::kOpenLoop) init_closed_loop();
 }
 
@@ -67,6 +74,8 @@ void SpatialSimulator::init_closed_loop() {
   ctrl_stride_ = sc_.sim.control_rate > 0 ? std::max<std::int64_t>(1, std::llround(1.0 / (sc_.sim.control_rate * dt))) : 0;
   h_ctrl_ = ctrl_stride_ > 0 ? static_cast<double>(ctrl_stride_) * dt : dt;
   capture_.init(sc_.capture, dt);
+  sensing_ = sc_.sensing.enabled;  // issue 18 item 2
+  if (sensing_) sensor_.init(sc_.sensing, sc_.target, dt);
   eef_.frame = sc_.ee_frame;
   eef_.offset = sc_.ee_offset;
   eef_.rotation = sc_.ee_rotation;
@@ -138,9 +147,9 @@ void SpatialSimulator::init_closed_loop() {
               "not a rotation about the world z axis");
     return;
   }
-  const Vector3d vT = sc_.target.velocity_world;
+  const Vector3d vT = plan_target().velocity_world;
   TargetMotion target;
-  target.position0_world = sc_.target.position0_world.head<2>();
+  target.position0_world = plan_target().position0_world.head<2>();
   target.speed = vT.head<2>().norm();
   target.heading = std::atan2(vT.y(), vT.x());
   const Vector3d com = system_com(m, q_, ws_);
@@ -169,7 +178,7 @@ void SpatialSimulator::init_parametric_3d() {
     return;
   }
   const Vector3d com = system_com(m, q_, ws_);
-  const PlanOutcome po = plan_capture_3d(sc_.target, r_ee0_, ee_.orientation, sc_.task == TaskKind::kPose, 0.0, shell,
+  const PlanOutcome po = plan_capture_3d(plan_target(), r_ee0_, ee_.orientation, sc_.task == TaskKind::kPose, 0.0, shell,
                                          as_quat(quat0_), v_.segment<3>(3), com, mom0_.linear / m.total_mass(), plan3_);
   if (po.error != PlanError::kNone) {
     fail(0.0, po.reason.data());
@@ -186,8 +195,9 @@ void SpatialSimulator::controller(double t, Stage& st) {
   // The goal: the grasp frame at t (closed form, core/spatial/target.h). A target that does not tumble moves
   // its grasp point on a straight line (acceleration exactly 0): it keeps issue 15's constant-velocity laws,
   // so those runs (the POSITION_XY paper twins among them) are unchanged bit for bit.
-  const GraspState g = sc_.target.grasp(t);
-  const bool ff = sc_.target.tumbling();  // feed the grasp point's (centripetal) acceleration forward
+  // Issue 18: with sensing, the filter's prediction to t (and its own centripetal acceleration).
+  const GraspState g = sensing_ ? sensor_.grasp(t) : sc_.target.grasp(t);
+  const bool ff = sensing_ ? sensor_.tumbling() : sc_.target.tumbling();  // feed the grasp point's (centripetal) acceleration forward
   st.ee_limited = false;
   st.xdd_asked = 0.0;
   if (sc_.task == TaskKind::kPositionXY) {
@@ -215,7 +225,7 @@ void SpatialSimulator::controller(double t, Stage& st) {
   if (parametric3_ && t < plan3_.arc.t_capture) {
     // Track the planned reference; rotation rows with the free-shape rows' signs:
     //   alpha = alpha_ref - path_kp e_R(q_ee, q_ref) - path_kd (w_ee - w_ref).
-    const PathSample3 ref = evaluate(plan3_, sc_.target, t);
+    const PathSample3 ref = evaluate(plan3_, plan_target(), t);
     xdd = path_command(c.path_kp, c.path_kd, x, v, ref.x, ref.v, ref.a);
     xdd_.head<3>() = xdd;
     if (pose)
@@ -263,19 +273,31 @@ bool SpatialSimulator::rhs(double t, const VecQ& q, const VecV& v, VecQ& qdot, V
     st.tau = tau_hold_;
     st.report = flags_;
   }
-  forward_dynamics(m, q, v, st.tau, ws_);  // leaves ws_.X_world and ws_.v_body at (q, v)
-  vdot = ws_.vdot;
+  if (pws_) {  // issue 18: what the controller's model predicts for its command (before saturation), then the plant
+    if (!closed_loop_)
+      for (int j = 0; j < n_; ++j) tau_cmd_[j] = sc_.torques[j].at(t);
+    else if (control)
+      tau_cmd_ = ws_.tau;  // inverse dynamics' torques (saturation acts on st.tau); held when digital
+    forward_dynamics(m, q, v, tau_cmd_, ws_);
+    const double T_pred = base_reaction(m, q, v, ws_.vdot).moment.norm();
+    double& peak = summary_.uncertainty.predicted_max_abs_reaction_torque;
+    if (std::isfinite(T_pred)) peak = std::max(peak, T_pred);
+  }
+  const SpatialModel& mp = pws_ ? sc_.plant : m;  // the plant (kinematics: the same tree as the model's)
+  SpatialWorkspace& wp = pws_ ? *pws_ : ws_;
+  forward_dynamics(mp, q, v, st.tau, wp);  // leaves wp.X_world and wp.v_body at (q, v)
+  vdot = wp.vdot;
   config_rate(m, q, v, qdot);
-  const PointState ee = frame_point(m, ws_, sc_.ee_frame, sc_.ee_offset);
+  const PointState ee = frame_point(m, wp, sc_.ee_frame, sc_.ee_offset);
   st.ee_position = ee.position;
   st.ee_velocity = ee.velocity;
   if (sc_.task == TaskKind::kPose) {  // the end-effector frame at (q, v), as generalized_jacobian's EndEffectorState
     const Frame& F = m.frames[sc_.ee_frame];
-    st.ee_orientation = Quaterniond(ws_.X_world[F.body].R * F.X_body.R * sc_.ee_rotation).normalized();
-    st.ee_omega = ws_.v_body[F.body].head<3>();
+    st.ee_orientation = Quaterniond(wp.X_world[F.body].R * F.X_body.R * sc_.ee_rotation).normalized();
+    st.ee_omega = wp.v_body[F.body].head<3>();
   }
   sdot = ee.velocity.norm();
-  st.reaction = base_reaction(m, q, v, vdot);
+  st.reaction = base_reaction(mp, q, v, vdot);
   ++summary_.stages;
   if (!st.reaction.moment.allFinite() || !st.reaction.force.allFinite()) return true;  // the step fails on its state
   const double T = st.reaction.moment.norm();
@@ -446,6 +468,7 @@ bool SpatialSimulator::step(SpatialSink& sink) {
   }
   const bool continuous = ctrl_stride_ == 0;
   const bool control_now = continuous || step_ % ctrl_stride_ == 0;
+  if (sensing_) sensor_.at_step(t);  // issue 18: the measurements that have arrived by t
   // Stage 1 at the state (t, q, v): also the row.
   if (!rhs(t, q_, v_, qk_[0], vk_[0], sk_[0], row_, control_now)) {
     fail_solve(t, row_, false);
@@ -473,9 +496,9 @@ bool SpatialSimulator::step(SpatialSink& sink) {
   if (sat_.enabled())
     sat_.update(t, dt, summary_.uncertainty, [&](EventKind k, double te, double v, const char* d) { record_event(k, te, v, d); });
   fill_sample(t);
-  const Momentum mom = momentum_about_com(m, q_, v_, ws_);
-  summary_.linear_momentum_drift = std::max(summary_.linear_momentum_drift, (mom.linear - mom0_.linear).norm());
-  summary_.angular_momentum_drift = std::max(summary_.angular_momentum_drift, (mom.angular - mom0_.angular).norm());
+  const Momentum mom = pws_ ? momentum_about_com(sc_.plant, q_, v_, *pws_) : momentum_about_com(m, q_, v_, ws_);
+  summary_.linear_momentum_drift = std::max(summary_.linear_momentum_drift, (mom.linear - mom0_plant_.linear).norm());
+  summary_.angular_momentum_drift = std::max(summary_.angular_momentum_drift, (mom.angular - mom0_plant_.angular).norm());
   summary_.base_attitude_drift = std::max(summary_.base_attitude_drift, rotation_angle(quat0_, sample_.base_quat));
   summary_.max_abs_dq = summary_.max_abs_dq.cwiseMax(sample_.dq.cwiseAbs());
   summary_.max_abs_ddq = summary_.max_abs_ddq.cwiseMax(sample_.ddq.cwiseAbs());
@@ -483,7 +506,9 @@ bool SpatialSimulator::step(SpatialSink& sink) {
   const double abs_qd_sum = sample_.dq.lpNorm<1>();
   if (step_ > 0) summary_.joint_travel += 0.5 * dt * (abs_qd_sum_prev_ + abs_qd_sum);
   abs_qd_sum_prev_ = abs_qd_sum;
+  const bool was_captured = summary_.captured;
   const bool held = closed_loop_ && update_capture(t);
+  if (sensing_) sensor_.record(t, summary_.captured && !was_captured, summary_.uncertainty);  // issue 18
   const bool last = step_ >= total_steps_ || held;
   if (step_ % out_stride_ == 0 || last) {
     fill_sample_end_effector();

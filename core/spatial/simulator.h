@@ -64,6 +64,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 
 #include "core/capture_monitor.h"
@@ -73,6 +74,7 @@
 #include "core/spatial/plan3d.h"
 #include "core/spatial/scenario.h"
 #include "core/uncertainty/actuators.h"
+#include "core/uncertainty/sensor.h"
 
 namespace capture::spatial {
 
@@ -221,6 +223,11 @@ class SpatialSimulator {
 
   SpatialScenario sc_;
   SpatialWorkspace ws_;
+  // Issue 18 (plant_differs): the plant's workspace; forward dynamics, the reaction and the momentum use
+  // sc_.plant on it, the controller stays on sc_.model and ws_. Empty without a plant.
+  std::optional<SpatialWorkspace> pws_;
+  Momentum mom0_plant_;  ///< the plant's initial momentum (drift figures)
+  VecV tau_cmd_;         ///< [N m|N] the controller's last command before saturation (the prediction's)
   int n_ = 0;
   std::int64_t step_ = 0, total_steps_ = 0, out_stride_ = 1;
   VecQ q_, qk_[4], qtmp_;
@@ -255,6 +262,11 @@ class SpatialSimulator {
   bool recovery_ = false;                      ///< item 4: attitude recovery on (closed loop)
   IkRowVec T_des_;                             ///< item 4: r = 3 moment rows given to solve_ik
   bool recovery_limited_ = false, recovery_saturated_ = false;  ///< event edges
+  // Item 2 (core/uncertainty/sensor.h): the controller's grasp frame is the filter's prediction.
+  bool sensing_ = false;                       ///< sensing.enabled (closed loop)
+  SpatialTargetSensor sensor_;
+  /// The target the parametric plan is made from: the prior's mean when sensing, else the true target.
+  const SpatialTarget& plan_target() const { return sensing_ ? sensor_.plan_target() : sc_.target; }
 };
 
 }  // namespace capture::spatial
