@@ -16,33 +16,15 @@
 #include "core/planar/simulator.h"
 #include "core/spatial/simulator.h"
 #include "scenario/scenario_io.h"
+#include "tests/test_actuators_util.h"
 #include "scenario/uncertainty_io.h"
 
 namespace capture {
 namespace {
 
-const std::string kScenarios = std::string(CAPTURE_SOURCE_DIR) + "/scenarios/";
-
-v1::Scenario load_case(const std::string& name) {
-  v1::Scenario msg;
-  std::string err;
-  EXPECT_TRUE(io::load_scenario_file(kScenarios + name + ".json", msg, err)) << err;
-  io::FieldError fe;
-  EXPECT_TRUE(io::resolve_urdf_file(msg, kScenarios, io::robots_dir(), fe)) << fe.to_string();
-  return msg;
-}
-
-void expect_valid(const v1::Scenario& s) {
-  for (const auto& e : io::validate(s)) ADD_FAILURE() << e.to_string();
-}
-
-/// The errors of `s` whose field is `field` (and whose rule contains `word`).
-int errors_at(const v1::Scenario& s, const std::string& field, const std::string& word = "") {
-  int k = 0;
-  for (const auto& e : io::validate(s))
-    if (e.field == field && e.rule.find(word) != std::string::npos) ++k;
-  return k;
-}
+using test_act::errors_at;
+using test_act::expect_valid;
+using test_act::load_case;
 
 void add_limit(v1::Scenario& s, const std::string& joint, double max_torque) {
   auto* j = s.mutable_actuators()->add_joints();

@@ -11,6 +11,7 @@
 #include "core/planar/dynamics.h"
 #include "core/planar/ik.h"
 #include "core/planar/kinematics.h"
+#include "core/uncertainty/recovery3d.h"
 
 namespace capture {
 
@@ -404,22 +405,12 @@ void Simulator::update_flags(double t, const SolverReport& r) {
 
 /// Attitude recovery events at a control instant (row_ holds its stage 1):
 /// recovery_limited while the achieved reaction misses T_des by more than
-/// kRecoveryTolerance, recovery_saturated while |T_des| is clipped.
+/// 1e-6 (1 + |T_des|) N m, recovery_saturated while |T_des| is clipped (recovery_events,
+/// core/uncertainty/recovery3d.h, shared with the spatial engine).
 void Simulator::update_recovery(double t) {
-  constexpr double kRecoveryTolerance = 1e-6;  // [N m], plus the same relative to |T_des|
-  const double miss = std::abs(row_.reaction[0] - row_.T_des);
-  const bool limited = miss > kRecoveryTolerance * (1.0 + std::abs(row_.T_des));
-  if (limited != recovery_limited_)
-    record_event(limited ? EventKind::kRecoveryLimitedEnter : EventKind::kRecoveryLimitedLeave, t, miss,
-                 limited ? "attitude recovery: reaction differs from T_des (damped singularity or bounds), task kept; "
-                           "value = |T - T_des| [N m]"
-                         : "");
-  recovery_limited_ = limited;
-  if (row_.recovery_saturated != recovery_saturated_)
-    record_event(row_.recovery_saturated ? EventKind::kRecoverySaturatedEnter : EventKind::kRecoverySaturatedLeave, t,
-                 sc_.solver.recovery.max_torque,
-                 row_.recovery_saturated ? "attitude recovery: |T_des| clipped; value = max_torque [N m]" : "");
-  recovery_saturated_ = row_.recovery_saturated;
+  recovery_events(t, std::abs(row_.reaction[0] - row_.T_des), std::abs(row_.T_des), row_.recovery_saturated,
+                  sc_.solver.recovery.max_torque, recovery_limited_, recovery_saturated_,
+                  [&](EventKind k, double te, double v, const char* d) { record_event(k, te, v, d); });
   summary_.max_recovery_torque = std::max(summary_.max_recovery_torque, std::abs(row_.T_des));
 }
 

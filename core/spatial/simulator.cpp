@@ -429,20 +429,9 @@ void SpatialSimulator::recovery_target(const VecQ& q, const VecV& v, Stage& st) 
 /// As the planar engine's Simulator::update_recovery (row_ holds the control instant's stage 1): recovery_limited
 /// while |T - T_des| > 1e-6 (1 + |T_des|) N m, recovery_saturated while |T_des| is clipped.
 void SpatialSimulator::update_recovery(double t) {
-  constexpr double kRecoveryTolerance = 1e-6;  // [N m], plus the same relative to |T_des|
-  const double miss = (row_.reaction.moment - row_.T_des).norm();
-  const bool limited = miss > kRecoveryTolerance * (1.0 + row_.T_des.norm());
-  if (limited != recovery_limited_)
-    record_event(limited ? EventKind::kRecoveryLimitedEnter : EventKind::kRecoveryLimitedLeave, t, miss,
-                 limited ? "attitude recovery: reaction differs from T_des (damped singularity or bounds), task kept; "
-                           "value = |T - T_des| [N m]"
-                         : "");
-  recovery_limited_ = limited;
-  if (row_.recovery_saturated != recovery_saturated_)
-    record_event(row_.recovery_saturated ? EventKind::kRecoverySaturatedEnter : EventKind::kRecoverySaturatedLeave, t,
-                 sc_.solver.recovery.max_torque,
-                 row_.recovery_saturated ? "attitude recovery: |T_des| clipped; value = max_torque [N m]" : "");
-  recovery_saturated_ = row_.recovery_saturated;
+  recovery_events(t, (row_.reaction.moment - row_.T_des).norm(), row_.T_des.norm(), row_.recovery_saturated,
+                  sc_.solver.recovery.max_torque, recovery_limited_, recovery_saturated_,
+                  [&](EventKind k, double te, double v, const char* d) { record_event(k, te, v, d); });
   summary_.max_recovery_torque = std::max(summary_.max_recovery_torque, row_.T_des.norm());
 }
 

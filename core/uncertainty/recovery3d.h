@@ -16,6 +16,7 @@
 #include <Eigen/Geometry>
 
 #include "core/solvers.h"
+#include "core/summary.h"
 
 namespace capture {
 
@@ -25,5 +26,25 @@ Eigen::Vector3d attitude_error_world(const Eigen::Quaterniond& q_b, const Eigen:
 /// [N m] T_d of the law above; saturated reports |T_d| clipped at rec.max_torque.
 Eigen::Vector3d recovery_torque_3d(const AttitudeRecovery& rec, const Eigen::Matrix3d& I_W, const Eigen::Vector3d& omega,
                                    const Eigen::Vector3d& dtheta, bool& saturated);
+
+/// The recovery events of both engines at a control instant: recovery_limited while the achieved reaction
+/// misses T_des by more than 1e-6 (1 + |T_des|) N m (value: miss = |T - T_des| [N m]), recovery_saturated
+/// while |T_des| is clipped (value: max_torque). limited_was, saturated_was: the edges' state.
+template <class Record>
+void recovery_events(double t, double miss, double T_des_norm, bool saturated, double max_torque, bool& limited_was,
+                     bool& saturated_was, Record&& record) {
+  constexpr double kRecoveryTolerance = 1e-6;  // [N m], plus the same relative to |T_des|
+  const bool limited = miss > kRecoveryTolerance * (1.0 + T_des_norm);
+  if (limited != limited_was)
+    record(limited ? EventKind::kRecoveryLimitedEnter : EventKind::kRecoveryLimitedLeave, t, miss,
+           limited ? "attitude recovery: reaction differs from T_des (damped singularity or bounds), task kept; "
+                     "value = |T - T_des| [N m]"
+                   : "");
+  limited_was = limited;
+  if (saturated != saturated_was)
+    record(saturated ? EventKind::kRecoverySaturatedEnter : EventKind::kRecoverySaturatedLeave, t, max_torque,
+           saturated ? "attitude recovery: |T_des| clipped; value = max_torque [N m]" : "");
+  saturated_was = saturated;
+}
 
 }  // namespace capture
