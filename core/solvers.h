@@ -76,7 +76,8 @@ enum class SolverKind { kLS, kLSE, kLSEI, kWeighted };
 
 const char* to_string(SolverKind k);
 
-/// Attitude recovery (planar engine): the solver drives the reaction torque to
+/// Attitude recovery (planar engine; URDF robots: core/uncertainty/recovery3d.h):
+/// the solver drives the reaction torque to
 ///   T_d = -I_b (k_omega omega_b + k_theta (theta_b - theta_ref)),  |T_d| <= max_torque,
 /// instead of zero, so that the base attitude obeys
 /// theta'' + k_omega theta' + k_theta theta = 0 while the task stays exact
@@ -108,7 +109,8 @@ struct SolverOptions {
   /// [m] POSE tasks: the rotation rows enter the thresholds times this length
   /// (a rotation of 1 rad counts as a displacement of length_scale metres).
   double length_scale = 1.0;
-  /// Attitude recovery (issue 13 item 6, docs/solvers.md): off unless enabled. Planar engine only.
+  /// Attitude recovery (issue 13 item 6, docs/solvers.md): off unless enabled. URDF robots: the 3-D law
+  /// (issue 18 item 4, core/uncertainty/recovery3d.h).
   AttitudeRecovery recovery;
 };
 
