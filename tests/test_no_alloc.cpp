@@ -363,6 +363,8 @@ TEST(NoAllocation, SensingAndTheKalmanFiltersAllocateNothing) {
   pose.target.omega_world.setZero();
   pose.sensing.filter = FilterKind::kConstantVelocity;
   EXPECT_EQ(spatial_allocations_over_steps(pose, 300), 0);
+}
+
 // Issue 18: a plant that differs from the model (second workspace, nominal prediction, plant momentum),
 // planar (continuous and digital) and spatial, allocates nothing per step.
 TEST(NoAllocation, PlantDiffersAllocatesNothing) {
