@@ -279,22 +279,16 @@ TEST(Sensor, LatencyDelaysArrivalAndThePredictionIsTheNoLatencyFiltersExtrapolat
   a.init(o, truth, 1e-3);
   b.init(late, truth, 1e-3);
   // Arrival: measurement k (taken at 0.05 k) at the first step boundary >= 0.05 k + 0.05.
-  UncertaintyFigures fb;
-  b.at_step(0.0);
-  b.record(0.0, false, fb);
-  EXPECT_EQ(fb.measurements, 0);
-  b.at_step(0.049);
-  b.record(0.049, false, fb);
-  EXPECT_EQ(fb.measurements, 0);
-  b.at_step(0.050);
-  b.record(0.050, false, fb);
-  EXPECT_EQ(fb.measurements, 1);
-  b.at_step(0.099);
-  b.record(0.099, false, fb);
-  EXPECT_EQ(fb.measurements, 1);
-  b.at_step(0.100);
-  b.record(0.100, false, fb);
-  EXPECT_EQ(fb.measurements, 2);
+  const struct {
+    double t;
+    std::int64_t used;
+  } arrivals[] = {{0.0, 0}, {0.049, 0}, {0.050, 1}, {0.099, 1}, {0.100, 2}};
+  for (const auto& a : arrivals) {
+    UncertaintyFigures fb;
+    b.at_step(a.t);
+    b.record(a.t, false, fb);
+    EXPECT_EQ(fb.measurements, a.used) << "t = " << a.t;
+  }
   // At t = 2.0 the late filter holds the measurements taken up to 1.95 s: the no-latency filter at 1.95 s,
   // predicted over the latency to now. Same noise draws (drawn in measurement order): same numbers.
   for (int j = 101; j <= 2000; ++j) b.at_step(j * 1e-3);

@@ -31,6 +31,16 @@ v1::Scenario load(const std::string& rel) {
   return sc;
 }
 
+/// sensing: rate [Hz], latency [s], position noise [m], seed; orientation noise [rad] if > 0.
+void add_sensing(v1::Scenario& s, double rate, double latency, double noise, std::uint64_t seed, double rot = 0.0) {
+  v1::Sensing* se = s.mutable_sensing();
+  se->set_rate(rate);
+  se->set_latency(latency);
+  se->set_position_noise(noise);
+  se->set_seed(seed);
+  if (rot > 0.0) se->set_orientation_noise(rot);
+}
+
 void expect_valid(const v1::Scenario& s) {
   for (const auto& e : io::validate(s)) ADD_FAILURE() << e.to_string();
 }
@@ -135,11 +145,7 @@ TEST(SensedCapture, SameSeedSameBitsAnotherSeedOtherBitsAndNoSectionTheOldRun) {
 
 TEST(SensedCapture, ParametricPlanIsMadeFromThePriorAndNotReplanned) {
   v1::Scenario msg = load("paper_t1_45deg_parametric_lse.json");
-  auto* se = msg.mutable_sensing();
-  se->set_rate(20);
-  se->set_latency(0.05);
-  se->set_position_noise(1e-3);
-  se->set_seed(4);
+  add_sensing(msg, 20, 0.05, 1e-3, 4);
   expect_valid(msg);
   const Scenario sc = io::to_core(msg);
   PlanarRun run(sc);
@@ -164,12 +170,7 @@ TEST(SensedCapture, ParametricPlanIsMadeFromThePriorAndNotReplanned) {
 
 TEST(SensedCapture, SpatialTumblingPoseRunsWithTheRigidBodyFilter) {
   v1::Scenario msg = load("spatial/dual_arm_servicer_tumbling_free_shape_lse_pose.json");
-  auto* se = msg.mutable_sensing();
-  se->set_rate(20);
-  se->set_latency(0.05);
-  se->set_position_noise(1e-3);
-  se->set_orientation_noise(1e-3);
-  se->set_seed(3);
+  add_sensing(msg, 20, 0.05, 1e-3, 3, 1e-3);
   expect_valid(msg);
   const spatial::SpatialScenario sc = io::to_spatial(msg);
   ASSERT_EQ(sc.sensing.filter, FilterKind::kRigidBody) << "FILTER_UNSPECIFIED: a tumbling target, a POSE task";
@@ -204,9 +205,7 @@ TEST(SensingValidation, EveryRuleNamesItsField) {
     return all;
   };
   v1::Scenario base = load("paper_t1_45deg_free_shape_lse.json");
-  auto* se = base.mutable_sensing();
-  se->set_rate(20);
-  se->set_position_noise(1e-3);
+  add_sensing(base, 20, 0.0, 1e-3, 0);
   EXPECT_EQ(errors_of(base), "");
   struct Case {
     const char* field;
@@ -236,8 +235,7 @@ TEST(SensingValidation, EveryRuleNamesItsField) {
   }
   // URDF robots: RIGID_BODY needs orientation_noise; CONSTANT_VELOCITY cannot serve a POSE task.
   v1::Scenario pose = load("spatial/dual_arm_servicer_tumbling_free_shape_lse_pose.json");
-  pose.mutable_sensing()->set_rate(20);
-  pose.mutable_sensing()->set_position_noise(1e-3);
+  add_sensing(pose, 20, 0.0, 1e-3, 0);
   EXPECT_NE(errors_of(pose).find("sensing.orientation_noise: required"), std::string::npos) << errors_of(pose);
   pose.mutable_sensing()->set_orientation_noise(1e-3);
   EXPECT_EQ(errors_of(pose), "");
@@ -245,8 +243,7 @@ TEST(SensingValidation, EveryRuleNamesItsField) {
   EXPECT_NE(errors_of(pose).find("sensing.filter: CONSTANT_VELOCITY estimates the grasp point only"),
             std::string::npos);
   v1::Scenario open = load("open_loop_servicer_7dof.json");
-  open.mutable_sensing()->set_rate(20);
-  open.mutable_sensing()->set_position_noise(1e-3);
+  add_sensing(open, 20, 0.0, 1e-3, 0);
   EXPECT_NE(errors_of(open).find("sensing: needs a target to sense"), std::string::npos) << errors_of(open);
 }
 
