@@ -150,24 +150,39 @@ SensingOptions nees_options(FilterKind f) {
   return o;
 }
 
+/// The mean over kRuns seeded runs (seeds derive_seed(2026, i)) of a sensor of type S fed to t = 3 s, whose
+/// NEES e^T P^-1 e at its filter's time nees(sensor) gives.
+template <class S, class Truth, class Nees>
+double mean_nees(FilterKind kind, const Truth& truth, Nees nees) {
+  SensingOptions o = nees_options(kind);
+  double sum = 0.0;
+  for (int i = 0; i < kRuns; ++i) {
+    o.seed = derive_seed(2026, i);
+    S s;
+    s.init(o, truth, 1e-3);
+    s.at_step(3.0);
+    sum += nees(s);
+  }
+  return sum / kRuns;
+}
+
+template <class Vec, class Cov>
+double nees_of(const Vec& e, const Cov& P) {
+  return e.dot(P.ldlt().solve(e));
+}
+
 TEST(FilterConsistency, PlanarConstantVelocityMeanNeesIsInsideTheChiSquareBand) {
   TargetMotion truth;
   truth.position0_world = Vector2d(0.613604, -0.212132);
   truth.heading = 0.7853981633974483;
   truth.speed = 0.1;
-  SensingOptions o = nees_options(FilterKind::kConstantVelocity);
-  double sum = 0.0;
-  for (int i = 0; i < kRuns; ++i) {
-    o.seed = derive_seed(2026, i);
-    PlanarTargetSensor s;
-    s.init(o, truth, 1e-3);
-    s.at_step(3.0);
+  const double m = mean_nees<PlanarTargetSensor>(FilterKind::kConstantVelocity, truth, [&](const PlanarTargetSensor& s) {
     const ConstantVelocityFilter<2>& f = s.filter();
     Eigen::Vector4d e;
     e << truth.position(f.time()) - f.mean().head<2>(), truth.velocity() - f.mean().tail<2>();
-    sum += e.dot(f.covariance().ldlt().solve(e));
-  }
-  expect_in_band(sum / kRuns, kRuns, 4, "planar CV mean NEES (d = 4)");
+    return nees_of(e, f.covariance());
+  });
+  expect_in_band(m, kRuns, 4, "planar CV mean NEES (d = 4)");
 }
 
 spatial::SpatialTarget tumbling_target() {
@@ -193,36 +208,23 @@ RigidBodyState truth_state(const spatial::SpatialTarget& t, double time) {
 TEST(FilterConsistency, SpatialConstantVelocityMeanNeesIsInsideTheChiSquareBand) {
   spatial::SpatialTarget truth = tumbling_target();
   truth.omega_world.setZero();  // a target that does not turn: the CV filter's model
-  SensingOptions o = nees_options(FilterKind::kConstantVelocity);
-  double sum = 0.0;
-  for (int i = 0; i < kRuns; ++i) {
-    o.seed = derive_seed(2026, i);
-    SpatialTargetSensor s;
-    s.init(o, truth, 1e-3);
-    s.at_step(3.0);
+  const double m = mean_nees<SpatialTargetSensor>(FilterKind::kConstantVelocity, truth, [&](const SpatialTargetSensor& s) {
     const ConstantVelocityFilter<3>& f = s.cv_filter();
     const spatial::GraspState g = truth.grasp(f.time());
     Eigen::Matrix<double, 6, 1> e;
     e << g.position - f.mean().head<3>(), g.velocity - f.mean().tail<3>();
-    sum += e.dot(f.covariance().ldlt().solve(e));
-  }
-  expect_in_band(sum / kRuns, kRuns, 6, "spatial CV mean NEES (d = 6)");
+    return nees_of(e, f.covariance());
+  });
+  expect_in_band(m, kRuns, 6, "spatial CV mean NEES (d = 6)");
 }
 
 TEST(FilterConsistency, RigidBodyEkfMeanNeesIsInsideTheChiSquareBandOnATumblingTarget) {
   const spatial::SpatialTarget truth = tumbling_target();
-  SensingOptions o = nees_options(FilterKind::kRigidBody);
-  double sum = 0.0;
-  for (int i = 0; i < kRuns; ++i) {
-    o.seed = derive_seed(2026, i);
-    SpatialTargetSensor s;
-    s.init(o, truth, 1e-3);
-    s.at_step(3.0);
+  const double m = mean_nees<SpatialTargetSensor>(FilterKind::kRigidBody, truth, [&](const SpatialTargetSensor& s) {
     const RigidBodyFilter& f = s.rigid_filter();
-    const RigidBodyFilter::Err e = rigid_body_error(truth_state(truth, f.time()), f.mean());
-    sum += e.dot(f.covariance().ldlt().solve(e));
-  }
-  expect_in_band(sum / kRuns, kRuns, 12, "rigid-body EKF mean NEES (d = 12)");
+    return nees_of(rigid_body_error(truth_state(truth, f.time()), f.mean()), f.covariance());
+  });
+  expect_in_band(m, kRuns, 12, "rigid-body EKF mean NEES (d = 12)");
 }
 
 // --- The EKF converges on a tumbling target; a CV filter on the grasp point is biased there ---------------------
