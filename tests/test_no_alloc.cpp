@@ -241,7 +241,8 @@ TEST(NoAllocation, SpatialClosedLoopAllocatesNothing) {
 
 // Issue 16: a POSE run on a tumbling target (dual-arm servicer, the feed-forward laws, the POSE capture and
 // sample columns, the start blend) and a 3D PARAMETRIC run (servicer_7dof, POSITION) allocate nothing per step.
-TEST(NoAllocation, SpatialTumblingPoseAndParametric3dAllocateNothing) {
+/// The dual-arm servicer's left arm after a tumbling target's grasp frame, POSE task, LSE.
+spatial::SpatialScenario dual_arm_tumbling_pose() {
   using namespace capture::spatial;
   SpatialScenario pose;
   pose.model = load_robot("dual_arm_servicer.urdf");
@@ -265,6 +266,12 @@ TEST(NoAllocation, SpatialTumblingPoseAndParametric3dAllocateNothing) {
   pose.solver.reaction_sigma_threshold = 0.01;
   pose.limits.assign(n, JointLimits{});
   pose.sim.output_rate = 0;
+  return pose;
+}
+
+TEST(NoAllocation, SpatialTumblingPoseAndParametric3dAllocateNothing) {
+  using namespace capture::spatial;
+  SpatialScenario pose = dual_arm_tumbling_pose();
   EXPECT_EQ(spatial_allocations_over_steps(pose, 300), 0);
   pose.capture.start_blend = 1.0;
   EXPECT_EQ(spatial_allocations_over_steps(pose, 300), 0);
@@ -335,26 +342,7 @@ TEST(NoAllocation, SensingAndTheKalmanFiltersAllocateNothing) {
     EXPECT_EQ(allocations_over_steps(sc, 1000), 0);
   }
   using namespace capture::spatial;
-  SpatialScenario pose;
-  pose.model = load_robot("dual_arm_servicer.urdf");
-  const int n = pose.model.n;
-  pose.q0.setZero(7 + n);
-  pose.q0[3] = 1.0;
-  pose.q0.tail(n) << 0.0, 0.5, 0.0, -1.0, 0.0, 0.5, 0.0, 0.0, -0.5, 0.0, 1.0, 0.0, -0.5, 0.0;
-  pose.v0.setZero(6 + n);
-  pose.ee_frame = pose.model.find_frame("left_tool_tip");
-  SpatialWorkspace ws(pose.model);
-  forward_kinematics(pose.model, pose.q0, pose.v0, ws);
-  pose.target.position0_world = frame_point(pose.model, ws, pose.ee_frame, Vector3d::Zero()).position;
-  pose.target.velocity_world = Vector3d(0.005, -0.003, 0.002);
-  pose.target.omega_world = Vector3d(0.03, -0.05, 0.06);
-  pose.target.grasp_position_body = Vector3d(0.1, 0.2, -0.1);
-  pose.method = SpatialMethod::kFreeShape;
-  pose.task = TaskKind::kPose;
-  pose.solver.kind = SolverKind::kLSE;
-  pose.solver.reaction_sigma_threshold = 0.01;
-  pose.limits.assign(n, JointLimits{});
-  pose.sim.output_rate = 0;
+  SpatialScenario pose = dual_arm_tumbling_pose();
   pose.sensing = o;
   pose.sensing.filter = FilterKind::kRigidBody;
   pose.sensing.orientation_noise = 1e-3;
