@@ -160,3 +160,7 @@ capture_test(test_estimation_loop "integration" capture_scenario)
 # MuJoCo given the plant's parameters agrees with the engines' accelerations and reaction.
 capture_test(test_plant "unit" capture_scenario)
 capture_test(test_plant_mujoco "peer" capture_scenario mujoco::mujoco)
+
+# Issue 18 items 3-4 (lane h18-act): joint torque limits, 3-D attitude recovery.
+capture_test(test_actuators "integration" capture_scenario)
+capture_test(test_recovery3d "integration" capture_scenario)

@@ -11,6 +11,7 @@
 #include "core/planar/dynamics.h"
 #include "core/planar/ik.h"
 #include "core/planar/kinematics.h"
+#include "core/uncertainty/recovery3d.h"
 
 namespace capture {
 
@@ -82,6 +83,7 @@ Simulator::Simulator(Scenario scenario, const HalfCirclePlan* dry_plan)
   summary_.uncertainty.plant_differs = sc_.plant_differs;
   if (sc_.plant_differs) {  // issue 18: the plant's own workspace and initial momentum
     pws_ = make_workspace(sc_.plant);
+    tau_cmd_.setZero(n_);
     forward_kinematics(sc_.plant, pws_, pos_, vel_);
     compute_dynamics(sc_.plant, pws_);
     const Momentum mp = momentum(pws_);
@@ -353,6 +355,7 @@ bool Simulator::rhs(double t, const VecS& y, VecS& ydot, Stage& st, bool control
     if (st.status != SolveStatus::kOk) return false;
     Vector3d a_base;
     inverse_dynamics_free_floating(m, ws_, st.qdd_cmd, a_base, st.tau);
+    if (sc_.plant_differs) tau_cmd_ = st.tau;  // issue 18: the command, before any saturation (the prediction's)
     if (sat_.enabled()) sat_.apply(st.tau, &st == &row_);  // issue 18 item 3: the plant's torque limits
     tau_hold_ = st.tau;
   } else {
@@ -360,7 +363,7 @@ bool Simulator::rhs(double t, const VecS& y, VecS& ydot, Stage& st, bool control
     st.report = flags_;
   }
   if (sc_.plant_differs) {  // issue 18: what the controller's model predicts, then the plant integrated
-    const double T_pred = base_reaction(m, forward_dynamics(m, ws_, st.tau))[0];
+    const double T_pred = base_reaction(m, forward_dynamics(m, ws_, tau_cmd_))[0];
     double& peak = summary_.uncertainty.predicted_max_abs_reaction_torque;
     if (std::isfinite(T_pred)) peak = std::max(peak, std::abs(T_pred));
     forward_kinematics(sc_.plant, pws_, pos_, vel_);
@@ -402,22 +405,12 @@ void Simulator::update_flags(double t, const SolverReport& r) {
 
 /// Attitude recovery events at a control instant (row_ holds its stage 1):
 /// recovery_limited while the achieved reaction misses T_des by more than
-/// kRecoveryTolerance, recovery_saturated while |T_des| is clipped.
+/// 1e-6 (1 + |T_des|) N m, recovery_saturated while |T_des| is clipped (recovery_events,
+/// core/uncertainty/recovery3d.h, shared with the spatial engine).
 void Simulator::update_recovery(double t) {
-  constexpr double kRecoveryTolerance = 1e-6;  // [N m], plus the same relative to |T_des|
-  const double miss = std::abs(row_.reaction[0] - row_.T_des);
-  const bool limited = miss > kRecoveryTolerance * (1.0 + std::abs(row_.T_des));
-  if (limited != recovery_limited_)
-    record_event(limited ? EventKind::kRecoveryLimitedEnter : EventKind::kRecoveryLimitedLeave, t, miss,
-                 limited ? "attitude recovery: reaction differs from T_des (damped singularity or bounds), task kept; "
-                           "value = |T - T_des| [N m]"
-                         : "");
-  recovery_limited_ = limited;
-  if (row_.recovery_saturated != recovery_saturated_)
-    record_event(row_.recovery_saturated ? EventKind::kRecoverySaturatedEnter : EventKind::kRecoverySaturatedLeave, t,
-                 sc_.solver.recovery.max_torque,
-                 row_.recovery_saturated ? "attitude recovery: |T_des| clipped; value = max_torque [N m]" : "");
-  recovery_saturated_ = row_.recovery_saturated;
+  recovery_events(t, std::abs(row_.reaction[0] - row_.T_des), std::abs(row_.T_des), row_.recovery_saturated,
+                  sc_.solver.recovery.max_torque, recovery_limited_, recovery_saturated_,
+                  [&](EventKind k, double te, double v, const char* d) { record_event(k, te, v, d); });
   summary_.max_recovery_torque = std::max(summary_.max_recovery_torque, std::abs(row_.T_des));
 }
 

@@ -150,6 +150,7 @@ class Simulator {
   Workspace pws_;
   Vector2d p0_plant_ = Vector2d::Zero();  ///< [kg m/s] the plant's initial momentum (drift figures)
   double L0_plant_ = 0.0;                 ///< [kg m^2/s]
+  VecX tau_cmd_;                          ///< [N m] the controller's last command before saturation (held when digital)
   int n_ = 0, nv_ = 0;
   std::int64_t step_ = 0, total_steps_ = 0, out_stride_ = 1, ctrl_stride_ = 0;
   double h_ctrl_ = 0.0;  ///< [s] control period (dt when continuous)

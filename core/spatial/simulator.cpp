@@ -59,6 +59,7 @@ SpatialSimulator::SpatialSimulator(SpatialScenario scenario) : sc_(std::move(sce
   summary_.uncertainty.plant_differs = sc_.plant_differs;
   if (sc_.plant_differs) {  // issue 18: the plant's own workspace and initial momentum
     pws_.emplace(sc_.plant);
+    tau_cmd_.setZero(n_);
     mom0_plant_ = momentum_about_com(sc_.plant, q_, v_, *pws_);
   }
   if (sc_.method != SpatialMethod::kOpenLoop) init_closed_loop();
@@ -272,8 +273,12 @@ bool SpatialSimulator::rhs(double t, const VecQ& q, const VecV& v, VecQ& qdot, V
     st.tau = tau_hold_;
     st.report = flags_;
   }
-  if (pws_) {  // issue 18: what the controller's model predicts for the torques, then the plant
-    forward_dynamics(m, q, v, st.tau, ws_);
+  if (pws_) {  // issue 18: what the controller's model predicts for its command (before saturation), then the plant
+    if (!closed_loop_)
+      for (int j = 0; j < n_; ++j) tau_cmd_[j] = sc_.torques[j].at(t);
+    else if (control)
+      tau_cmd_ = ws_.tau;  // inverse dynamics' torques (saturation acts on st.tau); held when digital
+    forward_dynamics(m, q, v, tau_cmd_, ws_);
     const double T_pred = base_reaction(m, q, v, ws_.vdot).moment.norm();
     double& peak = summary_.uncertainty.predicted_max_abs_reaction_torque;
     if (std::isfinite(T_pred)) peak = std::max(peak, T_pred);
@@ -424,20 +429,9 @@ void SpatialSimulator::recovery_target(const VecQ& q, const VecV& v, Stage& st) 
 /// As the planar engine's Simulator::update_recovery (row_ holds the control instant's stage 1): recovery_limited
 /// while |T - T_des| > 1e-6 (1 + |T_des|) N m, recovery_saturated while |T_des| is clipped.
 void SpatialSimulator::update_recovery(double t) {
-  constexpr double kRecoveryTolerance = 1e-6;  // [N m], plus the same relative to |T_des|
-  const double miss = (row_.reaction.moment - row_.T_des).norm();
-  const bool limited = miss > kRecoveryTolerance * (1.0 + row_.T_des.norm());
-  if (limited != recovery_limited_)
-    record_event(limited ? EventKind::kRecoveryLimitedEnter : EventKind::kRecoveryLimitedLeave, t, miss,
-                 limited ? "attitude recovery: reaction differs from T_des (damped singularity or bounds), task kept; "
-                           "value = |T - T_des| [N m]"
-                         : "");
-  recovery_limited_ = limited;
-  if (row_.recovery_saturated != recovery_saturated_)
-    record_event(row_.recovery_saturated ? EventKind::kRecoverySaturatedEnter : EventKind::kRecoverySaturatedLeave, t,
-                 sc_.solver.recovery.max_torque,
-                 row_.recovery_saturated ? "attitude recovery: |T_des| clipped; value = max_torque [N m]" : "");
-  recovery_saturated_ = row_.recovery_saturated;
+  recovery_events(t, (row_.reaction.moment - row_.T_des).norm(), row_.T_des.norm(), row_.recovery_saturated,
+                  sc_.solver.recovery.max_torque, recovery_limited_, recovery_saturated_,
+                  [&](EventKind k, double te, double v, const char* d) { record_event(k, te, v, d); });
   summary_.max_recovery_torque = std::max(summary_.max_recovery_torque, row_.T_des.norm());
 }
 
