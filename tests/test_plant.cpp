@@ -14,7 +14,6 @@
 
 #include <cmath>
 #include <cstring>
-#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -22,28 +21,15 @@
 #include "core/spatial/simulator.h"
 #include "core/uncertainty/plant.h"
 #include "scenario/scenario_io.h"
+#include "tests/test_plant_util.h"
 
 namespace capture {
 namespace {
 
-const std::string kSource = CAPTURE_SOURCE_DIR;
-
-v1::Scenario load(const std::string& rel) {
-  v1::Scenario s;
-  std::string err;
-  const std::string path = kSource + "/" + rel;
-  EXPECT_TRUE(io::load_scenario_file(path, s, err)) << err;
-  io::FieldError fe;
-  EXPECT_TRUE(io::resolve_urdf_file(s, std::filesystem::path(path).parent_path().string(), kSource + "/robots", fe))
-      << fe.to_string();
-  return s;
-}
-
-std::string errors_of(const v1::Scenario& s) {
-  std::string all;
-  for (const auto& e : io::validate(s)) all += e.to_string() + "\n";
-  return all;
-}
+using test::errors_of;
+using test::PlanarRows;
+using test::SpatialRows;
+v1::Scenario load(const std::string& rel) { return test::load_source_scenario(rel); }
 
 v1::BodyDeviation* add_body(v1::Scenario& s, const std::string& name) {
   v1::BodyDeviation* b = s.mutable_plant()->add_bodies();
@@ -53,11 +39,6 @@ v1::BodyDeviation* add_body(v1::Scenario& s, const std::string& name) {
 
 // ---- planar runs -------------------------------------------------------------
 
-struct PlanarRows : SimulationSink {
-  std::vector<Sample> rows;
-  void on_sample(const Sample& s) override { rows.push_back(s); }
-};
-
 std::vector<double> flat(const Sample& s) {
   std::vector<double> v{s.t, s.s, s.ds, s.dds, s.err_pos, s.err_vel, s.reaction_torque_peak};
   for (const auto* x : {&s.base_pose, &s.base_velocity, &s.base_acceleration, &s.reaction}) v.insert(v.end(), x->data(), x->data() + 3);
@@ -66,8 +47,10 @@ std::vector<double> flat(const Sample& s) {
   return v;
 }
 
-std::vector<double> flat(const Summary& s) {
-  std::vector<double> v{s.max_abs_reaction_torque, s.rms_reaction_torque, s.max_abs_reaction_force,
+/// The figures both engines' summaries share, flattened (Summary, SpatialSummary).
+template <class S>
+std::vector<double> flat_summary(const S& s) {
+  std::vector<double> v{s.max_abs_reaction_torque, s.rms_reaction_torque,  s.max_abs_reaction_force,
                         s.base_attitude_drift,     s.final_attitude_error, s.final_base_rate,
                         s.linear_momentum_drift,   s.angular_momentum_drift, s.joint_travel,
                         s.ee_path_length,          s.capture_time,         s.final_time,
@@ -105,7 +88,7 @@ TEST(Plant, ZeroDeviationsGiveTheOldBitsPlanar) {
     ASSERT_TRUE(sa.captured) << file;
     ASSERT_EQ(a.rows.size(), b.rows.size());
     for (std::size_t i = 0; i < a.rows.size(); ++i) expect_same_bits(flat(a.rows[i]), flat(b.rows[i]), std::string(file) + " row " + std::to_string(i));
-    expect_same_bits(flat(sa), flat(sb), std::string(file) + " summary");
+    expect_same_bits(flat_summary(sa), flat_summary(sb), std::string(file) + " summary");
     // The model's prediction is the plant's reaction when they are the same robot.
     EXPECT_EQ(sb.uncertainty.predicted_max_abs_reaction_torque, sb.max_abs_reaction_torque) << file;
   }
@@ -203,11 +186,6 @@ TEST(Plant, LseReactionGrowsLinearlyWithTheModelError) {
 
 // ---- spatial runs ------------------------------------------------------------
 
-struct SpatialRows : spatial::SpatialSink {
-  std::vector<spatial::SpatialSample> rows;
-  void on_sample(const spatial::SpatialSample& s) override { rows.push_back(s); }
-};
-
 std::vector<double> flat(const spatial::SpatialSample& s) {
   std::vector<double> v{s.t, s.s, s.ds, s.dds, s.err_pos, s.err_vel, s.err_rot, s.err_wrot};
   for (const auto* x : {&s.base_position, &s.base_velocity, &s.base_omega, &s.base_acceleration, &s.base_alpha,
@@ -215,16 +193,6 @@ std::vector<double> flat(const spatial::SpatialSample& s) {
     v.insert(v.end(), x->data(), x->data() + 3);
   for (const auto* x : {&s.q, &s.dq, &s.ddq, &s.tau}) v.insert(v.end(), x->data(), x->data() + x->size());
   v.insert(v.end(), s.base_quat.data(), s.base_quat.data() + 4);
-  return v;
-}
-
-std::vector<double> flat(const spatial::SpatialSummary& s) {
-  std::vector<double> v{s.max_abs_reaction_torque, s.rms_reaction_torque,  s.max_abs_reaction_force,
-                        s.base_attitude_drift,     s.final_attitude_error, s.final_base_rate,
-                        s.linear_momentum_drift,   s.angular_momentum_drift, s.joint_travel,
-                        s.ee_path_length,          s.capture_time,         s.final_time,
-                        static_cast<double>(s.steps), static_cast<double>(s.stages)};
-  v.insert(v.end(), s.max_abs_ddq.data(), s.max_abs_ddq.data() + s.max_abs_ddq.size());
   return v;
 }
 
@@ -248,7 +216,7 @@ TEST(Plant, ZeroDeviationsGiveTheOldBitsSpatial) {
   ASSERT_EQ(a.rows.size(), b.rows.size());
   ASSERT_GT(a.rows.size(), 100u);
   for (std::size_t i = 0; i < a.rows.size(); ++i) expect_same_bits(flat(a.rows[i]), flat(b.rows[i]), "row " + std::to_string(i));
-  expect_same_bits(flat(sa), flat(sb), "summary");
+  expect_same_bits(flat_summary(sa), flat_summary(sb), "summary");
   EXPECT_EQ(sb.uncertainty.predicted_max_abs_reaction_torque, sb.max_abs_reaction_torque);
 }
 

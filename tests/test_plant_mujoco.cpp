@@ -15,7 +15,6 @@
 
 #include <Eigen/Eigenvalues>
 #include <cstdio>
-#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -24,6 +23,7 @@
 #include "scenario/scenario_io.h"
 #include "tests/mujoco_spatial_util.h"
 #include "tests/mujoco_util.h"
+#include "tests/test_plant_util.h"
 
 namespace capture {
 namespace {
@@ -32,17 +32,9 @@ using Eigen::Matrix3d;
 using Eigen::Vector3d;
 using Eigen::VectorXd;
 
-const std::string kSource = CAPTURE_SOURCE_DIR;
-
-v1::Scenario load(const std::string& rel) {
-  v1::Scenario s;
-  std::string err;
-  const std::string path = kSource + "/" + rel;
-  EXPECT_TRUE(io::load_scenario_file(path, s, err)) << err;
-  io::FieldError fe;
-  EXPECT_TRUE(io::resolve_urdf_file(s, std::filesystem::path(path).parent_path().string(), kSource + "/robots", fe));
-  return s;
-}
+using test::PlanarRows;
+using test::SpatialRows;
+v1::Scenario load(const std::string& rel) { return test::load_source_scenario(rel); }
 
 /// One body's deviation, as the test writes it into the scenario and into MuJoCo.
 struct Dev {
@@ -74,9 +66,7 @@ void write(v1::Scenario& s, const std::vector<Dev>& devs) {
       o->set_iyz(d.I_off(1, 2));
     }
   }
-  std::string all;
-  for (const auto& e : io::validate(s)) all += e.to_string() + "\n";
-  EXPECT_EQ(all, "");
+  EXPECT_EQ(test::errors_of(s), "");
 }
 
 /// MuJoCo body b becomes the plant's body: mass, CoM in the body frame, and
@@ -120,11 +110,6 @@ Eigen::Matrix<double, 6, 1> mujoco_momentum(const mjModel* m, const mjData* d) {
 }
 
 // ---- planar ------------------------------------------------------------------
-
-struct PlanarRows : SimulationSink {
-  std::vector<Sample> rows;
-  void on_sample(const Sample& s) override { rows.push_back(s); }
-};
 
 /// MuJoCo's [qacc; reaction (T, Fx, Fy)] at a planar row.
 VectorXd planar_peer(mjModel* m, mjData* d, const Sample& r, int n) {
@@ -192,11 +177,6 @@ TEST(PlantMujoco, PlanarPlantAgreesWithMujocoGivenThePlant) {
 }
 
 // ---- spatial (URDF) ------------------------------------------------------------
-
-struct SpatialRows : spatial::SpatialSink {
-  std::vector<spatial::SpatialSample> rows;
-  void on_sample(const spatial::SpatialSample& s) override { rows.push_back(s); }
-};
 
 /// The URDF robot in MuJoCo, our joints mapped to its dofs.
 struct UrdfPeer {
