@@ -184,6 +184,17 @@ TEST(Plant, LseReactionGrowsLinearlyWithTheModelError) {
   EXPECT_GT(T[0], 1e-4);
 }
 
+// The shipped scenarios of docs/uncertainty.md (+5 % on every body's mass and inertia): valid, and LSE's
+// reaction, no longer zero, stays far below LS's on the same plant.
+TEST(Plant, ShippedFivePercentScenariosLseStaysFarBelowLs) {
+  const Summary lse = run_planar(load("scenarios/uncertainty/paper_t1_45deg_free_shape_lse_plant5.json"));
+  const Summary ls = run_planar(load("scenarios/uncertainty/paper_t1_45deg_free_shape_ls_plant5.json"));
+  EXPECT_TRUE(lse.uncertainty.plant_differs && ls.uncertainty.plant_differs);
+  EXPECT_TRUE(lse.captured && ls.captured);
+  EXPECT_GT(lse.max_abs_reaction_torque, 1e3 * lse.uncertainty.predicted_max_abs_reaction_torque);
+  EXPECT_LT(lse.max_abs_reaction_torque, 0.01 * ls.max_abs_reaction_torque);
+}
+
 // ---- spatial runs ------------------------------------------------------------
 
 std::vector<double> flat(const spatial::SpatialSample& s) {
@@ -272,6 +283,14 @@ TEST(Plant, DeviationOrderAndConsistencyCheck) {
 
 // ---- validation ---------------------------------------------------------------
 
+/// A copy of `base` edited by `set`.
+template <class F>
+v1::Scenario edited(const v1::Scenario& base, F set) {
+  v1::Scenario s = base;
+  set(s);
+  return s;
+}
+
 /// validate() reports `field` with a rule that contains `rule`.
 void expect_error(const v1::Scenario& s, const std::string& field, const std::string& rule) {
   for (const auto& e : io::validate(s))
@@ -286,11 +305,7 @@ TEST(Plant, ValidationNamesTheFieldAndTheRulePlanar) {
     perturb(s, 1.0);
     EXPECT_EQ(errors_of(s), "");
   }
-  auto one = [&](auto set) {
-    v1::Scenario s = base;
-    set(s);
-    return s;
-  };
+  auto one = [&](auto set) { return edited(base, set); };
   expect_error(one([](v1::Scenario& s) { add_body(s, ""); }), "plant.bodies[0].body", "required");
   expect_error(one([](v1::Scenario& s) { add_body(s, "link_4"); }), "plant.bodies[0].body", "\"link_1\"..\"link_3\"");
   expect_error(one([](v1::Scenario& s) { add_body(s, "link_01"); }), "plant.bodies[0].body", "not a body");
@@ -318,11 +333,7 @@ TEST(Plant, ValidationNamesTheFieldAndTheRulePlanar) {
 
 TEST(Plant, ValidationNamesTheFieldAndTheRuleUrdf) {
   const v1::Scenario base = load("scenarios/spatial/servicer_7dof_free_shape_lse_position.json");
-  auto one = [&](auto set) {
-    v1::Scenario s = base;
-    set(s);
-    return s;
-  };
+  auto one = [&](auto set) { return edited(base, set); };
   EXPECT_EQ(errors_of(one([](v1::Scenario& s) {
               add_body(s, "base")->mutable_com_offset()->set_x(0.05);  // URDF base: allowed
               add_body(s, "forearm")->mutable_inertia_offset()->set_ixz(0.02);
