@@ -195,6 +195,19 @@ TEST(Plant, ShippedFivePercentScenariosLseStaysFarBelowLs) {
   EXPECT_LT(lse.max_abs_reaction_torque, 0.01 * ls.max_abs_reaction_torque);
 }
 
+// The prediction is the controller's belief: its model's reaction for the torques it commands, before the
+// plant's actuators saturate them. With a saturating joint and an exact model (zero deviations), the plant
+// shows the reaction the saturation causes while the model predicts none.
+TEST(Plant, PredictionIsOfTheCommandBeforeSaturation) {
+  v1::Scenario s = load("scenarios/uncertainty/paper_t1_45deg_free_shape_lse_saturated.json");
+  add_body(s, "base");
+  const Summary sum = run_planar(s);
+  ASSERT_TRUE(sum.uncertainty.plant_differs);
+  ASSERT_GT(sum.uncertainty.saturation_events, 0);
+  EXPECT_GT(sum.max_abs_reaction_torque, 1e-3);
+  EXPECT_LT(sum.uncertainty.predicted_max_abs_reaction_torque, 1e-9);
+}
+
 // ---- spatial runs ------------------------------------------------------------
 
 std::vector<double> flat(const spatial::SpatialSample& s) {
