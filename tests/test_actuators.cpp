@@ -224,6 +224,30 @@ TEST(Actuators, UrdfSaturationIsReportedCountedAndCausesAReaction) {
   EXPECT_EQ(p.saturation_events(), r.uncertainty.saturation_events);
 }
 
+TEST(Actuators, OpenLoopTorquesAreClampedAsTheClosedFormSays) {
+  // shoulder_yaw's open-loop torque is 6 sin(2 pi 0.4 t) N m; at a 3 N m limit it is clamped while
+  // |sin(2 pi 0.4 t)| > 1/2: over t in [0, 3] s (phase 0 .. 2.4 pi) that is 4 pi / 3 + (0.4 pi - pi / 6) rad
+  // of phase, i.e. 1.5667 pi / (0.8 pi) = 1.958 s, entered three times (phase pi/6, 7 pi/6, 13 pi/6).
+  v1::Scenario s = load_case("open_loop_servicer_7dof");
+  ASSERT_EQ(s.open_loop().joints(0).amplitude(), 6.0);
+  ASSERT_EQ(s.open_loop().joints(0).frequency(), 0.4);
+  s.mutable_sim()->set_output_rate(1000);
+  add_limit(s, "shoulder_yaw", 3.0);
+  expect_valid(s);
+  const spatial::SpatialScenario sc = io::to_spatial(s);
+  spatial::SpatialSimulator sim(sc);
+  SpatialCounter cnt;
+  cnt.c.limit = sc.actuators.max_torque;
+  sim.run(cnt);
+  const double expect_time = (4.0 * M_PI / 3.0 + 0.4 * M_PI - M_PI / 6.0) / (2.0 * M_PI * 0.4);
+  EXPECT_NEAR(sim.summary().uncertainty.time_saturated, expect_time, 2.5e-3);
+  EXPECT_NEAR(sim.summary().uncertainty.time_saturated, cnt.c.saturated_steps * sc.sim.dt, 1e-9);
+  EXPECT_EQ(sim.summary().uncertainty.saturation_events, 3);
+  EXPECT_EQ(cnt.c.entries, 3);
+  EXPECT_LE(cnt.c.max_excess, 1e-12);
+  EXPECT_LT(sim.summary().angular_momentum_drift, 1e-8);
+}
+
 TEST(Actuators, ValidationNamesTheFieldAndTheRule) {
   v1::Scenario planar = load_case("paper_t1_45deg_free_shape_lse");
   add_limit(planar, "joint_4", 1.0);   // 3 links
