@@ -68,6 +68,23 @@ struct SpatialCounter : spatial::SpatialSink {
   void on_event(const Event& e) override { events.push_back(e); }
 };
 
+/// A validated URDF scenario run with the independent count on every row.
+struct SpatialRun {
+  spatial::SpatialScenario sc;
+  SpatialCounter cnt;
+  spatial::SpatialSummary summary;
+};
+SpatialRun run_counted(const v1::Scenario& s) {
+  expect_valid(s);
+  SpatialRun out;
+  out.sc = io::to_spatial(s);
+  spatial::SpatialSimulator sim(out.sc);
+  out.cnt.c.limit = out.sc.actuators.max_torque;
+  sim.run(out.cnt);
+  out.summary = sim.summary();
+  return out;
+}
+
 int count_kind(const std::vector<Event>& ev, EventKind k) {
   int n = 0;
   for (const auto& e : ev) n += e.kind == k;
@@ -193,13 +210,10 @@ TEST(Actuators, UrdfSaturationIsReportedCountedAndCausesAReaction) {
   ASSERT_GT(pk.m, 0.0);
   const double limit = 0.4 * pk.m;
   add_limit(s, probe.model.joint_names[4], limit);
-  expect_valid(s);
-  const spatial::SpatialScenario sc = io::to_spatial(s);
-  spatial::SpatialSimulator sim(sc);
-  SpatialCounter cnt;
-  cnt.c.limit = sc.actuators.max_torque;
-  sim.run(cnt);
-  const spatial::SpatialSummary& r = sim.summary();
+  const SpatialRun run = run_counted(s);
+  const spatial::SpatialScenario& sc = run.sc;
+  const SpatialCounter& cnt = run.cnt;
+  const spatial::SpatialSummary& r = run.summary;
   EXPECT_GT(cnt.c.saturated_steps, 0);
   EXPECT_EQ(cnt.c.steps, r.steps + 1);
   EXPECT_NEAR(r.uncertainty.time_saturated, cnt.c.saturated_steps * sc.sim.dt, 1e-9);
@@ -233,19 +247,15 @@ TEST(Actuators, OpenLoopTorquesAreClampedAsTheClosedFormSays) {
   ASSERT_EQ(s.open_loop().joints(0).frequency(), 0.4);
   s.mutable_sim()->set_output_rate(1000);
   add_limit(s, "shoulder_yaw", 3.0);
-  expect_valid(s);
-  const spatial::SpatialScenario sc = io::to_spatial(s);
-  spatial::SpatialSimulator sim(sc);
-  SpatialCounter cnt;
-  cnt.c.limit = sc.actuators.max_torque;
-  sim.run(cnt);
+  const SpatialRun run = run_counted(s);
+  const SpatialCounter& cnt = run.cnt;
   const double expect_time = (4.0 * M_PI / 3.0 + 0.4 * M_PI - M_PI / 6.0) / (2.0 * M_PI * 0.4);
-  EXPECT_NEAR(sim.summary().uncertainty.time_saturated, expect_time, 2.5e-3);
-  EXPECT_NEAR(sim.summary().uncertainty.time_saturated, cnt.c.saturated_steps * sc.sim.dt, 1e-9);
-  EXPECT_EQ(sim.summary().uncertainty.saturation_events, 3);
+  EXPECT_NEAR(run.summary.uncertainty.time_saturated, expect_time, 2.5e-3);
+  EXPECT_NEAR(run.summary.uncertainty.time_saturated, cnt.c.saturated_steps * run.sc.sim.dt, 1e-9);
+  EXPECT_EQ(run.summary.uncertainty.saturation_events, 3);
   EXPECT_EQ(cnt.c.entries, 3);
   EXPECT_LE(cnt.c.max_excess, 1e-12);
-  EXPECT_LT(sim.summary().angular_momentum_drift, 1e-8);
+  EXPECT_LT(run.summary.angular_momentum_drift, 1e-8);
 }
 
 TEST(Actuators, ValidationNamesTheFieldAndTheRule) {
