@@ -66,7 +66,7 @@ TEST(Recovery3d, LawMatchesItsDefinition) {
 }
 
 TEST(Recovery3d, BaseRateDecaysAsTheClosedFormAndTheRunCaptures) {
-  const v1::Scenario s = load_case("spatial/servicer_7dof_recovery_lse");
+  const v1::Scenario s = load_case("spatial/servicer_7dof_recovery_lse_slow");
   expect_valid(s);
   v1::Scenario fine = s;
   fine.mutable_sim()->set_output_rate(100);
@@ -118,8 +118,36 @@ TEST(Recovery3d, BaseRateDecaysAsTheClosedFormAndTheRunCaptures) {
   EXPECT_NEAR(plain.summary().final_base_rate, omega0.norm(), 1e-9);  // T = 0 keeps the rate
 }
 
+TEST(Recovery3d, ShippedCaseStopsAFiftyMilliradianPerSecondSpin) {
+  // scenarios/spatial/servicer_7dof_recovery_lse.json: 0.05 rad/s about z, the arm stretched out (it must take
+  // |I_W omega0| = 6 N m s of angular momentum from the base); it passes two damped algorithmic singularities.
+  const v1::Scenario s = load_case("spatial/servicer_7dof_recovery_lse");
+  expect_valid(s);
+  const spatial::SpatialScenario sc = io::to_spatial(s);
+  ASSERT_NEAR(sc.v0.segment<3>(3).norm(), 0.05, 1e-15);
+  spatial::SpatialSimulator sim(sc);
+  Rows out;
+  sim.run(out);
+  const spatial::SpatialSummary& r = sim.summary();
+  EXPECT_TRUE(r.captured);
+  EXPECT_TRUE(r.held);
+  EXPECT_LT(r.final_base_rate, 1e-3);
+  EXPECT_TRUE(has_event(out.events, EventKind::kRecoveryLimitedEnter));  // the singular passages are reported
+  const Eigen::Vector3d L0 = Eigen::Vector3d(0, 0, 120.0 * 0.05);  // base izz 120 kg m^2 (robots/servicer_7dof.urdf)
+  EXPECT_LT(r.angular_momentum_drift, 1e-5 * L0.norm());
+  v1::Scenario off = s;
+  off.mutable_solver()->clear_attitude_recovery();
+  spatial::SpatialSimulator plain(io::to_spatial(off));
+  spatial::SpatialSink none;
+  plain.run(none);
+  EXPECT_NEAR(plain.summary().final_base_rate, 0.05, 1e-9);
+  EXPECT_GT(r.joint_travel, plain.summary().joint_travel);
+  std::printf("[recovery3d] 0.05 rad/s: final rate %.3g rad/s, joint travel %.4g rad (without recovery %.4g)\n",
+              r.final_base_rate, r.joint_travel, plain.summary().joint_travel);
+}
+
 TEST(Recovery3d, ClippedDemandReportsRecoverySaturated) {
-  v1::Scenario s = load_case("spatial/servicer_7dof_recovery_lse");
+  v1::Scenario s = load_case("spatial/servicer_7dof_recovery_lse_slow");
   s.mutable_solver()->mutable_attitude_recovery()->set_max_torque(0.5);  // the first demand is ~2.3 N m
   s.mutable_sim()->set_duration(1.0);
   expect_valid(s);
@@ -135,7 +163,7 @@ TEST(Recovery3d, ClippedDemandReportsRecoverySaturated) {
 }
 
 TEST(Recovery3d, ValidationAppliesThePlanarRulesAndNamesTheField) {
-  const v1::Scenario good = load_case("spatial/servicer_7dof_recovery_lse");
+  const v1::Scenario good = load_case("spatial/servicer_7dof_recovery_lse_slow");
   expect_valid(good);
   v1::Scenario ls = good;
   ls.mutable_solver()->set_kind(v1::Solver::LS);
