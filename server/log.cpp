@@ -47,4 +47,11 @@ void log(spdlog::level::level_enum lvl, std::string_view run_id, std::string_vie
   }
 }
 
+void log_sweep(spdlog::level::level_enum lvl, std::string_view sweep_id, std::string_view msg) {
+  const std::string m = escape_log_value(msg, g_format);
+  const std::string id = escape_log_value(sweep_id, g_format);
+  if (g_format == LogFormat::kJson) spdlog::log(lvl, R"("sweep_id":"{}","msg":"{}")", id, m);
+  else spdlog::log(lvl, "sweep={} {}", id, m);
+}
+
 }  // namespace capture::server

@@ -133,6 +133,13 @@ int stride_for(double rate, double dt) {
 
 }  // namespace
 
+namespace detail {  // issue 19: the run path's helpers that server/sweeps.cpp uses (run_manager.h)
+std::string mib_text(double bytes) { return mib(bytes); }
+v1::RunUpdate stored_update(const RunRecord& r) { return update_of(r); }
+double sample_period_of(const v1::Scenario& sc) { return sample_period(sc); }
+std::pair<std::string, int> robot_kind_of(const v1::Scenario& sc) { return robot_of(sc); }
+}  // namespace detail
+
 // ---------------------------------------------------------------- Watcher
 
 bool Watcher::pop(v1::WatchRunResponse& out, std::chrono::milliseconds timeout) {
@@ -192,13 +199,8 @@ void Watcher::push_update(const v1::RunUpdate& u) {
 
 // ---------------------------------------------------------------- Active run
 
-struct RunManager::Active {
-  std::string id;
-  double duration = 0.0;
-  double dt = 1e-3;  ///< [s] between the samples its loop hands over (sample_period: spatial, the output period)
-  std::atomic<bool> cancel{false};     ///< user cancel
-  std::atomic<bool> interrupt{false};  ///< shutdown checkpoint
-  std::atomic<bool> running{false};
+// RunManager::Active: run_manager.h.
+
   double est_bytes = 0.0;  ///< io::estimated_run_bytes: what it may still store (the disk budget)
   bool retry = false;  ///< its result could not be stored: queued again
   std::atomic<double> sim_time{0.0};
@@ -558,6 +560,7 @@ std::string RunManager::new_id() {
 }
 
 void RunManager::start() {
+  recover_sweeps();  // issue 19: first, so that a cancelled sweep's samples are not run again
   const auto unfinished = store_.unfinished();
   for (const RunRecord& r : unfinished) {
     v1::Scenario sc;
@@ -568,6 +571,9 @@ void RunManager::start() {
     }
     auto a = std::make_shared<Active>();
     a->id = r.id;
+    a->sweep_id = r.sweep_id;
+    a->sweep_point = r.sweep_point;
+    a->sweep_solver = r.sweep_solver;
     a->duration = sc.sim().duration();
     a->dt = sample_period(sc);
     a->est_bytes = io::estimated_run_bytes(sc);
@@ -668,6 +674,7 @@ void RunManager::worker_loop() {
         active_.erase(a->id);
       }
     }
+    if (!a->sweep_id.empty()) sweep_sample_changed(a->sweep_id, a->id);  // issue 19: ended (or queued again)
   }
 }
 
@@ -699,12 +706,17 @@ void RunManager::execute(const std::shared_ptr<Active>& a) {
     std::this_thread::sleep_for(std::chrono::seconds(1));
     return;
   }
+  if (!a->sweep_id.empty()) sweep_sample_changed(a->sweep_id, a->id);  // issue 19: started
   // The loop's own CPU time: what publishing (or anything else in the sink)
   // costs a simulation, undisturbed by what else shares the cores.
   timespec cpu0{}, cpu1{};
   std::chrono::steady_clock::time_point wall0;
   auto announce = [&](auto& sink, const std::string& what, double rtf) {
-    info(a->id, "RUNNING (attempt " + std::to_string(attempts) + ", " + what + ", realtime factor " + std::to_string(rtf) + ")");
+    info(a->id, "RUNNING (attempt " + std::to_string(attempts) + ", " + what + ", realtime factor " + std::to_string(rtf) +
+                    (a->sweep_id.empty() ? std::string()
+                                         : ", sweep " + a->sweep_id + " point " + std::to_string(a->sweep_point) +
+                                               " solver " + std::to_string(a->sweep_solver)) +
+                    ")");
     v1::RunUpdate u = sink.update();
     u.mutable_event()->set_kind("running");
     pub_.publish_update(u);
@@ -940,6 +952,11 @@ v1::Run RunManager::to_proto(const RunRecord& r) const {
   o.set_attempts(r.attempts);
   o.set_robot_kind(r.robot_kind.empty() ? "planar" : r.robot_kind);
   o.set_joint_count(r.joint_count);
+  if (!r.sweep_id.empty()) {  // issue 19: a sample of a sweep
+    o.set_sweep("sweeps/" + r.sweep_id);
+    o.set_sweep_point(r.sweep_point);
+    o.set_sweep_solver(r.sweep_solver);
+  }
   double duration = 0.0;
   double sim_time = r.sim_time;
   {
@@ -993,7 +1010,11 @@ grpc::Status RunManager::list(const v1::ListRunsRequest& req, v1::ListRunsRespon
     before = std::strtoll(req.page_token().c_str(), &end, 10);
     if (!end || *end != '\0' || before <= 0) return {grpc::StatusCode::INVALID_ARGUMENT, "page_token: not a token from ListRuns"};
   }
-  const auto rows = store_.list(req.state(), before, size + 1);
+  std::string sweep_id;  // issue 19: one sweep's samples
+  if (!req.sweep().empty() && !parse_sweep_name(req.sweep(), sweep_id))
+    return {grpc::StatusCode::INVALID_ARGUMENT, "sweep: must be \"sweeps/{id}\", got \"" + req.sweep().substr(0, 80) + "\""};
+  const auto rows = sweep_id.empty() ? store_.list(req.state(), before, size + 1)
+                                     : store_.list_sweep_runs(sweep_id, req.state(), before, size + 1);
   // A page ends early rather than go over the message limit (a summary holds
   // up to 256 events): every page stays readable.
   std::size_t taken = 0, bytes = 0;
@@ -1066,8 +1087,11 @@ grpc::Status RunManager::cancel(const std::string& name, v1::Run* out) {
     }
     pub_.publish_update(u);
     a->broadcast(u);
-    std::lock_guard lk(mu_);
-    active_.erase(id);
+    {
+      std::lock_guard lk(mu_);
+      active_.erase(id);
+    }
+    if (!a->sweep_id.empty()) sweep_sample_changed(a->sweep_id, id);  // issue 19
   } else {
     // Running, or being cancelled by another call: the loop stops within one
     // step, the other call stores it; wait briefly so the answer is final.

@@ -10,6 +10,7 @@
 #include <condition_variable>
 #include <deque>
 #include <map>
+#include <optional>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -109,13 +110,46 @@ class RunManager {
   Store& store() { return store_; }
   const LatencyHistogram& submit_latency() const { return submit_latency_; }
 
+  // Issue 19: sweeps (server/sweeps.cpp). A sweep's samples are ordinary runs.
+  /// Validates the whole sweep (every point's scenario), then stores it and
+  /// all its samples in one transaction and queues them, or refuses it whole.
+  grpc::Status submit_sweep(const v1::Sweep& sweep, const std::string& request_id, const std::string& owner,
+                            v1::SweepRun* out);
+  grpc::Status sweep_owner(const std::string& name, std::string& owner);
+  /// with_sweep: include the stored Sweep (GetSweep).
+  grpc::Status get_sweep(const std::string& name, v1::SweepRun* out, bool with_sweep = true);
+  grpc::Status list_sweeps(const v1::ListSweepsRequest& req, v1::ListSweepsResponse* out);
+  grpc::Status cancel_sweep(const std::string& name, v1::SweepRun* out);
+  /// Subscribes to a sweep: `live` if it has not ended, else `final_sweep` is set.
+  grpc::Status watch_sweep(const std::string& name, std::shared_ptr<SweepActive>& live,
+                           std::optional<v1::SweepRun>& final_sweep);
+  /// Waits up to `timeout` for a change past `seen` (-1: the current state at
+  /// once); fills `out` with where the sweep stands. False on timeout.
+  bool next_sweep_update(const std::shared_ptr<SweepActive>& live, long& seen, v1::WatchSweepResponse& out,
+                         std::chrono::milliseconds timeout);
+
   struct Active;  // a queued or running run, in memory
+  struct SweepActive;  // issue 19: a sweep not yet ended, in memory (server/sweeps.cpp)
 
  private:
   void worker_loop();
   void execute(const std::shared_ptr<Active>& a);
   v1::Run to_proto(const RunRecord& r) const;
   std::string new_id();
+  // Issue 19 (server/sweeps.cpp).
+  /// After a sample of `sweep_id` changed state (started, ended, queued
+  /// again): the sweep's counts, its watchers, and its end once every sample has ended.
+  void sweep_sample_changed(const std::string& sweep_id, const std::string& run_id);
+  /// Computes and stores the statistics of a sweep whose samples have all ended.
+  void finish_sweep(const std::shared_ptr<SweepActive>& s);
+  /// At start, before the runs are re-queued: samples of cancelled sweeps are
+  /// cancelled, and every sweep not ended is tracked again (ended if complete).
+  void recover_sweeps();
+  std::shared_ptr<SweepActive> live_sweep(const std::string& id);
+  v1::SweepRun sweep_proto(const SweepRecord& r, bool with_sweep);
+
+  std::mutex sweeps_mu_;  ///< after mu_ when both are taken
+  std::map<std::string, std::shared_ptr<SweepActive>> sweeps_;
 
   Store& store_;
   LivePublisher& pub_;
@@ -138,8 +172,30 @@ class RunManager {
   } loop_totals_;  ///< runs that ended (mu_); logged at drain
 };
 
+/// A queued or running run, in memory.
+struct RunManager::Active {
+  std::string id;
+  std::string sweep_id;            ///< issue 19: the sweep it is a sample of ("": submitted alone)
+  std::int64_t sweep_point = 0;    ///< its point and solver index there
+  int sweep_solver = 0;
+  double duration = 0.0;
+  double dt = 1e-3;  ///< [s] between the samples its loop hands over (sample_period: spatial, the output period)
+  std::atomic<bool> cancel{false};     ///< user cancel
+  std::atomic<bool> interrupt{false};  ///< shutdown checkpoint
+  std::atomic<bool> running{false};
+
 /// "runs/{id}" -> id; false if malformed.
 bool parse_run_name(const std::string& name, std::string& id);
+/// "sweeps/{id}" -> id; false if malformed.
+bool parse_sweep_name(const std::string& name, std::string& id);
 std::int64_t now_ns();
+
+namespace detail {  // defined in run_manager.cpp, used by server/sweeps.cpp too
+std::string mib_text(double bytes);                          ///< "12.3" [MiB]
+v1::RunUpdate stored_update(const RunRecord& r);             ///< the update that describes a stored run
+double sample_period_of(const v1::Scenario& sc);             ///< [s] between the samples its loop hands over
+std::pair<std::string, int> robot_kind_of(const v1::Scenario& sc);  ///< ("planar"|"urdf", joints)
+inline constexpr std::size_t kMaxReplyBytes = (4u << 20) - (64u << 10);  ///< under the 4 MiB message limit
+}  // namespace detail
 
 }  // namespace capture::server

@@ -36,10 +36,37 @@ CREATE TABLE IF NOT EXISTS runs (
   sim_time REAL NOT NULL DEFAULT 0,
   owner TEXT NOT NULL DEFAULT '',
   robot_kind TEXT NOT NULL DEFAULT 'planar',
-  joint_count INTEGER NOT NULL DEFAULT 0
+  joint_count INTEGER NOT NULL DEFAULT 0,
+  sweep_id TEXT NOT NULL DEFAULT '',
+  sweep_point INTEGER NOT NULL DEFAULT 0,
+  sweep_solver INTEGER NOT NULL DEFAULT 0
 );
 CREATE INDEX IF NOT EXISTS runs_state ON runs(state, seq);
+CREATE TABLE IF NOT EXISTS sweeps (
+  seq INTEGER PRIMARY KEY AUTOINCREMENT,
+  id TEXT NOT NULL UNIQUE,
+  request_id TEXT,
+  owner TEXT NOT NULL DEFAULT '',
+  state INTEGER NOT NULL,
+  sweep BLOB NOT NULL,
+  name TEXT NOT NULL DEFAULT '',
+  points INTEGER NOT NULL,
+  samples INTEGER NOT NULL,
+  create_time_ns INTEGER NOT NULL,
+  end_time_ns INTEGER NOT NULL DEFAULT 0,
+  cancel_requested INTEGER NOT NULL DEFAULT 0,
+  statistics BLOB NOT NULL DEFAULT x''
+);
+CREATE UNIQUE INDEX IF NOT EXISTS sweeps_owner_request_id ON sweeps(owner, request_id)
+  WHERE request_id IS NOT NULL AND request_id != '';
 )";
+
+/// Issue 19: a sweep's samples by point (after the migration that adds the columns).
+constexpr const char* kSweepIndex =
+    "CREATE INDEX IF NOT EXISTS runs_sweep ON runs(sweep_id, sweep_point) WHERE sweep_id != ''";
+
+constexpr const char* kSweepColumns =
+    "id, seq, request_id, owner, state, sweep, name, points, create_time_ns, end_time_ns, cancel_requested, statistics, samples";
 
 /// Idempotency keys are per owner. Stores made before held one key space
 /// (index runs_request_id): its keys are unique per owner too, so the new
@@ -65,7 +92,7 @@ CREATE TABLE IF NOT EXISTS chunks (
 
 constexpr const char* kColumns =
     "id, seq, request_id, state, scenario, scenario_name, create_time_ns, start_time_ns, end_time_ns, failure, summary, "
-    "attempts, sim_time, owner, robot_kind, joint_count";
+    "attempts, sim_time, owner, robot_kind, joint_count, sweep_id, sweep_point, sweep_solver";
 
 /// A prepared statement that finalizes itself.
 struct Stmt {
@@ -106,6 +133,22 @@ std::string col_text(sqlite3_stmt* st, int i) {
   const void* p = sqlite3_column_blob(st, i);
   const int n = sqlite3_column_bytes(st, i);
   return p ? std::string(static_cast<const char*>(p), static_cast<std::size_t>(n)) : std::string();
+}
+
+/// One row of runs (the caller commits).
+bool insert_run(sqlite3* db, RunRecord& r) {
+  Stmt st(db, "INSERT INTO runs (id, request_id, state, scenario, scenario_name, create_time_ns, owner, robot_kind, "
+              "joint_count, sweep_id, sweep_point, sweep_solver) VALUES (?,?,?,?,?,?,?,?,?,?,?,?)");
+  st.text(1, r.id).blob(4, r.scenario).text(5, r.scenario_name).i64(6, r.create_time_ns).text(7, r.owner);
+  st.text(8, r.robot_kind);
+  sqlite3_bind_int(st.s, 9, r.joint_count);
+  st.text(10, r.sweep_id).i64(11, r.sweep_point).i64(12, r.sweep_solver);
+  if (r.request_id.empty()) sqlite3_bind_null(st.s, 2);
+  else st.text(2, r.request_id);
+  sqlite3_bind_int(st.s, 3, static_cast<int>(r.state));
+  if (!st.done()) return false;
+  r.seq = sqlite3_last_insert_rowid(db);
+  return true;
 }
 
 }  // namespace
@@ -158,12 +201,13 @@ std::unique_ptr<Store> Store::open(const std::string& data_dir, Sync sync, std::
   for (char c : tpath) quoted += c == '\'' ? std::string("''") : std::string(1, c);
   if (!open_conn(path, s->db_, true, "a write") || !init(s->db_, path, pragmas + kSchema)) return nullptr;
   // Stores made before runs had owners get the column (schema migration).
-  bool has_owner = false, has_robot = false, old_chunks = false;
+  bool has_owner = false, has_robot = false, has_sweep = false, old_chunks = false;
   {
     Stmt ti(s->db_, "PRAGMA table_info(runs)");
     while (ti.step() == SQLITE_ROW) {
       has_owner |= col_text(ti.s, 1) == "owner";
       has_robot |= col_text(ti.s, 1) == "robot_kind";
+      has_sweep |= col_text(ti.s, 1) == "sweep_id";
     }
     Stmt tc(s->db_, "SELECT 1 FROM sqlite_master WHERE type = 'table' AND name = 'chunks'");
     old_chunks = tc.step() == SQLITE_ROW;
@@ -174,6 +218,13 @@ std::unique_ptr<Store> Store::open(const std::string& data_dir, Sync sync, std::
                           "BEGIN; ALTER TABLE runs ADD COLUMN robot_kind TEXT NOT NULL DEFAULT 'planar'; "
                           "ALTER TABLE runs ADD COLUMN joint_count INTEGER NOT NULL DEFAULT 0; COMMIT;"))
     return nullptr;
+  // Issue 19: each run's sweep (stores made before held runs submitted alone).
+  if (!has_sweep && !init(s->db_, path,
+                          "BEGIN; ALTER TABLE runs ADD COLUMN sweep_id TEXT NOT NULL DEFAULT ''; "
+                          "ALTER TABLE runs ADD COLUMN sweep_point INTEGER NOT NULL DEFAULT 0; "
+                          "ALTER TABLE runs ADD COLUMN sweep_solver INTEGER NOT NULL DEFAULT 0; COMMIT;"))
+    return nullptr;
+  if (!init(s->db_, path, kSweepIndex)) return nullptr;
   if (!init(s->db_, path, kRequestIdIndex)) return nullptr;
   if (!open_conn(tpath, s->tdb_, true, "a write") || !init(s->tdb_, tpath, pragmas + kTrajectorySchema)) return nullptr;
   // Stores made before the split keep their trajectories in capture.db: copy
@@ -277,7 +328,28 @@ RunRecord Store::row(sqlite3_stmt* st) {
   r.owner = col_text(st, 13);
   r.robot_kind = col_text(st, 14);
   r.joint_count = sqlite3_column_int(st, 15);
+  r.sweep_id = col_text(st, 16);
+  r.sweep_point = sqlite3_column_int64(st, 17);
+  r.sweep_solver = sqlite3_column_int(st, 18);
   return r;
+}
+
+SweepRecord Store::sweep_row(sqlite3_stmt* st) {
+  SweepRecord s;
+  s.id = col_text(st, 0);
+  s.seq = sqlite3_column_int64(st, 1);
+  s.request_id = col_text(st, 2);
+  s.owner = col_text(st, 3);
+  s.state = static_cast<RunStateCode>(sqlite3_column_int(st, 4));
+  s.sweep = col_text(st, 5);
+  s.name = col_text(st, 6);
+  s.points = sqlite3_column_int64(st, 7);
+  s.create_time_ns = sqlite3_column_int64(st, 8);
+  s.end_time_ns = sqlite3_column_int64(st, 9);
+  s.cancel_requested = sqlite3_column_int(st, 10) != 0;
+  s.statistics = col_text(st, 11);
+  s.samples = sqlite3_column_int64(st, 12);
+  return s;
 }
 
 struct Store::Write {
@@ -417,21 +489,56 @@ bool Store::insert(RunRecord& r, std::string& error, int& code) {
     set_error(error);
     return false;
   }
-  return write(
-      [&r](sqlite3* db) {
-        Stmt st(db, "INSERT INTO runs (id, request_id, state, scenario, scenario_name, create_time_ns, owner, robot_kind, "
-                    "joint_count) VALUES (?,?,?,?,?,?,?,?,?)");
-        st.text(1, r.id).blob(4, r.scenario).text(5, r.scenario_name).i64(6, r.create_time_ns).text(7, r.owner);
-        st.text(8, r.robot_kind);
-        sqlite3_bind_int(st.s, 9, r.joint_count);
-        if (r.request_id.empty()) sqlite3_bind_null(st.s, 2);
-        else st.text(2, r.request_id);
-        sqlite3_bind_int(st.s, 3, static_cast<int>(r.state));
-        if (!st.done()) return false;
-        r.seq = sqlite3_last_insert_rowid(db);
-        return true;
+  return write([&r](sqlite3* db) { return insert_run(db, r); }, Lead::kInline, &error, &code);
+}
+
+bool Store::insert_sweep(SweepRecord& s, std::vector<RunRecord>& runs, std::string& error, int& code) {
+  struct statvfs fs {};
+  if (statvfs(dir_.c_str(), &fs) == 0 && (fs.f_flag & ST_RDONLY)) {
+    error = "the data dir " + dir_ + " is mounted read-only";
+    code = SQLITE_READONLY;
+    set_error(error);
+    return false;
+  }
+  // One write: inside its batch's transaction (a savepoint), or autocommitted
+  // alone, which for several statements needs a transaction of its own.
+  std::string why;  // the failed statement's error, kept across a rollback of our own
+  int why_code = 0;
+  const bool ok = write(
+      [&s, &runs, &why, &why_code](sqlite3* db) {
+        const bool own = sqlite3_get_autocommit(db) != 0;
+        std::string ignored;
+        why.clear();
+        if (own && !exec_on(db, "BEGIN IMMEDIATE", ignored)) return false;
+        auto body = [&] {
+          Stmt st(db, "INSERT INTO sweeps (id, request_id, owner, state, sweep, name, points, create_time_ns, samples) "
+                      "VALUES (?,?,?,?,?,?,?,?,?)");
+          st.text(1, s.id).text(3, s.owner).blob(5, s.sweep).text(6, s.name).i64(7, s.points).i64(8, s.create_time_ns);
+          st.i64(9, s.samples);
+          if (s.request_id.empty()) sqlite3_bind_null(st.s, 2);
+          else st.text(2, s.request_id);
+          sqlite3_bind_int(st.s, 4, static_cast<int>(s.state));
+          if (!st.done()) return false;
+          s.seq = sqlite3_last_insert_rowid(db);
+          for (RunRecord& r : runs)
+            if (!insert_run(db, r)) return false;
+          return true;
+        };
+        bool done = body();
+        if (done && own && !exec_on(db, "COMMIT", ignored)) done = false;
+        if (done) return true;
+        why = sqlite3_errmsg(db);
+        why_code = sqlite3_errcode(db) & 0xff;
+        if (own && !sqlite3_get_autocommit(db)) exec_on(db, "ROLLBACK", ignored);
+        return false;
       },
       Lead::kInline, &error, &code);
+  if (!ok && !why.empty() && why_code != SQLITE_OK) {
+    error = why;
+    code = why_code;
+    set_error(why);
+  }
+  return ok;
 }
 
 std::optional<RunRecord> Store::get_where(const char* unique_key, const std::vector<std::string>& values) {
@@ -553,6 +660,111 @@ bool Store::read_chunks(const std::string& id, const std::function<bool(const st
     }
     if (!f(chunk)) return true;
   }
+}
+
+std::optional<SweepRecord> Store::get_sweep_where(const char* unique_key, const std::vector<std::string>& values) {
+  std::lock_guard lk(rmu_);
+  Stmt st(rdb_, std::string("SELECT ") + kSweepColumns + " FROM sweeps WHERE " + unique_key);
+  for (std::size_t i = 0; i < values.size(); ++i) st.text(static_cast<int>(i) + 1, values[i]);
+  if (st.step() != SQLITE_ROW) return std::nullopt;
+  return sweep_row(st.s);
+}
+
+std::optional<SweepRecord> Store::get_sweep(const std::string& id) { return get_sweep_where("id = ?", {id}); }
+
+std::optional<SweepRecord> Store::find_sweep_by_request_id(const std::string& owner, const std::string& request_id) {
+  return get_sweep_where("owner = ? AND request_id = ?", {owner, request_id});
+}
+
+std::vector<SweepRecord> Store::list_sweeps(std::int64_t before_seq, int limit) {
+  std::lock_guard lk(rmu_);
+  Stmt st(rdb_, std::string("SELECT ") + kSweepColumns + " FROM sweeps WHERE (?1 = 0 OR seq < ?1) ORDER BY seq DESC LIMIT ?2");
+  st.i64(1, before_seq).i64(2, limit);
+  std::vector<SweepRecord> out;
+  while (st.step() == SQLITE_ROW) out.push_back(sweep_row(st.s));
+  return out;
+}
+
+std::vector<SweepRecord> Store::unfinished_sweeps() {
+  std::lock_guard lk(rmu_);
+  Stmt st(rdb_, std::string("SELECT ") + kSweepColumns + " FROM sweeps WHERE state IN (1, 2) ORDER BY seq ASC");
+  std::vector<SweepRecord> out;
+  while (st.step() == SQLITE_ROW) out.push_back(sweep_row(st.s));
+  return out;
+}
+
+std::vector<SweepSampleRecord> Store::sweep_samples(const std::string& sweep_id) {
+  std::lock_guard lk(rmu_);
+  Stmt st(rdb_, "SELECT id, sweep_point, state, summary, failure, sweep_solver FROM runs WHERE sweep_id = ? AND sweep_id != '' "
+                "ORDER BY sweep_point ASC, sweep_solver ASC");
+  st.text(1, sweep_id);
+  std::vector<SweepSampleRecord> out;
+  while (st.step() == SQLITE_ROW) {
+    SweepSampleRecord r;
+    r.run_id = col_text(st.s, 0);
+    r.point = sqlite3_column_int64(st.s, 1);
+    r.state = static_cast<RunStateCode>(sqlite3_column_int(st.s, 2));
+    r.summary = col_text(st.s, 3);
+    r.failure = col_text(st.s, 4);
+    r.solver = sqlite3_column_int(st.s, 5);
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
+std::array<std::int64_t, 6> Store::sweep_counts(const std::string& sweep_id) {
+  std::lock_guard lk(rmu_);
+  Stmt st(rdb_, "SELECT state, count(*) FROM runs WHERE sweep_id = ? AND sweep_id != '' GROUP BY state");
+  st.text(1, sweep_id);
+  std::array<std::int64_t, 6> n{};
+  while (st.step() == SQLITE_ROW) {
+    const int state = sqlite3_column_int(st.s, 0);
+    if (state >= 1 && state <= 5) n[static_cast<std::size_t>(state)] = sqlite3_column_int64(st.s, 1);
+  }
+  return n;
+}
+
+std::vector<RunRecord> Store::list_sweep_runs(const std::string& sweep_id, int state, std::int64_t before_seq, int limit) {
+  std::lock_guard lk(rmu_);
+  Stmt st(rdb_, std::string("SELECT ") + kColumns +
+                   " FROM runs WHERE sweep_id = ?4 AND sweep_id != '' AND (?1 = 0 OR state = ?1) AND (?2 = 0 OR seq < ?2) "
+                   "ORDER BY seq DESC LIMIT ?3");
+  st.i64(1, state).i64(2, before_seq).i64(3, limit).text(4, sweep_id);
+  std::vector<RunRecord> out;
+  while (st.step() == SQLITE_ROW) out.push_back(row(st.s));
+  return out;
+}
+
+bool Store::request_sweep_cancel(const std::string& id) {
+  return write([&](sqlite3* db) {
+    Stmt st(db, "UPDATE sweeps SET cancel_requested = 1 WHERE id = ? AND state IN (1, 2)");
+    st.text(1, id);
+    return st.done() && sqlite3_changes(db) == 1;
+  }, Lead::kInline);
+}
+
+bool Store::cancel_queued_many(const std::vector<std::string>& ids, std::int64_t end_ns, std::vector<std::string>& cancelled) {
+  std::vector<std::string> changed;
+  const bool ok = write([&](sqlite3* db) {
+    changed.clear();
+    for (const std::string& id : ids) {
+      Stmt st(db, "UPDATE runs SET state = 5, end_time_ns = ? WHERE id = ? AND state = 1");
+      st.i64(1, end_ns).text(2, id);
+      if (!st.done()) return false;
+      if (sqlite3_changes(db) == 1) changed.push_back(id);
+    }
+    return true;
+  }, Lead::kInline);
+  if (ok) cancelled = std::move(changed);
+  return ok;
+}
+
+bool Store::finish_sweep(const std::string& id, RunStateCode state, std::int64_t end_ns, const std::string& statistics) {
+  return write([&](sqlite3* db) {
+    Stmt st(db, "UPDATE sweeps SET state = ?, end_time_ns = ?, statistics = ? WHERE id = ? AND state IN (1, 2)");
+    st.i64(1, static_cast<int>(state)).i64(2, end_ns).blob(3, statistics).text(4, id);
+    return st.done() && sqlite3_changes(db) == 1;
+  }, Lead::kWriterThread);
 }
 
 bool Store::integrity_check(std::string& detail) {

@@ -22,6 +22,7 @@
 
 #include <sqlite3.h>
 
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -53,6 +54,35 @@ struct RunRecord {
   std::string owner;               ///< the token name that submitted it ("local" without tokens)
   std::string robot_kind = "planar";  ///< issue 17: "planar" or "urdf" (a spatial run); stores before: "planar"
   int joint_count = 0;             ///< issue 17: moving joints n (0 in stores made before issue 17)
+  std::string sweep_id;            ///< issue 19: the sweep it is a sample of ("" alone; stores before: "")
+  std::int64_t sweep_point = 0;    ///< issue 19: its point index k in that sweep
+  int sweep_solver = 0;            ///< issue 19: its solver index j (Sweep.solvers; 0 when that is empty)
+};
+
+/// Issue 19: a campaign (capture.v1.SweepRun), its samples being runs with sweep_id.
+struct SweepRecord {
+  std::string id;
+  std::int64_t seq = 0;          ///< submission order
+  std::string request_id;
+  std::string owner;             ///< the token name that submitted it
+  RunStateCode state = RunStateCode::kQueued;  ///< stored: kQueued while open, then kDone or kCancelled
+  std::string sweep;             ///< serialized capture.v1.Sweep, prepared (base inline)
+  std::string name;              ///< the base scenario's name
+  std::int64_t points = 0;       ///< points of the sweep
+  std::int64_t samples = 0;      ///< its runs: points x solvers
+  std::int64_t create_time_ns = 0, end_time_ns = 0;
+  bool cancel_requested = false;
+  std::string statistics;        ///< serialized capture.v1.SweepStatistics ("" until it ends)
+};
+
+/// What the statistics of a sweep need of one sample.
+struct SweepSampleRecord {
+  std::string run_id;
+  std::int64_t point = 0;
+  int solver = 0;
+  RunStateCode state = RunStateCode::kQueued;
+  std::string summary;  ///< serialized capture.v1.RunSummary ("" if it never ran)
+  std::string failure;
 };
 
 class Store {
@@ -91,6 +121,28 @@ class Store {
   bool cancel_queued(const std::string& id, std::int64_t end_ns);
   /// Calls `f` with each trajectory chunk in order; false if the run has none.
   bool read_chunks(const std::string& id, const std::function<bool(const std::string&)>& f);
+  // Issue 19: sweeps.
+  /// The sweep and all its sample runs in one transaction: all stored or none.
+  bool insert_sweep(SweepRecord& s, std::vector<RunRecord>& runs, std::string& error, int& code);
+  std::optional<SweepRecord> get_sweep(const std::string& id);
+  std::optional<SweepRecord> find_sweep_by_request_id(const std::string& owner, const std::string& request_id);
+  /// Newest first, seq < before_seq (0: from the newest).
+  std::vector<SweepRecord> list_sweeps(std::int64_t before_seq, int limit);
+  /// Sweeps not yet ended, oldest first (recovery).
+  std::vector<SweepRecord> unfinished_sweeps();
+  /// The samples of a sweep, by point index.
+  std::vector<SweepSampleRecord> sweep_samples(const std::string& sweep_id);
+  /// The sweep's samples by state (index: RunStateCode).
+  std::array<std::int64_t, 6> sweep_counts(const std::string& sweep_id);
+  /// Newest first, seq < before_seq: the runs of one sweep (ListRuns with a sweep filter).
+  std::vector<RunRecord> list_sweep_runs(const std::string& sweep_id, int state, std::int64_t before_seq, int limit);
+  /// Marks the sweep's cancellation (kept across a restart); false if it has ended.
+  bool request_sweep_cancel(const std::string& id);
+  /// Cancels those of `ids` still QUEUED, in one transaction; the ones it changed in `cancelled`.
+  bool cancel_queued_many(const std::vector<std::string>& ids, std::int64_t end_ns, std::vector<std::string>& cancelled);
+  /// The end of a sweep (once: false if it had already ended).
+  bool finish_sweep(const std::string& id, RunStateCode state, std::int64_t end_ns, const std::string& statistics);
+
   /// PRAGMA integrity_check == "ok".
   bool integrity_check(std::string& detail);
 
@@ -110,6 +162,8 @@ class Store {
   struct Write;
   Store() = default;
   RunRecord row(sqlite3_stmt* st);
+  SweepRecord sweep_row(sqlite3_stmt* st);
+  std::optional<SweepRecord> get_sweep_where(const char* unique_key, const std::vector<std::string>& values);
   /// The run whose `unique_key` (constant SQL with ? placeholders: "id = ?",
   /// "owner = ? AND request_id = ?") matches `values`.
   std::optional<RunRecord> get_where(const char* unique_key, const std::vector<std::string>& values);
