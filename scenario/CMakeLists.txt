@@ -5,3 +5,5 @@ target_link_libraries(capture_scenario PUBLIC capture_core capture_proto capture
 # robot.urdf_file: the source tree's robot library, after the scenario's folder (README "Spatial robots").
 target_compile_definitions(capture_scenario PRIVATE CAPTURE_ROBOTS_DIR="${PROJECT_SOURCE_DIR}/robots")
 set_target_properties(capture_scenario PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# Issue 19: Monte Carlo statistics of sweeps (scenario/statistics.h).
+target_sources(capture_scenario PRIVATE statistics.cpp)

@@ -22,7 +22,17 @@ std::vector<double> grid_values(const v1::SweepParameter& p) {
 
 }  // namespace
 
-bool set_field(v1::Scenario& sc, const std::string& path, double value, std::string& error) {
+namespace {
+
+/// Where a path leads: the message holding the leaf, the leaf, its index.
+struct Leaf {
+  pb::Message* msg = nullptr;
+  const pb::FieldDescriptor* field = nullptr;
+  int idx = 0;
+  bool indexed = false;
+};
+
+bool resolve(v1::Scenario& sc, const std::string& path, Leaf& leaf, std::string& error) {
   static const std::regex part(R"(([a-z_][a-z0-9_]*)(\[([0-9]+)\])?)");
   pb::Message* msg = &sc;
   std::size_t pos = 0;
@@ -72,21 +82,172 @@ bool set_field(v1::Scenario& sc, const std::string& path, double value, std::str
       pos = dot + 1;
       continue;
     }
-    switch (f->cpp_type()) {
-      case pb::FieldDescriptor::CPPTYPE_DOUBLE:
-        indexed ? r->SetRepeatedDouble(msg, f, idx, value) : r->SetDouble(msg, f, value);
-        return true;
-      case pb::FieldDescriptor::CPPTYPE_FLOAT:
-        indexed ? r->SetRepeatedFloat(msg, f, idx, static_cast<float>(value)) : r->SetFloat(msg, f, static_cast<float>(value));
-        return true;
-      default:
-        error = path + ": only numeric (double) fields can be swept";
-        return false;
-    }
+    leaf = {msg, f, idx, indexed};
+    return true;
   }
   error = path + ": empty path";
   return false;
 }
+
+bool is_integer_field(const pb::FieldDescriptor* f) {
+  switch (f->cpp_type()) {
+    case pb::FieldDescriptor::CPPTYPE_INT32:
+    case pb::FieldDescriptor::CPPTYPE_INT64:
+    case pb::FieldDescriptor::CPPTYPE_UINT32:
+    case pb::FieldDescriptor::CPPTYPE_UINT64:
+      return true;
+    default:
+      return false;
+  }
+}
+
+/// An integral double within [lo, hi] (both exactly representable, |x| <= 2^53 is integral-exact).
+bool integral_in(double v, double lo, double hi) { return std::isfinite(v) && v == std::floor(v) && v >= lo && v <= hi; }
+
+}  // namespace
+
+bool set_field(v1::Scenario& sc, const std::string& path, double value, std::string& error) {
+  Leaf l;
+  if (!resolve(sc, path, l, error)) return false;
+  const pb::Reflection* r = l.msg->GetReflection();
+  const auto* f = l.field;
+  const auto integral = [&](double lo, double hi) {
+    if (integral_in(value, lo, hi)) return true;
+    error = path + ": an integer field: the value must be a whole number in [" + std::to_string(static_cast<long long>(lo)) +
+            ", " + std::to_string(static_cast<unsigned long long>(hi)) + "]";
+    return false;
+  };
+  constexpr double k2p53 = 9007199254740992.0;  // integers beyond 2^53 are not all doubles
+  switch (f->cpp_type()) {
+    case pb::FieldDescriptor::CPPTYPE_DOUBLE:
+      l.indexed ? r->SetRepeatedDouble(l.msg, f, l.idx, value) : r->SetDouble(l.msg, f, value);
+      return true;
+    case pb::FieldDescriptor::CPPTYPE_FLOAT:
+      l.indexed ? r->SetRepeatedFloat(l.msg, f, l.idx, static_cast<float>(value))
+                : r->SetFloat(l.msg, f, static_cast<float>(value));
+      return true;
+    case pb::FieldDescriptor::CPPTYPE_INT32:
+      if (!integral(-2147483648.0, 2147483647.0)) return false;
+      l.indexed ? r->SetRepeatedInt32(l.msg, f, l.idx, static_cast<std::int32_t>(value))
+                : r->SetInt32(l.msg, f, static_cast<std::int32_t>(value));
+      return true;
+    case pb::FieldDescriptor::CPPTYPE_UINT32:
+      if (!integral(0.0, 4294967295.0)) return false;
+      l.indexed ? r->SetRepeatedUInt32(l.msg, f, l.idx, static_cast<std::uint32_t>(value))
+                : r->SetUInt32(l.msg, f, static_cast<std::uint32_t>(value));
+      return true;
+    case pb::FieldDescriptor::CPPTYPE_INT64:
+      if (!integral(-k2p53, k2p53)) return false;
+      l.indexed ? r->SetRepeatedInt64(l.msg, f, l.idx, static_cast<std::int64_t>(value))
+                : r->SetInt64(l.msg, f, static_cast<std::int64_t>(value));
+      return true;
+    case pb::FieldDescriptor::CPPTYPE_UINT64:
+      if (!integral(0.0, k2p53)) return false;
+      l.indexed ? r->SetRepeatedUInt64(l.msg, f, l.idx, static_cast<std::uint64_t>(value))
+                : r->SetUInt64(l.msg, f, static_cast<std::uint64_t>(value));
+      return true;
+    default:
+      error = path + ": only numeric fields can be swept";
+      return false;
+  }
+}
+
+namespace {
+
+constexpr int kMaxSolvers = 8;
+
+/// The distribution fields of parameter i: required and well formed with
+/// MONTE_CARLO, absent otherwise.
+void check_distribution(const v1::Sweep& sweep, int i, std::vector<FieldError>& e) {
+  const auto& p = sweep.parameters(i);
+  const std::string path = "parameters[" + std::to_string(i) + "]";
+  const bool mc = sweep.design() == v1::Sweep::MONTE_CARLO;
+  const bool normal_fields = p.mean() != 0 || p.sigma() != 0 || p.has_truncation();
+  v1::Scenario probe = sweep.base();
+  Leaf leaf;
+  std::string err;
+  const bool integer = resolve(probe, p.field(), leaf, err) && is_integer_field(leaf.field);
+  if (!mc) {
+    if (p.distribution() != v1::SweepParameter::DISTRIBUTION_UNSPECIFIED)
+      e.push_back({path + ".distribution", "is for design MONTE_CARLO only"});
+    if (normal_fields || p.weights_size() > 0)
+      e.push_back({path, "mean, sigma, truncation and weights are for design MONTE_CARLO only"});
+    if (integer && sweep.design() == v1::Sweep::RANDOM)
+      e.push_back({path + ".field", p.field() + " is an integer field: RANDOM draws reals (use GRID values or a MONTE_CARLO CHOICE)"});
+    if (integer)
+      for (double v : p.values())
+        if (v != std::floor(v)) e.push_back({path + ".values", p.field() + " is an integer field: the values must be whole numbers"});
+    return;
+  }
+  const bool range = p.has_min() || p.has_max();
+  switch (p.distribution()) {
+    case v1::SweepParameter::NORMAL:
+      if (!std::isfinite(p.mean())) e.push_back({path + ".mean", "must be finite"});
+      if (!(std::isfinite(p.sigma()) && p.sigma() > 0)) e.push_back({path + ".sigma", "NORMAL needs a finite sigma > 0"});
+      if (p.has_truncation() && !(p.truncation() >= 0.1 && p.truncation() <= 100))
+        e.push_back({path + ".truncation", "must be within [0.1, 100] sigmas"});
+      if (range || p.values_size() > 0 || p.weights_size() > 0 || p.count() != 0)
+        e.push_back({path, "NORMAL takes mean, sigma and truncation only (not min, max, values, weights, count)"});
+      break;
+    case v1::SweepParameter::UNIFORM:
+      if (!(p.has_min() && p.has_max() && std::isfinite(p.min()) && std::isfinite(p.max()) && p.min() < p.max()))
+        e.push_back({path, "UNIFORM needs finite min and max with min < max"});
+      if (normal_fields || p.values_size() > 0 || p.weights_size() > 0 || p.count() != 0)
+        e.push_back({path, "UNIFORM takes min and max only (not mean, sigma, truncation, values, weights, count)"});
+      break;
+    case v1::SweepParameter::CHOICE: {
+      if (p.values_size() == 0) e.push_back({path + ".values", "CHOICE needs at least one value"});
+      for (double v : p.values()) {
+        if (!std::isfinite(v)) e.push_back({path + ".values", "must be finite"});
+        else if (integer && v != std::floor(v))
+          e.push_back({path + ".values", p.field() + " is an integer field: the values must be whole numbers"});
+      }
+      if (p.weights_size() > 0) {
+        double sum = 0;
+        bool ok = p.weights_size() == p.values_size();
+        for (double w : p.weights()) {
+          ok = ok && std::isfinite(w) && w >= 0;
+          sum += w;
+        }
+        if (!ok || !(sum > 0))
+          e.push_back({path + ".weights", "one finite weight >= 0 per value, with a sum > 0 (or none: equal weights)"});
+      }
+      if (normal_fields || range || p.count() != 0)
+        e.push_back({path, "CHOICE takes values and weights only (not mean, sigma, truncation, min, max, count)"});
+      break;
+    }
+    default:
+      e.push_back({path + ".distribution", "is required with MONTE_CARLO: NORMAL, UNIFORM or CHOICE"});
+  }
+  if (integer && p.distribution() != v1::SweepParameter::CHOICE &&
+      p.distribution() != v1::SweepParameter::DISTRIBUTION_UNSPECIFIED)
+    e.push_back({path + ".distribution", p.field() + " is an integer field: only CHOICE draws whole numbers"});
+}
+
+/// Each entry of Sweep.solvers must make a valid scenario of the base.
+void check_solvers(const v1::Sweep& sweep, std::vector<FieldError>& e) {
+  if (sweep.solvers_size() > kMaxSolvers)
+    e.push_back({"solvers", "at most " + std::to_string(kMaxSolvers) + " solvers are compared"});
+  const auto base_errors = validate(sweep.base());
+  for (int j = 0; j < sweep.solvers_size() && j < kMaxSolvers; ++j) {
+    const std::string path = "solvers[" + std::to_string(j) + "]";
+    if (sweep.solvers(j).kind() == v1::Solver::KIND_UNSPECIFIED) {
+      e.push_back({path + ".kind", "is required"});
+      continue;
+    }
+    v1::Scenario probe = sweep.base();
+    *probe.mutable_solver() = sweep.solvers(j);
+    for (const auto& ve : validate(probe)) {
+      if (ve.field.rfind("solver", 0) == 0 && (ve.field.size() == 6 || ve.field[6] == '.' || ve.field[6] == '['))
+        e.push_back({path + ve.field.substr(6), ve.rule});
+      else if (std::none_of(base_errors.begin(), base_errors.end(),
+                            [&](const FieldError& b) { return b.field == ve.field && b.rule == ve.rule; }))
+        e.push_back({path, "with this solver, base." + ve.field + ": " + ve.rule});
+    }
+  }
+}
+
+}  // namespace
 
 std::vector<FieldError> prepare_sweep(v1::Sweep& sweep, const std::string& sweep_dir, const std::string& robots_library) {
   std::vector<FieldError> e;
@@ -107,10 +268,14 @@ std::vector<FieldError> prepare_sweep(v1::Sweep& sweep, const std::string& sweep
     e.push_back({"base." + fe.field, fe.rule});
   for (const auto& ve : validate(sweep.base())) e.push_back({"base." + ve.field, ve.rule});
   check_wire(sweep, e, "", v1::Sweep::descriptor()->FindFieldByName("base"));  // design: a known value
-  if (sweep.design() == v1::Sweep::DESIGN_UNSPECIFIED) e.push_back({"design", "is required: GRID or RANDOM"});
+  if (sweep.design() == v1::Sweep::DESIGN_UNSPECIFIED) e.push_back({"design", "is required: GRID, RANDOM or MONTE_CARLO"});
   if (sweep.parameters_size() == 0) e.push_back({"parameters", "must list at least one parameter"});
-  double points = sweep.design() == v1::Sweep::RANDOM ? sweep.samples() : 1.0;
+  const bool sampled = sweep.design() == v1::Sweep::RANDOM || sweep.design() == v1::Sweep::MONTE_CARLO;
+  double points = sampled ? sweep.samples() : 1.0;
   if (sweep.design() == v1::Sweep::RANDOM && sweep.samples() <= 0) e.push_back({"samples", "must be > 0 for RANDOM"});
+  if (sweep.design() == v1::Sweep::MONTE_CARLO && sweep.samples() <= 0)
+    e.push_back({"samples", "must be > 0 for MONTE_CARLO"});
+  check_solvers(sweep, e);
   for (int i = 0; i < sweep.parameters_size(); ++i) {
     const auto& p = sweep.parameters(i);
     const std::string path = "parameters[" + std::to_string(i) + "]";
@@ -121,6 +286,7 @@ std::vector<FieldError> prepare_sweep(v1::Sweep& sweep, const std::string& sweep
     if (range && !(std::isfinite(p.min()) && std::isfinite(p.max()) && p.min() <= p.max()))
       e.push_back({path, "min and max must be finite with min <= max"});
     if (sweep.design() == v1::Sweep::RANDOM && !range) e.push_back({path, "RANDOM needs min and max"});
+    check_distribution(sweep, i, e);
     if (sweep.design() == v1::Sweep::GRID) {
       if (p.values_size() == 0 && !(range && p.count() >= 1))
         e.push_back({path, "GRID needs values, or min, max and count >= 1"});
@@ -130,11 +296,89 @@ std::vector<FieldError> prepare_sweep(v1::Sweep& sweep, const std::string& sweep
       points *= std::max<std::size_t>(1, grid_values(p).size());
     }
   }
+  points *= sweep_solver_count(sweep);
   if (points > kMaxSweepPoints)
-    e.push_back({sweep.design() == v1::Sweep::RANDOM ? "samples" : "parameters",
-                 "the sweep has " + std::to_string(static_cast<long long>(points)) + " points; the limit is " +
+    e.push_back({sampled ? "samples" : "parameters",
+                 "the sweep has " + std::to_string(static_cast<long long>(points)) + " runs (points x solvers); the limit is " +
                      std::to_string(kMaxSweepPoints)});
   return e;
+}
+
+namespace {
+
+constexpr std::uint64_t kGolden = 0x9e3779b97f4a7c15ULL;
+
+std::uint64_t mix64(std::uint64_t z) {
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  return z ^ (z >> 31);
+}
+
+/// A splitmix64 stream: state += golden, output mix64(state).
+struct Stream {
+  std::uint64_t state;
+  std::uint64_t next() { return mix64(state += kGolden); }
+  double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }  // [0, 1), 53 bits
+  /// A standard normal: Marsaglia's polar method (the first of the pair).
+  double normal() {
+    for (;;) {
+      const double u = 2.0 * uniform() - 1.0, v = 2.0 * uniform() - 1.0;
+      const double s = u * u + v * v;
+      if (s > 0.0 && s < 1.0) return u * std::sqrt(-2.0 * std::log(s) / s);
+    }
+  }
+};
+
+/// One draw of a MONTE_CARLO parameter from the stream seeded by `seed`.
+double draw(const v1::SweepParameter& p, std::uint64_t seed) {
+  Stream st{seed};
+  switch (p.distribution()) {
+    case v1::SweepParameter::NORMAL: {
+      double z = st.normal();
+      if (p.has_truncation())
+        while (std::fabs(z) > p.truncation()) z = st.normal();  // rejection: the truncated normal
+      return p.mean() + p.sigma() * z;
+    }
+    case v1::SweepParameter::UNIFORM:
+      return p.min() + (p.max() - p.min()) * st.uniform();
+    case v1::SweepParameter::CHOICE: {
+      if (p.weights_size() == 0)
+        return p.values(static_cast<int>(std::min<double>(p.values_size() - 1, std::floor(st.uniform() * p.values_size()))));
+      double total = 0;
+      for (double w : p.weights()) total += w;
+      const double r = st.uniform() * total;
+      double cum = 0;
+      int last = 0;
+      for (int i = 0; i < p.values_size(); ++i) {
+        if (p.weights(i) <= 0) continue;
+        last = i;
+        cum += p.weights(i);
+        if (r < cum) return p.values(i);
+      }
+      return p.values(last);  // r within round-off of the total
+    }
+    default:
+      return 0.0;  // prepare_sweep refuses it
+  }
+}
+
+}  // namespace
+
+std::uint64_t derive_seed(std::uint64_t seed, std::uint64_t index) { return mix64(seed + (index + 1) * kGolden); }
+
+std::uint64_t sweep_sensing_seed(const v1::Sweep& sweep, long k) {
+  return derive_seed(derive_seed(sweep.seed(), static_cast<std::uint64_t>(k)), 0);
+}
+
+int sweep_solver_count(const v1::Sweep& sweep) { return std::max(1, sweep.solvers_size()); }
+
+std::string sweep_solver_label(const v1::Sweep& sweep, int j) {
+  if (sweep.solvers_size() == 0) return v1::Solver::Kind_Name(sweep.base().solver().kind());
+  const auto kind = sweep.solvers(j).kind();
+  int same = 0;
+  for (int i = 0; i <= j; ++i) same += sweep.solvers(i).kind() == kind;
+  const std::string name = v1::Solver::Kind_Name(kind);
+  return same == 1 ? name : name + "_" + std::to_string(same);
 }
 
 long sweep_size(const v1::Sweep& sweep) {
@@ -146,6 +390,13 @@ long sweep_size(const v1::Sweep& sweep) {
 
 std::vector<double> sweep_point(const v1::Sweep& sweep, long k) {
   std::vector<double> v(sweep.parameters_size());
+  if (sweep.design() == v1::Sweep::MONTE_CARLO) {
+    // Parameter i of point k from its own stream: derive_seed(derive_seed(seed, k), i + 1).
+    const std::uint64_t point_seed = derive_seed(sweep.seed(), static_cast<std::uint64_t>(k));
+    for (int i = 0; i < sweep.parameters_size(); ++i)
+      v[i] = draw(sweep.parameters(i), derive_seed(point_seed, static_cast<std::uint64_t>(i) + 1));
+    return v;
+  }
   if (sweep.design() == v1::Sweep::RANDOM) {
     // Each point from (seed, k) alone: re-running point k needs nothing else.
     std::seed_seq seq{static_cast<std::uint32_t>(sweep.seed()), static_cast<std::uint32_t>(sweep.seed() >> 32),
@@ -168,16 +419,31 @@ std::vector<double> sweep_point(const v1::Sweep& sweep, long k) {
 }
 
 bool point_scenario(const v1::Sweep& sweep, long k, v1::Scenario& out, std::string& error) {
+  return point_scenario(sweep, k, 0, out, error);
+}
+
+bool point_scenario(const v1::Sweep& sweep, long k, int solver, v1::Scenario& out, std::string& error) {
   out = sweep.base();
+  if (sweep.solvers_size() > 0) {
+    if (solver < 0 || solver >= sweep.solvers_size()) {
+      error = "solver " + std::to_string(solver) + " is out of range (" + std::to_string(sweep.solvers_size()) + " solvers)";
+      return false;
+    }
+    *out.mutable_solver() = sweep.solvers(solver);
+  }
+  bool seed_swept = false;
+  for (const auto& p : sweep.parameters()) seed_swept |= p.field() == "sensing.seed";
+  if (out.has_sensing() && !seed_swept) out.mutable_sensing()->set_seed(sweep_sensing_seed(sweep, k));
   const auto v = sweep_point(sweep, k);
   for (int i = 0; i < sweep.parameters_size(); ++i)
     if (!set_field(out, sweep.parameters(i).field(), v[i], error)) return false;
-  out.set_name(sweep.base().name() + "#" + std::to_string(k));
+  out.set_name(sweep.base().name() + "#" + std::to_string(k) +
+               (sweep.solvers_size() > 0 ? "/" + sweep_solver_label(sweep, solver) : ""));
   return true;
 }
 
 std::string sweep_csv_header(const v1::Sweep& sweep) {
-  std::string h = "index";
+  std::string h = sweep.solvers_size() > 0 ? "index,solver" : "index";
   for (const auto& p : sweep.parameters()) h += "," + p.field();
   h += ",outcome,captured,capture_time,max_abs_reaction_torque,max_abs_ddq,base_attitude_drift,failure";
   h += ",held,final_base_rate";  // issue 13: new columns at the end (readers select by name)
@@ -206,6 +472,17 @@ std::string sweep_csv_row(long k, const std::vector<double>& values, const v1::R
   r += s.held() ? ",true," : ",false,";
   append_double(r, s.final_base_rate());
   return r;
+}
+
+}  // namespace capture::io
+
+namespace capture::io {
+
+std::string sweep_csv_row(const v1::Sweep& sweep, long k, int solver, const std::vector<double>& values,
+                          const v1::RunSummary& s) {
+  std::string r = sweep_csv_row(k, values, s);
+  if (sweep.solvers_size() == 0) return r;
+  return r.insert(r.find(','), "," + sweep_solver_label(sweep, solver));
 }
 
 }  // namespace capture::io

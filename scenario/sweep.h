@@ -2,6 +2,7 @@
 // fields by path, and tabulate results (sweep.csv).
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -28,11 +29,36 @@ std::vector<double> sweep_point(const v1::Sweep& sweep, long k);
 /// Sets a numeric field by path ("robot.links[2].mass"). False with `error`.
 bool set_field(v1::Scenario& sc, const std::string& path, double value, std::string& error);
 
-/// The scenario of point k: base with the point's values set.
+/// The scenario of point k: base with the point's values set (and, with
+/// Sweep.solvers, solvers[0]). Same as point_scenario(sweep, k, 0, ...).
 bool point_scenario(const v1::Sweep& sweep, long k, v1::Scenario& out, std::string& error);
 
-/// sweep.csv header and one row per point.
+/// The scenario of point k run with solver `solver` (an index into
+/// Sweep.solvers, which replaces base.solver; ignored when that is empty):
+/// base with the point's values set, sensing.seed = sweep_sensing_seed(sweep, k)
+/// when the base has a sensing section (unless a parameter sets it), and the
+/// name "<base name>#<k>" ("#<k>/<solver label>" with solvers).
+bool point_scenario(const v1::Sweep& sweep, long k, int solver, v1::Scenario& out, std::string& error);
+
+/// Runs per point: the number of Sweep.solvers, at least 1.
+int sweep_solver_count(const v1::Sweep& sweep);
+
+/// The label of solver j: its kind ("LSE", "LS"), "_2", "_3" on a repeated
+/// kind; Sweep.solvers empty: base.solver's kind.
+std::string sweep_solver_label(const v1::Sweep& sweep, int j);
+
+/// splitmix64 (docs/campaigns.md "Random numbers"): the (index + 1)-th output
+/// of the splitmix64 sequence started at `seed`.
+std::uint64_t derive_seed(std::uint64_t seed, std::uint64_t index);
+
+/// The sensing.seed of point k: derive_seed(derive_seed(sweep.seed, k), 0).
+std::uint64_t sweep_sensing_seed(const v1::Sweep& sweep, long k);
+
+/// sweep.csv header and one row per point (with Sweep.solvers: one row per
+/// point and solver, and a "solver" column after "index").
 std::string sweep_csv_header(const v1::Sweep& sweep);
 std::string sweep_csv_row(long k, const std::vector<double>& values, const v1::RunSummary& s);
+std::string sweep_csv_row(const v1::Sweep& sweep, long k, int solver, const std::vector<double>& values,
+                          const v1::RunSummary& s);
 
 }  // namespace capture::io

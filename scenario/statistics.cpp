@@ -1,0 +1,197 @@
+#include "scenario/statistics.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <regex>
+#include <set>
+
+#include "scenario/sweep.h"
+
+namespace capture::io {
+
+v1::RateInterval wilson_interval(long successes, long trials, double z) {
+  v1::RateInterval r;
+  r.set_successes(successes);
+  r.set_trials(trials);
+  if (trials <= 0) return r;
+  const double n = static_cast<double>(trials), p = successes / n, z2 = z * z;
+  const double denom = 1.0 + z2 / n;
+  const double centre = (p + z2 / (2.0 * n)) / denom;
+  const double half = z / denom * std::sqrt(p * (1.0 - p) / n + z2 / (4.0 * n * n));
+  r.set_rate(p);
+  r.set_lower(std::max(0.0, centre - half));
+  r.set_upper(std::min(1.0, centre + half));
+  return r;
+}
+
+double percentile_sorted(const std::vector<double>& x, double p) {
+  if (x.empty()) return 0.0;
+  const double h = (static_cast<double>(x.size()) - 1.0) * p;
+  const auto j = static_cast<std::size_t>(std::floor(h));
+  if (j + 1 >= x.size()) return x.back();
+  return x[j] + (h - static_cast<double>(j)) * (x[j + 1] - x[j]);
+}
+
+v1::Percentiles percentiles(std::vector<double> v) {
+  v1::Percentiles out;
+  out.set_count(static_cast<std::int64_t>(v.size()));
+  if (v.empty()) return out;
+  std::sort(v.begin(), v.end());
+  out.set_p5(percentile_sorted(v, 0.05));
+  out.set_p50(percentile_sorted(v, 0.50));
+  out.set_p95(percentile_sorted(v, 0.95));
+  out.set_max(v.back());
+  double sum = 0;  // in sorted order: the same bits whatever order the runs came in
+  for (double x : v) sum += x;
+  out.set_mean(sum / static_cast<double>(v.size()));
+  return out;
+}
+
+std::string failure_reason(const v1::RunSummary& s) {
+  static const std::regex number(R"([-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?)");
+  const auto normalised = [&](const std::string& text) { return std::regex_replace(text, number, "#"); };
+  if (s.outcome() == "FAILED") return "failed: " + normalised(s.failure());
+  if (s.outcome() == "INVALID") return "invalid: " + normalised(s.failure());
+  if (s.outcome() == "IO_ERROR") return "io_error";
+  if (s.outcome() != "COMPLETED") return "outcome: " + s.outcome();
+  if (!s.captured()) return "not_captured";
+  if (s.held()) return "";
+  if (s.capture_lost_time() > 0) return "capture_lost";
+  return "hold_incomplete";
+}
+
+v1::SweepStatistics sweep_statistics(const v1::Sweep& sweep, const std::vector<PointResult>& results) {
+  v1::SweepStatistics st;
+  st.set_percentile_estimator("hyndman-fan-7");
+  st.set_confidence(0.95);
+  const long points = sweep_size(sweep);
+  st.set_points(points);
+  const int nsolvers = sweep_solver_count(sweep);
+  // (solver, index) -> the first result given: any order, duplicates once.
+  std::map<std::pair<int, long>, const v1::RunSummary*> by_point;
+  for (const auto& r : results)
+    if (r.solver >= 0 && r.solver < nsolvers && r.index >= 0 && r.index < points)
+      by_point.emplace(std::make_pair(r.solver, r.index), &r.summary);
+  for (int j = 0; j < nsolvers; ++j) {
+    auto* out = st.add_solvers();
+    out->set_solver(sweep_solver_label(sweep, j));
+    long runs = 0, completed = 0, captured = 0, held = 0;
+    std::vector<double> reaction, drift, ddq, saturated, tcap, est_pos, est_vel;
+    std::map<std::string, long> reasons;
+    for (auto it = by_point.lower_bound({j, 0}); it != by_point.end() && it->first.first == j; ++it) {
+      const v1::RunSummary& s = *it->second;
+      ++runs;
+      if (const std::string why = failure_reason(s); !why.empty()) ++reasons[why];
+      if (s.outcome() != "COMPLETED") continue;
+      ++completed;
+      reaction.push_back(s.max_abs_reaction_torque());
+      drift.push_back(s.base_attitude_drift());
+      double peak = 0;
+      for (double d : s.max_abs_ddq()) peak = std::max(peak, d);
+      ddq.push_back(peak);
+      saturated.push_back(s.time_saturated());
+      if (!s.captured()) continue;
+      ++captured;
+      held += s.held();
+      tcap.push_back(s.capture_time());
+      if (s.measurements() > 0) {
+        est_pos.push_back(s.estimation_position_error_at_capture());
+        est_vel.push_back(s.estimation_velocity_error_at_capture());
+      }
+    }
+    out->set_runs(runs);
+    out->set_missing(points - runs);
+    out->set_completed(completed);
+    *out->mutable_capture() = wilson_interval(captured, runs);
+    *out->mutable_held() = wilson_interval(held, runs);
+    *out->mutable_max_abs_reaction_torque() = percentiles(std::move(reaction));
+    *out->mutable_base_attitude_drift() = percentiles(std::move(drift));
+    *out->mutable_max_abs_ddq() = percentiles(std::move(ddq));
+    *out->mutable_time_saturated() = percentiles(std::move(saturated));
+    *out->mutable_capture_time() = percentiles(std::move(tcap));
+    *out->mutable_estimation_position_error_at_capture() = percentiles(std::move(est_pos));
+    *out->mutable_estimation_velocity_error_at_capture() = percentiles(std::move(est_vel));
+    std::vector<std::pair<std::string, long>> sorted(reasons.begin(), reasons.end());
+    std::stable_sort(sorted.begin(), sorted.end(), [](const auto& a, const auto& b) { return a.second > b.second; });
+    for (const auto& [why, n] : sorted) {
+      auto* f = out->add_failures();
+      f->set_reason(why);
+      f->set_count(n);
+    }
+  }
+  return st;
+}
+
+namespace {
+
+std::string fmt(const char* f, double a, double b = 0, double c = 0) {
+  char buf[96];
+  std::snprintf(buf, sizeof buf, f, a, b, c);
+  return buf;
+}
+
+}  // namespace
+
+std::string statistics_table(const v1::SweepStatistics& st) {
+  const int n = st.solvers_size();
+  std::vector<std::vector<std::string>> rows;  // label, then one cell per solver
+  const auto row = [&](const std::string& label, auto cell) {
+    std::vector<std::string> r{label};
+    for (const auto& s : st.solvers()) r.push_back(cell(s));
+    rows.push_back(std::move(r));
+  };
+  const auto rate = [](const v1::RateInterval& r) {
+    return fmt("%.3f [%.3f, %.3f]", r.rate(), r.lower(), r.upper()) + " (" + std::to_string(r.successes()) + "/" +
+           std::to_string(r.trials()) + ")";
+  };
+  const auto pct = [](const v1::Percentiles& p) {
+    if (p.count() == 0) return std::string("-");
+    return fmt("%.3g / %.3g / %.3g", p.p5(), p.p50(), p.p95()) + fmt(" / %.3g", p.max()) + " (n=" +
+           std::to_string(p.count()) + ")";
+  };
+  row("solver", [](const v1::SolverStatistics& s) { return s.solver(); });
+  row("runs (missing)", [](const v1::SolverStatistics& s) {
+    return std::to_string(s.runs()) + " (" + std::to_string(s.missing()) + ")";
+  });
+  row("capture rate [95% Wilson]", [&](const v1::SolverStatistics& s) { return rate(s.capture()); });
+  row("held rate [95% Wilson]", [&](const v1::SolverStatistics& s) { return rate(s.held()); });
+  rows.push_back({"percentiles p5 / p50 / p95 / max"});
+  rows.back().resize(n + 1);
+  row("  max|T| [N m]", [&](const v1::SolverStatistics& s) { return pct(s.max_abs_reaction_torque()); });
+  row("  attitude drift [rad]", [&](const v1::SolverStatistics& s) { return pct(s.base_attitude_drift()); });
+  row("  capture time [s]", [&](const v1::SolverStatistics& s) { return pct(s.capture_time()); });
+  row("  max|ddq| [rad/s^2]", [&](const v1::SolverStatistics& s) { return pct(s.max_abs_ddq()); });
+  row("  time saturated [s]", [&](const v1::SolverStatistics& s) { return pct(s.time_saturated()); });
+  row("  est. error at capture [m]",
+      [&](const v1::SolverStatistics& s) { return pct(s.estimation_position_error_at_capture()); });
+  std::set<std::string> reasons;
+  for (const auto& s : st.solvers())
+    for (const auto& f : s.failures()) reasons.insert(f.reason());
+  for (const auto& why : reasons)
+    row("  " + why, [&](const v1::SolverStatistics& s) {
+      for (const auto& f : s.failures())
+        if (f.reason() == why) return std::to_string(f.count());
+      return std::string("0");
+    });
+  if (!reasons.empty()) rows.insert(rows.end() - static_cast<long>(reasons.size()), {"failure reasons"});
+  for (auto& r : rows) r.resize(n + 1);
+  std::vector<std::size_t> width(n + 1, 0);
+  for (const auto& r : rows)
+    for (int c = 0; c <= n; ++c) width[c] = std::max(width[c], r[c].size());
+  std::string out;
+  for (const auto& r : rows) {
+    std::string line;
+    for (int c = 0; c <= n; ++c) {
+      line += r[c];
+      if (c < n) line += std::string(width[c] - r[c].size() + 2, ' ');
+    }
+    while (!line.empty() && line.back() == ' ') line.pop_back();
+    out += line + "\n";
+  }
+  out += "(percentiles: " + st.percentile_estimator() + ", interpolated order statistics)\n";
+  return out;
+}
+
+}  // namespace capture::io
