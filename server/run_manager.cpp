@@ -201,27 +201,6 @@ void Watcher::push_update(const v1::RunUpdate& u) {
 
 // RunManager::Active: run_manager.h.
 
-  double est_bytes = 0.0;  ///< io::estimated_run_bytes: what it may still store (the disk budget)
-  bool retry = false;  ///< its result could not be stored: queued again
-  std::atomic<double> sim_time{0.0};
-  /// Pacing waits sleep on this: cancel and drain wake them at once.
-  std::mutex wake_mu;
-  std::condition_variable wake_cv;
-  void wake() {
-    std::lock_guard lk(wake_mu);
-    wake_cv.notify_all();
-  }
-  std::mutex mu;
-  std::vector<std::pair<std::shared_ptr<Watcher>, double>> watchers;  ///< with their max rate
-  std::atomic<long> watchers_version{0};  ///< bumped (under mu) whenever `watchers` changes
-  v1::RunUpdate last;
-
-  void broadcast(const v1::RunUpdate& u) {
-    std::lock_guard lk(mu);
-    last = u;
-    for (auto& [w, rate] : watchers) w->push_update(u);
-  }
-};
 
 namespace {
 

@@ -80,6 +80,9 @@ class Watcher {
 
 class RunManager {
  public:
+  struct Active;       ///< a queued or running run, in memory
+  struct SweepActive;  ///< issue 19: a sweep not yet ended, in memory (server/sweeps.cpp)
+
   RunManager(Store& store, LivePublisher& pub, ManagerOptions opt);
   ~RunManager();
 
@@ -128,8 +131,6 @@ class RunManager {
   bool next_sweep_update(const std::shared_ptr<SweepActive>& live, long& seen, v1::WatchSweepResponse& out,
                          std::chrono::milliseconds timeout);
 
-  struct Active;  // a queued or running run, in memory
-  struct SweepActive;  // issue 19: a sweep not yet ended, in memory (server/sweeps.cpp)
 
  private:
   void worker_loop();
@@ -183,6 +184,27 @@ struct RunManager::Active {
   std::atomic<bool> cancel{false};     ///< user cancel
   std::atomic<bool> interrupt{false};  ///< shutdown checkpoint
   std::atomic<bool> running{false};
+  double est_bytes = 0.0;  ///< io::estimated_run_bytes: what it may still store (the disk budget)
+  bool retry = false;  ///< its result could not be stored: queued again
+  std::atomic<double> sim_time{0.0};
+  /// Pacing waits sleep on this: cancel and drain wake them at once.
+  std::mutex wake_mu;
+  std::condition_variable wake_cv;
+  void wake() {
+    std::lock_guard lk(wake_mu);
+    wake_cv.notify_all();
+  }
+  std::mutex mu;
+  std::vector<std::pair<std::shared_ptr<Watcher>, double>> watchers;  ///< with their max rate
+  std::atomic<long> watchers_version{0};  ///< bumped (under mu) whenever `watchers` changes
+  v1::RunUpdate last;
+
+  void broadcast(const v1::RunUpdate& u) {
+    std::lock_guard lk(mu);
+    last = u;
+    for (auto& [w, rate] : watchers) w->push_update(u);
+  }
+};
 
 /// "runs/{id}" -> id; false if malformed.
 bool parse_run_name(const std::string& name, std::string& id);

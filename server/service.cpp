@@ -157,4 +157,68 @@ grpc::Status CaptureServiceImpl::GetRunResult(grpc::ServerContext* ctx, const v1
   return grpc::Status::OK;
 }
 
+// ---------------------------------------------------------------- sweeps (issue 19)
+
+grpc::Status CaptureServiceImpl::SubmitSweep(grpc::ServerContext* ctx, const v1::SubmitSweepRequest* req, v1::SweepRun* out) {
+  CAPTURE_ALLOW(ctx, Role::kOperator, "SubmitSweep");
+  if (grpc::Status st_ = check_request(*req, "sweep"); !st_.ok()) return st_;
+  if (!req->has_sweep()) return {grpc::StatusCode::INVALID_ARGUMENT, "sweep: is required"};
+  return m_.submit_sweep(req->sweep(), req->request_id(), who.name, out);
+}
+
+grpc::Status CaptureServiceImpl::GetSweep(grpc::ServerContext* ctx, const v1::GetSweepRequest* req, v1::SweepRun* out) {
+  CAPTURE_ALLOW(ctx, Role::kViewer, "GetSweep");
+  if (grpc::Status st_ = check_request(*req); !st_.ok()) return st_;
+  return m_.get_sweep(req->name(), out);
+}
+
+grpc::Status CaptureServiceImpl::ListSweeps(grpc::ServerContext* ctx, const v1::ListSweepsRequest* req,
+                                            v1::ListSweepsResponse* out) {
+  CAPTURE_ALLOW(ctx, Role::kViewer, "ListSweeps");
+  if (grpc::Status st_ = check_request(*req); !st_.ok()) return st_;
+  return m_.list_sweeps(*req, out);
+}
+
+grpc::Status CaptureServiceImpl::CancelSweep(grpc::ServerContext* ctx, const v1::CancelSweepRequest* req, v1::SweepRun* out) {
+  CAPTURE_ALLOW(ctx, Role::kOperator, "CancelSweep");
+  if (grpc::Status st_ = check_request(*req); !st_.ok()) return st_;
+  if (who.role != Role::kAdmin) {
+    std::string owner;
+    if (grpc::Status st = m_.sweep_owner(req->name(), owner); !st.ok()) return st;
+    if (owner != who.name)
+      return {grpc::StatusCode::PERMISSION_DENIED,
+              "CancelSweep of another's sweep needs the admin role; " + req->name() + " belongs to " + owner};
+  }
+  return m_.cancel_sweep(req->name(), out);
+}
+
+grpc::Status CaptureServiceImpl::WatchSweep(grpc::ServerContext* ctx, const v1::WatchSweepRequest* req,
+                                            grpc::ServerWriter<v1::WatchSweepResponse>* writer) {
+  CAPTURE_ALLOW(ctx, Role::kViewer, "WatchSweep");
+  if (grpc::Status st_ = check_request(*req); !st_.ok()) return st_;
+  StreamLimiter::Slot slot;
+  if (grpc::Status st = streams_.acquire(who.name, slot); !st.ok()) return st;
+  std::shared_ptr<RunManager::SweepActive> live;
+  std::optional<v1::SweepRun> final_sweep;
+  if (grpc::Status st = m_.watch_sweep(req->name(), live, final_sweep); !st.ok()) return st;
+  v1::WatchSweepResponse msg;
+  if (final_sweep) {
+    *msg.mutable_sweep() = *final_sweep;
+    writer->Write(msg);
+    return grpc::Status::OK;
+  }
+  // Each message says where the sweep stands now: a slow reader skips to the
+  // latest (nothing queues up), and the last one is the ended sweep.
+  long seen = -1;
+  for (;;) {
+    if (ctx->IsCancelled()) return {grpc::StatusCode::CANCELLED, "watch cancelled"};
+    if (!m_.next_sweep_update(live, seen, msg, std::chrono::milliseconds(200))) {
+      if (m_.draining()) return {grpc::StatusCode::UNAVAILABLE, "the server is draining; watch again after it restarts"};
+      continue;
+    }
+    if (!writer->Write(msg)) return {grpc::StatusCode::CANCELLED, "watch cancelled"};
+    if (terminal(msg.sweep().state())) return grpc::Status::OK;
+  }
+}
+
 }  // namespace capture::server
