@@ -151,3 +151,10 @@ if(CAPTURE_BUILD_SERVICE)
                                                          CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>")
   add_dependencies(test_dds_evolution dds_legacy_reader capture-server)
 endif()
+# Issue 19: campaigns through the server (SubmitSweep, WatchSweep, GetSweep, CancelSweep).
+if(CAPTURE_BUILD_SERVICE)
+  capture_test(test_sweep_service "integration" capture_server_lib)
+  target_compile_definitions(test_sweep_service PRIVATE CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>"
+    CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>")
+  add_dependencies(test_sweep_service capture-server capture-sim)
+endif()

@@ -1,0 +1,380 @@
+// Issue 19: campaigns through the real capture-server on loopback. A sweep's
+// samples are ordinary runs; its statistics are those of io::sweep_statistics
+// over the samples' summaries computed here, in process, with the engine
+// (byte-identical JSON), and with capture-sim sweep's statistics.json.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include "scenario/statistics.h"
+#include "scenario/sweep.h"
+#include "tests/heavy.h"
+#include "tests/server_process.h"
+
+namespace capture {
+namespace {
+
+using test::deadline_ctx;
+
+const char* kOperator = "operator-token-0123456789";
+const char* kOperator2 = "operator2-token-0123456789";
+const char* kViewer = "viewer-token-0123456789";
+const char* kAdmin = "admin-token-0123456789";
+
+v1::Scenario paper(const std::string& name) {
+  std::string text, err;
+  EXPECT_TRUE(io::read_file(std::string(CAPTURE_SOURCE_DIR) + "/scenarios/" + name + ".json", text, err)) << err;
+  v1::Scenario sc;
+  io::FieldError fe;
+  EXPECT_TRUE(io::parse_scenario_json(text, sc, fe)) << fe.to_string();
+  return sc;
+}
+
+v1::SweepParameter* param(v1::Sweep& sw, const std::string& field, v1::SweepParameter::Distribution d) {
+  auto* p = sw.add_parameters();
+  p->set_field(field);
+  p->set_distribution(d);
+  return p;
+}
+
+/// A small planar Monte Carlo campaign: the paper's 0-degree free-shape case,
+/// 6 s (capture near 3.5 s, then the 1 s hold), gains and target speed drawn.
+/// Some samples capture and hold, others do not within the 6 s.
+v1::Sweep campaign(int samples, double realtime_factor = 0.0, double duration = 6.0) {
+  v1::Sweep sw;
+  *sw.mutable_base() = paper("paper_t2_0deg_free_shape_lse");
+  sw.mutable_base()->mutable_sim()->set_duration(duration);
+  sw.mutable_base()->mutable_sim()->set_realtime_factor(realtime_factor);
+  sw.set_design(v1::Sweep::MONTE_CARLO);
+  sw.set_seed(20261217);
+  sw.set_samples(samples);
+  auto* kp = param(sw, "capture.kp", v1::SweepParameter::NORMAL);
+  kp->set_mean(7.7);
+  kp->set_sigma(2.0);
+  kp->set_truncation(3.0);
+  auto* kd = param(sw, "capture.kd", v1::SweepParameter::UNIFORM);
+  kd->set_min(1.0);
+  kd->set_max(8.0);
+  auto* speed = param(sw, "target.speed", v1::SweepParameter::CHOICE);
+  for (double v : {0.05, 0.1, 0.2}) speed->add_values(v);
+  return sw;
+}
+
+/// The statistics capture-sim sweep computes for the same sweep, in process:
+/// every (point, solver) run with the engine, then io::sweep_statistics.
+v1::SweepStatistics local_statistics(v1::Sweep sw, std::vector<v1::RunSummary>* summaries = nullptr) {
+  EXPECT_TRUE(io::prepare_sweep(sw, "", "").empty());
+  std::vector<io::PointResult> results;
+  for (long k = 0; k < io::sweep_size(sw); ++k)
+    for (int j = 0; j < io::sweep_solver_count(sw); ++j) {
+      v1::Scenario sc;
+      std::string err;
+      EXPECT_TRUE(io::point_scenario(sw, k, j, sc, err)) << err;
+      const Scenario core = io::to_core(sc);
+      Simulator sim(core);
+      SimulationSink none;
+      results.push_back({k, j, io::to_proto(sim.run(none), core)});
+      if (summaries) summaries->push_back(results.back().summary);
+    }
+  return io::sweep_statistics(sw, results);
+}
+
+grpc::Status submit(test::ServerProcess& srv, const v1::Sweep& sw, v1::SweepRun* out, const std::string& request_id = "",
+                    const char* token = nullptr) {
+  v1::SubmitSweepRequest req;
+  *req.mutable_sweep() = sw;
+  req.set_request_id(request_id);
+  auto ctx = deadline_ctx(30);
+  if (token) ctx->AddMetadata("authorization", std::string("Bearer ") + token);
+  return srv.stub().SubmitSweep(ctx.get(), req, out);
+}
+
+v1::SweepRun get_sweep(test::ServerProcess& srv, const std::string& name) {
+  v1::GetSweepRequest req;
+  req.set_name(name);
+  v1::SweepRun s;
+  auto ctx = deadline_ctx();
+  const grpc::Status st = srv.stub().GetSweep(ctx.get(), req, &s);
+  EXPECT_TRUE(st.ok()) << st.error_message();
+  return s;
+}
+
+bool ended(v1::Run::State s) { return s == v1::Run::DONE || s == v1::Run::CANCELLED; }
+
+/// WatchSweep to the end: every message, in order.
+std::vector<v1::WatchSweepResponse> watch(test::ServerProcess& srv, const std::string& name, double seconds = 60) {
+  v1::WatchSweepRequest req;
+  req.set_name(name);
+  auto ctx = deadline_ctx(seconds);
+  auto reader = srv.stub().WatchSweep(ctx.get(), req);
+  std::vector<v1::WatchSweepResponse> out;
+  v1::WatchSweepResponse msg;
+  while (reader->Read(&msg)) out.push_back(msg);
+  const grpc::Status st = reader->Finish();
+  EXPECT_TRUE(st.ok()) << st.error_message();
+  return out;
+}
+
+std::vector<v1::Run> sweep_runs(test::ServerProcess& srv, const std::string& sweep) {
+  std::vector<v1::Run> runs;
+  v1::ListRunsRequest req;
+  req.set_sweep(sweep);
+  req.set_page_size(20);  // more than one page
+  do {
+    v1::ListRunsResponse resp;
+    auto ctx = deadline_ctx();
+    const grpc::Status st = srv.stub().ListRuns(ctx.get(), req, &resp);
+    EXPECT_TRUE(st.ok()) << st.error_message();
+    if (!st.ok()) break;
+    runs.insert(runs.end(), resp.runs().begin(), resp.runs().end());
+    req.set_page_token(resp.next_page_token());
+  } while (!req.page_token().empty());
+  return runs;
+}
+
+long count_runs(test::ServerProcess& srv) {
+  v1::ListRunsRequest req;
+  req.set_page_size(1000);
+  v1::ListRunsResponse resp;
+  auto ctx = deadline_ctx();
+  EXPECT_TRUE(srv.stub().ListRuns(ctx.get(), req, &resp).ok());
+  return resp.runs_size();
+}
+
+TEST(SweepService, FiftySeededSamplesGiveTheStatisticsOfTheLocalRunsByteForByte) {
+  const v1::Sweep sw = campaign(50);
+  std::vector<v1::RunSummary> local_summaries;
+  const v1::SweepStatistics local = local_statistics(sw, &local_summaries);
+  ASSERT_EQ(local.solvers_size(), 1);
+  // The campaign is not degenerate: some samples capture, some do not.
+  EXPECT_GT(local.solvers(0).capture().successes(), 0);
+  EXPECT_LT(local.solvers(0).capture().successes(), 50);
+
+  test::ServerProcess srv(test::temp_dir("sweep_stats"), -1, {"--workers", "2"});
+  ASSERT_TRUE(srv.start());
+  v1::SweepRun submitted;
+  const grpc::Status st = submit(srv, sw, &submitted, "campaign-1");
+  ASSERT_TRUE(st.ok()) << st.error_message();
+  EXPECT_EQ(submitted.points(), 50);
+  EXPECT_EQ(submitted.samples(), 50);
+  EXPECT_EQ(submitted.queued() + submitted.running() + submitted.done() + submitted.failed() + submitted.cancelled(), 50);
+
+  // Watched like a run: progress that only grows, to the end, with the statistics last.
+  const auto updates = watch(srv, submitted.name());
+  ASSERT_FALSE(updates.empty());
+  double progress = -1.0;
+  for (const auto& u : updates) {
+    EXPECT_GE(u.sweep().progress(), progress);
+    progress = u.sweep().progress();
+    EXPECT_EQ(u.sweep().queued() + u.sweep().running() + u.sweep().done() + u.sweep().failed() + u.sweep().cancelled(), 50);
+  }
+  EXPECT_GT(updates.size(), 5u) << "progress was seen along the way, not only at the end";
+  const v1::SweepRun& last = updates.back().sweep();
+  EXPECT_EQ(last.state(), v1::Run::DONE);
+  EXPECT_DOUBLE_EQ(last.progress(), 1.0);
+  EXPECT_EQ(last.done() + last.failed(), 50);
+  EXPECT_EQ(io::message_json(last.statistics()), io::message_json(local));
+
+  // Stored: GetSweep says the same, with the sweep as prepared.
+  const v1::SweepRun got = get_sweep(srv, submitted.name());
+  EXPECT_EQ(got.state(), v1::Run::DONE);
+  EXPECT_EQ(io::message_json(got.statistics()), io::message_json(local));
+  EXPECT_EQ(got.sweep().samples(), 50);
+  // A retry with the same request_id is the same sweep; with another sweep it is ALREADY_EXISTS.
+  v1::SweepRun again;
+  ASSERT_TRUE(submit(srv, sw, &again, "campaign-1").ok());
+  EXPECT_EQ(again.name(), submitted.name());
+  v1::Sweep other = sw;
+  other.set_seed(1);
+  EXPECT_EQ(submit(srv, other, &again, "campaign-1").error_code(), grpc::StatusCode::ALREADY_EXISTS);
+
+  // Each sample is an ordinary run, tagged with its sweep and point, whose
+  // summary is the local one.
+  const auto runs = sweep_runs(srv, submitted.name());
+  ASSERT_EQ(runs.size(), 50u);
+  std::set<long> points;
+  for (const v1::Run& r : runs) {
+    EXPECT_EQ(r.sweep(), submitted.name());
+    EXPECT_EQ(r.sweep_solver(), 0);
+    ASSERT_GE(r.sweep_point(), 0);
+    ASSERT_LT(r.sweep_point(), 50);
+    points.insert(static_cast<long>(r.sweep_point()));
+    EXPECT_EQ(io::summary_json(r.summary()), io::summary_json(local_summaries[static_cast<std::size_t>(r.sweep_point())]))
+        << r.name() << " (point " << r.sweep_point() << ")";
+  }
+  EXPECT_EQ(points.size(), 50u);
+  v1::ListSweepsRequest lreq;
+  v1::ListSweepsResponse lresp;
+  auto lctx = deadline_ctx();
+  ASSERT_TRUE(srv.stub().ListSweeps(lctx.get(), lreq, &lresp).ok());
+  ASSERT_EQ(lresp.sweeps_size(), 1);
+  EXPECT_EQ(lresp.sweeps(0).name(), submitted.name());
+  EXPECT_FALSE(lresp.sweeps(0).has_sweep());
+}
+
+TEST(SweepService, AnInvalidSweepIsRefusedWholeNamingThePointAndTheField) {
+  test::ServerProcess srv(test::temp_dir("sweep_bad"), -1);
+  ASSERT_TRUE(srv.start());
+  v1::SweepRun out;
+  // A field of the sweep itself.
+  v1::Sweep sw = campaign(10);
+  sw.mutable_parameters(1)->set_field("capture.no_such_gain");
+  grpc::Status st = submit(srv, sw, &out);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(st.error_message().find("sweep.parameters[1].field"), std::string::npos) << st.error_message();
+  // A point whose scenario does not validate: a link mass drawn below zero.
+  sw = campaign(10);
+  auto* mass = param(sw, "robot.links[1].mass", v1::SweepParameter::UNIFORM);
+  mass->set_min(-10.0);
+  mass->set_max(10.0);
+  st = submit(srv, sw, &out);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(st.error_message().find("point "), std::string::npos) << st.error_message();
+  EXPECT_NE(st.error_message().find("scenario.robot.links[1].mass"), std::string::npos) << st.error_message();
+  // Paths are the client's: the server reads no files.
+  sw = campaign(10);
+  sw.clear_base();
+  sw.set_base_file("paper_t2_0deg_free_shape_lse.json");
+  st = submit(srv, sw, &out);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(st.error_message().find("sweep.base_file"), std::string::npos) << st.error_message();
+  // Nothing was stored.
+  EXPECT_EQ(count_runs(srv), 0);
+  v1::ListSweepsResponse lresp;
+  auto ctx = deadline_ctx();
+  ASSERT_TRUE(srv.stub().ListSweeps(ctx.get(), v1::ListSweepsRequest(), &lresp).ok());
+  EXPECT_EQ(lresp.sweeps_size(), 0);
+  // Unknown sweeps.
+  v1::GetSweepRequest g;
+  g.set_name("sweeps/0123456789abcdef");
+  v1::SweepRun s;
+  auto gctx = deadline_ctx();
+  EXPECT_EQ(srv.stub().GetSweep(gctx.get(), g, &s).error_code(), grpc::StatusCode::NOT_FOUND);
+  g.set_name("runs/x");
+  auto gctx2 = deadline_ctx();
+  EXPECT_EQ(srv.stub().GetSweep(gctx2.get(), g, &s).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+}
+
+TEST(SweepService, ASweepOverTheQueueLimitIsRefusedWholeNamingTheLimit) {
+  test::ServerProcess srv(test::temp_dir("sweep_queue"), -1, {"--workers", "1", "--max-queue", "8"});
+  ASSERT_TRUE(srv.start());
+  v1::SweepRun out;
+  v1::Sweep sw = campaign(5);
+  sw.add_solvers()->set_kind(v1::Solver::LSE);
+  sw.add_solvers()->set_kind(v1::Solver::LS);  // 5 points x 2 solvers = 10 samples > 8
+  const grpc::Status st = submit(srv, sw, &out);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_NE(st.error_message().find("--max-queue"), std::string::npos) << st.error_message();
+  EXPECT_NE(st.error_message().find("10 samples"), std::string::npos) << st.error_message();
+  EXPECT_EQ(count_runs(srv), 0) << "never half-queued";
+  // 4 points x 2 solvers fit.
+  sw.set_samples(4);
+  ASSERT_TRUE(submit(srv, sw, &out).ok());
+  EXPECT_EQ(out.samples(), 8);
+  EXPECT_EQ(count_runs(srv), 8);
+  const auto updates = watch(srv, out.name());
+  ASSERT_FALSE(updates.empty());
+  EXPECT_EQ(updates.back().sweep().state(), v1::Run::DONE);
+  // Two solvers on the same points: statistics side by side, as computed locally.
+  EXPECT_EQ(io::message_json(updates.back().sweep().statistics()), io::message_json(local_statistics(sw)));
+  ASSERT_EQ(updates.back().sweep().statistics().solvers_size(), 2);
+}
+
+TEST(SweepService, CancelStopsEverySampleAndTheRolesAreThoseOfTheRuns) {
+  const std::string dir = test::temp_dir("sweep_cancel");
+  const std::string tokens = dir + "/tokens";
+  std::ofstream(tokens) << kViewer << " viewer vera\n"
+                        << kOperator << " operator otto\n"
+                        << kOperator2 << " operator olga\n"
+                        << kAdmin << " admin ada\n";
+  test::ServerProcess srv(dir + "/data", -1, {"--workers", "1", "--tokens", tokens});
+  ASSERT_TRUE(srv.start());
+  const v1::Sweep sw = campaign(12, /*realtime_factor=*/1.0);  // paced: one runs, the rest wait
+  v1::SweepRun out;
+  EXPECT_EQ(submit(srv, sw, &out, "", kViewer).error_code(), grpc::StatusCode::PERMISSION_DENIED);
+  EXPECT_EQ(submit(srv, sw, &out, "", nullptr).error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  ASSERT_TRUE(submit(srv, sw, &out, "", kOperator).ok());
+
+  auto cancel_as = [&](const char* token, v1::SweepRun* s) {
+    v1::CancelSweepRequest req;
+    req.set_name(out.name());
+    auto ctx = deadline_ctx();
+    ctx->AddMetadata("authorization", std::string("Bearer ") + token);
+    return srv.stub().CancelSweep(ctx.get(), req, s);
+  };
+  // A watcher (viewer) sees it end CANCELLED.
+  std::vector<v1::WatchSweepResponse> seen;
+  std::thread watcher([&] {
+    v1::WatchSweepRequest req;
+    req.set_name(out.name());
+    auto ctx = deadline_ctx(30);
+    ctx->AddMetadata("authorization", std::string("Bearer ") + kViewer);
+    auto reader = srv.stub().WatchSweep(ctx.get(), req);
+    v1::WatchSweepResponse msg;
+    while (reader->Read(&msg)) seen.push_back(msg);
+    EXPECT_TRUE(reader->Finish().ok());
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // the first sample is running
+  v1::SweepRun s;
+  EXPECT_EQ(cancel_as(kOperator2, &s).error_code(), grpc::StatusCode::PERMISSION_DENIED);  // another operator's
+  const grpc::Status st = cancel_as(kOperator, &s);
+  ASSERT_TRUE(st.ok()) << st.error_message();
+  EXPECT_EQ(s.state(), v1::Run::CANCELLED);
+  EXPECT_TRUE(s.cancel_requested());
+  EXPECT_EQ(s.cancelled(), 12) << "the running sample stopped, the queued ones never started";
+  EXPECT_EQ(s.statistics().solvers(0).missing(), 12);
+  watcher.join();
+  ASSERT_FALSE(seen.empty());
+  EXPECT_EQ(seen.back().sweep().state(), v1::Run::CANCELLED);
+  EXPECT_EQ(cancel_as(kAdmin, &s).error_code(), grpc::StatusCode::FAILED_PRECONDITION);  // it has ended
+  // Every sample run says CANCELLED.
+  v1::ListRunsRequest req;
+  req.set_sweep(out.name());
+  v1::ListRunsResponse resp;
+  auto ctx = deadline_ctx();
+  ctx->AddMetadata("authorization", std::string("Bearer ") + kViewer);
+  ASSERT_TRUE(srv.stub().ListRuns(ctx.get(), req, &resp).ok());
+  ASSERT_EQ(resp.runs_size(), 12);
+  for (const auto& r : resp.runs()) EXPECT_EQ(r.state(), v1::Run::CANCELLED) << r.name();
+}
+
+TEST(SweepService, ASweepSurvivesAServerCrashAndEndsWithTheSameStatistics) {
+  CAPTURE_RELEASE_STAGE_ONLY();
+  const v1::Sweep sw = campaign(16);
+  const v1::SweepStatistics local = local_statistics(sw);
+  const std::string dir = test::temp_dir("sweep_crash");
+  std::string name;
+  {
+    // Paced at 16x: the server is killed with samples done, running and queued.
+    v1::Sweep paced = sw;
+    test::ServerProcess srv(dir, -1, {"--workers", "1"});
+    ASSERT_TRUE(srv.start());
+    v1::SweepRun out;
+    // The same sweep must give the same statistics whatever the pacing: pacing is not part of a sample's result.
+    paced.mutable_base()->mutable_sim()->set_realtime_factor(16.0);
+    ASSERT_TRUE(submit(srv, paced, &out).ok());
+    name = out.name();
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    v1::SweepRun now;
+    do {
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      now = get_sweep(srv, name);
+    } while (now.done() + now.failed() < 2 && std::chrono::steady_clock::now() < until);
+    ASSERT_GE(now.done() + now.failed(), 2);
+    ASSERT_GT(now.queued(), 0);
+    srv.stop(SIGKILL);
+  }
+  test::ServerProcess srv(dir, -1, {"--workers", "2"});
+  ASSERT_TRUE(srv.start());
+  const auto updates = watch(srv, name, 60);
+  ASSERT_FALSE(updates.empty());
+  const v1::SweepRun& last = updates.back().sweep();
+  EXPECT_EQ(last.state(), v1::Run::DONE);
+  EXPECT_EQ(last.done() + last.failed(), 16);
+  EXPECT_EQ(io::message_json(last.statistics()), io::message_json(local));
+}
+
+}  // namespace
+}  // namespace capture
