@@ -5,6 +5,7 @@
 //   capture-sim compare DIR...
 //   capture-sim sweep SWEEP.json --out DIR [--index K] [--jobs N]
 //   capture-sim sweep-merge DIR
+//   capture-sim plot-sweep DIR --out FIGDIR [--x FIELD]...
 //
 // Exit status: 0 ok; 1 bad input (validation errors name the field and the
 // rule); 2 the run ended FAILED (reason in summary.json and on stderr).
@@ -18,6 +19,7 @@
 #include <iostream>
 
 #include "scenario/scenario_io.h"
+#include "scenario/statistics.h"
 #include "scenario/sweep.h"
 #include "plot.h"
 
@@ -212,55 +214,78 @@ bool load_sweep(const std::string& file, v1::Sweep& sw) {
   return true;
 }
 
-/// Runs point k into its folder (with point.json: the index and values).
-v1::RunSummary run_point(const v1::Sweep& sw, long k, const std::string& out) {
-  v1::Scenario sc;
-  std::string err;
-  v1::RunSummary s;
-  const std::string dir = point_dir(out, k);
-  fs::create_directories(dir);
+/// The folder of run (k, solver j): points/00000k, or points/00000k/<label> with Sweep.solvers.
+std::string run_dir(const v1::Sweep& sw, const std::string& out, long k, int j) {
+  const std::string d = point_dir(out, k);
+  return sw.solvers_size() == 0 ? d : (fs::path(d) / io::sweep_solver_label(sw, j)).string();
+}
+
+/// Runs point k into its folder (with point.json: the index and values),
+/// once per solver of Sweep.solvers (each in its own subfolder).
+std::vector<v1::RunSummary> run_point(const v1::Sweep& sw, long k, const std::string& out) {
+  fs::create_directories(point_dir(out, k));
   const auto values = io::sweep_point(sw, k);
   std::string pj = "{\"index\": " + std::to_string(k) + ", \"values\": [";
   for (std::size_t i = 0; i < values.size(); ++i) {
     if (i) pj += ", ";
     io::append_double(pj, values[i]);
   }
-  write_file(fs::path(dir) / "point.json", pj + "]}\n");
-  if (!io::point_scenario(sw, k, sc, err)) {
-    s.set_outcome("INVALID");
-    s.set_failure(err);
-  } else if (const auto errors = io::validate(sc); !errors.empty()) {
-    s.set_outcome("INVALID");
-    std::string m;
-    for (const auto& e : errors) m += (m.empty() ? "" : "; ") + e.to_string();
-    s.set_failure(m);
-  } else {
-    if (run_to_dir(sc, dir, 0.0, s, true) == 1) s.set_outcome("IO_ERROR");
-    return s;
+  write_file(fs::path(point_dir(out, k)) / "point.json", pj + "]}\n");
+  std::vector<v1::RunSummary> results;
+  for (int j = 0; j < io::sweep_solver_count(sw); ++j) {
+    v1::Scenario sc;
+    std::string err;
+    v1::RunSummary& s = results.emplace_back();
+    const std::string dir = run_dir(sw, out, k, j);
+    fs::create_directories(dir);
+    if (!io::point_scenario(sw, k, j, sc, err)) {
+      s.set_outcome("INVALID");
+      s.set_failure(err);
+    } else if (const auto errors = io::validate(sc); !errors.empty()) {
+      s.set_outcome("INVALID");
+      std::string m;
+      for (const auto& e : errors) m += (m.empty() ? "" : "; ") + e.to_string();
+      s.set_failure(m);
+    } else {
+      if (run_to_dir(sc, dir, 0.0, s, true) == 1) s.set_outcome("IO_ERROR");
+      continue;
+    }
+    write_file(fs::path(dir) / "summary.json", io::summary_json(s));
   }
-  write_file(fs::path(dir) / "summary.json", io::summary_json(s));
-  return s;
+  return results;
 }
 
 int merge(const v1::Sweep& sw, const std::string& out) {
   const long n = io::sweep_size(sw);
+  const int ns = io::sweep_solver_count(sw);
   std::string csv = io::sweep_csv_header(sw) + "\n";
   long missing = 0;
+  std::vector<io::PointResult> results;
   for (long k = 0; k < n; ++k) {
-    std::string text, err;
-    v1::RunSummary s;
-    if (!io::read_file((fs::path(point_dir(out, k)) / "summary.json").string(), text, err) ||
-        !io::parse_summary_json(text, s, err)) {
-      s.set_outcome("MISSING");
-      ++missing;
+    const auto values = io::sweep_point(sw, k);
+    for (int j = 0; j < ns; ++j) {
+      std::string text, err;
+      v1::RunSummary s;
+      if (!io::read_file((fs::path(run_dir(sw, out, k, j)) / "summary.json").string(), text, err) ||
+          !io::parse_summary_json(text, s, err)) {
+        s.set_outcome("MISSING");
+        ++missing;
+      } else {
+        results.push_back({k, j, s});
+      }
+      csv += io::sweep_csv_row(sw, k, j, values, s) + "\n";
     }
-    csv += io::sweep_csv_row(k, io::sweep_point(sw, k), s) + "\n";
   }
-  if (!write_file(fs::path(out) / "sweep.csv", csv)) {
-    std::cerr << "capture-sim: cannot write " << out << "/sweep.csv\n";
+  const v1::SweepStatistics st = io::sweep_statistics(sw, results);
+  if (!write_file(fs::path(out) / "sweep.csv", csv) ||
+      !write_file(fs::path(out) / "statistics.json", io::statistics_json(st))) {
+    std::cerr << "capture-sim: cannot write " << out << "/sweep.csv, statistics.json\n";
     return 1;
   }
-  std::printf("%s/sweep.csv: %ld points, %ld missing\n", out.c_str(), n, missing);
+  std::printf("%s", io::statistics_table(st).c_str());
+  if (ns > 1) std::printf("%s/sweep.csv: %ld points x %d solvers, %ld missing runs\n", out.c_str(), n, ns, missing);
+  else std::printf("%s/sweep.csv: %ld points, %ld missing\n", out.c_str(), n, missing);
+  std::printf("%s/statistics.json\n", out.c_str());
   return missing ? 1 : 0;
 }
 
@@ -280,9 +305,17 @@ int cmd_sweep(const std::string& file, const std::string& out, long index, int j
   const fs::path recorded = fs::path(out) / "sweep.json";
   if (index < 0 || !fs::exists(recorded)) write_file(recorded, io::message_json(sw));
   if (index >= 0) {
-    const v1::RunSummary s = run_point(sw, index, out);
-    std::printf("point %ld: %s captured=%s\n", index, s.outcome().c_str(), s.captured() ? "yes" : "no");
-    return s.outcome() == "IO_ERROR" ? 1 : 0;
+    const auto results = run_point(sw, index, out);
+    bool io_error = false;
+    for (std::size_t j = 0; j < results.size(); ++j) {
+      const auto& s = results[j];
+      if (sw.solvers_size() > 0) std::printf("point %ld %s: %s captured=%s\n", index,
+                                             io::sweep_solver_label(sw, static_cast<int>(j)).c_str(),
+                                             s.outcome().c_str(), s.captured() ? "yes" : "no");
+      else std::printf("point %ld: %s captured=%s\n", index, s.outcome().c_str(), s.captured() ? "yes" : "no");
+      io_error |= s.outcome() == "IO_ERROR";
+    }
+    return io_error ? 1 : 0;
   }
   std::atomic<long> next{0};
   std::vector<std::thread> pool;

@@ -9,6 +9,8 @@
 
 #include "scenario/sweep.h"
 
+#include <google/protobuf/util/json_util.h>
+
 namespace capture::io {
 
 v1::RateInterval wilson_interval(long successes, long trials, double z) {
@@ -122,6 +124,16 @@ v1::SweepStatistics sweep_statistics(const v1::Sweep& sweep, const std::vector<P
     }
   }
   return st;
+}
+
+std::string statistics_json(const v1::SweepStatistics& st) {
+  google::protobuf::util::JsonPrintOptions opt;
+  opt.add_whitespace = true;
+  opt.always_print_primitive_fields = true;
+  opt.preserve_proto_field_names = true;
+  std::string out;
+  (void)google::protobuf::util::MessageToJsonString(st, &out, opt);
+  return out;
 }
 
 namespace {

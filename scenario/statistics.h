@@ -36,6 +36,9 @@ v1::Percentiles percentiles(std::vector<double> values);
 /// The failure reason of one run ("" for a held capture), as FailureCount.reason.
 std::string failure_reason(const v1::RunSummary& s);
 
+/// statistics.json: the message's JSON with every field printed (zeros too).
+std::string statistics_json(const v1::SweepStatistics& st);
+
 /// The statistics as a text table, the solvers side by side (capture-sim prints it).
 std::string statistics_table(const v1::SweepStatistics& st);
 
