@@ -255,11 +255,11 @@ std::vector<v1::RunSummary> run_point(const v1::Sweep& sw, long k, const std::st
   return results;
 }
 
-int merge(const v1::Sweep& sw, const std::string& out) {
+/// Every run's summary of a sweep folder (a run without one: `missing`, and
+/// outcome MISSING in the csv rows, when `csv` is given).
+std::vector<io::PointResult> gather(const v1::Sweep& sw, const std::string& out, std::string* csv, long& missing) {
   const long n = io::sweep_size(sw);
   const int ns = io::sweep_solver_count(sw);
-  std::string csv = io::sweep_csv_header(sw) + "\n";
-  long missing = 0;
   std::vector<io::PointResult> results;
   for (long k = 0; k < n; ++k) {
     const auto values = io::sweep_point(sw, k);
@@ -273,9 +273,18 @@ int merge(const v1::Sweep& sw, const std::string& out) {
       } else {
         results.push_back({k, j, s});
       }
-      csv += io::sweep_csv_row(sw, k, j, values, s) + "\n";
+      if (csv) *csv += io::sweep_csv_row(sw, k, j, values, s) + "\n";
     }
   }
+  return results;
+}
+
+int merge(const v1::Sweep& sw, const std::string& out) {
+  const long n = io::sweep_size(sw);
+  const int ns = io::sweep_solver_count(sw);
+  std::string csv = io::sweep_csv_header(sw) + "\n";
+  long missing = 0;
+  const std::vector<io::PointResult> results = gather(sw, out, &csv, missing);
   const v1::SweepStatistics st = io::sweep_statistics(sw, results);
   if (!write_file(fs::path(out) / "sweep.csv", csv) ||
       !write_file(fs::path(out) / "statistics.json", io::statistics_json(st))) {
@@ -359,6 +368,25 @@ int cmd_plot(const std::vector<std::string>& dirs, const std::string& out) {
   return 0;
 }
 
+/// plot-sweep: the campaign figures of a sweep folder (plot.h render_campaign).
+int cmd_plot_sweep(const std::string& dir, const std::string& fig, std::vector<std::string> scatter) {
+  v1::Sweep sw;
+  if (!load_sweep((fs::path(dir) / "sweep.json").string(), sw)) return 1;
+  long missing = 0;
+  const auto results = gather(sw, dir, nullptr, missing);
+  if (scatter.empty()) scatter = {"max_abs_reaction_torque", "base_attitude_drift"};
+  std::string err;
+  if (!plot::render_campaign(sw, results, scatter, fig, err)) {
+    std::cerr << "capture-sim: " << io::escape_control(err) << "\n";
+    return 1;
+  }
+  std::printf("%s: campaign_histograms", fig.c_str());
+  for (const auto& y : scatter) std::printf(", campaign_scatter_%s", y.c_str());
+  std::printf(" (.png, .svg) from %zu runs%s\n", results.size(),
+              missing ? (", " + std::to_string(missing) + " missing").c_str() : "");
+  return 0;
+}
+
 int cmd_sweep_merge(const std::string& out) {
   v1::Sweep sw;
   if (!load_sweep((fs::path(out) / "sweep.json").string(), sw)) return 1;
@@ -437,7 +465,17 @@ int main(int argc, char** argv) {
   std::vector<std::string> plot_dirs;
   plotc->add_option("dirs", plot_dirs, "result folders (trajectory.csv, summary.json, scenario.json)")->required();
   plotc->add_option("--out", out, "figure folder")->required();
+  auto* psweep = app.add_subcommand("plot-sweep", "a campaign's figures: histograms, and scatter plots against the swept parameters");
+  std::string sweep_dir;
+  std::vector<std::string> scatter;
+  psweep->add_option("dir", sweep_dir, "sweep folder (sweep.json, points/)")->required();
+  psweep->add_option("--out", out, "figure folder")->required();
+  psweep->add_option("--y", scatter,
+                     "figures scattered against every swept parameter (default: max_abs_reaction_torque "
+                     "base_attitude_drift; also capture_time, max_abs_ddq, time_saturated, "
+                     "estimation_position_error_at_capture)");
   CLI11_PARSE(app, argc, argv);
+  if (*psweep) return cmd_plot_sweep(sweep_dir, out, scatter);
   if (*plotc) return cmd_plot(plot_dirs, out);
   if (*run) return cmd_run(file, out, rtf);
   if (*sweep) return cmd_sweep(file, out, index, jobs);

@@ -4,6 +4,7 @@
 #include <spawn.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -16,6 +17,7 @@
 #include "core/spatial/scenario.h"
 #include "plot_script.h"
 #include "scenario/scenario_io.h"
+#include "scenario/sweep.h"
 
 extern char** environ;
 
@@ -367,6 +369,164 @@ bool render_comparison(const std::vector<RunFiles>& runs, const std::string& out
   for (std::size_t i = 0; i < data.size(); ++i)
     if (!write_data(data[i], dir / comparison_data(i), error)) return false;
   return render(dir, script, error);
+}
+
+namespace {
+
+/// Figure f of a completed run; NaN when the run has none (not captured, no sensing).
+double campaign_value(const v1::RunSummary& s, int f) {
+  const double nan = std::nan("");
+  switch (f) {
+    case 0: return s.max_abs_reaction_torque();
+    case 1: return s.base_attitude_drift();
+    case 2: return s.captured() ? s.capture_time() : nan;
+    case 3: {
+      double m = 0;
+      for (double d : s.max_abs_ddq()) m = std::max(m, d);
+      return m;
+    }
+    case 4: return s.time_saturated();
+    case 5: return s.captured() && s.measurements() > 0 ? s.estimation_position_error_at_capture() : nan;
+    default: return nan;
+  }
+}
+
+/// Log10 bins when every value is > 0 and they span more than 3 decades.
+bool wants_log(const std::vector<double>& v) {
+  if (v.empty()) return false;
+  const auto [lo, hi] = std::minmax_element(v.begin(), v.end());
+  return *lo > 0 && *hi / *lo > 1e3;
+}
+
+}  // namespace
+
+bool render_campaign(const v1::Sweep& sweep, const std::vector<io::PointResult>& results,
+                     const std::vector<std::string>& scatter, const std::string& out, std::string& error) {
+  const fs::path dir(out);
+  const int ns = io::sweep_solver_count(sweep);
+  CampaignPlot plot;
+  for (int j = 0; j < ns; ++j) plot.solvers.push_back(io::sweep_solver_label(sweep, j));
+  for (const auto& p : sweep.parameters()) plot.parameters.push_back(p.field());
+  std::vector<int> figures;
+  for (const auto& name : scatter) {
+    const int f = campaign_figure(name);
+    if (f < 0) {
+      error = "--y " + name + ": not a campaign figure (max_abs_reaction_torque, base_attitude_drift, capture_time, "
+              "max_abs_ddq, time_saturated, estimation_position_error_at_capture)";
+      return false;
+    }
+    figures.push_back(f);
+  }
+  // The completed runs per solver, in point order.
+  std::vector<std::vector<const io::PointResult*>> runs(static_cast<std::size_t>(ns));
+  for (const auto& r : results)
+    if (r.solver >= 0 && r.solver < ns && r.summary.outcome() == "COMPLETED") runs[static_cast<std::size_t>(r.solver)].push_back(&r);
+  for (auto& v : runs)
+    std::stable_sort(v.begin(), v.end(), [](const auto* a, const auto* b) { return a->index < b->index; });
+  std::vector<std::vector<double>> all(kCampaignFigureCount);  // every solver's values: common bins
+  for (const auto& v : runs)
+    for (const auto* r : v)
+      for (int f = 0; f < kCampaignFigureCount; ++f)
+        if (const double x = campaign_value(r->summary, f); std::isfinite(x)) all[static_cast<std::size_t>(f)].push_back(x);
+  for (int f = 0; f < kCampaignFigureCount; ++f) {
+    plot.has_data.push_back(!all[static_cast<std::size_t>(f)].empty());
+    plot.log_x.push_back(wants_log(all[static_cast<std::size_t>(f)]));
+  }
+  Script hist;
+  std::vector<Script> scripts;
+  if (!campaign_histogram_script(plot, hist, error)) return false;  // first: a bad label writes nothing
+  scripts.push_back(hist);
+  for (int f : figures) {
+    Script sc;
+    if (!campaign_scatter_script(plot, f, wants_log(all[static_cast<std::size_t>(f)]), sc, error)) return false;
+    scripts.push_back(sc);
+  }
+  if (!make_dir(dir, error)) return false;
+  for (int j = 0; j < ns; ++j) {
+    const fs::path csv = dir / campaign_data(static_cast<std::size_t>(j));
+    if (!replaceable(csv, error)) return false;
+    std::ofstream f(csv);
+    f << "index";
+    for (const auto& p : plot.parameters) f << "," << p;
+    f << ",captured";
+    for (const auto& fig : kCampaignFigures) f << "," << fig.name;
+    f << "\n";
+    std::string line;
+    for (const auto* r : runs[static_cast<std::size_t>(j)]) {
+      line = std::to_string(r->index);
+      for (double v : io::sweep_point(sweep, r->index)) {
+        line += ',';
+        io::append_double(line, v);
+      }
+      line += r->summary.captured() ? ",1" : ",0";
+      for (int k = 0; k < kCampaignFigureCount; ++k) {
+        const double x = campaign_value(r->summary, k);
+        line += ',';
+        if (std::isfinite(x)) io::append_double(line, x);
+        else line += "NaN";
+      }
+      f << line << "\n";
+    }
+    f.close();
+    if (!f) {
+      error = "cannot write " + csv.string();
+      return false;
+    }
+  }
+  // Histograms: 20 common bins per figure (log10-spaced when plot.log_x), one gnuplot index each.
+  const fs::path hcsv = dir / kCampaignHistData;
+  if (!replaceable(hcsv, error)) return false;
+  {
+    constexpr int kBins = 20;
+    std::ofstream f(hcsv);
+    for (int k = 0; k < kCampaignFigureCount; ++k) {
+      f << "# " << kCampaignFigures[k].name << ": lo,hi,runs per solver\n";
+      const auto& v = all[static_cast<std::size_t>(k)];
+      if (v.empty()) {
+        f << "0,1";  // an index gnuplot can skip (the script does not draw it)
+        for (int j = 0; j < ns; ++j) f << ",0";
+        f << "\n\n\n";
+        continue;
+      }
+      const bool lg = plot.log_x[static_cast<std::size_t>(k)];
+      const auto [mn, mx] = std::minmax_element(v.begin(), v.end());
+      double lo = lg ? std::log10(*mn) : *mn, hi = lg ? std::log10(*mx) : *mx;
+      if (!(hi > lo)) {  // all equal: one bin around the value
+        const double pad = std::max(std::abs(lo) * 0.05, 1e-12);
+        lo -= pad;
+        hi += pad;
+      }
+      const double w = (hi - lo) / kBins;
+      std::vector<std::vector<long>> count(static_cast<std::size_t>(ns), std::vector<long>(kBins, 0));
+      for (int j = 0; j < ns; ++j)
+        for (const auto* r : runs[static_cast<std::size_t>(j)]) {
+          const double x = campaign_value(r->summary, k);
+          if (!std::isfinite(x)) continue;
+          const double t = lg ? std::log10(x) : x;
+          const int b = std::clamp(static_cast<int>(std::floor((t - lo) / w)), 0, kBins - 1);
+          ++count[static_cast<std::size_t>(j)][static_cast<std::size_t>(b)];
+        }
+      std::string line;
+      for (int b = 0; b < kBins; ++b) {
+        const double e0 = lo + w * b, e1 = b + 1 == kBins ? hi : lo + w * (b + 1);
+        line.clear();
+        io::append_double(line, lg ? std::pow(10.0, e0) : e0);
+        line += ',';
+        io::append_double(line, lg ? std::pow(10.0, e1) : e1);
+        for (int j = 0; j < ns; ++j) line += "," + std::to_string(count[static_cast<std::size_t>(j)][static_cast<std::size_t>(b)]);
+        f << line << "\n";
+      }
+      f << "\n\n";
+    }
+    f.close();
+    if (!f) {
+      error = "cannot write " + hcsv.string();
+      return false;
+    }
+  }
+  for (const Script& sc : scripts)
+    if (!render(dir, sc, error)) return false;
+  return true;
 }
 
 }  // namespace capture::plot

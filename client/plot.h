@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "capture/v1/scenario.pb.h"
+#include "scenario/statistics.h"
 
 namespace capture::plot {
 
@@ -38,5 +39,14 @@ bool render_run(const RunFiles& run, const std::string& out_dir, std::string& er
 /// (run i read from data_<i>.csv in out_dir). Spatial runs: |T| and the base attitude error
 /// angle; planar and spatial runs together are an error.
 bool render_comparison(const std::vector<RunFiles>& runs, const std::string& out_dir, std::string& error);
+
+/// A campaign's figures (issue 19) in out_dir: campaign_histograms.png/.svg
+/// (one panel per figure of plot_script.h kCampaignFigures, the solvers
+/// overlaid; log10 bins when a figure spans more than 3 decades) and, per
+/// name in `scatter` (kCampaignFigures names), campaign_scatter_<name>.png/.svg
+/// against every swept parameter. Over the COMPLETED runs of `results`.
+/// Data files: campaign_<j>.csv, campaign_hist.csv. False with `error`.
+bool render_campaign(const v1::Sweep& sweep, const std::vector<io::PointResult>& results,
+                     const std::vector<std::string>& scatter, const std::string& out_dir, std::string& error);
 
 }  // namespace capture::plot

@@ -1,5 +1,6 @@
 #include "plot_script.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <functional>
@@ -335,6 +336,90 @@ bool comparison_script(const std::vector<ScriptRun>& runs, Script& out, std::str
     b << "\n";
   }
   out = both_terminals("compare", "1200,900", b.str());
+  return true;
+}
+
+std::string campaign_data(std::size_t j) { return "campaign_" + std::to_string(j) + ".csv"; }
+
+int campaign_figure(const std::string& name) {
+  for (int i = 0; i < kCampaignFigureCount; ++i)
+    if (name == kCampaignFigures[i].name) return i;
+  return -1;
+}
+
+namespace {
+
+/// Rows x columns of a multiplot with `n` panels.
+std::string layout(std::size_t n) {
+  const std::size_t cols = n <= 1 ? 1 : n <= 4 ? 2 : 3;
+  return std::to_string((n + cols - 1) / cols) + "," + std::to_string(cols);
+}
+
+bool solver_keys(const CampaignPlot& plot, std::vector<std::string>& keys, std::string& error) {
+  keys.resize(plot.solvers.size());
+  for (std::size_t j = 0; j < plot.solvers.size(); ++j)
+    if (!gp_literal("solver label", plot.solvers[j], keys[j], error)) return false;
+  return true;
+}
+
+}  // namespace
+
+bool campaign_histogram_script(const CampaignPlot& plot, Script& out, std::string& error) {
+  std::vector<std::string> keys;
+  if (!solver_keys(plot, keys, error)) return false;
+  std::size_t panels = 0;
+  for (int f = 0; f < kCampaignFigureCount; ++f) panels += plot.has_data.at(f);
+  std::ostringstream b;
+  b << "set multiplot layout " << layout(std::max<std::size_t>(panels, 1)) << " title 'Campaign: histograms per solver'\n"
+    << "set ylabel 'runs'\nset key top right font ',8'\nset style fill transparent solid 0.45 border\nset yrange [0:*]\n";
+  if (panels == 0) b << "set label 'no completed runs' at graph 0.5,0.5 center\nplot [0:1][0:1] -1 notitle\n";
+  for (int f = 0; f < kCampaignFigureCount; ++f) {
+    if (!plot.has_data.at(f)) continue;
+    b << (plot.log_x.at(f) ? "set logscale x\nset format x '10^{%L}'\n" : "unset logscale x\nset format x '% h'\n")
+      << "set xlabel '" << kCampaignFigures[f].label
+      << (plot.log_x.at(f) ? " (log scale)" : "") << "'\nplot ";
+    for (std::size_t j = 0; j < keys.size(); ++j)
+      b << (j ? ", " : "") << "'" << kCampaignHistData << "' index " << f << " using (($1+$2)/2):(0):1:2:(0):" << j + 3
+        << " with boxxyerror lc " << j + 1 << " title " << keys[j] << " noenhanced";
+    b << "\n";
+  }
+  out = both_terminals("campaign_histograms", "1200,800", b.str());
+  return true;
+}
+
+bool campaign_scatter_script(const CampaignPlot& plot, int figure, bool log_y, Script& out, std::string& error) {
+  if (figure < 0 || figure >= kCampaignFigureCount) {
+    error = "scatter: no such figure";
+    return false;
+  }
+  std::vector<std::string> keys;
+  if (!solver_keys(plot, keys, error)) return false;
+  std::vector<std::string> xlabels(plot.parameters.size());
+  for (std::size_t i = 0; i < plot.parameters.size(); ++i)
+    if (!gp_literal("parameters[" + std::to_string(i) + "].field", plot.parameters[i], xlabels[i], error)) return false;
+  const std::size_t np = plot.parameters.size();
+  const std::string fcol = std::to_string(np + 3 + static_cast<std::size_t>(figure));
+  const std::string ccol = std::to_string(np + 2);
+  std::ostringstream b;
+  b << "set multiplot layout " << layout(std::max<std::size_t>(np, 1)) << " title 'Campaign: " << kCampaignFigures[figure].label
+    << " against the swept parameters'\nset key top right font ',8'\n"
+    << (log_y ? "set logscale y\nset format y '10^{%L}'\n" : "")
+    << "set ylabel '" << kCampaignFigures[figure].label << "'\n";
+  if (np == 0) b << "set label 'no swept parameter' at graph 0.5,0.5 center\nplot [0:1][0:1] -1 notitle\n";
+  for (std::size_t i = 0; i < np; ++i) {
+    b << "set xlabel " << xlabels[i] << " noenhanced\nplot ";
+    const std::string xcol = std::to_string(i + 2);
+    for (std::size_t j = 0; j < keys.size(); ++j) {
+      std::string missed;
+      if (!gp_literal("solver label", plot.solvers[j] + " (not captured)", missed, error)) return false;
+      b << (j ? ", " : "") << "'" << campaign_data(j) << "' using " << xcol << ":($" << ccol << " > 0.5 ? $" << fcol
+        << " : NaN) every ::1 with points pt 7 ps 0.6 lc " << j + 1 << " title " << keys[j] << " noenhanced, '"
+        << campaign_data(j) << "' using " << xcol << ":($" << ccol << " > 0.5 ? NaN : $" << fcol
+        << ") every ::1 with points pt 2 ps 0.8 lc " << j + 1 << " title " << missed << " noenhanced";
+    }
+    b << "\n";
+  }
+  out = both_terminals(std::string("campaign_scatter_") + kCampaignFigures[figure].name, "1200,800", b.str());
   return true;
 }
 

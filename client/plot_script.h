@@ -74,4 +74,43 @@ bool run_scripts(const ScriptRun& run, std::vector<Script>& out, std::string& er
 /// compare: reads comparison_data(i) for run i. All planar or all spatial (else an error).
 bool comparison_script(const std::vector<ScriptRun>& runs, Script& out, std::string& error);
 
+// ------------------------------------------------------------ campaigns (issue 19)
+
+/// The figures of a campaign's runs, columns of campaign_<j>.csv after
+/// index, the swept parameters (one column each) and captured (0/1).
+struct CampaignFigure {
+  const char* name;   ///< RunSummary field ("max_abs_reaction_torque"); also the --y name
+  const char* label;  ///< axis label with unit
+};
+inline constexpr CampaignFigure kCampaignFigures[] = {
+    {"max_abs_reaction_torque", "peak reaction |T| [N m]"},
+    {"base_attitude_drift", "attitude drift [rad]"},
+    {"capture_time", "capture time [s]"},
+    {"max_abs_ddq", "peak joint acceleration [rad/s^2]"},
+    {"time_saturated", "time saturated [s]"},
+    {"estimation_position_error_at_capture", "estimation error at capture [m]"},
+};
+inline constexpr int kCampaignFigureCount = 6;
+/// Solver j's completed runs: index, parameters..., captured, the figures (NaN: none).
+std::string campaign_data(std::size_t j);
+/// The histograms' bins: one gnuplot index per figure, rows lo,hi,count_0..count_{S-1}.
+inline constexpr const char* kCampaignHistData = "campaign_hist.csv";
+/// The 0-based figure of `name` in kCampaignFigures, -1 if none.
+int campaign_figure(const std::string& name);
+
+struct CampaignPlot {
+  std::vector<std::string> solvers;     ///< labels (Sweep.solvers)
+  std::vector<std::string> parameters;  ///< swept field paths, campaign_<j>.csv columns 2..
+  /// Per figure of kCampaignFigures: bins on a log10 axis; false: no run has the figure (not drawn).
+  std::vector<bool> log_x, has_data;
+};
+
+/// campaign_histograms: one panel per figure with data, the solvers overlaid.
+bool campaign_histogram_script(const CampaignPlot& plot, Script& out, std::string& error);
+
+/// campaign_scatter_<figure>: the figure against each swept parameter (one
+/// panel each), a colour per solver, captured runs filled, the others crosses.
+/// log_y: a log10 figure axis.
+bool campaign_scatter_script(const CampaignPlot& plot, int figure, bool log_y, Script& out, std::string& error);
+
 }  // namespace capture::plot

@@ -382,7 +382,7 @@ std::string sweep_solver_label(const v1::Sweep& sweep, int j) {
 }
 
 long sweep_size(const v1::Sweep& sweep) {
-  if (sweep.design() == v1::Sweep::RANDOM) return sweep.samples();
+  if (sweep.design() == v1::Sweep::RANDOM || sweep.design() == v1::Sweep::MONTE_CARLO) return sweep.samples();
   long n = 1;
   for (const auto& p : sweep.parameters()) n *= static_cast<long>(grid_values(p).size());
   return n;
