@@ -17,3 +17,5 @@ set_target_properties(capture_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_sources(capture_core PRIVATE uncertainty/rng.cpp uncertainty/filter.cpp uncertainty/sensor.cpp)
 # Issue 18 item 3 (lane h18-act): joint torque saturation; item 4: 3-D attitude recovery.
 target_sources(capture_core PRIVATE uncertainty/actuators.cpp uncertainty/recovery3d.cpp)
+# Issue 18 (lane h18-plant): the plant's deviations from the model.
+target_sources(capture_core PRIVATE uncertainty/plant.cpp)
