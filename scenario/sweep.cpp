@@ -1,5 +1,7 @@
 #include "scenario/sweep.h"
 
+#include "core/uncertainty/rng.h"
+
 #include <google/protobuf/util/json_util.h>
 
 #include <algorithm>
@@ -306,32 +308,9 @@ std::vector<FieldError> prepare_sweep(v1::Sweep& sweep, const std::string& sweep
 
 namespace {
 
-constexpr std::uint64_t kGolden = 0x9e3779b97f4a7c15ULL;
-
-std::uint64_t mix64(std::uint64_t z) {
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-  return z ^ (z >> 31);
-}
-
-/// A splitmix64 stream: state += golden, output mix64(state).
-struct Stream {
-  std::uint64_t state;
-  std::uint64_t next() { return mix64(state += kGolden); }
-  double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }  // [0, 1), 53 bits
-  /// A standard normal: Marsaglia's polar method (the first of the pair).
-  double normal() {
-    for (;;) {
-      const double u = 2.0 * uniform() - 1.0, v = 2.0 * uniform() - 1.0;
-      const double s = u * u + v * v;
-      if (s > 0.0 && s < 1.0) return u * std::sqrt(-2.0 * std::log(s) / s);
-    }
-  }
-};
-
 /// One draw of a MONTE_CARLO parameter from the stream seeded by `seed`.
 double draw(const v1::SweepParameter& p, std::uint64_t seed) {
-  Stream st{seed};
+  Rng st(seed);
   switch (p.distribution()) {
     case v1::SweepParameter::NORMAL: {
       double z = st.normal();
@@ -363,8 +342,6 @@ double draw(const v1::SweepParameter& p, std::uint64_t seed) {
 }
 
 }  // namespace
-
-std::uint64_t derive_seed(std::uint64_t seed, std::uint64_t index) { return mix64(seed + (index + 1) * kGolden); }
 
 std::uint64_t sweep_sensing_seed(const v1::Sweep& sweep, long k) {
   return derive_seed(derive_seed(sweep.seed(), static_cast<std::uint64_t>(k)), 0);

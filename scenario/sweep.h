@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "capture/v1/sweep.pb.h"
+#include "core/uncertainty/rng.h"
 #include "scenario/scenario_io.h"
 
 namespace capture::io {
@@ -47,9 +48,9 @@ int sweep_solver_count(const v1::Sweep& sweep);
 /// kind; Sweep.solvers empty: base.solver's kind.
 std::string sweep_solver_label(const v1::Sweep& sweep, int j);
 
-/// splitmix64 (docs/campaigns.md "Random numbers"): the (index + 1)-th output
-/// of the splitmix64 sequence started at `seed`.
-std::uint64_t derive_seed(std::uint64_t seed, std::uint64_t index);
+/// splitmix64 (core/uncertainty/rng.h, docs/campaigns.md "Random numbers"):
+/// output number `index` (0-based) of the splitmix64 sequence started at `seed`.
+using capture::derive_seed;
 
 /// The sensing.seed of point k: derive_seed(derive_seed(sweep.seed, k), 0).
 std::uint64_t sweep_sensing_seed(const v1::Sweep& sweep, long k);

@@ -151,3 +151,8 @@ if(CAPTURE_BUILD_SERVICE)
                                                          CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>")
   add_dependencies(test_dds_evolution dds_legacy_reader capture-server)
 endif()
+# Issue 19: Monte Carlo campaigns (distributions, statistics, the CLI whole / by index / merged).
+capture_test(test_campaign "unit" capture_scenario)
+add_test(NAME cli.campaign COMMAND ${CMAKE_COMMAND} -DSIM=${SIM} -DSRC=${PROJECT_SOURCE_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_campaign
+  -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_campaign.cmake)
+set_tests_properties(cli.campaign PROPERTIES LABELS "integration;nosan")

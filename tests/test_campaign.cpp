@@ -1,0 +1,393 @@
+// Monte Carlo campaigns (issue 19): distributions (moments, truncation,
+// independence of the draws), splitmix64 against its reference outputs, the
+// per-sample sensing seed, the statistics (Wilson interval and the type-7
+// percentile against independent computations, failure reasons, order
+// independence) and the validation of bad distributions and solvers.
+#include <gtest/gtest.h>
+
+#include <google/protobuf/util/json_util.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <random>
+#include <tuple>
+
+#include "scenario/statistics.h"
+#include "scenario/sweep.h"
+
+namespace capture {
+namespace {
+
+v1::Scenario paper_base() {
+  v1::Scenario sc;
+  io::FieldError fe;
+  std::string err;
+  EXPECT_TRUE(io::load_scenario_file(std::string(CAPTURE_SOURCE_DIR) + "/scenarios/paper_t1_45deg_free_shape_lse.json", sc, err))
+      << err;
+  return sc;
+}
+
+v1::SweepParameter param(const std::string& field, v1::SweepParameter::Distribution d) {
+  v1::SweepParameter p;
+  p.set_field(field);
+  p.set_distribution(d);
+  return p;
+}
+
+v1::Sweep monte_carlo(int samples) {
+  v1::Sweep sw;
+  *sw.mutable_base() = paper_base();
+  sw.set_design(v1::Sweep::MONTE_CARLO);
+  sw.set_seed(20261217);
+  sw.set_samples(samples);
+  return sw;
+}
+
+std::vector<io::FieldError> prepare(v1::Sweep& sw) { return io::prepare_sweep(sw, std::string(CAPTURE_SOURCE_DIR) + "/scenarios"); }
+
+bool has_error(const std::vector<io::FieldError>& errors, const std::string& field, const std::string& rule_part) {
+  for (const auto& e : errors)
+    if (e.field == field && e.rule.find(rule_part) != std::string::npos) return true;
+  return false;
+}
+
+std::string dump(const std::vector<io::FieldError>& errors) {
+  std::string s;
+  for (const auto& e : errors) s += e.to_string() + "\n";
+  return s;
+}
+
+TEST(Campaign, Splitmix64MatchesTheReferenceOutputs) {
+  // Vigna's splitmix64.c seeded with 1234567: its first three outputs.
+  EXPECT_EQ(io::derive_seed(1234567, 0), 6457827717110365317ULL);
+  EXPECT_EQ(io::derive_seed(1234567, 1), 3203168211198807973ULL);
+  EXPECT_EQ(io::derive_seed(1234567, 2), 9817491932198370423ULL);
+}
+
+TEST(Campaign, DistributionsHaveTheirMomentsAndTruncation) {
+  constexpr int n = 20000;
+  v1::Sweep sw = monte_carlo(n);
+  auto* a = sw.add_parameters();
+  *a = param("target.speed", v1::SweepParameter::NORMAL);  // N(0.1, 0.01^2) truncated at 2 sigma
+  a->set_mean(0.1);
+  a->set_sigma(0.01);
+  a->set_truncation(2.0);
+  auto* b = sw.add_parameters();
+  *b = param("capture.kd", v1::SweepParameter::NORMAL);  // N(5, 0.5^2)
+  b->set_mean(5.0);
+  b->set_sigma(0.5);
+  auto* c = sw.add_parameters();
+  *c = param("capture.kp", v1::SweepParameter::UNIFORM);
+  c->set_min(6.0);
+  c->set_max(9.0);
+  auto* d = sw.add_parameters();
+  *d = param("initial_state.base_velocity.omega", v1::SweepParameter::CHOICE);
+  for (double v : {-0.01, 0.0, 0.01}) d->add_values(v);
+  for (double w : {1.0, 0.0, 3.0}) d->add_weights(w);
+  ASSERT_TRUE(prepare(sw).empty()) << dump(prepare(sw));
+  ASSERT_EQ(io::sweep_size(sw), n);
+  double s[4] = {}, s2[4] = {};
+  long beyond2 = 0, choice[3] = {};
+  for (long k = 0; k < n; ++k) {
+    const auto v = io::sweep_point(sw, k);
+    ASSERT_EQ(v.size(), 4u);
+    for (int i = 0; i < 4; ++i) {
+      s[i] += v[i];
+      s2[i] += v[i] * v[i];
+    }
+    ASSERT_LE(std::fabs(v[0] - 0.1), 2.0 * 0.01) << "truncation, sample " << k;
+    beyond2 += std::fabs(v[1] - 5.0) > 2.0 * 0.5;
+    ASSERT_GE(v[2], 6.0);
+    ASSERT_LT(v[2], 9.0);
+    ASSERT_TRUE(v[3] == -0.01 || v[3] == 0.0 || v[3] == 0.01);
+    ++choice[v[3] == -0.01 ? 0 : v[3] == 0.0 ? 1 : 2];
+  }
+  const auto mean = [&](int i) { return s[i] / n; };
+  const auto var = [&](int i) { return s2[i] / n - mean(i) * mean(i); };
+  // Truncated normal at +-2 sigma: variance sigma^2 (1 - 2 a phi(a) / (2 Phi(a) - 1)), a = 2.
+  const double phi2 = std::exp(-2.0) / std::sqrt(2.0 * M_PI), mass = std::erf(2.0 / std::sqrt(2.0));
+  const double tvar = 1e-4 * (1.0 - 2.0 * 2.0 * phi2 / mass);  // 0.7737 sigma^2
+  EXPECT_NEAR(mean(0), 0.1, 4.0 * std::sqrt(tvar / n));
+  EXPECT_NEAR(var(0) / tvar, 1.0, 0.04);  // relative SE of a variance ~ sqrt(2/n) ~ 1%
+  EXPECT_NEAR(mean(1), 5.0, 4.0 * 0.5 / std::sqrt(n));
+  EXPECT_NEAR(var(1) / 0.25, 1.0, 0.05);
+  const double p2 = 1.0 - std::erf(2.0 / std::sqrt(2.0));  // 4.55%
+  EXPECT_NEAR(static_cast<double>(beyond2) / n, p2, 4.0 * std::sqrt(p2 * (1 - p2) / n));
+  EXPECT_NEAR(mean(2), 7.5, 4.0 * std::sqrt(0.75 / n));
+  EXPECT_NEAR(var(2), 0.75, 0.03);
+  EXPECT_EQ(choice[1], 0);  // weight 0: never drawn
+  EXPECT_NEAR(static_cast<double>(choice[2]) / n, 0.75, 4.0 * std::sqrt(0.75 * 0.25 / n));
+}
+
+TEST(Campaign, DrawsDependOnlyOnSeedIndexAndParameter) {
+  v1::Sweep sw = monte_carlo(100);
+  auto* a = sw.add_parameters();
+  *a = param("target.speed", v1::SweepParameter::NORMAL);
+  a->set_mean(0.1);
+  a->set_sigma(0.005);
+  a->set_truncation(3.0);
+  ASSERT_TRUE(prepare(sw).empty());
+  const auto p42 = io::sweep_point(sw, 42);
+  for (long k = 0; k < 100; ++k) io::sweep_point(sw, k);
+  EXPECT_EQ(io::sweep_point(sw, 42), p42);
+  EXPECT_NE(io::sweep_point(sw, 43), p42);
+  // A parameter added after it does not change its draws (each has its own stream).
+  v1::Sweep more = sw;
+  auto* b = more.add_parameters();
+  *b = param("capture.kp", v1::SweepParameter::UNIFORM);
+  b->set_min(6);
+  b->set_max(9);
+  ASSERT_TRUE(prepare(more).empty());
+  EXPECT_EQ(io::sweep_point(more, 42)[0], p42[0]);
+  v1::Sweep other = sw;
+  other.set_seed(sw.seed() + 1);
+  EXPECT_NE(io::sweep_point(other, 42), p42);
+  // Two solvers on the same draws; the scenario names them.
+  sw.add_solvers()->set_kind(v1::Solver::LSE);
+  sw.add_solvers()->set_kind(v1::Solver::LS);
+  ASSERT_TRUE(prepare(sw).empty()) << dump(prepare(sw));
+  v1::Scenario lse, ls;
+  std::string err;
+  ASSERT_TRUE(io::point_scenario(sw, 42, 0, lse, err)) << err;
+  ASSERT_TRUE(io::point_scenario(sw, 42, 1, ls, err)) << err;
+  EXPECT_EQ(lse.target().speed(), p42[0]);
+  EXPECT_EQ(ls.target().speed(), p42[0]);
+  EXPECT_EQ(lse.solver().kind(), v1::Solver::LSE);
+  EXPECT_EQ(ls.solver().kind(), v1::Solver::LS);
+  EXPECT_EQ(ls.name(), sw.base().name() + "#42/LS");
+  EXPECT_EQ(io::sweep_solver_count(sw), 2);
+  EXPECT_EQ(io::sweep_csv_header(sw).rfind("index,solver,target.speed,outcome", 0), 0u);
+  EXPECT_EQ(io::sweep_csv_row(sw, 42, 1, p42, v1::RunSummary()).rfind("42,LS,", 0), 0u);
+  EXPECT_FALSE(io::point_scenario(sw, 42, 2, ls, err));
+}
+
+TEST(Campaign, EachSampleHasItsOwnSensingSeedSharedBySolvers) {
+  v1::Sweep sw = monte_carlo(10);
+  auto* sensing = sw.mutable_base()->mutable_sensing();
+  sensing->set_rate(20);
+  sensing->set_position_noise(0.001);
+  sensing->set_seed(5);
+  auto* a = sw.add_parameters();
+  *a = param("capture.kp", v1::SweepParameter::UNIFORM);
+  a->set_min(6);
+  a->set_max(9);
+  sw.add_solvers()->set_kind(v1::Solver::LSE);
+  sw.add_solvers()->set_kind(v1::Solver::LS);
+  v1::Scenario s3a, s3b, s4;
+  std::string err;
+  ASSERT_TRUE(io::point_scenario(sw, 3, 0, s3a, err)) << err;
+  ASSERT_TRUE(io::point_scenario(sw, 3, 1, s3b, err)) << err;
+  ASSERT_TRUE(io::point_scenario(sw, 4, 0, s4, err)) << err;
+  EXPECT_EQ(s3a.sensing().seed(), io::derive_seed(io::derive_seed(20261217, 3), 0));
+  EXPECT_EQ(s3a.sensing().seed(), s3b.sensing().seed());
+  EXPECT_NE(s3a.sensing().seed(), s4.sensing().seed());
+  // A parameter on sensing.seed wins (integer field: CHOICE of whole numbers).
+  auto* seed = sw.add_parameters();
+  *seed = param("sensing.seed", v1::SweepParameter::CHOICE);
+  seed->add_values(7);
+  ASSERT_TRUE(io::point_scenario(sw, 3, 0, s3a, err)) << err;
+  EXPECT_EQ(s3a.sensing().seed(), 7u);
+  // No sensing section: none is added.
+  v1::Sweep plain = monte_carlo(10);
+  *plain.add_parameters() = *a;
+  ASSERT_TRUE(io::point_scenario(plain, 3, 0, s3a, err)) << err;
+  EXPECT_FALSE(s3a.has_sensing());
+}
+
+/// The Wilson bounds by bisection on the score test |p_hat - p| <= z sqrt(p (1 - p) / n),
+/// independent of the closed form.
+std::pair<double, double> score_bounds(long x, long n, double z) {
+  const double ph = static_cast<double>(x) / n;
+  const auto inside = [&](double p) { return std::fabs(ph - p) <= z * std::sqrt(p * (1 - p) / n); };
+  const auto edge = [&](double out, double in) {
+    for (int i = 0; i < 200; ++i) {
+      const double m = 0.5 * (out + in);
+      (inside(m) ? in : out) = m;
+    }
+    return in;
+  };
+  return {ph == 0 ? 0.0 : edge(0.0, ph), ph == 1 ? 1.0 : edge(1.0, ph)};
+}
+
+TEST(Campaign, WilsonIntervalAgreesWithTheScoreTest) {
+  const double z = 1.959963984540054;
+  for (auto [x, n] : {std::pair<long, long>{7, 20}, {37, 50}, {1, 200}, {199, 200}, {0, 10}, {200, 200}, {100, 200}}) {
+    const auto r = io::wilson_interval(x, n);
+    const auto [lo, hi] = score_bounds(x, n, z);
+    EXPECT_NEAR(r.lower(), lo, 1e-12) << x << "/" << n;
+    EXPECT_NEAR(r.upper(), hi, 1e-12) << x << "/" << n;
+    EXPECT_DOUBLE_EQ(r.rate(), static_cast<double>(x) / n);
+    EXPECT_EQ(r.successes(), x);
+    EXPECT_EQ(r.trials(), n);
+  }
+  // 0 of n: the upper bound is z^2 / (n + z^2) by hand.
+  EXPECT_NEAR(io::wilson_interval(0, 10).upper(), z * z / (10 + z * z), 1e-15);
+  EXPECT_EQ(io::wilson_interval(0, 0).upper(), 0.0);
+}
+
+TEST(Campaign, PercentilesAreHyndmanFanType7) {
+  // 1..10: h = 9 p; p5 = 1 + 0.45, p50 = 5.5, p95 = 9 + 0.55 (numpy.percentile's defaults).
+  std::vector<double> v;
+  for (int i = 10; i >= 1; --i) v.push_back(i);  // unsorted on purpose
+  const auto p = io::percentiles(v);
+  EXPECT_EQ(p.count(), 10);
+  EXPECT_DOUBLE_EQ(p.p5(), 1.45);
+  EXPECT_DOUBLE_EQ(p.p50(), 5.5);
+  EXPECT_DOUBLE_EQ(p.p95(), 9.55);
+  EXPECT_EQ(p.max(), 10.0);
+  EXPECT_DOUBLE_EQ(p.mean(), 5.5);
+  const auto one = io::percentiles({3.0});
+  EXPECT_EQ(one.p5(), 3.0);
+  EXPECT_EQ(one.p95(), 3.0);
+  EXPECT_EQ(io::percentiles({}).count(), 0);
+  EXPECT_DOUBLE_EQ(io::percentile_sorted({0.0, 10.0}, 0.3), 3.0);
+}
+
+v1::RunSummary run(bool captured, bool held, double lost, double torque, double ddq) {
+  v1::RunSummary s;
+  s.set_outcome("COMPLETED");
+  s.set_captured(captured);
+  s.set_held(held);
+  s.set_capture_lost_time(lost);
+  s.set_capture_time(captured ? 2.0 + torque : 0.0);
+  s.set_max_abs_reaction_torque(torque);
+  s.set_base_attitude_drift(torque / 10);
+  s.add_max_abs_ddq(ddq / 2);
+  s.add_max_abs_ddq(ddq);
+  return s;
+}
+
+TEST(Campaign, StatisticsCountEveryRunOnceWhateverTheOrder) {
+  v1::Sweep sw = monte_carlo(12);
+  auto* a = sw.add_parameters();
+  *a = param("capture.kp", v1::SweepParameter::UNIFORM);
+  a->set_min(6);
+  a->set_max(9);
+  sw.add_solvers()->set_kind(v1::Solver::LSE);
+  sw.add_solvers()->set_kind(v1::Solver::LS);
+  std::vector<io::PointResult> results;
+  for (long k = 0; k < 10; ++k) {  // LSE: 0..9 (10, 11 missing)
+    v1::RunSummary s = run(k < 7, k < 5, k == 5 ? 3.0 : 0.0, 0.1 * (k + 1), 1.0 + k);
+    if (k == 8 || k == 9) {
+      s.set_outcome("FAILED");
+      s.set_failure("reaction singular at t=" + std::to_string(1.25 * k) + " s (sigma 1e-9)");
+    }
+    results.push_back({k, 0, s});
+  }
+  for (long k = 0; k < 12; ++k) results.push_back({k, 1, run(true, true, 0, 5.0 + k, 2.0)});
+  const v1::SweepStatistics st = io::sweep_statistics(sw, results);
+  ASSERT_EQ(st.solvers_size(), 2);
+  EXPECT_EQ(st.percentile_estimator(), "hyndman-fan-7");
+  const auto& lse = st.solvers(0);
+  EXPECT_EQ(lse.solver(), "LSE");
+  EXPECT_EQ(lse.runs(), 10);
+  EXPECT_EQ(lse.missing(), 2);
+  EXPECT_EQ(lse.completed(), 8);
+  EXPECT_EQ(lse.capture().successes(), 7);  // 0..6
+  EXPECT_EQ(lse.capture().trials(), 10);
+  EXPECT_EQ(lse.held().successes(), 5);
+  EXPECT_EQ(lse.max_abs_reaction_torque().count(), 8);
+  EXPECT_DOUBLE_EQ(lse.max_abs_reaction_torque().max(), 0.8);
+  EXPECT_DOUBLE_EQ(lse.max_abs_reaction_torque().p50(), 0.45);  // 0.1..0.8: (0.4 + 0.5) / 2
+  EXPECT_DOUBLE_EQ(lse.max_abs_ddq().max(), 8.0);               // max over joints
+  EXPECT_EQ(lse.capture_time().count(), 7);
+  EXPECT_EQ(lse.estimation_position_error_at_capture().count(), 0);  // no sensing
+  std::map<std::string, long> reasons;
+  for (const auto& f : lse.failures()) reasons[f.reason()] = f.count();
+  EXPECT_EQ(reasons["failed: reaction singular at t=# s (sigma #)"], 2);
+  EXPECT_EQ(reasons["not_captured"], 1);     // k = 7
+  EXPECT_EQ(reasons["capture_lost"], 1);     // k = 5
+  EXPECT_EQ(reasons["hold_incomplete"], 1);  // k = 6
+  EXPECT_EQ(lse.failures(0).reason(), "failed: reaction singular at t=# s (sigma #)");  // count descending
+  EXPECT_EQ(st.solvers(1).capture().successes(), 12);
+  EXPECT_EQ(st.solvers(1).failures_size(), 0);
+  // Any order, and a duplicate, give the same bytes.
+  std::vector<io::PointResult> shuffled = results;
+  std::mt19937 g(3);
+  std::shuffle(shuffled.begin(), shuffled.end(), g);
+  std::sort(shuffled.begin(), shuffled.end(), [](const auto& x, const auto& y) {
+    return std::tie(x.solver, x.index) < std::tie(y.solver, y.index);
+  });
+  std::shuffle(shuffled.begin(), shuffled.end(), g);
+  shuffled.push_back(shuffled.front());
+  std::string a_bytes, b_bytes;
+  ASSERT_TRUE(st.SerializeToString(&a_bytes));
+  ASSERT_TRUE(io::sweep_statistics(sw, shuffled).SerializeToString(&b_bytes));
+  EXPECT_EQ(a_bytes, b_bytes);
+  const std::string table = io::statistics_table(st);
+  EXPECT_NE(table.find("LSE"), std::string::npos);
+  EXPECT_NE(table.find("0.700 ["), std::string::npos);
+}
+
+TEST(Campaign, BadDistributionsAreNamedWithTheirRule) {
+  v1::Sweep sw = monte_carlo(0);
+  *sw.add_parameters() = param("target.speed", v1::SweepParameter::DISTRIBUTION_UNSPECIFIED);
+  auto* n = sw.add_parameters();
+  *n = param("capture.kp", v1::SweepParameter::NORMAL);
+  n->set_sigma(-1);
+  n->set_truncation(0.01);
+  auto* u = sw.add_parameters();
+  *u = param("capture.kd", v1::SweepParameter::UNIFORM);
+  u->set_min(3);
+  u->set_max(3);
+  auto* c = sw.add_parameters();
+  *c = param("initial_state.base_velocity.omega", v1::SweepParameter::CHOICE);
+  c->add_values(0);
+  c->add_values(1);
+  c->add_weights(1);
+  auto* seed = sw.add_parameters();
+  *seed = param("sensing.seed", v1::SweepParameter::NORMAL);
+  seed->set_sigma(1);
+  auto* ch = sw.add_parameters();
+  *ch = param("target.heading", v1::SweepParameter::CHOICE);
+  auto* mixed = sw.add_parameters();
+  *mixed = param("capture.hold", v1::SweepParameter::NORMAL);
+  mixed->set_sigma(0.1);
+  mixed->set_min(0);
+  sw.add_solvers();  // no kind
+  auto* ls = sw.add_solvers();
+  ls->set_kind(v1::Solver::LS);
+  ls->mutable_attitude_recovery();  // LS takes no attitude recovery
+  const auto e = prepare(sw);
+  EXPECT_TRUE(has_error(e, "samples", "> 0")) << dump(e);
+  EXPECT_TRUE(has_error(e, "parameters[0].distribution", "required with MONTE_CARLO")) << dump(e);
+  EXPECT_TRUE(has_error(e, "parameters[1].sigma", "sigma > 0")) << dump(e);
+  EXPECT_TRUE(has_error(e, "parameters[1].truncation", "[0.1, 100]")) << dump(e);
+  EXPECT_TRUE(has_error(e, "parameters[2]", "min < max")) << dump(e);
+  EXPECT_TRUE(has_error(e, "parameters[3].weights", "one finite weight >= 0 per value")) << dump(e);
+  EXPECT_TRUE(has_error(e, "parameters[4].distribution", "integer field")) << dump(e);
+  EXPECT_TRUE(has_error(e, "parameters[5].values", "at least one value")) << dump(e);
+  EXPECT_TRUE(has_error(e, "parameters[6]", "NORMAL takes mean, sigma and truncation only")) << dump(e);
+  EXPECT_TRUE(has_error(e, "solvers[0].kind", "required")) << dump(e);
+  bool ls_named = false;
+  for (const auto& x : e) ls_named |= x.field.rfind("solvers[1]", 0) == 0;
+  EXPECT_TRUE(ls_named) << dump(e);
+  // A distribution outside MONTE_CARLO, and RANDOM on an integer field.
+  v1::Sweep grid;
+  *grid.mutable_base() = paper_base();
+  grid.set_design(v1::Sweep::RANDOM);
+  grid.set_samples(4);
+  auto* g = grid.add_parameters();
+  g->set_field("target.speed");
+  g->set_min(0.05);
+  g->set_max(0.1);
+  g->set_distribution(v1::SweepParameter::NORMAL);
+  auto* gs = grid.add_parameters();
+  gs->set_field("sensing.seed");
+  gs->set_min(0);
+  gs->set_max(10);
+  const auto ge = prepare(grid);
+  EXPECT_TRUE(has_error(ge, "parameters[0].distribution", "MONTE_CARLO only")) << dump(ge);
+  EXPECT_TRUE(has_error(ge, "parameters[1].field", "integer field")) << dump(ge);
+  // set_field refuses a fractional integer.
+  v1::Scenario sc = paper_base();
+  std::string err;
+  EXPECT_FALSE(io::set_field(sc, "sensing.seed", 1.5, err));
+  EXPECT_NE(err.find("whole number"), std::string::npos) << err;
+  EXPECT_TRUE(io::set_field(sc, "sensing.seed", 42, err)) << err;
+  EXPECT_EQ(sc.sensing().seed(), 42u);
+}
+
+}  // namespace
+}  // namespace capture
