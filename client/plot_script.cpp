@@ -371,11 +371,12 @@ bool campaign_histogram_script(const CampaignPlot& plot, Script& out, std::strin
   for (int f = 0; f < kCampaignFigureCount; ++f) panels += plot.has_data.at(f);
   std::ostringstream b;
   b << "set multiplot layout " << layout(std::max<std::size_t>(panels, 1)) << " title 'Campaign: histograms per solver'\n"
-    << "set ylabel 'runs'\nset key top right font ',8'\nset style fill transparent solid 0.45 border\nset yrange [0:*]\n";
+    << "set ylabel 'runs'\nset key top right font ',8'\nset style fill transparent solid 0.45 border\nset yrange [0:*]\n"
+    << "set xtics rotate by -30 font ',8'\n";
   if (panels == 0) b << "set label 'no completed runs' at graph 0.5,0.5 center\nplot [0:1][0:1] -1 notitle\n";
   for (int f = 0; f < kCampaignFigureCount; ++f) {
     if (!plot.has_data.at(f)) continue;
-    b << (plot.log_x.at(f) ? "set logscale x\nset format x '10^{%L}'\n" : "unset logscale x\nset format x '% h'\n")
+    b << (plot.log_x.at(f) ? "set logscale x\nset format x '10^{%L}'\n" : "unset logscale x\nset format x '%g'\n")
       << "set xlabel '" << kCampaignFigures[f].label
       << (plot.log_x.at(f) ? " (log scale)" : "") << "'\nplot ";
     for (std::size_t j = 0; j < keys.size(); ++j)

@@ -28,10 +28,19 @@ v1::Scenario paper_base() {
   return sc;
 }
 
-v1::SweepParameter param(const std::string& field, v1::SweepParameter::Distribution d) {
-  v1::SweepParameter p;
-  p.set_field(field);
-  p.set_distribution(d);
+/// A new parameter of `sw` on `field` with distribution `d`.
+v1::SweepParameter* add(v1::Sweep& sw, const std::string& field, v1::SweepParameter::Distribution d) {
+  v1::SweepParameter* p = sw.add_parameters();
+  p->set_field(field);
+  p->set_distribution(d);
+  return p;
+}
+
+/// A UNIFORM parameter on [lo, hi).
+v1::SweepParameter* add_uniform(v1::Sweep& sw, const std::string& field, double lo, double hi) {
+  v1::SweepParameter* p = add(sw, field, v1::SweepParameter::UNIFORM);
+  p->set_min(lo);
+  p->set_max(hi);
   return p;
 }
 
@@ -68,21 +77,15 @@ TEST(Campaign, Splitmix64MatchesTheReferenceOutputs) {
 TEST(Campaign, DistributionsHaveTheirMomentsAndTruncation) {
   constexpr int n = 20000;
   v1::Sweep sw = monte_carlo(n);
-  auto* a = sw.add_parameters();
-  *a = param("target.speed", v1::SweepParameter::NORMAL);  // N(0.1, 0.01^2) truncated at 2 sigma
+  auto* a = add(sw, "target.speed", v1::SweepParameter::NORMAL);  // N(0.1, 0.01^2) truncated at 2 sigma
   a->set_mean(0.1);
   a->set_sigma(0.01);
   a->set_truncation(2.0);
-  auto* b = sw.add_parameters();
-  *b = param("capture.kd", v1::SweepParameter::NORMAL);  // N(5, 0.5^2)
+  auto* b = add(sw, "capture.kd", v1::SweepParameter::NORMAL);  // N(5, 0.5^2)
   b->set_mean(5.0);
   b->set_sigma(0.5);
-  auto* c = sw.add_parameters();
-  *c = param("capture.kp", v1::SweepParameter::UNIFORM);
-  c->set_min(6.0);
-  c->set_max(9.0);
-  auto* d = sw.add_parameters();
-  *d = param("initial_state.base_velocity.omega", v1::SweepParameter::CHOICE);
+  add_uniform(sw, "capture.kp", 6.0, 9.0);
+  auto* d = add(sw, "initial_state.base_velocity.omega", v1::SweepParameter::CHOICE);
   for (double v : {-0.01, 0.0, 0.01}) d->add_values(v);
   for (double w : {1.0, 0.0, 3.0}) d->add_weights(w);
   ASSERT_TRUE(prepare(sw).empty()) << dump(prepare(sw));
@@ -122,8 +125,7 @@ TEST(Campaign, DistributionsHaveTheirMomentsAndTruncation) {
 
 TEST(Campaign, DrawsDependOnlyOnSeedIndexAndParameter) {
   v1::Sweep sw = monte_carlo(100);
-  auto* a = sw.add_parameters();
-  *a = param("target.speed", v1::SweepParameter::NORMAL);
+  auto* a = add(sw, "target.speed", v1::SweepParameter::NORMAL);
   a->set_mean(0.1);
   a->set_sigma(0.005);
   a->set_truncation(3.0);
@@ -134,10 +136,7 @@ TEST(Campaign, DrawsDependOnlyOnSeedIndexAndParameter) {
   EXPECT_NE(io::sweep_point(sw, 43), p42);
   // A parameter added after it does not change its draws (each has its own stream).
   v1::Sweep more = sw;
-  auto* b = more.add_parameters();
-  *b = param("capture.kp", v1::SweepParameter::UNIFORM);
-  b->set_min(6);
-  b->set_max(9);
+  add_uniform(more, "capture.kp", 6, 9);
   ASSERT_TRUE(prepare(more).empty());
   EXPECT_EQ(io::sweep_point(more, 42)[0], p42[0]);
   v1::Sweep other = sw;
@@ -168,10 +167,7 @@ TEST(Campaign, EachSampleHasItsOwnSensingSeedSharedBySolvers) {
   sensing->set_rate(20);
   sensing->set_position_noise(0.001);
   sensing->set_seed(5);
-  auto* a = sw.add_parameters();
-  *a = param("capture.kp", v1::SweepParameter::UNIFORM);
-  a->set_min(6);
-  a->set_max(9);
+  auto* a = add_uniform(sw, "capture.kp", 6, 9);
   sw.add_solvers()->set_kind(v1::Solver::LSE);
   sw.add_solvers()->set_kind(v1::Solver::LS);
   v1::Scenario s3a, s3b, s4;
@@ -183,8 +179,7 @@ TEST(Campaign, EachSampleHasItsOwnSensingSeedSharedBySolvers) {
   EXPECT_EQ(s3a.sensing().seed(), s3b.sensing().seed());
   EXPECT_NE(s3a.sensing().seed(), s4.sensing().seed());
   // A parameter on sensing.seed wins (integer field: CHOICE of whole numbers).
-  auto* seed = sw.add_parameters();
-  *seed = param("sensing.seed", v1::SweepParameter::CHOICE);
+  auto* seed = add(sw, "sensing.seed", v1::SweepParameter::CHOICE);
   seed->add_values(7);
   ASSERT_TRUE(io::point_scenario(sw, 3, 0, s3a, err)) << err;
   EXPECT_EQ(s3a.sensing().seed(), 7u);
@@ -260,10 +255,7 @@ v1::RunSummary run(bool captured, bool held, double lost, double torque, double 
 
 TEST(Campaign, StatisticsCountEveryRunOnceWhateverTheOrder) {
   v1::Sweep sw = monte_carlo(12);
-  auto* a = sw.add_parameters();
-  *a = param("capture.kp", v1::SweepParameter::UNIFORM);
-  a->set_min(6);
-  a->set_max(9);
+  add_uniform(sw, "capture.kp", 6, 9);
   sw.add_solvers()->set_kind(v1::Solver::LSE);
   sw.add_solvers()->set_kind(v1::Solver::LS);
   std::vector<io::PointResult> results;
@@ -322,27 +314,19 @@ TEST(Campaign, StatisticsCountEveryRunOnceWhateverTheOrder) {
 
 TEST(Campaign, BadDistributionsAreNamedWithTheirRule) {
   v1::Sweep sw = monte_carlo(0);
-  *sw.add_parameters() = param("target.speed", v1::SweepParameter::DISTRIBUTION_UNSPECIFIED);
-  auto* n = sw.add_parameters();
-  *n = param("capture.kp", v1::SweepParameter::NORMAL);
+  add(sw, "target.speed", v1::SweepParameter::DISTRIBUTION_UNSPECIFIED);
+  auto* n = add(sw, "capture.kp", v1::SweepParameter::NORMAL);
   n->set_sigma(-1);
   n->set_truncation(0.01);
-  auto* u = sw.add_parameters();
-  *u = param("capture.kd", v1::SweepParameter::UNIFORM);
-  u->set_min(3);
-  u->set_max(3);
-  auto* c = sw.add_parameters();
-  *c = param("initial_state.base_velocity.omega", v1::SweepParameter::CHOICE);
+  add_uniform(sw, "capture.kd", 3, 3);
+  auto* c = add(sw, "initial_state.base_velocity.omega", v1::SweepParameter::CHOICE);
   c->add_values(0);
   c->add_values(1);
   c->add_weights(1);
-  auto* seed = sw.add_parameters();
-  *seed = param("sensing.seed", v1::SweepParameter::NORMAL);
+  auto* seed = add(sw, "sensing.seed", v1::SweepParameter::NORMAL);
   seed->set_sigma(1);
-  auto* ch = sw.add_parameters();
-  *ch = param("target.heading", v1::SweepParameter::CHOICE);
-  auto* mixed = sw.add_parameters();
-  *mixed = param("capture.hold", v1::SweepParameter::NORMAL);
+  add(sw, "target.heading", v1::SweepParameter::CHOICE);
+  auto* mixed = add(sw, "capture.hold", v1::SweepParameter::NORMAL);
   mixed->set_sigma(0.1);
   mixed->set_min(0);
   sw.add_solvers();  // no kind
