@@ -151,6 +151,20 @@ if(CAPTURE_BUILD_SERVICE)
                                                          CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>")
   add_dependencies(test_dds_evolution dds_legacy_reader capture-server)
 endif()
+# Issue 18 item 2 (lane h18-est): random numbers, the target filters (NEES consistency), sensing in closed loop.
+capture_test(test_estimation "unit" capture_core)
+capture_test(test_estimation_loop "integration" capture_scenario)
+
+# Issue 18 (lane h18-plant): the plant is not the model. Zero deviations give the old bits, a perturbed
+# plant's reaction (LSE) grows linearly with the error, its momentum is conserved, validation names each rule;
+# MuJoCo given the plant's parameters agrees with the engines' accelerations and reaction.
+capture_test(test_plant "unit" capture_scenario)
+capture_test(test_plant_mujoco "peer" capture_scenario mujoco::mujoco)
+
+# Issue 18 items 3-4 (lane h18-act): joint torque limits, 3-D attitude recovery.
+capture_test(test_actuators "integration" capture_scenario)
+capture_test(test_recovery3d "integration" capture_scenario)
+
 # Issue 19: Monte Carlo campaigns (distributions, statistics, the CLI whole / by index / merged).
 capture_test(test_campaign "unit" capture_scenario)
 add_test(NAME cli.campaign COMMAND ${CMAKE_COMMAND} -DSIM=${SIM} -DSRC=${PROJECT_SOURCE_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_campaign

@@ -320,5 +320,148 @@ TEST(NoAllocation, SpatialGeneralizedJacobianAllocatesNothing) {
   }
 }
 
+// Issue 18 item 2: the sensor, the filters and the controller's prediction at every step (measurements at
+// 20 Hz with latency; the planar CV filter in both methods, the spatial CV and RIGID_BODY filters).
+TEST(NoAllocation, SensingAndTheKalmanFiltersAllocateNothing) {
+  SensingOptions o;
+  o.enabled = true;
+  o.rate = 20.0;
+  o.latency = 0.05;
+  o.position_noise = 1e-3;
+  o.process_noise = 1e-6;
+  for (auto method : {CaptureMethod::kParametric, CaptureMethod::kFreeShape}) {
+    Scenario sc = paper_case(45, method, SolverKind::kLSE);
+    sc.sensing = o;
+    EXPECT_EQ(allocations_over_steps(sc, 1000), 0);
+  }
+  using namespace capture::spatial;
+  SpatialScenario pose;
+  pose.model = load_robot("dual_arm_servicer.urdf");
+  const int n = pose.model.n;
+  pose.q0.setZero(7 + n);
+  pose.q0[3] = 1.0;
+  pose.q0.tail(n) << 0.0, 0.5, 0.0, -1.0, 0.0, 0.5, 0.0, 0.0, -0.5, 0.0, 1.0, 0.0, -0.5, 0.0;
+  pose.v0.setZero(6 + n);
+  pose.ee_frame = pose.model.find_frame("left_tool_tip");
+  SpatialWorkspace ws(pose.model);
+  forward_kinematics(pose.model, pose.q0, pose.v0, ws);
+  pose.target.position0_world = frame_point(pose.model, ws, pose.ee_frame, Vector3d::Zero()).position;
+  pose.target.velocity_world = Vector3d(0.005, -0.003, 0.002);
+  pose.target.omega_world = Vector3d(0.03, -0.05, 0.06);
+  pose.target.grasp_position_body = Vector3d(0.1, 0.2, -0.1);
+  pose.method = SpatialMethod::kFreeShape;
+  pose.task = TaskKind::kPose;
+  pose.solver.kind = SolverKind::kLSE;
+  pose.solver.reaction_sigma_threshold = 0.01;
+  pose.limits.assign(n, JointLimits{});
+  pose.sim.output_rate = 0;
+  pose.sensing = o;
+  pose.sensing.filter = FilterKind::kRigidBody;
+  pose.sensing.orientation_noise = 1e-3;
+  EXPECT_EQ(spatial_allocations_over_steps(pose, 300), 0);
+  pose.task = TaskKind::kPosition;
+  pose.target.omega_world.setZero();
+  pose.sensing.filter = FilterKind::kConstantVelocity;
+  EXPECT_EQ(spatial_allocations_over_steps(pose, 300), 0);
+}
+
+// Issue 18: a plant that differs from the model (second workspace, nominal prediction, plant momentum),
+// planar (continuous and digital) and spatial, allocates nothing per step.
+TEST(NoAllocation, PlantDiffersAllocatesNothing) {
+  for (double rate : {0.0, 100.0}) {
+    Scenario sc = paper_case(45, CaptureMethod::kFreeShape, SolverKind::kLSE);
+    sc.plant = sc.model;
+    sc.plant.base_inertia *= 1.05;
+    sc.plant.links[1].mass *= 1.04;
+    sc.plant.links[2].com += 0.01;
+    sc.plant_differs = true;
+    sc.sim.control_rate = rate;
+    EXPECT_EQ(allocations_over_steps(sc, 1000), 0) << "control_rate " << rate;
+  }
+  using namespace capture::spatial;
+  SpatialScenario sp;
+  sp.model = load_robot("servicer_7dof.urdf");
+  const int n = sp.model.n;
+  sp.q0.setZero(7 + n);
+  sp.q0[3] = 1.0;
+  sp.q0.tail(n) << 0.0, 0.5, 0.0, -1.0, 0.0, 0.5, 0.0;
+  sp.v0.setZero(6 + n);
+  sp.ee_frame = sp.model.find_frame("gripper_tip");
+  sp.target.position0_world = Vector3d(0.7, 0.1, 2.4);
+  sp.target.velocity_world = Vector3d(0.01, 0.005, -0.005);
+  sp.method = SpatialMethod::kFreeShape;
+  sp.solver.kind = SolverKind::kLSE;
+  sp.limits.assign(n, JointLimits{});
+  sp.plant = sp.model;
+  sp.plant.inertia[0].I_com *= 1.05;
+  sp.plant.inertia[3].mass *= 1.04;
+  sp.plant.inertia[3].com.x() += 0.01;
+  sp.plant_differs = true;
+  EXPECT_EQ(spatial_allocations_over_steps(sp, 500), 0);
+}
+
+// Issue 18 items 3-4: joint torque saturation (both engines, continuous and digital, with events during the
+// counted steps) and the 3-D attitude recovery allocate nothing per step.
+TEST(NoAllocation, TorqueSaturationAndRecovery3dAllocateNothing) {
+  Scenario sc = paper_case(45, CaptureMethod::kFreeShape, SolverKind::kLSE);
+  std::vector<double> peak(sc.model.n(), 0.0);
+  {
+    struct Peak : SimulationSink {
+      std::vector<double>* p;
+      void on_state(const Sample& x) override {
+        for (int i = 0; i < x.tau.size(); ++i) (*p)[i] = std::max((*p)[i], std::abs(x.tau[i]));
+      }
+    } pk;
+    pk.p = &peak;
+    Simulator probe(sc);
+    for (int i = 0; i < 2010 && probe.step(pk); ++i) {
+    }
+  }
+  sc.actuators.enabled = true;
+  sc.actuators.max_torque.assign(sc.model.n(), std::numeric_limits<double>::infinity());
+  sc.actuators.max_torque[1] = 0.5 * peak[1];
+  for (double rate : {0.0, 100.0}) {
+    Scenario s = sc;
+    s.sim.control_rate = rate;
+    Simulator sim(s);
+    SimulationSink sink;
+    for (int i = 0; i < 10; ++i) sim.step(sink);
+    g_allocs = 0;
+    g_counting = true;
+    for (int i = 0; i < 2000 && sim.step(sink); ++i) {
+    }
+    g_counting = false;
+    EXPECT_EQ(g_allocs.load(), 0) << rate;
+    EXPECT_GT(sim.summary().uncertainty.saturation_events, 0) << rate;
+  }
+  using namespace capture::spatial;
+  SpatialScenario base;
+  base.model = load_robot("servicer_7dof.urdf");
+  const int n = base.model.n;
+  base.q0.setZero(7 + n);
+  base.q0[3] = 1.0;
+  base.q0.tail(n) << 0.0, 0.5, 0.0, -1.0, 0.0, 0.5, 0.0;
+  base.v0.setZero(6 + n);
+  base.v0.segment<3>(3) << 0.003, 0.0, 0.004;
+  base.ee_frame = base.model.find_frame("gripper_tip");
+  SpatialWorkspace ws(base.model);
+  forward_kinematics(base.model, base.q0, base.v0, ws);
+  base.target.position0_world = frame_point(base.model, ws, base.ee_frame, Vector3d::Zero()).position +
+                                Vector3d(0.1, -0.05, 0.08);
+  base.target.velocity_world = Vector3d(0.01, 0.005, -0.005);
+  base.method = SpatialMethod::kFreeShape;
+  base.limits.assign(n, JointLimits{});
+  base.solver.recovery.enabled = true;
+  base.solver.recovery.max_torque = 1.0;  // clipped at first: recovery_saturated events too
+  base.actuators.enabled = true;
+  base.actuators.max_torque.assign(n, 200.0);
+  base.actuators.max_torque[3] = 2.0;
+  for (double rate : {0.0, 100.0}) {
+    SpatialScenario s = base;
+    s.sim.control_rate = rate;
+    EXPECT_EQ(spatial_allocations_over_steps(s, 500), 0) << rate;
+  }
+}
+
 }  // namespace
 }  // namespace capture

@@ -82,6 +82,7 @@ Simulator::Simulator(Scenario scenario, const HalfCirclePlan* dry_plan)
   summary_.uncertainty.plant_differs = sc_.plant_differs;
   if (sc_.plant_differs) {  // issue 18: the plant's own workspace and initial momentum
     pws_ = make_workspace(sc_.plant);
+    tau_cmd_.setZero(n_);
     forward_kinematics(sc_.plant, pws_, pos_, vel_);
     compute_dynamics(sc_.plant, pws_);
     const Momentum mp = momentum(pws_);
@@ -353,6 +354,7 @@ bool Simulator::rhs(double t, const VecS& y, VecS& ydot, Stage& st, bool control
     if (st.status != SolveStatus::kOk) return false;
     Vector3d a_base;
     inverse_dynamics_free_floating(m, ws_, st.qdd_cmd, a_base, st.tau);
+    if (sc_.plant_differs) tau_cmd_ = st.tau;  // issue 18: the command, before any saturation (the prediction's)
     if (sat_.enabled()) sat_.apply(st.tau, &st == &row_);  // issue 18 item 3: the plant's torque limits
     tau_hold_ = st.tau;
   } else {
@@ -360,7 +362,7 @@ bool Simulator::rhs(double t, const VecS& y, VecS& ydot, Stage& st, bool control
     st.report = flags_;
   }
   if (sc_.plant_differs) {  // issue 18: what the controller's model predicts, then the plant integrated
-    const double T_pred = base_reaction(m, forward_dynamics(m, ws_, st.tau))[0];
+    const double T_pred = base_reaction(m, forward_dynamics(m, ws_, tau_cmd_))[0];
     double& peak = summary_.uncertainty.predicted_max_abs_reaction_torque;
     if (std::isfinite(T_pred)) peak = std::max(peak, std::abs(T_pred));
     forward_kinematics(sc_.plant, pws_, pos_, vel_);

@@ -59,6 +59,7 @@ SpatialSimulator::SpatialSimulator(SpatialScenario scenario) : sc_(std::move(sce
   summary_.uncertainty.plant_differs = sc_.plant_differs;
   if (sc_.plant_differs) {  // issue 18: the plant's own workspace and initial momentum
     pws_.emplace(sc_.plant);
+    tau_cmd_.setZero(n_);
     mom0_plant_ = momentum_about_com(sc_.plant, q_, v_, *pws_);
   }
   if (sc_.method != SpatialMethod::kOpenLoop) init_closed_loop();
@@ -272,8 +273,12 @@ bool SpatialSimulator::rhs(double t, const VecQ& q, const VecV& v, VecQ& qdot, V
     st.tau = tau_hold_;
     st.report = flags_;
   }
-  if (pws_) {  // issue 18: what the controller's model predicts for the torques, then the plant
-    forward_dynamics(m, q, v, st.tau, ws_);
+  if (pws_) {  // issue 18: what the controller's model predicts for its command (before saturation), then the plant
+    if (!closed_loop_)
+      for (int j = 0; j < n_; ++j) tau_cmd_[j] = sc_.torques[j].at(t);
+    else if (control)
+      tau_cmd_ = ws_.tau;  // inverse dynamics' torques (saturation acts on st.tau); held when digital
+    forward_dynamics(m, q, v, tau_cmd_, ws_);
     const double T_pred = base_reaction(m, q, v, ws_.vdot).moment.norm();
     double& peak = summary_.uncertainty.predicted_max_abs_reaction_torque;
     if (std::isfinite(T_pred)) peak = std::max(peak, T_pred);

@@ -227,6 +227,7 @@ class SpatialSimulator {
   // sc_.plant on it, the controller stays on sc_.model and ws_. Empty without a plant.
   std::optional<SpatialWorkspace> pws_;
   Momentum mom0_plant_;  ///< the plant's initial momentum (drift figures)
+  VecV tau_cmd_;         ///< [N m|N] the controller's last command before saturation (the prediction's)
   int n_ = 0;
   std::int64_t step_ = 0, total_steps_ = 0, out_stride_ = 1;
   VecQ q_, qk_[4], qtmp_;
