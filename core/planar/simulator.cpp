@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <string>
+#include <vector>
 
 #include "core/capture_laws.h"
 #include "core/planar/dynamics.h"
@@ -37,6 +39,8 @@ Simulator::Simulator(Scenario scenario, const HalfCirclePlan* dry_plan)
   capture_.init(sc_.capture, dt);
   parametric_ = sc_.capture.method == CaptureMethod::kParametric;
   target_velocity_ = sc_.target.velocity();
+  sensing_ = sc_.sensing.enabled && !dry_run_;  // a dry run flies a given plan: its target is not read
+  if (sensing_) sensor_.init(sc_.sensing, sc_.target, dt);
 
   const int ns = 2 * nv_ + 1;
   for (VecS* v : {&y_, &k1_, &k2_, &k3_, &k4_, &ytmp_}) v->setZero(ns);
@@ -51,6 +55,11 @@ Simulator::Simulator(Scenario scenario, const HalfCirclePlan* dry_plan)
   summary_.events.reserve(kMaxEvents);
   summary_.max_abs_dq.setZero(n_);
   summary_.max_abs_ddq.setZero(n_);
+  if (sc_.actuators.enabled) {  // issue 18 item 3
+    std::vector<std::string> names;
+    for (int i = 0; i < n_; ++i) names.push_back("joint_" + std::to_string(i + 1));
+    sat_.init(sc_.actuators, std::move(names));
+  }
 
   const InitialState& in = sc_.initial;
   y_.head<3>() = in.base_pose;
@@ -68,6 +77,18 @@ Simulator::Simulator(Scenario scenario, const HalfCirclePlan* dry_plan)
   r_ee0_world_ = ws_.r_ee_world;
   p0_ = mom.linear;
   L0_ = mom.angular_world;
+  p0_plant_ = p0_;
+  L0_plant_ = L0_;
+  summary_.uncertainty.plant_differs = sc_.plant_differs;
+  if (sc_.plant_differs) {  // issue 18: the plant's own workspace and initial momentum
+    pws_ = make_workspace(sc_.plant);
+    tau_cmd_.setZero(n_);
+    forward_kinematics(sc_.plant, pws_, pos_, vel_);
+    compute_dynamics(sc_.plant, pws_);
+    const Momentum mp = momentum(pws_);
+    p0_plant_ = mp.linear;
+    L0_plant_ = mp.angular_world;
+  }
 
   if (n_ < min_links(sc_.solver.kind)) {
     char buf[160];
@@ -101,7 +122,7 @@ Simulator::Simulator(Scenario scenario, const HalfCirclePlan* dry_plan)
     // every angle within theta0 +- |omega0| t must be reachable.
     base.envelope = sc_.solver.recovery.enabled;
     const PlanOutcome po =
-        plan_capture_arc(sc_.target, ws_.r_ee_world, 0.0, vw, com, mom.linear / m.total_mass(), base, 0.0, plan_);
+        plan_capture_arc(plan_target(), ws_.r_ee_world, 0.0, vw, com, mom.linear / m.total_mass(), base, 0.0, plan_);
     if (po.error != PlanError::kNone) {
       fail(0.0, po.reason.data());
       return;
@@ -153,6 +174,7 @@ Simulator::Fit Simulator::plan_fits(const HalfCirclePlan& p, Summary* lse_figure
   dry_work_ += work;
   sc.capture.hold = p.t_capture + 1.0;  // an early capture does not end the dry run
   if (lse_figures) sc.solver.kind = SolverKind::kLSE;
+  sc.plant_differs = false;  // issue 18: the plan is the controller's, dry-run on its nominal model
   Simulator dry(std::move(sc), &p);
   SimulationSink none;
   dry.run(none);
@@ -188,10 +210,10 @@ bool Simulator::fit_plan_to_bounds(const VirtualWorkspace& vw, const Vector2d& c
     return true;
   }
   const HalfCirclePlan old = plan_;
-  const double step_m = kFitGridStep * sc_.target.speed;
+  const double step_m = kFitGridStep * plan_target().speed;
   HalfCirclePlan cand;
   auto fits = [&](double later) {
-    if (plan_capture_arc(sc_.target, old.start_world, 0.0, vw, com, com_velocity, base, later, cand).error !=
+    if (plan_capture_arc(plan_target(), old.start_world, 0.0, vw, com, com_velocity, base, later, cand).error !=
             PlanError::kNone ||
         cand.t_capture > sc_.sim.duration)
       return Fit::kDoesNot;
@@ -214,7 +236,7 @@ bool Simulator::fit_plan_to_bounds(const VirtualWorkspace& vw, const Vector2d& c
     }
     lo = k * step_m;
   }
-  const double t_last = lo > 0.0 ? old.t_capture + lo / sc_.target.speed : old.t_capture;
+  const double t_last = lo > 0.0 ? old.t_capture + lo / plan_target().speed : old.t_capture;
   if (hi < 0.0 && exhausted) {
     std::snprintf(buf, sizeof buf,
                   "the plan search stopped at its budget of %.3g reference steps (%d plans dry-run, none fits up to "
@@ -301,11 +323,13 @@ Vector2d Simulator::controller(double t) const {
     return path_command(c.path_kp, c.path_kd, x, v, ref.x, ref.v, ref.a);
   }
   const double Tb = c.start_blend;
+  // Issue 18: with sensing, the target is the filter's prediction to t (the true target otherwise).
+  const Vector2d pT = sensing_ ? sensor_.position(t) : target_position(t);
+  const Vector2d vT = sensing_ ? sensor_.velocity() : target_velocity_;
   // Start blend (issue 13 item 3): the PD tracks x0 + sigma(t / Tb) (p_T(t) - x0), see core/capture_laws.h.
-  if (Tb > 0.0 && t < Tb)
-    return start_blend_command<Vector2d>(c.kp, c.kd, t, Tb, r_ee0_world_, x, v, target_position(t), target_velocity_);
+  if (Tb > 0.0 && t < Tb) return start_blend_command<Vector2d>(c.kp, c.kd, t, Tb, r_ee0_world_, x, v, pT, vT);
   // Free-shape law (paper Eq. 8 with the target's acceleration, zero here).
-  return free_shape_command<Vector2d>(c.kp, c.kd, x, v, target_position(t), target_velocity_);
+  return free_shape_command<Vector2d>(c.kp, c.kd, x, v, pT, vT);
 }
 
 bool Simulator::rhs(double t, const VecS& y, VecS& ydot, Stage& st, bool control) {
@@ -330,16 +354,28 @@ bool Simulator::rhs(double t, const VecS& y, VecS& ydot, Stage& st, bool control
     if (st.status != SolveStatus::kOk) return false;
     Vector3d a_base;
     inverse_dynamics_free_floating(m, ws_, st.qdd_cmd, a_base, st.tau);
+    if (sc_.plant_differs) tau_cmd_ = st.tau;  // issue 18: the command, before any saturation (the prediction's)
+    if (sat_.enabled()) sat_.apply(st.tau, &st == &row_);  // issue 18 item 3: the plant's torque limits
     tau_hold_ = st.tau;
   } else {
     st.tau = tau_hold_;
     st.report = flags_;
   }
-  st.vel_dot = forward_dynamics(m, ws_, st.tau);
+  if (sc_.plant_differs) {  // issue 18: what the controller's model predicts, then the plant integrated
+    const double T_pred = base_reaction(m, forward_dynamics(m, ws_, tau_cmd_))[0];
+    double& peak = summary_.uncertainty.predicted_max_abs_reaction_torque;
+    if (std::isfinite(T_pred)) peak = std::max(peak, std::abs(T_pred));
+    forward_kinematics(sc_.plant, pws_, pos_, vel_);
+    compute_dynamics(sc_.plant, pws_);
+    st.vel_dot = forward_dynamics(sc_.plant, pws_, st.tau);
+    st.reaction = base_reaction(sc_.plant, st.vel_dot);
+  } else {
+    st.vel_dot = forward_dynamics(m, ws_, st.tau);
+    st.reaction = base_reaction(m, st.vel_dot);
+  }
   ydot.head(nv_) = vel_;
   ydot.segment(nv_, nv_) = st.vel_dot;
   ydot[2 * nv_] = ws_.v_ee_world.norm();
-  st.reaction = base_reaction(m, st.vel_dot);
   ++summary_.stages;
   const double T = st.reaction[0];
   if (!st.reaction.allFinite()) return true;  // the step fails on its state; the figures stay finite
@@ -403,8 +439,11 @@ bool Simulator::target_unreachable(double t, char* reason, std::size_t size) con
   const VirtualWorkspace& vw = vw_;
   const Vector2d com = system_com(m, ws_);
   const double w0_len = vw.w0_base.norm();                       // [m]
-  const Vector2d rel_c = target_position(t) - com;                // [m] target from the CoM
-  const Vector2d rel_v = target_velocity_ - p0_ / m.total_mass();  // [m/s]
+  // Issue 18: a controller decision, so on the estimate when sensing.
+  const Vector2d pT = sensing_ ? sensor_.position(t) : target_position(t);
+  const Vector2d vT = sensing_ ? sensor_.velocity() : target_velocity_;
+  const Vector2d rel_c = pT - com;                // [m] target from the CoM
+  const Vector2d rel_v = vT - p0_ / m.total_mass();  // [m/s]
   const double horizon = std::max(0.0, sc_.sim.duration - t);     // [s]
   const double vv = rel_v.squaredNorm();
   const double t_min = vv > 0.0 ? std::clamp(-rel_c.dot(rel_v) / vv, 0.0, horizon) : 0.0;
@@ -427,7 +466,7 @@ bool Simulator::target_unreachable(double t, char* reason, std::size_t size) con
   // Now, at the current base angle.
   const double ct = std::cos(y_[2]), st = std::sin(y_[2]);
   const Vector2d w0(ct * vw.w0_base.x() - st * vw.w0_base.y(), st * vw.w0_base.x() + ct * vw.w0_base.y());
-  const double d_now = (target_position(t) - (com + w0)).norm();
+  const double d_now = (pT - (com + w0)).norm();
   // The target is outside the annulus now and the arm has met a limit chasing it: the end-effector at the
   // annulus' edge (within the margin), J* damped, or (R P) damped. The PD would drive it on into the
   // singularity. Pessimistic, not conservative: a target that would come into reach later is refused too,
@@ -484,6 +523,7 @@ bool Simulator::step(SimulationSink& sink) {
   }
   const bool continuous = ctrl_stride_ == 0;
   const bool control_now = continuous || step_ % ctrl_stride_ == 0;
+  if (sensing_) sensor_.at_step(t);  // issue 18: the measurements that have arrived by t
 
   // Stage 1 at the state y(t): also the row and the observations at t.
   if (!rhs(t, y_, k1_, row_, control_now)) {
@@ -521,19 +561,23 @@ bool Simulator::step(SimulationSink& sink) {
     }
   }
 
+  if (sat_.enabled())
+    sat_.update(t, dt, summary_.uncertainty, [&](EventKind k, double te, double v, const char* d) { record_event(k, te, v, d); });
   fill_sample(t, row_);
   summary_.ee_path_length = y_[2 * nv_];
-  const Momentum mom = momentum(ws_);
+  const Momentum mom = momentum(sc_.plant_differs ? pws_ : ws_);  // issue 18: the plant's
   summary_.base_attitude_drift = std::max(summary_.base_attitude_drift, std::abs(y_[2] - theta0_));
-  summary_.linear_momentum_drift = std::max(summary_.linear_momentum_drift, (mom.linear - p0_).norm());
-  summary_.angular_momentum_drift = std::max(summary_.angular_momentum_drift, std::abs(mom.angular_world - L0_));
+  summary_.linear_momentum_drift = std::max(summary_.linear_momentum_drift, (mom.linear - p0_plant_).norm());
+  summary_.angular_momentum_drift = std::max(summary_.angular_momentum_drift, std::abs(mom.angular_world - L0_plant_));
   summary_.max_abs_dq = summary_.max_abs_dq.cwiseMax(sample_.dq.cwiseAbs());
   summary_.max_abs_ddq = summary_.max_abs_ddq.cwiseMax(sample_.ddq.cwiseAbs());
   const double abs_qd_sum = sample_.dq.lpNorm<1>();  // joint_travel: trapezoid over the steps
   if (step_ > 0) summary_.joint_travel += 0.5 * dt * (abs_qd_sum_prev_ + abs_qd_sum);
   abs_qd_sum_prev_ = abs_qd_sum;
+  const bool was_captured = summary_.captured;
   const bool held = capture_.update(step_, t, sample_.err_pos, sample_.err_vel, summary_,
                                      [&](EventKind k, double te, double v, const char* d) { record_event(k, te, v, d); });
+  if (sensing_) sensor_.record(t, summary_.captured && !was_captured, summary_.uncertainty);  // issue 18
   const bool last = step_ >= total_steps_ || held;
   if (held && !capture_.lost()) sample_.phase = Phase::kCaptured;
   sample_.reaction_torque_peak = row_peak_T_;
