@@ -164,6 +164,7 @@ grpc::Status RunManager::submit_sweep(const v1::Sweep& in, const std::string& re
   const long points = io::sweep_size(sw);
   const int solvers = io::sweep_solver_count(sw);
   const std::int64_t samples = static_cast<std::int64_t>(points) * solvers;
+  if (samples <= 0) return {grpc::StatusCode::INVALID_ARGUMENT, "sweep is invalid: the sweep has no samples"};
   // Whole or not at all: the queue must take every sample (checked before the
   // points are expanded, and again when their places are taken).
   auto queue_refusal = [&]() -> std::optional<grpc::Status> {
