@@ -6,6 +6,9 @@
 //   capturectl fetch ID --out DIR     trajectory.csv + summary.json, as capture-sim writes them (all or
 //                                     none: a failed fetch changes nothing; no symbolic link is followed)
 //   capturectl health                 grpc.health.v1 check (exit 0 when SERVING)
+//   capturectl sweep submit FILE [--watch] [--request-id K]   a campaign (issue 19): its samples run as runs
+//   capturectl sweep watch ID | get ID [--out DIR] | list | cancel ID
+//                                     get --out: statistics.json, sweep.csv and sweep.json, as capture-sim sweep writes them
 //
 // Exit status: 0 ok (wait/watch: the run is DONE); 1 error or invalid input;
 // 2 the run FAILED; 3 it was CANCELLED; 4 the server is unreachable / not serving.
@@ -32,6 +35,8 @@
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "plot.h"
 #include "scenario/scenario_io.h"
+#include "scenario/statistics.h"
+#include "scenario/sweep.h"
 
 using namespace capture;
 namespace fs = std::filesystem;
@@ -445,6 +450,187 @@ int cmd_fetch(Client& c, const std::string& id, const std::string& out) {
   return rc;
 }
 
+// ---------------------------------------------------------------- sweeps (issue 19)
+
+std::string sweep_name(const std::string& id) { return id.rfind("sweeps/", 0) == 0 ? id : "sweeps/" + id; }
+
+void print_sweep(const v1::SweepRun& s) {
+  std::printf("%s %s progress=%.1f%% samples=%lld (points=%lld) queued=%lld running=%lld done=%lld failed=%lld "
+              "cancelled=%lld %s%s\n",
+              io::escape_control(s.name()).c_str(), state_name(s.state()), 100 * s.progress(),
+              static_cast<long long>(s.samples()), static_cast<long long>(s.points()), static_cast<long long>(s.queued()),
+              static_cast<long long>(s.running()), static_cast<long long>(s.done()), static_cast<long long>(s.failed()),
+              static_cast<long long>(s.cancelled()), io::escape_control(s.sweep_name()).c_str(),
+              s.cancel_requested() ? " (cancel requested)" : "");
+  std::fflush(stdout);
+}
+
+bool sweep_ended(v1::Run::State s) { return s == v1::Run::DONE || s == v1::Run::CANCELLED; }
+
+/// The statistics table of an ended sweep (the one capture-sim sweep prints).
+void print_statistics(const v1::SweepRun& s) {
+  if (!sweep_ended(s.state())) return;
+  std::istringstream table(io::statistics_table(s.statistics()));
+  for (std::string line; std::getline(table, line);) std::printf("%s\n", io::escape_control(line).c_str());  // line by line
+}
+
+/// Reads a sweep file as capture-sim does: base_file and robot.urdf_file are
+/// inlined (the server reads no files), and the sweep is checked here first.
+bool load_sweep(const std::string& file, v1::Sweep& sw) {
+  std::string text, err;
+  if (!io::read_file(file, text, err)) {
+    std::cerr << "capturectl: " << io::escape_control(err) << "\n";
+    return false;
+  }
+  io::FieldError fe;
+  if (!io::parse_json_strict(text, sw, fe)) {
+    std::cerr << "capturectl: " << file << ": invalid sweep JSON: " << io::escape_control(fe.to_string()) << "\n";
+    return false;
+  }
+  const auto errors = io::prepare_sweep(sw, fs::path(file).parent_path().string(), io::robots_dir(g_robots));
+  for (const auto& e : errors) std::cerr << "capturectl: " << file << ": " << io::escape_control(e.to_string()) << "\n";
+  return errors.empty();
+}
+
+int watch_sweep(Client& c, const std::string& id) {
+  v1::WatchSweepRequest req;
+  req.set_name(sweep_name(id));
+  auto ctx = c.ctx(0);  // no deadline: a watch lasts as long as the sweep
+  auto reader = c.stub().WatchSweep(ctx.get(), req);
+  v1::WatchSweepResponse msg;
+  v1::SweepRun last;
+  while (reader->Read(&msg)) {
+    last = msg.sweep();
+    print_sweep(last);
+  }
+  const grpc::Status st = reader->Finish();
+  if (!st.ok()) return fail(st);
+  print_statistics(last);
+  return last.state() == v1::Run::DONE ? 0 : last.state() == v1::Run::CANCELLED ? 3 : 1;
+}
+
+/// Every sample run of a sweep (ListRuns, filtered by the sweep, all pages).
+bool sweep_runs(Client& c, const std::string& name, std::vector<v1::Run>& runs, grpc::Status& st) {
+  v1::ListRunsRequest req;
+  req.set_sweep(name);
+  req.set_page_size(1000);
+  do {
+    v1::ListRunsResponse resp;
+    auto ctx = c.ctx();
+    st = c.stub().ListRuns(ctx.get(), req, &resp);
+    if (!st.ok()) return false;
+    runs.insert(runs.end(), resp.runs().begin(), resp.runs().end());
+    req.set_page_token(resp.next_page_token());
+  } while (!req.page_token().empty());
+  return true;
+}
+
+/// statistics.json, sweep.csv and sweep.json of an ended sweep, all or none
+/// (as cmd_fetch writes a run's files), byte-identical to capture-sim sweep's.
+int write_sweep_files(Client& c, const v1::SweepRun& s, const std::string& out) {
+  if (!sweep_ended(s.state())) {
+    std::cerr << "capturectl: " << io::escape_control(s.name()) << " is " << state_name(s.state())
+              << ": its files are written once it has ended; nothing written\n";
+    return 1;
+  }
+  std::vector<v1::Run> runs;
+  grpc::Status st;
+  if (!sweep_runs(c, s.name(), runs, st)) return fail(st);
+  // One row per (point, solver), in order; a sample that did not run to its end: MISSING.
+  const v1::Sweep& sw = s.sweep();
+  const long n = io::sweep_size(sw);
+  const int ns = io::sweep_solver_count(sw);
+  std::vector<const v1::RunSummary*> by_run(static_cast<std::size_t>(n) * ns, nullptr);
+  for (const auto& r : runs) {
+    const bool ran = r.state() == v1::Run::DONE || r.state() == v1::Run::FAILED;
+    if (ran && r.sweep_point() >= 0 && r.sweep_point() < n && r.sweep_solver() >= 0 && r.sweep_solver() < ns)
+      by_run[static_cast<std::size_t>(r.sweep_point() * ns + r.sweep_solver())] = &r.summary();
+  }
+  std::string csv = io::sweep_csv_header(sw) + "\n";
+  for (long k = 0; k < n; ++k) {
+    const auto values = io::sweep_point(sw, k);
+    for (int j = 0; j < ns; ++j) {
+      v1::RunSummary missing;
+      missing.set_outcome("MISSING");
+      const v1::RunSummary* summary = by_run[static_cast<std::size_t>(k * ns + j)];
+      csv += io::sweep_csv_row(sw, k, j, values, summary ? *summary : missing) + "\n";
+    }
+  }
+  std::string err;
+  bool created = false;
+  const int dir = open_result_dir(out, created, err);
+  if (dir < 0) {
+    std::cerr << "capturectl: " << err << "\n";
+    return 1;
+  }
+  int rc = 1;
+  {
+    TempFile stats(dir, "statistics.json"), table(dir, "sweep.csv"), recorded(dir, "sweep.json");
+    const std::pair<TempFile*, std::string> files[] = {
+        {&stats, io::statistics_json(s.statistics())}, {&table, csv}, {&recorded, io::message_json(sw)}};
+    bool ok = true;
+    for (const auto& [f, bytes] : files) ok = ok && f->open(err) && f->write(bytes) && f->close(err);
+    for (const auto& [f, bytes] : files) ok = ok && f->commit(err);
+    if (!ok) std::cerr << "capturectl: " << out << ": " << (err.empty() ? std::strerror(errno) : err) << "\n";
+    else rc = 0;
+  }
+  ::close(dir);
+  if (rc != 0 && created) {
+    std::error_code ec;
+    fs::remove(out, ec);
+  } else if (rc == 0) {
+    std::printf("%s: wrote %s, sweep.csv and sweep.json\n", io::escape_control(s.name()).c_str(),
+                (fs::path(out) / "statistics.json").c_str());
+  }
+  return rc;
+}
+
+int cmd_sweep(Client& c, const std::string& action, const std::string& arg, const std::string& request_id, bool watch,
+              const std::string& out) {
+  if (action == "submit") {
+    v1::SubmitSweepRequest req;
+    if (!load_sweep(arg, *req.mutable_sweep())) return 1;
+    req.set_request_id(request_id);
+    v1::SweepRun s;
+    auto ctx = c.ctx(std::max(c.options().timeout, 60.0));  // every point is validated before the reply
+    const grpc::Status st = c.stub().SubmitSweep(ctx.get(), req, &s);
+    if (!st.ok()) return fail(st);
+    std::printf("%s\n", io::escape_control(s.name()).c_str());
+    std::fflush(stdout);
+    return watch ? watch_sweep(c, s.name()) : 0;
+  }
+  if (action == "watch") return watch_sweep(c, arg);
+  if (action == "get" || action == "cancel") {
+    v1::SweepRun s;
+    auto ctx = c.ctx();
+    grpc::Status st;
+    if (action == "get") {
+      v1::GetSweepRequest req;
+      req.set_name(sweep_name(arg));
+      st = c.stub().GetSweep(ctx.get(), req, &s);
+    } else {
+      v1::CancelSweepRequest req;
+      req.set_name(sweep_name(arg));
+      st = c.stub().CancelSweep(ctx.get(), req, &s);
+    }
+    if (!st.ok()) return fail(st);
+    print_sweep(s);
+    print_statistics(s);
+    return action == "get" && !out.empty() ? write_sweep_files(c, s, out) : 0;
+  }
+  // list
+  v1::ListSweepsRequest req;
+  do {
+    v1::ListSweepsResponse resp;
+    auto ctx = c.ctx();
+    const grpc::Status st = c.stub().ListSweeps(ctx.get(), req, &resp);
+    if (!st.ok()) return fail(st);
+    for (const auto& s : resp.sweeps()) print_sweep(s);
+    req.set_page_token(resp.next_page_token());
+  } while (!req.page_token().empty());
+  return 0;
+}
+
 int cmd_health(Client& c) {
   auto stub = grpc::health::v1::Health::NewStub(c.channel());
   grpc::health::v1::HealthCheckRequest req;
@@ -507,6 +693,22 @@ int main(int argc, char** argv) {
   auto* plotc = app.add_subcommand("plot", "fetch a finished run and render the paper's figures");
   plotc->add_option("id", id)->required();
   plotc->add_option("--out", out, "folder: the run's files, and figures/ with PNG and SVG")->required();
+  // Issue 19: campaigns.
+  auto* sweepc = app.add_subcommand("sweep", "campaigns on the server: submit, watch, get, list, cancel");
+  sweepc->require_subcommand(1);
+  auto* ssubmit = sweepc->add_subcommand("submit", "submit a sweep file (base_file, robot.urdf_file inlined); prints its name");
+  ssubmit->add_option("file", file)->required();
+  ssubmit->add_option("--request-id", request_id, "idempotency key");
+  ssubmit->add_flag("--watch", watch, "watch the sweep until it ends, then print its statistics");
+  ssubmit->add_option("--robots", g_robots, "robot library searched for robot.urdf_file after the base's folder");
+  auto* swatch = sweepc->add_subcommand("watch", "progress lines until the sweep ends, then its statistics");
+  swatch->add_option("id", id)->required();
+  auto* sget = sweepc->add_subcommand("get", "state, progress and (once ended) statistics of a sweep");
+  sget->add_option("id", id)->required();
+  sget->add_option("--out", out, "folder: statistics.json, sweep.csv and sweep.json (as capture-sim sweep writes them)");
+  auto* slist = sweepc->add_subcommand("list", "sweeps, newest first");
+  auto* scancel = sweepc->add_subcommand("cancel", "cancel every queued or running sample of a sweep");
+  scancel->add_option("id", id)->required();
   CLI11_PARSE(app, argc, argv);
 
   Client c(o);
@@ -563,6 +765,10 @@ int main(int argc, char** argv) {
   if (*watchc) return use_grpc ? watch_grpc(c, id) : watch_dds(c, id);
   if (*fetch) return cmd_fetch(c, id, out);
   if (*health) return cmd_health(c);
+  if (*sweepc) {
+    const std::string action = *ssubmit ? "submit" : *swatch ? "watch" : *sget ? "get" : *slist ? "list" : "cancel";
+    return cmd_sweep(c, action, *ssubmit ? file : id, request_id, watch, out);
+  }
   if (*plotc) {
     if (const int rc = cmd_fetch(c, id, out); rc != 0) return rc;
     plot::RunFiles run;

@@ -174,6 +174,6 @@ set_tests_properties(cli.campaign PROPERTIES LABELS "integration;nosan")
 if(CAPTURE_BUILD_SERVICE)
   capture_test(test_sweep_service "integration" capture_server_lib)
   target_compile_definitions(test_sweep_service PRIVATE CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>"
-    CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>")
-  add_dependencies(test_sweep_service capture-server capture-sim)
+    CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>" CAPTURECTL_BIN="$<TARGET_FILE:capturectl>")
+  add_dependencies(test_sweep_service capture-server capture-sim capturectl)
 endif()

@@ -11,6 +11,7 @@
 #include "scenario/statistics.h"
 #include "scenario/sweep.h"
 #include "tests/heavy.h"
+#include "tests/run_binary.h"
 #include "tests/server_process.h"
 
 namespace capture {
@@ -175,12 +176,27 @@ TEST(SweepService, FiftySeededSamplesGiveTheStatisticsOfTheLocalRunsByteForByte)
   EXPECT_EQ(last.state(), v1::Run::DONE);
   EXPECT_DOUBLE_EQ(last.progress(), 1.0);
   EXPECT_EQ(last.done() + last.failed(), 50);
-  EXPECT_EQ(io::message_json(last.statistics()), io::message_json(local));
+  EXPECT_EQ(io::statistics_json(last.statistics()), io::statistics_json(local));
+
+  // capture-sim sweep of the same sweep file writes the same statistics.json,
+  // and capturectl sweep get --out writes its three files byte for byte.
+  const std::filesystem::path work = test::temp_dir("sweep_stats_cli");
+  std::ofstream(work / "campaign.json") << io::message_json(sw);
+  const auto sim = test::run_binary({CAPTURE_SIM_BIN, "sweep", "campaign.json", "--out", "local", "--jobs", "2"}, work, 120);
+  ASSERT_EQ(sim.rc, 0) << sim.err;
+  const std::string cli_stats = test::slurp(work / "local" / "statistics.json");
+  EXPECT_EQ(io::statistics_json(last.statistics()), cli_stats);
+  const auto ctl = test::run_binary(
+      {CAPTURECTL_BIN, "--server", srv.address(), "sweep", "get", submitted.name(), "--out", "fetched"}, work, 30);
+  ASSERT_EQ(ctl.rc, 0) << ctl.err;
+  EXPECT_NE(ctl.out.find("DONE"), std::string::npos) << ctl.out;
+  for (const char* f : {"statistics.json", "sweep.csv", "sweep.json"})
+    EXPECT_EQ(test::slurp(work / "fetched" / f), test::slurp(work / "local" / f)) << f;
 
   // Stored: GetSweep says the same, with the sweep as prepared.
   const v1::SweepRun got = get_sweep(srv, submitted.name());
   EXPECT_EQ(got.state(), v1::Run::DONE);
-  EXPECT_EQ(io::message_json(got.statistics()), io::message_json(local));
+  EXPECT_EQ(io::statistics_json(got.statistics()), io::statistics_json(local));
   EXPECT_EQ(got.sweep().samples(), 50);
   // A retry with the same request_id is the same sweep; with another sweep it is ALREADY_EXISTS.
   v1::SweepRun again;
@@ -278,7 +294,7 @@ TEST(SweepService, ASweepOverTheQueueLimitIsRefusedWholeNamingTheLimit) {
   ASSERT_FALSE(updates.empty());
   EXPECT_EQ(updates.back().sweep().state(), v1::Run::DONE);
   // Two solvers on the same points: statistics side by side, as computed locally.
-  EXPECT_EQ(io::message_json(updates.back().sweep().statistics()), io::message_json(local_statistics(sw)));
+  EXPECT_EQ(io::statistics_json(updates.back().sweep().statistics()), io::statistics_json(local_statistics(sw)));
   ASSERT_EQ(updates.back().sweep().statistics().solvers_size(), 2);
 }
 
@@ -373,7 +389,7 @@ TEST(SweepService, ASweepSurvivesAServerCrashAndEndsWithTheSameStatistics) {
   const v1::SweepRun& last = updates.back().sweep();
   EXPECT_EQ(last.state(), v1::Run::DONE);
   EXPECT_EQ(last.done() + last.failed(), 16);
-  EXPECT_EQ(io::message_json(last.statistics()), io::message_json(local));
+  EXPECT_EQ(io::statistics_json(last.statistics()), io::statistics_json(local));
 }
 
 }  // namespace
