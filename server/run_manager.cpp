@@ -138,6 +138,19 @@ std::string mib_text(double bytes) { return mib(bytes); }
 v1::RunUpdate stored_update(const RunRecord& r) { return update_of(r); }
 double sample_period_of(const v1::Scenario& sc) { return sample_period(sc); }
 std::pair<std::string, int> robot_kind_of(const v1::Scenario& sc) { return robot_of(sc); }
+grpc::Status parse_page(int page_size, const std::string& page_token, const char* call, int& size, std::int64_t& before) {
+  if (page_size < 0) return {grpc::StatusCode::INVALID_ARGUMENT, "page_size: must be >= 0"};
+  if (page_size > 1000) return {grpc::StatusCode::INVALID_ARGUMENT, "page_size: must be at most 1000"};
+  size = page_size == 0 ? 50 : page_size;
+  before = 0;
+  if (!page_token.empty()) {
+    char* end = nullptr;
+    before = std::strtoll(page_token.c_str(), &end, 10);
+    if (!end || *end != '\0' || before <= 0)
+      return {grpc::StatusCode::INVALID_ARGUMENT, std::string("page_token: not a token from ") + call};
+  }
+  return grpc::Status::OK;
+}
 }  // namespace detail
 
 // ---------------------------------------------------------------- Watcher
@@ -979,16 +992,10 @@ grpc::Status RunManager::get(const std::string& name, v1::Run* out) {
 }
 
 grpc::Status RunManager::list(const v1::ListRunsRequest& req, v1::ListRunsResponse* out) {
-  if (req.page_size() < 0) return {grpc::StatusCode::INVALID_ARGUMENT, "page_size: must be >= 0"};
-  if (req.page_size() > 1000) return {grpc::StatusCode::INVALID_ARGUMENT, "page_size: must be at most 1000"};
-  if (!v1::Run::State_IsValid(req.state())) return {grpc::StatusCode::INVALID_ARGUMENT, "state: unknown value"};
-  const int size = req.page_size() == 0 ? 50 : req.page_size();
+  int size = 0;
   std::int64_t before = 0;
-  if (!req.page_token().empty()) {
-    char* end = nullptr;
-    before = std::strtoll(req.page_token().c_str(), &end, 10);
-    if (!end || *end != '\0' || before <= 0) return {grpc::StatusCode::INVALID_ARGUMENT, "page_token: not a token from ListRuns"};
-  }
+  if (grpc::Status st = detail::parse_page(req.page_size(), req.page_token(), "ListRuns", size, before); !st.ok()) return st;
+  if (!v1::Run::State_IsValid(req.state())) return {grpc::StatusCode::INVALID_ARGUMENT, "state: unknown value"};
   std::string sweep_id;  // issue 19: one sweep's samples
   if (!req.sweep().empty() && !parse_sweep_name(req.sweep(), sweep_id))
     return {grpc::StatusCode::INVALID_ARGUMENT, "sweep: must be \"sweeps/{id}\", got \"" + req.sweep().substr(0, 80) + "\""};

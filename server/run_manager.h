@@ -217,6 +217,8 @@ std::string mib_text(double bytes);                          ///< "12.3" [MiB]
 v1::RunUpdate stored_update(const RunRecord& r);             ///< the update that describes a stored run
 double sample_period_of(const v1::Scenario& sc);             ///< [s] between the samples its loop hands over
 std::pair<std::string, int> robot_kind_of(const v1::Scenario& sc);  ///< ("planar"|"urdf", joints)
+/// page_size (0: 50, at most 1000) and page_token (a seq, from `call`) of a List call.
+grpc::Status parse_page(int page_size, const std::string& page_token, const char* call, int& size, std::int64_t& before);
 inline constexpr std::size_t kMaxReplyBytes = (4u << 20) - (64u << 10);  ///< under the 4 MiB message limit
 }  // namespace detail
 

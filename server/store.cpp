@@ -151,6 +151,18 @@ bool insert_run(sqlite3* db, RunRecord& r) {
   return true;
 }
 
+/// The rows of a query on a read connection (its lock held): `bind` binds the
+/// parameters, `make` turns a row into a record.
+template <class Bind, class Make>
+auto select_rows(sqlite3* db, std::mutex& m, const std::string& sql, Bind bind, Make make) {
+  std::lock_guard lk(m);
+  Stmt st(db, sql);
+  bind(st);
+  std::vector<decltype(make(st.s))> out;
+  while (st.step() == SQLITE_ROW) out.push_back(make(st.s));
+  return out;
+}
+
 }  // namespace
 
 const char* to_string(RunStateCode s) {
@@ -480,26 +492,23 @@ void Store::commit_batch(const std::vector<Write*>& batch) {
 }
 
 bool Store::insert(RunRecord& r, std::string& error, int& code) {
-  // SQLite keeps writing through its open descriptors after the data dir is
-  // remounted read-only: ask the file system, so new work is refused at once.
-  struct statvfs fs {};
-  if (statvfs(dir_.c_str(), &fs) == 0 && (fs.f_flag & ST_RDONLY)) {
-    error = "the data dir " + dir_ + " is mounted read-only";
-    code = SQLITE_READONLY;
-    set_error(error);
-    return false;
-  }
+  if (read_only(error, code)) return false;
   return write([&r](sqlite3* db) { return insert_run(db, r); }, Lead::kInline, &error, &code);
 }
 
-bool Store::insert_sweep(SweepRecord& s, std::vector<RunRecord>& runs, std::string& error, int& code) {
+bool Store::read_only(std::string& error, int& code) {
+  // SQLite keeps writing through its open descriptors after the data dir is
+  // remounted read-only: ask the file system, so new work is refused at once.
   struct statvfs fs {};
-  if (statvfs(dir_.c_str(), &fs) == 0 && (fs.f_flag & ST_RDONLY)) {
-    error = "the data dir " + dir_ + " is mounted read-only";
-    code = SQLITE_READONLY;
-    set_error(error);
-    return false;
-  }
+  if (statvfs(dir_.c_str(), &fs) != 0 || !(fs.f_flag & ST_RDONLY)) return false;
+  error = "the data dir " + dir_ + " is mounted read-only";
+  code = SQLITE_READONLY;
+  set_error(error);
+  return true;
+}
+
+bool Store::insert_sweep(SweepRecord& s, std::vector<RunRecord>& runs, std::string& error, int& code) {
+  if (read_only(error, code)) return false;
   // One write: inside its batch's transaction (a savepoint), or autocommitted
   // alone, which for several statements needs a transaction of its own.
   std::string why;  // the failed statement's error, kept across a rollback of our own
@@ -663,11 +672,17 @@ bool Store::read_chunks(const std::string& id, const std::function<bool(const st
 }
 
 std::optional<SweepRecord> Store::get_sweep_where(const char* unique_key, const std::vector<std::string>& values) {
-  std::lock_guard lk(rmu_);
-  Stmt st(rdb_, std::string("SELECT ") + kSweepColumns + " FROM sweeps WHERE " + unique_key);
-  for (std::size_t i = 0; i < values.size(); ++i) st.text(static_cast<int>(i) + 1, values[i]);
-  if (st.step() != SQLITE_ROW) return std::nullopt;
-  return sweep_row(st.s);
+  auto rows = sweeps_where(std::string(unique_key) + " LIMIT 1", [&](Stmt& st) {
+    for (std::size_t i = 0; i < values.size(); ++i) st.text(static_cast<int>(i) + 1, values[i]);
+  });
+  if (rows.empty()) return std::nullopt;
+  return std::move(rows.front());
+}
+
+template <class Bind>
+std::vector<SweepRecord> Store::sweeps_where(const std::string& where, Bind bind) {
+  return select_rows(rdb_, rmu_, std::string("SELECT ") + kSweepColumns + " FROM sweeps WHERE " + where, bind,
+                     [this](sqlite3_stmt* st) { return sweep_row(st); });
 }
 
 std::optional<SweepRecord> Store::get_sweep(const std::string& id) { return get_sweep_where("id = ?", {id}); }
@@ -677,20 +692,11 @@ std::optional<SweepRecord> Store::find_sweep_by_request_id(const std::string& ow
 }
 
 std::vector<SweepRecord> Store::list_sweeps(std::int64_t before_seq, int limit) {
-  std::lock_guard lk(rmu_);
-  Stmt st(rdb_, std::string("SELECT ") + kSweepColumns + " FROM sweeps WHERE (?1 = 0 OR seq < ?1) ORDER BY seq DESC LIMIT ?2");
-  st.i64(1, before_seq).i64(2, limit);
-  std::vector<SweepRecord> out;
-  while (st.step() == SQLITE_ROW) out.push_back(sweep_row(st.s));
-  return out;
+  return sweeps_where("(?1 = 0 OR seq < ?1) ORDER BY seq DESC LIMIT ?2", [&](Stmt& st) { st.i64(1, before_seq).i64(2, limit); });
 }
 
 std::vector<SweepRecord> Store::unfinished_sweeps() {
-  std::lock_guard lk(rmu_);
-  Stmt st(rdb_, std::string("SELECT ") + kSweepColumns + " FROM sweeps WHERE state IN (1, 2) ORDER BY seq ASC");
-  std::vector<SweepRecord> out;
-  while (st.step() == SQLITE_ROW) out.push_back(sweep_row(st.s));
-  return out;
+  return sweeps_where("state IN (1, 2) ORDER BY seq ASC", [](Stmt&) {});
 }
 
 std::vector<SweepSampleRecord> Store::sweep_samples(const std::string& sweep_id) {
@@ -725,14 +731,12 @@ std::array<std::int64_t, 6> Store::sweep_counts(const std::string& sweep_id) {
 }
 
 std::vector<RunRecord> Store::list_sweep_runs(const std::string& sweep_id, int state, std::int64_t before_seq, int limit) {
-  std::lock_guard lk(rmu_);
-  Stmt st(rdb_, std::string("SELECT ") + kColumns +
-                   " FROM runs WHERE sweep_id = ?4 AND sweep_id != '' AND (?1 = 0 OR state = ?1) AND (?2 = 0 OR seq < ?2) "
-                   "ORDER BY seq DESC LIMIT ?3");
-  st.i64(1, state).i64(2, before_seq).i64(3, limit).text(4, sweep_id);
-  std::vector<RunRecord> out;
-  while (st.step() == SQLITE_ROW) out.push_back(row(st.s));
-  return out;
+  return select_rows(rdb_, rmu_,
+                     std::string("SELECT ") + kColumns +
+                         " FROM runs WHERE sweep_id = ?4 AND sweep_id != '' AND (?1 = 0 OR state = ?1) AND (?2 = 0 OR seq < ?2) "
+                         "ORDER BY seq DESC LIMIT ?3",
+                     [&](Stmt& st) { st.i64(1, state).i64(2, before_seq).i64(3, limit).text(4, sweep_id); },
+                     [this](sqlite3_stmt* st) { return row(st); });
 }
 
 bool Store::request_sweep_cancel(const std::string& id) {

@@ -163,6 +163,11 @@ class Store {
   Store() = default;
   RunRecord row(sqlite3_stmt* st);
   SweepRecord sweep_row(sqlite3_stmt* st);
+  /// The sweeps matching `where` (SQL after WHERE, with ? placeholders that `bind` fills).
+  template <class Bind>
+  std::vector<SweepRecord> sweeps_where(const std::string& where, Bind bind);
+  /// The data dir is mounted read-only: `error`, `code` (SQLITE_READONLY) set.
+  bool read_only(std::string& error, int& code);
   std::optional<SweepRecord> get_sweep_where(const char* unique_key, const std::vector<std::string>& values);
   /// The run whose `unique_key` (constant SQL with ? placeholders: "id = ?",
   /// "owner = ? AND request_id = ?") matches `values`.

@@ -454,16 +454,9 @@ grpc::Status RunManager::get_sweep(const std::string& name, v1::SweepRun* out, b
 }
 
 grpc::Status RunManager::list_sweeps(const v1::ListSweepsRequest& req, v1::ListSweepsResponse* out) {
-  if (req.page_size() < 0) return {grpc::StatusCode::INVALID_ARGUMENT, "page_size: must be >= 0"};
-  if (req.page_size() > 1000) return {grpc::StatusCode::INVALID_ARGUMENT, "page_size: must be at most 1000"};
-  const int size = req.page_size() == 0 ? 50 : req.page_size();
+  int size = 0;
   std::int64_t before = 0;
-  if (!req.page_token().empty()) {
-    char* end = nullptr;
-    before = std::strtoll(req.page_token().c_str(), &end, 10);
-    if (!end || *end != '\0' || before <= 0)
-      return {grpc::StatusCode::INVALID_ARGUMENT, "page_token: not a token from ListSweeps"};
-  }
+  if (grpc::Status st = detail::parse_page(req.page_size(), req.page_token(), "ListSweeps", size, before); !st.ok()) return st;
   const auto rows = store_.list_sweeps(before, size + 1);
   std::size_t taken = 0, bytes = 0;
   for (; taken < rows.size() && static_cast<int>(taken) < size; ++taken) {
