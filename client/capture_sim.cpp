@@ -368,10 +368,19 @@ int cmd_plot(const std::vector<std::string>& dirs, const std::string& out) {
   return 0;
 }
 
+/// DIR/sweep.json, checked as `sweep` checks a sweep file (its point count bounds what is read).
+bool load_recorded_sweep(const std::string& dir, v1::Sweep& sw) {
+  const std::string file = (fs::path(dir) / "sweep.json").string();
+  if (!load_sweep(file, sw)) return false;
+  const auto errors = io::prepare_sweep(sw, dir, io::robots_dir(g_robots));
+  for (const auto& e : errors) std::cerr << file << ": " << io::escape_control(e.to_string()) << "\n";
+  return errors.empty();
+}
+
 /// plot-sweep: the campaign figures of a sweep folder (plot.h render_campaign).
 int cmd_plot_sweep(const std::string& dir, const std::string& fig, std::vector<std::string> scatter) {
   v1::Sweep sw;
-  if (!load_sweep((fs::path(dir) / "sweep.json").string(), sw)) return 1;
+  if (!load_recorded_sweep(dir, sw)) return 1;
   long missing = 0;
   const auto results = gather(sw, dir, nullptr, missing);
   if (scatter.empty()) scatter = {"max_abs_reaction_torque", "base_attitude_drift"};
@@ -389,7 +398,7 @@ int cmd_plot_sweep(const std::string& dir, const std::string& fig, std::vector<s
 
 int cmd_sweep_merge(const std::string& out) {
   v1::Sweep sw;
-  if (!load_sweep((fs::path(out) / "sweep.json").string(), sw)) return 1;
+  if (!load_recorded_sweep(out, sw)) return 1;
   return merge(sw, out);
 }
 
