@@ -403,7 +403,7 @@ bool campaign_scatter_script(const CampaignPlot& plot, int figure, bool log_y, S
   const std::string ccol = std::to_string(np + 2);
   std::ostringstream b;
   b << "set multiplot layout " << layout(std::max<std::size_t>(np, 1)) << " title 'Campaign: " << kCampaignFigures[figure].label
-    << " against the swept parameters'\nset key top right font ',8'\n"
+    << " against the swept parameters'\nset key top right font ',8' opaque\n"
     << (log_y ? "set logscale y\nset format y '10^{%L}'\n" : "")
     << "set ylabel '" << kCampaignFigures[figure].label << "'\n";
   if (np == 0) b << "set label 'no swept parameter' at graph 0.5,0.5 center\nplot [0:1][0:1] -1 notitle\n";
@@ -418,7 +418,7 @@ bool campaign_scatter_script(const CampaignPlot& plot, int figure, bool log_y, S
         << campaign_data(j) << "' using " << xcol << ":($" << ccol << " > 0.5 ? NaN : $" << fcol
         << ") every ::1 with points pt 2 ps 0.8 lc " << j + 1 << " title " << missed << " noenhanced";
     }
-    b << "\n";
+    b << (i == 0 ? "\nunset key\n" : "\n");  // the key once, on the first panel
   }
   out = both_terminals(std::string("campaign_scatter_") + kCampaignFigures[figure].name, "1200,800", b.str());
   return true;
