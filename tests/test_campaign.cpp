@@ -373,5 +373,36 @@ TEST(Campaign, BadDistributionsAreNamedWithTheirRule) {
   EXPECT_EQ(sc.sensing().seed(), 42u);
 }
 
+TEST(Campaign, TheShippedCampaignIsWhatTheReadmeSays) {
+  const std::string dir = std::string(CAPTURE_SOURCE_DIR) + "/scenarios/campaigns";
+  std::string text, err;
+  ASSERT_TRUE(io::read_file(dir + "/paper_45deg_free_shape_uncertain.json", text, err)) << err;
+  v1::Sweep sw;
+  io::FieldError fe;
+  ASSERT_TRUE(io::parse_json_strict(text, sw, fe)) << fe.to_string();
+  ASSERT_TRUE(io::prepare_sweep(sw, dir).empty()) << dump(io::prepare_sweep(sw, dir));
+  EXPECT_EQ(sw.design(), v1::Sweep::MONTE_CARLO);
+  EXPECT_EQ(io::sweep_size(sw), 200);
+  ASSERT_EQ(sw.solvers_size(), 2);
+  EXPECT_EQ(io::sweep_solver_label(sw, 0), "LSE");
+  EXPECT_EQ(io::sweep_solver_label(sw, 1), "LS");
+  const v1::Scenario& b = sw.base();
+  EXPECT_EQ(b.sensing().rate(), 20.0);
+  EXPECT_EQ(b.sensing().position_noise(), 0.001);
+  EXPECT_EQ(b.sensing().latency(), 0.05);
+  EXPECT_EQ(b.capture().position_tolerance(), 0.005);
+  EXPECT_EQ(b.capture().velocity_tolerance(), 0.005);
+  EXPECT_EQ(b.actuators().joints_size(), 3);
+  // Mass and inertia of every body: N(0, 5%) truncated at 3 sigma.
+  ASSERT_EQ(b.plant().bodies_size(), 1 + b.robot().links_size());
+  ASSERT_EQ(sw.parameters_size(), 2 * b.plant().bodies_size());
+  for (const auto& p : sw.parameters()) {
+    EXPECT_EQ(p.distribution(), v1::SweepParameter::NORMAL) << p.field();
+    EXPECT_EQ(p.mean(), 0.0);
+    EXPECT_EQ(p.sigma(), 0.05);
+    EXPECT_EQ(p.truncation(), 3.0);
+  }
+}
+
 }  // namespace
 }  // namespace capture
