@@ -14,7 +14,6 @@
 
 #include <cmath>
 #include <cstring>
-#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -22,28 +21,15 @@
 #include "core/spatial/simulator.h"
 #include "core/uncertainty/plant.h"
 #include "scenario/scenario_io.h"
+#include "tests/test_plant_util.h"
 
 namespace capture {
 namespace {
 
-const std::string kSource = CAPTURE_SOURCE_DIR;
-
-v1::Scenario load(const std::string& rel) {
-  v1::Scenario s;
-  std::string err;
-  const std::string path = kSource + "/" + rel;
-  EXPECT_TRUE(io::load_scenario_file(path, s, err)) << err;
-  io::FieldError fe;
-  EXPECT_TRUE(io::resolve_urdf_file(s, std::filesystem::path(path).parent_path().string(), kSource + "/robots", fe))
-      << fe.to_string();
-  return s;
-}
-
-std::string errors_of(const v1::Scenario& s) {
-  std::string all;
-  for (const auto& e : io::validate(s)) all += e.to_string() + "\n";
-  return all;
-}
+using test::errors_of;
+using test::PlanarRows;
+using test::SpatialRows;
+v1::Scenario load(const std::string& rel) { return test::load_source_scenario(rel); }
 
 v1::BodyDeviation* add_body(v1::Scenario& s, const std::string& name) {
   v1::BodyDeviation* b = s.mutable_plant()->add_bodies();
@@ -53,11 +39,6 @@ v1::BodyDeviation* add_body(v1::Scenario& s, const std::string& name) {
 
 // ---- planar runs -------------------------------------------------------------
 
-struct PlanarRows : SimulationSink {
-  std::vector<Sample> rows;
-  void on_sample(const Sample& s) override { rows.push_back(s); }
-};
-
 std::vector<double> flat(const Sample& s) {
   std::vector<double> v{s.t, s.s, s.ds, s.dds, s.err_pos, s.err_vel, s.reaction_torque_peak};
   for (const auto* x : {&s.base_pose, &s.base_velocity, &s.base_acceleration, &s.reaction}) v.insert(v.end(), x->data(), x->data() + 3);
@@ -66,8 +47,10 @@ std::vector<double> flat(const Sample& s) {
   return v;
 }
 
-std::vector<double> flat(const Summary& s) {
-  std::vector<double> v{s.max_abs_reaction_torque, s.rms_reaction_torque, s.max_abs_reaction_force,
+/// The figures both engines' summaries share, flattened (Summary, SpatialSummary).
+template <class S>
+std::vector<double> flat_summary(const S& s) {
+  std::vector<double> v{s.max_abs_reaction_torque, s.rms_reaction_torque,  s.max_abs_reaction_force,
                         s.base_attitude_drift,     s.final_attitude_error, s.final_base_rate,
                         s.linear_momentum_drift,   s.angular_momentum_drift, s.joint_travel,
                         s.ee_path_length,          s.capture_time,         s.final_time,
@@ -105,7 +88,7 @@ TEST(Plant, ZeroDeviationsGiveTheOldBitsPlanar) {
     ASSERT_TRUE(sa.captured) << file;
     ASSERT_EQ(a.rows.size(), b.rows.size());
     for (std::size_t i = 0; i < a.rows.size(); ++i) expect_same_bits(flat(a.rows[i]), flat(b.rows[i]), std::string(file) + " row " + std::to_string(i));
-    expect_same_bits(flat(sa), flat(sb), std::string(file) + " summary");
+    expect_same_bits(flat_summary(sa), flat_summary(sb), std::string(file) + " summary");
     // The model's prediction is the plant's reaction when they are the same robot.
     EXPECT_EQ(sb.uncertainty.predicted_max_abs_reaction_torque, sb.max_abs_reaction_torque) << file;
   }
@@ -201,12 +184,18 @@ TEST(Plant, LseReactionGrowsLinearlyWithTheModelError) {
   EXPECT_GT(T[0], 1e-4);
 }
 
-// ---- spatial runs ------------------------------------------------------------
+// The shipped scenarios of docs/uncertainty.md (+5 % on every body's mass and inertia): valid, and LSE's
+// reaction, no longer zero, stays far below LS's on the same plant.
+TEST(Plant, ShippedFivePercentScenariosLseStaysFarBelowLs) {
+  const Summary lse = run_planar(load("scenarios/uncertainty/paper_t1_45deg_free_shape_lse_plant5.json"));
+  const Summary ls = run_planar(load("scenarios/uncertainty/paper_t1_45deg_free_shape_ls_plant5.json"));
+  EXPECT_TRUE(lse.uncertainty.plant_differs && ls.uncertainty.plant_differs);
+  EXPECT_TRUE(lse.captured && ls.captured);
+  EXPECT_GT(lse.max_abs_reaction_torque, 1e3 * lse.uncertainty.predicted_max_abs_reaction_torque);
+  EXPECT_LT(lse.max_abs_reaction_torque, 0.01 * ls.max_abs_reaction_torque);
+}
 
-struct SpatialRows : spatial::SpatialSink {
-  std::vector<spatial::SpatialSample> rows;
-  void on_sample(const spatial::SpatialSample& s) override { rows.push_back(s); }
-};
+// ---- spatial runs ------------------------------------------------------------
 
 std::vector<double> flat(const spatial::SpatialSample& s) {
   std::vector<double> v{s.t, s.s, s.ds, s.dds, s.err_pos, s.err_vel, s.err_rot, s.err_wrot};
@@ -215,16 +204,6 @@ std::vector<double> flat(const spatial::SpatialSample& s) {
     v.insert(v.end(), x->data(), x->data() + 3);
   for (const auto* x : {&s.q, &s.dq, &s.ddq, &s.tau}) v.insert(v.end(), x->data(), x->data() + x->size());
   v.insert(v.end(), s.base_quat.data(), s.base_quat.data() + 4);
-  return v;
-}
-
-std::vector<double> flat(const spatial::SpatialSummary& s) {
-  std::vector<double> v{s.max_abs_reaction_torque, s.rms_reaction_torque,  s.max_abs_reaction_force,
-                        s.base_attitude_drift,     s.final_attitude_error, s.final_base_rate,
-                        s.linear_momentum_drift,   s.angular_momentum_drift, s.joint_travel,
-                        s.ee_path_length,          s.capture_time,         s.final_time,
-                        static_cast<double>(s.steps), static_cast<double>(s.stages)};
-  v.insert(v.end(), s.max_abs_ddq.data(), s.max_abs_ddq.data() + s.max_abs_ddq.size());
   return v;
 }
 
@@ -248,7 +227,7 @@ TEST(Plant, ZeroDeviationsGiveTheOldBitsSpatial) {
   ASSERT_EQ(a.rows.size(), b.rows.size());
   ASSERT_GT(a.rows.size(), 100u);
   for (std::size_t i = 0; i < a.rows.size(); ++i) expect_same_bits(flat(a.rows[i]), flat(b.rows[i]), "row " + std::to_string(i));
-  expect_same_bits(flat(sa), flat(sb), "summary");
+  expect_same_bits(flat_summary(sa), flat_summary(sb), "summary");
   EXPECT_EQ(sb.uncertainty.predicted_max_abs_reaction_torque, sb.max_abs_reaction_torque);
 }
 
@@ -304,6 +283,14 @@ TEST(Plant, DeviationOrderAndConsistencyCheck) {
 
 // ---- validation ---------------------------------------------------------------
 
+/// A copy of `base` edited by `set`.
+template <class F>
+v1::Scenario edited(const v1::Scenario& base, F set) {
+  v1::Scenario s = base;
+  set(s);
+  return s;
+}
+
 /// validate() reports `field` with a rule that contains `rule`.
 void expect_error(const v1::Scenario& s, const std::string& field, const std::string& rule) {
   for (const auto& e : io::validate(s))
@@ -318,11 +305,7 @@ TEST(Plant, ValidationNamesTheFieldAndTheRulePlanar) {
     perturb(s, 1.0);
     EXPECT_EQ(errors_of(s), "");
   }
-  auto one = [&](auto set) {
-    v1::Scenario s = base;
-    set(s);
-    return s;
-  };
+  auto one = [&](auto set) { return edited(base, set); };
   expect_error(one([](v1::Scenario& s) { add_body(s, ""); }), "plant.bodies[0].body", "required");
   expect_error(one([](v1::Scenario& s) { add_body(s, "link_4"); }), "plant.bodies[0].body", "\"link_1\"..\"link_3\"");
   expect_error(one([](v1::Scenario& s) { add_body(s, "link_01"); }), "plant.bodies[0].body", "not a body");
@@ -350,11 +333,7 @@ TEST(Plant, ValidationNamesTheFieldAndTheRulePlanar) {
 
 TEST(Plant, ValidationNamesTheFieldAndTheRuleUrdf) {
   const v1::Scenario base = load("scenarios/spatial/servicer_7dof_free_shape_lse_position.json");
-  auto one = [&](auto set) {
-    v1::Scenario s = base;
-    set(s);
-    return s;
-  };
+  auto one = [&](auto set) { return edited(base, set); };
   EXPECT_EQ(errors_of(one([](v1::Scenario& s) {
               add_body(s, "base")->mutable_com_offset()->set_x(0.05);  // URDF base: allowed
               add_body(s, "forearm")->mutable_inertia_offset()->set_ixz(0.02);
