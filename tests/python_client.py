@@ -14,7 +14,7 @@ os.makedirs(a.work, exist_ok=True)
 gen = tempfile.mkdtemp(dir=a.work)
 # Debian's grpc_tools bundles a protoc too old for proto3 `optional`: use the
 # system protoc (3.21) with gRPC's Python plugin, both from Debian packages.
-for p in ["capture/v1/scenario.proto", "capture/v1/service.proto"]:
+for p in ["capture/v1/scenario.proto", "capture/v1/sweep.proto", "capture/v1/service.proto"]:
     subprocess.run(["/usr/bin/protoc", "-I", a.proto_dir, "--python_out", gen, "--grpc_out", gen,
                     "--plugin=protoc-gen-grpc=/usr/bin/grpc_python_plugin", p], check=True)
 sys.path.insert(0, gen)
