@@ -133,6 +133,26 @@ int stride_for(double rate, double dt) {
 
 }  // namespace
 
+namespace detail {  // issue 19: the run path's helpers that server/sweeps.cpp uses (run_manager.h)
+std::string mib_text(double bytes) { return mib(bytes); }
+v1::RunUpdate stored_update(const RunRecord& r) { return update_of(r); }
+double sample_period_of(const v1::Scenario& sc) { return sample_period(sc); }
+std::pair<std::string, int> robot_kind_of(const v1::Scenario& sc) { return robot_of(sc); }
+grpc::Status parse_page(int page_size, const std::string& page_token, const char* call, int& size, std::int64_t& before) {
+  if (page_size < 0) return {grpc::StatusCode::INVALID_ARGUMENT, "page_size: must be >= 0"};
+  if (page_size > 1000) return {grpc::StatusCode::INVALID_ARGUMENT, "page_size: must be at most 1000"};
+  size = page_size == 0 ? 50 : page_size;
+  before = 0;
+  if (!page_token.empty()) {
+    char* end = nullptr;
+    before = std::strtoll(page_token.c_str(), &end, 10);
+    if (!end || *end != '\0' || before <= 0)
+      return {grpc::StatusCode::INVALID_ARGUMENT, std::string("page_token: not a token from ") + call};
+  }
+  return grpc::Status::OK;
+}
+}  // namespace detail
+
 // ---------------------------------------------------------------- Watcher
 
 bool Watcher::pop(v1::WatchRunResponse& out, std::chrono::milliseconds timeout) {
@@ -192,34 +212,8 @@ void Watcher::push_update(const v1::RunUpdate& u) {
 
 // ---------------------------------------------------------------- Active run
 
-struct RunManager::Active {
-  std::string id;
-  double duration = 0.0;
-  double dt = 1e-3;  ///< [s] between the samples its loop hands over (sample_period: spatial, the output period)
-  std::atomic<bool> cancel{false};     ///< user cancel
-  std::atomic<bool> interrupt{false};  ///< shutdown checkpoint
-  std::atomic<bool> running{false};
-  double est_bytes = 0.0;  ///< io::estimated_run_bytes: what it may still store (the disk budget)
-  bool retry = false;  ///< its result could not be stored: queued again
-  std::atomic<double> sim_time{0.0};
-  /// Pacing waits sleep on this: cancel and drain wake them at once.
-  std::mutex wake_mu;
-  std::condition_variable wake_cv;
-  void wake() {
-    std::lock_guard lk(wake_mu);
-    wake_cv.notify_all();
-  }
-  std::mutex mu;
-  std::vector<std::pair<std::shared_ptr<Watcher>, double>> watchers;  ///< with their max rate
-  std::atomic<long> watchers_version{0};  ///< bumped (under mu) whenever `watchers` changes
-  v1::RunUpdate last;
+// RunManager::Active: run_manager.h.
 
-  void broadcast(const v1::RunUpdate& u) {
-    std::lock_guard lk(mu);
-    last = u;
-    for (auto& [w, rate] : watchers) w->push_update(u);
-  }
-};
 
 namespace {
 
@@ -558,6 +552,7 @@ std::string RunManager::new_id() {
 }
 
 void RunManager::start() {
+  recover_sweeps();  // issue 19: first, so that a cancelled sweep's samples are not run again
   const auto unfinished = store_.unfinished();
   for (const RunRecord& r : unfinished) {
     v1::Scenario sc;
@@ -568,6 +563,9 @@ void RunManager::start() {
     }
     auto a = std::make_shared<Active>();
     a->id = r.id;
+    a->sweep_id = r.sweep_id;
+    a->sweep_point = r.sweep_point;
+    a->sweep_solver = r.sweep_solver;
     a->duration = sc.sim().duration();
     a->dt = sample_period(sc);
     a->est_bytes = io::estimated_run_bytes(sc);
@@ -668,6 +666,7 @@ void RunManager::worker_loop() {
         active_.erase(a->id);
       }
     }
+    if (!a->sweep_id.empty()) sweep_sample_changed(a->sweep_id, a->id);  // issue 19: ended (or queued again)
   }
 }
 
@@ -699,12 +698,17 @@ void RunManager::execute(const std::shared_ptr<Active>& a) {
     std::this_thread::sleep_for(std::chrono::seconds(1));
     return;
   }
+  if (!a->sweep_id.empty()) sweep_sample_changed(a->sweep_id, a->id);  // issue 19: started
   // The loop's own CPU time: what publishing (or anything else in the sink)
   // costs a simulation, undisturbed by what else shares the cores.
   timespec cpu0{}, cpu1{};
   std::chrono::steady_clock::time_point wall0;
   auto announce = [&](auto& sink, const std::string& what, double rtf) {
-    info(a->id, "RUNNING (attempt " + std::to_string(attempts) + ", " + what + ", realtime factor " + std::to_string(rtf) + ")");
+    info(a->id, "RUNNING (attempt " + std::to_string(attempts) + ", " + what + ", realtime factor " + std::to_string(rtf) +
+                    (a->sweep_id.empty() ? std::string()
+                                         : ", sweep " + a->sweep_id + " point " + std::to_string(a->sweep_point) +
+                                               " solver " + std::to_string(a->sweep_solver)) +
+                    ")");
     v1::RunUpdate u = sink.update();
     u.mutable_event()->set_kind("running");
     pub_.publish_update(u);
@@ -940,6 +944,11 @@ v1::Run RunManager::to_proto(const RunRecord& r) const {
   o.set_attempts(r.attempts);
   o.set_robot_kind(r.robot_kind.empty() ? "planar" : r.robot_kind);
   o.set_joint_count(r.joint_count);
+  if (!r.sweep_id.empty()) {  // issue 19: a sample of a sweep
+    o.set_sweep("sweeps/" + r.sweep_id);
+    o.set_sweep_point(r.sweep_point);
+    o.set_sweep_solver(r.sweep_solver);
+  }
   double duration = 0.0;
   double sim_time = r.sim_time;
   {
@@ -983,17 +992,15 @@ grpc::Status RunManager::get(const std::string& name, v1::Run* out) {
 }
 
 grpc::Status RunManager::list(const v1::ListRunsRequest& req, v1::ListRunsResponse* out) {
-  if (req.page_size() < 0) return {grpc::StatusCode::INVALID_ARGUMENT, "page_size: must be >= 0"};
-  if (req.page_size() > 1000) return {grpc::StatusCode::INVALID_ARGUMENT, "page_size: must be at most 1000"};
-  if (!v1::Run::State_IsValid(req.state())) return {grpc::StatusCode::INVALID_ARGUMENT, "state: unknown value"};
-  const int size = req.page_size() == 0 ? 50 : req.page_size();
+  int size = 0;
   std::int64_t before = 0;
-  if (!req.page_token().empty()) {
-    char* end = nullptr;
-    before = std::strtoll(req.page_token().c_str(), &end, 10);
-    if (!end || *end != '\0' || before <= 0) return {grpc::StatusCode::INVALID_ARGUMENT, "page_token: not a token from ListRuns"};
-  }
-  const auto rows = store_.list(req.state(), before, size + 1);
+  if (grpc::Status st = detail::parse_page(req.page_size(), req.page_token(), "ListRuns", size, before); !st.ok()) return st;
+  if (!v1::Run::State_IsValid(req.state())) return {grpc::StatusCode::INVALID_ARGUMENT, "state: unknown value"};
+  std::string sweep_id;  // issue 19: one sweep's samples
+  if (!req.sweep().empty() && !parse_sweep_name(req.sweep(), sweep_id))
+    return {grpc::StatusCode::INVALID_ARGUMENT, "sweep: must be \"sweeps/{id}\", got \"" + req.sweep().substr(0, 80) + "\""};
+  const auto rows = sweep_id.empty() ? store_.list(req.state(), before, size + 1)
+                                     : store_.list_sweep_runs(sweep_id, req.state(), before, size + 1);
   // A page ends early rather than go over the message limit (a summary holds
   // up to 256 events): every page stays readable.
   std::size_t taken = 0, bytes = 0;
@@ -1066,8 +1073,11 @@ grpc::Status RunManager::cancel(const std::string& name, v1::Run* out) {
     }
     pub_.publish_update(u);
     a->broadcast(u);
-    std::lock_guard lk(mu_);
-    active_.erase(id);
+    {
+      std::lock_guard lk(mu_);
+      active_.erase(id);
+    }
+    if (!a->sweep_id.empty()) sweep_sample_changed(a->sweep_id, id);  // issue 19
   } else {
     // Running, or being cancelled by another call: the loop stops within one
     // step, the other call stores it; wait briefly so the answer is final.

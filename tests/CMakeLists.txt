@@ -164,3 +164,16 @@ capture_test(test_plant_mujoco "peer" capture_scenario mujoco::mujoco)
 # Issue 18 items 3-4 (lane h18-act): joint torque limits, 3-D attitude recovery.
 capture_test(test_actuators "integration" capture_scenario)
 capture_test(test_recovery3d "integration" capture_scenario)
+
+# Issue 19: Monte Carlo campaigns (distributions, statistics, the CLI whole / by index / merged).
+capture_test(test_campaign "unit" capture_scenario)
+add_test(NAME cli.campaign COMMAND ${CMAKE_COMMAND} -DSIM=${SIM} -DSRC=${PROJECT_SOURCE_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_campaign
+  -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_campaign.cmake)
+set_tests_properties(cli.campaign PROPERTIES LABELS "integration;nosan")
+# Issue 19: campaigns through the server (SubmitSweep, WatchSweep, GetSweep, CancelSweep).
+if(CAPTURE_BUILD_SERVICE)
+  capture_test(test_sweep_service "integration" capture_server_lib)
+  target_compile_definitions(test_sweep_service PRIVATE CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>"
+    CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>" CAPTURECTL_BIN="$<TARGET_FILE:capturectl>")
+  add_dependencies(test_sweep_service capture-server capture-sim capturectl)
+endif()
