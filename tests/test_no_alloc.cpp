@@ -185,7 +185,10 @@ long spatial_allocations_over_steps(spatial::SpatialScenario sc, int steps) {
   return g_allocs.load();
 }
 
-TEST(NoAllocation, SpatialClosedLoopAllocatesNothing) {
+/// servicer_7dof, free shape, posture (0, 0.5, 0, -1, 0, 0.5, 0) rad, the base turning at base_omega
+/// [rad/s], the target 0.1, -0.05, 0.08 m from the end-effector moving at (0.01, 0.005, -0.005) m/s,
+/// no joint limits (the solver kind is the default, LSE).
+spatial::SpatialScenario servicer_free_shape(const Vector3d& base_omega = Vector3d::Zero()) {
   using namespace capture::spatial;
   SpatialScenario base;
   base.model = load_robot("servicer_7dof.urdf");
@@ -194,6 +197,7 @@ TEST(NoAllocation, SpatialClosedLoopAllocatesNothing) {
   base.q0[3] = 1.0;
   base.q0.tail(n) << 0.0, 0.5, 0.0, -1.0, 0.0, 0.5, 0.0;
   base.v0.setZero(6 + n);
+  base.v0.segment<3>(3) = base_omega;
   base.ee_frame = base.model.find_frame("gripper_tip");
   SpatialWorkspace ws(base.model);
   forward_kinematics(base.model, base.q0, base.v0, ws);
@@ -202,6 +206,12 @@ TEST(NoAllocation, SpatialClosedLoopAllocatesNothing) {
   base.target.velocity_world = Vector3d(0.01, 0.005, -0.005);
   base.method = SpatialMethod::kFreeShape;
   base.limits.assign(n, JointLimits{});
+  return base;
+}
+
+TEST(NoAllocation, SpatialClosedLoopAllocatesNothing) {
+  using namespace capture::spatial;
+  SpatialScenario base = servicer_free_shape();
   for (auto kind : {SolverKind::kLS, SolverKind::kLSE, SolverKind::kLSEI, SolverKind::kWeighted}) {
     SpatialScenario sc = base;
     sc.solver.kind = kind;
@@ -367,19 +377,8 @@ TEST(NoAllocation, PlantDiffersAllocatesNothing) {
     EXPECT_EQ(allocations_over_steps(sc, 1000), 0) << "control_rate " << rate;
   }
   using namespace capture::spatial;
-  SpatialScenario sp;
-  sp.model = load_robot("servicer_7dof.urdf");
-  const int n = sp.model.n;
-  sp.q0.setZero(7 + n);
-  sp.q0[3] = 1.0;
-  sp.q0.tail(n) << 0.0, 0.5, 0.0, -1.0, 0.0, 0.5, 0.0;
-  sp.v0.setZero(6 + n);
-  sp.ee_frame = sp.model.find_frame("gripper_tip");
-  sp.target.position0_world = Vector3d(0.7, 0.1, 2.4);
-  sp.target.velocity_world = Vector3d(0.01, 0.005, -0.005);
-  sp.method = SpatialMethod::kFreeShape;
+  SpatialScenario sp = servicer_free_shape();
   sp.solver.kind = SolverKind::kLSE;
-  sp.limits.assign(n, JointLimits{});
   sp.plant = sp.model;
   sp.plant.inertia[0].I_com *= 1.05;
   sp.plant.inertia[3].mass *= 1.04;
@@ -423,22 +422,8 @@ TEST(NoAllocation, TorqueSaturationAndRecovery3dAllocateNothing) {
     EXPECT_GT(sim.summary().uncertainty.saturation_events, 0) << rate;
   }
   using namespace capture::spatial;
-  SpatialScenario base;
-  base.model = load_robot("servicer_7dof.urdf");
+  SpatialScenario base = servicer_free_shape(Vector3d(0.003, 0.0, 0.004));
   const int n = base.model.n;
-  base.q0.setZero(7 + n);
-  base.q0[3] = 1.0;
-  base.q0.tail(n) << 0.0, 0.5, 0.0, -1.0, 0.0, 0.5, 0.0;
-  base.v0.setZero(6 + n);
-  base.v0.segment<3>(3) << 0.003, 0.0, 0.004;
-  base.ee_frame = base.model.find_frame("gripper_tip");
-  SpatialWorkspace ws(base.model);
-  forward_kinematics(base.model, base.q0, base.v0, ws);
-  base.target.position0_world = frame_point(base.model, ws, base.ee_frame, Vector3d::Zero()).position +
-                                Vector3d(0.1, -0.05, 0.08);
-  base.target.velocity_world = Vector3d(0.01, 0.005, -0.005);
-  base.method = SpatialMethod::kFreeShape;
-  base.limits.assign(n, JointLimits{});
   base.solver.recovery.enabled = true;
   base.solver.recovery.max_torque = 1.0;  // clipped at first: recovery_saturated events too
   base.actuators.enabled = true;
