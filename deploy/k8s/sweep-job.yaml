@@ -2,7 +2,8 @@
 # (capture-sim sweep --index K), results land on a shared volume, and a
 # final `capture-sim sweep-merge /results` gathers sweep.csv.
 #   kubectl apply -k deploy/k8s && kubectl apply -n capture -f deploy/k8s/sweep-job.yaml
-# Set completions to the sweep's point count (capture-sim prints it; 16 here).
+# Set completions to the sweep's point count (capture-sim prints it; 16 here; the shipped
+# campaign scenarios/campaigns/paper_45deg_free_shape_uncertain.json: 200, one sample with both solvers each).
 apiVersion: batch/v1
 kind: Job
 metadata:
