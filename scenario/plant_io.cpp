@@ -16,6 +16,14 @@ namespace {
 
 using uncertainty::InertiaDeviation;
 
+/// Upper caps of a deviation: mass_relative and inertia_relative at most kMaxRelative, |com_offset| per
+/// axis at most kMaxOffset [m], the plant's mass at most kMaxMass [kg] and its principal moments at most
+/// kMaxInertia [kg m^2]. Beyond them the plant is not a model error (and 1e308 would overflow to inf).
+constexpr double kMaxRelative = 1000.0;
+constexpr double kMaxOffset = 100.0;
+constexpr double kMaxMass = 1e6;
+constexpr double kMaxInertia = 1e6;
+
 std::string g(double v) {
   char b[32];
   std::snprintf(b, sizeof b, "%.6g", v);
@@ -131,6 +139,17 @@ void validate_plant(const v1::Scenario& s, const RobotView& robot, std::vector<F
       add(".mass_relative", "must be > -1 (plant mass = nominal (1 + mass_relative)), got " + g(b.mass_relative()));
       fields_ok = false;
     }
+    // Caps: a plant 1000 times the model, or 100 m off, is no longer a model error (and 1e308 would overflow).
+    if (b.has_mass_relative() && std::isfinite(b.mass_relative()) && b.mass_relative() > kMaxRelative) {
+      add(".mass_relative", "must be <= " + g(kMaxRelative) + " (a plant " + g(kMaxRelative + 1) +
+                                " times the model is not a model error), got " + g(b.mass_relative()));
+      fields_ok = false;
+    }
+    if (b.has_inertia_relative() && std::isfinite(b.inertia_relative()) && b.inertia_relative() > kMaxRelative) {
+      add(".inertia_relative", "must be <= " + g(kMaxRelative) + " (a plant " + g(kMaxRelative + 1) +
+                                   " times the model is not a model error), got " + g(b.inertia_relative()));
+      fields_ok = false;
+    }
     if (b.has_inertia_relative() && std::isfinite(b.inertia_relative()) && !(b.inertia_relative() > -1.0)) {
       add(".inertia_relative",
           "must be > -1 (plant inertia = nominal (1 + inertia_relative)), got " + g(b.inertia_relative()));
@@ -141,6 +160,11 @@ void validate_plant(const v1::Scenario& s, const RobotView& robot, std::vector<F
       const double v[3] = {c.x(), c.y(), c.z()};
       const char* axis[3] = {".com_offset.x", ".com_offset.y", ".com_offset.z"};
       for (int i = 0; i < 3; ++i) finite(true, v[i], axis[i]);
+      for (int i = 0; i < 3; ++i)
+        if (std::isfinite(v[i]) && std::abs(v[i]) > kMaxOffset) {
+          add(axis[i], "must be within +-" + g(kMaxOffset) + " m, got " + g(v[i]));
+          fields_ok = false;
+        }
       if (!robot.spatial && body == 0) {
         add(".com_offset", "not allowed on the planar base (its pose is its centre of mass)");
         fields_ok = false;
@@ -173,15 +197,17 @@ void validate_plant(const v1::Scenario& s, const RobotView& robot, std::vector<F
         nom = {L.mass(), L.com(), L.inertia()};
       }
       const uncertainty::PlanarBody p = uncertainty::apply_deviation(nom, d);
-      if (!(p.mass > 0.0))
-        add(".mass_offset", "the plant mass must stay > 0: nominal " + g(nom.mass) + " kg gives " + g(p.mass) + " kg");
-      if (!(p.inertia > 0.0))
-        add(".inertia_offset.izz",
-            "the plant inertia must stay > 0: nominal " + g(nom.inertia) + " kg m^2 gives " + g(p.inertia) + " kg m^2");
+      if (!(p.mass > 0.0 && p.mass <= kMaxMass))
+        add(".mass_offset", "the plant mass must stay > 0 and at most " + g(kMaxMass) + " kg: nominal " + g(nom.mass) +
+                                " kg gives " + g(p.mass) + " kg");
+      if (!(p.inertia > 0.0 && p.inertia <= kMaxInertia))
+        add(".inertia_offset.izz", "the plant inertia must stay > 0 and at most " + g(kMaxInertia) + " kg m^2: nominal " +
+                                       g(nom.inertia) + " kg m^2 gives " + g(p.inertia) + " kg m^2");
     } else {
       const spatial::BodyInertia p = uncertainty::apply_deviation(nominal_spatial(*robot.model, body), d);
-      if (!(p.mass > 0.0))
-        add(".mass_offset", "the plant mass of body '" + b.body() + "' must stay > 0: nominal " +
+      if (!(p.mass > 0.0 && p.mass <= kMaxMass))
+        add(".mass_offset", "the plant mass of body '" + b.body() + "' must stay > 0 and at most " + g(kMaxMass) +
+                                " kg: nominal " +
                                 g(robot.model->inertia[body].mass) + " kg gives " + g(p.mass) + " kg");
       const uncertainty::InertiaConsistency c = uncertainty::check_inertia(p.I_com);
       const std::string moments = "principal moments " + g(c.moments[0]) + ", " + g(c.moments[1]) + ", " +
@@ -193,6 +219,9 @@ void validate_plant(const v1::Scenario& s, const RobotView& robot, std::vector<F
                                    "' breaks the triangle inequality I1 + I2 >= I3 (" + moments + ")");
       else if (c.check == uncertainty::InertiaCheck::kNotFinite)
         add(".inertia_offset", "the plant inertia of body '" + b.body() + "' is not finite");
+      else if (!(c.moments.maxCoeff() <= kMaxInertia))
+        add(".inertia_offset", "the plant inertia of body '" + b.body() + "' must stay within " + g(kMaxInertia) +
+                                   " kg m^2 (" + moments + ")");
     }
   }
 }

@@ -342,6 +342,17 @@ TEST(Plant, ValidationNamesTheFieldAndTheRulePlanar) {
                "plant.bodies[0].inertia_offset", "izz only");
   expect_error(one([](v1::Scenario& s) { add_body(s, "base")->mutable_inertia_offset()->set_izz(-5.0); }),
                "plant.bodies[0].inertia_offset.izz", "> 0");
+  // Finite inputs whose plant overflows or is no model error (review: 1e308 passed as finite and > -1).
+  expect_error(one([](v1::Scenario& s) { add_body(s, "link_1")->set_mass_relative(1e308); }),
+               "plant.bodies[0].mass_relative", "<= 1000");
+  expect_error(one([](v1::Scenario& s) { add_body(s, "link_1")->set_inertia_relative(1e308); }),
+               "plant.bodies[0].inertia_relative", "<= 1000");
+  expect_error(one([](v1::Scenario& s) { add_body(s, "link_2")->set_mass_offset(1e308); }),
+               "plant.bodies[0].mass_offset", "at most 1e+06 kg");
+  expect_error(one([](v1::Scenario& s) { add_body(s, "base")->mutable_inertia_offset()->set_izz(1e308); }),
+               "plant.bodies[0].inertia_offset.izz", "at most 1e+06");
+  expect_error(one([](v1::Scenario& s) { add_body(s, "link_1")->mutable_com_offset()->set_x(1e3); }),
+               "plant.bodies[0].com_offset.x", "within +-100 m");
 }
 
 TEST(Plant, ValidationNamesTheFieldAndTheRuleUrdf) {
@@ -364,6 +375,13 @@ TEST(Plant, ValidationNamesTheFieldAndTheRuleUrdf) {
                "plant.bodies[0].inertia_offset", "triangle inequality");
   expect_error(one([](v1::Scenario& s) { add_body(s, "forearm")->mutable_com_offset()->set_z(NAN); }),
                "plant.bodies[0].com_offset.z", "finite");
+  expect_error(one([](v1::Scenario& s) { add_body(s, "base")->set_mass_offset(1e308); }),
+               "plant.bodies[0].mass_offset", "at most 1e+06 kg");
+  expect_error(one([](v1::Scenario& s) {
+                 auto* o = add_body(s, "forearm")->mutable_inertia_offset();
+                 o->set_ixx(1e300), o->set_iyy(1e300), o->set_izz(1e300);
+               }),
+               "plant.bodies[0].inertia_offset", "within 1e+06 kg m^2");
 }
 
 }  // namespace
