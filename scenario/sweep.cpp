@@ -179,6 +179,14 @@ void check_distribution(const v1::Sweep& sweep, int i, std::vector<FieldError>& 
     if (integer)
       for (double v : p.values())
         if (v != std::floor(v)) e.push_back({path + ".values", p.field() + " is an integer field: the values must be whole numbers"});
+    // GRID min/max/count over an integer field: every grid value must be whole too (count bounded first).
+    if (integer && p.values_size() == 0 && p.count() >= 1 && p.count() <= kMaxSweepPoints && p.has_min() && p.has_max())
+      for (double v : grid_values(p))
+        if (v != std::floor(v)) {
+          e.push_back({path + ".count", p.field() + " is an integer field: min, max and count give " + std::to_string(v) +
+                                            ", not a whole number"});
+          break;
+        }
     return;
   }
   const bool range = p.has_min() || p.has_max();
@@ -295,7 +303,8 @@ std::vector<FieldError> prepare_sweep(v1::Sweep& sweep, const std::string& sweep
       if (p.values_size() > 0 && (range || p.count() != 0)) e.push_back({path, "give values or min/max/count, not both"});
       for (double v : p.values())
         if (!std::isfinite(v)) e.push_back({path + ".values", "must be finite"});
-      points *= std::max<std::size_t>(1, grid_values(p).size());
+      // The count itself, not grid_values(p).size(): a count of 2^31 - 1 would build a 16 GB vector first.
+      points *= std::max(1.0, static_cast<double>(p.values_size() > 0 ? p.values_size() : p.count()));
     }
   }
   points *= sweep_solver_count(sweep);

@@ -88,6 +88,30 @@ TEST(Sweep, BadSweepsAreRejectedWithEveryProblem) {
   bool limit = false;
   for (const auto& e : io::prepare_sweep(huge, ".")) limit |= e.rule.find("the limit is") != std::string::npos;
   EXPECT_TRUE(limit);
+  // A count of 2^31 - 1 is refused by the same limit without building its grid (16 GB) first.
+  v1::Sweep vast = load("sweep_heading_speed.json");
+  vast.mutable_parameters(0)->set_count(2147483647);
+  limit = false;
+  for (const auto& e : io::prepare_sweep(vast, ".")) limit |= e.rule.find("the limit is") != std::string::npos;
+  EXPECT_TRUE(limit);
+}
+
+TEST(Sweep, AGridOverAnIntegerFieldMustGiveWholeNumbers) {
+  v1::Sweep sw = load("sweep_heading_speed.json");
+  sw.mutable_base()->mutable_sensing()->set_rate(20);
+  sw.mutable_base()->mutable_sensing()->set_position_noise(1e-3);
+  sw.clear_parameters();
+  auto* p = sw.add_parameters();
+  p->set_field("sensing.seed");
+  p->set_min(0);
+  p->set_max(10);
+  p->set_count(4);  // 0, 3.33, 6.67, 10
+  bool named = false;
+  for (const auto& e : io::prepare_sweep(sw, "."))
+    named |= e.field == "parameters[0].count" && e.rule.find("integer field") != std::string::npos;
+  EXPECT_TRUE(named);
+  p->set_count(11);  // 0, 1, ..., 10
+  for (const auto& e : io::prepare_sweep(sw, ".")) EXPECT_NE(e.field, "parameters[0].count") << e.rule;
 }
 
 }  // namespace
