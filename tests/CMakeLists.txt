@@ -17,11 +17,20 @@ function(capture_test name label)
   gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
 endfunction()
 
+# The comparisons against MuJoCo (label "peer") check physics, not memory: the sanitizer build leaves
+# them out (their three binaries took 166 s of the ASan build's 3700 CPU-seconds in the issue-18 CI);
+# the code they drive runs under the sanitizers in test_dynamics, test_spatial_dynamics and test_plant.
+function(capture_peer_test name)
+  if(NOT CAPTURE_SANITIZE)
+    capture_test(${name} "peer" ${ARGN})
+  endif()
+endfunction()
+
 capture_test(test_dynamics "unit" capture_core)
 capture_test(test_kinematics "unit" capture_core)
 capture_test(test_solvers "unit" capture_core)
 capture_test(test_planners "unit" capture_core)
-capture_test(test_mujoco "peer" capture_core mujoco::mujoco)
+capture_peer_test(test_mujoco capture_core mujoco::mujoco)
 capture_test(test_no_alloc "unit" capture_core)
 capture_test(test_validation "unit" capture_scenario)
 capture_test(test_paper_cases "integration" capture_scenario)
@@ -103,7 +112,7 @@ capture_test(test_spatial_dynamics "unit" capture_core)
 capture_test(test_spatial_jacobian "unit" capture_urdf)
 capture_test(test_urdf_loader "unit" capture_urdf)
 # Issue 14: the spatial dynamics against MuJoCo 2.2.2 loading the same URDF text.
-capture_test(test_spatial_mujoco "peer" capture_urdf mujoco::mujoco)
+capture_peer_test(test_spatial_mujoco capture_urdf mujoco::mujoco)
 
 # Issue 14: spatial open-loop runs end to end and the validation of URDF scenarios.
 capture_test(test_spatial_run "integration" capture_scenario)
@@ -159,7 +168,7 @@ capture_test(test_estimation_loop "integration" capture_scenario)
 # plant's reaction (LSE) grows linearly with the error, its momentum is conserved, validation names each rule;
 # MuJoCo given the plant's parameters agrees with the engines' accelerations and reaction.
 capture_test(test_plant "unit" capture_scenario)
-capture_test(test_plant_mujoco "peer" capture_scenario mujoco::mujoco)
+capture_peer_test(test_plant_mujoco capture_scenario mujoco::mujoco)
 
 # Issue 18 items 3-4 (lane h18-act): joint torque limits, 3-D attitude recovery.
 capture_test(test_actuators "integration" capture_scenario)
