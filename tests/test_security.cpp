@@ -1,6 +1,7 @@
 // Access control: bearer tokens with roles, TLS and mTLS, and the refusal to
 // serve plaintext beyond loopback.
 #include <gtest/gtest.h>
+#include <poll.h>
 
 #include <netdb.h>
 #include <sys/socket.h>
@@ -388,7 +389,22 @@ TEST(Security, DashboardBoundsConnectionsHeadsAndLivePages) {
   // Every connection thread busy (8 live pages + 8 idle connections): the next one gets 503 at once,
   // never a queue; once the idle ones are cut, /healthz answers again.
   std::vector<int> idle;
-  for (int i = 0; i < 8; ++i) idle.push_back(raw_connect(d));
+  // The slow clients' threads are freed once each has seen its peer close, which can come after the
+  // idle connections below arrive: a connection refused then (503 at once, closed) holds no thread and
+  // would leave one free for the probe (seen under load). So each idle connection is kept only once it
+  // has not been answered within 50 ms (all 8 stay well inside the 2 s head timeout).
+  for (int i = 0; i < 8; ++i)
+    for (int attempt = 0; attempt < 50; ++attempt) {
+      const int s = raw_connect(d);
+      pollfd p{s, POLLIN, 0};
+      if (poll(&p, 1, 50) == 0) {
+        idle.push_back(s);
+        break;
+      }
+      close(s);  // refused: a slow client's thread is not free yet
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  ASSERT_EQ(idle.size(), 8u);
   EXPECT_EQ(get_status(d, "/healthz"), 503);
   for (int s : idle) {
     bool closed = false;
