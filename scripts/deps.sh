@@ -9,9 +9,17 @@ build_pkgs=(build-essential cmake ninja-build pkg-config git
   libeigen3-dev libprotobuf-dev protobuf-compiler libcli11-dev
   libgrpc++-dev protobuf-compiler-grpc grpc-proto cyclonedds-dev cyclonedds-tools
   libspdlog-dev libsqlite3-dev gnuplot-nox libcpp-httplib-dev liburdfdom-dev
-  libjs-three)  # the dashboard's 3D view (three.js r111, embedded in capture-dashboard)
+  libjs-three  # the dashboard's 3D view (three.js r111, embedded in capture-dashboard)
+  libpq-dev)   # issue 22: the PostgreSQL store backend (libpq)
 test_pkgs=(libgtest-dev libgmock-dev libbenchmark-dev libmujoco-dev libqhull-dev libgl-dev libglx-dev libopengl-dev
-  python3-grpcio python3-protobuf python3-yaml chromium python3-websocket openssl)
+  python3-grpcio python3-protobuf python3-yaml chromium python3-websocket openssl
+  # issue 20: the Python package (pybind11 bindings, gRPC client) and its notebook
+  pybind11-dev python3-dev python3-numpy python3-matplotlib python3-pytest python3-grpc-tools
+  python3-ipykernel jupyter-nbconvert python3-nbconvert python3-nbformat
+  # issue 21: a second DDS vendor (Fast DDS) reads our topics
+  libfastrtps-dev fastddsgen
+  # issue 22: a throw-away PostgreSQL server for the store and replica tests
+  postgresql)
 
 fuzz_pkgs=(clang libclang-rt-14-dev)
 
@@ -25,6 +33,9 @@ missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
+# issue 21: the MCAP check reads files with @mcap/core on Node.js. The machine image may carry
+# NodeSource's nodejs (npm bundled), which conflicts with Debian's npm: install only if absent.
+if [ "$profile" = test ] && ! command -v node >/dev/null; then missing+=(nodejs npm); fi
 if [ "${#missing[@]}" -eq 0 ]; then
   echo "deps.sh: all ${#pkgs[@]} packages present"
   exit 0
