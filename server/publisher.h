@@ -47,6 +47,18 @@ class LivePublisher {
                                      double reaction_torque_peak, const LinkFrames& frames) = 0;
   /// A lifecycle update (reliable, latest kept per run for late joiners).
   virtual void publish_update(const v1::RunUpdate& u) = 0;
+  /// Issues 21/22: a run starts executing (after it is marked RUNNING, before
+  /// its first sample), with its validated scenario and its attempt number
+  /// (1 on the first start, +1 on every re-run after a crash, a checkpoint or
+  /// a lost lease). A publisher that describes the robot (the ROS 2 mirror:
+  /// joint names, robot_description) or stamps the attempt sets up here.
+  /// Called on the run's worker thread; may allocate; must not block.
+  virtual void run_started(const std::string& run_id, const v1::Scenario& scenario, int attempt) {
+    (void)run_id, (void)scenario, (void)attempt;
+  }
+  /// The run's loop has ended on this worker (any end: done, failed,
+  /// cancelled, checkpointed, fenced off), after its last sample and update.
+  virtual void run_finished(const std::string& run_id) { (void)run_id; }
 };
 
 class NullPublisher : public LivePublisher {

@@ -699,6 +699,13 @@ void RunManager::execute(const std::shared_ptr<Active>& a) {
     return;
   }
   if (!a->sweep_id.empty()) sweep_sample_changed(a->sweep_id, a->id);  // issue 19: started
+  // Issues 21/22: the publishers learn the run's robot and attempt, and its end, whatever the path out.
+  pub_.run_started(a->id, msg, attempts);
+  struct Finished {
+    LivePublisher& pub;
+    const std::string& id;
+    ~Finished() { pub.run_finished(id); }
+  } finished{pub_, a->id};
   // The loop's own CPU time: what publishing (or anything else in the sink)
   // costs a simulation, undisturbed by what else shares the cores.
   timespec cpu0{}, cpu1{};
