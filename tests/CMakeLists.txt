@@ -1,4 +1,14 @@
 find_package(GTest REQUIRED)
+
+# The sanitizer build: the product's code (core, scenario, server, clients) keeps -O2 with ASan + UBSan;
+# the test programs' own code is built with ASan only, at -O1. Their cost is the compiler's, not the
+# tests': Eigen and GoogleTest template instantiation in large test files (test_solvers.cpp: 58 CPU-s of
+# front end alone), and UBSan's instrumentation of every inlined Eigen expression doubled it (the
+# issue-18 CI: test objects were 1816 of the ASan build's 3667 CPU-seconds). What the tests call in the
+# product is still checked by both sanitizers; UBSan no longer checks the tests' own arithmetic.
+if(CAPTURE_SANITIZE)
+  add_compile_options(-O1 -fno-sanitize=undefined)
+endif()
 find_package(mujoco REQUIRED)
 include(GoogleTest)
 
