@@ -54,3 +54,14 @@ endif()
 if(CAPTURE_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+
+# Issue 20: the Python package `capture` (pybind11 extension of the core, python/). Release stage only: an
+# extension built with the sanitizers would need their runtime preloaded into /usr/bin/python3.
+option(CAPTURE_BUILD_PYTHON "Build the Python package capture (needs pybind11-dev, python3-dev, python3-numpy)" ON)
+if(CAPTURE_BUILD_PYTHON AND CAPTURE_SANITIZE)
+  message(STATUS "capture Python package: off (CAPTURE_SANITIZE)")
+  set(CAPTURE_BUILD_PYTHON OFF)
+endif()
+if(CAPTURE_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()

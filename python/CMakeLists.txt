@@ -1,0 +1,37 @@
+# python/: the Python package `capture` (docs/python.md). The importable package is assembled at
+# ${CMAKE_BINARY_DIR}/python/capture: the extension module _core (pybind11, against /usr/bin/python3)
+# plus the pure-Python files of python/capture/ (copied at configure time; the glob re-runs on edit).
+set(CAPTURE_PYTHON_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "the Python the package is built for (Debian's)")
+set(CAPTURE_PYTHON_DIR ${CMAKE_BINARY_DIR}/python)
+
+execute_process(COMMAND ${CAPTURE_PYTHON_EXECUTABLE} -c "import numpy"
+                RESULT_VARIABLE _capture_numpy_rc OUTPUT_QUIET ERROR_QUIET)
+# pybind11's FindPythonLibsNew (run by find_package): the interpreter is Debian's, never the pyenv python3 on PATH.
+set(PYTHON_EXECUTABLE ${CAPTURE_PYTHON_EXECUTABLE} CACHE FILEPATH "" FORCE)
+find_package(pybind11 CONFIG QUIET)
+if(NOT pybind11_FOUND OR NOT _capture_numpy_rc EQUAL 0)
+  message(STATUS "capture Python package: skipped (needs pybind11-dev and ${CAPTURE_PYTHON_EXECUTABLE} with "
+                 "numpy: apt-get install pybind11-dev python3-dev python3-numpy, or scripts/deps.sh)")
+  return()
+endif()
+
+pybind11_add_module(capture_py_core MODULE src/module.cpp src/model.cpp src/simulate.cpp)
+target_link_libraries(capture_py_core PRIVATE capture_scenario)
+set_target_properties(capture_py_core PROPERTIES OUTPUT_NAME _core
+                      LIBRARY_OUTPUT_DIRECTORY ${CAPTURE_PYTHON_DIR}/capture)
+
+file(GLOB _capture_py_files CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/capture/*.py)
+foreach(f ${_capture_py_files})
+  get_filename_component(name ${f} NAME)
+  configure_file(${f} ${CAPTURE_PYTHON_DIR}/capture/${name} COPYONLY)
+endforeach()
+
+if(CAPTURE_BUILD_TESTS AND CAPTURE_BUILD_CLIENTS)
+  # The C++ side of the bit-for-bit checks: H, c, J*, momentum printed in hexfloat.
+  add_executable(capture_py_dump ${PROJECT_SOURCE_DIR}/tests/python/dump.cpp)
+  target_link_libraries(capture_py_dump PRIVATE capture_urdf)
+  add_test(NAME python_core
+           COMMAND ${CAPTURE_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/tests/python/test_core.py)
+  set_tests_properties(python_core PROPERTIES LABELS "python;nosan" TIMEOUT 120
+    ENVIRONMENT "PYTHONPATH=${CAPTURE_PYTHON_DIR};CAPTURE_SIM=$<TARGET_FILE:capture-sim>;CAPTURE_PY_DUMP=$<TARGET_FILE:capture_py_dump>;CAPTURE_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+endif()

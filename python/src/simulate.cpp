@@ -1,0 +1,243 @@
+// capture._core.simulate / validate: scenarios through the same code path as `capture-sim run`
+// (client/capture_sim.cpp): the same loading, validation, simulators and CSV writer, into memory.
+#include <pybind11/numpy.h>
+#include <pybind11/stl.h>
+
+#include <charconv>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+
+#include "common.h"
+
+namespace capture::py {
+
+namespace fs = std::filesystem;
+
+ScenarioSource scenario_source(const pyb::handle& source) {
+  ScenarioSource src;
+  if (pyb::isinstance<pyb::dict>(source)) {
+    src.text = pyb::module_::import("json").attr("dumps")(source).cast<std::string>();
+    return src;
+  }
+  std::string s;
+  if (pyb::isinstance<pyb::str>(source)) {
+    s = source.cast<std::string>();
+    const auto first = s.find_first_not_of(" \t\r\n");
+    if (first != std::string::npos && s[first] == '{') {
+      src.text = std::move(s);
+      return src;
+    }
+  } else if (pyb::hasattr(source, "__fspath__")) {
+    s = pyb::module_::import("os").attr("fspath")(source).cast<std::string>();
+  } else {
+    throw pyb::type_error("scenario: expected a dict, JSON text or a path");
+  }
+  src.path = s;
+  std::string err;
+  if (!io::read_file(s, src.text, err)) {
+    PyErr_SetString(PyExc_OSError, err.c_str());
+    throw pyb::error_already_set();
+  }
+  return src;
+}
+
+namespace {
+
+ScenarioInvalid invalid(const std::vector<io::FieldError>& errors, const std::string& prefix) {
+  ScenarioInvalid e;
+  e.violations = errors;
+  for (const auto& v : errors) e.message += (e.message.empty() ? "" : "\n") + prefix + io::escape_control(v.to_string());
+  return e;
+}
+
+}  // namespace
+
+v1::Scenario load_scenario(const ScenarioSource& src, const std::string& robots, bool name_from_path) {
+  v1::Scenario msg;
+  io::FieldError fe;
+  if (!io::parse_scenario_json(src.text, msg, fe)) {
+    ScenarioInvalid e = invalid({fe}, "");
+    // capture-sim's load_scenario_file message (capture-sim prints it after "capture-sim: ").
+    e.message = (src.path.empty() ? "" : src.path + ": ") + "invalid scenario JSON: " + io::escape_control(fe.to_string());
+    throw e;
+  }
+  const std::string prefix = src.path.empty() ? "" : src.path + ": ";
+  const std::string dir = src.path.empty() ? "." : fs::path(src.path).parent_path().string();
+  if (!io::resolve_urdf_file(msg, dir, io::robots_dir(robots), fe)) throw invalid({fe}, prefix);
+  if (const auto errors = io::validate(msg); !errors.empty()) throw invalid(errors, prefix);
+  if (name_from_path && msg.name().empty()) msg.set_name(src.path);
+  return msg;
+}
+
+namespace {
+
+/// The CLI's sinks with a check for Ctrl-C every few thousand steps (the GIL is released meanwhile).
+template <class Base>
+class InterruptibleSink : public Base {
+ public:
+  using Base::Base;
+  bool on_step(double t) override {
+    if (!Base::on_step(t)) return false;
+    if (++steps_ % 4096 == 0) {
+      pyb::gil_scoped_acquire gil;
+      if (PyErr_CheckSignals() != 0) {
+        interrupted = true;
+        return false;
+      }
+    }
+    return true;
+  }
+  bool interrupted = false;
+
+ private:
+  long steps_ = 0;
+};
+
+struct RunOutput {
+  std::string csv;
+  std::string summary;
+  bool interrupted = false;
+};
+
+/// The run of capture-sim's run_to_dir, the CSV into memory (open_memstream: the same bytes).
+RunOutput run(const v1::Scenario& msg, double rtf) {
+  RunOutput out;
+  char* buf = nullptr;
+  std::size_t size = 0;
+  std::FILE* f = open_memstream(&buf, &size);
+  if (!f) throw std::runtime_error("simulate: cannot open a memory stream");
+  try {
+    if (io::is_spatial(msg)) {
+      spatial::SpatialScenario sc = io::to_spatial(msg);
+      if (rtf >= 0) sc.sim.realtime_factor = rtf;
+      spatial::SpatialSimulator sim(std::move(sc));
+      InterruptibleSink<io::SpatialCsvSink> sink(f, sim.scenario());
+      sink.set_realtime_factor(sim.scenario().sim.realtime_factor);
+      const spatial::SpatialSummary& s = sim.run(sink);
+      out.interrupted = sink.interrupted;
+      out.summary = io::summary_json(io::to_proto(s, sim.scenario()));
+    } else {
+      Scenario sc = io::to_core(msg);
+      if (rtf >= 0) sc.sim.realtime_factor = rtf;
+      Simulator sim(sc);
+      InterruptibleSink<io::CsvSink> sink(f, sc.model.n());
+      sink.set_realtime_factor(sc.sim.realtime_factor);
+      const Summary& s = sim.run(sink);
+      out.interrupted = sink.interrupted;
+      out.summary = io::summary_json(io::to_proto(s, sc));
+    }
+  } catch (...) {
+    std::fclose(f);
+    std::free(buf);
+    throw;
+  }
+  const bool ok = std::fclose(f) == 0;
+  if (buf) out.csv.assign(buf, size);
+  std::free(buf);
+  if (!ok) throw std::runtime_error("simulate: error writing the trajectory into memory");
+  return out;
+}
+
+/// trajectory.csv text -> {column: float64 array}, in the header's order (every value round-trips exactly).
+pyb::dict parse_csv(const std::string& csv) {
+  const std::size_t eol = csv.find('\n');
+  if (eol == std::string::npos) throw std::runtime_error("simulate: empty trajectory");
+  std::vector<std::string> names;
+  for (std::size_t a = 0; a <= eol;) {
+    std::size_t b = csv.find(',', a);
+    if (b == std::string::npos || b > eol) b = eol;
+    names.push_back(csv.substr(a, b - a));
+    a = b + 1;
+  }
+  const std::size_t cols = names.size();
+  std::vector<double> values;
+  values.reserve(cols * 2048);
+  const char* p = csv.data() + eol + 1;
+  const char* end = csv.data() + csv.size();
+  while (p < end) {
+    double v;
+    const auto r = std::from_chars(p, end, v);
+    if (r.ec != std::errc()) throw std::runtime_error("simulate: unreadable trajectory value");
+    values.push_back(v);
+    p = r.ptr;
+    if (p < end) ++p;  // ',' or '\n'
+  }
+  if (values.size() % cols != 0) throw std::runtime_error("simulate: ragged trajectory rows");
+  const std::size_t rows = values.size() / cols;
+  pyb::dict d;
+  for (std::size_t j = 0; j < cols; ++j) {
+    pyb::array_t<double> a(static_cast<pyb::ssize_t>(rows));
+    auto w = a.mutable_unchecked<1>();
+    for (std::size_t i = 0; i < rows; ++i) w(static_cast<pyb::ssize_t>(i)) = values[i * cols + j];
+    d[pyb::str(names[j])] = a;
+  }
+  return d;
+}
+
+pyb::tuple simulate(const pyb::handle& scenario, const std::optional<double>& realtime_factor,
+                    const std::optional<std::string>& robots, bool csv_text) {
+  v1::Scenario msg = load_scenario(scenario_source(scenario), robots.value_or(""), true);
+  if (realtime_factor) {  // given: the override obeys the scenario's rule (capture-sim's --realtime-factor)
+    v1::Scenario paced = msg;
+    paced.mutable_sim()->set_realtime_factor(*realtime_factor);
+    if (const auto errors = io::validate(paced); !errors.empty()) throw invalid(errors, "realtime_factor: ");
+  }
+  RunOutput out;
+  {
+    pyb::gil_scoped_release nogil;
+    out = run(msg, realtime_factor.value_or(std::nan("")));
+  }
+  if (out.interrupted) throw pyb::error_already_set();
+  pyb::object summary = pyb::module_::import("json").attr("loads")(out.summary);
+  if (csv_text) return pyb::make_tuple(pyb::bytes(out.csv), summary);
+  return pyb::make_tuple(parse_csv(out.csv), summary);
+}
+
+pyb::list validate(const pyb::handle& scenario, const std::optional<std::string>& robots) {
+  pyb::list out;
+  auto violation = pyb::module_::import("capture._errors").attr("Violation");
+  try {
+    const v1::Scenario sc = load_scenario(scenario_source(scenario), robots.value_or(""), false);
+    // capture-sim validate: the checks the run makes before its first step (plans, the LSEI plan search).
+    std::string failure;
+    if (io::is_spatial(sc)) {
+      if (sc.capture().method() != v1::Capture::OPEN_LOOP) {
+        pyb::gil_scoped_release nogil;
+        const spatial::SpatialSimulator sim(io::to_spatial(sc));
+        if (sim.finished()) failure = sim.summary().failure.data();
+      }
+    } else {
+      pyb::gil_scoped_release nogil;
+      const Simulator sim(io::to_core(sc));
+      if (sim.finished()) failure = sim.summary().failure.data();
+    }
+    if (!failure.empty()) out.append(violation("plan", failure));
+  } catch (const ScenarioInvalid& e) {
+    for (const auto& v : e.violations) out.append(violation(v.field, v.rule));
+  }
+  return out;
+}
+
+}  // namespace
+
+void bind_simulate(pyb::module_& m) {
+  using namespace pybind11::literals;
+  m.def("simulate", &simulate, "scenario"_a, "realtime_factor"_a = pyb::none(), "robots"_a = pyb::none(),
+        "csv_text"_a = false,
+        R"doc(Runs a scenario (dict, JSON text or path) like `capture-sim run` and returns (trajectory, summary).
+
+trajectory: dict {column name: float64 array (rows,)} in trajectory.csv's column order (README: planar
+"t, base_x, ..." or spatial/1 "t, base_px, ..."): the values the CSV holds, bit for bit (the CSV is written
+by the same writer, shortest round-trip decimals; -0 is written as 0). csv_text=True: the CSV's bytes instead.
+summary: summary.json parsed (json.loads), the same keys and values, events included; int64 fields are
+strings and non-finite doubles "Infinity"/"NaN", as protobuf's JSON prints them.
+realtime_factor: override sim.realtime_factor (None: the scenario's; 0 unpaced). An unnamed scenario from a
+path is named after the path, as capture-sim run does. The GIL is released while the simulation runs;
+Ctrl-C interrupts it (KeyboardInterrupt). Invalid scenarios raise capture.ScenarioError.)doc");
+  m.def("validate", &validate, "scenario"_a, "robots"_a = pyb::none(),
+        "Every violation of a scenario (list of capture.Violation(field, rule); empty when valid), with "
+        "capture-sim validate's plan check (field 'plan').");
+}
+
+}  // namespace capture::py
