@@ -27,6 +27,7 @@ import grpc
 import numpy as np
 from google.protobuf import json_format
 
+from ._errors import ScenarioError, Violation
 from .v1 import scenario_pb2, service_pb2, service_pb2_grpc
 
 __all__ = ["Client", "CaptureError", "InvalidScenario", "Record", "scenario_message", "parse_trajectory_csv",
@@ -46,19 +47,20 @@ class CaptureError(Exception):
         self.code_name = code.name if code is not None else "UNKNOWN"
         self.message = message
         self.call = call
-        super().__init__(f"{call + ': ' if call else ''}{self.code_name}: {message}")
+        Exception.__init__(self, f"{call + ': ' if call else ''}{self.code_name}: {message}")
 
 
-class InvalidScenario(CaptureError, ValueError):
+class InvalidScenario(CaptureError, ScenarioError):
     """A scenario refused by validation (the server's INVALID_ARGUMENT, or a
-    local JSON parse error). `violations`: [(field, rule)], e.g.
+    local JSON parse error); also a capture.ScenarioError, as the bindings
+    raise. `violations`: [Violation(field, rule)], e.g.
     ("scenario.robot.links[1].mass", "must be > 0, got -1"); `field` and
     `rule` are the first one's."""
 
     def __init__(self, message: str, violations: list[tuple[str, str]], call: str = "",
                  code: grpc.StatusCode = grpc.StatusCode.INVALID_ARGUMENT):
-        super().__init__(code, message, call)
-        self.violations = violations
+        CaptureError.__init__(self, code, message, call)
+        self.violations = [Violation(f, r) for f, r in violations]
         self.field = violations[0][0] if violations else ""
         self.rule = violations[0][1] if violations else ""
 
@@ -292,11 +294,11 @@ class Client:
                                                 request_id=request_id or "")
         return _run(self._unary("SubmitScenario", req, timeout))
 
-    def validate(self, scenario, timeout: float | None = None) -> list[tuple[str, str]]:
-        """The server's dry-run validation: [(field, rule)], empty if valid."""
+    def validate(self, scenario, timeout: float | None = None) -> list[Violation]:
+        """The server's dry-run validation: [Violation(field, rule)], empty if valid."""
         req = service_pb2.ValidateScenarioRequest(scenario=scenario_message(scenario, self.robots))
         resp = self._unary("ValidateScenario", req, timeout)
-        return [(v.field, v.description) for v in resp.violations]
+        return [Violation(v.field, v.description) for v in resp.violations]
 
     def get(self, run, timeout: float | None = None) -> Record:
         """The run ("runs/ID", "ID" or a run record), with its scenario."""

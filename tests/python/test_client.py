@@ -150,12 +150,12 @@ def test_submit_watch_result(client, sim_files):
     assert matched >= len(samples) - 1, (matched, len(samples))
 
     # The bindings give the same arrays and summary, bit for bit.
-    if hasattr(capture, "simulate"):
-        ref_traj, ref_summary = capture.simulate(CASE)
-        assert list(ref_traj) == list(traj)
-        for k in traj:
-            assert np.array_equal(np.asarray(ref_traj[k]).view(np.uint64), traj[k].view(np.uint64)), k
-        assert ref_summary == summary
+    ref_traj, ref_summary = capture.simulate(CASE)
+    assert list(ref_traj) == list(traj)
+    for k in traj:
+        assert ref_traj[k].dtype == np.float64 and ref_traj[k].shape == traj[k].shape, k
+        assert np.array_equal(ref_traj[k].view(np.uint64), traj[k].view(np.uint64)), k
+    assert ref_summary == summary
 
     got = client.get(run.id)
     assert got.state == "DONE" and got.summary["captured"] and got.scenario["name"] == run.scenario_name
@@ -198,7 +198,8 @@ def test_errors(client):
         client.submit(bad)
     assert e.value.code_name == "INVALID_ARGUMENT"
     assert e.value.field == "scenario.robot.links[1].mass" and "> 0" in e.value.rule, e.value
-    assert ("robot.links[1].mass" in f for f, _ in client.validate(bad))
+    assert isinstance(e.value, capture.ScenarioError)  # as the bindings raise
+    assert ("robot.links[1].mass", e.value.rule) in client.validate(bad)
     assert client.validate(CASE) == []
     # Refused locally, as the server would: an unknown field.
     bad = json.loads(open(CASE).read())
