@@ -1,0 +1,361 @@
+"""The core bindings (capture._core) against independent computations.
+
+- H, c, J*, b and the momentum equal, to the last bit, what the C++ core gives in a separate process
+  (tests/python/dump.cpp prints them in hexfloat), for the planar reference robot and URDF robots.
+- Physics through the bindings: forward dynamics inverts the free-floating inverse dynamics; the
+  momentum is constant along the dynamics (finite differences); J* is the derivative of the
+  end-effector position under the free base's motion (finite differences).
+- simulate() equals capture-sim run's own files: every trajectory.csv column bit for bit, summary.json.
+- Errors: invalid scenarios raise capture.ScenarioError with capture-sim validate's lines; bad shapes
+  raise ValueError naming the argument.
+"""
+
+import decimal
+import json
+import subprocess
+
+import numpy as np
+import pytest
+
+import capture
+
+PAPER = "scenarios/paper_t1_45deg_free_shape_lse.json"
+SERVICER = "scenarios/spatial/servicer_7dof_free_shape_lse_position.json"
+# A paper case, its LS twin, a parametric one, LSEI with bounds, the URDF twin of a paper case, a 7-joint
+# servicer, a tumbling target with a POSE task (dual arm tree), and two uncertainty sections.
+RUN_CASES = [
+    PAPER,
+    "scenarios/paper_t2_0deg_free_shape_ls.json",
+    "scenarios/paper_t1_45deg_parametric_lse.json",
+    "scenarios/recovery_t1_45deg_free_shape_lsei_bounds.json",
+    "scenarios/spatial/paper_t1_45deg_parametric_lse.json",
+    SERVICER,
+    "scenarios/spatial/dual_arm_servicer_tumbling_free_shape_lse_pose.json",
+    "scenarios/uncertainty/paper_t1_45deg_free_shape_lse_uncertain.json",
+    "scenarios/uncertainty/servicer_7dof_free_shape_lse_saturated.json",
+]
+URDFS = [("robots/servicer_7dof.urdf", "gripper_tip"), ("robots/arm6_on_base.urdf", "tool0"),
+         ("robots/dual_arm_servicer.urdf", None)]
+
+
+def bits(a):
+    """The IEEE-754 bit patterns of a float64 array (exact comparison, -0 distinct from 0)."""
+    return np.ascontiguousarray(np.asarray(a, dtype=np.float64)).view(np.uint64)
+
+
+def dump(py_dump, args, q, v):
+    """capture_py_dump's quantities at (q, v), parsed from its hexfloat output."""
+    stdin = " ".join(float(x).hex() for x in list(q) + list(v))
+    out = subprocess.run([py_dump, *args], input=stdin, capture_output=True, text=True, check=True).stdout
+    return {line.split()[0]: np.array([float.fromhex(t) for t in line.split()[1:]]) for line in out.splitlines()}
+
+
+def unit_quat(rng):
+    qt = rng.normal(size=4)
+    return qt / np.linalg.norm(qt)
+
+
+def planar_state(rng, n=3):
+    q = np.concatenate([rng.uniform(-1, 1, 2), rng.uniform(-np.pi, np.pi, 1), rng.uniform(-2, 2, n)])
+    return q, rng.normal(size=3 + n)
+
+
+def spatial_state(rng, n):
+    q = np.concatenate([rng.uniform(-1, 1, 3), unit_quat(rng), rng.uniform(-1.5, 1.5, n)])
+    return q, rng.normal(scale=0.5, size=6 + n)
+
+
+def urdf_model(source_dir, path, ee):
+    text = (source_dir / path).read_text()
+    if ee is None:  # the last link of the document: an arm's tip
+        ee = capture.Model.from_urdf(text).frame_names[-1]
+    return capture.Model.from_urdf(text, end_effector=ee), ee
+
+
+# ---------------------------------------------------------------------- bit for bit
+
+
+@pytest.mark.parametrize("source", ["scenario", "reference"])
+def test_planar_bits_equal_the_core(source_dir, py_dump, source):
+    model = capture.Model.from_scenario(source_dir / PAPER) if source == "scenario" else capture.Model.reference()
+    rng = np.random.default_rng(20)
+    for _ in range(5):
+        q, v = planar_state(rng)
+        ref = dump(py_dump, ["planar"], q, v)
+        J, b = model.generalized_jacobian(q, v)
+        mom = model.momentum(q, v)
+        assert model.mass_matrix(q).shape == (6, 6) and J.shape == (2, 3)
+        np.testing.assert_array_equal(bits(model.mass_matrix(q).ravel()), bits(ref["H"]))
+        np.testing.assert_array_equal(bits(model.bias(q, v)), bits(ref["c"]))
+        np.testing.assert_array_equal(bits(J.ravel()), bits(ref["J"]))
+        np.testing.assert_array_equal(bits(b), bits(ref["b"]))
+        np.testing.assert_array_equal(bits(mom["linear"]), bits(ref["P"]))
+        np.testing.assert_array_equal(bits([mom["angular"]]), bits(ref["L"]))
+
+
+@pytest.mark.parametrize("path,ee", URDFS)
+def test_urdf_bits_equal_the_core(source_dir, py_dump, path, ee):
+    model, ee = urdf_model(source_dir, path, ee)
+    rng = np.random.default_rng(21)
+    for _ in range(3):
+        q, v = spatial_state(rng, model.n)
+        ref = dump(py_dump, ["urdf", str(source_dir / path), ee], q, v)
+        J, b = model.generalized_jacobian(q, v)
+        mom = model.momentum(q, v)
+        assert J.shape == (3, model.n) and model.mass_matrix(q).shape == (model.nv, model.nv)
+        np.testing.assert_array_equal(bits(model.mass_matrix(q).ravel()), bits(ref["H"]))
+        np.testing.assert_array_equal(bits(model.bias(q, v)), bits(ref["c"]))
+        np.testing.assert_array_equal(bits(J.ravel()), bits(ref["J"]))
+        np.testing.assert_array_equal(bits(b), bits(ref["b"]))
+        np.testing.assert_array_equal(bits(mom["linear"]), bits(ref["P"]))
+        np.testing.assert_array_equal(bits(mom["angular"]), bits(ref["L"]))
+
+
+# ---------------------------------------------------------------------- physics through the bindings
+
+
+def models(source_dir):
+    yield capture.Model.from_scenario(source_dir / PAPER), planar_state
+    for path, ee in URDFS[:2]:
+        yield urdf_model(source_dir, path, ee)[0], spatial_state
+
+
+def advance(model, q, v, qdot_v, eps):
+    """q moved by eps along the velocity qdot_v (nv), the quaternion by the exponential map (unit)."""
+    if model.kind == "planar":
+        return q + eps * qdot_v
+    out = q.copy()
+    out[:3] += eps * qdot_v[:3]
+    w = eps * qdot_v[3:6]
+    angle = np.linalg.norm(w)
+    axis = w / angle if angle > 0 else np.zeros(3)
+    dq = np.concatenate([[np.cos(angle / 2)], np.sin(angle / 2) * axis])
+    a, b = dq, q[3:7]  # Hamilton product dq (x) quat: world-frame rotation
+    out[3:7] = [a[0] * b[0] - a[1:] @ b[1:], *(a[0] * b[1:] + b[0] * a[1:] + np.cross(a[1:], b[1:]))]
+    out[3:7] /= np.linalg.norm(out[3:7])
+    out[7:] += eps * qdot_v[6:]
+    return out
+
+
+def test_forward_dynamics_inverts_inverse_dynamics(source_dir):
+    rng = np.random.default_rng(22)
+    for model, state in models(source_dir):
+        for _ in range(3):
+            q, v = state(rng, model.n)
+            qdd = rng.normal(size=model.n)
+            vdot, tau = model.inverse_dynamics_free_floating(q, v, qdd)
+            np.testing.assert_array_equal(vdot[model.base_dof:], qdd)
+            back = model.forward_dynamics(q, v, tau)
+            np.testing.assert_allclose(back, vdot, rtol=0, atol=1e-10 * (1 + np.abs(vdot).max()))
+            # H vdot + c = [0; tau]: the base is free.
+            gen = model.mass_matrix(q) @ vdot + model.bias(q, v)
+            np.testing.assert_allclose(gen[:model.base_dof], 0, atol=1e-9 * np.abs(gen).max())
+            np.testing.assert_allclose(gen[model.base_dof:], tau, rtol=1e-10, atol=1e-10)
+
+
+def momentum_vector(model, q, v):
+    m = model.momentum(q, v)
+    return np.concatenate([np.atleast_1d(m["linear"]), np.atleast_1d(m["angular"])])
+
+
+def test_momentum_is_constant_along_the_dynamics(source_dir):
+    rng = np.random.default_rng(23)
+    eps = 1e-5
+    for model, state in models(source_dir):
+        q, v = state(rng, model.n)
+        tau = rng.normal(size=model.n) * 5
+        vdot = model.forward_dynamics(q, v, tau)
+        rate = (momentum_vector(model, advance(model, q, v, v, eps), v + eps * vdot)
+                - momentum_vector(model, advance(model, q, v, v, -eps), v - eps * vdot)) / (2 * eps)
+        scale = np.abs(momentum_vector(model, q, v)).max() + np.abs(model.mass_matrix(q) @ vdot).max()
+        assert np.abs(rate).max() < 1e-7 * scale, (model.kind, rate)
+        # The check can fail: the same derivative without the base's reaction (vdot = [0; qdd]) is not zero.
+        wrong = vdot.copy()
+        wrong[:model.base_dof] = 0
+        rate_wrong = (momentum_vector(model, advance(model, q, v, v, eps), v + eps * wrong)
+                      - momentum_vector(model, advance(model, q, v, v, -eps), v - eps * wrong)) / (2 * eps)
+        assert np.abs(rate_wrong).max() > 1e-3 * scale
+
+
+def test_generalized_jacobian_is_the_derivative_of_the_end_effector(source_dir):
+    # At v = 0 (zero momentum), b = 0 and xdd = J* qdd: the end-effector moves by J* qdd along the
+    # accelerations the free base takes (inverse dynamics: its momentum stays zero).
+    rng = np.random.default_rng(24)
+    eps = 1e-6
+    for model, state in models(source_dir):
+        q, _ = state(rng, model.n)
+        v = np.zeros(model.nv)
+        J, b = model.generalized_jacobian(q, v)
+        np.testing.assert_array_equal(b, 0 * b)
+        for _ in range(3):
+            qdd = rng.normal(size=model.n)
+            vdot, _ = model.inverse_dynamics_free_floating(q, v, qdd)
+            fd = (model.end_effector_state(advance(model, q, v, vdot, eps), v)[0]
+                  - model.end_effector_state(advance(model, q, v, vdot, -eps), v)[0]) / (2 * eps)
+            np.testing.assert_allclose(J @ qdd, fd[:J.shape[0]], rtol=0, atol=1e-7 * (1 + np.abs(fd).max()))
+
+
+def test_solvers_meet_the_task_and_zero_the_reaction(source_dir):
+    # The scenarios' initial configurations (well away from kinematic and algorithmic singularities).
+    rng = np.random.default_rng(25)
+    for case in (PAPER, SERVICER):
+        model = capture.Model.from_scenario(source_dir / case)
+        q, v = model.initial_state
+        v = v + rng.normal(scale=0.1, size=model.nv)
+        J, b = model.generalized_jacobian(q, v)
+        R = model.reaction_map(q, v)
+        xdd = rng.normal(size=model.task_rows)
+        qdd_ls, rep = model.solve("ls", (q, v), xdd)
+        assert rep["status"] == "ok" and not rep["task_damped"]
+        np.testing.assert_allclose(J @ qdd_ls + b, xdd, atol=1e-9)
+        qdd, rep = model.solve("lse", (q, v), xdd)
+        assert rep["status"] == "ok" and not rep["reaction_damped"]
+        np.testing.assert_allclose(J @ qdd + b, xdd, atol=1e-9)
+        np.testing.assert_allclose(R["R_moment"] @ qdd + R["r_moment"], 0, atol=1e-9)
+        np.testing.assert_array_equal(rep["reaction_moment"], R["R_moment"] @ qdd + R["r_moment"])
+        lo, hi = qdd - 0.1, qdd + 0.1
+        qdd_i, rep = model.solve("lsei", (q, v), xdd, bounds=(lo, hi))
+        assert rep["status"] == "ok" and not rep["bounds_active"]
+        np.testing.assert_allclose(qdd_i, qdd, atol=1e-12)
+        qdd_b, rep = model.solve("lsei", (q, v), xdd, bounds=(np.full(model.n, 2.0), np.full(model.n, 1.0)))
+        assert rep["status"] == "bounds_inconsistent" and rep["infeasible_joint"] == 0
+
+
+# ---------------------------------------------------------------------- simulate == capture-sim run
+
+
+def significant_digits(token):
+    digits = token.lstrip("-").split("e")[0].replace(".", "").lstrip("0")
+    return len(digits)
+
+
+@pytest.mark.parametrize("case", RUN_CASES)
+def test_simulate_equals_capture_sim_run(source_dir, capture_sim, tmp_path, case):
+    path = source_dir / case
+    subprocess.run([capture_sim, "run", str(path), "--out", str(tmp_path)], check=False, capture_output=True)
+    lines = (tmp_path / "trajectory.csv").read_text().splitlines()
+    header = lines[0].split(",")
+    rows = [line.split(",") for line in lines[1:]]
+    tokens = [t for r in rows for t in r]
+    # The CSV's format is round-trip exact: every value is the shortest decimal that reads back as its
+    # double (Python's repr), and values need up to 17 digits (no fixed, shorter precision).
+    for t in tokens[:: max(1, len(tokens) // 5000)]:
+        assert decimal.Decimal(t) == decimal.Decimal(repr(float(t))), t
+    assert max(significant_digits(t) for t in tokens) >= 16
+    csv = np.array(rows, dtype=np.float64)
+
+    traj, summary = capture.simulate(path)
+    assert list(traj) == header
+    for j, name in enumerate(header):
+        assert traj[name].dtype == np.float64 and traj[name].shape == (len(rows),)
+        np.testing.assert_array_equal(bits(traj[name]), bits(csv[:, j]), err_msg=name)
+    assert summary == json.loads((tmp_path / "summary.json").read_text())
+    # The same from the JSON text and a dict (the name is the scenario's own here).
+    text = path.read_text()
+    traj2, summary2 = capture.simulate(json.loads(text))
+    assert summary2 == summary and all(np.array_equal(bits(traj2[k]), bits(traj[k])) for k in traj)
+    csv_bytes, _ = capture.simulate(text, csv_text=True)
+    assert csv_bytes == (tmp_path / "trajectory.csv").read_bytes()
+
+
+def test_simulate_reports_events_and_the_paper_result(source_dir):
+    traj, summary = capture.simulate(source_dir / PAPER)
+    assert summary["outcome"] == "COMPLETED" and summary["captured"] and summary["held"]
+    assert any(e["kind"] == "captured" for e in summary["events"]), summary["events"]
+    assert np.abs(traj["reaction_torque"]).max() < 1e-10  # LSE: reactionless
+    traj_ls, summary_ls = capture.simulate(source_dir / "scenarios/paper_t1_45deg_free_shape_ls.json")
+    assert np.abs(traj_ls["reaction_torque"]).max() > 1e-3
+
+
+# ---------------------------------------------------------------------- errors
+
+
+def validate_stderr(capture_sim, path):
+    r = subprocess.run([capture_sim, "validate", str(path)], capture_output=True, text=True)
+    assert r.returncode == 1
+    return r.stderr.rstrip("\n")
+
+
+def test_invalid_scenario_raises_the_validation_messages(source_dir, capture_sim, tmp_path):
+    sc = json.loads((source_dir / PAPER).read_text())
+    sc["robot"]["base"]["mass"] = -1
+    sc["robot"]["links"][2]["com"] = -0.5
+    sc["sim"]["dt"] = 1.0
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(sc))
+    expected = validate_stderr(capture_sim, bad)
+    with pytest.raises(capture.ScenarioError) as e:
+        capture.simulate(bad)
+    assert str(e.value) == expected
+    assert [f"{bad}: {v}" for v in e.value.violations] == expected.splitlines()
+    assert {v.field for v in e.value.violations} >= {"robot.base.mass", "sim.dt"}
+    assert isinstance(e.value, ValueError)
+    with pytest.raises(capture.ScenarioError) as e2:  # a dict: the same violations, no path
+        capture.Model.from_scenario(sc)
+    assert e2.value.violations == e.value.violations
+    assert str(e2.value) == "\n".join(map(str, e.value.violations))
+    assert capture.validate(sc) == e.value.violations
+    assert capture.validate(source_dir / PAPER) == []
+
+
+def test_bad_json_and_plan_failures(source_dir, capture_sim, tmp_path):
+    bad = tmp_path / "unknown.json"
+    sc = json.loads((source_dir / PAPER).read_text())
+    sc["robot"]["colour"] = "red"
+    bad.write_text(json.dumps(sc))
+    r = subprocess.run([capture_sim, "validate", str(bad)], capture_output=True, text=True)
+    with pytest.raises(capture.ScenarioError) as e:
+        capture.simulate(bad)
+    assert "capture-sim: " + str(e.value) == r.stderr.rstrip("\n")
+    assert len(e.value.violations) == 1
+    with pytest.raises(OSError):
+        capture.simulate(tmp_path / "missing.json")
+    with pytest.raises(TypeError):
+        capture.simulate(42)
+    # capture-sim validate's plan check: the same line, as field 'plan'.
+    invalid = source_dir / "scenarios/invalid/arm6_on_base_pose_lse.json"
+    expected = validate_stderr(capture_sim, invalid)
+    got = capture.validate(invalid)
+    assert [f"{invalid}: {v}" for v in got] == expected.splitlines()
+
+
+def test_bad_shapes_raise_value_error_naming_the_argument(source_dir):
+    planar = capture.Model.from_scenario(source_dir / PAPER)
+    q, v = planar.initial_state
+    with pytest.raises(ValueError, match=r"^q: expected shape \(6,\), got \(5,\)$"):
+        planar.mass_matrix(q[:5])
+    with pytest.raises(ValueError, match=r"^q: expected shape \(6,\), got \(2, 3\)$"):
+        planar.mass_matrix(q.reshape(2, 3))
+    with pytest.raises(ValueError, match=r"^v: expected shape \(6,\)"):
+        planar.bias(q, v[:4])
+    with pytest.raises(ValueError, match=r"^tau: expected shape \(3,\)"):
+        planar.forward_dynamics(q, v, [1.0])
+    with pytest.raises(ValueError, match=r"^qdd: expected shape \(3,\)"):
+        planar.inverse_dynamics_free_floating(q, v, np.zeros(4))
+    with pytest.raises(ValueError, match=r"^q\[1\]: must be finite"):
+        planar.momentum([0, np.nan, 0, 0, 0, 0], v)
+    with pytest.raises(ValueError, match=r"^xdd_des: expected shape \(2,\)"):
+        planar.solve("lse", (q, v), [1.0, 2.0, 3.0])
+    with pytest.raises(ValueError, match=r"^kind: must be one of"):
+        planar.solve("qp", (q, v), [1.0, 2.0])
+    with pytest.raises(ValueError, match=r"^bounds\[1\]: expected shape \(3,\)"):
+        planar.solve("lsei", (q, v), [1.0, 2.0], bounds=(np.zeros(3), np.zeros(2)))
+    with pytest.raises(ValueError, match=r"^q: expected an array of numbers"):
+        planar.mass_matrix(["a"] * 6)
+    spatial = capture.Model.from_scenario(source_dir / SERVICER)
+    qs, vs = spatial.initial_state
+    assert spatial.kind == "urdf" and spatial.nq == 14 and spatial.nv == 13 and len(spatial.joint_names) == 7
+    bad = qs.copy()
+    bad[3] += 0.1
+    with pytest.raises(ValueError, match=r"^q\[3:7\]: the base quaternion"):
+        spatial.mass_matrix(bad)
+    with pytest.raises(ValueError, match=r"^q: expected shape \(14,\)"):
+        spatial.mass_matrix(qs[:13])
+    with pytest.raises(ValueError, match=r"^end_effector"):
+        capture.Model.from_urdf((source_dir / "robots/servicer_7dof.urdf").read_text()).generalized_jacobian(qs, vs)
+    with pytest.raises(ValueError, match=r"^end_effector: no link named 'nope'"):
+        capture.Model.from_urdf((source_dir / "robots/servicer_7dof.urdf").read_text(), end_effector="nope")
+    with pytest.raises(capture.ScenarioError) as e:
+        capture.Model.from_urdf("<robot name='x'><link name='a'/><joint name='j' type='floating'>"
+                                "<parent link='a'/><child link='b'/></joint><link name='b'/></robot>")
+    assert e.value.violations and all(v.field and v.rule for v in e.value.violations)
