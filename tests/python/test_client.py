@@ -255,3 +255,18 @@ def test_tokens_and_tls(tmp_path):
     finally:
         s.stop()
         shutil.rmtree(pki, ignore_errors=True)
+
+
+def test_readme_client_block(server, tmp_path):
+    """README.md's client lines (after its first block's import) run as written against the test's server."""
+    with open(os.path.join(SRC, "README.md"), encoding="utf-8") as f:
+        section = f.read().split("\n## Python", 1)[1].split("\n## ", 1)[0]
+    block = [b.split("```", 1)[0] for b in section.split("```python\n")[1:]][1]
+    assert "capture.Client(" in block and "127.0.0.1:50051" in block
+    os.symlink(os.path.join(os.path.abspath(SRC), "scenarios"), tmp_path / "scenarios")
+    block = "import capture\n" + block.replace("127.0.0.1:50051", server.address) + "\nprint('captured', summary['captured'], len(traj['t']))\n"
+    r = subprocess.run([os.sys.executable, "-c", block], cwd=tmp_path, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[-1] == "captured True 350", lines[-1]
+    assert lines[0].startswith("update ") and "DONE" in lines[-2] and any(l.startswith("sample ") for l in lines)

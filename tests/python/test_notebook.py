@@ -55,3 +55,25 @@ def test_notebook_executes(tmp_path):
     for name in FIGURES:
         with open(os.path.join(figures, name + ".png"), "rb") as f:
             assert f.read(8) == b"\x89PNG\r\n\x1a\n", name
+
+
+def readme_python_blocks():
+    """The ```python blocks of README.md's section "Python"."""
+    with open(os.path.join(SRC, "README.md"), encoding="utf-8") as f:
+        text = f.read()
+    section = text.split("\n## Python", 1)[1].split("\n## ", 1)[0]
+    return [b.split("```", 1)[0] for b in section.split("```python\n")[1:]]
+
+
+def test_readme_five_lines(tmp_path):
+    """The README's five lines run as written (from a folder with the source
+    tree's scenarios/) and plot the LS twin's reaction torque."""
+    block = readme_python_blocks()[0]
+    assert len(block.strip().splitlines()) == 5, block
+    os.symlink(os.path.join(os.path.abspath(SRC), "scenarios"), tmp_path / "scenarios")
+    r = subprocess.run(["/usr/bin/python3", "-c", block], cwd=tmp_path, capture_output=True, text=True,
+                       env=dict(os.environ, MPLBACKEND="Agg", MPLCONFIGDIR=str(tmp_path / "mpl")))
+    assert r.returncode == 0, r.stderr
+    assert "130." in r.stdout  # H's base block: the total mass [kg]
+    with open(tmp_path / "reaction_torque.png", "rb") as f:
+        assert f.read(8) == b"\x89PNG\r\n\x1a\n"
