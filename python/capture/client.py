@@ -133,30 +133,61 @@ def parse_trajectory_csv(text: str | bytes) -> dict[str, np.ndarray]:
     return {n: np.ascontiguousarray(data[:, i]) for i, n in enumerate(names)}
 
 
+def robots_dir(robots: str | None = None) -> str:
+    """The robot library, as io::robots_dir (capture-sim, the bindings):
+    `robots` if given, else env CAPTURE_ROBOTS, else the source tree's
+    robots/ (recorded by the build) if it exists, else /usr/share/capture/robots."""
+    if robots:
+        return robots
+    if os.environ.get("CAPTURE_ROBOTS"):
+        return os.environ["CAPTURE_ROBOTS"]
+    try:
+        from ._robots import ROBOTS_DIR
+        if os.path.isdir(ROBOTS_DIR):
+            return ROBOTS_DIR
+    except ImportError:
+        pass
+    return "/usr/share/capture/robots"
+
+
 def _resolve_urdf_file(sc: "scenario_pb2.Scenario", scenario_dir: str | None, robots: str | None) -> None:
-    """robot.urdf_file -> robot.urdf (the file's text), as capturectl does: the
-    path relative with no "..", looked up in the scenario's folder, then in
-    `robots` (or env CAPTURE_ROBOTS), then /usr/share/capture/robots. The
-    server never reads paths."""
+    """robot.urdf_file -> robot.urdf (the file's text), as capturectl and
+    capture-sim do: a relative path with no "..", looked up in the
+    scenario's folder (the working directory for a dict or JSON text), then
+    in the robot library; the file, symlinks resolved, must stay inside the
+    folder it was found in and hold at most 1 MiB. The server never reads
+    paths."""
     rel = sc.robot.urdf_file
-    if not rel:
+    if not sc.robot.HasField("urdf_file"):
         return
-    if os.path.isabs(rel) or ".." in rel.replace("\\", "/").split("/"):
-        raise InvalidScenario(f"robot.urdf_file: must be a relative path without '..', got {rel!r}",
-                              [("robot.urdf_file", f"must be a relative path without '..', got {rel!r}")])
-    dirs = [d for d in (scenario_dir, robots or os.environ.get("CAPTURE_ROBOTS"), "/usr/share/capture/robots") if d]
-    for d in dirs:
-        p = os.path.join(d, rel)
-        if os.path.isfile(p):
-            if os.path.getsize(p) > _MAX_URDF_BYTES:
-                raise InvalidScenario(f"robot.urdf_file: {p} is over 1 MiB",
-                                      [("robot.urdf_file", f"must be at most 1 MiB, {p} is larger")])
-            with open(p, encoding="utf-8") as f:
-                sc.robot.urdf = f.read()
-            sc.robot.ClearField("urdf_file")
-            return
-    raise InvalidScenario(f"robot.urdf_file: {rel!r} not found in {dirs}",
-                          [("robot.urdf_file", f"no file {rel!r} in {', '.join(dirs)}")])
+    field = "robot.urdf_file"
+    parts = rel.replace("\\", "/").split("/")
+    if not rel or "\0" in rel:
+        raise InvalidScenario(f"{field}: must be a non-empty path without NUL", [(field, "must be a non-empty path")])
+    if os.path.isabs(rel):
+        rule = f"must be a relative path (the scenario's folder or the robot library), got the absolute path '{rel}'"
+        raise InvalidScenario(f"{field}: {rule}", [(field, rule)])
+    if ".." in parts:
+        rule = f"must not contain a '..' component, got '{rel}'"
+        raise InvalidScenario(f"{field}: {rule}", [(field, rule)])
+    tried = []
+    for root in (scenario_dir or ".", robots_dir(robots)):
+        tried.append(root)
+        path = os.path.join(root, rel)
+        if not os.path.exists(path):
+            continue
+        real, real_root = os.path.realpath(path), os.path.realpath(root)
+        if os.path.commonpath([real, real_root]) != real_root or not os.path.isfile(real):
+            rule = f"'{rel}' in '{root}' must be a regular file inside that folder"
+            raise InvalidScenario(f"{field}: {rule}", [(field, rule)])
+        if os.path.getsize(real) > _MAX_URDF_BYTES:
+            rule = f"'{rel}' in '{root}' must be at most {_MAX_URDF_BYTES} bytes"
+            raise InvalidScenario(f"{field}: {rule}", [(field, rule)])
+        with open(real, encoding="utf-8") as f:
+            sc.robot.urdf = f.read()  # replaces urdf_file (oneof)
+        return
+    rule = f"'{rel}' not found in " + ", ".join(f"'{t}'" for t in tried) + " (the scenario's folder, then the robot library)"
+    raise InvalidScenario(f"{field}: {rule}", [(field, rule)])
 
 
 def scenario_message(scenario, robots: str | None = None) -> "scenario_pb2.Scenario":

@@ -162,6 +162,22 @@ def test_submit_watch_result(client, sim_files):
     assert got.progress == 1.0 and got.robot_kind == "planar" and got.joint_count == 3
 
 
+def test_spatial_result(client):
+    """A URDF scenario: the client inlines robot.urdf_file (the scenario's
+    folder, then the robot library) and the result is capture.simulate's."""
+    case = os.path.join(SRC, "scenarios", "spatial", "servicer_7dof_free_shape_lse_position.json")
+    run = client.submit(case)
+    assert client.wait(run).state == "DONE"
+    got = client.get(run)
+    assert got.robot_kind == "urdf" and got.joint_count == 7 and got.scenario["robot"]["urdf"].startswith("<")
+    traj, summary = client.result(run)
+    ref_traj, ref_summary = capture.simulate(case)
+    assert list(traj) == list(ref_traj) and "q7" in traj and summary["trajectory_format"] == "spatial/1"
+    for k in traj:
+        assert np.array_equal(ref_traj[k].view(np.uint64), traj[k].view(np.uint64)), k
+    assert summary == ref_summary
+
+
 def test_cancel_and_list(client):
     run = client.submit(paced(CASE, 1.0))  # ~3.5 s if left alone
     with pytest.raises(CaptureError) as e:  # no result before the end
