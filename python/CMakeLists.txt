@@ -15,7 +15,8 @@ if(NOT pybind11_FOUND OR NOT _capture_numpy_rc EQUAL 0)
   return()
 endif()
 
-pybind11_add_module(capture_py_core MODULE src/module.cpp src/model.cpp src/simulate.cpp)
+# NO_EXTRAS: no LTO (link time, and the core's code stays compiled exactly as capture-sim's: -ffp-contract=off per TU).
+pybind11_add_module(capture_py_core MODULE NO_EXTRAS src/module.cpp src/model.cpp src/simulate.cpp)
 target_link_libraries(capture_py_core PRIVATE capture_scenario)
 set_target_properties(capture_py_core PROPERTIES OUTPUT_NAME _core
                       LIBRARY_OUTPUT_DIRECTORY ${CAPTURE_PYTHON_DIR}/capture)

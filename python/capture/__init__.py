@@ -6,6 +6,7 @@ Core bindings (the C++ core, no server needed)::
     model = capture.Model.from_scenario("scenarios/paper_t1_45deg_free_shape_lse.json")
     H = model.mass_matrix(model.initial_state[0])
     traj, summary = capture.simulate("scenarios/paper_t1_45deg_free_shape_lse.json")
+    samples, statistics = capture.sweep("scenarios/sweep_heading_speed.json")
 
 The client of the service (capture.Client) needs python3-grpcio; it is imported on first use, so the core
 works without grpc installed.
@@ -13,8 +14,9 @@ works without grpc installed.
 
 from ._errors import ScenarioError, Violation
 from ._core import Model, simulate, validate
+from ._tables import sweep
 
-__all__ = ["Model", "simulate", "validate", "ScenarioError", "Violation", "Client"]
+__all__ = ["Model", "simulate", "validate", "sweep", "ScenarioError", "Violation", "Client"]
 
 
 def __getattr__(name):

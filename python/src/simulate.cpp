@@ -8,7 +8,14 @@
 #include <cstdlib>
 #include <filesystem>
 
+#include <atomic>
+#include <exception>
+#include <mutex>
+#include <thread>
+
 #include "common.h"
+#include "scenario/statistics.h"
+#include "scenario/sweep.h"
 
 namespace capture::py {
 
@@ -96,7 +103,7 @@ class InterruptibleSink : public Base {
 
 struct RunOutput {
   std::string csv;
-  std::string summary;
+  v1::RunSummary summary;
   bool interrupted = false;
 };
 
@@ -116,7 +123,7 @@ RunOutput run(const v1::Scenario& msg, double rtf) {
       sink.set_realtime_factor(sim.scenario().sim.realtime_factor);
       const spatial::SpatialSummary& s = sim.run(sink);
       out.interrupted = sink.interrupted;
-      out.summary = io::summary_json(io::to_proto(s, sim.scenario()));
+      out.summary = io::to_proto(s, sim.scenario());
     } else {
       Scenario sc = io::to_core(msg);
       if (rtf >= 0) sc.sim.realtime_factor = rtf;
@@ -125,7 +132,7 @@ RunOutput run(const v1::Scenario& msg, double rtf) {
       sink.set_realtime_factor(sc.sim.realtime_factor);
       const Summary& s = sim.run(sink);
       out.interrupted = sink.interrupted;
-      out.summary = io::summary_json(io::to_proto(s, sc));
+      out.summary = io::to_proto(s, sc);
     }
   } catch (...) {
     std::fclose(f);
@@ -189,7 +196,7 @@ pyb::tuple simulate(const pyb::handle& scenario, const std::optional<double>& re
     out = run(msg, realtime_factor.value_or(std::nan("")));
   }
   if (out.interrupted) throw pyb::error_already_set();
-  pyb::object summary = pyb::module_::import("json").attr("loads")(out.summary);
+  pyb::object summary = pyb::module_::import("json").attr("loads")(io::summary_json(out.summary));
   if (csv_text) return pyb::make_tuple(pyb::bytes(out.csv), summary);
   return pyb::make_tuple(parse_csv(out.csv), summary);
 }
@@ -219,6 +226,81 @@ pyb::list validate(const pyb::handle& scenario, const std::optional<std::string>
   return out;
 }
 
+/// capture-sim sweep's run of point k with solver j (run_point): the summary as summary.json holds it.
+v1::RunSummary sweep_run(const v1::Sweep& sw, long k, int j) {
+  v1::Scenario sc;
+  std::string err;
+  v1::RunSummary s;
+  if (!io::point_scenario(sw, k, j, sc, err)) {
+    s.set_outcome("INVALID");
+    s.set_failure(err);
+  } else if (const auto errors = io::validate(sc); !errors.empty()) {
+    s.set_outcome("INVALID");
+    std::string m;
+    for (const auto& e : errors) m += (m.empty() ? "" : "; ") + e.to_string();
+    s.set_failure(m);
+  } else {
+    s = run(sc, 0.0).summary;  // sweeps run unpaced
+  }
+  // capture-sim merges the summaries it wrote: the same JSON round trip, the same bits.
+  v1::RunSummary back;
+  if (!io::parse_summary_json(io::summary_json(s), back, err)) throw std::runtime_error("sweep: summary JSON: " + err);
+  return back;
+}
+
+/// (sweep.csv text, statistics.json text) as `capture-sim sweep SWEEP --out DIR` writes them.
+pyb::tuple sweep_files(const pyb::handle& source, const std::optional<int>& jobs, const std::optional<std::string>& robots) {
+  const ScenarioSource src = scenario_source(source);
+  v1::Sweep sw;
+  io::FieldError fe;
+  if (!io::parse_json_strict(src.text, sw, fe)) {
+    ScenarioInvalid e = invalid({fe}, "");
+    e.message = (src.path.empty() ? "" : src.path + ": ") + "invalid sweep JSON: " + io::escape_control(fe.to_string());
+    throw e;
+  }
+  const std::string dir = src.path.empty() ? "." : fs::path(src.path).parent_path().string();
+  if (const auto errors = io::prepare_sweep(sw, dir, io::robots_dir(robots.value_or(""))); !errors.empty())
+    throw invalid(errors, src.path.empty() ? "" : src.path + ": ");
+  const long n = io::sweep_size(sw);
+  const int ns = io::sweep_solver_count(sw);
+  const int threads = std::max(1, jobs.value_or(static_cast<int>(std::max(1u, std::thread::hardware_concurrency()))));
+  if (jobs && *jobs < 1) throw pyb::value_error("jobs: must be >= 1, got " + std::to_string(*jobs));
+  std::vector<v1::RunSummary> results(static_cast<std::size_t>(n) * ns);
+  std::string csv, stats;
+  {
+    pyb::gil_scoped_release nogil;
+    std::atomic<long> next{0};
+    std::exception_ptr error;
+    std::mutex mu;
+    std::vector<std::thread> pool;
+    for (int t = 0; t < threads; ++t)
+      pool.emplace_back([&] {
+        try {
+          for (long k; (k = next++) < n;)
+            for (int j = 0; j < ns; ++j) results[static_cast<std::size_t>(k) * ns + j] = sweep_run(sw, k, j);
+        } catch (...) {
+          std::lock_guard<std::mutex> lock(mu);
+          if (!error) error = std::current_exception();
+          next = n;
+        }
+      });
+    for (auto& t : pool) t.join();
+    if (error) std::rethrow_exception(error);
+    csv = io::sweep_csv_header(sw) + "\n";
+    std::vector<io::PointResult> points;
+    for (long k = 0; k < n; ++k) {
+      const auto values = io::sweep_point(sw, k);
+      for (int j = 0; j < ns; ++j) {
+        const v1::RunSummary& s = results[static_cast<std::size_t>(k) * ns + j];
+        csv += io::sweep_csv_row(sw, k, j, values, s) + "\n";
+        points.push_back({k, j, s});
+      }
+    }
+    stats = io::statistics_json(io::sweep_statistics(sw, points));
+  }
+  return pyb::make_tuple(csv, stats);
+}
+
 }  // namespace
 
 void bind_simulate(pyb::module_& m) {
@@ -238,6 +320,9 @@ Ctrl-C interrupts it (KeyboardInterrupt). Invalid scenarios raise capture.Scenar
   m.def("validate", &validate, "scenario"_a, "robots"_a = pyb::none(),
         "Every violation of a scenario (list of capture.Violation(field, rule); empty when valid), with "
         "capture-sim validate's plan check (field 'plan').");
+  m.def("sweep_files", &sweep_files, "sweep"_a, "jobs"_a = pyb::none(), "robots"_a = pyb::none(),
+        "(sweep.csv text, statistics.json text) of a sweep (dict, JSON text or path), as `capture-sim sweep` "
+        "writes them; points run on `jobs` threads (default: every core), the GIL released. capture.sweep parses them.");
 }
 
 }  // namespace capture::py

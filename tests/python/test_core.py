@@ -359,3 +359,50 @@ def test_bad_shapes_raise_value_error_naming_the_argument(source_dir):
         capture.Model.from_urdf("<robot name='x'><link name='a'/><joint name='j' type='floating'>"
                                 "<parent link='a'/><child link='b'/></joint><link name='b'/></robot>")
     assert e.value.violations and all(v.field and v.rule for v in e.value.violations)
+
+
+# ---------------------------------------------------------------------- sweeps == capture-sim sweep
+
+
+def sweep_cases(source_dir, tmp_path):
+    yield source_dir / "scenarios/sweep_heading_speed.json"  # GRID, base_file
+    campaign = json.loads((source_dir / "scenarios/campaigns/paper_45deg_free_shape_uncertain.json").read_text())
+    campaign["samples"] = 10  # MONTE_CARLO with two solvers: 20 runs
+    small = tmp_path / "campaign.json"
+    small.write_text(json.dumps(campaign))
+    yield small
+
+
+def test_sweep_equals_capture_sim_sweep(source_dir, capture_sim, tmp_path):
+    for i, path in enumerate(sweep_cases(source_dir, tmp_path)):
+        out = tmp_path / f"out{i}"
+        subprocess.run([capture_sim, "sweep", str(path), "--out", str(out), "--jobs", "2"], check=True, capture_output=True)
+        csv_text, stats_text = capture._core.sweep_files(path, jobs=2)
+        assert csv_text == (out / "sweep.csv").read_text()
+        assert stats_text == (out / "statistics.json").read_text()
+        samples, statistics = capture.sweep(path, jobs=1)  # one thread: the same results
+        assert statistics == json.loads(stats_text)
+        header = csv_text.splitlines()[0].split(",")
+        assert list(samples) == header
+        rows = len(csv_text.splitlines()) - 1
+        assert all(len(a) == rows for a in samples.values())
+        assert samples["index"].dtype == np.int64 and samples["captured"].dtype == bool
+        assert samples["max_abs_reaction_torque"].dtype == np.float64
+        first = csv_text.splitlines()[1].split(",")
+        assert samples["max_abs_reaction_torque"][0] == float(first[header.index("max_abs_reaction_torque")])
+    assert set(samples["solver"]) == {"LSE", "LS"}
+
+
+def test_invalid_sweep_raises_capture_sims_lines(source_dir, capture_sim, tmp_path):
+    sw = json.loads((source_dir / "scenarios/sweep_heading_speed.json").read_text())
+    del sw["base_file"]
+    sw["base"] = json.loads((source_dir / PAPER).read_text())
+    sw["parameters"][0]["field"] = "target.no_such_field"
+    path = tmp_path / "sweep.json"
+    path.write_text(json.dumps(sw))
+    r = subprocess.run([capture_sim, "sweep", str(path), "--out", str(tmp_path / "out")], capture_output=True, text=True)
+    assert r.returncode == 1
+    with pytest.raises(capture.ScenarioError) as e:
+        capture.sweep(path)
+    assert str(e.value) == r.stderr.rstrip("\n")
+    assert [v.field for v in e.value.violations] == ["parameters[0].field"]
