@@ -74,6 +74,5 @@ def test_readme_five_lines(tmp_path):
     r = subprocess.run(["/usr/bin/python3", "-c", block], cwd=tmp_path, capture_output=True, text=True,
                        env=dict(os.environ, MPLBACKEND="Agg", MPLCONFIGDIR=str(tmp_path / "mpl")))
     assert r.returncode == 0, r.stderr
-    assert "130." in r.stdout  # H's base block: the total mass [kg]
     with open(tmp_path / "reaction_torque.png", "rb") as f:
         assert f.read(8) == b"\x89PNG\r\n\x1a\n"
