@@ -8,6 +8,7 @@ import json
 import os
 import shutil
 import subprocess
+import sys
 import time
 
 import numpy as np
@@ -281,7 +282,7 @@ def test_readme_client_block(server, tmp_path):
     assert "capture.Client(" in block and "127.0.0.1:50051" in block
     os.symlink(os.path.join(os.path.abspath(SRC), "scenarios"), tmp_path / "scenarios")
     block = "import capture\n" + block.replace("127.0.0.1:50051", server.address) + "\nprint('captured', summary['captured'], len(traj['t']))\n"
-    r = subprocess.run([os.sys.executable, "-c", block], cwd=tmp_path, capture_output=True, text=True, timeout=60)
+    r = subprocess.run([sys.executable, "-c", block], cwd=tmp_path, capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
     lines = r.stdout.splitlines()
     assert lines[-1] == "captured True 350", lines[-1]
