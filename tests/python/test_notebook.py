@@ -32,7 +32,8 @@ def test_notebook_executes(tmp_path):
         "display_name": "Python 3 (/usr/bin/python3)", "language": "python"}))
     env = dict(os.environ, JUPYTER_PATH=str(tmp_path / "jupyter"), MPLBACKEND="Agg",
                CAPTURE_FIGURES_DIR=figures, PYDEVD_DISABLE_FILE_VALIDATION="1",
-               MPLCONFIGDIR=str(tmp_path / "mpl"), JUPYTER_RUNTIME_DIR=str(tmp_path / "runtime"))
+               MPLCONFIGDIR=str(tmp_path / "mpl"), JUPYTER_RUNTIME_DIR=str(tmp_path / "runtime"),
+               IPYTHONDIR=str(tmp_path / "ipython"))
     t0 = time.monotonic()
     r = subprocess.run(["/usr/bin/jupyter", "nbconvert", "--to", "notebook", "--execute", NOTEBOOK,
                         "--output-dir", out, "--ExecutePreprocessor.kernel_name=capture-python3",
