@@ -27,6 +27,16 @@ foreach(f ${_capture_py_files})
   configure_file(${f} ${CAPTURE_PYTHON_DIR}/capture/${name} COPYONLY)
 endforeach()
 
+# `cmake --install build/dev --component python`: the assembled package (the client's generated stubs
+# included) into /usr/bin/python3's site folder under the prefix (/usr/local/lib/python3.11/dist-packages).
+# Not part of a plain `cmake --install` (the service images carry no Python).
+execute_process(COMMAND ${CAPTURE_PYTHON_EXECUTABLE} -c
+                "import sys; print('lib/python%d.%d/dist-packages' % sys.version_info[:2])"
+                OUTPUT_VARIABLE _capture_site OUTPUT_STRIP_TRAILING_WHITESPACE)
+set(CAPTURE_PYTHON_INSTALL_DIR ${_capture_site} CACHE PATH "where the python component installs capture/ (relative: to the prefix)")
+install(DIRECTORY ${CAPTURE_PYTHON_DIR}/capture DESTINATION ${CAPTURE_PYTHON_INSTALL_DIR} COMPONENT python
+        EXCLUDE_FROM_ALL FILES_MATCHING PATTERN "*.py" PATTERN "*.so" PATTERN "__pycache__" EXCLUDE)
+
 if(CAPTURE_BUILD_TESTS AND CAPTURE_BUILD_CLIENTS)
   # The C++ side of the bit-for-bit checks: H, c, J*, momentum printed in hexfloat.
   add_executable(capture_py_dump ${PROJECT_SOURCE_DIR}/tests/python/dump.cpp)

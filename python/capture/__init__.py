@@ -16,7 +16,8 @@ from ._errors import ScenarioError, Violation
 from ._core import Model, simulate, validate
 from ._tables import sweep
 
-__all__ = ["Model", "simulate", "validate", "sweep", "ScenarioError", "Violation", "Client"]
+# Client stays out of __all__: `from capture import *` must not need grpc.
+__all__ = ["Model", "simulate", "validate", "sweep", "ScenarioError", "Violation"]
 
 
 def __getattr__(name):

@@ -28,7 +28,10 @@ using Arr = pyb::array_t<double, pyb::array::c_style | pyb::array::forcecast>;
 
 std::string shape_str(const pyb::array& a) {
   std::string s = "(";
-  for (pyb::ssize_t i = 0; i < a.ndim(); ++i) s += (i ? ", " : "") + std::to_string(a.shape(i));
+  for (pyb::ssize_t i = 0; i < a.ndim(); ++i) {
+    if (i) s += ", ";
+    s += std::to_string(a.shape(i));
+  }
   return s + (a.ndim() == 1 ? ",)" : ")");
 }
 
@@ -108,6 +111,13 @@ pyb::dict report_dict(SolveStatus st, const SolverReport& r) {
   return d;
 }
 
+/// "joint3": the planar engine's names (it has none of its own).
+std::string numbered(const char* stem, int i) {
+  std::string s(stem);
+  s.append(std::to_string(i));
+  return s;
+}
+
 class PyModel {
  public:
   // ---- construction
@@ -169,7 +179,8 @@ class PyModel {
       ScenarioInvalid e;
       for (const auto& u : errors) {
         e.violations.push_back({u.element, u.rule});
-        e.message += (e.message.empty() ? "" : "\n") + io::escape_control(u.to_string());
+        if (!e.message.empty()) e.message += '\n';
+        e.message += io::escape_control(u.to_string());
       }
       throw e;
     }
@@ -198,13 +209,13 @@ class PyModel {
   double total_mass() const { return urdf_ ? sm_.total_mass() : pm_.total_mass(); }
   std::vector<std::string> joint_names() const {
     std::vector<std::string> out;
-    for (int i = 1; i <= n(); ++i) out.push_back(urdf_ ? sm_.joint_names[i] : "joint" + std::to_string(i));
+    for (int i = 1; i <= n(); ++i) out.push_back(urdf_ ? sm_.joint_names[i] : numbered("joint", i));
     return out;
   }
   std::vector<std::string> body_names() const {
     if (urdf_) return sm_.body_names;
     std::vector<std::string> out{"base"};
-    for (int i = 1; i <= n(); ++i) out.push_back("link" + std::to_string(i));
+    for (int i = 1; i <= n(); ++i) out.push_back(numbered("link", i));
     return out;
   }
   std::vector<std::string> frame_names() const {

@@ -54,7 +54,10 @@ namespace {
 ScenarioInvalid invalid(const std::vector<io::FieldError>& errors, const std::string& prefix) {
   ScenarioInvalid e;
   e.violations = errors;
-  for (const auto& v : errors) e.message += (e.message.empty() ? "" : "\n") + prefix + io::escape_control(v.to_string());
+  for (const auto& v : errors) {
+    if (!e.message.empty()) e.message += '\n';
+    e.message += prefix + io::escape_control(v.to_string());
+  }
   return e;
 }
 
