@@ -234,19 +234,10 @@ std::vector<v1::RunSummary> run_point(const v1::Sweep& sw, long k, const std::st
   std::vector<v1::RunSummary> results;
   for (int j = 0; j < io::sweep_solver_count(sw); ++j) {
     v1::Scenario sc;
-    std::string err;
     v1::RunSummary& s = results.emplace_back();
     const std::string dir = run_dir(sw, out, k, j);
     fs::create_directories(dir);
-    if (!io::point_scenario(sw, k, j, sc, err)) {
-      s.set_outcome("INVALID");
-      s.set_failure(err);
-    } else if (const auto errors = io::validate(sc); !errors.empty()) {
-      s.set_outcome("INVALID");
-      std::string m;
-      for (const auto& e : errors) m += (m.empty() ? "" : "; ") + e.to_string();
-      s.set_failure(m);
-    } else {
+    if (io::valid_point_scenario(sw, k, j, sc, s)) {
       if (run_to_dir(sc, dir, 0.0, s, true) == 1) s.set_outcome("IO_ERROR");
       continue;
     }

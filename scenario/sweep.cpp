@@ -471,4 +471,20 @@ std::string sweep_csv_row(const v1::Sweep& sweep, long k, int solver, const std:
   return r.insert(r.find(','), "," + sweep_solver_label(sweep, solver));
 }
 
+bool valid_point_scenario(const v1::Sweep& sweep, long k, int solver, v1::Scenario& out, v1::RunSummary& invalid) {
+  std::string err;
+  if (!point_scenario(sweep, k, solver, out, err)) {
+    invalid.set_outcome("INVALID");
+    invalid.set_failure(err);
+    return false;
+  }
+  const auto errors = validate(out);
+  if (errors.empty()) return true;
+  invalid.set_outcome("INVALID");
+  std::string m;
+  for (const auto& e : errors) m += (m.empty() ? "" : "; ") + e.to_string();
+  invalid.set_failure(m);
+  return false;
+}
+
 }  // namespace capture::io

@@ -62,4 +62,9 @@ std::string sweep_csv_row(long k, const std::vector<double>& values, const v1::R
 std::string sweep_csv_row(const v1::Sweep& sweep, long k, int solver, const std::vector<double>& values,
                           const v1::RunSummary& s);
 
+/// point_scenario, then validate: true with `out` the valid scenario of point k and solver `solver`;
+/// false with `invalid` the run's summary (outcome INVALID, failure the reason or the validation
+/// errors "; "-joined), as capture-sim sweep and capture.sweep (Python) record it.
+bool valid_point_scenario(const v1::Sweep& sweep, long k, int solver, v1::Scenario& out, v1::RunSummary& invalid);
+
 }  // namespace capture::io

@@ -61,17 +61,20 @@ ScenarioInvalid invalid(const std::vector<io::FieldError>& errors, const std::st
   return e;
 }
 
+/// Unreadable JSON: capture-sim's message ("FILE: invalid scenario JSON: field: rule", which it prints
+/// after "capture-sim: " for a scenario), one violation.
+ScenarioInvalid invalid_json(const ScenarioSource& src, const char* what, const io::FieldError& fe) {
+  ScenarioInvalid e = invalid({fe}, "");
+  e.message = (src.path.empty() ? "" : src.path + ": ") + "invalid " + what + " JSON: " + io::escape_control(fe.to_string());
+  return e;
+}
+
 }  // namespace
 
 v1::Scenario load_scenario(const ScenarioSource& src, const std::string& robots, bool name_from_path) {
   v1::Scenario msg;
   io::FieldError fe;
-  if (!io::parse_scenario_json(src.text, msg, fe)) {
-    ScenarioInvalid e = invalid({fe}, "");
-    // capture-sim's load_scenario_file message (capture-sim prints it after "capture-sim: ").
-    e.message = (src.path.empty() ? "" : src.path + ": ") + "invalid scenario JSON: " + io::escape_control(fe.to_string());
-    throw e;
-  }
+  if (!io::parse_scenario_json(src.text, msg, fe)) throw invalid_json(src, "scenario", fe);
   const std::string prefix = src.path.empty() ? "" : src.path + ": ";
   const std::string dir = src.path.empty() ? "." : fs::path(src.path).parent_path().string();
   if (!io::resolve_urdf_file(msg, dir, io::robots_dir(robots), fe)) throw invalid({fe}, prefix);
@@ -234,17 +237,7 @@ v1::RunSummary sweep_run(const v1::Sweep& sw, long k, int j) {
   v1::Scenario sc;
   std::string err;
   v1::RunSummary s;
-  if (!io::point_scenario(sw, k, j, sc, err)) {
-    s.set_outcome("INVALID");
-    s.set_failure(err);
-  } else if (const auto errors = io::validate(sc); !errors.empty()) {
-    s.set_outcome("INVALID");
-    std::string m;
-    for (const auto& e : errors) m += (m.empty() ? "" : "; ") + e.to_string();
-    s.set_failure(m);
-  } else {
-    s = run(sc, 0.0).summary;  // sweeps run unpaced
-  }
+  if (io::valid_point_scenario(sw, k, j, sc, s)) s = run(sc, 0.0).summary;  // sweeps run unpaced
   // capture-sim merges the summaries it wrote: the same JSON round trip, the same bits.
   v1::RunSummary back;
   if (!io::parse_summary_json(io::summary_json(s), back, err)) throw std::runtime_error("sweep: summary JSON: " + err);
@@ -256,11 +249,7 @@ pyb::tuple sweep_files(const pyb::handle& source, const std::optional<int>& jobs
   const ScenarioSource src = scenario_source(source);
   v1::Sweep sw;
   io::FieldError fe;
-  if (!io::parse_json_strict(src.text, sw, fe)) {
-    ScenarioInvalid e = invalid({fe}, "");
-    e.message = (src.path.empty() ? "" : src.path + ": ") + "invalid sweep JSON: " + io::escape_control(fe.to_string());
-    throw e;
-  }
+  if (!io::parse_json_strict(src.text, sw, fe)) throw invalid_json(src, "sweep", fe);
   const std::string dir = src.path.empty() ? "." : fs::path(src.path).parent_path().string();
   if (const auto errors = io::prepare_sweep(sw, dir, io::robots_dir(robots.value_or(""))); !errors.empty())
     throw invalid(errors, src.path.empty() ? "" : src.path + ": ");

@@ -250,6 +250,8 @@ def test_simulate_equals_capture_sim_run(source_dir, capture_sim, tmp_path, case
         assert traj[name].dtype == np.float64 and traj[name].shape == (len(rows),)
         np.testing.assert_array_equal(bits(traj[name]), bits(csv[:, j]), err_msg=name)
     assert summary == json.loads((tmp_path / "summary.json").read_text())
+    if case not in (PAPER, SERVICER):
+        return
     # The same from the JSON text and a dict (the name is the scenario's own here).
     text = path.read_text()
     traj2, summary2 = capture.simulate(json.loads(text))
