@@ -352,16 +352,16 @@ class PyModel {
     return pyb::make_tuple(vec_np(pws_->r_ee_world), vec_np(pws_->v_ee_world));
   }
 
-  pyb::tuple solve(const std::string& kind, const pyb::tuple& state, const pyb::handle& xdd_des, const pyb::object& bounds,
+  pyb::tuple solve(const std::string& kind, const pyb::object& state_arg, const pyb::handle& xdd_des, const pyb::object& bounds,
                    const pyb::object& T_des) {
-    if (state.size() != 2) throw pyb::value_error("state: expected a pair (q, v)");
+    const pyb::sequence state = pair(state_arg, "state: expected a pair (q, v)");
     SolverOptions opt = solver_;
     opt.kind = solver_kind(kind);
     const int k = task_rows(), r = reaction_rows(), nj = n();
     IkVec lo = IkVec::Constant(nj, -kInf), hi = IkVec::Constant(nj, kInf), qdd(nj);
     if (!bounds.is_none()) {
-      const pyb::tuple b = bounds.cast<pyb::tuple>();
-      if (b.size() != 2) throw pyb::value_error("bounds: expected a pair (qdd_lo, qdd_hi) of shape (" + std::to_string(nj) + ",) each");
+      const pyb::sequence b =
+          pair(bounds, "bounds: expected a pair (qdd_lo, qdd_hi) of shape (" + std::to_string(nj) + ",) each");
       lo = bounded(b[0], "bounds[0]", nj);
       hi = bounded(b[1], "bounds[1]", nj);
     }
@@ -387,7 +387,18 @@ class PyModel {
     return pyb::make_tuple(vec_np(qdd), d);
   }
 
+  std::string repr() const {
+    return "<capture.Model " + kind() + " '" + name_ + "': n=" + std::to_string(n()) + ", nq=" + std::to_string(nq()) +
+           ", nv=" + std::to_string(nv()) + ">";
+  }
+
  private:
+  /// A 2-sequence (tuple, list), else ValueError(message).
+  static pyb::sequence pair(const pyb::object& o, const std::string& message) {
+    if (!pyb::isinstance<pyb::sequence>(o) || pyb::isinstance<pyb::str>(o) || pyb::len(o) != 2) throw pyb::value_error(message);
+    return pyb::reinterpret_borrow<pyb::sequence>(o);
+  }
+
   IkVec bounded(const pyb::handle& h, const char* name, int nj) {
     Arr a = Arr::ensure(h);
     if (!a || a.ndim() != 1 || a.shape(0) != nj)
@@ -477,6 +488,7 @@ thresholds and initial state.)doc")
 Errors: capture.ScenarioError with one violation per problem (element, rule).)doc")
       .def_static("reference", [] { return PyModel::planar(reference_robot(), SolverOptions{}); },
                   "The planar reference robot (SPART's example, the paper's): base 100 kg, three 1 m, 10 kg links.")
+      .def("__repr__", &PyModel::repr)
       .def_property_readonly("kind", &PyModel::kind, "'planar' or 'urdf'")
       .def_property_readonly("name", &PyModel::name, "the scenario's or the URDF robot's name")
       .def_property_readonly("n", &PyModel::n, "moving joints")

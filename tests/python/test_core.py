@@ -338,6 +338,11 @@ def test_bad_shapes_raise_value_error_naming_the_argument(source_dir):
         planar.momentum([0, np.nan, 0, 0, 0, 0], v)
     with pytest.raises(ValueError, match=r"^xdd_des: expected shape \(2,\)"):
         planar.solve("lse", (q, v), [1.0, 2.0, 3.0])
+    np.testing.assert_array_equal(planar.solve("lse", [q, v], [1.0, 2.0])[0], planar.solve("lse", (q, v), [1.0, 2.0])[0])
+    with pytest.raises(ValueError, match=r"^state: expected a pair"):
+        planar.solve("lse", q, [1.0, 2.0])
+    with pytest.raises(ValueError, match=r"^bounds: expected a pair"):
+        planar.solve("lsei", (q, v), [1.0, 2.0], bounds=np.zeros(3))
     with pytest.raises(ValueError, match=r"^kind: must be one of"):
         planar.solve("qp", (q, v), [1.0, 2.0])
     with pytest.raises(ValueError, match=r"^bounds\[1\]: expected shape \(3,\)"):
