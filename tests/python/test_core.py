@@ -413,3 +413,28 @@ def test_invalid_sweep_raises_capture_sims_lines(source_dir, capture_sim, tmp_pa
         capture.sweep(path)
     assert str(e.value) == r.stderr.rstrip("\n")
     assert [v.field for v in e.value.violations] == ["parameters[0].field"]
+
+
+def test_simulate_releases_the_gil(source_dir):
+    # While simulate runs in a thread, the main thread runs Python code: it wakes from a short sleep long
+    # before the simulation returns (with the GIL held it could only wake after).
+    import threading
+    import time
+
+    sc = json.loads((source_dir / SERVICER).read_text())
+    sc["sim"]["duration"] = 2 * sc["sim"]["duration"]
+    sc["capture"]["hold"] = 1000.0  # run the whole duration
+    started, done = threading.Event(), {}
+
+    def work():
+        started.set()
+        capture.simulate(sc)
+        done["t"] = time.perf_counter()
+
+    worker = threading.Thread(target=work)
+    worker.start()
+    started.wait()
+    time.sleep(0.05)
+    woke = time.perf_counter()
+    worker.join()
+    assert done["t"] - woke > 0.2, done["t"] - woke
