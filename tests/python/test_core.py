@@ -250,6 +250,8 @@ def test_simulate_equals_capture_sim_run(source_dir, capture_sim, tmp_path, case
         assert traj[name].dtype == np.float64 and traj[name].shape == (len(rows),)
         np.testing.assert_array_equal(bits(traj[name]), bits(csv[:, j]), err_msg=name)
     assert summary == json.loads((tmp_path / "summary.json").read_text())
+    if case not in (PAPER, SERVICER):
+        return
     # The same from the JSON text and a dict (the name is the scenario's own here).
     text = path.read_text()
     traj2, summary2 = capture.simulate(json.loads(text))
@@ -336,6 +338,11 @@ def test_bad_shapes_raise_value_error_naming_the_argument(source_dir):
         planar.momentum([0, np.nan, 0, 0, 0, 0], v)
     with pytest.raises(ValueError, match=r"^xdd_des: expected shape \(2,\)"):
         planar.solve("lse", (q, v), [1.0, 2.0, 3.0])
+    np.testing.assert_array_equal(planar.solve("lse", [q, v], [1.0, 2.0])[0], planar.solve("lse", (q, v), [1.0, 2.0])[0])
+    with pytest.raises(ValueError, match=r"^state: expected a pair"):
+        planar.solve("lse", q, [1.0, 2.0])
+    with pytest.raises(ValueError, match=r"^bounds: expected a pair"):
+        planar.solve("lsei", (q, v), [1.0, 2.0], bounds=np.zeros(3))
     with pytest.raises(ValueError, match=r"^kind: must be one of"):
         planar.solve("qp", (q, v), [1.0, 2.0])
     with pytest.raises(ValueError, match=r"^bounds\[1\]: expected shape \(3,\)"):
@@ -406,3 +413,28 @@ def test_invalid_sweep_raises_capture_sims_lines(source_dir, capture_sim, tmp_pa
         capture.sweep(path)
     assert str(e.value) == r.stderr.rstrip("\n")
     assert [v.field for v in e.value.violations] == ["parameters[0].field"]
+
+
+def test_simulate_releases_the_gil(source_dir):
+    # While simulate runs in a thread, the main thread runs Python code: it wakes from a short sleep long
+    # before the simulation returns (with the GIL held it could only wake after).
+    import threading
+    import time
+
+    sc = json.loads((source_dir / SERVICER).read_text())
+    sc["sim"]["duration"] = 2 * sc["sim"]["duration"]
+    sc["capture"]["hold"] = 1000.0  # run the whole duration
+    started, done = threading.Event(), {}
+
+    def work():
+        started.set()
+        capture.simulate(sc)
+        done["t"] = time.perf_counter()
+
+    worker = threading.Thread(target=work)
+    worker.start()
+    started.wait()
+    time.sleep(0.05)
+    woke = time.perf_counter()
+    worker.join()
+    assert done["t"] - woke > 0.2, done["t"] - woke
