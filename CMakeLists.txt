@@ -35,6 +35,7 @@ add_subdirectory(urdf)
 add_subdirectory(proto)
 add_subdirectory(scenario)
 add_subdirectory(net)
+add_subdirectory(ros2)  # issue 21: ROS 2 frames, messages (CDR), MCAP
 if(CAPTURE_BUILD_SERVICE)
   add_subdirectory(auth)
   add_subdirectory(dds)

@@ -186,3 +186,8 @@ if(CAPTURE_BUILD_SERVICE)
     CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>" CAPTURECTL_BIN="$<TARGET_FILE:capturectl>")
   add_dependencies(test_sweep_service capture-server capture-sim capturectl)
 endif()
+
+# Issue 21 (lane h21-mcap): ROS 2 names and frames, the generated planar URDF (parsed by urdfdom, its
+# kinematics against the planar model's).
+find_package(urdfdom REQUIRED)
+capture_test(test_ros2_frames "unit" capture_ros2 capture_urdf urdfdom::urdfdom_model)
