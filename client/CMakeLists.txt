@@ -35,3 +35,9 @@ if(CAPTURE_BUILD_SERVICE)
   target_link_libraries(capture-dashboard PRIVATE capture_dashboard_json capture_grpc capture_dds capture_auth capture_net ${CPP_HTTPLIB})
   install(TARGETS capture-dashboard)
 endif()
+
+# Issue 21 (lane h21-mcap): capture-sim run --mcap, capturectl fetch --mcap (ros2/run_mcap.h).
+target_link_libraries(capture-sim PRIVATE capture_ros2_run)
+if(CAPTURE_BUILD_SERVICE)
+  target_link_libraries(capturectl PRIVATE capture_ros2_run)
+endif()

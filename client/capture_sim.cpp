@@ -1,6 +1,6 @@
 // capture-sim: run, validate and compare capture scenarios from files.
 //
-//   capture-sim run SCENARIO.json --out DIR [--realtime-factor X] [--robots DIR]
+//   capture-sim run SCENARIO.json --out DIR [--realtime-factor X] [--robots DIR] [--mcap FILE]
 //   capture-sim validate SCENARIO.json [--robots DIR]
 //   capture-sim compare DIR...
 //   capture-sim sweep SWEEP.json --out DIR [--index K] [--jobs N]
@@ -22,6 +22,7 @@
 #include "scenario/statistics.h"
 #include "scenario/sweep.h"
 #include "plot.h"
+#include "ros2/run_mcap.h"
 
 #include <google/protobuf/util/json_util.h>
 #include <atomic>
@@ -177,9 +178,28 @@ int run_to_dir(const v1::Scenario& msg, const std::string& out, double rtf, v1::
   return 0;
 }
 
-int cmd_run(const std::string& file, const std::string& out, double rtf) {
+/// --mcap (issue 21): the result folder as an MCAP file of ROS 2 messages (ros2/run_mcap.h).
+int write_mcap(const std::string& out, const std::string& mcap) {
+  const auto t0 = std::chrono::steady_clock::now();
+  std::string err;
+  ros2::McapStats st;
+  if (!ros2::write_run_mcap(out, mcap, err, &st)) {
+    std::cerr << "capture-sim: " << io::escape_control(err) << "\n";
+    return 1;
+  }
+  const double ms = 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::printf("%s: MCAP, %zu rows, %zu messages, %zu bytes, written in %.1f ms\n", mcap.c_str(), st.rows, st.messages,
+              st.bytes, ms);
+  return 0;
+}
+
+int cmd_run(const std::string& file, const std::string& out, double rtf, const std::string& mcap) {
   v1::Scenario msg;
   if (!load(file, msg)) return 1;
+  if (std::string err; !mcap.empty() && !ros2::check_mcap_path(mcap, err)) {  // before the run, not after it
+    std::cerr << "capture-sim: " << io::escape_control(err) << "\n";
+    return 1;
+  }
   if (!std::isnan(rtf)) {  // given: the override obeys the scenario's rule (sim.realtime_factor)
     v1::Scenario paced = msg;
     paced.mutable_sim()->set_realtime_factor(rtf);
@@ -189,7 +209,10 @@ int cmd_run(const std::string& file, const std::string& out, double rtf) {
   }
   if (msg.name().empty()) msg.set_name(file);
   v1::RunSummary summary;
-  return run_to_dir(msg, out, rtf, summary, false);
+  const int rc = run_to_dir(msg, out, rtf, summary, false);
+  if (rc == 1 || mcap.empty()) return rc;
+  if (const int mrc = write_mcap(out, mcap); mrc != 0) return mrc;
+  return rc;  // a FAILED run's files (and its MCAP) are written too
 }
 
 // ------------------------------------------------------------------ sweeps
@@ -445,7 +468,7 @@ int cmd_compare(const std::vector<std::string>& dirs) {
 int main(int argc, char** argv) {
   CLI::App app{"capture-sim: free-floating reactionless capture simulator"};
   app.require_subcommand(1);
-  std::string file, out;
+  std::string file, out, mcap;
   double rtf = std::nan("");  // not given
   auto* run = app.add_subcommand("run", "run a scenario, write trajectory.csv, summary.json, timing.json");
   run->add_option("scenario", file, "scenario JSON (capture.v1.Scenario)")->required();
@@ -454,6 +477,7 @@ int main(int argc, char** argv) {
   const char* robots_help = "robot library searched for robot.urdf_file after the scenario's folder "
                             "(default: $CAPTURE_ROBOTS, else the shipped robots/)";
   run->add_option("--robots", g_robots, robots_help);
+  run->add_option("--mcap", mcap, "also write the run as an MCAP file of ROS 2 messages (Foxglove; docs/ros2.md)");
   auto* val = app.add_subcommand("validate", "report every problem of a scenario");
   val->add_option("scenario", file)->required();
   val->add_option("--robots", g_robots, robots_help);
@@ -486,7 +510,7 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   if (*psweep) return cmd_plot_sweep(sweep_dir, out, scatter);
   if (*plotc) return cmd_plot(plot_dirs, out);
-  if (*run) return cmd_run(file, out, rtf);
+  if (*run) return cmd_run(file, out, rtf, mcap);
   if (*sweep) return cmd_sweep(file, out, index, jobs);
   if (*smerge) return cmd_sweep_merge(out);
   if (*val) {

@@ -5,6 +5,7 @@
 //   capturectl watch ID [--grpc]      live lines over DDS (or the WatchRun stream)
 //   capturectl fetch ID --out DIR     trajectory.csv + summary.json, as capture-sim writes them (all or
 //                                     none: a failed fetch changes nothing; no symbolic link is followed)
+//                     [--mcap FILE]   and the run as an MCAP file of ROS 2 messages (ros2/run_mcap.h)
 //   capturectl health                 grpc.health.v1 check (exit 0 when SERVING)
 //   capturectl sweep submit FILE [--watch] [--request-id K]   a campaign (issue 19): its samples run as runs
 //   capturectl sweep watch ID | get ID [--out DIR] | list | cancel ID
@@ -34,6 +35,7 @@
 #include "dds/live.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "plot.h"
+#include "ros2/run_mcap.h"
 #include "scenario/scenario_io.h"
 #include "scenario/statistics.h"
 #include "scenario/sweep.h"
@@ -660,7 +662,7 @@ int main(int argc, char** argv) {
   app.add_option("--dds-config", o.dds_config, "Cyclone DDS XML config (default: loopback only)");
   app.require_subcommand(1);
 
-  std::string file, id, out, request_id, state_filter;
+  std::string file, id, out, request_id, state_filter, mcap;
   bool watch = false, use_grpc = false;
   double wait_timeout = 0, rtf = std::nan("");  // rtf: not given
   auto* submit = app.add_subcommand("submit", "submit a scenario file; prints the run name");
@@ -689,6 +691,7 @@ int main(int argc, char** argv) {
   auto* fetch = app.add_subcommand("fetch", "write trajectory.csv, summary.json and scenario.json of a finished run (all or none)");
   fetch->add_option("id", id)->required();
   fetch->add_option("--out", out)->required();
+  fetch->add_option("--mcap", mcap, "also write the run as an MCAP file of ROS 2 messages (Foxglove; docs/ros2.md)");
   auto* health = app.add_subcommand("health", "grpc.health.v1 check");
   auto* plotc = app.add_subcommand("plot", "fetch a finished run and render the paper's figures");
   plotc->add_option("id", id)->required();
@@ -763,7 +766,21 @@ int main(int argc, char** argv) {
   if (*cancel) return print_run_call<v1::CancelRunRequest>(c, id, &v1::CaptureService::Stub::CancelRun);
   if (*wait) return cmd_wait(c, id, wait_timeout);
   if (*watchc) return use_grpc ? watch_grpc(c, id) : watch_dds(c, id);
-  if (*fetch) return cmd_fetch(c, id, out);
+  if (*fetch) {
+    std::string err;
+    if (!mcap.empty() && !ros2::check_mcap_path(mcap, err)) {  // before anything is fetched
+      std::cerr << "capturectl: " << io::escape_control(err) << "\n";
+      return 1;
+    }
+    if (const int rc = cmd_fetch(c, id, out); rc != 0 || mcap.empty()) return rc;
+    ros2::McapStats st;
+    if (!ros2::write_run_mcap(out, mcap, err, &st)) {
+      std::cerr << "capturectl: " << io::escape_control(err) << "\n";
+      return 1;
+    }
+    std::printf("%s: MCAP, %zu rows, %zu messages, %zu bytes\n", mcap.c_str(), st.rows, st.messages, st.bytes);
+    return 0;
+  }
   if (*health) return cmd_health(c);
   if (*sweepc) {
     const std::string action = *ssubmit ? "submit" : *swatch ? "watch" : *sget ? "get" : *slist ? "list" : "cancel";

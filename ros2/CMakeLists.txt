@@ -4,3 +4,7 @@
 add_library(capture_ros2 STATIC robot_frames.cpp messages.cpp mcap_writer.cpp)
 target_link_libraries(capture_ros2 PUBLIC capture_core)
 set_target_properties(capture_ros2 PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# A finished run (scenario.json, trajectory.csv, summary.json) as an MCAP file: capture-sim run --mcap,
+# capturectl fetch --mcap.
+add_library(capture_ros2_run STATIC run_mcap.cpp)
+target_link_libraries(capture_ros2_run PUBLIC capture_ros2 capture_scenario)

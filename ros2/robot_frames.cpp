@@ -47,6 +47,7 @@ RobotFrames::RobotFrames(const Model& model, const std::string& prefix)
   frame_ids_.push_back(prefix + "target");
   base_index_ = 0;
   ee_index_ = n_ + 1;
+  base_com_id_ = prefix + "base_com";
 }
 
 RobotFrames::RobotFrames(const spatial::SpatialModel& model, const std::string& prefix)
@@ -61,6 +62,7 @@ RobotFrames::RobotFrames(const spatial::SpatialModel& model, const std::string& 
   }
   frame_ids_.push_back(prefix + (target_taken ? "capture_target" : "target"));
   ee_index_ = -1;
+  base_com_id_ = prefix + "base_com";
 }
 
 void RobotFrames::planar_poses(const VecX& pos, const Vector2d& target_world, std::vector<FramePose>& out) {
@@ -71,6 +73,7 @@ void RobotFrames::planar_poses(const VecX& pos, const Vector2d& target_world, st
   for (int i = 1; i <= n_; ++i) out[static_cast<std::size_t>(i)] = planar_pose(ws_.joint_world[i], ws_.angle[i]);
   out[static_cast<std::size_t>(n_ + 1)] = planar_pose(ws_.r_ee_world, ws_.angle[n_]);
   out[static_cast<std::size_t>(n_ + 2)] = planar_pose(target_world, 0.0);
+  base_com_ = planar_pose(ws_.com_world[0], 0.0);
 }
 
 void RobotFrames::spatial_poses(const spatial::VecQ& q, const spatial::Vector3d& target_position,
@@ -80,6 +83,8 @@ void RobotFrames::spatial_poses(const spatial::VecQ& q, const spatial::Vector3d&
   out.resize(frame_ids_.size());
   for (std::size_t f = 0; f < model_.frames.size(); ++f)
     out[f] = frame_point_pose(static_cast<int>(f), spatial::Vector3d::Zero(), spatial::Matrix3d::Identity());
+  const auto& X0 = sws_->X_world[0];
+  base_com_ = pose_of(spatial::Matrix3d::Identity(), X0.R * model_.inertia[0].com + X0.p);
   FramePose& t = out.back();
   t.position = {target_position.x(), target_position.y(), target_position.z()};
   const double norm = target_quat.norm();

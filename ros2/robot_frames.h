@@ -64,6 +64,14 @@ class RobotFrames {
   /// Planar robots: index of "end_effector"; URDF robots: -1 (the end-effector
   /// link is one of the URDF links; the /ee_pose topic carries the point).
   int end_effector_index() const { return ee_index_; }
+  /// "base_com" (prefixed): the base's centre of mass with world axes, the
+  /// frame in which the reaction wrench on the base is expressed (force and
+  /// moment about the CoM, world axes; WrenchStamped.header.frame_id). Not in
+  /// frame_ids(): publishers of /tf add it (base_com_pose()) where they
+  /// publish the reaction.
+  const std::string& base_com_frame() const { return base_com_id_; }
+  /// After planar_poses / spatial_poses: the pose of base_com_frame().
+  const FramePose& base_com_pose() const { return base_com_; }
 
   /// Planar: the world pose of every frame at pos = [x_b, y_b, theta_b, q_1..q_n]
   /// (dim 3 + n: base CoM [m] world, base angle [rad], joints [rad]; the
@@ -91,6 +99,8 @@ class RobotFrames {
   std::string parent_ = "world";
   std::vector<std::string> joint_names_, frame_ids_;
   int base_index_ = 0, ee_index_ = -1;
+  std::string base_com_id_;
+  FramePose base_com_;
   // planar
   Model planar_;
   Workspace ws_;

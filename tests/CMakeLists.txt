@@ -191,3 +191,33 @@ endif()
 # kinematics against the planar model's).
 find_package(urdfdom REQUIRED)
 capture_test(test_ros2_frames "unit" capture_ros2 capture_urdf urdfdom::urdfdom_model)
+# CDR bytes by hand, ros2msg schemas, the MCAP writer's records and CRCs (against zlib's CRC32 and a parser
+# written from the specification), run_mcap's refusals and determinism.
+find_package(ZLIB REQUIRED)
+capture_test(test_ros2_mcap "unit" capture_ros2_run ZLIB::ZLIB)
+# A paper case and a 3-D case recorded by capture-sim run --mcap, read back by the npm MCAP library
+# (@mcap/core 2.2.2, with @foxglove/rosmsg2-serialization for the CDR: tests/mcap/package-lock.json) in
+# tests/mcap/check.mjs: structure, CRCs, channels, schemas, counts, first and last values against the CSV.
+# Release stage only (node and the npm install; not even registered under CAPTURE_SANITIZE).
+find_program(CAPTURE_NODE node)
+find_program(CAPTURE_NPM npm)
+if(NOT CAPTURE_SANITIZE AND CAPTURE_NODE AND CAPTURE_NPM)
+  set(MCAP_CHECK_DIR ${CMAKE_CURRENT_BINARY_DIR}/mcap-check)
+  foreach(f package.json package-lock.json check.mjs)
+    configure_file(${CMAKE_CURRENT_SOURCE_DIR}/mcap/${f} ${MCAP_CHECK_DIR}/${f} COPYONLY)
+  endforeach()
+  add_test(NAME mcap.npm_ci COMMAND ${CAPTURE_NPM} ci --prefix ${MCAP_CHECK_DIR} --no-audit --no-fund)
+  set_tests_properties(mcap.npm_ci PROPERTIES FIXTURES_SETUP mcap_npm LABELS "integration;nosan" TIMEOUT 300)
+  foreach(case paper_t1_45deg_free_shape_lse:planar spatial/servicer_7dof_free_shape_lse_position:spatial)
+    string(REPLACE ":" ";" parts ${case})
+    list(GET parts 0 scenario)
+    list(GET parts 1 kind)
+    get_filename_component(name ${scenario} NAME)
+    add_test(NAME mcap.check_${name} COMMAND ${CMAKE_COMMAND} -DSIM=${SIM} -DNODE=${CAPTURE_NODE}
+      -DCHECK=${MCAP_CHECK_DIR}/check.mjs -DSCENARIO=${SC}/${scenario}.json -DKIND=${kind}
+      -DWORK=${CMAKE_CURRENT_BINARY_DIR}/mcap_${name} -P ${CMAKE_CURRENT_SOURCE_DIR}/mcap/check_run.cmake)
+    set_tests_properties(mcap.check_${name} PROPERTIES FIXTURES_REQUIRED mcap_npm LABELS "integration;nosan" TIMEOUT 300)
+  endforeach()
+elseif(NOT CAPTURE_SANITIZE)
+  message(STATUS "node or npm not found: the MCAP reader tests (mcap.*) are not registered (scripts/deps.sh installs nodejs)")
+endif()
