@@ -62,6 +62,7 @@ std::uint32_t crc32(const void* data, std::size_t n, std::uint32_t crc) {
 McapWriter::McapWriter() : McapWriter(Options{}) {}
 
 McapWriter::McapWriter(Options options) : opt_(std::move(options)) {
+  chunk_.reserve(opt_.chunk_size + (opt_.chunk_size >> 4));
   out_.append(kMcapMagic, sizeof kMcapMagic);
   std::string h;
   str(h, opt_.profile);
@@ -148,15 +149,16 @@ void McapWriter::close_chunk() {
   ci.end_time = chunk_has_messages_ ? chunk_end_ : 0;
   ci.offset = out_.size();
   ci.records_size = chunk_.size();
-  std::string c;
-  u64(c, ci.start_time);
-  u64(c, ci.end_time);
-  u64(c, chunk_.size());                           // uncompressed_size
-  u32(c, crc32(chunk_.data(), chunk_.size()));     // uncompressed_crc
-  str(c, "");                                      // compression: none
-  u64(c, chunk_.size());                           // records: uint64 length-prefixed
-  c += chunk_;
-  record(out_, McapOp::kChunk, c);
+  // The chunk's fields written in place (no copy of its records but the one into the file).
+  u8(out_, static_cast<std::uint8_t>(McapOp::kChunk));
+  u64(out_, 8 + 8 + 8 + 4 + 4 + 8 + chunk_.size());
+  u64(out_, ci.start_time);
+  u64(out_, ci.end_time);
+  u64(out_, chunk_.size());                        // uncompressed_size
+  u32(out_, crc32(chunk_.data(), chunk_.size()));  // uncompressed_crc
+  str(out_, "");                                   // compression: none
+  u64(out_, chunk_.size());                        // records: uint64 length-prefixed
+  out_ += chunk_;
   ci.length = out_.size() - ci.offset;
   const std::uint64_t indexes_start = out_.size();
   for (std::size_t ch = 0; ch < chunk_index_.size(); ++ch) {
@@ -175,7 +177,7 @@ void McapWriter::close_chunk() {
   }
   ci.message_index_length = out_.size() - indexes_start;
   chunk_indexes_.push_back(std::move(ci));
-  chunk_.clear();
+  chunk_.clear();  // keeps its capacity for the next chunk
   chunk_has_messages_ = false;
 }
 

@@ -82,6 +82,8 @@ class McapWriter {
   /// Returns the whole file. Nothing can be added afterwards.
   const std::string& finish();
   const std::string& bytes() const { return out_; }
+  /// After finish(): the file, moved out (the writer is left empty).
+  std::string take() { return std::move(out_); }
 
  private:
   struct Schema {

@@ -351,7 +351,8 @@ bool run_mcap(const v1::Scenario& scenario, const std::string& trajectory_csv, c
     messages += 5;
     ++seq;
   }
-  mcap = w.finish();
+  w.finish();
+  mcap = w.take();
   if (stats) *stats = {mcap.size(), csv.rows.size(), messages};
   return true;
 }

@@ -221,3 +221,11 @@ if(NOT CAPTURE_SANITIZE AND CAPTURE_NODE AND CAPTURE_NPM)
 elseif(NOT CAPTURE_SANITIZE)
   message(STATUS "node or npm not found: the MCAP reader tests (mcap.*) are not registered (scripts/deps.sh installs nodejs)")
 endif()
+# capturectl fetch --mcap against a real capture-server: the same bytes as capture-sim run --mcap (Release
+# stage only: run_mcap itself runs under the sanitizers in test_ros2_mcap).
+if(CAPTURE_BUILD_SERVICE AND NOT CAPTURE_SANITIZE)
+  capture_test(test_mcap_fetch "integration" capture_server_lib)
+  target_compile_definitions(test_mcap_fetch PRIVATE CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>"
+    CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>" CAPTURECTL_BIN="$<TARGET_FILE:capturectl>")
+  add_dependencies(test_mcap_fetch capture-server capture-sim capturectl)
+endif()
