@@ -63,6 +63,7 @@ McapWriter::McapWriter() : McapWriter(Options{}) {}
 
 McapWriter::McapWriter(Options options) : opt_(std::move(options)) {
   chunk_.reserve(opt_.chunk_size + (opt_.chunk_size >> 4));
+  out_.reserve(opt_.reserve);
   out_.append(kMcapMagic, sizeof kMcapMagic);
   std::string h;
   str(h, opt_.profile);

@@ -59,6 +59,8 @@ class McapWriter {
     std::string library = "capture ros2/mcap_writer";
     /// [bytes] a chunk is closed once its records reach this size.
     std::size_t chunk_size = 1 << 20;
+    /// [bytes] the expected file size, reserved up front (0: grow as needed).
+    std::size_t reserve = 0;
   };
   McapWriter();
   explicit McapWriter(Options options);

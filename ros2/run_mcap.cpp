@@ -245,7 +245,10 @@ bool run_mcap(const v1::Scenario& scenario, const std::string& trajectory_csv, c
   auto col = [&](const std::string& name) { return csv.index.at(name); };
 
   RobotFrames frames = spatial ? RobotFrames(ssc->model) : RobotFrames(psc->model);
-  McapWriter w;
+  McapWriter::Options options;
+  // The file is 1.4 to 1.8 times the CSV (paper case 1.68, 7-DOF servicer 1.43): reserved once, with room.
+  options.reserve = trajectory_csv.size() * 5 / 2 + urdf.size() + summary_json.size() + 65536;
+  McapWriter w(options);
   // Metadata first: a reader finds them by the summary's Metadata Index.
   w.add_metadata("capture.summary", summary);
   w.add_metadata("capture.scenario", {{"name", scenario.name()}, {"scenario.json", io::message_json(scenario)}});
