@@ -131,7 +131,7 @@ std::string xml_escape(const std::string& s) {
       case '>': o += "&gt;"; break;
       case '"': o += "&quot;"; break;
       case '\'': o += "&apos;"; break;
-      default: o += c;
+      default: o += static_cast<unsigned char>(c) < 0x20 ? '_' : c;  // XML 1.0 has no control characters
     }
   }
   return o;

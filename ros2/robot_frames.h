@@ -17,6 +17,8 @@
 //     "target" (the grasp frame of the target: position, and orientation for
 //     POSE runs; world axes otherwise), "capture_target" if the URDF already
 //     has a link named "target".
+//   Both: "base_com" (base_com_frame(), not in frame_ids()): the base's centre
+//     of mass with world axes, the frame of the reaction wrench on the base.
 // - An optional per-run prefix (e.g. "run_<id>/") goes before every frame id
 //   but "world": several runs then share one /tf tree without clashing.
 // - Planar robots live in the world x-y plane (z = 0), angles about +z.

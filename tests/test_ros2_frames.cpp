@@ -142,6 +142,10 @@ TEST(PlanarUrdf, ItsKinematicsAreThePlanarModels) {
       EXPECT_LT(angle_between(quat(a[i]), quat(other)), 1e-12) << planar.frame_ids()[i];
       EXPECT_GE(a[i].quat[0], 0.0);
     }
+    // base_com: the base's centre of mass (the planar base frame's origin) with world axes.
+    EXPECT_EQ(planar.base_com_frame(), "base_com");
+    EXPECT_EQ(planar.base_com_pose().position, (std::array<double, 3>{pos[0], pos[1], 0.0}));
+    EXPECT_EQ(planar.base_com_pose().quat, (std::array<double, 4>{1, 0, 0, 0}));
   }
 }
 
@@ -211,6 +215,11 @@ TEST(RobotFrames, UrdfRobotFramesAreItsLinksPlacedByTheirJointChain) {
     EXPECT_LT((position_of(poses[i]) - expected[name].translation()).norm(), 1e-12) << name;
     EXPECT_LT(angle_between(quat(poses[i]), Eigen::Quaterniond(expected[name].rotation())), 1e-12) << name;
   }
+  // base_com: the merged base's centre of mass, world axes.
+  EXPECT_EQ(frames.base_com_frame(), "run_7/base_com");
+  const Eigen::Vector3d com = expected[urdf->getRoot()->name] * sm.inertia[0].com;
+  EXPECT_LT((position_of(frames.base_com_pose()) - com).norm(), 1e-12);
+  EXPECT_EQ(frames.base_com_pose().quat, (std::array<double, 4>{1, 0, 0, 0}));
   // Bodies: body 0 is the root link, body i the child link of moving joint i - 1 (server/publisher.h LinkFrames).
   for (int i = 0; i <= sm.n; ++i) {
     const std::string& name = sm.body_names[static_cast<std::size_t>(i)];
