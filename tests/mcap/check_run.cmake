@@ -23,6 +23,14 @@ if(NOT rc EQUAL 0)
   message(FATAL_ERROR "check.mjs: the npm MCAP reader found problems (${rc})")
 endif()
 if(KIND STREQUAL "planar")
+  # The judge judges: one flipped bit in the middle of the file (message data in the chunk) must fail it.
+  execute_process(COMMAND ${NODE} -e "const fs = require('fs'); const b = fs.readFileSync(process.argv[1]); \
+b[b.length >> 1] ^= 0x40; fs.writeFileSync(process.argv[2], b);" ${WORK}/a.mcap ${WORK}/corrupt.mcap RESULT_VARIABLE rc)
+  execute_process(COMMAND ${NODE} ${CHECK} ${WORK}/corrupt.mcap ${WORK}/a/trajectory.csv ${KIND}
+                  RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  if(rc EQUAL 0 OR NOT err MATCHES "CRC")
+    message(FATAL_ERROR "check.mjs passed a file with a flipped bit (${rc}): ${out}${err}")
+  endif()
   execute_process(COMMAND ${SIM} run ${SCENARIO} --out ${WORK}/c --mcap ${WORK}/no/such/folder/c.mcap
                   RESULT_VARIABLE rc ERROR_VARIABLE err)
   if(NOT rc EQUAL 1 OR NOT err MATCHES "--mcap .*/no/such/folder/c.mcap: the folder .* does not exist" OR EXISTS ${WORK}/c)
