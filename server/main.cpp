@@ -134,6 +134,13 @@ int main(int argc, char** argv) {
   app.add_option("--port-file", port_file, "write the bound host:port here once serving");
   app.add_option("--sync", sync, "SQLite synchronous: normal (crash-safe) | full (power-loss-safe)")
       ->check(CLI::IsMember({"normal", "full"}))->capture_default_str();
+  // Issue 22: the store backend (SQLite in --data-dir by default, or a shared PostgreSQL).
+  std::string store_uri = "sqlite", store_password_file;
+  app.add_option("--store", store_uri,
+                 "sqlite (the data dir) | postgres://user@host:port/db?sslmode=verify-full&sslrootcert=ca.pem "
+                 "(no password here: --store-password-file, PGPASSWORD or PGPASSFILE)")
+      ->capture_default_str();
+  app.add_option("--store-password-file", store_password_file, "PostgreSQL: a file whose first line is the password");
   app.add_option("--drain-timeout", drain_timeout, "[s] on shutdown, wait this long for runs in flight")
       ->check(CLI::Range(0.0, 3600.0))->capture_default_str();
   std::string tls_cert, tls_key, tls_client_ca, tokens_file;
@@ -233,7 +240,12 @@ int main(int argc, char** argv) {
   pthread_sigmask(SIG_BLOCK, &sigs, nullptr);
   std::signal(SIGPIPE, SIG_IGN);
 
-  auto store = Store::open(data_dir, sync == "full" ? Store::Sync::kFull : Store::Sync::kNormal, err);
+  StoreOptions store_opt;
+  store_opt.uri = store_uri;
+  store_opt.data_dir = data_dir;
+  store_opt.sync = sync == "full" ? Store::Sync::kFull : Store::Sync::kNormal;
+  store_opt.password_file = store_password_file;
+  auto store = open_store(store_opt, err);
   if (!store) {
     error("", err);
     return 1;
@@ -334,8 +346,9 @@ int main(int argc, char** argv) {
   }
   info("", std::string(tls_cert.empty() ? "plaintext" : tls_client_ca.empty() ? "TLS" : "mTLS") + ", " +
                (auth->enabled() ? "bearer tokens required" : "no tokens (single-user)"));
-  info("", "serving capture.v1.CaptureService on " + bound + ", data dir " + data_dir + ", " + std::to_string(workers) +
-               " workers, SQLite WAL synchronous=" + sync);
+  info("", "serving capture.v1.CaptureService on " + bound + ", " +
+               (is_postgres_uri(store_uri) ? "store " + redact_uri(store_uri) : "data dir " + data_dir) + ", " +
+               std::to_string(workers) + " workers" + (is_postgres_uri(store_uri) ? "" : ", SQLite WAL synchronous=" + sync));
 
   int sig = 0;
   sigwait(&sigs, &sig);

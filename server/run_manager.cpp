@@ -924,9 +924,9 @@ grpc::Status RunManager::submit(const v1::Scenario& sc, const std::string& reque
     if (!request_id.empty())
       if (auto existing = store_.find_by_request_id(owner, request_id)) return same_request(*existing, out);
     // Nothing was stored; the server goes on serving reads and recovers when the disk does.
-    if (code == SQLITE_FULL)
+    if (code == kStoreFull)
       return {grpc::StatusCode::RESOURCE_EXHAUSTED, "the data dir is full: the run was not stored (" + err + ")"};
-    if (code == SQLITE_READONLY || code == SQLITE_IOERR || code == SQLITE_CANTOPEN)
+    if (code == kStoreReadOnly || code == kStoreIoErr || code == kStoreCantOpen)
       return {grpc::StatusCode::UNAVAILABLE, "the data dir cannot be written: the run was not stored (" + err + ")"};
     return {grpc::StatusCode::UNAVAILABLE, "cannot store the run: " + err};
   }

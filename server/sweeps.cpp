@@ -296,9 +296,9 @@ grpc::Status RunManager::submit_sweep(const v1::Sweep& in, const std::string& re
   if (!stored) {
     if (!request_id.empty())
       if (auto existing = store_.find_sweep_by_request_id(owner, request_id)) return same_request(*existing, out);
-    if (code == SQLITE_FULL)
+    if (code == kStoreFull)
       return {grpc::StatusCode::RESOURCE_EXHAUSTED, "the data dir is full: the sweep was not stored (" + err + ")"};
-    if (code == SQLITE_READONLY || code == SQLITE_IOERR || code == SQLITE_CANTOPEN)
+    if (code == kStoreReadOnly || code == kStoreIoErr || code == kStoreCantOpen)
       return {grpc::StatusCode::UNAVAILABLE, "the data dir cannot be written: the sweep was not stored (" + err + ")"};
     return {grpc::StatusCode::UNAVAILABLE, "cannot store the sweep: " + err};
   }

@@ -8,6 +8,8 @@
 #include <sstream>
 
 #include "server/log.h"
+#include <sqlite3.h>
+
 #include "server/store.h"
 #include "tests/server_process.h"
 
