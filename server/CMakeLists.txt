@@ -4,7 +4,7 @@ find_package(spdlog REQUIRED)
 # Issue 22: the store (SQLite, and PostgreSQL through libpq when libpq-dev is
 # installed: scripts/deps.sh installs it), lean: no gRPC, no Eigen.
 find_package(PkgConfig REQUIRED)
-pkg_check_modules(LIBPQ IMPORTED_TARGET libpq)
+pkg_check_modules(LIBPQ IMPORTED_TARGET GLOBAL libpq)
 add_library(capture_store STATIC store.cpp store_sqlite.cpp)
 target_include_directories(capture_store PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(capture_store PUBLIC SQLite::SQLite3)

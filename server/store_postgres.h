@@ -29,6 +29,10 @@
 #include "server/store.h"
 
 namespace capture::server {
+namespace pg {
+struct Param;
+struct Out;
+}  // namespace pg
 
 class PostgresStore final : public Store {
  public:
@@ -86,6 +90,8 @@ class PostgresStore final : public Store {
 
   /// Connections opened so far, resets included (for tests).
   long connects() const { return connects_; }
+  /// Migrations this open() applied (for tests: concurrent starts migrate once).
+  int migrated() const { return migrated_; }
 
   struct Conn;  ///< one pooled connection (store_postgres.cpp)
 
@@ -96,8 +102,18 @@ class PostgresStore final : public Store {
   void give(Conn* c);
   Conn* connect(std::string& why);
   void set_error(const std::string& why);
+  /// `msg` without the password (libpq may echo connection parameters).
+  std::string scrub(std::string msg) const;
+  /// One statement on a pooled connection; its outcome in last_code()/last_error().
+  pg::Out run(const char* sql, const std::vector<pg::Param>& params);
+  void note(const pg::Out& o);
+  /// Closes the idle pooled sessions (after a connection was found lost).
+  void drop_idle();
+  Result claim_impl(const std::string& id, const std::string& replica, std::chrono::milliseconds ttl,
+                    std::optional<Claim>& out);
 
   StoreOptions opt_;
+  int migrated_ = 0;       ///< migrations this open applied (0: another replica, or an earlier start, did)
   std::string redacted_;   ///< the URI for messages
   std::string password_;   ///< from password_file ("" : libpq's environment)
   std::mutex mu_;

@@ -186,3 +186,18 @@ if(CAPTURE_BUILD_SERVICE)
     CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>" CAPTURECTL_BIN="$<TARGET_FILE:capturectl>")
   add_dependencies(test_sweep_service capture-server capture-sim capturectl)
 endif()
+
+# Issue 22: the store contract on both backends (tests/test_store_backends.cpp). The SQLite
+# instances are unit tests; the PostgreSQL ones start a throw-away cluster on 127.0.0.1
+# (tests/pg_cluster.h) and carry the labels postgres and integration.
+if(TARGET PkgConfig::LIBPQ)
+add_library(capture_pg_cluster STATIC pg_cluster.cpp)
+target_include_directories(capture_pg_cluster PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(capture_pg_cluster PUBLIC PkgConfig::LIBPQ)
+add_executable(test_store_backends test_store_backends.cpp)
+target_link_libraries(test_store_backends PRIVATE capture_store capture_pg_cluster GTest::gtest_main)
+gtest_discover_tests(test_store_backends TEST_FILTER "*/sqlite:SqliteMigration.*"
+                     PROPERTIES LABELS "unit" DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(test_store_backends TEST_FILTER "*/postgres:PostgresOnly.*"
+                     PROPERTIES LABELS "postgres;integration" DISCOVERY_TIMEOUT 60 RUN_SERIAL TRUE)
+endif()
