@@ -198,6 +198,10 @@ add_executable(test_store_backends test_store_backends.cpp)
 target_link_libraries(test_store_backends PRIVATE capture_store capture_pg_cluster GTest::gtest_main)
 gtest_discover_tests(test_store_backends TEST_FILTER "*/sqlite:SqliteMigration.*"
                      PROPERTIES LABELS "unit" DISCOVERY_TIMEOUT 60)
-gtest_discover_tests(test_store_backends TEST_FILTER "*/postgres:PostgresOnly.*"
-                     PROPERTIES LABELS "postgres;integration" DISCOVERY_TIMEOUT 60 RUN_SERIAL TRUE)
+# One process for all the PostgreSQL cases: one throw-away cluster (initdb once), not one per case.
+add_test(NAME store_backends_postgres COMMAND test_store_backends "--gtest_filter=*/postgres:PostgresOnly.*")
+set_tests_properties(store_backends_postgres PROPERTIES LABELS "postgres;integration" TIMEOUT 120 RUN_SERIAL TRUE)
+# The backends' figures (docs/replicas.md, "Store backends"): built on demand only.
+add_executable(store_bench EXCLUDE_FROM_ALL store_bench.cpp)
+target_link_libraries(store_bench PRIVATE capture_store capture_pg_cluster)
 endif()

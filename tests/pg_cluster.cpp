@@ -155,7 +155,8 @@ bool PgCluster::start(std::string& error) {
       const std::string postgres = bin_dir() + "/postgres";
       ::execl(postgres.c_str(), postgres.c_str(), "-D", data_.c_str(), "-p", port.c_str(), "-k", dir_.c_str(), "-c",
               "listen_addresses=127.0.0.1", "-c", maxc.c_str(), "-c", fsync.c_str(), "-c",
-              opt_.fsync ? "synchronous_commit=on" : "synchronous_commit=off", "-c", "full_page_writes=off", "-c",
+              opt_.fsync ? "synchronous_commit=on" : "synchronous_commit=off", "-c",
+              opt_.fsync ? "full_page_writes=on" : "full_page_writes=off", "-c",
               "log_min_messages=warning", "-c", "shared_buffers=32MB", static_cast<char*>(nullptr));
       ::_exit(127);
     }

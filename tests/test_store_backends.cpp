@@ -6,6 +6,7 @@
 // the SQLite migration to schema version 1, concurrent PostgreSQL
 // migrations, and a PostgreSQL restart in the middle of use.
 #include <gtest/gtest.h>
+#include <libpq-fe.h>
 #include <sqlite3.h>
 
 #include <atomic>
@@ -579,6 +580,31 @@ TEST_F(PostgresOnly, PasswordsAreRefusedInTheUriAndNeverEchoed) {
   EXPECT_EQ(err.find("file-secret-pw"), std::string::npos) << err;
   EXPECT_NE(err.find("127.0.0.1"), std::string::npos) << err;
   fs::remove(pw);
+}
+
+TEST_F(PostgresOnly, AStatementPastItsTimeoutFailsAsBusyNotAsAHang) {
+  std::string err;
+  auto s = open(err, /*statement_timeout_ms=*/300);
+  ASSERT_TRUE(s) << err;
+  // Another session holds the runs table locked: the insert waits, then its statement_timeout ends it.
+  PGconn* locker = PQconnectdb(uri_.c_str());
+  ASSERT_EQ(PQstatus(locker), CONNECTION_OK) << PQerrorMessage(locker);
+  PQclear(PQexec(locker, "BEGIN"));
+  PGresult* l = PQexec(locker, "LOCK TABLE runs IN ACCESS EXCLUSIVE MODE");
+  ASSERT_EQ(PQresultStatus(l), PGRES_COMMAND_OK) << PQerrorMessage(locker);
+  PQclear(l);
+  RunRecord r = record("blocked");
+  int code = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_FALSE(s->insert(r, err, code));
+  const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(code, kStoreBusy) << err;
+  EXPECT_NE(err.find("57014"), std::string::npos) << err;  // query_canceled: the statement timeout
+  EXPECT_GE(waited, 0.25);
+  EXPECT_LT(waited, 3.0);
+  PQclear(PQexec(locker, "ROLLBACK"));
+  PQfinish(locker);
+  EXPECT_TRUE(s->insert(r, err, code)) << err;  // the same session goes on
 }
 
 TEST_F(PostgresOnly, ARestartFailsCallsAsUnavailableAndTheyRecoverAfter) {
