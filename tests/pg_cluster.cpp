@@ -102,6 +102,11 @@ bool PgCluster::make_dir(std::string& error) {
 }
 
 int PgCluster::run_as(const std::vector<std::string>& argv, const std::string& log) {
+  // Everything the child needs is made before fork: it only calls async-signal-safe functions.
+  std::vector<char*> args;
+  for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
+  const bool drop = ::geteuid() == 0;
   const pid_t pid = ::fork();
   if (pid == 0) {
     const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
@@ -109,10 +114,7 @@ int PgCluster::run_as(const std::vector<std::string>& argv, const std::string& l
       ::dup2(fd, 1);
       ::dup2(fd, 2);
     }
-    if (::geteuid() == 0 && (::setgid(gid_) != 0 || ::setuid(uid_) != 0)) ::_exit(126);
-    std::vector<char*> args;
-    for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-    args.push_back(nullptr);
+    if (drop && (::setgid(gid_) != 0 || ::setuid(uid_) != 0)) ::_exit(126);
     ::execv(args[0], args.data());
     ::_exit(127);
   }
@@ -140,24 +142,25 @@ bool PgCluster::start(std::string& error) {
   for (int attempt = 0; attempt < 3; ++attempt) {
     if (port_ == 0 || attempt > 0) port_ = free_port();
     const pid_t parent = ::getpid();
+    const std::string port = std::to_string(port_), maxc = "max_connections=" + std::to_string(opt_.max_connections);
+    const std::string fsync = std::string("fsync=") + (opt_.fsync ? "on" : "off");
+    const std::string postgres = bin_dir() + "/postgres";
+    const bool drop = ::geteuid() == 0;
     const pid_t pid = ::fork();
-    if (pid == 0) {
+    if (pid == 0) {  // async-signal-safe calls only from here on
       const int fd = ::open(log_.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
       if (fd >= 0) {
         ::dup2(fd, 1);
         ::dup2(fd, 2);
       }
-      if (::geteuid() == 0 && (::setgid(gid_) != 0 || ::setuid(uid_) != 0)) ::_exit(126);
+      if (drop && (::setgid(gid_) != 0 || ::setuid(uid_) != 0)) ::_exit(126);
       ::prctl(PR_SET_PDEATHSIG, SIGINT);  // after setuid (a credential change clears it)
       if (::getppid() != parent) ::_exit(0);
-      const std::string port = std::to_string(port_), maxc = "max_connections=" + std::to_string(opt_.max_connections);
-      const std::string fsync = std::string("fsync=") + (opt_.fsync ? "on" : "off");
-      const std::string postgres = bin_dir() + "/postgres";
       ::execl(postgres.c_str(), postgres.c_str(), "-D", data_.c_str(), "-p", port.c_str(), "-k", dir_.c_str(), "-c",
               "listen_addresses=127.0.0.1", "-c", maxc.c_str(), "-c", fsync.c_str(), "-c",
               opt_.fsync ? "synchronous_commit=on" : "synchronous_commit=off", "-c",
-              opt_.fsync ? "full_page_writes=on" : "full_page_writes=off", "-c",
-              "log_min_messages=warning", "-c", "shared_buffers=32MB", static_cast<char*>(nullptr));
+              opt_.fsync ? "full_page_writes=on" : "full_page_writes=off", "-c", "log_min_messages=warning", "-c",
+              "shared_buffers=32MB", static_cast<char*>(nullptr));
       ::_exit(127);
     }
     pid_ = pid;
