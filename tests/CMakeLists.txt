@@ -199,7 +199,7 @@ target_link_libraries(test_store_backends PRIVATE capture_store capture_pg_clust
 gtest_discover_tests(test_store_backends TEST_FILTER "*/sqlite:SqliteMigration.*"
                      PROPERTIES LABELS "unit" DISCOVERY_TIMEOUT 60)
 # One process for all the PostgreSQL cases: one throw-away cluster (initdb once), not one per case.
-add_test(NAME store_backends_postgres COMMAND test_store_backends "--gtest_filter=*/postgres:PostgresOnly.*")
+add_test(NAME store_backends_postgres COMMAND test_store_backends "--gtest_filter=*/postgres:PostgresOnly.*:PostgresTls.*")
 set_tests_properties(store_backends_postgres PROPERTIES LABELS "postgres;integration" TIMEOUT 120 RUN_SERIAL TRUE)
 # The backends' figures (docs/replicas.md, "Store backends"): built on demand only.
 add_executable(store_bench EXCLUDE_FROM_ALL store_bench.cpp)

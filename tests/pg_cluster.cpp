@@ -138,6 +138,18 @@ bool PgCluster::start(std::string& error) {
       return false;
     }
     inited_ = true;
+    if (!opt_.ssl_cert.empty()) {
+      // postgres wants its key private to its user.
+      std::error_code ec;
+      fs::copy_file(opt_.ssl_cert, data_ + "/server.crt", fs::copy_options::overwrite_existing, ec);
+      if (!ec) fs::copy_file(opt_.ssl_key, data_ + "/server.key", fs::copy_options::overwrite_existing, ec);
+      if (ec || ::chmod((data_ + "/server.key").c_str(), 0600) != 0 ||
+          (::geteuid() == 0 && (::chown((data_ + "/server.crt").c_str(), uid_, gid_) != 0 ||
+                                ::chown((data_ + "/server.key").c_str(), uid_, gid_) != 0))) {
+        error = "cannot install the TLS certificate: " + ec.message();
+        return false;
+      }
+    }
   }
   for (int attempt = 0; attempt < 3; ++attempt) {
     if (port_ == 0 || attempt > 0) port_ = free_port();
@@ -146,6 +158,7 @@ bool PgCluster::start(std::string& error) {
     const std::string fsync = std::string("fsync=") + (opt_.fsync ? "on" : "off");
     const std::string postgres = bin_dir() + "/postgres";
     const bool drop = ::geteuid() == 0;
+    const char* ssl = opt_.ssl_cert.empty() ? "ssl=off" : "ssl=on";  // server.crt / server.key in the data folder
     const pid_t pid = ::fork();
     if (pid == 0) {  // async-signal-safe calls only from here on
       const int fd = ::open(log_.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
@@ -160,7 +173,7 @@ bool PgCluster::start(std::string& error) {
               "listen_addresses=127.0.0.1", "-c", maxc.c_str(), "-c", fsync.c_str(), "-c",
               opt_.fsync ? "synchronous_commit=on" : "synchronous_commit=off", "-c",
               opt_.fsync ? "full_page_writes=on" : "full_page_writes=off", "-c", "log_min_messages=warning", "-c",
-              "shared_buffers=32MB", static_cast<char*>(nullptr));
+              "shared_buffers=32MB", "-c", ssl, static_cast<char*>(nullptr));
       ::_exit(127);
     }
     pid_ = pid;

@@ -26,6 +26,8 @@ class PgCluster {
   struct Options {
     bool fsync = false;       ///< off for unit tests (speed); on for measurements
     int max_connections = 100;
+    /// TLS: a PEM certificate and key (copied into the cluster's folder); "" : ssl off.
+    std::string ssl_cert, ssl_key;
   };
   PgCluster() : PgCluster(Options{}) {}
   explicit PgCluster(Options o) : opt_(o) {}

@@ -582,6 +582,49 @@ TEST_F(PostgresOnly, PasswordsAreRefusedInTheUriAndNeverEchoed) {
   fs::remove(pw);
 }
 
+TEST(PostgresTls, SslmodeVerifyFullChecksTheServersCertificate) {
+  std::string why;
+  if (!PgCluster::available(why)) GTEST_SKIP() << why;
+  const fs::path pki = fs::temp_directory_path() / ("capture_pg_pki_" + std::to_string(::getpid()));
+  fs::create_directories(pki);
+  // A self-signed server certificate for 127.0.0.1, and an unrelated one (the wrong CA).
+  for (const char* name : {"server", "other"}) {
+    const std::string cmd = "openssl req -x509 -newkey rsa:2048 -nodes -days 2 -subj /CN=127.0.0.1 "
+                            "-addext subjectAltName=IP:127.0.0.1 -keyout " + (pki / name).string() + ".key -out " +
+                            (pki / name).string() + ".crt >/dev/null 2>&1";
+    ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  }
+  PgCluster::Options o;
+  o.ssl_cert = (pki / "server.crt").string();
+  o.ssl_key = (pki / "server.key").string();
+  PgCluster tls(o);
+  ASSERT_TRUE(tls.start(why)) << why;
+  std::string uri = tls.create_database("tls", why);
+  ASSERT_FALSE(uri.empty()) << why;
+  const std::string base = uri.substr(0, uri.find('?'));
+  StoreOptions so;
+  so.connect_timeout_s = 3;
+  so.uri = base + "?sslmode=verify-full&sslrootcert=" + (pki / "server.crt").string();
+  std::string err;
+  auto s = open_store(so, err);
+  ASSERT_TRUE(s) << err;
+  RunRecord r = record("over-tls");
+  int code = 0;
+  EXPECT_TRUE(s->insert(r, err, code)) << err;
+  // The session is encrypted (asked on a connection of the same URI).
+  PGconn* c = PQconnectdb(so.uri.c_str());
+  ASSERT_EQ(PQstatus(c), CONNECTION_OK) << PQerrorMessage(c);
+  EXPECT_EQ(PQsslInUse(c), 1);
+  PQfinish(c);
+  // The wrong CA: refused, and the reason is the certificate.
+  so.uri = base + "?sslmode=verify-full&sslrootcert=" + (pki / "other.crt").string();
+  EXPECT_FALSE(open_store(so, err));
+  EXPECT_NE(err.find("certificate"), std::string::npos) << err;
+  s.reset();
+  tls.stop();
+  fs::remove_all(pki);
+}
+
 TEST_F(PostgresOnly, AStatementPastItsTimeoutFailsAsBusyNotAsAHang) {
   std::string err;
   auto s = open(err, /*statement_timeout_ms=*/300);
