@@ -14,8 +14,11 @@
 
 #include "server/latency.h"
 #include "server/store.h"
+#include "tests/store_util.h"
 
 using namespace capture::server;
+using capture::server::store_test::record;
+using capture::server::store_test::trajectory_of;
 namespace fs = std::filesystem;
 
 namespace {
@@ -26,25 +29,7 @@ std::string temp_dir(const std::string& name) {
   return d.string();
 }
 
-RunRecord record(const std::string& id, const std::string& request_id = "") {
-  RunRecord r;
-  r.id = id;
-  r.request_id = request_id;
-  r.scenario = "scenario-bytes-" + id;
-  r.scenario_name = "case";
-  r.create_time_ns = 1;
-  r.owner = "local";
-  return r;
-}
 
-std::string trajectory_of(Store& s, const std::string& id) {
-  std::string out;
-  s.read_chunks(id, [&](const std::string& c) {
-    out += c;
-    return true;
-  });
-  return out;
-}
 
 /// Runs one SQL query on a file opened on its own, returning the first column of each row.
 std::vector<std::string> query(const std::string& file, const std::string& sql) {

@@ -19,10 +19,13 @@
 #include <thread>
 
 #include "server/store.h"
+#include "tests/store_util.h"
 #include "server/store_postgres.h"
 #include "tests/pg_cluster.h"
 
 using namespace capture::server;
+using capture::server::store_test::record;
+using capture::server::store_test::trajectory_of;
 using capture::testing::PgCluster;
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
@@ -48,25 +51,7 @@ std::string test_name() {
   return out.substr(0, 60);
 }
 
-RunRecord record(const std::string& id, const std::string& request_id = "", const std::string& owner = "local") {
-  RunRecord r;
-  r.id = id;
-  r.request_id = request_id;
-  r.scenario = std::string("scenario\0bytes-", 15) + id;
-  r.scenario_name = "case";
-  r.create_time_ns = 1;
-  r.owner = owner;
-  return r;
-}
 
-std::string trajectory_of(Store& s, const std::string& id) {
-  std::string out;
-  s.read_chunks(id, [&](const std::string& c) {
-    out += c;
-    return true;
-  });
-  return out;
-}
 
 class StoreBackend : public ::testing::TestWithParam<std::string> {
  protected:
