@@ -2,6 +2,8 @@
 // redaction, state names and the per-thread result code.
 #include "server/store.h"
 
+#include <string_view>
+
 #include "server/store_sqlite.h"
 #ifdef CAPTURE_HAVE_POSTGRES
 #include "server/store_postgres.h"
@@ -69,10 +71,10 @@ std::string redact_uri(const std::string& uri) {
   }
   // ...?password=secret&... -> password=***
   for (std::size_t pos = 0; (pos = out.find("password=", pos)) != std::string::npos;) {
-    const bool key_start = pos == 0 || out[pos - 1] == '?' || out[pos - 1] == '&' || out[pos - 1] == ' ';
+    const bool key_start = pos == 0 || std::string_view("?& \"'").find(out[pos - 1]) != std::string_view::npos;
     pos += 9;
     if (!key_start) continue;
-    const auto end = out.find_first_of("& ", pos);
+    const auto end = out.find_first_of("& \"'", pos);
     out.replace(pos, (end == std::string::npos ? out.size() : end) - pos, "***");
   }
   return out;

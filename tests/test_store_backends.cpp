@@ -550,6 +550,7 @@ TEST_F(PostgresOnly, PasswordsAreRefusedInTheUriAndNeverEchoed) {
   EXPECT_FALSE(open_store(o, err));
   EXPECT_EQ(err.find("s3cret-pw"), std::string::npos) << err;
   EXPECT_EQ(redact_uri("postgres://u:pw@h/d?sslmode=require&password=x"), "postgres://u:***@h/d?sslmode=require&password=***");
+  EXPECT_EQ(redact_uri("invalid parameter \"password=x y\""), "invalid parameter \"password=*** y\"");
   // A password file is read (trust authentication here ignores it) and never shown.
   const std::string pw = (fs::temp_directory_path() / ("capture_pw_" + std::to_string(::getpid()))).string();
   {
