@@ -239,3 +239,21 @@ if(CAPTURE_BUILD_SERVICE AND NOT CAPTURE_SANITIZE)
     CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>" CAPTURECTL_BIN="$<TARGET_FILE:capturectl>")
   add_dependencies(test_mcap_fetch capture-server capture-sim capturectl)
 endif()
+# Issue 22: the store contract on both backends (tests/test_store_backends.cpp). The SQLite
+# instances are unit tests; the PostgreSQL ones start a throw-away cluster on 127.0.0.1
+# (tests/pg_cluster.h) and carry the labels postgres and integration.
+if(TARGET PkgConfig::LIBPQ)
+add_library(capture_pg_cluster STATIC pg_cluster.cpp)
+target_include_directories(capture_pg_cluster PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(capture_pg_cluster PUBLIC PkgConfig::LIBPQ)
+add_executable(test_store_backends test_store_backends.cpp)
+target_link_libraries(test_store_backends PRIVATE capture_store capture_pg_cluster GTest::gtest_main)
+gtest_discover_tests(test_store_backends TEST_FILTER "*/sqlite:SqliteMigration.*"
+                     PROPERTIES LABELS "unit" DISCOVERY_TIMEOUT 60)
+# One process for all the PostgreSQL cases: one throw-away cluster (initdb once), not one per case.
+add_test(NAME store_backends_postgres COMMAND test_store_backends "--gtest_filter=*/postgres:PostgresOnly.*:PostgresTls.*")
+set_tests_properties(store_backends_postgres PROPERTIES LABELS "postgres;integration" TIMEOUT 120 RUN_SERIAL TRUE)
+# The backends' figures (docs/replicas.md, "Store backends"): built on demand only.
+add_executable(store_bench EXCLUDE_FROM_ALL store_bench.cpp)
+target_link_libraries(store_bench PRIVATE capture_store capture_pg_cluster)
+endif()
