@@ -125,7 +125,8 @@ check(ordered, "messages in log_time order");
 for (const topic of perRow) check(messages.get(topic).length === rows.length, `${topic}: ${messages.get(topic).length} messages read`);
 
 const decode = (msg) => decoders.get(msg.channelId).readMessage(msg.data);
-const ns = (stamp) => BigInt(stamp.sec) * 1000000000n + BigInt(stamp.nanosec);
+// rosmsg2-serialization 2.x decodes builtin_interfaces/Time (sec, nanosec on the wire) as { sec, nsec }.
+const ns = (stamp) => BigInt(stamp.sec) * 1000000000n + BigInt(stamp.nsec);
 
 const description = decode(messages.get("/robot_description")[0]).data;
 check(description.includes("<robot") && messages.get("/robot_description")[0].logTime === 0n, "robot_description: a URDF at t = 0");
