@@ -19,7 +19,9 @@ test_pkgs=(libgtest-dev libgmock-dev libbenchmark-dev libmujoco-dev libqhull-dev
   # issue 21: a second DDS vendor (Fast DDS) reads our topics
   libfastrtps-dev fastddsgen
   # issue 22: a throw-away PostgreSQL server for the store and replica tests
-  postgresql)
+  postgresql
+  # issue 21: tests/test_ros2_mcap checks the MCAP writer's CRCs against zlib's crc32 (find_package(ZLIB))
+  zlib1g-dev)
 
 fuzz_pkgs=(clang libclang-rt-14-dev)
 
@@ -33,9 +35,21 @@ missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
-# issue 21: the MCAP check reads files with @mcap/core on Node.js. The machine image may carry
-# NodeSource's nodejs (npm bundled), which conflicts with Debian's npm: install only if absent.
-if [ "$profile" = test ] && ! command -v node >/dev/null; then missing+=(nodejs npm); fi
+# issue 21: the MCAP check reads files with @mcap/core on Node.js (node and npm). The machine image may
+# carry NodeSource's nodejs (npm bundled), which conflicts with Debian's npm: with node present, add
+# Debian's npm only beside Debian's nodejs (a dpkg-installed nodejs whose version is not NodeSource's).
+if [ "$profile" = test ]; then
+  if ! command -v node >/dev/null; then
+    missing+=(nodejs npm)
+  elif ! command -v npm >/dev/null; then
+    node_deb="$(dpkg-query -W -f='${Status} ${Version}' nodejs 2>/dev/null || true)"
+    if [[ "$node_deb" == "install ok installed "* && "$node_deb" != *nodesource* ]]; then
+      missing+=(npm)
+    else
+      echo "deps.sh: node is not Debian's nodejs and has no npm: install npm with that node (the MCAP tests need it)" >&2
+    fi
+  fi
+fi
 if [ "${#missing[@]}" -eq 0 ]; then
   echo "deps.sh: all ${#pkgs[@]} packages present"
   exit 0
