@@ -219,7 +219,8 @@ if(NOT CAPTURE_SANITIZE AND CAPTURE_NODE AND CAPTURE_NPM)
     set_tests_properties(mcap.check_${name} PROPERTIES FIXTURES_REQUIRED mcap_npm LABELS "integration;nosan" TIMEOUT 300)
   endforeach()
 elseif(NOT CAPTURE_SANITIZE)
-  message(STATUS "node or npm not found: the MCAP reader tests (mcap.*) are not registered (scripts/deps.sh installs nodejs)")
+  message(FATAL_ERROR "the MCAP reader tests (mcap.*) need node and npm: not found (node: ${CAPTURE_NODE}, npm: "
+    "${CAPTURE_NPM}); install the Debian packages nodejs and npm (scripts/deps.sh test)")
 endif()
 # capturectl fetch --mcap against a real capture-server: the same bytes as capture-sim run --mcap (Release
 # stage only: run_mcap itself runs under the sanitizers in test_ros2_mcap).
