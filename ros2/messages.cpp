@@ -1,5 +1,6 @@
 #include "ros2/messages.h"
 
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <map>
@@ -27,8 +28,10 @@ void CdrWriter::align(std::size_t n) {
 }
 
 void CdrWriter::raw(const void* p, std::size_t n) {
+  // The host's bytes are copied as they are: the encapsulation header says CDR_LE.
+  static_assert(std::endian::native == std::endian::little, "CdrWriter writes host bytes as CDR_LE");
   const auto* b = static_cast<const std::uint8_t*>(p);
-  out_.insert(out_.end(), b, b + n);  // x86-64 and aarch64 are little-endian, as the encapsulation says
+  out_.insert(out_.end(), b, b + n);
 }
 
 void CdrWriter::u32(std::uint32_t v) {
