@@ -28,8 +28,9 @@ if(KIND STREQUAL "planar")
 b[b.length >> 1] ^= 0x40; fs.writeFileSync(process.argv[2], b);" ${WORK}/a.mcap ${WORK}/corrupt.mcap RESULT_VARIABLE rc)
   execute_process(COMMAND ${NODE} ${CHECK} ${WORK}/corrupt.mcap ${WORK}/a/trajectory.csv ${KIND}
                   RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
-  if(rc EQUAL 0 OR NOT err MATCHES "CRC")
-    message(FATAL_ERROR "check.mjs passed a file with a flipped bit (${rc}): ${out}${err}")
+  # @mcap/core's own error (McapIndexedReader's chunk CRC check), not check.mjs's "FAIL: data section CRC".
+  if(rc EQUAL 0 OR NOT err MATCHES "Incorrect chunk CRC [0-9]+ \\(expected [0-9]+\\)")
+    message(FATAL_ERROR "check.mjs passed a file with a flipped bit, or @mcap/core did not report its chunk CRC (${rc}): ${out}${err}")
   endif()
   execute_process(COMMAND ${SIM} run ${SCENARIO} --out ${WORK}/c --mcap ${WORK}/no/such/folder/c.mcap
                   RESULT_VARIABLE rc ERROR_VARIABLE err)
