@@ -11,6 +11,7 @@ import { readFileSync } from "node:fs";
 import { McapIndexedReader, McapStreamReader } from "@mcap/core";
 import { parse as parseMessageDefinition } from "@foxglove/rosmsg";
 import { MessageReader } from "@foxglove/rosmsg2-serialization";
+import { CdrReader } from "@foxglove/cdr";
 
 const [mcapPath, csvPath, kind] = process.argv.slice(2);
 if (!mcapPath || !csvPath || !["planar", "spatial"].includes(kind)) {
@@ -124,7 +125,16 @@ for await (const msg of reader.readMessages({ validateCrcs: true })) {
 check(ordered, "messages in log_time order");
 for (const topic of perRow) check(messages.get(topic).length === rows.length, `${topic}: ${messages.get(topic).length} messages read`);
 
-const decode = (msg) => decoders.get(msg.channelId).readMessage(msg.data);
+// Decoded as MessageReader.readMessage does (rosmsg2-serialization 2.0.4 has no lastReadHadTrailingBytes()),
+// with our own CdrReader so that the bytes it consumed can be compared with the message's length.
+const decode = (msg) => {
+  const d = decoders.get(msg.channelId);
+  const cdr = new CdrReader(msg.data);
+  const value = d.readComplexType(d.rootDefinition, cdr);
+  check(cdr.decodedBytes === msg.data.byteLength,
+    `${reader.channelsById.get(msg.channelId).topic}: decoding used ${cdr.decodedBytes} of ${msg.data.byteLength} bytes (no trailing bytes)`);
+  return value;
+};
 // rosmsg2-serialization 2.x decodes builtin_interfaces/Time (sec, nanosec on the wire) as { sec, nsec }.
 const ns = (stamp) => BigInt(stamp.sec) * 1000000000n + BigInt(stamp.nsec);
 
@@ -172,6 +182,19 @@ for (const [label, index] of [["first", 0], ["last", rows.length - 1]]) {
     check(Math.hypot(tip.x - value(row, "ee_x"), tip.y - value(row, "ee_y")) < 1e-9, `${label} row: /tf end_effector at (ee_x, ee_y)`);
     const tgt = frame("target").transform.translation;
     check(tgt.x === value(row, "target_x") && tgt.y === value(row, "target_y"), `${label} row: /tf target`);
+    // Orientations about +z, computed here from the CSV as the writer does (angle = base_theta + q1 + ... + qi,
+    // quaternion (cos(angle/2), 0, 0, sin(angle/2)) with w >= 0) and compared exactly.
+    const zQuat = (angle) => {
+      let w = Math.cos(0.5 * angle), z = Math.sin(0.5 * angle);
+      if (w < 0) w = -w, z = -z;
+      return { x: 0, y: 0, z, w };
+    };
+    const same = (a, b) => a.x === b.x && a.y === b.y && a.z === b.z && a.w === b.w;
+    let angle = value(row, "base_theta");
+    angle += value(row, "q1");
+    check(same(frame("link_1").transform.rotation, zQuat(angle)), `${label} row: /tf link_1 rotation is base_theta + q1 about z`);
+    for (let j = 2; j <= n; ++j) angle += value(row, `q${j}`);
+    check(same(ee.pose.orientation, zQuat(angle)), `${label} row: /ee_pose orientation is base_theta + q1 + ... + q${n} about z`);
   } else {
     check(base.pose.position.x === value(row, "base_x") && base.pose.position.y === value(row, "base_y") &&
       base.pose.position.z === value(row, "base_z"), `${label} row: base position`);
@@ -184,6 +207,21 @@ for (const [label, index] of [["first", 0], ["last", rows.length - 1]]) {
       `${label} row: reaction force and moment`);
     const tgt = frame("target").transform.translation;
     check(tgt.x === value(row, "target_x") && tgt.z === value(row, "target_z"), `${label} row: /tf target`);
+    const rot = frame(links[0]).transform.rotation;  // the first URDF link: the base body
+    check(rot.w === value(row, "base_qw") && rot.x === value(row, "base_qx") && rot.y === value(row, "base_qy") &&
+      rot.z === value(row, "base_qz"), `${label} row: /tf ${links[0]} rotation = base_q*`);
+    // A POSITION run's CSV has no end-effector orientation: /ee_pose carries the end-effector frame's
+    // (forward kinematics), so it must be a unit quaternion and one of the /tf rotations, bit for bit.
+    const o = ee.pose.orientation;
+    if ("ee_qw" in col) {
+      check(o.w === value(row, "ee_qw") && o.x === value(row, "ee_qx") && o.y === value(row, "ee_qy") &&
+        o.z === value(row, "ee_qz"), `${label} row: /ee_pose orientation = ee_q*`);
+    } else {
+      check(Math.abs(Math.hypot(o.x, o.y, o.z, o.w) - 1) < 1e-12 &&
+        tf.transforms.some((x) => x.transform.rotation.x === o.x && x.transform.rotation.y === o.y &&
+          x.transform.rotation.z === o.z && x.transform.rotation.w === o.w),
+        `${label} row: /ee_pose orientation is a unit quaternion and a /tf frame's rotation`);
+    }
   }
 }
 
