@@ -246,7 +246,7 @@ bool run_mcap(const v1::Scenario& scenario, const std::string& trajectory_csv, c
 
   RobotFrames frames = spatial ? RobotFrames(ssc->model) : RobotFrames(psc->model);
   McapWriter::Options options;
-  // The file is 1.4 to 1.8 times the CSV (paper case 1.68, 7-DOF servicer 1.43): reserved once, with room.
+  // The file is 1.4 to 1.7 times the CSV (paper case 1.68, 7-DOF servicer 1.43): reserved once, with room.
   options.reserve = trajectory_csv.size() * 5 / 2 + urdf.size() + summary_json.size() + 65536;
   McapWriter w(options);
   // Metadata first: a reader finds them by the summary's Metadata Index.
