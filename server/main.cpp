@@ -22,6 +22,7 @@
 #include "net/address.h"
 #include "scenario/scenario_io.h"
 #include "server/log.h"
+#include "server/ros2_publisher.h"
 #include "server/service.h"
 
 using namespace capture;
@@ -114,6 +115,7 @@ int main(int argc, char** argv) {
   int max_queue = 64, dds_domain = 0;
   double dds_rate = 50.0, drain_timeout = 10.0, max_run_seconds = 3600.0;
   bool dds_reliable = false;
+  bool ros2_topics = false;  // issue 21
   app.add_option("--listen", listen, "gRPC address (host:port; port 0 picks one)")->capture_default_str();
   app.add_option("--data-dir", data_dir, "SQLite store folder")->capture_default_str();
   app.add_option("--workers", workers, "simulation threads (default: one per core)")->check(CLI::Range(1, 256))->capture_default_str();
@@ -126,6 +128,8 @@ int main(int argc, char** argv) {
   app.add_option("--dds-config", dds_config, "Cyclone DDS XML config file (default: loopback only, multicast off)");
   app.add_option("--dds-rate", dds_rate, "[Hz] RunState samples per run; 0: every step")->check(CLI::Range(0.0, 1e6))->capture_default_str();
   app.add_flag("--dds-reliable", dds_reliable, "RunState reliable instead of best-effort");
+  app.add_flag("--ros2-topics", ros2_topics,
+               "also publish each running run as ROS 2 topics (rt/capture/run_<id>/..., rt/tf; docs/ros2.md)");
   app.add_option("--log-level", log_level, "trace|debug|info|warn|error")->capture_default_str();
   app.add_option("--log-format", log_format, "text|json")->check(CLI::IsMember({"text", "json"}))->capture_default_str();
   std::string health_listen;
@@ -257,6 +261,23 @@ int main(int argc, char** argv) {
     }
     info("", "DDS domain " + std::to_string(dds_domain) + (dds_config.empty() ? " (loopback config)" : " (" + dds_config + ")") +
                  ", RunState at " + std::to_string(dds_rate) + " Hz");
+    if (ros2_topics) {  // issue 21: the ROS 2-typed mirror, fed next to the native topics
+      Ros2Options ro;
+      ro.domain = dds_domain;
+      auto ros2 = make_ros2_publisher(ro, err);
+      if (!ros2) {
+        error("", err);
+        return 1;
+      }
+      std::vector<std::unique_ptr<LivePublisher>> both;
+      both.push_back(std::move(pub));
+      both.push_back(std::move(ros2));
+      pub = std::make_unique<FanoutPublisher>(std::move(both));
+      info("", "ROS 2 topics on (rt/capture/run_<id>/..., rt/tf)");
+    }
+  } else if (ros2_topics) {
+    error("", "--ros2-topics needs DDS: --dds-domain must be >= 0");
+    return 1;
   } else {
     pub = std::make_unique<NullPublisher>();
     info("", "DDS off (--dds-domain -1)");
