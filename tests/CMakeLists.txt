@@ -186,3 +186,8 @@ if(CAPTURE_BUILD_SERVICE)
     CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>" CAPTURECTL_BIN="$<TARGET_FILE:capturectl>")
   add_dependencies(test_sweep_service capture-server capture-sim capturectl)
 endif()
+# Issue 21 (lane h21-ros): a second DDS vendor (Fast DDS 2.9) reads the server's ROS 2-typed topics
+# (tests/fastdds). Release stage only, not even built under the sanitizers: interoperability, not memory.
+if(CAPTURE_BUILD_SERVICE AND NOT CAPTURE_SANITIZE)
+  add_subdirectory(fastdds)
+endif()

@@ -1,0 +1,18 @@
+# Issue 21: the second DDS vendor. A Fast DDS 2.9 reader (Debian's libfastrtps-dev, Fast CDR 1.0) of the
+# ROS 2-typed topics, its types generated at build time by fastddsgen from the server's own
+# dds/ros2/ros2_msgs.idl. Release stage only (tests/CMakeLists.txt does not add this folder under
+# CAPTURE_SANITIZE): it checks interoperability, not memory.
+find_package(fastcdr REQUIRED)
+find_package(fastrtps REQUIRED)
+find_program(FASTDDSGEN fastddsgen REQUIRED)
+set(_gen ${CMAKE_CURRENT_BINARY_DIR}/gen)
+set(_gen_src ${_gen}/ros2_msgs.cxx ${_gen}/ros2_msgsPubSubTypes.cxx)
+add_custom_command(OUTPUT ${_gen_src} ${_gen}/ros2_msgs.h ${_gen}/ros2_msgsPubSubTypes.h
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${_gen}
+  COMMAND ${FASTDDSGEN} -replace -d ${_gen} ${PROJECT_SOURCE_DIR}/dds/ros2/ros2_msgs.idl > ${_gen}/fastddsgen.log
+  DEPENDS ${PROJECT_SOURCE_DIR}/dds/ros2/ros2_msgs.idl
+  COMMENT "fastddsgen dds/ros2/ros2_msgs.idl")
+add_executable(capture_fastdds_reader reader.cpp ${_gen_src})
+set_source_files_properties(${_gen_src} PROPERTIES COMPILE_OPTIONS "-w")
+target_include_directories(capture_fastdds_reader PRIVATE ${_gen})
+target_link_libraries(capture_fastdds_reader PRIVATE fastrtps fastcdr)
