@@ -191,3 +191,8 @@ endif()
 if(CAPTURE_BUILD_SERVICE AND NOT CAPTURE_SANITIZE)
   add_subdirectory(fastdds)
 endif()
+
+# Issue 21 (lane h21-mcap): ROS 2 names and frames, the generated planar URDF (parsed by urdfdom, its
+# kinematics against the planar model's).
+find_package(urdfdom REQUIRED)
+capture_test(test_ros2_frames "unit" capture_ros2 capture_urdf urdfdom::urdfdom_model)
