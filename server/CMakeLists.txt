@@ -9,4 +9,4 @@ target_link_libraries(capture-server PRIVATE capture_server_lib gRPC::grpc++_ref
 install(TARGETS capture-server)
 # Issue 21: the ROS 2-typed mirror of the live stream (--ros2-topics).
 target_sources(capture_server_lib PRIVATE ros2_publisher.cpp)
-target_link_libraries(capture_server_lib PUBLIC capture_ros2_dds capture_urdf)
+target_link_libraries(capture_server_lib PUBLIC capture_ros2_dds capture_ros2 capture_urdf)

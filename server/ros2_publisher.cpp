@@ -9,6 +9,8 @@
 #include <unordered_map>
 
 #include "dds/ros2_topics.h"
+#include "ros2/robot_frames.h"
+#include "scenario/scenario_io.h"
 #include "server/log.h"
 #include "urdf/urdf_loader.h"
 
@@ -28,7 +30,6 @@ const dds_topic_descriptor_t* const kTopicType[kTopics] = {
     &std_msgs_msg_dds__String__desc,          &rosgraph_msgs_msg_dds__Clock__desc};
 
 char* chars(const std::string& s) { return const_cast<char*>(s.c_str()); }
-char kWorld[] = "world";
 char kEmpty[] = "";
 
 void put(geometry_msgs_msg_dds__Quaternion_& o, const Quaterniond& q) {
@@ -50,34 +51,24 @@ void put(geometry_msgs_msg_dds__Vector3_& o, const Vector3d& p) {
 Quaterniond wxyz(const double* q) { return Quaterniond(q[0], q[1], q[2], q[3]); }
 Quaterniond wxyz(const Eigen::Vector4d& q) { return Quaterniond(q[0], q[1], q[2], q[3]); }
 
-/// One link frame of the robot on rt/tf: rigidly attached to a body.
-struct LinkFrame {
-  int body = 0;                             ///< body index (0: the base)
-  Vector3d p = Vector3d::Zero();            ///< [m] frame origin in the body frame
-  Quaterniond q = Quaterniond::Identity();  ///< frame -> body
-};
-
 /// What a running run publishes, set up in run_started; touched by the run's
 /// worker thread only (publish_* and run_finished come from it), so the
-/// buffers need no lock.
+/// buffers need no lock. Names and frames: ros2/robot_frames.h (shared with
+/// the MCAP recordings).
 struct Run {
-  std::string id, prefix;  ///< prefix: "run_<id>/"
+  std::string id;
   std::array<dds_entity_t, kTopics> topic{}, writer{};
-  bool spatial = false;
-  std::vector<std::string> joint_names;
-  std::vector<char*> joint_ptrs;
-  std::string base_frame;              ///< prefix + the base link
-  std::vector<std::string> child;      ///< prefix + link name, one per TF frame
-  std::vector<LinkFrame> links;        ///< the same order
+  std::unique_ptr<ros2::RobotFrames> frames;
+  std::vector<char*> joint_ptrs;                             ///< into frames->joint_names()
+  std::vector<ros2::FramePose> poses;                        ///< one per frames->frame_ids()
   std::vector<geometry_msgs_msg_dds__TransformStamped_> tf;  ///< fixed buffer of the TF message
-  // Spatial robots.
-  Vector3d base_com = Vector3d::Zero();        ///< [m] base CoM, base frame
-  int ee_body = 0;                             ///< body of the end-effector link
-  Quaterniond ee_q = Quaterniond::Identity();  ///< end-effector link frame -> its body
-  bool pose_task = false;                      ///< POSE: the sample's ee_quat is the end-effector frame
-  // Planar robots.
-  Vector3d mount = Vector3d::Zero();  ///< [m] joint 1 in the base frame
-  std::vector<double> length;         ///< [m] link lengths
+  VecX pos;                                                  ///< planar: [x_b, y_b, theta_b, q]
+  spatial::VecQ q;                                           ///< URDF: [p_base; quat; joints]
+  Vector3d base_com = Vector3d::Zero();                      ///< [m] URDF: base CoM, root frame
+  int ee_frame = -1;                                         ///< URDF: end-effector link (SpatialModel::frames)
+  Vector3d ee_offset = Vector3d::Zero();                     ///< [m] URDF: end-effector point in that link
+  Eigen::Matrix3d ee_rotation = Eigen::Matrix3d::Identity();  ///< URDF: end-effector axes in that link
+  std::string urdf;
 };
 
 class Ros2Publisher : public LivePublisher {
@@ -95,9 +86,8 @@ class Ros2Publisher : public LivePublisher {
     (void)attempt;
     auto r = std::make_unique<Run>();
     r->id = run_id;
-    r->prefix = r2::frame_prefix(run_id);
-    std::string urdf, err;
-    if (!describe(sc, *r, urdf, err)) {
+    std::string err;
+    if (!describe(sc, *r, err)) {
       warn(run_id, "ROS 2 topics: not published (" + err + ")");
       return;
     }
@@ -115,7 +105,7 @@ class Ros2Publisher : public LivePublisher {
       }
     }
     std_msgs_msg_dds__String_ d{};
-    d.data = chars(urdf);
+    d.data = chars(r->urdf);
     dds_write(r->writer[kRobotDescription], &d);
     std::lock_guard lk(mu_);
     auto& slot = runs_[run_id];
@@ -137,58 +127,45 @@ class Ros2Publisher : public LivePublisher {
 
   void publish_state(const std::string& run_id, const Sample& s) override {
     Run* r = find(run_id);
-    if (!r || r->spatial) return;
+    if (!r || r->frames->spatial() || s.q.size() != r->frames->n()) return;
     const auto stamp = r2::to_stamp(s.t);
-    write_joints(*r, stamp, s.q.data(), s.dq.data(), s.tau.data(), static_cast<int>(s.q.size()));
-    const double theta = s.base_pose[2];
-    const Quaterniond qb(Eigen::AngleAxisd(theta, Vector3d::UnitZ()));
-    const Vector3d pb(s.base_pose[0], s.base_pose[1], 0.0);
-    write_pose(r->writer[kBasePose], stamp, pb, qb);
-    const double ee_yaw = theta + (s.q.size() > 0 ? s.q.sum() : 0.0);
-    write_pose(r->writer[kEePose], stamp, Vector3d(s.ee_position[0], s.ee_position[1], 0.0),
-               Quaterniond(Eigen::AngleAxisd(ee_yaw, Vector3d::UnitZ())));
-    // The arm's reaction on the base: torque about the base CoM (the base frame's origin), force in the world;
-    // published in the base frame.
+    write_joints(*r, stamp, s.q.data(), s.dq.data(), s.tau.data());
+    r->pos.head<3>() = s.base_pose;
+    r->pos.tail(s.q.size()) = s.q;
+    r->frames->planar_poses(r->pos, s.target_position, r->poses);
+    const ros2::FramePose& base = r->poses[static_cast<std::size_t>(r->frames->base_index())];
+    write_pose(r->writer[kBasePose], stamp, Vector3d(s.base_pose[0], s.base_pose[1], 0.0), wxyz(base.quat.data()));
+    const ros2::FramePose& ee = r->poses[static_cast<std::size_t>(r->frames->end_effector_index())];
+    write_pose(r->writer[kEePose], stamp, Vector3d(s.ee_position[0], s.ee_position[1], 0.0), wxyz(ee.quat.data()));
+    // The arm's reaction on the base: torque about the base CoM, which is the origin of the frame "base";
+    // the force from world axes into the base's.
     const Vector3d f_world(s.reaction[1], s.reaction[2], 0.0), m(0.0, 0.0, s.reaction[0]);
-    write_wrench(*r, stamp, qb.conjugate() * f_world, m);
-    // TF: the base, then link i's frame at joint i, rotated by theta + q_1 + ... + q_i.
-    const int n = static_cast<int>(r->length.size());
-    Vector3d joint = pb + qb * r->mount;
-    double yaw = theta;
-    set_tf(*r, 0, stamp, pb, qb);
-    for (int i = 0; i < n && i < static_cast<int>(s.q.size()); ++i) {
-      yaw += s.q[i];
-      set_tf(*r, 1 + i, stamp, joint, Quaterniond(Eigen::AngleAxisd(yaw, Vector3d::UnitZ())));
-      joint += r->length[static_cast<std::size_t>(i)] * Vector3d(std::cos(yaw), std::sin(yaw), 0.0);
-    }
-    write_tf(*r);
+    write_wrench(*r, stamp, wxyz(base.quat.data()).conjugate() * f_world, m);
+    write_tf(*r, stamp);
     write_clock(*r, stamp);
   }
 
   void publish_spatial_state(const std::string& run_id, const spatial::SpatialSample& s, Phase phase,
                              double reaction_torque_peak, const LinkFrames& frames) override {
-    (void)phase, (void)reaction_torque_peak;
+    (void)phase, (void)reaction_torque_peak, (void)frames;  // the frames again from the same state (ros2/robot_frames.h)
     Run* r = find(run_id);
-    if (!r || !r->spatial) return;
+    if (!r || !r->frames->spatial() || s.q.size() != r->frames->n()) return;
     const auto stamp = r2::to_stamp(s.t);
-    write_joints(*r, stamp, s.q.data(), s.dq.data(), s.tau.data(), static_cast<int>(s.q.size()));
+    write_joints(*r, stamp, s.q.data(), s.dq.data(), s.tau.data());
+    r->q.head<3>() = s.base_position;
+    r->q.segment<4>(3) = s.base_quat;
+    r->q.tail(s.q.size()) = s.q;
+    r->frames->spatial_poses(r->q, s.target_position, s.target_quat, r->poses);
     const Quaterniond qb = wxyz(s.base_quat);
     write_pose(r->writer[kBasePose], stamp, s.base_position, qb);
-    Quaterniond qe = r->pose_task ? wxyz(s.ee_quat) : Quaterniond::Identity();
-    if (!r->pose_task && r->ee_body < frames.count) qe = wxyz(frames.quat[static_cast<std::size_t>(r->ee_body)].data()) * r->ee_q;
+    const Quaterniond qe = r->ee_frame >= 0
+                               ? wxyz(r->frames->frame_point_pose(r->ee_frame, r->ee_offset, r->ee_rotation).quat.data())
+                               : Quaterniond::Identity();
     write_pose(r->writer[kEePose], stamp, s.ee_position, qe);
-    // Reaction: the moment about the base CoM moved to the base frame's origin, both in base axes.
+    // Reaction: the moment about the base CoM moved to the root frame's origin, both in the root frame's axes.
     const Vector3d m_origin = s.reaction_moment + (qb * r->base_com).cross(s.reaction_force);
     write_wrench(*r, stamp, qb.conjugate() * s.reaction_force, qb.conjugate() * m_origin);
-    for (std::size_t k = 0; k < r->links.size(); ++k) {
-      const LinkFrame& L = r->links[k];
-      if (L.body >= frames.count) continue;
-      const auto b = static_cast<std::size_t>(L.body);
-      const Quaterniond q_body = wxyz(frames.quat[b].data());
-      const Vector3d p_body(frames.position[b][0], frames.position[b][1], frames.position[b][2]);
-      set_tf(*r, static_cast<int>(k), stamp, p_body + q_body * L.p, q_body * L.q);
-    }
-    write_tf(*r);
+    write_tf(*r, stamp);
     write_clock(*r, stamp);
   }
 
@@ -196,7 +173,8 @@ class Ros2Publisher : public LivePublisher {
 
  private:
   /// The robot's joint names, TF frames and URDF from the scenario.
-  bool describe(const v1::Scenario& sc, Run& r, std::string& urdf, std::string& err) {
+  static bool describe(const v1::Scenario& sc, Run& r, std::string& err) {
+    const std::string prefix = r2::frame_prefix(r.id);
     if (sc.robot().kind_case() == v1::Robot::kUrdf) {
       spatial::SpatialModel model;
       std::vector<urdf_io::UrdfError> errors;
@@ -204,44 +182,30 @@ class Ros2Publisher : public LivePublisher {
         err = "robot.urdf: " + (errors.empty() ? std::string("does not load") : errors.front().to_string());
         return false;
       }
-      r.spatial = true;
-      urdf = sc.robot().urdf();
-      r.joint_names = model.joint_names;
-      r.base_frame = r.prefix + model.body_names.at(0);
-      for (const spatial::Frame& f : model.frames) {
-        r.child.push_back(r.prefix + f.name);
-        LinkFrame L;
-        L.body = f.body;
-        L.p = f.X_body.p;
-        L.q = Quaterniond(f.X_body.R).normalized();
-        r.links.push_back(L);
-      }
+      r.urdf = sc.robot().urdf();
       r.base_com = model.inertia.at(0).com;
-      const int ee = model.find_frame(sc.robot().end_effector().link());
-      if (ee >= 0) {
-        r.ee_body = model.frames[static_cast<std::size_t>(ee)].body;
-        r.ee_q = Quaterniond(model.frames[static_cast<std::size_t>(ee)].X_body.R).normalized();
-      }
-      r.pose_task = sc.capture().task() == v1::Capture::POSE;
+      r.ee_frame = model.find_frame(sc.robot().end_effector().link());
+      const auto& off = sc.robot().end_effector().offset();
+      r.ee_offset = Vector3d(off.position().x(), off.position().y(), off.position().z());
+      const auto& oq = off.orientation();
+      if (oq.w() != 0.0 || oq.x() != 0.0 || oq.y() != 0.0 || oq.z() != 0.0)
+        r.ee_rotation = Quaterniond(oq.w(), oq.x(), oq.y(), oq.z()).normalized().toRotationMatrix();
+      r.q = spatial::VecQ::Zero(7 + model.n);
+      r.frames = std::make_unique<ros2::RobotFrames>(model, prefix);
     } else {
-      const int n = sc.robot().links_size();
-      for (int i = 0; i < n; ++i) {
-        r.joint_names.push_back("joint_" + std::to_string(i + 1));
-        r.length.push_back(sc.robot().links(i).length());
-      }
-      r.mount = Vector3d(sc.robot().base().mount().x(), sc.robot().base().mount().y(), 0.0);
-      r.base_frame = r.prefix + "base";
-      r.child.push_back(r.base_frame);
-      for (int i = 0; i < n; ++i) r.child.push_back(r.prefix + "link_" + std::to_string(i + 1));
-      r.links.resize(r.child.size());
-      urdf = "";  // TODO(h21-mcap): ros2/robot_frames.h generates the planar URDF
+      const Scenario core = io::to_core(sc);
+      r.urdf = ros2::planar_urdf(core.model, sc.name().empty() ? "capture_planar" : sc.name());
+      r.pos = VecX::Zero(3 + core.model.n());
+      r.frames = std::make_unique<ros2::RobotFrames>(core.model, prefix);
     }
-    for (std::string& name : r.joint_names) r.joint_ptrs.push_back(chars(name));
-    r.tf.resize(r.child.size());
+    for (const std::string& name : r.frames->joint_names()) r.joint_ptrs.push_back(chars(name));
+    const auto& ids = r.frames->frame_ids();
+    r.poses.resize(ids.size());
+    r.tf.resize(ids.size());
     for (std::size_t k = 0; k < r.tf.size(); ++k) {
       r.tf[k] = {};
-      r.tf[k].header.frame_id = kWorld;
-      r.tf[k].child_frame_id = chars(r.child[k]);
+      r.tf[k].header.frame_id = chars(r.frames->parent_frame());
+      r.tf[k].child_frame_id = chars(ids[k]);
     }
     return true;
   }
@@ -261,8 +225,8 @@ class Ros2Publisher : public LivePublisher {
   }
 
   static void write_joints(Run& r, const builtin_interfaces_msg_dds__Time_& stamp, const double* q, const double* dq,
-                           const double* tau, int n) {
-    if (n != static_cast<int>(r.joint_ptrs.size())) return;  // never a JointState whose names do not match
+                           const double* tau) {
+    const int n = static_cast<int>(r.joint_ptrs.size());
     sensor_msgs_msg_dds__JointState_ m{};
     m.header.stamp = stamp;
     m.header.frame_id = kEmpty;
@@ -284,7 +248,7 @@ class Ros2Publisher : public LivePublisher {
                          const Quaterniond& q) {
     geometry_msgs_msg_dds__PoseStamped_ m{};
     m.header.stamp = stamp;
-    m.header.frame_id = kWorld;
+    m.header.frame_id = const_cast<char*>(r2::kWorldFrame);
     put(m.pose.position, p);
     put(m.pose.orientation, q);
     dds_write(w, &m);
@@ -293,22 +257,25 @@ class Ros2Publisher : public LivePublisher {
   static void write_wrench(Run& r, const builtin_interfaces_msg_dds__Time_& stamp, const Vector3d& f, const Vector3d& m) {
     geometry_msgs_msg_dds__WrenchStamped_ w{};
     w.header.stamp = stamp;
-    w.header.frame_id = chars(r.base_frame);
+    w.header.frame_id = chars(r.frames->frame_ids()[static_cast<std::size_t>(r.frames->base_index())]);
     put(w.wrench.force, f);
     put(w.wrench.torque, m);
     dds_write(r.writer[kReaction], &w);
   }
 
-  static void set_tf(Run& r, int k, const builtin_interfaces_msg_dds__Time_& stamp, const Vector3d& p,
-                     const Quaterniond& q) {
-    if (k < 0 || k >= static_cast<int>(r.tf.size())) return;
-    auto& t = r.tf[static_cast<std::size_t>(k)];
-    t.header.stamp = stamp;
-    put(t.transform.translation, p);
-    put(t.transform.rotation, q);
-  }
-
-  void write_tf(Run& r) {
+  void write_tf(Run& r, const builtin_interfaces_msg_dds__Time_& stamp) {
+    for (std::size_t k = 0; k < r.tf.size(); ++k) {
+      auto& t = r.tf[k];
+      const ros2::FramePose& f = r.poses[k];
+      t.header.stamp = stamp;
+      t.transform.translation.x = f.position[0];
+      t.transform.translation.y = f.position[1];
+      t.transform.translation.z = f.position[2];
+      t.transform.rotation.x = f.quat[1];
+      t.transform.rotation.y = f.quat[2];
+      t.transform.rotation.z = f.quat[3];
+      t.transform.rotation.w = f.quat[0];
+    }
     tf2_msgs_msg_dds__TFMessage_ m{};
     m.transforms._maximum = m.transforms._length = static_cast<uint32_t>(r.tf.size());
     m.transforms._buffer = r.tf.empty() ? nullptr : r.tf.data();

@@ -16,3 +16,9 @@ add_executable(capture_fastdds_reader reader.cpp ${_gen_src})
 set_source_files_properties(${_gen_src} PROPERTIES COMPILE_OPTIONS "-w")
 target_include_directories(capture_fastdds_reader PRIVATE ${_gen})
 target_link_libraries(capture_fastdds_reader PRIVATE fastrtps fastcdr)
+
+# The test: capture-server --ros2-topics (Cyclone) and the Fast DDS reader on loopback, one planar paper run.
+capture_test(test_ros2_fastdds "integration;nosan" capture_server_lib)
+target_compile_definitions(test_ros2_fastdds PRIVATE CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>"
+  FASTDDS_READER_BIN="$<TARGET_FILE:capture_fastdds_reader>" FASTDDS_PROFILE="${CMAKE_CURRENT_SOURCE_DIR}/fastdds_loopback.xml")
+add_dependencies(test_ros2_fastdds capture-server capture_fastdds_reader)

@@ -197,7 +197,9 @@ int main(int argc, char** argv) {
     return 1;
   }
   Discovery discovery;
-  DomainParticipant* pp = factory->create_participant_with_profile(domain, "capture_loopback", &discovery);
+  // The participant's listener only hears discovery: with its default mask (all) it would take
+  // DATA_ON_READERS, which DDS gives precedence over each reader's on_data_available.
+  DomainParticipant* pp = factory->create_participant_with_profile(domain, "capture_loopback", &discovery, StatusMask::none());
   if (!pp) {
     std::fprintf(stderr, "cannot create the Fast DDS participant (domain %d)\n", domain);
     return 1;
