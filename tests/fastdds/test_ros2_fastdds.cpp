@@ -385,5 +385,122 @@ TEST_F(Ros2FastDds, ReadsAPlanarPaperRunsJointsPosesWrenchTfAndUrdf) {
   EXPECT_EQ(seen.desc[0][3], hash);
 }
 
+
+TEST_F(Ros2FastDds, ReadsASpatialRunsUrdfJointsBasePoseWrenchAndFrames) {
+  const std::string dir = std::string(CAPTURE_SOURCE_DIR) + "/scenarios/";
+  v1::Scenario sc;
+  std::string err;
+  ASSERT_TRUE(io::load_scenario_file(dir + "spatial/servicer_7dof_free_shape_lse_position.json", sc, err)) << err;
+  io::FieldError fe;
+  ASSERT_TRUE(io::resolve_urdf_file(sc, dir, io::robots_dir(), fe)) << fe.to_string();
+  sc.mutable_sim()->set_realtime_factor(2.0);  // ~3.4 s simulated in ~1.7 s
+  spatial::SpatialModel model;
+  std::vector<urdf_io::UrdfError> uerr;
+  ASSERT_TRUE(urdf_io::load_urdf(sc.robot().urdf(), model, uerr));
+  const int n = model.n;
+  const ros2::RobotFrames names(model);  // the naming convention (ros2/robot_frames.h)
+
+  const Result res = run_scenario(*srv_, *p_, sc);
+  ASSERT_TRUE(res.done) << "no DONE event within 30 s";
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  reader_->stop();
+  const Seen seen = parse(reader_->lines());
+  const std::string ns = "rt/capture/run_" + res.id, prefix = "run_" + res.id + "/";
+  expect_topics(seen, ns);
+  std::printf("run %s (%d joints): Fast DDS received %zu JointState, %zu PoseStamped, %zu WrenchStamped, %zu TFMessage\n",
+              res.id.c_str(), n, seen.js.size(), seen.pose.size(), seen.wrench.size(), seen.tf.size());
+
+  std::vector<std::string> header;
+  const auto rows = rows_by_value(res.csv, header);
+  const int c_p = test::column(header, "base_x"), c_qw = test::column(header, "base_qw"),
+            c_q = test::column(header, "q1"), c_dq = test::column(header, "dq1"), c_tau = test::column(header, "tau1"),
+            c_ee = test::column(header, "ee_x"), c_f = test::column(header, "reaction_fx"),
+            c_m = test::column(header, "reaction_tx");
+  auto row_of = [&](const std::vector<std::string>& w) { return row_at(rows, t_of(std::stol(w[2]), std::stoul(w[3]))); };
+
+  // JointState: the URDF's moving joint names, the stored joints bit for bit (a spatial run publishes its rows).
+  ASSERT_GT(seen.js.size(), 20u);
+  for (const auto& w : seen.js) {
+    ASSERT_EQ(w.size(), 5u + 4u * n);
+    for (int i = 0; i < n; ++i) EXPECT_EQ(w[5 + i], names.joint_names()[static_cast<std::size_t>(i)]);
+    const auto* row = row_of(w);
+    ASSERT_TRUE(row) << "a JointState stamp with no stored row: " << w[2] << " " << w[3];
+    for (int i = 0; i < n; ++i) {
+      EXPECT_EQ(std::stod(w[5 + n + i]), (*row)[c_q + i]);
+      EXPECT_EQ(std::stod(w[5 + 2 * n + i]), (*row)[c_dq + i]);
+      EXPECT_EQ(std::stod(w[5 + 3 * n + i]), (*row)[c_tau + i]);
+    }
+  }
+  // Base pose: the root frame's stored position and quaternion (w, x, y, z) as ROS's (x, y, z, w); the
+  // end-effector point.
+  for (const auto& w : seen.pose) {
+    const auto* row = row_of(w);
+    ASSERT_TRUE(row);
+    EXPECT_EQ(w[4], "world");
+    if (w[1] == ns + "/base_pose") {
+      for (int k = 0; k < 3; ++k) EXPECT_EQ(std::stod(w[5 + k]), (*row)[c_p + k]);
+      EXPECT_EQ(std::stod(w[8]), (*row)[c_qw + 1]);
+      EXPECT_EQ(std::stod(w[9]), (*row)[c_qw + 2]);
+      EXPECT_EQ(std::stod(w[10]), (*row)[c_qw + 3]);
+      EXPECT_EQ(std::stod(w[11]), (*row)[c_qw]);
+    } else {
+      ASSERT_EQ(w[1], ns + "/ee_pose");
+      for (int k = 0; k < 3; ++k) EXPECT_EQ(std::stod(w[5 + k]), (*row)[c_ee + k]);
+      const double qn = std::hypot(std::hypot(std::stod(w[8]), std::stod(w[9])), std::hypot(std::stod(w[10]), std::stod(w[11])));
+      EXPECT_NEAR(qn, 1.0, 1e-12);
+    }
+  }
+  // The wrench in the root link's frame, about its origin: turned back into the world and moved to the base CoM
+  // (the URDF's base inertial), it is the stored reaction.
+  const Eigen::Vector3d com_b = model.inertia[0].com;
+  int wrenches = 0;
+  for (const auto& w : seen.wrench) {
+    EXPECT_EQ(w[4], prefix + model.body_names[0]);
+    const auto* row = row_of(w);
+    ASSERT_TRUE(row);
+    ++wrenches;
+    const Eigen::Quaterniond qb((*row)[c_qw], (*row)[c_qw + 1], (*row)[c_qw + 2], (*row)[c_qw + 3]);
+    const Eigen::Vector3d f_b(std::stod(w[5]), std::stod(w[6]), std::stod(w[7])),
+        m_b(std::stod(w[8]), std::stod(w[9]), std::stod(w[10]));
+    const Eigen::Vector3d f = qb * f_b, m_com = qb * m_b - (qb * com_b).cross(f);
+    const Eigen::Vector3d f_stored((*row)[c_f], (*row)[c_f + 1], (*row)[c_f + 2]),
+        m_stored((*row)[c_m], (*row)[c_m + 1], (*row)[c_m + 2]);
+    EXPECT_NEAR((f - f_stored).norm(), 0.0, 1e-12 * (1.0 + f_stored.norm()));
+    EXPECT_NEAR((m_com - m_stored).norm(), 0.0, 1e-11 * (1.0 + m_stored.norm() + f_stored.norm()));
+  }
+  EXPECT_GT(wrenches, 20);
+  // TF: every URDF link and "target", under world; the root link is the stored base pose.
+  int tfs = 0;
+  for (const auto& w : seen.tf) {
+    const int k = std::stoi(w[1]);
+    if (k == 0 || w[5].rfind(prefix, 0) != 0) continue;
+    ASSERT_EQ(static_cast<std::size_t>(k), model.frames.size() + 1);
+    std::map<std::string, std::vector<double>> frames;
+    for (int i = 0; i < k; ++i) {
+      const std::size_t o = 2 + 11 * i;
+      EXPECT_EQ(w[o + 2], "world");
+      std::vector<double> v;
+      for (int j = 4; j < 11; ++j) v.push_back(std::stod(w[o + j]));
+      frames[w[o + 3].substr(prefix.size())] = v;
+    }
+    for (const auto& f : model.frames) EXPECT_TRUE(frames.count(f.name)) << f.name;
+    EXPECT_TRUE(frames.count("target"));
+    const auto* row = row_at(rows, t_of(std::stol(w[2]), std::stoul(w[3])));
+    ASSERT_TRUE(row);
+    ++tfs;
+    const auto& base = frames[model.body_names[0]];
+    for (int j = 0; j < 3; ++j) EXPECT_NEAR(base[j], (*row)[c_p + j], 1e-12);
+    const double dot = base[3] * (*row)[c_qw + 1] + base[4] * (*row)[c_qw + 2] + base[5] * (*row)[c_qw + 3] +
+                       base[6] * (*row)[c_qw];
+    EXPECT_NEAR(std::abs(dot), 1.0, 1e-12);  // the same rotation (q or -q)
+  }
+  EXPECT_GT(tfs, 20);
+  ASSERT_EQ(seen.desc.size(), 1u);
+  EXPECT_EQ(std::stoul(seen.desc[0][2]), sc.robot().urdf().size());
+  char hash[17];
+  std::snprintf(hash, sizeof hash, "%016llx", static_cast<unsigned long long>(fnv1a(sc.robot().urdf())));
+  EXPECT_EQ(seen.desc[0][3], hash);
+}
+
 }  // namespace
 }  // namespace capture
