@@ -14,6 +14,7 @@
 //   TF <n> then n times: <sec> <nanosec> <parent> <child> <x> <y> <z> <qx> <qy> <qz> <qw>
 //   DESC <topic> <bytes> <fnv1a64 hex>
 //   CLOCK <topic> <sec> <nanosec>
+//   BYTES <topic> <n>   (first sample: its serialized size, XCDR1 with the 4-byte encapsulation header, as Fast CDR computes it)
 // Usage: capture_fastdds_reader DOMAIN PROFILE_XML SECONDS (exits after SECONDS or on SIGTERM).
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
@@ -85,7 +86,8 @@ void emit(const std::string& line) {
 
 class Listener : public DataReaderListener {
  public:
-  Listener(std::string topic, std::string type) : topic_(std::move(topic)), type_(std::move(type)) {}
+  Listener(std::string topic, std::string type, TypeSupport ts)
+      : topic_(std::move(topic)), type_(std::move(type)), ts_(std::move(ts)) {}
 
   void on_subscription_matched(DataReader*, const SubscriptionMatchedStatus& s) override {
     if (s.current_count_change > 0) emit("MATCHED " + topic_ + " " + type_);
@@ -97,6 +99,7 @@ class Listener : public DataReaderListener {
       sensor_msgs::msg::dds_::JointState_ m;
       while (r->take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK) {
         if (!info.valid_data) continue;
+        size_once(&m);
         std::string line = fmt("JS %s %d %u %zu", topic_.c_str(), m.header().stamp().sec(), m.header().stamp().nanosec(),
                                m.name().size());
         for (const std::string& n : m.name()) line += " " + n;
@@ -109,6 +112,7 @@ class Listener : public DataReaderListener {
       gm::PoseStamped_ m;
       while (r->take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK) {
         if (!info.valid_data) continue;
+        size_once(&m);
         const auto& p = m.pose().position();
         const auto& q = m.pose().orientation();
         emit(fmt("POSE %s %d %u %s %.17g %.17g %.17g %.17g %.17g %.17g %.17g", topic_.c_str(), m.header().stamp().sec(),
@@ -119,6 +123,7 @@ class Listener : public DataReaderListener {
       gm::WrenchStamped_ m;
       while (r->take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK) {
         if (!info.valid_data) continue;
+        size_once(&m);
         const auto& f = m.wrench().force();
         const auto& t = m.wrench().torque();
         emit(fmt("WRENCH %s %d %u %s %.17g %.17g %.17g %.17g %.17g %.17g", topic_.c_str(), m.header().stamp().sec(),
@@ -128,6 +133,7 @@ class Listener : public DataReaderListener {
       tf2_msgs::msg::dds_::TFMessage_ m;
       while (r->take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK) {
         if (!info.valid_data) continue;
+        size_once(&m);
         std::string line = fmt("TF %zu", m.transforms().size());
         for (const gm::TransformStamped_& t : m.transforms()) {
           const auto& p = t.transform().translation();
@@ -142,6 +148,7 @@ class Listener : public DataReaderListener {
       std_msgs::msg::dds_::String_ m;
       while (r->take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK) {
         if (!info.valid_data) continue;
+        size_once(&m);
         std::uint64_t h = 1469598103934665603ULL;  // FNV-1a 64
         for (unsigned char c : m.data()) h = (h ^ c) * 1099511628211ULL;
         emit(fmt("DESC %s %zu %016llx", topic_.c_str(), m.data().size(), static_cast<unsigned long long>(h)));
@@ -150,13 +157,22 @@ class Listener : public DataReaderListener {
       rosgraph_msgs::msg::dds_::Clock_ m;
       while (r->take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK) {
         if (!info.valid_data) continue;
+        size_once(&m);
         emit(fmt("CLOCK %s %d %u", topic_.c_str(), m.clock().sec(), m.clock().nanosec()));
       }
     }
   }
 
  private:
+  /// The wire size of the topic's first sample.
+  void size_once(void* sample) {
+    if (sized_) return;
+    sized_ = true;
+    emit(fmt("BYTES %s %u", topic_.c_str(), ts_.get_serialized_size_provider(sample)()));
+  }
   std::string topic_, type_;
+  TypeSupport ts_;
+  bool sized_ = false;
 };
 
 /// Collects the writers discovery reports; the main loop subscribes (entities
@@ -235,7 +251,7 @@ int main(int argc, char** argv) {
       q.history().depth = 1000;
       const bool latched = type == kString;
       q.durability().kind = latched ? TRANSIENT_LOCAL_DURABILITY_QOS : VOLATILE_DURABILITY_QOS;
-      listeners.push_back(std::make_unique<Listener>(topic, type));
+      listeners.push_back(std::make_unique<Listener>(topic, type, types.at(type)));
       if (!sub->create_datareader(t, q, listeners.back().get())) emit("ERROR create_datareader " + topic);
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(2));

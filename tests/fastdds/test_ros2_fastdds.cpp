@@ -152,6 +152,7 @@ std::vector<std::string> words(const std::string& l) {
 struct Seen {
   std::map<std::string, std::string> matched;  // topic -> type
   std::vector<std::vector<std::string>> js, pose, wrench, tf, desc, clock;
+  std::map<std::string, unsigned long> bytes;  // topic -> serialized size of its first sample
 };
 
 Seen parse(const std::vector<std::string>& lines) {
@@ -166,6 +167,7 @@ Seen parse(const std::vector<std::string>& lines) {
     else if (w[0] == "TF") s.tf.push_back(w);
     else if (w[0] == "DESC") s.desc.push_back(w);
     else if (w[0] == "CLOCK") s.clock.push_back(w);
+    else if (w[0] == "BYTES" && w.size() == 3) s.bytes[w[1]] = std::stoul(w[2]);
   }
   return s;
 }
@@ -203,6 +205,17 @@ const std::string kTypes[] = {"sensor_msgs::msg::dds_::JointState_", "geometry_m
                               "geometry_msgs::msg::dds_::WrenchStamped_", "std_msgs::msg::dds_::String_",
                               "rosgraph_msgs::msg::dds_::Clock_"};
 
+/// The per-sample wire sizes (docs/ros2.md "Live topics").
+void print_sizes(const Seen& seen, const std::string& ns) {
+  std::printf("serialized sizes [bytes, XCDR1 incl. the 4-byte encapsulation]:");
+  for (const auto& [topic, n] : seen.bytes) {
+    if (topic != "rt/tf" && topic.rfind(ns, 0) != 0) continue;
+    std::printf(" %s %lu", topic == "rt/tf" ? "tf" : topic.substr(ns.size() + 1).c_str(), n);
+    ::testing::Test::RecordProperty((topic == "rt/tf" ? "tf" : topic.substr(ns.size() + 1)) + "_bytes", static_cast<int>(n));
+  }
+  std::printf("\n");
+}
+
 void expect_topics(const Seen& seen, const std::string& ns) {
   const std::map<std::string, std::string> want = {{ns + "/joint_states", kTypes[0]}, {ns + "/base_pose", kTypes[1]},
                                                    {ns + "/ee_pose", kTypes[1]},      {ns + "/reaction", kTypes[2]},
@@ -230,6 +243,7 @@ TEST_F(Ros2FastDds, ReadsAPlanarPaperRunsJointsPosesWrenchTfAndUrdf) {
   const Seen seen = parse(reader_->lines());
   const std::string ns = "rt/capture/run_" + res.id, prefix = "run_" + res.id + "/";
   expect_topics(seen, ns);
+  print_sizes(seen, ns);
 
   std::vector<std::string> header;
   const auto rows = rows_by_value(res.csv, header);
@@ -407,6 +421,7 @@ TEST_F(Ros2FastDds, ReadsASpatialRunsUrdfJointsBasePoseWrenchAndFrames) {
   const Seen seen = parse(reader_->lines());
   const std::string ns = "rt/capture/run_" + res.id, prefix = "run_" + res.id + "/";
   expect_topics(seen, ns);
+  print_sizes(seen, ns);
   std::printf("run %s (%d joints): Fast DDS received %zu JointState, %zu PoseStamped, %zu WrenchStamped, %zu TFMessage\n",
               res.id.c_str(), n, seen.js.size(), seen.pose.size(), seen.wrench.size(), seen.tf.size());
 
