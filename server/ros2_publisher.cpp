@@ -64,7 +64,6 @@ struct Run {
   std::vector<geometry_msgs_msg_dds__TransformStamped_> tf;  ///< fixed buffer of the TF message
   VecX pos;                                                  ///< planar: [x_b, y_b, theta_b, q]
   spatial::VecQ q;                                           ///< URDF: [p_base; quat; joints]
-  Vector3d base_com = Vector3d::Zero();                      ///< [m] URDF: base CoM, root frame
   int ee_frame = -1;                                         ///< URDF: end-effector link (SpatialModel::frames)
   Vector3d ee_offset = Vector3d::Zero();                     ///< [m] URDF: end-effector point in that link
   Eigen::Matrix3d ee_rotation = Eigen::Matrix3d::Identity();  ///< URDF: end-effector axes in that link
@@ -137,10 +136,8 @@ class Ros2Publisher : public LivePublisher {
     write_pose(r->writer[kBasePose], stamp, Vector3d(s.base_pose[0], s.base_pose[1], 0.0), wxyz(base.quat.data()));
     const ros2::FramePose& ee = r->poses[static_cast<std::size_t>(r->frames->end_effector_index())];
     write_pose(r->writer[kEePose], stamp, Vector3d(s.ee_position[0], s.ee_position[1], 0.0), wxyz(ee.quat.data()));
-    // The arm's reaction on the base: torque about the base CoM, which is the origin of the frame "base";
-    // the force from world axes into the base's.
-    const Vector3d f_world(s.reaction[1], s.reaction[2], 0.0), m(0.0, 0.0, s.reaction[0]);
-    write_wrench(*r, stamp, wxyz(base.quat.data()).conjugate() * f_world, m);
+    // The arm's reaction on the base, in base_com (the base CoM, world axes): the sample's as it is.
+    write_wrench(*r, stamp, Vector3d(s.reaction[1], s.reaction[2], 0.0), Vector3d(0.0, 0.0, s.reaction[0]));
     write_tf(*r, stamp);
     write_clock(*r, stamp);
   }
@@ -162,9 +159,8 @@ class Ros2Publisher : public LivePublisher {
                                ? wxyz(r->frames->frame_point_pose(r->ee_frame, r->ee_offset, r->ee_rotation).quat.data())
                                : Quaterniond::Identity();
     write_pose(r->writer[kEePose], stamp, s.ee_position, qe);
-    // Reaction: the moment about the base CoM moved to the root frame's origin, both in the root frame's axes.
-    const Vector3d m_origin = s.reaction_moment + (qb * r->base_com).cross(s.reaction_force);
-    write_wrench(*r, stamp, qb.conjugate() * s.reaction_force, qb.conjugate() * m_origin);
+    // The arm's reaction on the base, in base_com (the base CoM, world axes): the sample's as it is.
+    write_wrench(*r, stamp, s.reaction_force, s.reaction_moment);
     write_tf(*r, stamp);
     write_clock(*r, stamp);
   }
@@ -183,7 +179,6 @@ class Ros2Publisher : public LivePublisher {
         return false;
       }
       r.urdf = sc.robot().urdf();
-      r.base_com = model.inertia.at(0).com;
       r.ee_frame = model.find_frame(sc.robot().end_effector().link());
       const auto& off = sc.robot().end_effector().offset();
       r.ee_offset = Vector3d(off.position().x(), off.position().y(), off.position().z());
@@ -199,13 +194,14 @@ class Ros2Publisher : public LivePublisher {
       r.frames = std::make_unique<ros2::RobotFrames>(core.model, prefix);
     }
     for (const std::string& name : r.frames->joint_names()) r.joint_ptrs.push_back(chars(name));
+    // rt/tf: every frame of frame_ids(), then base_com (the frame of the reaction).
     const auto& ids = r.frames->frame_ids();
     r.poses.resize(ids.size());
-    r.tf.resize(ids.size());
+    r.tf.resize(ids.size() + 1);
     for (std::size_t k = 0; k < r.tf.size(); ++k) {
       r.tf[k] = {};
       r.tf[k].header.frame_id = chars(r.frames->parent_frame());
-      r.tf[k].child_frame_id = chars(ids[k]);
+      r.tf[k].child_frame_id = chars(k < ids.size() ? ids[k] : r.frames->base_com_frame());
     }
     return true;
   }
@@ -257,7 +253,7 @@ class Ros2Publisher : public LivePublisher {
   static void write_wrench(Run& r, const builtin_interfaces_msg_dds__Time_& stamp, const Vector3d& f, const Vector3d& m) {
     geometry_msgs_msg_dds__WrenchStamped_ w{};
     w.header.stamp = stamp;
-    w.header.frame_id = chars(r.frames->frame_ids()[static_cast<std::size_t>(r.frames->base_index())]);
+    w.header.frame_id = chars(r.frames->base_com_frame());
     put(w.wrench.force, f);
     put(w.wrench.torque, m);
     dds_write(r.writer[kReaction], &w);
@@ -266,7 +262,7 @@ class Ros2Publisher : public LivePublisher {
   void write_tf(Run& r, const builtin_interfaces_msg_dds__Time_& stamp) {
     for (std::size_t k = 0; k < r.tf.size(); ++k) {
       auto& t = r.tf[k];
-      const ros2::FramePose& f = r.poses[k];
+      const ros2::FramePose& f = k < r.poses.size() ? r.poses[k] : r.frames->base_com_pose();
       t.header.stamp = stamp;
       t.transform.translation.x = f.position[0];
       t.transform.translation.y = f.position[1];

@@ -308,19 +308,17 @@ TEST_F(Ros2FastDds, ReadsAPlanarPaperRunsJointsPosesWrenchTfAndUrdf) {
   }
   EXPECT_GT(poses, 100);
 
-  // WrenchStamped in the base's frame (origin: the base CoM): the stored torque, the world force turned by -theta.
+  // WrenchStamped in base_com (the base CoM, world axes): the stored force and torque about the CoM.
   int wrenches = 0;
   for (const auto& w : seen.wrench) {
     ASSERT_EQ(w.size(), 11u);
     EXPECT_EQ(w[1], ns + "/reaction");
-    EXPECT_EQ(w[4], prefix + "base");
+    EXPECT_EQ(w[4], prefix + "base_com");
     const auto* row = row_at(rows, t_of(std::stol(w[2]), std::stoul(w[3])));
     if (!row) continue;
     ++wrenches;
-    const double th = (*row)[c_th], fx = (*row)[c_rt + 1], fy = (*row)[c_rt + 2];
-    const double scale = 1e-12 * (1.0 + std::hypot(fx, fy));
-    EXPECT_NEAR(std::stod(w[5]), std::cos(th) * fx + std::sin(th) * fy, scale);
-    EXPECT_NEAR(std::stod(w[6]), -std::sin(th) * fx + std::cos(th) * fy, scale);
+    EXPECT_EQ(std::stod(w[5]), (*row)[c_rt + 1]);
+    EXPECT_EQ(std::stod(w[6]), (*row)[c_rt + 2]);
     EXPECT_EQ(std::stod(w[7]), 0.0);
     EXPECT_EQ(std::stod(w[8]), 0.0);
     EXPECT_EQ(std::stod(w[9]), 0.0);
@@ -328,7 +326,7 @@ TEST_F(Ros2FastDds, ReadsAPlanarPaperRunsJointsPosesWrenchTfAndUrdf) {
   }
   EXPECT_GT(wrenches, 50);
 
-  // TF: world -> run_<id>/{base, link_1..n, end_effector, target}. link_1's origin is joint 1: the base CoM plus
+  // TF: world -> run_<id>/{base, link_1..n, end_effector, target, base_com}. link_1's origin is joint 1: the base CoM plus
   // the mount turned by theta; end_effector is the stored ee point; target the stored target point.
   int tfs = 0;
   std::set<double> tf_times;
@@ -351,8 +349,8 @@ TEST_F(Ros2FastDds, ReadsAPlanarPaperRunsJointsPosesWrenchTfAndUrdf) {
     }
     if (t < 0) continue;
     tf_times.insert(t);
-    ASSERT_EQ(frames.size(), static_cast<std::size_t>(n + 3));
-    for (const char* f : {"base", "end_effector", "target"}) ASSERT_TRUE(frames.count(f)) << f;
+    ASSERT_EQ(frames.size(), static_cast<std::size_t>(n + 4));
+    for (const char* f : {"base", "end_effector", "target", "base_com"}) ASSERT_TRUE(frames.count(f)) << f;
     for (int i = 1; i <= n; ++i) ASSERT_TRUE(frames.count("link_" + std::to_string(i)));
     const auto* row = row_at(rows, t);
     if (!row) continue;
@@ -367,6 +365,7 @@ TEST_F(Ros2FastDds, ReadsAPlanarPaperRunsJointsPosesWrenchTfAndUrdf) {
     EXPECT_NEAR(frames["end_effector"][1], (*row)[c_ee + 1], 1e-10);
     EXPECT_NEAR(frames["target"][0], (*row)[c_tx], 1e-12);
     EXPECT_NEAR(frames["target"][1], (*row)[c_tx + 1], 1e-12);
+    EXPECT_EQ(frames["base_com"], (std::vector<double>{(*row)[c_x], (*row)[c_x + 1], 0, 0, 0, 0, 1}));
   }
   EXPECT_GT(tfs, 50);
 
@@ -465,31 +464,27 @@ TEST_F(Ros2FastDds, ReadsASpatialRunsUrdfJointsBasePoseWrenchAndFrames) {
       EXPECT_NEAR(qn, 1.0, 1e-12);
     }
   }
-  // The wrench in the root link's frame, about its origin: turned back into the world and moved to the base CoM
-  // (the URDF's base inertial), it is the stored reaction.
-  const Eigen::Vector3d com_b = model.inertia[0].com;
+  // The wrench in base_com (the base CoM, world axes): the stored reaction force and moment about the CoM.
   int wrenches = 0;
   for (const auto& w : seen.wrench) {
-    EXPECT_EQ(w[4], prefix + model.body_names[0]);
+    EXPECT_EQ(w[4], prefix + "base_com");
     const auto* row = row_of(w);
     ASSERT_TRUE(row);
     ++wrenches;
-    const Eigen::Quaterniond qb((*row)[c_qw], (*row)[c_qw + 1], (*row)[c_qw + 2], (*row)[c_qw + 3]);
-    const Eigen::Vector3d f_b(std::stod(w[5]), std::stod(w[6]), std::stod(w[7])),
-        m_b(std::stod(w[8]), std::stod(w[9]), std::stod(w[10]));
-    const Eigen::Vector3d f = qb * f_b, m_com = qb * m_b - (qb * com_b).cross(f);
-    const Eigen::Vector3d f_stored((*row)[c_f], (*row)[c_f + 1], (*row)[c_f + 2]),
-        m_stored((*row)[c_m], (*row)[c_m + 1], (*row)[c_m + 2]);
-    EXPECT_NEAR((f - f_stored).norm(), 0.0, 1e-12 * (1.0 + f_stored.norm()));
-    EXPECT_NEAR((m_com - m_stored).norm(), 0.0, 1e-11 * (1.0 + m_stored.norm() + f_stored.norm()));
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_EQ(std::stod(w[5 + k]), (*row)[c_f + k]);
+      EXPECT_EQ(std::stod(w[8 + k]), (*row)[c_m + k]);
+    }
   }
   EXPECT_GT(wrenches, 20);
-  // TF: every URDF link and "target", under world; the root link is the stored base pose.
+  // TF: every URDF link, "target" and "base_com", under world; the root link is the stored base pose, base_com
+  // the URDF base inertial's origin placed by it, with world axes.
+  const Eigen::Vector3d com_b = model.inertia[0].com;
   int tfs = 0;
   for (const auto& w : seen.tf) {
     const int k = std::stoi(w[1]);
     if (k == 0 || w[5].rfind(prefix, 0) != 0) continue;
-    ASSERT_EQ(static_cast<std::size_t>(k), model.frames.size() + 1);
+    ASSERT_EQ(static_cast<std::size_t>(k), model.frames.size() + 2);
     std::map<std::string, std::vector<double>> frames;
     for (int i = 0; i < k; ++i) {
       const std::size_t o = 2 + 11 * i;
@@ -500,6 +495,7 @@ TEST_F(Ros2FastDds, ReadsASpatialRunsUrdfJointsBasePoseWrenchAndFrames) {
     }
     for (const auto& f : model.frames) EXPECT_TRUE(frames.count(f.name)) << f.name;
     EXPECT_TRUE(frames.count("target"));
+    ASSERT_TRUE(frames.count("base_com"));
     const auto* row = row_at(rows, t_of(std::stol(w[2]), std::stoul(w[3])));
     ASSERT_TRUE(row);
     ++tfs;
@@ -508,6 +504,11 @@ TEST_F(Ros2FastDds, ReadsASpatialRunsUrdfJointsBasePoseWrenchAndFrames) {
     const double dot = base[3] * (*row)[c_qw + 1] + base[4] * (*row)[c_qw + 2] + base[5] * (*row)[c_qw + 3] +
                        base[6] * (*row)[c_qw];
     EXPECT_NEAR(std::abs(dot), 1.0, 1e-12);  // the same rotation (q or -q)
+    const Eigen::Quaterniond qb((*row)[c_qw], (*row)[c_qw + 1], (*row)[c_qw + 2], (*row)[c_qw + 3]);
+    const Eigen::Vector3d c = Eigen::Vector3d((*row)[c_p], (*row)[c_p + 1], (*row)[c_p + 2]) + qb * com_b;
+    const auto& bc = frames["base_com"];
+    for (int j = 0; j < 3; ++j) EXPECT_NEAR(bc[j], c[j], 1e-12);
+    EXPECT_EQ(std::vector<double>(bc.begin() + 3, bc.end()), (std::vector<double>{0, 0, 0, 1}));
   }
   EXPECT_GT(tfs, 20);
   ASSERT_EQ(seen.desc.size(), 1u);
