@@ -23,4 +23,4 @@ target_compile_definitions(test_ros2_fastdds PRIVATE CAPTURE_SERVER_BIN="$<TARGE
   FASTDDS_READER_BIN="$<TARGET_FILE:capture_fastdds_reader>" FASTDDS_PROFILE="${CMAKE_CURRENT_SOURCE_DIR}/fastdds_loopback.xml")
 add_dependencies(test_ros2_fastdds capture-server capture_fastdds_reader)
 # counting_new.h pairs its malloc-based operator new with free; GCC flags the inlined pairs it cannot see.
-target_compile_options(test_ros2_fastdds PRIVATE -Wno-mismatched-new-delete)
+target_compile_options(test_ros2_fastdds PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-Wno-mismatched-new-delete>)
