@@ -18,7 +18,12 @@ target_include_directories(capture_fastdds_reader PRIVATE ${_gen})
 target_link_libraries(capture_fastdds_reader PRIVATE fastrtps fastcdr)
 
 # The test: capture-server --ros2-topics (Cyclone) and the Fast DDS reader on loopback, one planar paper run.
-capture_test(test_ros2_fastdds "integration;nosan" capture_server_lib)
+# One CTest entry for the binary (its three cases), so it carries both labels: integration and nosan.
+add_executable(test_ros2_fastdds test_ros2_fastdds.cpp)
+target_link_libraries(test_ros2_fastdds PRIVATE capture_server_lib GTest::gtest_main)
+target_compile_definitions(test_ros2_fastdds PRIVATE CAPTURE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_test(NAME ros2.fastdds COMMAND test_ros2_fastdds)
+set_tests_properties(ros2.fastdds PROPERTIES LABELS "integration;nosan" TIMEOUT 120)
 target_compile_definitions(test_ros2_fastdds PRIVATE CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>"
   FASTDDS_READER_BIN="$<TARGET_FILE:capture_fastdds_reader>" FASTDDS_PROFILE="${CMAKE_CURRENT_SOURCE_DIR}/fastdds_loopback.xml")
 add_dependencies(test_ros2_fastdds capture-server capture_fastdds_reader)

@@ -94,76 +94,73 @@ class Listener : public DataReaderListener {
   }
 
   void on_data_available(DataReader* r) override {
-    SampleInfo info;
     if (type_ == kJointState) {
-      sensor_msgs::msg::dds_::JointState_ m;
-      while (r->take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK) {
-        if (!info.valid_data) continue;
-        size_once(&m);
-        std::string line = fmt("JS %s %d %u %zu", topic_.c_str(), m.header().stamp().sec(), m.header().stamp().nanosec(),
-                               m.name().size());
+      take_all<sensor_msgs::msg::dds_::JointState_>(r, [&](const auto& m) {
+        std::string line = fmt("JS %s %s %zu", topic_.c_str(), stamp(m.header()).c_str(), m.name().size());
         for (const std::string& n : m.name()) line += " " + n;
         print_doubles(line, m.position());
         print_doubles(line, m.velocity());
         print_doubles(line, m.effort());
-        emit(line);
-      }
+        return line;
+      });
     } else if (type_ == kPoseStamped) {
-      gm::PoseStamped_ m;
-      while (r->take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK) {
-        if (!info.valid_data) continue;
-        size_once(&m);
+      take_all<gm::PoseStamped_>(r, [&](const auto& m) {
         const auto& p = m.pose().position();
         const auto& q = m.pose().orientation();
-        emit(fmt("POSE %s %d %u %s %.17g %.17g %.17g %.17g %.17g %.17g %.17g", topic_.c_str(), m.header().stamp().sec(),
-                 m.header().stamp().nanosec(), m.header().frame_id().c_str(), p.x(), p.y(), p.z(), q.x(), q.y(), q.z(),
-                 q.w()));
-      }
+        std::string line = "POSE " + topic_ + " " + stamp(m.header()) + " " + m.header().frame_id();
+        print_doubles(line, {p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w()});
+        return line;
+      });
     } else if (type_ == kWrenchStamped) {
-      gm::WrenchStamped_ m;
-      while (r->take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK) {
-        if (!info.valid_data) continue;
-        size_once(&m);
+      take_all<gm::WrenchStamped_>(r, [&](const auto& m) {
         const auto& f = m.wrench().force();
         const auto& t = m.wrench().torque();
-        emit(fmt("WRENCH %s %d %u %s %.17g %.17g %.17g %.17g %.17g %.17g", topic_.c_str(), m.header().stamp().sec(),
-                 m.header().stamp().nanosec(), m.header().frame_id().c_str(), f.x(), f.y(), f.z(), t.x(), t.y(), t.z()));
-      }
+        std::string line = "WRENCH " + topic_ + " " + stamp(m.header()) + " " + m.header().frame_id();
+        print_doubles(line, {f.x(), f.y(), f.z(), t.x(), t.y(), t.z()});
+        return line;
+      });
     } else if (type_ == kTF) {
-      tf2_msgs::msg::dds_::TFMessage_ m;
-      while (r->take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK) {
-        if (!info.valid_data) continue;
-        size_once(&m);
+      take_all<tf2_msgs::msg::dds_::TFMessage_>(r, [&](const auto& m) {
         std::string line = fmt("TF %zu", m.transforms().size());
         for (const gm::TransformStamped_& t : m.transforms()) {
           const auto& p = t.transform().translation();
           const auto& q = t.transform().rotation();
-          line += fmt(" %d %u %s", t.header().stamp().sec(), t.header().stamp().nanosec(), t.header().frame_id().c_str());
-          line += " " + t.child_frame_id();
+          for (const std::string& word : {stamp(t.header()), t.header().frame_id(), t.child_frame_id()}) {
+            line += ' ';
+            line += word;
+          }
           print_doubles(line, {p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w()});
         }
-        emit(line);
-      }
+        return line;
+      });
     } else if (type_ == kString) {
-      std_msgs::msg::dds_::String_ m;
-      while (r->take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK) {
-        if (!info.valid_data) continue;
-        size_once(&m);
+      take_all<std_msgs::msg::dds_::String_>(r, [&](const auto& m) {
         std::uint64_t h = 1469598103934665603ULL;  // FNV-1a 64
         for (unsigned char c : m.data()) h = (h ^ c) * 1099511628211ULL;
-        emit(fmt("DESC %s %zu %016llx", topic_.c_str(), m.data().size(), static_cast<unsigned long long>(h)));
-      }
+        return fmt("DESC %s %zu %016llx", topic_.c_str(), m.data().size(), static_cast<unsigned long long>(h));
+      });
     } else if (type_ == kClock) {
-      rosgraph_msgs::msg::dds_::Clock_ m;
-      while (r->take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK) {
-        if (!info.valid_data) continue;
-        size_once(&m);
-        emit(fmt("CLOCK %s %d %u", topic_.c_str(), m.clock().sec(), m.clock().nanosec()));
-      }
+      take_all<rosgraph_msgs::msg::dds_::Clock_>(r, [&](const auto& m) {
+        return fmt("CLOCK %s %d %u", topic_.c_str(), m.clock().sec(), m.clock().nanosec());
+      });
     }
   }
 
  private:
+  /// Takes every sample waiting and prints line(sample) for each valid one.
+  template <class M, class F>
+  void take_all(DataReader* r, F&& line) {
+    M m;
+    SampleInfo info;
+    while (r->take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      size_once(&m);
+      emit(line(m));
+    }
+  }
+  static std::string stamp(const std_msgs::msg::dds_::Header_& h) {
+    return fmt("%d %u", h.stamp().sec(), h.stamp().nanosec());
+  }
   /// The wire size of the topic's first sample.
   void size_once(void* sample) {
     if (sized_) return;

@@ -177,6 +177,19 @@ Seen parse(const std::vector<std::string>& lines) {
 
 constexpr int kDomain = 191;
 
+/// A scenario of scenarios/, its urdf_file resolved (as capturectl would send it).
+v1::Scenario load(const std::string& file) {
+  const std::string dir = std::string(CAPTURE_SOURCE_DIR) + "/scenarios/";
+  v1::Scenario sc;
+  std::string err;
+  EXPECT_TRUE(io::load_scenario_file(dir + file, sc, err)) << err;
+  io::FieldError fe;
+  if (sc.robot().kind_case() == v1::Robot::kUrdfFile) {
+    EXPECT_TRUE(io::resolve_urdf_file(sc, dir, io::robots_dir(), fe)) << fe.to_string();
+  }
+  return sc;
+}
+
 class Ros2FastDds : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -231,10 +244,7 @@ void expect_topics(const Seen& seen, const std::string& ns) {
 }
 
 TEST_F(Ros2FastDds, ReadsAPlanarPaperRunsJointsPosesWrenchTfAndUrdf) {
-  const std::string dir = std::string(CAPTURE_SOURCE_DIR) + "/scenarios/";
-  v1::Scenario sc;
-  std::string err;
-  ASSERT_TRUE(io::load_scenario_file(dir + "paper_t1_45deg_free_shape_lse.json", sc, err)) << err;
+  v1::Scenario sc = load("paper_t1_45deg_free_shape_lse.json");
   sc.mutable_sim()->set_realtime_factor(10.0);  // 20 s simulated in ~2 s: the reader subscribes after the run starts
   const Scenario core = io::to_core(sc);
   const int n = core.model.n();
@@ -403,12 +413,8 @@ TEST_F(Ros2FastDds, ReadsAPlanarPaperRunsJointsPosesWrenchTfAndUrdf) {
 
 
 TEST_F(Ros2FastDds, ReadsASpatialRunsUrdfJointsBasePoseWrenchAndFrames) {
-  const std::string dir = std::string(CAPTURE_SOURCE_DIR) + "/scenarios/";
-  v1::Scenario sc;
-  std::string err;
-  ASSERT_TRUE(io::load_scenario_file(dir + "spatial/servicer_7dof_free_shape_lse_position.json", sc, err)) << err;
-  io::FieldError fe;
-  ASSERT_TRUE(io::resolve_urdf_file(sc, dir, io::robots_dir(), fe)) << fe.to_string();
+  v1::Scenario sc = load("spatial/servicer_7dof_free_shape_lse_position.json");
+  ASSERT_FALSE(sc.robot().urdf().empty());
   sc.mutable_sim()->set_realtime_factor(2.0);  // ~3.4 s simulated in ~1.7 s
   spatial::SpatialModel model;
   std::vector<urdf_io::UrdfError> uerr;
@@ -526,13 +532,9 @@ TEST_F(Ros2FastDds, ReadsASpatialRunsUrdfJointsBasePoseWrenchAndFrames) {
 /// topics alone against native + ROS 2 (the fan-out capture-server --ros2-topics builds), with no reader
 /// matched (what every run pays; a matched reader adds the sends). Prints the figures docs/ros2.md records.
 TEST(Ros2Mirror, PublishCostPerSample) {
-  const std::string dir = std::string(CAPTURE_SOURCE_DIR) + "/scenarios/";
-  v1::Scenario planar, spatial_sc;
+  const v1::Scenario planar = load("paper_t1_45deg_free_shape_lse.json"),
+                     spatial_sc = load("spatial/servicer_7dof_free_shape_lse_position.json");
   std::string err;
-  ASSERT_TRUE(io::load_scenario_file(dir + "paper_t1_45deg_free_shape_lse.json", planar, err)) << err;
-  ASSERT_TRUE(io::load_scenario_file(dir + "spatial/servicer_7dof_free_shape_lse_position.json", spatial_sc, err)) << err;
-  io::FieldError fe;
-  ASSERT_TRUE(io::resolve_urdf_file(spatial_sc, dir, io::robots_dir(), fe)) << fe.to_string();
   auto cpu_now = [] {
     timespec ts{};
     clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
