@@ -14,6 +14,7 @@
 //   TF <n> then n times: <sec> <nanosec> <parent> <child> <x> <y> <z> <qx> <qy> <qz> <qw>
 //   DESC <topic> <bytes> <fnv1a64 hex>
 //   CLOCK <topic> <sec> <nanosec>
+//   NATIVE <run_id> <t>   (a capture_v1_RunState sample: none arrives, docs/ros2.md)
 //   BYTES <topic> <n>   (first sample: its serialized size, XCDR1 with the 4-byte encapsulation header, as Fast CDR computes it)
 // Usage: capture_fastdds_reader DOMAIN PROFILE_XML SECONDS (exits after SECONDS or on SIGTERM).
 #include <fastdds/dds/domain/DomainParticipant.hpp>
@@ -42,6 +43,7 @@
 #include <vector>
 
 #include "ros2_msgsPubSubTypes.h"
+#include "run_statePubSubTypes.h"
 
 using namespace eprosima::fastdds::dds;
 
@@ -58,6 +60,8 @@ const char* kWrenchStamped = "geometry_msgs::msg::dds_::WrenchStamped_";
 const char* kString = "std_msgs::msg::dds_::String_";
 const char* kTF = "tf2_msgs::msg::dds_::TFMessage_";
 const char* kClock = "rosgraph_msgs::msg::dds_::Clock_";
+/// The native topic (@appendable, XCDR2 from Cyclone): subscribed to show that no sample arrives.
+const char* kNativeState = "capture::v1::RunState";
 
 void print_doubles(std::string& line, const std::vector<double>& v) {
   char buf[40];
@@ -139,6 +143,8 @@ class Listener : public DataReaderListener {
         for (unsigned char c : m.data()) h = (h ^ c) * 1099511628211ULL;
         return fmt("DESC %s %zu %016llx", topic_.c_str(), m.data().size(), static_cast<unsigned long long>(h));
       });
+    } else if (type_ == kNativeState) {
+      take_all<capture::v1::RunState>(r, [&](const auto& m) { return fmt("NATIVE %s %.17g", m.run_id().c_str(), m.t()); });
     } else if (type_ == kClock) {
       take_all<rosgraph_msgs::msg::dds_::Clock_>(r, [&](const auto& m) {
         return fmt("CLOCK %s %d %u", topic_.c_str(), m.clock().sec(), m.clock().nanosec());
@@ -191,7 +197,9 @@ class Discovery : public DomainParticipantListener {
   std::vector<std::pair<std::string, std::string>> found_;
 };
 
-bool wanted(const std::string& topic) { return topic == "rt/tf" || topic.rfind("rt/capture/run_", 0) == 0; }
+bool wanted(const std::string& topic) {
+  return topic == "rt/tf" || topic.rfind("rt/capture/run_", 0) == 0 || topic == "capture_v1_RunState";
+}
 
 }  // namespace
 
@@ -222,7 +230,8 @@ int main(int argc, char** argv) {
                         TypeSupport(new gm::PoseStamped_PubSubType()), TypeSupport(new gm::WrenchStamped_PubSubType()),
                         TypeSupport(new std_msgs::msg::dds_::String_PubSubType()),
                         TypeSupport(new tf2_msgs::msg::dds_::TFMessage_PubSubType()),
-                        TypeSupport(new rosgraph_msgs::msg::dds_::Clock_PubSubType())}) {
+                        TypeSupport(new rosgraph_msgs::msg::dds_::Clock_PubSubType()),
+                        TypeSupport(new capture::v1::RunStatePubSubType())}) {
     t.register_type(pp);
     types.emplace(t.get_type_name(), t);
   }
@@ -246,6 +255,10 @@ int main(int argc, char** argv) {
       q.reliability().kind = RELIABLE_RELIABILITY_QOS;
       q.history().kind = KEEP_LAST_HISTORY_QOS;
       q.history().depth = 1000;
+      if (type == kNativeState) {  // as the server offers it: best-effort; the representation Cyclone writes
+        q.reliability().kind = BEST_EFFORT_RELIABILITY_QOS;
+        q.type_consistency().representation.m_value.push_back(XCDR2_DATA_REPRESENTATION);
+      }
       const bool latched = type == kString;
       q.durability().kind = latched ? TRANSIENT_LOCAL_DURABILITY_QOS : VOLATILE_DURABILITY_QOS;
       listeners.push_back(std::make_unique<Listener>(topic, type, types.at(type)));

@@ -156,6 +156,7 @@ struct Seen {
   std::map<std::string, std::string> matched;  // topic -> type
   std::vector<std::vector<std::string>> js, pose, wrench, tf, desc, clock;
   std::map<std::string, unsigned long> bytes;  // topic -> serialized size of its first sample
+  int native = 0;                              // capture_v1_RunState samples
 };
 
 Seen parse(const std::vector<std::string>& lines) {
@@ -171,6 +172,7 @@ Seen parse(const std::vector<std::string>& lines) {
     else if (w[0] == "DESC") s.desc.push_back(w);
     else if (w[0] == "CLOCK") s.clock.push_back(w);
     else if (w[0] == "BYTES" && w.size() == 3) s.bytes[w[1]] = std::stoul(w[2]);
+    else if (w[0] == "NATIVE") ++s.native;
   }
   return s;
 }
@@ -402,6 +404,12 @@ TEST_F(Ros2FastDds, ReadsAPlanarPaperRunsJointsPosesWrenchTfAndUrdf) {
     const auto from = tf_times.find(*times->begin());
     EXPECT_EQ(static_cast<std::size_t>(std::distance(from, tf_times.end())), times->size()) << "a sample lost";
   }
+  // The native RunState of the same run: Fast DDS 2.9.1 discovers Cyclone's writer and subscribes, but gets no
+  // sample: Cyclone refuses the match (the reader announces XCDR1 only; the writer's @appendable type is XCDR2),
+  // and Fast CDR 1.0 could not decode XCDR2 anyway. If this ever changes, docs/ros2.md and the README's table
+  // must say so.
+  EXPECT_TRUE(seen.matched.count("capture_v1_RunState")) << "Fast DDS never discovered the native writer";
+  EXPECT_EQ(seen.native, 0) << "Fast DDS now reads capture_v1_RunState: update docs/ros2.md and the README";
   const std::string urdf = ros2::planar_urdf(core.model, sc.name());
   ASSERT_EQ(seen.desc.size(), 1u);
   EXPECT_EQ(seen.desc[0][1], ns + "/robot_description");
