@@ -34,16 +34,16 @@ endif()
 #   python_client_service  capture.Client against a real capture-server on loopback (tests/python/test_client.py)
 #   python_notebook        notebooks/paper.ipynb executed headless by jupyter nbconvert (tests/python/test_notebook.py)
 if(CAPTURE_BUILD_SERVICE AND CAPTURE_BUILD_TESTS AND CAPTURE_BUILD_CLIENTS)
-  set(_capture_py_env "PYTHONPATH=${CMAKE_BINARY_DIR}/python" "CAPTURE_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
+  set(_capture_py_env "PYTHONPATH=${CMAKE_BINARY_DIR}/python" "PYTHONDONTWRITEBYTECODE=1" "CAPTURE_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
       "CAPTURE_SERVER_BIN=$<TARGET_FILE:capture-server>" "CAPTURE_SIM_BIN=$<TARGET_FILE:capture-sim>")
   add_test(NAME python_client_service
            COMMAND ${CAPTURE_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider
-                   --basetemp=${CMAKE_CURRENT_BINARY_DIR}/test_client ${PROJECT_SOURCE_DIR}/tests/python/test_client.py)
+                   --basetemp=${CMAKE_BINARY_DIR}/tests/python_tmp/test_client ${PROJECT_SOURCE_DIR}/tests/python/test_client.py)
   set_tests_properties(python_client_service PROPERTIES LABELS "python;nosan" TIMEOUT 120 ENVIRONMENT "${_capture_py_env}")
   add_test(NAME python_notebook
            COMMAND ${CAPTURE_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider
-                   --basetemp=${CMAKE_CURRENT_BINARY_DIR}/test_notebook ${PROJECT_SOURCE_DIR}/tests/python/test_notebook.py)
+                   --basetemp=${CMAKE_BINARY_DIR}/tests/python_tmp/test_notebook ${PROJECT_SOURCE_DIR}/tests/python/test_notebook.py)
   set_tests_properties(python_notebook PROPERTIES LABELS "python;nosan" TIMEOUT 180
-    ENVIRONMENT "${_capture_py_env};CAPTURE_NOTEBOOK_OUT=${CMAKE_CURRENT_BINARY_DIR}/notebook"
-    ATTACHED_FILES ${CMAKE_CURRENT_BINARY_DIR}/notebook/paper.ipynb)
+    ENVIRONMENT "${_capture_py_env};CAPTURE_NOTEBOOK_OUT=${CMAKE_BINARY_DIR}/tests/python_tmp/notebook"
+    ATTACHED_FILES ${CMAKE_BINARY_DIR}/tests/python_tmp/notebook/paper.ipynb)
 endif()

@@ -1,7 +1,7 @@
 """Fixtures of the capture Python tests: the source tree, capture-sim and capture_py_dump.
 
 CTest (python/CMakeLists.txt, labels python;nosan) sets PYTHONPATH to the build's python/ folder and
-CAPTURE_SIM, CAPTURE_PY_DUMP, CAPTURE_SOURCE_DIR; by hand they default to build/dev.
+CAPTURE_SIM_BIN, CAPTURE_PY_DUMP, CAPTURE_SOURCE_DIR; by hand they default to build/dev.
 """
 
 import os
@@ -12,7 +12,7 @@ import pytest
 
 SOURCE = pathlib.Path(os.environ.get("CAPTURE_SOURCE_DIR", pathlib.Path(__file__).resolve().parents[2]))
 BUILD = SOURCE / "build" / "dev"
-if "CAPTURE_SIM" not in os.environ:  # by hand: the dev build's package
+if "CAPTURE_SIM_BIN" not in os.environ:  # by hand: the dev build's package
     sys.path.insert(0, str(BUILD / "python"))
 
 
@@ -23,7 +23,7 @@ def source_dir() -> pathlib.Path:
 
 @pytest.fixture(scope="session")
 def capture_sim() -> str:
-    return os.environ.get("CAPTURE_SIM", str(BUILD / "client" / "capture-sim"))
+    return os.environ.get("CAPTURE_SIM_BIN", str(BUILD / "client" / "capture-sim"))
 
 
 @pytest.fixture(scope="session")
