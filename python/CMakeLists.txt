@@ -10,8 +10,20 @@ execute_process(COMMAND ${CAPTURE_PYTHON_EXECUTABLE} -c "import numpy"
 set(PYTHON_EXECUTABLE ${CAPTURE_PYTHON_EXECUTABLE} CACHE FILEPATH "" FORCE)
 find_package(pybind11 CONFIG QUIET)
 if(NOT pybind11_FOUND OR NOT _capture_numpy_rc EQUAL 0)
-  message(STATUS "capture Python package: skipped (needs pybind11-dev and ${CAPTURE_PYTHON_EXECUTABLE} with "
-                 "numpy: apt-get install pybind11-dev python3-dev python3-numpy, or scripts/deps.sh)")
+  set(_capture_py_missing)
+  if(NOT pybind11_FOUND)
+    list(APPEND _capture_py_missing "pybind11-dev python3-dev")
+  endif()
+  if(NOT _capture_numpy_rc EQUAL 0)
+    list(APPEND _capture_py_missing "python3-numpy (for ${CAPTURE_PYTHON_EXECUTABLE})")
+  endif()
+  list(JOIN _capture_py_missing ", " _capture_py_missing)
+  # With tests on, a missing prerequisite must not make the Python tests vanish silently.
+  if(CAPTURE_BUILD_TESTS)
+    message(FATAL_ERROR "capture Python package: missing ${_capture_py_missing}: apt-get install them "
+                        "(scripts/deps.sh does), or configure with -DCAPTURE_BUILD_PYTHON=OFF")
+  endif()
+  message(STATUS "capture Python package: skipped (missing ${_capture_py_missing}: scripts/deps.sh installs them)")
   return()
 endif()
 
@@ -41,9 +53,13 @@ if(CAPTURE_BUILD_TESTS AND CAPTURE_BUILD_CLIENTS)
   # The C++ side of the bit-for-bit checks: H, c, J*, momentum printed in hexfloat.
   add_executable(capture_py_dump ${PROJECT_SOURCE_DIR}/tests/python/dump.cpp)
   target_link_libraries(capture_py_dump PRIVATE capture_urdf)
+  # pytest's --basetemp folders and the notebook's output: outside the package root ${CAPTURE_PYTHON_DIR}
+  # (on PYTHONPATH), so that no test folder can shadow a module.
+  file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/tests/python_tmp)
   add_test(NAME python_core
-           COMMAND ${CAPTURE_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/tests/python/test_core.py)
+           COMMAND ${CAPTURE_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider
+                   --basetemp=${CMAKE_BINARY_DIR}/tests/python_tmp/test_core ${PROJECT_SOURCE_DIR}/tests/python/test_core.py)
   set_tests_properties(python_core PROPERTIES LABELS "python;nosan" TIMEOUT 120
-    ENVIRONMENT "PYTHONPATH=${CAPTURE_PYTHON_DIR};CAPTURE_SIM=$<TARGET_FILE:capture-sim>;CAPTURE_PY_DUMP=$<TARGET_FILE:capture_py_dump>;CAPTURE_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+    ENVIRONMENT "PYTHONPATH=${CAPTURE_PYTHON_DIR};PYTHONDONTWRITEBYTECODE=1;CAPTURE_SIM_BIN=$<TARGET_FILE:capture-sim>;CAPTURE_PY_DUMP=$<TARGET_FILE:capture_py_dump>;CAPTURE_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 endif()
 include(${CMAKE_CURRENT_SOURCE_DIR}/stubs.cmake)  # issue 20, py-client: the gRPC stubs of capture.Client
