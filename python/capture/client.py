@@ -27,6 +27,7 @@ import grpc
 import numpy as np
 from google.protobuf import json_format
 
+from . import _core
 from ._errors import ScenarioError, Violation
 from .v1 import scenario_pb2, service_pb2, service_pb2_grpc
 
@@ -34,7 +35,6 @@ __all__ = ["Client", "CaptureError", "InvalidScenario", "Record", "scenario_mess
            "summary_dict"]
 
 _MAX_MESSAGE_BYTES = 4 << 20  # the server's limit (README "The service")
-_MAX_URDF_BYTES = 1 << 20     # robot.urdf over 1 MiB is refused by the server
 _TERMINAL = ("DONE", "FAILED", "CANCELLED")
 
 
@@ -133,61 +133,19 @@ def parse_trajectory_csv(text: str | bytes) -> dict[str, np.ndarray]:
     return {n: np.ascontiguousarray(data[:, i]) for i, n in enumerate(names)}
 
 
-def robots_dir(robots: str | None = None) -> str:
-    """The robot library, as io::robots_dir (capture-sim, the bindings):
-    `robots` if given, else env CAPTURE_ROBOTS, else the source tree's
-    robots/ (recorded by the build) if it exists, else /usr/share/capture/robots."""
-    if robots:
-        return robots
-    if os.environ.get("CAPTURE_ROBOTS"):
-        return os.environ["CAPTURE_ROBOTS"]
-    try:
-        from ._robots import ROBOTS_DIR
-        if os.path.isdir(ROBOTS_DIR):
-            return ROBOTS_DIR
-    except ImportError:
-        pass
-    return "/usr/share/capture/robots"
-
-
 def _resolve_urdf_file(sc: "scenario_pb2.Scenario", scenario_dir: str | None, robots: str | None) -> None:
-    """robot.urdf_file -> robot.urdf (the file's text), as capturectl and
-    capture-sim do: a relative path with no "..", looked up in the
-    scenario's folder (the working directory for a dict or JSON text), then
-    in the robot library; the file, symlinks resolved, must stay inside the
-    folder it was found in and hold at most 1 MiB. The server never reads
-    paths."""
-    rel = sc.robot.urdf_file
+    """robot.urdf_file -> robot.urdf (the file's text) by the C++ io::resolve_urdf_file, the code
+    capturectl and capture-sim run (the scenario's folder, the working directory for a dict or
+    JSON text, then the robot library, capture._core.robots_dir); a broken rule is InvalidScenario
+    naming robot.urdf_file. The server never reads paths."""
     if not sc.robot.HasField("urdf_file"):
         return
-    field = "robot.urdf_file"
-    parts = rel.replace("\\", "/").split("/")
-    if not rel or "\0" in rel:
-        raise InvalidScenario(f"{field}: must be a non-empty path without NUL", [(field, "must be a non-empty path")])
-    if os.path.isabs(rel):
-        rule = f"must be a relative path (the scenario's folder or the robot library), got the absolute path '{rel}'"
-        raise InvalidScenario(f"{field}: {rule}", [(field, rule)])
-    if ".." in parts:
-        rule = f"must not contain a '..' component, got '{rel}'"
-        raise InvalidScenario(f"{field}: {rule}", [(field, rule)])
-    tried = []
-    for root in (scenario_dir or ".", robots_dir(robots)):
-        tried.append(root)
-        path = os.path.join(root, rel)
-        if not os.path.exists(path):
-            continue
-        real, real_root = os.path.realpath(path), os.path.realpath(root)
-        if os.path.commonpath([real, real_root]) != real_root or not os.path.isfile(real):
-            rule = f"'{rel}' in '{root}' must be a regular file inside that folder"
-            raise InvalidScenario(f"{field}: {rule}", [(field, rule)])
-        if os.path.getsize(real) > _MAX_URDF_BYTES:
-            rule = f"'{rel}' in '{root}' must be at most {_MAX_URDF_BYTES} bytes"
-            raise InvalidScenario(f"{field}: {rule}", [(field, rule)])
-        with open(real, encoding="utf-8") as f:
-            sc.robot.urdf = f.read()  # replaces urdf_file (oneof)
-        return
-    rule = f"'{rel}' not found in " + ", ".join(f"'{t}'" for t in tried) + " (the scenario's folder, then the robot library)"
-    raise InvalidScenario(f"{field}: {rule}", [(field, rule)])
+    try:
+        data = _core._resolve_urdf_file(sc.SerializeToString(), scenario_dir or ".", robots)
+    except ScenarioError as e:
+        raise InvalidScenario(str(e), [(v.field, v.rule) for v in e.violations]) from None
+    sc.Clear()
+    sc.ParseFromString(data)
 
 
 def scenario_message(scenario, robots: str | None = None) -> "scenario_pb2.Scenario":

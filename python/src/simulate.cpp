@@ -304,6 +304,17 @@ pyb::tuple sweep_files(const pyb::handle& source, const std::optional<int>& jobs
   return pyb::make_tuple(csv, stats);
 }
 
+/// capture.Client's robot.urdf_file inlining: io::resolve_urdf_file on a serialized capture.v1.Scenario
+/// (the client's protobuf message), so the client resolves exactly as capturectl and capture-sim do.
+pyb::bytes resolve_urdf_file(const pyb::bytes& scenario, const std::string& scenario_dir,
+                             const std::optional<std::string>& robots) {
+  v1::Scenario msg;
+  if (!msg.ParseFromString(std::string(scenario))) throw pyb::value_error("scenario: not a serialized capture.v1.Scenario");
+  if (io::FieldError fe; !io::resolve_urdf_file(msg, scenario_dir, io::robots_dir(robots.value_or("")), fe))
+    throw invalid({fe}, "");
+  return pyb::bytes(msg.SerializeAsString());
+}
+
 }  // namespace
 
 void bind_simulate(pyb::module_& m) {
@@ -326,6 +337,13 @@ Ctrl-C interrupts it (KeyboardInterrupt). Invalid scenarios raise capture.Scenar
   m.def("sweep_files", &sweep_files, "sweep"_a, "jobs"_a = pyb::none(), "robots"_a = pyb::none(),
         "(sweep.csv text, statistics.json text) of a sweep (dict, JSON text or path), as `capture-sim sweep` "
         "writes them; points run on `jobs` threads (default: every core), the GIL released. capture.sweep parses them.");
+  m.def("robots_dir", [](const std::optional<std::string>& robots) { return io::robots_dir(robots.value_or("")); },
+        "robots"_a = pyb::none(),
+        "The robot library robot.urdf_file is looked up in (io::robots_dir, as capture-sim): `robots` if given, else "
+        "env CAPTURE_ROBOTS, else the source tree's robots/ compiled in if it exists, else /usr/share/capture/robots.");
+  m.def("_resolve_urdf_file", &resolve_urdf_file, "scenario"_a, "scenario_dir"_a, "robots"_a = pyb::none(),
+        "A serialized capture.v1.Scenario with robot.urdf_file inlined (io::resolve_urdf_file: the scenario's folder, "
+        "'' meaning '.', then the robot library); capture.ScenarioError naming robot.urdf_file if it breaks a rule.");
 }
 
 }  // namespace capture::py

@@ -179,6 +179,27 @@ def test_spatial_result(client):
     assert summary == ref_summary
 
 
+def test_urdf_file_is_resolved_by_the_core(tmp_path, monkeypatch):
+    """robot.urdf_file: the client calls io::resolve_urdf_file (capture._core), so a
+    broken rule is InvalidScenario naming robot.urdf_file with capture-sim's rule, never
+    a raw OSError or UnicodeDecodeError. No server needed."""
+    from capture.client import scenario_message
+    sc = json.load(open(os.path.join(SRC, "scenarios", "spatial", "servicer_7dof_free_shape_lse_position.json")))
+    shutil.copy(os.path.join(SRC, "robots", "servicer_7dof.urdf"), tmp_path / "r.urdf")
+    (tmp_path / "bad.urdf").write_bytes(b"<robot>\xff</robot>")
+    (tmp_path / "d.urdf").mkdir()
+    monkeypatch.chdir(tmp_path)  # a dict's folder: the working directory
+    sc["robot"]["urdf_file"] = "r.urdf"
+    msg = scenario_message(sc)
+    assert msg.robot.WhichOneof("kind") == "urdf" and msg.robot.urdf == (tmp_path / "r.urdf").read_text()
+    for name, rule in (("bad.urdf", "is not UTF-8 text"), ("d.urdf", "is not a regular file"),
+                       ("nope.urdf", "not found in '.'"), ("../r.urdf", "'..'")):
+        sc["robot"]["urdf_file"] = name
+        with pytest.raises(InvalidScenario) as e:
+            scenario_message(sc)
+        assert e.value.field == "robot.urdf_file" and rule in e.value.rule, (name, e.value)
+
+
 def test_cancel_and_list(client):
     run = client.submit(paced(CASE, 1.0))  # ~3.5 s if left alone
     with pytest.raises(CaptureError) as e:  # no result before the end

@@ -406,3 +406,21 @@ def test_invalid_sweep_raises_capture_sims_lines(source_dir, capture_sim, tmp_pa
         capture.sweep(path)
     assert str(e.value) == r.stderr.rstrip("\n")
     assert [v.field for v in e.value.violations] == ["parameters[0].field"]
+
+
+def test_bare_file_name_finds_the_urdf_next_to_it(source_dir, capture_sim, tmp_path, monkeypatch):
+    """A scenario path with no folder ("x.json"): robot.urdf_file is looked up in the working directory,
+    by the bindings as by capture-sim (the robot library emptied, so only the scenario's folder can serve)."""
+    sc = json.loads((source_dir / SERVICER).read_text())
+    sc["robot"]["urdf_file"] = "r.urdf"
+    (tmp_path / "x.json").write_text(json.dumps(sc))
+    (tmp_path / "r.urdf").write_text((source_dir / "robots/servicer_7dof.urdf").read_text())
+    (tmp_path / "empty").mkdir()
+    monkeypatch.setenv("CAPTURE_ROBOTS", str(tmp_path / "empty"))
+    monkeypatch.chdir(tmp_path)
+    assert capture.validate("x.json") == []
+    r = subprocess.run([capture_sim, "validate", "x.json"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    (tmp_path / "r.urdf").unlink()
+    (v,) = capture.validate("x.json")
+    assert v.field == "robot.urdf_file" and "not found in '.'" in v.rule, v
