@@ -331,8 +331,10 @@ class Client:
             yield rec
 
     def wait(self, run, timeout: float | None = None) -> Record:
-        """Waits for the run's end (over WatchRun without samples' weight: the
-        final update), then returns GetRun."""
+        """Waits for the run's end (WatchRun until its final update), then
+        returns GetRun. The samples come at the server's default rate and are
+        dropped: WatchRunRequest has no "updates only" option (max_rate 0
+        means 50 Hz)."""
         for _ in self.watch(run, max_rate=None, timeout=timeout):
             pass
         return self.get(run)

@@ -53,9 +53,13 @@ def test_notebook_executes(tmp_path):
     for label in ("45°, parametric", "45°, free-shape", "0°, parametric", "0°, free-shape"):
         assert text.count(label) == 3, label  # two rows of the table and one of the ratios
     assert "80 runs" in text and "worst LSE peak" in text
+    # The committed figures are what the notebook makes: PNGs without metadata, the same bytes every run.
     for name in FIGURES:
         with open(os.path.join(figures, name + ".png"), "rb") as f:
-            assert f.read(8) == b"\x89PNG\r\n\x1a\n", name
+            png = f.read()
+        assert png[:8] == b"\x89PNG\r\n\x1a\n", name
+        with open(os.path.join(SRC, "docs", "figures", "python", name + ".png"), "rb") as f:
+            assert png == f.read(), f"{name}.png differs from docs/figures/python/{name}.png: re-run the notebook"
 
 
 def readme_python_blocks():
