@@ -14,7 +14,7 @@ build_pkgs=(build-essential cmake ninja-build pkg-config git
 test_pkgs=(libgtest-dev libgmock-dev libbenchmark-dev libmujoco-dev libqhull-dev libgl-dev libglx-dev libopengl-dev
   python3-grpcio python3-protobuf python3-yaml chromium python3-websocket openssl
   # issue 20: the Python package (pybind11 bindings, gRPC client) and its notebook
-  pybind11-dev python3-dev python3-numpy python3-matplotlib python3-pytest python3-grpc-tools
+  pybind11-dev python3-dev python3-numpy python3-matplotlib python3-pytest
   python3-ipykernel jupyter-nbconvert python3-nbconvert python3-nbformat
   # issue 21: a second DDS vendor (Fast DDS) reads our topics
   libfastrtps-dev fastddsgen
