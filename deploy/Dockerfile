@@ -20,7 +20,7 @@ RUN ctest --preset dev -LE "container|browser|fault" && touch /tests-passed
 FROM docker.io/library/debian:bookworm-slim AS runtime
 ENV DEBIAN_FRONTEND=noninteractive
 RUN apt-get update -qq && apt-get install -y -qq --no-install-recommends \
-      libgrpc++1.51 libprotobuf32 libddsc0debian libspdlog1.10 libsqlite3-0 liburdfdom-model3.0 libconsole-bridge1.0 \
+      libgrpc++1.51 libprotobuf32 libddsc0debian libspdlog1.10 libsqlite3-0 libpq5 liburdfdom-model3.0 libconsole-bridge1.0 \
       ca-certificates \
     && rm -rf /var/lib/apt/lists/* \
     && useradd --system --uid 10001 --home-dir /var/lib/capture --create-home capture

@@ -69,3 +69,78 @@ if kubectl:
 else:
     print("kubectl absent: checked the raw manifests only")
 print(f"manifests ok: {len(docs)} Kubernetes objects, compose, Dockerfile")
+
+# Issue 22: the replicas overlay (deploy/k8s-replicas) and compose file (deploy/compose-replicas.yaml).
+rdir = os.path.join(root, "deploy/k8s-replicas")
+rkust = yaml.safe_load(open(os.path.join(rdir, "kustomization.yaml")))
+assert "../k8s" in rkust["resources"], "the overlay builds on the base"
+for r in rkust["resources"]:
+    assert os.path.exists(os.path.join(rdir, r)), r
+
+
+def check_replicas(objs, rendered):
+    by = {(d["kind"], d["metadata"]["name"]): d for d in objs}
+    dep = by[("Deployment", "capture-server")]
+    assert dep["spec"]["replicas"] == 3
+    if rendered:
+        assert dep["spec"]["strategy"]["type"] == "RollingUpdate"
+        assert dep["spec"]["strategy"]["rollingUpdate"]["maxUnavailable"] == 0
+        assert ("PersistentVolumeClaim", "capture-data") not in by, "the replicas share no SQLite volume"
+    pod = dep["spec"]["template"]["spec"]
+    c = next(c for c in pod["containers"] if c["name"] == "server")
+    args, env = c["args"], {e["name"]: e for e in c.get("env", [])}
+    # The store from the Secret through the environment; the password never on the command line.
+    assert not any(a.startswith("--store") or "postgres://" in a for a in args), args
+    assert env["CAPTURE_STORE"]["valueFrom"]["secretKeyRef"]["name"] == "capture-postgres"
+    assert env["PGPASSWORD"]["valueFrom"]["secretKeyRef"] == {"name": "capture-postgres", "key": "password"}
+    assert "fieldRef" in env["CAPTURE_REPLICA_ID"]["valueFrom"]
+    health_port = int(args[args.index("--health-listen") + 1].rsplit(":", 1)[1])
+    assert c["readinessProbe"]["grpc"]["port"] == health_port and "service" not in c["readinessProbe"]["grpc"]
+    # Liveness asks the "liveness" service, SERVING while the database is down (readiness is not).
+    assert c["livenessProbe"]["grpc"] == {"port": health_port, "service": "liveness"}
+    if rendered:
+        assert pod["terminationGracePeriodSeconds"] > float(args[args.index("--drain-timeout") + 1])
+        assert pod["securityContext"]["runAsNonRoot"] is True
+        assert c["image"] == "capture:dev"
+        vols = {v["name"]: v for v in pod["volumes"]}
+        assert "emptyDir" in vols["data"] and not any("persistentVolumeClaim" in v for v in pod["volumes"])
+    pdb = by[("PodDisruptionBudget", "capture-server")]
+    assert pdb["apiVersion"] == "policy/v1" and pdb["spec"]["minAvailable"] == 2
+    assert pdb["spec"]["selector"]["matchLabels"] == {"app": "capture-server"}
+    sts = by[("StatefulSet", "capture-postgres")]
+    assert sts["apiVersion"] == "apps/v1" and sts["spec"]["serviceName"] == "capture-postgres"
+    assert sts["spec"]["volumeClaimTemplates"][0]["spec"]["accessModes"] == ["ReadWriteOnce"]
+    pc = sts["spec"]["template"]["spec"]["containers"][0]
+    penv = {e["name"]: e for e in pc["env"]}
+    assert penv["POSTGRES_PASSWORD"]["valueFrom"]["secretKeyRef"]["name"] == "capture-postgres"
+    assert "pg_isready" in pc["readinessProbe"]["exec"]["command"]
+    assert sts["spec"]["template"]["spec"]["securityContext"]["runAsNonRoot"] is True
+    sec = by[("Secret", "capture-postgres")]
+    assert "password" in sec["stringData"] and "@" in sec["stringData"]["store-url"]
+    assert ":" not in sec["stringData"]["store-url"].split("//", 1)[1].split("@", 1)[0], "no password in the store URL"
+    assert ("Service", "capture-postgres") in by
+
+
+raw = []
+for f in ("postgres.yaml", "pdb.yaml"):
+    raw += [d for d in yaml.safe_load_all(open(os.path.join(rdir, f))) if d]
+patch = yaml.safe_load(open(os.path.join(rdir, "deployment-patch.yaml")))
+check_replicas(raw + [patch], rendered=False)
+if kubectl:
+    out = subprocess.run([kubectl, "kustomize", rdir], check=True, capture_output=True, text=True).stdout
+    rendered = [d for d in yaml.safe_load_all(out) if d]
+    assert all(d["metadata"].get("namespace") == "capture" for d in rendered if d["kind"] != "Namespace")
+    assert "$patch" not in out and "$retainKeys" not in out
+    check_replicas(rendered, rendered=True)
+    print(f"kubectl kustomize rendered the replicas overlay: {len(rendered)} objects")
+
+rc = yaml.safe_load(open(os.path.join(root, "deploy/compose-replicas.yaml")))
+assert "postgres" in rc["services"] and "pg_isready" in rc["services"]["postgres"]["healthcheck"]["test"]
+rs = rc["services"]["server"]
+assert rs["deploy"]["replicas"] >= 2
+assert rs["depends_on"]["postgres"]["condition"] == "service_healthy"
+assert rs["environment"]["CAPTURE_STORE"].startswith("postgres://") and "PGPASSWORD" in rs["environment"]
+assert not any("postgres://" in a or a == "--store" for a in rs["command"])
+assert "capturectl" in rs["healthcheck"]["test"]
+assert "libpq5" in df
+print("replicas overlay and compose ok")
