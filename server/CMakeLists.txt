@@ -7,3 +7,4 @@ target_link_libraries(capture_server_lib PUBLIC capture_scenario capture_grpc ca
 add_executable(capture-server main.cpp)
 target_link_libraries(capture-server PRIVATE capture_server_lib gRPC::grpc++_reflection)
 install(TARGETS capture-server)
+target_sources(capture_server_lib PRIVATE replica.cpp)  # issue 22: replica mode on a shared store

@@ -1,5 +1,6 @@
 #include <array>
 #include <cstdint>
+#include <map>
 #include <mutex>
 
 #include "dds/live.h"
@@ -33,6 +34,7 @@ class DdsPublisher : public LivePublisher {
   void publish_state(const std::string& run_id, const Sample& s) override {
     capture_v1_RunState m{};
     dds::to_dds(run_id, s, m);
+    m.attempt = attempt_of(run_id);
     dds_write(state_writer_, &m);  // best effort: a slow reader never blocks the run
   }
 
@@ -44,6 +46,7 @@ class DdsPublisher : public LivePublisher {
                              double reaction_torque_peak, const LinkFrames& frames) override {
     capture_v1_RunState m{};
     dds::to_dds(run_id, s, phase, reaction_torque_peak, m);
+    m.attempt = attempt_of(run_id);
     dds_write(state_writer_, &m);
 
     std::array<capture_v1_BodyPose, LinkFrames::kMax> bodies;
@@ -79,11 +82,30 @@ class DdsPublisher : public LivePublisher {
     dds::copy_bounded(m.failure, u.failure());
     m.held = u.held();
     m.capture_lost_time = u.capture_lost_time();
+    m.attempt = u.attempt();
     std::lock_guard lk(mu_);
     dds_write(event_writer_, &m);
   }
 
+  /// Issue 22: the attempt each sample of the run carries (RunState.attempt).
+  void run_started(const std::string& run_id, const v1::Scenario&, int attempt) override {
+    std::lock_guard lk(amu_);
+    attempts_[run_id] = attempt;
+  }
+  void run_finished(const std::string& run_id) override {
+    std::lock_guard lk(amu_);
+    attempts_.erase(run_id);
+  }
+
  private:
+  /// A lookup, no allocation (the run loop's thread; the map changes at a run's start and end only).
+  int attempt_of(const std::string& run_id) {
+    std::lock_guard lk(amu_);
+    auto it = attempts_.find(run_id);
+    return it == attempts_.end() ? 0 : it->second;
+  }
+  std::mutex amu_;
+  std::map<std::string, int, std::less<>> attempts_;  ///< runs this replica executes -> their attempt (amu_)
   std::unique_ptr<dds::Participant> p_;
   dds_entity_t state_writer_ = 0, frames_writer_ = 0, event_writer_ = 0;
   std::mutex mu_;

@@ -12,6 +12,10 @@
 #include <grpcpp/impl/server_builder_option.h>
 #include <grpcpp/support/server_interceptor.h>
 
+#include <unistd.h>
+
+#include <atomic>
+#include <condition_variable>
 #include <csignal>
 #include <fstream>
 #include <sstream>
@@ -164,6 +168,21 @@ int main(int argc, char** argv) {
                  "[MiB] disk budget: submissions are refused unless the data dir's free space covers their estimate, "
                  "the queued and running runs' and this margin; -1: no check")
       ->check(CLI::Range(-1.0, 1e12))->capture_default_str();
+  // Issue 22: the store, and replica mode on a shared (PostgreSQL) one.
+  std::string store_uri, store_password_file, replica_id;
+  double lease_seconds = ManagerOptions{}.lease_seconds;
+  app.add_option("--store", store_uri,
+                 "sqlite (default: the data dir) or a PostgreSQL URI postgres://user@host:port/db?sslmode=... "
+                 "(no password in it: --store-password-file, PGPASSWORD or PGPASSFILE); several servers on one "
+                 "PostgreSQL database are replicas of one service")
+      ->envname("CAPTURE_STORE");
+  app.add_option("--store-password-file", store_password_file, "file whose first line is the database password")
+      ->envname("CAPTURE_STORE_PASSWORD_FILE");
+  app.add_option("--replica-id", replica_id, "this replica's name in the store's leases (default: hostname:pid)")
+      ->envname("CAPTURE_REPLICA_ID");
+  app.add_option("--lease-seconds", lease_seconds,
+                 "[s] replica mode: a run's lease; a replica that dies has its runs run again by another after this")
+      ->check(CLI::Range(0.2, 3600.0))->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
   std::string err;
@@ -233,10 +252,21 @@ int main(int argc, char** argv) {
   pthread_sigmask(SIG_BLOCK, &sigs, nullptr);
   std::signal(SIGPIPE, SIG_IGN);
 
-  auto store = Store::open(data_dir, sync == "full" ? Store::Sync::kFull : Store::Sync::kNormal, err);
+  StoreOptions so;
+  so.uri = store_uri;
+  so.data_dir = data_dir;
+  so.sync = sync == "full" ? Store::Sync::kFull : Store::Sync::kNormal;
+  so.password_file = store_password_file;
+  auto store = open_store(so, err);  // the error never holds a password (redact_uri)
   if (!store) {
-    error("", err);
+    error("", "store " + redact_uri(store_uri) + ": " + err);
     return 1;
+  }
+  const bool shared_store = is_postgres_uri(store_uri);
+  if (replica_id.empty()) {
+    char host[256] = {};
+    gethostname(host, sizeof host - 1);
+    replica_id = std::string(host) + ":" + std::to_string(getpid());
   }
   std::unique_ptr<LivePublisher> pub;
   if (dds_domain >= 0) {
@@ -271,6 +301,9 @@ int main(int argc, char** argv) {
   mo.max_run_bytes = max_run_mib * 1024 * 1024;
   mo.min_free_bytes = min_free_mib < 0 ? -1.0 : min_free_mib * 1024 * 1024;
   mo.watch_buffer_bytes = watch_buffer_bytes;
+  mo.shared_store = shared_store;
+  mo.replica_id = replica_id;
+  mo.lease_seconds = lease_seconds;
   RunManager manager(*store, *pub, mo);
   CaptureServiceImpl service(manager, *auth, limits);
 
@@ -318,14 +351,42 @@ int main(int argc, char** argv) {
     return 1;
   }
   manager.start();
+  std::mutex serving_mu;
   auto set_serving = [&](bool serving) {
+    std::lock_guard lk(serving_mu);
     for (grpc::Server* s : {server.get(), probe.get()}) {
       if (!s) continue;
       s->GetHealthCheckService()->SetServingStatus(serving);
       s->GetHealthCheckService()->SetServingStatus("capture.v1.CaptureService", serving);
     }
   };
+  auto set_alive = [&](bool alive) {  // issue 22: "liveness": the process works, whatever the store's state
+    for (grpc::Server* s : {server.get(), probe.get()})
+      if (s) s->GetHealthCheckService()->SetServingStatus("liveness", alive);
+  };
+  set_alive(true);
   set_serving(true);
+  // Issue 22: readiness follows the shared store: NOT_SERVING while the
+  // database does not answer (a load balancer or Kubernetes sends no calls
+  // here meanwhile), SERVING again once it does.
+  std::atomic<bool> stopping{false};
+  std::mutex ready_mu;
+  std::condition_variable ready_cv;
+  std::thread readiness;
+  if (shared_store)
+    readiness = std::thread([&] {
+      bool ready = true;
+      std::unique_lock lk(ready_mu);
+      while (!ready_cv.wait_for(lk, std::chrono::seconds(1), [&] { return stopping.load(); })) {
+        std::string why;
+        const bool now_ready = manager.store_ready(why);
+        if (now_ready == ready) continue;
+        ready = now_ready;
+        if (!stopping) set_serving(ready);
+        if (ready) info("", "the store answers again: SERVING");
+        else warn("", "the store is unavailable (" + why + "): NOT_SERVING until it answers");
+      }
+    });
   const std::string bound = listen_addr.str(port);
   if (!port_file.empty()) {
     const std::string tmp = port_file + ".tmp";
@@ -334,12 +395,22 @@ int main(int argc, char** argv) {
   }
   info("", std::string(tls_cert.empty() ? "plaintext" : tls_client_ca.empty() ? "TLS" : "mTLS") + ", " +
                (auth->enabled() ? "bearer tokens required" : "no tokens (single-user)"));
-  info("", "serving capture.v1.CaptureService on " + bound + ", data dir " + data_dir + ", " + std::to_string(workers) +
-               " workers, SQLite WAL synchronous=" + sync);
+  if (shared_store)
+    info("", "serving capture.v1.CaptureService on " + bound + ", " + std::to_string(workers) + " workers, store " +
+                 redact_uri(store_uri) + ", replica " + replica_id);
+  else
+    info("", "serving capture.v1.CaptureService on " + bound + ", data dir " + data_dir + ", " + std::to_string(workers) +
+                 " workers, SQLite WAL synchronous=" + sync);
 
   int sig = 0;
   sigwait(&sigs, &sig);
   info("", std::string("received ") + (sig == SIGTERM ? "SIGTERM" : "SIGINT") + ": draining");
+  {
+    std::lock_guard lk(ready_mu);
+    stopping = true;
+  }
+  ready_cv.notify_all();
+  if (readiness.joinable()) readiness.join();
   set_serving(false);                                                    // 1. not serving
   std::thread drain([&] { manager.drain(); });                         // 3. finish or checkpoint
   server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(static_cast<int>(drain_timeout) + 2));  // 2.

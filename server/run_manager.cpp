@@ -94,6 +94,7 @@ v1::RunUpdate update_of(const RunRecord& r) {
   u.set_run_id(r.id);
   u.set_state(state_proto(r.state));
   u.set_failure(r.failure);
+  u.set_attempt(r.attempts);
   v1::RunSummary s;
   if (!r.summary.empty() && s.ParseFromString(r.summary)) {
     u.set_captured(s.captured());
@@ -262,7 +263,7 @@ class RunSinkCommon : public Base {
       a_.wake_cv.wait_until(lk, budget_s_ > 0 ? std::min(due, budget_end_) : due);
     }
   }
-  bool stopped() const { return a_.cancel.load() || a_.interrupt.load(); }
+  bool stopped() const { return a_.cancel.load() || a_.interrupt.load() || a_.lost.load(); }
 
   void on_event(const Event& e) override {
     if (e.kind == EventKind::kCaptured) {
@@ -332,8 +333,8 @@ class RunSinkCommon : public Base {
   }
 
   void flush_chunk() {
-    if (!store_.append_chunk(a_.id, chunk_index_, buf_)) {
-      warn(a_.id, "cannot store trajectory chunk: " + store_.last_error());
+    if (!detail::store_chunk(store_, a_, chunk_index_, buf_)) {
+      if (!a_.lost) warn(a_.id, "cannot store trajectory chunk: " + store_.last_error());
       chunk_failed_ = true;  // the result would have a hole: the run is stored again later
     }
     ++chunk_index_;
@@ -552,6 +553,7 @@ std::string RunManager::new_id() {
 }
 
 void RunManager::start() {
+  if (opt_.shared_store) return start_replica();  // issue 22: server/replica.cpp
   recover_sweeps();  // issue 19: first, so that a cancelled sweep's samples are not run again
   const auto unfinished = store_.unfinished();
   for (const RunRecord& r : unfinished) {
@@ -620,6 +622,10 @@ void RunManager::drain() {
   for (auto& t : workers_)
     if (t.joinable()) t.join();
   workers_.clear();
+  workers_done_ = true;
+  remote_cv_.notify_all();  // issue 22: the renewer and the remote watcher see stop_
+  for (std::thread* t : {&renewer_, &remote_watcher_})
+    if (t->joinable()) t->join();
   if (loop_totals_.runs > 0) {
     char line[200];
     std::snprintf(line, sizeof line,
@@ -671,9 +677,12 @@ void RunManager::worker_loop() {
 }
 
 void RunManager::execute(const std::shared_ptr<Active>& a) {
+  // Issue 22: under a lease (replica mode) the claim has marked it RUNNING and
+  // counted the attempt; every write below is fenced by the lease.
+  const bool leased = a->lease.has_value();
   auto rec = store_.get(a->id);
-  if (rec && rec->state == RunStateCode::kRunning) store_.requeue(a->id), rec = store_.get(a->id);  // a failed store retry
-  if (!rec || rec->state != RunStateCode::kQueued) return;
+  if (!leased && rec && rec->state == RunStateCode::kRunning) store_.requeue(a->id), rec = store_.get(a->id);  // a failed store retry
+  if (!rec || rec->state != (leased ? RunStateCode::kRunning : RunStateCode::kQueued)) return;
   v1::Scenario msg;
   std::string unfit;
   if (!msg.ParseFromString(rec->scenario)) unfit = "stored scenario is unreadable";
@@ -683,7 +692,8 @@ void RunManager::execute(const std::shared_ptr<Active>& a) {
   // A run that cannot start ends FAILED with the reason, stored and published.
   auto fail_unstarted = [&](const std::string& why) {
     error(a->id, why + ": FAILED");
-    store_.finish(a->id, RunStateCode::kFailed, now_ns(), "", why, 0.0, 0, "");
+    if (leased) store_.finish(*a->lease, RunStateCode::kFailed, now_ns(), "", why, 0.0, 0, "");
+    else store_.finish(a->id, RunStateCode::kFailed, now_ns(), "", why, 0.0, 0, "");
     if (auto r = store_.get(a->id)) {
       const v1::RunUpdate u = update_of(*r);
       pub_.publish_update(u);
@@ -691,8 +701,8 @@ void RunManager::execute(const std::shared_ptr<Active>& a) {
     }
   };
   if (!unfit.empty()) return fail_unstarted(unfit);
-  const int attempts = rec->attempts + 1;
-  if (!store_.mark_running(a->id, now_ns(), attempts)) {
+  const int attempts = leased ? a->lease->attempt : rec->attempts + 1;
+  if (!leased && !store_.mark_running(a->id, now_ns(), attempts)) {
     error(a->id, "cannot mark running (" + store_.last_error() + "): queued again, retrying in 1 s");
     a->retry = true;
     std::this_thread::sleep_for(std::chrono::seconds(1));
@@ -716,6 +726,7 @@ void RunManager::execute(const std::shared_ptr<Active>& a) {
                                          : ", sweep " + a->sweep_id + " point " + std::to_string(a->sweep_point) +
                                                " solver " + std::to_string(a->sweep_solver)) +
                     ")");
+    sink.update().set_attempt(attempts);  // every update of this attempt says so (issue 22)
     v1::RunUpdate u = sink.update();
     u.mutable_event()->set_kind("running");
     pub_.publish_update(u);
@@ -731,8 +742,15 @@ void RunManager::execute(const std::shared_ptr<Active>& a) {
     const double loop_cpu_s =
         static_cast<double>(cpu1.tv_sec - cpu0.tv_sec) + 1e-9 * static_cast<double>(cpu1.tv_nsec - cpu0.tv_nsec);
     const double loop_wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    if (a->lost) {  // issue 22: another replica holds the run now; this attempt writes nothing more
+      warn(a->id, "lease lost at t = " + std::to_string(s.final_time) + " s (attempt " + std::to_string(attempts) +
+                      "): fenced off, stopped without storing anything more");
+      return;
+    }
     if (a->interrupt && !a->cancel) {
-      store_.requeue(a->id);  // checkpoint: deterministic, so a re-run gives the same result
+      // Checkpoint: deterministic, so a re-run gives the same result.
+      if (leased) store_.requeue(*a->lease);  // any replica takes it (if this fails, its lease expires)
+      else store_.requeue(a->id);
       info(a->id, "checkpointed at t = " + std::to_string(s.final_time) + " s: QUEUED for the next start");
       return;
     }
@@ -749,8 +767,29 @@ void RunManager::execute(const std::shared_ptr<Active>& a) {
     }
     std::string summary_bytes;
     ps.SerializeToString(&summary_bytes);
-    if (sink.chunk_failed() || !store_.finish(a->id, state, now_ns(), summary_bytes, failure, s.final_time,
-                                              sink.chunk_index(), sink.pending())) {
+    if (leased) {
+      // Issue 22: the one completion is the fenced one; a refused end (stale
+      // epoch) means another replica runs it now.
+      Store::Result fr = Store::Result::kError;
+      if (!sink.chunk_failed() && !a->lost)
+        fr = store_.finish(*a->lease, state, now_ns(), summary_bytes, failure, s.final_time, sink.chunk_index(),
+                           sink.pending());
+      if (fr == Store::Result::kFenced || a->lost) {
+        a->lost = true;
+        warn(a->id, "lease lost at its end (attempt " + std::to_string(attempts) + "): the result of another attempt counts");
+        return;
+      }
+      if (fr != Store::Result::kOk) {
+        // Back to QUEUED for any replica; if the database is down that fails
+        // too, and the lease expires instead: the run is claimed again either way.
+        error(a->id, "cannot store the result (" + store_.last_error() + "): queued again for any replica");
+        store_.requeue(*a->lease);
+        std::this_thread::sleep_for(std::chrono::milliseconds(200));
+        return;
+      }
+    }
+    if (!leased && (sink.chunk_failed() || !store_.finish(a->id, state, now_ns(), summary_bytes, failure, s.final_time,
+                                                          sink.chunk_index(), sink.pending()))) {
       // Accepted work is never dropped: run it again once the store can take the result
       // (deterministic, so the result is the same). The worker backs off meanwhile.
       error(a->id, "cannot store the result (" + store_.last_error() + "): queued again, retrying in 1 s");
@@ -839,7 +878,7 @@ grpc::Status RunManager::owner(const std::string& name, std::string& owner) {
   std::string id;
   if (!parse_run_name(name, id)) return bad_name(name);
   auto r = store_.get(id);
-  if (!r) return {grpc::StatusCode::NOT_FOUND, name + " does not exist"};
+  if (!r) return store_failure(name);
   owner = r->owner;
   return grpc::Status::OK;
 }
@@ -873,6 +912,7 @@ grpc::Status RunManager::submit(const v1::Scenario& sc, const std::string& reque
   // Idempotency keys are the submitter's own: (owner, request_id).
   if (!request_id.empty())
     if (auto r = store_.find_by_request_id(owner, request_id)) return same_request(*r, out);
+  if (opt_.shared_store) return submit_replica(sc, bytes, request_id, owner, est_bytes, out, t_enter);  // issue 22
 
   const double free_bytes = store_.free_bytes();
   RunRecord r;
@@ -981,7 +1021,7 @@ grpc::Status RunManager::get(const std::string& name, v1::Run* out) {
   std::string id;
   if (!parse_run_name(name, id)) return bad_name(name);
   auto r = store_.get(id);
-  if (!r) return {grpc::StatusCode::NOT_FOUND, name + " does not exist"};
+  if (!r) return store_failure(name);
   *out = to_proto(*r);
   // Runs stored before unknown fields were rejected may carry them (padding up
   // to the request limit): the scenario is answered as this server reads it,
@@ -1026,7 +1066,8 @@ grpc::Status RunManager::cancel(const std::string& name, v1::Run* out) {
   std::string id;
   if (!parse_run_name(name, id)) return bad_name(name);
   auto r = store_.get(id);
-  if (!r) return {grpc::StatusCode::NOT_FOUND, name + " does not exist"};
+  if (!r) return store_failure(name);
+  if (opt_.shared_store && !is_terminal(r->state)) return cancel_replica(id, name, out);  // issue 22
   if (is_terminal(r->state))
     return {grpc::StatusCode::FAILED_PRECONDITION, name + " has already ended (" + to_string(r->state) + ")"};
   auto ended = [&] {
@@ -1126,7 +1167,13 @@ grpc::Status RunManager::watch(const std::string& name, double max_rate, std::sh
     }
   }
   auto r = store_.get(id);
-  if (!r) return {grpc::StatusCode::NOT_FOUND, name + " does not exist"};
+  if (!r) return store_failure(name);
+  if (opt_.shared_store && !is_terminal(r->state)) {
+    // Issue 22: a run another replica executes (or none yet): its updates come from the store.
+    w = std::make_shared<Watcher>(1, opt_.watch_buffer_bytes);
+    watch_remote(id, w, *r);
+    return grpc::Status::OK;
+  }
   final_update = update_of(*r);
   return grpc::Status::OK;
 }
@@ -1134,6 +1181,7 @@ grpc::Status RunManager::watch(const std::string& name, double max_rate, std::sh
 void RunManager::unwatch(const std::string& name, const std::shared_ptr<Watcher>& w) {
   std::string id;
   if (!parse_run_name(name, id)) return;
+  if (opt_.shared_store) unwatch_remote(id, w);  // issue 22
   std::lock_guard lk(mu_);
   auto it = active_.find(id);
   if (it == active_.end()) return;
@@ -1147,7 +1195,7 @@ grpc::Status RunManager::finished_record(const std::string& name, RunRecord& rec
   std::string id;
   if (!parse_run_name(name, id)) return bad_name(name);
   auto r = store_.get(id);
-  if (!r) return {grpc::StatusCode::NOT_FOUND, name + " does not exist"};
+  if (!r) return store_failure(name);
   if (!is_terminal(r->state))
     return {grpc::StatusCode::FAILED_PRECONDITION,
             name + " is " + to_string(r->state) + ": results are available once it has ended"};

@@ -40,6 +40,14 @@ struct ManagerOptions {
   /// running, and this margin (SQLite's WAL and the runs table). < 0: no check.
   double min_free_bytes = 64.0 * 1024 * 1024;
   std::size_t watch_buffer_bytes = 256 << 10;  ///< [B] queued per WatchRun stream; past it samples are shed
+  // Issue 22: replica mode (a store shared by several servers, PostgreSQL; server/replica.cpp).
+  /// Workers claim runs from the store under a lease instead of the in-memory
+  /// queue; nothing is recovered at start (expired leases are claimed instead).
+  bool shared_store = false;
+  std::string replica_id;       ///< who holds the leases (--replica-id; default host:pid)
+  double lease_seconds = 10.0;  ///< [s] lease ttl; renewed every third of it
+  double poll_seconds = 0.05;   ///< [s] an idle worker asks the store for work this often (submissions here wake it)
+  double watch_poll_seconds = 0.1;  ///< [s] WatchRun/WatchSweep of work on other replicas: store polled this often
 };
 
 /// One WatchRun subscriber: a queue bounded in bytes that the run loop hands
@@ -111,6 +119,8 @@ class RunManager {
   /// The stored run, for GetRunResult.
   grpc::Status finished_record(const std::string& name, RunRecord& rec);
   Store& store() { return store_; }
+  /// Issue 22: the store answers (readiness in replica mode); `detail` says why not.
+  bool store_ready(std::string& detail);
   const LatencyHistogram& submit_latency() const { return submit_latency_; }
 
   // Issue 19: sweeps (server/sweeps.cpp). A sweep's samples are ordinary runs.
@@ -135,6 +145,28 @@ class RunManager {
  private:
   void worker_loop();
   void execute(const std::shared_ptr<Active>& a);
+  // Issue 22: replica mode (server/replica.cpp).
+  struct RemoteWatch;
+  void replica_worker_loop();
+  /// Renews the leases of the runs this replica executes; a lost one stops its run.
+  void renew_loop();
+  /// WatchRun/WatchSweep of runs and sweeps other replicas execute: their updates from the store.
+  void remote_watch_loop();
+  void start_replica();
+  grpc::Status submit_replica(const v1::Scenario& sc, const std::string& bytes, const std::string& request_id,
+                              const std::string& owner, double est_bytes, v1::Run* out,
+                              std::chrono::steady_clock::time_point t_enter);
+  grpc::Status cancel_replica(const std::string& id, const std::string& name, v1::Run* out);
+  /// Subscribes `w` to a run this replica does not execute (its updates come from the store).
+  void watch_remote(const std::string& id, const std::shared_ptr<Watcher>& w, const RunRecord& r);
+  void unwatch_remote(const std::string& id, const std::shared_ptr<Watcher>& w);
+  /// The queue bound across replicas: QUEUED runs in the store (refreshed at most every 100 ms).
+  std::int64_t queued_in_store(int extra);
+  /// The end of a sample in replica mode: the sweep ends (once, in the store) when none is left.
+  void replica_sweep_check(const std::string& sweep_id);
+  grpc::Status cancel_sweep_replica(const std::string& id, const std::string& name, v1::SweepRun* out);
+  /// A store failure as the status a caller gets (UNAVAILABLE while the database is down).
+  grpc::Status store_failure(const std::string& name);
   v1::Run to_proto(const RunRecord& r) const;
   std::string new_id();
   // Issue 19 (server/sweeps.cpp).
@@ -167,6 +199,15 @@ class RunManager {
   std::mutex id_mu_;
   std::uint64_t id_state_;
   LatencyHistogram submit_latency_;  ///< accepted submissions, entry to reply; logged at drain
+  // Issue 22: replica mode.
+  std::thread renewer_, remote_watcher_;
+  std::atomic<bool> workers_done_{false};  ///< drain joined the workers: the renewer may end
+  std::mutex remote_mu_;  ///< remote_ (never with mu_)
+  std::condition_variable remote_cv_;
+  std::map<std::string, std::shared_ptr<RemoteWatch>> remote_;  ///< run id -> its remote watchers
+  std::mutex queued_mu_;
+  std::int64_t queued_cached_ = 0;
+  std::chrono::steady_clock::time_point queued_at_{};
   struct LoopTotals {
     double sim_s = 0, cpu_s = 0, wall_s = 0;  ///< [s] simulated, loop thread CPU, loop wall
     long runs = 0;
@@ -184,6 +225,11 @@ struct RunManager::Active {
   std::atomic<bool> cancel{false};     ///< user cancel
   std::atomic<bool> interrupt{false};  ///< shutdown checkpoint
   std::atomic<bool> running{false};
+  /// Issue 22 (replica mode): the lease it runs under (set before it starts,
+  /// constant while it runs; the renewer keeps its own copy), and whether the
+  /// lease was lost (fenced: the run stops and writes nothing more).
+  std::optional<Lease> lease;
+  std::atomic<bool> lost{false};
   double est_bytes = 0.0;  ///< io::estimated_run_bytes: what it may still store (the disk budget)
   bool retry = false;  ///< its result could not be stored: queued again
   std::atomic<double> sim_time{0.0};
@@ -219,6 +265,9 @@ double sample_period_of(const v1::Scenario& sc);             ///< [s] between th
 std::pair<std::string, int> robot_kind_of(const v1::Scenario& sc);  ///< ("planar"|"urdf", joints)
 /// page_size (0: 50, at most 1000) and page_token (a seq, from `call`) of a List call.
 grpc::Status parse_page(int page_size, const std::string& page_token, const char* call, int& size, std::int64_t& before);
+/// Issue 22: a trajectory chunk of `a`, fenced by its lease when it has one
+/// (replica mode); a lost lease sets a.lost. False: not stored.
+bool store_chunk(Store& store, RunManager::Active& a, int index, const std::string& csv);
 inline constexpr std::size_t kMaxReplyBytes = (4u << 20) - (64u << 10);  ///< under the 4 MiB message limit
 }  // namespace detail
 

@@ -167,8 +167,10 @@ grpc::Status RunManager::submit_sweep(const v1::Sweep& in, const std::string& re
   if (samples <= 0) return {grpc::StatusCode::INVALID_ARGUMENT, "sweep is invalid: the sweep has no samples"};
   // Whole or not at all: the queue must take every sample (checked before the
   // points are expanded, and again when their places are taken).
+  // Issue 22: in replica mode the bound is on the runs QUEUED in the shared store.
+  const std::int64_t store_queued = opt_.shared_store ? queued_in_store(0) : 0;
   auto queue_refusal = [&]() -> std::optional<grpc::Status> {
-    const std::int64_t queued = static_cast<std::int64_t>(queue_.size()) + inserting_;
+    const std::int64_t queued = opt_.shared_store ? store_queued : static_cast<std::int64_t>(queue_.size()) + inserting_;
     if (queued + samples <= opt_.max_queue) return std::nullopt;
     return grpc::Status{grpc::StatusCode::RESOURCE_EXHAUSTED,
                         "the sweep has " + std::to_string(samples) + " samples (" + std::to_string(points) + " points x " +
@@ -275,7 +277,10 @@ grpc::Status RunManager::submit_sweep(const v1::Sweep& in, const std::string& re
   {
     std::lock_guard lk(mu_);
     inserting_ -= static_cast<int>(samples);
-    if (stored) {
+    if (stored && opt_.shared_store) {  // issue 22: the workers of every replica claim them from the store
+      for (int i = static_cast<int>(queue_.size()); i < std::max(1, opt_.workers); ++i) queue_.emplace_back();
+      cv_.notify_all();
+    } else if (stored) {
       for (std::size_t i = 0; i < runs.size(); ++i) {
         v1::Scenario sc;
         sc.ParseFromString(runs[i].scenario);
@@ -350,7 +355,10 @@ void RunManager::finish_sweep(const std::shared_ptr<SweepActive>& live) {
   const RunStateCode state = rec->cancel_requested ? RunStateCode::kCancelled : RunStateCode::kDone;
   bool stored = false;
   for (int attempt = 0; attempt < 5 && !(stored = store_.finish_sweep(live->id, state, now_ns(), stats_bytes)); ++attempt) {
-    if (auto again = store_.get_sweep(live->id); again && is_terminal(again->state)) break;  // ended by another call
+    if (auto again = store_.get_sweep(live->id); again && is_terminal(again->state)) {
+      stored = true;  // ended by another call (issue 22: or another replica): the stored end counts
+      break;
+    }
     log_sweep(spdlog::level::err, live->id, "cannot store the statistics (" + store_.last_error() + "): retrying in 1 s");
     std::this_thread::sleep_for(std::chrono::seconds(1));
   }
@@ -473,6 +481,7 @@ grpc::Status RunManager::list_sweeps(const v1::ListSweepsRequest& req, v1::ListS
 grpc::Status RunManager::cancel_sweep(const std::string& name, v1::SweepRun* out) {
   std::string id;
   if (!parse_sweep_name(name, id)) return bad_sweep_name(name);
+  if (opt_.shared_store) return cancel_sweep_replica(id, name, out);  // issue 22
   auto r = store_.get_sweep(id);
   if (!r) return {grpc::StatusCode::NOT_FOUND, name + " does not exist"};
   if (is_terminal(r->state))
@@ -568,6 +577,11 @@ grpc::Status RunManager::watch_sweep(const std::string& name, std::shared_ptr<Sw
   auto r = store_.get_sweep(id);
   if (!r) return {grpc::StatusCode::NOT_FOUND, name + " does not exist"};
   if ((live = live_sweep(id))) return grpc::Status::OK;  // stored a moment before it was tracked
+  if (opt_.shared_store && !is_terminal(r->state)) {  // issue 22: submitted on another replica: tracked from the store
+    replica_sweep_check(id);
+    if ((live = live_sweep(id))) return grpc::Status::OK;
+    if (!(r = store_.get_sweep(id))) return {grpc::StatusCode::UNAVAILABLE, "the store is unavailable; retry"};
+  }
   final_sweep = sweep_proto(*r, false);
   return grpc::Status::OK;
 }
@@ -581,6 +595,105 @@ bool RunManager::next_sweep_update(const std::shared_ptr<SweepActive>& live, lon
   *out.mutable_sweep() = live->snapshot();
   out.set_run(live->last_run);
   return true;
+}
+
+// ---------------------------------------------------------------- replica mode (issue 22)
+
+void RunManager::replica_sweep_check(const std::string& sweep_id) {
+  auto live = live_sweep(sweep_id);
+  const auto rec = store_.get_sweep(sweep_id);
+  if (!rec) return;  // unavailable: asked again later
+  if (is_terminal(rec->state)) {
+    if (!live) return;
+    {
+      std::lock_guard sk(sweeps_mu_);
+      sweeps_.erase(sweep_id);  // from here the store answers for it
+    }
+    const v1::SweepRun final = sweep_proto(*rec, false);
+    {
+      std::lock_guard lk(live->mu);
+      if (live->ended) return;
+      live->final = final;
+      live->ended = true;
+      ++live->version;
+    }
+    live->cv.notify_all();
+    return;
+  }
+  const auto n = store_.sweep_counts(sweep_id);
+  if (!live) {  // a sweep submitted elsewhere (or before this start): tracked here from now on
+    live = std::make_shared<SweepActive>();
+    live->id = sweep_id;
+    live->head = sweep_proto(*rec, false);
+    std::lock_guard sk(sweeps_mu_);
+    live = sweeps_.emplace(sweep_id, live).first->second;
+  }
+  bool finish = false;
+  {
+    std::lock_guard lk(live->mu);
+    if (live->count != n) {
+      live->count = n;
+      ++live->version;
+    }
+    if (rec->cancel_requested && !live->head.cancel_requested()) {
+      live->head.set_cancel_requested(true);
+      ++live->version;
+    }
+    if (n[1] + n[2] == 0 && !live->finishing && !live->ended) finish = live->finishing = true;
+  }
+  live->cv.notify_all();
+  // Every sample has ended: the statistics, stored once (Store::finish_sweep refuses a second end).
+  if (finish) finish_sweep(live);
+}
+
+grpc::Status RunManager::cancel_sweep_replica(const std::string& id, const std::string& name, v1::SweepRun* out) {
+  auto r = store_.get_sweep(id);
+  if (!r) return store_.last_code() == kStoreUnavailable ? grpc::Status{grpc::StatusCode::UNAVAILABLE, "the store is unavailable; retry"}
+                                                         : grpc::Status{grpc::StatusCode::NOT_FOUND, name + " does not exist"};
+  if (is_terminal(r->state))
+    return {grpc::StatusCode::FAILED_PRECONDITION, name + " has already ended (" + to_string(r->state) + ")"};
+  if (!r->cancel_requested && !store_.request_sweep_cancel(id)) {
+    if (auto again = store_.get_sweep(id); again && is_terminal(again->state))
+      return {grpc::StatusCode::FAILED_PRECONDITION, name + " has already ended (" + to_string(again->state) + ")"};
+    return {grpc::StatusCode::UNAVAILABLE, name + ": the cancellation could not be stored (" + store_.last_error() + ")"};
+  }
+  std::vector<std::string> queued, cancelled;
+  int running = 0;
+  for (const SweepSampleRecord& s : store_.sweep_samples(id)) {
+    if (s.state == RunStateCode::kQueued) queued.push_back(s.run_id);
+    if (s.state != RunStateCode::kRunning) continue;
+    ++running;
+    std::shared_ptr<Active> a;
+    {
+      std::lock_guard lk(mu_);
+      auto it = active_.find(s.run_id);
+      if (it != active_.end()) a = it->second;
+    }
+    if (a) {
+      a->cancel = true;
+      a->wake();
+    } else {
+      store_.request_cancel(s.run_id);  // its replica stops it at its next renewal
+    }
+  }
+  // A sample claimed in this instant escapes the cancellation and runs to its end (docs/replicas.md).
+  if (!queued.empty() && !store_.cancel_queued_many(queued, now_ns(), cancelled))
+    return {grpc::StatusCode::UNAVAILABLE,
+            name + ": the cancellation of its queued samples could not be stored (" + store_.last_error() + "); retry"};
+  for (const auto& rid : cancelled)
+    if (auto rr = store_.get(rid)) pub_.publish_update(detail::stored_update(*rr));
+  log_sweep(spdlog::level::info, id,
+            "cancel requested: " + std::to_string(cancelled.size()) + " queued samples cancelled, " +
+                std::to_string(running) + " running told to stop");
+  replica_sweep_check(id);
+  const auto until = std::chrono::steady_clock::now() + ms_of(opt_.lease_seconds / 3.0 + 2.0);
+  for (;;) {
+    auto now = store_.get_sweep(id);
+    if (!now || is_terminal(now->state) || std::chrono::steady_clock::now() >= until) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    replica_sweep_check(id);
+  }
+  return get_sweep(name, out, false);
 }
 
 }  // namespace capture::server

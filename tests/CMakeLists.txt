@@ -186,3 +186,19 @@ if(CAPTURE_BUILD_SERVICE)
     CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>" CAPTURECTL_BIN="$<TARGET_FILE:capturectl>")
   add_dependencies(test_sweep_service capture-server capture-sim capturectl)
 endif()
+
+# Issue 22 (lane h22-rep): several capture-server replicas (real processes) on one throw-away PostgreSQL
+# (tests/pg_cluster.h): kill -9 of a replica mid-run, a database restart (label fault), and every
+# replica answering for every run (integration). Multi-process and heavy: Release stage only, not built
+# under the sanitizers; label postgres selects them (ctest -L postgres).
+if(CAPTURE_BUILD_SERVICE AND NOT CAPTURE_SANITIZE AND TARGET capture_store)
+  add_executable(test_replicas test_replicas.cpp pg_cluster.cpp)
+  target_link_libraries(test_replicas PRIVATE capture_server_lib GTest::gtest_main)
+  target_compile_definitions(test_replicas PRIVATE CAPTURE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>" CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>")
+  add_dependencies(test_replicas capture-server capture-sim)
+  gtest_discover_tests(test_replicas TEST_FILTER "Replicas.Kill*:Replicas.Database*"
+    PROPERTIES LABELS "postgres;nosan;fault" TIMEOUT 120 DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(test_replicas TEST_FILTER "Replicas.Any*"
+    PROPERTIES LABELS "postgres;nosan;integration" TIMEOUT 120 DISCOVERY_TIMEOUT 60)
+endif()

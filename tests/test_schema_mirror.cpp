@@ -72,8 +72,8 @@ TEST(SchemaMirror, EventProtoAndIdlCarryTheCoreFields) {
 }
 
 TEST(SchemaMirror, TheParserSeesEveryMember) {
-  // Guard against a parser that finds nothing: RunState has 21 members, and 17 appended in issue 17.
-  EXPECT_EQ(idl_fields("RunState").size(), 21u + 17u);
+  // Guard against a parser that finds nothing: RunState has 21 members, 17 appended in issue 17, 1 in issue 22.
+  EXPECT_EQ(idl_fields("RunState").size(), 21u + 17u + 1u);
 }
 
 }  // namespace
