@@ -3,6 +3,7 @@
 // for a bounded time, against a running capture-server.
 //
 //   capture-load --server HOST:PORT --clients 16 --seconds 20 [--duration 2] [--watch-every 8]
+//   capture-load --server H:P1,H:P2,H:P3 ...   (issue 22: replicas; client c submits to server c mod 3)
 //
 // Reports submit latency p50/p99, completed runs/s, simulated seconds per
 // wall second, and any errors beyond the expected RESOURCE_EXHAUSTED.
@@ -34,7 +35,7 @@ int main(int argc, char** argv) {
   std::string server = "127.0.0.1:50051", scenarios_dir = "scenarios";
   int clients = 16, watch_every = 8;
   double seconds = 20, duration = 2.0;
-  app.add_option("--server", server);
+  app.add_option("--server", server, "HOST:PORT, or several comma-separated (replicas of one service: the clients take turns)");
   app.add_option("--clients", clients)->check(CLI::Range(1, 256));
   app.add_option("--seconds", seconds, "[s] how long the load lasts")->check(CLI::Range(1.0, 600.0));
   app.add_option("--duration", duration, "[s] simulated duration of each run")->check(CLI::Range(0.01, 20.0));
@@ -59,11 +60,23 @@ int main(int argc, char** argv) {
     sc.mutable_sim()->set_realtime_factor(0);
     cases.push_back(sc);
   }
-  auto channel = grpc::CreateChannel(server, grpc::InsecureChannelCredentials());
-  if (!channel->WaitForConnected(std::chrono::system_clock::now() + std::chrono::seconds(5))) {
-    std::fprintf(stderr, "capture-load: cannot reach %s\n", server.c_str());
+  std::vector<std::shared_ptr<grpc::Channel>> channels;
+  for (std::size_t at = 0; at <= server.size();) {
+    const std::size_t comma = std::min(server.find(',', at), server.size());
+    const std::string one = server.substr(at, comma - at);
+    at = comma + 1;
+    if (one.empty()) continue;
+    channels.push_back(grpc::CreateChannel(one, grpc::InsecureChannelCredentials()));
+    if (!channels.back()->WaitForConnected(std::chrono::system_clock::now() + std::chrono::seconds(5))) {
+      std::fprintf(stderr, "capture-load: cannot reach %s\n", one.c_str());
+      return 1;
+    }
+  }
+  if (channels.empty()) {
+    std::fprintf(stderr, "capture-load: --server: no address\n");
     return 1;
   }
+  auto channel = channels.front();
   std::mutex mu;
   std::vector<double> submit_ms;
   std::map<std::string, long> errors;
@@ -127,7 +140,7 @@ int main(int argc, char** argv) {
   std::vector<std::thread> threads;
   for (int c = 0; c < clients; ++c)
     threads.emplace_back([&, c] {
-      auto stub = v1::CaptureService::NewStub(channel);  // one HTTP/2 connection, many streams
+      auto stub = v1::CaptureService::NewStub(channels[static_cast<std::size_t>(c) % channels.size()]);  // one HTTP/2 connection per server, many streams
       long k = 0;
       // A well-behaved client backs off on RESOURCE_EXHAUSTED: exponentially
       // from 20 ms to 320 ms with +-50% jitter (seeded: the same every run),
