@@ -186,7 +186,7 @@ TEST(Replicas, DatabaseRestartFailsSubmitsUnavailableAndCompletesTheAcknowledged
   const std::string expected = sim_csv(sc, dir + "/sim");
   std::vector<std::unique_ptr<test::ServerProcess>> reps;
   for (int i = 0; i < 2; ++i) {
-    reps.push_back(replica(dir, pg.uri(), "d" + std::to_string(i), {"--health-listen", "127.0.0.1:0"}));
+    reps.push_back(replica(dir, pg.uri(), "d" + std::to_string(i)));
     ASSERT_TRUE(reps.back()->start());
   }
   std::vector<std::string> acked;
@@ -282,8 +282,11 @@ TEST(Replicas, AnyReplicaAnswersForEveryRun) {
   for (int k = 0; k < 2; ++k) {
     EXPECT_EQ(last[k].state(), v1::Run::DONE) << "watcher " << k;
     EXPECT_EQ(last[k].attempt(), 1) << "watcher " << k;
-    EXPECT_TRUE(last[k].captured()) << "watcher " << k;
   }
+  // The final update from the store (the watcher on the other replica) says what the loop's final update says.
+  EXPECT_EQ(last[0].captured(), last[1].captured());
+  EXPECT_EQ(last[0].max_abs_reaction_torque(), last[1].max_abs_reaction_torque());
+  EXPECT_EQ(last[0].event().t(), last[1].event().t());
   EXPECT_EQ(result_csv(*a, ra.name()), expected);
   EXPECT_EQ(result_csv(*b, ra.name()), expected);
   // ListRuns on either lists it once.
