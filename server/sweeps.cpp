@@ -686,7 +686,7 @@ grpc::Status RunManager::cancel_sweep_replica(const std::string& id, const std::
             "cancel requested: " + std::to_string(cancelled.size()) + " queued samples cancelled, " +
                 std::to_string(running) + " running told to stop");
   replica_sweep_check(id);
-  const auto until = std::chrono::steady_clock::now() + ms_of(opt_.lease_seconds / 3.0 + 2.0);
+  const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(std::lround((opt_.lease_seconds / 3.0 + 2.0) * 1000.0));
   for (;;) {
     auto now = store_.get_sweep(id);
     if (!now || is_terminal(now->state) || std::chrono::steady_clock::now() >= until) break;
