@@ -138,6 +138,16 @@ int main(int argc, char** argv) {
   app.add_option("--port-file", port_file, "write the bound host:port here once serving");
   app.add_option("--sync", sync, "SQLite synchronous: normal (crash-safe) | full (power-loss-safe)")
       ->check(CLI::IsMember({"normal", "full"}))->capture_default_str();
+  // Issue 22: the store backend (SQLite in --data-dir by default, or a shared PostgreSQL).
+  std::string store_uri = "sqlite", store_password_file;
+  app.add_option("--store", store_uri,
+                 "sqlite (the data dir) | postgres://user@host:port/db?sslmode=verify-full&sslrootcert=ca.pem "
+                 "(no password here: --store-password-file, PGPASSWORD or PGPASSFILE); several servers on one "
+                 "PostgreSQL database are replicas of one service (docs/replicas.md)")
+      ->envname("CAPTURE_STORE")  // issue 22 (h22-rep): from a Kubernetes Secret, never on a command line
+      ->capture_default_str();
+  app.add_option("--store-password-file", store_password_file, "PostgreSQL: a file whose first line is the password")
+      ->envname("CAPTURE_STORE_PASSWORD_FILE");
   app.add_option("--drain-timeout", drain_timeout, "[s] on shutdown, wait this long for runs in flight")
       ->check(CLI::Range(0.0, 3600.0))->capture_default_str();
   std::string tls_cert, tls_key, tls_client_ca, tokens_file;
@@ -169,15 +179,8 @@ int main(int argc, char** argv) {
                  "the queued and running runs' and this margin; -1: no check")
       ->check(CLI::Range(-1.0, 1e12))->capture_default_str();
   // Issue 22: the store, and replica mode on a shared (PostgreSQL) one.
-  std::string store_uri, store_password_file, replica_id;
+  std::string replica_id;
   double lease_seconds = ManagerOptions{}.lease_seconds;
-  app.add_option("--store", store_uri,
-                 "sqlite (default: the data dir) or a PostgreSQL URI postgres://user@host:port/db?sslmode=... "
-                 "(no password in it: --store-password-file, PGPASSWORD or PGPASSFILE); several servers on one "
-                 "PostgreSQL database are replicas of one service")
-      ->envname("CAPTURE_STORE");
-  app.add_option("--store-password-file", store_password_file, "file whose first line is the database password")
-      ->envname("CAPTURE_STORE_PASSWORD_FILE");
   app.add_option("--replica-id", replica_id, "this replica's name in the store's leases (default: hostname:pid)")
       ->envname("CAPTURE_REPLICA_ID");
   app.add_option("--lease-seconds", lease_seconds,
@@ -252,14 +255,14 @@ int main(int argc, char** argv) {
   pthread_sigmask(SIG_BLOCK, &sigs, nullptr);
   std::signal(SIGPIPE, SIG_IGN);
 
-  StoreOptions so;
-  so.uri = store_uri;
-  so.data_dir = data_dir;
-  so.sync = sync == "full" ? Store::Sync::kFull : Store::Sync::kNormal;
-  so.password_file = store_password_file;
-  auto store = open_store(so, err);  // the error never holds a password (redact_uri)
+  StoreOptions store_opt;
+  store_opt.uri = store_uri;
+  store_opt.data_dir = data_dir;
+  store_opt.sync = sync == "full" ? Store::Sync::kFull : Store::Sync::kNormal;
+  store_opt.password_file = store_password_file;
+  auto store = open_store(store_opt, err);
   if (!store) {
-    error("", "store " + redact_uri(store_uri) + ": " + err);
+    error("", err);
     return 1;
   }
   const bool shared_store = is_postgres_uri(store_uri);

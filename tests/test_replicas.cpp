@@ -115,18 +115,22 @@ std::unique_ptr<server::Store> open_direct(const std::string& uri) {
 
 /// Three replicas, 60 runs round-robin, kill -9 of one while it executes runs.
 TEST(Replicas, KillOneReplicaMidRunLosesAndDuplicatesNothing) {
-  test::PgCluster pg;
-  ASSERT_TRUE(pg.start()) << pg.error();
+  testing::PgCluster pg;
+  std::string pg_err;
+  if (!testing::PgCluster::available(pg_err)) GTEST_SKIP() << pg_err;
+  ASSERT_TRUE(pg.start(pg_err)) << pg_err;
+  const std::string uri = pg.create_database("replicas", pg_err);
+  ASSERT_FALSE(uri.empty()) << pg_err;
   const std::string dir = test::temp_dir("replicas_kill");
   const v1::Scenario sc = short_paced(2.0);  // 0.3 s of wall time each
   const std::string expected = sim_csv(sc, dir + "/sim");
   ASSERT_FALSE(expected.empty());
   std::vector<std::unique_ptr<test::ServerProcess>> reps;
   for (int i = 0; i < 3; ++i) {
-    reps.push_back(replica(dir, pg.uri(), "r" + std::to_string(i)));
+    reps.push_back(replica(dir, uri, "r" + std::to_string(i)));
     ASSERT_TRUE(reps.back()->start()) << "replica " << i;
   }
-  auto direct = open_direct(pg.uri());
+  auto direct = open_direct(uri);
   ASSERT_TRUE(direct);
   constexpr int kRuns = 60;
   std::map<std::string, std::string> acked;  // request_id -> run name
@@ -179,14 +183,18 @@ TEST(Replicas, KillOneReplicaMidRunLosesAndDuplicatesNothing) {
 
 /// PostgreSQL stopped and started again while runs are in flight.
 TEST(Replicas, DatabaseRestartFailsSubmitsUnavailableAndCompletesTheAcknowledged) {
-  test::PgCluster pg;
-  ASSERT_TRUE(pg.start()) << pg.error();
+  testing::PgCluster pg;
+  std::string pg_err;
+  if (!testing::PgCluster::available(pg_err)) GTEST_SKIP() << pg_err;
+  ASSERT_TRUE(pg.start(pg_err)) << pg_err;
+  const std::string uri = pg.create_database("replicas", pg_err);
+  ASSERT_FALSE(uri.empty()) << pg_err;
   const std::string dir = test::temp_dir("replicas_dbrestart");
   const v1::Scenario sc = short_paced(1.0);  // 0.6 s each
   const std::string expected = sim_csv(sc, dir + "/sim");
   std::vector<std::unique_ptr<test::ServerProcess>> reps;
   for (int i = 0; i < 2; ++i) {
-    reps.push_back(replica(dir, pg.uri(), "d" + std::to_string(i)));
+    reps.push_back(replica(dir, uri, "d" + std::to_string(i)));
     ASSERT_TRUE(reps.back()->start());
   }
   std::vector<std::string> acked;
@@ -196,7 +204,7 @@ TEST(Replicas, DatabaseRestartFailsSubmitsUnavailableAndCompletesTheAcknowledged
     acked.push_back(run.name());
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(300));  // some are running
-  ASSERT_TRUE(pg.stop()) << pg.error();
+  pg.stop();
   // During the outage: UNAVAILABLE, never a crash; health says NOT_SERVING.
   int unavailable = 0, other = 0;
   for (int i = 0; i < 6; ++i) {
@@ -218,7 +226,7 @@ TEST(Replicas, DatabaseRestartFailsSubmitsUnavailableAndCompletesTheAcknowledged
   }
   EXPECT_TRUE(not_serving) << "health did not follow the store";
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));
-  ASSERT_TRUE(pg.start()) << pg.error();  // the same data, the same port
+  ASSERT_TRUE(pg.start(pg_err)) << pg_err;  // the same data, the same port
   // Both replicas alive (no crash), everything acknowledged before completes.
   int status = 0;
   for (auto& r : reps) EXPECT_FALSE(r->wait_exit(0.1, status)) << "a replica exited during the outage";
@@ -236,13 +244,17 @@ TEST(Replicas, DatabaseRestartFailsSubmitsUnavailableAndCompletesTheAcknowledged
 /// Every replica answers for every run: WatchRun and GetRunResult of a run
 /// another replica executes, the same request_id on two replicas, a sweep.
 TEST(Replicas, AnyReplicaAnswersForEveryRun) {
-  test::PgCluster pg;
-  ASSERT_TRUE(pg.start()) << pg.error();
+  testing::PgCluster pg;
+  std::string pg_err;
+  if (!testing::PgCluster::available(pg_err)) GTEST_SKIP() << pg_err;
+  ASSERT_TRUE(pg.start(pg_err)) << pg_err;
+  const std::string uri = pg.create_database("replicas", pg_err);
+  ASSERT_FALSE(uri.empty()) << pg_err;
   const std::string dir = test::temp_dir("replicas_cross");
   const v1::Scenario sc = short_paced(1.0);
   const std::string expected = sim_csv(sc, dir + "/sim");
-  auto a = replica(dir, pg.uri(), "a");
-  auto b = replica(dir, pg.uri(), "b");
+  auto a = replica(dir, uri, "a");
+  auto b = replica(dir, uri, "b");
   ASSERT_TRUE(a->start());
   ASSERT_TRUE(b->start());
   // The same request_id to both, at once: one run.
@@ -304,7 +316,7 @@ TEST(Replicas, AnyReplicaAnswersForEveryRun) {
   ASSERT_TRUE(submit(*a, slow, "slow", &rs).ok());
   for (int w = 0; w < 200 && get_run(*b, rs.name()).state() != v1::Run::RUNNING; ++w)
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  auto direct = open_direct(pg.uri());
+  auto direct = open_direct(uri);
   ASSERT_TRUE(direct);
   const auto held = direct->get(rs.name().substr(5));
   ASSERT_TRUE(held && !held->lease_owner.empty());
