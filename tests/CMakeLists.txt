@@ -193,7 +193,7 @@ endif()
 # under the sanitizers; label postgres selects them (ctest -L postgres).
 if(CAPTURE_BUILD_SERVICE AND NOT CAPTURE_SANITIZE AND TARGET capture_store)
   add_executable(test_replicas test_replicas.cpp pg_cluster.cpp)
-  target_link_libraries(test_replicas PRIVATE capture_server_lib GTest::gtest_main)
+  target_link_libraries(test_replicas PRIVATE capture_server_lib capture_health_proto GTest::gtest_main)
   target_compile_definitions(test_replicas PRIVATE CAPTURE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>" CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>")
   add_dependencies(test_replicas capture-server capture-sim)

@@ -491,7 +491,7 @@ TEST(DdsEvolution, TheNewIdlAppendsToTheLegacyTypesOnly) {
     EXPECT_NE(ann_now.find("@appendable"), std::string::npos) << type << " is no longer @appendable";
   }
   std::string ann;
-  EXPECT_EQ(declarations(now, "RunState", ann).size(), 21u + 17u);
+  EXPECT_EQ(declarations(now, "RunState", ann).size(), 21u + 17u + 1u);  // issue 22: attempt appended
   EXPECT_NE(ann.find("@appendable"), std::string::npos);
   declarations(now, "RunFrames", ann);
   EXPECT_NE(ann.find("@appendable"), std::string::npos);

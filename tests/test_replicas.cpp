@@ -12,7 +12,7 @@
 #include <set>
 #include <thread>
 
-#include <grpcpp/health_check_service_interface.h>
+#include "grpc/health/v1/health.grpc.pb.h"
 
 #include "scenario/scenario_io.h"
 #include "server/store.h"
