@@ -204,6 +204,7 @@ set_tests_properties(store_backends_postgres PROPERTIES LABELS "postgres;integra
 # The backends' figures (docs/replicas.md, "Store backends"): built on demand only.
 add_executable(store_bench EXCLUDE_FROM_ALL store_bench.cpp)
 target_link_libraries(store_bench PRIVATE capture_store capture_pg_cluster)
+endif()
 
 # Issue 22 (lane h22-rep): several capture-server replicas (real processes) on one throw-away PostgreSQL
 # (tests/pg_cluster.h): kill -9 of a replica mid-run, a database restart (label fault), and every
