@@ -200,7 +200,7 @@ void RunManager::renew_loop() {
       bool cancel = false;
       const Store::Result r = store_.renew(it->second, ttl, &cancel);
       if (r == Store::Result::kFenced) {
-        warn(a->id, "lease lost (epoch " + std::to_string(a->lease->epoch) + "): stopping this attempt");
+        // Lost, or ended a moment ago (its end released the lease): the run loop tells which.
         a->lost = true;
         a->wake();
       } else if (r == Store::Result::kOk && cancel && !a->cancel.exchange(true)) {

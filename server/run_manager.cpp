@@ -774,7 +774,7 @@ void RunManager::execute(const std::shared_ptr<Active>& a) {
       if (!sink.chunk_failed() && !a->lost)
         fr = store_.finish(*a->lease, state, now_ns(), summary_bytes, failure, s.final_time, sink.chunk_index(),
                            sink.pending());
-      if (fr == Store::Result::kFenced || a->lost) {
+      if (fr == Store::Result::kFenced || (fr != Store::Result::kOk && a->lost)) {
         a->lost = true;
         warn(a->id, "lease lost at its end (attempt " + std::to_string(attempts) + "): the result of another attempt counts");
         return;

@@ -151,6 +151,14 @@ TEST(Replicas, KillOneReplicaMidRunLosesAndDuplicatesNothing) {
   ASSERT_GE(held, 2) << "r0 never ran two runs at once";
   reps[0]->stop(SIGKILL);
   const double killed_at = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  // The runs it was executing when it died: still RUNNING under its lease once what it had sent has
+  // landed (a commit already in the database's socket completes after the kill), well before the
+  // lease expires (1.5 s).
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  std::set<std::string> orphans;
+  for (const auto& r : direct->list(static_cast<int>(server::RunStateCode::kRunning), 0, 100))
+    if (r.lease_owner == "r0") orphans.insert("runs/" + r.id);
+  EXPECT_GE(orphans.size(), 1u);
   // Every acknowledged run ends DONE, asked of the survivors alternately.
   int reruns = 0;
   std::set<std::string> names;
@@ -158,12 +166,12 @@ TEST(Replicas, KillOneReplicaMidRunLosesAndDuplicatesNothing) {
     names.insert(name);
     const v1::Run r = wait_end(*reps[1 + names.size() % 2], name, 60);
     ASSERT_EQ(r.state(), v1::Run::DONE) << name << " " << r.failure_reason();
-    EXPECT_GE(r.attempts(), 1);
+    EXPECT_GE(r.attempts(), orphans.count(name) ? 2 : 1) << name;
     reruns += r.attempts() > 1;
   }
   const double all_done_at = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_EQ(names.size(), static_cast<std::size_t>(kRuns));
-  EXPECT_GE(reruns, held) << "the killed replica's runs were run again (attempt > 1)";
+  EXPECT_GE(reruns, static_cast<int>(orphans.size())) << "the killed replica's runs were run again (attempt > 1)";
   // Nothing left RUNNING or QUEUED, no run twice: the store's own rows.
   EXPECT_TRUE(direct->unfinished().empty());
   const auto rows = direct->list(0, 0, 1000);
@@ -173,9 +181,9 @@ TEST(Replicas, KillOneReplicaMidRunLosesAndDuplicatesNothing) {
   int identical = 0;
   for (const auto& [rid, name] : acked) identical += result_csv(*reps[1], name) == expected;
   EXPECT_EQ(identical, kRuns);
-  std::printf("kill -9 of 1 of 3 replicas at %.2f s holding %d running runs: %d runs re-run (attempt 2), all %d DONE "
-              "once at %.2f s, %d of %d results identical to capture-sim\n",
-              killed_at, held, reruns, kRuns, all_done_at, identical, kRuns);
+  std::printf("kill -9 of 1 of 3 replicas at %.2f s with %zu runs in flight there: %d runs re-run (attempt 2), all %d "
+              "DONE once at %.2f s, %d of %d results identical to capture-sim\n",
+              killed_at, orphans.size(), reruns, kRuns, all_done_at, identical, kRuns);
   RecordProperty("reruns", reruns);
   RecordProperty("all_done_seconds", std::to_string(all_done_at));
   for (int i = 1; i < 3; ++i) reps[i]->stop(SIGTERM);
