@@ -6,37 +6,29 @@
 #   scripts/bench-replicas.sh [REPS] [SECONDS]
 #
 # Needs the dev build (capture-server, capture-load) and Debian's postgresql
-# (/usr/lib/postgresql/15/bin). Run as root, the cluster belongs to the
-# unprivileged user `postgres` (initdb refuses root).
+# (/usr/lib/postgresql/15/bin); the cluster is scripts/pg-throwaway.sh's (as
+# root it runs as the unprivileged user `postgres`: initdb refuses root).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 B=build/dev
 REPS=${1:-1}
 SECONDS_LOAD=${2:-10}
-PGBIN=$(ls -d /usr/lib/postgresql/*/bin 2>/dev/null | sort -V | tail -1)
+PGBIN=${CAPTURE_PG_BIN:-/usr/lib/postgresql/15/bin}
 [ -x $B/server/capture-server ] && [ -x $B/bench/capture-load ] || { echo "build first: cmake --build --preset dev --target capture-server capture-load" >&2; exit 1; }
-[ -x "$PGBIN/initdb" ] || { echo "PostgreSQL server binaries not found (apt-get install postgresql)" >&2; exit 1; }
 WORK=$(mktemp -d /tmp/capture-bench-replicas.XXXXXX)
-chmod 755 "$WORK"
+chmod 755 "$WORK"  # the cluster's user must reach its folder inside
 PIDS=()
-AS=()
-[ "$(id -u)" = 0 ] && AS=(runuser -u postgres --)
-free_port() { /usr/bin/python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])'; }
-PGPORT=$(free_port)
 cleanup() {
   for p in "${PIDS[@]}"; do kill "$p" 2>/dev/null || true; done
   for p in "${PIDS[@]}"; do wait "$p" 2>/dev/null || true; done
-  [ -f "$WORK/pg/postmaster.pid" ] && "${AS[@]}" "$PGBIN/pg_ctl" -D "$WORK/pg" -m immediate stop >/dev/null 2>&1 || true
+  scripts/pg-throwaway.sh destroy "$WORK/pg" || true
   rm -rf "$WORK"
 }
 trap cleanup EXIT
-
-mkdir -p "$WORK/pg" "$WORK/sock"
-[ "$(id -u)" = 0 ] && chown postgres "$WORK/pg" "$WORK/sock"
-"${AS[@]}" "$PGBIN/initdb" -D "$WORK/pg" -U capture --auth=trust -E UTF8 >/dev/null
-"${AS[@]}" "$PGBIN/pg_ctl" -D "$WORK/pg" -l "$WORK/sock/pg.log" -w \
-  -o "-c listen_addresses=127.0.0.1 -p $PGPORT -k $WORK/sock -c max_connections=200" start >/dev/null
-echo "PostgreSQL $("$PGBIN/postgres" --version | awk '{print $3}') on 127.0.0.1:$PGPORT (fsync on, synchronous_commit on)"
+# The throw-away cluster (scripts/pg-throwaway.sh: 127.0.0.1, a free port, fsync on).
+URI=$(PG_FSYNC=on scripts/pg-throwaway.sh start "$WORK/pg")
+PGPORT=$(cat "$WORK/pg/port")
+echo "PostgreSQL $("$PGBIN/postgres" --version | awk '{print $3}') on 127.0.0.1:$PGPORT (fsync on, synchronous_commit on): $URI"
 
 # start_servers NAME N ARGS...: N servers; their addresses in $WORK/NAME.addr (comma-separated)
 start_servers() {
@@ -76,8 +68,8 @@ for r in $(seq "$REPS"); do
   stop_servers
   for n in 1 2 3; do
     db="bench_${n}_$r"
-    "${AS[@]}" "$PGBIN/psql" -q -h 127.0.0.1 -p "$PGPORT" -U capture -d postgres -c "CREATE DATABASE $db" >/dev/null
-    start_servers "postgres-x$n-r$r" "$n" --store "postgres://capture@127.0.0.1:$PGPORT/$db?sslmode=disable" \
+    "$PGBIN/psql" -q -h 127.0.0.1 -p "$PGPORT" -U postgres -d postgres -c "CREATE DATABASE $db" >/dev/null
+    start_servers "postgres-x$n-r$r" "$n" --store "postgresql://postgres@127.0.0.1:$PGPORT/$db?sslmode=disable" \
       --workers 2 --max-queue 64 --dds-domain -1
     load "postgres-x$n-r$r"
     stop_servers

@@ -271,15 +271,25 @@ void RunManager::remote_watch_loop() {
 }
 
 std::int64_t RunManager::queued_in_store(int extra) {
-  std::lock_guard lk(queued_mu_);
-  const auto now = std::chrono::steady_clock::now();
-  if (now >= queued_at_) {
-    const auto rows = store_.list(static_cast<int>(RunStateCode::kQueued), 0, opt_.max_queue + 1);
-    if (store_.last_code() == kStoreOk) queued_cached_ = static_cast<std::int64_t>(rows.size());
-    queued_at_ = now + std::chrono::milliseconds(100);
+  // One caller at a time refreshes the count (every 250 ms at most); the
+  // others answer from the last count at once, so a submission never waits
+  // for another's query.
+  bool refresh = false;
+  {
+    std::lock_guard lk(queued_mu_);
+    const auto now = std::chrono::steady_clock::now();
+    if (now >= queued_at_ && !queued_refreshing_) {
+      refresh = queued_refreshing_ = true;
+      queued_at_ = now + std::chrono::milliseconds(250);
+    }
+    if (!refresh) return queued_cached_ += extra;
   }
-  queued_cached_ += extra;
-  return queued_cached_;
+  const auto rows = store_.list(static_cast<int>(RunStateCode::kQueued), 0, opt_.max_queue + 1);
+  const bool ok = store_.last_code() == kStoreOk;
+  std::lock_guard lk(queued_mu_);
+  queued_refreshing_ = false;
+  if (ok) queued_cached_ = static_cast<std::int64_t>(rows.size());
+  return queued_cached_ += extra;
 }
 
 grpc::Status RunManager::submit_replica(const v1::Scenario& sc, const std::string& bytes, const std::string& request_id,

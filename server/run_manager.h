@@ -160,7 +160,7 @@ class RunManager {
   /// Subscribes `w` to a run this replica does not execute (its updates come from the store).
   void watch_remote(const std::string& id, const std::shared_ptr<Watcher>& w, const RunRecord& r);
   void unwatch_remote(const std::string& id, const std::shared_ptr<Watcher>& w);
-  /// The queue bound across replicas: QUEUED runs in the store (refreshed at most every 100 ms).
+  /// The queue bound across replicas: QUEUED runs in the store (refreshed at most every 250 ms).
   std::int64_t queued_in_store(int extra);
   /// The end of a sample in replica mode: the sweep ends (once, in the store) when none is left.
   void replica_sweep_check(const std::string& sweep_id);
@@ -207,6 +207,7 @@ class RunManager {
   std::map<std::string, std::shared_ptr<RemoteWatch>> remote_;  ///< run id -> its remote watchers
   std::mutex queued_mu_;
   std::int64_t queued_cached_ = 0;
+  bool queued_refreshing_ = false;  ///< a caller is counting (queued_mu_)
   std::chrono::steady_clock::time_point queued_at_{};
   struct LoopTotals {
     double sim_s = 0, cpu_s = 0, wall_s = 0;  ///< [s] simulated, loop thread CPU, loop wall
