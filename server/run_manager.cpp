@@ -1048,6 +1048,8 @@ grpc::Status RunManager::list(const v1::ListRunsRequest& req, v1::ListRunsRespon
     return {grpc::StatusCode::INVALID_ARGUMENT, "sweep: must be \"sweeps/{id}\", got \"" + req.sweep().substr(0, 80) + "\""};
   const auto rows = sweep_id.empty() ? store_.list(req.state(), before, size + 1)
                                      : store_.list_sweep_runs(sweep_id, req.state(), before, size + 1);
+  if (rows.empty() && store_.last_code() == kStoreUnavailable)  // issue 22: the database is down, not empty
+    return {grpc::StatusCode::UNAVAILABLE, "the store is unavailable (" + store_.last_error() + "); retry"};
   // A page ends early rather than go over the message limit (a summary holds
   // up to 256 events): every page stays readable.
   std::size_t taken = 0, bytes = 0;

@@ -216,8 +216,14 @@ if(CAPTURE_BUILD_SERVICE AND NOT CAPTURE_SANITIZE AND TARGET capture_pg_cluster)
   target_compile_definitions(test_replicas PRIVATE CAPTURE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>" CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>")
   add_dependencies(test_replicas capture-server capture-sim)
-  gtest_discover_tests(test_replicas TEST_FILTER "Replicas.Kill*:Replicas.Database*"
-    PROPERTIES LABELS "postgres;nosan;fault" TIMEOUT 120 DISCOVERY_TIMEOUT 60)
-  gtest_discover_tests(test_replicas TEST_FILTER "Replicas.Any*"
-    PROPERTIES LABELS "postgres;nosan;integration" TIMEOUT 120 DISCOVERY_TIMEOUT 60)
+  # One CTest test per case (gtest_discover_tests flattens a list of labels).
+  foreach(case KillOneReplicaMidRunLosesAndDuplicatesNothing:fault
+               DatabaseRestartFailsSubmitsUnavailableAndCompletesTheAcknowledged:fault
+               AnyReplicaAnswersForEveryRun:integration)
+    string(REPLACE ":" ";" parts ${case})
+    list(GET parts 0 name)
+    list(GET parts 1 label)
+    add_test(NAME Replicas.${name} COMMAND test_replicas --gtest_filter=Replicas.${name})
+    set_tests_properties(Replicas.${name} PROPERTIES LABELS "postgres;nosan;${label}" TIMEOUT 120)
+  endforeach()
 endif()

@@ -222,6 +222,16 @@ TEST(Replicas, DatabaseRestartFailsSubmitsUnavailableAndCompletesTheAcknowledged
     EXPECT_EQ(st.error_code(), grpc::StatusCode::UNAVAILABLE) << st.error_message();
   }
   EXPECT_EQ(unavailable, 6);
+  // Reads say UNAVAILABLE too, never NOT_FOUND or an empty list.
+  grpc::Status read_st;
+  get_run(*reps[1], acked[0], &read_st);
+  EXPECT_EQ(read_st.error_code(), grpc::StatusCode::UNAVAILABLE) << read_st.error_message();
+  {
+    v1::ListRunsRequest lr;
+    v1::ListRunsResponse resp;
+    auto ctx = deadline_ctx(15);
+    EXPECT_EQ(reps[0]->stub().ListRuns(ctx.get(), lr, &resp).error_code(), grpc::StatusCode::UNAVAILABLE);
+  }
   bool not_serving = false;
   for (int w = 0; w < 40 && !not_serving; ++w) {
     grpc::health::v1::HealthCheckRequest hr;
