@@ -212,6 +212,11 @@ TEST(Replicas, DatabaseRestartFailsSubmitsUnavailableAndCompletesTheAcknowledged
     acked.push_back(run.name());
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(300));  // some are running
+  auto direct = open_direct(uri);
+  ASSERT_TRUE(direct);
+  const std::size_t in_flight = direct->list(static_cast<int>(server::RunStateCode::kRunning), 0, 100).size();
+  direct.reset();
+  const auto down_at = std::chrono::steady_clock::now();
   pg.stop();
   // During the outage: UNAVAILABLE, never a crash; health says NOT_SERVING.
   int unavailable = 0, other = 0;
@@ -245,6 +250,7 @@ TEST(Replicas, DatabaseRestartFailsSubmitsUnavailableAndCompletesTheAcknowledged
   EXPECT_TRUE(not_serving) << "health did not follow the store";
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));
   ASSERT_TRUE(pg.start(pg_err)) << pg_err;  // the same data, the same port
+  const auto up_at = std::chrono::steady_clock::now();
   // Both replicas alive (no crash), everything acknowledged before completes.
   int status = 0;
   for (auto& r : reps) EXPECT_FALSE(r->wait_exit(0.1, status)) << "a replica exited during the outage";
@@ -252,7 +258,13 @@ TEST(Replicas, DatabaseRestartFailsSubmitsUnavailableAndCompletesTheAcknowledged
     const v1::Run r = wait_end(*reps[i % 2], acked[i], 60);
     EXPECT_EQ(r.state(), v1::Run::DONE) << acked[i] << " " << r.failure_reason();
   }
+  const double done_after = std::chrono::duration<double>(std::chrono::steady_clock::now() - up_at).count();
+  int attempts2 = 0;
+  for (const auto& name : acked) attempts2 += get_run(*reps[0], name).attempts() > 1;
   for (const auto& name : acked) EXPECT_EQ(result_csv(*reps[1], name), expected) << name;
+  std::printf("database down %.2f s with %zu of 12 runs in flight: %d of 6 submissions UNAVAILABLE, health NOT_SERVING; "
+              "all 12 DONE %.2f s after the restart (%d run again), results identical to capture-sim\n",
+              std::chrono::duration<double>(up_at - down_at).count(), in_flight, unavailable, done_after, attempts2);
   v1::Run after;
   EXPECT_TRUE(submit(*reps[0], sc, "after", &after).ok());
   EXPECT_EQ(wait_end(*reps[1], after.name()).state(), v1::Run::DONE);
