@@ -19,10 +19,13 @@
 #include <thread>
 
 #include "server/store.h"
+#include "tests/store_util.h"
 #include "server/store_postgres.h"
 #include "tests/pg_cluster.h"
 
 using namespace capture::server;
+using capture::server::store_test::record;
+using capture::server::store_test::trajectory_of;
 using capture::testing::PgCluster;
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
@@ -48,25 +51,7 @@ std::string test_name() {
   return out.substr(0, 60);
 }
 
-RunRecord record(const std::string& id, const std::string& request_id = "", const std::string& owner = "local") {
-  RunRecord r;
-  r.id = id;
-  r.request_id = request_id;
-  r.scenario = std::string("scenario\0bytes-", 15) + id;
-  r.scenario_name = "case";
-  r.create_time_ns = 1;
-  r.owner = owner;
-  return r;
-}
 
-std::string trajectory_of(Store& s, const std::string& id) {
-  std::string out;
-  s.read_chunks(id, [&](const std::string& c) {
-    out += c;
-    return true;
-  });
-  return out;
-}
 
 class StoreBackend : public ::testing::TestWithParam<std::string> {
  protected:
@@ -565,6 +550,7 @@ TEST_F(PostgresOnly, PasswordsAreRefusedInTheUriAndNeverEchoed) {
   EXPECT_FALSE(open_store(o, err));
   EXPECT_EQ(err.find("s3cret-pw"), std::string::npos) << err;
   EXPECT_EQ(redact_uri("postgres://u:pw@h/d?sslmode=require&password=x"), "postgres://u:***@h/d?sslmode=require&password=***");
+  EXPECT_EQ(redact_uri("invalid parameter \"password=x y\""), "invalid parameter \"password=*** y\"");
   // A password file is read (trust authentication here ignores it) and never shown.
   const std::string pw = (fs::temp_directory_path() / ("capture_pw_" + std::to_string(::getpid()))).string();
   {
@@ -580,6 +566,49 @@ TEST_F(PostgresOnly, PasswordsAreRefusedInTheUriAndNeverEchoed) {
   EXPECT_EQ(err.find("file-secret-pw"), std::string::npos) << err;
   EXPECT_NE(err.find("127.0.0.1"), std::string::npos) << err;
   fs::remove(pw);
+}
+
+TEST(PostgresTls, SslmodeVerifyFullChecksTheServersCertificate) {
+  std::string why;
+  if (!PgCluster::available(why)) GTEST_SKIP() << why;
+  const fs::path pki = fs::temp_directory_path() / ("capture_pg_pki_" + std::to_string(::getpid()));
+  fs::create_directories(pki);
+  // A self-signed server certificate for 127.0.0.1, and an unrelated one (the wrong CA).
+  for (const char* name : {"server", "other"}) {
+    const std::string cmd = "openssl req -x509 -newkey rsa:2048 -nodes -days 2 -subj /CN=127.0.0.1 "
+                            "-addext subjectAltName=IP:127.0.0.1 -keyout " + (pki / name).string() + ".key -out " +
+                            (pki / name).string() + ".crt >/dev/null 2>&1";
+    ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  }
+  PgCluster::Options o;
+  o.ssl_cert = (pki / "server.crt").string();
+  o.ssl_key = (pki / "server.key").string();
+  PgCluster tls(o);
+  ASSERT_TRUE(tls.start(why)) << why;
+  std::string uri = tls.create_database("tls", why);
+  ASSERT_FALSE(uri.empty()) << why;
+  const std::string base = uri.substr(0, uri.find('?'));
+  StoreOptions so;
+  so.connect_timeout_s = 3;
+  so.uri = base + "?sslmode=verify-full&sslrootcert=" + (pki / "server.crt").string();
+  std::string err;
+  auto s = open_store(so, err);
+  ASSERT_TRUE(s) << err;
+  RunRecord r = record("over-tls");
+  int code = 0;
+  EXPECT_TRUE(s->insert(r, err, code)) << err;
+  // The session is encrypted (asked on a connection of the same URI).
+  PGconn* c = PQconnectdb(so.uri.c_str());
+  ASSERT_EQ(PQstatus(c), CONNECTION_OK) << PQerrorMessage(c);
+  EXPECT_EQ(PQsslInUse(c), 1);
+  PQfinish(c);
+  // The wrong CA: refused, and the reason is the certificate.
+  so.uri = base + "?sslmode=verify-full&sslrootcert=" + (pki / "other.crt").string();
+  EXPECT_FALSE(open_store(so, err));
+  EXPECT_NE(err.find("certificate"), std::string::npos) << err;
+  s.reset();
+  tls.stop();
+  fs::remove_all(pki);
 }
 
 TEST_F(PostgresOnly, AStatementPastItsTimeoutFailsAsBusyNotAsAHang) {
