@@ -299,15 +299,7 @@ grpc::Status RunManager::submit_replica(const v1::Scenario& sc, const std::strin
   if (queued_in_store(0) >= opt_.max_queue)
     return {grpc::StatusCode::RESOURCE_EXHAUSTED,
             "the run queue is full (" + std::to_string(opt_.max_queue) + " queued across the replicas); retry later"};
-  RunRecord r;
-  r.id = new_id();
-  r.request_id = request_id;
-  r.state = RunStateCode::kQueued;
-  r.scenario = bytes;
-  r.scenario_name = sc.name();
-  r.create_time_ns = now_ns();
-  r.owner = owner;
-  std::tie(r.robot_kind, r.joint_count) = detail::robot_kind_of(sc);
+  RunRecord r = new_record(sc, bytes, request_id, owner);
   std::string err;
   int code = 0;
   bool existed = false;

@@ -933,14 +933,7 @@ grpc::Status RunManager::submit(const v1::Scenario& sc, const std::string& reque
               "the run queue is full (" + std::to_string(opt_.max_queue) + " queued); retry later"};
     ++inserting_;
   }
-  r.id = new_id();
-  r.request_id = request_id;
-  r.state = RunStateCode::kQueued;
-  r.scenario = bytes;
-  r.scenario_name = sc.name();
-  r.create_time_ns = now_ns();
-  r.owner = owner;
-  std::tie(r.robot_kind, r.joint_count) = robot_of(sc);
+  r = new_record(sc, bytes, request_id, owner);
   std::string err;
   int code = 0;
   const bool stored = store_.insert(r, err, code);  // group commit with concurrent submissions
@@ -976,6 +969,20 @@ grpc::Status RunManager::submit(const v1::Scenario& sc, const std::string& reque
   pub_.publish_update(u);
   submit_latency_.record(std::chrono::duration<double>(std::chrono::steady_clock::now() - t_enter).count());
   return grpc::Status::OK;
+}
+
+RunRecord RunManager::new_record(const v1::Scenario& sc, const std::string& bytes, const std::string& request_id,
+                                const std::string& owner) {
+  RunRecord r;
+  r.id = new_id();
+  r.request_id = request_id;
+  r.state = RunStateCode::kQueued;
+  r.scenario = bytes;
+  r.scenario_name = sc.name();
+  r.create_time_ns = now_ns();
+  r.owner = owner;
+  std::tie(r.robot_kind, r.joint_count) = robot_of(sc);
+  return r;
 }
 
 v1::Run RunManager::to_proto(const RunRecord& r) const {

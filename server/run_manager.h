@@ -169,6 +169,9 @@ class RunManager {
   grpc::Status store_failure(const std::string& name);
   v1::Run to_proto(const RunRecord& r) const;
   std::string new_id();
+  /// A new QUEUED run of `sc` (serialized: `bytes`), not yet stored.
+  RunRecord new_record(const v1::Scenario& sc, const std::string& bytes, const std::string& request_id,
+                       const std::string& owner);
   // Issue 19 (server/sweeps.cpp).
   /// After a sample of `sweep_id` changed state (started, ended, queued
   /// again): the sweep's counts, its watchers, and its end once every sample has ended.

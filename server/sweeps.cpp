@@ -481,7 +481,6 @@ grpc::Status RunManager::list_sweeps(const v1::ListSweepsRequest& req, v1::ListS
 grpc::Status RunManager::cancel_sweep(const std::string& name, v1::SweepRun* out) {
   std::string id;
   if (!parse_sweep_name(name, id)) return bad_sweep_name(name);
-  if (opt_.shared_store) return cancel_sweep_replica(id, name, out);  // issue 22
   auto r = store_.get_sweep(id);
   if (!r) return {grpc::StatusCode::NOT_FOUND, name + " does not exist"};
   if (is_terminal(r->state))
@@ -500,6 +499,7 @@ grpc::Status RunManager::cancel_sweep(const std::string& name, v1::SweepRun* out
     }
     live->cv.notify_all();
   }
+  if (opt_.shared_store) return cancel_sweep_replica(id, name, out);  // issue 22: its samples run anywhere
   // Every sample at once, under the queue's lock: the queued ones leave the
   // queue (no worker starts them), the running ones stop within one step.
   std::vector<std::string> queued;
@@ -647,16 +647,7 @@ void RunManager::replica_sweep_check(const std::string& sweep_id) {
 }
 
 grpc::Status RunManager::cancel_sweep_replica(const std::string& id, const std::string& name, v1::SweepRun* out) {
-  auto r = store_.get_sweep(id);
-  if (!r) return store_.last_code() == kStoreUnavailable ? grpc::Status{grpc::StatusCode::UNAVAILABLE, "the store is unavailable; retry"}
-                                                         : grpc::Status{grpc::StatusCode::NOT_FOUND, name + " does not exist"};
-  if (is_terminal(r->state))
-    return {grpc::StatusCode::FAILED_PRECONDITION, name + " has already ended (" + to_string(r->state) + ")"};
-  if (!r->cancel_requested && !store_.request_sweep_cancel(id)) {
-    if (auto again = store_.get_sweep(id); again && is_terminal(again->state))
-      return {grpc::StatusCode::FAILED_PRECONDITION, name + " has already ended (" + to_string(again->state) + ")"};
-    return {grpc::StatusCode::UNAVAILABLE, name + ": the cancellation could not be stored (" + store_.last_error() + ")"};
-  }
+  // Its cancellation is stored (cancel_sweep); now its samples, wherever they are.
   std::vector<std::string> queued, cancelled;
   int running = 0;
   for (const SweepSampleRecord& s : store_.sweep_samples(id)) {

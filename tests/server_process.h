@@ -120,6 +120,21 @@ inline std::pair<std::string, std::string> local_result(const v1::Scenario& msg)
   return {csv, io::summary_json(io::to_proto(s, sc))};
 }
 
+#ifdef CAPTURE_SOURCE_DIR
+/// The paper's free-shape case, short (`duration` [s] simulated) and paced at `rtf` (fault tests).
+inline v1::Scenario short_paced_scenario(double duration, double rtf) {
+  std::string text, err;
+  v1::Scenario sc;
+  io::FieldError fe;
+  if (!io::read_file(std::string(CAPTURE_SOURCE_DIR) + "/scenarios/paper_t1_45deg_free_shape_lse.json", text, err) ||
+      !io::parse_scenario_json(text, sc, fe))
+    return sc;  // empty: the caller's checks fail on it
+  sc.mutable_sim()->set_duration(duration);
+  sc.mutable_sim()->set_realtime_factor(rtf);
+  return sc;
+}
+#endif
+
 /// A fresh temporary folder for one test.
 inline std::string temp_dir(const std::string& name) {
   auto p = std::filesystem::temp_directory_path() / ("capture_test_" + name + "_" + std::to_string(getpid()));

@@ -17,16 +17,7 @@ namespace {
 
 using test::deadline_ctx;
 
-v1::Scenario short_paced() {
-  std::string text, err;
-  EXPECT_TRUE(io::read_file(std::string(CAPTURE_SOURCE_DIR) + "/scenarios/paper_t1_45deg_free_shape_lse.json", text, err));
-  v1::Scenario sc;
-  io::FieldError fe;
-  EXPECT_TRUE(io::parse_scenario_json(text, sc, fe));
-  sc.mutable_sim()->set_duration(0.6);
-  sc.mutable_sim()->set_realtime_factor(6.0);  // 0.1 s of wall time each
-  return sc;
-}
+v1::Scenario short_paced() { return test::short_paced_scenario(0.6, 6.0); }  // 0.1 s of wall time each
 
 std::string local_csv(const v1::Scenario& msg) { return test::local_result(msg).first; }
 

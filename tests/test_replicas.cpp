@@ -26,16 +26,7 @@ namespace {
 using test::deadline_ctx;
 namespace fs = std::filesystem;
 
-v1::Scenario short_paced(double rtf) {
-  std::string text, err;
-  EXPECT_TRUE(io::read_file(std::string(CAPTURE_SOURCE_DIR) + "/scenarios/paper_t1_45deg_free_shape_lse.json", text, err));
-  v1::Scenario sc;
-  io::FieldError fe;
-  EXPECT_TRUE(io::parse_scenario_json(text, sc, fe));
-  sc.mutable_sim()->set_duration(0.6);
-  sc.mutable_sim()->set_realtime_factor(rtf);  // 0.6 / rtf s of wall time each
-  return sc;
-}
+v1::Scenario short_paced(double rtf) { return test::short_paced_scenario(0.6, rtf); }  // 0.6 / rtf s of wall time
 
 /// trajectory.csv as `capture-sim run` writes it for the same scenario (unpaced: the same bits).
 std::string sim_csv(const v1::Scenario& sc, const std::string& work) {
@@ -113,14 +104,21 @@ std::unique_ptr<server::Store> open_direct(const std::string& uri) {
   return st;
 }
 
-/// Three replicas, 60 runs round-robin, kill -9 of one while it executes runs.
-TEST(Replicas, KillOneReplicaMidRunLosesAndDuplicatesNothing) {
+/// Each case on a throw-away PostgreSQL cluster of its own (skipped where PostgreSQL is absent).
+class Replicas : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!testing::PgCluster::available(pg_err)) GTEST_SKIP() << pg_err;
+    ASSERT_TRUE(pg.start(pg_err)) << pg_err;
+    uri = pg.create_database("replicas", pg_err);
+    ASSERT_FALSE(uri.empty()) << pg_err;
+  }
   testing::PgCluster pg;
-  std::string pg_err;
-  if (!testing::PgCluster::available(pg_err)) GTEST_SKIP() << pg_err;
-  ASSERT_TRUE(pg.start(pg_err)) << pg_err;
-  const std::string uri = pg.create_database("replicas", pg_err);
-  ASSERT_FALSE(uri.empty()) << pg_err;
+  std::string pg_err, uri;
+};
+
+/// Three replicas, 60 runs round-robin, kill -9 of one while it executes runs.
+TEST_F(Replicas, KillOneReplicaMidRunLosesAndDuplicatesNothing) {
   const std::string dir = test::temp_dir("replicas_kill");
   const v1::Scenario sc = short_paced(2.0);  // 0.3 s of wall time each
   const std::string expected = sim_csv(sc, dir + "/sim");
@@ -190,13 +188,7 @@ TEST(Replicas, KillOneReplicaMidRunLosesAndDuplicatesNothing) {
 }
 
 /// PostgreSQL stopped and started again while runs are in flight.
-TEST(Replicas, DatabaseRestartFailsSubmitsUnavailableAndCompletesTheAcknowledged) {
-  testing::PgCluster pg;
-  std::string pg_err;
-  if (!testing::PgCluster::available(pg_err)) GTEST_SKIP() << pg_err;
-  ASSERT_TRUE(pg.start(pg_err)) << pg_err;
-  const std::string uri = pg.create_database("replicas", pg_err);
-  ASSERT_FALSE(uri.empty()) << pg_err;
+TEST_F(Replicas, DatabaseRestartFailsSubmitsUnavailableAndCompletesTheAcknowledged) {
   const std::string dir = test::temp_dir("replicas_dbrestart");
   const v1::Scenario sc = short_paced(1.0);  // 0.6 s each
   const std::string expected = sim_csv(sc, dir + "/sim");
@@ -273,13 +265,7 @@ TEST(Replicas, DatabaseRestartFailsSubmitsUnavailableAndCompletesTheAcknowledged
 
 /// Every replica answers for every run: WatchRun and GetRunResult of a run
 /// another replica executes, the same request_id on two replicas, a sweep.
-TEST(Replicas, AnyReplicaAnswersForEveryRun) {
-  testing::PgCluster pg;
-  std::string pg_err;
-  if (!testing::PgCluster::available(pg_err)) GTEST_SKIP() << pg_err;
-  ASSERT_TRUE(pg.start(pg_err)) << pg_err;
-  const std::string uri = pg.create_database("replicas", pg_err);
-  ASSERT_FALSE(uri.empty()) << pg_err;
+TEST_F(Replicas, AnyReplicaAnswersForEveryRun) {
   const std::string dir = test::temp_dir("replicas_cross");
   const v1::Scenario sc = short_paced(1.0);
   const std::string expected = sim_csv(sc, dir + "/sim");
