@@ -143,16 +143,7 @@ void RunManager::replica_worker_loop() {
       }
     }
     const RunRecord& rec = c->run;
-    v1::Scenario sc;
-    sc.ParseFromString(rec.scenario);
-    auto a = std::make_shared<Active>();
-    a->id = rec.id;
-    a->sweep_id = rec.sweep_id;
-    a->sweep_point = rec.sweep_point;
-    a->sweep_solver = rec.sweep_solver;
-    a->duration = sc.sim().duration();
-    a->dt = detail::sample_period_of(sc);
-    a->est_bytes = io::estimated_run_bytes(sc);
+    auto a = active_of(rec);
     a->lease = c->lease;
     a->running = true;
     if (rec.cancel_requested) a->cancel = true;  // asked of the replica that had it before

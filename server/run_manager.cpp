@@ -552,25 +552,30 @@ std::string RunManager::new_id() {
   return buf;
 }
 
+std::shared_ptr<RunManager::Active> RunManager::active_of(const RunRecord& r) {
+  v1::Scenario sc;
+  sc.ParseFromString(r.scenario);
+  auto a = std::make_shared<Active>();
+  a->id = r.id;
+  a->sweep_id = r.sweep_id;
+  a->sweep_point = r.sweep_point;
+  a->sweep_solver = r.sweep_solver;
+  a->duration = sc.sim().duration();
+  a->dt = sample_period(sc);
+  a->est_bytes = io::estimated_run_bytes(sc);
+  return a;
+}
+
 void RunManager::start() {
   if (opt_.shared_store) return start_replica();  // issue 22: server/replica.cpp
   recover_sweeps();  // issue 19: first, so that a cancelled sweep's samples are not run again
   const auto unfinished = store_.unfinished();
   for (const RunRecord& r : unfinished) {
-    v1::Scenario sc;
-    sc.ParseFromString(r.scenario);
     if (!store_.requeue(r.id)) {
       error(r.id, "cannot re-queue after restart: " + store_.last_error());
       continue;
     }
-    auto a = std::make_shared<Active>();
-    a->id = r.id;
-    a->sweep_id = r.sweep_id;
-    a->sweep_point = r.sweep_point;
-    a->sweep_solver = r.sweep_solver;
-    a->duration = sc.sim().duration();
-    a->dt = sample_period(sc);
-    a->est_bytes = io::estimated_run_bytes(sc);
+    auto a = active_of(r);
     std::lock_guard lk(mu_);
     active_[r.id] = a;
     queue_.push_back(r.id);

@@ -169,6 +169,8 @@ class RunManager {
   grpc::Status store_failure(const std::string& name);
   v1::Run to_proto(const RunRecord& r) const;
   std::string new_id();
+  /// The in-memory entry of a stored run about to be queued or run.
+  std::shared_ptr<Active> active_of(const RunRecord& r);
   /// A new QUEUED run of `sc` (serialized: `bytes`), not yet stored.
   RunRecord new_record(const v1::Scenario& sc, const std::string& bytes, const std::string& request_id,
                        const std::string& owner);
