@@ -263,3 +263,25 @@ set_tests_properties(store_backends_postgres PROPERTIES LABELS "postgres;integra
 add_executable(store_bench EXCLUDE_FROM_ALL store_bench.cpp)
 target_link_libraries(store_bench PRIVATE capture_store capture_pg_cluster)
 endif()
+
+# Issue 22 (lane h22-rep): several capture-server replicas (real processes) on one throw-away PostgreSQL
+# (tests/pg_cluster.h): kill -9 of a replica mid-run, a database restart (label fault), and every
+# replica answering for every run (integration). Multi-process and heavy: Release stage only, not built
+# under the sanitizers; label postgres selects them (ctest -L postgres).
+if(CAPTURE_BUILD_SERVICE AND NOT CAPTURE_SANITIZE AND TARGET capture_pg_cluster)
+  add_executable(test_replicas test_replicas.cpp)
+  target_link_libraries(test_replicas PRIVATE capture_server_lib capture_pg_cluster capture_health_proto GTest::gtest_main)
+  target_compile_definitions(test_replicas PRIVATE CAPTURE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>" CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>")
+  add_dependencies(test_replicas capture-server capture-sim)
+  # One CTest test per case (gtest_discover_tests flattens a list of labels).
+  foreach(case KillOneReplicaMidRunLosesAndDuplicatesNothing:fault
+               DatabaseRestartFailsSubmitsUnavailableAndCompletesTheAcknowledged:fault
+               AnyReplicaAnswersForEveryRun:integration)
+    string(REPLACE ":" ";" parts ${case})
+    list(GET parts 0 name)
+    list(GET parts 1 label)
+    add_test(NAME Replicas.${name} COMMAND test_replicas --gtest_filter=Replicas.${name})
+    set_tests_properties(Replicas.${name} PROPERTIES LABELS "postgres;nosan;${label}" TIMEOUT 120)
+  endforeach()
+endif()
