@@ -5,7 +5,10 @@
 
 #include <Eigen/Geometry>
 #include <array>
+#include <condition_variable>
+#include <deque>
 #include <mutex>
+#include <thread>
 #include <unordered_map>
 
 #include "dds/ros2_topics.h"
@@ -77,8 +80,18 @@ class Ros2Publisher : public LivePublisher {
     dds_qos_t* qos = r2::writer_qos(false, 100);
     tf_writer_ = tf_topic_ > 0 ? dds_create_writer(pp_, tf_topic_, qos, nullptr) : tf_topic_;
     dds_delete_qos(qos);
+    reaper_ = std::thread([this] { reap(); });
   }
-  ~Ros2Publisher() override { dds_delete(pp_); }
+  /// Lets the reaper delete every run still queued, then deletes the participant (and with it any run still open).
+  ~Ros2Publisher() override {
+    {
+      std::lock_guard lk(reap_mu_);
+      stop_ = true;
+    }
+    reap_cv_.notify_one();
+    reaper_.join();
+    dds_delete(pp_);
+  }
   bool ok() const { return tf_writer_ > 0; }
 
   void run_started(const std::string& run_id, const v1::Scenario& sc, int attempt) override {
@@ -99,17 +112,21 @@ class Ros2Publisher : public LivePublisher {
       dds_delete_qos(qos);
       if (r->writer[k] <= 0) {
         warn(run_id, "ROS 2 topics: cannot create " + name + ": " + dds_strretcode(r->writer[k]));
-        remove(*r);
+        retire(std::move(r));
         return;
       }
     }
     std_msgs_msg_dds__String_ d{};
     d.data = chars(r->urdf);
     dds_write(r->writer[kRobotDescription], &d);
-    std::lock_guard lk(mu_);
-    auto& slot = runs_[run_id];
-    if (slot) remove(*slot);  // a re-run on this worker after a stale entry
-    slot = std::move(r);
+    std::unique_ptr<Run> stale;  // a re-run on this worker after a stale entry
+    {
+      std::lock_guard lk(mu_);
+      auto& slot = runs_[run_id];
+      stale = std::move(slot);
+      slot = std::move(r);
+    }
+    if (stale) retire(std::move(stale));
   }
 
   void run_finished(const std::string& run_id) override {
@@ -121,7 +138,7 @@ class Ros2Publisher : public LivePublisher {
       r = std::move(it->second);
       runs_.erase(it);
     }
-    remove(*r);
+    retire(std::move(r));
   }
 
   void publish_state(const std::string& run_id, const Sample& s) override {
@@ -212,6 +229,32 @@ class Ros2Publisher : public LivePublisher {
     return it == runs_.end() ? nullptr : it->second.get();
   }
 
+  /// Hands a run's writers and topics to the reaper thread: in Cyclone 0.10.2 dds_delete of a reliable writer
+  /// waits up to WriterLingerDuration (1 s by default) for its readers' acknowledgements, which must hold up
+  /// neither the run's worker nor (through mu_) the other runs' publish_*.
+  void retire(std::unique_ptr<Run> r) {
+    {
+      std::lock_guard lk(reap_mu_);
+      reap_queue_.push_back(std::move(r));
+    }
+    reap_cv_.notify_one();
+  }
+
+  /// The reaper thread: deletes retired runs in order until stopped and the queue is empty.
+  void reap() {
+    std::unique_lock lk(reap_mu_);
+    for (;;) {
+      reap_cv_.wait(lk, [this] { return stop_ || !reap_queue_.empty(); });
+      if (reap_queue_.empty()) return;  // stopped, nothing left
+      std::unique_ptr<Run> r = std::move(reap_queue_.front());
+      reap_queue_.pop_front();
+      lk.unlock();
+      remove(*r);
+      r.reset();
+      lk.lock();
+    }
+  }
+
   static void remove(Run& r) {
     for (int k = 0; k < kTopics; ++k) {
       if (r.writer[k] > 0) dds_delete(r.writer[k]);
@@ -288,6 +331,11 @@ class Ros2Publisher : public LivePublisher {
   dds_entity_t pp_ = 0, tf_topic_ = 0, tf_writer_ = 0;
   std::mutex mu_;
   std::unordered_map<std::string, std::unique_ptr<Run>> runs_;
+  std::mutex reap_mu_;  ///< guards reap_queue_ and stop_
+  std::condition_variable reap_cv_;
+  std::deque<std::unique_ptr<Run>> reap_queue_;
+  bool stop_ = false;
+  std::thread reaper_;  ///< last: started after every member above exists
 };
 
 }  // namespace
