@@ -384,17 +384,21 @@ TEST_F(Ros2FastDds, ReadsAPlanarPaperRunsJointsPosesWrenchTfAndUrdf) {
   }
   EXPECT_GT(tfs, 50);
 
-  // rt/tf was matched before the run started, and is reliable: every published instant arrived, from t = 0 at the
-  // 50 Hz publish rate (0.02 s) to the run's end; the per-run topics were subscribed once discovered, a little
-  // after the run started, and carry the same stamps from then on; the clock runs with them.
+  // rt/tf was matched on the reader's side before the run started and is reliable at depth 100: once Cyclone
+  // knows the reader, every published instant arrives, at the 50 Hz publish rate (0.02 s), to the run's end. The
+  // first instant (t = 0) may be written before Cyclone has matched the reader (discovery is not symmetric), so
+  // the stream may start at t = 0.02. The per-run topics are reliable keep-last depth 1 (a live view: a slow
+  // reader gets the newest sample), subscribed once discovered a little after the run started: every stamp they
+  // carry is one rt/tf had, and under load a sample may be replaced before it is sent, so only most must arrive.
   ASSERT_FALSE(tf_times.empty());
-  EXPECT_EQ(*tf_times.begin(), 0.0);
+  EXPECT_LE(*tf_times.begin(), 0.02 + 1e-9) << "rt/tf lost more than its first instant";
   for (auto it = std::next(tf_times.begin()); it != tf_times.end(); ++it) {
     const double dt = *it - *std::prev(it);
     if (std::next(it) != tf_times.end()) EXPECT_NEAR(dt, 0.02, 1e-6) << "a gap in rt/tf before t = " << *it;
     else EXPECT_LE(dt, 0.02 + 1e-6);  // the final row
   }
-  std::printf("rt/tf: %zu instants from t = 0 to %g s, none missing\n", tf_times.size(), *tf_times.rbegin());
+  std::printf("rt/tf: %zu instants from t = %g to %g s, none missing\n", tf_times.size(), *tf_times.begin(),
+              *tf_times.rbegin());
   std::set<double> clock_times;
   for (const auto& w : seen.clock)
     if (w[1] == ns + "/clock") clock_times.insert(t_of(std::stol(w[2]), std::stoul(w[3])));
@@ -402,7 +406,10 @@ TEST_F(Ros2FastDds, ReadsAPlanarPaperRunsJointsPosesWrenchTfAndUrdf) {
   for (const std::set<double>* times : {&js_times, &clock_times}) {
     for (double t : *times) EXPECT_TRUE(tf_times.count(t)) << "a stamp rt/tf never had: " << t;
     const auto from = tf_times.find(*times->begin());
-    EXPECT_EQ(static_cast<std::size_t>(std::distance(from, tf_times.end())), times->size()) << "a sample lost";
+    const auto published = static_cast<std::size_t>(std::distance(from, tf_times.end()));
+    EXPECT_GE(2 * times->size(), published) << "more than half of a per-run topic's samples lost";
+    std::printf("per-run topic: %zu of %zu samples since its first (depth 1: the rest replaced before sent)\n",
+                times->size(), published);
   }
   // The native RunState of the same run: Fast DDS 2.9.1 discovers Cyclone's writer and subscribes, but gets no
   // sample: Cyclone refuses the match (the reader announces XCDR1 only; the writer's @appendable type is XCDR2),
