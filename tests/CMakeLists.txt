@@ -234,3 +234,9 @@ if(CAPTURE_BUILD_SERVICE AND NOT CAPTURE_SANITIZE)
     CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>" CAPTURECTL_BIN="$<TARGET_FILE:capturectl>")
   add_dependencies(test_mcap_fetch capture-server capture-sim capturectl)
 endif()
+# Issue 21: the ROS 2-typed mirror with a Cyclone reader in the process (both stages: the sanitizers see the
+# mirror, its reaper thread and its entities; tests/fastdds is Release-only).
+if(CAPTURE_BUILD_SERVICE)
+  capture_test(test_ros2_mirror "integration" capture_server_lib)
+  target_compile_options(test_ros2_mirror PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-Wno-mismatched-new-delete>)
+endif()

@@ -29,7 +29,6 @@
 #include "server/ros2_publisher.h"
 #include "ros2/robot_frames.h"
 #include "scenario/scenario_io.h"
-#include "tests/counting_new.h"
 #include "tests/csv_rows.h"
 #include "tests/server_process.h"
 #include "urdf/urdf_loader.h"
@@ -542,76 +541,6 @@ TEST_F(Ros2FastDds, ReadsASpatialRunsUrdfJointsBasePoseWrenchAndFrames) {
   EXPECT_EQ(seen.desc[0][3], hash);
 }
 
-
-/// The publish cost of the mirror: thread CPU time per publish_state / publish_spatial_state call, native
-/// topics alone against native + ROS 2 (the fan-out capture-server --ros2-topics builds), with no reader
-/// matched (what every run pays; a matched reader adds the sends). Prints the figures docs/ros2.md records.
-TEST(Ros2Mirror, PublishCostPerSample) {
-  const v1::Scenario planar = load("paper_t1_45deg_free_shape_lse.json"),
-                     spatial_sc = load("spatial/servicer_7dof_free_shape_lse_position.json");
-  std::string err;
-  auto cpu_now = [] {
-    timespec ts{};
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-    return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-  };
-  Sample ps;
-  ps.q = ps.dq = ps.ddq = ps.tau = VecX::Constant(3, 0.1);
-  spatial::SpatialSample ss;
-  ss.q = ss.dq = ss.ddq = ss.tau = spatial::VecV::Constant(7, 0.1);
-  server::LinkFrames lf;
-  lf.count = 8;
-  constexpr int kCalls = 5000;
-  double us[2][2] = {};  // [ros2 off/on][planar/spatial]
-  long allocs[2] = {};    // C++ allocations in the publish calls (Cyclone's own C allocations are not counted)
-  for (int on = 0; on < 2; ++on) {
-    server::DdsOptions o;
-    o.domain = 192;
-    auto native = server::make_dds_publisher(o, err);
-    ASSERT_TRUE(native) << err;
-    std::unique_ptr<server::LivePublisher> pub = std::move(native);
-    if (on) {
-      server::Ros2Options ro;
-      ro.domain = 192;
-      auto ros2 = server::make_ros2_publisher(ro, err);
-      ASSERT_TRUE(ros2) << err;
-      std::vector<std::unique_ptr<server::LivePublisher>> both;
-      both.push_back(std::move(pub));
-      both.push_back(std::move(ros2));
-      pub = std::make_unique<server::FanoutPublisher>(std::move(both));
-    }
-    pub->run_started("cost-planar", planar, 1);
-    pub->run_started("cost-spatial", spatial_sc, 1);
-    g_allocs = 0;
-    g_counting = true;
-    double t0 = cpu_now();
-    for (int i = 0; i < kCalls; ++i) {
-      ps.t = 1e-3 * i;
-      pub->publish_state("cost-planar", ps);
-    }
-    us[on][0] = (cpu_now() - t0) / kCalls * 1e6;
-    t0 = cpu_now();
-    for (int i = 0; i < kCalls; ++i) {
-      ss.t = 1e-3 * i;
-      pub->publish_spatial_state("cost-spatial", ss, Phase::kApproach, 0.0, lf);
-    }
-    us[on][1] = (cpu_now() - t0) / kCalls * 1e6;
-    g_counting = false;
-    allocs[on] = g_allocs;
-    pub->run_finished("cost-planar");
-    pub->run_finished("cost-spatial");
-  }
-  std::printf("publish CPU per sample [us], no reader: planar (3 joints) native %.1f, native + ROS 2 %.1f; "
-              "spatial (7 joints) native %.1f, native + ROS 2 %.1f\n",
-              us[0][0], us[1][0], us[0][1], us[1][1]);
-  RecordProperty("planar_native_us", std::to_string(us[0][0]));
-  RecordProperty("planar_ros2_us", std::to_string(us[1][0]));
-  RecordProperty("spatial_native_us", std::to_string(us[0][1]));
-  RecordProperty("spatial_ros2_us", std::to_string(us[1][1]));
-  EXPECT_GT(us[1][0], us[0][0]);  // the mirror writes: it costs something
-  // Per sample the mirror allocates nothing of its own: fixed buffers per run, sequences into the sample.
-  EXPECT_EQ(allocs[1], allocs[0]) << "C++ allocations in " << 2 * kCalls << " publish calls";
-}
 
 }  // namespace
 }  // namespace capture
