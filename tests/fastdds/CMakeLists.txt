@@ -28,8 +28,11 @@ target_link_libraries(capture_fastdds_reader PRIVATE fastrtps fastcdr)
 
 # The test: capture-server --ros2-topics (Cyclone) and the Fast DDS reader on loopback, one planar paper run.
 # One CTest entry for the binary (its three cases), so it carries both labels: integration and nosan.
-add_executable(test_ros2_fastdds test_ros2_fastdds.cpp)
-target_link_libraries(test_ros2_fastdds PRIVATE capture_server_lib GTest::gtest_main)
+# fastdds_bytes.cpp: Fast CDR's bytes of the generated types against ros2/messages.h's encoder (the IDL checked
+# independently); only that file sees the generated headers (their ros2_msgs.h would shadow Cyclone's).
+add_executable(test_ros2_fastdds test_ros2_fastdds.cpp fastdds_bytes.cpp ${_gen}/ros2_msgs.cxx ${_gen}/ros2_msgsPubSubTypes.cxx)
+set_source_files_properties(fastdds_bytes.cpp PROPERTIES INCLUDE_DIRECTORIES ${_gen})
+target_link_libraries(test_ros2_fastdds PRIVATE capture_server_lib capture_ros2 fastrtps fastcdr GTest::gtest_main)
 target_compile_definitions(test_ros2_fastdds PRIVATE CAPTURE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_test(NAME ros2.fastdds COMMAND test_ros2_fastdds)
 set_tests_properties(ros2.fastdds PROPERTIES LABELS "integration;nosan" TIMEOUT 120)
