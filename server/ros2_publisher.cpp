@@ -8,6 +8,7 @@
 #include <condition_variable>
 #include <deque>
 #include <mutex>
+#include <stdexcept>
 #include <thread>
 #include <unordered_map>
 
@@ -15,7 +16,6 @@
 #include "ros2/robot_frames.h"
 #include "scenario/scenario_io.h"
 #include "server/log.h"
-#include "urdf/urdf_loader.h"
 
 namespace capture::server {
 namespace {
@@ -189,21 +189,20 @@ class Ros2Publisher : public LivePublisher {
   static bool describe(const v1::Scenario& sc, Run& r, std::string& err) {
     const std::string prefix = r2::frame_prefix(r.id);
     if (sc.robot().kind_case() == v1::Robot::kUrdf) {
-      spatial::SpatialModel model;
-      std::vector<urdf_io::UrdfError> errors;
-      if (!urdf_io::load_urdf(sc.robot().urdf(), model, errors)) {
-        err = "robot.urdf: " + (errors.empty() ? std::string("does not load") : errors.front().to_string());
+      // The model and the end-effector frame as the spatial engine has them (the scenario is validated).
+      spatial::SpatialScenario sp;
+      try {
+        sp = io::to_spatial(sc);
+      } catch (const std::invalid_argument& e) {
+        err = e.what();
         return false;
       }
       r.urdf = sc.robot().urdf();
-      r.ee_frame = model.find_frame(sc.robot().end_effector().link());
-      const auto& off = sc.robot().end_effector().offset();
-      r.ee_offset = Vector3d(off.position().x(), off.position().y(), off.position().z());
-      const auto& oq = off.orientation();
-      if (oq.w() != 0.0 || oq.x() != 0.0 || oq.y() != 0.0 || oq.z() != 0.0)
-        r.ee_rotation = Quaterniond(oq.w(), oq.x(), oq.y(), oq.z()).normalized().toRotationMatrix();
-      r.q = spatial::VecQ::Zero(7 + model.n);
-      r.frames = std::make_unique<ros2::RobotFrames>(model, prefix);
+      r.ee_frame = sp.ee_frame;
+      r.ee_offset = sp.ee_offset;
+      r.ee_rotation = sp.ee_rotation;
+      r.q = spatial::VecQ::Zero(7 + sp.model.n);
+      r.frames = std::make_unique<ros2::RobotFrames>(sp.model, prefix);
     } else {
       const Scenario core = io::to_core(sc);
       r.urdf = ros2::planar_urdf(core.model, sc.name().empty() ? "capture_planar" : sc.name());

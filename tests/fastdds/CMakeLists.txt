@@ -9,17 +9,19 @@ set(_gen ${CMAKE_CURRENT_BINARY_DIR}/gen)
 set(_gen_src ${_gen}/ros2_msgs.cxx ${_gen}/ros2_msgsPubSubTypes.cxx)
 add_custom_command(OUTPUT ${_gen_src} ${_gen}/ros2_msgs.h ${_gen}/ros2_msgsPubSubTypes.h
   COMMAND ${CMAKE_COMMAND} -E make_directory ${_gen}
-  COMMAND ${FASTDDSGEN} -replace -d ${_gen} ${PROJECT_SOURCE_DIR}/dds/ros2/ros2_msgs.idl > ${_gen}/fastddsgen.log
+  COMMAND sh -c [["$0" -replace -d "$1" "$2" > "$3" 2>&1 || { cat "$3"; exit 1; }]]
+          ${FASTDDSGEN} ${_gen} ${PROJECT_SOURCE_DIR}/dds/ros2/ros2_msgs.idl ${_gen}/fastddsgen.log
   DEPENDS ${PROJECT_SOURCE_DIR}/dds/ros2/ros2_msgs.idl
-  COMMENT "fastddsgen dds/ros2/ros2_msgs.idl")
+  COMMENT "fastddsgen dds/ros2/ros2_msgs.idl (its log printed if it fails)" VERBATIM)
 # The native RunState too, from proto/capture/v1/run_state.idl: the reader subscribes to it to show (and keep
 # checking) that Fast DDS 2.9 gets none of its samples (docs/ros2.md "Second DDS vendor").
 set(_gen_native ${_gen}/run_state.cxx ${_gen}/run_statePubSubTypes.cxx)
 add_custom_command(OUTPUT ${_gen_native} ${_gen}/run_state.h ${_gen}/run_statePubSubTypes.h
   COMMAND ${CMAKE_COMMAND} -E make_directory ${_gen}
-  COMMAND ${FASTDDSGEN} -replace -d ${_gen} ${PROJECT_SOURCE_DIR}/proto/capture/v1/run_state.idl > ${_gen}/fastddsgen_native.log
+  COMMAND sh -c [["$0" -replace -d "$1" "$2" > "$3" 2>&1 || { cat "$3"; exit 1; }]]
+          ${FASTDDSGEN} ${_gen} ${PROJECT_SOURCE_DIR}/proto/capture/v1/run_state.idl ${_gen}/fastddsgen_native.log
   DEPENDS ${PROJECT_SOURCE_DIR}/proto/capture/v1/run_state.idl
-  COMMENT "fastddsgen proto/capture/v1/run_state.idl")
+  COMMENT "fastddsgen proto/capture/v1/run_state.idl (its log printed if it fails)" VERBATIM)
 list(APPEND _gen_src ${_gen_native})
 add_executable(capture_fastdds_reader reader.cpp ${_gen_src})
 set_source_files_properties(${_gen_src} PROPERTIES COMPILE_OPTIONS "-w")
