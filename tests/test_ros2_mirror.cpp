@@ -19,6 +19,7 @@
 #include "server/publisher.h"
 #include "server/ros2_publisher.h"
 #include "tests/counting_new.h"
+#include "tests/test_plant_util.h"
 
 namespace capture {
 namespace {
@@ -26,17 +27,7 @@ namespace {
 namespace r2 = dds::ros2;
 constexpr int kDomain = 193;  // not used by the other DDS tests (41..90, 197)
 
-v1::Scenario load(const std::string& file) {
-  const std::string dir = std::string(CAPTURE_SOURCE_DIR) + "/scenarios/";
-  v1::Scenario sc;
-  std::string err;
-  EXPECT_TRUE(io::load_scenario_file(dir + file, sc, err)) << err;
-  io::FieldError fe;
-  if (sc.robot().kind_case() == v1::Robot::kUrdfFile) {
-    EXPECT_TRUE(io::resolve_urdf_file(sc, dir, io::robots_dir(), fe)) << fe.to_string();
-  }
-  return sc;
-}
+v1::Scenario load(const std::string& file) { return test::load_source_scenario("scenarios/" + file); }
 
 /// The native publisher and the mirror, as capture-server --ros2-topics builds them.
 std::unique_ptr<server::LivePublisher> both_publishers(int domain) {
