@@ -9,8 +9,8 @@
 // (tests/test_store_backends.cpp) run the same cases against both.
 //
 // Leases (issue 22). A run is executed under a lease: `claim` takes a run
-// (the oldest QUEUED one, or a RUNNING one whose lease expired because its
-// replica died), marks it RUNNING and bumps its `epoch`; the worker renews
+// (the oldest by submission that is QUEUED, or RUNNING with a lease that
+// expired because its replica died), marks it RUNNING and bumps its `epoch`; the worker renews
 // the lease (`renew`) well within its ttl, and every write it makes for the
 // run (chunks, the end, a re-queue) carries the Lease. The store refuses a
 // write whose epoch is not the stored one, or for a run no longer RUNNING
@@ -186,8 +186,8 @@ class Store {
   virtual bool read_chunks(const std::string& id, const std::function<bool(const std::string&)>& f) = 0;
 
   // Issue 22: leases (see the top of this file).
-  /// Atomically takes the oldest QUEUED run, or else the oldest RUNNING run
-  /// whose lease has expired: RUNNING, attempts+1, epoch+1, lease owner
+  /// Atomically takes the oldest run by seq that is QUEUED or RUNNING with an
+  /// expired lease (cancel_requested is kept): RUNNING, attempts+1, epoch+1, lease owner
   /// `replica` until now+ttl (database clock), start time now; a partial
   /// trajectory of an earlier attempt is removed. kOk with `out` empty: none
   /// to take. PostgreSQL: SELECT ... FOR UPDATE SKIP LOCKED, one transaction.

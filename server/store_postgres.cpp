@@ -76,6 +76,9 @@ CREATE TABLE sweeps (
 );
 CREATE UNIQUE INDEX sweeps_owner_request_id ON sweeps (owner, request_id) WHERE request_id IS NOT NULL AND request_id <> '';
 )",
+    // 2: claims take the oldest unfinished run by seq (QUEUED or RUNNING with an
+    // expired lease); an idle poll then reads only the unfinished rows.
+    "CREATE INDEX IF NOT EXISTS runs_unfinished ON runs (seq) WHERE state IN (1, 2)",
 };
 static_assert(sizeof(kMigrations) / sizeof(kMigrations[0]) == PostgresStore::kSchemaVersion);
 
@@ -389,6 +392,8 @@ std::unique_ptr<PostgresStore> PostgresStore::open(const StoreOptions& o, std::s
     return nullptr;
   };
   if (Out b = c.simple("BEGIN"); !b.ok) return failed(b, "schema migration");
+  // The lock may be held for a while by a replica migrating a big table: no statement timeout here.
+  if (Out t = c.simple("SET LOCAL statement_timeout = 0"); !t.ok) return failed(t, "schema migration");
   if (Out l = c.simple(kMigrationLock); !l.ok) return failed(l, "schema migration lock");
   if (Out t = c.simple("CREATE TABLE IF NOT EXISTS capture_schema (version integer PRIMARY KEY, "
                        "applied timestamptz NOT NULL DEFAULT clock_timestamp())");
@@ -676,18 +681,23 @@ bool PostgresStore::read_chunks(const std::string& id, const std::function<bool(
 // ---- leases ----
 
 namespace {
-/// The claim of the oldest claimable run ($3 = '') or of run $3: one
-/// statement (autocommit), so the pick, the state change and the removal of
-/// an earlier attempt's partial trajectory commit together. SKIP LOCKED:
-/// replicas claiming at once take different runs and never wait for each other.
+/// The claim of the oldest claimable run ($3 = '') or of run $3, oldest first
+/// by seq whether QUEUED or RUNNING with an expired lease (a dead replica's
+/// runs do not wait behind the queue). SKIP LOCKED: replicas claiming at once
+/// take different runs and never wait for each other. The claim keeps
+/// cancel_requested: a CancelRun asked of the run's previous holder is honoured
+/// by the new one. The removal of an earlier attempt's partial trajectory is
+/// a separate statement of the same transaction (kClaimDeleteChunks): its
+/// snapshot is taken after the row lock, so it also sees a chunk the old
+/// attempt committed just before the claim locked the row.
 constexpr const char* kClaim =
-    "WITH pick AS (SELECT id FROM runs WHERE ($3 = '' OR id = $3) AND "
-    "(state = 1 OR (state = 2 AND lease_expiry_ns <= " NOW_NS ")) ORDER BY state, seq LIMIT 1 FOR UPDATE SKIP LOCKED), "
+    "WITH pick AS (SELECT id FROM runs WHERE ($3 = '' OR id = $3) AND state IN (1, 2) AND "
+    "(state = 1 OR lease_expiry_ns <= " NOW_NS ") ORDER BY seq LIMIT 1 FOR UPDATE SKIP LOCKED), "
     "u AS (UPDATE runs r SET state = 2, attempts = r.attempts + 1, epoch = r.epoch + 1, lease_owner = $1, "
-    "lease_expiry_ns = " NOW_NS " + $2, start_time_ns = " NOW_NS ", cancel_requested = false, "
-    "version = nextval('run_versions') FROM pick WHERE r.id = pick.id RETURNING r.*), "
-    "d AS (DELETE FROM chunks WHERE run_id IN (SELECT id FROM u)) "
+    "lease_expiry_ns = " NOW_NS " + $2, start_time_ns = " NOW_NS ", "
+    "version = nextval('run_versions') FROM pick WHERE r.id = pick.id RETURNING r.*) "
     "SELECT " RUN_COLUMNS " FROM u";
+constexpr const char* kClaimDeleteChunks = "DELETE FROM chunks WHERE run_id = $1";
 
 Store::Result result_of(const Out& o) {
   if (o.ok) return Store::Result::kOk;
@@ -699,11 +709,29 @@ Store::Result PostgresStore::claim_impl(const std::string& id, const std::string
                                         std::optional<Claim>& out) {
   out.reset();
   const std::int64_t ttl_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(ttl).count();
-  Out o = run(kClaim, {B(replica), I(ttl_ns), B(id)});
+  // One transaction: the claim, then the removal of the earlier attempts' chunks.
+  Out o;
+  RunRecord rec;
+  {
+    PgCall pc(*this);
+    auto step = [&](Out x) {
+      o = std::move(x);
+      return o.ok;
+    };
+    bool ok = step(pc.simple("BEGIN")) && step(pc.exec(kClaim, {B(replica), I(ttl_ns), B(id)}));
+    const bool taken = ok && o.res.rows() == 1;
+    if (taken) rec = run_row(o.res, 0);
+    if (ok && taken) ok = step(pc.exec(kClaimDeleteChunks, {B(rec.id)}));
+    if (ok) ok = step(pc.simple("COMMIT"));
+    if (!ok) pc.rollback();
+    if (ok && !taken) rec.id.clear();
+  }
+  if (!o.ok && o.code == kStoreUnavailable) drop_idle();
+  note(o);
   if (!o.ok) return result_of(o);
-  if (o.res.rows() == 0) return Result::kOk;
+  if (rec.id.empty()) return Result::kOk;
   Claim c;
-  c.run = run_row(o.res, 0);
+  c.run = std::move(rec);
   c.lease = Lease{c.run.id, c.run.epoch, c.run.attempts, replica, c.run.lease_expiry_ns};
   out = std::move(c);
   return Result::kOk;

@@ -40,7 +40,7 @@ class PostgresStore final : public Store {
   ~PostgresStore() override;
 
   /// The schema version this build migrates to.
-  static constexpr int kSchemaVersion = 1;
+  static constexpr int kSchemaVersion = 2;
 
   const char* backend() const override { return "postgres"; }
   bool insert(RunRecord& r, std::string& error, int& code) override;

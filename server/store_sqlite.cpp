@@ -272,6 +272,8 @@ std::unique_ptr<SqliteStore> SqliteStore::open(const std::string& data_dir, Sync
     if (mv.step() == SQLITE_ROW) s->version_ = sqlite3_column_int64(mv.s, 0);
   }
   if (!init(s->db_, path, kRequestIdIndex)) return nullptr;
+  // Issue 22: claims pick the oldest unfinished run by seq; idle polls read only those rows.
+  if (!init(s->db_, path, "CREATE INDEX IF NOT EXISTS runs_unfinished ON runs(seq) WHERE state IN (1, 2)")) return nullptr;
   if (!open_conn(tpath, s->tdb_, true, "a write") || !init(s->tdb_, tpath, pragmas + kTrajectorySchema)) return nullptr;
   // Stores made before the split keep their trajectories in capture.db: copy
   // them over, then drop the old table. Two commits, each safe to repeat.
@@ -858,25 +860,19 @@ Store::Result SqliteStore::claim_locked(const std::string& id, const std::string
   const bool ok = write([&](sqlite3* db) {
     taken.clear();
     {
-      // The oldest QUEUED run, else the oldest RUNNING one whose lease expired
-      // (0: a store from before leases, or a crash: expired).
-      Stmt pick(db, id.empty() ? "SELECT id FROM runs WHERE state = 1 ORDER BY seq LIMIT 1"
+      // The oldest unfinished run by seq, QUEUED or RUNNING with an expired
+      // lease (0: a store from before leases, or a crash: expired), so a dead
+      // holder's runs do not wait behind the queue (index runs_unfinished).
+      Stmt pick(db, id.empty() ? "SELECT id FROM runs WHERE state IN (1, 2) AND (state = 1 OR lease_expiry_ns <= ?2) "
+                                 "ORDER BY seq LIMIT 1"
                                : "SELECT id FROM runs WHERE id = ?1 AND (state = 1 OR (state = 2 AND lease_expiry_ns <= ?2))");
-      if (id.empty()) {
-        if (pick.step() == SQLITE_ROW) taken = col_text(pick.s, 0);
-      } else {
-        pick.text(1, id).i64(2, now);
-        if (pick.step() == SQLITE_ROW) taken = col_text(pick.s, 0);
-      }
-    }
-    if (taken.empty() && id.empty()) {
-      Stmt pick(db, "SELECT id FROM runs WHERE state = 2 AND lease_expiry_ns <= ? ORDER BY seq LIMIT 1");
-      pick.i64(1, now);
+      if (!id.empty()) pick.text(1, id);
+      pick.i64(2, now);
       if (pick.step() == SQLITE_ROW) taken = col_text(pick.s, 0);
     }
     if (taken.empty()) return true;  // nothing to take: committed as a no-op
     Stmt up(db, "UPDATE runs SET state = 2, attempts = attempts + 1, epoch = epoch + 1, lease_owner = ?, "
-                "lease_expiry_ns = ?, start_time_ns = ?, cancel_requested = 0, version = ? WHERE id = ?");
+                "lease_expiry_ns = ?, start_time_ns = ?, version = ? WHERE id = ?");
     up.text(1, replica).i64(2, until).i64(3, now).i64(4, next_version()).text(5, taken);
     return up.done() && sqlite3_changes(db) == 1;
   }, Lead::kWriterThread);
