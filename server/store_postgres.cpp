@@ -427,9 +427,15 @@ PostgresStore::~PostgresStore() {
 PostgresStore::Conn* PostgresStore::connect(std::string& why) {
   auto* c = new Conn;
   const std::string timeout = std::to_string(opt_.connect_timeout_s);
+  // TCP keepalives and tcp_user_timeout: a connection whose peer vanished
+  // silently (a node lost, a partition) fails within ~11 s idle, or
+  // statement_timeout + 5 s with data unacknowledged, instead of hanging.
+  const std::string user_timeout = std::to_string(std::max(0, opt_.statement_timeout_ms) + 5000);
   // Defaults first: the URI's own values override them; the password last.
-  std::vector<const char*> keys{"connect_timeout", "application_name", "dbname"};
-  std::vector<const char*> vals{timeout.c_str(), opt_.application_name.c_str(), opt_.uri.c_str()};
+  std::vector<const char*> keys{"connect_timeout", "application_name", "keepalives", "keepalives_idle",
+                                "keepalives_interval", "keepalives_count", "tcp_user_timeout", "dbname"};
+  std::vector<const char*> vals{timeout.c_str(), opt_.application_name.c_str(), "1", "5", "2", "3",
+                                user_timeout.c_str(), opt_.uri.c_str()};
   if (!password_.empty()) {
     keys.push_back("password");
     vals.push_back(password_.c_str());
@@ -463,7 +469,16 @@ PostgresStore::Conn* PostgresStore::take(std::string& why) {
   Conn* c = nullptr;
   {
     std::unique_lock lk(mu_);
-    cv_.wait(lk, [&] { return !free_.empty() || open_ < std::max(1, opt_.pool_size); });
+    // Every session busy: wait at most a connect and a statement timeout (a
+    // session held by a call that hangs must not wedge every other caller).
+    const auto patience = std::chrono::seconds(std::max(1, opt_.connect_timeout_s)) +
+                          std::chrono::milliseconds(std::max(0, opt_.statement_timeout_ms));
+    if (!cv_.wait_for(lk, patience, [&] { return !free_.empty() || open_ < std::max(1, opt_.pool_size); })) {
+      why = "no free connection to " + redacted_ + " within " +
+            std::to_string(std::chrono::duration_cast<std::chrono::milliseconds>(patience).count()) +
+            " ms (all " + std::to_string(std::max(1, opt_.pool_size)) + " busy)";
+      return nullptr;
+    }
     if (!free_.empty()) {
       c = free_.back();
       free_.pop_back();

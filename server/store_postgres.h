@@ -4,11 +4,14 @@
 // Connections: a pool of at most StoreOptions::pool_size libpq connections,
 // each taken by one call at a time (a mutex-guarded free list); statements
 // are prepared once per connection. A connection found broken (PQstatus
-// CONNECTION_BAD, or a failure in class 08 / 57P0x) is reset (PQreset) when it
-// is next taken, so a database restart fails the calls made meanwhile with
-// kStoreUnavailable and the ones after it succeed: it never wedges the server.
-// Every connection sets statement_timeout (StoreOptions) and
-// idle_in_transaction_session_timeout.
+// CONNECTION_BAD, or a failure in class 08 / 57P0x) is closed and replaced by
+// a new connection when it is next taken, so a database restart fails the
+// calls made meanwhile with kStoreUnavailable and the ones after it succeed:
+// it never wedges the server. Every connection sets statement_timeout
+// (StoreOptions) and idle_in_transaction_session_timeout; TCP keepalives and
+// tcp_user_timeout (defaults the URI may override) end a connection whose
+// peer vanished silently, and a call waits for a free connection at most
+// connect_timeout + statement_timeout (then kStoreUnavailable).
 //
 // TLS: the URI's sslmode (and sslrootcert, sslcert, sslkey) go to libpq as
 // they are: `sslmode=verify-full&sslrootcert=/path/ca.pem` checks the
