@@ -27,7 +27,7 @@ services:
     depends_on: {postgres: {condition: service_healthy}}
     deploy: {replicas: 3}
     environment:
-      CAPTURE_STORE: postgres://capture@postgres:5432/capture?sslmode=prefer
+      CAPTURE_STORE: postgres://capture@postgres:5432/capture?sslmode=disable  # no TLS on the compose network
       PGPASSWORD: ${CAPTURE_PG_PASSWORD:-capture-dev-only}
     command: ["--listen", "0.0.0.0:50051", "--health-listen", "0.0.0.0:50052", "--data-dir", "/var/lib/capture/data",
               "--dds-domain", "0", "--dds-config", "/etc/capture/cyclonedds.xml", "--lease-seconds", "10",

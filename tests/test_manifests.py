@@ -115,14 +115,20 @@ def check_replicas(objs, rendered):
     assert penv["POSTGRES_PASSWORD"]["valueFrom"]["secretKeyRef"]["name"] == "capture-postgres"
     assert "pg_isready" in pc["readinessProbe"]["exec"]["command"]
     assert sts["spec"]["template"]["spec"]["securityContext"]["runAsNonRoot"] is True
-    sec = by[("Secret", "capture-postgres")]
-    assert "password" in sec["stringData"] and "@" in sec["stringData"]["store-url"]
-    assert ":" not in sec["stringData"]["store-url"].split("//", 1)[1].split("@", 1)[0], "no password in the store URL"
+    if rendered:
+        # apply -k must never overwrite the Secret the operator created (docs/replicas.md).
+        assert not any(k[0] == "Secret" for k in by), "the overlay renders no Secret"
+    else:
+        sec = by[("Secret", "capture-postgres")]  # secret.example.yaml
+        assert "password" in sec["stringData"] and "@" in sec["stringData"]["store-url"]
+        assert ":" not in sec["stringData"]["store-url"].split("//", 1)[1].split("@", 1)[0], "no password in the store URL"
+        assert "sslmode=prefer" not in sec["stringData"]["store-url"], "prefer protects nothing: say disable or verify-full"
     assert ("Service", "capture-postgres") in by
 
 
+assert "secret.example.yaml" not in rkust["resources"] and "secretGenerator" not in rkust
 raw = []
-for f in ("postgres.yaml", "pdb.yaml"):
+for f in ("postgres.yaml", "pdb.yaml", "secret.example.yaml"):
     raw += [d for d in yaml.safe_load_all(open(os.path.join(rdir, f))) if d]
 patch = yaml.safe_load(open(os.path.join(rdir, "deployment-patch.yaml")))
 check_replicas(raw + [patch], rendered=False)

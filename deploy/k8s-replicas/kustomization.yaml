@@ -6,9 +6,11 @@
 # database connection (the health port says NOT_SERVING while the store is
 # unavailable), and a PostgreSQL StatefulSet with its own volume. The
 # credentials come from the Secret capture-postgres as environment variables
-# (libpq's PGPASSWORD), never on a command line. For an external database
-# (a managed PostgreSQL): drop postgres.yaml from `resources`, point
-# CAPTURE_STORE at it (with sslmode=verify-full) and keep the Secret.
+# (libpq's PGPASSWORD), never on a command line; the Secret is created
+# beforehand and is not rendered here (secret.example.yaml), so applying the
+# overlay never replaces it. For an external database (a managed
+# PostgreSQL): drop postgres.yaml from `resources` and set the Secret's
+# store-url to it with sslmode=verify-full and its CA (sslrootcert).
 apiVersion: kustomize.config.k8s.io/v1beta1
 kind: Kustomization
 namespace: capture

@@ -1,20 +1,14 @@
 # PostgreSQL 15 for the replicas: one StatefulSet pod with its own volume.
-# Replace the Secret's values before applying (or create the Secret with
+# The Secret capture-postgres (password and store URL) is not part of this
+# overlay, so `kubectl apply -k` never overwrites it: create it first, e.g.
 #   kubectl -n capture create secret generic capture-postgres \
-#     --from-literal=password=... \
-#     --from-literal=store-url='postgres://capture@capture-postgres:5432/capture?sslmode=prefer'
-# and remove it from this file). The store URL carries no password: the
-# server reads it from PGPASSWORD (libpq), so it is never on a command line
-# or in a log.
-apiVersion: v1
-kind: Secret
-metadata:
-  name: capture-postgres
-type: Opaque
-stringData:
-  password: change-me-before-deploying
-  store-url: postgres://capture@capture-postgres:5432/capture?sslmode=prefer
----
+#     --from-literal=password="$(openssl rand -hex 16)" \
+#     --from-literal=store-url='postgres://capture@capture-postgres:5432/capture?sslmode=disable'
+# or fill in secret.example.yaml beside this file and apply it on its own.
+# This PostgreSQL has no TLS configured: in-cluster traffic to it is plain
+# (sslmode=disable says so; sslmode=prefer would not protect it either).
+# The store URL carries no password: the server reads it from PGPASSWORD
+# (libpq), so it is never on a command line or in a log.
 apiVersion: v1
 kind: Service
 metadata:
