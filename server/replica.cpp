@@ -79,8 +79,11 @@ Throttle claim_warn{std::chrono::seconds(5)}, renew_warn{std::chrono::seconds(5)
 bool RunManager::store_ready(std::string& detail) { return store_.ping(detail); }
 
 grpc::Status RunManager::store_failure(const std::string& name) {
-  if (store_.last_code() == kStoreUnavailable)
-    return {grpc::StatusCode::UNAVAILABLE, "the store is unavailable (" + store_.last_error() + "); retry"};
+  if (store_.last_code() == kStoreUnavailable) {
+    // The detail (database host, user) goes to the log, never to a client.
+    warn("", name + ": the run store is unavailable (" + store_.last_error() + ")");
+    return {grpc::StatusCode::UNAVAILABLE, "the run store is unavailable; retry"};
+  }
   return {grpc::StatusCode::NOT_FOUND, name + " does not exist"};
 }
 
@@ -135,20 +138,18 @@ void RunManager::replica_worker_loop() {
       continue;
     }
     backoff = ms_of(opt_.poll_seconds);
-    {
-      std::lock_guard lk(mu_);
-      if (stop_) {  // draining: back to the queue for the other replicas
-        store_.requeue(c->lease);
-        return;
-      }
-    }
     const RunRecord& rec = c->run;
     auto a = active_of(rec);
     a->lease = c->lease;
     a->running = true;
     if (rec.cancel_requested) a->cancel = true;  // asked of the replica that had it before
     {
+      // One locked section: drain either sees the run in active_ (and interrupts it) or this sees stop_.
       std::lock_guard lk(mu_);
+      if (stop_) {  // draining: back to the queue for the other replicas
+        store_.requeue(c->lease);
+        return;
+      }
       active_[a->id] = a;
     }
     if (c->lease.attempt > 1)
@@ -156,7 +157,7 @@ void RunManager::replica_worker_loop() {
                       std::to_string(c->lease.epoch) + "), run again from the start");
     remote_cv_.notify_all();  // the renewer learns of the lease
     if (!a->sweep_id.empty()) replica_sweep_check(a->sweep_id);
-    execute(a);
+    execute(a, std::move(c->run));
     {
       std::lock_guard lk(mu_);
       a->running = false;
@@ -275,11 +276,10 @@ std::int64_t RunManager::queued_in_store(int extra) {
     }
     if (!refresh) return queued_cached_ += extra;
   }
-  const auto rows = store_.list(static_cast<int>(RunStateCode::kQueued), 0, opt_.max_queue + 1);
-  const bool ok = store_.last_code() == kStoreOk;
+  const std::int64_t queued = store_.count_runs(RunStateCode::kQueued);  // a count: no rows read
   std::lock_guard lk(queued_mu_);
   queued_refreshing_ = false;
-  if (ok) queued_cached_ = static_cast<std::int64_t>(rows.size());
+  if (queued >= 0) queued_cached_ = queued;
   return queued_cached_ += extra;
 }
 
@@ -297,11 +297,13 @@ grpc::Status RunManager::submit_replica(const v1::Scenario& sc, const std::strin
   // The database's unique index on (owner, request_id) decides, whichever replica got the other copy.
   const bool stored = request_id.empty() ? store_.insert(r, err, code) : store_.insert_or_get(r, existed, err, code);
   if (!stored) {
+    // The store's detail (database host, user) goes to the log with the run id, never to a client.
+    warn(r.id, "submission not stored (store code " + std::to_string(code) + "): " + err);
     if (code == kStoreUnavailable)
-      return {grpc::StatusCode::UNAVAILABLE, "the database is unavailable: the run was not stored (" + err + "); retry"};
+      return {grpc::StatusCode::UNAVAILABLE, "the run store is unavailable: the run was not stored; retry"};
     if (code == kStoreFull)
-      return {grpc::StatusCode::RESOURCE_EXHAUSTED, "the database is full: the run was not stored (" + err + ")"};
-    return {grpc::StatusCode::UNAVAILABLE, "cannot store the run: " + err};
+      return {grpc::StatusCode::RESOURCE_EXHAUSTED, "the run store is full: the run was not stored"};
+    return {grpc::StatusCode::UNAVAILABLE, "the run store failed: the run was not stored; retry"};
   }
   if (existed) {
     if (r.scenario != bytes)
@@ -353,7 +355,8 @@ grpc::Status RunManager::cancel_replica(const std::string& id, const std::string
   // Running on another replica (or claimed a moment ago): its renewer sees the request.
   if (!store_.request_cancel(id)) {
     if (ended()) return {grpc::StatusCode::FAILED_PRECONDITION, name + " has already ended"};
-    return {grpc::StatusCode::UNAVAILABLE, name + ": the cancellation could not be stored (" + store_.last_error() + ")"};
+    warn(id, "the cancellation could not be stored (" + store_.last_error() + ")");
+    return {grpc::StatusCode::UNAVAILABLE, name + ": the cancellation could not be stored; retry"};
   }
   info(id, "cancel requested of the replica running it");
   const auto until = std::chrono::steady_clock::now() + ms_of(opt_.lease_seconds / 3.0 + 2.0);

@@ -681,12 +681,18 @@ void RunManager::worker_loop() {
   }
 }
 
-void RunManager::execute(const std::shared_ptr<Active>& a) {
+void RunManager::execute(const std::shared_ptr<Active>& a, std::optional<RunRecord> claimed) {
   // Issue 22: under a lease (replica mode) the claim has marked it RUNNING and
   // counted the attempt; every write below is fenced by the lease.
   const bool leased = a->lease.has_value();
-  auto rec = store_.get(a->id);
+  auto rec = claimed ? std::move(claimed) : store_.get(a->id);
   if (!leased && rec && rec->state == RunStateCode::kRunning) store_.requeue(a->id), rec = store_.get(a->id);  // a failed store retry
+  if (leased && !rec) {
+    // Unreadable under a held lease: give it back at once rather than hold it idle until it expires.
+    warn(a->id, "cannot read the claimed run (" + store_.last_error() + "): re-queued");
+    store_.requeue(*a->lease);
+    return;
+  }
   if (!rec || rec->state != (leased ? RunStateCode::kRunning : RunStateCode::kQueued)) return;
   v1::Scenario msg;
   std::string unfit;
@@ -893,6 +899,9 @@ grpc::Status RunManager::submit(const v1::Scenario& sc, const std::string& reque
   const auto t_enter = std::chrono::steady_clock::now();
   if (draining_) return {grpc::StatusCode::UNAVAILABLE, "the server is draining; retry on another instance or later"};
   if (request_id.size() > 128) return {grpc::StatusCode::INVALID_ARGUMENT, "request_id: must be at most 128 characters"};
+  // PostgreSQL's text refuses NUL (SQLSTATE 22021): refused here on both backends, never a retryable UNAVAILABLE.
+  if (request_id.find('\0') != std::string::npos)
+    return {grpc::StatusCode::INVALID_ARGUMENT, "request_id: must not contain a NUL character"};
   const auto errors = io::validate(sc);
   if (!errors.empty()) {
     std::string msg = "scenario is invalid: ";
@@ -1060,8 +1069,10 @@ grpc::Status RunManager::list(const v1::ListRunsRequest& req, v1::ListRunsRespon
     return {grpc::StatusCode::INVALID_ARGUMENT, "sweep: must be \"sweeps/{id}\", got \"" + req.sweep().substr(0, 80) + "\""};
   const auto rows = sweep_id.empty() ? store_.list(req.state(), before, size + 1)
                                      : store_.list_sweep_runs(sweep_id, req.state(), before, size + 1);
-  if (rows.empty() && store_.last_code() == kStoreUnavailable)  // issue 22: the database is down, not empty
-    return {grpc::StatusCode::UNAVAILABLE, "the store is unavailable (" + store_.last_error() + "); retry"};
+  if (rows.empty() && store_.last_code() == kStoreUnavailable) {  // issue 22: the database is down, not empty
+    warn("", "ListRuns: the run store is unavailable (" + store_.last_error() + ")");
+    return {grpc::StatusCode::UNAVAILABLE, "the run store is unavailable; retry"};
+  }
   // A page ends early rather than go over the message limit (a summary holds
   // up to 256 events): every page stays readable.
   std::size_t taken = 0, bytes = 0;

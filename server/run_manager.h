@@ -144,7 +144,9 @@ class RunManager {
 
  private:
   void worker_loop();
-  void execute(const std::shared_ptr<Active>& a);
+  /// `claimed`: the record a lease's claim returned (replica mode), so no second read can fail
+  /// while the lease is held; without it the run is read from the store.
+  void execute(const std::shared_ptr<Active>& a, std::optional<RunRecord> claimed = std::nullopt);
   // Issue 22: replica mode (server/replica.cpp).
   struct RemoteWatch;
   void replica_worker_loop();

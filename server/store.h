@@ -165,6 +165,8 @@ class Store {
   virtual double free_bytes() const = 0;
   /// Newest first, seq < before_seq (0: from the newest), optional state filter (0: all).
   virtual std::vector<RunRecord> list(int state, std::int64_t before_seq, int limit) = 0;
+  /// The number of runs in `state` (a count only: no rows are read); -1 if the store failed.
+  virtual std::int64_t count_runs(RunStateCode state) = 0;
   /// QUEUED and RUNNING runs, oldest first (crash recovery).
   virtual std::vector<RunRecord> unfinished() = 0;
 

@@ -635,6 +635,12 @@ std::vector<RunRecord> PostgresStore::list(int state, std::int64_t before_seq, i
                       {I(state), I(before_seq), I(limit)}));
 }
 
+std::int64_t PostgresStore::count_runs(RunStateCode state) {
+  Out o = run("SELECT count(*)::bigint FROM runs WHERE state = $1", {I(static_cast<int>(state))});
+  if (!o.ok || o.res.rows() != 1) return -1;
+  return o.res.i64(0, 0);
+}
+
 std::vector<RunRecord> PostgresStore::unfinished() {
   return run_rows(run("SELECT " RUN_COLUMNS " FROM runs WHERE state IN (1, 2) ORDER BY seq ASC", {}));
 }

@@ -51,6 +51,7 @@ class PostgresStore final : public Store {
   std::optional<RunRecord> find_by_request_id(const std::string& owner, const std::string& request_id) override;
   double free_bytes() const override { return -1.0; }
   std::vector<RunRecord> list(int state, std::int64_t before_seq, int limit) override;
+  std::int64_t count_runs(RunStateCode state) override;
   std::vector<RunRecord> unfinished() override;
 
   bool mark_running(const std::string& id, std::int64_t start_ns, int attempts) override;

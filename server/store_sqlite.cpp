@@ -622,6 +622,18 @@ std::vector<RunRecord> SqliteStore::list(int state, std::int64_t before_seq, int
   return out;
 }
 
+std::int64_t SqliteStore::count_runs(RunStateCode state) {
+  std::lock_guard lk(rmu_);
+  Stmt st(rdb_, "SELECT count(*) FROM runs WHERE state = ?");
+  st.i64(1, static_cast<int>(state));
+  if (st.step() != SQLITE_ROW) {
+    set_code(kStoreError);
+    return -1;
+  }
+  set_code(kStoreOk);
+  return sqlite3_column_int64(st.s, 0);
+}
+
 std::vector<RunRecord> SqliteStore::unfinished() {
   std::lock_guard lk(rmu_);
   Stmt st(rdb_, std::string("SELECT ") + kColumns + " FROM runs WHERE state IN (1, 2) ORDER BY seq ASC");

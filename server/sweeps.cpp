@@ -135,6 +135,9 @@ grpc::Status RunManager::submit_sweep(const v1::Sweep& in, const std::string& re
                                       v1::SweepRun* out) {
   if (draining_) return {grpc::StatusCode::UNAVAILABLE, "the server is draining; retry on another instance or later"};
   if (request_id.size() > 128) return {grpc::StatusCode::INVALID_ARGUMENT, "request_id: must be at most 128 characters"};
+  // PostgreSQL's text refuses NUL (SQLSTATE 22021): refused here on both backends, never a retryable UNAVAILABLE.
+  if (request_id.find('\0') != std::string::npos)
+    return {grpc::StatusCode::INVALID_ARGUMENT, "request_id: must not contain a NUL character"};
   // The server reads no files: paths are the client's to resolve (capturectl inlines them).
   if (!in.base_file().empty())
     return {grpc::StatusCode::INVALID_ARGUMENT,

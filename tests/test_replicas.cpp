@@ -41,8 +41,9 @@ bool terminal(v1::Run::State s) { return s == v1::Run::DONE || s == v1::Run::FAI
 
 /// A replica of the service: capture-server on the cluster's database.
 std::unique_ptr<test::ServerProcess> replica(const std::string& dir, const std::string& uri, const std::string& id,
-                                             std::vector<std::string> extra = {}) {
-  std::vector<std::string> args = {"--store", uri, "--replica-id", id, "--workers", "2", "--lease-seconds", "1.5",
+                                             std::vector<std::string> extra = {},
+                                             const std::string& lease_seconds = "1.5") {
+  std::vector<std::string> args = {"--store", uri, "--replica-id", id, "--workers", "2", "--lease-seconds", lease_seconds,
                                    "--max-queue", "200"};
   args.insert(args.end(), extra.begin(), extra.end());
   return std::make_unique<test::ServerProcess>(dir + "/" + id, -1, args);
@@ -269,8 +270,9 @@ TEST_F(Replicas, AnyReplicaAnswersForEveryRun) {
   const std::string dir = test::temp_dir("replicas_cross");
   const v1::Scenario sc = short_paced(1.0);
   const std::string expected = sim_csv(sc, dir + "/sim");
-  auto a = replica(dir, uri, "a");
-  auto b = replica(dir, uri, "b");
+  // No fault here: leases of 5 s, so a loaded machine's late renewal never re-runs a run (attempt 1 below).
+  auto a = replica(dir, uri, "a", {}, "5");
+  auto b = replica(dir, uri, "b", {}, "5");
   ASSERT_TRUE(a->start());
   ASSERT_TRUE(b->start());
   // The same request_id to both, at once: one run.

@@ -227,6 +227,14 @@ TEST(Service, BadInputNamesTheFieldAndUnknownRunsAreNotFound) {
   big.mutable_scenario()->set_name(std::string(5 << 20, 'x'));
   auto c4 = deadline_ctx();
   EXPECT_EQ(srv.stub().SubmitScenario(c4.get(), big, &r).error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  // A NUL in request_id (PostgreSQL's text refuses it): a clear refusal on every backend, never UNAVAILABLE.
+  v1::SubmitScenarioRequest nul;
+  *nul.mutable_scenario() = paper("paper_t1_45deg_parametric_lse");
+  nul.set_request_id(std::string("a\0b", 3));
+  auto c5 = deadline_ctx();
+  const grpc::Status sn = srv.stub().SubmitScenario(c5.get(), nul, &r);
+  EXPECT_EQ(sn.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(sn.error_message().find("request_id"), std::string::npos) << sn.error_message();
 }
 
 TEST(Service, RunawayRunsStopAtTheWallClockBudget) {
