@@ -72,7 +72,9 @@ struct RunRecord {
   RunStateCode state = RunStateCode::kQueued;
   std::string scenario;            ///< serialized capture.v1.Scenario
   std::string scenario_name;
-  std::int64_t create_time_ns = 0, start_time_ns = 0, end_time_ns = 0;  ///< Unix epoch
+  /// Unix epoch. Replica mode: start_time_ns is the database's clock (the claim writes it);
+  /// create_time_ns and end_time_ns are the clocks of the replicas that took and ended the run.
+  std::int64_t create_time_ns = 0, start_time_ns = 0, end_time_ns = 0;
   std::string failure;
   std::string summary;             ///< serialized capture.v1.RunSummary ("" until the end)
   int attempts = 0;

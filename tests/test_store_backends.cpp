@@ -255,6 +255,9 @@ TEST_P(StoreBackend, AnExpiredRunningRunIsClaimedBeforeNewerQueuedOnes) {
   insert("r2");
   insert("r3");
   std::this_thread::sleep_for(350ms);  // replica-a died: r1's lease expired, r2 and r3 wait QUEUED
+  EXPECT_EQ(store_->count_runs(RunStateCode::kQueued), 2);
+  EXPECT_EQ(store_->count_runs(RunStateCode::kRunning), 1);
+  EXPECT_EQ(store_->count_runs(RunStateCode::kDone), 0);
   std::vector<std::string> order;
   for (int i = 0; i < 3; ++i) {
     std::optional<Claim> c;
