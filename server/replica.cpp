@@ -303,6 +303,9 @@ grpc::Status RunManager::submit_replica(const v1::Scenario& sc, const std::strin
       return {grpc::StatusCode::UNAVAILABLE, "the run store is unavailable: the run was not stored; retry"};
     if (code == kStoreFull)
       return {grpc::StatusCode::RESOURCE_EXHAUSTED, "the run store is full: the run was not stored"};
+    if (code == kStoreInvalidData)
+      return {grpc::StatusCode::INVALID_ARGUMENT,
+              "the run store refuses a value of the submission (a NUL character in scenario.name?): not stored"};
     return {grpc::StatusCode::UNAVAILABLE, "the run store failed: the run was not stored; retry"};
   }
   if (existed) {

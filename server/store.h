@@ -63,6 +63,7 @@ enum StoreCode : int {
   kStoreMisuse = 21,       ///< SQLITE_MISUSE: the store is closed
   kStoreUnavailable = 1000,  ///< the database cannot be reached now (connection lost, shutting down, refused)
   kStoreFenced = 1001,       ///< a write under a stale lease (or for a run that is no longer RUNNING)
+  kStoreInvalidData = 1002,  ///< the database refuses a value (PostgreSQL: class 22, e.g. a NUL in text): not retryable
 };
 
 struct RunRecord {

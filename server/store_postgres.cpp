@@ -328,6 +328,8 @@ class PgCall {
       o.error = "the database is unavailable: " + o.error;
     } else if (sqlstate.rfind("23", 0) == 0) {
       o.code = kStoreConstraint;
+    } else if (sqlstate.rfind("22", 0) == 0) {  // data exception: the same request fails again
+      o.code = kStoreInvalidData;
     } else if (sqlstate == "53100") {
       o.code = kStoreFull;
     } else if (sqlstate == "25006") {

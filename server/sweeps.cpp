@@ -306,6 +306,9 @@ grpc::Status RunManager::submit_sweep(const v1::Sweep& in, const std::string& re
       if (auto existing = store_.find_sweep_by_request_id(owner, request_id)) return same_request(*existing, out);
     if (code == kStoreFull)
       return {grpc::StatusCode::RESOURCE_EXHAUSTED, "the data dir is full: the sweep was not stored (" + err + ")"};
+    if (code == kStoreInvalidData)  // issue 22: PostgreSQL refuses a value (class 22): retrying cannot help
+      return {grpc::StatusCode::INVALID_ARGUMENT,
+              "the run store refuses a value of the sweep (a NUL character in a name?): not stored"};
     if (code == kStoreReadOnly || code == kStoreIoErr || code == kStoreCantOpen)
       return {grpc::StatusCode::UNAVAILABLE, "the data dir cannot be written: the sweep was not stored (" + err + ")"};
     return {grpc::StatusCode::UNAVAILABLE, "cannot store the sweep: " + err};

@@ -658,6 +658,20 @@ TEST(PostgresTls, SslmodeVerifyFullChecksTheServersCertificate) {
   fs::remove_all(pki);
 }
 
+TEST_F(PostgresOnly, AValueTheDatabaseRefusesIsInvalidDataNotUnavailable) {
+  std::string err;
+  auto s = open(err);
+  ASSERT_TRUE(s) << err;
+  RunRecord r = record("nul");
+  r.scenario_name = std::string("a\0b", 3);  // text refuses NUL: SQLSTATE 22021
+  int code = 0;
+  EXPECT_FALSE(s->insert(r, err, code));
+  EXPECT_EQ(code, kStoreInvalidData) << err;
+  EXPECT_NE(err.find("22021"), std::string::npos) << err;
+  RunRecord ok = record("fine");
+  EXPECT_TRUE(s->insert(ok, err, code)) << err;  // the session is still usable
+}
+
 TEST_F(PostgresOnly, AStatementPastItsTimeoutFailsAsBusyNotAsAHang) {
   std::string err;
   auto s = open(err, /*statement_timeout_ms=*/300);
