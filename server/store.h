@@ -9,8 +9,8 @@
 // (tests/test_store_backends.cpp) run the same cases against both.
 //
 // Leases (issue 22). A run is executed under a lease: `claim` takes a run
-// (the oldest QUEUED one, or a RUNNING one whose lease expired because its
-// replica died), marks it RUNNING and bumps its `epoch`; the worker renews
+// (the oldest by submission that is QUEUED, or RUNNING with a lease that
+// expired because its replica died), marks it RUNNING and bumps its `epoch`; the worker renews
 // the lease (`renew`) well within its ttl, and every write it makes for the
 // run (chunks, the end, a re-queue) carries the Lease. The store refuses a
 // write whose epoch is not the stored one, or for a run no longer RUNNING
@@ -63,6 +63,7 @@ enum StoreCode : int {
   kStoreMisuse = 21,       ///< SQLITE_MISUSE: the store is closed
   kStoreUnavailable = 1000,  ///< the database cannot be reached now (connection lost, shutting down, refused)
   kStoreFenced = 1001,       ///< a write under a stale lease (or for a run that is no longer RUNNING)
+  kStoreInvalidData = 1002,  ///< the database refuses a value (PostgreSQL: class 22, e.g. a NUL in text): not retryable
 };
 
 struct RunRecord {
@@ -72,7 +73,9 @@ struct RunRecord {
   RunStateCode state = RunStateCode::kQueued;
   std::string scenario;            ///< serialized capture.v1.Scenario
   std::string scenario_name;
-  std::int64_t create_time_ns = 0, start_time_ns = 0, end_time_ns = 0;  ///< Unix epoch
+  /// Unix epoch. Replica mode: start_time_ns is the database's clock (the claim writes it);
+  /// create_time_ns and end_time_ns are the clocks of the replicas that took and ended the run.
+  std::int64_t create_time_ns = 0, start_time_ns = 0, end_time_ns = 0;
   std::string failure;
   std::string summary;             ///< serialized capture.v1.RunSummary ("" until the end)
   int attempts = 0;
@@ -165,6 +168,8 @@ class Store {
   virtual double free_bytes() const = 0;
   /// Newest first, seq < before_seq (0: from the newest), optional state filter (0: all).
   virtual std::vector<RunRecord> list(int state, std::int64_t before_seq, int limit) = 0;
+  /// The number of runs in `state` (a count only: no rows are read); -1 if the store failed.
+  virtual std::int64_t count_runs(RunStateCode state) = 0;
   /// QUEUED and RUNNING runs, oldest first (crash recovery).
   virtual std::vector<RunRecord> unfinished() = 0;
 
@@ -186,8 +191,8 @@ class Store {
   virtual bool read_chunks(const std::string& id, const std::function<bool(const std::string&)>& f) = 0;
 
   // Issue 22: leases (see the top of this file).
-  /// Atomically takes the oldest QUEUED run, or else the oldest RUNNING run
-  /// whose lease has expired: RUNNING, attempts+1, epoch+1, lease owner
+  /// Atomically takes the oldest run by seq that is QUEUED or RUNNING with an
+  /// expired lease (cancel_requested is kept): RUNNING, attempts+1, epoch+1, lease owner
   /// `replica` until now+ttl (database clock), start time now; a partial
   /// trajectory of an earlier attempt is removed. kOk with `out` empty: none
   /// to take. PostgreSQL: SELECT ... FOR UPDATE SKIP LOCKED, one transaction.

@@ -76,6 +76,9 @@ CREATE TABLE sweeps (
 );
 CREATE UNIQUE INDEX sweeps_owner_request_id ON sweeps (owner, request_id) WHERE request_id IS NOT NULL AND request_id <> '';
 )",
+    // 2: claims take the oldest unfinished run by seq (QUEUED or RUNNING with an
+    // expired lease); an idle poll then reads only the unfinished rows.
+    "CREATE INDEX IF NOT EXISTS runs_unfinished ON runs (seq) WHERE state IN (1, 2)",
 };
 static_assert(sizeof(kMigrations) / sizeof(kMigrations[0]) == PostgresStore::kSchemaVersion);
 
@@ -325,6 +328,8 @@ class PgCall {
       o.error = "the database is unavailable: " + o.error;
     } else if (sqlstate.rfind("23", 0) == 0) {
       o.code = kStoreConstraint;
+    } else if (sqlstate.rfind("22", 0) == 0) {  // data exception: the same request fails again
+      o.code = kStoreInvalidData;
     } else if (sqlstate == "53100") {
       o.code = kStoreFull;
     } else if (sqlstate == "25006") {
@@ -389,6 +394,8 @@ std::unique_ptr<PostgresStore> PostgresStore::open(const StoreOptions& o, std::s
     return nullptr;
   };
   if (Out b = c.simple("BEGIN"); !b.ok) return failed(b, "schema migration");
+  // The lock may be held for a while by a replica migrating a big table: no statement timeout here.
+  if (Out t = c.simple("SET LOCAL statement_timeout = 0"); !t.ok) return failed(t, "schema migration");
   if (Out l = c.simple(kMigrationLock); !l.ok) return failed(l, "schema migration lock");
   if (Out t = c.simple("CREATE TABLE IF NOT EXISTS capture_schema (version integer PRIMARY KEY, "
                        "applied timestamptz NOT NULL DEFAULT clock_timestamp())");
@@ -422,9 +429,15 @@ PostgresStore::~PostgresStore() {
 PostgresStore::Conn* PostgresStore::connect(std::string& why) {
   auto* c = new Conn;
   const std::string timeout = std::to_string(opt_.connect_timeout_s);
+  // TCP keepalives and tcp_user_timeout: a connection whose peer vanished
+  // silently (a node lost, a partition) fails within ~11 s idle, or
+  // statement_timeout + 5 s with data unacknowledged, instead of hanging.
+  const std::string user_timeout = std::to_string(std::max(0, opt_.statement_timeout_ms) + 5000);
   // Defaults first: the URI's own values override them; the password last.
-  std::vector<const char*> keys{"connect_timeout", "application_name", "dbname"};
-  std::vector<const char*> vals{timeout.c_str(), opt_.application_name.c_str(), opt_.uri.c_str()};
+  std::vector<const char*> keys{"connect_timeout", "application_name", "keepalives", "keepalives_idle",
+                                "keepalives_interval", "keepalives_count", "tcp_user_timeout", "dbname"};
+  std::vector<const char*> vals{timeout.c_str(), opt_.application_name.c_str(), "1", "5", "2", "3",
+                                user_timeout.c_str(), opt_.uri.c_str()};
   if (!password_.empty()) {
     keys.push_back("password");
     vals.push_back(password_.c_str());
@@ -458,7 +471,16 @@ PostgresStore::Conn* PostgresStore::take(std::string& why) {
   Conn* c = nullptr;
   {
     std::unique_lock lk(mu_);
-    cv_.wait(lk, [&] { return !free_.empty() || open_ < std::max(1, opt_.pool_size); });
+    // Every session busy: wait at most a connect and a statement timeout (a
+    // session held by a call that hangs must not wedge every other caller).
+    const auto patience = std::chrono::seconds(std::max(1, opt_.connect_timeout_s)) +
+                          std::chrono::milliseconds(std::max(0, opt_.statement_timeout_ms));
+    if (!cv_.wait_for(lk, patience, [&] { return !free_.empty() || open_ < std::max(1, opt_.pool_size); })) {
+      why = "no free connection to " + redacted_ + " within " +
+            std::to_string(std::chrono::duration_cast<std::chrono::milliseconds>(patience).count()) +
+            " ms (all " + std::to_string(std::max(1, opt_.pool_size)) + " busy)";
+      return nullptr;
+    }
     if (!free_.empty()) {
       c = free_.back();
       free_.pop_back();
@@ -615,6 +637,12 @@ std::vector<RunRecord> PostgresStore::list(int state, std::int64_t before_seq, i
                       {I(state), I(before_seq), I(limit)}));
 }
 
+std::int64_t PostgresStore::count_runs(RunStateCode state) {
+  Out o = run("SELECT count(*)::bigint FROM runs WHERE state = $1", {I(static_cast<int>(state))});
+  if (!o.ok || o.res.rows() != 1) return -1;
+  return o.res.i64(0, 0);
+}
+
 std::vector<RunRecord> PostgresStore::unfinished() {
   return run_rows(run("SELECT " RUN_COLUMNS " FROM runs WHERE state IN (1, 2) ORDER BY seq ASC", {}));
 }
@@ -676,18 +704,23 @@ bool PostgresStore::read_chunks(const std::string& id, const std::function<bool(
 // ---- leases ----
 
 namespace {
-/// The claim of the oldest claimable run ($3 = '') or of run $3: one
-/// statement (autocommit), so the pick, the state change and the removal of
-/// an earlier attempt's partial trajectory commit together. SKIP LOCKED:
-/// replicas claiming at once take different runs and never wait for each other.
+/// The claim of the oldest claimable run ($3 = '') or of run $3, oldest first
+/// by seq whether QUEUED or RUNNING with an expired lease (a dead replica's
+/// runs do not wait behind the queue). SKIP LOCKED: replicas claiming at once
+/// take different runs and never wait for each other. The claim keeps
+/// cancel_requested: a CancelRun asked of the run's previous holder is honoured
+/// by the new one. The removal of an earlier attempt's partial trajectory is
+/// a separate statement of the same transaction (kClaimDeleteChunks): its
+/// snapshot is taken after the row lock, so it also sees a chunk the old
+/// attempt committed just before the claim locked the row.
 constexpr const char* kClaim =
-    "WITH pick AS (SELECT id FROM runs WHERE ($3 = '' OR id = $3) AND "
-    "(state = 1 OR (state = 2 AND lease_expiry_ns <= " NOW_NS ")) ORDER BY state, seq LIMIT 1 FOR UPDATE SKIP LOCKED), "
+    "WITH pick AS (SELECT id FROM runs WHERE ($3 = '' OR id = $3) AND state IN (1, 2) AND "
+    "(state = 1 OR lease_expiry_ns <= " NOW_NS ") ORDER BY seq LIMIT 1 FOR UPDATE SKIP LOCKED), "
     "u AS (UPDATE runs r SET state = 2, attempts = r.attempts + 1, epoch = r.epoch + 1, lease_owner = $1, "
-    "lease_expiry_ns = " NOW_NS " + $2, start_time_ns = " NOW_NS ", cancel_requested = false, "
-    "version = nextval('run_versions') FROM pick WHERE r.id = pick.id RETURNING r.*), "
-    "d AS (DELETE FROM chunks WHERE run_id IN (SELECT id FROM u)) "
+    "lease_expiry_ns = " NOW_NS " + $2, start_time_ns = " NOW_NS ", "
+    "version = nextval('run_versions') FROM pick WHERE r.id = pick.id RETURNING r.*) "
     "SELECT " RUN_COLUMNS " FROM u";
+constexpr const char* kClaimDeleteChunks = "DELETE FROM chunks WHERE run_id = $1";
 
 Store::Result result_of(const Out& o) {
   if (o.ok) return Store::Result::kOk;
@@ -699,11 +732,29 @@ Store::Result PostgresStore::claim_impl(const std::string& id, const std::string
                                         std::optional<Claim>& out) {
   out.reset();
   const std::int64_t ttl_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(ttl).count();
-  Out o = run(kClaim, {B(replica), I(ttl_ns), B(id)});
+  // One transaction: the claim, then the removal of the earlier attempts' chunks.
+  Out o;
+  RunRecord rec;
+  {
+    PgCall pc(*this);
+    auto step = [&](Out x) {
+      o = std::move(x);
+      return o.ok;
+    };
+    bool ok = step(pc.simple("BEGIN")) && step(pc.exec(kClaim, {B(replica), I(ttl_ns), B(id)}));
+    const bool taken = ok && o.res.rows() == 1;
+    if (taken) rec = run_row(o.res, 0);
+    if (ok && taken) ok = step(pc.exec(kClaimDeleteChunks, {B(rec.id)}));
+    if (ok) ok = step(pc.simple("COMMIT"));
+    if (!ok) pc.rollback();
+    if (ok && !taken) rec.id.clear();
+  }
+  if (!o.ok && o.code == kStoreUnavailable) drop_idle();
+  note(o);
   if (!o.ok) return result_of(o);
-  if (o.res.rows() == 0) return Result::kOk;
+  if (rec.id.empty()) return Result::kOk;
   Claim c;
-  c.run = run_row(o.res, 0);
+  c.run = std::move(rec);
   c.lease = Lease{c.run.id, c.run.epoch, c.run.attempts, replica, c.run.lease_expiry_ns};
   out = std::move(c);
   return Result::kOk;

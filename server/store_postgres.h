@@ -4,11 +4,14 @@
 // Connections: a pool of at most StoreOptions::pool_size libpq connections,
 // each taken by one call at a time (a mutex-guarded free list); statements
 // are prepared once per connection. A connection found broken (PQstatus
-// CONNECTION_BAD, or a failure in class 08 / 57P0x) is reset (PQreset) when it
-// is next taken, so a database restart fails the calls made meanwhile with
-// kStoreUnavailable and the ones after it succeed: it never wedges the server.
-// Every connection sets statement_timeout (StoreOptions) and
-// idle_in_transaction_session_timeout.
+// CONNECTION_BAD, or a failure in class 08 / 57P0x) is closed and replaced by
+// a new connection when it is next taken, so a database restart fails the
+// calls made meanwhile with kStoreUnavailable and the ones after it succeed:
+// it never wedges the server. Every connection sets statement_timeout
+// (StoreOptions) and idle_in_transaction_session_timeout; TCP keepalives and
+// tcp_user_timeout (defaults the URI may override) end a connection whose
+// peer vanished silently, and a call waits for a free connection at most
+// connect_timeout + statement_timeout (then kStoreUnavailable).
 //
 // TLS: the URI's sslmode (and sslrootcert, sslcert, sslkey) go to libpq as
 // they are: `sslmode=verify-full&sslrootcert=/path/ca.pem` checks the
@@ -40,7 +43,7 @@ class PostgresStore final : public Store {
   ~PostgresStore() override;
 
   /// The schema version this build migrates to.
-  static constexpr int kSchemaVersion = 1;
+  static constexpr int kSchemaVersion = 2;
 
   const char* backend() const override { return "postgres"; }
   bool insert(RunRecord& r, std::string& error, int& code) override;
@@ -48,6 +51,7 @@ class PostgresStore final : public Store {
   std::optional<RunRecord> find_by_request_id(const std::string& owner, const std::string& request_id) override;
   double free_bytes() const override { return -1.0; }
   std::vector<RunRecord> list(int state, std::int64_t before_seq, int limit) override;
+  std::int64_t count_runs(RunStateCode state) override;
   std::vector<RunRecord> unfinished() override;
 
   bool mark_running(const std::string& id, std::int64_t start_ns, int attempts) override;
