@@ -104,8 +104,9 @@ v1::SweepRun get_sweep(test::ServerProcess& srv, const std::string& name) {
 
 bool ended(v1::Run::State s) { return s == v1::Run::DONE || s == v1::Run::CANCELLED; }
 
-/// WatchSweep to the end: every message, in order.
-std::vector<v1::WatchSweepResponse> watch(test::ServerProcess& srv, const std::string& name, double seconds = 60) {
+/// WatchSweep to the end: every message, in order. The deadline only bounds a hang: the 50-sample
+/// campaign takes ~30 s of it under ASan on 2 idle cores and timed out at 60 s on a loaded machine.
+std::vector<v1::WatchSweepResponse> watch(test::ServerProcess& srv, const std::string& name, double seconds = 300) {
   v1::WatchSweepRequest req;
   req.set_name(name);
   auto ctx = deadline_ctx(seconds);
