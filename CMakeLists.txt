@@ -30,6 +30,7 @@ if(CAPTURE_BUILD_SERVICE)
   find_package(CycloneDDS REQUIRED)
 endif()
 
+add_subdirectory(text)
 add_subdirectory(core)
 add_subdirectory(urdf)
 add_subdirectory(proto)

@@ -37,7 +37,7 @@ bool load_run(const std::string& dir, RunFiles& out, std::string& error) {
   out.label = abs.filename().string();
   std::string text;
   const std::string csv = (fs::path(dir) / "trajectory.csv").string();
-  if (!io::read_file(csv, text, error)) return false;
+  if (!io::read_file(csv, text, error, io::kMaxResultFileBytes)) return false;
   std::istringstream in(text);
   std::string line;
   if (!std::getline(in, line)) {

@@ -1,5 +1,7 @@
 #include "core/solvers.h"
 
+#include <limits>
+
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
@@ -347,6 +349,7 @@ SolveStatus solve_ik(const SolverOptions& opt, const IkProblem& p, const IkRowVe
       for (int i = 0; i < n; ++i)
         if (!(qdd_lo[i] <= qdd_hi[i])) {
           rep.infeasible_joint = i;
+          qdd.setConstant(std::numeric_limits<double>::quiet_NaN());  // no solution: never unset memory
           return SolveStatus::kBoundsInconsistent;
         }
       lse(opt, p, d, T_des, qdd, rep);

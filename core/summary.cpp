@@ -1,6 +1,8 @@
 #include "core/summary.h"
 
 #include <cstdio>
+#include <cstring>
+#include <algorithm>
 
 namespace capture {
 
@@ -45,6 +47,17 @@ const char* to_string(Outcome o) {
   return "?";
 }
 
+void trim_partial_utf8(char* s) {
+  const std::size_t len = std::strlen(s);
+  // The last lead byte (or ASCII byte) within the final 4 bytes, and the length it announces.
+  std::size_t i = len;
+  while (i > 0 && len - i < 4 && (static_cast<unsigned char>(s[i - 1]) & 0xc0) == 0x80) --i;
+  if (i == 0) return;
+  const unsigned char lead = static_cast<unsigned char>(s[i - 1]);
+  const std::size_t need = lead < 0x80 ? 1 : lead >= 0xf0 ? 4 : lead >= 0xe0 ? 3 : lead >= 0xc0 ? 2 : 1;
+  if (len - (i - 1) < need) s[i - 1] = '\0';
+}
+
 void append_event(std::vector<Event>& events, std::int64_t& dropped, EventKind kind, double t, double value,
                   const char* detail) {
   if (events.size() >= kMaxEvents) {
@@ -56,6 +69,7 @@ void append_event(std::vector<Event>& events, std::int64_t& dropped, EventKind k
   e.kind = kind;
   e.value = value;
   std::snprintf(e.detail.data(), e.detail.size(), "%s", detail);
+  trim_partial_utf8(e.detail.data());
   events.push_back(e);
 }
 

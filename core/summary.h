@@ -90,6 +90,11 @@ struct Summary {
 
 inline constexpr std::size_t kMaxEvents = 256;
 
+/// Cuts an incomplete UTF-8 sequence off the end of the NUL-terminated `s`
+/// (what snprintf leaves when a text does not fit its buffer), so a cut text
+/// ends on a character boundary.
+void trim_partial_utf8(char* s);
+
 /// Appends an event to `events` (reserved to kMaxEvents up front, so no
 /// allocation), or counts it in `dropped` once kMaxEvents are held. detail is
 /// truncated to the Event's buffer. Both run loops record through this.

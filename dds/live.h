@@ -83,10 +83,13 @@ capture_v1_Phase to_dds(Phase p);
 /// ZYX yaw [rad] in (-pi, pi] of a unit quaternion (w, x, y, z).
 double yaw_of(const Eigen::Vector4d& quat);
 
-/// Copies a bounded string into a fixed char array (truncating, NUL-terminated).
+/// Copies a bounded string into a fixed char array (NUL-terminated; a string
+/// that does not fit is cut on a UTF-8 character boundary).
 template <std::size_t N>
 void copy_bounded(char (&dst)[N], const std::string& src) {
-  const std::size_t n = src.size() < N - 1 ? src.size() : N - 1;
+  std::size_t n = src.size() < N - 1 ? src.size() : N - 1;
+  if (n < src.size())
+    while (n > 0 && (static_cast<unsigned char>(src[n]) & 0xc0) == 0x80) --n;
   src.copy(dst, n);
   dst[n] = '\0';
 }

@@ -387,7 +387,7 @@ bool write_run_mcap(const std::string& result_dir, const std::string& mcap_path,
   const fs::path dir(result_dir);
   std::string scenario_text, csv, summary;
   if (!io::read_file((dir / "scenario.json").string(), scenario_text, error) ||
-      !io::read_file((dir / "trajectory.csv").string(), csv, error) ||
+      !io::read_file((dir / "trajectory.csv").string(), csv, error, io::kMaxResultFileBytes) ||
       !io::read_file((dir / "summary.json").string(), summary, error))
     return false;
   v1::Scenario sc;

@@ -1,5 +1,10 @@
 #include "scenario/scenario_io.h"
 #include "scenario/uncertainty_io.h"
+#include "text/utf8.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <google/protobuf/util/json_util.h>
 
@@ -159,69 +164,11 @@ class JsonShape {
   FieldError error_;
 };
 
-/// Length of the well-formed UTF-8 sequence at s[i] (1 to 4), or 0 if it is not one.
-std::size_t utf8_length(std::string_view s, std::size_t i, std::uint32_t& cp) {
-  const auto b = [&](std::size_t k) { return static_cast<unsigned char>(s[i + k]); };
-  const unsigned char c = b(0);
-  if (c < 0x80) return cp = c, 1;
-  const std::size_t n = c >= 0xf0 && c <= 0xf4 ? 4 : c >= 0xe0 ? 3 : c >= 0xc2 && c < 0xe0 ? 2 : 0;
-  if (n == 0 || (n == 3 && c >= 0xf0) || i + n > s.size()) return 0;
-  cp = c & (0x7f >> n);
-  for (std::size_t k = 1; k < n; ++k) {
-    if ((b(k) & 0xc0) != 0x80) return 0;
-    cp = (cp << 6) | (b(k) & 0x3f);
-  }
-  const std::uint32_t min[] = {0, 0, 0x80, 0x800, 0x10000};
-  if (cp < min[n] || cp > 0x10ffff || (cp >= 0xd800 && cp <= 0xdfff)) return 0;
-  return n;
-}
-
 }  // namespace
 
-std::size_t invalid_utf8_at(std::string_view s) {
-  std::uint32_t cp = 0;
-  for (std::size_t i = 0; i < s.size();) {
-    const std::size_t n = utf8_length(s, i, cp);
-    if (n == 0) return i;
-    i += n;
-  }
-  return std::string_view::npos;
-}
+std::size_t invalid_utf8_at(std::string_view s) { return text::invalid_utf8_at(s); }
 
-std::string escape_control(std::string_view s, bool json) {
-  std::string o;
-  o.reserve(s.size() + 8);
-  char b[16];
-  for (std::size_t i = 0; i < s.size();) {
-    std::uint32_t cp = 0;
-    const std::size_t n = utf8_length(s, i, cp);
-    if (n == 0) {  // not UTF-8: the byte, in hex (JSON text must be UTF-8)
-      std::snprintf(b, sizeof b, json ? "\\ufffd" : "\\x%02x", static_cast<unsigned char>(s[i]));
-      o += b;
-      ++i;
-      continue;
-    }
-    switch (cp) {
-      case '\n': o += "\\n"; break;
-      case '\r': o += "\\r"; break;
-      case '\t': o += "\\t"; break;
-      case '\\': o += "\\\\"; break;
-      case '"':
-        o += json ? "\\\"" : "\"";
-        break;
-      default:
-        // C0, DEL and C1 controls (ESC starts a terminal sequence, 0x9b is CSI).
-        if (cp < 0x20 || (cp >= 0x7f && cp <= 0x9f)) {
-          std::snprintf(b, sizeof b, json ? "\\u%04x" : cp < 0x80 ? "\\x%02x" : "\\u%04x", static_cast<unsigned>(cp));
-          o += b;
-        } else {
-          o.append(s.substr(i, n));
-        }
-    }
-    i += n;
-  }
-  return o;
-}
+std::string escape_control(std::string_view s, bool json) { return text::escape_control(s, json); }
 
 bool parse_json_strict(const std::string& json, google::protobuf::Message& out, FieldError& error) {
   out.Clear();
@@ -402,15 +349,55 @@ bool load_scenario_file(const std::string& path, v1::Scenario& out, std::string&
   return false;
 }
 
-bool read_file(const std::string& path, std::string& out, std::string& error) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) {
-    error = path + ": " + std::strerror(errno);
+bool read_file(const std::string& path, std::string& out, std::string& error, std::size_t max_bytes) {
+  out.clear();
+  const std::string shown = escape_control(path);
+  // open() follows links: the checks below are of the file itself.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
+  if (fd < 0) {
+    error = shown + ": " + std::strerror(errno);
     return false;
   }
-  std::ostringstream ss;
-  ss << f.rdbuf();
-  out = ss.str();
+  struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) {
+    error = shown + ": " + std::strerror(errno);
+    return false;
+  }
+  if (!S_ISREG(st.st_mode)) {
+    error = shown + ": not a regular file (a device, pipe, socket or folder is not read)";
+    return false;
+  }
+  const auto too_big = [&] {
+    error = shown + ": larger than the limit of " + std::to_string(max_bytes) + " bytes for this file";
+    return false;
+  };
+  if (static_cast<unsigned long long>(st.st_size) > max_bytes) return too_big();
+  out.resize(static_cast<std::size_t>(st.st_size));
+  std::size_t got = 0;
+  for (;;) {
+    if (got == out.size()) {
+      if (out.size() >= max_bytes + 1) break;  // one byte past the limit proves it is over
+      out.resize(std::min<std::size_t>(max_bytes + 1, std::max<std::size_t>(out.size() * 2, 4096)));
+    }
+    const ssize_t r = ::read(fd, out.data() + got, out.size() - got);
+    if (r < 0) {
+      if (errno == EINTR) continue;
+      error = shown + ": " + std::strerror(errno);
+      out.clear();
+      return false;
+    }
+    if (r == 0) break;
+    got += static_cast<std::size_t>(r);
+  }
+  out.resize(got);
+  if (got > max_bytes) {  // the file grew while it was read
+    out.clear();
+    return too_big();
+  }
   return true;
 }
 

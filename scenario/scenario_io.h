@@ -108,8 +108,15 @@ std::string escape_control(std::string_view s, bool json = false);
 /// sequence (overlong forms, surrogates and code points past U+10FFFF count as
 /// malformed), or std::string_view::npos when all of `s` is UTF-8.
 std::size_t invalid_utf8_at(std::string_view s);
-/// Reads a file; false with the OS error in `error`.
-bool read_file(const std::string& path, std::string& out, std::string& error);
+/// Input documents (scenarios, sweeps, summaries, URDF files) are at most 8 MiB.
+inline constexpr std::size_t kMaxInputFileBytes = std::size_t{8} << 20;
+/// Result tables a client reads back (trajectory.csv) are at most 1 GiB.
+inline constexpr std::size_t kMaxResultFileBytes = std::size_t{1} << 30;
+/// Reads a regular file (links resolved) of at most `max_bytes`; false with
+/// the reason in `error`, the path quoted with its control bytes escaped
+/// (/dev/zero, a FIFO or a folder is refused, never read).
+bool read_file(const std::string& path, std::string& out, std::string& error,
+               std::size_t max_bytes = kMaxInputFileBytes);
 
 /// Shortest decimal form that parses back to the same double.
 void append_double(std::string& out, double v);

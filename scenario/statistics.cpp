@@ -4,7 +4,6 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
-#include <regex>
 #include <set>
 
 #include "scenario/sweep.h"
@@ -51,9 +50,45 @@ v1::Percentiles percentiles(std::vector<double> v) {
   return out;
 }
 
+std::string normalise_numbers(const std::string& text) {
+  // Each number ([-+]?(digits[.digits]|.digits)([eE][-+]?digits)?) becomes '#'.
+  // A hand-written scan: std::regex recurses per character and a long text
+  // would overflow the stack.
+  const auto digit = [&](std::size_t k) { return k < text.size() && text[k] >= '0' && text[k] <= '9'; };
+  const auto sign = [&](std::size_t k) { return k < text.size() && (text[k] == '-' || text[k] == '+'); };
+  std::string out;
+  out.reserve(text.size());
+  std::size_t i = 0;
+  while (i < text.size()) {
+    std::size_t j = i;
+    if (sign(j)) ++j;
+    if (digit(j)) {
+      while (digit(j)) ++j;
+      if (j < text.size() && text[j] == '.') ++j;
+      while (digit(j)) ++j;
+    } else if (j < text.size() && text[j] == '.' && digit(j + 1)) {
+      ++j;
+      while (digit(j)) ++j;
+    } else {
+      out += text[i++];
+      continue;
+    }
+    if (j < text.size() && (text[j] == 'e' || text[j] == 'E')) {
+      std::size_t k = j + 1;
+      if (sign(k)) ++k;
+      if (digit(k)) {
+        while (digit(k)) ++k;
+        j = k;
+      }
+    }
+    out += '#';
+    i = j;
+  }
+  return out;
+}
+
 std::string failure_reason(const v1::RunSummary& s) {
-  static const std::regex number(R"([-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?)");
-  const auto normalised = [&](const std::string& text) { return std::regex_replace(text, number, "#"); };
+  const auto normalised = normalise_numbers;
   if (s.outcome() == "FAILED") return "failed: " + normalised(s.failure());
   if (s.outcome() == "INVALID") return "invalid: " + normalised(s.failure());
   if (s.outcome() == "IO_ERROR") return "io_error";

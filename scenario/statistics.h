@@ -35,6 +35,8 @@ v1::Percentiles percentiles(std::vector<double> values);
 
 /// The failure reason of one run ("" for a held capture), as FailureCount.reason.
 std::string failure_reason(const v1::RunSummary& s);
+/// `text` with every decimal number (sign, fraction and exponent included) replaced by '#'.
+std::string normalise_numbers(const std::string& text);
 
 /// statistics.json: the message's JSON with every field printed (zeros too).
 std::string statistics_json(const v1::SweepStatistics& st);

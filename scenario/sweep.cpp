@@ -8,7 +8,6 @@
 #include <cmath>
 #include <filesystem>
 #include <random>
-#include <regex>
 
 namespace capture::io {
 namespace {
@@ -34,29 +33,65 @@ struct Leaf {
   bool indexed = false;
 };
 
+/// One segment of a field path, `name` or `name[index]`, parsed by hand (no
+/// regex: std::regex recurses once per character and a long input overflows
+/// the stack). The index is at most 9 digits, so it always fits an int.
+struct Segment {
+  std::string name;
+  bool indexed = false;
+  int idx = 0;
+};
+
+bool parse_segment(const std::string& seg, Segment& out) {
+  const auto lower = [](char c) { return (c >= 'a' && c <= 'z') || c == '_'; };
+  const auto digit = [](char c) { return c >= '0' && c <= '9'; };
+  std::size_t i = 0;
+  if (seg.empty() || !lower(seg[0])) return false;
+  while (i < seg.size() && (lower(seg[i]) || digit(seg[i]))) ++i;
+  out.name = seg.substr(0, i);
+  out.indexed = false;
+  out.idx = 0;
+  if (i == seg.size()) return true;
+  if (seg[i] != '[' || seg.back() != ']') return false;
+  const std::size_t first = i + 1, last = seg.size() - 1;  // digits in [first, last)
+  if (last <= first || last - first > 9) return false;
+  int v = 0;
+  for (std::size_t k = first; k < last; ++k) {
+    if (!digit(seg[k])) return false;
+    v = v * 10 + (seg[k] - '0');
+  }
+  out.indexed = true;
+  out.idx = v;
+  return true;
+}
+
 bool resolve(v1::Scenario& sc, const std::string& path, Leaf& leaf, std::string& error) {
-  static const std::regex part(R"(([a-z_][a-z0-9_]*)(\[([0-9]+)\])?)");
+  if (path.size() > kMaxFieldPath) {
+    error = "the field path has " + std::to_string(path.size()) + " characters: at most " +
+            std::to_string(kMaxFieldPath) + " are allowed";
+    return false;
+  }
   pb::Message* msg = &sc;
   std::size_t pos = 0;
   while (pos <= path.size()) {
     const std::size_t dot = path.find('.', pos);
     const std::string seg = path.substr(pos, dot == std::string::npos ? std::string::npos : dot - pos);
-    std::smatch m;
-    if (!std::regex_match(seg, m, part)) {
-      error = path + ": '" + seg + "' is not a field name";
+    Segment m;
+    if (!parse_segment(seg, m)) {
+      error = path + ": '" + seg + "' is not a field name (name or name[index], lower case, index at most 9 digits)";
       return false;
     }
     const pb::Descriptor* d = msg->GetDescriptor();
-    const pb::FieldDescriptor* f = d->FindFieldByName(m[1].str());
+    const pb::FieldDescriptor* f = d->FindFieldByName(m.name);
     if (!f) {
-      error = path + ": " + d->full_name() + " has no field '" + m[1].str() + "'";
+      error = path + ": " + d->full_name() + " has no field '" + m.name + "'";
       return false;
     }
     const pb::Reflection* r = msg->GetReflection();
     const bool last = dot == std::string::npos;
-    const bool indexed = m[2].matched;
+    const bool indexed = m.indexed;
     if (f->is_repeated() != indexed) {
-      error = path + ": '" + m[1].str() + (indexed ? "' is not a list" : "' is a list: give an index, e.g. [0]");
+      error = path + ": '" + m.name + (indexed ? "' is not a list" : "' is a list: give an index, e.g. [0]");
       return false;
     }
     // A member of a oneof that holds another member (robot.base.mass on a URDF
@@ -64,12 +99,12 @@ bool resolve(v1::Scenario& sc, const std::string& path, Leaf& leaf, std::string&
     if (const pb::OneofDescriptor* o = f->containing_oneof()) {
       const pb::FieldDescriptor* held = r->GetOneofFieldDescriptor(*msg, o);
       if (held != nullptr && held != f) {
-        error = path + ": '" + m[1].str() + "' is not set in the base scenario, whose '" + o->name() + "' is '" +
+        error = path + ": '" + m.name + "' is not set in the base scenario, whose '" + o->name() + "' is '" +
                 held->name() + "' (a sweep changes values, not the kind of robot)";
         return false;
       }
     }
-    const int idx = indexed ? std::stoi(m[3].str()) : 0;
+    const int idx = m.idx;
     if (indexed && idx >= r->FieldSize(*msg, f)) {
       error = path + ": index " + std::to_string(idx) + " is out of range (" + std::to_string(r->FieldSize(*msg, f)) +
               " elements in the base scenario)";
@@ -77,7 +112,7 @@ bool resolve(v1::Scenario& sc, const std::string& path, Leaf& leaf, std::string&
     }
     if (!last) {
       if (f->cpp_type() != pb::FieldDescriptor::CPPTYPE_MESSAGE) {
-        error = path + ": '" + m[1].str() + "' is a number, not a message";
+        error = path + ": '" + m.name + "' is a number, not a message";
         return false;
       }
       msg = indexed ? r->MutableRepeatedMessage(msg, f, idx) : r->MutableMessage(msg, f);
@@ -219,8 +254,8 @@ void check_distribution(const v1::Sweep& sweep, int i, std::vector<FieldError>& 
           ok = ok && std::isfinite(w) && w >= 0;
           sum += w;
         }
-        if (!ok || !(sum > 0))
-          e.push_back({path + ".weights", "one finite weight >= 0 per value, with a sum > 0 (or none: equal weights)"});
+        if (!ok || !(sum > 0) || !std::isfinite(sum))
+          e.push_back({path + ".weights", "one finite weight >= 0 per value, with a finite sum > 0 (or none: equal weights)"});
       }
       if (normal_fields || range || p.count() != 0)
         e.push_back({path, "CHOICE takes values and weights only (not mean, sigma, truncation, min, max, count)"});

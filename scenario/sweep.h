@@ -13,6 +13,8 @@
 namespace capture::io {
 
 inline constexpr long kMaxSweepPoints = 100000;
+/// A sweep parameter's field path (`capture.kp`, `initial_state.q[2]`) has at most this many characters.
+inline constexpr std::size_t kMaxFieldPath = 256;
 
 /// Checks the sweep (design, parameters, field paths, count limits) and
 /// loads base_file relative to `sweep_dir`. Fills `base`. A base with

@@ -16,6 +16,8 @@
 #include "core/spatial/dynamics.h"
 #include "scenario/scenario_io.h"
 #include "server/log.h"
+#include "server/stored_text.h"
+#include "text/utf8.h"
 
 namespace capture::server {
 
@@ -48,7 +50,7 @@ std::string mib(double bytes) {
 v1::Run::State state_proto(RunStateCode s) { return static_cast<v1::Run::State>(static_cast<int>(s)); }
 
 grpc::Status bad_name(const std::string& name) {
-  return {grpc::StatusCode::INVALID_ARGUMENT, "name: must be \"runs/{id}\", got \"" + name.substr(0, 80) + "\""};
+  return {grpc::StatusCode::INVALID_ARGUMENT, "name: must be \"runs/{id}\", got \"" + std::string(text::utf8_prefix(name, 80)) + "\""};
 }
 
 /// A vector (Eigen) into a repeated double field.
@@ -96,7 +98,7 @@ v1::RunUpdate update_of(const RunRecord& r) {
   u.set_failure(r.failure);
   u.set_attempt(r.attempts);
   v1::RunSummary s;
-  if (!r.summary.empty() && s.ParseFromString(r.summary)) {
+  if (!r.summary.empty() && parse_stored(r.summary, s)) {
     u.set_captured(s.captured());
     u.set_capture_time(s.capture_time());
     u.set_max_abs_reaction_torque(s.max_abs_reaction_torque());
@@ -108,6 +110,7 @@ v1::RunUpdate update_of(const RunRecord& r) {
   std::string kind = to_string(r.state);
   for (char& c : kind) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   u.mutable_event()->set_kind(kind);
+  repair_strings(u);
   return u;
 }
 
@@ -1033,8 +1036,9 @@ v1::Run RunManager::to_proto(const RunRecord& r) const {
   }
   o.set_sim_time(sim_time);
   o.set_progress(r.state == RunStateCode::kDone ? 1.0 : duration > 0 ? std::min(1.0, sim_time / duration) : 0.0);
-  if (!r.summary.empty() && o.mutable_summary()->ParseFromString(r.summary) && o.summary().trajectory_format().empty())
+  if (!r.summary.empty() && parse_stored(r.summary, *o.mutable_summary()) && o.summary().trajectory_format().empty())
     o.mutable_summary()->set_trajectory_format("planar/1");  // stored before issue 14: every run was planar
+  repair_strings(o);  // a row's text columns (failure, names) may predate the UTF-8 rules
   return o;
 }
 
@@ -1066,7 +1070,7 @@ grpc::Status RunManager::list(const v1::ListRunsRequest& req, v1::ListRunsRespon
   if (!v1::Run::State_IsValid(req.state())) return {grpc::StatusCode::INVALID_ARGUMENT, "state: unknown value"};
   std::string sweep_id;  // issue 19: one sweep's samples
   if (!req.sweep().empty() && !parse_sweep_name(req.sweep(), sweep_id))
-    return {grpc::StatusCode::INVALID_ARGUMENT, "sweep: must be \"sweeps/{id}\", got \"" + req.sweep().substr(0, 80) + "\""};
+    return {grpc::StatusCode::INVALID_ARGUMENT, "sweep: must be \"sweeps/{id}\", got \"" + std::string(text::utf8_prefix(req.sweep(), 80)) + "\""};
   const auto rows = sweep_id.empty() ? store_.list(req.state(), before, size + 1)
                                      : store_.list_sweep_runs(sweep_id, req.state(), before, size + 1);
   if (rows.empty() && store_.last_code() == kStoreUnavailable) {  // issue 22: the database is down, not empty

@@ -367,11 +367,12 @@ std::unique_ptr<PostgresStore> PostgresStore::open(const StoreOptions& o, std::s
   }
   bool has_password = false;
   for (PQconninfoOption* p = opts; p->keyword; ++p)
-    if (std::strcmp(p->keyword, "password") == 0 && p->val && *p->val) has_password = true;
+    if ((std::strcmp(p->keyword, "password") == 0 || std::strcmp(p->keyword, "sslpassword") == 0) && p->val && *p->val)
+      has_password = true;
   PQconninfoFree(opts);
   if (has_password) {
     error = "--store " + s->redacted_ +
-            ": the URI holds a password; pass it with --store-password-file, PGPASSWORD or PGPASSFILE instead";
+            ": the URI holds a password (password or sslpassword); pass it with --store-password-file, PGPASSWORD or PGPASSFILE instead";
     return nullptr;
   }
   if (!o.password_file.empty()) {

@@ -15,6 +15,8 @@
 #include "scenario/statistics.h"
 #include "scenario/sweep.h"
 #include "server/log.h"
+#include "server/stored_text.h"
+#include "text/utf8.h"
 #include "server/run_manager.h"
 
 namespace capture::server {
@@ -64,7 +66,7 @@ struct RunManager::SweepActive {
 namespace {
 
 grpc::Status bad_sweep_name(const std::string& name) {
-  return {grpc::StatusCode::INVALID_ARGUMENT, "name: must be \"sweeps/{id}\", got \"" + name.substr(0, 80) + "\""};
+  return {grpc::StatusCode::INVALID_ARGUMENT, "name: must be \"sweeps/{id}\", got \"" + std::string(text::utf8_prefix(name, 80)) + "\""};
 }
 
 /// At most this many problems are listed in one refusal (each names its point).
@@ -82,7 +84,7 @@ std::string join_errors(const std::vector<std::string>& errors, std::size_t tota
 /// report a failed run.
 v1::RunSummary summary_for_statistics(const SweepSampleRecord& r) {
   v1::RunSummary s;
-  if (!r.summary.empty() && s.ParseFromString(r.summary)) return s;
+  if (!r.summary.empty() && parse_stored(r.summary, s)) return s;
   s.Clear();
   s.set_outcome("FAILED");
   s.set_failure(r.failure);
@@ -125,9 +127,10 @@ v1::SweepRun RunManager::sweep_proto(const SweepRecord& r, bool with_sweep) {
   if (is_terminal(r.state)) {
     o.set_state(static_cast<v1::Run::State>(static_cast<int>(r.state)));
     if (r.end_time_ns) *o.mutable_end_time() = TimeUtil::NanosecondsToTimestamp(r.end_time_ns);
-    o.mutable_statistics()->ParseFromString(r.statistics);
+    parse_stored(r.statistics, *o.mutable_statistics());
   }
-  if (with_sweep) o.mutable_sweep()->ParseFromString(r.sweep);
+  if (with_sweep) parse_stored(r.sweep, *o.mutable_sweep());
+  repair_strings(o);
   return o;
 }
 

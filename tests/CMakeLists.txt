@@ -120,7 +120,7 @@ endif()
 capture_test(test_spatial_dynamics "unit" capture_core)
 # Issue 15: the spatial Generalized Jacobian, reaction rows and orientation error (shipped robots: URDF).
 capture_test(test_spatial_jacobian "unit" capture_urdf)
-capture_test(test_urdf_loader "unit" capture_urdf)
+capture_test(test_urdf_loader "unit" capture_urdf capture_text)
 # Issue 14: the spatial dynamics against MuJoCo 2.2.2 loading the same URDF text.
 capture_peer_test(test_spatial_mujoco capture_urdf mujoco::mujoco)
 

@@ -7,7 +7,17 @@
 #include <limits>
 
 #include "capture/v1/sweep.pb.h"
+#include "core/summary.h"
 #include "scenario/scenario_io.h"
+#include "scenario/statistics.h"
+#include "scenario/sweep.h"
+#include "text/utf8.h"
+
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
 
 namespace capture {
 namespace {
@@ -237,6 +247,153 @@ TEST(InputHardening, TheByteEstimateBoundsWhatARunWrites) {
     EXPECT_GE(est, sink.bytes);
     EXPECT_LT(est, 3.0 * sink.bytes);  // an upper bound, not a wild one
   }
+}
+
+// ---------------------------------------------------------------- text is UTF-8, cut on character boundaries
+
+TEST(TextRules, CutsAreOnCharacterBoundariesAndRepairKeepsWhatIsValid) {
+  const std::string l3 = "\xE2\x82\xAC";  // U+20AC, 3 bytes
+  const std::string s = "ab" + l3 + l3;   // 8 bytes
+  for (std::size_t max = 0; max <= s.size(); ++max) {
+    const std::string_view cut = text::utf8_prefix(s, max);
+    EXPECT_LE(cut.size(), max);
+    EXPECT_EQ(text::invalid_utf8_at(cut), std::string::npos) << max;
+    EXPECT_GE(cut.size() + 2, max) << "never more than one character lost";  // 3-byte chars: lose at most 2 bytes
+  }
+  EXPECT_EQ(text::truncate_utf8(std::string(100, 'a') + l3, 60, " [cut]").size(), 60u);
+  EXPECT_EQ(text::truncate_utf8("short", 60, " [cut]"), "short");
+  EXPECT_EQ(text::repair_utf8("j\xFFx"), "j\xEF\xBF\xBDx");
+  EXPECT_EQ(text::repair_utf8("\xED\xA0\x80"), "\xEF\xBF\xBD\xEF\xBF\xBD\xEF\xBF\xBD");  // an encoded surrogate
+  EXPECT_EQ(text::repair_utf8("ok " + l3), "ok " + l3);
+  // The core's fixed buffers (event details, failure texts) are cut alike.
+  for (std::size_t len = 1; len < 12; ++len) {
+    char buf[16];
+    std::snprintf(buf, len + 1, "%s", ("a" + l3 + l3 + l3).c_str());
+    trim_partial_utf8(buf);
+    EXPECT_EQ(text::invalid_utf8_at(buf), std::string::npos) << len;
+    EXPECT_GE(std::strlen(buf) + 2, std::min<std::size_t>(len, 10)) << len;
+  }
+  std::vector<Event> events;
+  events.reserve(kMaxEvents);
+  std::int64_t dropped = 0;
+  std::string long_name;
+  for (int i = 0; i < 200; ++i) long_name += "\xC5\x81";
+  append_event(events, dropped, EventKind::kFailed, 0.0, 0.0, long_name.c_str());
+  ASSERT_EQ(events.size(), 1u);
+  EXPECT_EQ(text::invalid_utf8_at(events[0].detail.data()), std::string::npos);
+  EXPECT_GT(std::strlen(events[0].detail.data()), 0u);
+}
+
+// ---------------------------------------------------------------- sweep field paths: no recursion, no exception
+
+v1::Sweep grid_sweep(const std::string& field) {
+  v1::Sweep sw;
+  *sw.mutable_base() = paper();
+  sw.set_design(v1::Sweep::GRID);
+  auto* p = sw.add_parameters();
+  p->set_field(field);
+  p->add_values(1.0);
+  return sw;
+}
+
+TEST(SweepPaths, ALongFieldIsRefusedNamingTheParameterWithoutRecursion) {
+  // 30,000 characters overflowed std::regex_match's stack (SIGSEGV).
+  v1::Sweep sw = grid_sweep("capture.kp" + std::string(30000, 'x'));
+  const auto e = io::prepare_sweep(sw, ".");
+  EXPECT_TRUE(has_error(e, "parameters[0].field", "at most 256")) << all(e);
+  for (const auto& fe : e) EXPECT_LT(fe.to_string().size(), 1024u) << "the message does not echo the field";
+  // The same path 256 characters long is judged on its parts.
+  v1::Sweep at_limit = grid_sweep("capture." + std::string(248, 'k'));
+  const auto e2 = io::prepare_sweep(at_limit, ".");
+  EXPECT_TRUE(has_error(e2, "parameters[0].field", "has no field")) << all(e2);
+  // A long run of segments too.
+  std::string dots;
+  for (int i = 0; i < 20000; ++i) dots += "a.";
+  v1::Sweep many = grid_sweep(dots + "kp");
+  EXPECT_TRUE(has_error(io::prepare_sweep(many, "."), "parameters[0].field", "at most 256"));
+}
+
+TEST(SweepPaths, OversizedIndicesAreRefusedNotThrown) {
+  for (const std::string idx : {"99999999999999999999", "2147483648", "1000000000", "-1", "", "1a", "01x"}) {
+    v1::Sweep sw = grid_sweep("initial_state.q[" + idx + "]");
+    std::vector<io::FieldError> e;
+    ASSERT_NO_THROW(e = io::prepare_sweep(sw, ".")) << idx;
+    EXPECT_FALSE(e.empty()) << idx;
+    bool named = false;
+    for (const auto& fe : e) named |= fe.field == "parameters[0].field";
+    EXPECT_TRUE(named) << idx << ": " << all(e);
+  }
+  v1::Sweep ok = grid_sweep("initial_state.q[1]");
+  EXPECT_TRUE(io::prepare_sweep(ok, ".").empty());
+  v1::Sweep out_of_range = grid_sweep("initial_state.q[999999999]");
+  EXPECT_TRUE(has_error(io::prepare_sweep(out_of_range, "."), "parameters[0].field", "out of range"));
+}
+
+TEST(SweepPaths, FailureTextsAreNormalisedWithoutRecursion) {
+  EXPECT_EQ(io::normalise_numbers("at t = 1.25e-3 s, joint 2 (-0.5 rad) .5 and 7."), "at t = # s, joint # (# rad) # and #");
+  EXPECT_EQ(io::normalise_numbers("e5 +x 1e 2e+ 3E-7x"), "e# +x #e #e+ #x");
+  const std::string digits(200000, '7');
+  EXPECT_EQ(io::normalise_numbers(digits), "#");
+  std::string mixed;
+  for (int i = 0; i < 50000; ++i) mixed += "a1";
+  const std::string out = io::normalise_numbers(mixed);
+  EXPECT_EQ(out.size(), mixed.size());
+}
+
+TEST(SweepPaths, ChoiceWeightsWhoseSumIsInfiniteAreRefused) {
+  v1::Sweep sw;
+  *sw.mutable_base() = paper();
+  sw.set_design(v1::Sweep::MONTE_CARLO);
+  sw.set_samples(4);
+  auto* p = sw.add_parameters();
+  p->set_field("capture.kp");
+  p->set_distribution(v1::SweepParameter::CHOICE);
+  p->add_values(1);
+  p->add_values(2);
+  p->add_weights(1.7e308);
+  p->add_weights(1.7e308);
+  EXPECT_TRUE(has_error(io::prepare_sweep(sw, "."), "parameters[0].weights", "finite sum")) << all(io::prepare_sweep(sw, "."));
+  p->set_weights(0, 1.0);
+  p->set_weights(1, 3.0);
+  EXPECT_TRUE(io::prepare_sweep(sw, ".").empty());
+}
+
+// ---------------------------------------------------------------- input files: regular, bounded
+
+TEST(InputFiles, DevicesPipesAndFoldersAreRefusedAndSizesBounded) {
+  std::string text, err;
+  EXPECT_FALSE(io::read_file("/dev/zero", text, err));
+  EXPECT_NE(err.find("not a regular file"), std::string::npos) << err;
+  EXPECT_TRUE(text.empty());
+  EXPECT_FALSE(io::read_file("/tmp", text, err));
+  EXPECT_NE(err.find("not a regular file"), std::string::npos) << err;
+  const auto dir = std::filesystem::temp_directory_path() / ("capture_input_files_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string fifo = (dir / "fifo").string();
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  EXPECT_FALSE(io::read_file(fifo, text, err));  // never blocks: O_NONBLOCK, then refused
+  EXPECT_NE(err.find("not a regular file"), std::string::npos) << err;
+  const std::string big = (dir / "big.json").string();
+  {
+    std::ofstream f(big, std::ios::binary);
+    f << std::string(io::kMaxInputFileBytes + 1, ' ');
+  }
+  EXPECT_FALSE(io::read_file(big, text, err));
+  EXPECT_NE(err.find("larger than the limit of 8388608 bytes"), std::string::npos) << err;
+  EXPECT_TRUE(io::read_file(big, text, err, io::kMaxResultFileBytes)) << err;
+  EXPECT_EQ(text.size(), io::kMaxInputFileBytes + 1);
+  const std::string link = (dir / "zero_link").string();
+  ASSERT_EQ(::symlink("/dev/zero", link.c_str()), 0);
+  EXPECT_FALSE(io::read_file(link, text, err));
+  EXPECT_NE(err.find("not a regular file"), std::string::npos) << err;
+  // The path is shown with its control bytes escaped.
+  EXPECT_FALSE(io::read_file("/nonexistent/a\x1b[31mb\n", text, err));
+  EXPECT_EQ(text::control_at(err), std::string::npos) << err;
+  EXPECT_NE(err.find("\\x1b"), std::string::npos) << err;
+  v1::Scenario sc;
+  EXPECT_FALSE(io::load_scenario_file("/dev/zero", sc, err));
+  EXPECT_NE(err.find("not a regular file"), std::string::npos) << err;
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

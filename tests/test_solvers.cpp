@@ -4,6 +4,7 @@
 #include <Eigen/LU>
 #include <Eigen/QR>
 #include <Eigen/SVD>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <vector>
@@ -897,6 +898,23 @@ TEST(SharedSolver, PlanarProblemIsTheWorkspaceMapsAndThePlanarCallTheSharedOne) 
     solve_ik(opt, p, IkRowVec(f.xdd), IkVec(lo), IkVec(hi), q_shared, rep, &T);
     EXPECT_EQ(dense(q_shared), VectorXd(q_planar)) << to_string(kind);
   }
+}
+
+TEST(SolverEdges, CrossedLseiBoundsGiveNaNNeverUnsetMemory) {
+  std::mt19937 rng(99);
+  Fixture f = random_case(4, rng);
+  SolverOptions opt;
+  opt.kind = SolverKind::kLSEI;
+  const int n = f.m.n();
+  VecX lo = VecX::Constant(n, -10.0), hi = VecX::Constant(n, 10.0);
+  lo[2] = 1.0;
+  hi[2] = -1.0;  // crossed
+  VecX qdd = VecX::Constant(n, 1.0);  // what the caller's vector held before
+  SolverReport rep;
+  ASSERT_EQ(solve_ik(opt, f.ws, f.xdd, lo, hi, qdd, rep), SolveStatus::kBoundsInconsistent);
+  EXPECT_EQ(rep.infeasible_joint, 2);
+  ASSERT_EQ(qdd.size(), n);
+  for (int i = 0; i < n; ++i) EXPECT_TRUE(std::isnan(qdd[i])) << "qdd[" << i << "] = " << qdd[i];
 }
 
 }  // namespace

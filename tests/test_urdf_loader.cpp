@@ -14,6 +14,7 @@
 
 #include "core/planar/model.h"
 #include "tests/spatial_random.h"
+#include "text/utf8.h"
 #include "urdf/urdf_loader.h"
 
 namespace capture {
@@ -516,6 +517,74 @@ TEST(UrdfLoader, LongFixedChainIsBoundedAndIterative) {
   const std::string text = chain(6000);  // about 0.9 MB, under the byte limit
   ASSERT_LT(text.size(), urdf_io::kMaxUrdfBytes);
   EXPECT_TRUE(has_error(rejected(text), "robot", "6000 joints (fixed ones included), more than the 1024"));
+}
+
+}  // namespace
+}  // namespace capture
+
+// ---------------------------------------------------------------- names are UTF-8 text, meaning what was written
+
+namespace capture {
+namespace {
+
+/// A two-body robot whose moving joint is named `jname` (as written in the XML), with `head` before <robot>.
+std::string named_joint_robot(const std::string& head, const std::string& jname) {
+  return head + "<robot name=\"t\">\n" + link("b") + link("c") + joint(jname, "revolute", "b", "c") + "</robot>\n";
+}
+
+TEST(UrdfText, CharacterReferencesAreDecodedAsUtf8WhateverTheDeclaration) {
+  // Without a declaration TinyXML reads "legacy": &#xFF; was the lone byte
+  // 0xFF, &#x141; was 'A'. Both parses must now read the characters.
+  for (const std::string head : {std::string(""), std::string("<?xml version=\"1.0\"?>\n"),
+                                 std::string("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"),
+                                 std::string("<?xml version=\"1.0\" encoding=\"ISO-8859-1\"?>\n")}) {
+    for (const auto& [written, meant] : std::vector<std::pair<std::string, std::string>>{
+             {"j&#xFF;x", "j\xC3\xBFx"}, {"j&#x141;x", "j\xC5\x81x"}, {"j&#321;x", "j\xC5\x81x"},
+             {"j&#x1F680;x", "j\xF0\x9F\x9A\x80x"}, {"j&#65;x", "jAx"}, {"j\xC5\x81x", "j\xC5\x81x"}}) {
+      spatial::SpatialModel m;
+      std::vector<UrdfError> errors;
+      ASSERT_TRUE(load_urdf(named_joint_robot(head, written), m, errors)) << head << written << ": " << all(errors);
+      ASSERT_EQ(m.joint_names.size(), 2u);
+      EXPECT_EQ(m.joint_names[1], meant) << "declaration '" << head << "', name written " << written;
+      EXPECT_EQ(text::invalid_utf8_at(m.joint_names[1]), std::string::npos);
+    }
+  }
+}
+
+TEST(UrdfText, ReferencesToNoCharacterAndControlsInNamesAreRefusedNamingTheElement) {
+  for (const std::string head : {std::string(""), std::string("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n")}) {
+    for (const std::string ref : {"&#xD800;", "&#xDFFF;", "&#x110000;", "&#0;", "&#x0;", "&#99999999999;"}) {
+      spatial::SpatialModel m;
+      std::vector<UrdfError> errors;
+      EXPECT_FALSE(load_urdf(named_joint_robot(head, "j" + ref + "x"), m, errors)) << ref;
+      EXPECT_NE(all(errors).find("element <joint>"), std::string::npos) << ref << ": " << all(errors);
+      EXPECT_EQ(text::invalid_utf8_at(all(errors)), std::string::npos) << ref;
+    }
+    for (const std::string ref : {"&#1;", "&#x1b;", "&#127;", "&#x85;", "&#x9B;", "\xC2\x85", "\x7F"}) {
+      spatial::SpatialModel m;
+      std::vector<UrdfError> errors;
+      EXPECT_FALSE(load_urdf(named_joint_robot(head, "j" + ref + "x"), m, errors)) << ref;
+      EXPECT_NE(all(errors).find("control character"), std::string::npos) << ref << ": " << all(errors);
+      bool names_joint = false;
+      for (const auto& e : errors) names_joint |= e.element.rfind("joint 'j", 0) == 0;
+      EXPECT_TRUE(names_joint) << all(errors);
+      EXPECT_EQ(text::control_at(all(errors)), std::string::npos) << "the message itself holds the control: " << ref;
+    }
+  }
+  // A link and the robot are names too.
+  spatial::SpatialModel m;
+  std::vector<UrdfError> errors;
+  EXPECT_FALSE(load_urdf("<robot name=\"t&#x9b;\">" + link("b&#7;") + "</robot>", m, errors));
+  EXPECT_NE(all(errors).find("link 'b\\x07'"), std::string::npos) << all(errors);
+  EXPECT_NE(all(errors).find("robot 't\\u009b'"), std::string::npos) << all(errors);
+  // Bytes that are not UTF-8 are refused before any parse.
+  EXPECT_FALSE(load_urdf(named_joint_robot("", "j\xFFx"), m, errors));
+  EXPECT_NE(all(errors).find("not UTF-8"), std::string::npos) << all(errors);
+  // ASCII references that XML needs stay references: '&#60;' is '<' in a name, not a tag.
+  ASSERT_TRUE(load_urdf(named_joint_robot("", "a&#60;b&#38;c"), m, errors)) << all(errors);
+  EXPECT_EQ(m.joint_names[1], "a<b&c");
+  // Comments and CDATA are not decoded (nor refused).
+  ASSERT_TRUE(load_urdf("<robot name=\"t\"><!-- &#xD800; -->" + link("b") + "</robot>", m, errors)) << all(errors);
 }
 
 }  // namespace

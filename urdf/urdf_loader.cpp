@@ -18,6 +18,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <cstdio>
 #include <cmath>
 #include <console_bridge/console.h>
 #include <map>
@@ -26,6 +27,8 @@
 #include <string_view>
 #include <tinyxml.h>
 #include <urdf_parser/urdf_parser.h>
+
+#include "text/utf8.h"
 
 namespace capture::urdf_io {
 
@@ -204,6 +207,88 @@ std::string prescan_xml(std::string_view s) {
     }
   }
   if (!open.empty()) return "element '" + std::string(open.back().substr(0, 64)) + "' is not closed";
+  return "";
+}
+
+// ---------------------------------------------------------------------------
+// 2b. Character references, decoded alike for both parsers.
+//
+// TinyXML decodes "&#N;" by the document's declared encoding: as UTF-8 only
+// when the declaration says encoding="UTF-8", otherwise ("legacy") as the
+// low byte of N (&#xFF; becomes the lone byte 0xFF, &#x141; becomes 'A'); and
+// it encodes surrogates (&#xD800;) as if they were characters. The text is
+// UTF-8 whatever the declaration says, so every reference to a non-ASCII
+// character is replaced here by that character's UTF-8 bytes, which both
+// parses then copy as they are; ASCII references are left to TinyXML, which
+// reads them alike in both modes. A reference to no Unicode scalar value, or
+// to U+0000, is refused naming the element. Comments and CDATA are copied.
+
+/// "" with the decoded text in `out`, or why not (naming the element).
+std::string decode_references(std::string_view s, std::string& out) {
+  out.clear();
+  out.reserve(s.size());
+  std::string_view element = "robot";  // the element whose tag opened last
+  for (std::size_t i = 0; i < s.size();) {
+    const std::string_view rest = s.substr(i);
+    if (rest.starts_with("<!--") || rest.starts_with("<![CDATA[")) {
+      const std::size_t e = s.find(rest[1] == '!' && rest[2] == '-' ? "-->" : "]]>", i);
+      const std::size_t stop = e == std::string_view::npos ? s.size() : e + 3;  // the pre-scan checked the end
+      out.append(s.substr(i, stop - i));
+      i = stop;
+      continue;
+    }
+    if (s[i] == '<' && i + 1 < s.size() && is_name_start(s[i + 1])) {
+      std::size_t k = i + 1;
+      while (k < s.size() && is_name_char(s[k])) ++k;
+      element = s.substr(i + 1, std::min<std::size_t>(k - i - 1, 64));
+    }
+    if (!rest.starts_with("&#")) {
+      out += s[i++];
+      continue;
+    }
+    const bool hex = rest.size() > 2 && (rest[2] == 'x');
+    std::size_t k = hex ? 3 : 2;
+    std::uint32_t cp = 0;
+    std::size_t digits = 0;
+    for (; k < rest.size() && digits <= 8; ++k, ++digits) {
+      const char c = rest[k];
+      int d = -1;
+      if (c >= '0' && c <= '9') d = c - '0';
+      else if (hex && c >= 'a' && c <= 'f') d = c - 'a' + 10;
+      else if (hex && c >= 'A' && c <= 'F') d = c - 'A' + 10;
+      if (d < 0) break;
+      cp = cp * (hex ? 16u : 10u) + static_cast<std::uint32_t>(d);
+    }
+    const std::string where = "element <" + std::string(element) + "> (byte " + std::to_string(i) + ")";
+    if (digits == 0 || digits > 8 || k >= rest.size() || rest[k] != ';') {
+      return where + ": malformed character reference '" + text::escape_control(text::utf8_prefix(rest, std::min(k + 1, std::size_t{16}))) +
+             "' (write &#NNN; or &#xHHH;)";
+    }
+    const std::string ref(rest.substr(0, k + 1));
+    if (!text::is_scalar_value(cp) || cp == 0) {
+      return where + ": character reference '" + ref + "' is not a Unicode scalar value" +
+             (cp == 0 ? " allowed in XML (U+0000)" : " (surrogates U+D800-U+DFFF and values above U+10FFFF are not characters)");
+    }
+    if (cp < 0x80) {
+      out.append(ref);  // TinyXML decodes ASCII alike in both modes ('&#60;' must stay a reference)
+    } else {
+      text::append_utf8(out, cp);
+    }
+    i += k + 1;
+  }
+  return "";
+}
+
+/// "" if a name of the model is printable text, else why not.
+std::string name_problem(const std::string& name) {
+  if (const std::size_t at = text::control_at(name); at != std::string::npos) {
+    std::uint32_t cp = 0;
+    text::utf8_length(name, at, cp);
+    char code[16];
+    std::snprintf(code, sizeof code, "U+%04X", static_cast<unsigned>(cp));
+    return std::string("the name holds the control character ") + code + " at byte " + std::to_string(at) +
+           " (C0, DEL and C1 controls are refused in names)";
+  }
   return "";
 }
 
@@ -468,13 +553,23 @@ bool load_urdf(const std::string& urdf_text, spatial::SpatialModel& out, std::ve
       err.add("robot", "URDF text contains a NUL byte");
       return false;
     }
+    if (const std::size_t at = text::invalid_utf8_at(urdf_text); at != std::string::npos) {
+      err.add("robot", "URDF text is not UTF-8 (byte " + std::to_string(at) + " starts no UTF-8 sequence)");
+      return false;
+    }
     // 2. Nesting depth (stack safety of TinyXML).
     if (const std::string why = prescan_xml(urdf_text); !why.empty()) {
       err.add("robot", "XML not accepted: " + why);
       return false;
     }
+    // 2b. Character references as UTF-8, the same for both parses below.
+    std::string decoded;
+    if (const std::string why = decode_references(urdf_text, decoded); !why.empty()) {
+      err.add("robot", "XML not accepted: " + why);
+      return false;
+    }
     // 3 + 4. Parse.
-    const std::vector<DocJoint> doc_joints = document_joints(urdf_text);
+    const std::vector<DocJoint> doc_joints = document_joints(decoded);
     std::map<std::string, int> doc_order;
     for (std::size_t k = 0; k < doc_joints.size(); ++k) doc_order.emplace(doc_joints[k].name, static_cast<int>(k));
     // urdfdom builds its tree recursively, one level per link of the longest
@@ -492,7 +587,7 @@ bool load_urdf(const std::string& urdf_text, spatial::SpatialModel& out, std::ve
     {
       HandlerScope scope(&handler);
       try {
-        model = urdf::parseURDF(urdf_text);
+        model = urdf::parseURDF(decoded);
       } catch (const std::exception& e) {
         handler.messages.push_back(std::string("urdfdom threw: ") + e.what());
       }
@@ -501,6 +596,14 @@ bool load_urdf(const std::string& urdf_text, spatial::SpatialModel& out, std::ve
     if (!model && !err.any()) err.add("robot", "urdfdom could not parse the document");
     if (err.any()) return false;
     out.name = model->getName();
+    // Names travel into protobuf strings, figures, pages and topics: printable text only.
+    if (const std::string why = name_problem(out.name); !why.empty())
+      err.add("robot '" + text::escape_control(out.name) + "'", why);
+    for (const auto& [name, link] : model->links_)
+      if (const std::string why = name_problem(name); !why.empty()) err.add(link_el(text::escape_control(name)), why);
+    for (const auto& [name, joint] : model->joints_)
+      if (const std::string why = name_problem(name); !why.empty()) err.add(joint_el(text::escape_control(name)), why);
+    if (err.any()) return false;
 
     // 5. Joints on their own (then on: the walk needs none of them valid, so
     // the links' errors are collected too).

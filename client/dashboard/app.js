@@ -122,6 +122,10 @@ async function loadTrajectory(id) {
 function onUpdate(u) {
   const r = runs.get(u.id) || {id: u.id};
   const fresh = !runs.has(u.id);
+  // An ended run never goes back: an update of its running days that arrives
+  // late (queued behind samples, or answered by a lookup sent earlier) must
+  // not undo the end the table and the summary already show.
+  if (ENDED.includes(r.state) && !ENDED.includes(u.state)) return;
   Object.assign(r, u);
   runs.set(u.id, r);
   renderRuns();
@@ -481,7 +485,9 @@ el("play").addEventListener("click", () => {
 // Catch up with what happened while the stream was not connected (page load,
 // reconnects): the latest update of the selected run, from the dashboard's state.
 async function refresh() {
-  if (!selected || el("summary-text").dataset.final === "true") return;
+  if (!selected) return;
+  const known = runs.get(selected);
+  if (el("summary-text").dataset.final === "true" && known && ENDED.includes(known.state)) return;
   try { const r = await (await fetch("/api/runs/" + encodeURIComponent(selected))).json(); if (r.update) onUpdate(r.update); }
   catch (e) { }
 }

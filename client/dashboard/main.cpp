@@ -99,6 +99,7 @@ struct RunView {
 /// Server-Sent Events fan-out with a bounded queue per page and a bounded number of pages.
 class Hub {
  public:
+  static constexpr std::size_t kMaxQueued = 2000;  ///< messages waiting for one page
   struct Client {
     std::mutex mu;
     std::condition_variable cv;
@@ -122,7 +123,13 @@ class Hub {
     std::lock_guard lk(mu_);
     for (auto& c : clients_) {
       std::lock_guard clk(c->mu);
-      if (c->q.size() < 2000) c->q.push_back(msg);  // a stalled page loses samples, never blocks DDS
+      // A stalled page loses samples, never blocks DDS, and never loses a run
+      // update: past the bound an update takes the place of the oldest sample.
+      if (c->q.size() >= kMaxQueued && event == "run") {
+        const auto sample = std::find_if(c->q.begin(), c->q.end(), [](const std::string& m) { return m.rfind("event: state\n", 0) == 0; });
+        if (sample != c->q.end()) c->q.erase(sample);
+      }
+      if (c->q.size() < kMaxQueued) c->q.push_back(msg);
       c->cv.notify_one();
     }
   }
@@ -327,7 +334,7 @@ class Dashboard {
     std::string csv, sum_text;
     v1::RunSummary summary;
     if (!io::load_scenario_file(dir + "/scenario.json", sc, error)) return false;
-    if (!io::read_file(dir + "/trajectory.csv", csv, error)) return false;
+    if (!io::read_file(dir + "/trajectory.csv", csv, error, io::kMaxResultFileBytes)) return false;
     if (!io::read_file(dir + "/summary.json", sum_text, error) || !io::parse_summary_json(sum_text, summary, error))
       return false;
     std::string id = "0";

@@ -300,6 +300,7 @@ void Simulator::flush_events(SimulationSink& sink) {
 void Simulator::fail(double t, const char* reason) {
   record_event(EventKind::kFailed, t, 0.0, reason);
   std::snprintf(summary_.failure.data(), summary_.failure.size(), "%s", reason);
+  trim_partial_utf8(summary_.failure.data());
   finish(Outcome::kFailed, t);
 }
 

@@ -11,6 +11,7 @@
 #include <atomic>
 #include <exception>
 #include <mutex>
+#include <system_error>
 #include <thread>
 
 #include "common.h"
@@ -244,6 +245,9 @@ v1::RunSummary sweep_run(const v1::Sweep& sw, long k, int j) {
   return back;
 }
 
+/// capture-sim sweep --jobs accepts [1, kMaxJobs].
+constexpr int kMaxJobs = 1024;
+
 /// (sweep.csv text, statistics.json text) as `capture-sim sweep SWEEP --out DIR` writes them.
 pyb::tuple sweep_files(const pyb::handle& source, const std::optional<int>& jobs, const std::optional<std::string>& robots) {
   const ScenarioSource src = scenario_source(source);
@@ -255,8 +259,12 @@ pyb::tuple sweep_files(const pyb::handle& source, const std::optional<int>& jobs
     throw invalid(errors, src.path.empty() ? "" : src.path + ": ");
   const long n = io::sweep_size(sw);
   const int ns = io::sweep_solver_count(sw);
-  const int threads = std::max(1, jobs.value_or(static_cast<int>(std::max(1u, std::thread::hardware_concurrency()))));
-  if (jobs && *jobs < 1) throw pyb::value_error("jobs: must be >= 1, got " + std::to_string(*jobs));
+  // capture-sim's rule for --jobs: [1, 1024] (a thread each; more than the
+  // process can start would abort the interpreter).
+  if (jobs && (*jobs < 1 || *jobs > kMaxJobs))
+    throw pyb::value_error("jobs: must be within [1, " + std::to_string(kMaxJobs) + "], got " + std::to_string(*jobs));
+  const int threads = static_cast<int>(std::min<long>(
+      std::max(1L, n), jobs.value_or(static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 64u)))));
   std::vector<v1::RunSummary> results(static_cast<std::size_t>(n) * ns);
   std::string csv, stats;
   {
@@ -265,8 +273,9 @@ pyb::tuple sweep_files(const pyb::handle& source, const std::optional<int>& jobs
     std::exception_ptr error;
     std::mutex mu;
     std::vector<std::thread> pool;
-    for (int t = 0; t < threads; ++t)
-      pool.emplace_back([&] {
+    for (int t = 0; t < threads; ++t) {
+      try {
+        pool.emplace_back([&] {
         try {
           for (long k; (k = next++) < n;)
             for (int j = 0; j < ns; ++j) results[static_cast<std::size_t>(k) * ns + j] = sweep_run(sw, k, j);
@@ -276,6 +285,14 @@ pyb::tuple sweep_files(const pyb::handle& source, const std::optional<int>& jobs
           next = n;
         }
       });
+      } catch (const std::system_error& e) {  // the system refused a thread: run on those started
+        if (pool.empty()) {
+          std::lock_guard<std::mutex> lock(mu);
+          error = std::make_exception_ptr(std::runtime_error(std::string("jobs: no thread could be started: ") + e.what()));
+        }
+        break;
+      }
+    }
     for (auto& t : pool) t.join();
     if (error) std::rethrow_exception(error);
     csv = io::sweep_csv_header(sw) + "\n";
