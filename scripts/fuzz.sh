@@ -5,9 +5,13 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 secs="${1:-30}"
-scripts/deps.sh fuzz
-cmake --preset fuzz >/dev/null
-cmake --build --preset fuzz
+# CAPTURE_FUZZ_BUILD_ONLY=1: build and stop; CAPTURE_FUZZ_NO_BUILD=1: run what is built (scripts/test.sh times them apart).
+if [ "${CAPTURE_FUZZ_NO_BUILD:-0}" != 1 ]; then
+  scripts/deps.sh fuzz
+  cmake --preset fuzz >/dev/null
+  cmake --build --preset fuzz
+fi
+[ "${CAPTURE_FUZZ_BUILD_ONLY:-0}" = 1 ] && exit 0
 fuzz_target() {  # NAME CORPUS SECONDS [MAX_LEN [EXTRA FLAGS]]
   local work
   work=$(mktemp -d /tmp/capture-fuzz-$1.XXXXXX)

@@ -254,7 +254,7 @@ target_include_directories(capture_pg_cluster PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(capture_pg_cluster PUBLIC PkgConfig::LIBPQ)
 add_executable(test_store_backends test_store_backends.cpp)
 target_link_libraries(test_store_backends PRIVATE capture_store capture_pg_cluster GTest::gtest_main)
-gtest_discover_tests(test_store_backends TEST_FILTER "*/sqlite:SqliteMigration.*"
+gtest_discover_tests(test_store_backends TEST_FILTER "*/sqlite:SqliteMigration.*:RedactUri.*"
                      PROPERTIES LABELS "unit" DISCOVERY_TIMEOUT 60)
 # One process for all the PostgreSQL cases: one throw-away cluster (initdb once), not one per case.
 add_test(NAME store_backends_postgres COMMAND test_store_backends "--gtest_filter=*/postgres:PostgresOnly.*:PostgresTls.*")

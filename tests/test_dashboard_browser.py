@@ -175,6 +175,16 @@ try:
     # Log axis: decades (1e-3 ...), never 1e-0.2. The labels are drawn, so check the tick rule on the page.
     ticks = js("(() => { const t = niceTicks(0, 5, 6); return JSON.stringify(t); })()")
     assert json.loads(ticks) == [0, 1, 2, 3, 4, 5], ticks
+    # The table and the summary agree on the end, and an update of the run's running days that arrives
+    # late (queued behind samples, or a lookup answered before the end) does not undo it.
+    row_cells = f"Array.from(document.querySelector('tr.run[data-id=\"{run_id}\"]').cells).map(c => c.textContent)"
+    before = js(row_cells)
+    assert before[2] == state == "DONE", f"the runs table says {before[2]}, the summary {state}"
+    js(f"onUpdate({{id: '{run_id}', state: 'RUNNING', captured: true, held: false, capture_lost_time: 0}})")
+    after = js(row_cells)
+    print("runs row at the end:", before, "after a late RUNNING update:", after)
+    assert after == before, f"a late update reverted the ended run in the table: {after}"
+    assert js("document.getElementById('summary-text').dataset.state") == "DONE"
     shot = cdp("Page.captureScreenshot", format="png")
     open(f"{a.work}/dashboard_planar.png", "wb").write(base64.b64decode(shot["data"]))
 

@@ -11,6 +11,8 @@
 #include <sqlite3.h>
 
 #include "server/store.h"
+#include "capture/v1/sweep.pb.h"
+#include "text/utf8.h"
 #include "tests/server_process.h"
 
 namespace capture {
@@ -334,6 +336,110 @@ TEST(InputHardeningServer, LogLinesCannotBeForged) {
       EXPECT_NE(line.find("end\\\\n"), std::string::npos) << line;  // a literal backslash-n stays apart
     }
   }
+}
+
+// ---------------------------------------------------------------- text a client receives is UTF-8
+
+TEST(InputHardeningServer, RunsStoredWithBytesThatAreNotUtf8StillListAndKeepTheirBytes) {
+  const std::string dir = test::temp_dir("hard_utf8");
+  const v1::Scenario ok = paper();
+  const std::string bad_joint = "j\xFFx", bad_failure = "LSEI: joint 'a\xED\xA0\x80' cross";
+  {
+    // What an older server stored from a URDF joint named j&#xFF;x.
+    std::string err;
+    auto store = server::Store::open(dir + "/data", server::Store::Sync::kNormal, err);
+    ASSERT_TRUE(store) << err;
+    server::RunRecord r;
+    r.id = "00000000000000bb";
+    r.scenario = ok.SerializeAsString();
+    r.scenario_name = ok.name();
+    r.create_time_ns = 1;
+    r.owner = "local";
+    int code = 0;
+    ASSERT_TRUE(store->insert(r, err, code)) << err;
+    v1::RunSummary sum;
+    sum.set_outcome("FAILED");
+    sum.add_joint_names("");
+    sum.add_joint_names(bad_joint);
+    sum.set_failure(bad_failure);
+    sum.add_events()->set_detail(bad_failure);
+    ASSERT_TRUE(store->finish(r.id, server::RunStateCode::kFailed, 2, sum.SerializeAsString(), bad_failure, 0.5, 0, "t\n"));
+  }
+  {
+    test::ServerProcess srv(dir + "/data", -1);
+    ASSERT_TRUE(srv.start());
+    v1::ListRunsRequest lr;
+    v1::ListRunsResponse resp;
+    auto c = test::deadline_ctx();
+    const auto ls = srv.stub().ListRuns(c.get(), lr, &resp);  // the C++ client refuses a response that is not UTF-8
+    ASSERT_TRUE(ls.ok()) << ls.error_code() << " " << ls.error_message();
+    ASSERT_EQ(resp.runs_size(), 1);
+    const v1::Run& run = resp.runs(0);
+    ASSERT_EQ(run.summary().joint_names_size(), 2);
+    EXPECT_EQ(run.summary().joint_names(1), "j\xEF\xBF\xBDx");
+    EXPECT_EQ(text::invalid_utf8_at(run.failure_reason()), std::string::npos);
+    EXPECT_NE(run.failure_reason().find("LSEI: joint 'a"), std::string::npos) << run.failure_reason();
+    EXPECT_EQ(text::invalid_utf8_at(run.summary().events(0).detail()), std::string::npos);
+    v1::GetRunRequest g;
+    g.set_name("runs/00000000000000bb");
+    v1::Run got;
+    auto c2 = test::deadline_ctx();
+    const auto gs = srv.stub().GetRun(c2.get(), g, &got);
+    ASSERT_TRUE(gs.ok()) << gs.error_code() << " " << gs.error_message();
+    EXPECT_EQ(got.summary().joint_names(1), "j\xEF\xBF\xBDx");
+  }
+  // The stored bytes are kept as they were.
+  std::string err;
+  auto store = server::Store::open(dir + "/data", server::Store::Sync::kNormal, err);
+  ASSERT_TRUE(store) << err;
+  const auto rec = store->get("00000000000000bb");
+  ASSERT_TRUE(rec);
+  EXPECT_NE(rec->summary.find(bad_joint), std::string::npos);
+  EXPECT_EQ(rec->failure, bad_failure);
+}
+
+// ---------------------------------------------------------------- sweeps: no crash, no UNKNOWN, bounded messages
+
+TEST(InputHardeningServer, HostileSweepFieldsAreRefusedAndTheServerStaysUp) {
+  const std::string dir = test::temp_dir("hard_sweepfield");
+  test::ServerProcess srv(dir + "/data", -1);
+  ASSERT_TRUE(srv.start());
+  const auto submit_sweep = [&](const std::vector<std::string>& fields) {
+    v1::SubmitSweepRequest req;
+    auto* sw = req.mutable_sweep();
+    *sw->mutable_base() = paper();
+    sw->set_design(v1::Sweep::GRID);
+    for (const auto& f : fields) {
+      auto* p = sw->add_parameters();
+      p->set_field(f);
+      p->add_values(1.0);
+    }
+    v1::SweepRun out;
+    auto ctx = test::deadline_ctx();
+    return srv.stub().SubmitSweep(ctx.get(), req, &out);
+  };
+  // 30,000 characters overflowed the server's stack (SIGSEGV): refused now.
+  const auto st = submit_sweep({"capture.kp" + std::string(30000, 'x')});
+  EXPECT_EQ(st.error_code(), C::INVALID_ARGUMENT) << st.error_message();
+  EXPECT_NE(st.error_message().find("parameters[0].field"), std::string::npos) << st.error_message();
+  // std::stoi threw out of the handler (UNKNOWN).
+  for (const std::string idx : {"99999999999999999999", "2147483648"}) {
+    const auto si = submit_sweep({"initial_state.q[" + idx + "]"});
+    EXPECT_EQ(si.error_code(), C::INVALID_ARGUMENT) << idx << ": " << si.error_message();
+  }
+  // Many long errors: one message of at most 2 KiB, cut on a character boundary, saying so.
+  std::vector<std::string> fields;
+  for (int i = 0; i < 10; ++i) fields.push_back("capture." + std::string(200, 'k') + "\xC5\x81");
+  const auto sm = submit_sweep(fields);
+  EXPECT_EQ(sm.error_code(), C::INVALID_ARGUMENT);
+  EXPECT_LE(sm.error_message().size(), 2048u);
+  EXPECT_EQ(text::invalid_utf8_at(sm.error_message()), std::string::npos);
+  EXPECT_NE(sm.error_message().find("message cut at 2 KiB"), std::string::npos) << sm.error_message().substr(0, 200);
+  // The server is still serving.
+  v1::ListRunsRequest lr;
+  v1::ListRunsResponse resp;
+  auto c = test::deadline_ctx();
+  EXPECT_TRUE(srv.stub().ListRuns(c.get(), lr, &resp).ok());
 }
 
 }  // namespace

@@ -586,6 +586,26 @@ TEST_F(PostgresOnly, ReplicasStartingTogetherMigrateOnce) {
   EXPECT_TRUE(stores[0]->integrity_check(detail)) << detail;
 }
 
+TEST(RedactUri, OnlyAnAllowListOfUriPartsIsShown) {
+  // Shown: scheme, host, port, dbname, user and the allowed keys' values.
+  EXPECT_EQ(redact_uri("postgresql://cap@db.example:5432/runs?sslmode=verify-full&sslrootcert=/ca.pem&connect_timeout=3"),
+            "postgresql://cap@db.example:5432/runs?sslmode=verify-full&sslrootcert=/ca.pem&connect_timeout=3");
+  // Every other value is ***, whatever the key is called or how it is encoded.
+  for (const std::string q : {"pass%77ord=SECRET", "sslpassword=SECRET", "password=SECRET", "p%61ssword=SECRET",
+                              "application_name=SECRET", "options=-c%20x%3DSECRET", "sslkey=/SECRET.key"}) {
+    const std::string r = redact_uri("postgresql://cap@host/db?sslmode=require&" + q);
+    EXPECT_EQ(r.find("SECRET"), std::string::npos) << q << " -> " << r;
+    EXPECT_NE(r.find("sslmode=require"), std::string::npos) << r;
+    EXPECT_NE(r.find("=***"), std::string::npos) << r;
+  }
+  EXPECT_EQ(redact_uri("postgres://u:pw@h/d?sslmode=require&password=x"), "postgres://u:***@h/d?sslmode=require&password=***");
+  EXPECT_EQ(redact_uri("postgres://u:p@ss@h/d"), "postgres://u:***@h/d");  // the last '@' ends the user info
+  EXPECT_EQ(redact_uri("invalid parameter \"password=x y\""), "invalid parameter \"password=*** y\"");
+  EXPECT_EQ(redact_uri("invalid parameter \"pass%77ord=x\""), "invalid parameter \"pass%77ord=***\"");
+  // Control characters never reach a log line or an error.
+  EXPECT_EQ(redact_uri("postgresql://cap@h/d\x1b[2J").find('\x1b'), std::string::npos);
+}
+
 TEST_F(PostgresOnly, PasswordsAreRefusedInTheUriAndNeverEchoed) {
   StoreOptions o;
   o.uri = "postgresql://postgres:s3cret-pw@127.0.0.1:1/db?sslmode=disable";
@@ -598,6 +618,16 @@ TEST_F(PostgresOnly, PasswordsAreRefusedInTheUriAndNeverEchoed) {
   EXPECT_EQ(err.find("s3cret-pw"), std::string::npos) << err;
   EXPECT_EQ(redact_uri("postgres://u:pw@h/d?sslmode=require&password=x"), "postgres://u:***@h/d?sslmode=require&password=***");
   EXPECT_EQ(redact_uri("invalid parameter \"password=x y\""), "invalid parameter \"password=*** y\"");
+  // libpq decodes percent-encoded keys: pass%77ord is password, refused and never echoed.
+  o.uri = "postgresql://cap@127.0.0.1:1/db?pass%77ord=SECRET-77";
+  EXPECT_FALSE(open_store(o, err));
+  EXPECT_NE(err.find("holds a password"), std::string::npos) << err;
+  EXPECT_EQ(err.find("SECRET-77"), std::string::npos) << err;
+  // sslpassword (the client key's passphrase) is a password too.
+  o.uri = "postgresql://cap@127.0.0.1:1/db?sslpassword=SECRET-SSL";
+  EXPECT_FALSE(open_store(o, err));
+  EXPECT_NE(err.find("holds a password"), std::string::npos) << err;
+  EXPECT_EQ(err.find("SECRET-SSL"), std::string::npos) << err;
   // A password file is read (trust authentication here ignores it) and never shown.
   const std::string pw = (fs::temp_directory_path() / ("capture_pw_" + std::to_string(::getpid()))).string();
   {

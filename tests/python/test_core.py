@@ -13,6 +13,7 @@
 import decimal
 import json
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -212,13 +213,18 @@ def test_solvers_meet_the_task_and_zero_the_reaction(source_dir):
         assert rep["status"] == "ok" and not rep["reaction_damped"]
         np.testing.assert_allclose(J @ qdd + b, xdd, atol=1e-9)
         np.testing.assert_allclose(R["R_moment"] @ qdd + R["r_moment"], 0, atol=1e-9)
-        np.testing.assert_array_equal(rep["reaction_moment"], R["R_moment"] @ qdd + R["r_moment"])
+        # The same sum in NumPy's order (its BLAS may add in another): equal to a few units of round-off.
+        scale = np.abs(R["R_moment"]) @ np.abs(qdd) + np.abs(R["r_moment"])
+        np.testing.assert_allclose(rep["reaction_moment"], R["R_moment"] @ qdd + R["r_moment"],
+                                   rtol=0, atol=float(64 * np.finfo(float).eps * scale.max()))
         lo, hi = qdd - 0.1, qdd + 0.1
         qdd_i, rep = model.solve("lsei", (q, v), xdd, bounds=(lo, hi))
         assert rep["status"] == "ok" and not rep["bounds_active"]
         np.testing.assert_allclose(qdd_i, qdd, atol=1e-12)
         qdd_b, rep = model.solve("lsei", (q, v), xdd, bounds=(np.full(model.n, 2.0), np.full(model.n, 1.0)))
         assert rep["status"] == "bounds_inconsistent" and rep["infeasible_joint"] == 0
+        # No solution: NaN in every element, never the memory a previous call left (it changed between calls).
+        assert np.isnan(qdd_b).all(), qdd_b
 
 
 # ---------------------------------------------------------------------- simulate == capture-sim run
@@ -456,3 +462,84 @@ def test_bare_file_name_finds_the_urdf_next_to_it(source_dir, capture_sim, tmp_p
     (tmp_path / "r.urdf").unlink()
     (v,) = capture.validate("x.json")
     assert v.field == "robot.urdf_file" and "not found in '.'" in v.rule, v
+
+
+# ---------------------------------------------------------------------- nothing crashes the interpreter
+
+HOSTILE = r"""
+import json, math, pathlib, sys
+import numpy as np
+import capture
+src = pathlib.Path(sys.argv[1])
+paper = src / "scenarios/paper_t1_45deg_free_shape_lse.json"
+urdf = (src / "robots/servicer_7dof.urdf").read_text()
+planar = capture.Model.from_scenario(paper)
+spatial = capture.Model.from_urdf(urdf, end_effector="gripper_tip")
+q, v = planar.initial_state
+qs, vs = spatial.initial_state if hasattr(spatial, "initial_state") else (None, None)
+huge = 10 ** 30
+base = json.loads(paper.read_text())
+base["sim"]["duration"] = 0.05
+tiny_sweep = {"base": base, "design": "GRID", "parameters": [{"field": "capture.kp", "values": [7.7]}]}
+cases = {
+    "from_scenario(/dev/zero)": lambda: capture.Model.from_scenario("/dev/zero"),
+    "from_scenario(/tmp)": lambda: capture.Model.from_scenario("/tmp"),
+    "from_scenario(int)": lambda: capture.Model.from_scenario(12345),
+    "from_scenario(NUL path)": lambda: capture.Model.from_scenario("a\0b"),
+    "from_urdf(NUL)": lambda: capture.Model.from_urdf("<robot>\0</robot>"),
+    "from_urdf(8 MiB)": lambda: capture.Model.from_urdf("<" * (8 << 20)),
+    "from_urdf(bad ee)": lambda: capture.Model.from_urdf(urdf, end_effector="\x1b" * 100000),
+    "from_urdf(offset nan)": lambda: capture.Model.from_urdf(urdf, end_effector="gripper_tip", offset=[math.nan, 0, 0]),
+    "from_urdf(offset shape)": lambda: capture.Model.from_urdf(urdf, end_effector="gripper_tip", offset=np.zeros(10 ** 6)),
+    "from_urdf(task)": lambda: capture.Model.from_urdf(urdf, end_effector="gripper_tip", task="x" * 10 ** 6),
+    "from_urdf(axes)": lambda: capture.Model.from_urdf(urdf, end_effector="gripper_tip", reaction_axes=[huge] * 3),
+    "mass_matrix(huge)": lambda: planar.mass_matrix(np.zeros(10 ** 7)),
+    "mass_matrix(inf)": lambda: planar.mass_matrix(np.full(6, np.inf)),
+    "mass_matrix(object)": lambda: planar.mass_matrix(np.array([object()] * 6)),
+    "bias(str)": lambda: planar.bias("q", "v"),
+    "solve(kind)": lambda: planar.solve("\x00" * 1000, (q, v), [0.0, 0.0]),
+    "solve(T_des shape)": lambda: planar.solve("lse", (q, v), [0.0, 0.0], T_des=np.zeros(10 ** 6)),
+    "solve(bounds nan)": lambda: planar.solve("lsei", (q, v), [0.0, 0.0], bounds=(np.full(3, np.nan), np.full(3, np.nan))),
+    "generalized_jacobian(task)": lambda: planar.generalized_jacobian(q, v, task=huge),
+    "simulate(realtime -1)": lambda: capture.simulate(paper, realtime_factor=-1.0),
+    "simulate(realtime nan)": lambda: capture.simulate(paper, realtime_factor=math.nan),
+    "simulate(realtime tiny)": lambda: capture.simulate(paper, realtime_factor=1e-300),
+    "simulate(/dev/zero)": lambda: capture.simulate("/dev/zero"),
+    "simulate(robots NUL)": lambda: capture.simulate(paper, robots="\0"),
+    "simulate(dict junk)": lambda: capture.simulate({"robot": [[[[]]]] * 1000}),
+    "validate(/dev/zero)": lambda: capture.validate("/dev/zero"),
+    "validate(bytes)": lambda: capture.validate(b"\xff" * 100),
+    "sweep(jobs 10**6)": lambda: capture.sweep(tiny_sweep, jobs=10 ** 6),
+    "sweep(jobs 1025)": lambda: capture.sweep(tiny_sweep, jobs=1025),
+    "sweep(jobs 0)": lambda: capture.sweep(tiny_sweep, jobs=0),
+    "sweep(jobs huge)": lambda: capture.sweep(tiny_sweep, jobs=huge),
+    "sweep(long field)": lambda: capture.sweep(dict(tiny_sweep, parameters=[{"field": "capture.kp" + "x" * 30000, "values": [1]}])),
+    "sweep(index)": lambda: capture.sweep(dict(tiny_sweep, parameters=[{"field": "initial_state.q[99999999999999999999]", "values": [1]}])),
+    "sweep(/dev/zero)": lambda: capture.sweep("/dev/zero"),
+    "resolve_urdf_file(junk)": lambda: capture._core._resolve_urdf_file(b"\xff" * 64, "/nonexistent"),
+}
+errors = (ValueError, TypeError, OverflowError, OSError, RuntimeError, capture.ScenarioError)
+accepted = []
+for name, call in cases.items():
+    try:
+        call()
+        accepted.append(name)
+    except errors:
+        pass
+    except BaseException as e:  # noqa: BLE001 - anything else is a defect worth naming
+        print(f"{name}: {type(e).__name__}: {e}"[:300])
+        sys.exit(3)
+print("accepted:", accepted)
+print("survived", len(cases))
+"""
+
+
+def test_absurd_arguments_raise_python_errors_never_crash(source_dir, tmp_path):
+    # One interpreter for every case: a crash (SIGSEGV, SIGABRT) ends it with a signal, which fails the test.
+    script = tmp_path / "hostile.py"
+    script.write_text(HOSTILE)
+    r = subprocess.run([sys.executable, str(script), str(source_dir)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, f"exit {r.returncode}\n{r.stdout[-2000:]}\n{r.stderr[-2000:]}"
+    assert "survived" in r.stdout
+    # Only a value a scenario could hold anyway may pass: nothing here is one.
+    assert "accepted: []" in r.stdout, r.stdout
