@@ -568,7 +568,8 @@ TEST(UrdfText, ReferencesToNoCharacterAndControlsInNamesAreRefusedNamingTheEleme
       bool names_joint = false;
       for (const auto& e : errors) names_joint |= e.element.rfind("joint 'j", 0) == 0;
       EXPECT_TRUE(names_joint) << all(errors);
-      EXPECT_EQ(text::control_at(all(errors)), std::string::npos) << "the message itself holds the control: " << ref;
+      for (const auto& e : errors)
+        EXPECT_EQ(text::control_at(e.to_string()), std::string::npos) << "the message itself holds the control: " << ref;
     }
   }
   // A link and the robot are names too.

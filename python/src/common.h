@@ -10,6 +10,9 @@
 #include "capture/v1/scenario.pb.h"
 #include "scenario/scenario_io.h"
 
+#include <optional>
+#include <string>
+
 namespace capture::py {
 
 namespace pyb = pybind11;
@@ -34,6 +37,12 @@ ScenarioSource scenario_source(const pyb::handle& source);
 /// or std::runtime_error (unreadable file). A path gives the name of the file to an unnamed scenario
 /// (as capture-sim run does) when `name_from_path`.
 v1::Scenario load_scenario(const ScenarioSource& src, const std::string& robots, bool name_from_path);
+
+/// The `robots` argument of a binding ("" when None); ValueError if it cannot name a folder (a NUL byte).
+inline std::string robots_arg(const std::optional<std::string>& robots) {
+  if (robots && robots->find('\0') != std::string::npos) throw pyb::value_error("robots: a path cannot hold a NUL byte");
+  return robots.value_or("");
+}
 
 void bind_model(pyb::module_& m);
 void bind_simulate(pyb::module_& m);

@@ -144,7 +144,7 @@ class PyModel {
   }
 
   static std::unique_ptr<PyModel> from_scenario(const pyb::handle& source, const std::optional<std::string>& robots) {
-    const v1::Scenario msg = load_scenario(scenario_source(source), robots.value_or(""), false);
+    const v1::Scenario msg = load_scenario(scenario_source(source), robots_arg(robots), false);
     std::unique_ptr<PyModel> p;
     if (io::is_spatial(msg)) {
       const spatial::SpatialScenario sc = io::to_spatial(msg);

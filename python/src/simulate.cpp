@@ -191,7 +191,7 @@ pyb::dict parse_csv(const std::string& csv) {
 
 pyb::tuple simulate(const pyb::handle& scenario, const std::optional<double>& realtime_factor,
                     const std::optional<std::string>& robots, bool csv_text) {
-  v1::Scenario msg = load_scenario(scenario_source(scenario), robots.value_or(""), true);
+  v1::Scenario msg = load_scenario(scenario_source(scenario), robots_arg(robots), true);
   if (realtime_factor) {  // given: the override obeys the scenario's rule (capture-sim's --realtime-factor)
     v1::Scenario paced = msg;
     paced.mutable_sim()->set_realtime_factor(*realtime_factor);
@@ -212,7 +212,7 @@ pyb::list validate(const pyb::handle& scenario, const std::optional<std::string>
   pyb::list out;
   auto violation = pyb::module_::import("capture._errors").attr("Violation");
   try {
-    const v1::Scenario sc = load_scenario(scenario_source(scenario), robots.value_or(""), false);
+    const v1::Scenario sc = load_scenario(scenario_source(scenario), robots_arg(robots), false);
     // capture-sim validate: the checks the run makes before its first step (plans, the LSEI plan search).
     std::string failure;
     if (io::is_spatial(sc)) {
@@ -255,7 +255,7 @@ pyb::tuple sweep_files(const pyb::handle& source, const std::optional<int>& jobs
   io::FieldError fe;
   if (!io::parse_json_strict(src.text, sw, fe)) throw invalid_json(src, "sweep", fe);
   const std::string dir = src.path.empty() ? "." : fs::path(src.path).parent_path().string();
-  if (const auto errors = io::prepare_sweep(sw, dir, io::robots_dir(robots.value_or(""))); !errors.empty())
+  if (const auto errors = io::prepare_sweep(sw, dir, io::robots_dir(robots_arg(robots))); !errors.empty())
     throw invalid(errors, src.path.empty() ? "" : src.path + ": ");
   const long n = io::sweep_size(sw);
   const int ns = io::sweep_solver_count(sw);
@@ -316,7 +316,7 @@ pyb::bytes resolve_urdf_file(const pyb::bytes& scenario, const std::string& scen
                              const std::optional<std::string>& robots) {
   v1::Scenario msg;
   if (!msg.ParseFromString(std::string(scenario))) throw pyb::value_error("scenario: not a serialized capture.v1.Scenario");
-  if (io::FieldError fe; !io::resolve_urdf_file(msg, scenario_dir, io::robots_dir(robots.value_or("")), fe))
+  if (io::FieldError fe; !io::resolve_urdf_file(msg, scenario_dir, io::robots_dir(robots_arg(robots)), fe))
     throw invalid({fe}, "");
   return pyb::bytes(msg.SerializeAsString());
 }
@@ -343,7 +343,7 @@ Ctrl-C interrupts it (KeyboardInterrupt). Invalid scenarios raise capture.Scenar
   m.def("sweep_files", &sweep_files, "sweep"_a, "jobs"_a = pyb::none(), "robots"_a = pyb::none(),
         "(sweep.csv text, statistics.json text) of a sweep (dict, JSON text or path), as `capture-sim sweep` "
         "writes them; points run on `jobs` threads (default: every core), the GIL released. capture.sweep parses them.");
-  m.def("robots_dir", [](const std::optional<std::string>& robots) { return io::robots_dir(robots.value_or("")); },
+  m.def("robots_dir", [](const std::optional<std::string>& robots) { return io::robots_dir(robots_arg(robots)); },
         "robots"_a = pyb::none(),
         "The robot library robot.urdf_file is looked up in (io::robots_dir, as capture-sim): `robots` if given, else "
         "env CAPTURE_ROBOTS, else the source tree's robots/ compiled in if it exists, else /usr/share/capture/robots.");

@@ -476,7 +476,6 @@ urdf = (src / "robots/servicer_7dof.urdf").read_text()
 planar = capture.Model.from_scenario(paper)
 spatial = capture.Model.from_urdf(urdf, end_effector="gripper_tip")
 q, v = planar.initial_state
-qs, vs = spatial.initial_state if hasattr(spatial, "initial_state") else (None, None)
 huge = 10 ** 30
 base = json.loads(paper.read_text())
 base["sim"]["duration"] = 0.05
