@@ -20,12 +20,39 @@ fuzz_target() {  # NAME CORPUS SECONDS [MAX_LEN [EXTRA FLAGS]]
     "$work" "$2" 2>&1 | grep -E "^#|stat::|ERROR|SUMMARY|Done" | tail -6
   rm -rf "$work"
 }
-for t in fuzz_scenario_json fuzz_simulate; do
-  fuzz_target $t fuzz/corpus/scenario "$secs"
-done
-# The dashboard's JSON: arbitrary bytes in every string field; 20 s (at most SECONDS).
-fuzz_target fuzz_dashboard_json fuzz/corpus/dashboard $(( secs < 20 ? secs : 20 ))
-# The plot script generator: labels only, a fast target; 20 s (at most SECONDS).
-fuzz_target fuzz_plot_script fuzz/corpus/plot $(( secs < 20 ? secs : 20 ))
+# Two targets at a time (each its own core; per-target time as given): 30 + 40 s instead of 130 s.
+# Each target's lines are printed whole, in launch order, once its group ends.
+logs=$(mktemp -d /tmp/capture-fuzz-logs.XXXXXX)
+pids=()
+names=()
+launch() {  # NAME FUNCTION-CALL...: runs the call in the background, its output to NAME's log
+  local name="$1"
+  shift
+  "$@" >"$logs/$name.log" 2>&1 &
+  pids+=($!)
+  names+=("$name")
+}
+drain() {
+  local rc=0 i
+  for i in "${!pids[@]}"; do
+    wait "${pids[$i]}" || { echo "fuzz: ${names[$i]} failed"; rc=1; }
+    cat "$logs/${names[$i]}.log"
+  done
+  pids=()
+  names=()
+  return $rc
+}
+small() {  # the dashboard's JSON and the plot script generator, one after the other
+  # The dashboard's JSON: arbitrary bytes in every string field; 20 s (at most SECONDS).
+  fuzz_target fuzz_dashboard_json fuzz/corpus/dashboard $(( secs < 20 ? secs : 20 ))
+  # The plot script generator: labels only, a fast target; 20 s (at most SECONDS).
+  fuzz_target fuzz_plot_script fuzz/corpus/plot $(( secs < 20 ? secs : 20 ))
+}
+launch fuzz_scenario_json fuzz_target fuzz_scenario_json fuzz/corpus/scenario "$secs"
+launch fuzz_simulate fuzz_target fuzz_simulate fuzz/corpus/scenario "$secs"
+drain
 # The URDF loader: the shipped robots as seeds (up to 13 KB), URDF tokens as a dictionary.
-fuzz_target fuzz_urdf fuzz/corpus/urdf "$secs" 16384 -dict=fuzz/urdf.dict
+launch fuzz_urdf fuzz_target fuzz_urdf fuzz/corpus/urdf "$secs" 16384 -dict=fuzz/urdf.dict
+launch small small
+drain
+rm -rf "$logs"
