@@ -5,6 +5,8 @@
 // and the planar core on the paper's robot.
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include <Eigen/Eigenvalues>
 #include <cmath>
 
@@ -565,7 +567,9 @@ TEST(SpatialConfig, IntegrateConfigIsTheExponentialMap) {
   VecV v0 = s.v;
   v0.segment<3>(3).setZero();
   integrate_config(m, s.q, v0, h, next);
-  EXPECT_EQ(next.segment<4>(3), s.q.segment<4>(3) / s.q.segment<4>(3).norm());
+  // Normalised (two sums of squares in different element orders: equal to 2 ulp, whatever Eigen vectorises).
+  EXPECT_LE((next.segment<4>(3) - s.q.segment<4>(3) / s.q.segment<4>(3).norm()).cwiseAbs().maxCoeff(),
+            2 * std::numeric_limits<double>::epsilon());
   // config_rate = d/dh integrate_config at h = 0
   VecQ qp(m.nq()), qm(m.nq()), rate(m.nq());
   const double eps = 1e-6;

@@ -11,6 +11,8 @@
 // Jacobian) meet only in the files.
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -234,7 +236,10 @@ TEST(SpatialPaperFiles, TwinsCarryThePlanarFields) {
     for (int i = 0; i < sc.model.n; ++i) EXPECT_EQ(sc.q0[7 + i], pc.initial.q[i]);
     EXPECT_EQ(sc.target.position0_world.head<2>(), pc.target.position0_world);
     EXPECT_EQ(sc.target.position0_world.z(), 0.0);
-    EXPECT_EQ(sc.target.velocity_world.head<2>(), pc.target.velocity());  // speed (cos h, sin h), bit for bit
+    // speed (cos h, sin h): the twin's JSON holds the decimals, the planar side calls cos and sin at run
+  // time, so a libm that rounds cos(pi/4) the other way is 1 ulp off: equal to 4 ulp of the speed.
+  EXPECT_LE((sc.target.velocity_world.head<2>() - pc.target.velocity()).cwiseAbs().maxCoeff(),
+            4 * std::numeric_limits<double>::epsilon() * pc.target.velocity().norm());
     EXPECT_EQ(sc.target.velocity_world.z(), 0.0);
     EXPECT_EQ(sc.method == spatial::SpatialMethod::kParametric, pc.capture.method == CaptureMethod::kParametric);
     EXPECT_EQ(sc.task, spatial::TaskKind::kPositionXY);

@@ -183,13 +183,15 @@ for (const [label, index] of [["first", 0], ["last", rows.length - 1]]) {
     const tgt = frame("target").transform.translation;
     check(tgt.x === value(row, "target_x") && tgt.y === value(row, "target_y"), `${label} row: /tf target`);
     // Orientations about +z, computed here from the CSV as the writer does (angle = base_theta + q1 + ... + qi,
-    // quaternion (cos(angle/2), 0, 0, sin(angle/2)) with w >= 0) and compared exactly.
+    // quaternion (cos(angle/2), 0, 0, sin(angle/2)) with w >= 0), compared to 4 ulp: V8's Math.cos and
+    // glibc's cos are different libms and may round the same argument 1 ulp apart.
     const zQuat = (angle) => {
       let w = Math.cos(0.5 * angle), z = Math.sin(0.5 * angle);
       if (w < 0) w = -w, z = -z;
       return { x: 0, y: 0, z, w };
     };
-    const same = (a, b) => a.x === b.x && a.y === b.y && a.z === b.z && a.w === b.w;
+    const close = (a, b) => Math.abs(a - b) <= 4 * Number.EPSILON * Math.max(1, Math.abs(b));
+    const same = (a, b) => close(a.x, b.x) && close(a.y, b.y) && close(a.z, b.z) && close(a.w, b.w);
     let angle = value(row, "base_theta");
     angle += value(row, "q1");
     check(same(frame("link_1").transform.rotation, zQuat(angle)), `${label} row: /tf link_1 rotation is base_theta + q1 about z`);
