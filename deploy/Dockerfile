@@ -12,9 +12,9 @@ COPY . .
 RUN cmake --preset dev -DCAPTURE_BUILD_BENCH=OFF && cmake --build --preset dev
 
 # Stage "test": the suite, minus what a container build lacks (labels
-# container, browser, fault: namespaces, Chromium, tmpfs mounts).
+# container, browser, fault, npm: namespaces, Chromium, tmpfs mounts, the npm registry at test time).
 FROM build AS test
-RUN ctest --preset dev -LE "container|browser|fault" && touch /tests-passed
+RUN ctest --preset dev -LE "container|browser|fault|npm" && touch /tests-passed
 
 # Stage "runtime": only the runtime libraries, a non-root user, capture-server.
 FROM docker.io/library/debian:bookworm-slim AS runtime

@@ -213,7 +213,8 @@ capture_test(test_ros2_mcap "unit" capture_ros2_run ZLIB::ZLIB)
 # A paper case and a 3-D case recorded by capture-sim run --mcap, read back by the npm MCAP library
 # (@mcap/core 2.2.2, with @foxglove/rosmsg2-serialization for the CDR: tests/mcap/package-lock.json) in
 # tests/mcap/check.mjs: structure, CRCs, channels, schemas, counts, first and last values against the CSV.
-# Release stage only (node and the npm install; not even registered under CAPTURE_SANITIZE).
+# Release stage only (node and the npm install; not even registered under CAPTURE_SANITIZE). Label npm: they
+# fetch packages from the npm registry at test time, which a container build stage leaves out (docs/deploy.md).
 find_program(CAPTURE_NODE node)
 find_program(CAPTURE_NPM npm)
 if(NOT CAPTURE_SANITIZE AND CAPTURE_NODE AND CAPTURE_NPM)
@@ -222,7 +223,7 @@ if(NOT CAPTURE_SANITIZE AND CAPTURE_NODE AND CAPTURE_NPM)
     configure_file(${CMAKE_CURRENT_SOURCE_DIR}/mcap/${f} ${MCAP_CHECK_DIR}/${f} COPYONLY)
   endforeach()
   add_test(NAME mcap.npm_ci COMMAND ${CAPTURE_NPM} ci --prefix ${MCAP_CHECK_DIR} --no-audit --no-fund)
-  set_tests_properties(mcap.npm_ci PROPERTIES FIXTURES_SETUP mcap_npm LABELS "integration;nosan" TIMEOUT 300)
+  set_tests_properties(mcap.npm_ci PROPERTIES FIXTURES_SETUP mcap_npm LABELS "integration;nosan;npm" TIMEOUT 300)
   foreach(case paper_t1_45deg_free_shape_lse:planar spatial/servicer_7dof_free_shape_lse_position:spatial)
     string(REPLACE ":" ";" parts ${case})
     list(GET parts 0 scenario)
@@ -231,7 +232,7 @@ if(NOT CAPTURE_SANITIZE AND CAPTURE_NODE AND CAPTURE_NPM)
     add_test(NAME mcap.check_${name} COMMAND ${CMAKE_COMMAND} -DSIM=${SIM} -DNODE=${CAPTURE_NODE}
       -DCHECK=${MCAP_CHECK_DIR}/check.mjs -DSCENARIO=${SC}/${scenario}.json -DKIND=${kind}
       -DWORK=${CMAKE_CURRENT_BINARY_DIR}/mcap_${name} -P ${CMAKE_CURRENT_SOURCE_DIR}/mcap/check_run.cmake)
-    set_tests_properties(mcap.check_${name} PROPERTIES FIXTURES_REQUIRED mcap_npm LABELS "integration;nosan" TIMEOUT 300)
+    set_tests_properties(mcap.check_${name} PROPERTIES FIXTURES_REQUIRED mcap_npm LABELS "integration;nosan;npm" TIMEOUT 300)
   endforeach()
 elseif(NOT CAPTURE_SANITIZE)
   message(FATAL_ERROR "the MCAP reader tests (mcap.*) need node and npm: not found (node: ${CAPTURE_NODE}, npm: "
