@@ -20,10 +20,40 @@ include(GoogleTest)
 #   slow         long campaigns (kept bounded)
 #   nosan        (with another label) Release stage only: scripts/test.sh's ASan + UBSan stage skips it
 #                (tests/heavy.h: CAPTURE_RELEASE_STAGE_ONLY() does the same for single GoogleTest cases)
+# Precompiled headers, built once per stage and reused by every test program (GoogleTest, Eigen and
+# the standard library in all of them; the generated protobuf and gRPC headers in those of the
+# service): parsing them was about 2 CPU-s of each test object, 4 with gRPC. Only headers go in:
+# nothing a test defines comes before them, and a test program's own includes stay as they are.
+set(CAPTURE_TEST_PCH_HEADERS gtest/gtest.h Eigen/Core Eigen/Dense algorithm cmath functional map memory random
+    string vector)
+set(CAPTURE_TEST_PCH_SERVICE_HEADERS ${CAPTURE_TEST_PCH_HEADERS} capture/v1/service.grpc.pb.h capture/v1/sweep.pb.h
+    grpcpp/grpcpp.h)
+list(TRANSFORM CAPTURE_TEST_PCH_HEADERS REPLACE "(.+)" "<\\1>")
+list(TRANSFORM CAPTURE_TEST_PCH_SERVICE_HEADERS REPLACE "(.+)" "<\\1>")
+# C++ only: the C sources that the IDL types bring into every program linking the service take none.
+set_source_files_properties(${PROJECT_BINARY_DIR}/proto/run_state.c ${PROJECT_BINARY_DIR}/dds/ros2_msgs.c
+  PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+add_library(capture_test_pch OBJECT pch/pch.cpp)
+target_link_libraries(capture_test_pch PRIVATE capture_core GTest::gtest)
+target_compile_definitions(capture_test_pch PRIVATE CAPTURE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_precompile_headers(capture_test_pch PRIVATE ${CAPTURE_TEST_PCH_HEADERS})
+if(CAPTURE_BUILD_SERVICE)
+  add_library(capture_test_pch_service OBJECT pch/pch.cpp)
+  target_link_libraries(capture_test_pch_service PRIVATE capture_server_lib GTest::gtest)
+  target_compile_definitions(capture_test_pch_service PRIVATE CAPTURE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  target_precompile_headers(capture_test_pch_service PRIVATE ${CAPTURE_TEST_PCH_SERVICE_HEADERS})
+endif()
 function(capture_test name label)
   add_executable(${name} ${name}.cpp)
   target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE CAPTURE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  # The service's tests reuse the service's headers; the others the core's (programs that see no Eigen
+  # at all take none).
+  if("capture_server_lib" IN_LIST ARGN AND TARGET capture_test_pch_service)
+    target_precompile_headers(${name} REUSE_FROM capture_test_pch_service)
+  elseif(ARGN MATCHES "capture_(core|scenario|urdf|ros2|ros2_run)")
+    target_precompile_headers(${name} REUSE_FROM capture_test_pch)
+  endif()
   gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
 endfunction()
 

@@ -51,7 +51,7 @@ df = open(os.path.join(root, "deploy/Dockerfile")).read()
 for stage in ("AS build", "AS test", "AS runtime"):
     assert stage in df, stage
 assert "scripts/deps.sh" in df and "USER capture" in df and 'ENTRYPOINT ["/usr/local/bin/capture-server"]' in df
-assert '-LE "container|browser|fault"' in df
+assert '-LE "container|browser|fault|npm"' in df  # the npm registry is not reached at test time
 api = {"Deployment": "apps/v1", "Service": "v1", "ConfigMap": "v1", "PersistentVolumeClaim": "v1", "Job": "batch/v1",
        "Namespace": "v1"}
 for d in docs:
