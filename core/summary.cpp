@@ -1,6 +1,5 @@
 #include "core/summary.h"
 
-#include <cstdio>
 #include <cstring>
 #include <algorithm>
 
@@ -47,15 +46,15 @@ const char* to_string(Outcome o) {
   return "?";
 }
 
-void trim_partial_utf8(char* s) {
-  const std::size_t len = std::strlen(s);
-  // The last lead byte (or ASCII byte) within the final 4 bytes, and the length it announces.
-  std::size_t i = len;
-  while (i > 0 && len - i < 4 && (static_cast<unsigned char>(s[i - 1]) & 0xc0) == 0x80) --i;
-  if (i == 0) return;
-  const unsigned char lead = static_cast<unsigned char>(s[i - 1]);
-  const std::size_t need = lead < 0x80 ? 1 : lead >= 0xf0 ? 4 : lead >= 0xe0 ? 3 : lead >= 0xc0 ? 2 : 1;
-  if (len - (i - 1) < need) s[i - 1] = '\0';
+void copy_text(char* dst, std::size_t capacity, const char* src) {
+  if (capacity == 0) return;
+  const std::size_t len = std::strlen(src);
+  std::size_t n = std::min(len, capacity - 1);
+  // Cut inside a multi-byte sequence: back to the start of the character that crosses the cut.
+  if (n < len)
+    while (n > 0 && (static_cast<unsigned char>(src[n]) & 0xc0) == 0x80) --n;
+  std::memcpy(dst, src, n);
+  dst[n] = '\0';
 }
 
 void append_event(std::vector<Event>& events, std::int64_t& dropped, EventKind kind, double t, double value,
@@ -68,8 +67,7 @@ void append_event(std::vector<Event>& events, std::int64_t& dropped, EventKind k
   e.t = t;
   e.kind = kind;
   e.value = value;
-  std::snprintf(e.detail.data(), e.detail.size(), "%s", detail);
-  trim_partial_utf8(e.detail.data());
+  copy_text(e.detail.data(), e.detail.size(), detail);
   events.push_back(e);
 }
 

@@ -90,10 +90,10 @@ struct Summary {
 
 inline constexpr std::size_t kMaxEvents = 256;
 
-/// Cuts an incomplete UTF-8 sequence off the end of the NUL-terminated `s`
-/// (what snprintf leaves when a text does not fit its buffer), so a cut text
-/// ends on a character boundary.
-void trim_partial_utf8(char* s);
+/// Copies the NUL-terminated `src` into `dst` of `capacity` bytes,
+/// NUL-terminated; a text that does not fit is cut on a UTF-8 character
+/// boundary (whole characters are lost, never part of one).
+void copy_text(char* dst, std::size_t capacity, const char* src);
 
 /// Appends an event to `events` (reserved to kMaxEvents up front, so no
 /// allocation), or counts it in `dropped` once kMaxEvents are held. detail is

@@ -12,6 +12,7 @@
 #include "core/planar/simulator.h"
 #include "core/spatial/simulator.h"
 #include "run_state.h"
+#include "text/utf8.h"
 
 namespace capture::dds {
 
@@ -87,9 +88,7 @@ double yaw_of(const Eigen::Vector4d& quat);
 /// that does not fit is cut on a UTF-8 character boundary).
 template <std::size_t N>
 void copy_bounded(char (&dst)[N], const std::string& src) {
-  std::size_t n = src.size() < N - 1 ? src.size() : N - 1;
-  if (n < src.size())
-    while (n > 0 && (static_cast<unsigned char>(src[n]) & 0xc0) == 0x80) --n;
+  const std::size_t n = text::utf8_prefix(src, N - 1).size();
   src.copy(dst, n);
   dst[n] = '\0';
 }

@@ -95,7 +95,7 @@ v1::RunUpdate update_of(const RunRecord& r) {
   v1::RunUpdate u;
   u.set_run_id(r.id);
   u.set_state(state_proto(r.state));
-  u.set_failure(r.failure);
+  u.set_failure(text::repair_utf8(r.failure));  // the row may predate the UTF-8 rules
   u.set_attempt(r.attempts);
   v1::RunSummary s;
   if (!r.summary.empty() && parse_stored(r.summary, s)) {
@@ -110,7 +110,6 @@ v1::RunUpdate update_of(const RunRecord& r) {
   std::string kind = to_string(r.state);
   for (char& c : kind) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   u.mutable_event()->set_kind(kind);
-  repair_strings(u);
   return u;
 }
 
@@ -1011,7 +1010,7 @@ v1::Run RunManager::to_proto(const RunRecord& r) const {
   if (r.create_time_ns) *o.mutable_create_time() = TimeUtil::NanosecondsToTimestamp(r.create_time_ns);
   if (r.start_time_ns) *o.mutable_start_time() = TimeUtil::NanosecondsToTimestamp(r.start_time_ns);
   if (r.end_time_ns) *o.mutable_end_time() = TimeUtil::NanosecondsToTimestamp(r.end_time_ns);
-  o.set_failure_reason(r.failure);
+  o.set_failure_reason(text::repair_utf8(r.failure));  // the row may predate the UTF-8 rules
   o.set_attempts(r.attempts);
   o.set_robot_kind(r.robot_kind.empty() ? "planar" : r.robot_kind);
   o.set_joint_count(r.joint_count);
@@ -1038,7 +1037,6 @@ v1::Run RunManager::to_proto(const RunRecord& r) const {
   o.set_progress(r.state == RunStateCode::kDone ? 1.0 : duration > 0 ? std::min(1.0, sim_time / duration) : 0.0);
   if (!r.summary.empty() && parse_stored(r.summary, *o.mutable_summary()) && o.summary().trajectory_format().empty())
     o.mutable_summary()->set_trajectory_format("planar/1");  // stored before issue 14: every run was planar
-  repair_strings(o);  // a row's text columns (failure, names) may predate the UTF-8 rules
   return o;
 }
 

@@ -8,31 +8,6 @@
 namespace capture::server {
 namespace pb = google::protobuf;
 
-void repair_strings(pb::Message& m) {
-  const pb::Descriptor* d = m.GetDescriptor();
-  const pb::Reflection* r = m.GetReflection();
-  for (int i = 0; i < d->field_count(); ++i) {
-    const pb::FieldDescriptor* f = d->field(i);
-    if (f->type() == pb::FieldDescriptor::TYPE_STRING) {
-      if (f->is_repeated()) {
-        for (int k = 0; k < r->FieldSize(m, f); ++k) {
-          const std::string v = r->GetRepeatedString(m, f, k);
-          if (text::invalid_utf8_at(v) != std::string::npos) r->SetRepeatedString(&m, f, k, text::repair_utf8(v));
-        }
-      } else if (r->HasField(m, f) || !f->has_presence()) {
-        const std::string v = r->GetString(m, f);
-        if (text::invalid_utf8_at(v) != std::string::npos) r->SetString(&m, f, text::repair_utf8(v));
-      }
-    } else if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_MESSAGE) {
-      if (f->is_repeated()) {
-        for (int k = 0; k < r->FieldSize(m, f); ++k) repair_strings(*r->MutableRepeatedMessage(&m, f, k));
-      } else if (r->HasField(m, f)) {
-        repair_strings(*r->MutableMessage(&m, f));
-      }
-    }
-  }
-}
-
 namespace {
 
 /// The wire form `set` of a message of type `d` with its strings repaired
@@ -61,18 +36,14 @@ void repair_wire(const pb::Descriptor* d, pb::UnknownFieldSet& set, int depth) {
 }  // namespace
 
 bool parse_stored(const std::string& bytes, pb::Message& out) {
-  if (out.ParseFromString(bytes)) {
-    repair_strings(out);  // a message parsed despite a bad string (proto2 semantics, lenient builds)
-    return true;
-  }
+  // protobuf verifies every string of these (proto3) messages as it parses: a message it parses is text.
+  if (out.ParseFromString(bytes)) return true;
   pb::UnknownFieldSet set;
   if (!set.ParseFromString(bytes)) return false;
   repair_wire(out.GetDescriptor(), set, 0);
   std::string repaired;
   set.SerializeToString(&repaired);
-  if (!out.ParseFromString(repaired)) return false;
-  repair_strings(out);
-  return true;
+  return out.ParseFromString(repaired);
 }
 
 }  // namespace capture::server

@@ -5,6 +5,8 @@
 // serialises it anyway, so one bad row would make ListRuns and GetRun
 // undecodable for every client. What a client receives is repaired: each byte
 // that starts no UTF-8 sequence becomes U+FFFD. The stored bytes are kept.
+// A stored message goes through parse_stored; a text column of a row that a
+// core failure text filled (a run's `failure`) through text::repair_utf8.
 #pragma once
 
 #include <google/protobuf/message.h>
@@ -12,10 +14,6 @@
 #include <string>
 
 namespace capture::server {
-
-/// Every string field of `m`, nested messages and repeated fields included,
-/// made valid UTF-8 (text::repair_utf8). Bytes fields are left as they are.
-void repair_strings(google::protobuf::Message& m);
 
 /// Parses stored bytes into `out`. When the bytes hold a string that is not
 /// UTF-8 (protobuf refuses the message), the strings are repaired on the

@@ -87,7 +87,7 @@ v1::RunSummary summary_for_statistics(const SweepSampleRecord& r) {
   if (!r.summary.empty() && parse_stored(r.summary, s)) return s;
   s.Clear();
   s.set_outcome("FAILED");
-  s.set_failure(r.failure);
+  s.set_failure(text::repair_utf8(r.failure));
   return s;
 }
 
@@ -130,7 +130,6 @@ v1::SweepRun RunManager::sweep_proto(const SweepRecord& r, bool with_sweep) {
     parse_stored(r.statistics, *o.mutable_statistics());
   }
   if (with_sweep) parse_stored(r.sweep, *o.mutable_sweep());
-  repair_strings(o);
   return o;
 }
 

@@ -267,10 +267,8 @@ TEST(TextRules, CutsAreOnCharacterBoundariesAndRepairKeepsWhatIsValid) {
   EXPECT_EQ(text::repair_utf8("ok " + l3), "ok " + l3);
   // The core's fixed buffers (event details, failure texts) are cut alike.
   for (std::size_t len = 1; len < 12; ++len) {
-    char buf[16] = {};
-    const std::string full = "a" + l3 + l3 + l3;  // 10 bytes
-    std::memcpy(buf, full.data(), std::min(len, full.size()));  // what snprintf leaves in a buffer of len + 1
-    trim_partial_utf8(buf);
+    char buf[16];
+    copy_text(buf, len + 1, ("a" + l3 + l3 + l3).c_str());  // 10 bytes into room for len
     EXPECT_EQ(text::invalid_utf8_at(buf), std::string::npos) << len;
     EXPECT_GE(std::strlen(buf) + 2, std::min<std::size_t>(len, 10)) << len;
   }

@@ -299,8 +299,7 @@ void Simulator::flush_events(SimulationSink& sink) {
 
 void Simulator::fail(double t, const char* reason) {
   record_event(EventKind::kFailed, t, 0.0, reason);
-  std::snprintf(summary_.failure.data(), summary_.failure.size(), "%s", reason);
-  trim_partial_utf8(summary_.failure.data());
+  copy_text(summary_.failure.data(), summary_.failure.size(), reason);
   finish(Outcome::kFailed, t);
 }
 

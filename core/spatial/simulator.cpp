@@ -378,8 +378,7 @@ void SpatialSimulator::finish(Outcome o, double t) {
 
 void SpatialSimulator::fail(double t, const char* reason) {
   record_event(EventKind::kFailed, t, 0.0, reason);
-  std::snprintf(summary_.failure.data(), summary_.failure.size(), "%s", reason);
-  trim_partial_utf8(summary_.failure.data());
+  copy_text(summary_.failure.data(), summary_.failure.size(), reason);
   finish(Outcome::kFailed, t);
 }
 
