@@ -1036,7 +1036,7 @@ v1::Run RunManager::to_proto(const RunRecord& r) const {
   o.set_sim_time(sim_time);
   o.set_progress(r.state == RunStateCode::kDone ? 1.0 : duration > 0 ? std::min(1.0, sim_time / duration) : 0.0);
   if (!r.summary.empty() && parse_stored(r.summary, *o.mutable_summary()) && o.summary().trajectory_format().empty())
-    o.mutable_summary()->set_trajectory_format("planar/1");  // stored before issue 14: every run was planar
+    o.mutable_summary()->set_trajectory_format("planar/1");  // stored by a server that knew only planar robots
   return o;
 }
 

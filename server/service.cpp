@@ -199,7 +199,7 @@ grpc::Status CaptureServiceImpl::GetRunResult(grpc::ServerContext* ctx, const v1
     if (!ok) return {grpc::StatusCode::CANCELLED, "result stream cancelled"};
     msg.Clear();
     if (!rec.summary.empty() && parse_stored(rec.summary, *msg.mutable_summary()) && msg.summary().trajectory_format().empty())
-      msg.mutable_summary()->set_trajectory_format("planar/1");  // stored before issue 14: every run was planar
+      msg.mutable_summary()->set_trajectory_format("planar/1");  // stored by a server that knew only planar robots
     *msg.mutable_stats() = stats(0, 0);
     writer->Write(msg);
     return grpc::Status::OK;
