@@ -18,6 +18,19 @@ option(CAPTURE_BUILD_CLIENTS "Build capture-sim, capturectl, capture-dashboard" 
 
 # Same bits on every x86-64 machine: no FMA contraction, no -march=native.
 add_compile_options(-Wall -Wextra -ffp-contract=off)
+# The linker: LLVM's lld where present (the sanitizer stage links about 60 executables with debug
+# information; GNU ld spends most of that stage's link time on it). CAPTURE_LINKER=default keeps the
+# compiler's own choice.
+set(CAPTURE_LINKER "lld" CACHE STRING "Linker passed as -fuse-ld= (lld, gold, bfd, or default)")
+if(NOT CAPTURE_LINKER STREQUAL "default")
+  include(CheckLinkerFlag)
+  check_linker_flag(CXX "-fuse-ld=${CAPTURE_LINKER}" CAPTURE_HAVE_LINKER_${CAPTURE_LINKER})
+  if(CAPTURE_HAVE_LINKER_${CAPTURE_LINKER})
+    add_link_options("-fuse-ld=${CAPTURE_LINKER}")
+  else()
+    message(STATUS "linker ${CAPTURE_LINKER} not usable: the compiler's default linker")
+  endif()
+endif()
 if(CAPTURE_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)

@@ -5,7 +5,7 @@
 set -euo pipefail
 profile="${1:-test}"
 
-build_pkgs=(build-essential cmake ninja-build pkg-config git
+build_pkgs=(build-essential cmake ninja-build pkg-config git lld
   libeigen3-dev libprotobuf-dev protobuf-compiler libcli11-dev
   libgrpc++-dev protobuf-compiler-grpc grpc-proto cyclonedds-dev cyclonedds-tools
   libspdlog-dev libsqlite3-dev gnuplot-nox libcpp-httplib-dev liburdfdom-dev

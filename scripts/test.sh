@@ -5,7 +5,10 @@
 #   scripts/test.sh                 everything (what CI runs)
 #   scripts/test.sh --quick         the Release suite only
 #   scripts/test.sh --quick -L unit one CTest label (unit, peer, integration, browser)
-# Ends with a table of each stage's wall time (also on failure, up to the stage that failed).
+# Two builds run beside the tests before them, at the lowest CPU priority (nice 19), so they only take
+# the cores the tests leave idle: the sanitizer build beside the Release tests, the fuzz build beside
+# the sanitizer tests. Ends with a table of each stage's start and wall time (also on failure, up to
+# the stage that failed); overlapping stages overlap in it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 quick=0
@@ -13,27 +16,66 @@ if [ "${1:-}" = "--quick" ]; then quick=1; shift; fi
 stages=()
 stage_start=0
 t0=$(date +%s)
+row() {  # NAME START END [NOTE]
+  stages+=("$(printf '%-22s %6d s  (from %4d s)%s' "$1" $(( $3 - $2 )) $(( $2 - t0 )) "${4:+  $4}")")
+}
 begin() { stage_name="$1"; stage_start=$(date +%s); echo "== $1"; }
-end() { stages+=("$(printf '%-22s %6d s' "$stage_name" $(( $(date +%s) - stage_start )))"); stage_name=""; }
+end() { row "$stage_name" "$stage_start" "$(date +%s)"; stage_name=""; }
+bg_pids=()
 table() {
-  [ -n "${stage_name:-}" ] && stages+=("$(printf '%-22s %6d s  (failed here)' "$stage_name" $(( $(date +%s) - stage_start )))")
-  echo "== stage table (wall time)"
+  local rc=$?
+  for b in "${bg_pids[@]}"; do
+    [ -f "build/$b.end" ] || [ ! -f "build/$b.pgid" ] || kill -- "-$(cat "build/$b.pgid")" 2>/dev/null || true
+  done
+  [ -n "${stage_name:-}" ] && row "$stage_name" "$stage_start" "$(date +%s)" "(failed here)"
+  echo "== stage table (wall time, start from the beginning)"
   for s in "${stages[@]}"; do echo "   $s"; done
   printf '   %-22s %6d s\n' "total" $(( $(date +%s) - t0 ))
+  return $rc
 }
 trap table EXIT
+# Background builds: started in their own process group (killed if the script ends first), their log
+# printed when they are waited for.
+mkdir -p build
+start_bg() {  # NAME COMMAND...: runs the command at nice 19; writes build/NAME.{log,start,end,rc}
+  local name="$1"
+  shift
+  date +%s >"build/$name.start"
+  # setsid makes the command a process group of its own (its leader writes its id for the trap to kill).
+  setsid bash -c 'echo $$ >"build/$0.pgid"; nice -n 19 "$@" >"build/$0.log" 2>&1; echo $? >"build/$0.rc"
+    date +%s >"build/$0.end"' "$name" "$@" &
+  bg_pids+=("$name")
+}
+wait_bg() {  # NAME STAGE: waits, adds the stage's row, prints the log's end (all of it on failure)
+  local name="$1" label="$2" rc
+  echo "== $label (waiting for it)"
+  stage_start=$(date +%s)
+  while [ ! -f "build/$name.end" ]; do sleep 1; done
+  rc=$(cat "build/$name.rc")
+  if [ "$rc" != 0 ]; then
+    cat "build/$name.log"
+    stage_name="$label"; stage_start=$(cat "build/$name.start")
+    echo "== $label failed (exit $rc)"
+    exit "$rc"
+  fi
+  tail -n 3 "build/$name.log"
+  local waited=$(( $(cat "build/$name.end") - stage_start ))
+  row "$label" "$(cat "build/$name.start")" "$(cat "build/$name.end")" "at nice 19; waited for $(( waited > 0 ? waited : 0 )) s"
+}
+rm -f build/san-build.* build/fuzz-build.*
 begin "dependencies check"; scripts/deps.sh test; end
-begin "configure"; cmake --preset dev >/dev/null; end
+begin "configure"; cmake --preset dev >/dev/null; [ "$quick" = 1 ] || cmake --preset asan >/dev/null; end
 begin "Release build"; cmake --build --preset dev; end
+[ "$quick" = 1 ] || start_bg san-build cmake --build --preset asan
 begin "Release tests"; ctest --preset dev "$@"; end
 [ "$quick" = 1 ] && exit 0
-begin "sanitizer configure"; cmake --preset asan >/dev/null; end
-begin "sanitizer build"; cmake --build --preset asan; end
+wait_bg san-build "sanitizer build"
+start_bg fuzz-build env CAPTURE_FUZZ_BUILD_ONLY=1 scripts/fuzz.sh
 # Label nosan: the Release stage only (the browser, Python and a few whole-campaign tests; tests/heavy.h).
 # c-ares (gRPC's DNS resolver) leaks a few bytes at exit when it resolves "localhost": suppressed, ours are not.
 begin "sanitizer tests"
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 LSAN_OPTIONS=suppressions=$PWD/tests/lsan.supp \
   UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 ctest --preset asan -LE nosan "$@"
 end
-begin "fuzz build"; CAPTURE_FUZZ_BUILD_ONLY=1 scripts/fuzz.sh; end
+wait_bg fuzz-build "fuzz build"
 begin "fuzzers"; echo "${CAPTURE_FUZZ_SECONDS:-30} s per target"; CAPTURE_FUZZ_NO_BUILD=1 scripts/fuzz.sh "${CAPTURE_FUZZ_SECONDS:-30}"; end
