@@ -49,7 +49,7 @@ add_subdirectory(urdf)
 add_subdirectory(proto)
 add_subdirectory(scenario)
 add_subdirectory(net)
-add_subdirectory(ros2)  # issue 21: ROS 2 frames, messages (CDR), MCAP
+add_subdirectory(ros2)  # ROS 2 frames, messages (CDR), MCAP
 if(CAPTURE_BUILD_SERVICE)
   add_subdirectory(auth)
   add_subdirectory(dds)
@@ -70,7 +70,7 @@ if(CAPTURE_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
 
-# Issue 20: the Python package `capture` (pybind11 extension of the core, python/). Release stage only: an
+# The Python package `capture` (pybind11 extension of the core, python/). Release stage only: an
 # extension built with the sanitizers would need their runtime preloaded into /usr/bin/python3.
 option(CAPTURE_BUILD_PYTHON "Build the Python package capture (needs pybind11-dev, python3-dev, python3-numpy)" ON)
 if(CAPTURE_BUILD_PYTHON AND CAPTURE_SANITIZE)

@@ -16,7 +16,7 @@ if(CAPTURE_BUILD_SERVICE)
   add_executable(capture-stall-bench stall_bench.cpp)
   target_link_libraries(capture-stall-bench PRIVATE capture_scenario capture_grpc)
 endif()
-# Issue 16: the spatial closed-loop step against MuJoCo's RK4 mj_step, three robots, interleaved.
+# The spatial closed-loop step against MuJoCo's RK4 mj_step, three robots, interleaved.
 add_executable(bench_spatial bench_spatial.cpp)
 target_link_libraries(bench_spatial PRIVATE capture_core capture_urdf mujoco::mujoco benchmark::benchmark)
 target_compile_definitions(bench_spatial PRIVATE CAPTURE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

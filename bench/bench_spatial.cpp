@@ -1,4 +1,4 @@
-// Issue 16 item 5: the full spatial closed-loop step against MuJoCo's mj_step
+// The full spatial closed-loop step against MuJoCo's mj_step
 // (RK4) on the same free-floating URDF robots, in one run, interleaved.
 //
 //   build/dev/bench/bench_spatial --benchmark_repetitions=9

@@ -3,7 +3,7 @@
 // for a bounded time, against a running capture-server.
 //
 //   capture-load --server HOST:PORT --clients 16 --seconds 20 [--duration 2] [--watch-every 8]
-//   capture-load --server H:P1,H:P2,H:P3 ...   (issue 22: replicas; client c submits to server c mod 3)
+//   capture-load --server H:P1,H:P2,H:P3 ...   (replicas; client c submits to server c mod 3)
 //
 // Reports submit latency p50/p99, completed runs/s, simulated seconds per
 // wall second, and any errors beyond the expected RESOURCE_EXHAUSTED.

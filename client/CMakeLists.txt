@@ -36,7 +36,7 @@ if(CAPTURE_BUILD_SERVICE)
   install(TARGETS capture-dashboard)
 endif()
 
-# Issue 21 (lane h21-mcap): capture-sim run --mcap, capturectl fetch --mcap (ros2/run_mcap.h).
+# capture-sim run --mcap, capturectl fetch --mcap (ros2/run_mcap.h).
 target_link_libraries(capture-sim PRIVATE capture_ros2_run)
 if(CAPTURE_BUILD_SERVICE)
   target_link_libraries(capturectl PRIVATE capture_ros2_run)

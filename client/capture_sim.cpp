@@ -102,8 +102,8 @@ bool write_results(const std::string& out, const v1::Scenario& msg, const v1::Ru
   return true;
 }
 
-/// A URDF robot's run: open loop (issue 14) or closed loop (FREE_SHAPE,
-/// PARAMETRIC; issue 15); spatial trajectory.csv ("spatial/1").
+/// A URDF robot's run: open loop or closed loop (FREE_SHAPE,
+/// PARAMETRIC); spatial trajectory.csv ("spatial/1").
 int run_spatial_to_dir(const v1::Scenario& msg, const std::string& out, double rtf, v1::RunSummary& summary, bool quiet) {
   spatial::SpatialScenario sc = io::to_spatial(msg);
   if (rtf >= 0) sc.sim.realtime_factor = rtf;
@@ -114,7 +114,7 @@ int run_spatial_to_dir(const v1::Scenario& msg, const std::string& out, double r
   std::setvbuf(f, buf.data(), _IOFBF, buf.size());
   const auto wall0 = std::chrono::steady_clock::now();
   spatial::SpatialSimulator sim(std::move(sc));
-  io::SpatialCsvSink sink(f, sim.scenario());  // POSE runs: the POSE columns too (issue 16)
+  io::SpatialCsvSink sink(f, sim.scenario());  // POSE runs: the POSE columns too
   sink.set_realtime_factor(sim.scenario().sim.realtime_factor);
   const spatial::SpatialSummary& s = sim.run(sink);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
@@ -178,7 +178,7 @@ int run_to_dir(const v1::Scenario& msg, const std::string& out, double rtf, v1::
   return 0;
 }
 
-/// --mcap (issue 21): the result folder as an MCAP file of ROS 2 messages (ros2/run_mcap.h).
+/// --mcap: the result folder as an MCAP file of ROS 2 messages (ros2/run_mcap.h).
 int write_mcap(const std::string& out, const std::string& mcap) {
   const auto t0 = std::chrono::steady_clock::now();
   std::string err;

@@ -7,7 +7,7 @@
 //                                     none: a failed fetch changes nothing; no symbolic link is followed)
 //                     [--mcap FILE]   and the run as an MCAP file of ROS 2 messages (ros2/run_mcap.h)
 //   capturectl health                 grpc.health.v1 check (exit 0 when SERVING)
-//   capturectl sweep submit FILE [--watch] [--request-id K]   a campaign (issue 19): its samples run as runs
+//   capturectl sweep submit FILE [--watch] [--request-id K]   a campaign: its samples run as runs
 //   capturectl sweep watch ID | get ID [--out DIR] | list | cancel ID
 //                                     get --out: statistics.json, sweep.csv and sweep.json, as capture-sim sweep writes them
 //
@@ -135,7 +135,7 @@ void print_run(const v1::Run& r) {
   std::printf("%s %s progress=%.1f%% sim_time=%.3f s attempts=%d %s", io::escape_control(r.name()).c_str(),
               state_name(r.state()), 100 * r.progress(), r.sim_time(), r.attempts(),
               io::escape_control(r.scenario_name()).c_str());
-  if (r.robot_kind() == "urdf") std::printf(" robot=urdf joints=%d", r.joint_count());  // issue 17: a spatial run
+  if (r.robot_kind() == "urdf") std::printf(" robot=urdf joints=%d", r.joint_count());  // a spatial run
   if (r.has_summary() && r.state() == v1::Run::DONE)
     std::printf(" captured=%s t_capture=%.4g max|T|=%.3g%s", r.summary().captured() ? "yes" : "no", r.summary().capture_time(),
                 r.summary().max_abs_reaction_torque(),
@@ -200,7 +200,7 @@ int watch_grpc(Client& c, const std::string& id) {
   v1::WatchRunResponse msg;
   v1::Run::State last = v1::Run::STATE_UNSPECIFIED;
   while (reader->Read(&msg)) {
-    if (msg.has_sample() && msg.sample().has_spatial()) {  // issue 17: a spatial run's sample, |T| of the 3-vector
+    if (msg.has_sample() && msg.sample().has_spatial()) {  // a spatial run's sample, |T| of the 3-vector
       const auto& s = msg.sample();
       const auto& m = s.spatial().reaction_moment();
       const double moment[3] = {m.size() > 0 ? m[0] : 0.0, m.size() > 1 ? m[1] : 0.0, m.size() > 2 ? m[2] : 0.0};
@@ -452,7 +452,7 @@ int cmd_fetch(Client& c, const std::string& id, const std::string& out) {
   return rc;
 }
 
-// ---------------------------------------------------------------- sweeps (issue 19)
+// ---------------------------------------------------------------- sweeps
 
 std::string sweep_name(const std::string& id) { return id.rfind("sweeps/", 0) == 0 ? id : "sweeps/" + id; }
 
@@ -696,7 +696,7 @@ int main(int argc, char** argv) {
   auto* plotc = app.add_subcommand("plot", "fetch a finished run and render the paper's figures");
   plotc->add_option("id", id)->required();
   plotc->add_option("--out", out, "folder: the run's files, and figures/ with PNG and SVG")->required();
-  // Issue 19: campaigns.
+  // Campaigns.
   auto* sweepc = app.add_subcommand("sweep", "campaigns on the server: submit, watch, get, list, cancel");
   sweepc->require_subcommand(1);
   auto* ssubmit = sweepc->add_subcommand("submit", "submit a sweep file (base_file, robot.urdf_file inlined); prints its name");

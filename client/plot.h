@@ -40,7 +40,7 @@ bool render_run(const RunFiles& run, const std::string& out_dir, std::string& er
 /// angle; planar and spatial runs together are an error.
 bool render_comparison(const std::vector<RunFiles>& runs, const std::string& out_dir, std::string& error);
 
-/// A campaign's figures (issue 19) in out_dir: campaign_histograms.png/.svg
+/// A campaign's figures in out_dir: campaign_histograms.png/.svg
 /// (one panel per figure of plot_script.h kCampaignFigures, the solvers
 /// overlaid; log10 bins when a figure spans more than 3 decades) and, per
 /// name in `scatter` (kCampaignFigures names), campaign_scatter_<name>.png/.svg

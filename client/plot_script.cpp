@@ -279,7 +279,7 @@ bool run_scripts(const ScriptRun& run, std::vector<Script>& out, std::string& er
          << "  1/0 with linespoints lc rgb '#1f77b4' pt 7 title 'arm (12 instants)'\n"
          << "set size noratio\nset origin 0,0\nset size 1,0.3\nset xlabel 't [s]'\nset ylabel 'T [N m]'\n"
          << "plot " << csv << " using 1:" << c("reaction_torque") << " every ::1 with lines lw 1.5 title 'reaction torque on the base'";
-  // Optional (results written before issue 13 lack it): max |T| over the
+  // Optional (results written before the column existed lack it): max |T| over the
   // integrator stages since the previous row, the reaction between samples.
   std::string peak, no_peak;
   if (column(run, "reaction_torque_peak", peak, no_peak))

@@ -74,7 +74,7 @@ bool run_scripts(const ScriptRun& run, std::vector<Script>& out, std::string& er
 /// compare: reads comparison_data(i) for run i. All planar or all spatial (else an error).
 bool comparison_script(const std::vector<ScriptRun>& runs, Script& out, std::string& error);
 
-// ------------------------------------------------------------ campaigns (issue 19)
+// ------------------------------------------------------------ campaigns
 
 /// The figures of a campaign's runs, columns of campaign_<j>.csv after
 /// index, the swept parameters (one column each) and captured (0/1).

@@ -1,4 +1,4 @@
-// The ROS 2-typed live topics (issue 21): DDS topic names with ROS 2's "rt/"
+// The ROS 2-typed live topics: DDS topic names with ROS 2's "rt/"
 // prefix, header stamps, and the writers' QoS. The types are in
 // dds/ros2/ros2_msgs.idl (rosidl's DDS mapping: "sensor_msgs::msg::dds_::JointState_").
 // docs/ros2.md "Live topics" documents the topics, frames and QoS.

@@ -2,7 +2,7 @@
 #   podman build --isolation=chroot --pull=never -f deploy/Dockerfile -t capture:dev .   (scripts/image.sh)
 #   docker build -f deploy/Dockerfile -t capture:dev .
 #
-# Stage "build": Debian bookworm + the README's dependency script, Release build.
+# Stage "build": Debian bookworm + the dependency script (scripts/deps.sh), Release build.
 FROM docker.io/library/debian:bookworm AS build
 ENV DEBIAN_FRONTEND=noninteractive
 WORKDIR /src
@@ -29,7 +29,7 @@ COPY --from=test /tests-passed /usr/share/capture/tests-passed
 COPY --from=build /src/build/dev/server/capture-server /src/build/dev/client/capturectl /src/build/dev/client/capture-sim /usr/local/bin/
 COPY deploy/cyclonedds-loopback.xml /etc/capture/cyclonedds.xml
 COPY scenarios /usr/share/capture/scenarios
-# robot.urdf_file falls back to this robot library (README "Spatial robots").
+# robot.urdf_file falls back to this robot library (docs/spatial.md).
 COPY robots /usr/share/capture/robots
 USER capture
 WORKDIR /var/lib/capture

@@ -1,5 +1,5 @@
-# Several capture-server replicas on one PostgreSQL database (issue 22,
-# docs/replicas.md): a `postgres` service with its own volume and three
+# Several capture-server replicas on one PostgreSQL database
+# (docs/replicas.md): a `postgres` service with its own volume and three
 # replicas of the server sharing it, each on its own host port (50061-50063;
 # any of them answers for every run).
 #   CAPTURE_PG_PASSWORD=... docker compose -f deploy/compose-replicas.yaml up --build

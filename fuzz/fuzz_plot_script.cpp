@@ -92,7 +92,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* bytes, std::size_t siz
   const int links = in.ConsumeIntegralInRange(1, 12);
   const std::size_t n = in.ConsumeIntegralInRange<std::size_t>(1, 4);
   const double t_capture = in.ConsumeBool() ? in.ConsumeFloatingPoint<double>() : -1;
-  const bool spatial = in.ConsumeBool(), pose = in.ConsumeBool();  // issue 17: the spatial scripts
+  const bool spatial = in.ConsumeBool(), pose = in.ConsumeBool();  // the spatial scripts
   std::vector<ScriptRun> runs(n), neutral(n);
   bool labels_ok = true;
   for (std::size_t i = 0; i < n; ++i) {

@@ -62,4 +62,4 @@ if(CAPTURE_BUILD_TESTS AND CAPTURE_BUILD_CLIENTS)
   set_tests_properties(python_core PROPERTIES LABELS "python;nosan" TIMEOUT 120
     ENVIRONMENT "PYTHONPATH=${CAPTURE_PYTHON_DIR};PYTHONDONTWRITEBYTECODE=1;CAPTURE_SIM_BIN=$<TARGET_FILE:capture-sim>;CAPTURE_PY_DUMP=$<TARGET_FILE:capture_py_dump>;CAPTURE_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 endif()
-include(${CMAKE_CURRENT_SOURCE_DIR}/stubs.cmake)  # issue 20, py-client: the gRPC stubs of capture.Client
+include(${CMAKE_CURRENT_SOURCE_DIR}/stubs.cmake)  # the gRPC stubs of capture.Client

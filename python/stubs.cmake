@@ -1,4 +1,4 @@
-# gRPC Python stubs of proto/ (issue 20) for capture.Client: capture/v1/*_pb2.py and
+# gRPC Python stubs of proto/ for capture.Client: capture/v1/*_pb2.py and
 # *_pb2_grpc.py in the package root ${CMAKE_BINARY_DIR}/python, generated at build time
 # with Debian's protoc and gRPC Python plugin (protobuf-compiler-grpc). Not grpc_tools'
 # bundled protoc: too old for proto3 `optional`. Run from -I proto/, so the generated

@@ -2,8 +2,8 @@
 <!--
   four_arm_servicer: a servicing spacecraft with four 7-DOF arms (a tree of
   28 revolute joints: every arm hangs from the base) and two solar arrays fixed
-  to the base (merged into it). The speed benchmark's largest robot (issue 16,
-  bench/bench_spatial.cpp); the arm is dual_arm_servicer's, link for link.
+  to the base (merged into it). The speed benchmark's largest robot
+  (bench/bench_spatial.cpp); the arm is dual_arm_servicer's, link for link.
   Base: a 1200 kg solid box 2.0 x 1.6 x 1.6 m (x, y, z), COM at its frame
   origin: Ixx = m (1.6^2 + 1.6^2) / 12 = 512, Iyy = Izz = m (2.0^2 + 1.6^2) / 12
   = 656 kg m^2. Solar arrays: two 40 kg plates 2.0 x 1.0 x 0.03 m whose centres

@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!--
-  servicer_7dof: a servicing spacecraft with one 7-DOF arm (capture, issue 14).
+  servicer_7dof: a servicing spacecraft with one 7-DOF arm (3-D capture cases).
   Base: a 500 kg solid box 1.2 x 1.2 x 1.0 m (x, y, z), COM at its frame
   origin: Ixx = Iyy = m (1.2^2 + 1.0^2) / 12 = 101.667, Izz = m (1.2^2 + 1.2^2) / 12
   = 120 kg m^2. The arm's shoulder sits on the top face at (0.4, 0, 0.5) m.

@@ -1,4 +1,4 @@
-// The ROS 2 messages capture publishes (issue 21), as plain structs, with
+// The ROS 2 messages capture publishes, as plain structs, with
 // their CDR encoding and their ros2msg schema texts. No ROS 2, no DDS: the
 // MCAP recordings (ros2/run_mcap.h) use them; the DDS mirror (server/ros2_publisher.cpp) writes idlc's C types of
 // dds/ros2/ros2_msgs.idl instead, and tests/fastdds checks that Fast CDR's bytes of that IDL equal these encoders'.

@@ -1,5 +1,5 @@
-// ROS 2 names and frames of a capture robot (issue 21): what the MCAP
-// recordings (ros2/run_mcap.h) and the live ROS 2 mirror (lane h21-ros)
+// ROS 2 names and frames of a capture robot: what the MCAP
+// recordings (ros2/run_mcap.h) and the live ROS 2 mirror
 // publish as sensor_msgs/JointState names and tf2 frames, so that rviz2 and
 // Foxglove draw the robot from its robot_description.
 //

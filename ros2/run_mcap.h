@@ -1,4 +1,4 @@
-// A finished run as an MCAP recording of ROS 2 messages (issue 21), built
+// A finished run as an MCAP recording of ROS 2 messages, built
 // from the files capture-sim writes and capturectl fetch gets back
 // (scenario.json, trajectory.csv, summary.json): so both commands' --mcap
 // give the same bytes for the same run.

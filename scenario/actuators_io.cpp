@@ -1,4 +1,4 @@
-// Issue 18: scenario section `actuators` (lane h18-act). Present (even
+// Scenario section `actuators`. Present (even
 // "actuators": {}) = on. URDF robots: each moving joint's URDF <limit effort>
 // where > 0 and finite; planar robots: no limit. actuators.joints adds or
 // overrides a limit by joint name (URDF joint name; planar "joint_1".."joint_n").

@@ -1,4 +1,4 @@
-// Issue 18: scenario section `plant` (lane h18-plant). The rules are those of
+// Scenario section `plant`. The rules are those of
 // message Plant / BodyDeviation (proto/capture/v1/scenario.proto); the physics
 // of applying a deviation and the consistency check live in
 // core/uncertainty/plant.h.

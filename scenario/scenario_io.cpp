@@ -283,7 +283,7 @@ SolverOptions to_solver_options(const v1::Solver& sol) {
   if (sol.has_reaction_sigma_threshold()) o.reaction_sigma_threshold = sol.reaction_sigma_threshold();
   if (sol.has_reaction_damping()) o.reaction_damping = sol.reaction_damping();
   if (sol.has_length_scale()) o.length_scale = sol.length_scale();  // URDF robots (validated absent for planar ones)
-  if (sol.has_attitude_recovery()) {  // both engines (issue 18 item 4: URDF robots too)
+  if (sol.has_attitude_recovery()) {  // both engines (URDF robots too)
     const auto& rec = sol.attitude_recovery();
     o.recovery.enabled = true;
     if (rec.has_k_omega()) o.recovery.k_omega = rec.k_omega();
@@ -333,7 +333,7 @@ Scenario to_core(const v1::Scenario& s) {
   if (sim.has_control_rate()) c.sim.control_rate = sim.control_rate();
   c.sim.output_rate = sim.has_output_rate() ? sim.output_rate() : default_output_rate(c.sim.dt);
   if (sim.has_realtime_factor()) c.sim.realtime_factor = sim.realtime_factor();
-  // Issue 18 (scenario/uncertainty_io.h).
+  // Plant, sensing, actuators (scenario/uncertainty_io.h).
   c.plant_differs = to_plant(s, c.model, c.plant);
   c.sensing = to_sensing(s);
   c.actuators = to_actuators(s, nullptr, c.model.n());
@@ -413,7 +413,7 @@ std::string csv_header(int n) {
   for (const char* p : {"q", "dq", "ddq", "tau"})
     for (int i = 1; i <= n; ++i) h += "," + std::string(p) + std::to_string(i);
   h += ",ee_x,ee_y,ee_vx,ee_vy,target_x,target_y,target_vx,target_vy,reaction_torque,reaction_fx,reaction_fy,s,ds,dds,err_pos,err_vel";
-  h += ",reaction_torque_peak";  // issue 13: new columns at the end (readers select by name)
+  h += ",reaction_torque_peak";  // new columns at the end (readers select by name)
   return h;
 }
 

@@ -163,7 +163,7 @@ class CsvSink : public SimulationSink {
 void append_csv_row(std::string& line, const Sample& s);
 
 v1::RunSummary to_proto(const Summary& s, const Scenario& sc);
-/// Issue 18: the RunSummary fields 48-58 from either engine's figures.
+/// The RunSummary fields 48-58 from either engine's figures.
 void fill_uncertainty(const UncertaintyFigures& u, v1::RunSummary& p);
 /// Deterministic JSON (snake_case names, every field printed).
 std::string summary_json(const v1::RunSummary& s);
@@ -171,7 +171,7 @@ std::string summary_json(const v1::RunSummary& s);
 std::string message_json(const google::protobuf::Message& m);
 bool parse_summary_json(const std::string& json, v1::RunSummary& out, std::string& error);
 
-// ------------------------------------------------------------ spatial robots (issue 14)
+// ------------------------------------------------------------ spatial robots
 
 /// A URDF robot (robot.urdf or robot.urdf_file set), as opposed to the planar one.
 bool is_spatial(const v1::Scenario& s);
@@ -189,7 +189,7 @@ std::string robots_dir(const std::string& flag = "");
 /// an error naming robot.urdf_file and the rule.
 bool resolve_urdf_file(v1::Scenario& s, const std::string& scenario_dir, const std::string& library_dir, FieldError& error);
 
-/// The POSE columns appended to a spatial row (issue 16): ee_qw..qz, ee_wx..wz,
+/// The POSE columns appended to a spatial row: ee_qw..qz, ee_wx..wz,
 /// target_qw..qz, target_wx..wz, err_rot, err_wrot.
 inline constexpr int kSpatialPoseColumns = 16;
 /// Columns of a spatial row (43 + 4 n, and kSpatialPoseColumns more for a POSE run).

@@ -1,4 +1,4 @@
-// Issue 18: scenario section `sensing` (lane h18-est). Present: the
+// Scenario section `sensing`. Present: the
 // controller sees the target through a sensor and a Kalman filter
 // (core/uncertainty/sensor.h, docs/uncertainty.md "Sensing and the Kalman
 // filter"). Rules per proto/capture/v1/scenario.proto message Sensing.

@@ -1,5 +1,5 @@
 // Spatial (URDF) scenarios: urdf_file resolution, conversion for the core,
-// the spatial trajectory.csv and summary (issue 14). Validation is in
+// the spatial trajectory.csv and summary. Validation is in
 // validate.cpp.
 #include <algorithm>
 #include <cmath>
@@ -179,7 +179,7 @@ spatial::SpatialScenario to_spatial(const v1::Scenario& s) {
     const auto& j = s.open_loop().joints(i);
     c.torques[i] = {j.offset(), j.amplitude(), j.frequency(), j.phase()};
   }
-  // Closed loop (issue 15): method, task, reaction axes, target, capture, solver, limits.
+  // Closed loop: method, task, reaction axes, target, capture, solver, limits.
   const auto& cap = s.capture();
   c.method = cap.method() == v1::Capture::FREE_SHAPE   ? spatial::SpatialMethod::kFreeShape
              : cap.method() == v1::Capture::PARAMETRIC ? spatial::SpatialMethod::kParametric
@@ -189,7 +189,7 @@ spatial::SpatialScenario to_spatial(const v1::Scenario& s) {
   const auto& t = s.target();
   c.target.position0_world << t.position().x(), t.position().y(), t.position().z();
   c.target.velocity_world << t.velocity().x(), t.velocity().y(), t.velocity().z();
-  // Issue 16: the body's orientation and spin, the grasp frame in its body (absent quaternions: identity).
+  // The body's orientation and spin, the grasp frame in its body (absent quaternions: identity).
   c.target.orientation0 = unit_quaternion(t.orientation());
   c.target.omega_world << t.angular_velocity().x(), t.angular_velocity().y(), t.angular_velocity().z();
   c.target.grasp_position_body << t.grasp().position().x(), t.grasp().position().y(), t.grasp().position().z();
@@ -223,7 +223,7 @@ spatial::SpatialScenario to_spatial(const v1::Scenario& s) {
   c.sim.output_rate = sim.has_output_rate() ? sim.output_rate() : default_output_rate(c.sim.dt);
   if (sim.has_realtime_factor()) c.sim.realtime_factor = sim.realtime_factor();
   if (sim.has_control_rate()) c.sim.control_rate = sim.control_rate();  // closed loop; OPEN_LOOP: validated 0
-  // Issue 18 (scenario/uncertainty_io.h).
+  // Plant, sensing, actuators (scenario/uncertainty_io.h).
   c.plant_differs = to_plant(s, c.model, c.plant);
   c.sensing = to_sensing(s);
   c.actuators = to_actuators(s, &c.model, n);
@@ -238,7 +238,7 @@ std::string spatial_csv_header(int n, bool pose) {
     for (int i = 1; i <= n; ++i) h += "," + std::string(p) + std::to_string(i);
   h += ",ee_x,ee_y,ee_z,ee_vx,ee_vy,ee_vz,target_x,target_y,target_z,target_vx,target_vy,target_vz,"
        "reaction_fx,reaction_fy,reaction_fz,reaction_tx,reaction_ty,reaction_tz,s,ds,dds,err_pos,err_vel";
-  if (pose)  // issue 16: appended, so that the columns before keep their places
+  if (pose)  // appended, so that the columns before keep their places
     h += ",ee_qw,ee_qx,ee_qy,ee_qz,ee_wx,ee_wy,ee_wz,target_qw,target_qx,target_qy,target_qz,target_wx,target_wy,"
          "target_wz,err_rot,err_wrot";
   return h;
@@ -348,7 +348,7 @@ v1::RunSummary to_proto(const spatial::SpatialSummary& s, const spatial::Spatial
       // Never met (a run that ended before its first solve): 0, as JSON has no infinity.
       p.set_min_task_sigma(std::isfinite(s.min_task_sigma) ? s.min_task_sigma : 0.0);
       p.set_min_reaction_sigma(std::isfinite(s.min_reaction_sigma) ? s.min_reaction_sigma : 0.0);
-      if (sc.task == spatial::TaskKind::kPose) {  // issue 16; else 0
+      if (sc.task == spatial::TaskKind::kPose) {  // else 0
         p.set_capture_orientation_error(s.capture_orientation_error);
         p.set_capture_angular_velocity_error(s.capture_angular_velocity_error);
         p.set_hold_max_orientation_error(s.hold_max_orientation_error);

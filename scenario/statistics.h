@@ -1,4 +1,4 @@
-// Monte Carlo statistics of a sweep's results (issue 19, docs/campaigns.md):
+// Monte Carlo statistics of a sweep's results (docs/campaigns.md):
 // per solver, capture and held rates with 95% Wilson intervals, percentiles
 // (Hyndman-Fan type 7) of the peak figures, and failure reasons.
 #pragma once

@@ -467,7 +467,7 @@ std::string sweep_csv_header(const v1::Sweep& sweep) {
   std::string h = sweep.solvers_size() > 0 ? "index,solver" : "index";
   for (const auto& p : sweep.parameters()) h += "," + p.field();
   h += ",outcome,captured,capture_time,max_abs_reaction_torque,max_abs_ddq,base_attitude_drift,failure";
-  h += ",held,final_base_rate";  // issue 13: new columns at the end (readers select by name)
+  h += ",held,final_base_rate";  // new columns at the end (readers select by name)
   return h;
 }
 

@@ -1,4 +1,4 @@
-// Issue 18: the scenario sections plant, sensing and actuators
+// The scenario sections plant, sensing and actuators
 // (proto/capture/v1/scenario.proto) -> the core (core/uncertainty/options.h,
 // Scenario::plant, SpatialScenario::plant). Validation names the field and
 // the rule; conversion applies the documented defaults. One file per

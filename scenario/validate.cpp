@@ -16,7 +16,7 @@ namespace {
 /// [-] PARAMETRIC: |qx|, |qy| of the (normalised) initial base quaternion above this is not a rotation about z
 /// (the simulator's kPlanarBaseTolerance, core/spatial/simulator.cpp).
 constexpr double kPlanarBaseTolerance = 1e-9;
-/// [rad/s] cap on |target.angular_velocity| (README "Spatial robots"): below the
+/// [rad/s] cap on |target.angular_velocity| (docs/spatial.md, "The caps"): below the
 /// natural frequency sqrt(kp_rot) = 2.8 rad/s of the default rotation gains, so
 /// the capture law can follow the grasp frame; tumbling debris and failed
 /// satellites turn at a few degrees per second (0.05 rad/s), far under it.
@@ -87,7 +87,7 @@ void capture_options(const v1::Scenario& s, Checker& c) {
   if (cap.has_hold()) c.non_negative("capture.hold", cap.hold());
   if (cap.has_path_kp()) c.non_negative("capture.path_kp", cap.path_kp());
   if (cap.has_path_kd()) c.non_negative("capture.path_kd", cap.path_kd());
-  // Issue 13 items 3 and 4: >= 0, and a non-zero value only for FREE_SHAPE. True if the value passed.
+  // >= 0, and a non-zero value only for FREE_SHAPE. True if the value passed.
   auto free_shape_option = [&](const std::string& f, double v, const char* why) {
     const std::size_t before = c.errors.size();
     c.non_negative(f, v);
@@ -117,7 +117,7 @@ void capture_options(const v1::Scenario& s, Checker& c) {
        cap.has_position_tolerance() ? cap.position_tolerance() : CaptureOptions{}.position_tolerance, "m");
   band("capture.hold_velocity_band", cap.has_hold_velocity_band(), cap.hold_velocity_band(), "capture.velocity_tolerance",
        cap.has_velocity_tolerance() ? cap.velocity_tolerance() : CaptureOptions{}.velocity_tolerance, "m/s");
-  // Issue 16: the orientation part (POSE tasks of URDF robots; whether the
+  // The orientation part (POSE tasks of URDF robots; whether the
   // field applies is checked by the caller: rotation_fields).
   if (cap.has_kp_rot()) c.positive("capture.kp_rot", cap.kp_rot());
   if (cap.has_kd_rot()) c.positive("capture.kd_rot", cap.kd_rot());
@@ -133,7 +133,7 @@ void capture_options(const v1::Scenario& s, Checker& c) {
        "rad/s");
 }
 
-/// The names of the capture.* fields of the orientation part (issue 16) that are set.
+/// The names of the capture.* fields of the orientation part that are set.
 std::vector<const char*> rotation_fields(const v1::Capture& cap) {
   std::vector<const char*> out;
   for (const auto& [has, f] : {std::pair{cap.has_kp_rot(), "capture.kp_rot"},
@@ -186,7 +186,7 @@ void planar_only_fields(const v1::Scenario& s, Checker& c) {
     if (has) c.add(f, "applies to URDF robots only (a planar robot uses initial_state.base and base_velocity)");
   if (s.has_open_loop()) c.add("open_loop", "applies to capture.method OPEN_LOOP of a URDF robot only");
   if (s.capture().method() == v1::Capture::OPEN_LOOP) c.add("capture.method", "OPEN_LOOP runs a URDF robot (robot.urdf)");
-  // Issue 15: the spatial fields of the target, capture and solver.
+  // The spatial fields of the target, capture and solver.
   const auto& t = s.target();
   if (std::isfinite(t.position().z()) && t.position().z() != 0.0)
     c.add("target.position.z", "must be 0 for a planar robot (it moves in the x-y plane), got " + num(t.position().z()));
@@ -194,7 +194,7 @@ void planar_only_fields(const v1::Scenario& s, Checker& c) {
     c.finite("target.position.z", t.position().z());
   if (t.has_velocity())
     c.add("target.velocity", "applies to URDF robots only (a planar robot's target uses target.heading and target.speed)");
-  // Issue 16: the target as a rigid body, and the orientation part of capture.
+  // The target as a rigid body, and the orientation part of capture.
   for (const auto& [has, f] : {std::pair{t.has_orientation(), "target.orientation"},
                                {t.has_angular_velocity(), "target.angular_velocity"},
                                {t.has_grasp(), "target.grasp"}})
@@ -216,7 +216,7 @@ std::string method_name(v1::Capture::Method m) {
   return v1::Capture::Method_IsValid(m) ? v1::Capture::Method_Name(m) : std::to_string(static_cast<int>(m));
 }
 
-/// The closed-loop fields of a URDF robot (FREE_SHAPE, PARAMETRIC; issue 15):
+/// The closed-loop fields of a URDF robot (FREE_SHAPE, PARAMETRIC):
 /// target, capture, solver. n: moving joints (model_ok: the URDF loaded).
 void validate_spatial_closed_loop(const v1::Scenario& s, Checker& c, const spatial::SpatialModel& model, int n,
                                   bool model_ok) {
@@ -235,7 +235,7 @@ void validate_spatial_closed_loop(const v1::Scenario& s, Checker& c, const spati
   const Vector3d vel(t.velocity().x(), t.velocity().y(), t.velocity().z());
   if (vel.allFinite() && vel.norm() > 100.0)
     c.add("target.velocity", "|velocity| must be at most 100 m/s, got " + num(vel.norm()));
-  // Issue 16: the body's orientation and spin, the grasp frame.
+  // The body's orientation and spin, the grasp frame.
   quaternion(c, "target.orientation", t.orientation());
   vec3(c, "target.angular_velocity", t.angular_velocity());
   const Vector3d omega(t.angular_velocity().x(), t.angular_velocity().y(), t.angular_velocity().z());
@@ -361,7 +361,7 @@ void validate_spatial_closed_loop(const v1::Scenario& s, Checker& c, const spati
     c.add("solver.joint_bounds", "applies to LSEI only (the other solvers take no joint bounds), solver.kind is " +
                                      (v1::Solver::Kind_IsValid(sol.kind()) ? v1::Solver::Kind_Name(sol.kind())
                                                                            : std::to_string(static_cast<int>(sol.kind()))));
-  attitude_recovery_rules(s, c);  // issue 18 item 4: the 3-D law
+  attitude_recovery_rules(s, c);  // the 3-D law
   if (sol.has_attitude_recovery() && axes_known && axes_msg == v1::Solver::Z)
     c.add("solver.reaction_axes", "must be XYZ (or unspecified) with solver.attitude_recovery: the 3-D law steers all "
                                   "three moment components of the reaction, got Z");
@@ -662,7 +662,7 @@ std::vector<FieldError> validate(const v1::Scenario& s) {
                                    num(Limits::kMaxRunBytes / (1024 * 1024)) +
                                    " MiB per run: lower sim.duration or sim.output_rate");
   }
-  // Issue 18: plant, sensing, actuators (scenario/uncertainty_io.h).
+  // Plant, sensing, actuators (scenario/uncertainty_io.h).
   const RobotView robot{spatial, n, spatial && model_ok ? &spatial_model : nullptr};
   validate_plant(s, robot, c.errors);
   validate_sensing(s, robot, c.errors);

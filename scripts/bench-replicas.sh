@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 22: capture-load against 1, 2 and 3 capture-server replicas on one
+# capture-load against 1, 2 and 3 capture-server replicas on one
 # PostgreSQL (a throw-away cluster on 127.0.0.1), beside one server on SQLite,
 # the same load each (docs/replicas.md). Bounded: ~15 s per setting.
 #

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The main job: start capture-server on loopback, submit the paper's four
-# cases and a spatial case with its LS twin (issue 17), watch one live over DDS at real time, fetch every result into
+# cases and a spatial case with its LS twin, watch one live over DDS at real time, fetch every result into
 # results/, and print the comparison table. Installs what is missing
 # (Debian 12, as root or with sudo), builds, runs, stops the server.
 set -euo pipefail
@@ -46,7 +46,7 @@ for c in "${cases[@]}" "$watched"; do
   "${ctl[@]}" fetch "${run[$c]}" --out "$out/$c"
   dirs+=("$out/$c")
 done
-# Issue 17: a spatial case (the 7-DOF servicer from its URDF, 3-D reactionless capture) and its LS
+# A spatial case (the 7-DOF servicer from its URDF, 3-D reactionless capture) and its LS
 # twin: the twin queued, the LSE case watched live, both fetched; in the table and figures below.
 echo
 sp=servicer_7dof_free_shape_lse_position

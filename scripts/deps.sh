@@ -10,17 +10,17 @@ build_pkgs=(build-essential cmake ninja-build pkg-config git lld
   libgrpc++-dev protobuf-compiler-grpc grpc-proto cyclonedds-dev cyclonedds-tools
   libspdlog-dev libsqlite3-dev gnuplot-nox libcpp-httplib-dev liburdfdom-dev
   libjs-three  # the dashboard's 3D view (three.js r111, embedded in capture-dashboard)
-  libpq-dev)   # issue 22: the PostgreSQL store backend (libpq)
+  libpq-dev)   # the PostgreSQL store backend (libpq)
 test_pkgs=(libgtest-dev libgmock-dev libbenchmark-dev libmujoco-dev libqhull-dev libgl-dev libglx-dev libopengl-dev
   python3-grpcio python3-protobuf python3-yaml chromium python3-websocket openssl
-  # issue 20: the Python package (pybind11 bindings, gRPC client) and its notebook
+  # the Python package (pybind11 bindings, gRPC client) and its notebook
   pybind11-dev python3-dev python3-numpy python3-matplotlib python3-pytest
   python3-ipykernel jupyter-nbconvert python3-nbconvert python3-nbformat
-  # issue 21: a second DDS vendor (Fast DDS) reads our topics
+  # a second DDS vendor (Fast DDS) reads our topics
   libfastrtps-dev fastddsgen
-  # issue 22: a throw-away PostgreSQL server for the store and replica tests
+  # a throw-away PostgreSQL server for the store and replica tests
   postgresql
-  # issue 21: tests/test_ros2_mcap checks the MCAP writer's CRCs against zlib's crc32 (find_package(ZLIB))
+  # tests/test_ros2_mcap checks the MCAP writer's CRCs against zlib's crc32 (find_package(ZLIB))
   zlib1g-dev)
 
 fuzz_pkgs=(clang libclang-rt-14-dev)
@@ -35,7 +35,7 @@ missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
-# issue 21: the MCAP check reads files with @mcap/core on Node.js (node and npm). The machine image may
+# the MCAP check reads files with @mcap/core on Node.js (node and npm). The machine image may
 # carry NodeSource's nodejs (npm bundled), which conflicts with Debian's npm: with node present, add
 # Debian's npm only beside Debian's nodejs (a dpkg-installed nodejs whose version is not NodeSource's).
 if [ "$profile" = test ]; then

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# A throw-away PostgreSQL cluster on loopback (issue 22), for scripts and
+# A throw-away PostgreSQL cluster on loopback, for scripts and
 # manual tests; the C++ tests use tests/pg_cluster.h.
 #
 #   scripts/pg-throwaway.sh start DIR [PORT]   initdb into DIR (once), start postgres on

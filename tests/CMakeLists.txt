@@ -3,8 +3,8 @@ find_package(GTest REQUIRED)
 # The sanitizer build: the product's code (core, scenario, server, clients) keeps -O2 with ASan + UBSan;
 # the test programs' own code is built with ASan only, at -O1. Their cost is the compiler's, not the
 # tests': Eigen and GoogleTest template instantiation in large test files (test_solvers.cpp: 58 CPU-s of
-# front end alone), and UBSan's instrumentation of every inlined Eigen expression doubled it (the
-# issue-18 CI: test objects were 1816 of the ASan build's 3667 CPU-seconds). What the tests call in the
+# front end alone), and UBSan's instrumentation of every inlined Eigen expression doubled it (in
+# a fresh-clone CI run, test objects were 1816 of the ASan build's 3667 CPU-seconds). What the tests call in the
 # product is still checked by both sanitizers; UBSan no longer checks the tests' own arithmetic.
 if(CAPTURE_SANITIZE)
   add_compile_options(-O1 -fno-sanitize=undefined)
@@ -58,7 +58,7 @@ function(capture_test name label)
 endfunction()
 
 # The comparisons against MuJoCo (label "peer") check physics, not memory: the sanitizer build leaves
-# them out (their three binaries took 166 s of the ASan build's 3700 CPU-seconds in the issue-18 CI);
+# them out (their three binaries took 166 s of the ASan build's 3700 CPU-seconds in a fresh-clone CI run);
 # the code they drive runs under the sanitizers in test_dynamics, test_spatial_dynamics and test_plant.
 function(capture_peer_test name)
   if(NOT CAPTURE_SANITIZE)
@@ -124,7 +124,7 @@ if(CAPTURE_BUILD_SERVICE)
   capture_test(test_faults "fault" capture_server_lib)
   target_compile_definitions(test_faults PRIVATE CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>")
   add_dependencies(test_faults capture-server)
-  # Issue 12, items 3 and 4: interruptible pacing, stream caps, non-blocking fan-out.
+  # Interruptible pacing, stream caps, non-blocking fan-out.
   capture_test(test_streams "integration" capture_server_lib)
   target_compile_definitions(test_streams PRIVATE CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>"
                                                   CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>")
@@ -148,13 +148,13 @@ if(CAPTURE_BUILD_SERVICE)
   set_tests_properties(dds_security PROPERTIES LABELS integration TIMEOUT 120)
 endif()
 capture_test(test_spatial_dynamics "unit" capture_core)
-# Issue 15: the spatial Generalized Jacobian, reaction rows and orientation error (shipped robots: URDF).
+# The spatial Generalized Jacobian, reaction rows and orientation error (shipped robots: URDF).
 capture_test(test_spatial_jacobian "unit" capture_urdf)
 capture_test(test_urdf_loader "unit" capture_urdf capture_text)
-# Issue 14: the spatial dynamics against MuJoCo 2.2.2 loading the same URDF text.
+# The spatial dynamics against MuJoCo 2.2.2 loading the same URDF text.
 capture_peer_test(test_spatial_mujoco capture_urdf mujoco::mujoco)
 
-# Issue 14: spatial open-loop runs end to end and the validation of URDF scenarios.
+# Spatial open-loop runs end to end and the validation of URDF scenarios.
 capture_test(test_spatial_run "integration" capture_scenario)
 target_compile_definitions(test_spatial_run PRIVATE CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>")
 add_dependencies(test_spatial_run capture-sim)
@@ -162,33 +162,33 @@ if(CAPTURE_BUILD_SERVICE)
   capture_test(test_spatial_service "integration" capture_server_lib)
   target_compile_definitions(test_spatial_service PRIVATE CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>")
   add_dependencies(test_spatial_service capture-server)
-  # Issue 17: a spatial run end to end, fetched with capturectl against capture-sim run.
+  # A spatial run end to end, fetched with capturectl against capture-sim run.
   target_compile_definitions(test_spatial_service PRIVATE CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>"
                                                           CAPTURECTL_BIN="$<TARGET_FILE:capturectl>")
   add_dependencies(test_spatial_service capture-sim capturectl)
 endif()
-# Issue 14 review: URDF text encoding, sweeps over oneof robots.
+# URDF text encoding, sweeps over oneof robots.
 capture_test(test_spatial_inputs "unit" capture_scenario)
-# Issue 15: the spatial closed loop; the paper's planar cases through the spatial engine reproduce the planar one.
+# The spatial closed loop; the paper's planar cases through the spatial engine reproduce the planar one.
 capture_test(test_spatial_capture "unit" capture_urdf)
-# Issue 15: test_no_alloc's spatial closed-loop case loads the shipped URDF robots.
+# test_no_alloc's spatial closed-loop case loads the shipped URDF robots.
 target_link_libraries(test_no_alloc PRIVATE capture_urdf)
-# Issue 15: the reproduction at the file level: scenarios/paper_*.json against their spatial twins
+# The reproduction at the file level: scenarios/paper_*.json against their spatial twins
 # (scenarios/spatial/, robots/paper_planar.urdf), trajectory.csv column by column; the shipped 3-D capture.
 capture_test(test_spatial_paper "integration" capture_scenario)
 target_compile_definitions(test_spatial_paper PRIVATE CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>")
 add_dependencies(test_spatial_paper capture-sim)
-# Issue 16: the 3D target's closed-form motion against finite differences and an independent integration.
+# The 3D target's closed-form motion against finite differences and an independent integration.
 capture_test(test_spatial_target "unit" capture_core)
-# Issue 16: the 3D parametric plan and the free-floating reach shell (shipped robots: URDF).
+# The 3D parametric plan and the free-floating reach shell (shipped robots: URDF).
 capture_test(test_spatial_plan3d "unit" capture_urdf)
 
-# Issue 17: capture-sim plot of spatial runs (servicer_7dof LSE and LS, run and plotted once).
+# capture-sim plot of spatial runs (servicer_7dof LSE and LS, run and plotted once).
 capture_test(test_plot_spatial "integration" capture_scenario)
 target_compile_definitions(test_plot_spatial PRIVATE CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>")
 add_dependencies(test_plot_spatial capture-sim)
 
-# Issue 17: the live stream's type evolution. dds_legacy_reader is built on the
+# The live stream's type evolution. dds_legacy_reader is built on the
 # v1.0 IDL only (tests/legacy/run_state_v1_0.idl, idlc into this peer alone);
 # test_dds_evolution publishes through the server's DDS publisher (new IDL).
 if(CAPTURE_BUILD_SERVICE)
@@ -200,39 +200,39 @@ if(CAPTURE_BUILD_SERVICE)
                                                          CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>")
   add_dependencies(test_dds_evolution dds_legacy_reader capture-server)
 endif()
-# Issue 18 item 2 (lane h18-est): random numbers, the target filters (NEES consistency), sensing in closed loop.
+# Random numbers, the target filters (NEES consistency), sensing in closed loop.
 capture_test(test_estimation "unit" capture_core)
 capture_test(test_estimation_loop "integration" capture_scenario)
 
-# Issue 18 (lane h18-plant): the plant is not the model. Zero deviations give the old bits, a perturbed
+# The plant is not the model. Zero deviations give the old bits, a perturbed
 # plant's reaction (LSE) grows linearly with the error, its momentum is conserved, validation names each rule;
 # MuJoCo given the plant's parameters agrees with the engines' accelerations and reaction.
 capture_test(test_plant "unit" capture_scenario)
 capture_peer_test(test_plant_mujoco capture_scenario mujoco::mujoco)
 
-# Issue 18 items 3-4 (lane h18-act): joint torque limits, 3-D attitude recovery.
+# Joint torque limits, 3-D attitude recovery.
 capture_test(test_actuators "integration" capture_scenario)
 capture_test(test_recovery3d "integration" capture_scenario)
 
-# Issue 19: Monte Carlo campaigns (distributions, statistics, the CLI whole / by index / merged).
+# Monte Carlo campaigns (distributions, statistics, the CLI whole / by index / merged).
 capture_test(test_campaign "unit" capture_scenario)
 add_test(NAME cli.campaign COMMAND ${CMAKE_COMMAND} -DSIM=${SIM} -DSRC=${PROJECT_SOURCE_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_campaign
   -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_campaign.cmake)
 set_tests_properties(cli.campaign PROPERTIES LABELS "integration;nosan")
-# Issue 19: campaigns through the server (SubmitSweep, WatchSweep, GetSweep, CancelSweep).
+# Campaigns through the server (SubmitSweep, WatchSweep, GetSweep, CancelSweep).
 if(CAPTURE_BUILD_SERVICE)
   capture_test(test_sweep_service "integration" capture_server_lib)
   target_compile_definitions(test_sweep_service PRIVATE CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>"
     CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>" CAPTURECTL_BIN="$<TARGET_FILE:capturectl>")
   add_dependencies(test_sweep_service capture-server capture-sim capturectl)
 endif()
-# Issue 21 (lane h21-ros): a second DDS vendor (Fast DDS 2.9) reads the server's ROS 2-typed topics
+# A second DDS vendor (Fast DDS 2.9) reads the server's ROS 2-typed topics
 # (tests/fastdds). Release stage only, not even built under the sanitizers: interoperability, not memory.
 if(CAPTURE_BUILD_SERVICE AND NOT CAPTURE_SANITIZE)
   add_subdirectory(fastdds)
 endif()
 
-# Issue 21 (lane h21-mcap): ROS 2 names and frames, the generated planar URDF (parsed by urdfdom, its
+# ROS 2 names and frames, the generated planar URDF (parsed by urdfdom, its
 # kinematics against the planar model's).
 find_package(urdfdom REQUIRED)
 capture_test(test_ros2_frames "unit" capture_ros2 capture_urdf urdfdom::urdfdom_model)
@@ -276,7 +276,7 @@ if(CAPTURE_BUILD_SERVICE AND NOT CAPTURE_SANITIZE)
     CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>" CAPTURECTL_BIN="$<TARGET_FILE:capturectl>")
   add_dependencies(test_mcap_fetch capture-server capture-sim capturectl)
 endif()
-# Issue 22: the store contract on both backends (tests/test_store_backends.cpp). The SQLite
+# The store contract on both backends (tests/test_store_backends.cpp). The SQLite
 # instances are unit tests; the PostgreSQL ones start a throw-away cluster on 127.0.0.1
 # (tests/pg_cluster.h) and carry the labels postgres and integration.
 if(TARGET PkgConfig::LIBPQ)
@@ -295,7 +295,7 @@ add_executable(store_bench EXCLUDE_FROM_ALL store_bench.cpp)
 target_link_libraries(store_bench PRIVATE capture_store capture_pg_cluster)
 endif()
 
-# Issue 22 (lane h22-rep): several capture-server replicas (real processes) on one throw-away PostgreSQL
+# Several capture-server replicas (real processes) on one throw-away PostgreSQL
 # (tests/pg_cluster.h): kill -9 of a replica mid-run, a database restart (label fault), and every
 # replica answering for every run (integration). Multi-process and heavy: Release stage only, not built
 # under the sanitizers; label postgres selects them (ctest -L postgres).
@@ -316,7 +316,7 @@ if(CAPTURE_BUILD_SERVICE AND NOT CAPTURE_SANITIZE AND TARGET capture_pg_cluster)
     set_tests_properties(Replicas.${name} PROPERTIES LABELS "postgres;nosan;${label}" TIMEOUT 120)
   endforeach()
 endif()
-# Issue 21: the ROS 2-typed mirror with a Cyclone reader in the process (both stages: the sanitizers see the
+# The ROS 2-typed mirror with a Cyclone reader in the process (both stages: the sanitizers see the
 # mirror, its reaper thread and its entities; tests/fastdds is Release-only).
 if(CAPTURE_BUILD_SERVICE)
   capture_test(test_ros2_mirror "integration" capture_server_lib)

@@ -1,4 +1,4 @@
-# Issue 19: the shipped campaign cut to 50 samples (x 2 solvers) gives the
+# The shipped campaign cut to 50 samples (x 2 solvers) gives the
 # same statistics.json and sweep.csv run whole (--jobs 2) and run by index
 # (one process per sample, as Kubernetes Indexed Job completions) then merged;
 # a sample re-run alone is byte-identical; plot-sweep draws the figures; a bad

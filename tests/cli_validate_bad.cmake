@@ -18,7 +18,7 @@ execute_process(COMMAND ${SIM} validate ${WORK}/missing.json RESULT_VARIABLE rc 
 if(NOT rc EQUAL 1 OR NOT err MATCHES "No such file")
   message(FATAL_ERROR "missing file: rc=${rc} ${err}")
 endif()
-# A plan that cannot be carried out (issue 13 item 5: no capture point fits these LSEI bounds) is refused
+# A plan that cannot be carried out (no capture point fits these LSEI bounds) is refused
 # by validate too, with the run's reason, before anything runs.
 file(READ ${SRC}/scenarios/bounded_t2_0deg_parametric_lsei.json J)
 string(REPLACE "0.15" "0.01" J "${J}")

@@ -1,8 +1,8 @@
 // CAPTURE_RELEASE_STAGE_ONLY(): the first line of a test that runs in the
 // Release stage of scripts/test.sh but is skipped (visibly, GTEST_SKIP) in
 // the ASan + UBSan stage. For the few tests whose time under the sanitizers
-// is out of proportion to what the sanitizers add there (measured in the
-// fresh-clone CI of issue 17, ASan seconds vs Release seconds):
+// is out of proportion to what the sanitizers add there (measured in a
+// fresh-clone CI run, ASan seconds vs Release seconds):
 //   Faults.CrashCampaignLosesAndDuplicatesNothing          134 s (server processes killed and restarted)
 //   Hostile.PositionLimitReachedEndsFailedNamingTheJoint   119 s vs 3.5 s
 //   PlanFit.APlanTooLongToCheckRunsUncheckedAndSaysSo       66 s

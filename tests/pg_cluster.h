@@ -1,4 +1,4 @@
-// A throw-away PostgreSQL cluster for tests (issue 22): initdb into a
+// A throw-away PostgreSQL cluster for tests: initdb into a
 // temporary folder, postgres on 127.0.0.1 at a free port (its socket in that
 // folder too), a database per test, stopped and removed by the destructor,
 // even when a test fails. As root, the server runs as the `postgres` user the

@@ -1,4 +1,4 @@
-// A small bounded measurement of the two store backends (issue 22): submit
+// A small bounded measurement of the two store backends: submit
 // (insert) latency p50/p99 with 1 and T concurrent submitters, and claim
 // throughput (claim + finish of a run, as a worker does) with 1 and T
 // workers. PostgreSQL: a throw-away cluster on 127.0.0.1 with fsync on

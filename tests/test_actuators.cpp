@@ -1,4 +1,4 @@
-// Issue 18 item 3: joint torque limits on the plant (docs/uncertainty.md
+// Joint torque limits on the plant (docs/uncertainty.md
 // "Actuators"). The figures the engines report (time_saturated,
 // saturation_events, the torque_saturated events) are checked against an
 // independent count over the per-step states the sinks receive; the applied

@@ -1,4 +1,4 @@
-// Helpers of tests/test_actuators.cpp and tests/test_recovery3d.cpp (issue 18 items 3-4): the shipped
+// Helpers of tests/test_actuators.cpp and tests/test_recovery3d.cpp: the shipped
 // scenarios as messages, and validation errors by field.
 #pragma once
 

@@ -1,4 +1,4 @@
-// The API documentation is true (issue 12, item 18): every status code the
+// The API documentation is true: every status code the
 // server and its auth layer return is documented in service.proto's status
 // block, and a reused request_id is documented with the code the server
 // returns for it (ALREADY_EXISTS; the proto said FAILED_PRECONDITION).

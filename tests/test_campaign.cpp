@@ -1,4 +1,4 @@
-// Monte Carlo campaigns (issue 19): distributions (moments, truncation,
+// Monte Carlo campaigns: distributions (moments, truncation,
 // independence of the draws), splitmix64 against its reference outputs, the
 // per-sample sensing seed, the statistics (Wilson interval and the type-7
 // percentile against independent computations, failure reasons, order

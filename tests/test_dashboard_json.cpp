@@ -45,7 +45,7 @@ TEST(DashboardJson, EveryStringFieldIsEscaped) {
   EXPECT_NE(all.find("\"history\":[[1,2,3,4,5,6,7,8,9,10,11,12]]"), std::string::npos) << all;
 }
 
-TEST(DashboardJson, UpdateSaysHeldOrLost) {  // issue 13 item 1
+TEST(DashboardJson, UpdateSaysHeldOrLost) {  // the hold band
   RunSummary r;
   r.captured = true;
   r.capture_lost_time_s = 3.251;

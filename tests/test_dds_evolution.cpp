@@ -1,4 +1,4 @@
-// Issue 17: the live stream's type evolution (proto/capture/v1/run_state.idl,
+// The live stream's type evolution (proto/capture/v1/run_state.idl,
 // "Evolution rule"). The server's DDS publisher (capture_server_lib, built on
 // the new IDL) writes; readers are
 //   - dds_legacy_reader (tests/legacy/legacy_reader.cpp), a separate process
@@ -491,13 +491,13 @@ TEST(DdsEvolution, TheNewIdlAppendsToTheLegacyTypesOnly) {
     EXPECT_NE(ann_now.find("@appendable"), std::string::npos) << type << " is no longer @appendable";
   }
   std::string ann;
-  EXPECT_EQ(declarations(now, "RunState", ann).size(), 21u + 17u + 1u);  // issue 22: attempt appended
+  EXPECT_EQ(declarations(now, "RunState", ann).size(), 21u + 17u + 1u);  // attempt appended
   EXPECT_NE(ann.find("@appendable"), std::string::npos);
   declarations(now, "RunFrames", ann);
   EXPECT_NE(ann.find("@appendable"), std::string::npos);
 }
 
-// Issue 17: a spatial run end to end through capture-server over DDS: every
+// A spatial run end to end through capture-server over DDS: every
 // RunState sample is one of the stored trajectory rows (GetRunResult, which
 // test_spatial_service shows byte-identical to capture-sim run) with the
 // spatial members set and the v1.0 members its xy projection, and every

@@ -1,4 +1,4 @@
-// Issue 18 item 2: the random numbers, the target filters and the sensed
+// The random numbers, the target filters and the sensed
 // target (core/uncertainty/{rng,filter,sensor}.h), each against an
 // independent computation: published test vectors, sample moments, a batch
 // weighted least-squares fit, the chi-square band of the NEES.

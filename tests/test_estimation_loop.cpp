@@ -1,4 +1,4 @@
-// Issue 18 item 2 in closed loop: the controller sees the target only
+// Sensing in closed loop: the controller sees the target only
 // through the sensor and the filter; capture, errors and the CSV's target
 // columns stay on the true state (scenarios/uncertainty/*_sensed.json, the
 // spatial tumbling POSE case with the RIGID_BODY filter), the seed decides

@@ -103,7 +103,7 @@ TEST(Hostile, BoundsThatMakeLseiInfeasibleEndTheRunFailedWithTheReason) {
 
 TEST(Hostile, LseiWithActiveBoundsKeepsThemAndSaysSo) {
   // With LSE the parametric path needs up to 0.185 rad/s^2 at joint 3: a bound of 0.18 would be
-  // active and raise the reaction (0.51 N m, 0.107 rad of drift before issue 13 item 5). The plan's
+  // active and raise the reaction (0.51 N m, 0.107 rad of drift without the plan search). The plan's
   // dry run sees it and moves the capture point later (6 -> 6.031 s), where T = 0 fits the bounds.
   Scenario sc = paper_case(45, CaptureMethod::kParametric, SolverKind::kLSEI);
   for (auto& L : sc.model.links) L.limits.qdd_min = -0.18, L.limits.qdd_max = 0.18;

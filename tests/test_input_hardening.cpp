@@ -1,4 +1,4 @@
-// Input hardening (issue 12, items 8, 9, 13, 17): what the parser and the
+// Input hardening: what the parser and the
 // validation accept from JSON files and binary messages alike.
 #include <gtest/gtest.h>
 #include <google/protobuf/unknown_field_set.h>

@@ -1,4 +1,4 @@
-// Input hardening on the server (issue 12, items 8, 9, 10, 12, 13): binary
+// Input hardening on the server: binary
 // requests, idempotency keys per owner, log lines, the disk budget.
 #include <gtest/gtest.h>
 #include <google/protobuf/struct.pb.h>

@@ -70,7 +70,7 @@ else:
     print("kubectl absent: checked the raw manifests only")
 print(f"manifests ok: {len(docs)} Kubernetes objects, compose, Dockerfile")
 
-# Issue 22: the replicas overlay (deploy/k8s-replicas) and compose file (deploy/compose-replicas.yaml).
+# The replicas overlay (deploy/k8s-replicas) and compose file (deploy/compose-replicas.yaml).
 rdir = os.path.join(root, "deploy/k8s-replicas")
 rkust = yaml.safe_load(open(os.path.join(rdir, "kustomization.yaml")))
 assert "../k8s" in rkust["resources"], "the overlay builds on the base"

@@ -1,4 +1,4 @@
-// capturectl fetch ID --mcap FILE (issue 21): the run fetched from a real
+// capturectl fetch ID --mcap FILE: the run fetched from a real
 // capture-server gives the same MCAP bytes as capture-sim run --mcap of the
 // same scenario (one code path, ros2/run_mcap.h, on the same files); an
 // unwritable --mcap is refused before anything is fetched, naming the flag.

@@ -45,7 +45,7 @@ TEST(NoAllocation, ActiveBoundsAndDigitalControlAllocateNothing) {
   Scenario sc = paper_case(0, CaptureMethod::kFreeShape, SolverKind::kLSEI);
   for (auto& L : sc.model.links) L.limits.qdd_max = 0.05, L.limits.qdd_min = -0.05;
   EXPECT_EQ(allocations_over_steps(sc, 500), 0);
-  // Issue 13 items 3-4: the start blend, the active acceleration bound and the reach check.
+  // The start blend, the active acceleration bound and the reach check.
   Scenario blend = paper_case(0, CaptureMethod::kFreeShape, SolverKind::kLSE);
   blend.capture.start_blend = 2.5;
   blend.capture.max_ee_acceleration = 0.5;
@@ -53,7 +53,7 @@ TEST(NoAllocation, ActiveBoundsAndDigitalControlAllocateNothing) {
   Scenario dig = paper_case(0, CaptureMethod::kParametric, SolverKind::kLSE);
   dig.sim.control_rate = 100;
   EXPECT_EQ(allocations_over_steps(dig, 500), 0);
-  // Attitude recovery (issue 13 item 6), LSE from a spinning base and LSEI with raised torque.
+  // Attitude recovery, LSE from a spinning base and LSEI with raised torque.
   for (auto kind : {SolverKind::kLSE, SolverKind::kLSEI}) {
     Scenario rec = paper_case(45, CaptureMethod::kFreeShape, kind);
     rec.solver.recovery.enabled = true;
@@ -70,7 +70,7 @@ TEST(NoAllocation, ActiveBoundsAndDigitalControlAllocateNothing) {
   EXPECT_GT(g_allocs.load(), 0);
 }
 
-// Issue 15: the shared solvers at their largest spatial size (k = 6 task
+// The shared solvers at their largest spatial size (k = 6 task
 // rows, r = 3 moment rows, f = 3 force rows, n = 64 joints), every solver and
 // the LSEI paths (bounds inactive, active, the reaction raised).
 TEST(NoAllocation, SharedSolversAtSixTaskRowsThreeMomentRowsAnd64JointsAllocateNothing) {
@@ -117,7 +117,7 @@ TEST(NoAllocation, SharedSolversAtSixTaskRowsThreeMomentRowsAnd64JointsAllocateN
   EXPECT_TRUE(raised);
 }
 
-// Issue 14: the spatial dynamics of a 20-joint tree, every function the
+// The spatial dynamics of a 20-joint tree, every function the
 // spatial step loop calls, after the workspace is built.
 TEST(NoAllocation, SpatialDynamicsAllocateNothing) {
   using namespace capture::spatial;
@@ -159,7 +159,7 @@ TEST(NoAllocation, SpatialDynamicsAllocateNothing) {
   EXPECT_TRUE(std::isfinite(sink + q_next.sum() + q_rate.sum() + gen.sum() + J.sum()));
 }
 
-// Issue 15: the spatial closed loop, every solver, both methods, digital control, the start blend with the
+// The spatial closed loop, every solver, both methods, digital control, the start blend with the
 // acceleration bound, LSEI with active bounds, a POSE task.
 spatial::SpatialModel load_robot(const std::string& file) {
   std::ifstream in(std::string(CAPTURE_SOURCE_DIR) + "/robots/" + file);
@@ -249,7 +249,7 @@ TEST(NoAllocation, SpatialClosedLoopAllocatesNothing) {
   EXPECT_EQ(spatial_allocations_over_steps(par, 500), 0);
 }
 
-// Issue 16: a POSE run on a tumbling target (dual-arm servicer, the feed-forward laws, the POSE capture and
+// A POSE run on a tumbling target (dual-arm servicer, the feed-forward laws, the POSE capture and
 // sample columns, the start blend) and a 3D PARAMETRIC run (servicer_7dof, POSITION) allocate nothing per step.
 /// The dual-arm servicer's left arm after a tumbling target's grasp frame, POSE task, LSE.
 spatial::SpatialScenario dual_arm_tumbling_pose() {
@@ -303,7 +303,7 @@ TEST(NoAllocation, SpatialTumblingPoseAndParametric3dAllocateNothing) {
   EXPECT_EQ(spatial_allocations_over_steps(par, 500), 0);
 }
 
-// Issue 15: the spatial Generalized Jacobian for every task and reaction
+// The spatial Generalized Jacobian for every task and reaction
 // choice, and the orientation error, on a 20-joint and a 64-joint tree
 // (IkMat's full width), after the workspace is built.
 TEST(NoAllocation, SpatialGeneralizedJacobianAllocatesNothing) {
@@ -337,7 +337,7 @@ TEST(NoAllocation, SpatialGeneralizedJacobianAllocatesNothing) {
   }
 }
 
-// Issue 18 item 2: the sensor, the filters and the controller's prediction at every step (measurements at
+// The sensor, the filters and the controller's prediction at every step (measurements at
 // 20 Hz with latency; the planar CV filter in both methods, the spatial CV and RIGID_BODY filters).
 TEST(NoAllocation, SensingAndTheKalmanFiltersAllocateNothing) {
   SensingOptions o;
@@ -363,7 +363,7 @@ TEST(NoAllocation, SensingAndTheKalmanFiltersAllocateNothing) {
   EXPECT_EQ(spatial_allocations_over_steps(pose, 300), 0);
 }
 
-// Issue 18: a plant that differs from the model (second workspace, nominal prediction, plant momentum),
+// A plant that differs from the model (second workspace, nominal prediction, plant momentum),
 // planar (continuous and digital) and spatial, allocates nothing per step.
 TEST(NoAllocation, PlantDiffersAllocatesNothing) {
   for (double rate : {0.0, 100.0}) {
@@ -387,7 +387,7 @@ TEST(NoAllocation, PlantDiffersAllocatesNothing) {
   EXPECT_EQ(spatial_allocations_over_steps(sp, 500), 0);
 }
 
-// Issue 18 items 3-4: joint torque saturation (both engines, continuous and digital, with events during the
+// Joint torque saturation (both engines, continuous and digital, with events during the
 // counted steps) and the 3-D attitude recovery allocate nothing per step.
 TEST(NoAllocation, TorqueSaturationAndRecovery3dAllocateNothing) {
   Scenario sc = paper_case(45, CaptureMethod::kFreeShape, SolverKind::kLSE);

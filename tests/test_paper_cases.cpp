@@ -168,7 +168,7 @@ TEST(PaperCases, SingularApproachFollowsThePolicy) {
   EXPECT_TRUE(singular_event);
 }
 
-// Issue 13 item 5: plans that respect the LSEI bounds.
+// Plans that respect the LSEI bounds.
 Scenario bounded_0deg(double qdd_bound) {
   Scenario sc = load("paper_t2_0deg_parametric_lse");
   sc.solver.kind = SolverKind::kLSEI;
@@ -267,7 +267,7 @@ TEST(PlanFit, PlansThatFitAndOtherSolversAreUnchanged) {
   EXPECT_EQ(a.csv, b.csv);
 }
 
-// Issue 13 item 7: a base turning at 1 rad/s carries the workspace's base
+// A base turning at 1 rad/s carries the workspace's base
 // virtual link with it. With the base at rest the same plan is reachable and
 // captures reactionless; before, the check held the base angle, accepted the
 // turning case and the run went non-finite at 1.6 s.
@@ -289,7 +289,7 @@ TEST(PlanReach, ARotatingBaseIsRefusedBeforeTheFirstStep) {
   EXPECT_NE(why.find("base angle"), std::string::npos) << why;
 }
 
-// ------------------------------------------------------------ issue 13 item 6: attitude recovery
+// ------------------------------------------------------------ attitude recovery
 
 /// Summary plus the base rate at every row (T = 0 must keep it constant).
 /// Also the joint travel by the trapezoid over the rows (10 ms), independent
@@ -389,7 +389,7 @@ TEST(PaperCases, AttitudeRecoveryRemovesTheSpinOfARaisedTorqueInterval) {
   EXPECT_TRUE((find_event(on_s, EventKind::kRecoveryLimitedLeave) != nullptr));
 }
 
-// Issue 13: every live state (on_state: every step), every row (on_sample) and the CSV text, and the
+// Every live state (on_state: every step), every row (on_sample) and the CSV text, and the
 // end-effector acceleration by finite differences of the integrated end-effector velocity (independent
 // of the controller's own numbers).
 struct StateSink : SimulationSink {
@@ -548,7 +548,7 @@ TEST(EeAccelerationBound, ActiveBoundScalesTheCommandAndInactiveIsBitIdentical) 
   EXPECT_NEAR(s.events.front().value, plain_command_at_start(sc, c.states.front()), 1e-9);
 }
 
-// ---- issue 13, items 1, 2 and 8 (capture lost, dds at rest, reaction_torque_peak) ----
+// ---- capture lost, dds at rest, reaction_torque_peak ----
 
 /// Item 1: the paper's four cases hold within the default band (twice the
 /// tolerances) for the whole hold: held, no capture_lost, hold errors inside.

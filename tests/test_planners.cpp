@@ -116,7 +116,7 @@ TEST(VirtualWorkspace, ReachMatchesTheStretchedArmAboutTheSystemCom) {
   EXPECT_NEAR((ws.r_ee_world - anchor).norm(), vw.r_max, 1e-12);
 }
 
-// Issue 13 item 5: the arc to a later capture point, checked against its
+// The arc to a later capture point, checked against its
 // closed form (centre on the normal through p_c, rho = |d|^2 / (2 n.d)) by
 // finite differences of evaluate().
 TEST(CaptureArc, LaterCapturePointStartsAtX0AndArrivesTangentToTheLineOnOneCircle) {
@@ -181,7 +181,7 @@ TEST(CaptureArc, LaterCapturePointStartsAtX0AndArrivesTangentToTheLineOnOneCircl
   }
 }
 
-// Issue 13 item 7: the reachability check turns the base virtual link with
+// The reachability check turns the base virtual link with
 // the predicted base angle; the envelope covers every angle within
 // theta0 +- |omega0| (t - t0).
 TEST(CaptureArc, ReachabilityFollowsThePredictedBaseAngle) {

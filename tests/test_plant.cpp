@@ -1,4 +1,4 @@
-// Issue 18, "The plant is not the model" (docs/uncertainty.md): the scenario
+// "The plant is not the model" (docs/uncertainty.md): the scenario
 // section `plant` (scenario/plant_io.cpp, core/uncertainty/plant.h) and the
 // engines' two-model path (the controller on the model, RK4 on the plant).
 //  - A plant section with zero deviations takes the two-model path and gives

@@ -1,4 +1,4 @@
-// Issue 18: a perturbed plant, checked against MuJoCo 2.2.2 given the plant's
+// A perturbed plant, checked against MuJoCo 2.2.2 given the plant's
 // parameters independently. The engine runs LSE on the nominal model and
 // integrates the plant; MuJoCo loads the NOMINAL robot (tests/mujoco_util.h
 // for the planar robot, tests/mujoco_spatial_util.h for the URDF one) and the

@@ -1,4 +1,4 @@
-// Issue 18: what tests/test_plant.cpp and tests/test_plant_mujoco.cpp share:
+// What tests/test_plant.cpp and tests/test_plant_mujoco.cpp share:
 // loading a shipped scenario (robot.urdf_file resolved) and collecting the
 // trajectory rows of either engine.
 #pragma once

@@ -1,4 +1,4 @@
-// Issue 18 item 4: attitude recovery in 3D (docs/uncertainty.md "Attitude
+// Attitude recovery in 3D (docs/uncertainty.md "Attitude
 // recovery in 3D"). While T = T_d holds and |T_d| is not clipped, the base
 // obeys alpha = -k_omega omega - k_theta dtheta; for small angles each world
 // axis follows theta'' + k_omega theta' + k_theta theta = 0. The simulated

@@ -1,4 +1,4 @@
-// Issue 22: several capture-server replicas (real processes) on one real
+// Several capture-server replicas (real processes) on one real
 // PostgreSQL (a throw-away cluster on loopback, tests/pg_cluster.h): a replica
 // killed (-9) mid-run loses nothing and completes nothing twice; a database
 // restart fails submissions UNAVAILABLE and completes what was acknowledged;

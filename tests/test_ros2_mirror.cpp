@@ -1,4 +1,4 @@
-// Issue 21: the ROS 2-typed mirror (server/ros2_publisher.cpp) with Cyclone DDS alone, so that it also runs
+// The ROS 2-typed mirror (server/ros2_publisher.cpp) with Cyclone DDS alone, so that it also runs
 // under the sanitizers (tests/fastdds is Release-only). A Cyclone reader in the same process and domain (the
 // loopback configuration make_dds_publisher applies) takes a JointState and a TFMessage of a planar paper
 // scenario's run and checks them against the published sample; after run_finished the reaper thread deletes

@@ -17,7 +17,7 @@ std::vector<std::string> proto_fields(const google::protobuf::Descriptor* d, boo
   std::vector<std::string> out;
   for (int i = 0; i < d->field_count(); ++i) {
     const auto* f = d->field(i);
-    // Issue 17: a spatial run's 3-D block (StateSample.spatial) is not one of the planar sample's fields.
+    // A spatial run's 3-D block (StateSample.spatial) is not one of the planar sample's fields.
     if (f->message_type() && f->message_type()->name() == "SpatialState") continue;
     if (flatten_messages && f->message_type()) {
       for (const auto& sub : proto_fields(f->message_type(), false)) out.push_back(sub);
@@ -53,7 +53,7 @@ std::vector<std::string> core_sample_fields() {
 
 TEST(SchemaMirror, StateSampleProtoAndIdlCarryTheCoreFields) {
   EXPECT_EQ(proto_fields(v1::StateSample::descriptor(), false), core_sample_fields());
-  // Issue 17: the IDL's v1.0 members mirror the planar core sample; the spatial
+  // The IDL's v1.0 members mirror the planar core sample; the spatial
   // members appended after them (run_state.idl, evolution rule) do not.
   const auto idl = idl_fields("RunState");
   const auto core = core_sample_fields();
@@ -72,7 +72,7 @@ TEST(SchemaMirror, EventProtoAndIdlCarryTheCoreFields) {
 }
 
 TEST(SchemaMirror, TheParserSeesEveryMember) {
-  // Guard against a parser that finds nothing: RunState has 21 members, 17 appended in issue 17, 1 in issue 22.
+  // Guard against a parser that finds nothing: RunState has 21 members, 17 appended for spatial runs, 1 for the attempt.
   EXPECT_EQ(idl_fields("RunState").size(), 21u + 17u + 1u);
 }
 

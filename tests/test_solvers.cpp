@@ -293,7 +293,7 @@ TEST(Solver, MinNormInBoxDetectsAnEmptySet) {
   EXPECT_NEAR(x[1], 1.0, 1e-12);
 }
 
-/// Attitude recovery (issue 13 item 6): with a desired reaction T_des, LSE
+/// Attitude recovery: with a desired reaction T_des, LSE
 /// meets T = R qdd + r = T_des and the task exactly while R P has rank; the
 /// solution is the reactionless one moved along G^T = (R P)^T by
 /// T_des / |G|^2 (independent closed form), and the dynamics give that torque.
@@ -386,7 +386,7 @@ TEST(Solver, RecoveryTorqueIsTheDampedLawSaturatedAtTheLimit) {
 
 INSTANTIATE_TEST_SUITE_P(LinkCounts, SolverTest, ::testing::Values(3, 4, 6, 12));
 
-// ---- The shared solvers at general k, r, f (issue 15) ----------------------
+// ---- The shared solvers at general k, r, f ----------------------
 // Random problems on IkProblem directly, checked against independent dense
 // computations (Eigen's CompleteOrthogonalDecomposition and JacobiSVD on
 // heap matrices), not against numbers the solver printed.

@@ -1,4 +1,4 @@
-// Issue 15: the spatial closed loop. The paper's planar cases (headings 45
+// The spatial closed loop. The paper's planar cases (headings 45
 // and 0 degrees, PARAMETRIC and FREE_SHAPE, LSE and LS) run through the
 // spatial engine on robots/paper_planar.urdf (task POSITION_XY, reaction Z)
 // reproduce the planar engine's rows column by column to 1e-9 relative, and
@@ -18,7 +18,9 @@
 #include <string>
 #include <vector>
 
+#include "core/planar/kinematics.h"
 #include "core/planar/simulator.h"
+#include "core/planar/workspace.h"
 #include "core/spatial/reach.h"
 #include "core/spatial/simulator.h"
 #include "urdf/urdf_loader.h"
@@ -595,7 +597,7 @@ TEST(SpatialCapture, TooFewJointsFailsAtConstruction) {
 
 
 // ---------------------------------------------------------------------------------------------------------------
-// Issue 16: the grasp frame of a moving, tumbling target.
+// The grasp frame of a moving, tumbling target.
 
 /// The index of the first row at or after t (rows.size() when none).
 std::size_t first_row_at(const std::vector<SpatialSample>& rows, double t) {
@@ -930,6 +932,83 @@ TEST(SpatialCapture, DualArmParametricPoseReachesTheGraspFrame) {
   std::printf("[ dual-arm PARAMETRIC POSE LSE ] t_capture (plan) %.3f s  captured t = %.3f s  |e_R| at capture %.2e rad"
               "  max |angle to q_ref| %.2e rad  |w_ref(t_capture-)| %.2e rad/s  max|T| %.3e N m\n",
               plan.arc.t_capture, s.capture_time, ec.rot, worst_rot, w_ref_end, s.max_abs_reaction_torque);
+}
+
+// The early "unreachable" rule (core/reach_check.h) in both engines. The shipped planar case
+// scenarios/unreachable_far_line_free_shape_lse.json (the target on a line 3 m out, beyond the arm's
+// free-floating reach of 2.65 m about the system CoM) fails at t = 0 in the planar engine; its spatial twin
+// on paper_planar.urdf fails the same way, at the same time, with the same figures (the annulus of the
+// spatial virtual workspace is the planar one).
+Scenario unreachable_planar() {
+  Scenario p = paper_case(0.0, CaptureMethod::kFreeShape, SolverKind::kLSE);
+  p.name = "unreachable_far_line";
+  p.target.position0_world = Vector2d(0.65, 3.0);
+  p.target.heading = 0.0;
+  p.target.speed = 0.1;
+  p.capture.max_ee_acceleration = 2.0;
+  p.sim.duration = 20.0;
+  return p;
+}
+
+TEST(SpatialCapture, UnreachableTargetFailsInBothEnginesAlike) {
+  const Scenario p = unreachable_planar();
+  PlanarRows pr;
+  Simulator psim(p);
+  const Summary ps = psim.run(pr);
+  ASSERT_EQ(ps.outcome, Outcome::kFailed);
+  const std::string pf = ps.failure.data();
+  EXPECT_EQ(pf.rfind("unreachable: the target stays outside the free-floating workspace until the run ends", 0), 0u) << pf;
+
+  const SpatialModel model = load_robot("paper_planar.urdf");
+  SpatialRows sr;
+  spatial::SpatialSimulator ssim(to_spatial_twin(p, model));
+  const spatial::SpatialSummary ss = ssim.run(sr);
+  ASSERT_EQ(ss.outcome, Outcome::kFailed) << "the spatial engine chased an unreachable target";
+  EXPECT_EQ(std::string(ss.failure.data()), pf);  // the same figures, printed to 4 digits
+  EXPECT_EQ(ss.final_time, ps.final_time);
+
+  // Independently: the target's distance from the system CoM never comes within reach plus the base offset.
+  // The system starts at rest, so its CoM stays where it starts.
+  const VirtualWorkspace vw = virtual_workspace(p.model);
+  Workspace ws = make_workspace(p.model);
+  VecX pos(p.model.nv()), vel = VecX::Zero(p.model.nv());
+  pos << p.initial.base_pose, p.initial.q;
+  forward_kinematics(p.model, ws, pos, vel);
+  const Vector2d com = system_com(p.model, ws);
+  double dmin = 1e9;
+  for (double t = 0.0; t <= p.sim.duration; t += 0.01) dmin = std::min(dmin, (p.target.position(t) - com).norm());
+  EXPECT_GT(dmin, vw.r_max + vw.w0_base.norm());
+}
+
+// 3-D: the servicer with its target 6 m away and leaving fails at t = 0, naming the reach; the same run with
+// the target at hand captures (the rule does not refuse what the arm can reach).
+TEST(SpatialCapture, UnreachableTargetFailsInThreeDimensions) {
+  SpatialScenario sc = servicer_capture(SolverKind::kLSE);
+  sc.capture.max_ee_acceleration = 2.0;
+  {
+    SpatialRows rows;
+    spatial::SpatialSimulator sim(sc);
+    const spatial::SpatialSummary& s = sim.run(rows);
+    EXPECT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
+    EXPECT_TRUE(s.captured);
+  }
+  sc.target.position0_world += Vector3d(6.0, 0.0, 0.0);
+  sc.target.velocity_world = Vector3d(0.05, 0.0, 0.0);
+  SpatialRows rows;
+  spatial::SpatialSimulator sim(sc);
+  const spatial::SpatialSummary& s = sim.run(rows);
+  ASSERT_EQ(s.outcome, Outcome::kFailed);
+  EXPECT_EQ(std::string(s.failure.data()).rfind("unreachable: the target stays outside", 0), 0u) << s.failure.data();
+  EXPECT_EQ(s.final_time, 0.0);
+  // The shell, independently of the rule: the target is farther from the system CoM than reach + base offset.
+  spatial::EndEffectorFrame eef;
+  eef.frame = sc.ee_frame;
+  spatial::ReachShell shell;
+  std::array<char, 200> why{};
+  ASSERT_TRUE(spatial::free_floating_shell(sc.model, eef, shell, why)) << why.data();
+  spatial::SpatialWorkspace ws(sc.model);
+  const Vector3d com = spatial::system_com(sc.model, sc.q0, ws);
+  EXPECT_GT((sc.target.position0_world - com).norm(), shell.r_max + shell.w0_base.norm());
 }
 
 }  // namespace

@@ -584,7 +584,7 @@ TEST(SpatialConfig, IntegrateConfigIsTheExponentialMap) {
   EXPECT_LT((vee((Rp - Rm) / (2 * eps) * R0.transpose()) - w).norm(), 1e-8);
 }
 
-// Issue 16: the workspace's reuse of its passes (SpatialWorkspace::Memo) never
+// The workspace's reuse of its passes (SpatialWorkspace::Memo) never
 // serves a stale result. One workspace runs a random sequence of calls over a
 // few states (repeated states, so the reuse is exercised, and calls that
 // overwrite the bias accelerations in between); each result must equal, bit

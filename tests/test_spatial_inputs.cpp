@@ -1,4 +1,4 @@
-// Hostile and mistaken inputs around URDF scenarios (issue 14 review):
+// Hostile and mistaken inputs around URDF scenarios:
 // URDF text that is not UTF-8 is refused by name (robot.urdf is a protobuf
 // string: another encoding would be rewritten on its way into scenario.json,
 // so the recorded scenario would not be what ran), and a sweep cannot switch
@@ -140,7 +140,7 @@ TEST(FarFromTheOrigin, SameMotionAndMomentumDrift) {
 }
 
 
-// ------------------------------------------------------------------ issue 15: closed-loop fields
+// ------------------------------------------------------------------ closed-loop fields
 
 /// A shipped closed-loop file, urdf_file inlined.
 v1::Scenario closed_loop_case(const std::string& file) {
@@ -224,7 +224,7 @@ TEST(UrdfTarget, HeadingAndSpeedArePlanarOnly) {
 }
 
 TEST(UrdfMethod, ParametricNeedsAMovingTarget) {
-  // Issue 16: PARAMETRIC takes POSITION (the default) and POSE too, by the 3D plan.
+  // PARAMETRIC takes POSITION (the default) and POSE too, by the 3D plan.
   v1::Scenario sc = closed_loop_case("paper_t1_45deg_parametric_lse.json");
   sc.mutable_capture()->clear_task();  // default POSITION
   sc.mutable_solver()->set_kind(v1::Solver::LS);
@@ -331,7 +331,7 @@ TEST(UrdfSolver, LengthScaleRecoveryAndJointBounds) {
   sc.mutable_solver()->set_length_scale(0.0);
   EXPECT_TRUE(has_error(sc, "solver.length_scale", "must be within [0.001, 1000] m, got 0")) << all_errors(sc);
   sc = servicer_closed();
-  sc.mutable_solver()->mutable_attitude_recovery();  // issue 18 item 4: URDF robots too, with reaction axes XYZ
+  sc.mutable_solver()->mutable_attitude_recovery();  // URDF robots too, with reaction axes XYZ
   EXPECT_TRUE(io::validate(sc).empty()) << all_errors(sc);
   sc.mutable_solver()->set_reaction_axes(v1::Solver::Z);
   EXPECT_TRUE(has_error(sc, "solver.reaction_axes", "with solver.attitude_recovery")) << all_errors(sc);
@@ -438,7 +438,7 @@ TEST(ToSpatial, ClosedLoopFieldsAndDefaults) {
   EXPECT_EQ(o.task(), "");
 }
 
-// ------------------------------------------------------------------ issue 15 review: what validate let through
+// ------------------------------------------------------------------ what validate once let through
 
 /// The failure text of a run the simulator refuses at t = 0 (empty if it runs).
 std::string simulator_refusal(const v1::Scenario& msg) {
@@ -609,7 +609,7 @@ TEST(SpatialReviewReactionThreshold, UrdfDefaultIsOneHundredth) {
   EXPECT_EQ(io::to_core(p).solver.reaction_sigma_threshold, SolverOptions{}.reaction_sigma_threshold);
 }
 
-// ------------------------------------------------------------------ issue 16: the target in 3D, POSE capture
+// ------------------------------------------------------------------ the target in 3D, POSE capture
 
 using Eigen::Vector3d;
 constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -628,7 +628,7 @@ void set_vec(v1::Vec3* v, double x, double y, double z) {
 }
 
 /// The servicer's closed-loop file as a tumbling-target POSE case that uses
-/// every issue-16 field (7 joints: LSE with reaction Z, 7 >= 6 + 1).
+/// every field of the 3-D target and POSE capture (7 joints: LSE with reaction Z, 7 >= 6 + 1).
 v1::Scenario servicer_pose_tumbling() {
   v1::Scenario sc = servicer_closed();
   sc.mutable_capture()->set_task(v1::Capture::POSE);
@@ -931,7 +931,7 @@ TEST(Issue16Inputs, ParametricIn3dForARevoluteTreeAndATargetThatDoesNotTumble) {
   EXPECT_TRUE(has_error(servicer_parametric(), "capture.method", "all joint axes along z"));
 }
 
-// The non-redundant case of the issue: the shipped file, the 6-joint arm with a POSE task and LSE.
+// The non-redundant case: the shipped file, the 6-joint arm with a POSE task and LSE.
 TEST(Issue16Inputs, SixJointArmWithAPoseTaskIsNotRedundant) {
   v1::Scenario sc = shipped_file("invalid/", "arm6_on_base_pose_lse.json");
   const io::FieldError e = only_error(sc);

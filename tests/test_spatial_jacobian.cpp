@@ -342,7 +342,7 @@ TEST(GeneralizedJacobian, LseIsReactionlessAndMeetsTheTask) {
     SCOPED_TRACE(su.label + " " + to_string(su.task) + " " + to_string(su.axes));
     ASSERT_GE(c.m.n, min_joints(SolverKind::kLSE, task_rows(su.task), reaction_rows(su.axes)));
     SpatialWorkspace ws(c.m), ws2(c.m);
-    // The exact solution wherever the rank holds (issue 15), read as: J* well
+    // The exact solution wherever the rank holds, read as: J* well
     // conditioned (sigma >= 1e-3 m) and sigma(R P) / |R| >= 1e-8 (below that a
     // lost rank is no longer told from round-off); the solver damps below and
     // reports it, those draws are skipped. arm6_on_base has n = k + r exactly

@@ -1,4 +1,4 @@
-// Issue 15's proof at the file level: the paper's planar scenario files
+// The spatial engine reproduces the planar one, at the file level: the paper's planar scenario files
 // (scenarios/paper_*.json) and their spatial twins (scenarios/spatial/, the
 // same robot as robots/paper_planar.urdf, task POSITION_XY, reaction axes Z)
 // run through the path capture-sim takes (load_scenario_file,

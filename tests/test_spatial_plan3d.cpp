@@ -395,7 +395,7 @@ TEST(Plan3d, InnerRadiusAndTurningBase) {
 }
 
 TEST(Plan3d, ServicerScenarioPlans) {
-  // The proposed 7-DOF PARAMETRIC scenario (issue 16 item 4): a target line in
+  // The proposed 7-DOF PARAMETRIC scenario: a target line in
   // front of the gripper, passing 0.2 m from it.
   const ServicerStart s;
   SpatialTarget T;

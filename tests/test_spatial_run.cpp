@@ -1,4 +1,4 @@
-// Spatial open-loop runs (issue 14) end to end: each shipped robot's
+// Spatial open-loop runs end to end: each shipped robot's
 // scenario through the library (and one through the capture-sim binary).
 // The CSV keeps the contract; its rows, read back, conserve linear and
 // angular momentum (computed here from the rows with our own body-velocity
@@ -40,7 +40,7 @@ const std::string kScenarios = std::string(CAPTURE_SOURCE_DIR) + "/scenarios/";
 const std::vector<std::string> kCases = {"open_loop_paper_planar", "open_loop_servicer_7dof",
                                          "open_loop_dual_arm_servicer", "open_loop_arm6_on_base"};
 
-/// The issue's column contract, written out here (not taken from the code under test).
+/// The column contract, written out here (not taken from the code under test).
 std::string contract_header(int n) {
   std::string h = "t, base_x,base_y,base_z, base_qw,base_qx,base_qy,base_qz, base_vx,base_vy,base_vz, "
                   "base_wx,base_wy,base_wz, base_ax,base_ay,base_az, base_alphax,base_alphay,base_alphaz";
@@ -617,7 +617,7 @@ TEST(SpatialValidation, LengthsMethodsAndLinks) {
   EXPECT_TRUE(has_error(sc, "robot.end_effector.link", "is required")) << errors_of(sc);
   sc = servicer_inline();
   sc.mutable_capture()->set_method(v1::Capture::FREE_SHAPE);
-  // Issue 15: a closed-loop method on this open-loop file: open_loop refused, target and solver required.
+  // A closed-loop method on this open-loop file: open_loop refused, target and solver required.
   EXPECT_TRUE(has_error(sc, "open_loop", "OPEN_LOOP only")) << errors_of(sc);
   EXPECT_TRUE(has_error(sc, "target", "is required")) << errors_of(sc);
   EXPECT_TRUE(has_error(sc, "solver.kind", "is required")) << errors_of(sc);
@@ -683,9 +683,9 @@ TEST(SpatialValidation, ScenarioSizeLimitExcludesTheUrdf) {
   EXPECT_NEAR(io::estimated_run_bytes(sc), io::spatial_csv_header(7).size() + 1 + rows * (43 + 28) * io::Limits::kCsvValueBytes, 1.0);
 }
 
-// ------------------------------------------------------------------ issue 16: the POSE columns
+// ------------------------------------------------------------------ the POSE columns
 
-/// The issue's POSE columns, written out here: appended at the end of a POSE run's row.
+/// The POSE columns, written out here: appended at the end of a POSE run's row.
 const char* const kPoseColumns =
     ",ee_qw,ee_qx,ee_qy,ee_qz,ee_wx,ee_wy,ee_wz,target_qw,target_qx,target_qy,target_qz,target_wx,target_wy,"
     "target_wz,err_rot,err_wrot";
@@ -826,7 +826,7 @@ TEST(SpatialRunPose, CsvColumnsAgreeWithTheClosedFormAndTheSummary) {
   fs::remove_all(work);
 }
 
-// The shipped tumbling-target capture through capture-sim, as the README's
+// The shipped tumbling-target capture through capture-sim, as docs/spatial.md's
 // table runs it: the dual-arm servicer (14 joints), POSE, free-shape LSE with
 // reaction XYZ (14 >= 6 + 3) captures and holds with the reaction at
 // round-off; the LS twin captures at the same time but turns the base. The

@@ -1,9 +1,9 @@
-// URDF scenarios over gRPC (issue 14): ValidateScenario checks them like
+// URDF scenarios over gRPC: ValidateScenario checks them like
 // capture-sim (errors name the URDF element; up to 1 MiB of URDF fits, over
 // 1 MiB names robot.urdf); a path (robot.urdf_file) is the client's to
 // resolve. A message over 4 MiB stays RESOURCE_EXHAUSTED. Planar runs are
 // untouched.
-// Issue 17: the server runs them. A spatial run end to end: WatchRun's
+// The server runs them. A spatial run end to end: WatchRun's
 // samples carry the 3-D state and the bodies' frames (checked against the
 // stored rows and the URDF's rigid links), ListRuns says the robot, and
 // capturectl fetch writes trajectory.csv, summary.json and scenario.json
@@ -136,7 +136,7 @@ TEST(SpatialService, ValidateAndSubmitUrdfScenarios) {
   EXPECT_EQ(st.error_code(), C::INVALID_ARGUMENT);
   EXPECT_NE(st.error_message().find("scenario.robot.urdf"), std::string::npos) << st.error_message().substr(0, 300);
 
-  // Issue 17: a valid URDF scenario is served.
+  // A valid URDF scenario is served.
   v1::Scenario good_short = good;
   good_short.mutable_sim()->set_duration(0.1);
   v1::Run spatial_run;
@@ -145,7 +145,7 @@ TEST(SpatialService, ValidateAndSubmitUrdfScenarios) {
   EXPECT_EQ(spatial_run.robot_kind(), "urdf");
   EXPECT_EQ(spatial_run.joint_count(), 7);
 
-  // Issue 15: a closed-loop URDF scenario validates (its new fields too).
+  // A closed-loop URDF scenario validates (its new fields too).
   const v1::Scenario closed = scenario_file("spatial/servicer_7dof_free_shape_lse_position.json");
   resp.Clear();
   ASSERT_TRUE(validate(srv, closed, resp).ok());

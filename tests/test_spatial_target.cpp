@@ -1,4 +1,4 @@
-// Issue 16: SpatialTarget, the 3D target's closed-form motion (core/spatial/target.h),
+// SpatialTarget, the 3D target's closed-form motion (core/spatial/target.h),
 // checked against independent computations: central finite differences of the
 // grasp point and the grasp frame's quaternion (velocity, acceleration, angular
 // velocity from q' q^-1), R(t) = exp([w] t) R0 against an RK4 integration of

@@ -1,4 +1,4 @@
-// The store's contract on both backends (issue 22): the same cases against
+// The store's contract on both backends: the same cases against
 // SQLite and against a real PostgreSQL (a throw-away cluster on 127.0.0.1,
 // tests/pg_cluster.h). Insert / get / list / idempotency across "replicas"
 // (two store objects on one database), claim / renew / expiry, fencing,
@@ -490,7 +490,7 @@ TEST(SqliteMigration, AStoreFromBeforeLeasesOpensAndGetsSchemaVersion1) {
   fs::create_directories(dir);
   const std::string db_path = dir + "/capture.db";
   {
-    // The issue-19 layout: no lease columns, user_version 0, one run RUNNING when it stopped.
+    // The layout before leases: no lease columns, user_version 0, one run RUNNING when it stopped.
     sqlite3* db = nullptr;
     ASSERT_EQ(sqlite3_open(db_path.c_str(), &db), SQLITE_OK);
     const char* sql = R"(

@@ -1,4 +1,4 @@
-// Issue 12, items 3 and 4: pacing that cannot jam a worker, and streams that
+// Pacing that cannot jam a worker, and streams that
 // cannot exhaust the server. The real capture-server on loopback; bounded in
 // count and time (bounds on waiting are generous; assertions are on states,
 // exit statuses, counters and caps).

@@ -1,4 +1,4 @@
-// Issue 19: campaigns through the real capture-server on loopback. A sweep's
+// Campaigns through the real capture-server on loopback. A sweep's
 // samples are ordinary runs; its statistics are those of io::sweep_statistics
 // over the samples' summaries computed here, in process, with the engine
 // (byte-identical JSON), and with capture-sim sweep's statistics.json.

@@ -185,7 +185,7 @@ TEST(Validation, AttitudeRecoveryFieldsAndSolver) {
   EXPECT_EQ(c.solver.recovery.max_torque, 0.5);
 }
 
-// Issue 13 items 3 and 4: free-shape only, >= 0, start_blend within the run.
+// Free-shape only, >= 0, start_blend within the run.
 TEST(Validation, StartBlendAndEeAccelerationBound) {
   v1::Scenario s = paper();  // PARAMETRIC
   s.mutable_capture()->set_start_blend(1.0);
@@ -210,7 +210,7 @@ TEST(Validation, StartBlendAndEeAccelerationBound) {
   EXPECT_EQ(errors_of(s), "");
 }
 
-/// Issue 13 item 1: the hold band is > 0 and no tighter than its tolerance.
+/// The hold band is > 0 and no tighter than its tolerance.
 TEST(Validation, HoldBandIsPositiveAndNoTighterThanTheTolerance) {
   v1::Scenario s = paper();
   s.mutable_capture()->set_hold_position_band(5e-4);  // tolerance 1e-3

@@ -1,4 +1,4 @@
-# Several replicas on one PostgreSQL database (issue 22, docs/replicas.md):
+# Several replicas on one PostgreSQL database (docs/replicas.md):
 #   kubectl apply -k deploy/k8s-replicas
 # Over the single-replica base (deploy/k8s; a sibling folder, since kustomize refuses an overlay inside its base): the server Deployment at 3
 # replicas with RollingUpdate (no shared volume: every replica is stateless,

@@ -1,4 +1,4 @@
-"""capture.Client: a Python client of capture-server (issue 20).
+"""capture.Client: a Python client of capture-server.
 
 Speaks the gRPC API of proto/capture/v1/service.proto through the stubs the
 build generates from proto/ (capture.v1.service_pb2_grpc, Debian's protoc and
@@ -34,7 +34,7 @@ from .v1 import scenario_pb2, service_pb2, service_pb2_grpc
 __all__ = ["Client", "CaptureError", "InvalidScenario", "Record", "scenario_message", "parse_trajectory_csv",
            "summary_dict"]
 
-_MAX_MESSAGE_BYTES = 4 << 20  # the server's limit (README "The service")
+_MAX_MESSAGE_BYTES = 4 << 20  # the server's limit (docs/service.md)
 _TERMINAL = ("DONE", "FAILED", "CANCELLED")
 
 

@@ -479,7 +479,7 @@ Bad shapes, non-finite values or a non-unit quaternion raise ValueError naming t
                   R"doc(The robot of a scenario (dict, JSON text or path; planar or URDF, robot.urdf_file resolved like
 capture-sim: the scenario's folder, then `robots` or the default library). Validated like `capture-sim validate`
 (capture.ScenarioError otherwise). The model keeps the scenario's end-effector, task, reaction axes, solver
-thresholds and initial state. With a plant section (issue 18) it is the robot the controller plans on
+thresholds and initial state. With a plant section it is the robot the controller plans on
 (robot), not the perturbed plant the simulator integrates.)doc")
       .def_static("from_urdf", &PyModel::from_urdf, "text"_a, "end_effector"_a = pyb::none(), "offset"_a = pyb::none(),
                   "task"_a = "position", "reaction_axes"_a = "xyz",

@@ -329,8 +329,8 @@ void bind_simulate(pyb::module_& m) {
         "csv_text"_a = false,
         R"doc(Runs a scenario (dict, JSON text or path) like `capture-sim run` and returns (trajectory, summary).
 
-trajectory: dict {column name: float64 array (rows,)} in trajectory.csv's column order (README: planar
-"t, base_x, ..." or spatial/1 "t, base_px, ..."): the values the CSV holds, bit for bit (the CSV is written
+trajectory: dict {column name: float64 array (rows,)} in trajectory.csv's column order (docs/scenarios.md: planar
+"t, base_x, ..." or spatial/1 "t, base_x, base_y, base_z, ..."): the values the CSV holds, bit for bit (the CSV is written
 by the same writer, shortest round-trip decimals; -0 is written as 0). csv_text=True: the CSV's bytes instead.
 summary: summary.json parsed (json.loads), the same keys and values, events included; int64 fields are
 strings and non-finite doubles "Infinity"/"NaN", as protobuf's JSON prints them.

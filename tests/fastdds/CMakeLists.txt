@@ -1,4 +1,4 @@
-# Issue 21: the second DDS vendor. A Fast DDS 2.9 reader (Debian's libfastrtps-dev, Fast CDR 1.0) of the
+# The second DDS vendor. A Fast DDS 2.9 reader (Debian's libfastrtps-dev, Fast CDR 1.0) of the
 # ROS 2-typed topics, its types generated at build time by fastddsgen from the server's own
 # dds/ros2/ros2_msgs.idl. Release stage only (tests/CMakeLists.txt does not add this folder under
 # CAPTURE_SANITIZE): it checks interoperability, not memory.

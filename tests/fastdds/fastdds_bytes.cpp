@@ -1,4 +1,4 @@
-// Issue 21: an independent check of dds/ros2/ros2_msgs.idl. The Fast DDS reader's types are generated from the
+// An independent check of dds/ros2/ros2_msgs.idl. The Fast DDS reader's types are generated from the
 // same IDL as the server's, so a wrong member order or type would still round-trip between them. Here Fast CDR
 // (fastddsgen's TopicDataType::serialize) encodes a JointState, PoseStamped, WrenchStamped and TFMessage, and
 // the bytes must equal those of ros2/messages.h's own CDR encoder for the same values: that encoder is written

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<!-- Fast DDS 2.9 on loopback only (issue 21; docs/ros2.md "Second DDS vendor"):
+<!-- Fast DDS 2.9 on loopback only (docs/ros2.md "Second DDS vendor"):
      one UDPv4 transport whitelisted to 127.0.0.1, no builtin transports (no
      shared memory, no default interfaces), unicast discovery sent to the
      initial peer 127.0.0.1 (Fast DDS tries participant ids 0..3 there, i.e.

@@ -1,5 +1,5 @@
 // A DDS peer built on the v1.0 live-stream IDL only (tests/legacy/run_state_v1_0.idl,
-// the run_state.idl of before issue 17): what a reader or writer deployed
+// the planar-only run_state.idl): what a reader or writer deployed
 // before the spatial members were appended sees. It links the v1.0 types and
 // Cyclone DDS, nothing of the project, so it cannot use the new type by mistake.
 //

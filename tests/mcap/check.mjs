@@ -1,4 +1,4 @@
-// An independent reader of capture's MCAP recordings (issue 21): the MCAP
+// An independent reader of capture's MCAP recordings: the MCAP
 // library of the npm registry (@mcap/core) reads the file and validates its
 // structure and CRCs, @foxglove/rosmsg + @foxglove/rosmsg2-serialization decode
 // the CDR messages with the file's own ros2msg schemas, and the values are

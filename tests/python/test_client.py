@@ -1,4 +1,4 @@
-"""capture.Client against a real capture-server on loopback (issue 20).
+"""capture.Client against a real capture-server on loopback.
 
 Run by CTest (label python;nosan) with PYTHONPATH at the build's package root
 and the binaries in CAPTURE_SERVER_BIN, CAPTURE_SIM_BIN; CAPTURE_SOURCE_DIR is

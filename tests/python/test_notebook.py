@@ -1,4 +1,4 @@
-"""notebooks/paper.ipynb executed headless (issue 20): `jupyter nbconvert --to
+"""notebooks/paper.ipynb executed headless: `jupyter nbconvert --to
 notebook --execute` with a kernel that is /usr/bin/python3 (Debian's, which
 sees the build's package through PYTHONPATH), matplotlib's Agg backend, and
 the figures written to the build folder. Fails if any cell fails (the
