@@ -50,43 +50,52 @@ struct Event {
 enum class Outcome { kRunning, kCompleted, kFailed, kCancelled };
 const char* to_string(Outcome o);
 
-struct Summary {
+/// The figures every run reports, accumulated in place while it advances
+/// (JointVec: the engine's joint vector type). Where the engines measure a
+/// figure differently, its comment says both.
+template <class JointVec>
+struct RunSummary {
   Outcome outcome = Outcome::kRunning;
   std::array<char, 200> failure{};  ///< reason when outcome == kFailed
   bool captured = false;
   double capture_time = 0.0;              ///< [s]
   double capture_position_error = 0.0;    ///< [m] |e| at capture
   double capture_velocity_error = 0.0;    ///< [m/s] |e_dot| at capture
-  double max_abs_reaction_torque = 0.0;   ///< [N m] over every integrator stage
-  double rms_reaction_torque = 0.0;       ///< [N m] over every integrator stage
+  double max_abs_reaction_torque = 0.0;   ///< [N m] |T| over every integrator stage
+  double rms_reaction_torque = 0.0;       ///< [N m] RMS of |T| over every integrator stage
   double max_abs_reaction_force = 0.0;    ///< [N] |F| over every integrator stage
-  double base_attitude_drift = 0.0;       ///< [rad] max |theta - theta0|
-  VecX max_abs_dq;                        ///< [rad/s] per joint
-  VecX max_abs_ddq;                       ///< [rad/s^2] per joint
+  /// [rad] planar: max |theta - theta0|; spatial: max rotation angle from the initial base orientation.
+  double base_attitude_drift = 0.0;
+  JointVec max_abs_dq;                    ///< [rad/s|m/s] per joint
+  JointVec max_abs_ddq;                   ///< [rad/s^2|m/s^2] per joint
   double ee_path_length = 0.0;            ///< [m]
-  double linear_momentum_drift = 0.0;     ///< [kg m/s] max |p - p0|
-  double angular_momentum_drift = 0.0;    ///< [kg m^2/s] max |L - L0|, about the world origin
-  double min_task_sigma = kInf;           ///< [m] smallest singular value of J* met
+  double linear_momentum_drift = 0.0;     ///< [kg m/s] max |p - p0| over the steps
+  /// [kg m^2/s] max |L - L0|: planar about the world origin; spatial about the system centre of mass
+  /// (conserved as about any fixed point, without the p x P lever that round-off meets far from the origin).
+  double angular_momentum_drift = 0.0;
+  double min_task_sigma = kInf;           ///< [m] smallest singular value of the (row-scaled) J* met
   double min_reaction_sigma = kInf;       ///< smallest structural sigma of R P met, relative to |R|
   std::int64_t steps = 0;
   double final_time = 0.0;                ///< [s]
   std::int64_t stages = 0;                ///< right-hand-side evaluations
   std::vector<Event> events;              ///< reserved up front; see kMaxEvents
   std::int64_t events_dropped = 0;
-  // Issue 13 item 6 (attitude recovery); reported for every run.
-  double final_base_rate = 0.0;       ///< [rad/s] omega_b at the final state
-  double final_attitude_error = 0.0;  ///< [rad] theta_b - theta0 at the final state
-  double joint_travel = 0.0;          ///< [rad] sum_i integral |qd_i| dt (trapezoid over the steps)
+  double final_base_rate = 0.0;       ///< [rad/s] planar: omega_b; spatial: |omega_base|, at the final state
+  double final_attitude_error = 0.0;  ///< [rad] planar: theta_b - theta0; spatial: the rotation angle, final state
+  double joint_travel = 0.0;          ///< [rad|m] sum_i integral |qd_i| dt (trapezoid over the steps)
   double max_recovery_torque = 0.0;   ///< [N m] max |T_des| at the control instants (0: recovery off)
-  // Issue 13 item 1: the hold after capture, checked against the hold band.
+  // The hold after capture, checked against the hold band.
   bool held = false;                          ///< captured and the whole hold stayed within the band
   double capture_lost_time = 0.0;             ///< [s] > 0 iff the capture was lost (capture_lost event)
   double capture_lost_position_error = 0.0;   ///< [m] |e| at that time
   double capture_lost_velocity_error = 0.0;   ///< [m/s] |e_dot| at that time
   double hold_max_position_error = 0.0;       ///< [m] max |e| from capture to the run's end
   double hold_max_velocity_error = 0.0;       ///< [m/s] max |e_dot| from capture to the run's end
-  UncertaintyFigures uncertainty;             ///< issue 18 (plant, sensing, actuators)
+  UncertaintyFigures uncertainty;             ///< plant, sensing, actuators
 };
+
+/// A planar run's figures.
+struct Summary : RunSummary<VecX> {};
 
 inline constexpr std::size_t kMaxEvents = 256;
 

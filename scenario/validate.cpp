@@ -241,7 +241,7 @@ void validate_spatial_closed_loop(const v1::Scenario& s, Checker& c, const spati
   const Vector3d omega(t.angular_velocity().x(), t.angular_velocity().y(), t.angular_velocity().z());
   if (omega.allFinite() && omega.norm() > kMaxTargetAngularVelocity)
     c.add("target.angular_velocity", "|angular_velocity| must be at most " + num(kMaxTargetAngularVelocity) +
-                                         " rad/s (README \"Spatial robots\": the capture law's bandwidth), got " +
+                                         " rad/s (docs/spatial.md: the capture law's bandwidth), got " +
                                          num(omega.norm()));
   const bool tumbling = omega.allFinite() && omega.squaredNorm() > 0.0;
   vec3(c, "target.grasp.position", t.grasp().position());

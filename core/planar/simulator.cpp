@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "core/capture_laws.h"
+#include "core/reach_check.h"
 #include "core/planar/dynamics.h"
 #include "core/planar/ik.h"
 #include "core/planar/kinematics.h"
@@ -33,18 +34,17 @@ Simulator::Simulator(Scenario scenario, const HalfCirclePlan* dry_plan)
   nv_ = m.nv();
   ws_ = make_workspace(m);
   const double dt = sc_.sim.dt;
-  total_steps_ = std::llround(sc_.sim.duration / dt);
-  out_stride_ = sc_.sim.output_rate > 0 ? std::max<std::int64_t>(1, std::llround(1.0 / (sc_.sim.output_rate * dt))) : 1;
-  ctrl_stride_ = sc_.sim.control_rate > 0 ? std::max<std::int64_t>(1, std::llround(1.0 / (sc_.sim.control_rate * dt))) : 0;
-  h_ctrl_ = ctrl_stride_ > 0 ? static_cast<double>(ctrl_stride_) * dt : dt;
+  init_loop(sc_.sim, n_, true);
   capture_.init(sc_.capture, dt);
+  recovery_ = sc_.solver.recovery.enabled;
+  track_reaction_sigma_ = sc_.solver.kind != SolverKind::kLS;
   parametric_ = sc_.capture.method == CaptureMethod::kParametric;
   target_velocity_ = sc_.target.velocity();
   sensing_ = sc_.sensing.enabled && !dry_run_;  // a dry run flies a given plan: its target is not read
   if (sensing_) sensor_.init(sc_.sensing, sc_.target, dt);
 
   const int ns = 2 * nv_ + 1;
-  for (VecS* v : {&y_, &k1_, &k2_, &k3_, &k4_, &ytmp_}) v->setZero(ns);
+  for (VecS* v : {&y_, &k_[0], &k_[1], &k_[2], &k_[3], &ytmp_}) v->setZero(ns);
   for (VecX* v : {&pos_, &vel_}) v->setZero(nv_);
   for (VecX* v : {&lo_, &hi_, &tau_hold_}) v->setZero(n_);
   for (Stage* s : {&row_, &stage_}) {
@@ -53,10 +53,7 @@ Simulator::Simulator(Scenario scenario, const HalfCirclePlan* dry_plan)
     s->vel_dot.setZero(nv_);
   }
   for (VecX* v : {&sample_.q, &sample_.dq, &sample_.ddq, &sample_.tau}) v->setZero(n_);
-  summary_.events.reserve(kMaxEvents);
-  summary_.max_abs_dq.setZero(n_);
-  summary_.max_abs_ddq.setZero(n_);
-  if (sc_.actuators.enabled) {  // issue 18 item 3
+  if (sc_.actuators.enabled) {
     std::vector<std::string> names;
     for (int i = 0; i < n_; ++i) names.push_back("joint_" + std::to_string(i + 1));
     sat_.init(sc_.actuators, std::move(names));
@@ -81,7 +78,7 @@ Simulator::Simulator(Scenario scenario, const HalfCirclePlan* dry_plan)
   p0_plant_ = p0_;
   L0_plant_ = L0_;
   summary_.uncertainty.plant_differs = sc_.plant_differs;
-  if (sc_.plant_differs) {  // issue 18: the plant's own workspace and initial momentum
+  if (sc_.plant_differs) {  // the plant's own workspace and initial momentum
     pws_ = make_workspace(sc_.plant);
     tau_cmd_.setZero(n_);
     forward_kinematics(sc_.plant, pws_, pos_, vel_);
@@ -116,7 +113,7 @@ Simulator::Simulator(Scenario scenario, const HalfCirclePlan* dry_plan)
   if (parametric_) {
     const Vector2d com = system_com(m, ws_);
     const VirtualWorkspace& vw = vw_;
-    BaseAnglePrediction base;  // issue 13 item 7: the base turns at its initial rate (T = 0 keeps it)
+    BaseAnglePrediction base;  // the base turns at its initial rate (T = 0 keeps it)
     base.theta0 = theta0_;
     base.omega0 = in.base_velocity[2];
     // Attitude recovery drives the rate down from omega0 (|omega| <= |omega0| while T = T_d is met and unsaturated):
@@ -135,7 +132,7 @@ Simulator::Simulator(Scenario scenario, const HalfCirclePlan* dry_plan)
 }
 
 namespace {
-// The fit search (issue 13 item 5), see fit_plan_to_bounds.
+// The fit search, see fit_plan_to_bounds.
 constexpr double kFitGridStep = 0.5;  // [s] between candidate capture times (target travel speed * 0.5 s)
 constexpr int kFitMaxCandidates = 60;  // grid candidates at most (30 s of target travel)
 constexpr int kFitRefinements = 6;     // bisections after the grid: 0.5 s / 2^6 = 7.8 ms resolution
@@ -175,7 +172,7 @@ Simulator::Fit Simulator::plan_fits(const HalfCirclePlan& p, Summary* lse_figure
   dry_work_ += work;
   sc.capture.hold = p.t_capture + 1.0;  // an early capture does not end the dry run
   if (lse_figures) sc.solver.kind = SolverKind::kLSE;
-  sc.plant_differs = false;  // issue 18: the plan is the controller's, dry-run on its nominal model
+  sc.plant_differs = false;  // the plan is the controller's, dry-run on its nominal model
   Simulator dry(std::move(sc), &p);
   SimulationSink none;
   dry.run(none);
@@ -289,30 +286,12 @@ bool Simulator::fit_plan_to_bounds(const VirtualWorkspace& vw, const Vector2d& c
   return true;
 }
 
-void Simulator::record_event(EventKind kind, double t, double value, const char* detail) {
-  append_event(summary_.events, summary_.events_dropped, kind, t, value, detail);
-}
-
-void Simulator::flush_events(SimulationSink& sink) {
-  for (; events_sent_ < summary_.events.size(); ++events_sent_) sink.on_event(summary_.events[events_sent_]);
-}
-
-void Simulator::fail(double t, const char* reason) {
-  record_event(EventKind::kFailed, t, 0.0, reason);
-  copy_text(summary_.failure.data(), summary_.failure.size(), reason);
-  finish(Outcome::kFailed, t);
-}
-
-void Simulator::finish(Outcome o, double t) {
-  summary_.outcome = o;
-  summary_.final_time = t;
-  summary_.steps = step_;
+void Simulator::finish_state() {
   if (std::isfinite(y_[2 * nv_])) summary_.ee_path_length = y_[2 * nv_];  // else: the last finite value
   if (std::isfinite(y_[nv_ + 2]) && std::isfinite(y_[2])) {
     summary_.final_base_rate = y_[nv_ + 2];
     summary_.final_attitude_error = y_[2] - theta0_;
   }
-  summary_.rms_reaction_torque = summary_.stages > 0 ? std::sqrt(sum_T2_ / static_cast<double>(summary_.stages)) : 0.0;
 }
 
 Vector2d Simulator::controller(double t) const {
@@ -324,10 +303,10 @@ Vector2d Simulator::controller(double t) const {
     return path_command(c.path_kp, c.path_kd, x, v, ref.x, ref.v, ref.a);
   }
   const double Tb = c.start_blend;
-  // Issue 18: with sensing, the target is the filter's prediction to t (the true target otherwise).
+  // with sensing, the target is the filter's prediction to t (the true target otherwise).
   const Vector2d pT = sensing_ ? sensor_.position(t) : target_position(t);
   const Vector2d vT = sensing_ ? sensor_.velocity() : target_velocity_;
-  // Start blend (issue 13 item 3): the PD tracks x0 + sigma(t / Tb) (p_T(t) - x0), see core/capture_laws.h.
+  // Start blend: the PD tracks x0 + sigma(t / Tb) (p_T(t) - x0), see core/capture_laws.h.
   if (Tb > 0.0 && t < Tb) return start_blend_command<Vector2d>(c.kp, c.kd, t, Tb, r_ee0_world_, x, v, pT, vT);
   // Free-shape law (paper Eq. 8 with the target's acceleration, zero here).
   return free_shape_command<Vector2d>(c.kp, c.kd, x, v, pT, vT);
@@ -342,7 +321,7 @@ bool Simulator::rhs(double t, const VecS& y, VecS& ydot, Stage& st, bool control
   if (control) {
     generalized_jacobian(m, ws_);
     Vector2d xdd = controller(t);
-    if (sc_.capture.max_ee_acceleration > 0.0 && !parametric_)  // issue 13 item 4: a norm bound, direction kept
+    if (sc_.capture.max_ee_acceleration > 0.0 && !parametric_)  // a norm bound, direction kept
       st.ee_limited = limit_norm(xdd, sc_.capture.max_ee_acceleration, st.xdd_asked);
     if (sc_.solver.kind == SolverKind::kLSEI)
       acceleration_bounds(m, pos_.tail(n_), vel_.tail(n_), h_ctrl_, lo_, hi_);
@@ -355,14 +334,14 @@ bool Simulator::rhs(double t, const VecS& y, VecS& ydot, Stage& st, bool control
     if (st.status != SolveStatus::kOk) return false;
     Vector3d a_base;
     inverse_dynamics_free_floating(m, ws_, st.qdd_cmd, a_base, st.tau);
-    if (sc_.plant_differs) tau_cmd_ = st.tau;  // issue 18: the command, before any saturation (the prediction's)
-    if (sat_.enabled()) sat_.apply(st.tau, &st == &row_);  // issue 18 item 3: the plant's torque limits
+    if (sc_.plant_differs) tau_cmd_ = st.tau;  // the command, before any saturation (the prediction's)
+    if (sat_.enabled()) sat_.apply(st.tau, &st == &row_);  // the plant's torque limits
     tau_hold_ = st.tau;
   } else {
     st.tau = tau_hold_;
     st.report = flags_;
   }
-  if (sc_.plant_differs) {  // issue 18: what the controller's model predicts, then the plant integrated
+  if (sc_.plant_differs) {  // what the controller's model predicts, then the plant integrated
     const double T_pred = base_reaction(m, forward_dynamics(m, ws_, tau_cmd_))[0];
     double& peak = summary_.uncertainty.predicted_max_abs_reaction_torque;
     if (std::isfinite(T_pred)) peak = std::max(peak, std::abs(T_pred));
@@ -380,101 +359,9 @@ bool Simulator::rhs(double t, const VecS& y, VecS& ydot, Stage& st, bool control
   ++summary_.stages;
   const double T = st.reaction[0];
   if (!st.reaction.allFinite()) return true;  // the step fails on its state; the figures stay finite
-  summary_.max_abs_reaction_torque = std::max(summary_.max_abs_reaction_torque, std::abs(T));
+  add_stage_reaction(T, std::abs(T), st.reaction.tail<2>().norm());
   row_peak_T_ = std::max(row_peak_T_, std::abs(T));
-  sum_T2_ += T * T;
-  summary_.max_abs_reaction_force = std::max(summary_.max_abs_reaction_force, st.reaction.tail<2>().norm());
   return true;
-}
-
-void Simulator::update_flags(double t, const SolverReport& r) {
-  auto edge = [&](bool now, bool& was, EventKind on, EventKind off, double value, const char* what) {
-    if (now != was) record_event(now ? on : off, t, value, now ? what : "");
-    was = now;
-  };
-  edge(r.task_damped, flags_.task_damped, EventKind::kTaskSingularityEnter, EventKind::kTaskSingularityLeave,
-       r.task_sigma, "J* near singular: pseudoinverse damped, task tracking degrades; value = sigma_min [m]");
-  edge(r.reaction_damped, flags_.reaction_damped, EventKind::kReactionSingularityEnter,
-       EventKind::kReactionSingularityLeave, r.reaction_sigma,
-       "algorithmic singularity: task kept, reaction allowed to rise; value = sigma of R P");
-  edge(r.bounds_active, flags_.bounds_active, EventKind::kBoundsActive, EventKind::kBoundsInactive, 0.0,
-       "LSEI acceleration bounds active");
-  edge(r.reaction_raised, flags_.reaction_raised, EventKind::kReactionRaised, EventKind::kReactionRestored,
-       std::abs(row_.reaction[0]), "LSEI: bounds forbid zero reaction; value = |T| [N m]");
-}
-
-/// Attitude recovery events at a control instant (row_ holds its stage 1):
-/// recovery_limited while the achieved reaction misses T_des by more than
-/// 1e-6 (1 + |T_des|) N m, recovery_saturated while |T_des| is clipped (recovery_events,
-/// core/uncertainty/recovery3d.h, shared with the spatial engine).
-void Simulator::update_recovery(double t) {
-  recovery_events(t, std::abs(row_.reaction[0] - row_.T_des), std::abs(row_.T_des), row_.recovery_saturated,
-                  sc_.solver.recovery.max_torque, recovery_limited_, recovery_saturated_,
-                  [&](EventKind k, double te, double v, const char* d) { record_event(k, te, v, d); });
-  summary_.max_recovery_torque = std::max(summary_.max_recovery_torque, std::abs(row_.T_des));
-}
-
-// Issue 13 item 4. The workspace is the annulus [r_min, r_max] about C + R(theta_b) w0_base (C the system
-// CoM). The base angle is not held (T = 0 keeps its rate, LS and recovery change it), so the rules about
-// the future hold for every base angle: the centre stays within |w0_base| of C, so the target is out of
-// reach for all of them while its distance d_C from C exceeds r_max + |w0_base| (or stays below
-// r_min - |w0_base|). C and the target move at constant velocities, so d_C(t') is convex in t': its
-// minimum over [t, duration] is a closed form and its maximum is at an end.
-namespace {
-/// Issue 13 item 4: the end-effector is "at the edge" of the annulus within this fraction of r_max.
-constexpr double kUnreachableMargin = 0.02;
-}  // namespace
-
-bool Simulator::target_unreachable(double t, char* reason, std::size_t size) const {
-  const Model& m = sc_.model;
-  const VirtualWorkspace& vw = vw_;
-  const Vector2d com = system_com(m, ws_);
-  const double w0_len = vw.w0_base.norm();                       // [m]
-  // Issue 18: a controller decision, so on the estimate when sensing.
-  const Vector2d pT = sensing_ ? sensor_.position(t) : target_position(t);
-  const Vector2d vT = sensing_ ? sensor_.velocity() : target_velocity_;
-  const Vector2d rel_c = pT - com;                // [m] target from the CoM
-  const Vector2d rel_v = vT - p0_ / m.total_mass();  // [m/s]
-  const double horizon = std::max(0.0, sc_.sim.duration - t);     // [s]
-  const double vv = rel_v.squaredNorm();
-  const double t_min = vv > 0.0 ? std::clamp(-rel_c.dot(rel_v) / vv, 0.0, horizon) : 0.0;
-  const double dc_now = rel_c.norm(), dc_min = (rel_c + t_min * rel_v).norm();
-  const double dc_max = std::max(dc_now, (rel_c + horizon * rel_v).norm());
-  if (dc_min > vw.r_max + w0_len) {
-    std::snprintf(reason, size,
-                  "unreachable: the target stays outside the free-floating workspace until the run ends (%.4g m from "
-                  "the system CoM now, at least %.4g m; reach %.4g m + base offset %.4g m)",
-                  dc_now, dc_min, vw.r_max, w0_len);
-    return true;
-  }
-  if (dc_max < vw.r_min - w0_len) {
-    std::snprintf(reason, size,
-                  "unreachable: the target stays inside the free-floating workspace's inner hole until the run ends "
-                  "(%.4g m from the system CoM, at most %.4g m; inner reach %.4g m - base offset %.4g m)",
-                  dc_now, dc_max, vw.r_min, w0_len);
-    return true;
-  }
-  // Now, at the current base angle.
-  const double ct = std::cos(y_[2]), st = std::sin(y_[2]);
-  const Vector2d w0(ct * vw.w0_base.x() - st * vw.w0_base.y(), st * vw.w0_base.x() + ct * vw.w0_base.y());
-  const double d_now = (pT - (com + w0)).norm();
-  // The target is outside the annulus now and the arm has met a limit chasing it: the end-effector at the
-  // annulus' edge (within the margin), J* damped, or (R P) damped. The PD would drive it on into the
-  // singularity. Pessimistic, not conservative: a target that would come into reach later is refused too,
-  // because the free-shape law cannot wait for it (the parametric method can).
-  const double d_ee = (ws_.r_ee_world - (com + w0)).norm();
-  const double margin = kUnreachableMargin * vw.r_max;
-  const char* limit = d_ee >= vw.r_max - margin || (vw.r_min > 0.0 && d_ee <= vw.r_min + margin) ? "at the workspace edge"
-                      : flags_.task_damped                                                      ? "J* singular"
-                      : flags_.reaction_damped ? "at an algorithmic singularity" : nullptr;
-  if ((d_now > vw.r_max || d_now < vw.r_min) && limit) {
-    std::snprintf(reason, size,
-                  "unreachable: the target is outside the free-floating workspace (distance %.4g m; reach %.4g..%.4g m) "
-                  "and the arm is %s chasing it (end-effector %.4g m from the centre)",
-                  d_now, vw.r_min, vw.r_max, limit, d_ee);
-    return true;
-  }
-  return false;
 }
 
 void Simulator::fill_sample(double t, const Stage& st) {
@@ -501,124 +388,61 @@ void Simulator::fill_sample(double t, const Stage& st) {
   s.phase = summary_.captured ? Phase::kHold : Phase::kApproach;
 }
 
-bool Simulator::step(SimulationSink& sink) {
-  flush_events(sink);
-  if (finished()) return false;
-  const double dt = sc_.sim.dt;
-  const double t = static_cast<double>(step_) * dt;
-  if (!sink.on_step(t)) {
-    record_event(EventKind::kCancelled, t, 0.0, "cancelled");
-    finish(Outcome::kCancelled, t);
-    flush_events(sink);
-    return false;
-  }
-  const bool continuous = ctrl_stride_ == 0;
-  const bool control_now = continuous || step_ % ctrl_stride_ == 0;
-  if (sensing_) sensor_.at_step(t);  // issue 18: the measurements that have arrived by t
+bool Simulator::stage(int k, double t, double h, bool control) {
+  if (k == 0) return rhs(t, y_, k_[0], row_, control);
+  ytmp_ = y_ + h * k_[k - 1];
+  return rhs(t, ytmp_, k_[k], stage_, control);
+}
 
-  // Stage 1 at the state y(t): also the row and the observations at t.
-  if (!rhs(t, y_, k1_, row_, control_now)) {
-    char buf[200];
-    if (row_.status == SolveStatus::kBoundsInconsistent)
-      std::snprintf(buf, sizeof buf, "LSEI: the acceleration bounds of joint %d cross (qdd_lo > qdd_hi) at t = %.6g s",
-                    row_.report.infeasible_joint + 1, t);
-    else
-      std::snprintf(buf, sizeof buf, "LSEI: no joint acceleration within the bounds meets the task at t = %.6g s", t);
-    fail(t, buf);
-    flush_events(sink);
-    return false;
-  }
-  if (!row_.vel_dot.allFinite() || !row_.tau.allFinite()) {
-    fail(t, "the controller produced a non-finite joint acceleration or torque");
-    flush_events(sink);
-    return false;
-  }
-  if (control_now) {
-    update_flags(t, row_.report);
-    if (sc_.solver.recovery.enabled) update_recovery(t);
-    summary_.min_task_sigma = std::min(summary_.min_task_sigma, row_.report.task_sigma);
-    if (sc_.solver.kind != SolverKind::kLS)
-      summary_.min_reaction_sigma = std::min(summary_.min_reaction_sigma, row_.report.reaction_sigma_relative);
-    if (row_.ee_limited != ee_limited_)
-      record_event(row_.ee_limited ? EventKind::kEeAccelerationLimited : EventKind::kEeAccelerationUnlimited, t,
-                   row_.xdd_asked, row_.ee_limited ? "|xdd_cmd| scaled to capture.max_ee_acceleration; value = |xdd| asked [m/s^2]" : "");
-    ee_limited_ = row_.ee_limited;
-    char why[200];
-    if (sc_.capture.max_ee_acceleration > 0.0 && !parametric_ && !summary_.captured &&
-        target_unreachable(t, why, sizeof why)) {
-      fail(t, why);
-      flush_events(sink);
-      return false;
-    }
-  }
+void Simulator::fail_solve(double t, bool inside_stage) {
+  char buf[200];
+  if (inside_stage)
+    std::snprintf(buf, sizeof buf, "LSEI: no joint acceleration within the bounds meets the task inside an integrator stage");
+  else if (row_.status == SolveStatus::kBoundsInconsistent)
+    std::snprintf(buf, sizeof buf, "LSEI: the acceleration bounds of joint %d cross (qdd_lo > qdd_hi) at t = %.6g s",
+                  row_.report.infeasible_joint + 1, t);
+  else
+    std::snprintf(buf, sizeof buf, "LSEI: no joint acceleration within the bounds meets the task at t = %.6g s", t);
+  fail(t, buf);
+}
 
-  if (sat_.enabled())
-    sat_.update(t, dt, summary_.uncertainty, [&](EventKind k, double te, double v, const char* d) { record_event(k, te, v, d); });
+/// The early "unreachable" rule (core/reach_check.h) on the annulus of the model's virtual workspace, a
+/// controller decision: on the estimate when sensing.
+bool Simulator::check_after_control(double t) {
+  if (!(sc_.capture.max_ee_acceleration > 0.0) || parametric_ || summary_.captured) return true;
+  const Model& m = sc_.model;
+  ReachQuery<Vector2d> in;
+  in.target = sensing_ ? sensor_.position(t) : target_position(t);
+  in.target_velocity = sensing_ ? sensor_.velocity() : target_velocity_;
+  in.com = system_com(m, ws_);
+  in.com_velocity = p0_ / m.total_mass();
+  const double ct = std::cos(y_[2]), st = std::sin(y_[2]);  // w0_base turned by the base angle now
+  in.centre = in.com + Vector2d(ct * vw_.w0_base.x() - st * vw_.w0_base.y(), st * vw_.w0_base.x() + ct * vw_.w0_base.y());
+  in.ee = ws_.r_ee_world;
+  set_reach(in, vw_.r_min, vw_.r_max, vw_.w0_base.norm(), std::max(0.0, sc_.sim.duration - t), flags_);
+  char why[200];
+  if (!target_unreachable(in, why, sizeof why)) return true;
+  fail(t, why);
+  return false;
+}
+
+void Simulator::observe(double t) {
   fill_sample(t, row_);
   summary_.ee_path_length = y_[2 * nv_];
-  const Momentum mom = momentum(sc_.plant_differs ? pws_ : ws_);  // issue 18: the plant's
+  const Momentum mom = momentum(sc_.plant_differs ? pws_ : ws_);  // the plant's
   summary_.base_attitude_drift = std::max(summary_.base_attitude_drift, std::abs(y_[2] - theta0_));
   summary_.linear_momentum_drift = std::max(summary_.linear_momentum_drift, (mom.linear - p0_plant_).norm());
   summary_.angular_momentum_drift = std::max(summary_.angular_momentum_drift, std::abs(mom.angular_world - L0_plant_));
-  summary_.max_abs_dq = summary_.max_abs_dq.cwiseMax(sample_.dq.cwiseAbs());
-  summary_.max_abs_ddq = summary_.max_abs_ddq.cwiseMax(sample_.ddq.cwiseAbs());
-  const double abs_qd_sum = sample_.dq.lpNorm<1>();  // joint_travel: trapezoid over the steps
-  if (step_ > 0) summary_.joint_travel += 0.5 * dt * (abs_qd_sum_prev_ + abs_qd_sum);
-  abs_qd_sum_prev_ = abs_qd_sum;
-  const bool was_captured = summary_.captured;
-  const bool held = capture_.update(step_, t, sample_.err_pos, sample_.err_vel, summary_,
-                                     [&](EventKind k, double te, double v, const char* d) { record_event(k, te, v, d); });
-  if (sensing_) sensor_.record(t, summary_.captured && !was_captured, summary_.uncertainty);  // issue 18
-  const bool last = step_ >= total_steps_ || held;
+}
+
+void Simulator::emit(SimulationSink& sink, bool row, bool held) {
   if (held && !capture_.lost()) sample_.phase = Phase::kCaptured;
   sample_.reaction_torque_peak = row_peak_T_;
   sink.on_state(sample_);
-  if (step_ % out_stride_ == 0 || last) {
+  if (row) {
     sink.on_sample(sample_);
     row_peak_T_ = 0.0;
   }
-  if (last) {
-    finish(Outcome::kCompleted, t);
-    flush_events(sink);
-    return false;
-  }
-
-  // Stages 2-4.
-  const double h2 = 0.5 * dt;
-  ytmp_ = y_ + h2 * k1_;
-  bool ok = rhs(t + h2, ytmp_, k2_, stage_, continuous);
-  if (ok) {
-    ytmp_ = y_ + h2 * k2_;
-    ok = rhs(t + h2, ytmp_, k3_, stage_, continuous);
-  }
-  if (ok) {
-    ytmp_ = y_ + dt * k3_;
-    ok = rhs(t + dt, ytmp_, k4_, stage_, continuous);
-  }
-  if (!ok) {
-    fail(t, "LSEI: no joint acceleration within the bounds meets the task inside an integrator stage");
-    flush_events(sink);
-    return false;
-  }
-  y_ += (dt / 6.0) * (k1_ + 2.0 * k2_ + 2.0 * k3_ + k4_);
-  ++step_;
-  if (dry_run_ && raised_stages_ > 0) {  // issue 13 item 5: the dry run has its answer
-    finish(Outcome::kFailed, t + dt);
-    return false;
-  }
-  if (!y_.allFinite()) {
-    fail(t + dt, "the state became non-finite");
-    flush_events(sink);
-    return false;
-  }
-  flush_events(sink);
-  return true;
-}
-
-const Summary& Simulator::run(SimulationSink& sink) {
-  while (step(sink)) {
-  }
-  return summary_;
 }
 
 }  // namespace capture

@@ -1,6 +1,6 @@
-// The run loop: RK4 integration of the forward dynamics of the commanded
-// joint torques, with the capture controller either inside every RK4 stage
-// (continuous, the default) or sampled and held (digital, control_rate > 0).
+// The planar engine of the capture loop (core/capture_loop.h, docs/loop.md):
+// the paper's base and n-link arm, RK4 on y = [pos (nv); vel (nv); s] (dim
+// 2 nv + 1), s the arc length of the actual end-effector path [m].
 //
 // Per evaluation of the right-hand side:
 //   forward_kinematics -> compute_dynamics -> generalized_jacobian
@@ -8,14 +8,12 @@
 //   -> inverse_dynamics_free_floating -> tau -> forward_dynamics(tau) -> vel_dot
 // The reaction on the base is taken from vel_dot (what is integrated), never
 // from the controller's own prediction.
-//
-// ODE state y (dim 2 nv + 1): [pos (nv); vel (nv); s], s the arc length of
-// the actual end-effector path [m].
 #pragma once
 
 #include <array>
 #include <cstdint>
 
+#include "core/capture_loop.h"
 #include "core/capture_monitor.h"
 #include "core/planar/scenario.h"
 #include "core/summary.h"
@@ -45,11 +43,11 @@ struct Sample {
   Vector2d target_velocity = Vector2d::Zero();      ///< [m/s] world
   Vector3d reaction = Vector3d::Zero();             ///< [N m, N, N] T about base CoM; F in world
   /// [m], [m/s], [m/s^2] actual ee path; dds = d|v_ee|/dt, and at rest
-  /// (ds <= kDsRest) its one-sided limit |a_ee| (issue 13 item 2).
+  /// (ds <= kDsRest) its one-sided limit |a_ee|.
   double s = 0.0, ds = 0.0, dds = 0.0;
   double err_pos = 0.0, err_vel = 0.0;              ///< [m], [m/s] |e|, |e_dot|
   Phase phase = Phase::kApproach;
-  /// [N m] issue 13 item 8: the largest |T| over every integrator stage
+  /// [N m] the largest |T| over every integrator stage
   /// (right-hand-side evaluation) since the previous trajectory row, this
   /// state's own stage included: >= |reaction[0]|; at the first row, |T(0)|.
   /// A live on_state sample carries the running value since the previous
@@ -88,30 +86,21 @@ class SimulationSink {
   virtual bool on_step(double /*t*/) { return true; }
 };
 
-class Simulator {
+class Simulator : public CaptureLoop<Simulator, Summary, SimulationSink> {
  public:
   /// Takes a validated scenario. Plans the manoeuvre; a plan that cannot be
   /// carried out ends the run FAILED before its first step.
-  /// Parametric LSEI (issue 13 item 5): the plan is dry-run on the nominal
-  /// model before the first step and, where it does not fit the bounds,
-  /// moved to the earliest later capture point that fits (event plan_moved);
-  /// where none fits, the run ends FAILED before its first step.
+  /// Parametric LSEI: the plan is dry-run on the nominal model before the
+  /// first step and, where it does not fit the bounds, moved to the earliest
+  /// later capture point that fits (event plan_moved); where none fits, the
+  /// run ends FAILED before its first step.
   explicit Simulator(Scenario scenario);
 
-  /// Advances one step (or finishes the run). Returns false once it has ended.
-  /// Allocates nothing.
-  bool step(SimulationSink& sink);
-  /// Steps until the run ends.
-  const Summary& run(SimulationSink& sink);
-
-  const Summary& summary() const { return summary_; }
   const Scenario& scenario() const { return sc_; }
   const HalfCirclePlan& plan() const { return plan_; }
-  double time() const { return static_cast<double>(step_) * sc_.sim.dt; }
-  std::int64_t total_steps() const { return total_steps_; }
-  bool finished() const { return summary_.outcome != Outcome::kRunning; }
 
  private:
+  friend class CaptureLoop<Simulator, Summary, SimulationSink>;
   struct Stage {
     VecX qdd_cmd, tau, vel_dot;
     Vector3d reaction = Vector3d::Zero();
@@ -119,11 +108,11 @@ class Simulator {
     SolveStatus status = SolveStatus::kOk;
     double T_des = 0.0;               ///< [N m] attitude recovery target given to the solver (0: off)
     bool recovery_saturated = false;  ///< |T_des| clipped at solver.recovery.max_torque
-    bool ee_limited = false;  ///< issue 13 item 4: |xdd_cmd| was scaled down to the bound
-    double xdd_asked = 0.0;   ///< [m/s^2] |xdd_cmd| before the bound
+    bool ee_limited = false;          ///< |xdd_cmd| was scaled down to capture.max_ee_acceleration
+    double xdd_asked = 0.0;           ///< [m/s^2] |xdd_cmd| before the bound
   };
-  /// Dry run (issue 13 item 5): the same machinery flying a given plan,
-  /// without the fit search, stopping at the first raised-reaction stage.
+  /// A plan's dry run: the same machinery flying a given plan, without the
+  /// fit search, stopping at the first raised-reaction stage.
   Simulator(Scenario scenario, const HalfCirclePlan* dry_plan);
   enum class Fit { kFits, kDoesNot, kOverBudget };
   /// Whether `p` fits: see fit_plan_to_bounds in simulator.cpp. Adds its
@@ -134,54 +123,53 @@ class Simulator {
                           const BaseAnglePrediction& base);
   bool rhs(double t, const VecS& y, VecS& ydot, Stage& st, bool control);
   Vector2d controller(double t) const;
-  void record_event(EventKind kind, double t, double value, const char* detail = "");
-  void flush_events(SimulationSink& sink);
-  void fail(double t, const char* reason);
-  void finish(Outcome o, double t);
   void fill_sample(double t, const Stage& st);
-  void update_flags(double t, const SolverReport& r);
-  void update_recovery(double t);
-  bool target_unreachable(double t, char* reason, std::size_t size) const;
+
+  // The engine's side of the capture loop (core/capture_loop.h).
+  bool stage(int k, double t, double h, bool control);
+  bool row_finite() const { return row_.vel_dot.allFinite() && row_.tau.allFinite(); }
+  const char* nonfinite_row_reason() const { return "the controller produced a non-finite joint acceleration or torque"; }
+  void fail_solve(double t, bool inside_stage);
+  double row_reaction_torque() const { return std::abs(row_.reaction[0]); }
+  void recovery_miss(double& miss, double& demand) const {
+    miss = std::abs(row_.reaction[0] - row_.T_des);
+    demand = std::abs(row_.T_des);
+  }
+  bool check_after_control(double t);
+  void observe(double t);
+  bool update_capture(double t) { return capture_.update(step_, t, sample_.err_pos, sample_.err_vel, summary_, recorder()); }
+  void emit(SimulationSink& sink, bool row, bool held);
+  void integrate(double dt) { y_ += (dt / 6.0) * (k_[0] + 2.0 * k_[1] + 2.0 * k_[2] + k_[3]); }
+  bool dry_run_done() const { return dry_run_ && raised_stages_ > 0; }
+  bool end_step() const { return y_.allFinite(); }
+  void finish_state();
 
   Scenario sc_;
   Workspace ws_;
-  // Issue 18 (plant_differs): the plant's workspace, RK4 integrates sc_.plant on it
+  // The plant's workspace when it differs from the model (plant_differs): RK4 integrates sc_.plant on it
   // (forward dynamics, reaction, momentum); ws_ stays the controller's (sc_.model).
   Workspace pws_;
   Vector2d p0_plant_ = Vector2d::Zero();  ///< [kg m/s] the plant's initial momentum (drift figures)
   double L0_plant_ = 0.0;                 ///< [kg m^2/s]
   VecX tau_cmd_;                          ///< [N m] the controller's last command before saturation (held when digital)
   int n_ = 0, nv_ = 0;
-  std::int64_t step_ = 0, total_steps_ = 0, out_stride_ = 1, ctrl_stride_ = 0;
-  double h_ctrl_ = 0.0;  ///< [s] control period (dt when continuous)
-  VecS y_, k1_, k2_, k3_, k4_, ytmp_;
+  VecS y_, k_[4], ytmp_;
   VecX pos_, vel_, lo_, hi_, tau_hold_;
   Stage row_, stage_;
   Sample sample_;
   HalfCirclePlan plan_;
   VirtualWorkspace vw_;  ///< free-floating workspace of the model (constant): the planner and the reach check
   bool parametric_ = false;
-  double theta0_ = 0.0, L0_ = 0.0, sum_T2_ = 0.0;
+  double theta0_ = 0.0, L0_ = 0.0;
   Vector2d p0_ = Vector2d::Zero();
   Vector2d target_velocity_ = Vector2d::Zero();  ///< [m/s] constant, cached (no trig per stage)
   Vector2d target_position(double t) const { return sc_.target.position0_world + t * target_velocity_; }
-  SolverReport flags_;
-  bool recovery_limited_ = false, recovery_saturated_ = false;  ///< event edges (issue 13 item 6)
-  double abs_qd_sum_prev_ = 0.0;  ///< [rad/s] sum_i |qd_i| at the previous step (joint_travel)
-  Vector2d r_ee0_world_ = Vector2d::Zero();  ///< [m] end-effector at t = 0 (start blend, issue 13 item 3)
-  bool ee_limited_ = false;                  ///< the last control step's bound state (issue 13 item 4)
-  std::size_t events_sent_ = 0;
-  bool dry_run_ = false;             ///< issue 13 item 5: a plan's dry run (no search, stops when raised)
-  double dry_work_ = 0.0;            ///< issue 13 item 5: the fit search's dry-run work so far [reference steps]
+  Vector2d r_ee0_world_ = Vector2d::Zero();  ///< [m] end-effector at t = 0 (start blend)
+  bool dry_run_ = false;             ///< a plan's dry run (no search, stops when raised)
+  double dry_work_ = 0.0;            ///< the fit search's dry-run work so far [reference steps]
   std::int64_t raised_stages_ = 0;   ///< stages in which LSEI reported that the bounds forbid T = 0
-  Summary summary_;
-  // Issue 13 items 1 and 8.
-  CaptureMonitor capture_;  ///< capture, hold band and hold time (shared with the spatial loop)
-  double row_peak_T_ = 0.0;  ///< [N m] max |T| over the stages since the previous row
-  TorqueSaturation sat_;     ///< issue 18 item 3: joint torque limits (off unless actuators is present)
-  // Issue 18 item 2 (core/uncertainty/sensor.h): the controller's target is the filter's prediction.
-  bool sensing_ = false;      ///< sensing.enabled (never in a plan's dry run)
-  PlanarTargetSensor sensor_;
+  double row_peak_T_ = 0.0;          ///< [N m] max |T| over the stages since the previous row
+  PlanarTargetSensor sensor_;        ///< sensing: the controller's target is the filter's prediction
   /// The target the parametric plan is made from: the prior's mean when sensing, else the true target.
   const TargetMotion& plan_target() const { return sensing_ ? sensor_.prior_target() : sc_.target; }
 };

@@ -1,10 +1,11 @@
-// Spatial run loop, open loop (issue 14) and closed loop (issue 15): see simulator.h.
+// Spatial run loop, open loop and closed loop: see simulator.h.
 #include "core/spatial/simulator.h"
 
 #include <cmath>
 #include <cstdio>
 
 #include "core/capture_laws.h"
+#include "core/reach_check.h"
 #include "core/spatial/plan3d.h"
 #include "core/spatial/reach.h"
 #include "core/uncertainty/recovery3d.h"
@@ -37,9 +38,7 @@ double rotation_angle(const Eigen::Vector4d& a, const Eigen::Vector4d& b) {
 SpatialSimulator::SpatialSimulator(SpatialScenario scenario) : sc_(std::move(scenario)), ws_(sc_.model) {
   const SpatialModel& m = sc_.model;
   n_ = m.n;
-  const double dt = sc_.sim.dt;
-  total_steps_ = std::llround(sc_.sim.duration / dt);
-  out_stride_ = sc_.sim.output_rate > 0 ? std::max<std::int64_t>(1, std::llround(1.0 / (sc_.sim.output_rate * dt))) : 1;
+  init_loop(sc_.sim, n_, sc_.method != SpatialMethod::kOpenLoop);
   q_ = sc_.q0;
   v_ = sc_.v0;
   for (auto& x : qk_) x.setZero(m.nq());
@@ -48,16 +47,13 @@ SpatialSimulator::SpatialSimulator(SpatialScenario scenario) : sc_(std::move(sce
   vtmp_.setZero(m.nv());
   for (Stage* s : {&row_, &stage_}) s->tau.setZero(n_);
   for (VecV* x : {&sample_.q, &sample_.dq, &sample_.ddq, &sample_.tau}) x->setZero(n_);
-  summary_.max_abs_dq.setZero(n_);
-  summary_.max_abs_ddq.setZero(n_);
-  summary_.events.reserve(kMaxEvents);
   quat0_ = q_.segment<4>(3);
   mom0_ = momentum_about_com(m, q_, v_, ws_);  // L about the system CoM: no p_b x P lever far from the origin
-  if (sc_.actuators.enabled)  // issue 18 item 3: the URDF joint names (joint_names[0] is unused)
+  if (sc_.actuators.enabled)  // the URDF joint names (joint_names[0] is unused)
     sat_.init(sc_.actuators, std::vector<std::string>(m.joint_names.begin() + 1, m.joint_names.begin() + 1 + n_));
   mom0_plant_ = mom0_;
   summary_.uncertainty.plant_differs = sc_.plant_differs;
-  if (sc_.plant_differs) {  // issue 18: the plant's own workspace and initial momentum
+  if (sc_.plant_differs) {  // the plant's own workspace and initial momentum
     pws_.emplace(sc_.plant);
     tau_cmd_.setZero(n_);
     mom0_plant_ = momentum_about_com(sc_.plant, q_, v_, *pws_);
@@ -68,13 +64,11 @@ SpatialSimulator::SpatialSimulator(SpatialScenario scenario) : sc_(std::move(sce
 void SpatialSimulator::init_closed_loop() {
   const SpatialModel& m = sc_.model;
   const double dt = sc_.sim.dt;
-  closed_loop_ = true;
   parametric_ = sc_.method == SpatialMethod::kParametric;
   summary_.solver = to_string(sc_.solver.kind);
-  ctrl_stride_ = sc_.sim.control_rate > 0 ? std::max<std::int64_t>(1, std::llround(1.0 / (sc_.sim.control_rate * dt))) : 0;
-  h_ctrl_ = ctrl_stride_ > 0 ? static_cast<double>(ctrl_stride_) * dt : dt;
+  track_reaction_sigma_ = sc_.solver.kind != SolverKind::kLS;
   capture_.init(sc_.capture, dt);
-  sensing_ = sc_.sensing.enabled;  // issue 18 item 2
+  sensing_ = sc_.sensing.enabled;
   if (sensing_) sensor_.init(sc_.sensing, sc_.target, dt);
   eef_.frame = sc_.ee_frame;
   eef_.offset = sc_.ee_offset;
@@ -87,7 +81,7 @@ void SpatialSimulator::init_closed_loop() {
   hi_.setConstant(kInf);
   qdd_v_.setZero(n_);
   tau_hold_.setZero(n_);
-  recovery_ = sc_.solver.recovery.enabled;  // issue 18 item 4 (the scenario layer needs reaction_axes XYZ)
+  recovery_ = sc_.solver.recovery.enabled;  // the scenario layer needs reaction_axes XYZ
   if (recovery_) T_des_.setZero(r);
   if (recovery_ && r != 3) {  // the scenario layer refuses it first, naming solver.reaction_axes
     fail(0.0, "solver.attitude_recovery needs solver.reaction_axes XYZ (T_d has three moment components)");
@@ -120,7 +114,16 @@ void SpatialSimulator::init_closed_loop() {
       record_event(EventKind::kRedundancyDeficit, 0.0, n_ - k, buf);
     }
   }
-  if (!parametric_) return;
+  if (!parametric_) {
+    if (sc_.capture.max_ee_acceleration > 0.0) {  // the reach of the "unreachable" rule (none: the rule is off)
+      std::array<char, 200> why{};
+      if (sc_.task == TaskKind::kPositionXY)
+        reach_ = planar_virtual_workspace(m, eef_, vw_, why) ? Reach::kAnnulus : Reach::kNone;
+      else
+        reach_ = free_floating_shell(m, eef_, shell_, why) ? Reach::kShell : Reach::kNone;
+    }
+    return;
+  }
 
   if (sc_.target.tumbling()) {  // the scenario layer refuses it first, naming capture.method
     std::snprintf(buf, sizeof buf,
@@ -167,7 +170,7 @@ void SpatialSimulator::init_closed_loop() {
 }
 
 void SpatialSimulator::init_parametric_3d() {
-  // PARAMETRIC, POSITION or POSE (issue 16): the half circle in the plane of the target line and the
+  // PARAMETRIC, POSITION or POSE: the half circle in the plane of the target line and the
   // end-effector's start (core/spatial/plan3d.h), checked against the free-floating reach shell.
   const SpatialModel& m = sc_.model;
   parametric3_ = true;
@@ -193,9 +196,9 @@ void SpatialSimulator::controller(double t, Stage& st) {
   const CaptureOptions& c = sc_.capture;
   const double Tb = c.start_blend;
   // The goal: the grasp frame at t (closed form, core/spatial/target.h). A target that does not tumble moves
-  // its grasp point on a straight line (acceleration exactly 0): it keeps issue 15's constant-velocity laws,
+  // its grasp point on a straight line (acceleration exactly 0): it keeps the constant-velocity laws,
   // so those runs (the POSITION_XY paper twins among them) are unchanged bit for bit.
-  // Issue 18: with sensing, the filter's prediction to t (and its own centripetal acceleration).
+  // with sensing, the filter's prediction to t (and its own centripetal acceleration).
   const GraspState g = sensing_ ? sensor_.grasp(t) : sc_.target.grasp(t);
   const bool ff = sensing_ ? sensor_.tumbling() : sc_.target.tumbling();  // feed the grasp point's (centripetal) acceleration forward
   st.ee_limited = false;
@@ -255,7 +258,7 @@ bool SpatialSimulator::rhs(double t, const VecQ& q, const VecV& v, VecQ& qdot, V
   const SpatialModel& m = sc_.model;
   if (!closed_loop_) {
     for (int j = 0; j < n_; ++j) st.tau[j] = sc_.torques[j].at(t);
-    if (sat_.enabled()) sat_.apply(st.tau, &st == &row_);  // issue 18 item 3
+    if (sat_.enabled()) sat_.apply(st.tau, &st == &row_);
   } else if (control) {
     generalized_jacobian(m, q, v, eef_, sc_.task, sc_.reaction_axes, sc_.solver.length_scale, ws_, problem_, ee_);
     controller(t, st);
@@ -267,13 +270,13 @@ bool SpatialSimulator::rhs(double t, const VecQ& q, const VecV& v, VecQ& qdot, V
     qdd_v_ = qdd_cmd_;
     inverse_dynamics_free_floating(m, q, v, qdd_v_, ws_);
     st.tau = ws_.tau;
-    if (sat_.enabled()) sat_.apply(st.tau, &st == &row_);  // issue 18 item 3: the plant's torque limits
+    if (sat_.enabled()) sat_.apply(st.tau, &st == &row_);  // the plant's torque limits
     tau_hold_ = st.tau;
   } else {
     st.tau = tau_hold_;
     st.report = flags_;
   }
-  if (pws_) {  // issue 18: what the controller's model predicts for its command (before saturation), then the plant
+  if (pws_) {  // what the controller's model predicts for its command (before saturation), then the plant
     if (!closed_loop_)
       for (int j = 0; j < n_; ++j) tau_cmd_[j] = sc_.torques[j].at(t);
     else if (control)
@@ -301,9 +304,7 @@ bool SpatialSimulator::rhs(double t, const VecQ& q, const VecV& v, VecQ& qdot, V
   ++summary_.stages;
   if (!st.reaction.moment.allFinite() || !st.reaction.force.allFinite()) return true;  // the step fails on its state
   const double T = st.reaction.moment.norm();
-  summary_.max_abs_reaction_torque = std::max(summary_.max_abs_reaction_torque, T);
-  summary_.max_abs_reaction_force = std::max(summary_.max_abs_reaction_force, st.reaction.force.norm());
-  sum_T2_ += T * T;
+  add_stage_reaction(T, T, st.reaction.force.norm());
   return true;
 }
 
@@ -356,33 +357,16 @@ void SpatialSimulator::fill_sample_end_effector() {
   s.dds = s.ds > kDsRest ? s.ee_velocity.dot(s.ee_acceleration) / s.ds : s.ee_acceleration.norm();
 }
 
-void SpatialSimulator::record_event(EventKind kind, double t, double value, const char* detail) {
-  append_event(summary_.events, summary_.events_dropped, kind, t, value, detail);
-}
-
-void SpatialSimulator::flush_events(SpatialSink& sink) {
-  for (; events_sent_ < summary_.events.size(); ++events_sent_) sink.on_event(summary_.events[events_sent_]);
-}
-
-void SpatialSimulator::finish(Outcome o, double t) {
-  summary_.outcome = o;
-  summary_.final_time = t;
-  summary_.steps = step_;
+void SpatialSimulator::finish_state() {
   if (std::isfinite(s_)) summary_.ee_path_length = s_;
   if (q_.allFinite() && v_.allFinite()) {
     summary_.final_attitude_error = rotation_angle(quat0_, q_.segment<4>(3));
     summary_.final_base_rate = v_.segment<3>(3).norm();
   }
-  summary_.rms_reaction_torque = summary_.stages > 0 ? std::sqrt(sum_T2_ / static_cast<double>(summary_.stages)) : 0.0;
 }
 
-void SpatialSimulator::fail(double t, const char* reason) {
-  record_event(EventKind::kFailed, t, 0.0, reason);
-  copy_text(summary_.failure.data(), summary_.failure.size(), reason);
-  finish(Outcome::kFailed, t);
-}
-
-void SpatialSimulator::fail_solve(double t, const Stage& st, bool inside_stage) {
+void SpatialSimulator::fail_solve(double t, bool inside_stage) {
+  const Stage& st = inside_stage ? stage_ : row_;
   char buf[200];
   if (st.status == SolveStatus::kBoundsInconsistent) {
     const int j = st.report.infeasible_joint;  // 0-based moving joint; its URDF name is joint_names[j + 1]
@@ -399,23 +383,6 @@ void SpatialSimulator::fail_solve(double t, const Stage& st, bool inside_stage) 
   fail(t, buf);
 }
 
-void SpatialSimulator::update_flags(double t, const SolverReport& r) {
-  auto edge = [&](bool now, bool& was, EventKind on, EventKind off, double value, const char* what) {
-    if (now != was) record_event(now ? on : off, t, value, now ? what : "");
-    was = now;
-  };
-  edge(r.task_damped, flags_.task_damped, EventKind::kTaskSingularityEnter, EventKind::kTaskSingularityLeave,
-       r.task_sigma, "J* near singular: pseudoinverse damped, task tracking degrades; value = sigma_min [m]");
-  edge(r.reaction_damped, flags_.reaction_damped, EventKind::kReactionSingularityEnter,
-       EventKind::kReactionSingularityLeave, r.reaction_sigma,
-       "algorithmic singularity: task kept, reaction allowed to rise; value = sigma of R P");
-  edge(r.bounds_active, flags_.bounds_active, EventKind::kBoundsActive, EventKind::kBoundsInactive, 0.0,
-       "LSEI acceleration bounds active");
-  edge(r.reaction_raised, flags_.reaction_raised, EventKind::kReactionRaised, EventKind::kReactionRestored,
-       row_.reaction.moment.norm(), "LSEI: bounds forbid zero reaction; value = |T| [N m]");
-  flags_ = r;
-}
-
 void SpatialSimulator::recovery_target(const VecQ& q, const VecV& v, Stage& st) {
   const Quaterniond qb = as_quat(q.segment<4>(3)).normalized();  // RK4 stages carry an unnormalised quaternion
   const Matrix3d R = qb.toRotationMatrix();
@@ -426,126 +393,85 @@ void SpatialSimulator::recovery_target(const VecQ& q, const VecV& v, Stage& st) 
   T_des_ = st.T_des;
 }
 
-/// As the planar engine's Simulator::update_recovery (row_ holds the control instant's stage 1): recovery_limited
-/// while |T - T_des| > 1e-6 (1 + |T_des|) N m, recovery_saturated while |T_des| is clipped.
-void SpatialSimulator::update_recovery(double t) {
-  recovery_events(t, (row_.reaction.moment - row_.T_des).norm(), row_.T_des.norm(), row_.recovery_saturated,
-                  sc_.solver.recovery.max_torque, recovery_limited_, recovery_saturated_,
-                  [&](EventKind k, double te, double v, const char* d) { record_event(k, te, v, d); });
-  summary_.max_recovery_torque = std::max(summary_.max_recovery_torque, row_.T_des.norm());
-}
-
 bool SpatialSimulator::update_capture(double t) {
-  auto record = [&](EventKind k, double te, double v, const char* d) { record_event(k, te, v, d); };
+  auto record = recorder();
   if (sc_.task == TaskKind::kPose)
     return capture_.update(step_, t, sample_.err_pos, sample_.err_vel, sample_.err_rot, sample_.err_wrot, summary_,
                            record);
   return capture_.update(step_, t, sample_.err_pos, sample_.err_vel, summary_, record);
 }
 
-bool SpatialSimulator::step(SpatialSink& sink) {
-  flush_events(sink);
-  if (finished()) return false;
+bool SpatialSimulator::check_after_control(double t) {
+  if (reach_ == Reach::kNone || summary_.captured) return true;
   const SpatialModel& m = sc_.model;
-  const double dt = sc_.sim.dt;
-  const double t = static_cast<double>(step_) * dt;
-  if (!sink.on_step(t)) {
-    record_event(EventKind::kCancelled, t, 0.0, "cancelled");
-    finish(Outcome::kCancelled, t);
-    flush_events(sink);
-    return false;
+  // A controller decision, so on the estimate when sensing. The reference point moves on a straight line: the
+  // grasp point of a target that does not turn, else the body origin with the grasp point at |r_g| from it.
+  const SpatialTarget& T = sensing_ ? sensor_.estimate() : sc_.target;
+  const double tau = sensing_ ? t - sensor_.estimate_time() : t;
+  const bool turning = T.tumbling();
+  const Vector3d ref = turning ? T.position(tau) : T.grasp(tau).position;
+  const Vector3d com = system_com(m, q_, ws_);
+  const Vector3d com_velocity = mom0_.linear / m.total_mass();
+  const Matrix3d R_base = as_quat(q_.segment<4>(3)).toRotationMatrix();
+  const double rho = turning ? T.grasp_position_body.norm() : 0.0, horizon = std::max(0.0, sc_.sim.duration - t);
+  char why[200];
+  bool out = false;
+  if (reach_ == Reach::kAnnulus) {  // the xy projections (the task's rows)
+    ReachQuery<Vector2d> in{ref.head<2>(), T.velocity_world.head<2>(), rho, com.head<2>(), com_velocity.head<2>(),
+                            com.head<2>() + (R_base * Vector3d(vw_.w0_base.x(), vw_.w0_base.y(), 0.0)).head<2>(),
+                            row_.ee_position.head<2>()};
+    set_reach(in, vw_.r_min, vw_.r_max, vw_.w0_base.norm(), horizon, flags_);
+    out = target_unreachable(in, why, sizeof why);
+  } else {
+    ReachQuery<Vector3d> in{ref, T.velocity_world, rho, com, com_velocity, com + R_base * shell_.w0_base, row_.ee_position};
+    set_reach(in, shell_.r_min, shell_.r_max, shell_.w0_base.norm(), horizon, flags_);
+    out = target_unreachable(in, why, sizeof why);
   }
-  const bool continuous = ctrl_stride_ == 0;
-  const bool control_now = continuous || step_ % ctrl_stride_ == 0;
-  if (sensing_) sensor_.at_step(t);  // issue 18: the measurements that have arrived by t
-  // Stage 1 at the state (t, q, v): also the row.
-  if (!rhs(t, q_, v_, qk_[0], vk_[0], sk_[0], row_, control_now)) {
-    fail_solve(t, row_, false);
-    flush_events(sink);
-    return false;
-  }
-  if (!vk_[0].allFinite() || !row_.tau.allFinite()) {
-    fail(t, closed_loop_ ? "the controller produced a non-finite joint acceleration or torque"
-                         : "the dynamics produced a non-finite acceleration");
-    flush_events(sink);
-    return false;
-  }
-  if (closed_loop_ && control_now) {
-    update_flags(t, row_.report);
-    if (recovery_) update_recovery(t);
-    summary_.min_task_sigma = std::min(summary_.min_task_sigma, row_.report.task_sigma);
-    if (sc_.solver.kind != SolverKind::kLS)
-      summary_.min_reaction_sigma = std::min(summary_.min_reaction_sigma, row_.report.reaction_sigma_relative);
-    if (row_.ee_limited != ee_limited_)
-      record_event(row_.ee_limited ? EventKind::kEeAccelerationLimited : EventKind::kEeAccelerationUnlimited, t,
-                   row_.xdd_asked,
-                   row_.ee_limited ? "|xdd_cmd| scaled to capture.max_ee_acceleration; value = |xdd| asked [m/s^2]" : "");
-    ee_limited_ = row_.ee_limited;
-  }
-  if (sat_.enabled())
-    sat_.update(t, dt, summary_.uncertainty, [&](EventKind k, double te, double v, const char* d) { record_event(k, te, v, d); });
+  if (!out) return true;
+  fail(t, why);
+  return false;
+}
+
+bool SpatialSimulator::stage(int k, double t, double h, bool control) {
+  if (k == 0) return rhs(t, q_, v_, qk_[0], vk_[0], sk_[0], row_, control);
+  qtmp_ = q_ + h * qk_[k - 1];
+  vtmp_ = v_ + h * vk_[k - 1];
+  return rhs(t, qtmp_, vtmp_, qk_[k], vk_[k], sk_[k], stage_, control);
+}
+
+void SpatialSimulator::observe(double t) {
   fill_sample(t);
-  const Momentum mom = pws_ ? momentum_about_com(sc_.plant, q_, v_, *pws_) : momentum_about_com(m, q_, v_, ws_);
+  const Momentum mom = pws_ ? momentum_about_com(sc_.plant, q_, v_, *pws_) : momentum_about_com(sc_.model, q_, v_, ws_);
   summary_.linear_momentum_drift = std::max(summary_.linear_momentum_drift, (mom.linear - mom0_plant_.linear).norm());
   summary_.angular_momentum_drift = std::max(summary_.angular_momentum_drift, (mom.angular - mom0_plant_.angular).norm());
   summary_.base_attitude_drift = std::max(summary_.base_attitude_drift, rotation_angle(quat0_, sample_.base_quat));
-  summary_.max_abs_dq = summary_.max_abs_dq.cwiseMax(sample_.dq.cwiseAbs());
-  summary_.max_abs_ddq = summary_.max_abs_ddq.cwiseMax(sample_.ddq.cwiseAbs());
   summary_.ee_path_length = s_;
-  const double abs_qd_sum = sample_.dq.lpNorm<1>();
-  if (step_ > 0) summary_.joint_travel += 0.5 * dt * (abs_qd_sum_prev_ + abs_qd_sum);
-  abs_qd_sum_prev_ = abs_qd_sum;
-  const bool was_captured = summary_.captured;
-  const bool held = closed_loop_ && update_capture(t);
-  if (sensing_) sensor_.record(t, summary_.captured && !was_captured, summary_.uncertainty);  // issue 18
-  const bool last = step_ >= total_steps_ || held;
-  if (step_ % out_stride_ == 0 || last) {
-    fill_sample_end_effector();
-    sink.on_sample(sample_);
-  }
-  if (last) {
-    finish(Outcome::kCompleted, t);
-    flush_events(sink);
-    return false;
-  }
-  // Stages 2-4.
-  const double h2 = 0.5 * dt;
-  const double hs[3] = {h2, h2, dt};
-  for (int k = 1; k < 4; ++k) {
-    qtmp_ = q_ + hs[k - 1] * qk_[k - 1];
-    vtmp_ = v_ + hs[k - 1] * vk_[k - 1];
-    if (!rhs(t + hs[k - 1], qtmp_, vtmp_, qk_[k], vk_[k], sk_[k], stage_, continuous)) {
-      fail_solve(t, stage_, true);
-      flush_events(sink);
-      return false;
-    }
-  }
-  const Eigen::Vector4d quat_prev = q_.segment<4>(3);
+}
+
+void SpatialSimulator::emit(SpatialSink& sink, bool row, bool /*held*/) {
+  if (!row) return;
+  fill_sample_end_effector();
+  sink.on_sample(sample_);
+}
+
+void SpatialSimulator::integrate(double dt) {
+  quat_prev_ = q_.segment<4>(3);
   q_ += (dt / 6.0) * (qk_[0] + 2.0 * qk_[1] + 2.0 * qk_[2] + qk_[3]);
   v_ += (dt / 6.0) * (vk_[0] + 2.0 * vk_[1] + 2.0 * vk_[2] + vk_[3]);
   s_ += (dt / 6.0) * (sk_[0] + 2.0 * sk_[1] + 2.0 * sk_[2] + sk_[3]);
-  ++step_;
+}
+
+bool SpatialSimulator::end_step() {
   const double qn = q_.segment<4>(3).norm();
-  if (!(qn > 0.0) || !q_.allFinite() || !v_.allFinite()) {
-    fail(t + dt, "the state became non-finite");
-    flush_events(sink);
-    return false;
-  }
+  if (!(qn > 0.0) || !q_.allFinite() || !v_.allFinite()) return false;
   q_.segment<4>(3) /= qn;
   // Sign continuity in time (q and -q are the same attitude): RK4 moves the
   // quaternion by P(h Omega / 2) quat_prev, P the 4th-order Taylor polynomial
   // of exp, whose scalar part 1 - x^2/2 + x^4/24 (x = |omega| dt / 2) is
   // negative for |omega| dt in about (3.2, 6.2) rad: only a step far too
   // coarse for the spin flips the sign, and this undoes it.
-  if (q_.segment<4>(3).dot(quat_prev) < 0.0) q_.segment<4>(3) = -q_.segment<4>(3);
-  flush_events(sink);
+  if (q_.segment<4>(3).dot(quat_prev_) < 0.0) q_.segment<4>(3) = -q_.segment<4>(3);
   return true;
-}
-
-const SpatialSummary& SpatialSimulator::run(SpatialSink& sink) {
-  while (step(sink)) {
-  }
-  return summary_;
 }
 
 }  // namespace capture::spatial

@@ -81,6 +81,9 @@ class SpatialTargetSensor {
   spatial::GraspState grasp(double t) const { return estimate_.grasp(t - t_est_); }
   /// Whether the estimate turns (feed its centripetal acceleration forward).
   bool tumbling() const { return estimate_.tumbling(); }
+  /// The estimate as a target whose time 0 is estimate_time(): its state at t is estimate().grasp(t - estimate_time()).
+  const spatial::SpatialTarget& estimate() const { return estimate_; }
+  double estimate_time() const { return t_est_; }
   /// The prior mean as a target.
   const spatial::SpatialTarget& prior_target() const { return prior_; }
   /// What the parametric plan is made from: the prior mean without rotation (PARAMETRIC is for targets that do
