@@ -13,9 +13,9 @@ add_library(capture_core STATIC
 target_include_directories(capture_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(capture_core PUBLIC Eigen3::Eigen)
 set_target_properties(capture_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
-# Issue 18, lane h18-est: random numbers, the target filters and the sensed target.
+# Random numbers, the target filters and the sensed target.
 target_sources(capture_core PRIVATE uncertainty/rng.cpp uncertainty/filter.cpp uncertainty/sensor.cpp)
-# Issue 18 item 3 (lane h18-act): joint torque saturation; item 4: 3-D attitude recovery.
+# Joint torque saturation; 3-D attitude recovery.
 target_sources(capture_core PRIVATE uncertainty/actuators.cpp uncertainty/recovery3d.cpp)
-# Issue 18 (lane h18-plant): the plant's deviations from the model.
+# The plant's deviations from the model.
 target_sources(capture_core PRIVATE uncertainty/plant.cpp)

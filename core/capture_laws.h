@@ -1,8 +1,8 @@
-// The capture laws, written once over the task space (issue 15): both
+// The capture laws, written once over the task space: both
 // engines' run loops take their end-effector acceleration command from here.
 // Vec is any fixed-size Eigen vector (Vector2d for the planar engine and
 // POSITION_XY, Vector3d for POSITION, and the rotation rows of POSE).
-// The formulas are the planar engine's (issue 13), unchanged bit for bit.
+// The formulas are the planar engine's, unchanged bit for bit.
 #pragma once
 
 #include <Eigen/Core>
@@ -16,7 +16,7 @@ Vec free_shape_command(double kp, double kd, const Vec& x, const Vec& v, const V
   return -kp * (x - x_target) - kd * (v - v_target);
 }
 
-/// The start blend (issue 13 item 3): for t < Tb the PD tracks
+/// The start blend: for t < Tb the PD tracks
 ///   r(t) = x0 + sigma(u) (x_T(t) - x0),  u = t / Tb,
 /// sigma = 10u^3 - 15u^4 + 6u^5 (sigma' = sigma'' = 0 at u = 0 and 1), with
 /// r_ddot fed forward. At rest at t = 0 the command is 0; at u = 1 the plain law.
@@ -42,7 +42,7 @@ Vec start_blend_command(double kp, double kd, double t, double Tb, const Vec& x0
   return r_ddot - kp * (x - r) - kd * (v - r_dot);
 }
 
-/// Free-shape law with the target's acceleration fed forward (issue 16: the
+/// Free-shape law with the target's acceleration fed forward (the
 /// grasp point of a tumbling target, whose acceleration is centripetal):
 ///   xdd = a_T - kp (x - x_T) - kd (v - v_T).
 /// The rotation rows of POSE use it with x = e_R, x_T = 0, v = omega_ee,
@@ -54,7 +54,7 @@ Vec free_shape_command(double kp, double kd, const Vec& x, const Vec& v, const V
   return a_target - kp * (x - x_target) - kd * (v - v_target);
 }
 
-/// The start blend toward an accelerating target (issue 16). With
+/// The start blend toward an accelerating target. With
 /// D(t) = x_T(t) - x0 (so D' = v_T(t), D'' = a_T(t)) the reference
 ///   r   = x0 + sigma D
 ///   r'  = sigma' D + sigma v_T
@@ -82,7 +82,7 @@ Vec path_command(double path_kp, double path_kd, const Vec& x, const Vec& v, con
   return a_ref + path_kp * (x_ref - x) + path_kd * (v_ref - v);
 }
 
-/// Issue 13 item 4: scales xdd down to |xdd| = max_norm (> 0) when larger,
+/// scales xdd down to |xdd| = max_norm (> 0) when larger,
 /// keeping its direction (a command within the bound passes bit for bit).
 /// asked: |xdd| before. Returns whether it scaled.
 template <class Vec>

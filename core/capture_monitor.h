@@ -1,8 +1,8 @@
-// The capture and hold rules (issue 13 item 1), written once for both run
-// loops (issue 15): capture is the first state with |e| and |e_dot| within
+// The capture and hold rules, written once for both run
+// loops: capture is the first state with |e| and |e_dot| within
 // tolerance; from then on every state is checked against the hold band, the
 // first one outside records capture_lost; the run ends once the hold time has
-// elapsed (captured, and held unless lost). POSE runs (issue 16) add the
+// elapsed (captured, and held unless lost). POSE runs add the
 // orientation error and its rate to both rules.
 #pragma once
 
@@ -43,7 +43,7 @@ class CaptureMonitor {
     return update_impl<false>(step, t, err, summary, record);
   }
 
-  /// POSE (issue 16): also the orientation error err_rot = |e_R| [rad] and the
+  /// POSE: also the orientation error err_rot = |e_R| [rad] and the
   /// angular velocity error err_wrot = |w_ee - w_grasp| [rad/s]. Capture needs
   /// all four within tolerance; the hold checks all four against their bands
   /// (the first outside records capture_lost, naming it). Also fills S's
@@ -61,7 +61,7 @@ class CaptureMonitor {
 
  private:
   /// err = {|e|, |e_dot|, |e_R|, |w_ee - w_grasp|}; kRot: the last two count (and fill their summary fields).
-  /// With kRot false the behaviour, events and strings are issue 13's, unchanged.
+  /// With kRot false the behaviour, events and strings are the position-only rules', unchanged.
   template <bool kRot, class S, class Record>
   bool update_impl(std::int64_t step, double t, const double (&err)[4], S& summary, Record& record) {
     const double tol[4] = {pos_tol_, vel_tol_, rot_tol_, wrot_tol_};

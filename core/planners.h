@@ -32,7 +32,7 @@ struct VirtualWorkspace {
 VirtualWorkspace virtual_workspace(const Model& model);
 
 /// The parametric half circle (paper, first method), generalized to a later
-/// capture point (issue 13 item 5): the circular arc from x0 that arrives at
+/// capture point: the circular arc from x0 that arrives at
 /// the capture point p_c tangent to the target line, travelling in the target
 /// direction. Its centre is on the line's normal through p_c, radius
 /// rho = |d|^2 / (2 n.d) (d = x0 - p_c, n the unit normal toward x0), arc

@@ -1,5 +1,5 @@
 // Acceleration-level inverse kinematics on the Generalized Jacobian, written
-// once for both engines (issue 15): a task of k rows and a reaction of r
+// once for both engines: a task of k rows and a reaction of r
 // moment rows (plus force rows for WEIGHTED), n joints.
 //   LS       qdd = J*+ (xdd - b)                               (paper Eq. 2, zero null-space term)
 //   LSE      min |T - T_des|^2 s.t. J* qdd + b = xdd           (paper Eq. 6, closed form)
@@ -109,8 +109,8 @@ struct SolverOptions {
   /// [m] POSE tasks: the rotation rows enter the thresholds times this length
   /// (a rotation of 1 rad counts as a displacement of length_scale metres).
   double length_scale = 1.0;
-  /// Attitude recovery (issue 13 item 6, docs/solvers.md): off unless enabled. URDF robots: the 3-D law
-  /// (issue 18 item 4, core/uncertainty/recovery3d.h).
+  /// Attitude recovery (docs/solvers.md): off unless enabled. URDF robots: the 3-D law
+  /// (core/uncertainty/recovery3d.h).
   AttitudeRecovery recovery;
 };
 

@@ -25,17 +25,17 @@ enum class EventKind {
   kCaptured,                 ///< value: capture time [s]
   kFailed,                   ///< the run ends FAILED (detail: reason)
   kCancelled,
-  kPlanMoved,                ///< issue 13 item 5: parametric capture point moved later to fit the LSEI bounds (value: new capture time [s])
+  kPlanMoved,                ///< parametric capture point moved later to fit the LSEI bounds (value: new capture time [s])
   kRecoveryLimitedEnter,     ///< attitude recovery: |T - T_des| above tolerance (value: |T - T_des| [N m])
   kRecoveryLimitedLeave,
   kRecoverySaturatedEnter,   ///< attitude recovery: |T_des| clipped (value: max_torque [N m])
   kRecoverySaturatedLeave,
-  kEeAccelerationLimited,    ///< issue 13 item 4: |xdd_cmd| scaled to capture.max_ee_acceleration (value: |xdd| asked [m/s^2])
+  kEeAccelerationLimited,    ///< |xdd_cmd| scaled to capture.max_ee_acceleration (value: |xdd| asked [m/s^2])
   kEeAccelerationUnlimited,
-  kCaptureLost,              ///< issue 13 item 1: |e| or |e_dot| left the hold band (value: that error [m] or [m/s])
-  kPlanUnchecked,            ///< issue 13 item 5: the LSEI plan's dry run alone exceeds the search budget; run unchecked (value: budget)
-  kTorqueSaturatedEnter,     ///< issue 18: a joint's commanded torque passed its limit (value: commanded [N m]; detail names the joint)
-  kTorqueSaturatedLeave,     ///< issue 18: that joint is back within its limit
+  kCaptureLost,              ///< |e| or |e_dot| left the hold band (value: that error [m] or [m/s])
+  kPlanUnchecked,            ///< the LSEI plan's dry run alone exceeds the search budget; run unchecked (value: budget)
+  kTorqueSaturatedEnter,     ///< a joint's commanded torque passed its limit (value: commanded [N m]; detail names the joint)
+  kTorqueSaturatedLeave,     ///< that joint is back within its limit
 };
 
 const char* to_string(EventKind k);

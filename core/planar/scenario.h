@@ -23,22 +23,22 @@ struct CaptureOptions {
   double hold = 1.0;                  ///< [s] tracking after capture, then the run ends
   double path_kp = 25.0;              ///< [1/s^2] parametric: feedback around the planned path
   double path_kd = 10.0;              ///< [1/s]
-  /// [s] FREE_SHAPE start blend (issue 13 item 3), 0: off. For t < start_blend
+  /// [s] FREE_SHAPE start blend, 0: off. For t < start_blend
   /// the PD tracks a reference that moves from the end-effector's start x0 to
   /// the target by a quintic smoothstep sigma(t / start_blend), with its
   /// acceleration fed forward; from start_blend on, the plain law.
   double start_blend = 0.0;
-  /// [m/s^2] FREE_SHAPE bound on |xdd_cmd| (issue 13 item 4), 0: off. Larger
+  /// [m/s^2] FREE_SHAPE bound on |xdd_cmd|, 0: off. Larger
   /// commands are scaled down keeping their direction; when set, a target that
   /// cannot enter the free-floating workspace before the run ends fails the
   /// run "unreachable" (docs/solvers.md).
   double max_ee_acceleration = 0.0;
-  /// Hold band (issue 13 item 1): during the hold, the first state whose |e|
+  /// Hold band: during the hold, the first state whose |e|
   /// or |e_dot| exceeds its band records capture_lost (the run still ends
   /// after the hold time, captured but not held). 0: twice the tolerance.
   double hold_position_band = 0.0;    ///< [m]
   double hold_velocity_band = 0.0;    ///< [m/s]
-  // Issue 16, URDF robots with a POSE task: the rotation rows of the laws and
+  // URDF robots with a POSE task: the rotation rows of the laws and
   // the orientation part of capture (the planar engine never reads these).
   double kp_rot = 7.7;                   ///< [1/s^2] free-shape orientation gain (rows -kp_rot e_R - kd_rot (w_ee - w_grasp))
   double kd_rot = 5.0;                   ///< [1/s]
@@ -54,7 +54,7 @@ struct SimOptions {
   double control_rate = 0.0;     ///< [Hz] 0: continuous (controller inside every RK4 stage)
   double output_rate = 100.0;    ///< [Hz] trajectory rows
   double realtime_factor = 0.0;  ///< 0: as fast as possible; 1: simulated time = wall time
-  /// Work of all dry runs of one parametric LSEI plan search together (issue 13 item 5), in steps of
+  /// Work of all dry runs of one parametric LSEI plan search together, in steps of
   /// the 3-link reference robot (a step of an n-link arm counts ((3 + n) / 6)^2, its cost ratio). The
   /// search runs before the first step, where cancellation and the server's run budget cannot reach
   /// it, so it is bounded here: ~5 s of CPU whatever the arm (the 0-degree case at +-0.15 rad/s^2 takes
@@ -77,7 +77,7 @@ struct Scenario {
   CaptureOptions capture;
   SolverOptions solver;
   SimOptions sim;
-  // Issue 18 (core/uncertainty/options.h). `model` is what the controller
+  // Uncertainty (core/uncertainty/options.h). `model` is what the controller
   // plans and solves on; `plant` what RK4 integrates (== model unless
   // plant_differs).
   Model plant;

@@ -48,7 +48,7 @@ struct SpatialWorkspace {
   Mat6V jac_frame;   ///< 6 x nv frame Jacobian of the end-effector point
   Mat6V jac_base;    ///< 6 x n: H_bb^-1 H_bm
   Mat6V jac_star;    ///< 6 x n: [angular; point] rows of J* before the task selects them
-  /// Reuse (issue 16): which results above still hold for the inputs in
+  /// Reuse: which results above still hold for the inputs in
   /// `memo`. A closed-loop stage calls generalized_jacobian,
   /// inverse_dynamics_free_floating and forward_dynamics at the same (q, v):
   /// the position, velocity, CRBA and bias passes run once and the later

@@ -1,5 +1,5 @@
 // The Generalized Jacobian of a spatial free-floating robot and its reaction
-// model (issue 15), as an IkProblem for the shared solvers (core/solvers.h).
+// model, as an IkProblem for the shared solvers (core/solvers.h).
 //
 // With no external wrench, the base rows of H vdot + c = [0; tau] give
 //   vdot_base = -H_bb^-1 (H_bm qdd + c_b),

@@ -1,4 +1,4 @@
-// The parametric capture method in 3D (issue 16): the planar half circle
+// The parametric capture method in 3D: the planar half circle
 // (core/planners.h) laid in the plane spanned by the target line and the
 // end-effector's start, with the planar method's profile, delay and
 // reachability test, and for POSE tasks the orientation carried from the

@@ -1,5 +1,5 @@
 // The free-floating workspace of a spatial robot for the planar planner
-// (core/planners.h, issue 15): the virtual-manipulator construction of
+// (core/planners.h): the virtual-manipulator construction of
 // core/planners.cpp virtual_workspace(Model), carried to a URDF serial chain
 // whose joints all turn about the base's z axis.
 //

@@ -26,7 +26,7 @@ struct JointTorqueProfile {
 
 /// How a spatial run drives its joints.
 enum class SpatialMethod {
-  kOpenLoop,    ///< the torque profiles of `torques`, no target, no solver (issue 14)
+  kOpenLoop,    ///< the torque profiles of `torques`, no target, no solver
   kFreeShape,   ///< the shared free-shape law (core/capture_laws.h) through the shared solvers
   kParametric,  ///< the half circle: POSITION_XY the planar plan (core/planners.h) in z = const; POSITION, POSE
                 ///< the 3D plan (core/spatial/plan3d.h); a tumbling target is refused
@@ -41,7 +41,7 @@ struct SpatialScenario {
   Vector3d ee_offset = Vector3d::Zero();      ///< [m] in that frame
   Matrix3d ee_rotation = Matrix3d::Identity(); ///< end-effector frame in that frame (kept for POSE tasks)
   std::vector<JointTorqueProfile> torques;    ///< n: the OPEN_LOOP torques
-  // Closed loop (issue 15): capture of `target` by the shared laws and solvers.
+  // Closed loop: capture of `target` by the shared laws and solvers.
   SpatialMethod method = SpatialMethod::kOpenLoop;
   TaskKind task = TaskKind::kPosition;
   ReactionAxes reaction_axes = ReactionAxes::kXYZ;
@@ -52,7 +52,7 @@ struct SpatialScenario {
   /// scenario's acceleration bounds (solver.joint_bounds, by joint name). LSEI uses them.
   std::vector<JointLimits> limits;
   SimOptions sim;                ///< dt, duration, output_rate, realtime_factor (control_rate unused)
-  // Issue 18 (core/uncertainty/options.h). `model` is what the controller
+  // Uncertainty (core/uncertainty/options.h). `model` is what the controller
   // plans and solves on; `plant` what RK4 integrates (== model unless
   // plant_differs; same tree, names and joints, other inertias).
   SpatialModel plant;

@@ -1,4 +1,4 @@
-// The target in 3D (issue 16): a rigid body in free flight, its motion in
+// The target in 3D: a rigid body in free flight, its motion in
 // closed form, and the grasp frame fixed in its body.
 //
 //   R(t)   = exp([omega] t) R0                         body -> world
@@ -11,7 +11,7 @@
 // omega is constant in the world frame (a torque-free axisymmetric spin about
 // its symmetry axis, or any body whose spin is about a principal axis). With
 // omega = 0 and r_g = 0 the grasp point is the body origin and the target is
-// the straight-line target of issue 15, bit for bit.
+// the straight-line target, bit for bit.
 #pragma once
 
 #include <Eigen/Geometry>

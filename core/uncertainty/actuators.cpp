@@ -1,4 +1,4 @@
-// Issue 18 item 3: joint torque saturation, see actuators.h.
+// joint torque saturation, see actuators.h.
 #include "core/uncertainty/actuators.h"
 
 #include <cmath>

@@ -1,4 +1,4 @@
-// Issue 18 item 3: joint torque limits on the plant (docs/uncertainty.md
+// joint torque limits on the plant (docs/uncertainty.md
 // "Actuators"). Both engines call this between the controller's inverse
 // dynamics (the commanded torque) and the plant's forward dynamics:
 //   tau_applied_i = clamp(tau_cmd_i, -max_torque_i, +max_torque_i)

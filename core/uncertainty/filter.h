@@ -1,4 +1,4 @@
-// Issue 18: the target filters (docs/uncertainty.md "Sensing and the Kalman
+// the target filters (docs/uncertainty.md "Sensing and the Kalman
 // filter"). Fixed-size Eigen throughout: nothing is allocated per predict or
 // update. Times are absolute [s]; a filter holds its estimate at time(), the
 // time of its last measurement (or of its prior), and extrapolates to any

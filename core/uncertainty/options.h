@@ -1,4 +1,4 @@
-// Issue 18: capture under uncertainty. The core's plain description of the
+// capture under uncertainty. The core's plain description of the
 // three optional scenario sections (proto/capture/v1/scenario.proto: Plant,
 // Sensing, Actuators) and the figures a run reports about them. Built by
 // scenario/; the core never sees protobuf. Defaults: every section off, and

@@ -1,4 +1,4 @@
-// Issue 18: applying one body's deviations and the consistency check (plant.h).
+// applying one body's deviations and the consistency check (plant.h).
 #include "core/uncertainty/plant.h"
 
 #include <Eigen/Eigenvalues>

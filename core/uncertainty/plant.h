@@ -1,4 +1,4 @@
-// Issue 18: the plant is not the model. One body's deviations of the true
+// the plant is not the model. One body's deviations of the true
 // robot (the plant, which RK4 integrates) from the nominal robot (the model
 // the controller plans and solves on), and the physics of applying them
 // (proto/capture/v1/scenario.proto: Plant, BodyDeviation; docs/uncertainty.md).

@@ -1,4 +1,4 @@
-// Issue 18 item 4: the 3-D attitude recovery law, see recovery3d.h.
+// the 3-D attitude recovery law, see recovery3d.h.
 #include "core/uncertainty/recovery3d.h"
 
 #include <cmath>

@@ -1,4 +1,4 @@
-// Issue 18 item 4: the planar attitude recovery law (core/solvers.h
+// the planar attitude recovery law (core/solvers.h
 // AttitudeRecovery, docs/solvers.md) carried to 3D (docs/uncertainty.md
 // "Attitude recovery in 3D"):
 //   T_d = I_W (-k_omega omega - k_theta dtheta) + omega x I_W omega,

@@ -1,4 +1,4 @@
-// Issue 18: specified random numbers, bit-identical across compilers and
+// specified random numbers, bit-identical across compilers and
 // standard libraries (std::normal_distribution and std::uniform_*_distribution
 // are implementation-defined, so they are not used).
 //
@@ -8,7 +8,7 @@
 //     z = (z ^ (z >> 27)) * 0x94D049BB133111EB;  return z ^ (z >> 31).
 //   derive_seed(seed, i) = output i (0-based) of splitmix64 started at seed,
 //     in O(1): mix(seed + (i + 1) 0x9E3779B97F4A7C15). A Monte Carlo sample i
-//     (issue 19) re-runs by itself from (seed, i).
+// re-runs by itself from (seed, i).
 //   Rng: xoshiro256** 1.0 (Blackman, Vigna 2018), its 256-bit state the first
 //     four splitmix64 outputs of the seed (the authors' recommendation).
 //   uniform() = (next() >> 11) 2^-53, in [0, 1).

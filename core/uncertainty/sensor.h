@@ -1,4 +1,4 @@
-// Issue 18: the sensed target (docs/uncertainty.md "Sensing and the Kalman
+// the sensed target (docs/uncertainty.md "Sensing and the Kalman
 // filter"). The simulated sensor measures the true grasp state; the filter
 // (core/uncertainty/filter.h) sees only the measurements; the controller sees
 // only the filter's prediction.
