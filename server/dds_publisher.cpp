@@ -38,7 +38,7 @@ class DdsPublisher : public LivePublisher {
     dds_write(state_writer_, &m);  // best effort: a slow reader never blocks the run
   }
 
-  /// Issue 17: the RunState (v1.1 members; run_state.idl) then the RunFrames
+  /// A spatial row: the RunState (v1.1 members; run_state.idl) then the RunFrames
   /// of the same (run_id, t), on the same QoS. Nothing is allocated: the
   /// messages and the frames' storage (3.8 KiB) are on the stack, the joint
   /// sequences point into `s`.
@@ -87,7 +87,7 @@ class DdsPublisher : public LivePublisher {
     dds_write(event_writer_, &m);
   }
 
-  /// Issue 22: the attempt each sample of the run carries (RunState.attempt).
+  /// The attempt each sample of the run carries (RunState.attempt).
   void run_started(const std::string& run_id, const v1::Scenario&, int attempt) override {
     std::lock_guard lk(amu_);
     attempts_[run_id] = attempt;

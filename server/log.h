@@ -23,7 +23,7 @@ std::string escape_log_value(std::string_view s, LogFormat format);
 /// One line. run_id may be empty for server-wide lines.
 void log(spdlog::level::level_enum lvl, std::string_view run_id, std::string_view msg);
 
-/// Issue 19: a line about a sweep: "sweep_id" (JSON) or "sweep=ID" (text) instead of the run id.
+/// A line about a sweep: "sweep_id" (JSON) or "sweep=ID" (text) instead of the run id.
 void log_sweep(spdlog::level::level_enum lvl, std::string_view sweep_id, std::string_view msg);
 
 inline void info(std::string_view run_id, std::string_view msg) { log(spdlog::level::info, run_id, msg); }

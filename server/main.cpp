@@ -119,7 +119,7 @@ int main(int argc, char** argv) {
   int max_queue = 64, dds_domain = 0;
   double dds_rate = 50.0, drain_timeout = 10.0, max_run_seconds = 3600.0;
   bool dds_reliable = false;
-  bool ros2_topics = false;  // issue 21
+  bool ros2_topics = false;  // the ROS 2-typed mirror of the live topics
   app.add_option("--listen", listen, "gRPC address (host:port; port 0 picks one)")->capture_default_str();
   app.add_option("--data-dir", data_dir, "SQLite store folder")->capture_default_str();
   app.add_option("--workers", workers, "simulation threads (default: one per core)")->check(CLI::Range(1, 256))->capture_default_str();
@@ -142,13 +142,13 @@ int main(int argc, char** argv) {
   app.add_option("--port-file", port_file, "write the bound host:port here once serving");
   app.add_option("--sync", sync, "SQLite synchronous: normal (crash-safe) | full (power-loss-safe)")
       ->check(CLI::IsMember({"normal", "full"}))->capture_default_str();
-  // Issue 22: the store backend (SQLite in --data-dir by default, or a shared PostgreSQL).
+  // The store backend (SQLite in --data-dir by default, or a shared PostgreSQL).
   std::string store_uri = "sqlite", store_password_file;
   app.add_option("--store", store_uri,
                  "sqlite (the data dir) | postgres://user@host:port/db?sslmode=verify-full&sslrootcert=ca.pem "
                  "(no password here: --store-password-file, PGPASSWORD or PGPASSFILE); several servers on one "
                  "PostgreSQL database are replicas of one service (docs/replicas.md)")
-      ->envname("CAPTURE_STORE")  // issue 22 (h22-rep): from a Kubernetes Secret, never on a command line
+      ->envname("CAPTURE_STORE")  // from a Kubernetes Secret, never on a command line
       ->capture_default_str();
   app.add_option("--store-password-file", store_password_file, "PostgreSQL: a file whose first line is the password")
       ->envname("CAPTURE_STORE_PASSWORD_FILE");
@@ -182,7 +182,7 @@ int main(int argc, char** argv) {
                  "[MiB] disk budget: submissions are refused unless the data dir's free space covers their estimate, "
                  "the queued and running runs' and this margin; -1: no check")
       ->check(CLI::Range(-1.0, 1e12))->capture_default_str();
-  // Issue 22: the store, and replica mode on a shared (PostgreSQL) one.
+  // The store, and replica mode on a shared (PostgreSQL) one.
   std::string replica_id;
   double lease_seconds = ManagerOptions{}.lease_seconds;
   app.add_option("--replica-id", replica_id, "this replica's name in the store's leases (default: hostname:pid)")
@@ -294,7 +294,7 @@ int main(int argc, char** argv) {
     }
     info("", "DDS domain " + std::to_string(dds_domain) + (dds_config.empty() ? " (loopback config)" : " (" + dds_config + ")") +
                  ", RunState at " + std::to_string(dds_rate) + " Hz");
-    if (ros2_topics) {  // issue 21: the ROS 2-typed mirror, fed next to the native topics
+    if (ros2_topics) {  // the ROS 2-typed mirror, fed next to the native topics
       Ros2Options ro;
       ro.domain = dds_domain;
       auto ros2 = make_ros2_publisher(ro, err);
@@ -384,13 +384,13 @@ int main(int argc, char** argv) {
       s->GetHealthCheckService()->SetServingStatus("capture.v1.CaptureService", serving);
     }
   };
-  auto set_alive = [&](bool alive) {  // issue 22: "liveness": the process works, whatever the store's state
+  auto set_alive = [&](bool alive) {  // "liveness": the process works, whatever the store's state
     for (grpc::Server* s : {server.get(), probe.get()})
       if (s) s->GetHealthCheckService()->SetServingStatus("liveness", alive);
   };
   set_alive(true);
   set_serving(true);
-  // Issue 22: readiness follows the shared store: NOT_SERVING while the
+  // Readiness follows the shared store: NOT_SERVING while the
   // database does not answer (a load balancer or Kubernetes sends no calls
   // here meanwhile), SERVING again once it does.
   std::atomic<bool> stopping{false};

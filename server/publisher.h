@@ -1,6 +1,6 @@
-// Where the run loop's live output goes. The run manager is given a
-// LivePublisher; the DDS implementation is one, a null one serves tests and
-// --dds-domain -1.
+// Where the run loop's live output goes besides WatchRun. The run manager is
+// given a LivePublisher, which its fan-out (server/fanout/fan_out.h) feeds;
+// the DDS implementation is one, a null one serves tests and --dds-domain -1.
 #pragma once
 
 #include <array>
@@ -14,12 +14,12 @@
 
 namespace capture::server {
 
-/// Issue 17: the world pose of every body of a spatial robot at one sample,
+/// The world pose of every body of a spatial robot at one sample,
 /// for drawing. Body 0 is the base (the URDF root link), body i >= 1 the
 /// child link of moving joint i - 1 in model order (spatial::SpatialModel:
-/// body_names, parent). The run manager computes them (forward_kinematics
-/// on the sample's state [base_position; base_quat; q], its own
-/// SpatialWorkspace) only for the samples it publishes. Fixed capacity:
+/// body_names, parent). The runner's spatial sink computes them
+/// (forward_kinematics on the sample's state [base_position; base_quat; q],
+/// its own SpatialWorkspace) only for the samples it publishes. Fixed capacity:
 /// nothing is allocated per sample.
 struct LinkFrames {
   static constexpr int kMax = spatial::kMaxBodies;  ///< 65: the base and up to 64 moving joints
@@ -34,7 +34,7 @@ class LivePublisher {
   virtual ~LivePublisher() = default;
   /// A state sample (called already decimated to the publish rate).
   virtual void publish_state(const std::string& run_id, const Sample& s) = 0;
-  /// Issue 17: a spatial run's state sample: one of its trajectory rows (the
+  /// A spatial run's state sample: one of its trajectory rows (the
   /// spatial engine hands over rows, at sim.output_rate, not every step),
   /// decimated to the publish rate as publish_state; the final row always.
   /// `s`: the row (core/spatial/simulator.h, world frame, SI units); `phase`:
@@ -47,7 +47,7 @@ class LivePublisher {
                                      double reaction_torque_peak, const LinkFrames& frames) = 0;
   /// A lifecycle update (reliable, latest kept per run for late joiners).
   virtual void publish_update(const v1::RunUpdate& u) = 0;
-  /// Issues 21/22: a run starts executing (after it is marked RUNNING, before
+  /// A run starts executing (after it is marked RUNNING, before
   /// its first sample), with its validated scenario and its attempt number
   /// (1 on the first start, +1 on every re-run after a crash, a checkpoint or
   /// a lost lease). A publisher that describes the robot (the ROS 2 mirror:

@@ -1,4 +1,4 @@
-// The ROS 2-typed mirror of the live stream (issue 21; docs/ros2.md "Live topics").
+// The ROS 2-typed mirror of the live stream (docs/ros2.md "Live topics").
 #include "server/ros2_publisher.h"
 
 #include <dds/dds.h>

@@ -1,4 +1,4 @@
-// Issue 21: the ROS 2-typed mirror of the live stream (capture-server
+// The ROS 2-typed mirror of the live stream (capture-server
 // --ros2-topics), and the fan-out that feeds it next to the native
 // capture_v1_* publisher. docs/ros2.md "Live topics" documents the topics,
 // frames, stamps and QoS.

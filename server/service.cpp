@@ -206,7 +206,7 @@ grpc::Status CaptureServiceImpl::GetRunResult(grpc::ServerContext* ctx, const v1
   });
 }
 
-// ---------------------------------------------------------------- sweeps (issue 19)
+// ---------------------------------------------------------------- sweeps
 
 grpc::Status CaptureServiceImpl::SubmitSweep(grpc::ServerContext* ctx, const v1::SubmitSweepRequest* req, v1::SweepRun* out) {
   return guarded("SubmitSweep", req->request_id().empty() ? std::string("a new sweep") : "request_id " + req->request_id(), [&]() -> grpc::Status {
@@ -256,7 +256,7 @@ grpc::Status CaptureServiceImpl::WatchSweep(grpc::ServerContext* ctx, const v1::
     if (grpc::Status st_ = check_request(*req); !st_.ok()) return st_;
     StreamLimiter::Slot slot;
     if (grpc::Status st = streams_.acquire(who.name, slot); !st.ok()) return st;
-    std::shared_ptr<RunManager::SweepActive> live;
+    std::shared_ptr<LiveSweep> live;
     std::optional<v1::SweepRun> final_sweep;
     if (grpc::Status st = m_.watch_sweep(req->name(), live, final_sweep); !st.ok()) return st;
     v1::WatchSweepResponse msg;

@@ -22,7 +22,7 @@ class CaptureServiceImpl final : public v1::CaptureService::Service {
                         grpc::ServerWriter<v1::WatchRunResponse>*) override;
   grpc::Status GetRunResult(grpc::ServerContext*, const v1::GetRunResultRequest*,
                             grpc::ServerWriter<v1::GetRunResultResponse>*) override;
-  // Issue 19: sweeps (campaigns).
+  // Sweeps (campaigns).
   grpc::Status SubmitSweep(grpc::ServerContext*, const v1::SubmitSweepRequest*, v1::SweepRun*) override;
   grpc::Status GetSweep(grpc::ServerContext*, const v1::GetSweepRequest*, v1::SweepRun*) override;
   grpc::Status ListSweeps(grpc::ServerContext*, const v1::ListSweepsRequest*, v1::ListSweepsResponse*) override;

@@ -1,15 +1,11 @@
-// What both store backends share: the backend choice (open_store), URI
-// redaction, state names and the per-thread result code.
+// What both store backends share: URI redaction, state names, the records'
+// clock, the idempotent insert and the per-thread result code. The backend
+// choice (open_store) is server/open_store.cpp, above the backends.
 #include "server/store.h"
 
 #include "text/utf8.h"
 
 #include <string_view>
-
-#include "server/store_sqlite.h"
-#ifdef CAPTURE_HAVE_POSTGRES
-#include "server/store_postgres.h"
-#endif
 
 namespace capture::server {
 namespace {
@@ -31,12 +27,12 @@ bool is_terminal(RunStateCode s) {
   return s == RunStateCode::kDone || s == RunStateCode::kFailed || s == RunStateCode::kCancelled;
 }
 
+std::int64_t now_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
 int Store::last_code() const { return t_last_code; }
 void Store::set_code(int code) { t_last_code = code; }
-
-std::unique_ptr<Store> Store::open(const std::string& data_dir, Sync sync, std::string& error) {
-  return SqliteStore::open(data_dir, sync, error);
-}
 
 bool Store::insert_or_get(RunRecord& r, bool& existed, std::string& error, int& code) {
   existed = false;
@@ -147,20 +143,6 @@ std::string redact_uri(const std::string& uri) {
     }
   }
   return text::escape_control(out);
-}
-
-std::unique_ptr<Store> open_store(const StoreOptions& o, std::string& error) {
-  if (o.uri.empty() || o.uri == "sqlite" || o.uri == "default") return SqliteStore::open(o.data_dir, o.sync, error);
-  if (is_postgres_uri(o.uri)) {
-#ifdef CAPTURE_HAVE_POSTGRES
-    return PostgresStore::open(o, error);
-#else
-    error = "--store " + redact_uri(o.uri) + ": this server was built without PostgreSQL (libpq)";
-    return nullptr;
-#endif
-  }
-  error = "--store " + redact_uri(o.uri) + ": must be sqlite or a postgres:// / postgresql:// URI";
-  return nullptr;
 }
 
 }  // namespace capture::server

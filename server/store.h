@@ -8,7 +8,7 @@
 // Both implement the same meaning for every method below; the unit tests
 // (tests/test_store_backends.cpp) run the same cases against both.
 //
-// Leases (issue 22). A run is executed under a lease: `claim` takes a run
+// Leases. A run is executed under a lease: `claim` takes a run
 // (the oldest by submission that is QUEUED, or RUNNING with a lease that
 // expired because its replica died), marks it RUNNING and bumps its `epoch`; the worker renews
 // the lease (`renew`) well within its ttl, and every write it makes for the
@@ -81,12 +81,12 @@ struct RunRecord {
   int attempts = 0;
   double sim_time = 0.0;           ///< [s] at the end
   std::string owner;               ///< the token name that submitted it ("local" without tokens)
-  std::string robot_kind = "planar";  ///< issue 17: "planar" or "urdf" (a spatial run); stores before: "planar"
-  int joint_count = 0;             ///< issue 17: moving joints n (0 in stores made before issue 17)
-  std::string sweep_id;            ///< issue 19: the sweep it is a sample of ("" alone; stores before: "")
-  std::int64_t sweep_point = 0;    ///< issue 19: its point index k in that sweep
-  int sweep_solver = 0;            ///< issue 19: its solver index j (Sweep.solvers; 0 when that is empty)
-  // Issue 22: leases and change tracking (read-only for callers; stores before: 0 / "").
+  std::string robot_kind = "planar";  ///< "planar" or "urdf" (a spatial run); stores made before URDF robots: "planar"
+  int joint_count = 0;             ///< moving joints n (0 in stores made before URDF robots)
+  std::string sweep_id;            ///< the sweep it is a sample of ("" alone; stores made before sweeps: "")
+  std::int64_t sweep_point = 0;    ///< its point index k in that sweep
+  int sweep_solver = 0;            ///< its solver index j (Sweep.solvers; 0 when that is empty)
+  // Leases and change tracking (read-only for callers; stores made before leases: 0 / "").
   std::int64_t epoch = 0;          ///< bumped by every claim
   std::string lease_owner;         ///< the replica holding the lease ("" when none)
   std::int64_t lease_expiry_ns = 0;  ///< Unix epoch, by the database's clock (0: none)
@@ -94,7 +94,7 @@ struct RunRecord {
   bool cancel_requested = false;   ///< request_cancel() was called while it ran
 };
 
-/// Issue 19: a campaign (capture.v1.SweepRun), its samples being runs with sweep_id.
+/// A campaign (capture.v1.SweepRun), its samples being runs with sweep_id.
 struct SweepRecord {
   std::string id;
   std::int64_t seq = 0;          ///< submission order
@@ -144,7 +144,7 @@ class Store {
     kUnavailable,  ///< the database cannot be reached (nothing changed as far as this call knows): retry later
     kError,        ///< anything else (last_error() says what)
   };
-  /// The SQLite store in data_dir (kept for the callers before issue 22; open_store chooses a backend).
+  /// The SQLite store in data_dir (kept for the callers that knew one backend only; open_store chooses a backend).
   static std::unique_ptr<Store> open(const std::string& data_dir, Sync sync, std::string& error);
   virtual ~Store() = default;
 
@@ -173,8 +173,8 @@ class Store {
   /// QUEUED and RUNNING runs, oldest first (crash recovery).
   virtual std::vector<RunRecord> unfinished() = 0;
 
-  // Unfenced writes (one process owning every run: the SQLite server before
-  // issue 22). A multi-replica server uses the lease API instead.
+  // Unfenced writes (one process owning every run: the SQLite server). A
+  // multi-replica server uses the lease API instead.
   virtual bool mark_running(const std::string& id, std::int64_t start_ns, int attempts) = 0;
   /// Back to QUEUED with its partial trajectory removed (checkpoint for re-run);
   /// false, and nothing changed, for a run that has ended.
@@ -190,7 +190,7 @@ class Store {
   /// Calls `f` with each trajectory chunk in order; false if the run has none.
   virtual bool read_chunks(const std::string& id, const std::function<bool(const std::string&)>& f) = 0;
 
-  // Issue 22: leases (see the top of this file).
+  // Leases (see the top of this file).
   /// Atomically takes the oldest run by seq that is QUEUED or RUNNING with an
   /// expired lease (cancel_requested is kept): RUNNING, attempts+1, epoch+1, lease owner
   /// `replica` until now+ttl (database clock), start time now; a partial
@@ -223,7 +223,7 @@ class Store {
   /// The database answers (readiness). `detail`: why not.
   virtual bool ping(std::string& detail) = 0;
 
-  // Issue 19: sweeps.
+  // Sweeps.
   /// The sweep and all its sample runs in one transaction: all stored or none.
   virtual bool insert_sweep(SweepRecord& s, std::vector<RunRecord>& runs, std::string& error, int& code) = 0;
   virtual std::optional<SweepRecord> get_sweep(const std::string& id) = 0;
@@ -292,5 +292,7 @@ std::string redact_uri(const std::string& uri);
 
 const char* to_string(RunStateCode s);
 bool is_terminal(RunStateCode s);
+/// Now as the records hold their times: ns since the Unix epoch, by this process's system clock.
+std::int64_t now_ns();
 
 }  // namespace capture::server

@@ -20,11 +20,11 @@
 // WAL checkpoints run on a thread and connection of their own (PASSIVE: they
 // never block a writer), so no commit waits for their fsyncs.
 //
-// Leases (issue 22): one process, so the lease columns (epoch, lease_owner,
+// Leases: one process, so the lease columns (epoch, lease_owner,
 // lease_expiry_ns by the system clock) are checked by the single writer;
 // fence_mu_ orders a claim's or re-queue's removal of a partial trajectory
 // with fenced chunk writes (the chunks live in the other file). Schema
-// version in PRAGMA user_version (1: the issue-22 columns), migrated at open.
+// version in PRAGMA user_version (1: the lease columns), migrated at open.
 #pragma once
 
 #include <sqlite3.h>
@@ -131,8 +131,8 @@ class SqliteStore final : public Store {
   sqlite3* trdb_ = nullptr;  ///< trajectories: reads (trmu_)
   sqlite3* cdb_ = nullptr;   ///< the checkpointer's (both files attached)
   std::mutex rmu_, tmu_, trmu_, emu_;
-  std::mutex fence_mu_;      ///< issue 22: a lease check and the chunk write it guards
-  std::atomic<std::int64_t> version_{0};  ///< issue 22: the last version handed out
+  std::mutex fence_mu_;      ///< a lease check and the chunk write it guards
+  std::atomic<std::int64_t> version_{0};  ///< the last version handed out
   std::string last_error_;  ///< emu_
   std::string dir_;
   Sync sync_ = Sync::kNormal;

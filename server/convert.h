@@ -1,0 +1,62 @@
+// Conversions between the server's own types (store records, the engines'
+// samples) and the capture.v1 messages that the API and the live stream
+// carry, and the API's resource names ("runs/{id}", "sweeps/{id}") with the
+// statuses that a bad name or a failed store read answer.
+#pragma once
+
+#include <grpcpp/grpcpp.h>
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <string>
+
+#include "capture/v1/service.pb.h"
+#include "server/publisher.h"
+#include "server/store.h"
+
+namespace capture::server {
+
+/// Replies stay under the 4 MiB message limit (main.cpp), with room for gRPC's framing.
+inline constexpr std::size_t kMaxReplyBytes = (4u << 20) - (64u << 10);
+
+v1::Run::State state_proto(RunStateCode s);
+
+/// "runs/{id}" -> id; false if malformed.
+bool parse_run_name(const std::string& name, std::string& id);
+/// "sweeps/{id}" -> id; false if malformed.
+bool parse_sweep_name(const std::string& name, std::string& id);
+/// INVALID_ARGUMENT: `name` is not "runs/{id}".
+grpc::Status bad_run_name(const std::string& name);
+/// INVALID_ARGUMENT: `name` is not "sweeps/{id}".
+grpc::Status bad_sweep_name(const std::string& name);
+/// The run `name` could not be read from `store`: UNAVAILABLE while the
+/// database is down (the detail goes to the log, never to a client), else NOT_FOUND.
+grpc::Status store_failure(Store& store, const std::string& name);
+/// page_size (0: 50, at most 1000) and page_token (a seq, from `call`) of a List call.
+grpc::Status parse_page(int page_size, const std::string& page_token, const char* call, int& size, std::int64_t& before);
+
+/// A planar run's state at one step.
+void to_proto(const std::string& run_id, const Sample& s, v1::StateSample& o);
+/// A spatial run's trajectory row, its phase, and its bodies' world poses.
+void to_proto(const std::string& run_id, const spatial::SpatialSample& s, Phase phase, const LinkFrames& frames,
+              v1::StateSample& o);
+
+/// The update that describes a stored run as it stands.
+v1::RunUpdate stored_update(const RunRecord& r);
+/// A stored run as the API answers it. `duration` [s]: its scenario's (0:
+/// read from the stored scenario); `sim_time` [s]: how far it has come.
+v1::Run run_proto(const RunRecord& r, double duration, double sim_time);
+
+/// A sweep's sample counts (index: RunStateCode) into `o`: queued to
+/// cancelled, progress, and its state (RUNNING once a sample has started or ended, else QUEUED).
+void put_sweep_counts(const std::array<std::int64_t, 6>& n, std::int64_t samples, v1::SweepRun& o);
+/// A stored sweep as the API answers it when nothing of it is in memory:
+/// `counts` are its samples by state (Store::sweep_counts).
+v1::SweepRun stored_sweep(const SweepRecord& r, const std::array<std::int64_t, 6>& counts);
+/// What every answer about a sweep takes from its stored record: whether it
+/// was cancelled, once it has ended its state, end time and statistics, and
+/// (with_sweep) the Sweep itself.
+void put_sweep_record(const SweepRecord& r, bool with_sweep, v1::SweepRun& o);
+
+}  // namespace capture::server
