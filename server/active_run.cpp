@@ -1,3 +1,4 @@
+// A run held in memory: its entry made from its stored record (server/active_run.h).
 #include "server/active_run.h"
 
 #include <algorithm>

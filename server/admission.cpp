@@ -1,3 +1,4 @@
+// Admission: validation, budgets, idempotency, the store insert (server/admission.h).
 #include "server/admission.h"
 
 #include <cstdio>
@@ -55,7 +56,8 @@ RunRecord Admission::new_record(const v1::Scenario& sc, const std::string& bytes
 }
 
 std::optional<grpc::Status> Admission::refuse_request(const std::string& request_id) const {
-  if (draining_) return grpc::Status{grpc::StatusCode::UNAVAILABLE, "the server is draining; retry on another instance or later"};
+  if (draining_)
+    return grpc::Status{grpc::StatusCode::UNAVAILABLE, "the server is draining; retry on another instance or later"};
   if (request_id.size() > 128)
     return grpc::Status{grpc::StatusCode::INVALID_ARGUMENT, "request_id: must be at most 128 characters"};
   // PostgreSQL's text refuses NUL (SQLSTATE 22021): refused here on both backends, never a retryable UNAVAILABLE.

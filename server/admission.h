@@ -34,7 +34,8 @@ struct Admitted {
 class Admission {
  public:
   /// `draining`: set once the server drains; every submission is refused from then on.
-  Admission(Store& store, WorkSource& source, FanOut& fan, const ManagerOptions& opt, const std::atomic<bool>& draining);
+  Admission(Store& store, WorkSource& source, FanOut& fan, const ManagerOptions& opt,
+            const std::atomic<bool>& draining);
 
   /// SubmitScenario: the run stored QUEUED and handed to the source of work,
   /// or the submitter's earlier run of the same request_id (`out`), or a refusal.
@@ -59,8 +60,8 @@ class Admission {
   /// The disk budget: a refusal unless the data dir's `free_bytes` (< 0:
   /// unknown) cover `est_bytes` (what `what` may store), the runs held's
   /// `reserved_bytes` and --min-free-mib; `not_stored` says what was not stored.
-  std::optional<grpc::Status> refuse_disk(double free_bytes, double est_bytes, double reserved_bytes, const std::string& what,
-                                          const std::string& not_stored) const;
+  std::optional<grpc::Status> refuse_disk(double free_bytes, double est_bytes, double reserved_bytes,
+                                          const std::string& what, const std::string& not_stored) const;
   /// A failed insert of a `what` ("run", "sweep") into the server's own store as the submitter's status.
   static grpc::Status not_stored(const std::string& what, int code, const std::string& err);
 

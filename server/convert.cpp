@@ -1,3 +1,4 @@
+// Conversions to and from capture.v1 messages, and the API's resource names (server/convert.h).
 #include "server/convert.h"
 
 #include <google/protobuf/util/time_util.h>

@@ -10,6 +10,8 @@
 #include <cstddef>
 #include <cstdint>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "capture/v1/service.pb.h"
 #include "server/publisher.h"
@@ -35,6 +37,23 @@ grpc::Status bad_sweep_name(const std::string& name);
 grpc::Status store_failure(Store& store, const std::string& name);
 /// page_size (0: 50, at most 1000) and page_token (a seq, from `call`) of a List call.
 grpc::Status parse_page(int page_size, const std::string& page_token, const char* call, int& size, std::int64_t& before);
+
+/// A List call's page from `rows` (the store read one more than `size`, to
+/// tell whether a next page exists): at most `size` replies, each made by
+/// `make` and handed to `add`, fewer rather than go over the message limit
+/// (every page stays readable). Returns the next page's token ("" if none).
+template <class Row, class Make, class Add>
+std::string fill_page(const std::vector<Row>& rows, int size, Make make, Add add) {
+  std::size_t taken = 0, bytes = 0;
+  for (; taken < rows.size() && static_cast<int>(taken) < size; ++taken) {
+    auto reply = make(rows[taken]);
+    const std::size_t b = reply.ByteSizeLong() + 8;  // with its tag and length
+    if (taken > 0 && bytes + b > kMaxReplyBytes) break;
+    bytes += b;
+    add(std::move(reply));
+  }
+  return taken < rows.size() ? std::to_string(rows[taken - 1].seq) : std::string();
+}
 
 /// A planar run's state at one step.
 void to_proto(const std::string& run_id, const Sample& s, v1::StateSample& o);

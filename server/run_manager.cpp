@@ -1,3 +1,4 @@
+// The coordinator: the parts wired, the workers, and the run calls the service makes (server/run_manager.h).
 #include "server/run_manager.h"
 
 #include <pthread.h>
@@ -23,8 +24,9 @@ std::unique_ptr<WorkSource> source_for(Store& store, FanOut& fan, SweepTracker& 
   if (opt.shared_store)
     return std::make_unique<LeasedClaims>(
         store, fan, [&tracker](const std::string& sweep_id, const std::string&) { tracker.check(sweep_id); }, opt);
-  return std::make_unique<LocalQueue>(
-      store, fan, [&tracker](const std::string& sweep_id, const std::string& run_id) { tracker.sample_changed(sweep_id, run_id); });
+  return std::make_unique<LocalQueue>(store, fan, [&tracker](const std::string& sweep_id, const std::string& run_id) {
+    tracker.sample_changed(sweep_id, run_id);
+  });
 }
 }  // namespace
 
@@ -172,17 +174,11 @@ grpc::Status RunManager::list(const v1::ListRunsRequest& req, v1::ListRunsRespon
     warn("", "ListRuns: the run store is unavailable (" + store_.last_error() + ")");
     return {grpc::StatusCode::UNAVAILABLE, "the run store is unavailable; retry"};
   }
-  // A page ends early rather than go over the message limit (a summary holds
-  // up to 256 events): every page stays readable.
-  std::size_t taken = 0, bytes = 0;
-  for (; taken < rows.size() && static_cast<int>(taken) < size; ++taken) {
-    v1::Run run = run_reply(rows[taken], *source_);
-    const std::size_t b = run.ByteSizeLong() + 8;  // with its tag and length
-    if (taken > 0 && bytes + b > kMaxReplyBytes) break;
-    bytes += b;
-    *out->add_runs() = std::move(run);
-  }
-  if (taken < rows.size()) out->set_next_page_token(std::to_string(rows[taken - 1].seq));
+  // A page may end early (a summary holds up to 256 events).
+  const std::string next = fill_page(
+      rows, size, [&](const RunRecord& r) { return run_reply(r, *source_); },
+      [&](v1::Run&& run) { *out->add_runs() = std::move(run); });
+  if (!next.empty()) out->set_next_page_token(next);
   return grpc::Status::OK;
 }
 

@@ -54,7 +54,9 @@ class RunManager {
   bool draining() const { return draining_.load(); }
 
   grpc::Status submit(const v1::Scenario& sc, const std::string& request_id, const std::string& owner, v1::Run* out);
-  grpc::Status validate(const v1::Scenario& sc, v1::ValidateScenarioResponse* out) { return admission_.validate(sc, out); }
+  grpc::Status validate(const v1::Scenario& sc, v1::ValidateScenarioResponse* out) {
+    return admission_.validate(sc, out);
+  }
   /// The token name that submitted a run (NOT_FOUND if none).
   grpc::Status owner(const std::string& name, std::string& owner);
   grpc::Status get(const std::string& name, v1::Run* out);
@@ -83,7 +85,9 @@ class RunManager {
   grpc::Status get_sweep(const std::string& name, v1::SweepRun* out, bool with_sweep = true) {
     return sweeps_.get(name, out, with_sweep);
   }
-  grpc::Status list_sweeps(const v1::ListSweepsRequest& req, v1::ListSweepsResponse* out) { return sweeps_.list(req, out); }
+  grpc::Status list_sweeps(const v1::ListSweepsRequest& req, v1::ListSweepsResponse* out) {
+    return sweeps_.list(req, out);
+  }
   grpc::Status cancel_sweep(const std::string& name, v1::SweepRun* out) { return sweeps_.cancel(name, out); }
   /// Subscribes to a sweep: `live` if it has not ended, else `final_sweep` is set.
   grpc::Status watch_sweep(const std::string& name, std::shared_ptr<LiveSweep>& live,

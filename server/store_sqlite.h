@@ -37,6 +37,9 @@
 #include "server/store.h"
 
 namespace capture::server {
+namespace sqlite {
+struct Stmt;
+}  // namespace sqlite
 
 class SqliteStore final : public Store {
  public:
@@ -121,6 +124,10 @@ class SqliteStore final : public Store {
   /// The run is RUNNING at the lease's epoch (read connection).
   bool holds(const Lease& lease);
   bool delete_chunks(const std::string& id);
+  /// A write fenced by a lease, run by the writer thread: `sql` (its
+  /// parameters bound by `bind`) must change one row, else the lease is lost
+  /// (kFenced); kError if it failed.
+  Result fenced_update(const char* sql, const std::function<void(sqlite::Stmt&)>& bind);
   std::int64_t next_version() { return ++version_; }
 
   void set_error(const std::string& why);

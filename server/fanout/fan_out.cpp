@@ -1,3 +1,4 @@
+// The run loop's side of the WatchRun fan-out (server/fanout/fan_out.h).
 #include "server/fanout/fan_out.h"
 
 namespace capture::server {

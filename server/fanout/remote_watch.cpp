@@ -1,3 +1,4 @@
+// Replica mode: WatchRun of runs other replicas execute, from the store (server/fanout/remote_watch.h).
 #include "server/fanout/remote_watch.h"
 
 #include <algorithm>

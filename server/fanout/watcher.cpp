@@ -1,3 +1,4 @@
+// WatchRun subscribers: one subscriber's queue, and one run's subscribers (server/fanout/watcher.h).
 #include "server/fanout/watcher.h"
 
 #include <algorithm>

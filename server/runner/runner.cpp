@@ -1,3 +1,4 @@
+// The runner: one run on the calling worker, from its start to its stored end (server/runner/runner.h).
 #include "server/runner/runner.h"
 
 #include <time.h>

@@ -1,3 +1,4 @@
+// The run loops' sinks: pacing, budget, chunks to the store, samples to the fan-out (server/runner/sinks.h).
 #include "server/runner/sinks.h"
 
 #include <algorithm>

@@ -106,42 +106,40 @@ Store::Result SqliteStore::finish(const Lease& lease, RunStateCode state, std::i
     set_code(kStoreFenced);
     return Result::kFenced;
   }
-  if (!last_chunk.empty() && !append_chunk(lease.run_id, last_index, last_chunk, /*durable=*/true)) return Result::kError;
+  if (!last_chunk.empty() && !append_chunk(lease.run_id, last_index, last_chunk, /*durable=*/true))
+    return Result::kError;
+  return fenced_update(
+      "UPDATE runs SET state = ?, end_time_ns = ?, summary = ?, failure = ?, sim_time = ?, lease_owner = '', "
+      "lease_expiry_ns = 0, version = ? WHERE id = ? AND epoch = ? AND state = 2",
+      [&](Stmt& st) {
+        st.i64(1, static_cast<int>(state)).i64(2, end_ns).blob(3, summary).text(4, failure).real(5, sim_time);
+        st.i64(6, next_version()).text(7, lease.run_id).i64(8, lease.epoch);
+      });
+}
+
+Store::Result SqliteStore::requeue(const Lease& lease) {
+  std::lock_guard fk(fence_mu_);
+  const Result r = fenced_update(
+      "UPDATE runs SET state = 1, lease_owner = '', lease_expiry_ns = 0, version = ? "
+      "WHERE id = ? AND epoch = ? AND state = 2",
+      [&](Stmt& up) { up.i64(1, next_version()).text(2, lease.run_id).i64(3, lease.epoch); });
+  if (r != Result::kOk) return r;
+  return delete_chunks(lease.run_id) ? Result::kOk : Result::kError;
+}
+
+Store::Result SqliteStore::fenced_update(const char* sql, const std::function<void(Stmt&)>& bind) {
   bool changed = false;
   const bool ok = write([&](sqlite3* db) {
-    Stmt st(db, "UPDATE runs SET state = ?, end_time_ns = ?, summary = ?, failure = ?, sim_time = ?, lease_owner = '', "
-                "lease_expiry_ns = 0, version = ? WHERE id = ? AND epoch = ? AND state = 2");
-    st.i64(1, static_cast<int>(state)).i64(2, end_ns).blob(3, summary).text(4, failure).real(5, sim_time);
-    st.i64(6, next_version()).text(7, lease.run_id).i64(8, lease.epoch);
+    Stmt st(db, sql);
+    bind(st);
     if (!st.done()) return false;
     changed = sqlite3_changes(db) == 1;
     return true;
   }, Lead::kWriterThread);
   if (!ok) return Result::kError;
-  if (!changed) {
-    set_code(kStoreFenced);
-    return Result::kFenced;
-  }
-  return Result::kOk;
-}
-
-Store::Result SqliteStore::requeue(const Lease& lease) {
-  std::lock_guard fk(fence_mu_);
-  bool changed = false;
-  const bool ok = write([&](sqlite3* db) {
-    Stmt up(db, "UPDATE runs SET state = 1, lease_owner = '', lease_expiry_ns = 0, version = ? "
-                "WHERE id = ? AND epoch = ? AND state = 2");
-    up.i64(1, next_version()).text(2, lease.run_id).i64(3, lease.epoch);
-    if (!up.done()) return false;
-    changed = sqlite3_changes(db) == 1;
-    return true;
-  }, Lead::kWriterThread);
-  if (!ok) return Result::kError;
-  if (!changed) {
-    set_code(kStoreFenced);
-    return Result::kFenced;
-  }
-  return delete_chunks(lease.run_id) ? Result::kOk : Result::kError;
+  if (changed) return Result::kOk;
+  set_code(kStoreFenced);
+  return Result::kFenced;
 }
 
 bool SqliteStore::ping(std::string& detail) {

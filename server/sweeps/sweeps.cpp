@@ -1,3 +1,4 @@
+// The sweep calls: SubmitSweep, GetSweep, ListSweeps, CancelSweep, WatchSweep (server/sweeps/sweeps.h).
 #include "server/sweeps/sweeps.h"
 
 #include <algorithm>
@@ -132,7 +133,8 @@ grpc::Status Sweeps::submit(const v1::Sweep& in, const std::string& request_id, 
   const double free_bytes = store_.free_bytes();
   auto refuse = [&](const Backlog& b) -> std::optional<grpc::Status> {
     if (b.stopping) return grpc::Status{grpc::StatusCode::UNAVAILABLE, "the server is draining"};
-    if (auto no = admission_.refuse_disk(free_bytes, est_total, b.reserved_bytes, "the sweep's samples", "nothing was stored"))
+    if (auto no = admission_.refuse_disk(free_bytes, est_total, b.reserved_bytes, "the sweep's samples",
+                                         "nothing was stored"))
       return no;
     return queue_refusal(b);
   };
@@ -182,16 +184,10 @@ grpc::Status Sweeps::list(const v1::ListSweepsRequest& req, v1::ListSweepsRespon
   int size = 0;
   std::int64_t before = 0;
   if (grpc::Status st = parse_page(req.page_size(), req.page_token(), "ListSweeps", size, before); !st.ok()) return st;
-  const auto rows = store_.list_sweeps(before, size + 1);
-  std::size_t taken = 0, bytes = 0;
-  for (; taken < rows.size() && static_cast<int>(taken) < size; ++taken) {
-    v1::SweepRun s = tracker_.proto(rows[taken], false);
-    const std::size_t b = s.ByteSizeLong() + 8;
-    if (taken > 0 && bytes + b > kMaxReplyBytes) break;
-    bytes += b;
-    *out->add_sweeps() = std::move(s);
-  }
-  if (taken < rows.size()) out->set_next_page_token(std::to_string(rows[taken - 1].seq));
+  const std::string next = fill_page(
+      store_.list_sweeps(before, size + 1), size, [&](const SweepRecord& r) { return tracker_.proto(r, false); },
+      [&](v1::SweepRun&& s) { *out->add_sweeps() = std::move(s); });
+  if (!next.empty()) out->set_next_page_token(next);
   return grpc::Status::OK;
 }
 
@@ -219,8 +215,8 @@ grpc::Status Sweeps::cancel(const std::string& name, v1::SweepRun* out) {
     // Its samples run anywhere: the sweep's end comes from the store, checked
     // until it has ended (or a renewal period and 2 s have passed).
     tracker_.check(id);
-    const auto until =
-        std::chrono::steady_clock::now() + std::chrono::milliseconds(std::lround((opt_.lease_seconds / 3.0 + 2.0) * 1000.0));
+    const auto until = std::chrono::steady_clock::now() +
+                       std::chrono::milliseconds(std::lround((opt_.lease_seconds / 3.0 + 2.0) * 1000.0));
     for (;;) {
       auto now = store_.get_sweep(id);
       if (!now || is_terminal(now->state) || std::chrono::steady_clock::now() >= until) break;

@@ -29,7 +29,8 @@ class Sweeps {
 
   /// Validates the whole sweep (every point's scenario), then stores it and
   /// all its samples in one transaction and queues them, or refuses it whole.
-  grpc::Status submit(const v1::Sweep& sweep, const std::string& request_id, const std::string& owner, v1::SweepRun* out);
+  grpc::Status submit(const v1::Sweep& sweep, const std::string& request_id, const std::string& owner,
+                      v1::SweepRun* out);
   /// The token name that submitted a sweep (NOT_FOUND if none).
   grpc::Status owner(const std::string& name, std::string& owner);
   /// with_sweep: include the stored Sweep (GetSweep).
@@ -37,7 +38,8 @@ class Sweeps {
   grpc::Status list(const v1::ListSweepsRequest& req, v1::ListSweepsResponse* out);
   grpc::Status cancel(const std::string& name, v1::SweepRun* out);
   /// Subscribes to a sweep: `live` if it has not ended, else `final_sweep` is set.
-  grpc::Status watch(const std::string& name, std::shared_ptr<LiveSweep>& live, std::optional<v1::SweepRun>& final_sweep);
+  grpc::Status watch(const std::string& name, std::shared_ptr<LiveSweep>& live,
+                     std::optional<v1::SweepRun>& final_sweep);
 
  private:
   Store& store_;

@@ -1,3 +1,4 @@
+// The sweeps not ended, in memory, and their end (server/sweeps/tracker.h).
 #include "server/sweeps/tracker.h"
 
 #include <cstdio>

@@ -1,3 +1,4 @@
+// The source of work of a replica: claims under leases, and their renewer (server/work/leased_claims.h).
 #include "server/work/leased_claims.h"
 
 #include <pthread.h>
@@ -35,18 +36,6 @@ void LeasedClaims::start() {
     pthread_setname_np(pthread_self(), "lease-renew");
     renew_loop();
   });
-}
-
-std::vector<std::shared_ptr<ActiveRun>> LeasedClaims::stop() {
-  std::vector<std::shared_ptr<ActiveRun>> running;
-  {
-    std::lock_guard lk(mu_);
-    stop_ = true;
-    for (auto& [id, a] : active_)
-      if (a->running) running.push_back(a);
-  }
-  cv_.notify_all();
-  return running;
 }
 
 void LeasedClaims::join() {
@@ -179,7 +168,7 @@ std::optional<grpc::Status> LeasedClaims::hold(int, const Refusal& refuse) {
   b.queued = queued_in_store(0);
   std::lock_guard lk(mu_);
   b.stopping = stop_;
-  for (const auto& [id, a] : active_) b.reserved_bytes += a->est_bytes;
+  b.reserved_bytes = reserved_bytes();
   return refuse(b);
 }
 
@@ -199,12 +188,6 @@ void LeasedClaims::release(int, const std::vector<std::shared_ptr<ActiveRun>>& s
   }
   if (alone) cv_.notify_one();
   else cv_.notify_all();
-}
-
-std::shared_ptr<ActiveRun> LeasedClaims::find(const std::string& id) {
-  std::lock_guard lk(mu_);
-  auto it = active_.find(id);
-  return it == active_.end() ? nullptr : it->second;
 }
 
 grpc::Status LeasedClaims::cancel(const std::string& id, const std::string& name) {

@@ -19,6 +19,7 @@
 #include <cstdint>
 #include <map>
 #include <mutex>
+#include <string>
 #include <thread>
 
 #include "server/fanout/fan_out.h"
@@ -27,7 +28,7 @@
 
 namespace capture::server {
 
-class LeasedClaims final : public WorkSource {
+class LeasedClaims final : public HeldRuns {
  public:
   /// `changed`: called when a sample of a sweep was claimed, ended or cancelled here.
   LeasedClaims(Store& store, FanOut& fan, SampleChanged changed, const ManagerOptions& opt)
@@ -36,13 +37,11 @@ class LeasedClaims final : public WorkSource {
   /// Nothing is queued again: runs of a replica that died are claimed once their leases expire.
   int recover() override { return 0; }
   void start() override;
-  std::vector<std::shared_ptr<ActiveRun>> stop() override;
   void join() override;
   std::optional<Work> next() override;
   void ack(const std::shared_ptr<ActiveRun>& run) override;
   std::optional<grpc::Status> hold(int n, const Refusal& refuse) override;
   void release(int n, const std::vector<std::shared_ptr<ActiveRun>>& stored) override;
-  std::shared_ptr<ActiveRun> find(const std::string& id) override;
   grpc::Status cancel(const std::string& id, const std::string& name) override;
   grpc::Status cancel_samples(const std::string& sweep_id, const std::string& name, std::vector<std::string>& cancelled,
                               int& running) override;
@@ -57,11 +56,9 @@ class LeasedClaims final : public WorkSource {
   FanOut& fan_;
   SampleChanged changed_;
   const ManagerOptions opt_;
-  std::mutex mu_;
-  std::condition_variable cv_;  ///< idle workers wait here for a wake-up token
-  int tokens_ = 0;              ///< wake-ups left by submissions here (mu_)
-  std::map<std::string, std::shared_ptr<ActiveRun>> active_;  ///< the runs claimed here (mu_)
-  bool stop_ = false;           ///< (mu_)
+  /// Wake-ups that submissions here left for the idle workers (mu_). The
+  /// runs held (active_) are the ones claimed here.
+  int tokens_ = 0;
   std::thread renewer_;
   std::mutex renew_mu_;
   std::condition_variable renew_cv_;  ///< the renewer waits here between rounds

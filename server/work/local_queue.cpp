@@ -1,3 +1,4 @@
+// The source of work of one server: the in-memory queue (server/work/local_queue.h).
 #include "server/work/local_queue.h"
 
 #include <algorithm>
@@ -23,18 +24,6 @@ int LocalQueue::recover() {
     info(r.id, std::string("recovered after restart: was ") + to_string(r.state) + ", queued again from the start");
   }
   return static_cast<int>(unfinished.size());
-}
-
-std::vector<std::shared_ptr<ActiveRun>> LocalQueue::stop() {
-  std::vector<std::shared_ptr<ActiveRun>> running;
-  {
-    std::lock_guard lk(mu_);
-    stop_ = true;
-    for (auto& [id, a] : active_)
-      if (a->running) running.push_back(a);
-  }
-  cv_.notify_all();
-  return running;
 }
 
 std::optional<Work> LocalQueue::next() {
@@ -71,7 +60,7 @@ std::optional<grpc::Status> LocalQueue::hold(int n, const Refusal& refuse) {
   Backlog b;
   b.stopping = stop_;
   b.queued = static_cast<std::int64_t>(queue_.size()) + inserting_;
-  for (const auto& [id, a] : active_) b.reserved_bytes += a->est_bytes;
+  b.reserved_bytes = reserved_bytes();
   if (auto refused = refuse(b)) return refused;
   // Stores in flight hold a queue place, so the bound holds without holding
   // the lock across the commit.
@@ -91,12 +80,6 @@ void LocalQueue::release(int n, const std::vector<std::shared_ptr<ActiveRun>>& s
   if (stored.empty()) return;
   if (stored.front()->sweep_id.empty()) cv_.notify_one();  // one run submitted alone
   else cv_.notify_all();                                   // a sweep's samples
-}
-
-std::shared_ptr<ActiveRun> LocalQueue::find(const std::string& id) {
-  std::lock_guard lk(mu_);
-  auto it = active_.find(id);
-  return it == active_.end() ? nullptr : it->second;
 }
 
 void LocalQueue::cancelled_while_queued(const std::shared_ptr<ActiveRun>& a) {

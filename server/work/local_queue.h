@@ -4,28 +4,24 @@
 // whose result could not be stored waits to be run again.
 #pragma once
 
-#include <condition_variable>
 #include <deque>
-#include <map>
-#include <mutex>
 
 #include "server/fanout/fan_out.h"
 #include "server/work/work_source.h"
 
 namespace capture::server {
 
-class LocalQueue final : public WorkSource {
+class LocalQueue final : public HeldRuns {
  public:
   /// `changed`: called when a sample of a sweep left the queue or ended here.
-  LocalQueue(Store& store, FanOut& fan, SampleChanged changed) : store_(store), fan_(fan), changed_(std::move(changed)) {}
+  LocalQueue(Store& store, FanOut& fan, SampleChanged changed)
+      : store_(store), fan_(fan), changed_(std::move(changed)) {}
 
   int recover() override;
-  std::vector<std::shared_ptr<ActiveRun>> stop() override;
   std::optional<Work> next() override;
   void ack(const std::shared_ptr<ActiveRun>& run) override;
   std::optional<grpc::Status> hold(int n, const Refusal& refuse) override;
   void release(int n, const std::vector<std::shared_ptr<ActiveRun>>& stored) override;
-  std::shared_ptr<ActiveRun> find(const std::string& id) override;
   grpc::Status cancel(const std::string& id, const std::string& name) override;
   grpc::Status cancel_samples(const std::string& sweep_id, const std::string& name, std::vector<std::string>& cancelled,
                               int& running) override;
@@ -40,12 +36,8 @@ class LocalQueue final : public WorkSource {
   Store& store_;
   FanOut& fan_;
   SampleChanged changed_;
-  std::mutex mu_;
-  std::condition_variable cv_;
-  std::deque<std::string> queue_;  ///< run ids, oldest first (mu_)
+  std::deque<std::string> queue_;  ///< run ids, oldest first (mu_); every run held is queued or running
   int inserting_ = 0;              ///< submissions being stored: they hold a queue place (mu_)
-  std::map<std::string, std::shared_ptr<ActiveRun>> active_;  ///< queued and running (mu_)
-  bool stop_ = false;              ///< (mu_)
 };
 
 }  // namespace capture::server

@@ -11,9 +11,12 @@
 
 #include <grpcpp/grpcpp.h>
 
+#include <condition_variable>
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
@@ -85,6 +88,41 @@ class WorkSource {
   /// stop (`running`, counted).
   virtual grpc::Status cancel_samples(const std::string& sweep_id, const std::string& name,
                                       std::vector<std::string>& cancelled, int& running) = 0;
+};
+
+/// What both implementations keep: the runs they hold by id, under one lock
+/// (which also guards each one's own state), the idle workers' wake-up, and
+/// whether the source stopped.
+class HeldRuns : public WorkSource {
+ public:
+  std::vector<std::shared_ptr<ActiveRun>> stop() override {
+    std::vector<std::shared_ptr<ActiveRun>> running;
+    {
+      std::lock_guard lk(mu_);
+      stop_ = true;
+      for (auto& [id, a] : active_)
+        if (a->running) running.push_back(a);
+    }
+    cv_.notify_all();
+    return running;
+  }
+  std::shared_ptr<ActiveRun> find(const std::string& id) override {
+    std::lock_guard lk(mu_);
+    auto it = active_.find(id);
+    return it == active_.end() ? nullptr : it->second;
+  }
+
+ protected:
+  /// What the runs held may still store (mu_ held).
+  double reserved_bytes() const {
+    double reserved = 0.0;
+    for (const auto& [id, a] : active_) reserved += a->est_bytes;
+    return reserved;
+  }
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::map<std::string, std::shared_ptr<ActiveRun>> active_;  ///< (mu_)
+  bool stop_ = false;                                         ///< (mu_)
 };
 
 /// A stored run as the API answers it, with the live figures of the entry
