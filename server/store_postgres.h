@@ -1,5 +1,7 @@
 // The PostgreSQL store (`--store postgres://...`): one database shared by
-// several server replicas. See server/store.h for the interface.
+// several server replicas. See server/store.h for the interface. Its code is
+// server/postgres/: connection.cpp (the pool), schema.cpp (the URI check and
+// the migrations), runs.cpp, sweeps.cpp and leases.cpp.
 //
 // Connections: a pool of at most StoreOptions::pool_size libpq connections,
 // each taken by one call at a time (a mutex-guarded free list); statements
@@ -97,7 +99,7 @@ class PostgresStore final : public Store {
   /// Migrations this open() applied (for tests: concurrent starts migrate once).
   int migrated() const { return migrated_; }
 
-  struct Conn;  ///< one pooled connection (store_postgres.cpp)
+  struct Conn;  ///< one pooled connection (server/postgres/sql.h)
 
  private:
   PostgresStore() = default;

@@ -1,5 +1,7 @@
 // The SQLite store (the default backend): see server/store.h for the
-// interface and its meaning.
+// interface and its meaning. Its code is server/sqlite/: schema.cpp (the
+// files, the schema and its migrations), writer.cpp (group commit and
+// checkpoints), runs.cpp, sweeps.cpp and leases.cpp.
 //
 // Two SQLite files in the data dir: capture.db (the runs) and
 // trajectories.db (their trajectory chunks), so a trajectory's large writes

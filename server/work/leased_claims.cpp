@@ -163,7 +163,6 @@ std::int64_t LeasedClaims::queued_in_store(int extra) {
 }
 
 std::optional<grpc::Status> LeasedClaims::hold(int, const Refusal& refuse) {
-  // Nothing to hold: the store's count is the bound, whichever replica stores the runs.
   Backlog b;
   b.queued = queued_in_store(0);
   std::lock_guard lk(mu_);

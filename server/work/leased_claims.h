@@ -36,13 +36,23 @@ class LeasedClaims final : public HeldRuns {
 
   /// Nothing is queued again: runs of a replica that died are claimed once their leases expire.
   int recover() override { return 0; }
+  /// The lease renewer.
   void start() override;
   void join() override;
+  /// A claim from the store (the oldest QUEUED run, or a RUNNING one whose
+  /// lease expired); idle, the worker asks again every poll_seconds, or when
+  /// a submission here wakes it.
   std::optional<Work> next() override;
+  /// The run leaves: a replica holds only the runs it executes.
   void ack(const std::shared_ptr<ActiveRun>& run) override;
+  /// Nothing is held: the bound counts the runs QUEUED in the store, whichever replica stores them.
   std::optional<grpc::Status> hold(int n, const Refusal& refuse) override;
+  /// Idle workers are woken: the workers of every replica claim the runs from the store.
   void release(int n, const std::vector<std::shared_ptr<ActiveRun>>& stored) override;
+  /// A run running here stops by its flag; a queued one is cancelled in the
+  /// store; one running on another replica is asked through the store.
   grpc::Status cancel(const std::string& id, const std::string& name) override;
+  /// The samples wherever they run, as cancel() does for one run.
   grpc::Status cancel_samples(const std::string& sweep_id, const std::string& name, std::vector<std::string>& cancelled,
                               int& running) override;
 

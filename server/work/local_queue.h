@@ -17,12 +17,19 @@ class LocalQueue final : public HeldRuns {
   LocalQueue(Store& store, FanOut& fan, SampleChanged changed)
       : store_(store), fan_(fan), changed_(std::move(changed)) {}
 
+  /// Every QUEUED or RUNNING run in the store, back to QUEUED and queued from the start.
   int recover() override;
+  /// The oldest queued run.
   std::optional<Work> next() override;
+  /// A run whose result could not be stored is queued again (unless the workers stop).
   void ack(const std::shared_ptr<ActiveRun>& run) override;
+  /// The bound counts the runs queued here and the submissions being stored.
   std::optional<grpc::Status> hold(int n, const Refusal& refuse) override;
+  /// The stored runs join the queue, in their order.
   void release(int n, const std::vector<std::shared_ptr<ActiveRun>>& stored) override;
+  /// A queued run leaves the queue at once; its cancellation is stored, or it is queued again where it was.
   grpc::Status cancel(const std::string& id, const std::string& name) override;
+  /// Every sample held here at once, under the queue's lock.
   grpc::Status cancel_samples(const std::string& sweep_id, const std::string& name, std::vector<std::string>& cancelled,
                               int& running) override;
 
