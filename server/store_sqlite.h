@@ -1,5 +1,7 @@
 // The SQLite store (the default backend): see server/store.h for the
-// interface and its meaning.
+// interface and its meaning. Its code is server/sqlite/: schema.cpp (the
+// files, the schema and its migrations), writer.cpp (group commit and
+// checkpoints), runs.cpp, sweeps.cpp and leases.cpp.
 //
 // Two SQLite files in the data dir: capture.db (the runs) and
 // trajectories.db (their trajectory chunks), so a trajectory's large writes
@@ -20,11 +22,11 @@
 // WAL checkpoints run on a thread and connection of their own (PASSIVE: they
 // never block a writer), so no commit waits for their fsyncs.
 //
-// Leases (issue 22): one process, so the lease columns (epoch, lease_owner,
+// Leases: one process, so the lease columns (epoch, lease_owner,
 // lease_expiry_ns by the system clock) are checked by the single writer;
 // fence_mu_ orders a claim's or re-queue's removal of a partial trajectory
 // with fenced chunk writes (the chunks live in the other file). Schema
-// version in PRAGMA user_version (1: the issue-22 columns), migrated at open.
+// version in PRAGMA user_version (1: the lease columns), migrated at open.
 #pragma once
 
 #include <sqlite3.h>
@@ -37,6 +39,9 @@
 #include "server/store.h"
 
 namespace capture::server {
+namespace sqlite {
+struct Stmt;
+}  // namespace sqlite
 
 class SqliteStore final : public Store {
  public:
@@ -121,6 +126,10 @@ class SqliteStore final : public Store {
   /// The run is RUNNING at the lease's epoch (read connection).
   bool holds(const Lease& lease);
   bool delete_chunks(const std::string& id);
+  /// A write fenced by a lease, run by the writer thread: `sql` (its
+  /// parameters bound by `bind`) must change one row, else the lease is lost
+  /// (kFenced); kError if it failed.
+  Result fenced_update(const char* sql, const std::function<void(sqlite::Stmt&)>& bind);
   std::int64_t next_version() { return ++version_; }
 
   void set_error(const std::string& why);
@@ -131,8 +140,8 @@ class SqliteStore final : public Store {
   sqlite3* trdb_ = nullptr;  ///< trajectories: reads (trmu_)
   sqlite3* cdb_ = nullptr;   ///< the checkpointer's (both files attached)
   std::mutex rmu_, tmu_, trmu_, emu_;
-  std::mutex fence_mu_;      ///< issue 22: a lease check and the chunk write it guards
-  std::atomic<std::int64_t> version_{0};  ///< issue 22: the last version handed out
+  std::mutex fence_mu_;      ///< a lease check and the chunk write it guards
+  std::atomic<std::int64_t> version_{0};  ///< the last version handed out
   std::string last_error_;  ///< emu_
   std::string dir_;
   Sync sync_ = Sync::kNormal;
