@@ -657,7 +657,7 @@ io::FieldError only_error(const v1::Scenario& sc) {
 
 // Nothing accepted is lost: every new field reaches the core as written (the
 // quaternions normalised), and the summary carries the POSE errors.
-TEST(Issue16Inputs, TheGoodScenarioPassesAndEveryFieldReachesTheCore) {
+TEST(TargetFrameInputs, TheGoodScenarioPassesAndEveryFieldReachesTheCore) {
   const v1::Scenario msg = servicer_pose_tumbling();
   ASSERT_TRUE(io::validate(msg).empty()) << all_errors(msg);
   const spatial::SpatialScenario sc = io::to_spatial(msg);
@@ -724,7 +724,7 @@ TEST(Issue16Inputs, TheGoodScenarioPassesAndEveryFieldReachesTheCore) {
   EXPECT_EQ(io::to_proto(s, io::to_spatial(servicer_closed())).capture_orientation_error(), 0.0);
 }
 
-TEST(Issue16Inputs, QuaternionsAreUnitAndFinite) {
+TEST(TargetFrameInputs, QuaternionsAreUnitAndFinite) {
   for (const char* which : {"target.orientation", "target.grasp.orientation"}) {
     SCOPED_TRACE(which);
     auto field = [&](v1::Scenario& sc) {
@@ -748,7 +748,7 @@ TEST(Issue16Inputs, QuaternionsAreUnitAndFinite) {
   }
 }
 
-TEST(Issue16Inputs, AngularVelocityAndGraspOffsetAreFiniteAndCapped) {
+TEST(TargetFrameInputs, AngularVelocityAndGraspOffsetAreFiniteAndCapped) {
   v1::Scenario sc = servicer_pose_tumbling();
   set_vec(sc.mutable_target()->mutable_angular_velocity(), 0.0, kInf, 0.0);
   io::FieldError e = only_error(sc);
@@ -776,7 +776,7 @@ TEST(Issue16Inputs, AngularVelocityAndGraspOffsetAreFiniteAndCapped) {
   EXPECT_NE(e.rule.find("|position| must be at most 100 m"), std::string::npos) << e.rule;
 }
 
-TEST(Issue16Inputs, PlanarRobotsRefuseTheRigidBodyTargetAndTheRotationFields) {
+TEST(TargetFrameInputs, PlanarRobotsRefuseTheRigidBodyTargetAndTheRotationFields) {
   struct Case {
     const char* field;
     void (*set)(v1::Scenario&);
@@ -805,7 +805,7 @@ TEST(Issue16Inputs, PlanarRobotsRefuseTheRigidBodyTargetAndTheRotationFields) {
   }
 }
 
-TEST(Issue16Inputs, RotationFieldsAndGraspOrientationAreForPoseOnly) {
+TEST(TargetFrameInputs, RotationFieldsAndGraspOrientationAreForPoseOnly) {
   for (const auto task : {v1::Capture::TASK_UNSPECIFIED, v1::Capture::POSITION, v1::Capture::POSITION_XY}) {
     SCOPED_TRACE(v1::Capture::Task_Name(task));
     v1::Scenario sc = servicer_pose_tumbling();
@@ -830,7 +830,7 @@ TEST(Issue16Inputs, RotationFieldsAndGraspOrientationAreForPoseOnly) {
   }
 }
 
-TEST(Issue16Inputs, RotationGainsTolerancesAndBands) {
+TEST(TargetFrameInputs, RotationGainsTolerancesAndBands) {
   struct Case {
     const char* field;
     void (*set)(v1::Capture&, double);
@@ -878,7 +878,7 @@ v1::Scenario servicer_parametric_3d(v1::Capture::Task task) {
   return sc;
 }
 
-TEST(Issue16Inputs, ParametricIn3dForARevoluteTreeAndATargetThatDoesNotTumble) {
+TEST(TargetFrameInputs, ParametricIn3dForARevoluteTreeAndATargetThatDoesNotTumble) {
   for (const auto task : {v1::Capture::POSITION, v1::Capture::POSE}) {
     SCOPED_TRACE(v1::Capture::Task_Name(task));
     v1::Scenario sc = servicer_parametric_3d(task);
@@ -932,7 +932,7 @@ TEST(Issue16Inputs, ParametricIn3dForARevoluteTreeAndATargetThatDoesNotTumble) {
 }
 
 // The non-redundant case: the shipped file, the 6-joint arm with a POSE task and LSE.
-TEST(Issue16Inputs, SixJointArmWithAPoseTaskIsNotRedundant) {
+TEST(TargetFrameInputs, SixJointArmWithAPoseTaskIsNotRedundant) {
   v1::Scenario sc = shipped_file("invalid/", "arm6_on_base_pose_lse.json");
   const io::FieldError e = only_error(sc);
   EXPECT_EQ(e.to_string(),
