@@ -54,7 +54,7 @@ const char* to_string(Outcome o);
 /// (JointVec: the engine's joint vector type). Where the engines measure a
 /// figure differently, its comment says both.
 template <class JointVec>
-struct RunSummary {
+struct RunFigures {
   Outcome outcome = Outcome::kRunning;
   std::array<char, 200> failure{};  ///< reason when outcome == kFailed
   bool captured = false;
@@ -95,7 +95,7 @@ struct RunSummary {
 };
 
 /// A planar run's figures.
-struct Summary : RunSummary<VecX> {};
+struct Summary : RunFigures<VecX> {};
 
 inline constexpr std::size_t kMaxEvents = 256;
 

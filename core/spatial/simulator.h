@@ -90,7 +90,7 @@ class SpatialSink {
 };
 
 /// A spatial run's figures: the shared ones (core/summary.h) and the closed loop's solver and POSE errors.
-struct SpatialSummary : RunSummary<VecV> {
+struct SpatialSummary : RunFigures<VecV> {
   std::string solver;                           ///< "LS", "LSE", "LSEI", "WEIGHTED"; "" for OPEN_LOOP
   // POSE runs; 0 otherwise.
   double capture_orientation_error = 0.0;       ///< [rad] |e_R| at capture
