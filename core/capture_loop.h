@@ -34,7 +34,7 @@
 #include <cstdint>
 
 #include "core/capture_monitor.h"
-#include "core/planar/scenario.h"
+#include "core/run_options.h"
 #include "core/solvers.h"
 #include "core/summary.h"
 #include "core/uncertainty/actuators.h"

@@ -11,7 +11,7 @@
 #include <cstdint>
 #include <cstdio>
 
-#include "core/planar/scenario.h"
+#include "core/run_options.h"
 #include "core/summary.h"
 
 namespace capture {

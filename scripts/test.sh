@@ -5,9 +5,9 @@
 #   scripts/test.sh                 everything (what CI runs)
 #   scripts/test.sh --quick         the Release suite only
 #   scripts/test.sh --quick -L unit one CTest label (unit, peer, integration, browser)
-# Two builds run beside the tests before them, at the lowest CPU priority (nice 19), so they only take
-# the cores the tests leave idle: the sanitizer build beside the Release tests, the fuzz build beside
-# the sanitizer tests. Ends with a table of each stage's start and wall time (also on failure, up to
+# The sanitizer build runs beside the Release tests, at the lowest CPU priority (nice 19), so it takes
+# the cores the tests leave idle (the fuzz build beside the sanitizer tests slowed them more than it
+# saved: docs/ci.md). Ends with a table of each stage's start and wall time (also on failure, up to
 # the stage that failed); overlapping stages overlap in it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -62,7 +62,7 @@ wait_bg() {  # NAME STAGE: waits, adds the stage's row, prints the log's end (al
   local waited=$(( $(cat "build/$name.end") - stage_start ))
   row "$label" "$(cat "build/$name.start")" "$(cat "build/$name.end")" "at nice 19; waited for $(( waited > 0 ? waited : 0 )) s"
 }
-rm -f build/san-build.* build/fuzz-build.*
+rm -f build/san-build.*
 begin "dependencies check"; scripts/deps.sh test; end
 begin "configure"; cmake --preset dev >/dev/null; [ "$quick" = 1 ] || cmake --preset asan >/dev/null; end
 begin "Release build"; cmake --build --preset dev; end
@@ -70,12 +70,11 @@ begin "Release build"; cmake --build --preset dev; end
 begin "Release tests"; ctest --preset dev "$@"; end
 [ "$quick" = 1 ] && exit 0
 wait_bg san-build "sanitizer build"
-start_bg fuzz-build env CAPTURE_FUZZ_BUILD_ONLY=1 scripts/fuzz.sh
 # Label nosan: the Release stage only (the browser, Python and a few whole-campaign tests; tests/heavy.h).
 # c-ares (gRPC's DNS resolver) leaks a few bytes at exit when it resolves "localhost": suppressed, ours are not.
 begin "sanitizer tests"
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 LSAN_OPTIONS=suppressions=$PWD/tests/lsan.supp \
   UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 ctest --preset asan -LE nosan "$@"
 end
-wait_bg fuzz-build "fuzz build"
+begin "fuzz build"; CAPTURE_FUZZ_BUILD_ONLY=1 scripts/fuzz.sh; end
 begin "fuzzers"; echo "${CAPTURE_FUZZ_SECONDS:-30} s per target"; CAPTURE_FUZZ_NO_BUILD=1 scripts/fuzz.sh "${CAPTURE_FUZZ_SECONDS:-30}"; end

@@ -31,6 +31,10 @@ add_library(capture_server_lib STATIC
 target_link_libraries(capture_server_lib PUBLIC capture_scenario capture_grpc capture_dds capture_auth_grpc capture_net
                                                 capture_store spdlog::spdlog)
 target_link_libraries(capture_server_lib PUBLIC capture_ros2_dds capture_ros2 capture_urdf)
+# The parts share the heavy gRPC, protobuf and spdlog headers and their templates: compiled as three
+# unity sources (six parts each) they are parsed and instantiated three times, not seventeen, and both
+# cores stay busy (docs/ci.md).
+set_target_properties(capture_server_lib PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 6)
 add_executable(capture-server main.cpp)
 target_link_libraries(capture-server PRIVATE capture_server_lib gRPC::grpc++_reflection)
 install(TARGETS capture-server)

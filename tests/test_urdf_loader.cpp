@@ -588,5 +588,42 @@ TEST(UrdfText, ReferencesToNoCharacterAndControlsInNamesAreRefusedNamingTheEleme
   ASSERT_TRUE(load_urdf("<robot name=\"t\"><!-- &#xD800; -->" + link("b") + "</robot>", m, errors)) << all(errors);
 }
 
+
+// urdfdom 3.0.1 logs a bad value with the value inside console_bridge's printf format: a URDF with
+// "%n" in an origin crashed every process that loaded it (found by fuzz_scenario_json). No name,
+// value or text may hold '%', however written (a character reference too); comments may.
+TEST(UrdfText, PercentSignsNeverReachUrdfdomsFormatStrings) {
+  const std::string good = named_joint_robot("", "j1");
+  ASSERT_NE(good.find("xyz=\""), std::string::npos);  // the joint's axis
+  for (const std::string bad : {std::string("0 %n 0"), std::string("0 %s%s%s%s 0"), std::string("&#37;n"),
+                                std::string("&#x25;x"), std::string("0op%n 0")}) {
+    std::string text = good;
+    const std::size_t at = text.find("xyz=\"") + 5;
+    text.insert(at, bad + " ");
+    spatial::SpatialModel m;
+    std::vector<UrdfError> errors;
+    EXPECT_FALSE(load_urdf(text, m, errors)) << bad;
+    EXPECT_NE(all(errors).find("'%' is not accepted"), std::string::npos) << bad << ": " << all(errors);
+    EXPECT_NE(all(errors).find("attribute 'xyz'"), std::string::npos) << bad << ": " << all(errors);
+  }
+  {  // in a name, and in an element's text
+    spatial::SpatialModel m;
+    std::vector<UrdfError> errors;
+    EXPECT_FALSE(load_urdf(named_joint_robot("", "j%nx"), m, errors));
+    EXPECT_NE(all(errors).find("element <joint> attribute 'name'"), std::string::npos) << all(errors);
+    std::string text = good;
+    text.insert(text.find("</robot>"), "<note>50%n</note>");
+    errors.clear();
+    EXPECT_FALSE(load_urdf(text, m, errors));
+    EXPECT_NE(all(errors).find("the text of element <note>"), std::string::npos) << all(errors);
+  }
+  {  // a comment may say 50 %
+    std::string text = good;
+    text.insert(text.find("</robot>"), "<!-- 50 %n of the mass -->");
+    spatial::SpatialModel m;
+    std::vector<UrdfError> errors;
+    EXPECT_TRUE(load_urdf(text, m, errors)) << all(errors);
+  }
+}
 }  // namespace
 }  // namespace capture

@@ -8,6 +8,8 @@
 //     the stack). The scan accepts a strict subset of XML, on which TinyXML
 //     tokenises exactly as the scan does, so the depth it measures is
 //     TinyXML's recursion depth;
+//     then no '%' in any name, value or text (urdfdom's messages use them as
+//     a printf format);
 //  3. TinyXML parse of our own, for the document order of the joints
 //     (urdfdom keeps joints in a std::map, so a link's child_joints come in
 //     the alphabetical order of the joint names, not the document's);
@@ -394,6 +396,40 @@ BodyInertia combine(const std::vector<InertiaTerm>& terms) {
   return b;
 }
 
+/// urdfdom 3.0.1 reports a bad value through console_bridge with the value inside the printf format
+/// (CONSOLE_BRIDGE_logError(e.what())): a '%' in an attribute or a text is read as a conversion, and
+/// "%n" writes to memory. So no element name, attribute or text may hold one (comments may: urdfdom
+/// never reads them); the walk is on TinyXML's view, after character references (&#37;) are decoded.
+/// Returns the first offender's description, or "".
+std::string percent_problem(const std::string& text) {
+  TiXmlDocument doc;
+  doc.Parse(text.c_str());
+  if (doc.Error()) return "";  // urdfdom refuses it with TinyXML's own message
+  std::vector<const TiXmlNode*> stack = {&doc};
+  const std::string rule =
+      ": '%' is not accepted in URDF names, values or text (urdfdom passes them to printf as its format)";
+  while (!stack.empty()) {
+    const TiXmlNode* node = stack.back();
+    stack.pop_back();
+    if (const TiXmlElement* e = node->ToElement()) {
+      const std::string tag = text::escape_control(text::utf8_prefix(e->Value(), 80));
+      if (std::string_view(e->Value()).find('%') != std::string_view::npos) return "element <" + tag + ">" + rule;
+      for (const TiXmlAttribute* a = e->FirstAttribute(); a != nullptr; a = a->Next())
+        if (std::string_view(a->Value()).find('%') != std::string_view::npos ||
+            std::string_view(a->Name()).find('%') != std::string_view::npos)
+          return "element <" + tag + "> attribute '" + text::escape_control(text::utf8_prefix(a->Name(), 80)) + "'" +
+                 rule;
+    } else if (node->ToText() != nullptr && std::string_view(node->Value()).find('%') != std::string_view::npos) {
+      const TiXmlNode* parent = node->Parent();
+      return "the text of element <" + text::escape_control(text::utf8_prefix(parent != nullptr ? parent->Value() : "?", 80)) +
+             ">" + rule;
+    }
+    for (const TiXmlNode* c = node->LastChild(); c != nullptr; c = c->PreviousSibling())
+      if (c->ToElement() != nullptr || c->ToText() != nullptr) stack.push_back(c);
+  }
+  return "";
+}
+
 /// The robot's <joint> children as the document has them (TinyXML, as urdfdom reads them).
 struct DocJoint {
   std::string name, parent, child;
@@ -565,6 +601,11 @@ bool load_urdf(const std::string& urdf_text, spatial::SpatialModel& out, std::ve
     // 2b. Character references as UTF-8, the same for both parses below.
     std::string decoded;
     if (const std::string why = decode_references(urdf_text, decoded); !why.empty()) {
+      err.add("robot", "XML not accepted: " + why);
+      return false;
+    }
+    // 2c. No '%' where urdfdom could print it.
+    if (const std::string why = percent_problem(decoded); !why.empty()) {
       err.add("robot", "XML not accepted: " + why);
       return false;
     }
