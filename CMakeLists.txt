@@ -13,7 +13,7 @@ option(CAPTURE_BUILD_TESTS "Build the tests (needs GoogleTest, MuJoCo)" ON)
 option(CAPTURE_BUILD_BENCH "Build the benchmarks (needs Google Benchmark, MuJoCo)" ON)
 option(CAPTURE_BUILD_SERVICE "Build capture-server and capturectl (needs gRPC, Cyclone DDS, SQLite, spdlog)" ON)
 option(CAPTURE_SANITIZE "Build with -fsanitize=address,undefined" OFF)
-option(CAPTURE_FUZZ "Build the libFuzzer targets (clang; core, proto and scenario only)" OFF)
+option(CAPTURE_FUZZ "Build the libFuzzer targets (clang; with CAPTURE_SANITIZE they share its objects)" OFF)
 option(CAPTURE_BUILD_CLIENTS "Build capture-sim, capturectl, capture-dashboard" ON)
 
 # Same bits on every x86-64 machine: no FMA contraction, no -march=native.
@@ -59,6 +59,9 @@ if(CAPTURE_BUILD_CLIENTS)
   add_subdirectory(client)
 endif()
 if(CAPTURE_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "CAPTURE_FUZZ needs clang (libFuzzer): configure with the asan preset")
+  endif()
   add_subdirectory(fuzz)
 endif()
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdarg>
 #include <cstdio>
 #include <numbers>
 
@@ -9,11 +10,13 @@ namespace capture {
 namespace {
 constexpr double kPi = std::numbers::pi;
 
-template <class... Args>
-PlanOutcome fail(PlanError e, const char* fmt, Args... args) {
+__attribute__((format(printf, 2, 3))) PlanOutcome fail(PlanError e, const char* fmt, ...) {
   PlanOutcome o;
   o.error = e;
-  std::snprintf(o.reason.data(), o.reason.size(), fmt, args...);
+  va_list args;
+  va_start(args, fmt);
+  std::vsnprintf(o.reason.data(), o.reason.size(), fmt, args);
+  va_end(args);
   return o;
 }
 

@@ -112,7 +112,6 @@ double task_pinv(const IkProblem& p, const SolverOptions& opt, PinvMat& Jp, bool
 using AtMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxIkJoints, kMaxEigRows>;
 void damped_min_norm_step(const AtMat& At, const IkRowVec& b, int structural, double eps, double lmax, double scale,
                           IkVec& y, SolverReport& rep) {
-  const int m = static_cast<int>(At.cols());
   Eigen::JacobiSVD<AtMat, Eigen::HouseholderQRPreconditioner> svd;  // QR of the tall At, then m x m Jacobi
   svd.compute(At, Eigen::ComputeThinU | Eigen::ComputeThinV);
   // At = U S V^T, A = V S U^T, A+ b = U S+ V^T b (singular values descending).

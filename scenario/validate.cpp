@@ -68,8 +68,11 @@ void vec3(Checker& c, const std::string& f, const v1::Vec3& v) {
 
 /// Absent (all 0): the identity. Else unit within 1e-6 (then normalised by to_spatial).
 void quaternion(Checker& c, const std::string& f, const v1::Quaternion& q) {
-  const bool ok = c.finite(f + ".w", q.w()) & c.finite(f + ".x", q.x()) & c.finite(f + ".y", q.y()) &
-                  c.finite(f + ".z", q.z());
+  // Every component is checked (each error named), not only up to the first bad one.
+  bool ok = c.finite(f + ".w", q.w());
+  ok = c.finite(f + ".x", q.x()) && ok;
+  ok = c.finite(f + ".y", q.y()) && ok;
+  ok = c.finite(f + ".z", q.z()) && ok;
   if (!ok) return;
   const double norm = std::sqrt(q.w() * q.w() + q.x() * q.x() + q.y() * q.y() + q.z() * q.z());
   if (norm != 0.0 && std::abs(norm - 1.0) > 1e-6)

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # One dependency script for every entry point (README commands, .ci/run, deploy/Dockerfile).
 # Installs the Debian 12 packages the build, tests and benchmarks need, only if missing.
-# Usage: scripts/deps.sh [build|test|fuzz]   (default: test, a superset of the others)
+# Usage: scripts/deps.sh [build|test]   (default: test, a superset of build)
 set -euo pipefail
 profile="${1:-test}"
 
@@ -23,12 +23,12 @@ test_pkgs=(libgtest-dev libgmock-dev libbenchmark-dev libmujoco-dev libqhull-dev
   # tests/test_ros2_mcap checks the MCAP writer's CRCs against zlib's crc32 (find_package(ZLIB))
   zlib1g-dev)
 
+# clang: the sanitizer build (ASan + UBSan) and the libFuzzer targets it includes
 fuzz_pkgs=(clang libclang-rt-14-dev)
 
 pkgs=("${build_pkgs[@]}")
 case "$profile" in
   test) pkgs+=("${test_pkgs[@]}" "${fuzz_pkgs[@]}") ;;
-  fuzz) pkgs+=("${fuzz_pkgs[@]}") ;;
 esac
 
 missing=()

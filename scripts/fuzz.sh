@@ -1,22 +1,23 @@
 #!/usr/bin/env bash
-# Builds the libFuzzer targets with clang (ASan + UBSan) and runs each for a
-# bounded time from the seed corpus in fuzz/corpus/.
+# Builds the libFuzzer targets (clang, ASan + UBSan: the asan preset, whose
+# product objects the sanitizer tests share) and runs each for a bounded time
+# from the seed corpus in fuzz/corpus/.
 #   scripts/fuzz.sh [SECONDS_PER_TARGET]   (default 30; the dashboard's JSON: 20)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 secs="${1:-30}"
 # CAPTURE_FUZZ_BUILD_ONLY=1: build and stop; CAPTURE_FUZZ_NO_BUILD=1: run what is built (scripts/test.sh times them apart).
 if [ "${CAPTURE_FUZZ_NO_BUILD:-0}" != 1 ]; then
-  scripts/deps.sh fuzz
-  cmake --preset fuzz >/dev/null
-  cmake --build --preset fuzz
+  scripts/deps.sh test
+  cmake --preset asan >/dev/null
+  cmake --build --preset asan --target fuzz_scenario_json fuzz_simulate fuzz_dashboard_json fuzz_plot_script fuzz_urdf
 fi
 [ "${CAPTURE_FUZZ_BUILD_ONLY:-0}" = 1 ] && exit 0
 fuzz_target() {  # NAME CORPUS SECONDS [MAX_LEN [EXTRA FLAGS]]
   local work
   work=$(mktemp -d /tmp/capture-fuzz-$1.XXXXXX)
   echo "== $1 for ${3}s"
-  build/fuzz/fuzz/$1 -max_total_time="$3" -timeout=10 -rss_limit_mb=2048 -max_len="${4:-8192}" -print_final_stats=1 ${5:-} \
+  build/asan/fuzz/$1 -max_total_time="$3" -timeout=10 -rss_limit_mb=2048 -max_len="${4:-8192}" -print_final_stats=1 ${5:-} \
     "$work" "$2" 2>&1 | grep -E "^#|stat::|ERROR|SUMMARY|Done" | tail -6
   rm -rf "$work"
 }

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Builds everything and runs the test suite, then (unless --quick) the same
-# suite under ASan + UBSan (GCC) and each libFuzzer target for a bounded
+# Builds everything and runs the test suite (GCC, Release), then (unless --quick)
+# the same suite under ASan + UBSan (clang; that build also holds the libFuzzer
+# targets, so they share its objects) and each libFuzzer target for a bounded
 # time. Installs what is missing (Debian 12, as root or with sudo).
 #   scripts/test.sh                 everything (what CI runs)
 #   scripts/test.sh --quick         the Release suite only

@@ -15,7 +15,20 @@
 
 #include <gtest/gtest.h>
 
+// CAPTURE_UNDER_SANITIZERS: 1 in the ASan + UBSan build, whichever compiler (GCC defines
+// __SANITIZE_ADDRESS__; clang before 16 says so only through __has_feature).
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_UNDEFINED__)
+#define CAPTURE_UNDER_SANITIZERS 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define CAPTURE_UNDER_SANITIZERS 1
+#endif
+#endif
+#ifndef CAPTURE_UNDER_SANITIZERS
+#define CAPTURE_UNDER_SANITIZERS 0
+#endif
+
+#if CAPTURE_UNDER_SANITIZERS
 #define CAPTURE_RELEASE_STAGE_ONLY() \
   GTEST_SKIP() << "Release stage only (tests/heavy.h): too slow under the sanitizers for what they add here"
 #else

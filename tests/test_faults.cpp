@@ -279,7 +279,7 @@ TEST(Faults, ClientsThatVanishMidStreamFreeTheirResources) {
   RecordProperty("rss_before_kb", before);
   RecordProperty("rss_after_kb", after);
   std::printf("server RSS over 1000 disconnects: %ld kB -> %ld kB\n", before, after);
-#if defined(__SANITIZE_ADDRESS__)
+#if CAPTURE_UNDER_SANITIZERS
   // ASan keeps freed memory in quarantine (256 MB by default): RSS says nothing
   // here; LeakSanitizer checks the server's allocations at its exit instead.
   (void)before;

@@ -314,7 +314,7 @@ TEST_P(SolverTest, LseMeetsADesiredReactionAndTheTask) {
     EXPECT_NEAR(physical_torque(f, qdd), T_des, 1e-9 * (1 + std::abs(T_des)));
     EXPECT_LT((f.ws.J_star * qdd + f.ws.b_star - f.xdd).norm(), 1e-9);
     const Matrix2d JJt = f.ws.J_star * f.ws.J_star.transpose();
-    const MatRX P = MatRX::Identity(n, n) - f.ws.J_star.transpose() * JJt.inverse() * f.ws.J_star;
+    const MatX P = MatX::Identity(n, n) - f.ws.J_star.transpose() * JJt.inverse() * f.ws.J_star;
     const VecX G = P * f.ws.R_map.row(0).transpose();
     const VecX expect = q0 + G * (T_des / G.squaredNorm());
     EXPECT_LT((qdd - expect).norm(), 1e-9 * (1 + expect.norm()));

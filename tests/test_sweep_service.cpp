@@ -102,8 +102,6 @@ v1::SweepRun get_sweep(test::ServerProcess& srv, const std::string& name) {
   return s;
 }
 
-bool ended(v1::Run::State s) { return s == v1::Run::DONE || s == v1::Run::CANCELLED; }
-
 /// WatchSweep to the end: every message, in order. The deadline only bounds a hang: the 50-sample
 /// campaign takes ~30 s of it under ASan on 2 idle cores and timed out at 60 s on a loaded machine.
 std::vector<v1::WatchSweepResponse> watch(test::ServerProcess& srv, const std::string& name, double seconds = 300) {

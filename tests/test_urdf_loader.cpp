@@ -535,7 +535,7 @@ std::string named_joint_robot(const std::string& head, const std::string& jname)
 TEST(UrdfText, CharacterReferencesAreDecodedAsUtf8WhateverTheDeclaration) {
   // Without a declaration TinyXML reads "legacy": &#xFF; was the lone byte
   // 0xFF, &#x141; was 'A'. Both parses must now read the characters.
-  for (const std::string head : {std::string(""), std::string("<?xml version=\"1.0\"?>\n"),
+  for (const std::string& head : {std::string(""), std::string("<?xml version=\"1.0\"?>\n"),
                                  std::string("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"),
                                  std::string("<?xml version=\"1.0\" encoding=\"ISO-8859-1\"?>\n")}) {
     for (const auto& [written, meant] : std::vector<std::pair<std::string, std::string>>{
@@ -552,7 +552,7 @@ TEST(UrdfText, CharacterReferencesAreDecodedAsUtf8WhateverTheDeclaration) {
 }
 
 TEST(UrdfText, ReferencesToNoCharacterAndControlsInNamesAreRefusedNamingTheElement) {
-  for (const std::string head : {std::string(""), std::string("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n")}) {
+  for (const std::string& head : {std::string(""), std::string("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n")}) {
     for (const std::string ref : {"&#xD800;", "&#xDFFF;", "&#x110000;", "&#0;", "&#x0;", "&#99999999999;"}) {
       spatial::SpatialModel m;
       std::vector<UrdfError> errors;
@@ -595,7 +595,7 @@ TEST(UrdfText, ReferencesToNoCharacterAndControlsInNamesAreRefusedNamingTheEleme
 TEST(UrdfText, PercentSignsNeverReachUrdfdomsFormatStrings) {
   const std::string good = named_joint_robot("", "j1");
   ASSERT_NE(good.find("xyz=\""), std::string::npos);  // the joint's axis
-  for (const std::string bad : {std::string("0 %n 0"), std::string("0 %s%s%s%s 0"), std::string("&#37;n"),
+  for (const std::string& bad : {std::string("0 %n 0"), std::string("0 %s%s%s%s 0"), std::string("&#37;n"),
                                 std::string("&#x25;x"), std::string("0op%n 0")}) {
     std::string text = good;
     const std::size_t at = text.find("xyz=\"") + 5;
