@@ -194,6 +194,14 @@ spatial::SpatialScenario to_spatial(const v1::Scenario& s) {
   c.target.omega_world << t.angular_velocity().x(), t.angular_velocity().y(), t.angular_velocity().z();
   c.target.grasp_position_body << t.grasp().position().x(), t.grasp().position().y(), t.grasp().position().z();
   c.target.grasp_orientation_body = unit_quaternion(t.grasp().orientation());
+  if (t.has_inertial()) {
+    const v1::TargetInertial& in = t.inertial();
+    spatial::TargetInertia ti;
+    ti.mass = in.mass();
+    ti.com_body << in.com().x(), in.com().y(), in.com().z();
+    ti.I_com_body << in.ixx(), in.ixy(), in.ixz(), in.ixy(), in.iyy(), in.iyz(), in.ixz(), in.iyz(), in.izz();
+    c.target.set_inertia(ti);
+  }
   c.capture = to_capture_options(cap);
   const auto& sol = s.solver();
   c.reaction_axes = sol.reaction_axes() == v1::Solver::REACTION_AXES_UNSPECIFIED

@@ -8,6 +8,7 @@
 #include "core/spatial/jacobian.h"
 #include "core/spatial/plan3d.h"
 #include "core/spatial/reach.h"
+#include "core/uncertainty/plant.h"
 #include "urdf/urdf_loader.h"
 
 namespace capture::io {
@@ -77,6 +78,35 @@ void quaternion(Checker& c, const std::string& f, const v1::Quaternion& q) {
   const double norm = std::sqrt(q.w() * q.w() + q.x() * q.x() + q.y() * q.y() + q.z() * q.z());
   if (norm != 0.0 && std::abs(norm - 1.0) > 1e-6)
     c.add(f, "must be a unit quaternion (w, x, y, z) within 1e-6, got |q| = " + num(norm));
+}
+
+/// target.inertial: a rigid body's mass properties.
+void target_inertial(Checker& c, const v1::TargetInertial& in) {
+  constexpr double kMaxTargetMass = 1e6;  // [kg]
+  const std::string f = "target.inertial";
+  if (c.finite(f + ".mass", in.mass()) && !(in.mass() > 0.0 && in.mass() <= kMaxTargetMass))
+    c.add(f + ".mass", "must be > 0 and at most " + num(kMaxTargetMass) + " kg, got " + num(in.mass()));
+  vec3(c, f + ".com", in.com());
+  const Vector3d com(in.com().x(), in.com().y(), in.com().z());
+  if (com.allFinite() && com.norm() > kMaxGraspOffset)
+    c.add(f + ".com", "|com| must be at most " + num(kMaxGraspOffset) + " m (from the target's body origin), got " +
+                          num(com.norm()));
+  bool ok = true;
+  for (const auto& [name, v] : {std::pair{".ixx", in.ixx()}, {".iyy", in.iyy()}, {".izz", in.izz()},
+                                {".ixy", in.ixy()}, {".ixz", in.ixz()}, {".iyz", in.iyz()}})
+    ok = c.finite(f + name, v) && ok;
+  if (!ok) return;
+  Eigen::Matrix3d I;
+  I << in.ixx(), in.ixy(), in.ixz(), in.ixy(), in.iyy(), in.iyz(), in.ixz(), in.iyz(), in.izz();
+  const uncertainty::InertiaConsistency k = uncertainty::check_inertia(I);
+  const std::string moments =
+      "principal moments " + num(k.moments[0]) + ", " + num(k.moments[1]) + ", " + num(k.moments[2]) + " kg m^2";
+  if (k.check == uncertainty::InertiaCheck::kNotPositiveDefinite)
+    c.add(f, "the inertia (ixx .. iyz) must be positive definite, got " + moments);
+  else if (k.check == uncertainty::InertiaCheck::kTriangle)
+    c.add(f, "the inertia's principal moments must meet the triangle inequality I1 + I2 >= I3, got " + moments);
+  else if (k.check == uncertainty::InertiaCheck::kNotFinite)
+    c.add(f, "the inertia must be finite");
 }
 
 /// The capture gains, tolerances, hold, start blend, |xdd| bound and hold
@@ -202,6 +232,8 @@ void planar_only_fields(const v1::Scenario& s, Checker& c) {
                                {t.has_angular_velocity(), "target.angular_velocity"},
                                {t.has_grasp(), "target.grasp"}})
     if (has) c.add(f, "applies to URDF robots only (a planar robot's target is a point on a straight line)");
+  if (t.has_inertial())
+    c.add("target.inertial", "applies to URDF robots only (a planar robot's target is a point on a straight line)");
   for (const char* f : rotation_fields(s.capture()))
     c.add(f, "applies to URDF robots only (capture.task POSE; a planar robot's task is the 2-D end-effector position)");
   if (s.capture().task() != v1::Capture::TASK_UNSPECIFIED)
@@ -253,6 +285,7 @@ void validate_spatial_closed_loop(const v1::Scenario& s, Checker& c, const spati
     c.add("target.grasp.position", "|position| must be at most " + num(kMaxGraspOffset) + " m (from the target's body "
                                    "origin), got " + num(r_g.norm()));
   quaternion(c, "target.grasp.orientation", t.grasp().orientation());
+  if (t.has_inertial()) target_inertial(c, t.inertial());
 
   // capture
   const bool task_known = v1::Capture::Task_IsValid(cap.task());

@@ -69,7 +69,9 @@ void SpatialSimulator::init_closed_loop() {
   track_reaction_sigma_ = sc_.solver.kind != SolverKind::kLS;
   capture_.init(sc_.capture, dt);
   sensing_ = sc_.sensing.enabled;
-  if (sensing_) sensor_.init(sc_.sensing, sc_.target, dt);
+  // A rigid target's rotation is integrated beside the robot's state; the sensor reads its truth a latency back.
+  track_.init(sc_.target, dt, sensing_ ? sc_.sensing.latency : 0.0);
+  if (sensing_) sensor_.init(sc_.sensing, sc_.target, dt, &track_);
   eef_.frame = sc_.ee_frame;
   eef_.offset = sc_.ee_offset;
   eef_.rotation = sc_.ee_rotation;
@@ -199,7 +201,8 @@ void SpatialSimulator::controller(double t, Stage& st) {
   // its grasp point on a straight line (acceleration exactly 0): it keeps the constant-velocity laws,
   // so those runs (the POSITION_XY paper twins among them) are unchanged bit for bit.
   // with sensing, the filter's prediction to t (and its own centripetal acceleration).
-  const GraspState g = sensing_ ? sensor_.grasp(t) : sc_.target.grasp(t);
+  // A rigid target: the grasp frame at this RK4 stage's state of its rotation (TargetTrack).
+  const GraspState g = sensing_ ? sensor_.grasp(t) : track_.active() ? track_.stage_grasp(t) : sc_.target.grasp(t);
   const bool ff = sensing_ ? sensor_.tumbling() : sc_.target.tumbling();  // feed the grasp point's (centripetal) acceleration forward
   st.ee_limited = false;
   st.xdd_asked = 0.0;
@@ -248,8 +251,11 @@ void SpatialSimulator::controller(double t, Stage& st) {
   if (pose) {
     // Rotation rows: the free-shape law on the orientation toward the grasp frame (angular acceleration 0):
     //   alpha = -kp_rot e_R - kd_rot (w_ee - w_grasp),  e_R = 2 Log(q_ee q_grasp^-1), world.
+    // A rigid target's grasp frame accelerates (alpha = R w_b'): fed forward, as its point's acceleration is.
     const Vector3d e_R = orientation_error(ee_.orientation, g.orientation);
-    xdd_.tail<3>() = free_shape_command<Vector3d>(c.kp_rot, c.kd_rot, e_R, ee_.omega, Vector3d::Zero(), g.omega);
+    xdd_.tail<3>() = track_.active() && !sensing_
+                         ? free_shape_command<Vector3d>(c.kp_rot, c.kd_rot, e_R, ee_.omega, Vector3d::Zero(), g.omega, g.alpha)
+                         : free_shape_command<Vector3d>(c.kp_rot, c.kd_rot, e_R, ee_.omega, Vector3d::Zero(), g.omega);
   }
 }
 
@@ -326,7 +332,7 @@ void SpatialSimulator::fill_sample(double t) {
   s.reaction_moment = row_.reaction.moment;
   s.s = s_;
   if (closed_loop_) {  // the errors on the true state (stage 1's kinematics at (q, v)) against the grasp frame
-    const GraspState g = sc_.target.grasp(t);
+    const GraspState g = track_.active() ? track_.grasp_now(t) : sc_.target.grasp(t);
     s.target_position = g.position;
     s.target_velocity = g.velocity;
     const Vector3d e = row_.ee_position - s.target_position, ed = row_.ee_velocity - s.target_velocity;
@@ -408,22 +414,23 @@ bool SpatialSimulator::check_after_control(double t) {
   // grasp point of a target that does not turn, else the body origin with the grasp point at |r_g| from it.
   const SpatialTarget& T = sensing_ ? sensor_.estimate() : sc_.target;
   const double tau = sensing_ ? t - sensor_.estimate_time() : t;
+  // (A rigid target's line is its centre of mass's; the sensed estimate is a kinematic target.)
   const bool turning = T.tumbling();
-  const Vector3d ref = turning ? T.position(tau) : T.grasp(tau).position;
+  const Vector3d ref = turning ? T.line_point(tau) : T.grasp(tau).position;
   const Vector3d com = system_com(m, q_, ws_);
   const Vector3d com_velocity = mom0_.linear / m.total_mass();
   const Matrix3d R_base = as_quat(q_.segment<4>(3)).toRotationMatrix();
-  const double rho = turning ? T.grasp_position_body.norm() : 0.0, horizon = std::max(0.0, sc_.sim.duration - t);
+  const double rho = turning ? T.grasp_radius() : 0.0, horizon = std::max(0.0, sc_.sim.duration - t);
   char why[200];
   bool out = false;
   if (reach_ == Reach::kAnnulus) {  // the xy projections (the task's rows)
-    ReachQuery<Vector2d> in{ref.head<2>(), T.velocity_world.head<2>(), rho, com.head<2>(), com_velocity.head<2>(),
+    ReachQuery<Vector2d> in{ref.head<2>(), T.line_velocity().head<2>(), rho, com.head<2>(), com_velocity.head<2>(),
                             com.head<2>() + (R_base * Vector3d(vw_.w0_base.x(), vw_.w0_base.y(), 0.0)).head<2>(),
                             row_.ee_position.head<2>()};
     set_reach(in, vw_.r_min, vw_.r_max, vw_.w0_base.norm(), horizon, flags_);
     out = target_unreachable(in, why, sizeof why);
   } else {
-    ReachQuery<Vector3d> in{ref, T.velocity_world, rho, com, com_velocity, com + R_base * shell_.w0_base, row_.ee_position};
+    ReachQuery<Vector3d> in{ref, T.line_velocity(), rho, com, com_velocity, com + R_base * shell_.w0_base, row_.ee_position};
     set_reach(in, shell_.r_min, shell_.r_max, shell_.w0_base.norm(), horizon, flags_);
     out = target_unreachable(in, why, sizeof why);
   }
@@ -433,6 +440,7 @@ bool SpatialSimulator::check_after_control(double t) {
 }
 
 bool SpatialSimulator::stage(int k, double t, double h, bool control) {
+  if (track_.active()) track_.stage(k, h);
   if (k == 0) return rhs(t, q_, v_, qk_[0], vk_[0], sk_[0], row_, control);
   qtmp_ = q_ + h * qk_[k - 1];
   vtmp_ = v_ + h * vk_[k - 1];
@@ -459,6 +467,7 @@ void SpatialSimulator::integrate(double dt) {
   q_ += (dt / 6.0) * (qk_[0] + 2.0 * qk_[1] + 2.0 * qk_[2] + qk_[3]);
   v_ += (dt / 6.0) * (vk_[0] + 2.0 * vk_[1] + 2.0 * vk_[2] + vk_[3]);
   s_ += (dt / 6.0) * (sk_[0] + 2.0 * sk_[1] + 2.0 * sk_[2] + sk_[3]);
+  if (track_.active()) track_.integrate();
 }
 
 bool SpatialSimulator::end_step() {

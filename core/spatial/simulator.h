@@ -201,6 +201,7 @@ class SpatialSimulator : public CaptureLoop<SpatialSimulator, SpatialSummary, Sp
   enum class Reach { kNone, kAnnulus, kShell } reach_ = Reach::kNone;
   VirtualWorkspace vw_;
   ReachShell shell_;
+  TargetTrack track_;                          ///< a rigid target's rotation, integrated with the robot's RK4
   SpatialTargetSensor sensor_;                 ///< sensing: the controller's grasp frame is the filter's prediction
   /// The target the parametric plan is made from: the prior's mean when sensing, else the true target.
   const SpatialTarget& plan_target() const { return sensing_ ? sensor_.plan_target() : sc_.target; }

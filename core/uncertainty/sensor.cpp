@@ -59,12 +59,15 @@ void PlanarTargetSensor::record(double t, bool at_capture, UncertaintyFigures& f
 // Draw order, spatial prior: CONSTANT_VELOCITY grasp point (x, y, z), its velocity (x, y, z);
 // RIGID_BODY body origin c, v, the rotation vector of R^0 = Exp(sigma n) R0, omega (3 each).
 // Each measurement: position noise (3); RIGID_BODY then the orientation noise (3).
-void SpatialTargetSensor::init(const SensingOptions& o, const spatial::SpatialTarget& truth, double dt) {
+void SpatialTargetSensor::init(const SensingOptions& o, const spatial::SpatialTarget& truth, double dt,
+                               const spatial::TargetTrack* truth_track) {
   o_ = o;
   truth_ = truth;
+  track_ = truth_track != nullptr && truth_track->active() ? truth_track : nullptr;
   schedule_.init(o.rate, o.latency, dt);
   Rng prior(derive_seed(o.seed, 0));
   prior_ = truth;
+  prior_.rigid = false;  // the filters model a constant rate (for a rigid target: a model error)
   if (rigid_body()) {
     RigidBodyState m;
     m.c = truth.position0_world + o.prior_position_sigma * normal3(prior);
@@ -114,7 +117,7 @@ void SpatialTargetSensor::at_step(double t) {
   bool any = false;
   while (schedule_.arrived(t)) {
     const double tm = schedule_.next_taken();
-    const spatial::GraspState g = truth_.grasp(tm);
+    const spatial::GraspState g = track_ ? track_->grasp_at(tm) : truth_.grasp(tm);
     const Eigen::Vector3d zp = g.position + o_.position_noise * normal3(noise_);
     if (rigid_body()) {
       const Eigen::Quaterniond ZR = (exp_rotation(o_.orientation_noise * normal3(noise_)) * g.orientation).normalized();
@@ -131,7 +134,7 @@ void SpatialTargetSensor::at_step(double t) {
 }
 
 void SpatialTargetSensor::record(double t, bool at_capture, UncertaintyFigures& f) const {
-  const spatial::GraspState e = grasp(t), g = truth_.grasp(t);
+  const spatial::GraspState e = grasp(t), g = track_ ? track_->grasp_now(t) : truth_.grasp(t);
   const double ep = (e.position - g.position).norm();
   const double ev = (e.velocity - g.velocity).norm();
   const double er = rigid_body() ? spatial::orientation_error(e.orientation, g.orientation).norm() : 0.0;

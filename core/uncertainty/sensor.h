@@ -74,7 +74,9 @@ class PlanarTargetSensor {
 /// URDF robots: the CONSTANT_VELOCITY filter on the grasp point (3-D) or the RIGID_BODY filter.
 class SpatialTargetSensor {
  public:
-  void init(const SensingOptions& o, const spatial::SpatialTarget& truth, double dt);
+  /// truth_track: a rigid target's integrated truth (measurements and errors read it); null: truth's closed form.
+  void init(const SensingOptions& o, const spatial::SpatialTarget& truth, double dt,
+            const spatial::TargetTrack* truth_track = nullptr);
   void at_step(double t);
   /// The controller's grasp frame at (stage) time t: the filter's prediction. CONSTANT_VELOCITY: acceleration 0,
   /// orientation the target's initial grasp orientation (that filter serves tasks without orientation only).
@@ -98,6 +100,7 @@ class SpatialTargetSensor {
   void refresh();  ///< estimate_ from the filter's state at its time
   SensingOptions o_;
   spatial::SpatialTarget truth_, prior_, plan_, estimate_;  ///< estimate_: the filter's state, anchored at t_est_
+  const spatial::TargetTrack* track_ = nullptr;              ///< a rigid target's truth (grasp_at, grasp_now)
   double t_est_ = 0.0;
   MeasurementSchedule schedule_;
   Rng noise_;
