@@ -1,7 +1,7 @@
 // capture-sim: run, validate and compare capture scenarios from files.
 //
 //   capture-sim run SCENARIO.json --out DIR [--realtime-factor X] [--robots DIR] [--mcap FILE]
-//   capture-sim validate SCENARIO.json [--robots DIR]
+//   capture-sim validate SCENARIO.json [--robots DIR] [--strict]  (warnings on stderr; --strict: they fail it)
 //   capture-sim compare DIR...
 //   capture-sim sweep SWEEP.json --out DIR [--index K] [--jobs N]
 //   capture-sim sweep-merge DIR
@@ -50,7 +50,8 @@ std::string hold_status(const v1::RunSummary& s) {
 /// --robots: the robot library searched for robot.urdf_file after the scenario's folder.
 std::string g_robots;
 
-bool load(const std::string& path, v1::Scenario& sc) {
+/// Loads, resolves and validates; the validation errors go to stderr. warnings (optional): what loading assumed.
+bool load(const std::string& path, v1::Scenario& sc, std::vector<io::FieldError>* warnings = nullptr) {
   std::string err;
   if (!io::load_scenario_file(path, sc, err)) {
     std::cerr << "capture-sim: " << io::escape_control(err) << "\n";
@@ -60,7 +61,8 @@ bool load(const std::string& path, v1::Scenario& sc) {
     std::cerr << path << ": " << io::escape_control(fe.to_string()) << "\n";
     return false;
   }
-  const auto errors = io::validate(sc);
+  std::vector<io::FieldError> local;
+  const auto errors = io::validate(sc, warnings != nullptr ? *warnings : local);
   for (const auto& e : errors) std::cerr << path << ": " << io::escape_control(e.to_string()) << "\n";
   return errors.empty();
 }
@@ -472,6 +474,8 @@ int main(int argc, char** argv) {
   auto* val = app.add_subcommand("validate", "report every problem of a scenario");
   val->add_option("scenario", file)->required();
   val->add_option("--robots", g_robots, robots_help);
+  bool strict = false;
+  val->add_flag("--strict", strict, "warnings (what loading the URDF assumed) fail the validation (exit 1)");
   std::vector<std::string> dirs;
   auto* cmp = app.add_subcommand("compare", "side-by-side table of result folders");
   cmp->add_option("dirs", dirs)->required();
@@ -506,7 +510,14 @@ int main(int argc, char** argv) {
   if (*smerge) return cmd_sweep_merge(out);
   if (*val) {
     v1::Scenario sc;
-    if (!load(file, sc)) return 1;
+    std::vector<io::FieldError> warnings;
+    const bool ok = load(file, sc, &warnings);
+    for (const auto& w : warnings) std::cerr << file << ": warning: " << io::escape_control(w.to_string()) << "\n";
+    if (!ok) return 1;
+    if (strict && !warnings.empty()) {
+      std::cerr << file << ": --strict: " << warnings.size() << " warning(s) count as errors\n";
+      return 1;
+    }
     if (io::is_spatial(sc)) {
       // Closed loop: the checks the run makes before its first step (the PARAMETRIC plan, a planar chain).
       if (sc.capture().method() != v1::Capture::OPEN_LOOP) {

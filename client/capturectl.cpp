@@ -739,6 +739,9 @@ int main(int argc, char** argv) {
     for (const auto& v : resp.violations())
       std::fprintf(stderr, "%s: %s: %s\n", file.c_str(), io::escape_control(v.field()).c_str(),
                    io::escape_control(v.description()).c_str());
+    for (const auto& v : resp.warnings())
+      std::fprintf(stderr, "%s: warning: %s: %s\n", file.c_str(), io::escape_control(v.field()).c_str(),
+                   io::escape_control(v.description()).c_str());
     if (resp.valid()) std::printf("%s: valid\n", file.c_str());
     return resp.valid() ? 0 : 1;
   }

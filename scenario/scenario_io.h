@@ -74,6 +74,8 @@ void check_wire(const google::protobuf::Message& m, std::vector<FieldError>& out
 /// Every problem found (empty when valid), at most Limits::kMaxErrors of them
 /// plus one that counts the rest.
 std::vector<FieldError> validate(const v1::Scenario& s);
+/// The same, and what loading assumed (URDF robots; docs/robots.md) into `warnings`.
+std::vector<FieldError> validate(const v1::Scenario& s, std::vector<FieldError>& warnings);
 
 /// sim.output_rate when absent: 100 Hz, or every step when 10 ms is not a whole number of steps.
 double default_output_rate(double dt);
@@ -203,6 +205,13 @@ bool spatial_pose_columns(const v1::Scenario& s);
 std::string spatial_csv_header(int n, bool pose = false);
 /// One row (no newline); pose: the POSE columns too (the header's choice).
 void append_spatial_csv_row(std::string& line, const spatial::SpatialSample& s, bool pose = false);
+
+/// The model of a URDF robot as the scenario asks for it: robot.urdf loaded
+/// with robot.mount, robot.joint_losses applied. warnings (optional): what
+/// loading assumed, each "robot.urdf: <element>: <what was done>" (or
+/// "robot.joint_losses...: ..."). Errors as urdf_io::load_urdf's.
+bool load_robot(const v1::Robot& robot, spatial::SpatialModel& model, std::vector<FieldError>& errors,
+                std::vector<FieldError>* warnings = nullptr);
 
 /// Converts a validated URDF scenario (robot.urdf inline) for the core.
 /// Throws std::invalid_argument naming the field (robot.urdf,

@@ -144,17 +144,56 @@ bool spatial_pose_columns(const v1::Scenario& s) {
   return is_spatial(s) && s.capture().method() != v1::Capture::OPEN_LOOP && s.capture().task() == v1::Capture::POSE;
 }
 
+bool load_robot(const v1::Robot& robot, spatial::SpatialModel& model, std::vector<FieldError>& errors,
+                std::vector<FieldError>* warnings) {
+  urdf_io::BaseMount mount;
+  urdf_io::LoadOptions options;
+  if (robot.has_mount()) {
+    const v1::BaseMount& b = robot.mount();
+    if (!b.name().empty()) mount.name = b.name();
+    mount.mass = b.mass();
+    mount.com << b.com().x(), b.com().y(), b.com().z();
+    const v1::SymmetricInertia& I = b.inertia();
+    mount.I_com << I.ixx(), I.ixy(), I.ixz(), I.ixy(), I.iyy(), I.iyz(), I.ixz(), I.iyz(), I.izz();
+    mount.X_base_root.R = unit_quaternion(b.root_pose().orientation()).toRotationMatrix();
+    mount.X_base_root.p << b.root_pose().position().x(), b.root_pose().position().y(), b.root_pose().position().z();
+    options.mount = &mount;
+  }
+  std::vector<urdf_io::UrdfError> errs;
+  std::vector<urdf_io::UrdfWarning> warns;
+  const bool ok = urdf_io::load_urdf(robot.urdf(), model, errs, &warns, options);
+  errors.clear();
+  for (const auto& e : errs) errors.push_back({"robot.urdf", e.to_string()});
+  if (warnings != nullptr) {
+    warnings->clear();
+    const bool off = robot.joint_losses().off();
+    for (const auto& w : warns)
+      if (!(off && w.rule.starts_with("<dynamics>"))) warnings->push_back({"robot.urdf", w.to_string()});
+    if (ok && off && model.has_losses())
+      warnings->push_back({"robot.joint_losses.off", "the URDF's <dynamics> damping and friction are ignored"});
+  }
+  if (!ok) return false;
+  if (robot.joint_losses().off()) {
+    model.damping.clear();
+    model.friction.clear();
+  }
+  if (robot.joint_losses().friction_smoothing_velocity() > 0.0)
+    model.friction_smoothing_velocity = robot.joint_losses().friction_smoothing_velocity();
+  return true;
+}
+
 spatial::SpatialScenario to_spatial(const v1::Scenario& s) {
   spatial::SpatialScenario c;
   c.name = s.name();
   if (s.robot().kind_case() != v1::Robot::kUrdf)
     throw std::invalid_argument("to_spatial: robot.urdf: no URDF text (resolve robot.urdf_file and validate first)");
-  std::vector<urdf_io::UrdfError> errors;
-  if (!urdf_io::load_urdf(s.robot().urdf(), c.model, errors)) {
+  std::vector<FieldError> errors, warnings;
+  if (!load_robot(s.robot(), c.model, errors, &warnings)) {
     std::string why = "to_spatial: robot.urdf: the URDF does not load (validate first)";
-    if (!errors.empty()) why += ": " + errors.front().element + ": " + errors.front().rule;
+    if (!errors.empty()) why += ": " + errors.front().to_string();
     throw std::invalid_argument(why);
   }
+  for (const FieldError& w : warnings) c.load_warnings.push_back(w.to_string());
   const int n = c.model.n;
   const auto& in = s.initial_state();
   c.q0.setZero(c.model.nq());
@@ -325,6 +364,7 @@ v1::RunSummary to_proto(const spatial::SpatialSummary& s, const spatial::Spatial
   p.set_final_base_rate(s.final_base_rate);
   p.set_final_attitude_error(s.final_attitude_error);
   p.set_joint_travel(s.joint_travel);
+  for (const std::string& w : sc.load_warnings) p.add_warnings(w);
   switch (sc.method) {
     case spatial::SpatialMethod::kOpenLoop:
       p.set_method("OPEN_LOOP");

@@ -1,10 +1,13 @@
 // Validation of capture.v1.Scenario: every field, path-named errors.
+#include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
 #include "scenario/scenario_io.h"
 #include "scenario/uncertainty_io.h"
 #include "core/planar/ik.h"
+#include "core/spatial/dynamics.h"
 #include "core/spatial/jacobian.h"
 #include "core/spatial/plan3d.h"
 #include "core/spatial/reach.h"
@@ -32,9 +35,13 @@ std::string num(double v) {
   return s;
 }
 
+/// RK4 is stable on qd' = -rate qd for dt * rate < 2.785; the margin keeps the losses' transient accurate too.
+constexpr double kMaxLossRateSteps = 2.0;
+
 class Checker {
  public:
   std::vector<FieldError> errors;
+  std::vector<FieldError> warnings;  ///< what loading assumed (the scenario stays valid)
   void add(const std::string& field, const std::string& rule) { errors.push_back({field, rule}); }
   bool finite(const std::string& f, double v) {
     if (std::isfinite(v)) return true;
@@ -178,6 +185,8 @@ void attitude_recovery_rules(const v1::Scenario& s, Checker& c) {
 /// The fields of a URDF robot's scenario that a planar one must not carry.
 void planar_only_fields(const v1::Scenario& s, Checker& c) {
   if (s.robot().has_end_effector()) c.add("robot.end_effector", "applies to URDF robots only (robot.urdf)");
+  if (s.robot().has_mount()) c.add("robot.mount", "applies to URDF robots only (robot.urdf)");
+  if (s.robot().has_joint_losses()) c.add("robot.joint_losses", "applies to URDF robots only (robot.urdf)");
   const auto& in = s.initial_state();
   for (const auto& [has, f] : {std::pair{in.has_base_position(), "initial_state.base_position"},
                                {in.has_base_orientation(), "initial_state.base_orientation"},
@@ -399,13 +408,8 @@ void validate_spatial_closed_loop(const v1::Scenario& s, Checker& c, const spati
       c.add(p + ".qdd_max", "must be >= 0 (a joint must be able to stop), got " + num(b.qdd_max()));
   }
   // LSEI keeps q within the URDF's lower/upper: the start must be inside.
+  // (urdfdom's lower = upper = 0 placeholder is read as "no limit" by the loader.)
   if (model_ok && sol.kind() == v1::Solver::LSEI) {
-    // urdfdom reads a missing lower / upper as 0: a <limit> without them would lock the joint at 0.
-    for (int i = 1; i <= n; ++i)
-      if (model.limits[i].lower == 0.0 && model.limits[i].upper == 0.0)
-        c.add("robot.urdf", "joint '" + model.joint_names[i] +
-                                "': the URDF limit gives lower = upper = 0 (missing lower/upper?), which locks it under "
-                                "LSEI; give lower/upper or use a continuous joint");
     const auto& in = s.initial_state();
     for (int i = 0; i < n && i < in.q_size(); ++i) {
       const auto& lim = model.limits[i + 1];
@@ -428,11 +432,47 @@ void validate_spatial(const v1::Scenario& s, Checker& c, int& n, bool& model_ok,
   } else if (const std::size_t at = invalid_utf8_at(robot.urdf()); at != std::string_view::npos) {
     c.add("robot.urdf", "not UTF-8 text (byte " + std::to_string(at) + " starts no UTF-8 sequence)");
   } else {
-    std::vector<urdf_io::UrdfError> errors;
-    model_ok = urdf_io::load_urdf(robot.urdf(), model, errors);
-    for (const auto& e : errors) c.add("robot.urdf", e.to_string());
-    if (!model_ok && errors.empty()) c.add("robot.urdf", "not a valid URDF robot");
-    if (model_ok) n = model.n;
+    bool mount_ok = true;
+    if (robot.has_mount()) {
+      const std::size_t before = c.errors.size();
+      const auto& b = robot.mount();
+      c.positive("robot.mount.mass", b.mass());
+      vec3(c, "robot.mount.com", b.com());
+      const auto& I = b.inertia();
+      for (const auto& [v, f] : {std::pair{I.ixx(), "ixx"}, {I.iyy(), "iyy"}, {I.izz(), "izz"}, {I.ixy(), "ixy"},
+                                 {I.ixz(), "ixz"}, {I.iyz(), "iyz"}})
+        c.finite(std::string("robot.mount.inertia.") + f, v);
+      vec3(c, "robot.mount.root_pose.position", b.root_pose().position());
+      quaternion(c, "robot.mount.root_pose.orientation", b.root_pose().orientation());
+      if (c.errors.size() == before) {
+        Eigen::Matrix3d M;
+        M << I.ixx(), I.ixy(), I.ixz(), I.ixy(), I.iyy(), I.iyz(), I.ixz(), I.iyz(), I.izz();
+        const Eigen::Vector3d l = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(M, Eigen::EigenvaluesOnly).eigenvalues();
+        if (!(l(0) > 1e-12 * std::abs(l(2))))
+          c.add("robot.mount.inertia", "must be positive definite (principal moments " + num(l(0)) + ", " + num(l(1)) +
+                                           ", " + num(l(2)) + " kg m^2)");
+        else if (!(l(0) + l(1) >= l(2) * (1.0 - 1e-9)))
+          c.add("robot.mount.inertia", "principal moments break the triangle inequality (" + num(l(0)) + " + " +
+                                           num(l(1)) + " < " + num(l(2)) + " kg m^2)");
+      }
+      mount_ok = c.errors.size() == before;
+    }
+    const auto& losses = robot.joint_losses();
+    if (c.finite("robot.joint_losses.friction_smoothing_velocity", losses.friction_smoothing_velocity()) &&
+        losses.friction_smoothing_velocity() < 0.0)
+      c.add("robot.joint_losses.friction_smoothing_velocity",
+            "must be > 0 (0 or absent: 0.01 rad/s), got " + num(losses.friction_smoothing_velocity()));
+    if (mount_ok) {
+      std::vector<FieldError> errors;
+      model_ok = load_robot(robot, model, errors, &c.warnings);
+      for (const auto& e : errors) c.add(e.field, e.rule);
+      if (!model_ok && errors.empty()) c.add("robot.urdf", "not a valid URDF robot");
+      if (model_ok && robot.has_mount() &&
+          std::count_if(model.frames.begin(), model.frames.end(),
+                        [&](const spatial::Frame& f) { return f.name == model.body_names[0]; }) > 1)
+        c.add("robot.mount.name", "'" + model.body_names[0] + "' is also a link of the URDF: give the base another name");
+      if (model_ok) n = model.n;
+    }
   }
   if (robot.links_size() > 0) c.add("robot.links", "must be empty with a URDF robot (the URDF describes the links)");
   const auto& ee = robot.end_effector();
@@ -498,6 +538,11 @@ void validate_spatial(const v1::Scenario& s, Checker& c, int& n, bool& model_ok,
 }  // namespace
 
 std::vector<FieldError> validate(const v1::Scenario& s) {
+  std::vector<FieldError> warnings;
+  return validate(s, warnings);
+}
+
+std::vector<FieldError> validate(const v1::Scenario& s, std::vector<FieldError>& warnings) {
   Checker c;
   // Unknown fields and enum numbers first: binary requests and JSON numbers carry them past the parser.
   check_wire(s, c.errors);
@@ -667,6 +712,26 @@ std::vector<FieldError> validate(const v1::Scenario& s) {
   validate_plant(s, robot, c.errors);
   validate_sensing(s, robot, c.errors);
   validate_actuators(s, robot, c.errors);
+  // Joint losses under explicit RK4: their fastest decay must be resolved by dt (at the initial configuration).
+  if (spatial && model_ok && dt_ok && spatial_model.has_losses() && s.initial_state().q_size() == n) {
+    spatial::VecQ q0 = spatial::VecQ::Zero(spatial_model.nq());
+    q0[3] = 1.0;
+    for (int i = 0; i < n; ++i) q0[7 + i] = s.initial_state().q(i);
+    if (q0.allFinite()) {
+      spatial::SpatialWorkspace ws(spatial_model);
+      const double rate = spatial::joint_loss_rate(spatial_model, q0, ws);
+      if (!(dt * rate <= kMaxLossRateSteps)) {
+        bool friction = false;
+        for (double f : spatial_model.friction) friction = friction || f != 0.0;
+        c.add(friction ? "robot.joint_losses.friction_smoothing_velocity" : "sim.dt",
+              "the joint losses decay at up to " + num(rate) + " 1/s at the initial configuration, too fast for sim.dt " +
+                  num(dt) + " s under RK4 (dt * rate = " + num(dt * rate) + " > " + num(kMaxLossRateSteps) + "): " +
+                  (friction ? "raise friction_smoothing_velocity (the Coulomb law's tanh scale) or lower sim.dt"
+                            : "lower sim.dt (the URDF's <dynamics> damping against the lightest joint's inertia)"));
+      }
+    }
+  }
+  warnings = c.warnings;
   if (c.errors.size() > Limits::kMaxErrors) {
     const std::size_t more = c.errors.size() - Limits::kMaxErrors;
     c.errors.resize(Limits::kMaxErrors);

@@ -97,12 +97,18 @@ grpc::Status Admission::not_stored(const std::string& what, int code, const std:
 }
 
 grpc::Status Admission::validate(const v1::Scenario& sc, v1::ValidateScenarioResponse* out) const {
-  const auto errors = io::validate(sc);
+  std::vector<io::FieldError> warnings;
+  const auto errors = io::validate(sc, warnings);
   out->set_valid(errors.empty());
   for (const auto& e : errors) {
     auto* v = out->add_violations();
     v->set_field(e.field);
     v->set_description(e.rule);
+  }
+  for (const auto& w : warnings) {
+    auto* v = out->add_warnings();
+    v->set_field(w.field);
+    v->set_description(w.rule);
   }
   return grpc::Status::OK;
 }

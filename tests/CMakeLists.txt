@@ -151,6 +151,8 @@ capture_test(test_spatial_dynamics "unit" capture_core)
 # The spatial Generalized Jacobian, reaction rows and orientation error (shipped robots: URDF).
 capture_test(test_spatial_jacobian "unit" capture_urdf)
 capture_test(test_urdf_loader "unit" capture_urdf capture_text)
+# Joint losses: Coulomb against its closed form, momentum and energy, inverse dynamics.
+capture_test(test_joint_losses "unit" capture_urdf)
 # The spatial dynamics against MuJoCo 2.2.2 loading the same URDF text.
 capture_peer_test(test_spatial_mujoco capture_urdf mujoco::mujoco)
 

@@ -552,9 +552,9 @@ TEST(SpatialReviewIgnoredFields, JointBoundsLengthScaleReactionAxes) {
   }
 }
 
-// Item 4: urdfdom reads a <limit> without lower / upper as 0 / 0, which LSEI
-// would take as a locked joint.
-TEST(SpatialReviewUrdfLimits, MissingLowerUpperLocksTheJointUnderLsei) {
+// urdfdom reads a <limit> without lower / upper as 0 / 0: the loader takes
+// that placeholder as "no position limit" and says so in a warning.
+TEST(SpatialReviewUrdfLimits, MissingLowerUpperIsUnlimitedWithAWarning) {
   v1::Scenario sc = servicer_closed();
   std::string urdf = sc.robot().urdf();
   const std::string limit = R"(<limit lower="-2.618" upper="2.618" velocity="0.3" effort="50"/>)";  // wrist_pitch
@@ -563,16 +563,15 @@ TEST(SpatialReviewUrdfLimits, MissingLowerUpperLocksTheJointUnderLsei) {
   ASSERT_EQ(urdf.find(limit, at + 1), std::string::npos);  // only wrist_pitch's
   urdf.replace(at, limit.size(), R"(<limit velocity="0.3" effort="50"/>)");
   sc.mutable_robot()->set_urdf(urdf);
-  sc.mutable_initial_state()->set_q(5, 0.0);  // inside [0, 0]: only the locked joint is left to report
-  ASSERT_EQ(io::to_spatial(sc).limits[5].q_min, 0.0);  // the loader's reading: lower = upper = 0
-  ASSERT_EQ(io::to_spatial(sc).limits[5].q_max, 0.0);
-  EXPECT_TRUE(io::validate(sc).empty()) << all_errors(sc);  // LSE: limits unused
+  EXPECT_EQ(io::to_spatial(sc).limits[5].q_min, -std::numeric_limits<double>::infinity());
+  EXPECT_EQ(io::to_spatial(sc).limits[5].q_max, std::numeric_limits<double>::infinity());
+  EXPECT_EQ(io::to_spatial(sc).load_warnings.size(), 1u);
   sc.mutable_solver()->set_kind(v1::Solver::LSEI);
-  const auto errors = io::validate(sc);
-  ASSERT_EQ(errors.size(), 1u) << all_errors(sc);
-  EXPECT_EQ(errors[0].to_string(),
-            "robot.urdf: joint 'wrist_pitch': the URDF limit gives lower = upper = 0 (missing lower/upper?), which "
-            "locks it under LSEI; give lower/upper or use a continuous joint");
+  std::vector<io::FieldError> warnings;
+  EXPECT_TRUE(io::validate(sc, warnings).empty()) << all_errors(sc);
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_EQ(warnings[0].to_string(),
+            "robot.urdf: joint 'wrist_pitch': <limit> lower = upper = 0 (urdfdom's value when absent): position unlimited");
 }
 
 // Item 5: solver.length_scale within [1e-3, 1e3] m.

@@ -531,6 +531,131 @@ TEST(SpatialMujoco, CoordinateMapHasNoTdotTerm) {
 
 /// `seeds` random trees with n moving joints each (n = n_of(seed)), each
 /// compared at 8 random states.
+// ---------------------------------------------------------------------------
+// Joint losses and the field's files. MuJoCo reads <dynamics damping> into
+// dof_damping and applies -damping qvel as a passive force (passive forces
+// on, the default): its qacc then holds the damping, as our forward dynamics.
+
+/// `urdf` with <dynamics damping="d_k"/> on the k-th moving joint (d cycling through `damping`).
+std::string with_damping(std::string urdf, const std::vector<double>& damping) {
+  std::size_t at = 0;
+  int k = 0;
+  while ((at = urdf.find("<joint ", at)) != std::string::npos) {
+    const std::size_t head_end = urdf.find('>', at);
+    const std::string head = urdf.substr(at, head_end - at);
+    const std::size_t close = urdf.find("</joint>", head_end);
+    if (head.find("type=\"fixed\"") == std::string::npos && close != std::string::npos) {
+      const std::string dyn = "<dynamics damping=\"" + test::mjs_detail::fmt17(damping[k++ % damping.size()]) + "\"/>";
+      urdf.insert(close, dyn);
+    }
+    at = head_end;
+  }
+  return urdf;
+}
+
+/// `urdf` without its <visual> and <collision> elements (MuJoCo's importer would open their meshes).
+std::string without_geometry(std::string urdf) {
+  for (const std::string tag : {"visual", "collision"}) {
+    std::size_t at;
+    while ((at = urdf.find("<" + tag)) != std::string::npos) {
+      const std::size_t end = urdf.find("</" + tag + ">", at);
+      if (end == std::string::npos) break;
+      urdf.erase(at, end + tag.size() + 3 - at);
+    }
+  }
+  return urdf;
+}
+
+TEST(SpatialMujoco, DampingAgreesWithMujoco) {
+  Peer p(with_damping(kInlineRobot, {0.3, 1.1, 2.0, 0.7}));
+  ASSERT_TRUE(p.sm.has_losses());
+  for (int i = 1; i <= p.sm.n; ++i) EXPECT_EQ(p.m->dof_damping[p.dadr[i]], p.sm.damping[i]) << p.sm.joint_names[i];
+  std::mt19937 rng(17);
+  for (int trial = 0; trial < 10; ++trial) {
+    const State s = random_state(p.sm, rng);
+    compare_at(p, s, "damped inline state " + std::to_string(trial), kTol, " (damped)");
+    // the damping matters at these rates: the lossless accelerations differ
+    SpatialModel lossless = p.sm;
+    lossless.damping.clear();
+    lossless.friction.clear();
+    SpatialWorkspace a(p.sm), b(lossless);
+    spatial::forward_dynamics(p.sm, s.q, s.v, s.tau, a);
+    spatial::forward_dynamics(lossless, s.q, s.v, s.tau, b);
+    EXPECT_GT((a.vdot - b.vdot).norm(), 1e-3 * b.vdot.norm());
+  }
+  record_worst();
+}
+
+std::string read_robot(const std::string& rel) {
+  return read_text(std::filesystem::path(CAPTURE_SOURCE_DIR) / "robots" / rel);
+}
+
+/// SPART's spacecraft with a 3-DOF arm, as published (no <limit>): our model agrees with MuJoCo's.
+TEST(SpatialMujoco, SpartSpacecraftArmAgrees) {
+  Peer p(without_geometry(read_robot("third_party/spart/SC_3DoF.urdf")));
+  ASSERT_EQ(p.sm.n, 3);
+  compare_inertias(p, "SC_3DoF", 1e-12);
+  std::mt19937 rng(23);
+  for (int trial = 0; trial < 8; ++trial) {
+    const State s = random_state(p.sm, rng);
+    compare_at(p, s, "SC_3DoF state " + std::to_string(trial), kTol, " (SPART)");
+    compare_totals(p, s, "SC_3DoF state " + std::to_string(trial));
+  }
+  record_worst();
+}
+
+/// The KUKA arms (fixed-base files, damped joints) mounted on a base: our
+/// mount equals the same base written into the URDF as a root link with a
+/// fixed joint, and that robot, damping included, agrees with MuJoCo.
+TEST(SpatialMujoco, MountedKukaArmsWithDampingAgree) {
+  for (const auto& [file, root] : {std::pair{"third_party/spart/kuka_iiwa.urdf", "lbr_iiwa_link_0"},
+                                   {"third_party/spart/kuka_lwr.urdf", "calib_kuka_arm_base_link"}}) {
+    SCOPED_TRACE(file);
+    const std::string arm = without_geometry(read_robot(file));
+    // The mount as the scenario gives it ...
+    urdf_io::BaseMount mount;
+    mount.name = "bus";
+    mount.mass = 200.0;
+    mount.com = Vector3d(0.01, -0.02, 0.0);
+    mount.I_com = Vector3d(20.0, 22.0, 18.0).asDiagonal();
+    mount.X_base_root.p = Vector3d(0.1, 0.0, 0.5);
+    mount.X_base_root.R = Eigen::AngleAxisd(0.25, Vector3d::UnitY()).toRotationMatrix();
+    urdf_io::LoadOptions options;
+    options.mount = &mount;
+    SpatialModel mounted;
+    std::vector<urdf_io::UrdfError> errors;
+    ASSERT_TRUE(urdf_io::load_urdf(arm, mounted, errors, nullptr, options));
+    // ... and written into the URDF.
+    std::string text = arm;
+    const std::size_t robot = text.find('>', text.find("<robot "));
+    const Vector3d rpy = test::mjs_detail::R_to_rpy(mount.X_base_root.R);
+    text.insert(robot + 1, std::string("\n<link name=\"bus\"><inertial><origin xyz=\"0.01 -0.02 0\"/><mass value=\"200\"/>") +
+                               "<inertia ixx=\"20\" iyy=\"22\" izz=\"18\" ixy=\"0\" ixz=\"0\" iyz=\"0\"/></inertial></link>\n" +
+                               "<joint name=\"bus_mount\" type=\"fixed\"><parent link=\"bus\"/><child link=\"" + root +
+                               "\"/><origin xyz=\"0.1 0 0.5\" rpy=\"" + test::mjs_detail::fmt17(rpy.x()) + " " +
+                               test::mjs_detail::fmt17(rpy.y()) + " " + test::mjs_detail::fmt17(rpy.z()) + "\"/></joint>\n");
+    Peer p(text);
+    ASSERT_EQ(p.sm.n, 7);
+    ASSERT_EQ(mounted.n, 7);
+    EXPECT_EQ(mounted.body_names[0], p.sm.body_names[0]);
+    EXPECT_NEAR(mounted.inertia[0].mass, p.sm.inertia[0].mass, 1e-12);
+    EXPECT_LE((mounted.inertia[0].com - p.sm.inertia[0].com).norm(), 1e-14);
+    EXPECT_LE((mounted.inertia[0].I_com - p.sm.inertia[0].I_com).norm(), 1e-13);
+    for (int i = 1; i <= 7; ++i) {
+      EXPECT_LE((mounted.X_tree[i].p - p.sm.X_tree[i].p).norm(), 1e-14);
+      EXPECT_LE((mounted.X_tree[i].R - p.sm.X_tree[i].R).norm(), 1e-14);
+      EXPECT_EQ(mounted.damping[i], p.sm.damping[i]);
+      EXPECT_GT(p.m->dof_damping[p.dadr[i]], 0.0);
+    }
+    std::mt19937 rng(29);
+    for (int trial = 0; trial < 8; ++trial) {
+      const State s = random_state(p.sm, rng);
+      compare_at(p, s, std::string(file) + " state " + std::to_string(trial), kTol, " (mounted KUKA, damped)");
+    }
+  }
+  record_worst();
+}
+
 void random_trees_agree(int first_seed, int last_seed, int (*n_of)(int)) {
   for (int seed = first_seed; seed <= last_seed; ++seed) {
     const int n = n_of(seed);

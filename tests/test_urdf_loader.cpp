@@ -283,17 +283,203 @@ TEST(UrdfLoader, RejectsFloatingAndPlanarJoints) {
                         "joint 'plane_j'", "planar"));
 }
 
-TEST(UrdfLoader, RejectsMimicAndLossyDynamics) {
+TEST(UrdfLoader, MimicIsLockedAtItsOffsetAndLossesAreKept) {
   const std::string lim = "<axis xyz=\"0 0 1\"/><limit lower=\"-1\" upper=\"1\" velocity=\"1\" effort=\"10\"/>";
   const std::string base = link("b") + link("c") + link("d") + joint("j1", "revolute", "b", "c");
-  EXPECT_TRUE(has_error(rejected(robot(base + joint("copy", "revolute", "c", "d", lim + "<mimic joint=\"j1\"/>"))),
-                        "joint 'copy'", "mimic"));
-  EXPECT_TRUE(has_error(rejected(robot(base + joint("damped", "revolute", "c", "d", lim + "<dynamics damping=\"0.1\"/>"))),
-                        "joint 'damped'", "damping"));
-  EXPECT_TRUE(has_error(rejected(robot(base + joint("rubbing", "revolute", "c", "d", lim + "<dynamics friction=\"2\"/>"))),
-                        "joint 'rubbing'", "friction"));
-  // zero damping and friction: accepted
-  loaded(robot(base + joint("lossless", "revolute", "c", "d", lim + "<dynamics damping=\"0\" friction=\"0\"/>")));
+  {
+    SpatialModel m;
+    std::vector<UrdfError> errors, warnings;
+    ASSERT_TRUE(load_urdf(robot(base + joint("copy", "revolute", "c", "d",
+                                             lim + "<mimic joint=\"j1\" multiplier=\"-1\" offset=\"0.5\"/>")),
+                          m, errors, &warnings))
+        << all(errors);
+    EXPECT_EQ(m.n, 1);  // the mimic joint is fixed at its offset: d is merged into c
+    EXPECT_TRUE(has_error(warnings, "joint 'copy'", "locked at its offset 0.5")) << all(warnings);
+    const int d = m.find_frame("d");
+    ASSERT_GE(d, 0);
+    EXPECT_EQ(m.frames[d].body, 1);
+    EXPECT_NEAR(m.frames[d].X_body.R(1, 0), std::sin(0.5), 1e-15);  // rotated by the offset about z
+    EXPECT_NEAR(m.inertia[1].mass, 4.0, 1e-15);
+  }
+  {
+    SpatialModel m;
+    std::vector<UrdfError> errors, warnings;
+    ASSERT_TRUE(load_urdf(robot(base + joint("damped", "revolute", "c", "d",
+                                             lim + "<dynamics damping=\"0.1\" friction=\"2\"/>")),
+                          m, errors, &warnings))
+        << all(errors);
+    ASSERT_EQ(m.n, 2);
+    ASSERT_EQ(m.damping.size(), 3u);
+    EXPECT_EQ(m.damping[1], 0.0);
+    EXPECT_EQ(m.damping[2], 0.1);
+    EXPECT_EQ(m.friction[2], 2.0);
+    EXPECT_TRUE(m.has_losses());
+    EXPECT_TRUE(has_error(warnings, "joint 'damped'", "joint losses")) << all(warnings);
+  }
+  EXPECT_TRUE(has_error(rejected(robot(base + joint("gain", "revolute", "c", "d", lim + "<dynamics damping=\"-0.1\"/>"))),
+                        "joint 'gain'", "damping < 0"));
+  EXPECT_TRUE(has_error(rejected(robot(base + joint("push", "revolute", "c", "d", lim + "<dynamics friction=\"-2\"/>"))),
+                        "joint 'push'", "friction < 0"));
+  // zero damping and friction: a lossless model (no loss vectors at all, the dynamics run as before)
+  const SpatialModel m = loaded(robot(base + joint("lossless", "revolute", "c", "d", lim + "<dynamics damping=\"0\" friction=\"0\"/>")));
+  EXPECT_TRUE(m.damping.empty());
+  EXPECT_FALSE(m.has_losses());
+}
+
+/// Loads text expected to succeed; returns the warnings.
+std::vector<UrdfError> warned(const std::string& text, SpatialModel* model = nullptr,
+                              const urdf_io::LoadOptions& options = {}) {
+  SpatialModel m;
+  std::vector<UrdfError> errors, warnings;
+  EXPECT_TRUE(load_urdf(text, m, errors, &warnings, options)) << all(errors) << text.substr(0, 2000);
+  if (model != nullptr) *model = m;
+  return warnings;
+}
+
+TEST(UrdfLoader, MissingLimitLoadsUnlimitedWithAWarning) {
+  SpatialModel m;
+  const auto w = warned(robot(link("b") + link("c") + link("d") + joint("spin", "revolute", "b", "c", "<axis xyz=\"0 0 1\"/>") +
+                              joint("slide", "prismatic", "c", "d", "<axis xyz=\"1 0 0\"/>")),
+                        &m);
+  ASSERT_EQ(m.n, 2);
+  for (int i = 1; i <= 2; ++i) {
+    EXPECT_EQ(m.limits[i].lower, -spatial::kInf);
+    EXPECT_EQ(m.limits[i].upper, spatial::kInf);
+    EXPECT_EQ(m.limits[i].velocity, spatial::kInf);
+    EXPECT_EQ(m.limits[i].effort, spatial::kInf);
+  }
+  EXPECT_TRUE(has_error(w, "joint 'spin'", "no <limit>: loaded as unlimited")) << all(w);
+  EXPECT_TRUE(has_error(w, "joint 'slide'", "no <limit>: loaded as unlimited")) << all(w);
+  EXPECT_EQ(w.size(), 2u) << all(w);
+  // A document needing no patch gives no warning at all.
+  EXPECT_TRUE(warned(robot(link("b") + link("c") + joint("j", "revolute", "b", "c"))).empty());
+}
+
+TEST(UrdfLoader, UrdfdomPlaceholdersMeanNoLimit) {
+  SpatialModel m;
+  const auto w = warned(robot(link("b") + link("c") + link("d") +
+                              joint("free", "revolute", "b", "c", "<axis xyz=\"0 0 1\"/><limit effort=\"0\" velocity=\"0\"/>") +
+                              joint("half", "revolute", "c", "d",
+                                    "<axis xyz=\"0 0 1\"/><limit lower=\"-1\" upper=\"1\" effort=\"5\" velocity=\"0\"/>")),
+                        &m);
+  EXPECT_EQ(m.limits[1].lower, -spatial::kInf);
+  EXPECT_EQ(m.limits[1].upper, spatial::kInf);
+  EXPECT_EQ(m.limits[1].velocity, spatial::kInf);
+  EXPECT_EQ(m.limits[1].effort, spatial::kInf);
+  EXPECT_TRUE(has_error(w, "joint 'free'", "lower = upper = 0")) << all(w);
+  EXPECT_TRUE(has_error(w, "joint 'free'", "velocity = 0")) << all(w);
+  EXPECT_TRUE(has_error(w, "joint 'free'", "effort = 0")) << all(w);
+  EXPECT_EQ(m.limits[2].lower, -1.0);
+  EXPECT_EQ(m.limits[2].effort, 5.0);
+  EXPECT_EQ(m.limits[2].velocity, spatial::kInf);
+  EXPECT_TRUE(has_error(w, "joint 'half'", "velocity = 0")) << all(w);
+  EXPECT_FALSE(has_error(w, "joint 'half'", "effort")) << all(w);
+  EXPECT_EQ(w.size(), 4u) << all(w);
+}
+
+TEST(UrdfLoader, MergedLinksMayBePointMassesOrMassless) {
+  const std::string point = "<inertial><mass value=\"1\"/><inertia ixx=\"0\" ixy=\"0\" ixz=\"0\" iyy=\"0\" iyz=\"0\" izz=\"0\"/></inertial>";
+  const std::string massless_rotor =
+      "<inertial><mass value=\"0\"/><inertia ixx=\"0.01\" ixy=\"0\" ixz=\"0\" iyy=\"0.01\" iyz=\"0\" izz=\"0.02\"/></inertial>";
+  // Three point masses off a line, welded: a positive-definite body.
+  SpatialModel m;
+  warned(robot(link("p0", point) + link("p1", point) + link("p2", point) + link("r", massless_rotor) +
+               joint("w1", "fixed", "p0", "p1", "<origin xyz=\"1 0 0\"/>") +
+               joint("w2", "fixed", "p0", "p2", "<origin xyz=\"0 1 0\"/>") + joint("w3", "fixed", "p0", "r", "")),
+         &m);
+  EXPECT_EQ(m.n, 0);
+  EXPECT_EQ(m.inertia[0].mass, 3.0);
+  EXPECT_NEAR(m.inertia[0].I_com(2, 2), 4.0 / 3.0 + 0.02, 1e-14);  // sum m d^2 about the centre, plus the rotor
+  // A point-mass moving body alone is not positive definite: refused naming it.
+  EXPECT_TRUE(has_error(rejected(robot(link("b") + link("tip", point) + joint("j", "revolute", "b", "tip"))), "link 'tip'",
+                        "positive definite"));
+  // A massless moving body (only a rotor-like inertia): refused naming it.
+  EXPECT_TRUE(has_error(rejected(robot(link("b") + link("ghost", massless_rotor) + joint("j", "revolute", "b", "ghost"))),
+                        "link 'ghost'", "mass > 0"));
+  // A merged link's inertia must still be positive semi-definite.
+  EXPECT_TRUE(has_error(rejected(robot(link("b") + link("y", "<inertial><mass value=\"1\"/><inertia ixx=\"1\" ixy=\"0\" ixz=\"0\" iyy=\"1\" iyz=\"0\" izz=\"-1\"/></inertial>") + joint("f", "fixed", "b", "y", ""))),
+                        "link 'y'", "semi-definite"));
+}
+
+TEST(UrdfLoader, IgnoredElementsAreListedOnce) {
+  const std::string extra = "<axis xyz=\"0 0 1\"/><limit lower=\"-1\" upper=\"1\" velocity=\"1\" effort=\"10\"/>"
+                            "<safety_controller k_velocity=\"1\"/><calibration rising=\"0\"/>";
+  const auto w = warned(robot(link("b") + link("c") + link("d") + joint("j1", "revolute", "b", "c", extra) +
+                              joint("j2", "revolute", "c", "d", extra) + "<gazebo reference=\"c\"/><gazebo/>\n" +
+                              "<transmission name=\"t\"><joint name=\"j1\"/></transmission>\n"));
+  ASSERT_EQ(w.size(), 1u) << all(w);
+  EXPECT_EQ(w[0].element, "robot");
+  EXPECT_NE(w[0].rule.find("<safety_controller>, <calibration>, <gazebo>, <transmission>"), std::string::npos) << w[0].rule;
+}
+
+TEST(UrdfLoader, MountFixesTheRootOnABase) {
+  const std::string massless_root =
+      "<inertial><mass value=\"0\"/><inertia ixx=\"0.05\" ixy=\"0\" ixz=\"0\" iyy=\"0.06\" iyz=\"0\" izz=\"0.03\"/></inertial>";
+  const std::string text = robot(link("root", massless_root) + link("a") + joint("j", "revolute", "root", "a"));
+  // Alone, the massless root is refused, pointing at the mount.
+  EXPECT_TRUE(has_error(rejected(text), "link 'root'", "robot.mount"));
+  urdf_io::BaseMount mount;
+  mount.name = "bus";
+  mount.mass = 100.0;
+  mount.com = Vector3d(0, 0, -0.5);
+  mount.I_com = Matrix3d::Identity() * 10.0;
+  mount.X_base_root.p = Vector3d(0, 0, 0.5);
+  mount.X_base_root.R = Eigen::AngleAxisd(0.3, Vector3d::UnitX()).toRotationMatrix();
+  urdf_io::LoadOptions options;
+  options.mount = &mount;
+  SpatialModel m;
+  warned(text, &m, options);
+  ASSERT_EQ(m.n, 1);
+  EXPECT_EQ(m.body_names[0], "bus");
+  EXPECT_EQ(m.frames[0].name, "bus");
+  const int root = m.find_frame("root");
+  ASSERT_GE(root, 0);
+  EXPECT_EQ(m.frames[root].body, 0);
+  EXPECT_EQ(m.frames[root].X_body.p, Vector3d(0, 0, 0.5));
+  EXPECT_EQ(m.inertia[0].mass, 100.0);
+  EXPECT_EQ(m.inertia[0].com, Vector3d(0, 0, -0.5));
+  // the root's rotor-like inertia is merged in, in the base's axes
+  const Matrix3d R = mount.X_base_root.R;
+  Matrix3d I_root = Vector3d(0.05, 0.06, 0.03).asDiagonal();
+  EXPECT_TRUE(m.inertia[0].I_com.isApprox(Matrix3d::Identity() * 10.0 + R * I_root * R.transpose(), 1e-15));
+  EXPECT_TRUE(m.X_tree[1].p.isApprox(Vector3d(0, 0, 0.5), 1e-15));
+  EXPECT_TRUE(m.X_tree[1].R.isApprox(R, 1e-15));
+}
+
+// SPART's URDF_models (robots/third_party/spart): what the field writes.
+TEST(UrdfLoader, SpartFilesLoadAsDocumented) {
+  SpatialModel m;
+  auto w = warned(read_robot("third_party/spart/SC_3DoF.urdf"), &m);
+  EXPECT_EQ(m.n, 3);
+  EXPECT_NEAR(m.total_mass(), 130.0, 1e-12);
+  EXPECT_EQ(w.size(), 3u) << all(w);  // no <limit> on Joint_1..3
+  EXPECT_TRUE(has_error(w, "joint 'Joint_2'", "no <limit>")) << all(w);
+  EXPECT_GE(m.find_frame("Link_EE"), 0);
+
+  w = warned(read_robot("third_party/spart/Simple_Spacecraft.urdf"), &m);
+  EXPECT_EQ(m.n, 0);  // a body without joints: point masses merged into a positive-definite body
+  EXPECT_NEAR(m.total_mass(), 160.0, 1e-12);
+  EXPECT_TRUE(w.empty()) << all(w);
+
+  urdf_io::BaseMount mount;
+  mount.mass = 200.0;
+  mount.I_com = Matrix3d::Identity() * 20.0;
+  mount.X_base_root.p = Vector3d(0, 0, 0.5);
+  urdf_io::LoadOptions options;
+  options.mount = &mount;
+  for (const char* file : {"third_party/spart/kuka_iiwa.urdf", "third_party/spart/kuka_lwr.urdf"}) {
+    SCOPED_TRACE(file);
+    const std::string text = read_robot(file);
+    const std::vector<UrdfError> e = rejected(text);
+    ASSERT_EQ(e.size(), 1u) << all(e);
+    EXPECT_NE(e[0].rule.find("robot.mount"), std::string::npos) << all(e);
+    w = warned(text, &m, options);
+    EXPECT_EQ(m.n, 7);
+    EXPECT_TRUE(m.has_losses());
+    EXPECT_EQ(m.friction[7], 0.0);
+    EXPECT_GT(m.damping[7], 0.0);
+    EXPECT_TRUE(has_error(w, "joint '" + m.joint_names[1] + "'", "<dynamics> damping")) << all(w);
+  }
 }
 
 TEST(UrdfLoader, RejectsMasslessMovingBodiesAndBase) {
@@ -328,8 +514,8 @@ std::string inertia_link(const std::string& name, const std::string& ixx, const 
 TEST(UrdfLoader, RejectsUnphysicalInertia) {
   const std::string base = link("b");
   auto with = [&](const std::string& l) { return robot(base + l + joint("j", "revolute", "b", "x")); };
-  EXPECT_TRUE(has_error(rejected(with(inertia_link("x", "1", "1", "-1"))), "link 'x'", "positive definite"));
-  EXPECT_TRUE(has_error(rejected(with(inertia_link("x", "1", "1", "1", "2"))), "link 'x'", "positive definite"));
+  EXPECT_TRUE(has_error(rejected(with(inertia_link("x", "1", "1", "-1"))), "link 'x'", "positive semi-definite"));
+  EXPECT_TRUE(has_error(rejected(with(inertia_link("x", "1", "1", "1", "2"))), "link 'x'", "positive semi-definite"));
   EXPECT_TRUE(has_error(rejected(with(inertia_link("x", "1", "1", "0"))), "link 'x'", "positive definite"));  // thin rod
   EXPECT_TRUE(has_error(rejected(with(inertia_link("x", "1", "1", "2.01"))), "link 'x'", "triangle"));
   // Exact boundary (a flat plate: Ixx + Iyy = Izz): accepted.
@@ -416,14 +602,14 @@ TEST(UrdfLoader, CollectsAllErrorsUpToACap) {
   const std::string lim = "<axis xyz=\"0 0 1\"/><limit lower=\"-1\" upper=\"1\" velocity=\"1\" effort=\"10\"/>";
   const std::vector<UrdfError> e = rejected(
       robot(link("b") + link("c", "") + link("d") + link("e") + joint("j1", "revolute", "b", "c") +
-            joint("j2", "revolute", "b", "d", lim + "<mimic joint=\"j1\"/>") + joint("j3", "floating", "b", "e", "")));
-  EXPECT_TRUE(has_error(e, "joint 'j2'", "mimic")) << all(e);
+            joint("j2", "revolute", "b", "d", lim + "<dynamics damping=\"-1\"/>") + joint("j3", "floating", "b", "e", "")));
+  EXPECT_TRUE(has_error(e, "joint 'j2'", "damping < 0")) << all(e);
   EXPECT_TRUE(has_error(e, "joint 'j3'", "floating")) << all(e);
   EXPECT_TRUE(has_error(e, "link 'c'", "mass > 0")) << all(e);
   // many errors: capped at 100 and a last line saying so
   std::string body = link("b");
   for (int k = 0; k < 150; ++k) {
-    body += link("l" + std::to_string(k)) + joint("m" + std::to_string(k), "revolute", "b", "l" + std::to_string(k), lim + "<mimic joint=\"x\"/>");
+    body += link("l" + std::to_string(k)) + joint("m" + std::to_string(k), "revolute", "b", "l" + std::to_string(k), lim + "<dynamics damping=\"-1\"/>");
   }
   const std::vector<UrdfError> many = rejected(robot(body));
   ASSERT_EQ(many.size(), 101u);
@@ -438,7 +624,9 @@ TEST(UrdfLoader, NothingOnStderrWhileRejecting) {
       "not xml at all", "<robot>", robot(""), robot(link("b") + link("b")),
       robot(link("b", "<inertial><mass value=\"x\"/></inertial>")), robot(link("b") + joint("j", "revolute", "b", "nowhere")),
       "<robot name=\"t\" version=\"2.0\"><link name=\"b\"/></robot>", robot(link("b") + link("c") + link("d")),
-      robot(link("b") + link("c") + "<joint name=\"j\" type=\"revolute\"><parent link=\"b\"/><child link=\"c\"/></joint>")};
+      robot(link("b") + link("c") +
+            "<joint name=\"j\" type=\"revolute\"><parent link=\"b\"/><child link=\"c\"/>"
+            "<limit lower=\"a\" upper=\"1\" effort=\"1\" velocity=\"1\"/></joint>")};
   testing::internal::CaptureStderr();
   testing::internal::CaptureStdout();
   for (const std::string& text : bad) {

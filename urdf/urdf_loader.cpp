@@ -21,6 +21,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <cmath>
 #include <console_bridge/console.h>
 #include <map>
@@ -78,6 +79,17 @@ class Errors {
 };
 
 std::string link_el(const std::string& name) { return "link '" + name + "'"; }
+/// Shortest text that reads back as the same double.
+std::string num(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.17g", x);
+  for (int prec = 1; prec <= 17; ++prec) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.*g", prec, x);
+    if (std::strtod(b, nullptr) == x) return b;
+  }
+  return buf;
+}
 std::string joint_el(const std::string& name) { return "joint '" + name + "'"; }
 
 // ---------------------------------------------------------------------------
@@ -369,6 +381,24 @@ std::string inertia_problem(const Matrix3d& I) {
   return "";
 }
 
+/// "" if I (symmetric, kg m^2) is positive semi-definite and its principal
+/// moments obey the triangle inequality (a link merged into a body: a point
+/// mass or a thin rod qualifies), else the rule broken.
+std::string merged_link_inertia_problem(const Matrix3d& I) {
+  if (!I.allFinite()) return "inertia has non-finite entries";
+  const Eigen::SelfAdjointEigenSolver<Matrix3d> es(I, Eigen::EigenvaluesOnly);
+  const Vector3d l = es.eigenvalues();  // ascending
+  if (!(l(0) >= -kPdTol * std::abs(l(2)))) {
+    return "inertia not positive semi-definite (principal moments " + std::to_string(l(0)) + ", " +
+           std::to_string(l(1)) + ", " + std::to_string(l(2)) + " kg m^2)";
+  }
+  if (!(l(0) + l(1) >= l(2) * (1.0 - kTriangleTol) - kPdTol * std::abs(l(2)))) {
+    return "principal moments break the triangle inequality (" + std::to_string(l(0)) + " + " +
+           std::to_string(l(1)) + " < " + std::to_string(l(2)) + " kg m^2)";
+  }
+  return "";
+}
+
 /// A link's inertia expressed in its body's frame (one term of a merge).
 struct InertiaTerm {
   double mass = 0.0;
@@ -428,6 +458,71 @@ std::string percent_problem(const std::string& text) {
       if (c->ToElement() != nullptr || c->ToText() != nullptr) stack.push_back(c);
   }
   return "";
+}
+
+/// urdfdom refuses a revolute or prismatic joint without <limit> at parse
+/// time; MuJoCo and the field read it as unlimited. Such joints get
+/// <limit effort="0" velocity="0"/> (urdfdom's placeholders, read back as "no
+/// limit"), and their names go to `patched`. The text is printed again only
+/// when a limit was added (so every other document reaches urdfdom as it was).
+void add_missing_limits(std::string& text, std::vector<std::string>& patched) {
+  patched.clear();
+  TiXmlDocument doc;
+  doc.Parse(text.c_str());
+  if (doc.Error()) return;  // urdfdom refuses it with TinyXML's own message
+  TiXmlElement* robot = doc.FirstChildElement("robot");
+  if (robot == nullptr) return;
+  for (TiXmlElement* j = robot->FirstChildElement("joint"); j != nullptr; j = j->NextSiblingElement("joint")) {
+    const char* type = j->Attribute("type");
+    if (type == nullptr || (std::string_view(type) != "revolute" && std::string_view(type) != "prismatic")) continue;
+    if (j->FirstChildElement("limit") != nullptr) continue;
+    TiXmlElement limit("limit");
+    limit.SetAttribute("effort", "0");
+    limit.SetAttribute("velocity", "0");
+    j->InsertEndChild(limit);
+    const char* name = j->Attribute("name");
+    patched.emplace_back(name != nullptr ? name : "");
+  }
+  if (patched.empty()) return;
+  TiXmlPrinter printer;
+  doc.Accept(&printer);
+  text = printer.CStr();
+}
+
+/// Elements of the document the dynamics never read (Gazebo extensions,
+/// transmissions, safety controllers, calibration, ...), each name once, in
+/// the order first met. <visual>, <collision> and <material> are geometry
+/// the loader knowingly skips and are not listed.
+std::vector<std::string> ignored_elements(const std::string& text) {
+  std::vector<std::string> names;
+  TiXmlDocument doc;
+  doc.Parse(text.c_str());
+  if (doc.Error()) return names;
+  const TiXmlElement* robot = doc.FirstChildElement("robot");
+  if (robot == nullptr) return names;
+  auto note = [&](const char* tag) {
+    const std::string t = text::escape_control(text::utf8_prefix(tag, 64));
+    if (std::find(names.begin(), names.end(), t) == names.end()) names.push_back(t);
+  };
+  static constexpr std::string_view kRobotKids[] = {"link", "joint", "material"};
+  static constexpr std::string_view kLinkKids[] = {"inertial", "visual", "collision"};
+  static constexpr std::string_view kJointKids[] = {"origin", "parent", "child", "axis", "limit", "dynamics", "mimic"};
+  auto known = [](std::string_view tag, const auto& list) {
+    return std::find(std::begin(list), std::end(list), tag) != std::end(list);
+  };
+  for (const TiXmlElement* e = robot->FirstChildElement(); e != nullptr; e = e->NextSiblingElement()) {
+    const std::string_view tag = e->Value();
+    if (!known(tag, kRobotKids)) {
+      note(e->Value());
+      continue;
+    }
+    if (tag == "material") continue;
+    for (const TiXmlElement* c = e->FirstChildElement(); c != nullptr; c = c->NextSiblingElement()) {
+      const std::string_view ctag = c->Value();
+      if (tag == "link" ? !known(ctag, kLinkKids) : !known(ctag, kJointKids)) note(c->Value());
+    }
+  }
+  return names;
 }
 
 /// The robot's <joint> children as the document has them (TinyXML, as urdfdom reads them).
@@ -494,8 +589,24 @@ void check_tree_shape(const std::vector<DocJoint>& joints, Errors& err) {
   }
 }
 
-bool is_moving(int type) {
+bool is_moving_type(int type) {
   return type == urdf::Joint::REVOLUTE || type == urdf::Joint::CONTINUOUS || type == urdf::Joint::PRISMATIC;
+}
+/// A moving joint of the model: a mimic joint is locked at its offset (a fixed joint there).
+bool is_moving(const urdf::Joint& j) { return is_moving_type(j.type) && !j.mimic; }
+
+/// The joint's own motion at position q (rad or m) about/along the unit axis a.
+Placement joint_motion(const urdf::Joint& j, double q) {
+  Placement x;
+  Vector3d a(j.axis.x, j.axis.y, j.axis.z);
+  if (!(a.norm() >= kMinAxisNorm) || !a.allFinite()) return x;
+  a.normalize();
+  if (j.type == urdf::Joint::PRISMATIC) {
+    x.p = q * a;
+  } else {
+    x.R = Eigen::AngleAxisd(q, a).toRotationMatrix();
+  }
+  return x;
 }
 
 /// Checks one joint on its own (type, mimic, dynamics, axis, limits).
@@ -514,12 +625,15 @@ void check_joint(const urdf::Joint& j, Errors& err) {
     default:
       break;
   }
-  if (j.mimic) err.add(el, "<mimic> is not supported (every moving joint is an independent degree of freedom)");
-  if (j.dynamics && (j.dynamics->damping != 0.0 || j.dynamics->friction != 0.0)) {
-    err.add(el, "<dynamics> with non-zero damping or friction is not supported (the model has no joint losses)");
+  if (j.dynamics) {
+    const double d = j.dynamics->damping, f = j.dynamics->friction;
+    if (!std::isfinite(d) || !std::isfinite(f)) err.add(el, "<dynamics> has non-finite numbers");
+    if (d < 0.0) err.add(el, "<dynamics> damping < 0 (a loss takes energy out)");
+    if (f < 0.0) err.add(el, "<dynamics> friction < 0 (a loss takes energy out)");
   }
+  if (j.mimic && !std::isfinite(j.mimic->offset)) err.add(el, "<mimic> offset is not finite");
   if (!finite(placement_of(j.parent_to_joint_origin_transform))) err.add(el, "origin has non-finite numbers");
-  if (!is_moving(j.type)) return;
+  if (!is_moving_type(j.type)) return;
   const Vector3d a(j.axis.x, j.axis.y, j.axis.z);
   if (!a.allFinite()) {
     err.add(el, "axis has non-finite numbers");
@@ -554,14 +668,9 @@ bool link_term(const urdf::Link& link, InertiaTerm& t, Errors& err) {
     err.add(el, "mass < 0");
     return false;
   }
-  if (in.mass == 0.0) {
-    if (!I.isZero(0.0)) {
-      err.add(el, "mass 0 with a non-zero inertia");
-      return false;
-    }
-    return true;
-  }
-  const std::string problem = inertia_problem(I);
+  // A link merged into a body may be a point mass, a rod or massless: only
+  // the merged body is held to positive definiteness (after the walk).
+  const std::string problem = merged_link_inertia_problem(I);
   if (!problem.empty()) {
     err.add(el, problem);
     return false;
@@ -574,8 +683,12 @@ bool link_term(const urdf::Link& link, InertiaTerm& t, Errors& err) {
 
 }  // namespace
 
-bool load_urdf(const std::string& urdf_text, spatial::SpatialModel& out, std::vector<UrdfError>& errors) {
+bool load_urdf(const std::string& urdf_text, spatial::SpatialModel& out, std::vector<UrdfError>& errors,
+               std::vector<UrdfWarning>* warnings, const LoadOptions& options) {
   errors.clear();
+  std::vector<UrdfWarning> local_warnings;
+  std::vector<UrdfWarning>& warn = warnings != nullptr ? *warnings : local_warnings;
+  warn.clear();
   out = spatial::SpatialModel{};
   Errors err(errors);
   try {
@@ -623,12 +736,17 @@ bool load_urdf(const std::string& urdf_text, spatial::SpatialModel& out, std::ve
     }
     check_tree_shape(doc_joints, err);
     if (err.any()) return false;
+    // 2d. What urdfdom would refuse but the field writes: revolute and
+    // prismatic joints without <limit> (read as unlimited).
+    std::vector<std::string> unlimited;
+    std::string parsed = decoded;
+    add_missing_limits(parsed, unlimited);
     urdf::ModelInterfaceSharedPtr model;
     CaptureHandler handler;
     {
       HandlerScope scope(&handler);
       try {
-        model = urdf::parseURDF(decoded);
+        model = urdf::parseURDF(parsed);
       } catch (const std::exception& e) {
         handler.messages.push_back(std::string("urdfdom threw: ") + e.what());
       }
@@ -649,6 +767,9 @@ bool load_urdf(const std::string& urdf_text, spatial::SpatialModel& out, std::ve
     // 5. Joints on their own (then on: the walk needs none of them valid, so
     // the links' errors are collected too).
     for (const auto& [name, joint] : model->joints_) check_joint(*joint, err);
+    const auto no_limit = [&](const std::string& name) {
+      return std::find(unlimited.begin(), unlimited.end(), name) != unlimited.end();
+    };
 
     // Pre-order depth-first walk from the root, children in document order.
     const urdf::LinkConstSharedPtr root = model->getRoot();
@@ -665,20 +786,39 @@ bool load_urdf(const std::string& urdf_text, spatial::SpatialModel& out, std::ve
     std::vector<std::vector<InertiaTerm>> terms(1);
     std::vector<char> bad_inertial(1, 0);  // a link of the body has an <inertial> already reported
     std::map<const urdf::Link*, bool> seen;
-    std::vector<Visit> stack{{root.get(), nullptr, 0, Placement{}}};
+    const BaseMount* mount = options.mount;
+    std::vector<Visit> stack{{root.get(), nullptr, 0, mount != nullptr ? mount->X_base_root : Placement{}}};
     out.parent.push_back(-1);
-    out.body_names.push_back(root->name);
+    out.body_names.push_back(mount != nullptr ? mount->name : root->name);
+    if (mount != nullptr) {
+      out.frames.push_back({mount->name, 0, Placement{}});
+      InertiaTerm t;
+      t.mass = mount->mass;
+      t.com = mount->com;
+      t.I_com = mount->I_com;
+      terms[0].push_back(t);
+    }
     out.joint_names.emplace_back();
     out.joint_type.push_back(spatial::JointType::kRevolute);
     out.X_tree.emplace_back();
     out.axis.push_back(Vector3d::Zero());
     out.limits.emplace_back();
+    out.damping.push_back(0.0);
+    out.friction.push_back(0.0);
     while (!stack.empty()) {
       Visit v = stack.back();
       stack.pop_back();
       if (seen[v.link]) continue;  // a guard: the parent check above excludes revisits
       seen[v.link] = true;
-      if (v.joint != nullptr && is_moving(v.joint->type)) {
+      if (v.joint != nullptr && is_moving_type(v.joint->type) && v.joint->mimic) {
+        // Locked at its offset: the coupling q = multiplier q_ref + offset is
+        // not modelled; at q_ref = 0 the two agree.
+        const urdf::Joint& j = *v.joint;
+        v.X = compose(v.X, joint_motion(j, j.mimic->offset));
+        warn.push_back({joint_el(j.name), "<mimic> of joint '" + j.mimic->joint_name + "': locked at its offset " +
+                                               num(j.mimic->offset) + " (a fixed joint there; the coupling is not modelled)"});
+      }
+      if (v.joint != nullptr && is_moving(*v.joint)) {
         const urdf::Joint& j = *v.joint;
         const int i = ++out.n;
         out.parent.push_back(v.body);
@@ -690,15 +830,34 @@ bool load_urdf(const std::string& urdf_text, spatial::SpatialModel& out, std::ve
         const Vector3d a(j.axis.x, j.axis.y, j.axis.z);
         out.axis.push_back(a.norm() >= kMinAxisNorm ? Vector3d(a / a.norm()) : Vector3d::Zero());
         spatial::SpatialJointLimits lim;
-        if (j.limits) {
+        const std::string el = joint_el(j.name);
+        if (no_limit(j.name)) {
+          warn.push_back({el, "no <limit>: loaded as unlimited (position, velocity and effort)"});
+        } else if (j.limits) {
+          // urdfdom writes 0 for an absent lower, upper, velocity or effort:
+          // 0 is read as "no limit" (a joint locked by its limits is written as fixed).
           if (j.type != urdf::Joint::CONTINUOUS) {
-            lim.lower = j.limits->lower;
-            lim.upper = j.limits->upper;
+            if (j.limits->lower == 0.0 && j.limits->upper == 0.0) {
+              warn.push_back({el, "<limit> lower = upper = 0 (urdfdom's value when absent): position unlimited"});
+            } else {
+              lim.lower = j.limits->lower;
+              lim.upper = j.limits->upper;
+            }
           }
-          lim.velocity = j.limits->velocity;
-          lim.effort = j.limits->effort;
+          if (j.limits->velocity == 0.0) {
+            warn.push_back({el, "<limit> velocity = 0 (urdfdom's value when absent): velocity unlimited"});
+          } else {
+            lim.velocity = j.limits->velocity;
+          }
+          if (j.limits->effort == 0.0) {
+            warn.push_back({el, "<limit> effort = 0 (urdfdom's value when absent): effort unlimited"});
+          } else {
+            lim.effort = j.limits->effort;
+          }
         }
         out.limits.push_back(lim);
+        out.damping.push_back(j.dynamics ? j.dynamics->damping : 0.0);
+        out.friction.push_back(j.dynamics ? j.dynamics->friction : 0.0);
         terms.emplace_back();
         bad_inertial.push_back(0);
         v.body = i;
@@ -708,7 +867,7 @@ bool load_urdf(const std::string& urdf_text, spatial::SpatialModel& out, std::ve
       InertiaTerm t;
       const bool term_ok = link_term(*v.link, t, err);
       if (!term_ok) bad_inertial[static_cast<std::size_t>(v.body)] = 1;
-      if (term_ok && t.mass > 0.0) {
+      if (term_ok && (t.mass > 0.0 || !t.I_com.isZero(0.0))) {
         t.com = v.X.R * t.com + v.X.p;
         t.I_com = v.X.R * t.I_com * v.X.R.transpose();
         terms[v.body].push_back(t);
@@ -748,7 +907,13 @@ bool load_urdf(const std::string& urdf_text, spatial::SpatialModel& out, std::ve
       if (bad_inertial[static_cast<std::size_t>(i)]) continue;
       const BodyInertia b = combine(terms[i]);
       if (!(b.mass > 0.0)) {
-        err.add(el, what + " needs mass > 0 (no <inertial> with mass > 0 on it nor on the links fixed to it)");
+        if (i == 0 && mount == nullptr) {
+          err.add(el, what + " needs mass > 0 (no <inertial> with mass > 0 on it nor on the links fixed to it): "
+                             "an arm with a fixed, massless root is mounted on a base with the scenario's robot.mount "
+                             "(the base's mass, centre of mass, inertia and the root link's pose on it)");
+        } else {
+          err.add(el, what + " needs mass > 0 (no <inertial> with mass > 0 on it nor on the links fixed to it)");
+        }
         continue;
       }
       if (!std::isfinite(b.mass) || !b.com.allFinite() || !b.I_com.allFinite()) {
@@ -761,6 +926,23 @@ bool load_urdf(const std::string& urdf_text, spatial::SpatialModel& out, std::ve
       }
       out.inertia[i] = b;
     }
+    // Dropping all-zero loss vectors keeps a lossless model exactly as before.
+    if (!out.has_losses()) {
+      out.damping.clear();
+      out.friction.clear();
+    } else {
+      for (int i = 1; i <= out.n; ++i)
+        if (out.damping[i] != 0.0 || out.friction[i] != 0.0)
+          warn.push_back({joint_el(out.joint_names[i]), "<dynamics> damping " + num(out.damping[i]) + ", friction " +
+                                                            num(out.friction[i]) +
+                                                            ": joint losses in the plant and the controller's model"});
+    }
+    if (const std::vector<std::string> ignored = ignored_elements(decoded); !ignored.empty()) {
+      std::string list;
+      for (const std::string& t : ignored) list += (list.empty() ? "<" : ", <") + t + ">";
+      warn.push_back({"robot", "ignored (no effect on the dynamics): " + list});
+    }
+    if (err.any()) warn.clear();
     return !err.any();
   } catch (const std::exception& e) {
     err.add("robot", std::string("internal error while loading: ") + e.what());

@@ -23,14 +23,38 @@ struct UrdfError {
   std::string to_string() const { return element + ": " + rule; }
 };
 
+/// What the loader assumed where the document is silent or uses urdfdom's
+/// placeholders: the element and what was done (docs/robots.md).
+using UrdfWarning = UrdfError;
+
+/// A base the URDF's root link is fixed to (an arm description with a fixed,
+/// massless root mounted on a spacecraft): the base's inertia and the pose of
+/// the root link on it. The base becomes body 0, the root link one of its frames.
+struct BaseMount {
+  std::string name = "mount";        ///< frame name of the base's own frame
+  double mass = 0.0;                 ///< [kg] > 0
+  spatial::Vector3d com = spatial::Vector3d::Zero();      ///< [m] base frame
+  spatial::Matrix3d I_com = spatial::Matrix3d::Zero();    ///< [kg m^2] about com, base axes
+  spatial::Placement X_base_root;    ///< the root link's frame in the base's frame
+};
+
+struct LoadOptions {
+  const BaseMount* mount = nullptr;  ///< nullptr: the root link is the free base
+};
+
 /// Parses and checks; on success fills `out` and returns true. On failure
 /// `errors` lists every problem found (at least one) and `out` is unspecified.
-/// Rules: see docs/spatial.md (root = free base; revolute, continuous,
-/// prismatic moving joints; fixed joints merged exactly; floating, planar,
-/// mimic, non-zero dynamics damping/friction rejected; positive mass and
-/// positive-definite inertia obeying the triangle inequality on every moving
-/// body; non-zero axis; one root, no loop; at most spatial::kMaxJoints moving
-/// joints; at most kMaxUrdfBytes of text).
-bool load_urdf(const std::string& urdf_text, spatial::SpatialModel& out, std::vector<UrdfError>& errors);
+/// `warnings` (optional) receives what was assumed (cleared first).
+/// Rules: see docs/robots.md and docs/spatial.md (root = free base, or a
+/// mount; revolute, continuous, prismatic moving joints; fixed joints merged
+/// exactly; a mimic joint locked at its offset; floating, planar rejected;
+/// <dynamics> damping and friction kept as joint losses; a revolute or
+/// prismatic joint without <limit>, and urdfdom's placeholders 0, read as no
+/// limit; positive mass and positive-definite inertia obeying the triangle
+/// inequality on every moving body after merging (a merged link may have zero
+/// or semi-definite inertia, or no mass); non-zero axis; one root, no loop; at
+/// most spatial::kMaxJoints moving joints; at most kMaxUrdfBytes of text).
+bool load_urdf(const std::string& urdf_text, spatial::SpatialModel& out, std::vector<UrdfError>& errors,
+               std::vector<UrdfWarning>* warnings = nullptr, const LoadOptions& options = {});
 
 }  // namespace capture::urdf_io

@@ -349,9 +349,9 @@ class Dashboard {
     if (io::is_spatial(sc)) {
       urdf = sc.robot().urdf();
       spatial::SpatialModel m;
-      std::vector<urdf_io::UrdfError> errs;
-      if (!urdf_io::load_urdf(urdf, m, errs)) {
-        error = dir + "/scenario.json: robot.urdf: " + (errs.empty() ? "not loadable" : errs[0].to_string());
+      std::vector<io::FieldError> errs;
+      if (!io::load_robot(sc.robot(), m, errs)) {
+        error = dir + "/scenario.json: " + (errs.empty() ? "robot.urdf: not loadable" : errs[0].to_string());
         return false;
       }
       geometry = spatial_geometry_json(m);
@@ -517,8 +517,8 @@ class Dashboard {
     scenario = run.scenario_name();
     if (io::is_spatial(run.scenario())) {
       spatial::SpatialModel m;
-      std::vector<urdf_io::UrdfError> errs;
-      if (!urdf_io::load_urdf(run.scenario().robot().urdf(), m, errs)) return grpc::StatusCode::OK;  // name only
+      std::vector<io::FieldError> errs;
+      if (!io::load_robot(run.scenario().robot(), m, errs)) return grpc::StatusCode::OK;  // name only
       geometry = spatial_geometry_json(m);
       if (urdf) *urdf = run.scenario().robot().urdf();
       std::lock_guard lk(mu_);

@@ -12,6 +12,7 @@
 // bodies: CRBA sums the inertias, RNEA the wrenches, directly.
 #include "core/spatial/dynamics.h"
 
+#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -314,10 +315,25 @@ void rnea(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& vdot,
   newton_euler(m, v, &vdot, ws, gen);
 }
 
+namespace {
+/// gen.tail(n) += tau_loss(qd) (model.h): viscous and smooth Coulomb losses at the joint rates v.tail(n).
+void add_joint_losses(const SpatialModel& m, const VecV& v, VecV& gen) {
+  for (int i = 1; i <= m.n; ++i) {
+    const double d = m.damping[static_cast<std::size_t>(i)], f = m.friction[static_cast<std::size_t>(i)];
+    const double w = v[kBaseDof + i - 1];
+    double t = 0.0;
+    if (d != 0.0) t -= d * w;
+    if (f != 0.0) t -= f * std::tanh(w / m.friction_smoothing_velocity);
+    gen[kBaseDof + i - 1] += t;
+  }
+}
+}  // namespace
+
 [[gnu::flatten]] void forward_dynamics(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& tau, SpatialWorkspace& ws) {
   ensure_dynamics(m, q, v, ws);
   ws.rhs = -ws.c;
   ws.rhs.tail(m.n) += tau;
+  if (!m.damping.empty()) add_joint_losses(m, v, ws.rhs);  // internal torques: the joint rows only
   ws.vdot = ws.rhs;
   int lam[kMaxNv], run[kMaxNv];
   dof_tree(m, lam, run);
@@ -348,6 +364,29 @@ void rnea(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& vdot,
   ws.vdot.head<6>() = ws.llt_bb.solve(rhs_b);
   ws.vdot.tail(n) = qdd;
   ws.tau = ws.H.bottomLeftCorner(n, 6) * ws.vdot.head<6>() + ws.H.bottomRightCorner(n, n) * qdd + ws.c.tail(n);
+  if (!m.damping.empty()) {  // the actuators also overcome the losses the model knows
+    ws.rhs.setZero(m.nv());
+    add_joint_losses(m, v, ws.rhs);
+    ws.tau -= ws.rhs.tail(n);
+  }
+}
+
+double joint_loss_rate(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws) {
+  if (m.damping.empty() || m.n == 0) return 0.0;
+  const int n = m.n;
+  mass_matrix(m, q, ws);
+  const Eigen::MatrixXd H = ws.H.topLeftCorner(m.nv(), m.nv());
+  const Eigen::LLT<Eigen::Matrix<double, 6, 6>> bb(H.topLeftCorner<6, 6>());
+  const Eigen::MatrixXd M = H.bottomRightCorner(n, n) - H.bottomLeftCorner(n, 6) * bb.solve(H.topRightCorner(6, n));
+  Eigen::MatrixXd C = Eigen::MatrixXd::Zero(n, n);
+  for (int i = 1; i <= n; ++i)
+    C(i - 1, i - 1) = m.damping[static_cast<std::size_t>(i)] +
+                      (m.friction[static_cast<std::size_t>(i)] != 0.0
+                           ? m.friction[static_cast<std::size_t>(i)] / m.friction_smoothing_velocity
+                           : 0.0);
+  const Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> es(C, 0.5 * (M + M.transpose()), Eigen::EigenvaluesOnly);
+  if (es.info() != Eigen::Success) return std::numeric_limits<double>::infinity();
+  return es.eigenvalues().maxCoeff();
 }
 
 namespace {

@@ -102,6 +102,14 @@ void forward_dynamics(const SpatialModel& m, const VecQ& q, const VecV& v, const
 void inverse_dynamics_free_floating(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& qdd,
                                     SpatialWorkspace& ws);
 
+/// [1/s] The fastest decay rate of the joint losses at q: the largest
+/// eigenvalue of M^-1 C, with M the joint-space inertia seen with the base
+/// free (H_mm - H_mb H_bb^-1 H_bm, n x n) and C = diag(damping_i + friction_i
+/// / friction_smoothing_velocity) the losses' slope at rest. Explicit RK4 on
+/// qd' = -rate qd is stable for dt * rate < 2.78; 0 without losses. Allocates
+/// (a set-up check, not for the step loop).
+double joint_loss_rate(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws);
+
 struct Momentum {
   Vector3d linear = Vector3d::Zero();   ///< [kg m/s] world
   Vector3d angular = Vector3d::Zero();  ///< [kg m^2/s] about the world origin, world (about p_b + p_b x linear)

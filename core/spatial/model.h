@@ -94,10 +94,24 @@ struct SpatialModel {
   std::vector<Placement> X_tree;         ///< joint frame in the parent body's frame (q = 0)
   std::vector<Vector3d> axis;            ///< unit joint axis, joint frame (= child body frame)
   std::vector<SpatialJointLimits> limits;
+  /// Joint losses (URDF <dynamics>), per joint at index i (index 0 unused, 0):
+  /// internal torques between the joint's two bodies,
+  ///   tau_loss_i = -damping_i qd_i - friction_i tanh(qd_i / friction_smoothing_velocity)
+  /// (docs/robots.md), applied by forward_dynamics and compensated by
+  /// inverse_dynamics_free_floating. Both empty: no losses (the loader
+  /// leaves them empty for a lossless robot, which then runs exactly as
+  /// before); otherwise both of size n + 1.
+  std::vector<double> damping;   ///< [N m s/rad] or [N s/m] viscous
+  std::vector<double> friction;  ///< [N m] or [N] Coulomb
+  /// [rad/s] or [m/s] the smooth Coulomb law's velocity scale (> 0 where friction is).
+  double friction_smoothing_velocity = 0.01;
   /// Every URDF link, moving or merged, by name (for end-effectors and drawing).
   std::vector<Frame> frames;
 
   int nq() const { return 7 + n; }
+  /// Some joint has non-zero damping or friction.
+  bool has_losses() const;
+
   int nv() const { return kBaseDof + n; }
   double total_mass() const;
   /// Index into `frames`, or -1.

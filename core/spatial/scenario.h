@@ -59,6 +59,8 @@ struct SpatialScenario {
   bool plant_differs = false;
   SensingOptions sensing;
   ActuatorLimits actuators;
+  /// What loading the robot assumed ("robot.urdf: joint 'j1': no <limit>: ..."); recorded in the summary.
+  std::vector<std::string> load_warnings;
 };
 
 }  // namespace capture::spatial
