@@ -943,5 +943,127 @@ TEST(TargetFrameInputs, SixJointArmWithAPoseTaskIsNotRedundant) {
   EXPECT_TRUE(io::validate(sc).empty()) << all_errors(sc);
 }
 
+
+// ---------------------------------------------------------------------------
+// Robot files from elsewhere (docs/robots.md): the field scenarios, the
+// mount, the joint losses' switch and their stability at dt.
+
+namespace field {
+
+std::vector<io::FieldError> warnings_of(const v1::Scenario& sc) {
+  std::vector<io::FieldError> w;
+  const auto errors = io::validate(sc, w);
+  EXPECT_TRUE(errors.empty()) << (errors.empty() ? "" : errors[0].to_string());
+  return w;
+}
+
+spatial::SpatialSummary run(const v1::Scenario& sc) {
+  spatial::SpatialSimulator sim(io::to_spatial(sc));
+  spatial::SpatialSink sink;
+  sim.run(sink);
+  return sim.summary();
+}
+
+}  // namespace field
+
+TEST(FieldRobots, SpartSpacecraftArmCapturesReactionlessAboutZ) {
+  // Three joints: an exact reactionless step needs k + r <= 3, so the task is
+  // POSITION_XY (k = 2) and the reaction the moment about z (r = 1); the base
+  // is tilted 45 degrees about y so that the two parallel joints' motion has
+  // a z moment too (upright, only Joint_1 makes one and the 3 x 3 step is singular).
+  const v1::Scenario sc = shipped_file("field/", "spart_sc3dof_free_shape_lse_xy_z.json");
+  const auto w = field::warnings_of(sc);
+  ASSERT_EQ(w.size(), 3u);
+  EXPECT_EQ(w[0].to_string(), "robot.urdf: joint 'Joint_1': no <limit>: loaded as unlimited (position, velocity and effort)");
+  const spatial::SpatialScenario ss = io::to_spatial(sc);
+  EXPECT_EQ(ss.load_warnings.size(), 3u);
+  const v1::RunSummary p = io::to_proto(field::run(sc), ss);
+  EXPECT_EQ(p.outcome(), "COMPLETED") << p.failure();
+  EXPECT_TRUE(p.captured());
+  EXPECT_TRUE(p.held());
+  EXPECT_EQ(p.warnings_size(), 3);
+}
+
+TEST(FieldRobots, KukaArmsMountedOnABaseCaptureWithLse) {
+  for (const char* file : {"spart_kuka_iiwa_mounted_free_shape_lse.json", "spart_kuka_lwr_mounted_free_shape_lse.json"}) {
+    SCOPED_TRACE(file);
+    v1::Scenario sc = shipped_file("field/", file);
+    const auto w = field::warnings_of(sc);
+    EXPECT_GE(w.size(), 7u);  // the damping of each joint
+    const spatial::SpatialSummary s = field::run(sc);
+    EXPECT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
+    EXPECT_TRUE(s.captured);
+    EXPECT_TRUE(s.held);
+    EXPECT_LT(s.max_abs_reaction_torque, 2.0);  // LS on the same capture: 6.65 N m (iiwa)
+    EXPECT_LT(s.angular_momentum_drift, 1e-9);
+    // Without the mount the massless root is refused, pointing at the mount.
+    sc.mutable_robot()->clear_mount();
+    EXPECT_TRUE(has_error(sc, "robot.urdf", "robot.mount")) << io::validate(sc)[0].to_string();
+  }
+}
+
+TEST(FieldRobots, MountFieldsAreChecked) {
+  const v1::Scenario good = shipped_file("field/", "spart_kuka_iiwa_mounted_free_shape_lse.json");
+  v1::Scenario sc = good;
+  sc.mutable_robot()->mutable_mount()->set_mass(0);
+  EXPECT_TRUE(has_error(sc, "robot.mount.mass", "must be > 0"));
+  sc = good;
+  sc.mutable_robot()->mutable_mount()->mutable_inertia()->set_izz(50);
+  EXPECT_TRUE(has_error(sc, "robot.mount.inertia", "triangle"));
+  sc = good;
+  sc.mutable_robot()->mutable_mount()->mutable_inertia()->set_ixx(-1);
+  EXPECT_TRUE(has_error(sc, "robot.mount.inertia", "positive definite"));
+  sc = good;
+  sc.mutable_robot()->mutable_mount()->mutable_root_pose()->mutable_orientation()->set_w(2);
+  EXPECT_TRUE(has_error(sc, "robot.mount.root_pose.orientation", ""));
+  sc = good;
+  sc.mutable_robot()->mutable_mount()->set_name("lbr_iiwa_link_3");
+  EXPECT_TRUE(has_error(sc, "robot.mount.name", "also a link"));
+  // A planar robot has no mount.
+  v1::Scenario planar;
+  std::string err;
+  ASSERT_TRUE(io::load_scenario_file(std::string(CAPTURE_SOURCE_DIR) + "/scenarios/paper_t1_45deg_free_shape_lse.json",
+                                     planar, err))
+      << err;
+  planar.mutable_robot()->mutable_mount()->set_mass(1);
+  EXPECT_TRUE(has_error(planar, "robot.mount", "URDF robots only"));
+}
+
+TEST(FieldRobots, JointLossesCanBeSwitchedOffAndMustBeStableAtDt) {
+  const v1::Scenario good = shipped_file("field/", "spart_kuka_iiwa_mounted_free_shape_lse.json");
+  v1::Scenario sc = good;
+  sc.mutable_robot()->mutable_joint_losses()->set_off(true);
+  const auto w = field::warnings_of(sc);
+  ASSERT_FALSE(w.empty());
+  EXPECT_EQ(w.back().field, "robot.joint_losses.off");
+  for (const auto& x : w)
+    if (x.field == "robot.urdf") EXPECT_EQ(x.rule.find("<dynamics>"), std::string::npos) << x.to_string();
+  EXPECT_FALSE(io::to_spatial(sc).model.has_losses());
+  EXPECT_TRUE(io::to_spatial(good).model.has_losses());
+  // Damping far beyond what RK4 resolves at dt = 1 ms: refused naming sim.dt.
+  sc = good;
+  std::string urdf = sc.robot().urdf();
+  for (std::size_t at = 0; (at = urdf.find("damping=\"0.5\"", at)) != std::string::npos;) urdf.replace(at, 13, "damping=\"500\"");
+  sc.mutable_robot()->set_urdf(urdf);
+  EXPECT_TRUE(has_error(sc, "sim.dt", "too fast for sim.dt")) << io::validate(sc)[0].to_string();
+  // Coulomb friction with a tiny smoothing velocity: refused naming it.
+  sc = good;
+  urdf = sc.robot().urdf();
+  for (std::size_t at = 0; (at = urdf.find("damping=\"0.5\"", at)) != std::string::npos; at += 26)
+    urdf.replace(at, 13, "damping=\"0.5\" friction=\"2\"");
+  sc.mutable_robot()->set_urdf(urdf);
+  // the default 0.01 rad/s makes the light wrist's friction a 200 N m s/rad damper: too stiff at 1 ms
+  EXPECT_TRUE(has_error(sc, "robot.joint_losses.friction_smoothing_velocity", "raise friction_smoothing_velocity"))
+      << io::validate(sc)[0].to_string();
+  sc.mutable_robot()->mutable_joint_losses()->set_friction_smoothing_velocity(5.0);
+  EXPECT_TRUE(field::warnings_of(sc).size() >= 7u);
+  EXPECT_GT(field::run(sc).ee_path_length, 0.0);
+  sc.mutable_robot()->mutable_joint_losses()->set_friction_smoothing_velocity(1e-3);
+  EXPECT_TRUE(has_error(sc, "robot.joint_losses.friction_smoothing_velocity", "raise friction_smoothing_velocity"))
+      << io::validate(sc)[0].to_string();
+  sc.mutable_robot()->mutable_joint_losses()->set_friction_smoothing_velocity(-1);
+  EXPECT_TRUE(has_error(sc, "robot.joint_losses.friction_smoothing_velocity", "must be > 0"));
+}
+
 }  // namespace
 }  // namespace capture
