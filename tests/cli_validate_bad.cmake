@@ -32,3 +32,15 @@ execute_process(COMMAND ${SIM} validate ${SRC}/scenarios/bounded_t2_0deg_paramet
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "the fitting bounded plan should validate, got ${rc}")
 endif()
+# A robot file from elsewhere: valid with warnings on stderr (exit 0); --strict makes them fail it.
+set(ENV{CAPTURE_ROBOTS} ${SRC}/robots)
+execute_process(COMMAND ${SIM} validate ${SRC}/scenarios/field/spart_sc3dof_free_shape_lse_xy_z.json
+                RESULT_VARIABLE rc ERROR_VARIABLE err OUTPUT_VARIABLE out)
+if(NOT rc EQUAL 0 OR NOT out MATCHES ": valid" OR NOT err MATCHES "warning: robot.urdf: joint 'Joint_1': no <limit>: loaded as unlimited")
+  message(FATAL_ERROR "warnings: rc=${rc} out=${out} err=${err}")
+endif()
+execute_process(COMMAND ${SIM} validate ${SRC}/scenarios/field/spart_sc3dof_free_shape_lse_xy_z.json --strict
+                RESULT_VARIABLE rc ERROR_VARIABLE err)
+if(NOT rc EQUAL 1 OR NOT err MATCHES "--strict: 3 warning")
+  message(FATAL_ERROR "--strict: rc=${rc} ${err}")
+endif()

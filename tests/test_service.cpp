@@ -212,6 +212,26 @@ TEST(Service, BadInputNamesTheFieldAndUnknownRunsAreNotFound) {
   ASSERT_TRUE(srv.stub().ValidateScenario(c1.get(), vr, &vresp).ok());
   EXPECT_FALSE(vresp.valid());
   EXPECT_EQ(vresp.violations_size(), 2);
+  EXPECT_EQ(vresp.warnings_size(), 0);
+  // A robot file from elsewhere: valid, with what loading it assumed.
+  {
+    v1::Scenario field;
+    std::string err;
+    const std::string dir = std::string(CAPTURE_SOURCE_DIR) + "/scenarios/field/";
+    ASSERT_TRUE(io::load_scenario_file(dir + "spart_sc3dof_free_shape_lse_xy_z.json", field, err)) << err;
+    io::FieldError fe;
+    ASSERT_TRUE(io::resolve_urdf_file(field, dir, std::string(CAPTURE_SOURCE_DIR) + "/robots", fe)) << fe.to_string();
+    v1::ValidateScenarioRequest wr;
+    *wr.mutable_scenario() = field;
+    v1::ValidateScenarioResponse wresp;
+    auto cw = deadline_ctx();
+    ASSERT_TRUE(srv.stub().ValidateScenario(cw.get(), wr, &wresp).ok());
+    EXPECT_TRUE(wresp.valid());
+    ASSERT_EQ(wresp.warnings_size(), 3);
+    EXPECT_EQ(wresp.warnings(0).field(), "robot.urdf");
+    EXPECT_NE(wresp.warnings(0).description().find("no <limit>: loaded as unlimited"), std::string::npos)
+        << wresp.warnings(0).description();
+  }
 
   v1::GetRunRequest gr;
   gr.set_name("runs/doesnotexist");

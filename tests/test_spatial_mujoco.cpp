@@ -2,8 +2,10 @@
 // MuJoCo 2.2.2 loading the same URDF text (tests/mujoco_spatial_util.h):
 // body masses and inertias, H(q), c(q, v), the forward-dynamics
 // accelerations, the wrench the arm puts on the base, total mass, centre of
-// mass and momentum; on the shipped robots (robots/*.urdf) and on random
-// trees (tests/spatial_random.h), to 1e-9 relative.
+// mass and momentum; on the shipped robots (robots/*.urdf), on random
+// trees (tests/spatial_random.h), and on third-party files (SPART's
+// spacecraft arm as published; its KUKA arms mounted on a base, with their
+// joint damping, MuJoCo's dof_damping), to 1e-9 relative.
 //
 // Coordinates. MuJoCo's free joint: qvel[0:3] = world velocity of the root
 // body's origin (ours too), qvel[3:6] = angular velocity in the BODY frame
