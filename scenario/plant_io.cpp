@@ -4,7 +4,9 @@
 // core/uncertainty/plant.h.
 #include <cmath>
 #include <cstdio>
+#include <algorithm>
 #include <set>
+#include <tuple>
 #include <string>
 
 #include "core/uncertainty/plant.h"
@@ -88,6 +90,31 @@ void set_planar(Model& m, int body, const uncertainty::PlanarBody& p) {
 
 void validate_plant(const v1::Scenario& s, const RobotView& robot, std::vector<FieldError>& out) {
   if (!s.has_plant()) return;
+  {
+    std::set<std::string> joints;
+    const auto& losses = s.plant().joint_losses();
+    for (int k = 0; k < losses.size(); ++k) {
+      const v1::JointLossDeviation& j = losses[k];
+      const std::string f = "plant.joint_losses[" + std::to_string(k) + "]";
+      if (!robot.spatial) {
+        out.push_back({f, "URDF robots only (a planar robot has no joint losses)"});
+        continue;
+      }
+      if (j.joint().empty()) {
+        out.push_back({f + ".joint", "required: a moving joint of the URDF"});
+      } else if (!joints.insert(j.joint()).second) {
+        out.push_back({f + ".joint", "'" + j.joint() + "' is listed more than once (each joint at most once)"});
+      } else if (robot.model) {
+        const auto& names = robot.model->joint_names;
+        if (std::find(names.begin() + 1, names.end(), j.joint()) == names.end())
+          out.push_back({f + ".joint", "'" + j.joint() + "' is not a moving joint of the URDF robot '" + robot.model->name + "'"});
+      }
+      for (const auto& [has, v, name] : {std::tuple{j.has_damping(), j.damping(), ".damping"},
+                                         std::tuple{j.has_friction(), j.friction(), ".friction"}})
+        if (has && !(std::isfinite(v) && v >= 0.0))
+          out.push_back({f + name, "must be a finite number >= 0 (a loss takes energy out), got " + g(v)});
+    }
+  }
   const auto& bodies = s.plant().bodies();
   std::set<std::string> seen;
   for (int k = 0; k < bodies.size(); ++k) {
@@ -239,11 +266,27 @@ bool to_plant(const v1::Scenario& s, const Model& nominal, Model& plant) {
 
 bool to_plant(const v1::Scenario& s, const spatial::SpatialModel& nominal, spatial::SpatialModel& plant) {
   plant = nominal;
-  if (!s.has_plant() || s.plant().bodies_size() == 0) return false;
+  if (!s.has_plant() || (s.plant().bodies_size() == 0 && s.plant().joint_losses_size() == 0)) return false;
   for (const v1::BodyDeviation& b : s.plant().bodies()) {
     const int body = spatial_body(nominal, b.body());
     if (body < 0) continue;  // validated
     plant.inertia[body] = uncertainty::apply_deviation(nominal.inertia[body], deviation(b));
+  }
+  if (s.plant().joint_losses_size() > 0) {
+    const std::size_t size = static_cast<std::size_t>(nominal.n) + 1;
+    if (plant.damping.empty()) plant.damping.assign(size, 0.0);
+    if (plant.friction.empty()) plant.friction.assign(size, 0.0);
+    for (const v1::JointLossDeviation& j : s.plant().joint_losses()) {
+      for (int i = 1; i <= nominal.n; ++i) {
+        if (nominal.joint_names[static_cast<std::size_t>(i)] != j.joint()) continue;
+        if (j.has_damping()) plant.damping[static_cast<std::size_t>(i)] = j.damping();
+        if (j.has_friction()) plant.friction[static_cast<std::size_t>(i)] = j.friction();
+      }
+    }
+    if (!plant.has_losses()) {  // a lossless plant runs the lossless code path
+      plant.damping.clear();
+      plant.friction.clear();
+    }
   }
   return true;
 }

@@ -712,18 +712,24 @@ std::vector<FieldError> validate(const v1::Scenario& s, std::vector<FieldError>&
   validate_plant(s, robot, c.errors);
   validate_sensing(s, robot, c.errors);
   validate_actuators(s, robot, c.errors);
-  // Joint losses under explicit RK4: their fastest decay must be resolved by dt (at the initial configuration).
-  if (spatial && model_ok && dt_ok && spatial_model.has_losses() && s.initial_state().q_size() == n) {
-    spatial::VecQ q0 = spatial::VecQ::Zero(spatial_model.nq());
+  // Joint losses under explicit RK4: their fastest decay must be resolved by dt (at the initial
+  // configuration), the model's and, when the plant section changes them, the plant's.
+  spatial::SpatialModel plant_model;
+  const bool plant_losses = spatial && model_ok && s.plant().joint_losses_size() > 0 &&
+                            to_plant(s, spatial_model, plant_model);
+  for (const spatial::SpatialModel* lm : {&spatial_model, plant_losses ? &plant_model : nullptr}) {
+    if (lm == nullptr || !(spatial && model_ok && dt_ok && lm->has_losses() && s.initial_state().q_size() == n)) continue;
+    const bool is_plant = lm == &plant_model;
+    spatial::VecQ q0 = spatial::VecQ::Zero(lm->nq());
     q0[3] = 1.0;
     for (int i = 0; i < n; ++i) q0[7 + i] = s.initial_state().q(i);
     if (q0.allFinite()) {
-      spatial::SpatialWorkspace ws(spatial_model);
-      const double rate = spatial::joint_loss_rate(spatial_model, q0, ws);
+      spatial::SpatialWorkspace ws(*lm);
+      const double rate = spatial::joint_loss_rate(*lm, q0, ws);
       if (!(dt * rate <= kMaxLossRateSteps)) {
         bool friction = false;
-        for (double f : spatial_model.friction) friction = friction || f != 0.0;
-        c.add(friction ? "robot.joint_losses.friction_smoothing_velocity" : "sim.dt",
+        for (double f : lm->friction) friction = friction || f != 0.0;
+        c.add(is_plant ? "plant.joint_losses" : friction ? "robot.joint_losses.friction_smoothing_velocity" : "sim.dt",
               "the joint losses decay at up to " + num(rate) + " 1/s at the initial configuration, too fast for sim.dt " +
                   num(dt) + " s under RK4 (dt * rate = " + num(dt * rate) + " > " + num(kMaxLossRateSteps) + "): " +
                   (friction ? "raise friction_smoothing_velocity (the Coulomb law's tanh scale) or lower sim.dt"

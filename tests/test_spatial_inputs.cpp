@@ -1065,5 +1065,31 @@ TEST(FieldRobots, JointLossesCanBeSwitchedOffAndMustBeStableAtDt) {
   EXPECT_TRUE(has_error(sc, "robot.joint_losses.friction_smoothing_velocity", "must be > 0"));
 }
 
+TEST(FieldRobots, ThePlantMayDeviateTheJointLosses) {
+  const v1::Scenario good = shipped_file("field/", "spart_kuka_iiwa_mounted_free_shape_lse.json");
+  v1::Scenario sc = good;
+  auto* j = sc.mutable_plant()->add_joint_losses();
+  j->set_joint("lbr_iiwa_joint_2");
+  j->set_damping(2.0);
+  j->set_friction(0.0);
+  EXPECT_TRUE(io::validate(sc).empty()) << io::validate(sc)[0].to_string();
+  const spatial::SpatialScenario ss = io::to_spatial(sc);
+  EXPECT_TRUE(ss.plant_differs);
+  EXPECT_EQ(ss.plant.damping[2], 2.0);
+  EXPECT_EQ(ss.model.damping[2], 0.5);  // the controller's model keeps the URDF's
+  const spatial::SpatialSummary s = field::run(sc);
+  EXPECT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
+  EXPECT_TRUE(s.captured);
+  EXPECT_GT(s.uncertainty.predicted_max_abs_reaction_torque, 0.0);
+  // Names and values are checked.
+  j->set_joint("no_such_joint");
+  EXPECT_TRUE(has_error(sc, "plant.joint_losses[0].joint", "not a moving joint"));
+  j->set_joint("lbr_iiwa_joint_2");
+  j->set_damping(-1.0);
+  EXPECT_TRUE(has_error(sc, "plant.joint_losses[0].damping", ">= 0"));
+  j->set_damping(1e4);  // far beyond RK4 at 1 ms: the plant's losses are checked too
+  EXPECT_TRUE(has_error(sc, "plant.joint_losses", "too fast for sim.dt"));
+}
+
 }  // namespace
 }  // namespace capture

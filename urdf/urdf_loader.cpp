@@ -13,9 +13,13 @@
 //  3. TinyXML parse of our own, for the document order of the joints
 //     (urdfdom keeps joints in a std::map, so a link's child_joints come in
 //     the alphabetical order of the joint names, not the document's);
+//     then a <limit> added to revolute/prismatic joints without one
+//     (urdfdom refuses them; the field writes them: loaded as unlimited);
 //  4. urdf::parseURDF with console_bridge's messages captured;
 //  5. our own checks and the tree walk (iterative: a 1 MiB chain has ~10^4
-//     links), fixed joints merged exactly.
+//     links), fixed joints merged exactly (mimic joints locked at their
+//     offset), optionally onto a mount; what was assumed goes to the
+//     warnings (docs/robots.md).
 #include "urdf/urdf_loader.h"
 
 #include <Eigen/Eigenvalues>
