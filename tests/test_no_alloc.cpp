@@ -231,6 +231,11 @@ TEST(NoAllocation, SpatialClosedLoopAllocatesNothing) {
   pose.task = TaskKind::kPose;
   pose.reaction_axes = ReactionAxes::kZ;
   EXPECT_EQ(spatial_allocations_over_steps(pose, 300), 0);
+  SpatialScenario lossy = base;  // joint losses: forward dynamics and the inverse dynamics' compensation
+  lossy.model.damping.assign(static_cast<std::size_t>(lossy.model.n) + 1, 0.2);
+  lossy.model.friction.assign(static_cast<std::size_t>(lossy.model.n) + 1, 0.1);
+  lossy.model.friction_smoothing_velocity = 1.0;
+  EXPECT_EQ(spatial_allocations_over_steps(lossy, 300), 0);
   // PARAMETRIC on the paper's planar robot.
   Scenario p = paper_case(45, CaptureMethod::kParametric, SolverKind::kLSE);
   SpatialScenario par;
