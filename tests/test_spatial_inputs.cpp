@@ -552,9 +552,9 @@ TEST(SpatialReviewIgnoredFields, JointBoundsLengthScaleReactionAxes) {
   }
 }
 
-// Item 4: urdfdom reads a <limit> without lower / upper as 0 / 0, which LSEI
-// would take as a locked joint.
-TEST(SpatialReviewUrdfLimits, MissingLowerUpperLocksTheJointUnderLsei) {
+// urdfdom reads a <limit> without lower / upper as 0 / 0: the loader takes
+// that placeholder as "no position limit" and says so in a warning.
+TEST(SpatialReviewUrdfLimits, MissingLowerUpperIsUnlimitedWithAWarning) {
   v1::Scenario sc = servicer_closed();
   std::string urdf = sc.robot().urdf();
   const std::string limit = R"(<limit lower="-2.618" upper="2.618" velocity="0.3" effort="50"/>)";  // wrist_pitch
@@ -563,16 +563,15 @@ TEST(SpatialReviewUrdfLimits, MissingLowerUpperLocksTheJointUnderLsei) {
   ASSERT_EQ(urdf.find(limit, at + 1), std::string::npos);  // only wrist_pitch's
   urdf.replace(at, limit.size(), R"(<limit velocity="0.3" effort="50"/>)");
   sc.mutable_robot()->set_urdf(urdf);
-  sc.mutable_initial_state()->set_q(5, 0.0);  // inside [0, 0]: only the locked joint is left to report
-  ASSERT_EQ(io::to_spatial(sc).limits[5].q_min, 0.0);  // the loader's reading: lower = upper = 0
-  ASSERT_EQ(io::to_spatial(sc).limits[5].q_max, 0.0);
-  EXPECT_TRUE(io::validate(sc).empty()) << all_errors(sc);  // LSE: limits unused
+  EXPECT_EQ(io::to_spatial(sc).limits[5].q_min, -std::numeric_limits<double>::infinity());
+  EXPECT_EQ(io::to_spatial(sc).limits[5].q_max, std::numeric_limits<double>::infinity());
+  EXPECT_EQ(io::to_spatial(sc).load_warnings.size(), 1u);
   sc.mutable_solver()->set_kind(v1::Solver::LSEI);
-  const auto errors = io::validate(sc);
-  ASSERT_EQ(errors.size(), 1u) << all_errors(sc);
-  EXPECT_EQ(errors[0].to_string(),
-            "robot.urdf: joint 'wrist_pitch': the URDF limit gives lower = upper = 0 (missing lower/upper?), which "
-            "locks it under LSEI; give lower/upper or use a continuous joint");
+  std::vector<io::FieldError> warnings;
+  EXPECT_TRUE(io::validate(sc, warnings).empty()) << all_errors(sc);
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_EQ(warnings[0].to_string(),
+            "robot.urdf: joint 'wrist_pitch': <limit> lower = upper = 0 (urdfdom's value when absent): position unlimited");
 }
 
 // Item 5: solver.length_scale within [1e-3, 1e3] m.
@@ -942,6 +941,154 @@ TEST(TargetFrameInputs, SixJointArmWithAPoseTaskIsNotRedundant) {
   sc.mutable_solver()->set_kind(v1::Solver::LS);
   sc.mutable_solver()->clear_reaction_axes();
   EXPECT_TRUE(io::validate(sc).empty()) << all_errors(sc);
+}
+
+
+// ---------------------------------------------------------------------------
+// Robot files from elsewhere (docs/robots.md): the field scenarios, the
+// mount, the joint losses' switch and their stability at dt.
+
+namespace field {
+
+std::vector<io::FieldError> warnings_of(const v1::Scenario& sc) {
+  std::vector<io::FieldError> w;
+  const auto errors = io::validate(sc, w);
+  EXPECT_TRUE(errors.empty()) << (errors.empty() ? "" : errors[0].to_string());
+  return w;
+}
+
+spatial::SpatialSummary run(const v1::Scenario& sc) {
+  spatial::SpatialSimulator sim(io::to_spatial(sc));
+  spatial::SpatialSink sink;
+  sim.run(sink);
+  return sim.summary();
+}
+
+}  // namespace field
+
+TEST(FieldRobots, SpartSpacecraftArmCapturesReactionlessAboutZ) {
+  // Three joints: an exact reactionless step needs k + r <= 3, so the task is
+  // POSITION_XY (k = 2) and the reaction the moment about z (r = 1); the base
+  // is tilted 45 degrees about y so that the two parallel joints' motion has
+  // a z moment too (upright, only Joint_1 makes one and the 3 x 3 step is singular).
+  const v1::Scenario sc = shipped_file("field/", "spart_sc3dof_free_shape_lse_xy_z.json");
+  const auto w = field::warnings_of(sc);
+  ASSERT_EQ(w.size(), 3u);
+  EXPECT_EQ(w[0].to_string(), "robot.urdf: joint 'Joint_1': no <limit>: loaded as unlimited (position, velocity and effort)");
+  const spatial::SpatialScenario ss = io::to_spatial(sc);
+  EXPECT_EQ(ss.load_warnings.size(), 3u);
+  const v1::RunSummary p = io::to_proto(field::run(sc), ss);
+  EXPECT_EQ(p.outcome(), "COMPLETED") << p.failure();
+  EXPECT_TRUE(p.captured());
+  EXPECT_TRUE(p.held());
+  EXPECT_EQ(p.warnings_size(), 3);
+}
+
+TEST(FieldRobots, KukaArmsMountedOnABaseCaptureWithLse) {
+  for (const char* file : {"spart_kuka_iiwa_mounted_free_shape_lse.json", "spart_kuka_lwr_mounted_free_shape_lse.json"}) {
+    SCOPED_TRACE(file);
+    v1::Scenario sc = shipped_file("field/", file);
+    const auto w = field::warnings_of(sc);
+    EXPECT_GE(w.size(), 7u);  // the damping of each joint
+    const spatial::SpatialSummary s = field::run(sc);
+    EXPECT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
+    EXPECT_TRUE(s.captured);
+    EXPECT_TRUE(s.held);
+    EXPECT_LT(s.max_abs_reaction_torque, 2.0);  // LS on the same capture: 6.65 N m (iiwa)
+    EXPECT_LT(s.angular_momentum_drift, 1e-9);
+    // Without the mount the massless root is refused, pointing at the mount.
+    sc.mutable_robot()->clear_mount();
+    EXPECT_TRUE(has_error(sc, "robot.urdf", "robot.mount")) << io::validate(sc)[0].to_string();
+  }
+}
+
+TEST(FieldRobots, MountFieldsAreChecked) {
+  const v1::Scenario good = shipped_file("field/", "spart_kuka_iiwa_mounted_free_shape_lse.json");
+  v1::Scenario sc = good;
+  sc.mutable_robot()->mutable_mount()->set_mass(0);
+  EXPECT_TRUE(has_error(sc, "robot.mount.mass", "must be > 0"));
+  sc = good;
+  sc.mutable_robot()->mutable_mount()->mutable_inertia()->set_izz(50);
+  EXPECT_TRUE(has_error(sc, "robot.mount.inertia", "triangle"));
+  sc = good;
+  sc.mutable_robot()->mutable_mount()->mutable_inertia()->set_ixx(-1);
+  EXPECT_TRUE(has_error(sc, "robot.mount.inertia", "positive definite"));
+  sc = good;
+  sc.mutable_robot()->mutable_mount()->mutable_root_pose()->mutable_orientation()->set_w(2);
+  EXPECT_TRUE(has_error(sc, "robot.mount.root_pose.orientation", ""));
+  sc = good;
+  sc.mutable_robot()->mutable_mount()->set_name("lbr_iiwa_link_3");
+  EXPECT_TRUE(has_error(sc, "robot.mount.name", "also a link"));
+  // A planar robot has no mount.
+  v1::Scenario planar;
+  std::string err;
+  ASSERT_TRUE(io::load_scenario_file(std::string(CAPTURE_SOURCE_DIR) + "/scenarios/paper_t1_45deg_free_shape_lse.json",
+                                     planar, err))
+      << err;
+  planar.mutable_robot()->mutable_mount()->set_mass(1);
+  EXPECT_TRUE(has_error(planar, "robot.mount", "URDF robots only"));
+}
+
+TEST(FieldRobots, JointLossesCanBeSwitchedOffAndMustBeStableAtDt) {
+  const v1::Scenario good = shipped_file("field/", "spart_kuka_iiwa_mounted_free_shape_lse.json");
+  v1::Scenario sc = good;
+  sc.mutable_robot()->mutable_joint_losses()->set_off(true);
+  const auto w = field::warnings_of(sc);
+  ASSERT_FALSE(w.empty());
+  EXPECT_EQ(w.back().field, "robot.joint_losses.off");
+  for (const auto& x : w)
+    if (x.field == "robot.urdf") EXPECT_EQ(x.rule.find("<dynamics>"), std::string::npos) << x.to_string();
+  EXPECT_FALSE(io::to_spatial(sc).model.has_losses());
+  EXPECT_TRUE(io::to_spatial(good).model.has_losses());
+  // Damping far beyond what RK4 resolves at dt = 1 ms: refused naming sim.dt.
+  sc = good;
+  std::string urdf = sc.robot().urdf();
+  for (std::size_t at = 0; (at = urdf.find("damping=\"0.5\"", at)) != std::string::npos;) urdf.replace(at, 13, "damping=\"500\"");
+  sc.mutable_robot()->set_urdf(urdf);
+  EXPECT_TRUE(has_error(sc, "sim.dt", "too fast for sim.dt")) << io::validate(sc)[0].to_string();
+  // Coulomb friction with a tiny smoothing velocity: refused naming it.
+  sc = good;
+  urdf = sc.robot().urdf();
+  for (std::size_t at = 0; (at = urdf.find("damping=\"0.5\"", at)) != std::string::npos; at += 26)
+    urdf.replace(at, 13, "damping=\"0.5\" friction=\"2\"");
+  sc.mutable_robot()->set_urdf(urdf);
+  // the default 0.01 rad/s makes the light wrist's friction a 200 N m s/rad damper: too stiff at 1 ms
+  EXPECT_TRUE(has_error(sc, "robot.joint_losses.friction_smoothing_velocity", "raise friction_smoothing_velocity"))
+      << io::validate(sc)[0].to_string();
+  sc.mutable_robot()->mutable_joint_losses()->set_friction_smoothing_velocity(5.0);
+  EXPECT_TRUE(field::warnings_of(sc).size() >= 7u);
+  EXPECT_GT(field::run(sc).ee_path_length, 0.0);
+  sc.mutable_robot()->mutable_joint_losses()->set_friction_smoothing_velocity(1e-3);
+  EXPECT_TRUE(has_error(sc, "robot.joint_losses.friction_smoothing_velocity", "raise friction_smoothing_velocity"))
+      << io::validate(sc)[0].to_string();
+  sc.mutable_robot()->mutable_joint_losses()->set_friction_smoothing_velocity(-1);
+  EXPECT_TRUE(has_error(sc, "robot.joint_losses.friction_smoothing_velocity", "must be > 0"));
+}
+
+TEST(FieldRobots, ThePlantMayDeviateTheJointLosses) {
+  const v1::Scenario good = shipped_file("field/", "spart_kuka_iiwa_mounted_free_shape_lse.json");
+  v1::Scenario sc = good;
+  auto* j = sc.mutable_plant()->add_joint_losses();
+  j->set_joint("lbr_iiwa_joint_2");
+  j->set_damping(2.0);
+  j->set_friction(0.0);
+  EXPECT_TRUE(io::validate(sc).empty()) << io::validate(sc)[0].to_string();
+  const spatial::SpatialScenario ss = io::to_spatial(sc);
+  EXPECT_TRUE(ss.plant_differs);
+  EXPECT_EQ(ss.plant.damping[2], 2.0);
+  EXPECT_EQ(ss.model.damping[2], 0.5);  // the controller's model keeps the URDF's
+  const spatial::SpatialSummary s = field::run(sc);
+  EXPECT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
+  EXPECT_TRUE(s.captured);
+  EXPECT_GT(s.uncertainty.predicted_max_abs_reaction_torque, 0.0);
+  // Names and values are checked.
+  j->set_joint("no_such_joint");
+  EXPECT_TRUE(has_error(sc, "plant.joint_losses[0].joint", "not a moving joint"));
+  j->set_joint("lbr_iiwa_joint_2");
+  j->set_damping(-1.0);
+  EXPECT_TRUE(has_error(sc, "plant.joint_losses[0].damping", ">= 0"));
+  j->set_damping(1e4);  // far beyond RK4 at 1 ms: the plant's losses are checked too
+  EXPECT_TRUE(has_error(sc, "plant.joint_losses", "too fast for sim.dt"));
 }
 
 }  // namespace
