@@ -141,6 +141,10 @@ void CaptureLoop<Engine, SummaryT, SinkT>::update_flags(double t, const SolverRe
        "algorithmic singularity: task kept, reaction allowed to rise; value = sigma of R P");
   edge(r.bounds_active, flags_.bounds_active, EventKind::kBoundsActive, EventKind::kBoundsInactive, 0.0,
        "LSEI acceleration bounds active");
+  edge(r.acceleration_bounded, flags_.acceleration_bounded, EventKind::kReactionStepBounded,
+       EventKind::kReactionStepUnbounded, r.reaction_sigma_relative,
+       "near an algorithmic singularity: null-space step scaled to solver.reaction_acceleration_ratio |qdd_LS|, "
+       "reaction at most LS's; value = sigma(R P) / |R|");
   edge(r.reaction_raised, flags_.reaction_raised, EventKind::kReactionRaised, EventKind::kReactionRestored,
        self().row_reaction_torque(), "LSEI: bounds forbid zero reaction; value = |T| [N m]");
   flags_ = r;

@@ -210,7 +210,22 @@ void lse(const SolverOptions& opt, const IkProblem& p, const IkRowVec& d, const 
   least_squares(opt, p, d, Jp, qdd, rep);
   IkRowVec r = p.r_moment;
   if (T_des != nullptr) r -= *T_des;
+  const bool bound = opt.reaction_acceleration_ratio > 0.0;
+  IkVec q0;
+  if (bound) q0 = qdd;
   reactionless(p.J, Jp, rep.task_damped || !(rep.task_sigma > 0.0), p.R_moment, r, opt, p.n, qdd, rep);
+  if (bound && rep.reaction_sigma_relative < kReactionBoundBand * opt.reaction_sigma_threshold) {
+    // Near the algorithmic singularity: the null-space step dx = qdd - q0 at
+    // most ratio |q0|. Along the segment from q0 (LS) to q0 + dx the reaction
+    // does not rise: in the singular directions of R P it is the LS
+    // residual times 1 - a s^2 / (s^2 + l2), in [0, 1] for a in [0, 1].
+    const double dx = (qdd - q0).norm(), cap = opt.reaction_acceleration_ratio * q0.norm();
+    if (dx > cap) {
+      const double a = cap / dx;
+      qdd = q0 + a * (qdd - q0);
+      rep.acceleration_bounded = true;
+    }
+  }
 }
 
 inline bool within(const IkVec& x, const IkVec& lo, const IkVec& hi) {

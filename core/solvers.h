@@ -38,6 +38,11 @@ inline constexpr int kMaxTaskRows = 6;    ///< k
 inline constexpr int kMaxMomentRows = 3;  ///< r
 inline constexpr int kMaxForceRows = 3;
 inline constexpr int kMaxIkRows = kMaxTaskRows + kMaxMomentRows + kMaxForceRows;  ///< 12
+/// [-] SolverOptions::reaction_acceleration_ratio acts while sigma(R P) / |R| is
+/// below this multiple of reaction_sigma_threshold: inside the damped region
+/// and in a band as wide above it, where the undamped gain 1 / sigma from the
+/// residual reaction to the null-space acceleration is largest (docs/solvers.md).
+inline constexpr double kReactionBoundBand = 2.0;
 
 /// Joint-space vector of a solve (n).
 using IkVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxIkJoints, 1>;
@@ -106,6 +111,12 @@ struct SolverOptions {
   /// Same for R P = R (I - J*+ J*), relative to |R| (Frobenius).
   double reaction_sigma_threshold = 0.1;
   double reaction_damping = 0.1;
+  /// [-] Near an algorithmic singularity (sigma(R P) < kReactionBoundBand
+  /// reaction_sigma_threshold |R|) the null-space step qdd - qdd_LS is scaled
+  /// down to at most reaction_acceleration_ratio |qdd_LS|: a blend toward LS
+  /// along which the reaction does not rise (docs/solvers.md). 0: off (the
+  /// planar engine's default; URDF robots: 1). LSE and LSEI.
+  double reaction_acceleration_ratio = 0.0;
   /// [m] POSE tasks: the rotation rows enter the thresholds times this length
   /// (a rotation of 1 rad counts as a displacement of length_scale metres).
   double length_scale = 1.0;
@@ -118,6 +129,7 @@ struct SolverReport {
   bool task_damped = false;       ///< J*+ damped (kinematic singularity)
   bool reaction_damped = false;   ///< (R P)+ damped (algorithmic singularity)
   bool bounds_active = false;     ///< LSEI: a bound changed the LSE solution
+  bool acceleration_bounded = false;  ///< LSE, LSEI: the null-space step was scaled to reaction_acceleration_ratio |qdd_LS|
   bool reaction_raised = false;   ///< LSEI: bounds forbid T = T_des (0 by default); T is the closest feasible
   double task_sigma = 0.0;        ///< smallest singular value of the row-scaled J* [m]
   double reaction_sigma = 0.0;    ///< smallest structural singular value of R P

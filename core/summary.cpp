@@ -32,6 +32,10 @@ const char* to_string(EventKind k) {
     case EventKind::kPlanUnchecked: return "plan_unchecked";
     case EventKind::kTorqueSaturatedEnter: return "torque_saturated_enter";
     case EventKind::kTorqueSaturatedLeave: return "torque_saturated_leave";
+    case EventKind::kReactionStepBounded: return "reaction_step_bounded";
+    case EventKind::kReactionStepUnbounded: return "reaction_step_unbounded";
+    case EventKind::kJointLimitExceeded: return "joint_limit_exceeded";
+    case EventKind::kJointLimitWithin: return "joint_limit_within";
   }
   return "?";
 }

@@ -36,6 +36,11 @@ enum class EventKind {
   kPlanUnchecked,            ///< the LSEI plan's dry run alone exceeds the search budget; run unchecked (value: budget)
   kTorqueSaturatedEnter,     ///< a joint's commanded torque passed its limit (value: commanded [N m]; detail names the joint)
   kTorqueSaturatedLeave,     ///< that joint is back within its limit
+  kReactionStepBounded,      ///< near an algorithmic singularity the null-space step was scaled to
+                             ///< solver.reaction_acceleration_ratio |qdd_LS| (value: sigma(R P) / |R|)
+  kReactionStepUnbounded,
+  kJointLimitExceeded,       ///< a joint left a position, velocity or effort limit (value: the value; detail names both)
+  kJointLimitWithin,         ///< that joint is back within that limit (value: the value)
 };
 
 const char* to_string(EventKind k);

@@ -282,6 +282,7 @@ SolverOptions to_solver_options(const v1::Solver& sol) {
   if (sol.has_task_damping()) o.task_damping = sol.task_damping();
   if (sol.has_reaction_sigma_threshold()) o.reaction_sigma_threshold = sol.reaction_sigma_threshold();
   if (sol.has_reaction_damping()) o.reaction_damping = sol.reaction_damping();
+  if (sol.has_reaction_acceleration_ratio()) o.reaction_acceleration_ratio = sol.reaction_acceleration_ratio();
   if (sol.has_length_scale()) o.length_scale = sol.length_scale();  // URDF robots (validated absent for planar ones)
   if (sol.has_attitude_recovery()) {  // both engines (URDF robots too)
     const auto& rec = sol.attitude_recovery();

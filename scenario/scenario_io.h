@@ -54,6 +54,10 @@ struct Limits {
 /// (robots/servicer_7dof.urdf) sits at sigma(R P) / |R| ~ 0.03-0.07, so 0.1 would
 /// damp it from t = 0 and let the reaction moment grow (~10 N m).
 constexpr double kSpatialReactionSigmaThreshold = 0.01;
+/// solver.reaction_acceleration_ratio's default for URDF robots: near an
+/// algorithmic singularity the LSE step is at most sqrt(1 + 1^2) = 1.41 times
+/// the LS step's |qdd| (docs/solvers.md "Near an algorithmic singularity").
+constexpr double kSpatialReactionAccelerationRatio = 1.0;
 
 /// Parses the canonical proto3 JSON of a capture.v1.Scenario. Unknown fields,
 /// unknown enum names, duplicated keys and nested arrays are errors (unknown

@@ -201,6 +201,7 @@ spatial::SpatialScenario to_spatial(const v1::Scenario& s) {
                         : static_cast<spatial::ReactionAxes>(sol.reaction_axes() - 1);
   c.solver = to_solver_options(sol);
   if (!sol.has_reaction_sigma_threshold()) c.solver.reaction_sigma_threshold = kSpatialReactionSigmaThreshold;
+  if (!sol.has_reaction_acceleration_ratio()) c.solver.reaction_acceleration_ratio = kSpatialReactionAccelerationRatio;
   // Per moving joint: the URDF's lower/upper (continuous joints: none) and
   // velocity (a URDF velocity of 0, urdfdom's value when the attribute is
   // missing, counts as no bound), with solver.joint_bounds' accelerations.

@@ -158,6 +158,8 @@ void solver_options(const v1::Scenario& s, Checker& c) {
   if (sol.has_task_damping()) c.positive("solver.task_damping", sol.task_damping());
   if (sol.has_reaction_sigma_threshold()) c.positive("solver.reaction_sigma_threshold", sol.reaction_sigma_threshold());
   if (sol.has_reaction_damping()) c.positive("solver.reaction_damping", sol.reaction_damping());
+  if (sol.has_reaction_acceleration_ratio())
+    c.non_negative("solver.reaction_acceleration_ratio", sol.reaction_acceleration_ratio());
 }
 
 /// solver.attitude_recovery, both engines (docs/solvers.md, docs/uncertainty.md "Attitude recovery in 3D").

@@ -171,6 +171,8 @@ endif()
 capture_test(test_spatial_inputs "unit" capture_scenario)
 # The spatial closed loop; the paper's planar cases through the spatial engine reproduce the planar one.
 capture_test(test_spatial_capture "unit" capture_urdf)
+# Reactionless runs from start postures near an algorithmic singularity of servicer_7dof: LSE against LS.
+capture_test(test_reactionless_singularity "unit" capture_urdf)
 # test_no_alloc's spatial closed-loop case loads the shipped URDF robots.
 target_link_libraries(test_no_alloc PRIVATE capture_urdf)
 # The reproduction at the file level: scenarios/paper_*.json against their spatial twins
