@@ -23,7 +23,9 @@
 //   void emit(Sink&, bool row, bool held)      the state to the sink (rows when `row`)
 //   void integrate(double dt)                  y += dt/6 (K0 + 2 K1 + 2 K2 + K3)
 //   bool dry_run_done() const                  a plan's dry run has its answer
-//   bool end_step()                            false: the state is not finite (else normalised)
+//   bool check_state(double t)                 false: the engine failed the run on the row's state
+//   bool end_step()                            false: the state is not finite or not sane (else normalised)
+//   const char* nonfinite_state_reason() const  why end_step refused the state
 //   void finish_state()                        the final-state figures into the summary
 // and the members row_ (stage 0: report, ee_limited, xdd_asked), sample_ (dq,
 // ddq), sensor_ (at_step, record) of its own types.
@@ -203,6 +205,10 @@ bool CaptureLoop<Engine, SummaryT, SinkT>::step(SinkT& sink) {
   }
   if (sat_.enabled()) sat_.update(t, dt, summary_.uncertainty, recorder());
   e.observe(t);
+  if (!e.check_state(t)) {  // the engine failed the run on the row's state (joint limits)
+    flush_events(sink);
+    return false;
+  }
   summary_.max_abs_dq = summary_.max_abs_dq.cwiseMax(e.sample_.dq.cwiseAbs());
   summary_.max_abs_ddq = summary_.max_abs_ddq.cwiseMax(e.sample_.ddq.cwiseAbs());
   const double abs_qd_sum = e.sample_.dq.template lpNorm<1>();  // joint_travel: trapezoid over the steps
@@ -236,7 +242,7 @@ bool CaptureLoop<Engine, SummaryT, SinkT>::step(SinkT& sink) {
     return false;
   }
   if (!e.end_step()) {
-    fail(t + dt, "the state became non-finite");
+    fail(t + dt, e.nonfinite_state_reason());
     flush_events(sink);
     return false;
   }

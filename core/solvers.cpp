@@ -316,6 +316,12 @@ void acceleration_bounds(const JointLimits& L, double q, double qd, double h, do
   }
   if (std::isfinite(L.q_max)) u = std::min(u, 2.0 * (L.q_max - q - h * qd) / (h * h));
   if (std::isfinite(L.q_min)) l = std::max(l, 2.0 * (L.q_min - q - h * qd) / (h * h));
+  if (L.braking_time > 0.0) {
+    // qd + h qdd <= (q_max - q - h qd - h^2 qdd / 2) / T_b, solved for qdd (and the mirror image at q_min).
+    const double Tb = L.braking_time, den = h + h * h / (2.0 * Tb);
+    if (std::isfinite(L.q_max)) u = std::min(u, ((L.q_max - q - h * qd) / Tb - qd) / den);
+    if (std::isfinite(L.q_min)) l = std::max(l, ((L.q_min - q - h * qd) / Tb - qd) / den);
+  }
   lo = l;
   hi = u;
 }

@@ -59,6 +59,11 @@ struct JointLimits {
   double qd_max = std::numeric_limits<double>::infinity();    ///< symmetric bound on |qd|
   double qdd_min = -std::numeric_limits<double>::infinity();
   double qdd_max = std::numeric_limits<double>::infinity();
+  /// [s] Braking horizon of the position limits, 0: none (one control period
+  /// only, the planar engine). > 0: the velocity toward a limit after the step
+  /// is at most the remaining distance / braking_time, so the joint can
+  /// always stop before it (decelerating at most qd_max / braking_time).
+  double braking_time = 0.0;
 };
 
 /// What one solve sees, filled by an engine (core/planar/ik.h, core/spatial/jacobian.h).
@@ -156,7 +161,9 @@ SolveStatus solve_ik(const SolverOptions& opt, const IkProblem& p, const IkRowVe
 
 /// One joint's acceleration bounds for the next step of length h [s]: qdd
 /// within [qdd_min, qdd_max], qd + h qdd within +-qd_max, q + h qd + h^2 qdd / 2
-/// within [q_min, q_max].
+/// within [q_min, q_max]; with limits.braking_time T_b > 0 also
+/// qd1 <= (q_max - q1) / T_b and qd1 >= (q_min - q1) / T_b at q1 = q + h qd + h^2 qdd / 2,
+/// qd1 = qd + h qdd (docs/solvers.md "LSEI").
 void acceleration_bounds(const JointLimits& limits, double q, double qd, double h, double& lo, double& hi);
 
 /// min 1/2 |x|^2 s.t. A x = b, lo <= x <= hi, by a semismooth Newton method on

@@ -58,6 +58,9 @@ constexpr double kSpatialReactionSigmaThreshold = 0.01;
 /// algorithmic singularity the LSE step is at most sqrt(1 + 1^2) = 1.41 times
 /// the LS step's |qdd| (docs/solvers.md "Near an algorithmic singularity").
 constexpr double kSpatialReactionAccelerationRatio = 1.0;
+/// [s] URDF robots, LSEI: the braking horizon of a joint's position limits when
+/// its velocity limit or its acceleration bounds are absent (JointLimits::braking_time).
+constexpr double kDefaultBrakingTime = 0.5;
 
 /// Parses the canonical proto3 JSON of a capture.v1.Scenario. Unknown fields,
 /// unknown enum names, duplicated keys and nested arrays are errors (unknown

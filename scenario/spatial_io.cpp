@@ -218,6 +218,18 @@ spatial::SpatialScenario to_spatial(const v1::Scenario& s) {
         if (b.has_qdd_min()) c.limits[i].qdd_min = b.qdd_min();
         if (b.has_qdd_max()) c.limits[i].qdd_max = b.qdd_max();
       }
+  // LSEI's braking horizon: the time to stop from the velocity limit at the smaller acceleration bound, else
+  // kDefaultBrakingTime (docs/solvers.md "LSEI").
+  for (auto& L : c.limits) {
+    const double a_brake = std::min(-L.qdd_min, L.qdd_max);
+    L.braking_time = std::isfinite(L.qd_max) && std::isfinite(a_brake) && a_brake > 0.0 ? L.qd_max / a_brake
+                                                                                          : kDefaultBrakingTime;
+  }
+  switch (s.robot().limit_policy()) {
+    case v1::Robot::FAIL: c.limit_policy = spatial::LimitPolicy::kFail; break;
+    case v1::Robot::OFF: c.limit_policy = spatial::LimitPolicy::kOff; break;
+    default: c.limit_policy = spatial::LimitPolicy::kMonitor; break;
+  }
   const auto& sim = s.sim();
   if (sim.has_dt()) c.sim.dt = sim.dt();
   c.sim.duration = sim.duration();
@@ -326,6 +338,37 @@ v1::RunSummary to_proto(const spatial::SpatialSummary& s, const spatial::Spatial
   p.set_final_base_rate(s.final_base_rate);
   p.set_final_attitude_error(s.final_attitude_error);
   p.set_joint_travel(s.joint_travel);
+  p.set_limit_policy(spatial::to_string(sc.limit_policy));
+  const spatial::JointLimitPeaks& pk = s.limit_peaks;
+  for (int j = 0; j < sc.model.n && j < pk.q_min.size(); ++j) {
+    const spatial::SpatialJointLimits& L = sc.model.limits[j + 1];
+    auto* jl = p.add_joint_limits();
+    jl->set_joint(sc.model.joint_names[j + 1]);
+    const bool seen = std::isfinite(pk.q_min[j]);  // no row at all: a run that failed before its first step
+    jl->set_q_min(seen ? pk.q_min[j] : 0.0);
+    jl->set_q_max(seen ? pk.q_max[j] : 0.0);
+    const double qd = j < s.max_abs_dq.size() ? s.max_abs_dq[j] : 0.0;
+    jl->set_max_abs_qd(qd);
+    jl->set_max_abs_tau(pk.max_abs_tau[j]);
+    bool within = true;
+    if (std::isfinite(L.lower)) {
+      jl->set_lower(L.lower);
+      within = within && !(seen && pk.q_min[j] < L.lower);
+    }
+    if (std::isfinite(L.upper)) {
+      jl->set_upper(L.upper);
+      within = within && !(seen && pk.q_max[j] > L.upper);
+    }
+    if (std::isfinite(L.velocity)) {
+      jl->set_velocity(L.velocity);
+      within = within && qd <= L.velocity;
+    }
+    if (std::isfinite(L.effort)) {
+      jl->set_effort(L.effort);
+      within = within && pk.max_abs_tau[j] <= L.effort;
+    }
+    jl->set_within(within);
+  }
   switch (sc.method) {
     case spatial::SpatialMethod::kOpenLoop:
       p.set_method("OPEN_LOOP");

@@ -518,6 +518,8 @@ std::vector<FieldError> validate(const v1::Scenario& s) {
   bool model_ok = false;  // spatial: the URDF loaded
   spatial::SpatialModel spatial_model;
   if (spatial) {
+    if (!v1::Robot::LimitPolicy_IsValid(s.robot().limit_policy()))
+      c.add("robot.limit_policy", "must be MONITOR, FAIL or OFF, got " + std::to_string(s.robot().limit_policy()));
     validate_spatial(s, c, n, model_ok, spatial_model);
   } else {
   const auto& base = s.robot().base();
@@ -526,6 +528,9 @@ std::vector<FieldError> validate(const v1::Scenario& s) {
   c.finite("robot.base.mount.x", base.mount().x());
   c.finite("robot.base.mount.y", base.mount().y());
   planar_only_fields(s, c);
+  if (s.robot().limit_policy() != v1::Robot::LIMIT_POLICY_UNSPECIFIED)
+    c.add("robot.limit_policy", "applies to URDF robots only (planar robots: leave it unspecified; their limits are "
+                                "robot.links[i].limits, enforced by LSEI)");
   n = s.robot().links_size();
   if (n < 1 || n > Limits::kMaxLinks)
     c.add("robot.links", "must hold 1 to " + std::to_string(Limits::kMaxLinks) + " links, got " + std::to_string(n));

@@ -142,6 +142,8 @@ class Simulator : public CaptureLoop<Simulator, Summary, SimulationSink> {
   void integrate(double dt) { y_ += (dt / 6.0) * (k_[0] + 2.0 * k_[1] + 2.0 * k_[2] + k_[3]); }
   bool dry_run_done() const { return dry_run_ && raised_stages_ > 0; }
   bool end_step() const { return y_.allFinite(); }
+  bool check_state(double /*t*/) { return true; }
+  const char* nonfinite_state_reason() const { return "the state became non-finite"; }
   void finish_state();
 
   Scenario sc_;

@@ -10,6 +10,7 @@
 #include "core/planar/scenario.h"
 #include "core/solvers.h"
 #include "core/spatial/jacobian.h"
+#include "core/spatial/limit_monitor.h"
 #include "core/spatial/model.h"
 #include "core/spatial/target.h"
 
@@ -51,6 +52,8 @@ struct SpatialScenario {
   /// n, per moving joint: the URDF lower/upper/velocity limits with the
   /// scenario's acceleration bounds (solver.joint_bounds, by joint name). LSEI uses them.
   std::vector<JointLimits> limits;
+  /// What the model's URDF limits (position, velocity, effort) do in the run (core/spatial/limit_monitor.h).
+  LimitPolicy limit_policy = LimitPolicy::kMonitor;
   SimOptions sim;                ///< dt, duration, output_rate, realtime_factor (control_rate unused)
   // Uncertainty (core/uncertainty/options.h). `model` is what the controller
   // plans and solves on; `plant` what RK4 integrates (== model unless

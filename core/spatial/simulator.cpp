@@ -58,6 +58,7 @@ SpatialSimulator::SpatialSimulator(SpatialScenario scenario) : sc_(std::move(sce
     tau_cmd_.setZero(n_);
     mom0_plant_ = momentum_about_com(sc_.plant, q_, v_, *pws_);
   }
+  limit_monitor_.init(sc_.model, sc_.limit_policy, sc_.method != SpatialMethod::kOpenLoop, summary_.limit_peaks);
   if (sc_.method != SpatialMethod::kOpenLoop) init_closed_loop();
 }
 
@@ -461,9 +462,21 @@ void SpatialSimulator::integrate(double dt) {
   s_ += (dt / 6.0) * (sk_[0] + 2.0 * sk_[1] + 2.0 * sk_[2] + sk_[3]);
 }
 
+bool SpatialSimulator::check_state(double t) {
+  char why[200];
+  if (limit_monitor_.update(t, sample_.q, sample_.dq, sample_.tau, summary_.limit_peaks, recorder(), why, sizeof why))
+    return true;
+  fail(t, why);
+  return false;
+}
+
 bool SpatialSimulator::end_step() {
+  if (!state_sane(sc_.model, q_, v_, time(), state_reason_.data(), state_reason_.size())) return false;
   const double qn = q_.segment<4>(3).norm();
-  if (!(qn > 0.0) || !q_.allFinite() || !v_.allFinite()) return false;
+  if (!(qn > 0.0)) {
+    copy_text(state_reason_.data(), state_reason_.size(), "the state became non-finite: the base quaternion is zero");
+    return false;
+  }
   q_.segment<4>(3) /= qn;
   // Sign continuity in time (q and -q are the same attitude): RK4 moves the
   // quaternion by P(h Omega / 2) quat_prev, P the 4th-order Taylor polynomial

@@ -35,6 +35,7 @@
 // T_des of core/uncertainty/recovery3d.h. Torque limits clamp in open loop too.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -97,6 +98,7 @@ struct SpatialSummary : RunFigures<VecV> {
   double capture_angular_velocity_error = 0.0;  ///< [rad/s] |w_ee - w_grasp| at capture
   double hold_max_orientation_error = 0.0;      ///< [rad] from capture to the run's end
   double hold_max_angular_velocity_error = 0.0; ///< [rad/s]
+  JointLimitPeaks limit_peaks;                  ///< each joint's extremes, against model.limits
 };
 
 /// Rotation angle [rad] between two unit quaternions (w, x, y, z): 2 atan2(|vec(a^-1 b)|, |w|).
@@ -166,10 +168,15 @@ class SpatialSimulator : public CaptureLoop<SpatialSimulator, SpatialSummary, Sp
   void integrate(double dt);
   bool dry_run_done() const { return false; }
   bool end_step();
+  /// The joint limits on the row's state (sample_): events; FAIL past the margin fails the run.
+  bool check_state(double t);
+  const char* nonfinite_state_reason() const { return state_reason_.data(); }
   void finish_state();
 
   SpatialScenario sc_;
   SpatialWorkspace ws_;
+  JointLimitMonitor limit_monitor_;
+  std::array<char, 200> state_reason_{};  ///< end_step's reason when it refuses the state
   // The plant's workspace when it differs from the model (plant_differs): forward dynamics, the reaction and
   // the momentum use sc_.plant on it, the controller stays on sc_.model and ws_. Empty without a plant.
   std::optional<SpatialWorkspace> pws_;
