@@ -173,6 +173,8 @@ capture_test(test_spatial_inputs "unit" capture_scenario)
 capture_test(test_spatial_capture "unit" capture_urdf)
 # Reactionless runs from start postures near an algorithmic singularity of servicer_7dof: LSE against LS.
 capture_test(test_reactionless_singularity "unit" capture_urdf)
+# The robot's limits in spatial runs: MONITOR events, FAIL, OFF, the LSEI braking horizon, the sanity bound.
+capture_test(test_joint_limits "unit" capture_scenario)
 # test_no_alloc's spatial closed-loop case loads the shipped URDF robots.
 target_link_libraries(test_no_alloc PRIVATE capture_urdf)
 # The reproduction at the file level: scenarios/paper_*.json against their spatial twins
