@@ -305,7 +305,7 @@ TEST(SpatialService, RunEndToEndWatchAndFetchByteIdenticalToCaptureSim) {
     }
   }
   EXPECT_EQ(matched, static_cast<int>(samples.size()));
-  // Captured at t = 2.366 s (capture-sim's summary): the phase turns HOLD after it, never before.
+  // Captured at t = 3.89 s (capture-sim's summary): the phase turns HOLD after it, never before.
   v1::RunSummary local;
   std::string err;
   ASSERT_TRUE(io::parse_summary_json(test::slurp(work / "sim" / "out" / "summary.json"), local, err)) << err;
