@@ -210,7 +210,8 @@ void lse(const SolverOptions& opt, const IkProblem& p, const IkRowVec& d, const 
   least_squares(opt, p, d, Jp, qdd, rep);
   IkRowVec r = p.r_moment;
   if (T_des != nullptr) r -= *T_des;
-  const bool bound = opt.reaction_acceleration_ratio > 0.0;
+  // Reactionless only: with a reaction target (attitude recovery) the blend toward LS would give up T_des.
+  const bool bound = opt.reaction_acceleration_ratio > 0.0 && T_des == nullptr;
   IkVec q0;
   if (bound) q0 = qdd;
   reactionless(p.J, Jp, rep.task_damped || !(rep.task_sigma > 0.0), p.R_moment, r, opt, p.n, qdd, rep);

@@ -120,7 +120,8 @@ struct SolverOptions {
   /// reaction_sigma_threshold |R|) the null-space step qdd - qdd_LS is scaled
   /// down to at most reaction_acceleration_ratio |qdd_LS|: a blend toward LS
   /// along which the reaction does not rise (docs/solvers.md). 0: off (the
-  /// planar engine's default; URDF robots: 1). LSE and LSEI.
+  /// planar engine's default; URDF robots: 1). LSE and LSEI without a reaction
+  /// target (attitude recovery off).
   double reaction_acceleration_ratio = 0.0;
   /// [m] POSE tasks: the rotation rows enter the thresholds times this length
   /// (a rotation of 1 rad counts as a displacement of length_scale metres).

@@ -51,10 +51,12 @@ LimitRun run(v1::Scenario msg) {
   return r;
 }
 
-/// The headline servicer case as it was before its start blend: its wrist joints pass their 0.3 rad/s limits.
+/// The headline servicer case with the gains it first shipped with (kp 7.7, kd 5): its wrist joints pass
+/// their 0.3 rad/s limits.
 v1::Scenario fast_servicer() {
   v1::Scenario msg = load("spatial/servicer_7dof_free_shape_lse_position.json");
-  msg.mutable_capture()->clear_start_blend();
+  msg.mutable_capture()->set_kp(7.7);
+  msg.mutable_capture()->set_kd(5.0);
   return msg;
 }
 
@@ -173,7 +175,7 @@ TEST(JointLimits, OpenLoopIsMonitoredNeverFailed) {
 // LSEI with a position limit in the way of the free motion: the braking horizon keeps the joint inside at every
 // step (the headline case's wrist_pitch travels 0.8 -> 1.31 rad; its upper limit is set to 1.0 rad).
 TEST(JointLimits, LseiKeepsAPositionLimitOverTheBrakingHorizon) {
-  v1::Scenario msg = load("spatial/servicer_7dof_free_shape_lse_position.json");
+  v1::Scenario msg = fast_servicer();
   msg.mutable_solver()->set_kind(v1::Solver::LSEI);
   spatial::SpatialScenario sc = io::to_spatial(msg);
   int j = -1;
@@ -187,8 +189,15 @@ TEST(JointLimits, LseiKeepsAPositionLimitOverTheBrakingHorizon) {
   spatial::SpatialSimulator sim(sc);
   Rows rows;
   const spatial::SpatialSummary& s = sim.run(rows);
-  double q_max = -spatial::kInf;
-  for (const auto& row : rows.rows) q_max = std::max(q_max, row.q[j]);
+  double q_max = -spatial::kInf, worst_braking = -spatial::kInf;
+  const double Tb = sc.limits[j].braking_time;
+  EXPECT_GT(Tb, 0.0);
+  for (const auto& row : rows.rows) {
+    q_max = std::max(q_max, row.q[j]);
+    // The braking invariant at every step: the velocity toward the limit at most the distance left over T_b.
+    worst_braking = std::max(worst_braking, row.dq[j] - (upper - row.q[j]) / Tb);
+  }
+  EXPECT_LE(worst_braking, 1e-3 * sc.limits[j].qd_max) << "T_b = " << Tb << " s";
   std::printf("[ LSEI ] wrist_pitch peak %.6f rad against its limit %.1f rad; %s %s, captured %d at %.3f s\n", q_max,
               upper, to_string(s.outcome), s.failure.data(), s.captured, s.capture_time);
   EXPECT_LE(q_max, upper);

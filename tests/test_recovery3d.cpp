@@ -150,6 +150,7 @@ TEST(Recovery3d, ClippedDemandReportsRecoverySaturated) {
   v1::Scenario s = load_case("spatial/servicer_7dof_recovery_lse_slow");
   s.mutable_solver()->mutable_attitude_recovery()->set_max_torque(0.5);  // the first demand is ~2.3 N m
   s.mutable_sim()->set_duration(1.0);
+  s.mutable_capture()->clear_start_blend();  // the shipped 4 s blend is longer than this run
   expect_valid(s);
   const spatial::SpatialScenario sc = io::to_spatial(s);
   spatial::SpatialSimulator sim(sc);

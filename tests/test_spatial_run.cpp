@@ -703,6 +703,8 @@ v1::Scenario servicer_pose_tumbling_run() {
   io::FieldError fe;
   EXPECT_TRUE(io::resolve_urdf_file(msg, kScenarios + "spatial/", io::robots_dir(), fe)) << fe.to_string();
   msg.set_name("servicer_pose_tumbling");
+  msg.mutable_capture()->set_kp(7.7);  // the gains this check was written with (the shipped file's are gentler)
+  msg.mutable_capture()->set_kd(5.0);
   msg.mutable_capture()->set_task(v1::Capture::POSE);
   msg.mutable_solver()->set_reaction_axes(v1::Solver::Z);
   auto* t = msg.mutable_target();
