@@ -209,7 +209,23 @@ void lse(const SolverOptions& opt, const IkProblem& p, const IkRowVec& d, const 
   least_squares(opt, p, d, Jp, qdd, rep);
   IkRowVec r = p.r_moment;
   if (T_des != nullptr) r -= *T_des;
+  // Reactionless only: with a reaction target (attitude recovery) the blend toward LS would give up T_des.
+  const bool bound = opt.reaction_acceleration_ratio > 0.0 && T_des == nullptr;
+  IkVec q0;
+  if (bound) q0 = qdd;
   reactionless(p.J, Jp, rep.task_damped || !(rep.task_sigma > 0.0), p.R_moment, r, opt, p.n, qdd, rep);
+  if (bound && rep.reaction_sigma_relative < kReactionBoundBand * opt.reaction_sigma_threshold) {
+    // Near the algorithmic singularity: the null-space step dx = qdd - q0 at
+    // most ratio |q0|. Along the segment from q0 (LS) to q0 + dx the reaction
+    // does not rise: in the singular directions of R P it is the LS
+    // residual times 1 - a s^2 / (s^2 + l2), in [0, 1] for a in [0, 1].
+    const double dx = (qdd - q0).norm(), cap = opt.reaction_acceleration_ratio * q0.norm();
+    if (dx > cap) {
+      const double a = cap / dx;
+      qdd = q0 + a * (qdd - q0);
+      rep.acceleration_bounded = true;
+    }
+  }
 }
 
 inline bool within(const IkVec& x, const IkVec& lo, const IkVec& hi) {
@@ -300,6 +316,12 @@ void acceleration_bounds(const JointLimits& L, double q, double qd, double h, do
   }
   if (std::isfinite(L.q_max)) u = std::min(u, 2.0 * (L.q_max - q - h * qd) / (h * h));
   if (std::isfinite(L.q_min)) l = std::max(l, 2.0 * (L.q_min - q - h * qd) / (h * h));
+  if (L.braking_time > 0.0) {
+    // qd + h qdd <= (q_max - q - h qd - h^2 qdd / 2) / T_b, solved for qdd (and the mirror image at q_min).
+    const double Tb = L.braking_time, den = h + h * h / (2.0 * Tb);
+    if (std::isfinite(L.q_max)) u = std::min(u, ((L.q_max - q - h * qd) / Tb - qd) / den);
+    if (std::isfinite(L.q_min)) l = std::max(l, ((L.q_min - q - h * qd) / Tb - qd) / den);
+  }
   lo = l;
   hi = u;
 }

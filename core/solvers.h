@@ -38,6 +38,11 @@ inline constexpr int kMaxTaskRows = 6;    ///< k
 inline constexpr int kMaxMomentRows = 3;  ///< r
 inline constexpr int kMaxForceRows = 3;
 inline constexpr int kMaxIkRows = kMaxTaskRows + kMaxMomentRows + kMaxForceRows;  ///< 12
+/// [-] SolverOptions::reaction_acceleration_ratio acts while sigma(R P) / |R| is
+/// below this multiple of reaction_sigma_threshold: inside the damped region
+/// and in a band as wide above it, where the undamped gain 1 / sigma from the
+/// residual reaction to the null-space acceleration is largest (docs/solvers.md).
+inline constexpr double kReactionBoundBand = 2.0;
 
 /// Joint-space vector of a solve (n).
 using IkVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxIkJoints, 1>;
@@ -54,6 +59,11 @@ struct JointLimits {
   double qd_max = std::numeric_limits<double>::infinity();    ///< symmetric bound on |qd|
   double qdd_min = -std::numeric_limits<double>::infinity();
   double qdd_max = std::numeric_limits<double>::infinity();
+  /// [s] Braking horizon of the position limits, 0: none (one control period
+  /// only, the planar engine). > 0: the velocity toward a limit after the step
+  /// is at most the remaining distance / braking_time, so the joint can
+  /// always stop before it (decelerating at most qd_max / braking_time).
+  double braking_time = 0.0;
 };
 
 /// What one solve sees, filled by an engine (core/planar/ik.h, core/spatial/jacobian.h).
@@ -106,6 +116,13 @@ struct SolverOptions {
   /// Same for R P = R (I - J*+ J*), relative to |R| (Frobenius).
   double reaction_sigma_threshold = 0.1;
   double reaction_damping = 0.1;
+  /// [-] Near an algorithmic singularity (sigma(R P) < kReactionBoundBand
+  /// reaction_sigma_threshold |R|) the null-space step qdd - qdd_LS is scaled
+  /// down to at most reaction_acceleration_ratio |qdd_LS|: a blend toward LS
+  /// along which the reaction does not rise (docs/solvers.md). 0: off (the
+  /// planar engine's default; URDF robots: 1). LSE and LSEI without a reaction
+  /// target (attitude recovery off).
+  double reaction_acceleration_ratio = 0.0;
   /// [m] POSE tasks: the rotation rows enter the thresholds times this length
   /// (a rotation of 1 rad counts as a displacement of length_scale metres).
   double length_scale = 1.0;
@@ -118,6 +135,7 @@ struct SolverReport {
   bool task_damped = false;       ///< J*+ damped (kinematic singularity)
   bool reaction_damped = false;   ///< (R P)+ damped (algorithmic singularity)
   bool bounds_active = false;     ///< LSEI: a bound changed the LSE solution
+  bool acceleration_bounded = false;  ///< LSE, LSEI: the null-space step was scaled to reaction_acceleration_ratio |qdd_LS|
   bool reaction_raised = false;   ///< LSEI: bounds forbid T = T_des (0 by default); T is the closest feasible
   double task_sigma = 0.0;        ///< smallest singular value of the row-scaled J* [m]
   double reaction_sigma = 0.0;    ///< smallest structural singular value of R P
@@ -144,7 +162,9 @@ SolveStatus solve_ik(const SolverOptions& opt, const IkProblem& p, const IkRowVe
 
 /// One joint's acceleration bounds for the next step of length h [s]: qdd
 /// within [qdd_min, qdd_max], qd + h qdd within +-qd_max, q + h qd + h^2 qdd / 2
-/// within [q_min, q_max].
+/// within [q_min, q_max]; with limits.braking_time T_b > 0 also
+/// qd1 <= (q_max - q1) / T_b and qd1 >= (q_min - q1) / T_b at q1 = q + h qd + h^2 qdd / 2,
+/// qd1 = qd + h qdd (docs/solvers.md "LSEI").
 void acceleration_bounds(const JointLimits& limits, double q, double qd, double h, double& lo, double& hi);
 
 /// min 1/2 |x|^2 s.t. A x = b, lo <= x <= hi, by a semismooth Newton method on

@@ -238,7 +238,8 @@ spatial::SpatialScenario to_spatial(const v1::Scenario& s) {
     spatial::TargetInertia ti;
     ti.mass = in.mass();
     ti.com_body << in.com().x(), in.com().y(), in.com().z();
-    ti.I_com_body << in.ixx(), in.ixy(), in.ixz(), in.ixy(), in.iyy(), in.iyz(), in.ixz(), in.iyz(), in.izz();
+    const v1::SymmetricInertia& I = in.inertia();
+    ti.I_com_body << I.ixx(), I.ixy(), I.ixz(), I.ixy(), I.iyy(), I.iyz(), I.ixz(), I.iyz(), I.izz();
     c.target.set_inertia(ti);
   }
   c.capture = to_capture_options(cap);
@@ -248,6 +249,7 @@ spatial::SpatialScenario to_spatial(const v1::Scenario& s) {
                         : static_cast<spatial::ReactionAxes>(sol.reaction_axes() - 1);
   c.solver = to_solver_options(sol);
   if (!sol.has_reaction_sigma_threshold()) c.solver.reaction_sigma_threshold = kSpatialReactionSigmaThreshold;
+  if (!sol.has_reaction_acceleration_ratio()) c.solver.reaction_acceleration_ratio = kSpatialReactionAccelerationRatio;
   // Per moving joint: the URDF's lower/upper (continuous joints: none) and
   // velocity (a URDF velocity of 0, urdfdom's value when the attribute is
   // missing, counts as no bound), with solver.joint_bounds' accelerations.
@@ -264,6 +266,18 @@ spatial::SpatialScenario to_spatial(const v1::Scenario& s) {
         if (b.has_qdd_min()) c.limits[i].qdd_min = b.qdd_min();
         if (b.has_qdd_max()) c.limits[i].qdd_max = b.qdd_max();
       }
+  // LSEI's braking horizon: the time to stop from the velocity limit at the smaller acceleration bound, else
+  // kDefaultBrakingTime (docs/solvers.md "LSEI").
+  for (auto& L : c.limits) {
+    const double a_brake = std::min(-L.qdd_min, L.qdd_max);
+    L.braking_time = std::isfinite(L.qd_max) && std::isfinite(a_brake) && a_brake > 0.0 ? L.qd_max / a_brake
+                                                                                          : kDefaultBrakingTime;
+  }
+  switch (s.robot().limit_policy()) {
+    case v1::Robot::FAIL: c.limit_policy = spatial::LimitPolicy::kFail; break;
+    case v1::Robot::OFF: c.limit_policy = spatial::LimitPolicy::kOff; break;
+    default: c.limit_policy = spatial::LimitPolicy::kMonitor; break;
+  }
   const auto& sim = s.sim();
   if (sim.has_dt()) c.sim.dt = sim.dt();
   c.sim.duration = sim.duration();
@@ -373,6 +387,37 @@ v1::RunSummary to_proto(const spatial::SpatialSummary& s, const spatial::Spatial
   p.set_final_attitude_error(s.final_attitude_error);
   p.set_joint_travel(s.joint_travel);
   for (const std::string& w : sc.load_warnings) p.add_warnings(w);
+  p.set_limit_policy(spatial::to_string(sc.limit_policy));
+  const spatial::JointLimitPeaks& pk = s.limit_peaks;
+  for (int j = 0; j < sc.model.n && j < pk.q_min.size(); ++j) {
+    const spatial::SpatialJointLimits& L = sc.model.limits[j + 1];
+    auto* jl = p.add_joint_limits();
+    jl->set_joint(sc.model.joint_names[j + 1]);
+    const bool seen = std::isfinite(pk.q_min[j]);  // no row at all: a run that failed before its first step
+    jl->set_q_min(seen ? pk.q_min[j] : 0.0);
+    jl->set_q_max(seen ? pk.q_max[j] : 0.0);
+    const double qd = j < s.max_abs_dq.size() ? s.max_abs_dq[j] : 0.0;
+    jl->set_max_abs_qd(qd);
+    jl->set_max_abs_tau(pk.max_abs_tau[j]);
+    bool within = true;
+    if (std::isfinite(L.lower)) {
+      jl->set_lower(L.lower);
+      within = within && !(seen && pk.q_min[j] < L.lower);
+    }
+    if (std::isfinite(L.upper)) {
+      jl->set_upper(L.upper);
+      within = within && !(seen && pk.q_max[j] > L.upper);
+    }
+    if (std::isfinite(L.velocity)) {
+      jl->set_velocity(L.velocity);
+      within = within && qd <= L.velocity;
+    }
+    if (std::isfinite(L.effort)) {
+      jl->set_effort(L.effort);
+      within = within && pk.max_abs_tau[j] <= L.effort;
+    }
+    jl->set_within(within);
+  }
   switch (sc.method) {
     case spatial::SpatialMethod::kOpenLoop:
       p.set_method("OPEN_LOOP");

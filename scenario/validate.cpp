@@ -98,22 +98,23 @@ void target_inertial(Checker& c, const v1::TargetInertial& in) {
   if (com.allFinite() && com.norm() > kMaxGraspOffset)
     c.add(f + ".com", "|com| must be at most " + num(kMaxGraspOffset) + " m (from the target's body origin), got " +
                           num(com.norm()));
+  const v1::SymmetricInertia& J = in.inertia();
   bool ok = true;
-  for (const auto& [name, v] : {std::pair{".ixx", in.ixx()}, {".iyy", in.iyy()}, {".izz", in.izz()},
-                                {".ixy", in.ixy()}, {".ixz", in.ixz()}, {".iyz", in.iyz()}})
+  for (const auto& [name, v] : {std::pair{".inertia.ixx", J.ixx()}, {".inertia.iyy", J.iyy()}, {".inertia.izz", J.izz()},
+                                {".inertia.ixy", J.ixy()}, {".inertia.ixz", J.ixz()}, {".inertia.iyz", J.iyz()}})
     ok = c.finite(f + name, v) && ok;
   if (!ok) return;
   Eigen::Matrix3d I;
-  I << in.ixx(), in.ixy(), in.ixz(), in.ixy(), in.iyy(), in.iyz(), in.ixz(), in.iyz(), in.izz();
+  I << J.ixx(), J.ixy(), J.ixz(), J.ixy(), J.iyy(), J.iyz(), J.ixz(), J.iyz(), J.izz();
   const uncertainty::InertiaConsistency k = uncertainty::check_inertia(I);
   const std::string moments =
       "principal moments " + num(k.moments[0]) + ", " + num(k.moments[1]) + ", " + num(k.moments[2]) + " kg m^2";
   if (k.check == uncertainty::InertiaCheck::kNotPositiveDefinite)
-    c.add(f, "the inertia (ixx .. iyz) must be positive definite, got " + moments);
+    c.add(f + ".inertia", "must be positive definite, got " + moments);
   else if (k.check == uncertainty::InertiaCheck::kTriangle)
-    c.add(f, "the inertia's principal moments must meet the triangle inequality I1 + I2 >= I3, got " + moments);
+    c.add(f + ".inertia", "its principal moments must meet the triangle inequality I1 + I2 >= I3, got " + moments);
   else if (k.check == uncertainty::InertiaCheck::kNotFinite)
-    c.add(f, "the inertia must be finite");
+    c.add(f + ".inertia", "must be finite");
 }
 
 /// The capture gains, tolerances, hold, start blend, |xdd| bound and hold
@@ -198,6 +199,8 @@ void solver_options(const v1::Scenario& s, Checker& c) {
   if (sol.has_task_damping()) c.positive("solver.task_damping", sol.task_damping());
   if (sol.has_reaction_sigma_threshold()) c.positive("solver.reaction_sigma_threshold", sol.reaction_sigma_threshold());
   if (sol.has_reaction_damping()) c.positive("solver.reaction_damping", sol.reaction_damping());
+  if (sol.has_reaction_acceleration_ratio())
+    c.non_negative("solver.reaction_acceleration_ratio", sol.reaction_acceleration_ratio());
 }
 
 /// solver.attitude_recovery, both engines (docs/solvers.md, docs/uncertainty.md "Attitude recovery in 3D").
@@ -597,6 +600,8 @@ std::vector<FieldError> validate(const v1::Scenario& s, std::vector<FieldError>&
   bool model_ok = false;  // spatial: the URDF loaded
   spatial::SpatialModel spatial_model;
   if (spatial) {
+    if (!v1::Robot::LimitPolicy_IsValid(s.robot().limit_policy()))
+      c.add("robot.limit_policy", "must be MONITOR, FAIL or OFF, got " + std::to_string(s.robot().limit_policy()));
     validate_spatial(s, c, n, model_ok, spatial_model);
   } else {
   const auto& base = s.robot().base();
@@ -605,6 +610,9 @@ std::vector<FieldError> validate(const v1::Scenario& s, std::vector<FieldError>&
   c.finite("robot.base.mount.x", base.mount().x());
   c.finite("robot.base.mount.y", base.mount().y());
   planar_only_fields(s, c);
+  if (s.robot().limit_policy() != v1::Robot::LIMIT_POLICY_UNSPECIFIED)
+    c.add("robot.limit_policy", "applies to URDF robots only (planar robots: leave it unspecified; their limits are "
+                                "robot.links[i].limits, enforced by LSEI)");
   n = s.robot().links_size();
   if (n < 1 || n > Limits::kMaxLinks)
     c.add("robot.links", "must hold 1 to " + std::to_string(Limits::kMaxLinks) + " links, got " + std::to_string(n));

@@ -260,10 +260,10 @@ void set_inertia(v1::Scenario& s, double mass, const Vector3d& moments) {
   in->set_mass(mass);
   in->mutable_com()->set_x(0.05);
   in->mutable_com()->set_y(-0.02);
-  in->set_ixx(moments.x());
-  in->set_iyy(moments.y());
-  in->set_izz(moments.z());
-  in->set_ixy(0.3);
+  in->mutable_inertia()->set_ixx(moments.x());
+  in->mutable_inertia()->set_iyy(moments.y());
+  in->mutable_inertia()->set_izz(moments.z());
+  in->mutable_inertia()->set_ixy(0.3);
 }
 
 TEST(RigidTarget, TheInertialFieldIsCheckedFieldByField) {
@@ -274,14 +274,14 @@ TEST(RigidTarget, TheInertialFieldIsCheckedFieldByField) {
   bad.mutable_target()->mutable_inertial()->set_mass(0.0);
   EXPECT_NE(errors_for(bad, "target.inertial.mass").find("must be > 0"), std::string::npos);
   bad = s;
-  bad.mutable_target()->mutable_inertial()->set_izz(80.0);  // 20 + 35 < 80
-  EXPECT_NE(errors_for(bad, "target.inertial").find("triangle inequality"), std::string::npos);
+  bad.mutable_target()->mutable_inertial()->mutable_inertia()->set_izz(80.0);  // 20 + 35 < 80
+  EXPECT_NE(errors_for(bad, "target.inertial.inertia").find("triangle inequality"), std::string::npos);
   bad = s;
-  bad.mutable_target()->mutable_inertial()->set_ixy(40.0);  // |ixy| > sqrt(ixx iyy)
-  EXPECT_NE(errors_for(bad, "target.inertial").find("positive definite"), std::string::npos);
+  bad.mutable_target()->mutable_inertial()->mutable_inertia()->set_ixy(40.0);  // |ixy| > sqrt(ixx iyy)
+  EXPECT_NE(errors_for(bad, "target.inertial.inertia").find("positive definite"), std::string::npos);
   bad = s;
-  bad.mutable_target()->mutable_inertial()->set_iyz(std::nan(""));
-  EXPECT_NE(errors_for(bad, "target.inertial.iyz").find("finite"), std::string::npos);
+  bad.mutable_target()->mutable_inertial()->mutable_inertia()->set_iyz(std::nan(""));
+  EXPECT_NE(errors_for(bad, "target.inertial.inertia.iyz").find("finite"), std::string::npos);
   bad = s;
   bad.mutable_target()->mutable_inertial()->mutable_com()->set_z(500.0);
   EXPECT_NE(errors_for(bad, "target.inertial.com").find("at most 100"), std::string::npos);
