@@ -12,21 +12,12 @@
 #include "core/spatial/limit_monitor.h"
 #include "core/spatial/simulator.h"
 #include "scenario/scenario_io.h"
+#include "tests/shipped_scenario.h"
 
 namespace capture {
 namespace {
 
-const std::string kScenarios = std::string(CAPTURE_SOURCE_DIR) + "/scenarios/";
-
-v1::Scenario load(const std::string& rel) {
-  const std::string path = kScenarios + rel;
-  v1::Scenario sc;
-  std::string err;
-  EXPECT_TRUE(io::load_scenario_file(path, sc, err)) << err;
-  io::FieldError fe;
-  EXPECT_TRUE(io::resolve_urdf_file(sc, path.substr(0, path.rfind('/')), io::robots_dir(), fe)) << fe.to_string();
-  return sc;
-}
+v1::Scenario load(const std::string& rel) { return test::load_scenario(rel); }
 
 struct Rows : spatial::SpatialSink {
   std::vector<spatial::SpatialSample> rows;

@@ -13,6 +13,7 @@
 #include "core/spatial/simulator.h"
 #include "core/spatial/target.h"
 #include "scenario/scenario_io.h"
+#include "tests/shipped_scenario.h"
 
 namespace capture {
 namespace {
@@ -237,15 +238,7 @@ TEST(RigidTarget, TheSensorsTruthALatencyBackIsTheTrajectorysOwn) {
 }
 
 // The scenario field: parsed, checked field by field, and a POSE capture with the precessing body.
-v1::Scenario dual_arm_case() {
-  const std::string dir = std::string(CAPTURE_SOURCE_DIR) + "/scenarios/spatial/";
-  v1::Scenario s;
-  std::string err;
-  EXPECT_TRUE(io::load_scenario_file(dir + "dual_arm_servicer_tumbling_free_shape_lse_pose.json", s, err)) << err;
-  io::FieldError fe;
-  EXPECT_TRUE(io::resolve_urdf_file(s, dir, io::robots_dir(), fe)) << fe.to_string();
-  return s;
-}
+v1::Scenario dual_arm_case() { return test::load_scenario("spatial/dual_arm_servicer_tumbling_free_shape_lse_pose.json"); }
 
 /// The errors of a scenario for one field, joined.
 std::string errors_for(const v1::Scenario& s, const std::string& field) {
@@ -286,11 +279,7 @@ TEST(RigidTarget, TheInertialFieldIsCheckedFieldByField) {
   bad.mutable_target()->mutable_inertial()->mutable_com()->set_z(500.0);
   EXPECT_NE(errors_for(bad, "target.inertial.com").find("at most 100"), std::string::npos);
   // A planar robot's target is a point.
-  v1::Scenario planar;
-  std::string err;
-  ASSERT_TRUE(io::load_scenario_file(std::string(CAPTURE_SOURCE_DIR) + "/scenarios/paper_t1_45deg_free_shape_lse.json",
-                                     planar, err))
-      << err;
+  v1::Scenario planar = test::load_scenario("paper_t1_45deg_free_shape_lse.json");
   set_inertia(planar, 200.0, Vector3d(20.0, 35.0, 45.0));
   EXPECT_NE(errors_for(planar, "target.inertial").find("URDF robots only"), std::string::npos);
 }

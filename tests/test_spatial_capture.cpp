@@ -25,6 +25,7 @@
 #include "core/spatial/simulator.h"
 #include "urdf/urdf_loader.h"
 #include "tests/heavy.h"
+#include "tests/shipped_robot.h"
 
 namespace capture {
 namespace {
@@ -34,16 +35,7 @@ using spatial::SpatialSample;
 using spatial::SpatialScenario;
 using spatial::Vector3d;
 
-SpatialModel load_robot(const std::string& file) {
-  std::ifstream in(std::string(CAPTURE_SOURCE_DIR) + "/robots/" + file);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  SpatialModel m;
-  std::vector<urdf_io::UrdfError> errors;
-  const bool ok = urdf_io::load_urdf(ss.str(), m, errors);
-  EXPECT_TRUE(ok) << file << ": " << (errors.empty() ? "" : errors[0].to_string());
-  return m;
-}
+using test::load_robot;
 
 struct PlanarRows : SimulationSink {
   std::vector<Sample> rows;

@@ -26,19 +26,12 @@
 #include "urdf/urdf_loader.h"
 
 #include "counting_new.h"  // the allocation check of evaluate and plan_capture_3d
+#include "tests/shipped_robot.h"
 
 namespace capture::spatial {
 namespace {
 
-SpatialModel load_robot(const std::string& file) {
-  std::ifstream f(std::string(CAPTURE_SOURCE_DIR) + "/robots/" + file);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  SpatialModel m;
-  std::vector<urdf_io::UrdfError> errors;
-  EXPECT_TRUE(urdf_io::load_urdf(ss.str(), m, errors)) << file;
-  return m;
-}
+using capture::test::load_robot;
 
 EndEffectorFrame ee_at(const SpatialModel& m, const std::string& link, const Vector3d& offset = Vector3d::Zero()) {
   EndEffectorFrame e;
