@@ -18,6 +18,21 @@ grpc::Status check_request(const google::protobuf::Message& req, const char* ski
   for (std::size_t i = 0; i < errors.size(); ++i) msg += (i ? "; " : "") + errors[i].to_string();
   return {grpc::StatusCode::INVALID_ARGUMENT, msg};
 }
+/// The result of a run that ended without ever running (cancelled while
+/// queued, or failed before its first step): the trajectory.csv header its
+/// engine would have written, and a summary of the stored record.
+void unstarted_result(const RunRecord& r, std::string& csv_header, v1::RunSummary& s) {
+  v1::Scenario sc;
+  const bool parsed = sc.ParseFromString(r.scenario);
+  const bool spatial = r.robot_kind == "urdf" || (parsed && io::is_spatial(sc));
+  if (r.joint_count > 0)
+    csv_header = (spatial ? io::spatial_csv_header(r.joint_count, parsed && io::spatial_pose_columns(sc))
+                          : io::csv_header(r.joint_count)) + "\n";
+  s.set_outcome(r.state == RunStateCode::kCancelled ? "CANCELLED" : "FAILED");
+  s.set_failure(r.failure);
+  s.set_final_time(0.0);
+  s.set_trajectory_format(spatial ? "spatial/1" : "planar/1");
+}
 bool terminal(v1::Run::State s) { return s == v1::Run::DONE || s == v1::Run::FAILED || s == v1::Run::CANCELLED; }
 
 /// Status messages at most this many bytes: a message travels in a trailer
@@ -180,6 +195,20 @@ grpc::Status CaptureServiceImpl::GetRunResult(grpc::ServerContext* ctx, const v1
     if (!st.ok()) return st;
     v1::GetRunResultResponse msg;
     bool ok = true;
+    if (rec.summary.empty()) {
+      // Ended before its first step: the header and a summary of the record,
+      // so every ended run's result has the same shape.
+      std::string header;
+      unstarted_result(rec, header, *msg.mutable_summary());
+      if (!header.empty()) {
+        v1::GetRunResultResponse head;
+        head.set_csv(header);
+        if (!writer->Write(head)) return {grpc::StatusCode::CANCELLED, "result stream cancelled"};
+      }
+      *msg.mutable_stats() = stats(0, 0);
+      writer->Write(msg);
+      return grpc::Status::OK;
+    }
     // Pieces of whole rows, at most 64 KiB: a reader that stalls pins one stored
     // chunk and one piece (gRPC's Write blocks once its flow-control window is
     // full), and no store lock is held across a Write.

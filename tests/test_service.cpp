@@ -498,4 +498,25 @@ TEST(Service, WatchingAQueuedRunWhileItIsCancelledEndsWithTheCancellation) {
 }
 
 }  // namespace
+TEST(Service, ARunCancelledWhileQueuedHasAResultOfTheSameShape) {
+  // One worker, held by a paced run: the second run is cancelled before it
+  // starts. Its result is the header its engine writes and a CANCELLED
+  // summary, as a run cancelled mid-way has, never a stream without a summary.
+  test::ServerProcess srv(test::temp_dir("queuedresult"), 55, {"--workers", "1"});
+  ASSERT_TRUE(srv.start());
+  const v1::Run blocker = submit(srv, paper("paper_t1_45deg_parametric_lse", 1.0));
+  const v1::Run run = submit(srv, paper("paper_t2_0deg_free_shape_lse"));
+  v1::CancelRunRequest req;
+  req.set_name(run.name());
+  v1::Run out;
+  auto ctx = deadline_ctx();
+  ASSERT_TRUE(srv.stub().CancelRun(ctx.get(), req, &out).ok());
+  ASSERT_EQ(wait_end(srv, run.name(), 10).state(), v1::Run::CANCELLED);
+  EXPECT_EQ(get(srv, blocker.name()).state(), v1::Run::RUNNING) << "the cancelled run never had a worker";
+  const auto [csv, summary] = fetch(srv, run.name());
+  EXPECT_EQ(csv, io::csv_header(3) + "\n") << "the header, no rows";
+  EXPECT_NE(summary.find("\"outcome\": \"CANCELLED\""), std::string::npos) << summary;
+  EXPECT_NE(summary.find("planar/1"), std::string::npos) << summary;
+}
+
 }  // namespace capture
