@@ -3,6 +3,10 @@
 # binaries and compares the results: trajectory.csv byte for byte, summary.json field by field
 # (a field only one side has is listed, not a difference). For refactorings that must not change a bit.
 #   scripts/same-runs.sh OLD_CAPTURE_SIM NEW_CAPTURE_SIM [WORK_DIR]
+# With RTOL set (e.g. RTOL=1e-12), for changes of round-off only: every trajectory column within
+# RTOL times that column's largest magnitude (in either run), and summary.json the same except for
+# numbers within RTOL relative (a number near zero: within RTOL times the largest of its kind);
+# events, outcomes and capture flags must be identical. Prints each column's worst relative difference.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 old="$1" new="$2" work="${3:-$(mktemp -d /tmp/capture-same-runs.XXXXXX)}"
@@ -18,6 +22,14 @@ for f in "${files[@]}"; do
     rm -rf "$work/$side/$name"
     "$bin" run "$f" --out "$work/$side/$name" >/dev/null 2>"$work/$side.$name.err" || true
   done
+  if [ -n "${RTOL:-}" ]; then
+    if report=$(/usr/bin/python3 scripts/close-runs.py "$RTOL" "$work/old/$name" "$work/new/$name"); then
+      echo "close    $name ($report)"; same=$((same + 1))
+    else
+      echo "DIFFERS  $name: $report"; differ=$((differ + 1))
+    fi
+    continue
+  fi
   if ! cmp -s "$work/old/$name/trajectory.csv" "$work/new/$name/trajectory.csv"; then
     echo "DIFFERS  $name: trajectory.csv"; differ=$((differ + 1)); continue
   fi

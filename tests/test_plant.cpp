@@ -73,6 +73,13 @@ void expect_same_bits(const std::vector<double>& a, const std::vector<double>& b
     ASSERT_EQ(std::memcmp(&a[i], &b[i], sizeof(double)), 0) << what << " [" << i << "]: " << a[i] << " vs " << b[i];
 }
 
+// Equality to round-off: |a - b| <= tol (1 + |a|), the same counts.
+void expect_close(const std::vector<double>& a, const std::vector<double>& b, double tol, const std::string& what) {
+  ASSERT_EQ(a.size(), b.size()) << what;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    ASSERT_LE(std::abs(a[i] - b[i]), tol * (1.0 + std::abs(a[i]))) << what << " [" << i << "]: " << a[i] << " vs " << b[i];
+}
+
 TEST(Plant, ZeroDeviationsGiveTheOldBitsPlanar) {
   for (const char* file : {"scenarios/paper_t1_45deg_free_shape_lse.json", "scenarios/paper_t2_0deg_parametric_ls.json"}) {
     const v1::Scenario base = load(file);
@@ -226,7 +233,11 @@ spatial::SpatialSummary run_spatial(const v1::Scenario& s, SpatialRows& rows) {
   return sim.run(rows);
 }
 
-TEST(Plant, ZeroDeviationsGiveTheOldBitsSpatial) {
+// The spatial one-model path integrates inverse dynamics' accelerations (the
+// forward dynamics of its own unsaturated torques would return them again),
+// the two-model path the plant's forward dynamics: the same to round-off, not
+// to the bit.
+TEST(Plant, ZeroDeviationsGiveTheOldResultsToRoundOffSpatial) {
   v1::Scenario base = load("scenarios/spatial/servicer_7dof_free_shape_lse_position.json");
   base.mutable_sim()->set_duration(3.0);  // the two-model path, not the capture, is under test
   v1::Scenario zero = base;
@@ -239,8 +250,10 @@ TEST(Plant, ZeroDeviationsGiveTheOldBitsSpatial) {
   EXPECT_TRUE(sb.uncertainty.plant_differs);
   ASSERT_EQ(a.rows.size(), b.rows.size());
   ASSERT_GT(a.rows.size(), 100u);
-  for (std::size_t i = 0; i < a.rows.size(); ++i) expect_same_bits(flat(a.rows[i]), flat(b.rows[i]), "row " + std::to_string(i));
-  expect_same_bits(flat_summary(sa), flat_summary(sb), "summary");
+  for (std::size_t i = 0; i < a.rows.size(); ++i) expect_close(flat(a.rows[i]), flat(b.rows[i]), 1e-11, "row " + std::to_string(i));
+  expect_close(flat_summary(sa), flat_summary(sb), 1e-11, "summary");
+  EXPECT_EQ(sa.steps, sb.steps);
+  EXPECT_EQ(sa.captured, sb.captured);
   EXPECT_EQ(sb.uncertainty.predicted_max_abs_reaction_torque, sb.max_abs_reaction_torque);
 }
 

@@ -17,6 +17,9 @@ constexpr double kTwoPi = 6.283185307179586;
 /// [-] PARAMETRIC: |qx|, |qy| of the initial base quaternion above this is not a rotation about z.
 constexpr double kPlanarBaseTolerance = 1e-9;
 
+/// a and b hold the same numbers, bit for bit (a NaN never matches).
+bool same_torques(const VecV& a, const VecV& b) { return a.size() == b.size() && (a.array() == b.array()).all(); }
+
 Quaterniond as_quat(const Eigen::Vector4d& q) { return Quaterniond(q[0], q[1], q[2], q[3]); }
 
 /// (w, x, y, z) of q, its sign flipped when that makes the dot with prev negative (q and -q: one rotation).
@@ -295,8 +298,17 @@ bool SpatialSimulator::rhs(double t, const VecQ& q, const VecV& v, VecQ& qdot, V
   }
   const SpatialModel& mp = pws_ ? sc_.plant : m;  // the plant (kinematics: the same tree as the model's)
   SpatialWorkspace& wp = pws_ ? *pws_ : ws_;
-  forward_dynamics(mp, q, v, st.tau, wp);  // leaves wp.X_world and wp.v_body at (q, v)
-  vdot = wp.vdot;
+  // The plant is the controller's model and the torques are inverse dynamics'
+  // own, unsaturated: inverse dynamics' vdot satisfies H vdot + c = [0; tau]
+  // by construction, so forward dynamics of them would return it again (to
+  // round-off, docs/benchmarks.md). Otherwise (a plant that is not the model,
+  // saturated or held torques, open loop) the plant's forward dynamics.
+  if (closed_loop_ && control && !pws_ && same_torques(st.tau, ws_.tau)) {
+    vdot = ws_.vdot;  // wp = ws_ holds X_world and v_body at (q, v) from generalized_jacobian
+  } else {
+    forward_dynamics(mp, q, v, st.tau, wp);  // leaves wp.X_world and wp.v_body at (q, v)
+    vdot = wp.vdot;
+  }
   config_rate(m, q, v, qdot);
   const PointState ee = frame_point(m, wp, sc_.ee_frame, sc_.ee_offset);
   st.ee_position = ee.position;
