@@ -8,6 +8,7 @@
 #include <Eigen/QR>
 #include <Eigen/SVD>
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 namespace capture {
@@ -44,6 +45,30 @@ bool row_scaled(const IkProblem& p) {
   return false;
 }
 
+/// sigma_min of S J for k >= 3 task rows (S = diag(task_row_scale) when
+/// scaled): the eigenvalues of the k x k M = (S J)(S J)^T, which is left in M
+/// (and S J in SJ).
+double general_task_sigma(const IkProblem& p, bool scaled, IkMat& SJ, TaskSq& M) {
+  const int k = p.k();
+  SJ = p.J;
+  if (scaled) SJ = p.task_row_scale.asDiagonal() * SJ;
+  M.resize(k, k);
+  M.noalias() = SJ * SJ.transpose();
+  double lambda_min = kInfinity;
+  if (k == 3) {
+    // 3 x 3: the closed-form eigenvalues (as for the reaction rows; absolute
+    // error ~1e-16 of the largest, enough for a threshold and a report).
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es3;
+    es3.computeDirect(Eigen::Matrix3d(M), Eigen::EigenvaluesOnly);
+    lambda_min = es3.eigenvalues()[0];
+  } else if (k > 0) {
+    Eigen::SelfAdjointEigenSolver<TaskSq> es;
+    es.compute(M, Eigen::EigenvaluesOnly);  // ascending
+    lambda_min = es.eigenvalues()[0];
+  }
+  return std::sqrt(std::max(lambda_min, 0.0));
+}
+
 /// Damped pseudoinverse Jp (n x k) of the k x n task Jacobian: with S =
 /// diag(task_row_scale), Jp = (S J)^T ((S J)(S J)^T + l2 I)^-1 S, l2 from the
 /// smallest singular value of S J. Returns that singular value.
@@ -67,25 +92,12 @@ double task_pinv(const IkProblem& p, const SolverOptions& opt, PinvMat& Jp, bool
     return s_min;
   }
   // General k: the eigenpairs of the k x k (S J)(S J)^T.
-  IkMat SJ = p.J;
-  if (scaled) SJ = p.task_row_scale.asDiagonal() * SJ;
-  TaskSq M(k, k);
-  M.noalias() = SJ * SJ.transpose();
-  Eigen::SelfAdjointEigenSolver<TaskSq> es;
-  double lambda_min = kInfinity;
-  if (k == 3) {
-    // 3 x 3: the closed-form eigenvalues (as for the reaction rows; absolute
-    // error ~1e-16 of the largest, enough for a threshold and a report).
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es3;
-    es3.computeDirect(Eigen::Matrix3d(M), Eigen::EigenvaluesOnly);
-    lambda_min = es3.eigenvalues()[0];
-  } else if (k > 0) {
-    es.compute(M, Eigen::EigenvaluesOnly);  // ascending
-    lambda_min = es.eigenvalues()[0];
-  }
-  const double s_min = std::sqrt(std::max(lambda_min, 0.0));
+  IkMat SJ;
+  TaskSq M;
+  const double s_min = general_task_sigma(p, scaled, SJ, M);
   const double l2 = damping_sq(s_min, opt.task_sigma_threshold, opt.task_damping);
   damped = l2 > 0.0;
+  Eigen::SelfAdjointEigenSolver<TaskSq> es;
   TaskSq inv(k, k);
   if (l2 > 0.0 || s_min > 0.0) {
     // M + l2 I is positive definite: one LDLT (a third of the eigenvector pass).
@@ -104,20 +116,81 @@ double task_pinv(const IkProblem& p, const SolverOptions& opt, PinvMat& Jp, bool
   return s_min;
 }
 
+/// Thin SVD of the c x m matrix W (m <= kMaxEigRows columns, c rows) by
+/// one-sided Jacobi (Hestenes): plane rotations on the right make W's columns
+/// orthogonal, W V = U diag(sv), so every singular value is found to
+/// relative accuracy (Demmel and Veselic), the small ones too, and on fixed
+/// small storage (no Householder preconditioning, no dynamic-size kernels).
+/// On exit W holds U (unit columns; a zero column stays zero), sorted with sv
+/// descending.
+using AtMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxIkJoints, kMaxEigRows>;
+void one_sided_jacobi_svd(AtMat& W, EigSq& V, EigVec& sv) {
+  const int c = static_cast<int>(W.rows()), m = static_cast<int>(W.cols());
+  V.setIdentity(m, m);
+  sv.resize(m);
+  constexpr double tol = 4.0 * std::numeric_limits<double>::epsilon();
+  for (int sweep = 0; sweep < 40; ++sweep) {
+    bool rotated = false;
+    for (int i = 0; i + 1 < m; ++i)
+      for (int j = i + 1; j < m; ++j) {
+        double a = 0.0, b = 0.0, g = 0.0;
+        const double* wi = &W(0, i);
+        const double* wj = &W(0, j);
+        for (int r = 0; r < c; ++r) {
+          a += wi[r] * wi[r];
+          b += wj[r] * wj[r];
+          g += wi[r] * wj[r];
+        }
+        if (!(std::abs(g) > tol * std::sqrt(a * b))) continue;  // orthogonal to working precision (or a zero column)
+        rotated = true;
+        // Columns i, j rotated by (cs, sn) become orthogonal: t the smaller root of t^2 + 2 zeta t - 1 = 0.
+        const double zeta = (b - a) / (2.0 * g);
+        const double t = std::copysign(1.0, zeta) / (std::abs(zeta) + std::sqrt(1.0 + zeta * zeta));
+        const double cs = 1.0 / std::sqrt(1.0 + t * t), sn = cs * t;
+        double* ui = &W(0, i);
+        double* uj = &W(0, j);
+        for (int r = 0; r < c; ++r) {
+          const double x = ui[r], y = uj[r];
+          ui[r] = cs * x - sn * y;
+          uj[r] = sn * x + cs * y;
+        }
+        for (int r = 0; r < m; ++r) {
+          const double x = V(r, i), y = V(r, j);
+          V(r, i) = cs * x - sn * y;
+          V(r, j) = sn * x + cs * y;
+        }
+      }
+    if (!rotated) break;
+  }
+  for (int i = 0; i < m; ++i) {
+    sv[i] = W.col(i).norm();
+    if (sv[i] > 0.0) W.col(i) /= sv[i];
+  }
+  for (int i = 0; i + 1 < m; ++i) {  // selection sort, descending (m <= 6)
+    int best = i;
+    for (int j = i + 1; j < m; ++j)
+      if (sv[j] > sv[best]) best = j;
+    if (best != i) {
+      std::swap(sv[i], sv[best]);
+      W.col(i).swap(W.col(best));
+      V.col(i).swap(V.col(best));
+    }
+  }
+}
+
 /// Damped minimum-norm step y = -A+ b over the SVD of A^T (c x m, m <= 6
 /// reaction rows): the conditioning of A enters once (the eigenpairs of A A^T
 /// squared it). Singular values beyond `structural` (from the top) are dropped,
 /// the others damped by damping_sq with eps, lmax; the smallest kept one goes
-/// to rep.reaction_sigma. y has c rows.
-using AtMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxIkJoints, kMaxEigRows>;
-void damped_min_norm_step(const AtMat& At, const IkRowVec& b, int structural, double eps, double lmax, double scale,
+/// to rep.reaction_sigma. y has c rows. At is overwritten (with U).
+void damped_min_norm_step(AtMat& At, const IkRowVec& b, int structural, double eps, double lmax, double scale,
                           IkVec& y, SolverReport& rep) {
-  Eigen::JacobiSVD<AtMat, Eigen::HouseholderQRPreconditioner> svd;  // QR of the tall At, then m x m Jacobi
-  svd.compute(At, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  EigSq V;
+  EigVec sv;
+  one_sided_jacobi_svd(At, V, sv);
   // At = U S V^T, A = V S U^T, A+ b = U S+ V^T b (singular values descending).
-  const auto& sv = svd.singularValues();
   const int ns = static_cast<int>(sv.size());
-  EigVec c = svd.matrixV().transpose() * b;  // ns rows
+  EigVec c = V.transpose() * b;  // ns rows
   rep.reaction_sigma = kInfinity;
   for (int i = 0; i < ns; ++i) {
     if (i >= structural) {
@@ -131,7 +204,7 @@ void damped_min_norm_step(const AtMat& At, const IkRowVec& b, int structural, do
     c[i] = s * s + l2 > 0.0 ? -c[i] * s / (s * s + l2) : 0.0;
   }
   rep.reaction_sigma_relative = rep.reaction_sigma / scale;
-  y.noalias() = svd.matrixU() * c;
+  y.noalias() = At * c;
 }
 
 /// qdd holds the particular solution q0 = J+ d on entry; on exit the x
@@ -141,8 +214,9 @@ void damped_min_norm_step(const AtMat& At, const IkRowVec& b, int structural, do
 /// x = q0 - G^T (R q0 + r) / (|G|^2 + l2).
 /// m >= 2 with J undamped: N = orthonormal basis of null(J) from a Householder
 /// QR of J^T (J^T = Q [T; 0], N = the last n - k columns of Q, never formed),
-/// z = damped min-norm solution of (R N) z = -(R q0 + r) by an SVD of
-/// (R N)^T = (Q^T R^T) rows k.., x = q0 + N z. R N has the singular values of
+/// z = damped min-norm solution of (R N) z = -(R q0 + r) by a one-sided
+/// Jacobi SVD of (R N)^T = (Q^T R^T) rows k.., x = q0 + N z (for k >= 3,
+/// lse_by_qr takes this route with its own QR, which also gives q0). R N has the singular values of
 /// R P (P = N N^T) and at most min(m, n - k) of them (the structural rank);
 /// its small singular directions lie in null(J) to round-off, so |T| ~
 /// 1e-16 |R| / sigma(R P) relative, not its square.
@@ -175,7 +249,7 @@ void reactionless(const IkMat& J, const PinvMat& Jp, bool task_damped, const IkM
     Eigen::HouseholderQR<JtMat> qr(Jt);
     AtMat QtRt = R.transpose();  // n x m
     QtRt.applyOnTheLeft(qr.householderQ().adjoint());
-    const AtMat RNt = QtRt.bottomRows(n - k);  // (R N)^T, (n - k) x m
+    AtMat RNt = QtRt.bottomRows(n - k);  // (R N)^T, (n - k) x m
     IkVec z;
     damped_min_norm_step(RNt, resid, structural, eps, lmax, scale, z, rep);
     IkVec dx = IkVec::Zero(n);
@@ -192,6 +266,97 @@ void reactionless(const IkMat& J, const PinvMat& Jp, bool task_damped, const IkM
   qdd += dx;
 }
 
+/// J^T = Q [T; 0] by k <= 6 Householder reflections H_j = I - beta_j v_j v_j^T
+/// (v_j zero above row j), on fixed storage with plain loops: the QR route of
+/// LSE (lse_by_qr).
+struct TaskQr {
+  using JtMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxIkJoints, kMaxTaskRows>;
+  JtMat A;  ///< n x k: v_j in rows j.. of column j, T above the diagonal
+  std::array<double, kMaxTaskRows> beta{}, diag{};  ///< beta_j; T(j, j)
+  int n = 0, k = 0;
+  void compute(const IkMat& J) {
+    k = static_cast<int>(J.rows());
+    n = static_cast<int>(J.cols());
+    A = J.transpose();
+    for (int j = 0; j < k; ++j) {
+      double* a = &A(0, j);
+      double norm2 = 0.0;
+      for (int i = j; i < n; ++i) norm2 += a[i] * a[i];
+      const double norm = std::sqrt(norm2);
+      const double alpha = a[j] > 0.0 ? -norm : norm;  // H_j a = alpha e_j, no cancellation in v_j[j]
+      diag[j] = alpha;
+      a[j] -= alpha;  // v_j = a - alpha e_j
+      const double vv = norm2 - 2.0 * alpha * (a[j] + alpha) + alpha * alpha;  // |v_j|^2
+      beta[j] = vv > 0.0 ? 2.0 / vv : 0.0;
+      for (int c = j + 1; c < k; ++c) {
+        double* b = &A(0, c);
+        double dot = 0.0;
+        for (int i = j; i < n; ++i) dot += a[i] * b[i];
+        dot *= beta[j];
+        for (int i = j; i < n; ++i) b[i] -= dot * a[i];
+      }
+    }
+  }
+  void reflect(int j, double* y) const {
+    const double* a = &A(0, j);
+    double dot = 0.0;
+    for (int i = j; i < n; ++i) dot += a[i] * y[i];
+    dot *= beta[j];
+    for (int i = j; i < n; ++i) y[i] -= dot * a[i];
+  }
+  void apply_qt(double* y) const {  // y := Q^T y = H_{k-1} ... H_0 y
+    for (int j = 0; j < k; ++j) reflect(j, y);
+  }
+  void apply_q(double* y) const {  // y := Q y = H_0 ... H_{k-1} y
+    for (int j = k - 1; j >= 0; --j) reflect(j, y);
+  }
+  /// T(i, j), i <= j.
+  double t(int i, int j) const { return i == j ? diag[i] : A(i, j); }
+};
+
+/// LSE with an undamped task of k >= 3 rows and m >= 2 reaction rows, by one
+/// QR of J^T (the route `reactionless` takes for the null space, here also
+/// for the particular solution): J = [T^T 0] Q^T, so the minimum-norm q0 =
+/// J+ d = Q [T^-T d; 0] (J has full row rank: sigma_min > 0), and the null
+/// space N is Q's last n - k columns. The same solution as the pseudoinverse
+/// of least_squares to round-off, without forming it.
+void lse_by_qr(const SolverOptions& opt, const IkProblem& p, const IkRowVec& d, const IkRowVec& r, IkVec& qdd,
+               IkVec* q0, SolverReport& rep) {
+  const int n = p.n, k = p.k();
+  const int m = static_cast<int>(p.R_moment.rows());
+  TaskQr qr;
+  qr.compute(p.J);
+  // T^T y = d (forward substitution), q0 = Q [y; 0].
+  qdd.setZero(n);
+  for (int i = 0; i < k; ++i) {
+    double yi = d[i];
+    for (int j = 0; j < i; ++j) yi -= qr.t(j, i) * qdd[j];
+    qdd[i] = yi / qr.diag[i];
+  }
+  qr.apply_q(qdd.data());
+  if (q0 != nullptr) *q0 = qdd;
+  const IkMat& R = p.R_moment;
+  const double scale = std::max(R.norm(), 1e-300);
+  const double eps = opt.reaction_sigma_threshold * scale;
+  const double lmax = opt.reaction_damping * scale;
+  const int structural = std::min(m, n - k);
+  const IkRowVec resid = R * qdd + r;  // reaction of the particular solution
+  // (R N)^T = rows k.. of Q^T R^T.
+  AtMat RNt(n - k, m);
+  IkVec col(n);
+  for (int c = 0; c < m; ++c) {
+    col = R.row(c).transpose();
+    qr.apply_qt(col.data());
+    RNt.col(c) = col.tail(n - k);
+  }
+  IkVec z;
+  damped_min_norm_step(RNt, resid, structural, eps, lmax, scale, z, rep);
+  IkVec dx = IkVec::Zero(n);
+  dx.tail(n - k) = z;
+  qr.apply_q(dx.data());  // N z
+  qdd += dx;
+}
+
 /// LS particular solution qdd = J+ d; returns J+ for the null-space step.
 void least_squares(const SolverOptions& opt, const IkProblem& p, const IkRowVec& d, PinvMat& Jp, IkVec& qdd,
                    SolverReport& rep) {
@@ -205,15 +370,32 @@ void least_squares(const SolverOptions& opt, const IkProblem& p, const IkRowVec&
 /// (r - 0.0 == r bit for bit, so T_des = 0 is the reactionless LSE).
 void lse(const SolverOptions& opt, const IkProblem& p, const IkRowVec& d, const IkRowVec* T_des, IkVec& qdd,
          SolverReport& rep) {
-  PinvMat Jp;
-  least_squares(opt, p, d, Jp, qdd, rep);
   IkRowVec r = p.r_moment;
   if (T_des != nullptr) r -= *T_des;
   // Reactionless only: with a reaction target (attitude recovery) the blend toward LS would give up T_des.
   const bool bound = opt.reaction_acceleration_ratio > 0.0 && T_des == nullptr;
   IkVec q0;
-  if (bound) q0 = qdd;
-  reactionless(p.J, Jp, rep.task_damped || !(rep.task_sigma > 0.0), p.R_moment, r, opt, p.n, qdd, rep);
+  const int k = p.k();
+  bool by_qr = false;
+  if (k >= 3 && p.R_moment.rows() >= 2 && p.n > k) {
+    // The task's sigma_min first: undamped and full rank, one QR serves both the
+    // particular solution and the null space.
+    IkMat SJ;
+    TaskSq M;
+    const double s_min = general_task_sigma(p, row_scaled(p), SJ, M);
+    by_qr = s_min > 0.0 && damping_sq(s_min, opt.task_sigma_threshold, opt.task_damping) == 0.0;
+    if (by_qr) {
+      rep.task_sigma = s_min;
+      rep.task_damped = false;
+      lse_by_qr(opt, p, d, r, qdd, bound ? &q0 : nullptr, rep);
+    }
+  }
+  if (!by_qr) {
+    PinvMat Jp;
+    least_squares(opt, p, d, Jp, qdd, rep);
+    if (bound) q0 = qdd;
+    reactionless(p.J, Jp, rep.task_damped || !(rep.task_sigma > 0.0), p.R_moment, r, opt, p.n, qdd, rep);
+  }
   if (bound && rep.reaction_sigma_relative < kReactionBoundBand * opt.reaction_sigma_threshold) {
     // Near the algorithmic singularity: the null-space step dx = qdd - q0 at
     // most ratio |q0|. Along the segment from q0 (LS) to q0 + dx the reaction
