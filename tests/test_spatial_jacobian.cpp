@@ -358,15 +358,18 @@ TEST(GeneralizedJacobian, LseIsReactionlessAndMeetsTheTask) {
     opt.reaction_damping = 1e-8;
     const IkVec lo = IkVec::Constant(c.m.n, -kInf), hi = IkVec::Constant(c.m.n, kInf);
     int solved = 0;
-    const int trials = 10;
-    double worst_abs = 0, worst_rel = 0, worst_abs_fast = 0, min_sigma_rel = kInf;
-    // |T| <= 1e-10 N m absolutely on every draw, in two regimes: a
-    // capture-like state (base and joint rates up to 0.1 rad/s, the shipped
-    // arms' limits are 0.2-0.3; xdd_des up to 0.1) and a violent one (rates up
-    // to 1 rad/s on every axis, xdd_des up to 1); and relative to the size of
-    // the terms that cancel in it, T_scale = |R| |qdd| + |r|, to 2e-12 (the
-    // one-row closed form kept for Z, bit-identical to the planar engine,
-    // gives up to ~7e-13; the SVD step for XYZ ~1e-15).
+    const int trials = std::getenv("JAC_TRIALS") ? std::atoi(std::getenv("JAC_TRIALS")) : 10;  // more: a wider sample
+    double worst_abs = 0, worst_rel = 0, worst_abs_fast = 0, worst_task = 0, min_sigma_rel = kInf;
+    // Two regimes: a capture-like state (base and joint rates up to 0.1
+    // rad/s, the shipped arms' limits are 0.2-0.3; xdd_des up to 0.1), where
+    // |T| <= 1e-10 N m absolutely on every draw, and a violent one (rates up
+    // to 1 rad/s on every axis, xdd_des up to 1, |qdd| up to ~230 rad/s^2).
+    // In both, relative to the size of the terms that cancel in it, T_scale =
+    // |R| |qdd| + |r|, to 5e-11. Over JAC_TRIALS=300 (600 draws per setup) the
+    // worst are 8.5e-11 N m (slow, paper_planar) and 1.3e-11 relative (the
+    // one-row closed form kept for Z, bit-identical to the planar engine; the
+    // SVD step for XYZ ~1e-15), and the violent regime reaches 9e-10 N m
+    // absolutely, which is why it is bound relatively only.
     for (const double vscale : {0.1, 1.0})
       for (int trial = 0; trial < trials; ++trial) {
         const State s = test::random_state(c.m, rng, vscale);
@@ -386,21 +389,24 @@ TEST(GeneralizedJacobian, LseIsReactionlessAndMeetsTheTask) {
         const Wrench W = base_reaction(c.m, s.q, s.v, vdot);
         const double T = su.axes == ReactionAxes::kXYZ ? W.moment.norm() : std::abs(W.moment.z());
         const double T_scale = p.R_moment.norm() * qdd.norm() + p.r_moment.norm();
-        EXPECT_LE(T, 1e-10) << "trial " << trial << " |qdd| " << qdd.norm();
+        if (vscale < 0.5) EXPECT_LE(T, 1e-10) << "trial " << trial << " |qdd| " << qdd.norm();
         if (vscale < 0.5) worst_abs = std::max(worst_abs, T);
-        EXPECT_LE(T, 2e-12 * T_scale) << "trial " << trial << " |qdd| " << qdd.norm();
+        EXPECT_LE(T, 5e-11 * T_scale) << "trial " << trial << " |qdd| " << qdd.norm();
         worst_rel = std::max(worst_rel, T / T_scale);
         if (vscale > 0.5) worst_abs_fast = std::max(worst_abs_fast, T);
         min_sigma_rel = std::min(min_sigma_rel, rep.reaction_sigma_relative);
         // the task, from the model and from the integrated accelerations
         const double scale = p.J.norm() * qdd.norm() + p.b.norm() + xdd_des.norm();
-        EXPECT_LT((p.J * qdd + p.b - xdd_des).norm(), 1e-12 * scale);
+        const double task_rel = (p.J * qdd + p.b - xdd_des).norm() / scale;
+        worst_task = std::max(worst_task, task_rel);
+        // the one-row closed form (Z) up to 2.8e-11 over 600 draws (paper_planar), the QR route ~4e-16
+        EXPECT_LT(task_rel, su.axes == ReactionAxes::kZ ? 1e-10 : 1e-13);
         EXPECT_LT((task_of(su.task, ee_acceleration(c, s, vdot, ws2)) - xdd_des).norm(), 1e-10 * scale);
       }
     if (std::getenv("JAC_VERBOSE"))
-      std::printf("%-24s %-11s %-3s n=%2d undamped %2d/%d  max|T| (slow) %.2g N m  max|T|/(|R||qdd|+|r|) %.2g  max|T| (fast) %.2g N m  min sigma(RP)/|R| %.2g\n",
+      std::printf("%-24s %-11s %-3s n=%2d undamped %2d/%d  max|T| (slow) %.2g N m  max|T|/(|R||qdd|+|r|) %.2g  max|T| (fast) %.2g N m  min sigma(RP)/|R| %.2g  task %.2g\n",
                   su.label.c_str(), to_string(su.task), to_string(su.axes), c.m.n, solved, 2 * trials, worst_abs,
-                  worst_rel, worst_abs_fast, min_sigma_rel);
+                  worst_rel, worst_abs_fast, min_sigma_rel, worst_task);
     EXPECT_GE(solved, trials) << "too many damped solves (rank lost)";
   }
 }

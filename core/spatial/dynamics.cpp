@@ -357,11 +357,15 @@ void add_joint_losses(const SpatialModel& m, const VecV& v, VecV& gen) {
   const int n = m.n;
   // Base rows, unactuated: H_bb a_b + H_bm qdd + c_b = 0.
   const Vector6d rhs_b = -(ws.H.topRightCorner(6, n) * qdd + ws.c.head<6>());
-  if (!ws.memo.hbb) {
-    ws.llt_bb.compute(ws.H.topLeftCorner<6, 6>());
-    ws.memo.hbb = true;
+  const SpatialWorkspace::BaseBlockFactor* bb = base_block_factor(m, q, ws);
+  if (bb == nullptr) {  // a massless base: a model error
+    ws.vdot.setConstant(std::numeric_limits<double>::quiet_NaN());
+    ws.tau.setConstant(std::numeric_limits<double>::quiet_NaN());
+    return;
   }
-  ws.vdot.head<6>() = ws.llt_bb.solve(rhs_b);
+  Vector6d a_b = rhs_b;
+  bb->solve_in_place(a_b);
+  ws.vdot.head<6>() = a_b;
   ws.vdot.tail(n) = qdd;
   ws.tau = ws.H.bottomLeftCorner(n, 6) * ws.vdot.head<6>() + ws.H.bottomRightCorner(n, n) * qdd + ws.c.tail(n);
   if (!m.damping.empty()) {  // the actuators also overcome the losses the model knows
@@ -369,6 +373,60 @@ void add_joint_losses(const SpatialModel& m, const VecV& v, VecV& gen) {
     add_joint_losses(m, v, ws.rhs);
     ws.tau -= ws.rhs.tail(n);
   }
+}
+
+bool SpatialWorkspace::BaseBlockFactor::compute(const Matrix6d& A) {
+  ok = false;
+  for (int j = 0; j < 6; ++j) {
+    double d = A(j, j);
+    for (int k = 0; k < j; ++k) d -= L(j, k) * L(j, k);
+    if (!(d > 0.0) || !std::isfinite(d)) return false;
+    L(j, j) = std::sqrt(d);
+    inv_diag[j] = 1.0 / L(j, j);
+    for (int i = j + 1; i < 6; ++i) {
+      double s = A(i, j);
+      for (int k = 0; k < j; ++k) s -= L(i, k) * L(j, k);
+      L(i, j) = s * inv_diag[j];
+    }
+  }
+  double W[6][6] = {};  // L^-1, lower
+  for (int j = 0; j < 6; ++j) {
+    W[j][j] = inv_diag[j];
+    for (int i = j + 1; i < 6; ++i) {
+      double s = 0.0;
+      for (int k = j; k < i; ++k) s -= L(i, k) * W[k][j];
+      W[i][j] = s * inv_diag[i];
+    }
+  }
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j <= i; ++j) {
+      double s = 0.0;
+      for (int k = i; k < 6; ++k) s += W[k][i] * W[k][j];  // (W^T W)(i, j), k >= max(i, j) = i
+      inv(i, j) = inv(j, i) = s;
+    }
+  return ok = true;
+}
+
+void SpatialWorkspace::BaseBlockFactor::solve_in_place(Vector6d& x) const {
+  for (int i = 0; i < 6; ++i) {  // L y = x
+    double s = x[i];
+    for (int k = 0; k < i; ++k) s -= L(i, k) * x[k];
+    x[i] = s * inv_diag[i];
+  }
+  for (int i = 5; i >= 0; --i) {  // L^T x = y
+    double s = x[i];
+    for (int k = i + 1; k < 6; ++k) s -= L(k, i) * x[k];
+    x[i] = s * inv_diag[i];
+  }
+}
+
+const SpatialWorkspace::BaseBlockFactor* base_block_factor(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws) {
+  ensure_mass(m, q, ws);
+  if (!ws.memo.hbb) {
+    ws.hbb.compute(ws.H.topLeftCorner<6, 6>());
+    ws.memo.hbb = true;
+  }
+  return ws.hbb.ok ? &ws.hbb : nullptr;
 }
 
 double joint_loss_rate(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws) {

@@ -64,13 +64,29 @@ struct SpatialWorkspace {
     bool velocity = false;  ///< v_body at (q, v)
     bool mass = false;      ///< H (and Ic) at q
     bool bias = false;      ///< c, a_body and f_body at (q, v) with vdot = 0
-    bool hbb = false;       ///< llt_bb factors H's base block at q
+    bool hbb = false;       ///< hbb factors H's base block at q
     void clear() { position = velocity = mass = bias = hbb = false; }
   } memo;
-  Eigen::LLT<Matrix6d> llt_bb;  ///< Cholesky factor of H_bb (generalized_jacobian, inverse_dynamics_free_floating)
+  /// H_bb = L L^T, the base block's Cholesky factor (generalized_jacobian,
+  /// inverse_dynamics_free_floating; base_block_factor).
+  struct BaseBlockFactor {
+    Matrix6d L = Matrix6d::Zero();          ///< lower triangle
+    Vector6d inv_diag = Vector6d::Zero();   ///< 1 / L(i, i)
+    Matrix6d inv = Matrix6d::Zero();        ///< H_bb^-1 = L^-T L^-1 (for the 6 x n products)
+    bool ok = false;                        ///< H_bb was positive definite
+    /// Factors the lower triangle of A; false if a pivot is not positive.
+    bool compute(const Matrix6d& A);
+    /// x := H_bb^-1 x (forward, then back substitution).
+    void solve_in_place(Vector6d& x) const;
+  } hbb;
   /// Forward dynamics' factor H = L^T L, stored as L^T (upper triangle) in the tree's sparsity (no fill-in).
   MatV L;
 };
+
+/// The Cholesky factor of H(q)'s 6 x 6 base block (runs mass_matrix; kept for
+/// the same q), in plain loops on fixed storage: nullptr if H_bb is not
+/// positive definite (a massless base, a model error).
+const SpatialWorkspace::BaseBlockFactor* base_block_factor(const SpatialModel& m, const VecQ& q, SpatialWorkspace& ws);
 
 /// [a]x: the cross-product matrix, skew(a) b = a x b.
 Matrix3d skew(const Vector3d& a);

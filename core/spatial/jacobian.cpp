@@ -113,17 +113,15 @@ void generalized_jacobian(const SpatialModel& m, const VecQ& q, const VecV& v, c
 
   frame_jacobian(m, ws, ee_frame.frame, ee_frame.offset, ws.jac_frame);
 
-  // Base elimination: H_bb vdot_b + H_bm qdd + c_b = 0.
-  // The factor is kept (ws.llt_bb): inverse_dynamics_free_floating at the same q reuses it.
-  if (!ws.memo.hbb) {
-    ws.llt_bb.compute(ws.H.topLeftCorner<6, 6>());
-    ws.memo.hbb = true;
-  }
-  if (ws.llt_bb.info() != Eigen::Success) {  // a massless base: a model error
+  // Base elimination: H_bb vdot_b + H_bm qdd + c_b = 0. The factor and its
+  // inverse are kept (ws.hbb): inverse_dynamics_free_floating at the same q
+  // reuses the factor.
+  const SpatialWorkspace::BaseBlockFactor* bb = base_block_factor(m, q, ws);
+  if (bb == nullptr) {  // a massless base: a model error
     fill_nan(p);
     return;
   }
-  const Matrix6d Hbb_inv = ws.llt_bb.solve(Matrix6d::Identity());
+  const Matrix6d& Hbb_inv = bb->inv;
   ws.jac_base.resize(6, n);
   ws.jac_base.noalias() = Hbb_inv * ws.H.topRightCorner(6, n);  // A
   const Vector6d a0 = Hbb_inv * ws.c.head<6>();
