@@ -29,6 +29,8 @@ const char* to_string(EventKind k) {
     case EventKind::kEeAccelerationLimited: return "ee_acceleration_limited";
     case EventKind::kEeAccelerationUnlimited: return "ee_acceleration_unlimited";
     case EventKind::kCaptureLost: return "capture_lost";
+    case EventKind::kGrasped: return "grasped";
+    case EventKind::kGraspLost: return "grasp_lost";
     case EventKind::kPlanUnchecked: return "plan_unchecked";
     case EventKind::kTorqueSaturatedEnter: return "torque_saturated_enter";
     case EventKind::kTorqueSaturatedLeave: return "torque_saturated_leave";

@@ -41,6 +41,8 @@ enum class EventKind {
   kReactionStepUnbounded,
   kJointLimitExceeded,       ///< a joint left a position, velocity or effort limit (value: the value; detail names both)
   kJointLimitWithin,         ///< that joint is back within that limit (value: the value)
+  kGrasped,                  ///< capture.grasp_model: the end-effector welded to the target (value: energy lost [J])
+  kGraspLost,                ///< the grasp's wrench passed capture.grasp_max_force / _torque: released (value: |f| [N])
 };
 
 const char* to_string(EventKind k);

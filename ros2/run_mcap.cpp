@@ -240,7 +240,9 @@ bool run_mcap(const v1::Scenario& scenario, const std::string& trajectory_csv, c
     return false;
   }
   Csv csv;
-  if (!parse_csv(trajectory_csv, spatial ? io::spatial_csv_header(n, pose_task) : io::csv_header(n), csv, error))
+  const bool grasp_columns = spatial && io::spatial_grasp_columns(scenario);
+  if (!parse_csv(trajectory_csv, spatial ? io::spatial_csv_header(n, pose_task, grasp_columns) : io::csv_header(n), csv,
+                 error))
     return false;
   auto col = [&](const std::string& name) { return csv.index.at(name); };
 

@@ -201,17 +201,25 @@ bool resolve_urdf_file(v1::Scenario& s, const std::string& scenario_dir, const s
 /// The POSE columns appended to a spatial row: ee_qw..qz, ee_wx..wz,
 /// target_qw..qz, target_wx..wz, err_rot, err_wrot.
 inline constexpr int kSpatialPoseColumns = 16;
-/// Columns of a spatial row (43 + 4 n, and kSpatialPoseColumns more for a POSE run).
-inline constexpr int spatial_columns(int n, bool pose = false) { return 43 + 4 * n + (pose ? kSpatialPoseColumns : 0); }
+/// The grasp columns appended last (capture.grasp_model set): grasp_fx..grasp_tz, body_x..z,
+/// body_qw..qz, body_vx..vz, body_wx..wz.
+inline constexpr int kSpatialGraspColumns = 19;
+/// Columns of a spatial row (43 + 4 n, kSpatialPoseColumns more for a POSE run, kSpatialGraspColumns more for a grasp).
+inline constexpr int spatial_columns(int n, bool pose = false, bool grasp = false) {
+  return 43 + 4 * n + (pose ? kSpatialPoseColumns : 0) + (grasp ? kSpatialGraspColumns : 0);
+}
 /// True when the scenario's trajectory.csv carries the POSE columns: a URDF
 /// robot's closed loop (FREE_SHAPE, PARAMETRIC) with capture.task POSE.
 bool spatial_pose_columns(const v1::Scenario& s);
+/// True when the scenario's trajectory.csv carries the grasp columns (after the POSE ones): a URDF
+/// robot's closed loop with capture.grasp_model other than NONE.
+bool spatial_grasp_columns(const v1::Scenario& s);
 
 /// The spatial trajectory.csv header for n moving joints (trajectory_format
 /// "spatial/1"); pose: with the POSE columns at the end.
-std::string spatial_csv_header(int n, bool pose = false);
+std::string spatial_csv_header(int n, bool pose = false, bool grasp = false);
 /// One row (no newline); pose: the POSE columns too (the header's choice).
-void append_spatial_csv_row(std::string& line, const spatial::SpatialSample& s, bool pose = false);
+void append_spatial_csv_row(std::string& line, const spatial::SpatialSample& s, bool pose = false, bool grasp = false);
 
 /// The model of a URDF robot as the scenario asks for it: robot.urdf loaded
 /// with robot.mount, robot.joint_losses applied. warnings (optional): what
@@ -231,7 +239,7 @@ v1::RunSummary to_proto(const spatial::SpatialSummary& s, const spatial::Spatial
 /// (SpatialScenario: task kPose with a closed-loop method, spatial_pose_columns).
 class SpatialCsvSink : public spatial::SpatialSink {
  public:
-  SpatialCsvSink(std::FILE* f, int n, bool pose = false);
+  SpatialCsvSink(std::FILE* f, int n, bool pose = false, bool grasp = false);
   /// The sink for a scenario's run: n and pose from it.
   SpatialCsvSink(std::FILE* f, const spatial::SpatialScenario& sc);
   void on_sample(const spatial::SpatialSample& s) override;
@@ -245,6 +253,7 @@ class SpatialCsvSink : public spatial::SpatialSink {
  private:
   std::FILE* f_;
   bool pose_ = false;
+  bool grasp_ = false;  ///< the grasp columns (capture.grasp_model set)
   std::string line_;
   std::vector<Event> events_;
   Pacer pacer_;

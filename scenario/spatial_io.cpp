@@ -138,10 +138,25 @@ bool pose_run(const spatial::SpatialScenario& sc) {
   return sc.method != spatial::SpatialMethod::kOpenLoop && sc.task == spatial::TaskKind::kPose;
 }
 
+bool grasp_run(const spatial::SpatialScenario& sc) {
+  return sc.method != spatial::SpatialMethod::kOpenLoop && sc.grasp.model != spatial::GraspModel::kNone;
+}
+
+void set_vec3(v1::Vec3* p, const Eigen::Vector3d& v) {
+  p->set_x(v.x());
+  p->set_y(v.y());
+  p->set_z(v.z());
+}
+
 }  // namespace
 
 bool spatial_pose_columns(const v1::Scenario& s) {
   return is_spatial(s) && s.capture().method() != v1::Capture::OPEN_LOOP && s.capture().task() == v1::Capture::POSE;
+}
+
+bool spatial_grasp_columns(const v1::Scenario& s) {
+  return is_spatial(s) && s.capture().method() != v1::Capture::OPEN_LOOP &&
+         s.capture().grasp_model() != v1::Capture::NONE;
 }
 
 bool load_robot(const v1::Robot& robot, spatial::SpatialModel& model, std::vector<FieldError>& errors,
@@ -243,6 +258,14 @@ spatial::SpatialScenario to_spatial(const v1::Scenario& s) {
     c.target.set_inertia(ti);
   }
   c.capture = to_capture_options(cap);
+  switch (cap.grasp_model()) {
+    case v1::Capture::RIGID: c.grasp.model = spatial::GraspModel::kRigid; break;
+    case v1::Capture::COMPLIANT: c.grasp.model = spatial::GraspModel::kCompliant; break;
+    default: c.grasp.model = spatial::GraspModel::kNone; break;
+  }
+  if (cap.has_post_contact_damping()) c.grasp.post_contact_damping = cap.post_contact_damping();
+  if (cap.has_grasp_max_force()) c.grasp.max_force = cap.grasp_max_force();
+  if (cap.has_grasp_max_torque()) c.grasp.max_torque = cap.grasp_max_torque();
   const auto& sol = s.solver();
   c.reaction_axes = sol.reaction_axes() == v1::Solver::REACTION_AXES_UNSPECIFIED
                         ? spatial::ReactionAxes::kXYZ
@@ -291,7 +314,7 @@ spatial::SpatialScenario to_spatial(const v1::Scenario& s) {
   return c;
 }
 
-std::string spatial_csv_header(int n, bool pose) {
+std::string spatial_csv_header(int n, bool pose, bool grasp) {
   std::string h =
       "t,base_x,base_y,base_z,base_qw,base_qx,base_qy,base_qz,base_vx,base_vy,base_vz,base_wx,base_wy,base_wz,"
       "base_ax,base_ay,base_az,base_alphax,base_alphay,base_alphaz";
@@ -302,10 +325,13 @@ std::string spatial_csv_header(int n, bool pose) {
   if (pose)  // appended, so that the columns before keep their places
     h += ",ee_qw,ee_qx,ee_qy,ee_qz,ee_wx,ee_wy,ee_wz,target_qw,target_qx,target_qy,target_qz,target_wx,target_wy,"
          "target_wz,err_rot,err_wrot";
+  if (grasp)  // appended after everything else: the grasp's constraint wrench and the target body's own state
+    h += ",grasp_fx,grasp_fy,grasp_fz,grasp_tx,grasp_ty,grasp_tz,body_x,body_y,body_z,body_qw,body_qx,body_qy,"
+         "body_qz,body_vx,body_vy,body_vz,body_wx,body_wy,body_wz";
   return h;
 }
 
-void append_spatial_csv_row(std::string& line, const spatial::SpatialSample& s, bool pose) {
+void append_spatial_csv_row(std::string& line, const spatial::SpatialSample& s, bool pose, bool grasp) {
   auto put = [&](double v) {
     if (!line.empty()) line.push_back(',');
     append_double(line, v);
@@ -335,27 +361,35 @@ void append_spatial_csv_row(std::string& line, const spatial::SpatialSample& s, 
   put(s.dds);
   put(s.err_pos);
   put(s.err_vel);
-  if (!pose) return;
-  put_vec(s.ee_quat);
-  put_vec(s.ee_omega);
-  put_vec(s.target_quat);
-  put_vec(s.target_omega);
-  put(s.err_rot);
-  put(s.err_wrot);
+  if (pose) {
+    put_vec(s.ee_quat);
+    put_vec(s.ee_omega);
+    put_vec(s.target_quat);
+    put_vec(s.target_omega);
+    put(s.err_rot);
+    put(s.err_wrot);
+  }
+  if (!grasp) return;
+  put_vec(s.grasp_force);
+  put_vec(s.grasp_torque);
+  put_vec(s.body_position);
+  put_vec(s.body_quat);
+  put_vec(s.body_velocity);
+  put_vec(s.body_omega);
 }
 
-SpatialCsvSink::SpatialCsvSink(std::FILE* f, int n, bool pose) : f_(f), pose_(pose) {
-  const std::string h = spatial_csv_header(n, pose) + "\n";
+SpatialCsvSink::SpatialCsvSink(std::FILE* f, int n, bool pose, bool grasp) : f_(f), pose_(pose), grasp_(grasp) {
+  const std::string h = spatial_csv_header(n, pose, grasp) + "\n";
   std::fwrite(h.data(), 1, h.size(), f_);
   line_.reserve(8192);
 }
 
 SpatialCsvSink::SpatialCsvSink(std::FILE* f, const spatial::SpatialScenario& sc)
-    : SpatialCsvSink(f, sc.model.n, pose_run(sc)) {}
+    : SpatialCsvSink(f, sc.model.n, pose_run(sc), grasp_run(sc)) {}
 
 void SpatialCsvSink::on_sample(const spatial::SpatialSample& s) {
   line_.clear();
-  append_spatial_csv_row(line_, s, pose_);
+  append_spatial_csv_row(line_, s, pose_, grasp_);
   line_.push_back('\n');
   std::fwrite(line_.data(), 1, line_.size(), f_);
 }
@@ -448,6 +482,25 @@ v1::RunSummary to_proto(const spatial::SpatialSummary& s, const spatial::Spatial
         p.set_hold_max_angular_velocity_error(s.hold_max_angular_velocity_error);
       }
       break;
+  }
+  if (grasp_run(sc)) {
+    const spatial::GraspFigures& g = s.grasp;
+    p.set_grasp_model(spatial::to_string(sc.grasp.model));
+    if (g.made) {
+      set_vec3(p.mutable_contact_relative_velocity(), g.relative_velocity);
+      set_vec3(p.mutable_contact_relative_angular_velocity(), g.relative_omega);
+      set_vec3(p.mutable_grasp_linear_impulse(), g.linear_impulse);
+      set_vec3(p.mutable_grasp_angular_impulse(), g.angular_impulse);
+      p.set_contact_energy_lost(g.energy_lost);
+      set_vec3(p.mutable_base_velocity_before_contact(), g.base_velocity_before);
+      set_vec3(p.mutable_base_angular_velocity_before_contact(), g.base_omega_before);
+      set_vec3(p.mutable_base_velocity_after_contact(), g.base_velocity_after);
+      set_vec3(p.mutable_base_angular_velocity_after_contact(), g.base_omega_after);
+      p.set_grasp_peak_force(g.peak_force);
+      p.set_grasp_peak_torque(g.peak_torque);
+      p.set_grasp_held(!g.lost);
+      p.set_grasp_lost_time(g.lost_time);
+    }
   }
   for (int i = 1; i <= sc.model.n; ++i) p.add_joint_names(sc.model.joint_names[i]);
   p.set_trajectory_format("spatial/1");

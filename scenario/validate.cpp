@@ -174,6 +174,17 @@ void capture_options(const v1::Scenario& s, Checker& c) {
        "rad/s");
 }
 
+/// The names of the capture.* fields of the grasp that are set.
+std::vector<const char*> grasp_fields(const v1::Capture& cap) {
+  std::vector<const char*> set;
+  for (const auto& [has, f] : {std::pair{cap.grasp_model() != v1::Capture::NONE, "capture.grasp_model"},
+                               {cap.has_post_contact_damping(), "capture.post_contact_damping"},
+                               {cap.has_grasp_max_force(), "capture.grasp_max_force"},
+                               {cap.has_grasp_max_torque(), "capture.grasp_max_torque"}})
+    if (has) set.push_back(f);
+  return set;
+}
+
 /// The names of the capture.* fields of the orientation part that are set.
 std::vector<const char*> rotation_fields(const v1::Capture& cap) {
   std::vector<const char*> out;
@@ -250,6 +261,8 @@ void planar_only_fields(const v1::Scenario& s, Checker& c) {
     c.add(f, "applies to URDF robots only (capture.task POSE; a planar robot's task is the 2-D end-effector position)");
   if (s.capture().task() != v1::Capture::TASK_UNSPECIFIED)
     c.add("capture.task", "applies to URDF robots only (a planar robot's task is the 2-D end-effector position)");
+  for (const char* f : grasp_fields(s.capture()))
+    c.add(f, "applies to URDF robots only (the grasp welds a rigid target, target.inertial, to the end-effector link)");
   const auto& sol = s.solver();
   if (sol.reaction_axes() != v1::Solver::REACTION_AXES_UNSPECIFIED)
     c.add("solver.reaction_axes", "applies to URDF robots only (a planar robot's reaction is the z moment)");
@@ -261,6 +274,40 @@ void planar_only_fields(const v1::Scenario& s, Checker& c) {
 
 std::string method_name(v1::Capture::Method m) {
   return v1::Capture::Method_IsValid(m) ? v1::Capture::Method_Name(m) : std::to_string(static_cast<int>(m));
+}
+
+/// capture.grasp_model and its fields (URDF robots, closed loop; docs/capture.md "The grasp").
+void grasp_rules(const v1::Scenario& s, Checker& c) {
+  const auto& cap = s.capture();
+  const int g = cap.grasp_model();
+  if (!v1::Capture::GraspModel_IsValid(g)) {
+    c.add("capture.grasp_model", "must be NONE, RIGID or COMPLIANT, got " + std::to_string(g));
+    return;
+  }
+  if (g == v1::Capture::COMPLIANT) {
+    c.add("capture.grasp_model", "COMPLIANT is not yet supported (use RIGID or NONE)");
+    return;
+  }
+  if (g == v1::Capture::NONE) {
+    for (const char* f : grasp_fields(cap))
+      c.add(f, "applies to capture.grasp_model RIGID only, the grasp model is NONE (the default)");
+    return;
+  }
+  // RIGID
+  if (!s.target().has_inertial())
+    c.add("capture.grasp_model", "RIGID needs target.inertial (the target's mass, centre of mass and inertia: the "
+                                 "weld's impulse and the composite link are computed from them)");
+  if (s.has_sensing())
+    c.add("capture.grasp_model", "RIGID with sensing is not yet supported (the weld uses the true target state)");
+  const double dt = s.sim().has_dt() ? s.sim().dt() : SimOptions{}.dt;
+  if (cap.has_post_contact_damping()) {
+    const double kd = cap.post_contact_damping();
+    if (c.finite("capture.post_contact_damping", kd) && !(kd > 0.0 && kd * dt <= 1.0))
+      c.add("capture.post_contact_damping", "must be > 0 and at most 1 / sim.dt (" + num(1.0 / dt) +
+                                                " 1/s: RK4 on v' = -k_d v stays accurate), got " + num(kd));
+  }
+  if (cap.has_grasp_max_force()) c.positive("capture.grasp_max_force", cap.grasp_max_force());
+  if (cap.has_grasp_max_torque()) c.positive("capture.grasp_max_torque", cap.grasp_max_torque());
 }
 
 /// The closed-loop fields of a URDF robot (FREE_SHAPE, PARAMETRIC):
@@ -326,6 +373,7 @@ void validate_spatial_closed_loop(const v1::Scenario& s, Checker& c, const spati
                                             " follows the grasp point and would ignore it)");
   }
   capture_options(s, c);
+  grasp_rules(s, c);
   const auto& sol = s.solver();
   if (cap.method() == v1::Capture::PARAMETRIC && task_known) {
     // The simulator's own checks (core/spatial/simulator.cpp). POSITION_XY: a

@@ -9,6 +9,7 @@
 
 #include "core/planar/scenario.h"
 #include "core/solvers.h"
+#include "core/spatial/grasp.h"
 #include "core/spatial/jacobian.h"
 #include "core/spatial/limit_monitor.h"
 #include "core/spatial/model.h"
@@ -48,6 +49,7 @@ struct SpatialScenario {
   ReactionAxes reaction_axes = ReactionAxes::kXYZ;
   SpatialTarget target;          ///< closed loop: the grasp frame is the task's goal (POSE: its orientation too)
   CaptureOptions capture;        ///< gains (kp_rot, kd_rot: POSE), tolerances, hold, start blend, |xdd| bound (method ignored)
+  GraspOptions grasp;            ///< capture.grasp_model and its fields (kNone: the run ends after the hold)
   SolverOptions solver;          ///< kind, weights, thresholds, length_scale (recovery: planar only)
   /// n, per moving joint: the URDF lower/upper/velocity limits with the
   /// scenario's acceleration bounds (solver.joint_bounds, by joint name). LSEI uses them.

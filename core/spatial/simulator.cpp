@@ -73,6 +73,24 @@ void SpatialSimulator::init_closed_loop() {
   // A rigid target's rotation is integrated beside the robot's state; the sensor reads its truth a latency back.
   track_.init(sc_.target, dt, sensing_ ? sc_.sensing.latency : 0.0);
   if (sensing_) sensor_.init(sc_.sensing, sc_.target, dt, &track_);
+  if (sc_.grasp.model != GraspModel::kNone) {  // the scenario layer refuses these first, naming the fields
+    if (sc_.grasp.model == GraspModel::kCompliant) {
+      fail(0.0, "capture.grasp_model COMPLIANT is not yet supported");
+      return;
+    }
+    if (!sc_.target.rigid) {
+      fail(0.0, "capture.grasp_model RIGID needs target.inertial (the target's mass properties)");
+      return;
+    }
+    if (sensing_) {
+      fail(0.0, "capture.grasp_model RIGID with sensing is not yet supported");
+      return;
+    }
+    gws_.emplace(sc_.plant_differs ? sc_.plant : m);
+    ee_body_ = m.frames[sc_.ee_frame].body;
+    v_rel_.setZero(m.nv());
+    zero_v_.setZero(m.nv());
+  }
   eef_.frame = sc_.ee_frame;
   eef_.offset = sc_.ee_offset;
   eef_.rotation = sc_.ee_rotation;
@@ -268,7 +286,10 @@ bool SpatialSimulator::rhs(double t, const VecQ& q, const VecV& v, VecQ& qdot, V
     if (sat_.enabled()) sat_.apply(st.tau, &st == &row_);
   } else if (control) {
     generalized_jacobian(m, q, v, eef_, sc_.task, sc_.reaction_axes, sc_.solver.length_scale, ws_, problem_, ee_);
-    controller(t, st);
+    if (post_contact_)
+      post_contact_command(q, v, st);
+    else
+      controller(t, st);
     if (sc_.solver.kind == SolverKind::kLSEI)
       for (int j = 0; j < n_; ++j) acceleration_bounds(sc_.limits[j], q[7 + j], v[6 + j], h_ctrl_, lo_[j], hi_[j]);
     if (recovery_) recovery_target(q, v, st);  // at every control evaluation: the sample when digital
@@ -333,7 +354,7 @@ void SpatialSimulator::fill_sample(double t) {
   s.reaction_moment = row_.reaction.moment;
   s.s = s_;
   if (closed_loop_) {  // the errors on the true state (stage 1's kinematics at (q, v)) against the grasp frame
-    const GraspState g = track_.active() ? track_.grasp_now(t) : sc_.target.grasp(t);
+    const GraspState g = welded_ ? link_grasp() : track_.active() ? track_.grasp_now(t) : sc_.target.grasp(t);
     s.target_position = g.position;
     s.target_velocity = g.velocity;
     const Vector3d e = row_.ee_position - s.target_position, ed = row_.ee_velocity - s.target_velocity;
@@ -402,10 +423,223 @@ void SpatialSimulator::recovery_target(const VecQ& q, const VecV& v, Stage& st) 
 
 bool SpatialSimulator::update_capture(double t) {
   auto record = recorder();
-  if (sc_.task == TaskKind::kPose)
-    return capture_.update(step_, t, sample_.err_pos, sample_.err_vel, sample_.err_rot, sample_.err_wrot, summary_,
-                           record);
-  return capture_.update(step_, t, sample_.err_pos, sample_.err_vel, summary_, record);
+  const bool was_captured = summary_.captured;
+  const bool held =
+      sc_.task == TaskKind::kPose
+          ? capture_.update(step_, t, sample_.err_pos, sample_.err_vel, sample_.err_rot, sample_.err_wrot, summary_, record)
+          : capture_.update(step_, t, sample_.err_pos, sample_.err_vel, summary_, record);
+  if (sc_.grasp.model == GraspModel::kNone) return held;
+  // A grasp run goes on to sim.duration. held: the hold band kept and the grasp not lost until the hold time
+  // has elapsed (frozen then).
+  fill_sample_grasp(t);
+  if (!was_captured && summary_.captured)
+    grasp_weld(t);
+  else if (welded_)
+    grasp_check(t);
+  if (held && !hold_done_) {
+    hold_done_ = true;
+    held_frozen_ = summary_.held && !summary_.grasp.lost;
+  }
+  summary_.held = hold_done_ && held_frozen_;
+  return false;
+}
+
+// ---------------------------------------------------------------- the grasp
+
+RigidBodyState SpatialSimulator::target_body(double t) {
+  RigidBodyState b;
+  const TargetInertia& ti = sc_.target.inertial;
+  b.mass = ti.mass;
+  if (welded_) {  // from the end-effector link at (q_, v_)
+    const SpatialModel& m = sc_.model;
+    forward_kinematics(m, q_, v_, *gws_);
+    const PointState c = frame_point(m, *gws_, sc_.ee_frame, com_frame_);
+    const Matrix3d R = gws_->X_world[ee_body_].R * R_body_link_;
+    b.com = c.position;
+    b.velocity = c.velocity;
+    b.orientation = Quaterniond(R).normalized();
+    b.omega = gws_->v_body[ee_body_].head<3>();
+    b.I_world = R * ti.I_com_body * R.transpose();
+    return b;
+  }
+  const TargetSpin& y = track_.spin();
+  const Quaterniond R = Quaterniond(y.quat_wxyz[0], y.quat_wxyz[1], y.quat_wxyz[2], y.quat_wxyz[3]).normalized();
+  const SpatialTarget& T = track_.target();
+  b.com = T.line_point(t);
+  b.velocity = T.line_velocity();
+  b.orientation = R;
+  b.omega = R * y.omega_body;
+  const Matrix3d Rm = R.toRotationMatrix();
+  b.I_world = Rm * ti.I_com_body * Rm.transpose();
+  return b;
+}
+
+GraspState SpatialSimulator::link_grasp() {
+  const SpatialModel& m = sc_.model;
+  forward_kinematics(m, q_, v_, *gws_);
+  const PointState p = frame_point(m, *gws_, sc_.ee_frame, grasp_frame_);
+  GraspState g;
+  g.position = p.position;
+  g.velocity = p.velocity;
+  g.orientation = Quaterniond(gws_->X_world[ee_body_].R * R_grasp_link_).normalized();
+  g.omega = gws_->v_body[ee_body_].head<3>();
+  return g;
+}
+
+void SpatialSimulator::fill_sample_grasp(double t) {
+  const RigidBodyState b = target_body(t);
+  SpatialSample& s = sample_;
+  s.body_position = b.com;
+  s.body_velocity = b.velocity;
+  s.body_omega = b.omega;
+  s.body_quat = continuous_wxyz(b.orientation, step_ == 0 ? Eigen::Vector4d(1, 0, 0, 0) : s.body_quat);
+  s.grasp_force.setZero();
+  s.grasp_torque.setZero();
+}
+
+void SpatialSimulator::restage(double t) {
+  const bool control = ctrl_stride_ == 0 || step_ % ctrl_stride_ == 0;
+  if (track_.active()) track_.stage(0, 0.0);
+  if (!rhs(t, q_, v_, qk_[0], vk_[0], sk_[0], row_, control)) fail_solve(t, false);
+}
+
+void SpatialSimulator::grasp_weld(double t) {
+  const SpatialModel& mp = pws_ ? sc_.plant : sc_.model;
+  GraspFigures& G = summary_.grasp;
+  // The row at the capture instant shows the state before the impulse.
+  fill_sample_end_effector();
+  ee_filled_ = true;
+  RigidBodyState body = target_body(t);
+  const GraspState g = track_.grasp_now(t);
+  G.relative_velocity = sample_.ee_velocity - g.velocity;  // the end-effector point against the grasp point
+  G.base_velocity_before = v_.head<3>();
+  G.base_omega_before = v_.segment<3>(3);
+  gws_->memo.clear();
+  const WeldResult w = weld(mp, q_, v_, sc_.ee_frame, sc_.ee_offset, body, *gws_);
+  if (!w.ok) {
+    fail(t, "capture.grasp_model RIGID: the weld's inverse inertia J H^-1 J^T + G_target is not positive definite");
+    return;
+  }
+  G.made = true;
+  G.time = t;
+  G.relative_omega = w.relative_twist.head<3>();  // w_ee - w_target
+  G.angular_impulse = w.impulse.head<3>();
+  G.linear_impulse = w.impulse.tail<3>();
+  G.energy_lost = w.energy_before - w.energy_after;
+  G.base_velocity_after = v_.head<3>();
+  G.base_omega_after = v_.segment<3>(3);
+  // The target's pose in the end-effector link (the actual relative pose at contact).
+  forward_kinematics(mp, q_, v_, *gws_);
+  const Placement& Xb = gws_->X_world[ee_body_];
+  const Frame& F = sc_.model.frames[sc_.ee_frame];
+  const Matrix3d R_t = body.orientation.toRotationMatrix();
+  R_body_link_ = Xb.R.transpose() * R_t;
+  R_grasp_link_ = Xb.R.transpose() * g.orientation.toRotationMatrix();
+  const Vector3d com_link = Xb.R.transpose() * (body.com - Xb.p);
+  com_frame_ = F.X_body.R.transpose() * (com_link - F.X_body.p);
+  grasp_frame_ = F.X_body.R.transpose() * (Xb.R.transpose() * (g.position - Xb.p) - F.X_body.p);
+  const Matrix3d I_link = R_body_link_ * sc_.target.inertial.I_com_body * R_body_link_.transpose();
+  // The target becomes part of the end-effector body: in the plant and in the controller's model.
+  link_model_ = sc_.model.inertia[ee_body_];
+  attach_to_link(sc_.model.inertia[ee_body_], body.mass, com_link, I_link);
+  ws_.memo.clear();
+  if (pws_) {
+    link_plant_ = sc_.plant.inertia[ee_body_];
+    attach_to_link(sc_.plant.inertia[ee_body_], body.mass, com_link, I_link);
+    pws_->memo.clear();
+  }
+  gws_->memo.clear();
+  welded_ = post_contact_ = true;
+  // The momentum drift figures now follow robot + target (conserved by the impulse to round-off).
+  const SpatialModel& mp2 = pws_ ? sc_.plant : sc_.model;
+  mom0_plant_ = momentum_about_com(mp2, q_, v_, pws_ ? *pws_ : ws_);
+  char buf[200];
+  std::snprintf(buf, sizeof buf,
+                "RIGID grasp: end-effector welded to the target, |impulse| %.4g N s, %.4g N m s; value = energy lost [J]",
+                G.linear_impulse.norm(), G.angular_impulse.norm());
+  record_event(EventKind::kGrasped, t, G.energy_lost, buf);
+  restage(t);
+  if (!finished()) grasp_check(t);
+}
+
+void SpatialSimulator::grasp_check(double t) {
+  // The wrench the link puts on the target at the grasp point, from the row's accelerations (stage 0):
+  //   f = m a_com,  n_com = I alpha + omega x I omega,  n_grasp = n_com + (c - p_grasp) x f.
+  const SpatialModel& mp = pws_ ? sc_.plant : sc_.model;
+  const PointState c = frame_point_acceleration(mp, q_, v_, vk_[0], *gws_, sc_.ee_frame, com_frame_);
+  const Vector3d alpha = gws_->a_body[ee_body_].head<3>();
+  const Vector3d omega = gws_->v_body[ee_body_].head<3>();
+  const Matrix3d R = gws_->X_world[ee_body_].R * R_body_link_;
+  const Matrix3d I_w = R * sc_.target.inertial.I_com_body * R.transpose();
+  const PointState p = frame_point(mp, *gws_, sc_.ee_frame, grasp_frame_);
+  const Vector3d f = sc_.target.inertial.mass * c.acceleration;
+  const Vector3d n = I_w * alpha + omega.cross(I_w * omega) + (c.position - p.position).cross(f);
+  sample_.grasp_force = f;
+  sample_.grasp_torque = n;
+  GraspFigures& G = summary_.grasp;
+  G.peak_force = std::max(G.peak_force, f.norm());
+  G.peak_torque = std::max(G.peak_torque, n.norm());
+  const bool over_f = f.norm() > sc_.grasp.max_force, over_n = n.norm() > sc_.grasp.max_torque;
+  if (!over_f && !over_n) return;
+  char buf[200];
+  std::snprintf(buf, sizeof buf, "grasp lost: %s %.4g %s over capture.%s %.4g at t = %.6g s; value = |f| [N]",
+                over_f ? "|f|" : "|moment|", over_f ? f.norm() : n.norm(), over_f ? "N" : "N m",
+                over_f ? "grasp_max_force" : "grasp_max_torque", over_f ? sc_.grasp.max_force : sc_.grasp.max_torque,
+                t);
+  record_event(EventKind::kGraspLost, t, f.norm(), buf);
+  G.lost = true;
+  G.lost_time = t;
+  grasp_release(t);
+}
+
+void SpatialSimulator::grasp_release(double t) {
+  const RigidBodyState b = target_body(t);  // welded: the link's motion at (q_, v_)
+  welded_ = false;
+  sc_.model.inertia[ee_body_] = link_model_;
+  ws_.memo.clear();
+  if (pws_) {
+    sc_.plant.inertia[ee_body_] = link_plant_;
+    pws_->memo.clear();
+  }
+  gws_->memo.clear();
+  // Free again, from its state at t: a rigid target whose centre of mass passes b.com at t at b.velocity.
+  SpatialTarget T = sc_.target;
+  T.orientation0 = b.orientation;
+  T.omega_world = b.omega;
+  const Vector3d c_off = b.orientation * T.inertial.com_body;
+  T.velocity_world = b.velocity - b.omega.cross(c_off);
+  T.position0_world = b.com - t * b.velocity - c_off;
+  track_.init(T, sc_.sim.dt, 0.0);
+  const SpatialModel& mp = pws_ ? sc_.plant : sc_.model;
+  mom0_plant_ = momentum_about_com(mp, q_, v_, pws_ ? *pws_ : ws_);  // the robot alone again
+  restage(t);
+}
+
+void SpatialSimulator::post_contact_command(const VecQ& q, const VecV& v, Stage& st) {
+  // The end-effector's twist relative to the base, world axes at the end-effector point: V_rel = J_m qd (the
+  // joint columns of ws_.jac_frame, generalized_jacobian's), and its rate in the base frame
+  //   a_rel = J_m qdd + b_rel,  b_rel: the point's acceleration with the base held still and qdd = 0.
+  // The task rows become J_m qdd + b_rel = -k_d V_rel (rows in the task's order).
+  static constexpr int kPositionRows[] = {3, 4, 5};
+  static constexpr int kPoseRows[] = {3, 4, 5, 0, 1, 2};
+  static constexpr int kPositionXYRows[] = {3, 4};
+  const int* rows = sc_.task == TaskKind::kPose ? kPoseRows : sc_.task == TaskKind::kPositionXY ? kPositionXYRows : kPositionRows;
+  const SpatialModel& m = sc_.model;
+  v_rel_.head<6>().setZero();
+  v_rel_.tail(n_) = v.tail(n_);
+  const PointState a = frame_point_acceleration(m, q, v_rel_, zero_v_, *gws_, sc_.ee_frame, sc_.ee_offset);
+  Vector6d b_rel, V_rel;
+  b_rel.head<3>() = gws_->a_body[m.frames[sc_.ee_frame].body].head<3>();
+  b_rel.tail<3>() = a.acceleration;
+  V_rel.noalias() = ws_.jac_frame.rightCols(n_) * v.tail(n_);
+  const double kd = sc_.grasp.post_contact_damping;
+  for (int i = 0; i < problem_.k(); ++i) {
+    problem_.J.row(i) = ws_.jac_frame.row(rows[i]).tail(n_);
+    problem_.b[i] = b_rel[rows[i]];
+    xdd_[i] = -kd * V_rel[rows[i]];
+  }
+  st.ee_limited = false;
+  st.xdd_asked = 0.0;
 }
 
 bool SpatialSimulator::check_after_control(double t) {
@@ -458,8 +692,10 @@ void SpatialSimulator::observe(double t) {
 }
 
 void SpatialSimulator::emit(SpatialSink& sink, bool row, bool /*held*/) {
+  const bool filled = ee_filled_;
+  ee_filled_ = false;
   if (!row) return;
-  fill_sample_end_effector();
+  if (!filled) fill_sample_end_effector();
   sink.on_sample(sample_);
 }
 

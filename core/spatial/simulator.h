@@ -79,6 +79,13 @@ struct SpatialSample {
   Eigen::Vector4d target_quat{1.0, 0.0, 0.0, 0.0}; ///< grasp frame -> world
   Vector3d target_omega = Vector3d::Zero();        ///< [rad/s]
   double err_rot = 0.0, err_wrot = 0.0;            ///< [rad] |e_R|, [rad/s] |w_ee - w_grasp| (true state)
+  // capture.grasp_model set: the columns appended after those (world frame).
+  Vector3d grasp_force = Vector3d::Zero();         ///< [N] the link's constraint force on the target (0 unless welded)
+  Vector3d grasp_torque = Vector3d::Zero();        ///< [N m] its moment about the grasp point
+  Vector3d body_position = Vector3d::Zero();       ///< [m] the target's centre of mass
+  Eigen::Vector4d body_quat{1.0, 0.0, 0.0, 0.0};   ///< target body -> world (w, x, y, z), sign continuous
+  Vector3d body_velocity = Vector3d::Zero();       ///< [m/s] of its centre of mass
+  Vector3d body_omega = Vector3d::Zero();          ///< [rad/s]
 };
 
 class SpatialSink {
@@ -99,6 +106,7 @@ struct SpatialSummary : RunFigures<VecV> {
   double hold_max_orientation_error = 0.0;      ///< [rad] from capture to the run's end
   double hold_max_angular_velocity_error = 0.0; ///< [rad/s]
   JointLimitPeaks limit_peaks;                  ///< each joint's extremes, against model.limits
+  GraspFigures grasp;                           ///< capture.grasp_model: the contact's figures
 };
 
 /// Rotation angle [rad] between two unit quaternions (w, x, y, z): 2 atan2(|vec(a^-1 b)|, |w|).
@@ -210,6 +218,33 @@ class SpatialSimulator : public CaptureLoop<SpatialSimulator, SpatialSummary, Sp
   ReachShell shell_;
   TargetTrack track_;                          ///< a rigid target's rotation, integrated with the robot's RK4
   SpatialTargetSensor sensor_;                 ///< sensing: the controller's grasp frame is the filter's prediction
+  // The grasp (capture.grasp_model, core/spatial/grasp.h).
+  /// Weld at the capture state (t, q_, v_): the impulse, the target onto the link, stage 0 again.
+  void grasp_weld(double t);
+  /// Welded: the constraint wrench at the row (stage 0's accelerations) into sample_, the limits; past them, release.
+  void grasp_check(double t);
+  /// The target leaves the link with the link's motion at (q_, v_): free again (TargetTrack restarted).
+  void grasp_release(double t);
+  /// Stage 0 again at (t, q_, v_) after the state or the model changed (the weld, the release).
+  void restage(double t);
+  /// The target body's state at the step boundary t: welded, from the link at (q_, v_); else the track's.
+  RigidBodyState target_body(double t);
+  /// After contact: the task rows become a_ee_rel = -k_d v_ee_rel (relative to the base) on J_m qdd + b_rel.
+  void post_contact_command(const VecQ& q, const VecV& v, Stage& st);
+  /// The body columns and, welded, the grasp frame from the link into sample_ (grasp runs).
+  void fill_sample_grasp(double t);
+  /// Welded: the grasp frame from the end-effector link at (q_, v_) (acceleration, alpha: 0).
+  GraspState link_grasp();
+  bool ee_filled_ = false;                     ///< the weld filled the row's end-effector columns before the impulse
+  std::optional<SpatialWorkspace> gws_;        ///< the grasp's own workspace (built only with a grasp model)
+  bool welded_ = false, post_contact_ = false, hold_done_ = false, held_frozen_ = false;
+  int ee_body_ = 0;
+  BodyInertia link_model_, link_plant_;        ///< the end-effector body's inertia before the weld
+  Vector3d com_frame_ = Vector3d::Zero();      ///< [m] target centre of mass in the end-effector frame (ee_frame coordinates)
+  Vector3d grasp_frame_ = Vector3d::Zero();    ///< [m] the grasp point in the end-effector frame
+  Matrix3d R_body_link_ = Matrix3d::Identity();   ///< target body -> end-effector body
+  Matrix3d R_grasp_link_ = Matrix3d::Identity();  ///< grasp frame -> end-effector body
+  VecV v_rel_, zero_v_;                        ///< nv scratch: [0; qd], and 0
   /// The target the parametric plan is made from: the prior's mean when sensing, else the true target.
   const SpatialTarget& plan_target() const { return sensing_ ? sensor_.plan_target() : sc_.target; }
 };

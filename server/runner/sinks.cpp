@@ -155,11 +155,18 @@ void RunSink::publish_last() {
 
 // ---------------------------------------------------------------- SpatialRunSink
 
+namespace {
+/// The grasp columns of the spatial trajectory.csv (io::spatial_grasp_columns of the scenario it came from).
+bool grasp_columns(const spatial::SpatialScenario& sc) {
+  return sc.method != spatial::SpatialMethod::kOpenLoop && sc.grasp.model != spatial::GraspModel::kNone;
+}
+}  // namespace
+
 SpatialRunSink::SpatialRunSink(ActiveRun& a, Store& store, FanOut& fan, const spatial::SpatialScenario& sc, bool pose,
                                double sample_dt, double publish_rate, int chunk_rows, double budget_s)
-    : RunSinkCommon(a, store, fan, sc.sim.realtime_factor, sample_dt, io::spatial_csv_header(sc.model.n, pose),
-                    publish_rate, chunk_rows, budget_s),
-      model_(sc.model), ws_(sc.model), pose_(pose) {
+    : RunSinkCommon(a, store, fan, sc.sim.realtime_factor, sample_dt,
+                    io::spatial_csv_header(sc.model.n, pose, grasp_columns(sc)), publish_rate, chunk_rows, budget_s),
+      model_(sc.model), ws_(sc.model), pose_(pose), grasp_(grasp_columns(sc)) {
   q_.resize(model_.nq());
   frames_.count = std::min<int>(LinkFrames::kMax, model_.n + 1);
   for (int i = 0; i < frames_.count; ++i) frames_.parent[i] = static_cast<std::int16_t>(model_.parent[i]);
@@ -167,7 +174,7 @@ SpatialRunSink::SpatialRunSink(ActiveRun& a, Store& store, FanOut& fan, const sp
 
 void SpatialRunSink::on_sample(const spatial::SpatialSample& s) {
   line_.clear();
-  io::append_spatial_csv_row(line_, s, pose_);
+  io::append_spatial_csv_row(line_, s, pose_, grasp_);
   store_line();
   if (have_pending_) emit(false);
   pending_ = s;  // fixed-capacity vectors: no allocation

@@ -112,6 +112,7 @@ class SpatialRunSink : public RunSinkCommon<spatial::SpatialSink> {
   const spatial::SpatialModel& model_;
   spatial::SpatialWorkspace ws_;
   bool pose_;
+  bool grasp_;  ///< the grasp columns (capture.grasp_model set)
   const spatial::SpatialSimulator* sim_ = nullptr;
   spatial::VecQ q_;
   LinkFrames frames_;
