@@ -1,0 +1,375 @@
+// The grasp (capture.grasp_model, core/spatial/grasp.h): the RIGID weld's
+// impulse against the composite body of two free rigid bodies, the weld on
+// the 7-DOF servicer against momentum() and the mass matrix, the welded stack
+// over a run against the momentum of robot plus target body rebuilt from the
+// rows, a grasp that fails its force limit, and the fields' rules.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "core/spatial/dynamics.h"
+#include "core/spatial/grasp.h"
+#include "core/spatial/simulator.h"
+#include "scenario/scenario_io.h"
+#include "tests/shipped_robot.h"
+#include "tests/shipped_scenario.h"
+
+namespace capture {
+namespace {
+
+using spatial::Momentum;
+using spatial::RigidBodyState;
+using spatial::Vector6d;
+
+RigidBodyState body(double mass, const Vector3d& moments, const Vector3d& axis, double angle, const Vector3d& com,
+                    const Vector3d& v, const Vector3d& w) {
+  RigidBodyState b;
+  b.mass = mass;
+  const Matrix3d Q = Eigen::AngleAxisd(angle, axis.normalized()).toRotationMatrix();
+  b.I_world = Q * moments.asDiagonal() * Q.transpose();
+  b.com = com;
+  b.velocity = v;
+  b.omega = w;
+  return b;
+}
+
+double rel(const Vector3d& a, const Vector3d& b) { return (a - b).norm() / std::max(1e-300, b.norm()); }
+
+// Two free rigid bodies welded at a point: after the impulse both move as the composite body
+// (v = P / M, w = I_c^-1 L about the composite centre of mass), and the energy lost is
+// KE_before - KE_composite. Independent of the weld: the composite's inertia by the parallel axis theorem.
+TEST(Grasp, TwoFreeRigidBodiesWeldIntoTheCompositeBody) {
+  RigidBodyState A = body(300.0, Vector3d(40, 55, 70), Vector3d(1, 2, 3), 0.4, Vector3d(0.1, -0.2, 0.3),
+                          Vector3d(0.02, -0.01, 0.005), Vector3d(0.01, 0.02, -0.03));
+  RigidBodyState B = body(80.0, Vector3d(5, 7, 9), Vector3d(-1, 0.5, 2), 1.1, Vector3d(1.4, 0.3, 0.9),
+                          Vector3d(-0.03, 0.02, 0.01), Vector3d(0.2, -0.1, 0.15));
+  const Vector3d p(1.0, 0.1, 0.7);  // [m] the weld point
+  const Momentum PA = spatial::body_momentum(A), PB = spatial::body_momentum(B);
+  const Vector3d P = PA.linear + PB.linear, L = PA.angular + PB.angular;
+  const double ke0 = spatial::body_kinetic_energy(A) + spatial::body_kinetic_energy(B);
+
+  // The composite body.
+  const double M = A.mass + B.mass;
+  const Vector3d c = (A.mass * A.com + B.mass * B.com) / M;
+  auto shift = [](double m, const Vector3d& d) { return Matrix3d(m * (d.squaredNorm() * Matrix3d::Identity() - d * d.transpose())); };
+  const Matrix3d Ic = A.I_world + shift(A.mass, A.com - c) + B.I_world + shift(B.mass, B.com - c);
+  const Vector3d v_c = P / M;
+  const Vector3d L_c = L - c.cross(P);  // about the composite centre of mass
+  const Vector3d w_c = Ic.inverse() * L_c;
+  const double ke_c = 0.5 * M * v_c.squaredNorm() + 0.5 * w_c.dot(Ic * w_c);
+
+  Vector6d Lambda;
+  ASSERT_TRUE(spatial::weld_impulse(spatial::body_inverse_inertia_at(A, p), spatial::body_inverse_inertia_at(B, p),
+                                    spatial::body_twist_at(A, p) - spatial::body_twist_at(B, p), Lambda));
+  spatial::apply_body_impulse(A, p, Lambda);
+  spatial::apply_body_impulse(B, p, -Lambda);
+
+  const Momentum QA = spatial::body_momentum(A), QB = spatial::body_momentum(B);
+  EXPECT_LE(rel(QA.linear + QB.linear, P), 1e-12);
+  EXPECT_LE(rel(QA.angular + QB.angular, L), 1e-12);
+  EXPECT_LE(rel(A.omega, w_c), 1e-10);
+  EXPECT_LE(rel(B.omega, w_c), 1e-10);
+  EXPECT_LE(rel(A.velocity, v_c + w_c.cross(A.com - c)), 1e-10);
+  EXPECT_LE(rel(B.velocity, v_c + w_c.cross(B.com - c)), 1e-10);
+  const double ke1 = spatial::body_kinetic_energy(A) + spatial::body_kinetic_energy(B);
+  EXPECT_NEAR(ke1, ke_c, 1e-12 * ke0);
+  EXPECT_GT(ke0 - ke1, 0.0);
+  EXPECT_NEAR(ke0 - ke1, ke0 - ke_c, 1e-12 * ke0);
+}
+
+/// The servicer's state at a grasp: a posture, a moving base and joints, a target body near the gripper tip.
+struct ServicerWeld {
+  spatial::SpatialModel m = test::load_robot("servicer_7dof.urdf");
+  spatial::VecQ q;
+  spatial::VecV v;
+  int frame = 0;
+  RigidBodyState target;
+  ServicerWeld() {
+    q.setZero(m.nq());
+    q.head<3>() = Vector3d(0.3, -0.2, 0.1);
+    q.segment<4>(3) = Eigen::Vector4d(0.9, 0.1, -0.2, 0.3).normalized();
+    q.tail(7) << 0.1, 1.0, -0.2, -1.8, 0.3, 0.8, -0.1;
+    v.setZero(m.nv());
+    v.head<6>() << 0.01, -0.02, 0.005, 0.003, -0.004, 0.002;
+    v.tail(7) << 0.05, -0.03, 0.02, 0.04, -0.06, 0.01, 0.03;
+    frame = m.find_frame("gripper_tip");
+    spatial::SpatialWorkspace ws(m);
+    spatial::forward_kinematics(m, q, v, ws);
+    const Vector3d p = spatial::frame_point(m, ws, frame, Vector3d::Zero()).position;
+    target = body(150.0, Vector3d(8, 12, 15), Vector3d(0.3, 1, -0.2), 0.8, p + Vector3d(0.2, -0.1, 0.35),
+                  Vector3d(0.03, -0.02, 0.01), Vector3d(0.05, -0.08, 0.04));
+  }
+};
+
+// The weld on a 7-DOF free-floating robot: the momentum of robot (momentum(), the composite-rigid-body
+// sums) plus target is the same before and after to round-off; the relative twist is zero after; the
+// robot's velocity jump is H^-1 J^T Lambda with no joint impulse (H dv - J^T Lambda = 0, all nv rows).
+TEST(Grasp, WeldOnTheServicerConservesMomentumAndCancelsTheRelativeTwist) {
+  ServicerWeld s;
+  spatial::SpatialWorkspace ws(s.m), wk(s.m);
+  const Momentum R0 = spatial::momentum(s.m, s.q, s.v, wk);
+  const Momentum T0 = spatial::body_momentum(s.target);
+  const double ke0 = spatial::kinetic_energy(s.m, s.q, s.v, wk) + spatial::body_kinetic_energy(s.target);
+  const spatial::VecV v0 = s.v;
+  const spatial::WeldResult w = spatial::weld(s.m, s.q, s.v, s.frame, Vector3d::Zero(), s.target, ws);
+  ASSERT_TRUE(w.ok);
+  EXPECT_GT(w.relative_twist.norm(), 0.05);  // a real jump
+  const Momentum R1 = spatial::momentum(s.m, s.q, s.v, wk);
+  const Momentum T1 = spatial::body_momentum(s.target);
+  const Vector3d P0 = R0.linear + T0.linear, P1 = R1.linear + T1.linear;
+  const Vector3d L0 = R0.angular + T0.angular, L1 = R1.angular + T1.angular;
+  EXPECT_LE(rel(P1, P0), 1e-10) << "P0 " << P0.transpose() << " P1 " << P1.transpose();
+  EXPECT_LE(rel(L1, L0), 1e-10) << "L0 " << L0.transpose() << " L1 " << L1.transpose();
+  // The exchanged impulse is not small next to the momenta: the check has teeth.
+  EXPECT_GT(w.impulse.tail<3>().norm(), 1e-2 * T0.linear.norm());
+
+  // Relative twist at the weld point after: zero.
+  spatial::forward_kinematics(s.m, s.q, s.v, wk);
+  const spatial::PointState ee = spatial::frame_point(s.m, wk, s.frame, Vector3d::Zero());
+  const Vector3d w_ee = wk.v_body[s.m.frames[s.frame].body].head<3>();
+  const Vector6d Vt = spatial::body_twist_at(s.target, ee.position);
+  EXPECT_LE((w_ee - Vt.head<3>()).norm(), 1e-13);
+  EXPECT_LE((ee.velocity - Vt.tail<3>()).norm(), 1e-13);
+
+  // Passive joints: H (v1 - v0) = J^T Lambda, every row (base and joints).
+  spatial::mass_matrix(s.m, s.q, wk);
+  spatial::Mat6V J;
+  spatial::frame_jacobian(s.m, wk, s.frame, Vector3d::Zero(), J);
+  const spatial::VecV resid = wk.H * (s.v - v0) - J.transpose() * w.impulse;
+  EXPECT_LE(resid.norm(), 1e-12 * (J.transpose() * w.impulse).norm());
+
+  // The energy lost, from the states.
+  const double ke1 = spatial::kinetic_energy(s.m, s.q, s.v, wk) + spatial::body_kinetic_energy(s.target);
+  EXPECT_NEAR(w.energy_before, ke0, 1e-13 * ke0);
+  EXPECT_NEAR(w.energy_after, ke1, 1e-13 * ke0);
+  EXPECT_GT(ke0 - ke1, 0.0);
+  // Inelastic: the loss is 1/2 dV^T (G_r + G_t)^-1 dV = -1/2 dV . Lambda.
+  EXPECT_NEAR(ke0 - ke1, -0.5 * w.relative_twist.dot(w.impulse), 1e-10 * ke0);
+}
+
+// The composite link (attach_to_link): the robot with the target added to its last body has, at the
+// welded velocities, the momentum and kinetic energy of robot plus target.
+TEST(Grasp, CompositeLinkCarriesTheTargetsMomentum) {
+  ServicerWeld s;
+  spatial::SpatialWorkspace ws(s.m);
+  ASSERT_TRUE(spatial::weld(s.m, s.q, s.v, s.frame, Vector3d::Zero(), s.target, ws).ok);
+  const Momentum R = spatial::momentum(s.m, s.q, s.v, ws), T = spatial::body_momentum(s.target);
+  const double ke = spatial::kinetic_energy(s.m, s.q, s.v, ws) + spatial::body_kinetic_energy(s.target);
+  spatial::forward_kinematics(s.m, s.q, ws);
+  const int b = s.m.frames[s.frame].body;
+  const spatial::Placement X = ws.X_world[b];
+  spatial::SpatialModel c = s.m;
+  spatial::attach_to_link(c.inertia[b], s.target.mass, X.R.transpose() * (s.target.com - X.p),
+                          X.R.transpose() * s.target.I_world * X.R);
+  spatial::SpatialWorkspace wc(c);
+  const Momentum C = spatial::momentum(c, s.q, s.v, wc);
+  EXPECT_LE(rel(C.linear, R.linear + T.linear), 1e-12);
+  EXPECT_LE(rel(C.angular, R.angular + T.angular), 1e-12);
+  EXPECT_NEAR(spatial::kinetic_energy(c, s.q, s.v, wc), ke, 1e-12 * ke);
+}
+
+/// Every row of a run.
+struct Rows : spatial::SpatialSink {
+  std::vector<spatial::SpatialSample> rows;
+  std::vector<Event> events;
+  void on_sample(const spatial::SpatialSample& s) override { rows.push_back(s); }
+  void on_event(const Event& e) override { events.push_back(e); }
+};
+
+/// Robot (the model without the target: the URDF's) plus the target body from the row's body_* columns,
+/// about the world origin, world frame.
+Momentum stack_momentum(const spatial::SpatialScenario& sc, const spatial::SpatialSample& r, spatial::SpatialWorkspace& ws) {
+  spatial::VecQ q(sc.model.nq());
+  spatial::VecV v(sc.model.nv());
+  q << r.base_position, r.base_quat, r.q;
+  v << r.base_velocity, r.base_omega, r.dq;
+  Momentum p = spatial::momentum(sc.model, q, v, ws);
+  RigidBodyState b;
+  b.mass = sc.target.inertial.mass;
+  const Matrix3d R = Eigen::Quaterniond(r.body_quat[0], r.body_quat[1], r.body_quat[2], r.body_quat[3]).toRotationMatrix();
+  b.I_world = R * sc.target.inertial.I_com_body * R.transpose();
+  b.com = r.body_position;
+  b.velocity = r.body_velocity;
+  b.omega = r.body_omega;
+  const Momentum t = spatial::body_momentum(b);
+  p.linear += t.linear;
+  p.angular += t.angular;
+  return p;
+}
+
+spatial::SpatialScenario shipped(const std::string& rel) { return io::to_spatial(test::load_scenario(rel)); }
+
+const Event* find(const std::vector<Event>& ev, EventKind k) {
+  for (const Event& e : ev)
+    if (e.kind == k) return &e;
+  return nullptr;
+}
+
+// The shipped RIGID case: the weld at capture, then the stack (robot + target on the link) runs to the
+// end of sim.duration; its momentum, rebuilt from every row with the URDF's robot and the body columns,
+// stays what robot plus free target had before contact.
+TEST(Grasp, RigidRunKeepsTheStackMomentumAcrossTheWeld) {
+  const spatial::SpatialScenario sc = shipped("spatial/servicer_7dof_rigid_grasp_free_shape_lse_position.json");
+  ASSERT_EQ(sc.grasp.model, spatial::GraspModel::kRigid);
+  spatial::SpatialSimulator sim(sc);
+  Rows sink;
+  const spatial::SpatialSummary& s = sim.run(sink);
+  ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
+  ASSERT_TRUE(s.captured);
+  EXPECT_TRUE(s.grasp.made);
+  EXPECT_FALSE(s.grasp.lost);
+  EXPECT_TRUE(s.held);
+  EXPECT_NEAR(s.final_time, sc.sim.duration, 1e-9);  // the run goes on past the hold
+  ASSERT_NE(find(sink.events, EventKind::kGrasped), nullptr);
+  EXPECT_GT(s.grasp.energy_lost, 0.0);
+  spatial::SpatialWorkspace ws(sc.model);
+  const Momentum M0 = stack_momentum(sc, sink.rows.front(), ws);
+  double dP = 0.0, dL = 0.0;
+  int after = 0;
+  for (const auto& r : sink.rows) {
+    const Momentum M = stack_momentum(sc, r, ws);
+    dP = std::max(dP, (M.linear - M0.linear).norm());
+    dL = std::max(dL, (M.angular - M0.angular).norm());
+    if (r.t > s.capture_time) ++after;
+  }
+  EXPECT_GT(after, 500);
+  EXPECT_LE(dP, 1e-10 * M0.linear.norm()) << "|P| " << M0.linear.norm();
+  EXPECT_LE(dL, 1e-10 * M0.angular.norm()) << "|L| " << M0.angular.norm();
+  // Welded: the target's centre of mass keeps its place on the link; the grasp frame follows the end-effector
+  // (the position error stays the one at capture, the velocity error is the rotation's w x d over < 1 mm).
+  for (const auto& r : sink.rows)
+    if (r.t > s.capture_time + 1e-9) {
+      EXPECT_NEAR(r.err_pos, s.capture_position_error, 1e-12);
+      EXPECT_LE(r.err_vel, 1e-4);
+    }
+  std::printf("[ figures ] |P| %.6g kg m/s, max |dP| %.3g; |L| %.6g kg m^2/s, max |dL| %.3g; energy lost %.6g J\n",
+              M0.linear.norm(), dP, M0.angular.norm(), dL, s.grasp.energy_lost);
+}
+
+// The same case with capture.grasp_max_force below the constraint force: grasp_lost, the target released,
+// held false; after the release the target moves freely (its centre of mass at constant velocity) and
+// the stack's momentum is still that of before the contact.
+TEST(Grasp, AGraspOverItsForceLimitIsLost) {
+  const spatial::SpatialScenario sc = shipped("spatial/servicer_7dof_rigid_grasp_force_limit_lse_position.json");
+  ASSERT_TRUE(std::isfinite(sc.grasp.max_force));
+  spatial::SpatialSimulator sim(sc);
+  Rows sink;
+  const spatial::SpatialSummary& s = sim.run(sink);
+  ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
+  ASSERT_TRUE(s.captured);
+  EXPECT_TRUE(s.grasp.made);
+  EXPECT_TRUE(s.grasp.lost);
+  EXPECT_FALSE(s.held);
+  const Event* lost = find(sink.events, EventKind::kGraspLost);
+  ASSERT_NE(lost, nullptr);
+  EXPECT_GT(lost->value, sc.grasp.max_force);
+  EXPECT_GE(lost->t, s.capture_time);
+  EXPECT_GT(s.grasp.peak_force, sc.grasp.max_force);
+  spatial::SpatialWorkspace ws(sc.model);
+  const Momentum M0 = stack_momentum(sc, sink.rows.front(), ws);
+  const spatial::SpatialSample* first_free = nullptr;
+  for (const auto& r : sink.rows) {
+    const Momentum M = stack_momentum(sc, r, ws);
+    EXPECT_LE((M.linear - M0.linear).norm(), 1e-10 * M0.linear.norm()) << r.t;
+    EXPECT_LE((M.angular - M0.angular).norm(), 1e-10 * M0.angular.norm()) << r.t;
+    if (r.t > lost->t + 1e-9) {
+      if (!first_free) first_free = &r;
+      EXPECT_LE((r.body_velocity - first_free->body_velocity).norm(), 1e-12) << r.t;
+      EXPECT_EQ(r.grasp_force.norm(), 0.0);
+    }
+  }
+  ASSERT_NE(first_free, nullptr);
+  std::printf("[ figures ] grasp lost at t = %.6g s, |f| = %.6g N over %.6g N, peak %.6g N\n", lost->t, lost->value,
+              sc.grasp.max_force, s.grasp.peak_force);
+}
+
+// NONE (the default): no grasp columns, no grasp figures; the run ends after the hold as before.
+TEST(Grasp, NoneKeepsTheRunAsItWas) {
+  v1::Scenario m = test::load_scenario("spatial/servicer_7dof_rigid_grasp_free_shape_lse_position.json");
+  EXPECT_TRUE(io::spatial_grasp_columns(m));
+  m.mutable_capture()->clear_grasp_model();
+  m.mutable_capture()->clear_post_contact_damping();
+  EXPECT_TRUE(io::validate(m).empty()) << io::validate(m).front().to_string();
+  EXPECT_FALSE(io::spatial_grasp_columns(m));
+  const spatial::SpatialScenario sc = io::to_spatial(m);
+  spatial::SpatialSimulator sim(sc);
+  Rows sink;
+  const spatial::SpatialSummary& s = sim.run(sink);
+  ASSERT_TRUE(s.captured);
+  EXPECT_FALSE(s.grasp.made);
+  EXPECT_NEAR(s.final_time, s.capture_time + sc.capture.hold, 1e-9);
+  EXPECT_EQ(io::spatial_csv_header(7, false).find("grasp_"), std::string::npos);
+  const std::string h = io::spatial_csv_header(7, true, true);
+  EXPECT_EQ(h.substr(0, io::spatial_csv_header(7, true).size()), io::spatial_csv_header(7, true));  // appended at the end
+  EXPECT_NE(h.find(",target_wz,err_rot,err_wrot,grasp_fx,"), std::string::npos);
+}
+
+bool has_error(const v1::Scenario& s, const std::string& field, const std::string& words) {
+  for (const auto& e : io::validate(s))
+    if (e.field == field && e.rule.find(words) != std::string::npos) return true;
+  return false;
+}
+
+std::string all_errors(const v1::Scenario& s) {
+  std::string out;
+  for (const auto& e : io::validate(s)) out += e.to_string() + "\n";
+  return out;
+}
+
+TEST(Grasp, FieldRules) {
+  const v1::Scenario ok = test::load_scenario("spatial/servicer_7dof_rigid_grasp_free_shape_lse_position.json");
+  EXPECT_TRUE(io::validate(ok).empty()) << all_errors(ok);
+  {
+    v1::Scenario s = ok;
+    s.mutable_target()->clear_inertial();
+    EXPECT_TRUE(has_error(s, "capture.grasp_model", "RIGID needs target.inertial")) << all_errors(s);
+  }
+  {
+    v1::Scenario s = ok;
+    s.mutable_capture()->set_grasp_max_force(-1.0);
+    s.mutable_capture()->set_grasp_max_torque(0.0);
+    EXPECT_TRUE(has_error(s, "capture.grasp_max_force", "must be > 0")) << all_errors(s);
+    EXPECT_TRUE(has_error(s, "capture.grasp_max_torque", "must be > 0")) << all_errors(s);
+    s.mutable_capture()->set_grasp_max_force(std::nan(""));
+    EXPECT_TRUE(has_error(s, "capture.grasp_max_force", "finite")) << all_errors(s);
+  }
+  {
+    v1::Scenario s = ok;
+    s.mutable_capture()->set_post_contact_damping(0.0);
+    EXPECT_TRUE(has_error(s, "capture.post_contact_damping", "must be > 0")) << all_errors(s);
+    s.mutable_capture()->set_post_contact_damping(5000.0);  // dt 1 ms: at most 1000 1/s
+    EXPECT_TRUE(has_error(s, "capture.post_contact_damping", "at most 1 / sim.dt")) << all_errors(s);
+  }
+  {
+    v1::Scenario s = ok;
+    s.mutable_capture()->set_grasp_model(v1::Capture::NONE);
+    s.mutable_capture()->set_grasp_max_force(10.0);
+    EXPECT_TRUE(has_error(s, "capture.grasp_max_force", "RIGID only")) << all_errors(s);
+    EXPECT_TRUE(has_error(s, "capture.post_contact_damping", "RIGID only")) << all_errors(s);
+  }
+  {
+    v1::Scenario s = ok;
+    s.mutable_capture()->set_grasp_model(v1::Capture::COMPLIANT);
+    EXPECT_TRUE(has_error(s, "capture.grasp_model", "not yet supported")) << all_errors(s);
+    s.mutable_capture()->set_grasp_model(static_cast<v1::Capture::GraspModel>(7));
+    EXPECT_TRUE(has_error(s, "capture.grasp_model", "must be NONE, RIGID or COMPLIANT")) << all_errors(s);
+  }
+  {  // a planar robot
+    v1::Scenario s = test::load_scenario("paper_t2_0deg_free_shape_lse.json");
+    ASSERT_TRUE(io::validate(s).empty()) << all_errors(s);
+    s.mutable_capture()->set_grasp_model(v1::Capture::RIGID);
+    EXPECT_TRUE(has_error(s, "capture.grasp_model", "applies to URDF robots only")) << all_errors(s);
+  }
+  {  // the core refuses too, naming the field, when the scenario layer is bypassed
+    spatial::SpatialScenario sc = io::to_spatial(ok);
+    sc.target.rigid = false;
+    spatial::SpatialSimulator sim(sc);
+    ASSERT_TRUE(sim.finished());
+    EXPECT_NE(std::string(sim.summary().failure.data()).find("target.inertial"), std::string::npos);
+  }
+}
+
+}  // namespace
+}  // namespace capture
