@@ -254,6 +254,38 @@ TEST(NoAllocation, SpatialClosedLoopAllocatesNothing) {
   EXPECT_EQ(spatial_allocations_over_steps(par, 500), 0);
 }
 
+// capture.grasp_model RIGID: the weld at capture (J H^-1 J^T, the impulse, the composite link), the
+// post-contact damping law, the constraint wrench at every step, and a release past grasp_max_force
+// allocate nothing: counted from start-up to well past the capture.
+TEST(NoAllocation, RigidGraspWeldDampingAndReleaseAllocateNothing) {
+  using namespace capture::spatial;
+  SpatialScenario sc = servicer_free_shape();
+  sc.target.omega_world = Vector3d(0.0, 0.0, 0.05);
+  TargetInertia in;
+  in.mass = 40.0;
+  in.com_body = Vector3d(0.0, 0.0, 0.3);
+  in.I_com_body = Vector3d(2.0, 2.5, 1.5).asDiagonal();
+  sc.target.set_inertia(in);
+  sc.grasp.model = GraspModel::kRigid;
+  sc.sim.duration = 12.0;
+  for (double max_force : {spatial::kInf, 1e-3}) {
+    SpatialScenario c = sc;
+    c.grasp.max_force = max_force;
+    SpatialSimulator sim(c);
+    SpatialSink sink;
+    for (int i = 0; i < 10; ++i) sim.step(sink);
+    g_allocs = 0;
+    g_counting = true;
+    while (sim.step(sink)) {
+    }
+    g_counting = false;
+    EXPECT_EQ(g_allocs.load(), 0) << "max_force " << max_force;
+    EXPECT_EQ(sim.summary().outcome, Outcome::kCompleted) << sim.summary().failure.data();
+    EXPECT_TRUE(sim.summary().grasp.made);
+    EXPECT_EQ(sim.summary().grasp.lost, std::isfinite(max_force));
+  }
+}
+
 // A POSE run on a tumbling target (dual-arm servicer, the feed-forward laws, the POSE capture and
 // sample columns, the start blend) and a 3D PARAMETRIC run (servicer_7dof, POSITION) allocate nothing per step.
 /// The dual-arm servicer's left arm after a tumbling target's grasp frame, POSE task, LSE.
