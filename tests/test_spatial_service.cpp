@@ -328,5 +328,45 @@ TEST(SpatialService, RunEndToEndWatchAndFetchByteIdenticalToCaptureSim) {
   EXPECT_EQ(got.scenario().robot().urdf(), sc.robot().urdf());
 }
 
+// A RIGID grasp run (the grasp columns at the end of the row, the grasp summary fields) through the
+// server: its sink writes the same trajectory.csv and summary.json as capture-sim (one header function).
+TEST(SpatialService, RigidGraspRunByteIdenticalToCaptureSim) {
+  namespace fs = std::filesystem;
+  const fs::path work = test::temp_dir("spatial_grasp");
+  v1::Scenario sc = scenario_file("spatial/servicer_7dof_rigid_grasp_free_shape_lse_position.json");
+  sc.mutable_sim()->set_duration(7.0);  // past the weld at 5.341 s
+  {
+    std::ofstream f(work / "scenario.json", std::ios::binary);
+    f << io::message_json(sc);
+  }
+  fs::create_directories(work / "sim");
+  const test::Ran sim = test::run_binary({CAPTURE_SIM_BIN, "run", (work / "scenario.json").string(), "--out", "out"},
+                                         work / "sim", 60);
+  ASSERT_EQ(sim.rc, 0) << sim.err;
+  test::ServerProcess srv((work / "data").string(), -1);
+  ASSERT_TRUE(srv.start());
+  v1::Run run;
+  ASSERT_TRUE(submit(srv, sc, run).ok());
+  v1::WatchRunRequest wr;
+  wr.set_name(run.name());
+  wr.set_max_rate(10.0);
+  auto wctx = test::deadline_ctx(60);
+  auto reader = srv.stub().WatchRun(wctx.get(), wr);
+  v1::RunUpdate last;
+  for (v1::WatchRunResponse msg; reader->Read(&msg);)
+    if (!msg.has_sample()) last = msg.update();
+  ASSERT_TRUE(reader->Finish().ok());
+  EXPECT_EQ(last.state(), v1::Run::DONE);
+  const test::Ran fetched = test::run_binary(
+      {CAPTURECTL_BIN, "--server", srv.address(), "fetch", run.name().substr(5), "--out", (work / "fetched").string()}, work, 60);
+  ASSERT_EQ(fetched.rc, 0) << fetched.err;
+  for (const char* file : {"trajectory.csv", "summary.json"})
+    EXPECT_EQ(test::slurp(work / "fetched" / file), test::slurp(work / "sim" / "out" / file))
+        << file << " differs from capture-sim's";
+  const std::string csv = test::slurp(work / "sim" / "out" / "trajectory.csv");
+  EXPECT_EQ(csv.substr(0, csv.find('\n')), io::spatial_csv_header(7, false, true));
+  EXPECT_NE(test::slurp(work / "sim" / "out" / "summary.json").find("\"grasp_model\": \"RIGID\""), std::string::npos);
+}
+
 }  // namespace
 }  // namespace capture
