@@ -248,6 +248,41 @@ TEST(Grasp, RigidRunKeepsTheStackMomentumAcrossTheWeld) {
               M0.linear.norm(), dP, M0.angular.norm(), dL, s.grasp.energy_lost);
 }
 
+// After contact the end-effector's velocity relative to the base (base frame, rebuilt from the row's
+// base and end-effector columns) decays as exp(-k_d (t - t_0)), every component: the task rows are
+// a_ee_rel = -k_d v_ee_rel (capture.post_contact_damping).
+TEST(Grasp, PostContactDampingStopsTheEndEffectorRelativeToTheBase) {
+  const spatial::SpatialScenario sc = shipped("spatial/servicer_7dof_rigid_grasp_free_shape_lse_position.json");
+  spatial::SpatialSimulator sim(sc);
+  Rows sink;
+  const spatial::SpatialSummary& s = sim.run(sink);
+  ASSERT_TRUE(s.grasp.made);
+  const double kd = sc.grasp.post_contact_damping;
+  auto v_rel = [](const spatial::SpatialSample& r) {
+    const Matrix3d R = Eigen::Quaterniond(r.base_quat[0], r.base_quat[1], r.base_quat[2], r.base_quat[3]).toRotationMatrix();
+    return Vector3d(R.transpose() * (r.ee_velocity - r.base_velocity - r.base_omega.cross(r.ee_position - r.base_position)));
+  };
+  const spatial::SpatialSample* r0 = nullptr;
+  double worst = 0.0;
+  int checked = 0;
+  for (const auto& r : sink.rows) {
+    if (r.t <= s.capture_time + 1e-9) continue;
+    if (!r0) {
+      r0 = &r;
+      ASSERT_GT(v_rel(r).norm(), 1e-3);  // the end-effector still moves on the base at first
+      continue;
+    }
+    const Vector3d expect = v_rel(*r0) * std::exp(-kd * (r.t - r0->t));
+    worst = std::max(worst, (v_rel(r) - expect).norm() / v_rel(*r0).norm());
+    ++checked;
+  }
+  EXPECT_GT(checked, 500);
+  EXPECT_LE(worst, 1e-8);
+  EXPECT_LE(v_rel(sink.rows.back()).norm(), 1e-3 * v_rel(*r0).norm());
+  std::printf("[ figures ] |v_rel| %.4g m/s at t = %.4g s, %.3g at the end; max deviation from the exponential %.3g "
+              "(relative)\n", v_rel(*r0).norm(), r0->t, v_rel(sink.rows.back()).norm(), worst);
+}
+
 // The same case with capture.grasp_max_force below the constraint force: grasp_lost, the target released,
 // held false; after the release the target moves freely (its centre of mass at constant velocity) and
 // the stack's momentum is still that of before the contact.
