@@ -266,6 +266,11 @@ spatial::SpatialScenario to_spatial(const v1::Scenario& s) {
   if (cap.has_post_contact_damping()) c.grasp.post_contact_damping = cap.post_contact_damping();
   if (cap.has_grasp_max_force()) c.grasp.max_force = cap.grasp_max_force();
   if (cap.has_grasp_max_torque()) c.grasp.max_torque = cap.grasp_max_torque();
+  auto vec = [](const v1::Vec3& v) { return Eigen::Vector3d(v.x(), v.y(), v.z()); };
+  c.grasp.stiffness = vec(cap.compliance().stiffness());
+  c.grasp.damping = vec(cap.compliance().damping());
+  c.grasp.angular_stiffness = vec(cap.compliance().angular_stiffness());
+  c.grasp.angular_damping = vec(cap.compliance().angular_damping());
   const auto& sol = s.solver();
   c.reaction_axes = sol.reaction_axes() == v1::Solver::REACTION_AXES_UNSPECIFIED
                         ? spatial::ReactionAxes::kXYZ
@@ -489,8 +494,10 @@ v1::RunSummary to_proto(const spatial::SpatialSummary& s, const spatial::Spatial
     if (g.made) {
       set_vec3(p.mutable_contact_relative_velocity(), g.relative_velocity);
       set_vec3(p.mutable_contact_relative_angular_velocity(), g.relative_omega);
-      set_vec3(p.mutable_grasp_linear_impulse(), g.linear_impulse);
-      set_vec3(p.mutable_grasp_angular_impulse(), g.angular_impulse);
+      if (sc.grasp.model == spatial::GraspModel::kRigid) {
+        set_vec3(p.mutable_grasp_linear_impulse(), g.linear_impulse);
+        set_vec3(p.mutable_grasp_angular_impulse(), g.angular_impulse);
+      }
       p.set_contact_energy_lost(g.energy_lost);
       set_vec3(p.mutable_base_velocity_before_contact(), g.base_velocity_before);
       set_vec3(p.mutable_base_angular_velocity_before_contact(), g.base_omega_before);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <sstream>
+#include <tuple>
 
 #include "scenario/scenario_io.h"
 #include "scenario/uncertainty_io.h"
@@ -180,7 +181,8 @@ std::vector<const char*> grasp_fields(const v1::Capture& cap) {
   for (const auto& [has, f] : {std::pair{cap.grasp_model() != v1::Capture::NONE, "capture.grasp_model"},
                                {cap.has_post_contact_damping(), "capture.post_contact_damping"},
                                {cap.has_grasp_max_force(), "capture.grasp_max_force"},
-                               {cap.has_grasp_max_torque(), "capture.grasp_max_torque"}})
+                               {cap.has_grasp_max_torque(), "capture.grasp_max_torque"},
+                               {cap.has_compliance(), "capture.compliance"}})
     if (has) set.push_back(f);
   return set;
 }
@@ -284,21 +286,36 @@ void grasp_rules(const v1::Scenario& s, Checker& c) {
     c.add("capture.grasp_model", "must be NONE, RIGID or COMPLIANT, got " + std::to_string(g));
     return;
   }
-  if (g == v1::Capture::COMPLIANT) {
-    c.add("capture.grasp_model", "COMPLIANT is not yet supported (use RIGID or NONE)");
-    return;
-  }
   if (g == v1::Capture::NONE) {
     for (const char* f : grasp_fields(cap))
-      c.add(f, "applies to capture.grasp_model RIGID only, the grasp model is NONE (the default)");
+      c.add(f, "applies to capture.grasp_model RIGID or COMPLIANT only, the grasp model is NONE (the default)");
     return;
   }
-  // RIGID
+  const std::string name = v1::Capture::GraspModel_Name(static_cast<v1::Capture::GraspModel>(g));
   if (!s.target().has_inertial())
-    c.add("capture.grasp_model", "RIGID needs target.inertial (the target's mass, centre of mass and inertia: the "
-                                 "weld's impulse and the composite link are computed from them)");
+    c.add("capture.grasp_model", name + " needs target.inertial (the target's mass, centre of mass and inertia: the "
+                                        "grasp's impulse or spring acts on them)");
   if (s.has_sensing())
-    c.add("capture.grasp_model", "RIGID with sensing is not yet supported (the weld uses the true target state)");
+    c.add("capture.grasp_model", name + " with sensing is not yet supported (the grasp uses the true target state)");
+  const auto& k = cap.compliance();
+  if (g == v1::Capture::RIGID && cap.has_compliance())
+    c.add("capture.compliance", "applies to capture.grasp_model COMPLIANT only, the grasp model is RIGID");
+  if (g == v1::Capture::COMPLIANT) {
+    if (!cap.has_compliance())
+      c.add("capture.compliance", "is required with capture.grasp_model COMPLIANT (stiffness and damping per axis)");
+    for (const auto& [f, v, strict] : {std::tuple{"capture.compliance.stiffness", &k.stiffness(), true},
+                                       {"capture.compliance.damping", &k.damping(), false},
+                                       {"capture.compliance.angular_stiffness", &k.angular_stiffness(), true},
+                                       {"capture.compliance.angular_damping", &k.angular_damping(), false}}) {
+      const std::string fs(f);
+      for (const auto& [axis, x] : {std::pair{".x", v->x()}, {".y", v->y()}, {".z", v->z()}}) {
+        if (strict)
+          c.positive(fs + axis, x);
+        else
+          c.non_negative(fs + axis, x);
+      }
+    }
+  }
   const double dt = s.sim().has_dt() ? s.sim().dt() : SimOptions{}.dt;
   if (cap.has_post_contact_damping()) {
     const double kd = cap.post_contact_damping();
@@ -308,6 +325,41 @@ void grasp_rules(const v1::Scenario& s, Checker& c) {
   }
   if (cap.has_grasp_max_force()) c.positive("capture.grasp_max_force", cap.grasp_max_force());
   if (cap.has_grasp_max_torque()) c.positive("capture.grasp_max_torque", cap.grasp_max_torque());
+}
+
+/// COMPLIANT: omega dt and rate dt of the spring-damper at the initial configuration, each block named.
+void compliant_stability(const v1::Scenario& s, Checker& c) {
+  spatial::SpatialScenario sc;
+  try {
+    sc = to_spatial(s);
+  } catch (const std::exception&) {
+    return;  // the other rules name what is wrong
+  }
+  spatial::SpatialWorkspace ws(sc.model);
+  const spatial::SpatialTarget& T = sc.target;
+  spatial::RigidBodyState b;
+  b.mass = T.inertial.mass;
+  const Eigen::Matrix3d R0 = T.orientation0.toRotationMatrix();
+  b.I_world = R0 * T.inertial.I_com_body * R0.transpose();
+  b.com = T.line_point0();
+  const Vector3d p_g = T.position0_world + R0 * T.grasp_position_body;
+  const spatial::Matrix6d G = spatial::robot_inverse_inertia_at(sc.model, sc.q0, sc.ee_frame, sc.ee_offset, ws) +
+                              spatial::body_inverse_inertia_at(b, p_g);
+  const double dt = sc.sim.dt;
+  const Eigen::Matrix3d R_g = R0 * T.grasp_orientation_body.toRotationMatrix();
+  for (int which : {1, 2}) {
+    double w = 0.0, d = 0.0;
+    spatial::spring_rates(sc.grasp, R_g, G, which, w, d);
+    const std::string lin = which == 1 ? "" : "angular_";
+    if (!(w * dt <= 2.0))
+      c.add("capture.compliance." + lin + "stiffness",
+            "too stiff for RK4 at sim.dt " + num(dt) + " s with the effective mass at the initial configuration: "
+            "omega dt = " + num(w * dt) + " > 2 (omega = " + num(w) + " rad/s): lower it or sim.dt");
+    if (!(d * dt <= 2.0))
+      c.add("capture.compliance." + lin + "damping",
+            "too strong for RK4 at sim.dt " + num(dt) + " s with the effective mass at the initial configuration: "
+            "rate dt = " + num(d * dt) + " > 2 (rate = " + num(d) + " 1/s): lower it or sim.dt");
+  }
 }
 
 /// The closed-loop fields of a URDF robot (FREE_SHAPE, PARAMETRIC):
@@ -829,6 +881,11 @@ std::vector<FieldError> validate(const v1::Scenario& s, std::vector<FieldError>&
       }
     }
   }
+  // COMPLIANT: RK4 on the spring-damper with the effective mass at the initial configuration (the run checks
+  // again at contact): (G_robot + G_target) at the end-effector point, the target at t = 0.
+  if (spatial && model_ok && c.errors.empty() && s.capture().grasp_model() == v1::Capture::COMPLIANT &&
+      s.robot().kind_case() == v1::Robot::kUrdf)
+    compliant_stability(s, c);
   warnings = c.warnings;
   if (c.errors.size() > Limits::kMaxErrors) {
     const std::size_t more = c.errors.size() - Limits::kMaxErrors;

@@ -31,6 +31,8 @@
 
 namespace capture::spatial {
 
+struct RigidBodyState;
+
 enum class GraspModel {
   kNone,       ///< no contact: the run ends after the hold (the default)
   kRigid,      ///< an impulsive weld at capture, then one body of the tree
@@ -44,7 +46,69 @@ struct GraspOptions {
   double post_contact_damping = 1.0;  ///< [1/s] k_d of a_ee_rel = -k_d v_ee_rel after contact
   double max_force = kInf;            ///< [N] on |f| of the constraint wrench at the grasp point
   double max_torque = kInf;           ///< [N m] on |moment about the grasp point|
+  // COMPLIANT: per grasp-frame axis (capture.compliance).
+  Vector3d stiffness = Vector3d::Zero();          ///< [N/m]
+  Vector3d damping = Vector3d::Zero();            ///< [N s/m]
+  Vector3d angular_stiffness = Vector3d::Zero();  ///< [N m/rad]
+  Vector3d angular_damping = Vector3d::Zero();    ///< [N m s/rad]
 };
+
+// COMPLIANT: a six-axis spring-damper engaged at capture, at rest at the relative pose of engagement.
+// The rest frame g* is fixed in the target's body: at engagement its origin is the end-effector point
+// p_e and its axes the grasp frame's. With R_g* its axes (world) and, in grasp-frame components,
+//   e   = R_g*^T (p_e - p_g*)                 [m]    position error
+//   phi = R_g*^T 2 Log(R_ee R_g*^T)            [rad]  rotation error (= 2 Log(R_g*^T R_ee))
+//   U   = 1/2 e^T K e + 1/2 phi^T K_r phi      [J]    the spring's energy (K, K_r diagonal)
+// the exact conservative wrench on the target is the force F = R_g* K e applied at p_e (the target's
+// material point there) and the moment R_g* J_l^-T(phi) K_r phi (J_l the rotation's left Jacobian,
+// phi_dot = J_l^-1 R_g*^T (w_ee - w_target)); the dampers add R_g* D R_g*^T v_rel at p_e (v_rel: the
+// end-effector point against the target's material point) and R_g* D_r R_g*^T (w_ee - w_target). The
+// end-effector link gets the opposite wrench at the same point: momentum is conserved, and
+// kinetic + U + damper loss - actuator work is constant.
+
+/// A free rigid body's state for RK4: centre of mass, its velocity, orientation, body-frame rate.
+struct FreeBodyState {
+  Vector3d com = Vector3d::Zero();                          ///< [m] world
+  Vector3d velocity = Vector3d::Zero();                     ///< [m/s] world
+  Eigen::Vector4d quat_wxyz = Eigen::Vector4d(1, 0, 0, 0);  ///< body -> world (stages: not normalised)
+  Vector3d omega_body = Vector3d::Zero();                   ///< [rad/s] body frame
+  double actuator_work = 0.0;                               ///< [J] integral of tau . qd since engagement
+  double damper_loss = 0.0;                                 ///< [J] integral of the dampers' power
+};
+
+/// The spring-damper's wrench on the target (world): force at p_e, moment; and its energy figures.
+struct SpringWrench {
+  Vector3d force = Vector3d::Zero();   ///< [N] on the target at the end-effector point p_e
+  Vector3d moment = Vector3d::Zero();  ///< [N m] on the target (a couple)
+  double potential = 0.0;              ///< [J] U
+  double damper_power = 0.0;           ///< [W] >= 0
+};
+
+/// The rest frame in the target body (set at engagement): origin r_rest [m] from the centre of mass and
+/// axes R_rest, body frame.
+struct SpringRest {
+  Vector3d r_body = Vector3d::Zero();
+  Matrix3d R_body = Matrix3d::Identity();    ///< the grasp frame's axes in the body: the stiffness axes
+  Matrix3d R_rel0 = Matrix3d::Identity();    ///< R_grasp^T R_ee at engagement: the rotation at rest
+};
+
+/// The wrench at (end-effector point p_e, axes R_ee, twist w_ee, v_ee at p_e) against a body state.
+SpringWrench spring_wrench(const GraspOptions& g, const SpringRest& rest, const RigidBodyState& body,
+                           const Vector3d& p_e, const Matrix3d& R_ee, const Vector3d& v_e, const Vector3d& w_e);
+/// J_l^-1(phi): phi_dot = J_l^-1 omega for R = exp([phi]), R' = [omega] R.
+Matrix3d left_jacobian_inverse(const Vector3d& phi);
+/// The rigid body of a free body state (mass and inertia about the centre of mass in the body frame given).
+RigidBodyState rigid_body(const FreeBodyState& s, double mass, const Matrix3d& I_body);
+/// d/dt of a free body under the force F at point p and the moment N (world).
+void free_body_rate(const FreeBodyState& s, double mass, const Matrix3d& I_body, const Matrix3d& I_body_inv,
+                    const Vector3d& F, const Vector3d& p, const Vector3d& N, FreeBodyState& rate);
+/// y + h r (an RK4 stage or step).
+FreeBodyState axpy(const FreeBodyState& y, double h, const FreeBodyState& r);
+/// [rad/s] the fastest rates RK4 meets in the spring-damper: sqrt(lambda_max(L^T K L)) and lambda_max(L^T D L),
+/// G = L L^T = G_robot + G_target (6 x 6, [moment; force] -> [omega; v]); K, D the world 6 x 6 blocks
+/// diag(R K_r R^T, R K R^T). which: 0 all, 1 linear blocks only, 2 angular only. Allocates nothing.
+void spring_rates(const GraspOptions& g, const Matrix3d& R_grasp, const Matrix6d& G, int which, double& omega_max,
+                  double& damping_rate);
 
 /// A rigid body's state, world: centre of mass, orientation, velocity of the
 /// centre of mass, angular velocity; mass and inertia about the centre of mass.
@@ -111,6 +175,10 @@ struct GraspFigures {
   double peak_torque = 0.0;               ///< [N m]
   bool lost = false;                      ///< the grasp failed (event grasp_lost)
   double lost_time = 0.0;                 ///< [s]
+  // COMPLIANT
+  double actuator_work = 0.0;             ///< [J] integral of tau . qd from engagement to the release or the end
+  double damper_loss = 0.0;               ///< [J] the dampers' dissipation over the same time
+  double energy0 = 0.0;                   ///< [J] kinetic (robot + target) + spring energy at engagement
 };
 
 /// Adds a rigid body to body b's inertia: `com_b` [m] the body's centre of mass

@@ -74,16 +74,16 @@ void SpatialSimulator::init_closed_loop() {
   track_.init(sc_.target, dt, sensing_ ? sc_.sensing.latency : 0.0);
   if (sensing_) sensor_.init(sc_.sensing, sc_.target, dt, &track_);
   if (sc_.grasp.model != GraspModel::kNone) {  // the scenario layer refuses these first, naming the fields
-    if (sc_.grasp.model == GraspModel::kCompliant) {
-      fail(0.0, "capture.grasp_model COMPLIANT is not yet supported");
-      return;
-    }
+    const char* g = to_string(sc_.grasp.model);
+    char why[200];
     if (!sc_.target.rigid) {
-      fail(0.0, "capture.grasp_model RIGID needs target.inertial (the target's mass properties)");
+      std::snprintf(why, sizeof why, "capture.grasp_model %s needs target.inertial (the target's mass properties)", g);
+      fail(0.0, why);
       return;
     }
     if (sensing_) {
-      fail(0.0, "capture.grasp_model RIGID with sensing is not yet supported");
+      std::snprintf(why, sizeof why, "capture.grasp_model %s with sensing is not yet supported", g);
+      fail(0.0, why);
       return;
     }
     gws_.emplace(sc_.plant_differs ? sc_.plant : m);
@@ -318,6 +318,7 @@ bool SpatialSimulator::rhs(double t, const VecQ& q, const VecV& v, VecQ& qdot, V
   SpatialWorkspace& wp = pws_ ? *pws_ : ws_;
   forward_dynamics(mp, q, v, st.tau, wp);  // leaves wp.X_world and wp.v_body at (q, v)
   vdot = wp.vdot;
+  if (body_free_) spring_stage(mp, wp, v, vdot, st);  // COMPLIANT: the spring on the link, the body's rate
   config_rate(m, q, v, qdot);
   const PointState ee = frame_point(m, wp, sc_.ee_frame, sc_.ee_offset);
   st.ee_position = ee.position;
@@ -354,7 +355,10 @@ void SpatialSimulator::fill_sample(double t) {
   s.reaction_moment = row_.reaction.moment;
   s.s = s_;
   if (closed_loop_) {  // the errors on the true state (stage 1's kinematics at (q, v)) against the grasp frame
-    const GraspState g = welded_ ? link_grasp() : track_.active() ? track_.grasp_now(t) : sc_.target.grasp(t);
+    const GraspState g = welded_       ? link_grasp()
+                         : body_free_    ? body_grasp()
+                         : track_.active() ? track_.grasp_now(t)
+                                           : sc_.target.grasp(t);
     s.target_position = g.position;
     s.target_velocity = g.velocity;
     const Vector3d e = row_.ee_position - s.target_position, ed = row_.ee_velocity - s.target_velocity;
@@ -432,10 +436,14 @@ bool SpatialSimulator::update_capture(double t) {
   // A grasp run goes on to sim.duration. held: the hold band kept and the grasp not lost until the hold time
   // has elapsed (frozen then).
   fill_sample_grasp(t);
-  if (!was_captured && summary_.captured)
-    grasp_weld(t);
-  else if (welded_)
+  if (!was_captured && summary_.captured) {
+    if (sc_.grasp.model == GraspModel::kRigid)
+      grasp_weld(t);
+    else
+      grasp_engage(t);
+  } else if (welded_ || spring_) {
     grasp_check(t);
+  }
   if (held && !hold_done_) {
     hold_done_ = true;
     held_frozen_ = summary_.held && !summary_.grasp.lost;
@@ -462,6 +470,7 @@ RigidBodyState SpatialSimulator::target_body(double t) {
     b.I_world = R * ti.I_com_body * R.transpose();
     return b;
   }
+  if (body_free_) return rigid_body(by_, ti.mass, ti.I_com_body);
   const TargetSpin& y = track_.spin();
   const Quaterniond R = Quaterniond(y.quat_wxyz[0], y.quat_wxyz[1], y.quat_wxyz[2], y.quat_wxyz[3]).normalized();
   const SpatialTarget& T = track_.target();
@@ -499,8 +508,110 @@ void SpatialSimulator::fill_sample_grasp(double t) {
 
 void SpatialSimulator::restage(double t) {
   const bool control = ctrl_stride_ == 0 || step_ % ctrl_stride_ == 0;
-  if (track_.active()) track_.stage(0, 0.0);
-  if (!rhs(t, q_, v_, qk_[0], vk_[0], sk_[0], row_, control)) fail_solve(t, false);
+  if (!stage(0, t, 0.0, control)) fail_solve(t, false);
+}
+
+GraspState SpatialSimulator::body_grasp() const {
+  const SpatialTarget& T = sc_.target;
+  const RigidBodyState b = rigid_body(by_, T.inertial.mass, T.inertial.I_com_body);
+  GraspState g;
+  const Vector3d d = b.orientation * (T.grasp_position_body - T.inertial.com_body);
+  g.position = b.com + d;
+  g.velocity = b.velocity + b.omega.cross(d);
+  g.orientation = (b.orientation * T.grasp_orientation_body).normalized();
+  g.omega = b.omega;
+  return g;
+}
+
+void SpatialSimulator::spring_stage(const SpatialModel& mp, SpatialWorkspace& wp, const VecV& v, VecV& vdot,
+                                    Stage& st) {
+  const TargetInertia& ti = sc_.target.inertial;
+  const RigidBodyState b = rigid_body(by_cur_, ti.mass, ti.I_com_body);
+  Vector3d F = Vector3d::Zero(), N = Vector3d::Zero(), p = b.com;
+  double damper_power = 0.0;
+  if (spring_) {
+    const Frame& Fr = mp.frames[sc_.ee_frame];
+    const PointState ee = frame_point(mp, wp, sc_.ee_frame, sc_.ee_offset);
+    const Matrix3d R_ee = wp.X_world[Fr.body].R * Fr.X_body.R * sc_.ee_rotation;
+    const SpringWrench w = spring_wrench(sc_.grasp, rest_, b, ee.position, R_ee, ee.velocity,
+                                         wp.v_body[Fr.body].head<3>());
+    F = w.force;
+    N = w.moment;
+    p = ee.position;
+    damper_power = w.damper_power;
+    if (&st == &row_) row_spring_ = w;
+    // The opposite wrench on the end-effector link at p_e: vdot += H^-1 J^T [-N; -F] (forward dynamics is linear).
+    frame_jacobian(mp, wp, sc_.ee_frame, sc_.ee_offset, gws_->jac_frame);
+    Vector6d W;
+    W.head<3>() = -N;
+    W.tail<3>() = -F;
+    gws_->rhs.noalias() = gws_->jac_frame.transpose() * W;
+    gws_->llt.compute(wp.H);
+    gws_->llt.solveInPlace(gws_->rhs);
+    vdot += gws_->rhs;
+  }
+  FreeBodyState& k = by_k_[stage_k_];
+  free_body_rate(by_cur_, ti.mass, ti.I_com_body, sc_.target.I_inv_body, F, p, N, k);
+  if (spring_) {
+    k.actuator_work = st.tau.dot(v.tail(n_));
+    k.damper_loss = damper_power;
+  }
+}
+
+void SpatialSimulator::grasp_engage(double t) {
+  const SpatialModel& mp = pws_ ? sc_.plant : sc_.model;
+  GraspFigures& G = summary_.grasp;
+  const TargetInertia& ti = sc_.target.inertial;
+  const RigidBodyState b = target_body(t);  // the free target's truth at t
+  const GraspState g = track_.grasp_now(t);
+  forward_kinematics(mp, q_, v_, *gws_);
+  const Frame& Fr = mp.frames[sc_.ee_frame];
+  const PointState ee = frame_point(mp, *gws_, sc_.ee_frame, sc_.ee_offset);
+  const Matrix3d R_ee = gws_->X_world[Fr.body].R * Fr.X_body.R * sc_.ee_rotation;
+  const Matrix3d R_t = b.orientation.toRotationMatrix(), R_g = g.orientation.toRotationMatrix();
+  G.relative_velocity = ee.velocity - g.velocity;
+  G.relative_omega = gws_->v_body[Fr.body].head<3>() - g.omega;
+  G.base_velocity_before = G.base_velocity_after = v_.head<3>();
+  G.base_omega_before = G.base_omega_after = v_.segment<3>(3);
+  // RK4 on the spring-damper with the effective mass at contact: (G_robot + G_target) at the end-effector point.
+  const Matrix6d Gm = robot_inverse_inertia_at(mp, q_, sc_.ee_frame, sc_.ee_offset, *gws_) +
+                      body_inverse_inertia_at(b, ee.position);
+  const double dt = sc_.sim.dt;
+  for (int which : {1, 2}) {
+    double w_max = 0.0, d_rate = 0.0;
+    spring_rates(sc_.grasp, R_g, Gm, which, w_max, d_rate);
+    const bool lin = which == 1;
+    char why[200];
+    if (w_max * dt > 2.0 || d_rate * dt > 2.0) {
+      const bool k = w_max * dt > 2.0;
+      std::snprintf(why, sizeof why,
+                    "capture.compliance.%s: RK4 cannot integrate it at sim.dt = %.4g s with the effective mass at "
+                    "contact (%s dt = %.4g > 2)",
+                    k ? (lin ? "stiffness" : "angular_stiffness") : (lin ? "damping" : "angular_damping"), dt,
+                    k ? "omega" : "rate", k ? w_max * dt : d_rate * dt);
+      fail(t, why);
+      return;
+    }
+  }
+  by_ = FreeBodyState{};
+  by_.com = b.com;
+  by_.velocity = b.velocity;
+  by_.quat_wxyz << b.orientation.w(), b.orientation.x(), b.orientation.y(), b.orientation.z();
+  by_.omega_body = R_t.transpose() * b.omega;
+  rest_.r_body = R_t.transpose() * (ee.position - b.com);
+  rest_.R_body = R_t.transpose() * R_g;
+  rest_.R_rel0 = R_g.transpose() * R_ee;
+  G.made = true;
+  G.time = t;
+  G.energy0 = kinetic_energy(mp, q_, v_, *gws_) + body_kinetic_energy(b);
+  const Momentum r = momentum(mp, q_, v_, *gws_), bm = body_momentum(b);
+  mom0_stack_.linear = r.linear + bm.linear;
+  mom0_stack_.angular = r.angular + bm.angular;
+  spring_ = body_free_ = post_contact_ = true;
+  record_event(EventKind::kGrasped, t, 0.0,
+               "COMPLIANT grasp: the spring-damper engaged at rest at the relative pose; value = 0 (no impulse)");
+  restage(t);
+  if (!finished()) grasp_check(t);
 }
 
 void SpatialSimulator::grasp_weld(double t) {
@@ -563,17 +674,30 @@ void SpatialSimulator::grasp_weld(double t) {
 }
 
 void SpatialSimulator::grasp_check(double t) {
-  // The wrench the link puts on the target at the grasp point, from the row's accelerations (stage 0):
-  //   f = m a_com,  n_com = I alpha + omega x I omega,  n_grasp = n_com + (c - p_grasp) x f.
-  const SpatialModel& mp = pws_ ? sc_.plant : sc_.model;
-  const PointState c = frame_point_acceleration(mp, q_, v_, vk_[0], *gws_, sc_.ee_frame, com_frame_);
-  const Vector3d alpha = gws_->a_body[ee_body_].head<3>();
-  const Vector3d omega = gws_->v_body[ee_body_].head<3>();
-  const Matrix3d R = gws_->X_world[ee_body_].R * R_body_link_;
-  const Matrix3d I_w = R * sc_.target.inertial.I_com_body * R.transpose();
-  const PointState p = frame_point(mp, *gws_, sc_.ee_frame, grasp_frame_);
-  const Vector3d f = sc_.target.inertial.mass * c.acceleration;
-  const Vector3d n = I_w * alpha + omega.cross(I_w * omega) + (c.position - p.position).cross(f);
+  Vector3d f, n;
+  if (spring_) {  // COMPLIANT: the spring-damper's wrench at the row (stage 0), its moment about the rest point
+    const RigidBodyState b = rigid_body(by_, sc_.target.inertial.mass, sc_.target.inertial.I_com_body);
+    const Vector3d p_rest = b.com + b.orientation * rest_.r_body;
+    forward_kinematics(sc_.model, q_, v_, *gws_);
+    const Vector3d p_e = frame_point(sc_.model, *gws_, sc_.ee_frame, sc_.ee_offset).position;
+    f = row_spring_.force;
+    n = row_spring_.moment + (p_e - p_rest).cross(f);
+    summary_.grasp.actuator_work = by_.actuator_work;
+    summary_.grasp.damper_loss = by_.damper_loss;
+    summary_.grasp.energy_lost = by_.damper_loss;
+  } else {
+    // RIGID: the wrench the link puts on the target at the grasp point, from the row's accelerations (stage 0):
+    //   f = m a_com,  n_com = I alpha + omega x I omega,  n_grasp = n_com + (c - p_grasp) x f.
+    const SpatialModel& mp = pws_ ? sc_.plant : sc_.model;
+    const PointState c = frame_point_acceleration(mp, q_, v_, vk_[0], *gws_, sc_.ee_frame, com_frame_);
+    const Vector3d alpha = gws_->a_body[ee_body_].head<3>();
+    const Vector3d omega = gws_->v_body[ee_body_].head<3>();
+    const Matrix3d R = gws_->X_world[ee_body_].R * R_body_link_;
+    const Matrix3d I_w = R * sc_.target.inertial.I_com_body * R.transpose();
+    const PointState p = frame_point(mp, *gws_, sc_.ee_frame, grasp_frame_);
+    f = sc_.target.inertial.mass * c.acceleration;
+    n = I_w * alpha + omega.cross(I_w * omega) + (c.position - p.position).cross(f);
+  }
   sample_.grasp_force = f;
   sample_.grasp_torque = n;
   GraspFigures& G = summary_.grasp;
@@ -593,6 +717,11 @@ void SpatialSimulator::grasp_check(double t) {
 }
 
 void SpatialSimulator::grasp_release(double t) {
+  if (spring_) {  // COMPLIANT: the spring lets go; the body goes on free (its state is already its own)
+    spring_ = false;
+    restage(t);
+    return;
+  }
   const RigidBodyState b = target_body(t);  // welded: the link's motion at (q_, v_)
   welded_ = false;
   sc_.model.inertia[ee_body_] = link_model_;
@@ -676,6 +805,10 @@ bool SpatialSimulator::check_after_control(double t) {
 
 bool SpatialSimulator::stage(int k, double t, double h, bool control) {
   if (track_.active()) track_.stage(k, h);
+  if (body_free_) {
+    by_cur_ = k == 0 ? by_ : axpy(by_, h, by_k_[k - 1]);
+    stage_k_ = k;
+  }
   if (k == 0) return rhs(t, q_, v_, qk_[0], vk_[0], sk_[0], row_, control);
   qtmp_ = q_ + h * qk_[k - 1];
   vtmp_ = v_ + h * vk_[k - 1];
@@ -684,7 +817,14 @@ bool SpatialSimulator::stage(int k, double t, double h, bool control) {
 
 void SpatialSimulator::observe(double t) {
   fill_sample(t);
-  const Momentum mom = pws_ ? momentum_about_com(sc_.plant, q_, v_, *pws_) : momentum_about_com(sc_.model, q_, v_, ws_);
+  Momentum mom = pws_ ? momentum_about_com(sc_.plant, q_, v_, *pws_) : momentum_about_com(sc_.model, q_, v_, ws_);
+  if (body_free_) {  // COMPLIANT: robot + free body, about the world origin, against its value at engagement
+    const SpatialModel& mp = pws_ ? sc_.plant : sc_.model;
+    const Momentum r = momentum(mp, q_, v_, *gws_);
+    const Momentum b = body_momentum(rigid_body(by_, sc_.target.inertial.mass, sc_.target.inertial.I_com_body));
+    mom.linear = r.linear + b.linear - mom0_stack_.linear + mom0_plant_.linear;
+    mom.angular = r.angular + b.angular - mom0_stack_.angular + mom0_plant_.angular;
+  }
   summary_.linear_momentum_drift = std::max(summary_.linear_momentum_drift, (mom.linear - mom0_plant_.linear).norm());
   summary_.angular_momentum_drift = std::max(summary_.angular_momentum_drift, (mom.angular - mom0_plant_.angular).norm());
   summary_.base_attitude_drift = std::max(summary_.base_attitude_drift, rotation_angle(quat0_, sample_.base_quat));
@@ -705,6 +845,13 @@ void SpatialSimulator::integrate(double dt) {
   v_ += (dt / 6.0) * (vk_[0] + 2.0 * vk_[1] + 2.0 * vk_[2] + vk_[3]);
   s_ += (dt / 6.0) * (sk_[0] + 2.0 * sk_[1] + 2.0 * sk_[2] + sk_[3]);
   if (track_.active()) track_.integrate();
+  if (body_free_) {
+    FreeBodyState sum = by_k_[0];
+    for (int k : {1, 2}) sum = axpy(sum, 2.0, by_k_[k]);
+    sum = axpy(sum, 1.0, by_k_[3]);
+    by_ = axpy(by_, dt / 6.0, sum);
+    by_.quat_wxyz.normalize();
+  }
 }
 
 bool SpatialSimulator::check_state(double t) {

@@ -235,6 +235,19 @@ class SpatialSimulator : public CaptureLoop<SpatialSimulator, SpatialSummary, Sp
   void fill_sample_grasp(double t);
   /// Welded: the grasp frame from the end-effector link at (q_, v_) (acceleration, alpha: 0).
   GraspState link_grasp();
+  // COMPLIANT: the target is a free body integrated here, the spring-damper engaged at capture.
+  /// Engage at the capture state (t, q_, v_): the rest pose, the stability check, stage 0 again.
+  void grasp_engage(double t);
+  /// Inside rhs: the spring's wrench on the plant's end-effector (vdot) and the body's stage rate.
+  void spring_stage(const SpatialModel& mp, SpatialWorkspace& wp, const VecV& v, VecV& vdot, Stage& st);
+  /// The grasp frame of the free body at the step boundary.
+  GraspState body_grasp() const;
+  bool spring_ = false, body_free_ = false;
+  int stage_k_ = 0;
+  FreeBodyState by_, by_cur_, by_k_[4];
+  SpringRest rest_;
+  SpringWrench row_spring_;
+  Momentum mom0_stack_;                        ///< robot + free body about the world origin (drift figures)
   bool ee_filled_ = false;                     ///< the weld filled the row's end-effector columns before the impulse
   std::optional<SpatialWorkspace> gws_;        ///< the grasp's own workspace (built only with a grasp model)
   bool welded_ = false, post_contact_ = false, hold_done_ = false, held_frozen_ = false;
