@@ -320,6 +320,113 @@ TEST(Grasp, AGraspOverItsForceLimitIsLost) {
               sc.grasp.max_force, s.grasp.peak_force);
 }
 
+/// Kinetic energy of robot (the URDF's model) plus target body, and the spring's energy rebuilt from the row
+/// (the rest pose from the engagement row), independently of the simulator's spring code.
+struct CompliantEnergy {
+  const spatial::SpatialScenario& sc;
+  spatial::SpatialWorkspace ws{sc.model};
+  Vector3d r_body = Vector3d::Zero();
+  Matrix3d R_body = Matrix3d::Identity(), R_rel0 = Matrix3d::Identity();
+  static Matrix3d R(const Eigen::Vector4d& q) { return Eigen::Quaterniond(q[0], q[1], q[2], q[3]).normalized().toRotationMatrix(); }
+  explicit CompliantEnergy(const spatial::SpatialScenario& s) : sc(s) {}
+  void engage(const spatial::SpatialSample& r) {  // at rest: the rest frame is the end-effector frame, grasp axes
+    const Matrix3d Rt = R(r.body_quat), Rg = R(r.target_quat);
+    r_body = Rt.transpose() * (r.ee_position - r.body_position);
+    R_body = Rt.transpose() * Rg;
+    R_rel0 = Rg.transpose() * R(r.ee_quat);
+  }
+  double kinetic(const spatial::SpatialSample& r) {
+    spatial::VecQ q(sc.model.nq());
+    spatial::VecV v(sc.model.nv());
+    q << r.base_position, r.base_quat, r.q;
+    v << r.base_velocity, r.base_omega, r.dq;
+    const Matrix3d Rt = R(r.body_quat);
+    const Matrix3d I = Rt * sc.target.inertial.I_com_body * Rt.transpose();
+    return spatial::kinetic_energy(sc.model, q, v, ws) + 0.5 * sc.target.inertial.mass * r.body_velocity.squaredNorm() +
+           0.5 * r.body_omega.dot(I * r.body_omega);
+  }
+  double spring(const spatial::SpatialSample& r) const {
+    const Matrix3d Rt = R(r.body_quat), Rg = Rt * R_body;
+    const Vector3d e = Rg.transpose() * (r.ee_position - (r.body_position + Rt * r_body));
+    const Eigen::AngleAxisd aa(Rg.transpose() * R(r.ee_quat) * R_rel0.transpose());
+    const Vector3d phi = aa.angle() * aa.axis();
+    return 0.5 * e.dot(sc.grasp.stiffness.cwiseProduct(e)) + 0.5 * phi.dot(sc.grasp.angular_stiffness.cwiseProduct(phi));
+  }
+};
+
+struct CompliantRun {
+  double residual = 0.0;  ///< [J] |E(end) - E(engagement) - (actuator work - damper loss)|
+  double exchanged = 0.0; ///< [J] |actuator work| + damper loss (the scale)
+  double dP = 0.0, dL = 0.0, P = 0.0, L = 0.0;
+  double peak_spring = 0.0;  ///< [J] largest spring energy over the rows
+};
+
+CompliantRun compliant_run(spatial::SpatialScenario sc) {
+  sc.sim.output_rate = 0;  // every step a row
+  spatial::SpatialSimulator sim(sc);
+  Rows sink;
+  const spatial::SpatialSummary& s = sim.run(sink);
+  CompliantRun out;
+  EXPECT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
+  EXPECT_TRUE(s.grasp.made);
+  EXPECT_FALSE(s.grasp.lost);
+  CompliantEnergy E(sc);
+  spatial::SpatialWorkspace ws(sc.model);
+  const Momentum M0 = stack_momentum(sc, sink.rows.front(), ws);
+  out.P = M0.linear.norm();
+  out.L = M0.angular.norm();
+  double E0 = 0.0;
+  bool engaged = false;
+  for (const auto& r : sink.rows) {
+    const Momentum M = stack_momentum(sc, r, ws);
+    out.dP = std::max(out.dP, (M.linear - M0.linear).norm());
+    out.dL = std::max(out.dL, (M.angular - M0.angular).norm());
+    if (!engaged && r.t >= s.grasp.time - 1e-12) {
+      E.engage(r);
+      E0 = E.kinetic(r);
+      engaged = true;
+    }
+    if (engaged) out.peak_spring = std::max(out.peak_spring, E.spring(r));
+  }
+  const auto& last = sink.rows.back();
+  const double E1 = E.kinetic(last) + E.spring(last);
+  out.residual = std::abs(E1 - E0 - (s.grasp.actuator_work - s.grasp.damper_loss));
+  out.exchanged = std::abs(s.grasp.actuator_work) + s.grasp.damper_loss;
+  EXPECT_GT(s.grasp.damper_loss, 0.0);
+  EXPECT_NEAR(s.grasp.energy_lost, s.grasp.damper_loss, 0.0);
+  return out;
+}
+
+// COMPLIANT (the shipped dual-arm case, and the same with anisotropic gains): the stack's momentum from the
+// rows stays that before contact; kinetic + spring energy (rebuilt from the rows) changes by the actuator work
+// less the dampers' loss, to the integrator's order (dt 1 ms and 0.5 ms).
+TEST(Grasp, CompliantConservesMomentumAndBalancesEnergy) {
+  spatial::SpatialScenario sc = shipped("spatial/dual_arm_servicer_compliant_grasp_free_shape_lse_pose.json");
+  ASSERT_EQ(sc.grasp.model, spatial::GraspModel::kCompliant);
+  sc.sim.duration = 5.0;
+  for (bool anisotropic : {false, true}) {
+    spatial::SpatialScenario c = sc;
+    if (anisotropic) {
+      c.grasp.stiffness = Vector3d(100.0, 300.0, 600.0);
+      c.grasp.damping = Vector3d(10.0, 40.0, 5.0);
+      c.grasp.angular_stiffness = Vector3d(20.0, 80.0, 40.0);
+      c.grasp.angular_damping = Vector3d(2.0, 6.0, 1.0);
+    }
+    const CompliantRun a = compliant_run(c);
+    c.sim.dt = 0.5e-3;
+    const CompliantRun b = compliant_run(c);
+    EXPECT_LE(a.dP, 1e-10 * a.P);
+    EXPECT_LE(a.dL, 1e-10 * a.L);
+    EXPECT_GT(a.peak_spring, 1e-3 * a.exchanged);  // the spring does work: the balance has teeth
+    EXPECT_LE(a.residual, 1e-9 * a.exchanged);
+    EXPECT_LE(b.residual, 1e-9 * b.exchanged);
+    std::printf("[ figures ] %s: momentum drift %.3g of %.4g kg m/s, %.3g of %.4g kg m^2/s; energy residual %.3g J "
+                "(dt 1 ms), %.3g J (0.5 ms) of %.4g J exchanged, peak spring energy %.3g J\n",
+                anisotropic ? "anisotropic" : "shipped", a.dP, a.P, a.dL, a.L, a.residual, b.residual, a.exchanged,
+                a.peak_spring);
+  }
+}
+
 // NONE (the default): no grasp columns, no grasp figures; the run ends after the hold as before.
 TEST(Grasp, NoneKeepsTheRunAsItWas) {
   v1::Scenario m = test::load_scenario("spatial/servicer_7dof_rigid_grasp_free_shape_lse_position.json");
@@ -379,15 +486,38 @@ TEST(Grasp, FieldRules) {
   }
   {
     v1::Scenario s = ok;
+    s.mutable_capture()->mutable_compliance()->mutable_stiffness()->set_x(1.0);
+    EXPECT_TRUE(has_error(s, "capture.compliance", "COMPLIANT only")) << all_errors(s);
+  }
+  {
+    v1::Scenario s = ok;
     s.mutable_capture()->set_grasp_model(v1::Capture::NONE);
     s.mutable_capture()->set_grasp_max_force(10.0);
-    EXPECT_TRUE(has_error(s, "capture.grasp_max_force", "RIGID only")) << all_errors(s);
-    EXPECT_TRUE(has_error(s, "capture.post_contact_damping", "RIGID only")) << all_errors(s);
+    EXPECT_TRUE(has_error(s, "capture.grasp_max_force", "RIGID or COMPLIANT only")) << all_errors(s);
+    EXPECT_TRUE(has_error(s, "capture.post_contact_damping", "RIGID or COMPLIANT only")) << all_errors(s);
   }
   {
     v1::Scenario s = ok;
     s.mutable_capture()->set_grasp_model(v1::Capture::COMPLIANT);
-    EXPECT_TRUE(has_error(s, "capture.grasp_model", "not yet supported")) << all_errors(s);
+    EXPECT_TRUE(has_error(s, "capture.compliance", "is required with capture.grasp_model COMPLIANT")) << all_errors(s);
+    auto* k = s.mutable_capture()->mutable_compliance();
+    k->mutable_stiffness()->set_x(100.0);
+    k->mutable_stiffness()->set_y(-1.0);
+    k->mutable_angular_stiffness()->set_x(10.0);
+    k->mutable_angular_stiffness()->set_y(10.0);
+    k->mutable_angular_stiffness()->set_z(10.0);
+    k->mutable_damping()->set_z(-2.0);
+    EXPECT_TRUE(has_error(s, "capture.compliance.stiffness.y", "must be > 0")) << all_errors(s);
+    EXPECT_TRUE(has_error(s, "capture.compliance.stiffness.z", "must be > 0")) << all_errors(s);
+    EXPECT_TRUE(has_error(s, "capture.compliance.damping.z", "must be >= 0")) << all_errors(s);
+    k->mutable_stiffness()->set_y(100.0);
+    k->mutable_stiffness()->set_z(1e9);  // omega dt far beyond 2 with a 100 kg body at dt 1 ms
+    k->mutable_damping()->set_z(0.0);
+    EXPECT_TRUE(has_error(s, "capture.compliance.stiffness", "too stiff for RK4")) << all_errors(s);
+    k->mutable_stiffness()->set_z(100.0);
+    EXPECT_TRUE(io::validate(s).empty()) << all_errors(s);
+    k->mutable_angular_damping()->set_x(1e6);
+    EXPECT_TRUE(has_error(s, "capture.compliance.angular_damping", "too strong for RK4")) << all_errors(s);
     s.mutable_capture()->set_grasp_model(static_cast<v1::Capture::GraspModel>(7));
     EXPECT_TRUE(has_error(s, "capture.grasp_model", "must be NONE, RIGID or COMPLIANT")) << all_errors(s);
   }

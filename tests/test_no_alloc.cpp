@@ -254,7 +254,7 @@ TEST(NoAllocation, SpatialClosedLoopAllocatesNothing) {
   EXPECT_EQ(spatial_allocations_over_steps(par, 500), 0);
 }
 
-// capture.grasp_model RIGID: the weld at capture (J H^-1 J^T, the impulse, the composite link), the
+// capture.grasp_model RIGID and COMPLIANT: the weld at capture (J H^-1 J^T, the impulse, the composite link), the
 // post-contact damping law, the constraint wrench at every step, and a release past grasp_max_force
 // allocate nothing: counted from start-up to well past the capture.
 TEST(NoAllocation, RigidGraspWeldDampingAndReleaseAllocateNothing) {
@@ -280,6 +280,29 @@ TEST(NoAllocation, RigidGraspWeldDampingAndReleaseAllocateNothing) {
     }
     g_counting = false;
     EXPECT_EQ(g_allocs.load(), 0) << "max_force " << max_force;
+    EXPECT_EQ(sim.summary().outcome, Outcome::kCompleted) << sim.summary().failure.data();
+    EXPECT_TRUE(sim.summary().grasp.made);
+    EXPECT_EQ(sim.summary().grasp.lost, std::isfinite(max_force));
+  }
+  // COMPLIANT: the free body's RK4 stages, the spring-damper on the link, its stability check at contact, and
+  // the release past grasp_max_force.
+  sc.grasp.model = GraspModel::kCompliant;
+  sc.grasp.stiffness = Vector3d(200.0, 300.0, 400.0);
+  sc.grasp.damping = Vector3d(20.0, 30.0, 40.0);
+  sc.grasp.angular_stiffness = Vector3d(50.0, 60.0, 70.0);
+  sc.grasp.angular_damping = Vector3d(5.0, 6.0, 7.0);
+  for (double max_force : {spatial::kInf, 1e-4}) {
+    SpatialScenario c = sc;
+    c.grasp.max_force = max_force;
+    SpatialSimulator sim(c);
+    SpatialSink sink;
+    for (int i = 0; i < 10; ++i) sim.step(sink);
+    g_allocs = 0;
+    g_counting = true;
+    while (sim.step(sink)) {
+    }
+    g_counting = false;
+    EXPECT_EQ(g_allocs.load(), 0) << "COMPLIANT max_force " << max_force;
     EXPECT_EQ(sim.summary().outcome, Outcome::kCompleted) << sim.summary().failure.data();
     EXPECT_TRUE(sim.summary().grasp.made);
     EXPECT_EQ(sim.summary().grasp.lost, std::isfinite(max_force));
