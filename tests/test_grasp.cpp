@@ -427,6 +427,40 @@ TEST(Grasp, CompliantConservesMomentumAndBalancesEnergy) {
   }
 }
 
+// COMPLIANT past capture.grasp_max_force (on the spring-damper's wrench): grasp_lost, the spring lets go, the
+// body then moves freely (its centre of mass at constant velocity), held false; momentum still conserved.
+TEST(Grasp, CompliantGraspOverItsForceLimitIsLost) {
+  spatial::SpatialScenario sc = shipped("spatial/dual_arm_servicer_compliant_grasp_free_shape_lse_pose.json");
+  sc.sim.duration = 5.0;
+  sc.grasp.max_force = 0.1;  // [N] the shipped case peaks at 0.26 N
+  spatial::SpatialSimulator sim(sc);
+  Rows sink;
+  const spatial::SpatialSummary& s = sim.run(sink);
+  ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
+  EXPECT_TRUE(s.grasp.made);
+  EXPECT_TRUE(s.grasp.lost);
+  EXPECT_FALSE(s.held);
+  const Event* lost = find(sink.events, EventKind::kGraspLost);
+  ASSERT_NE(lost, nullptr);
+  EXPECT_GT(lost->value, 0.1);
+  EXPECT_GT(lost->t, s.capture_time);  // the spring needs time to stretch
+  spatial::SpatialWorkspace ws(sc.model);
+  const Momentum M0 = stack_momentum(sc, sink.rows.front(), ws);
+  const spatial::SpatialSample* free0 = nullptr;
+  for (const auto& r : sink.rows) {
+    const Momentum M = stack_momentum(sc, r, ws);
+    EXPECT_LE((M.linear - M0.linear).norm(), 1e-10 * M0.linear.norm()) << r.t;
+    EXPECT_LE((M.angular - M0.angular).norm(), 1e-10 * M0.angular.norm()) << r.t;
+    if (r.t > lost->t + 1e-9) {
+      if (!free0) free0 = &r;
+      EXPECT_LE((r.body_velocity - free0->body_velocity).norm(), 1e-13) << r.t;
+      EXPECT_EQ(r.grasp_force.norm(), 0.0);
+    }
+  }
+  ASSERT_NE(free0, nullptr);
+  std::printf("[ figures ] COMPLIANT grasp lost at t = %.6g s, |f| = %.8g N over 0.1 N\n", lost->t, lost->value);
+}
+
 // NONE (the default): no grasp columns, no grasp figures; the run ends after the hold as before.
 TEST(Grasp, NoneKeepsTheRunAsItWas) {
   v1::Scenario m = test::load_scenario("spatial/servicer_7dof_rigid_grasp_free_shape_lse_position.json");

@@ -706,7 +706,7 @@ void SpatialSimulator::grasp_check(double t) {
   const bool over_f = f.norm() > sc_.grasp.max_force, over_n = n.norm() > sc_.grasp.max_torque;
   if (!over_f && !over_n) return;
   char buf[200];
-  std::snprintf(buf, sizeof buf, "grasp lost: %s %.4g %s over capture.%s %.4g at t = %.6g s; value = |f| [N]",
+  std::snprintf(buf, sizeof buf, "grasp lost: %s %.6g %s over capture.%s %.6g at t = %.6g s; value = |f| [N]",
                 over_f ? "|f|" : "|moment|", over_f ? f.norm() : n.norm(), over_f ? "N" : "N m",
                 over_f ? "grasp_max_force" : "grasp_max_torque", over_f ? sc_.grasp.max_force : sc_.grasp.max_torque,
                 t);
