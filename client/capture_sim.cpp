@@ -140,13 +140,17 @@ int run_spatial_to_dir(const v1::Scenario& msg, const std::string& out, double r
                 s.max_abs_reaction_force, s.base_attitude_drift);
   char lost_at[64];
   std::snprintf(lost_at, sizeof lost_at, "lost@%.6g s", s.grasp.lost_time);
+  const bool rigid = sim.scenario().grasp.model == spatial::GraspModel::kRigid;
+  char impulse[96] = "";
+  if (rigid)
+    std::snprintf(impulse, sizeof impulse, " impulse %.3g N s %.3g N m s,", s.grasp.linear_impulse.norm(),
+                  s.grasp.angular_impulse.norm());
   if (!quiet && s.grasp.made)  // capture.grasp_model: the contact's figures
-    std::printf("%s: grasp %s at t=%.4g s: |dv|=%.3g m/s |dw|=%.3g rad/s, impulse %.3g N s %.3g N m s, energy lost "
-                "%.3g J, peak |f|=%.3g N |n|=%.3g N m, %s\n",
+    std::printf("%s: grasp %s at t=%.4g s: |dv|=%.3g m/s |dw|=%.3g rad/s,%s %s %.3g J, peak |f|=%.3g N |n|=%.3g N m, "
+                "%s\n",
                 msg.name().c_str(), summary.grasp_model().c_str(), s.grasp.time, s.grasp.relative_velocity.norm(),
-                s.grasp.relative_omega.norm(), s.grasp.linear_impulse.norm(), s.grasp.angular_impulse.norm(),
-                s.grasp.energy_lost, s.grasp.peak_force, s.grasp.peak_torque,
-                s.grasp.lost ? lost_at : "held to the end");
+                s.grasp.relative_omega.norm(), impulse, rigid ? "energy lost" : "damper loss", s.grasp.energy_lost,
+                s.grasp.peak_force, s.grasp.peak_torque, s.grasp.lost ? lost_at : "held to the end");
   if (s.outcome == Outcome::kFailed) {
     if (!quiet) std::cerr << msg.name() << ": run FAILED: " << s.failure.data() << "\n";
     return 2;
