@@ -33,6 +33,12 @@
 // true state (x, y only for POSITION_XY); POSE adds |e_R| and |omega_ee -
 // omega_g|. Attitude recovery (FREE_SHAPE, reaction axes XYZ): solve_ik gets
 // T_des of core/uncertainty/recovery3d.h. Torque limits clamp in open loop too.
+// The grasp (capture.grasp_model, core/spatial/grasp.h): at the capture state RIGID welds the
+// end-effector to the target by an impulse (v_ jumps, the target's inertia joins the end-effector
+// body in the plant and the controller's model), COMPLIANT engages a spring-damper (the target a free
+// body integrated stage by stage beside the robot); either way stage 1 is evaluated again at the new
+// state, the task rows become a_ee_rel = -k_d v_ee_rel, the constraint or spring wrench is checked
+// against the grasp limits at every step, and the run goes on to sim.duration.
 #pragma once
 
 #include <array>
