@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <sstream>
+#include <tuple>
 
 #include "scenario/scenario_io.h"
 #include "scenario/uncertainty_io.h"
@@ -174,6 +175,18 @@ void capture_options(const v1::Scenario& s, Checker& c) {
        "rad/s");
 }
 
+/// The names of the capture.* fields of the grasp that are set.
+std::vector<const char*> grasp_fields(const v1::Capture& cap) {
+  std::vector<const char*> set;
+  for (const auto& [has, f] : {std::pair{cap.grasp_model() != v1::Capture::NONE, "capture.grasp_model"},
+                               {cap.has_post_contact_damping(), "capture.post_contact_damping"},
+                               {cap.has_grasp_max_force(), "capture.grasp_max_force"},
+                               {cap.has_grasp_max_torque(), "capture.grasp_max_torque"},
+                               {cap.has_compliance(), "capture.compliance"}})
+    if (has) set.push_back(f);
+  return set;
+}
+
 /// The names of the capture.* fields of the orientation part that are set.
 std::vector<const char*> rotation_fields(const v1::Capture& cap) {
   std::vector<const char*> out;
@@ -250,6 +263,8 @@ void planar_only_fields(const v1::Scenario& s, Checker& c) {
     c.add(f, "applies to URDF robots only (capture.task POSE; a planar robot's task is the 2-D end-effector position)");
   if (s.capture().task() != v1::Capture::TASK_UNSPECIFIED)
     c.add("capture.task", "applies to URDF robots only (a planar robot's task is the 2-D end-effector position)");
+  for (const char* f : grasp_fields(s.capture()))
+    c.add(f, "applies to URDF robots only (the grasp welds a rigid target, target.inertial, to the end-effector link)");
   const auto& sol = s.solver();
   if (sol.reaction_axes() != v1::Solver::REACTION_AXES_UNSPECIFIED)
     c.add("solver.reaction_axes", "applies to URDF robots only (a planar robot's reaction is the z moment)");
@@ -261,6 +276,90 @@ void planar_only_fields(const v1::Scenario& s, Checker& c) {
 
 std::string method_name(v1::Capture::Method m) {
   return v1::Capture::Method_IsValid(m) ? v1::Capture::Method_Name(m) : std::to_string(static_cast<int>(m));
+}
+
+/// capture.grasp_model and its fields (URDF robots, closed loop; docs/capture.md "The grasp").
+void grasp_rules(const v1::Scenario& s, Checker& c) {
+  const auto& cap = s.capture();
+  const int g = cap.grasp_model();
+  if (!v1::Capture::GraspModel_IsValid(g)) {
+    c.add("capture.grasp_model", "must be NONE, RIGID or COMPLIANT, got " + std::to_string(g));
+    return;
+  }
+  if (g == v1::Capture::NONE) {
+    for (const char* f : grasp_fields(cap))
+      c.add(f, "applies to capture.grasp_model RIGID or COMPLIANT only, the grasp model is NONE (the default)");
+    return;
+  }
+  const std::string name = v1::Capture::GraspModel_Name(static_cast<v1::Capture::GraspModel>(g));
+  if (!s.target().has_inertial())
+    c.add("capture.grasp_model", name + " needs target.inertial (the target's mass, centre of mass and inertia: the "
+                                        "grasp's impulse or spring acts on them)");
+  if (s.has_sensing())
+    c.add("capture.grasp_model", name + " with sensing is not yet supported (the grasp uses the true target state)");
+  const auto& k = cap.compliance();
+  if (g == v1::Capture::RIGID && cap.has_compliance())
+    c.add("capture.compliance", "applies to capture.grasp_model COMPLIANT only, the grasp model is RIGID");
+  if (g == v1::Capture::COMPLIANT) {
+    if (!cap.has_compliance())
+      c.add("capture.compliance", "is required with capture.grasp_model COMPLIANT (stiffness and damping per axis)");
+    for (const auto& [f, v, strict] : {std::tuple{"capture.compliance.stiffness", &k.stiffness(), true},
+                                       {"capture.compliance.damping", &k.damping(), false},
+                                       {"capture.compliance.angular_stiffness", &k.angular_stiffness(), true},
+                                       {"capture.compliance.angular_damping", &k.angular_damping(), false}}) {
+      const std::string fs(f);
+      for (const auto& [axis, x] : {std::pair{".x", v->x()}, {".y", v->y()}, {".z", v->z()}}) {
+        if (strict)
+          c.positive(fs + axis, x);
+        else
+          c.non_negative(fs + axis, x);
+      }
+    }
+  }
+  const double dt = s.sim().has_dt() ? s.sim().dt() : SimOptions{}.dt;
+  if (cap.has_post_contact_damping()) {
+    const double kd = cap.post_contact_damping();
+    if (c.finite("capture.post_contact_damping", kd) && !(kd > 0.0 && kd * dt <= 1.0))
+      c.add("capture.post_contact_damping", "must be > 0 and at most 1 / sim.dt (" + num(1.0 / dt) +
+                                                " 1/s: RK4 on v' = -k_d v stays accurate), got " + num(kd));
+  }
+  if (cap.has_grasp_max_force()) c.positive("capture.grasp_max_force", cap.grasp_max_force());
+  if (cap.has_grasp_max_torque()) c.positive("capture.grasp_max_torque", cap.grasp_max_torque());
+}
+
+/// COMPLIANT: omega dt and rate dt of the spring-damper at the initial configuration, each block named.
+void compliant_stability(const v1::Scenario& s, Checker& c) {
+  spatial::SpatialScenario sc;
+  try {
+    sc = to_spatial(s);
+  } catch (const std::exception&) {
+    return;  // the other rules name what is wrong
+  }
+  spatial::SpatialWorkspace ws(sc.model);
+  const spatial::SpatialTarget& T = sc.target;
+  spatial::RigidBodyState b;
+  b.mass = T.inertial.mass;
+  const Eigen::Matrix3d R0 = T.orientation0.toRotationMatrix();
+  b.I_world = R0 * T.inertial.I_com_body * R0.transpose();
+  b.com = T.line_point0();
+  const Vector3d p_g = T.position0_world + R0 * T.grasp_position_body;
+  const spatial::Matrix6d G = spatial::robot_inverse_inertia_at(sc.model, sc.q0, sc.ee_frame, sc.ee_offset, ws) +
+                              spatial::body_inverse_inertia_at(b, p_g);
+  const double dt = sc.sim.dt;
+  const Eigen::Matrix3d R_g = R0 * T.grasp_orientation_body.toRotationMatrix();
+  for (int which : {1, 2}) {
+    double w = 0.0, d = 0.0;
+    spatial::spring_rates(sc.grasp, R_g, G, which, w, d);
+    const std::string lin = which == 1 ? "" : "angular_";
+    if (!(w * dt <= 2.0))
+      c.add("capture.compliance." + lin + "stiffness",
+            "too stiff for RK4 at sim.dt " + num(dt) + " s with the effective mass at the initial configuration: "
+            "omega dt = " + num(w * dt) + " > 2 (omega = " + num(w) + " rad/s): lower it or sim.dt");
+    if (!(d * dt <= 2.0))
+      c.add("capture.compliance." + lin + "damping",
+            "too strong for RK4 at sim.dt " + num(dt) + " s with the effective mass at the initial configuration: "
+            "rate dt = " + num(d * dt) + " > 2 (rate = " + num(d) + " 1/s): lower it or sim.dt");
+  }
 }
 
 /// The closed-loop fields of a URDF robot (FREE_SHAPE, PARAMETRIC):
@@ -326,6 +425,7 @@ void validate_spatial_closed_loop(const v1::Scenario& s, Checker& c, const spati
                                             " follows the grasp point and would ignore it)");
   }
   capture_options(s, c);
+  grasp_rules(s, c);
   const auto& sol = s.solver();
   if (cap.method() == v1::Capture::PARAMETRIC && task_known) {
     // The simulator's own checks (core/spatial/simulator.cpp). POSITION_XY: a
@@ -781,6 +881,11 @@ std::vector<FieldError> validate(const v1::Scenario& s, std::vector<FieldError>&
       }
     }
   }
+  // COMPLIANT: RK4 on the spring-damper with the effective mass at the initial configuration (the run checks
+  // again at contact): (G_robot + G_target) at the end-effector point, the target at t = 0.
+  if (spatial && model_ok && c.errors.empty() && s.capture().grasp_model() == v1::Capture::COMPLIANT &&
+      s.robot().kind_case() == v1::Robot::kUrdf)
+    compliant_stability(s, c);
   warnings = c.warnings;
   if (c.errors.size() > Limits::kMaxErrors) {
     const std::size_t more = c.errors.size() - Limits::kMaxErrors;
