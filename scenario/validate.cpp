@@ -295,8 +295,6 @@ void grasp_rules(const v1::Scenario& s, Checker& c) {
   if (!s.target().has_inertial())
     c.add("capture.grasp_model", name + " needs target.inertial (the target's mass, centre of mass and inertia: the "
                                         "grasp's impulse or spring acts on them)");
-  if (s.has_sensing())
-    c.add("capture.grasp_model", name + " with sensing is not yet supported (the grasp uses the true target state)");
   const auto& k = cap.compliance();
   if (g == v1::Capture::RIGID && cap.has_compliance())
     c.add("capture.compliance", "applies to capture.grasp_model COMPLIANT only, the grasp model is RIGID");

@@ -461,6 +461,70 @@ TEST(Grasp, CompliantGraspOverItsForceLimitIsLost) {
   std::printf("[ figures ] COMPLIANT grasp lost at t = %.6g s, |f| = %.8g N over 0.1 N\n", lost->t, lost->value);
 }
 
+// A sensed target (the sensing section): the controller chases the filter's estimate until contact; the weld
+// acts on the true states. Checked from the rows: the relative velocity at contact is the end-effector point's
+// against the TRUE grasp point (the capture row's target_* columns are the truth), robot plus the true body
+// (body_* columns) keep their momentum across the weld, the estimate at capture was off the truth (sensing
+// was on), and the sensor stops at contact (no measurement after it). A few seeds of the campaign
+// (scenarios/campaigns/paper_45deg_sensed_rigid_grasp.json) with the noise raised: each is captured, welded and held.
+TEST(Grasp, SensedTargetIsWeldedOnTheTrueState) {
+  v1::Scenario every_step = test::load_scenario("spatial/paper_t1_45deg_free_shape_lse_sensed_rigid.json");
+  every_step.mutable_sim()->set_output_rate(1000.0);  // a row at every step (dt 1 ms): the capture instant among them
+  const spatial::SpatialScenario sc = io::to_spatial(every_step);
+  ASSERT_TRUE(sc.sensing.enabled);
+  ASSERT_EQ(sc.grasp.model, spatial::GraspModel::kRigid);
+  spatial::SpatialSimulator sim(sc);
+  Rows sink;
+  const spatial::SpatialSummary& s = sim.run(sink);
+  ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
+  ASSERT_TRUE(s.captured);
+  EXPECT_TRUE(s.grasp.made);
+  EXPECT_TRUE(s.held);
+  EXPECT_NEAR(s.final_time, sc.sim.duration, 1e-9);
+  EXPECT_GT(s.uncertainty.estimation_position_error_at_capture, 0.0);
+  const spatial::SpatialSample* at = nullptr;
+  for (const auto& r : sink.rows)
+    if (std::abs(r.t - s.capture_time) < 1e-9) at = &r;
+  ASSERT_NE(at, nullptr) << "the capture instant is not an output row";
+  EXPECT_LE((s.grasp.relative_velocity - (at->ee_velocity - at->target_velocity)).norm(), 1e-15);
+  EXPECT_LE(s.grasp.relative_velocity.norm(), sc.capture.velocity_tolerance + 1e-12);
+  EXPECT_GT(s.grasp.linear_impulse.norm(), 0.0);
+  EXPECT_GT(s.grasp.energy_lost, 0.0);
+  spatial::SpatialWorkspace ws(sc.model);
+  const Momentum M0 = stack_momentum(sc, sink.rows.front(), ws);
+  double dP = 0.0, dL = 0.0;
+  for (const auto& r : sink.rows) {
+    const Momentum M = stack_momentum(sc, r, ws);
+    dP = std::max(dP, (M.linear - M0.linear).norm());
+    dL = std::max(dL, (M.angular - M0.angular).norm());
+  }
+  EXPECT_LE(dP, 1e-10 * M0.linear.norm()) << "|P| " << M0.linear.norm();
+  EXPECT_LE(dL, 1e-10 * M0.angular.norm()) << "|L| " << M0.angular.norm();
+  // Measurements are taken at `rate` from t = 0 and arrive `latency` later: none after the contact.
+  const double rate = sc.sensing.rate, latency = sc.sensing.latency;
+  const long by_capture = static_cast<long>(std::floor((s.capture_time - latency) * rate + 1e-9)) + 1;
+  EXPECT_LE(s.uncertainty.measurements, by_capture);
+  EXPECT_LT(s.uncertainty.measurements, static_cast<long>((sc.sim.duration - latency) * rate));
+  std::printf("[ figures ] sensed RIGID: captured at %.4g s, estimate off by %.3g m; |v_rel| %.3g m/s, |impulse| %.3g N s, "
+              "energy lost %.3g J; %ld measurements; momentum drift %.3g of %.4g, %.3g of %.4g\n",
+              s.capture_time, s.uncertainty.estimation_position_error_at_capture, s.grasp.relative_velocity.norm(),
+              s.grasp.linear_impulse.norm(), s.grasp.energy_lost, static_cast<long>(s.uncertainty.measurements), dP,
+              M0.linear.norm(), dL, M0.angular.norm());
+  v1::Scenario m = test::load_scenario("spatial/paper_t1_45deg_free_shape_lse_sensed_rigid.json");
+  m.mutable_sensing()->set_position_noise(0.002);
+  for (int seed : {2, 3, 4}) {
+    m.mutable_sensing()->set_seed(seed);
+    ASSERT_TRUE(io::validate(m).empty()) << io::validate(m).front().to_string();
+    spatial::SpatialSimulator sim2(io::to_spatial(m));
+    Rows sink2;
+    const spatial::SpatialSummary& s2 = sim2.run(sink2);
+    EXPECT_EQ(s2.outcome, Outcome::kCompleted) << seed << ": " << s2.failure.data();
+    EXPECT_TRUE(s2.grasp.made) << seed;
+    EXPECT_TRUE(s2.held) << seed;
+    EXPECT_GT(s2.grasp.energy_lost, 0.0) << seed;
+  }
+}
+
 // NONE (the default): no grasp columns, no grasp figures; the run ends after the hold as before.
 TEST(Grasp, NoneKeepsTheRunAsItWas) {
   v1::Scenario m = test::load_scenario("spatial/servicer_7dof_rigid_grasp_free_shape_lse_position.json");

@@ -36,7 +36,7 @@ struct RigidBodyState;
 enum class GraspModel {
   kNone,       ///< no contact: the run ends after the hold (the default)
   kRigid,      ///< an impulsive weld at capture, then one body of the tree
-  kCompliant,  ///< a six-axis spring-damper: not yet supported (the scenario layer refuses it)
+  kCompliant,  ///< a six-axis spring-damper engaged at capture, the target a free body under it
 };
 const char* to_string(GraspModel g);
 

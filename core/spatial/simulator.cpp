@@ -84,11 +84,6 @@ void SpatialSimulator::init_closed_loop() {
       fail(0.0, why);
       return;
     }
-    if (sensing_) {
-      std::snprintf(why, sizeof why, "capture.grasp_model %s with sensing is not yet supported", g);
-      fail(0.0, why);
-      return;
-    }
     gws_.emplace(sc_.plant_differs ? sc_.plant : m);
     ee_body_ = m.frames[sc_.ee_frame].body;
     v_rel_.setZero(m.nv());
@@ -875,6 +870,10 @@ bool SpatialSimulator::check_state(double t) {
 }
 
 bool SpatialSimulator::end_step() {
+  // After contact (a grasp made at the step just taken) the target is held: the controller damps the end effector
+  // relative to the base and reads no estimate, so the sensor and its filter stop (no more measurements, the
+  // estimation figures end at the contact; the capture step's figures were recorded before this).
+  if (post_contact_) sensing_ = false;
   if (!state_sane(sc_.model, q_, v_, time(), state_reason_.data(), state_reason_.size())) return false;
   const double qn = q_.segment<4>(3).norm();
   if (!(qn > 0.0)) {
