@@ -217,6 +217,9 @@ capture_test(test_estimation_loop "integration" capture_scenario)
 # MuJoCo given the plant's parameters agrees with the engines' accelerations and reaction.
 capture_test(test_plant "unit" capture_scenario)
 capture_peer_test(test_plant_mujoco capture_scenario mujoco::mujoco)
+# The grasp after contact: the welded stack (RIGID) and the spring-damper wrench on both bodies (COMPLIANT)
+# against MuJoCo given the run's logged states and torques.
+capture_peer_test(test_grasp_mujoco capture_scenario mujoco::mujoco)
 
 # Joint torque limits, 3-D attitude recovery.
 capture_test(test_actuators "integration" capture_scenario)
