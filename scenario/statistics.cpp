@@ -116,6 +116,7 @@ v1::SweepStatistics sweep_statistics(const v1::Sweep& sweep, const std::vector<P
     out->set_solver(sweep_solver_label(sweep, j));
     long runs = 0, completed = 0, captured = 0, held = 0;
     std::vector<double> reaction, drift, ddq, saturated, tcap, est_pos, est_vel;
+    std::vector<double> rel_v, rel_w, imp_lin, imp_ang, e_lost, w_before, w_after;  // the grasp's, norms
     std::map<std::string, long> reasons;
     for (auto it = by_point.lower_bound({j, 0}); it != by_point.end() && it->first.first == j; ++it) {
       const v1::RunSummary& s = *it->second;
@@ -129,6 +130,16 @@ v1::SweepStatistics sweep_statistics(const v1::Sweep& sweep, const std::vector<P
       for (double d : s.max_abs_ddq()) peak = std::max(peak, d);
       ddq.push_back(peak);
       saturated.push_back(s.time_saturated());
+      if (s.has_contact_energy_lost()) {  // a grasp was made
+        const auto norm = [](const v1::Vec3& v) { return std::sqrt(v.x() * v.x() + v.y() * v.y() + v.z() * v.z()); };
+        rel_v.push_back(norm(s.contact_relative_velocity()));
+        rel_w.push_back(norm(s.contact_relative_angular_velocity()));
+        if (s.has_grasp_linear_impulse()) imp_lin.push_back(norm(s.grasp_linear_impulse()));
+        if (s.has_grasp_angular_impulse()) imp_ang.push_back(norm(s.grasp_angular_impulse()));
+        e_lost.push_back(s.contact_energy_lost());
+        w_before.push_back(norm(s.base_angular_velocity_before_contact()));
+        w_after.push_back(norm(s.base_angular_velocity_after_contact()));
+      }
       if (!s.captured()) continue;
       ++captured;
       held += s.held();
@@ -150,6 +161,13 @@ v1::SweepStatistics sweep_statistics(const v1::Sweep& sweep, const std::vector<P
     *out->mutable_capture_time() = percentiles(std::move(tcap));
     *out->mutable_estimation_position_error_at_capture() = percentiles(std::move(est_pos));
     *out->mutable_estimation_velocity_error_at_capture() = percentiles(std::move(est_vel));
+    *out->mutable_contact_relative_velocity() = percentiles(std::move(rel_v));
+    *out->mutable_contact_relative_angular_velocity() = percentiles(std::move(rel_w));
+    *out->mutable_grasp_linear_impulse() = percentiles(std::move(imp_lin));
+    *out->mutable_grasp_angular_impulse() = percentiles(std::move(imp_ang));
+    *out->mutable_contact_energy_lost() = percentiles(std::move(e_lost));
+    *out->mutable_base_angular_velocity_before_contact() = percentiles(std::move(w_before));
+    *out->mutable_base_angular_velocity_after_contact() = percentiles(std::move(w_after));
     std::vector<std::pair<std::string, long>> sorted(reasons.begin(), reasons.end());
     std::stable_sort(sorted.begin(), sorted.end(), [](const auto& a, const auto& b) { return a.second > b.second; });
     for (const auto& [why, n] : sorted) {
@@ -213,6 +231,21 @@ std::string statistics_table(const v1::SweepStatistics& st) {
   row("  time saturated [s]", [&](const v1::SolverStatistics& s) { return pct(s.time_saturated()); });
   row("  est. error at capture [m]",
       [&](const v1::SolverStatistics& s) { return pct(s.estimation_position_error_at_capture()); });
+  // The grasp's rows only when some run made one (the other campaigns print as before).
+  bool grasps = false;
+  for (const auto& s : st.solvers()) grasps = grasps || s.contact_energy_lost().count() > 0;
+  if (grasps) {
+    row("  contact |v_rel| [m/s]", [&](const v1::SolverStatistics& s) { return pct(s.contact_relative_velocity()); });
+    row("  contact |w_rel| [rad/s]",
+        [&](const v1::SolverStatistics& s) { return pct(s.contact_relative_angular_velocity()); });
+    row("  |linear impulse| [N s]", [&](const v1::SolverStatistics& s) { return pct(s.grasp_linear_impulse()); });
+    row("  |angular impulse| [N m s]", [&](const v1::SolverStatistics& s) { return pct(s.grasp_angular_impulse()); });
+    row("  contact energy lost [J]", [&](const v1::SolverStatistics& s) { return pct(s.contact_energy_lost()); });
+    row("  base |w| before contact [rad/s]",
+        [&](const v1::SolverStatistics& s) { return pct(s.base_angular_velocity_before_contact()); });
+    row("  base |w| after contact [rad/s]",
+        [&](const v1::SolverStatistics& s) { return pct(s.base_angular_velocity_after_contact()); });
+  }
   std::set<std::string> reasons;
   for (const auto& s : st.solvers())
     for (const auto& f : s.failures()) reasons.insert(f.reason());

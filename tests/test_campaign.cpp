@@ -404,5 +404,52 @@ TEST(Campaign, TheShippedCampaignIsWhatTheReadmeSays) {
   }
 }
 
+// The grasp's figures (RunSummary contact_* / grasp_* / base_*_contact) enter the statistics as norms, over
+// the COMPLETED runs whose grasp was made (contact_energy_lost present); the impulses over RIGID runs only.
+// Expected values: the type-7 percentiles by hand on the sorted norms.
+TEST(Campaign, StatisticsOfTheGraspFigures) {
+  v1::Sweep sw = monte_carlo(5);
+  add_uniform(sw, "capture.kp", 6, 9);
+  std::vector<io::PointResult> results;
+  const auto vec = [](v1::Vec3* v, double x, double y, double z) {
+    v->set_x(x);
+    v->set_y(y);
+    v->set_z(z);
+  };
+  for (long k = 0; k < 5; ++k) {
+    v1::RunSummary s = run(true, true, 0.0, 1.0, 1.0);
+    if (k < 4) {  // grasps made in points 0..3 (norms 5 (k + 1) from the 3-4-5 triangle); point 4 made none
+      const double a = k + 1.0;
+      vec(s.mutable_contact_relative_velocity(), 3e-4 * a, 4e-4 * a, 0);
+      vec(s.mutable_contact_relative_angular_velocity(), 0, 3e-3 * a, 4e-3 * a);
+      if (k != 3) vec(s.mutable_grasp_linear_impulse(), 0.03 * a, 0, 0.04 * a);  // point 3: COMPLIANT (no impulse)
+      if (k != 3) vec(s.mutable_grasp_angular_impulse(), 0.3 * a, 0.4 * a, 0);
+      s.set_contact_energy_lost(1e-5 * a);
+      vec(s.mutable_base_angular_velocity_before_contact(), 0, 0, -0.1 * a);
+      vec(s.mutable_base_angular_velocity_after_contact(), 0, 0, 0.2 * a);
+    }
+    results.push_back({k, 0, s});
+  }
+  const v1::SweepStatistics st = io::sweep_statistics(sw, results);
+  ASSERT_EQ(st.solvers_size(), 1);
+  const auto& g = st.solvers(0);
+  // four grasps: sorted norms x_j = c (j + 1); type 7: p95 at h = 3 * 0.95 = 2.85 -> c (3 + 0.85)
+  EXPECT_EQ(g.contact_relative_velocity().count(), 4);
+  EXPECT_NEAR(g.contact_relative_velocity().p95(), 5e-4 * 3.85, 1e-15);
+  EXPECT_NEAR(g.contact_relative_angular_velocity().p50(), 5e-3 * 2.5, 1e-15);
+  EXPECT_NEAR(g.contact_energy_lost().max(), 4e-5, 1e-18);
+  EXPECT_NEAR(g.base_angular_velocity_before_contact().mean(), 0.1 * 2.5, 1e-15);
+  EXPECT_NEAR(g.base_angular_velocity_after_contact().p5(), 0.2 * (1 + 0.15), 1e-15);
+  // three RIGID impulses: h = 2 * 0.95 = 1.9 -> c (2 + 0.9)
+  EXPECT_EQ(g.grasp_linear_impulse().count(), 3);
+  EXPECT_NEAR(g.grasp_linear_impulse().p95(), 0.05 * 2.9, 1e-15);
+  EXPECT_NEAR(g.grasp_angular_impulse().max(), 0.5 * 3, 1e-15);
+  EXPECT_NE(io::statistics_table(st).find("base |w| after contact [rad/s]"), std::string::npos);
+  // A campaign without grasps prints none of those rows.
+  results.pop_back();
+  for (auto& r : results) r.summary.clear_contact_energy_lost();
+  EXPECT_EQ(io::statistics_table(io::sweep_statistics(sw, results)).find("contact"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace capture

@@ -284,6 +284,26 @@ TEST(NoAllocation, RigidGraspWeldDampingAndReleaseAllocateNothing) {
     EXPECT_TRUE(sim.summary().grasp.made);
     EXPECT_EQ(sim.summary().grasp.lost, std::isfinite(max_force));
   }
+  {  // a sensed target (the RIGID_BODY filter until contact, the sensor off after it)
+    SpatialScenario c = sc;
+    c.sensing.enabled = true;
+    c.sensing.rate = 20.0;
+    c.sensing.latency = 0.05;
+    c.sensing.position_noise = 1e-4;
+    c.sensing.filter = FilterKind::kRigidBody;
+    c.sensing.orientation_noise = 1e-3;
+    SpatialSimulator sim(c);
+    SpatialSink sink;
+    for (int i = 0; i < 10; ++i) sim.step(sink);
+    g_allocs = 0;
+    g_counting = true;
+    while (sim.step(sink)) {
+    }
+    g_counting = false;
+    EXPECT_EQ(g_allocs.load(), 0) << "sensed";
+    EXPECT_EQ(sim.summary().outcome, Outcome::kCompleted) << sim.summary().failure.data();
+    EXPECT_TRUE(sim.summary().grasp.made) << "sensed";
+  }
   // COMPLIANT: the free body's RK4 stages, the spring-damper on the link, its stability check at contact, and
   // the release past grasp_max_force.
   sc.grasp.model = GraspModel::kCompliant;
