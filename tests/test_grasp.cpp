@@ -503,7 +503,7 @@ TEST(Grasp, SensedTargetIsWeldedOnTheTrueState) {
   // Measurements are taken at `rate` from t = 0 and arrive `latency` later: none after the contact.
   const double rate = sc.sensing.rate, latency = sc.sensing.latency;
   const long by_capture = static_cast<long>(std::floor((s.capture_time - latency) * rate + 1e-9)) + 1;
-  EXPECT_LE(s.uncertainty.measurements, by_capture);
+  EXPECT_EQ(s.uncertainty.measurements, by_capture);
   EXPECT_LT(s.uncertainty.measurements, static_cast<long>((sc.sim.duration - latency) * rate));
   std::printf("[ figures ] sensed RIGID: captured at %.4g s, estimate off by %.3g m; |v_rel| %.3g m/s, |impulse| %.3g N s, "
               "energy lost %.3g J; %ld measurements; momentum drift %.3g of %.4g, %.3g of %.4g\n",
@@ -522,6 +522,51 @@ TEST(Grasp, SensedTargetIsWeldedOnTheTrueState) {
     EXPECT_TRUE(s2.grasp.made) << seed;
     EXPECT_TRUE(s2.held) << seed;
     EXPECT_GT(s2.grasp.energy_lost, 0.0) << seed;
+  }
+}
+
+// A tumbling sensed target (the RIGID_BODY filter on the grasp frame) on the 7-DOF servicer: RIGID welds and
+// holds it, COMPLIANT engages its spring; either way the sensor stops at contact (the measurements are those
+// that arrived by the capture instant) and the contact figures are those of the true body.
+TEST(Grasp, SensedTumblingTargetRigidAndCompliant) {
+  v1::Scenario m = test::load_scenario("spatial/servicer_7dof_rigid_grasp_free_shape_lse_position.json");
+  auto* se = m.mutable_sensing();
+  se->set_rate(20.0);
+  se->set_latency(0.05);
+  se->set_position_noise(2e-4);
+  se->set_orientation_noise(1e-3);
+  se->set_seed(1);
+  se->set_filter(v1::Sensing::RIGID_BODY);
+  m.mutable_sim()->set_duration(8.0);
+  for (const bool compliant : {false, true}) {
+    if (compliant) {
+      m.mutable_capture()->set_grasp_model(v1::Capture::COMPLIANT);
+      // The dual-arm case's gains: [N/m], [N s/m], [N m/rad], [N m s/rad] on every axis.
+      auto* k = m.mutable_capture()->mutable_compliance();
+      const auto set3 = [](v1::Vec3* v, double g) {
+        v->set_x(g);
+        v->set_y(g);
+        v->set_z(g);
+      };
+      set3(k->mutable_stiffness(), 200.0);
+      set3(k->mutable_damping(), 40.0);
+      set3(k->mutable_angular_stiffness(), 50.0);
+      set3(k->mutable_angular_damping(), 10.0);
+    }
+    ASSERT_TRUE(io::validate(m).empty()) << io::validate(m).front().to_string();
+    const spatial::SpatialScenario sc = io::to_spatial(m);
+    spatial::SpatialSimulator sim(sc);
+    Rows sink;
+    const spatial::SpatialSummary& s = sim.run(sink);
+    ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
+    ASSERT_TRUE(s.captured) << compliant;
+    EXPECT_TRUE(s.grasp.made) << compliant;
+    EXPECT_FALSE(s.grasp.lost) << compliant;
+    EXPECT_GT(s.uncertainty.estimation_position_error_at_capture, 0.0);
+    const long by_capture = static_cast<long>(std::floor((s.capture_time - 0.05) * 20.0 + 1e-9)) + 1;
+    EXPECT_EQ(s.uncertainty.measurements, by_capture) << compliant;
+    EXPECT_GT(s.grasp.energy_lost, 0.0) << compliant;
+    if (!compliant) EXPECT_TRUE(s.held);
   }
 }
 
