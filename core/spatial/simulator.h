@@ -223,7 +223,7 @@ class SpatialSimulator : public CaptureLoop<SpatialSimulator, SpatialSummary, Sp
   VirtualWorkspace vw_;
   ReachShell shell_;
   TargetTrack track_;                          ///< a rigid target's rotation, integrated with the robot's RK4
-  SpatialTargetSensor sensor_;                 ///< sensing: the controller's grasp frame is the filter's prediction
+  SpatialTargetSensor sensor_;                 ///< sensing: the controller's grasp frame is the filter's prediction (stopped at contact, end_step)
   // The grasp (capture.grasp_model, core/spatial/grasp.h).
   /// Weld at the capture state (t, q_, v_): the impulse, the target onto the link, stage 0 again.
   void grasp_weld(double t);
