@@ -451,5 +451,32 @@ TEST(Campaign, StatisticsOfTheGraspFigures) {
   EXPECT_EQ(io::statistics_table(io::sweep_statistics(sw, results)).find("contact"), std::string::npos);
 }
 
+// The sensed RIGID grasp campaign (docs/capture.md "The grasp"): a GRID of 3 noise levels x 50 sensing seeds,
+// LSE and LS, on the shipped sensed RIGID paper case. The campaign itself is not run here (test_grasp runs a few
+// of its seeds).
+TEST(Campaign, TheSensedGraspCampaignIsWhatTheDocsSay) {
+  const std::string dir = std::string(CAPTURE_SOURCE_DIR) + "/scenarios/campaigns";
+  std::string text, err;
+  ASSERT_TRUE(io::read_file(dir + "/paper_45deg_sensed_rigid_grasp.json", text, err)) << err;
+  v1::Sweep sw;
+  io::FieldError fe;
+  ASSERT_TRUE(io::parse_json_strict(text, sw, fe)) << fe.to_string();
+  ASSERT_TRUE(io::prepare_sweep(sw, dir).empty()) << dump(io::prepare_sweep(sw, dir));
+  EXPECT_EQ(sw.design(), v1::Sweep::GRID);
+  EXPECT_EQ(io::sweep_size(sw), 150);
+  ASSERT_EQ(sw.solvers_size(), 2);
+  EXPECT_EQ(io::sweep_solver_label(sw, 0), "LSE");
+  EXPECT_EQ(io::sweep_solver_label(sw, 1), "LS");
+  ASSERT_EQ(sw.parameters_size(), 2);
+  EXPECT_EQ(sw.parameters(0).field(), "sensing.position_noise");
+  EXPECT_EQ(sw.parameters(0).values_size(), 3);
+  EXPECT_EQ(sw.parameters(1).field(), "sensing.seed");
+  EXPECT_EQ(sw.parameters(1).values_size(), 50);
+  const v1::Scenario& b = sw.base();
+  EXPECT_EQ(b.capture().grasp_model(), v1::Capture::RIGID);
+  EXPECT_TRUE(b.target().has_inertial());
+  EXPECT_TRUE(b.has_sensing());
+}
+
 }  // namespace
 }  // namespace capture
