@@ -217,6 +217,10 @@ capture_test(test_estimation_loop "integration" capture_scenario)
 # MuJoCo given the plant's parameters agrees with the engines' accelerations and reaction.
 capture_test(test_plant "unit" capture_scenario)
 capture_peer_test(test_plant_mujoco capture_scenario mujoco::mujoco)
+# SPART's files run open loop and every logged row replayed in MuJoCo (damping, Coulomb friction as applied torque).
+capture_peer_test(test_field_mujoco_replay capture_scenario mujoco::mujoco)
+# A reactionless capture with LSE on the mounted KUKA iiwa (and its LS twin).
+capture_test(test_field_reactionless "integration" capture_scenario)
 
 # Joint torque limits, 3-D attitude recovery.
 capture_test(test_actuators "integration" capture_scenario)
