@@ -102,6 +102,31 @@ TEST(FieldReactionless, MountedKukaIiwaCapturesWithoutReactionUnderLse) {
   EXPECT_TRUE(on.s.captured);
   EXPECT_LT(on.s.min_reaction_sigma, 0.02);
   EXPECT_GT(on.s.max_abs_reaction_torque, 1e-3);
+
+  // On the axis, a start posture alone can do it too, from the few postures where sigma(R P)/|R| > 0.03
+  // (1.3 % of 20000 uniform draws; docs/robots.md): this one, the target 3.6 cm from the point, the same drift.
+  v1::Scenario posture = on_axis;
+  const double q[7] = {0.82312, 0.388495, -0.859574, 1.33765, -0.0836324, 1.642, -2.04098};  // [rad]
+  for (int i = 0; i < 7; ++i) posture.mutable_initial_state()->set_q(i, q[i]);
+  {
+    const spatial::SpatialScenario ss = io::to_spatial(posture);
+    spatial::SpatialWorkspace ws(ss.model);
+    spatial::forward_kinematics(ss.model, ss.q0, ss.v0, ws);
+    const spatial::Vector3d p0 = spatial::frame_point(ss.model, ws, ss.ee_frame, ss.ee_offset).position;
+    auto* tp = posture.mutable_target()->mutable_position();
+    tp->set_x(p0.x() + 0.03);
+    tp->set_y(p0.y() - 0.02);
+    tp->set_z(p0.z() + 0.02);
+  }
+  const Figs pos = run(posture);
+  std::printf("[ field ] on the axis, from a posture far from the singularity: peak |T| %.3g N m, min sigma %.3g, "
+              "peak |qd| / limit %.3g\n",
+              pos.s.max_abs_reaction_torque, pos.s.min_reaction_sigma, pos.max_qd_over_limit);
+  EXPECT_TRUE(pos.s.captured);
+  EXPECT_TRUE(pos.s.held);
+  EXPECT_LT(pos.s.max_abs_reaction_torque, 1e-9);
+  EXPECT_GT(pos.s.min_reaction_sigma, 0.02);
+  EXPECT_LT(pos.max_qd_over_limit, 1.0);
 }
 
 }  // namespace
