@@ -208,11 +208,37 @@ pyb::tuple simulate(const pyb::handle& scenario, const std::optional<double>& re
   return pyb::make_tuple(parse_csv(out.csv), summary);
 }
 
-pyb::list validate(const pyb::handle& scenario, const std::optional<std::string>& robots) {
+/// The warnings of capture-sim validate (what loading the URDF assumed), as Violation(field, rule); the
+/// scenario's own JSON and URDF file must be readable (else: none, the violations say why).
+pyb::list load_warnings(const ScenarioSource& src, const std::string& robots) {
   pyb::list out;
   auto violation = pyb::module_::import("capture._errors").attr("Violation");
+  v1::Scenario msg;
+  io::FieldError fe;
+  if (!io::parse_scenario_json(src.text, msg, fe)) return out;
+  const std::string dir = src.path.empty() ? "." : fs::path(src.path).parent_path().string();
+  if (!io::resolve_urdf_file(msg, dir, io::robots_dir(robots), fe)) return out;
+  std::vector<io::FieldError> warnings;
+  (void)io::validate(msg, warnings);
+  for (const auto& w : warnings) out.append(violation(w.field, w.rule));
+  return out;
+}
+
+pyb::object validate(const pyb::handle& scenario, const std::optional<std::string>& robots, bool return_warnings) {
+  pyb::list out;
+  auto violation = pyb::module_::import("capture._errors").attr("Violation");
+  if (return_warnings) {
+    pyb::object violations = validate(scenario, robots, false);
+    pyb::list warnings;
+    try {
+      warnings = load_warnings(scenario_source(scenario), robots_arg(robots));
+    } catch (const ScenarioInvalid&) {  // unreadable: the violations say so
+    }
+    return pyb::make_tuple(violations, warnings);
+  }
   try {
-    const v1::Scenario sc = load_scenario(scenario_source(scenario), robots_arg(robots), false);
+    const ScenarioSource src = scenario_source(scenario);
+    const v1::Scenario sc = load_scenario(src, robots_arg(robots), false);
     // capture-sim validate: the checks the run makes before its first step (plans, the LSEI plan search).
     std::string failure;
     if (io::is_spatial(sc)) {
@@ -337,9 +363,11 @@ strings and non-finite doubles "Infinity"/"NaN", as protobuf's JSON prints them.
 realtime_factor: override sim.realtime_factor (None: the scenario's; 0 unpaced). An unnamed scenario from a
 path is named after the path, as capture-sim run does. The GIL is released while the simulation runs;
 Ctrl-C interrupts it (KeyboardInterrupt). Invalid scenarios raise capture.ScenarioError.)doc");
-  m.def("validate", &validate, "scenario"_a, "robots"_a = pyb::none(),
+  m.def("validate", &validate, "scenario"_a, "robots"_a = pyb::none(), "return_warnings"_a = false,
         "Every violation of a scenario (list of capture.Violation(field, rule); empty when valid), with "
-        "capture-sim validate's plan check (field 'plan').");
+        "capture-sim validate's plan check (field 'plan'). return_warnings=True: (violations, warnings), the "
+        "warnings what loading the URDF assumed (capture-sim validate's 'warning:' lines; field 'robot.urdf', "
+        "'robot.joint_losses.off', ...), as Violation(field, rule) too.");
   m.def("sweep_files", &sweep_files, "sweep"_a, "jobs"_a = pyb::none(), "robots"_a = pyb::none(),
         "(sweep.csv text, statistics.json text) of a sweep (dict, JSON text or path), as `capture-sim sweep` "
         "writes them; points run on `jobs` threads (default: every core), the GIL released. capture.sweep parses them.");

@@ -542,3 +542,63 @@ def test_absurd_arguments_raise_python_errors_never_crash(source_dir, tmp_path):
     assert "survived" in r.stdout
     # Only a value a scenario could hold anyway may pass: nothing here is one.
     assert "accepted: []" in r.stdout, r.stdout
+
+
+# ---------------------------------------------------------------------- URDF warnings, the mount
+
+SPART_IIWA = "scenarios/field/spart_kuka_iiwa_mounted_reactionless_lse.json"
+
+
+def cli_warnings(capture_sim, path):
+    """capture-sim validate's 'FILE: warning: field: rule' lines, as 'field: rule'."""
+    r = subprocess.run([capture_sim, "validate", str(path)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    return [line.split(": warning: ", 1)[1] for line in r.stderr.splitlines() if ": warning: " in line]
+
+
+def test_validate_returns_the_warnings_capture_sim_prints(source_dir, capture_sim, tmp_path):
+    path = source_dir / SPART_IIWA
+    violations, warnings = capture.validate(path, return_warnings=True)
+    assert violations == []
+    assert [str(w) for w in warnings] == cli_warnings(capture_sim, path)
+    # SPART's iiwa: <dynamics damping="0.5"> on each of its 7 joints, one warning each, on robot.urdf
+    assert len(warnings) == 7
+    assert all(isinstance(w, capture.Violation) and w.field == "robot.urdf" for w in warnings)
+    assert all("damping" in w.rule for w in warnings)
+    assert capture.validate(path) == []  # without the keyword: the violations only, as before
+    # the joint losses switched off: one warning more, on the field that did it
+    sc = json.loads(path.read_text())
+    sc["robot"]["joint_losses"] = {"off": True}
+    off = tmp_path / "off.json"
+    off.write_text(json.dumps(sc))
+    v2, w2 = capture.validate(off, return_warnings=True)
+    assert v2 == []
+    assert [str(w) for w in w2] == cli_warnings(capture_sim, off)
+    assert w2[-1].field == "robot.joint_losses.off"
+    # an invalid scenario: its violations and the warnings loading still made
+    sc["robot"]["mount"]["mass"] = 0
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(sc))
+    v3, _ = capture.validate(bad, return_warnings=True)
+    assert [v.field for v in v3] == ["robot.mount.mass"]
+    assert v3 == capture.validate(bad)
+    # a planar scenario loads no URDF: no warnings
+    assert capture.validate(source_dir / PAPER, return_warnings=True) == ([], [])
+
+
+def test_the_mount_makes_the_base(source_dir):
+    """robot.mount through the bindings: the base is the mount's body (its frame name), carrying its mass."""
+    model = capture.Model.from_scenario(source_dir / SPART_IIWA)
+    sc = json.loads((source_dir / SPART_IIWA).read_text())
+    assert model.kind == "urdf"
+    assert model.n == 7
+    assert model.body_names[0] == sc["robot"]["mount"]["name"] == "bus"
+    # SPART's iiwa links 1..7: 4 + 4 + 3 + 2.7 + 1.7 + 1.8 + 0.3 kg; link 0 is massless; the bus 200 kg
+    assert model.total_mass == pytest.approx(200.0 + 17.5, rel=1e-12)
+    q, v = model.initial_state
+    H = model.mass_matrix(q)
+    assert H[0, 0] == pytest.approx(217.5, rel=1e-12)  # the whole system's mass on the base's translation
+    traj, summary = capture.simulate(source_dir / SPART_IIWA)
+    assert summary["captured"] and summary["held"]
+    assert summary["max_abs_reaction_torque"] < 1e-9  # LSE reactionless (docs/robots.md)
+    assert len(summary["warnings"]) == 7
