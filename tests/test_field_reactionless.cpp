@@ -2,7 +2,7 @@
 // spacecraft base: SPART's kuka_iiwa.urdf on the 200 kg bus of the field
 // scenarios, the capture point a tool point 0.3 m off joint 7's axis
 // (robot.end_effector.offset), FREE_SHAPE POSITION with the three reaction
-// moments zeroed (docs/robots.md "A reactionless capture on the KUKA iiwa").
+// moments zeroed (docs/robots.md "A reactionless capture on the KUKA iiwa"); kuka_lwr the same way.
 // LSE transfers no reaction (peak |T| at round-off) and the base does not
 // turn; LS on the same capture does both. With the capture point at link 7's
 // origin (on joint 7's axis, 0.081 m from the wrist centre) the same start is
@@ -48,9 +48,8 @@ Figs run(const v1::Scenario& sc) {
   return r;
 }
 
-TEST(FieldReactionless, MountedKukaIiwaCapturesWithoutReactionUnderLse) {
-  const v1::Scenario lse_sc = test::load_scenario("field/spart_kuka_iiwa_mounted_reactionless_lse.json");
-  const v1::Scenario ls_sc = test::load_scenario("field/spart_kuka_iiwa_mounted_reactionless_ls.json");
+/// The LSE scenario and its LS twin: LSE reactionless, LS not, both captured and held within the velocity limits.
+void lse_reactionless_ls_not(const v1::Scenario& lse_sc, const v1::Scenario& ls_sc) {
   EXPECT_TRUE(io::validate(lse_sc).empty());
   EXPECT_TRUE(io::validate(ls_sc).empty());
   // the twins differ in the solver only
@@ -77,6 +76,17 @@ TEST(FieldReactionless, MountedKukaIiwaCapturesWithoutReactionUnderLse) {
   EXPECT_GT(ls.max_base_omega, 1e-4);
   // Far from the algorithmic singularity all along (the bound band is sigma < 0.02).
   EXPECT_GT(lse.s.min_reaction_sigma, 0.05);
+}
+
+TEST(FieldReactionless, MountedKukaLwrCapturesWithoutReactionUnderLse) {
+  lse_reactionless_ls_not(test::load_scenario("field/spart_kuka_lwr_mounted_reactionless_lse.json"),
+                          test::load_scenario("field/spart_kuka_lwr_mounted_reactionless_ls.json"));
+}
+
+TEST(FieldReactionless, MountedKukaIiwaCapturesWithoutReactionUnderLse) {
+  const v1::Scenario lse_sc = test::load_scenario("field/spart_kuka_iiwa_mounted_reactionless_lse.json");
+  const v1::Scenario ls_sc = test::load_scenario("field/spart_kuka_iiwa_mounted_reactionless_ls.json");
+  lse_reactionless_ls_not(lse_sc, ls_sc);
 
   // The capture point moved back to link 7's origin (on joint 7's axis): the same start, the same target
   // relative to the point, nearly singular reaction rows, LSE bounded toward LS and not reactionless.
