@@ -14,6 +14,10 @@
 #include <cmath>
 #include <cstdio>
 
+#include <random>
+#include <vector>
+
+#include "core/spatial/jacobian.h"
 #include "core/spatial/simulator.h"
 #include "scenario/scenario_io.h"
 #include "tests/shipped_scenario.h"
@@ -137,6 +141,102 @@ TEST(FieldReactionless, MountedKukaIiwaCapturesWithoutReactionUnderLse) {
   EXPECT_LT(pos.s.max_abs_reaction_torque, 1e-9);
   EXPECT_GT(pos.s.min_reaction_sigma, 0.02);
   EXPECT_LT(pos.max_qd_over_limit, 1.0);
+}
+
+/// sigma(R P) / |R| (the solver's figure: POSITION, XYZ, at rest) at `draws` postures uniform within the joint
+/// limits clipped to +-3 rad (std::mt19937 seed 1), sorted.
+std::vector<double> sigma_sample(const spatial::SpatialScenario& s, int draws) {
+  const spatial::SpatialModel& m = s.model;
+  std::mt19937 rng(1);
+  spatial::SpatialWorkspace ws(m);
+  IkProblem p;
+  spatial::EndEffectorState es;
+  const spatial::VecV v = spatial::VecV::Zero(6 + m.n);
+  std::vector<double> out;
+  for (int t = 0; t < draws; ++t) {
+    spatial::VecQ q = s.q0;
+    for (int j = 0; j < m.n; ++j)
+      q[7 + j] = std::uniform_real_distribution<double>(std::max(m.limits[j + 1].lower, -3.0),
+                                                        std::min(m.limits[j + 1].upper, 3.0))(rng);
+    spatial::generalized_jacobian(m, q, v, spatial::EndEffectorFrame{s.ee_frame, s.ee_offset, Eigen::Matrix3d::Identity()},
+                                  spatial::TaskKind::kPosition, spatial::ReactionAxes::kXYZ, 1.0, ws, p, es);
+    SolverOptions o;
+    o.kind = SolverKind::kLSE;
+    const IkRowVec xdd = IkRowVec::Zero(3);
+    const IkVec lo = IkVec::Constant(m.n, -kInf), hi = IkVec::Constant(m.n, kInf);
+    IkVec qdd;
+    SolverReport rep;
+    solve_ik(o, p, xdd, lo, hi, qdd, rep);
+    out.push_back(rep.reaction_sigma_relative);
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+double above(const std::vector<double>& x, double level) {
+  return static_cast<double>(x.end() - std::upper_bound(x.begin(), x.end(), level)) / static_cast<double>(x.size());
+}
+
+// The figures of docs/robots.md "A reactionless capture on the KUKA iiwa": over 20000 postures, the capture
+// point decides how far the reaction rows are from their algorithmic singularity; where the arm sits on the
+// base does not.
+TEST(FieldReactionless, TheCapturePointNotTheMountPlacementDecidesTheSingularity) {
+  const v1::Scenario shipped = test::load_scenario("field/spart_kuka_iiwa_mounted_free_shape_lse.json");
+  constexpr int kDraws = 20000;
+  auto stats = [&](const v1::Scenario& sc, const char* what) {
+    const std::vector<double> x = sigma_sample(io::to_spatial(sc), kDraws);
+    std::printf("[ sigma ] %-44s median %.3g  90%% %.3g  max %.3g  > 0.02: %.1f %%  > 0.03: %.1f %%\n", what,
+                x[x.size() / 2], x[x.size() * 9 / 10], x.back(), 100 * above(x, 0.02), 100 * above(x, 0.03));
+    return x;
+  };
+  auto at_point = [&](double x, double y, double z) {  // [m] end_effector.offset in lbr_iiwa_link_7
+    v1::Scenario sc = shipped;
+    auto* o = sc.mutable_robot()->mutable_end_effector()->mutable_offset()->mutable_position();
+    o->set_x(x);
+    o->set_y(y);
+    o->set_z(z);
+    return sc;
+  };
+  const auto wrist = stats(at_point(0, 0, -0.081), "point: the wrist centre");
+  const auto link7 = stats(shipped, "point: link 7's origin (on joint 7's axis)");
+  const auto tool_on = stats(at_point(0, 0, 0.3), "point: a tool on the axis (0, 0, 0.3) m");
+  const auto tool_off = stats(at_point(0.3, 0, 0.1), "point: a tool off the axis (0.3, 0, 0.1) m");
+  EXPECT_LT(wrist.back(), 0.02);               // no posture leaves the bound's band
+  EXPECT_LT(link7[link7.size() / 2], 0.01);
+  EXPECT_LT(above(link7, 0.02), 0.1);
+  EXPECT_GT(above(tool_off, 0.02), 0.4);        // off the axis: 44 % of postures
+  EXPECT_GT(tool_off[tool_off.size() / 2], 2.5 * link7[link7.size() / 2]);
+  EXPECT_GT(tool_on[tool_on.size() / 2], 1.5 * link7[link7.size() / 2]);
+
+  v1::Scenario side = shipped;  // joint 1's axis 0.5 m off the base's centre of mass
+  side.mutable_robot()->mutable_mount()->mutable_root_pose()->mutable_position()->set_x(0.5);
+  v1::Scenario face = shipped;  // on a side face, joint 1's axis along x
+  auto* rp = face.mutable_robot()->mutable_mount()->mutable_root_pose();
+  rp->mutable_position()->set_x(0.6);
+  rp->mutable_position()->set_z(0.0);
+  rp->mutable_orientation()->set_w(std::sqrt(0.5));
+  rp->mutable_orientation()->set_y(std::sqrt(0.5));
+  const double m0 = link7[link7.size() / 2];
+  for (const auto& [sc, what] : {std::pair{side, "mount: root 0.5 m sideways"}, std::pair{face, "mount: root on a side face"}}) {
+    const auto x = stats(sc, what);
+    EXPECT_LT(std::abs(x[x.size() / 2] / m0 - 1.0), 0.04) << what;
+  }
+  // The base's mass and inertia do matter, less than the point: a lighter base raises sigma.
+  auto base = [&](double mass, double I) {  // [kg], [kg m^2] about each axis
+    v1::Scenario sc = shipped;
+    sc.mutable_robot()->mutable_mount()->set_mass(mass);
+    auto* in = sc.mutable_robot()->mutable_mount()->mutable_inertia();
+    in->set_ixx(I);
+    in->set_iyy(I);
+    in->set_izz(I);
+    return sc;
+  };
+  const auto heavy = stats(base(1000, 500), "base: 1000 kg, 500 kg m^2");
+  const auto light = stats(base(50, 5), "base: 50 kg, 5 kg m^2");
+  const auto tiny = stats(base(20, 1), "base: 20 kg, 1 kg m^2");
+  EXPECT_LT(heavy[kDraws / 2], m0);
+  EXPECT_GT(light[kDraws / 2], m0);
+  EXPECT_GT(tiny[kDraws / 2], light[kDraws / 2]);
 }
 
 }  // namespace
