@@ -237,6 +237,15 @@ TEST(FieldReactionless, TheCapturePointNotTheMountPlacementDecidesTheSingularity
   EXPECT_LT(heavy[kDraws / 2], m0);
   EXPECT_GT(light[kDraws / 2], m0);
   EXPECT_GT(tiny[kDraws / 2], light[kDraws / 2]);
+
+  // kuka_lwr (the same bus), link 7's origin against the tool off the axis.
+  v1::Scenario lwr = test::load_scenario("field/spart_kuka_lwr_mounted_free_shape_lse.json");
+  const auto lwr7 = stats(lwr, "kuka_lwr, point: link 7's origin");
+  auto* o = lwr.mutable_robot()->mutable_end_effector()->mutable_offset()->mutable_position();
+  o->set_x(0.3);
+  o->set_z(0.1);
+  const auto lwr_tool = stats(lwr, "kuka_lwr, point: a tool off the axis");
+  EXPECT_GT(above(lwr_tool, 0.02), 3.0 * above(lwr7, 0.02));
 }
 
 }  // namespace
