@@ -15,6 +15,7 @@
 #include <cstdio>
 
 #include <random>
+#include <sstream>
 #include <vector>
 
 #include "core/spatial/jacobian.h"
@@ -175,6 +176,48 @@ std::vector<double> sigma_sample(const spatial::SpatialScenario& s, int draws) {
 
 double above(const std::vector<double>& x, double level) {
   return static_cast<double>(x.end() - std::upper_bound(x.begin(), x.end(), level)) / static_cast<double>(x.size());
+}
+
+// At the shipped start (q = 0, 0.6, 0, -1.2, 0, 0.6, 0 rad, capture point at link 7's origin): the singular
+// directions of R P (docs/robots.md): its kernel is joint 7, its weakest direction joint 5.
+TEST(FieldReactionless, AtTheShippedStartJoint7IsTheKernelAndJoint5TheWeakestDirection) {
+  const spatial::SpatialScenario s =
+      io::to_spatial(test::load_scenario("field/spart_kuka_iiwa_mounted_free_shape_lse.json"));
+  const spatial::SpatialModel& m = s.model;
+  spatial::SpatialWorkspace ws(m);
+  IkProblem p;
+  spatial::EndEffectorState es;
+  const spatial::VecV v = spatial::VecV::Zero(6 + m.n);
+  auto sigma = [&](spatial::ReactionAxes axes) {
+    spatial::generalized_jacobian(m, s.q0, v, spatial::EndEffectorFrame{s.ee_frame, s.ee_offset, Eigen::Matrix3d::Identity()},
+                                  spatial::TaskKind::kPosition, axes, 1.0, ws, p, es);
+    SolverOptions o;
+    o.kind = SolverKind::kLSE;
+    const IkVec lo = IkVec::Constant(m.n, -kInf), hi = IkVec::Constant(m.n, kInf);
+    IkVec qdd;
+    SolverReport rep;
+    solve_ik(o, p, IkRowVec::Zero(3), lo, hi, qdd, rep);
+    return rep.reaction_sigma_relative;
+  };
+  EXPECT_GT(sigma(spatial::ReactionAxes::kZ), 0.15);  // the z moment alone is easy to reach
+  const double solver_sigma = sigma(spatial::ReactionAxes::kXYZ);
+  // An independent SVD: R restricted to an orthonormal basis N of J*'s null space.
+  const Eigen::MatrixXd J = p.J, R = p.R_moment;
+  const Eigen::JacobiSVD<Eigen::MatrixXd> sj(J, Eigen::ComputeFullV);
+  const Eigen::MatrixXd N = sj.matrixV().rightCols(m.n - 3);
+  const Eigen::JacobiSVD<Eigen::MatrixXd> sr(R * N, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  const Eigen::Vector3d sv = sr.singularValues() / R.norm();
+  std::printf("[ start ] sigma(R P)/|R|: %.3g %.3g %.3g (solver %.3g); |R e_i|:", sv[0], sv[1], sv[2], solver_sigma);
+  for (int i = 0; i < m.n; ++i) std::printf(" %.2g", R.col(i).norm());
+  const Eigen::VectorXd weakest = N * sr.matrixV().col(2), kernel = N * sr.matrixV().col(3);
+  std::printf("\n[ start ] weakest direction %s\n[ start ] kernel %s\n",
+              (std::ostringstream() << weakest.transpose()).str().c_str(),
+              (std::ostringstream() << kernel.transpose()).str().c_str());
+  EXPECT_NEAR(sv[2], solver_sigma, 1e-9);
+  EXPECT_NEAR(sv[2], 8.70e-3, 0.01e-3);
+  EXPECT_GT(std::abs(kernel[6]), 0.9998);   // joint 7
+  EXPECT_GT(std::abs(weakest[4]), 0.96);    // joint 5
+  EXPECT_LT(R.col(6).norm(), 1e-3 * R.col(0).norm());  // joint 7 makes almost no moment
 }
 
 // The figures of docs/robots.md "A reactionless capture on the KUKA iiwa": over 20000 postures, the capture
