@@ -220,6 +220,10 @@ capture_peer_test(test_plant_mujoco capture_scenario mujoco::mujoco)
 # The grasp after contact: the welded stack (RIGID) and the spring-damper wrench on both bodies (COMPLIANT)
 # against MuJoCo given the run's logged states and torques.
 capture_peer_test(test_grasp_mujoco capture_scenario mujoco::mujoco)
+# SPART's files run open loop and every logged row replayed in MuJoCo (damping, Coulomb friction as applied torque).
+capture_peer_test(test_field_mujoco_replay capture_scenario mujoco::mujoco)
+# A reactionless capture with LSE on the mounted KUKA iiwa (and its LS twin).
+capture_test(test_field_reactionless "integration" capture_scenario)
 
 # Joint torque limits, 3-D attitude recovery.
 capture_test(test_actuators "integration" capture_scenario)
