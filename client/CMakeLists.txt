@@ -1,4 +1,4 @@
-add_library(capture_plot STATIC plot.cpp plot_script.cpp)
+add_library(capture_plot STATIC plot.cpp plot_script.cpp map.cpp map_script.cpp)
 target_link_libraries(capture_plot PUBLIC capture_scenario)
 add_executable(capture-sim capture_sim.cpp)
 target_link_libraries(capture-sim PRIVATE capture_scenario capture_plot)

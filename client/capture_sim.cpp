@@ -6,6 +6,8 @@
 //   capture-sim sweep SWEEP.json --out DIR [--index K] [--jobs N]
 //   capture-sim sweep-merge DIR
 //   capture-sim plot-sweep DIR --out FIGDIR [--x FIELD]...
+//   capture-sim map SCENARIO --x MIN:MAX:N --y MIN:MAX:N --out DIR [--plane xy|xz|yz --at V]
+//                   [--solvers LSE,LS] [--threshold T] [--jobs N] [--index K] [--trajectories]
 //
 // Exit status: 0 ok; 1 bad input (validation errors name the field and the
 // rule); 2 the run ended FAILED (reason in summary.json and on stderr).
@@ -21,6 +23,7 @@
 #include "scenario/scenario_io.h"
 #include "scenario/statistics.h"
 #include "scenario/sweep.h"
+#include "map.h"
 #include "plot.h"
 #include "ros2/run_mcap.h"
 
@@ -74,15 +77,16 @@ bool write_file(const fs::path& p, const std::string& s) {
   return std::fclose(f) == 0 && ok;
 }
 
-/// trajectory.csv in `out` (created), buffered; null with a message on failure.
-std::FILE* open_csv(const std::string& out, fs::path& csv) {
+/// trajectory.csv in `out` (created), buffered; null with a message on failure. keep false
+/// (capture-sim map): the rows go to /dev/null (the run and its summary are the same).
+std::FILE* open_csv(const std::string& out, fs::path& csv, bool keep = true) {
   std::error_code ec;
   fs::create_directories(out, ec);
   if (ec) {
     std::cerr << "capture-sim: cannot create " << out << ": " << ec.message() << "\n";
     return nullptr;
   }
-  csv = fs::path(out) / "trajectory.csv";
+  csv = keep ? fs::path(out) / "trajectory.csv" : fs::path("/dev/null");
   std::FILE* f = std::fopen(csv.c_str(), "wb");
   if (!f) std::cerr << "capture-sim: cannot write " << csv << "\n";
   return f;
@@ -106,11 +110,12 @@ bool write_results(const std::string& out, const v1::Scenario& msg, const v1::Ru
 
 /// A URDF robot's run: open loop or closed loop (FREE_SHAPE,
 /// PARAMETRIC); spatial trajectory.csv ("spatial/1").
-int run_spatial_to_dir(const v1::Scenario& msg, const std::string& out, double rtf, v1::RunSummary& summary, bool quiet) {
+int run_spatial_to_dir(const v1::Scenario& msg, const std::string& out, double rtf, v1::RunSummary& summary, bool quiet,
+                       bool keep_csv) {
   spatial::SpatialScenario sc = io::to_spatial(msg);
   if (rtf >= 0) sc.sim.realtime_factor = rtf;
   fs::path csv;
-  std::FILE* f = open_csv(out, csv);
+  std::FILE* f = open_csv(out, csv, keep_csv);
   if (!f) return 1;
   std::vector<char> buf(1 << 20);
   std::setvbuf(f, buf.data(), _IOFBF, buf.size());
@@ -147,12 +152,13 @@ int run_spatial_to_dir(const v1::Scenario& msg, const std::string& out, double r
 
 /// Runs one scenario into `out` (trajectory.csv, summary.json, timing.json).
 /// Returns 0, 1 (I/O error) or 2 (the run FAILED); fills `summary`.
-int run_to_dir(const v1::Scenario& msg, const std::string& out, double rtf, v1::RunSummary& summary, bool quiet) {
-  if (io::is_spatial(msg)) return run_spatial_to_dir(msg, out, rtf, summary, quiet);
+int run_to_dir(const v1::Scenario& msg, const std::string& out, double rtf, v1::RunSummary& summary, bool quiet,
+               bool keep_csv = true) {
+  if (io::is_spatial(msg)) return run_spatial_to_dir(msg, out, rtf, summary, quiet, keep_csv);
   Scenario sc = io::to_core(msg);
   if (rtf >= 0) sc.sim.realtime_factor = rtf;
   fs::path csv;
-  std::FILE* f = open_csv(out, csv);
+  std::FILE* f = open_csv(out, csv, keep_csv);
   if (!f) return 1;
   std::vector<char> buf(1 << 20);
   std::setvbuf(f, buf.data(), _IOFBF, buf.size());
@@ -247,7 +253,8 @@ std::string run_dir(const v1::Sweep& sw, const std::string& out, long k, int j) 
 
 /// Runs point k into its folder (with point.json: the index and values),
 /// once per solver of Sweep.solvers (each in its own subfolder).
-std::vector<v1::RunSummary> run_point(const v1::Sweep& sw, long k, const std::string& out) {
+/// keep_csv false (capture-sim map): no trajectory.csv, the summaries only.
+std::vector<v1::RunSummary> run_point(const v1::Sweep& sw, long k, const std::string& out, bool keep_csv = true) {
   fs::create_directories(point_dir(out, k));
   const auto values = io::sweep_point(sw, k);
   std::string pj = "{\"index\": " + std::to_string(k) + ", \"values\": [";
@@ -263,7 +270,7 @@ std::vector<v1::RunSummary> run_point(const v1::Sweep& sw, long k, const std::st
     const std::string dir = run_dir(sw, out, k, j);
     fs::create_directories(dir);
     if (io::valid_point_scenario(sw, k, j, sc, s)) {
-      if (run_to_dir(sc, dir, 0.0, s, true) == 1) s.set_outcome("IO_ERROR");
+      if (run_to_dir(sc, dir, 0.0, s, true, keep_csv) == 1) s.set_outcome("IO_ERROR");
       continue;
     }
     write_file(fs::path(dir) / "summary.json", io::summary_json(s));
@@ -314,6 +321,19 @@ int merge(const v1::Sweep& sw, const std::string& out) {
   return missing ? 1 : 0;
 }
 
+/// Runs the points of `sw` on `jobs` threads, skipping those with skip[k] set.
+void run_points(const v1::Sweep& sw, const std::string& out, int jobs, const std::vector<bool>& skip, bool keep_csv) {
+  const long n = io::sweep_size(sw);
+  std::atomic<long> next{0};
+  std::vector<std::thread> pool;
+  for (int j = 0; j < std::max(1, jobs); ++j)
+    pool.emplace_back([&] {
+      for (long k; (k = next++) < n;)
+        if (skip.empty() || !skip[static_cast<std::size_t>(k)]) run_point(sw, k, out, keep_csv);
+    });
+  for (auto& t : pool) t.join();
+}
+
 int cmd_sweep(const std::string& file, const std::string& out, long index, int jobs) {
   v1::Sweep sw;
   if (!load_sweep(file, sw)) return 1;
@@ -342,13 +362,7 @@ int cmd_sweep(const std::string& file, const std::string& out, long index, int j
     }
     return io_error ? 1 : 0;
   }
-  std::atomic<long> next{0};
-  std::vector<std::thread> pool;
-  for (int j = 0; j < std::max(1, jobs); ++j)
-    pool.emplace_back([&] {
-      for (long k; (k = next++) < n;) run_point(sw, k, out);
-    });
-  for (auto& t : pool) t.join();
+  run_points(sw, out, jobs, {}, true);
   return merge(sw, out);
 }
 
@@ -416,6 +430,162 @@ int cmd_sweep_merge(const std::string& out) {
   v1::Sweep sw;
   if (!load_recorded_sweep(out, sw)) return 1;
   return merge(sw, out);
+}
+
+// ------------------------------------------------------------------ maps
+
+/// The summary of run (k, j) of a sweep folder; false when it has none (not run yet).
+bool read_run_summary(const v1::Sweep& sw, const std::string& out, long k, int j, v1::RunSummary& s) {
+  std::string text, err;
+  return io::read_file((fs::path(run_dir(sw, out, k, j)) / "summary.json").string(), text, err) &&
+         io::parse_summary_json(text, s, err);
+}
+
+struct MapOptions {
+  std::string x, y, plane, solvers = "LSE,LS";
+  double at = 0;
+  bool has_at = false;  // --at given
+  double threshold = 1e-9;
+  long index = -1;
+  int jobs = 1;
+  bool trajectories = false;
+};
+
+/// capture-sim map: a GRID sweep of target.position over a plane (client/map.h, docs/maps.md),
+/// resumable (points with every summary are not run again), then map.csv, map.json and the figures.
+int cmd_map(const std::string& file, const std::string& out, const MapOptions& o) {
+  map::Request rq;
+  std::string err;
+  bool ok = map::parse_axis("--x", o.x, rq.x, err);
+  if (!ok) std::cerr << "capture-sim: " << err << "\n";
+  if (!map::parse_axis("--y", o.y, rq.y, err)) {
+    std::cerr << "capture-sim: " << err << "\n";
+    ok = false;
+  }
+  if (!map::parse_solvers(o.solvers, rq.solvers, err)) {
+    std::cerr << "capture-sim: " << err << "\n";
+    ok = false;
+  }
+  if (!ok) return 1;
+  rq.plane = o.plane;
+  rq.has_at = o.has_at;
+  rq.at = o.at;
+  rq.threshold = o.threshold;
+  v1::Scenario msg;
+  if (!load(file, msg)) return 1;
+  if (msg.name().empty()) msg.set_name(fs::path(file).stem().string());
+  map::Map m;
+  std::vector<std::string> errors;
+  if (!map::make_map(msg, rq, m, errors)) {
+    for (const auto& e : errors) std::cerr << "capture-sim: " << io::escape_control(e) << "\n";
+    return 1;
+  }
+  const v1::Sweep& sw = m.sweep;
+  const long n = io::sweep_size(sw);
+  const int ns = io::sweep_solver_count(sw);
+  if (o.index >= n) {
+    std::cerr << "capture-sim: --index " << o.index << " is out of range: the map has " << n << " cells (0.." << n - 1 << ")\n";
+    return 1;
+  }
+  std::error_code ec;
+  fs::create_directories(out, ec);
+  if (ec) {
+    std::cerr << "capture-sim: cannot create " << out << ": " << ec.message() << "\n";
+    return 1;
+  }
+  // The recorded sweep: a folder of another map (or sweep) is refused, not mixed with this one.
+  const fs::path recorded = fs::path(out) / "sweep.json";
+  const std::string sweep_text = io::message_json(sw);
+  if (fs::exists(recorded)) {
+    std::string text;
+    if (!io::read_file(recorded.string(), text, err) || text != sweep_text) {
+      std::cerr << "capture-sim: --out " << out << " holds another map or sweep (its sweep.json differs from this map's): "
+                << "choose another folder, or remove it\n";
+      return 1;
+    }
+  } else if (!write_file(recorded, sweep_text)) {
+    std::cerr << "capture-sim: cannot write " << recorded << "\n";
+    return 1;
+  }
+  if (o.index >= 0) {  // one cell, as a Kubernetes Indexed Job completion; a later map call gathers
+    const auto results = run_point(sw, o.index, out, o.trajectories);
+    bool io_error = false;
+    for (std::size_t j = 0; j < results.size(); ++j) {
+      std::printf("cell %ld %s: %s captured=%s\n", o.index, m.solvers[j].c_str(), results[j].outcome().c_str(),
+                  results[j].captured() ? "yes" : "no");
+      io_error |= results[j].outcome() == "IO_ERROR";
+    }
+    return io_error ? 1 : 0;
+  }
+  std::vector<bool> done(static_cast<std::size_t>(n), false);
+  long resumed = 0;
+  for (long k = 0; k < n; ++k) {
+    bool all = true;
+    for (int j = 0; j < ns && all; ++j) {
+      v1::RunSummary s;
+      all = read_run_summary(sw, out, k, j, s) && s.outcome() != "IO_ERROR";
+    }
+    done[static_cast<std::size_t>(k)] = all;
+    resumed += all;
+  }
+  const auto wall0 = std::chrono::steady_clock::now();
+  run_points(sw, out, o.jobs, done, o.trajectories);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  // sweep.csv and statistics.json, as capture-sim sweep leaves them (plot-sweep, sweep-merge read the folder too).
+  const int merged = merge(sw, out);
+  std::vector<map::Cell> cells;
+  long missing = 0;
+  for (long k = 0; k < n; ++k)
+    for (int j = 0; j < ns; ++j) {
+      v1::RunSummary s;
+      const bool have = read_run_summary(sw, out, k, j, s);
+      missing += !have;
+      cells.push_back(map::cell(m, sw.base(), k, j, have ? &s : nullptr));
+    }
+  if (!write_file(fs::path(out) / "map.csv", map::map_csv(m, cells)) ||
+      !write_file(fs::path(out) / "map.json", map::map_json(m, missing))) {
+    std::cerr << "capture-sim: cannot write " << out << "/map.csv, map.json\n";
+    return 1;
+  }
+  std::printf("%s/map.csv: %zu x %zu cells x %d solvers, %ld runs in %.1f s (--jobs %d)%s, %ld missing\n", out.c_str(),
+              m.xs.size(), m.ys.size(), ns, (n - resumed) * ns, wall, o.jobs,
+              resumed ? (", " + std::to_string(resumed) + " cells already run").c_str() : "", missing);
+  if (const int rs = map::region_solver(m); rs >= 0) {
+    long in = 0;
+    for (const auto& c : cells) in += c.solver == rs && c.reactionless;
+    std::printf("%s reactionless (captured, peak |T| <= %g N m) in %ld of %ld cells\n", m.solvers[rs].c_str(), m.threshold, in, n);
+  }
+  std::printf("%s/map.json\n", out.c_str());
+  // The figures: as capture-sim plot draws them; without gnuplot the map files stand alone.
+  std::vector<plot::Script> scripts;
+  if (!map::map_scripts(m, cells, scripts, err)) {  // a label gnuplot must not see: nothing drawn
+    std::cerr << "capture-sim: figures: " << io::escape_control(err) << "\n";
+    return 1;
+  }
+  if (!plot::gnuplot_available()) {
+    std::cerr << "capture-sim: figures skipped: gnuplot is not on PATH (Debian package gnuplot-nox); "
+              << out << "/map.csv and map.json are written\n";
+    return merged == 0 && missing == 0 ? 0 : 1;
+  }
+  for (int j = 0; j < ns; ++j)
+    if (!plot::write_plot_file((fs::path(out) / map::map_data(j)).string(), map::map_data_text(m, cells, j), err)) {
+      std::cerr << "capture-sim: " << io::escape_control(err) << "\n";
+      return 1;
+    }
+  if (!plot::write_plot_file((fs::path(out) / map::kMapRegionData).string(), map::map_region_text(m, cells), err) ||
+      !plot::write_plot_file((fs::path(out) / map::kMapMarksData).string(), map::map_marks_text(m), err)) {
+    std::cerr << "capture-sim: " << io::escape_control(err) << "\n";
+    return 1;
+  }
+  for (const auto& sc : scripts)
+    if (!plot::render_script(out, sc, err)) {
+      std::cerr << "capture-sim: " << io::escape_control(err) << "\n";
+      return 1;
+    }
+  std::printf("%s:", out.c_str());
+  for (std::size_t i = 0; i < scripts.size(); ++i) std::printf("%s %s", i ? "," : "", scripts[i].name.c_str());
+  std::printf(" (.png, .svg)\n");
+  return merged == 0 && missing == 0 ? 0 : 1;
 }
 
 int cmd_compare(const std::vector<std::string>& dirs) {
@@ -502,7 +672,28 @@ int main(int argc, char** argv) {
                      "figures scattered against every swept parameter (default: max_abs_reaction_torque "
                      "base_attitude_drift; also capture_time, max_abs_ddq, time_saturated, "
                      "estimation_position_error_at_capture)");
+  MapOptions mo;
+  mo.jobs = jobs;
+  auto* mapc = app.add_subcommand("map", "a reactionless capture map: the target's start position over a plane, "
+                                          "each cell run per solver (map.csv, map.json, heat maps; docs/maps.md)");
+  mapc->add_option("scenario", file, "scenario JSON (capture.v1.Scenario)")->required();
+  mapc->add_option("--x", mo.x, "the plane's first axis: MIN:MAX:N (target position at t = 0 [m], N >= 2)")->required();
+  mapc->add_option("--y", mo.y, "the plane's second axis: MIN:MAX:N")->required();
+  mapc->add_option("--plane", mo.plane, "URDF robots: xy (default), xz or yz (--x, --y: its two axes in that order)")
+      ->check(CLI::IsMember({"xy", "xz", "yz"}));
+  mapc->add_option("--at", mo.at, "URDF robots: the third coordinate [m] (default: the scenario target's)");
+  mapc->add_option("--solvers", mo.solvers, "comma-separated: LSE, LS, LSEI, WEIGHTED (default LSE,LS)");
+  mapc->add_option("--threshold", mo.threshold, "[N m] the reactionless region: captured with peak |T| <= T (default 1e-9)");
+  mapc->add_option("--jobs", mo.jobs, "cells run in parallel")->check(CLI::Range(1, 1024));
+  mapc->add_option("--index", mo.index, "run only cell K (then map again to gather)")->check(CLI::NonNegativeNumber);
+  mapc->add_option("--out", out, "result folder")->required();
+  mapc->add_option("--robots", g_robots, robots_help);
+  mapc->add_flag("--trajectories", mo.trajectories, "keep every run's trajectory.csv (default: the summaries only)");
   CLI11_PARSE(app, argc, argv);
+  if (*mapc) {
+    mo.has_at = mapc->get_option("--at")->count() > 0;
+    return cmd_map(file, out, mo);
+  }
   if (*psweep) return cmd_plot_sweep(sweep_dir, out, scatter);
   if (*plotc) return cmd_plot(plot_dirs, out);
   if (*run) return cmd_run(file, out, rtf, mcap);

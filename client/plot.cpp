@@ -3,10 +3,12 @@
 #include <fcntl.h>
 #include <spawn.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -527,6 +529,33 @@ bool render_campaign(const v1::Sweep& sweep, const std::vector<io::PointResult>&
   for (const Script& sc : scripts)
     if (!render(dir, sc, error)) return false;
   return true;
+}
+
+bool render_script(const std::string& dir, const Script& script, std::string& error) { return render(fs::path(dir), script, error); }
+
+bool write_plot_file(const std::string& file, const std::string& text, std::string& error) {
+  if (!replaceable(file, error)) return false;
+  std::ofstream f(file, std::ios::binary);
+  f << text;
+  f.close();
+  if (!f) error = "cannot write " + file;
+  return static_cast<bool>(f);
+}
+
+bool gnuplot_available() {
+  const char* path = std::getenv("PATH");
+  if (path == nullptr) return false;
+  std::string p = path;
+  std::size_t pos = 0;
+  while (pos <= p.size()) {
+    const std::size_t colon = p.find(':', pos);
+    const std::string d = p.substr(pos, colon == std::string::npos ? std::string::npos : colon - pos);
+    const fs::path g = fs::path(d.empty() ? "." : d) / "gnuplot";
+    if (::access(g.c_str(), X_OK) == 0 && !fs::is_directory(g)) return true;
+    if (colon == std::string::npos) break;
+    pos = colon + 1;
+  }
+  return false;
 }
 
 }  // namespace capture::plot

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "capture/v1/scenario.pb.h"
+#include "plot_script.h"
 #include "scenario/statistics.h"
 
 namespace capture::plot {
@@ -48,5 +49,13 @@ bool render_comparison(const std::vector<RunFiles>& runs, const std::string& out
 /// Data files: campaign_<j>.csv, campaign_hist.csv. False with `error`.
 bool render_campaign(const v1::Sweep& sweep, const std::vector<io::PointResult>& results,
                      const std::vector<std::string>& scatter, const std::string& out_dir, std::string& error);
+
+/// Writes dir/NAME.gp and runs gnuplot there (it writes NAME.png and NAME.svg), as the figures
+/// above are drawn. False with `error`.
+bool render_script(const std::string& dir, const Script& script, std::string& error);
+/// Writes a data file of the figures (a symbolic link there is removed, never written through).
+bool write_plot_file(const std::string& file, const std::string& text, std::string& error);
+/// An executable `gnuplot` in one of $PATH's folders (what posix_spawnp would run).
+bool gnuplot_available();
 
 }  // namespace capture::plot
