@@ -62,6 +62,16 @@ bool any_finite(const std::vector<Cell>& cells, int solver, int col) {
   return false;
 }
 
+/// [px] one panel: the plot, then its colour box and the box's labels to the right.
+constexpr int kPanelWidth = 640;
+
+/// Panel p of n: the plot between fixed screen margins (the colour box and its labels fit in the right one).
+std::string panel_margins(int p, int n) {
+  const double w = 1.0 / n, px = 1.0 / (kPanelWidth * n);
+  return "set lmargin at screen " + num(p * w + 80 * px) + "\nset rmargin at screen " + num((p + 1) * w - 190 * px) +
+         "\nset tmargin at screen 0.86\nset bmargin at screen 0.24\n";
+}
+
 std::string axis_label(char a) { return std::string("'target ") + a + " at t = 0 [m]'"; }
 
 struct Frame {
@@ -88,7 +98,7 @@ Frame frame(const Map& m) {
 /// Both terminals (as plot_script.cpp's figures): NAME.png and NAME.svg from one body.
 plot::Script terminals(const std::string& name, int panels, const std::string& body) {
   std::ostringstream f;
-  const std::string size = std::to_string(80 + 520 * std::max(panels, 1)) + ",600";
+  const std::string size = std::to_string(kPanelWidth * std::max(panels, 1)) + ",620";
   for (const bool png : {true, false}) {
     f << "set terminal " << (png ? "pngcairo" : "svg") << " size " << size << " enhanced font 'DejaVu Sans,10'"
       << (png ? "" : " background '#ffffff'") << "\nset output '" << name << (png ? ".png" : ".svg") << "'\n"
@@ -219,8 +229,10 @@ bool map_scripts(const Map& m, const std::vector<Cell>& cells, std::vector<plot:
     b << "set multiplot layout 1," << std::max(panels, 1) << " title " << title << " noenhanced\n" << head.str() << setup;
     if (panels == 0)
       b << "set title '" << empty_note << "'\nplot '" << kMapMarksData << "' index 0 using 1:2 with points pt 3 ps 2 lw 2 lc rgb 'black' title 'base'\n";
+    int p = 0;
     for (std::size_t j = 0; j < ns; ++j) {
       if (!use[j]) continue;
+      b << panel_margins(p++, panels);
       std::string t;
       if (!plot::gp_literal("solver label", m.solvers[j] + panel_note(static_cast<int>(j)), t, error)) return false;
       b << "set title " << t << " noenhanced\n";
