@@ -61,5 +61,11 @@ if(CAPTURE_BUILD_TESTS AND CAPTURE_BUILD_CLIENTS)
                    --basetemp=${CMAKE_BINARY_DIR}/tests/python_tmp/test_core ${PROJECT_SOURCE_DIR}/tests/python/test_core.py)
   set_tests_properties(python_core PROPERTIES LABELS "python;nosan" TIMEOUT 120
     ENVIRONMENT "PYTHONPATH=${CAPTURE_PYTHON_DIR};PYTHONDONTWRITEBYTECODE=1;CAPTURE_SIM_BIN=$<TARGET_FILE:capture-sim>;CAPTURE_PY_DUMP=$<TARGET_FILE:capture_py_dump>;CAPTURE_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+  # capture.load_map against capture-sim map's files (tests/python/test_map.py: small grids, a few seconds).
+  add_test(NAME python_map
+           COMMAND ${CAPTURE_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider
+                   --basetemp=${CMAKE_BINARY_DIR}/tests/python_tmp/test_map ${PROJECT_SOURCE_DIR}/tests/python/test_map.py)
+  set_tests_properties(python_map PROPERTIES LABELS "python;nosan" TIMEOUT 120
+    ENVIRONMENT "PYTHONPATH=${CAPTURE_PYTHON_DIR};PYTHONDONTWRITEBYTECODE=1;CAPTURE_SIM_BIN=$<TARGET_FILE:capture-sim>;CAPTURE_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 endif()
 include(${CMAKE_CURRENT_SOURCE_DIR}/stubs.cmake)  # the gRPC stubs of capture.Client
