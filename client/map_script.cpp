@@ -5,6 +5,7 @@
 // other text is numbers (io::append_double of finite values) and the fixed strings below.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include "map.h"
@@ -26,14 +27,16 @@ void put(std::string& out, double v) {
 }
 
 /// Figure columns of map_<j>.csv (1-based): x, y, category, capture time, peak |T| (clamped to the
-/// log axis' floor), min reaction sigma, joint rate fraction.
+/// log axis' floor), min reaction sigma, joint rate fraction. The figures are drawn for COMPLETED
+/// runs only (a FAILED run's peaks are those of its divergence: they would set every colour scale);
+/// map_captured shows why a cell is blank.
 constexpr int kColCategory = 3, kColTime = 4, kColTorque = 5, kColSigma = 6, kColRate = 7;
 
 /// The log colour axis' floor of the peak |T|: the smallest positive value met (at least 1e-18).
 double torque_floor(const std::vector<Cell>& cells) {
   double lo = std::numeric_limits<double>::infinity();
   for (const Cell& c : cells)
-    if (c.max_abs_reaction_torque > 0) lo = std::min(lo, c.max_abs_reaction_torque);
+    if (c.outcome == "COMPLETED" && c.max_abs_reaction_torque > 0) lo = std::min(lo, c.max_abs_reaction_torque);
   return std::isfinite(lo) ? std::max(lo, 1e-18) : 1e-18;
 }
 
@@ -43,7 +46,7 @@ bool range_of(const std::vector<Cell>& cells, const std::vector<bool>& use, F f,
   lo = std::numeric_limits<double>::infinity();
   hi = -lo;
   for (const Cell& c : cells) {
-    if (!use[static_cast<std::size_t>(c.solver)]) continue;
+    if (!use[static_cast<std::size_t>(c.solver)] || c.outcome != "COMPLETED") continue;
     const double v = f(c);
     if (!std::isfinite(v)) continue;
     lo = std::min(lo, v);
@@ -54,7 +57,7 @@ bool range_of(const std::vector<Cell>& cells, const std::vector<bool>& use, F f,
 
 bool any_finite(const std::vector<Cell>& cells, int solver, int col) {
   for (const Cell& c : cells) {
-    if (c.solver != solver) continue;
+    if (c.solver != solver || c.outcome != "COMPLETED") continue;
     const double v = col == kColTime ? c.capture_time : col == kColTorque ? c.max_abs_reaction_torque
                    : col == kColSigma ? c.min_reaction_sigma : col == kColRate ? c.joint_rate_fraction : 0.0;
     if (std::isfinite(v)) return true;
@@ -124,13 +127,15 @@ std::string map_data_text(const Map& m, const std::vector<Cell>& cells, int solv
     out += ',';
     put(out, c.y);
     out += "," + std::to_string(category(c)) + ",";
-    put(out, c.capture_time);
+    const bool drawn = c.outcome == "COMPLETED";
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    put(out, drawn ? c.capture_time : nan);
     out += ',';
-    put(out, std::isnan(c.max_abs_reaction_torque) ? c.max_abs_reaction_torque : std::max(c.max_abs_reaction_torque, floor));
+    put(out, drawn && !std::isnan(c.max_abs_reaction_torque) ? std::max(c.max_abs_reaction_torque, floor) : nan);
     out += ',';
-    put(out, c.min_reaction_sigma);
+    put(out, drawn ? c.min_reaction_sigma : nan);
     out += ',';
-    put(out, c.joint_rate_fraction);
+    put(out, drawn ? c.joint_rate_fraction : nan);
     out += "\n";
   }
   (void)m;
@@ -206,15 +211,19 @@ bool map_scripts(const Map& m, const std::vector<Cell>& cells, std::vector<plot:
   std::ostringstream head;
   head << "set size ratio -1\nset xrange [" << num(f.xlo) << ":" << num(f.xhi) << "]\nset yrange [" << num(f.ylo) << ":"
        << num(f.yhi) << "]\nset xlabel " << axis_label(m.axis[0]) << "\nset ylabel " << axis_label(m.axis[1])
-       << "\nset key below font ',8' samplen 2\nset tics out\n";
+       << "\nset key below horizontal font ',8' samplen 2\nset tics out\n";
   std::ostringstream over;
   if (rs >= 0 && region_edges)
     over << ", '" << kMapRegionData << "' using 1:2:3:4 with vectors nohead lw 2.5 lc rgb '#ff00ff' title " << region_key
          << " noenhanced";
-  over << ", '" << kMapMarksData << "' index 0 using 1:2 with points pt 3 ps 2 lw 2 lc rgb 'black' title 'base'"
+  // Each mark twice: a white halo under the black mark, visible on dark and light cells alike.
+  over << ", '" << kMapMarksData << "' index 0 using 1:2 with points pt 3 ps 2.2 lw 5 lc rgb 'white' notitle"
+       << ", '" << kMapMarksData << "' index 0 using 1:2 with points pt 3 ps 2 lw 2 lc rgb 'black' title 'base'"
+       << ", '" << kMapMarksData << "' index 1 using 1:2 with points pt 6 ps 1.6 lw 5 lc rgb 'white' notitle"
        << ", '" << kMapMarksData << "' index 1 using 1:2 with points pt 6 ps 1.5 lw 2 lc rgb 'black' title 'scenario target'";
   if (moving)
-    over << ", '" << kMapMarksData << "' index 2 using 1:2:3:4 with vectors head filled lw 1.5 lc rgb 'black' title 'target velocity'";
+    over << ", '" << kMapMarksData << "' index 2 using 1:2:3:4 with vectors head filled lw 4 lc rgb 'white' notitle"
+         << ", '" << kMapMarksData << "' index 2 using 1:2:3:4 with vectors head filled lw 1.5 lc rgb 'black' title 'target velocity'";
   const std::string viridis =
       "set palette defined (0 '#440154', 0.25 '#3b528b', 0.5 '#21918c', 0.75 '#5ec962', 1 '#fde725')\n";
 
