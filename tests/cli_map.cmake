@@ -243,3 +243,13 @@ if(NOT rc EQUAL 0 OR NOT err MATCHES "figures skipped: gnuplot is not on PATH" O
    OR NOT EXISTS ${WORK}/nognuplot/map.json OR EXISTS ${WORK}/nognuplot/map_captured.png)
   message(FATAL_ERROR "without gnuplot: exit ${rc}: ${out} ${err}")
 endif()
+
+# A scenario name written to break out of gnuplot's quotes runs nothing: it is a literal (quote doubled).
+string(JSON hostile SET "${base}" name "\"x'; system('touch ${WORK}/pwned'); print '\"")
+file(WRITE ${WORK}/hostile.json "${hostile}")
+run_ok(${SIM} map ${WORK}/hostile.json --x 0.4:1.2:2 --y 0:0.6:2 --solvers LSE --out ${WORK}/hostile)
+file(READ ${WORK}/hostile/map_captured.gp gp)
+string(FIND "${gp}" "'x''; system(''touch" at)
+if(EXISTS ${WORK}/pwned OR at EQUAL -1 OR NOT EXISTS ${WORK}/hostile/map_captured.png)
+  message(FATAL_ERROR "a hostile scenario name reached gnuplot as program text")
+endif()
