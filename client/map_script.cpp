@@ -293,9 +293,11 @@ bool map_scripts(const Map& m, const std::vector<Cell>& cells, std::vector<plot:
               "no reactionless solver in the map", [](int) { return std::string(); }))
     return false;
 
-  setup = viridis + "set cblabel 'peak |qd| / velocity limit (worst joint)'\n";
+  // Diverging about the limit (1): green within, red past it; 2 and above all take the top colour.
+  setup = "set palette defined (0 '#1a9641', 0.5 '#ffffbf', 1 '#d7191c')\nset cbrange [0:2]\n"
+          "set cbtics ('0' 0, '0.5' 0.5, 'limit' 1, '1.5' 1.5, '>= 2' 2)\n"
+          "set cblabel 'peak |qd| / velocity limit (worst joint)'\n";
   const bool limits = range_of(cells, all, [](const Cell& c) { return c.joint_rate_fraction; }, lo, hi);
-  setup += "set cbrange [0:" + num(limits ? std::max(1.0, hi) : 1.0) + "]\n";
   if (!limits) setup += "set label 1 'no joint velocity limit declared' at graph 0.5,0.5 center front\n";
   return figure("map_joint_rate", "peak joint rate against its limit", all, kColRate, setup, "",
                 [&](int j) { return ": " + std::to_string(count(j, [](const Cell& c) { return c.joint_rate_fraction > 1; })) + " cells above the limit"; });
