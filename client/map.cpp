@@ -83,6 +83,14 @@ bool parse_axis(const std::string& option, const std::string& text, Axis& out, s
     error = option + " '" + shown + "': MIN must be < MAX";
     return false;
   }
+  if (std::fabs(lo) > kMaxCoordinate || std::fabs(hi) > kMaxCoordinate) {
+    error = option + " '" + shown + "': MIN and MAX must be within [-1e6, 1e6] m";
+    return false;
+  }
+  if ((hi - lo) / static_cast<double>(n - 1) < kMinCell) {
+    error = option + " '" + shown + "': (MAX - MIN) / (N - 1) must be at least 1e-6 m (a cell of a micrometre)";
+    return false;
+  }
   out = {lo, hi, n};
   return true;
 }

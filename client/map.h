@@ -19,8 +19,12 @@ struct Axis {
   long count = 0;
 };
 
+inline constexpr double kMaxCoordinate = 1e6;  ///< [m] |MIN|, |MAX| of an axis
+inline constexpr double kMinCell = 1e-6;        ///< [m] the smallest grid spacing
+
 /// Parses "MIN:MAX:N" (MIN, MAX finite decimals, N a whole number). False with
-/// `error` naming `option` and the rule: malformed, N < 2, MIN >= MAX.
+/// `error` naming `option` and the rule: malformed, N < 2, MIN >= MAX, |MIN| or |MAX| above
+/// kMaxCoordinate, a spacing below kMinCell.
 bool parse_axis(const std::string& option, const std::string& text, Axis& out, std::string& error);
 
 /// The solver kinds a map may compare, in the order of Solver.Kind.
