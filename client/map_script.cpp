@@ -126,7 +126,9 @@ std::string map_data_text(const Map& m, const std::vector<Cell>& cells, int solv
     put(out, c.x);
     out += ',';
     put(out, c.y);
-    out += "," + std::to_string(category(c)) + ",";
+    out += ',';
+    out += std::to_string(category(c));
+    out += ',';
     const bool drawn = c.outcome == "COMPLETED";
     const double nan = std::numeric_limits<double>::quiet_NaN();
     put(out, drawn ? c.capture_time : nan);
