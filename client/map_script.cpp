@@ -300,9 +300,13 @@ bool map_scripts(const Map& m, const std::vector<Cell>& cells, std::vector<plot:
           "set cbtics ('0' 0, '0.5' 0.5, 'limit' 1, '1.5' 1.5, '>= 2' 2)\n"
           "set cblabel 'peak |qd| / velocity limit (worst joint)'\n";
   const bool limits = range_of(cells, all, [](const Cell& c) { return c.joint_rate_fraction; }, lo, hi);
-  if (!limits) setup += "set label 1 'no joint velocity limit declared' at graph 0.5,0.5 center front\n";
+  if (!limits) setup += "set label 1 'no joint velocity limit declared' at graph 0.5,0.95 center front\n";
   return figure("map_joint_rate", "peak joint rate against its limit", all, kColRate, setup, "",
-                [&](int j) { return ": " + std::to_string(count(j, [](const Cell& c) { return c.joint_rate_fraction > 1; })) + " cells above the limit"; });
+                [&](int j) {
+                  if (!limits) return std::string(": no velocity limit");
+                  return ": " + std::to_string(count(j, [](const Cell& c) { return c.outcome == "COMPLETED" && c.joint_rate_fraction > 1; })) +
+                         " of " + cells_n + " cells past the limit";
+                });
 }
 
 }  // namespace capture::map
