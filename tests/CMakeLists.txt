@@ -93,6 +93,7 @@ add_test(NAME cli.sweep_index_and_merge COMMAND ${CMAKE_COMMAND} -DSIM=${SIM} -D
 set_tests_properties(cli.validate_ok cli.validate_bad cli.run_and_compare PROPERTIES LABELS "integration")
 # "nosan": run in the Release stage only (scripts/test.sh; tests/heavy.h says why, per test).
 set_tests_properties(cli.sweep_index_and_merge PROPERTIES LABELS "integration;nosan")
+capture_test(test_map "unit" capture_plot capture_scenario)
 add_test(NAME cli.map COMMAND ${CMAKE_COMMAND} -DSIM=${SIM} -DSRC=${PROJECT_SOURCE_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_map
   -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_map.cmake)
 set_tests_properties(cli.map PROPERTIES LABELS "integration;nosan" TIMEOUT 120)
