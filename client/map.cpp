@@ -174,6 +174,8 @@ bool make_map(const v1::Scenario& sc, const Request& rq, Map& m, std::vector<std
     errors.push_back(e.str());
   }
   if (rq.solvers.empty()) errors.push_back("--solvers: at least one solver");
+  if (sc.capture().method() == v1::Capture::OPEN_LOOP)
+    errors.push_back("scenario capture.method: OPEN_LOOP has no target to capture: a map needs FREE_SHAPE or PARAMETRIC");
   if (!errors.empty()) return false;
 
   v1::Sweep& sw = m.sweep;

@@ -207,6 +207,20 @@ foreach(cell "0;0" "1;1")
   endforeach()
 endforeach()
 
+# A sensed target (Kalman filter): every cell keeps the scenario's sensing.seed, so its cells equal
+# single runs of the scenario too (a sweep would give each point its own seed).
+file(READ ${SRC}/scenarios/uncertainty/paper_t1_45deg_free_shape_lse_uncertain.json un)
+string(JSON un SET "${un}" sim duration 5)
+file(WRITE ${WORK}/sensed.json "${un}")
+run_ok(${SIM} map ${WORK}/sensed.json --x 0.5:1:2 --y 0:0.5:2 --jobs 2 --out ${WORK}/sensed)
+foreach(cell "0;0" "1;1")
+  list(GET cell 0 ix)
+  list(GET cell 1 iy)
+  foreach(solver LSE LS)
+    check_cell(${WORK}/sensed ${WORK}/sensed.json x y ${ix} ${iy} ${solver})
+  endforeach()
+endforeach()
+
 # Refusals: exit 1, the option and the rule named, nothing written.
 function(refused what expect)
   execute_process(COMMAND ${SIM} map ${ARGN} --out ${WORK}/refused RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
@@ -229,6 +243,8 @@ refused("too many runs" "--x, --y, --solvers: 400 x 400 cells x 2 solvers = 3200
 refused("unknown solver" "--solvers: unknown solver 'FOO'" ${P} --x 0:1:3 --y 0:1:3 --solvers LSE,FOO)
 refused("--plane on a planar robot" "--plane: a planar robot is mapped in its own plane" ${P} --x 0:1:3 --y 0:1:3 --plane xz)
 refused("--at on a planar robot" "--at: a planar robot is mapped in its own plane" ${P} --x 0:1:3 --y 0:1:3 --at 0.1)
+refused("OPEN_LOOP" "scenario capture.method: OPEN_LOOP has no target" ${SRC}/scenarios/open_loop_servicer_7dof.json
+        --x 0:1:2 --y 0:1:2 --robots ${SRC}/robots)
 refused("--threshold 0" "--threshold: must be a finite reaction torque > 0" ${P} --x 0:1:3 --y 0:1:3 --threshold 0)
 # Another map into the same folder is refused (the folder's sweep.json differs).
 execute_process(COMMAND ${SIM} map ${P} --x 0.4:1.2:4 --y 0:0.6:3 --out ${WORK}/m RESULT_VARIABLE rc ERROR_VARIABLE err OUTPUT_QUIET)
