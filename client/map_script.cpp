@@ -268,7 +268,7 @@ bool map_scripts(const Map& m, const std::vector<Cell>& cells, std::vector<plot:
   if (!figure("map_captured", "captured and held", all, kColCategory,
               "set palette maxcolors 4\nset palette defined (0 '#bdbdbd', 1 '#fdae61', 2 '#1a9641', 3 '#d7191c')\n"
               "set cbrange [-0.5:3.5]\nset cbtics ('not captured' 0, 'captured, not held' 1, 'captured and held' 2, "
-              "'failed / invalid' 3) font ',8'\n",
+              "'failed / invalid / not run' 3) font ',8'\n",
               "", [&](int j) { return ": " + std::to_string(count(j, [](const Cell& c) { return category(c) == 2; })) + " of " + cells_n + " cells captured and held"; }))
     return false;
 
