@@ -573,7 +573,9 @@ int cmd_map(const std::string& file, const std::string& out, const MapOptions& o
       return 1;
     }
   if (!plot::write_plot_file((fs::path(out) / map::kMapRegionData).string(), map::map_region_text(m, cells), err) ||
-      !plot::write_plot_file((fs::path(out) / map::kMapMarksData).string(), map::map_marks_text(m), err)) {
+      !plot::write_plot_file((fs::path(out) / map::kMapMarksData).string(), map::map_marks_text(m), err) ||
+      !plot::write_plot_file((fs::path(out) / map::kMapArmData).string(), map::map_arm_text(m), err) ||
+      !plot::write_plot_file((fs::path(out) / map::kMapReachData).string(), map::map_reach_text(m), err)) {
     std::cerr << "capture-sim: " << io::escape_control(err) << "\n";
     return 1;
   }

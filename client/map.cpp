@@ -7,6 +7,11 @@
 #include <limits>
 #include <sstream>
 
+#include "core/planar/kinematics.h"
+#include "core/planners.h"
+#include "core/spatial/dynamics.h"
+#include "core/spatial/plan3d.h"
+#include "core/spatial/reach.h"
 #include "scenario/scenario_io.h"
 #include "scenario/sweep.h"
 
@@ -53,6 +58,67 @@ void append(std::string& out, double v) {
 void append_json(std::string& out, double v) {
   if (std::isfinite(v)) io::append_double(out, v);
   else out += "null";
+}
+
+double component(const Eigen::Vector3d& v, char axis) { return axis == 'x' ? v.x() : axis == 'y' ? v.y() : v.z(); }
+
+/// The arm at t = 0 and the free-floating reach of `sc` (valid, URDF resolved) into `m`, from the
+/// core's own forward kinematics and workspace functions (the ones the runs use).
+void start_geometry(const v1::Scenario& sc, Map& m) {
+  const auto put = [&](const Eigen::Vector3d& p) { m.arm.push_back({component(p, m.axis[0]), component(p, m.axis[1])}); };
+  if (!m.spatial) {
+    const capture::Scenario c = io::to_core(sc);
+    const int n = c.model.n();
+    Workspace ws = make_workspace(c.model);
+    VecX pos(kBaseDof + n), vel = VecX::Zero(kBaseDof + n);
+    pos << c.initial.base_pose, c.initial.q;
+    forward_kinematics(c.model, ws, pos, vel);
+    put(Eigen::Vector3d(pos[0], pos[1], 0.0));
+    for (int i = 1; i <= n + 1; ++i) put(Eigen::Vector3d(ws.joint_world[i].x(), ws.joint_world[i].y(), 0.0));
+    const VirtualWorkspace vw = virtual_workspace(c.model);
+    const Vector2d com = system_com(c.model, ws);
+    const double ct = std::cos(pos[2]), st = std::sin(pos[2]);
+    m.reach = Map::Reach::kAnnulus;
+    m.reach_centre[0] = com.x() + ct * vw.w0_base.x() - st * vw.w0_base.y();
+    m.reach_centre[1] = com.y() + st * vw.w0_base.x() + ct * vw.w0_base.y();
+    m.reach_r_min = vw.r_min;
+    m.reach_r_max = vw.r_max;
+    return;
+  }
+  const spatial::SpatialScenario c = io::to_spatial(sc);
+  const spatial::SpatialModel& model = c.model;
+  spatial::SpatialWorkspace ws(model);
+  spatial::forward_kinematics(model, c.q0, c.v0, ws);
+  std::vector<int> chain;  // the bodies from the end-effector's back to the first moving one
+  for (int b = model.frames[static_cast<std::size_t>(c.ee_frame)].body; b > 0; b = model.parent[static_cast<std::size_t>(b)])
+    chain.push_back(b);
+  put(ws.X_world[0].p);
+  for (auto it = chain.rbegin(); it != chain.rend(); ++it) put(ws.X_world[static_cast<std::size_t>(*it)].p);
+  put(spatial::frame_point(model, ws, c.ee_frame, c.ee_offset).position);
+  spatial::EndEffectorFrame eef;
+  eef.frame = c.ee_frame;
+  eef.offset = c.ee_offset;
+  eef.rotation = c.ee_rotation;
+  const Eigen::Vector3d com = spatial::system_com(model, c.q0, ws);
+  const Eigen::Matrix3d& R_base = ws.X_world[0].R;
+  std::array<char, 200> why{};
+  Eigen::Vector3d centre;
+  if (c.task == spatial::TaskKind::kPositionXY) {  // the reach rule's xy annulus (core/spatial/simulator.cpp)
+    VirtualWorkspace vw;
+    if (!spatial::planar_virtual_workspace(model, eef, vw, why)) return;
+    centre = com + R_base * Eigen::Vector3d(vw.w0_base.x(), vw.w0_base.y(), 0.0);
+    m.reach = Map::Reach::kAnnulus;
+    m.reach_r_min = vw.r_min;
+    m.reach_r_max = vw.r_max;
+  } else {
+    spatial::ReachShell shell;
+    if (!spatial::free_floating_shell(model, eef, shell, why)) return;
+    centre = com + R_base * shell.w0_base;
+    m.reach = Map::Reach::kShell;
+    m.reach_r_min = shell.r_min;
+    m.reach_r_max = shell.r_max;
+  }
+  for (int i = 0; i < 3; ++i) m.reach_centre[i] = centre[i];
 }
 
 }  // namespace
@@ -237,6 +303,12 @@ bool make_map(const v1::Scenario& sc, const Request& rq, Map& m, std::vector<std
     m.target[i] = component(sc.target().position(), m.axis[i]);
     m.target_velocity[i] = component(tv, m.axis[i]);
   }
+  try {
+    start_geometry(sw.base(), m);
+  } catch (const std::exception&) {  // a scenario prepare_sweep accepted converts; should it not, no overlay
+    m.arm.clear();
+    m.reach = Map::Reach::kNone;
+  }
   return true;
 }
 
@@ -339,6 +411,29 @@ std::string map_json(const Map& m, long missing) {
   pair("base_position", m.base);
   pair("target_position", m.target);
   pair("target_velocity", m.target_velocity);
+  j += ",\n  \"arm\": [";
+  for (std::size_t k = 0; k < m.arm.size(); ++k) {
+    j += k ? ", [" : "[";
+    append_json(j, m.arm[k][0]);
+    j += ", ";
+    append_json(j, m.arm[k][1]);
+    j += "]";
+  }
+  j += "],\n  \"reach\": ";
+  if (m.reach == Map::Reach::kNone) {
+    j += "null";
+  } else {
+    j += std::string("{\"kind\": \"") + (m.reach == Map::Reach::kShell ? "shell" : "annulus") + "\", \"centre\": [";
+    for (int i = 0; i < 3; ++i) {
+      if (i) j += ", ";
+      append_json(j, m.reach_centre[i]);
+    }
+    j += "], \"r_min\": ";
+    append_json(j, m.reach_r_min);
+    j += ", \"r_max\": ";
+    append_json(j, m.reach_r_max);
+    j += "}";
+  }
   j += ",\n  \"cells\": " + std::to_string(m.xs.size() * m.ys.size()) +
        ",\n  \"runs\": " + std::to_string(m.xs.size() * m.ys.size() * m.solvers.size()) +
        ",\n  \"missing\": " + std::to_string(missing) + "\n}\n";

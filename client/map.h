@@ -4,6 +4,7 @@
 // (heat maps through gnuplot, as plot.h draws runs).
 #pragma once
 
+#include <array>
 #include <string>
 #include <vector>
 
@@ -60,6 +61,18 @@ struct Map {
   double base[2] = {0, 0};        ///< base position at t = 0, in the plane [m]
   double target[2] = {0, 0};      ///< the scenario's own target position, in the plane [m]
   double target_velocity[2] = {0, 0};  ///< [m/s] in the plane
+  /// The arm at its start posture, projected on the plane [m]: planar, the base's centre of mass,
+  /// joints 1..n and the end-effector; URDF, the base frame's origin, the joint origins of the
+  /// chain to the end-effector's body and the end-effector point (core forward kinematics at t = 0).
+  std::vector<std::array<double, 2>> arm;
+  /// The free-floating reach at t = 0 (core/reach_check.h): radii [r_min, r_max] about
+  /// C + R_b w0_base (C the system centre of mass, R_b the base's orientation at t = 0).
+  /// kAnnulus: the planar annulus (a planar robot, or a URDF robot's POSITION_XY task, its xy
+  /// projections: a cylinder about z in 3-D); kShell: the spherical shell of a URDF robot's
+  /// POSITION and POSE tasks; kNone: none (a URDF robot with a prismatic joint, say).
+  enum class Reach { kNone, kAnnulus, kShell } reach = Reach::kNone;
+  double reach_centre[3] = {0, 0, 0};  ///< [m] world x, y, z (planar: z = 0)
+  double reach_r_min = 0, reach_r_max = 0;  ///< [m]
   v1::Sweep sweep;                ///< GRID over target.position.<axis[0]>, <axis[1]>; Sweep.solvers
 };
 
@@ -107,6 +120,8 @@ inline constexpr const char* kMapFigures[] = {"map_captured", "map_capture_time"
 std::string map_data(std::size_t j);
 inline constexpr const char* kMapRegionData = "map_region.csv";
 inline constexpr const char* kMapMarksData = "map_marks.csv";
+inline constexpr const char* kMapArmData = "map_arm.csv";      ///< the arm's polyline (index 0) and joints
+inline constexpr const char* kMapReachData = "map_reach.csv";  ///< the reach's section: polylines, blank-line separated
 
 /// The gnuplot scripts of the map figures (pure: labels through plot::gp_literal).
 bool map_scripts(const Map& m, const std::vector<Cell>& cells, std::vector<plot::Script>& out, std::string& error);
@@ -114,6 +129,11 @@ bool map_scripts(const Map& m, const std::vector<Cell>& cells, std::vector<plot:
 std::string map_data_text(const Map& m, const std::vector<Cell>& cells, int solver);
 std::string map_region_text(const Map& m, const std::vector<Cell>& cells);
 std::string map_marks_text(const Map& m);
+std::string map_arm_text(const Map& m);
+/// The section of the reach on the map plane, as polylines [m] (circles of 241 points, or
+/// straight lines across the frame for an annulus cut along z); empty when the plane misses it.
+std::vector<std::vector<std::array<double, 2>>> reach_section(const Map& m);
+std::string map_reach_text(const Map& m);
 
 /// The solver whose region is drawn: the first reactionless one of the map (-1: none).
 int region_solver(const Map& m);

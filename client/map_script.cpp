@@ -4,6 +4,7 @@
 // solver labels become single-quoted literals (plot::gp_literal) shown noenhanced; the only
 // other text is numbers (io::append_double of finite values) and the fixed strings below.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -90,6 +91,12 @@ Frame frame(const Map& m) {
   f.xhi = std::max({m.xs.back() + f.hx, m.base[0], m.target[0]});
   f.ylo = std::min({m.ys.front() - f.hy, m.base[1], m.target[1]});
   f.yhi = std::max({m.ys.back() + f.hy, m.base[1], m.target[1]});
+  for (const auto& p : m.arm) {  // the arm in the frame too (the reach may leave it: gnuplot clips)
+    f.xlo = std::min(f.xlo, p[0]);
+    f.xhi = std::max(f.xhi, p[0]);
+    f.ylo = std::min(f.ylo, p[1]);
+    f.yhi = std::max(f.yhi, p[1]);
+  }
   const double pad = 0.04 * std::max(f.xhi - f.xlo, f.yhi - f.ylo);
   f.xlo -= pad;
   f.xhi += pad;
@@ -191,6 +198,56 @@ std::string map_marks_text(const Map& m) {
   return out;
 }
 
+std::string map_arm_text(const Map& m) {
+  std::string out = "# the arm at t = 0 in the plane: base, joints, end-effector [m]\n";
+  for (const auto& p : m.arm) out += num(p[0]) + "," + num(p[1]) + "\n";
+  out += "\n\n# the end-effector at t = 0\n";
+  if (!m.arm.empty()) out += num(m.arm.back()[0]) + "," + num(m.arm.back()[1]) + "\n";
+  return out;
+}
+
+std::vector<std::vector<std::array<double, 2>>> reach_section(const Map& m) {
+  std::vector<std::vector<std::array<double, 2>>> out;
+  if (m.reach == Map::Reach::kNone) return out;
+  const auto idx = [](char a) { return a == 'x' ? 0 : a == 'y' ? 1 : 2; };
+  const double cx = m.reach_centre[idx(m.axis[0])], cy = m.reach_centre[idx(m.axis[1])];
+  const Frame f = frame(m);
+  for (const double r : {m.reach_r_max, m.reach_r_min}) {
+    if (!(r > 0) || !std::isfinite(r)) continue;
+    double radius = r;
+    if (m.reach == Map::Reach::kShell) {  // the sphere of radius r cut by the plane at the fixed coordinate
+      const double d = m.fixed - m.reach_centre[idx(m.fixed_axis)];
+      if (std::fabs(d) >= r) continue;
+      radius = std::sqrt(r * r - d * d);
+    } else if (m.plane != "xy") {  // the annulus' cylinder about z cut by a vertical plane: two lines along z
+      const double d = m.fixed - m.reach_centre[idx(m.fixed_axis)];
+      if (std::fabs(d) >= r) continue;
+      const double h = std::sqrt(r * r - d * d);
+      for (const double x : {cx - h, cx + h}) out.push_back({{x, f.ylo}, {x, f.yhi}});
+      continue;
+    }
+    std::vector<std::array<double, 2>> circle;
+    constexpr int kPoints = 241;
+    for (int k = 0; k < kPoints; ++k) {
+      const double a = 2.0 * M_PI * k / (kPoints - 1);
+      circle.push_back({cx + radius * std::cos(a), cy + radius * std::sin(a)});
+    }
+    out.push_back(std::move(circle));
+  }
+  return out;
+}
+
+std::string map_reach_text(const Map& m) {
+  std::string out = "# the free-floating reach at t = 0 on the map plane: polylines [m]\n";
+  bool first = true;
+  for (const auto& line : reach_section(m)) {
+    if (!first) out += "\n";
+    first = false;
+    for (const auto& p : line) out += num(p[0]) + "," + num(p[1]) + "\n";
+  }
+  return out;
+}
+
 bool map_scripts(const Map& m, const std::vector<Cell>& cells, std::vector<plot::Script>& out, std::string& error) {
   out.clear();
   const std::size_t ns = m.solvers.size();
@@ -218,6 +275,13 @@ bool map_scripts(const Map& m, const std::vector<Cell>& cells, std::vector<plot:
   if (rs >= 0 && region_edges)
     over << ", '" << kMapRegionData << "' using 1:2:3:4 with vectors nohead lw 2.5 lc rgb '#ff00ff' title " << region_key
          << " noenhanced";
+  if (m.arm.size() >= 2)  // the arm at its start posture: a dark chain on a white halo, the joints as dots
+    over << ", '" << kMapArmData << "' index 0 using 1:2 with lines lw 5 lc rgb 'white' notitle"
+         << ", '" << kMapArmData << "' index 0 using 1:2 with linespoints pt 7 ps 0.6 lw 2 lc rgb '#303030' title 'arm at t = 0'";
+  if (!reach_section(m).empty())
+    over << ", '" << kMapReachData << "' using 1:2 with lines lw 4 lc rgb 'white' notitle"
+         << ", '" << kMapReachData << "' using 1:2 with lines dt 2 lw 2 lc rgb '#0072b2' title "
+         << (m.reach == Map::Reach::kShell ? "'free-floating reach shell at t = 0 (section)'" : "'free-floating reach at t = 0'");
   // Each mark twice: a white halo under the black mark, visible on dark and light cells alike.
   over << ", '" << kMapMarksData << "' index 0 using 1:2 with points pt 3 ps 2.2 lw 5 lc rgb 'white' notitle"
        << ", '" << kMapMarksData << "' index 0 using 1:2 with points pt 3 ps 2 lw 2 lc rgb 'black' title 'base'"

@@ -304,3 +304,69 @@ TEST(MapFigures, TheScenarioNameIsAGnuplotLiteralOnly) {
 
 }  // namespace
 }  // namespace capture::map
+
+namespace capture::map {
+namespace {
+
+TEST(MapOverlays, ThePlanarArmIsTheLinkChainAndItsEndEffectorLiesInTheReach) {
+  v1::Scenario sc = test::load_scenario("paper_t2_0deg_free_shape_lse.json");
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> angle(-3.1, 3.1), offset(-1.0, 1.0);
+  const int n = sc.robot().links_size();
+  const double mount = std::hypot(sc.robot().base().mount().x(), sc.robot().base().mount().y());
+  for (int trial = 0; trial < 25; ++trial) {
+    auto* is = sc.mutable_initial_state();
+    is->clear_q();
+    for (int i = 0; i < n; ++i) is->add_q(angle(rng));
+    is->mutable_base()->set_x(offset(rng));
+    is->mutable_base()->set_y(offset(rng));
+    is->mutable_base()->set_theta(angle(rng));
+    Map m;
+    std::vector<std::string> errors;
+    ASSERT_TRUE(make_map(sc, request(2, 2), m, errors)) << (errors.empty() ? "" : errors[0]);
+    ASSERT_EQ(m.arm.size(), static_cast<std::size_t>(n + 2));  // base CoM, joints 1..n, end-effector
+    EXPECT_EQ(m.arm[0][0], is->base().x());
+    EXPECT_EQ(m.arm[0][1], is->base().y());
+    const auto dist = [](const std::array<double, 2>& a, const std::array<double, 2>& b) { return std::hypot(a[0] - b[0], a[1] - b[1]); };
+    EXPECT_NEAR(dist(m.arm[0], m.arm[1]), mount, 1e-12);
+    for (int i = 0; i < n; ++i) EXPECT_NEAR(dist(m.arm[i + 1], m.arm[i + 2]), sc.robot().links(i).length(), 1e-12) << i;
+    // Whatever the posture, the end-effector is in the free-floating annulus about C + R_b w0_base.
+    ASSERT_EQ(m.reach, Map::Reach::kAnnulus);
+    const double d = dist(m.arm.back(), {m.reach_centre[0], m.reach_centre[1]});
+    EXPECT_LE(d, m.reach_r_max + 1e-12) << trial;
+    EXPECT_GE(d, m.reach_r_min - 1e-12) << trial;
+    const auto lines = reach_section(m);
+    ASSERT_FALSE(lines.empty());
+    for (const auto& p : lines[0]) EXPECT_NEAR(dist(p, {m.reach_centre[0], m.reach_centre[1]}), m.reach_r_max, 1e-12);
+  }
+}
+
+TEST(MapOverlays, TheSpatialShellIsCutByTheMapPlane) {
+  const v1::Scenario sc = test::load_scenario("spatial/servicer_7dof_free_shape_lse_position.json");
+  for (const char* plane : {"xy", "xz", "yz"}) {
+    Request r = request(2, 2);
+    r.plane = plane;
+    Map m;
+    std::vector<std::string> errors;
+    ASSERT_TRUE(make_map(sc, r, m, errors)) << (errors.empty() ? "" : errors[0]);
+    ASSERT_EQ(m.reach, Map::Reach::kShell) << plane;
+    ASSERT_GE(m.arm.size(), 3u);
+    const auto idx = [](char a) { return a == 'x' ? 0 : a == 'y' ? 1 : 2; };
+    const auto lines = reach_section(m);
+    ASSERT_FALSE(lines.empty()) << plane;
+    for (const auto& p : lines[0]) {  // every point of the outer circle on the sphere of radius r_max
+      const double dx = p[0] - m.reach_centre[idx(m.axis[0])], dy = p[1] - m.reach_centre[idx(m.axis[1])];
+      const double dz = m.fixed - m.reach_centre[idx(m.fixed_axis)];
+      EXPECT_NEAR(std::sqrt(dx * dx + dy * dy + dz * dz), m.reach_r_max, 1e-9) << plane;
+    }
+    // A plane beyond the shell cuts nothing.
+    r.has_at = true;
+    r.at = m.reach_centre[idx(m.fixed_axis)] + m.reach_r_max + 0.5;
+    ASSERT_TRUE(make_map(sc, r, m, errors)) << (errors.empty() ? "" : errors[0]);
+    EXPECT_TRUE(reach_section(m).empty()) << plane;
+    EXPECT_EQ(map_reach_text(m).find('\n') + 1, map_reach_text(m).size());  // the comment line only
+  }
+}
+
+}  // namespace
+}  // namespace capture::map
