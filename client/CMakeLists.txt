@@ -1,5 +1,8 @@
-add_library(capture_plot STATIC plot.cpp plot_script.cpp map.cpp map_script.cpp)
-target_link_libraries(capture_plot PUBLIC capture_scenario)
+# The map's sweep and tables (map.cpp) without the plotter: the server expands map campaigns with it.
+add_library(capture_map STATIC map.cpp)
+target_link_libraries(capture_map PUBLIC capture_scenario)
+add_library(capture_plot STATIC plot.cpp plot_script.cpp map_script.cpp)
+target_link_libraries(capture_plot PUBLIC capture_scenario capture_map)
 add_executable(capture-sim capture_sim.cpp)
 target_link_libraries(capture-sim PRIVATE capture_scenario capture_plot)
 install(TARGETS capture-sim)

@@ -161,6 +161,77 @@ bool parse_axis(const std::string& option, const std::string& text, Axis& out, s
   return true;
 }
 
+bool check_axis(const std::string& option, const Axis& a, std::string& error) {
+  if (!std::isfinite(a.min) || !std::isfinite(a.max)) {
+    error = option + ": min and max must be finite [m]";
+    return false;
+  }
+  if (a.count < 2) {
+    error = option + ".count: must be >= 2 (a map axis needs at least two grid points), got " + std::to_string(a.count);
+    return false;
+  }
+  if (!(a.min < a.max)) {
+    error = option + ": min must be < max";
+    return false;
+  }
+  if (std::fabs(a.min) > kMaxCoordinate || std::fabs(a.max) > kMaxCoordinate) {
+    error = option + ": min and max must be within [-1e6, 1e6] m";
+    return false;
+  }
+  if ((a.max - a.min) / static_cast<double>(a.count - 1) < kMinCell) {
+    error = option + ": (max - min) / (count - 1) must be at least 1e-6 m (a cell of a micrometre)";
+    return false;
+  }
+  return true;
+}
+
+bool map_sweep(const v1::Sweep& in, v1::Sweep& out, std::vector<std::string>& errors, Map* map_out) {
+  const v1::MapDesign& d = in.map();
+  if (in.design() != v1::Sweep::DESIGN_UNSPECIFIED)
+    errors.push_back("sweep.design: must be unset with sweep.map (a map is the GRID over target.position it expands into)");
+  if (in.seed() != 0) errors.push_back("sweep.seed: must be unset with sweep.map (a map draws nothing)");
+  if (in.samples() != 0) errors.push_back("sweep.samples: must be unset with sweep.map (its points are sweep.map.x and .y)");
+  if (in.parameters_size() != 0)
+    errors.push_back("sweep.parameters: must be empty with sweep.map (the map sets target.position itself)");
+  if (in.solvers_size() != 0) errors.push_back("sweep.solvers: must be empty with sweep.map (use sweep.map.solvers: LSE, LS, ...)");
+  Request rq;
+  rq.names = Names::server();
+  std::string err;
+  for (int i = 0; i < 2; ++i) {
+    const char* name = i == 0 ? "sweep.map.x" : "sweep.map.y";
+    const bool has = i == 0 ? d.has_x() : d.has_y();
+    const v1::MapAxis& a = i == 0 ? d.x() : d.y();
+    Axis& ax = i == 0 ? rq.x : rq.y;
+    ax = {a.min(), a.max(), a.count()};
+    if (!has) errors.push_back(std::string(name) + ": required (min, max [m] and count >= 2)");
+    else if (!check_axis(name, ax, err)) errors.push_back(err);
+  }
+  if (d.solvers_size() > 0) {
+    rq.solvers.clear();
+    for (int i = 0; i < d.solvers_size(); ++i) {
+      const std::string& name = d.solvers(i);
+      const std::string at = "sweep.map.solvers[" + std::to_string(i) + "]";
+      if (std::none_of(std::begin(kMapSolvers), std::end(kMapSolvers), [&](const char* k) { return name == k; }))
+        errors.push_back(at + ": unknown solver '" + io::escape_control(name.substr(0, 40)) + "' (LSE, LS, LSEI, WEIGHTED)");
+      else if (std::find(rq.solvers.begin(), rq.solvers.end(), name) != rq.solvers.end())
+        errors.push_back(at + ": " + name + " is listed twice (each solver once)");
+      else
+        rq.solvers.push_back(name);
+    }
+  }
+  rq.plane = d.plane();
+  rq.has_at = d.has_at();
+  rq.at = d.at();
+  if (d.has_threshold()) rq.threshold = d.threshold();
+  if (!errors.empty()) return false;
+  Map m;
+  if (!make_map(in.base(), rq, m, errors)) return false;
+  out = m.sweep;
+  *out.mutable_map() = d;
+  if (map_out) *map_out = std::move(m);
+  return true;
+}
+
 bool parse_solvers(const std::string& text, std::vector<std::string>& out, std::string& error) {
   out.clear();
   std::size_t pos = 0;
@@ -212,36 +283,37 @@ v1::Solver solver_for(const v1::Solver& base, const std::string& kind) {
 }
 
 bool make_map(const v1::Scenario& sc, const Request& rq, Map& m, std::vector<std::string>& errors) {
+  const Names& nm = rq.names;
   m = Map{};
   m.spatial = io::is_spatial(sc);
   m.scenario_name = sc.name();
   m.threshold = rq.threshold;
   m.solvers = rq.solvers;
   if (!(std::isfinite(rq.threshold) && rq.threshold > 0))
-    errors.push_back("--threshold: must be a finite reaction torque > 0 [N m]");
+    errors.push_back(nm.threshold + ": must be a finite reaction torque > 0 [N m]");
   if (!m.spatial) {
     if (!rq.plane.empty())
-      errors.push_back("--plane: a planar robot is mapped in its own plane (x, y): --plane is for URDF robots only");
+      errors.push_back(nm.plane + ": a planar robot is mapped in its own plane (x, y): " + nm.plane + " is for URDF robots only");
     if (rq.has_at)
-      errors.push_back("--at: a planar robot is mapped in its own plane (x, y, z = 0): --at is for URDF robots only");
+      errors.push_back(nm.at + ": a planar robot is mapped in its own plane (x, y, z = 0): " + nm.at + " is for URDF robots only");
   } else {
     m.plane = rq.plane.empty() ? "xy" : rq.plane;
     if (m.plane == "xy") m.axis[0] = 'x', m.axis[1] = 'y', m.fixed_axis = 'z';
     else if (m.plane == "xz") m.axis[0] = 'x', m.axis[1] = 'z', m.fixed_axis = 'y';
     else if (m.plane == "yz") m.axis[0] = 'y', m.axis[1] = 'z', m.fixed_axis = 'x';
-    else errors.push_back("--plane: must be xy, xz or yz");
-    if (rq.has_at && !std::isfinite(rq.at)) errors.push_back("--at: must be a finite coordinate [m]");
+    else errors.push_back(nm.plane + ": must be xy, xz or yz");
+    if (rq.has_at && !std::isfinite(rq.at)) errors.push_back(nm.at + ": must be a finite coordinate [m]");
   }
   const double runs = static_cast<double>(rq.x.count) * static_cast<double>(rq.y.count) * static_cast<double>(rq.solvers.size());
   if (runs > io::kMaxSweepPoints) {
     std::ostringstream e;
-    e << "--x, --y, --solvers: " << rq.x.count << " x " << rq.y.count << " cells x " << rq.solvers.size() << " solvers = "
+    e << nm.x << ", " << nm.y << ", " << nm.solvers << ": " << rq.x.count << " x " << rq.y.count << " cells x " << rq.solvers.size() << " solvers = "
       << static_cast<long long>(runs) << " runs; the limit is " << io::kMaxSweepPoints << " runs (points x solvers)";
     errors.push_back(e.str());
   }
-  if (rq.solvers.empty()) errors.push_back("--solvers: at least one solver");
+  if (rq.solvers.empty()) errors.push_back(nm.solvers + ": at least one solver");
   if (sc.capture().method() == v1::Capture::OPEN_LOOP)
-    errors.push_back("scenario capture.method: OPEN_LOOP has no target to capture: a map needs FREE_SHAPE or PARAMETRIC");
+    errors.push_back(nm.scenario + "capture.method: OPEN_LOOP has no target to capture: a map needs FREE_SHAPE or PARAMETRIC");
   if (!errors.empty()) return false;
 
   v1::Sweep& sw = m.sweep;
@@ -262,7 +334,7 @@ bool make_map(const v1::Scenario& sc, const Request& rq, Map& m, std::vector<std
   if (base.has_sensing()) {
     const std::uint64_t seed = base.sensing().seed();
     if (seed > (std::uint64_t{1} << 53)) {
-      errors.push_back("scenario sensing.seed: above 2^53, a map cannot keep it for every cell (choose a smaller seed)");
+      errors.push_back(nm.scenario + "sensing.seed: above 2^53, a map cannot keep it for every cell (choose a smaller seed)");
       return false;
     }
     auto* p = sw.add_parameters();
@@ -276,11 +348,11 @@ bool make_map(const v1::Scenario& sc, const Request& rq, Map& m, std::vector<std
       const std::size_t close = e.field.find(']');
       const int j = std::atoi(e.field.c_str() + 8);
       const std::string name = j >= 0 && j < static_cast<int>(rq.solvers.size()) ? rq.solvers[static_cast<std::size_t>(j)] : "?";
-      errors.push_back("--solvers " + name + ": solver" + (close == std::string::npos ? "" : e.field.substr(close + 1)) + ": " + e.rule);
+      errors.push_back(nm.solvers + " " + name + ": solver" + (close == std::string::npos ? "" : e.field.substr(close + 1)) + ": " + e.rule);
     } else if (e.field.rfind("base.", 0) == 0) {
-      errors.push_back("scenario " + e.field.substr(5) + ": " + e.rule);
+      errors.push_back(nm.scenario + e.field.substr(5) + ": " + e.rule);
     } else {
-      errors.push_back("map: " + e.to_string());
+      errors.push_back(nm.other + e.to_string());
     }
   }
   if (!errors.empty()) return false;

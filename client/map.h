@@ -28,6 +28,10 @@ inline constexpr double kMinCell = 1e-6;        ///< [m] the smallest grid spaci
 /// kMaxCoordinate, a spacing below kMinCell.
 bool parse_axis(const std::string& option, const std::string& text, Axis& out, std::string& error);
 
+/// The rules of parse_axis on an axis given as numbers (Sweep.map.x, .y). False with `error`
+/// naming `option` and the rule.
+bool check_axis(const std::string& option, const Axis& a, std::string& error);
+
 /// The solver kinds a map may compare, in the order of Solver.Kind.
 inline constexpr const char* kMapSolvers[] = {"LS", "LSE", "LSEI", "WEIGHTED"};
 /// "LSE,LS" -> {"LSE", "LS"}. False with `error` naming --solvers: an empty
@@ -37,8 +41,20 @@ bool parse_solvers(const std::string& text, std::vector<std::string>& out, std::
 /// Reactionless solvers: every kind but LS (the ones whose runs report min_reaction_sigma).
 inline bool reactionless(const std::string& solver) { return solver != "LS"; }
 
+/// How errors name what the user gave: capture-sim map's options, or the server's fields.
+struct Names {
+  std::string x = "--x", y = "--y", plane = "--plane", at = "--at", solvers = "--solvers", threshold = "--threshold";
+  std::string scenario = "scenario ";  ///< before a base scenario field ("scenario capture.method")
+  std::string other = "map: ";         ///< before any other sweep problem
+  static Names server() {              ///< SubmitSweep's: sweep.map.<field>
+    return {"sweep.map.x", "sweep.map.y", "sweep.map.plane", "sweep.map.at", "sweep.map.solvers", "sweep.map.threshold",
+            "sweep.base.", "sweep: "};
+  }
+};
+
 /// What the user asked for (capture-sim map's options).
 struct Request {
+  Names names;                ///< how errors name the options
   Axis x, y;                  ///< the plane's first and second axis
   std::string plane;          ///< "xy", "xz", "yz"; empty: not given (xy)
   bool has_at = false;        ///< --at given
@@ -80,6 +96,12 @@ struct Map {
 /// every problem in `errors`, each naming the option and the rule (--plane or
 /// --at on a planar robot, too many runs, a solver that does not fit the scenario).
 bool make_map(const v1::Scenario& scenario, const Request& request, Map& out, std::vector<std::string>& errors);
+
+/// The map of a Sweep whose `map` is set (SubmitSweep): design, seed, samples, parameters and
+/// solvers unset, every MapDesign field checked (errors naming sweep.map.<field> and the rule), then
+/// make_map of sweep.base: `out` is the map's GRID sweep (capture-sim map's, point for point) with
+/// `map` kept. False with every problem in `errors`.
+bool map_sweep(const v1::Sweep& in, v1::Sweep& out, std::vector<std::string>& errors, Map* map = nullptr);
 
 /// Solver `kind` for the base scenario: base.solver with its kind replaced and
 /// the fields that kind does not take dropped (LS: the reaction and recovery

@@ -28,7 +28,7 @@ add_library(capture_server_lib STATIC
   dds_publisher.cpp ros2_publisher.cpp  # the DDS topics and their ROS 2-typed mirror (--ros2-topics)
   sweeps/sweeps.cpp sweeps/tracker.cpp # campaigns
   active_run.cpp convert.cpp log.cpp stored_text.cpp)
-target_link_libraries(capture_server_lib PUBLIC capture_scenario capture_grpc capture_dds capture_auth_grpc capture_net
+target_link_libraries(capture_server_lib PUBLIC capture_scenario capture_map capture_grpc capture_dds capture_auth_grpc capture_net
                                                 capture_store spdlog::spdlog)
 target_link_libraries(capture_server_lib PUBLIC capture_ros2_dds capture_ros2 capture_urdf)
 # The parts share the heavy gRPC, protobuf and spdlog headers and their templates: compiled as three

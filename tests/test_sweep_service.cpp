@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <limits>
 #include <set>
 #include <sstream>
 
@@ -227,6 +228,158 @@ TEST(SweepService, FiftySeededSamplesGiveTheStatisticsOfTheLocalRunsByteForByte)
   ASSERT_EQ(lresp.sweeps_size(), 1);
   EXPECT_EQ(lresp.sweeps(0).name(), submitted.name());
   EXPECT_FALSE(lresp.sweeps(0).has_sweep());
+}
+
+/// A 2 x 2 map campaign of the paper's planar robot (3 s runs), LSE and LS: sweep.map only.
+v1::Sweep map_campaign() {
+  v1::Sweep sw;
+  *sw.mutable_base() = paper("paper_t2_0deg_free_shape_lse");
+  sw.mutable_base()->mutable_sim()->set_duration(3.0);
+  auto* m = sw.mutable_map();
+  m->mutable_x()->set_min(0.4);
+  m->mutable_x()->set_max(1.2);
+  m->mutable_x()->set_count(2);
+  m->mutable_y()->set_min(0.0);
+  m->mutable_y()->set_max(0.6);
+  m->mutable_y()->set_count(2);
+  m->add_solvers("LSE");
+  m->add_solvers("LS");
+  return sw;
+}
+
+TEST(SweepService, AMapCampaignGivesTheCellsOfCaptureSimMapAndOfSingleRunsBitForBit) {
+  const v1::Sweep sw = map_campaign();
+  test::ServerProcess srv(test::temp_dir("sweep_map"), -1, {"--workers", "2"});
+  ASSERT_TRUE(srv.start());
+  v1::SweepRun submitted;
+  const grpc::Status st = submit(srv, sw, &submitted);
+  ASSERT_TRUE(st.ok()) << st.error_message();
+  EXPECT_EQ(submitted.points(), 4);
+  EXPECT_EQ(submitted.samples(), 8);
+  const auto updates = watch(srv, submitted.name());
+  ASSERT_FALSE(updates.empty());
+  EXPECT_EQ(updates.back().sweep().state(), v1::Run::DONE);
+  // Stored: the GRID over target.position the map expands into, the map kept.
+  const v1::SweepRun got = get_sweep(srv, submitted.name());
+  EXPECT_EQ(got.sweep().design(), v1::Sweep::GRID);
+  ASSERT_EQ(got.sweep().parameters_size(), 2);
+  EXPECT_EQ(got.sweep().parameters(0).field(), "target.position.x");
+  EXPECT_EQ(got.sweep().parameters(1).field(), "target.position.y");
+  EXPECT_TRUE(got.sweep().has_map());
+
+  // capture-sim map of the same scenario and options: the same sweep.json (the map field aside),
+  // the same summary for every cell x solver.
+  const std::filesystem::path work = test::temp_dir("sweep_map_cli");
+  std::ofstream(work / "planar.json") << io::message_json(sw.base());
+  const auto sim = test::run_binary({CAPTURE_SIM_BIN, "map", "planar.json", "--x", "0.4:1.2:2", "--y", "0:0.6:2",
+                                     "--solvers", "LSE,LS", "--jobs", "2", "--out", "cli"},
+                                    work, 120);
+  ASSERT_EQ(sim.rc, 0) << sim.out << sim.err;
+  v1::Sweep stored = got.sweep();
+  stored.clear_map();
+  EXPECT_EQ(io::message_json(stored), test::slurp(work / "cli" / "sweep.json"));
+  const auto runs = sweep_runs(srv, submitted.name());
+  ASSERT_EQ(runs.size(), 8u);
+  std::set<std::pair<long, int>> seen;
+  for (const v1::Run& r : runs) {
+    const long k = static_cast<long>(r.sweep_point());
+    const int j = r.sweep_solver();
+    ASSERT_GE(k, 0);
+    ASSERT_LT(k, 4);
+    ASSERT_GE(j, 0);
+    ASSERT_LT(j, 2);
+    seen.insert({k, j});
+    char dir[16];
+    std::snprintf(dir, sizeof dir, "%06ld", k);
+    const std::string label = j == 0 ? "LSE" : "LS";
+    v1::RunSummary cli;
+    std::string err;
+    ASSERT_TRUE(io::parse_summary_json(test::slurp(work / "cli" / "points" / dir / label / "summary.json"), cli, err)) << err;
+    EXPECT_EQ(io::summary_json(r.summary()), io::summary_json(cli)) << "cell " << k << " " << label;
+    // And a single run of the scenario built here, independently of the map code: the base with the
+    // cell's target position (cell k = ix * 2 + iy) and the solver's kind.
+    v1::Scenario one = sw.base();
+    one.mutable_target()->mutable_position()->set_x(k / 2 == 0 ? 0.4 : 1.2);
+    one.mutable_target()->mutable_position()->set_y(k % 2 == 0 ? 0.0 : 0.6);
+    if (j == 1) {  // LS: the reaction settings are LSE's only
+      one.clear_solver();
+      one.mutable_solver()->set_kind(v1::Solver::LS);
+    }
+    ASSERT_TRUE(io::validate(one).empty());
+    const Scenario core = io::to_core(one);
+    Simulator engine(core);
+    SimulationSink none;
+    const v1::RunSummary single = io::to_proto(engine.run(none), core);
+    EXPECT_EQ(r.summary().outcome(), single.outcome()) << "cell " << k << " " << label;
+    EXPECT_EQ(r.summary().captured(), single.captured()) << "cell " << k << " " << label;
+    EXPECT_EQ(r.summary().capture_time(), single.capture_time()) << "cell " << k << " " << label;
+    EXPECT_EQ(r.summary().max_abs_reaction_torque(), single.max_abs_reaction_torque()) << "cell " << k << " " << label;
+    EXPECT_EQ(r.summary().min_reaction_sigma(), single.min_reaction_sigma()) << "cell " << k << " " << label;
+  }
+  EXPECT_EQ(seen.size(), 8u);
+}
+
+TEST(SweepService, AMapCampaignsFieldsAreValidatedNamingTheFieldAndTheRule) {
+  test::ServerProcess srv(test::temp_dir("sweep_map_bad"), -1);
+  ASSERT_TRUE(srv.start());
+  v1::SweepRun out;
+  const auto refused = [&](const v1::Sweep& sw, const std::string& expect) {
+    const grpc::Status st = submit(srv, sw, &out);
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << expect;
+    EXPECT_NE(st.error_message().find(expect), std::string::npos) << expect << ": " << st.error_message();
+  };
+  v1::Sweep sw = map_campaign();
+  sw.mutable_map()->mutable_x()->set_count(1);
+  refused(sw, "sweep.map.x.count: must be >= 2");
+  sw = map_campaign();
+  sw.mutable_map()->clear_y();
+  refused(sw, "sweep.map.y: required");
+  sw = map_campaign();
+  sw.mutable_map()->mutable_y()->set_max(-1.0);
+  refused(sw, "sweep.map.y: min must be < max");
+  sw = map_campaign();
+  sw.mutable_map()->mutable_x()->set_max(std::numeric_limits<double>::infinity());
+  refused(sw, "sweep.map.x: min and max must be finite");
+  sw = map_campaign();
+  sw.mutable_map()->mutable_x()->set_max(2e6);
+  refused(sw, "sweep.map.x: min and max must be within [-1e6, 1e6] m");
+  sw = map_campaign();
+  sw.mutable_map()->mutable_x()->set_max(0.4 + 1e-9);
+  refused(sw, "sweep.map.x: (max - min) / (count - 1) must be at least 1e-6 m");
+  sw = map_campaign();
+  sw.mutable_map()->add_solvers("FOO");
+  refused(sw, "sweep.map.solvers[2]: unknown solver 'FOO'");
+  sw = map_campaign();
+  sw.mutable_map()->add_solvers("LS");
+  refused(sw, "sweep.map.solvers[2]: LS is listed twice");
+  sw = map_campaign();
+  sw.mutable_map()->set_plane("xz");
+  refused(sw, "sweep.map.plane: a planar robot is mapped in its own plane");
+  sw = map_campaign();
+  sw.mutable_map()->set_at(0.1);
+  refused(sw, "sweep.map.at: a planar robot");
+  sw = map_campaign();
+  sw.mutable_map()->set_threshold(-1.0);
+  refused(sw, "sweep.map.threshold: must be a finite reaction torque > 0");
+  sw = map_campaign();
+  sw.set_design(v1::Sweep::GRID);
+  refused(sw, "sweep.design: must be unset with sweep.map");
+  sw = map_campaign();
+  param(sw, "capture.kp", v1::SweepParameter::DISTRIBUTION_UNSPECIFIED)->add_values(5.0);
+  refused(sw, "sweep.parameters: must be empty with sweep.map");
+  sw = map_campaign();
+  *sw.add_solvers() = sw.base().solver();
+  refused(sw, "sweep.solvers: must be empty with sweep.map");
+  sw = map_campaign();
+  sw.set_seed(3);
+  refused(sw, "sweep.seed: must be unset");
+  sw = map_campaign();
+  sw.mutable_base()->mutable_capture()->set_method(v1::Capture::OPEN_LOOP);
+  refused(sw, "sweep.base.capture.method: OPEN_LOOP");
+  sw = map_campaign();
+  sw.mutable_base()->mutable_capture()->set_kp(-1.0);
+  refused(sw, "sweep.base.capture.kp");
+  EXPECT_EQ(count_runs(srv), 0);
 }
 
 TEST(SweepService, AnInvalidSweepIsRefusedWholeNamingThePointAndTheField) {

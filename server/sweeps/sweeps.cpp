@@ -7,6 +7,7 @@
 #include <thread>
 #include <vector>
 
+#include "client/map.h"
 #include "scenario/scenario_io.h"
 #include "scenario/sweep.h"
 #include "server/convert.h"
@@ -39,6 +40,17 @@ grpc::Status Sweeps::submit(const v1::Sweep& in, const std::string& request_id, 
     return {grpc::StatusCode::INVALID_ARGUMENT, "sweep is invalid: sweep.base.robot.urdf_file: a path is resolved by the "
                                                 "client; send the URDF text in robot.urdf"};
   v1::Sweep sw = in;
+  if (in.has_map()) {  // a map campaign: the GRID capture-sim map runs (client/map.h map_sweep)
+    std::vector<std::string> errors;
+    if (!map::map_sweep(in, sw, errors)) {
+      if (errors.size() > kMaxListedErrors) {
+        const std::size_t total = errors.size();
+        errors.resize(kMaxListedErrors);
+        return {grpc::StatusCode::INVALID_ARGUMENT, "sweep is invalid: " + join_errors(errors, total)};
+      }
+      return {grpc::StatusCode::INVALID_ARGUMENT, "sweep is invalid: " + join_errors(errors, errors.size())};
+    }
+  }
   if (const auto errors = io::prepare_sweep(sw, "", ""); !errors.empty()) {
     std::vector<std::string> listed;
     for (const auto& e : errors)
