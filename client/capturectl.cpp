@@ -34,6 +34,7 @@
 #include "capture/v1/service.grpc.pb.h"
 #include "dds/live.h"
 #include "grpc/health/v1/health.grpc.pb.h"
+#include "map.h"
 #include "plot.h"
 #include "ros2/run_mcap.h"
 #include "scenario/scenario_io.h"
@@ -488,6 +489,32 @@ bool load_sweep(const std::string& file, v1::Sweep& sw) {
   if (!io::parse_json_strict(text, sw, fe)) {
     std::cerr << "capturectl: " << file << ": invalid sweep JSON: " << io::escape_control(fe.to_string()) << "\n";
     return false;
+  }
+  if (sw.has_map()) {  // a map campaign: base_file and robot.urdf_file inlined, checked as the server expands it
+    const std::string dir = fs::path(file).parent_path().string();
+    std::string base_dir = dir;
+    if (!sw.base_file().empty()) {
+      if (sw.has_base()) {
+        std::cerr << "capturectl: " << file << ": base_file: give either base or base_file, not both\n";
+        return false;
+      }
+      const std::string path = (fs::path(dir) / sw.base_file()).string();
+      base_dir = fs::path(path).parent_path().string();
+      if (!io::read_file(path, text, err) || !io::parse_scenario_json(text, *sw.mutable_base(), fe)) {
+        std::cerr << "capturectl: " << file << ": base_file: " << io::escape_control(err.empty() ? fe.to_string() : err) << "\n";
+        return false;
+      }
+      sw.clear_base_file();
+    }
+    if (!io::resolve_urdf_file(*sw.mutable_base(), base_dir, io::robots_dir(g_robots), fe)) {
+      std::cerr << "capturectl: " << file << ": base." << io::escape_control(fe.to_string()) << "\n";
+      return false;
+    }
+    v1::Sweep expanded;
+    std::vector<std::string> errors;
+    const bool ok = map::map_sweep(sw, expanded, errors);
+    for (const auto& e : errors) std::cerr << "capturectl: " << file << ": " << io::escape_control(e) << "\n";
+    return ok;
   }
   const auto errors = io::prepare_sweep(sw, fs::path(file).parent_path().string(), io::robots_dir(g_robots));
   for (const auto& e : errors) std::cerr << "capturectl: " << file << ": " << io::escape_control(e.to_string()) << "\n";

@@ -313,6 +313,9 @@ std::vector<FieldError> prepare_sweep(v1::Sweep& sweep, const std::string& sweep
     e.push_back({"base." + fe.field, fe.rule});
   for (const auto& ve : validate(sweep.base())) e.push_back({"base." + ve.field, ve.rule});
   check_wire(sweep, e, "", v1::Sweep::descriptor()->FindFieldByName("base"));  // design: a known value
+  if (sweep.has_map() && sweep.design() == v1::Sweep::DESIGN_UNSPECIFIED)
+    e.push_back({"map", "a map campaign is expanded by the server (capturectl sweep submit) or run by capture-sim map "
+                        "with the same options; capture-sim sweep runs GRID, RANDOM and MONTE_CARLO sweeps"});
   if (sweep.design() == v1::Sweep::DESIGN_UNSPECIFIED) e.push_back({"design", "is required: GRID, RANDOM or MONTE_CARLO"});
   if (sweep.parameters_size() == 0) e.push_back({"parameters", "must list at least one parameter"});
   const bool sampled = sweep.design() == v1::Sweep::RANDOM || sweep.design() == v1::Sweep::MONTE_CARLO;

@@ -317,6 +317,21 @@ TEST(SweepService, AMapCampaignGivesTheCellsOfCaptureSimMapAndOfSingleRunsBitFor
     EXPECT_EQ(r.summary().min_reaction_sigma(), single.min_reaction_sigma()) << "cell " << k << " " << label;
   }
   EXPECT_EQ(seen.size(), 8u);
+
+  // capturectl sweep submit of a map file (base_file inlined by the client) stores the same sweep.
+  std::ofstream(work / "map.json") << "{\"base_file\": \"planar.json\", \"map\": {\"x\": {\"min\": 0.4, \"max\": 1.2, "
+                                      "\"count\": 2}, \"y\": {\"min\": 0, \"max\": 0.6, \"count\": 2}, "
+                                      "\"solvers\": [\"LSE\", \"LS\"]}}";
+  const auto ctl = test::run_binary({CAPTURECTL_BIN, "--server", srv.address(), "sweep", "submit", "map.json"}, work, 30);
+  ASSERT_EQ(ctl.rc, 0) << ctl.out << ctl.err;
+  const std::size_t at = ctl.out.find("sweeps/");
+  ASSERT_NE(at, std::string::npos) << ctl.out;
+  const std::string name = ctl.out.substr(at, ctl.out.find_first_of(" \n", at) - at);
+  EXPECT_EQ(io::message_json(get_sweep(srv, name).sweep()), io::message_json(got.sweep()));
+  // capture-sim sweep does not expand a map: it says so, naming the field.
+  const auto local = test::run_binary({CAPTURE_SIM_BIN, "sweep", "map.json", "--out", "as_sweep"}, work, 30);
+  EXPECT_NE(local.rc, 0);
+  EXPECT_NE(local.err.find("map: a map campaign is expanded by the server"), std::string::npos) << local.err;
 }
 
 TEST(SweepService, AMapCampaignsFieldsAreValidatedNamingTheFieldAndTheRule) {
