@@ -32,10 +32,12 @@ if(CAPTURE_BUILD_SERVICE)
                ${THREE_MIN_JS} ${THREE_ORBIT_JS})
   add_library(capture_dashboard_json STATIC dashboard/view_json.cpp)
   target_link_libraries(capture_dashboard_json PUBLIC capture_scenario)
+  add_library(capture_dashboard_map STATIC dashboard/map_view.cpp)  # /api/sweeps/<id>/map
+  target_link_libraries(capture_dashboard_map PUBLIC capture_dashboard_json capture_plot)  # capture_plot: map::reach_section
   add_executable(capture-dashboard dashboard/main.cpp dashboard/http_guard.cpp)
   target_include_directories(capture-dashboard PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
   find_library(CPP_HTTPLIB cpp-httplib REQUIRED)  # Debian builds cpp-httplib as a shared library
-  target_link_libraries(capture-dashboard PRIVATE capture_dashboard_json capture_grpc capture_dds capture_auth capture_net ${CPP_HTTPLIB})
+  target_link_libraries(capture-dashboard PRIVATE capture_dashboard_map capture_dashboard_json capture_grpc capture_dds capture_auth capture_net ${CPP_HTTPLIB})
   install(TARGETS capture-dashboard)
 endif()
 

@@ -61,6 +61,7 @@ function clearRun() {
 }
 
 async function select(id) {
+  closeMap();
   selected = id;
   clearRun();
   history.replaceState(null, "", "?run=" + encodeURIComponent(id));
@@ -500,12 +501,180 @@ function connect() {
   es.addEventListener("state", e => onSample(JSON.parse(e.data)));
 }
 
+
+// ------------------------------------------------------------------ map campaigns
+// A finished map campaign (a sweep with `map`, docs/maps.md) as heat maps: one panel per solver,
+// the figure chosen in #map-figure, the arm, the reach, the base, the scenario's target and the
+// reactionless region's edges drawn over it, as capture-sim map draws its PNGs.
+let mapData = null, mapSelected = params.get("map");
+const sweeps = new Map();
+const MAP_CATEGORY = ["#bdbdbd", "#fdae61", "#1a9641", "#d7191c"];
+const MAP_CATEGORY_NAMES = ["not captured", "captured, not held", "captured and held", "failed / invalid / not run"];
+const VIRIDIS = [[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98], [253, 231, 37]];
+const DIVERGING = [[26, 150, 65], [255, 255, 191], [215, 25, 28]];
+
+function ramp(stops, u) {
+  u = Math.min(1, Math.max(0, u)) * (stops.length - 1);
+  const i = Math.min(stops.length - 2, Math.floor(u)), f = u - i;
+  const c = stops[i].map((a, k) => Math.round(a + f * (stops[i + 1][k] - a)));
+  return `rgb(${c[0]},${c[1]},${c[2]})`;
+}
+
+function renderSweeps() {
+  const body = el("sweeps");
+  body.replaceChildren();
+  for (const w of sweeps.values()) {
+    const tr = document.createElement("tr");
+    tr.className = "run" + (w.id === mapSelected ? " selected" : "");
+    tr.dataset.id = w.id;
+    for (const [text, cls] of [[String(w.id).slice(0, 8)], [w.scenario || ""], [w.state, "state-" + w.state], [String(w.points)]]) {
+      const td = document.createElement("td");
+      td.textContent = text; td.title = text;
+      if (cls) td.className = cls;
+      tr.appendChild(td);
+    }
+    tr.onclick = () => { follow = false; selectMap(w.id); };
+    body.appendChild(tr);
+  }
+}
+
+async function loadSweeps() {
+  try {
+    const res = await fetch("/api/sweeps");
+    const j = await res.json();
+    if (!res.ok) { el("sweeps-note").textContent = j.error || ("HTTP " + res.status); return; }
+    sweeps.clear();
+    j.forEach(w => sweeps.set(w.id, w));
+    el("sweeps-note").textContent = sweeps.size ? "" : "no sweeps on the server";
+    renderSweeps();
+  } catch (e) { }
+}
+
+function closeMap() {
+  mapSelected = null; mapData = null;
+  el("mapview").classList.add("hidden"); el("runview").classList.remove("hidden");
+  el("map").dataset.cells = "0";
+  renderSweeps();
+}
+
+async function selectMap(id) {
+  mapSelected = id; mapData = null; selected = null;
+  history.replaceState(null, "", "?map=" + encodeURIComponent(id));
+  renderRuns(); renderSweeps();
+  el("runview").classList.add("hidden"); el("mapview").classList.remove("hidden");
+  el("title").textContent = "sweeps/" + id;
+  el("map-note").textContent = "loading...";
+  el("map").dataset.cells = "0";
+  el("map").getContext("2d").clearRect(0, 0, el("map").width, el("map").height);
+  try {
+    const res = await fetch("/api/sweeps/" + encodeURIComponent(id) + "/map");
+    const j = await res.json();
+    if (id !== mapSelected) return;
+    if (!res.ok) { el("map-note").textContent = j.error || ("HTTP " + res.status); return; }
+    mapData = j;
+    el("title").textContent = "sweeps/" + id + ": map of " + j.scenario;
+    el("map-note").textContent = `${j.xs.length} x ${j.ys.length} cells, plane ${j.plane}` +
+      (j.missing ? `, ${j.missing} runs missing` : "") + (j.state !== "DONE" ? ` (${j.state})` : "");
+    drawMap();
+  } catch (e) { el("map-note").textContent = "cannot load the map: " + e.message; }
+}
+
+function drawMap() {
+  const m = mapData, cv = el("map"), g = cv.getContext("2d");
+  g.clearRect(0, 0, cv.width, cv.height);
+  if (!m) return;
+  const fig = el("map-figure").value, nx = m.xs.length, ny = m.ys.length, ns = m.solvers.length;
+  const hx = (m.xs[nx - 1] - m.xs[0]) / (nx - 1) / 2, hy = (m.ys[ny - 1] - m.ys[0]) / (ny - 1) / 2;
+  let xlo = m.xs[0] - hx, xhi = m.xs[nx - 1] + hx, ylo = m.ys[0] - hy, yhi = m.ys[ny - 1] + hy;
+  for (const p of [m.base, m.target, ...m.arm]) {
+    xlo = Math.min(xlo, p[0]); xhi = Math.max(xhi, p[0]); ylo = Math.min(ylo, p[1]); yhi = Math.max(yhi, p[1]);
+  }
+  const pad = 0.04 * Math.max(xhi - xlo, yhi - ylo);
+  xlo -= pad; xhi += pad; ylo -= pad; yhi += pad;
+  // One colour scale across the panels (as the PNGs).
+  let lo = Infinity, hi = -Infinity;
+  for (const c of m.cells) for (const v of c[fig]) if (v !== null && (fig !== "reaction_torque" || v > 0)) { lo = Math.min(lo, v); hi = Math.max(hi, v); }
+  const log = fig === "reaction_torque";
+  if (log && isFinite(lo)) { lo = Math.log10(lo); hi = Math.log10(hi); }
+  if (fig === "joint_rate") { lo = 0; hi = 2; }
+  if (fig === "reaction_sigma" && isFinite(lo)) lo = Math.min(lo, 0);
+  if (!(hi > lo)) hi = lo + 1;
+  const colour = v => {
+    if (v === null) return null;
+    if (fig === "captured") return MAP_CATEGORY[v] || "#000";
+    if (log) v = v > 0 ? Math.log10(v) : lo;
+    return ramp(fig === "joint_rate" ? DIVERGING : VIRIDIS, (v - lo) / (hi - lo));
+  };
+  const W = cv.width / ns, top = 26, bottom = 30, side = 34;
+  const scale = Math.min((W - 2 * side) / (xhi - xlo), (cv.height - top - bottom) / (yhi - ylo));
+  let drawn = 0;
+  m.solvers.forEach((name, j) => {
+    const ox = j * W + side + ((W - 2 * side) - scale * (xhi - xlo)) / 2, oy = top + scale * (yhi - ylo);
+    const X = x => ox + (x - xlo) * scale, Y = y => oy - (y - ylo) * scale;
+    g.save();
+    g.strokeStyle = "#999"; g.lineWidth = 1; g.strokeRect(X(xlo), Y(yhi), scale * (xhi - xlo), scale * (yhi - ylo));
+    g.beginPath(); g.rect(X(xlo), Y(yhi), scale * (xhi - xlo), scale * (yhi - ylo)); g.clip();
+    const vals = m.cells[j][fig];
+    for (let ix = 0; ix < nx; ix++) for (let iy = 0; iy < ny; iy++) {
+      const c = colour(vals[ix * ny + iy]);
+      if (!c) continue;
+      g.fillStyle = c;
+      g.fillRect(X(m.xs[ix] - hx), Y(m.ys[iy] + hy), 2 * hx * scale + 0.5, 2 * hy * scale + 0.5);
+      drawn++;
+    }
+    // The reactionless region's edges (magenta), of the region solver.
+    const rs = m.region_solver === null ? -1 : m.solvers.indexOf(m.region_solver);
+    if (rs >= 0) {
+      const inside = (ix, iy) => ix >= 0 && ix < nx && iy >= 0 && iy < ny && m.cells[rs].reactionless[ix * ny + iy];
+      g.strokeStyle = "#ff00ff"; g.lineWidth = 2; g.beginPath();
+      for (let ix = -1; ix < nx; ix++) for (let iy = 0; iy < ny; iy++) if (inside(ix, iy) !== inside(ix + 1, iy)) {
+        const x = ix < 0 ? m.xs[0] - hx : m.xs[ix] + hx;
+        g.moveTo(X(x), Y(m.ys[iy] - hy)); g.lineTo(X(x), Y(m.ys[iy] + hy));
+      }
+      for (let iy = -1; iy < ny; iy++) for (let ix = 0; ix < nx; ix++) if (inside(ix, iy) !== inside(ix, iy + 1)) {
+        const y = iy < 0 ? m.ys[0] - hy : m.ys[iy] + hy;
+        g.moveTo(X(m.xs[ix] - hx), Y(y)); g.lineTo(X(m.xs[ix] + hx), Y(y));
+      }
+      g.stroke();
+    }
+    // The reach at t = 0 (blue dashes), the arm at t = 0 (dark chain), the base and the target.
+    g.setLineDash([6, 4]); g.strokeStyle = "#0072b2"; g.lineWidth = 1.5;
+    for (const line of m.reach) { g.beginPath(); line.forEach((p, k) => k ? g.lineTo(X(p[0]), Y(p[1])) : g.moveTo(X(p[0]), Y(p[1]))); g.stroke(); }
+    g.setLineDash([]);
+    for (const [w, c] of [[4, "#fff"], [2, "#303030"]]) {
+      g.strokeStyle = c; g.lineWidth = w; g.beginPath();
+      m.arm.forEach((p, k) => k ? g.lineTo(X(p[0]), Y(p[1])) : g.moveTo(X(p[0]), Y(p[1]))); g.stroke();
+    }
+    g.fillStyle = "#000"; g.strokeStyle = "#000"; g.lineWidth = 2;
+    g.beginPath(); g.arc(X(m.target[0]), Y(m.target[1]), 5, 0, 2 * Math.PI); g.stroke();
+    g.font = "16px sans-serif"; g.textAlign = "center"; g.textBaseline = "middle"; g.fillText("*", X(m.base[0]), Y(m.base[1]) + 3);
+    g.restore();
+    g.fillStyle = "#222"; g.font = "13px sans-serif"; g.textAlign = "center"; g.textBaseline = "alphabetic";
+    g.fillText(name, j * W + W / 2, 16);
+    g.font = "11px sans-serif";
+    g.fillText(`target ${m.axes[0]} at t = 0 [m]: ${fmt(xlo)} .. ${fmt(xhi)}`, j * W + W / 2, cv.height - 10);
+  });
+  cv.dataset.cells = String(drawn); cv.dataset.figure = fig;
+  el("map-legend").textContent = (fig === "captured"
+    ? MAP_CATEGORY_NAMES.map((n, k) => `${["grey", "orange", "green", "red"][k]}: ${n}`).join(", ")
+    : `${el("map-figure").selectedOptions[0].textContent}: ${log ? "10^" + fmt(lo) : fmt(lo)} (` +
+      (fig === "joint_rate" ? "green" : "dark violet") + `) to ${log ? "10^" + fmt(hi) : fmt(hi)} (` +
+      (fig === "joint_rate" ? "red, >= 2" : "yellow") + "); blank: not drawn (no value, or the run did not complete)") +
+    `. Magenta: edges of the ${m.region_solver || "-"} reactionless region (peak |T| <= ${m.threshold} N m); ` +
+    `dark chain: the arm at t = 0; blue dashes: the free-floating reach at t = 0; *: base; o: the scenario's target. ` +
+    `x: target ${m.axes[0]}, y: target ${m.axes[1]} at t = 0 [m], equal scale.`;
+}
+el("map-figure").addEventListener("change", drawMap);
+
 (async () => {
   try { (await (await fetch("/api/runs")).json()).forEach(r => runs.set(r.id, r)); } catch (e) { }
+  await loadSweeps();
+  setInterval(loadSweeps, 5000);
+  if (mapSelected) { selectMap(mapSelected); selected = null; follow = false; }
   renderRuns();
-  if (!selected && runs.size)  // the newest run by default
+  if (!selected && !mapSelected && runs.size)  // the newest run by default
     selected = [...runs.values()].sort((a, b) => (b.seq || 0) - (a.seq || 0))[0].id;
-  if (selected) await select(selected);
+  if (selected && !mapSelected) await select(selected);
   connect();
   setInterval(() => { if (!traj) draw(); }, 100);
   setInterval(refresh, 2000);

@@ -32,6 +32,7 @@
 
 #include "auth/tokens.h"
 #include "capture/v1/service.grpc.pb.h"
+#include "client/dashboard/map_view.h"
 #include "client/dashboard/view_json.h"
 #include "dashboard_assets.h"
 #include "dds/live.h"
@@ -285,6 +286,105 @@ class Dashboard {
 
   /// A finished run whole: its trajectory.csv from GetRunResult, thinned and with
   /// the link frames of a spatial run (forward kinematics of its URDF), cached.
+  /// /api/sweeps: capture-server's sweeps (ListSweeps, newest first, at most 100), for the map list.
+  Answer sweeps_json() {
+    if (!stub_) return {404, "{\"error\":\"no capture-server (--server) to list sweeps from\"}"};
+    {
+      std::lock_guard lk(mu_);
+      if (!take_lookup()) return {429, "{\"error\":\"too many lookups; retry later\"}"};
+    }
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+    if (!token_.empty()) ctx.AddMetadata("authorization", "Bearer " + token_);
+    v1::ListSweepsRequest req;
+    req.set_page_size(100);
+    v1::ListSweepsResponse resp;
+    const grpc::Status st = stub_->ListSweeps(&ctx, req, &resp);
+    if (!st.ok()) return {502, "{\"error\":" + json_string("ListSweeps: " + st.error_message()) + "}"};
+    std::string j = "[";
+    for (int i = 0; i < resp.sweeps_size(); ++i) {
+      const v1::SweepRun& r = resp.sweeps(i);
+      const std::string id = r.name().rfind("sweeps/", 0) == 0 ? r.name().substr(7) : r.name();
+      j += std::string(i ? "," : "") + "{\"id\":" + json_string(id) + ",\"scenario\":" + json_string(r.sweep_name()) +
+           ",\"state\":" + json_string(v1::Run::State_Name(r.state())) + ",\"points\":" + std::to_string(r.points()) +
+           ",\"samples\":" + std::to_string(r.samples()) + ",\"progress\":" + json_number(r.progress()) + "}";
+    }
+    return {200, j + "]"};
+  }
+
+  /// /api/sweeps/<id>/map: a finished map campaign's cells (GetSweep, then ListRuns of its samples).
+  Answer map_json(const std::string& id) {
+    if (!stub_) return {404, "{\"error\":\"no capture-server (--server) to fetch the map from\"}"};
+    {
+      std::lock_guard lk(mu_);
+      for (const auto& [cid, json] : map_cache_)
+        if (cid == id) return {200, json};
+      if (!take_lookup()) return {429, "{\"error\":\"too many lookups; retry later\"}"};
+    }
+    const auto ctx_for = [&](grpc::ClientContext& ctx) {
+      ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
+      if (!token_.empty()) ctx.AddMetadata("authorization", "Bearer " + token_);
+    };
+    const std::string name = "sweeps/" + id;
+    v1::SweepRun sr;
+    {
+      grpc::ClientContext ctx;
+      ctx_for(ctx);
+      v1::GetSweepRequest req;
+      req.set_name(name);
+      const grpc::Status st = stub_->GetSweep(&ctx, req, &sr);
+      if (st.error_code() == grpc::StatusCode::NOT_FOUND) return {404, "{\"error\":\"unknown sweep\"}"};
+      if (!st.ok()) return {502, "{\"error\":" + json_string("GetSweep: " + st.error_message()) + "}"};
+    }
+    if (!sr.sweep().has_map()) return {404, "{\"error\":\"not a map campaign (the sweep has no map)\"}"};
+    if (sr.state() != v1::Run::DONE && sr.state() != v1::Run::CANCELLED)
+      return {409, "{\"error\":\"the map campaign has not finished\",\"progress\":" + json_number(sr.progress()) + "}"};
+    // The map again from the stored sweep's base and map, as SubmitSweep expanded it.
+    v1::Sweep design;
+    *design.mutable_base() = sr.sweep().base();
+    *design.mutable_map() = sr.sweep().map();
+    v1::Sweep expanded;
+    map::Map m;
+    std::vector<std::string> errors;
+    if (!map::map_sweep(design, expanded, errors, &m))
+      return {502, "{\"error\":" + json_string("the stored map does not expand: " + (errors.empty() ? "" : errors[0])) + "}"};
+    const long n = static_cast<long>(m.xs.size() * m.ys.size());
+    const int ns = static_cast<int>(m.solvers.size());
+    std::vector<v1::RunSummary> summaries(static_cast<std::size_t>(n * ns));
+    std::vector<bool> have(summaries.size(), false);
+    v1::ListRunsRequest req;
+    req.set_sweep(name);
+    req.set_page_size(1000);
+    do {
+      grpc::ClientContext ctx;
+      ctx_for(ctx);
+      v1::ListRunsResponse resp;
+      const grpc::Status st = stub_->ListRuns(&ctx, req, &resp);
+      if (!st.ok()) return {502, "{\"error\":" + json_string("ListRuns: " + st.error_message()) + "}"};
+      for (const v1::Run& r : resp.runs()) {
+        const long k = r.sweep_point();
+        const int j = r.sweep_solver();
+        if (k < 0 || k >= n || j < 0 || j >= ns || !r.has_summary() || r.summary().outcome().empty()) continue;
+        summaries[static_cast<std::size_t>(k * ns + j)] = r.summary();
+        have[static_cast<std::size_t>(k * ns + j)] = true;
+      }
+      req.set_page_token(resp.next_page_token());
+    } while (!req.page_token().empty());
+    std::vector<map::Cell> cells;
+    long missing = 0;
+    for (long k = 0; k < n; ++k)
+      for (int j = 0; j < ns; ++j) {
+        const std::size_t i = static_cast<std::size_t>(k * ns + j);
+        missing += !have[i];
+        cells.push_back(map::cell(m, expanded.base(), k, j, have[i] ? &summaries[i] : nullptr));
+      }
+    std::string json = map_view_json(name, v1::Run::State_Name(sr.state()), m, cells, missing);
+    std::lock_guard lk(mu_);
+    map_cache_.emplace_front(id, json);
+    if (map_cache_.size() > kTrajectoryCache) map_cache_.pop_back();
+    return {200, json};
+  }
+
   Answer trajectory(const std::string& id) {
     std::string urdf;
     {
@@ -531,6 +631,7 @@ class Dashboard {
 
   std::string server_, token_;
   std::unique_ptr<v1::CaptureService::Stub> stub_;
+  std::deque<std::pair<std::string, std::string>> map_cache_;  ///< finished maps' JSON, most recent first
   std::mutex mu_;
   std::map<std::string, RunView> runs_;
   long seq_ = 0;
@@ -784,6 +885,16 @@ int main(int argc, char** argv) {
   });
   http.Get(R"(/api/runs/([0-9a-f]{1,64})/trajectory)", [&](const httplib::Request& req, httplib::Response& res) {
     Answer a = dash.trajectory(req.matches[1]);
+    res.status = a.status;
+    res.set_content(a.body, "application/json; charset=utf-8");  // uncompressed, see /three.min.js
+  });
+  http.Get("/api/sweeps", [&](const httplib::Request&, httplib::Response& res) {
+    Answer a = dash.sweeps_json();
+    res.status = a.status;
+    res.set_content(a.body, "application/json");
+  });
+  http.Get(R"(/api/sweeps/([0-9a-f]{1,64})/map)", [&](const httplib::Request& req, httplib::Response& res) {
+    Answer a = dash.map_json(req.matches[1]);
     res.status = a.status;
     res.set_content(a.body, "application/json; charset=utf-8");  // uncompressed, see /three.min.js
   });
