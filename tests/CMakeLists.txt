@@ -119,6 +119,11 @@ if(CAPTURE_BUILD_SERVICE)
   target_compile_definitions(test_security PRIVATE CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>"
                                                    CAPTURE_DASHBOARD_BIN="$<TARGET_FILE:capture-dashboard>")
   add_dependencies(test_security capture-server capture-dashboard)
+  capture_test(test_dashboard_map "integration" capture_server_lib)
+  target_compile_definitions(test_dashboard_map PRIVATE CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>"
+                                                       CAPTURE_DASHBOARD_BIN="$<TARGET_FILE:capture-dashboard>"
+                                                       CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>")
+  add_dependencies(test_dashboard_map capture-server capture-dashboard capture-sim)
   capture_test(test_hardening_client "integration" capture_server_lib capture_health_proto)
   target_compile_definitions(test_hardening_client PRIVATE CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>"
                                                             CAPTURECTL_BIN="$<TARGET_FILE:capturectl>")
