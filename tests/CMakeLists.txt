@@ -94,6 +94,10 @@ add_test(NAME cli.sweep_index_and_merge COMMAND ${CMAKE_COMMAND} -DSIM=${SIM} -D
 set_tests_properties(cli.validate_ok cli.validate_bad cli.run_and_compare PROPERTIES LABELS "integration")
 # "nosan": run in the Release stage only (scripts/test.sh; tests/heavy.h says why, per test).
 set_tests_properties(cli.sweep_index_and_merge PROPERTIES LABELS "integration;nosan")
+capture_test(test_map "unit" capture_plot capture_scenario)
+add_test(NAME cli.map COMMAND ${CMAKE_COMMAND} -DSIM=${SIM} -DSRC=${PROJECT_SOURCE_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_map
+  -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_map.cmake)
+set_tests_properties(cli.map PROPERTIES LABELS "integration;nosan" TIMEOUT 120)
 add_test(NAME cli.plot COMMAND ${CMAKE_COMMAND} -DSIM=${SIM} -DSRC=${PROJECT_SOURCE_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_plot
   -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_plot.cmake)
 set_tests_properties(cli.plot PROPERTIES LABELS "integration")
@@ -116,6 +120,11 @@ if(CAPTURE_BUILD_SERVICE)
   target_compile_definitions(test_security PRIVATE CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>"
                                                    CAPTURE_DASHBOARD_BIN="$<TARGET_FILE:capture-dashboard>")
   add_dependencies(test_security capture-server capture-dashboard)
+  capture_test(test_dashboard_map "integration" capture_server_lib)
+  target_compile_definitions(test_dashboard_map PRIVATE CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>"
+                                                       CAPTURE_DASHBOARD_BIN="$<TARGET_FILE:capture-dashboard>"
+                                                       CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>")
+  add_dependencies(test_dashboard_map capture-server capture-dashboard capture-sim)
   capture_test(test_hardening_client "integration" capture_server_lib capture_health_proto)
   target_compile_definitions(test_hardening_client PRIVATE CAPTURE_SERVER_BIN="$<TARGET_FILE:capture-server>"
                                                             CAPTURECTL_BIN="$<TARGET_FILE:capturectl>")
