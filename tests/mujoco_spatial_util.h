@@ -44,6 +44,19 @@ extern "C" void _mjPRIVATE__set_xml_precision(int precision);
 
 namespace capture::test {
 
+/// `urdf` without its <visual> and <collision> elements (MuJoCo's importer would open their meshes).
+inline std::string without_geometry(std::string urdf) {
+  for (const std::string tag : {"visual", "collision"}) {
+    std::size_t at;
+    while ((at = urdf.find("<" + tag)) != std::string::npos) {
+      const std::size_t end = urdf.find("</" + tag + ">", at);
+      if (end == std::string::npos) break;
+      urdf.erase(at, end + tag.size() + 3 - at);
+    }
+  }
+  return urdf;
+}
+
 namespace mjs_detail {
 
 inline std::string fmt17(double x) {

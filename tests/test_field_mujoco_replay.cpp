@@ -39,18 +39,6 @@ constexpr double kFriction = 0.05;      // [N m] Coulomb friction added to every
 constexpr double kSmoothing = 0.5;      // [rad/s] robot.joint_losses.friction_smoothing_velocity
 constexpr double kSc3dofDamping = 0.2;  // [N m s/rad] SC_3DoF has no <dynamics>: this damping
 
-/// urdf without <visual> and <collision> (MuJoCo's importer would open their meshes).
-std::string without_geometry(std::string urdf) {
-  for (const std::string tag : {"visual", "collision"}) {
-    std::size_t at;
-    while ((at = urdf.find("<" + tag)) != std::string::npos) {
-      const std::size_t end = urdf.find("</" + tag + ">", at);
-      if (end == std::string::npos) break;
-      urdf.erase(at, end + tag.size() + 3 - at);
-    }
-  }
-  return urdf;
-}
 
 /// urdf with friction `f` [N m] on every moving joint: an existing <dynamics damping="d"/> becomes
 /// <dynamics damping="d" friction="f"/>; a moving joint without <dynamics> gets damping `d0` too.
@@ -119,7 +107,7 @@ TEST(FieldMujocoReplay, SpartFilesRunOpenLoopAndReplayInMujoco) {
                         Case{"field/spart_kuka_lwr_mounted_open_loop.json", "calib_kuka_arm_base_link"}}) {
     SCOPED_TRACE(c.scenario);
     v1::Scenario sc = test::load_scenario(c.scenario);
-    const std::string urdf = with_friction(without_geometry(sc.robot().urdf()), kFriction, kSc3dofDamping);
+    const std::string urdf = with_friction(test::without_geometry(sc.robot().urdf()), kFriction, kSc3dofDamping);
     sc.mutable_robot()->set_urdf(urdf);
     sc.mutable_robot()->mutable_joint_losses()->set_friction_smoothing_velocity(kSmoothing);
     const std::vector<io::FieldError> errors = io::validate(sc);

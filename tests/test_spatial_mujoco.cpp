@@ -555,18 +555,6 @@ std::string with_damping(std::string urdf, const std::vector<double>& damping) {
   return urdf;
 }
 
-/// `urdf` without its <visual> and <collision> elements (MuJoCo's importer would open their meshes).
-std::string without_geometry(std::string urdf) {
-  for (const std::string tag : {"visual", "collision"}) {
-    std::size_t at;
-    while ((at = urdf.find("<" + tag)) != std::string::npos) {
-      const std::size_t end = urdf.find("</" + tag + ">", at);
-      if (end == std::string::npos) break;
-      urdf.erase(at, end + tag.size() + 3 - at);
-    }
-  }
-  return urdf;
-}
 
 TEST(SpatialMujoco, DampingAgreesWithMujoco) {
   Peer p(with_damping(kInlineRobot, {0.3, 1.1, 2.0, 0.7}));
@@ -594,7 +582,7 @@ std::string read_robot(const std::string& rel) {
 
 /// SPART's spacecraft with a 3-DOF arm, as published (no <limit>): our model agrees with MuJoCo's.
 TEST(SpatialMujoco, SpartSpacecraftArmAgrees) {
-  Peer p(without_geometry(read_robot("third_party/spart/SC_3DoF.urdf")));
+  Peer p(test::without_geometry(read_robot("third_party/spart/SC_3DoF.urdf")));
   ASSERT_EQ(p.sm.n, 3);
   compare_inertias(p, "SC_3DoF", 1e-12);
   std::mt19937 rng(23);
@@ -613,7 +601,7 @@ TEST(SpatialMujoco, MountedKukaArmsWithDampingAgree) {
   for (const auto& [file, root] : {std::pair{"third_party/spart/kuka_iiwa.urdf", "lbr_iiwa_link_0"},
                                    {"third_party/spart/kuka_lwr.urdf", "calib_kuka_arm_base_link"}}) {
     SCOPED_TRACE(file);
-    const std::string arm = without_geometry(read_robot(file));
+    const std::string arm = test::without_geometry(read_robot(file));
     // The mount as the scenario gives it ...
     urdf_io::BaseMount mount;
     mount.name = "bus";
