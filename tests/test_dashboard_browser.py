@@ -304,6 +304,42 @@ try:
     t0 = js("document.getElementById('time').textContent")
     print("slider at 0:", t0, px0)
     assert t0 == "0.000" and px0["sum"] != px["sum"] and px0["drawn"] == px0["links"], "the slider did not move the arm"
+
+    # A map campaign (2 x 2 target positions x LSE, LS, 3 s runs) on the server, shown as heat maps:
+    # every cell drawn, in the categories' colours, and the figure menu redraws another figure.
+    base = json.load(open(a.scenario))
+    base["sim"]["duration"] = 3.0
+    tx, ty = base["target"]["position"]["x"], base["target"]["position"]["y"]
+    map_file = f"{a.work}/map.json"
+    json.dump({"base": base, "map": {"x": {"min": tx - 0.2, "max": tx + 0.2, "count": 2},
+                                     "y": {"min": ty - 0.2, "max": ty + 0.2, "count": 2},
+                                     "solvers": ["LSE", "LS"]}}, open(map_file, "w"))
+    sweep = subprocess.run([a.ctl_bin, "--server", addr, "sweep", "submit", map_file],
+                           check=True, capture_output=True, text=True).stdout.strip()
+    map_id = sweep.split("/")[-1]
+
+    def map_ready():
+        try:
+            return get_json(f"http://{dash_addr}/api/sweeps/{map_id}/map", TOKEN).get("state") == "DONE"
+        except Exception:  # 409 while it runs
+            return False
+    assert poll(map_ready, 60), f"the map campaign {sweep} did not finish"
+    cdp("Page.navigate", url=f"http://{dash_addr}/?map={map_id}")
+    cells = poll(lambda: js("Number(document.getElementById('map').dataset.cells)") or 0, 15)
+    COLOURS = """(() => {
+      const c = document.getElementById('map'), d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+      const want = MAP_CATEGORY.map(h => [1, 3, 5].map(k => parseInt(h.substr(k, 2), 16)));
+      let n = 0;
+      for (let i = 0; i < d.length; i += 4) if (want.some(w => w[0] === d[i] && w[1] === d[i + 1] && w[2] === d[i + 2])) n++;
+      return n;
+    })()"""
+    category_pixels = js(COLOURS)
+    print("map view:", js("document.getElementById('map-note').textContent"), "cells drawn", cells,
+          "category-coloured pixels", category_pixels)
+    assert cells == 8, f"the map's 2 x 2 cells of two solvers were not all drawn: {cells}"
+    assert category_pixels > 400, f"the captured/held heat map is not on the canvas: {category_pixels} pixels"
+    js("(() => { const f = document.getElementById('map-figure'); f.value = 'capture_time'; f.dispatchEvent(new Event('change')); })()")
+    assert js("document.getElementById('map').dataset.figure") == "capture_time", "the figure menu did not redraw"
     ws.close()
     chrome.terminate()
     chrome.wait(timeout=20)
