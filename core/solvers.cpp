@@ -5,7 +5,6 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
-#include <Eigen/QR>
 #include <Eigen/SVD>
 #include <algorithm>
 #include <array>
@@ -207,65 +206,6 @@ void damped_min_norm_step(AtMat& At, const IkRowVec& b, int structural, double e
   y.noalias() = At * c;
 }
 
-/// qdd holds the particular solution q0 = J+ d on entry; on exit the x
-/// minimising |R x + r|^2 over x = q0 + null-space motion, min-norm: the LSE
-/// closed form (Eq. 6) generalised to m reaction rows.
-/// m = 1: G = R P with P = I - J+ J (formed without the n x n projector),
-/// x = q0 - G^T (R q0 + r) / (|G|^2 + l2).
-/// m >= 2 with J undamped: N = orthonormal basis of null(J) from a Householder
-/// QR of J^T (J^T = Q [T; 0], N = the last n - k columns of Q, never formed),
-/// z = damped min-norm solution of (R N) z = -(R q0 + r) by a one-sided
-/// Jacobi SVD of (R N)^T = (Q^T R^T) rows k.., x = q0 + N z (for k >= 3,
-/// lse_by_qr takes this route with its own QR, which also gives q0). R N has the singular values of
-/// R P (P = N N^T) and at most min(m, n - k) of them (the structural rank);
-/// its small singular directions lie in null(J) to round-off, so |T| ~
-/// 1e-16 |R| / sigma(R P) relative, not its square.
-/// m >= 2 with J damped (P is then not a projector): the SVD of G^T, G = R P.
-void reactionless(const IkMat& J, const PinvMat& Jp, bool task_damped, const IkMat& R, const IkRowVec& r,
-                  const SolverOptions& opt, int n, IkVec& qdd, SolverReport& rep) {
-  const int m = static_cast<int>(R.rows()), k = static_cast<int>(J.rows());
-  if (m == 0) return;
-  const double scale = std::max(R.norm(), 1e-300);
-  const double eps = opt.reaction_sigma_threshold * scale;
-  const double lmax = opt.reaction_damping * scale;
-  const int structural = std::min(m, n - k);
-  if (m == 1) {
-    const RowByTask RJp = R * Jp;
-    IkMat G = R;
-    G.noalias() -= RJp * J;  // 1 x n
-    const IkRowVec resid = R * qdd + r;  // reaction of the particular solution
-    const double s = G.norm();
-    const double l2 = damping_sq(s, eps, lmax);
-    rep.reaction_sigma = s;
-    rep.reaction_sigma_relative = s / scale;
-    rep.reaction_damped = l2 > 0.0;
-    if (s * s + l2 > 0.0) qdd.noalias() -= G.transpose() * (resid[0] / (s * s + l2));
-    return;
-  }
-  const IkRowVec resid = R * qdd + r;
-  if (!task_damped && k > 0 && n > k) {
-    using JtMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxIkJoints, kMaxTaskRows>;
-    const JtMat Jt = J.transpose();
-    Eigen::HouseholderQR<JtMat> qr(Jt);
-    AtMat QtRt = R.transpose();  // n x m
-    QtRt.applyOnTheLeft(qr.householderQ().adjoint());
-    AtMat RNt = QtRt.bottomRows(n - k);  // (R N)^T, (n - k) x m
-    IkVec z;
-    damped_min_norm_step(RNt, resid, structural, eps, lmax, scale, z, rep);
-    IkVec dx = IkVec::Zero(n);
-    dx.tail(n - k) = z;
-    dx.applyOnTheLeft(qr.householderQ());  // N z
-    qdd += dx;
-    return;
-  }
-  const RowByTask RJp = R * Jp;
-  AtMat Gt = R.transpose();
-  Gt.noalias() -= J.transpose() * RJp.transpose();  // (R P)^T, n x m
-  IkVec dx;
-  damped_min_norm_step(Gt, resid, structural, eps, lmax, scale, dx, rep);
-  qdd += dx;
-}
-
 /// J^T = Q [T; 0] by k <= 6 Householder reflections H_j = I - beta_j v_j v_j^T
 /// (v_j zero above row j), on fixed storage with plain loops: the QR route of
 /// LSE (lse_by_qr).
@@ -314,6 +254,77 @@ struct TaskQr {
   double t(int i, int j) const { return i == j ? diag[i] : A(i, j); }
 };
 
+/// qdd += N z: the damped min-norm z of (R N) z = -resid on the null space N
+/// of J (the last n - k columns of qr's Q), by the SVD of (R N)^T = rows k..
+/// of Q^T R^T; resid = R qdd + r, the reaction of the particular solution.
+void null_space_step(const TaskQr& qr, const IkMat& R, const IkRowVec& resid, int structural, double eps, double lmax,
+                     double scale, IkVec& qdd, SolverReport& rep) {
+  const int n = qr.n, k = qr.k, m = static_cast<int>(R.rows());
+  AtMat RNt(n - k, m);
+  IkVec col(n);
+  for (int c = 0; c < m; ++c) {
+    col = R.row(c).transpose();
+    qr.apply_qt(col.data());
+    RNt.col(c) = col.tail(n - k);
+  }
+  IkVec z;
+  damped_min_norm_step(RNt, resid, structural, eps, lmax, scale, z, rep);
+  IkVec dx = IkVec::Zero(n);
+  dx.tail(n - k) = z;
+  qr.apply_q(dx.data());  // N z
+  qdd += dx;
+}
+
+/// qdd holds the particular solution q0 = J+ d on entry; on exit the x
+/// minimising |R x + r|^2 over x = q0 + null-space motion, min-norm: the LSE
+/// closed form (Eq. 6) generalised to m reaction rows.
+/// m = 1: G = R P with P = I - J+ J (formed without the n x n projector),
+/// x = q0 - G^T (R q0 + r) / (|G|^2 + l2).
+/// m >= 2 with J undamped: N = orthonormal basis of null(J) from a Householder
+/// QR of J^T (J^T = Q [T; 0], N = the last n - k columns of Q, never formed),
+/// z = damped min-norm solution of (R N) z = -(R q0 + r) by a one-sided
+/// Jacobi SVD of (R N)^T = (Q^T R^T) rows k.., x = q0 + N z (TaskQr,
+/// null_space_step; for k >= 3 lse_by_qr's QR also gives q0). R N has the singular values of
+/// R P (P = N N^T) and at most min(m, n - k) of them (the structural rank);
+/// its small singular directions lie in null(J) to round-off, so |T| ~
+/// 1e-16 |R| / sigma(R P) relative, not its square.
+/// m >= 2 with J damped (P is then not a projector): the SVD of G^T, G = R P.
+void reactionless(const IkMat& J, const PinvMat& Jp, bool task_damped, const IkMat& R, const IkRowVec& r,
+                  const SolverOptions& opt, int n, IkVec& qdd, SolverReport& rep) {
+  const int m = static_cast<int>(R.rows()), k = static_cast<int>(J.rows());
+  if (m == 0) return;
+  const double scale = std::max(R.norm(), 1e-300);
+  const double eps = opt.reaction_sigma_threshold * scale;
+  const double lmax = opt.reaction_damping * scale;
+  const int structural = std::min(m, n - k);
+  if (m == 1) {
+    const RowByTask RJp = R * Jp;
+    IkMat G = R;
+    G.noalias() -= RJp * J;  // 1 x n
+    const IkRowVec resid = R * qdd + r;  // reaction of the particular solution
+    const double s = G.norm();
+    const double l2 = damping_sq(s, eps, lmax);
+    rep.reaction_sigma = s;
+    rep.reaction_sigma_relative = s / scale;
+    rep.reaction_damped = l2 > 0.0;
+    if (s * s + l2 > 0.0) qdd.noalias() -= G.transpose() * (resid[0] / (s * s + l2));
+    return;
+  }
+  const IkRowVec resid = R * qdd + r;
+  if (!task_damped && k > 0 && n > k) {
+    TaskQr qr;
+    qr.compute(J);
+    null_space_step(qr, R, resid, structural, eps, lmax, scale, qdd, rep);
+    return;
+  }
+  const RowByTask RJp = R * Jp;
+  AtMat Gt = R.transpose();
+  Gt.noalias() -= J.transpose() * RJp.transpose();  // (R P)^T, n x m
+  IkVec dx;
+  damped_min_norm_step(Gt, resid, structural, eps, lmax, scale, dx, rep);
+  qdd += dx;
+}
+
 /// LSE with an undamped task of k >= 3 rows and m >= 2 reaction rows, by one
 /// QR of J^T (the route `reactionless` takes for the null space, here also
 /// for the particular solution): J = [T^T 0] Q^T, so the minimum-norm q0 =
@@ -341,20 +352,7 @@ void lse_by_qr(const SolverOptions& opt, const IkProblem& p, const IkRowVec& d, 
   const double lmax = opt.reaction_damping * scale;
   const int structural = std::min(m, n - k);
   const IkRowVec resid = R * qdd + r;  // reaction of the particular solution
-  // (R N)^T = rows k.. of Q^T R^T.
-  AtMat RNt(n - k, m);
-  IkVec col(n);
-  for (int c = 0; c < m; ++c) {
-    col = R.row(c).transpose();
-    qr.apply_qt(col.data());
-    RNt.col(c) = col.tail(n - k);
-  }
-  IkVec z;
-  damped_min_norm_step(RNt, resid, structural, eps, lmax, scale, z, rep);
-  IkVec dx = IkVec::Zero(n);
-  dx.tail(n - k) = z;
-  qr.apply_q(dx.data());  // N z
-  qdd += dx;
+  null_space_step(qr, R, resid, structural, eps, lmax, scale, qdd, rep);
 }
 
 /// LS particular solution qdd = J+ d; returns J+ for the null-space step.
