@@ -64,6 +64,18 @@ v1::Run wait_end(test::ServerProcess& srv, const std::string& name, double secon
   return r;
 }
 
+// The run's state once it has left QUEUED (or `seconds` have passed): a
+// worker picks a run up when it is free, which under load takes a while.
+v1::Run::State wait_started(test::ServerProcess& srv, const std::string& name, double seconds = 30) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  v1::Run::State s = get(srv, name).state();
+  while (s == v1::Run::QUEUED && std::chrono::steady_clock::now() < until) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    s = get(srv, name).state();
+  }
+  return s;
+}
+
 std::pair<std::string, std::string> fetch(test::ServerProcess& srv, const std::string& name) {
   v1::GetRunResultRequest req;
   req.set_name(name);
@@ -159,8 +171,7 @@ TEST(Service, CancelRunningThenCancelFinishedIsAPreconditionFailure) {
   test::ServerProcess srv(test::temp_dir("cancel"), 43);
   ASSERT_TRUE(srv.start());
   const v1::Run run = submit(srv, paper("paper_t1_45deg_parametric_lse", 1.0));  // paced: ~7 s
-  for (int i = 0; i < 200 && get(srv, run.name()).state() != v1::Run::RUNNING; ++i)
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  wait_started(srv, run.name());
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   v1::CancelRunRequest req;
   req.set_name(run.name());
@@ -183,8 +194,7 @@ TEST(Service, FullQueueIsResourceExhausted) {
   ASSERT_TRUE(srv.start());
   const v1::Scenario slow = paper("paper_t1_45deg_parametric_lse", 1.0);
   const v1::Run first = submit(srv, slow);
-  for (int i = 0; i < 200 && get(srv, first.name()).state() != v1::Run::RUNNING; ++i)
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  ASSERT_EQ(wait_started(srv, first.name()), v1::Run::RUNNING);
   submit(srv, slow);
   submit(srv, slow);
   grpc::Status st;
@@ -326,8 +336,7 @@ TEST(Service, RestartAfterKill9CompletesEveryAcknowledgedRunWithTheSameResults) 
       const v1::Scenario sc = paper(name, 8.0);
       runs.emplace_back(submit(srv, sc).name(), sc);
     }
-    for (int i = 0; i < 300 && get(srv, runs[0].first).state() != v1::Run::RUNNING; ++i)
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    ASSERT_EQ(wait_started(srv, runs[0].first), v1::Run::RUNNING);
     std::this_thread::sleep_for(std::chrono::milliseconds(150));
     ASSERT_EQ(get(srv, runs[0].first).state(), v1::Run::RUNNING);
     srv.stop(SIGKILL);
@@ -457,6 +466,7 @@ TEST(Service, WatchingAQueuedRunWhileItIsCancelledEndsWithTheCancellation) {
   test::ServerProcess srv(test::temp_dir("watchcancel"), 54, {"--workers", "1"});
   ASSERT_TRUE(srv.start());
   const v1::Run blocker = submit(srv, paper("paper_t1_45deg_parametric_lse", 1.0));
+  ASSERT_EQ(wait_started(srv, blocker.name()), v1::Run::RUNNING);
   constexpr int kRounds = 30;
   for (int round = 0; round < kRounds; ++round) {
     const v1::Run run = submit(srv, paper("paper_t2_0deg_free_shape_lse"));
@@ -505,6 +515,10 @@ TEST(Service, ARunCancelledWhileQueuedHasAResultOfTheSameShape) {
   test::ServerProcess srv(test::temp_dir("queuedresult"), 55, {"--workers", "1"});
   ASSERT_TRUE(srv.start());
   const v1::Run blocker = submit(srv, paper("paper_t1_45deg_parametric_lse", 1.0));
+  // The one worker holds the paced run before the second is submitted, so
+  // the second surely waits in the queue (under sanitizers the worker may
+  // take longer to pick the first up than the client takes to submit).
+  ASSERT_EQ(wait_started(srv, blocker.name()), v1::Run::RUNNING);
   const v1::Run run = submit(srv, paper("paper_t2_0deg_free_shape_lse"));
   v1::CancelRunRequest req;
   req.set_name(run.name());
