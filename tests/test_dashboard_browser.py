@@ -124,7 +124,10 @@ try:
     # The page is open (and connected) before the run starts: with no ?run= it follows the new run,
     # and the live phase is not lost to a slow browser start.
     assert poll(lambda: js("document.getElementById('conn').textContent") == "(connected)", 30), "the page never connected"
-    run = subprocess.run([a.ctl_bin, "--server", addr, "submit", hostile_file, "--realtime-factor", "2"],
+    # Paced at half real time: a 7 s live phase. On a loaded 2-core machine the headless browser
+    # draws a frame every few hundred ms and its first lookup of the run's geometry can take a
+    # second or more, so a 1.75 s live phase (real time x 2) was at times over before the arm was drawn.
+    run = subprocess.run([a.ctl_bin, "--server", addr, "submit", hostile_file, "--realtime-factor", "0.5"],
                          check=True, capture_output=True, text=True).stdout.strip()
     run_id = run.split("/")[1]
     followed = poll(lambda: js("location.search") == f"?run={run_id}", 10, 0.05)

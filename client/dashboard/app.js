@@ -70,7 +70,7 @@ async function select(id) {
   try {
     const r = await (await fetch("/api/runs/" + encodeURIComponent(id))).json();
     if (id !== selected) return;
-    geometry = r.geometry || null;
+    geometry = r.geometry || geometry;  // a lookup sent meanwhile (ensureGeometry) may have brought it
     // History points: [t, T or |M|, |e|, ee x, y, z, M x, y, z, target x, y, z] (view_json.h HistoryPoint).
     const sp = !!(r.last && r.last.spatial);
     (r.history || []).forEach(p => {
@@ -147,7 +147,7 @@ let fetchingGeometry = false;
 async function ensureGeometry(id) {
   if (geometry || fetchingGeometry) return;
   fetchingGeometry = true;
-  try { const r = await (await fetch("/api/runs/" + encodeURIComponent(id))).json(); if (id === selected) geometry = r.geometry || null; setView(); }
+  try { const r = await (await fetch("/api/runs/" + encodeURIComponent(id))).json(); if (id === selected) geometry = r.geometry || geometry; setView(); }
   catch (e) { } finally { fetchingGeometry = false; }
 }
 
