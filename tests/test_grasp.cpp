@@ -432,7 +432,7 @@ TEST(Grasp, CompliantConservesMomentumAndBalancesEnergy) {
 TEST(Grasp, CompliantGraspOverItsForceLimitIsLost) {
   spatial::SpatialScenario sc = shipped("spatial/dual_arm_servicer_compliant_grasp_free_shape_lse_pose.json");
   sc.sim.duration = 5.0;
-  sc.grasp.max_force = 0.1;  // [N] the shipped case peaks at 0.26 N
+  sc.grasp.max_force = 0.1;  // [N] the shipped case peaks near 1 N
   spatial::SpatialSimulator sim(sc);
   Rows sink;
   const spatial::SpatialSummary& s = sim.run(sink);

@@ -80,7 +80,10 @@ void expect_close(const std::vector<double>& a, const std::vector<double>& b, do
     ASSERT_LE(std::abs(a[i] - b[i]), tol * (1.0 + std::abs(a[i]))) << what << " [" << i << "]: " << a[i] << " vs " << b[i];
 }
 
-TEST(Plant, ZeroDeviationsGiveTheOldBitsPlanar) {
+// As in the spatial engine: the one-model path integrates inverse dynamics'
+// accelerations, the two-model path the plant's forward dynamics of the same
+// torques: the same to round-off, not to the bit.
+TEST(Plant, ZeroDeviationsGiveTheOldResultsToRoundOffPlanar) {
   for (const char* file : {"scenarios/paper_t1_45deg_free_shape_lse.json", "scenarios/paper_t2_0deg_parametric_ls.json"}) {
     const v1::Scenario base = load(file);
     v1::Scenario zero = base;
@@ -94,8 +97,8 @@ TEST(Plant, ZeroDeviationsGiveTheOldBitsPlanar) {
     EXPECT_TRUE(sb.uncertainty.plant_differs) << file;
     ASSERT_TRUE(sa.captured) << file;
     ASSERT_EQ(a.rows.size(), b.rows.size());
-    for (std::size_t i = 0; i < a.rows.size(); ++i) expect_same_bits(flat(a.rows[i]), flat(b.rows[i]), std::string(file) + " row " + std::to_string(i));
-    expect_same_bits(flat_summary(sa), flat_summary(sb), std::string(file) + " summary");
+    for (std::size_t i = 0; i < a.rows.size(); ++i) expect_close(flat(a.rows[i]), flat(b.rows[i]), 1e-11, std::string(file) + " row " + std::to_string(i));
+    expect_close(flat_summary(sa), flat_summary(sb), 1e-11, std::string(file) + " summary");
     // The model's prediction is the plant's reaction when they are the same robot.
     EXPECT_EQ(sb.uncertainty.predicted_max_abs_reaction_torque, sb.max_abs_reaction_torque) << file;
   }

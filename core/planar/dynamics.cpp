@@ -137,11 +137,15 @@ void compute_dynamics(const Model& model, Workspace& ws) {
   // RNEA at vel_dot = 0 for the bias forces.
   vel_from_workspace(ws, ws.scratch);
   newton_euler(ws, ws.scratch, VecX::Zero(ws.nv), ws.A_bias, ws.F_bias, ws.c);
-  cholesky(ws.H, ws.H_chol, ws.H_chol_inv_diag);
+  ws.H_chol_valid = false;  // factored when forward dynamics needs it (a controlled stage may not)
   ws.H_bb_inv = ws.H.topLeftCorner<3, 3>().inverse();
 }
 
 const VecX& forward_dynamics(const Model&, Workspace& ws, const VecX& tau) {
+  if (!ws.H_chol_valid) {
+    cholesky(ws.H, ws.H_chol, ws.H_chol_inv_diag);
+    ws.H_chol_valid = true;
+  }
   ws.tau_full.head<3>().setZero();
   ws.tau_full.tail(ws.n) = tau;
   ws.vel_dot = ws.tau_full - ws.c;

@@ -12,7 +12,7 @@ namespace capture {
 Matrix3d spatial_inertia(double m, const Vector2d& c_world, double I_c);
 
 /// H(q) (nv x nv) by CRBA and c(q, qd) (nv) by RNEA at vel_dot = 0.
-/// Requires forward_kinematics. Results in ws.H, ws.c, ws.H_chol, ws.H_bb_inv.
+/// Requires forward_kinematics. Results in ws.H, ws.c, ws.H_bb_inv (H_chol: forward_dynamics factors H once).
 void compute_dynamics(const Model& model, Workspace& ws);
 
 /// Forward dynamics: vel_dot = H^-1 ([0; 0; 0; tau] - c).

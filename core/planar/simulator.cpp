@@ -46,7 +46,7 @@ Simulator::Simulator(Scenario scenario, const HalfCirclePlan* dry_plan)
   const int ns = 2 * nv_ + 1;
   for (VecS* v : {&y_, &k_[0], &k_[1], &k_[2], &k_[3], &ytmp_}) v->setZero(ns);
   for (VecX* v : {&pos_, &vel_}) v->setZero(nv_);
-  for (VecX* v : {&lo_, &hi_, &tau_hold_}) v->setZero(n_);
+  for (VecX* v : {&lo_, &hi_, &tau_hold_, &tau_id_}) v->setZero(n_);
   for (Stage* s : {&row_, &stage_}) {
     s->qdd_cmd.setZero(n_);
     s->tau.setZero(n_);
@@ -332,8 +332,8 @@ bool Simulator::rhs(double t, const VecS& y, VecS& ydot, Stage& st, bool control
     st.status = solve_ik(sc_.solver, ws_, xdd, lo_, hi_, st.qdd_cmd, st.report, st.T_des);
     if (st.report.reaction_raised) ++raised_stages_;
     if (st.status != SolveStatus::kOk) return false;
-    Vector3d a_base;
-    inverse_dynamics_free_floating(m, ws_, st.qdd_cmd, a_base, st.tau);
+    inverse_dynamics_free_floating(m, ws_, st.qdd_cmd, a_base_id_, st.tau);
+    tau_id_ = st.tau;
     if (sc_.plant_differs) tau_cmd_ = st.tau;  // the command, before any saturation (the prediction's)
     if (sat_.enabled()) sat_.apply(st.tau, &st == &row_);  // the plant's torque limits
     tau_hold_ = st.tau;
@@ -349,6 +349,14 @@ bool Simulator::rhs(double t, const VecS& y, VecS& ydot, Stage& st, bool control
     compute_dynamics(sc_.plant, pws_);
     st.vel_dot = forward_dynamics(sc_.plant, pws_, st.tau);
     st.reaction = base_reaction(sc_.plant, st.vel_dot);
+  } else if (control && (st.tau.array() == tau_id_.array()).all()) {
+    // The plant is the model and the torques are inverse dynamics' own, unsaturated: [a_base; qdd]
+    // satisfies H vel_dot + c = [0; tau] by construction, so forward dynamics would return it again
+    // (to round-off, docs/benchmarks.md), and H is not factored.
+    st.vel_dot.resize(nv_);
+    st.vel_dot.head<3>() = a_base_id_;
+    st.vel_dot.tail(n_) = st.qdd_cmd;
+    st.reaction = base_reaction(m, st.vel_dot);
   } else {
     st.vel_dot = forward_dynamics(m, ws_, st.tau);
     st.reaction = base_reaction(m, st.vel_dot);

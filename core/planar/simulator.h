@@ -157,6 +157,8 @@ class Simulator : public CaptureLoop<Simulator, Summary, SimulationSink> {
   int n_ = 0, nv_ = 0;
   VecS y_, k_[4], ytmp_;
   VecX pos_, vel_, lo_, hi_, tau_hold_;
+  VecX tau_id_;                           ///< [N m] inverse dynamics' torques of the stage (before saturation)
+  Vector3d a_base_id_ = Vector3d::Zero(); ///< the base acceleration inverse dynamics gave with them
   Stage row_, stage_;
   Sample sample_;
   HalfCirclePlan plan_;

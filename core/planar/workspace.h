@@ -36,8 +36,9 @@ struct Workspace {
   std::array<Force, kMaxLinks + 1> F_bias{};        ///< wrench transmitted into body i at vel_dot = 0
   MatX H;              ///< nv x nv generalized inertia
   VecX c;              ///< nv bias forces (Coriolis, centrifugal)
-  MatX H_chol;         ///< nv x nv lower Cholesky factor of H (H = L L^T)
+  MatX H_chol;         ///< nv x nv lower Cholesky factor of H (H = L L^T), by forward_dynamics
   VecX H_chol_inv_diag; ///< nv, 1 / L(i, i)
+  bool H_chol_valid = false;  ///< H_chol is H's: reset by compute_dynamics, set by forward_dynamics
   Matrix3d H_bb_inv = Matrix3d::Identity();
 
   // ---- computed by generalized_jacobian ---------------------------------
