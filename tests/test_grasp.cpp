@@ -11,6 +11,7 @@
 
 #include "core/spatial/dynamics.h"
 #include "core/spatial/grasp.h"
+#include "core/spatial/jacobian.h"
 #include "core/spatial/simulator.h"
 #include "scenario/scenario_io.h"
 #include "tests/shipped_robot.h"
@@ -459,6 +460,110 @@ TEST(Grasp, CompliantGraspOverItsForceLimitIsLost) {
   }
   ASSERT_NE(free0, nullptr);
   std::printf("[ figures ] COMPLIANT grasp lost at t = %.6g s, |f| = %.8g N over 0.1 N\n", lost->t, lost->value);
+}
+
+// Inverse dynamics with an end-effector wrench W (the measured wrist wrench of a COMPLIANT grasp), on the
+// 7-DOF servicer at a moving state: generalized_jacobian's J^T W has the wrench's power W . (J u) for any
+// velocity u, the end-effector twist taken from frame_point (not the Jacobian); the accelerations and
+// torques of inverse_dynamics_free_floating satisfy H vdot + c = [0; tau] + J^T W, checked with the
+// recursive Newton-Euler (not the CRBA H the inverse dynamics used); forward dynamics with the same wrench
+// returns them; and the reaction model (R_moment qdd + r_moment, R_force qdd + r_force) is the base_reaction
+// of those accelerations, the wrench's transmission to the base included.
+TEST(Grasp, InverseDynamicsWithAnEndEffectorWrenchRoundTrips) {
+  ServicerWeld s;
+  const spatial::SpatialModel& m = s.m;
+  spatial::SpatialWorkspace ws(m), ws2(m);
+  spatial::EndEffectorFrame eef;
+  eef.frame = s.frame;
+  Vector6d W;
+  W << 0.8, -1.3, 0.4, 6.0, -2.5, 9.0;  // [N m about the end-effector point; N], world
+  IkProblem p;
+  spatial::EndEffectorState ee;
+  spatial::generalized_jacobian(m, s.q, s.v, eef, spatial::TaskKind::kPose, spatial::ReactionAxes::kXYZ, 1.0, ws, p, ee,
+                                &W);
+  const spatial::VecV gen = ws.gen_ext;
+  const double scale = W.norm();
+  for (int trial = 0; trial < 3; ++trial) {  // virtual power: gen . u = moment . omega_ee(u) + force . v_ee(u)
+    spatial::VecV u(m.nv());
+    for (int i = 0; i < m.nv(); ++i) u[i] = std::sin(1.3 * i + 0.7 * trial + 0.2);
+    spatial::forward_kinematics(m, s.q, u, ws2);
+    const spatial::PointState pt = spatial::frame_point(m, ws2, s.frame, Vector3d::Zero());
+    const Vector3d w_ee = ws2.v_body[m.frames[s.frame].body].head<3>();
+    EXPECT_NEAR(gen.dot(u), W.head<3>().dot(w_ee) + W.tail<3>().dot(pt.velocity), 1e-12 * scale * u.norm());
+  }
+  spatial::VecV qdd(7);
+  qdd << 0.3, -0.2, 0.5, 0.1, -0.4, 0.25, -0.15;
+  spatial::inverse_dynamics_free_floating(m, s.q, s.v, qdd, ws, &ws.gen_ext);
+  const spatial::VecV vdot = ws.vdot, tau = ws.tau;
+  EXPECT_EQ((vdot.tail(7) - qdd).norm(), 0.0);
+  spatial::VecV lhs(m.nv());
+  spatial::rnea(m, s.q, s.v, vdot, ws2, lhs);  // H vdot + c by Newton-Euler
+  spatial::VecV expect = gen;
+  expect.tail(7) += tau;
+  const double force_scale = lhs.norm() + gen.norm();
+  EXPECT_LE((lhs - expect).norm(), 1e-12 * force_scale) << (lhs - expect).transpose();
+  spatial::forward_dynamics(m, s.q, s.v, tau, ws2, &gen);
+  const double round_trip = (spatial::VecV(ws2.vdot) - vdot).norm();
+  EXPECT_LE(round_trip, 1e-10 * vdot.norm()) << (ws2.vdot - vdot).transpose();
+  const spatial::Wrench R = spatial::base_reaction(m, s.q, s.v, vdot);
+  const Vector3d T_model = p.R_moment * qdd + p.r_moment, F_model = p.R_force * qdd + p.r_force;
+  EXPECT_LE((T_model - R.moment).norm(), 1e-12 * (R.moment.norm() + 1.0));
+  EXPECT_LE((F_model - R.force).norm(), 1e-12 * (R.force.norm() + 1.0));
+  // The wrench matters: without it the same qdd needs other torques and moves the base differently.
+  spatial::inverse_dynamics_free_floating(m, s.q, s.v, qdd, ws2);
+  const spatial::Wrench R0 = spatial::base_reaction(m, s.q, s.v, ws2.vdot);
+  EXPECT_GT((ws2.tau - tau).norm(), 0.1);
+  EXPECT_GT((R0.moment - R.moment).norm(), 0.1);
+  std::printf("[ figures ] with |W| = %.4g: |tau - tau(W = 0)| = %.4g N m, |T - T(W = 0)| = %.4g N m; RNEA residual "
+              "%.3g, round trip %.3g rad/s^2\n",
+              scale, (ws2.tau - tau).norm(), (R0.moment - R.moment).norm(), (lhs - expect).norm(), round_trip);
+}
+
+/// The largest |reaction moment| on the base over the rows after the grasp engaged, and the run's summary.
+struct PostContactReaction {
+  double peak = 0.0;  ///< [N m]
+  int rows = 0;
+  spatial::SpatialSummary summary;
+};
+PostContactReaction post_contact_reaction(spatial::SpatialScenario sc) {
+  sc.sim.output_rate = 0;  // every step a row
+  spatial::SpatialSimulator sim(sc);
+  Rows sink;
+  PostContactReaction out;
+  out.summary = sim.run(sink);
+  EXPECT_EQ(out.summary.outcome, Outcome::kCompleted) << out.summary.failure.data();
+  EXPECT_TRUE(out.summary.grasp.made);
+  EXPECT_FALSE(out.summary.grasp.lost);
+  for (const auto& r : sink.rows)
+    if (r.t > out.summary.grasp.time + 0.5 * sc.sim.dt) {
+      out.peak = std::max(out.peak, r.reaction_moment.norm());
+      ++out.rows;
+    }
+  return out;
+}
+
+// COMPLIANT under LSE (plant = model, continuous control): the controller's model sees the spring-damper's
+// wrench as a measured wrist wrench, so the reaction moment the plant's base actually gets (base_reaction of
+// the integrated accelerations, the spring's push through the arm included) stays at round-off after
+// engagement on the shipped dual-arm POSE case, at its own damping and at the default 1 1/s. (Without the
+// measured wrench the shipped case let 0.0209 N m through.)
+TEST(Grasp, CompliantMeasuredWristWrenchKeepsTheBaseReactionAtRoundOff) {
+  spatial::SpatialScenario sc = shipped("spatial/dual_arm_servicer_compliant_grasp_free_shape_lse_pose.json");
+  ASSERT_EQ(sc.grasp.model, spatial::GraspModel::kCompliant);
+  ASSERT_EQ(sc.solver.kind, SolverKind::kLSE);
+  ASSERT_FALSE(sc.plant_differs);
+  sc.sim.duration = 4.0;  // engaged at 2.287 s: 1.7 s of contact
+  for (double kd : {sc.grasp.post_contact_damping, 1.0}) {
+    spatial::SpatialScenario c = sc;
+    c.grasp.post_contact_damping = kd;
+    const PostContactReaction r = post_contact_reaction(c);
+    EXPECT_GT(r.rows, 1000) << kd;
+    EXPECT_GT(r.summary.grasp.peak_force, 0.1) << kd;  // the spring pushes: the check has teeth
+    EXPECT_LT(r.peak, 1e-9) << kd;
+    std::printf("[ figures ] dual-arm POSE COMPLIANT LSE, post_contact_damping %.3g 1/s: peak |T_base| %.3g N m over "
+                "%d rows after engagement at t = %.4g s; peak grasp |f| %.4g N, |moment| %.4g N m\n",
+                kd, r.peak, r.rows, r.summary.grasp.time, r.summary.grasp.peak_force, r.summary.grasp.peak_torque);
+  }
 }
 
 // A sensed target (the sensing section): the controller chases the filter's estimate until contact; the weld

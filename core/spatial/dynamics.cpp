@@ -285,6 +285,7 @@ SpatialWorkspace::SpatialWorkspace(const SpatialModel& m)
       jac_frame(Mat6V::Zero(6, m.nv())),
       jac_base(Mat6V::Zero(6, m.n)),
       jac_star(Mat6V::Zero(6, m.n)),
+      gen_ext(VecV::Zero(m.nv())),
       L(MatV::Zero(m.nv(), m.nv())) {
   memo.q = VecQ::Zero(m.nq());
   memo.v = VecV::Zero(m.nv());
@@ -329,10 +330,12 @@ void add_joint_losses(const SpatialModel& m, const VecV& v, VecV& gen) {
 }
 }  // namespace
 
-[[gnu::flatten]] void forward_dynamics(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& tau, SpatialWorkspace& ws) {
+[[gnu::flatten]] void forward_dynamics(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& tau, SpatialWorkspace& ws,
+                                      const VecV* gen_ext) {
   ensure_dynamics(m, q, v, ws);
   ws.rhs = -ws.c;
   ws.rhs.tail(m.n) += tau;
+  if (gen_ext) ws.rhs += *gen_ext;
   if (!m.damping.empty()) add_joint_losses(m, v, ws.rhs);  // internal torques: the joint rows only
   ws.vdot = ws.rhs;
   int lam[kMaxNv], run[kMaxNv];
@@ -352,11 +355,12 @@ void add_joint_losses(const SpatialModel& m, const VecV& v, VecV& gen) {
 }
 
 [[gnu::flatten]] void inverse_dynamics_free_floating(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& qdd,
-                                    SpatialWorkspace& ws) {
+                                    SpatialWorkspace& ws, const VecV* gen_ext) {
   ensure_dynamics(m, q, v, ws);
   const int n = m.n;
-  // Base rows, unactuated: H_bb a_b + H_bm qdd + c_b = 0.
-  const Vector6d rhs_b = -(ws.H.topRightCorner(6, n) * qdd + ws.c.head<6>());
+  // Base rows, unactuated: H_bb a_b + H_bm qdd + c_b = 0 (- gen_ext_b: the external wrenches reach the base).
+  Vector6d rhs_b = -(ws.H.topRightCorner(6, n) * qdd + ws.c.head<6>());
+  if (gen_ext) rhs_b += gen_ext->head<6>();
   const SpatialWorkspace::BaseBlockFactor* bb = base_block_factor(m, q, ws);
   if (bb == nullptr) {  // a massless base: a model error
     ws.vdot.setConstant(std::numeric_limits<double>::quiet_NaN());
@@ -368,6 +372,7 @@ void add_joint_losses(const SpatialModel& m, const VecV& v, VecV& gen) {
   ws.vdot.head<6>() = a_b;
   ws.vdot.tail(n) = qdd;
   ws.tau = ws.H.bottomLeftCorner(n, 6) * ws.vdot.head<6>() + ws.H.bottomRightCorner(n, n) * qdd + ws.c.tail(n);
+  if (gen_ext) ws.tau -= gen_ext->tail(n);  // the joints need less where the external wrench already pushes
   if (!m.damping.empty()) {  // the actuators also overcome the losses the model knows
     ws.rhs.setZero(m.nv());
     add_joint_losses(m, v, ws.rhs);

@@ -48,6 +48,8 @@ struct SpatialWorkspace {
   Mat6V jac_frame;   ///< 6 x nv frame Jacobian of the end-effector point
   Mat6V jac_base;    ///< 6 x n: H_bb^-1 H_bm
   Mat6V jac_star;    ///< 6 x n: [angular; point] rows of J* before the task selects them
+  /// nv: J^T W of generalized_jacobian's end-effector wrench W (the external generalized force, when given).
+  VecV gen_ext;
   /// Reuse: which results above still hold for the inputs in
   /// `memo`. A closed-loop stage calls generalized_jacobian,
   /// inverse_dynamics_free_floating and forward_dynamics at the same (q, v):
@@ -107,16 +109,23 @@ void mass_matrix_and_bias(const SpatialModel& m, const VecQ& q, const VecV& v, S
 /// wrenches) for that vdot.
 void rnea(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& vdot, SpatialWorkspace& ws, VecV& gen);
 /// ws.vdot solving H vdot + c = [0; 0; tau] (no force on the base). tau: n.
+/// With gen_ext (nv, the generalized force J^T W of external wrenches W on the
+/// bodies), H vdot + c = [0; tau] + gen_ext.
 /// H is factored in the tree's sparsity (H = L^T L, ws.L holds L^T); only if that
 /// fails does Eigen's dense ws.llt judge. If H is not positive definite (a
 /// massless body on a moving joint, a model error), ws.llt.info() !=
 /// Eigen::Success and ws.vdot is NaN.
-void forward_dynamics(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& tau, SpatialWorkspace& ws);
+void forward_dynamics(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& tau, SpatialWorkspace& ws,
+                      const VecV* gen_ext = nullptr);
 /// Free-floating inverse dynamics: given joint accelerations qdd (n), the base
 /// acceleration that keeps the base wrench zero and the joint forces that
-/// produce them: fills ws.vdot (nv) and ws.tau (n).
+/// produce them: fills ws.vdot (nv) and ws.tau (n). With gen_ext (nv, J^T W of
+/// external wrenches W on the bodies) they solve H vdot + c = [0; tau] + gen_ext:
+///   base rows   H_bb a_b + H_bm qdd + c_b - gen_ext_b = 0,
+///   joint rows  tau = H_mb a_b + H_mm qdd + c_m - gen_ext_m.
+/// gen_ext may be &ws.gen_ext (it is read, never written here).
 void inverse_dynamics_free_floating(const SpatialModel& m, const VecQ& q, const VecV& v, const VecV& qdd,
-                                    SpatialWorkspace& ws);
+                                    SpatialWorkspace& ws, const VecV* gen_ext = nullptr);
 
 /// [1/s] The fastest decay rate of the joint losses at q: the largest
 /// eigenvalue of M^-1 C, with M the joint-space inertia seen with the base

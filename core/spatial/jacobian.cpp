@@ -74,7 +74,7 @@ const char* to_string(ReactionAxes a) { return a == ReactionAxes::kZ ? "Z" : "XY
 
 void generalized_jacobian(const SpatialModel& m, const VecQ& q, const VecV& v, const EndEffectorFrame& ee_frame,
                           TaskKind task, ReactionAxes axes, double length_scale, SpatialWorkspace& ws, IkProblem& p,
-                          EndEffectorState& ee) {
+                          EndEffectorState& ee, const Vector6d* ee_wrench) {
   const int n = m.n;
   const int k = task_rows(task);
   const int r = reaction_rows(axes);
@@ -124,7 +124,15 @@ void generalized_jacobian(const SpatialModel& m, const VecQ& q, const VecV& v, c
   const Matrix6d& Hbb_inv = bb->inv;
   ws.jac_base.resize(6, n);
   ws.jac_base.noalias() = Hbb_inv * ws.H.topRightCorner(6, n);  // A
-  const Vector6d a0 = Hbb_inv * ws.c.head<6>();
+  // With the end-effector wrench W: the base rows H_bb vdot_b + H_bm qdd + c_b = J_b^T W.
+  Vector6d a0;
+  if (ee_wrench) {
+    ws.gen_ext.noalias() = ws.jac_frame.transpose() * *ee_wrench;
+    const Vector6d c_b = ws.c.head<6>() - ws.gen_ext.head<6>();
+    a0.noalias() = Hbb_inv * c_b;
+  } else {
+    a0 = Hbb_inv * ws.c.head<6>();
+  }
 
   // J* = J_m - J_b A, b = Jdot v - J_b a0 (all six rows, then the task's).
   const auto J_b = ws.jac_frame.leftCols<6>();

@@ -2,7 +2,8 @@
 // model, as an IkProblem for the shared solvers (core/solvers.h).
 //
 // With no external wrench, the base rows of H vdot + c = [0; tau] give
-//   vdot_base = -H_bb^-1 (H_bm qdd + c_b),
+//   vdot_base = -H_bb^-1 (H_bm qdd + c_b)
+// (a wrench W on the end-effector at its point: c_b - J_b^T W in place of c_b),
 // so any frame point's acceleration J vdot + Jdot v becomes
 //   xdd = J* qdd + b,  J* = J_m - J_b H_bb^-1 H_bm,  b = Jdot v - J_b H_bb^-1 c_b,
 // exact at any momentum (c holds every velocity term), and the reaction the
@@ -59,9 +60,18 @@ struct EndEffectorState {
 /// Allocates nothing. Precondition: ee_frame.frame indexes m.frames (the
 /// scenario validation checks it). A base whose H_bb is not positive
 /// definite (a model error) fills p with NaN.
+///
+/// ee_wrench: an external wrench W = [moment about the end-effector point;
+/// force] (world) on the end-effector's body at the end-effector point (a
+/// measured wrist wrench). With it the dynamics are H vdot + c = [0; tau] +
+/// J^T W (J = ws.jac_frame): ws.gen_ext = J^T W, and every c_b above becomes
+/// c_b - J_b^T W (the wrench's transmission to the base through the arm), so
+/// b, r_moment and r_force describe the base the arm and the wrench move
+/// together. inverse_dynamics_free_floating(..., &ws.gen_ext) then gives the
+/// matching torques.
 void generalized_jacobian(const SpatialModel& m, const VecQ& q, const VecV& v, const EndEffectorFrame& ee_frame,
                           TaskKind task, ReactionAxes axes, double length_scale, SpatialWorkspace& ws, IkProblem& p,
-                          EndEffectorState& ee);
+                          EndEffectorState& ee, const Vector6d* ee_wrench = nullptr);
 
 /// e_R = 2 Log(q_ee (x) q_goal^-1) [rad], world frame, the shortest way
 /// (q and -q are the same rotation: |e_R| <= pi).

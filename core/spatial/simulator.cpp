@@ -88,6 +88,7 @@ void SpatialSimulator::init_closed_loop() {
     ee_body_ = m.frames[sc_.ee_frame].body;
     v_rel_.setZero(m.nv());
     zero_v_.setZero(m.nv());
+    gen_spring_.setZero(m.nv());
   }
   eef_.frame = sc_.ee_frame;
   eef_.offset = sc_.ee_offset;
@@ -279,11 +280,18 @@ void SpatialSimulator::controller(double t, Stage& st) {
 bool SpatialSimulator::rhs(double t, const VecQ& q, const VecV& v, VecQ& qdot, VecV& vdot, double& sdot, Stage& st,
                            bool control) {
   const SpatialModel& m = sc_.model;
+  const SpatialModel& mp = pws_ ? sc_.plant : m;  // the plant (kinematics: the same tree as the model's)
+  SpatialWorkspace& wp = pws_ ? *pws_ : ws_;
+  // COMPLIANT: the spring-damper's wrench at this stage's state; the wrist sensor reads it when the controller runs
+  // (every stage when continuous, the control instant's when digital: the torques are then held with it).
+  if (spring_) spring_measure(mp, wp, q, v, st);
+  const Vector6d* wrist = spring_ ? &w_link_ : nullptr;
   if (!closed_loop_) {
     for (int j = 0; j < n_; ++j) st.tau[j] = sc_.torques[j].at(t);
     if (sat_.enabled()) sat_.apply(st.tau, &st == &row_);
   } else if (control) {
-    generalized_jacobian(m, q, v, eef_, sc_.task, sc_.reaction_axes, sc_.solver.length_scale, ws_, problem_, ee_);
+    generalized_jacobian(m, q, v, eef_, sc_.task, sc_.reaction_axes, sc_.solver.length_scale, ws_, problem_, ee_,
+                         wrist);
     if (post_contact_)
       post_contact_command(q, v, st);
     else
@@ -294,7 +302,7 @@ bool SpatialSimulator::rhs(double t, const VecQ& q, const VecV& v, VecQ& qdot, V
     st.status = solve_ik(sc_.solver, problem_, xdd_, lo_, hi_, qdd_cmd_, st.report, recovery_ ? &T_des_ : nullptr);
     if (st.status != SolveStatus::kOk) return false;
     qdd_v_ = qdd_cmd_;
-    inverse_dynamics_free_floating(m, q, v, qdd_v_, ws_);
+    inverse_dynamics_free_floating(m, q, v, qdd_v_, ws_, wrist ? &ws_.gen_ext : nullptr);
     st.tau = ws_.tau;
     if (sat_.enabled()) sat_.apply(st.tau, &st == &row_);  // the plant's torque limits
     tau_hold_ = st.tau;
@@ -307,25 +315,26 @@ bool SpatialSimulator::rhs(double t, const VecQ& q, const VecV& v, VecQ& qdot, V
       for (int j = 0; j < n_; ++j) tau_cmd_[j] = sc_.torques[j].at(t);
     else if (control)
       tau_cmd_ = ws_.tau;  // inverse dynamics' torques (saturation acts on st.tau); held when digital
-    forward_dynamics(m, q, v, tau_cmd_, ws_);
+    // The measured wrench as the controller last saw it (J^T W of its last control evaluation, held when digital).
+    forward_dynamics(m, q, v, tau_cmd_, ws_, wrist ? &ws_.gen_ext : nullptr);
     const double T_pred = base_reaction(m, q, v, ws_.vdot).moment.norm();
     double& peak = summary_.uncertainty.predicted_max_abs_reaction_torque;
     if (std::isfinite(T_pred)) peak = std::max(peak, T_pred);
   }
-  const SpatialModel& mp = pws_ ? sc_.plant : m;  // the plant (kinematics: the same tree as the model's)
-  SpatialWorkspace& wp = pws_ ? *pws_ : ws_;
   // The plant is the controller's model and the torques are inverse dynamics'
   // own, unsaturated: inverse dynamics' vdot satisfies H vdot + c = [0; tau]
-  // by construction, so forward dynamics of them would return it again (to
+  // (+ J^T W of the spring-damper, measured at this very state) by
+  // construction, so forward dynamics of them would return it again (to
   // round-off, docs/benchmarks.md). Otherwise (a plant that is not the model,
-  // saturated or held torques, open loop) the plant's forward dynamics.
+  // saturated or held torques, open loop) the plant's forward dynamics, with
+  // the spring-damper's wrench on the end-effector link.
   if (closed_loop_ && control && !pws_ && same_torques(st.tau, ws_.tau)) {
     vdot = ws_.vdot;  // wp = ws_ holds X_world, v_body and H at (q, v) from generalized_jacobian
   } else {
-    forward_dynamics(mp, q, v, st.tau, wp);  // leaves wp.X_world and wp.v_body at (q, v)
+    forward_dynamics(mp, q, v, st.tau, wp, spring_ ? &gen_spring_ : nullptr);  // leaves wp.X_world, wp.v_body at (q, v)
     vdot = wp.vdot;
   }
-  if (body_free_) spring_stage(mp, wp, v, vdot, st);  // COMPLIANT: the spring on the link, the body's rate
+  if (body_free_) spring_stage(v, st);  // COMPLIANT: the body's rate under the spring's wrench
   config_rate(m, q, v, qdot);
   const PointState ee = frame_point(m, wp, sc_.ee_frame, sc_.ee_offset);
   st.ee_position = ee.position;
@@ -530,38 +539,38 @@ GraspState SpatialSimulator::body_grasp() const {
   return g;
 }
 
-void SpatialSimulator::spring_stage(const SpatialModel& mp, SpatialWorkspace& wp, const VecV& v, VecV& vdot,
-                                    Stage& st) {
+void SpatialSimulator::spring_measure(const SpatialModel& mp, SpatialWorkspace& wp, const VecQ& q, const VecV& v,
+                                      Stage& st) {
+  const TargetInertia& ti = sc_.target.inertial;
+  const RigidBodyState b = rigid_body(by_cur_, ti.mass, ti.I_com_body);
+  forward_kinematics(mp, q, v, wp);
+  const Frame& Fr = mp.frames[sc_.ee_frame];
+  const PointState ee = frame_point(mp, wp, sc_.ee_frame, sc_.ee_offset);
+  const Matrix3d R_ee = wp.X_world[Fr.body].R * Fr.X_body.R * sc_.ee_rotation;
+  spring_w_ = spring_wrench(sc_.grasp, rest_, b, ee.position, R_ee, ee.velocity, wp.v_body[Fr.body].head<3>());
+  spring_point_ = ee.position;
+  if (&st == &row_) row_spring_ = spring_w_;
+  // The opposite wrench on the end-effector link at p_e, and its generalized force on the plant: J_p^T [-N; -F].
+  w_link_.head<3>() = -spring_w_.moment;
+  w_link_.tail<3>() = -spring_w_.force;
+  frame_jacobian(mp, wp, sc_.ee_frame, sc_.ee_offset, gws_->jac_frame);
+  gen_spring_.noalias() = gws_->jac_frame.transpose() * w_link_;
+}
+
+void SpatialSimulator::spring_stage(const VecV& v, Stage& st) {
   const TargetInertia& ti = sc_.target.inertial;
   const RigidBodyState b = rigid_body(by_cur_, ti.mass, ti.I_com_body);
   Vector3d F = Vector3d::Zero(), N = Vector3d::Zero(), p = b.com;
-  double damper_power = 0.0;
-  if (spring_) {
-    const Frame& Fr = mp.frames[sc_.ee_frame];
-    const PointState ee = frame_point(mp, wp, sc_.ee_frame, sc_.ee_offset);
-    const Matrix3d R_ee = wp.X_world[Fr.body].R * Fr.X_body.R * sc_.ee_rotation;
-    const SpringWrench w = spring_wrench(sc_.grasp, rest_, b, ee.position, R_ee, ee.velocity,
-                                         wp.v_body[Fr.body].head<3>());
-    F = w.force;
-    N = w.moment;
-    p = ee.position;
-    damper_power = w.damper_power;
-    if (&st == &row_) row_spring_ = w;
-    // The opposite wrench on the end-effector link at p_e: vdot += H^-1 J^T [-N; -F] (forward dynamics is linear).
-    frame_jacobian(mp, wp, sc_.ee_frame, sc_.ee_offset, gws_->jac_frame);
-    Vector6d W;
-    W.head<3>() = -N;
-    W.tail<3>() = -F;
-    gws_->rhs.noalias() = gws_->jac_frame.transpose() * W;
-    gws_->llt.compute(wp.H);
-    gws_->llt.solveInPlace(gws_->rhs);
-    vdot += gws_->rhs;
+  if (spring_) {  // spring_measure's wrench at this stage (the target gets F at p_e and N)
+    F = spring_w_.force;
+    N = spring_w_.moment;
+    p = spring_point_;
   }
   FreeBodyState& k = by_k_[stage_k_];
   free_body_rate(by_cur_, ti.mass, ti.I_com_body, sc_.target.I_inv_body, F, p, N, k);
   if (spring_) {
     k.actuator_work = st.tau.dot(v.tail(n_));
-    k.damper_loss = damper_power;
+    k.damper_loss = spring_w_.damper_power;
   }
 }
 

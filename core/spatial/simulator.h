@@ -244,8 +244,11 @@ class SpatialSimulator : public CaptureLoop<SpatialSimulator, SpatialSummary, Sp
   // COMPLIANT: the target is a free body integrated here, the spring-damper engaged at capture.
   /// Engage at the capture state (t, q_, v_): the rest pose, the stability check, stage 0 again.
   void grasp_engage(double t);
-  /// Inside rhs: the spring's wrench on the plant's end-effector (vdot) and the body's stage rate.
-  void spring_stage(const SpatialModel& mp, SpatialWorkspace& wp, const VecV& v, VecV& vdot, Stage& st);
+  /// Inside rhs, first: the spring-damper's wrench at the stage's plant state (q, v) and body state into
+  /// spring_w_, w_link_ (on the end-effector link) and gen_spring_ (its generalized force on the plant).
+  void spring_measure(const SpatialModel& mp, SpatialWorkspace& wp, const VecQ& q, const VecV& v, Stage& st);
+  /// Inside rhs, last: the body's stage rate under spring_measure's wrench (none once released).
+  void spring_stage(const VecV& v, Stage& st);
   /// The grasp frame of the free body at the step boundary.
   GraspState body_grasp() const;
   bool spring_ = false, body_free_ = false;
@@ -253,6 +256,11 @@ class SpatialSimulator : public CaptureLoop<SpatialSimulator, SpatialSummary, Sp
   FreeBodyState by_, by_cur_, by_k_[4];
   SpringRest rest_;
   SpringWrench row_spring_;
+  SpringWrench spring_w_;                      ///< the wrench on the target at the stage (spring_measure)
+  Vector3d spring_point_ = Vector3d::Zero();   ///< [m] p_e at the stage, world
+  /// [N m; N] the wrench on the end-effector link at p_e: [-N; -F] (the controller's measured wrist wrench)
+  Vector6d w_link_ = Vector6d::Zero();
+  VecV gen_spring_;                            ///< nv: J_plant^T w_link_ at the stage
   Momentum mom0_stack_;                        ///< robot + free body about the world origin (drift figures)
   bool ee_filled_ = false;                     ///< the weld filled the row's end-effector columns before the impulse
   std::optional<SpatialWorkspace> gws_;        ///< the grasp's own workspace (built only with a grasp model)
