@@ -686,7 +686,8 @@ int main(int argc, char** argv) {
   psweep->add_option("--y", scatter,
                      "figures scattered against every swept parameter (default: max_abs_reaction_torque "
                      "base_attitude_drift; also capture_time, max_abs_ddq, time_saturated, "
-                     "estimation_position_error_at_capture)");
+                     "estimation_position_error_at_capture, and of grasp runs grasp_peak_force, grasp_peak_torque, "
+                     "grasp_linear_impulse, contact_energy_lost)");
   MapOptions mo;
   mo.jobs = jobs;
   auto* mapc = app.add_subcommand("map", "a reactionless capture map: the target's start position over a plane, "

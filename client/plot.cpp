@@ -163,6 +163,7 @@ ScriptRun script_run(const RunFiles& run) {
     s.links = header_joints(run);
     s.pose = run.col("err_rot") >= 0 && run.col("err_wrot") >= 0;
     s.has_target = run.scenario.capture().method() != v1::Capture::OPEN_LOOP;
+    s.grasp = run.col("grasp_fx") >= 0 && run.col("grasp_tx") >= 0;
     s.joint_names.assign(run.summary.joint_names().begin(), run.summary.joint_names().end());
   }
   s.label = run.label;
@@ -203,19 +204,31 @@ bool make_dir(const fs::path& dir, std::string& error) {
 
 
 /// A spatial run with the plotter's columns appended (plot_script.h): the base attitude error
-/// against the first row's attitude and |T|. The figures and the comparison read this copy.
+/// against the first row's attitude and |T|; a grasp run also |f| and |moment| of the grasp
+/// wrench. The figures and the comparison read this copy.
 RunFiles with_derived_columns(const RunFiles& run) {
   RunFiles d = run;
   d.columns.push_back(kAttitudeErrorColumn);
   d.columns.push_back(kMomentNormColumn);
   const int qw = run.col("base_qw"), tx = run.col("reaction_tx");
+  const int gf = run.col("grasp_fx"), gt = run.col("grasp_tx");
+  const bool grasp = gf >= 0 && gt >= 0;
+  if (grasp) {
+    d.columns.push_back(kGraspForceNormColumn);
+    d.columns.push_back(kGraspTorqueNormColumn);
+  }
   if (qw < 0 || tx < 0) return d;  // run_scripts names the missing column
   const auto quat = [&](const std::vector<double>& r) { return Eigen::Quaterniond(r[qw], r[qw + 1], r[qw + 2], r[qw + 3]); };
+  const auto norm3 = [](const std::vector<double>& r, int at) { return Eigen::Vector3d(r[at], r[at + 1], r[at + 2]).norm(); };
   const Eigen::Quaterniond q0inv = quat(run.rows[0]).conjugate();
   for (auto& r : d.rows) {
     const Eigen::Quaterniond e = q0inv * quat(r);  // unit within round-off (the CSV's quaternion is normalised)
     r.push_back(2.0 * std::atan2(e.vec().norm(), std::abs(e.w())));
-    r.push_back(Eigen::Vector3d(r[tx], r[tx + 1], r[tx + 2]).norm());
+    r.push_back(norm3(r, tx));
+    if (grasp) {
+      r.push_back(norm3(r, gf));
+      r.push_back(norm3(r, gt));
+    }
   }
   return d;
 }
@@ -389,6 +402,14 @@ double campaign_value(const v1::RunSummary& s, int f) {
     }
     case 4: return s.time_saturated();
     case 5: return s.captured() && s.measurements() > 0 ? s.estimation_position_error_at_capture() : nan;
+    case 6: return s.has_grasp_peak_force() && s.has_contact_energy_lost() ? s.grasp_peak_force() : nan;  // a grasp made
+    case 7: return s.has_grasp_peak_torque() && s.has_contact_energy_lost() ? s.grasp_peak_torque() : nan;
+    case 8: {  // RIGID: the weld's impulse (COMPLIANT has none)
+      if (!s.has_grasp_linear_impulse()) return nan;
+      const auto& v = s.grasp_linear_impulse();
+      return std::sqrt(v.x() * v.x() + v.y() * v.y() + v.z() * v.z());
+    }
+    case 9: return s.has_contact_energy_lost() ? s.contact_energy_lost() : nan;
     default: return nan;
   }
 }
@@ -413,8 +434,9 @@ bool render_campaign(const v1::Sweep& sweep, const std::vector<io::PointResult>&
   for (const auto& name : scatter) {
     const int f = campaign_figure(name);
     if (f < 0) {
-      error = "--y " + name + ": not a campaign figure (max_abs_reaction_torque, base_attitude_drift, capture_time, "
-              "max_abs_ddq, time_saturated, estimation_position_error_at_capture)";
+      error = "--y " + name + ": not a campaign figure (";
+      for (int k = 0; k < kCampaignFigureCount; ++k) error += std::string(k ? ", " : "") + kCampaignFigures[k].name;
+      error += ")";
       return false;
     }
     figures.push_back(f);

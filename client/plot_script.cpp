@@ -164,7 +164,10 @@ bool spatial_scripts(const ScriptRun& run, std::vector<Script>& out, std::string
   std::string title;
   if (!run_title(run, "", title, error)) return false;
   Columns c;
-  if (!c.resolve(run, spatial_required_columns(run.links, run.pose), error)) return false;
+  std::vector<std::string> required = spatial_required_columns(run.links, run.pose);
+  if (run.grasp)
+    for (const char* g : {kGraspForceNormColumn, kGraspTorqueNormColumn}) required.push_back(g);
+  if (!c.resolve(run, std::move(required), error)) return false;
 
   const std::string csv = std::string("'") + kRunData + "'", arm = std::string("'") + kArmData + "'";
   const int last = kStrobeFrames - 1;
@@ -179,8 +182,22 @@ bool spatial_scripts(const ScriptRun& run, std::vector<Script>& out, std::string
       {"xy", {1, 2, 0}, series("ee_x", "ee_y", ""), series("target_x", "target_y", ""), "x [m]", "y [m]"},
       {"xz", {1, 3, 0}, series("ee_x", "ee_z", ""), series("target_x", "target_z", ""), "x [m]", "z [m]"},
       {"yz", {2, 3, 0}, series("ee_y", "ee_z", ""), series("target_y", "target_z", ""), "y [m]", "z [m]"}};
-  // origin x, y and size w, h of each view in the 1200 x 1500 canvas
-  const double place[4][4] = {{0.0, 0.64, 0.5, 0.33}, {0.5, 0.64, 0.5, 0.33}, {0.0, 0.30, 0.5, 0.32}, {0.5, 0.30, 0.5, 0.32}};
+  // origin x, y and size w, h of each view in the 1200 x 1500 canvas; a grasp run's canvas is kGraspPx taller,
+  // the grasp wrench panel between the reaction and the attitude panels: everything above it moves up.
+  constexpr double kCanvasPx = 1500.0, kGraspPx = 250.0;
+  double place[4][4] = {{0.0, 0.64, 0.5, 0.33}, {0.5, 0.64, 0.5, 0.33}, {0.0, 0.30, 0.5, 0.32}, {0.5, 0.30, 0.5, 0.32}};
+  double reaction_y = 0.14, reaction_h = 0.16, attitude_h = 0.14, grasp_h = 0.0;
+  if (run.grasp) {
+    const double H = kCanvasPx + kGraspPx;
+    for (auto& p : place) {
+      p[1] = (p[1] * kCanvasPx + kGraspPx) / H;
+      p[3] = p[3] * kCanvasPx / H;
+    }
+    attitude_h = attitude_h * kCanvasPx / H;
+    grasp_h = kGraspPx / H;
+    reaction_y = attitude_h + grasp_h;
+    reaction_h = reaction_h * kCanvasPx / H;
+  }
 
   if (!run_title(run, "Stroboscopic view and reaction moment: ", title, error)) return false;
   std::ostringstream strobe;
@@ -231,15 +248,24 @@ bool spatial_scripts(const ScriptRun& run, std::vector<Script>& out, std::string
              << (run.has_target ? ", \\\n  1/0 with linespoints lc rgb '#d62728' pt 9 title 'target origin to grasp point'" : "");
     strobe << "\n" << (oblique ? "unset zlabel\n" : "set size noratio\n");
   }
-  strobe << "unset title\nset offsets 0, 0, 0, 0\nset tics font ',10'\nset key top right font ',8'\nset origin 0,0.14\nset size 1,0.16\nset xlabel 't [s]'\nset ylabel 'T [N m]'\n"
+  strobe << "unset title\nset offsets 0, 0, 0, 0\nset tics font ',10'\nset key top right font ',8'\nset origin 0," << reaction_y
+         << "\nset size 1," << reaction_h << "\nset xlabel 't [s]'\nset ylabel 'T [N m]'\n"
          << "plot " << csv << " using 1:" << c("reaction_tx") << " every ::1 with lines lw 1.2 title 'T_x', "
          << csv << " using 1:" << c("reaction_ty") << " every ::1 with lines lw 1.2 title 'T_y', "
          << csv << " using 1:" << c("reaction_tz") << " every ::1 with lines lw 1.2 title 'T_z', "
-         << csv << " using 1:" << c(kMomentNormColumn) << " every ::1 with lines lw 2 lc rgb '#000000' title '|T|'\n"
-         << "set origin 0,0\nset size 1,0.14\nset ylabel 'attitude error [rad]'\n"
+         << csv << " using 1:" << c(kMomentNormColumn) << " every ::1 with lines lw 2 lc rgb '#000000' title '|T|'\n";
+  if (run.grasp)  // the grasp wrench on the target: |f| on the left axis, |moment| on the right
+    strobe << "set origin 0," << attitude_h << "\nset size 1," << grasp_h << "\nset title 'grasp wrench on the target'\n"
+           << "set ylabel 'grasp |f| [N]'\nset y2label 'grasp |moment| [N m]'\nset y2tics\nset ytics nomirror\n"
+           << "plot " << csv << " using 1:" << c(kGraspForceNormColumn)
+           << " every ::1 with lines lw 1.5 lc rgb '#8c564b' axes x1y1 title '|f| [N]', "
+           << csv << " using 1:" << c(kGraspTorqueNormColumn)
+           << " every ::1 with lines lw 1.5 lc rgb '#17becf' axes x1y2 title '|moment| [N m]'\n"
+           << "unset title\nunset y2tics\nunset y2label\nset ytics mirror\n";
+  strobe << "set origin 0,0\nset size 1," << attitude_h << "\nset ylabel 'attitude error [rad]'\n"
          << "plot " << csv << " using 1:" << c(kAttitudeErrorColumn)
          << " every ::1 with lines lw 1.5 lc rgb '#9467bd' title 'base attitude error from the initial attitude'\n";
-  out.push_back(both_terminals("strobe", "1200,1500", strobe.str()));
+  out.push_back(both_terminals("strobe", run.grasp ? "1200,1750" : "1200,1500", strobe.str()));
 
   if (!abscissa_and_joints(run, csv, c, out, error) || !run_title(run, "Capture error: ", title, error)) return false;
   std::ostringstream err;

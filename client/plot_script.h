@@ -25,6 +25,9 @@ inline constexpr int kStrobeFrames = 12;
 /// (plot.cpp) from the run's rows and scenario:
 inline constexpr const char* kAttitudeErrorColumn = "base_attitude_error";  ///< [rad] 2 atan2(|vec(q0^-1 q)|, |w|)
 inline constexpr const char* kMomentNormColumn = "reaction_t_norm";         ///< [N m] |T|
+/// Grasp runs (trajectory.csv with grasp_fx..grasp_tz): |f| and |moment| of the grasp wrench on the target.
+inline constexpr const char* kGraspForceNormColumn = "grasp_f_norm";   ///< [N] |(grasp_fx, grasp_fy, grasp_fz)|
+inline constexpr const char* kGraspTorqueNormColumn = "grasp_t_norm";  ///< [N m] |(grasp_tx, grasp_ty, grasp_tz)|
 /// Spatial arm.dat: per instant k four gnuplot indexes of segments, one a row
 /// x0,y0,z0,x1,y1,z1 [m], world (drawn `with vectors nohead`: a tree needs no path order).
 /// 4k: the arm (per body: parent joint frame -> the body's joint frame; then the end-effector
@@ -53,6 +56,7 @@ struct ScriptRun {
   bool spatial = false;
   bool pose = false;                      ///< POSE task: err_rot, err_wrot
   bool has_target = true;                 ///< false for OPEN_LOOP (target columns are 0)
+  bool grasp = false;                     ///< grasp_* columns (capture.grasp_model set): the grasp wrench panel
   std::vector<std::string> joint_names;   ///< summary.joint_names (labels; may be empty)
 };
 
@@ -67,7 +71,8 @@ std::vector<std::string> spatial_required_columns(int joints, bool pose);
 
 /// strobe, abscissa, joints, capture_error: they read kRunData and kArmData.
 /// A spatial run (run.spatial): the strobe is a 3D oblique view with the xy, xz and yz
-/// projections, the reaction moment Tx, Ty, Tz, |T| and the base attitude error beneath.
+/// projections, the reaction moment Tx, Ty, Tz, |T| and the base attitude error beneath; a grasp
+/// run (run.grasp) the grasp wrench |f| [N] and |moment| [N m] between the two.
 /// False with `error` naming the field (control character) or the missing column.
 bool run_scripts(const ScriptRun& run, std::vector<Script>& out, std::string& error);
 
@@ -89,8 +94,13 @@ inline constexpr CampaignFigure kCampaignFigures[] = {
     {"max_abs_ddq", "peak joint acceleration [rad/s^2]"},
     {"time_saturated", "time saturated [s]"},
     {"estimation_position_error_at_capture", "estimation error at capture [m]"},
+    // Grasp runs (RunSummary's grasp fields; absent: no grasp made, or COMPLIANT for the impulse).
+    {"grasp_peak_force", "peak grasp |f| [N]"},
+    {"grasp_peak_torque", "peak grasp |moment| [N m]"},
+    {"grasp_linear_impulse", "grasp |linear impulse| [N s]"},
+    {"contact_energy_lost", "contact energy lost [J]"},
 };
-inline constexpr int kCampaignFigureCount = 6;
+inline constexpr int kCampaignFigureCount = 10;
 /// Solver j's completed runs: index, parameters..., captured, the figures (NaN: none).
 std::string campaign_data(std::size_t j);
 /// The histograms' bins: one gnuplot index per figure, rows lo,hi,count_0..count_{S-1}.

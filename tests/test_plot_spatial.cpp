@@ -10,7 +10,9 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <sstream>
 
 #include "run_binary.h"
@@ -245,6 +247,114 @@ void TreeRobotWithPoseTask() {
   for (const char* want : {"orientation error", "angular velocity error", "[rad/s]", "|e"}) EXPECT_NE(e.find(want), std::string::npos) << want;
 }
 
+void GraspRunHasTheWrenchPanel() {
+  // The shipped COMPLIANT run: its grasp_* columns give the grasp wrench panel beneath the reaction panel,
+  // |f| and |moment| from the CSV's components, their largest row values within the summary's peaks
+  // (the rows are a subset of the steps the peaks are taken over).
+  const char* c = "dual_arm_servicer_compliant_grasp_free_shape_lse_pose";
+  auto r = test::run_binary({CAPTURE_SIM_BIN, "run", std::string(CAPTURE_SOURCE_DIR) + "/scenarios/spatial/" + c + ".json", "--out",
+                             (work() / c).string()},
+                            work(), 120);
+  ASSERT_EQ(r.rc, 0) << r.err;
+  r = test::run_binary({CAPTURE_SIM_BIN, "plot", (work() / c).string(), "--out", (work() / "grasp").string()}, work(), 120);
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const std::string svg = test::slurp(work() / "grasp" / "strobe.svg");
+  for (const char* want : {"grasp wrench on the target", "grasp |f| [N]", "grasp |moment| [N m]", "T [N m]", "attitude error [rad]"})
+    EXPECT_NE(svg.find(want), std::string::npos) << "strobe.svg lacks '" << want << "'";
+  EXPECT_LT(svg.find("T [N m]"), svg.find("grasp |f| [N]")) << "the grasp panel comes after (beneath) the reaction panel";
+  const std::size_t views = 4 * (6 * kFrames + 2) + 3, lower = 4 + 2 + 1;
+  EXPECT_EQ(count(svg, "<g id=\"gnuplot_plot_"), views + lower);
+  const Csv d = read_csv(work() / "grasp" / "data.csv");
+  v1::RunSummary s;
+  std::string err;
+  ASSERT_TRUE(io::parse_summary_json(test::slurp(work() / c / "summary.json"), s, err)) << err;
+  const int fn = d.col("grasp_f_norm"), tn = d.col("grasp_t_norm"), fx = d.col("grasp_fx"), tx = d.col("grasp_tx");
+  ASSERT_GE(fn, 0);
+  ASSERT_GE(tn, 0);
+  ASSERT_GE(fx, 0);
+  ASSERT_GE(tx, 0);
+  double peak_f = 0, peak_t = 0;
+  for (const auto& row : d.rows) {
+    EXPECT_NEAR(row[fn], std::hypot(row[fx], row[fx + 1], row[fx + 2]), 1e-12 * (1 + row[fn]));
+    EXPECT_NEAR(row[tn], std::hypot(row[tx], row[tx + 1], row[tx + 2]), 1e-12 * (1 + row[tn]));
+    peak_f = std::max(peak_f, row[fn]);
+    peak_t = std::max(peak_t, row[tn]);
+  }
+  ASSERT_TRUE(s.has_grasp_peak_force());
+  EXPECT_GT(peak_f, 0.5 * s.grasp_peak_force());
+  EXPECT_LE(peak_f, s.grasp_peak_force() * (1 + 1e-12));
+  EXPECT_GT(peak_t, 0.5 * s.grasp_peak_torque());
+  EXPECT_LE(peak_t, s.grasp_peak_torque() * (1 + 1e-12));
+  // A run without a grasp has no such panel (the servicer's LSE run plotted above).
+  EXPECT_EQ(test::slurp(work() / "fig" / kLse / "strobe.svg").find("grasp wrench"), std::string::npos);
+}
+
+void GraspCampaignFiguresAreScattered() {
+  // The shipped RIGID grasp campaign cut to 2 seeds x 1 noise: plot-sweep --y takes the grasp figures; the
+  // scatter figure of each exists with its axis label, and campaign_<j>.csv holds each run's summary values.
+  std::string text = test::slurp(fs::path(CAPTURE_SOURCE_DIR) / "scenarios" / "campaigns" / "paper_45deg_sensed_rigid_grasp.json");
+  const std::string rel = "\"../spatial/", abs = "\"" + std::string(CAPTURE_SOURCE_DIR) + "/scenarios/spatial/";
+  ASSERT_NE(text.find(rel), std::string::npos);
+  text.replace(text.find(rel), rel.size(), abs);
+  // parameters[0] (sensing.position_noise) and parameters[1] (sensing.seed): their value lists replaced.
+  std::size_t at = 0;
+  for (const char* values : {"[0.001]", "[1, 2]"}) {
+    at = text.find("\"values\": [", at);
+    ASSERT_NE(at, std::string::npos) << values;
+    const std::size_t open = text.find('[', at), close = text.find(']', open);
+    text.replace(open, close - open + 1, values);
+    at = open + 1;
+  }
+  const fs::path json = work() / "grasp_campaign.json";
+  {
+    std::ofstream f(json);
+    f << text;
+  }
+  auto r = test::run_binary({CAPTURE_SIM_BIN, "sweep", json.string(), "--out", (work() / "sweep").string()}, work(), 120);
+  ASSERT_EQ(r.rc, 0) << r.err;
+  r = test::run_binary({CAPTURE_SIM_BIN, "plot-sweep", (work() / "sweep").string(), "--out", (work() / "sweep_fig").string(), "--y",
+                        "grasp_peak_force", "--y", "grasp_peak_torque", "--y", "grasp_linear_impulse", "--y", "contact_energy_lost"},
+                       work(), 120);
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const std::pair<const char*, const char*> figs[] = {{"grasp_peak_force", "peak grasp |f| [N]"},
+                                                      {"grasp_peak_torque", "peak grasp |moment| [N m]"},
+                                                      {"grasp_linear_impulse", "grasp |linear impulse| [N s]"},
+                                                      {"contact_energy_lost", "contact energy lost [J]"}};
+  const std::string hist = test::slurp(work() / "sweep_fig" / "campaign_histograms.svg");
+  for (const auto& [name, label] : figs) {
+    const std::string svg = test::slurp(work() / "sweep_fig" / (std::string("campaign_scatter_") + name + ".svg"));
+    EXPECT_NE(svg.find(label), std::string::npos) << name;
+    EXPECT_NE(hist.find(label), std::string::npos) << "histogram panel " << name;
+  }
+  int checked = 0;
+  for (int j = 0; j < 2; ++j) {  // LSE, LS
+    const Csv cc = read_csv(work() / "sweep_fig" / ("campaign_" + std::to_string(j) + ".csv"));
+    ASSERT_EQ(cc.rows.size(), 2u) << j;
+    for (const auto& row : cc.rows) {
+      char idx[16];
+      std::snprintf(idx, sizeof idx, "%06d", static_cast<int>(row[0]));
+      v1::RunSummary s;
+      std::string err;
+      ASSERT_TRUE(io::parse_summary_json(test::slurp(work() / "sweep" / "points" / idx / (j ? "LS" : "LSE") / "summary.json"), s, err))
+          << err;
+      ASSERT_TRUE(s.has_contact_energy_lost()) << idx << ": the grasp was made";
+      const auto& L = s.grasp_linear_impulse();
+      EXPECT_EQ(row[cc.col("grasp_peak_force")], s.grasp_peak_force());
+      EXPECT_EQ(row[cc.col("grasp_peak_torque")], s.grasp_peak_torque());
+      EXPECT_NEAR(row[cc.col("grasp_linear_impulse")], std::sqrt(L.x() * L.x() + L.y() * L.y() + L.z() * L.z()), 1e-15);
+      EXPECT_EQ(row[cc.col("contact_energy_lost")], s.contact_energy_lost());
+      EXPECT_GT(row[cc.col("grasp_peak_force")], 0.0);
+      ++checked;
+    }
+  }
+  EXPECT_EQ(checked, 4);
+  r = test::run_binary({CAPTURE_SIM_BIN, "plot-sweep", (work() / "sweep").string(), "--out", (work() / "sweep_bad").string(), "--y",
+                        "grasp_force"},
+                       work(), 120);
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("contact_energy_lost"), std::string::npos) << "the error lists the figures: " << r.err;
+}
+
 }  // namespace
 
 // One test (ctest runs each gtest test in its own process): the two runs and the plot once,
@@ -294,6 +404,14 @@ TEST(PlotSpatial, ServicerLseAndLsRunPlottedAndChecked) {
   {
     SCOPED_TRACE("TreeRobotWithPoseTask");
     TreeRobotWithPoseTask();
+  }
+  {
+    SCOPED_TRACE("GraspRunHasTheWrenchPanel");
+    GraspRunHasTheWrenchPanel();
+  }
+  {
+    SCOPED_TRACE("GraspCampaignFiguresAreScattered");
+    GraspCampaignFiguresAreScattered();
   }
   if (!HasFailure()) fs::remove_all(g_work);
 }
