@@ -520,8 +520,11 @@ TEST(Grasp, InverseDynamicsWithAnEndEffectorWrenchRoundTrips) {
 }
 
 /// The largest |reaction moment| on the base over the rows after the grasp engaged, and the run's summary.
+/// Digital control (sim.control_rate): over the rows at the control instants only (the torques are held
+/// between them while the state moves on), and `between` over the others.
 struct PostContactReaction {
-  double peak = 0.0;  ///< [N m]
+  double peak = 0.0;     ///< [N m]
+  double between = 0.0;  ///< [N m] digital control: the rows between the control instants
   int rows = 0;
   spatial::SpatialSummary summary;
 };
@@ -534,8 +537,14 @@ PostContactReaction post_contact_reaction(spatial::SpatialScenario sc) {
   EXPECT_EQ(out.summary.outcome, Outcome::kCompleted) << out.summary.failure.data();
   EXPECT_TRUE(out.summary.grasp.made);
   EXPECT_FALSE(out.summary.grasp.lost);
+  const long stride = sc.sim.control_rate > 0 ? std::lround(1.0 / (sc.sim.control_rate * sc.sim.dt)) : 1;
   for (const auto& r : sink.rows)
     if (r.t > out.summary.grasp.time + 0.5 * sc.sim.dt) {
+      const long step = std::lround(r.t / sc.sim.dt);
+      if (step % stride != 0) {
+        out.between = std::max(out.between, r.reaction_moment.norm());
+        continue;
+      }
       out.peak = std::max(out.peak, r.reaction_moment.norm());
       ++out.rows;
     }
@@ -546,7 +555,9 @@ PostContactReaction post_contact_reaction(spatial::SpatialScenario sc) {
 // wrench as a measured wrist wrench, so the reaction moment the plant's base actually gets (base_reaction of
 // the integrated accelerations, the spring's push through the arm included) stays at round-off after
 // engagement on the shipped dual-arm POSE case, at its own damping and at the default 1 1/s. (Without the
-// measured wrench the shipped case let 0.0209 N m through.)
+// measured wrench the shipped case let 0.0209 N m through.) Digital control at 100 Hz: the wrench measured
+// at the control instant and held with the torques; the rows at the control instants at round-off too
+// (between them the held torques and wrench no longer match the moving state: not zero there).
 TEST(Grasp, CompliantMeasuredWristWrenchKeepsTheBaseReactionAtRoundOff) {
   spatial::SpatialScenario sc = shipped("spatial/dual_arm_servicer_compliant_grasp_free_shape_lse_pose.json");
   ASSERT_EQ(sc.grasp.model, spatial::GraspModel::kCompliant);
@@ -564,6 +575,15 @@ TEST(Grasp, CompliantMeasuredWristWrenchKeepsTheBaseReactionAtRoundOff) {
                 "%d rows after engagement at t = %.4g s; peak grasp |f| %.4g N, |moment| %.4g N m\n",
                 kd, r.peak, r.rows, r.summary.grasp.time, r.summary.grasp.peak_force, r.summary.grasp.peak_torque);
   }
+  spatial::SpatialScenario digital = sc;
+  digital.sim.control_rate = 100.0;  // [Hz] every 10th step
+  const PostContactReaction d = post_contact_reaction(digital);
+  EXPECT_GT(d.rows, 100);
+  EXPECT_LT(d.peak, 1e-9);
+  EXPECT_GT(d.between, 1e-6);  // the held command between the instants: the check above has teeth
+  std::printf("[ figures ] the same at 100 Hz control: peak |T_base| %.3g N m over %d rows at control instants, "
+              "%.3g N m between them\n",
+              d.peak, d.rows, d.between);
 }
 
 // A sensed target (the sensing section): the controller chases the filter's estimate until contact; the weld
