@@ -38,7 +38,10 @@
 // body in the plant and the controller's model), COMPLIANT engages a spring-damper (the target a free
 // body integrated stage by stage beside the robot); either way stage 1 is evaluated again at the new
 // state, the task rows become a_ee_rel = -k_d v_ee_rel, the constraint or spring wrench is checked
-// against the grasp limits at every step, and the run goes on to sim.duration.
+// against the grasp limits at every step, and the run goes on to sim.duration. COMPLIANT: the
+// controller's model sees the spring-damper's wrench W on the end-effector link as a measured wrist
+// wrench (H vdot + c = [0; tau] + J^T W: generalized_jacobian's base bias and inverse dynamics), the
+// stage's own when control is continuous, the control instant's when digital.
 #pragma once
 
 #include <array>
