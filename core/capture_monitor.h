@@ -57,6 +57,13 @@ class CaptureMonitor {
   }
 
   bool lost() const { return lost_; }
+  /// A grasp (RIGID weld, COMPLIANT spring) holds the target from now on: the
+  /// hold band no longer decides `held` (the grasp's own limits do, in the
+  /// engine); the hold's peak errors are still recorded (under COMPLIANT, the
+  /// spring's deflection).
+  void grasped() { band_checked_ = false; }
+  /// The grasp let go (grasp_lost): the hold band is checked again.
+  void released() { band_checked_ = true; }
   std::int64_t capture_step() const { return capture_step_; }
 
  private:
@@ -92,7 +99,7 @@ class CaptureMonitor {
       int out = -1;  // the first error outside its band
       for (int i = 0; i < kErrors && out < 0; ++i)
         if (err[i] > band[i]) out = i;
-      if (!lost_ && out >= 0) {
+      if (!lost_ && band_checked_ && out >= 0) {
         static constexpr const char* kName[4] = {"|e|", "|e_dot|", "|e_R|", "|w_ee - w_grasp|"};
         static constexpr const char* kUnit[4] = {"m", "m/s", "rad", "rad/s"};
         lost_ = true;
@@ -116,6 +123,7 @@ class CaptureMonitor {
   double band_rot_ = 0.0, band_wrot_ = 0.0; ///< [rad], [rad/s] POSE resolved hold band
   std::int64_t hold_steps_ = 0, capture_step_ = -1;
   bool lost_ = false;
+  bool band_checked_ = true;  ///< false once a grasp holds the target
 };
 
 }  // namespace capture

@@ -462,6 +462,44 @@ TEST(Grasp, CompliantGraspOverItsForceLimitIsLost) {
   std::printf("[ figures ] COMPLIANT grasp lost at t = %.6g s, |f| = %.8g N over 0.1 N\n", lost->t, lost->value);
 }
 
+// held means the grasp held: the shipped COMPLIANT run's end-effector, kept still relative to the base while
+// the body tumbles on, deflects the spring beyond the hold band around the grasp frame, and the run is held
+// (no capture_lost) because the spring never lets go; the same band is checked again once a grasp is lost
+// (the RIGID force-limit case records capture_lost after grasp_lost).
+TEST(Grasp, AGraspRunIsHeldWhileTheGraspHolds) {
+  spatial::SpatialScenario sc = shipped("spatial/dual_arm_servicer_compliant_grasp_free_shape_lse_pose.json");
+  sc.sim.duration = 5.0;
+  ASSERT_GT(sc.capture.hold, 0.0);
+  ASSERT_LT(2.287 + sc.capture.hold, sc.sim.duration);
+  spatial::SpatialSimulator sim(sc);
+  Rows sink;
+  const spatial::SpatialSummary& s = sim.run(sink);
+  ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
+  ASSERT_TRUE(s.grasp.made);
+  EXPECT_FALSE(s.grasp.lost);
+  const CaptureOptions& c = sc.capture;
+  const double band_pos = c.hold_position_band > 0.0 ? c.hold_position_band : 2.0 * c.position_tolerance;
+  const double band_wrot =
+      c.hold_angular_velocity_band > 0.0 ? c.hold_angular_velocity_band : 2.0 * c.angular_velocity_tolerance;
+  EXPECT_TRUE(s.hold_max_position_error > band_pos || s.hold_max_angular_velocity_error > band_wrot)
+      << "the spring's deflection leaves the band: the rule has teeth";
+  EXPECT_TRUE(s.held);
+  EXPECT_EQ(s.capture_lost_time, 0.0);
+  EXPECT_EQ(find(sink.events, EventKind::kCaptureLost), nullptr);
+
+  const spatial::SpatialScenario rigid = shipped("spatial/servicer_7dof_rigid_grasp_force_limit_lse_position.json");
+  spatial::SpatialSimulator sim2(rigid);
+  Rows sink2;
+  const spatial::SpatialSummary& s2 = sim2.run(sink2);
+  ASSERT_TRUE(s2.grasp.lost);
+  const Event* lost = find(sink2.events, EventKind::kGraspLost);
+  const Event* band = find(sink2.events, EventKind::kCaptureLost);
+  ASSERT_NE(lost, nullptr);
+  ASSERT_NE(band, nullptr);
+  EXPECT_GT(band->t, lost->t);
+  EXPECT_FALSE(s2.held);
+}
+
 // Inverse dynamics with an end-effector wrench W (the measured wrist wrench of a COMPLIANT grasp), on the
 // 7-DOF servicer at a moving state: generalized_jacobian's J^T W has the wrench's power W . (J u) for any
 // velocity u, the end-effector twist taken from frame_point (not the Jacobian); the accelerations and
@@ -691,7 +729,7 @@ TEST(Grasp, SensedTumblingTargetRigidAndCompliant) {
     const long by_capture = static_cast<long>(std::floor((s.capture_time - 0.05) * 20.0 + 1e-9)) + 1;
     EXPECT_EQ(s.uncertainty.measurements, by_capture) << compliant;
     EXPECT_GT(s.grasp.energy_lost, 0.0) << compliant;
-    if (!compliant) EXPECT_TRUE(s.held);
+    EXPECT_TRUE(s.held) << compliant;  // the grasp held
   }
 }
 

@@ -449,10 +449,12 @@ bool SpatialSimulator::update_capture(double t) {
           ? capture_.update(step_, t, sample_.err_pos, sample_.err_vel, sample_.err_rot, sample_.err_wrot, summary_, record)
           : capture_.update(step_, t, sample_.err_pos, sample_.err_vel, summary_, record);
   if (sc_.grasp.model == GraspModel::kNone) return held;
-  // A grasp run goes on to sim.duration. held: the hold band kept and the grasp not lost until the hold time
-  // has elapsed (frozen then).
+  // A grasp run goes on to sim.duration. held: the grasp not lost until the hold time has elapsed (frozen
+  // then); from contact on the grasp, not the hold band, holds the target (the band's peak errors are still
+  // recorded: under COMPLIANT, the spring's deflection).
   fill_sample_grasp(t);
   if (!was_captured && summary_.captured) {
+    capture_.grasped();
     if (sc_.grasp.model == GraspModel::kRigid)
       grasp_weld(t);
     else
@@ -733,6 +735,7 @@ void SpatialSimulator::grasp_check(double t) {
 }
 
 void SpatialSimulator::grasp_release(double t) {
+  capture_.released();  // nothing holds the target any more: the hold band is checked again
   if (spring_) {  // COMPLIANT: the spring lets go; the body goes on free (its state is already its own)
     spring_ = false;
     restage(t);
