@@ -8,7 +8,7 @@ add_library(capture_core STATIC
   planar/scenario.cpp planar/simulator.cpp
   planar/ik.cpp
   spatial/model.cpp spatial/dynamics.cpp spatial/jacobian.cpp spatial/simulator.cpp
-  spatial/reach.cpp spatial/target.cpp spatial/plan3d.cpp spatial/grasp.cpp
+  spatial/reach.cpp spatial/target.cpp spatial/plan3d.cpp spatial/grasp.cpp spatial/wheels.cpp
   solvers.cpp planners.cpp summary.cpp)
 target_include_directories(capture_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(capture_core PUBLIC Eigen3::Eigen)

@@ -31,6 +31,10 @@ const char* to_string(EventKind k) {
     case EventKind::kCaptureLost: return "capture_lost";
     case EventKind::kGrasped: return "grasped";
     case EventKind::kGraspLost: return "grasp_lost";
+    case EventKind::kAttitudeControlOn: return "attitude_control_on";
+    case EventKind::kAttitudeControlOff: return "attitude_control_off";
+    case EventKind::kWheelSaturated: return "wheel_saturated";
+    case EventKind::kAtRest: return "at_rest";
     case EventKind::kPlanUnchecked: return "plan_unchecked";
     case EventKind::kTorqueSaturatedEnter: return "torque_saturated_enter";
     case EventKind::kTorqueSaturatedLeave: return "torque_saturated_leave";

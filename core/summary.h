@@ -43,6 +43,10 @@ enum class EventKind {
   kJointLimitWithin,         ///< that joint is back within that limit (value: the value)
   kGrasped,                  ///< capture.grasp_model: the end-effector welded to the target (value: energy lost [J])
   kGraspLost,                ///< the grasp's wrench passed capture.grasp_max_force / _torque: released (value: |f| [N])
+  kAttitudeControlOn,        ///< attitude_control: the wheels' controller holds the base (value: t - contact [s])
+  kAttitudeControlOff,       ///< attitude_control.off_time: the wheels keep their speeds (value: t - contact [s])
+  kWheelSaturated,           ///< a wheel reached its torque or speed limit (value: the wheel, 1-based; detail: which limit)
+  kAtRest,                   ///< after contact: base, target and joint rates under the rest tolerances (value: t - contact [s])
 };
 
 const char* to_string(EventKind k);

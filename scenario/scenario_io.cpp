@@ -241,8 +241,9 @@ double estimated_run_bytes(const v1::Scenario& s) {
   if (is_spatial(s)) {  // validated: q holds one entry per moving joint
     const int n = s.initial_state().q_size();
     const bool pose = spatial_pose_columns(s), grasp = spatial_grasp_columns(s);
-    return static_cast<double>(spatial_csv_header(n, pose, grasp).size() + 1) +
-           rows * spatial_columns(n, pose, grasp) * Limits::kCsvValueBytes;
+    const int wheels = spatial_wheel_columns(s);
+    return static_cast<double>(spatial_csv_header(n, pose, grasp, wheels).size() + 1) +
+           rows * spatial_columns(n, pose, grasp, wheels) * Limits::kCsvValueBytes;
   }
   const int n = s.robot().links_size();
   const double columns = 27.0 + 4.0 * n;  // csv_header(n)

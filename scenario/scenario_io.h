@@ -205,8 +205,9 @@ inline constexpr int kSpatialPoseColumns = 16;
 /// body_qw..qz, body_vx..vz, body_wx..wz.
 inline constexpr int kSpatialGraspColumns = 19;
 /// Columns of a spatial row (43 + 4 n, kSpatialPoseColumns more for a POSE run, kSpatialGraspColumns more for a grasp).
-inline constexpr int spatial_columns(int n, bool pose = false, bool grasp = false) {
-  return 43 + 4 * n + (pose ? kSpatialPoseColumns : 0) + (grasp ? kSpatialGraspColumns : 0);
+/// wheels: attitude_control's wheel count, two columns each (wheel<i>_speed, wheel<i>_torque) appended last.
+inline constexpr int spatial_columns(int n, bool pose = false, bool grasp = false, int wheels = 0) {
+  return 43 + 4 * n + (pose ? kSpatialPoseColumns : 0) + (grasp ? kSpatialGraspColumns : 0) + 2 * wheels;
 }
 /// True when the scenario's trajectory.csv carries the POSE columns: a URDF
 /// robot's closed loop (FREE_SHAPE, PARAMETRIC) with capture.task POSE.
@@ -214,12 +215,18 @@ bool spatial_pose_columns(const v1::Scenario& s);
 /// True when the scenario's trajectory.csv carries the grasp columns (after the POSE ones): a URDF
 /// robot's closed loop with capture.grasp_model other than NONE.
 bool spatial_grasp_columns(const v1::Scenario& s);
+/// The wheels whose columns the scenario's trajectory.csv carries after all others: attitude_control's
+/// (its wheels, or the 3 default ones); 0 without the section.
+int spatial_wheel_columns(const v1::Scenario& s);
+/// The same for a converted scenario.
+int spatial_wheel_columns(const spatial::SpatialScenario& sc);
 
 /// The spatial trajectory.csv header for n moving joints (trajectory_format
 /// "spatial/1"); pose: with the POSE columns at the end.
-std::string spatial_csv_header(int n, bool pose = false, bool grasp = false);
+std::string spatial_csv_header(int n, bool pose = false, bool grasp = false, int wheels = 0);
 /// One row (no newline); pose: the POSE columns too (the header's choice).
-void append_spatial_csv_row(std::string& line, const spatial::SpatialSample& s, bool pose = false, bool grasp = false);
+void append_spatial_csv_row(std::string& line, const spatial::SpatialSample& s, bool pose = false, bool grasp = false,
+                            int wheels = 0);
 
 /// The model of a URDF robot as the scenario asks for it: robot.urdf loaded
 /// with robot.mount, robot.joint_losses applied. warnings (optional): what
@@ -232,6 +239,8 @@ bool load_robot(const v1::Robot& robot, spatial::SpatialModel& model, std::vecto
 /// Throws std::invalid_argument naming the field (robot.urdf,
 /// robot.end_effector.link) if the scenario is not valid: validate first.
 spatial::SpatialScenario to_spatial(const v1::Scenario& s);
+/// attitude_control with the documented defaults (absent: disabled; no wheels listed: spatial::default_wheels()).
+spatial::AttitudeControlOptions to_attitude_control(const v1::Scenario& s);
 
 v1::RunSummary to_proto(const spatial::SpatialSummary& s, const spatial::SpatialScenario& sc);
 
@@ -239,7 +248,7 @@ v1::RunSummary to_proto(const spatial::SpatialSummary& s, const spatial::Spatial
 /// (SpatialScenario: task kPose with a closed-loop method, spatial_pose_columns).
 class SpatialCsvSink : public spatial::SpatialSink {
  public:
-  SpatialCsvSink(std::FILE* f, int n, bool pose = false, bool grasp = false);
+  SpatialCsvSink(std::FILE* f, int n, bool pose = false, bool grasp = false, int wheels = 0);
   /// The sink for a scenario's run: n and pose from it.
   SpatialCsvSink(std::FILE* f, const spatial::SpatialScenario& sc);
   void on_sample(const spatial::SpatialSample& s) override;
@@ -254,6 +263,7 @@ class SpatialCsvSink : public spatial::SpatialSink {
   std::FILE* f_;
   bool pose_ = false;
   bool grasp_ = false;  ///< the grasp columns (capture.grasp_model set)
+  int wheels_ = 0;      ///< attitude_control: the wheel columns
   std::string line_;
   std::vector<Event> events_;
   Pacer pacer_;

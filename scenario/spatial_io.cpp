@@ -154,6 +154,16 @@ bool spatial_pose_columns(const v1::Scenario& s) {
   return is_spatial(s) && s.capture().method() != v1::Capture::OPEN_LOOP && s.capture().task() == v1::Capture::POSE;
 }
 
+int spatial_wheel_columns(const v1::Scenario& s) {
+  if (!is_spatial(s) || !s.has_attitude_control()) return 0;
+  const int w = s.attitude_control().wheels_size();
+  return w == 0 ? static_cast<int>(spatial::default_wheels().size()) : std::min(w, spatial::kMaxWheels);
+}
+
+int spatial_wheel_columns(const spatial::SpatialScenario& sc) {
+  return sc.attitude.enabled ? static_cast<int>(sc.attitude.wheels.size()) : 0;
+}
+
 bool spatial_grasp_columns(const v1::Scenario& s) {
   return is_spatial(s) && s.capture().method() != v1::Capture::OPEN_LOOP &&
          s.capture().grasp_model() != v1::Capture::NONE;
@@ -316,10 +326,33 @@ spatial::SpatialScenario to_spatial(const v1::Scenario& s) {
   c.plant_differs = to_plant(s, c.model, c.plant);
   c.sensing = to_sensing(s);
   c.actuators = to_actuators(s, &c.model, n);
+  c.attitude = to_attitude_control(s);
   return c;
 }
 
-std::string spatial_csv_header(int n, bool pose, bool grasp) {
+spatial::AttitudeControlOptions to_attitude_control(const v1::Scenario& s) {
+  spatial::AttitudeControlOptions a;
+  if (!s.has_attitude_control()) return a;
+  const v1::AttitudeControl& p = s.attitude_control();
+  a.enabled = true;
+  if (p.wheels_size() == 0) a.wheels = spatial::default_wheels();
+  for (const v1::ReactionWheel& w : p.wheels()) {
+    spatial::ReactionWheel r;
+    r.axis = Eigen::Vector3d(w.axis().x(), w.axis().y(), w.axis().z()).normalized();  // unit within 1e-6 (validated)
+    if (w.has_inertia()) r.inertia = w.inertia();
+    if (w.has_max_torque()) r.max_torque = w.max_torque();
+    if (w.has_max_speed()) r.max_speed = w.max_speed();
+    r.initial_speed = w.initial_speed();
+    a.wheels.push_back(r);
+  }
+  if (p.has_kp()) a.kp = p.kp();
+  if (p.has_kd()) a.kd = p.kd();
+  if (p.has_delay()) a.delay = p.delay();
+  if (p.has_off_time()) a.off_time = p.off_time();
+  return a;
+}
+
+std::string spatial_csv_header(int n, bool pose, bool grasp, int wheels) {
   std::string h =
       "t,base_x,base_y,base_z,base_qw,base_qx,base_qy,base_qz,base_vx,base_vy,base_vz,base_wx,base_wy,base_wz,"
       "base_ax,base_ay,base_az,base_alphax,base_alphay,base_alphaz";
@@ -333,10 +366,13 @@ std::string spatial_csv_header(int n, bool pose, bool grasp) {
   if (grasp)  // appended after everything else: the grasp's constraint wrench and the target body's own state
     h += ",grasp_fx,grasp_fy,grasp_fz,grasp_tx,grasp_ty,grasp_tz,body_x,body_y,body_z,body_qw,body_qx,body_qy,"
          "body_qz,body_vx,body_vy,body_vz,body_wx,body_wy,body_wz";
+  // attitude_control: each wheel's speed relative to the base [rad/s] and motor torque [N m], last.
+  for (int i = 1; i <= wheels; ++i) h += ",wheel" + std::to_string(i) + "_speed";
+  for (int i = 1; i <= wheels; ++i) h += ",wheel" + std::to_string(i) + "_torque";
   return h;
 }
 
-void append_spatial_csv_row(std::string& line, const spatial::SpatialSample& s, bool pose, bool grasp) {
+void append_spatial_csv_row(std::string& line, const spatial::SpatialSample& s, bool pose, bool grasp, int wheels) {
   auto put = [&](double v) {
     if (!line.empty()) line.push_back(',');
     append_double(line, v);
@@ -374,27 +410,31 @@ void append_spatial_csv_row(std::string& line, const spatial::SpatialSample& s, 
     put(s.err_rot);
     put(s.err_wrot);
   }
-  if (!grasp) return;
-  put_vec(s.grasp_force);
-  put_vec(s.grasp_torque);
-  put_vec(s.body_position);
-  put_vec(s.body_quat);
-  put_vec(s.body_velocity);
-  put_vec(s.body_omega);
+  if (grasp) {
+    put_vec(s.grasp_force);
+    put_vec(s.grasp_torque);
+    put_vec(s.body_position);
+    put_vec(s.body_quat);
+    put_vec(s.body_velocity);
+    put_vec(s.body_omega);
+  }
+  for (int i = 0; i < wheels; ++i) put(i < s.wheel_speed.size() ? s.wheel_speed[i] : 0.0);
+  for (int i = 0; i < wheels; ++i) put(i < s.wheel_torque.size() ? s.wheel_torque[i] : 0.0);
 }
 
-SpatialCsvSink::SpatialCsvSink(std::FILE* f, int n, bool pose, bool grasp) : f_(f), pose_(pose), grasp_(grasp) {
-  const std::string h = spatial_csv_header(n, pose, grasp) + "\n";
+SpatialCsvSink::SpatialCsvSink(std::FILE* f, int n, bool pose, bool grasp, int wheels)
+    : f_(f), pose_(pose), grasp_(grasp), wheels_(wheels) {
+  const std::string h = spatial_csv_header(n, pose, grasp, wheels) + "\n";
   std::fwrite(h.data(), 1, h.size(), f_);
   line_.reserve(8192);
 }
 
 SpatialCsvSink::SpatialCsvSink(std::FILE* f, const spatial::SpatialScenario& sc)
-    : SpatialCsvSink(f, sc.model.n, pose_run(sc), grasp_run(sc)) {}
+    : SpatialCsvSink(f, sc.model.n, pose_run(sc), grasp_run(sc), spatial_wheel_columns(sc)) {}
 
 void SpatialCsvSink::on_sample(const spatial::SpatialSample& s) {
   line_.clear();
-  append_spatial_csv_row(line_, s, pose_, grasp_);
+  append_spatial_csv_row(line_, s, pose_, grasp_, wheels_);
   line_.push_back('\n');
   std::fwrite(line_.data(), 1, line_.size(), f_);
 }
@@ -508,6 +548,22 @@ v1::RunSummary to_proto(const spatial::SpatialSummary& s, const spatial::Spatial
       p.set_grasp_held(!g.lost);
       p.set_grasp_lost_time(g.lost_time);
     }
+  }
+  if (sc.attitude.enabled && grasp_run(sc) && s.grasp.made) {
+    const spatial::WheelFigures& w = s.wheels;
+    if (w.at_rest) p.set_time_to_rest(w.time_to_rest);
+    p.set_peak_attitude_error(w.peak_attitude_error);
+    p.set_peak_wheel_momentum(w.peak_wheel_momentum);
+    p.set_wheel_momentum_capacity(w.wheel_momentum_capacity);
+    p.set_peak_wheel_speed_fraction(w.peak_speed_fraction);
+    p.set_peak_assembly_momentum(w.peak_assembly_momentum);
+    p.set_peak_wheel_torque(w.peak_wheel_torque);
+    p.set_wheel_torque_capacity(w.wheel_torque_capacity);
+    p.set_peak_arm_moment(w.peak_arm_moment);
+    p.set_peak_wheel_moment(w.peak_wheel_moment);
+    p.set_peak_net_moment(w.peak_net_moment);
+    p.set_wheel_saturation_events(w.saturation_events);
+    p.set_energy_dissipated(w.energy_at_contact - w.energy_final);
   }
   for (int i = 1; i <= sc.model.n; ++i) p.add_joint_names(sc.model.joint_names[i]);
   p.set_trajectory_format("spatial/1");

@@ -559,6 +559,71 @@ void validate_spatial_closed_loop(const v1::Scenario& s, Checker& c, const spati
 }
 
 /// Robot, initial state, method, target, solver and open_loop of a URDF robot. n: its moving joints.
+/// attitude_control: URDF grasp runs only; every wheel's figures, the axes spanning 3D, the gains and the window.
+void attitude_control_rules(const v1::Scenario& s, Checker& c, bool spatial, bool model_ok,
+                            const spatial::SpatialModel& model) {
+  if (!s.has_attitude_control()) return;
+  const v1::AttitudeControl& a = s.attitude_control();
+  const std::string p = "attitude_control";
+  if (!spatial) {
+    c.add(p, "applies to URDF robots only (the reaction wheels sit on the spatial free-floating base)");
+    return;
+  }
+  if (s.capture().method() == v1::Capture::OPEN_LOOP || s.capture().grasp_model() == v1::Capture::NONE)
+    c.add(p, "needs capture.grasp_model RIGID or COMPLIANT (the controller holds the base at its attitude at contact)");
+  if (a.wheels_size() > spatial::kMaxWheels)
+    c.add(p + ".wheels", "must hold at most " + std::to_string(spatial::kMaxWheels) + " wheels (empty: the three "
+                         "default wheels), got " + std::to_string(a.wheels_size()));
+  const std::size_t before = c.errors.size();
+  std::vector<spatial::ReactionWheel> wheels;
+  for (int i = 0; i < a.wheels_size() && i < spatial::kMaxWheels; ++i) {
+    const v1::ReactionWheel& w = a.wheels(i);
+    const std::string f = p + ".wheels[" + std::to_string(i) + "]";
+    vec3(c, f + ".axis", w.axis());
+    const Vector3d axis(w.axis().x(), w.axis().y(), w.axis().z());
+    if (axis.allFinite() && !(std::abs(axis.norm() - 1.0) <= 1e-6))
+      c.add(f + ".axis", "must be a unit vector in the base frame (within 1e-6), got |axis| = " + num(axis.norm()));
+    if (w.has_inertia()) c.positive(f + ".inertia", w.inertia());
+    if (w.has_max_torque()) c.positive(f + ".max_torque", w.max_torque());
+    if (w.has_max_speed()) c.positive(f + ".max_speed", w.max_speed());
+    spatial::ReactionWheel r;
+    if (w.has_max_speed()) r.max_speed = w.max_speed();
+    if (w.has_inertia()) r.inertia = w.inertia();
+    if (c.finite(f + ".initial_speed", w.initial_speed()) && std::abs(w.initial_speed()) > r.max_speed)
+      c.add(f + ".initial_speed", "must be within +-max_speed (" + num(r.max_speed) + " rad/s), got " +
+                                      num(w.initial_speed()));
+    r.axis = axis.allFinite() && axis.norm() > 0.0 ? Vector3d(axis.normalized()) : Vector3d::Zero();
+    wheels.push_back(r);
+  }
+  if (a.wheels_size() == 0) wheels = spatial::default_wheels();
+  if (c.errors.size() == before && a.wheels_size() <= spatial::kMaxWheels) {
+    Eigen::Matrix3d AAt = Eigen::Matrix3d::Zero(), Jw = Eigen::Matrix3d::Zero();
+    for (const auto& w : wheels) {
+      AAt += w.axis * w.axis.transpose();
+      Jw += w.inertia * w.axis * w.axis.transpose();
+    }
+    const Eigen::Vector3d l = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(AAt, Eigen::EigenvaluesOnly).eigenvalues();
+    if (!(l(0) > 1e-6))
+      c.add(p + ".wheels", "the wheel axes must span 3D (the base's three torque axes); the smallest eigenvalue of "
+                           "sum a_i a_i^T is " + num(l(0)) + ", " + std::to_string(wheels.size()) + " wheel(s)");
+    else if (model_ok) {
+      const Eigen::Matrix3d Ib = model.inertia[0].I_com - Jw;
+      const Eigen::Vector3d lb = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(Ib, Eigen::EigenvaluesOnly).eigenvalues();
+      if (!(lb(0) > 0.0))
+        c.add(p + ".wheels", "the wheels' axial inertia sum J_i a_i a_i^T exceeds the base's ('" + model.body_names[0] +
+                                 "' includes its wheels): the base less the rotors' axial inertia has principal moment " +
+                                 num(lb(0)) + " kg m^2");
+    }
+  }
+  if (a.has_kp()) c.positive(p + ".kp", a.kp());
+  if (a.has_kd()) c.non_negative(p + ".kd", a.kd());
+  if (a.has_delay()) c.non_negative(p + ".delay", a.delay());
+  const double delay = a.has_delay() ? a.delay() : spatial::AttitudeControlOptions{}.delay;
+  if (a.has_off_time() && c.finite(p + ".off_time", a.off_time()) && !(a.off_time() > delay))
+    c.add(p + ".off_time", "must be after attitude_control.delay (" + num(delay) + " s after contact), got " +
+                               num(a.off_time()));
+}
+
 void validate_spatial(const v1::Scenario& s, Checker& c, int& n, bool& model_ok, spatial::SpatialModel& model) {
   const auto& robot = s.robot();
   if (robot.kind_case() == v1::Robot::kUrdfFile) {
@@ -854,6 +919,7 @@ std::vector<FieldError> validate(const v1::Scenario& s, std::vector<FieldError>&
   validate_plant(s, robot, c.errors);
   validate_sensing(s, robot, c.errors);
   validate_actuators(s, robot, c.errors);
+  attitude_control_rules(s, c, spatial, model_ok, spatial_model);
   // Joint losses under explicit RK4: their fastest decay must be resolved by dt (at the initial
   // configuration), the model's and, when the plant section changes them, the plant's.
   spatial::SpatialModel plant_model;

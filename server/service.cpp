@@ -27,7 +27,8 @@ void unstarted_result(const RunRecord& r, std::string& csv_header, v1::RunSummar
   const bool spatial = r.robot_kind == "urdf" || (parsed && io::is_spatial(sc));
   if (r.joint_count > 0)
     csv_header = (spatial ? io::spatial_csv_header(r.joint_count, parsed && io::spatial_pose_columns(sc),
-                                                   parsed && io::spatial_grasp_columns(sc))
+                                                   parsed && io::spatial_grasp_columns(sc),
+                                                   parsed ? io::spatial_wheel_columns(sc) : 0)
                           : io::csv_header(r.joint_count)) + "\n";
   s.set_outcome(r.state == RunStateCode::kCancelled ? "CANCELLED" : "FAILED");
   s.set_failure(r.failure);

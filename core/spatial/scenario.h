@@ -14,6 +14,7 @@
 #include "core/spatial/limit_monitor.h"
 #include "core/spatial/model.h"
 #include "core/spatial/target.h"
+#include "core/spatial/wheels.h"
 
 namespace capture::spatial {
 
@@ -64,6 +65,8 @@ struct SpatialScenario {
   bool plant_differs = false;
   SensingOptions sensing;
   ActuatorLimits actuators;
+  /// After the grasp: the base's reaction wheels and attitude controller (core/spatial/wheels.h); off: none.
+  AttitudeControlOptions attitude;
   /// What loading the robot assumed ("robot.urdf: joint 'j1': no <limit>: ..."); recorded in the summary.
   std::vector<std::string> load_warnings;
 };

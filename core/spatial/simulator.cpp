@@ -61,6 +61,21 @@ SpatialSimulator::SpatialSimulator(SpatialScenario scenario) : sc_(std::move(sce
     tau_cmd_.setZero(n_);
     mom0_plant_ = momentum_about_com(sc_.plant, q_, v_, *pws_);
   }
+  wheels_ = sc_.attitude.enabled;
+  if (wheels_) {  // the wheels' relative speeds join the state; their momentum the conserved total
+    wa_.init(sc_.attitude.wheels);
+    wws_.init(m.nv());
+    Om_.setZero(wa_.nw);
+    for (int i = 0; i < wa_.nw; ++i) Om_[i] = sc_.attitude.wheels[i].initial_speed;
+    Om_cur_ = Om_;
+    for (auto& x : Omk_) x.setZero(wa_.nw);
+    for (Stage* s : {&row_, &stage_}) s->wheel_tau.setZero(wa_.nw);
+    sample_.wheel_speed = Om_;
+    sample_.wheel_torque.setZero(wa_.nw);
+    mom0_plant_.angular += wa_.momentum(as_quat(quat0_).normalized().toRotationMatrix(), Om_);
+    summary_.wheels.wheel_momentum_capacity = wa_.J.cwiseProduct(wa_.max_speed).maxCoeff();
+    summary_.wheels.wheel_torque_capacity = wa_.max_torque.maxCoeff();
+  }
   limit_monitor_.init(sc_.model, sc_.limit_policy, sc_.method != SpatialMethod::kOpenLoop, summary_.limit_peaks);
   if (sc_.method != SpatialMethod::kOpenLoop) init_closed_loop();
 }
@@ -326,6 +341,7 @@ bool SpatialSimulator::rhs(double t, const VecQ& q, const VecV& v, VecQ& qdot, V
     vdot = wp.vdot;
   }
   if (body_free_) spring_stage(mp, wp, v, vdot, st);  // COMPLIANT: the spring on the link, the body's rate
+  if (wheels_) wheel_stage(q, v, wp, vdot, st);       // after every other force (a NaN vdot fails the step)
   config_rate(m, q, v, qdot);
   const PointState ee = frame_point(m, wp, sc_.ee_frame, sc_.ee_offset);
   st.ee_position = ee.position;
@@ -337,6 +353,8 @@ bool SpatialSimulator::rhs(double t, const VecQ& q, const VecV& v, VecQ& qdot, V
   }
   sdot = ee.velocity.norm();
   st.reaction = base_reaction(mp, q, v, vdot);
+  // With wheels that is the net moment on the base (rotors included, as if locked): the arm's is the rest.
+  if (wheels_) st.reaction.moment -= st.wheel_moment;
   ++summary_.stages;
   if (!st.reaction.moment.allFinite() || !st.reaction.force.allFinite()) return true;  // the step fails on its state
   const double T = st.reaction.moment.norm();
@@ -402,6 +420,7 @@ void SpatialSimulator::finish_state() {
     summary_.final_attitude_error = rotation_angle(quat0_, q_.segment<4>(3));
     summary_.final_base_rate = v_.segment<3>(3).norm();
   }
+  if (wheels_ && post_contact_) summary_.wheels.energy_final = stack_energy();
 }
 
 void SpatialSimulator::fail_solve(double t, bool inside_stage) {
@@ -456,6 +475,7 @@ bool SpatialSimulator::update_capture(double t) {
     held_frozen_ = summary_.held && !summary_.grasp.lost;
   }
   summary_.held = hold_done_ && held_frozen_;
+  wheel_observe(t);
   return false;
 }
 
@@ -614,7 +634,11 @@ void SpatialSimulator::grasp_engage(double t) {
   const Momentum r = momentum(mp, q_, v_, *gws_), bm = body_momentum(b);
   mom0_stack_.linear = r.linear + bm.linear;
   mom0_stack_.angular = r.angular + bm.angular;
+  if (wheels_) mom0_stack_.angular += wa_.momentum(as_quat(q_.segment<4>(3)).toRotationMatrix(), Om_);
   spring_ = body_free_ = post_contact_ = true;
+  t_contact_ = t;
+  q_ref_ = as_quat(q_.segment<4>(3));
+  if (wheels_) summary_.wheels.energy_at_contact = stack_energy();
   record_event(EventKind::kGrasped, t, 0.0,
                "COMPLIANT grasp: the spring-damper engaged at rest at the relative pose; value = 0 (no impulse)");
   restage(t);
@@ -671,6 +695,12 @@ void SpatialSimulator::grasp_weld(double t) {
   // The momentum drift figures now follow robot + target (conserved by the impulse to round-off).
   const SpatialModel& mp2 = pws_ ? sc_.plant : sc_.model;
   mom0_plant_ = momentum_about_com(mp2, q_, v_, pws_ ? *pws_ : ws_);
+  t_contact_ = t;
+  q_ref_ = as_quat(q_.segment<4>(3));
+  if (wheels_) {
+    mom0_plant_.angular += wa_.momentum(q_ref_.toRotationMatrix(), Om_);
+    summary_.wheels.energy_at_contact = stack_energy();
+  }
   char buf[200];
   std::snprintf(buf, sizeof buf,
                 "RIGID grasp: end-effector welded to the target, |impulse| %.4g N s, %.4g N m s; value = energy lost [J]",
@@ -748,6 +778,7 @@ void SpatialSimulator::grasp_release(double t) {
   track_.init(T, sc_.sim.dt, 0.0);
   const SpatialModel& mp = pws_ ? sc_.plant : sc_.model;
   mom0_plant_ = momentum_about_com(mp, q_, v_, pws_ ? *pws_ : ws_);  // the robot alone again
+  if (wheels_) mom0_plant_.angular += wa_.momentum(as_quat(q_.segment<4>(3)).toRotationMatrix(), Om_);
   restage(t);
 }
 
@@ -812,6 +843,17 @@ bool SpatialSimulator::check_after_control(double t) {
 
 bool SpatialSimulator::stage(int k, double t, double h, bool control) {
   if (track_.active()) track_.stage(k, h);
+  if (wheels_) {  // the controller's window holds for the whole step (decided at its start)
+    if (k == 0) {
+      const double since = t - t_contact_;
+      driven_ = post_contact_ && since >= sc_.attitude.delay && since < sc_.attitude.off_time;
+    }
+    if (k == 0)
+      Om_cur_ = Om_;
+    else
+      Om_cur_ = Om_ + h * Omk_[k - 1];
+    wheel_k_ = k;
+  }
   if (body_free_) {
     by_cur_ = k == 0 ? by_ : axpy(by_, h, by_k_[k - 1]);
     stage_k_ = k;
@@ -832,6 +874,7 @@ void SpatialSimulator::observe(double t) {
     mom.linear = r.linear + b.linear - mom0_stack_.linear + mom0_plant_.linear;
     mom.angular = r.angular + b.angular - mom0_stack_.angular + mom0_plant_.angular;
   }
+  if (wheels_) mom.angular += wa_.momentum(as_quat(q_.segment<4>(3)).toRotationMatrix(), Om_);
   summary_.linear_momentum_drift = std::max(summary_.linear_momentum_drift, (mom.linear - mom0_plant_.linear).norm());
   summary_.angular_momentum_drift = std::max(summary_.angular_momentum_drift, (mom.angular - mom0_plant_.angular).norm());
   summary_.base_attitude_drift = std::max(summary_.base_attitude_drift, rotation_angle(quat0_, sample_.base_quat));
@@ -852,6 +895,7 @@ void SpatialSimulator::integrate(double dt) {
   v_ += (dt / 6.0) * (vk_[0] + 2.0 * vk_[1] + 2.0 * vk_[2] + vk_[3]);
   s_ += (dt / 6.0) * (sk_[0] + 2.0 * sk_[1] + 2.0 * sk_[2] + sk_[3]);
   if (track_.active()) track_.integrate();
+  if (wheels_) Om_ += (dt / 6.0) * (Omk_[0] + 2.0 * Omk_[1] + 2.0 * Omk_[2] + Omk_[3]);
   if (body_free_) {
     FreeBodyState sum = by_k_[0];
     for (int k : {1, 2}) sum = axpy(sum, 2.0, by_k_[k]);
@@ -888,6 +932,102 @@ bool SpatialSimulator::end_step() {
   // coarse for the spin flips the sign, and this undoes it.
   if (q_.segment<4>(3).dot(quat_prev_) < 0.0) q_.segment<4>(3) = -q_.segment<4>(3);
   return true;
+}
+
+// ---------------------------------------------------------------- the wheels
+
+bool SpatialSimulator::wheel_stage(const VecQ& q, const VecV& v, const SpatialWorkspace& wp, VecV& vdot, Stage& st) {
+  const Quaterniond qb = as_quat(q.segment<4>(3)).normalized();  // RK4 stages carry an unnormalised quaternion
+  const Matrix3d R = qb.toRotationMatrix();
+  const Vector3d omega = v.segment<3>(3);
+  VecW& rate = Omk_[wheel_k_];
+  st.torque_wheel = st.speed_wheel = -1;
+  if (driven_) {
+    WheelCommand cmd;
+    wheel_command(wa_, sc_.attitude, sc_.model.inertia[0].I_com, attitude_error_body(qb, q_ref_),
+                  R.transpose() * omega, Om_cur_, cmd);
+    st.wheel_tau = cmd.tau;
+    st.torque_wheel = cmd.torque_wheel;
+    st.speed_wheel = cmd.speed_wheel;
+    st.torque_scale = cmd.torque_scale;
+    st.torque_asked = cmd.torque_wheel >= 0 ? std::abs(cmd.tau_asked[cmd.torque_wheel]) : 0.0;
+  } else if (Om_cur_.isZero(0.0)) {
+    // Held at zero relative speed: the rotors are simply part of the base (vdot as it is); the motors' torque
+    // J_i a_i . omegadot keeps them so.
+    rate.setZero(wa_.nw);
+    st.wheel_tau = wa_.J.cwiseProduct((R * wa_.A).transpose() * vdot.segment<3>(3));
+    st.wheel_moment.setZero();
+    return true;
+  }
+  const bool ok = wheel_dynamics(wa_, R, omega, Om_cur_, driven_, wp.H, vdot, st.wheel_tau, rate, wws_);
+  // The wheels' moment on the rest of the stack: minus the rate of their relative momentum,
+  //   -(omega x h_r + R A (J .* Omegadot)).
+  st.wheel_moment = -(omega.cross(wa_.momentum(R, Om_cur_)) + wa_.momentum(R, rate));
+  return ok;
+}
+
+double SpatialSimulator::stack_energy() {
+  const SpatialModel& mp = pws_ ? sc_.plant : sc_.model;
+  double E = kinetic_energy(mp, q_, v_, *gws_);
+  if (body_free_) E += body_kinetic_energy(rigid_body(by_, sc_.target.inertial.mass, sc_.target.inertial.I_com_body));
+  if (wheels_) E += wa_.energy(as_quat(q_.segment<4>(3)).toRotationMatrix(), v_.segment<3>(3), Om_);
+  return E;
+}
+
+void SpatialSimulator::wheel_observe(double t) {
+  if (!wheels_) return;
+  sample_.wheel_speed = Om_;
+  sample_.wheel_torque = row_.wheel_tau;
+  if (!post_contact_) return;
+  WheelFigures& W = summary_.wheels;
+  if (driven_ != att_was_on_) {
+    record_event(driven_ ? EventKind::kAttitudeControlOn : EventKind::kAttitudeControlOff, t, t - t_contact_,
+                 driven_ ? "attitude_control: the wheels hold the base at its attitude at contact; value = t - contact [s]"
+                         : "attitude_control.off_time: each wheel keeps its speed relative to the base; value = t - "
+                           "contact [s]");
+    att_was_on_ = driven_;
+  }
+  const Eigen::Vector4d ref(q_ref_.w(), q_ref_.x(), q_ref_.y(), q_ref_.z());
+  W.peak_attitude_error = std::max(W.peak_attitude_error, rotation_angle(ref, sample_.base_quat));
+  const Matrix3d R = as_quat(q_.segment<4>(3)).toRotationMatrix();
+  W.peak_assembly_momentum = std::max(W.peak_assembly_momentum, wa_.momentum(R, Om_).norm());
+  W.peak_arm_moment = std::max(W.peak_arm_moment, row_.reaction.moment.norm());
+  W.peak_wheel_moment = std::max(W.peak_wheel_moment, row_.wheel_moment.norm());
+  W.peak_net_moment = std::max(W.peak_net_moment, (row_.reaction.moment + row_.wheel_moment).norm());
+  char buf[200];
+  for (int i = 0; i < wa_.nw; ++i) {
+    W.peak_wheel_momentum = std::max(W.peak_wheel_momentum, std::abs(wa_.J[i] * Om_[i]));
+    W.peak_speed_fraction = std::max(W.peak_speed_fraction, std::abs(Om_[i]) / wa_.max_speed[i]);
+    W.peak_wheel_torque = std::max(W.peak_wheel_torque, std::abs(row_.wheel_tau[i]));
+    const bool at_torque = row_.torque_wheel == i, at_speed = std::abs(Om_[i]) >= wa_.max_speed[i];
+    if (at_torque && !torque_sat_[i]) {
+      std::snprintf(buf, sizeof buf,
+                    "wheel %d at its torque limit %.4g N m (asked %.4g N m): every motor torque scaled by %.4g; "
+                    "value = the wheel (1-based)",
+                    i + 1, wa_.max_torque[i], row_.torque_asked, row_.torque_scale);
+      record_event(EventKind::kWheelSaturated, t, i + 1, buf);
+      ++W.saturation_events;
+    }
+    if (at_speed && !speed_sat_[i]) {
+      std::snprintf(buf, sizeof buf,
+                    "wheel %d at its speed limit %.4g rad/s (%.6g rad/s relative to the base): its motor stops "
+                    "pushing it further; value = the wheel (1-based)",
+                    i + 1, wa_.max_speed[i], Om_[i]);
+      record_event(EventKind::kWheelSaturated, t, i + 1, buf);
+      ++W.saturation_events;
+    }
+    torque_sat_[i] = at_torque;
+    speed_sat_[i] = at_speed;
+  }
+  if (!W.at_rest && v_.segment<3>(3).norm() < kRestAngularVelocity && sample_.body_omega.norm() < kRestAngularVelocity &&
+      (n_ == 0 || v_.tail(n_).cwiseAbs().maxCoeff() < kRestJointRate)) {
+    W.at_rest = true;
+    W.time_to_rest = t - t_contact_;
+    std::snprintf(buf, sizeof buf,
+                  "at rest: |omega_base|, |omega_target| < %.3g rad/s and |qd| < %.3g; value = t - contact [s]",
+                  kRestAngularVelocity, kRestJointRate);
+    record_event(EventKind::kAtRest, t, W.time_to_rest, buf);
+  }
 }
 
 }  // namespace capture::spatial

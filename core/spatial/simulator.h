@@ -92,6 +92,9 @@ struct SpatialSample {
   Eigen::Vector4d body_quat{1.0, 0.0, 0.0, 0.0};   ///< target body -> world (w, x, y, z), sign continuous
   Vector3d body_velocity = Vector3d::Zero();       ///< [m/s] of its centre of mass
   Vector3d body_omega = Vector3d::Zero();          ///< [rad/s]
+  // attitude_control set: the columns appended last.
+  VecW wheel_speed;                                ///< [rad/s] each wheel's speed relative to the base
+  VecW wheel_torque;                               ///< [N m] each wheel's motor torque (on the wheel)
 };
 
 class SpatialSink {
@@ -113,6 +116,7 @@ struct SpatialSummary : RunFigures<VecV> {
   double hold_max_angular_velocity_error = 0.0; ///< [rad/s]
   JointLimitPeaks limit_peaks;                  ///< each joint's extremes, against model.limits
   GraspFigures grasp;                           ///< capture.grasp_model: the contact's figures
+  WheelFigures wheels;                          ///< attitude_control: the wheels' and the controller's figures
 };
 
 /// Rotation angle [rad] between two unit quaternions (w, x, y, z): 2 atan2(|vec(a^-1 b)|, |w|).
@@ -143,6 +147,11 @@ class SpatialSimulator : public CaptureLoop<SpatialSimulator, SpatialSummary, Sp
     double xdd_asked = 0.0;   ///< [m/s^2] |xdd| of the point rows before the bound
     Vector3d T_des = Vector3d::Zero();  ///< [N m] attitude recovery target (0: off)
     bool recovery_saturated = false;    ///< |T_des| clipped at solver.recovery.max_torque
+    // attitude_control
+    VecW wheel_tau;                     ///< [N m] motor torques
+    Vector3d wheel_moment = Vector3d::Zero();  ///< [N m] the wheels' moment on the base, world
+    int torque_wheel = -1, speed_wheel = -1;   ///< a wheel at its torque / speed limit (wheel_command)
+    double torque_asked = 0.0, torque_scale = 1.0;  ///< torque_wheel's |tau| asked [N m], the common scale
   };
   void init_closed_loop();
   /// PARAMETRIC with task POSITION or POSE: the 3D plan (fails the run when it cannot be planned).
@@ -249,6 +258,23 @@ class SpatialSimulator : public CaptureLoop<SpatialSimulator, SpatialSummary, Sp
   /// The grasp frame of the free body at the step boundary.
   GraspState body_grasp() const;
   bool spring_ = false, body_free_ = false;
+  // attitude_control (core/spatial/wheels.h): the wheels' relative speeds are state, integrated with the robot's.
+  /// Inside rhs after every other force: the wheels' torques and their correction of vdot; the wheels' rate.
+  bool wheel_stage(const VecQ& q, const VecV& v, const SpatialWorkspace& wp, VecV& vdot, Stage& st);
+  /// The row's wheel figures and events (after contact), at every step.
+  void wheel_observe(double t);
+  /// [J] kinetic energy of robot, free target and wheels at (q_, v_).
+  double stack_energy();
+  bool wheels_ = false;                        ///< attitude_control set
+  bool driven_ = false;                        ///< this step: the controller drives the motors
+  bool att_was_on_ = false;
+  int wheel_k_ = 0;                            ///< the RK4 stage wheel_stage writes the rates of
+  WheelAssembly wa_;
+  WheelWorkspace wws_;
+  VecW Om_, Om_cur_, Omk_[4];                  ///< [rad/s] relative speeds: state, stage value, stage rates
+  double t_contact_ = 0.0;
+  Quaterniond q_ref_ = Quaterniond::Identity();  ///< the base's attitude at contact
+  std::array<bool, kMaxWheels> torque_sat_{}, speed_sat_{};  ///< a wheel at that limit at the last row
   int stage_k_ = 0;
   FreeBodyState by_, by_cur_, by_k_[4];
   SpringRest rest_;

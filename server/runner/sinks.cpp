@@ -165,8 +165,9 @@ bool grasp_columns(const spatial::SpatialScenario& sc) {
 SpatialRunSink::SpatialRunSink(ActiveRun& a, Store& store, FanOut& fan, const spatial::SpatialScenario& sc, bool pose,
                                double sample_dt, double publish_rate, int chunk_rows, double budget_s)
     : RunSinkCommon(a, store, fan, sc.sim.realtime_factor, sample_dt,
-                    io::spatial_csv_header(sc.model.n, pose, grasp_columns(sc)), publish_rate, chunk_rows, budget_s),
-      model_(sc.model), ws_(sc.model), pose_(pose), grasp_(grasp_columns(sc)) {
+                    io::spatial_csv_header(sc.model.n, pose, grasp_columns(sc), io::spatial_wheel_columns(sc)), publish_rate,
+                    chunk_rows, budget_s),
+      model_(sc.model), ws_(sc.model), pose_(pose), grasp_(grasp_columns(sc)), wheels_(io::spatial_wheel_columns(sc)) {
   q_.resize(model_.nq());
   frames_.count = std::min<int>(LinkFrames::kMax, model_.n + 1);
   for (int i = 0; i < frames_.count; ++i) frames_.parent[i] = static_cast<std::int16_t>(model_.parent[i]);
@@ -174,7 +175,7 @@ SpatialRunSink::SpatialRunSink(ActiveRun& a, Store& store, FanOut& fan, const sp
 
 void SpatialRunSink::on_sample(const spatial::SpatialSample& s) {
   line_.clear();
-  io::append_spatial_csv_row(line_, s, pose_, grasp_);
+  io::append_spatial_csv_row(line_, s, pose_, grasp_, wheels_);
   store_line();
   if (have_pending_) emit(false);
   pending_ = s;  // fixed-capacity vectors: no allocation

@@ -113,6 +113,7 @@ class SpatialRunSink : public RunSinkCommon<spatial::SpatialSink> {
   spatial::SpatialWorkspace ws_;
   bool pose_;
   bool grasp_;  ///< the grasp columns (capture.grasp_model set)
+  int wheels_;  ///< attitude_control: the wheel columns
   const spatial::SpatialSimulator* sim_ = nullptr;
   spatial::VecQ q_;
   LinkFrames frames_;

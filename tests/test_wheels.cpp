@@ -1,0 +1,356 @@
+// Reaction wheels and the attitude controller after the grasp (attitude_control,
+// core/spatial/wheels.h): the wheels' dynamics against the same robot with each
+// wheel an explicit revolute child body of the base (its full inertia, the tree's
+// own gyroscopic terms), the stack's total angular momentum (base, arm, target,
+// wheels) over a post-capture phase with the wheels acting rebuilt from the rows,
+// the controller off at rest leaving the run as it was, and the fields' rules.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "core/spatial/dynamics.h"
+#include "core/spatial/grasp.h"
+#include "core/spatial/simulator.h"
+#include "core/spatial/wheels.h"
+#include "scenario/scenario_io.h"
+#include "tests/shipped_scenario.h"
+#include "tests/spatial_tree_util.h"
+
+namespace capture {
+namespace {
+
+using spatial::Momentum;
+using spatial::VecQ;
+using spatial::VecV;
+using spatial::VecW;
+
+/// An axisymmetric rotor: axial inertia J about a, transverse T, centre of mass on the axis.
+Matrix3d rotor_inertia(const Vector3d& a, double J, double T) {
+  return J * a * a.transpose() + T * (Matrix3d::Identity() - a * a.transpose());
+}
+
+struct WheelCase {
+  spatial::SpatialModel explicit_model;  ///< base + arm + one revolute body per wheel (joints n+1..n+nw)
+  spatial::SpatialModel merged;          ///< base (wheels locked into it) + arm
+  std::vector<spatial::ReactionWheel> wheels;
+};
+
+/// A random arm on a random base, and 4 wheels (the fourth skewed) at random places on the base.
+WheelCase wheel_case(std::mt19937& rng) {
+  spatial::test::TreeOptions o;
+  o.n = 4;
+  o.prismatic = 0.0;
+  WheelCase c;
+  c.merged = spatial::test::random_tree(o, rng);
+  c.merged.inertia[0].mass = 200.0;
+  c.merged.inertia[0].I_com = Vector3d(40.0, 55.0, 70.0).asDiagonal();
+  c.explicit_model = c.merged;
+  spatial::SpatialModel& e = c.explicit_model;
+  std::uniform_real_distribution<double> P(-0.5, 0.5);
+  const Vector3d axes[4] = {Vector3d::UnitX(), Vector3d::UnitY(), Vector3d::UnitZ(), Vector3d(1, 1, 1).normalized()};
+  for (int i = 0; i < 4; ++i) {
+    spatial::ReactionWheel w;
+    w.axis = axes[i];
+    w.inertia = 0.05 + 0.02 * i;
+    c.wheels.push_back(w);
+    const double mass = 3.0 + i, T = 0.6 * w.inertia;
+    const Vector3d at(P(rng), P(rng), P(rng));
+    // Explicit: a revolute child of the base about its axis through `at`.
+    e.parent.push_back(0);
+    spatial::BodyInertia B;
+    B.mass = mass;
+    B.I_com = rotor_inertia(w.axis, w.inertia, T);
+    e.inertia.push_back(B);
+    e.body_names.push_back("wheel" + std::to_string(i));
+    e.joint_names.push_back("wheel_joint" + std::to_string(i));
+    e.joint_type.push_back(spatial::JointType::kRevolute);
+    spatial::Placement X;
+    X.p = at;
+    e.X_tree.push_back(X);
+    e.axis.push_back(w.axis);
+    e.limits.push_back({});
+    ++e.n;
+    // Merged: the rotor locked into the base.
+    spatial::attach_to_link(c.merged.inertia[0], mass, at, B.I_com);
+  }
+  return c;
+}
+
+// The wheels' equations (the base less the rotors' axial inertia, the motor torques, omega x h_r) against the
+// tree with each wheel an explicit body: the same accelerations and wheel rates to round-off, driven (motor
+// torques given) and holding (the relative speeds kept: the torques that takes, fed to the explicit tree, give
+// zero wheel acceleration).
+TEST(Wheels, DynamicsMatchTheWheelsAsExplicitBodies) {
+  std::mt19937 rng(7);
+  for (int trial = 0; trial < 5; ++trial) {
+    const WheelCase c = wheel_case(rng);
+    spatial::WheelAssembly wa;
+    wa.init(c.wheels);
+    const int n = c.merged.n, nw = wa.nw;
+    const spatial::test::State s = spatial::test::random_state(c.merged, rng, 0.5);
+    std::uniform_real_distribution<double> U(-1.0, 1.0);
+    VecW Omega(nw), tau_w(nw);
+    for (int i = 0; i < nw; ++i) Omega[i] = 50.0 * U(rng), tau_w[i] = 0.2 * U(rng);
+    VecV tau(n);
+    for (int i = 0; i < n; ++i) tau[i] = U(rng);
+    // Explicit: q_wheel arbitrary (axisymmetric rotors), qd_wheel = Omega.
+    VecQ qe(c.explicit_model.nq());
+    VecV ve(c.explicit_model.nv()), taue(c.explicit_model.n);
+    qe << s.q, VecV::Constant(nw, 0.3);
+    ve << s.v, Omega;
+    taue << tau, tau_w;
+    spatial::SpatialWorkspace we(c.explicit_model), wm(c.merged);
+    spatial::forward_dynamics(c.explicit_model, qe, ve, taue, we);
+    const VecV vdot_e = we.vdot;
+
+    spatial::WheelWorkspace ww;
+    ww.init(c.merged.nv());
+    const Matrix3d R = Eigen::Quaterniond(s.q[3], s.q[4], s.q[5], s.q[6]).normalized().toRotationMatrix();
+    spatial::forward_dynamics(c.merged, s.q, s.v, tau, wm);
+    VecV vdot = wm.vdot;
+    VecW t = tau_w, Omegadot(nw);
+    ASSERT_TRUE(spatial::wheel_dynamics(wa, R, s.v.segment<3>(3), Omega, true, wm.H, vdot, t, Omegadot, ww));
+    const double scale = vdot_e.cwiseAbs().maxCoeff();
+    EXPECT_LE((vdot - vdot_e.head(c.merged.nv())).cwiseAbs().maxCoeff(), 1e-11 * scale) << "trial " << trial;
+    EXPECT_LE((Omegadot - vdot_e.tail(nw)).cwiseAbs().maxCoeff(), 1e-11 * scale) << "trial " << trial;
+    // The momentum: the merged robot's plus h_r is the explicit tree's.
+    const Momentum Me = spatial::momentum(c.explicit_model, qe, ve, we);
+    const Momentum Mm = spatial::momentum(c.merged, s.q, s.v, wm);
+    EXPECT_LE((Mm.angular + wa.momentum(R, Omega) - Me.angular).norm(), 1e-11 * Me.angular.norm());
+    EXPECT_NEAR(spatial::kinetic_energy(c.merged, s.q, s.v, wm) + wa.energy(R, s.v.segment<3>(3), Omega),
+                spatial::kinetic_energy(c.explicit_model, qe, ve, we), 1e-11 * spatial::kinetic_energy(c.explicit_model, qe, ve, we));
+
+    // Holding: the torques returned keep the wheels' relative speeds in the explicit tree.
+    vdot = wm.vdot;
+    ASSERT_TRUE(spatial::wheel_dynamics(wa, R, s.v.segment<3>(3), Omega, false, wm.H, vdot, t, Omegadot, ww));
+    EXPECT_EQ(Omegadot.cwiseAbs().maxCoeff(), 0.0);
+    taue << tau, t;
+    spatial::forward_dynamics(c.explicit_model, qe, ve, taue, we);
+    EXPECT_LE(we.vdot.tail(nw).cwiseAbs().maxCoeff(), 1e-11 * scale) << "trial " << trial;
+    EXPECT_LE((vdot - we.vdot.head(c.merged.nv())).cwiseAbs().maxCoeff(), 1e-11 * scale) << "trial " << trial;
+  }
+}
+
+// The law: the torque the motors put on the base is -A tau = T asked (4 wheels: the least-norm split), and
+// the common scale onto the bound of the wheel that needs it most.
+TEST(Wheels, CommandGivesTheAskedTorqueOrScalesItWhole) {
+  std::vector<spatial::ReactionWheel> w = spatial::default_wheels();
+  w.push_back(w[0]);
+  w.back().axis = Vector3d(1, 1, 1).normalized();
+  spatial::WheelAssembly wa;
+  wa.init(w);
+  spatial::AttitudeControlOptions o;
+  const Matrix3d I = Vector3d(100.0, 150.0, 200.0).asDiagonal();
+  spatial::WheelCommand cmd;
+  VecW Omega = VecW::Zero(wa.nw);
+  wheel_command(wa, o, I, Vector3d(1e-4, -2e-4, 3e-4), Vector3d(1e-4, 0.0, -1e-4), Omega, cmd);
+  EXPECT_EQ(cmd.torque_wheel, -1);
+  EXPECT_LE((-(wa.A * cmd.tau) - cmd.T_asked).norm(), 1e-15);
+  EXPECT_LE((cmd.T_asked + I * (o.kp * Vector3d(1e-4, -2e-4, 3e-4) + o.kd * Vector3d(1e-4, 0.0, -1e-4))).norm(), 1e-15);
+  wheel_command(wa, o, I, Vector3d(0.05, -0.02, 0.01), Vector3d::Zero(), Omega, cmd);
+  ASSERT_GE(cmd.torque_wheel, 0);
+  EXPECT_NEAR(cmd.tau.cwiseAbs().cwiseQuotient(wa.max_torque).maxCoeff(), 1.0, 1e-15);
+  EXPECT_LE((cmd.tau - cmd.torque_scale * cmd.tau_asked).norm(), 1e-15);
+  // A wheel at its speed limit gets no torque that would speed it further, and keeps one that slows it.
+  spatial::WheelAssembly w3;
+  w3.init(spatial::default_wheels());
+  VecW Om3 = VecW::Zero(3);
+  Om3[2] = w[2].max_speed;
+  wheel_command(w3, o, I, Vector3d(0.0, 0.0, 1e-3), Vector3d::Zero(), Om3, cmd);  // T_z < 0: tau_z = -T_z > 0
+  ASSERT_GT(cmd.tau_asked[2], 0.0);
+  EXPECT_EQ(cmd.speed_wheel, 2);
+  EXPECT_EQ(cmd.tau[2], 0.0);
+  wheel_command(w3, o, I, Vector3d(0.0, 0.0, -1e-3), Vector3d::Zero(), Om3, cmd);
+  EXPECT_EQ(cmd.speed_wheel, -1);
+  EXPECT_LT(cmd.tau[2], 0.0);
+}
+
+/// Every row of a run.
+struct Rows : spatial::SpatialSink {
+  std::vector<spatial::SpatialSample> rows;
+  std::vector<Event> events;
+  void on_sample(const spatial::SpatialSample& s) override { rows.push_back(s); }
+  void on_event(const Event& e) override { events.push_back(e); }
+};
+
+const Event* find(const std::vector<Event>& ev, EventKind k) {
+  for (const Event& e : ev)
+    if (e.kind == k) return &e;
+  return nullptr;
+}
+
+/// Angular momentum about the world origin of robot (the URDF's bodies, classical kinematics, not the
+/// library's spatial algebra), target body and wheels (h_r from the wheel columns), from a row.
+Vector3d stack_angular_momentum(const spatial::SpatialScenario& sc, const spatial::SpatialSample& r) {
+  VecQ q(sc.model.nq());
+  VecV v(sc.model.nv());
+  q << r.base_position, r.base_quat, r.q;
+  v << r.base_velocity, r.base_omega, r.dq;
+  const auto K = spatial::test::classical_kinematics(sc.model, q, v);
+  Vector3d L = Vector3d::Zero();
+  for (int i = 0; i <= sc.model.n; ++i) L += spatial::test::body_momentum(sc.model, K[i], i).head<3>();
+  const Matrix3d Rt = Eigen::Quaterniond(r.body_quat[0], r.body_quat[1], r.body_quat[2], r.body_quat[3]).toRotationMatrix();
+  const double mt = sc.target.inertial.mass;
+  L += r.body_position.cross(mt * r.body_velocity) + Rt * sc.target.inertial.I_com_body * Rt.transpose() * r.body_omega;
+  for (std::size_t i = 0; i < sc.attitude.wheels.size(); ++i)
+    L += K[0].R * (sc.attitude.wheels[i].inertia * r.wheel_speed[i] * sc.attitude.wheels[i].axis);
+  return L;
+}
+
+spatial::SpatialScenario compliant_with_wheels(double duration) {
+  v1::Scenario m = test::load_scenario("spatial/dual_arm_servicer_compliant_grasp_free_shape_lse_pose.json");
+  m.mutable_attitude_control();  // the defaults
+  EXPECT_TRUE(io::validate(m).empty());
+  spatial::SpatialScenario sc = io::to_spatial(m);
+  sc.sim.duration = duration;
+  sc.sim.output_rate = 0;  // every step a row
+  return sc;
+}
+
+struct MomentumRun {
+  double drift = 0.0, L = 0.0, peak_wheel_momentum = 0.0, peak_tau = 0.0;
+};
+
+MomentumRun momentum_run(spatial::SpatialScenario sc) {
+  spatial::SpatialSimulator sim(sc);
+  Rows sink;
+  const spatial::SpatialSummary& s = sim.run(sink);
+  EXPECT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
+  EXPECT_TRUE(s.grasp.made);
+  EXPECT_NE(find(sink.events, EventKind::kAttitudeControlOn), nullptr);
+  MomentumRun out;
+  const Vector3d L0 = stack_angular_momentum(sc, sink.rows.front());
+  out.L = L0.norm();
+  for (const auto& r : sink.rows) {
+    out.drift = std::max(out.drift, (stack_angular_momentum(sc, r) - L0).norm());
+    for (int i = 0; i < r.wheel_speed.size(); ++i) {
+      out.peak_wheel_momentum = std::max(out.peak_wheel_momentum, std::abs(sc.attitude.wheels[i].inertia * r.wheel_speed[i]));
+      out.peak_tau = std::max(out.peak_tau, std::abs(r.wheel_torque[i]));
+    }
+  }
+  EXPECT_NEAR(out.peak_wheel_momentum, s.wheels.peak_wheel_momentum, 1e-12);
+  return out;
+}
+
+// The shipped tumbling COMPLIANT capture with the default wheels: after contact the controller drives the
+// wheels (they take momentum, the motors work at their torque bound); the total angular momentum of base,
+// arms, target and wheels rebuilt from every row stays that before contact, to the integrator's order.
+TEST(Wheels, StackMomentumWithTheWheelsActingIsConserved) {
+  spatial::SpatialScenario sc = compliant_with_wheels(4.0);
+  const MomentumRun a = momentum_run(sc);
+  sc.sim.dt *= 0.5;
+  const MomentumRun b = momentum_run(sc);
+  EXPECT_GT(a.peak_wheel_momentum, 1e-3);  // the wheels do take momentum: the check has teeth
+  EXPECT_GT(a.peak_tau, 1e-3);
+  const bool order = a.drift > 1e-9 * a.L ? a.drift / b.drift > 12.0 : b.drift <= 1e-9 * b.L;
+  EXPECT_TRUE(order) << "drift " << a.drift << " (dt 1 ms), " << b.drift << " (0.5 ms) of |L| " << a.L;
+  EXPECT_LE(a.drift, 1e-9 * a.L);
+  std::printf("[ figures ] |L| %.6g N m s: drift %.3g (dt 1 ms), %.3g (0.5 ms); peak wheel momentum %.4g N m s, "
+              "peak motor torque %.4g N m\n",
+              a.L, a.drift, b.drift, a.peak_wheel_momentum, a.peak_tau);
+}
+
+// attitude_control with the controller never on (delay past the run) and the wheels at rest: the rotors are
+// part of the base, the run is the one without the section, row for row.
+TEST(Wheels, ControllerOffAtRestKeepsTheRunAsItWas) {
+  spatial::SpatialScenario with = compliant_with_wheels(3.0);
+  with.attitude.delay = 100.0;
+  spatial::SpatialScenario without = with;
+  without.attitude = spatial::AttitudeControlOptions{};
+  Rows a, b;
+  spatial::SpatialSimulator sa(with), sb(without);
+  sa.run(a);
+  sb.run(b);
+  ASSERT_EQ(a.rows.size(), b.rows.size());
+  ASSERT_TRUE(sa.summary().grasp.made);
+  for (std::size_t k = 0; k < a.rows.size(); ++k) {
+    ASSERT_EQ(a.rows[k].base_omega, b.rows[k].base_omega) << "row " << k;
+    ASSERT_EQ(a.rows[k].dq, b.rows[k].dq) << "row " << k;
+    ASSERT_EQ(a.rows[k].body_omega, b.rows[k].body_omega) << "row " << k;
+  }
+}
+
+std::string all_errors(const v1::Scenario& s) {
+  std::string out;
+  for (const auto& e : io::validate(s)) out += e.to_string() + "\n";
+  return out;
+}
+
+bool has_error(const v1::Scenario& s, const std::string& field, const std::string& part) {
+  for (const auto& e : io::validate(s))
+    if (e.field == field && e.rule.find(part) != std::string::npos) return true;
+  return false;
+}
+
+TEST(Wheels, FieldRules) {
+  v1::Scenario ok = test::load_scenario("spatial/dual_arm_servicer_compliant_grasp_free_shape_lse_pose.json");
+  ok.mutable_attitude_control();
+  EXPECT_TRUE(io::validate(ok).empty()) << all_errors(ok);
+  EXPECT_EQ(io::to_spatial(ok).attitude.wheels.size(), 3u);  // the defaults
+  EXPECT_EQ(io::spatial_wheel_columns(ok), 3);
+  auto wheel = [](v1::Scenario& s, double x, double y, double z) {
+    auto* w = s.mutable_attitude_control()->add_wheels();
+    w->mutable_axis()->set_x(x);
+    w->mutable_axis()->set_y(y);
+    w->mutable_axis()->set_z(z);
+    return w;
+  };
+  {
+    v1::Scenario s = ok;
+    wheel(s, 1, 0, 0);
+    wheel(s, 0, 1, 0);
+    wheel(s, std::sqrt(0.5), std::sqrt(0.5), 0);  // all in the xy plane
+    EXPECT_TRUE(has_error(s, "attitude_control.wheels", "must span 3D")) << all_errors(s);
+  }
+  {
+    v1::Scenario s = ok;
+    wheel(s, 1, 0, 0);
+    wheel(s, 0, 2, 0);
+    wheel(s, 0, 0, 1)->set_inertia(-1.0);
+    EXPECT_TRUE(has_error(s, "attitude_control.wheels[1].axis", "unit vector")) << all_errors(s);
+    EXPECT_TRUE(has_error(s, "attitude_control.wheels[2].inertia", "must be > 0")) << all_errors(s);
+  }
+  {
+    v1::Scenario s = ok;
+    wheel(s, 1, 0, 0)->set_max_torque(0.0);
+    wheel(s, 0, 1, 0)->set_max_speed(std::nan(""));
+    auto* w = wheel(s, 0, 0, 1);
+    w->set_max_speed(100.0);
+    w->set_initial_speed(150.0);
+    EXPECT_TRUE(has_error(s, "attitude_control.wheels[0].max_torque", "must be > 0")) << all_errors(s);
+    EXPECT_TRUE(has_error(s, "attitude_control.wheels[1].max_speed", "finite")) << all_errors(s);
+    EXPECT_TRUE(has_error(s, "attitude_control.wheels[2].initial_speed", "within +-max_speed")) << all_errors(s);
+  }
+  {
+    v1::Scenario s = ok;
+    for (int i = 0; i < 3; ++i) wheel(s, i == 0, i == 1, i == 2)->set_inertia(400.0);  // more than the base's
+    EXPECT_TRUE(has_error(s, "attitude_control.wheels", "exceeds the base's")) << all_errors(s);
+  }
+  {
+    v1::Scenario s = ok;
+    s.mutable_attitude_control()->set_kp(0.0);
+    s.mutable_attitude_control()->set_kd(-1.0);
+    s.mutable_attitude_control()->set_delay(0.5);
+    s.mutable_attitude_control()->set_off_time(0.2);
+    EXPECT_TRUE(has_error(s, "attitude_control.kp", "must be > 0")) << all_errors(s);
+    EXPECT_TRUE(has_error(s, "attitude_control.kd", "must be >= 0")) << all_errors(s);
+    EXPECT_TRUE(has_error(s, "attitude_control.off_time", "after attitude_control.delay")) << all_errors(s);
+  }
+  {
+    v1::Scenario s = ok;
+    s.mutable_capture()->set_grasp_model(v1::Capture::NONE);
+    s.mutable_capture()->clear_compliance();
+    EXPECT_TRUE(has_error(s, "attitude_control", "needs capture.grasp_model RIGID or COMPLIANT")) << all_errors(s);
+  }
+  {
+    v1::Scenario s = ok;
+    for (int i = 0; i < 9; ++i) wheel(s, i % 3 == 0, i % 3 == 1, i % 3 == 2);
+    EXPECT_TRUE(has_error(s, "attitude_control.wheels", "at most 8")) << all_errors(s);
+  }
+}
+
+}  // namespace
+}  // namespace capture
