@@ -34,6 +34,7 @@ const char* to_string(EventKind k) {
     case EventKind::kAttitudeControlOn: return "attitude_control_on";
     case EventKind::kAttitudeControlOff: return "attitude_control_off";
     case EventKind::kWheelSaturated: return "wheel_saturated";
+    case EventKind::kReactionlessEnded: return "reactionless_ended";
     case EventKind::kAtRest: return "at_rest";
     case EventKind::kPlanUnchecked: return "plan_unchecked";
     case EventKind::kTorqueSaturatedEnter: return "torque_saturated_enter";

@@ -46,6 +46,7 @@ enum class EventKind {
   kAttitudeControlOn,        ///< attitude_control: the wheels' controller holds the base (value: t - contact [s])
   kAttitudeControlOff,       ///< attitude_control.off_time: the wheels keep their speeds (value: t - contact [s])
   kWheelSaturated,           ///< a wheel reached its torque or speed limit (value: the wheel, 1-based; detail: which limit)
+  kReactionlessEnded,        ///< post_capture REACTIONLESS: the null space or a joint range ran out (value: t - contact [s])
   kAtRest,                   ///< after contact: base, target and joint rates under the rest tolerances (value: t - contact [s])
 };
 

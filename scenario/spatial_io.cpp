@@ -327,6 +327,12 @@ spatial::SpatialScenario to_spatial(const v1::Scenario& s) {
   c.sensing = to_sensing(s);
   c.actuators = to_actuators(s, &c.model, n);
   c.attitude = to_attitude_control(s);
+  const v1::PostCapture& pc = s.post_capture();
+  c.post_capture.method = pc.method() == v1::PostCapture::REACTIONLESS  ? spatial::PostCaptureMethod::kReactionless
+                          : pc.method() == v1::PostCapture::DISTRIBUTED ? spatial::PostCaptureMethod::kDistributed
+                                                                        : spatial::PostCaptureMethod::kHold;
+  c.post_capture.joint_damping = pc.has_joint_damping() ? pc.joint_damping() : c.grasp.post_contact_damping;
+  if (pc.has_joint_limit_margin()) c.post_capture.joint_limit_margin = pc.joint_limit_margin();
   return c;
 }
 

@@ -624,6 +624,39 @@ void attitude_control_rules(const v1::Scenario& s, Checker& c, bool spatial, boo
                                num(a.off_time()));
 }
 
+/// post_capture: URDF grasp runs only; DISTRIBUTED needs the wheels, REACTIONLESS the joints for LSE.
+void post_capture_rules(const v1::Scenario& s, Checker& c, bool spatial, bool model_ok, int n) {
+  if (!s.has_post_capture()) return;
+  const v1::PostCapture& p = s.post_capture();
+  if (!spatial) {
+    c.add("post_capture", "applies to URDF robots only (after a grasp)");
+    return;
+  }
+  if (s.capture().method() == v1::Capture::OPEN_LOOP || s.capture().grasp_model() == v1::Capture::NONE)
+    c.add("post_capture", "needs capture.grasp_model RIGID or COMPLIANT (it says what the arm does after contact)");
+  if (!v1::PostCapture::Method_IsValid(p.method())) {
+    c.add("post_capture.method", "must be HOLD, REACTIONLESS or DISTRIBUTED, got " + std::to_string(p.method()));
+    return;
+  }
+  if (p.method() == v1::PostCapture::DISTRIBUTED && !s.has_attitude_control())
+    c.add("post_capture.method", "DISTRIBUTED needs attitude_control (the wheels take the momentum the arm hands the base)");
+  if (p.method() == v1::PostCapture::REACTIONLESS && model_ok) {
+    const int k = s.capture().task() == v1::Capture::POSE ? 6 : s.capture().task() == v1::Capture::POSITION_XY ? 2 : 3;
+    const int r = s.solver().reaction_axes() == v1::Solver::Z ? 1 : 3;
+    if (n < k + r)
+      c.add("post_capture.method", "REACTIONLESS needs at least " + std::to_string(k + r) + " joints (" +
+                                       std::to_string(k) + " task rows and " + std::to_string(r) +
+                                       " reaction rows under LSE); the model has " + std::to_string(n));
+  }
+  const double dt = s.sim().has_dt() ? s.sim().dt() : SimOptions{}.dt;
+  if (p.has_joint_damping()) {
+    const double k = p.joint_damping();
+    if (c.finite("post_capture.joint_damping", k) && !(k > 0.0 && k * dt <= 1.0))
+      c.add("post_capture.joint_damping", "must be > 0 and at most 1 / sim.dt (" + num(1.0 / dt) + " 1/s), got " + num(k));
+  }
+  if (p.has_joint_limit_margin()) c.non_negative("post_capture.joint_limit_margin", p.joint_limit_margin());
+}
+
 void validate_spatial(const v1::Scenario& s, Checker& c, int& n, bool& model_ok, spatial::SpatialModel& model) {
   const auto& robot = s.robot();
   if (robot.kind_case() == v1::Robot::kUrdfFile) {
@@ -920,6 +953,7 @@ std::vector<FieldError> validate(const v1::Scenario& s, std::vector<FieldError>&
   validate_sensing(s, robot, c.errors);
   validate_actuators(s, robot, c.errors);
   attitude_control_rules(s, c, spatial, model_ok, spatial_model);
+  post_capture_rules(s, c, spatial, model_ok, n);
   // Joint losses under explicit RK4: their fastest decay must be resolved by dt (at the initial
   // configuration), the model's and, when the plant section changes them, the plant's.
   spatial::SpatialModel plant_model;

@@ -182,14 +182,19 @@ const Event* find(const std::vector<Event>& ev, EventKind k) {
   return nullptr;
 }
 
-/// Angular momentum about the world origin of robot (the URDF's bodies, classical kinematics, not the
-/// library's spatial algebra), target body and wheels (h_r from the wheel columns), from a row.
-Vector3d stack_angular_momentum(const spatial::SpatialScenario& sc, const spatial::SpatialSample& r) {
+/// The robot's bodies at a row, classical kinematics (not the library's spatial algebra).
+std::vector<spatial::test::BodyKin> row_kinematics(const spatial::SpatialScenario& sc, const spatial::SpatialSample& r) {
   VecQ q(sc.model.nq());
   VecV v(sc.model.nv());
   q << r.base_position, r.base_quat, r.q;
   v << r.base_velocity, r.base_omega, r.dq;
-  const auto K = spatial::test::classical_kinematics(sc.model, q, v);
+  return spatial::test::classical_kinematics(sc.model, q, v);
+}
+
+/// Angular momentum about the world origin of robot (the URDF's bodies, classical kinematics, not the
+/// library's spatial algebra), target body and wheels (h_r from the wheel columns), from a row.
+Vector3d stack_angular_momentum(const spatial::SpatialScenario& sc, const spatial::SpatialSample& r) {
+  const auto K = row_kinematics(sc, r);
   Vector3d L = Vector3d::Zero();
   for (int i = 0; i <= sc.model.n; ++i) L += spatial::test::body_momentum(sc.model, K[i], i).head<3>();
   const Matrix3d Rt = Eigen::Quaterniond(r.body_quat[0], r.body_quat[1], r.body_quat[2], r.body_quat[3]).toRotationMatrix();
@@ -273,6 +278,115 @@ TEST(Wheels, ControllerOffAtRestKeepsTheRunAsItWas) {
   }
 }
 
+/// The shipped tumbling COMPLIANT dual-arm capture with the default wheels and post_capture.method.
+spatial::SpatialScenario compliant_after(spatial::PostCaptureMethod method, double duration) {
+  spatial::SpatialScenario sc = compliant_with_wheels(duration);
+  sc.post_capture.method = method;
+  sc.sim.output_rate = 100.0;
+  return sc;
+}
+
+/// [kg m^2/s] The stack's angular momentum about its centre of mass (robot, target body, wheels) from a row.
+Vector3d angular_momentum_about_com(const spatial::SpatialScenario& sc, const spatial::SpatialSample& r) {
+  const auto K = row_kinematics(sc, r);
+  double M = sc.target.inertial.mass;
+  Vector3d c = M * r.body_position, P = M * r.body_velocity;
+  for (int i = 0; i <= sc.model.n; ++i) {
+    M += sc.model.inertia[i].mass;
+    c += sc.model.inertia[i].mass * K[i].com;
+    P += sc.model.inertia[i].mass * K[i].v_com;
+  }
+  c /= M;
+  return stack_angular_momentum(sc, r) - c.cross(P);
+}
+
+// REACTIONLESS after the COMPLIANT grasp: the base's attitude does not move while the reaction null space
+// lasts (the arm carries the momentum), until a joint's range or the null space runs out: the event names
+// which, and the wheels take over (DISTRIBUTED).
+TEST(Wheels, ReactionlessKeepsTheBaseStillUntilItsRangeRunsOut) {
+  const spatial::SpatialScenario sc = compliant_after(spatial::PostCaptureMethod::kReactionless, 12.0);
+  spatial::SpatialSimulator sim(sc);
+  Rows sink;
+  const spatial::SpatialSummary& s = sim.run(sink);
+  ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
+  ASSERT_TRUE(s.grasp.made);
+  const Event* end = find(sink.events, EventKind::kReactionlessEnded);
+  ASSERT_NE(end, nullptr);
+  const std::string why = end->detail.data();
+  EXPECT_TRUE(why.find("joint '") != std::string::npos || why.find("null space") != std::string::npos) << why;
+  const Event* on = find(sink.events, EventKind::kAttitudeControlOn);
+  ASSERT_NE(on, nullptr);
+  EXPECT_GE(on->t, end->t);  // the wheels take over at the hand-over, not at contact + delay
+  Eigen::Vector4d q_contact = Eigen::Vector4d::Zero();
+  double moved = 0.0;
+  int during = 0;
+  for (const auto& r : sink.rows) {
+    if (r.t < s.grasp.time - 1e-12) continue;
+    if (q_contact.isZero()) q_contact = r.base_quat;
+    if (r.t > end->t - 1e-12) break;
+    moved = std::max(moved, spatial::rotation_angle(q_contact, r.base_quat));
+    ++during;
+  }
+  EXPECT_GT(during, 100);
+  EXPECT_LT(moved, 1e-9);
+  std::printf("[ figures ] REACTIONLESS: base attitude change %.3g rad over %.4g s after contact; %s at t = %.4g s\n",
+              moved, end->t - s.grasp.time, why.c_str(), end->t);
+}
+
+// DISTRIBUTED: the wheels hold the base while the arm hands them the stack's momentum within their torque:
+// at rest, and the wheels hold the angular momentum the stack had about its centre of mass; no faster than
+// the wheels' torque allows (|L| / (sqrt(3) max_torque) for three orthogonal wheels).
+TEST(Wheels, DistributedBringsTheStackToRestIntoTheWheels) {
+  const spatial::SpatialScenario sc = compliant_after(spatial::PostCaptureMethod::kDistributed, 30.0);
+  spatial::SpatialSimulator sim(sc);
+  Rows sink;
+  const spatial::SpatialSummary& s = sim.run(sink);
+  ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
+  const Event* rest = find(sink.events, EventKind::kAtRest);
+  ASSERT_NE(rest, nullptr);
+  ASSERT_TRUE(s.wheels.at_rest);
+  EXPECT_NEAR(s.wheels.time_to_rest, rest->t - s.grasp.time, 1e-12);
+  const Vector3d L = angular_momentum_about_com(sc, sink.rows.front());
+  const auto& last = sink.rows.back();
+  const Matrix3d R = Eigen::Quaterniond(last.base_quat[0], last.base_quat[1], last.base_quat[2], last.base_quat[3]).toRotationMatrix();
+  Vector3d h = Vector3d::Zero();
+  for (std::size_t i = 0; i < sc.attitude.wheels.size(); ++i)
+    h += R * (sc.attitude.wheels[i].inertia * last.wheel_speed[i] * sc.attitude.wheels[i].axis);
+  EXPECT_LE((h - L).norm(), 0.05 * L.norm()) << "h " << h.transpose() << " L " << L.transpose();
+  const double bound = L.norm() / (std::sqrt(3.0) * 0.2);
+  EXPECT_GE(s.wheels.time_to_rest, bound);
+  EXPECT_LE(s.wheels.peak_wheel_torque, 0.2 * (1.0 + 1e-12));
+  std::printf("[ figures ] DISTRIBUTED: at rest %.4g s after contact (bound %.4g s); |L_com| %.4g N m s, the wheels "
+              "hold %.4g (miss %.3g); peak attitude error %.3g rad, peak wheel momentum %.4g N m s\n",
+              s.wheels.time_to_rest, bound, L.norm(), h.norm(), (h - L).norm(), s.wheels.peak_attitude_error,
+              s.wheels.peak_wheel_momentum);
+}
+
+// Wheels too small for the momentum: the speed limit is met, an event wheel_saturated names the wheel and the
+// limit, the figures say so (speed at its bound), and the stack is not at rest.
+TEST(Wheels, SaturatedWheelsEndWithAnEventAndHonestFigures) {
+  spatial::SpatialScenario sc = compliant_after(spatial::PostCaptureMethod::kDistributed, 20.0);
+  for (auto& w : sc.attitude.wheels) w.max_speed = 10.0;  // 0.5 N m s each, against |L_com| of several
+  spatial::SpatialSimulator sim(sc);
+  Rows sink;
+  const spatial::SpatialSummary& s = sim.run(sink);
+  ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
+  const Event* sat = nullptr;
+  for (const Event& e : sink.events)
+    if (e.kind == EventKind::kWheelSaturated && std::string(e.detail.data()).find("speed limit") != std::string::npos) {
+      sat = &e;
+      break;
+    }
+  ASSERT_NE(sat, nullptr);
+  EXPECT_GE(sat->value, 1.0);
+  EXPECT_GE(s.wheels.peak_speed_fraction, 1.0);
+  EXPECT_GT(s.wheels.saturation_events, 0);
+  EXPECT_FALSE(s.wheels.at_rest);
+  EXPECT_NEAR(s.wheels.peak_wheel_momentum, 0.05 * 10.0 * s.wheels.peak_speed_fraction, 1e-9);
+  std::printf("[ figures ] saturated: %s at t = %.4g s; peak speed %.4g of the limit\n", sat->detail.data(), sat->t,
+              s.wheels.peak_speed_fraction);
+}
+
 std::string all_errors(const v1::Scenario& s) {
   std::string out;
   for (const auto& e : io::validate(s)) out += e.to_string() + "\n";
@@ -344,6 +458,26 @@ TEST(Wheels, FieldRules) {
     s.mutable_capture()->set_grasp_model(v1::Capture::NONE);
     s.mutable_capture()->clear_compliance();
     EXPECT_TRUE(has_error(s, "attitude_control", "needs capture.grasp_model RIGID or COMPLIANT")) << all_errors(s);
+  }
+  {
+    v1::Scenario s = ok;
+    s.clear_attitude_control();
+    s.mutable_post_capture()->set_method(v1::PostCapture::DISTRIBUTED);
+    s.mutable_post_capture()->set_joint_damping(0.0);
+    s.mutable_post_capture()->set_joint_limit_margin(-1.0);
+    EXPECT_TRUE(has_error(s, "post_capture.method", "DISTRIBUTED needs attitude_control")) << all_errors(s);
+    EXPECT_TRUE(has_error(s, "post_capture.joint_damping", "must be > 0")) << all_errors(s);
+    EXPECT_TRUE(has_error(s, "post_capture.joint_limit_margin", "must be >= 0")) << all_errors(s);
+    s.mutable_post_capture()->set_method(static_cast<v1::PostCapture::Method>(7));
+    EXPECT_TRUE(has_error(s, "post_capture.method", "must be HOLD, REACTIONLESS or DISTRIBUTED")) << all_errors(s);
+    s.mutable_post_capture()->set_method(v1::PostCapture::REACTIONLESS);
+    s.mutable_post_capture()->clear_joint_damping();
+    s.mutable_post_capture()->clear_joint_limit_margin();
+    EXPECT_TRUE(io::validate(s).empty()) << all_errors(s);
+    EXPECT_EQ(io::to_spatial(s).post_capture.method, spatial::PostCaptureMethod::kReactionless);
+    s.mutable_capture()->set_grasp_model(v1::Capture::NONE);
+    s.mutable_capture()->clear_compliance();
+    EXPECT_TRUE(has_error(s, "post_capture", "needs capture.grasp_model RIGID or COMPLIANT")) << all_errors(s);
   }
   {
     v1::Scenario s = ok;

@@ -67,6 +67,8 @@ struct SpatialScenario {
   ActuatorLimits actuators;
   /// After the grasp: the base's reaction wheels and attitude controller (core/spatial/wheels.h); off: none.
   AttitudeControlOptions attitude;
+  /// What the arm does after contact (HOLD: as before).
+  PostCaptureOptions post_capture;
   /// What loading the robot assumed ("robot.urdf: joint 'j1': no <limit>: ..."); recorded in the summary.
   std::vector<std::string> load_warnings;
 };

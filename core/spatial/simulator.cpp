@@ -62,6 +62,9 @@ SpatialSimulator::SpatialSimulator(SpatialScenario scenario) : sc_(std::move(sce
     mom0_plant_ = momentum_about_com(sc_.plant, q_, v_, *pws_);
   }
   wheels_ = sc_.attitude.enabled;
+  vd_dist_.setZero(m.nv());
+  rl_solver_ = sc_.solver;
+  rl_solver_.kind = SolverKind::kLSE;
   if (wheels_) {  // the wheels' relative speeds join the state; their momentum the conserved total
     wa_.init(sc_.attitude.wheels);
     wws_.init(m.nv());
@@ -75,6 +78,7 @@ SpatialSimulator::SpatialSimulator(SpatialScenario scenario) : sc_(std::move(sce
     mom0_plant_.angular += wa_.momentum(as_quat(quat0_).normalized().toRotationMatrix(), Om_);
     summary_.wheels.wheel_momentum_capacity = wa_.J.cwiseProduct(wa_.max_speed).maxCoeff();
     summary_.wheels.wheel_torque_capacity = wa_.max_torque.maxCoeff();
+    wheel_torque_cap_ = wa_.max_torque.minCoeff();  // orthogonal wheels: each axis's authority
   }
   limit_monitor_.init(sc_.model, sc_.limit_policy, sc_.method != SpatialMethod::kOpenLoop, summary_.limit_peaks);
   if (sc_.method != SpatialMethod::kOpenLoop) init_closed_loop();
@@ -299,18 +303,35 @@ bool SpatialSimulator::rhs(double t, const VecQ& q, const VecV& v, VecQ& qdot, V
     if (sat_.enabled()) sat_.apply(st.tau, &st == &row_);
   } else if (control) {
     generalized_jacobian(m, q, v, eef_, sc_.task, sc_.reaction_axes, sc_.solver.length_scale, ws_, problem_, ee_);
-    if (post_contact_)
-      post_contact_command(q, v, st);
-    else
-      controller(t, st);
-    if (sc_.solver.kind == SolverKind::kLSEI)
-      for (int j = 0; j < n_; ++j) acceleration_bounds(sc_.limits[j], q[7 + j], v[6 + j], h_ctrl_, lo_[j], hi_[j]);
-    if (recovery_) recovery_target(q, v, st);  // at every control evaluation: the sample when digital
-    st.status = solve_ik(sc_.solver, problem_, xdd_, lo_, hi_, qdd_cmd_, st.report, recovery_ ? &T_des_ : nullptr);
-    if (st.status != SolveStatus::kOk) return false;
-    qdd_v_ = qdd_cmd_;
-    inverse_dynamics_free_floating(m, q, v, qdd_v_, ws_);
-    st.tau = ws_.tau;
+    if (post_contact_ && phase_ == PostCaptureMethod::kDistributed) {
+      distributed_command(q, v, st);  // joint space: no task solve
+    } else {
+      if (post_contact_)
+        post_contact_command(q, v, st);
+      else
+        controller(t, st);
+      if (sc_.solver.kind == SolverKind::kLSEI)
+        for (int j = 0; j < n_; ++j) acceleration_bounds(sc_.limits[j], q[7 + j], v[6 + j], h_ctrl_, lo_[j], hi_[j]);
+      if (recovery_) recovery_target(q, v, st);  // at every control evaluation: the sample when digital
+      const bool rl = post_contact_ && phase_ == PostCaptureMethod::kReactionless;
+      Vector6d W = Vector6d::Zero(), da = Vector6d::Zero();
+      if (rl && spring_) {  // the spring's load on the link moves the base too: its share of the reaction, zeroed
+        da = grasp_load(q, W);
+        const Matrix3d Rb = as_quat(q.segment<4>(3)).normalized().toRotationMatrix();
+        const Vector3d T_W = Rb * m.inertia[0].I_com * Rb.transpose() * da.segment<3>(3);
+        if (problem_.r() == 3)
+          problem_.r_moment += T_W;
+        else
+          problem_.r_moment[0] += T_W.z();
+      }
+      st.status =
+          solve_ik(rl ? rl_solver_ : sc_.solver, problem_, xdd_, lo_, hi_, qdd_cmd_, st.report, recovery_ ? &T_des_ : nullptr);
+      if (st.status != SolveStatus::kOk) return false;
+      qdd_v_ = qdd_cmd_;
+      inverse_dynamics_free_floating(m, q, v, qdd_v_, ws_);
+      st.tau = ws_.tau;
+      if (rl && spring_) st.tau += ws_.H.bottomLeftCorner(n_, 6) * da - ws_.jac_frame.rightCols(n_).transpose() * W;
+    }
     if (sat_.enabled()) sat_.apply(st.tau, &st == &row_);  // the plant's torque limits
     tau_hold_ = st.tau;
   } else {
@@ -475,6 +496,7 @@ bool SpatialSimulator::update_capture(double t) {
     held_frozen_ = summary_.held && !summary_.grasp.lost;
   }
   summary_.held = hold_done_ && held_frozen_;
+  if (post_contact_ && phase_ == PostCaptureMethod::kReactionless) reactionless_check(t);
   wheel_observe(t);
   return false;
 }
@@ -637,6 +659,7 @@ void SpatialSimulator::grasp_engage(double t) {
   if (wheels_) mom0_stack_.angular += wa_.momentum(as_quat(q_.segment<4>(3)).toRotationMatrix(), Om_);
   spring_ = body_free_ = post_contact_ = true;
   t_contact_ = t;
+  phase_ = sc_.post_capture.method;
   q_ref_ = as_quat(q_.segment<4>(3));
   if (wheels_) summary_.wheels.energy_at_contact = stack_energy();
   record_event(EventKind::kGrasped, t, 0.0,
@@ -692,6 +715,7 @@ void SpatialSimulator::grasp_weld(double t) {
   }
   gws_->memo.clear();
   welded_ = post_contact_ = true;
+  phase_ = sc_.post_capture.method;
   // The momentum drift figures now follow robot + target (conserved by the impulse to round-off).
   const SpatialModel& mp2 = pws_ ? sc_.plant : sc_.model;
   mom0_plant_ = momentum_about_com(mp2, q_, v_, pws_ ? *pws_ : ws_);
@@ -846,7 +870,8 @@ bool SpatialSimulator::stage(int k, double t, double h, bool control) {
   if (wheels_) {  // the controller's window holds for the whole step (decided at its start)
     if (k == 0) {
       const double since = t - t_contact_;
-      driven_ = post_contact_ && since >= sc_.attitude.delay && since < sc_.attitude.off_time;
+      driven_ = post_contact_ && phase_ != PostCaptureMethod::kReactionless && since >= sc_.attitude.delay &&
+                since < sc_.attitude.off_time;
     }
     if (k == 0)
       Om_cur_ = Om_;
@@ -934,6 +959,91 @@ bool SpatialSimulator::end_step() {
   return true;
 }
 
+// ---------------------------------------------------------------- after contact: REACTIONLESS, DISTRIBUTED
+
+Vector6d SpatialSimulator::grasp_load(const VecQ& q, Vector6d& W) {
+  W.setZero();  // [moment about p_e; force] on the link
+  if (!spring_) return W;
+  // The spring-damper at this evaluation's state (the body's stage state, the link's kinematics at (q, v)
+  // from generalized_jacobian), as spring_stage will apply it.
+  const SpatialModel& m = sc_.model;
+  const TargetInertia& ti = sc_.target.inertial;
+  const Frame& Fr = m.frames[sc_.ee_frame];
+  const PointState ee = frame_point(m, ws_, sc_.ee_frame, sc_.ee_offset);
+  const Matrix3d R_ee = ws_.X_world[Fr.body].R * Fr.X_body.R * sc_.ee_rotation;
+  const SpringWrench w = spring_wrench(sc_.grasp, rest_, rigid_body(by_cur_, ti.mass, ti.I_com_body), ee.position, R_ee,
+                                       ee.velocity, ws_.v_body[Fr.body].head<3>());
+  W.head<3>() = -w.moment;
+  W.tail<3>() = -w.force;
+  Vector6d da = ws_.jac_frame.leftCols<6>().transpose() * W;  // generalized_jacobian's at q: the end-effector point
+  base_block_factor(sc_.model, q, ws_)->solve_in_place(da);
+  return da;
+}
+
+void SpatialSimulator::distributed_command(const VecQ& q, const VecV& v, Stage& st) {
+  // Every joint damped relative to the base, qdd = -s k qd, against the load the grasp puts on the end-effector
+  // link (COMPLIANT: the spring-damper's wrench, as a wrist force-torque sensor reads it; RIGID: the target is
+  // in the model). With the wrench W on the
+  // link at the end-effector point, H vdot + c = [0; tau] + J^T W gives the free-floating inverse dynamics
+  //   a_b = a_b0 + H_bb^-1 J_b^T W,   tau = tau0 + H_mb H_bb^-1 J_b^T W - J_m^T W
+  // (a_b0, tau0: without W), both affine in qdd, so the arm's reaction moment on the base is
+  // T(s) = T0 + s (T1 - T0): s is the largest in [0, 1] that keeps |T| within the wheels' torque (reaction_scale).
+  const SpatialModel& m = sc_.model;
+  const double k = sc_.post_capture.joint_damping;
+  Vector6d W;
+  const Vector6d da = grasp_load(q, W);  // constant in qdd
+  auto solve = [&](double scale, Vector3d& T) {
+    qdd_v_ = -scale * k * v.tail(n_);
+    inverse_dynamics_free_floating(m, q, v, qdd_v_, ws_);
+    VecV& vd = vd_dist_;
+    vd = ws_.vdot;
+    vd.head<6>() += da;
+    T = base_reaction(m, q, v, vd).moment;
+  };
+  Vector3d T0, T1;
+  solve(0.0, T0);
+  solve(1.0, T1);
+  const double s = reaction_scale(T0, T1, wheel_torque_cap_);
+  if (s < 1.0) solve(s, T1);
+  // tau = H_mb a_b + H_mm qdd + c_m - J_m^T W with a_b = a_b0 + da.
+  st.tau = ws_.tau + ws_.H.bottomLeftCorner(n_, 6) * da - ws_.jac_frame.rightCols(n_).transpose() * W;
+  qdd_cmd_ = qdd_v_;
+  st.status = SolveStatus::kOk;
+  st.report = SolverReport{};
+  st.ee_limited = false;
+  st.xdd_asked = 0.0;
+}
+
+void SpatialSimulator::reactionless_check(double t) {
+  char why[200];
+  why[0] = '\0';
+  if (row_.report.reaction_damped || row_.report.acceleration_bounded) {
+    std::snprintf(why, sizeof why,
+                  "reactionless ended: the reaction null space ran out (sigma(R P) / |R| = %.4g, the step %s); "
+                  "value = t - contact [s]",
+                  row_.report.reaction_sigma_relative, row_.report.reaction_damped ? "damped" : "bounded");
+  } else {
+    const double margin = sc_.post_capture.joint_limit_margin;
+    for (int j = 0; j < n_ && why[0] == '\0'; ++j) {
+      const SpatialJointLimits& L = sc_.model.limits[j + 1];
+      const double qj = q_[7 + j], qd = v_[6 + j];
+      if (qj < L.lower + margin || qj > L.upper - margin)
+        std::snprintf(why, sizeof why,
+                      "reactionless ended: joint '%s' at q = %.6g within %.3g of its range [%.6g, %.6g]; value = t - "
+                      "contact [s]",
+                      sc_.model.joint_names[j + 1].c_str(), qj, margin, L.lower, L.upper);
+      else if (std::abs(qd) >= L.velocity)
+        std::snprintf(why, sizeof why,
+                      "reactionless ended: joint '%s' at |qd| = %.6g, its velocity limit %.6g; value = t - contact [s]",
+                      sc_.model.joint_names[j + 1].c_str(), std::abs(qd), L.velocity);
+    }
+  }
+  if (why[0] == '\0') return;
+  phase_ = wheels_ ? PostCaptureMethod::kDistributed : PostCaptureMethod::kHold;
+  record_event(EventKind::kReactionlessEnded, t, t - t_contact_, why);
+  restage(t);
+}
+
 // ---------------------------------------------------------------- the wheels
 
 bool SpatialSimulator::wheel_stage(const VecQ& q, const VecV& v, const SpatialWorkspace& wp, VecV& vdot, Stage& st) {
@@ -970,8 +1080,7 @@ double SpatialSimulator::stack_energy() {
   const SpatialModel& mp = pws_ ? sc_.plant : sc_.model;
   double E = kinetic_energy(mp, q_, v_, *gws_);
   if (body_free_) E += body_kinetic_energy(rigid_body(by_, sc_.target.inertial.mass, sc_.target.inertial.I_com_body));
-  if (wheels_) E += wa_.energy(as_quat(q_.segment<4>(3)).toRotationMatrix(), v_.segment<3>(3), Om_);
-  return E;
+  return E;  // the rotors counted as locked: their spin relative to the base is the motors' work, not the stack's
 }
 
 void SpatialSimulator::wheel_observe(double t) {

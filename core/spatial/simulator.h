@@ -263,8 +263,21 @@ class SpatialSimulator : public CaptureLoop<SpatialSimulator, SpatialSummary, Sp
   bool wheel_stage(const VecQ& q, const VecV& v, const SpatialWorkspace& wp, VecV& vdot, Stage& st);
   /// The row's wheel figures and events (after contact), at every step.
   void wheel_observe(double t);
-  /// [J] kinetic energy of robot, free target and wheels at (q_, v_).
+  /// [J] kinetic energy of robot (rotors locked) and free target at (q_, v_).
   double stack_energy();
+  /// DISTRIBUTED after contact: qdd = -s k qd, s from reaction_scale (the arm's predicted reaction within the
+  /// wheels' torque); inverse dynamics at the result left in ws_ (as after solve_ik).
+  void distributed_command(const VecQ& q, const VecV& v, Stage& st);
+  /// COMPLIANT after contact: the spring-damper's wrench W on the end-effector link at this evaluation's state
+  /// ([moment about p_e; force], as a wrist force-torque sensor reads it) and the base acceleration it adds,
+  /// da = H_bb^-1 J_b^T W (at q, ws_ after generalized_jacobian). RIGID and before contact: 0.
+  Vector6d grasp_load(const VecQ& q, Vector6d& W);
+  /// REACTIONLESS after contact: at the row, whether the null space or a joint range ran out; then the hand-over.
+  void reactionless_check(double t);
+  PostCaptureMethod phase_ = PostCaptureMethod::kHold;  ///< after contact: the law now in force
+  SolverOptions rl_solver_;                    ///< REACTIONLESS: the scenario's solver as LSE
+  double wheel_torque_cap_ = 0.0;              ///< [N m] DISTRIBUTED: the bound on the arm's predicted |T|
+  VecV vd_dist_;                               ///< nv scratch of distributed_command
   bool wheels_ = false;                        ///< attitude_control set
   bool driven_ = false;                        ///< this step: the controller drives the motors
   bool att_was_on_ = false;

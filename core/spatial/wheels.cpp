@@ -2,9 +2,27 @@
 #include "core/spatial/wheels.h"
 
 #include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
 
 namespace capture::spatial {
+
+const char* to_string(PostCaptureMethod m) {
+  switch (m) {
+    case PostCaptureMethod::kReactionless: return "REACTIONLESS";
+    case PostCaptureMethod::kDistributed: return "DISTRIBUTED";
+    default: return "HOLD";
+  }
+}
+
+double reaction_scale(const Vector3d& T0, const Vector3d& T1, double cap) {
+  if (!(T1.norm() > cap)) return 1.0;
+  if (!(T0.norm() < cap)) return 0.0;
+  // |T0 + s d|^2 = cap^2 with |T0| < cap < |T0 + d|: the one root in (0, 1).
+  const Vector3d d = T1 - T0;
+  const double a = d.squaredNorm(), b = T0.dot(d), c = T0.squaredNorm() - cap * cap;
+  return std::clamp((-b + std::sqrt(b * b - a * c)) / a, 0.0, 1.0);
+}
 
 std::vector<ReactionWheel> default_wheels() {
   std::vector<ReactionWheel> w(3);

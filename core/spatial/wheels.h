@@ -56,6 +56,25 @@ struct AttitudeControlOptions {
   double off_time = kInf;             ///< [s] after contact
 };
 
+/// What the arm does after contact (post_capture.method).
+enum class PostCaptureMethod {
+  kHold,          ///< the task rows a_ee_rel = -k_d v_ee_rel through the scenario's solver
+  kReactionless,  ///< the same rows, reaction moment held at zero (LSE), until the null space or a joint range ends
+  kDistributed,   ///< every joint damped relative to the base, scaled to the wheels' torque; the wheels hold the base
+};
+const char* to_string(PostCaptureMethod m);
+
+struct PostCaptureOptions {
+  PostCaptureMethod method = PostCaptureMethod::kHold;
+  double joint_damping = 1.0;        ///< [1/s] DISTRIBUTED: qdd = -k qd (scaled)
+  double joint_limit_margin = 0.05;  ///< [rad or m] REACTIONLESS ends this close to a position limit
+};
+
+/// DISTRIBUTED's scale s in [0, 1] on the joint damping: the largest with |T0 + s (T1 - T0)| <= cap, T0 the
+/// arm's predicted reaction moment at qdd = 0, T1 at the full damping (the reaction is affine in qdd); 0
+/// when |T0| > cap already.
+double reaction_scale(const Vector3d& T0, const Vector3d& T1, double cap);
+
 /// After contact, "at rest": |omega_base|, |omega_target| and every |qd_i| under these (the stack keeps its
 /// linear momentum, the wheels keep spinning).
 inline constexpr double kRestAngularVelocity = 1e-3;  ///< [rad/s]
@@ -76,7 +95,7 @@ struct WheelFigures {
   int saturation_events = 0;              ///< wheel_saturated events
   bool at_rest = false;                   ///< event at_rest happened
   double time_to_rest = 0.0;              ///< [s] from contact to at_rest
-  double energy_at_contact = 0.0;         ///< [J] kinetic, robot + target + wheels, just after contact
+  double energy_at_contact = 0.0;         ///< [J] kinetic, robot (rotors locked) + target, just after contact
   double energy_final = 0.0;              ///< [J] at the run's end
 };
 
