@@ -17,9 +17,10 @@ const char* to_string(PostCaptureMethod m) {
 
 double reaction_scale(const Vector3d& T0, const Vector3d& T1, double cap) {
   if (!(T1.norm() > cap)) return 1.0;
-  if (!(T0.norm() < cap)) return 0.0;
-  // |T0 + s d|^2 = cap^2 with |T0| < cap < |T0 + d|: the one root in (0, 1).
   const Vector3d d = T1 - T0;
+  if (!(T0.norm() < cap))  // over the bound already at qdd = 0: the s in [0, 1] that lowers |T| the most
+    return d.squaredNorm() > 0.0 ? std::clamp(-T0.dot(d) / d.squaredNorm(), 0.0, 1.0) : 0.0;
+  // |T0 + s d|^2 = cap^2 with |T0| < cap < |T0 + d|: the one root in (0, 1).
   const double a = d.squaredNorm(), b = T0.dot(d), c = T0.squaredNorm() - cap * cap;
   return std::clamp((-b + std::sqrt(b * b - a * c)) / a, 0.0, 1.0);
 }

@@ -71,8 +71,8 @@ struct PostCaptureOptions {
 };
 
 /// DISTRIBUTED's scale s in [0, 1] on the joint damping: the largest with |T0 + s (T1 - T0)| <= cap, T0 the
-/// arm's predicted reaction moment at qdd = 0, T1 at the full damping (the reaction is affine in qdd); 0
-/// when |T0| > cap already.
+/// arm's predicted reaction moment at qdd = 0, T1 at the full damping (the reaction is affine in qdd); when
+/// |T0| >= cap already, the s in [0, 1] that makes |T| smallest.
 double reaction_scale(const Vector3d& T0, const Vector3d& T1, double cap);
 
 /// After contact, "at rest": |omega_base|, |omega_target| and every |qd_i| under these (the stack keeps its
