@@ -6,6 +6,7 @@
 // the controller off at rest leaving the run as it was, and the fields' rules.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <string>
@@ -393,6 +394,82 @@ std::string all_errors(const v1::Scenario& s) {
   std::string out;
   for (const auto& e : io::validate(s)) out += e.to_string() + "\n";
   return out;
+}
+
+// REACTIONLESS after the RIGID weld (the 7-DOF servicer, no wheels): after the impulse the arm puts no moment
+// on the base while the null space lasts, so the base turns torque-free: its angular momentum about its own
+// centre of mass |I_W omega| and its rotational energy stay those just after the weld; then the hand-over to
+// HOLD (no attitude_control).
+TEST(Wheels, ReactionlessAfterARigidWeldLeavesTheBaseTorqueFree) {
+  v1::Scenario m = test::load_scenario("spatial/servicer_7dof_rigid_grasp_free_shape_lse_position.json");
+  m.mutable_post_capture()->set_method(v1::PostCapture::REACTIONLESS);
+  ASSERT_TRUE(io::validate(m).empty()) << all_errors(m);
+  spatial::SpatialScenario sc = io::to_spatial(m);
+  sc.sim.output_rate = 0;
+  spatial::SpatialSimulator sim(sc);
+  Rows sink;
+  const spatial::SpatialSummary& s = sim.run(sink);
+  ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
+  ASSERT_TRUE(s.grasp.made);
+  const Event* end = find(sink.events, EventKind::kReactionlessEnded);
+  const double t_end = end ? end->t : sc.sim.duration;
+  auto base = [&](const spatial::SpatialSample& r, double& E) {
+    const Matrix3d R = Eigen::Quaterniond(r.base_quat[0], r.base_quat[1], r.base_quat[2], r.base_quat[3]).toRotationMatrix();
+    const Matrix3d I = R * sc.model.inertia[0].I_com * R.transpose();
+    E = 0.5 * r.base_omega.dot(I * r.base_omega);
+    return Vector3d(I * r.base_omega).norm();
+  };
+  double L0 = -1.0, E0 = 0.0, dL = 0.0, dE = 0.0;
+  int during = 0;
+  for (const auto& r : sink.rows) {
+    if (r.t <= s.grasp.time + 1e-12 || r.t > t_end - 1e-12) continue;  // the first row after the weld on
+    double E = 0.0;
+    const double L = base(r, E);
+    if (L0 < 0.0) {
+      L0 = L;
+      E0 = E;
+    }
+    dL = std::max(dL, std::abs(L - L0));
+    dE = std::max(dE, std::abs(E - E0));
+    ++during;
+  }
+  ASSERT_GT(during, 100);
+  EXPECT_GT(s.grasp.base_omega_after.norm(), 1e-6);  // the weld's impulse set the base turning
+  EXPECT_LE(dL, 1e-9 * L0);
+  EXPECT_LE(dE, 1e-9 * E0);
+  std::printf("[ figures ] REACTIONLESS after RIGID: |I_W w_b| %.6g N m s kept to %.3g, energy %.6g J to %.3g, over "
+              "%.4g s (%s)\n",
+              L0, dL, E0, dE, t_end - s.grasp.time, end ? end->detail.data() : "to the run's end");
+}
+
+// The output: summary.json's wheel figures and the wheel columns appended last in trajectory.csv, only with
+// attitude_control.
+TEST(Wheels, FiguresAndColumnsOnlyWithTheSection) {
+  spatial::SpatialScenario sc = compliant_after(spatial::PostCaptureMethod::kDistributed, 3.0);
+  const std::string h0 = io::spatial_csv_header(14, true, true), h = io::spatial_csv_header(14, true, true, 3);
+  EXPECT_EQ(h.substr(0, h0.size()), h0);
+  EXPECT_EQ(h.substr(h0.size()), ",wheel1_speed,wheel2_speed,wheel3_speed,wheel1_torque,wheel2_torque,wheel3_torque");
+  EXPECT_EQ(std::count(h.begin(), h.end(), ',') + 1, io::spatial_columns(14, true, true, 3));
+  spatial::SpatialSimulator sim(sc);
+  Rows sink;
+  const spatial::SpatialSummary& s = sim.run(sink);
+  std::string row;
+  io::append_spatial_csv_row(row, sink.rows.back(), true, true, 3);
+  EXPECT_EQ(std::count(row.begin(), row.end(), ',') + 1, io::spatial_columns(14, true, true, 3));
+  const v1::RunSummary p = io::to_proto(s, sc);
+  EXPECT_TRUE(p.has_peak_wheel_momentum());
+  EXPECT_TRUE(p.has_peak_net_moment());
+  EXPECT_FALSE(p.has_time_to_rest());  // 3 s: not at rest yet
+  EXPECT_EQ(p.wheel_torque_capacity(), 0.2);
+  spatial::SpatialScenario none = sc;
+  none.attitude = spatial::AttitudeControlOptions{};
+  none.post_capture = spatial::PostCaptureOptions{};
+  EXPECT_EQ(io::spatial_wheel_columns(none), 0);
+  spatial::SpatialSimulator sim0(none);
+  Rows sink0;
+  const v1::RunSummary p0 = io::to_proto(sim0.run(sink0), none);
+  EXPECT_FALSE(p0.has_peak_wheel_momentum());
+  EXPECT_FALSE(p0.has_energy_dissipated());
 }
 
 bool has_error(const v1::Scenario& s, const std::string& field, const std::string& part) {
