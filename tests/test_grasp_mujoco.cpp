@@ -14,6 +14,12 @@
 // on the end-effector link. The robot's qacc must be the row's accelerations; the target's the free
 // body's Newton-Euler rate that the engine integrates (free_body_rate), to round-off.
 //
+// With reaction wheels (attitude_control, DISTRIBUTED after the COMPLIANT grasp): MuJoCo gets each wheel as a
+// hinge body on the base with its full inertia (its mass, transverse and axial inertia taken out of the base
+// link, so the totals stay the URDF's), the logged wheel speeds as the hinges' velocities and the logged motor
+// torques on them; the robot's and the wheels' accelerations must be the logged ones (MuJoCo's tree has the
+// rotors' gyroscopic terms itself; `armature` would not).
+//
 // Coordinates (as tests/test_spatial_mujoco.cpp): MuJoCo's free joint has qvel[0:3] the world velocity
 // of the body's origin and qvel[3:6] the angular velocity in the BODY frame; ours are world, so
 // v_mj = [v; R^T omega; qd] and vdot = [qacc[0:3]; R qacc[3:6]; qdd].
@@ -97,6 +103,14 @@ struct Robot {
       d->qfrc_applied[dadr[k]] = r.tau[static_cast<int>(k)];
     }
     mj_kinematics(m, d);
+  }
+  /// The spring's wrench on the target (f at the rest point p_rest, moment n about it) reversed on link L, given
+  /// to MuJoCo at the link's xipos (after set_row), then mj_forward.
+  void forward_with_spring(int L, const Vector3d& f, const Vector3d& n, const Vector3d& p_rest) {
+    const Vector3d c_L = Eigen::Map<const Vector3d>(d->xipos + 3 * L);
+    Eigen::Map<Vector3d>(d->xfrc_applied + 6 * L) = -f;
+    Eigen::Map<Vector3d>(d->xfrc_applied + 6 * L + 3) = -n + (p_rest - c_L).cross(-f);
+    mj_forward(m, d);
   }
   /// [base acceleration; base alpha (world); qdd] from qacc after mj_forward.
   VectorXd vdot(const SpatialSample& r) const {
@@ -259,6 +273,99 @@ struct FreeTarget {
   }
 };
 
+/// The URDF text with the base link's own inertial less three 1 kg rotors (wheel along x, y, z through its
+/// centre of mass, axial J, transverse T) and the rotors as continuous-joint links there: the same totals.
+std::string with_wheel_bodies(std::string urdf, const std::string& base, const Vector3d& base_com, double base_mass,
+                              const Matrix3d& base_I, double J, double T) {
+  const double mw = 1.0;
+  const Matrix3d I_rest = base_I - (J + 2.0 * T) * Matrix3d::Identity();  // sum over the three axes
+  const auto b = urdf.find("<link name=\"" + base + "\"");
+  const auto e = urdf.find("</link>", b);
+  if (b == std::string::npos || e == std::string::npos) throw std::runtime_error("no base link");
+  const std::string link = "<link name=\"" + base + "\"><inertial><origin xyz=\"" + v17(base_com) +
+                           "\" rpy=\"0 0 0\"/><mass value=\"" + f17(base_mass - 3.0 * mw) + "\"/><inertia ixx=\"" +
+                           f17(I_rest(0, 0)) + "\" iyy=\"" + f17(I_rest(1, 1)) + "\" izz=\"" + f17(I_rest(2, 2)) +
+                           "\" ixy=\"" + f17(I_rest(0, 1)) + "\" ixz=\"" + f17(I_rest(0, 2)) + "\" iyz=\"" +
+                           f17(I_rest(1, 2)) + "\"/></inertial>";
+  urdf.replace(b, e - b, link);
+  std::string add;
+  for (int i = 0; i < 3; ++i) {
+    Vector3d d = Vector3d::Constant(T);
+    d[i] = J;
+    const Vector3d a = Vector3d::Unit(i);
+    const std::string n = "wheel" + std::to_string(i + 1);
+    add += "<link name=\"" + n + "_rotor\"><inertial><origin xyz=\"0 0 0\" rpy=\"0 0 0\"/><mass value=\"" + f17(mw) +
+           "\"/><inertia ixx=\"" + f17(d[0]) + "\" iyy=\"" + f17(d[1]) + "\" izz=\"" + f17(d[2]) +
+           "\" ixy=\"0\" ixz=\"0\" iyz=\"0\"/></inertial></link><joint name=\"" + n +
+           "\" type=\"continuous\"><parent link=\"" + base + "\"/><child link=\"" + n +
+           "_rotor\"/><origin xyz=\"" + v17(base_com) + "\" rpy=\"0 0 0\"/><axis xyz=\"" + v17(a) + "\"/></joint>";
+  }
+  urdf.insert(urdf.rfind("</robot>"), add);
+  return urdf;
+}
+
+TEST(GraspMujoco, WheelsAsHingeBodiesAgreeAfterContact) {
+  const std::string rel = "spatial/dual_arm_servicer_compliant_grasp_distributed_lse_pose.json";
+  const GraspRun r = run_case(rel, 6.0);
+  ASSERT_EQ(r.s.outcome, Outcome::kCompleted) << r.s.failure.data();
+  ASSERT_TRUE(r.s.grasp.made);
+  ASSERT_EQ(r.sc.attitude.wheels.size(), 3u);
+  const double J = r.sc.attitude.wheels[0].inertia, T = 0.6 * J;
+  const std::string link = r.msg.robot().end_effector().link();
+  // The URDF base link's own inertial (800 kg box at its origin, diagonal), the rotors at that point.
+  const std::string urdf = with_wheel_bodies(robot_text(r.msg), "base", Vector3d::Zero(), 800.0,
+                                             Vector3d(192.0, 266.667, 266.667).asDiagonal(), J, T);
+  Robot robot(urdf, r.sc.model);
+  std::vector<int> wdof;
+  for (int i = 1; i <= 3; ++i) {
+    const int j = mj_name2id(robot.m, mjOBJ_JOINT, ("wheel" + std::to_string(i)).c_str());
+    ASSERT_GE(j, 0);
+    wdof.push_back(robot.m->jnt_dofadr[j]);
+  }
+  const SpatialSample* eng = nullptr;
+  for (const auto& row : r.rows.rows)
+    if (std::abs(row.t - r.s.capture_time) < 1e-9) eng = &row;
+  ASSERT_NE(eng, nullptr);
+  const Vector3d r_body = as_R(eng->body_quat).transpose() * (eng->ee_position - eng->body_position);
+  const int L = robot.body(link);
+  double worst = 0.0, worst_w = 0.0, peak_speed = 0.0, w_scale = 0.0;  // wheels held at rest: accelerations 0
+  for (const auto& row : r.rows.rows) w_scale = std::max(w_scale, row.wheel_accel.norm());
+  int rows = 0;
+  for (const auto& row : r.rows.rows) {
+    if (row.t <= r.s.capture_time + 1e-9) continue;
+    robot.set_row(row);
+    for (int i = 0; i < 3; ++i) {
+      robot.d->qvel[wdof[i]] = row.wheel_speed[i];
+      robot.d->qfrc_applied[wdof[i]] = row.wheel_torque[i];
+      peak_speed = std::max(peak_speed, std::abs(row.wheel_speed[i]));
+    }
+    robot.forward_with_spring(L, row.grasp_force, row.grasp_torque, row.body_position + as_R(row.body_quat) * r_body);
+    const VectorXd a = robot.vdot(row), a_log = logged_vdot(row);
+    const double e = (a - a_log).norm() / std::max(a_log.norm(), 1e-12);
+    worst = std::max(worst, e);
+    EXPECT_LE(e, kTol) << "t = " << row.t << "\nmujoco " << a.transpose() << "\nlogged " << a_log.transpose();
+    Vector3d w_mj, w_log = row.wheel_accel;
+    for (int i = 0; i < 3; ++i) w_mj[i] = robot.d->qacc[wdof[i]];
+    const double ew = (w_mj - w_log).norm() / std::max(w_log.norm(), w_scale);
+    worst_w = std::max(worst_w, ew);
+    EXPECT_LE(ew, kTol) << "wheels, t = " << row.t << "\nmujoco " << w_mj.transpose() << "\nlogged " << w_log.transpose();
+    ++rows;
+  }
+  EXPECT_GT(rows, 1000);
+  EXPECT_GT(peak_speed, 1.0);  // the wheels spin: their terms have teeth
+  {  // A control: the last row with the wheels' spin left out does not explain the rows.
+    const SpatialSample& row = r.rows.rows.back();
+    robot.set_row(row);
+    for (int i = 0; i < 3; ++i) robot.d->qfrc_applied[wdof[i]] = row.wheel_torque[i];
+    robot.forward_with_spring(L, row.grasp_force, row.grasp_torque, row.body_position + as_R(row.body_quat) * r_body);
+    const VectorXd a_log = logged_vdot(row);
+    EXPECT_GT((robot.vdot(row) - a_log).norm() / a_log.norm(), 1e-6);
+  }
+  std::printf("[ figures ] %s: %d rows after contact, wheels up to %.3g rad/s, worst relative error robot %.3e, "
+              "wheels %.3e\n",
+              rel.c_str(), rows, peak_speed, worst, worst_w);
+}
+
 TEST(GraspMujoco, CompliantSpringWrenchAgreesOnBothBodies) {
   const std::string rel = "spatial/dual_arm_servicer_compliant_grasp_free_shape_lse_pose.json";
   const GraspRun r = run_case(rel, 4.0);
@@ -287,10 +394,7 @@ TEST(GraspMujoco, CompliantSpringWrenchAgreesOnBothBodies) {
     peak_f = std::max(peak_f, f.norm());
     // The robot: the opposite wrench on the end-effector link, given to MuJoCo at the link's xipos.
     robot.set_row(row);
-    const Vector3d c_L = xipos(robot.d, L);
-    Eigen::Map<Vector3d>(robot.d->xfrc_applied + 6 * L) = -f;
-    Eigen::Map<Vector3d>(robot.d->xfrc_applied + 6 * L + 3) = -n + (p_rest - c_L).cross(-f);
-    mj_forward(robot.m, robot.d);
+    robot.forward_with_spring(L, f, n, p_rest);
     const VectorXd a = robot.vdot(row), a_log = logged_vdot(row);
     const double er = (a - a_log).norm() / std::max(a_log.norm(), 1e-12);
     worst_r = std::max(worst_r, er);

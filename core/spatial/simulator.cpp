@@ -75,6 +75,7 @@ SpatialSimulator::SpatialSimulator(SpatialScenario scenario) : sc_(std::move(sce
     for (Stage* s : {&row_, &stage_}) s->wheel_tau.setZero(wa_.nw);
     sample_.wheel_speed = Om_;
     sample_.wheel_torque.setZero(wa_.nw);
+    sample_.wheel_accel.setZero(wa_.nw);
     mom0_plant_.angular += wa_.momentum(as_quat(quat0_).normalized().toRotationMatrix(), Om_);
     summary_.wheels.wheel_momentum_capacity = wa_.J.cwiseProduct(wa_.max_speed).maxCoeff();
     summary_.wheels.wheel_torque_capacity = wa_.max_torque.maxCoeff();
@@ -1087,6 +1088,7 @@ void SpatialSimulator::wheel_observe(double t) {
   if (!wheels_) return;
   sample_.wheel_speed = Om_;
   sample_.wheel_torque = row_.wheel_tau;
+  sample_.wheel_accel = Omk_[0];
   if (!post_contact_) return;
   WheelFigures& W = summary_.wheels;
   if (driven_ != att_was_on_) {

@@ -95,6 +95,7 @@ struct SpatialSample {
   // attitude_control set: the columns appended last.
   VecW wheel_speed;                                ///< [rad/s] each wheel's speed relative to the base
   VecW wheel_torque;                               ///< [N m] each wheel's motor torque (on the wheel)
+  VecW wheel_accel;                                ///< [rad/s^2] d/dt of wheel_speed (not a column)
 };
 
 class SpatialSink {
