@@ -329,6 +329,46 @@ TEST(NoAllocation, RigidGraspWeldDampingAndReleaseAllocateNothing) {
   }
 }
 
+// attitude_control after either grasp: the wheels' RK4 state, their correction of the accelerations, the PD law
+// and its saturation, and each post-capture method (REACTIONLESS with its hand-over, DISTRIBUTED's scaled joint
+// damping against the spring's load) allocate nothing per step.
+TEST(NoAllocation, WheelsAndPostCaptureMethodsAllocateNothing) {
+  using namespace capture::spatial;
+  SpatialScenario sc = servicer_free_shape();
+  sc.target.omega_world = Vector3d(0.0, 0.0, 0.05);
+  TargetInertia in;
+  in.mass = 40.0;
+  in.com_body = Vector3d(0.0, 0.0, 0.3);
+  in.I_com_body = Vector3d(2.0, 2.5, 1.5).asDiagonal();
+  sc.target.set_inertia(in);
+  sc.sim.duration = 12.0;
+  sc.attitude.enabled = true;
+  sc.attitude.wheels = default_wheels();
+  sc.attitude.wheels[0].initial_speed = 20.0;  // a spinning wheel before contact: the gyroscopic coupling
+  sc.attitude.delay = 0.0;
+  for (GraspModel g : {GraspModel::kRigid, GraspModel::kCompliant})
+    for (PostCaptureMethod method : {PostCaptureMethod::kHold, PostCaptureMethod::kReactionless, PostCaptureMethod::kDistributed}) {
+      SpatialScenario c = sc;
+      c.grasp.model = g;
+      c.grasp.stiffness = Vector3d(200.0, 300.0, 400.0);
+      c.grasp.damping = Vector3d(20.0, 30.0, 40.0);
+      c.grasp.angular_stiffness = Vector3d(50.0, 60.0, 70.0);
+      c.grasp.angular_damping = Vector3d(5.0, 6.0, 7.0);
+      c.post_capture.method = method;
+      SpatialSimulator sim(c);
+      SpatialSink sink;
+      for (int i = 0; i < 10; ++i) sim.step(sink);
+      g_allocs = 0;
+      g_counting = true;
+      while (sim.step(sink)) {
+      }
+      g_counting = false;
+      EXPECT_EQ(g_allocs.load(), 0) << to_string(g) << " " << to_string(method);
+      EXPECT_EQ(sim.summary().outcome, Outcome::kCompleted) << sim.summary().failure.data();
+      EXPECT_TRUE(sim.summary().grasp.made) << to_string(g) << " " << to_string(method);
+    }
+}
+
 // A POSE run on a tumbling target (dual-arm servicer, the feed-forward laws, the POSE capture and
 // sample columns, the start blend) and a 3D PARAMETRIC run (servicer_7dof, POSITION) allocate nothing per step.
 /// The dual-arm servicer's left arm after a tumbling target's grasp frame, POSE task, LSE.
