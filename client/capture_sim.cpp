@@ -156,6 +156,16 @@ int run_spatial_to_dir(const v1::Scenario& msg, const std::string& out, double r
                 msg.name().c_str(), summary.grasp_model().c_str(), s.grasp.time, s.grasp.relative_velocity.norm(),
                 s.grasp.relative_omega.norm(), impulse, rigid ? "energy lost" : "damper loss", s.grasp.energy_lost,
                 s.grasp.peak_force, s.grasp.peak_torque, s.grasp.lost ? lost_at : "held to the end");
+  if (!quiet && s.grasp.made && sim.scenario().attitude.enabled) {  // attitude_control: the wheels' figures
+    const spatial::WheelFigures& w = s.wheels;
+    char rest[64] = "not at rest";
+    if (w.at_rest) std::snprintf(rest, sizeof rest, "at rest %.4g s after contact", w.time_to_rest);
+    std::printf("%s: %s, wheels: %s, peak attitude error %.3g rad, peak wheel momentum %.3g of %.3g N m s, peak "
+                "torque %.3g of %.3g N m, %d saturation events\n",
+                msg.name().c_str(), spatial::to_string(sim.scenario().post_capture.method), rest, w.peak_attitude_error,
+                w.peak_wheel_momentum, w.wheel_momentum_capacity, w.peak_wheel_torque, w.wheel_torque_capacity,
+                w.saturation_events);
+  }
   if (s.outcome == Outcome::kFailed) {
     if (!quiet) std::cerr << msg.name() << ": run FAILED: " << s.failure.data() << "\n";
     return 2;

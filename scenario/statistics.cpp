@@ -117,6 +117,8 @@ v1::SweepStatistics sweep_statistics(const v1::Sweep& sweep, const std::vector<P
     long runs = 0, completed = 0, captured = 0, held = 0;
     std::vector<double> reaction, drift, ddq, saturated, tcap, est_pos, est_vel;
     std::vector<double> rel_v, rel_w, imp_lin, imp_ang, e_lost, w_before, w_after;  // the grasp's, norms
+    std::vector<double> t_rest, att_err, h_peak;  // attitude_control's
+    long wheel_runs = 0, at_rest = 0;
     std::map<std::string, long> reasons;
     for (auto it = by_point.lower_bound({j, 0}); it != by_point.end() && it->first.first == j; ++it) {
       const v1::RunSummary& s = *it->second;
@@ -139,6 +141,15 @@ v1::SweepStatistics sweep_statistics(const v1::Sweep& sweep, const std::vector<P
         e_lost.push_back(s.contact_energy_lost());
         w_before.push_back(norm(s.base_angular_velocity_before_contact()));
         w_after.push_back(norm(s.base_angular_velocity_after_contact()));
+      }
+      if (s.has_peak_wheel_momentum()) {  // attitude_control, a grasp made
+        ++wheel_runs;
+        if (s.has_time_to_rest()) {
+          ++at_rest;
+          t_rest.push_back(s.time_to_rest());
+        }
+        att_err.push_back(s.peak_attitude_error());
+        h_peak.push_back(s.peak_wheel_momentum());
       }
       if (!s.captured()) continue;
       ++captured;
@@ -168,6 +179,12 @@ v1::SweepStatistics sweep_statistics(const v1::Sweep& sweep, const std::vector<P
     *out->mutable_contact_energy_lost() = percentiles(std::move(e_lost));
     *out->mutable_base_angular_velocity_before_contact() = percentiles(std::move(w_before));
     *out->mutable_base_angular_velocity_after_contact() = percentiles(std::move(w_after));
+    if (wheel_runs > 0) {
+      *out->mutable_at_rest() = wilson_interval(at_rest, wheel_runs);
+      *out->mutable_time_to_rest() = percentiles(std::move(t_rest));
+      *out->mutable_peak_attitude_error() = percentiles(std::move(att_err));
+      *out->mutable_peak_wheel_momentum() = percentiles(std::move(h_peak));
+    }
     std::vector<std::pair<std::string, long>> sorted(reasons.begin(), reasons.end());
     std::stable_sort(sorted.begin(), sorted.end(), [](const auto& a, const auto& b) { return a.second > b.second; });
     for (const auto& [why, n] : sorted) {
@@ -245,6 +262,15 @@ std::string statistics_table(const v1::SweepStatistics& st) {
         [&](const v1::SolverStatistics& s) { return pct(s.base_angular_velocity_before_contact()); });
     row("  base |w| after contact [rad/s]",
         [&](const v1::SolverStatistics& s) { return pct(s.base_angular_velocity_after_contact()); });
+  }
+  // The wheels' rows only when some run had attitude_control.
+  bool wheels = false;
+  for (const auto& s : st.solvers()) wheels = wheels || s.at_rest().trials() > 0;
+  if (wheels) {
+    row("  at rest [95% Wilson]", [&](const v1::SolverStatistics& s) { return rate(s.at_rest()); });
+    row("  time to rest [s]", [&](const v1::SolverStatistics& s) { return pct(s.time_to_rest()); });
+    row("  peak attitude error [rad]", [&](const v1::SolverStatistics& s) { return pct(s.peak_attitude_error()); });
+    row("  peak wheel momentum [N m s]", [&](const v1::SolverStatistics& s) { return pct(s.peak_wheel_momentum()); });
   }
   std::set<std::string> reasons;
   for (const auto& s : st.solvers())

@@ -253,6 +253,38 @@ v1::RunSummary run(bool captured, bool held, double lost, double torque, double 
   return s;
 }
 
+// attitude_control's figures: the at-rest rate with its Wilson interval over the runs that had the wheels and
+// made a grasp, the time to rest over those at rest; runs without the section leave them out (and the table's rows).
+TEST(Campaign, StatisticsCountTheStacksBroughtToRest) {
+  v1::Sweep sw = monte_carlo(5);
+  std::vector<io::PointResult> results;
+  for (long k = 0; k < 5; ++k) {
+    v1::RunSummary s = run(true, true, 0, 1.0, 1.0);
+    s.set_contact_energy_lost(0.1);
+    if (k < 4) {  // with the wheels
+      s.set_peak_wheel_momentum(1.0 + k);
+      s.set_peak_attitude_error(0.01 * k);
+      if (k < 3) s.set_time_to_rest(10.0 * (k + 1));
+    }
+    results.push_back({k, 0, s});
+  }
+  const v1::SweepStatistics st = io::sweep_statistics(sw, results);
+  const auto& w = st.solvers(0);
+  EXPECT_EQ(w.at_rest().successes(), 3);
+  EXPECT_EQ(w.at_rest().trials(), 4);
+  EXPECT_EQ(w.at_rest().lower(), io::wilson_interval(3, 4).lower());
+  EXPECT_EQ(w.time_to_rest().count(), 3);
+  EXPECT_EQ(w.time_to_rest().p50(), 20.0);
+  EXPECT_EQ(w.peak_wheel_momentum().max(), 4.0);
+  EXPECT_NE(io::statistics_table(st).find("at rest [95% Wilson]"), std::string::npos);
+  results.resize(1);
+  results[0].summary.clear_peak_wheel_momentum();
+  results[0].summary.clear_time_to_rest();
+  const v1::SweepStatistics none = io::sweep_statistics(sw, results);
+  EXPECT_EQ(none.solvers(0).at_rest().trials(), 0);
+  EXPECT_EQ(io::statistics_table(none).find("at rest"), std::string::npos);
+}
+
 TEST(Campaign, StatisticsCountEveryRunOnceWhateverTheOrder) {
   v1::Sweep sw = monte_carlo(12);
   add_uniform(sw, "capture.kp", 6, 9);
