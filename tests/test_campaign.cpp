@@ -483,6 +483,25 @@ TEST(Campaign, StatisticsOfTheGraspFigures) {
   EXPECT_EQ(io::statistics_table(io::sweep_statistics(sw, results)).find("contact"), std::string::npos);
 }
 
+// The campaigns over the target's tumbling rate after the COMPLIANT dual-arm grasp (docs/capture.md "Bringing
+// the stack to rest"), one per post-capture method: 4 rates x 36 directions, the wheels on. Not run here.
+TEST(Campaign, TheRestCampaignsAreWhatTheDocsSay) {
+  const std::string dir = std::string(CAPTURE_SOURCE_DIR) + "/scenarios/campaigns";
+  for (const char* m : {"hold", "reactionless", "distributed"}) {
+    std::string text, err;
+    ASSERT_TRUE(io::read_file(dir + "/dual_arm_rest_" + m + "_lse.json", text, err)) << err;
+    v1::Sweep sw;
+    io::FieldError fe;
+    ASSERT_TRUE(io::parse_json_strict(text, sw, fe)) << fe.to_string();
+    ASSERT_TRUE(io::prepare_sweep(sw, dir).empty()) << dump(io::prepare_sweep(sw, dir));
+    EXPECT_EQ(sw.design(), v1::Sweep::GRID);
+    EXPECT_EQ(io::sweep_size(sw), 4 * 36) << m;
+    EXPECT_TRUE(sw.base().has_attitude_control()) << m;
+    EXPECT_EQ(v1::PostCapture::Method_Name(sw.base().post_capture().method()), std::string(m) == "hold" ? "HOLD"
+              : std::string(m) == "reactionless" ? "REACTIONLESS" : "DISTRIBUTED");
+  }
+}
+
 // The sensed RIGID grasp campaign (docs/capture.md "The grasp"): a GRID of 3 noise levels x 50 sensing seeds,
 // LSE and LS, on the shipped sensed RIGID paper case. The campaign itself is not run here (test_grasp runs a few
 // of its seeds).
