@@ -3,6 +3,7 @@
 // the 7-DOF servicer against momentum() and the mass matrix, the welded stack
 // over a run against the momentum of robot plus target body rebuilt from the
 // rows, a grasp that fails its force limit, and the fields' rules.
+#include <algorithm>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -462,6 +463,36 @@ TEST(Grasp, CompliantGraspOverItsForceLimitIsLost) {
   std::printf("[ figures ] COMPLIANT grasp lost at t = %.6g s, |f| = %.8g N over 0.1 N\n", lost->t, lost->value);
 }
 
+// HOLD under LSE keeps the reaction at zero only while the arm allows: at post_contact_damping 1 the shipped
+// COMPLIANT case drives 'left_shoulder_yaw' to its 0.2 rad/s limit at 3.961 s; there the event
+// reactionless_ended names the joint and the hold goes on by LS (the reaction then reaches the base).
+TEST(Grasp, HoldUnderLseEndsAtTheArmsLimits) {
+  spatial::SpatialScenario sc = shipped("spatial/dual_arm_servicer_compliant_grasp_free_shape_lse_pose.json");
+  sc.sim.duration = 4.5;
+  sc.grasp.post_contact_damping = 1.0;
+  spatial::SpatialSimulator sim(sc);
+  Rows sink;
+  const spatial::SpatialSummary& s = sim.run(sink);
+  ASSERT_EQ(s.outcome, Outcome::kCompleted) << s.failure.data();
+  const Event* end = find(sink.events, EventKind::kReactionlessEnded);
+  ASSERT_NE(end, nullptr);
+  const std::string why = end->detail.data();
+  EXPECT_NE(why.find("HOLD: "), std::string::npos) << why;
+  EXPECT_NE(why.find("joint 'left_shoulder_yaw'"), std::string::npos) << why;
+  EXPECT_NE(why.find("by LS"), std::string::npos) << why;
+  double before = 0.0, after = 0.0;
+  for (const auto& r : sink.rows) {
+    if (r.t < s.grasp.time + 1e-9) continue;
+    double& peak = r.t < end->t - 1e-9 ? before : after;
+    peak = std::max(peak, r.reaction_moment.norm());
+  }
+  EXPECT_LT(before, 1e-9);  // reactionless until the limit
+  EXPECT_GT(after, 1e-6);   // LS from there: the base takes the reaction
+  EXPECT_EQ(std::count_if(sink.events.begin(), sink.events.end(),
+                          [](const Event& e) { return e.kind == EventKind::kReactionlessEnded; }),
+            1);
+}
+
 // held means the grasp held: the shipped COMPLIANT run's end-effector, kept still relative to the base while
 // the body tumbles on, deflects the spring beyond the hold band around the grasp frame, and the run is held
 // (no capture_lost) because the spring never lets go; the same band is checked again once a grasp is lost
@@ -601,7 +632,9 @@ TEST(Grasp, CompliantMeasuredWristWrenchKeepsTheBaseReactionAtRoundOff) {
   ASSERT_EQ(sc.grasp.model, spatial::GraspModel::kCompliant);
   ASSERT_EQ(sc.solver.kind, SolverKind::kLSE);
   ASSERT_FALSE(sc.plant_differs);
-  sc.sim.duration = 4.0;  // engaged at 2.287 s: 1.7 s of contact
+  // Engaged at 2.287 s: 1.66 s of contact. At post_contact_damping 1 'left_shoulder_yaw' reaches its velocity
+  // limit at 3.961 s and the reactionless hold ends there (HOLD goes on by LS: HoldUnderLseEndsAtTheArmsLimits).
+  sc.sim.duration = 3.95;
   for (double kd : {sc.grasp.post_contact_damping, 1.0}) {
     spatial::SpatialScenario c = sc;
     c.grasp.post_contact_damping = kd;

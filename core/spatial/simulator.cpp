@@ -61,6 +61,27 @@ SpatialSimulator::SpatialSimulator(SpatialScenario scenario) : sc_(std::move(sce
     tau_cmd_.setZero(n_);
     mom0_plant_ = momentum_about_com(sc_.plant, q_, v_, *pws_);
   }
+  wheels_ = sc_.attitude.enabled;
+  rl_solver_ = sc_.solver;
+  rl_solver_.kind = SolverKind::kLSE;
+  ls_solver_ = sc_.solver;
+  ls_solver_.kind = SolverKind::kLS;
+  if (wheels_) {  // the wheels' relative speeds join the state; their momentum the conserved total
+    wa_.init(sc_.attitude.wheels);
+    wws_.init(m.nv());
+    Om_.setZero(wa_.nw);
+    for (int i = 0; i < wa_.nw; ++i) Om_[i] = sc_.attitude.wheels[i].initial_speed;
+    Om_cur_ = Om_;
+    for (auto& x : Omk_) x.setZero(wa_.nw);
+    for (Stage* s : {&row_, &stage_}) s->wheel_tau.setZero(wa_.nw);
+    sample_.wheel_speed = Om_;
+    sample_.wheel_torque.setZero(wa_.nw);
+    sample_.wheel_accel.setZero(wa_.nw);
+    mom0_plant_.angular += wa_.momentum(as_quat(quat0_).normalized().toRotationMatrix(), Om_);
+    summary_.wheels.wheel_momentum_capacity = wa_.J.cwiseProduct(wa_.max_speed).maxCoeff();
+    summary_.wheels.wheel_torque_capacity = wa_.max_torque.maxCoeff();
+    wheel_torque_cap_ = wa_.max_torque.minCoeff();  // orthogonal wheels: each axis's authority
+  }
   limit_monitor_.init(sc_.model, sc_.limit_policy, sc_.method != SpatialMethod::kOpenLoop, summary_.limit_peaks);
   if (sc_.method != SpatialMethod::kOpenLoop) init_closed_loop();
 }
@@ -292,18 +313,27 @@ bool SpatialSimulator::rhs(double t, const VecQ& q, const VecV& v, VecQ& qdot, V
   } else if (control) {
     generalized_jacobian(m, q, v, eef_, sc_.task, sc_.reaction_axes, sc_.solver.length_scale, ws_, problem_, ee_,
                          wrist);
-    if (post_contact_)
-      post_contact_command(q, v, st);
-    else
-      controller(t, st);
-    if (sc_.solver.kind == SolverKind::kLSEI)
-      for (int j = 0; j < n_; ++j) acceleration_bounds(sc_.limits[j], q[7 + j], v[6 + j], h_ctrl_, lo_[j], hi_[j]);
-    if (recovery_) recovery_target(q, v, st);  // at every control evaluation: the sample when digital
-    st.status = solve_ik(sc_.solver, problem_, xdd_, lo_, hi_, qdd_cmd_, st.report, recovery_ ? &T_des_ : nullptr);
-    if (st.status != SolveStatus::kOk) return false;
-    qdd_v_ = qdd_cmd_;
-    inverse_dynamics_free_floating(m, q, v, qdd_v_, ws_, wrist ? &ws_.gen_ext : nullptr);
-    st.tau = ws_.tau;
+    if (post_contact_ && phase_ == PostCaptureMethod::kDistributed) {
+      distributed_command(q, v, st);  // joint space: no task solve
+    } else {
+      if (post_contact_)
+        post_contact_command(q, v, st);
+      else
+        controller(t, st);
+      if (sc_.solver.kind == SolverKind::kLSEI)
+        for (int j = 0; j < n_; ++j) acceleration_bounds(sc_.limits[j], q[7 + j], v[6 + j], h_ctrl_, lo_[j], hi_[j]);
+      if (recovery_) recovery_target(q, v, st);  // at every control evaluation: the sample when digital
+      // REACTIONLESS: the task rows of HOLD with the reaction held at zero (rl_solver_); the measured wrist
+      // wrench is already in the reaction's bias (generalized_jacobian) and in inverse dynamics.
+      // HOLD after a reactionless hold ran out (or after REACTIONLESS without wheels): LS.
+      const bool rl = post_contact_ && phase_ == PostCaptureMethod::kReactionless;
+      const SolverOptions& so = rl ? rl_solver_ : post_contact_ && hold_ls_ ? ls_solver_ : sc_.solver;
+      st.status = solve_ik(so, problem_, xdd_, lo_, hi_, qdd_cmd_, st.report, recovery_ ? &T_des_ : nullptr);
+      if (st.status != SolveStatus::kOk) return false;
+      qdd_v_ = qdd_cmd_;
+      inverse_dynamics_free_floating(m, q, v, qdd_v_, ws_, wrist ? &ws_.gen_ext : nullptr);
+      st.tau = ws_.tau;
+    }
     if (sat_.enabled()) sat_.apply(st.tau, &st == &row_);  // the plant's torque limits
     tau_hold_ = st.tau;
   } else {
@@ -334,7 +364,8 @@ bool SpatialSimulator::rhs(double t, const VecQ& q, const VecV& v, VecQ& qdot, V
     forward_dynamics(mp, q, v, st.tau, wp, spring_ ? &gen_spring_ : nullptr);  // leaves wp.X_world, wp.v_body at (q, v)
     vdot = wp.vdot;
   }
-  if (body_free_) spring_stage(v, st);  // COMPLIANT: the body's rate under the spring's wrench
+  if (body_free_) spring_stage(v, st);           // COMPLIANT: the body's rate under the spring's wrench
+  if (wheels_) wheel_stage(q, v, wp, vdot, st);  // after every other force (a NaN vdot fails the step)
   config_rate(m, q, v, qdot);
   const PointState ee = frame_point(m, wp, sc_.ee_frame, sc_.ee_offset);
   st.ee_position = ee.position;
@@ -346,6 +377,8 @@ bool SpatialSimulator::rhs(double t, const VecQ& q, const VecV& v, VecQ& qdot, V
   }
   sdot = ee.velocity.norm();
   st.reaction = base_reaction(mp, q, v, vdot);
+  // With wheels that is the net moment on the base (rotors included, as if locked): the arm's is the rest.
+  if (wheels_) st.reaction.moment -= st.wheel_moment;
   ++summary_.stages;
   if (!st.reaction.moment.allFinite() || !st.reaction.force.allFinite()) return true;  // the step fails on its state
   const double T = st.reaction.moment.norm();
@@ -411,6 +444,7 @@ void SpatialSimulator::finish_state() {
     summary_.final_attitude_error = rotation_angle(quat0_, q_.segment<4>(3));
     summary_.final_base_rate = v_.segment<3>(3).norm();
   }
+  if (wheels_ && post_contact_) summary_.wheels.energy_final = stack_energy();
 }
 
 void SpatialSimulator::fail_solve(double t, bool inside_stage) {
@@ -467,6 +501,11 @@ bool SpatialSimulator::update_capture(double t) {
     held_frozen_ = summary_.held && !summary_.grasp.lost;
   }
   summary_.held = hold_done_ && held_frozen_;
+  // REACTIONLESS, and HOLD with a reactionless solver: the reaction held at zero only while the arm allows.
+  const bool rl_hold = phase_ == PostCaptureMethod::kHold && !hold_ls_ &&
+                       (sc_.solver.kind == SolverKind::kLSE || sc_.solver.kind == SolverKind::kLSEI);
+  if (post_contact_ && (phase_ == PostCaptureMethod::kReactionless || rl_hold)) reactionless_check(t);
+  wheel_observe(t);
   return false;
 }
 
@@ -625,7 +664,12 @@ void SpatialSimulator::grasp_engage(double t) {
   const Momentum r = momentum(mp, q_, v_, *gws_), bm = body_momentum(b);
   mom0_stack_.linear = r.linear + bm.linear;
   mom0_stack_.angular = r.angular + bm.angular;
+  if (wheels_) mom0_stack_.angular += wa_.momentum(as_quat(q_.segment<4>(3)).toRotationMatrix(), Om_);
   spring_ = body_free_ = post_contact_ = true;
+  t_contact_ = t;
+  phase_ = sc_.post_capture.method;
+  q_ref_ = as_quat(q_.segment<4>(3));
+  if (wheels_) summary_.wheels.energy_at_contact = stack_energy();
   record_event(EventKind::kGrasped, t, 0.0,
                "COMPLIANT grasp: the spring-damper engaged at rest at the relative pose; value = 0 (no impulse)");
   restage(t);
@@ -679,9 +723,16 @@ void SpatialSimulator::grasp_weld(double t) {
   }
   gws_->memo.clear();
   welded_ = post_contact_ = true;
+  phase_ = sc_.post_capture.method;
   // The momentum drift figures now follow robot + target (conserved by the impulse to round-off).
   const SpatialModel& mp2 = pws_ ? sc_.plant : sc_.model;
   mom0_plant_ = momentum_about_com(mp2, q_, v_, pws_ ? *pws_ : ws_);
+  t_contact_ = t;
+  q_ref_ = as_quat(q_.segment<4>(3));
+  if (wheels_) {
+    mom0_plant_.angular += wa_.momentum(q_ref_.toRotationMatrix(), Om_);
+    summary_.wheels.energy_at_contact = stack_energy();
+  }
   char buf[200];
   std::snprintf(buf, sizeof buf,
                 "RIGID grasp: end-effector welded to the target, |impulse| %.4g N s, %.4g N m s; value = energy lost [J]",
@@ -760,6 +811,7 @@ void SpatialSimulator::grasp_release(double t) {
   track_.init(T, sc_.sim.dt, 0.0);
   const SpatialModel& mp = pws_ ? sc_.plant : sc_.model;
   mom0_plant_ = momentum_about_com(mp, q_, v_, pws_ ? *pws_ : ws_);  // the robot alone again
+  if (wheels_) mom0_plant_.angular += wa_.momentum(as_quat(q_.segment<4>(3)).toRotationMatrix(), Om_);
   restage(t);
 }
 
@@ -824,6 +876,18 @@ bool SpatialSimulator::check_after_control(double t) {
 
 bool SpatialSimulator::stage(int k, double t, double h, bool control) {
   if (track_.active()) track_.stage(k, h);
+  if (wheels_) {  // the controller's window holds for the whole step (decided at its start)
+    if (k == 0) {
+      const double since = t - t_contact_;
+      driven_ = post_contact_ && phase_ != PostCaptureMethod::kReactionless && since >= sc_.attitude.delay &&
+                since < sc_.attitude.off_time;
+    }
+    if (k == 0)
+      Om_cur_ = Om_;
+    else
+      Om_cur_ = Om_ + h * Omk_[k - 1];
+    wheel_k_ = k;
+  }
   if (body_free_) {
     by_cur_ = k == 0 ? by_ : axpy(by_, h, by_k_[k - 1]);
     stage_k_ = k;
@@ -844,6 +908,7 @@ void SpatialSimulator::observe(double t) {
     mom.linear = r.linear + b.linear - mom0_stack_.linear + mom0_plant_.linear;
     mom.angular = r.angular + b.angular - mom0_stack_.angular + mom0_plant_.angular;
   }
+  if (wheels_) mom.angular += wa_.momentum(as_quat(q_.segment<4>(3)).toRotationMatrix(), Om_);
   summary_.linear_momentum_drift = std::max(summary_.linear_momentum_drift, (mom.linear - mom0_plant_.linear).norm());
   summary_.angular_momentum_drift = std::max(summary_.angular_momentum_drift, (mom.angular - mom0_plant_.angular).norm());
   summary_.base_attitude_drift = std::max(summary_.base_attitude_drift, rotation_angle(quat0_, sample_.base_quat));
@@ -864,6 +929,7 @@ void SpatialSimulator::integrate(double dt) {
   v_ += (dt / 6.0) * (vk_[0] + 2.0 * vk_[1] + 2.0 * vk_[2] + vk_[3]);
   s_ += (dt / 6.0) * (sk_[0] + 2.0 * sk_[1] + 2.0 * sk_[2] + sk_[3]);
   if (track_.active()) track_.integrate();
+  if (wheels_) Om_ += (dt / 6.0) * (Omk_[0] + 2.0 * Omk_[1] + 2.0 * Omk_[2] + Omk_[3]);
   if (body_free_) {
     FreeBodyState sum = by_k_[0];
     for (int k : {1, 2}) sum = axpy(sum, 2.0, by_k_[k]);
@@ -900,6 +966,169 @@ bool SpatialSimulator::end_step() {
   // coarse for the spin flips the sign, and this undoes it.
   if (q_.segment<4>(3).dot(quat_prev_) < 0.0) q_.segment<4>(3) = -q_.segment<4>(3);
   return true;
+}
+
+// ---------------------------------------------------------------- after contact: REACTIONLESS, DISTRIBUTED
+
+void SpatialSimulator::distributed_command(const VecQ& q, const VecV& v, Stage& st) {
+  // Every joint damped relative to the base, qdd = -s k qd, against the load the grasp puts on the end-effector
+  // link (COMPLIANT: the spring-damper's wrench W as the wrist sensor reads it, ws_.gen_ext = J^T W from
+  // generalized_jacobian; RIGID: the target is in the model). H vdot + c = [0; tau] + J^T W gives the free-
+  // floating inverse dynamics, affine in qdd, so the arm's reaction moment on the base is
+  // T(s) = T0 + s (T1 - T0): s is the largest in [0, 1] that keeps |T| within the wheels' torque (reaction_scale).
+  const SpatialModel& m = sc_.model;
+  const double k = sc_.post_capture.joint_damping;
+  const VecV* wrist = spring_ ? &ws_.gen_ext : nullptr;
+  auto solve = [&](double scale, Vector3d& T) {
+    qdd_v_ = -scale * k * v.tail(n_);
+    inverse_dynamics_free_floating(m, q, v, qdd_v_, ws_, wrist);
+    T = base_reaction(m, q, v, ws_.vdot).moment;
+  };
+  Vector3d T0, T1;
+  solve(0.0, T0);
+  solve(1.0, T1);
+  const double s = reaction_scale(T0, T1, wheel_torque_cap_);
+  if (s < 1.0) solve(s, T1);
+  st.tau = ws_.tau;
+  qdd_cmd_ = qdd_v_;
+  st.status = SolveStatus::kOk;
+  st.report = SolverReport{};
+  st.ee_limited = false;
+  st.xdd_asked = 0.0;
+}
+
+void SpatialSimulator::reactionless_check(double t) {
+  char why[200];
+  why[0] = '\0';
+  if (row_.report.reaction_damped || row_.report.acceleration_bounded) {
+    std::snprintf(why, sizeof why,
+                  "reactionless ended: the reaction null space ran out (sigma(R P) / |R| = %.4g, the step %s); "
+                  "value = t - contact [s]",
+                  row_.report.reaction_sigma_relative, row_.report.reaction_damped ? "damped" : "bounded");
+  } else {
+    const double margin = sc_.post_capture.joint_limit_margin;
+    for (int j = 0; j < n_ && why[0] == '\0'; ++j) {
+      const SpatialJointLimits& L = sc_.model.limits[j + 1];
+      const double qj = q_[7 + j], qd = v_[6 + j];
+      if (qj < L.lower + margin || qj > L.upper - margin)
+        std::snprintf(why, sizeof why,
+                      "reactionless ended: joint '%s' at q = %.6g within %.3g of its range [%.6g, %.6g]; value = t - "
+                      "contact [s]",
+                      sc_.model.joint_names[j + 1].c_str(), qj, margin, L.lower, L.upper);
+      else if (std::abs(qd) >= L.velocity)
+        std::snprintf(why, sizeof why,
+                      "reactionless ended: joint '%s' at |qd| = %.6g, its velocity limit %.6g; value = t - contact [s]",
+                      sc_.model.joint_names[j + 1].c_str(), std::abs(qd), L.velocity);
+    }
+  }
+  if (why[0] == '\0') return;
+  if (phase_ == PostCaptureMethod::kReactionless) {
+    phase_ = wheels_ ? PostCaptureMethod::kDistributed : PostCaptureMethod::kHold;
+    hold_ls_ = !wheels_;  // HOLD from here takes the reaction on the base: LS
+    record_event(EventKind::kReactionlessEnded, t, t - t_contact_, why);
+  } else {  // HOLD under LSE / LSEI: the same end, then the same task rows by LS
+    hold_ls_ = true;
+    char buf[260];
+    std::snprintf(buf, sizeof buf, "HOLD: %s; the hold goes on by LS", why);
+    record_event(EventKind::kReactionlessEnded, t, t - t_contact_, buf);
+  }
+  restage(t);
+}
+
+// ---------------------------------------------------------------- the wheels
+
+bool SpatialSimulator::wheel_stage(const VecQ& q, const VecV& v, const SpatialWorkspace& wp, VecV& vdot, Stage& st) {
+  const Quaterniond qb = as_quat(q.segment<4>(3)).normalized();  // RK4 stages carry an unnormalised quaternion
+  const Matrix3d R = qb.toRotationMatrix();
+  const Vector3d omega = v.segment<3>(3);
+  VecW& rate = Omk_[wheel_k_];
+  st.torque_wheel = st.speed_wheel = -1;
+  if (driven_) {
+    WheelCommand cmd;
+    wheel_command(wa_, sc_.attitude, sc_.model.inertia[0].I_com, attitude_error_body(qb, q_ref_),
+                  R.transpose() * omega, Om_cur_, cmd);
+    st.wheel_tau = cmd.tau;
+    st.torque_wheel = cmd.torque_wheel;
+    st.speed_wheel = cmd.speed_wheel;
+    st.torque_scale = cmd.torque_scale;
+    st.torque_asked = cmd.torque_wheel >= 0 ? std::abs(cmd.tau_asked[cmd.torque_wheel]) : 0.0;
+  } else if (Om_cur_.isZero(0.0)) {
+    // Held at zero relative speed: the rotors are simply part of the base (vdot as it is); the motors' torque
+    // J_i a_i . omegadot keeps them so.
+    rate.setZero(wa_.nw);
+    st.wheel_tau = wa_.J.cwiseProduct((R * wa_.A).transpose() * vdot.segment<3>(3));
+    st.wheel_moment.setZero();
+    return true;
+  }
+  const bool ok = wheel_dynamics(wa_, R, omega, Om_cur_, driven_, wp.H, vdot, st.wheel_tau, rate, wws_);
+  // The wheels' moment on the rest of the stack: minus the rate of their relative momentum,
+  //   -(omega x h_r + R A (J .* Omegadot)).
+  st.wheel_moment = -(omega.cross(wa_.momentum(R, Om_cur_)) + wa_.momentum(R, rate));
+  return ok;
+}
+
+double SpatialSimulator::stack_energy() {
+  const SpatialModel& mp = pws_ ? sc_.plant : sc_.model;
+  double E = kinetic_energy(mp, q_, v_, *gws_);
+  if (body_free_) E += body_kinetic_energy(rigid_body(by_, sc_.target.inertial.mass, sc_.target.inertial.I_com_body));
+  return E;  // the rotors counted as locked: their spin relative to the base is the motors' work, not the stack's
+}
+
+void SpatialSimulator::wheel_observe(double t) {
+  if (!wheels_) return;
+  sample_.wheel_speed = Om_;
+  sample_.wheel_torque = row_.wheel_tau;
+  sample_.wheel_accel = Omk_[0];
+  if (!post_contact_) return;
+  WheelFigures& W = summary_.wheels;
+  if (driven_ != att_was_on_) {
+    record_event(driven_ ? EventKind::kAttitudeControlOn : EventKind::kAttitudeControlOff, t, t - t_contact_,
+                 driven_ ? "attitude_control: the wheels hold the base at its attitude at contact; value = t - contact [s]"
+                         : "attitude_control.off_time: each wheel keeps its speed relative to the base; value = t - "
+                           "contact [s]");
+    att_was_on_ = driven_;
+  }
+  const Eigen::Vector4d ref(q_ref_.w(), q_ref_.x(), q_ref_.y(), q_ref_.z());
+  W.peak_attitude_error = std::max(W.peak_attitude_error, rotation_angle(ref, sample_.base_quat));
+  const Matrix3d R = as_quat(q_.segment<4>(3)).toRotationMatrix();
+  W.peak_assembly_momentum = std::max(W.peak_assembly_momentum, wa_.momentum(R, Om_).norm());
+  W.peak_arm_moment = std::max(W.peak_arm_moment, row_.reaction.moment.norm());
+  W.peak_wheel_moment = std::max(W.peak_wheel_moment, row_.wheel_moment.norm());
+  W.peak_net_moment = std::max(W.peak_net_moment, (row_.reaction.moment + row_.wheel_moment).norm());
+  char buf[200];
+  for (int i = 0; i < wa_.nw; ++i) {
+    W.peak_wheel_momentum = std::max(W.peak_wheel_momentum, std::abs(wa_.J[i] * Om_[i]));
+    W.peak_speed_fraction = std::max(W.peak_speed_fraction, std::abs(Om_[i]) / wa_.max_speed[i]);
+    W.peak_wheel_torque = std::max(W.peak_wheel_torque, std::abs(row_.wheel_tau[i]));
+    const bool at_torque = row_.torque_wheel == i, at_speed = std::abs(Om_[i]) >= wa_.max_speed[i];
+    if (at_torque && !torque_sat_[i]) {
+      std::snprintf(buf, sizeof buf,
+                    "wheel %d at its torque limit %.4g N m (asked %.4g N m): every motor torque scaled by %.4g; "
+                    "value = the wheel (1-based)",
+                    i + 1, wa_.max_torque[i], row_.torque_asked, row_.torque_scale);
+      record_event(EventKind::kWheelSaturated, t, i + 1, buf);
+      ++W.saturation_events;
+    }
+    if (at_speed && !speed_sat_[i]) {
+      std::snprintf(buf, sizeof buf,
+                    "wheel %d at its speed limit %.4g rad/s (%.6g rad/s relative to the base): its motor stops "
+                    "pushing it further; value = the wheel (1-based)",
+                    i + 1, wa_.max_speed[i], Om_[i]);
+      record_event(EventKind::kWheelSaturated, t, i + 1, buf);
+      ++W.saturation_events;
+    }
+    torque_sat_[i] = at_torque;
+    speed_sat_[i] = at_speed;
+  }
+  if (!W.at_rest && v_.segment<3>(3).norm() < kRestAngularVelocity && sample_.body_omega.norm() < kRestAngularVelocity &&
+      (n_ == 0 || v_.tail(n_).cwiseAbs().maxCoeff() < kRestJointRate)) {
+    W.at_rest = true;
+    W.time_to_rest = t - t_contact_;
+    std::snprintf(buf, sizeof buf,
+                  "at rest: |omega_base|, |omega_target| < %.3g rad/s and |qd| < %.3g; value = t - contact [s]",
+                  kRestAngularVelocity, kRestJointRate);
+    record_event(EventKind::kAtRest, t, W.time_to_rest, buf);
+  }
 }
 
 }  // namespace capture::spatial
