@@ -209,6 +209,20 @@ spatial::SpatialScenario servicer_free_shape(const Vector3d& base_omega = Vector
   return base;
 }
 
+/// servicer_free_shape with a rigid 40 kg target spinning at 0.05 rad/s about z (its centre of mass 0.3 m
+/// off the body origin): the grasp tests' target.
+spatial::SpatialScenario servicer_with_spinning_body() {
+  using namespace capture::spatial;
+  SpatialScenario sc = servicer_free_shape();
+  sc.target.omega_world = Vector3d(0.0, 0.0, 0.05);
+  TargetInertia in;
+  in.mass = 40.0;
+  in.com_body = Vector3d(0.0, 0.0, 0.3);
+  in.I_com_body = Vector3d(2.0, 2.5, 1.5).asDiagonal();
+  sc.target.set_inertia(in);
+  return sc;
+}
+
 TEST(NoAllocation, SpatialClosedLoopAllocatesNothing) {
   using namespace capture::spatial;
   SpatialScenario base = servicer_free_shape();
@@ -259,13 +273,7 @@ TEST(NoAllocation, SpatialClosedLoopAllocatesNothing) {
 // allocate nothing: counted from start-up to well past the capture.
 TEST(NoAllocation, RigidGraspWeldDampingAndReleaseAllocateNothing) {
   using namespace capture::spatial;
-  SpatialScenario sc = servicer_free_shape();
-  sc.target.omega_world = Vector3d(0.0, 0.0, 0.05);
-  TargetInertia in;
-  in.mass = 40.0;
-  in.com_body = Vector3d(0.0, 0.0, 0.3);
-  in.I_com_body = Vector3d(2.0, 2.5, 1.5).asDiagonal();
-  sc.target.set_inertia(in);
+  SpatialScenario sc = servicer_with_spinning_body();
   sc.grasp.model = GraspModel::kRigid;
   sc.sim.duration = 12.0;
   for (double max_force : {spatial::kInf, 1e-3}) {
@@ -334,13 +342,7 @@ TEST(NoAllocation, RigidGraspWeldDampingAndReleaseAllocateNothing) {
 // damping against the spring's load) allocate nothing per step.
 TEST(NoAllocation, WheelsAndPostCaptureMethodsAllocateNothing) {
   using namespace capture::spatial;
-  SpatialScenario sc = servicer_free_shape();
-  sc.target.omega_world = Vector3d(0.0, 0.0, 0.05);
-  TargetInertia in;
-  in.mass = 40.0;
-  in.com_body = Vector3d(0.0, 0.0, 0.3);
-  in.I_com_body = Vector3d(2.0, 2.5, 1.5).asDiagonal();
-  sc.target.set_inertia(in);
+  SpatialScenario sc = servicer_with_spinning_body();
   sc.sim.duration = 12.0;
   sc.attitude.enabled = true;
   sc.attitude.wheels = default_wheels();

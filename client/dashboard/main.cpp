@@ -877,26 +877,23 @@ int main(int argc, char** argv) {
   http.Get("/OrbitControls.js", [](const httplib::Request&, httplib::Response& res) {
     res.set_content(dashboard::kOrbitControlsJs, "application/javascript");
   });
+  // An Answer as the response: its status and body.
+  const auto send = [](httplib::Response& res, const Answer& a, const char* type) {
+    res.status = a.status;
+    res.set_content(a.body, type);
+  };
   http.Get("/api/runs", [&](const httplib::Request&, httplib::Response& res) { res.set_content(dash.runs_json(), "application/json"); });
   http.Get(R"(/api/runs/([0-9a-f]{1,64}))", [&](const httplib::Request& req, httplib::Response& res) {
-    Answer a = dash.run_json(req.matches[1]);
-    res.status = a.status;
-    res.set_content(a.body, "application/json");
+    send(res, dash.run_json(req.matches[1]), "application/json");
   });
   http.Get(R"(/api/runs/([0-9a-f]{1,64})/trajectory)", [&](const httplib::Request& req, httplib::Response& res) {
-    Answer a = dash.trajectory(req.matches[1]);
-    res.status = a.status;
-    res.set_content(a.body, "application/json; charset=utf-8");  // uncompressed, see /three.min.js
+    send(res, dash.trajectory(req.matches[1]), "application/json; charset=utf-8");  // uncompressed, see /three.min.js
   });
   http.Get("/api/sweeps", [&](const httplib::Request&, httplib::Response& res) {
-    Answer a = dash.sweeps_json();
-    res.status = a.status;
-    res.set_content(a.body, "application/json");
+    send(res, dash.sweeps_json(), "application/json");
   });
   http.Get(R"(/api/sweeps/([0-9a-f]{1,64})/map)", [&](const httplib::Request& req, httplib::Response& res) {
-    Answer a = dash.map_json(req.matches[1]);
-    res.status = a.status;
-    res.set_content(a.body, "application/json; charset=utf-8");  // uncompressed, see /three.min.js
+    send(res, dash.map_json(req.matches[1]), "application/json; charset=utf-8");  // uncompressed, see /three.min.js
   });
   http.Get("/healthz", [](const httplib::Request&, httplib::Response& res) { res.set_content("ok\n", "text/plain"); });
   http.Get("/events", [&](const httplib::Request&, httplib::Response& res) {

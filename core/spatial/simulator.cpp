@@ -361,6 +361,10 @@ bool SpatialSimulator::rhs(double t, const VecQ& q, const VecV& v, VecQ& qdot, V
   if (closed_loop_ && control && !pws_ && same_torques(st.tau, ws_.tau)) {
     vdot = ws_.vdot;  // wp = ws_ holds X_world, v_body and H at (q, v) from generalized_jacobian
   } else {
+    if (spring_) {  // the spring-damper's wrench on the plant's end-effector link as a generalized force, J_p^T w_link_
+      frame_jacobian(mp, wp, sc_.ee_frame, sc_.ee_offset, gws_->jac_frame);  // wp at (q, v) since spring_measure
+      gen_spring_.noalias() = gws_->jac_frame.transpose() * w_link_;
+    }
     forward_dynamics(mp, q, v, st.tau, wp, spring_ ? &gen_spring_ : nullptr);  // leaves wp.X_world, wp.v_body at (q, v)
     vdot = wp.vdot;
   }
@@ -594,8 +598,6 @@ void SpatialSimulator::spring_measure(const SpatialModel& mp, SpatialWorkspace& 
   // The opposite wrench on the end-effector link at p_e, and its generalized force on the plant: J_p^T [-N; -F].
   w_link_.head<3>() = -spring_w_.moment;
   w_link_.tail<3>() = -spring_w_.force;
-  frame_jacobian(mp, wp, sc_.ee_frame, sc_.ee_offset, gws_->jac_frame);
-  gen_spring_.noalias() = gws_->jac_frame.transpose() * w_link_;
 }
 
 void SpatialSimulator::spring_stage(const VecV& v, Stage& st) {
@@ -664,7 +666,7 @@ void SpatialSimulator::grasp_engage(double t) {
   const Momentum r = momentum(mp, q_, v_, *gws_), bm = body_momentum(b);
   mom0_stack_.linear = r.linear + bm.linear;
   mom0_stack_.angular = r.angular + bm.angular;
-  if (wheels_) mom0_stack_.angular += wa_.momentum(as_quat(q_.segment<4>(3)).toRotationMatrix(), Om_);
+  mom0_stack_.angular += wheels_momentum();
   spring_ = body_free_ = post_contact_ = true;
   t_contact_ = t;
   phase_ = sc_.post_capture.method;
@@ -730,7 +732,7 @@ void SpatialSimulator::grasp_weld(double t) {
   t_contact_ = t;
   q_ref_ = as_quat(q_.segment<4>(3));
   if (wheels_) {
-    mom0_plant_.angular += wa_.momentum(q_ref_.toRotationMatrix(), Om_);
+    mom0_plant_.angular += wheels_momentum();
     summary_.wheels.energy_at_contact = stack_energy();
   }
   char buf[200];
@@ -811,7 +813,7 @@ void SpatialSimulator::grasp_release(double t) {
   track_.init(T, sc_.sim.dt, 0.0);
   const SpatialModel& mp = pws_ ? sc_.plant : sc_.model;
   mom0_plant_ = momentum_about_com(mp, q_, v_, pws_ ? *pws_ : ws_);  // the robot alone again
-  if (wheels_) mom0_plant_.angular += wa_.momentum(as_quat(q_.segment<4>(3)).toRotationMatrix(), Om_);
+  mom0_plant_.angular += wheels_momentum();
   restage(t);
 }
 
@@ -881,11 +883,10 @@ bool SpatialSimulator::stage(int k, double t, double h, bool control) {
       const double since = t - t_contact_;
       driven_ = post_contact_ && phase_ != PostCaptureMethod::kReactionless && since >= sc_.attitude.delay &&
                 since < sc_.attitude.off_time;
-    }
-    if (k == 0)
       Om_cur_ = Om_;
-    else
+    } else {
       Om_cur_ = Om_ + h * Omk_[k - 1];
+    }
     wheel_k_ = k;
   }
   if (body_free_) {
@@ -908,7 +909,7 @@ void SpatialSimulator::observe(double t) {
     mom.linear = r.linear + b.linear - mom0_stack_.linear + mom0_plant_.linear;
     mom.angular = r.angular + b.angular - mom0_stack_.angular + mom0_plant_.angular;
   }
-  if (wheels_) mom.angular += wa_.momentum(as_quat(q_.segment<4>(3)).toRotationMatrix(), Om_);
+  mom.angular += wheels_momentum();
   summary_.linear_momentum_drift = std::max(summary_.linear_momentum_drift, (mom.linear - mom0_plant_.linear).norm());
   summary_.angular_momentum_drift = std::max(summary_.angular_momentum_drift, (mom.angular - mom0_plant_.angular).norm());
   summary_.base_attitude_drift = std::max(summary_.base_attitude_drift, rotation_angle(quat0_, sample_.base_quat));
@@ -1067,6 +1068,11 @@ bool SpatialSimulator::wheel_stage(const VecQ& q, const VecV& v, const SpatialWo
   return ok;
 }
 
+Vector3d SpatialSimulator::wheels_momentum() const {
+  if (!wheels_) return Vector3d::Zero();
+  return wa_.momentum(as_quat(q_.segment<4>(3)).toRotationMatrix(), Om_);
+}
+
 double SpatialSimulator::stack_energy() {
   const SpatialModel& mp = pws_ ? sc_.plant : sc_.model;
   double E = kinetic_energy(mp, q_, v_, *gws_);
@@ -1090,8 +1096,7 @@ void SpatialSimulator::wheel_observe(double t) {
   }
   const Eigen::Vector4d ref(q_ref_.w(), q_ref_.x(), q_ref_.y(), q_ref_.z());
   W.peak_attitude_error = std::max(W.peak_attitude_error, rotation_angle(ref, sample_.base_quat));
-  const Matrix3d R = as_quat(q_.segment<4>(3)).toRotationMatrix();
-  W.peak_assembly_momentum = std::max(W.peak_assembly_momentum, wa_.momentum(R, Om_).norm());
+  W.peak_assembly_momentum = std::max(W.peak_assembly_momentum, wheels_momentum().norm());
   W.peak_arm_moment = std::max(W.peak_arm_moment, row_.reaction.moment.norm());
   W.peak_wheel_moment = std::max(W.peak_wheel_moment, row_.wheel_moment.norm());
   W.peak_net_moment = std::max(W.peak_net_moment, (row_.reaction.moment + row_.wheel_moment).norm());

@@ -258,7 +258,8 @@ class SpatialSimulator : public CaptureLoop<SpatialSimulator, SpatialSummary, Sp
   /// Engage at the capture state (t, q_, v_): the rest pose, the stability check, stage 0 again.
   void grasp_engage(double t);
   /// Inside rhs, first: the spring-damper's wrench at the stage's plant state (q, v) and body state into
-  /// spring_w_, w_link_ (on the end-effector link) and gen_spring_ (its generalized force on the plant).
+  /// spring_w_ and w_link_ (on the end-effector link; rhs turns it into gen_spring_, its generalized force on
+  /// the plant, only when the plant's forward dynamics runs).
   void spring_measure(const SpatialModel& mp, SpatialWorkspace& wp, const VecQ& q, const VecV& v, Stage& st);
   /// Inside rhs, last: the body's stage rate under spring_measure's wrench (none once released).
   void spring_stage(const VecV& v, Stage& st);
@@ -272,6 +273,8 @@ class SpatialSimulator : public CaptureLoop<SpatialSimulator, SpatialSummary, Sp
   void wheel_observe(double t);
   /// [J] kinetic energy of robot (rotors locked) and free target at (q_, v_).
   double stack_energy();
+  /// [kg m^2/s] world: the wheels' spin momentum relative to the base at (q_, Om_); zero without wheels.
+  Vector3d wheels_momentum() const;
   /// DISTRIBUTED after contact: qdd = -s k qd, s from reaction_scale (the arm's predicted reaction within the
   /// wheels' torque); inverse dynamics at the result left in ws_ (as after solve_ik).
   void distributed_command(const VecQ& q, const VecV& v, Stage& st);
@@ -300,7 +303,7 @@ class SpatialSimulator : public CaptureLoop<SpatialSimulator, SpatialSummary, Sp
   Vector3d spring_point_ = Vector3d::Zero();   ///< [m] p_e at the stage, world
   /// [N m; N] the wrench on the end-effector link at p_e: [-N; -F] (the controller's measured wrist wrench)
   Vector6d w_link_ = Vector6d::Zero();
-  VecV gen_spring_;                            ///< nv: J_plant^T w_link_ at the stage
+  VecV gen_spring_;                            ///< nv: J_plant^T w_link_ at the stage (when forward dynamics runs)
   Momentum mom0_stack_;                        ///< robot + free body about the world origin (drift figures)
   bool ee_filled_ = false;                     ///< the weld filled the row's end-effector columns before the impulse
   std::optional<SpatialWorkspace> gws_;        ///< the grasp's own workspace (built only with a grasp model)
