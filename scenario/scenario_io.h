@@ -215,6 +215,8 @@ bool spatial_pose_columns(const v1::Scenario& s);
 /// True when the scenario's trajectory.csv carries the grasp columns (after the POSE ones): a URDF
 /// robot's closed loop with capture.grasp_model other than NONE.
 bool spatial_grasp_columns(const v1::Scenario& s);
+/// The same for a converted scenario.
+bool spatial_grasp_columns(const spatial::SpatialScenario& sc);
 /// The wheels whose columns the scenario's trajectory.csv carries after all others: attitude_control's
 /// (its wheels, or the 3 default ones); 0 without the section.
 int spatial_wheel_columns(const v1::Scenario& s);

@@ -164,6 +164,8 @@ int spatial_wheel_columns(const spatial::SpatialScenario& sc) {
   return sc.attitude.enabled ? static_cast<int>(sc.attitude.wheels.size()) : 0;
 }
 
+bool spatial_grasp_columns(const spatial::SpatialScenario& sc) { return grasp_run(sc); }
+
 bool spatial_grasp_columns(const v1::Scenario& s) {
   return is_spatial(s) && s.capture().method() != v1::Capture::OPEN_LOOP &&
          s.capture().grasp_model() != v1::Capture::NONE;

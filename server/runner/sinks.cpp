@@ -155,19 +155,12 @@ void RunSink::publish_last() {
 
 // ---------------------------------------------------------------- SpatialRunSink
 
-namespace {
-/// The grasp columns of the spatial trajectory.csv (io::spatial_grasp_columns of the scenario it came from).
-bool grasp_columns(const spatial::SpatialScenario& sc) {
-  return sc.method != spatial::SpatialMethod::kOpenLoop && sc.grasp.model != spatial::GraspModel::kNone;
-}
-}  // namespace
-
 SpatialRunSink::SpatialRunSink(ActiveRun& a, Store& store, FanOut& fan, const spatial::SpatialScenario& sc, bool pose,
                                double sample_dt, double publish_rate, int chunk_rows, double budget_s)
     : RunSinkCommon(a, store, fan, sc.sim.realtime_factor, sample_dt,
-                    io::spatial_csv_header(sc.model.n, pose, grasp_columns(sc), io::spatial_wheel_columns(sc)), publish_rate,
+                    io::spatial_csv_header(sc.model.n, pose, io::spatial_grasp_columns(sc), io::spatial_wheel_columns(sc)), publish_rate,
                     chunk_rows, budget_s),
-      model_(sc.model), ws_(sc.model), pose_(pose), grasp_(grasp_columns(sc)), wheels_(io::spatial_wheel_columns(sc)) {
+      model_(sc.model), ws_(sc.model), pose_(pose), grasp_(io::spatial_grasp_columns(sc)), wheels_(io::spatial_wheel_columns(sc)) {
   q_.resize(model_.nq());
   frames_.count = std::min<int>(LinkFrames::kMax, model_.n + 1);
   for (int i = 0; i < frames_.count; ++i) frames_.parent[i] = static_cast<std::int16_t>(model_.parent[i]);
