@@ -391,6 +391,11 @@ int cmd_fetch(Client& c, const std::string& id, const std::string& out) {
   v1::Run run;
   auto gctx = c.ctx();
   if (const grpc::Status st = c.stub().GetRun(gctx.get(), greq, &run); !st.ok()) return fail(st);
+  if (!run.has_scenario()) {  // left out of an answer over the message limit (the server's log says so)
+    std::cerr << "capturectl: " << run_name(id) << ": the server's answer holds no scenario (left out of a reply over "
+              << "the message limit; see the server's log): nothing written\n";
+    return 1;
+  }
   v1::GetRunResultRequest req;
   req.set_name(run_name(id));
   auto ctx = c.ctx(600);

@@ -133,6 +133,27 @@ void to_proto(const std::string& run_id, const spatial::SpatialSample& s, Phase 
   }
 }
 
+bool read_summary(const std::string& bytes, v1::RunSummary& out) {
+  if (bytes.empty() || !parse_stored(bytes, out)) return false;
+  if (out.trajectory_format().empty()) out.set_trajectory_format("planar/1");  // a server that knew only planar robots
+  const std::size_t stored = out.ByteSizeLong();
+  if (stored <= kMaxSummaryReplyBytes) return true;
+  std::string left_out;
+  const auto drop = [&](const char* what, auto clear) {
+    if (out.ByteSizeLong() + 512 <= kMaxSummaryReplyBytes) return;  // room for the warning
+    clear();
+    left_out += left_out.empty() ? what : std::string(", ") + what;
+  };
+  drop("events", [&] { out.clear_events(); });
+  drop("warnings", [&] { out.clear_warnings(); });
+  drop("joint limit table", [&] { out.clear_joint_limits(); });
+  drop("joint names", [&] { out.clear_joint_names(); });
+  out.add_warnings("summary cut: the stored summary has " + std::to_string(stored) + " bytes, over the " +
+                   std::to_string(kMaxSummaryReplyBytes) + " a reply carries; left out: " + left_out +
+                   " (the stored summary is kept)");
+  return true;
+}
+
 v1::RunUpdate stored_update(const RunRecord& r) {
   v1::RunUpdate u;
   u.set_run_id(r.id);
@@ -140,7 +161,7 @@ v1::RunUpdate stored_update(const RunRecord& r) {
   u.set_failure(text::repair_utf8(r.failure));  // the row may predate the UTF-8 rules
   u.set_attempt(r.attempts);
   v1::RunSummary s;
-  if (!r.summary.empty() && parse_stored(r.summary, s)) {
+  if (read_summary(r.summary, s)) {
     u.set_captured(s.captured());
     u.set_capture_time(s.capture_time());
     u.set_max_abs_reaction_torque(s.max_abs_reaction_torque());
@@ -179,8 +200,7 @@ v1::Run run_proto(const RunRecord& r, double duration, double sim_time) {
   }
   o.set_sim_time(sim_time);
   o.set_progress(r.state == RunStateCode::kDone ? 1.0 : duration > 0 ? std::min(1.0, sim_time / duration) : 0.0);
-  if (!r.summary.empty() && parse_stored(r.summary, *o.mutable_summary()) && o.summary().trajectory_format().empty())
-    o.mutable_summary()->set_trajectory_format("planar/1");  // stored by a server that knew only planar robots
+  if (!read_summary(r.summary, *o.mutable_summary())) o.clear_summary();
   return o;
 }
 

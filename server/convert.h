@@ -61,6 +61,18 @@ void to_proto(const std::string& run_id, const Sample& s, v1::StateSample& o);
 void to_proto(const std::string& run_id, const spatial::SpatialSample& s, Phase phase, const LinkFrames& frames,
               v1::StateSample& o);
 
+/// A run summary in a reply carries at most this many bytes, so every reply that holds one
+/// (GetRun, each ListRuns row, WatchRun's last update, GetRunResult's last message) stays
+/// under the message limit whatever a stored row holds.
+inline constexpr std::size_t kMaxSummaryReplyBytes = 1u << 20;
+
+/// A stored run summary as replies carry it: its text repaired (parse_stored), "planar/1"
+/// for rows of servers that knew only planar robots, and at most kMaxSummaryReplyBytes:
+/// a larger one (stored before names had a length bound) leaves out its events, then its
+/// warnings, its joint limit table and its joint names, until it fits, and says so in a
+/// warning (the stored bytes are kept). False for bytes that are no summary.
+bool read_summary(const std::string& bytes, v1::RunSummary& out);
+
 /// The update that describes a stored run as it stands.
 v1::RunUpdate stored_update(const RunRecord& r);
 /// A stored run as the API answers it. `duration` [s]: its scenario's (0:

@@ -229,8 +229,7 @@ grpc::Status CaptureServiceImpl::GetRunResult(grpc::ServerContext* ctx, const v1
     });
     if (!ok) return {grpc::StatusCode::CANCELLED, "result stream cancelled"};
     msg.Clear();
-    if (!rec.summary.empty() && parse_stored(rec.summary, *msg.mutable_summary()) && msg.summary().trajectory_format().empty())
-      msg.mutable_summary()->set_trajectory_format("planar/1");  // stored by a server that knew only planar robots
+    if (!read_summary(rec.summary, *msg.mutable_summary())) msg.clear_summary();
     *msg.mutable_stats() = stats(0, 0);
     writer->Write(msg);
     return grpc::Status::OK;

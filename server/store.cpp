@@ -105,6 +105,21 @@ std::string redact_pairs(const std::string& in) {
 
 }  // namespace
 
+std::string redact_uri_parse_error(const std::string& message) {
+  std::string out;
+  for (std::size_t i = 0; i < message.size();) {
+    const std::size_t open = message.find('"', i);
+    const std::size_t close = open == std::string::npos ? std::string::npos : message.find('"', open + 1);
+    if (close == std::string::npos) {  // no quoted piece left (an unclosed quote hides the rest)
+      out += open == std::string::npos ? message.substr(i) : message.substr(i, open - i) + "\"***";
+      break;
+    }
+    out += message.substr(i, open - i) + "\"***\"";
+    i = close + 1;
+  }
+  return redact_uri(out);
+}
+
 std::string redact_uri(const std::string& uri) {
   const auto scheme = uri.find("://");
   if (scheme == std::string::npos) return text::escape_control(redact_pairs(uri));  // not a URI: free text

@@ -289,6 +289,10 @@ std::unique_ptr<Store> open_store(const StoreOptions& o, std::string& error);
 bool is_postgres_uri(const std::string& uri);
 /// `uri` with any password and password= parameter replaced by "***", for messages.
 std::string redact_uri(const std::string& uri);
+/// A message of libpq's URI parser for logs and errors: libpq quotes the piece of the URI it
+/// could not read, whatever it holds (a password's value too), so every quoted piece becomes
+/// "***"; then redact_uri's rule for key=value pairs.
+std::string redact_uri_parse_error(const std::string& message);
 
 const char* to_string(RunStateCode s);
 bool is_terminal(RunStateCode s);

@@ -10,6 +10,7 @@
 #include "server/log.h"
 #include <sqlite3.h>
 
+#include "server/convert.h"
 #include "server/store.h"
 #include "capture/v1/sweep.pb.h"
 #include "text/utf8.h"
@@ -191,6 +192,115 @@ TEST(InputHardeningServer, AnOversizeRunStoredByAnOldServerStaysReadable) {
     lr.set_page_token(resp.next_page_token());
   }
   EXPECT_EQ(listed, 121u);
+}
+
+// A summary stored before names had a length bound (three 1.7 MB joint names: 5 MB) broke
+// ListRuns, GetRun, WatchRun and GetRunResult for every client and hid every older run. Each
+// reply now carries at most kMaxSummaryReplyBytes of it, saying what it left out.
+TEST(InputHardeningServer, RunsStoredWithSummariesOverTheMessageLimitStillAnswerEveryCall) {
+  const std::string dir = test::temp_dir("hard_bigsummary");
+  const v1::Scenario ok = paper();
+  const std::string huge_id = "00000000000000cc", older_id = "00000000000000cb";
+  std::string stored_summary;
+  {
+    std::string err;
+    auto store = server::Store::open(dir + "/data", server::Store::Sync::kNormal, err);
+    ASSERT_TRUE(store) << err;
+    v1::RunSummary sum;
+    sum.set_outcome("COMPLETED");
+    sum.set_captured(true);
+    sum.set_max_abs_reaction_torque(0.25);
+    for (int j = 0; j < 3; ++j) sum.add_joint_names(std::string(1700000, static_cast<char>('a' + j)));
+    for (int e = 0; e < 256; ++e) sum.add_events()->set_detail(std::string(120, 'd'));
+    sum.add_warnings("kept if it fits");
+    stored_summary = sum.SerializeAsString();
+    ASSERT_GT(stored_summary.size(), 5000000u);
+    int code = 0;
+    for (const std::string& id : {older_id, huge_id}) {
+      server::RunRecord r;
+      r.id = id;
+      r.scenario = ok.SerializeAsString();
+      r.scenario_name = ok.name();
+      r.create_time_ns = id == older_id ? 1 : 2;
+      r.owner = "local";
+      ASSERT_TRUE(store->insert(r, err, code)) << err;
+      v1::RunSummary small;
+      small.set_outcome("COMPLETED");
+      ASSERT_TRUE(store->finish(id, server::RunStateCode::kDone, id == older_id ? 3 : 4,
+                                id == older_id ? small.SerializeAsString() : stored_summary, "", 0.5, 0, "t\n"));
+    }
+  }
+  const auto check_cut = [&](const v1::RunSummary& s, const char* call) {
+    EXPECT_LE(s.ByteSizeLong(), server::kMaxSummaryReplyBytes) << call;
+    EXPECT_TRUE(s.captured()) << call;  // the figures stay
+    EXPECT_EQ(s.max_abs_reaction_torque(), 0.25) << call;
+    ASSERT_GT(s.warnings_size(), 0) << call;
+    EXPECT_NE(s.warnings(s.warnings_size() - 1).find("summary cut"), std::string::npos) << call;
+    EXPECT_NE(s.warnings(s.warnings_size() - 1).find("joint names"), std::string::npos) << s.warnings(s.warnings_size() - 1);
+  };
+  {
+    test::ServerProcess srv(dir + "/data", -1);
+    ASSERT_TRUE(srv.start());
+    // Every run listed, page by page too: the older one is not hidden behind the big one.
+    for (int page_size : {0, 1}) {
+      v1::ListRunsRequest lr;
+      lr.set_page_size(page_size);
+      std::vector<std::string> names;
+      for (int page = 0; page < 4; ++page) {
+        v1::ListRunsResponse resp;
+        auto c = test::deadline_ctx();
+        const auto ls = srv.stub().ListRuns(c.get(), lr, &resp);
+        ASSERT_TRUE(ls.ok()) << ls.error_code() << " " << ls.error_message();
+        for (const auto& r : resp.runs()) {
+          names.push_back(r.name());
+          if (r.name() == "runs/" + huge_id) check_cut(r.summary(), "ListRuns");
+        }
+        if (resp.next_page_token().empty()) break;
+        lr.set_page_token(resp.next_page_token());
+      }
+      EXPECT_EQ(names, (std::vector<std::string>{"runs/" + huge_id, "runs/" + older_id})) << "page size " << page_size;
+    }
+    v1::GetRunRequest g;
+    g.set_name("runs/" + huge_id);
+    v1::Run got;
+    auto c2 = test::deadline_ctx();
+    const auto gs = srv.stub().GetRun(c2.get(), g, &got);
+    ASSERT_TRUE(gs.ok()) << gs.error_code() << " " << gs.error_message();
+    check_cut(got.summary(), "GetRun");
+    EXPECT_TRUE(got.scenario().SerializeAsString() == ok.SerializeAsString());  // the scenario is not what gives way
+    // The result stream ends with the cut summary; the watch of an ended run with its final update.
+    v1::GetRunResultRequest rr;
+    rr.set_name("runs/" + huge_id);
+    auto c3 = test::deadline_ctx();
+    auto reader = srv.stub().GetRunResult(c3.get(), rr);
+    v1::GetRunResultResponse msg;
+    bool have_summary = false;
+    while (reader->Read(&msg))
+      if (msg.has_summary()) {
+        have_summary = true;
+        check_cut(msg.summary(), "GetRunResult");
+      }
+    const auto fs = reader->Finish();
+    ASSERT_TRUE(fs.ok()) << fs.error_code() << " " << fs.error_message();
+    EXPECT_TRUE(have_summary);
+    v1::WatchRunRequest w;
+    w.set_name("runs/" + huge_id);
+    auto c4 = test::deadline_ctx();
+    auto watch = srv.stub().WatchRun(c4.get(), w);
+    v1::WatchRunResponse wm;
+    bool ended = false;
+    while (watch->Read(&wm)) ended |= wm.has_update() && wm.update().state() == v1::Run::DONE;
+    const auto ws = watch->Finish();
+    ASSERT_TRUE(ws.ok()) << ws.error_code() << " " << ws.error_message();
+    EXPECT_TRUE(ended);
+  }
+  // The stored bytes are kept as they were.
+  std::string err;
+  auto store = server::Store::open(dir + "/data", server::Store::Sync::kNormal, err);
+  ASSERT_TRUE(store) << err;
+  const auto rec = store->get(huge_id);
+  ASSERT_TRUE(rec);
+  EXPECT_TRUE(rec->summary == stored_summary);
 }
 
 // ---------------------------------------------------------------- item 10: request_id per owner

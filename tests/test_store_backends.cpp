@@ -606,6 +606,23 @@ TEST(RedactUri, OnlyAnAllowListOfUriPartsIsShown) {
   EXPECT_EQ(redact_uri("postgresql://cap@h/d\x1b[2J").find('\x1b'), std::string::npos);
 }
 
+TEST(RedactUri, LibpqsParseErrorsNeverEchoTheUrisValues) {
+  // libpq's URI parser quotes the piece it could not read ("invalid percent-encoded token:
+  // \"SECRET%zz\""): a malformed escape after a password must not carry the password into the error.
+  for (const std::string uri : {"postgresql://cap@127.0.0.1/db?password=SECRET%zz", "postgresql://cap:SECRET%zz@127.0.0.1/db",
+                                "postgresql://cap@127.0.0.1/db?sslpassword=SECRET%zz", "postgresql://cap@127.0.0.1/db?options=SECRET%zz",
+                                "postgresql://cap@[::1/db?password=SECRET"}) {
+    StoreOptions o;
+    o.uri = uri;
+    std::string err;
+    EXPECT_FALSE(open_store(o, err)) << uri;  // refused while parsing: nothing is contacted
+    EXPECT_NE(err.find("not a valid PostgreSQL URI"), std::string::npos) << uri << " -> " << err;
+    EXPECT_EQ(err.find("SECRET"), std::string::npos) << uri << " -> " << err;
+  }
+  EXPECT_EQ(redact_uri_parse_error("invalid percent-encoded token: \"SECRET%zz\""), "invalid percent-encoded token: \"***\"");
+  EXPECT_EQ(redact_uri_parse_error("unterminated \"SECRET"), "unterminated \"***");
+}
+
 TEST_F(PostgresOnly, PasswordsAreRefusedInTheUriAndNeverEchoed) {
   StoreOptions o;
   o.uri = "postgresql://postgres:s3cret-pw@127.0.0.1:1/db?sslmode=disable";

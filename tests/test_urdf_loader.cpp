@@ -720,6 +720,30 @@ std::string named_joint_robot(const std::string& head, const std::string& jname)
   return head + "<robot name=\"t\">\n" + link("b") + link("c") + joint(jname, "revolute", "b", "c") + "</robot>\n";
 }
 
+// Names are repeated in every summary, JointState and TF frame: one 340 KB joint name made a
+// run whose summary (5 MB) no reply could carry. At most urdf_io::kMaxUrdfNameBytes, counted after
+// character references are decoded; the error echoes a prefix, not the name.
+TEST(UrdfText, NamesHaveALengthBound) {
+  const std::string at_bound(urdf_io::kMaxUrdfNameBytes, 'j');
+  spatial::SpatialModel m;
+  std::vector<UrdfError> errors;
+  ASSERT_TRUE(load_urdf(named_joint_robot("", at_bound), m, errors)) << all(errors);
+  EXPECT_EQ(m.joint_names[1], at_bound);
+  // One byte over, as ASCII, as a two-byte character, and as references that decode past it.
+  std::string decoded_over;
+  for (std::size_t i = 0; i < urdf_io::kMaxUrdfNameBytes / 2 + 1; ++i) decoded_over += "&#x141;";  // 2 bytes each
+  for (const std::string& name : {at_bound + "j", std::string(urdf_io::kMaxUrdfNameBytes - 1, 'j') + "\xC5\x81", decoded_over,
+                                  std::string(340000, 'j')}) {
+    EXPECT_FALSE(load_urdf(named_joint_robot("", name), m, errors)) << name.size();
+    EXPECT_NE(all(errors).find("bytes: at most " + std::to_string(urdf_io::kMaxUrdfNameBytes)), std::string::npos) << all(errors);
+    EXPECT_LT(all(errors).size(), 1024u) << "the error echoes the whole name";
+  }
+  // Links and the robot too.
+  EXPECT_FALSE(load_urdf("<robot name=\"" + std::string(200, 'r') + "\">" + link(std::string(200, 'b')) + "</robot>", m, errors));
+  EXPECT_NE(all(errors).find("robot '"), std::string::npos) << all(errors);
+  EXPECT_NE(all(errors).find("link '"), std::string::npos) << all(errors);
+}
+
 TEST(UrdfText, CharacterReferencesAreDecodedAsUtf8WhateverTheDeclaration) {
   // Without a declaration TinyXML reads "legacy": &#xFF; was the lone byte
   // 0xFF, &#x141; was 'A'. Both parses must now read the characters.

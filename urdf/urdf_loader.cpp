@@ -299,6 +299,9 @@ std::string decode_references(std::string_view s, std::string& out) {
 
 /// "" if a name of the model is printable text, else why not.
 std::string name_problem(const std::string& name) {
+  if (name.size() > kMaxUrdfNameBytes)
+    return "the name has " + std::to_string(name.size()) + " bytes: at most " + std::to_string(kMaxUrdfNameBytes) +
+           " are accepted";
   if (const std::size_t at = text::control_at(name); at != std::string::npos) {
     std::uint32_t cp = 0;
     text::utf8_length(name, at, cp);
@@ -761,11 +764,13 @@ bool load_urdf(const std::string& urdf_text, spatial::SpatialModel& out, std::ve
     out.name = model->getName();
     // Names travel into protobuf strings, figures, pages and topics: printable text only.
     if (const std::string why = name_problem(out.name); !why.empty())
-      err.add("robot '" + text::escape_control(out.name) + "'", why);
+      err.add("robot '" + text::escape_control(text::utf8_prefix(out.name, 80)) + "'", why);
     for (const auto& [name, link] : model->links_)
-      if (const std::string why = name_problem(name); !why.empty()) err.add(link_el(text::escape_control(name)), why);
+      if (const std::string why = name_problem(name); !why.empty())
+        err.add(link_el(text::escape_control(text::utf8_prefix(name, 80))), why);
     for (const auto& [name, joint] : model->joints_)
-      if (const std::string why = name_problem(name); !why.empty()) err.add(joint_el(text::escape_control(name)), why);
+      if (const std::string why = name_problem(name); !why.empty())
+        err.add(joint_el(text::escape_control(text::utf8_prefix(name, 80))), why);
     if (err.any()) return false;
 
     // 5. Joints on their own (then on: the walk needs none of them valid, so

@@ -16,6 +16,10 @@ inline constexpr std::size_t kMaxUrdfBytes = 1024 * 1024;
 /// them moving). urdfdom recurses once per link along a chain; this bounds its
 /// stack depth (a 1 MiB chain of ~10^4 fixed links needs ~15,600 frames).
 inline constexpr std::size_t kMaxUrdfJoints = 1024;
+/// At most this many bytes in a robot, link or joint name: names are repeated in every
+/// run summary, every MCAP JointState and TF frame, every figure, so their length bounds
+/// what a run's outputs weigh (the longest name of the field URDFs here has 28).
+inline constexpr std::size_t kMaxUrdfNameBytes = 128;
 
 struct UrdfError {
   std::string element;  ///< e.g. "link 'arm_3'", "joint 'wrist'", "robot"

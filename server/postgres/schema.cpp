@@ -91,7 +91,7 @@ std::unique_ptr<PostgresStore> PostgresStore::open(const StoreOptions& o, std::s
   char* perr = nullptr;
   PQconninfoOption* opts = PQconninfoParse(o.uri.c_str(), &perr);
   if (!opts) {
-    error = "--store " + s->redacted_ + ": not a valid PostgreSQL URI" + (perr ? ": " + redact_uri(trim(perr)) : "");
+    error = "--store " + s->redacted_ + ": not a valid PostgreSQL URI" + (perr ? ": " + redact_uri_parse_error(trim(perr)) : "");
     PQfreemem(perr);
     return nullptr;
   }
