@@ -38,6 +38,24 @@ using namespace capture;
 
 namespace {
 
+/// Text from a file, a folder's name, a run or the command line, as the terminal gets it: C0, DEL and C1
+/// controls (ESC starts a terminal sequence) and bytes that are not UTF-8 escaped (io::escape_control).
+/// Every print of such text goes through it (docs/security.md "Data as log lines and terminal control").
+std::string shown(std::string_view s) { return io::escape_control(s); }
+
+/// Multi-line text (the statistics table): each line shown(), its line ends kept.
+std::string shown_lines(std::string_view s) {
+  std::string out;
+  for (std::size_t pos = 0; pos < s.size();) {
+    const std::size_t nl = s.find('\n', pos);
+    const std::size_t end = nl == std::string_view::npos ? s.size() : nl;
+    out += shown(s.substr(pos, end - pos));
+    if (nl != std::string_view::npos) out += '\n';
+    pos = end + 1;
+  }
+  return out;
+}
+
 /// "held", "lost@<t>" (the capture left the hold band at t [s]) or "-"
 /// (not captured, or the run ended before the hold time).
 std::string hold_status(const v1::RunSummary& s) {
@@ -61,12 +79,12 @@ bool load(const std::string& path, v1::Scenario& sc, std::vector<io::FieldError>
     return false;
   }
   if (io::FieldError fe; !io::resolve_urdf_file(sc, fs::path(path).parent_path().string(), io::robots_dir(g_robots), fe)) {
-    std::cerr << path << ": " << io::escape_control(fe.to_string()) << "\n";
+    std::cerr << shown(path) << ": " << io::escape_control(fe.to_string()) << "\n";
     return false;
   }
   std::vector<io::FieldError> local;
   const auto errors = io::validate(sc, warnings != nullptr ? *warnings : local);
-  for (const auto& e : errors) std::cerr << path << ": " << io::escape_control(e.to_string()) << "\n";
+  for (const auto& e : errors) std::cerr << shown(path) << ": " << io::escape_control(e.to_string()) << "\n";
   return errors.empty();
 }
 
@@ -83,12 +101,12 @@ std::FILE* open_csv(const std::string& out, fs::path& csv, bool keep = true) {
   std::error_code ec;
   fs::create_directories(out, ec);
   if (ec) {
-    std::cerr << "capture-sim: cannot create " << out << ": " << ec.message() << "\n";
+    std::cerr << "capture-sim: cannot create " << shown(out) << ": " << ec.message() << "\n";
     return nullptr;
   }
   csv = keep ? fs::path(out) / "trajectory.csv" : fs::path("/dev/null");
   std::FILE* f = std::fopen(csv.c_str(), "wb");
-  if (!f) std::cerr << "capture-sim: cannot write " << csv << "\n";
+  if (!f) std::cerr << "capture-sim: cannot write " << shown(csv.string()) << "\n";
   return f;
 }
 
@@ -102,7 +120,7 @@ bool write_results(const std::string& out, const v1::Scenario& msg, const v1::Ru
   timing += ",\n  \"stages\": " + std::to_string(stages) + "\n}\n";
   if (!write_file(fs::path(out) / "summary.json", io::summary_json(summary)) || !write_file(fs::path(out) / "timing.json", timing) ||
       !write_file(fs::path(out) / "scenario.json", io::message_json(msg))) {
-    std::cerr << "capture-sim: cannot write the summary in " << out << "\n";
+    std::cerr << "capture-sim: cannot write the summary in " << shown(out) << "\n";
     return false;
   }
   return true;
@@ -126,7 +144,7 @@ int run_spatial_to_dir(const v1::Scenario& msg, const std::string& out, double r
   const spatial::SpatialSummary& s = sim.run(sink);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   if (std::fclose(f) != 0) {
-    std::cerr << "capture-sim: error writing " << csv << "\n";
+    std::cerr << "capture-sim: error writing " << shown(csv.string()) << "\n";
     return 1;
   }
   summary = io::to_proto(s, sim.scenario());
@@ -134,12 +152,12 @@ int run_spatial_to_dir(const v1::Scenario& msg, const std::string& out, double r
   if (!quiet && sim.scenario().method == spatial::SpatialMethod::kOpenLoop)
     std::printf("%s: %s, OPEN_LOOP, %d joints, max|T|=%.3g N m, max|F|=%.3g N, attitude drift=%.3g rad, "
                 "momentum drift=%.3g kg m/s, %.3g kg m^2/s\n",
-                msg.name().c_str(), summary.outcome().c_str(), sim.scenario().model.n, s.max_abs_reaction_torque,
+                shown(msg.name()).c_str(), summary.outcome().c_str(), sim.scenario().model.n, s.max_abs_reaction_torque,
                 s.max_abs_reaction_force, s.base_attitude_drift, s.linear_momentum_drift, s.angular_momentum_drift);
   else if (!quiet)
     std::printf("%s: %s, %s/%s, task %s, reaction %s, %d joints, captured=%s t_capture=%.4g s, hold=%s, "
                 "max|T|=%.3g N m, max|F|=%.3g N, attitude drift=%.3g rad\n",
-                msg.name().c_str(), summary.outcome().c_str(), summary.method().c_str(), summary.solver().c_str(),
+                shown(msg.name()).c_str(), summary.outcome().c_str(), summary.method().c_str(), summary.solver().c_str(),
                 summary.task().c_str(), summary.reaction_axes().c_str(), sim.scenario().model.n,
                 s.captured ? "yes" : "no", s.capture_time, hold_status(summary).c_str(), s.max_abs_reaction_torque,
                 s.max_abs_reaction_force, s.base_attitude_drift);
@@ -153,7 +171,7 @@ int run_spatial_to_dir(const v1::Scenario& msg, const std::string& out, double r
   if (!quiet && s.grasp.made)  // capture.grasp_model: the contact's figures
     std::printf("%s: grasp %s at t=%.4g s: |dv|=%.3g m/s |dw|=%.3g rad/s,%s %s %.3g J, peak |f|=%.3g N |n|=%.3g N m, "
                 "%s\n",
-                msg.name().c_str(), summary.grasp_model().c_str(), s.grasp.time, s.grasp.relative_velocity.norm(),
+                shown(msg.name()).c_str(), summary.grasp_model().c_str(), s.grasp.time, s.grasp.relative_velocity.norm(),
                 s.grasp.relative_omega.norm(), impulse, rigid ? "energy lost" : "damper loss", s.grasp.energy_lost,
                 s.grasp.peak_force, s.grasp.peak_torque, s.grasp.lost ? lost_at : "held to the end");
   if (!quiet && s.grasp.made && sim.scenario().attitude.enabled) {  // attitude_control: the wheels' figures
@@ -162,12 +180,12 @@ int run_spatial_to_dir(const v1::Scenario& msg, const std::string& out, double r
     if (w.at_rest) std::snprintf(rest, sizeof rest, "at rest %.4g s after contact", w.time_to_rest);
     std::printf("%s: %s, wheels: %s, peak attitude error %.3g rad, peak wheel momentum %.3g of %.3g N m s, peak "
                 "torque %.3g of %.3g N m, %d saturation events\n",
-                msg.name().c_str(), spatial::to_string(sim.scenario().post_capture.method), rest, w.peak_attitude_error,
+                shown(msg.name()).c_str(), spatial::to_string(sim.scenario().post_capture.method), rest, w.peak_attitude_error,
                 w.peak_wheel_momentum, w.wheel_momentum_capacity, w.peak_wheel_torque, w.wheel_torque_capacity,
                 w.saturation_events);
   }
   if (s.outcome == Outcome::kFailed) {
-    if (!quiet) std::cerr << msg.name() << ": run FAILED: " << s.failure.data() << "\n";
+    if (!quiet) std::cerr << shown(msg.name()) << ": run FAILED: " << shown(s.failure.data()) << "\n";
     return 2;
   }
   return 0;
@@ -192,18 +210,18 @@ int run_to_dir(const v1::Scenario& msg, const std::string& out, double rtf, v1::
   const Summary& s = sim.run(sink);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   if (std::fclose(f) != 0) {
-    std::cerr << "capture-sim: error writing " << csv << "\n";
+    std::cerr << "capture-sim: error writing " << shown(csv.string()) << "\n";
     return 1;
   }
   summary = io::to_proto(s, sc);
   if (!write_results(out, msg, summary, wall, s.final_time, s.stages)) return 1;
   if (!quiet)
     std::printf("%s: %s, %s/%s, captured=%s t_capture=%.4g s, hold=%s, max|T|=%.3g N m, attitude drift=%.3g rad\n",
-                msg.name().c_str(), summary.outcome().c_str(), summary.method().c_str(), summary.solver().c_str(),
+                shown(msg.name()).c_str(), summary.outcome().c_str(), summary.method().c_str(), summary.solver().c_str(),
                 s.captured ? "yes" : "no", s.capture_time, hold_status(summary).c_str(), s.max_abs_reaction_torque,
                 s.base_attitude_drift);
   if (s.outcome == Outcome::kFailed) {
-    if (!quiet) std::cerr << msg.name() << ": run FAILED: " << s.failure.data() << "\n";
+    if (!quiet) std::cerr << shown(msg.name()) << ": run FAILED: " << shown(s.failure.data()) << "\n";
     return 2;
   }
   return 0;
@@ -219,7 +237,7 @@ int write_mcap(const std::string& out, const std::string& mcap) {
     return 1;
   }
   const double ms = 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::printf("%s: MCAP, %zu rows, %zu messages, %zu bytes, written in %.1f ms\n", mcap.c_str(), st.rows, st.messages,
+  std::printf("%s: MCAP, %zu rows, %zu messages, %zu bytes, written in %.1f ms\n", shown(mcap).c_str(), st.rows, st.messages,
               st.bytes, ms);
   return 0;
 }
@@ -235,7 +253,7 @@ int cmd_run(const std::string& file, const std::string& out, double rtf, const s
     v1::Scenario paced = msg;
     paced.mutable_sim()->set_realtime_factor(rtf);
     const auto errors = io::validate(paced);
-    for (const auto& e : errors) std::cerr << "--realtime-factor: " << e.to_string() << "\n";
+    for (const auto& e : errors) std::cerr << "--realtime-factor: " << shown(e.to_string()) << "\n";
     if (!errors.empty()) return 1;
   }
   if (msg.name().empty()) msg.set_name(file);
@@ -257,12 +275,12 @@ std::string point_dir(const std::string& out, long k) {
 bool load_sweep(const std::string& file, v1::Sweep& sw) {
   std::string text, err;
   if (!io::read_file(file, text, err)) {
-    std::cerr << "capture-sim: " << err << "\n";
+    std::cerr << "capture-sim: " << shown(err) << "\n";
     return false;
   }
   io::FieldError fe;
   if (!io::parse_json_strict(text, sw, fe)) {
-    std::cerr << file << ": invalid sweep JSON: " << io::escape_control(fe.to_string()) << "\n";
+    std::cerr << shown(file) << ": invalid sweep JSON: " << io::escape_control(fe.to_string()) << "\n";
     return false;
   }
   return true;
@@ -334,13 +352,13 @@ int merge(const v1::Sweep& sw, const std::string& out) {
   const v1::SweepStatistics st = io::sweep_statistics(sw, results);
   if (!write_file(fs::path(out) / "sweep.csv", csv) ||
       !write_file(fs::path(out) / "statistics.json", io::statistics_json(st))) {
-    std::cerr << "capture-sim: cannot write " << out << "/sweep.csv, statistics.json\n";
+    std::cerr << "capture-sim: cannot write " << shown(out) << "/sweep.csv, statistics.json\n";
     return 1;
   }
-  std::printf("%s", io::statistics_table(st).c_str());
-  if (ns > 1) std::printf("%s/sweep.csv: %ld points x %d solvers, %ld missing runs\n", out.c_str(), n, ns, missing);
-  else std::printf("%s/sweep.csv: %ld points, %ld missing\n", out.c_str(), n, missing);
-  std::printf("%s/statistics.json\n", out.c_str());
+  std::printf("%s", shown_lines(io::statistics_table(st)).c_str());  // failure reasons come from summary files
+  if (ns > 1) std::printf("%s/sweep.csv: %ld points x %d solvers, %ld missing runs\n", shown(out).c_str(), n, ns, missing);
+  else std::printf("%s/sweep.csv: %ld points, %ld missing\n", shown(out).c_str(), n, missing);
+  std::printf("%s/statistics.json\n", shown(out).c_str());
   return missing ? 1 : 0;
 }
 
@@ -361,7 +379,7 @@ int cmd_sweep(const std::string& file, const std::string& out, long index, int j
   v1::Sweep sw;
   if (!load_sweep(file, sw)) return 1;
   const auto errors = io::prepare_sweep(sw, fs::path(file).parent_path().string(), io::robots_dir(g_robots));
-  for (const auto& e : errors) std::cerr << file << ": " << e.to_string() << "\n";
+  for (const auto& e : errors) std::cerr << shown(file) << ": " << shown(e.to_string()) << "\n";
   if (!errors.empty()) return 1;
   const long n = io::sweep_size(sw);
   if (index >= n) {
@@ -394,7 +412,7 @@ int cmd_plot(const std::vector<std::string>& dirs, const std::string& out) {
   std::string err;
   for (std::size_t i = 0; i < dirs.size(); ++i)
     if (!plot::load_run(dirs[i], runs[i], err)) {
-      std::cerr << "capture-sim: " << err << "\n";
+      std::cerr << "capture-sim: " << shown(err) << "\n";
       return 1;
     }
   std::set<std::string> used;
@@ -406,17 +424,17 @@ int cmd_plot(const std::vector<std::string>& dirs, const std::string& out) {
     for (int k = 2; !used.insert(sub).second; ++k) sub = base + "_" + std::to_string(k);
     const std::string d = dirs.size() == 1 ? out : (fs::path(out) / sub).string();
     if (!plot::render_run(r, d, err)) {
-      std::cerr << "capture-sim: " << err << "\n";
+      std::cerr << "capture-sim: " << shown(err) << "\n";
       return 1;
     }
-    std::printf("%s: strobe, abscissa, joints, capture_error (.png, .svg) in %s\n", r.label.c_str(), d.c_str());
+    std::printf("%s: strobe, abscissa, joints, capture_error (.png, .svg) in %s\n", shown(r.label).c_str(), shown(d).c_str());
   }
   if (runs.size() > 1) {
     if (!plot::render_comparison(runs, out, err)) {
-      std::cerr << "capture-sim: " << err << "\n";
+      std::cerr << "capture-sim: " << shown(err) << "\n";
       return 1;
     }
-    std::printf("comparison: %s/compare.png, compare.svg\n", out.c_str());
+    std::printf("comparison: %s/compare.png, compare.svg\n", shown(out).c_str());
   }
   return 0;
 }
@@ -426,7 +444,7 @@ bool load_recorded_sweep(const std::string& dir, v1::Sweep& sw) {
   const std::string file = (fs::path(dir) / "sweep.json").string();
   if (!load_sweep(file, sw)) return false;
   const auto errors = io::prepare_sweep(sw, dir, io::robots_dir(g_robots));
-  for (const auto& e : errors) std::cerr << file << ": " << io::escape_control(e.to_string()) << "\n";
+  for (const auto& e : errors) std::cerr << shown(file) << ": " << io::escape_control(e.to_string()) << "\n";
   return errors.empty();
 }
 
@@ -442,8 +460,8 @@ int cmd_plot_sweep(const std::string& dir, const std::string& fig, std::vector<s
     std::cerr << "capture-sim: " << io::escape_control(err) << "\n";
     return 1;
   }
-  std::printf("%s: campaign_histograms", fig.c_str());
-  for (const auto& y : scatter) std::printf(", campaign_scatter_%s", y.c_str());
+  std::printf("%s: campaign_histograms", shown(fig).c_str());
+  for (const auto& y : scatter) std::printf(", campaign_scatter_%s", shown(y).c_str());
   std::printf(" (.png, .svg) from %zu runs%s\n", results.size(),
               missing ? (", " + std::to_string(missing) + " missing").c_str() : "");
   return 0;
@@ -480,13 +498,13 @@ int cmd_map(const std::string& file, const std::string& out, const MapOptions& o
   map::Request rq;
   std::string err;
   bool ok = map::parse_axis("--x", o.x, rq.x, err);
-  if (!ok) std::cerr << "capture-sim: " << err << "\n";
+  if (!ok) std::cerr << "capture-sim: " << shown(err) << "\n";
   if (!map::parse_axis("--y", o.y, rq.y, err)) {
-    std::cerr << "capture-sim: " << err << "\n";
+    std::cerr << "capture-sim: " << shown(err) << "\n";
     ok = false;
   }
   if (!map::parse_solvers(o.solvers, rq.solvers, err)) {
-    std::cerr << "capture-sim: " << err << "\n";
+    std::cerr << "capture-sim: " << shown(err) << "\n";
     ok = false;
   }
   if (!ok) return 1;
@@ -513,7 +531,7 @@ int cmd_map(const std::string& file, const std::string& out, const MapOptions& o
   std::error_code ec;
   fs::create_directories(out, ec);
   if (ec) {
-    std::cerr << "capture-sim: cannot create " << out << ": " << ec.message() << "\n";
+    std::cerr << "capture-sim: cannot create " << shown(out) << ": " << ec.message() << "\n";
     return 1;
   }
   // The recorded sweep: a folder of another map (or sweep) is refused, not mixed with this one.
@@ -522,12 +540,12 @@ int cmd_map(const std::string& file, const std::string& out, const MapOptions& o
   if (fs::exists(recorded)) {
     std::string text;
     if (!io::read_file(recorded.string(), text, err) || text != sweep_text) {
-      std::cerr << "capture-sim: --out " << out << " holds another map or sweep (its sweep.json differs from this map's): "
+      std::cerr << "capture-sim: --out " << shown(out) << " holds another map or sweep (its sweep.json differs from this map's): "
                 << "choose another folder, or remove it\n";
       return 1;
     }
   } else if (!write_file(recorded, sweep_text)) {
-    std::cerr << "capture-sim: cannot write " << recorded << "\n";
+    std::cerr << "capture-sim: cannot write " << shown(recorded.string()) << "\n";
     return 1;
   }
   if (o.index >= 0) {  // one cell, as a Kubernetes Indexed Job completion; a later map call gathers
@@ -567,10 +585,10 @@ int cmd_map(const std::string& file, const std::string& out, const MapOptions& o
     }
   if (!write_file(fs::path(out) / "map.csv", map::map_csv(m, cells)) ||
       !write_file(fs::path(out) / "map.json", map::map_json(m, missing))) {
-    std::cerr << "capture-sim: cannot write " << out << "/map.csv, map.json\n";
+    std::cerr << "capture-sim: cannot write " << shown(out) << "/map.csv, map.json\n";
     return 1;
   }
-  std::printf("%s/map.csv: %zu x %zu cells x %d solvers, %ld runs in %.1f s (--jobs %d)%s, %ld missing\n", out.c_str(),
+  std::printf("%s/map.csv: %zu x %zu cells x %d solvers, %ld runs in %.1f s (--jobs %d)%s, %ld missing\n", shown(out).c_str(),
               m.xs.size(), m.ys.size(), ns, (n - resumed) * ns, wall, o.jobs,
               resumed ? (", " + std::to_string(resumed) + " cells already run").c_str() : "", missing);
   if (const int rs = map::region_solver(m); rs >= 0) {
@@ -578,7 +596,7 @@ int cmd_map(const std::string& file, const std::string& out, const MapOptions& o
     for (const auto& c : cells) in += c.solver == rs && c.reactionless;
     std::printf("%s reactionless (captured, peak |T| <= %g N m) in %ld of %ld cells\n", m.solvers[rs].c_str(), m.threshold, in, n);
   }
-  std::printf("%s/map.json\n", out.c_str());
+  std::printf("%s/map.json\n", shown(out).c_str());
   // The figures: as capture-sim plot draws them; without gnuplot the map files stand alone.
   std::vector<plot::Script> scripts;
   if (!map::map_scripts(m, cells, scripts, err)) {  // a label gnuplot must not see: nothing drawn
@@ -587,7 +605,7 @@ int cmd_map(const std::string& file, const std::string& out, const MapOptions& o
   }
   if (!plot::gnuplot_available()) {
     std::cerr << "capture-sim: figures skipped: gnuplot is not on PATH (Debian package gnuplot-nox); "
-              << out << "/map.csv and map.json are written\n";
+              << shown(out) << "/map.csv and map.json are written\n";
     return merged == 0 && missing == 0 ? 0 : 1;
   }
   for (int j = 0; j < ns; ++j)
@@ -607,7 +625,7 @@ int cmd_map(const std::string& file, const std::string& out, const MapOptions& o
       std::cerr << "capture-sim: " << io::escape_control(err) << "\n";
       return 1;
     }
-  std::printf("%s:", out.c_str());
+  std::printf("%s:", shown(out).c_str());
   for (std::size_t i = 0; i < scripts.size(); ++i) std::printf("%s %s", i ? "," : "", scripts[i].name.c_str());
   std::printf(" (.png, .svg)\n");
   return merged == 0 && missing == 0 ? 0 : 1;
@@ -623,7 +641,7 @@ int cmd_compare(const std::vector<std::string>& dirs) {
     std::string text, err;
     v1::RunSummary s;
     if (!io::read_file((fs::path(d) / "summary.json").string(), text, err) || !io::parse_summary_json(text, s, err)) {
-      std::cerr << "capture-sim: " << d << ": " << err << "\n";
+      std::cerr << "capture-sim: " << shown(d) << ": " << shown(err) << "\n";
       rc = 1;
       continue;
     }
@@ -636,8 +654,8 @@ int cmd_compare(const std::vector<std::string>& dirs) {
   if (any_spatial) std::printf(" %13s", "|w|_end[r/s]");
   std::printf(" %11s\n", "travel[rad]");
   for (const auto& [d, s] : runs) {
-    std::printf("%-34s %-10s %-10s %-5s %8.3f %-12s %11.3g %11.3g %11.3g %11.3g %9.3f ", fs::path(d).filename().c_str(),
-                s.method().c_str(), s.solver().c_str(), s.captured() ? "yes" : "no", s.capture_time(),
+    std::printf("%-34s %-10s %-10s %-5s %8.3f %-12s %11.3g %11.3g %11.3g %11.3g %9.3f ", shown(fs::path(d).filename().string()).c_str(),
+                shown(s.method()).c_str(), shown(s.solver()).c_str(), s.captured() ? "yes" : "no", s.capture_time(),
                 hold_status(s).c_str(), s.capture_position_error(), s.capture_velocity_error(),
                 s.max_abs_reaction_torque(), s.base_attitude_drift(), s.ee_path_length());
     if (!spatial(s)) std::printf("%11.3g", s.final_base_rate());
@@ -646,7 +664,7 @@ int cmd_compare(const std::vector<std::string>& dirs) {
       if (spatial(s)) std::printf(" %13.3g", s.final_base_rate());
       else std::printf(" %13s", "-");
     }
-    std::printf(" %11.4f%s\n", s.joint_travel(), s.outcome() == "COMPLETED" ? "" : ("  " + s.outcome()).c_str());
+    std::printf(" %11.4f%s\n", s.joint_travel(), s.outcome() == "COMPLETED" ? "" : ("  " + shown(s.outcome())).c_str());
   }
   return rc;
 }
@@ -729,10 +747,10 @@ int main(int argc, char** argv) {
     v1::Scenario sc;
     std::vector<io::FieldError> warnings;
     const bool ok = load(file, sc, &warnings);
-    for (const auto& w : warnings) std::cerr << file << ": warning: " << io::escape_control(w.to_string()) << "\n";
+    for (const auto& w : warnings) std::cerr << shown(file) << ": warning: " << io::escape_control(w.to_string()) << "\n";
     if (!ok) return 1;
     if (strict && !warnings.empty()) {
-      std::cerr << file << ": --strict: " << warnings.size() << " warning(s) count as errors\n";
+      std::cerr << shown(file) << ": --strict: " << warnings.size() << " warning(s) count as errors\n";
       return 1;
     }
     if (io::is_spatial(sc)) {
@@ -740,21 +758,21 @@ int main(int argc, char** argv) {
       if (sc.capture().method() != v1::Capture::OPEN_LOOP) {
         const spatial::SpatialSimulator sim(io::to_spatial(sc));
         if (sim.finished()) {
-          std::cerr << file << ": plan: " << io::escape_control(sim.summary().failure.data()) << "\n";
+          std::cerr << shown(file) << ": plan: " << io::escape_control(sim.summary().failure.data()) << "\n";
           return 1;
         }
       }
-      std::printf("%s: valid\n", file.c_str());
+      std::printf("%s: valid\n", shown(file).c_str());
       return 0;
     }
     // The plan checks (parametric reachability, the LSEI plan search) run before the first step: a scenario
     // whose run would end FAILED there is not valid either.
     const Simulator sim(io::to_core(sc));
     if (sim.finished()) {
-      std::cerr << file << ": plan: " << io::escape_control(sim.summary().failure.data()) << "\n";
+      std::cerr << shown(file) << ": plan: " << io::escape_control(sim.summary().failure.data()) << "\n";
       return 1;
     }
-    std::printf("%s: valid\n", file.c_str());
+    std::printf("%s: valid\n", shown(file).c_str());
     return 0;
   }
   if (*cmp) return cmd_compare(dirs);

@@ -7,7 +7,9 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <map>
 #include <random>
+#include <tuple>
 
 namespace capture::io {
 namespace {
@@ -324,12 +326,22 @@ std::vector<FieldError> prepare_sweep(v1::Sweep& sweep, const std::string& sweep
   if (sweep.design() == v1::Sweep::MONTE_CARLO && sweep.samples() <= 0)
     e.push_back({"samples", "must be > 0 for MONTE_CARLO"});
   check_solvers(sweep, e);
+  // A field swept twice: the later parameter would silently override the earlier one at every point. Compared by
+  // what the paths resolve to in one copy of the base (the leaf's message, field and index), not by their text.
+  v1::Scenario swept = sweep.base();
+  std::map<std::tuple<const void*, const void*, int>, int> first_sweeper;
   for (int i = 0; i < sweep.parameters_size(); ++i) {
     const auto& p = sweep.parameters(i);
     const std::string path = "parameters[" + std::to_string(i) + "]";
     v1::Scenario probe = sweep.base();
     std::string err;
     if (!set_field(probe, p.field(), 0.0, err)) e.push_back({path + ".field", err});
+    if (Leaf leaf; err.empty() && resolve(swept, p.field(), leaf, err)) {
+      const auto [at, fresh] = first_sweeper.try_emplace({leaf.msg, leaf.field, leaf.indexed ? leaf.idx : -1}, i);
+      if (!fresh)
+        e.push_back({path + ".field", "'" + p.field() + "' is already swept by parameters[" + std::to_string(at->second) +
+                                          "] (each field once: give all its values in one parameter)"});
+    }
     const bool range = p.has_min() && p.has_max();
     if (range && !(std::isfinite(p.min()) && std::isfinite(p.max()) && p.min() <= p.max()))
       e.push_back({path, "min and max must be finite with min <= max"});

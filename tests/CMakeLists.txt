@@ -81,6 +81,9 @@ capture_test(test_sweep "unit" capture_scenario)
 capture_test(test_hostile "unit" capture_scenario)
 capture_test(test_api_docs "unit")
 capture_test(test_input_hardening "unit" capture_scenario)
+# capture-sim run, sweep and compare on hostile names: no raw control byte reaches the terminal.
+target_compile_definitions(test_input_hardening PRIVATE CAPTURE_SIM_BIN="$<TARGET_FILE:capture-sim>")
+add_dependencies(test_input_hardening capture-sim)
 
 # The CLI as a user runs it.
 set(SIM $<TARGET_FILE:capture-sim>)

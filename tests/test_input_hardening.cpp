@@ -12,6 +12,7 @@
 #include "scenario/statistics.h"
 #include "scenario/sweep.h"
 #include "text/utf8.h"
+#include "run_binary.h"
 
 #include <sys/stat.h>
 #include <unistd.h>
@@ -355,6 +356,114 @@ TEST(SweepPaths, ChoiceWeightsWhoseSumIsInfiniteAreRefused) {
   p->set_weights(0, 1.0);
   p->set_weights(1, 3.0);
   EXPECT_TRUE(io::prepare_sweep(sw, ".").empty());
+}
+
+// A field swept twice: the later parameter silently overrode the earlier at every point (GRID kp [2, 5] then
+// kp [3] ran both points at kp = 3). Refused naming both, judged by what the paths resolve to.
+TEST(SweepPaths, AFieldSweptTwiceIsRefusedNamingBothParameters) {
+  v1::Sweep sw = grid_sweep("capture.kp");
+  sw.mutable_parameters(0)->set_values(0, 2.0);
+  sw.mutable_parameters(0)->add_values(5.0);
+  auto* kd = sw.add_parameters();  // another field: fine
+  kd->set_field("capture.kd");
+  kd->add_values(1.0);
+  EXPECT_TRUE(io::prepare_sweep(sw, ".").empty()) << all(io::prepare_sweep(sw, "."));
+  auto* again = sw.add_parameters();
+  again->set_field("capture.kp");
+  again->add_values(3.0);
+  auto e = io::prepare_sweep(sw, ".");
+  EXPECT_TRUE(has_error(e, "parameters[2].field", "'capture.kp' is already swept by parameters[0]")) << all(e);
+  EXPECT_EQ(e.size(), 1u) << all(e);
+  // Spelled otherwise, the same leaf: an index with a leading zero.
+  v1::Sweep q = grid_sweep("initial_state.q[1]");
+  auto* q01 = q.add_parameters();
+  q01->set_field("initial_state.q[01]");
+  q01->add_values(2.0);
+  e = io::prepare_sweep(q, ".");
+  EXPECT_TRUE(has_error(e, "parameters[1].field", "already swept by parameters[0]")) << all(e);
+  q.mutable_parameters(1)->set_field("initial_state.q[0]");  // another element of the list: fine
+  EXPECT_TRUE(io::prepare_sweep(q, ".").empty()) << all(io::prepare_sweep(q, "."));
+  // RANDOM and MONTE_CARLO too; and 10,000 copies (each refused, naming the first).
+  v1::Sweep many = grid_sweep("capture.kp");
+  for (int i = 1; i < 10000; ++i) *many.add_parameters() = many.parameters(0);
+  e = io::prepare_sweep(many, ".");
+  EXPECT_TRUE(has_error(e, "parameters[9999].field", "already swept by parameters[0]"));
+  long dup = 0;
+  for (const auto& fe : e) dup += fe.rule.find("already swept by parameters[0]") != std::string::npos;
+  EXPECT_EQ(dup, 9999);
+  v1::Sweep mc;
+  *mc.mutable_base() = paper();
+  mc.set_design(v1::Sweep::MONTE_CARLO);
+  mc.set_samples(2);
+  for (int i = 0; i < 2; ++i) {
+    auto* p = mc.add_parameters();
+    p->set_field("capture.kp");
+    p->set_distribution(v1::SweepParameter::UNIFORM);
+    p->set_min(1);
+    p->set_max(2);
+  }
+  EXPECT_TRUE(has_error(io::prepare_sweep(mc, "."), "parameters[1].field", "already swept by parameters[0]"));
+}
+
+// ---------------------------------------------------------------- capture-sim: text from files reaches no terminal raw
+
+/// The first line of `s` holding a C0 control (other than the line end), DEL, a C1 control, a bidirectional
+/// control or a byte that is not UTF-8; "" if none.
+std::string raw_control_line(const std::string& s) {
+  std::size_t pos = 0;
+  while (pos < s.size()) {
+    const std::size_t nl = s.find('\n', pos);
+    const std::string line = s.substr(pos, nl == std::string::npos ? std::string::npos : nl - pos);
+    if (text::control_at(line) != std::string::npos || text::bidi_control_at(line) != std::string::npos ||
+        text::invalid_utf8_at(line) != std::string::npos)
+      return line;
+    if (nl == std::string::npos) break;
+    pos = nl + 1;
+  }
+  return "";
+}
+
+TEST(CaptureSimOutput, TextFromFilesIsEscapedOnTheTerminal) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("capture_sim_escapes_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const auto write = [](const fs::path& p, const std::string& text) { std::ofstream(p, std::ios::binary) << text; };
+  const auto sim = [&](std::vector<std::string> args) {
+    args.insert(args.begin(), CAPTURE_SIM_BIN);
+    return test::run_binary(args, dir, 120);
+  };
+  // ESC sequences (colour, window title ended by BEL), DEL, C1 CSI (U+009B) and U+202E in the name.
+  const std::string hostile = "\\u001b[31mRED\\u001b]0;TITLE\\u0007\\u007f\\u009b2J\\u202eEND";
+  std::string sc = edit(paper_json(), "\"name\": \"paper_t1_45deg_parametric_lse\"", "\"name\": \"" + hostile + "\"");
+  sc = edit(sc, "\"duration\": 20", "\"duration\": 0.5");
+  write(dir / "esc.json", sc);
+  const test::Ran run = sim({"run", "esc.json", "--out", "o"});
+  EXPECT_EQ(run.rc, 0) << run.err;
+  EXPECT_NE(run.out.find("\\x1b[31mRED\\x1b]0;TITLE\\x07\\x7f\\u009b2J\\u202eEND: COMPLETED"), std::string::npos) << run.out;
+  EXPECT_EQ(raw_control_line(run.out + run.err), "") << "raw control on the terminal (capture-sim run)";
+  // A sweep whose field path holds an ESC: the error echoes it escaped.
+  write(dir / "sweep.json", "{\"base_file\": \"esc.json\", \"design\": \"GRID\", \"parameters\": "
+                            "[{\"field\": \"capture.kp\\u001b[2J\", \"values\": [1]}]}");
+  const test::Ran sweep = sim({"sweep", "sweep.json", "--out", "s"});
+  EXPECT_EQ(sweep.rc, 1);
+  EXPECT_NE(sweep.err.find("parameters[0].field"), std::string::npos) << sweep.err;
+  EXPECT_EQ(raw_control_line(sweep.out + sweep.err), "") << "raw control on the terminal (capture-sim sweep)";
+  // compare: a folder named with an ESC whose summary.json holds controls in method, solver and outcome.
+  const std::string folder = "r\x1b[2J\xe2\x80\xae";
+  fs::create_directories(dir / folder);
+  write(dir / folder / "summary.json",
+        "{\"method\": \"\\u001b[31mFREE\", \"solver\": \"L\\u0007S\\u009b\", \"outcome\": \"\\u001b]0;X\\u0007\"}");
+  const test::Ran cmp = sim({"compare", folder, "o"});
+  EXPECT_EQ(cmp.rc, 0) << cmp.err;
+  EXPECT_NE(cmp.out.find("r\\x1b[2J\\u202e"), std::string::npos) << cmp.out;
+  EXPECT_NE(cmp.out.find("\\x1b[31mFREE"), std::string::npos) << cmp.out;
+  EXPECT_EQ(raw_control_line(cmp.out + cmp.err), "") << "raw control on the terminal (capture-sim compare)";
+  // A folder with no summary, named with controls: the error names it escaped.
+  const test::Ran missing = sim({"compare", "nothing\x1b[5m\x9b"});
+  EXPECT_EQ(missing.rc, 1);
+  EXPECT_EQ(raw_control_line(missing.out + missing.err), "") << "raw control on the terminal (compare, missing)";
+  fs::remove_all(dir);
 }
 
 // ---------------------------------------------------------------- input files: regular, bounded

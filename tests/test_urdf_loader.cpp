@@ -777,6 +777,45 @@ TEST(UrdfText, ReferencesToNoCharacterAndControlsInNamesAreRefusedNamingTheEleme
 }
 
 
+// A name no reader can see, or one that shows other than it is: empty, only white space, or holding a
+// bidirectional formatting control (U+202E shows "abc\u202Efed" as "abcdef"). Each refused naming the
+// element; the message escapes the control. ".." and "/" are data (names are never paths): accepted.
+TEST(UrdfText, EmptyBlankAndBidiNamesAreRefusedNamingTheElement) {
+  const auto refused_joint = [](const std::string& written, const std::string& rule) {
+    spatial::SpatialModel m;
+    std::vector<UrdfError> errors;
+    EXPECT_FALSE(load_urdf(named_joint_robot("", written), m, errors)) << written;
+    bool named = false;
+    for (const auto& e : errors) named |= e.element.rfind("joint '", 0) == 0 && e.rule.find(rule) != std::string::npos;
+    EXPECT_TRUE(named) << written << ": " << all(errors);
+    for (const auto& e : errors) {
+      EXPECT_EQ(text::control_at(e.to_string()), std::string::npos) << written;
+      EXPECT_EQ(text::bidi_control_at(e.to_string()), std::string::npos) << "the message holds the control: " << written;
+    }
+  };
+  refused_joint("", "empty");
+  for (const std::string blank : {" ", "   ", "&#xA0;", "&#x3000; ", "&#x2003;&#x2009;"}) refused_joint(blank, "white space");
+  for (const std::string bidi : {"&#x202A;", "&#x202B;", "&#x202C;", "&#x202D;", "&#x202E;", "&#x2066;", "&#x2067;",
+                                 "&#x2068;", "&#x2069;", "&#x200E;", "&#x200F;", "&#x61C;", "\xE2\x80\xAE"})
+    refused_joint("j" + bidi + "x", "bidirectional");
+  // The link and the robot are names too.
+  EXPECT_TRUE(has_error(rejected("<robot name=\"t\">" + link("") + "</robot>"), "link ''", "empty"));
+  EXPECT_TRUE(has_error(rejected("<robot name=\"t\">" + link(" ") + "</robot>"), "link ' '", "white space"));
+  EXPECT_TRUE(has_error(rejected("<robot name=\"t\">" + link("b&#x202E;c") + "</robot>"), "link 'b\\u202ec'",
+                        "bidirectional"));
+  EXPECT_TRUE(has_error(rejected("<robot name=\"\">" + link("b") + "</robot>"), "robot ''", "empty"));
+  EXPECT_TRUE(has_error(rejected("<robot name=\" \">" + link("b") + "</robot>"), "robot ' '", "white space"));
+  EXPECT_TRUE(has_error(rejected("<robot name=\"&#x2067;t\">" + link("b") + "</robot>"), "robot '\\u2067t'",
+                        "bidirectional"));
+  // Printable names with spaces inside, other scripts, "..", "/": accepted as they are.
+  for (const std::string ok : {"a b", " j", "j\xC5\x81", "\xD8\xB9\xD8\xB1\xD8\xA8", "..", "../../etc/passwd", "/", "a/b"}) {
+    spatial::SpatialModel m;
+    std::vector<UrdfError> errors;
+    ASSERT_TRUE(load_urdf(named_joint_robot("", ok), m, errors)) << ok << ": " << all(errors);
+    EXPECT_EQ(m.joint_names[1], ok);
+  }
+}
+
 // urdfdom 3.0.1 logs a bad value with the value inside console_bridge's printf format: a URDF with
 // "%n" in an origin crashed every process that loaded it (found by fuzz_scenario_json). No name,
 // value or text may hold '%', however written (a character reference too); comments may.

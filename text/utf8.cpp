@@ -50,7 +50,11 @@ void append_utf8(std::string& out, std::uint32_t cp) {
   }
 }
 
-std::size_t control_at(std::string_view s) {
+namespace {
+
+/// The offset of the first code point of `s` for which `pred` holds, or npos; bytes that are not UTF-8 are skipped.
+template <class Pred>
+std::size_t first_code_point(std::string_view s, Pred pred) {
   std::uint32_t cp = 0;
   for (std::size_t i = 0; i < s.size();) {
     const std::size_t n = utf8_length(s, i, cp);
@@ -58,10 +62,21 @@ std::size_t control_at(std::string_view s) {
       ++i;
       continue;
     }
-    if (is_control(cp)) return i;
+    if (pred(cp)) return i;
     i += n;
   }
   return std::string_view::npos;
+}
+
+}  // namespace
+
+std::size_t control_at(std::string_view s) { return first_code_point(s, is_control); }
+
+std::size_t bidi_control_at(std::string_view s) { return first_code_point(s, is_bidi_control); }
+
+bool is_blank(std::string_view s) {
+  return invalid_utf8_at(s) == std::string_view::npos &&
+         first_code_point(s, [](std::uint32_t cp) { return !is_white_space(cp); }) == std::string_view::npos;
 }
 
 std::string_view utf8_prefix(std::string_view s, std::size_t max_bytes) {
@@ -122,8 +137,9 @@ std::string escape_control(std::string_view s, bool json) {
         o += json ? "\\\"" : "\"";
         break;
       default:
-        // C0, DEL and C1 controls (ESC starts a terminal sequence, 0x9b is CSI).
-        if (cp < 0x20 || (cp >= 0x7f && cp <= 0x9f)) {
+        // C0, DEL and C1 controls (ESC starts a terminal sequence, 0x9b is CSI), and the bidirectional
+        // formatting controls (U+202E shows what follows reversed).
+        if (is_control(cp) || is_bidi_control(cp)) {
           std::snprintf(b, sizeof b, json ? "\\u%04x" : cp < 0x80 ? "\\x%02x" : "\\u%04x", static_cast<unsigned>(cp));
           o += b;
         } else {

@@ -297,16 +297,23 @@ std::string decode_references(std::string_view s, std::string& out) {
   return "";
 }
 
-/// "" if a name of the model is printable text, else why not.
+/// "" if a name of the model is printable text a reader sees as it is, else why not. ("..", "/" are data:
+/// names are never paths.)
 std::string name_problem(const std::string& name) {
-  if (const std::size_t at = text::control_at(name); at != std::string::npos) {
+  const auto code_at = [&](std::size_t at) {
     std::uint32_t cp = 0;
     text::utf8_length(name, at, cp);
     char code[16];
     std::snprintf(code, sizeof code, "U+%04X", static_cast<unsigned>(cp));
-    return std::string("the name holds the control character ") + code + " at byte " + std::to_string(at) +
-           " (C0, DEL and C1 controls are refused in names)";
-  }
+    return std::string(code) + " at byte " + std::to_string(at);
+  };
+  if (name.empty()) return "the name is empty (every robot, link and joint needs one)";
+  if (text::is_blank(name)) return "the name is only white space (every robot, link and joint needs a visible one)";
+  if (const std::size_t at = text::control_at(name); at != std::string::npos)
+    return "the name holds the control character " + code_at(at) + " (C0, DEL and C1 controls are refused in names)";
+  if (const std::size_t at = text::bidi_control_at(name); at != std::string::npos)
+    return "the name holds the bidirectional formatting control " + code_at(at) +
+           " (U+061C, U+200E, U+200F, U+202A..U+202E, U+2066..U+2069 reorder what a reader sees; refused in names)";
   return "";
 }
 

@@ -20,6 +20,8 @@ INVALID_ARGUMENT on a scenario is InvalidScenario, with the violations as
 from __future__ import annotations
 
 import json
+import math
+import numbers
 import os
 from typing import Any, Iterator
 
@@ -35,6 +37,20 @@ __all__ = ["Client", "CaptureError", "InvalidScenario", "Record", "scenario_mess
            "summary_dict"]
 
 _MAX_MESSAGE_BYTES = 4 << 20  # the server's limit (docs/service.md)
+_MAX_TIMEOUT = 1e8  # [s] (about 3 years): gRPC's deadline arithmetic overflows long before 1e300
+
+
+def _timeout(value, name: str = "timeout") -> float:
+    """A deadline [s]: a finite number in (0, 1e8], else ValueError naming it (never clamped: a NaN or 1e300
+    deadline made every call end DEADLINE_EXCEEDED at once)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{name}: expected a number of seconds, got {type(value).__name__}")
+    t = float(value)
+    if not (math.isfinite(t) and 0 < t <= _MAX_TIMEOUT):
+        raise ValueError(f"{name}: must be a finite number of seconds in (0, {_MAX_TIMEOUT:g}], got {value!r}")
+    return t
+
+
 _TERMINAL = ("DONE", "FAILED", "CANCELLED")
 
 
@@ -231,8 +247,8 @@ class Client:
         if token is None:
             token = os.environ.get("CAPTURE_TOKEN") or None
         self.address = address
-        self.timeout = float(timeout)
-        self.stream_timeout = float(stream_timeout)
+        self.timeout = _timeout(timeout)
+        self.stream_timeout = _timeout(stream_timeout, "stream_timeout")
         self.robots = robots
         self._metadata = (("authorization", "Bearer " + token),) if token else ()
         options = [("grpc.max_receive_message_length", _MAX_MESSAGE_BYTES),
@@ -258,15 +274,15 @@ class Client:
         return f"capture.Client({self.address!r})"
 
     def _unary(self, name: str, request, timeout: float | None = None):
+        timeout = self.timeout if timeout is None else _timeout(timeout)
         try:
-            return getattr(self._stub, name)(request, timeout=self.timeout if timeout is None else timeout,
-                                             metadata=self._metadata)
+            return getattr(self._stub, name)(request, timeout=timeout, metadata=self._metadata)
         except grpc.RpcError as e:
             raise _error(e, name) from None
 
     def _stream(self, name: str, request, timeout: float | None):
-        call = getattr(self._stub, name)(request, timeout=self.stream_timeout if timeout is None else timeout,
-                                         metadata=self._metadata)
+        timeout = self.stream_timeout if timeout is None else _timeout(timeout)
+        call = getattr(self._stub, name)(request, timeout=timeout, metadata=self._metadata)
         try:
             yield from call
         except grpc.RpcError as e:
@@ -335,6 +351,8 @@ class Client:
         returns GetRun. The samples come at the server's default rate and are
         dropped: WatchRunRequest has no "updates only" option (max_rate 0
         means 50 Hz)."""
+        if timeout is not None:
+            _timeout(timeout)  # before the first message is awaited
         for _ in self.watch(run, max_rate=None, timeout=timeout):
             pass
         return self.get(run)

@@ -189,12 +189,16 @@ class PyModel {
     auto p = spatial_model(m, opt);
     p->task_ = task_kind(task);
     p->axes_ = reaction_axes(axes);
+    // offset is checked whether or not end_effector is given: an argument is never ignored.
+    const Eigen::Vector3d ee_offset = offset.is_none() ? Eigen::Vector3d::Zero() : Eigen::Vector3d(to_vec(offset, "offset", 3));
+    if (!offset.is_none() && !end_effector)
+      throw pyb::value_error("offset: given without end_effector (the offset is in the end-effector link's frame)");
     if (end_effector) {
       const int f = m.find_frame(*end_effector);
       if (f < 0) throw pyb::value_error("end_effector: no link named '" + *end_effector + "' in the URDF");
       p->has_ee_ = true;
       p->ee_.frame = f;
-      if (!offset.is_none()) p->ee_.offset = to_vec(offset, "offset", 3);
+      if (!offset.is_none()) p->ee_.offset = ee_offset;
     }
     return p;
   }
@@ -293,6 +297,7 @@ class PyModel {
       spatial_problem(q, v, task);
       return pyb::make_tuple(mat_np(problem_->J), vec_np(problem_->b));
     }
+    planar_task(task);
     planar_eval(q, v, false);
     capture::generalized_jacobian(pm_, *pws_);
     return pyb::make_tuple(mat_np(pws_->J_star), vec_np(pws_->b_star));
@@ -303,6 +308,7 @@ class PyModel {
     if (urdf_) {
       spatial_problem(q, v, task);
     } else {
+      planar_task(task);
       planar_eval(q, v, false);
       capture::generalized_jacobian(pm_, *pws_);
       planar_ik_problem(*pws_, *problem_);
@@ -382,8 +388,13 @@ class PyModel {
       qdd = q_out;
       planar_ik_problem(*pws_, *problem_);
     }
+    const IkRowVec moment = problem_->R_moment * qdd + problem_->r_moment;
+    // Finite inputs can still overflow (1e308 squared): a result that is not finite never says 'ok'.
+    if (st == SolveStatus::kOk && !(qdd.allFinite() && moment.allFinite()))
+      throw pyb::value_error("solve: the result is not finite (qdd or the reaction moment overflowed double "
+                             "precision): the state, xdd_des, bounds or T_des are too large");
     pyb::dict d = report_dict(st, report);
-    d["reaction_moment"] = vec_np(IkRowVec(problem_->R_moment * qdd + problem_->r_moment));
+    d["reaction_moment"] = vec_np(moment);
     return pyb::make_tuple(vec_np(qdd), d);
   }
 
@@ -410,6 +421,13 @@ class PyModel {
       if (std::isnan(v[i])) throw pyb::value_error(std::string(name) + "[" + std::to_string(i) + "]: must not be NaN");
     }
     return v;
+  }
+
+  /// A planar model has one task, the end-effector's (x, y): `task` may only name it.
+  static void planar_task(const std::optional<std::string>& task) {
+    if (task && *task != "position_xy" && *task != "POSITION_XY")
+      throw pyb::value_error("task: a planar model's task is the end-effector's (x, y): None or 'position_xy', got '" +
+                             io::escape_control(task->substr(0, 40)) + "'");
   }
 
   void need_ee() const {
