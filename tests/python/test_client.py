@@ -5,6 +5,7 @@ and the binaries in CAPTURE_SERVER_BIN, CAPTURE_SIM_BIN; CAPTURE_SOURCE_DIR is
 the source tree. The results are checked against capture-sim run's own files
 (an independent writer) and, bit for bit, against capture.simulate."""
 import json
+import math
 import os
 import shutil
 import subprocess
@@ -251,6 +252,30 @@ def test_errors(client):
     with pytest.raises(CaptureError) as e:
         client.get("runs/../x")
     assert e.value.code_name == "INVALID_ARGUMENT" and e.value.message.startswith("name:")
+
+
+def test_timeouts_that_are_no_deadline_are_refused():
+    """A timeout is a finite number of seconds in (0, 1e8]: NaN, 1e300, inf, 0 or -1 made every call end
+    DEADLINE_EXCEEDED at once; refused with ValueError naming the argument, before any call (no server here)."""
+    for bad in (math.nan, math.inf, 1e300, 0, -1.0, 1e8 * 1.5):
+        with pytest.raises(ValueError, match="^timeout: must be a finite number of seconds"):
+            capture.Client("127.0.0.1:9", timeout=bad)
+        with pytest.raises(ValueError, match="^stream_timeout: must be a finite number of seconds"):
+            capture.Client("127.0.0.1:9", stream_timeout=bad)
+    with pytest.raises(TypeError, match="^timeout: expected a number"):
+        capture.Client("127.0.0.1:9", timeout="30")
+    with capture.Client("127.0.0.1:9", timeout=1e8, stream_timeout=np.float64(5)) as c:
+        for bad in (math.nan, 1e300, -5):
+            with pytest.raises(ValueError, match="^timeout: "):
+                c.wait("runs/1", timeout=bad)
+            with pytest.raises(ValueError, match="^timeout: "):
+                c.submit(CASE, timeout=bad)
+            with pytest.raises(ValueError, match="^timeout: "):
+                c.get("runs/1", timeout=bad)
+            with pytest.raises(ValueError, match="^timeout: "):
+                next(c.watch("runs/1", timeout=bad))
+            with pytest.raises(ValueError, match="^timeout: "):
+                c.result_raw("runs/1", timeout=bad)
 
 
 def test_tokens_and_tls(tmp_path):

@@ -480,6 +480,10 @@ huge = 10 ** 30
 base = json.loads(paper.read_text())
 base["sim"]["duration"] = 0.05
 tiny_sweep = {"base": base, "design": "GRID", "parameters": [{"field": "capture.kp", "values": [7.7]}]}
+sq = np.zeros(spatial.nq)
+sq[3] = 1.0  # the unit quaternion (w, x, y, z)
+joint0 = spatial.joint_names[0]
+link0 = spatial.body_names[0]
 cases = {
     "from_scenario(/dev/zero)": lambda: capture.Model.from_scenario("/dev/zero"),
     "from_scenario(/tmp)": lambda: capture.Model.from_scenario("/tmp"),
@@ -516,6 +520,22 @@ cases = {
     "sweep(index)": lambda: capture.sweep(dict(tiny_sweep, parameters=[{"field": "initial_state.q[99999999999999999999]", "values": [1]}])),
     "sweep(/dev/zero)": lambda: capture.sweep("/dev/zero"),
     "resolve_urdf_file(junk)": lambda: capture._core._resolve_urdf_file(b"\xff" * 64, "/nonexistent"),
+    # an argument never ignored: offset without end_effector, task on a planar model
+    "from_urdf(offset nan, no ee)": lambda: capture.Model.from_urdf(urdf, offset=[math.nan] * 3),
+    "from_urdf(offset 10**6, no ee)": lambda: capture.Model.from_urdf(urdf, offset=[1] * 10 ** 6),
+    "generalized_jacobian(planar task)": lambda: planar.generalized_jacobian(q, v, task="pose"),
+    "reaction_map(planar task)": lambda: planar.reaction_map(q, v, task="x" * 10 ** 6),
+    # finite inputs whose arithmetic overflows: a non-finite result never says 'ok'
+    "solve(state 1e308)": lambda: planar.solve("lse", (np.full(len(q), 1e308), np.full(len(v), 1e308)), [1e308, 1e308]),
+    "solve(xdd 1e308)": lambda: planar.solve("lse", (q, v), [1e308, -1e308]),
+    "solve(urdf xdd 1e308)": lambda: spatial.solve("lse", (sq, np.zeros(spatial.nv)), np.full(spatial.task_rows, 1e308)),
+    # names no reader sees as written
+    "from_urdf(empty joint name)": lambda: capture.Model.from_urdf(urdf.replace(f'name="{joint0}"', 'name=""', 1)),
+    "from_urdf(blank link name)": lambda: capture.Model.from_urdf(urdf.replace(f'"{link0}"', '" "')),
+    "from_urdf(bidi robot name)": lambda: capture.Model.from_urdf(urdf.replace('<robot name="', '<robot name="\u202e', 1)),
+    # a field swept twice (the second silently overrode the first)
+    "sweep(field twice)": lambda: capture.sweep(dict(tiny_sweep, parameters=[{"field": "capture.kp", "values": [2, 5]},
+                                                                             {"field": "capture.kp", "values": [3]}])),
 }
 errors = (ValueError, TypeError, OverflowError, OSError, RuntimeError, capture.ScenarioError)
 accepted = []
