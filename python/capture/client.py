@@ -37,7 +37,7 @@ __all__ = ["Client", "CaptureError", "InvalidScenario", "Record", "scenario_mess
            "summary_dict"]
 
 _MAX_MESSAGE_BYTES = 4 << 20  # the server's limit (docs/service.md)
-_MAX_TIMEOUT = 1e8  # [s] (about 3 years): gRPC's deadline arithmetic overflows long before 1e300
+_MAX_TIMEOUT = 1e8  # [s] (about 3 years): from about 1e10 s on, gRPC's deadline overflows (DEADLINE_EXCEEDED at once)
 
 
 def _timeout(value, name: str = "timeout") -> float:
