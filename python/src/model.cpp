@@ -195,7 +195,8 @@ class PyModel {
       throw pyb::value_error("offset: given without end_effector (the offset is in the end-effector link's frame)");
     if (end_effector) {
       const int f = m.find_frame(*end_effector);
-      if (f < 0) throw pyb::value_error("end_effector: no link named '" + *end_effector + "' in the URDF");
+      if (f < 0) throw pyb::value_error("end_effector: no link named '" + io::escape_control(end_effector->substr(0, 80)) +
+                                         "' in the URDF");
       p->has_ee_ = true;
       p->ee_.frame = f;
       if (!offset.is_none()) p->ee_.offset = ee_offset;

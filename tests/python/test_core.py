@@ -564,6 +564,20 @@ def test_absurd_arguments_raise_python_errors_never_crash(source_dir, tmp_path):
     assert "accepted: []" in r.stdout, r.stdout
 
 
+def test_errors_echo_arguments_escaped(source_dir):
+    """An argument echoed in a message reaches a terminal: its control characters escaped, the echo bounded."""
+    urdf = (source_dir / "robots/servicer_7dof.urdf").read_text()
+    with pytest.raises(ValueError) as e:
+        capture.Model.from_urdf(urdf, end_effector="\x1b]0;TITLE\x07" * 1000)
+    assert "\x1b" not in str(e.value) and "\x07" not in str(e.value) and len(str(e.value)) < 1000, str(e.value)[:200]
+    planar = capture.Model.from_scenario(source_dir / PAPER)
+    q, v = planar.initial_state
+    with pytest.raises(ValueError, match="^task: a planar model's task") as e:
+        planar.generalized_jacobian(q, v, task="\x1b[2J" * 1000)
+    assert "\x1b" not in str(e.value) and len(str(e.value)) < 1000
+    assert planar.generalized_jacobian(q, v, task="position_xy")[0].shape == (2, planar.n)
+
+
 # ---------------------------------------------------------------------- URDF warnings, the mount
 
 SPART_IIWA = "scenarios/field/spart_kuka_iiwa_mounted_reactionless_lse.json"
