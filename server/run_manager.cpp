@@ -113,6 +113,16 @@ void RunManager::worker_loop() {
   while (auto w = source_->next()) {
     runner_.execute(w->run, std::move(w->claimed));
     source_->ack(w->run);
+    if (!opt_.shared_store) continue;
+    // An attempt that stopped here without storing the run's end (its lease
+    // lost, its result not stored while the database was down): the run is
+    // claimed again, here or elsewhere, under a new entry, so its WatchRun
+    // subscribers follow it from the store instead of waiting on this one.
+    if (auto left = w->run->watchers.close(); !left.empty()) {
+      info(w->run->id, "attempt ended here without the run's end: " + std::to_string(left.size()) +
+                           " WatchRun subscriber(s) follow it from the store");
+      remote_.follow(w->run->id, left);
+    }
   }
 }
 
@@ -202,8 +212,8 @@ grpc::Status RunManager::watch(const std::string& name, double max_rate, std::sh
   const double rate = max_rate == 0 ? 50.0 : max_rate;
   if (auto a = source_->find(id)) {
     w = std::make_shared<Watcher>(stride_for(rate, a->dt), opt_.watch_buffer_bytes);
-    a->watchers.add(w, rate, id, a->running);
-    return grpc::Status::OK;
+    if (a->watchers.add(w, rate, id, a->running)) return grpc::Status::OK;
+    // Its attempt here has just stopped (RunWatchers::close): from the store, as below.
   }
   auto r = store_.get(id);
   if (!r) return store_failure(store_, name);

@@ -321,8 +321,8 @@ target_link_libraries(store_bench PRIVATE capture_store capture_pg_cluster)
 endif()
 
 # Several capture-server replicas (real processes) on one throw-away PostgreSQL
-# (tests/pg_cluster.h): kill -9 of a replica mid-run, a database restart (label fault), and every
-# replica answering for every run (integration). Multi-process and heavy: Release stage only, not built
+# (tests/pg_cluster.h): kill -9 of a replica mid-run, a database restart under load (label fault), every
+# replica answering for every run and request_id races across owners and replicas (integration). Multi-process and heavy: Release stage only, not built
 # under the sanitizers; label postgres selects them (ctest -L postgres).
 if(CAPTURE_BUILD_SERVICE AND NOT CAPTURE_SANITIZE AND TARGET capture_pg_cluster)
   add_executable(test_replicas test_replicas.cpp)
@@ -333,7 +333,8 @@ if(CAPTURE_BUILD_SERVICE AND NOT CAPTURE_SANITIZE AND TARGET capture_pg_cluster)
   # One CTest test per case (gtest_discover_tests flattens a list of labels).
   foreach(case KillOneReplicaMidRunLosesAndDuplicatesNothing:fault
                DatabaseRestartFailsSubmitsUnavailableAndCompletesTheAcknowledged:fault
-               AnyReplicaAnswersForEveryRun:integration)
+               AnyReplicaAnswersForEveryRun:integration
+               RequestIdRacesAcrossOwnersAndReplicas:integration)
     string(REPLACE ":" ";" parts ${case})
     list(GET parts 0 name)
     list(GET parts 1 label)

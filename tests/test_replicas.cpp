@@ -8,6 +8,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <atomic>
 #include <map>
 #include <set>
 #include <thread>
@@ -188,7 +189,30 @@ TEST_F(Replicas, KillOneReplicaMidRunLosesAndDuplicatesNothing) {
   for (int i = 1; i < 3; ++i) reps[i]->stop(SIGTERM);
 }
 
-/// PostgreSQL stopped and started again while runs are in flight.
+/// One WatchRun to its end: the stream's status, its last update and how long it took.
+struct WatchEnd {
+  grpc::Status st;
+  v1::RunUpdate last;
+  double seconds = 0;
+};
+WatchEnd watch_to_end(test::ServerProcess& s, const std::string& name, double deadline) {
+  WatchEnd e;
+  const auto t0 = std::chrono::steady_clock::now();
+  v1::WatchRunRequest w;
+  w.set_name(name);
+  auto ctx = deadline_ctx(deadline);
+  auto reader = s.stub().WatchRun(ctx.get(), w);
+  v1::WatchRunResponse m;
+  while (reader->Read(&m))
+    if (m.has_update()) e.last = m.update();
+  e.st = reader->Finish();
+  e.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return e;
+}
+
+/// PostgreSQL stopped and started again under load: runs in flight, each
+/// watched on both replicas, two submitters that retry each request_id until
+/// it is acknowledged, and probes of the outage itself.
 TEST_F(Replicas, DatabaseRestartFailsSubmitsUnavailableAndCompletesTheAcknowledged) {
   const std::string dir = test::temp_dir("replicas_dbrestart");
   const v1::Scenario sc = short_paced(1.0);  // 0.6 s each
@@ -204,11 +228,49 @@ TEST_F(Replicas, DatabaseRestartFailsSubmitsUnavailableAndCompletesTheAcknowledg
     ASSERT_TRUE(submit(*reps[i % 2], sc, "d-" + std::to_string(i), &run).ok());
     acked.push_back(run.name());
   }
+  // Each run watched on both replicas: the one executing it streams it from
+  // its loop, the other from the store. A stream ends with the run's end
+  // (whichever attempt stores it) or a clear status, never at its deadline.
+  constexpr double kWatchDeadline = 45;
+  std::vector<WatchEnd> watched(2 * acked.size());
+  std::vector<std::thread> watchers;
+  for (std::size_t i = 0; i < watched.size(); ++i)
+    watchers.emplace_back([&, i] { watched[i] = watch_to_end(*reps[i % 2], acked[i / 2], kWatchDeadline); });
   std::this_thread::sleep_for(std::chrono::milliseconds(300));  // some are running
   auto direct = open_direct(uri);
-  ASSERT_TRUE(direct);
-  const std::size_t in_flight = direct->list(static_cast<int>(server::RunStateCode::kRunning), 0, 100).size();
+  const std::size_t in_flight = direct ? direct->list(static_cast<int>(server::RunStateCode::kRunning), 0, 100).size() : 0;
   direct.reset();
+  // Two submitters throughout the outage: each request_id sent again after
+  // 100 ms until it is acknowledged (alternating replicas), then the next.
+  constexpr double kSubmitDeadline = 5;
+  struct Sent {
+    grpc::Status st;
+    double seconds;
+  };
+  std::atomic<bool> stop_load{false};
+  std::vector<Sent> sent[2];
+  std::map<std::string, std::set<std::string>> answers[2];  // request_id -> the run names its acknowledgements gave
+  std::vector<std::thread> submitters;
+  for (int t = 0; t < 2; ++t)
+    submitters.emplace_back([&, t] {
+      const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+      for (int k = 0; !stop_load; ++k) {
+        const std::string rid = "load-" + std::to_string(t) + "-" + std::to_string(k);
+        for (int attempt = 0; std::chrono::steady_clock::now() < give_up; ++attempt) {
+          v1::Run run;
+          const auto t0 = std::chrono::steady_clock::now();
+          const grpc::Status st = submit(*reps[(t + k + attempt) % 2], sc, rid, &run, kSubmitDeadline);
+          sent[t].push_back({st, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()});
+          if (st.ok()) {
+            answers[t][rid].insert(run.name());
+            break;
+          }
+          answers[t][rid];  // sent, not (yet) acknowledged
+          std::this_thread::sleep_for(std::chrono::milliseconds(100));
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(150));
+      }
+    });
   const auto down_at = std::chrono::steady_clock::now();
   pg.stop();
   // During the outage: UNAVAILABLE, never a crash; health says NOT_SERVING.
@@ -230,6 +292,11 @@ TEST_F(Replicas, DatabaseRestartFailsSubmitsUnavailableAndCompletesTheAcknowledg
     auto ctx = deadline_ctx(15);
     EXPECT_EQ(reps[0]->stub().ListRuns(ctx.get(), lr, &resp).error_code(), grpc::StatusCode::UNAVAILABLE);
   }
+  // A watch begun during the outage: the run's end, or UNAVAILABLE at once (watched again below).
+  WatchEnd outage_watch[2];
+  std::thread outage_watchers[2];
+  for (int k = 0; k < 2; ++k)
+    outage_watchers[k] = std::thread([&, k] { outage_watch[k] = watch_to_end(*reps[k], acked[11 - k], kWatchDeadline); });
   bool not_serving = false;
   for (int w = 0; w < 40 && !not_serving; ++w) {
     grpc::health::v1::HealthCheckRequest hr;
@@ -242,22 +309,83 @@ TEST_F(Replicas, DatabaseRestartFailsSubmitsUnavailableAndCompletesTheAcknowledg
   }
   EXPECT_TRUE(not_serving) << "health did not follow the store";
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));
-  ASSERT_TRUE(pg.start(pg_err)) << pg_err;  // the same data, the same port
+  // The same data, the same port (EXPECT: the threads above end by themselves, bounded).
+  EXPECT_TRUE(pg.start(pg_err)) << pg_err;
   const auto up_at = std::chrono::steady_clock::now();
-  // Both replicas alive (no crash), everything acknowledged before completes.
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));  // the submitters go on past the restart
+  stop_load = true;
+  for (auto& t : submitters) t.join();
+  // Both replicas alive (no crash), everything acknowledged completes.
   int status = 0;
   for (auto& r : reps) EXPECT_FALSE(r->wait_exit(0.1, status)) << "a replica exited during the outage";
-  for (std::size_t i = 0; i < acked.size(); ++i) {
-    const v1::Run r = wait_end(*reps[i % 2], acked[i], 60);
-    EXPECT_EQ(r.state(), v1::Run::DONE) << acked[i] << " " << r.failure_reason();
+  std::set<std::string> load_names;
+  int load_unavailable = 0, load_ok = 0;
+  double slowest = 0;
+  for (int t = 0; t < 2; ++t) {
+    for (const auto& s : sent[t]) {
+      // Every answer is the acknowledgement or UNAVAILABLE naming the store, well within its deadline.
+      EXPECT_TRUE(s.st.ok() || s.st.error_code() == grpc::StatusCode::UNAVAILABLE)
+          << s.st.error_code() << " " << s.st.error_message();
+      if (!s.st.ok()) {
+        EXPECT_NE(s.st.error_message().find("run store"), std::string::npos) << s.st.error_message();
+      }
+      EXPECT_LT(s.seconds, kSubmitDeadline - 1) << s.st.error_message();
+      slowest = std::max(slowest, s.seconds);
+      (s.st.ok() ? load_ok : load_unavailable) += 1;
+    }
+    for (const auto& [rid, names] : answers[t]) {
+      // Each request_id acknowledged, every acknowledgement naming one run.
+      EXPECT_EQ(names.size(), 1u) << rid;
+      if (names.size() == 1) load_names.insert(*names.begin());
+    }
+  }
+  EXPECT_GT(load_unavailable, 0) << "no submission of the load met the outage";
+  std::vector<std::string> all = acked;
+  all.insert(all.end(), load_names.begin(), load_names.end());
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    const v1::Run r = wait_end(*reps[i % 2], all[i], 60);
+    EXPECT_EQ(r.state(), v1::Run::DONE) << all[i] << " " << r.failure_reason();
   }
   const double done_after = std::chrono::duration<double>(std::chrono::steady_clock::now() - up_at).count();
+  // The watch streams: each ended by itself with the run's DONE, or UNAVAILABLE and then (watched
+  // again, as a client resumes) DONE.
+  for (auto& t : watchers) t.join();
+  for (auto& t : outage_watchers) t.join();
+  int watch_done = 0, watch_resumed = 0;
+  auto check_watch = [&](const WatchEnd& e, test::ServerProcess& s, const std::string& name) {
+    EXPECT_TRUE(e.st.ok() || e.st.error_code() == grpc::StatusCode::UNAVAILABLE)
+        << name << ": " << e.st.error_code() << " " << e.st.error_message() << " after " << e.seconds << " s";
+    if (e.st.ok()) {
+      EXPECT_EQ(e.last.state(), v1::Run::DONE) << name;
+      watch_done += e.last.state() == v1::Run::DONE;
+      return;
+    }
+    const WatchEnd again = watch_to_end(s, name, 10);
+    EXPECT_TRUE(again.st.ok()) << name << ": " << again.st.error_message();
+    EXPECT_EQ(again.last.state(), v1::Run::DONE) << name;
+    watch_resumed += again.last.state() == v1::Run::DONE;
+  };
+  for (std::size_t i = 0; i < watched.size(); ++i) check_watch(watched[i], *reps[i % 2], acked[i / 2]);
+  for (int k = 0; k < 2; ++k) check_watch(outage_watch[k], *reps[k], acked[11 - k]);
   int attempts2 = 0;
-  for (const auto& name : acked) attempts2 += get_run(*reps[0], name).attempts() > 1;
-  for (const auto& name : acked) EXPECT_EQ(result_csv(*reps[1], name), expected) << name;
-  std::printf("database down %.2f s with %zu of 12 runs in flight: %d of 6 submissions UNAVAILABLE, health NOT_SERVING; "
-              "all 12 DONE %.2f s after the restart (%d run again), results identical to capture-sim\n",
-              std::chrono::duration<double>(up_at - down_at).count(), in_flight, unavailable, done_after, attempts2);
+  for (const auto& name : all) attempts2 += get_run(*reps[0], name).attempts() > 1;
+  int identical = 0;
+  for (const auto& name : all) identical += result_csv(*reps[1], name) == expected;
+  EXPECT_EQ(identical, static_cast<int>(all.size()));
+  // The store's own rows: one per acknowledged request_id (the outage's
+  // refused ones stored nothing), each DONE.
+  direct = open_direct(uri);
+  ASSERT_TRUE(direct);
+  const auto rows = direct->list(0, 0, 1000);
+  EXPECT_EQ(rows.size(), all.size());
+  for (const auto& r : rows) EXPECT_EQ(r.state, server::RunStateCode::kDone) << r.id << " " << r.request_id;
+  EXPECT_TRUE(direct->unfinished().empty());
+  std::printf("database down %.2f s with %zu of 12 runs in flight: %d of 6 probes UNAVAILABLE, health NOT_SERVING; load: "
+              "%d submissions acknowledged, %d UNAVAILABLE (slowest answer %.2f s), %zu request_ids one run each; all %zu "
+              "DONE %.2f s after the restart (%d run again), results identical to capture-sim; %d of %zu watch streams "
+              "ended DONE by themselves, %d resumed after UNAVAILABLE\n",
+              std::chrono::duration<double>(up_at - down_at).count(), in_flight, unavailable, load_ok, load_unavailable,
+              slowest, load_names.size(), all.size(), done_after, attempts2, watch_done, watched.size() + 2, watch_resumed);
   v1::Run after;
   EXPECT_TRUE(submit(*reps[0], sc, "after", &after).ok());
   EXPECT_EQ(wait_end(*reps[1], after.name()).state(), v1::Run::DONE);
@@ -376,6 +504,125 @@ TEST_F(Replicas, AnyReplicaAnswersForEveryRun) {
   EXPECT_EQ(final.state(), v1::Run::DONE);
   EXPECT_EQ(final.done(), 4);
   EXPECT_GT(final.statistics().solvers_size(), 0);
+  a->stop(SIGTERM);
+  b->stop(SIGTERM);
+}
+
+/// A context with a deadline of `seconds` that presents `token`.
+std::unique_ptr<grpc::ClientContext> as(const std::string& token, double seconds = 10) {
+  auto ctx = deadline_ctx(seconds);
+  ctx->AddMetadata("authorization", "Bearer " + token);
+  return ctx;
+}
+
+/// The same request_id from two owners, and from one owner, at the same
+/// moment on two replicas (40 rounds): the store's unique index on (owner,
+/// request_id) decides across replicas.
+TEST_F(Replicas, RequestIdRacesAcrossOwnersAndReplicas) {
+  const std::string dir = test::temp_dir("replicas_reqid");
+  const std::string tokens = dir + "/tokens";
+  const std::string otto = "otto-token-0123456789abc", olga = "olga-token-0123456789abc";
+  std::ofstream(tokens) << otto << " operator otto\n" << olga << " operator olga\n";
+  auto a = replica(dir, uri, "a", {"--tokens", tokens}, "5");
+  auto b = replica(dir, uri, "b", {"--tokens", tokens}, "5");
+  ASSERT_TRUE(a->start());
+  ASSERT_TRUE(b->start());
+  v1::Scenario sc = short_paced(0);  // unpaced: the runs end at once, the rounds race the submissions only
+  v1::Scenario otto_sc = sc, olga_sc = sc, otto_other = sc;
+  otto_sc.set_name("otto's");
+  olga_sc.set_name("olga's");
+  otto_other.set_name("otto's other");
+  struct Call {
+    test::ServerProcess* to;
+    const std::string* token;
+    const v1::Scenario* sc;
+    grpc::Status st;
+    v1::Run run;
+  };
+  // Every call of a round leaves at one instant (a spin on one flag), each on its own thread.
+  auto race = [](std::vector<Call>& calls, const std::string& rid) {
+    std::atomic<int> ready{0};
+    std::atomic<bool> go{false};
+    std::vector<std::thread> ts;
+    for (auto& c : calls)
+      ts.emplace_back([&, rid] {
+        v1::SubmitScenarioRequest req;
+        *req.mutable_scenario() = *c.sc;
+        req.set_request_id(rid);
+        auto ctx = as(*c.token, 15);
+        ++ready;
+        while (!go) std::this_thread::yield();
+        c.st = c.to->stub().SubmitScenario(ctx.get(), req, &c.run);
+      });
+    while (ready < static_cast<int>(calls.size())) std::this_thread::yield();
+    go = true;
+    for (auto& t : ts) t.join();
+  };
+  constexpr int kRounds = 40;
+  auto direct = open_direct(uri);
+  ASSERT_TRUE(direct);
+  int mismatches = 0, collapsed = 0, separate = 0;
+  std::set<std::string> names;
+  for (int i = 0; i < kRounds; ++i) {
+    const std::string rid = "race-" + std::to_string(i);
+    // Two owners, the same request_id, each on both replicas (which replica
+    // takes which alternates): one run per owner, both answers name it.
+    std::vector<Call> calls = {{i % 2 ? a.get() : b.get(), &otto, &otto_sc, {}, {}},
+                               {i % 2 ? b.get() : a.get(), &otto, &otto_sc, {}, {}},
+                               {i % 2 ? a.get() : b.get(), &olga, &olga_sc, {}, {}},
+                               {i % 2 ? b.get() : a.get(), &olga, &olga_sc, {}, {}}};
+    race(calls, rid);
+    for (const auto& c : calls) ASSERT_TRUE(c.st.ok()) << rid << ": " << c.st.error_code() << " " << c.st.error_message();
+    EXPECT_EQ(calls[0].run.name(), calls[1].run.name()) << rid << ": otto's two submissions, two runs";
+    EXPECT_EQ(calls[2].run.name(), calls[3].run.name()) << rid << ": olga's two submissions, two runs";
+    EXPECT_NE(calls[0].run.name(), calls[2].run.name()) << rid << ": otto and olga share a run";
+    collapsed += calls[0].run.name() == calls[1].run.name() && calls[2].run.name() == calls[3].run.name();
+    separate += calls[0].run.name() != calls[2].run.name();
+    EXPECT_EQ(calls[0].run.scenario_name(), "otto's") << rid;
+    EXPECT_EQ(calls[2].run.scenario_name(), "olga's") << rid;
+    for (const auto& c : calls) names.insert(c.run.name());
+    // The stored rows say whose each is (the store's own view).
+    const auto ro = direct->get(calls[0].run.name().substr(5)), rl = direct->get(calls[2].run.name().substr(5));
+    ASSERT_TRUE(ro && rl) << rid;
+    EXPECT_EQ(ro->owner, "otto");
+    EXPECT_EQ(rl->owner, "olga");
+    EXPECT_EQ(ro->request_id, rid);
+    EXPECT_EQ(rl->request_id, rid);
+    // One owner, one request_id, two scenarios on the two replicas at once:
+    // one is stored, the other refused ALREADY_EXISTS naming the stored run.
+    if (i % 4 == 0) {
+      const std::string mid = "mismatch-" + std::to_string(i);
+      std::vector<Call> m = {{a.get(), &otto, &otto_sc, {}, {}}, {b.get(), &otto, &otto_other, {}, {}}};
+      race(m, mid);
+      const int ok = m[0].st.ok() + m[1].st.ok();
+      ASSERT_EQ(ok, 1) << mid << ": " << m[0].st.error_message() << " / " << m[1].st.error_message();
+      const Call& won = m[0].st.ok() ? m[0] : m[1];
+      const Call& lost = m[0].st.ok() ? m[1] : m[0];
+      EXPECT_EQ(lost.st.error_code(), grpc::StatusCode::ALREADY_EXISTS) << lost.st.error_message();
+      EXPECT_NE(lost.st.error_message().find("already used with a different scenario"), std::string::npos)
+          << lost.st.error_message();
+      EXPECT_NE(lost.st.error_message().find(won.run.name()), std::string::npos) << lost.st.error_message();
+      ++mismatches;
+      names.insert(won.run.name());
+    }
+  }
+  // The store holds one run per (owner, request_id): 2 per round, 1 per mismatch.
+  const auto rows = direct->list(0, 0, 1000);
+  EXPECT_EQ(rows.size(), static_cast<std::size_t>(2 * kRounds + mismatches));
+  EXPECT_EQ(names.size(), rows.size());
+  std::set<std::pair<std::string, std::string>> keys;
+  for (const auto& r : rows) keys.insert({r.owner, r.request_id});
+  EXPECT_EQ(keys.size(), rows.size());
+  // How often both replicas read "not stored yet" and the unique index refused the second insert
+  // (PostgreSQL logs each refusal): the race the rounds aim at, not only the read that finds the run.
+  const std::string log = pg.log_tail(std::size_t{1} << 26);
+  int refused = 0;
+  for (std::size_t p = 0; (p = log.find("runs_owner_request_id", p)) != std::string::npos; ++p) ++refused;
+  std::printf("%d rounds of 4 simultaneous submissions (2 owners x 2 replicas, one request_id): %d collapsed to one run "
+              "per owner, %d kept the owners apart; %d scenario mismatches refused ALREADY_EXISTS; %zu rows stored; "
+              "the unique index refused %d concurrent inserts\n",
+              kRounds, collapsed, separate, mismatches, rows.size(), refused);
+  RecordProperty("index_refusals", refused);
   a->stop(SIGTERM);
   b->stop(SIGTERM);
 }

@@ -18,6 +18,14 @@ void RemoteWatches::watch(const std::string& id, const std::shared_ptr<Watcher>&
   rw->watchers.push_back(w);
 }
 
+void RemoteWatches::follow(const std::string& id, const std::vector<std::shared_ptr<Watcher>>& ws) {
+  std::lock_guard lk(mu_);
+  auto& rw = remote_[id];
+  if (!rw) rw = std::make_shared<Remote>();  // version -1: the next poll hands the stored row out
+  rw->version = -1;
+  rw->watchers.insert(rw->watchers.end(), ws.begin(), ws.end());
+}
+
 void RemoteWatches::unwatch(const std::string& id, const std::shared_ptr<Watcher>& w) {
   std::lock_guard lk(mu_);
   auto it = remote_.find(id);

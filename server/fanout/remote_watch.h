@@ -24,6 +24,11 @@ class RemoteWatches {
   RemoteWatches(Store& store, std::chrono::milliseconds every) : store_(store), every_(every) {}
   /// Subscribes `w` to run `id` (stored as `r`): it gets `r`'s update at once, then every change.
   void watch(const std::string& id, const std::shared_ptr<Watcher>& w, const RunRecord& r);
+  /// Subscribes `ws` to run `id` as it is stored, from the next poll on (the
+  /// stored row is handed out then, whatever its version): the subscribers of
+  /// an attempt that stopped on this replica without the run's end follow the
+  /// next attempt, here or on another replica.
+  void follow(const std::string& id, const std::vector<std::shared_ptr<Watcher>>& ws);
   void unwatch(const std::string& id, const std::shared_ptr<Watcher>& w);
   /// One round of the poller: false once stopped; else waits for the poll
   /// period, then hands the watched runs' changes out (a run that has ended

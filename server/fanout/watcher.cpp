@@ -71,8 +71,9 @@ void Watcher::push_update(const v1::RunUpdate& u) {
 
 // ---------------------------------------------------------------- RunWatchers
 
-void RunWatchers::add(const std::shared_ptr<Watcher>& w, double rate, const std::string& run_id, bool running) {
+bool RunWatchers::add(const std::shared_ptr<Watcher>& w, double rate, const std::string& run_id, bool running) {
   std::lock_guard lk(mu_);
+  if (closed_) return false;
   list_.emplace_back(w, rate);
   ++version_;
   if (last_.run_id().empty()) {
@@ -84,6 +85,7 @@ void RunWatchers::add(const std::shared_ptr<Watcher>& w, double rate, const std:
   } else {
     w->push_update(last_);
   }
+  return true;
 }
 
 void RunWatchers::remove(const std::shared_ptr<Watcher>& w) {
@@ -96,6 +98,18 @@ void RunWatchers::broadcast(const v1::RunUpdate& u) {
   std::lock_guard lk(mu_);
   last_ = u;
   for (auto& [w, rate] : list_) w->push_update(u);
+}
+
+std::vector<std::shared_ptr<Watcher>> RunWatchers::close() {
+  std::lock_guard lk(mu_);
+  closed_ = true;
+  std::vector<std::shared_ptr<Watcher>> left;
+  const auto s = last_.state();
+  if (s == v1::Run::DONE || s == v1::Run::FAILED || s == v1::Run::CANCELLED) return left;
+  for (auto& [w, rate] : list_) left.push_back(w);
+  list_.clear();
+  ++version_;
+  return left;
 }
 
 void RunWatchers::refresh(std::vector<std::shared_ptr<Watcher>>& copy, long& seen) {

@@ -62,11 +62,16 @@ class RunWatchers {
  public:
   /// Subscribes `w` (`rate`: its max rate [Hz]) and hands it the latest
   /// update; before the run's first one, an update that says whether it is
-  /// `running` or still queued.
-  void add(const std::shared_ptr<Watcher>& w, double rate, const std::string& run_id, bool running);
+  /// `running` or still queued. False once closed (`w` is not subscribed).
+  bool add(const std::shared_ptr<Watcher>& w, double rate, const std::string& run_id, bool running);
   void remove(const std::shared_ptr<Watcher>& w);
   /// To every subscriber, and kept as the latest update.
   void broadcast(const v1::RunUpdate& u);
+  /// No subscriber is added from now on. The subscribers that have not been
+  /// handed the run's end (the attempt held here stopped without storing
+  /// one: its lease lost, its result not stored) are returned, and no longer
+  /// held here; none if the end went out.
+  std::vector<std::shared_ptr<Watcher>> close();
   /// The run loop's own copy of the subscribers: refreshed in `copy` when
   /// they changed since version `seen` and nobody holds the list this
   /// instant (try_lock), so the loop never waits on a subscriber.
@@ -77,6 +82,7 @@ class RunWatchers {
   std::vector<std::pair<std::shared_ptr<Watcher>, double>> list_;  ///< with their max rate (mu_)
   std::atomic<long> version_{0};  ///< bumped (under mu_) whenever `list_` changes
   v1::RunUpdate last_;            ///< (mu_)
+  bool closed_ = false;           ///< (mu_)
 };
 
 }  // namespace capture::server
