@@ -228,6 +228,13 @@ grpc::Status CaptureServiceImpl::GetRunResult(grpc::ServerContext* ctx, const v1
       return true;
     });
     if (!ok) return {grpc::StatusCode::CANCELLED, "result stream cancelled"};
+    // A chunk not read (the store went away mid-way): never a result cut short under OK.
+    if (const int code = m_.store().last_code(); code != kStoreOk) {
+      warn(rec.id, "GetRunResult cut short: a trajectory chunk could not be read (" + m_.store().last_error() + ")");
+      return {grpc::StatusCode::UNAVAILABLE, req->name() + ": the result could not be read to its end (the run store " +
+                                                 (code == kStoreUnavailable ? "is unavailable" : "failed") +
+                                                 "); fetch it again"};
+    }
     msg.Clear();
     if (!rec.summary.empty() && parse_stored(rec.summary, *msg.mutable_summary()) && msg.summary().trajectory_format().empty())
       msg.mutable_summary()->set_trajectory_format("planar/1");  // stored by a server that knew only planar robots

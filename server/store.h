@@ -187,7 +187,10 @@ class Store {
                       const std::string& failure, double sim_time, int last_index, const std::string& last_chunk) = 0;
   /// Cancels a run that has not started; false if it is not QUEUED.
   virtual bool cancel_queued(const std::string& id, std::int64_t end_ns) = 0;
-  /// Calls `f` with each trajectory chunk in order; false if the run has none.
+  /// Calls `f` with each trajectory chunk in order (until `f` returns false);
+  /// false if the run has none. last_code() is kStoreOk unless a chunk could
+  /// not be read (the database went away mid-way): the chunks handed to `f`
+  /// are then not the whole result.
   virtual bool read_chunks(const std::string& id, const std::function<bool(const std::string&)>& f) = 0;
 
   // Leases (see the top of this file).

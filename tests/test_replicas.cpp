@@ -222,6 +222,26 @@ TEST_F(Replicas, DatabaseRestartFailsSubmitsUnavailableAndCompletesTheAcknowledg
     reps.push_back(replica(dir, uri, "d" + std::to_string(i)));
     ASSERT_TRUE(reps.back()->start());
   }
+  // A result of 3 stored chunks (3,000 rows), fetched across the outage by a reader that takes one
+  // piece and pauses: HTTP/2 flow control (no window growth) holds its server inside the first chunk.
+  v1::Scenario big = test::short_paced_scenario(3.0, 0);
+  big.mutable_sim()->set_output_rate(1000);
+  const std::string big_expected = sim_csv(big, dir + "/sim_big");
+  v1::Run big_run;
+  ASSERT_TRUE(submit(*reps[0], big, "big", &big_run).ok());
+  ASSERT_EQ(wait_end(*reps[0], big_run.name()).state(), v1::Run::DONE);
+  grpc::ChannelArguments paused_args;
+  paused_args.SetInt(GRPC_ARG_HTTP2_BDP_PROBE, 0);
+  paused_args.SetInt(GRPC_ARG_HTTP2_STREAM_LOOKAHEAD_BYTES, 64 << 10);
+  auto paused = v1::CaptureService::NewStub(
+      grpc::CreateCustomChannel(reps[1]->address(), grpc::InsecureChannelCredentials(), paused_args));
+  v1::GetRunResultRequest big_req;
+  big_req.set_name(big_run.name());
+  auto big_ctx = deadline_ctx(60);
+  auto big_reader = paused->GetRunResult(big_ctx.get(), big_req);
+  v1::GetRunResultResponse piece;
+  ASSERT_TRUE(big_reader->Read(&piece));
+  std::string big_csv = piece.csv();
   std::vector<std::string> acked;
   for (int i = 0; i < 12; ++i) {
     v1::Run run;
@@ -291,6 +311,17 @@ TEST_F(Replicas, DatabaseRestartFailsSubmitsUnavailableAndCompletesTheAcknowledg
     v1::ListRunsResponse resp;
     auto ctx = deadline_ctx(15);
     EXPECT_EQ(reps[0]->stub().ListRuns(ctx.get(), lr, &resp).error_code(), grpc::StatusCode::UNAVAILABLE);
+  }
+  // The paused result read on: never a result cut short under OK; UNAVAILABLE (fetch it again).
+  while (big_reader->Read(&piece))
+    if (!piece.has_summary()) big_csv += piece.csv();
+  const grpc::Status big_st = big_reader->Finish();
+  EXPECT_LT(big_csv.size(), big_expected.size()) << "the paused fetch did not meet the outage";
+  if (big_st.ok()) {
+    EXPECT_EQ(big_csv.size(), big_expected.size()) << "a result cut short, answered OK";
+  } else {
+    EXPECT_EQ(big_st.error_code(), grpc::StatusCode::UNAVAILABLE) << big_st.error_message();
+    EXPECT_NE(big_st.error_message().find("again"), std::string::npos) << big_st.error_message();
   }
   // A watch begun during the outage: the run's end, or UNAVAILABLE at once (watched again below).
   WatchEnd outage_watch[2];
@@ -372,20 +403,25 @@ TEST_F(Replicas, DatabaseRestartFailsSubmitsUnavailableAndCompletesTheAcknowledg
   int identical = 0;
   for (const auto& name : all) identical += result_csv(*reps[1], name) == expected;
   EXPECT_EQ(identical, static_cast<int>(all.size()));
+  const bool big_whole = result_csv(*reps[1], big_run.name()) == big_expected;  // fetched again
+  EXPECT_TRUE(big_whole);
   // The store's own rows: one per acknowledged request_id (the outage's
   // refused ones stored nothing), each DONE.
   direct = open_direct(uri);
   ASSERT_TRUE(direct);
   const auto rows = direct->list(0, 0, 1000);
-  EXPECT_EQ(rows.size(), all.size());
+  EXPECT_EQ(rows.size(), all.size() + 1);  // and the big one
   for (const auto& r : rows) EXPECT_EQ(r.state, server::RunStateCode::kDone) << r.id << " " << r.request_id;
   EXPECT_TRUE(direct->unfinished().empty());
   std::printf("database down %.2f s with %zu of 12 runs in flight: %d of 6 probes UNAVAILABLE, health NOT_SERVING; load: "
               "%d submissions acknowledged, %d UNAVAILABLE (slowest answer %.2f s), %zu request_ids one run each; all %zu "
               "DONE %.2f s after the restart (%d run again), results identical to capture-sim; %d of %zu watch streams "
-              "ended DONE by themselves, %d resumed after UNAVAILABLE\n",
+              "ended DONE by themselves, %d resumed after UNAVAILABLE; a result fetched across the outage: %zu of %zu bytes, "
+              "then %s, whole when fetched again: %s\n",
               std::chrono::duration<double>(up_at - down_at).count(), in_flight, unavailable, load_ok, load_unavailable,
-              slowest, load_names.size(), all.size(), done_after, attempts2, watch_done, watched.size() + 2, watch_resumed);
+              slowest, load_names.size(), all.size(), done_after, attempts2, watch_done, watched.size() + 2, watch_resumed,
+              big_csv.size(), big_expected.size(), big_st.ok() ? "OK" : big_st.error_message().c_str(),
+              big_whole ? "yes" : "no");
   v1::Run after;
   EXPECT_TRUE(submit(*reps[0], sc, "after", &after).ok());
   EXPECT_EQ(wait_end(*reps[1], after.name()).state(), v1::Run::DONE);

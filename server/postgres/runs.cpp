@@ -133,7 +133,8 @@ bool PostgresStore::cancel_queued(const std::string& id, std::int64_t end_ns) {
 }
 
 bool PostgresStore::read_chunks(const std::string& id, const std::function<bool(const std::string&)>& f) {
-  // One chunk per query, so a slow reader never holds a connection.
+  // One chunk per query, so a slow reader never holds a connection. A failed
+  // query leaves its code in last_code(): the caller tells a cut from the end.
   for (int idx = 0;; ++idx) {
     std::string chunk;
     {

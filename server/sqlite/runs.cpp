@@ -206,10 +206,13 @@ bool SqliteStore::read_chunks(const std::string& id, const std::function<bool(co
       std::lock_guard lk(trmu_);
       Stmt st(trdb_, "SELECT csv FROM chunks WHERE run_id = ? AND idx = ?");
       st.text(1, id).i64(2, idx);
-      if (st.step() != SQLITE_ROW) return idx > 0;
+      if (const int rc = st.step(); rc != SQLITE_ROW) {
+        set_code(rc == SQLITE_DONE ? kStoreOk : rc & 0xff);  // the end, or a chunk not read (last_code)
+        return idx > 0;
+      }
       chunk = col_text(st.s, 0);
     }
-    if (!f(chunk)) return true;
+    if (!f(chunk)) return set_code(kStoreOk), true;
   }
 }
 
