@@ -189,6 +189,19 @@ TEST_F(Replicas, KillOneReplicaMidRunLosesAndDuplicatesNothing) {
   for (int i = 1; i < 3; ++i) reps[i]->stop(SIGTERM);
 }
 
+/// Waits (bounded: 40 checks 100 ms apart) until `s`'s health service says `status`.
+bool health_becomes(test::ServerProcess& s, grpc::health::v1::HealthCheckResponse::ServingStatus status) {
+  auto stub = grpc::health::v1::Health::NewStub(s.channel());
+  for (int w = 0; w < 40; ++w) {
+    grpc::health::v1::HealthCheckRequest hr;
+    grpc::health::v1::HealthCheckResponse hresp;
+    auto ctx = deadline_ctx(2);
+    if (stub->Check(ctx.get(), hr, &hresp).ok() && hresp.status() == status) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  return false;
+}
+
 /// One WatchRun to its end: the stream's status, its last update and how long it took.
 struct WatchEnd {
   grpc::Status st;
@@ -328,16 +341,7 @@ TEST_F(Replicas, DatabaseRestartFailsSubmitsUnavailableAndCompletesTheAcknowledg
   std::thread outage_watchers[2];
   for (int k = 0; k < 2; ++k)
     outage_watchers[k] = std::thread([&, k] { outage_watch[k] = watch_to_end(*reps[k], acked[11 - k], kWatchDeadline); });
-  bool not_serving = false;
-  for (int w = 0; w < 40 && !not_serving; ++w) {
-    grpc::health::v1::HealthCheckRequest hr;
-    grpc::health::v1::HealthCheckResponse hresp;
-    auto stub = grpc::health::v1::Health::NewStub(reps[0]->channel());
-    auto ctx = deadline_ctx(2);
-    if (stub->Check(ctx.get(), hr, &hresp).ok())
-      not_serving = hresp.status() == grpc::health::v1::HealthCheckResponse::NOT_SERVING;
-    if (!not_serving) std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
+  const bool not_serving = health_becomes(*reps[0], grpc::health::v1::HealthCheckResponse::NOT_SERVING);
   EXPECT_TRUE(not_serving) << "health did not follow the store";
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));
   // The same data, the same port (EXPECT: the threads above end by themselves, bounded).
@@ -346,6 +350,8 @@ TEST_F(Replicas, DatabaseRestartFailsSubmitsUnavailableAndCompletesTheAcknowledg
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));  // the submitters go on past the restart
   stop_load = true;
   for (auto& t : submitters) t.join();
+  // Both replicas SERVING again by themselves (no restart of theirs).
+  for (auto& r : reps) EXPECT_TRUE(health_becomes(*r, grpc::health::v1::HealthCheckResponse::SERVING));
   // Both replicas alive (no crash), everything acknowledged completes.
   int status = 0;
   for (auto& r : reps) EXPECT_FALSE(r->wait_exit(0.1, status)) << "a replica exited during the outage";
