@@ -321,9 +321,10 @@ target_link_libraries(store_bench PRIVATE capture_store capture_pg_cluster)
 endif()
 
 # Several capture-server replicas (real processes) on one throw-away PostgreSQL
-# (tests/pg_cluster.h): kill -9 of a replica mid-run, a database restart under load (label fault), every
-# replica answering for every run and request_id races across owners and replicas (integration). Multi-process and heavy: Release stage only, not built
-# under the sanitizers; label postgres selects them (ctest -L postgres).
+# (tests/pg_cluster.h): kill -9 of a replica mid-run and a survivor paused past its lease, a database
+# restart under load (label fault), every replica answering for every run and request_id races across owners
+# and replicas (integration). Multi-process and heavy: Release stage only, not built under the
+# sanitizers; label postgres selects them (ctest -L postgres).
 if(CAPTURE_BUILD_SERVICE AND NOT CAPTURE_SANITIZE AND TARGET capture_pg_cluster)
   add_executable(test_replicas test_replicas.cpp)
   target_link_libraries(test_replicas PRIVATE capture_server_lib capture_pg_cluster capture_health_proto GTest::gtest_main)

@@ -8,8 +8,10 @@
 
 #include <filesystem>
 #include <fstream>
+#include <array>
 #include <atomic>
 #include <map>
+#include <optional>
 #include <set>
 #include <thread>
 
@@ -119,7 +121,81 @@ class Replicas : public ::testing::Test {
   std::string pg_err, uri;
 };
 
-/// Three replicas, 60 runs round-robin, kill -9 of one while it executes runs.
+/// One WatchRun to its end: the stream's status, its last update and how long it took.
+struct WatchEnd {
+  grpc::Status st;
+  v1::RunUpdate last;
+  double seconds = 0;
+};
+WatchEnd watch_to_end(test::ServerProcess& s, const std::string& name, double deadline) {
+  WatchEnd e;
+  const auto t0 = std::chrono::steady_clock::now();
+  v1::WatchRunRequest w;
+  w.set_name(name);
+  auto ctx = deadline_ctx(deadline);
+  auto reader = s.stub().WatchRun(ctx.get(), w);
+  v1::WatchRunResponse m;
+  while (reader->Read(&m))
+    if (m.has_update()) e.last = m.update();
+  e.st = reader->Finish();
+  e.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return e;
+}
+
+/// Replica `reps[h]` paused (SIGSTOP) past its lease while it runs a run
+/// watched on it (from its loop) and on `reps[1 - h]` (from the store): the
+/// other runs it again; once resumed, the paused one finds its lease lost, and
+/// its WatchRun stream follows the second attempt to DONE.
+void pause_one_past_its_lease(std::array<test::ServerProcess*, 2> reps, const std::array<std::string, 2>& ids,
+                              server::Store& direct, const std::string& dir) {
+  const v1::Scenario sc = short_paced(0.25);  // 2.4 s of wall time
+  const std::string expected = sim_csv(sc, dir + "/sim_paused");
+  v1::Run run;
+  ASSERT_TRUE(submit(*reps[0], sc, "paused", &run).ok());
+  const std::string id = run.name().substr(5);
+  std::optional<server::RunRecord> held;
+  for (int w = 0; w < 200 && !(held && !held->lease_owner.empty()); ++w) {
+    held = direct.get(id);
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_TRUE(held && !held->lease_owner.empty()) << "nobody claimed the run";
+  const std::string holder = held->lease_owner;
+  WatchEnd watched[2];
+  std::thread watchers[2];
+  for (int k = 0; k < 2; ++k) watchers[k] = std::thread([&, k] { watched[k] = watch_to_end(*reps[k], run.name(), 30); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));  // both subscribed
+  const int h = holder == ids[0] ? 0 : 1;
+  kill(reps[h]->pid(), SIGSTOP);
+  bool taken = false;  // paused until the other has claimed it again (the lease of 1.5 s expired)
+  for (int w = 0; w < 150 && !taken; ++w) {
+    const auto r = direct.get(id);
+    taken = r && r->attempts >= 2;
+    if (!taken) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  kill(reps[h]->pid(), SIGCONT);
+  EXPECT_TRUE(taken) << "the other replica never ran it again";
+  for (auto& t : watchers) t.join();
+  for (int k = 0; k < 2; ++k) {
+    EXPECT_TRUE(watched[k].st.ok()) << "watcher " << k << (k == h ? " (on the paused one)" : "") << ": "
+                                    << watched[k].st.error_code() << " " << watched[k].st.error_message() << " after "
+                                    << watched[k].seconds << " s";
+    EXPECT_EQ(watched[k].last.state(), v1::Run::DONE) << "watcher " << k;
+    EXPECT_EQ(watched[k].last.attempt(), 2) << "watcher " << k;
+  }
+  const v1::Run end = wait_end(*reps[1 - h], run.name());
+  EXPECT_EQ(end.state(), v1::Run::DONE);
+  EXPECT_EQ(end.attempts(), 2);
+  EXPECT_EQ(result_csv(*reps[h], run.name()), expected);
+  int status = 0;
+  EXPECT_FALSE(reps[h]->wait_exit(0.1, status)) << "the paused replica exited";
+  std::printf("replica %s paused past its lease with a run: run again by the other (attempt 2); the watch stream on "
+              "the paused one ended %s after %.2f s, on the other %s after %.2f s; the result identical to capture-sim\n",
+              holder.c_str(), watched[h].st.ok() ? "DONE" : "not OK", watched[h].seconds,
+              watched[1 - h].st.ok() ? "DONE" : "not OK", watched[1 - h].seconds);
+}
+
+/// Three replicas, 60 runs round-robin, kill -9 of one while it executes runs; then one
+/// of the survivors paused past its lease while it runs a watched run.
 TEST_F(Replicas, KillOneReplicaMidRunLosesAndDuplicatesNothing) {
   const std::string dir = test::temp_dir("replicas_kill");
   const v1::Scenario sc = short_paced(2.0);  // 0.3 s of wall time each
@@ -186,6 +262,7 @@ TEST_F(Replicas, KillOneReplicaMidRunLosesAndDuplicatesNothing) {
               killed_at, orphans.size(), reruns, kRuns, all_done_at, identical, kRuns);
   RecordProperty("reruns", reruns);
   RecordProperty("all_done_seconds", std::to_string(all_done_at));
+  pause_one_past_its_lease({reps[1].get(), reps[2].get()}, {"r1", "r2"}, *direct, dir);
   for (int i = 1; i < 3; ++i) reps[i]->stop(SIGTERM);
 }
 
@@ -200,27 +277,6 @@ bool health_becomes(test::ServerProcess& s, grpc::health::v1::HealthCheckRespons
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
   return false;
-}
-
-/// One WatchRun to its end: the stream's status, its last update and how long it took.
-struct WatchEnd {
-  grpc::Status st;
-  v1::RunUpdate last;
-  double seconds = 0;
-};
-WatchEnd watch_to_end(test::ServerProcess& s, const std::string& name, double deadline) {
-  WatchEnd e;
-  const auto t0 = std::chrono::steady_clock::now();
-  v1::WatchRunRequest w;
-  w.set_name(name);
-  auto ctx = deadline_ctx(deadline);
-  auto reader = s.stub().WatchRun(ctx.get(), w);
-  v1::WatchRunResponse m;
-  while (reader->Read(&m))
-    if (m.has_update()) e.last = m.update();
-  e.st = reader->Finish();
-  e.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  return e;
 }
 
 /// PostgreSQL stopped and started again under load: runs in flight, each
