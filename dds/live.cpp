@@ -80,12 +80,22 @@ dds_entity_t with_qos(dds_qos_t* qos, dds_entity_t (*make)(dds_entity_t, dds_ent
   dds_delete_qos(qos);
   return e;
 }
+
+/// A writer's QoS: unregistering an instance (the server's retention bound,
+/// or the writer's deletion) leaves it NOT_ALIVE_NO_WRITERS in readers
+/// instead of disposing it (Cyclone's default autodisposes).
+dds_qos_t* for_writer(dds_qos_t* qos) {
+  dds_qset_writer_data_lifecycle(qos, false);
+  return qos;
+}
 }  // namespace
 
 dds_entity_t Participant::make_state_writer(const QosOptions& q) const {
-  return with_qos(state_qos(q, q.state_depth), dds_create_writer, participant_, state_topic_);
+  return with_qos(for_writer(state_qos(q, q.state_depth)), dds_create_writer, participant_, state_topic_);
 }
-dds_entity_t Participant::make_event_writer() const { return with_qos(event_qos(), dds_create_writer, participant_, event_topic_); }
+dds_entity_t Participant::make_event_writer() const {
+  return with_qos(for_writer(event_qos()), dds_create_writer, participant_, event_topic_);
+}
 dds_entity_t Participant::make_state_reader(const QosOptions& q, int depth) const {
   return with_qos(state_qos(q, depth), dds_create_reader, participant_, state_topic_);
 }
@@ -95,7 +105,7 @@ dds_entity_t Participant::make_event_reader() const {
 }
 
 dds_entity_t Participant::make_frames_writer(const QosOptions& q) const {
-  return with_qos(state_qos(q, q.state_depth), dds_create_writer, participant_, frames_topic_);
+  return with_qos(for_writer(state_qos(q, q.state_depth)), dds_create_writer, participant_, frames_topic_);
 }
 dds_entity_t Participant::make_frames_reader(const QosOptions& q, int depth) const {
   return with_qos(state_qos(q, depth), dds_create_reader, participant_, frames_topic_);

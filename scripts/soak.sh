@@ -4,6 +4,7 @@
 # and time; stops by itself. Not part of CI (figures in docs/security.md).
 #   scripts/soak.sh [N=1000] [STEP=100]      (needs build/dev: cmake --build --preset dev)
 #   SOAK_DDS_DOMAIN=-1 scripts/soak.sh ...   the same with DDS off (default: domain 7, loopback only)
+#   SOAK_SERVER_FLAGS="--ros2-topics" scripts/soak.sh ...   more capture-server flags (split on spaces)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 n="${1:-1000}"
@@ -20,7 +21,7 @@ sc["sim"]["realtime_factor"] = 0
 json.dump(sc, open(sys.argv[1], "w"))
 PY
 "$bin/server/capture-server" --listen 127.0.0.1:0 --port-file "$work/port" --data-dir "$work/data" \
-  --workers 2 --max-queue 64 --dds-domain ${SOAK_DDS_DOMAIN:-7} >"$work/server.log" 2>&1 &
+  --workers 2 --max-queue 64 --dds-domain ${SOAK_DDS_DOMAIN:-7} ${SOAK_SERVER_FLAGS:-} >"$work/server.log" 2>&1 &
 pid=$!
 trap 'kill "$pid" 2>/dev/null || true; wait "$pid" 2>/dev/null || true; rm -rf "$work"' EXIT
 for _ in $(seq 100); do [ -s "$work/port" ] && break; sleep 0.1; done

@@ -1,7 +1,9 @@
 #include <array>
 #include <cstdint>
+#include <deque>
 #include <map>
 #include <mutex>
+#include <set>
 
 #include "dds/live.h"
 #include "server/publisher.h"
@@ -20,9 +22,12 @@ capture_v1_RunStateKind to_dds(v1::Run::State s) {
   }
 }
 
+bool terminal(v1::Run::State s) { return s == v1::Run::DONE || s == v1::Run::FAILED || s == v1::Run::CANCELLED; }
+
 class DdsPublisher : public LivePublisher {
  public:
-  explicit DdsPublisher(std::unique_ptr<dds::Participant> p, bool reliable) : p_(std::move(p)) {
+  DdsPublisher(std::unique_ptr<dds::Participant> p, bool reliable, int retained_runs)
+      : p_(std::move(p)), retained_(static_cast<std::size_t>(retained_runs < 1 ? 1 : retained_runs)) {
     dds::QosOptions q;
     q.state_reliable = reliable;
     state_writer_ = p_->make_state_writer(q);
@@ -83,8 +88,11 @@ class DdsPublisher : public LivePublisher {
     m.held = u.held();
     m.capture_lost_time = u.capture_lost_time();
     m.attempt = u.attempt();
-    std::lock_guard lk(mu_);
-    dds_write(event_writer_, &m);
+    {
+      std::lock_guard lk(mu_);
+      dds_write(event_writer_, &m);
+    }
+    if (terminal(u.state())) ended(u.run_id());
   }
 
   /// The attempt each sample of the run carries (RunState.attempt).
@@ -98,6 +106,43 @@ class DdsPublisher : public LivePublisher {
   }
 
  private:
+  /// The retention bound: run `id` has ended (its terminal update is written). It joins
+  /// the ended runs (once: a run's end published again keeps its place); the oldest
+  /// past the bound leaves them and its instances are unregistered, unless it runs
+  /// here again. At a run's end, never in its loop: allocates.
+  void ended(const std::string& id) {
+    std::string old;
+    {
+      std::lock_guard lk(emu_);
+      if (!ended_set_.insert(id).second) return;
+      ended_.push_back(id);
+      if (ended_.size() <= retained_) return;
+      old = std::move(ended_.front());
+      ended_.pop_front();
+      ended_set_.erase(old);
+    }
+    {
+      std::lock_guard lk(amu_);
+      if (attempts_.count(old) > 0) return;  // started again here: its instances are live
+    }
+    unregister(old);
+  }
+
+  /// Unregisters run `id`'s instance on the three writers (a writer that never
+  /// wrote it sends its readers an unregister they ignore).
+  void unregister(const std::string& id) {
+    capture_v1_RunState st{};
+    dds::copy_bounded(st.run_id, id);
+    dds_unregister_instance(state_writer_, &st);
+    capture_v1_RunFrames f{};
+    dds::copy_bounded(f.run_id, id);
+    dds_unregister_instance(frames_writer_, &f);
+    capture_v1_RunEvent e{};
+    dds::copy_bounded(e.run_id, id);
+    std::lock_guard lk(mu_);
+    dds_unregister_instance(event_writer_, &e);
+  }
+
   /// A lookup, no allocation (the run loop's thread; the map changes at a run's start and end only).
   int attempt_of(const std::string& run_id) {
     std::lock_guard lk(amu_);
@@ -109,6 +154,10 @@ class DdsPublisher : public LivePublisher {
   std::unique_ptr<dds::Participant> p_;
   dds_entity_t state_writer_ = 0, frames_writer_ = 0, event_writer_ = 0;
   std::mutex mu_;
+  const std::size_t retained_;               ///< DdsOptions::retained_runs
+  std::mutex emu_;                           ///< guards ended_ and ended_set_
+  std::deque<std::string> ended_;            ///< the retained ended runs, in the order they ended (emu_)
+  std::set<std::string, std::less<>> ended_set_;  ///< the same, to find one (emu_)
 };
 
 }  // namespace
@@ -116,7 +165,7 @@ class DdsPublisher : public LivePublisher {
 std::unique_ptr<LivePublisher> make_dds_publisher(const DdsOptions& opt, std::string& error) {
   auto p = dds::Participant::create(opt.domain, opt.config_xml, error);
   if (!p) return nullptr;
-  auto pub = std::make_unique<DdsPublisher>(std::move(p), opt.state_reliable);
+  auto pub = std::make_unique<DdsPublisher>(std::move(p), opt.state_reliable, opt.retained_runs);
   if (!pub->ok()) {
     error = "cannot create DDS writers";
     return nullptr;

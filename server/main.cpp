@@ -132,6 +132,11 @@ int main(int argc, char** argv) {
   app.add_option("--dds-config", dds_config, "Cyclone DDS XML config file (default: loopback only, multicast off)");
   app.add_option("--dds-rate", dds_rate, "[Hz] RunState samples per run; 0: every step")->check(CLI::Range(0.0, 1e6))->capture_default_str();
   app.add_flag("--dds-reliable", dds_reliable, "RunState reliable instead of best-effort");
+  int dds_retained_runs = DdsOptions{}.retained_runs;
+  app.add_option("--dds-retained-runs", dds_retained_runs,
+                 "ended runs whose DDS instances are kept for late joiners; older ones are unregistered")
+      ->check(CLI::Range(1, 1000000))
+      ->capture_default_str();
   app.add_flag("--ros2-topics", ros2_topics,
                "also publish each running run as ROS 2 topics (rt/capture/run_<id>/..., rt/tf; docs/ros2.md)");
   app.add_option("--log-level", log_level, "trace|debug|info|warn|error")->capture_default_str();
@@ -280,6 +285,7 @@ int main(int argc, char** argv) {
     DdsOptions o;
     o.domain = dds_domain;
     o.state_reliable = dds_reliable;
+    o.retained_runs = dds_retained_runs;
     if (!dds_config.empty()) {
       o.config_xml = dds::read_config(dds_config, err);
       if (o.config_xml.empty()) {
@@ -293,7 +299,8 @@ int main(int argc, char** argv) {
       return 1;
     }
     info("", "DDS domain " + std::to_string(dds_domain) + (dds_config.empty() ? " (loopback config)" : " (" + dds_config + ")") +
-                 ", RunState at " + std::to_string(dds_rate) + " Hz");
+                 ", RunState at " + std::to_string(dds_rate) + " Hz, the last " + std::to_string(dds_retained_runs) +
+                 " ended runs retained");
     if (ros2_topics) {  // the ROS 2-typed mirror, fed next to the native topics
       Ros2Options ro;
       ro.domain = dds_domain;

@@ -72,9 +72,23 @@ struct DdsOptions {
   int domain = 0;
   std::string config_xml;      ///< empty: the loopback default
   bool state_reliable = false;
+  /// The retention bound (>= 1): the writers keep the instances of the last
+  /// `retained_runs` runs that ended; a run's instances are unregistered (not
+  /// disposed) once this many runs have ended after it (capture-server
+  /// --dds-retained-runs).
+  int retained_runs = 256;
 };
 
-/// Cyclone DDS writers for capture_v1_RunState and capture_v1_RunEvent.
+/// Cyclone DDS writers for capture_v1_RunState, capture_v1_RunFrames and
+/// capture_v1_RunEvent. The instance of a run (its key, run_id) lives in each
+/// writer until it is unregistered: the runs still queued or running keep
+/// theirs; of the runs that ended (an update in a terminal state) the last
+/// DdsOptions::retained_runs keep theirs, so that a late-joining reader sees
+/// how they ended (RunEvent is transient-local), and each older one is
+/// unregistered on its three writers when a newer run ends (on that run's
+/// thread, after its loop). Unregistered, not disposed: a reader that holds
+/// the run sees its instance NOT_ALIVE_NO_WRITERS, as when the server
+/// stops, never disposed; a late joiner no longer receives it.
 std::unique_ptr<LivePublisher> make_dds_publisher(const DdsOptions& opt, std::string& error);
 
 }  // namespace capture::server

@@ -6,6 +6,7 @@
 #include <sys/syscall.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -51,8 +52,13 @@ void RunManager::start() {
   }
   // Transient-local data dies with its writer: republish where each run
   // stands. Replicas republish the runs that have ended or wait (the replicas
-  // executing the others publish them).
-  for (RunRecord r : store_.list(0, 0, 1000)) {
+  // executing the others publish them). The ended ones in the order they
+  // ended, after the others: the publisher's retention bound keeps the last.
+  std::vector<RunRecord> stored = store_.list(0, 0, 1000);
+  std::stable_sort(stored.begin(), stored.end(), [](const RunRecord& a, const RunRecord& b) {
+    return (is_terminal(a.state) ? a.end_time_ns : 0) < (is_terminal(b.state) ? b.end_time_ns : 0);
+  });
+  for (RunRecord r : stored) {
     if (opt_.shared_store && !is_terminal(r.state) && r.state != RunStateCode::kQueued) continue;
     if (!is_terminal(r.state)) r.state = RunStateCode::kQueued;  // one server: queued again from the start
     fan_.publish(stored_update(r));

@@ -5,6 +5,11 @@
 #include <netinet/in.h>
 #include <sys/socket.h>
 
+#include <map>
+#include <set>
+#include <string>
+#include <vector>
+
 #include "dds/live.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "scenario/scenario_io.h"
@@ -392,6 +397,114 @@ TEST(Service, LateJoiningDdsReaderSeesTheFinalEvent) {
   srv.stop(SIGTERM);
   ASSERT_TRUE(srv.start());
   EXPECT_TRUE(final_event_seen(48));
+}
+
+// What an event reader of the server's domain receives, per run id: the
+// state of its last sample with data, and every instance state its samples
+// came with (unregistered: NOT_ALIVE_NO_WRITERS, on the unread last sample or
+// on one without data; disposed: NOT_ALIVE_DISPOSED).
+struct EventLog {
+  std::map<std::string, capture_v1_RunStateKind> last;
+  std::map<std::string, std::set<dds_instance_state_t>> instance;
+  bool has(const std::string& id, capture_v1_RunStateKind s) const {
+    auto it = last.find(id);
+    return it != last.end() && it->second == s;
+  }
+  bool in(const std::string& id, dds_instance_state_t s) const {
+    auto it = instance.find(id);
+    return it != instance.end() && it->second.count(s) > 0;
+  }
+};
+
+/// Takes from `events` until `done(log)` holds or 10 s have passed.
+template <class Done>
+EventLog take_events(dds_entity_t events, EventLog log, Done done) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  void* buf[16];
+  dds_sample_info_t info[16];
+  while (!done(log) && std::chrono::steady_clock::now() < until) {
+    for (auto& b : buf) b = nullptr;
+    const int n = dds_take(events, buf, info, 16, 16);
+    for (int i = 0; i < n; ++i) {
+      const auto* e = static_cast<const capture_v1_RunEvent*>(buf[i]);
+      if (info[i].valid_data) log.last[e->run_id] = e->state;
+      log.instance[e->run_id].insert(info[i].instance_state);
+    }
+    if (n > 0) dds_return_loan(events, buf, n);
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return log;
+}
+
+// The retention bound (--dds-retained-runs 2). One run keeps running (paced)
+// while four short ones end one after the other. A reader present all along
+// sees the two oldest ended runs unregistered when the third and fourth end,
+// never disposed, and nothing else dropped. A late-joining reader
+// (transient-local) receives the running run and the last two ended ones, not
+// the older two. Cancelled, the running run is the last to end; a restarted
+// server republishes the two that ended last. Each reader's absences are
+// final, not timed: the reader is reliable and receives one writer's samples
+// in the order written, and those of the older runs were written before the
+// ones it waits for.
+TEST(Service, DdsKeepsTheLastEndedRunsForLateJoinersAndUnregistersTheOlderOnes) {
+  constexpr int kDomain = 199;
+  test::ServerProcess srv(test::temp_dir("retained"), kDomain, {"--workers", "2", "--dds-retained-runs", "2"});
+  ASSERT_TRUE(srv.start());
+  std::string err;
+  auto early = dds::Participant::create(kDomain, "", err);
+  ASSERT_TRUE(early) << err;
+  const dds_entity_t all_along = early->make_event_reader();
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // discovery
+
+  const v1::Run running = submit(srv, paper("paper_t1_45deg_parametric_lse", 0.25));  // paced: ~28 s, cancelled
+  ASSERT_EQ(wait_started(srv, running.name()), v1::Run::RUNNING);
+  const std::string a = running.name().substr(5);
+  std::vector<std::string> ended;
+  for (int k = 0; k < 4; ++k) {
+    const v1::Run r = submit(srv, paper("paper_t1_45deg_free_shape_lse", 0.0, 0.5));
+    ASSERT_EQ(wait_end(srv, r.name()).state(), v1::Run::DONE);
+    ended.push_back(r.name().substr(5));
+  }
+
+  const EventLog seen = take_events(all_along, {}, [&](const EventLog& l) {
+    return l.has(a, capture_v1_RUNNING) && l.has(ended[2], capture_v1_DONE) && l.has(ended[3], capture_v1_DONE) &&
+           l.in(ended[0], DDS_IST_NOT_ALIVE_NO_WRITERS) && l.in(ended[1], DDS_IST_NOT_ALIVE_NO_WRITERS);
+  });
+  EXPECT_TRUE(seen.has(a, capture_v1_RUNNING));
+  for (int k = 0; k < 4; ++k) EXPECT_TRUE(seen.has(ended[k], capture_v1_DONE)) << "ended run " << k;
+  EXPECT_TRUE(seen.in(ended[0], DDS_IST_NOT_ALIVE_NO_WRITERS));
+  EXPECT_TRUE(seen.in(ended[1], DDS_IST_NOT_ALIVE_NO_WRITERS));
+  for (const auto& [id, states] : seen.instance) {
+    if (id != ended[0] && id != ended[1]) EXPECT_EQ(states, std::set<dds_instance_state_t>{DDS_IST_ALIVE}) << id;
+    EXPECT_EQ(states.count(DDS_IST_NOT_ALIVE_DISPOSED), 0u) << id << " disposed";
+  }
+  early.reset();  // its domain with it: the next participant is a late joiner
+
+  auto late_joiner = [&](auto done) {
+    auto p = dds::Participant::create(kDomain, "", err);
+    EXPECT_TRUE(p) << err;
+    return p ? take_events(p->make_event_reader(), {}, done) : EventLog{};
+  };
+  EventLog late = late_joiner([&](const EventLog& l) {
+    return l.has(a, capture_v1_RUNNING) && l.has(ended[2], capture_v1_DONE) && l.has(ended[3], capture_v1_DONE);
+  });
+  EXPECT_TRUE(late.has(a, capture_v1_RUNNING));
+  EXPECT_TRUE(late.has(ended[2], capture_v1_DONE));
+  EXPECT_TRUE(late.has(ended[3], capture_v1_DONE));
+  EXPECT_EQ(late.last.count(ended[0]) + late.last.count(ended[1]), 0u) << "an unregistered run reached a late joiner";
+
+  v1::CancelRunRequest cancel;
+  cancel.set_name(running.name());
+  v1::Run out;
+  auto ctx = deadline_ctx();
+  ASSERT_TRUE(srv.stub().CancelRun(ctx.get(), cancel, &out).ok());
+  ASSERT_EQ(wait_end(srv, running.name(), 5).state(), v1::Run::CANCELLED);
+  srv.stop(SIGTERM);
+  ASSERT_TRUE(srv.start());
+  late = late_joiner([&](const EventLog& l) { return l.has(ended[3], capture_v1_DONE) && l.has(a, capture_v1_CANCELLED); });
+  EXPECT_TRUE(late.has(ended[3], capture_v1_DONE));
+  EXPECT_TRUE(late.has(a, capture_v1_CANCELLED));
+  for (int k = 0; k < 3; ++k) EXPECT_EQ(late.last.count(ended[k]), 0u) << "ended run " << k << " republished";
 }
 
 TEST(Service, DdsReadersThatComeAndGoNeverSlowOrStopTheRun) {
