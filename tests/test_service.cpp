@@ -55,6 +55,14 @@ v1::Run get(test::ServerProcess& srv, const std::string& name) {
   return run;
 }
 
+grpc::Status cancel(test::ServerProcess& srv, const std::string& name) {
+  v1::CancelRunRequest req;
+  req.set_name(name);
+  v1::Run out;
+  auto ctx = deadline_ctx();
+  return srv.stub().CancelRun(ctx.get(), req, &out);
+}
+
 bool terminal(v1::Run::State s) { return s == v1::Run::DONE || s == v1::Run::FAILED || s == v1::Run::CANCELLED; }
 
 v1::Run wait_end(test::ServerProcess& srv, const std::string& name, double seconds = 60) {
@@ -178,20 +186,14 @@ TEST(Service, CancelRunningThenCancelFinishedIsAPreconditionFailure) {
   const v1::Run run = submit(srv, paper("paper_t1_45deg_parametric_lse", 1.0));  // paced: ~7 s
   wait_started(srv, run.name());
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  v1::CancelRunRequest req;
-  req.set_name(run.name());
-  v1::Run out;
   const auto t0 = std::chrono::steady_clock::now();
-  auto ctx = deadline_ctx();
-  ASSERT_TRUE(srv.stub().CancelRun(ctx.get(), req, &out).ok());
+  ASSERT_TRUE(cancel(srv, run.name()).ok());
   const v1::Run ended = wait_end(srv, run.name(), 5);
   EXPECT_EQ(ended.state(), v1::Run::CANCELLED);
   EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(2));  // prompt
   EXPECT_GT(ended.sim_time(), 0.0);
   EXPECT_LT(ended.sim_time(), 3.0);
-  auto ctx2 = deadline_ctx();
-  const grpc::Status st = srv.stub().CancelRun(ctx2.get(), req, &out);
-  EXPECT_EQ(st.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_EQ(cancel(srv, run.name()).error_code(), grpc::StatusCode::FAILED_PRECONDITION);
 }
 
 TEST(Service, FullQueueIsResourceExhausted) {
@@ -493,11 +495,7 @@ TEST(Service, DdsKeepsTheLastEndedRunsForLateJoinersAndUnregistersTheOlderOnes) 
   EXPECT_TRUE(late.has(ended[3], capture_v1_DONE));
   EXPECT_EQ(late.last.count(ended[0]) + late.last.count(ended[1]), 0u) << "an unregistered run reached a late joiner";
 
-  v1::CancelRunRequest cancel;
-  cancel.set_name(running.name());
-  v1::Run out;
-  auto ctx = deadline_ctx();
-  ASSERT_TRUE(srv.stub().CancelRun(ctx.get(), cancel, &out).ok());
+  ASSERT_TRUE(cancel(srv, running.name()).ok());
   ASSERT_EQ(wait_end(srv, running.name(), 5).state(), v1::Run::CANCELLED);
   srv.stop(SIGTERM);
   ASSERT_TRUE(srv.start());
@@ -597,17 +595,10 @@ TEST(Service, WatchingAQueuedRunWhileItIsCancelledEndsWithTheCancellation) {
         if (msg.has_update()) last = msg.update().state();
       watch_status = reader->Finish();
     });
-    auto cancel = [&] {
-      v1::CancelRunRequest req;
-      req.set_name(run.name());
-      v1::Run out;
-      auto ctx = deadline_ctx();
-      return srv.stub().CancelRun(ctx.get(), req, &out);
-    };
     if (round % 3 == 2) std::this_thread::sleep_for(std::chrono::microseconds(150 * (round % 5)));
     grpc::Status second;
-    std::thread again([&] { second = cancel(); });
-    const grpc::Status first = cancel();
+    std::thread again([&] { second = cancel(srv, run.name()); });
+    const grpc::Status first = cancel(srv, run.name());
     again.join();
     watcher.join();
     EXPECT_TRUE(first.ok() || first.error_code() == grpc::StatusCode::FAILED_PRECONDITION) << first.error_message();
@@ -633,11 +624,7 @@ TEST(Service, ARunCancelledWhileQueuedHasAResultOfTheSameShape) {
   // take longer to pick the first up than the client takes to submit).
   ASSERT_EQ(wait_started(srv, blocker.name()), v1::Run::RUNNING);
   const v1::Run run = submit(srv, paper("paper_t2_0deg_free_shape_lse"));
-  v1::CancelRunRequest req;
-  req.set_name(run.name());
-  v1::Run out;
-  auto ctx = deadline_ctx();
-  ASSERT_TRUE(srv.stub().CancelRun(ctx.get(), req, &out).ok());
+  ASSERT_TRUE(cancel(srv, run.name()).ok());
   ASSERT_EQ(wait_end(srv, run.name(), 10).state(), v1::Run::CANCELLED);
   EXPECT_EQ(get(srv, blocker.name()).state(), v1::Run::RUNNING) << "the cancelled run never had a worker";
   const auto [csv, summary] = fetch(srv, run.name());
