@@ -416,6 +416,14 @@ struct EventLog {
     auto it = instance.find(id);
     return it != instance.end() && it->second.count(s) > 0;
   }
+  /// For a failure message: "<id>: last state S, instance states a b".
+  std::string describe(const std::string& id) const {
+    std::string d = id + ": last state " + (last.count(id) ? std::to_string(last.at(id)) : std::string("none")) +
+                    ", instance states";
+    if (instance.count(id))
+      for (dds_instance_state_t s : instance.at(id)) d += " " + std::to_string(s);
+    return d;
+  }
 };
 
 /// Takes from `events` until `done(log)` holds or 10 s have passed.
@@ -468,14 +476,17 @@ TEST(Service, DdsKeepsTheLastEndedRunsForLateJoinersAndUnregistersTheOlderOnes) 
     ended.push_back(r.name().substr(5));
   }
 
+  // The running run's last event may be its QUEUED one: the submission publishes it after a worker
+  // may already have published RUNNING. Either way its instance is alive.
+  auto waiting = [&](const EventLog& l) { return l.has(a, capture_v1_RUNNING) || l.has(a, capture_v1_QUEUED); };
   const EventLog seen = take_events(all_along, {}, [&](const EventLog& l) {
-    return l.has(a, capture_v1_RUNNING) && l.has(ended[2], capture_v1_DONE) && l.has(ended[3], capture_v1_DONE) &&
+    return waiting(l) && l.has(ended[2], capture_v1_DONE) && l.has(ended[3], capture_v1_DONE) &&
            l.in(ended[0], DDS_IST_NOT_ALIVE_NO_WRITERS) && l.in(ended[1], DDS_IST_NOT_ALIVE_NO_WRITERS);
   });
-  EXPECT_TRUE(seen.has(a, capture_v1_RUNNING));
-  for (int k = 0; k < 4; ++k) EXPECT_TRUE(seen.has(ended[k], capture_v1_DONE)) << "ended run " << k;
-  EXPECT_TRUE(seen.in(ended[0], DDS_IST_NOT_ALIVE_NO_WRITERS));
-  EXPECT_TRUE(seen.in(ended[1], DDS_IST_NOT_ALIVE_NO_WRITERS));
+  EXPECT_TRUE(waiting(seen)) << seen.describe(a);
+  for (int k = 0; k < 4; ++k) EXPECT_TRUE(seen.has(ended[k], capture_v1_DONE)) << seen.describe(ended[k]);
+  EXPECT_TRUE(seen.in(ended[0], DDS_IST_NOT_ALIVE_NO_WRITERS)) << seen.describe(ended[0]);
+  EXPECT_TRUE(seen.in(ended[1], DDS_IST_NOT_ALIVE_NO_WRITERS)) << seen.describe(ended[1]);
   for (const auto& [id, states] : seen.instance) {
     if (id != ended[0] && id != ended[1]) EXPECT_EQ(states, std::set<dds_instance_state_t>{DDS_IST_ALIVE}) << id;
     EXPECT_EQ(states.count(DDS_IST_NOT_ALIVE_DISPOSED), 0u) << id << " disposed";
@@ -488,11 +499,11 @@ TEST(Service, DdsKeepsTheLastEndedRunsForLateJoinersAndUnregistersTheOlderOnes) 
     return p ? take_events(p->make_event_reader(), {}, done) : EventLog{};
   };
   EventLog late = late_joiner([&](const EventLog& l) {
-    return l.has(a, capture_v1_RUNNING) && l.has(ended[2], capture_v1_DONE) && l.has(ended[3], capture_v1_DONE);
+    return waiting(l) && l.has(ended[2], capture_v1_DONE) && l.has(ended[3], capture_v1_DONE);
   });
-  EXPECT_TRUE(late.has(a, capture_v1_RUNNING));
-  EXPECT_TRUE(late.has(ended[2], capture_v1_DONE));
-  EXPECT_TRUE(late.has(ended[3], capture_v1_DONE));
+  EXPECT_TRUE(waiting(late)) << late.describe(a);
+  EXPECT_TRUE(late.has(ended[2], capture_v1_DONE)) << late.describe(ended[2]);
+  EXPECT_TRUE(late.has(ended[3], capture_v1_DONE)) << late.describe(ended[3]);
   EXPECT_EQ(late.last.count(ended[0]) + late.last.count(ended[1]), 0u) << "an unregistered run reached a late joiner";
 
   ASSERT_TRUE(cancel(srv, running.name()).ok());
@@ -500,8 +511,8 @@ TEST(Service, DdsKeepsTheLastEndedRunsForLateJoinersAndUnregistersTheOlderOnes) 
   srv.stop(SIGTERM);
   ASSERT_TRUE(srv.start());
   late = late_joiner([&](const EventLog& l) { return l.has(ended[3], capture_v1_DONE) && l.has(a, capture_v1_CANCELLED); });
-  EXPECT_TRUE(late.has(ended[3], capture_v1_DONE));
-  EXPECT_TRUE(late.has(a, capture_v1_CANCELLED));
+  EXPECT_TRUE(late.has(ended[3], capture_v1_DONE)) << late.describe(ended[3]);
+  EXPECT_TRUE(late.has(a, capture_v1_CANCELLED)) << late.describe(a);
   for (int k = 0; k < 3; ++k) EXPECT_EQ(late.last.count(ended[k]), 0u) << "ended run " << k << " republished";
 }
 
