@@ -53,6 +53,8 @@ void put_common(const std::string& run_id, const S& s, v1::StateSample& o) {
 
 v1::Run::State state_proto(RunStateCode s) { return static_cast<v1::Run::State>(static_cast<int>(s)); }
 
+bool is_terminal(v1::Run::State s) { return s == v1::Run::DONE || s == v1::Run::FAILED || s == v1::Run::CANCELLED; }
+
 bool parse_run_name(const std::string& name, std::string& id) { return parse_name("runs/", name, id); }
 
 bool parse_sweep_name(const std::string& name, std::string& id) { return parse_name("sweeps/", name, id); }

@@ -23,6 +23,8 @@ namespace capture::server {
 inline constexpr std::size_t kMaxReplyBytes = (4u << 20) - (64u << 10);
 
 v1::Run::State state_proto(RunStateCode s);
+/// DONE, FAILED or CANCELLED: the run has ended for good.
+bool is_terminal(v1::Run::State s);
 
 /// "runs/{id}" -> id; false if malformed.
 bool parse_run_name(const std::string& name, std::string& id);

@@ -6,6 +6,7 @@
 #include <set>
 
 #include "dds/live.h"
+#include "server/convert.h"
 #include "server/publisher.h"
 
 namespace capture::server {
@@ -21,8 +22,6 @@ capture_v1_RunStateKind to_dds(v1::Run::State s) {
     default: return capture_v1_STATE_UNSPECIFIED;
   }
 }
-
-bool terminal(v1::Run::State s) { return s == v1::Run::DONE || s == v1::Run::FAILED || s == v1::Run::CANCELLED; }
 
 class DdsPublisher : public LivePublisher {
  public:
@@ -92,7 +91,7 @@ class DdsPublisher : public LivePublisher {
       std::lock_guard lk(mu_);
       dds_write(event_writer_, &m);
     }
-    if (terminal(u.state())) ended(u.run_id());
+    if (is_terminal(u.state())) ended(u.run_id());
   }
 
   /// The attempt each sample of the run carries (RunState.attempt).

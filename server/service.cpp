@@ -35,7 +35,6 @@ void unstarted_result(const RunRecord& r, std::string& csv_header, v1::RunSummar
   s.set_final_time(0.0);
   s.set_trajectory_format(spatial ? "spatial/1" : "planar/1");
 }
-bool terminal(v1::Run::State s) { return s == v1::Run::DONE || s == v1::Run::FAILED || s == v1::Run::CANCELLED; }
 
 /// Status messages at most this many bytes: a message travels in a trailer
 /// (HTTP/2 metadata, whose limit a client enforces), so a long one would turn
@@ -169,7 +168,7 @@ grpc::Status CaptureServiceImpl::WatchRun(grpc::ServerContext* ctx, const v1::Wa
         if (m_.draining()) break;
         continue;
       }
-      const bool last = msg.has_update() && terminal(msg.update().state());
+      const bool last = msg.has_update() && is_terminal(msg.update().state());
       if (last) *msg.mutable_stats() = stats(w->dropped_samples(), w->dropped_updates());
       if (!writer->Write(msg)) break;
       if (last) {
@@ -306,7 +305,7 @@ grpc::Status CaptureServiceImpl::WatchSweep(grpc::ServerContext* ctx, const v1::
         continue;
       }
       if (!writer->Write(msg)) return {grpc::StatusCode::CANCELLED, "watch cancelled"};
-      if (terminal(msg.sweep().state())) return grpc::Status::OK;
+      if (is_terminal(msg.sweep().state())) return grpc::Status::OK;
     }
   });
 }
