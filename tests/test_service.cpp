@@ -5,6 +5,11 @@
 #include <netinet/in.h>
 #include <sys/socket.h>
 
+#include <map>
+#include <set>
+#include <string>
+#include <vector>
+
 #include "dds/live.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "scenario/scenario_io.h"
@@ -48,6 +53,14 @@ v1::Run get(test::ServerProcess& srv, const std::string& name) {
   auto ctx = deadline_ctx();
   EXPECT_TRUE(srv.stub().GetRun(ctx.get(), req, &run).ok());
   return run;
+}
+
+grpc::Status cancel(test::ServerProcess& srv, const std::string& name) {
+  v1::CancelRunRequest req;
+  req.set_name(name);
+  v1::Run out;
+  auto ctx = deadline_ctx();
+  return srv.stub().CancelRun(ctx.get(), req, &out);
 }
 
 bool terminal(v1::Run::State s) { return s == v1::Run::DONE || s == v1::Run::FAILED || s == v1::Run::CANCELLED; }
@@ -173,20 +186,14 @@ TEST(Service, CancelRunningThenCancelFinishedIsAPreconditionFailure) {
   const v1::Run run = submit(srv, paper("paper_t1_45deg_parametric_lse", 1.0));  // paced: ~7 s
   wait_started(srv, run.name());
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  v1::CancelRunRequest req;
-  req.set_name(run.name());
-  v1::Run out;
   const auto t0 = std::chrono::steady_clock::now();
-  auto ctx = deadline_ctx();
-  ASSERT_TRUE(srv.stub().CancelRun(ctx.get(), req, &out).ok());
+  ASSERT_TRUE(cancel(srv, run.name()).ok());
   const v1::Run ended = wait_end(srv, run.name(), 5);
   EXPECT_EQ(ended.state(), v1::Run::CANCELLED);
   EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(2));  // prompt
   EXPECT_GT(ended.sim_time(), 0.0);
   EXPECT_LT(ended.sim_time(), 3.0);
-  auto ctx2 = deadline_ctx();
-  const grpc::Status st = srv.stub().CancelRun(ctx2.get(), req, &out);
-  EXPECT_EQ(st.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_EQ(cancel(srv, run.name()).error_code(), grpc::StatusCode::FAILED_PRECONDITION);
 }
 
 TEST(Service, FullQueueIsResourceExhausted) {
@@ -394,6 +401,121 @@ TEST(Service, LateJoiningDdsReaderSeesTheFinalEvent) {
   EXPECT_TRUE(final_event_seen(48));
 }
 
+// What an event reader of the server's domain receives, per run id: the
+// state of its last sample with data, and every instance state its samples
+// came with (unregistered: NOT_ALIVE_NO_WRITERS, on the unread last sample or
+// on one without data; disposed: NOT_ALIVE_DISPOSED).
+struct EventLog {
+  std::map<std::string, capture_v1_RunStateKind> last;
+  std::map<std::string, std::set<dds_instance_state_t>> instance;
+  bool has(const std::string& id, capture_v1_RunStateKind s) const {
+    auto it = last.find(id);
+    return it != last.end() && it->second == s;
+  }
+  bool in(const std::string& id, dds_instance_state_t s) const {
+    auto it = instance.find(id);
+    return it != instance.end() && it->second.count(s) > 0;
+  }
+  /// For a failure message: "<id>: last state S, instance states a b".
+  std::string describe(const std::string& id) const {
+    std::string d = id + ": last state " + (last.count(id) ? std::to_string(last.at(id)) : std::string("none")) +
+                    ", instance states";
+    if (instance.count(id))
+      for (dds_instance_state_t s : instance.at(id)) d += " " + std::to_string(s);
+    return d;
+  }
+};
+
+/// Takes from `events` until `done(log)` holds or 10 s have passed.
+template <class Done>
+EventLog take_events(dds_entity_t events, EventLog log, Done done) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  void* buf[16];
+  dds_sample_info_t info[16];
+  while (!done(log) && std::chrono::steady_clock::now() < until) {
+    for (auto& b : buf) b = nullptr;
+    const int n = dds_take(events, buf, info, 16, 16);
+    for (int i = 0; i < n; ++i) {
+      const auto* e = static_cast<const capture_v1_RunEvent*>(buf[i]);
+      if (info[i].valid_data) log.last[e->run_id] = e->state;
+      log.instance[e->run_id].insert(info[i].instance_state);
+    }
+    if (n > 0) dds_return_loan(events, buf, n);
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return log;
+}
+
+// The retention bound (--dds-retained-runs 2). One run keeps running (paced)
+// while four short ones end one after the other. A reader present all along
+// sees the two oldest ended runs unregistered when the third and fourth end,
+// never disposed, and nothing else dropped. A late-joining reader
+// (transient-local) receives the running run and the last two ended ones, not
+// the older two. Cancelled, the running run is the last to end; a restarted
+// server republishes the two that ended last. Each reader's absences are
+// final, not timed: the reader is reliable and receives one writer's samples
+// in the order written, and those of the older runs were written before the
+// ones it waits for.
+TEST(Service, DdsKeepsTheLastEndedRunsForLateJoinersAndUnregistersTheOlderOnes) {
+  constexpr int kDomain = 199;
+  test::ServerProcess srv(test::temp_dir("retained"), kDomain, {"--workers", "2", "--dds-retained-runs", "2"});
+  ASSERT_TRUE(srv.start());
+  std::string err;
+  auto early = dds::Participant::create(kDomain, "", err);
+  ASSERT_TRUE(early) << err;
+  const dds_entity_t all_along = early->make_event_reader();
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // discovery
+
+  const v1::Run running = submit(srv, paper("paper_t1_45deg_parametric_lse", 0.25));  // paced: ~28 s, cancelled
+  ASSERT_EQ(wait_started(srv, running.name()), v1::Run::RUNNING);
+  const std::string a = running.name().substr(5);
+  std::vector<std::string> ended;
+  for (int k = 0; k < 4; ++k) {
+    const v1::Run r = submit(srv, paper("paper_t1_45deg_free_shape_lse", 0.0, 0.5));
+    ASSERT_EQ(wait_end(srv, r.name()).state(), v1::Run::DONE);
+    ended.push_back(r.name().substr(5));
+  }
+
+  // The running run's last event may be its QUEUED one: the submission publishes it after a worker
+  // may already have published RUNNING. Either way its instance is alive.
+  auto waiting = [&](const EventLog& l) { return l.has(a, capture_v1_RUNNING) || l.has(a, capture_v1_QUEUED); };
+  const EventLog seen = take_events(all_along, {}, [&](const EventLog& l) {
+    return waiting(l) && l.has(ended[2], capture_v1_DONE) && l.has(ended[3], capture_v1_DONE) &&
+           l.in(ended[0], DDS_IST_NOT_ALIVE_NO_WRITERS) && l.in(ended[1], DDS_IST_NOT_ALIVE_NO_WRITERS);
+  });
+  EXPECT_TRUE(waiting(seen)) << seen.describe(a);
+  for (int k = 0; k < 4; ++k) EXPECT_TRUE(seen.has(ended[k], capture_v1_DONE)) << seen.describe(ended[k]);
+  EXPECT_TRUE(seen.in(ended[0], DDS_IST_NOT_ALIVE_NO_WRITERS)) << seen.describe(ended[0]);
+  EXPECT_TRUE(seen.in(ended[1], DDS_IST_NOT_ALIVE_NO_WRITERS)) << seen.describe(ended[1]);
+  for (const auto& [id, states] : seen.instance) {
+    if (id != ended[0] && id != ended[1]) EXPECT_EQ(states, std::set<dds_instance_state_t>{DDS_IST_ALIVE}) << id;
+    EXPECT_EQ(states.count(DDS_IST_NOT_ALIVE_DISPOSED), 0u) << id << " disposed";
+  }
+  early.reset();  // its domain with it: the next participant is a late joiner
+
+  auto late_joiner = [&](auto done) {
+    auto p = dds::Participant::create(kDomain, "", err);
+    EXPECT_TRUE(p) << err;
+    return p ? take_events(p->make_event_reader(), {}, done) : EventLog{};
+  };
+  EventLog late = late_joiner([&](const EventLog& l) {
+    return waiting(l) && l.has(ended[2], capture_v1_DONE) && l.has(ended[3], capture_v1_DONE);
+  });
+  EXPECT_TRUE(waiting(late)) << late.describe(a);
+  EXPECT_TRUE(late.has(ended[2], capture_v1_DONE)) << late.describe(ended[2]);
+  EXPECT_TRUE(late.has(ended[3], capture_v1_DONE)) << late.describe(ended[3]);
+  EXPECT_EQ(late.last.count(ended[0]) + late.last.count(ended[1]), 0u) << "an unregistered run reached a late joiner";
+
+  ASSERT_TRUE(cancel(srv, running.name()).ok());
+  ASSERT_EQ(wait_end(srv, running.name(), 5).state(), v1::Run::CANCELLED);
+  srv.stop(SIGTERM);
+  ASSERT_TRUE(srv.start());
+  late = late_joiner([&](const EventLog& l) { return l.has(ended[3], capture_v1_DONE) && l.has(a, capture_v1_CANCELLED); });
+  EXPECT_TRUE(late.has(ended[3], capture_v1_DONE)) << late.describe(ended[3]);
+  EXPECT_TRUE(late.has(a, capture_v1_CANCELLED)) << late.describe(a);
+  for (int k = 0; k < 3; ++k) EXPECT_EQ(late.last.count(ended[k]), 0u) << "ended run " << k << " republished";
+}
+
 TEST(Service, DdsReadersThatComeAndGoNeverSlowOrStopTheRun) {
   test::ServerProcess srv(test::temp_dir("readers"), 53, {"--dds-reliable"});
   ASSERT_TRUE(srv.start());
@@ -484,17 +606,10 @@ TEST(Service, WatchingAQueuedRunWhileItIsCancelledEndsWithTheCancellation) {
         if (msg.has_update()) last = msg.update().state();
       watch_status = reader->Finish();
     });
-    auto cancel = [&] {
-      v1::CancelRunRequest req;
-      req.set_name(run.name());
-      v1::Run out;
-      auto ctx = deadline_ctx();
-      return srv.stub().CancelRun(ctx.get(), req, &out);
-    };
     if (round % 3 == 2) std::this_thread::sleep_for(std::chrono::microseconds(150 * (round % 5)));
     grpc::Status second;
-    std::thread again([&] { second = cancel(); });
-    const grpc::Status first = cancel();
+    std::thread again([&] { second = cancel(srv, run.name()); });
+    const grpc::Status first = cancel(srv, run.name());
     again.join();
     watcher.join();
     EXPECT_TRUE(first.ok() || first.error_code() == grpc::StatusCode::FAILED_PRECONDITION) << first.error_message();
@@ -520,11 +635,7 @@ TEST(Service, ARunCancelledWhileQueuedHasAResultOfTheSameShape) {
   // take longer to pick the first up than the client takes to submit).
   ASSERT_EQ(wait_started(srv, blocker.name()), v1::Run::RUNNING);
   const v1::Run run = submit(srv, paper("paper_t2_0deg_free_shape_lse"));
-  v1::CancelRunRequest req;
-  req.set_name(run.name());
-  v1::Run out;
-  auto ctx = deadline_ctx();
-  ASSERT_TRUE(srv.stub().CancelRun(ctx.get(), req, &out).ok());
+  ASSERT_TRUE(cancel(srv, run.name()).ok());
   ASSERT_EQ(wait_end(srv, run.name(), 10).state(), v1::Run::CANCELLED);
   EXPECT_EQ(get(srv, blocker.name()).state(), v1::Run::RUNNING) << "the cancelled run never had a worker";
   const auto [csv, summary] = fetch(srv, run.name());
