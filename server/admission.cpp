@@ -163,6 +163,7 @@ grpc::Status Admission::submit_local(const v1::Scenario& sc, const std::string& 
       if (auto existing = store_.find_by_request_id(owner, request_id)) return earlier(*existing, bytes, out);
     return not_stored("run", code, err);
   }
+  fan_.publish(stored_update(out.run));  // QUEUED before a worker can publish RUNNING
   source_.release(1, {make_active(out.run, sc, est_bytes)});
   return grpc::Status::OK;
 }
@@ -196,6 +197,9 @@ grpc::Status Admission::submit_shared(const v1::Scenario& sc, const std::string&
     return {grpc::StatusCode::UNAVAILABLE, "the run store failed: the run was not stored; retry"};
   }
   if (existed) return earlier(r, bytes, out);
+  // QUEUED before a worker here can publish RUNNING (another replica's worker may still come first:
+  // each replica's writer is its own, docs/replicas.md).
+  fan_.publish(stored_update(r));
   source_.release(1, {make_active(r, sc, est_bytes)});  // counted, and a worker woken
   out.run = std::move(r);
   return grpc::Status::OK;
@@ -204,7 +208,6 @@ grpc::Status Admission::submit_shared(const v1::Scenario& sc, const std::string&
 void Admission::queued(const RunRecord& r, std::chrono::steady_clock::time_point t_enter) {
   info(r.id, "QUEUED (" + r.scenario_name + (r.request_id.empty() ? "" : ", request_id " + r.request_id) +
                  (opt_.shared_store ? ", replica " + opt_.replica_id : std::string()) + ")");
-  fan_.publish(stored_update(r));
   latency_.record(std::chrono::duration<double>(std::chrono::steady_clock::now() - t_enter).count());
 }
 

@@ -40,8 +40,9 @@ class Admission {
   /// SubmitScenario: the run stored QUEUED and handed to the source of work,
   /// or the submitter's earlier run of the same request_id (`out`), or a refusal.
   grpc::Status submit(const v1::Scenario& sc, const std::string& request_id, const std::string& owner, Admitted& out);
-  /// A run admission stored, once it is answered: logged, published, and
-  /// its time inside the server (from `t_enter`) recorded.
+  /// A run admission stored, once it is answered: logged, and its time inside
+  /// the server (from `t_enter`) recorded (submit published it QUEUED before
+  /// a worker could start it).
   void queued(const RunRecord& r, std::chrono::steady_clock::time_point t_enter);
   /// ValidateScenario: every violation of the scenario rules.
   grpc::Status validate(const v1::Scenario& sc, v1::ValidateScenarioResponse* out) const;

@@ -476,9 +476,9 @@ TEST(Service, DdsKeepsTheLastEndedRunsForLateJoinersAndUnregistersTheOlderOnes) 
     ended.push_back(r.name().substr(5));
   }
 
-  // The running run's last event may be its QUEUED one: the submission publishes it after a worker
-  // may already have published RUNNING. Either way its instance is alive.
-  auto waiting = [&](const EventLog& l) { return l.has(a, capture_v1_RUNNING) || l.has(a, capture_v1_QUEUED); };
+  // The running run's last event is RUNNING: the submission publishes QUEUED before a worker can
+  // start the run (once it came after, and a running run read QUEUED until its next event).
+  auto waiting = [&](const EventLog& l) { return l.has(a, capture_v1_RUNNING); };
   const EventLog seen = take_events(all_along, {}, [&](const EventLog& l) {
     return waiting(l) && l.has(ended[2], capture_v1_DONE) && l.has(ended[3], capture_v1_DONE) &&
            l.in(ended[0], DDS_IST_NOT_ALIVE_NO_WRITERS) && l.in(ended[1], DDS_IST_NOT_ALIVE_NO_WRITERS);

@@ -154,14 +154,17 @@ grpc::Status Sweeps::submit(const v1::Sweep& in, const std::string& request_id, 
   std::string err;
   int code = 0;
   const bool stored = store_.insert_sweep(rec, runs, err, code);
-  if (stored) tracker_.track(rec, runs);  // before any sample can start
+  if (stored) {
+    tracker_.track(rec, runs);  // before any sample can start
+    // QUEUED before a worker can publish RUNNING: a reader's last event is never QUEUED for a running sample.
+    for (const RunRecord& r : runs) fan_.publish(stored_update(r));
+  }
   source_.release(static_cast<int>(samples), stored ? entries : std::vector<std::shared_ptr<ActiveRun>>{});
   if (!stored) {
     if (!request_id.empty())
       if (auto existing = store_.find_sweep_by_request_id(owner, request_id)) return same_request(*existing, out);
     return Admission::not_stored("sweep", code, err);
   }
-  for (const RunRecord& r : runs) fan_.publish(stored_update(r));
   log_sweep(spdlog::level::info, rec.id,
             "QUEUED: " + std::to_string(samples) + " samples (" + std::to_string(points) + " points x " +
                 std::to_string(solvers) + " solvers) of " + rec.name +
