@@ -21,7 +21,9 @@ test_pkgs=(libgtest-dev libgmock-dev libbenchmark-dev libmujoco-dev libqhull-dev
   # a throw-away PostgreSQL server for the store and replica tests
   postgresql
   # tests/test_ros2_mcap checks the MCAP writer's CRCs against zlib's crc32 (find_package(ZLIB))
-  zlib1g-dev)
+  zlib1g-dev
+  # tests/test_dashboard_map reads the dashboard's HTTP answers with curl
+  curl)
 
 # clang: the sanitizer build (ASan + UBSan) and the libFuzzer targets it includes
 fuzz_pkgs=(clang libclang-rt-14-dev)
