@@ -14,6 +14,16 @@ inline Force cross_force(const Motion& v, const Force& f) {
   return Force(v[1] * f[2] - v[2] * f[1], -v[0] * f[2], v[0] * f[1]);
 }
 
+/// I v: the product of the matrix PlanarInertia stands for, term by term in
+/// the matrix's order (its zeros left out).
+inline Force operator*(const PlanarInertia& I, const Motion& v) {
+  return Force(I.Io * v[0] + -I.hy * v[1] + I.hx * v[2], -I.hy * v[0] + I.m * v[1], I.hx * v[0] + I.m * v[2]);
+}
+
+inline PlanarInertia planar_inertia(double m, const Vector2d& c, double I_c) {
+  return {m, m * c.x(), m * c.y(), I_c + m * c.squaredNorm()};
+}
+
 /// Base motion subspace: columns for vx, vy, omega of the base CoM at c0.
 inline Matrix3d base_axes(const Vector2d& c0) {
   Matrix3d S;
@@ -113,23 +123,43 @@ Matrix3d spatial_inertia(double m, const Vector2d& c, double I_c) {
 
 void compute_dynamics(const Model& model, Workspace& ws) {
   const int n = ws.n;
-  ws.I_world[0] = spatial_inertia(model.base_mass, ws.com_world[0], model.base_inertia);
+  ws.I_world[0] = planar_inertia(model.base_mass, ws.com_world[0], model.base_inertia);
   for (int i = 1; i <= n; ++i) {
     const LinkParams& L = model.links[i - 1];
-    ws.I_world[i] = spatial_inertia(L.mass, ws.com_world[i], L.inertia);
+    ws.I_world[i] = planar_inertia(L.mass, ws.com_world[i], L.inertia);
   }
-  // CRBA: composite inertias from the tip, then H_ij = S_i^T Ic_max(i,j) S_j.
+  // CRBA: composite inertias from the tip, then H_ij = S_i^T Ic_max(i,j) S_j,
+  // written out on the four numbers (S_b's and S_j's zeros and ones left out).
   ws.Ic_world[n] = ws.I_world[n];
-  for (int i = n - 1; i >= 0; --i) ws.Ic_world[i] = ws.I_world[i] + ws.Ic_world[i + 1];
-  const Matrix3d S_b = base_axes(ws.com_world[0]);
-  ws.H.topLeftCorner<3, 3>() = S_b.transpose() * ws.Ic_world[0] * S_b;
+  for (int i = n - 1; i >= 0; --i) {
+    ws.Ic_world[i] = ws.I_world[i];
+    ws.Ic_world[i] += ws.Ic_world[i + 1];
+  }
+  const double c0x = ws.com_world[0].x(), c0y = ws.com_world[0].y();
+  {
+    // H_bb = S_b^T Ic_0 S_b, S_b = [e_vx, e_vy, (1, c0y, -c0x)] (base_axes).
+    const PlanarInertia& I = ws.Ic_world[0];
+    const double t20 = I.Io - c0y * I.hy - c0x * I.hx;  // row omega of S_b^T Ic_0
+    const double t21 = -I.hy + c0y * I.m, t22 = I.hx - c0x * I.m;
+    ws.H(0, 0) = I.m;
+    ws.H(0, 1) = 0.0;
+    ws.H(0, 2) = t21;
+    ws.H(1, 0) = 0.0;
+    ws.H(1, 1) = I.m;
+    ws.H(1, 2) = t22;
+    ws.H(2, 0) = t21;
+    ws.H(2, 1) = t22;
+    ws.H(2, 2) = t20 + t21 * c0y - t22 * c0x;
+  }
   for (int j = 1; j <= n; ++j) {
     const Force Fj = ws.Ic_world[j] * joint_axis(ws.joint_world[j]);
     const int cj = kBaseDof + j - 1;
-    ws.H.block<3, 1>(0, cj) = S_b.transpose() * Fj;
-    ws.H.block<1, 3>(cj, 0) = ws.H.block<3, 1>(0, cj).transpose();
+    ws.H(0, cj) = ws.H(cj, 0) = Fj[1];  // S_b^T F_j
+    ws.H(1, cj) = ws.H(cj, 1) = Fj[2];
+    ws.H(2, cj) = ws.H(cj, 2) = Fj[0] + c0y * Fj[1] - c0x * Fj[2];
     for (int i = 1; i <= j; ++i) {
-      const double hij = joint_axis(ws.joint_world[i]).dot(Fj);
+      const Vector2d& p = ws.joint_world[i];
+      const double hij = Fj[0] + p.y() * Fj[1] - p.x() * Fj[2];  // S_i . F_j
       ws.H(kBaseDof + i - 1, cj) = hij;
       ws.H(cj, kBaseDof + i - 1) = hij;
     }

@@ -14,6 +14,20 @@
 
 namespace capture {
 
+/// A body's planar spatial inertia about the world origin in four numbers: the
+/// matrix [[Io, -hy, hx], [-hy, m, 0], [hx, 0, m]] (spatial_inertia) with
+/// m [kg], h = m c_world [kg m], Io = I_c + m |c_world|^2 [kg m^2].
+struct PlanarInertia {
+  double m = 0.0, hx = 0.0, hy = 0.0, Io = 0.0;
+  PlanarInertia& operator+=(const PlanarInertia& o) {
+    m += o.m;
+    hx += o.hx;
+    hy += o.hy;
+    Io += o.Io;
+    return *this;
+  }
+};
+
 struct Workspace {
   int n = 0;
   int nv = 0;
@@ -30,8 +44,8 @@ struct Workspace {
   Vector2d Jdot_v = Vector2d::Zero();               ///< [m/s^2] ee acceleration at vel_dot = 0
 
   // ---- computed by compute_dynamics (CRBA + RNEA) -----------------------
-  std::array<Matrix3d, kMaxLinks + 1> I_world{};    ///< spatial inertia of body i (world)
-  std::array<Matrix3d, kMaxLinks + 1> Ic_world{};   ///< composite inertia of bodies i..n (world)
+  std::array<PlanarInertia, kMaxLinks + 1> I_world{};   ///< spatial inertia of body i (world origin)
+  std::array<PlanarInertia, kMaxLinks + 1> Ic_world{};  ///< composite inertia of bodies i..n (world origin)
   std::array<Motion, kMaxLinks + 1> A_bias{};       ///< spatial acceleration at vel_dot = 0
   std::array<Force, kMaxLinks + 1> F_bias{};        ///< wrench transmitted into body i at vel_dot = 0
   MatX H;              ///< nv x nv generalized inertia
