@@ -113,14 +113,6 @@ void cholesky_solve(const MatX& L, const VecX& inv_diag, VecX& x) {
 
 }  // namespace
 
-Matrix3d spatial_inertia(double m, const Vector2d& c, double I_c) {
-  Matrix3d I;
-  I << I_c + m * c.squaredNorm(), -m * c.y(), m * c.x(),  //
-      -m * c.y(), m, 0.0,                                 //
-      m * c.x(), 0.0, m;
-  return I;
-}
-
 void compute_dynamics(const Model& model, Workspace& ws) {
   const int n = ws.n;
   ws.I_world[0] = planar_inertia(model.base_mass, ws.com_world[0], model.base_inertia);

@@ -7,10 +7,6 @@
 
 namespace capture {
 
-/// Spatial inertia (world coordinates, about the world origin) of a body of
-/// mass m [kg], CoM at c_world [m], rotational inertia I_c [kg m^2] about it.
-Matrix3d spatial_inertia(double m, const Vector2d& c_world, double I_c);
-
 /// H(q) (nv x nv) by CRBA and c(q, qd) (nv) by RNEA at vel_dot = 0.
 /// Requires forward_kinematics. Results in ws.H, ws.c, ws.H_bb_inv (H_chol: forward_dynamics factors H once).
 void compute_dynamics(const Model& model, Workspace& ws);

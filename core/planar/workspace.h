@@ -15,7 +15,7 @@
 namespace capture {
 
 /// A body's planar spatial inertia about the world origin in four numbers: the
-/// matrix [[Io, -hy, hx], [-hy, m, 0], [hx, 0, m]] (spatial_inertia) with
+/// matrix [[Io, -hy, hx], [-hy, m, 0], [hx, 0, m]] (world Plücker coordinates) with
 /// m [kg], h = m c_world [kg m], Io = I_c + m |c_world|^2 [kg m^2].
 struct PlanarInertia {
   double m = 0.0, hx = 0.0, hy = 0.0, Io = 0.0;

@@ -1,6 +1,8 @@
 // WatchRun subscribers: one subscriber's queue, and one run's subscribers (server/fanout/watcher.h).
 #include "server/fanout/watcher.h"
 
+#include "server/convert.h"
+
 #include <algorithm>
 #include <cmath>
 #include <iterator>
@@ -104,8 +106,7 @@ std::vector<std::shared_ptr<Watcher>> RunWatchers::close() {
   std::lock_guard lk(mu_);
   closed_ = true;
   std::vector<std::shared_ptr<Watcher>> left;
-  const auto s = last_.state();
-  if (s == v1::Run::DONE || s == v1::Run::FAILED || s == v1::Run::CANCELLED) return left;
+  if (is_terminal(last_.state())) return left;
   for (auto& [w, rate] : list_) left.push_back(w);
   list_.clear();
   ++version_;
